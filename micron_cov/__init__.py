@@ -1,0 +1,33 @@
+"""micron-cov: covariance error analysis for strapdown MESG inertial navigators.
+
+Conventions, fixed once for the whole package:
+
+Frames
+    L  local-level, north-slaved NED (x north, y east, z down); every navigation
+       error and every micron45 state is in L.
+    M  the MICRON case frame (accelerometers and both MESG cases); ``C_ML``
+       maps M components to L components.
+    S  the spin frame of the two rotor spin axes γ1, γ2 (not orthogonal in general).
+Signs
+    Earth rate in L is ``ω = Ω [cos φ, 0, −sin φ]``; ``A = −[ω×]`` moves an
+    inertially fixed vector in L: ``γ̇ = A γ``. ψ is the small rotation from the
+    computer frame to the platform (S) frame; ``ψ̇ = A ψ + ε``.
+    Specific force at rest is ``f = [0, 0, −g]``. The altimeter error δh_R is
+    positive up, the position error δr_D positive down.
+Units
+    SI everywhere inside (rad, m, s, m/s, m/s², rad/s). Units appear only in
+    scenario files (parsed by :mod:`micron_cov.units`) and in result files
+    (display units of :mod:`micron_cov.states`).
+Noise
+    Every σ is 1σ. A first-order Markov process ``ẋ = −βx + w`` has steady-state
+    RMS σ, correlation time 1/β and white-noise spectral density ``2σ²β``; it
+    starts in its steady state.
+
+Layout
+    model definition  :mod:`states`, :mod:`sources`, :mod:`micron45`, :mod:`exact`
+    numerics          :mod:`discretisation`, :mod:`propagation`
+    I/O               :mod:`units`, :mod:`scenario`, :mod:`output`, :mod:`plots`
+    command line      :mod:`cli`
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,209 @@
+"""Units at the edges: parsing quantity strings and converting to display units.
+
+Everything inside micron-cov is SI (rad, m, s, m/s, m/s², rad/s). Units appear
+only when a scenario is read (:func:`parse_quantity`) and when results are
+written (:func:`to_display`).
+
+Conventions of the quantity strings, chosen for inertial navigation:
+
+* ``g`` is standard gravity (9.80665 m/s²), never the gram: ``"50 ug"`` is
+  50 micro-g and ``"0.1 deg/hr/g"`` a mass-unbalance coefficient.
+* ``nm`` is the nautical mile (1852 m), never the nanometre; ``kts`` the knot.
+* ``ppm``, ``mrad``, ``urad`` are accepted for dimensionless scale factors.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from functools import lru_cache
+
+import numpy as np
+
+from .errors import ScenarioError
+
+__all__ = ["parse_quantity", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
+
+# SI value of one display unit -- written out so that writing results needs no
+# unit library, and so that tests can state tolerances in physical units.
+ARCSEC = math.pi / 180.0 / 3600.0  # [rad]
+ARCMIN = math.pi / 180.0 / 60.0  # [rad]
+DEG = math.pi / 180.0  # [rad]
+DEG_PER_HR = math.pi / 180.0 / 3600.0  # [rad/s]
+G0 = 9.80665  # [m/s^2] standard gravity (unit "g")
+UG = 1e-6 * G0  # [m/s^2]
+FT = 0.3048  # [m]
+NM = 1852.0  # [m]
+KTS = NM / 3600.0  # [m/s]
+HR = 3600.0  # [s]
+
+_DISPLAY = {
+    "rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "deg": DEG, "arcmin": ARCMIN, "arcsec": ARCSEC,
+    "m/s": 1.0, "ft/s": FT, "kts": KTS,
+    "m": 1.0, "km": 1e3, "ft": FT, "nm": NM,
+    "s": 1.0, "min": 60.0, "hr": HR,
+    "deg/hr": DEG_PER_HR, "rad/s": 1.0,
+    "ug": UG, "m/s^2": 1.0,
+    "ppm": 1e-6, "-": 1.0,
+    "deg/hr/g": DEG_PER_HR / G0, "rad s/m": 1.0,
+}
+
+#: What each kind of quantity must be, as a pint dimensionality, and whether an
+#: angle unit must (True), may (None) or must not (False) appear in it.
+KINDS = {
+    "angle": ("[]", True, "an angle such as '20 arcsec', '3 arcmin', '0.1 mrad'"),
+    "rate": ("1/[time]", True, "an angular rate such as '0.01 deg/hr'"),
+    "velocity": ("[length]/[time]", False, "a velocity such as '0.1 ft/s' or '0.2 kts'"),
+    "length": ("[length]", False, "a length such as '100 ft', '0.1 nm', '30 m'"),
+    "acceleration": ("[length]/[time]**2", False, "an acceleration such as '50 ug' or '1e-4 m/s^2'"),
+    "time": ("[time]", False, "a time such as '60 s', '10 min', '12 hr'"),
+    "dimensionless": ("[]", None, "a dimensionless ratio such as '100 ppm' or '0.1 mrad'"),
+    "rate_per_g": ("[time]/[length]", True, "a drift per g such as '0.1 deg/hr/g'"),
+}
+
+_ANGLE_TOKENS = {"rad", "mrad", "urad", "µrad", "deg", "degree", "degrees", "arcsec", "arcmin", "radian", "radians"}
+_KNOWN_TOKENS = sorted(
+    {"rad", "mrad", "urad", "deg", "arcsec", "arcmin", "hr", "h", "min", "s", "ms", "day",
+     "m", "km", "ft", "nm", "nmi", "kts", "knot", "g", "ug", "mg", "ppm", "ppb", "percent"}
+)
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+_TOKEN = re.compile(r"[A-Za-zµμ_]+")
+_REWRITE = {"g": "gee", "ug": "ugee", "µg": "ugee", "μg": "ugee", "mg": "mgee", "ng": "ngee",
+            "nm": "nmi", "kts": "knot", "kt": "knot", "µrad": "urad", "μrad": "urad"}
+
+
+@lru_cache(maxsize=1)
+def _registry():
+    import pint
+
+    ureg = pint.UnitRegistry()
+    ureg.define("gee = 9.80665 m/s^2")
+    return ureg
+
+
+@lru_cache(maxsize=4096)
+def _unit_si(unit_text):
+    """SI factor and dimensionality of a unit expression (cached)."""
+    ureg = _registry()
+    rewritten = _TOKEN.sub(lambda m: _REWRITE.get(m.group(0), m.group(0)), unit_text)
+    quantity = ureg.Quantity(1.0, rewritten).to_base_units()
+    return float(quantity.magnitude), str(quantity.dimensionality)
+
+
+def _suggest(word):
+    close = difflib.get_close_matches(word, _KNOWN_TOKENS, n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def parse_quantity(value, kind, path):
+    """Parse a quantity string into its SI value.
+
+    Parameters
+    ----------
+    value : str
+        Number and unit, e.g. ``"0.005 deg/hr"``.
+    kind : str
+        One of :data:`KINDS` (``angle``, ``rate``, ``velocity``, ``length``,
+        ``acceleration``, ``time``, ``dimensionless``, ``rate_per_g``).
+    path : str
+        Key path of the value, used in error messages.
+
+    Returns
+    -------
+    float
+        The value in SI (rad, rad/s, m/s, m, m/s², s, -, rad·s/m).
+
+    Raises
+    ------
+    ScenarioError
+        If the value is not a string with a number and a unit of the right kind,
+        or is not finite.
+    """
+    dims, needs_angle, example = KINDS[kind]
+    if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+        raise ScenarioError(path, f"expected {example}, got {type(value).__name__}")
+    if not isinstance(value, str):
+        raise ScenarioError(path, f"missing unit: expected {example}, got the bare number {value!r}")
+    if len(value) > 200:
+        raise ScenarioError(path, f"quantity string too long ({len(value)} characters)")
+    match = _NUMBER.match(value)
+    if not match:
+        raise ScenarioError(path, f"expected {example}, got {value!r}")
+    number_text, unit_text = match.groups()
+    if not unit_text:
+        raise ScenarioError(path, f"missing unit: expected {example}, got {value!r}")
+    number = float(number_text)
+    tokens = _TOKEN.findall(unit_text)
+    try:
+        factor, found_dims = _unit_si(unit_text)
+    except Exception as exc:  # pint raises several types for bad expressions
+        unknown = next((t for t in tokens if _is_undefined(t)), None)
+        if unknown is not None:
+            raise ScenarioError(path, f"unknown unit '{unknown}' in {value!r}{_suggest(unknown)}") from None
+        raise ScenarioError(path, f"cannot read the unit of {value!r}: {exc}") from None
+    has_angle = any(t in _ANGLE_TOKENS for t in tokens)
+    wanted = _registry().get_dimensionality(dims) if dims != "[]" else None
+    dims_ok = (found_dims == "dimensionless") if wanted is None else (found_dims == str(wanted))
+    if not dims_ok or (needs_angle is True and not has_angle) or (needs_angle is False and has_angle):
+        raise ScenarioError(path, f"wrong unit: expected {example}, got {value!r}")
+    si = number * factor
+    if not math.isfinite(si):
+        raise ScenarioError(path, f"value is not finite: {value!r}")
+    return si
+
+
+def _is_undefined(token):
+    try:
+        _unit_si(token)
+        return False
+    except Exception:
+        return True
+
+
+def display_factor(unit):
+    """SI value of one display unit.
+
+    Parameters
+    ----------
+    unit : str
+        A display unit spelt as in result files (``arcsec``, ``kts``, ``nm`` …).
+
+    Returns
+    -------
+    float
+        How many SI units one display unit is.
+    """
+    try:
+        return _DISPLAY[unit]
+    except KeyError:
+        raise ValueError(f"unknown display unit {unit!r}; known: {', '.join(_DISPLAY)}") from None
+
+
+def to_display(value_si, unit):
+    """Convert SI values to a display unit.
+
+    Parameters
+    ----------
+    value_si : array_like
+        Values in SI.
+    unit : str
+        Display unit (see :func:`display_factor`).
+
+    Returns
+    -------
+    ndarray or float
+        The values in ``unit``.
+    """
+    return np.asarray(value_si) / display_factor(unit)
+
+
+def display_units():
+    """All display-unit spellings, in a stable order.
+
+    Returns
+    -------
+    tuple of str
+        The keys accepted by :func:`display_factor`.
+    """
+    return tuple(_DISPLAY)
