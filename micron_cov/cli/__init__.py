@@ -1,0 +1,36 @@
+"""The ``micron-cov`` command line: a thin click layer over the Python API.
+
+Each command lives in its own module here and only parses options, calls the
+API and prints. Errors the user can cause (:class:`~micron_cov.errors.MicronCovError`)
+become one line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import click
+
+from .. import __version__
+from .common import MicronGroup
+
+__all__ = ["main"]
+
+
+@click.group(cls=MicronGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="micron-cov")
+def main():
+    """Covariance error analysis for strapdown MESG inertial navigators.
+
+    Describe a navigator's instrument errors and a laboratory scenario in a
+    YAML file; get the RMS histories of the attitude (ψ), velocity and position
+    errors of the MICRON 45-state model (AFAL-TR-75-66) or of the exact
+    linearised model, with plots, error budgets and sweeps.
+
+    \b
+    Start with:
+      micron-cov propagate scenarios/lab_anaheim.yaml -o out/lab --plot
+      micron-cov states
+    """
+
+
+from . import propagate as _propagate  # noqa: E402,F401  (registers the command)
+from . import states as _states  # noqa: E402,F401

@@ -1,0 +1,57 @@
+"""What every command shares: error handling, option types, the summary table."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from ..errors import MicronCovError
+
+__all__ = ["MicronGroup", "fail", "print_nav_table", "EXIT_USAGE"]
+
+EXIT_USAGE = 2
+
+
+class MicronGroup(click.Group):
+    """A click group that turns user errors into one line and exit code 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except MicronCovError as exc:
+            fail(str(exc))
+        except KeyboardInterrupt:
+            click.echo("micron-cov: interrupted; no results written", err=True)
+            sys.exit(130)
+
+
+def fail(message):
+    """Print ``micron-cov: error: MESSAGE`` on stderr and exit with code 2.
+
+    Parameters
+    ----------
+    message : str
+        One line that names the key path or option and what was expected.
+    """
+    click.echo(f"micron-cov: error: {message}", err=True)
+    sys.exit(EXIT_USAGE)
+
+
+def print_nav_table(result, title=None):
+    """Print the terminal and peak RMS of the nine navigation errors.
+
+    Parameters
+    ----------
+    result : Result
+        A propagation result.
+    title : str, optional
+        Line printed above the table.
+    """
+    from ..output import nav_summary_rows
+
+    if title:
+        click.echo(title)
+    click.echo(f"  {'state':<7} {'unit':<7} {'terminal':>12} {'peak':>12} {'at [hr]':>8}")
+    for name, unit, term, peak, t_peak in nav_summary_rows(result):
+        click.echo(f"  {name:<7} {unit:<7} {term:12.5g} {peak:12.5g} {t_peak / 3600:8.2f}")

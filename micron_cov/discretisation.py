@@ -1,0 +1,120 @@
+"""Exact discretisation of linear stochastic systems (no model, no I/O).
+
+For ``ẋ = F x + w`` with ``E[w(t) w(s)ᵀ] = Q_c δ(t − s)`` over a step Δt:
+
+* the transition matrix ``Φ = expm(F Δt)``;
+* the discrete noise ``Q_k = ∫₀^Δt Φ(τ) Q_c Φ(τ)ᵀ dτ`` (Eq. 3.3-5), by Van Loan's
+  block exponential.
+
+The states of an inertial error model differ in scale by many orders of
+magnitude (10⁻⁸ rad/s drifts beside 10³ m positions), so both exponentials are
+taken of a diagonally balanced matrix (:func:`scipy.linalg.matrix_balance`,
+powers of two, hence exact) and transformed back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm, matrix_balance
+
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual"]
+
+
+def balanced_expm(m):
+    """Matrix exponential of a balanced similarity transform of ``m``.
+
+    Parameters
+    ----------
+    m : ndarray, shape (n, n)
+        Square matrix.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        ``expm(m)``, computed as ``T expm(T⁻¹ m T) T⁻¹`` with a diagonal ``T``
+        of powers of two.
+    """
+    if not np.any(m):
+        return np.eye(m.shape[0])
+    balanced, (scale, _) = matrix_balance(m, permute=False, separate=True)
+    e = expm(balanced)
+    return e * scale[:, None] / scale[None, :]
+
+
+def transition_matrix(F, dt):
+    """Transition matrix of a time-invariant system over one step.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n) [1/s]
+        Dynamics matrix.
+    dt : float [s]
+        Step.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        ``Φ = expm(F Δt)``.
+    """
+    return balanced_expm(np.asarray(F, float) * dt)
+
+
+def discrete_noise(F, Qc, dt):
+    """Transition matrix and discrete process noise by Van Loan's method.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n) [1/s]
+        Dynamics matrix.
+    Qc : ndarray, shape (n, n) [state²/s]
+        Spectral density of the white noise driving the states.
+    dt : float [s]
+        Step.
+
+    Returns
+    -------
+    Phi : ndarray, shape (n, n)
+        ``expm(F Δt)``.
+    Qk : ndarray, shape (n, n) [state²]
+        ``∫₀^Δt Φ(τ) Q_c Φ(τ)ᵀ dτ``, symmetric.
+
+    Notes
+    -----
+    With ``M = [[−F, Q_c], [0, Fᵀ]] Δt`` and ``E = expm(M)``,
+    ``Φ = E₂₂ᵀ`` and ``Q_k = Φ E₁₂`` (Van Loan 1978).
+    """
+    F = np.asarray(F, float)
+    Qc = np.asarray(Qc, float)
+    n = F.shape[0]
+    if not np.any(Qc):
+        return transition_matrix(F, dt), np.zeros((n, n))
+    m = np.zeros((2 * n, 2 * n))
+    m[:n, :n] = -F * dt
+    m[:n, n:] = Qc * dt
+    m[n:, n:] = F.T * dt
+    e = balanced_expm(m)
+    phi = e[n:, n:].T
+    qk = phi @ e[:n, n:]
+    return phi, 0.5 * (qk + qk.T)
+
+
+def lyapunov_residual(F, Qc, Phi, Qk):
+    """Residual of the identity ``F Q_k + Q_k Fᵀ + Q_c = Φ Q_c Φᵀ``.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n) [1/s]
+        Dynamics matrix.
+    Qc : ndarray, shape (n, n)
+        Noise spectral density.
+    Phi : ndarray, shape (n, n)
+        Transition matrix over the step.
+    Qk : ndarray, shape (n, n)
+        Discrete noise over the step.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        ``F Q_k + Q_k Fᵀ + Q_c − Φ Q_c Φᵀ`` (zero for an exact ``Q_k``).
+    """
+    return F @ Qk + Qk @ F.T + Qc - Phi @ Qc @ Phi.T

@@ -1,0 +1,37 @@
+"""Shared builders: scenarios made directly as objects, without YAML."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from micron_cov import sources as src
+from micron_cov.frames import nearest_rotation
+from micron_cov.scenario import AttitudeEvent, Constants, Scenario
+
+LAB_C_ML = nearest_rotation([[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]])
+LAB_LATITUDE = np.radians(33.835)
+
+
+def make_scenario(errors=None, *, latitude=LAB_LATITUDE, C_ML=LAB_C_ML, gamma1=(0, 0, -1), gamma2=(1, 0, 0),
+                  duration=12 * 3600.0, step=60.0, constants=None, events=(), model="micron45",
+                  tau_drift=3600.0, tau_acc=600.0, mass_unbalance_coefficient=0.0, tau_vertical=100.0,
+                  zeta=0.7):
+    """A Scenario object: ``errors`` maps block keys to σ (SI), all others zero."""
+    errs = {b.key: np.zeros(b.size) for b in src.BLOCKS}
+    for key, value in (errors or {}).items():
+        errs[key] = np.broadcast_to(np.asarray(value, float), (src.BLOCKS[[b.key for b in src.BLOCKS].index(key)].size,)).copy()
+    return Scenario(
+        name="test", model=model, latitude=latitude, constants=constants or Constants(),
+        C_ML=np.asarray(C_ML, float), gamma1=np.asarray(gamma1, float) / np.linalg.norm(gamma1),
+        gamma2=np.asarray(gamma2, float) / np.linalg.norm(gamma2), duration=duration, step=step,
+        tau_vertical=tau_vertical, zeta=zeta, errors=errs,
+        correlation_times={"random_drift": np.full(3, tau_drift), "accelerometer.random": np.full(3, tau_acc)},
+        mass_unbalance_coefficient=mass_unbalance_coefficient,
+        events=tuple(AttitudeEvent(t, np.asarray(c, float)) for t, c in events),
+    )
+
+
+@pytest.fixture
+def scenario_factory():
+    return make_scenario
