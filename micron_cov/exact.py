@@ -1,0 +1,421 @@
+"""The exact linearised model (MODEL.md §4): raw constants as states, F(t) time-varying.
+
+States (:data:`~micron_cov.states.EXACT_STATES`, 35): the nine navigation
+errors in L, the 20 raw constants in their own frames (ε_B1^M, ε_B2^M,
+δC_1^M, δC_2^M, δP_g, ∇_b^M, K^M, δh_R) and the Markov states (∇_r^M, ε_r^L).
+
+F(t) follows MODEL.md §2 without the report's simplifications:
+
+* ψ̇ = Aψ + C_M^L (D1 ε_B1 + D2 ε_B2) + δP_g g^L + P_g C_M^L ∇^M + ε_r^L, with
+  D1, D2 the general redundant-axis drift maps (:func:`sensing.drift_maps`)
+  and ∇^M = ∇_b + ∇_r + K f^M the total accelerometer error. The common
+  terms pass through D1 + D2, which is the identity for any RSA pair
+  (``D1 + D2 = I − γ1γ1ᵀ + γ1γ1ᵀ``), so they enter without γ.
+* δv̇ = 2Aδv − ψ×f + δg + C_M^L (K f^M + ∇_b + ∇_r) + J1(t) δC_1 + J2(t) δC_2,
+  J_i the ARO jacobians (:mod:`sensing`: physical projection through C_S^L
+  plus the redundant-axis term, or the report's C_M^L resolution).
+* the vertical channel of Appendix A as in :mod:`micron45`; Markov states
+  decay with their own correlation times.
+
+γ_i^L(t) = expm(At) γ_i^L(0) and γ_i^M = C_L^M γ_i^L, so only the columns of
+ε_B1, ε_B2, δC_1, δC_2 (rows ψ and δv) depend on t; F's block on the
+navigation and Markov states is constant. Those columns are trigonometric
+polynomials in Ωt of degree ≤ 4 (24-h period in the laboratory), which makes
+the transition matrix exact in closed form (:class:`HarmonicTransition`):
+
+    Φ(t + Δt, t) = e^{F_c Δt} + ∫₀^Δt e^{F_c(Δt−τ)} F_v(t + τ) dτ
+
+(F = F_c + F_v(t); F_v's columns are constant states, whose rows of Φ are
+identity rows, so the Duhamel series stops after one term). The harmonics
+of F_v are taken by an FFT of F_v over one period and checked off-grid; the
+integrals of each harmonic come from one block exponential. A 4th-order
+Magnus step (:func:`magnus_transition`) is the independent check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import sources as src
+from .discretisation import balanced_expm
+from .frames import earth_rate_vector, skew, transport_matrix
+from .micron45 import vertical_gains
+from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
+from .states import (
+    EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
+    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
+)
+
+__all__ = ["Exact", "ARO_TERMS", "earth_rotation", "magnus_transition", "HarmonicTransition"]
+
+N_STATES = 35
+#: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
+TV_COLS = np.arange(EX_DRIFT_B1.start, EX_ARO2.stop)
+#: ARO terms the exact model can include (see :mod:`micron_cov.sensing`).
+ARO_TERMS = ("projection", "redundant_axis", "report")
+_R = src.CONSTANT_INDEX
+#: Samples per period for the harmonic fit: exact for degree ≤ 7 (F_v has degree ≤ 4).
+_N_SAMPLES = 16
+
+
+def earth_rotation(latitude, earth_rate, t):
+    """``expm(A t)``, the earth-fixed view of an inertially fixed vector, in closed form.
+
+    Parameters
+    ----------
+    latitude : float [rad]
+        Site latitude.
+    earth_rate : float [rad/s]
+        Ω.
+    t : float [s]
+        Time since t0.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The rotation by −Ωt about ω̂ (Rodrigues), L frame.
+    """
+    w = earth_rate_vector(latitude, 1.0)
+    k = skew(w)
+    a = earth_rate * t
+    return np.eye(3) - np.sin(a) * k + (1.0 - np.cos(a)) * (k @ k)
+
+
+def magnus_transition(dynamics, t, dt, substeps=1):
+    """Φ(t + Δt, t) of ẋ = F(t)x by the 4th-order Magnus method (two Gauss–Legendre points).
+
+    Parameters
+    ----------
+    dynamics : callable
+        ``dynamics(t)`` → F(t) [1/s], shape (n, n).
+    t : float [s]
+        Start of the step.
+    dt : float [s]
+        Step.
+    substeps : int
+        Equal substeps, each ``expm(h/2 (A1 + A2) − √3 h²/12 [A1, A2])``.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The transition matrix over the step.
+    """
+    h = dt / substeps
+    c1, c2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
+    phi = None
+    for j in range(substeps):
+        t0 = t + j * h
+        a1, a2 = dynamics(t0 + c1 * h), dynamics(t0 + c2 * h)
+        omega = 0.5 * h * (a1 + a2) - (np.sqrt(3.0) / 12.0) * h * h * (a1 @ a2 - a2 @ a1)
+        step = balanced_expm(omega)
+        phi = step if phi is None else step @ phi
+    return phi
+
+
+def _trig_integrals(f, nu, dt):
+    """``∫₀^Δt e^{F(Δt−τ)} cos(ντ) dτ`` and the sine one, by one block exponential.
+
+    With Z = [Y_c; Y_s; C; S], Ẏ_c = F Y_c + C, Ẏ_s = F Y_s + S, Ċ = −νS, Ṡ = νC
+    and Z(0) = [0; 0; I; 0].
+    """
+    n = f.shape[0]
+    eye = np.eye(n)
+    m = np.zeros((4 * n, 4 * n))
+    m[:n, :n] = f
+    m[n:2 * n, n:2 * n] = f
+    m[:n, 2 * n:3 * n] = eye
+    m[n:2 * n, 3 * n:] = eye
+    m[2 * n:3 * n, 3 * n:] = -nu * eye
+    m[3 * n:, 2 * n:3 * n] = nu * eye
+    e = balanced_expm(m * dt)
+    return e[:n, 2 * n:3 * n], e[n:2 * n, 2 * n:3 * n]
+
+
+def _dc_integral(f, dt):
+    """``e^{FΔt}`` and ``∫₀^Δt e^{Fτ} dτ`` by one block exponential."""
+    n = f.shape[0]
+    m = np.zeros((2 * n, 2 * n))
+    m[:n, :n] = f
+    m[:n, n:] = np.eye(n)
+    e = balanced_expm(m * dt)
+    return e[:n, :n], e[:n, n:]
+
+
+class HarmonicTransition:
+    """Exact Φ(t + Δt, t) of the exact model for one attitude and one step size.
+
+    Parameters
+    ----------
+    f_const : ndarray, shape (35, 35) [1/s]
+        The time-invariant part F_c (zero in the columns :data:`TV_COLS`).
+    coupling : callable
+        ``coupling(t)`` → F_v(t)[NAV, TV_COLS], shape (9, 12).
+    earth_rate : float [rad/s]
+        Ω, the fundamental frequency of F_v.
+    dt : float [s]
+        Step.
+
+    Raises
+    ------
+    RuntimeError
+        If F_v is not reproduced by its harmonics (it would not be a
+        trigonometric polynomial of degree < 8 in Ωt).
+    """
+
+    def __init__(self, f_const, coupling, earth_rate, dt):
+        self.dt = float(dt)
+        self.rate = float(earth_rate)
+        self.phi_const = balanced_expm(f_const * dt)
+        a, b = self._harmonics(coupling)
+        f_nav = f_const[:N_NAV, :N_NAV]
+        _, i0 = _dc_integral(f_nav, dt)
+        blocks = [i0 @ a[0]]  # m = 0
+        for m in range(1, a.shape[0]):
+            ic, is_ = _trig_integrals(f_nav, m * self.rate, dt)
+            blocks += [ic @ a[m] + is_ @ b[m], ic @ b[m] - is_ @ a[m]]  # × cos(mΩt), × sin(mΩt)
+        self.blocks = np.array(blocks)  # (2K + 1, 9, 12)
+
+    def _harmonics(self, coupling):
+        """Cosine and sine coefficients a_m, b_m of F_v(t), m = 0 … K."""
+        if self.rate == 0.0:
+            return coupling(0.0)[None], np.zeros((1, N_NAV, TV_COLS.size))
+        period = 2.0 * np.pi / self.rate
+        samples = np.array([coupling(k * period / _N_SAMPLES) for k in range(_N_SAMPLES)])
+        spec = np.fft.rfft(samples, axis=0) / _N_SAMPLES
+        kmax = _N_SAMPLES // 2 - 1
+        a = 2.0 * spec[:kmax + 1].real
+        b = -2.0 * spec[:kmax + 1].imag
+        a[0] *= 0.5
+        b[0] = 0.0
+        scale = max(float(np.max(np.abs(samples))), np.finfo(float).tiny)
+        keep = np.flatnonzero(np.max(np.abs(a) + np.abs(b), axis=(1, 2)) > 1e-13 * scale)
+        k = int(keep.max()) + 1 if keep.size else 1
+        a, b = a[:k], b[:k]
+        for t in (0.123 * period, 0.617 * period, 0.911 * period):
+            err = np.max(np.abs(self._series(a, b, t) - coupling(t)))
+            if err > 1e-10 * scale:
+                raise RuntimeError(f"F(t) coupling is not a trigonometric polynomial (residual {err / scale:.1e})")
+        return a, b
+
+    def _series(self, a, b, t):
+        m = np.arange(a.shape[0])[:, None, None]
+        return np.sum(a * np.cos(m * self.rate * t) + b * np.sin(m * self.rate * t), axis=0)
+
+    def weights(self, times):
+        """Per-step weights of :attr:`blocks`: 1, cos Ωt, sin Ωt, cos 2Ωt, …; shape (k, 2K + 1)."""
+        times = np.atleast_1d(np.asarray(times, float))
+        cols = [np.ones_like(times)]
+        for m in range(1, (self.blocks.shape[0] + 1) // 2):
+            cols += [np.cos(m * self.rate * times), np.sin(m * self.rate * times)]
+        return np.column_stack(cols)
+
+    def coupling_columns(self, times):
+        """``∫ e^{F_c(Δt−τ)} F_v(t + τ) dτ`` for each start time: shape (k, 9, 12)."""
+        w = self.weights(times)
+        return np.tensordot(w, self.blocks, axes=(1, 0))
+
+    def __call__(self, t):
+        """Φ(t + Δt, t), shape (35, 35)."""
+        phi = self.phi_const.copy()
+        phi[:N_NAV, TV_COLS] += self.coupling_columns(t)[0]
+        return phi
+
+
+class Exact:
+    """The exact 35-state model bound to one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario (unequal accelerometer correlation times are accepted).
+    aro_terms : sequence of str, optional
+        ARO specific-force terms to include, from :data:`ARO_TERMS`:
+        ``"projection"`` (through the physical C_S^L), ``"redundant_axis"``
+        (the control's response to the ARO errors), ``"report"`` (the
+        report's C_M^L resolution, Eq. 3.2-12 as printed). Default: the
+        physical pair. ``"report"`` and ``"projection"`` exclude each other.
+    method : str, optional
+        ``"harmonic"`` (exact, default) or ``"magnus"`` for :meth:`transition`.
+    substeps : int, optional
+        Magnus substeps per step.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ARO term, ``report`` with ``projection``, or an unknown method.
+    """
+
+    name = "exact"
+    states = EXACT_STATES
+    time_invariant = False
+
+    def __init__(self, scenario, aro_terms=("projection", "redundant_axis"), method="harmonic", substeps=1):
+        terms = tuple(aro_terms)
+        bad = [t for t in terms if t not in ARO_TERMS]
+        if bad:
+            raise ValueError(f"unknown ARO term {bad[0]!r}; expected some of {', '.join(ARO_TERMS)}")
+        if "report" in terms and "projection" in terms:
+            raise ValueError("ARO terms 'report' and 'projection' are two resolutions of one term; pick one")
+        if method not in ("harmonic", "magnus"):
+            raise ValueError(f"unknown transition method {method!r}; expected 'harmonic' or 'magnus'")
+        self.scenario = scenario
+        self.aro_terms = terms
+        self.method = method
+        self.substeps = int(substeps)
+        s = scenario
+        self.a = transport_matrix(s.latitude, s.constants.earth_rate)
+        self.betas = np.concatenate([1.0 / np.asarray(s.correlation_times["random_drift"], float),
+                                     1.0 / np.asarray(s.correlation_times["accelerometer.random"], float)])
+        self._cache = {}
+
+    # --- geometry -------------------------------------------------------------
+    def rsa(self, t):
+        """RSA unit vectors γ1^L, γ2^L at time ``t`` [s] (L frame)."""
+        s = self.scenario
+        e = earth_rotation(s.latitude, s.constants.earth_rate, t)
+        return e @ s.gamma1, e @ s.gamma2
+
+    def specific_force(self):
+        """Specific force at rest in L [m/s²]: ``[0, 0, −g]``."""
+        return np.array([0.0, 0.0, -self.scenario.constants.gravity])
+
+    # --- F ---------------------------------------------------------------------
+    def constant_dynamics(self, C_ML):
+        """F_c: every term of F that does not depend on t (zero in :data:`TV_COLS`).
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+
+        Returns
+        -------
+        ndarray, shape (35, 35) [SI]
+            Navigation errors, vertical channel, the γ-free source couplings and the Markov decay.
+        """
+        s = self.scenario
+        g = s.constants.gravity
+        ws2 = g / s.constants.earth_radius
+        k1, k2 = vertical_gains(s.tau_vertical, s.zeta, np.sqrt(ws2))
+        c = np.asarray(C_ML, float)
+        f_L = self.specific_force()
+        f = np.zeros((N_STATES, N_STATES))
+        f[PSI, PSI] = self.a
+        f[VEL, VEL] = 2.0 * self.a
+        f[VEL, PSI] = skew(f_L)  # −ψ × f = f × ψ
+        f[VEL, POS] = ws2 * np.diag([-1.0, -1.0, 2.0])
+        f[POS, VEL] = np.eye(3)
+        f[5, 8] -= k2
+        f[5, EX_ALT] = -k2
+        f[8, 8] = -k1
+        f[8, EX_ALT] = -k1
+        # accelerometer errors ∇^M = ∇_b + ∇_r + K f^M: into δv, and through P_g into ψ
+        acc = ((EX_ACC_BIAS, c), (EX_ACC_RANDOM, c), (EX_ACC_SF, c @ np.diag(c.T @ f_L)))
+        for cols, m in acc:
+            f[VEL, cols] = m
+            f[PSI, cols] = s.mass_unbalance_coefficient * m
+        f[PSI, EX_DPG] = -f_L  # δP_g g^L, g^L = −f^L at rest
+        f[PSI, EX_DRIFT_RANDOM] = np.eye(3)
+        f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = -np.diag(self.betas[:3])
+        f[EX_ACC_RANDOM, EX_ACC_RANDOM] = -np.diag(self.betas[3:])
+        return f
+
+    def coupling(self, C_ML, t):
+        """F_v(t) on its non-zero block: rows ψ, δv; columns ε_B1, ε_B2, δC_1, δC_2.
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        ndarray, shape (9, 12) [SI]
+            ``F[NAV, TV_COLS]`` at t (position rows are zero).
+        """
+        c = np.asarray(C_ML, float)
+        g1L, g2L = self.rsa(t)
+        g1, g2, f_M = c.T @ g1L, c.T @ g2L, c.T @ self.specific_force()
+        out = np.zeros((N_NAV, TV_COLS.size))
+        d1, d2 = drift_maps(g1, g2)
+        out[PSI, 0:3] = c @ d1
+        out[PSI, 3:6] = c @ d2
+        j1, j2 = np.zeros((3, 3)), np.zeros((3, 3))
+        for term, fn in (("projection", aro_projection_jacobians), ("report", aro_report_jacobians),
+                         ("redundant_axis", aro_redundant_axis_jacobians)):
+            if term in self.aro_terms:
+                a1, a2 = fn(c, g1, g2, f_M)
+                j1, j2 = j1 + a1, j2 + a2
+        out[VEL, 6:9] = j1
+        out[VEL, 9:12] = j2
+        return out
+
+    def dynamics(self, C_ML, t=0.0):
+        """F(t) [SI] for the attitude ``C_ML`` at time ``t`` [s], shape (35, 35)."""
+        f = self.constant_dynamics(C_ML)
+        f[:N_NAV, TV_COLS] = self.coupling(C_ML, t)
+        return f
+
+    # --- Φ ---------------------------------------------------------------------
+    def harmonic(self, C_ML, dt):
+        """The (cached) exact transition builder for an attitude and a step [s]."""
+        key = (np.asarray(C_ML, float).tobytes(), float(dt))
+        if key not in self._cache:
+            self._cache[key] = HarmonicTransition(self.constant_dynamics(C_ML), lambda t: self.coupling(C_ML, t),
+                                                  self.scenario.constants.earth_rate, dt)
+        return self._cache[key]
+
+    def transition(self, C_ML, t, dt):
+        """Φ(t + Δt, t), shape (35, 35), by the method chosen at construction.
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        t : float [s]
+            Start of the step (since t0).
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        ndarray, shape (35, 35)
+            Transition matrix.
+        """
+        if self.method == "magnus":
+            return magnus_transition(lambda u: self.dynamics(C_ML, u), t, dt, self.substeps)
+        return self.harmonic(C_ML, dt)(t)
+
+    # --- maps --------------------------------------------------------------------
+    def initial_map(self, C_ML, t):
+        """``G`` (35×29): identity on the nine initial conditions, selection of the raw constants.
+
+        The states are the raw constants in their own frames, so G does not
+        depend on the attitude or the time.
+        """
+        g = np.zeros((N_STATES, src.N_CONSTANTS))
+        g[:N_NAV, :N_NAV] = np.eye(N_NAV)
+        pairs = ((EX_DRIFT_B1, "mesg1.bias_drift"), (EX_DRIFT_B2, "mesg2.bias_drift"),
+                 (EX_ARO1, "mesg1.aro_scale_factor"), (EX_ARO2, "mesg2.aro_scale_factor"),
+                 (EX_ACC_BIAS, "accelerometer.bias"), (EX_ACC_SF, "accelerometer.scale_factor"))
+        for rows, key in pairs:
+            g[rows, _R[key]] = np.eye(3)
+        g[EX_DPG, _R["mass_unbalance.error"]] = 1.0
+        g[EX_ALT, _R["altimeter.bias"]] = 1.0
+        return g
+
+    def markov_map(self, C_ML):
+        """``B`` (35×6): random drift N, E, D on ε_r^L; accelerometer random x, y, z on ∇_r^M."""
+        b = np.zeros((N_STATES, src.N_MARKOV))
+        b[EX_DRIFT_RANDOM, 0:3] = np.eye(3)
+        b[EX_ACC_RANDOM, 3:6] = np.eye(3)
+        return b
+
+    def event_map(self, C_old, C_new, t):
+        """``(T_x, T_r) = (I, 0)``: every state is a raw constant in its own frame (or in L).
+
+        Only C_M^L changes at an attitude change; F and Φ are rebuilt with it.
+        """
+        return np.eye(N_STATES), np.zeros((N_STATES, src.N_CONSTANTS))
