@@ -407,8 +407,16 @@ class _Factored:
 
     def __init__(self, psi, p_raw, m, idx):
         self.psi, self.p_raw, self.m, self.idx = psi, p_raw, m, idx
+        self.factor = None
         d = np.diag(p_raw)
         self.diag_raw = d.copy() if np.array_equal(p_raw, np.diag(d)) else None
+        if self.diag_raw is None:
+            # correlated raw constants: carry Ψ L with P_raw = L Lᵀ, so that every variance is a
+            # sum of squares (a shared realisation makes some states cancel to exactly zero)
+            self.factor = _psd_factor(p_raw)
+            self.psi = psi @ self.factor
+            self.p_raw = np.eye(self.factor.shape[1])
+            self.diag_raw = np.ones(self.factor.shape[1])
 
     def variances(self, psi_stack, m_stack):
         """Diagonals for stacks ``Ψ (n, L, c)`` and ``M (L, s, s)``: an (L, n) array."""
@@ -433,10 +441,21 @@ class _Factored:
 
     def remap(self, t_x, t_r):
         """Apply an attitude-change map ``x ← T_x x + T_r r``."""
-        self.psi = t_x @ self.psi + t_r
+        self.psi = t_x @ self.psi + (t_r if self.factor is None else t_r @ self.factor)
         t_s = t_x[np.ix_(self.idx, self.idx)]
         m = t_s @ self.m @ t_s.T
         self.m = 0.5 * (m + m.T)
+
+
+def _psd_factor(p):
+    """``L`` with ``L Lᵀ = p`` for a symmetric PSD ``p``, from the eigenvectors of its correlation
+    matrix (the raw σ span 20 orders of magnitude); round-off eigenvalues are set to 0."""
+    sd = np.sqrt(np.maximum(np.diag(p), 0.0))
+    inv = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 0.0)
+    w, v = np.linalg.eigh(0.5 * (p + p.T) * inv[:, None] * inv[None, :])
+    if np.any(w < -PSD_TOLERANCE):
+        raise ValueError(f"p_raw is not positive semi-definite (correlation eigenvalue {w.min():.2e})")
+    return sd[:, None] * v * np.sqrt(np.maximum(w, 0.0))
 
 
 def _runs(dts):
