@@ -1,0 +1,16 @@
+# MESG instrument error model -- Nominal MESG's (the MICRON specification targets).
+# Residual drift rate and residual ARO error of AFAL-TR-75-66, Table 2.2-1
+# ("Residual errors for MESG variation studies"), 1 sigma, on every case
+# axis (x, y, z of the M frame) of both MESGs.
+name: mesg_nominal
+description: >-
+  Table 2.2-1 of AFAL-TR-75-66, Nominal MESG's: residual case-fixed bias drift
+  0.0100 deg/hr and residual ARO scale factor 0.100 mrad (1 sigma) on every
+  case axis of both MESGs.
+errors:
+  mesg1:
+    bias_drift:       ["0.0100 deg/hr", "0.0100 deg/hr", "0.0100 deg/hr"]  # M: x, y, z
+    aro_scale_factor: ["0.100 mrad", "0.100 mrad", "0.100 mrad"]           # M; 1 mrad = 1e-3
+  mesg2:
+    bias_drift:       ["0.0100 deg/hr", "0.0100 deg/hr", "0.0100 deg/hr"]  # M: x, y, z
+    aro_scale_factor: ["0.100 mrad", "0.100 mrad", "0.100 mrad"]           # M; 1 mrad = 1e-3

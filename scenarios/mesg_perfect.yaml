@@ -1,0 +1,39 @@
+# MESG variation study (AFAL-TR-75-66 §2.2, Table 2.2-1) in covariance form:
+# the laboratory case (lab_anaheim.yaml, §3.3.3) with perfect MESG's (no drift rate or ARO error).
+# Every other error is the same in the four mesg_*.yaml scenarios.
+name: mesg_perfect
+model: micron45
+instruments: ../models/mesg_perfect.yaml
+site:
+  latitude: "33.835 deg"                     # Anaheim
+# constants: defaults of MODEL.md §1 (R = 6378137 m, g = 9.80665 m/s^2, Ω = 7.292115e-5 rad/s)
+attitude:                                    # Eq. (3.3-8) as printed; orthonormalised on load
+  C_ML: [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]
+rsa:                                         # Eq. (3.3-7), in L
+  gamma1: [0, 0, -1]                         # primary spin axis up
+  gamma2: [1, 0, 0]                          # secondary spin axis north
+time:
+  duration: "12 hr"
+  step: "60 s"
+vertical_channel:                            # Appendix A
+  tau: "100 s"
+  zeta: 0.7
+errors:                                      # 1 sigma; MESG bias drift and ARO from the instrument file
+  initial:
+    psi:      ["20 arcsec", "20 arcsec", "3 arcmin"]   # L: level axes after alignment, azimuth 3 arcmin
+    velocity: ["0.1 ft/s", "0.1 ft/s", "0.1 ft/s"]     # L: initial velocity uncertainty
+    position: ["100 ft", "100 ft", "50 ft"]            # L: surveyed site, altitude 50 ft
+  mass_unbalance:
+    coefficient: "0.1 deg/hr/g"              # P_g, deterministic: a moderate axial mass unbalance
+    error: "0.001 deg/hr/g"                  # δP_g: calibrated to 1 % of P_g
+  random_drift:                              # L frame, first-order Markov
+    sigma: "0.002 deg/hr"                    # all three axes
+    correlation_time: "1 hr"
+  accelerometer:
+    bias: "50 ug"                            # M, all three axes: moderate-accuracy accelerometers
+    scale_factor: "100 ppm"                  # M, all three axes
+    random:
+      sigma: "10 ug"                         # M, all three axes, first-order Markov
+      correlation_time: "10 min"             # one value for all axes (MODEL.md R6)
+  altimeter:
+    bias: "50 ft"                            # reference altitude of the damped vertical channel (Appendix A)
