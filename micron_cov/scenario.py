@@ -524,7 +524,8 @@ def _parse_yaml(text, path, where):
         raise ScenarioError(where, f"refused {path}{_at(exc.problem_mark)}: {exc.problem}") from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        raise ScenarioError(where, f"invalid YAML in {path}{_at(mark)}: {exc.problem}") from None
+        what = f"{exc.context}, {exc.problem}" if exc.context else exc.problem
+        raise ScenarioError(where, f"invalid YAML in {path}{_at(mark)}: {what}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(where, f"invalid YAML in {path}: {exc}") from None
     except ScenarioError:
@@ -711,7 +712,7 @@ def _text(value, path):
 def _choice(value, options, path):
     if isinstance(value, str) and value in options:
         return value
-    close = difflib.get_close_matches(value, options, n=1, cutoff=0.5) if isinstance(value, str) else []
+    close = difflib.get_close_matches(value.lower(), options, n=1, cutoff=0.5) if isinstance(value, str) else []
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     raise ScenarioError(path, f"expected one of {', '.join(options)}, got {_describe(value)}{hint}")
 
