@@ -426,7 +426,8 @@ def scenario_from_dict(document, base_dir=None, source=None):
         With the key path and what was expected.
     """
     if not isinstance(document, dict):
-        raise ScenarioError("", f"expected a mapping at the top level ({SCHEMA.expects()}), got {_describe(document)}")
+        raise ScenarioError("", f"expected a mapping at the top level (keys {', '.join(SCHEMA.fields)}), "
+                                f"got {_describe(document)}")
     _check_depth(document, "", 1)
     own = _walk(document, SCHEMA, "")
     notes = []
@@ -891,7 +892,8 @@ def _correlation_times(node, block, model):
     taus = node.get("correlation_time")
     if taus is None:
         return _frozen(np.full(3, np.inf))
-    if model == "micron45" and block.key == "accelerometer.random" and np.ptp(taus) != 0:
+    equal = np.allclose(taus, taus[0], rtol=1e-12, atol=0.0)
+    if model == "micron45" and block.key == "accelerometer.random" and not equal:
         raise ScenarioError(f"errors.{block.key}.correlation_time",
                             f"model micron45 needs one correlation time for all three axes (MODEL.md rule R6), "
                             f"got {', '.join(f'{t:g} s' for t in taus)}; give one value or use model: exact")

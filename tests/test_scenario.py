@@ -11,7 +11,7 @@ import pytest
 
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm, rotation_defect
-from micron_cov.scenario import ERRORS, AttitudeEvent, Quantity, Section, Triad, load_scenario, scenario_from_dict
+from micron_cov.scenario import ERRORS, AttitudeEvent, Quantity, Triad, load_scenario, scenario_from_dict
 from micron_cov.sources import BLOCKS
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
 
@@ -268,8 +268,8 @@ def test_accelerometer_correlation_triad(tmp_path):
         """
     s = load(tmp_path, extra=extra, name="model: exact")
     np.testing.assert_array_equal(s.correlation_times["accelerometer.random"], [600.0, 1200.0, 1800.0])
-    s = load(tmp_path, extra=extra.replace('"20 min", "30 min"', '"600 s", "0.1666666666666666666 hr"'))
-    np.testing.assert_allclose(s.correlation_times["accelerometer.random"], [600.0] * 3, rtol=1e-15)
+    s = load(tmp_path, extra=extra.replace('"20 min", "30 min"', '"600 s", "0.16666666666666 hr"'))
+    np.testing.assert_allclose(s.correlation_times["accelerometer.random"], [600.0] * 3, rtol=1e-12)
 
 
 def test_zero_sigma_needs_no_correlation_time(tmp_path):
