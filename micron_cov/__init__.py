@@ -31,3 +31,21 @@ Layout
 """
 
 __version__ = "0.1.0"
+
+__all__ = ["load_scenario", "scenario_from_dict", "propagate", "propagate_direct", "Result", "Scenario",
+           "MicronCovError", "ScenarioError", "CovarianceError", "__version__"]
+
+_LAZY = {
+    "load_scenario": "scenario", "scenario_from_dict": "scenario", "Scenario": "scenario",
+    "propagate": "propagation", "propagate_direct": "propagation", "Result": "propagation",
+    "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
+}
+
+
+def __getattr__(name):
+    """Import the public API on first use, so that ``micron-cov --help`` starts fast."""
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
