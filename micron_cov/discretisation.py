@@ -17,7 +17,38 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual"]
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "reachability"]
+
+
+def reachability(F):
+    """Structural pattern of ``expm(F t)``: which states can drive which.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n)
+        Dynamics matrix.
+
+    Returns
+    -------
+    ndarray of bool, shape (n, n)
+        ``reach[i, j]`` is True when state j reaches state i through a chain
+        of non-zero entries of F (or i == j). Entries of Φ outside this
+        pattern are exactly zero.
+    """
+    reach = (np.asarray(F) != 0) | np.eye(F.shape[0], dtype=bool)
+    while True:
+        grown = (reach.astype(float) @ reach.astype(float)) > 0
+        if np.array_equal(grown, reach):
+            return reach
+        reach = grown
+
+
+def _structural(phi, F):
+    """Zero the entries of Φ that are structurally zero; unit rows for undriven states."""
+    phi = np.where(reachability(F), phi, 0.0)
+    idle = ~np.any(np.asarray(F) != 0, axis=1) & ~np.any(np.asarray(F) != 0, axis=0)
+    phi[idle, idle] = 1.0
+    return phi
 
 
 def balanced_expm(m):
@@ -56,7 +87,8 @@ def transition_matrix(F, dt):
     ndarray, shape (n, n)
         ``Φ = expm(F Δt)``.
     """
-    return balanced_expm(np.asarray(F, float) * dt)
+    F = np.asarray(F, float)
+    return _structural(balanced_expm(F * dt), F)
 
 
 def discrete_noise(F, Qc, dt):
@@ -93,7 +125,7 @@ def discrete_noise(F, Qc, dt):
     m[:n, n:] = Qc * dt
     m[n:, n:] = F.T * dt
     e = balanced_expm(m)
-    phi = e[n:, n:].T
+    phi = _structural(e[n:, n:].T, F)
     qk = phi @ e[:n, n:]
     return phi, 0.5 * (qk + qk.T)
 

@@ -738,10 +738,13 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
         f, qc = run.segment_matrices(c, t0)
         ends, is_out = _step_plan(t0, t1, run.grid)
         t = t0
+        cache = {}
         for t_end, out in zip(ends, is_out):
             dt = float(t_end - t)
             if run.model.time_invariant:
-                phi, qk = discrete_noise(f, qc, dt)
+                if dt not in cache:
+                    cache[dt] = discrete_noise(f, qc, dt)
+                phi, qk = cache[dt]
             else:
                 phi = run.model.transition(c, t, dt)
                 qk = np.zeros((n, n))
