@@ -46,8 +46,9 @@ def reachability(F):
 def _structural(phi, F):
     """Zero the entries of Φ that are structurally zero; unit rows for undriven states."""
     phi = np.where(reachability(F), phi, 0.0)
-    idle = ~np.any(np.asarray(F) != 0, axis=1) & ~np.any(np.asarray(F) != 0, axis=0)
-    phi[idle, idle] = 1.0
+    constant = ~np.any(np.asarray(F) != 0, axis=1)  # ẋ_i = 0: row i of Φ is e_i
+    phi[constant] = 0.0
+    phi[constant, constant] = 1.0
     return phi
 
 
