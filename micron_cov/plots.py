@@ -71,10 +71,11 @@ def plot_rms(path, results, labels=None, title=None):
                 ax.plot(t, result.rms[:, j] / display_factor(unit), lw=1.2, label=label)
                 ax.set_title(f"RMS {_AXIS_NAMES[axis]} {what}", fontsize=10)
                 ax.set_ylabel(unit)
-                ax.set_ylim(bottom=0)
                 ax.grid(True, alpha=0.3)
                 if row == 2:
                     ax.set_xlabel(tlabel)
+    for ax in axes.flat:  # after every result is drawn: an earlier set_ylim would freeze the top
+        ax.set_ylim(bottom=0)
     if labels:
         axes[0, 0].legend(fontsize=8)
     fig.suptitle(title or results[0].scenario.name)

@@ -1,0 +1,91 @@
+"""``micron-cov compare``: the report's 45-state model against the exact model on one scenario."""
+
+from __future__ import annotations
+
+import click
+
+from . import main
+from .common import fail
+
+
+def _fmt_ratio(x):
+    return f"{x:7.3f}" if x == x else f"{'n/a':>7}"
+
+
+def print_compare_table(comparison, title=None):
+    """Print terminal and peak RMS of each model and their ratios (exact / micron45).
+
+    Parameters
+    ----------
+    comparison : Comparison
+        Both runs.
+    title : str, optional
+        Line printed above the table.
+    """
+    if title:
+        click.echo(title)
+    click.echo(f"  {'':<7} {'':<7} {'terminal RMS':^33}  {'peak RMS':^33}")
+    click.echo(f"  {'state':<7} {'unit':<7} {'micron45':>12} {'exact':>12} {'ratio':>7}  "
+               f"{'micron45':>12} {'exact':>12} {'ratio':>7}")
+    for r in comparison.rows():
+        click.echo(f"  {r['state']:<7} {r['unit']:<7} {r['terminal_micron45']:12.5g} {r['terminal_exact']:12.5g} "
+                   f"{_fmt_ratio(r['terminal_ratio'])}  {r['peak_micron45']:12.5g} {r['peak_exact']:12.5g} "
+                   f"{_fmt_ratio(r['peak_ratio'])}")
+
+
+@main.command()
+@click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
+              help="Directory for compare.csv and summary.json [default: out/NAME-compare].")
+@click.option("--plot", is_flag=True, help="Also write compare.png (both models overlaid, the report's layout).")
+@click.option("--only", metavar="NAME[,NAME…]", default=None,
+              help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+def compare(scenario_file, outdir, plot, only, quiet):
+    """Run micron45 and exact on the scenario in FILE and compare them.
+
+    Writes DIR/compare.csv (per navigation state the RMS history of each model
+    and their ratio exact/micron45, display units), DIR/summary.json
+    (terminal and peak RMS of each model in SI, ratios, checks) and, with
+    --plot, DIR/compare.png. The scenario's own `model` key is ignored. A
+    ratio is 1 where both models give zero and empty (nan) where only
+    micron45 does.
+
+    \b
+    Example:
+      micron-cov compare scenarios/lab_anaheim.yaml -o out/lab-compare --plot
+      micron-cov compare scenarios/lab_anaheim.yaml --only aro
+    """
+    import json
+
+    from ..compare import compare_models, compare_summary, write_compare_csv
+    from ..output import ResultWriter
+    from ..scenario import load_scenario
+    from ..sources import select_sources
+
+    scenario = load_scenario(scenario_file)
+    selection = None
+    if only is not None:
+        try:
+            selection = select_sources(only)
+        except ValueError as exc:
+            fail(f"--only: {exc}")
+    comparison = compare_models(scenario, only=selection)
+    outdir = outdir or f"out/{scenario.name}-compare"
+    with ResultWriter(outdir) as writer:
+        write_compare_csv(writer.path("compare.csv"), comparison)
+        with open(writer.path("summary.json"), "w") as fh:
+            json.dump(compare_summary(comparison), fh, indent=2, default=float)
+            fh.write("\n")
+        if plot:
+            from ..plots import plot_rms
+
+            plot_rms(writer.path("compare.png"), [comparison.micron45, comparison.exact],
+                     labels=["micron45", "exact"], title=f"{scenario.name}: micron45 vs exact")
+    if not quiet:
+        for note in scenario.notes:
+            click.echo(f"note: {note}")
+        w45, wex = comparison.micron45.wall_time, comparison.exact.wall_time
+        print_compare_table(comparison, f"{scenario.name}: micron45 (45 states, {w45:.3f} s) vs exact "
+                                        f"(35 states, {wex:.3f} s), {comparison.times[-1] / 3600:g} hr")
+        click.echo(f"wrote {outdir}/compare.csv, summary.json" + (", compare.png" if plot else ""))
