@@ -45,3 +45,51 @@ class CovarianceError(MicronCovError, ArithmeticError):
         self.time = time
         self.message = message
         super().__init__(f"covariance invalid at t = {time:.1f} s: {message}")
+
+
+def nearest_name(word, options, max_distance=None):
+    """The option a misspelt word most likely meant, or None.
+
+    Ranks by edit distance with adjacent transpositions counted as one edit
+    (``stie`` → ``site``, not ``time``), then by difflib's similarity.
+
+    Parameters
+    ----------
+    word : str
+        What the user typed.
+    options : iterable of str
+        Valid spellings.
+    max_distance : int, optional
+        Largest distance still suggested; default a third of the word's length, at least 2.
+
+    Returns
+    -------
+    str or None
+        The best option, if any is close enough.
+    """
+    import difflib
+
+    options = list(options)
+    if not options or not isinstance(word, str):
+        return None
+    limit = max(2, len(word) // 3) if max_distance is None else max_distance
+    scored = [(_osa_distance(word.lower(), o.lower()), -difflib.SequenceMatcher(None, word, o).ratio(), o)
+              for o in options]
+    best = min(scored)
+    return best[2] if best[0] <= limit else None
+
+
+def _osa_distance(a, b):
+    """Optimal-string-alignment edit distance (Levenshtein plus adjacent transpositions)."""
+    d = [[0] * (len(b) + 1) for _ in range(len(a) + 1)]
+    for i in range(len(a) + 1):
+        d[i][0] = i
+    for j in range(len(b) + 1):
+        d[0][j] = j
+    for i in range(1, len(a) + 1):
+        for j in range(1, len(b) + 1):
+            cost = 0 if a[i - 1] == b[j - 1] else 1
+            d[i][j] = min(d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost)
+            if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
+                d[i][j] = min(d[i][j], d[i - 2][j - 2] + 1)
+    return d[len(a)][len(b)]

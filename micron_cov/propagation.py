@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import sources as src
-from .discretisation import discrete_noise
+from .discretisation import discrete_noise, reachability
 from .errors import CovarianceError
 from .model import build_model
 
@@ -325,16 +325,11 @@ def column_groups(phi, psi, active):
         ``(rows, cols)``: ``Ψ[rows, cols]`` moves as ``Φ[rows, rows] Ψ[rows, cols]``
         and ``Ψ`` is zero outside ``rows`` in those columns, exactly.
     """
-    adjacency = phi != 0
+    reach = reachability(phi)
     groups = {}
     for j in np.flatnonzero(active):
-        reach = psi[:, j] != 0
-        while True:
-            grown = reach | np.any(adjacency[:, reach], axis=1)
-            if np.array_equal(grown, reach):
-                break
-            reach = grown
-        groups.setdefault(tuple(np.flatnonzero(reach)), []).append(j)
+        rows = np.flatnonzero(np.any(reach[:, psi[:, j] != 0], axis=1))
+        groups.setdefault(tuple(rows), []).append(j)
     return [(np.array(rows, int), np.array(cols, int)) for rows, cols in groups.items() if rows]
 
 
@@ -346,7 +341,9 @@ def _doubling_m(phi, q, m0, k):
     filled, power, qpow = 1, phi, q
     while filled < k:
         take = min(filled, k - filled)
-        stack[filled:filled + take] = power @ stack[:take] @ power.T + qpow
+        left = (power @ stack[:take].transpose(1, 0, 2).reshape(s, take * s)).reshape(s, take, s)
+        right = np.ascontiguousarray(left.transpose(1, 0, 2)).reshape(take * s, s) @ power.T
+        stack[filled:filled + take] = right.reshape(take, s, s) + qpow
         filled += take
         if filled < k:
             qpow = power @ qpow @ power.T + qpow
@@ -468,6 +465,7 @@ class _Run:
         self.mvar, self.beta = markov_variances(scenario, self.only)
         self.grid = scenario.output_times()
         self.segments = _segments(scenario)
+        self._dynamics = {}
         self.idx = self._subspace()
 
     def _subspace(self):
@@ -475,12 +473,19 @@ class _Run:
         for t0, _, c, _ in self.segments:
             b = self.model.markov_map(c)
             qc = markov_noise(b, np.ones_like(self.mvar), np.ones_like(self.beta))
-            union[noise_subspace(self.model.dynamics(c, t0), qc)] = True
+            union[noise_subspace(self.dynamics(c, t0), qc)] = True
         return np.flatnonzero(union)
+
+    def dynamics(self, c, t0):
+        """F for attitude ``c`` at ``t0``, built once per segment."""
+        key = (c.tobytes(), float(t0))
+        if key not in self._dynamics:
+            self._dynamics[key] = self.model.dynamics(c, t0)
+        return self._dynamics[key]
 
     def segment_matrices(self, c, t0):
         """F at the segment start and the Markov noise density for attitude ``c``."""
-        return self.model.dynamics(c, t0), markov_noise(self.model.markov_map(c), self.mvar, self.beta)
+        return self.dynamics(c, t0), markov_noise(self.model.markov_map(c), self.mvar, self.beta)
 
     def initial(self):
         """Factored P0."""
@@ -622,19 +627,21 @@ def _group_variances(stack, rows_cov):
 def _lti_block(state, phi, qk, k, rec, groups):
     """k equal steps of a time-invariant model by doubling; variances at the recorded steps."""
     n = state.psi.shape[0]
-    var = np.zeros((int(np.count_nonzero(rec)), n))
+    every = bool(np.all(rec))
+    var = np.zeros((n, int(np.count_nonzero(rec))))  # transposed: rows are states
     for rows, cols in groups:
         sub = np.ix_(rows, cols)
         stack = _doubling_psi(phi[np.ix_(rows, rows)], state.psi[sub], k)
-        if var.shape[0]:
+        if var.shape[1]:
             cov = state.diag_raw[cols] if state.diag_raw is not None else state.p_raw[np.ix_(cols, cols)]
-            var[:, rows] += _group_variances(stack[:, rec], cov)
+            var[rows] += _group_variances(stack if every else stack[:, rec], cov).T
         state.psi[sub] = stack[:, -1]
     s = state.idx
     m_stack = _doubling_m(phi[np.ix_(s, s)], qk[np.ix_(s, s)], state.m, k)
-    var[:, s] += np.einsum("lii->li", m_stack[rec])
+    diag = np.diagonal(m_stack, axis1=1, axis2=2)
+    var[s] += (diag if every else diag[rec]).T
     state.m = 0.5 * (m_stack[-1] + m_stack[-1].T)
-    return var if var.shape[0] else None
+    return var.T if var.shape[1] else None
 
 
 def _stepwise_block(model, c, t, dt, k, rec, state, phi_s, q_s):

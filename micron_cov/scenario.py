@@ -26,7 +26,6 @@ Extensions to the SCENARIO.md contract (all optional):
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import re
 from dataclasses import dataclass, field, replace
@@ -36,7 +35,7 @@ from typing import Mapping
 import numpy as np
 import yaml
 
-from .errors import ScenarioError
+from .errors import ScenarioError, nearest_name
 from .frames import euler_to_dcm, nearest_rotation, rotation_defect
 from .sources import BLOCKS
 from .states import NAV_DEFAULT_UNITS
@@ -611,8 +610,8 @@ def _check_key(key, spec, path):
     if not isinstance(key, str):
         raise ScenarioError(path, f"expected keys that are text ({', '.join(spec.fields)}), got {_describe(key)}")
     if key not in spec.fields:
-        close = difflib.get_close_matches(key, list(spec.fields), n=1, cutoff=0.6)
-        hint = f" (did you mean '{close[0]}'?)" if close else f"; expected one of: {', '.join(spec.fields)}"
+        close = nearest_name(key, spec.fields) if isinstance(key, str) else None
+        hint = f" (did you mean '{close}'?)" if close else f"; expected one of: {', '.join(spec.fields)}"
         raise ScenarioError(_join(path, key), f"unknown key{hint}")
 
 
@@ -713,8 +712,8 @@ def _text(value, path):
 def _choice(value, options, path):
     if isinstance(value, str) and value in options:
         return value
-    close = difflib.get_close_matches(value.lower(), options, n=1, cutoff=0.5) if isinstance(value, str) else []
-    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    close = nearest_name(value, options) if isinstance(value, str) else None
+    hint = f" (did you mean '{close}'?)" if close else ""
     raise ScenarioError(path, f"expected one of {', '.join(options)}, got {_describe(value)}{hint}")
 
 

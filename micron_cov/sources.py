@@ -230,7 +230,7 @@ def select_sources(selection):
     ValueError
         If a name matches nothing (the message suggests the nearest).
     """
-    import difflib
+    from .errors import nearest_name
 
     if isinstance(selection, str):
         selection = [s for s in selection.split(",")]
@@ -244,8 +244,8 @@ def select_sources(selection):
         if item in groups:
             hit |= {n for b in BLOCKS if b.group == item for n in b.names}
         if not hit:
-            close = difflib.get_close_matches(item, list(names) + list(prefixes), n=1, cutoff=0.6)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            close = nearest_name(item, list(names) + list(prefixes))
+            hint = f" (did you mean '{close}'?)" if close else ""
             raise ValueError(f"unknown error source '{item}'{hint}")
         chosen |= hit
     return frozenset(chosen)

@@ -14,14 +14,13 @@ Conventions of the quantity strings, chosen for inertial navigation:
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from functools import lru_cache
 
 import numpy as np
 
-from .errors import ScenarioError
+from .errors import ScenarioError, nearest_name
 
 __all__ = ["parse_quantity", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
 
@@ -92,8 +91,8 @@ def _unit_si(unit_text):
 
 
 def _suggest(word):
-    close = difflib.get_close_matches(word, _KNOWN_TOKENS, n=1, cutoff=0.5)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+    close = nearest_name(word, _KNOWN_TOKENS)
+    return f" (did you mean '{close}'?)" if close else ""
 
 
 def parse_quantity(value, kind, path):

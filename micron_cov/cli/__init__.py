@@ -7,7 +7,15 @@ become one line on stderr and exit code 2, never a traceback.
 
 from __future__ import annotations
 
+import os
+
 import click
+
+# The matrices here are small (45 × 45): a multi-threaded BLAS only adds
+# synchronisation cost, and on a loaded machine it can be many times slower.
+# Users who want threads set these variables themselves.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 from .. import __version__
 from .common import MicronGroup

@@ -1,0 +1,140 @@
+"""Benchmark: the laboratory run, and micron-cov's propagation loop against filterpy's.
+
+Run from the repository root::
+
+    python benchmarks/propagate.py
+
+Prints
+
+1. the wall time of ``micron-cov propagate scenarios/lab_anaheim.yaml``
+   (start-up included; goal: under 1.5 s on a 2-core machine);
+2. the propagation loop over the same Φ and Q_k, micron-cov's factored
+   doubling propagation against ``filterpy.kalman.KalmanFilter.predict``, both
+   timed in this one run (goal: micron-cov at least 3× faster), and how far
+   the two RMS histories are apart (must be under 1e-12 relative) — for the
+   12-h run and for a 30-day run, where plain ``P ← ΦPΦᵀ + Q`` in double
+   precision starts to lose digits that the factored form keeps.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # as the CLI does: small matrices, one thread
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from micron_cov import load_scenario
+from micron_cov.discretisation import discrete_noise
+from micron_cov.propagation import _Run, initial_covariance, propagate
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
+
+
+def cli_wall_time(repeats=3):
+    """Best wall time [s] of the whole command, start-up included."""
+    exe = shutil.which("micron-cov")
+    cmd = [exe] if exe else [sys.executable, "-c", "from micron_cov.cli import main; main()"]
+    best = np.inf
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats):
+            t0 = time.perf_counter()
+            subprocess.run(cmd + ["propagate", str(LAB), "-o", f"{tmp}/{i}", "-q"], check=True)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def filterpy_loop(scenario):
+    """Variances from KalmanFilter.predict with the same Φ and Q_k, and the loop's time [s]."""
+    run = _Run(scenario, None, None, None)
+    f, qc = run.segment_matrices(scenario.C_ML, 0.0)
+    phi, qk = discrete_noise(f, qc, scenario.step)
+    kf = KalmanFilter(dim_x=phi.shape[0], dim_z=1)
+    kf.F, kf.Q = phi, qk
+    kf.P = initial_covariance(run.model, scenario, run.p_raw, run.mvar)
+    n = scenario.n_steps
+    out = np.empty((n + 1, phi.shape[0]))
+    out[0] = np.diag(kf.P)
+    t0 = time.perf_counter()
+    for k in range(n):
+        kf.predict()
+        out[k + 1] = np.diag(kf.P)
+    return out, time.perf_counter() - t0
+
+
+def extended_precision_reference(scenario):
+    """The same P ← ΦPΦᵀ + Q_k loop in long double: which of the two double-precision results is nearer."""
+    run = _Run(scenario, None, None, None)
+    f, qc = run.segment_matrices(scenario.C_ML, 0.0)
+    phi, qk = (m.astype(np.longdouble) for m in discrete_noise(f, qc, scenario.step))
+    p = initial_covariance(run.model, scenario, run.p_raw, run.mvar).astype(np.longdouble)
+    out = [np.diag(p).astype(float)]
+    for _ in range(scenario.n_steps):
+        p = phi @ p @ phi.T + qk
+        out.append(np.diag(p).astype(float))
+    return np.array(out)
+
+
+def relative_difference(a, b):
+    scale = np.max(np.abs(b), axis=0)
+    scale[scale == 0] = 1.0
+    return float(np.max(np.abs(a - b) / scale))
+
+
+def best_of(fn, repeats):
+    best, value = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = fn()
+        best = min(best, time.perf_counter() - t0)
+    return value, best
+
+
+def discretisation_time(scenario, repeats):
+    """Time [s] micron-cov spends on Φ and Q_k (Van Loan) before its loop starts."""
+    run = _Run(scenario, None, None, None)
+    f, qc = run.segment_matrices(scenario.C_ML, 0.0)
+    return best_of(lambda: discrete_noise(f, qc, scenario.step), repeats)[1]
+
+
+def compare(label, scenario, repeats, reference=False):
+    ours, t_total = best_of(lambda: propagate(scenario), repeats)
+    t_ours = t_total - discretisation_time(scenario, repeats)
+    (theirs, t_theirs), _ = best_of(lambda: filterpy_loop(scenario), 1)
+    for _ in range(repeats - 1):
+        t_theirs = min(t_theirs, filterpy_loop(scenario)[1])
+    rel = relative_difference(ours.variance, theirs)
+    steps = scenario.n_steps
+    print(f"{label}: {steps} steps")
+    print(f"  micron-cov propagate   {t_total * 1e3:9.2f} ms  in all, of which Φ and Q_k {(t_total - t_ours) * 1e3:.2f} ms")
+    print(f"  micron-cov loop        {t_ours * 1e3:9.2f} ms  ({t_ours / steps * 1e6:6.2f} µs/step, with its PSD checks)")
+    print(f"  filterpy predict loop  {t_theirs * 1e3:9.2f} ms  ({t_theirs / steps * 1e6:6.2f} µs/step, loop only)")
+    print(f"  speed-up {t_theirs / t_ours:5.1f}x (goal >= 3x); largest variance difference {rel:.1e} of each state's peak")
+    if reference:
+        ref = extended_precision_reference(scenario)
+        print(f"  against the long-double loop: micron-cov {relative_difference(ours.variance, ref):.1e}, "
+              f"filterpy {relative_difference(theirs, ref):.1e}")
+    return t_theirs / t_ours, rel
+
+
+def main():
+    lab = load_scenario(LAB)
+    wall = cli_wall_time()
+    print(f"micron-cov propagate {LAB.relative_to(ROOT)}: {wall:.2f} s wall, start-up included (goal < 1.5 s)")
+    compare("laboratory run, 12 hr at 60 s", lab, repeats=7, reference=True)
+    compare("30 days at 60 s", replace(lab, duration=30 * 86400.0), repeats=2)
+
+
+if __name__ == "__main__":
+    main()
