@@ -29,8 +29,11 @@ def build_model(scenario, name=None):
     ----------
     scenario : Scenario
         A loaded scenario.
-    name : str, optional
-        ``"micron45"`` or ``"exact"``; default ``scenario.model``.
+    name : str or model object, optional
+        ``"micron45"`` or ``"exact"``; default ``scenario.model``. A model
+        object (one with ``dynamics``) is returned as it is, so that a
+        configured model, e.g. ``Exact(scenario, aro_terms=("report",))``,
+        can be passed to ``propagate(scenario, model=...)``.
 
     Returns
     -------
@@ -42,6 +45,8 @@ def build_model(scenario, name=None):
     ScenarioError
         If the name is unknown or the scenario does not suit the model.
     """
+    if hasattr(name, "dynamics"):
+        return name
     name = name or scenario.model
     if name == "micron45":
         from .micron45 import Micron45

@@ -279,3 +279,16 @@ def test_correlated_p_raw_factored_matches_direct(model):
     p_raw[i, j] *= 0.5  # partly shared: no state cancels to zero, so the direct form stays PSD too
     p_raw[j, i] *= 0.5
     assert_nav_close(prop.propagate(sc, model, p_raw=p_raw), prop.propagate_direct(sc, model, p_raw=p_raw), 1e-9)
+
+
+def test_magnus_run_within_a_millionth_of_exact():
+    """The Magnus method with 2 substeps per 60-s step: RMS histories within 1e-6 of the closed form
+    (benchmarks/exact.py measures the same over 12 h)."""
+    sc = lab(duration=4 * 3600.0)
+    exact = prop.propagate(sc, "exact")
+    magnus = prop.propagate(sc, Exact(sc, method="magnus", substeps=2))
+    assert magnus.model == "exact"
+    assert_nav_close(magnus, exact, 1e-6)
+    one = prop.propagate(sc, Exact(sc, method="magnus", substeps=1))
+    err = max(np.max(np.abs(one.rms[:, j] - exact.rms[:, j])) / exact.rms[:, j].max() for j in range(N_NAV))
+    assert 1e-9 < err  # one substep is measurably off: the test above is not vacuous
