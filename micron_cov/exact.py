@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import sources as src
-from .discretisation import balanced_expm
+from .discretisation import balanced_expm, reachability
 from .frames import earth_rate_vector, skew, transport_matrix
 from .micron45 import vertical_gains
 from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
@@ -165,15 +165,22 @@ class HarmonicTransition:
     def __init__(self, f_const, coupling, earth_rate, dt):
         self.dt = float(dt)
         self.rate = float(earth_rate)
-        self.phi_const = balanced_expm(f_const * dt)
         a, b = self._harmonics(coupling)
+        # structural zeros of Φ kept exactly (expm's linear solve fills them with round-off),
+        # and unit rows for the constant states, which nothing drives
+        pattern = f_const != 0
+        pattern[:N_NAV, TV_COLS] |= np.any(a != 0, axis=0) | np.any(b != 0, axis=0)
+        reach = reachability(pattern)
+        self.phi_const = np.where(reach, balanced_expm(f_const * dt), 0.0)
+        idle = ~np.any(pattern, axis=1)
+        self.phi_const[idle] = np.eye(f_const.shape[0])[idle]
         f_nav = f_const[:N_NAV, :N_NAV]
         _, i0 = _dc_integral(f_nav, dt)
         blocks = [i0 @ a[0]]  # m = 0
         for m in range(1, a.shape[0]):
             ic, is_ = _trig_integrals(f_nav, m * self.rate, dt)
             blocks += [ic @ a[m] + is_ @ b[m], ic @ b[m] - is_ @ a[m]]  # × cos(mΩt), × sin(mΩt)
-        self.blocks = np.array(blocks)  # (2K + 1, 9, 12)
+        self.blocks = np.where(reach[:N_NAV][:, TV_COLS], np.array(blocks), 0.0)  # (2K + 1, 9, 12)
 
     def _harmonics(self, coupling):
         """Cosine and sine coefficients a_m, b_m of F_v(t), m = 0 … K."""
