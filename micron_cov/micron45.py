@@ -270,25 +270,86 @@ class Micron45:
         )
 
     def rsa(self, t):
-        """RSA unit vectors in L at time ``t`` [s]."""
+        """RSA unit vectors in L at a time.
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        gamma1, gamma2 : ndarray, shape (3,)
+            ``expm(A t) γ(0)`` for each spin axis.
+        """
         s = self.scenario
         lat, rate = s.latitude, s.constants.earth_rate
         return rsa_at(s.gamma1, lat, rate, t), rsa_at(s.gamma2, lat, rate, t)
 
     def dynamics(self, C_ML, t=0.0):
-        """F [SI] for the attitude ``C_ML`` (time-invariant: ``t`` is ignored)."""
+        """F for an attitude (see :func:`dynamics_matrix`).
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        t : float [s]
+            Ignored: the model is time-invariant.
+
+        Returns
+        -------
+        ndarray, shape (45, 45)
+            F [SI].
+        """
         s = self.scenario
         return dynamics_matrix(s.latitude, s.constants, s.tau_vertical, s.zeta,
                                s.mass_unbalance_coefficient, C_ML, self.betas)
 
     def initial_map(self, C_ML, t):
-        """``G`` at attitude ``C_ML`` and time ``t`` [s] (see :func:`initial_map`)."""
+        """``G`` at an attitude and a time (see :func:`initial_map`).
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        t : float [s]
+            Time, which fixes the RSAs γ(t).
+
+        Returns
+        -------
+        ndarray, shape (45, 29)
+            States as a linear map of the raw constants.
+        """
         return initial_map(C_ML, *self.rsa(t))
 
     def markov_map(self, C_ML):
-        """Markov directions (see :func:`markov_map`)."""
+        """Markov directions (see :func:`markov_map`).
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+
+        Returns
+        -------
+        ndarray, shape (45, 6)
+            One column per Markov source.
+        """
         return markov_map(C_ML)
 
     def event_map(self, C_old, C_new, t):
-        """Remap at an attitude change at time ``t`` [s] (see :func:`event_map`)."""
+        """Remap at an attitude change (see :func:`event_map`).
+
+        Parameters
+        ----------
+        C_old, C_new : ndarray, shape (3, 3)
+            Case-to-level DCM before and after.
+        t : float [s]
+            Time of the change.
+
+        Returns
+        -------
+        T_x, T_r : ndarray
+            ``x ← T_x x + T_r r``.
+        """
         return event_map(C_old, C_new, *self.rsa(t))

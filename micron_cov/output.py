@@ -66,7 +66,18 @@ class ResultWriter(contextlib.AbstractContextManager):
         return self
 
     def path(self, name):
-        """Where to write the file ``name`` (inside the staging directory)."""
+        """Where to write a file while the set is being staged.
+
+        Parameters
+        ----------
+        name : str
+            File name inside the output directory.
+
+        Returns
+        -------
+        Path
+            Its path in the staging directory.
+        """
         return self._tmp / name
 
     def __exit__(self, exc_type, exc, tb):
