@@ -366,6 +366,7 @@ class _Checks:
         self.symmetry_error = 0.0
         self.count = 0
         self.peak = None
+        self.last_time = None
 
     def check(self, p, asym, t):
         """Check one full covariance; raise :class:`CovarianceError` if invalid."""
@@ -386,6 +387,7 @@ class _Checks:
             self.min_eigenvalue, self.min_eigenvalue_time = lam, t
         self.symmetry_error = max(self.symmetry_error, asym)
         self.count += 1
+        self.last_time = float(t)
 
     def summary(self):
         """Diagnostics for summary.json."""
@@ -562,7 +564,8 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     variance = np.concatenate(rows)
     _check_rows(variance, run.grid)
     p_final, asym = state.covariance()
-    checks.check(p_final, asym, float(run.grid[-1]))
+    if checks.last_time != float(run.grid[-1]):
+        checks.check(p_final, asym, float(run.grid[-1]))
     diagnostics = dict(checks.summary(), n_steps=n_steps, method="factored")
     return Result(scenario, run.model.name, _display_states(run.model, scenario), run.grid, variance,
                   p_final, kept, diagnostics, run.only, _time.perf_counter() - start)
