@@ -1,0 +1,313 @@
+"""Error budgets: every raw source's share of the navigation errors, in one pass.
+
+The error models are linear and the raw sources independent (rule R5), so the
+covariance of a run is the sum of one covariance per source. The factored
+propagation of :mod:`micron_cov.propagation` already carries what that needs::
+
+    P = Ψ P_raw Ψᵀ + M,   P_raw = diag(σ_j²)
+
+* a random constant j contributes ``Ψ[:, j]² σ_j²`` to the diagonal — the
+  columns of Ψ are pushed once, by doubling, exactly as ``propagate`` pushes
+  them, and remapped at an attitude change by ``Ψ ← T_x Ψ + T_r``;
+* a Markov source j contributes the diagonal of its own ``M_j``, propagated
+  with ``M_j ← Φ_s M_j Φ_sᵀ + Q_k^j`` on the small noise subspace (``Q_k`` is
+  linear in the spectral density, so ``Σ_j Q_k^j = Q_k``).
+
+A budget over all 35 sources therefore costs about one propagation, not 35.
+:func:`error_budget` returns a :class:`Budget`; ``budget.total`` equals the
+diagonal of :func:`~micron_cov.propagation.propagate` to round-off, and each
+source's row equals ``propagate(scenario, only=[name])``.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import sources as src
+from .discretisation import discrete_noise
+from .propagation import (CHUNK, _display_states, _doubling_m, _doubling_psi, _Run, _runs, _step_plan,
+                          column_groups, markov_noise)
+from .states import N_NAV
+from .units import display_factor
+
+__all__ = ["Budget", "error_budget", "GROUPS"]
+
+#: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
+GROUPS = tuple(dict.fromkeys(b.group for b in src.BLOCKS))
+
+
+@dataclass
+class Budget:
+    """Contribution of every raw error source to the navigation-error variances.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What was run.
+    model : str
+        Model name.
+    states : tuple of StateInfo
+        The nine navigation states, display units as the scenario asks.
+    times : ndarray, shape (N,) [s]
+        Output times.
+    sources : tuple of Source
+        All raw sources: the 29 constants, then the 6 Markov sources.
+    variance : ndarray, shape (N, n_sources, 9) [SI²]
+        Each source's contribution to each navigation variance at each output time.
+    full : ndarray, shape (N, 9) [SI²] or None
+        Variances of the full run (:func:`~micron_cov.propagation.propagate`), when checked.
+    wall_time : float [s]
+        Time the budget pass took (without the check).
+    diagnostics : dict
+        Step counts and, when checked, the closure of the sum against the full run.
+    """
+
+    scenario: object
+    model: str
+    states: tuple
+    times: np.ndarray
+    sources: tuple
+    variance: np.ndarray
+    full: np.ndarray | None = None
+    wall_time: float = 0.0
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def names(self):
+        """Source names, in row order."""
+        return tuple(s.name for s in self.sources)
+
+    @property
+    def state_names(self):
+        """Navigation state names, in column order."""
+        return tuple(s.name for s in self.states)
+
+    @property
+    def total(self):
+        """Sum of all contributions, shape (N, 9) [SI²]."""
+        return self.variance.sum(axis=1)
+
+    def groups(self):
+        """Group names present, in :data:`GROUPS` order."""
+        present = {s.group for s in self.sources}
+        return tuple(g for g in GROUPS if g in present)
+
+    def group_variance(self):
+        """Contribution of every group (sum of its members), shape (N, n_groups, 9) [SI²]."""
+        gs = self.groups()
+        member = np.array([[s.group == g for s in self.sources] for g in gs], float)
+        return np.einsum("gs,tsn->tgn", member, self.variance)
+
+    def rms(self, at="end", grouped=False):
+        """RMS contributions [SI] at the end of the run or at their peak.
+
+        Parameters
+        ----------
+        at : {"end", "peak"}
+            Terminal value, or the largest value over the run.
+        grouped : bool
+            Rows per group instead of per source.
+
+        Returns
+        -------
+        ndarray, shape (n_rows, 9) [SI]
+            One row per source (or group).
+        """
+        var = self.group_variance() if grouped else self.variance
+        if at == "end":
+            v = var[-1]
+        elif at == "peak":
+            v = var.max(axis=0)
+        else:
+            raise ValueError(f"at must be 'end' or 'peak', got {at!r}")
+        return np.sqrt(np.maximum(v, 0.0))
+
+    def shares(self, grouped=False):
+        """Terminal variance shares of each row in each navigation state [-], columns sum to 1."""
+        var = (self.group_variance() if grouped else self.variance)[-1]
+        tot = var.sum(axis=0)
+        return np.divide(var, tot, out=np.zeros_like(var), where=tot > 0)
+
+    def order(self, grouped=False):
+        """Rows from largest to smallest mean terminal variance share over the nine states."""
+        return np.argsort(-self.shares(grouped).mean(axis=1), kind="stable")
+
+    def closure(self):
+        """Largest ``|Σ_j var_j − var_full|`` over the run, relative to each state's peak variance [-]."""
+        if self.full is None:
+            return None
+        scale = np.maximum(self.full.max(axis=0), np.finfo(float).tiny)
+        return float(np.max(np.abs(self.total - self.full) / scale))
+
+    def display_factors(self):
+        """SI value of each navigation state's display unit, shape (9,)."""
+        return np.array([display_factor(s.unit) for s in self.states])
+
+
+def error_budget(scenario, model=None, check=False, progress=None):
+    """Contribution of every raw error source to the navigation errors, in one pass.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario (independent sources, the scenario's diagonal P_raw).
+    model : str, optional
+        ``"micron45"`` or ``"exact"``; default the scenario's.
+    check : bool
+        Also run :func:`~micron_cov.propagation.propagate` and keep its
+        navigation variances as ``Budget.full`` (the closure check).
+    progress : callable, optional
+        Called with the time reached [s] after each block of steps.
+
+    Returns
+    -------
+    Budget
+        Per-source variance histories of the nine navigation states.
+
+    Raises
+    ------
+    CovarianceError
+        From the check run, if its covariance stops being valid.
+    """
+    start = _time.perf_counter()
+    run = _Run(scenario, model, None, None)
+    one = _Pass(run)
+    one.propagate(progress)
+    wall = _time.perf_counter() - start
+    full = None
+    diagnostics = {"n_steps": one.n_steps, "method": "factored budget"}
+    if check:
+        from .propagation import propagate
+
+        result = propagate(scenario, model=model)
+        full = result.variance[:, :N_NAV]
+        diagnostics["full_run_wall_time_s"] = result.wall_time
+    budget = Budget(scenario, run.model.name, _display_states(run.model, scenario)[:N_NAV], run.grid,
+                    src.all_sources(scenario), np.concatenate(one.rows), full, wall, diagnostics)
+    if check:
+        budget.diagnostics["closure"] = budget.closure()
+    return budget
+
+
+class _Pass:
+    """The one propagation of a budget: Ψ for the constants, one M per Markov source."""
+
+    def __init__(self, run):
+        self.run = run
+        self.sig2 = np.diag(run.p_raw).copy()
+        self.n_const = self.sig2.size
+        self.markov = np.flatnonzero(run.mvar > 0)
+        self.nav_s = np.flatnonzero(run.idx < N_NAV)  # positions in the subspace that are nav states
+        self.nav_rows = run.idx[self.nav_s]
+        c = run.scenario.C_ML
+        self.psi = run.model.initial_map(c, 0.0)
+        b = run.model.markov_map(c)[run.idx]
+        self.m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
+            -1, run.idx.size, run.idx.size)
+        self.rows = [self._variances(self.psi[:, None, :], self.m[None])]
+        self.n_steps = 0
+
+    def _variances(self, psi_stack, m_stack):
+        """Contributions (L, n_sources, 9) from Ψ's nav rows (9, L, 29) and the M stack (L, B, s, s)."""
+        L = psi_stack.shape[1]
+        out = np.zeros((L, self.n_const + src.N_MARKOV, N_NAV))
+        out[:, :self.n_const, :] = np.transpose(psi_stack[:N_NAV] ** 2 * self.sig2, (1, 2, 0))
+        if self.markov.size:
+            diag = np.einsum("lbii->lbi", m_stack)[:, :, self.nav_s]
+            out[:, self.n_const + self.markov[:, None], self.nav_rows[None, :]] = diag
+        return out
+
+    def propagate(self, progress):
+        """Every segment, every step, every event."""
+        run = self.run
+        for si, (t0, t1, c, event_after) in enumerate(run.segments):
+            f, qc = run.segment_matrices(c, t0)
+            b = run.model.markov_map(c)
+            ends, is_out = _step_plan(t0, t1, run.grid)
+            if event_after:
+                is_out[-1] = False
+            dts = np.diff(np.concatenate([[t0], ends]))
+            done, t = 0, t0
+            for dt, count in _runs(dts):
+                mats = self._step_matrices(f, qc, b, dt)
+                record = is_out[done:done + count]
+                for lo in range(0, count, CHUNK):
+                    k = min(CHUNK, count - lo)
+                    self._block(mats, c, t + lo * dt, dt, k, record[lo:lo + k])
+                    if progress is not None:
+                        progress(t + (lo + k) * dt)
+                done += count
+                t = float(ends[done - 1])
+                self.n_steps += count
+            if event_after:
+                self._event(c, run.segments[si + 1][2], t1)
+
+    def _step_matrices(self, f, qc, b, dt):
+        """Φ (full, time-invariant models), Φ_s and one Q_k per Markov source on the subspace."""
+        run, s = self.run, self.run.idx
+        phi = discrete_noise(f, qc, dt)[0] if run.model.time_invariant else None
+        f_s = f[np.ix_(s, s)]
+        qks, phi_s = [], None
+        for j in self.markov:
+            qc_j = markov_noise(b[s][:, [j]], run.mvar[[j]], run.beta[[j]])
+            phi_s, qk = discrete_noise(f_s, qc_j, dt)
+            qks.append(qk)
+        if phi_s is None:
+            phi_s = phi[np.ix_(s, s)] if phi is not None else None
+        return phi, phi_s, qks
+
+    def _block(self, mats, c, t, dt, k, rec):
+        """k equal steps; append the contributions at the recorded steps."""
+        phi, phi_s, qks = mats
+        qks = np.array(qks).reshape(self.m.shape)
+        n_rec = int(np.count_nonzero(rec))
+        if phi is not None:
+            psi_rec = self._lti_psi(phi, k, rec)
+        else:
+            psi_rec = self._stepwise_psi(c, t, dt, k, rec)
+        m_rec = None
+        if self.markov.size:
+            stack = _doubling_m(phi_s, qks, self.m, k)
+            m_rec = stack[rec]
+            self.m = 0.5 * (stack[-1] + np.swapaxes(stack[-1], 1, 2))
+        if n_rec:
+            self.rows.append(self._variances(psi_rec, m_rec))
+
+    def _lti_psi(self, phi, k, rec):
+        """Push Ψ k steps by doubling, per column group; Ψ's nav rows at the recorded steps."""
+        psi = self.psi
+        out = np.zeros((N_NAV, int(np.count_nonzero(rec)), psi.shape[1]))
+        for rows, cols in column_groups(phi, psi, self.sig2 > 0):
+            stack = _doubling_psi(phi[np.ix_(rows, rows)], psi[np.ix_(rows, cols)], k)
+            nav = rows < N_NAV
+            if out.shape[1] and np.any(nav):
+                out[np.ix_(rows[nav], np.arange(out.shape[1]), cols)] = stack[nav][:, rec]
+            psi[np.ix_(rows, cols)] = stack[:, -1]
+        return out
+
+    def _stepwise_psi(self, c, t, dt, k, rec):
+        """Push Ψ k steps of a time-varying model; Ψ's nav rows at the recorded steps."""
+        model, psi = self.run.model, self.psi
+        out = np.zeros((N_NAV, int(np.count_nonzero(rec)), psi.shape[1]))
+        r = 0
+        for j in range(k):
+            psi = model.transition(c, t + j * dt, dt) @ psi
+            if rec[j]:
+                out[:, r] = psi[:N_NAV]
+                r += 1
+        self.psi = np.ascontiguousarray(psi)
+        return out
+
+    def _event(self, c_old, c_new, t):
+        """Attitude change: ``Ψ ← T_x Ψ + T_r``, ``M_j ← T_s M_j T_sᵀ``; record if an output time."""
+        run = self.run
+        t_x, t_r = run.model.event_map(c_old, c_new, t)
+        self.psi = t_x @ self.psi + t_r
+        t_s = t_x[np.ix_(run.idx, run.idx)]
+        m = t_s @ self.m @ t_s.T
+        self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
+        if np.any(np.isclose(run.grid, t, rtol=0, atol=1e-9)):
+            self.rows.append(self._variances(self.psi[:, None, :], self.m[None]))
