@@ -1,0 +1,100 @@
+"""``micron-cov budget``: every error source's contribution to the navigation errors."""
+
+from __future__ import annotations
+
+import click
+
+from . import main
+
+
+@main.command()
+@click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
+              help="Directory for budget.csv and the other files [default: out/NAME/budget].")
+@click.option("--plot", is_flag=True, help="Also write budget.png (variance shares) and budget_histories.png.")
+@click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
+              help="Override the scenario's model.")
+@click.option("--top", type=click.IntRange(min=1), default=15, show_default=True,
+              help="Sources listed on the terminal (all are in the files).")
+@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+def budget(scenario_file, outdir, plot, model, top, quiet):
+    """Error budget of the scenario in FILE: each raw source's share of the RMS errors.
+
+    One covariance pass gives every source's contribution to the nine
+    navigation errors (random constants through Ψ = ∂x/∂r, each Markov source
+    through its own covariance); the squares of the contributions add up to
+    the full run's variance, which is checked against a separate propagation.
+
+    \b
+    Writes to DIR:
+      budget.csv             terminal RMS contribution of every source, last row total
+      budget_peak.csv        peak contributions (their squares do not add up)
+      budget_groups.csv      terminal contributions of the source groups
+      budget_histories.csv   RMS history of every source (t, source, nine states)
+      budget_histories.npz   the same for all sources, SI, with the full run
+      budget.png, budget_histories.png   with --plot
+
+    \b
+    Example:
+      micron-cov budget scenarios/lab_anaheim.yaml -o out/lab_budget --plot
+    """
+    from ..budget import error_budget, write_budget_csv, write_budget_histories
+    from ..output import ResultWriter
+    from ..scenario import load_scenario
+
+    scenario = load_scenario(scenario_file)
+    result = error_budget(scenario, model=model, check=True)
+    outdir = outdir or f"out/{scenario.name}/budget"
+    with ResultWriter(outdir) as writer:
+        write_budget_csv(writer.path("budget.csv"), result)
+        write_budget_csv(writer.path("budget_peak.csv"), result, at="peak")
+        write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)
+        write_budget_histories(writer.path("budget_histories.csv"), writer.path("budget_histories.npz"), result)
+        if plot:
+            from ..budget_plots import plot_budget_histories, plot_budget_shares
+
+            plot_budget_shares(writer.path("budget.png"), result)
+            plot_budget_histories(writer.path("budget_histories.png"), result)
+    if quiet:
+        return
+    for note in scenario.notes:
+        click.echo(f"note: {note}")
+    click.echo(f"{scenario.name}: model {result.model}, terminal RMS contributions at "
+               f"t = {result.times[-1] / 3600:g} hr ({result.wall_time:.3f} s for all sources)")
+    print_budget_table(result, top)
+    click.echo(f"sum of the contributions' variances vs the full run: largest difference "
+               f"{result.diagnostics['closure']:.1e} of each state's peak variance")
+    click.echo(f"wrote {outdir}/budget.csv, budget_peak.csv, budget_groups.csv, budget_histories.csv/.npz"
+               + (", budget.png, budget_histories.png" if plot else ""))
+
+
+def print_budget_table(result, top):
+    """Print sources and groups, largest mean variance share first.
+
+    Parameters
+    ----------
+    result : Budget
+        From :func:`micron_cov.budget.error_budget`.
+    top : int
+        Source rows to print.
+    """
+    from ..budget import budget_table
+
+    header, rows = budget_table(result)
+    share = result.shares().mean(axis=1)
+    head = f"  {'source':<28} {'share':>6} " + " ".join(f"{h.split(' ')[0]:>9}" for h in header[2:])
+    units = f"  {'':<28} {'[%]':>6} " + " ".join(f"{h.split(' ')[1]:>9}" for h in header[2:])
+    click.echo(head)
+    click.echo(units)
+    order = [i for i in result.order() if result.sources[i].sigma > 0]
+    for i in order[:top]:
+        click.echo(f"  {rows[i][0]:<28} {100 * share[i]:6.2f} " + " ".join(f"{v:9.3g}" for v in rows[i][2:]))
+    if len(order) > top:
+        click.echo(f"  … {len(order) - top} smaller sources in budget.csv")
+    click.echo(f"  {'total (full run)':<28} {100.0:6.2f} " + " ".join(f"{v:9.3g}" for v in rows[-1][2:]))
+    _, grows = budget_table(result, grouped=True)
+    gshare = result.shares(grouped=True).mean(axis=1)
+    click.echo("  by group:")
+    for g in result.order(grouped=True):
+        if gshare[g] > 0:
+            click.echo(f"  {grows[g][0]:<28} {100 * gshare[g]:6.2f} " + " ".join(f"{v:9.3g}" for v in grows[g][2:]))
