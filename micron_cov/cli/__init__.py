@@ -35,3 +35,4 @@ def main():
 from . import propagate as _propagate  # noqa: E402,F401  (registers the command)
 from . import states as _states  # noqa: E402,F401
 from . import budget as _budget  # noqa: E402,F401
+from . import sweep as _sweep  # noqa: E402,F401

@@ -1,0 +1,509 @@
+"""Sensitivity sweeps: vary scenario keys, run every point, tabulate the chosen errors.
+
+A sweep edits the parsed scenario document (``Scenario.document``, plain
+Python objects) and re-validates every point through the scenario loader, so
+a swept value is checked exactly as if it had been written in the file.
+
+``--set`` syntax (:func:`parse_set`)::
+
+    KEY=V1,V2,...          a list:   site.latitude="0 deg,30 deg,60 deg"
+    KEY=START:STOP:N       a range:  site.latitude="0 deg:80 deg:9"  (N points, ends included)
+
+``KEY`` is a dotted document path (``site.latitude``, ``time.duration``,
+``attitude.euler.heading``, ``errors.mesg1.bias_drift``, ``instruments``); a
+triad key sets all three axes, ``KEY[i]`` one axis. Several ``--set`` give the
+cartesian product.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import itertools
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import sources as src
+from .errors import MicronCovError, ScenarioError
+
+__all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "run_sweep",
+           "SWEEP_KEYS"]
+
+
+class SweepError(MicronCovError, ValueError):
+    """A ``--set`` option is malformed or names an unknown key."""
+
+
+def _error_keys():
+    keys = {}
+    for b in src.BLOCKS:
+        if b.markov:
+            keys[f"errors.{b.key}.sigma"] = b.size
+            keys[f"errors.{b.key}.correlation_time"] = b.size if b.key == "random_drift" else 1
+        else:
+            keys[f"errors.{b.key}"] = b.size
+    keys["errors.mass_unbalance.coefficient"] = 1
+    return keys
+
+
+#: Keys a sweep may set, and how many entries each holds (3: a triad or vector).
+SWEEP_KEYS = dict({
+    "name": 1, "model": 1, "instruments": 1, "site.latitude": 1,
+    "constants.earth_radius": 1, "constants.gravity": 1, "constants.earth_rate": 1,
+    "attitude.euler.roll": 1, "attitude.euler.pitch": 1, "attitude.euler.heading": 1,
+    "rsa.gamma1": 3, "rsa.gamma2": 3, "time.duration": 1, "time.step": 1,
+    "vertical_channel.tau": 1, "vertical_channel.zeta": 1,
+}, **_error_keys())
+
+_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One ``--set``: a key, an optional axis, its values.
+
+    Parameters
+    ----------
+    key : str
+        Dotted document path.
+    index : int or None
+        Axis of a triad (0, 1, 2), or None for all axes.
+    values : tuple
+        Document values (strings with units, or numbers for unitless keys).
+    """
+
+    key: str
+    index: int | None
+    values: tuple
+
+    @property
+    def label(self):
+        """``key`` or ``key[i]``, as the user wrote it."""
+        return self.key if self.index is None else f"{self.key}[{self.index}]"
+
+
+@dataclass
+class SweepPoint:
+    """One point of a sweep and its outcome.
+
+    Parameters
+    ----------
+    values : dict
+        ``{label: value}`` of the swept keys at this point (document values).
+    outputs : dict
+        ``{state: RMS [SI]}`` of the chosen states, empty if the point failed.
+    error : str or None
+        One-line message of the failure.
+    result : object
+        The propagation :class:`~micron_cov.propagation.Result` when kept.
+    units : dict
+        Display unit of each output state.
+    """
+
+    values: dict
+    outputs: dict = field(default_factory=dict)
+    error: str | None = None
+    result: object = None
+    units: dict = field(default_factory=dict)
+
+
+def _document_value(text):
+    """A number for unitless text (``0.7``), else the stripped string (``"30 deg"``)."""
+    text = text.strip()
+    try:
+        number = float(text)
+    except ValueError:
+        return text
+    return int(number) if re.fullmatch(r"[-+]?\d+", text) else number
+
+
+def _range_values(text, option):
+    """``START:STOP:N`` → N strings with the unit of START (STOP's unit, if any, must match)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise SweepError(f"{option}: a range is START:STOP:N, got {text!r}")
+    a, b, n = (p.strip() for p in parts)
+    ma, mb = _QUANTITY.match(a), _QUANTITY.match(b)
+    if not ma or not mb:
+        raise SweepError(f"{option}: range ends must be numbers with a unit, got {a!r} and {b!r}")
+    unit_a, unit_b = ma.group(2), mb.group(2)
+    if unit_b and unit_a != unit_b:
+        raise SweepError(f"{option}: both ends of a range take the same unit, got {unit_a!r} and {unit_b!r}")
+    if not re.fullmatch(r"\d+", n) or int(n) < 1:
+        raise SweepError(f"{option}: the number of points N must be a positive integer, got {n!r}")
+    points = np.linspace(float(ma.group(1)), float(mb.group(1)), int(n))
+    return tuple(_document_value(f"{x:.12g} {unit_a}".strip()) for x in points)
+
+
+def parse_set(text):
+    """Parse one ``--set KEY=VALUES`` option.
+
+    Parameters
+    ----------
+    text : str
+        ``KEY=V1,V2,…`` or ``KEY=START:STOP:N`` (see the module docstring).
+
+    Returns
+    -------
+    Setting
+        The key, axis and values.
+
+    Raises
+    ------
+    SweepError
+        If the syntax is wrong or the key is not a sweepable scenario key.
+    """
+    option = f"--set {text}"
+    if "=" not in text:
+        raise SweepError(f"{option}: expected KEY=VALUES (e.g. site.latitude=\"0 deg,30 deg\")")
+    key_text, value_text = (s.strip() for s in text.split("=", 1))
+    match = _KEY.match(key_text)
+    if not match:
+        raise SweepError(f"{option}: {key_text!r} is not a dotted key such as errors.mesg1.bias_drift[0]")
+    key, index = match.group(1), match.group(2)
+    if key not in SWEEP_KEYS:
+        close = difflib.get_close_matches(key, list(SWEEP_KEYS), n=1, cutoff=0.6)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise SweepError(f"--set: unknown scenario key '{key}'{hint}")
+    if index is not None and not 0 <= int(index) < SWEEP_KEYS[key] or (index is not None and SWEEP_KEYS[key] == 1):
+        raise SweepError(f"--set: {key} has {SWEEP_KEYS[key]} entr{'y' if SWEEP_KEYS[key] == 1 else 'ies'}; "
+                         f"index [{index}] is out of range")
+    if not value_text:
+        raise SweepError(f"{option}: no values after '='")
+    if ":" in value_text and key != "instruments":
+        values = _range_values(value_text, option)
+    else:
+        values = tuple(_document_value(v) for v in value_text.split(","))
+        if any(v == "" for v in values):
+            raise SweepError(f"{option}: empty value in the list")
+    return Setting(key, None if index is None else int(index), values)
+
+
+def _dcm_to_euler(c):
+    """3-2-1 angles [rad] of a case-to-level DCM (inverse of :func:`micron_cov.frames.euler_to_dcm`)."""
+    c = np.asarray(c, float)
+    return (float(np.arctan2(c[2, 1], c[2, 2])), float(-np.arcsin(np.clip(c[2, 0], -1.0, 1.0))),
+            float(np.arctan2(c[1, 0], c[0, 0])))
+
+
+def _euler_section(attitude):
+    """The attitude section as ``{"euler": {roll, pitch, heading}}``, converting a C_ML once."""
+    if "euler" in attitude:
+        return dict(attitude)
+    if "C_ML" not in attitude:
+        return {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}
+    from .frames import nearest_rotation
+
+    angles = np.degrees(_dcm_to_euler(nearest_rotation(attitude["C_ML"])))
+    return {"euler": {k: f"{a:.12g} deg" for k, a in zip(("roll", "pitch", "heading"), angles)}}
+
+
+def _instrument_path(value, base_dir):
+    """An instrument file path: as given if it exists, else relative to the scenario's directory."""
+    path = Path(str(value))
+    for candidate in (path, Path(base_dir or ".") / path):
+        if candidate.exists():
+            return str(candidate.absolute())
+    return str(value)
+
+
+def _leaf_keys(tree, prefix=()):
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _leaf_keys(v, prefix + (k,))
+    else:
+        yield prefix
+
+
+def _apply_instrument(document, value, base_dir):
+    """Point ``instruments`` at one file: its errors replace the scenario's for the keys it gives."""
+    import yaml
+
+    path = _instrument_path(value, base_dir)
+    try:
+        with open(path) as fh:
+            instrument = yaml.safe_load(fh) or {}
+    except OSError as exc:
+        raise ScenarioError("instruments", f"cannot read instrument file {value!r}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError("instruments", f"invalid YAML in {value!r}: {exc}") from None
+    errors = document.get("errors") or {}
+    for leaf in _leaf_keys((instrument.get("errors") or {}) if isinstance(instrument, dict) else {}):
+        node = errors
+        for k in leaf[:-1]:
+            node = node.get(k) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(leaf[-1], None)
+    document["errors"] = errors
+    document["instruments"] = path
+
+
+def apply_setting(document, setting, value, base_dir=None):
+    """Set one swept value in a scenario document (in place).
+
+    Parameters
+    ----------
+    document : dict
+        Parsed scenario document (modified).
+    setting : Setting
+        What to set.
+    value : str or float
+        The document value (``"30 deg"``, ``0.7``).
+    base_dir : path-like, optional
+        Directory of the scenario file (for relative ``instruments`` paths).
+
+    Raises
+    ------
+    ScenarioError
+        If the instrument file cannot be read.
+    """
+    key = setting.key
+    if key == "instruments":
+        _apply_instrument(document, value, base_dir)
+        return
+    parts = key.split(".")
+    if parts[0] == "attitude":
+        document["attitude"] = _euler_section(document.get("attitude") or {})
+    node = document
+    for part in parts[:-1]:
+        if not isinstance(node.get(part), dict):
+            node[part] = {}
+        node = node[part]
+    leaf, size = parts[-1], SWEEP_KEYS[key]
+    if setting.index is None:
+        node[leaf] = [value] * size if size == 3 else value
+        return
+    old = node.get(leaf)
+    if isinstance(old, (list, tuple)) and len(old) == size:
+        entries = list(old)
+    else:
+        zero = _zero_like(value)
+        entries = [old if old is not None else zero] * size
+    entries[setting.index] = value
+    node[leaf] = entries
+
+
+def _zero_like(value):
+    """Zero in the unit of ``value`` (``"0 deg/hr"``), or 0 for a number."""
+    if isinstance(value, str):
+        m = _QUANTITY.match(value)
+        return f"0 {m.group(2)}".strip() if m else value
+    return 0
+
+
+def sweep_points(settings):
+    """The cartesian product of the settings' values.
+
+    Parameters
+    ----------
+    settings : sequence of Setting
+        One per ``--set`` (each key at most once).
+
+    Returns
+    -------
+    list of tuple
+        One tuple of values per point, in the order of ``settings``.
+
+    Raises
+    ------
+    SweepError
+        If a key is set twice.
+    """
+    labels = [s.label for s in settings]
+    for label in labels:
+        if labels.count(label) > 1:
+            raise SweepError(f"--set: {label} is given more than once")
+    return list(itertools.product(*(s.values for s in settings)))
+
+
+def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=None, loader=None, model=None,
+              keep_results=False, progress=None):
+    """Run every point of a sweep; a failing point is reported and the others go on.
+
+    Parameters
+    ----------
+    document : dict
+        Parsed scenario document (``Scenario.document``); not modified.
+    settings : sequence of Setting
+        The swept keys.
+    outputs : sequence of str
+        State names to tabulate (``dr_N``, ``psi_D`` …).
+    at : {"end", "peak"}
+        Terminal RMS or peak RMS over the run.
+    base_dir : path-like, optional
+        Directory of the scenario file.
+    source : str, optional
+        Label of the scenario file.
+    loader : callable, optional
+        ``loader(document, base_dir=…, source=…)`` → Scenario; default
+        :func:`micron_cov.scenario.scenario_from_dict`.
+    model : str, optional
+        Model override.
+    keep_results : bool
+        Keep each point's full :class:`~micron_cov.propagation.Result`.
+    progress : callable, optional
+        Called with no argument after each point.
+
+    Returns
+    -------
+    list of SweepPoint
+        One per point, in cartesian-product order.
+    """
+    from .propagation import propagate
+
+    if at not in ("end", "peak"):
+        raise SweepError(f"--at: expected 'end' or 'peak', got {at!r}")
+    if loader is None:
+        from .scenario import scenario_from_dict as loader
+    points = []
+    for values in sweep_points(settings):
+        point = SweepPoint({s.label: v for s, v in zip(settings, values)})
+        try:
+            doc = copy.deepcopy(document)
+            for s, v in zip(settings, values):
+                apply_setting(doc, s, v, base_dir)
+            scenario = loader(doc, base_dir=base_dir, source=source)
+            result = propagate(scenario, model=model)
+            rms = result.rms[-1] if at == "end" else result.rms.max(axis=0)
+            for name in outputs:
+                if name not in result.names:
+                    raise SweepError(f"--output-state: unknown state '{name}' of model {result.model}")
+                point.outputs[name] = float(rms[result.index(name)])
+                point.units[name] = result.states[result.index(name)].unit
+            point.result = result if keep_results else None
+        except SweepError:
+            raise
+        except (MicronCovError, NotImplementedError, ValueError, ArithmeticError) as exc:
+            point.error = " ".join(str(exc).split()) or type(exc).__name__
+            point.outputs = {}
+        points.append(point)
+        if progress is not None:
+            progress()
+    return points
+
+
+# --- tables, files and the figure ---------------------------------------------------
+
+def sweep_table(points, settings, outputs):
+    """Header and rows of ``sweep.csv``: swept values, outputs in display units, ``error``.
+
+    Parameters
+    ----------
+    points : sequence of SweepPoint
+        From :func:`run_sweep`.
+    settings : sequence of Setting
+        The swept keys.
+    outputs : sequence of str
+        Output state names.
+
+    Returns
+    -------
+    header : list of str
+        Swept key labels, ``STATE [UNIT]`` per output, ``error``.
+    rows : list of list of str
+        One row per point; outputs empty and ``error`` filled for a failed point.
+    """
+    from .output import format_number
+    from .units import display_factor
+
+    units = next((p.units for p in points if p.error is None), {})
+    header = [s.label for s in settings] + [f"{n} [{units.get(n, 'SI')}]" for n in outputs] + ["error"]
+    rows = []
+    for p in points:
+        row = [str(p.values[s.label]) for s in settings]
+        if p.error is None:
+            row += [format_number(p.outputs[n] / display_factor(units[n])) for n in outputs] + [""]
+        else:
+            row += [""] * len(outputs) + [p.error]
+        rows.append(row)
+    return header, rows
+
+
+def write_sweep_csv(path, points, settings, outputs):
+    """Write ``sweep.csv`` (quoted where a value holds a comma).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    points, settings, outputs
+        As for :func:`sweep_table`.
+    """
+    import csv
+
+    header, rows = sweep_table(points, settings, outputs)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def axis_value(value):
+    """The number of a swept value for a plot axis (``"30 deg"`` → 30.0), or None."""
+    if isinstance(value, (int, float)):
+        return float(value)
+    m = _QUANTITY.match(str(value))
+    return float(m.group(1)) if m else None
+
+
+def plot_sweep(path, points, settings, outputs, title=None):
+    """The outputs against the first swept key; one line per combination of the others.
+
+    A first key without numbers (``instruments``) is plotted against the point
+    index with the values as tick labels.
+
+    Parameters
+    ----------
+    path : path-like
+        PNG to write.
+    points, settings, outputs
+        As for :func:`sweep_table`.
+    title : str, optional
+        Figure title.
+    """
+    from .plots import _pyplot
+    from .units import display_factor
+
+    plt = _pyplot()
+    units = next((p.units for p in points if p.error is None), {})
+    first = settings[0].label
+    xs = [p.values[first] for p in points]
+    numeric = all(axis_value(x) is not None for x in xs)
+    categories = list(dict.fromkeys(map(str, xs)))
+    n = len(outputs)
+    cols = min(n, 3)
+    rows_ = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows_, cols, figsize=(4.2 * cols, 3.4 * rows_), squeeze=False,
+                             constrained_layout=True)
+    others = [s.label for s in settings[1:]]
+    lines = {}
+    for p in points:
+        lines.setdefault(tuple(p.values[o] for o in others), []).append(p)
+    for k, name in enumerate(outputs):
+        ax = axes[k // cols, k % cols]
+        for combo, pts in lines.items():
+            ok = [p for p in pts if p.error is None]
+            x = [axis_value(p.values[first]) if numeric else categories.index(str(p.values[first])) for p in ok]
+            y = [p.outputs[name] / display_factor(units[name]) for p in ok]
+            label = ", ".join(f"{o}={v}" for o, v in zip(others, combo)) or None
+            ax.plot(x, y, "o-", ms=4, label=label)
+        ax.set_title(f"RMS {name}", fontsize=10)
+        ax.set_ylabel(units.get(name, ""))
+        ax.set_xlabel(first)
+        if not numeric:
+            ax.set_xticks(range(len(categories)), [Path(c).stem for c in categories], rotation=20, fontsize=7)
+        ax.grid(True, alpha=0.3)
+        ax.set_ylim(bottom=0)
+        if others and k == 0:
+            ax.legend(fontsize=7)
+    for k in range(n, rows_ * cols):
+        axes[k // cols, k % cols].set_visible(False)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

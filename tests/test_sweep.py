@@ -1,0 +1,298 @@
+"""Sweeps: --set parsing, document edits, points reaching the model, failures, CLI errors."""
+
+from __future__ import annotations
+
+import copy
+import csv
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from conftest import make_scenario
+from micron_cov import sources as src
+from micron_cov.errors import ScenarioError
+from micron_cov.frames import euler_to_dcm
+from micron_cov.propagation import propagate
+from micron_cov.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
+from micron_cov.units import DEG_PER_HR, UG, parse_quantity
+
+LAB_DOCUMENT = {
+    "name": "lab_anaheim", "model": "micron45",
+    "site": {"latitude": "33.835 deg"},
+    "attitude": {"C_ML": [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]},
+    "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
+    "time": {"duration": "12 hr", "step": "60 s"},
+    "vertical_channel": {"tau": "100 s", "zeta": 0.7},
+    "errors": {
+        "initial": {"psi": ["20 arcsec", "20 arcsec", "3 arcmin"], "velocity": ["0.1 ft/s"] * 3,
+                    "position": ["100 ft", "100 ft", "50 ft"]},
+        "mesg1": {"bias_drift": ["0.01 deg/hr"] * 3, "aro_scale_factor": ["0.1 mrad"] * 3},
+        "mesg2": {"bias_drift": ["0.01 deg/hr"] * 3, "aro_scale_factor": ["0.1 mrad"] * 3},
+        "mass_unbalance": {"coefficient": "0.1 deg/hr/g", "error": "0.001 deg/hr/g"},
+        "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
+        "accelerometer": {"bias": "50 ug", "scale_factor": "100 ppm",
+                          "random": {"sigma": "10 ug", "correlation_time": "10 min"}},
+        "altimeter": {"bias": "50 ft"},
+    },
+}
+
+_KINDS = {b.key: b.kind for b in src.BLOCKS}
+
+
+def _get(doc, dotted):
+    node = doc
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _triad(value, kind, path):
+    items = value if isinstance(value, list) else [value] * 3
+    return [parse_quantity(v, kind, f"{path}[{i}]" if isinstance(value, list) else path) for i, v in enumerate(items)]
+
+
+def fake_loader(document, base_dir=None, source=None):
+    """A stand-in for scenario_from_dict covering the keys these tests sweep (units checked)."""
+    known = {"name", "model", "site", "attitude", "rsa", "time", "vertical_channel", "errors"}
+    for key in document:
+        if key not in known:
+            raise ScenarioError(key, "unknown key")
+    att = document["attitude"]
+    if "euler" in att:
+        e = att["euler"]
+        c = euler_to_dcm(*(parse_quantity(e[k], "angle", f"attitude.euler.{k}") for k in ("roll", "pitch", "heading")))
+    else:
+        c = att["C_ML"]
+    errors = {}
+    for b in src.BLOCKS:
+        dotted = f"{b.key}.sigma" if b.markov else b.key
+        value = _get(document["errors"], dotted)
+        if value is not None:
+            errors[b.key] = (_triad(value, b.kind, f"errors.{dotted}") if b.size == 3
+                             else parse_quantity(value, b.kind, f"errors.{dotted}"))
+    rd = _get(document["errors"], "random_drift.correlation_time") or "1 hr"
+    ar = _get(document["errors"], "accelerometer.random.correlation_time") or "10 min"
+    pg = _get(document["errors"], "mass_unbalance.coefficient") or "0 deg/hr/g"
+    from micron_cov.frames import nearest_rotation
+
+    return make_scenario(
+        errors, latitude=parse_quantity(document["site"]["latitude"], "angle", "site.latitude"),
+        C_ML=nearest_rotation(c), gamma1=document["rsa"]["gamma1"], gamma2=document["rsa"]["gamma2"],
+        duration=parse_quantity(document["time"]["duration"], "time", "time.duration"),
+        step=parse_quantity(document["time"]["step"], "time", "time.step"),
+        tau_drift=parse_quantity(rd, "time", "errors.random_drift.correlation_time"),
+        tau_acc=parse_quantity(ar, "time", "errors.accelerometer.random.correlation_time"),
+        mass_unbalance_coefficient=parse_quantity(pg, "rate_per_g", "errors.mass_unbalance.coefficient"))
+
+
+def _short(doc=LAB_DOCUMENT, duration="2 hr"):
+    d = copy.deepcopy(doc)
+    d["time"]["duration"] = duration
+    return d
+
+
+# --- syntax -------------------------------------------------------------------------
+
+def test_list_and_range_syntax():
+    s = parse_set('site.latitude=0 deg,30 deg, 60 deg')
+    assert s.key == "site.latitude" and s.index is None and s.values == ("0 deg", "30 deg", "60 deg")
+    r = parse_set("site.latitude=0 deg:80 deg:9")
+    assert r.values == tuple(f"{x:g} deg" for x in np.linspace(0, 80, 9))
+    assert parse_set("vertical_channel.zeta=0.5,0.7").values == (0.5, 0.7)
+    a = parse_set("errors.mesg1.bias_drift[2]=0.001 deg/hr:0.003 deg/hr:3")
+    assert a.index == 2 and a.label == "errors.mesg1.bias_drift[2]"
+    assert len(sweep_points([a, r])) == 27
+
+
+@pytest.mark.parametrize("text, words", [
+    ("site.latitude", "KEY=VALUES"),
+    ("site.latitude=", "no values"),
+    ("site.lattitude=3 deg", "did you mean 'site.latitude'"),
+    ("errors.mesg1.bias_drift[3]=1 deg/hr", "out of range"),
+    ("site.latitude[0]=1 deg", "out of range"),
+    ("site.latitude=0 deg:80 rad:9", "same unit"),
+    ("site.latitude=0 deg:80 deg:many", "positive integer"),
+    ("site.latitude=0 deg:80 deg", "START:STOP:N"),
+    ("site.latitude=1 deg,,2 deg", "empty value"),
+])
+def test_bad_set_syntax_names_the_option(text, words):
+    with pytest.raises(SweepError, match=words.replace("[", r"\[").replace("(", r"\(")):
+        parse_set(text)
+
+
+# --- document edits -----------------------------------------------------------------
+
+def test_triad_axis_and_all_axes():
+    doc = copy.deepcopy(LAB_DOCUMENT)
+    apply_setting(doc, parse_set("errors.mesg1.bias_drift[0]=0.5 deg/hr"), "0.5 deg/hr")
+    assert doc["errors"]["mesg1"]["bias_drift"] == ["0.5 deg/hr", "0.01 deg/hr", "0.01 deg/hr"]
+    apply_setting(doc, parse_set("errors.accelerometer.bias[1]=5 ug"), "5 ug")
+    assert doc["errors"]["accelerometer"]["bias"] == ["50 ug", "5 ug", "50 ug"]
+    apply_setting(doc, parse_set("errors.mesg2.bias_drift=1 deg/hr"), "1 deg/hr")
+    assert doc["errors"]["mesg2"]["bias_drift"] == ["1 deg/hr"] * 3
+    del doc["errors"]["altimeter"]
+    apply_setting(doc, parse_set("errors.altimeter.bias=5 ft"), "5 ft")
+    assert doc["errors"]["altimeter"]["bias"] == "5 ft"
+    assert LAB_DOCUMENT["errors"]["mesg1"]["bias_drift"] == ["0.01 deg/hr"] * 3
+
+
+def test_heading_on_a_C_ML_scenario_keeps_roll_and_pitch():
+    doc = copy.deepcopy(LAB_DOCUMENT)
+    apply_setting(doc, parse_set("attitude.euler.heading=90 deg"), "90 deg")
+    assert set(doc["attitude"]) == {"euler"}
+    base = fake_loader(LAB_DOCUMENT).C_ML
+    turned = fake_loader(doc).C_ML
+    rz = euler_to_dcm(0.0, 0.0, np.radians(90.0))
+    h0 = np.arctan2(base[1, 0], base[0, 0])
+    # same roll and pitch, heading replaced: C_new = R_z(90° − h0) C_old
+    assert np.allclose(turned, euler_to_dcm(0, 0, np.radians(90.0) - h0) @ base, atol=1e-12)
+    assert np.allclose(rz @ euler_to_dcm(0, 0, -h0) @ base, turned, atol=1e-12)
+
+
+def test_instrument_file_replaces_the_scenario_values(tmp_path):
+    (tmp_path / "m.yaml").write_text('name: test\nerrors:\n  mesg1:\n    bias_drift: ["0.007 deg/hr", '
+                                     '"0.007 deg/hr", "0.007 deg/hr"]\n')
+    doc = copy.deepcopy(LAB_DOCUMENT)
+    apply_setting(doc, parse_set("instruments=m.yaml"), "m.yaml", base_dir=tmp_path)
+    assert "bias_drift" not in doc["errors"]["mesg1"] and doc["errors"]["mesg1"]["aro_scale_factor"]
+    assert doc["instruments"] == str((tmp_path / "m.yaml").absolute())
+    with pytest.raises(ScenarioError, match="instruments"):
+        apply_setting(copy.deepcopy(LAB_DOCUMENT), parse_set("instruments=nope.yaml"), "nope.yaml", tmp_path)
+
+
+# --- running points ------------------------------------------------------------------
+
+def test_swept_sigma_reaches_the_model_linearly():
+    settings = [parse_set("errors.mesg1.bias_drift=0.01 deg/hr,0.02 deg/hr")]
+    doc = _short()
+    doc["errors"]["mesg1"].pop("aro_scale_factor")
+    for block in ("mesg2", "initial", "random_drift", "accelerometer", "altimeter", "mass_unbalance"):
+        doc["errors"].pop(block)
+    pts = run_sweep(doc, settings, ["dr_E", "psi_N"], loader=fake_loader)
+    assert [p.error for p in pts] == [None, None]
+    # only MESG 1 drift is left: every RMS scales with its σ
+    assert pts[1].outputs["dr_E"] == pytest.approx(2 * pts[0].outputs["dr_E"], rel=1e-12)
+    direct = propagate(fake_loader(doc)).rms_of("psi_N")[-1]
+    assert pts[0].outputs["psi_N"] == pytest.approx(direct, rel=1e-12)
+
+
+def test_latitude_sweep_moves_the_foucault_period():
+    """North accelerometer bias: the Schuler velocity oscillation turns from north to east at Ω sin φ."""
+    doc = {**copy.deepcopy(LAB_DOCUMENT), "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}}
+    doc["errors"] = {"accelerometer": {"bias": ["50 ug", "0 ug", "0 ug"]}}
+    doc["time"]["duration"] = "16 hr"
+    pts = run_sweep(doc, [parse_set("site.latitude=30 deg,60 deg")], ["dv_N"], loader=fake_loader,
+                    keep_results=True)
+    measured = [_foucault_period(p.result) for p in pts]
+    omega = 7.292115e-5
+    for lat, period in zip((30.0, 60.0), measured):
+        assert period == pytest.approx(2 * np.pi / (omega * np.sin(np.radians(lat))), rel=0.02)
+    assert measured[0] / measured[1] == pytest.approx(np.sin(np.radians(60)) / np.sin(np.radians(30)), rel=0.02)
+
+
+def _foucault_period(result):
+    """2π / (rate at which the Schuler velocity swings from north to east), from the RMS histories."""
+    t, vn, ve = result.times, result.rms_of("dv_N"), result.rms_of("dv_E")
+    sc = result.scenario.constants
+    w = int(round(2 * np.pi / sc.schuler_frequency / (t[1] - t[0])))
+    n = t.size // w
+    k = (vn**2 + ve**2)[: n * w].reshape(n, w).argmax(axis=1) + np.arange(n) * w  # Schuler peaks
+    angle = np.arctan2(ve[k], vn[k])  # rises as Ω sinφ t up to π/2
+    leg = np.flatnonzero(angle < 1.3)
+    leg = leg[leg < np.argmax(angle)]
+    assert leg.size >= 4
+    return 2 * np.pi / np.polyfit(t[k][leg], angle[leg], 1)[0]
+
+
+def test_a_failing_point_does_not_stop_the_rest():
+    settings = [parse_set("site.latitude=10 deg,20 furlongs,30 deg,40")]
+    pts = run_sweep(_short(duration="1 hr"), settings, ["dr_N"], loader=fake_loader)
+    assert [p.error is None for p in pts] == [True, False, True, False]
+    assert "site.latitude" in pts[1].error and "furlongs" in pts[1].error
+    assert "missing unit" in pts[3].error
+    assert pts[0].outputs["dr_N"] != pts[2].outputs["dr_N"]
+
+
+def test_unimplemented_loader_is_a_point_error():
+    def loader(document, base_dir=None, source=None):
+        raise NotImplementedError
+
+    pts = run_sweep(_short(), [parse_set("site.latitude=1 deg")], ["dr_N"], loader=loader)
+    assert pts[0].error == "NotImplementedError"
+
+
+def test_real_loader_rebuilds_the_document_or_is_not_there_yet():
+    from micron_cov.scenario import scenario_from_dict
+
+    try:
+        scenario_from_dict(copy.deepcopy(LAB_DOCUMENT))
+    except NotImplementedError:
+        pytest.skip("scenario_from_dict not implemented on this branch")
+    pts = run_sweep(_short(), [parse_set("site.latitude=20 deg,40 deg")], ["dr_N", "psi_D"])
+    fake = run_sweep(_short(), [parse_set("site.latitude=20 deg,40 deg")], ["dr_N", "psi_D"], loader=fake_loader)
+    for p, q in zip(pts, fake):
+        assert p.error is None
+        assert p.outputs["dr_N"] == pytest.approx(q.outputs["dr_N"], rel=1e-9)
+
+
+# --- command line -------------------------------------------------------------------
+
+@pytest.fixture
+def lab_file(monkeypatch, tmp_path):
+    """A scenario file whose loading gives LAB_DOCUMENT; points validated by the fake loader."""
+    import micron_cov.scenario as scenario_module
+
+    doc = _short(duration="1 hr")
+    scenario = fake_loader(doc)
+    object.__setattr__(scenario, "document", doc)
+    monkeypatch.setattr(scenario_module, "load_scenario", lambda path: scenario)
+    monkeypatch.setattr(scenario_module, "scenario_from_dict", fake_loader)
+    path = tmp_path / "lab.yaml"
+    path.write_text("name: lab\n")
+    return path
+
+
+def _invoke(*args):
+    from micron_cov.cli import main
+
+    return CliRunner().invoke(main, ["sweep", *map(str, args)])
+
+
+def test_sweep_command_table_csv_and_plot(lab_file, tmp_path):
+    out = tmp_path / "s"
+    res = _invoke(lab_file, "--set", "site.latitude=0 deg:60 deg:3", "--set",
+                  "errors.mesg1.bias_drift[0]=0.01 deg/hr,0.02 deg/hr", "-o", out, "--plot",
+                  "--output-state", "dr_N,dr_E", "--at", "peak")
+    assert res.exit_code == 0, res.output
+    rows = list(csv.reader((out / "sweep.csv").read_text().splitlines()))
+    assert rows[0] == ["site.latitude", "errors.mesg1.bias_drift[0]", "dr_N [nm]", "dr_E [nm]", "error"]
+    assert len(rows) == 7 and all(r[-1] == "" for r in rows[1:])
+    assert (out / "sweep.png").stat().st_size > 10000
+    assert "6 of 6 points ran" in res.output
+
+
+def test_sweep_command_reports_failed_points_and_exits_0(lab_file, tmp_path):
+    res = _invoke(lab_file, "--set", "site.latitude=10 deg,10 parsecs", "-o", tmp_path / "f", "-q")
+    assert res.exit_code == 0, res.output
+    rows = list(csv.reader((tmp_path / "f" / "sweep.csv").read_text().splitlines()))
+    assert rows[1][-1] == "" and "parsecs" in rows[2][-1]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--set", "site.latitude"], "--set site.latitude: expected KEY=VALUES"),
+    (["--set", "site.latitud=1 deg"], "unknown scenario key 'site.latitud'"),
+    (["--set", "site.latitude=1 deg:2 deg:x"], "positive integer"),
+    (["--set", "site.latitude=1 furlong"], "no sweep point ran; first error: site.latitude"),
+    (["--set", "site.latitude=1 deg", "--output-state", "dr_X"], "unknown state 'dr_X'"),
+    (["--set", "site.latitude=1 deg", "--set", "site.latitude=2 deg"], "more than once"),
+])
+def test_cli_errors_are_one_line_and_exit_2(lab_file, tmp_path, args, words):
+    out = tmp_path / "never"
+    res = _invoke(lab_file, *args, "-o", out)
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("micron-cov: error:") and words in lines[0], res.output
+    assert "Traceback" not in res.output and not out.exists()
