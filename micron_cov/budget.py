@@ -28,7 +28,7 @@ import numpy as np
 
 from . import sources as src
 from .discretisation import discrete_noise
-from .propagation import (CHUNK, _display_states, _doubling_m, _doubling_psi, _Run, _runs, _step_plan,
+from .propagation import (CHUNK, _display_states, _doubling_psi, _Run, _runs, _step_plan,
                           column_groups, markov_noise)
 from .states import N_NAV
 from .units import display_factor
@@ -192,6 +192,49 @@ def error_budget(scenario, model=None, check=False, progress=None):
     return budget
 
 
+def _congruence(a, x):
+    """``a X aᵀ`` for every symmetric X of a stack (..., s, s), as two large products."""
+    s = a.shape[0]
+    y = (x.reshape(-1, s) @ a.T).reshape(x.shape)  # X aᵀ
+    z = np.ascontiguousarray(np.swapaxes(y, -1, -2)).reshape(-1, s) @ a.T  # (X aᵀ)ᵀ aᵀ = a X aᵀ, transposed
+    return np.swapaxes(z.reshape(x.shape), -1, -2)
+
+
+def doubling_m_stack(phi, q, m0, k):
+    """``M_j ← Φ M_j Φᵀ + Q_j`` for a stack of B independent covariances, k steps by doubling.
+
+    The stacked form of :func:`micron_cov.propagation._doubling_m`: every
+    product is one large matrix product over the whole stack, not B·k small ones.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (s, s)
+        Transition matrix shared by the stack.
+    q : ndarray, shape (B, s, s)
+        Discrete noise of each member over one step.
+    m0 : ndarray, shape (B, s, s)
+        Covariances at the start (symmetric).
+    k : int
+        Steps.
+
+    Returns
+    -------
+    ndarray, shape (k, B, s, s)
+        The covariances after 1 … k steps.
+    """
+    stack = np.empty((k,) + m0.shape)
+    stack[0] = _congruence(phi, m0) + q
+    filled, power, qpow = 1, phi, q
+    while filled < k:
+        take = min(filled, k - filled)
+        stack[filled:filled + take] = _congruence(power, stack[:take]) + qpow
+        filled += take
+        if filled < k:
+            qpow = _congruence(power, qpow) + qpow
+            power = power @ power
+    return stack
+
+
 class _Pass:
     """The one propagation of a budget: Ψ for the constants, one M per Markov source."""
 
@@ -270,7 +313,7 @@ class _Pass:
             psi_rec = self._stepwise_psi(c, t, dt, k, rec)
         m_rec = None
         if self.markov.size:
-            stack = _doubling_m(phi_s, qks, self.m, k)
+            stack = doubling_m_stack(phi_s, qks, self.m, k)
             m_rec = stack[rec]
             self.m = 0.5 * (stack[-1] + np.swapaxes(stack[-1], 1, 2))
         if n_rec:

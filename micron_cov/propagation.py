@@ -339,13 +339,9 @@ def column_groups(phi, psi, active):
 
 
 def _doubling_m(phi, q, m0, k):
-    """``M_j`` (``M ← Φ M Φᵀ + Q``) for j = 1..k as a (k, s, s) array, by doubling.
-
-    ``m0`` and ``q`` may also be stacks (B, s, s) of independent covariances
-    sharing one Φ (the per-source Markov parts of an error budget); the result
-    is then (k, B, s, s).
-    """
-    stack = np.empty((k,) + np.shape(m0))
+    """``M_j`` (``M ← Φ M Φᵀ + Q``) for j = 1..k as a (k, s, s) array, by doubling."""
+    s = m0.shape[0]
+    stack = np.empty((k, s, s))
     stack[0] = phi @ m0 @ phi.T + q
     filled, power, qpow = 1, phi, q
     while filled < k:

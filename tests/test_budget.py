@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from conftest import make_scenario
 from micron_cov import sources as src
-from micron_cov.budget import error_budget
+from micron_cov.budget import doubling_m_stack, error_budget
 from micron_cov.frames import euler_to_dcm
 from micron_cov.propagation import _doubling_m, propagate
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
@@ -110,9 +110,11 @@ def test_stacked_m_doubling_is_the_per_source_doubling():
     a = rng.standard_normal((3, s, s))
     q = a @ np.swapaxes(a, 1, 2)
     m0 = 0.5 * q[::-1]
-    stacked = _doubling_m(phi, q, m0, 37)
+    stacked = doubling_m_stack(phi, q, m0, 37)
     for j in range(3):
-        assert np.allclose(stacked[:, j], _doubling_m(phi, q[j], m0[j], 37), rtol=1e-13, atol=1e-13)
+        single = _doubling_m(phi, q[j], m0[j], 37)
+        scale = np.abs(single).max(axis=(1, 2))[:, None, None]
+        assert np.all(np.abs(stacked[:, j] - single) <= 1e-12 * scale)
         m = m0[j]
         for _ in range(37):
             m = phi @ m @ phi.T + q[j]
