@@ -1,0 +1,87 @@
+"""Figures and tables of docs/budget.md: the laboratory error budget and the MESG variation study.
+
+    PYTHONPATH=. python docs/figures/make_budget.py
+
+Writes docs/figures/budget_lab.png, budget_lab_histories.png, mesg_levels.png
+and docs/figures/budget_tables.md (the tables pasted into docs/budget.md).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from lab_scenarios import MESG_LEVELS, lab, mesg_levels  # noqa: E402
+
+from micron_cov.budget import budget_table, error_budget  # noqa: E402
+from micron_cov.budget_plots import plot_budget_histories, plot_budget_shares  # noqa: E402
+from micron_cov.plots import plot_rms  # noqa: E402
+from micron_cov.propagation import propagate  # noqa: E402
+from micron_cov.units import display_factor  # noqa: E402
+
+
+def _md_row(cells):
+    return "| " + " | ".join(cells) + " |"
+
+
+def budget_markdown(budget, top=12):
+    """Largest sources and every group, terminal RMS in display units."""
+    header, rows = budget_table(budget)
+    _, grows = budget_table(budget, grouped=True)
+    share = budget.shares().mean(axis=1)
+    gshare = budget.shares(grouped=True).mean(axis=1)
+    lines = [_md_row(["source", "mean share"] + header[2:]), _md_row(["---"] * (len(header)))]
+    for i in [i for i in budget.order() if budget.sources[i].sigma > 0][:top]:
+        lines.append(_md_row([f"`{rows[i][0]}`", f"{100 * share[i]:.1f} %"] + [f"{v:.3g}" for v in rows[i][2:]]))
+    lines.append(_md_row(["**total (full run)**", "100 %"] + [f"**{v:.3g}**" for v in rows[-1][2:]]))
+    glines = [_md_row(["group", "mean share"] + header[2:]), _md_row(["---"] * len(header))]
+    for g in budget.order(grouped=True):
+        glines.append(_md_row([grows[g][0], f"{100 * gshare[g]:.1f} %"] + [f"{v:.3g}" for v in grows[g][2:]]))
+    return "\n".join(lines), "\n".join(glines)
+
+
+def mesg_markdown(results, budgets):
+    """Terminal RMS of the nine nav errors and the MESG share at each level of Table 2.2-1."""
+    states = results["nominal"].states[:9]
+    lines = [_md_row(["MESG level", "drift [deg/hr]", "ARO [mrad]"] + [f"{s.name} [{s.unit}]" for s in states]
+                     + ["MESG share of dr_E var."]),
+             _md_row(["---"] * (4 + len(states)))]
+    for level, r in results.items():
+        b = budgets[level]
+        gs = b.groups()
+        var = b.group_variance()[-1]
+        mesg = sum(var[gs.index(g)] for g in ("mesg1_drift", "mesg2_drift", "aro") if g in gs)
+        j = b.state_names.index("dr_E")
+        drift, aro = MESG_LEVELS[level]
+        lines.append(_md_row([level.replace("_", " "), f"{drift:.4f}", f"{aro:.3f}"]
+                             + [f"{r.rms[-1, k] / display_factor(s.unit):.3g}" for k, s in enumerate(states)]
+                             + [f"{100 * mesg[j] / b.total[-1, j]:.1f} %"]))
+    return "\n".join(lines)
+
+
+def main():
+    scenario, origin = lab()
+    budget = error_budget(scenario, check=True)
+    plot_budget_shares(HERE / "budget_lab.png", budget, title="Laboratory case: share of the 12-hr variance by group")
+    plot_budget_histories(HERE / "budget_lab_histories.png", budget, title="Laboratory case: largest error sources")
+    src_table, group_table = budget_markdown(budget)
+    levels, level_origin = mesg_levels()
+    results = {k: propagate(s) for k, s in levels.items()}
+    budgets = {k: error_budget(s) for k, s in levels.items()}
+    plot_rms(HERE / "mesg_levels.png", list(results.values()), labels=[k.replace("_", " ") for k in results],
+             title="Laboratory case over the MESG levels of Table 2.2-1")
+    text = "\n\n".join([
+        f"Laboratory budget (scenario: {origin}); closure {budget.closure():.1e}",
+        src_table, group_table, f"MESG levels (scenarios: {level_origin})", mesg_markdown(results, budgets)])
+    (HERE / "budget_tables.md").write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=4)
+    main()
