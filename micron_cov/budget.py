@@ -126,13 +126,35 @@ class Budget:
         return np.sqrt(np.maximum(v, 0.0))
 
     def shares(self, grouped=False):
-        """Terminal variance shares of each row in each navigation state [-], columns sum to 1."""
+        """Terminal variance shares of each row in each navigation state.
+
+        Parameters
+        ----------
+        grouped : bool
+            Rows are source groups (True) or single sources (False).
+
+        Returns
+        -------
+        ndarray, shape (rows, 9) [-]
+            Shares; each column sums to 1.
+        """
         var = (self.group_variance() if grouped else self.variance)[-1]
         tot = var.sum(axis=0)
         return np.divide(var, tot, out=np.zeros_like(var), where=tot > 0)
 
     def order(self, grouped=False):
-        """Rows from largest to smallest mean terminal variance share over the nine states."""
+        """Rows from largest to smallest mean terminal variance share over the nine states.
+
+        Parameters
+        ----------
+        grouped : bool
+            Rows are source groups (True) or single sources (False).
+
+        Returns
+        -------
+        ndarray of int
+            Row indices, largest share first.
+        """
         return np.argsort(-self.shares(grouped).mean(axis=1), kind="stable")
 
     def closure(self):
