@@ -1,0 +1,520 @@
+"""Monte Carlo check of the covariance: sampled error histories against √diag(P).
+
+The covariance of a linear error model is the second moment of its error
+histories. Sampling those histories — the raw constants ``r ~ N(0, P_raw)``,
+the Markov states from their steady state, the discrete process noise of every
+step — and propagating them through the same model gives an ensemble whose
+RMS must match the covariance RMS of :func:`micron_cov.propagation.propagate`
+within sampling error. That is the check this module provides.
+
+Each sample moves as ``x ← Φ x + w`` with ``w ~ N(0, Q_k)``, the exact discrete
+noise of the step; at an attitude change ``x ← T_x x + T_r r`` with the raw
+constants ``r`` carried beside ``x``. All samples move at once: the states of
+a chunk of samples form an ``(n, samples)`` matrix and one step is one matrix
+product. Only sums and sums of squares per output time are kept, so memory
+does not grow with the number of samples.
+
+Sampling band
+    Every state of a sample is a zero-mean Gaussian with variance σ², so for N
+    independent samples ``N·rms²/σ² ~ χ²_N`` exactly, and the two-sided band of
+    level ``1 − α`` is ``σ √(χ²_{N,α/2}/N) ≤ rms ≤ σ √(χ²_{N,1−α/2}/N)``
+    (≈ ``σ (1 ± z/√(2N))``). The sample mean is ``N(0, σ²/N)``.
+
+Randomness
+    Samples are drawn in blocks of :data:`BLOCK`; block ``b`` has its own
+    stream ``SeedSequence(seed, spawn_key=(b,))`` (the ``b``-th child of
+    ``SeedSequence(seed)``) and every block is propagated as its own matrix
+    product and summed into the totals in block order. The result is therefore
+    bit-identical for a given seed whatever the chunk size.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import propagation as prop
+from .discretisation import discrete_noise
+from .states import N_NAV
+
+__all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "plot_montecarlo",
+           "BLOCK", "DEFAULT_CHUNK"]
+
+#: Samples per random stream (and per matrix product within a chunk).
+BLOCK = 1000
+#: Default number of samples propagated together (rounded down to whole blocks).
+DEFAULT_CHUNK = 5000
+#: Eigenvalues of a noise correlation matrix below this fraction of the largest are dropped.
+RANK_TOLERANCE = 1e-12
+
+
+# --- statistics ----------------------------------------------------------------
+
+def rms_band(sigma, n_samples, level=0.99):
+    """Two-sided sampling band of the ensemble RMS of zero-mean Gaussian samples.
+
+    Parameters
+    ----------
+    sigma : array_like [any unit]
+        True RMS (here √diag(P)).
+    n_samples : int
+        Ensemble size N.
+    level : float
+        Probability that the ensemble RMS of one state at one time falls inside.
+
+    Returns
+    -------
+    lo, hi : ndarray
+        ``σ √(χ²_{N,α/2}/N)`` and ``σ √(χ²_{N,1−α/2}/N)`` with ``α = 1 − level``, same unit as σ.
+    """
+    from scipy.stats import chi2
+
+    alpha = 1.0 - level
+    sigma = np.asarray(sigma, float)
+    lo = np.sqrt(chi2.ppf(0.5 * alpha, n_samples) / n_samples)
+    hi = np.sqrt(chi2.isf(0.5 * alpha, n_samples) / n_samples)
+    return sigma * lo, sigma * hi
+
+
+def mean_band(sigma, n_samples, level=0.99):
+    """Half-width of the two-sided band of the ensemble mean of zero-mean Gaussian samples.
+
+    Parameters
+    ----------
+    sigma : array_like [any unit]
+        True RMS.
+    n_samples : int
+        Ensemble size N.
+    level : float
+        Probability that the mean of one state at one time falls inside ``±`` the half-width.
+
+    Returns
+    -------
+    ndarray
+        ``z σ/√N`` with ``z`` the ``1 − α/2`` normal quantile, same unit as σ.
+    """
+    from scipy.stats import norm
+
+    return norm.isf(0.5 * (1.0 - level)) * np.asarray(sigma, float) / np.sqrt(n_samples)
+
+
+def psd_factor(q, rtol=RANK_TOLERANCE):
+    """A factor ``L`` with ``L Lᵀ = Q`` for a symmetric PSD, possibly singular, badly scaled ``Q``.
+
+    The eigen-decomposition is taken of the correlation matrix ``D⁻¹ Q D⁻¹``
+    (``D = √diag Q``), so states whose scales differ by many decades are all
+    factored to full relative precision; eigenvalues below ``rtol`` times the
+    largest are dropped (rank deficiency), round-off negatives with them.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, n) [SI²]
+        Covariance.
+    rtol : float
+        Relative eigenvalue cut-off.
+
+    Returns
+    -------
+    ndarray, shape (n, k) [SI]
+        ``L``; ``k`` is the numerical rank (0 for ``Q = 0``).
+
+    Raises
+    ------
+    ValueError
+        If ``Q`` has a clearly negative eigenvalue or negative diagonal.
+    """
+    q = 0.5 * (np.asarray(q, float) + np.asarray(q, float).T)
+    n = q.shape[0]
+    diag = np.diag(q)
+    if np.any(diag < 0.0):
+        raise ValueError("covariance has a negative variance")
+    keep = diag > 0.0
+    if not np.any(keep):
+        return np.zeros((n, 0))
+    d = np.sqrt(diag[keep])
+    w, v = np.linalg.eigh(q[np.ix_(keep, keep)] / np.outer(d, d))
+    if w[0] < -prop.PSD_TOLERANCE * w[-1]:
+        raise ValueError(f"covariance is not positive semidefinite (scaled eigenvalue {w[0]:.2e})")
+    big = w > rtol * w[-1]
+    out = np.zeros((n, int(np.count_nonzero(big))))
+    out[keep] = d[:, None] * v[:, big] * np.sqrt(w[big])
+    return out
+
+
+# --- result --------------------------------------------------------------------
+
+@dataclass
+class MonteCarloResult:
+    """Ensemble statistics of one Monte Carlo run beside the covariance of the same run.
+
+    Parameters
+    ----------
+    covariance : Result
+        :func:`micron_cov.propagation.propagate` on the same scenario, model and sources.
+    n_samples : int
+        Ensemble size N.
+    seed : int
+        Seed of the random streams.
+    rms : ndarray, shape (N_t, n) [SI]
+        Ensemble RMS (about zero, the true mean) of every state at every output time.
+    mean : ndarray, shape (N_t, n) [SI]
+        Ensemble mean.
+    wall_time : float [s]
+        Time the sampling took (the covariance run not included).
+    n_steps : int
+        Propagation steps per sample.
+    chunk : int
+        Samples propagated together.
+    """
+
+    covariance: object
+    n_samples: int
+    seed: int
+    rms: np.ndarray
+    mean: np.ndarray
+    wall_time: float
+    n_steps: int
+    chunk: int
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def scenario(self):
+        """The scenario run."""
+        return self.covariance.scenario
+
+    @property
+    def model(self):
+        """Model name."""
+        return self.covariance.model
+
+    @property
+    def states(self):
+        """States with their display units (as the covariance result)."""
+        return self.covariance.states
+
+    @property
+    def times(self):
+        """Output times [s], shape (N_t,)."""
+        return self.covariance.times
+
+    @property
+    def cov_rms(self):
+        """√diag(P) [SI], shape (N_t, n)."""
+        return self.covariance.rms
+
+    @property
+    def samples_steps_per_second(self):
+        """Throughput: samples × steps per second of sampling wall time."""
+        return self.n_samples * self.n_steps / max(self.wall_time, 1e-12)
+
+    def band(self, level=0.99):
+        """Sampling band of the ensemble RMS around √diag(P) [SI] (see :func:`rms_band`)."""
+        return rms_band(self.cov_rms, self.n_samples, level)
+
+    def inside(self, level=0.99, states=None):
+        """Whether the ensemble RMS lies in its band, per output time and state.
+
+        Parameters
+        ----------
+        level : float
+            Band level.
+        states : sequence of str, optional
+            State names; default every state.
+
+        Returns
+        -------
+        ndarray of bool, shape (N_t, len(states))
+            True inside. A point whose σ is zero (in round-off of the state's
+            largest σ) is inside when the ensemble is zero there too.
+        """
+        cols = self._columns(states)
+        lo, hi = self.band(level)
+        tol = 1e-9 * np.max(self.cov_rms[:, cols], axis=0)
+        mc = self.rms[:, cols]
+        return (mc >= lo[:, cols] - tol) & (mc <= hi[:, cols] + tol)
+
+    def mean_inside(self, level=0.99, states=None):
+        """Whether the ensemble mean lies within ``±z σ/√N`` (see :func:`mean_band`); like :meth:`inside`."""
+        cols = self._columns(states)
+        half = mean_band(self.cov_rms[:, cols], self.n_samples, level)
+        tol = 1e-9 * np.max(self.cov_rms[:, cols], axis=0)
+        return np.abs(self.mean[:, cols]) <= half + tol
+
+    def inside_fraction(self, level=0.99, states=None):
+        """Fraction of (time, state) points whose ensemble RMS is inside the band; ``states`` default nav."""
+        return float(np.mean(self.inside(level, self._nav(states))))
+
+    def familywise_level(self, false_alarm=1e-3, states=None):
+        """Pointwise band level that holds the family-wise false-alarm rate over all points (Bonferroni).
+
+        Parameters
+        ----------
+        false_alarm : float
+            Probability that a correct covariance puts at least one point outside.
+        states : sequence of str, optional
+            States checked; default the navigation states.
+
+        Returns
+        -------
+        float
+            ``1 − false_alarm / K``, K the number of (time, state) points.
+        """
+        k = self.times.size * len(self._nav(states))
+        return 1.0 - false_alarm / k
+
+    def _nav(self, states):
+        return states if states is not None else [s.name for s in self.states[:N_NAV]]
+
+    def _columns(self, states):
+        names = [s.name for s in self.states]
+        return np.arange(len(names)) if states is None else np.array([names.index(s) for s in states])
+
+
+# --- the sampling plan -----------------------------------------------------------
+
+@dataclass
+class _Step:
+    """One step shared by every sample: ``x ← Φ x``, ``x[idx] += L z``, maybe record."""
+
+    phi: np.ndarray
+    noise: np.ndarray | None
+    record: int
+
+
+@dataclass
+class _Event:
+    """An attitude change: ``x ← T_x x + T_r r``, maybe record."""
+
+    t_x: np.ndarray
+    t_r: np.ndarray
+    record: int
+
+
+def _plan(run):
+    """Every operation of the run in order, with each step's Φ and noise factor computed once."""
+    ops, row = [], 1
+    for si, (t0, t1, c, event_after) in enumerate(run.segments):
+        f, qc = run.segment_matrices(c, t0)
+        ends, is_out = prop._step_plan(t0, t1, run.grid)
+        if event_after:
+            is_out[-1] = False
+        dts = np.diff(np.concatenate([[t0], ends]))
+        done, t = 0, t0
+        for dt, count in prop._runs(dts):
+            phi, noise = _step_matrices(run, f, qc, dt)
+            for j in range(count):
+                if not run.model.time_invariant:
+                    phi = np.asarray(run.model.transition(c, t + j * dt, dt), float)
+                record = row if is_out[done + j] else -1
+                row += record >= 0
+                ops.append(_Step(phi, noise, record))
+            done += count
+            t = float(ends[done - 1])
+        if event_after:
+            t_x, t_r = run.model.event_map(c, run.segments[si + 1][2], t1)
+            record = row if np.any(np.isclose(run.grid, t1, rtol=0, atol=1e-9)) else -1
+            row += record >= 0
+            ops.append(_Event(np.asarray(t_x, float), np.asarray(t_r, float), record))
+    if row != run.grid.size:
+        raise AssertionError(f"planned {row} output rows for {run.grid.size} output times")
+    return ops
+
+
+def _step_matrices(run, f, qc, dt):
+    """Φ (time-invariant models) and the noise factor on the noise subspace for one step size."""
+    s = run.idx
+    if run.model.time_invariant:
+        phi, qk = discrete_noise(f, qc, dt)
+        qs = qk[np.ix_(s, s)]
+    else:
+        phi, (_, qs) = None, discrete_noise(f[np.ix_(s, s)], qc[np.ix_(s, s)], dt)
+    factor = psd_factor(qs)
+    return phi, (factor if factor.shape[1] else None)
+
+
+@dataclass
+class _Sampler:
+    """What every chunk needs: the plan, the initial factors, the totals."""
+
+    ops: list
+    idx: np.ndarray
+    g: np.ndarray  # (n, 29) initial map
+    r_factor: np.ndarray  # (29, k_r)
+    m_factor: np.ndarray  # (n, k_m): Markov directions × steady-state σ
+    seed: int
+    carry_r: bool
+    sum_sq: np.ndarray
+    total: np.ndarray
+
+    def run_chunk(self, blocks):
+        """Propagate whole blocks ``[(index, size), …]`` of equal size and add them to the totals."""
+        nb, size = len(blocks), blocks[0][1]
+        rngs = [np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(b,))) for b, _ in blocks]
+        z_r = np.stack([g.standard_normal((self.r_factor.shape[1], size)) for g in rngs])
+        z_m = np.stack([g.standard_normal((self.m_factor.shape[1], size)) for g in rngs])
+        r = np.matmul(self.r_factor, z_r)  # (nb, 29, size)
+        x = np.matmul(self.g, r) + np.matmul(self.m_factor, z_m)
+        r = r if self.carry_r else None
+        self._record(0, x)
+        buf = np.empty_like(x)
+        noise_buf = {}
+        for op in self.ops:
+            if isinstance(op, _Event):
+                x = np.matmul(op.t_x, x) + np.matmul(op.t_r, r)
+            else:
+                np.matmul(op.phi, x, out=buf)
+                x, buf = buf, x
+                if op.noise is not None:
+                    z = noise_buf.get(op.noise.shape[1])
+                    if z is None:
+                        z = noise_buf[op.noise.shape[1]] = np.empty((nb, op.noise.shape[1], size))
+                    for i, g in enumerate(rngs):
+                        g.standard_normal(out=z[i])
+                    x[:, self.idx] += np.matmul(op.noise, z)
+            if op.record >= 0:
+                self._record(op.record, x)
+
+    def _record(self, row, x):
+        """Add each block's sums to the totals, in block order (chunk-independent rounding)."""
+        sq = np.einsum("bns,bns->bn", x, x)
+        sm = x.sum(axis=2)
+        for i in range(x.shape[0]):
+            self.sum_sq[row] += sq[i]
+            self.total[row] += sm[i]
+
+
+def _blocks(n_samples, chunk):
+    """Chunks of whole blocks ``[[(index, size), …], …]``; a short last block runs alone."""
+    sizes = [BLOCK] * (n_samples // BLOCK) + ([n_samples % BLOCK] if n_samples % BLOCK else [])
+    per = max(1, int(chunk) // BLOCK)
+    full = [(b, s) for b, s in enumerate(sizes) if s == BLOCK]
+    out = [full[i:i + per] for i in range(0, len(full), per)]
+    if sizes and sizes[-1] != BLOCK:
+        out.append([(len(sizes) - 1, sizes[-1])])
+    return out
+
+
+def _initial_factors(run):
+    """Factor of P_raw, and Markov directions scaled by their steady-state σ (zero-σ sources dropped)."""
+    c = run.scenario.C_ML
+    r_factor = psd_factor(run.p_raw)
+    b = run.model.markov_map(c)
+    keep = run.mvar > 0
+    return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mvar[keep])
+
+
+def _check_arguments(n_samples, seed, chunk):
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
+        raise ValueError(f"n_samples must be an integer of at least 2, got {n_samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if chunk is not None and (not isinstance(chunk, (int, np.integer)) or chunk < 1):
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+
+
+def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, progress=None, p_raw=None):
+    """Sample error histories of a scenario and compare their RMS with the covariance.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+    n_samples : int
+        Ensemble size N (at least 2).
+    seed : int
+        Non-negative seed; equal seeds give bit-identical results, whatever ``chunk``.
+    model : str, optional
+        ``"micron45"`` or ``"exact"``; default the scenario's.
+    only : str or iterable of str, optional
+        Keep only these error sources (as ``propagate --only`` takes them).
+    chunk : int, optional
+        Samples propagated together (memory ``~ 8 (n + 29) chunk`` bytes); rounded
+        down to whole blocks of :data:`BLOCK`, default :data:`DEFAULT_CHUNK`.
+    progress : callable, optional
+        Called with the number of samples done after each chunk.
+    p_raw : ndarray, shape (29, 29), optional
+        Covariance of the raw constants (any symmetric PSD matrix), replacing the scenario's diagonal one.
+
+    Returns
+    -------
+    MonteCarloResult
+        Ensemble RMS and mean per output time and state, beside √diag(P) of
+        :func:`micron_cov.propagation.propagate` on the same inputs.
+
+    Raises
+    ------
+    ValueError
+        If ``n_samples``, ``seed`` or ``chunk`` is invalid, or ``p_raw`` is not PSD.
+    """
+    _check_arguments(n_samples, seed, chunk)
+    covariance = prop.propagate(scenario, model=model, only=only, p_raw=p_raw)
+    start = _time.perf_counter()
+    run = prop._Run(scenario, model, only, p_raw)
+    ops = _plan(run)
+    g, r_factor, m_factor = _initial_factors(run)
+    n = g.shape[0]
+    sampler = _Sampler(ops, run.idx, g, r_factor, m_factor, int(seed), bool(scenario.events),
+                       np.zeros((run.grid.size, n)), np.zeros((run.grid.size, n)))
+    done = 0
+    chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
+    for blocks in _blocks(int(n_samples), chunk):
+        sampler.run_chunk(blocks)
+        done += sum(s for _, s in blocks)
+        if progress is not None:
+            progress(done)
+    n_steps = sum(isinstance(op, _Step) for op in ops)
+    rms = np.sqrt(sampler.sum_sq / n_samples)
+    return MonteCarloResult(covariance, int(n_samples), int(seed), rms, sampler.total / n_samples,
+                            _time.perf_counter() - start, n_steps, max(BLOCK, chunk // BLOCK * BLOCK),
+                            {"noise_rank": max((op.noise.shape[1] for op in ops
+                                                if isinstance(op, _Step) and op.noise is not None), default=0),
+                             "raw_rank": int(r_factor.shape[1]), "block": BLOCK})
+
+
+# --- figure ----------------------------------------------------------------------
+
+def plot_montecarlo(path, result, level=0.99, title=None):
+    """Ensemble RMS, covariance RMS and sampling band of the nine navigation errors (3 × 3 panels).
+
+    Parameters
+    ----------
+    path : path-like
+        PNG to write.
+    result : MonteCarloResult
+        A Monte Carlo run.
+    level : float
+        Level of the shaded band.
+    title : str, optional
+        Figure title; default scenario name, model and N.
+    """
+    from .plots import _AXES, _AXIS_NAMES, _ROWS, _pyplot, time_axis
+    from .units import display_factor
+
+    plt = _pyplot()
+    t, tlabel = time_axis(result.times)
+    lo, hi = result.band(level)
+    fig, axes = plt.subplots(3, 3, figsize=(12, 8.5), sharex=True, constrained_layout=True)
+    names = [s.name for s in result.states]
+    for row, (prefix, what) in enumerate(_ROWS):
+        for col, axis in enumerate(_AXES):
+            j = names.index(f"{prefix}_{axis}")
+            unit = result.states[j].unit
+            f = display_factor(unit)
+            ax = axes[row, col]
+            ax.fill_between(t, lo[:, j] / f, hi[:, j] / f, color="C0", alpha=0.25, lw=0,
+                            label=f"{100 * level:g}% sampling band")
+            ax.plot(t, result.cov_rms[:, j] / f, color="C0", lw=1.0, label="covariance √P")
+            ax.plot(t, result.rms[:, j] / f, color="C3", lw=0.9, ls="--", label=f"Monte Carlo, N = {result.n_samples}")
+            ax.set_title(f"RMS {_AXIS_NAMES[axis]} {what}", fontsize=10)
+            ax.set_ylabel(unit)
+            ax.set_ylim(bottom=0)
+            ax.grid(True, alpha=0.3)
+            if row == 2:
+                ax.set_xlabel(tlabel)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title or f"{result.scenario.name}: {result.model}, Monte Carlo against covariance")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
