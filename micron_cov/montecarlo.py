@@ -467,7 +467,7 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     n_steps = sum(isinstance(op, _Step) for op in ops)
     rms = np.sqrt(sampler.sum_sq / n_samples)
     return MonteCarloResult(covariance, int(n_samples), int(seed), rms, sampler.total / n_samples,
-                            _time.perf_counter() - start, n_steps, max(BLOCK, chunk // BLOCK * BLOCK),
+                            _time.perf_counter() - start, n_steps, min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)),
                             {"noise_rank": max((op.noise.shape[1] for op in ops
                                                 if isinstance(op, _Step) and op.noise is not None), default=0),
                              "raw_rank": int(r_factor.shape[1]), "block": BLOCK})
