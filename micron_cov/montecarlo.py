@@ -276,7 +276,7 @@ class MonteCarloResult:
 
 @dataclass
 class _Step:
-    """One step shared by every sample: ``x ← Φ x``, ``x[idx] += L z``, maybe record."""
+    """One step shared by every sample: ``x ← Φ x``, ``x[:s] += L z`` (noise states first), maybe record."""
 
     phi: np.ndarray
     noise: np.ndarray | None
@@ -322,6 +322,19 @@ def _plan(run):
     return ops
 
 
+def _permuted(ops, perm):
+    """The plan with the states reordered by ``perm`` (noise subspace first: the noise adds to a view)."""
+    cache, out = {}, []
+    for op in ops:
+        if isinstance(op, _Event):
+            out.append(_Event(op.t_x[np.ix_(perm, perm)], op.t_r[perm], op.record))
+            continue
+        if id(op.phi) not in cache:
+            cache[id(op.phi)] = (op.phi, op.phi[np.ix_(perm, perm)])
+        out.append(_Step(cache[id(op.phi)][1], op.noise, op.record))
+    return out
+
+
 def _step_matrices(run, f, qc, dt):
     """Φ (time-invariant models) and the noise factor on the noise subspace for one step size."""
     s = run.idx
@@ -339,7 +352,7 @@ class _Sampler:
     """What every chunk needs: the plan, the initial factors, the totals."""
 
     ops: list
-    idx: np.ndarray
+    n_noise: int  # the noise subspace is the leading block of the (permuted) states
     g: np.ndarray  # (n, 29) initial map
     r_factor: np.ndarray  # (29, k_r)
     m_factor: np.ndarray  # (n, k_m): Markov directions × steady-state σ
@@ -372,7 +385,7 @@ class _Sampler:
                         z = noise_buf[op.noise.shape[1]] = np.empty((nb, op.noise.shape[1], size))
                     for i, g in enumerate(rngs):
                         g.standard_normal(out=z[i])
-                    x[:, self.idx] += np.matmul(op.noise, z)
+                    x[:, :self.n_noise] += np.matmul(op.noise, z)
             if op.record >= 0:
                 self._record(op.record, x)
 
@@ -383,6 +396,18 @@ class _Sampler:
         for i in range(x.shape[0]):
             self.sum_sq[row] += sq[i]
             self.total[row] += sm[i]
+
+
+def _sampler(run, seed, carry_r):
+    """The sampler of a run (states permuted: noise subspace first) and the permutation back."""
+    ops = _plan(run)
+    g, r_factor, m_factor = _initial_factors(run)
+    n = g.shape[0]
+    perm = np.concatenate([run.idx, np.setdiff1d(np.arange(n), run.idx)])
+    zeros = np.zeros((run.grid.size, n))
+    sampler = _Sampler(_permuted(ops, perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
+                       zeros, zeros.copy())
+    return sampler, np.argsort(perm)
 
 
 def _blocks(n_samples, chunk):
@@ -403,6 +428,22 @@ def _initial_factors(run):
     b = run.model.markov_map(c)
     keep = run.mvar > 0
     return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mvar[keep])
+
+
+def _single_threaded_blas():
+    """One BLAS thread for the sampling loop, if threadpoolctl is there.
+
+    Each step is a few small matrix products (45 × 45 by 45 × 1000); a threaded
+    BLAS gains nothing on them and, on a loaded 2-core machine, its spinning
+    threads made the loop ten times slower.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional speed-up
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _check_arguments(n_samples, seed, chunk):
@@ -451,26 +492,23 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     _check_arguments(n_samples, seed, chunk)
     covariance = prop.propagate(scenario, model=model, only=only, p_raw=p_raw)
     start = _time.perf_counter()
-    run = prop._Run(scenario, model, only, p_raw)
-    ops = _plan(run)
-    g, r_factor, m_factor = _initial_factors(run)
-    n = g.shape[0]
-    sampler = _Sampler(ops, run.idx, g, r_factor, m_factor, int(seed), bool(scenario.events),
-                       np.zeros((run.grid.size, n)), np.zeros((run.grid.size, n)))
-    done = 0
-    chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
-    for blocks in _blocks(int(n_samples), chunk):
-        sampler.run_chunk(blocks)
-        done += sum(s for _, s in blocks)
-        if progress is not None:
-            progress(done)
-    n_steps = sum(isinstance(op, _Step) for op in ops)
-    rms = np.sqrt(sampler.sum_sq / n_samples)
-    return MonteCarloResult(covariance, int(n_samples), int(seed), rms, sampler.total / n_samples,
-                            _time.perf_counter() - start, n_steps, min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)),
-                            {"noise_rank": max((op.noise.shape[1] for op in ops
-                                                if isinstance(op, _Step) and op.noise is not None), default=0),
-                             "raw_rank": int(r_factor.shape[1]), "block": BLOCK})
+    with _single_threaded_blas():
+        run = prop._Run(scenario, model, only, p_raw)
+        sampler, back = _sampler(run, int(seed), bool(scenario.events))
+        done = 0
+        chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
+        for blocks in _blocks(int(n_samples), chunk):
+            sampler.run_chunk(blocks)
+            done += sum(s for _, s in blocks)
+            if progress is not None:
+                progress(done)
+    wall = _time.perf_counter() - start
+    steps = [op for op in sampler.ops if isinstance(op, _Step)]
+    diagnostics = {"noise_rank": max((op.noise.shape[1] for op in steps if op.noise is not None), default=0),
+                   "raw_rank": int(sampler.r_factor.shape[1]), "block": BLOCK}
+    return MonteCarloResult(covariance, int(n_samples), int(seed), np.sqrt(sampler.sum_sq[:, back] / n_samples),
+                            sampler.total[:, back] / n_samples, wall, len(steps),
+                            min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)), diagnostics)
 
 
 # --- figure ----------------------------------------------------------------------

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from conftest import LAB_C_ML, make_scenario
+from conftest import make_scenario
 from lab import LAB_ERRORS, lab_scenario
 from micron_cov import montecarlo as mcm
 from micron_cov import propagation as prop
@@ -274,7 +274,6 @@ def test_check_fails_without_the_raw_constants_at_an_attitude_change(monkeypatch
         t_x, t_r = real(self, c_old, c_new, t)
         return t_x, 0.0 * t_r
 
-    mc_wrong = None
     monkeypatch.setattr(Micron45, "event_map", forgetful)
     mc_wrong = monte_carlo(_heading_change(), 2000, seed=6)
     monkeypatch.undo()
