@@ -6,6 +6,8 @@ Anaheim, latitude 33.835°, C_ML of Eq. (3.3-8) orthonormalised, γ1 up, γ2 nor
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from conftest import make_scenario
@@ -36,4 +38,5 @@ def lab_scenario(**overrides):
     kw = dict(tau_drift=3600.0, tau_acc=600.0, mass_unbalance_coefficient=LAB_MASS_UNBALANCE)
     kw.update(overrides)
     errors = kw.pop("errors", LAB_ERRORS)
-    return make_scenario({k: np.asarray(v, float) for k, v in errors.items()}, **kw)
+    sc = make_scenario({k: np.asarray(v, float) for k, v in errors.items()}, **kw)
+    return dataclasses.replace(sc, name="lab_anaheim")
