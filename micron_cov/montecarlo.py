@@ -488,6 +488,12 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     ------
     ValueError
         If ``n_samples``, ``seed`` or ``chunk`` is invalid, or ``p_raw`` is not PSD.
+
+    Notes
+    -----
+    Φ and the noise factor of every step are computed once and shared by all
+    chunks; a time-varying model therefore holds one n × n Φ per step
+    (7 MB for the exact model over 12 h at 60 s).
     """
     _check_arguments(n_samples, seed, chunk)
     covariance = prop.propagate(scenario, model=model, only=only, p_raw=p_raw)
