@@ -209,7 +209,18 @@ class HarmonicTransition:
         return np.sum(a * np.cos(m * self.rate * t) + b * np.sin(m * self.rate * t), axis=0)
 
     def weights(self, times):
-        """Per-step weights of :attr:`blocks`: 1, cos Ωt, sin Ωt, cos 2Ωt, …; shape (k, 2K + 1)."""
+        """Per-step weights of :attr:`blocks`.
+
+        Parameters
+        ----------
+        times : array_like, shape (k,) [s]
+            Step start times.
+
+        Returns
+        -------
+        ndarray, shape (k, 2K + 1)
+            1, cos Ωt, sin Ωt, cos 2Ωt, sin 2Ωt, … at each time.
+        """
         times = np.atleast_1d(np.asarray(times, float))
         cols = [np.ones_like(times)]
         for m in range(1, (self.blocks.shape[0] + 1) // 2):
@@ -217,12 +228,34 @@ class HarmonicTransition:
         return np.column_stack(cols)
 
     def coupling_columns(self, times):
-        """``∫ e^{F_c(Δt−τ)} F_v(t + τ) dτ`` for each start time: shape (k, 9, 12)."""
+        """The time-varying columns of Φ, ``∫₀^Δt e^{F_c(Δt−τ)} F_v(t + τ) dτ``.
+
+        Parameters
+        ----------
+        times : array_like, shape (k,) [s]
+            Step start times t.
+
+        Returns
+        -------
+        ndarray, shape (k, 9, 12)
+            ``Φ[NAV, TV_COLS]`` of each step (SI).
+        """
         w = self.weights(times)
         return np.tensordot(w, self.blocks, axes=(1, 0))
 
     def __call__(self, t):
-        """Φ(t + Δt, t), shape (35, 35)."""
+        """Φ(t + Δt, t).
+
+        Parameters
+        ----------
+        t : float [s]
+            Step start.
+
+        Returns
+        -------
+        ndarray, shape (35, 35)
+            The transition matrix.
+        """
         phi = self.phi_const.copy()
         phi[:N_NAV, TV_COLS] += self.coupling_columns(t)[0]
         return phi
@@ -277,7 +310,18 @@ class Exact:
 
     # --- geometry -------------------------------------------------------------
     def rsa(self, t):
-        """RSA unit vectors γ1^L, γ2^L at time ``t`` [s] (L frame)."""
+        """RSA unit vectors at a time.
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        gamma1, gamma2 : ndarray, shape (3,)
+            γ1^L, γ2^L (L frame; inertially fixed, seen from the earth).
+        """
         s = self.scenario
         e = earth_rotation(s.latitude, s.constants.earth_rate, t)
         return e @ s.gamma1, e @ s.gamma2
@@ -360,14 +404,40 @@ class Exact:
         return out
 
     def dynamics(self, C_ML, t=0.0):
-        """F(t) [SI] for the attitude ``C_ML`` at time ``t`` [s], shape (35, 35)."""
+        """F(t) of MODEL.md §2.
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        ndarray, shape (35, 35) [SI]
+            ``F_c + F_v(t)``; the block on the navigation and Markov states does not depend on t.
+        """
         f = self.constant_dynamics(C_ML)
         f[:N_NAV, TV_COLS] = self.coupling(C_ML, t)
         return f
 
     # --- Φ ---------------------------------------------------------------------
     def harmonic(self, C_ML, dt):
-        """The (cached) exact transition builder for an attitude and a step [s]."""
+        """The exact transition builder for an attitude and a step, cached.
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        HarmonicTransition
+            Callable ``t`` → Φ(t + Δt, t).
+        """
         key = (np.asarray(C_ML, float).tobytes(), float(dt))
         if key not in self._cache:
             self._cache[key] = HarmonicTransition(self.constant_dynamics(C_ML), lambda t: self.coupling(C_ML, t),
@@ -397,10 +467,19 @@ class Exact:
 
     # --- maps --------------------------------------------------------------------
     def initial_map(self, C_ML, t):
-        """``G`` (35×29): identity on the nine initial conditions, selection of the raw constants.
+        """The states as a linear map of the 29 raw constants.
 
-        The states are the raw constants in their own frames, so G does not
-        depend on the attitude or the time.
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM (unused: the states are the raw constants in their own frames).
+        t : float [s]
+            Time (unused, for the same reason).
+
+        Returns
+        -------
+        ndarray, shape (35, 29)
+            ``G``: identity on the nine initial conditions, a selection of the raw constants.
         """
         g = np.zeros((N_STATES, src.N_CONSTANTS))
         g[:N_NAV, :N_NAV] = np.eye(N_NAV)
@@ -414,15 +493,39 @@ class Exact:
         return g
 
     def markov_map(self, C_ML):
-        """``B`` (35×6): random drift N, E, D on ε_r^L; accelerometer random x, y, z on ∇_r^M."""
+        """Directions of the six Markov sources.
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM (unused: ∇_r is a state in M, ε_r in L).
+
+        Returns
+        -------
+        ndarray, shape (35, 6)
+            ``B``: random drift N, E, D on ε_r^L; accelerometer random x, y, z on ∇_r^M.
+        """
         b = np.zeros((N_STATES, src.N_MARKOV))
         b[EX_DRIFT_RANDOM, 0:3] = np.eye(3)
         b[EX_ACC_RANDOM, 3:6] = np.eye(3)
         return b
 
     def event_map(self, C_old, C_new, t):
-        """``(T_x, T_r) = (I, 0)``: every state is a raw constant in its own frame (or in L).
+        """Remap at an attitude change: nothing to remap.
 
-        Only C_M^L changes at an attitude change; F and Φ are rebuilt with it.
+        Parameters
+        ----------
+        C_old, C_new : ndarray, shape (3, 3)
+            Case-to-level DCM before and after.
+        t : float [s]
+            Time of the event.
+
+        Returns
+        -------
+        T_x : ndarray, shape (35, 35)
+            Identity: every state is a raw constant in its own frame (M, or L for ε_r and the
+            navigation errors); only C_M^L changes, and F and Φ are rebuilt with it.
+        T_r : ndarray, shape (35, 29)
+            Zero.
         """
         return np.eye(N_STATES), np.zeros((N_STATES, src.N_CONSTANTS))
