@@ -167,6 +167,8 @@ class MonteCarloResult:
         Propagation steps per sample.
     chunk : int
         Samples propagated together.
+    diagnostics : dict
+        Rank of the discrete-noise factor, rank of the raw-constant factor, block size.
     """
 
     covariance: object
@@ -210,7 +212,18 @@ class MonteCarloResult:
         return self.n_samples * self.n_steps / max(self.wall_time, 1e-12)
 
     def band(self, level=0.99):
-        """Sampling band of the ensemble RMS around √diag(P) [SI] (see :func:`rms_band`)."""
+        """Sampling band of the ensemble RMS around √diag(P) (see :func:`rms_band`).
+
+        Parameters
+        ----------
+        level : float
+            Two-sided band level.
+
+        Returns
+        -------
+        lo, hi : ndarray, shape (N_t, n) [SI]
+            Band limits.
+        """
         return rms_band(self.cov_rms, self.n_samples, level)
 
     def inside(self, level=0.99, states=None):
@@ -236,14 +249,40 @@ class MonteCarloResult:
         return (mc >= lo[:, cols] - tol) & (mc <= hi[:, cols] + tol)
 
     def mean_inside(self, level=0.99, states=None):
-        """Whether the ensemble mean lies within ``±z σ/√N`` (see :func:`mean_band`); like :meth:`inside`."""
+        """Whether the ensemble mean lies within ``±z σ/√N`` (see :func:`mean_band`).
+
+        Parameters
+        ----------
+        level : float
+            Band level.
+        states : sequence of str, optional
+            State names; default every state.
+
+        Returns
+        -------
+        ndarray of bool, shape (N_t, len(states))
+            True where the mean is inside.
+        """
         cols = self._columns(states)
         half = mean_band(self.cov_rms[:, cols], self.n_samples, level)
         tol = 1e-9 * np.max(self.cov_rms[:, cols], axis=0)
         return np.abs(self.mean[:, cols]) <= half + tol
 
     def inside_fraction(self, level=0.99, states=None):
-        """Fraction of (time, state) points whose ensemble RMS is inside the band; ``states`` default nav."""
+        """Fraction of (time, state) points whose ensemble RMS is inside the band.
+
+        Parameters
+        ----------
+        level : float
+            Band level.
+        states : sequence of str, optional
+            States; default the nine navigation states.
+
+        Returns
+        -------
+        float
+            Fraction in [0, 1].
+        """
         return float(np.mean(self.inside(level, self._nav(states))))
 
     def familywise_level(self, false_alarm=1e-3, states=None):
