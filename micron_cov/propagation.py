@@ -278,12 +278,13 @@ def _segments(scenario):
     return [(bounds[i], bounds[i + 1], attitudes[i], i < len(scenario.events)) for i in range(len(attitudes))]
 
 
-def _step_plan(t0, t1, grid):
-    """Steps from t0 to t1 that land on every output time in between.
+def _step_plan(t0, t1, grid, steps=None):
+    """Steps from t0 to t1 that land on every propagation time ``steps`` (default: ``grid``) in between.
 
     Returns the list of step end times and, for each, whether it is an output time.
     """
-    inside = grid[(grid > t0 + 1e-9) & (grid < t1 - 1e-9)]
+    steps = grid if steps is None else steps
+    inside = steps[(steps > t0 + 1e-9) & (steps < t1 - 1e-9)]
     ends = np.append(inside, t1)
     return ends, np.isin(ends, grid)
 
@@ -467,6 +468,7 @@ class _Run:
         self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else np.asarray(p_raw, float)
         self.mvar, self.beta = markov_variances(scenario, self.only)
         self.grid = scenario.output_times()
+        self.steps = scenario.step_times() if hasattr(scenario, "step_times") else self.grid
         self.segments = _segments(scenario)
         self.idx = self._subspace()
 
@@ -533,7 +535,7 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     checks.check(*state.covariance(), 0.0)
     for si, (t0, t1, c, event_after) in enumerate(run.segments):
         f, qc = run.segment_matrices(c, t0)
-        ends, is_out = _step_plan(t0, t1, run.grid)
+        ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
         if event_after:
             is_out[-1] = False
         dts = np.diff(np.concatenate([[t0], ends]))
@@ -736,7 +738,7 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     checks = _Checks()
     for si, (t0, t1, c, event_after) in enumerate(run.segments):
         f, qc = run.segment_matrices(c, t0)
-        ends, is_out = _step_plan(t0, t1, run.grid)
+        ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
         t = t0
         for t_end, out in zip(ends, is_out):
             dt = float(t_end - t)

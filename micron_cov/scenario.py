@@ -21,6 +21,9 @@ Extensions to the SCENARIO.md contract (all optional):
 * ``errors.accelerometer.random.correlation_time`` may be a triad (model ``exact``).
 * An empty block (``errors:`` with everything commented out) means an absent block.
 * Numbers such as ``1e-5`` (no dot) are numbers, as in YAML 1.2, not text.
+* ``time.output_step`` -- record results only every output_step (a whole multiple
+  of ``time.step``, default ``step``) while still propagating at ``step``: a
+  30-day run at 1 s steps need not keep 2.6 million rows.
 """
 
 from __future__ import annotations
@@ -240,7 +243,8 @@ SCHEMA = Section(
         "rsa": Section({"gamma1": Numbers((3,), required=True), "gamma2": Numbers((3,), required=True)},
                        required=True),
         "time": Section({"duration": Quantity("time", POSITIVE, required=True),
-                         "step": Quantity("time", POSITIVE, required=True)}, required=True),
+                         "step": Quantity("time", POSITIVE, required=True),
+                         "output_step": Quantity("time", POSITIVE)}, required=True),  # a multiple of step
         "vertical_channel": Section({"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber()}),
         "errors": ERRORS,
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
@@ -314,7 +318,7 @@ class Scenario:
     duration : float [s]
         Length of the run.
     step : float [s]
-        Output step (and the propagation step of micron45).
+        Propagation step (of micron45), and the output step unless ``output_step`` is given.
     tau_vertical : float [s]
         Vertical-channel time constant τ (Appendix A).
     zeta : float [-]
@@ -342,6 +346,8 @@ class Scenario:
         self-contained: ``scenario_from_dict(s.document)`` rebuilds the scenario.
     source : str or None
         Path of the file it came from.
+    output_step : float or None [s]
+        Output step, a whole multiple of ``step``; None means ``step``.
     """
 
     name: str
@@ -363,17 +369,34 @@ class Scenario:
     notes: tuple = ()
     document: dict = field(default_factory=dict)
     source: str | None = None
+    output_step: float | None = None
 
     @property
     def n_steps(self):
-        """Number of output steps (the last one may be shorter if the step does not divide the duration)."""
+        """Number of propagation steps (the last one may be shorter if the step does not divide the duration)."""
         return int(np.ceil(self.duration / self.step - 1e-9))
 
-    def output_times(self):
-        """Output times [s], t0 = 0 included, the duration included."""
+    @property
+    def output_stride(self):
+        """Propagation steps per output step (1 unless ``output_step`` is given)."""
+        if self.output_step is None:
+            return 1
+        return max(1, int(round(self.output_step / self.step)))
+
+    def step_times(self):
+        """Propagation times [s] at ``step``, t0 = 0 included, the duration included."""
         times = np.arange(self.n_steps + 1, dtype=float) * self.step
         times[-1] = self.duration
         return times
+
+    def output_times(self):
+        """Output times [s]: every ``output_stride``-th propagation time, t0 and the duration included."""
+        times = self.step_times()
+        stride = self.output_stride
+        if stride == 1:
+            return times
+        out = times[::stride]
+        return out if out[-1] == times[-1] else np.append(out, times[-1])
 
 
 
@@ -777,7 +800,7 @@ def _deep_merge(base, override):
 def _build(values, document, source, notes):
     """The Scenario from walked ``values`` (checks that involve several values happen here)."""
     model = values.get("model", DEFAULTS["model"])
-    duration, step = _time(values["time"])
+    duration, step, output_step = _time(values["time"])
     gamma1, gamma2 = _rsa(values["rsa"], model, notes)
     errors, taus = _errors(values.get("errors", {}), model)
     vertical = values.get("vertical_channel", {})
@@ -802,6 +825,7 @@ def _build(values, document, source, notes):
         notes=tuple(notes),
         document=document,
         source=source,
+        output_step=output_step,
     )
 
 
@@ -829,7 +853,21 @@ def _time(section):
     if duration / step > MAX_STEPS:
         raise ScenarioError("time.step", f"expected at most {MAX_STEPS:.0e} steps, got {duration / step:.3g} "
                                          f"({duration:g} s / {step:g} s)")
-    return duration, step
+    return duration, step, _output_step(section.get("output_step"), duration, step)
+
+
+def _output_step(output_step, duration, step):
+    """The output step [s]: None if not given, else a whole multiple of the step within the run."""
+    if output_step is None:
+        return None
+    ratio = output_step / step
+    if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * max(ratio, 1.0)):
+        raise ScenarioError("time.output_step", f"expected a whole multiple of time.step ({step:g} s), "
+                                                f"got {output_step:g} s ({ratio:.6g} steps)")
+    if output_step > duration * (1 + 1e-12):
+        raise ScenarioError("time.output_step", f"expected an output step no longer than the duration "
+                                                f"({duration:g} s), got {output_step:g} s")
+    return float(round(ratio) * step)
 
 
 def _attitude(section, path, notes):
