@@ -48,7 +48,10 @@ from .units import KINDS, parse_quantity
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "SCHEMA"]
 
 # --- limits ------------------------------------------------------------------
-MAX_BYTES = 5 * 1024 * 1024  # largest scenario or instrument file [bytes]
+MAX_BYTES = 1024 * 1024  # largest scenario or instrument file [bytes] (a scenario is a few kB)
+MAX_LINES = 50_000  # lines per file, counted before parsing
+MAX_PARSED_NODES = 20_000  # YAML nodes composed per file before aliases (a scenario has a few hundred)
+MAX_INT_DIGITS = 400  # longer integer literals exceed any float (1.8e308); kept as a marker, never converted
 MAX_DEPTH = 20  # deepest nesting of mappings and lists (a scenario needs 7)
 MAX_ALIASES = 100  # YAML aliases per file
 MAX_NODES = 100_000  # YAML nodes per file, aliases expanded (billion laughs)
@@ -476,9 +479,14 @@ class _Loader(yaml.SafeLoader):
         super().__init__(stream)
         self._depth = 0
         self._aliases = 0
+        self._nodes = 0
 
     def compose_node(self, parent, index):
         mark = self.peek_event().start_mark
+        self._nodes += 1
+        if self._nodes > MAX_PARSED_NODES:
+            raise _LimitError(None, None, f"more than {MAX_PARSED_NODES} YAML values; a scenario has a few hundred",
+                              mark)
         if self.check_event(yaml.AliasEvent):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
@@ -503,6 +511,32 @@ class _Loader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+    def construct_yaml_int(self, node):
+        """An integer; one too long to be a finite float becomes a :class:`_HugeInt` marker, never converted."""
+        digits = len(node.value.replace("_", "").lstrip("+-"))
+        if digits > MAX_INT_DIGITS:
+            return _HugeInt.marker(digits, node.value.startswith("-"))
+        return super().construct_yaml_int(node)
+
+
+class _HugeInt(int):
+    """Stands for an integer literal of ``digits`` digits (> MAX_INT_DIGITS) without converting it.
+
+    Its value is ±10**MAX_INT_DIGITS, which no float holds, so every check that
+    needs a finite number refuses it with the key path; ``digits`` keeps the
+    length for the message.
+    """
+
+    digits = 0
+
+    @classmethod
+    def marker(cls, digits, negative):
+        value = cls(-(10**MAX_INT_DIGITS) if negative else 10**MAX_INT_DIGITS)
+        value.digits = digits
+        return value
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
@@ -528,6 +562,9 @@ def _read_yaml(path, where):
         raise ScenarioError(where, f"cannot read {path}: {exc.strerror or exc}") from None
     if len(data) > MAX_BYTES:
         raise ScenarioError(where, f"{path} is larger than {MAX_BYTES // 2**20} MB; a scenario is a few kB")
+    lines = data.count(b"\n")
+    if lines > MAX_LINES:
+        raise ScenarioError(where, f"{path} has {lines} lines, more than {MAX_LINES}; a scenario is a few hundred")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -653,7 +690,8 @@ def _describe(value):
     if isinstance(value, int):
         if abs(value) < 10**15:
             return f"the number {value}"
-        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+        digits = getattr(value, "digits", 0) or int(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits} digits"
     if isinstance(value, float):
         return f"the number {value!r}"
     if isinstance(value, str):
@@ -876,6 +914,10 @@ def _attitude(section, path, notes):
         angles = section["euler"]
         return _frozen(euler_to_dcm(angles["roll"], angles["pitch"], angles["heading"]))
     matrix, path = section["C_ML"], f"{path}.C_ML"
+    worst = np.unravel_index(int(np.argmax(np.abs(matrix))), matrix.shape)
+    if abs(matrix[worst]) > 1 + NOT_A_ROTATION:
+        raise ScenarioError(path, f"not a rotation: expected direction cosines between -1 and 1, "
+                                  f"got {matrix[worst]:.6g} at [{worst[0]}][{worst[1]}]")
     defect, det = rotation_defect(matrix), float(np.linalg.det(matrix))
     if not (det > 0 and defect < NOT_A_ROTATION):
         raise ScenarioError(path, f"not a rotation: expected an orthonormal matrix with determinant +1 "
@@ -892,12 +934,13 @@ def _rsa(section, model, notes):
     unit = {}
     for key in ("gamma1", "gamma2"):
         vector, path = section[key], f"rsa.{key}"
-        norm = float(np.linalg.norm(vector))
+        largest = float(np.max(np.abs(vector)))
+        norm = largest * float(np.linalg.norm(vector / largest)) if largest > 0 else 0.0  # no overflow
         if not norm > ZERO_LENGTH:
             raise ScenarioError(path, f"expected a spin-axis direction (a non-zero vector), got length {norm:.3g}")
         if abs(norm - 1.0) > 1e-12:
             notes.append(f"{path} normalised (its length was {norm:.6g})")
-        unit[key] = _frozen(vector / norm)
+        unit[key] = _frozen((vector / largest) / (norm / largest))
     cosine = float(unit["gamma1"] @ unit["gamma2"])
     if abs(cosine) > PARALLEL_RSA:
         raise ScenarioError("rsa.gamma2", f"expected a spin axis not parallel to gamma1 (|γ1·γ2| <= {PARALLEL_RSA}), "

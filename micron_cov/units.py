@@ -124,7 +124,7 @@ def parse_quantity(value, kind, path):
     if isinstance(value, bool) or not isinstance(value, (str, int, float)):
         raise ScenarioError(path, f"expected {example}, got {type(value).__name__}")
     if not isinstance(value, str):
-        raise ScenarioError(path, f"missing unit: expected {example}, got the bare number {value!r}")
+        raise ScenarioError(path, f"missing unit: expected {example}, got the bare number {_show_number(value)}")
     if len(value) > 200:
         raise ScenarioError(path, f"quantity string too long ({len(value)} characters)")
     match = _NUMBER.match(value)
@@ -151,6 +151,13 @@ def parse_quantity(value, kind, path):
     if not math.isfinite(si):
         raise ScenarioError(path, f"value is not finite: {value!r}")
     return si
+
+
+def _show_number(value):
+    """A bare number for a message; never formats a huge integer (Python refuses > 4300 digits)."""
+    if isinstance(value, int) and abs(value) >= 10**15:
+        return f"(an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits)"
+    return repr(value)
 
 
 def _is_undefined(token):

@@ -519,16 +519,16 @@ def test_a_few_aliases_are_fine(tmp_path):
 
 
 def test_oversize_file_refused(tmp_path):
-    path = write(tmp_path, scenario_text() + ("# padding padding padding padding\n" * 160_000))
-    assert path.stat().st_size > 5 * 2**20
+    path = write(tmp_path, scenario_text() + ("# padding padding padding padding padding padding\n" * 22_000))
+    assert path.stat().st_size > 2**20
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
-    assert_error(info.value, "", "larger than 5 MB")
+    assert_error(info.value, "", "larger than 1 MB")
 
 
-def test_huge_integer_literal_does_not_crash(tmp_path):
+def test_huge_integer_literal_names_its_key(tmp_path):
     err = error_of(tmp_path, rsa="rsa:\n  gamma1: [" + "9" * 5000 + ", 0, 0]\n  gamma2: [1, 0, 0]")
-    assert_error(err, "", "cannot read a value")
+    assert_error(err, "rsa.gamma1[0]", "finite number", "5000 digits")
 
 
 # --- key errors ------------------------------------------------------------------------------
