@@ -17,7 +17,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual"]
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "stiff_halvings"]
+
+#: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
+#: Its ``expm(−F Δt)`` block grows as e^{|λ| Δt}, and ``Q_k = Φ E₁₂`` cancels that
+#: growth, losing about |λ| Δt / ln 10 digits (all of them at β Δt = 60 for a
+#: 1 s correlation time and a 60 s step).
+STIFF_LIMIT = 1.0
 
 
 def balanced_expm(m):
@@ -88,6 +94,9 @@ def discrete_noise(F, Qc, dt):
     n = F.shape[0]
     if not np.any(Qc):
         return transition_matrix(F, dt), np.zeros((n, n))
+    halvings = stiff_halvings(F, dt)
+    if halvings:
+        return _doubled_noise(F, Qc, dt, halvings)
     m = np.zeros((2 * n, 2 * n))
     m[:n, :n] = -F * dt
     m[:n, n:] = Qc * dt
@@ -118,3 +127,40 @@ def lyapunov_residual(F, Qc, Phi, Qk):
         ``F Q_k + Q_k Fᵀ + Q_c − Φ Q_c Φᵀ`` (zero for an exact ``Q_k``).
     """
     return F @ Qk + Qk @ F.T + Qc - Phi @ Qc @ Phi.T
+
+
+def stiff_halvings(F, dt):
+    """How many times to halve a step so that Van Loan's method keeps its digits.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n) [1/s]
+        Dynamics matrix.
+    dt : float [s]
+        Step.
+
+    Returns
+    -------
+    int
+        Smallest ``s >= 0`` with ``max |λ(F)| Δt / 2**s <= STIFF_LIMIT``.
+    """
+    if not np.any(F):
+        return 0
+    balanced = matrix_balance(F, permute=False)[0]
+    radius = float(np.max(np.abs(np.linalg.eigvals(balanced)))) * abs(dt)
+    if not np.isfinite(radius) or radius <= STIFF_LIMIT:
+        return 0
+    return int(np.ceil(np.log2(radius / STIFF_LIMIT)))
+
+
+def _doubled_noise(F, Qc, dt, halvings):
+    """Φ and Q_k over ``dt`` from ``dt / 2**halvings`` by doubling: ``Q_2h = Φ_h Q_h Φ_hᵀ + Q_h``.
+
+    Every doubling adds two PSD terms, so nothing cancels however stiff F is.
+    """
+    phi, qk = discrete_noise(F, Qc, dt / 2.0**halvings)
+    for _ in range(halvings):
+        qk = phi @ qk @ phi.T + qk
+        qk = 0.5 * (qk + qk.T)
+        phi = phi @ phi
+    return phi, qk

@@ -34,7 +34,7 @@ from .errors import CovarianceError
 from .model import build_model
 
 __all__ = ["Result", "propagate", "propagate_direct", "noise_subspace", "raw_covariance",
-           "initial_covariance", "markov_noise"]
+           "initial_covariance", "markov_noise", "scaled_asymmetry"]
 
 #: Smallest eigenvalue of the correlation matrix accepted as PSD round-off.
 PSD_TOLERANCE = 1e-9
@@ -425,12 +425,10 @@ class _Factored:
         return self.variances(self.psi[:, None, :], self.m[None])[0]
 
     def covariance(self):
-        """Full P (n × n) and its relative asymmetry before symmetrising."""
+        """Full P (n × n) and its asymmetry before symmetrising, as a correlation (see :func:`scaled_asymmetry`)."""
         p = self.psi @ self.p_raw @ self.psi.T
         p[np.ix_(self.idx, self.idx)] += self.m
-        scale = max(float(np.max(np.abs(np.diag(p)))), np.finfo(float).tiny)
-        asym = float(np.max(np.abs(p - p.T))) / scale
-        return 0.5 * (p + p.T), asym
+        return 0.5 * (p + p.T), scaled_asymmetry(p)
 
     def remap(self, t_x, t_r):
         """Apply an attitude-change map ``x ← T_x x + T_r r``."""
@@ -438,6 +436,31 @@ class _Factored:
         t_s = t_x[np.ix_(self.idx, self.idx)]
         m = t_s @ self.m @ t_s.T
         self.m = 0.5 * (m + m.T)
+
+
+def scaled_asymmetry(p):
+    """Largest ``|P_ij − P_ji| / sqrt(P_ii P_jj)`` (states of zero variance left out).
+
+    Measured on the correlation scale, so that an asymmetry between two attitude
+    states (rad², ~1e-8) is not hidden behind the position variances (m², ~1e8).
+
+    Parameters
+    ----------
+    p : ndarray, shape (n, n) [SI²]
+        A covariance as computed, before symmetrising.
+
+    Returns
+    -------
+    float [-]
+        0 for an exactly symmetric P.
+    """
+    d = np.abs(np.diag(p))
+    keep = d > 0
+    if not keep.any():
+        return 0.0
+    scale = 1.0 / np.sqrt(d[keep])
+    sub = p[np.ix_(keep, keep)] * scale[:, None] * scale[None, :]
+    return float(np.max(np.abs(sub - sub.T)))
 
 
 def _runs(dts):
