@@ -11,8 +11,11 @@ import contextlib
 import hashlib
 import json
 import os
+import platform
 import shutil
+import signal
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +23,8 @@ import numpy as np
 from . import __version__
 from .units import display_factor
 
-__all__ = ["ResultWriter", "rms_table", "write_rms_csv", "summary_dict", "write_summary", "inputs_hash",
-           "format_number"]
+__all__ = ["ResultWriter", "rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
+           "write_summary", "inputs_hash", "format_number", "si_unit", "InterruptedAfterWrite"]
 
 
 def format_number(x):
@@ -40,8 +43,43 @@ def format_number(x):
     return f"{x:.12g}"
 
 
+class InterruptedAfterWrite(KeyboardInterrupt):
+    """Ctrl-C arrived while the finished files were being moved into place: they are complete."""
+
+
+@contextlib.contextmanager
+def sigint_deferred():
+    """Hold Ctrl-C (SIGINT) until the block has finished, then deliver it.
+
+    Only in the main thread (the only one that receives signals); elsewhere a
+    plain block. Yields a list that holds the signal number if one arrived.
+    """
+    received = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield received
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if received and previous not in (signal.SIG_IGN, None):
+        if callable(previous) and previous is not signal.default_int_handler:
+            previous(signal.SIGINT, None)
+        else:
+            raise KeyboardInterrupt
+
+
 class ResultWriter(contextlib.AbstractContextManager):
     """Write a set of result files into ``outdir`` atomically.
+
+    Files are staged in a hidden directory beside ``outdir`` and moved into it
+    only when the block ends without an exception. On an exception or Ctrl-C
+    the staging directory, and any parent directories this writer created, are
+    removed. Ctrl-C is held while the staging directory is created and while
+    files are moved or removed, so that no interrupt can leave a staging
+    directory or half of a set of files behind; one that arrives during the
+    final move is delivered afterwards as :class:`InterruptedAfterWrite`.
 
     Parameters
     ----------
@@ -57,12 +95,20 @@ class ResultWriter(contextlib.AbstractContextManager):
     def __init__(self, outdir):
         self.outdir = Path(outdir)
         self._tmp = None
+        self._made = []
 
     def __enter__(self):
-        parent = self.outdir.absolute().parent
-        parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.outdir.name}.tmp-", dir=parent))
-        os.chmod(self._tmp, 0o755)
+        with sigint_deferred():
+            parent = self.outdir.absolute().parent
+            missing = [d for d in [parent, *parent.parents] if not d.exists()]
+            parent.mkdir(parents=True, exist_ok=True)
+            self._made = missing  # deepest first
+            try:
+                self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.outdir.name}.tmp-", dir=parent))
+                os.chmod(self._tmp, 0o755)
+            except BaseException:
+                self._remove_made()
+                raise
         return self
 
     def path(self, name):
@@ -70,13 +116,26 @@ class ResultWriter(contextlib.AbstractContextManager):
         return self._tmp / name
 
     def __exit__(self, exc_type, exc, tb):
-        try:
-            if exc_type is None:
-                self._commit()
-        finally:
-            if self._tmp is not None:
-                shutil.rmtree(self._tmp, ignore_errors=True)
+        with sigint_deferred() as received:
+            try:
+                if exc_type is None:
+                    self._commit()
+                    self._made = []
+            finally:
+                if self._tmp is not None:
+                    shutil.rmtree(self._tmp, ignore_errors=True)
+                    self._tmp = None
+                self._remove_made()
+            if received and exc_type is None:
+                received.clear()
+                raise InterruptedAfterWrite(f"interrupted after the results were written to {self.outdir}")
         return False
+
+    def _remove_made(self):
+        for d in self._made:
+            with contextlib.suppress(OSError):
+                d.rmdir()  # only if still empty
+        self._made = []
 
     def _commit(self):
         if not self.outdir.exists():
@@ -137,6 +196,83 @@ def write_rms_csv(path, result):
     write_csv(path, *rms_table(result))
 
 
+_SI_UNITS = {
+    "rad": "rad", "mrad": "rad", "urad": "rad", "deg": "rad", "arcmin": "rad", "arcsec": "rad",
+    "m/s": "m/s", "ft/s": "m/s", "kts": "m/s", "m": "m", "km": "m", "ft": "m", "nm": "m",
+    "s": "s", "min": "s", "hr": "s", "deg/hr": "rad/s", "rad/s": "rad/s", "ug": "m/s^2", "m/s^2": "m/s^2",
+    "ppm": "-", "-": "-", "deg/hr/g": "rad s/m", "rad s/m": "rad s/m",
+}
+
+
+def si_unit(display_unit):
+    """The SI unit that a display unit is converted to inside micron-cov.
+
+    Parameters
+    ----------
+    display_unit : str
+        A unit accepted by :func:`micron_cov.units.display_factor`.
+
+    Returns
+    -------
+    str
+        ``rad``, ``m/s``, ``m``, ``s``, ``rad/s``, ``m/s^2``, ``-`` or ``rad s/m``.
+    """
+    return _SI_UNITS[display_unit]
+
+
+def write_rms_json(path, result):
+    """Write ``rms.json``: the table of ``rms.csv`` as JSON, 12 significant digits.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    result : Result
+        A propagation result.
+
+    Notes
+    -----
+    ``{"t_s": [...], "states": {NAME: {"unit": UNIT, "rms": [...]}, ...}}`` with
+    the RMS in the display unit ``UNIT``.
+    """
+    rms = result.rms_display()
+    doc = {"t_s": [float(format_number(t)) for t in result.times],
+           "states": {s.name: {"unit": s.unit, "rms": [float(format_number(v)) for v in rms[:, j]]}
+                      for j, s in enumerate(result.states)}}
+    with open(path, "w") as fh:
+        json.dump(doc, fh, separators=(",", ":"))
+        fh.write("\n")
+
+
+def write_covariance_npz(path, result):
+    """Write the full covariance snapshots as a numpy ``.npz`` archive.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination (``covariance.npz``).
+    result : Result
+        A propagation result; its ``snapshots`` (or, if there are none, its
+        final covariance) are written.
+
+    Notes
+    -----
+    Arrays: ``times`` (k,) [s]; ``covariance`` (k, n, n) in SI (the product of
+    the two states' ``units``); ``states`` (n,) names; ``units`` (n,) SI units;
+    ``display_units`` (n,). Read with ``numpy.load(path)`` (no pickle needed).
+    """
+    if result.snapshots:
+        times = np.array(sorted(result.snapshots), dtype=float)
+        cov = np.stack([result.snapshots[t] for t in times])
+    else:
+        times = np.array([result.times[-1]], dtype=float)
+        cov = result.covariance[None]
+    np.savez_compressed(
+        path, times=times, covariance=cov, states=np.array(result.names),
+        units=np.array([si_unit(s.unit) for s in result.states]),
+        display_units=np.array([s.unit for s in result.states]))
+
+
 def inputs_hash(scenario):
     """SHA-256 of the scenario's merged document (canonical JSON).
 
@@ -154,13 +290,15 @@ def inputs_hash(scenario):
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def summary_dict(result):
+def summary_dict(result, run=None):
     """Contents of ``summary.json``.
 
     Parameters
     ----------
     result : Result
         A propagation result.
+    run : dict, optional
+        More entries of the ``run`` log (the command line, a UTC timestamp …).
 
     Returns
     -------
@@ -187,11 +325,14 @@ def summary_dict(result):
             "scenario": sc.source,
             "inputs_sha256": inputs_hash(sc),
             "wall_time_s": round(float(result.wall_time), 6),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            **(run or {}),
         },
     }
 
 
-def write_summary(path, result, extra=None):
+def write_summary(path, result, extra=None, run=None):
     """Write ``summary.json``.
 
     Parameters
@@ -202,8 +343,10 @@ def write_summary(path, result, extra=None):
         A propagation result.
     extra : dict, optional
         More top-level entries.
+    run : dict, optional
+        More entries of the ``run`` log (see :func:`summary_dict`).
     """
-    doc = summary_dict(result)
+    doc = summary_dict(result, run)
     doc.update(extra or {})
     with open(path, "w") as fh:
         json.dump(doc, fh, indent=2, sort_keys=False, default=_json_default)

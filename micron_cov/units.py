@@ -146,7 +146,9 @@ def parse_quantity(value, kind, path):
     wanted = _registry().get_dimensionality(dims) if dims != "[]" else None
     dims_ok = (found_dims == "dimensionless") if wanted is None else (found_dims == str(wanted))
     if not dims_ok or (needs_angle is True and not has_angle) or (needs_angle is False and has_angle):
-        raise ScenarioError(path, f"wrong unit: expected {example}, got {value!r}")
+        odd = next((t for t in tokens if t not in _KNOWN_TOKENS and t not in _ANGLE_TOKENS), None)
+        hint = _suggest(odd) if odd else ""
+        raise ScenarioError(path, f"wrong unit: expected {example}, got {value!r}{hint}")
     si = number * factor
     if not math.isfinite(si):
         raise ScenarioError(path, f"value is not finite: {value!r}")

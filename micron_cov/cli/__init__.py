@@ -34,3 +34,4 @@ def main():
 
 from . import propagate as _propagate  # noqa: E402,F401  (registers the command)
 from . import states as _states  # noqa: E402,F401
+from . import check as _check  # noqa: E402,F401

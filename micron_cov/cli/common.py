@@ -21,8 +21,8 @@ class MicronGroup(click.Group):
             return super().invoke(ctx)
         except MicronCovError as exc:
             fail(str(exc))
-        except KeyboardInterrupt:
-            click.echo("micron-cov: interrupted; no results written", err=True)
+        except KeyboardInterrupt as exc:  # an InterruptedAfterWrite says where the complete results are
+            click.echo(f"micron-cov: {exc or 'interrupted; no results written'}", err=True)
             sys.exit(130)
 
 

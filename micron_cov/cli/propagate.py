@@ -6,6 +6,9 @@ import click
 
 from . import main
 from .common import fail, print_nav_table
+from .progress import RunProgress, run_log
+
+FORMATS = ("csv", "json", "npz")
 
 
 @main.command()
@@ -17,47 +20,144 @@ from .common import fail, print_nav_table
               help="Override the scenario's model.")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. mesg1.bias_drift.x, accelerometer.bias, mesg1, aro).")
+@click.option("--format", "formats", metavar="FMT[,FMT…]", default="csv", show_default=True,
+              help="Result files besides summary.json: csv (rms.csv), json (rms.json), "
+                   "npz (covariance.npz, full covariance snapshots).")
+@click.option("--snapshots", metavar="TIME[,TIME…]", default=None,
+              help="Times of the full covariance snapshots in covariance.npz, e.g. '1h,6h,12h' "
+                   "(implies --format npz; default: the final time).")
+@click.option("--progress/--no-progress", "show_progress", default=None,
+              help="Show progress [default: a bar on a terminal for runs longer than about a second].")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def propagate(scenario_file, outdir, plot, model, only, quiet):
+def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet):
     """Propagate the covariance of the scenario in FILE.
 
     Writes DIR/rms.csv (RMS of every state at every output time, display
     units), DIR/summary.json (terminal and peak RMS in SI, PSD checks, run
-    log) and, with --plot, DIR/rms.png. Files appear only when the run has
-    succeeded.
+    log), with --format json DIR/rms.json, with --format npz or --snapshots
+    DIR/covariance.npz, and with --plot DIR/rms.png. Files appear only when
+    the run has succeeded; Ctrl-C leaves none (exit code 130).
 
     \b
     Example:
       micron-cov propagate scenarios/fig_3_3_2.yaml -o out/fig332 --plot
       micron-cov propagate scenarios/lab_anaheim.yaml --only mesg1.bias_drift.x
+      micron-cov propagate scenarios/lab_anaheim.yaml --snapshots 1h,6h,12h
     """
-    from ..output import ResultWriter, write_rms_csv, write_summary
+    from ..output import (ResultWriter, write_covariance_npz, write_rms_csv, write_rms_json,
+                          write_summary)
     from ..propagation import propagate as run_propagation
     from ..scenario import load_scenario
     from ..sources import select_sources
 
+    log = run_log()
+    chosen = parse_formats(formats, snapshots is not None)
     scenario = load_scenario(scenario_file)
+    snap_times = parse_snapshots(snapshots, scenario) if snapshots is not None else ()
     selection = None
     if only is not None:
         try:
             selection = select_sources(only)
         except ValueError as exc:
             fail(f"--only: {exc}")
-    result = run_propagation(scenario, model=model, only=selection)
+    with RunProgress(scenario.duration, show_progress, quiet) as progress:
+        result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
     outdir = outdir or f"out/{scenario.name}"
+    written = ["summary.json"]
     with ResultWriter(outdir) as writer:
-        write_rms_csv(writer.path("rms.csv"), result)
-        write_summary(writer.path("summary.json"), result)
+        if "csv" in chosen:
+            write_rms_csv(writer.path("rms.csv"), result)
+            written.insert(0, "rms.csv")
+        if "json" in chosen:
+            write_rms_json(writer.path("rms.json"), result)
+            written.append("rms.json")
+        if "npz" in chosen:
+            write_covariance_npz(writer.path("covariance.npz"), result)
+            written.append("covariance.npz")
+        write_summary(writer.path("summary.json"), result, run=log)
         if plot:
             from ..plots import plot_rms
 
             plot_rms(writer.path("rms.png"), result)
+            written.append("rms.png")
     if not quiet:
-        for note in scenario.notes:
-            click.echo(f"note: {note}")
-        d = result.diagnostics
-        print_nav_table(result, f"{scenario.name}: model {result.model}, {len(result.states)} states, "
-                                f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s")
-        click.echo(f"  P symmetric PSD: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
-                   f"asymmetry {d['symmetry_error']:.1e}")
-        click.echo(f"wrote {outdir}/rms.csv, summary.json" + (", rms.png" if plot else ""))
+        report(scenario, result, snap_times, snapshots)
+        click.echo(f"wrote {outdir}/{', '.join(written)}")
+
+
+def report(scenario, result, snap_times, snapshots_text):
+    """Print the loader's notes, the navigation table and the PSD checks of a finished run."""
+    for note in scenario.notes:
+        click.echo(f"note: {note}")
+    if snapshots_text is not None:
+        asked = [t.strip() for t in snapshots_text.split(",")]
+        kept = sorted(result.snapshots)
+        for text, t in zip(asked, snap_times):
+            nearest = min(kept, key=lambda k: abs(k - t))
+            if abs(nearest - t) > 1e-6:
+                click.echo(f"note: snapshot {text} taken at the nearest output time, {nearest:g} s")
+    d = result.diagnostics
+    print_nav_table(result, f"{scenario.name}: model {result.model}, {len(result.states)} states, "
+                            f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s")
+    click.echo(f"  P symmetric PSD: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
+               f"asymmetry {d['symmetry_error']:.1e}")
+
+
+def parse_formats(text, snapshots_given):
+    """The set of result formats named in ``--format`` (npz added when snapshots are asked for).
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated format names.
+    snapshots_given : bool
+        Whether ``--snapshots`` was given.
+
+    Returns
+    -------
+    set of str
+        A subset of :data:`FORMATS`.
+    """
+    import difflib
+
+    chosen = set()
+    for word in (w.strip().lower() for w in text.split(",")):
+        if word not in FORMATS:
+            close = difflib.get_close_matches(word, FORMATS, n=1, cutoff=0.5)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            fail(f"--format: expected csv, json or npz, got {word!r}{hint}")
+        chosen.add(word)
+    if snapshots_given:
+        chosen.add("npz")
+    return chosen
+
+
+def parse_snapshots(text, scenario):
+    """Snapshot times [s] from ``--snapshots`` ('1h,6h,12h', '3600 s', '1 hr'), each inside the run.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated times with units.
+    scenario : Scenario
+        The run they belong to.
+
+    Returns
+    -------
+    tuple of float [s]
+        The times, in the order given.
+    """
+    from ..errors import ScenarioError
+    from ..units import parse_quantity
+
+    times = []
+    for i, item in enumerate(t.strip() for t in text.split(",")):
+        where = f"--snapshots[{i}]"
+        try:
+            t = parse_quantity(item, "time", where)
+        except ScenarioError as exc:
+            fail(str(exc))
+        if not 0.0 <= t <= scenario.duration * (1 + 1e-12):
+            fail(f"{where}: expected a time inside the run (0 s to {scenario.duration:g} s), got {item!r}")
+        times.append(min(t, scenario.duration))
+    return tuple(times)

@@ -1,0 +1,98 @@
+"""Progress reporting and the run log shared by the commands that propagate.
+
+A run that takes longer than about a second on a terminal shows a bar
+(:func:`click.progressbar`) fed by the ``progress=`` callback of
+:func:`micron_cov.propagation.propagate`. Output that is not a terminal gets
+no bar, unless ``--progress`` asks for it: then plain ``progress:`` lines go
+to stderr, at most one a second (useful in CI logs).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import shlex
+import sys
+import time
+from datetime import datetime, timezone
+
+import click
+
+__all__ = ["RunProgress", "run_log"]
+
+#: Seconds of wall time before an automatic bar appears.
+BAR_DELAY = 1.0
+#: Seconds between plain progress lines.
+LINE_INTERVAL = 1.0
+#: Resolution of the bar (steps per run).
+BAR_STEPS = 1000
+
+
+def run_log():
+    """The command line and the UTC start time, for the ``run`` entry of summary.json.
+
+    Returns
+    -------
+    dict
+        ``{"command": "micron-cov …", "started_utc": "2025-01-01T12:00:00+00:00"}``.
+    """
+    return {"command": shlex.join(["micron-cov", *sys.argv[1:]]),
+            "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+
+
+class RunProgress(contextlib.AbstractContextManager):
+    """A ``progress(t)`` callback that draws a bar or prints lines, as asked.
+
+    Parameters
+    ----------
+    duration : float [s]
+        Length of the run (the bar's 100 %).
+    show : bool or None
+        True: always report; False: never; None: a bar only on a terminal and
+        only once the run has taken longer than :data:`BAR_DELAY`.
+    quiet : bool
+        ``--quiet`` given (turns the automatic bar off; ``--progress`` still wins).
+    """
+
+    def __init__(self, duration, show=None, quiet=False):
+        self.duration = float(duration)
+        self.tty = _isatty(sys.stdout)
+        self.enabled = bool(show) if show is not None else (self.tty and not quiet)
+        self.delay = 0.0 if show else BAR_DELAY
+        self.start = time.perf_counter()
+        self.bar = None
+        self.shown = 0
+        self.last_line = None
+
+    def __call__(self, t):
+        """Report that the run has reached time ``t`` [s]."""
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not self.tty:
+            if self.last_line is None or now - self.last_line >= LINE_INTERVAL:
+                self.last_line = now
+                click.echo(f"progress: {100 * t / self.duration:5.1f}% (t = {t / 3600:.6g} hr of "
+                           f"{self.duration / 3600:.6g} hr)", err=True)
+            return
+        if self.bar is None:
+            if now - self.start < self.delay:
+                return
+            self.bar = click.progressbar(length=BAR_STEPS, label="propagating", file=sys.stdout)
+            self.bar.__enter__()
+        target = min(BAR_STEPS, int(BAR_STEPS * t / self.duration))
+        if target > self.shown:
+            self.bar.update(target - self.shown)
+            self.shown = target
+
+    def __exit__(self, exc_type, exc, tb):
+        if self.bar is not None:
+            self.bar.__exit__(exc_type, exc, tb)
+            self.bar = None
+        return False
+
+
+def _isatty(stream):
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
