@@ -23,6 +23,26 @@ Noise
     RMS σ, correlation time 1/β and white-noise spectral density ``2σ²β``; it
     starts in its steady state.
 
+Python API
+    ``load_scenario(path)`` reads and validates a scenario file;
+    ``propagate(scenario, only=None, snapshots=(), progress=None)`` returns a
+    :class:`Result` with named states (``result.names``), display units
+    (``result.states[j].unit``), RMS histories in SI (``result.rms``,
+    ``result.rms_of(name)``), the final and snapshot covariances and, with
+    pandas, ``result.to_dataframe()``. From the repository's top directory::
+
+        >>> import micron_cov
+        >>> scenario = micron_cov.load_scenario("scenarios/lab_anaheim.yaml")
+        >>> result = micron_cov.propagate(scenario, snapshots=[6 * 3600.0])
+        >>> len(result.names), result.names[6], result.states[6].unit
+        (45, 'dr_N', 'nm')
+        >>> print(f"{result.rms_of('dr_N')[-1] / 1852.0:.3f} nm after {result.times[-1] / 3600:g} hr")
+        4.694 nm after 12 hr
+        >>> result.snapshots[21600.0].shape
+        (45, 45)
+
+    Bad input raises :class:`ScenarioError` naming the key; see docs/api.md.
+
 Layout
     model definition  :mod:`states`, :mod:`sources`, :mod:`micron45`, :mod:`exact`
     numerics          :mod:`discretisation`, :mod:`propagation`
