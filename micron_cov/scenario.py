@@ -574,7 +574,11 @@ def _read_yaml(path, where):
 
 
 def _parse_yaml(text, path, where):
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # the reader already refuses control characters here
+    except yaml.reader.ReaderError as exc:
+        raise ScenarioError(where, f"invalid YAML in {path} at character {exc.position}: "
+                                   f"control character #x{exc.character:04x} is not allowed") from None
     try:
         node = loader.get_single_node()
         if node is None:

@@ -22,7 +22,7 @@ class MicronGroup(click.Group):
         except MicronCovError as exc:
             fail(str(exc))
         except KeyboardInterrupt as exc:  # an InterruptedAfterWrite says where the complete results are
-            click.echo(f"micron-cov: {exc or 'interrupted; no results written'}", err=True)
+            click.echo(f"micron-cov: {str(exc) or 'interrupted; no results written'}", err=True)
             sys.exit(130)
 
 
