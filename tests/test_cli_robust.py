@@ -317,3 +317,36 @@ def test_sigint_during_the_final_move_is_held_until_the_files_are_complete(tmp_p
     json.loads((tmp_path / "res" / "summary.json").read_text())
     assert not list(tmp_path.glob(".res.tmp-*"))
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+# --- progress -----------------------------------------------------------------------------------
+def test_progress_bar_only_on_a_terminal_and_only_after_a_second(monkeypatch):
+    import io
+    import sys
+
+    from micron_cov.cli import progress as progress_module
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    clock = [0.0]
+    monkeypatch.setattr(progress_module.time, "perf_counter", lambda: clock[0])
+    for stream, quiet, expect_bar in [(Terminal(), False, True), (io.StringIO(), False, False), (Terminal(), True, False)]:
+        monkeypatch.setattr(sys, "stdout", stream)
+        clock[0] = 0.0
+        with progress_module.RunProgress(3600.0, None, quiet) as progress:
+            progress(360.0)
+            assert stream.getvalue() == ""  # a short run never shows a bar
+            clock[0] = 1.5
+            progress(1800.0)
+            progress(3600.0)
+        assert ("propagating" in stream.getvalue() and "100%" in stream.getvalue()) == expect_bar, stream.getvalue()
+        if not expect_bar:
+            assert stream.getvalue() == ""
+
+
+def test_forced_progress_off_a_terminal_prints_lines_on_stderr(tmp_path):
+    result = run("propagate", short_lab(tmp_path), "-o", tmp_path / "out", "--progress", "-q")
+    assert result.exit_code == 0 and result.stdout == ""
+    assert result.stderr.startswith("progress: ") and "of 2 hr" in result.stderr
