@@ -131,11 +131,11 @@ def _vector(v):
 
 
 def _time(seconds):
-    """A time in the largest unit (day, hr, min, s) that holds it a whole number of times, else in s or hr."""
+    """A time in the largest unit (day, hr, min) that holds it to one decimal (12.5 hr), else in s or hr."""
     if not math.isfinite(seconds):
         return "none"
     for unit, size in (("day", 86400.0), ("hr", 3600.0), ("min", 60.0)):
-        count = seconds / size
-        if count >= 1 and abs(count - round(count)) <= 1e-9 * count:
-            return f"{round(count)} {unit}"
+        tenths = 10 * seconds / size
+        if tenths >= 10 and abs(tenths - round(tenths)) <= 1e-9 * tenths:
+            return f"{round(tenths) / 10:g} {unit}"
     return f"{seconds / 3600:.6g} hr" if seconds >= 86400 else f"{seconds:.6g} s"
