@@ -7,7 +7,15 @@ become one line on stderr and exit code 2, never a traceback.
 
 from __future__ import annotations
 
+import os
+
 import click
+
+# The matrices here are small (45 × 45): a multi-threaded BLAS only adds
+# synchronisation cost, and on a loaded machine it can be many times slower.
+# Users who want threads set these variables themselves.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 from .. import __version__
 from .common import MicronGroup
@@ -34,4 +42,7 @@ def main():
 
 from . import propagate as _propagate  # noqa: E402,F401  (registers the command)
 from . import states as _states  # noqa: E402,F401
+from . import budget as _budget  # noqa: E402,F401
+from . import sweep as _sweep  # noqa: E402,F401
+from . import montecarlo as _montecarlo  # noqa: E402,F401
 from . import check as _check  # noqa: E402,F401
