@@ -291,7 +291,7 @@ class _Pass:
         for si, (t0, t1, c, event_after) in enumerate(run.segments):
             f, qc = run.segment_matrices(c, t0)
             b = run.model.markov_map(c)
-            ends, is_out = _step_plan(t0, t1, run.grid)
+            ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
             if event_after:
                 is_out[-1] = False
             dts = np.diff(np.concatenate([[t0], ends]))

@@ -336,7 +336,7 @@ def _plan(run):
     ops, row = [], 1
     for si, (t0, t1, c, event_after) in enumerate(run.segments):
         f, qc = run.segment_matrices(c, t0)
-        ends, is_out = prop._step_plan(t0, t1, run.grid)
+        ends, is_out = prop._step_plan(t0, t1, run.grid, run.steps)
         if event_after:
             is_out[-1] = False
         dts = np.diff(np.concatenate([[t0], ends]))

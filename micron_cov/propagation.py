@@ -34,7 +34,7 @@ from .errors import CovarianceError
 from .model import build_model
 
 __all__ = ["Result", "propagate", "propagate_direct", "noise_subspace", "raw_covariance",
-           "initial_covariance", "markov_noise"]
+           "initial_covariance", "markov_noise", "scaled_asymmetry"]
 
 #: Smallest eigenvalue of the correlation matrix accepted as PSD round-off.
 PSD_TOLERANCE = 1e-9
@@ -278,12 +278,13 @@ def _segments(scenario):
     return [(bounds[i], bounds[i + 1], attitudes[i], i < len(scenario.events)) for i in range(len(attitudes))]
 
 
-def _step_plan(t0, t1, grid):
-    """Steps from t0 to t1 that land on every output time in between.
+def _step_plan(t0, t1, grid, steps=None):
+    """Steps from t0 to t1 that land on every propagation time ``steps`` (default: ``grid``) in between.
 
     Returns the list of step end times and, for each, whether it is an output time.
     """
-    inside = grid[(grid > t0 + 1e-9) & (grid < t1 - 1e-9)]
+    steps = grid if steps is None else steps
+    inside = steps[(steps > t0 + 1e-9) & (steps < t1 - 1e-9)]
     ends = np.append(inside, t1)
     return ends, np.isin(ends, grid)
 
@@ -431,12 +432,10 @@ class _Factored:
         return self.variances(self.psi[:, None, :], self.m[None])[0]
 
     def covariance(self):
-        """Full P (n × n) and its relative asymmetry before symmetrising."""
+        """Full P (n × n) and its asymmetry before symmetrising, as a correlation (see :func:`scaled_asymmetry`)."""
         p = self.psi @ self.p_raw @ self.psi.T
         p[np.ix_(self.idx, self.idx)] += self.m
-        scale = max(float(np.max(np.abs(np.diag(p)))), np.finfo(float).tiny)
-        asym = float(np.max(np.abs(p - p.T))) / scale
-        return 0.5 * (p + p.T), asym
+        return 0.5 * (p + p.T), scaled_asymmetry(p)
 
     def remap(self, t_x, t_r):
         """Apply an attitude-change map ``x ← T_x x + T_r r``."""
@@ -455,6 +454,31 @@ def _psd_factor(p):
     if np.any(w < -PSD_TOLERANCE):
         raise ValueError(f"p_raw is not positive semi-definite (correlation eigenvalue {w.min():.2e})")
     return sd[:, None] * v * np.sqrt(np.maximum(w, 0.0))
+
+
+def scaled_asymmetry(p):
+    """Largest ``|P_ij − P_ji| / sqrt(P_ii P_jj)`` (states of zero variance left out).
+
+    Measured on the correlation scale, so that an asymmetry between two attitude
+    states (rad², ~1e-8) is not hidden behind the position variances (m², ~1e8).
+
+    Parameters
+    ----------
+    p : ndarray, shape (n, n) [SI²]
+        A covariance as computed, before symmetrising.
+
+    Returns
+    -------
+    float [-]
+        0 for an exactly symmetric P.
+    """
+    d = np.abs(np.diag(p))
+    keep = d > 0
+    if not keep.any():
+        return 0.0
+    scale = 1.0 / np.sqrt(d[keep])
+    sub = p[np.ix_(keep, keep)] * scale[:, None] * scale[None, :]
+    return float(np.max(np.abs(sub - sub.T)))
 
 
 def _runs(dts):
@@ -485,6 +509,7 @@ class _Run:
         self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else np.asarray(p_raw, float)
         self.mvar, self.beta = markov_variances(scenario, self.only)
         self.grid = scenario.output_times()
+        self.steps = scenario.step_times() if hasattr(scenario, "step_times") else self.grid
         self.segments = _segments(scenario)
         self._dynamics = {}
         self.idx = self._subspace()
@@ -559,7 +584,7 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     checks.check(*state.covariance(), 0.0)
     for si, (t0, t1, c, event_after) in enumerate(run.segments):
         f, qc = run.segment_matrices(c, t0)
-        ends, is_out = _step_plan(t0, t1, run.grid)
+        ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
         if event_after:
             is_out[-1] = False
         dts = np.diff(np.concatenate([[t0], ends]))
@@ -765,7 +790,7 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     checks = _Checks()
     for si, (t0, t1, c, event_after) in enumerate(run.segments):
         f, qc = run.segment_matrices(c, t0)
-        ends, is_out = _step_plan(t0, t1, run.grid)
+        ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
         t = t0
         cache = {}
         for t_end, out in zip(ends, is_out):

@@ -21,6 +21,9 @@ Extensions to the SCENARIO.md contract (all optional):
 * ``errors.accelerometer.random.correlation_time`` may be a triad (model ``exact``).
 * An empty block (``errors:`` with everything commented out) means an absent block.
 * Numbers such as ``1e-5`` (no dot) are numbers, as in YAML 1.2, not text.
+* ``time.output_step`` -- record results only every output_step (a whole multiple
+  of ``time.step``, default ``step``) while still propagating at ``step``: a
+  30-day run at 1 s steps need not keep 2.6 million rows.
 """
 
 from __future__ import annotations
@@ -44,7 +47,10 @@ from .units import KINDS, parse_quantity
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "SCHEMA"]
 
 # --- limits ------------------------------------------------------------------
-MAX_BYTES = 5 * 1024 * 1024  # largest scenario or instrument file [bytes]
+MAX_BYTES = 1024 * 1024  # largest scenario or instrument file [bytes] (a scenario is a few kB)
+MAX_LINES = 50_000  # lines per file, counted before parsing
+MAX_PARSED_NODES = 20_000  # YAML nodes composed per file before aliases (a scenario has a few hundred)
+MAX_INT_DIGITS = 400  # longer integer literals exceed any float (1.8e308); kept as a marker, never converted
 MAX_DEPTH = 20  # deepest nesting of mappings and lists (a scenario needs 7)
 MAX_ALIASES = 100  # YAML aliases per file
 MAX_NODES = 100_000  # YAML nodes per file, aliases expanded (billion laughs)
@@ -239,7 +245,8 @@ SCHEMA = Section(
         "rsa": Section({"gamma1": Numbers((3,), required=True), "gamma2": Numbers((3,), required=True)},
                        required=True),
         "time": Section({"duration": Quantity("time", POSITIVE, required=True),
-                         "step": Quantity("time", POSITIVE, required=True)}, required=True),
+                         "step": Quantity("time", POSITIVE, required=True),
+                         "output_step": Quantity("time", POSITIVE)}, required=True),  # a multiple of step
         "vertical_channel": Section({"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber()}),
         "errors": ERRORS,
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
@@ -313,7 +320,7 @@ class Scenario:
     duration : float [s]
         Length of the run.
     step : float [s]
-        Output step (and the propagation step of micron45).
+        Propagation step (of micron45), and the output step unless ``output_step`` is given.
     tau_vertical : float [s]
         Vertical-channel time constant τ (Appendix A).
     zeta : float [-]
@@ -341,6 +348,8 @@ class Scenario:
         self-contained: ``scenario_from_dict(s.document)`` rebuilds the scenario.
     source : str or None
         Path of the file it came from.
+    output_step : float or None [s]
+        Output step, a whole multiple of ``step``; None means ``step``.
     """
 
     name: str
@@ -362,17 +371,34 @@ class Scenario:
     notes: tuple = ()
     document: dict = field(default_factory=dict)
     source: str | None = None
+    output_step: float | None = None
 
     @property
     def n_steps(self):
-        """Number of output steps (the last one may be shorter if the step does not divide the duration)."""
+        """Number of propagation steps (the last one may be shorter if the step does not divide the duration)."""
         return int(np.ceil(self.duration / self.step - 1e-9))
 
-    def output_times(self):
-        """Output times [s], t0 = 0 included, the duration included."""
+    @property
+    def output_stride(self):
+        """Propagation steps per output step (1 unless ``output_step`` is given)."""
+        if self.output_step is None:
+            return 1
+        return max(1, int(round(self.output_step / self.step)))
+
+    def step_times(self):
+        """Propagation times [s] at ``step``, t0 = 0 included, the duration included."""
         times = np.arange(self.n_steps + 1, dtype=float) * self.step
         times[-1] = self.duration
         return times
+
+    def output_times(self):
+        """Output times [s]: every ``output_stride``-th propagation time, t0 and the duration included."""
+        times = self.step_times()
+        stride = self.output_stride
+        if stride == 1:
+            return times
+        out = times[::stride]
+        return out if out[-1] == times[-1] else np.append(out, times[-1])
 
 
 
@@ -452,9 +478,14 @@ class _Loader(yaml.SafeLoader):
         super().__init__(stream)
         self._depth = 0
         self._aliases = 0
+        self._nodes = 0
 
     def compose_node(self, parent, index):
         mark = self.peek_event().start_mark
+        self._nodes += 1
+        if self._nodes > MAX_PARSED_NODES:
+            raise _LimitError(None, None, f"more than {MAX_PARSED_NODES} YAML values; a scenario has a few hundred",
+                              mark)
         if self.check_event(yaml.AliasEvent):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
@@ -479,6 +510,32 @@ class _Loader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+    def construct_yaml_int(self, node):
+        """An integer; one too long to be a finite float becomes a :class:`_HugeInt` marker, never converted."""
+        digits = len(node.value.replace("_", "").lstrip("+-"))
+        if digits > MAX_INT_DIGITS:
+            return _HugeInt.marker(digits, node.value.startswith("-"))
+        return super().construct_yaml_int(node)
+
+
+class _HugeInt(int):
+    """Stands for an integer literal of ``digits`` digits (> MAX_INT_DIGITS) without converting it.
+
+    Its value is ±10**MAX_INT_DIGITS, which no float holds, so every check that
+    needs a finite number refuses it with the key path; ``digits`` keeps the
+    length for the message.
+    """
+
+    digits = 0
+
+    @classmethod
+    def marker(cls, digits, negative):
+        value = cls(-(10**MAX_INT_DIGITS) if negative else 10**MAX_INT_DIGITS)
+        value.digits = digits
+        return value
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
@@ -504,6 +561,9 @@ def _read_yaml(path, where):
         raise ScenarioError(where, f"cannot read {path}: {exc.strerror or exc}") from None
     if len(data) > MAX_BYTES:
         raise ScenarioError(where, f"{path} is larger than {MAX_BYTES // 2**20} MB; a scenario is a few kB")
+    lines = data.count(b"\n")
+    if lines > MAX_LINES:
+        raise ScenarioError(where, f"{path} has {lines} lines, more than {MAX_LINES}; a scenario is a few hundred")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -513,7 +573,11 @@ def _read_yaml(path, where):
 
 
 def _parse_yaml(text, path, where):
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # the reader already refuses control characters here
+    except yaml.reader.ReaderError as exc:
+        raise ScenarioError(where, f"invalid YAML in {path} at character {exc.position}: "
+                                   f"control character #x{exc.character:04x} is not allowed") from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -629,7 +693,8 @@ def _describe(value):
     if isinstance(value, int):
         if abs(value) < 10**15:
             return f"the number {value}"
-        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+        digits = getattr(value, "digits", 0) or int(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits} digits"
     if isinstance(value, float):
         return f"the number {value!r}"
     if isinstance(value, str):
@@ -776,7 +841,7 @@ def _deep_merge(base, override):
 def _build(values, document, source, notes):
     """The Scenario from walked ``values`` (checks that involve several values happen here)."""
     model = values.get("model", DEFAULTS["model"])
-    duration, step = _time(values["time"])
+    duration, step, output_step = _time(values["time"])
     gamma1, gamma2 = _rsa(values["rsa"], model, notes)
     errors, taus = _errors(values.get("errors", {}), model)
     vertical = values.get("vertical_channel", {})
@@ -801,6 +866,7 @@ def _build(values, document, source, notes):
         notes=tuple(notes),
         document=document,
         source=source,
+        output_step=output_step,
     )
 
 
@@ -828,7 +894,21 @@ def _time(section):
     if duration / step > MAX_STEPS:
         raise ScenarioError("time.step", f"expected at most {MAX_STEPS:.0e} steps, got {duration / step:.3g} "
                                          f"({duration:g} s / {step:g} s)")
-    return duration, step
+    return duration, step, _output_step(section.get("output_step"), duration, step)
+
+
+def _output_step(output_step, duration, step):
+    """The output step [s]: None if not given, else a whole multiple of the step within the run."""
+    if output_step is None:
+        return None
+    ratio = output_step / step
+    if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * max(ratio, 1.0)):
+        raise ScenarioError("time.output_step", f"expected a whole multiple of time.step ({step:g} s), "
+                                                f"got {output_step:g} s ({ratio:.6g} steps)")
+    if output_step > duration * (1 + 1e-12):
+        raise ScenarioError("time.output_step", f"expected an output step no longer than the duration "
+                                                f"({duration:g} s), got {output_step:g} s")
+    return float(round(ratio) * step)
 
 
 def _attitude(section, path, notes):
@@ -837,6 +917,10 @@ def _attitude(section, path, notes):
         angles = section["euler"]
         return _frozen(euler_to_dcm(angles["roll"], angles["pitch"], angles["heading"]))
     matrix, path = section["C_ML"], f"{path}.C_ML"
+    worst = np.unravel_index(int(np.argmax(np.abs(matrix))), matrix.shape)
+    if abs(matrix[worst]) > 1 + NOT_A_ROTATION:
+        raise ScenarioError(path, f"not a rotation: expected direction cosines between -1 and 1, "
+                                  f"got {matrix[worst]:.6g} at [{worst[0]}][{worst[1]}]")
     defect, det = rotation_defect(matrix), float(np.linalg.det(matrix))
     if not (det > 0 and defect < NOT_A_ROTATION):
         raise ScenarioError(path, f"not a rotation: expected an orthonormal matrix with determinant +1 "
@@ -853,12 +937,13 @@ def _rsa(section, model, notes):
     unit = {}
     for key in ("gamma1", "gamma2"):
         vector, path = section[key], f"rsa.{key}"
-        norm = float(np.linalg.norm(vector))
+        largest = float(np.max(np.abs(vector)))
+        norm = largest * float(np.linalg.norm(vector / largest)) if largest > 0 else 0.0  # no overflow
         if not norm > ZERO_LENGTH:
             raise ScenarioError(path, f"expected a spin-axis direction (a non-zero vector), got length {norm:.3g}")
         if abs(norm - 1.0) > 1e-12:
             notes.append(f"{path} normalised (its length was {norm:.6g})")
-        unit[key] = _frozen(vector / norm)
+        unit[key] = _frozen((vector / largest) / (norm / largest))
     cosine = float(unit["gamma1"] @ unit["gamma2"])
     if abs(cosine) > PARALLEL_RSA:
         raise ScenarioError("rsa.gamma2", f"expected a spin axis not parallel to gamma1 (|γ1·γ2| <= {PARALLEL_RSA}), "

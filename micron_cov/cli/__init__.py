@@ -46,3 +46,4 @@ from . import budget as _budget  # noqa: E402,F401
 from . import sweep as _sweep  # noqa: E402,F401
 from . import montecarlo as _montecarlo  # noqa: E402,F401
 from . import compare as _compare  # noqa: E402,F401
+from . import check as _check  # noqa: E402,F401
