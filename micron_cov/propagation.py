@@ -452,7 +452,7 @@ def _psd_factor(p):
     inv = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 0.0)
     w, v = np.linalg.eigh(0.5 * (p + p.T) * inv[:, None] * inv[None, :])
     if np.any(w < -PSD_TOLERANCE):
-        raise ValueError(f"p_raw is not positive semi-definite (correlation eigenvalue {w.min():.2e})")
+        raise CovarianceError(0.0, f"p_raw is not positive semi-definite (correlation eigenvalue {w.min():.2e})")
     return sd[:, None] * v * np.sqrt(np.maximum(w, 0.0))
 
 
