@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
 
-from micron_cov import sources as src
-from micron_cov.frames import nearest_rotation
-from micron_cov.scenario import AttitudeEvent, Constants, Scenario
+# Small matrices: one BLAS thread, as the CLI runs (threads only add contention on 2 cores).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(limits=1, user_api="blas")
+
+from micron_cov import sources as src  # noqa: E402
+from micron_cov.frames import nearest_rotation  # noqa: E402
+from micron_cov.scenario import AttitudeEvent, Constants, Scenario  # noqa: E402
 
 LAB_C_ML = nearest_rotation([[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]])
 LAB_LATITUDE = np.radians(33.835)
