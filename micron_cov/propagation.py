@@ -38,6 +38,8 @@ __all__ = ["Result", "propagate", "propagate_direct", "noise_subspace", "raw_cov
 
 #: Smallest eigenvalue of the correlation matrix accepted as PSD round-off.
 PSD_TOLERANCE = 1e-9
+#: Fraction of the summed term sizes below which a variance counts as cancelled to zero.
+_CANCELLATION = 1e-4
 #: Steps pushed through one doubling block (bounds memory: ~chunk × n × 29 floats).
 CHUNK = 2048
 
@@ -369,12 +371,18 @@ class _Checks:
         self.peak = None
         self.last_time = None
 
-    def check(self, p, asym, t):
-        """Check one full covariance; raise :class:`CovarianceError` if invalid."""
+    def check(self, p, asym, t, floor=None):
+        """Check one full covariance; raise :class:`CovarianceError` if invalid.
+
+        ``floor`` (per state, SI²) raises each state's scale to at least that
+        value: a state whose variance cancels to zero between correlated
+        sources is then judged against the size of the terms that cancel.
+        """
         if not np.all(np.isfinite(p)):
             raise CovarianceError(t, "non-finite entries")
         d = np.diag(p)
-        self.peak = np.abs(d) if self.peak is None else np.maximum(self.peak, np.abs(d))
+        size = np.abs(d) if floor is None else np.maximum(np.abs(d), floor)
+        self.peak = size if self.peak is None else np.maximum(self.peak, size)
         keep = self.peak > 0
         if np.any(d[keep] < -PSD_TOLERANCE * self.peak[keep]):
             worst = int(np.argmin(np.where(keep, d / np.where(keep, self.peak, 1.0), 0.0)))
@@ -735,11 +743,13 @@ def _stops(ends, snaps):
     return sorted(stops)
 
 
-def _check_rows(variance, grid):
+def _check_rows(variance, grid, floor=None):
     """Every recorded variance finite and non-negative, one row per output time."""
     if variance.shape[0] != grid.shape[0]:
         raise AssertionError(f"recorded {variance.shape[0]} rows for {grid.shape[0]} output times")
     peak = np.max(np.abs(variance), axis=0) if np.all(np.isfinite(variance)) else np.inf
+    if floor is not None:
+        peak = np.maximum(peak, floor)
     bad = ~np.isfinite(variance) | (variance < -PSD_TOLERANCE * peak)
     if np.any(bad):
         k = int(np.argwhere(bad)[0][0])
@@ -788,6 +798,9 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     big[n:, n:] = run.p_raw
     rows = [np.diag(big)[:n].copy()]
     checks = _Checks()
+    # |Ψ| σ_raw: the size of the terms each variance is summed from (cancellation floor)
+    psi, sd_raw = g.copy(), np.sqrt(np.diag(run.p_raw))
+    floor = np.zeros(n)
     for si, (t0, t1, c, event_after) in enumerate(run.segments):
         f, qc = run.segment_matrices(c, t0)
         ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
@@ -809,20 +822,23 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
             big = phi_z @ big @ phi_z.T
             big[:n, :n] += qk
             big = 0.5 * (big + big.T)
+            psi = phi @ psi
             t = float(t_end)
             if out and not (event_after and t_end == ends[-1]):
                 rows.append(np.diag(big)[:n].copy())
-                checks.check(big[:n, :n], 0.0, t)
+                floor = np.maximum(floor, _CANCELLATION * (np.abs(psi) @ sd_raw) ** 2)
+                checks.check(big[:n, :n], 0.0, t, floor)
         if event_after:
             t_x, t_r = run.model.event_map(c, run.segments[si + 1][2], t1)
             t_z = np.eye(n + nc)
             t_z[:n, :n], t_z[:n, n:] = t_x, t_r
             big = t_z @ big @ t_z.T
+            psi = t_x @ psi + t_r
             if np.any(np.isclose(run.grid, t1, rtol=0, atol=1e-9)):
                 rows.append(np.diag(big)[:n].copy())
     variance = np.array(rows)
-    _check_rows(variance, run.grid)
-    checks.check(big[:n, :n], 0.0, float(run.grid[-1]))
+    _check_rows(variance, run.grid, floor)
+    checks.check(big[:n, :n], 0.0, float(run.grid[-1]), floor)
     return Result(scenario, run.model.name, _display_states(run.model, scenario), run.grid, variance,
                   big[:n, :n], {}, dict(checks.summary(), method="direct"), run.only,
                   _time.perf_counter() - start)

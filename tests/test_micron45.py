@@ -235,3 +235,26 @@ def test_state_table_matches_table_b1():
     assert names[9] == "dC1D_g1N" and names[15] == "dCNE_g1N_g2N" and names[24] == "dPC_g1N_g1N"
     assert names[30:33] == ["acc_random_N", "acc_random_E", "acc_random_D"]
     assert names[36] == "alt_bias" and names[40] == "dPg" and names[44] == "dCv"
+
+
+def test_shared_realisation_cancels_dpc_in_both_formulations():
+    """ε_B2 ≡ ε_B1 (fully correlated raw constants): δP_C = 0 exactly, and both propagations agree.
+
+    The textbook loop sums the cancelling terms and leaves round-off of either sign; its PSD check
+    judges such a state against the size of the terms that cancel, not against its own zero.
+    """
+    s = lab_errors_scenario(duration=6 * 3600.0, events=((3 * 3600.0, euler_to_dcm(0, 0, 1.0)),))
+    p = np.diag([x.sigma for x in src.constant_sources(s)]) ** 2
+    i1, i2 = src.CONSTANT_INDEX["mesg1.bias_drift"], src.CONSTANT_INDEX["mesg2.bias_drift"]
+    sd = np.sqrt(np.diag(p))
+    for a, b in zip(range(i1.start, i1.stop), range(i2.start, i2.stop)):
+        p[a, b] = p[b, a] = sd[a] * sd[b]
+    factored, direct = propagate(s, p_raw=p), propagate_direct(s, p_raw=p)
+    independent = propagate(s)
+    dpc = slice(24, 30)
+    live = np.ones(45, bool)
+    live[dpc] = False
+    scale = np.maximum(np.max(factored.variance[:, live], axis=0), 1e-300)
+    assert np.max(np.abs(factored.variance[:, live] - direct.variance[:, live]) / scale) < 1e-10
+    assert np.max(direct.variance[:, dpc]) < 1e-24 * np.max(independent.variance[:, dpc])
+    assert np.max(factored.variance[:, dpc]) < 1e-24 * np.max(independent.variance[:, dpc])
