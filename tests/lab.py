@@ -1,7 +1,9 @@
 """The laboratory scenario of §3.3.3 with the project's stated error levels, built without YAML.
 
-Anaheim, latitude 33.835°, C_ML of Eq. (3.3-8) orthonormalised, γ1 up, γ2 north,
-12 h at 60 s; the same numbers as ``scenarios/lab_anaheim.yaml``.
+The one builder of the lab case for the tests. Anaheim, latitude 33.835°, C_ML of
+Eq. (3.3-8) orthonormalised, γ1 up, γ2 north, 12 h at 60 s; the same numbers as
+``scenarios/lab_anaheim.yaml`` with ``models/mesg_nominal.yaml`` (tests/test_lab.py
+checks that they agree).
 """
 
 from __future__ import annotations
@@ -31,11 +33,26 @@ LAB_ERRORS = {
 }
 #: P_g, the deterministic axial mass-unbalance coefficient [rad·s/m] (0.1 deg/hr/g).
 LAB_MASS_UNBALANCE = 0.1 * DEG_PER_HR / G0
+#: Correlation times of the random drift and of the accelerometer random error [s].
+LAB_TAU_DRIFT, LAB_TAU_ACC = 3600.0, 600.0
 
 
 def lab_scenario(**overrides):
-    """The lab scenario as a Scenario object; keyword arguments go to ``make_scenario``."""
-    kw = dict(tau_drift=3600.0, tau_acc=600.0, mass_unbalance_coefficient=LAB_MASS_UNBALANCE)
+    """The lab scenario as a Scenario object.
+
+    Parameters
+    ----------
+    **overrides
+        Keyword arguments of ``conftest.make_scenario`` (``errors``, ``duration`` [s],
+        ``step`` [s], ``C_ML``, ``latitude`` [rad], ``events``, ``model``, ``tau_drift`` [s] …)
+        replacing the lab values.
+
+    Returns
+    -------
+    Scenario
+        Named ``lab_anaheim``.
+    """
+    kw = dict(tau_drift=LAB_TAU_DRIFT, tau_acc=LAB_TAU_ACC, mass_unbalance_coefficient=LAB_MASS_UNBALANCE)
     kw.update(overrides)
     errors = kw.pop("errors", LAB_ERRORS)
     sc = make_scenario({k: np.asarray(v, float) for k, v in errors.items()}, **kw)

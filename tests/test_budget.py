@@ -11,11 +11,12 @@ import pytest
 from click.testing import CliRunner
 
 from conftest import make_scenario
+from lab import lab_scenario
 from micron_cov import sources as src
 from micron_cov.budget import doubling_m_stack, error_budget
 from micron_cov.frames import euler_to_dcm
 from micron_cov.propagation import _doubling_m, propagate
-from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
+from micron_cov.units import ARCSEC, DEG_PER_HR
 
 #: Round-off floor of a contribution, relative to the state's total peak variance:
 #: the only= runs take Φ from a different exponential (no Markov noise), whose
@@ -23,18 +24,6 @@ from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
 FLOOR = 1e-15
 
 HEADING_EVENTS = ((2.5 * 3600.0 + 30.0, euler_to_dcm(0.1, -0.2, 1.0)), (4 * 3600.0, euler_to_dcm(0.0, 0.0, np.pi / 2)))
-
-
-def lab(**kw):
-    """The laboratory scenario of the issue (MODEL.md §5) as an object."""
-    return make_scenario({
-        "initial.psi": [20 * ARCSEC, 20 * ARCSEC, 3 * ARCMIN], "initial.velocity": 0.1 * FT,
-        "initial.position": [100 * FT, 100 * FT, 50 * FT],
-        "mesg1.bias_drift": 0.01 * DEG_PER_HR, "mesg2.bias_drift": 0.01 * DEG_PER_HR,
-        "mesg1.aro_scale_factor": 1e-4, "mesg2.aro_scale_factor": 1e-4,
-        "mass_unbalance.error": 0.001 * DEG_PER_HR / G0, "random_drift": 0.002 * DEG_PER_HR,
-        "accelerometer.bias": 50 * UG, "accelerometer.scale_factor": 100e-6, "accelerometer.random": 10 * UG,
-        "altimeter.bias": 50 * FT}, mass_unbalance_coefficient=0.1 * DEG_PER_HR / G0, **kw)
 
 
 def _models():
@@ -47,8 +36,8 @@ def _models():
 @pytest.mark.parametrize("model", _models())
 @pytest.mark.parametrize("events", [(), HEADING_EVENTS], ids=["static", "events"])
 def test_contributions_add_up_to_the_full_run(model, events):
-    b = error_budget(lab(events=events, duration=6 * 3600.0, model=model), check=True)
-    full = propagate(lab(events=events, duration=6 * 3600.0, model=model)).variance[:, :9]
+    b = error_budget(lab_scenario(events=events, duration=6 * 3600.0, model=model), check=True)
+    full = propagate(lab_scenario(events=events, duration=6 * 3600.0, model=model)).variance[:, :9]
     scale = full.max(axis=0)
     assert np.all(np.abs(b.total - full) <= 1e-9 * scale)
     live = full > 1e-6 * scale
@@ -60,7 +49,7 @@ def test_contributions_add_up_to_the_full_run(model, events):
 @pytest.mark.parametrize("model", _models())
 @pytest.mark.parametrize("events", [(), HEADING_EVENTS], ids=["static", "events"])
 def test_each_row_is_a_single_source_run(model, events):
-    scenario = lab(events=events, duration=5 * 3600.0, model=model)
+    scenario = lab_scenario(events=events, duration=5 * 3600.0, model=model)
     b = error_budget(scenario)
     peak_total = b.total.max(axis=0)
     checked = 0
@@ -77,7 +66,7 @@ def test_each_row_is_a_single_source_run(model, events):
 
 @pytest.mark.parametrize("group", ["initial", "aro", "accelerometer", "random_drift", "mesg1"])
 def test_groups_are_the_sum_of_their_members_and_a_group_run(group):
-    scenario = lab(events=HEADING_EVENTS, duration=5 * 3600.0)
+    scenario = lab_scenario(events=HEADING_EVENTS, duration=5 * 3600.0)
     b = error_budget(scenario)
     members = src.select_sources(group)
     rows = [i for i, s in enumerate(b.sources) if s.name in members]
@@ -128,7 +117,7 @@ def lab_file(monkeypatch, tmp_path):
     """A scenario path whose loading returns the lab object (until the YAML loader lands)."""
     import micron_cov.scenario as scenario_module
 
-    scenario = lab(events=HEADING_EVENTS, duration=6 * 3600.0)
+    scenario = lab_scenario(events=HEADING_EVENTS, duration=6 * 3600.0)
     monkeypatch.setattr(scenario_module, "load_scenario", lambda path: scenario)
     path = tmp_path / "lab.yaml"
     path.write_text("name: lab\n")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import LAB_C_ML, make_scenario
+from lab import lab_scenario
 from micron_cov import propagation as prop
 from micron_cov import sources as src
 from micron_cov.exact import Exact, earth_rotation, magnus_transition
@@ -18,23 +19,13 @@ from micron_cov.states import EX_ACC_RANDOM, EX_ARO1, EX_DRIFT_B1, EX_DRIFT_B2, 
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, KTS, NM, UG
 
 G = 9.80665
-ARCMIN = 60 * ARCSEC
-P_G = 0.1 * DEG_PER_HR / G  # 0.1 deg/hr/g
-LAB = {
-    "initial.psi": [20 * ARCSEC, 20 * ARCSEC, 3 * ARCMIN], "initial.velocity": 0.1 * FT,
-    "initial.position": [100 * FT, 100 * FT, 50 * FT],
-    "mesg1.bias_drift": 0.01 * DEG_PER_HR, "mesg2.bias_drift": 0.01 * DEG_PER_HR,
-    "mesg1.aro_scale_factor": 1e-4, "mesg2.aro_scale_factor": 1e-4,
-    "mass_unbalance.error": 0.001 * DEG_PER_HR / G, "random_drift": 0.002 * DEG_PER_HR,
-    "accelerometer.bias": 50 * UG, "accelerometer.scale_factor": 100e-6, "accelerometer.random": 10 * UG,
-    "altimeter.bias": 50 * FT,
-}
 LEVEL_NORTH = np.eye(3)  # case x north, y east, z down
 ATTITUDES = {"lab": LAB_C_ML, "level_north": LEVEL_NORTH}
 
 
 def lab(C_ML=LAB_C_ML, **kw):
-    return make_scenario(LAB, C_ML=C_ML, mass_unbalance_coefficient=P_G, model="exact", **kw)
+    """The lab case (tests/lab.py) on the exact model."""
+    return lab_scenario(C_ML=C_ML, model="exact", **kw)
 
 
 def assert_nav_close(a, b, rel):

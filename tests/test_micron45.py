@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import LAB_C_ML, make_scenario
+from lab import lab_scenario
 from micron_cov import micron45
 from micron_cov import sources as src
 from micron_cov.discretisation import transition_matrix
@@ -17,7 +18,7 @@ from micron_cov.frames import euler_to_dcm, rsa_at
 from micron_cov.propagation import propagate, propagate_direct
 from micron_cov.scenario import Constants
 from micron_cov.states import M45_ACC_RANDOM, MICRON45_STATES
-from micron_cov.units import ARCSEC, DEG_PER_HR, FT, UG
+from micron_cov.units import ARCSEC, DEG_PER_HR, UG
 
 NO_EARTH_RATE = Constants(earth_rate=0.0)
 R = Constants().earth_radius
@@ -139,7 +140,7 @@ def test_product_states_follow_the_rsas_for_hours():
 
 def test_event_remap_equals_building_at_the_new_attitude():
     """T P_z(C_old) Tᵀ = P_z(C_new) at the same instant (zero-length propagation)."""
-    s = lab_errors_scenario()
+    s = lab_scenario()
     model = micron45.Micron45(s)
     t = 3.1 * 3600.0
     c_new = euler_to_dcm(0.1, -0.2, 1.3)
@@ -162,21 +163,6 @@ def test_event_remap_equals_building_at_the_new_attitude():
     assert np.max(np.abs(t_x[M45_ACC_RANDOM, M45_ACC_RANDOM] - c_new @ s.C_ML.T)) == 0
 
 
-def lab_errors_scenario(**kw):
-    """Every source of the laboratory case, at the levels of scenarios/lab_anaheim.yaml."""
-    errs = {
-        "initial.psi": [20 * ARCSEC, 20 * ARCSEC, 180 * ARCSEC],
-        "initial.velocity": 0.1 * FT, "initial.position": [100 * FT, 100 * FT, 50 * FT],
-        "mesg1.bias_drift": 0.01 * DEG_PER_HR, "mesg2.bias_drift": 0.01 * DEG_PER_HR,
-        "mesg1.aro_scale_factor": 1e-4, "mesg2.aro_scale_factor": 1e-4,
-        "mass_unbalance.error": 0.001 * DEG_PER_HR / G, "accelerometer.bias": 50 * UG,
-        "accelerometer.scale_factor": 1e-4, "accelerometer.random": 10 * UG,
-        "random_drift": 0.002 * DEG_PER_HR, "altimeter.bias": 50 * FT,
-    }
-    kw.setdefault("mass_unbalance_coefficient", 0.1 * DEG_PER_HR / G)
-    return make_scenario(errs, **kw)
-
-
 def assert_same_histories(a, b, rtol):
     scale = np.max(a.variance, axis=0)
     scale[scale == 0] = 1.0
@@ -188,29 +174,29 @@ def assert_same_histories(a, b, rtol):
                                      (9 * 3600.0, LAB_C_ML))])
 def test_factored_propagation_equals_the_textbook_loop(events):
     """P = Ψ P_raw Ψᵀ + M by doubling against P ← Φ P Φᵀ + Q_k step by step, events included."""
-    s = lab_errors_scenario(events=events)
+    s = lab_scenario(events=events)
     assert_same_histories(propagate(s), propagate_direct(s), 1e-10)
 
 
 def test_null_attitude_change_changes_nothing():
-    plain = propagate(lab_errors_scenario())
-    same = propagate(lab_errors_scenario(events=((5 * 3600.0, LAB_C_ML),)))
+    plain = propagate(lab_scenario())
+    same = propagate(lab_scenario(events=((5 * 3600.0, LAB_C_ML),)))
     assert_same_histories(plain, same, 1e-12)
 
 
 def test_an_event_changes_the_error_sources_not_the_navigation_state():
-    s = lab_errors_scenario(events=((6 * 3600.0, euler_to_dcm(0, 0, np.pi / 2)),))
+    s = lab_scenario(events=((6 * 3600.0, euler_to_dcm(0, 0, np.pi / 2)),))
     r = propagate(s)
     k = int(np.argmin(np.abs(r.times - 6 * 3600.0)))
-    plain = propagate(lab_errors_scenario())
+    plain = propagate(lab_scenario())
     # navigation variances continuous through the event, sources rebuilt
     np.testing.assert_allclose(r.variance[k, :9], plain.variance[k, :9], rtol=1e-12)
     assert not np.allclose(r.variance[k + 1:, 6:8], plain.variance[k + 1:, 6:8], rtol=1e-3)
 
 
 def test_thirty_days_keep_p_symmetric_and_psd():
-    s = lab_errors_scenario(duration=30 * 86400.0, step=600.0,
-                            events=((10 * 86400.0, euler_to_dcm(0.3, 0.0, 1.0)),))
+    s = lab_scenario(duration=30 * 86400.0, step=600.0,
+                     events=((10 * 86400.0, euler_to_dcm(0.3, 0.0, 1.0)),))
     r = propagate(s)
     d = r.diagnostics
     assert d["psd"] and d["min_scaled_eigenvalue"] > -1e-12 and d["symmetry_error"] < 1e-12
@@ -222,7 +208,7 @@ def test_thirty_days_keep_p_symmetric_and_psd():
 
 
 def test_only_keeps_one_source():
-    s = lab_errors_scenario()
+    s = lab_scenario()
     one = propagate(s, only="mesg1.bias_drift.x")
     alone = propagate(make_scenario({"mesg1.bias_drift": [0.01 * DEG_PER_HR, 0, 0]},
                                     mass_unbalance_coefficient=s.mass_unbalance_coefficient))

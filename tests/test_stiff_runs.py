@@ -17,20 +17,13 @@ import pytest
 from micron_cov import CovarianceError, propagate
 from micron_cov.discretisation import discrete_noise, stiff_halvings
 from micron_cov.propagation import propagate_direct
-from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, NM, UG
+from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, NM, UG
 
 from conftest import make_scenario
+from lab import lab_scenario
 
 DAY = 86400.0
 NAV = slice(0, 9)
-
-
-def lab_errors():
-    return {"initial.psi": [20 * ARCSEC, 20 * ARCSEC, 3 * ARCMIN], "initial.velocity": 0.1 * FT,
-            "initial.position": [100 * FT, 100 * FT, 50 * FT], "mesg1.bias_drift": 0.01 * DEG_PER_HR,
-            "mesg2.bias_drift": 0.01 * DEG_PER_HR, "mesg1.aro_scale_factor": 1e-4, "mesg2.aro_scale_factor": 1e-4,
-            "accelerometer.bias": 50 * UG, "accelerometer.scale_factor": 1e-4, "altimeter.bias": 50 * FT,
-            "random_drift": 0.002 * DEG_PER_HR, "accelerometer.random": 10 * UG}
 
 
 def assert_valid(result):
@@ -73,7 +66,7 @@ def test_stiff_steps_are_halved_only_when_needed():
 @pytest.mark.parametrize("tau", [1.0, 10.0, 14 * DAY])
 def test_correlation_time_extremes(tau):
     """A 60 s step (halved for τ = 1 s) against 1 s steps recorded every 60 s, and the direct P loop."""
-    coarse = make_scenario(lab_errors(), duration=2 * 3600.0, step=60.0, tau_drift=tau, tau_acc=tau)
+    coarse = lab_scenario(duration=2 * 3600.0, step=60.0, tau_drift=tau, tau_acc=tau)
     fine = dataclasses.replace(coarse, step=1.0, output_step=60.0)
     a, b = propagate(coarse), propagate(fine)
     assert_valid(a)
@@ -86,7 +79,7 @@ def test_correlation_time_extremes(tau):
 
 def test_second_correlation_time_with_ten_minute_steps():
     """β Δt = 600: the step that used to break PSD; the Markov states sit at their steady state."""
-    s = make_scenario(lab_errors(), duration=12 * 3600.0, step=600.0, tau_drift=1.0, tau_acc=1.0)
+    s = lab_scenario(duration=12 * 3600.0, step=600.0, tau_drift=1.0, tau_acc=1.0)
     r = propagate(s)
     assert_valid(r)
     np.testing.assert_allclose(r.rms_of("acc_random_N")[1:], r.rms_of("acc_random_N")[0], rtol=1e-9)
@@ -95,7 +88,7 @@ def test_second_correlation_time_with_ten_minute_steps():
 # --- σ from 1e-12 to 1e3 of nominal ------------------------------------------------------------------
 @pytest.mark.parametrize("factor", [1e-12, 1e-6, 1e3])
 def test_rms_is_linear_in_sigma(factor):
-    nominal = make_scenario(lab_errors(), duration=6 * 3600.0, step=60.0, events=[(3 * 3600.0, np.eye(3))])
+    nominal = lab_scenario(duration=6 * 3600.0, step=60.0, events=[(3 * 3600.0, np.eye(3))])
     scaled = dataclasses.replace(nominal, errors={k: v * factor for k, v in nominal.errors.items()})
     a, b = propagate(nominal), propagate(scaled)
     assert_valid(b)
@@ -119,14 +112,14 @@ def test_azimuth_error_rotates_with_the_earth(latitude_deg):
 
 @pytest.mark.parametrize("latitude_deg", [0.0, 89.9, -89.9])
 def test_full_lab_at_extreme_latitudes_stays_valid(latitude_deg):
-    r = propagate(make_scenario(lab_errors(), latitude=math.radians(latitude_deg), duration=DAY, step=60.0))
+    r = propagate(lab_scenario(latitude=math.radians(latitude_deg), duration=DAY, step=60.0))
     assert_valid(r)
     assert 1e-3 * NM < r.rms_of("dr_N")[-1] < 1e3 * NM
 
 
 # --- a run that cannot keep P valid stops --------------------------------------------------------------
 def test_indefinite_raw_covariance_is_refused():
-    s = make_scenario(lab_errors(), duration=3600.0, step=60.0)
+    s = lab_scenario(duration=3600.0, step=60.0)
     p_raw = np.diag(np.full(29, 1e-10))
     p_raw[0, 1] = p_raw[1, 0] = 1e-9  # correlation 10: not a covariance
     with pytest.raises(CovarianceError, match="not positive semi-definite"):
