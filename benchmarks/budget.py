@@ -11,17 +11,16 @@ one propagation.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "figures"))
+from micron_cov import load_scenario
+from micron_cov import sources as src
+from micron_cov.budget import error_budget
+from micron_cov.propagation import propagate
 
-from lab_scenarios import lab  # noqa: E402
-
-from micron_cov import sources as src  # noqa: E402
-from micron_cov.budget import error_budget  # noqa: E402
-from micron_cov.propagation import propagate  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 
 
 def best(fn, repeat):
@@ -38,13 +37,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
-    scenario, origin = lab()
+    scenario = load_scenario(LAB)
     names = [s.name for s in src.all_sources(scenario) if s.sigma > 0]
     error_budget(scenario)  # warm-up: imports, caches
     t_prop = best(lambda: propagate(scenario), args.repeat)
     t_budget = best(lambda: error_budget(scenario), args.repeat)
     t_only = best(lambda: [propagate(scenario, only=[n]) for n in names], max(1, args.repeat // 3))
-    print(f"lab scenario ({origin}): {scenario.n_steps} steps, {len(names)} sources")
+    print(f"lab scenario ({LAB.relative_to(ROOT)}): {scenario.n_steps} steps, {len(names)} sources")
     print(f"  one propagation            {1e3 * t_prop:9.2f} ms")
     print(f"  budget, all sources        {1e3 * t_budget:9.2f} ms   = {t_budget / t_prop:5.2f} x one propagation "
           f"(goal <= 3)")

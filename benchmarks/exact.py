@@ -33,14 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from lab_scenario import ROOT, scenario  # noqa: E402
-
+from micron_cov import load_scenario  # noqa: E402
 from micron_cov import propagation as prop  # noqa: E402
 from micron_cov.exact import Exact  # noqa: E402
 from micron_cov.reference import ode_covariance  # noqa: E402
 from micron_cov.states import NAV_STATES, N_NAV  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 GOAL = 3.0  # [s] the exact 12-h lab run, 60-s output step, 2-core machine
 
 
@@ -85,16 +85,14 @@ def rel_errors(result, ref):
 
 
 def main():
-    sc, origin = scenario("lab_anaheim")
-    print(f"scenario: {origin} ({sc.duration / 3600:g} h, {sc.step:g} s output step)")
+    sc = load_scenario(LAB)
+    print(f"scenario: {LAB.relative_to(ROOT)} ({sc.duration / 3600:g} h, {sc.step:g} s output step)")
     t_ex, res = best_of(lambda: prop.propagate(sc, "exact"))
     t_45, _ = best_of(lambda: prop.propagate(sc, "micron45"))
     print(f"exact    propagate: {t_ex:.4f} s   goal {GOAL:g} s   ratio to goal {t_ex / GOAL:.4f}")
     print(f"micron45 propagate: {t_45:.4f} s   exact/micron45 {t_ex / t_45:.2f}")
-    path = ROOT / "scenarios" / "lab_anaheim.yaml"
-    if path.exists():
-        t_cli = cli_wall_time(path)
-        print(f"micron-cov propagate --model exact (start-up included): {t_cli:.3f} s   ratio to goal {t_cli / GOAL:.3f}")
+    t_cli = cli_wall_time(LAB)
+    print(f"micron-cov propagate --model exact (start-up included): {t_cli:.3f} s   ratio to goal {t_cli / GOAL:.3f}")
     ref, t_ode = ode_reference(sc, res)
     print(f"\nreference: DOP853 rtol 1e-12 on Ṗ = FP + PFᵀ + Q, {t_ode:.2f} s")
     names = " ".join(f"{s.name:>8}" for s in NAV_STATES)

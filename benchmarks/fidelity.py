@@ -25,14 +25,11 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from lab_scenario import ROOT, scenario  # noqa: E402
-
+from micron_cov import load_scenario  # noqa: E402
 from micron_cov.compare import rms_ratio  # noqa: E402
 from micron_cov.exact import Exact  # noqa: E402
 from micron_cov.output import write_csv  # noqa: E402
@@ -41,6 +38,7 @@ from micron_cov.propagation import propagate  # noqa: E402
 from micron_cov.states import N_NAV, NAV_STATES  # noqa: E402
 from micron_cov.units import ARCSEC, DEG_PER_HR, display_factor  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ROOT / "docs" / "figures"
 NAMES = [s.name for s in NAV_STATES]
 
@@ -198,7 +196,8 @@ def report_figures():
     """Fig. 3.3-2 and Fig. 3.3-3 with both models; ramp rates, ripple, peaks against the axes."""
     for fig, what, tops in (("fig_3_3_2", "0.005 deg/hr case-x drift of MESG 1", FIG_332_AXES),
                             ("fig_3_3_3", "0.1 mrad x-scale-factor ARO error of MESG 1", None)):
-        sc, origin = scenario(fig)
+        origin = f"scenarios/{fig}.yaml"
+        sc = load_scenario(ROOT / origin)
         ex, m45 = propagate(sc, "exact"), propagate(sc, "micron45")
         report_figure(FIGURES / f"{fig}.png", [m45, ex], ["micron45", "exact"],
                       f"Fig. {fig[4:].replace('_', '.')}: {what} — micron45 vs exact", tops)
@@ -224,8 +223,8 @@ def report_figures():
 
 def main():
     FIGURES.mkdir(parents=True, exist_ok=True)
-    sc, origin = scenario("lab_anaheim")
-    print(f"laboratory scenario: {origin}\n")
+    sc = load_scenario(ROOT / "scenarios" / "lab_anaheim.yaml")
+    print("laboratory scenario: scenarios/lab_anaheim.yaml\n")
     source_classes(sc)
     level_case(sc)
     aro_split(sc)

@@ -13,18 +13,19 @@ covariance run of the same scenario measured in the same process.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT))
 
-from lab import lab_scenario  # noqa: E402
-
+from micron_cov import load_scenario  # noqa: E402
 from micron_cov.montecarlo import DEFAULT_CHUNK, monte_carlo  # noqa: E402
+
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 
 GOAL_S = 30.0
 GOAL_SAMPLES = 10_000
@@ -32,7 +33,7 @@ GOAL_SAMPLES = 10_000
 
 def bench(model, n_samples, chunk, seed=1):
     """One timed Monte Carlo run; returns the result or None if the model is not available."""
-    sc = lab_scenario(model=model)
+    sc = dataclasses.replace(load_scenario(LAB), model=model)
     try:
         return monte_carlo(sc, n_samples, seed, model=model, chunk=chunk)
     except NotImplementedError as exc:

@@ -114,7 +114,7 @@ def test_stacked_m_doubling_is_the_per_source_doubling():
 
 @pytest.fixture
 def lab_file(monkeypatch, tmp_path):
-    """A scenario path whose loading returns the lab object (until the YAML loader lands)."""
+    """A scenario path whose loading returns the lab object with HEADING_EVENTS (no shipped file has them)."""
     import micron_cov.scenario as scenario_module
 
     scenario = lab_scenario(events=HEADING_EVENTS, duration=6 * 3600.0)

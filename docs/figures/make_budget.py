@@ -8,21 +8,21 @@ and docs/figures/budget_tables.md (the tables pasted into docs/budget.md).
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from micron_cov import load_scenario
+from micron_cov.budget import budget_table, error_budget
+from micron_cov.budget_plots import plot_budget_histories, plot_budget_shares
+from micron_cov.plots import plot_rms
+from micron_cov.propagation import propagate
+from micron_cov.units import display_factor
+
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-
-from lab_scenarios import MESG_LEVELS, lab, mesg_levels  # noqa: E402
-
-from micron_cov.budget import budget_table, error_budget  # noqa: E402
-from micron_cov.budget_plots import plot_budget_histories, plot_budget_shares  # noqa: E402
-from micron_cov.plots import plot_rms  # noqa: E402
-from micron_cov.propagation import propagate  # noqa: E402
-from micron_cov.units import display_factor  # noqa: E402
+SCENARIOS = HERE.parents[1] / "scenarios"
+#: The MESG levels of Table 2.2-1, one scenario each: scenarios/mesg_LEVEL.yaml.
+MESG_LEVELS = ("perfect", "nominal", "calibration_only", "reduced_preload")
 
 
 def _md_row(cells):
@@ -45,7 +45,7 @@ def budget_markdown(budget, top=12):
     return "\n".join(lines), "\n".join(glines)
 
 
-def mesg_markdown(results, budgets):
+def mesg_markdown(levels, results, budgets):
     """Terminal RMS of the nine nav errors and the MESG share at each level of Table 2.2-1."""
     states = results["nominal"].states[:9]
     lines = [_md_row(["MESG level", "drift [deg/hr]", "ARO [mrad]"] + [f"{s.name} [{s.unit}]" for s in states]
@@ -57,7 +57,8 @@ def mesg_markdown(results, budgets):
         var = b.group_variance()[-1]
         mesg = sum(var[gs.index(g)] for g in ("mesg1_drift", "mesg2_drift", "aro") if g in gs)
         j = b.state_names.index("dr_E")
-        drift, aro = MESG_LEVELS[level]
+        drift = levels[level].errors["mesg1.bias_drift"][0] / display_factor("deg/hr")
+        aro = levels[level].errors["mesg1.aro_scale_factor"][0] / display_factor("mrad")
         lines.append(_md_row([level.replace("_", " "), f"{drift:.4f}", f"{aro:.3f}"]
                              + [f"{r.rms[-1, k] / display_factor(s.unit):.3g}" for k, s in enumerate(states)]
                              + [f"{100 * mesg[j] / b.total[-1, j]:.1f} %"]))
@@ -65,19 +66,21 @@ def mesg_markdown(results, budgets):
 
 
 def main():
-    scenario, origin = lab()
+    origin = "scenarios/lab_anaheim.yaml"
+    scenario = load_scenario(SCENARIOS / "lab_anaheim.yaml")
     budget = error_budget(scenario, check=True)
     plot_budget_shares(HERE / "budget_lab.png", budget, title="Laboratory case: share of the 12-hr variance by group")
     plot_budget_histories(HERE / "budget_lab_histories.png", budget, title="Laboratory case: largest error sources")
     src_table, group_table = budget_markdown(budget)
-    levels, level_origin = mesg_levels()
+    levels = {level: load_scenario(SCENARIOS / f"mesg_{level}.yaml") for level in MESG_LEVELS}
+    level_origin = "scenarios/mesg_*.yaml"
     results = {k: propagate(s) for k, s in levels.items()}
     budgets = {k: error_budget(s) for k, s in levels.items()}
     plot_rms(HERE / "mesg_levels.png", list(results.values()), labels=[k.replace("_", " ") for k in results],
              title="Laboratory case over the MESG levels of Table 2.2-1")
     text = "\n\n".join([
         f"Laboratory budget (scenario: {origin}); closure {budget.closure():.1e}",
-        src_table, group_table, f"MESG levels (scenarios: {level_origin})", mesg_markdown(results, budgets)])
+        src_table, group_table, f"MESG levels (scenarios: {level_origin})", mesg_markdown(levels, results, budgets)])
     (HERE / "budget_tables.md").write_text(text + "\n")
     print(text)
 

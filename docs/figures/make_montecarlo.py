@@ -2,8 +2,7 @@
 
     PYTHONPATH=. python docs/figures/make_montecarlo.py
 
-Uses scenarios/lab_anaheim.yaml through the YAML loader when both exist;
-otherwise builds the same scenario directly (tests/lab.py). Writes
+Reads scenarios/lab_anaheim.yaml. Writes
 docs/figures/montecarlo_lab.png (what ``micron-cov montecarlo … --plot``
 draws) and docs/figures/montecarlo_lab.txt (what it prints).
 """
@@ -18,31 +17,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
 
+from micron_cov import load_scenario  # noqa: E402
 from micron_cov.cli.montecarlo import BAND_LEVEL, _print_table  # noqa: E402
 from micron_cov.montecarlo import monte_carlo, plot_montecarlo  # noqa: E402
 
 N_SAMPLES, SEED = 10_000, 1
 
 
-def lab():
-    """The lab scenario: from its YAML file if the loader is there, else built directly."""
-    path = ROOT / "scenarios" / "lab_anaheim.yaml"
-    if path.exists():
-        from micron_cov.scenario import load_scenario
-
-        try:
-            return load_scenario(path)
-        except NotImplementedError:
-            pass
-    from lab import lab_scenario
-
-    return lab_scenario()
-
-
 def main():
-    result = monte_carlo(lab(), N_SAMPLES, SEED)
+    result = monte_carlo(load_scenario(ROOT / "scenarios" / "lab_anaheim.yaml"), N_SAMPLES, SEED)
     plot_montecarlo(HERE / "montecarlo_lab.png", result, level=BAND_LEVEL,
                     title=f"lab case, micron45: ensemble RMS of {N_SAMPLES} sampled histories against √diag(P)")
     text = io.StringIO()
