@@ -229,7 +229,7 @@ def test_shared_realisation_cancels_dpc_in_both_formulations():
     The textbook loop sums the cancelling terms and leaves round-off of either sign; its PSD check
     judges such a state against the size of the terms that cancel, not against its own zero.
     """
-    s = lab_errors_scenario(duration=6 * 3600.0, events=((3 * 3600.0, euler_to_dcm(0, 0, 1.0)),))
+    s = lab_scenario(duration=6 * 3600.0, events=((3 * 3600.0, euler_to_dcm(0, 0, 1.0)),))
     p = np.diag([x.sigma for x in src.constant_sources(s)]) ** 2
     i1, i2 = src.CONSTANT_INDEX["mesg1.bias_drift"], src.CONSTANT_INDEX["mesg2.bias_drift"]
     sd = np.sqrt(np.diag(p))
