@@ -85,6 +85,11 @@ class ResultWriter(contextlib.AbstractContextManager):
     ----------
     outdir : path-like
         Target directory; created (with parents) only when all files are ready.
+    family : iterable of str, optional
+        Every file name the command can write. When ``outdir`` already holds
+        results, members of the family that this run did not write are
+        removed with the move, so a re-run never leaves a stale plot or
+        snapshot beside fresh numbers. Other files in ``outdir`` are kept.
 
     Examples
     --------
@@ -92,8 +97,9 @@ class ResultWriter(contextlib.AbstractContextManager):
     ...     write_rms_csv(w.path("rms.csv"), result)
     """
 
-    def __init__(self, outdir):
+    def __init__(self, outdir, family=()):
         self.outdir = Path(outdir)
+        self.family = frozenset(family)
         self._tmp = None
         self._made = []
 
@@ -153,8 +159,12 @@ class ResultWriter(contextlib.AbstractContextManager):
             os.replace(self._tmp, self.outdir)
             self._tmp = None
             return
-        for item in sorted(self._tmp.iterdir()):
+        staged = sorted(self._tmp.iterdir())
+        for item in staged:
             os.replace(item, self.outdir / item.name)
+        for stale in sorted(self.family - {item.name for item in staged}):
+            with contextlib.suppress(FileNotFoundError):
+                (self.outdir / stale).unlink()
 
 
 def rms_table(result):

@@ -138,3 +138,12 @@ def test_console_script_help_and_states():
         assert "Usage:" in out
     table = subprocess.run(cmd + ["states"], capture_output=True, text=True, check=True).stdout
     assert "45 states" in table and "dCNE_g1E_g2N" in table
+
+
+def test_a_rerun_removes_its_own_stale_files_and_keeps_others(tmp_path):
+    out = tmp_path / "lab"
+    assert run(["propagate", LAB, "-o", out, "--plot", "--format", "csv,npz", "--snapshots", "6h", "-q"]).exit_code == 0
+    assert (out / "rms.png").exists() and (out / "covariance.npz").exists()
+    (out / "my_notes.txt").write_text("kept")
+    assert run(["propagate", LAB, "-o", out, "-q"]).exit_code == 0
+    assert sorted(p.name for p in out.iterdir()) == ["my_notes.txt", "rms.csv", "summary.json"]

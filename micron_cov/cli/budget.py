@@ -7,6 +7,11 @@ import click
 from . import main
 
 
+#: Every file this command can write (a re-run removes the ones it did not write this time).
+BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_histories.csv",
+                "budget_histories.npz", "budget.png", "budget_histories.png")
+
+
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
@@ -45,7 +50,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
     scenario = load_scenario(scenario_file)
     result = error_budget(scenario, model=model, check=True)
     outdir = outdir or f"out/{scenario.name}/budget"
-    with ResultWriter(outdir) as writer:
+    with ResultWriter(outdir, family=BUDGET_FILES) as writer:
         write_budget_csv(writer.path("budget.csv"), result)
         write_budget_csv(writer.path("budget_peak.csv"), result, at="peak")
         write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)

@@ -33,6 +33,10 @@ def print_compare_table(comparison, title=None):
                    f"{_fmt_ratio(r['peak_ratio'])}")
 
 
+#: Every file this command can write (a re-run removes the ones it did not write this time).
+COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
+
+
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
@@ -72,7 +76,7 @@ def compare(scenario_file, outdir, plot, only, quiet):
             fail(f"--only: {exc}")
     comparison = compare_models(scenario, only=selection)
     outdir = outdir or f"out/{scenario.name}-compare"
-    with ResultWriter(outdir) as writer:
+    with ResultWriter(outdir, family=COMPARE_FILES) as writer:
         write_compare_csv(writer.path("compare.csv"), comparison)
         with open(writer.path("summary.json"), "w") as fh:
             json.dump(compare_summary(comparison), fh, indent=2, default=float)

@@ -26,6 +26,10 @@ def _parse_int(option, text, minimum, what):
     return value
 
 
+#: Every file this command can write (a re-run removes the ones it did not write this time).
+MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
+
+
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("-n", "--samples", "n_text", default="1000", show_default=True, metavar="N",
@@ -97,7 +101,7 @@ def _write(outdir, result, plot):
 
     from ..output import ResultWriter, write_csv
 
-    with ResultWriter(outdir) as writer:
+    with ResultWriter(outdir, family=MONTECARLO_FILES) as writer:
         write_csv(writer.path("montecarlo.csv"), *montecarlo_table(result))
         with open(writer.path("summary.json"), "w") as fh:
             json.dump(summary(result), fh, indent=2)

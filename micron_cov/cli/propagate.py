@@ -11,6 +11,10 @@ from .progress import RunProgress, run_log
 FORMATS = ("csv", "json", "npz")
 
 
+#: Every file this command can write (a re-run removes the ones it did not write this time).
+PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png")
+
+
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
@@ -64,7 +68,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
         result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
     outdir = outdir or f"out/{scenario.name}"
     written = ["summary.json"]
-    with ResultWriter(outdir) as writer:
+    with ResultWriter(outdir, family=PROPAGATE_FILES) as writer:
         if "csv" in chosen:
             write_rms_csv(writer.path("rms.csv"), result)
             written.insert(0, "rms.csv")

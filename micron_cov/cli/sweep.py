@@ -13,6 +13,10 @@ from .common import fail
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
 
+#: Every file this command can write (a re-run removes the ones it did not write this time).
+SWEEP_FILES = ("sweep.csv", "sweep.png")
+
+
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("--set", "sets", metavar="KEY=VALUES", multiple=True, required=True,
@@ -83,7 +87,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
     if not ran:
         fail(f"no sweep point ran; first error: {points[0].error}")
     outdir = outdir or f"out/{scenario.name}/sweep"
-    with ResultWriter(outdir) as writer:
+    with ResultWriter(outdir, family=SWEEP_FILES) as writer:
         write_sweep_csv(writer.path("sweep.csv"), points, settings, outputs)
         if plot:
             plot_sweep(writer.path("sweep.png"), points, settings, outputs,
