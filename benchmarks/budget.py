@@ -10,6 +10,8 @@ one propagation.
 
 from __future__ import annotations
 
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
+
 import argparse
 import time
 from pathlib import Path

@@ -19,10 +19,8 @@ Prints
 
 from __future__ import annotations
 
+import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
 import os
-
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # small matrices: one BLAS thread, as the CLI runs
 
 import shutil
 import subprocess

@@ -20,10 +20,7 @@ Prints (as Markdown) and writes to ``docs/figures/``:
 
 from __future__ import annotations
 
-import os
-
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 from pathlib import Path
 

@@ -12,6 +12,8 @@ navigation RMS between the two step sizes.
 
 from __future__ import annotations
 
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
+
 import time
 
 import numpy as np

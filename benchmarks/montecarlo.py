@@ -12,6 +12,8 @@ covariance run of the same scenario measured in the same process.
 
 from __future__ import annotations
 
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
+
 import argparse
 import dataclasses
 import importlib.util

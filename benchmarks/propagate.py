@@ -18,10 +18,7 @@ Prints
 
 from __future__ import annotations
 
-import os
-
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # as the CLI does: small matrices, one thread
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 import shutil
 import subprocess

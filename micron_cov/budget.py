@@ -214,19 +214,50 @@ def error_budget(scenario, model=None, check=False, progress=None):
     return budget
 
 
-def _congruence(a, x):
-    """``a X aᵀ`` for every symmetric X of a stack (..., s, s), as two large products."""
-    s = a.shape[0]
-    y = (x.reshape(-1, s) @ a.T).reshape(x.shape)  # X aᵀ
-    z = np.ascontiguousarray(np.swapaxes(y, -1, -2)).reshape(-1, s) @ a.T  # (X aᵀ)ᵀ aᵀ = a X aᵀ, transposed
-    return np.swapaxes(z.reshape(x.shape), -1, -2)
+def _scaled_factor(m):
+    """``L`` with ``L Lᵀ = m`` (PSD), from the eigenvectors of its correlation matrix.
+
+    Directions below 1e-15 of the largest scaled eigenvalue (round-off) are
+    dropped, so the factor of a rank-deficient matrix stays narrow.
+    """
+    sd = np.sqrt(np.maximum(np.diag(m), 0.0))
+    if not np.any(sd):
+        return np.zeros((m.shape[0], 0))
+    inv = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 0.0)
+    w, v = np.linalg.eigh(0.5 * (m + m.T) * inv[:, None] * inv[None, :])
+    keep = w > 1e-15 * w[-1]
+    return sd[:, None] * v[:, keep] * np.sqrt(w[keep])
 
 
-def doubling_m_stack(phi, q, m0, k):
-    """``M_j ← Φ M_j Φᵀ + Q_j`` for a stack of B independent covariances, k steps by doubling.
+def _pushed_squares(flat, factors, s, k1):
+    """``Φ^l L_j`` for every power l and member j; per member, the row sums of its squares.
 
-    The stacked form of :func:`micron_cov.propagation._doubling_m`: every
-    product is one large matrix product over the whole stack, not B·k small ones.
+    Returns ``(y, sums)``: y of shape (s, k1, R) (all factor columns side by
+    side) and sums of shape (s, k1, B).
+    """
+    widths = [f.shape[1] for f in factors]
+    if sum(widths) == 0:
+        return np.zeros((s, k1, 0)), np.zeros((s, k1, len(factors)))
+    y = (flat @ np.concatenate(factors, axis=1)).reshape(s, k1, -1)
+    sq = y * y
+    sums = np.zeros((s, k1, len(factors)))
+    start = 0
+    for j, w in enumerate(widths):
+        if w:
+            sums[:, :, j] = sq[:, :, start:start + w].sum(axis=2)
+        start += w
+    return y, sums
+
+
+def markov_stack_diagonals(phi, q, m0, k):
+    """Diagonals of ``M_j ← Φ M_j Φᵀ + Q_j`` for a stack of B covariances over k steps, and the last M.
+
+    ``M_j(i) = Φ^i M_j(0) Φ^iᵀ + Σ_{l<i} Φ^l Q_j Φ^lᵀ``. The powers ``Φ^0 … Φ^k``
+    are shared by the whole stack and come from one doubling. With square-root
+    factors ``M_j(0) = A_j A_jᵀ`` and ``Q_j = L_j L_jᵀ`` (narrow: a Markov
+    source's start is rank one, its one-step noise numerically rank ~8) every
+    diagonal is a sum of squares of ``Φ^l A_j`` or ``Φ^l L_j``: one wide matrix
+    product for the whole stack.
 
     Parameters
     ----------
@@ -235,26 +266,37 @@ def doubling_m_stack(phi, q, m0, k):
     q : ndarray, shape (B, s, s)
         Discrete noise of each member over one step.
     m0 : ndarray, shape (B, s, s)
-        Covariances at the start (symmetric).
+        Covariances at the start (symmetric PSD).
     k : int
         Steps.
 
     Returns
     -------
-    ndarray, shape (k, B, s, s)
-        The covariances after 1 … k steps.
+    diag : ndarray, shape (k, B, s)
+        Diagonals after 1 … k steps.
+    m_end : ndarray, shape (B, s, s)
+        The covariances after k steps, symmetric.
     """
-    stack = np.empty((k,) + m0.shape)
-    stack[0] = _congruence(phi, m0) + q
-    filled, power, qpow = 1, phi, q
-    while filled < k:
-        take = min(filled, k - filled)
-        stack[filled:filled + take] = _congruence(power, stack[:take]) + qpow
-        filled += take
-        if filled < k:
-            qpow = _congruence(power, qpow) + qpow
-            power = power @ power
-    return stack
+    s, b = phi.shape[0], q.shape[0]
+    powers = np.empty((s, k + 1, s))  # Φ^l side by side, l = 0..k
+    powers[:, 0] = np.eye(s)
+    powers[:, 1:] = _doubling_psi(phi, np.eye(s), k)
+    flat = powers.reshape(s * (k + 1), s)
+    start_f = [_scaled_factor(m) for m in m0]
+    noise_f = [_scaled_factor(m) for m in q]
+    y0, sum0 = _pushed_squares(flat, start_f, s, k + 1)
+    yq, sumq = _pushed_squares(flat, noise_f, s, k + 1)
+    diag = np.transpose(sum0[:, 1:] + np.cumsum(sumq[:, :k], axis=1), (1, 2, 0))
+    m_end = np.empty((b, s, s))
+    c0 = cq = 0
+    for j in range(b):
+        w0, wq = start_f[j].shape[1], noise_f[j].shape[1]
+        a = y0[:, k, c0:c0 + w0]
+        tail = np.ascontiguousarray(yq[:, :k, cq:cq + wq]).reshape(s, -1)
+        m = a @ a.T + tail @ tail.T
+        m_end[j] = 0.5 * (m + m.T)
+        c0, cq = c0 + w0, cq + wq
+    return diag, m_end
 
 
 class _Pass:
@@ -272,18 +314,21 @@ class _Pass:
         b = run.model.markov_map(c)[run.idx]
         self.m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
             -1, run.idx.size, run.idx.size)
-        self.rows = [self._variances(self.psi[:, None, :], self.m[None])]
+        self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
         self.n_steps = 0
 
-    def _variances(self, psi_stack, m_stack):
-        """Contributions (L, n_sources, 9) from Ψ's nav rows (9, L, 29) and the M stack (L, B, s, s)."""
+    def _variances(self, psi_stack, m_diag):
+        """Contributions (L, n_sources, 9) from Ψ's nav rows (9, L, 29) and the M diagonals (L, B, s)."""
         L = psi_stack.shape[1]
         out = np.zeros((L, self.n_const + src.N_MARKOV, N_NAV))
         out[:, :self.n_const, :] = np.transpose(psi_stack[:N_NAV] ** 2 * self.sig2, (1, 2, 0))
         if self.markov.size:
-            diag = np.einsum("lbii->lbi", m_stack)[:, :, self.nav_s]
-            out[:, self.n_const + self.markov[:, None], self.nav_rows[None, :]] = diag
+            out[:, self.n_const + self.markov[:, None], self.nav_rows[None, :]] = m_diag[:, :, self.nav_s]
         return out
+
+    def _current_m_diag(self):
+        """Diagonals of the current M stack, shaped (1, B, s) for :meth:`_variances`."""
+        return np.diagonal(self.m, axis1=1, axis2=2)[None]
 
     def propagate(self, progress):
         """Every segment, every step, every event."""
@@ -335,20 +380,22 @@ class _Pass:
             psi_rec = self._stepwise_psi(c, t, dt, k, rec)
         m_rec = None
         if self.markov.size:
-            stack = doubling_m_stack(phi_s, qks, self.m, k)
-            m_rec = stack[rec]
-            self.m = 0.5 * (stack[-1] + np.swapaxes(stack[-1], 1, 2))
+            diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, k)
+            m_rec = diag[rec]
         if n_rec:
             self.rows.append(self._variances(psi_rec, m_rec))
 
     def _lti_psi(self, phi, k, rec):
         """Push Ψ k steps by doubling, per column group; Ψ's nav rows at the recorded steps."""
         psi = self.psi
+        every = bool(np.all(rec))
         out = np.zeros((N_NAV, int(np.count_nonzero(rec)), psi.shape[1]))
         for rows, cols in column_groups(phi, psi, self.sig2 > 0):
             stack = _doubling_psi(phi[np.ix_(rows, rows)], psi[np.ix_(rows, cols)], k)
             nav = rows < N_NAV
-            if out.shape[1] and np.any(nav):
+            if out.shape[1] and np.count_nonzero(nav) == N_NAV:  # the usual case: rows start 0..8
+                out[:, :, cols] = stack[:N_NAV] if every else stack[:N_NAV][:, rec]
+            elif out.shape[1] and np.any(nav):
                 out[np.ix_(rows[nav], np.arange(out.shape[1]), cols)] = stack[nav][:, rec]
             psi[np.ix_(rows, cols)] = stack[:, -1]
         return out
@@ -375,7 +422,7 @@ class _Pass:
         m = t_s @ self.m @ t_s.T
         self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
         if np.any(np.isclose(run.grid, t, rtol=0, atol=1e-9)):
-            self.rows.append(self._variances(self.psi[:, None, :], self.m[None]))
+            self.rows.append(self._variances(self.psi[:, None, :], self._current_m_diag()))
 
 
 # --- result files ------------------------------------------------------------------

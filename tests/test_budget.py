@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from conftest import make_scenario
 from lab import lab_scenario
 from micron_cov import sources as src
-from micron_cov.budget import doubling_m_stack, error_budget
+from micron_cov.budget import error_budget, markov_stack_diagonals
 from micron_cov.frames import euler_to_dcm
 from micron_cov.propagation import _doubling_m, propagate
 from micron_cov.units import ARCSEC, DEG_PER_HR
@@ -92,22 +92,24 @@ def test_markov_source_matches_the_closed_form_at_the_start():
     assert np.max(np.abs(psi_n - np.sqrt(expected))) < 1e-3 * ARCSEC
 
 
-def test_stacked_m_doubling_is_the_per_source_doubling():
+def test_stacked_markov_diagonals_are_the_per_source_recursion():
+    """Shared powers and square-root factors against M ← Φ M Φᵀ + Q, member by member."""
     rng = np.random.default_rng(7)
     s = 6
     phi = np.eye(s) + 0.05 * rng.standard_normal((s, s))
     a = rng.standard_normal((3, s, s))
     q = a @ np.swapaxes(a, 1, 2)
     m0 = 0.5 * q[::-1]
-    stacked = doubling_m_stack(phi, q, m0, 37)
+    m0[1] = np.outer(a[1][:, 0], a[1][:, 0])  # rank one, as a Markov source starts
+    diag, m_end = markov_stack_diagonals(phi, q, m0, 37)
     for j in range(3):
         single = _doubling_m(phi, q[j], m0[j], 37)
-        scale = np.abs(single).max(axis=(1, 2))[:, None, None]
-        assert np.all(np.abs(stacked[:, j] - single) <= 1e-12 * scale)
+        scale = np.abs(single).max(axis=(1, 2))[:, None]
+        assert np.all(np.abs(diag[:, j] - np.diagonal(single, axis1=1, axis2=2)) <= 1e-12 * scale)
         m = m0[j]
         for _ in range(37):
             m = phi @ m @ phi.T + q[j]
-        assert np.allclose(stacked[-1, j], m, rtol=1e-10, atol=0)
+        assert np.allclose(m_end[j], m, rtol=1e-10, atol=0)
 
 
 # --- command line -------------------------------------------------------------------
