@@ -194,7 +194,7 @@ def test_drift_nonorthogonal_general_form(angle):
     g1L, g2L = _rsa_pair(rng, angle)
     C = _attitude(rng)
     dP1, dP2 = rng.normal(size=3) * RATE, rng.normal(size=3) * RATE
-    eps = _check_rate(C, g1L, g2L, dP1, dP2, RATE)
+    _check_rate(C, g1L, g2L, dP1, dP2, RATE)
     # a drift of MESG 2 about its own axis does nothing, but Eq. 3.2-14 as printed
     # gives it c·RATE along γ1
     g1, g2 = C.T @ g1L, C.T @ g2L

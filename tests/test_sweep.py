@@ -15,7 +15,7 @@ from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
 from micron_cov.propagation import propagate
 from micron_cov.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
-from micron_cov.units import DEG_PER_HR, UG, parse_quantity
+from micron_cov.units import parse_quantity
 
 LAB_DOCUMENT = {
     "name": "lab_anaheim", "model": "micron45",
