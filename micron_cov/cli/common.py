@@ -14,7 +14,16 @@ EXIT_USAGE = 2
 
 
 class MicronGroup(click.Group):
-    """A click group that turns user errors into one line and exit code 2."""
+    """A click group that turns user errors into one line and exit code 2.
+
+    It also keeps the arguments it was called with (``ctx.meta["argv"]``), so
+    that a run log records the command as typed, however the CLI was started
+    (console script, ``python -m micron_cov``, or a test's CliRunner).
+    """
+
+    def parse_args(self, ctx, args):
+        ctx.meta["argv"] = list(args)
+        return super().parse_args(ctx, args)
 
     def invoke(self, ctx):
         try:

@@ -35,7 +35,11 @@ def run_log():
     dict
         ``{"command": "micron-cov …", "started_utc": "2025-01-01T12:00:00+00:00"}``.
     """
-    return {"command": shlex.join(["micron-cov", *sys.argv[1:]]),
+    ctx = click.get_current_context(silent=True)
+    argv = ctx.meta.get("argv") if ctx is not None else None
+    if argv is None:
+        argv = sys.argv[1:]
+    return {"command": shlex.join(["micron-cov", *argv]),
             "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
 
