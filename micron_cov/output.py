@@ -104,17 +104,23 @@ class ResultWriter(contextlib.AbstractContextManager):
         self._made = []
 
     def __enter__(self):
-        with sigint_deferred():
-            parent = self.outdir.absolute().parent
-            missing = [d for d in [parent, *parent.parents] if not d.exists()]
-            parent.mkdir(parents=True, exist_ok=True)
-            self._made = missing  # deepest first
-            try:
+        try:
+            with sigint_deferred():
+                parent = self.outdir.absolute().parent
+                missing = [d for d in [parent, *parent.parents] if not d.exists()]
+                parent.mkdir(parents=True, exist_ok=True)
+                self._made = missing  # deepest first
                 self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.outdir.name}.tmp-", dir=parent))
                 os.chmod(self._tmp, 0o755)
-            except BaseException:
+        except BaseException:
+            # includes a Ctrl-C held during the block and delivered as it ends: __exit__ will
+            # not run for a failed __enter__, so undo here
+            with sigint_deferred():
+                if self._tmp is not None:
+                    shutil.rmtree(self._tmp, ignore_errors=True)
+                    self._tmp = None
                 self._remove_made()
-                raise
+            raise
         return self
 
     def path(self, name):

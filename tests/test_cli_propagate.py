@@ -147,3 +147,19 @@ def test_a_rerun_removes_its_own_stale_files_and_keeps_others(tmp_path):
     (out / "my_notes.txt").write_text("kept")
     assert run(["propagate", LAB, "-o", out, "-q"]).exit_code == 0
     assert sorted(p.name for p in out.iterdir()) == ["my_notes.txt", "rms.csv", "summary.json"]
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["propagate"], "Missing argument 'FILE'"),
+    (["propagate", str(LAB), "--model", "exakt"], "'exakt' is not one of"),
+    (["propagate", str(LAB), "--bogus"], "No such option '--bogus'"),
+    (["nosuch"], "No such command 'nosuch'"),
+])
+def test_command_line_mistakes_are_one_line_exit_2(args, fragment, tmp_path):
+    res = CliRunner().invoke(main, args + ["-o", str(tmp_path / "o")] if args[0] == "propagate" and len(args) > 1
+                             else args)
+    assert res.exit_code == 2
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("micron-cov: error:") and fragment in lines[0], res.output
+    assert "micron-cov" in lines[0].split("(see")[1] and "--help" in lines[0]
+    assert not (tmp_path / "o").exists()

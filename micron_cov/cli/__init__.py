@@ -23,7 +23,7 @@ from .common import MicronGroup
 __all__ = ["main"]
 
 
-@click.group(cls=MicronGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(name="micron-cov", cls=MicronGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="micron-cov")
 def main():
     """Covariance error analysis for strapdown MESG inertial navigators.
