@@ -10,7 +10,10 @@ Prints
    (start-up included; goal: under 1.5 s on a 2-core machine);
 2. the propagation loop over the same Φ and Q_k, micron-cov's factored
    doubling propagation against ``filterpy.kalman.KalmanFilter.predict``, both
-   timed in this one run (goal: micron-cov at least 3× faster), and how far
+   timed in this one run (goal: micron-cov at least 3× faster; micron-cov's
+   loop is its whole call minus a one-step call of the same scenario, which
+   holds the set-up, Φ, Q_k and the PSD checks; the whole call is printed
+   too), and how far
    the two RMS histories are apart (must be under 1e-12 relative) — for the
    12-h run and for a 30-day run, where plain ``P ← ΦPΦᵀ + Q`` in double
    precision starts to lose digits that the factored form keeps.
@@ -98,26 +101,32 @@ def best_of(fn, repeats):
     return value, best
 
 
-def discretisation_time(scenario, repeats):
-    """Time [s] micron-cov spends on Φ and Q_k (Van Loan) before its loop starts."""
-    run = _Run(scenario, None, None, None)
-    f, qc = run.segment_matrices(scenario.C_ML, 0.0)
-    return best_of(lambda: discrete_noise(f, qc, scenario.step), repeats)[1]
+def fixed_cost(scenario, repeats):
+    """Time [s] of a one-step run of the same scenario: set-up, Φ and Q_k, the PSD checks, the result.
+
+    Subtracting it from a whole call leaves what the loop over the steps costs.
+    """
+    one_step = replace(scenario, duration=scenario.step, output_step=None, events=())
+    return best_of(lambda: propagate(one_step), repeats)[1]
 
 
 def compare(label, scenario, repeats, reference=False):
     ours, t_total = best_of(lambda: propagate(scenario), repeats)
-    t_ours = t_total - discretisation_time(scenario, repeats)
-    (theirs, t_theirs), _ = best_of(lambda: filterpy_loop(scenario), 1)
+    t_fixed = fixed_cost(scenario, repeats)
+    t_ours = t_total - t_fixed
+    theirs, t_theirs = filterpy_loop(scenario)
     for _ in range(repeats - 1):
         t_theirs = min(t_theirs, filterpy_loop(scenario)[1])
     rel = relative_difference(ours.variance, theirs)
     steps = scenario.n_steps
     print(f"{label}: {steps} steps")
-    print(f"  micron-cov propagate   {t_total * 1e3:9.2f} ms  in all, of which Φ and Q_k {(t_total - t_ours) * 1e3:.2f} ms")
-    print(f"  micron-cov loop        {t_ours * 1e3:9.2f} ms  ({t_ours / steps * 1e6:6.2f} µs/step, with its PSD checks)")
+    print(f"  micron-cov propagate   {t_total * 1e3:9.2f} ms  the whole call; a one-step call (set-up, Φ, Q_k, "
+          f"checks) takes {t_fixed * 1e3:.2f} ms")
+    print(f"  micron-cov loop        {t_ours * 1e3:9.2f} ms  ({t_ours / steps * 1e6:6.2f} µs/step: whole call minus one-step call)")
     print(f"  filterpy predict loop  {t_theirs * 1e3:9.2f} ms  ({t_theirs / steps * 1e6:6.2f} µs/step, loop only)")
-    print(f"  speed-up {t_theirs / t_ours:5.1f}x (goal >= 3x); largest variance difference {rel:.1e} of each state's peak")
+    print(f"  loop speed-up {t_theirs / t_ours:5.1f}x (goal >= 3x); whole call against filterpy's loop alone "
+          f"{t_theirs / t_total:4.1f}x")
+    print(f"  largest variance difference {rel:.1e} of each state's peak")
     if reference:
         ref = extended_precision_reference(scenario)
         print(f"  against the long-double loop: micron-cov {relative_difference(ours.variance, ref):.1e}, "
