@@ -25,7 +25,7 @@ from micron_cov.states import POS, PSI, VEL
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)  # 12 h, the laboratory run
 #: Relative residual below which the halving ratio is not measured: the RK4 floor at a
-#: 2-s step is ~1e-9 of the peak (test_step_floor), so a residual of 1e-7 is 1 % floor.
+#: 2-s step is a few 1e-9 of the peak (test_step_floor), so a residual of 1e-7 is ≤ 6 % floor.
 FLOOR = 1e-7
 #: Absolute residual allowed where the linear response is exactly zero [rad, m/s, m].
 ZERO_PEAK = np.array([1e-12, 1e-9, 1e-6])
@@ -189,16 +189,22 @@ def test_point_mass_earth_shows_the_neglected_centripetal_terms():
     """A true point mass with Ω on: the linear model's f = [0,0,−g], δg = (g/R)diag(−1,−1,2) miss Ω²R/g terms.
 
     The residual is first order in the errors (ratio 2: a model difference, not
-    linearisation) and of the size ε = Ω²R/g ≈ 3.4e-3 of the peak, grown by the Schuler
-    phase it shifts: ε/10 < residual/peak < ε (1 + ω_s t).
+    linearisation). It is the Schuler phase slip of the neglected centrifugal gradient
+    Ω² diag(sin²φ, 1, ·) in L: Δω/ω_s = −(1 + sin²φ) ε/4 averaged over the Foucault-coupled
+    north and east swings, ε = Ω²R/g ≈ 3.4e-3, so δv misses by (1 + sin²φ) ε ω_s t / 4 of its
+    amplitude (0.061 at 12 h; measured 0.057–0.059).
     """
     sc = make_scenario()
-    cases = {k: v for k, v in reference_cases(sc.C_ML).items() if k in ("acc_N", "tilt_E", "pos_N", "drift_E")}
-    a = agreement(sc, cases, TIMES[::10], step=10.0, gravity="point_mass")
+    names = ("acc_N", "tilt_E", "pos_N", "drift_E")
+    cases = {k: v for k, v in reference_cases(sc.C_ML).items() if k in names}
+    a = agreement(sc, cases, TIMES, step=10.0, gravity="point_mass")
     eps = CONST.earth_rate**2 * CONST.earth_radius / CONST.gravity
     rel = a.relative[:, 1:]  # δv, δr
     assert np.all(rel > 0.1 * eps) and np.all(rel < eps * (1 + WS * TIMES[-1]))
-    assert np.all(np.abs(a.ratio[:, 1:] - 2.0) < 0.15)  # measured 1.98–2.11 over 12 h (drift_N: 1.6)
+    assert np.all(np.abs(a.ratio[:, 1:] - 2.0) < 0.15)  # measured 2.00–2.12
+    slip = (1 + np.sin(LAB_LATITUDE) ** 2) * eps * WS * TIMES[-1] / 4
+    schuler = [a.names.index(k) for k in ("acc_N", "tilt_E", "pos_N")]  # δv peak = swing amplitude
+    assert np.all(np.abs(a.relative[schuler, 1] / slip - 1.0) < 0.15)
 
 
 def test_step_floor():
