@@ -147,7 +147,7 @@ def step_floor():
 def main():
     timings = {}
     runs = {}
-    for label, kw in (("Ω = 0, plumb-line earth (exact comparison)", dict(constants=Constants(earth_rate=0.0))),
+    for label, kw in (("Ω = 0, plumb-line earth (exact comparison)", {"constants": Constants(earth_rate=0.0)}),
                       ("Ω on, plumb-line earth (exact comparison)", {}),
                       ("Ω on, point-mass earth (centripetal terms the linear model neglects)", {})):
         sc = make_scenario(**kw)

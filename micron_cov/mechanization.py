@@ -67,8 +67,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ErrorCase", "GRAVITY_MODELS", "DRIFT_CORRELATION_TIME", "BLOCKS", "site_frame", "gravitation",
-           "navigate", "linear_errors", "raw_constants", "reference_cases", "Agreement", "agreement"]
+__all__ = [
+    "BLOCKS",
+    "DRIFT_CORRELATION_TIME",
+    "GRAVITY_MODELS",
+    "Agreement",
+    "ErrorCase",
+    "agreement",
+    "gravitation",
+    "linear_errors",
+    "navigate",
+    "raw_constants",
+    "reference_cases",
+    "site_frame",
+]
 
 #: Earth models of :func:`navigate` (see the module docstring).
 GRAVITY_MODELS = ("plumb", "point_mass")
@@ -114,7 +126,18 @@ class ErrorCase:
         object.__setattr__(self, "alt_bias", float(self.alt_bias))
 
     def scaled(self, k):
-        """Every source times ``k`` [-] (for the second-order convergence check)."""
+        """The same sources scaled (for the second-order convergence check).
+
+        Parameters
+        ----------
+        k : float [-]
+            Factor on every source.
+
+        Returns
+        -------
+        ErrorCase
+            Every source times ``k``.
+        """
         return ErrorCase(k * self.psi0, k * self.dv0, k * self.dr0, k * self.drift, k * self.acc_bias,
                          k * self.alt_bias)
 

@@ -12,12 +12,17 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import LAB_C_ML, LAB_LATITUDE, make_scenario
 from scipy.optimize import brentq
 
-from conftest import LAB_C_ML, LAB_LATITUDE, make_scenario
 from micron_cov.frames import skew, transport_matrix
 from micron_cov.mechanization import (
-    DRIFT_CORRELATION_TIME, ErrorCase, agreement, linear_errors, navigate, reference_cases,
+    DRIFT_CORRELATION_TIME,
+    ErrorCase,
+    agreement,
+    linear_errors,
+    navigate,
+    reference_cases,
 )
 from micron_cov.micron45 import Micron45, vertical_gains
 from micron_cov.scenario import Constants
