@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import sources as src
-from .discretisation import discrete_noise
+from .discretisation import discrete_noise, psd_factor
 from .propagation import (CHUNK, _display_states, _doubling_psi, _Run, _runs, _step_plan,
                           column_groups, markov_noise)
 from .states import N_NAV
@@ -214,21 +214,6 @@ def error_budget(scenario, model=None, check=False, progress=None):
     return budget
 
 
-def _scaled_factor(m):
-    """``L`` with ``L Lᵀ = m`` (PSD), from the eigenvectors of its correlation matrix.
-
-    Directions below 1e-15 of the largest scaled eigenvalue (round-off) are
-    dropped, so the factor of a rank-deficient matrix stays narrow.
-    """
-    sd = np.sqrt(np.maximum(np.diag(m), 0.0))
-    if not np.any(sd):
-        return np.zeros((m.shape[0], 0))
-    inv = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 0.0)
-    w, v = np.linalg.eigh(0.5 * (m + m.T) * inv[:, None] * inv[None, :])
-    keep = w > 1e-15 * w[-1]
-    return sd[:, None] * v[:, keep] * np.sqrt(w[keep])
-
-
 def _pushed_squares(flat, factors, s, k1):
     """``Φ^l L_j`` for every power l and member j; per member, the row sums of its squares.
 
@@ -282,8 +267,9 @@ def markov_stack_diagonals(phi, q, m0, k):
     powers[:, 0] = np.eye(s)
     powers[:, 1:] = _doubling_psi(phi, np.eye(s), k)
     flat = powers.reshape(s * (k + 1), s)
-    start_f = [_scaled_factor(m) for m in m0]
-    noise_f = [_scaled_factor(m) for m in q]
+    # computed covariances: round-off directions (and round-off negatives) dropped, factors narrow
+    start_f = [psd_factor(m, 1e-15, None) for m in m0]
+    noise_f = [psd_factor(m, 1e-15, None) for m in q]
     y0, sum0 = _pushed_squares(flat, start_f, s, k + 1)
     yq, sumq = _pushed_squares(flat, noise_f, s, k + 1)
     diag = np.transpose(sum0[:, 1:] + np.cumsum(sumq[:, :k], axis=1), (1, 2, 0))

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "reachability", "stiff_halvings"]
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "reachability", "psd_factor", "stiff_halvings"]
 
 #: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
 #: Its ``expm(−F Δt)`` block grows as e^{|λ| Δt}, and ``Q_k = Φ E₁₂`` cancels that
@@ -197,3 +197,52 @@ def _doubled_noise(F, Qc, dt, halvings):
         qk = 0.5 * (qk + qk.T)
         phi = phi @ phi
     return phi, qk
+
+
+def psd_factor(m, rtol=0.0, negative_tolerance=1e-9):
+    """A factor ``L`` with ``L Lᵀ = M`` for a symmetric PSD, possibly singular, badly scaled ``M``.
+
+    The eigen-decomposition is taken of the correlation matrix ``D⁻¹ M D⁻¹``
+    (``D = √diag M``), so states whose scales differ by many decades are all
+    factored to full relative precision. Eigenvalues at or below ``rtol``
+    times the largest are dropped (rank deficiency), round-off negatives with
+    them, so the factor of a rank-deficient matrix stays narrow.
+
+    Parameters
+    ----------
+    m : ndarray, shape (n, n) [SI²]
+        Covariance.
+    rtol : float [-]
+        Relative eigenvalue cut-off (0 keeps every positive eigenvalue).
+    negative_tolerance : float [-] or None
+        Largest negative eigenvalue of the correlation matrix accepted as round-off.
+        None for a matrix the program computed itself: negative variances and
+        eigenvalues are then taken as round-off and dropped, never an error.
+
+    Returns
+    -------
+    ndarray, shape (n, k) [SI]
+        ``L``; ``k`` is the numerical rank (0 for ``M = 0``).
+
+    Raises
+    ------
+    ValueError
+        If ``M`` has a negative variance or a clearly negative eigenvalue.
+    """
+    m = np.asarray(m, float)
+    m = 0.5 * (m + m.T)
+    n = m.shape[0]
+    diag = np.diag(m)
+    if negative_tolerance is not None and np.any(diag < 0.0):
+        raise ValueError("covariance has a negative variance")
+    keep = diag > 0.0
+    if not np.any(keep):
+        return np.zeros((n, 0))
+    d = np.sqrt(diag[keep])
+    w, v = np.linalg.eigh(m[np.ix_(keep, keep)] / np.outer(d, d))
+    if negative_tolerance is not None and w[0] < -negative_tolerance:
+        raise ValueError(f"covariance is not positive semidefinite (scaled eigenvalue {w[0]:.2e})")
+    big = w > max(rtol * w[-1], 0.0)
+    out = np.zeros((n, int(np.count_nonzero(big))))
+    out[keep] = d[:, None] * v[:, big] * np.sqrt(w[big])
+    return out

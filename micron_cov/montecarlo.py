@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import propagation as prop
-from .discretisation import discrete_noise
+from .discretisation import discrete_noise, psd_factor
 from .states import N_NAV
 
 __all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "plot_montecarlo",
@@ -98,49 +98,6 @@ def mean_band(sigma, n_samples, level=0.99):
     from scipy.stats import norm
 
     return norm.isf(0.5 * (1.0 - level)) * np.asarray(sigma, float) / np.sqrt(n_samples)
-
-
-def psd_factor(q, rtol=RANK_TOLERANCE):
-    """A factor ``L`` with ``L Lᵀ = Q`` for a symmetric PSD, possibly singular, badly scaled ``Q``.
-
-    The eigen-decomposition is taken of the correlation matrix ``D⁻¹ Q D⁻¹``
-    (``D = √diag Q``), so states whose scales differ by many decades are all
-    factored to full relative precision; eigenvalues below ``rtol`` times the
-    largest are dropped (rank deficiency), round-off negatives with them.
-
-    Parameters
-    ----------
-    q : ndarray, shape (n, n) [SI²]
-        Covariance.
-    rtol : float
-        Relative eigenvalue cut-off.
-
-    Returns
-    -------
-    ndarray, shape (n, k) [SI]
-        ``L``; ``k`` is the numerical rank (0 for ``Q = 0``).
-
-    Raises
-    ------
-    ValueError
-        If ``Q`` has a clearly negative eigenvalue or negative diagonal.
-    """
-    q = 0.5 * (np.asarray(q, float) + np.asarray(q, float).T)
-    n = q.shape[0]
-    diag = np.diag(q)
-    if np.any(diag < 0.0):
-        raise ValueError("covariance has a negative variance")
-    keep = diag > 0.0
-    if not np.any(keep):
-        return np.zeros((n, 0))
-    d = np.sqrt(diag[keep])
-    w, v = np.linalg.eigh(q[np.ix_(keep, keep)] / np.outer(d, d))
-    if w[0] < -prop.PSD_TOLERANCE * w[-1]:
-        raise ValueError(f"covariance is not positive semidefinite (scaled eigenvalue {w[0]:.2e})")
-    big = w > rtol * w[-1]
-    out = np.zeros((n, int(np.count_nonzero(big))))
-    out[keep] = d[:, None] * v[:, big] * np.sqrt(w[big])
-    return out
 
 
 # --- result --------------------------------------------------------------------
@@ -382,7 +339,7 @@ def _step_matrices(run, f, qc, dt):
         qs = qk[np.ix_(s, s)]
     else:
         phi, (_, qs) = None, discrete_noise(f[np.ix_(s, s)], qc[np.ix_(s, s)], dt)
-    factor = psd_factor(qs)
+    factor = psd_factor(qs, RANK_TOLERANCE, prop.PSD_TOLERANCE)
     return phi, (factor if factor.shape[1] else None)
 
 
@@ -463,7 +420,7 @@ def _blocks(n_samples, chunk):
 def _initial_factors(run):
     """Factor of P_raw, and Markov directions scaled by their steady-state σ (zero-σ sources dropped)."""
     c = run.scenario.C_ML
-    r_factor = psd_factor(run.p_raw)
+    r_factor = psd_factor(run.p_raw, RANK_TOLERANCE, prop.PSD_TOLERANCE)
     b = run.model.markov_map(c)
     keep = run.mvar > 0
     return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mvar[keep])

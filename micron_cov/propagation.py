@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import sources as src
-from .discretisation import discrete_noise, reachability
+from .discretisation import discrete_noise, psd_factor, reachability
 from .errors import CovarianceError
 from .model import build_model
 
@@ -421,7 +421,7 @@ class _Factored:
         if self.diag_raw is None:
             # correlated raw constants: carry Ψ L with P_raw = L Lᵀ, so that every variance is a
             # sum of squares (a shared realisation makes some states cancel to exactly zero)
-            self.factor = _psd_factor(p_raw)
+            self.factor = _raw_factor(p_raw)
             self.psi = psi @ self.factor
             self.p_raw = np.eye(self.factor.shape[1])
             self.diag_raw = np.ones(self.factor.shape[1])
@@ -453,15 +453,12 @@ class _Factored:
         self.m = 0.5 * (m + m.T)
 
 
-def _psd_factor(p):
-    """``L`` with ``L Lᵀ = p`` for a symmetric PSD ``p``, from the eigenvectors of its correlation
-    matrix (the raw σ span 20 orders of magnitude); round-off eigenvalues are set to 0."""
-    sd = np.sqrt(np.maximum(np.diag(p), 0.0))
-    inv = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 0.0)
-    w, v = np.linalg.eigh(0.5 * (p + p.T) * inv[:, None] * inv[None, :])
-    if np.any(w < -PSD_TOLERANCE):
-        raise CovarianceError(0.0, f"p_raw is not positive semi-definite (correlation eigenvalue {w.min():.2e})")
-    return sd[:, None] * v * np.sqrt(np.maximum(w, 0.0))
+def _raw_factor(p_raw):
+    """``L`` with ``L Lᵀ = P_raw`` (:func:`~micron_cov.discretisation.psd_factor`); an invalid one is a CovarianceError."""
+    try:
+        return psd_factor(p_raw, 0.0, PSD_TOLERANCE)
+    except ValueError as exc:
+        raise CovarianceError(0.0, f"p_raw is not positive semi-definite ({exc})") from None
 
 
 def scaled_asymmetry(p):
