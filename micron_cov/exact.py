@@ -38,7 +38,7 @@ import numpy as np
 
 from . import sources as src
 from .discretisation import balanced_expm, reachability
-from .frames import earth_rate_vector, skew, transport_matrix
+from .frames import earth_rotation, skew, transport_matrix
 from .micron45 import vertical_gains
 from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
 from .states import (
@@ -46,7 +46,7 @@ from .states import (
     EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
 )
 
-__all__ = ["Exact", "ARO_TERMS", "earth_rotation", "magnus_transition", "HarmonicTransition"]
+__all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition"]
 
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
@@ -56,29 +56,6 @@ ARO_TERMS = ("projection", "redundant_axis", "report")
 _R = src.CONSTANT_INDEX
 #: Samples per period for the harmonic fit: exact for degree ≤ 7 (F_v has degree ≤ 4).
 _N_SAMPLES = 16
-
-
-def earth_rotation(latitude, earth_rate, t):
-    """``expm(A t)``, the earth-fixed view of an inertially fixed vector, in closed form.
-
-    Parameters
-    ----------
-    latitude : float [rad]
-        Site latitude.
-    earth_rate : float [rad/s]
-        Ω.
-    t : float [s]
-        Time since t0.
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        The rotation by −Ωt about ω̂ (Rodrigues), L frame.
-    """
-    w = earth_rate_vector(latitude, 1.0)
-    k = skew(w)
-    a = earth_rate * t
-    return np.eye(3) - np.sin(a) * k + (1.0 - np.cos(a)) * (k @ k)
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):

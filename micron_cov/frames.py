@@ -10,7 +10,6 @@ Frames (fixed once for the package, see :mod:`micron_cov`):
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 __all__ = [
     "earth_rate_vector",
@@ -19,6 +18,7 @@ __all__ = [
     "nearest_rotation",
     "rotation_defect",
     "rsa_at",
+    "earth_rotation",
     "skew",
 ]
 
@@ -77,6 +77,29 @@ def transport_matrix(latitude, earth_rate):
     return -skew(earth_rate_vector(latitude, earth_rate))
 
 
+def earth_rotation(latitude, earth_rate, t):
+    """``expm(A t)``, the earth-fixed view of an inertially fixed vector, in closed form.
+
+    Parameters
+    ----------
+    latitude : float [rad]
+        Site latitude.
+    earth_rate : float [rad/s]
+        Ω.
+    t : float [s]
+        Time since t0.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The rotation by −Ωt about ω̂ (Rodrigues), L frame.
+    """
+    w = earth_rate_vector(latitude, 1.0)
+    k = skew(w)
+    a = earth_rate * t
+    return np.eye(3) - np.sin(a) * k + (1.0 - np.cos(a)) * (k @ k)
+
+
 def rsa_at(gamma0, latitude, earth_rate, t):
     """Rotor spin axis in L at time ``t`` (inertially fixed, seen from the earth).
 
@@ -94,9 +117,9 @@ def rsa_at(gamma0, latitude, earth_rate, t):
     Returns
     -------
     ndarray, shape (3,)
-        ``expm(A t) γ(0)``.
+        ``expm(A t) γ(0)`` (:func:`earth_rotation`).
     """
-    return expm(transport_matrix(latitude, earth_rate) * t) @ np.asarray(gamma0, float)
+    return earth_rotation(latitude, earth_rate, t) @ np.asarray(gamma0, float)
 
 
 def euler_to_dcm(roll, pitch, heading):

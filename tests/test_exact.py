@@ -5,14 +5,15 @@ two models legitimately differ."""
 from dataclasses import replace
 
 import numpy as np
+from scipy.linalg import expm
 import pytest
 
 from conftest import LAB_C_ML, make_scenario
 from lab import lab_scenario
 from micron_cov import propagation as prop
 from micron_cov import sources as src
-from micron_cov.exact import Exact, earth_rotation, magnus_transition
-from micron_cov.frames import euler_to_dcm, rsa_at
+from micron_cov.exact import Exact, magnus_transition
+from micron_cov.frames import earth_rotation, euler_to_dcm, rsa_at, transport_matrix
 from micron_cov.micron45 import Micron45
 from micron_cov.reference import ode_covariance, ode_transition
 from micron_cov.states import EX_ACC_RANDOM, EX_ARO1, EX_DRIFT_B1, EX_DRIFT_B2, N_NAV, NAV, VEL
@@ -61,7 +62,9 @@ def test_earth_rotation_closed_form_is_expm():
     for t in (0.0, 4000.0, 43200.0):
         for gam in ([0, 0, -1.0], [1.0, 0, 0], [0.3, -0.5, 0.8]):
             closed = earth_rotation(0.59, 7.292115e-5, t) @ np.asarray(gam)
-            assert np.allclose(closed, rsa_at(gam, 0.59, 7.292115e-5, t), rtol=0, atol=1e-14)
+            reference = expm(transport_matrix(0.59, 7.292115e-5) * t) @ np.asarray(gam)
+            assert np.allclose(closed, reference, rtol=0, atol=1e-14)
+            assert np.array_equal(rsa_at(gam, 0.59, 7.292115e-5, t), closed)
 
 
 @pytest.mark.parametrize("angle", [90.0, 70.0])
