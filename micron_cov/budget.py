@@ -28,8 +28,7 @@ import numpy as np
 
 from . import sources as src
 from .discretisation import discrete_noise, psd_factor
-from .propagation import (CHUNK, _display_states, _doubling_psi, _Run, _runs, _step_plan,
-                          column_groups, markov_noise)
+from .propagation import (CHUNK, _display_states, _doubling_psi, _Run, column_groups, markov_noise)
 from .states import N_NAV
 from .units import display_factor
 
@@ -319,27 +318,21 @@ class _Pass:
     def propagate(self, progress):
         """Every segment, every step, every event."""
         run = self.run
-        for si, (t0, t1, c, event_after) in enumerate(run.segments):
-            f, qc = run.segment_matrices(c, t0)
+        for seg in run.plan:
+            c = seg.C_ML
+            f, qc = run.segment_matrices(c, seg.t0)
             b = run.model.markov_map(c)
-            ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
-            if event_after:
-                is_out[-1] = False
-            dts = np.diff(np.concatenate([[t0], ends]))
-            done, t = 0, t0
-            for dt, count in _runs(dts):
+            for step_run in seg.runs:
+                t, dt, count = step_run.t, step_run.dt, step_run.count
                 mats = self._step_matrices(f, qc, b, dt)
-                record = is_out[done:done + count]
                 for lo in range(0, count, CHUNK):
                     k = min(CHUNK, count - lo)
-                    self._block(mats, c, t + lo * dt, dt, k, record[lo:lo + k])
+                    self._block(mats, c, t + lo * dt, dt, k, step_run.record[lo:lo + k])
                     if progress is not None:
                         progress(t + (lo + k) * dt)
-                done += count
-                t = float(ends[done - 1])
                 self.n_steps += count
-            if event_after:
-                self._event(c, run.segments[si + 1][2], t1)
+            if seg.next_C_ML is not None:
+                self._event(c, seg.next_C_ML, seg.t1)
 
     def _step_matrices(self, f, qc, b, dt):
         """Φ (full, time-invariant models), Φ_s and one Q_k per Markov source on the subspace."""

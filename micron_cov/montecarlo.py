@@ -291,26 +291,21 @@ class _Event:
 def _plan(run):
     """Every operation of the run in order, with each step's Φ and noise factor computed once."""
     ops, row = [], 1
-    for si, (t0, t1, c, event_after) in enumerate(run.segments):
-        f, qc = run.segment_matrices(c, t0)
-        ends, is_out = prop._step_plan(t0, t1, run.grid, run.steps)
-        if event_after:
-            is_out[-1] = False
-        dts = np.diff(np.concatenate([[t0], ends]))
-        done, t = 0, t0
-        for dt, count in prop._runs(dts):
+    for seg in run.plan:
+        c = seg.C_ML
+        f, qc = run.segment_matrices(c, seg.t0)
+        for step_run in seg.runs:
+            t, dt = step_run.t, step_run.dt
             phi, noise = _step_matrices(run, f, qc, dt)
-            for j in range(count):
+            for j, recorded in enumerate(step_run.record):
                 if not run.model.time_invariant:
                     phi = np.asarray(run.model.transition(c, t + j * dt, dt), float)
-                record = row if is_out[done + j] else -1
+                record = row if recorded else -1
                 row += record >= 0
                 ops.append(_Step(phi, noise, record))
-            done += count
-            t = float(ends[done - 1])
-        if event_after:
-            t_x, t_r = run.model.event_map(c, run.segments[si + 1][2], t1)
-            record = row if np.any(np.isclose(run.grid, t1, rtol=0, atol=1e-9)) else -1
+        if seg.next_C_ML is not None:
+            t_x, t_r = run.model.event_map(c, seg.next_C_ML, seg.t1)
+            record = row if seg.record_event else -1
             row += record >= 0
             ops.append(_Event(np.asarray(t_x, float), np.asarray(t_r, float), record))
     if row != run.grid.size:

@@ -291,6 +291,82 @@ def _step_plan(t0, t1, grid, steps=None):
     return ends, np.isin(ends, grid)
 
 
+@dataclass(frozen=True)
+class StepRun:
+    """Equal steps in a row: what every propagator pushes through at once.
+
+    Parameters
+    ----------
+    t : float [s]
+        Start of the first step.
+    dt : float [s]
+        Step.
+    ends : ndarray [s]
+        End time of each step.
+    record : ndarray of bool
+        Whether an output row is recorded after each step.
+    """
+
+    t: float
+    dt: float
+    ends: np.ndarray
+    record: np.ndarray
+
+    @property
+    def count(self):
+        """Number of steps."""
+        return int(self.ends.size)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """The run between two attitude changes.
+
+    Parameters
+    ----------
+    index : int
+        Position in the run.
+    t0, t1 : float [s]
+        Start and end.
+    C_ML : ndarray, shape (3, 3)
+        Case attitude during the segment.
+    runs : tuple of StepRun
+        The steps, in runs of equal length; the step that ends at an event is not recorded.
+    next_C_ML : ndarray or None
+        Attitude after the event at t1 (None at the end of the run).
+    record_event : bool
+        Whether an output row is recorded after the event (t1 is an output time).
+    """
+
+    index: int
+    t0: float
+    t1: float
+    C_ML: np.ndarray
+    runs: tuple
+    next_C_ML: np.ndarray | None
+    record_event: bool
+
+
+def _plan(scenario, grid, steps):
+    """The whole run as segments of equal-step runs (see :class:`Segment`)."""
+    segments = _segments(scenario)
+    plan = []
+    for si, (t0, t1, c, event_after) in enumerate(segments):
+        ends, is_out = _step_plan(t0, t1, grid, steps)
+        if event_after:
+            is_out[-1] = False  # the row at an event is recorded after the remap
+        dts = np.diff(np.concatenate([[t0], ends]))
+        runs, done, t = [], 0, t0
+        for dt, count in _runs(dts):
+            runs.append(StepRun(t, dt, ends[done:done + count], is_out[done:done + count]))
+            done += count
+            t = float(ends[done - 1])
+        next_c = segments[si + 1][2] if event_after else None
+        on_grid = bool(event_after and np.any(np.isclose(grid, t1, rtol=0, atol=1e-9)))
+        plan.append(Segment(si, t0, t1, c, tuple(runs), next_c, on_grid))
+    return plan
+
+
 def _doubling_psi(phi, psi0, k):
     """``Ψ_j = Φ^j Ψ_0`` for j = 1..k as an (n, k, c) array, by doubling.
 
@@ -515,16 +591,16 @@ class _Run:
         self.mvar, self.beta = markov_variances(scenario, self.only)
         self.grid = scenario.output_times()
         self.steps = scenario.step_times() if hasattr(scenario, "step_times") else self.grid
-        self.segments = _segments(scenario)
+        self.plan = _plan(scenario, self.grid, self.steps)
         self._dynamics = {}
         self.idx = self._subspace()
 
     def _subspace(self):
         union = np.zeros(len(self.model.states), bool)
-        for t0, _, c, _ in self.segments:
-            b = self.model.markov_map(c)
+        for seg in self.plan:
+            b = self.model.markov_map(seg.C_ML)
             qc = markov_noise(b, np.ones_like(self.mvar), np.ones_like(self.beta))
-            union[noise_subspace(self.dynamics(c, t0), qc)] = True
+            union[noise_subspace(self.dynamics(seg.C_ML, seg.t0), qc)] = True
         return np.flatnonzero(union)
 
     def dynamics(self, c, t0):
@@ -587,29 +663,21 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     if 0.0 in snaps:
         kept[0.0] = state.covariance()[0]
     checks.check(*state.covariance(), 0.0)
-    for si, (t0, t1, c, event_after) in enumerate(run.segments):
-        f, qc = run.segment_matrices(c, t0)
-        ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
-        if event_after:
-            is_out[-1] = False
-        dts = np.diff(np.concatenate([[t0], ends]))
-        done, t = 0, t0
+    for seg in run.plan:
+        f, qc = run.segment_matrices(seg.C_ML, seg.t0)
         cache = {}
-        for dt, count in _runs(dts):
-            record = is_out[done:done + count]
-            stops = _stops(ends[done:done + count], snaps)
-            rows += _advance(run, state, (f, qc, c), (t, dt), record, stops, (checks, kept, snaps, progress), cache)
-            done += count
-            t = float(ends[done - 1])
-            n_steps += count
-        if event_after:
-            c_new = run.segments[si + 1][2]
-            state.remap(*run.model.event_map(c, c_new, t1))
-            checks.check(*state.covariance(), t1)
-            if np.any(np.isclose(run.grid, t1, rtol=0, atol=1e-9)):
+        for step_run in seg.runs:
+            stops = _stops(step_run.ends, snaps)
+            rows += _advance(run, state, (f, qc, seg.C_ML), (step_run.t, step_run.dt), step_run.record, stops,
+                             (checks, kept, snaps, progress), cache)
+            n_steps += step_run.count
+        if seg.next_C_ML is not None:
+            state.remap(*run.model.event_map(seg.C_ML, seg.next_C_ML, seg.t1))
+            checks.check(*state.covariance(), seg.t1)
+            if seg.record_event:
                 rows.append(state.current_variances()[None])
-                if _is_snap(t1, snaps) is not None:
-                    kept[_is_snap(t1, snaps)] = state.covariance()[0]
+                if _is_snap(seg.t1, snaps) is not None:
+                    kept[_is_snap(seg.t1, snaps)] = state.covariance()[0]
     variance = np.concatenate(rows)
     _check_rows(variance, run.grid)
     p_final, asym = state.covariance()
@@ -798,40 +866,41 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     # |Ψ| σ_raw: the size of the terms each variance is summed from (cancellation floor)
     psi, sd_raw = g.copy(), np.sqrt(np.diag(run.p_raw))
     floor = np.zeros(n)
-    for si, (t0, t1, c, event_after) in enumerate(run.segments):
-        f, qc = run.segment_matrices(c, t0)
-        ends, is_out = _step_plan(t0, t1, run.grid, run.steps)
-        t = t0
+    for seg in run.plan:
+        c = seg.C_ML
+        f, qc = run.segment_matrices(c, seg.t0)
         cache = {}
-        for t_end, out in zip(ends, is_out):
-            dt = float(t_end - t)
-            if run.model.time_invariant:
-                if dt not in cache:
-                    cache[dt] = discrete_noise(f, qc, dt)
-                phi, qk = cache[dt]
-            else:
-                phi = run.model.transition(c, t, dt)
-                qk = np.zeros((n, n))
-                s = run.idx
-                qk[np.ix_(s, s)] = discrete_noise(f[np.ix_(s, s)], qc[np.ix_(s, s)], dt)[1]
-            phi_z = np.eye(n + nc)
-            phi_z[:n, :n] = phi
-            big = phi_z @ big @ phi_z.T
-            big[:n, :n] += qk
-            big = 0.5 * (big + big.T)
-            psi = phi @ psi
-            t = float(t_end)
-            if out and not (event_after and t_end == ends[-1]):
-                rows.append(np.diag(big)[:n].copy())
-                floor = np.maximum(floor, _CANCELLATION * (np.abs(psi) @ sd_raw) ** 2)
-                checks.check(big[:n, :n], 0.0, t, floor)
-        if event_after:
-            t_x, t_r = run.model.event_map(c, run.segments[si + 1][2], t1)
+        for step_run in seg.runs:
+            t = step_run.t
+            for t_end, out in zip(step_run.ends, step_run.record):
+                dt = float(t_end - t)
+                if run.model.time_invariant:
+                    if dt not in cache:
+                        cache[dt] = discrete_noise(f, qc, dt)
+                    phi, qk = cache[dt]
+                else:
+                    phi = run.model.transition(c, t, dt)
+                    qk = np.zeros((n, n))
+                    s = run.idx
+                    qk[np.ix_(s, s)] = discrete_noise(f[np.ix_(s, s)], qc[np.ix_(s, s)], dt)[1]
+                phi_z = np.eye(n + nc)
+                phi_z[:n, :n] = phi
+                big = phi_z @ big @ phi_z.T
+                big[:n, :n] += qk
+                big = 0.5 * (big + big.T)
+                psi = phi @ psi
+                t = float(t_end)
+                if out:
+                    rows.append(np.diag(big)[:n].copy())
+                    floor = np.maximum(floor, _CANCELLATION * (np.abs(psi) @ sd_raw) ** 2)
+                    checks.check(big[:n, :n], 0.0, t, floor)
+        if seg.next_C_ML is not None:
+            t_x, t_r = run.model.event_map(c, seg.next_C_ML, seg.t1)
             t_z = np.eye(n + nc)
             t_z[:n, :n], t_z[:n, n:] = t_x, t_r
             big = t_z @ big @ t_z.T
             psi = t_x @ psi + t_r
-            if np.any(np.isclose(run.grid, t1, rtol=0, atol=1e-9)):
+            if seg.record_event:
                 rows.append(np.diag(big)[:n].copy())
     variance = np.array(rows)
     _check_rows(variance, run.grid, floor)
