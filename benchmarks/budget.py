@@ -1,7 +1,7 @@
 """Cost of the one-pass error budget of the laboratory case, side by side in one run.
 
 Times, on the same scenario: one plain propagation, the full budget of all
-35 sources (:func:`micron_cov.budget.error_budget`), and one ``only=`` run per
+35 sources (:func:`micron_cov.analysis.budget.error_budget`), and one ``only=`` run per
 source with non-zero σ. Prints both ratios; the goal is a budget at most 3×
 one propagation.
 
@@ -18,8 +18,8 @@ from pathlib import Path
 
 from micron_cov import load_scenario
 from micron_cov import sources as src
-from micron_cov.budget import error_budget
-from micron_cov.propagation import propagate
+from micron_cov.analysis.budget import error_budget
+from micron_cov.engine.propagation import propagate
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"

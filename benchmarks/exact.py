@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from micron_cov import load_scenario  # noqa: E402
-from micron_cov import propagation as prop  # noqa: E402
-from micron_cov.exact import Exact  # noqa: E402
-from micron_cov.reference import ode_covariance  # noqa: E402
+from micron_cov.engine import propagation as prop  # noqa: E402
+from micron_cov.models.exact import Exact  # noqa: E402
+from micron_cov.validation.reference import ode_covariance  # noqa: E402
 from micron_cov.states import NAV_STATES, N_NAV  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

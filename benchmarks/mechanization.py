@@ -6,7 +6,7 @@ Run from the repository root::
 
 Prints (as Markdown), for the 12-h laboratory site (latitude 33.835°, C_ML of Eq. 3.3-8
 orthonormalised, τ = 100 s, ξ = 0.7) and the error cases of
-:func:`micron_cov.mechanization.reference_cases`:
+:func:`micron_cov.validation.mechanization.reference_cases`:
 
 * per case and block (ψ, δv, δr): the linear model's peak, the largest nonlinear − linear
   residual, residual / peak, and the halving ratio (4 = second order), at Ω = 0 and with
@@ -33,11 +33,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import make_scenario  # noqa: E402
 from micron_cov.frames import skew, transport_matrix  # noqa: E402
-from micron_cov.mechanization import (  # noqa: E402
+from micron_cov.validation.mechanization import (  # noqa: E402
     DRIFT_CORRELATION_TIME, agreement, linear_errors, navigate, reference_cases,
 )
-from micron_cov.micron45 import Micron45  # noqa: E402
-from micron_cov.scenario import Constants  # noqa: E402
+from micron_cov.models.micron45 import Micron45  # noqa: E402
+from micron_cov.io.scenario import Constants  # noqa: E402
 from micron_cov.units import ARCSEC  # noqa: E402
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)

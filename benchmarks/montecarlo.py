@@ -4,7 +4,7 @@ Run from the repository root::
 
     PYTHONPATH=. python benchmarks/montecarlo.py [--samples N] [--chunk C]
 
-Prints, for each model (the exact model only once ``micron_cov.exact`` and its
+Prints, for each model (the exact model only once ``micron_cov.models.exact`` and its
 transition exist), the wall time of the sampling, samples × steps per second,
 the ratio of the wall time to the goal (below 1 meets it) and, for scale, the
 covariance run of the same scenario measured in the same process.
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from micron_cov import load_scenario  # noqa: E402
-from micron_cov.montecarlo import DEFAULT_CHUNK, monte_carlo  # noqa: E402
+from micron_cov.analysis.montecarlo import DEFAULT_CHUNK, monte_carlo  # noqa: E402
 
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 
@@ -49,10 +49,10 @@ def main(argv=None):
     parser.add_argument("--chunk", type=int, default=DEFAULT_CHUNK)
     args = parser.parse_args(argv)
     models = ["micron45"]
-    if importlib.util.find_spec("micron_cov.exact") is not None:
+    if importlib.util.find_spec("micron_cov.models.exact") is not None:
         models.append("exact")
     else:
-        print("exact     skipped: micron_cov.exact is not there yet")
+        print("exact     skipped: micron_cov.models.exact is not there yet")
     print(f"lab case, 12 h at 60 s, N = {args.samples}, chunk {args.chunk}; "
           f"goal {GOAL_SAMPLES} samples in {GOAL_S:g} s")
     print(f"{'model':9s} {'MC wall [s]':>11} {'samples*steps/s':>16} {'goal-scaled [s]':>15} {'ratio to goal':>13} "

@@ -36,7 +36,7 @@ from filterpy.kalman import KalmanFilter
 
 from micron_cov import load_scenario
 from micron_cov.discretisation import discrete_noise
-from micron_cov.propagation import _Run, initial_covariance, propagate
+from micron_cov.engine.propagation import _Run, initial_covariance, propagate
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"

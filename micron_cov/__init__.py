@@ -44,9 +44,13 @@ Python API
     Bad input raises :class:`ScenarioError` naming the key; see docs/api.md.
 
 Layout
-    model definition  :mod:`states`, :mod:`sources`, :mod:`micron45`, :mod:`exact`
-    numerics          :mod:`discretisation`, :mod:`propagation`
-    I/O               :mod:`units`, :mod:`scenario`, :mod:`output`, :mod:`plots`
+    shared            :mod:`errors`, :mod:`frames`, :mod:`units`, :mod:`states`,
+                      :mod:`sources`, :mod:`discretisation`
+    models            :mod:`models` (registry), :mod:`models.micron45`, :mod:`models.exact`
+    engine            :mod:`engine` (run plan, covariance propagation)
+    analysis          :mod:`analysis` (budget, sweep, compare, Monte Carlo)
+    I/O               :mod:`io` (scenario loading, result files, plots)
+    validation        :mod:`validation` (nonlinear navigator, S-frame simulation, ODE reference)
     command line      :mod:`cli`
 """
 
@@ -56,8 +60,8 @@ __all__ = ["load_scenario", "scenario_from_dict", "propagate", "propagate_direct
            "MicronCovError", "ScenarioError", "CovarianceError", "__version__"]
 
 _LAZY = {
-    "load_scenario": "scenario", "scenario_from_dict": "scenario", "Scenario": "scenario",
-    "propagate": "propagation", "propagate_direct": "propagation", "Result": "propagation",
+    "load_scenario": "io.scenario", "scenario_from_dict": "io.scenario", "Scenario": "io.scenario",
+    "propagate": "engine.propagation", "propagate_direct": "engine.propagation", "Result": "engine.propagation",
     "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
 }
 

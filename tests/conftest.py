@@ -16,7 +16,7 @@ threadpool_limits(limits=1, user_api="blas")
 
 from micron_cov import sources as src  # noqa: E402
 from micron_cov.frames import nearest_rotation  # noqa: E402
-from micron_cov.scenario import AttitudeEvent, Constants, Scenario  # noqa: E402
+from micron_cov.io.scenario import AttitudeEvent, Constants, Scenario  # noqa: E402
 
 LAB_C_ML = nearest_rotation([[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]])
 LAB_LATITUDE = np.radians(33.835)

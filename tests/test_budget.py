@@ -13,9 +13,9 @@ from click.testing import CliRunner
 from conftest import make_scenario
 from lab import lab_scenario
 from micron_cov import sources as src
-from micron_cov.budget import error_budget, markov_stack_diagonals
+from micron_cov.analysis.budget import error_budget, markov_stack_diagonals
 from micron_cov.frames import euler_to_dcm
-from micron_cov.propagation import _doubling_m, propagate
+from micron_cov.engine.propagation import _doubling_m, propagate
 from micron_cov.units import ARCSEC, DEG_PER_HR
 
 #: Round-off floor of a contribution, relative to the state's total peak variance:
@@ -28,7 +28,7 @@ HEADING_EVENTS = ((2.5 * 3600.0 + 30.0, euler_to_dcm(0.1, -0.2, 1.0)), (4 * 3600
 
 def _models():
     out = ["micron45"]
-    if importlib.util.find_spec("micron_cov.exact") is not None:
+    if importlib.util.find_spec("micron_cov.models.exact") is not None:
         out.append("exact")
     return out
 
@@ -117,7 +117,7 @@ def test_stacked_markov_diagonals_are_the_per_source_recursion():
 @pytest.fixture
 def lab_file(monkeypatch, tmp_path):
     """A scenario path whose loading returns the lab object with HEADING_EVENTS (no shipped file has them)."""
-    import micron_cov.scenario as scenario_module
+    import micron_cov.io.scenario as scenario_module
 
     scenario = lab_scenario(events=HEADING_EVENTS, duration=6 * 3600.0)
     monkeypatch.setattr(scenario_module, "load_scenario", lambda path: scenario)

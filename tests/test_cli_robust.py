@@ -193,7 +193,7 @@ def test_bad_options_refused(tmp_path, args, fragment):
 
 
 def test_covariance_failure_exits_2_and_writes_nothing(tmp_path, monkeypatch):
-    from micron_cov import propagation
+    from micron_cov.engine import propagation
 
     real = propagation.discrete_noise
 
@@ -270,7 +270,7 @@ def test_output_step_must_be_a_multiple_of_step(tmp_path):
 
 # --- interrupts inside the process ---------------------------------------------------------------
 def test_interrupt_while_writing_leaves_nothing(tmp_path, monkeypatch):
-    from micron_cov import output
+    from micron_cov.io import results as output
 
     def half_written(path, result, extra=None, run=None):
         Path(path).write_text('{"model": "micr')
@@ -285,7 +285,7 @@ def test_interrupt_while_writing_leaves_nothing(tmp_path, monkeypatch):
 
 
 def test_interrupt_while_writing_keeps_old_results(tmp_path, monkeypatch):
-    from micron_cov import output
+    from micron_cov.io import results as output
 
     path = short_lab(tmp_path)
     assert run("propagate", path, "-o", tmp_path / "res", "-q").exit_code == 0
@@ -301,7 +301,7 @@ def test_interrupt_while_writing_keeps_old_results(tmp_path, monkeypatch):
 
 
 def test_sigint_during_the_final_move_is_held_until_the_files_are_complete(tmp_path, monkeypatch):
-    from micron_cov import output
+    from micron_cov.io import results as output
 
     real_replace = os.replace
 

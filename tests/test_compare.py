@@ -9,9 +9,9 @@ import pytest
 from click.testing import CliRunner
 
 from micron_cov.cli import main
-from micron_cov.compare import compare_models, compare_summary, compare_table, rms_ratio
-from micron_cov.propagation import propagate
-from micron_cov.scenario import load_scenario
+from micron_cov.analysis.compare import compare_models, compare_summary, compare_table, rms_ratio
+from micron_cov.engine.propagation import propagate
+from micron_cov.io.scenario import load_scenario
 from micron_cov.units import NM
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"

@@ -10,12 +10,12 @@ import pytest
 
 from conftest import LAB_C_ML, make_scenario
 from lab import lab_scenario
-from micron_cov import propagation as prop
+from micron_cov.engine import propagation as prop
 from micron_cov import sources as src
-from micron_cov.exact import Exact, magnus_transition
+from micron_cov.models.exact import Exact, magnus_transition
 from micron_cov.frames import earth_rotation, euler_to_dcm, rsa_at, transport_matrix
-from micron_cov.micron45 import Micron45
-from micron_cov.reference import ode_covariance, ode_transition
+from micron_cov.models.micron45 import Micron45
+from micron_cov.validation.reference import ode_covariance, ode_transition
 from micron_cov.states import EX_ACC_RANDOM, EX_ARO1, EX_DRIFT_B1, EX_DRIFT_B2, N_NAV, NAV, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, KTS, NM, UG
 

@@ -16,7 +16,7 @@ import pytest
 from lab import lab_scenario
 from micron_cov import load_scenario
 from micron_cov import sources as src
-from micron_cov.scenario import Scenario
+from micron_cov.io.scenario import Scenario
 
 LAB_FILE = Path(__file__).resolve().parents[1] / "scenarios" / "lab_anaheim.yaml"
 #: Fields that say where a scenario came from, not what it is.

@@ -1,4 +1,4 @@
-"""The linear navigation-error model against a nonlinear navigator at rest (micron_cov.mechanization).
+"""The linear navigation-error model against a nonlinear navigator at rest (micron_cov.validation.mechanization).
 
 The nonlinear navigator integrates position and velocity in ECEF with exact gravity,
 Coriolis and centrifugal terms, a finite attitude error and the nonlinear altimeter
@@ -16,7 +16,7 @@ from conftest import LAB_C_ML, LAB_LATITUDE, make_scenario
 from scipy.optimize import brentq
 
 from micron_cov.frames import skew, transport_matrix
-from micron_cov.mechanization import (
+from micron_cov.validation.mechanization import (
     DRIFT_CORRELATION_TIME,
     ErrorCase,
     agreement,
@@ -24,8 +24,8 @@ from micron_cov.mechanization import (
     navigate,
     reference_cases,
 )
-from micron_cov.micron45 import Micron45, vertical_gains
-from micron_cov.scenario import Constants
+from micron_cov.models.micron45 import Micron45, vertical_gains
+from micron_cov.io.scenario import Constants
 from micron_cov.states import POS, PSI, VEL
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)  # 12 h, the laboratory run

@@ -25,13 +25,13 @@ from click.testing import CliRunner
 
 from conftest import make_scenario
 from lab import LAB_ERRORS, lab_scenario
-from micron_cov import montecarlo as mcm
-from micron_cov import propagation as prop
+from micron_cov.analysis import montecarlo as mcm
+from micron_cov.engine import propagation as prop
 from micron_cov.discretisation import discrete_noise, transition_matrix
 from micron_cov.frames import euler_to_dcm
-from micron_cov.micron45 import Micron45
-from micron_cov.montecarlo import monte_carlo, psd_factor, rms_band
-from micron_cov.scenario import Constants
+from micron_cov.models.micron45 import Micron45
+from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band
+from micron_cov.io.scenario import Constants
 from micron_cov.states import M45_ACC_BIAS, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, UG
 
@@ -220,7 +220,7 @@ def test_time_varying_model_path(monkeypatch):
 
 def test_exact_model():
     """The exact model, once its transition exists."""
-    pytest.importorskip("micron_cov.exact")
+    pytest.importorskip("micron_cov.models.exact")
     sc = lab_scenario(duration=4 * 3600.0, model="exact")
     try:
         mc = monte_carlo(sc, 2000, seed=9)
@@ -319,7 +319,7 @@ def test_bad_arguments(kw, match):
 @pytest.fixture
 def cli(monkeypatch):
     """The CLI with the scenario loader replaced by a short lab case (the YAML loader is separate)."""
-    import micron_cov.scenario as scenario_module
+    import micron_cov.io.scenario as scenario_module
     from micron_cov.cli import main
 
     monkeypatch.setattr(scenario_module, "load_scenario", lambda path: lab_scenario(duration=2 * 3600.0))

@@ -11,7 +11,7 @@ import pytest
 
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm, rotation_defect
-from micron_cov.scenario import ERRORS, AttitudeEvent, Quantity, Triad, load_scenario, scenario_from_dict
+from micron_cov.io.scenario import ERRORS, AttitudeEvent, Quantity, Triad, load_scenario, scenario_from_dict
 from micron_cov.sources import BLOCKS
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
 

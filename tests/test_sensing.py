@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from micron_cov import sensing as S
-from micron_cov import simulation as sim
+from micron_cov.models import sensing as S
+from micron_cov.validation import simulation as sim
 from micron_cov.frames import euler_to_dcm, nearest_rotation
 from micron_cov.units import DEG_PER_HR, UG
 

@@ -13,8 +13,8 @@ from conftest import make_scenario
 from micron_cov import sources as src
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
-from micron_cov.propagation import propagate
-from micron_cov.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
+from micron_cov.engine.propagation import propagate
+from micron_cov.analysis.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
 from micron_cov.units import parse_quantity
 
 LAB_DOCUMENT = {
@@ -225,7 +225,7 @@ def test_unimplemented_loader_is_a_point_error():
 
 
 def test_real_loader_rebuilds_the_document_or_is_not_there_yet():
-    from micron_cov.scenario import scenario_from_dict
+    from micron_cov.io.scenario import scenario_from_dict
 
     try:
         scenario_from_dict(copy.deepcopy(LAB_DOCUMENT))
@@ -243,7 +243,7 @@ def test_real_loader_rebuilds_the_document_or_is_not_there_yet():
 @pytest.fixture
 def lab_file(monkeypatch, tmp_path):
     """A scenario file whose loading gives LAB_DOCUMENT; points validated by the fake loader."""
-    import micron_cov.scenario as scenario_module
+    import micron_cov.io.scenario as scenario_module
 
     doc = _short(duration="1 hr")
     scenario = fake_loader(doc)

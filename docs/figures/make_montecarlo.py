@@ -20,7 +20,7 @@ sys.path.insert(0, str(ROOT))
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.cli.montecarlo import BAND_LEVEL, _print_table  # noqa: E402
-from micron_cov.montecarlo import monte_carlo, plot_montecarlo  # noqa: E402
+from micron_cov.analysis.montecarlo import monte_carlo, plot_montecarlo  # noqa: E402
 
 N_SAMPLES, SEED = 10_000, 1
 

@@ -43,9 +43,9 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
     Example:
       micron-cov budget scenarios/lab_anaheim.yaml -o out/lab_budget --plot
     """
-    from ..budget import error_budget, write_budget_csv, write_budget_histories
-    from ..output import ResultWriter
-    from ..scenario import load_scenario
+    from ..analysis.budget import error_budget, write_budget_csv, write_budget_histories
+    from ..io.results import ResultWriter
+    from ..io.scenario import load_scenario
 
     scenario = load_scenario(scenario_file)
     result = error_budget(scenario, model=model, check=True)
@@ -56,7 +56,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
         write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)
         write_budget_histories(writer.path("budget_histories.csv"), writer.path("budget_histories.npz"), result)
         if plot:
-            from ..budget_plots import plot_budget_histories, plot_budget_shares
+            from ..io.budget_plots import plot_budget_histories, plot_budget_shares
 
             plot_budget_shares(writer.path("budget.png"), result)
             plot_budget_histories(writer.path("budget_histories.png"), result)
@@ -79,11 +79,11 @@ def print_budget_table(result, top):
     Parameters
     ----------
     result : Budget
-        From :func:`micron_cov.budget.error_budget`.
+        From :func:`micron_cov.analysis.budget.error_budget`.
     top : int
         Source rows to print.
     """
-    from ..budget import budget_table
+    from ..analysis.budget import budget_table
 
     header, rows = budget_table(result)
     share = result.shares().mean(axis=1)

@@ -29,8 +29,8 @@ def check(scenario_file, model):
     Example:
       micron-cov check scenarios/lab_anaheim.yaml
     """
-    from ..model import build_model
-    from ..scenario import load_scenario
+    from ..models import build_model
+    from ..io.scenario import load_scenario
 
     scenario = load_scenario(scenario_file)
     name = model or scenario.model

@@ -75,7 +75,7 @@ def print_nav_table(result, title=None):
     title : str, optional
         Line printed above the table.
     """
-    from ..output import nav_summary_rows
+    from ..io.results import nav_summary_rows
 
     if title:
         click.echo(title)

@@ -62,9 +62,9 @@ def compare(scenario_file, outdir, plot, only, quiet):
     """
     import json
 
-    from ..compare import compare_models, compare_summary, write_compare_csv
-    from ..output import ResultWriter
-    from ..scenario import load_scenario
+    from ..analysis.compare import compare_models, compare_summary, write_compare_csv
+    from ..io.results import ResultWriter
+    from ..io.scenario import load_scenario
     from ..sources import select_sources
 
     scenario = load_scenario(scenario_file)
@@ -82,7 +82,7 @@ def compare(scenario_file, outdir, plot, only, quiet):
             json.dump(compare_summary(comparison), fh, indent=2, default=float)
             fh.write("\n")
         if plot:
-            from ..plots import plot_rms
+            from ..io.plots import plot_rms
 
             plot_rms(writer.path("compare.png"), [comparison.micron45, comparison.exact],
                      labels=["micron45", "exact"], title=f"{scenario.name}: micron45 vs exact")

@@ -63,8 +63,8 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
     Example:
       micron-cov montecarlo scenarios/lab_anaheim.yaml -n 10000 --seed 1 --plot
     """
-    from ..montecarlo import monte_carlo
-    from ..scenario import load_scenario
+    from ..analysis.montecarlo import monte_carlo
+    from ..io.scenario import load_scenario
     from ..sources import select_sources
 
     n_samples = _parse_int("-n", n_text, 2, "an integer of at least 2")
@@ -99,7 +99,7 @@ def _write(outdir, result, plot):
     """All result files, atomically."""
     import json
 
-    from ..output import ResultWriter, write_csv
+    from ..io.results import ResultWriter, write_csv
 
     with ResultWriter(outdir, family=MONTECARLO_FILES) as writer:
         write_csv(writer.path("montecarlo.csv"), *montecarlo_table(result))
@@ -107,7 +107,7 @@ def _write(outdir, result, plot):
             json.dump(summary(result), fh, indent=2)
             fh.write("\n")
         if plot:
-            from ..montecarlo import plot_montecarlo
+            from ..analysis.montecarlo import plot_montecarlo
 
             plot_montecarlo(writer.path("montecarlo.png"), result, level=BAND_LEVEL)
 
@@ -161,7 +161,7 @@ def summary(result):
         wall time [s] and samples × steps per second.
     """
     from .. import __version__
-    from ..output import inputs_hash
+    from ..io.results import inputs_hash
 
     sc = result.scenario
     nav = [s.name for s in result.states[:9]]

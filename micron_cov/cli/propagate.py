@@ -48,10 +48,10 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
       micron-cov propagate scenarios/lab_anaheim.yaml --only mesg1.bias_drift.x
       micron-cov propagate scenarios/lab_anaheim.yaml --snapshots 1h,6h,12h
     """
-    from ..output import (ResultWriter, write_covariance_npz, write_rms_csv, write_rms_json,
+    from ..io.results import (ResultWriter, write_covariance_npz, write_rms_csv, write_rms_json,
                           write_summary)
-    from ..propagation import propagate as run_propagation
-    from ..scenario import load_scenario
+    from ..engine.propagation import propagate as run_propagation
+    from ..io.scenario import load_scenario
     from ..sources import select_sources
 
     log = run_log()
@@ -80,7 +80,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             written.append("covariance.npz")
         write_summary(writer.path("summary.json"), result, run=log)
         if plot:
-            from ..plots import plot_rms
+            from ..io.plots import plot_rms
 
             plot_rms(writer.path("rms.png"), result)
             written.append("rms.png")

@@ -58,10 +58,10 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
       micron-cov sweep scenarios/lab_anaheim.yaml --set errors.mesg1.bias_drift="0.005 deg/hr,0.01 deg/hr" \\
           --set attitude.euler.heading="0 deg,90 deg" --output-state dr_N,dr_E --at peak
     """
-    from ..output import ResultWriter
-    from ..scenario import load_scenario
+    from ..io.results import ResultWriter
+    from ..io.scenario import load_scenario
     from ..states import EXACT_STATES, MICRON45_STATES
-    from ..sweep import parse_set, plot_sweep, run_sweep, sweep_points, sweep_table, write_sweep_csv
+    from ..analysis.sweep import parse_set, plot_sweep, run_sweep, sweep_points, sweep_table, write_sweep_csv
 
     settings = [parse_set(s) for s in sets]
     n_points = len(sweep_points(settings))

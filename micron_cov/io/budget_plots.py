@@ -23,7 +23,7 @@ def plot_budget_shares(path, budget, title=None):
     path : path-like
         PNG to write.
     budget : Budget
-        From :func:`micron_cov.budget.error_budget`.
+        From :func:`micron_cov.analysis.budget.error_budget`.
     title : str, optional
         Figure title; default the scenario name.
     """
@@ -65,7 +65,7 @@ def plot_budget_histories(path, budget, top=5, title=None):
     path : path-like
         PNG to write.
     budget : Budget
-        From :func:`micron_cov.budget.error_budget`.
+        From :func:`micron_cov.analysis.budget.error_budget`.
     top : int
         Sources drawn per panel (the largest at the end of the run).
     title : str, optional

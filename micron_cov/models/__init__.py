@@ -15,7 +15,7 @@ A model object bound to a scenario provides
 
 from __future__ import annotations
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 __all__ = ["MODELS", "build_model"]
 

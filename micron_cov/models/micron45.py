@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import sources as src
-from .frames import rsa_at, skew, transport_matrix
-from .states import (
+from .. import sources as src
+from ..frames import rsa_at, skew, transport_matrix
+from ..states import (
     M45_ACC_BIAS, M45_ACC_RANDOM, M45_ALT, M45_ARO1, M45_ARO2, M45_ARO_CROSS, M45_DCV, M45_DPC,
     M45_DPG, M45_DRIFT_B1, M45_DRIFT_RANDOM, MICRON45_STATES, POS, PSI, SYM_PAIRS, VEL,
 )

@@ -3,7 +3,7 @@
 No covariance and no linearisation: the true rotor spin axes (RSA) γ_i, the
 readouts, the computer's RSA estimates S_N1, S_N2 and its redundant-axis (RA)
 control (Appendix C) are propagated as vectors, so the first-order terms of
-:mod:`micron_cov.sensing` can be checked against them.
+:mod:`micron_cov.models.sensing` can be checked against them.
 
 Frames: L (NED), M (case); ``C_ML`` maps M to L and is a rotation. The computer
 resolves the S-frame projections through the non-orthogonal basis
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .frames import nearest_rotation, skew
+from ..frames import nearest_rotation, skew
 
 __all__ = [
     "rotation_vector_matrix",

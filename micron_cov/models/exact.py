@@ -36,12 +36,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import sources as src
-from .discretisation import balanced_expm, reachability
-from .frames import earth_rotation, skew, transport_matrix
+from .. import sources as src
+from ..discretisation import balanced_expm, reachability
+from ..frames import earth_rotation, skew, transport_matrix
 from .micron45 import vertical_gains
 from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
-from .states import (
+from ..states import (
     EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
     EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
 )
@@ -51,7 +51,7 @@ __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition"]
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
 TV_COLS = np.arange(EX_DRIFT_B1.start, EX_ARO2.stop)
-#: ARO terms the exact model can include (see :mod:`micron_cov.sensing`).
+#: ARO terms the exact model can include (see :mod:`micron_cov.models.sensing`).
 ARO_TERMS = ("projection", "redundant_axis", "report")
 _R = src.CONSTANT_INDEX
 #: Samples per period for the harmonic fit: exact for degree ≤ 7 (F_v has degree ≤ 4).

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-from .units import display_factor
+from ..units import display_factor
 
 __all__ = ["plot_rms", "time_axis"]
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import __version__
-from .output import inputs_hash, write_csv
-from .states import N_NAV
-from .units import display_factor
+from .. import __version__
+from ..io.results import inputs_hash, write_csv
+from ..states import N_NAV
+from ..units import display_factor
 
 __all__ = ["Comparison", "compare_models", "compare_table", "compare_summary", "write_compare_csv"]
 
@@ -119,7 +119,7 @@ def compare_models(scenario, only=None, p_raw=None):
     ScenarioError
         If the scenario does not suit micron45 (unequal accelerometer correlation times).
     """
-    from .propagation import propagate
+    from ..engine.propagation import propagate
 
     runs = {m: propagate(scenario, model=m, only=only, p_raw=p_raw) for m in MODELS}
     return Comparison(scenario, runs["micron45"], runs["exact"])

@@ -2,7 +2,7 @@
 
 The error models are linear and the raw sources independent (rule R5), so the
 covariance of a run is the sum of one covariance per source. The factored
-propagation of :mod:`micron_cov.propagation` already carries what that needs::
+propagation of :mod:`micron_cov.engine.propagation` already carries what that needs::
 
     P = Ψ P_raw Ψᵀ + M,   P_raw = diag(σ_j²)
 
@@ -15,7 +15,7 @@ propagation of :mod:`micron_cov.propagation` already carries what that needs::
 
 A budget over all 35 sources therefore costs about one propagation, not 35.
 :func:`error_budget` returns a :class:`Budget`; ``budget.total`` equals the
-diagonal of :func:`~micron_cov.propagation.propagate` to round-off, and each
+diagonal of :func:`~micron_cov.engine.propagation.propagate` to round-off, and each
 source's row equals ``propagate(scenario, only=[name])``.
 """
 
@@ -26,11 +26,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import sources as src
-from .discretisation import discrete_noise, psd_factor
-from .propagation import (CHUNK, _display_states, _doubling_psi, _Run, column_groups, markov_noise)
-from .states import N_NAV
-from .units import display_factor
+from .. import sources as src
+from ..discretisation import discrete_noise, psd_factor
+from ..engine.propagation import (CHUNK, _display_states, _doubling_psi, _Run, column_groups, markov_noise)
+from ..states import N_NAV
+from ..units import display_factor
 
 __all__ = ["Budget", "error_budget", "GROUPS"]
 
@@ -57,7 +57,7 @@ class Budget:
     variance : ndarray, shape (N, n_sources, 9) [SI²]
         Each source's contribution to each navigation variance at each output time.
     full : ndarray, shape (N, 9) [SI²] or None
-        Variances of the full run (:func:`~micron_cov.propagation.propagate`), when checked.
+        Variances of the full run (:func:`~micron_cov.engine.propagation.propagate`), when checked.
     wall_time : float [s]
         Time the budget pass took (without the check).
     diagnostics : dict
@@ -178,7 +178,7 @@ def error_budget(scenario, model=None, check=False, progress=None):
     model : str, optional
         ``"micron45"`` or ``"exact"``; default the scenario's.
     check : bool
-        Also run :func:`~micron_cov.propagation.propagate` and keep its
+        Also run :func:`~micron_cov.engine.propagation.propagate` and keep its
         navigation variances as ``Budget.full`` (the closure check).
     progress : callable, optional
         Called with the time reached [s] after each block of steps.
@@ -201,7 +201,7 @@ def error_budget(scenario, model=None, check=False, progress=None):
     full = None
     diagnostics = {"n_steps": one.n_steps, "method": "factored budget"}
     if check:
-        from .propagation import propagate
+        from ..engine.propagation import propagate
 
         result = propagate(scenario, model=model)
         full = result.variance[:, :N_NAV]
@@ -452,7 +452,7 @@ def write_budget_csv(path, budget, at="end", grouped=False):
     grouped : bool
         Rows per group.
     """
-    from .output import format_number
+    from ..io.results import format_number
 
     header, rows = budget_table(budget, at, grouped)
     with open(path, "w", newline="") as fh:
@@ -475,7 +475,7 @@ def write_budget_histories(csv_path, npz_path, budget):
     budget : Budget
         From :func:`error_budget`.
     """
-    from .output import format_number
+    from ..io.results import format_number
 
     rms = np.sqrt(np.maximum(budget.variance, 0.0))
     factors = budget.display_factors()

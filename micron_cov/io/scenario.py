@@ -38,11 +38,11 @@ from typing import Mapping
 import numpy as np
 import yaml
 
-from .errors import ScenarioError, nearest_name
-from .frames import euler_to_dcm, nearest_rotation, rotation_defect
-from .sources import BLOCKS
-from .states import NAV_DEFAULT_UNITS
-from .units import KINDS, parse_quantity
+from ..errors import ScenarioError, nearest_name
+from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
+from ..sources import BLOCKS
+from ..states import NAV_DEFAULT_UNITS
+from ..units import KINDS, parse_quantity
 
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "SCHEMA"]
 

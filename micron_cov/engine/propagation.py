@@ -28,10 +28,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import sources as src
-from .discretisation import discrete_noise, psd_factor, reachability
-from .errors import CovarianceError
-from .model import build_model
+from .. import sources as src
+from ..discretisation import discrete_noise, psd_factor, reachability
+from ..errors import CovarianceError
+from ..models import build_model
 
 __all__ = ["Result", "propagate", "propagate_direct", "noise_subspace", "raw_covariance",
            "initial_covariance", "markov_noise", "scaled_asymmetry"]
@@ -133,7 +133,7 @@ class Result:
 
     def rms_display(self):
         """RMS histories in each state's display unit, shape (N, n)."""
-        from .units import display_factor
+        from ..units import display_factor
 
         return self.rms / np.array([display_factor(s.unit) for s in self.states])
 
@@ -230,7 +230,7 @@ def initial_covariance(model, scenario, p_raw, markov_var):
     Parameters
     ----------
     model : model object
-        From :func:`micron_cov.model.build_model`.
+        From :func:`micron_cov.models.build_model`.
     scenario : Scenario
         The scenario.
     p_raw : ndarray, shape (29, 29)
@@ -823,7 +823,7 @@ def _check_rows(variance, grid, floor=None):
 
 def _display_states(model, scenario):
     """The model's states, with the navigation display units the scenario asks for."""
-    from .states import N_NAV, nav_states
+    from ..states import N_NAV, nav_states
 
     return nav_states(scenario.output_units) + tuple(model.states[N_NAV:])
 

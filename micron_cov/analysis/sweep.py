@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import sources as src
-from .errors import MicronCovError, ScenarioError
+from .. import sources as src
+from ..errors import MicronCovError, ScenarioError
 
 __all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "run_sweep",
            "SWEEP_KEYS"]
@@ -99,7 +99,7 @@ class SweepPoint:
     error : str or None
         One-line message of the failure.
     result : object
-        The propagation :class:`~micron_cov.propagation.Result` when kept.
+        The propagation :class:`~micron_cov.engine.propagation.Result` when kept.
     units : dict
         Display unit of each output state.
     """
@@ -196,7 +196,7 @@ def _euler_section(attitude):
         return dict(attitude)
     if "C_ML" not in attitude:
         return {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}
-    from .frames import nearest_rotation
+    from ..frames import nearest_rotation
 
     angles = np.degrees(_dcm_to_euler(nearest_rotation(attitude["C_ML"])))
     return {"euler": {k: f"{a:.12g} deg" for k, a in zip(("roll", "pitch", "heading"), angles)}}
@@ -340,11 +340,11 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
         Label of the scenario file.
     loader : callable, optional
         ``loader(document, base_dir=…, source=…)`` → Scenario; default
-        :func:`micron_cov.scenario.scenario_from_dict`.
+        :func:`micron_cov.io.scenario.scenario_from_dict`.
     model : str, optional
         Model override.
     keep_results : bool
-        Keep each point's full :class:`~micron_cov.propagation.Result`.
+        Keep each point's full :class:`~micron_cov.engine.propagation.Result`.
     progress : callable, optional
         Called with no argument after each point.
 
@@ -353,12 +353,12 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
     list of SweepPoint
         One per point, in cartesian-product order.
     """
-    from .propagation import propagate
+    from ..engine.propagation import propagate
 
     if at not in ("end", "peak"):
         raise SweepError(f"--at: expected 'end' or 'peak', got {at!r}")
     if loader is None:
-        from .scenario import scenario_from_dict as loader
+        from ..io.scenario import scenario_from_dict as loader
     points = []
     for values in sweep_points(settings):
         point = SweepPoint({s.label: v for s, v in zip(settings, values)})
@@ -407,8 +407,8 @@ def sweep_table(points, settings, outputs):
     rows : list of list of str
         One row per point; outputs empty and ``error`` filled for a failed point.
     """
-    from .output import format_number
-    from .units import display_factor
+    from ..io.results import format_number
+    from ..units import display_factor
 
     units = next((p.units for p in points if p.error is None), {})
     header = [s.label for s in settings] + [f"{n} [{units.get(n, 'SI')}]" for n in outputs] + ["error"]
@@ -465,8 +465,8 @@ def plot_sweep(path, points, settings, outputs, title=None):
     title : str, optional
         Figure title.
     """
-    from .plots import _pyplot
-    from .units import display_factor
+    from ..io.plots import _pyplot
+    from ..units import display_factor
 
     plt = _pyplot()
     units = next((p.units for p in points if p.error is None), {})

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .units import display_factor
+from .. import __version__
+from ..units import display_factor
 
 __all__ = ["ResultWriter", "rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
            "write_summary", "inputs_hash", "format_number", "si_unit", "InterruptedAfterWrite"]

@@ -4,7 +4,7 @@ The covariance of a linear error model is the second moment of its error
 histories. Sampling those histories — the raw constants ``r ~ N(0, P_raw)``,
 the Markov states from their steady state, the discrete process noise of every
 step — and propagating them through the same model gives an ensemble whose
-RMS must match the covariance RMS of :func:`micron_cov.propagation.propagate`
+RMS must match the covariance RMS of :func:`micron_cov.engine.propagation.propagate`
 within sampling error. That is the check this module provides.
 
 Each sample moves as ``x ← Φ x + w`` with ``w ~ N(0, Q_k)``, the exact discrete
@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import propagation as prop
-from .discretisation import discrete_noise, psd_factor
-from .states import N_NAV
+from ..engine import propagation as prop
+from ..discretisation import discrete_noise, psd_factor
+from ..states import N_NAV
 
 __all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "plot_montecarlo",
            "BLOCK", "DEFAULT_CHUNK"]
@@ -109,7 +109,7 @@ class MonteCarloResult:
     Parameters
     ----------
     covariance : Result
-        :func:`micron_cov.propagation.propagate` on the same scenario, model and sources.
+        :func:`micron_cov.engine.propagation.propagate` on the same scenario, model and sources.
     n_samples : int
         Ensemble size N.
     seed : int
@@ -473,7 +473,7 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     -------
     MonteCarloResult
         Ensemble RMS and mean per output time and state, beside √diag(P) of
-        :func:`micron_cov.propagation.propagate` on the same inputs.
+        :func:`micron_cov.engine.propagation.propagate` on the same inputs.
 
     Raises
     ------
@@ -524,8 +524,8 @@ def plot_montecarlo(path, result, level=0.99, title=None):
     title : str, optional
         Figure title; default scenario name, model and N.
     """
-    from .plots import _AXES, _AXIS_NAMES, _ROWS, _pyplot, time_axis
-    from .units import display_factor
+    from ..io.plots import _AXES, _AXIS_NAMES, _ROWS, _pyplot, time_axis
+    from ..units import display_factor
 
     plt = _pyplot()
     t, tlabel = time_axis(result.times)
