@@ -64,7 +64,7 @@ ARO_PARTS = (
     ("exact: projection + redundant axis", ("projection", "redundant_axis")),
 )
 
-#: Fig. 3.3-2's axis tops as the OCR prints them (MODEL.md §5), in the figure's units.
+#: Fig. 3.3-2's axis tops as the OCR prints them (docs/model.md §5), in the figure's units.
 FIG_332_AXES = {"dv_N": 0.6, "dv_E": 0.3, "dr_N": 0.24, "dr_E": 3.0}
 
 

@@ -3,10 +3,10 @@
 Every σ in a scenario's ``errors`` block is one raw source: a random constant
 (the 29 constants below) or a first-order Markov process (6). Their names are
 the scenario key plus, for a triad, the axis (``mesg1.bias_drift.x``,
-``random_drift.N``, ``altimeter.bias``); the contract is in SCENARIO.md.
+``random_drift.N``, ``altimeter.bias``); the contract is in docs/scenario.md.
 
 The raw constants form the vector ``r`` with diagonal covariance ``P_raw``
-(rule R5 of MODEL.md §3); each model maps ``r`` to its states with a matrix
+(rule R5 of docs/model.md §3); each model maps ``r`` to its states with a matrix
 ``G``. The order of :data:`CONSTANT_BLOCKS` is the order of ``r``.
 """
 

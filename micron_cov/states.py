@@ -111,7 +111,7 @@ MICRON45_STATES = (
     + (StateInfo("dCv", "'vertical' accelerometer scale factor δC_v", "ppm"),)
 )
 
-# --- the exact model (MODEL.md §4) ------------------------------------------
+# --- the exact model (docs/model.md §4) ------------------------------------------
 EX_DRIFT_B1 = slice(9, 12)  # ε_B1 in M
 EX_DRIFT_B2 = slice(12, 15)  # ε_B2 in M
 EX_ARO1 = slice(15, 18)  # δC_1 in M (x, y, z)

@@ -6,7 +6,7 @@ model: micron45
 instruments: ../models/mesg_reduced_preload.yaml
 site:
   latitude: "33.835 deg"                     # Anaheim
-# constants: defaults of MODEL.md §1 (R = 6378137 m, g = 9.80665 m/s^2, Ω = 7.292115e-5 rad/s)
+# constants: defaults of docs/model.md §1 (R = 6378137 m, g = 9.80665 m/s^2, Ω = 7.292115e-5 rad/s)
 attitude:                                    # Eq. (3.3-8) as printed; orthonormalised on load
   C_ML: [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]
 rsa:                                         # Eq. (3.3-7), in L
@@ -34,6 +34,6 @@ errors:                                      # 1 sigma; MESG bias drift and ARO 
     scale_factor: "100 ppm"                  # M, all three axes
     random:
       sigma: "10 ug"                         # M, all three axes, first-order Markov
-      correlation_time: "10 min"             # one value for all axes (MODEL.md R6)
+      correlation_time: "10 min"             # one value for all axes (docs/model.md R6)
   altimeter:
     bias: "50 ft"                            # reference altitude of the damped vertical channel (Appendix A)

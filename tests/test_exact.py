@@ -1,4 +1,4 @@
-"""The exact model: agreement with micron45 where MODEL.md §4 says the simplifications hold,
+"""The exact model: agreement with micron45 where docs/model.md §4 says the simplifications hold,
 its transition matrix against independent formulations, events, and the ARO physics where the
 two models legitimately differ."""
 
@@ -78,7 +78,7 @@ def test_common_drift_passes_whole(angle):
         assert np.allclose(f[0:3, EX_DRIFT_B1] + f[0:3, EX_DRIFT_B2], LAB_C_ML, rtol=0, atol=1e-14)
 
 
-# --- agreement with micron45 where the simplifications hold (MODEL.md §4) ------------
+# --- agreement with micron45 where the simplifications hold (docs/model.md §4) ------------
 
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("only", ["initial", "accelerometer.bias", "accelerometer.random", "random_drift",
@@ -220,7 +220,7 @@ def test_unequal_accelerometer_correlation_times():
         assert_nav_close(prop.propagate(sc, "exact", only=name), prop.propagate(one, "micron45", only=name), 1e-9)
 
 
-# --- where the models legitimately differ: ARO (MODEL.md §2) ------------------------------
+# --- where the models legitimately differ: ARO (docs/model.md §2) ------------------------------
 
 def _aro_df(model, C_ML=LAB_C_ML):
     """δf^L [g] at t = 0 from a 0.1 mrad x-scale-factor error on MESG 1."""

@@ -84,7 +84,7 @@ def test_absolute_agreement(request, run):
 
 
 def test_closed_forms_without_earth_rate(no_earth_rate):
-    """MODEL.md §6 at Ω = 0 from the nonlinear navigator alone: the signs of −ψ×f and δg."""
+    """docs/model.md §6 at Ω = 0 from the nonlinear navigator alone: the signs of −ψ×f and δg."""
     sc, a = no_earth_rate
     t, R, g = a.times, CONST.earth_radius, CONST.gravity
     cases = reference_cases(sc.C_ML)

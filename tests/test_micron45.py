@@ -1,4 +1,4 @@
-"""The 45-state model against the classical single-source responses (MODEL.md §6).
+"""The 45-state model against the classical single-source responses (docs/model.md §6).
 
 Earth rate is switched off where the closed form ignores Foucault coupling,
 and the case frame is aligned with L so that a case axis is a level axis.

@@ -174,7 +174,7 @@ def test_eq_3_3_8_orthonormalised_with_note(tmp_path):
     assert np.linalg.det(s.C_ML) == pytest.approx(1.0, abs=1e-12)
     assert np.max(np.abs(s.C_ML - EQ_3_3_8)) < 1e-3
     assert "attitude.C_ML orthonormalised (largest |CᵀC−I| was 1.2e-03)" in s.notes
-    # γ1 along the case diagonal (1, 1, 1)/√3 (MODEL.md §5)
+    # γ1 along the case diagonal (1, 1, 1)/√3 (docs/model.md §5)
     np.testing.assert_allclose(s.C_ML.T @ s.gamma1, np.ones(3) / np.sqrt(3), atol=1e-3)
 
 

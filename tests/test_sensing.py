@@ -54,7 +54,7 @@ def test_spin_to_level_is_rotation_for_orthogonal_rsas():
     assert np.allclose(CSL[:, 0], G1_LAB, atol=1e-12) and np.allclose(CSL[:, 1], G2_LAB, atol=1e-12)
 
 
-# --- laboratory numbers (MODEL.md §2) --------------------------------------------------
+# --- laboratory numbers (docs/model.md §2) --------------------------------------------------
 
 def test_lab_projection_alone_is_vertical():
     g1, g2, f = _lab_m()

@@ -407,7 +407,7 @@ class _Pass:
 # --- result files ------------------------------------------------------------------
 
 def budget_table(budget, at="end", grouped=False):
-    """Header and rows of ``budget.csv`` (SCENARIO.md, "Error sources and budgets").
+    """Header and rows of ``budget.csv`` (docs/scenario.md, "Error sources and budgets").
 
     Parameters
     ----------

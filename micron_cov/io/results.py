@@ -28,7 +28,7 @@ __all__ = ["ResultWriter", "rms_table", "write_rms_csv", "write_rms_json", "writ
 
 
 def format_number(x):
-    """A number with 12 significant digits (SCENARIO.md asks for at least 10).
+    """A number with 12 significant digits (docs/scenario.md asks for at least 10).
 
     Parameters
     ----------
@@ -211,7 +211,7 @@ def write_csv(path, header, data):
 
 
 def write_rms_csv(path, result):
-    """Write ``rms.csv`` (SCENARIO.md, "Results").
+    """Write ``rms.csv`` (docs/scenario.md, "Results").
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Scenario files: the :class:`Scenario` object and its loader.
 
-A scenario (SCENARIO.md) is read once, validated completely, and turned into
+A scenario (docs/scenario.md) is read once, validated completely, and turned into
 a frozen :class:`Scenario` whose every number is SI. Nothing downstream sees
 units or YAML.
 
@@ -10,7 +10,7 @@ document against that table (unknown keys, types, units, signs), then a few
 functions check what involves more than one value (rotations, RSAs, times,
 events, correlation times).
 
-Extensions to the SCENARIO.md contract (all optional):
+Extensions to the docs/scenario.md contract (all optional):
 
 * ``instruments:`` -- a path or list of paths to instrument error-model files
   (relative to the scenario's directory) with keys ``name``, ``description``
@@ -261,7 +261,7 @@ INSTRUMENT = Section({"name": Text(), "description": Text(), "errors": replace(E
 
 @dataclass(frozen=True)
 class Constants:
-    """Physical constants (MODEL.md §1), each overridable by a scenario.
+    """Physical constants (docs/model.md §1), each overridable by a scenario.
 
     Parameters
     ----------
@@ -410,7 +410,7 @@ def load_scenario(path):
     Parameters
     ----------
     path : str or path-like
-        YAML file written to SCENARIO.md.
+        YAML file written to docs/scenario.md.
 
     Returns
     -------
@@ -979,7 +979,7 @@ def _correlation_times(node, block, model):
     equal = np.allclose(taus, taus[0], rtol=1e-12, atol=0.0)
     if model == "micron45" and block.key == "accelerometer.random" and not equal:
         raise ScenarioError(f"errors.{block.key}.correlation_time",
-                            f"model micron45 needs one correlation time for all three axes (MODEL.md rule R6), "
+                            f"model micron45 needs one correlation time for all three axes (docs/model.md rule R6), "
                             f"got {', '.join(f'{t:g} s' for t in taus)}; give one value or use model: exact")
     return _frozen(taus)
 

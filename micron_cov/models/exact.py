@@ -1,10 +1,10 @@
-"""The exact linearised model (MODEL.md §4): raw constants as states, F(t) time-varying.
+"""The exact linearised model (docs/model.md §4): raw constants as states, F(t) time-varying.
 
 States (:data:`~micron_cov.states.EXACT_STATES`, 35): the nine navigation
 errors in L, the 20 raw constants in their own frames (ε_B1^M, ε_B2^M,
 δC_1^M, δC_2^M, δP_g, ∇_b^M, K^M, δh_R) and the Markov states (∇_r^M, ε_r^L).
 
-F(t) follows MODEL.md §2 without the report's simplifications:
+F(t) follows docs/model.md §2 without the report's simplifications:
 
 * ψ̇ = Aψ + C_M^L (D1 ε_B1 + D2 ε_B2) + δP_g g^L + P_g C_M^L ∇^M + ε_r^L, with
   D1, D2 the general redundant-axis drift maps (:func:`sensing.drift_maps`)
@@ -381,7 +381,7 @@ class Exact:
         return out
 
     def dynamics(self, C_ML, t=0.0):
-        """F(t) of MODEL.md §2.
+        """F(t) of docs/model.md §2.
 
         Parameters
         ----------

@@ -1,4 +1,4 @@
-"""The report's 45-state model (Table B-1, Fig. B-1, MODEL.md §3).
+"""The report's 45-state model (Table B-1, Fig. B-1, docs/model.md §3).
 
 The stationary MICRON error model is made linear time-invariant by using, as
 states, products of constant error coefficients and RSA components. Every
@@ -90,7 +90,7 @@ def symmetric_product_dynamics(a):
 
 
 def dynamics_matrix(latitude, constants, tau, zeta, mass_unbalance_coefficient, C_ML, betas):
-    """The 45×45 F of Fig. B-1 (stationary laboratory, MODEL.md §3).
+    """The 45×45 F of Fig. B-1 (stationary laboratory, docs/model.md §3).
 
     Parameters
     ----------

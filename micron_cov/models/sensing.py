@@ -1,6 +1,6 @@
 """First-order acceleration-sensing and drift error terms of the MICRON S-frame mechanization.
 
-These are the blocks the ``exact`` model assembles F(t) from (MODEL.md §2). All
+These are the blocks the ``exact`` model assembles F(t) from (docs/model.md §2). All
 inputs are in the case frame M unless the name says otherwise:
 
 * ``C_ML`` -- 3×3 rotation, M components → L components.
@@ -16,7 +16,7 @@ factor].
 The spin frame S has axes γ1, γ2, γ1×γ2 and ``C_M^S = [γ1, γ2, γ1×γ2]ᵀ``
 (Eq. 3.2-7); the mechanization forms the *covariant* components
 ``f^S = C_M^S f^M`` (Eq. 3.2-6) and resolves them to L with
-``C_S^L = C_M^L (C_M^S)⁻¹`` (not ``C_M^L``; see MODEL.md §2, "A slip in the
+``C_S^L = C_M^L (C_M^S)⁻¹`` (not ``C_M^L``; see docs/model.md §2, "A slip in the
 report").
 """
 

@@ -1,4 +1,4 @@
-"""A nonlinear strapdown navigator at rest, to check the linear error model (MODEL.md §2).
+"""A nonlinear strapdown navigator at rest, to check the linear error model (docs/model.md §2).
 
 No linearisation anywhere: the computer integrates position and velocity in the
 earth-fixed, earth-centred frame E (ECEF) with the full equations, gravity at the
@@ -54,7 +54,7 @@ the rate ``ω_IM^M − ε^M`` (``ω_IM^M = C_E^M Ω e_z``, constant at rest)::
 
 Outputs (L, at the true site). ``ψ = −rotvec(Ĉ_M^E C_E^M)`` (so that
 ``Ĉ = expm(−[ψ×]) C ≈ (I − [ψ×]) C``: ψ is the rotation from the computer frame to
-the platform frame, MODEL.md §1, and the sensed force is resolved with the error
+the platform frame, docs/model.md §1, and the sensed force is resolved with the error
 ``−ψ × f``), ``δv = C_E^L v̂``, ``δr = C_E^L d``. The ψ-angle relation φ = ψ + δθ
 holds with the computer frame at the computed position; resolving ψ in the true L
 instead differs by δθ×ψ, second order.
