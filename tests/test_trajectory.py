@@ -296,3 +296,117 @@ def test_parse_errors_name_the_key(change, key, match):
 def test_roll_acceleration_units():
     traj = parse_trajectory({"start": {}, "segments": [{"duration": "2 s", "roll_acceleration": "3 deg/s^2"}]})
     assert traj.state(2.0).euler[0] == pytest.approx(0.5 * 3 * DEG * 4.0, rel=1e-14)
+
+
+# ---------------------------------------------------------------- recorded trajectory files
+
+from micron_cov.io.trajectory_file import (  # noqa: E402
+    TrajectoryFileError, read_trajectory_file, write_trajectory_file,
+)
+
+HEADER = "t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],roll [deg],pitch [deg],heading [deg]"
+
+
+def round_trip(traj, tmp_path, rate=10.0, earth=None):
+    file = write_trajectory_file(tmp_path / "flight.csv", traj, np.arange(0.0, traj.duration + 1e-9, 1.0 / rate))
+    return read_trajectory_file(file, earth)
+
+
+def test_recorded_smooth_segment_at_10_hz(tmp_path):
+    """One segment (no jumps): the splines reproduce f^L to 1e-6 m/s² (0.1 µg) and ω_IB^B to 1e-12 rad/s."""
+    traj = Trajectory(StartState(latitude=0.7, speed=150.0, heading=0.5, pitch=0.05, roll=0.1),
+                      [Segment(60.0, acceleration=2.0, heading_rate=3 * DEG, pitch_rate=0.2 * DEG,
+                               roll_acceleration=0.5 * DEG)])
+    rec = round_trip(traj, tmp_path)
+    t = np.linspace(0.0, 60.0, 3001)
+    a, b = traj.state(t), rec.state(t)
+    assert np.max(np.linalg.norm(a.specific_force - b.specific_force, axis=1)) < 1e-6
+    assert np.max(np.linalg.norm(a.omega_ib_body - b.omega_ib_body, axis=1)) < 1e-12  # Euler angles quadratic in t
+    assert np.max(np.abs(a.latitude - b.latitude)) * R < 1e-6
+    assert np.max(np.abs(a.altitude - b.altitude)) < 1e-6
+    assert np.max(np.abs(a.C_BL - b.C_BL)) < 1e-12
+
+
+@pytest.mark.parametrize("earth", [sphere(), wgs84()], ids=["sphere", "wgs84"])
+def test_recorded_manoeuvre_at_10_hz(tmp_path, earth):
+    """Across segment boundaries the spline cannot follow the jumps in acceleration and Euler rate;
+    the error dies out within two seconds (0.27 per sample)."""
+    traj = manoeuvring(earth)
+    rec = round_trip(traj, tmp_path, earth=earth)
+    t = np.linspace(0.0, traj.duration, 5001)
+    a, b = traj.state(t), rec.state(t)
+    distance = np.min(np.abs(t[:, None] - traj.boundaries[None, 1:-1]), axis=1)
+    df = np.linalg.norm(a.specific_force - b.specific_force, axis=1)
+    dw = np.linalg.norm(a.omega_ib_body - b.omega_ib_body, axis=1)
+    assert df[distance > 2.0].max() < 1e-6 and dw[distance > 2.0].max() < 1e-11
+    assert df[distance > 1.0].max() < 5e-5 and dw[distance > 1.0].max() < 5e-7
+    assert np.max(np.abs(a.latitude - b.latitude)) * R < 1e-6
+    assert df.max() > 1.0  # near the jumps the error is real: the bounds above are not vacuous
+
+
+def test_recorded_turntable_is_at_rest_exactly(tmp_path):
+    table = Turntable(0.6, 2.0, heading_rate=12 * DEG, duration=60.0)
+    rec = round_trip(table, tmp_path)
+    s = rec.state(np.linspace(0.0, 60.0, 601))
+    assert np.all(s.velocity == 0.0) and np.all(s.specific_force == -s.gravity)
+    assert s.euler_rates[:, 2] == pytest.approx(12 * DEG, rel=1e-12)
+
+
+def test_recorded_units_and_time_origin(tmp_path):
+    file = tmp_path / "units.csv"
+    file.write_text("t [min],heading [rad],latitude [deg],longitude [deg],altitude [ft],v_N [kts],v_E [m/s],"
+                    "v_D [ft/s],roll [deg],pitch [arcmin]\n"
+                    "1,0,10,20,1000,0,0,0,0,60\n2,0,10,20,1000,0,0,0,0,60\n\n")
+    rec = read_trajectory_file(file, max_gap=60.0)
+    assert rec.duration == pytest.approx(60.0)
+    s = rec.state(0.0)
+    assert s.altitude == pytest.approx(304.8) and s.euler[1] == pytest.approx(1 * DEG)
+
+
+def write_rows(tmp_path, rows, header=HEADER):
+    file = tmp_path / "bad.csv"
+    file.write_text(header + "\n" + "\n".join(rows) + "\n")
+    return file
+
+
+GOOD = ["0,30,-72,0,0,0,0,0,0,45", "0.1,30,-72,0,0,0,0,0,0,45", "0.2,30,-72,0,0,0,0,0,0,45"]
+
+
+@pytest.mark.parametrize("rows, header, where, match", [
+    (GOOD[:1] + GOOD[2:] + GOOD[1:2], HEADER, "row 3 (line 4), column 't [s]'", "not sorted"),
+    (GOOD[:2] + GOOD[1:2], HEADER, "row 3 (line 4), column 't [s]'", "duplicate time"),
+    (GOOD[:2] + ["5,30,-72,0,0,0,0,0,0,45"], HEADER, "row 3 (line 4), column 't [s]'", "gap of 4.9 s"),
+    (GOOD[:1] + ["0.1,30,-72,0,nan,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'v_N [m/s]'",
+     "not finite"),
+    (GOOD[:1] + ["0.1,30,-72,0,fast,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'v_N [m/s]'",
+     "expected a number"),
+    (GOOD[:1] + ["0.1,30,-72,0,0,0,0,0,90,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'pitch [deg]'",
+     "pitch reaches"),
+    (GOOD[:1] + ["0.1,-90,-72,0,0,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'latitude [deg]'",
+     "pole"),
+    (GOOD[:1] + ["0.1,30,-72,0,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3)", "expected 10 values"),
+    (GOOD, HEADER.replace(",heading [deg]", ""), "line 1", "missing column.*heading"),
+    (GOOD, HEADER.replace("heading [deg]", "heding [deg]"), "line 1, column 'heding [deg]'",
+     "unknown column 'heding' \\(did you mean 'heading'"),
+    (GOOD, HEADER.replace("altitude [m]", "altitude [mtrs]"), "line 1, column 'altitude [mtrs]'",
+     "cannot use the unit"),
+    (GOOD, HEADER.replace("altitude [m]", "altitude [s]"), "line 1, column 'altitude [s]'", "wrong unit"),
+    (GOOD, HEADER.replace("altitude [m]", "altitude"), "line 1, column 'altitude'", "in brackets"),
+    (GOOD, HEADER.replace("roll [deg]", "pitch [deg]"), "line 1, column 'pitch [deg]'", "twice"),
+    (GOOD[:1], HEADER, "", "at least 2 rows"),
+])
+def test_bad_trajectory_files_name_file_row_and_column(tmp_path, rows, header, where, match):
+    file = write_rows(tmp_path, rows, header)
+    with pytest.raises(TrajectoryFileError, match=match) as info:
+        read_trajectory_file(file)
+    assert info.value.path.startswith(str(file))
+    assert where in info.value.path
+    assert isinstance(info.value, ScenarioError)
+
+
+def test_gap_limit_is_a_parameter_and_missing_file_is_an_error(tmp_path):
+    file = write_rows(tmp_path, GOOD[:2] + ["5,30,-72,0,0,0,0,0,0,45"])
+    assert read_trajectory_file(file, max_gap=10.0).duration == pytest.approx(5.0)
+    with pytest.raises(TrajectoryFileError, match="cannot read") as info:
+        read_trajectory_file(tmp_path / "absent.csv")
+    assert "absent.csv" in info.value.path
