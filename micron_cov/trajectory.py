@@ -31,7 +31,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from .earth import EarthModel, sphere
+from .earth import sphere
 from .errors import ScenarioError, nearest_name
 
 __all__ = ["TrajectoryError", "StartState", "Segment", "KinematicState", "Motion", "Trajectory",
