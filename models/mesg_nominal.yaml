@@ -2,6 +2,7 @@
 # Residual drift rate and residual ARO error of AFAL-TR-75-66, Table 2.2-1
 # ("Residual errors for MESG variation studies"), 1 sigma, on every case
 # axis (x, y, z of the M frame) of both MESGs.
+# File format and how a scenario merges it (instruments:): docs/scenario.md, "Instrument files".
 name: mesg_nominal
 description: >-
   Table 2.2-1 of AFAL-TR-75-66, Nominal MESG's: residual case-fixed bias drift
