@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..models.registry import model_names
 from . import main
 
 
@@ -17,7 +18,7 @@ BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_hi
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
               help="Directory for budget.csv and the other files [default: out/NAME/budget].")
 @click.option("--plot", is_flag=True, help="Also write budget.png (variance shares) and budget_histories.png.")
-@click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
+@click.option("--model", type=click.Choice(model_names()), default=None,
               help="Override the scenario's model.")
 @click.option("--top", type=click.IntRange(min=1), default=15, show_default=True,
               help="Sources listed on the terminal (all are in the files).")

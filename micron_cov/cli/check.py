@@ -6,6 +6,7 @@ import math
 
 import click
 
+from ..models.registry import model_names
 from . import main
 from .common import fail
 
@@ -14,7 +15,7 @@ LABEL = 13  # width of the label column
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
+@click.option("--model", type=click.Choice(model_names()), default=None,
               help="Check against this model instead of the scenario's.")
 def check(scenario_file, model):
     """Validate the scenario in FILE and print what it means.

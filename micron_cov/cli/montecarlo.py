@@ -6,6 +6,7 @@ import sys
 
 import click
 
+from ..models.registry import model_names
 from . import main
 from .common import fail
 
@@ -38,7 +39,7 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
               help="Seed (non-negative integer); equal seeds give identical files.")
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
               help="Directory for montecarlo.csv and summary.json [default: out/NAME/montecarlo].")
-@click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
+@click.option("--model", type=click.Choice(model_names()), default=None,
               help="Override the scenario's model.")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (as propagate --only).")

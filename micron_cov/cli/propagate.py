@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..models.registry import model_names
 from . import main
 from .common import fail, print_nav_table
 from .progress import RunProgress, run_log
@@ -20,7 +21,7 @@ PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
               help="Directory for rms.csv and summary.json [default: out/NAME].")
 @click.option("--plot", is_flag=True, help="Also write rms.png (ψ, velocity, position histories).")
-@click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
+@click.option("--model", type=click.Choice(model_names()), default=None,
               help="Override the scenario's model.")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. mesg1.bias_drift.x, accelerometer.bias, mesg1, aro).")

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import click
 
+from ..models.registry import model_names
 from . import main
 
 
 @main.command()
-@click.option("--model", type=click.Choice(["micron45", "exact"]), default="micron45", show_default=True,
+@click.option("--model", type=click.Choice(model_names()), default="micron45", show_default=True,
               help="Which model's states to list.")
 def states(model):
     """Print the state table: index (Table B-1 numbering), name, display unit, meaning."""
-    from ..states import EXACT_STATES, MICRON45_STATES
+    from ..models.registry import model_class
 
-    table = MICRON45_STATES if model == "micron45" else EXACT_STATES
+    table = model_class(model).states
     click.echo(f"{model}: {len(table)} states")
     click.echo(f"{'#':>3}  {'name':<16} {'unit':<9} description")
     for i, s in enumerate(table, start=1):

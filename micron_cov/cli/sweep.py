@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from ..models.registry import model_names
 from . import main
 from .common import fail
 
@@ -28,7 +29,7 @@ SWEEP_FILES = ("sweep.csv", "sweep.png")
               metavar="STATE[,STATE…]", help="States to tabulate.")
 @click.option("--at", type=click.Choice(["end", "peak"]), default="end", show_default=True,
               help="Terminal RMS, or the peak RMS over the run.")
-@click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
+@click.option("--model", type=click.Choice(model_names()), default=None,
               help="Override the scenario's model.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):

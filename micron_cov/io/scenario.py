@@ -40,6 +40,7 @@ import yaml
 
 from ..errors import ScenarioError, nearest_name
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
+from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from ..units import KINDS, parse_quantity
@@ -60,7 +61,7 @@ NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
 PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
 ZERO_LENGTH = 1e-9  # shortest RSA vector accepted before normalisation [-]
 
-MODELS = ("micron45", "exact")
+MODELS = model_names()
 DISPLAY_UNITS = {
     "psi": ("arcsec", "arcmin", "rad", "mrad", "urad", "deg"),
     "dv": ("kts", "ft/s", "m/s"),

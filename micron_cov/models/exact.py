@@ -14,8 +14,9 @@ F(t) follows docs/model.md §2 without the report's simplifications:
 * δv̇ = 2Aδv − ψ×f + δg + C_M^L (K f^M + ∇_b + ∇_r) + J1(t) δC_1 + J2(t) δC_2,
   J_i the ARO jacobians (:mod:`sensing`: physical projection through C_S^L
   plus the redundant-axis term, or the report's C_M^L resolution).
-* the vertical channel of Appendix A as in :mod:`micron45`; Markov states
-  decay with their own correlation times.
+* the navigation block and the vertical channel of Appendix A from
+  :mod:`navigation`, as in :mod:`micron45`; Markov states decay with their
+  own correlation times.
 
 γ_i^L(t) = expm(At) γ_i^L(0) and γ_i^M = C_L^M γ_i^L, so only the columns of
 ε_B1, ε_B2, δC_1, δC_2 (rows ψ and δv) depend on t; F's block on the
@@ -38,12 +39,12 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability
-from ..frames import earth_rotation, skew, transport_matrix
-from .micron45 import vertical_gains
+from ..frames import earth_rotation
+from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block
 from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
 from ..states import (
     EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
-    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
+    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, PSI, VEL,
 )
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition"]
@@ -279,10 +280,8 @@ class Exact:
         self.aro_terms = terms
         self.method = method
         self.substeps = int(substeps)
-        s = scenario
-        self.a = transport_matrix(s.latitude, s.constants.earth_rate)
-        self.betas = np.concatenate([1.0 / np.asarray(s.correlation_times["random_drift"], float),
-                                     1.0 / np.asarray(s.correlation_times["accelerometer.random"], float)])
+        self.navigation = NavigationInputs.from_scenario(scenario)
+        self.betas = markov_rates(scenario.correlation_times)
         self._cache = {}
 
     # --- geometry -------------------------------------------------------------
@@ -303,9 +302,24 @@ class Exact:
         e = earth_rotation(s.latitude, s.constants.earth_rate, t)
         return e @ s.gamma1, e @ s.gamma2
 
+    def navigation_inputs(self, t):
+        """The inputs of the navigation block at a time (the laboratory site, at rest).
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0 (the stationary laboratory's inputs do not depend on it).
+
+        Returns
+        -------
+        NavigationInputs
+            Site, specific force and vertical channel.
+        """
+        return self.navigation
+
     def specific_force(self):
-        """Specific force at rest in L [m/s²]: ``[0, 0, −g]``."""
-        return np.array([0.0, 0.0, -self.scenario.constants.gravity])
+        """Specific force in L [m/s²] (``[0, 0, −g]`` at rest), from :meth:`navigation_inputs`."""
+        return np.array(self.navigation_inputs(0.0).specific_force)
 
     # --- F ---------------------------------------------------------------------
     def constant_dynamics(self, C_ML):
@@ -321,31 +335,20 @@ class Exact:
         ndarray, shape (35, 35) [SI]
             Navigation errors, vertical channel, the γ-free source couplings and the Markov decay.
         """
-        s = self.scenario
-        g = s.constants.gravity
-        ws2 = g / s.constants.earth_radius
-        k1, k2 = vertical_gains(s.tau_vertical, s.zeta, np.sqrt(ws2))
+        nav = self.navigation_inputs(0.0)
         c = np.asarray(C_ML, float)
-        f_L = self.specific_force()
+        f_L = nav.specific_force
         f = np.zeros((N_STATES, N_STATES))
-        f[PSI, PSI] = self.a
-        f[VEL, VEL] = 2.0 * self.a
-        f[VEL, PSI] = skew(f_L)  # −ψ × f = f × ψ
-        f[VEL, POS] = ws2 * np.diag([-1.0, -1.0, 2.0])
-        f[POS, VEL] = np.eye(3)
-        f[5, 8] -= k2
-        f[5, EX_ALT] = -k2
-        f[8, 8] = -k1
-        f[8, EX_ALT] = -k1
+        f[:N_NAV, :N_NAV], f[:N_NAV, EX_ALT] = navigation_block(nav)
         # accelerometer errors ∇^M = ∇_b + ∇_r + K f^M: into δv, and through P_g into ψ
         acc = ((EX_ACC_BIAS, c), (EX_ACC_RANDOM, c), (EX_ACC_SF, c @ np.diag(c.T @ f_L)))
         for cols, m in acc:
             f[VEL, cols] = m
-            f[PSI, cols] = s.mass_unbalance_coefficient * m
+            f[PSI, cols] = self.scenario.mass_unbalance_coefficient * m
         f[PSI, EX_DPG] = -f_L  # δP_g g^L, g^L = −f^L at rest
         f[PSI, EX_DRIFT_RANDOM] = np.eye(3)
-        f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = -np.diag(self.betas[:3])
-        f[EX_ACC_RANDOM, EX_ACC_RANDOM] = -np.diag(self.betas[3:])
+        f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
+        f[EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
         return f
 
     def coupling(self, C_ML, t):
@@ -506,3 +509,4 @@ class Exact:
             Zero.
         """
         return np.eye(N_STATES), np.zeros((N_STATES, src.N_CONSTANTS))
+

@@ -15,11 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
-from ..frames import rsa_at, skew, transport_matrix
+from ..errors import ScenarioError
+from ..frames import rsa_at, transport_matrix
 from ..states import (
     M45_ACC_BIAS, M45_ACC_RANDOM, M45_ALT, M45_ARO1, M45_ARO2, M45_ARO_CROSS, M45_DCV, M45_DPC,
-    M45_DPG, M45_DRIFT_B1, M45_DRIFT_RANDOM, MICRON45_STATES, POS, PSI, SYM_PAIRS, VEL,
+    M45_DPG, M45_DRIFT_B1, M45_DRIFT_RANDOM, MICRON45_STATES, N_NAV, PSI, SYM_PAIRS, VEL,
 )
+from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block
+from .navigation import vertical_gains  # noqa: F401  (re-exported: Appendix A gains)
 
 __all__ = ["Micron45", "dynamics_matrix", "initial_map", "markov_map", "event_map", "vertical_gains",
            "product_dynamics", "symmetric_product_dynamics"]
@@ -28,28 +31,6 @@ N_STATES = 45
 R = src.CONSTANT_INDEX  # offsets of the raw constants in r
 #: Rows holding constant error sources: rebuilt from r at an attitude change.
 CONSTANT_ROWS = np.r_[9:30, M45_ALT, 37:45]
-
-
-def vertical_gains(tau, zeta, schuler_frequency):
-    """Altimeter-damping gains of Appendix A.
-
-    Parameters
-    ----------
-    tau : float [s]
-        Time constant τ.
-    zeta : float [-]
-        Damping ratio ξ.
-    schuler_frequency : float [rad/s]
-        ω_s.
-
-    Returns
-    -------
-    k1 : float [1/s]
-        ``2/τ`` (A-1).
-    k2 : float [1/s²]
-        ``2ω_s² + 1/(τξ)²`` (A-2).
-    """
-    return 2.0 / tau, 2.0 * schuler_frequency**2 + 1.0 / (tau * zeta) ** 2
 
 
 def product_dynamics(a):
@@ -89,19 +70,15 @@ def symmetric_product_dynamics(a):
     return (product_dynamics(a) @ dup)[pick]
 
 
-def dynamics_matrix(latitude, constants, tau, zeta, mass_unbalance_coefficient, C_ML, betas):
+def dynamics_matrix(inputs, mass_unbalance_coefficient, C_ML, betas):
     """The 45×45 F of Fig. B-1 (stationary laboratory, docs/model.md §3).
 
     Parameters
     ----------
-    latitude : float [rad]
-        Site latitude.
-    constants : Constants
-        R [m], g [m/s²], Ω [rad/s].
-    tau : float [s]
-        Vertical-channel time constant.
-    zeta : float [-]
-        Vertical-channel damping ratio.
+    inputs : NavigationInputs
+        Site (latitude [rad], radius [m], gravity [m/s²], earth rate [rad/s]), specific
+        force f^L [m/s²] and the vertical channel's τ [s], ξ [-]; the navigation block
+        comes from :func:`micron_cov.models.navigation.navigation_block`.
     mass_unbalance_coefficient : float [rad·s/m]
         P_g.
     C_ML : ndarray, shape (3, 3)
@@ -115,21 +92,11 @@ def dynamics_matrix(latitude, constants, tau, zeta, mass_unbalance_coefficient, 
     ndarray, shape (45, 45)
         F, SI.
     """
-    g, p_g = constants.gravity, mass_unbalance_coefficient
-    ws2 = g / constants.earth_radius
-    a = transport_matrix(latitude, constants.earth_rate)
-    k1, k2 = vertical_gains(tau, zeta, np.sqrt(ws2))
+    g, p_g = inputs.gravity, mass_unbalance_coefficient
+    a = transport_matrix(inputs.latitude, inputs.earth_rate)
     f = np.zeros((N_STATES, N_STATES))
     # navigation errors (3.2-1 … 3.2-5, Appendix A)
-    f[PSI, PSI] = a
-    f[VEL, VEL] = 2.0 * a
-    f[VEL, PSI] = skew([0.0, 0.0, -g])  # −ψ × f = f × ψ
-    f[VEL, POS] = ws2 * np.diag([-1.0, -1.0, 2.0])
-    f[POS, VEL] = np.eye(3)
-    f[5, 8] -= k2
-    f[5, M45_ALT] = -k2
-    f[8, 8] = -k1
-    f[8, M45_ALT] = -k1
+    f[:N_NAV, :N_NAV], f[:N_NAV, M45_ALT] = navigation_block(inputs)
     # drift into ψ (3.3-3 with the products of §3)
     f[PSI, M45_DRIFT_RANDOM] = np.eye(3)
     f[PSI, M45_DRIFT_B1] = np.eye(3)
@@ -155,8 +122,8 @@ def dynamics_matrix(latitude, constants, tau, zeta, mass_unbalance_coefficient, 
     f[M45_ARO2, M45_ARO2] = a
     f[M45_ARO_CROSS, M45_ARO_CROSS] = product_dynamics(a)
     f[M45_DPC, M45_DPC] = symmetric_product_dynamics(a)
-    f[M45_DRIFT_RANDOM, M45_DRIFT_RANDOM] = -np.diag(betas[:3])
-    f[M45_ACC_RANDOM, M45_ACC_RANDOM] = -np.diag(betas[3:])
+    f[M45_DRIFT_RANDOM, M45_DRIFT_RANDOM] = markov_decay(betas[:3])
+    f[M45_ACC_RANDOM, M45_ACC_RANDOM] = markov_decay(betas[3:])
     return f
 
 
@@ -254,6 +221,11 @@ class Micron45:
     ----------
     scenario : Scenario
         A loaded scenario (its accelerometer correlation times must be equal).
+
+    Raises
+    ------
+    ValueError
+        If the accelerometer correlation times differ (rule R6).
     """
 
     name = "micron45"
@@ -265,9 +237,47 @@ class Micron45:
         if not np.allclose(taus, taus[0], rtol=1e-12, atol=0.0):
             raise ValueError("micron45 needs one accelerometer correlation time (rule R6)")
         self.scenario = scenario
-        self.betas = np.concatenate(
-            [1.0 / np.asarray(scenario.correlation_times["random_drift"], float), 1.0 / taus]
-        )
+        self.navigation = NavigationInputs.from_scenario(scenario)
+        self.betas = markov_rates(scenario.correlation_times)
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        """The registry's builder: the model, with rule R6's failure as a scenario error.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            A loaded scenario.
+
+        Returns
+        -------
+        Micron45
+            The model bound to the scenario.
+
+        Raises
+        ------
+        ScenarioError
+            At ``errors.accelerometer.random.correlation_time`` if the three correlation times differ.
+        """
+        try:
+            return cls(scenario)
+        except ValueError as exc:
+            raise ScenarioError("errors.accelerometer.random.correlation_time", str(exc)) from None
+
+    def navigation_inputs(self, t):
+        """The inputs of the navigation block at a time (the laboratory site, at rest).
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0 (the stationary laboratory's inputs do not depend on it).
+
+        Returns
+        -------
+        NavigationInputs
+            Site, specific force and vertical channel.
+        """
+        return self.navigation
 
     def rsa(self, t):
         """RSA unit vectors in L at a time.
@@ -301,9 +311,29 @@ class Micron45:
         ndarray, shape (45, 45)
             F [SI].
         """
-        s = self.scenario
-        return dynamics_matrix(s.latitude, s.constants, s.tau_vertical, s.zeta,
-                               s.mass_unbalance_coefficient, C_ML, self.betas)
+        return dynamics_matrix(self.navigation_inputs(t), self.scenario.mass_unbalance_coefficient, C_ML,
+                               self.betas)
+
+    def transition(self, C_ML, t, dt):
+        """Φ(t + Δt, t) = expm(F Δt) (the model is time-invariant).
+
+        Parameters
+        ----------
+        C_ML : ndarray, shape (3, 3)
+            Case-to-level DCM.
+        t : float [s]
+            Start of the step (ignored).
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        ndarray, shape (45, 45)
+            Transition matrix.
+        """
+        from ..discretisation import balanced_expm
+
+        return balanced_expm(self.dynamics(C_ML, t) * dt)
 
     def initial_map(self, C_ML, t):
         """``G`` at an attitude and a time (see :func:`initial_map`).
@@ -353,3 +383,4 @@ class Micron45:
             ``x ← T_x x + T_r r``.
         """
         return event_map(C_old, C_new, *self.rsa(t))
+

@@ -3,8 +3,9 @@
 No linearisation anywhere: the computer integrates position and velocity in the
 earth-fixed, earth-centred frame E (ECEF) with the full equations, gravity at the
 *computed* position, exact Coriolis and centrifugal terms and the altimeter
-damping of Appendix A in its nonlinear form; its attitude carries a finite error
-that grows with a constant drift through the exact attitude kinematics. The
+damping of Appendix A in its nonlinear form (the gains of
+:class:`~micron_cov.models.navigation.NavigationInputs`, as the linear models
+take them); its attitude carries a finite error that grows with a constant drift through the exact attitude kinematics. The
 navigation errors it makes are then set against the linear model's deterministic
 response ``x(t) = Φ(t) x0`` (:func:`linear_errors`), built from the project's own
 model objects (``micron45`` or ``exact``).
@@ -66,6 +67,8 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from ..models.navigation import NavigationInputs
 
 __all__ = [
     "BLOCKS",
@@ -228,13 +231,11 @@ class _Navigator:
     """The computer's equations for a batch of error cases (all in E)."""
 
     def __init__(self, scenario, cases, gravity):
-        const = scenario.constants
-        self.R, self.rate, self.gravity = const.earth_radius, const.earth_rate, gravity
-        self.mu = const.gravity * const.earth_radius**2
-        ws2 = const.gravity / const.earth_radius
-        self.k1 = 2.0 / scenario.tau_vertical
-        self.k2 = 2.0 * ws2 + 1.0 / (scenario.tau_vertical * scenario.zeta) ** 2
-        self.r0, self.C_LE = site_frame(scenario.latitude, const.earth_radius)
+        site = NavigationInputs.from_scenario(scenario)
+        self.R, self.rate, self.gravity = site.radius, site.earth_rate, gravity
+        self.mu = site.gravity * site.radius**2
+        self.k1, self.k2 = site.gains  # Appendix A, as the linear models take them
+        self.r0, self.C_LE = site_frame(site.latitude, site.radius)
         self.C_ME = self.C_LE @ np.asarray(scenario.C_ML, float)
         g_eff = gravitation(self.r0, self.mu, self.rate, gravity) - _centripetal(self.r0, self.rate)
         f_M = self.C_ME.T @ (-g_eff)  # true specific force at rest, case frame

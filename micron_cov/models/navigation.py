@@ -1,0 +1,299 @@
+"""The navigation-error block of F, written once (docs/model.md §2, §7).
+
+Every model shares the nine navigation errors ψ, δv, δr (L frame, NED) and
+their dynamics::
+
+    ψ̇  = −ω_IL × ψ + ε                         ω_IL = ω + ρ
+    δv̇ = −(2ω + ρ) × δv − ψ × f^L + δg + δf
+    δṙ = −ρ × δr + δv
+    δg  = (g/r) diag(−1, −1, 2) δr
+
+with ω the earth rate in L, ρ the transport rate (zero at rest), f^L the
+specific force, g the gravity and r the radius of the point, plus the
+altimeter-damped vertical channel of Appendix A::
+
+    δṙ_D += −k1 (δr_D + δh_R),   δv̇_D += −k2 (δr_D + δh_R)
+    k1 = 2/τ,   k2 = 2ω_s² + 1/(τξ)²,   ω_s² = g/r
+
+What changes along a run (the point, its motion, the specific force) enters
+through one :class:`NavigationInputs`; a model asks for the inputs at a time
+and builds its block from them, so a moving vehicle changes the inputs, not
+the models. At rest ρ = 0 and f^L = [0, 0, −g] (:meth:`NavigationInputs.at_rest`).
+The models add their own error-source columns (ε, δf, δh_R's source) to this block.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..frames import earth_rate_vector, skew
+from ..states import N_NAV, POS, PSI, VEL
+
+__all__ = [
+    "NavigationInputs",
+    "vertical_gains",
+    "inertial_block",
+    "vertical_loop",
+    "navigation_block",
+    "markov_rates",
+    "markov_decay",
+    "transport_rate",
+]
+
+#: Row of δv_D and of δr_D in the nine navigation errors.
+VEL_D, POS_D = VEL.start + 2, POS.start + 2
+
+
+def _triad(x):
+    v = np.array(x, dtype=float).reshape(3)
+    v.setflags(write=False)
+    return v
+
+
+@dataclass(frozen=True)
+class NavigationInputs:
+    """What the navigation block depends on, at one time.
+
+    Parameters
+    ----------
+    latitude : float [rad]
+        Latitude of the point (fixes the earth rate in L).
+    radius : float [m]
+        Distance r from the earth's centre (R + h); in the gravity gradient ``g/r``.
+    gravity : float [m/s²]
+        Gravity g at the point (its size; down in L).
+    earth_rate : float [rad/s]
+        Ω, the earth's rotation rate.
+    specific_force : array_like, shape (3,) [m/s²]
+        f^L, the specific force in L (``[0, 0, −g]`` at rest).
+    tau_vertical : float [s]
+        Vertical-channel time constant τ (Appendix A).
+    zeta : float [-]
+        Vertical-channel damping ratio ξ.
+    transport_rate : array_like, shape (3,) [rad/s]
+        ρ = ω_EL in L (zero at rest).
+    """
+
+    latitude: float
+    radius: float
+    gravity: float
+    earth_rate: float
+    specific_force: np.ndarray
+    tau_vertical: float = 100.0
+    zeta: float = 0.7
+    transport_rate: np.ndarray = field(default_factory=lambda: _triad((0.0, 0.0, 0.0)))
+
+    def __post_init__(self):
+        for name in ("latitude", "radius", "gravity", "earth_rate", "tau_vertical", "zeta"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "specific_force", _triad(self.specific_force))
+        object.__setattr__(self, "transport_rate", _triad(self.transport_rate))
+
+    @classmethod
+    def at_rest(cls, latitude, radius, gravity, earth_rate, tau_vertical=100.0, zeta=0.7):
+        """A point at rest on the earth: ρ = 0, f^L = [0, 0, −g].
+
+        Parameters
+        ----------
+        latitude : float [rad]
+            Site latitude.
+        radius : float [m]
+            Site radius r.
+        gravity : float [m/s²]
+            Gravity g at the site.
+        earth_rate : float [rad/s]
+            Ω.
+        tau_vertical : float [s]
+            Vertical-channel time constant τ.
+        zeta : float [-]
+            Vertical-channel damping ratio ξ.
+
+        Returns
+        -------
+        NavigationInputs
+            The stationary laboratory's inputs.
+        """
+        return cls(latitude, radius, gravity, earth_rate, (0.0, 0.0, -float(gravity)), tau_vertical, zeta)
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        """The laboratory site of a scenario, at rest.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            Supplies ``latitude`` [rad], ``constants`` (``earth_radius`` [m],
+            ``gravity`` [m/s²], ``earth_rate`` [rad/s]), ``tau_vertical`` [s]
+            and ``zeta`` [-].
+
+        Returns
+        -------
+        NavigationInputs
+            :meth:`at_rest` at the scenario's site.
+        """
+        c = scenario.constants
+        return cls.at_rest(scenario.latitude, c.earth_radius, c.gravity, c.earth_rate,
+                           scenario.tau_vertical, scenario.zeta)
+
+    @property
+    def earth_rate_vector(self):
+        """ω, the earth rate in L [rad/s]: ``Ω [cos φ, 0, −sin φ]``."""
+        return earth_rate_vector(self.latitude, self.earth_rate)
+
+    @property
+    def schuler_frequency(self):
+        """ω_s = sqrt(g/r) [rad/s]."""
+        return float(np.sqrt(self.gravity / self.radius))
+
+    @property
+    def gains(self):
+        """(k1 [1/s], k2 [1/s²]) of the vertical channel (:func:`vertical_gains`)."""
+        return vertical_gains(self.tau_vertical, self.zeta, np.sqrt(self.gravity / self.radius))
+
+
+def vertical_gains(tau, zeta, schuler_frequency):
+    """Altimeter-damping gains of Appendix A.
+
+    Parameters
+    ----------
+    tau : float [s]
+        Time constant τ.
+    zeta : float [-]
+        Damping ratio ξ.
+    schuler_frequency : float [rad/s]
+        ω_s.
+
+    Returns
+    -------
+    k1 : float [1/s]
+        ``2/τ`` (A-1).
+    k2 : float [1/s²]
+        ``2ω_s² + 1/(τξ)²`` (A-2).
+    """
+    return 2.0 / tau, 2.0 * schuler_frequency**2 + 1.0 / (tau * zeta) ** 2
+
+
+def inertial_block(inputs):
+    """The free-inertial 9×9 block of F on ψ, δv, δr (no vertical loop).
+
+    Parameters
+    ----------
+    inputs : NavigationInputs
+        Earth rate, transport rate, specific force, gravity and radius.
+
+    Returns
+    -------
+    ndarray, shape (9, 9) [SI]
+        ``ψ̇ = −(ω + ρ)×ψ``, ``δv̇ = −(2ω + ρ)×δv − ψ×f + (g/r) diag(−1, −1, 2) δr``,
+        ``δṙ = −ρ×δr + δv``.
+    """
+    w, rho, f_L = inputs.earth_rate_vector, inputs.transport_rate, inputs.specific_force
+    f = np.zeros((N_NAV, N_NAV))
+    f[PSI, PSI] = -skew(w + rho)
+    f[VEL, VEL] = -skew(2.0 * w + rho)
+    f[VEL, PSI] = skew(f_L)  # −ψ × f = f × ψ
+    f[VEL, POS] = (inputs.gravity / inputs.radius) * np.diag([-1.0, -1.0, 2.0])
+    f[POS, VEL] = np.eye(3)
+    f[POS, POS] = -skew(rho)
+    return f
+
+
+def vertical_loop(k1, k2):
+    """The altimeter loop of Appendix A on the navigation errors.
+
+    Parameters
+    ----------
+    k1 : float [1/s]
+        Position gain.
+    k2 : float [1/s²]
+        Velocity gain.
+
+    Returns
+    -------
+    feedback : ndarray, shape (9, 9) [SI]
+        Added to F on the navigation errors: −k1 on (δr_D, δr_D), −k2 on (δv_D, δr_D).
+    altimeter : ndarray, shape (9,) [SI]
+        F's column of the altimeter bias δh_R on the navigation rows: −k2 on δv_D, −k1 on δr_D.
+    """
+    feedback, altimeter = np.zeros((N_NAV, N_NAV)), np.zeros(N_NAV)
+    feedback[VEL_D, POS_D] = -k2
+    feedback[POS_D, POS_D] = -k1
+    altimeter[VEL_D] = -k2
+    altimeter[POS_D] = -k1
+    return feedback, altimeter
+
+
+def navigation_block(inputs):
+    """F on the navigation errors, with the altimeter-damped vertical channel.
+
+    Parameters
+    ----------
+    inputs : NavigationInputs
+        The point, its motion, the specific force and the vertical-channel τ, ξ.
+
+    Returns
+    -------
+    nav : ndarray, shape (9, 9) [SI]
+        :func:`inertial_block` plus the loop's feedback.
+    altimeter : ndarray, shape (9,) [SI]
+        The column of the altimeter bias δh_R on the navigation rows.
+    """
+    feedback, altimeter = vertical_loop(*inputs.gains)
+    return inertial_block(inputs) + feedback, altimeter
+
+
+def markov_rates(correlation_times):
+    """Decay rates β = 1/τ of the six Markov sources.
+
+    Parameters
+    ----------
+    correlation_times : mapping of str to array_like [s]
+        ``"random_drift"`` (N, E, D) and ``"accelerometer.random"`` (x, y, z), three
+        each (``inf`` for an absent process).
+
+    Returns
+    -------
+    ndarray, shape (6,) [1/s]
+        Random drift N, E, D, then random accelerometer x, y, z.
+    """
+    return np.concatenate([1.0 / np.asarray(correlation_times["random_drift"], float),
+                           1.0 / np.asarray(correlation_times["accelerometer.random"], float)])
+
+
+def markov_decay(rates):
+    """F's block of first-order Markov states, ``ẋ = −β x``.
+
+    Parameters
+    ----------
+    rates : array_like, shape (k,) [1/s]
+        β of each state.
+
+    Returns
+    -------
+    ndarray, shape (k, k) [1/s]
+        ``−diag(β)``.
+    """
+    return -np.diag(np.asarray(rates, float))
+
+
+def transport_rate(velocity, latitude, radius):
+    """Transport rate ρ = ω_EL of the north-slaved NED frame over a sphere.
+
+    Parameters
+    ----------
+    velocity : array_like, shape (3,) [m/s]
+        Velocity relative to the earth in L (N, E, D).
+    latitude : float [rad]
+        Latitude of the point.
+    radius : float [m]
+        r = R + h.
+
+    Returns
+    -------
+    ndarray, shape (3,) [rad/s]
+        ``[v_E/r, −v_N/r, −v_E tan φ / r]`` (docs/model.md §7).
+    """
+    v = np.asarray(velocity, float)
+    return np.array([v[1], -v[0], -v[1] * np.tan(latitude)]) / radius
