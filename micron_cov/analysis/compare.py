@@ -1,10 +1,12 @@
-"""Both models on one scenario: the report's 45 states against the exact model.
+"""Two models on one scenario: by default the report's 45 states against the exact model.
 
-:func:`compare_models` runs ``micron45`` and ``exact`` on the same scenario
-(same sources, same raw covariance) and returns a :class:`Comparison` whose
-ratio histories ``exact / micron45`` per navigation state are what
-``micron-cov compare`` writes. A ratio is 1 where both RMS are zero (the two
-models agree exactly) and NaN where only micron45's is zero.
+:func:`compare_models` runs two registered models (default: the first two of
+:func:`micron_cov.models.registry.model_names`, ``micron45`` and ``exact``) on
+the same scenario (same sources, same raw covariance) and returns a
+:class:`Comparison` whose ratio histories ``candidate / baseline`` per
+navigation state are what ``micron-cov compare`` writes. A ratio is 1 where
+both RMS are zero (the two models agree exactly) and NaN where only the
+baseline's is zero.
 """
 
 from __future__ import annotations
@@ -15,12 +17,23 @@ import numpy as np
 
 from .. import __version__
 from ..io.results import inputs_hash, write_csv
+from ..models.registry import model_entry, model_names
 from ..states import N_NAV
 from ..units import display_factor
 
-__all__ = ["Comparison", "compare_models", "compare_table", "compare_summary", "write_compare_csv"]
+__all__ = ["Comparison", "compare_models", "compare_table", "compare_summary", "write_compare_csv", "rms_ratio",
+           "default_pair"]
 
-MODELS = ("micron45", "exact")
+
+def default_pair():
+    """The two models ``compare`` runs unless told otherwise: the registry's first two.
+
+    Returns
+    -------
+    tuple of str
+        (baseline, candidate), ``("micron45", "exact")``.
+    """
+    return model_names()[:2]
 
 
 def rms_ratio(numerator, denominator):
@@ -50,29 +63,53 @@ class Comparison:
     ----------
     scenario : Scenario
         What was run.
-    micron45 : Result
-        The report's 45-state model.
-    exact : Result
-        The exact 35-state model.
+    runs : dict of str to Result
+        Two runs keyed by model name, baseline first, then the candidate (the
+        ratios are candidate / baseline). A run is also reachable as an
+        attribute named after its model (``comparison.micron45``).
     """
 
     scenario: object
-    micron45: object
-    exact: object
+    runs: dict
+
+    def __post_init__(self):
+        if len(self.runs) != 2:
+            raise ValueError(f"a comparison holds two runs, got {len(self.runs)}")
+
+    def __getattr__(self, name):
+        runs = self.__dict__.get("runs") or {}
+        if name in runs:
+            return runs[name]
+        raise AttributeError(name)
+
+    @property
+    def models(self):
+        """(baseline, candidate) model names."""
+        return tuple(self.runs)
+
+    @property
+    def baseline(self):
+        """The baseline run (the ratios' denominator)."""
+        return self.runs[self.models[0]]
+
+    @property
+    def candidate(self):
+        """The candidate run (the ratios' numerator)."""
+        return self.runs[self.models[1]]
 
     @property
     def times(self):
         """Output times [s]."""
-        return self.micron45.times
+        return self.baseline.times
 
     @property
     def nav_states(self):
         """The nine navigation StateInfos (display units as the scenario asks)."""
-        return self.micron45.states[:N_NAV]
+        return self.baseline.states[:N_NAV]
 
     def ratio(self):
-        """RMS ratio exact / micron45 per navigation state, shape (N, 9) [-]."""
-        return rms_ratio(self.exact.rms[:, :N_NAV], self.micron45.rms[:, :N_NAV])
+        """RMS ratio candidate / baseline per navigation state, shape (N, 9) [-]."""
+        return rms_ratio(self.candidate.rms[:, :N_NAV], self.baseline.rms[:, :N_NAV])
 
     def rows(self):
         """Per navigation state: name, unit, terminal and peak RMS of each model (display units), ratios.
@@ -80,25 +117,26 @@ class Comparison:
         Returns
         -------
         list of dict
-            Keys ``state, unit, terminal_micron45, terminal_exact, terminal_ratio,
-            peak_micron45, peak_exact, peak_ratio``.
+            Keys ``state, unit, terminal_A, terminal_B, terminal_ratio, peak_A, peak_B,
+            peak_ratio`` with A, B the baseline and candidate names (``terminal_micron45`` …).
         """
+        (na, ra), (nb, rb) = self.runs.items()
         out = []
         for j, s in enumerate(self.nav_states):
             f = display_factor(s.unit)
-            a, b = self.micron45.rms[:, j], self.exact.rms[:, j]
+            a, b = ra.rms[:, j], rb.rms[:, j]
             out.append({
                 "state": s.name, "unit": s.unit,
-                "terminal_micron45": a[-1] / f, "terminal_exact": b[-1] / f,
+                f"terminal_{na}": a[-1] / f, f"terminal_{nb}": b[-1] / f,
                 "terminal_ratio": float(rms_ratio(b[-1], a[-1])),
-                "peak_micron45": a.max() / f, "peak_exact": b.max() / f,
+                f"peak_{na}": a.max() / f, f"peak_{nb}": b.max() / f,
                 "peak_ratio": float(rms_ratio(b.max(), a.max())),
             })
         return out
 
 
-def compare_models(scenario, only=None, p_raw=None):
-    """Run both models on one scenario.
+def compare_models(scenario, only=None, p_raw=None, models=None):
+    """Run two models on one scenario.
 
     Parameters
     ----------
@@ -108,6 +146,8 @@ def compare_models(scenario, only=None, p_raw=None):
         Keep only these error sources (as ``propagate --only``).
     p_raw : ndarray, shape (29, 29), optional
         Raw-constant covariance for both runs.
+    models : sequence of str, optional
+        Two registered names, baseline then candidate; default :func:`default_pair`.
 
     Returns
     -------
@@ -117,12 +157,19 @@ def compare_models(scenario, only=None, p_raw=None):
     Raises
     ------
     ScenarioError
-        If the scenario does not suit micron45 (unequal accelerometer correlation times).
+        If a name is not registered or the scenario does not suit a model (micron45:
+        unequal accelerometer correlation times).
+    ValueError
+        If ``models`` does not hold two distinct names.
     """
     from ..engine.propagation import propagate
 
-    runs = {m: propagate(scenario, model=m, only=only, p_raw=p_raw) for m in MODELS}
-    return Comparison(scenario, runs["micron45"], runs["exact"])
+    models = tuple(default_pair() if models is None else models)
+    if len(models) != 2 or models[0] == models[1]:
+        raise ValueError(f"compare needs two distinct models, got {', '.join(map(str, models)) or 'none'}")
+    for name in models:
+        model_entry(name)
+    return Comparison(scenario, {m: propagate(scenario, model=m, only=only, p_raw=p_raw) for m in models})
 
 
 def compare_table(comparison):
@@ -136,17 +183,18 @@ def compare_table(comparison):
     Returns
     -------
     header : list of str
-        ``t [s]``, then per navigation state ``STATE micron45 [UNIT]``,
-        ``STATE exact [UNIT]``, ``STATE ratio [-]``.
+        ``t [s]``, then per navigation state ``STATE A [UNIT]``, ``STATE B [UNIT]``,
+        ``STATE ratio [-]`` (A, B the baseline and candidate names: micron45, exact).
     data : ndarray, shape (N, 1 + 27)
         Time [s], RMS in display units, ratios.
     """
+    (na, ra), (nb, rb) = comparison.runs.items()
     header, cols = ["t [s]"], [comparison.times]
     ratio = comparison.ratio()
     for j, s in enumerate(comparison.nav_states):
         f = display_factor(s.unit)
-        header += [f"{s.name} micron45 [{s.unit}]", f"{s.name} exact [{s.unit}]", f"{s.name} ratio [-]"]
-        cols += [comparison.micron45.rms[:, j] / f, comparison.exact.rms[:, j] / f, ratio[:, j]]
+        header += [f"{s.name} {na} [{s.unit}]", f"{s.name} {nb} [{s.unit}]", f"{s.name} ratio [-]"]
+        cols += [ra.rms[:, j] / f, rb.rms[:, j] / f, ratio[:, j]]
     return header, np.column_stack(cols)
 
 
@@ -183,12 +231,12 @@ def compare_summary(comparison):
         ``display_units``, ``checks`` per model, ``notes``, ``run``.
     """
     sc = comparison.scenario
-    runs = {"micron45": comparison.micron45, "exact": comparison.exact}
+    runs = comparison.runs
     names = [s.name for s in comparison.nav_states]
     rows = comparison.rows()
     return {
         "name": sc.name,
-        "models": list(MODELS),
+        "models": list(comparison.models),
         "t_final_s": float(comparison.times[-1]),
         "n_outputs": int(comparison.times.size),
         "terminal_rms_si": {m: {n: float(r.rms[-1, j]) for j, n in enumerate(names)} for m, r in runs.items()},
@@ -196,7 +244,7 @@ def compare_summary(comparison):
         "terminal_ratio": {row["state"]: _finite(row["terminal_ratio"]) for row in rows},
         "peak_ratio": {row["state"]: _finite(row["peak_ratio"]) for row in rows},
         "display_units": {s.name: s.unit for s in comparison.nav_states},
-        "only": sorted(comparison.exact.only) if comparison.exact.only is not None else None,
+        "only": sorted(comparison.candidate.only) if comparison.candidate.only is not None else None,
         "checks": {m: r.diagnostics for m, r in runs.items()},
         "notes": list(sc.notes),
         "run": {
