@@ -84,8 +84,8 @@ def compare(scenario_file, outdir, plot, only, quiet):
         if plot:
             from ..io.plots import plot_rms
 
-            plot_rms(writer.path("compare.png"), [comparison.micron45, comparison.exact],
-                     labels=["micron45", "exact"], title=f"{scenario.name}: micron45 vs exact")
+            plot_rms(writer.path("compare.png"), list(comparison.runs.values()),
+                     labels=list(comparison.models), title=f"{scenario.name}: {' vs '.join(comparison.models)}")
     if not quiet:
         for note in scenario.notes:
             click.echo(f"note: {note}")

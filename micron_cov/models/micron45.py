@@ -315,7 +315,7 @@ class Micron45:
                                self.betas)
 
     def transition(self, C_ML, t, dt):
-        """Φ(t + Δt, t) = expm(F Δt) (the model is time-invariant).
+        """Φ(t + Δt, t) = expm(F Δt) (the model is time-invariant; balanced, structural zeros kept).
 
         Parameters
         ----------
@@ -331,9 +331,9 @@ class Micron45:
         ndarray, shape (45, 45)
             Transition matrix.
         """
-        from ..discretisation import balanced_expm
+        from ..discretisation import transition_matrix
 
-        return balanced_expm(self.dynamics(C_ML, t) * dt)
+        return transition_matrix(self.dynamics(C_ML, t), dt)
 
     def initial_map(self, C_ML, t):
         """``G`` at an attitude and a time (see :func:`initial_map`).
