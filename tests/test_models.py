@@ -276,6 +276,19 @@ def test_transport_rate_terms_match_the_nonlinear_ned_equations():
     assert np.max(np.abs(at_rest - numeric)) > 0.5 * scale
 
 
+def test_psi_block_turns_with_the_frame_rate_of_the_ned_equations():
+    """L turns relative to E at ρ along the NED equations (Ċ_L^E = C_L^E [ρ×]), so ω_IL = ω + ρ in ψ̇ = −ω_IL × ψ."""
+    lat, v_l = np.radians(-35.0), np.array([-120.0, 250.0, 3.0])
+    x = np.r_[lat, np.radians(-70.0), 500.0, v_l]
+    xd, h = _ned_rates(x, np.zeros(3)), 0.5
+    c_dot = (_c_le(*(x + h * xd)[:2]) - _c_le(*(x - h * xd)[:2])) / (2 * h)
+    rho = transport_rate(v_l, lat, R0 + 500.0)
+    np.testing.assert_allclose(c_dot, _c_le(lat, x[1]) @ skew(rho), rtol=0, atol=1e-6 * np.linalg.norm(rho))
+    nav = NavigationInputs(lat, R0 + 500.0, G0, OMEGA, [0.0, 0.0, -G0], transport_rate=rho)
+    w_il = nav.earth_rate_vector + rho
+    assert np.array_equal(inertial_block(nav)[PSI, PSI], -skew(w_il))
+
+
 def test_transport_rate_formula():
     """ρ of docs/model.md §7: north velocity tilts L about −E, east velocity about N and, at latitude, −D."""
     rho = transport_rate([100.0, 0.0, 0.0], 0.5, 7e6)
