@@ -52,7 +52,7 @@ def _triad(x):
     return v
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class NavigationInputs:
     """What the navigation block depends on, at one time.
 
