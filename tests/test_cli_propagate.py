@@ -30,7 +30,7 @@ def test_lab_run_writes_the_contract(tmp_path):
     out = tmp_path / "lab"
     res = run(["propagate", LAB, "-o", out, "--plot"])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["rms.csv", "rms.png", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "rms.csv", "rms.png", "summary.json"]
     with open(out / "rms.csv") as fh:
         rows = list(csv.reader(fh))
     header = rows[0]
@@ -146,7 +146,7 @@ def test_a_rerun_removes_its_own_stale_files_and_keeps_others(tmp_path):
     assert (out / "rms.png").exists() and (out / "covariance.npz").exists()
     (out / "my_notes.txt").write_text("kept")
     assert run(["propagate", LAB, "-o", out, "-q"]).exit_code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["my_notes.txt", "rms.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "my_notes.txt", "rms.csv", "summary.json"]
 
 
 @pytest.mark.parametrize("args, fragment", [

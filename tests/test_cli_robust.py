@@ -301,7 +301,7 @@ def test_interrupt_while_writing_keeps_old_results(tmp_path, monkeypatch):
 
 
 def test_sigint_during_the_final_move_is_held_until_the_files_are_complete(tmp_path, monkeypatch):
-    from micron_cov.io import results as output
+    from micron_cov.io import outdir as output
 
     real_replace = os.replace
 
@@ -313,7 +313,7 @@ def test_sigint_during_the_final_move_is_held_until_the_files_are_complete(tmp_p
     result = run("propagate", short_lab(tmp_path), "-o", tmp_path / "res")
     assert result.exit_code == 130
     assert result.stderr.strip() == f"micron-cov: interrupted after the results were written to {tmp_path / 'res'}"
-    assert sorted(p.name for p in (tmp_path / "res").iterdir()) == ["rms.csv", "summary.json"]
+    assert sorted(p.name for p in (tmp_path / "res").iterdir()) == [".micron-cov.json", "rms.csv", "summary.json"]
     json.loads((tmp_path / "res" / "summary.json").read_text())
     assert not list(tmp_path.glob(".res.tmp-*"))
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

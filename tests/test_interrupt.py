@@ -2,7 +2,7 @@
 
 Each test waits for a sign that the process is where the interrupt should
 hit — a ``progress:`` line on stderr (propagating) or the staging directory
-(writing) — before it sends SIGINT, so that the tests are deterministic.
+(writing, ``out/.micron-cov.stage-*``) — before it sends SIGINT, so that the tests are deterministic.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def finish(proc):
 
 def assert_nothing_left(tmp_path, name="out"):
     assert not (tmp_path / name).exists()
-    assert not list(tmp_path.glob(f".{name}.tmp-*"))
+    assert not list(tmp_path.rglob(".*"))  # no staging directory, no manifest
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.yaml"]
 
 
@@ -70,7 +70,7 @@ def test_ctrl_c_while_writing(tmp_path):
     path = long_scenario(tmp_path, {"duration": "1 day", "step": "1 s"})
     proc = start(["propagate", path, "-o", tmp_path / "out", "--format", "csv,json"], tmp_path)
     deadline = time.monotonic() + TIMEOUT
-    while not list(tmp_path.glob(".out.tmp-*")):  # the staging directory exists only while writing
+    while not list(tmp_path.glob("out/.micron-cov.stage-*")):  # the staging directory exists only while writing
         if proc.poll() is not None or time.monotonic() > deadline:
             pytest.fail(f"the run ended (or hung) before it started writing: {proc.communicate()}")
         time.sleep(0.001)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
+from .common import default_outdir
 
 
 #: Every file this command can write (a re-run removes the ones it did not write this time).
@@ -49,8 +50,8 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
 
     scenario = load_scenario(scenario_file)
     result = error_budget(scenario, model=model, check=True)
-    outdir = outdir or f"out/{scenario.name}/budget"
-    with ResultWriter(outdir, family=BUDGET_FILES) as writer:
+    outdir = outdir or default_outdir(scenario.name, "out/{name}/budget")
+    with ResultWriter(outdir, family=BUDGET_FILES, command="budget") as writer:
         write_budget_csv(writer.path("budget.csv"), result)
         write_budget_csv(writer.path("budget_peak.csv"), result, at="peak")
         write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)

@@ -1,4 +1,4 @@
-"""What every command shares: error handling, option types, the summary table."""
+"""What every command shares: error handling, signals, output directories, the summary table."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import click
 
 from ..errors import MicronCovError
 
-__all__ = ["MicronGroup", "fail", "print_nav_table", "EXIT_USAGE"]
+__all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "EXIT_USAGE"]
 
 EXIT_USAGE = 2
 
@@ -27,8 +27,15 @@ class MicronGroup(click.Group):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """Run the CLI; a bad option or argument is one line and exit code 2, like a bad scenario."""
-        if not standalone_mode:
-            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        from ..io.outdir import PUBLISHED, terminating_signals
+
+        PUBLISHED.clear()
+        with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
+            if not standalone_mode:
+                return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+            self._main_standalone(args, prog_name, complete_var, **extra)
+
+    def _main_standalone(self, args, prog_name, complete_var, **extra):
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click.UsageError as exc:
@@ -38,9 +45,8 @@ class MicronGroup(click.Group):
         except click.ClickException as exc:
             click.echo(f"micron-cov: error: {exc.format_message()}", err=True)
             sys.exit(exc.exit_code)
-        except click.Abort:
-            click.echo("micron-cov: interrupted; no results written", err=True)
-            sys.exit(130)
+        except click.Abort as exc:  # a signal while click parsed the command line
+            interrupted(exc.__context__ if isinstance(exc.__context__, KeyboardInterrupt) else KeyboardInterrupt())
         sys.exit(code if isinstance(code, int) else 0)
 
     def invoke(self, ctx):
@@ -48,9 +54,54 @@ class MicronGroup(click.Group):
             return super().invoke(ctx)
         except MicronCovError as exc:
             fail(str(exc))
-        except KeyboardInterrupt as exc:  # an InterruptedAfterWrite says where the complete results are
-            click.echo(f"micron-cov: {str(exc) or 'interrupted; no results written'}", err=True)
-            sys.exit(130)
+        except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP
+            interrupted(exc)
+        except OSError as exc:  # outside a ResultWriter (which names its own): still one line
+            fail(f"{exc.filename}: {exc.strerror}" if exc.filename and exc.strerror else str(exc))
+
+
+def interrupted(exc):
+    """Print one line for a signal that stopped the command and exit with ``128 + signum``.
+
+    Parameters
+    ----------
+    exc : KeyboardInterrupt
+        Plain Ctrl-C, or an :class:`~micron_cov.io.outdir.Interrupted` for SIGTERM and SIGHUP
+        (an :class:`~micron_cov.io.outdir.InterruptedAfterWrite` names the complete results).
+    """
+    from ..io.outdir import PUBLISHED, Interrupted, InterruptedAfterWrite
+
+    signal = exc if isinstance(exc, Interrupted) else Interrupted()
+    if isinstance(exc, InterruptedAfterWrite):
+        line = str(exc)
+    else:
+        line = signal.describe(PUBLISHED[-1] if PUBLISHED else None)
+    try:
+        click.echo(f"micron-cov: {line}", err=True)
+    except OSError:  # SIGHUP: the terminal may be gone
+        pass
+    sys.exit(signal.exit_code)
+
+
+def default_outdir(scenario_name, template="out/{name}"):
+    """The output directory used when ``-o`` is not given: always inside ``out/``.
+
+    Parameters
+    ----------
+    scenario_name : str
+        The scenario's ``name``; made into one safe path component
+        (:func:`micron_cov.io.outdir.safe_component`: ``../victim`` → ``_victim``).
+    template : str
+        Where, with ``{name}``: ``out/{name}``, ``out/{name}-compare``, ``out/{name}/budget`` …
+
+    Returns
+    -------
+    str
+        The directory.
+    """
+    from ..io.outdir import safe_component
+
+    return template.format(name=safe_component(scenario_name))
 
 
 def fail(message):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
-from .common import fail
+from .common import default_outdir, fail
 
 
 def _fmt_ratio(x):
@@ -75,8 +75,8 @@ def compare(scenario_file, outdir, plot, only, quiet):
         except ValueError as exc:
             fail(f"--only: {exc}")
     comparison = compare_models(scenario, only=selection)
-    outdir = outdir or f"out/{scenario.name}-compare"
-    with ResultWriter(outdir, family=COMPARE_FILES) as writer:
+    outdir = outdir or default_outdir(scenario.name, "out/{name}-compare")
+    with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:
         write_compare_csv(writer.path("compare.csv"), comparison)
         with open(writer.path("summary.json"), "w") as fh:
             json.dump(compare_summary(comparison), fh, indent=2, default=float)

@@ -7,7 +7,7 @@ import sys
 import click
 
 from . import main
-from .common import fail
+from .common import default_outdir, fail
 
 #: Level of the band written to montecarlo.csv and plotted.
 BAND_LEVEL = 0.99
@@ -88,7 +88,7 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
             result = monte_carlo(scenario, n_samples, seed, model=model, only=selection, progress=progress)
     else:
         result = monte_carlo(scenario, n_samples, seed, model=model, only=selection)
-    outdir = outdir or f"out/{scenario.name}/montecarlo"
+    outdir = outdir or default_outdir(scenario.name, "out/{name}/montecarlo")
     _write(outdir, result, plot)
     if not quiet:
         _print_table(result)
@@ -101,7 +101,7 @@ def _write(outdir, result, plot):
 
     from ..io.results import ResultWriter, write_csv
 
-    with ResultWriter(outdir, family=MONTECARLO_FILES) as writer:
+    with ResultWriter(outdir, family=MONTECARLO_FILES, command="montecarlo") as writer:
         write_csv(writer.path("montecarlo.csv"), *montecarlo_table(result))
         with open(writer.path("summary.json"), "w") as fh:
             json.dump(summary(result), fh, indent=2)

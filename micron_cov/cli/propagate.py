@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
-from .common import fail, print_nav_table
+from .common import default_outdir, fail, print_nav_table
 from .progress import RunProgress, run_log
 
 FORMATS = ("csv", "json", "npz")
@@ -66,9 +66,9 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             fail(f"--only: {exc}")
     with RunProgress(scenario.duration, show_progress, quiet) as progress:
         result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
-    outdir = outdir or f"out/{scenario.name}"
+    outdir = outdir or default_outdir(scenario.name)
     written = ["summary.json"]
-    with ResultWriter(outdir, family=PROPAGATE_FILES) as writer:
+    with ResultWriter(outdir, family=PROPAGATE_FILES, command="propagate") as writer:
         if "csv" in chosen:
             write_rms_csv(writer.path("rms.csv"), result)
             written.insert(0, "rms.csv")

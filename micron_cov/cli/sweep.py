@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from . import main
-from .common import fail
+from .common import default_outdir, fail
 
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
@@ -86,8 +86,8 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
     ran = [p for p in points if p.error is None]
     if not ran:
         fail(f"no sweep point ran; first error: {points[0].error}")
-    outdir = outdir or f"out/{scenario.name}/sweep"
-    with ResultWriter(outdir, family=SWEEP_FILES) as writer:
+    outdir = outdir or default_outdir(scenario.name, "out/{name}/sweep")
+    with ResultWriter(outdir, family=SWEEP_FILES, command="sweep") as writer:
         write_sweep_csv(writer.path("sweep.csv"), points, settings, outputs)
         if plot:
             plot_sweep(writer.path("sweep.png"), points, settings, outputs,

@@ -1,27 +1,22 @@
-"""Result files: every writer in one place, every write atomic.
+"""Result files: every writer in one place.
 
-A command collects all of its files in a temporary directory beside the
-target and moves them into place only when every one has been written, so a
-failure or an interrupt leaves either the old results or none, never half.
+The writers write one file each, at the path they are given. A command
+writes them through :class:`~micron_cov.io.outdir.ResultWriter` (re-exported
+here), which stages them inside the output directory and publishes the set
+whole, from one run, or not at all.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
-import os
 import platform
-import shutil
-import signal
-import tempfile
-import threading
-from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 from ..units import display_factor
+from .outdir import InterruptedAfterWrite, ResultWriter, sigint_deferred  # noqa: F401  (their old home)
 
 __all__ = ["ResultWriter", "rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
            "write_summary", "inputs_hash", "format_number", "si_unit", "InterruptedAfterWrite"]
@@ -41,136 +36,6 @@ def format_number(x):
         ``%.12g`` formatting.
     """
     return f"{x:.12g}"
-
-
-class InterruptedAfterWrite(KeyboardInterrupt):
-    """Ctrl-C arrived while the finished files were being moved into place: they are complete."""
-
-
-@contextlib.contextmanager
-def sigint_deferred():
-    """Hold Ctrl-C (SIGINT) until the block has finished, then deliver it.
-
-    Only in the main thread (the only one that receives signals); elsewhere a
-    plain block. Yields a list that holds the signal number if one arrived.
-    """
-    received = []
-    if threading.current_thread() is not threading.main_thread():
-        yield received
-        return
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
-    try:
-        yield received
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if received and previous not in (signal.SIG_IGN, None):
-        if callable(previous) and previous is not signal.default_int_handler:
-            previous(signal.SIGINT, None)
-        else:
-            raise KeyboardInterrupt
-
-
-class ResultWriter(contextlib.AbstractContextManager):
-    """Write a set of result files into ``outdir`` atomically.
-
-    Files are staged in a hidden directory beside ``outdir`` and moved into it
-    only when the block ends without an exception. On an exception or Ctrl-C
-    the staging directory, and any parent directories this writer created, are
-    removed. Ctrl-C is held while the staging directory is created and while
-    files are moved or removed, so that no interrupt can leave a staging
-    directory or half of a set of files behind; one that arrives during the
-    final move is delivered afterwards as :class:`InterruptedAfterWrite`.
-
-    Parameters
-    ----------
-    outdir : path-like
-        Target directory; created (with parents) only when all files are ready.
-    family : iterable of str, optional
-        Every file name the command can write. When ``outdir`` already holds
-        results, members of the family that this run did not write are
-        removed with the move, so a re-run never leaves a stale plot or
-        snapshot beside fresh numbers. Other files in ``outdir`` are kept.
-
-    Examples
-    --------
-    >>> with ResultWriter("out") as w:          # doctest: +SKIP
-    ...     write_rms_csv(w.path("rms.csv"), result)
-    """
-
-    def __init__(self, outdir, family=()):
-        self.outdir = Path(outdir)
-        self.family = frozenset(family)
-        self._tmp = None
-        self._made = []
-
-    def __enter__(self):
-        try:
-            with sigint_deferred():
-                parent = self.outdir.absolute().parent
-                missing = [d for d in [parent, *parent.parents] if not d.exists()]
-                parent.mkdir(parents=True, exist_ok=True)
-                self._made = missing  # deepest first
-                self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.outdir.name}.tmp-", dir=parent))
-                os.chmod(self._tmp, 0o755)
-        except BaseException:
-            # includes a Ctrl-C held during the block and delivered as it ends: __exit__ will
-            # not run for a failed __enter__, so undo here
-            with sigint_deferred():
-                if self._tmp is not None:
-                    shutil.rmtree(self._tmp, ignore_errors=True)
-                    self._tmp = None
-                self._remove_made()
-            raise
-        return self
-
-    def path(self, name):
-        """Where to write a file while the set is being staged.
-
-        Parameters
-        ----------
-        name : str
-            File name inside the output directory.
-
-        Returns
-        -------
-        Path
-            Its path in the staging directory.
-        """
-        return self._tmp / name
-
-    def __exit__(self, exc_type, exc, tb):
-        with sigint_deferred() as received:
-            try:
-                if exc_type is None:
-                    self._commit()
-                    self._made = []
-            finally:
-                if self._tmp is not None:
-                    shutil.rmtree(self._tmp, ignore_errors=True)
-                    self._tmp = None
-                self._remove_made()
-            if received and exc_type is None:
-                received.clear()
-                raise InterruptedAfterWrite(f"interrupted after the results were written to {self.outdir}")
-        return False
-
-    def _remove_made(self):
-        for d in self._made:
-            with contextlib.suppress(OSError):
-                d.rmdir()  # only if still empty
-        self._made = []
-
-    def _commit(self):
-        if not self.outdir.exists():
-            os.replace(self._tmp, self.outdir)
-            self._tmp = None
-            return
-        staged = sorted(self._tmp.iterdir())
-        for item in staged:
-            os.replace(item, self.outdir / item.name)
-        for stale in sorted(self.family - {item.name for item in staged}):
-            with contextlib.suppress(FileNotFoundError):
-                (self.outdir / stale).unlink()
 
 
 def rms_table(result):

@@ -1,0 +1,499 @@
+"""Output directories: one complete result set per directory, from one run.
+
+A command's files are published by :class:`ResultWriter`:
+
+1. The output directory ``DIR`` (and any missing parents) is created and
+   locked: an exclusive :func:`fcntl.flock` on the directory itself, held
+   from staging to publication. A second run into ``DIR`` waits up to
+   :data:`DEFAULT_LOCK_WAIT` seconds (environment variable
+   ``MICRON_COV_LOCK_WAIT``) and is then refused.
+2. Files are written into a hidden staging directory inside ``DIR``
+   (``DIR/.micron-cov.stage-*``): the same filesystem, so the final renames
+   work on any mount.
+3. With SIGINT, SIGTERM and SIGHUP held, the set is published: the manifest
+   ``DIR/.micron-cov.json`` is first rewritten as a journal (``complete:
+   false``, the new files and those they replace), then the previous set's
+   files (those named by the previous manifest) and the namesakes of the new
+   files are moved aside, the new files moved in, and the manifest rewritten
+   as ``complete: true`` naming exactly the new set. A failure part-way rolls
+   every step back. Files the manifest does not name are never touched,
+   unless a new file of the same name replaces them.
+
+Anything that stops a run before publication (an error, a full disk, a
+signal) leaves ``DIR`` as it was and removes the directories the run created.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import shutil
+import signal
+import tempfile
+import threading
+import time
+import uuid
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .. import __version__
+from ..errors import MicronCovError
+
+try:  # POSIX; elsewhere runs are not locked against each other
+    import fcntl
+except ImportError:  # pragma: no cover
+    fcntl = None
+
+__all__ = ["ResultWriter", "OutputError", "Interrupted", "InterruptedAfterWrite", "signals_deferred",
+           "sigint_deferred", "terminating_signals", "safe_component", "read_manifest", "MANIFEST",
+           "STAGE_PREFIX", "DEFAULT_LOCK_WAIT", "LOCK_WAIT_ENV", "HELD_SIGNALS", "PUBLISHED"]
+
+#: Name of the manifest beside the results: which command and run wrote which files.
+MANIFEST = ".micron-cov.json"
+#: Prefix of the hidden staging directory inside the output directory.
+STAGE_PREFIX = ".micron-cov.stage-"
+#: Seconds a run waits for another run that is writing into the same directory.
+DEFAULT_LOCK_WAIT = 10.0
+#: Environment variable overriding :data:`DEFAULT_LOCK_WAIT` [s].
+LOCK_WAIT_ENV = "MICRON_COV_LOCK_WAIT"
+#: Signals held while directories are created and while a set is published.
+HELD_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+#: Output directories published by this process, most recent last (the CLI names them on an interrupt).
+PUBLISHED = []
+
+_MANIFEST_FORMAT = 1
+_BACKUP = ".previous"
+
+
+class OutputError(MicronCovError):
+    """The results could not be written: the message names the path and the reason."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGINT, SIGTERM, SIGHUP) stopped the run.
+
+    Parameters
+    ----------
+    signum : int
+        The signal; the CLI exits with ``128 + signum`` (130, 143, 129).
+    """
+
+    def __init__(self, signum=signal.SIGINT):
+        self.signum = int(signum)
+        super().__init__(self.describe())
+
+    @property
+    def exit_code(self):
+        """``128 + signum``, the shell's code for a process stopped by the signal."""
+        return 128 + self.signum
+
+    def describe(self, outdir=None):
+        """One line for stderr (without the ``micron-cov:`` prefix).
+
+        Parameters
+        ----------
+        outdir : path-like, optional
+            Where complete results were written before the signal arrived.
+
+        Returns
+        -------
+        str
+            ``interrupted; no results written``, ``interrupted by SIGTERM; no results written``,
+            or ``interrupted … after the results were written to DIR``.
+        """
+        how = "interrupted" if self.signum == signal.SIGINT else f"interrupted by {signal.Signals(self.signum).name}"
+        if outdir is None:
+            return f"{how}; no results written"
+        return f"{how} after the results were written to {outdir}"
+
+
+class InterruptedAfterWrite(Interrupted):
+    """A signal arrived while the finished files were being published: they are complete.
+
+    Parameters
+    ----------
+    signum : int
+        The signal.
+    outdir : path-like
+        The directory that holds the complete set.
+    """
+
+    def __init__(self, signum, outdir):
+        self.outdir = outdir
+        super().__init__(signum)
+        self.args = (self.describe(outdir),)
+
+
+@contextlib.contextmanager
+def signals_deferred(signals=HELD_SIGNALS):
+    """Hold SIGINT, SIGTERM and SIGHUP until the block has finished, then deliver the first.
+
+    Only in the main thread (the only one that receives signals); elsewhere a
+    plain block. A signal the process ignores stays ignored.
+
+    Parameters
+    ----------
+    signals : tuple of int
+        The signals to hold.
+
+    Yields
+    ------
+    list of int
+        The signals that arrived during the block.
+    """
+    received = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous = {}
+    for signum in signals:
+        handler = signal.getsignal(signum)
+        if handler is signal.SIG_IGN:
+            continue
+        previous[signum] = handler
+        signal.signal(signum, lambda s, frame: received.append(s))
+    try:
+        yield received
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+    if received:
+        _deliver(received[0], previous.get(received[0]))
+
+
+def _deliver(signum, handler):
+    if handler is signal.default_int_handler:
+        raise KeyboardInterrupt
+    if callable(handler):
+        handler(signum, None)
+    elif handler in (signal.SIG_DFL, None):
+        signal.raise_signal(signum)
+
+
+#: The older name: it now holds SIGTERM and SIGHUP as well.
+sigint_deferred = signals_deferred
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def terminating_signals():
+    """Treat SIGTERM and SIGHUP like Ctrl-C in the block: they raise :class:`Interrupted`.
+
+    So that a CI time-out, ``docker stop`` or a closed terminal cleans up like
+    Ctrl-C does. Signals the process ignores (``nohup``) stay ignored; only in
+    the main thread.
+
+    Yields
+    ------
+    None
+    """
+    installed = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in HELD_SIGNALS:
+            if signum == signal.SIGINT or signal.getsignal(signum) is signal.SIG_IGN:
+                continue
+            installed[signum] = signal.signal(signum, _raise_interrupted)
+    try:
+        yield
+    finally:
+        for signum, handler in installed.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
+
+
+_UNSAFE = re.compile(r"[^\w.+-]")
+
+
+def safe_component(name, fallback="unnamed", max_length=200):
+    """A scenario name made into one safe file-name component.
+
+    Every character other than a letter, digit, ``_``, ``.``, ``+`` or ``-``
+    becomes ``_``; leading dots are removed (no ``..``, no hidden name); the
+    result is cut to ``max_length`` characters.
+
+    Parameters
+    ----------
+    name : str
+        The scenario's ``name``.
+    fallback : str
+        Used when nothing is left.
+    max_length : int
+        Longest result [characters].
+
+    Returns
+    -------
+    str
+        E.g. ``../victim`` → ``_victim``, ``lab run`` → ``lab_run``.
+    """
+    text = _UNSAFE.sub("_", str(name)).lstrip(".")[:max_length]
+    return text or fallback
+
+
+def _plain_name(name):
+    return (isinstance(name, str) and name not in ("", ".", "..") and not name.startswith(".")
+            and "/" not in name and "\\" not in name and "\0" not in name)
+
+
+def read_manifest(outdir):
+    """The manifest of the result set in ``outdir``, or None if there is none (or it is unreadable).
+
+    Parameters
+    ----------
+    outdir : path-like
+        An output directory.
+
+    Returns
+    -------
+    dict or None
+        ``tool``, ``format``, ``version``, ``command``, ``run_id``, ``written_utc``,
+        ``complete`` (False only while a set is being published, or if that was
+        cut short by SIGKILL), ``files`` (the set) and, while publishing,
+        ``replaces`` (the previous set's files).
+    """
+    try:
+        with open(Path(outdir) / MANIFEST) as fh:
+            doc = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get("tool") != "micron-cov" or not isinstance(doc.get("files"), list):
+        return None
+    return doc
+
+
+def _lock_wait():
+    try:
+        return max(0.0, float(os.environ.get(LOCK_WAIT_ENV, DEFAULT_LOCK_WAIT)))
+    except ValueError:
+        return DEFAULT_LOCK_WAIT
+
+
+class ResultWriter(contextlib.AbstractContextManager):
+    """Write a set of result files into ``outdir``: complete, from one run, or not at all.
+
+    See the module's description for the steps. On an exception or a signal
+    before publication the staging directory and any directories this writer
+    created are removed; an :class:`OSError` (full disk, read-only or missing
+    directory, a name too long) becomes an :class:`OutputError` naming the
+    path. A signal that arrives during publication is delivered afterwards as
+    :class:`InterruptedAfterWrite`.
+
+    Parameters
+    ----------
+    outdir : path-like
+        Target directory; created with its parents.
+    family : iterable of str, optional
+        Every file name the command can write (documentation; the manifest,
+        not this list, decides what a re-run removes).
+    command : str, optional
+        The command recorded in the manifest, e.g. ``propagate``.
+
+    Examples
+    --------
+    >>> with ResultWriter("out", command="propagate") as w:          # doctest: +SKIP
+    ...     write_rms_csv(w.path("rms.csv"), result)
+    """
+
+    def __init__(self, outdir, family=(), command=None):
+        self.outdir = Path(outdir)
+        self.family = frozenset(family)
+        self.command = command or "micron-cov"
+        self.run_id = uuid.uuid4().hex
+        self._dir = Path(os.path.abspath(self.outdir))
+        self._stage = None
+        self._staged_at = None  # kept after clean-up, to name files in error messages
+        self._fd = None
+        self._made = []  # deepest first
+
+    # --- opening: directories, lock, staging ---------------------------------------------------
+    def __enter__(self):
+        try:
+            self._open()
+        except BaseException as exc:
+            # __exit__ does not run for a failed __enter__: undo here
+            with signals_deferred():
+                self._close(published=False)
+            if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+                raise self._output_error(exc) from exc
+            raise
+        return self
+
+    def _open(self):
+        if self.outdir.is_symlink() and not self.outdir.exists():
+            raise OutputError(f"output directory {self.outdir}: a symbolic link to {os.readlink(self.outdir)}, "
+                              f"which does not exist")
+        deadline = time.monotonic() + _lock_wait()
+        while True:
+            with signals_deferred():
+                self._make_dirs()
+            if self._lock(deadline):
+                break
+        with signals_deferred():
+            for leftover in self._dir.glob(STAGE_PREFIX + "*"):  # of a run killed by SIGKILL: we hold the lock
+                shutil.rmtree(leftover, ignore_errors=True)
+            self._stage = self._staged_at = Path(tempfile.mkdtemp(prefix=STAGE_PREFIX, dir=self._dir))
+
+    def _make_dirs(self):
+        missing = [d for d in [self._dir, *self._dir.parents] if not d.exists()]
+        for d in reversed(missing):
+            try:
+                os.mkdir(d)
+            except FileExistsError:
+                if not d.is_dir():
+                    raise
+                continue  # made by someone else meanwhile
+            self._made.insert(0, d)
+
+    def _lock(self, deadline):
+        """Lock the directory; False if it was removed meanwhile (by a failed run that made it)."""
+        self._fd = os.open(self._dir, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        if fcntl is None:  # pragma: no cover
+            return True
+        while True:
+            try:
+                fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    raise OutputError(f"output directory {self.outdir}: another micron-cov run is writing its "
+                                      f"results there (waited {_lock_wait():g} s; {LOCK_WAIT_ENV} sets the wait)")
+                time.sleep(0.05)
+        held, now = os.fstat(self._fd), None
+        with contextlib.suppress(OSError):
+            now = os.stat(self._dir)
+        if now is not None and (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino):
+            return True
+        os.close(self._fd)
+        self._fd = None
+        return False
+
+    def path(self, name):
+        """Where to write a file while the set is being staged.
+
+        Parameters
+        ----------
+        name : str
+            File name inside the output directory (one plain component).
+
+        Returns
+        -------
+        Path
+            Its path in the staging directory.
+        """
+        if not _plain_name(name):
+            raise ValueError(f"not a plain result file name: {name!r}")
+        return self._stage / name
+
+    # --- closing: publish or undo --------------------------------------------------------------
+    def __exit__(self, exc_type, exc, tb):
+        published = False
+        with signals_deferred() as received:
+            try:
+                if exc_type is None:
+                    self._publish()
+                    published = True
+            except OSError as err:
+                failure = err
+            else:
+                failure = None
+            finally:
+                self._close(published)
+            if failure is not None:
+                received.clear()
+                raise self._output_error(failure) from failure
+            if published:
+                PUBLISHED.append(self.outdir)
+                if received:
+                    signum = received[0]
+                    received.clear()
+                    raise InterruptedAfterWrite(signum, self.outdir)
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            raise self._output_error(exc) from exc
+        return False
+
+    def _close(self, published):
+        if self._stage is not None:
+            shutil.rmtree(self._stage, ignore_errors=True)
+            self._stage = None
+        if not published:
+            for d in self._made:
+                with contextlib.suppress(OSError):
+                    d.rmdir()  # only if still empty
+        self._made = []
+        if self._fd is not None:
+            os.close(self._fd)  # releases the lock
+            self._fd = None
+
+    def _manifest(self, files, replaces=None):
+        doc = {"tool": "micron-cov", "format": _MANIFEST_FORMAT, "version": __version__, "command": self.command,
+               "run_id": self.run_id, "written_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+               "complete": replaces is None, "files": sorted(files)}
+        if replaces is not None:
+            doc["replaces"] = sorted(replaces)
+        path = self._stage / (MANIFEST + (".journal" if replaces is not None else ".final"))
+        with open(path, "w") as fh:
+            json.dump(doc, fh, indent=2)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        return path
+
+    def _publish(self):
+        new = sorted(p.name for p in self._stage.iterdir() if _plain_name(p.name))
+        old = read_manifest(self._dir) or {}
+        previous = {n for n in [*old.get("files", []), *old.get("replaces", [])] if _plain_name(n)}
+        backup = self._stage / _BACKUP
+        backup.mkdir()
+        moved_out, moved_in, journal = [], [], False
+        try:
+            if os.path.lexists(self._dir / MANIFEST):
+                os.replace(self._dir / MANIFEST, backup / MANIFEST)
+                moved_out.append(MANIFEST)
+            os.replace(self._manifest(new, replaces=previous - set(new)), self._dir / MANIFEST)
+            journal = True
+            for name in sorted(set(new) | previous):
+                target = self._dir / name
+                if os.path.lexists(target) and not (target.is_dir() and not target.is_symlink()):
+                    os.replace(target, backup / name)
+                    moved_out.append(name)
+            for name in new:
+                os.replace(self._stage / name, self._dir / name)
+                moved_in.append(name)
+            os.replace(self._manifest(new), self._dir / MANIFEST)
+            _fsync_dir(self._dir)
+        except BaseException:
+            self._roll_back(moved_in, moved_out, journal, backup)
+            raise
+
+    def _roll_back(self, moved_in, moved_out, journal, backup):
+        for name in moved_in:
+            with contextlib.suppress(OSError):
+                os.replace(self._dir / name, self._stage / name)
+        if journal and MANIFEST not in moved_out:
+            with contextlib.suppress(OSError):
+                os.unlink(self._dir / MANIFEST)
+        for name in moved_out:
+            with contextlib.suppress(OSError):
+                os.replace(backup / name, self._dir / name)
+
+    def _output_error(self, err):
+        where = Path(err.filename) if err.filename else None
+        if where is not None and self._staged_at is not None and self._staged_at in where.parents:
+            where = self.outdir / where.relative_to(self._staged_at).parts[-1]
+        elif where is None or Path(os.path.abspath(where)) == self._dir or STAGE_PREFIX in str(where):
+            where = None
+        reason = err.strerror or str(err) or type(err).__name__
+        place = f"output directory {self.outdir}" if where is None else str(where)
+        return OutputError(f"{place}: {reason}")
+
+
+def _fsync_dir(path):
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
