@@ -406,3 +406,33 @@ def test_two_runs_at_once_leave_one_complete_set(tmp_path):
     assert visible(out) == manifest["files"] == ["rms.csv", "summary.json"]  # the 6-h set, alone
     t_final = json.loads((out / "summary.json").read_text())["t_final_s"]
     assert t_final == np.loadtxt(out / "rms.csv", delimiter=",", skiprows=1)[-1, 0] == 6 * 3600.0
+
+
+def test_a_run_cut_short_by_sigkill_is_cleaned_up_by_the_next(tmp_path):
+    """SIGKILL mid-publication leaves a journal (complete: false) and a staging directory: the next run tidies."""
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / ".micron-cov.stage-dead").mkdir()
+    (out / ".micron-cov.stage-dead" / "rms.csv").write_text("partial")
+    for name in ("rms.json", "covariance.npz", "mine.txt"):
+        (out / name).write_text("old")
+    (out / MANIFEST).write_text(json.dumps({"tool": "micron-cov", "format": 1, "command": "propagate",
+                                            "complete": False, "files": ["rms.json"],
+                                            "replaces": ["covariance.npz"]}))
+    assert cli("propagate", scenario(tmp_path), "-o", out, "-q").exit_code == 0
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "mine.txt", "rms.csv", "summary.json"]
+    assert assert_one_complete_set(out, "propagate")["files"] == ["rms.csv", "summary.json"]
+
+
+def test_a_manifest_never_removes_anything_outside_its_directory(tmp_path):
+    """A manifest naming ../x, an absolute path, a hidden file or a directory removes none of them."""
+    out = tmp_path / "res"
+    (out / "sub").mkdir(parents=True)
+    (tmp_path / "x").write_text("mine")
+    (out / ".hidden").write_text("mine")
+    (out / MANIFEST).write_text(json.dumps({"tool": "micron-cov", "format": 1, "command": "propagate",
+                                            "complete": True,
+                                            "files": ["../x", str(tmp_path / "x"), ".hidden", "sub", ".."]}))
+    assert cli("propagate", scenario(tmp_path), "-o", out, "-q").exit_code == 0
+    assert (tmp_path / "x").read_text() == "mine" and (out / ".hidden").read_text() == "mine"
+    assert (out / "sub").is_dir()

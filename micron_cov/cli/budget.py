@@ -8,7 +8,7 @@ from . import main
 from .common import default_outdir
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_histories.csv",
                 "budget_histories.npz", "budget.png", "budget_histories.png")
 

@@ -33,7 +33,7 @@ def print_compare_table(comparison, title=None):
                    f"{_fmt_ratio(r['peak_ratio'])}")
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
 
 

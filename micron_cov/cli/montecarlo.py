@@ -26,7 +26,7 @@ def _parse_int(option, text, minimum, what):
     return value
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
 
 

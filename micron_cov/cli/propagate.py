@@ -11,7 +11,7 @@ from .progress import RunProgress, run_log
 FORMATS = ("csv", "json", "npz")
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png")
 
 
@@ -40,7 +40,8 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     units), DIR/summary.json (terminal and peak RMS in SI, PSD checks, run
     log), with --format json DIR/rms.json, with --format npz or --snapshots
     DIR/covariance.npz, and with --plot DIR/rms.png. Files appear only when
-    the run has succeeded; Ctrl-C leaves none (exit code 130).
+    the run has succeeded; Ctrl-C, SIGTERM or SIGHUP leave none (exit codes
+    130, 143, 129).
 
     \b
     Example:

@@ -13,7 +13,7 @@ from .common import default_outdir, fail
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 SWEEP_FILES = ("sweep.csv", "sweep.png")
 
 
