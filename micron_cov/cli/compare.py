@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
-from .common import fail
+from .common import default_outdir, fail
 
 
 def _fmt_ratio(x):
@@ -33,7 +33,7 @@ def print_compare_table(comparison, title=None):
                    f"{_fmt_ratio(r['peak_ratio'])}")
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
 
 
@@ -75,8 +75,8 @@ def compare(scenario_file, outdir, plot, only, quiet):
         except ValueError as exc:
             fail(f"--only: {exc}")
     comparison = compare_models(scenario, only=selection)
-    outdir = outdir or f"out/{scenario.name}-compare"
-    with ResultWriter(outdir, family=COMPARE_FILES) as writer:
+    outdir = outdir or default_outdir(scenario.name, "out/{name}-compare")
+    with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:
         write_compare_csv(writer.path("compare.csv"), comparison)
         with open(writer.path("summary.json"), "w") as fh:
             json.dump(compare_summary(comparison), fh, indent=2, default=float)

@@ -6,13 +6,13 @@ import click
 
 from ..models.registry import model_names
 from . import main
-from .common import fail, print_nav_table
+from .common import default_outdir, fail, print_nav_table
 from .progress import RunProgress, run_log
 
 FORMATS = ("csv", "json", "npz")
 
 
-#: Every file this command can write (a re-run removes the ones it did not write this time).
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png")
 
 
@@ -41,7 +41,8 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     units), DIR/summary.json (terminal and peak RMS in SI, PSD checks, run
     log), with --format json DIR/rms.json, with --format npz or --snapshots
     DIR/covariance.npz, and with --plot DIR/rms.png. Files appear only when
-    the run has succeeded; Ctrl-C leaves none (exit code 130).
+    the run has succeeded; Ctrl-C, SIGTERM or SIGHUP leave none (exit codes
+    130, 143, 129).
 
     \b
     Example:
@@ -67,9 +68,9 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             fail(f"--only: {exc}")
     with RunProgress(scenario.duration, show_progress, quiet) as progress:
         result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
-    outdir = outdir or f"out/{scenario.name}"
+    outdir = outdir or default_outdir(scenario.name)
     written = ["summary.json"]
-    with ResultWriter(outdir, family=PROPAGATE_FILES) as writer:
+    with ResultWriter(outdir, family=PROPAGATE_FILES, command="propagate") as writer:
         if "csv" in chosen:
             write_rms_csv(writer.path("rms.csv"), result)
             written.insert(0, "rms.csv")
