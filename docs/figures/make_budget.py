@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from micron_cov import load_scenario
-from micron_cov.analysis.budget import budget_table, error_budget
-from micron_cov.io.budget_plots import plot_budget_histories, plot_budget_shares
-from micron_cov.io.plots import plot_rms
+from micron_cov.analysis.budget import error_budget
+from micron_cov.io.plots import plot_budget_histories, plot_budget_shares, plot_rms
+from micron_cov.io.results import budget_table
 from micron_cov.engine.propagation import propagate
 from micron_cov.units import display_factor
 

@@ -9,8 +9,6 @@ draws) and docs/figures/montecarlo_lab.txt (what it prints).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 from pathlib import Path
 
@@ -19,8 +17,10 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 
 from micron_cov import load_scenario  # noqa: E402
-from micron_cov.cli.montecarlo import BAND_LEVEL, _print_table  # noqa: E402
-from micron_cov.analysis.montecarlo import monte_carlo, plot_montecarlo  # noqa: E402
+from micron_cov.analysis.montecarlo import monte_carlo  # noqa: E402
+from micron_cov.io.plots import plot_montecarlo  # noqa: E402
+from micron_cov.io.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL  # noqa: E402
+from micron_cov.io.tables import montecarlo_lines  # noqa: E402
 
 N_SAMPLES, SEED = 10_000, 1
 
@@ -29,11 +29,9 @@ def main():
     result = monte_carlo(load_scenario(ROOT / "scenarios" / "lab_anaheim.yaml"), N_SAMPLES, SEED)
     plot_montecarlo(HERE / "montecarlo_lab.png", result, level=BAND_LEVEL,
                     title=f"lab case, micron45: ensemble RMS of {N_SAMPLES} sampled histories against √diag(P)")
-    text = io.StringIO()
-    with contextlib.redirect_stdout(text):
-        _print_table(result)
-    (HERE / "montecarlo_lab.txt").write_text(text.getvalue())
-    print(text.getvalue(), end="")
+    text = "\n".join(montecarlo_lines(result, BAND_LEVEL)) + "\n"
+    (HERE / "montecarlo_lab.txt").write_text(text)
+    print(text, end="")
 
 
 if __name__ == "__main__":

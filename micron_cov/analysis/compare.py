@@ -13,12 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import __version__
-from ..io.results import inputs_hash, write_csv
 from ..states import N_NAV
 from ..units import display_factor
 
-__all__ = ["Comparison", "compare_models", "compare_table", "compare_summary", "write_compare_csv"]
+__all__ = ["Comparison", "compare_models", "rms_ratio", "MODELS"]
 
 MODELS = ("micron45", "exact")
 
@@ -123,86 +121,3 @@ def compare_models(scenario, only=None, p_raw=None):
 
     runs = {m: propagate(scenario, model=m, only=only, p_raw=p_raw) for m in MODELS}
     return Comparison(scenario, runs["micron45"], runs["exact"])
-
-
-def compare_table(comparison):
-    """Header and rows of ``compare.csv``.
-
-    Parameters
-    ----------
-    comparison : Comparison
-        Both runs.
-
-    Returns
-    -------
-    header : list of str
-        ``t [s]``, then per navigation state ``STATE micron45 [UNIT]``,
-        ``STATE exact [UNIT]``, ``STATE ratio [-]``.
-    data : ndarray, shape (N, 1 + 27)
-        Time [s], RMS in display units, ratios.
-    """
-    header, cols = ["t [s]"], [comparison.times]
-    ratio = comparison.ratio()
-    for j, s in enumerate(comparison.nav_states):
-        f = display_factor(s.unit)
-        header += [f"{s.name} micron45 [{s.unit}]", f"{s.name} exact [{s.unit}]", f"{s.name} ratio [-]"]
-        cols += [comparison.micron45.rms[:, j] / f, comparison.exact.rms[:, j] / f, ratio[:, j]]
-    return header, np.column_stack(cols)
-
-
-def write_compare_csv(path, comparison):
-    """Write ``compare.csv`` (see :func:`compare_table`).
-
-    Parameters
-    ----------
-    path : path-like
-        Destination.
-    comparison : Comparison
-        Both runs.
-    """
-    write_csv(path, *compare_table(comparison))
-
-
-def _finite(x):
-    return float(x) if np.isfinite(x) else None
-
-
-def compare_summary(comparison):
-    """Contents of the comparison's ``summary.json`` (SI; ratios dimensionless, null if undefined).
-
-    Parameters
-    ----------
-    comparison : Comparison
-        Both runs.
-
-    Returns
-    -------
-    dict
-        ``name``, ``models``, ``t_final_s``, ``n_outputs``, ``terminal_rms_si`` and
-        ``peak_rms_si`` per model (navigation states), ``terminal_ratio``, ``peak_ratio``,
-        ``display_units``, ``checks`` per model, ``notes``, ``run``.
-    """
-    sc = comparison.scenario
-    runs = {"micron45": comparison.micron45, "exact": comparison.exact}
-    names = [s.name for s in comparison.nav_states]
-    rows = comparison.rows()
-    return {
-        "name": sc.name,
-        "models": list(MODELS),
-        "t_final_s": float(comparison.times[-1]),
-        "n_outputs": int(comparison.times.size),
-        "terminal_rms_si": {m: {n: float(r.rms[-1, j]) for j, n in enumerate(names)} for m, r in runs.items()},
-        "peak_rms_si": {m: {n: float(r.rms[:, j].max()) for j, n in enumerate(names)} for m, r in runs.items()},
-        "terminal_ratio": {row["state"]: _finite(row["terminal_ratio"]) for row in rows},
-        "peak_ratio": {row["state"]: _finite(row["peak_ratio"]) for row in rows},
-        "display_units": {s.name: s.unit for s in comparison.nav_states},
-        "only": sorted(comparison.exact.only) if comparison.exact.only is not None else None,
-        "checks": {m: r.diagnostics for m, r in runs.items()},
-        "notes": list(sc.notes),
-        "run": {
-            "version": __version__,
-            "scenario": sc.source,
-            "inputs_sha256": inputs_hash(sc),
-            "wall_time_s": {m: round(float(r.wall_time), 6) for m, r in runs.items()},
-        },
-    }

@@ -39,8 +39,7 @@ from ..engine import propagation as prop
 from ..discretisation import discrete_noise, psd_factor
 from ..states import N_NAV
 
-__all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "plot_montecarlo",
-           "BLOCK", "DEFAULT_CHUNK"]
+__all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "BLOCK", "DEFAULT_CHUNK"]
 
 #: Samples per random stream (and per matrix product within a chunk).
 BLOCK = 1000
@@ -506,50 +505,3 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     return MonteCarloResult(covariance, int(n_samples), int(seed), np.sqrt(sampler.sum_sq[:, back] / n_samples),
                             sampler.total[:, back] / n_samples, wall, len(steps),
                             min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)), diagnostics)
-
-
-# --- figure ----------------------------------------------------------------------
-
-def plot_montecarlo(path, result, level=0.99, title=None):
-    """Ensemble RMS, covariance RMS and sampling band of the nine navigation errors (3 × 3 panels).
-
-    Parameters
-    ----------
-    path : path-like
-        PNG to write.
-    result : MonteCarloResult
-        A Monte Carlo run.
-    level : float
-        Level of the shaded band.
-    title : str, optional
-        Figure title; default scenario name, model and N.
-    """
-    from ..io.plots import _AXES, _AXIS_NAMES, _ROWS, _pyplot, time_axis
-    from ..units import display_factor
-
-    plt = _pyplot()
-    t, tlabel = time_axis(result.times)
-    lo, hi = result.band(level)
-    fig, axes = plt.subplots(3, 3, figsize=(12, 8.5), sharex=True, constrained_layout=True)
-    names = [s.name for s in result.states]
-    for row, (prefix, what) in enumerate(_ROWS):
-        for col, axis in enumerate(_AXES):
-            j = names.index(f"{prefix}_{axis}")
-            unit = result.states[j].unit
-            f = display_factor(unit)
-            ax = axes[row, col]
-            ax.fill_between(t, lo[:, j] / f, hi[:, j] / f, color="C0", alpha=0.25, lw=0,
-                            label=f"{100 * level:g}% sampling band")
-            ax.plot(t, result.cov_rms[:, j] / f, color="C0", lw=1.0, label="covariance √P")
-            ax.plot(t, result.rms[:, j] / f, color="C3", lw=0.9, ls="--", label=f"Monte Carlo, N = {result.n_samples}")
-            ax.set_title(f"RMS {_AXIS_NAMES[axis]} {what}", fontsize=10)
-            ax.set_ylabel(unit)
-            ax.set_ylim(bottom=0)
-            ax.grid(True, alpha=0.3)
-            if row == 2:
-                ax.set_xlabel(tlabel)
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(title or f"{result.scenario.name}: {result.model}, Monte Carlo against covariance")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -43,8 +43,9 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
     Example:
       micron-cov budget scenarios/lab_anaheim.yaml -o out/lab_budget --plot
     """
-    from ..analysis.budget import error_budget, write_budget_csv, write_budget_histories
+    from ..analysis.budget import error_budget
     from ..io.results import ResultWriter
+    from ..io.results import write_budget_csv, write_budget_histories
     from ..io.scenario import load_scenario
 
     scenario = load_scenario(scenario_file)
@@ -56,7 +57,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
         write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)
         write_budget_histories(writer.path("budget_histories.csv"), writer.path("budget_histories.npz"), result)
         if plot:
-            from ..io.budget_plots import plot_budget_histories, plot_budget_shares
+            from ..io.plots import plot_budget_histories, plot_budget_shares
 
             plot_budget_shares(writer.path("budget.png"), result)
             plot_budget_histories(writer.path("budget_histories.png"), result)
@@ -74,7 +75,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
 
 
 def print_budget_table(result, top):
-    """Print sources and groups, largest mean variance share first.
+    """Print sources and groups, largest mean variance share first (:func:`micron_cov.io.tables.budget_lines`).
 
     Parameters
     ----------
@@ -83,23 +84,7 @@ def print_budget_table(result, top):
     top : int
         Source rows to print.
     """
-    from ..analysis.budget import budget_table
+    from ..io.tables import budget_lines
 
-    header, rows = budget_table(result)
-    share = result.shares().mean(axis=1)
-    head = f"  {'source':<28} {'share':>6} " + " ".join(f"{h.split(' ')[0]:>9}" for h in header[2:])
-    units = f"  {'':<28} {'[%]':>6} " + " ".join(f"{h.split(' ')[1]:>9}" for h in header[2:])
-    click.echo(head)
-    click.echo(units)
-    order = [i for i in result.order() if result.sources[i].sigma > 0]
-    for i in order[:top]:
-        click.echo(f"  {rows[i][0]:<28} {100 * share[i]:6.2f} " + " ".join(f"{v:9.3g}" for v in rows[i][2:]))
-    if len(order) > top:
-        click.echo(f"  … {len(order) - top} smaller sources in budget.csv")
-    click.echo(f"  {'total (full run)':<28} {100.0:6.2f} " + " ".join(f"{v:9.3g}" for v in rows[-1][2:]))
-    _, grows = budget_table(result, grouped=True)
-    gshare = result.shares(grouped=True).mean(axis=1)
-    click.echo("  by group:")
-    for g in result.order(grouped=True):
-        if gshare[g] > 0:
-            click.echo(f"  {grows[g][0]:<28} {100 * gshare[g]:6.2f} " + " ".join(f"{v:9.3g}" for v in grows[g][2:]))
+    for line in budget_lines(result, top):
+        click.echo(line)

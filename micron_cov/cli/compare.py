@@ -8,12 +8,8 @@ from . import main
 from .common import fail
 
 
-def _fmt_ratio(x):
-    return f"{x:7.3f}" if x == x else f"{'n/a':>7}"
-
-
 def print_compare_table(comparison, title=None):
-    """Print terminal and peak RMS of each model and their ratios (exact / micron45).
+    """Print terminal and peak RMS of each model and their ratios (:func:`micron_cov.io.tables.compare_lines`).
 
     Parameters
     ----------
@@ -22,15 +18,10 @@ def print_compare_table(comparison, title=None):
     title : str, optional
         Line printed above the table.
     """
-    if title:
-        click.echo(title)
-    click.echo(f"  {'':<7} {'':<7} {'terminal RMS':^33}  {'peak RMS':^33}")
-    click.echo(f"  {'state':<7} {'unit':<7} {'micron45':>12} {'exact':>12} {'ratio':>7}  "
-               f"{'micron45':>12} {'exact':>12} {'ratio':>7}")
-    for r in comparison.rows():
-        click.echo(f"  {r['state']:<7} {r['unit']:<7} {r['terminal_micron45']:12.5g} {r['terminal_exact']:12.5g} "
-                   f"{_fmt_ratio(r['terminal_ratio'])}  {r['peak_micron45']:12.5g} {r['peak_exact']:12.5g} "
-                   f"{_fmt_ratio(r['peak_ratio'])}")
+    from ..io.tables import compare_lines
+
+    for line in compare_lines(comparison, title):
+        click.echo(line)
 
 
 #: Every file this command can write (a re-run removes the ones it did not write this time).
@@ -60,10 +51,9 @@ def compare(scenario_file, outdir, plot, only, quiet):
       micron-cov compare scenarios/lab_anaheim.yaml -o out/lab-compare --plot
       micron-cov compare scenarios/lab_anaheim.yaml --only aro
     """
-    import json
-
-    from ..analysis.compare import compare_models, compare_summary, write_compare_csv
+    from ..analysis.compare import compare_models
     from ..io.results import ResultWriter
+    from ..io.results import write_compare_csv, write_compare_summary
     from ..io.scenario import load_scenario
     from ..sources import select_sources
 
@@ -78,9 +68,7 @@ def compare(scenario_file, outdir, plot, only, quiet):
     outdir = outdir or f"out/{scenario.name}-compare"
     with ResultWriter(outdir, family=COMPARE_FILES) as writer:
         write_compare_csv(writer.path("compare.csv"), comparison)
-        with open(writer.path("summary.json"), "w") as fh:
-            json.dump(compare_summary(comparison), fh, indent=2, default=float)
-            fh.write("\n")
+        write_compare_summary(writer.path("summary.json"), comparison)
         if plot:
             from ..io.plots import plot_rms
 

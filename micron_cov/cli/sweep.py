@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -14,7 +17,9 @@ DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
 
 #: Every file this command can write (a re-run removes the ones it did not write this time).
-SWEEP_FILES = ("sweep.csv", "sweep.png")
+SWEEP_FILES = ("sweep.csv", "sweep.png", "sweep_histories.png")
+#: Subdirectory of the per-point histories (replaced as a whole by every run).
+POINTS_DIR = "points"
 
 
 @main.command()
@@ -23,15 +28,20 @@ SWEEP_FILES = ("sweep.csv", "sweep.png")
               help="A key and its values: a list V1,V2,… or a range START:STOP:N. Repeat for a product.")
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
               help="Directory for sweep.csv [default: out/NAME/sweep].")
-@click.option("--plot", is_flag=True, help="Also write sweep.png (outputs against the first key).")
+@click.option("--plot", is_flag=True,
+              help="Also write sweep.png (outputs against the first key) and sweep_histories.png.")
 @click.option("--output-state", "output_states", default=DEFAULT_OUTPUTS, show_default=True,
               metavar="STATE[,STATE…]", help="States to tabulate.")
+@click.option("--plot-states", "plot_states", default=DEFAULT_OUTPUTS, show_default=True,
+              metavar="STATE[,STATE…]", help="States of sweep_histories.png, every point overlaid.")
+@click.option("--histories/--no-histories", default=True, show_default=True,
+              help="Write DIR/points/NNN_LABEL/rms.csv, the RMS history of every point.")
 @click.option("--at", type=click.Choice(["end", "peak"]), default="end", show_default=True,
               help="Terminal RMS, or the peak RMS over the run.")
 @click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
               help="Override the scenario's model.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
+def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, quiet):
     """Run the scenario in FILE over a grid of values of one or more keys.
 
     \b
@@ -48,36 +58,34 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
     scenario whose attitude is a C_ML first converts it to its 3-2-1 angles.
 
     Writes DIR/sweep.csv (swept values, RMS of each output state in display
-    units, and an error column) and with --plot DIR/sweep.png. A point that
-    fails is reported in its row and the sweep goes on; the exit code is 0
-    if at least one point ran, 2 if none did.
+    units, and an error column), DIR/points/NNN_LABEL/rms.csv (the RMS
+    history of every point that ran, as propagate writes it) and with --plot
+    DIR/sweep.png and DIR/sweep_histories.png (the --plot-states of every
+    point overlaid). A point that fails is reported in its row and the
+    sweep goes on; the exit code is 0 if at least one point ran, 2 if none
+    did.
 
     \b
     Example:
       micron-cov sweep scenarios/lab_anaheim.yaml --set site.latitude="0 deg:80 deg:9" --plot
+      micron-cov sweep scenarios/lab_anaheim.yaml --set errors.mesg1.bias_drift[0]="0 deg/hr:0.01 deg/hr:5" \\
+          --plot --plot-states psi_D,dr_E
       micron-cov sweep scenarios/lab_anaheim.yaml --set errors.mesg1.bias_drift="0.005 deg/hr,0.01 deg/hr" \\
           --set attitude.euler.heading="0 deg,90 deg" --output-state dr_N,dr_E --at peak
     """
+    from ..analysis.sweep import parse_set, run_sweep, sweep_points
     from ..io.results import ResultWriter
+    from ..io.results import write_sweep_csv, write_sweep_histories
     from ..io.scenario import load_scenario
-    from ..states import EXACT_STATES, MICRON45_STATES
-    from ..analysis.sweep import parse_set, plot_sweep, run_sweep, sweep_points, sweep_table, write_sweep_csv
+    from ..io.tables import sweep_lines
 
     settings = [parse_set(s) for s in sets]
     n_points = len(sweep_points(settings))
-    outputs = [s.strip() for s in output_states.split(",") if s.strip()]
-    known = {s.name for s in MICRON45_STATES + EXACT_STATES}
-    for name in outputs:
-        if name not in known:
-            import difflib
-
-            close = difflib.get_close_matches(name, sorted(known), n=1)
-            fail(f"--output-state: unknown state '{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
-    if not outputs:
-        fail("--output-state: no state given")
+    outputs = _states("--output-state", output_states)
+    shown = _states("--plot-states", plot_states)
     scenario = load_scenario(scenario_file)
     base_dir = Path(scenario_file).parent
-    run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model)
+    run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model, keep_results=histories or plot)
     if not quiet and n_points > 1:
         with click.progressbar(length=n_points, label=f"sweep of {n_points} points", file=sys.stderr) as bar:
             points = run_sweep(scenario.document, settings, outputs, progress=lambda: bar.update(1), **run)
@@ -86,21 +94,77 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
     ran = [p for p in points if p.error is None]
     if not ran:
         fail(f"no sweep point ran; first error: {points[0].error}")
+    _check_plot_states(shown, ran)
     outdir = outdir or f"out/{scenario.name}/sweep"
-    with ResultWriter(outdir, family=SWEEP_FILES) as writer:
+    with _replaced_directory(Path(outdir) / POINTS_DIR), ResultWriter(outdir, family=SWEEP_FILES) as writer:
         write_sweep_csv(writer.path("sweep.csv"), points, settings, outputs)
+        if histories:
+            write_sweep_histories(writer.path(POINTS_DIR), points, settings)
         if plot:
-            plot_sweep(writer.path("sweep.png"), points, settings, outputs,
-                       title=f"{scenario.name}: RMS at the {'end' if at == 'end' else 'peak'}")
+            from ..io.plots import plot_sweep, plot_sweep_histories
+
+            what = f"RMS at the {'end' if at == 'end' else 'peak'}"
+            plot_sweep(writer.path("sweep.png"), points, settings, outputs, title=f"{scenario.name}: {what}")
+            plot_sweep_histories(writer.path("sweep_histories.png"), points, settings, shown,
+                                 title=f"{scenario.name}: RMS histories of {len(ran)} sweep points")
+    for point in points:
+        point.result = None  # the histories are written; free them
     if quiet:
         return
-    header, rows = sweep_table(points, settings, outputs)
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
-    widths = [min(w, 24) if i < len(settings) else w for i, w in enumerate(widths)]
-    click.echo(f"{scenario.name}: {len(ran)} of {n_points} points ran, RMS at the {at}")
-    click.echo("  " + " ".join(h.rjust(w) for h, w in zip(header[:-1], widths)) + "  error")
-    for row in rows:
-        vals = [row[i][:widths[i]].rjust(widths[i]) if i < len(settings) else
-                (f"{float(row[i]):.5g}" if row[i] else "-").rjust(widths[i]) for i in range(len(header) - 1)]
-        click.echo("  " + " ".join(vals) + ("  " + row[-1] if row[-1] else ""))
-    click.echo(f"wrote {outdir}/sweep.csv" + (", sweep.png" if plot else ""))
+    for line in sweep_lines(points, settings, outputs, at, scenario.name):
+        click.echo(line)
+    written = ["sweep.csv"] + ([f"{POINTS_DIR}/*/rms.csv"] if histories else []) + \
+        (["sweep.png", "sweep_histories.png"] if plot else [])
+    click.echo(f"wrote {outdir}/" + ", ".join(written))
+
+
+def _states(option, text):
+    """State names of an option, each known to one of the models (else a one-line error)."""
+    import difflib
+
+    from ..states import EXACT_STATES, MICRON45_STATES
+
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    known = {s.name for s in MICRON45_STATES + EXACT_STATES}
+    for name in names:
+        if name not in known:
+            close = difflib.get_close_matches(name, sorted(known), n=1)
+            fail(f"{option}: unknown state '{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+    if not names:
+        fail(f"{option}: no state given")
+    return names
+
+
+def _check_plot_states(names, points):
+    """Every --plot-states name is a state of the model that ran."""
+    result = next((p.result for p in points if p.result is not None), None)
+    if result is None:
+        return
+    for name in names:
+        if name not in result.names:
+            fail(f"--plot-states: unknown state '{name}' of model {result.model}")
+
+
+@contextlib.contextmanager
+def _replaced_directory(path):
+    """Set an existing directory aside while the block writes its successor; drop it after, restore it on failure.
+
+    The result writer moves each new entry into place, which a non-empty directory
+    of the same name would block; so the old ``points`` directory is renamed to a
+    hidden name in the same directory (atomic), put back if the block fails or is
+    interrupted, and removed once the new files are in place. A run that writes
+    no histories therefore also removes the old ones.
+    """
+    aside = None
+    if path.is_dir():
+        aside = path.with_name(f".{path.name}.old-{os.getpid()}")
+        os.replace(path, aside)
+    try:
+        yield
+    except BaseException:
+        if aside is not None and not path.exists():
+            os.replace(aside, path)
+        raise
+    if aside is not None:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(aside)

@@ -408,3 +408,430 @@ def nav_summary_rows(result):
         k = int(np.argmax(rms[:, j]))
         rows.append((s.name, s.unit, rms[-1, j] / f, rms[k, j] / f, float(result.times[k])))
     return rows
+
+
+# --- the analyses' result files ------------------------------------------------------
+
+__all__ += ["budget_table", "write_budget_csv", "write_budget_histories",
+            "sweep_table", "write_sweep_csv", "sweep_point_label", "write_sweep_histories",
+            "compare_table", "write_compare_csv", "compare_summary", "write_compare_summary",
+            "montecarlo_table", "write_montecarlo_csv", "montecarlo_summary", "write_montecarlo_summary",
+            "MONTECARLO_BAND_LEVEL", "FAMILYWISE_FALSE_ALARM"]
+
+
+# --- error budgets -------------------------------------------------------------------
+
+def budget_table(budget, at="end", grouped=False):
+    """Header and rows of ``budget.csv`` (docs/scenario.md, "Error sources and budgets").
+
+    Parameters
+    ----------
+    budget : Budget
+        From :func:`micron_cov.analysis.budget.error_budget`.
+    at : {"end", "peak"}
+        Terminal contributions (``budget.csv``) or peak contributions (``budget_peak.csv``).
+    grouped : bool
+        One row per group (``budget_groups.csv``) instead of per source.
+
+    Returns
+    -------
+    header : list of str
+        ``source``, ``group``, then ``STATE [UNIT]`` per navigation state.
+    rows : list of list
+        One row per source (or group) in display units, then ``total`` — the
+        full run's RMS (``budget.full``) when it was checked, else the root sum
+        of squares of the rows.
+    """
+    factors = budget.display_factors()
+    header = ["source", "group"] + [f"{s.name} [{s.unit}]" for s in budget.states]
+    values = budget.rms(at, grouped) / factors
+    labels = ([(g, g) for g in budget.groups()] if grouped else [(s.name, s.group) for s in budget.sources])
+    rows = [[name, group] + list(v) for (name, group), v in zip(labels, values)]
+    total_var = budget.full if budget.full is not None else budget.total
+    total = total_var[-1] if at == "end" else total_var.max(axis=0)
+    rows.append(["total", ""] + list(np.sqrt(np.maximum(total, 0.0)) / factors))
+    return header, rows
+
+
+def write_budget_csv(path, budget, at="end", grouped=False):
+    """Write ``budget.csv`` (or the peak / grouped variants) with 12 significant digits.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    budget : Budget
+        From :func:`micron_cov.analysis.budget.error_budget`.
+    at : {"end", "peak"}
+        Which contributions.
+    grouped : bool
+        Rows per group.
+    """
+    header, rows = budget_table(budget, at, grouped)
+    with open(path, "w", newline="") as fh:
+        fh.write(",".join(header) + "\n")
+        for row in rows:
+            fh.write(",".join(row[:2] + [format_number(v) for v in row[2:]]) + "\n")
+
+
+def write_budget_histories(csv_path, npz_path, budget):
+    """Per-source RMS histories: a long CSV and a compact ``.npz``.
+
+    Parameters
+    ----------
+    csv_path : path-like
+        ``t [s],source,STATE [UNIT]…``: one row per output time per source with
+        non-zero σ, display units.
+    npz_path : path-like
+        Arrays ``times`` [s], ``sources``, ``groups``, ``states``, ``units``,
+        ``rms`` (N, n_sources, 9) [SI] for all sources, ``full_rms`` (N, 9) [SI].
+    budget : Budget
+        From :func:`micron_cov.analysis.budget.error_budget`.
+    """
+    rms = np.sqrt(np.maximum(budget.variance, 0.0))
+    factors = budget.display_factors()
+    with open(csv_path, "w", newline="") as fh:
+        fh.write(",".join(["t [s]", "source"] + [f"{s.name} [{s.unit}]" for s in budget.states]) + "\n")
+        for i, s in enumerate(budget.sources):
+            if s.sigma == 0.0:
+                continue
+            for t, v in zip(budget.times, rms[:, i] / factors):
+                fh.write(",".join([format_number(t), s.name] + [format_number(x) for x in v]) + "\n")
+    full = budget.full if budget.full is not None else budget.total
+    np.savez_compressed(npz_path, times=budget.times, sources=np.array(budget.names),
+                        groups=np.array([s.group for s in budget.sources]),
+                        states=np.array(budget.state_names), units=np.array([s.unit for s in budget.states]),
+                        rms=rms, full_rms=np.sqrt(np.maximum(full, 0.0)))
+
+
+# --- sweeps --------------------------------------------------------------------------
+
+def sweep_table(points, settings, outputs):
+    """Header and rows of ``sweep.csv``: swept values, outputs in display units, ``error``.
+
+    Parameters
+    ----------
+    points : sequence of SweepPoint
+        From :func:`micron_cov.analysis.sweep.run_sweep`.
+    settings : sequence of Setting
+        The swept keys.
+    outputs : sequence of str
+        Output state names.
+
+    Returns
+    -------
+    header : list of str
+        Swept key labels, ``STATE [UNIT]`` per output, ``error``.
+    rows : list of list of str
+        One row per point; outputs empty and ``error`` filled for a failed point.
+    """
+    units = next((p.units for p in points if p.error is None), {})
+    header = [s.label for s in settings] + [f"{n} [{units.get(n, 'SI')}]" for n in outputs] + ["error"]
+    rows = []
+    for p in points:
+        row = [str(p.values[s.label]) for s in settings]
+        if p.error is None:
+            row += [format_number(p.outputs[n] / display_factor(units[n])) for n in outputs] + [""]
+        else:
+            row += [""] * len(outputs) + [p.error]
+        rows.append(row)
+    return header, rows
+
+
+def write_sweep_csv(path, points, settings, outputs):
+    """Write ``sweep.csv`` (quoted where a value holds a comma).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    points : sequence of SweepPoint
+        From :func:`micron_cov.analysis.sweep.run_sweep`.
+    settings : sequence of Setting
+        The swept keys.
+    outputs : sequence of str
+        Output state names.
+    """
+    import csv
+
+    header, rows = sweep_table(points, settings, outputs)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _slug(text):
+    """``text`` with every run of characters other than letters, digits, ``.``, ``+``, ``-`` as one ``_``."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9.+-]+", "_", text).strip("_")
+
+
+def sweep_point_label(number, point, settings):
+    """Directory name of one sweep point: ``NNN_KEY-VALUE_…`` (``001_bias_drift-0.005_deg_hr``).
+
+    Parameters
+    ----------
+    number : int
+        The point's row number in ``sweep.csv`` (from 1).
+    point : SweepPoint
+        The point.
+    settings : sequence of Setting
+        The swept keys; each is named by its last part (``latitude``, ``bias_drift[0]``).
+
+    Returns
+    -------
+    str
+        A name safe on every file system; an instrument file is named by its stem.
+    """
+    parts = []
+    for s in settings:
+        value = point.values[s.label]
+        if s.key == "instruments":
+            value = Path(str(value)).stem
+        parts.append(f"{s.label.split('.')[-1]}-{value}")
+    return f"{number:03d}_" + _slug("_".join(parts))
+
+
+def write_sweep_histories(directory, points, settings):
+    """Write ``DIRECTORY/NNN_LABEL/rms.csv`` (as ``propagate`` writes it) for every point that ran.
+
+    Parameters
+    ----------
+    directory : path-like
+        Parent directory (``DIR/points``); created.
+    points : sequence of SweepPoint
+        From :func:`micron_cov.analysis.sweep.run_sweep` with ``keep_results=True``.
+    settings : sequence of Setting
+        The swept keys (for the directory names, :func:`sweep_point_label`).
+
+    Returns
+    -------
+    list of str
+        The directory names written, in point order.
+    """
+    directory = Path(directory)
+    names = []
+    for number, point in enumerate(points, start=1):
+        if point.error is not None or point.result is None:
+            continue
+        name = sweep_point_label(number, point, settings)
+        (directory / name).mkdir(parents=True)
+        write_rms_csv(directory / name / "rms.csv", point.result)
+        names.append(name)
+    return names
+
+
+# --- both models -----------------------------------------------------------------------
+
+def compare_table(comparison):
+    """Header and rows of ``compare.csv``.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        Both runs (:func:`micron_cov.analysis.compare.compare_models`).
+
+    Returns
+    -------
+    header : list of str
+        ``t [s]``, then per navigation state ``STATE micron45 [UNIT]``,
+        ``STATE exact [UNIT]``, ``STATE ratio [-]``.
+    data : ndarray, shape (N, 1 + 27)
+        Time [s], RMS in display units, ratios.
+    """
+    header, cols = ["t [s]"], [comparison.times]
+    ratio = comparison.ratio()
+    for j, s in enumerate(comparison.nav_states):
+        f = display_factor(s.unit)
+        header += [f"{s.name} micron45 [{s.unit}]", f"{s.name} exact [{s.unit}]", f"{s.name} ratio [-]"]
+        cols += [comparison.micron45.rms[:, j] / f, comparison.exact.rms[:, j] / f, ratio[:, j]]
+    return header, np.column_stack(cols)
+
+
+def write_compare_csv(path, comparison):
+    """Write ``compare.csv`` (see :func:`compare_table`).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    comparison : Comparison
+        Both runs.
+    """
+    write_csv(path, *compare_table(comparison))
+
+
+def _finite(x):
+    return float(x) if np.isfinite(x) else None
+
+
+def compare_summary(comparison):
+    """Contents of the comparison's ``summary.json`` (SI; ratios dimensionless, null if undefined).
+
+    Parameters
+    ----------
+    comparison : Comparison
+        Both runs.
+
+    Returns
+    -------
+    dict
+        ``name``, ``models``, ``t_final_s``, ``n_outputs``, ``terminal_rms_si`` and
+        ``peak_rms_si`` per model (navigation states), ``terminal_ratio``, ``peak_ratio``,
+        ``display_units``, ``checks`` per model, ``notes``, ``run``.
+    """
+    sc = comparison.scenario
+    runs = {"micron45": comparison.micron45, "exact": comparison.exact}
+    names = [s.name for s in comparison.nav_states]
+    rows = comparison.rows()
+    return {
+        "name": sc.name,
+        "models": list(runs),
+        "t_final_s": float(comparison.times[-1]),
+        "n_outputs": int(comparison.times.size),
+        "terminal_rms_si": {m: {n: float(r.rms[-1, j]) for j, n in enumerate(names)} for m, r in runs.items()},
+        "peak_rms_si": {m: {n: float(r.rms[:, j].max()) for j, n in enumerate(names)} for m, r in runs.items()},
+        "terminal_ratio": {row["state"]: _finite(row["terminal_ratio"]) for row in rows},
+        "peak_ratio": {row["state"]: _finite(row["peak_ratio"]) for row in rows},
+        "display_units": {s.name: s.unit for s in comparison.nav_states},
+        "only": sorted(comparison.exact.only) if comparison.exact.only is not None else None,
+        "checks": {m: r.diagnostics for m, r in runs.items()},
+        "notes": list(sc.notes),
+        "run": {
+            "version": __version__,
+            "scenario": sc.source,
+            "inputs_sha256": inputs_hash(sc),
+            "wall_time_s": {m: round(float(r.wall_time), 6) for m, r in runs.items()},
+        },
+    }
+
+
+def write_compare_summary(path, comparison):
+    """Write the comparison's ``summary.json`` (:func:`compare_summary`, indented).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    comparison : Comparison
+        Both runs.
+    """
+    with open(path, "w") as fh:
+        json.dump(compare_summary(comparison), fh, indent=2, default=float)
+        fh.write("\n")
+
+
+# --- Monte Carlo ---------------------------------------------------------------------
+
+#: Level of the sampling band written to ``montecarlo.csv`` and plotted.
+MONTECARLO_BAND_LEVEL = 0.99
+#: Family-wise false-alarm rate of the all-points check in the Monte Carlo ``summary.json``.
+FAMILYWISE_FALSE_ALARM = 1e-3
+
+
+def montecarlo_table(result, level=MONTECARLO_BAND_LEVEL):
+    """Header and rows of ``montecarlo.csv``.
+
+    Parameters
+    ----------
+    result : MonteCarloResult
+        A Monte Carlo run (:func:`micron_cov.analysis.montecarlo.monte_carlo`).
+    level : float
+        Band level [-].
+
+    Returns
+    -------
+    header : list of str
+        ``t [s]``, then ``STATE mc [UNIT]``, ``STATE cov [UNIT]``, ``STATE band_lo [UNIT]``,
+        ``STATE band_hi [UNIT]`` for each navigation state.
+    data : ndarray, shape (N_t, 1 + 4·9)
+        Time [s] and the four columns per state in display units.
+    """
+    from ..states import N_NAV
+
+    lo, hi = result.band(level)
+    header, cols = ["t [s]"], [result.times]
+    for j, s in enumerate(result.states[:N_NAV]):
+        f = display_factor(s.unit)
+        for label, values in (("mc", result.rms), ("cov", result.cov_rms), ("band_lo", lo), ("band_hi", hi)):
+            header.append(f"{s.name} {label} [{s.unit}]")
+            cols.append(values[:, j] / f)
+    return header, np.column_stack(cols)
+
+
+def write_montecarlo_csv(path, result, level=MONTECARLO_BAND_LEVEL):
+    """Write ``montecarlo.csv`` (see :func:`montecarlo_table`).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    result : MonteCarloResult
+        A Monte Carlo run.
+    level : float
+        Band level [-].
+    """
+    write_csv(path, *montecarlo_table(result, level))
+
+
+def montecarlo_summary(result):
+    """Contents of the Monte Carlo ``summary.json``.
+
+    Parameters
+    ----------
+    result : MonteCarloResult
+        A Monte Carlo run.
+
+    Returns
+    -------
+    dict
+        N, seed, model, the fraction of (time, navigation state) points inside
+        the :data:`MONTECARLO_BAND_LEVEL` band, the Bonferroni family-wise check,
+        terminal RMS (SI), wall time [s] and samples × steps per second.
+    """
+    sc = result.scenario
+    nav = [s.name for s in result.states[:9]]
+    fw_level = result.familywise_level(FAMILYWISE_FALSE_ALARM)
+    return {
+        "name": sc.name,
+        "model": result.model,
+        "n_samples": result.n_samples,
+        "seed": result.seed,
+        "n_steps": result.n_steps,
+        "t_final_s": float(result.times[-1]),
+        "only": sorted(result.covariance.only) if result.covariance.only is not None else None,
+        "band_level": MONTECARLO_BAND_LEVEL,
+        "fraction_inside_band": result.inside_fraction(MONTECARLO_BAND_LEVEL),
+        "fraction_mean_inside_band": float(result.mean_inside(MONTECARLO_BAND_LEVEL, nav).mean()),
+        "familywise": {
+            "false_alarm_rate": FAMILYWISE_FALSE_ALARM,
+            "points": int(result.times.size * len(nav)),
+            "pointwise_level": fw_level,
+            "rms_all_inside": bool(result.inside(fw_level, nav).all()),
+            "mean_all_inside": bool(result.mean_inside(fw_level, nav).all()),
+        },
+        "terminal_rms_si": {n: float(result.rms[-1, j]) for j, n in enumerate(nav)},
+        "terminal_cov_rms_si": {n: float(result.cov_rms[-1, j]) for j, n in enumerate(nav)},
+        "wall_time_s": round(result.wall_time, 6),
+        "samples_steps_per_second": float(result.samples_steps_per_second),
+        "chunk": result.chunk,
+        "run": {"version": __version__, "scenario": sc.source, "inputs_sha256": inputs_hash(sc),
+                "covariance_wall_time_s": round(float(result.covariance.wall_time), 6)},
+    }
+
+
+def write_montecarlo_summary(path, result):
+    """Write the Monte Carlo ``summary.json`` (:func:`montecarlo_summary`, indented).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    result : MonteCarloResult
+        A Monte Carlo run.
+    """
+    with open(path, "w") as fh:
+        json.dump(montecarlo_summary(result), fh, indent=2)
+        fh.write("\n")
