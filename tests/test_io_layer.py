@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -146,3 +147,203 @@ if __name__ == "__main__":  # writes the reference files (run once, with the wri
             for file in files:
                 shutil.copy(Path(tmp) / name / file, REFERENCE / name / file)
     sys.exit(0)
+
+
+# --- micron-cov sources ------------------------------------------------------------------
+
+#: Values for the --set keys that the lab file leaves unset ("—" in the listing).
+UNSET_VALUES = {"constants.earth_radius": "6378000 m", "constants.gravity": "9.8 m/s^2",
+                "constants.earth_rate": "7.3e-5 rad/s", "attitude.euler.roll": "10 deg",
+                "attitude.euler.pitch": "10 deg", "attitude.euler.heading": "10 deg",
+                "instruments": str(ROOT / "models" / "mesg_perfect.yaml")}
+
+
+def _sources_listing(scenario):
+    res = CliRunner().invoke(main, ["sources", str(scenario)])
+    assert res.exit_code == 0, res.output
+    lines = res.output.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith("source ")) + 1
+    end = next(i for i, ln in enumerate(lines) if ln.strip().startswith("--only also takes"))
+    names = [ln.split()[0] for ln in lines[start:end]]
+    blank = next(i for i in range(end, len(lines)) if not lines[i].strip())
+    text = " ".join(ln.strip() for ln in lines[end:blank])
+    selections = [w.strip() for part in text.split(";") for w in part.split(":", 1)[1].split(",")]
+    k = next(i for i, ln in enumerate(lines) if ln.strip().startswith("key ")) + 1
+    keys = {ln.split()[0]: (int(ln.split()[1]), ln.split(None, 2)[2]) for ln in lines[k:]
+            if not ln.strip().startswith("—")}
+    return names, selections, keys
+
+
+def test_sources_lists_every_source_with_its_sigma(tmp_path):
+    from micron_cov import sources as src
+    from micron_cov.io.scenario import load_scenario
+
+    scenario = short_lab(tmp_path / "lab.yaml")
+    res = CliRunner().invoke(main, ["sources", str(scenario)])
+    by_name = {ln.split()[0]: ln.split() for ln in res.output.splitlines() if ln.startswith("  ")}
+    for s in src.all_sources(load_scenario(scenario)):
+        row = by_name[s.name]
+        assert row[1] == s.group and row[4] == s.unit and (row[6] == "yes") == (s.sigma != 0)
+    assert by_name["initial.psi.D"][3] == "180"  # 3 arcmin in arcsec, the display unit
+    assert by_name["mesg1.bias_drift.x"][3] == "0.01"  # from the instrument file
+
+
+@pytest.mark.slow
+def test_every_listed_source_name_is_accepted_by_propagate_only(tmp_path):
+    from micron_cov import sources as src
+
+    scenario = short_lab(tmp_path / "lab.yaml")
+    names, selections, _ = _sources_listing(scenario)
+    assert names == [n for b in src.BLOCKS for n in b.names]  # all 35, none made up
+    assert selections and "aro" in selections and "mesg1.bias_drift" in selections
+    runner = CliRunner()
+    for name in names + selections:
+        res = runner.invoke(main, ["propagate", str(scenario), "--only", name, "-o", str(tmp_path / "p"), "-q"])
+        assert res.exit_code == 0, (name, res.output)
+    res = runner.invoke(main, ["propagate", str(scenario), "--only", "mesg3", "-o", str(tmp_path / "p"), "-q"])
+    assert res.exit_code == 2  # a name the listing does not give is refused
+
+
+@pytest.mark.slow
+def test_every_listed_key_is_accepted_by_sweep_set(tmp_path):
+    from micron_cov.analysis.sweep import SWEEP_KEYS
+
+    scenario = short_lab(tmp_path / "lab.yaml")
+    _, _, keys = _sources_listing(scenario)
+    assert list(keys) == list(SWEEP_KEYS)
+    runner = CliRunner()
+    for key, (size, shown) in keys.items():
+        if shown in ("—", "merged into errors"):
+            value = UNSET_VALUES[key]
+        elif shown.startswith("["):
+            key, value = f"{key}[0]", shown.strip("[]").split(",")[0].strip()
+        else:
+            value = shown
+        if key == "time.duration":
+            value = "4 min"
+        out = tmp_path / "s"
+        res = runner.invoke(main, ["sweep", str(scenario), "--set", f"{key}={value}", "--output-state", "dr_N",
+                                   "-o", str(out), "-q", "--no-histories"])
+        assert res.exit_code == 0, (key, value, res.output)
+        rows = list(csv.DictReader(io.StringIO((out / "sweep.csv").read_text())))
+        assert len(rows) == 1 and rows[0]["error"] == "", (key, value, rows)
+
+
+# --- sweep histories -------------------------------------------------------------------
+
+def test_sweep_writes_each_points_history_as_propagate_does(tmp_path):
+    scenario = short_lab(tmp_path / "lab.yaml")
+    runner = CliRunner()
+    out = tmp_path / "sweep"
+    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=33.835 deg,60 deg,80 deg",
+                               "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    points = sorted(p.name for p in (out / "points").iterdir())
+    assert points == ["001_latitude-33.835_deg", "002_latitude-60_deg", "003_latitude-80_deg"]
+    # the first point is the file's own latitude: its history is propagate's rms.csv, byte for byte
+    res = runner.invoke(main, ["propagate", str(scenario), "-o", str(tmp_path / "prop"), "-q"])
+    assert res.exit_code == 0, res.output
+    assert (out / "points" / points[0] / "rms.csv").read_bytes() == (tmp_path / "prop" / "rms.csv").read_bytes()
+    assert (out / "points" / points[2] / "rms.csv").read_bytes() != (tmp_path / "prop" / "rms.csv").read_bytes()
+    # a smaller re-run replaces the whole set; --no-histories removes it
+    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"])
+    assert res.exit_code == 0 and sorted(p.name for p in (out / "points").iterdir()) == ["001_latitude-0_deg"]
+    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q",
+                               "--no-histories"])
+    assert res.exit_code == 0 and not (out / "points").exists()
+    assert sorted(p.name for p in out.iterdir()) == ["sweep.csv"]  # nothing set aside is left behind
+
+
+def test_failed_sweep_keeps_the_previous_histories(tmp_path):
+    scenario = short_lab(tmp_path / "lab.yaml")
+    runner = CliRunner()
+    out = tmp_path / "sweep"
+    assert runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"]).exit_code == 0
+    res = runner.invoke(main, ["sweep", str(scenario), "--set", "time.step=-1 s", "-o", str(out), "-q"])
+    assert res.exit_code == 2
+    assert sorted(p.name for p in (out / "points").iterdir()) == ["001_latitude-0_deg"]
+    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "--plot-states", "dr_X",
+                               "-o", str(out), "-q"])
+    assert res.exit_code == 2 and "--plot-states: unknown state 'dr_X'" in res.output
+    assert sorted(p.name for p in out.iterdir()) == ["points", "sweep.csv"]
+
+
+def test_sweep_plot_writes_the_overlay_of_the_chosen_states(tmp_path):
+    scenario = short_lab(tmp_path / "lab.yaml")
+    out = tmp_path / "sweep"
+    res = CliRunner().invoke(main, ["sweep", str(scenario), "--set", "errors.mesg1.bias_drift[0]=0 deg/hr:0.01 deg/hr:3",
+                                    "--plot", "--plot-states", "psi_D,dr_E", "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    for name in ("sweep.png", "sweep_histories.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# --- figures ----------------------------------------------------------------------------
+
+def test_time_unit_follows_the_run_length():
+    from micron_cov.io.plots import time_axis, time_unit
+
+    assert time_unit(300.0) == (1.0, "s")
+    assert time_unit(2 * 3600.0) == (60.0, "min")
+    assert time_unit(12 * 3600.0) == (3600.0, "hr")  # the unit of the tables
+    values, label = time_axis([0.0, 21600.0, 43200.0])
+    assert list(values) == [0.0, 6.0, 12.0] and label == "time [hr]"
+
+
+def _tick_texts(fig, axis):
+    fig.canvas.draw()
+    return [t for t in axis.get_ticklabels() if t.get_text()]
+
+
+def test_small_values_get_readable_ticks():
+    from micron_cov.io.plots import pyplot, readable_ticks
+
+    plt = pyplot()
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0.0, 0.0012])  # a vertical position error in nm
+    readable_ticks(ax.yaxis)
+    labels = [t.get_text() for t in _tick_texts(fig, ax.yaxis)]
+    plt.close(fig)
+    digits = [len(re.sub(r"[^0-9]", "", s)) for s in labels]
+    assert labels and max(digits) <= 3, labels  # not 0.0000, 0.0005, 0.0010
+
+
+def test_events_are_marked_on_every_panel_and_labelled_once():
+    from micron_cov.io.plots import mark_events, nav_figure, pyplot
+    from micron_cov.io.scenario import AttitudeEvent
+
+    fig, panels = nav_figure()
+    events = [AttitudeEvent(4 * 3600.0, None), AttitudeEvent(8 * 3600.0, None)]
+    assert mark_events(panels, events, 3600.0) == 2
+    for k, ax in enumerate(panels):
+        assert sorted(line.get_xdata()[0] for line in ax.get_lines()) == [4.0, 8.0]
+        labels = [line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")]
+        assert labels == (["attitude change"] if k == 0 else [])
+    pyplot().close(fig)
+
+
+def test_sweep_axis_names_the_quantity_and_its_unit():
+    from micron_cov.analysis.sweep import parse_set
+    from micron_cov.io.plots import sweep_axis
+
+    s = parse_set("errors.mesg1.bias_drift[0]=0.005 deg/hr,0.0075 deg/hr")
+    x, label, ticks = sweep_axis(s, s.values)
+    assert (x, label, ticks) == ([0.005, 0.0075], "1σ MESG 1 bias drift x [deg/hr]", None)
+    s = parse_set("site.latitude=30 deg,0.5 rad")
+    x, label, _ = sweep_axis(s, s.values)
+    assert label == "latitude [deg]" and math.isclose(x[1], math.degrees(0.5))
+    s = parse_set("instruments=models/mesg_perfect.yaml,models/mesg_nominal.yaml")
+    assert sweep_axis(s, s.values)[1:] == ("instrument model", ["mesg_perfect", "mesg_nominal"])
+
+
+def test_sweep_ticks_do_not_collide():
+    from micron_cov.io.plots import pyplot, readable_ticks
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(4.2, 3.2))
+    ax.plot([0.005, 0.0075, 0.01, 0.0125, 0.015], [1, 2, 3, 4, 5])
+    readable_ticks(ax.xaxis, powerlimits=(-4, 6))
+    boxes = [t.get_window_extent() for t in _tick_texts(fig, ax.xaxis)]
+    plt.close(fig)
+    assert len(boxes) >= 3
+    assert all(a.x1 < b.x0 for a, b in zip(boxes, boxes[1:]))  # no "0.00500.0075"

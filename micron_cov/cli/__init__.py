@@ -47,3 +47,4 @@ from . import sweep as _sweep  # noqa: E402,F401
 from . import montecarlo as _montecarlo  # noqa: E402,F401
 from . import compare as _compare  # noqa: E402,F401
 from . import check as _check  # noqa: E402,F401
+from . import sources as _sources  # noqa: E402,F401

@@ -192,18 +192,38 @@ def source_lines(scenario):
     return lines
 
 
-def sweep_key_lines(keys):
-    """The keys ``sweep --set`` accepts, with how many entries each holds.
+def _document_value(document, key):
+    """The value of a dotted key in a scenario document as text, or ``—`` when the file leaves it unset."""
+    node = document
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return "—"
+        node = node[part]
+    if isinstance(node, (list, tuple)):
+        return "[" + ", ".join(map(str, node)) + "]"
+    return str(node)
+
+
+def sweep_key_lines(keys, document=None):
+    """The keys ``sweep --set`` accepts, how many entries each holds and its value in a scenario.
 
     Parameters
     ----------
     keys : dict
         ``{key: size}`` as :data:`micron_cov.analysis.sweep.SWEEP_KEYS`.
+    document : dict, optional
+        A scenario's merged document (``Scenario.document``) for the value column.
 
     Returns
     -------
     list of str
-        One line per key: the key and, for a triad, ``KEY[0..2]``.
+        Header and one line per key: the key, ``1`` or ``3`` (``KEY[0]`` … ``KEY[2]``
+        set one entry), the value in the scenario (``—``: not in the file, the default applies).
     """
-    return [f"  {key:<45} " + (f"3 entries: {key}, or {key}[0] … {key}[2]" if size == 3 else "1 entry")
-            for key, size in keys.items()]
+    width = max(len(k) for k in keys) + 1
+    lines = [f"  {'key':<{width}} {'entries':>7}  value in this scenario"]
+    for key, size in keys.items():
+        value = "merged into errors" if key == "instruments" else _document_value(document or {}, key)
+        lines.append(f"  {key:<{width}} {size:>7}  {value}")
+    lines.append("  —: not in the file, the default applies (attitude.euler.*: a C_ML is converted to its 3-2-1 angles)")
+    return lines
