@@ -268,6 +268,26 @@ def test_failed_sweep_keeps_the_previous_histories(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["points", "sweep.csv"]
 
 
+def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, monkeypatch):
+    import micron_cov.io.results as results
+
+    scenario = short_lab(tmp_path / "lab.yaml")
+    runner = CliRunner()
+    out = tmp_path / "sweep"
+    assert runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"]).exit_code == 0
+    before = (out / "points" / "001_latitude-0_deg" / "rms.csv").read_bytes()
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(results, "write_sweep_histories", disk_full)
+    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=10 deg,20 deg", "-o", str(out), "-q"])
+    assert res.exit_code != 0
+    assert sorted(p.name for p in out.iterdir()) == ["points", "sweep.csv"]  # nothing set aside is left
+    assert (out / "points" / "001_latitude-0_deg" / "rms.csv").read_bytes() == before
+    assert "0 deg" in (out / "sweep.csv").read_text()
+
+
 def test_sweep_plot_writes_the_overlay_of_the_chosen_states(tmp_path):
     scenario = short_lab(tmp_path / "lab.yaml")
     out = tmp_path / "sweep"

@@ -37,7 +37,7 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
 @click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
               help="Override the scenario's model.")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
-              help="Keep only these error sources (as propagate --only).")
+              help="Keep only these error sources (as propagate --only; `micron-cov sources FILE` lists them).")
 @click.option("--plot", is_flag=True, help="Also write montecarlo.png (ensemble RMS, covariance RMS, band).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet):

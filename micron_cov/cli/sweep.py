@@ -51,6 +51,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
       errors.random_drift.sigma, errors.accelerometer.random.correlation_time, …,
       instruments (an instrument model file, e.g. models/mesg_nominal.yaml: its
       errors replace the scenario's for the keys it gives).
+      `micron-cov sources FILE` lists every key and its value in FILE.
     VALUES are written as in the file, units included:
       a list    --set site.latitude="0 deg,30 deg,60 deg"
       a range   --set site.latitude="0 deg:80 deg:9"    (9 points, ends included)
@@ -161,10 +162,13 @@ def _replaced_directory(path):
         os.replace(path, aside)
     try:
         yield
-    except BaseException:
-        if aside is not None and not path.exists():
+    except BaseException as exc:
+        # a Ctrl-C held during the writer's final move ends here as InterruptedAfterWrite: the new
+        # set is in place and the old one goes; any other failure brings the old one back
+        written = any(c.__name__ == "InterruptedAfterWrite" for c in type(exc).__mro__)
+        if aside is not None and not path.exists() and not written:
             os.replace(aside, path)
         raise
-    if aside is not None:
-        with contextlib.suppress(OSError):
-            shutil.rmtree(aside)
+    finally:
+        if aside is not None and aside.exists():
+            shutil.rmtree(aside, ignore_errors=True)
