@@ -15,14 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import __version__
-from ..io.results import inputs_hash, write_csv
 from ..models.registry import model_entry, model_names
 from ..states import N_NAV
 from ..units import display_factor
 
-__all__ = ["Comparison", "compare_models", "compare_table", "compare_summary", "write_compare_csv", "rms_ratio",
-           "default_pair"]
+__all__ = ["Comparison", "compare_models", "rms_ratio", "default_pair"]
 
 
 def default_pair():
@@ -170,87 +167,3 @@ def compare_models(scenario, only=None, p_raw=None, models=None):
     for name in models:
         model_entry(name)
     return Comparison(scenario, {m: propagate(scenario, model=m, only=only, p_raw=p_raw) for m in models})
-
-
-def compare_table(comparison):
-    """Header and rows of ``compare.csv``.
-
-    Parameters
-    ----------
-    comparison : Comparison
-        Both runs.
-
-    Returns
-    -------
-    header : list of str
-        ``t [s]``, then per navigation state ``STATE A [UNIT]``, ``STATE B [UNIT]``,
-        ``STATE ratio [-]`` (A, B the baseline and candidate names: micron45, exact).
-    data : ndarray, shape (N, 1 + 27)
-        Time [s], RMS in display units, ratios.
-    """
-    (na, ra), (nb, rb) = comparison.runs.items()
-    header, cols = ["t [s]"], [comparison.times]
-    ratio = comparison.ratio()
-    for j, s in enumerate(comparison.nav_states):
-        f = display_factor(s.unit)
-        header += [f"{s.name} {na} [{s.unit}]", f"{s.name} {nb} [{s.unit}]", f"{s.name} ratio [-]"]
-        cols += [ra.rms[:, j] / f, rb.rms[:, j] / f, ratio[:, j]]
-    return header, np.column_stack(cols)
-
-
-def write_compare_csv(path, comparison):
-    """Write ``compare.csv`` (see :func:`compare_table`).
-
-    Parameters
-    ----------
-    path : path-like
-        Destination.
-    comparison : Comparison
-        Both runs.
-    """
-    write_csv(path, *compare_table(comparison))
-
-
-def _finite(x):
-    return float(x) if np.isfinite(x) else None
-
-
-def compare_summary(comparison):
-    """Contents of the comparison's ``summary.json`` (SI; ratios dimensionless, null if undefined).
-
-    Parameters
-    ----------
-    comparison : Comparison
-        Both runs.
-
-    Returns
-    -------
-    dict
-        ``name``, ``models``, ``t_final_s``, ``n_outputs``, ``terminal_rms_si`` and
-        ``peak_rms_si`` per model (navigation states), ``terminal_ratio``, ``peak_ratio``,
-        ``display_units``, ``checks`` per model, ``notes``, ``run``.
-    """
-    sc = comparison.scenario
-    runs = comparison.runs
-    names = [s.name for s in comparison.nav_states]
-    rows = comparison.rows()
-    return {
-        "name": sc.name,
-        "models": list(comparison.models),
-        "t_final_s": float(comparison.times[-1]),
-        "n_outputs": int(comparison.times.size),
-        "terminal_rms_si": {m: {n: float(r.rms[-1, j]) for j, n in enumerate(names)} for m, r in runs.items()},
-        "peak_rms_si": {m: {n: float(r.rms[:, j].max()) for j, n in enumerate(names)} for m, r in runs.items()},
-        "terminal_ratio": {row["state"]: _finite(row["terminal_ratio"]) for row in rows},
-        "peak_ratio": {row["state"]: _finite(row["peak_ratio"]) for row in rows},
-        "display_units": {s.name: s.unit for s in comparison.nav_states},
-        "only": sorted(comparison.candidate.only) if comparison.candidate.only is not None else None,
-        "checks": {m: r.diagnostics for m, r in runs.items()},
-        "notes": list(sc.notes),
-        "run": {
-            "version": __version__,
-            "scenario": sc.source,
-            "inputs_sha256": inputs_hash(sc),
-            "wall_time_s": {m: round(float(r.wall_time), 6) for m, r in runs.items()},
-        },
-    }
