@@ -19,7 +19,7 @@ from pathlib import Path
 from micron_cov import load_scenario
 from micron_cov import sources as src
 from micron_cov.analysis.budget import error_budget
-from micron_cov.engine.propagation import propagate
+from micron_cov.analysis.propagate import propagate
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"

@@ -32,7 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from micron_cov import load_scenario  # noqa: E402
-from micron_cov.engine import propagation as prop  # noqa: E402
+from micron_cov.analysis.propagate import propagate  # noqa: E402
+from micron_cov.engine.factored import initial_covariance, markov_noise  # noqa: E402
+from micron_cov.engine.runner import Run  # noqa: E402
 from micron_cov.models.exact import Exact  # noqa: E402
 from micron_cov.validation.reference import ode_covariance  # noqa: E402
 from micron_cov.states import NAV_STATES, N_NAV  # noqa: E402
@@ -69,9 +71,9 @@ def cli_wall_time(path, repeats=3):
 def ode_reference(sc, result):
     """Navigation RMS histories from Ṗ = FP + PFᵀ + Q (DOP853, rtol 1e-12) and the solve's wall time."""
     m = Exact(sc)
-    run = prop._Run(sc, "exact", None, None)
-    p0 = prop.initial_covariance(m, sc, run.p_raw, run.mvar)
-    qc = prop.markov_noise(m.markov_map(sc.C_ML), run.mvar, run.beta)
+    run = Run(sc, "exact", None, None)
+    p0 = initial_covariance(m, sc, run.p_raw, run.mvar)
+    qc = markov_noise(m.markov_map(sc.C_ML), run.mvar, run.beta)
     t0 = time.perf_counter()
     p = ode_covariance(lambda u: m.dynamics(sc.C_ML, u), p0, qc, result.times, result.rms.max(axis=0))
     return np.sqrt(np.maximum(np.einsum("kii->ki", p), 0.0))[:, :N_NAV], time.perf_counter() - t0
@@ -85,8 +87,8 @@ def rel_errors(result, ref):
 def main():
     sc = load_scenario(LAB)
     print(f"scenario: {LAB.relative_to(ROOT)} ({sc.duration / 3600:g} h, {sc.step:g} s output step)")
-    t_ex, res = best_of(lambda: prop.propagate(sc, "exact"))
-    t_45, _ = best_of(lambda: prop.propagate(sc, "micron45"))
+    t_ex, res = best_of(lambda: propagate(sc, "exact"))
+    t_45, _ = best_of(lambda: propagate(sc, "micron45"))
     print(f"exact    propagate: {t_ex:.4f} s   goal {GOAL:g} s   ratio to goal {t_ex / GOAL:.4f}")
     print(f"micron45 propagate: {t_45:.4f} s   exact/micron45 {t_ex / t_45:.2f}")
     t_cli = cli_wall_time(LAB)
@@ -97,7 +99,7 @@ def main():
     print(f"{'method':<18} {'wall [s]':>9}  max |ΔRMS|/peak: {names}")
     rows = [("harmonic (exact)", t_ex, res)]
     for n in (1, 2, 4):
-        t, r = best_of(lambda n=n: prop.propagate(sc, Exact(sc, method="magnus", substeps=n)), repeats=1)
+        t, r = best_of(lambda n=n: propagate(sc, Exact(sc, method="magnus", substeps=n)), repeats=1)
         rows.append((f"magnus, {n} substep" + ("s" if n > 1 else ""), t, r))
     for label, t, r in rows:
         e = rel_errors(r, ref)

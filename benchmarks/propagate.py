@@ -36,7 +36,9 @@ from filterpy.kalman import KalmanFilter
 
 from micron_cov import load_scenario
 from micron_cov.discretisation import discrete_noise
-from micron_cov.engine.propagation import _Run, initial_covariance, propagate
+from micron_cov.analysis.propagate import propagate
+from micron_cov.engine.factored import initial_covariance
+from micron_cov.engine.runner import Run
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
@@ -57,7 +59,7 @@ def cli_wall_time(repeats=3):
 
 def filterpy_loop(scenario):
     """Variances from KalmanFilter.predict with the same Φ and Q_k, and the loop's time [s]."""
-    run = _Run(scenario, None, None, None)
+    run = Run(scenario)
     f, qc = run.segment_matrices(scenario.C_ML, 0.0)
     phi, qk = discrete_noise(f, qc, scenario.step)
     kf = KalmanFilter(dim_x=phi.shape[0], dim_z=1)
@@ -75,7 +77,7 @@ def filterpy_loop(scenario):
 
 def extended_precision_reference(scenario):
     """The same P ← ΦPΦᵀ + Q_k loop in long double: which of the two double-precision results is nearer."""
-    run = _Run(scenario, None, None, None)
+    run = Run(scenario)
     f, qc = run.segment_matrices(scenario.C_ML, 0.0)
     phi, qk = (m.astype(np.longdouble) for m in discrete_noise(f, qc, scenario.step))
     p = initial_covariance(run.model, scenario, run.p_raw, run.mvar).astype(np.longdouble)

@@ -47,10 +47,11 @@ Layout
     shared            :mod:`errors`, :mod:`frames`, :mod:`units`, :mod:`states`,
                       :mod:`sources`, :mod:`discretisation`
     models            :mod:`models` (registry), :mod:`models.micron45`, :mod:`models.exact`
-    engine            :mod:`engine` (run plan, covariance propagation)
-    analysis          :mod:`analysis` (budget, sweep, compare, Monte Carlo)
+    engine            :mod:`engine` (run plan, the walk, transitions, factored covariance, checks)
+    analysis          :mod:`analysis` (propagate, budget, sweep, compare, Monte Carlo)
     I/O               :mod:`io` (scenario loading, result files, plots)
-    validation        :mod:`validation` (nonlinear navigator, S-frame simulation, ODE reference)
+    validation        :mod:`validation` (textbook reference loop, nonlinear navigator, S-frame simulation,
+                      ODE reference)
     command line      :mod:`cli`
 """
 
@@ -61,7 +62,7 @@ __all__ = ["load_scenario", "scenario_from_dict", "propagate", "propagate_direct
 
 _LAZY = {
     "load_scenario": "io.scenario", "scenario_from_dict": "io.scenario", "Scenario": "io.scenario",
-    "propagate": "engine.propagation", "propagate_direct": "engine.propagation", "Result": "engine.propagation",
+    "propagate": "analysis.propagate", "propagate_direct": "validation.direct", "Result": "analysis.propagate",
     "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
 }
 

@@ -15,7 +15,8 @@ from lab import lab_scenario
 from micron_cov import sources as src
 from micron_cov.analysis.budget import error_budget, markov_stack_diagonals
 from micron_cov.frames import euler_to_dcm
-from micron_cov.engine.propagation import _doubling_m, propagate
+from micron_cov.analysis.propagate import propagate
+from micron_cov.engine.factored import doubling_m
 from micron_cov.units import ARCSEC, DEG_PER_HR
 
 #: Round-off floor of a contribution, relative to the state's total peak variance:
@@ -103,7 +104,7 @@ def test_stacked_markov_diagonals_are_the_per_source_recursion():
     m0[1] = np.outer(a[1][:, 0], a[1][:, 0])  # rank one, as a Markov source starts
     diag, m_end = markov_stack_diagonals(phi, q, m0, 37)
     for j in range(3):
-        single = _doubling_m(phi, q[j], m0[j], 37)
+        single = doubling_m(phi, q[j], m0[j], 37)
         scale = np.abs(single).max(axis=(1, 2))[:, None]
         assert np.all(np.abs(diag[:, j] - np.diagonal(single, axis1=1, axis2=2)) <= 1e-12 * scale)
         m = m0[j]

@@ -193,15 +193,15 @@ def test_bad_options_refused(tmp_path, args, fragment):
 
 
 def test_covariance_failure_exits_2_and_writes_nothing(tmp_path, monkeypatch):
-    from micron_cov.engine import propagation
+    from micron_cov.engine import transitions
 
-    real = propagation.discrete_noise
+    real = transitions.discrete_noise
 
     def broken(f, qc, dt):  # a discretisation that injects negative variance
         phi, qk = real(f, qc, dt)
         return phi, qk - 1e3 * np.abs(qk).max() * np.eye(len(qk))
 
-    monkeypatch.setattr(propagation, "discrete_noise", broken)
+    monkeypatch.setattr(transitions, "discrete_noise", broken)
     result = run("propagate", short_lab(tmp_path), "-o", tmp_path / "out")
     assert_refused(result, tmp_path, "covariance invalid at t = ")
 

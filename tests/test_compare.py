@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from micron_cov.cli import main
 from micron_cov.analysis.compare import compare_models, compare_summary, compare_table, rms_ratio
-from micron_cov.engine.propagation import propagate
+from micron_cov.analysis.propagate import propagate
 from micron_cov.io.scenario import load_scenario
 from micron_cov.units import NM
 

@@ -10,7 +10,7 @@ from scipy.linalg import expm, matrix_balance
 from conftest import make_scenario
 from micron_cov.discretisation import discrete_noise, lyapunov_residual, reachability, transition_matrix
 from micron_cov.models.micron45 import Micron45
-from micron_cov.engine.propagation import markov_noise, markov_variances
+from micron_cov.engine.factored import markov_noise, markov_variances
 from micron_cov.io.scenario import Constants
 from micron_cov.units import DEG_PER_HR, UG
 

@@ -10,7 +10,10 @@ import pytest
 
 from conftest import LAB_C_ML, make_scenario
 from lab import lab_scenario
-from micron_cov.engine import propagation as prop
+from micron_cov.analysis.propagate import propagate
+from micron_cov.engine.factored import initial_covariance, markov_noise
+from micron_cov.engine.runner import Run
+from micron_cov.validation.direct import propagate_direct
 from micron_cov import sources as src
 from micron_cov.models.exact import Exact, magnus_transition
 from micron_cov.frames import earth_rotation, euler_to_dcm, rsa_at, transport_matrix
@@ -85,7 +88,7 @@ def test_common_drift_passes_whole(angle):
                                   "altimeter", "mass_unbalance"])
 def test_models_agree_where_simplifications_hold(attitude, only):
     sc = lab(ATTITUDES[attitude])
-    ex, m45 = prop.propagate(sc, "exact", only=only), prop.propagate(sc, "micron45", only=only)
+    ex, m45 = propagate(sc, "exact", only=only), propagate(sc, "micron45", only=only)
     assert ex.rms[:, :N_NAV].max() > 0
     assert_nav_close(ex, m45, 1e-9)
 
@@ -96,7 +99,7 @@ def test_models_agree_for_shared_bias_drift(attitude):
     sc = lab(ATTITUDES[attitude])
     only = src.select_sources("mesg1.bias_drift,mesg2.bias_drift")
     p_raw = correlated_p_raw(sc, [("mesg1.bias_drift", "mesg2.bias_drift")]) * _mask(sc, only)
-    ex, m45 = prop.propagate(sc, "exact", p_raw=p_raw), prop.propagate(sc, "micron45", p_raw=p_raw)
+    ex, m45 = propagate(sc, "exact", p_raw=p_raw), propagate(sc, "micron45", p_raw=p_raw)
     assert ex.rms_of("dr_E")[-1] > 1000.0  # kilometres of drift error: not a vacuous test
     assert_nav_close(ex, m45, 1e-9)
 
@@ -108,7 +111,7 @@ def test_models_agree_for_equal_accelerometer_scale_factors(attitude):
     i = src.CONSTANT_INDEX["accelerometer.scale_factor"]
     p_raw = np.zeros((src.N_CONSTANTS, src.N_CONSTANTS))
     p_raw[i, i] = (100e-6) ** 2
-    ex, m45 = prop.propagate(sc, "exact", p_raw=p_raw), prop.propagate(sc, "micron45", p_raw=p_raw)
+    ex, m45 = propagate(sc, "exact", p_raw=p_raw), propagate(sc, "micron45", p_raw=p_raw)
     assert ex.rms_of("psi_D")[-1] > 0.01 * ARCSEC  # P_g ∇ path active
     assert_nav_close(ex, m45, 1e-9)
 
@@ -116,7 +119,7 @@ def test_models_agree_for_equal_accelerometer_scale_factors(attitude):
 def test_independent_bias_drifts_differ():
     """Where the report's δP_C averaging does not hold, the models must differ (a finding)."""
     sc = lab()
-    ex, m45 = prop.propagate(sc, "exact", only="mesg1.bias_drift"), prop.propagate(sc, "micron45", only="mesg1.bias_drift")
+    ex, m45 = propagate(sc, "exact", only="mesg1.bias_drift"), propagate(sc, "micron45", only="mesg1.bias_drift")
     assert abs(ex.rms_of("psi_D")[-1] / m45.rms_of("psi_D")[-1] - 1.0) > 0.1
 
 
@@ -159,11 +162,11 @@ def test_magnus_is_fourth_order():
 def test_covariance_against_ode_over_lab_run():
     """Factored propagation of the 12-h lab run vs a DOP853 solve of Ṗ = FP + PFᵀ + Q (rtol 1e-12)."""
     sc = lab()
-    res = prop.propagate(sc, "exact")
+    res = propagate(sc, "exact")
     m = Exact(sc)
-    run = prop._Run(sc, "exact", None, None)
-    p0 = prop.initial_covariance(m, sc, run.p_raw, run.mvar)
-    qc = prop.markov_noise(m.markov_map(LAB_C_ML), run.mvar, run.beta)
+    run = Run(sc, "exact", None, None)
+    p0 = initial_covariance(m, sc, run.p_raw, run.mvar)
+    qc = markov_noise(m.markov_map(LAB_C_ML), run.mvar, run.beta)
     p = ode_covariance(lambda u: m.dynamics(LAB_C_ML, u), p0, qc, res.times, res.rms.max(axis=0))
     rms = np.sqrt(np.maximum(np.einsum("kii->ki", p), 0.0))
     peak = res.rms.max(axis=0)
@@ -172,7 +175,7 @@ def test_covariance_against_ode_over_lab_run():
 
 def test_propagate_matches_direct():
     sc = lab(events=[(4 * 3600.0, euler_to_dcm(0.0, 0.0, np.radians(90.0)))], duration=6 * 3600.0)
-    assert_nav_close(prop.propagate(sc, "exact"), prop.propagate_direct(sc, "exact"), 1e-10)
+    assert_nav_close(propagate(sc, "exact"), propagate_direct(sc, "exact"), 1e-10)
 
 
 # --- events --------------------------------------------------------------------------------
@@ -180,7 +183,7 @@ def test_propagate_matches_direct():
 def test_event_of_zero_rotation_changes_nothing():
     base = lab(duration=6 * 3600.0)
     same = lab(duration=6 * 3600.0, events=[(2 * 3600.0, LAB_C_ML)])
-    a, b = prop.propagate(base, "exact"), prop.propagate(same, "exact")
+    a, b = propagate(base, "exact"), propagate(same, "exact")
     assert np.allclose(a.variance, b.variance, rtol=1e-12, atol=0.0)
 
 
@@ -188,11 +191,11 @@ def test_event_equals_remainder_at_new_attitude():
     """After an event the run continues from P(t_e) with F(t) at the new attitude."""
     t_e, c_new = 3 * 3600.0, euler_to_dcm(0.1, -0.2, np.radians(120.0))
     sc = lab(duration=5 * 3600.0, events=[(t_e, c_new)])
-    with_event = prop.propagate(sc, "exact")
-    before = prop.propagate(lab(duration=5 * 3600.0), "exact", snapshots=[t_e])
+    with_event = propagate(sc, "exact")
+    before = propagate(lab(duration=5 * 3600.0), "exact", snapshots=[t_e])
     m = Exact(sc)
-    run = prop._Run(sc, "exact", None, None)
-    qc = prop.markov_noise(m.markov_map(c_new), run.mvar, run.beta)
+    run = Run(sc, "exact", None, None)
+    qc = markov_noise(m.markov_map(c_new), run.mvar, run.beta)
     k = with_event.times >= t_e - 1e-9
     p = ode_covariance(lambda u: m.dynamics(c_new, u), before.snapshots[t_e], qc, with_event.times[k],
                        with_event.rms.max(axis=0))
@@ -212,12 +215,12 @@ def test_unequal_accelerometer_correlation_times():
                                                                "accelerometer.random": taus})
     with pytest.raises(ValueError):
         Micron45(sc)
-    res = prop.propagate(sc, "exact", only="accelerometer.random")
+    res = propagate(sc, "exact", only="accelerometer.random")
     assert np.allclose(res.rms[:, EX_ACC_RANDOM], 10 * UG, rtol=1e-9, atol=0.0)  # stationary: σ throughout
     for axis, tau in zip("xyz", taus):
         one = replace(sc, correlation_times={"random_drift": np.full(3, 3600.0), "accelerometer.random": np.full(3, tau)})
         name = f"accelerometer.random.{axis}"
-        assert_nav_close(prop.propagate(sc, "exact", only=name), prop.propagate(one, "micron45", only=name), 1e-9)
+        assert_nav_close(propagate(sc, "exact", only=name), propagate(one, "micron45", only=name), 1e-9)
 
 
 # --- where the models legitimately differ: ARO (docs/model.md §2) ------------------------------
@@ -243,7 +246,7 @@ def test_aro_specific_force_lab():
 def test_aro_response_fig_3_3_3():
     """ARO errors do not drive ψ (both models); the early north velocity scales as δf_N: −√3 ×."""
     sc = make_scenario({"mesg1.aro_scale_factor": [1e-4, 0, 0]}, duration=3600.0, model="exact")
-    ex, m45 = prop.propagate(sc, "exact"), prop.propagate(sc, "micron45")
+    ex, m45 = propagate(sc, "exact"), propagate(sc, "micron45")
     assert ex.rms[:, 0:3].max() == 0.0 and m45.rms[:, 0:3].max() == 0.0
     t = 300.0  # 5 min: γ has moved 0.02 rad, δf still its t = 0 value to ~1 %
     k = int(np.searchsorted(ex.times, t))
@@ -272,17 +275,17 @@ def test_correlated_p_raw_factored_matches_direct(model):
     i, j = src.CONSTANT_INDEX["mesg1.bias_drift"], src.CONSTANT_INDEX["mesg2.bias_drift"]
     p_raw[i, j] *= 0.5  # partly shared: no state cancels to zero, so the direct form stays PSD too
     p_raw[j, i] *= 0.5
-    assert_nav_close(prop.propagate(sc, model, p_raw=p_raw), prop.propagate_direct(sc, model, p_raw=p_raw), 1e-9)
+    assert_nav_close(propagate(sc, model, p_raw=p_raw), propagate_direct(sc, model, p_raw=p_raw), 1e-9)
 
 
 def test_magnus_run_within_a_millionth_of_exact():
     """The Magnus method with 2 substeps per 60-s step: RMS histories within 1e-6 of the closed form
     (benchmarks/exact.py measures the same over 12 h)."""
     sc = lab(duration=4 * 3600.0)
-    exact = prop.propagate(sc, "exact")
-    magnus = prop.propagate(sc, Exact(sc, method="magnus", substeps=2))
+    exact = propagate(sc, "exact")
+    magnus = propagate(sc, Exact(sc, method="magnus", substeps=2))
     assert magnus.model == "exact"
     assert_nav_close(magnus, exact, 1e-6)
-    one = prop.propagate(sc, Exact(sc, method="magnus", substeps=1))
+    one = propagate(sc, Exact(sc, method="magnus", substeps=1))
     err = max(np.max(np.abs(one.rms[:, j] - exact.rms[:, j])) / exact.rms[:, j].max() for j in range(N_NAV))
     assert 1e-9 < err  # one substep is measurably off: the test above is not vacuous

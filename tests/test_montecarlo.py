@@ -26,7 +26,10 @@ from click.testing import CliRunner
 from conftest import make_scenario
 from lab import LAB_ERRORS, lab_scenario
 from micron_cov.analysis import montecarlo as mcm
-from micron_cov.engine import propagation as prop
+from micron_cov.analysis.propagate import propagate
+from micron_cov.engine.factored import raw_covariance
+from micron_cov.engine.runner import Run
+from micron_cov.engine import runner
 from micron_cov.discretisation import discrete_noise, transition_matrix
 from micron_cov.frames import euler_to_dcm
 from micron_cov.models.micron45 import Micron45
@@ -96,7 +99,7 @@ def test_band_tends_to_the_normal_approximation():
 def test_psd_factor_reproduces_the_rank_deficient_badly_scaled_discrete_noise():
     """Q_k of the lab's Markov sources (ψ ~ 1e-6 rad beside metres): L Lᵀ = Q_k in correlation scale."""
     sc = lab_scenario()
-    run = prop._Run(sc, None, None, None)
+    run = Run(sc, None, None, None)
     f, qc = run.segment_matrices(sc.C_ML, 0.0)
     _, qk = discrete_noise(f, qc, 60.0)
     s = run.idx
@@ -186,7 +189,7 @@ def test_full_raw_covariance():
     drift, tilt, bias = 0.01 * DEG_PER_HR, 20 * ARCSEC, 50 * UG
     sc = make_scenario({"mesg1.bias_drift": drift, "mesg2.bias_drift": drift, "initial.psi": [0, tilt, 0],
                         "accelerometer.bias": [bias, 0, 0]}, duration=4 * 3600.0)
-    p_raw = prop.raw_covariance(sc)
+    p_raw = raw_covariance(sc)
     d1, d2 = IX["mesg1.bias_drift"], IX["mesg2.bias_drift"]
     p_raw[d1, d2] = p_raw[d2, d1] = 0.8 * drift**2 * np.eye(3)
     psi_e, acc_x = IX["initial.psi"].start + 1, IX["accelerometer.bias"].start
@@ -212,7 +215,7 @@ class _TimeVarying(Micron45):
 
 def test_time_varying_model_path(monkeypatch):
     """Per-step transitions and Van Loan noise on the noise subspace, as propagation steps them."""
-    monkeypatch.setattr(prop, "build_model", lambda scenario, name=None: _TimeVarying(scenario))
+    monkeypatch.setattr(runner, "build_model", lambda scenario, name=None: _TimeVarying(scenario))
     sc = lab_scenario(duration=6 * 3600.0)
     mc = monte_carlo(sc, 2000, seed=8)
     assert_matches_covariance(mc)
@@ -232,7 +235,7 @@ def test_exact_model():
 # --- the check can fail ---------------------------------------------------------------
 
 def _with_covariance(mc, scenario, **kw):
-    return dataclasses.replace(mc, covariance=prop.propagate(scenario, **kw))
+    return dataclasses.replace(mc, covariance=propagate(scenario, **kw))
 
 
 def test_check_fails_when_one_sigma_is_halved_in_the_covariance_only():

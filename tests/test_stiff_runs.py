@@ -16,7 +16,7 @@ import pytest
 
 from micron_cov import CovarianceError, propagate
 from micron_cov.discretisation import discrete_noise, stiff_halvings
-from micron_cov.engine.propagation import propagate_direct
+from micron_cov.validation.direct import propagate_direct
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, NM, UG
 
 from conftest import make_scenario

@@ -13,7 +13,7 @@ from conftest import make_scenario
 from micron_cov import sources as src
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
-from micron_cov.engine.propagation import propagate
+from micron_cov.analysis.propagate import propagate
 from micron_cov.analysis.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
 from micron_cov.units import parse_quantity
 

@@ -16,7 +16,7 @@ from micron_cov import load_scenario
 from micron_cov.analysis.budget import budget_table, error_budget
 from micron_cov.io.budget_plots import plot_budget_histories, plot_budget_shares
 from micron_cov.io.plots import plot_rms
-from micron_cov.engine.propagation import propagate
+from micron_cov.analysis.propagate import propagate
 from micron_cov.units import display_factor
 
 HERE = Path(__file__).resolve().parent

@@ -2,7 +2,7 @@
 
 The error models are linear and the raw sources independent (rule R5), so the
 covariance of a run is the sum of one covariance per source. The factored
-propagation of :mod:`micron_cov.engine.propagation` already carries what that needs::
+propagation of :mod:`micron_cov.analysis.propagate` already carries what that needs::
 
     P = Ψ P_raw Ψᵀ + M,   P_raw = diag(σ_j²)
 
@@ -15,7 +15,7 @@ propagation of :mod:`micron_cov.engine.propagation` already carries what that ne
 
 A budget over all 35 sources therefore costs about one propagation, not 35.
 :func:`error_budget` returns a :class:`Budget`; ``budget.total`` equals the
-diagonal of :func:`~micron_cov.engine.propagation.propagate` to round-off, and each
+diagonal of :func:`~micron_cov.analysis.propagate.propagate` to round-off, and each
 source's row equals ``propagate(scenario, only=[name])``.
 """
 
@@ -28,11 +28,12 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import discrete_noise, psd_factor
-from ..engine.propagation import (CHUNK, _display_states, _doubling_psi, _Run, column_groups, markov_noise)
+from ..engine.factored import doubling_psi, markov_noise, power_and_noise
+from ..engine.runner import Run, display_states, walk
 from ..states import N_NAV
 from ..units import display_factor
 
-__all__ = ["Budget", "error_budget", "GROUPS"]
+__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "markov_stack_diagonals"]
 
 #: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
 GROUPS = tuple(dict.fromkeys(b.group for b in src.BLOCKS))
@@ -57,7 +58,7 @@ class Budget:
     variance : ndarray, shape (N, n_sources, 9) [SI²]
         Each source's contribution to each navigation variance at each output time.
     full : ndarray, shape (N, 9) [SI²] or None
-        Variances of the full run (:func:`~micron_cov.engine.propagation.propagate`), when checked.
+        Variances of the full run (:func:`~micron_cov.analysis.propagate.propagate`), when checked.
     wall_time : float [s]
         Time the budget pass took (without the check).
     diagnostics : dict
@@ -178,7 +179,7 @@ def error_budget(scenario, model=None, check=False, progress=None):
     model : str, optional
         ``"micron45"`` or ``"exact"``; default the scenario's.
     check : bool
-        Also run :func:`~micron_cov.engine.propagation.propagate` and keep its
+        Also run :func:`~micron_cov.analysis.propagate.propagate` and keep its
         navigation variances as ``Budget.full`` (the closure check).
     progress : callable, optional
         Called with the time reached [s] after each block of steps.
@@ -194,19 +195,19 @@ def error_budget(scenario, model=None, check=False, progress=None):
         From the check run, if its covariance stops being valid.
     """
     start = _time.perf_counter()
-    run = _Run(scenario, model, None, None)
-    one = _Pass(run)
-    one.propagate(progress)
+    run = Run(scenario, model, None, None)
+    one = BudgetConsumer(run, progress)
+    n_steps = walk(run, one)
     wall = _time.perf_counter() - start
     full = None
-    diagnostics = {"n_steps": one.n_steps, "method": "factored budget"}
+    diagnostics = {"n_steps": n_steps, "method": "factored budget"}
     if check:
-        from ..engine.propagation import propagate
+        from .propagate import propagate
 
         result = propagate(scenario, model=model)
         full = result.variance[:, :N_NAV]
         diagnostics["full_run_wall_time_s"] = result.wall_time
-    budget = Budget(scenario, run.model.name, _display_states(run.model, scenario)[:N_NAV], run.grid,
+    budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
                     src.all_sources(scenario), np.concatenate(one.rows), full, wall, diagnostics)
     if check:
         budget.diagnostics["closure"] = budget.closure()
@@ -264,7 +265,7 @@ def markov_stack_diagonals(phi, q, m0, k):
     s, b = phi.shape[0], q.shape[0]
     powers = np.empty((s, k + 1, s))  # Φ^l side by side, l = 0..k
     powers[:, 0] = np.eye(s)
-    powers[:, 1:] = _doubling_psi(phi, np.eye(s), k)
+    powers[:, 1:] = doubling_psi(phi, np.eye(s), k)
     flat = powers.reshape(s * (k + 1), s)
     # computed covariances: round-off directions (and round-off negatives) dropped, factors narrow
     start_f = [psd_factor(m, 1e-15, None) for m in m0]
@@ -284,11 +285,21 @@ def markov_stack_diagonals(phi, q, m0, k):
     return diag, m_end
 
 
-class _Pass:
-    """The one propagation of a budget: Ψ for the constants, one M per Markov source."""
+class BudgetConsumer:
+    """The walk's consumer of a budget: Ψ for the constants, one M per Markov source.
 
-    def __init__(self, run):
-        self.run = run
+    Parameters
+    ----------
+    run : Run
+        The run (the scenario's diagonal P_raw).
+    progress : callable or None
+        Called with the time reached [s] at every stop.
+    """
+
+    coarse = True
+
+    def __init__(self, run, progress=None):
+        self.run, self.progress = run, progress
         self.sig2 = np.diag(run.p_raw).copy()
         self.n_const = self.sig2.size
         self.markov = np.flatnonzero(run.mvar > 0)
@@ -300,7 +311,7 @@ class _Pass:
         self.m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
             -1, run.idx.size, run.idx.size)
         self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
-        self.n_steps = 0
+        self.transitions, self.b, self._noise = None, None, {}
 
     def _variances(self, psi_stack, m_diag):
         """Contributions (L, n_sources, 9) from Ψ's nav rows (9, L, 29) and the M diagonals (L, B, s)."""
@@ -315,93 +326,91 @@ class _Pass:
         """Diagonals of the current M stack, shaped (1, B, s) for :meth:`_variances`."""
         return np.diagonal(self.m, axis1=1, axis2=2)[None]
 
-    def propagate(self, progress):
-        """Every segment, every step, every event."""
-        run = self.run
-        for seg in run.plan:
-            c = seg.C_ML
-            f, qc = run.segment_matrices(c, seg.t0)
-            b = run.model.markov_map(c)
-            for step_run in seg.runs:
-                t, dt, count = step_run.t, step_run.dt, step_run.count
-                mats = self._step_matrices(f, qc, b, dt)
-                for lo in range(0, count, CHUNK):
-                    k = min(CHUNK, count - lo)
-                    self._block(mats, c, t + lo * dt, dt, k, step_run.record[lo:lo + k])
-                    if progress is not None:
-                        progress(t + (lo + k) * dt)
-                self.n_steps += count
-            if seg.next_C_ML is not None:
-                self._event(c, seg.next_C_ML, seg.t1)
+    def begin_segment(self, segment, transitions):
+        """Keep the segment's transitions and Markov directions.
 
-    def _step_matrices(self, f, qc, b, dt):
-        """Φ (full, time-invariant models), Φ_s and one Q_k per Markov source on the subspace."""
-        run, s = self.run, self.run.idx
-        phi = discrete_noise(f, qc, dt)[0] if run.model.time_invariant else None
-        f_s = f[np.ix_(s, s)]
-        qks, phi_s = [], None
-        for j in self.markov:
-            qc_j = markov_noise(b[s][:, [j]], run.mvar[[j]], run.beta[[j]])
-            phi_s, qk = discrete_noise(f_s, qc_j, dt)
-            qks.append(qk)
-        if phi_s is None:
-            phi_s = phi[np.ix_(s, s)] if phi is not None else None
-        return phi, phi_s, qks
+        Parameters
+        ----------
+        segment : Segment
+            The segment.
+        transitions : Transitions
+            Its step matrices.
+        """
+        self.transitions, self.b, self._noise = transitions, self.run.model.markov_map(segment.C_ML), {}
 
-    def _block(self, mats, c, t, dt, k, rec):
-        """k equal steps; append the contributions at the recorded steps."""
-        phi, phi_s, qks = mats
-        qks = np.array(qks).reshape(self.m.shape)
+    def _markov_noise(self, dt, substeps):
+        """Φ_s and one Q_k per Markov source on the subspace over ``substeps`` steps of ``dt``."""
+        key = (dt, substeps)
+        if key not in self._noise:
+            run, s = self.run, self.run.idx
+            f_s = self.transitions.f[np.ix_(s, s)]
+            qks, phi_s = [], None
+            for j in self.markov:
+                qc_j = markov_noise(self.b[s][:, [j]], run.mvar[[j]], run.beta[[j]])
+                phi_s, qk = discrete_noise(f_s, qc_j, dt)
+                qks.append(qk)
+            if phi_s is None:
+                phi_s = self.transitions.step(dt).phi_s
+            qks = np.array(qks).reshape(self.m.shape)
+            self._noise[key] = power_and_noise(phi_s, qks, substeps)
+        return self._noise[key]
+
+    def advance(self, stretch):
+        """Push Ψ and the M stack through a stretch; append the contributions at the recorded steps.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+        """
+        rec = stretch.record
         n_rec = int(np.count_nonzero(rec))
-        if phi is not None:
-            psi_rec = self._lti_psi(phi, k, rec)
-        else:
-            psi_rec = self._stepwise_psi(c, t, dt, k, rec)
+        groups, self.psi = self.transitions.push(stretch, self.psi, self.sig2 > 0)
+        psi_rec = np.zeros((N_NAV, n_rec, self.psi.shape[1]))
+        if n_rec:
+            for rows, cols, stack in groups:
+                nav = rows < N_NAV
+                if np.count_nonzero(nav) == N_NAV and np.array_equal(rows[:N_NAV], np.arange(N_NAV)):
+                    psi_rec[:, :, cols] = stack[:N_NAV]
+                elif np.any(nav):
+                    psi_rec[np.ix_(rows[nav], np.arange(n_rec), cols)] = stack[nav]
         m_rec = None
         if self.markov.size:
-            diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, k)
+            phi_s, qks = self._markov_noise(stretch.dt, stretch.substeps)
+            diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, stretch.count)
             m_rec = diag[rec]
         if n_rec:
             self.rows.append(self._variances(psi_rec, m_rec))
+        if self.progress is not None:
+            self.progress(stretch.t_end)
 
-    def _lti_psi(self, phi, k, rec):
-        """Push Ψ k steps by doubling, per column group; Ψ's nav rows at the recorded steps."""
-        psi = self.psi
-        every = bool(np.all(rec))
-        out = np.zeros((N_NAV, int(np.count_nonzero(rec)), psi.shape[1]))
-        for rows, cols in column_groups(phi, psi, self.sig2 > 0):
-            stack = _doubling_psi(phi[np.ix_(rows, rows)], psi[np.ix_(rows, cols)], k)
-            nav = rows < N_NAV
-            if out.shape[1] and np.count_nonzero(nav) == N_NAV:  # the usual case: rows start 0..8
-                out[:, :, cols] = stack[:N_NAV] if every else stack[:N_NAV][:, rec]
-            elif out.shape[1] and np.any(nav):
-                out[np.ix_(rows[nav], np.arange(out.shape[1]), cols)] = stack[nav][:, rec]
-            psi[np.ix_(rows, cols)] = stack[:, -1]
-        return out
+    def event(self, segment, t_x, t_r):
+        """Attitude change: ``Ψ ← T_x Ψ + T_r``, ``M_j ← T_s M_j T_sᵀ``.
 
-    def _stepwise_psi(self, c, t, dt, k, rec):
-        """Push Ψ k steps of a time-varying model; Ψ's nav rows at the recorded steps."""
-        model, psi = self.run.model, self.psi
-        out = np.zeros((N_NAV, int(np.count_nonzero(rec)), psi.shape[1]))
-        r = 0
-        for j in range(k):
-            psi = model.transition(c, t + j * dt, dt) @ psi
-            if rec[j]:
-                out[:, r] = psi[:N_NAV]
-                r += 1
-        self.psi = np.ascontiguousarray(psi)
-        return out
-
-    def _event(self, c_old, c_new, t):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r``, ``M_j ← T_s M_j T_sᵀ``; record if an output time."""
-        run = self.run
-        t_x, t_r = run.model.event_map(c_old, c_new, t)
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+        idx = self.run.idx
         self.psi = t_x @ self.psi + t_r
-        t_s = t_x[np.ix_(run.idx, run.idx)]
+        t_s = t_x[np.ix_(idx, idx)]
         m = t_s @ self.m @ t_s.T
         self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
-        if np.any(np.isclose(run.grid, t, rtol=0, atol=1e-9)):
-            self.rows.append(self._variances(self.psi[:, None, :], self._current_m_diag()))
+
+    def record(self, t):
+        """Record the contributions after an event at an output time.
+
+        Parameters
+        ----------
+        t : float [s]
+            The event time.
+        """
+        self.rows.append(self._variances(self.psi[:, None, :], self._current_m_diag()))
 
 
 # --- result files ------------------------------------------------------------------

@@ -119,7 +119,7 @@ def compare_models(scenario, only=None, p_raw=None):
     ScenarioError
         If the scenario does not suit micron45 (unequal accelerometer correlation times).
     """
-    from ..engine.propagation import propagate
+    from .propagate import propagate
 
     runs = {m: propagate(scenario, model=m, only=only, p_raw=p_raw) for m in MODELS}
     return Comparison(scenario, runs["micron45"], runs["exact"])

@@ -4,7 +4,7 @@ The covariance of a linear error model is the second moment of its error
 histories. Sampling those histories — the raw constants ``r ~ N(0, P_raw)``,
 the Markov states from their steady state, the discrete process noise of every
 step — and propagating them through the same model gives an ensemble whose
-RMS must match the covariance RMS of :func:`micron_cov.engine.propagation.propagate`
+RMS must match the covariance RMS of :func:`micron_cov.analysis.propagate.propagate`
 within sampling error. That is the check this module provides.
 
 Each sample moves as ``x ← Φ x + w`` with ``w ~ N(0, Q_k)``, the exact discrete
@@ -35,12 +35,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..engine import propagation as prop
-from ..discretisation import discrete_noise, psd_factor
+from ..engine.checks import PSD_TOLERANCE
+from ..engine.plan import CHUNK
+from ..engine.runner import Run, walk
+from ..discretisation import psd_factor
 from ..states import N_NAV
 
 __all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "plot_montecarlo",
-           "BLOCK", "DEFAULT_CHUNK"]
+           "BLOCK", "DEFAULT_CHUNK",
+           "Sampler", "SampleChunk", "StepCache"]
 
 #: Samples per random stream (and per matrix product within a chunk).
 BLOCK = 1000
@@ -109,7 +112,7 @@ class MonteCarloResult:
     Parameters
     ----------
     covariance : Result
-        :func:`micron_cov.engine.propagation.propagate` on the same scenario, model and sources.
+        :func:`micron_cov.analysis.propagate.propagate` on the same scenario, model and sources.
     n_samples : int
         Ensemble size N.
     seed : int
@@ -268,120 +271,150 @@ class MonteCarloResult:
         return np.arange(len(names)) if states is None else np.array([names.index(s) for s in states])
 
 
-# --- the sampling plan -----------------------------------------------------------
+# --- the sampler -----------------------------------------------------------------
+
+class StepCache:
+    """Permuted transitions and noise factors of a run, shared by every chunk of samples.
+
+    A time-invariant model's Φ and every noise factor are kept (one per step
+    size). A time-varying model's per-step Φ are kept only while they number
+    at most :data:`~micron_cov.engine.plan.CHUNK` in all; beyond that they are
+    formed again for every chunk of samples, so memory stays bounded by a
+    chunk of steps however long the run.
+
+    Parameters
+    ----------
+    perm : ndarray of int, shape (n,)
+        State order of the samples (noise subspace first).
+    """
+
+    def __init__(self, perm):
+        self.perm = perm
+        self._phis, self._factors, self._stretches = {}, {}, {}
+        self._kept_steps = 0
+
+    def noise_factor(self, transitions, dt):
+        """Factor ``L`` (``L Lᵀ = Q_k`` on the noise subspace) of one step, None if there is no noise.
+
+        Parameters
+        ----------
+        transitions : Transitions
+            The segment's step matrices.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        ndarray, shape (s, k) or None
+            The factor.
+        """
+        key = (id(transitions), dt)
+        if key not in self._factors:
+            factor = psd_factor(transitions.step(dt).q_s, RANK_TOLERANCE, PSD_TOLERANCE)
+            self._factors[key] = (transitions, factor if factor.shape[1] else None)
+        return self._factors[key][1]
+
+    def noise_rank(self):
+        """Largest rank of the noise factors used."""
+        return max((f.shape[1] for _, f in self._factors.values() if f is not None), default=0)
+
+    def steps(self, transitions, stretch):
+        """Φ of every step of a stretch in the samples' state order.
+
+        Parameters
+        ----------
+        transitions : Transitions
+            The segment's step matrices.
+        stretch : Stretch
+            Fine steps.
+
+        Returns
+        -------
+        iterable of ndarray, shape (n, n)
+            One Φ per step.
+        """
+        key = (id(transitions), stretch.t, stretch.dt, stretch.count)
+        if key in self._stretches:
+            return self._stretches[key][1]
+        phis = (self._permuted(phi) for phi in transitions.each_step(stretch))
+        if self._kept_steps + stretch.count <= CHUNK:
+            phis = list(phis)
+            self._stretches[key] = (transitions, phis)
+            self._kept_steps += stretch.count
+        return phis
+
+    def _permuted(self, phi):
+        if id(phi) in self._phis:
+            return self._phis[id(phi)][1]
+        out = phi[np.ix_(self.perm, self.perm)]
+        if len(self._phis) < 16:  # a time-invariant model repeats a few Φ objects
+            self._phis[id(phi)] = (phi, out)
+        return out
+
 
 @dataclass
-class _Step:
-    """One step shared by every sample: ``x ← Φ x``, ``x[:s] += L z`` (noise states first), maybe record."""
+class Sampler:
+    """What every chunk of samples needs: the run, the initial factors, the totals.
 
-    phi: np.ndarray
-    noise: np.ndarray | None
-    record: int
+    Parameters
+    ----------
+    run : Run
+        The run.
+    cache : StepCache
+        Transitions shared by the chunks.
+    n_noise : int
+        Size of the noise subspace, the leading block of the (permuted) states.
+    g : ndarray, shape (n, 29)
+        Initial map, permuted.
+    r_factor : ndarray, shape (29, k_r)
+        Factor of P_raw.
+    m_factor : ndarray, shape (n, k_m)
+        Markov directions × steady-state σ, permuted.
+    seed : int
+        Seed of the random streams.
+    carry_r : bool
+        Carry the raw constants (needed at attitude events).
+    sum_sq, total : ndarray, shape (N_t, n)
+        Running sums of squares and sums per output time.
+    n_steps : int
+        Steps per sample (set by the first chunk).
+    """
 
-
-@dataclass
-class _Event:
-    """An attitude change: ``x ← T_x x + T_r r``, maybe record."""
-
-    t_x: np.ndarray
-    t_r: np.ndarray
-    record: int
-
-
-def _plan(run):
-    """Every operation of the run in order, with each step's Φ and noise factor computed once."""
-    ops, row = [], 1
-    for seg in run.plan:
-        c = seg.C_ML
-        f, qc = run.segment_matrices(c, seg.t0)
-        for step_run in seg.runs:
-            t, dt = step_run.t, step_run.dt
-            phi, noise = _step_matrices(run, f, qc, dt)
-            for j, recorded in enumerate(step_run.record):
-                if not run.model.time_invariant:
-                    phi = np.asarray(run.model.transition(c, t + j * dt, dt), float)
-                record = row if recorded else -1
-                row += record >= 0
-                ops.append(_Step(phi, noise, record))
-        if seg.next_C_ML is not None:
-            t_x, t_r = run.model.event_map(c, seg.next_C_ML, seg.t1)
-            record = row if seg.record_event else -1
-            row += record >= 0
-            ops.append(_Event(np.asarray(t_x, float), np.asarray(t_r, float), record))
-    if row != run.grid.size:
-        raise AssertionError(f"planned {row} output rows for {run.grid.size} output times")
-    return ops
-
-
-def _permuted(ops, perm):
-    """The plan with the states reordered by ``perm`` (noise subspace first: the noise adds to a view)."""
-    cache, out = {}, []
-    for op in ops:
-        if isinstance(op, _Event):
-            out.append(_Event(op.t_x[np.ix_(perm, perm)], op.t_r[perm], op.record))
-            continue
-        if id(op.phi) not in cache:
-            cache[id(op.phi)] = (op.phi, op.phi[np.ix_(perm, perm)])
-        out.append(_Step(cache[id(op.phi)][1], op.noise, op.record))
-    return out
-
-
-def _step_matrices(run, f, qc, dt):
-    """Φ (time-invariant models) and the noise factor on the noise subspace for one step size."""
-    s = run.idx
-    if run.model.time_invariant:
-        phi, qk = discrete_noise(f, qc, dt)
-        qs = qk[np.ix_(s, s)]
-    else:
-        phi, (_, qs) = None, discrete_noise(f[np.ix_(s, s)], qc[np.ix_(s, s)], dt)
-    factor = psd_factor(qs, RANK_TOLERANCE, prop.PSD_TOLERANCE)
-    return phi, (factor if factor.shape[1] else None)
-
-
-@dataclass
-class _Sampler:
-    """What every chunk needs: the plan, the initial factors, the totals."""
-
-    ops: list
-    n_noise: int  # the noise subspace is the leading block of the (permuted) states
-    g: np.ndarray  # (n, 29) initial map
-    r_factor: np.ndarray  # (29, k_r)
-    m_factor: np.ndarray  # (n, k_m): Markov directions × steady-state σ
+    run: object
+    cache: StepCache
+    n_noise: int
+    g: np.ndarray
+    r_factor: np.ndarray
+    m_factor: np.ndarray
     seed: int
     carry_r: bool
     sum_sq: np.ndarray
     total: np.ndarray
+    n_steps: int = 0
 
     def run_chunk(self, blocks):
-        """Propagate whole blocks ``[(index, size), …]`` of equal size and add them to the totals."""
-        nb, size = len(blocks), blocks[0][1]
-        rngs = [np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(b,))) for b, _ in blocks]
-        z_r = np.stack([g.standard_normal((self.r_factor.shape[1], size)) for g in rngs])
-        z_m = np.stack([g.standard_normal((self.m_factor.shape[1], size)) for g in rngs])
-        r = np.matmul(self.r_factor, z_r)  # (nb, 29, size)
-        x = np.matmul(self.g, r) + np.matmul(self.m_factor, z_m)
-        r = r if self.carry_r else None
-        self._record(0, x)
-        buf = np.empty_like(x)
-        noise_buf = {}
-        for op in self.ops:
-            if isinstance(op, _Event):
-                x = np.matmul(op.t_x, x) + np.matmul(op.t_r, r)
-            else:
-                np.matmul(op.phi, x, out=buf)
-                x, buf = buf, x
-                if op.noise is not None:
-                    z = noise_buf.get(op.noise.shape[1])
-                    if z is None:
-                        z = noise_buf[op.noise.shape[1]] = np.empty((nb, op.noise.shape[1], size))
-                    for i, g in enumerate(rngs):
-                        g.standard_normal(out=z[i])
-                    x[:, :self.n_noise] += np.matmul(op.noise, z)
-            if op.record >= 0:
-                self._record(op.record, x)
+        """Propagate whole blocks ``[(index, size), …]`` of equal size and add them to the totals.
 
-    def _record(self, row, x):
-        """Add each block's sums to the totals, in block order (chunk-independent rounding)."""
+        Parameters
+        ----------
+        blocks : list of (int, int)
+            Block indices and their (equal) sizes.
+        """
+        chunk = SampleChunk(self, blocks)
+        self.n_steps = walk(self.run, chunk)
+        if chunk.row + 1 != self.run.grid.size:
+            raise AssertionError(f"recorded {chunk.row + 1} output rows for {self.run.grid.size} output times")
+
+    def add(self, row, x):
+        """Add each block's sums to the totals, in block order (chunk-independent rounding).
+
+        Parameters
+        ----------
+        row : int
+            Output row.
+        x : ndarray, shape (blocks, n, size)
+            The samples' states.
+        """
         sq = np.einsum("bns,bns->bn", x, x)
         sm = x.sum(axis=2)
         for i in range(x.shape[0]):
@@ -389,15 +422,112 @@ class _Sampler:
             self.total[row] += sm[i]
 
 
+class SampleChunk:
+    """The walk's consumer that moves one chunk of samples: ``x ← Φ x``, ``x[:s] += L z``, events.
+
+    Parameters
+    ----------
+    sampler : Sampler
+        Factors, cache and totals.
+    blocks : list of (int, int)
+        Block indices and their (equal) sizes.
+    """
+
+    coarse = False
+
+    def __init__(self, sampler, blocks):
+        self.sampler = sampler
+        nb, size = len(blocks), blocks[0][1]
+        self.rngs = [np.random.default_rng(np.random.SeedSequence(sampler.seed, spawn_key=(b,))) for b, _ in blocks]
+        z_r = np.stack([g.standard_normal((sampler.r_factor.shape[1], size)) for g in self.rngs])
+        z_m = np.stack([g.standard_normal((sampler.m_factor.shape[1], size)) for g in self.rngs])
+        r = np.matmul(sampler.r_factor, z_r)  # (nb, 29, size)
+        self.x = np.matmul(sampler.g, r) + np.matmul(sampler.m_factor, z_m)
+        self.r = r if sampler.carry_r else None
+        self.row = 0
+        sampler.add(0, self.x)
+        self.buf = np.empty_like(self.x)
+        self.noise_buf = {}
+        self.nb, self.size = nb, size
+        self.transitions = None
+
+    def begin_segment(self, segment, transitions):
+        """Keep the segment's transitions.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment.
+        transitions : Transitions
+            Its step matrices.
+        """
+        self.transitions = transitions
+
+    def advance(self, stretch):
+        """Every step of a stretch: transition, process noise, record.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            Fine steps.
+        """
+        cache, n_noise = self.sampler.cache, self.sampler.n_noise
+        noise = cache.noise_factor(self.transitions, stretch.dt)
+        z = None
+        if noise is not None:
+            z = self.noise_buf.get(noise.shape[1])
+            if z is None:
+                z = self.noise_buf[noise.shape[1]] = np.empty((self.nb, noise.shape[1], self.size))
+        x, buf = self.x, self.buf
+        for j, phi in enumerate(cache.steps(self.transitions, stretch)):
+            np.matmul(phi, x, out=buf)
+            x, buf = buf, x
+            if noise is not None:
+                for i, g in enumerate(self.rngs):
+                    g.standard_normal(out=z[i])
+                x[:, :n_noise] += np.matmul(noise, z)
+            if stretch.record[j]:
+                self.row += 1
+                self.sampler.add(self.row, x)
+        self.x, self.buf = x, buf
+
+    def event(self, segment, t_x, t_r):
+        """``x ← T_x x + T_r r`` at the attitude change.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+        perm = self.sampler.cache.perm
+        t_x = np.asarray(t_x, float)[np.ix_(perm, perm)]
+        t_r = np.asarray(t_r, float)[perm]
+        self.x = np.matmul(t_x, self.x) + np.matmul(t_r, self.r)
+
+    def record(self, t):
+        """Add the samples after an event at an output time to the totals.
+
+        Parameters
+        ----------
+        t : float [s]
+            The event time.
+        """
+        self.row += 1
+        self.sampler.add(self.row, self.x)
+
+
 def _sampler(run, seed, carry_r):
     """The sampler of a run (states permuted: noise subspace first) and the permutation back."""
-    ops = _plan(run)
     g, r_factor, m_factor = _initial_factors(run)
     n = g.shape[0]
     perm = np.concatenate([run.idx, np.setdiff1d(np.arange(n), run.idx)])
     zeros = np.zeros((run.grid.size, n))
-    sampler = _Sampler(_permuted(ops, perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
-                       zeros, zeros.copy())
+    sampler = Sampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
+                      zeros, zeros.copy())
     return sampler, np.argsort(perm)
 
 
@@ -415,7 +545,7 @@ def _blocks(n_samples, chunk):
 def _initial_factors(run):
     """Factor of P_raw, and Markov directions scaled by their steady-state σ (zero-σ sources dropped)."""
     c = run.scenario.C_ML
-    r_factor = psd_factor(run.p_raw, RANK_TOLERANCE, prop.PSD_TOLERANCE)
+    r_factor = psd_factor(run.p_raw, RANK_TOLERANCE, PSD_TOLERANCE)
     b = run.model.markov_map(c)
     keep = run.mvar > 0
     return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mvar[keep])
@@ -473,7 +603,7 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     -------
     MonteCarloResult
         Ensemble RMS and mean per output time and state, beside √diag(P) of
-        :func:`micron_cov.engine.propagation.propagate` on the same inputs.
+        :func:`micron_cov.analysis.propagate.propagate` on the same inputs.
 
     Raises
     ------
@@ -482,15 +612,20 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
 
     Notes
     -----
-    Φ and the noise factor of every step are computed once and shared by all
-    chunks; a time-varying model therefore holds one n × n Φ per step
-    (7 MB for the exact model over 12 h at 60 s).
+    Every chunk of samples walks the run plan (:func:`micron_cov.engine.runner.walk`).
+    Φ and the noise factor of a time-invariant model are computed once; a
+    time-varying model's per-step Φ are kept for at most
+    :data:`~micron_cov.engine.plan.CHUNK` steps (:class:`StepCache`) and
+    formed again per chunk beyond that, so memory is bounded by a chunk of
+    steps, not the length of the run.
     """
     _check_arguments(n_samples, seed, chunk)
-    covariance = prop.propagate(scenario, model=model, only=only, p_raw=p_raw)
+    from .propagate import propagate
+
+    covariance = propagate(scenario, model=model, only=only, p_raw=p_raw)
     start = _time.perf_counter()
     with _single_threaded_blas():
-        run = prop._Run(scenario, model, only, p_raw)
+        run = Run(scenario, model, only, p_raw)
         sampler, back = _sampler(run, int(seed), bool(scenario.events))
         done = 0
         chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
@@ -500,11 +635,10 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
             if progress is not None:
                 progress(done)
     wall = _time.perf_counter() - start
-    steps = [op for op in sampler.ops if isinstance(op, _Step)]
-    diagnostics = {"noise_rank": max((op.noise.shape[1] for op in steps if op.noise is not None), default=0),
-                   "raw_rank": int(sampler.r_factor.shape[1]), "block": BLOCK}
+    diagnostics = {"noise_rank": sampler.cache.noise_rank(), "raw_rank": int(sampler.r_factor.shape[1]),
+                   "block": BLOCK}
     return MonteCarloResult(covariance, int(n_samples), int(seed), np.sqrt(sampler.sum_sq[:, back] / n_samples),
-                            sampler.total[:, back] / n_samples, wall, len(steps),
+                            sampler.total[:, back] / n_samples, wall, sampler.n_steps,
                             min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)), diagnostics)
 
 

@@ -99,7 +99,7 @@ class SweepPoint:
     error : str or None
         One-line message of the failure.
     result : object
-        The propagation :class:`~micron_cov.engine.propagation.Result` when kept.
+        The propagation :class:`~micron_cov.analysis.propagate.Result` when kept.
     units : dict
         Display unit of each output state.
     """
@@ -344,7 +344,7 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
     model : str, optional
         Model override.
     keep_results : bool
-        Keep each point's full :class:`~micron_cov.engine.propagation.Result`.
+        Keep each point's full :class:`~micron_cov.analysis.propagate.Result`.
     progress : callable, optional
         Called with no argument after each point.
 
@@ -353,7 +353,7 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
     list of SweepPoint
         One per point, in cartesian-product order.
     """
-    from ..engine.propagation import propagate
+    from .propagate import propagate
 
     if at not in ("end", "peak"):
         raise SweepError(f"--at: expected 'end' or 'peak', got {at!r}")

@@ -2,7 +2,7 @@
 
 A run that takes longer than about a second on a terminal shows a bar
 (:func:`click.progressbar`) fed by the ``progress=`` callback of
-:func:`micron_cov.engine.propagation.propagate`. Output that is not a terminal gets
+:func:`micron_cov.analysis.propagate.propagate`. Output that is not a terminal gets
 no bar, unless ``--progress`` asks for it: then plain ``progress:`` lines go
 to stderr, at most one a second (useful in CI logs).
 """

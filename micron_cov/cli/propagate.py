@@ -50,7 +50,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     """
     from ..io.results import (ResultWriter, write_covariance_npz, write_rms_csv, write_rms_json,
                           write_summary)
-    from ..engine.propagation import propagate as run_propagation
+    from ..analysis.propagate import propagate as run_propagation
     from ..io.scenario import load_scenario
     from ..sources import select_sources
 

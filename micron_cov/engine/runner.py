@@ -1,0 +1,265 @@
+"""The walk of a run plan, and what every analysis shares: one engine for all of them.
+
+:func:`walk` goes through the plan of a :class:`Run` — segments between
+attitude events, runs of equal steps, the stretches between stops — and hands
+each piece to a consumer:
+
+``begin_segment(segment, transitions)``
+    A new segment starts; ``transitions`` (:class:`~micron_cov.engine.transitions.Transitions`)
+    gives its step matrices and pushes sensitivities.
+``advance(stretch)``
+    Push the consumer's state through a :class:`~micron_cov.engine.plan.Stretch`
+    and record a row after every step whose ``stretch.record`` is set. The end
+    of a stretch is a stop: snapshot time, chunk boundary or the end of a run
+    of equal steps, where a consumer may assemble its full state.
+``event(segment, t_x, t_r)``
+    The attitude change at ``segment.t1``: ``x ← T_x x + T_r r``.
+``record(t)``
+    Record a row after an event at an output time t.
+
+A consumer's ``coarse`` attribute says whether a stretch may join the steps
+between two recorded times into one (``Φ^L``, ``Q_L``): the covariance and the
+budget do, the Monte Carlo sampler and the reference loop step every step.
+The consumers are :func:`micron_cov.analysis.propagate.propagate`,
+:func:`micron_cov.analysis.budget.error_budget`,
+:func:`micron_cov.analysis.montecarlo.monte_carlo` and
+:func:`micron_cov.validation.direct.propagate_direct`.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from .. import sources as src
+from ..models import build_model
+from .factored import FactoredCovariance, markov_noise, markov_variances, noise_subspace, raw_covariance
+from .plan import build_plan, output_grid, stretches, time_tolerance
+from .transitions import Transitions
+
+__all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources"]
+
+
+class Consumer(Protocol):
+    """What :func:`walk` calls (see the module docstring)."""
+
+    coarse: bool
+
+    def begin_segment(self, segment, transitions):
+        """A segment starts.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment (attitude, start, end).
+        transitions : Transitions
+            Its step matrices.
+        """
+
+    def advance(self, stretch):
+        """Push through a stretch; record the rows it marks.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps (``substeps > 1`` only for a consumer whose ``coarse`` is True).
+        """
+
+    def event(self, segment, t_x, t_r):
+        """The attitude change at the segment's end.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+
+    def record(self, t):
+        """A row after an event at an output time.
+
+        Parameters
+        ----------
+        t : float [s]
+            The event time.
+        """
+
+
+def selected_sources(only):
+    """Selected source names (or None) from an ``only`` argument.
+
+    Parameters
+    ----------
+    only : str or iterable of str or None
+        As ``propagate --only`` takes it.
+
+    Returns
+    -------
+    frozenset of str or None
+        The selection.
+    """
+    if only is None:
+        return None
+    return src.select_sources(only) if isinstance(only, str) else frozenset(only)
+
+
+def display_states(model, scenario):
+    """The model's states, with the navigation display units the scenario asks for.
+
+    Parameters
+    ----------
+    model : model object
+        The model run.
+    scenario : Scenario
+        Its ``output_units``.
+
+    Returns
+    -------
+    tuple of StateInfo
+        One per state.
+    """
+    from ..states import N_NAV, nav_states
+
+    return nav_states(scenario.output_units) + tuple(model.states[N_NAV:])
+
+
+class Run:
+    """Everything a propagation of one scenario shares: model, sources, times, plan, noise subspace.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+    model : str or None
+        Model name; default the scenario's.
+    only : str or iterable of str or None
+        Keep only these sources.
+    p_raw : ndarray, shape (29, 29) or None [SI²]
+        Raw-constant covariance replacing the scenario's diagonal one.
+    """
+
+    def __init__(self, scenario, model=None, only=None, p_raw=None):
+        self.scenario = scenario
+        self.model = build_model(scenario, model)
+        self.only = selected_sources(only)
+        self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else np.asarray(p_raw, float)
+        self.mvar, self.beta = markov_variances(scenario, self.only)
+        self.grid = output_grid(scenario)
+        self.tol = time_tolerance(scenario.step, scenario.duration)
+        self.plan = build_plan(scenario)
+        self._dynamics = {}
+        self._transitions = {}
+        self.idx = self._subspace()
+
+    def _subspace(self):
+        union = np.zeros(len(self.model.states), bool)
+        for seg in self.plan:
+            b = self.model.markov_map(seg.C_ML)
+            qc = markov_noise(b, np.ones_like(self.mvar), np.ones_like(self.beta))
+            union[noise_subspace(self.dynamics(seg.C_ML, seg.t0), qc)] = True
+        return np.flatnonzero(union)
+
+    def dynamics(self, c, t0):
+        """F for an attitude at a time, built once per segment.
+
+        Parameters
+        ----------
+        c : ndarray, shape (3, 3)
+            C_ML.
+        t0 : float [s]
+            Segment start.
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            F.
+        """
+        key = (c.tobytes(), float(t0))
+        if key not in self._dynamics:
+            self._dynamics[key] = self.model.dynamics(c, t0)
+        return self._dynamics[key]
+
+    def segment_matrices(self, c, t0):
+        """F at the segment start and the Markov noise density for an attitude.
+
+        Parameters
+        ----------
+        c : ndarray, shape (3, 3)
+            C_ML.
+        t0 : float [s]
+            Segment start.
+
+        Returns
+        -------
+        f, qc : ndarray, shape (n, n)
+            F and ``Q_c``.
+        """
+        return self.dynamics(c, t0), markov_noise(self.model.markov_map(c), self.mvar, self.beta)
+
+    def transitions(self, segment):
+        """The :class:`~micron_cov.engine.transitions.Transitions` of a segment (one per attitude and start).
+
+        Parameters
+        ----------
+        segment : Segment
+            A segment of the plan.
+
+        Returns
+        -------
+        Transitions
+            Its step matrices.
+        """
+        key = (segment.C_ML.tobytes(), float(segment.t0))
+        if key not in self._transitions:
+            f, qc = self.segment_matrices(segment.C_ML, segment.t0)
+            self._transitions[key] = Transitions(self.model, segment.C_ML, f, qc, self.idx)
+        return self._transitions[key]
+
+    def initial(self):
+        """Factored P0 at the initial attitude.
+
+        Returns
+        -------
+        FactoredCovariance
+            ``G P_raw Gᵀ + B Σ Bᵀ`` as ``Ψ = G``, ``M = B Σ Bᵀ`` on the noise subspace.
+        """
+        c = self.scenario.C_ML
+        psi = self.model.initial_map(c, 0.0)
+        b = self.model.markov_map(c)[self.idx]
+        return FactoredCovariance(psi, self.p_raw, (b * self.mvar) @ b.T, self.idx)
+
+
+def walk(run, consumer, snapshots=()):
+    """Hand every stretch, event and event row of a run to a consumer, in time order.
+
+    Parameters
+    ----------
+    run : Run
+        The run and its plan.
+    consumer : Consumer
+        Receives ``begin_segment``, ``advance``, ``event`` and ``record`` (module docstring).
+    snapshots : tuple of float [s]
+        Output times at which a stretch must end.
+
+    Returns
+    -------
+    int
+        Fine steps walked.
+    """
+    n_steps = 0
+    for seg in run.plan:
+        consumer.begin_segment(seg, run.transitions(seg))
+        for step_run in seg.runs:
+            for stretch in stretches(step_run, snapshots, run.tol, consumer.coarse):
+                consumer.advance(stretch)
+            n_steps += step_run.count
+        if seg.next_C_ML is not None:
+            t_x, t_r = run.model.event_map(seg.C_ML, seg.next_C_ML, seg.t1)
+            consumer.event(seg, t_x, t_r)
+            if seg.record_event:
+                consumer.record(seg.t1)
+    return n_steps

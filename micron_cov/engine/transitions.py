@@ -1,0 +1,196 @@
+"""Transition matrices and discrete noise of a stretch: the one place a model's time dependence is handled.
+
+A time-invariant model (``model.time_invariant``) has one ``Φ = e^{FΔt}`` per
+step size, and a stretch of equal steps is pushed by doubling with it (and,
+between two recorded times L steps apart, with ``Φ^L`` and ``Q_L``). A
+time-varying model has its own ``Φ(t + Δt, t)`` per step from
+``model.transition``, applied step by step. Either way the discrete noise
+lives on the noise subspace, whose part of F does not depend on time, so
+``Φ_s``, ``Q_s`` (and their L-step versions) are constant per step size.
+
+Consumers ask :class:`Transitions` for what they need and never test
+``time_invariant`` themselves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..discretisation import discrete_noise
+from .factored import column_groups, doubling_psi, power_and_noise
+
+__all__ = ["StepMatrices", "Transitions"]
+
+
+@dataclass(frozen=True)
+class StepMatrices:
+    """One step's matrices.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (n, n) or None
+        Φ of the step (a time-invariant model); None when every step has its own.
+    q : ndarray, shape (n, n) [SI²]
+        Discrete noise ``Q_k`` of the step (zero outside the noise subspace).
+    phi_s : ndarray, shape (s, s)
+        Φ on the noise subspace (time-invariant for every model).
+    q_s : ndarray, shape (s, s) [SI²]
+        ``Q_k`` on the noise subspace.
+    """
+
+    phi: np.ndarray | None
+    q: np.ndarray
+    phi_s: np.ndarray
+    q_s: np.ndarray
+
+
+class Transitions:
+    """Transitions and noise of one segment (one attitude).
+
+    Parameters
+    ----------
+    model : model object
+        From :func:`micron_cov.models.build_model`.
+    C_ML : ndarray, shape (3, 3)
+        Case attitude of the segment.
+    f : ndarray, shape (n, n)
+        F at the segment start.
+    qc : ndarray, shape (n, n)
+        Noise spectral density.
+    idx : ndarray of int, shape (s,)
+        The noise subspace.
+    """
+
+    def __init__(self, model, C_ML, f, qc, idx):
+        self.model, self.C_ML, self.f, self.qc, self.idx = model, C_ML, f, qc, idx
+        self.time_invariant = bool(model.time_invariant)
+        self._steps, self._coarse = {}, {}
+
+    def step(self, dt):
+        """Matrices of one step of ``dt``, computed once per step size.
+
+        Parameters
+        ----------
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        StepMatrices
+            Φ (None for a time-varying model), Q_k and their noise-subspace blocks.
+        """
+        if dt not in self._steps:
+            s = np.ix_(self.idx, self.idx)
+            if self.time_invariant:
+                phi, q = discrete_noise(self.f, self.qc, dt)
+                self._steps[dt] = StepMatrices(phi, q, phi[s], q[s])
+            else:
+                phi_s, q_s = discrete_noise(self.f[s], self.qc[s], dt)
+                q = np.zeros_like(self.f)
+                q[s] = q_s
+                self._steps[dt] = StepMatrices(None, q, phi_s, q_s)
+        return self._steps[dt]
+
+    def coarse(self, dt, substeps):
+        """Matrices of ``substeps`` steps of ``dt`` joined into one (``Φ^L``, ``Q_L``).
+
+        Parameters
+        ----------
+        dt : float [s]
+            Fine step.
+        substeps : int
+            L.
+
+        Returns
+        -------
+        StepMatrices
+            The L-step matrices (``phi`` None for a time-varying model).
+        """
+        fine = self.step(dt)
+        if substeps == 1:
+            return fine
+        key = (dt, substeps)
+        if key not in self._coarse:
+            if self.time_invariant:
+                phi, q = power_and_noise(fine.phi, fine.q, substeps)
+                s = np.ix_(self.idx, self.idx)
+                self._coarse[key] = StepMatrices(phi, q, phi[s], q[s])
+            else:
+                phi_s, q_s = power_and_noise(fine.phi_s, fine.q_s, substeps)
+                q = np.zeros_like(self.f)
+                q[np.ix_(self.idx, self.idx)] = q_s
+                self._coarse[key] = StepMatrices(None, q, phi_s, q_s)
+        return self._coarse[key]
+
+    def each_step(self, stretch):
+        """Φ of every fine step of a stretch, in order (one object repeated for a time-invariant model).
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps (fine: ``substeps == 1``, or every fine step of a coarse one).
+
+        Yields
+        ------
+        ndarray, shape (n, n)
+            Φ of the step.
+        """
+        fine = self.step(stretch.dt)
+        for j in range(stretch.fine_steps):
+            if fine.phi is not None:
+                yield fine.phi
+            else:
+                yield np.asarray(self.model.transition(self.C_ML, stretch.step_start(j), stretch.dt), float)
+
+    def push(self, stretch, psi, active=None):
+        """Push sensitivities ``Ψ ← Φ Ψ`` through a stretch; keep them at the recorded steps.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+        psi : ndarray, shape (n, c)
+            Ψ at the start; columns of a group are updated in place for a
+            time-invariant model.
+        active : ndarray of bool, shape (c,), optional
+            Columns to propagate, pushed in groups that stay on their own rows
+            (:func:`~micron_cov.engine.factored.column_groups`); default all
+            columns, as one group.
+
+        Returns
+        -------
+        groups : list of (ndarray, ndarray, ndarray)
+            ``(rows, cols, stack)``: ``stack[:, i]`` is ``Ψ[rows, cols]`` after
+            the i-th recorded step, shape (len(rows), n_recorded, len(cols)).
+        psi : ndarray, shape (n, c)
+            Ψ at the end of the stretch.
+        """
+        rec = stretch.record
+        every = bool(np.all(rec))
+        fine = self.step(stretch.dt)
+        if fine.phi is None:
+            return self._push_each(stretch, psi)
+        phi = self.coarse(stretch.dt, stretch.substeps).phi
+        n, c = psi.shape
+        groups = [(np.arange(n), np.arange(c))] if active is None else column_groups(fine.phi, psi, active)
+        out = []
+        for rows, cols in groups:
+            sub = np.ix_(rows, cols)
+            stack = doubling_psi(phi[np.ix_(rows, rows)], psi[sub], stretch.count)
+            psi[sub] = stack[:, -1]
+            out.append((rows, cols, stack if every else stack[:, rec]))
+        return out, psi
+
+    def _push_each(self, stretch, psi):
+        """Ψ through every fine step of a time-varying model."""
+        n, c = psi.shape
+        stack = np.empty((n, int(np.count_nonzero(stretch.record)), c))
+        r, L = 0, stretch.substeps
+        for j, phi in enumerate(self.each_step(stretch)):
+            psi = phi @ psi
+            if (j + 1) % L == 0 and stretch.record[(j + 1) // L - 1]:
+                stack[:, r] = psi
+                r += 1
+        return [(np.arange(n), np.arange(c), stack)], np.ascontiguousarray(psi)
