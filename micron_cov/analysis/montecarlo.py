@@ -286,12 +286,17 @@ class StepCache:
     ----------
     perm : ndarray of int, shape (n,)
         State order of the samples (noise subspace first).
+
+    Attributes
+    ----------
+    kept_steps : int
+        Per-step transitions held (at most ``CHUNK``).
     """
 
     def __init__(self, perm):
         self.perm = perm
         self._phis, self._factors, self._stretches = {}, {}, {}
-        self._kept_steps = 0
+        self.kept_steps = 0
 
     def noise_factor(self, transitions, dt):
         """Factor ``L`` (``L Lᵀ = Q_k`` on the noise subspace) of one step, None if there is no noise.
@@ -337,10 +342,10 @@ class StepCache:
         if key in self._stretches:
             return self._stretches[key][1]
         phis = (self._permuted(phi) for phi in transitions.each_step(stretch))
-        if self._kept_steps + stretch.count <= CHUNK:
+        if self.kept_steps + stretch.count <= CHUNK:
             phis = list(phis)
             self._stretches[key] = (transitions, phis)
-            self._kept_steps += stretch.count
+            self.kept_steps += stretch.count
         return phis
 
     def _permuted(self, phi):
