@@ -347,7 +347,11 @@ class _StepTimes:
 
 
 def _event_times(scenario, times, tol):
-    """Event times, each moved onto a step time it lies within ``tol`` of; too close to an end is an error."""
+    """Event times, each moved onto a step time it lies within ``tol`` of; too close to an end is an error.
+
+    ``events[i]`` in a message counts the events in time order (the order the
+    scenario holds them in).
+    """
     out = []
     for i, event in enumerate(scenario.events):
         t = float(event.time)
@@ -383,17 +387,15 @@ def _segment_runs(times, t0, t1, tol, stride, final):
     return runs
 
 
-def build_plan(scenario, grid=None, steps=None):
+def build_plan(scenario):
     """The whole run as segments of equal-step runs.
+
+    Work and memory grow with the number of events, not of steps.
 
     Parameters
     ----------
     scenario : Scenario
         Events, duration, step and output step.
-    grid : ndarray [s], optional
-        Output times (default :func:`output_grid`); only whether an event lies on one is read.
-    steps : None
-        Not used (kept for callers that pass the step times).
 
     Returns
     -------

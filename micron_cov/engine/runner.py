@@ -20,6 +20,11 @@ each piece to a consumer:
 A consumer's ``coarse`` attribute says whether a stretch may join the steps
 between two recorded times into one (``Φ^L``, ``Q_L``): the covariance and the
 budget do, the Monte Carlo sampler and the reference loop step every step.
+Times a consumer must see the full state at (snapshots today; measurement
+times of an aided navigator later) are passed to :func:`walk` as stops: a
+stretch ends at each, so a consumer can apply an update at the end of the
+``advance`` that reaches it, or the walk can grow one more call for it.
+
 The consumers are :func:`micron_cov.analysis.propagate.propagate`,
 :func:`micron_cov.analysis.budget.error_budget`,
 :func:`micron_cov.analysis.montecarlo.monte_carlo` and

@@ -157,7 +157,8 @@ class Transitions:
         active : ndarray of bool, shape (c,), optional
             Columns to propagate, pushed in groups that stay on their own rows
             (:func:`~micron_cov.engine.factored.column_groups`); default all
-            columns, as one group.
+            columns, as one group. A time-varying model pushes every column,
+            as one group, step by step.
 
         Returns
         -------
