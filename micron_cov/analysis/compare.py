@@ -159,7 +159,7 @@ def compare_models(scenario, only=None, p_raw=None, models=None):
     ValueError
         If ``models`` does not hold two distinct names.
     """
-    from ..engine.propagation import propagate
+    from .propagate import propagate
 
     models = tuple(default_pair() if models is None else models)
     if len(models) != 2 or models[0] == models[1]:
