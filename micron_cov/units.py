@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import ScenarioError, nearest_name
 
-__all__ = ["parse_quantity", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
+__all__ = ["parse_quantity", "unit_registry", "DEFINITIONS", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
 
 # SI value of one display unit -- written out so that writing results needs no
 # unit library, and so that tests can state tolerances in physical units.
@@ -72,19 +72,66 @@ _REWRITE = {"g": "gee", "ug": "ugee", "µg": "ugee", "μg": "ugee", "mg": "mgee"
             "nm": "nmi", "kts": "knot", "kt": "knot", "µrad": "urad", "μrad": "urad"}
 
 
+#: The units a scenario may spell, as pint definitions. Each line but ``ppb``
+#: (which pint lacks) copies pint's own default definition, the same chain of
+#: factors, so the SI values agree to the last bit; pint's full default
+#: registry takes some 0.25 s to build on every command, this one a few
+#: milliseconds.
+#: ``tests/test_units.py`` checks every name here against pint's defaults.
+DEFINITIONS = """
+pico- = 1e-12 = p-
+nano- = 1e-9 = n-
+micro- = 1e-6 = µ- = μ- = u- = mu- = mc-
+milli- = 1e-3 = m-
+centi- = 1e-2 = c-
+kilo- = 1e3 = k-
+pi = 3.1415926535897932384626433832795028841971693993751 = π
+meter = [length] = m = metre
+second = [time] = s = sec
+radian = [] = rad
+turn = 2 * π * radian = _ = revolution = cycle = circle
+degree = π / 180 * radian = deg = arcdeg = arcdegree = angular_degree
+arcminute = degree / 60 = arcmin = arc_minute = angular_minute
+arcsecond = arcminute / 60 = arcsec = arc_second = angular_second
+percent = 0.01 = %
+ppm = 1e-6
+minute = 60 * second = min
+hour = 60 * minute = h = hr
+day = 24 * hour = d
+yard = 0.9144 * meter = yd = international_yard
+foot = yard / 3 = ft = international_foot = feet = international_feet
+inch = yard / 36 = in = international_inch = inches = international_inches
+mile = 1760 * yard = mi = international_mile
+nautical_mile = 1852 * meter = nmi
+knot = nautical_mile / hour = kn = kt = knot_international = international_knot
+mile_per_hour = mile / hour = mph = MPH
+foot_per_second = foot / second = fps
+gee = 9.80665 * meter / second ** 2
+ppb = 1e-9
+"""
+
+
 @lru_cache(maxsize=1)
-def _registry():
+def unit_registry():
+    """The pint registry of :data:`DEFINITIONS`, built once, on the first parse.
+
+    Returns
+    -------
+    pint.UnitRegistry
+        The registry every quantity string is parsed with (``--help`` never
+        builds it).
+    """
     import pint
 
-    ureg = pint.UnitRegistry()
-    ureg.define("gee = 9.80665 m/s^2")
+    ureg = pint.UnitRegistry(None)
+    ureg.load_definitions(DEFINITIONS.strip().splitlines())
     return ureg
 
 
 @lru_cache(maxsize=4096)
 def _unit_si(unit_text):
     """SI factor and dimensionality of a unit expression (cached)."""
-    ureg = _registry()
+    ureg = unit_registry()
     rewritten = _TOKEN.sub(lambda m: _REWRITE.get(m.group(0), m.group(0)), unit_text)
     quantity = ureg.Quantity(1.0, rewritten).to_base_units()
     return float(quantity.magnitude), str(quantity.dimensionality)
@@ -142,7 +189,7 @@ def parse_quantity(value, kind, path):
             raise ScenarioError(path, f"unknown unit '{unknown}' in {value!r}{_suggest(unknown)}") from None
         raise ScenarioError(path, f"cannot read the unit of {value!r}: {exc}") from None
     has_angle = any(t in _ANGLE_TOKENS for t in tokens)
-    wanted = _registry().get_dimensionality(dims) if dims != "[]" else None
+    wanted = unit_registry().get_dimensionality(dims) if dims != "[]" else None
     dims_ok = (found_dims == "dimensionless") if wanted is None else (found_dims == str(wanted))
     if not dims_ok or (needs_angle is True and not has_angle) or (needs_angle is False and has_angle):
         odd = next((t for t in tokens if t not in _KNOWN_TOKENS and t not in _ANGLE_TOKENS), None)

@@ -1,0 +1,110 @@
+"""Benchmark: what a ``micron-cov`` command costs before it computes anything.
+
+Run from the repository root::
+
+    python benchmarks/startup.py [--repeats N]
+
+Measures side by side, in one run and interleaved (one of each per round, so
+that a loaded machine slows all of them alike), the wall time of
+
+(a) the bare imports every command needs,
+    ``python -c "import numpy, scipy.linalg, yaml, click"``;
+(b) ``micron-cov --help``;
+(c) ``micron-cov check scenarios/lab_anaheim.yaml`` (its work is milliseconds);
+(d) ``micron-cov propagate scenarios/lab_anaheim.yaml -o TMP -q`` minus the
+    compute time the run reports (``summary.json`` → ``run.wall_time_s``),
+
+and prints the median of each, its ratio to (a) and whether the ratio meets
+the goal: at most 1.3 × the bare imports. The ratios, not the seconds, are the
+result: seconds depend on the machine and on how busy it is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
+GOAL = 1.3
+
+
+def micron_cov_command():
+    """The ``micron-cov`` executable beside this Python, else ``python -m micron_cov``."""
+    beside = Path(sys.executable).with_name("micron-cov")
+    if beside.exists():
+        return [str(beside)]
+    found = shutil.which("micron-cov")
+    return [found] if found else [sys.executable, "-m", "micron_cov"]
+
+
+def timed(cmd, env):
+    """Wall time [s] of one command; fails loudly if the command fails."""
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    return time.perf_counter() - t0
+
+
+def propagate_overhead(cli, out, env):
+    """Wall time [s] of ``propagate`` minus the compute time it reports in summary.json."""
+    wall = timed(cli + ["propagate", str(LAB), "-o", str(out), "-q"], env)
+    compute = json.loads((out / "summary.json").read_text())["run"]["wall_time_s"]
+    return wall - compute
+
+
+def measure(repeats):
+    """Per case, the list of wall times [s] over ``repeats`` interleaved rounds."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    # As after ``pip install``: modules load from bytecode (the warm-up run writes it).
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    cli = micron_cov_command()
+    cases = {
+        "(a) bare imports": lambda i, tmp: timed([sys.executable, "-c", "import numpy, scipy.linalg, yaml, click"], env),
+        "(b) micron-cov --help": lambda i, tmp: timed(cli + ["--help"], env),
+        "(c) micron-cov check": lambda i, tmp: timed(cli + ["check", str(LAB)], env),
+        "(d) propagate - compute": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"run{i}", env),
+    }
+    times = {name: [] for name in cases}
+    with tempfile.TemporaryDirectory() as tmp:
+        for case in cases.values():  # warm the file cache and write bytecode once; not counted
+            case(-1, tmp)
+        for i in range(repeats):
+            for name, case in cases.items():
+                times[name].append(case(i, tmp))
+    return times
+
+
+def report(times):
+    """Print the table; return True when every command meets the goal."""
+    bare = statistics.median(times["(a) bare imports"])
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"start-up, median of {len(times['(a) bare imports'])} interleaved runs; load average {load:.2f}")
+    print(f"{'case':<26}{'median [s]':>11}{'min [s]':>9}{'max [s]':>9}{'ratio':>8}  goal <= {GOAL}")
+    all_met = True
+    for name, values in times.items():
+        median = statistics.median(values)
+        ratio = median / bare
+        verdict = "" if name.startswith("(a)") else ("met" if ratio <= GOAL else "NOT met")
+        all_met &= verdict != "NOT met"
+        print(f"{name:<26}{median:>11.3f}{min(values):>9.3f}{max(values):>9.3f}{ratio:>8.2f}  {verdict}")
+    return all_met
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7, help="interleaved rounds (default 7)")
+    args = parser.parse_args()
+    ok = report(measure(args.repeats))
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
