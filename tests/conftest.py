@@ -1,4 +1,10 @@
-"""Shared builders: scenarios made directly as objects, without YAML."""
+"""Shared set-up: one BLAS thread, and scenarios made directly as objects.
+
+:func:`make_scenario` builds a Scenario from SI numbers (every error source not
+given is zero); its site, attitude and RSAs default to the laboratory case,
+taken from ``scenarios/lab_anaheim.yaml`` (tests/lab.py), the one definition
+of that case.
+"""
 
 from __future__ import annotations
 
@@ -15,11 +21,13 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 threadpool_limits(limits=1, user_api="blas")
 
 from micron_cov import sources as src  # noqa: E402
-from micron_cov.frames import nearest_rotation  # noqa: E402
 from micron_cov.io.scenario import AttitudeEvent, Constants, Scenario  # noqa: E402
 
-LAB_C_ML = nearest_rotation([[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]])
-LAB_LATITUDE = np.radians(33.835)
+from lab import lab_loaded  # noqa: E402
+
+#: The lab case's C_ML (Eq. 3.3-8, orthonormalised) and latitude [rad], as the shipped file gives them.
+LAB_C_ML = np.array(lab_loaded().C_ML)
+LAB_LATITUDE = lab_loaded().latitude
 
 
 def make_scenario(errors=None, *, latitude=LAB_LATITUDE, C_ML=LAB_C_ML, gamma1=(0, 0, -1), gamma2=(1, 0, 0),

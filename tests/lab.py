@@ -1,59 +1,101 @@
-"""The laboratory scenario of §3.3.3 with the project's stated error levels, built without YAML.
+"""The laboratory scenario of §3.3.3, as the tests use it: loaded from the shipped file.
 
-The one builder of the lab case for the tests. Anaheim, latitude 33.835°, C_ML of
-Eq. (3.3-8) orthonormalised, γ1 up, γ2 north, 12 h at 60 s; the same numbers as
-``scenarios/lab_anaheim.yaml`` with ``models/mesg_nominal.yaml`` (tests/test_lab.py
-checks that they agree).
+``scenarios/lab_anaheim.yaml`` (with ``models/mesg_nominal.yaml``) is the one
+definition of the lab case: Anaheim, latitude 33.835°, C_ML of Eq. (3.3-8)
+orthonormalised, γ1 up, γ2 north, 12 h at 60 s, the stated error levels. The
+tests take it from there, as a Scenario (:func:`lab_scenario`) or as the parsed
+document (:func:`lab_document`) where a test needs a document to modify.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
+from pathlib import Path
 
 import numpy as np
+import yaml
 
-from conftest import make_scenario
-from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
+from micron_cov import load_scenario
+from micron_cov.io.scenario import AttitudeEvent
 
-#: 1σ of every error source of the lab scenario [SI].
-LAB_ERRORS = {
-    "initial.psi": [20 * ARCSEC, 20 * ARCSEC, 3 * ARCMIN],
-    "initial.velocity": 0.1 * FT,
-    "initial.position": [100 * FT, 100 * FT, 50 * FT],
-    "mesg1.bias_drift": 0.01 * DEG_PER_HR,
-    "mesg1.aro_scale_factor": 0.1e-3,
-    "mesg2.bias_drift": 0.01 * DEG_PER_HR,
-    "mesg2.aro_scale_factor": 0.1e-3,
-    "mass_unbalance.error": 0.001 * DEG_PER_HR / G0,
-    "random_drift": 0.002 * DEG_PER_HR,
-    "accelerometer.bias": 50 * UG,
-    "accelerometer.scale_factor": 100e-6,
-    "accelerometer.random": 10 * UG,
-    "altimeter.bias": 50 * FT,
-}
-#: P_g, the deterministic axial mass-unbalance coefficient [rad·s/m] (0.1 deg/hr/g).
-LAB_MASS_UNBALANCE = 0.1 * DEG_PER_HR / G0
-#: Correlation times of the random drift and of the accelerometer random error [s].
-LAB_TAU_DRIFT, LAB_TAU_ACC = 3600.0, 600.0
+ROOT = Path(__file__).resolve().parents[1]
+LAB_FILE = ROOT / "scenarios" / "lab_anaheim.yaml"
+INSTRUMENTS_FILE = ROOT / "models" / "mesg_nominal.yaml"
+
+
+@functools.lru_cache(maxsize=1)
+def lab_loaded():
+    """The lab scenario exactly as ``load_scenario`` reads the shipped file (do not modify)."""
+    return load_scenario(LAB_FILE)
+
+
+def lab_document():
+    """The parsed lab file as a fresh dict, its instrument path made absolute so it loads from anywhere.
+
+    Returns
+    -------
+    dict
+        What ``yaml.safe_load`` gives for ``scenarios/lab_anaheim.yaml``, with
+        ``instruments`` pointing at ``models/mesg_nominal.yaml``.
+    """
+    document = yaml.safe_load(LAB_FILE.read_text())
+    document["instruments"] = str(INSTRUMENTS_FILE)
+    return copy.deepcopy(document)
+
+
+#: 1σ of every error source of the lab scenario [SI], as loaded.
+LAB_ERRORS = {key: np.array(value) for key, value in lab_loaded().errors.items()}
+
+
+def _errors(given, loaded):
+    """``given`` σ's (SI, scalars broadcast over a triad); every source not given is zero."""
+    out = {key: np.zeros_like(value) for key, value in loaded.items()}
+    for key, value in given.items():
+        if key not in out:
+            raise KeyError(f"no error source block {key!r}; known: {', '.join(out)}")
+        out[key] = np.broadcast_to(np.asarray(value, float), out[key].shape).copy()
+    return out
 
 
 def lab_scenario(**overrides):
-    """The lab scenario as a Scenario object.
+    """The lab scenario, with some fields replaced.
 
     Parameters
     ----------
     **overrides
-        Keyword arguments of ``conftest.make_scenario`` (``errors``, ``duration`` [s],
-        ``step`` [s], ``C_ML``, ``latitude`` [rad], ``events``, ``model``, ``tau_drift`` [s] …)
-        replacing the lab values.
+        Scenario fields (``duration`` [s], ``step`` [s], ``latitude`` [rad],
+        ``model``, ``C_ML``, ``gamma1``, ``gamma2``, ``constants``,
+        ``mass_unbalance_coefficient`` [rad·s/m], ``tau_vertical`` [s], ``zeta``)
+        and: ``errors`` (block key → σ [SI]; blocks not given are zero),
+        ``tau_drift`` and ``tau_acc`` [s] (correlation times of the random drift
+        and the accelerometer random error), ``events`` ((t [s], C_ML) pairs).
 
     Returns
     -------
     Scenario
-        Named ``lab_anaheim``.
+        Named ``lab_anaheim``; with overrides, no longer tied to the file's
+        document.
     """
-    kw = dict(tau_drift=LAB_TAU_DRIFT, tau_acc=LAB_TAU_ACC, mass_unbalance_coefficient=LAB_MASS_UNBALANCE)
-    kw.update(overrides)
-    errors = kw.pop("errors", LAB_ERRORS)
-    sc = make_scenario({k: np.asarray(v, float) for k, v in errors.items()}, **kw)
-    return dataclasses.replace(sc, name="lab_anaheim")
+    lab = lab_loaded()
+    if not overrides:
+        return lab
+    fields = {"document": {}, "source": None}
+    times = dict(lab.correlation_times)
+    for key, value in overrides.items():
+        if key == "errors":
+            fields["errors"] = _errors(value, lab.errors)
+        elif key == "tau_drift":
+            times["random_drift"] = np.full(3, float(value))
+        elif key == "tau_acc":
+            times["accelerometer.random"] = np.full(3, float(value))
+        elif key == "events":
+            fields["events"] = tuple(AttitudeEvent(t, np.asarray(c, float)) for t, c in value)
+        elif key in ("gamma1", "gamma2"):
+            fields[key] = np.asarray(value, float) / np.linalg.norm(value)
+        elif key == "C_ML":
+            fields[key] = np.asarray(value, float)
+        else:
+            fields[key] = value
+    return dataclasses.replace(lab, correlation_times=times, **fields)

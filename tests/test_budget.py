@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 
 import numpy as np
@@ -26,18 +25,13 @@ FLOOR = 1e-15
 HEADING_EVENTS = ((2.5 * 3600.0 + 30.0, euler_to_dcm(0.1, -0.2, 1.0)), (4 * 3600.0, euler_to_dcm(0.0, 0.0, np.pi / 2)))
 
 
-def _models():
-    out = ["micron45"]
-    if importlib.util.find_spec("micron_cov.models.exact") is not None:
-        out.append("exact")
-    return out
-
-
-@pytest.mark.parametrize("model", _models())
+@pytest.mark.parametrize("model", ["micron45", "exact"])
 @pytest.mark.parametrize("events", [(), HEADING_EVENTS], ids=["static", "events"])
 def test_contributions_add_up_to_the_full_run(model, events):
     b = error_budget(lab_scenario(events=events, duration=6 * 3600.0, model=model), check=True)
-    full = propagate(lab_scenario(events=events, duration=6 * 3600.0, model=model)).variance[:, :9]
+    run = propagate(lab_scenario(events=events, duration=6 * 3600.0, model=model))
+    assert b.model == run.model == model  # each model is tested, none silently dropped
+    full = run.variance[:, :9]
     scale = full.max(axis=0)
     assert np.all(np.abs(b.total - full) <= 1e-9 * scale)
     live = full > 1e-6 * scale
@@ -46,7 +40,7 @@ def test_contributions_add_up_to_the_full_run(model, events):
     assert b.full is not None and np.allclose(b.full, full, rtol=1e-13, atol=0)
 
 
-@pytest.mark.parametrize("model", _models())
+@pytest.mark.parametrize("model", ["micron45", "exact"])
 @pytest.mark.parametrize("events", [(), HEADING_EVENTS], ids=["static", "events"])
 def test_each_row_is_a_single_source_run(model, events):
     scenario = lab_scenario(events=events, duration=5 * 3600.0, model=model)

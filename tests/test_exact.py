@@ -64,7 +64,24 @@ def test_earth_rotation_closed_form_is_expm():
             closed = earth_rotation(0.59, 7.292115e-5, t) @ np.asarray(gam)
             reference = expm(transport_matrix(0.59, 7.292115e-5) * t) @ np.asarray(gam)
             assert np.allclose(closed, reference, rtol=0, atol=1e-14)
-            assert np.array_equal(rsa_at(gam, 0.59, 7.292115e-5, t), closed)
+
+
+def test_rsa_at_is_an_inertially_fixed_vector_seen_from_the_earth():
+    """γ(t) keeps its length and its component along the earth axis, obeys γ̇ = −ω × γ, and comes
+    back after one sidereal day; all written from the physics, not from frames.earth_rotation."""
+    lat, rate = 0.59, 7.292115e-5
+    omega = rate * np.array([np.cos(lat), 0.0, -np.sin(lat)])  # earth rate in NED [rad/s]
+    day = 2 * np.pi / rate
+    for gam in ([0, 0, -1.0], [1.0, 0, 0], np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])):
+        gam = np.asarray(gam)
+        for t in (1000.0, 4000.0, 43200.0):
+            g, h = rsa_at(gam, lat, rate, t), 1.0
+            assert abs(np.linalg.norm(g) - 1.0) < 1e-15
+            assert abs(g @ omega - gam @ omega) < 1e-15 * rate
+            rate_of_change = (rsa_at(gam, lat, rate, t + h) - rsa_at(gam, lat, rate, t - h)) / (2 * h)
+            assert np.allclose(rate_of_change, -np.cross(omega, g), rtol=0, atol=1e-8 * rate)  # finite-difference error ~1e-13
+            assert not np.allclose(g, gam, rtol=0, atol=1e-3)  # it moves
+        assert np.allclose(rsa_at(gam, lat, rate, day), gam, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("angle", [90.0, 70.0])

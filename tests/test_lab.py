@@ -1,85 +1,84 @@
-"""The tests' lab builder (tests/lab.py) and the shipped lab scenario file are the same case.
+"""The tests' lab case (tests/lab.py): the shipped file, and overrides that reach the right field.
 
-Every field of the Scenario that reaches a model is compared, so a number changed in
-``scenarios/lab_anaheim.yaml``, ``models/mesg_nominal.yaml`` or ``tests/lab.py`` alone, or
-a new Scenario field that the builder does not set, fails here.
+``scenarios/lab_anaheim.yaml`` is the one definition of the laboratory case; its
+numbers are held by the golden files (tests/test_golden.py). Here: the file is
+the §3.3.3 geometry with every error source present, and every override of
+:func:`lab.lab_scenario` changes its own field and nothing else.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from lab import lab_scenario
-from micron_cov import load_scenario
+from lab import LAB_ERRORS, lab_document, lab_loaded, lab_scenario
 from micron_cov import sources as src
-from micron_cov.io.scenario import Scenario
-
-LAB_FILE = Path(__file__).resolve().parents[1] / "scenarios" / "lab_anaheim.yaml"
-#: Fields that say where a scenario came from, not what it is.
-BOOKKEEPING = {"notes", "document", "source"}
-#: Unit conversions of the file ("0.1 deg/hr/g", "33.835 deg") against SI products in Python: round-off only.
-RTOL = 4e-16
+from micron_cov.io.scenario import Scenario, scenario_from_dict
+from micron_cov.units import DEG_PER_HR, FT
 
 
-@pytest.fixture(scope="module")
-def pair():
-    return lab_scenario(), load_scenario(LAB_FILE)
+def test_the_file_is_the_section_3_3_3_case():
+    lab = lab_loaded()
+    assert lab.name == "lab_anaheim" and lab.model == "micron45"
+    assert lab.latitude == pytest.approx(np.radians(33.835), rel=1e-15)
+    assert np.array_equal(lab.gamma1, [0, 0, -1]) and np.array_equal(lab.gamma2, [1, 0, 0])  # up, north
+    assert np.allclose(lab.C_ML.T @ lab.C_ML, np.eye(3), rtol=0, atol=1e-15)
+    assert np.allclose(lab.C_ML, [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]],
+                       rtol=0, atol=2e-3)  # Eq. (3.3-8) as printed, orthonormalised
+    assert (lab.duration, lab.step) == (12 * 3600.0, 60.0)
+    assert set(lab.errors) == {b.key for b in src.BLOCKS}
+    assert all(np.all(v > 0) for v in lab.errors.values()), "the lab case has every source on every axis"
 
 
-def _close(a, b):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return a.shape == b.shape and np.allclose(a, b, rtol=RTOL, atol=0.0)
-
-
-def test_every_error_sigma_agrees(pair):
-    built, loaded = pair
-    assert set(built.errors) == set(loaded.errors) == {b.key for b in src.BLOCKS}
-    for key in built.errors:
-        assert _close(built.errors[key], loaded.errors[key]), f"{key}: {built.errors[key]} vs {loaded.errors[key]}"
-    assert all(np.any(v > 0) for k, v in loaded.errors.items()), "the lab case has every source"
-
-
-def test_correlation_times_and_mass_unbalance_agree(pair):
-    built, loaded = pair
-    assert set(built.correlation_times) == set(loaded.correlation_times)
-    for key in built.correlation_times:
-        assert _close(built.correlation_times[key], loaded.correlation_times[key]), key
-    assert _close(built.mass_unbalance_coefficient, loaded.mass_unbalance_coefficient)
-    assert loaded.mass_unbalance_coefficient > 0
-
-
-def test_site_attitude_rsas_and_time_agree(pair):
-    built, loaded = pair
-    assert _close(built.latitude, loaded.latitude)
-    assert _close(built.C_ML, loaded.C_ML)
-    assert _close(built.gamma1, loaded.gamma1) and _close(built.gamma2, loaded.gamma2)
-    assert (built.duration, built.step, built.output_step) == (loaded.duration, loaded.step, loaded.output_step)
-    assert (built.tau_vertical, built.zeta) == (loaded.tau_vertical, loaded.zeta)
-    assert built.constants == loaded.constants
-
-
-def test_every_other_field_agrees(pair):
-    """Name, model, events, output units and any field added to Scenario later."""
-    built, loaded = pair
-    compared = {"errors", "correlation_times", "mass_unbalance_coefficient", "latitude", "C_ML", "gamma1",
-                "gamma2", "duration", "step", "output_step", "tau_vertical", "zeta", "constants"}
+def test_the_document_loads_to_the_same_scenario():
+    again = scenario_from_dict(lab_document())
     for f in dataclasses.fields(Scenario):
-        if f.name in BOOKKEEPING | compared:
+        if f.name in ("notes", "document", "source"):
             continue
-        a, b = getattr(built, f.name), getattr(loaded, f.name)
-        if isinstance(a, np.ndarray):
-            assert _close(a, b), f.name
+        a, b = getattr(again, f.name), getattr(lab_loaded(), f.name)
+        if isinstance(a, dict):
+            assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a), f.name
         else:
-            assert a == b, f"{f.name}: {a!r} vs {b!r}"
+            assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
 
 
-def test_the_comparison_sees_a_change():
-    """One σ off by one part in 10¹⁵ more than round-off is a disagreement."""
-    built = lab_scenario()
-    errors = dict(built.errors, **{"altimeter.bias": built.errors["altimeter.bias"] * (1 + 1e-14)})
-    assert not _close(dataclasses.replace(built, errors=errors).errors["altimeter.bias"],
-                      load_scenario(LAB_FILE).errors["altimeter.bias"])
+OVERRIDES = {
+    "duration": (3600.0, lambda s: s.duration == 3600.0),
+    "step": (10.0, lambda s: s.step == 10.0),
+    "latitude": (0.5, lambda s: s.latitude == 0.5),
+    "model": ("exact", lambda s: s.model == "exact"),
+    "C_ML": (np.eye(3), lambda s: np.array_equal(s.C_ML, np.eye(3))),
+    "gamma2": ((0, 2, 0), lambda s: np.array_equal(s.gamma2, [0, 1, 0])),
+    "tau_drift": (7200.0, lambda s: np.array_equal(s.correlation_times["random_drift"], [7200.0] * 3)),
+    "tau_acc": (60.0, lambda s: np.array_equal(s.correlation_times["accelerometer.random"], [60.0] * 3)),
+    "events": (((100.0, np.eye(3)),), lambda s: len(s.events) == 1 and s.events[0].time == 100.0),
+    "mass_unbalance_coefficient": (0.0, lambda s: s.mass_unbalance_coefficient == 0.0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(OVERRIDES))
+def test_an_override_changes_its_field_only(name):
+    value, holds = OVERRIDES[name]
+    changed, lab = lab_scenario(**{name: value}), lab_loaded()
+    assert holds(changed) and not holds(lab)
+    touched = {"tau_drift": "correlation_times", "tau_acc": "correlation_times"}.get(name, name)
+    for f in dataclasses.fields(Scenario):
+        if f.name in (touched, "notes", "document", "source"):
+            continue
+        a, b = getattr(changed, f.name), getattr(lab, f.name)
+        if isinstance(a, dict):
+            assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a), f.name
+        else:
+            assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, f.name
+
+
+def test_errors_override_sets_the_given_blocks_and_zeroes_the_rest():
+    s = lab_scenario(errors={"altimeter.bias": 25 * FT, "mesg1.bias_drift": 0.02 * DEG_PER_HR})
+    assert np.array_equal(s.errors["altimeter.bias"], [25 * FT])
+    assert np.array_equal(s.errors["mesg1.bias_drift"], [0.02 * DEG_PER_HR] * 3)
+    assert all(not np.any(v) for k, v in s.errors.items() if k not in ("altimeter.bias", "mesg1.bias_drift"))
+    assert all(np.array_equal(LAB_ERRORS[k], v) for k, v in lab_loaded().errors.items())  # the file is untouched
+    with pytest.raises(KeyError, match="altimeter.bais"):
+        lab_scenario(errors={"altimeter.bais": 1.0})
