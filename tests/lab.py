@@ -15,14 +15,11 @@ import functools
 from pathlib import Path
 
 import numpy as np
-import yaml
-
 from micron_cov import load_scenario
 from micron_cov.io.scenario import AttitudeEvent
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB_FILE = ROOT / "scenarios" / "lab_anaheim.yaml"
-INSTRUMENTS_FILE = ROOT / "models" / "mesg_nominal.yaml"
 
 
 @functools.lru_cache(maxsize=1)
@@ -32,17 +29,16 @@ def lab_loaded():
 
 
 def lab_document():
-    """The parsed lab file as a fresh dict, its instrument path made absolute so it loads from anywhere.
+    """The lab case as a fresh, self-contained scenario document (a dict to modify).
 
     Returns
     -------
     dict
-        What ``yaml.safe_load`` gives for ``scenarios/lab_anaheim.yaml``, with
-        ``instruments`` pointing at ``models/mesg_nominal.yaml``.
+        ``Scenario.document`` of the shipped file: what the YAML loader read,
+        with the instrument file's errors merged in, so that
+        ``scenario_from_dict(lab_document())`` is the lab scenario.
     """
-    document = yaml.safe_load(LAB_FILE.read_text())
-    document["instruments"] = str(INSTRUMENTS_FILE)
-    return copy.deepcopy(document)
+    return copy.deepcopy(lab_loaded().document)
 
 
 #: 1σ of every error source of the lab scenario [SI], as loaded.

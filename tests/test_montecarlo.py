@@ -219,13 +219,10 @@ def test_time_varying_model_path(monkeypatch):
 
 
 def test_exact_model():
-    """The exact model, once its transition exists."""
-    pytest.importorskip("micron_cov.models.exact")
+    """The exact model's sampled histories against its own covariance."""
     sc = lab_scenario(duration=4 * 3600.0, model="exact")
-    try:
-        mc = monte_carlo(sc, 2000, seed=9)
-    except NotImplementedError:
-        pytest.skip("exact model has no transition yet")
+    mc = monte_carlo(sc, 2000, seed=9)
+    assert mc.covariance.model == "exact"
     assert_matches_covariance(mc)
 
 

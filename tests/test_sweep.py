@@ -2,94 +2,23 @@
 
 from __future__ import annotations
 
-import copy
 import csv
 
 import numpy as np
 import pytest
+import yaml
 from click.testing import CliRunner
 
-from conftest import make_scenario
-from micron_cov import sources as src
+from lab import lab_document, lab_scenario
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
 from micron_cov.engine.propagation import propagate
 from micron_cov.analysis.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
-from micron_cov.units import parse_quantity
-
-LAB_DOCUMENT = {
-    "name": "lab_anaheim", "model": "micron45",
-    "site": {"latitude": "33.835 deg"},
-    "attitude": {"C_ML": [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]},
-    "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
-    "time": {"duration": "12 hr", "step": "60 s"},
-    "vertical_channel": {"tau": "100 s", "zeta": 0.7},
-    "errors": {
-        "initial": {"psi": ["20 arcsec", "20 arcsec", "3 arcmin"], "velocity": ["0.1 ft/s"] * 3,
-                    "position": ["100 ft", "100 ft", "50 ft"]},
-        "mesg1": {"bias_drift": ["0.01 deg/hr"] * 3, "aro_scale_factor": ["0.1 mrad"] * 3},
-        "mesg2": {"bias_drift": ["0.01 deg/hr"] * 3, "aro_scale_factor": ["0.1 mrad"] * 3},
-        "mass_unbalance": {"coefficient": "0.1 deg/hr/g", "error": "0.001 deg/hr/g"},
-        "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
-        "accelerometer": {"bias": "50 ug", "scale_factor": "100 ppm",
-                          "random": {"sigma": "10 ug", "correlation_time": "10 min"}},
-        "altimeter": {"bias": "50 ft"},
-    },
-}
-
-_KINDS = {b.key: b.kind for b in src.BLOCKS}
+from micron_cov.io.scenario import scenario_from_dict
 
 
-def _get(doc, dotted):
-    node = doc
-    for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return None
-        node = node[part]
-    return node
-
-
-def _triad(value, kind, path):
-    items = value if isinstance(value, list) else [value] * 3
-    return [parse_quantity(v, kind, f"{path}[{i}]" if isinstance(value, list) else path) for i, v in enumerate(items)]
-
-
-def fake_loader(document, base_dir=None, source=None):
-    """A stand-in for scenario_from_dict covering the keys these tests sweep (units checked)."""
-    known = {"name", "model", "site", "attitude", "rsa", "time", "vertical_channel", "errors"}
-    for key in document:
-        if key not in known:
-            raise ScenarioError(key, "unknown key")
-    att = document["attitude"]
-    if "euler" in att:
-        e = att["euler"]
-        c = euler_to_dcm(*(parse_quantity(e[k], "angle", f"attitude.euler.{k}") for k in ("roll", "pitch", "heading")))
-    else:
-        c = att["C_ML"]
-    errors = {}
-    for b in src.BLOCKS:
-        dotted = f"{b.key}.sigma" if b.markov else b.key
-        value = _get(document["errors"], dotted)
-        if value is not None:
-            errors[b.key] = (_triad(value, b.kind, f"errors.{dotted}") if b.size == 3
-                             else parse_quantity(value, b.kind, f"errors.{dotted}"))
-    rd = _get(document["errors"], "random_drift.correlation_time") or "1 hr"
-    ar = _get(document["errors"], "accelerometer.random.correlation_time") or "10 min"
-    pg = _get(document["errors"], "mass_unbalance.coefficient") or "0 deg/hr/g"
-    from micron_cov.frames import nearest_rotation
-
-    return make_scenario(
-        errors, latitude=parse_quantity(document["site"]["latitude"], "angle", "site.latitude"),
-        C_ML=nearest_rotation(c), gamma1=document["rsa"]["gamma1"], gamma2=document["rsa"]["gamma2"],
-        duration=parse_quantity(document["time"]["duration"], "time", "time.duration"),
-        step=parse_quantity(document["time"]["step"], "time", "time.step"),
-        tau_drift=parse_quantity(rd, "time", "errors.random_drift.correlation_time"),
-        tau_acc=parse_quantity(ar, "time", "errors.accelerometer.random.correlation_time"),
-        mass_unbalance_coefficient=parse_quantity(pg, "rate_per_g", "errors.mass_unbalance.coefficient"))
-
-
-def _short(doc=LAB_DOCUMENT, duration="2 hr"):
-    d = copy.deepcopy(doc)
+def _short(duration="2 hr"):
+    d = lab_document()
     d["time"]["duration"] = duration
     return d
 
@@ -126,9 +55,9 @@ def test_bad_set_syntax_names_the_option(text, words):
 # --- document edits -----------------------------------------------------------------
 
 def test_triad_axis_and_all_axes():
-    doc = copy.deepcopy(LAB_DOCUMENT)
+    doc, lab = lab_document(), lab_document()
     apply_setting(doc, parse_set("errors.mesg1.bias_drift[0]=0.5 deg/hr"), "0.5 deg/hr")
-    assert doc["errors"]["mesg1"]["bias_drift"] == ["0.5 deg/hr", "0.01 deg/hr", "0.01 deg/hr"]
+    assert doc["errors"]["mesg1"]["bias_drift"] == ["0.5 deg/hr"] + lab["errors"]["mesg1"]["bias_drift"][1:]
     apply_setting(doc, parse_set("errors.accelerometer.bias[1]=5 ug"), "5 ug")
     assert doc["errors"]["accelerometer"]["bias"] == ["50 ug", "5 ug", "50 ug"]
     apply_setting(doc, parse_set("errors.mesg2.bias_drift=1 deg/hr"), "1 deg/hr")
@@ -136,15 +65,15 @@ def test_triad_axis_and_all_axes():
     del doc["errors"]["altimeter"]
     apply_setting(doc, parse_set("errors.altimeter.bias=5 ft"), "5 ft")
     assert doc["errors"]["altimeter"]["bias"] == "5 ft"
-    assert LAB_DOCUMENT["errors"]["mesg1"]["bias_drift"] == ["0.01 deg/hr"] * 3
+    assert lab_document() == lab  # the lab case itself is untouched
 
 
 def test_heading_on_a_C_ML_scenario_keeps_roll_and_pitch():
-    doc = copy.deepcopy(LAB_DOCUMENT)
+    doc = lab_document()
     apply_setting(doc, parse_set("attitude.euler.heading=90 deg"), "90 deg")
     assert set(doc["attitude"]) == {"euler"}
-    base = fake_loader(LAB_DOCUMENT).C_ML
-    turned = fake_loader(doc).C_ML
+    base = scenario_from_dict(lab_document()).C_ML
+    turned = scenario_from_dict(doc).C_ML
     rz = euler_to_dcm(0.0, 0.0, np.radians(90.0))
     h0 = np.arctan2(base[1, 0], base[0, 0])
     # same roll and pitch, heading replaced: C_new = R_z(90° − h0) C_old
@@ -155,12 +84,12 @@ def test_heading_on_a_C_ML_scenario_keeps_roll_and_pitch():
 def test_instrument_file_replaces_the_scenario_values(tmp_path):
     (tmp_path / "m.yaml").write_text('name: test\nerrors:\n  mesg1:\n    bias_drift: ["0.007 deg/hr", '
                                      '"0.007 deg/hr", "0.007 deg/hr"]\n')
-    doc = copy.deepcopy(LAB_DOCUMENT)
+    doc = lab_document()
     apply_setting(doc, parse_set("instruments=m.yaml"), "m.yaml", base_dir=tmp_path)
     assert "bias_drift" not in doc["errors"]["mesg1"] and doc["errors"]["mesg1"]["aro_scale_factor"]
     assert doc["instruments"] == str((tmp_path / "m.yaml").absolute())
     with pytest.raises(ScenarioError, match="instruments"):
-        apply_setting(copy.deepcopy(LAB_DOCUMENT), parse_set("instruments=nope.yaml"), "nope.yaml", tmp_path)
+        apply_setting(lab_document(), parse_set("instruments=nope.yaml"), "nope.yaml", tmp_path)
 
 
 # --- running points ------------------------------------------------------------------
@@ -171,20 +100,20 @@ def test_swept_sigma_reaches_the_model_linearly():
     doc["errors"]["mesg1"].pop("aro_scale_factor")
     for block in ("mesg2", "initial", "random_drift", "accelerometer", "altimeter", "mass_unbalance"):
         doc["errors"].pop(block)
-    pts = run_sweep(doc, settings, ["dr_E", "psi_N"], loader=fake_loader)
+    pts = run_sweep(doc, settings, ["dr_E", "psi_N"])
     assert [p.error for p in pts] == [None, None]
     # only MESG 1 drift is left: every RMS scales with its σ
     assert pts[1].outputs["dr_E"] == pytest.approx(2 * pts[0].outputs["dr_E"], rel=1e-12)
-    direct = propagate(fake_loader(doc)).rms_of("psi_N")[-1]
+    direct = propagate(scenario_from_dict(doc)).rms_of("psi_N")[-1]
     assert pts[0].outputs["psi_N"] == pytest.approx(direct, rel=1e-12)
 
 
 def test_latitude_sweep_moves_the_foucault_period():
     """North accelerometer bias: the Schuler velocity oscillation turns from north to east at Ω sin φ."""
-    doc = {**copy.deepcopy(LAB_DOCUMENT), "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}}
+    doc = {**lab_document(), "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}}
     doc["errors"] = {"accelerometer": {"bias": ["50 ug", "0 ug", "0 ug"]}}
     doc["time"]["duration"] = "16 hr"
-    pts = run_sweep(doc, [parse_set("site.latitude=30 deg,60 deg")], ["dv_N"], loader=fake_loader,
+    pts = run_sweep(doc, [parse_set("site.latitude=30 deg,60 deg")], ["dv_N"],
                     keep_results=True)
     measured = [_foucault_period(p.result) for p in pts]
     omega = 7.292115e-5
@@ -209,7 +138,7 @@ def _foucault_period(result):
 
 def test_a_failing_point_does_not_stop_the_rest():
     settings = [parse_set("site.latitude=10 deg,20 furlongs,30 deg,40")]
-    pts = run_sweep(_short(duration="1 hr"), settings, ["dr_N"], loader=fake_loader)
+    pts = run_sweep(_short(duration="1 hr"), settings, ["dr_N"])
     assert [p.error is None for p in pts] == [True, False, True, False]
     assert "site.latitude" in pts[1].error and "furlongs" in pts[1].error
     assert "missing unit" in pts[3].error
@@ -224,34 +153,25 @@ def test_unimplemented_loader_is_a_point_error():
     assert pts[0].error == "NotImplementedError"
 
 
-def test_real_loader_rebuilds_the_document_or_is_not_there_yet():
-    from micron_cov.io.scenario import scenario_from_dict
-
-    try:
-        scenario_from_dict(copy.deepcopy(LAB_DOCUMENT))
-    except NotImplementedError:
-        pytest.skip("scenario_from_dict not implemented on this branch")
+def test_a_swept_point_is_the_scenario_with_that_value():
+    """Each point, run from the edited document, equals the lab Scenario with the field replaced."""
     pts = run_sweep(_short(), [parse_set("site.latitude=20 deg,40 deg")], ["dr_N", "psi_D"])
-    fake = run_sweep(_short(), [parse_set("site.latitude=20 deg,40 deg")], ["dr_N", "psi_D"], loader=fake_loader)
-    for p, q in zip(pts, fake):
+    for p, lat in zip(pts, (20.0, 40.0)):
         assert p.error is None
-        assert p.outputs["dr_N"] == pytest.approx(q.outputs["dr_N"], rel=1e-9)
+        direct = propagate(lab_scenario(latitude=np.radians(lat), duration=2 * 3600.0))
+        assert p.outputs["dr_N"] == pytest.approx(direct.rms_of("dr_N")[-1], rel=1e-12)
+        assert p.outputs["psi_D"] == pytest.approx(direct.rms_of("psi_D")[-1], rel=1e-12)
+    assert pts[0].outputs["dr_N"] != pytest.approx(pts[1].outputs["dr_N"], rel=1e-3)
 
 
 # --- command line -------------------------------------------------------------------
 
 @pytest.fixture
-def lab_file(monkeypatch, tmp_path):
-    """A scenario file whose loading gives LAB_DOCUMENT; points validated by the fake loader."""
-    import micron_cov.io.scenario as scenario_module
-
+def lab_file(tmp_path):
+    """The lab case, one hour long, as a scenario file."""
     doc = _short(duration="1 hr")
-    scenario = fake_loader(doc)
-    object.__setattr__(scenario, "document", doc)
-    monkeypatch.setattr(scenario_module, "load_scenario", lambda path: scenario)
-    monkeypatch.setattr(scenario_module, "scenario_from_dict", fake_loader)
     path = tmp_path / "lab.yaml"
-    path.write_text("name: lab\n")
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 
 
