@@ -52,3 +52,72 @@ def make_scenario(errors=None, *, latitude=LAB_LATITUDE, C_ML=LAB_C_ML, gamma1=(
 @pytest.fixture
 def scenario_factory():
     return make_scenario
+
+
+class Work:
+    """What a command did, counted instead of timed: bytes read from files opened for reading,
+    characters the YAML reader advanced over, YAML events parsed, and propagations started."""
+
+    def __init__(self):
+        self.bytes_read = 0
+        self.yaml_chars = 0
+        self.yaml_events = 0
+        self.propagations = 0
+
+
+@pytest.fixture
+def work(monkeypatch):
+    """Count the work of whatever the test runs next (see :class:`Work`)."""
+    import builtins
+    import io
+
+    import yaml
+
+    from micron_cov.engine import propagation
+
+    counted = Work()
+    real_open = builtins.open
+
+    class CountingReader:
+        def __init__(self, stream):
+            self._stream = stream
+
+        def read(self, *args):
+            data = self._stream.read(*args)
+            counted.bytes_read += len(data)
+            return data
+
+        def __enter__(self):
+            self._stream.__enter__()
+            return self
+
+        def __exit__(self, *exc):
+            return self._stream.__exit__(*exc)
+
+        def __getattr__(self, name):
+            return getattr(self._stream, name)
+
+    def counting_open(file, mode="r", *args, **kwargs):
+        stream = real_open(file, mode, *args, **kwargs)
+        return CountingReader(stream) if "r" in mode and "+" not in mode else stream
+
+    def counting_forward(self, length=1):
+        counted.yaml_chars += length
+        return real_forward(self, length)
+
+    def counting_get_event(self):
+        counted.yaml_events += 1
+        return real_get_event(self)
+
+    def counting_propagate(*args, **kwargs):
+        counted.propagations += 1
+        return real_propagate(*args, **kwargs)
+
+    real_forward, real_get_event = yaml.reader.Reader.forward, yaml.parser.Parser.get_event
+    real_propagate = propagation.propagate
+    monkeypatch.setattr(builtins, "open", counting_open)
+    monkeypatch.setattr(io, "open", counting_open)
+    monkeypatch.setattr(yaml.reader.Reader, "forward", counting_forward)
+    monkeypatch.setattr(yaml.parser.Parser, "get_event", counting_get_event)
+    monkeypatch.setattr(propagation, "propagate", counting_propagate)
+    return counted

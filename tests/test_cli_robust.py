@@ -12,7 +12,6 @@ import json
 import math
 import os
 import signal
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +22,7 @@ from click.testing import CliRunner
 from micron_cov.cli import main
 from micron_cov.cli.check import euler_angles
 from micron_cov.frames import euler_to_dcm
+from micron_cov.io.scenario import MAX_BYTES, MAX_PARSED_NODES
 from micron_cov.units import ARCSEC, NM
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,16 +114,23 @@ HOSTILE = {
 }
 
 
+def assert_little_work(work, what):
+    """Refused before any propagation, having read at most one file's limit and parsed at most the
+    loader's node limit (a YAML value is at most two parser events: start and end)."""
+    assert work.propagations == 0, what
+    assert work.bytes_read <= 2 * (MAX_BYTES + 1), f"{what}: read {work.bytes_read} bytes"
+    assert work.yaml_chars <= MAX_BYTES, f"{what}: scanned {work.yaml_chars} characters"
+    assert work.yaml_events <= 2 * MAX_PARSED_NODES + 10, f"{what}: parsed {work.yaml_events} YAML events"
+
+
 @pytest.mark.parametrize("case", sorted(HOSTILE))
-def test_hostile_file_refused_quickly(tmp_path, case):
+def test_hostile_file_refused_after_bounded_work(tmp_path, case, work):
     make, fragment = HOSTILE[case]
     path = tmp_path / f"{case}.yaml"
     path.write_text(make(), encoding="utf-8", errors="surrogateescape")
-    start = time.perf_counter()
     result = run("propagate", path, "-o", tmp_path / "out")
-    elapsed = time.perf_counter() - start
     assert_refused(result, tmp_path, fragment)
-    assert elapsed < 0.8, f"{case} took {elapsed:.2f} s"
+    assert_little_work(work, case)
 
 
 def _with(path_keys, value):
@@ -152,21 +159,22 @@ NUMERIC = {
 
 
 @pytest.mark.parametrize("case", sorted(NUMERIC))
-def test_bad_numbers_name_their_key(tmp_path, case):
+def test_bad_numbers_name_their_key(tmp_path, case, work):
     keys, value, where, fragment = NUMERIC[case]
     doc = _with(keys, 0 if value == "BIG" else value)
     path = write_doc(tmp_path / "s.yaml", doc)
     if value == "BIG":  # a literal no float or default-limited int can hold
         text = path.read_text().replace("gamma1:\n  - 0\n", "gamma1:\n  - " + "9" * 5000 + "\n", 1)
         path.write_text(text.replace("gamma1: 0", "gamma1: [" + "9" * 5000 + ", 0, 0]"))
-    start = time.perf_counter()
     result = run("propagate", path, "-o", tmp_path / "out", "-q")
     if where is None:
         assert result.exit_code == 0, result.output
         assert json.loads((tmp_path / "out" / "summary.json").read_text())["checks"]["psd"]
+        assert work.propagations == 1
         return
     assert_refused(result, tmp_path, f"error: {where}: ", fragment)
-    assert time.perf_counter() - start < 0.8
+    assert_little_work(work, case)
+    assert work.yaml_events < 1000  # one pass over a scenario of a few hundred values
 
 
 def test_yaml_special_floats_refused_by_key(tmp_path):
