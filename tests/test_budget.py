@@ -40,7 +40,7 @@ def test_contributions_add_up_to_the_full_run(model, events):
     assert b.full is not None and np.allclose(b.full, full, rtol=1e-13, atol=0)
 
 
-@pytest.mark.parametrize("model", ["micron45", "exact"])
+@pytest.mark.parametrize("model", ["micron45", pytest.param("exact", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("events", [(), HEADING_EVENTS], ids=["static", "events"])
 def test_each_row_is_a_single_source_run(model, events):
     scenario = lab_scenario(events=events, duration=5 * 3600.0, model=model)
@@ -156,6 +156,7 @@ def test_budget_command_writes_the_contract(lab_file, tmp_path):
     assert "mesg1.bias_drift" in res.output
 
 
+@pytest.mark.slow
 def test_budget_plot_files(lab_file, tmp_path):
     from micron_cov.cli import main
 

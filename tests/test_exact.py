@@ -173,6 +173,7 @@ def test_magnus_is_fourth_order():
     assert 13.0 < errs[0] / errs[1] < 19.0  # 2⁴ = 16
 
 
+@pytest.mark.slow
 def test_covariance_against_ode_over_lab_run():
     """Factored propagation of the 12-h lab run vs a DOP853 solve of Ṗ = FP + PFᵀ + Q (rtol 1e-12)."""
     sc = lab()
@@ -201,6 +202,7 @@ def test_event_of_zero_rotation_changes_nothing():
     assert np.allclose(a.variance, b.variance, rtol=1e-12, atol=0.0)
 
 
+@pytest.mark.slow
 def test_event_equals_remainder_at_new_attitude():
     """After an event the run continues from P(t_e) with F(t) at the new attitude."""
     t_e, c_new = 3 * 3600.0, euler_to_dcm(0.1, -0.2, np.radians(120.0))
