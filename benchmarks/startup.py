@@ -14,8 +14,12 @@ that a loaded machine slows all of them alike), the wall time of
 (d) ``micron-cov propagate scenarios/lab_anaheim.yaml -o TMP -q`` minus the
     compute time the run reports (``summary.json`` → ``run.wall_time_s``),
 
+(e) the same as (d) with the unit memo turned off (``MICRON_COV_CACHE_DIR=""``,
+    so pint is imported and parses every unit; for comparison, no goal),
+
 and prints the median of each, its ratio to (a) and whether the ratio meets
-the goal: at most 1.3 × the bare imports. The ratios, not the seconds, are the
+the goal: at most 1.3 × the bare imports. (b)-(d) use the unit memo as a user's
+second and later runs do (the warm-up run writes it, in a temporary directory). The ratios, not the seconds, are the
 result: seconds depend on the machine and on how busy it is.
 """
 
@@ -66,11 +70,15 @@ def measure(repeats):
     # As after ``pip install``: modules load from bytecode (the warm-up run writes it).
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     cli = micron_cov_command()
+    memo_dir = tempfile.mkdtemp(prefix="micron-cov-startup-")
+    env["MICRON_COV_CACHE_DIR"] = memo_dir
+    no_memo = dict(env, MICRON_COV_CACHE_DIR="")
     cases = {
         "(a) bare imports": lambda i, tmp: timed([sys.executable, "-c", "import numpy, scipy.linalg, yaml, click"], env),
         "(b) micron-cov --help": lambda i, tmp: timed(cli + ["--help"], env),
         "(c) micron-cov check": lambda i, tmp: timed(cli + ["check", str(LAB)], env),
         "(d) propagate - compute": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"run{i}", env),
+        "(e) same, no unit memo": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"cold{i}", no_memo),
     }
     times = {name: [] for name in cases}
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,6 +87,7 @@ def measure(repeats):
         for i in range(repeats):
             for name, case in cases.items():
                 times[name].append(case(i, tmp))
+    shutil.rmtree(memo_dir, ignore_errors=True)
     return times
 
 
@@ -87,14 +96,14 @@ def report(times):
     bare = statistics.median(times["(a) bare imports"])
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"start-up, median of {len(times['(a) bare imports'])} interleaved runs; load average {load:.2f}")
-    print(f"{'case':<26}{'median [s]':>11}{'min [s]':>9}{'max [s]':>9}{'ratio':>8}  goal <= {GOAL}")
+    print(f"{'case':<27}{'median [s]':>11}{'min [s]':>9}{'max [s]':>9}{'ratio':>8}  goal <= {GOAL}")
     all_met = True
     for name, values in times.items():
         median = statistics.median(values)
         ratio = median / bare
-        verdict = "" if name.startswith("(a)") else ("met" if ratio <= GOAL else "NOT met")
+        verdict = "" if name[:3] in ("(a)", "(e)") else ("met" if ratio <= GOAL else "NOT met")
         all_met &= verdict != "NOT met"
-        print(f"{name:<26}{median:>11.3f}{min(values):>9.3f}{max(values):>9.3f}{ratio:>8.2f}  {verdict}")
+        print(f"{name:<27}{median:>11.3f}{min(values):>9.3f}{max(values):>9.3f}{ratio:>8.2f}  {verdict}")
     return all_met
 
 

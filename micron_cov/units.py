@@ -10,19 +10,34 @@ Conventions of the quantity strings, chosen for inertial navigation:
   50 micro-g and ``"0.1 deg/hr/g"`` a mass-unbalance coefficient.
 * ``nm`` is the nautical mile (1852 m), never the nanometre; ``kts`` the knot.
 * ``ppm``, ``mrad``, ``urad`` are accepted for dimensionless scale factors.
+
+pint parses every unit expression, with a registry of only the units above
+(:data:`DEFINITIONS`). Importing pint costs more than a whole laboratory run,
+so what pint made of each expression it accepted (SI factor, dimensionality)
+is remembered in a small JSON file, ``units-HASH.json`` in the user's cache
+directory: ``$MICRON_COV_CACHE_DIR``, else ``$XDG_CACHE_HOME/micron-cov``,
+else ``~/.cache/micron-cov``. The hash covers :data:`DEFINITIONS`, the
+spelling rewrites and the installed pint, so a change of any of them starts a
+new file; refused expressions are never remembered (pint words every error).
+``MICRON_COV_CACHE_DIR=""`` turns the file off.
 """
 
 from __future__ import annotations
 
+import atexit
+import hashlib
+import json
 import math
+import os
 import re
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from .errors import ScenarioError, nearest_name
 
-__all__ = ["parse_quantity", "unit_registry", "DEFINITIONS", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
+__all__ = ["parse_quantity", "unit_registry", "unit_memo_path", "DEFINITIONS", "DIMENSIONALITY_TEXT", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
 
 # SI value of one display unit -- written out so that writing results needs no
 # unit library, and so that tests can state tolerances in physical units.
@@ -128,9 +143,108 @@ def unit_registry():
     return ureg
 
 
+#: pint's spelling of each dimensionality in :data:`KINDS` (tests/test_units.py checks it).
+DIMENSIONALITY_TEXT = {
+    "[]": "dimensionless", "1/[time]": "1 / [time]", "[length]/[time]": "[length] / [time]",
+    "[length]": "[length]", "[length]/[time]**2": "[length] / [time] ** 2", "[time]": "[time]",
+    "[time]/[length]": "[time] / [length]",
+}
+_MEMO_LIMIT = 4096  # expressions remembered per file (a scenario has a few dozen)
+
+
+def unit_memo_path():
+    """The file remembering what pint made of each unit expression, or None when turned off.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``units-HASH.json`` in the cache directory (see the module docstring).
+    """
+    folder = os.environ.get("MICRON_COV_CACHE_DIR")
+    if folder is None:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        folder = os.path.join(base, "micron-cov")
+    if not folder:
+        return None
+    return Path(folder) / f"units-{_memo_key()}.json"
+
+
+@lru_cache(maxsize=1)
+def _memo_key():
+    """Hash of everything that decides pint's answers: definitions, rewrites, the installed pint."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("pint")
+    origin = spec.origin if spec and spec.origin else ""
+    try:
+        stamp = os.stat(origin).st_mtime_ns if origin else 0
+    except OSError:
+        stamp = 0
+    text = json.dumps([DEFINITIONS, sorted(_REWRITE.items()), origin, stamp])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+class _Memo:
+    """Unit expression → (SI factor, dimensionality), read once, written back at exit if it grew."""
+
+    def __init__(self):
+        self.path = unit_memo_path()
+        self.entries = self._read()
+        self.added = {}
+
+    def _read(self):
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8")) if self.path else {}
+        except (OSError, ValueError):
+            return {}
+        ok = isinstance(data, dict) and all(
+            isinstance(v, list) and len(v) == 2 and isinstance(v[0], float) and isinstance(v[1], str)
+            for v in data.values())
+        return data if ok else {}
+
+    def get(self, unit_text):
+        found = self.entries.get(unit_text)
+        return None if found is None else (found[0], found[1])
+
+    def add(self, unit_text, factor, dims):
+        if self.path is not None and len(self.entries) < _MEMO_LIMIT:
+            self.entries[unit_text] = self.added[unit_text] = [factor, dims]
+
+    def save(self):
+        """Merge what was added into the file (atomically); a cache that cannot be written is skipped."""
+        if not self.added:
+            return
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            merged = {**self._read(), **self.added}
+            tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps(merged, sort_keys=True), encoding="utf-8")
+            os.replace(tmp, self.path)
+            self.added = {}
+        except OSError:
+            pass
+
+
+@lru_cache(maxsize=1)
+def _memo():
+    memo = _Memo()
+    atexit.register(memo.save)
+    return memo
+
+
 @lru_cache(maxsize=4096)
 def _unit_si(unit_text):
-    """SI factor and dimensionality of a unit expression (cached)."""
+    """SI factor and dimensionality of a unit expression: remembered, else parsed by pint."""
+    found = _memo().get(unit_text)
+    if found is not None:
+        return found
+    factor, dims = _pint_unit_si(unit_text)
+    _memo().add(unit_text, factor, dims)
+    return factor, dims
+
+
+def _pint_unit_si(unit_text):
+    """SI factor and dimensionality of a unit expression, parsed by pint."""
     ureg = unit_registry()
     rewritten = _TOKEN.sub(lambda m: _REWRITE.get(m.group(0), m.group(0)), unit_text)
     quantity = ureg.Quantity(1.0, rewritten).to_base_units()
@@ -189,8 +303,7 @@ def parse_quantity(value, kind, path):
             raise ScenarioError(path, f"unknown unit '{unknown}' in {value!r}{_suggest(unknown)}") from None
         raise ScenarioError(path, f"cannot read the unit of {value!r}: {exc}") from None
     has_angle = any(t in _ANGLE_TOKENS for t in tokens)
-    wanted = unit_registry().get_dimensionality(dims) if dims != "[]" else None
-    dims_ok = (found_dims == "dimensionless") if wanted is None else (found_dims == str(wanted))
+    dims_ok = found_dims == DIMENSIONALITY_TEXT[dims]
     if not dims_ok or (needs_angle is True and not has_angle) or (needs_angle is False and has_angle):
         odd = next((t for t in tokens if t not in _KNOWN_TOKENS and t not in _ANGLE_TOKENS), None)
         hint = _suggest(odd) if odd else ""
@@ -210,7 +323,7 @@ def _show_number(value):
 
 def _is_undefined(token):
     try:
-        _unit_si(token)
+        _pint_unit_si(token)
         return False
     except Exception:
         return True

@@ -8,7 +8,16 @@ of that case.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
+
+# The unit memo (micron_cov.units) of a test run lives in a directory of its own, removed at the end;
+# subprocesses started by tests inherit it.
+if "MICRON_COV_CACHE_DIR" not in os.environ:
+    os.environ["MICRON_COV_CACHE_DIR"] = tempfile.mkdtemp(prefix="micron-cov-tests-")
+    atexit.register(shutil.rmtree, os.environ["MICRON_COV_CACHE_DIR"], True)
 
 # Small matrices: one BLAS thread, as the CLI runs (threads only add contention on 2 cores).
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):

@@ -1,5 +1,6 @@
 """The unit registry: what a scenario may spell, and that it agrees with pint's defaults."""
 
+import json
 import math
 
 import pint
@@ -65,3 +66,69 @@ def test_parse_quantity_si(text, kind, si):
 def test_bad_units_refused(text, kind, message):
     with pytest.raises(ScenarioError, match=message):
         units.parse_quantity(text, kind, "k")
+
+
+def test_dimensionality_texts_are_pints():
+    for dims, text in units.DIMENSIONALITY_TEXT.items():
+        got = "dimensionless" if dims == "[]" else str(units.unit_registry().get_dimensionality(dims))
+        assert got == text
+    assert {dims for dims, _, _ in units.KINDS.values()} <= set(units.DIMENSIONALITY_TEXT)
+
+
+# --- the memo of pint's answers -----------------------------------------------------------------
+@pytest.fixture
+def fresh_memo(tmp_path, monkeypatch):
+    """An empty memo directory, and no expression remembered in this process."""
+    monkeypatch.setenv("MICRON_COV_CACHE_DIR", str(tmp_path))
+    for cached in (units._memo, units._unit_si):
+        cached.cache_clear()
+    yield tmp_path
+    for cached in (units._memo, units._unit_si):
+        cached.cache_clear()
+
+
+def test_a_parsed_unit_is_remembered_and_read_back_without_pint(fresh_memo, monkeypatch):
+    assert units.parse_quantity("0.1 deg/hr/g", "rate_per_g", "k") == pytest.approx(4.94372370900905e-08, rel=1e-15)
+    units._memo().save()
+    memo = json.loads(units.unit_memo_path().read_text())
+    assert set(memo) == {"deg/hr/g"} and memo["deg/hr/g"][1] == "[time] / [length]"
+    # a new process: nothing in memory, and pint cannot be reached
+    units._memo.cache_clear(), units._unit_si.cache_clear()
+    monkeypatch.setattr(units, "unit_registry", lambda: pytest.fail("pint was asked again"))
+    assert units.parse_quantity("0.2 deg/hr/g", "rate_per_g", "k") == pytest.approx(9.8874474180181e-08, rel=1e-15)
+
+
+def test_a_refused_unit_is_never_remembered(fresh_memo):
+    with pytest.raises(ScenarioError, match="unknown unit 'parsec'"):
+        units.parse_quantity("5 parsec", "length", "k")
+    with pytest.raises(ScenarioError, match="wrong unit"):
+        units.parse_quantity("5 ft", "angle", "k")  # ft is remembered: a fact about ft, not a verdict
+    units._memo().save()
+    assert set(json.loads(units.unit_memo_path().read_text())) == {"ft"}
+
+
+def test_a_damaged_memo_is_ignored(fresh_memo):
+    path = units.unit_memo_path()
+    path.write_text('{"ft": [1.0, "[time]"], "m": "junk"}')  # one bad entry spoils the file
+    assert units.parse_quantity("2 ft", "length", "k") == pytest.approx(0.6096, rel=1e-15)
+    path.write_text("not json")
+    units._memo.cache_clear(), units._unit_si.cache_clear()
+    assert units.parse_quantity("2 ft", "length", "k") == pytest.approx(0.6096, rel=1e-15)
+
+
+def test_the_memo_file_changes_with_the_definitions(fresh_memo, monkeypatch):
+    before = units.unit_memo_path()
+    units._memo_key.cache_clear()
+    monkeypatch.setattr(units, "DEFINITIONS", units.DEFINITIONS.replace("ppb = 1e-9", "ppb = 1e-6"))
+    try:
+        assert units.unit_memo_path() != before
+    finally:
+        units._memo_key.cache_clear()
+
+
+def test_an_empty_cache_dir_turns_the_memo_off(fresh_memo, monkeypatch):
+    monkeypatch.setenv("MICRON_COV_CACHE_DIR", "")
+    assert units.unit_memo_path() is None
+    assert units.parse_quantity("3 ft", "length", "k") == pytest.approx(0.9144, rel=1e-15)
+    units._memo().save()
+    assert list(fresh_memo.iterdir()) == []
