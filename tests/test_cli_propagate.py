@@ -26,7 +26,6 @@ def run(args):
     return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
 
 
-@pytest.mark.slow
 def test_lab_run_writes_the_contract(tmp_path):
     out = tmp_path / "lab"
     res = run(["propagate", LAB, "-o", out, "--plot"])
