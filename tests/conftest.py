@@ -1,8 +1,23 @@
-"""Shared builders: scenarios made directly as objects, without YAML."""
+"""Shared set-up: one BLAS thread, and scenarios made directly as objects.
+
+:func:`make_scenario` builds a Scenario from SI numbers (every error source not
+given is zero); its site, attitude and RSAs default to the laboratory case,
+taken from ``scenarios/lab_anaheim.yaml`` (tests/lab.py), the one definition
+of that case.
+"""
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
+
+# The unit memo (micron_cov.units) of a test run lives in a directory of its own, removed at the end;
+# subprocesses started by tests inherit it.
+if "MICRON_COV_CACHE_DIR" not in os.environ:
+    os.environ["MICRON_COV_CACHE_DIR"] = tempfile.mkdtemp(prefix="micron-cov-tests-")
+    atexit.register(shutil.rmtree, os.environ["MICRON_COV_CACHE_DIR"], True)
 
 # Small matrices: one BLAS thread, as the CLI runs (threads only add contention on 2 cores).
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -15,11 +30,13 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 threadpool_limits(limits=1, user_api="blas")
 
 from micron_cov import sources as src  # noqa: E402
-from micron_cov.frames import nearest_rotation  # noqa: E402
 from micron_cov.io.scenario import AttitudeEvent, Constants, Scenario  # noqa: E402
 
-LAB_C_ML = nearest_rotation([[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]])
-LAB_LATITUDE = np.radians(33.835)
+from lab import lab_loaded  # noqa: E402
+
+#: The lab case's C_ML (Eq. 3.3-8, orthonormalised) and latitude [rad], as the shipped file gives them.
+LAB_C_ML = np.array(lab_loaded().C_ML)
+LAB_LATITUDE = lab_loaded().latitude
 
 
 def make_scenario(errors=None, *, latitude=LAB_LATITUDE, C_ML=LAB_C_ML, gamma1=(0, 0, -1), gamma2=(1, 0, 0),
@@ -44,3 +61,72 @@ def make_scenario(errors=None, *, latitude=LAB_LATITUDE, C_ML=LAB_C_ML, gamma1=(
 @pytest.fixture
 def scenario_factory():
     return make_scenario
+
+
+class Work:
+    """What a command did, counted instead of timed: bytes read from files opened for reading,
+    characters the YAML reader advanced over, YAML events parsed, and propagations started."""
+
+    def __init__(self):
+        self.bytes_read = 0
+        self.yaml_chars = 0
+        self.yaml_events = 0
+        self.propagations = 0
+
+
+@pytest.fixture
+def work(monkeypatch):
+    """Count the work of whatever the test runs next (see :class:`Work`)."""
+    import builtins
+    import io
+
+    import yaml
+
+    from micron_cov.engine import propagation
+
+    counted = Work()
+    real_open = builtins.open
+
+    class CountingReader:
+        def __init__(self, stream):
+            self._stream = stream
+
+        def read(self, *args):
+            data = self._stream.read(*args)
+            counted.bytes_read += len(data)
+            return data
+
+        def __enter__(self):
+            self._stream.__enter__()
+            return self
+
+        def __exit__(self, *exc):
+            return self._stream.__exit__(*exc)
+
+        def __getattr__(self, name):
+            return getattr(self._stream, name)
+
+    def counting_open(file, mode="r", *args, **kwargs):
+        stream = real_open(file, mode, *args, **kwargs)
+        return CountingReader(stream) if "r" in mode and "+" not in mode else stream
+
+    def counting_forward(self, length=1):
+        counted.yaml_chars += length
+        return real_forward(self, length)
+
+    def counting_get_event(self):
+        counted.yaml_events += 1
+        return real_get_event(self)
+
+    def counting_propagate(*args, **kwargs):
+        counted.propagations += 1
+        return real_propagate(*args, **kwargs)
+
+    real_forward, real_get_event = yaml.reader.Reader.forward, yaml.parser.Parser.get_event
+    real_propagate = propagation.propagate
+    monkeypatch.setattr(builtins, "open", counting_open)
+    monkeypatch.setattr(io, "open", counting_open)
+    monkeypatch.setattr(yaml.reader.Reader, "forward", counting_forward)
+    monkeypatch.setattr(yaml.parser.Parser, "get_event", counting_get_event)
+    monkeypatch.setattr(propagation, "propagate", counting_propagate)
+    return counted
