@@ -82,7 +82,7 @@ def work(monkeypatch):
 
     import yaml
 
-    from micron_cov.engine import propagation
+    from micron_cov.analysis import propagate as propagation
 
     counted = Work()
     real_open = builtins.open
