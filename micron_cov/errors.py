@@ -30,6 +30,18 @@ class ScenarioError(MicronCovError, ValueError):
         super().__init__(f"{path}: {message}" if path else message)
 
 
+class ArgumentTypeError(MicronCovError, TypeError):
+    """A function of the API was given an argument of the wrong type (a text where a Scenario belongs …)."""
+
+
+class SelectionError(MicronCovError, ValueError):
+    """An ``only`` selection of error sources names nothing, or a name that matches no source."""
+
+
+class ResourceError(MicronCovError, MemoryError):
+    """A run would not fit in memory or would take longer than the user allowed; refused before it starts."""
+
+
 class CovarianceError(MicronCovError, ArithmeticError):
     """The propagated covariance stopped being a valid covariance.
 
@@ -47,11 +59,42 @@ class CovarianceError(MicronCovError, ArithmeticError):
         super().__init__(f"covariance invalid at t = {time:.1f} s: {message}")
 
 
+#: Longest word for which a nearest name is looked for [characters]; longer input is not a misspelling.
+MAX_SUGGEST_LENGTH = 64
+#: Longest text echoed in a message [characters]; longer text is shortened with an ellipsis.
+MAX_ECHO = 60
+
+
+def shorten(text, limit=MAX_ECHO):
+    """``text`` cut to at most ``limit`` characters, with an ellipsis where it was cut.
+
+    Parameters
+    ----------
+    text : str
+        Anything the user typed that a message echoes.
+    limit : int
+        Largest length kept [characters].
+
+    Returns
+    -------
+    str
+        The text, or its start and end around ``…`` and the full length.
+    """
+    text = str(text)
+    if len(text) <= limit:
+        return text
+    head = max(1, limit - 30)
+    return f"{text[:head]}…{text[-10:]} ({len(text)} characters)"
+
+
 def nearest_name(word, options, max_distance=None):
     """The option a misspelt word most likely meant, or None.
 
     Ranks by edit distance with adjacent transpositions counted as one edit
-    (``stie`` → ``site``, not ``time``), then by difflib's similarity.
+    (``stie`` → ``site``, not ``time``), then by difflib's similarity. The cost
+    is bounded: a word longer than :data:`MAX_SUGGEST_LENGTH` gets no
+    suggestion, and options whose length differs from the word's by more than
+    the largest distance are not scored (their distance cannot be smaller).
 
     Parameters
     ----------
@@ -70,11 +113,13 @@ def nearest_name(word, options, max_distance=None):
     import difflib
 
     options = list(options)
-    if not options or not isinstance(word, str):
+    if not options or not isinstance(word, str) or len(word) > MAX_SUGGEST_LENGTH:
         return None
     limit = max(2, len(word) // 3) if max_distance is None else max_distance
     scored = [(_osa_distance(word.lower(), o.lower()), -difflib.SequenceMatcher(None, word, o).ratio(), o)
-              for o in options]
+              for o in options if isinstance(o, str) and abs(len(o) - len(word)) <= limit]
+    if not scored:
+        return None
     best = min(scored)
     return best[2] if best[0] <= limit else None
 

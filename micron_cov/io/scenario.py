@@ -30,31 +30,27 @@ from __future__ import annotations
 
 import copy
 import math
-import re
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
-import yaml
 
-from ..errors import ScenarioError, nearest_name
+from ..errors import ArgumentTypeError, ScenarioError
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from ..units import KINDS, parse_quantity
+from .schema import (NONNEG, POSITIVE, Choice, ListOf, Numbers, Paths, PositiveNumber, Quantity, Section, Text,
+                     Triad, check_depth, describe, walk)
+from .yaml_safe import check_path, read_yaml
 
-__all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "SCHEMA"]
+__all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
+           "SCHEMA", "ERRORS", "INSTRUMENT", "Quantity", "Triad"]
 
 # --- limits ------------------------------------------------------------------
-MAX_BYTES = 1024 * 1024  # largest scenario or instrument file [bytes] (a scenario is a few kB)
-MAX_LINES = 50_000  # lines per file, counted before parsing
-MAX_PARSED_NODES = 20_000  # YAML nodes composed per file before aliases (a scenario has a few hundred)
-MAX_INT_DIGITS = 400  # longer integer literals exceed any float (1.8e308); kept as a marker, never converted
-MAX_DEPTH = 20  # deepest nesting of mappings and lists (a scenario needs 7)
-MAX_ALIASES = 100  # YAML aliases per file
-MAX_NODES = 100_000  # YAML nodes per file, aliases expanded (billion laughs)
 MAX_STEPS = 50_000_000  # output steps per run
+POLE_LIMIT = math.pi / 2 - 1e-12  # largest |latitude| accepted [rad]; the level frame is undefined at a pole
 ORTHONORMAL_TOL = 1e-12  # largest |CᵀC − I| accepted as a rotation unchanged [-]
 NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
 PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
@@ -67,128 +63,6 @@ DISPLAY_UNITS = {
     "dr": ("nm", "ft", "m", "km"),
 }
 DEFAULTS = {"model": "micron45", "tau": 100.0, "zeta": 0.7}  # tau [s], zeta [-]
-ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
-
-
-# --- value specifications -------------------------------------------------------
-@dataclass(frozen=True)
-class Quantity:
-    """One quantity string of a :data:`micron_cov.units.KINDS` kind; ``sign`` is any, nonneg or positive."""
-
-    kind: str
-    sign: str = ANY
-    required: bool = False
-
-    def expects(self):
-        return KINDS[self.kind][2]
-
-    def convert(self, value, path):
-        return _quantity(value, self.kind, self.sign, path)
-
-
-@dataclass(frozen=True)
-class Triad:
-    """Three quantity strings (one per axis), or one string for all three axes."""
-
-    kind: str
-    sign: str = ANY
-    required: bool = False
-
-    def expects(self):
-        return f"a list of 3 values, each {KINDS[self.kind][2]} (or one value for all three axes)"
-
-    def convert(self, value, path):
-        return _triad(value, self.kind, self.sign, path)
-
-
-@dataclass(frozen=True)
-class Numbers:
-    """Bare numbers in a nested list of ``shape`` (3,) or (3, 3)."""
-
-    shape: tuple
-    required: bool = False
-
-    def expects(self):
-        return "a list of 3 numbers" if len(self.shape) == 1 else "a 3x3 matrix: a list of 3 rows of 3 numbers"
-
-    def convert(self, value, path):
-        return _numbers(value, self.shape, path)
-
-
-@dataclass(frozen=True)
-class PositiveNumber:
-    """A bare positive number (no unit)."""
-
-    required: bool = False
-
-    def expects(self):
-        return "a positive number without a unit, such as 0.7"
-
-    def convert(self, value, path):
-        return _positive_number(value, path)
-
-
-@dataclass(frozen=True)
-class Text:
-    """Free text."""
-
-    required: bool = False
-
-    def expects(self):
-        return "text"
-
-    def convert(self, value, path):
-        return _text(value, path)
-
-
-@dataclass(frozen=True)
-class Choice:
-    """One of a few words."""
-
-    options: tuple
-    required: bool = False
-
-    def expects(self):
-        return "one of " + ", ".join(f"'{o}'" for o in self.options)
-
-    def convert(self, value, path):
-        return _choice(value, self.options, path)
-
-
-@dataclass(frozen=True)
-class Paths:
-    """A file path, or a list of file paths; converted to a list of (key path, file path)."""
-
-    required: bool = False
-
-    def expects(self):
-        return "a file path or a list of file paths"
-
-    def convert(self, value, path):
-        return _paths(value, path)
-
-
-@dataclass(frozen=True)
-class Section:
-    """A mapping with the keys of ``fields``; ``one_of``: keys of which exactly one must be given."""
-
-    fields: dict
-    required: bool = False
-    one_of: tuple = ()
-
-    def expects(self):
-        return "a mapping with keys " + ", ".join(self.fields)
-
-
-@dataclass(frozen=True)
-class ListOf:
-    """A list whose every item is ``item``."""
-
-    item: object
-    required: bool = False
-
-    def expects(self):
-        return "a list"
 
 
 # --- the file format ---------------------------------------------------------------
@@ -421,10 +295,40 @@ def load_scenario(path):
     ------
     ScenarioError
         With the key path and what was expected, for any malformed input; with an
-        empty path for whole-file problems (missing, unreadable, too large, invalid YAML).
+        empty path for whole-file problems (missing, unreadable, not a regular file,
+        too large, invalid YAML).
+    ArgumentTypeError
+        If ``path`` is not a str or path-like.
     """
-    document = _read_yaml(path, "")
+    path = check_path(path, "load_scenario")
+    document = read_yaml(path, "")
     return scenario_from_dict(document, base_dir=Path(path).parent, source=str(path))
+
+
+def require_scenario(obj, where):
+    """Refuse anything but a :class:`Scenario` with the library's own error.
+
+    Parameters
+    ----------
+    obj : object
+        What the caller passed as a scenario.
+    where : str
+        The function or argument it was passed to, for the message.
+
+    Returns
+    -------
+    Scenario
+        ``obj``, unchanged.
+
+    Raises
+    ------
+    ArgumentTypeError
+        If ``obj`` is not a Scenario (a path is pointed to :func:`load_scenario`).
+    """
+    if isinstance(obj, Scenario):
+        return obj
+    hint = " (load it first with micron_cov.load_scenario)" if isinstance(obj, (str, os.PathLike)) else ""
+    raise ArgumentTypeError(f"{where}: expected a Scenario, got {type(obj).__name__}{hint}")
 
 
 def scenario_from_dict(document, base_dir=None, source=None):
@@ -452,343 +356,13 @@ def scenario_from_dict(document, base_dir=None, source=None):
     """
     if not isinstance(document, dict):
         raise ScenarioError("", f"expected a mapping at the top level (keys {', '.join(SCHEMA.fields)}), "
-                                f"got {_describe(document)}")
-    _check_depth(document, "", 1)
-    own = _walk(document, SCHEMA, "")
+                                f"got {describe(document)}")
+    check_depth(document, "", 1)
+    own = walk(document, SCHEMA, "")
     notes = []
     merged = _merge_instruments(document, own.get("instruments"), base_dir, notes)
-    values = _walk(merged, SCHEMA, "") if "instruments" in own else own
+    values = walk(merged, SCHEMA, "") if "instruments" in own else own
     return _build(values, merged, source, notes)
-
-
-# --- reading YAML safely ---------------------------------------------------------
-class _LimitError(yaml.MarkedYAMLError):
-    """A YAML file exceeds one of the loader's limits."""
-
-
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with limits on nesting and aliases, no duplicate keys, and YAML 1.2 floats."""
-
-    yaml_implicit_resolvers = {
-        first: [r for r in resolvers if r[0] != "tag:yaml.org,2002:float"]
-        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-    }
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self._depth = 0
-        self._aliases = 0
-        self._nodes = 0
-
-    def compose_node(self, parent, index):
-        mark = self.peek_event().start_mark
-        self._nodes += 1
-        if self._nodes > MAX_PARSED_NODES:
-            raise _LimitError(None, None, f"more than {MAX_PARSED_NODES} YAML values; a scenario has a few hundred",
-                              mark)
-        if self.check_event(yaml.AliasEvent):
-            self._aliases += 1
-            if self._aliases > MAX_ALIASES:
-                raise _LimitError(None, None, f"more than {MAX_ALIASES} YAML aliases", mark)
-        self._depth += 1
-        try:
-            if self._depth > MAX_DEPTH:
-                raise _LimitError(None, None, f"nested deeper than {MAX_DEPTH} levels", mark)
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge" or not isinstance(key_node, yaml.ScalarNode):
-                continue
-            if key_node.value in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key '{key_node.value}'", key_node.start_mark)
-            seen.add(key_node.value)
-        return super().construct_mapping(node, deep=deep)
-
-
-    def construct_yaml_int(self, node):
-        """An integer; one too long to be a finite float becomes a :class:`_HugeInt` marker, never converted."""
-        digits = len(node.value.replace("_", "").lstrip("+-"))
-        if digits > MAX_INT_DIGITS:
-            return _HugeInt.marker(digits, node.value.startswith("-"))
-        return super().construct_yaml_int(node)
-
-
-class _HugeInt(int):
-    """Stands for an integer literal of ``digits`` digits (> MAX_INT_DIGITS) without converting it.
-
-    Its value is ±10**MAX_INT_DIGITS, which no float holds, so every check that
-    needs a finite number refuses it with the key path; ``digits`` keeps the
-    length for the message.
-    """
-
-    digits = 0
-
-    @classmethod
-    def marker(cls, digits, negative):
-        value = cls(-(10**MAX_INT_DIGITS) if negative else 10**MAX_INT_DIGITS)
-        value.digits = digits
-        return value
-
-
-_Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                    |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
-                    |[-+]?\.(?:inf|Inf|INF)
-                    |\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."),
-)
-
-
-def _read_yaml(path, where):
-    """Parse one YAML file into Python objects; ``where`` is the key path used in errors."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as stream:
-            data = stream.read(MAX_BYTES + 1)
-    except FileNotFoundError:
-        raise ScenarioError(where, f"file not found: {path}") from None
-    except IsADirectoryError:
-        raise ScenarioError(where, f"expected a YAML file, got the directory {path}") from None
-    except OSError as exc:
-        raise ScenarioError(where, f"cannot read {path}: {exc.strerror or exc}") from None
-    if len(data) > MAX_BYTES:
-        raise ScenarioError(where, f"{path} is larger than {MAX_BYTES // 2**20} MB; a scenario is a few kB")
-    lines = data.count(b"\n")
-    if lines > MAX_LINES:
-        raise ScenarioError(where, f"{path} has {lines} lines, more than {MAX_LINES}; a scenario is a few hundred")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(where, f"expected UTF-8 text in {path}, got byte {data[exc.start]:#04x} "
-                                   f"at offset {exc.start}") from None
-    return _parse_yaml(text, path, where)
-
-
-def _parse_yaml(text, path, where):
-    try:
-        loader = _Loader(text)  # the reader already refuses control characters here
-    except yaml.reader.ReaderError as exc:
-        raise ScenarioError(where, f"invalid YAML in {path} at character {exc.position}: "
-                                   f"control character #x{exc.character:04x} is not allowed") from None
-    try:
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        _measure(node, 1, {})
-        return loader.construct_document(node)
-    except _LimitError as exc:
-        raise ScenarioError(where, f"refused {path}{_at(exc.problem_mark)}: {exc.problem}") from None
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        what = f"{exc.context}, {exc.problem}" if exc.context else exc.problem
-        raise ScenarioError(where, f"invalid YAML in {path}{_at(mark)}: {what}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(where, f"invalid YAML in {path}: {exc}") from None
-    except ScenarioError:
-        raise
-    except ValueError as exc:  # e.g. an integer longer than Python converts
-        raise ScenarioError(where, f"cannot read a value in {path}: {exc}") from None
-    finally:
-        loader.dispose()
-
-
-def _at(mark):
-    return f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-
-
-def _measure(node, depth, memo):
-    """Expanded (size, height) of a composed YAML node, counting an alias at every use."""
-    key = id(node)
-    if key in memo and memo[key] is None:
-        raise _LimitError(None, None, "a YAML alias refers to its own ancestor", node.start_mark)
-    if key not in memo:
-        memo[key] = None
-        children = node.value if isinstance(node, yaml.SequenceNode) else (
-            [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else [])
-        size, height = 1, 0
-        for child in children:
-            child_size, child_height = _measure(child, depth + 1, memo)
-            size, height = size + child_size, max(height, child_height + 1)
-        memo[key] = (size, height)
-    size, height = memo[key]
-    if depth + height > MAX_DEPTH:
-        raise _LimitError(None, None, f"nested deeper than {MAX_DEPTH} levels (aliases expanded)", node.start_mark)
-    if size > MAX_NODES:
-        raise _LimitError(None, None, f"more than {MAX_NODES} values with aliases expanded", node.start_mark)
-    return size, height
-
-
-def _check_depth(value, path, depth):
-    """Refuse documents nested deeper than MAX_DEPTH (also catches self-referencing dicts)."""
-    if depth > MAX_DEPTH:
-        raise ScenarioError(path, f"nested deeper than {MAX_DEPTH} levels; a scenario needs at most 7")
-    if isinstance(value, dict):
-        for key, sub in value.items():
-            _check_depth(sub, _join(path, key), depth + 1)
-    elif isinstance(value, list):
-        for i, sub in enumerate(value):
-            _check_depth(sub, f"{path}[{i}]", depth + 1)
-
-
-# --- walking the schema ---------------------------------------------------------------
-def _walk(value, spec, path):
-    """Check ``value`` against ``spec`` and return it converted (sections as dicts of present keys)."""
-    if isinstance(spec, Section):
-        return _walk_section(value, spec, path)
-    if isinstance(spec, ListOf):
-        if not isinstance(value, list):
-            raise ScenarioError(path, f"expected a list, got {_describe(value)}")
-        return [_walk(item, spec.item, f"{path}[{i}]") for i, item in enumerate(value)]
-    return spec.convert(value, path)
-
-
-def _walk_section(value, spec, path):
-    if not isinstance(value, dict):
-        raise ScenarioError(path, f"expected {spec.expects()}, got {_describe(value)}")
-    for key in value:
-        _check_key(key, spec, path)
-    given = [key for key in spec.one_of if key in value]
-    if spec.one_of and len(given) != 1:
-        found = "both" if given else "neither"
-        raise ScenarioError(path, f"expected exactly one of {' or '.join(spec.one_of)}, got {found}")
-    out = {}
-    for key, sub in spec.fields.items():
-        sub_path = _join(path, key)
-        present = value.get(key) is not None or (key in value and not isinstance(sub, (Section, ListOf)))
-        if present:
-            out[key] = _walk(value[key], sub, sub_path)
-        elif sub.required:
-            raise ScenarioError(sub_path, f"missing: expected {sub.expects()}")
-    return out
-
-
-def _check_key(key, spec, path):
-    if not isinstance(key, str):
-        raise ScenarioError(path, f"expected keys that are text ({', '.join(spec.fields)}), got {_describe(key)}")
-    if key not in spec.fields:
-        close = nearest_name(key, spec.fields) if isinstance(key, str) else None
-        hint = f" (did you mean '{close}'?)" if close else f"; expected one of: {', '.join(spec.fields)}"
-        raise ScenarioError(_join(path, key), f"unknown key{hint}")
-
-
-def _join(path, key):
-    key = key if isinstance(key, str) else f"<{type(key).__name__} key>"
-    return f"{path}.{key}" if path else key
-
-
-def _describe(value):
-    """A short description of a found value, for error messages (never a huge repr)."""
-    if value is None:
-        return "nothing (null)"
-    if isinstance(value, bool):
-        return f"the boolean {str(value).lower()}"
-    if isinstance(value, int):
-        if abs(value) < 10**15:
-            return f"the number {value}"
-        digits = getattr(value, "digits", 0) or int(value.bit_length() * math.log10(2)) + 1
-        return f"an integer of about {digits} digits"
-    if isinstance(value, float):
-        return f"the number {value!r}"
-    if isinstance(value, str):
-        return f"the text {value if len(value) <= 60 else value[:57] + '...'!r}"
-    if isinstance(value, list):
-        return f"a list of {len(value)} item{'s' if len(value) != 1 else ''}"
-    if isinstance(value, dict):
-        return "a mapping"
-    return f"a value of type {type(value).__name__}"
-
-
-# --- leaf converters -------------------------------------------------------------------
-def _quantity(value, kind, sign, path):
-    """SI value of one quantity string, checked for sign."""
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
-        raise ScenarioError(path, f"missing unit: expected {KINDS[kind][2]}, got {_describe(value)}")
-    si = parse_quantity(value, kind, path)
-    if sign == NONNEG and si < 0:
-        raise ScenarioError(path, f"expected a 1σ value >= 0, got {value!r}")
-    if sign == POSITIVE and not si > 0:
-        raise ScenarioError(path, f"expected a positive {kind}, got {value!r}")
-    return si
-
-
-def _triad(value, kind, sign, path):
-    """Three SI values [SI], from a list of three strings or one string for all axes."""
-    if not isinstance(value, list):
-        return np.full(3, _quantity(value, kind, sign, path))
-    if len(value) != 3:
-        raise ScenarioError(path, f"expected a list of 3 values (one per axis) or one value for all three, "
-                                  f"got {_describe(value)}")
-    return np.array([_quantity(item, kind, sign, f"{path}[{i}]") for i, item in enumerate(value)])
-
-
-def _numbers(value, shape, path):
-    """Nested list of bare numbers of ``shape`` as a float array."""
-    if not shape:
-        return _number(value, path)
-    what = "numbers" if len(shape) == 1 else f"rows of {shape[1]} numbers"
-    if not isinstance(value, list) or len(value) != shape[0]:
-        raise ScenarioError(path, f"expected a list of {shape[0]} {what}, got {_describe(value)}")
-    return np.array([_numbers(item, shape[1:], f"{path}[{i}]") for i, item in enumerate(value)])
-
-
-def _number(value, path):
-    """A finite bare number (bool and text refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        hint = " (remove the quotes)" if isinstance(value, str) and _looks_numeric(value) else ""
-        raise ScenarioError(path, f"expected a number, got {_describe(value)}{hint}")
-    try:
-        number = float(value)
-    except OverflowError:
-        raise ScenarioError(path, f"expected a finite number, got {_describe(value)}") from None
-    if not math.isfinite(number):
-        raise ScenarioError(path, f"expected a finite number, got {_describe(value)}")
-    return number
-
-
-def _looks_numeric(text):
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False
-
-
-def _positive_number(value, path):
-    number = _number(value, path)
-    if not number > 0:
-        raise ScenarioError(path, f"expected a positive number, got {_describe(value)}")
-    return number
-
-
-def _text(value, path):
-    if not isinstance(value, str):
-        raise ScenarioError(path, f"expected text (quote it), got {_describe(value)}")
-    return value
-
-
-def _choice(value, options, path):
-    if isinstance(value, str) and value in options:
-        return value
-    close = nearest_name(value, options) if isinstance(value, str) else None
-    hint = f" (did you mean '{close}'?)" if close else ""
-    raise ScenarioError(path, f"expected one of {', '.join(options)}, got {_describe(value)}{hint}")
-
-
-def _paths(value, path):
-    """[(key path, file path)] from one path or a list of paths."""
-    items = [(path, value)] if not isinstance(value, list) else [(f"{path}[{i}]", v) for i, v in enumerate(value)]
-    for where, item in items:
-        if not isinstance(item, str) or not item.strip():
-            raise ScenarioError(where, f"expected a file path, got {_describe(item)}")
-    return items
 
 
 # --- instrument files ------------------------------------------------------------------
@@ -810,15 +384,15 @@ def _merge_instruments(document, paths, base_dir, notes):
 
 def _load_instrument(file, where, base_dir):
     """The validated document of one instrument error-model file."""
-    path = Path(file)
+    path = Path(check_path(file, where))
     if not path.is_absolute():
         path = Path(base_dir if base_dir is not None else Path.cwd()) / path
-    document = _read_yaml(path, where)
+    document = read_yaml(path, where)
     if not isinstance(document, dict):
-        raise ScenarioError(where, f"expected {path} to hold {INSTRUMENT.expects()}, got {_describe(document)}")
+        raise ScenarioError(where, f"expected {path} to hold {INSTRUMENT.expects()}, got {describe(document)}")
     try:
-        _check_depth(document, where, 1)
-        _walk(document, INSTRUMENT, where)
+        check_depth(document, where, 1)
+        walk(document, INSTRUMENT, where)
     except ScenarioError as exc:
         raise ScenarioError(exc.path, f"{exc.message} (in {path})") from None
     return document
@@ -878,10 +452,11 @@ def _frozen(array):
 
 def _latitude(latitude):
     """Latitude [rad], strictly inside (−90°, 90°): the north-slaved frame is undefined at a pole."""
-    if not abs(latitude) < math.pi / 2 - 1e-12:
-        raise ScenarioError("site.latitude", f"expected a latitude strictly between -90 deg and 90 deg "
-                                             f"(the north-slaved level frame is undefined at the poles), "
-                                             f"got {math.degrees(latitude):.12g} deg")
+    if not abs(latitude) < POLE_LIMIT:
+        raise ScenarioError("site.latitude", f"expected a latitude strictly between -90 deg and 90 deg, at most "
+                                             f"{math.degrees(POLE_LIMIT)!r} deg from the equator (the north-slaved "
+                                             f"level frame is undefined at the poles), got "
+                                             f"{math.degrees(latitude)!r} deg")
     return latitude
 
 
