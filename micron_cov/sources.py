@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Block", "Source", "BLOCKS", "CONSTANT_BLOCKS", "MARKOV_BLOCKS", "constant_sources",
-           "markov_sources", "all_sources", "select_sources", "N_CONSTANTS", "N_MARKOV"]
+           "markov_sources", "all_sources", "select_sources", "require_raw_covariance", "N_CONSTANTS", "N_MARKOV"]
 
 
 @dataclass(frozen=True)
@@ -212,40 +212,90 @@ def source_names():
 
 
 def select_sources(selection):
-    """Resolve ``--only`` names to a set of source names.
+    """Resolve ``--only`` names (or the API's ``only``) to a set of source names.
 
     Parameters
     ----------
-    selection : str or sequence of str
-        Comma-separated names: sources (``mesg1.bias_drift.x``), block keys
-        (``accelerometer.bias``), key prefixes (``mesg1``) or group names (``aro``).
+    selection : str or iterable of str
+        Names: sources (``mesg1.bias_drift.x``), block keys (``accelerometer.bias``),
+        key prefixes (``mesg1``) or group names (``aro``); a str is split at commas.
 
     Returns
     -------
     frozenset of str
-        The selected source names.
+        The selected source names (never empty).
 
     Raises
     ------
-    ValueError
-        If a name matches nothing (the message suggests the nearest).
+    SelectionError
+        If no name is given, a name is empty, or a name matches nothing (the
+        message suggests the nearest). It is a ValueError.
+    ArgumentTypeError
+        If ``selection`` or one of its items is not text.
     """
-    from .errors import nearest_name
+    from .errors import ArgumentTypeError, SelectionError, nearest_name, shorten
 
     if isinstance(selection, str):
-        selection = [s for s in selection.split(",")]
+        selection = selection.split(",")
+    elif isinstance(selection, (bytes, dict)) or not hasattr(selection, "__iter__"):
+        raise ArgumentTypeError(f"only: expected source names (a str or a list of str), "
+                                f"got {type(selection).__name__}")
+    items = list(selection)
+    if not items or all(isinstance(s, str) and not s.strip() for s in items):
+        raise SelectionError("expected at least one error source name (e.g. mesg1.bias_drift.x, aro), got none")
     names, prefixes = source_names()
-    groups = {b.group for b in BLOCKS}
     chosen = set()
-    for item in (s.strip() for s in selection):
+    for position, item in enumerate(items):
+        if not isinstance(item, str):
+            raise ArgumentTypeError(f"only: expected source names (str), got {type(item).__name__} "
+                                    f"at position {position}")
+        item = item.strip()
         if not item:
-            continue
-        hit = {n for n in names if n == item or n.startswith(item + ".")}
-        if item in groups:
-            hit |= {n for b in BLOCKS if b.group == item for n in b.names}
+            raise SelectionError(f"empty source name at position {position + 1} of the list")
+        hit = _matching(item, names)
         if not hit:
             close = nearest_name(item, list(names) + list(prefixes))
             hint = f" (did you mean '{close}'?)" if close else ""
-            raise ValueError(f"unknown error source '{item}'{hint}")
+            raise SelectionError(f"unknown error source '{shorten(item)}'{hint}")
         chosen |= hit
     return frozenset(chosen)
+
+
+def _matching(item, names):
+    """Source names that ``item`` selects: the name itself, a key prefix, or a group."""
+    hit = {n for n in names if n == item or n.startswith(item + ".")}
+    return hit | {n for b in BLOCKS if b.group == item for n in b.names}
+
+
+def require_raw_covariance(p_raw):
+    """A covariance of the 29 raw constants given through the API, checked for shape and finiteness.
+
+    Parameters
+    ----------
+    p_raw : array_like, shape (29, 29)
+        Covariance of the raw constants [SI²].
+
+    Returns
+    -------
+    ndarray, shape (29, 29)
+        As floats.
+
+    Raises
+    ------
+    CovarianceError
+        If it is not numeric, not 29 × 29, or holds NaN or infinite entries
+        (positive semi-definiteness is checked when it is factored).
+    """
+    from .errors import CovarianceError
+
+    try:
+        p = np.asarray(p_raw, dtype=float)
+    except (TypeError, ValueError):
+        raise CovarianceError(0.0, f"p_raw: expected a {N_CONSTANTS} x {N_CONSTANTS} matrix of numbers, "
+                                   f"got {type(p_raw).__name__}") from None
+    if p.shape != (N_CONSTANTS, N_CONSTANTS):
+        raise CovarianceError(0.0, f"p_raw: expected shape ({N_CONSTANTS}, {N_CONSTANTS}), got {p.shape}")
+    bad = int(np.count_nonzero(~np.isfinite(p)))
+    if bad:
+        raise CovarianceError(0.0, f"p_raw: expected finite entries, got {bad} NaN or infinite of {p.size}")
+    return p

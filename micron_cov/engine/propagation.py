@@ -577,7 +577,7 @@ def _resolve(scenario, only):
     """Selected source names (or None) from an ``only`` argument."""
     if only is None:
         return None
-    return src.select_sources(only) if isinstance(only, str) else frozenset(only)
+    return src.select_sources(only)
 
 
 class _Run:
@@ -587,7 +587,7 @@ class _Run:
         self.scenario = scenario
         self.model = build_model(scenario, model)
         self.only = _resolve(scenario, only)
-        self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else np.asarray(p_raw, float)
+        self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else src.require_raw_covariance(p_raw)
         self.mvar, self.beta = markov_variances(scenario, self.only)
         self.grid = scenario.output_times()
         self.steps = scenario.step_times() if hasattr(scenario, "step_times") else self.grid

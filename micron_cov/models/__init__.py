@@ -44,7 +44,12 @@ def build_model(scenario, name=None):
     ------
     ScenarioError
         If the name is unknown or the scenario does not suit the model.
+    ArgumentTypeError
+        If ``scenario`` is not a Scenario.
     """
+    from ..io.scenario import require_scenario
+
+    require_scenario(scenario, "propagate")  # every propagation builds its model here
     if hasattr(name, "dynamics"):
         return name
     name = name or scenario.model
