@@ -18,7 +18,6 @@ cartesian product.
 from __future__ import annotations
 
 import copy
-import difflib
 import itertools
 import re
 from dataclasses import dataclass, field
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import sources as src
-from ..errors import MicronCovError, ScenarioError
+from ..errors import MicronCovError, nearest_name, shorten
 
 __all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "run_sweep",
            "SWEEP_KEYS"]
@@ -57,6 +56,9 @@ SWEEP_KEYS = dict({
     "rsa.gamma1": 3, "rsa.gamma2": 3, "time.duration": 1, "time.step": 1,
     "vertical_channel.tau": 1, "vertical_channel.zeta": 1,
 }, **_error_keys())
+
+#: Most points one ``START:STOP:N`` range may hold (a product of ranges is bounded by the pre-flight check).
+MAX_RANGE_POINTS = 100_000
 
 _KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(\d+)\])?$")
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
@@ -134,8 +136,13 @@ def _range_values(text, option):
     if unit_b and unit_a != unit_b:
         raise SweepError(f"{option}: both ends of a range take the same unit, got {unit_a!r} and {unit_b!r}")
     if not re.fullmatch(r"\d+", n) or int(n) < 1:
-        raise SweepError(f"{option}: the number of points N must be a positive integer, got {n!r}")
-    points = np.linspace(float(ma.group(1)), float(mb.group(1)), int(n))
+        raise SweepError(f"{option}: the number of points N must be a positive integer, got {shorten(repr(n))}")
+    if len(n) > 12 or int(n) > MAX_RANGE_POINTS:
+        raise SweepError(f"{option}: expected at most {MAX_RANGE_POINTS} points in a range, got {shorten(n)}")
+    start, stop = float(ma.group(1)), float(mb.group(1))
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise SweepError(f"{option}: range ends must be finite numbers, got {shorten(a)!r} and {shorten(b)!r}")
+    points = np.linspace(start, stop, int(n))
     return tuple(_document_value(f"{x:.12g} {unit_a}".strip()) for x in points)
 
 
@@ -157,18 +164,18 @@ def parse_set(text):
     SweepError
         If the syntax is wrong or the key is not a sweepable scenario key.
     """
-    option = f"--set {text}"
+    option = f"--set {shorten(text)}"
     if "=" not in text:
         raise SweepError(f"{option}: expected KEY=VALUES (e.g. site.latitude=\"0 deg,30 deg\")")
     key_text, value_text = (s.strip() for s in text.split("=", 1))
     match = _KEY.match(key_text)
     if not match:
-        raise SweepError(f"{option}: {key_text!r} is not a dotted key such as errors.mesg1.bias_drift[0]")
+        raise SweepError(f"{option}: {shorten(key_text)!r} is not a dotted key such as errors.mesg1.bias_drift[0]")
     key, index = match.group(1), match.group(2)
     if key not in SWEEP_KEYS:
-        close = difflib.get_close_matches(key, list(SWEEP_KEYS), n=1, cutoff=0.6)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
-        raise SweepError(f"--set: unknown scenario key '{key}'{hint}")
+        close = nearest_name(key, list(SWEEP_KEYS))
+        hint = f" (did you mean '{close}'?)" if close else ""
+        raise SweepError(f"--set: unknown scenario key '{shorten(key)}'{hint}")
     if index is not None and not 0 <= int(index) < SWEEP_KEYS[key] or (index is not None and SWEEP_KEYS[key] == 1):
         raise SweepError(f"--set: {key} has {SWEEP_KEYS[key]} entr{'y' if SWEEP_KEYS[key] == 1 else 'ies'}; "
                          f"index [{index}] is out of range")
@@ -204,7 +211,9 @@ def _euler_section(attitude):
 
 def _instrument_path(value, base_dir):
     """An instrument file path: as given if it exists, else relative to the scenario's directory."""
-    path = Path(str(value))
+    from ..io.yaml_safe import check_path
+
+    path = Path(check_path(str(value), "--set instruments"))
     for candidate in (path, Path(base_dir or ".") / path):
         if candidate.exists():
             return str(candidate.absolute())
@@ -221,16 +230,10 @@ def _leaf_keys(tree, prefix=()):
 
 def _apply_instrument(document, value, base_dir):
     """Point ``instruments`` at one file: its errors replace the scenario's for the keys it gives."""
-    import yaml
+    from ..io.yaml_safe import read_yaml
 
     path = _instrument_path(value, base_dir)
-    try:
-        with open(path) as fh:
-            instrument = yaml.safe_load(fh) or {}
-    except OSError as exc:
-        raise ScenarioError("instruments", f"cannot read instrument file {value!r}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError("instruments", f"invalid YAML in {value!r}: {exc}") from None
+    instrument = read_yaml(path, "instruments") or {}  # the scenario loader's limits, and no FIFOs
     errors = document.get("errors") or {}
     for leaf in _leaf_keys((instrument.get("errors") or {}) if isinstance(instrument, dict) else {}):
         node = errors
