@@ -15,7 +15,8 @@ powers of two, hence exact) and transformed back.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm, matrix_balance
+from scipy.linalg import expm
+from scipy.linalg.lapack import dgebal
 
 __all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "reachability", "psd_factor", "stiff_halvings"]
 
@@ -74,9 +75,22 @@ def balanced_expm(m):
     """
     if not np.any(m):
         return np.eye(m.shape[0])
-    balanced, (scale, _) = matrix_balance(m, permute=False, separate=True)
+    balanced, scale = _balance(m)
     e = expm(balanced)
     return e * scale[:, None] / scale[None, :]
+
+
+def _balance(m):
+    """Diagonal balancing by powers of two (LAPACK gebal, no permutation): the balanced matrix and the scales.
+
+    This is what :func:`scipy.linalg.matrix_balance` computes, called directly:
+    its scale factors stay floats, whereas matrix_balance casts them to int and
+    warns once one exceeds 2**63 (a correlation time of 1e300 s needs 2**535).
+    """
+    balanced, _, _, scale, info = dgebal(np.array(m, dtype=float, order="F"), scale=1, permute=0)
+    if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
+        raise ValueError(f"balancing failed (dgebal info {info})")
+    return balanced, scale
 
 
 def transition_matrix(F, dt):
@@ -179,7 +193,7 @@ def stiff_halvings(F, dt):
     """
     if not np.any(F):
         return 0
-    balanced = matrix_balance(F, permute=False)[0]
+    balanced = _balance(F)[0]
     radius = float(np.max(np.abs(np.linalg.eigvals(balanced)))) * abs(dt)
     if not np.isfinite(radius) or radius <= STIFF_LIMIT:
         return 0
