@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +29,7 @@ import numpy as np
 from .. import sources as src
 from ..errors import MicronCovError, nearest_name, shorten
 
-__all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "run_sweep",
+__all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "sweep_size", "run_sweep",
            "SWEEP_KEYS"]
 
 
@@ -321,6 +322,28 @@ def sweep_points(settings):
         if labels.count(label) > 1:
             raise SweepError(f"--set: {label} is given more than once")
     return list(itertools.product(*(s.values for s in settings)))
+
+
+def sweep_size(settings):
+    """Number of points of a sweep, without listing them.
+
+    Parameters
+    ----------
+    settings : sequence of Setting
+        One per ``--set`` (each key at most once).
+
+    Returns
+    -------
+    int
+        The product of the settings' value counts.
+
+    Raises
+    ------
+    SweepError
+        If a key is set twice.
+    """
+    sweep_points([Setting(s.key, s.index, s.values[:1]) for s in settings])  # the duplicate check
+    return math.prod(len(s.values) for s in settings)
 
 
 def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=None, loader=None, model=None,

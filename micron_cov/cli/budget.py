@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
+from .preflight import check_budget, yes_option
 
 
 #: Every file this command can write (a re-run removes the ones it did not write this time).
@@ -22,7 +23,8 @@ BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_hi
 @click.option("--top", type=click.IntRange(min=1), default=15, show_default=True,
               help="Sources listed on the terminal (all are in the files).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def budget(scenario_file, outdir, plot, model, top, quiet):
+@yes_option
+def budget(scenario_file, outdir, plot, model, top, quiet, yes):
     """Error budget of the scenario in FILE: each raw source's share of the RMS errors.
 
     One covariance pass gives every source's contribution to the nine
@@ -48,6 +50,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet):
     from ..io.scenario import load_scenario
 
     scenario = load_scenario(scenario_file)
+    check_budget(scenario, model, yes)
     result = error_budget(scenario, model=model, check=True)
     outdir = outdir or f"out/{scenario.name}/budget"
     with ResultWriter(outdir, family=BUDGET_FILES) as writer:

@@ -8,6 +8,7 @@ import click
 
 from . import main
 from .common import fail
+from .preflight import check_montecarlo, yes_option
 
 #: Level of the band written to montecarlo.csv and plotted.
 BAND_LEVEL = 0.99
@@ -44,7 +45,8 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
               help="Keep only these error sources (as propagate --only).")
 @click.option("--plot", is_flag=True, help="Also write montecarlo.png (ensemble RMS, covariance RMS, band).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet):
+@yes_option
+def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet, yes):
     """Check the covariance of FILE against N sampled error histories.
 
     Samples the raw error constants and the Markov processes of the scenario,
@@ -76,6 +78,7 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
         except ValueError as exc:
             fail(f"--only: {exc}")
     scenario = load_scenario(scenario_file)
+    check_montecarlo(scenario, model, n_samples, yes)
     show = not quiet and sys.stderr.isatty()
     if show:
         with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:

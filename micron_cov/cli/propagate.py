@@ -6,6 +6,7 @@ import click
 
 from . import main
 from .common import fail, print_nav_table
+from .preflight import check_propagate, yes_option
 from .progress import RunProgress, run_log
 
 FORMATS = ("csv", "json", "npz")
@@ -33,7 +34,8 @@ PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms
 @click.option("--progress/--no-progress", "show_progress", default=None,
               help="Show progress [default: a bar on a terminal for runs longer than about a second].")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet):
+@yes_option
+def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet, yes):
     """Propagate the covariance of the scenario in FILE.
 
     Writes DIR/rms.csv (RMS of every state at every output time, display
@@ -64,6 +66,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             selection = select_sources(only)
         except ValueError as exc:
             fail(f"--only: {exc}")
+    check_propagate(scenario, model, yes)
     with RunProgress(scenario.duration, show_progress, quiet) as progress:
         result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
     outdir = outdir or f"out/{scenario.name}"

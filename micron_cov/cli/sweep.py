@@ -9,6 +9,7 @@ import click
 
 from . import main
 from .common import fail
+from .preflight import yes_option
 
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
@@ -31,7 +32,8 @@ SWEEP_FILES = ("sweep.csv", "sweep.png")
 @click.option("--model", type=click.Choice(["micron45", "exact"]), default=None,
               help="Override the scenario's model.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
+@yes_option
+def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet, yes):
     """Run the scenario in FILE over a grid of values of one or more keys.
 
     \b
@@ -61,10 +63,11 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
     from ..io.results import ResultWriter
     from ..io.scenario import load_scenario
     from ..states import EXACT_STATES, MICRON45_STATES
-    from ..analysis.sweep import parse_set, plot_sweep, run_sweep, sweep_points, sweep_table, write_sweep_csv
+    from ..analysis.sweep import parse_set, plot_sweep, run_sweep, sweep_size, sweep_table, write_sweep_csv
+    from .preflight import check_sweep
 
     settings = [parse_set(s) for s in sets]
-    n_points = len(sweep_points(settings))
+    n_points = sweep_size(settings)
     outputs = [s.strip() for s in output_states.split(",") if s.strip()]
     known = {s.name for s in MICRON45_STATES + EXACT_STATES}
     for name in outputs:
@@ -76,6 +79,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet):
     if not outputs:
         fail("--output-state: no state given")
     scenario = load_scenario(scenario_file)
+    check_sweep(scenario, model, settings, n_points, yes)
     base_dir = Path(scenario_file).parent
     run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model)
     if not quiet and n_points > 1:

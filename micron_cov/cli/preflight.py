@@ -1,0 +1,143 @@
+"""Pre-flight checks every long-running command makes before it starts.
+
+The estimates live in :mod:`micron_cov.resources`; here they become the
+command line's behaviour: a run that does not fit is one line and exit code 2,
+a run expected to take longer than :data:`~micron_cov.resources.CONFIRM_SECONDS`
+asks for confirmation on a terminal and otherwise needs ``--yes``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from .common import fail
+
+__all__ = ["yes_option", "confirm_run", "check_propagate", "check_budget", "check_montecarlo", "check_sweep"]
+
+
+def yes_option(command):
+    """The ``--yes`` flag of a command that may start a long run.
+
+    Parameters
+    ----------
+    command : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        It, with the option added.
+    """
+    return click.option("--yes", "yes", is_flag=True,
+                        help="Start a run expected to take long without asking for confirmation.")(command)
+
+
+def confirm_run(estimate, yes):
+    """Refuse what does not fit; announce, and confirm, what takes long.
+
+    Parameters
+    ----------
+    estimate : Estimate
+        From :mod:`micron_cov.resources`.
+    yes : bool
+        ``--yes`` was given.
+    """
+    from ..resources import require_fit
+
+    require_fit(estimate)
+    if not estimate.needs_confirmation:
+        return
+    message = f"{estimate.what} is expected to take {estimate.describe()}"
+    if yes:
+        click.echo(f"note: {message}", err=True)
+        return
+    if not sys.stdin.isatty():
+        fail(f"{message}; pass --yes to start it without confirmation (stdin is not a terminal)")
+    if not click.confirm(f"{message}. Start it?", default=False, err=True):
+        click.echo("micron-cov: not started", err=True)
+        sys.exit(1)
+
+
+def _shape(scenario, model):
+    from ..models import build_model
+
+    built = build_model(scenario, model)
+    return len(built.states), bool(built.time_invariant)
+
+
+def check_propagate(scenario, model, yes):
+    """Pre-flight of ``propagate`` (and ``compare``-like single runs).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    model : str or None
+        Model override.
+    yes : bool
+        ``--yes`` was given.
+    """
+    from ..resources import propagate_estimate
+
+    confirm_run(propagate_estimate(scenario, *_shape(scenario, model)), yes)
+
+
+def check_budget(scenario, model, yes):
+    """Pre-flight of ``budget``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    model : str or None
+        Model override.
+    yes : bool
+        ``--yes`` was given.
+    """
+    from ..resources import budget_estimate
+
+    confirm_run(budget_estimate(scenario, *_shape(scenario, model)), yes)
+
+
+def check_montecarlo(scenario, model, n_samples, yes):
+    """Pre-flight of ``montecarlo``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    model : str or None
+        Model override.
+    n_samples : int
+        ``-n``.
+    yes : bool
+        ``--yes`` was given.
+    """
+    from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
+    from ..resources import montecarlo_estimate
+
+    confirm_run(montecarlo_estimate(scenario, *_shape(scenario, model), n_samples, DEFAULT_CHUNK, BLOCK), yes)
+
+
+def check_sweep(scenario, model, settings, n_points, yes):
+    """Pre-flight of ``sweep``: the scenario as written stands for every point.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The base scenario.
+    model : str or None
+        Model override.
+    settings : sequence of Setting
+        The ``--set`` options.
+    n_points : int
+        Points of the sweep.
+    yes : bool
+        ``--yes`` was given.
+    """
+    from ..resources import propagate_estimate, require_fit, sweep_estimate
+
+    point = require_fit(propagate_estimate(scenario, *_shape(scenario, model)))
+    confirm_run(sweep_estimate(point, n_points, len(settings)), yes)

@@ -1,0 +1,360 @@
+"""Pre-flight estimates: the memory and the work a run needs, checked before it starts.
+
+A run that cannot fit in memory is refused before anything large is
+allocated, with what would fit; a run that fits but would take long is
+announced with its expected duration (the command line then asks for
+confirmation, or ``--yes``). The estimates are deliberately simple and err
+on the large side:
+
+* memory: bytes of the arrays a command keeps per recorded output row, per
+  propagation step, per Monte Carlo sample block and per sweep point
+  (measured with tracemalloc on the shipped scenarios, then rounded up);
+* work: steps × states² (× samples for Monte Carlo), divided by a rough rate of
+  this implementation on one core (:data:`RATE_TIME_INVARIANT` …), so the
+  durations are rough, good to a factor of a few.
+
+The memory available is ``MemAvailable`` of ``/proc/meminfo`` (else
+``os.sysconf``), lowered by the address-space limit if one is set and by the
+environment variable :data:`MEMORY_ENV` (e.g. ``MICRON_COV_MEMORY=4GB``);
+a run may plan to use :data:`MEMORY_FRACTION` of it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass
+
+from .errors import ResourceError
+
+__all__ = ["Estimate", "available_memory", "propagate_estimate", "budget_estimate", "montecarlo_estimate",
+           "sweep_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
+           "CONFIRM_SECONDS"]
+
+FLOAT = 8  # bytes per float64
+#: Copies of one recorded row of variances a propagation holds at its peak (rows, concatenation, RMS, files).
+ROW_COPIES = 4
+#: Bytes per propagation step for the step grid and the run plan (times, ends, flags, sorting).
+STEP_BYTES = 12 * FLOAT
+#: Bytes per recorded row of an error budget, per raw source (35 sources × 9 states, copies included).
+BUDGET_ROW_BYTES_PER_SOURCE = 9 * FLOAT * 5
+#: Bytes per Monte Carlo sample and state while a chunk is propagated (states, buffers, random numbers).
+MC_SAMPLE_BYTES_PER_STATE = 8 * FLOAT
+#: Bytes per block of 1000 samples in the Monte Carlo plan (a list of (index, size) pairs).
+MC_BLOCK_BYTES = 160
+#: Bytes per sweep point (its values, its outcome, its table row), before the values themselves.
+SWEEP_POINT_BYTES = 2000
+#: Fixed overhead of a run (model, plan, interpreter objects) [bytes].
+BASE_BYTES = 64 * 2**20
+#: Rough rates of this implementation [states² × steps per second]: a time-invariant model
+#: propagates equal steps by doubling; a time-varying one takes an exponential per step.
+RATE_TIME_INVARIANT = 5e7
+RATE_TIME_VARYING = 1e6
+#: An error budget costs about this many propagations.
+BUDGET_FACTOR = 10
+#: Monte Carlo rate [states² × samples × steps per second].
+RATE_MONTECARLO = 1e9
+#: Fixed cost of one sweep point (loading, planning) [s].
+SWEEP_POINT_SECONDS = 0.05
+#: Longest expected duration started without confirmation [s].
+CONFIRM_SECONDS = 600.0
+#: Share of the available memory a run may plan to use.
+MEMORY_FRACTION = 0.8
+#: Environment variable that caps the memory a run may use (bytes, or with kB, MB, GB).
+MEMORY_ENV = "MICRON_COV_MEMORY"
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a run needs, estimated before it starts.
+
+    Parameters
+    ----------
+    what : str
+        The run, in words (``propagation of 49939200 steps``).
+    bytes : float [bytes]
+        Peak memory.
+    seconds : float [s]
+        Rough duration on one core.
+    advice : str
+        How to make it smaller, for the message when it does not fit.
+    """
+
+    what: str
+    bytes: float
+    seconds: float
+    advice: str = ""
+
+    @property
+    def needs_confirmation(self):
+        """True when the run is expected to take longer than :data:`CONFIRM_SECONDS`."""
+        return self.seconds > CONFIRM_SECONDS
+
+    def describe(self):
+        """``about 2 h and 3.1 GB`` for messages and prompts.
+
+        Returns
+        -------
+        str
+            Duration and memory in words.
+        """
+        return f"about {format_duration(self.seconds)} and {format_bytes(self.bytes)}"
+
+
+# --- the machine -----------------------------------------------------------------
+def available_memory():
+    """Memory a run may count on [bytes].
+
+    Returns
+    -------
+    int
+        ``MemAvailable`` (else free pages from ``os.sysconf``), at most the
+        address-space limit and the :data:`MEMORY_ENV` cap when set.
+    """
+    candidates = [_meminfo_available() or _sysconf_available() or 2**34]
+    candidates.append(_address_space_limit())
+    candidates.append(_env_cap())
+    return int(min(c for c in candidates if c))
+
+
+def _meminfo_available():
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _sysconf_available():
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _address_space_limit():
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not on POSIX
+        return None
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    return None if soft == resource.RLIM_INFINITY or soft <= 0 else soft
+
+
+def _env_cap():
+    text = os.environ.get(MEMORY_ENV, "").strip()
+    if not text:
+        return None
+    match = re.fullmatch(r"(\d+(?:\.\d+)?)\s*([kKmMgGtT]?)i?[bB]?", text)
+    if not match:
+        raise ResourceError(f"{MEMORY_ENV}: expected a size such as 4GB or 500MB, got {text[:60]!r}")
+    scale = {"": 1, "k": 2**10, "m": 2**20, "g": 2**30, "t": 2**40}[match.group(2).lower()]
+    return int(float(match.group(1)) * scale)
+
+
+# --- estimates ------------------------------------------------------------------------
+def _rows_and_steps(scenario):
+    """(output rows, propagation steps) of a scenario, without building its time grid."""
+    steps = scenario.n_steps
+    rows = math.ceil(steps / scenario.output_stride) + 1 + len(scenario.events)
+    return rows, steps
+
+
+def _propagation_rate(time_invariant):
+    return RATE_TIME_INVARIANT if time_invariant else RATE_TIME_VARYING
+
+
+def _output_advice(scenario, per_row, fixed, limit):
+    """The output step that makes the recorded rows fit (or a shorter run if none does)."""
+    rows_fit = int((limit - fixed) // per_row) if limit > fixed else 0
+    if rows_fit < 2:
+        return "the propagation steps alone do not fit: use a longer time.step or a shorter time.duration"
+    output_step = scenario.duration / (rows_fit - 1)
+    multiple = max(1, math.ceil(output_step / scenario.step))
+    return (f"at most {rows_fit} output rows fit: use time.output_step of at least {multiple * scenario.step:g} s "
+            f"({multiple} steps of {scenario.step:g} s), or a longer time.step or a shorter time.duration")
+
+
+def propagate_estimate(scenario, n_states, time_invariant):
+    """Memory and work of one covariance propagation.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    n_states : int
+        States of its model.
+    time_invariant : bool
+        Whether the model is time-invariant (equal steps propagate by doubling).
+
+    Returns
+    -------
+    Estimate
+        Peak bytes, rough seconds, and the output step that would fit.
+    """
+    rows, steps = _rows_and_steps(scenario)
+    per_row = ROW_COPIES * n_states * FLOAT
+    fixed = BASE_BYTES + steps * STEP_BYTES
+    limit = MEMORY_FRACTION * available_memory()
+    seconds = steps * n_states**2 / _propagation_rate(time_invariant)
+    return Estimate(f"a propagation of {steps} steps recording {rows} output rows", fixed + rows * per_row,
+                    seconds, _output_advice(scenario, per_row, fixed, limit))
+
+
+def budget_estimate(scenario, n_states, time_invariant, n_sources=35):
+    """Memory and work of an error budget (its per-source histories and the checking propagation).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    n_states : int
+        States of its model.
+    time_invariant : bool
+        Whether the model is time-invariant.
+    n_sources : int
+        Raw sources with a history (29 constants and 6 Markov sources).
+
+    Returns
+    -------
+    Estimate
+        Peak bytes, rough seconds, and the output step that would fit.
+    """
+    base = propagate_estimate(scenario, n_states, time_invariant)
+    rows, steps = _rows_and_steps(scenario)
+    per_row = ROW_COPIES * n_states * FLOAT + n_sources * BUDGET_ROW_BYTES_PER_SOURCE
+    fixed = BASE_BYTES + steps * STEP_BYTES
+    limit = MEMORY_FRACTION * available_memory()
+    return Estimate(f"an error budget of {steps} steps recording {rows} output rows", fixed + rows * per_row,
+                    base.seconds * (BUDGET_FACTOR + 1), _output_advice(scenario, per_row, fixed, limit))
+
+
+def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=5000, block=1000):
+    """Memory and work of a Monte Carlo check (the covariance run, the chunk, the totals, the plan).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    n_states : int
+        States of its model.
+    time_invariant : bool
+        Whether the model is time-invariant (otherwise Φ and the noise of every step are kept).
+    n_samples : int
+        Ensemble size.
+    chunk : int
+        Samples propagated together.
+    block : int
+        Samples per random stream.
+
+    Returns
+    -------
+    Estimate
+        Peak bytes and rough seconds.
+    """
+    base = propagate_estimate(scenario, n_states, time_invariant)
+    rows, steps = _rows_and_steps(scenario)
+    chunk_bytes = min(n_samples, chunk) * (n_states + 29) * MC_SAMPLE_BYTES_PER_STATE
+    totals = 2 * rows * n_states * FLOAT
+    per_step = 0 if time_invariant else 2 * n_states**2 * FLOAT
+    plan = math.ceil(n_samples / block) * MC_BLOCK_BYTES
+    total = base.bytes + chunk_bytes + totals + steps * per_step + plan
+    seconds = base.seconds + n_samples * steps * n_states**2 / RATE_MONTECARLO
+    limit = MEMORY_FRACTION * available_memory()
+    fit = int(max(0.0, limit - (total - plan)) // MC_BLOCK_BYTES) * block
+    advice = (f"at most about {fit} samples fit: use a smaller -n" if plan > limit - (total - plan) and fit > 0
+              else base.advice)
+    return Estimate(f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice)
+
+
+def sweep_estimate(point, n_points, n_values):
+    """Memory and work of a sweep: its points and one propagation per point.
+
+    Parameters
+    ----------
+    point : Estimate
+        One propagation of the scenario as written (see :func:`propagate_estimate`).
+    n_points : int
+        Points of the sweep (the product of the value counts).
+    n_values : int
+        Swept keys (values held per point).
+
+    Returns
+    -------
+    Estimate
+        Peak bytes and rough seconds.
+    """
+    per_point = SWEEP_POINT_BYTES + 2 * FLOAT * n_values
+    limit = MEMORY_FRACTION * available_memory()
+    fit = int(max(0.0, limit - point.bytes) // per_point)
+    return Estimate(f"a sweep of {n_points} points", point.bytes + n_points * per_point,
+                    n_points * (point.seconds + SWEEP_POINT_SECONDS),
+                    f"at most about {fit} points fit: give fewer values to --set")
+
+
+def require_fit(estimate):
+    """Refuse a run whose estimated memory exceeds what is available.
+
+    Parameters
+    ----------
+    estimate : Estimate
+        From one of the ``*_estimate`` functions.
+
+    Returns
+    -------
+    Estimate
+        ``estimate``, when it fits.
+
+    Raises
+    ------
+    ResourceError
+        One line: the run, the memory it needs and what is available, and what would fit.
+    """
+    available = available_memory()
+    if estimate.bytes > MEMORY_FRACTION * available:
+        raise ResourceError(f"{estimate.what} needs about {format_bytes(estimate.bytes)} of memory, more than "
+                            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; {estimate.advice}")
+    return estimate
+
+
+def format_bytes(n):
+    """``3.1 GB`` and the like.
+
+    Parameters
+    ----------
+    n : float [bytes]
+        A size.
+
+    Returns
+    -------
+    str
+        In B, kB, MB, GB, TB or PB (powers of 1024).
+    """
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if abs(n) < 1024:
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} PB"
+
+
+def format_duration(seconds):
+    """``40 s``, ``12 min``, ``3.5 h``, ``8.6 days``.
+
+    Parameters
+    ----------
+    seconds : float [s]
+        A duration.
+
+    Returns
+    -------
+    str
+        The duration in the largest sensible unit.
+    """
+    for limit, unit, size in ((120, "s", 1), (7200, "min", 60), (172800, "h", 3600), (2 * 3.15e7, "days", 86400)):
+        if seconds < limit:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds / 3.15576e7:.3g} years"

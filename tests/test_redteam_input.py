@@ -1,0 +1,310 @@
+"""Red team: hostile inputs, each refused with the library's own error, before any work starts.
+
+Every case here was once accepted silently, answered wrongly, blocked, ran for
+minutes, or ended in a traceback. To add one, append a row to the table it
+belongs to:
+
+* :data:`CLI_CASES` -- a command line (built from a temporary directory) that
+  must be refused: exit code 2, one line ``micron-cov: error: …`` holding every
+  fragment (the key or option it names), no traceback, no output directory.
+  In-process cases run with guards: no propagation, budget or Monte Carlo run
+  may start, no array of more than :data:`BIG` elements may be allocated,
+  YAML may only be read by the hardened reader, and the memory cap is
+  :data:`MEMORY_CAP`.
+* :data:`SUBPROCESS_CASES` -- the same, run by the installed ``micron-cov``
+  (for inputs that would block or crash the interpreter: FIFOs, deep nesting).
+* :data:`API_CASES` -- a Python call that must raise a given MicronCovError subclass.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import tracemalloc
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+import micron_cov
+from micron_cov.cli import main
+from micron_cov.errors import MicronCovError, nearest_name
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
+NOMINAL = ROOT / "models" / "mesg_nominal.yaml"
+CLI = Path(sys.executable).with_name("micron-cov")
+BIG = 10_000_000  # elements: no refused run may allocate an array this large
+MEMORY_CAP = "8GB"  # what the in-process cases may plan to use, whatever the machine has
+LONGEST_LINE = 400  # characters: no message echoes a huge input whole
+READ_LAB = yaml.safe_load  # the guard below forbids yaml.safe_load to the tool, not to the tests
+
+
+# --- inputs ----------------------------------------------------------------------------
+def lab_doc(**changes):
+    doc = READ_LAB(LAB.read_text())
+    doc["instruments"] = str(NOMINAL)
+    doc["time"] = {"duration": "2 hr", "step": "60 s"}
+    doc.update(changes)
+    return doc
+
+
+def scenario_file(tmp, name="hostile.yaml", **changes):
+    path = tmp / name
+    path.write_text(yaml.safe_dump(lab_doc(**changes), sort_keys=False, allow_unicode=True))
+    return path
+
+
+def short_lab(tmp):
+    return scenario_file(tmp, "short.yaml")
+
+
+def fifo(tmp, name="pipe.yaml"):
+    path = tmp / name
+    os.mkfifo(path)
+    return path
+
+
+def alias_bomb(tmp):
+    path = tmp / "bomb.yaml"
+    path.write_text("a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi")))
+    return path
+
+
+def deep_list(tmp, depth=5000):
+    path = tmp / "deep.yaml"
+    path.write_text("errors: " + "[" * depth + "]" * depth + "\n")
+    return path
+
+
+def large_file(tmp, megabytes=2):
+    path = tmp / "large.yaml"
+    path.write_text("errors:\n" + "# padding\n" * (megabytes * 2**20 // 10))
+    return path
+
+
+def nul_name(tmp):
+    path = tmp / "nul_name.yaml"
+    path.write_text(LAB.read_text().replace("name: lab_anaheim", 'name: "lab\\0anaheim"')
+                    .replace("../models/", f"{ROOT}/models/"))
+    return path
+
+
+def nul_instruments(tmp):
+    path = tmp / "nul_instruments.yaml"
+    path.write_text(LAB.read_text().replace("instruments: ../models/mesg_nominal.yaml",
+                                            'instruments: "../models/mesg\\0nominal.yaml"'))
+    return path
+
+
+def fifo_instruments(tmp):
+    return scenario_file(tmp, instruments=str(fifo(tmp, "instrument_pipe.yaml")))
+
+
+def long_run(tmp):
+    return scenario_file(tmp, "long.yaml", time={"duration": "578 day", "step": "1 s"})
+
+
+# --- command-line cases ----------------------------------------------------------------
+@dataclass(frozen=True)
+class CliCase:
+    """A command line that must be refused: ``args(tmp)`` → arguments after ``micron-cov``."""
+
+    args: Callable
+    fragments: tuple
+    env: dict = field(default_factory=dict)
+
+
+CLI_CASES = {
+    "only_empty": CliCase(lambda t: ["propagate", short_lab(t), "--only", ""], ("--only", "at least one")),
+    "only_commas": CliCase(lambda t: ["propagate", short_lab(t), "--only", ",,"], ("--only", "at least one")),
+    "only_huge": CliCase(lambda t: ["propagate", short_lab(t), "--only", "x" * 5000], ("--only", "unknown")),
+    "huge_key": CliCase(lambda t: ["propagate", scenario_file(t, **{"k" * 20_000: 1})], ("unknown key",)),
+    "nul_in_name": CliCase(lambda t: ["propagate", nul_name(t)], ("name", "NUL")),
+    "nul_in_instruments": CliCase(lambda t: ["propagate", nul_instruments(t)], ("instruments", "NUL")),
+    "sweep_instruments_alias_bomb": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={alias_bomb(t)}"], ("instruments", "aliases")),
+    "sweep_instruments_large": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={large_file(t)}"], ("instruments", "larger than 1 MB")),
+    "sweep_instruments_deep": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={deep_list(t)}"], ("instruments", "nested deeper")),
+    "sweep_instruments_nul": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", "instruments=mesg\0nominal.yaml"], ("instruments", "NUL")),
+    "sweep_range_1e20": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:100000000000000000000"],
+        ("--set site.latitude", "at most 100000 points")),
+    "sweep_two_million_points": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:2000",
+                   "--set", "vertical_channel.zeta=0.1:1:1000"], ("sweep of 2000000 points", "--set"),
+        env={"MICRON_COV_MEMORY": "2GB"}),
+    "sweep_long_without_yes": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:100000"], ("--yes",)),
+    "propagate_578_days": CliCase(lambda t: ["propagate", long_run(t)], ("time.output_step", "output rows fit")),
+    "budget_578_days": CliCase(lambda t: ["budget", long_run(t)], ("time.output_step", "output rows fit")),
+    "montecarlo_1e12_samples": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**12)],
+                                       ("-n", "samples fit")),
+    "montecarlo_1e9_samples_without_yes": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**9)],
+                                                  ("--yes", "days")),
+}
+
+
+def _refuse_work(name):
+    def refused(*args, **kwargs):
+        raise AssertionError(f"{name} started on an input that must be refused before it")
+    return refused
+
+
+def _bounded(alloc):
+    def guarded(shape, *args, **kwargs):
+        if math.prod(np.atleast_1d(np.asarray(shape, dtype=object)).tolist()) > BIG:
+            raise AssertionError(f"allocated an array of shape {shape} before refusing the run")
+        return alloc(shape, *args, **kwargs)
+    return guarded
+
+
+@pytest.fixture
+def guarded(monkeypatch):
+    """No run starts, no large array is allocated, YAML goes through the hardened reader only."""
+    import micron_cov.analysis.budget as budget
+    import micron_cov.analysis.montecarlo as montecarlo
+    import micron_cov.engine.propagation as propagation
+
+    monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    monkeypatch.setattr(propagation, "propagate", _refuse_work("a propagation"))
+    monkeypatch.setattr(budget, "error_budget", _refuse_work("an error budget"))
+    monkeypatch.setattr(montecarlo, "monte_carlo", _refuse_work("a Monte Carlo run"))
+    monkeypatch.setattr(yaml, "safe_load", _refuse_work("yaml.safe_load (not the hardened reader)"))
+    for name in ("empty", "zeros", "ones"):
+        monkeypatch.setattr(np, name, _bounded(getattr(np, name)))
+    original_arange = np.arange
+
+    def arange(*args, **kwargs):
+        if len(args) == 1 and isinstance(args[0], (int, float)) and args[0] > BIG:
+            raise AssertionError(f"np.arange({args[0]}) before refusing the run")
+        return original_arange(*args, **kwargs)
+
+    monkeypatch.setattr(np, "arange", arange)
+
+
+def assert_one_line_refusal(code, stderr, fragments, tmp):
+    assert code == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr[:2000]
+    line = lines[0]
+    assert line.startswith("micron-cov: error: "), line
+    assert "Traceback" not in stderr
+    assert len(line) <= LONGEST_LINE, f"{len(line)} characters: {line[:200]}…"
+    for fragment in fragments:
+        assert fragment in line, line
+    assert not (tmp / "out").exists()
+
+
+@pytest.mark.parametrize("case", sorted(CLI_CASES))
+def test_cli_refuses(tmp_path, guarded, monkeypatch, case):
+    spec = CLI_CASES[case]
+    for name, value in spec.env.items():
+        monkeypatch.setenv(name, value)
+    args = [str(a) for a in spec.args(tmp_path)]
+    if args[0] in ("propagate", "budget", "montecarlo", "sweep"):
+        args += ["-o", str(tmp_path / "out")]
+    result = CliRunner().invoke(main, args, catch_exceptions=False)
+    assert_one_line_refusal(result.exit_code, result.stderr, spec.fragments, tmp_path)
+
+
+# --- cases run by the installed command (they would block or crash an interpreter) ---------
+SUBPROCESS_CASES = {
+    "fifo_scenario": CliCase(lambda t: ["propagate", fifo(t)], ("FIFO", "pipe.yaml")),
+    "fifo_instruments": CliCase(lambda t: ["propagate", fifo_instruments(t)], ("instruments", "FIFO")),
+    "fifo_sweep_instruments": CliCase(lambda t: ["sweep", short_lab(t), "--set", f"instruments={fifo(t)}"],
+                                      ("instruments", "FIFO")),
+    "device_scenario": CliCase(lambda t: ["propagate", "/dev/zero"], ("character device", "/dev/zero")),
+    "deep_sweep_instruments": CliCase(lambda t: ["sweep", short_lab(t), "--set", f"instruments={deep_list(t)}"],
+                                      ("instruments", "nested deeper")),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SUBPROCESS_CASES))
+def test_installed_cli_refuses(tmp_path, case):
+    spec = SUBPROCESS_CASES[case]
+    args = [str(a) for a in spec.args(tmp_path)] + ["-o", str(tmp_path / "out")]
+    env = dict(os.environ, MICRON_COV_MEMORY=MEMORY_CAP, **spec.env)
+    done = subprocess.run([str(CLI), *args], capture_output=True, text=True, timeout=60, env=env,
+                          stdin=subprocess.DEVNULL)
+    assert_one_line_refusal(done.returncode, done.stderr, spec.fragments, tmp_path)
+
+
+# --- API cases ---------------------------------------------------------------------------
+def _lab():
+    return micron_cov.scenario_from_dict(lab_doc())
+
+
+API_CASES = {
+    "only_typo": (lambda: micron_cov.propagate(_lab(), only=["mesg9"]), ValueError, "did you mean 'mesg1'"),
+    "only_empty_list": (lambda: micron_cov.propagate(_lab(), only=[]), ValueError, "at least one"),
+    "only_not_text": (lambda: micron_cov.propagate(_lab(), only=[3]), TypeError, "only"),
+    "p_raw_nan": (lambda: micron_cov.propagate(_lab(), p_raw=np.full((29, 29), np.nan)), ArithmeticError,
+                  "p_raw"),
+    "propagate_text": (lambda: micron_cov.propagate("garbage"), TypeError, "expected a Scenario"),
+    "load_none": (lambda: micron_cov.load_scenario(None), TypeError, "load_scenario"),
+    "latitude_near_pole": (lambda: micron_cov.scenario_from_dict(lab_doc(site={"latitude": "-89.99999999999 deg"})),
+                           ValueError, "got -89.99999999999"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(API_CASES))
+def test_api_refuses(case):
+    call, kind, fragment = API_CASES[case]
+    with pytest.raises(MicronCovError) as caught:
+        call()
+    assert isinstance(caught.value, kind), type(caught.value).__mro__
+    assert fragment in str(caught.value), str(caught.value)
+
+
+def test_only_group_in_the_api_is_the_cli_selection():
+    scenario = _lab()
+    by_list = micron_cov.propagate(scenario, only=["mesg1"])
+    by_text = micron_cov.propagate(scenario, only="mesg1")
+    assert by_list.only == by_text.only == {n for n in by_text.only if n.startswith("mesg1.")}
+    assert len(by_list.only) == 6
+    assert by_list.rms_of("dr_N")[-1] > 0
+    np.testing.assert_array_equal(by_list.variance, by_text.variance)
+
+
+def test_huge_correlation_time_runs_without_warnings():
+    doc = lab_doc()
+    doc["errors"]["random_drift"]["correlation_time"] = "1e300 s"
+    scenario = micron_cov.scenario_from_dict(doc)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = micron_cov.propagate(scenario)
+    assert np.all(np.isfinite(result.variance))
+
+
+def test_nearest_name_of_a_huge_word_costs_little():
+    tracemalloc.start()
+    try:
+        assert nearest_name("x" * 100_000, ["site", "time", "errors"]) is None
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 1_000_000, f"{peak} bytes to compare one word"
+
+
+def test_long_run_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
+    import micron_cov.resources as resources
+
+    monkeypatch.setattr(resources, "CONFIRM_SECONDS", 0.0)  # every run counts as long
+    path = short_lab(tmp_path)
+    refused = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "out"), "-q"])
+    assert_one_line_refusal(refused.exit_code, refused.stderr, ("--yes",), tmp_path)
+    started = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
+    assert started.exit_code == 0, started.stderr
+    assert (tmp_path / "out" / "summary.json").exists()
