@@ -8,6 +8,12 @@ one-line message and exit code 2.
 from __future__ import annotations
 
 
+#: Longest text echoed in a message [characters]; longer text is shortened with an ellipsis.
+MAX_ECHO = 60
+#: Longest message of a ScenarioError [characters], whatever it quotes.
+MAX_MESSAGE = 600
+
+
 class MicronCovError(Exception):
     """Base class of every error micron-cov reports to its user."""
 
@@ -25,9 +31,9 @@ class ScenarioError(MicronCovError, ValueError):
     """
 
     def __init__(self, path: str, message: str):
-        self.path = path
-        self.message = message
-        super().__init__(f"{path}: {message}" if path else message)
+        self.path = shorten(path, MAX_ECHO * 3)
+        self.message = shorten(message, MAX_MESSAGE)  # a backstop: callers shorten what they echo
+        super().__init__(f"{self.path}: {self.message}" if self.path else self.message)
 
 
 class ArgumentTypeError(MicronCovError, TypeError):
@@ -61,8 +67,6 @@ class CovarianceError(MicronCovError, ArithmeticError):
 
 #: Longest word for which a nearest name is looked for [characters]; longer input is not a misspelling.
 MAX_SUGGEST_LENGTH = 64
-#: Longest text echoed in a message [characters]; longer text is shortened with an ellipsis.
-MAX_ECHO = 60
 
 
 def shorten(text, limit=MAX_ECHO):

@@ -7,6 +7,7 @@ import sys
 import click
 
 from . import main
+from ..errors import shorten
 from .common import fail
 from .preflight import check_montecarlo, yes_option
 
@@ -23,7 +24,7 @@ def _parse_int(option, text, minimum, what):
     except ValueError:
         value = None
     if value is None or value < minimum:
-        fail(f"{option}: expected {what}, got {text!r}")
+        fail(f"{option}: expected {what}, got {shorten(repr(text))}")
     return value
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
+from ..errors import shorten
 from .common import fail, print_nav_table
 from .preflight import check_propagate, yes_option
 from .progress import RunProgress, run_log
@@ -132,7 +133,7 @@ def parse_formats(text, snapshots_given):
         if word not in FORMATS:
             close = difflib.get_close_matches(word, FORMATS, n=1, cutoff=0.5)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
-            fail(f"--format: expected csv, json or npz, got {word!r}{hint}")
+            fail(f"--format: expected csv, json or npz, got {shorten(repr(word))}{hint}")
         chosen.add(word)
     if snapshots_given:
         chosen.add("npz")
@@ -165,6 +166,6 @@ def parse_snapshots(text, scenario):
         except ScenarioError as exc:
             fail(str(exc))
         if not 0.0 <= t <= scenario.duration * (1 + 1e-12):
-            fail(f"{where}: expected a time inside the run (0 s to {scenario.duration:g} s), got {item!r}")
+            fail(f"{where}: expected a time inside the run (0 s to {scenario.duration:g} s), got {shorten(repr(item))}")
         times.append(min(t, scenario.duration))
     return tuple(times)

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from . import main
+from ..errors import nearest_name, shorten
 from .common import fail
 from .preflight import yes_option
 
@@ -72,10 +73,8 @@ def sweep(scenario_file, sets, outdir, plot, output_states, at, model, quiet, ye
     known = {s.name for s in MICRON45_STATES + EXACT_STATES}
     for name in outputs:
         if name not in known:
-            import difflib
-
-            close = difflib.get_close_matches(name, sorted(known), n=1)
-            fail(f"--output-state: unknown state '{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+            close = nearest_name(name, sorted(known))
+            fail(f"--output-state: unknown state '{shorten(name)}'" + (f" (did you mean '{close}'?)" if close else ""))
     if not outputs:
         fail("--output-state: no state given")
     scenario = load_scenario(scenario_file)
