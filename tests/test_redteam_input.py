@@ -151,6 +151,9 @@ CLI_CASES = {
         env={"MICRON_COV_MEMORY": "2GB"}),
     "sweep_long_without_yes": CliCase(
         lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:100000"], ("--yes",)),
+    "sweep_of_578_day_runs": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", "time.duration=1 hr,578 day", "--set", "time.step=1 s"],
+        ("time.output_step", "output rows fit")),
     "propagate_578_days": CliCase(lambda t: ["propagate", long_run(t)], ("time.output_step", "output rows fit")),
     "budget_578_days": CliCase(lambda t: ["budget", long_run(t)], ("time.output_step", "output rows fit")),
     "montecarlo_1e12_samples": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**12)],

@@ -122,7 +122,7 @@ def check_montecarlo(scenario, model, n_samples, yes):
 
 
 def check_sweep(scenario, model, settings, n_points, yes):
-    """Pre-flight of ``sweep``: the scenario as written stands for every point.
+    """Pre-flight of ``sweep``: every point is sized like the longest one (longest duration, shortest step).
 
     Parameters
     ----------
@@ -139,5 +139,31 @@ def check_sweep(scenario, model, settings, n_points, yes):
     """
     from ..resources import propagate_estimate, require_fit, sweep_estimate
 
-    point = require_fit(propagate_estimate(scenario, *_shape(scenario, model)))
+    longest = _longest_point(scenario, settings)
+    point = require_fit(propagate_estimate(longest, *_shape(longest, model)))
     confirm_run(sweep_estimate(point, n_points, len(settings)), yes)
+
+
+def _longest_point(scenario, settings):
+    """The scenario at its longest swept duration and shortest swept step (each point is sized like it)."""
+    from dataclasses import replace
+
+    from ..errors import ScenarioError
+    from ..units import parse_quantity
+
+    swept = {s.key: s.values for s in settings if s.key in ("time.duration", "time.step")}
+    if not swept:
+        return scenario
+    try:
+        seconds = {key: [parse_quantity(v, "time", key) for v in values] for key, values in swept.items()}
+    except ScenarioError:
+        return scenario  # the point that holds the bad value reports it
+    duration = max(seconds.get("time.duration", [scenario.duration]))
+    step = min(seconds.get("time.step", [scenario.step]))
+    if not (duration > 0 and step > 0):
+        return scenario
+    step = min(step, duration)
+    output_step = scenario.output_step if "time.step" not in swept and scenario.output_step is not None else None
+    if output_step is not None and output_step > duration:
+        output_step = None
+    return replace(scenario, duration=duration, step=step, output_step=output_step, events=())
