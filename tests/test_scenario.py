@@ -801,3 +801,17 @@ def test_non_positive_constant(tmp_path):
 
 def test_section_of_wrong_type(tmp_path):
     assert_error(error_of(tmp_path, 'errors: "none"\n'), "errors", "expected a mapping with keys initial")
+
+
+def test_split_modules_keep_the_public_names():
+    from micron_cov.io import schema, yaml_safe
+    from micron_cov.io.scenario import (AttitudeEvent, Constants, Scenario, load_scenario,  # noqa: F401
+                                        require_scenario, scenario_from_dict)
+    from micron_cov.io import scenario as module
+
+    assert module.Quantity is schema.Quantity and module.Triad is schema.Triad
+    assert yaml_safe.parse_yaml("a: 1e-5\n") == {"a": 1e-5}  # YAML 1.2 floats
+    with pytest.raises(ScenarioError, match="duplicate key 'a'"):
+        yaml_safe.parse_yaml("a: 1\na: 2\n")
+    with pytest.raises(ScenarioError, match="rsa.gamma1: missing"):
+        schema.walk({}, module.SCHEMA.fields["rsa"], "rsa")
