@@ -96,6 +96,11 @@ def work(monkeypatch):
             counted.bytes_read += len(data)
             return data
 
+        def __iter__(self):
+            for line in self._stream:
+                counted.bytes_read += len(line)
+                yield line
+
         def __enter__(self):
             self._stream.__enter__()
             return self

@@ -22,7 +22,7 @@ from click.testing import CliRunner
 from micron_cov.cli import main
 from micron_cov.cli.check import euler_angles
 from micron_cov.frames import euler_to_dcm
-from micron_cov.io.scenario import MAX_BYTES, MAX_PARSED_NODES
+from micron_cov.io.yaml_safe import MAX_BYTES, MAX_PARSED_NODES
 from micron_cov.units import ARCSEC, NM
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,9 @@ import click
 from ..io.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
 from ..models.registry import model_names
 from . import main
+from ..errors import shorten
 from .common import default_outdir, fail
+from .preflight import check_montecarlo, yes_option
 
 
 def _parse_int(option, text, minimum, what):
@@ -19,7 +21,7 @@ def _parse_int(option, text, minimum, what):
     except ValueError:
         value = None
     if value is None or value < minimum:
-        fail(f"{option}: expected {what}, got {text!r}")
+        fail(f"{option}: expected {what}, got {shorten(repr(text))}")
     return value
 
 
@@ -41,7 +43,8 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
               help="Keep only these error sources (as propagate --only; `micron-cov sources FILE` lists them).")
 @click.option("--plot", is_flag=True, help="Also write montecarlo.png (ensemble RMS, covariance RMS, band).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet):
+@yes_option
+def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet, yes):
     """Check the covariance of FILE against N sampled error histories.
 
     Samples the raw error constants and the Markov processes of the scenario,
@@ -73,6 +76,7 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
         except ValueError as exc:
             fail(f"--only: {exc}")
     scenario = load_scenario(scenario_file)
+    check_montecarlo(scenario, model, n_samples, yes)
     show = not quiet and sys.stderr.isatty()
     if show:
         with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:

@@ -6,7 +6,9 @@ import click
 
 from ..models.registry import model_names
 from . import main
+from ..errors import shorten
 from .common import default_outdir, fail, print_nav_table
+from .preflight import check_propagate, yes_option
 from .progress import RunProgress, run_log
 
 FORMATS = ("csv", "json", "npz")
@@ -34,7 +36,8 @@ PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms
 @click.option("--progress/--no-progress", "show_progress", default=None,
               help="Show progress [default: a bar on a terminal for runs longer than about a second].")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet):
+@yes_option
+def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet, yes):
     """Propagate the covariance of the scenario in FILE.
 
     Writes DIR/rms.csv (RMS of every state at every output time, display
@@ -66,6 +69,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             selection = select_sources(only)
         except ValueError as exc:
             fail(f"--only: {exc}")
+    check_propagate(scenario, model, yes)
     with RunProgress(scenario.duration, show_progress, quiet) as progress:
         result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
     outdir = outdir or default_outdir(scenario.name)
@@ -131,7 +135,7 @@ def parse_formats(text, snapshots_given):
         if word not in FORMATS:
             close = difflib.get_close_matches(word, FORMATS, n=1, cutoff=0.5)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
-            fail(f"--format: expected csv, json or npz, got {word!r}{hint}")
+            fail(f"--format: expected csv, json or npz, got {shorten(repr(word))}{hint}")
         chosen.add(word)
     if snapshots_given:
         chosen.add("npz")
@@ -164,6 +168,6 @@ def parse_snapshots(text, scenario):
         except ScenarioError as exc:
             fail(str(exc))
         if not 0.0 <= t <= scenario.duration * (1 + 1e-12):
-            fail(f"{where}: expected a time inside the run (0 s to {scenario.duration:g} s), got {item!r}")
+            fail(f"{where}: expected a time inside the run (0 s to {scenario.duration:g} s), got {shorten(repr(item))}")
         times.append(min(t, scenario.duration))
     return tuple(times)

@@ -12,7 +12,9 @@ import click
 
 from ..models.registry import model_names
 from . import main
+from ..errors import nearest_name, shorten
 from .common import default_outdir, fail
+from .preflight import yes_option
 
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
@@ -42,7 +44,8 @@ POINTS_DIR = "points"
 @click.option("--model", type=click.Choice(model_names()), default=None,
               help="Override the scenario's model.")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, quiet):
+@yes_option
+def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, quiet, yes):
     """Run the scenario in FILE over a grid of values of one or more keys.
 
     \b
@@ -75,17 +78,19 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
       micron-cov sweep scenarios/lab_anaheim.yaml --set errors.mesg1.bias_drift="0.005 deg/hr,0.01 deg/hr" \\
           --set attitude.euler.heading="0 deg,90 deg" --output-state dr_N,dr_E --at peak
     """
-    from ..analysis.sweep import parse_set, run_sweep, sweep_points
-    from ..io.results import ResultWriter
+    from ..analysis.sweep import parse_set, run_sweep, sweep_size
+    from ..io.outdir import ResultWriter
     from ..io.results import write_sweep_csv, write_sweep_histories
     from ..io.scenario import load_scenario
     from ..io.tables import sweep_lines
+    from .preflight import check_sweep
 
     settings = [parse_set(s) for s in sets]
-    n_points = len(sweep_points(settings))
+    n_points = sweep_size(settings)
     outputs = _states("--output-state", output_states)
     shown = _states("--plot-states", plot_states)
     scenario = load_scenario(scenario_file)
+    check_sweep(scenario, model, settings, n_points, yes)
     base_dir = Path(scenario_file).parent
     run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model, keep_results=histories or plot)
     if not quiet and n_points > 1:
@@ -123,16 +128,14 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
 
 def _states(option, text):
     """State names of an option, each known to one of the models (else a one-line error)."""
-    import difflib
-
     from ..states import EXACT_STATES, MICRON45_STATES
 
     names = [s.strip() for s in text.split(",") if s.strip()]
     known = {s.name for s in MICRON45_STATES + EXACT_STATES}
     for name in names:
         if name not in known:
-            close = difflib.get_close_matches(name, sorted(known), n=1)
-            fail(f"{option}: unknown state '{name}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+            close = nearest_name(name, sorted(known))
+            fail(f"{option}: unknown state '{shorten(name)}'" + (f" (did you mean '{close}'?)" if close else ""))
     if not names:
         fail(f"{option}: no state given")
     return names

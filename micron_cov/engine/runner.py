@@ -109,7 +109,7 @@ def selected_sources(only):
     """
     if only is None:
         return None
-    return src.select_sources(only) if isinstance(only, str) else frozenset(only)
+    return src.select_sources(only)
 
 
 def display_states(model, scenario):
@@ -151,7 +151,7 @@ class Run:
         self.scenario = scenario
         self.model = build_model(scenario, model)
         self.only = selected_sources(only)
-        self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else np.asarray(p_raw, float)
+        self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else src.require_raw_covariance(p_raw)
         self.mvar, self.beta = markov_variances(scenario, self.only)
         self.grid = output_grid(scenario)
         self.tol = time_tolerance(scenario.step, scenario.duration)
