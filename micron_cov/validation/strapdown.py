@@ -198,14 +198,20 @@ def ecef_to_geodetic(earth, position, iterations=8):
     lon = np.arctan2(r[..., 1], r[..., 0])
     e2 = earth.eccentricity_squared
     lat = np.arctan2(r[..., 2], p * (1.0 - e2))
-    h = np.zeros_like(p)
     for _ in range(iterations if e2 > 0 else 1):
+        h = _height(earth, lat, p, r[..., 2])
         _, r_e = earth.radii(lat)
-        h = np.where(np.abs(np.cos(lat)) > 0.5, p / np.cos(lat) - r_e, r[..., 2] / np.sin(lat) - r_e * (1 - e2))
         lat = np.arctan2(r[..., 2], p * (1.0 - e2 * r_e / (r_e + h)))
+    return np.stack([lat, lon, _height(earth, lat, p, r[..., 2])], -1)
+
+
+def _height(earth, lat, p, z):
+    """Height from the latitude and the axial distance p or z, whichever is better conditioned."""
     _, r_e = earth.radii(lat)
-    h = np.where(np.abs(np.cos(lat)) > 0.5, p / np.cos(lat) - r_e, r[..., 2] / np.sin(lat) - r_e * (1 - e2))
-    return np.stack([lat, lon, h], -1)
+    c, s = np.cos(lat), np.sin(lat)
+    equatorial = np.abs(c) > 0.5
+    return np.where(equatorial, p / np.where(equatorial, c, 1.0) - r_e,
+                    z / np.where(equatorial, 1.0, s) - r_e * (1.0 - earth.eccentricity_squared))
 
 
 def _skew(v):
