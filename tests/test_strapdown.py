@@ -38,24 +38,24 @@ EARTH = sphere()
 # The motions
 # --------------------------------------------------------------------------------------------
 
-def turn():
+def turn(earth=EARTH):
     """Level flight at 200 m/s, 45° N: straight, a 180° turn right, straight, a 90° turn left, straight."""
     return Trajectory(StartState(latitude=D(45), altitude=3000.0, speed=200.0, heading=D(20)),
                       [Segment(60.0), Segment(60.0, heading_rate=D(3)), Segment(90.0),
-                       Segment(30.0, heading_rate=D(-3)), Segment(60.0)], EARTH)
+                       Segment(30.0, heading_rate=D(-3)), Segment(60.0)], earth)
 
 
-def climb():
+def climb(earth=EARTH):
     """Pull up to 10°, climb while accelerating at 2 m/s², level off, fly on."""
     return Trajectory(StartState(latitude=D(30), altitude=500.0, speed=120.0, heading=D(60)),
                       [Segment(30.0), Segment(20.0, pitch_rate=D(0.5)), Segment(120.0, acceleration=2.0),
-                       Segment(20.0, pitch_rate=D(-0.5)), Segment(110.0)], EARTH)
+                       Segment(20.0, pitch_rate=D(-0.5)), Segment(110.0)], earth)
 
 
-def scorsby(duration=300.0):
+def scorsby(duration=300.0, earth=EARTH):
     """Scorsby table at 45° N: roll ±20°/8 s, pitch ±15°/12 s, heading ±25°/10 s."""
     return Scorsby(D(45), 0.0, ScorsbyAxis(D(20), 8.0), ScorsbyAxis(D(15), 12.0, 0.5),
-                   ScorsbyAxis(D(25), 10.0, 1.0, D(30)), duration, earth=EARTH)
+                   ScorsbyAxis(D(25), 10.0, 1.0, D(30)), duration, earth=earth)
 
 
 MOTIONS = {"turn": (turn, 0.2), "climb": (climb, 0.2), "scorsby": (scorsby, 0.1)}  # motion, RK4 step [s]
@@ -82,13 +82,19 @@ def _cross(a, b):
     return np.cross(a, b, axis=0)
 
 
-def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7):
+def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7, gradient="section7", omit=()):
     """§7 integrated with DOP853 along the motion, segment by segment; returns (n, nt, 9).
 
         ψ̇  = −ω_IL × ψ + ε^L                        ε^L = C_B^L C_M^B ε^M
         δv̇ = −(2ω + ρ) × δv − ψ × f^L + δg^L + δf^L   δf^L = C_B^L C_M^B (∇ + K f^M)
         δṙ = −ρ × δr + δv                            δg^L = (g/r) diag(−1, −1, 2) δr + δg_b
+                                                     (wgs84: g diag(−1/(R_N+h), −1/(R_E+h), 2/r), r = √(R_N R_E) + h)
         δṙ_D −= k1 (δr_D + δh_R),  δv̇_D −= k2 (δr_D + δh_R)
+
+    ``gradient="normal"`` replaces the down row of δg by the gradient of the earth model's
+    own gravity: δg_D = (∂g/∂φ)/(R_N+h) δr_N − (∂g/∂h) δr_D (central differences).
+    ``omit`` drops §7 terms, to show the comparison sees them: ``"rho_position"`` (−ρ × δr),
+    ``"rho_coriolis"`` (the ρ of (2ω + ρ)).
     """
     from scipy.integrate import solve_ivp
 
@@ -100,7 +106,7 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7):
     alt = np.array([e.alt_bias for e in errors])
     g_bias = np.array([e.gravity_bias for e in errors]).T
     s0 = motion.state(0.0)
-    r0 = motion.earth.semi_major_axis + s0.altitude
+    r0 = np.sqrt(np.prod(motion.earth.radii(s0.latitude))) + s0.altitude
     k1, k2 = vertical_gains(tau, zeta, math.sqrt(float(s0.gravity[2]) / r0))
 
     def rhs(t, y):
@@ -109,13 +115,17 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7):
         psi, dv, dr = x[0:3], x[3:6], x[6:9]
         C_ML = s.C_BL @ C_MB
         f_m = C_ML.T @ s.specific_force
-        r = motion.earth.semi_major_axis + s.altitude
-        g = s.gravity[2]
-        dg = (g / r) * np.array([-1.0, -1.0, 2.0])[:, None] * dr + g_bias
+        r_n, r_e = motion.earth.radii(s.latitude)  # both R on the sphere
+        g, h = s.gravity[2], s.altitude
+        diag = g * np.array([-1.0 / (r_n + h), -1.0 / (r_e + h), 2.0 / (np.sqrt(r_n * r_e) + h)])
+        dg = diag[:, None] * dr + g_bias
+        if gradient == "normal":
+            dg[2] = normal_gravity_gradient(motion.earth, float(s.latitude), float(h)) @ dr + g_bias[2]
         d_psi = -_cross(s.omega_il[:, None], psi) + C_ML @ eps_m
-        d_dv = (-_cross((2 * s.earth_rate + s.transport_rate)[:, None], dv) - _cross(psi, s.specific_force[:, None])
+        rho_c = 0.0 if "rho_coriolis" in omit else s.transport_rate
+        d_dv = (-_cross((2 * s.earth_rate + rho_c)[:, None], dv) - _cross(psi, s.specific_force[:, None])
                 + dg + C_ML @ (bias_m + scale_m * f_m[:, None]))
-        d_dr = -_cross(s.transport_rate[:, None], dr) + dv
+        d_dr = dv - (0.0 if "rho_position" in omit else _cross(s.transport_rate[:, None], dr))
         loop = dr[2] + alt
         d_dr[2] -= k1 * loop
         d_dv[2] -= k2 * loop
@@ -139,6 +149,15 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7):
     return out
 
 
+def normal_gravity_gradient(earth, latitude, height):
+    """Row of ∂g_D/∂δr from the earth model's gravity: [(∂g/∂φ)/(R_N+h), 0, −∂g/∂h]."""
+    dl, dh = 1e-5, 1.0
+    r_n, _ = earth.radii(latitude)
+    by_lat = (earth.gravity(latitude + dl, height) - earth.gravity(latitude - dl, height)) / (2 * dl) / (r_n + height)
+    by_h = (earth.gravity(latitude, height + dh) - earth.gravity(latitude, height - dh)) / (2 * dh)
+    return np.array([float(by_lat), 0.0, -float(by_h)])
+
+
 # --------------------------------------------------------------------------------------------
 # Second-order agreement with §7
 # --------------------------------------------------------------------------------------------
@@ -148,19 +167,19 @@ def block_max(x):
     return np.stack([np.max(np.abs(x[:, :, s]), axis=(1, 2)) for s in BLOCKS], axis=1)
 
 
-def halving(name, classes=CLASSES, every=10.0):
+def halving(name, classes=CLASSES, every=10.0, earth=EARTH, gradient="section7", omit=()):
     """Residual |nonlinear − linear| per class and block at full and half size, and the peaks.
 
     The navigator's own error with no injected error (its RK4 floor) is subtracted first.
     """
     make, step = MOTIONS[name]
-    motion = make()
+    motion = make(earth=earth)
     times = np.arange(0.0, motion.duration + 1e-9, every)
     full = list(classes.values())
     batch = [StrapdownErrors()] + full + [c.scaled(0.5) for c in full]
     nl = navigate(motion, batch, times, step, C_MB=C_MB)
     nl = nl[1:] - nl[:1]
-    li = linear_errors(motion, batch[1:], times, C_MB=C_MB)
+    li = linear_errors(motion, batch[1:], times, C_MB=C_MB, gradient=gradient, omit=omit)
     n = len(full)
     res = block_max(nl - li)
     return res[:n], res[n:], block_max(li[:n])
@@ -189,6 +208,37 @@ def test_second_order_agreement_with_section_7(measured):
     reached = peak > 0
     assert np.all(full[reached] < 1e-2 * peak[reached]), (name, full[reached] / peak[reached])
     assert np.all(full[peak == 0] < 1e-12)
+
+
+@pytest.mark.slow
+def test_section_7_gravity_gradient_on_wgs84():
+    """On WGS 84 §7's δg_D = 2(g/r) δr_D leaves a first-order residual; the normal-gravity gradient removes it.
+
+    The climb on WGS 84: with §7's δg the residual of the classes that move δr halves only
+    (δv ratios 1.7-2.5, at 0.7-4e-4 of the δv peak); with δg_D = (∂g/∂φ)/(R_N+h) δr_N − (∂g/∂h) δr_D
+    of the normal gravity every ratio is 4.00. At 30° N the free-air gradient −∂g/∂h is 0.34 %
+    above §7's 2g/r, and the latitude term (∂g/∂φ)/(R_N+h), absent from §7, is 0.23 % of it.
+    """
+    from micron_cov.earth import wgs84
+
+    classes = {k: CLASSES[k] for k in ("dv", "dr", "acc_bias")}
+    full, half, peak = halving("climb", classes, earth=wgs84(), gradient="normal")
+    significant = (peak > 0) & (full > 1e-6 * peak)
+    assert np.all(significant[:, 1:])
+    assert np.all(np.abs(full[significant] / half[significant] - 4.0) < 0.1)
+    full, half, peak = halving("climb", classes, earth=wgs84())
+    ratio = full[:, 1] / half[:, 1]  # δv
+    assert np.all(ratio < 3.0), ratio
+
+
+@pytest.mark.parametrize("omit, cls", [("rho_position", "dr"), ("rho_coriolis", "dv")])
+@pytest.mark.slow
+def test_dropping_a_transport_term_is_caught(omit, cls):
+    """Without −ρ × δr, or the ρ of the Coriolis term, the residual on the turn is first order (ratio 2.00-2.02), 37-60x larger."""
+    right, _, peak = halving("turn", {cls: CLASSES[cls]}, every=30.0)
+    wrong, wrong_half, _ = halving("turn", {cls: CLASSES[cls]}, every=30.0, omit=(omit,))
+    assert np.max(wrong[0, 1:] / right[0, 1:]) > 10.0
+    assert np.any(np.abs(wrong[0, 1:] / wrong_half[0, 1:] - 2.0) < 0.2)
 
 
 def test_fourth_order_convergence():
@@ -321,9 +371,23 @@ def test_ecef_round_trip():
         assert np.allclose(back, np.stack([lat, lon, h], -1), rtol=0.0, atol=1e-9)
 
 
-if __name__ == "__main__":  # pragma: no cover - prints the numbers of docs/trajectories.md
+def _print_measurements():  # pragma: no cover - the numbers of docs/trajectories.md
+    print("convergence (no injected error): max |error| per block psi [rad], dv [m/s], dr [m] at the end")
+    short = Trajectory(StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
+                       [Segment(5.0), Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
+                        Segment(5.0, acceleration=3.0, pitch_rate=D(2))], EARTH)
+    for motion, steps in ((scorsby(20.0), (0.4, 0.2, 0.1)), (short, (1.0, 0.5, 0.25)), (turn(), (0.4, 0.2, 0.1))):
+        for h in steps:
+            e = block_max(navigate(motion, [StrapdownErrors()], [motion.duration], h, C_MB=C_MB))[0]
+            print(f"  {type(motion).__name__:10s} {motion.duration:5.0f} s  h = {h:5.2f} s  " +
+                  "  ".join(f"{x:9.2e}" for x in e))
+    print("halving: per block psi, dv, dr: linear peak, |nonlinear - linear|, ratio full/half")
     for m in MOTIONS:
         f, h, p = halving(m)
         for i, cls in enumerate(CLASSES):
-            print(f"{m:8s} {cls:9s} " + "  ".join(f"{p[i, j]:9.3e} {f[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}"
-                                                 for j in range(3)))
+            print(f"  {m:8s} {cls:11s} " + "  ".join(f"{p[i, j]:9.3e} {f[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}"
+                                                   for j in range(3)))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    _print_measurements()
