@@ -167,7 +167,7 @@ def block_max(x):
     return np.stack([np.max(np.abs(x[:, :, s]), axis=(1, 2)) for s in BLOCKS], axis=1)
 
 
-def halving(name, classes=CLASSES, every=10.0, earth=EARTH, gradient="section7", omit=()):
+def halving(name, classes=CLASSES, every=10.0, earth=EARTH, gradient="section7", omit=(), velocity_error="earth"):
     """Residual |nonlinear − linear| per class and block at full and half size, and the peaks.
 
     The navigator's own error with no injected error (its RK4 floor) is subtracted first.
@@ -177,7 +177,7 @@ def halving(name, classes=CLASSES, every=10.0, earth=EARTH, gradient="section7",
     times = np.arange(0.0, motion.duration + 1e-9, every)
     full = list(classes.values())
     batch = [StrapdownErrors()] + full + [c.scaled(0.5) for c in full]
-    nl = navigate(motion, batch, times, step, C_MB=C_MB)
+    nl = navigate(motion, batch, times, step, C_MB=C_MB, velocity_error=velocity_error)
     nl = nl[1:] - nl[:1]
     li = linear_errors(motion, batch[1:], times, C_MB=C_MB, gradient=gradient, omit=omit)
     n = len(full)
@@ -239,6 +239,22 @@ def test_dropping_a_transport_term_is_caught(omit, cls):
     wrong, wrong_half, _ = halving("turn", {cls: CLASSES[cls]}, every=30.0, omit=(omit,))
     assert np.max(wrong[0, 1:] / right[0, 1:]) > 10.0
     assert np.any(np.abs(wrong[0, 1:] / wrong_half[0, 1:] - 2.0) < 0.2)
+
+
+@pytest.mark.slow
+def test_velocity_error_is_the_earth_frame_difference():
+    """§7's δv is C_E^L (v̂^E − v^E); the component difference v̂^N − v^L misses it at first order by δθ × v.
+
+    On the turn (200 m/s), for an initial δr and an accelerometer bias: the earth-frame δv
+    agrees to second order (ratio 4.00, 1.9e-4 and 1.6e-5 of the peak), the component
+    difference only to first order (ratio 2.01, 1.6e-2 and 1.9e-3).
+    """
+    classes = {k: CLASSES[k] for k in ("dr", "acc_bias")}
+    right, right_half, peak = halving("turn", classes, every=30.0)
+    wrong, wrong_half, _ = halving("turn", classes, every=30.0, velocity_error="components")
+    assert np.all(np.abs(right[:, 1] / right_half[:, 1] - 4.0) < 0.1)
+    assert np.all(np.abs(wrong[:, 1] / wrong_half[:, 1] - 2.0) < 0.1)
+    assert np.all(wrong[:, 1] > 10 * right[:, 1])
 
 
 def test_fourth_order_convergence():
@@ -345,13 +361,15 @@ def test_schuler_modulated_at_the_transport_rate_flying_east():
     assert closed(omega_d) > 0.2
 
 
-def test_bad_times():
-    """Output times off the step grid or beyond the motion are refused."""
+def test_bad_input():
+    """Output times off the step grid or beyond the motion, and unknown options, are refused."""
     motion = scorsby(10.0)
     with pytest.raises(ValueError, match="multiples of the step"):
         navigate(motion, [StrapdownErrors()], [0.0, 0.15], 0.1)
     with pytest.raises(ValueError, match="within the motion"):
         navigate(motion, [StrapdownErrors()], [0.0, 20.0], 0.1)
+    with pytest.raises(ValueError, match="velocity_error"):
+        navigate(motion, [StrapdownErrors()], [0.0], 0.1, velocity_error="body")
 
 
 def test_initial_errors_are_carried_exactly():
@@ -372,6 +390,8 @@ def test_ecef_round_trip():
 
 
 def _print_measurements():  # pragma: no cover - the numbers of docs/trajectories.md
+    from micron_cov.earth import wgs84
+
     print("convergence (no injected error): max |error| per block psi [rad], dv [m/s], dr [m] at the end")
     short = Trajectory(StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
                        [Segment(5.0), Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
@@ -387,6 +407,18 @@ def _print_measurements():  # pragma: no cover - the numbers of docs/trajectorie
         for i, cls in enumerate(CLASSES):
             print(f"  {m:8s} {cls:11s} " + "  ".join(f"{p[i, j]:9.3e} {f[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}"
                                                    for j in range(3)))
+
+    print("variants on the turn / climb: residual / peak (dv, dr) and ratio full/half")
+    variants = (("turn", ("dr", "acc_bias"), {"velocity_error": "components"}, "dv = v^N - v^L"),
+                ("turn", ("dr",), {"omit": ("rho_position",)}, "without -rho x dr"),
+                ("turn", ("dv",), {"omit": ("rho_coriolis",)}, "without rho in Coriolis"),
+                ("climb", ("dv", "dr", "acc_bias"), {"earth": wgs84()}, "wgs84, section 7 dg"),
+                ("climb", ("dv", "dr", "acc_bias"), {"earth": wgs84(), "gradient": "normal"}, "wgs84, normal dg"))
+    for m, names, kw, label in variants:
+        f, h, p = halving(m, {k: CLASSES[k] for k in names}, every=30.0, **kw)
+        for i, cls in enumerate(names):
+            print(f"  {label:24s} {cls:9s} " + "  ".join(f"{f[i, j] / p[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}"
+                                                      for j in (1, 2)))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -62,7 +62,7 @@ import numpy as np
 from ..models.micron45 import vertical_gains
 
 __all__ = ["StrapdownErrors", "navigate", "ecef_position", "ecef_to_geodetic", "ned_to_ecef",
-           "NAVIGATION_STATES"]
+           "NAVIGATION_STATES", "VELOCITY_ERRORS"]
 
 #: The nine outputs, in order.
 NAVIGATION_STATES = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
@@ -341,7 +341,11 @@ def _left_limits(motion, t):
     return motion.state(t)
 
 
-def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.7):
+#: Definitions of the velocity error :func:`navigate` can output.
+VELOCITY_ERRORS = ("earth", "components")
+
+
+def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.7, velocity_error="earth"):
     """Navigation errors of the nonlinear strapdown navigator along a motion.
 
     Parameters
@@ -361,6 +365,10 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
         τ of the altimeter loop (Appendix A).
     zeta : float [-]
         ξ of the altimeter loop.
+    velocity_error : str
+        ``"earth"`` (default): ``δv = C_E^L (C_N̂^E v̂^N − C_L^E v^L)``, the δv of §7;
+        ``"components"``: ``v̂^N − v^L``, which differs by δθ × v (first order once moving)
+        and is offered only to show that difference.
 
     Returns
     -------
@@ -371,8 +379,11 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
     Raises
     ------
     ValueError
-        For output times off the step grid, decreasing, or beyond the motion.
+        For output times off the step grid, decreasing, or beyond the motion, or an unknown
+        ``velocity_error``.
     """
+    if velocity_error not in VELOCITY_ERRORS:
+        raise ValueError(f"unknown velocity_error {velocity_error!r}; expected one of {', '.join(VELOCITY_ERRORS)}")
     times = np.asarray(times, float)
     idx = np.rint(times / step).astype(int)
     if (np.any(np.abs(idx * step - times) > 1e-9 * max(1.0, float(np.max(times)))) or np.any(np.diff(idx) < 0)
@@ -399,7 +410,10 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
     zero = np.zeros_like(v)
     for k in range(n_steps + 1):
         for j in want.get(k, ()):
-            out[:, j, :] = _errors(earth, truth.at_index(2 * k), att, v, pos)
+            state = truth.at_index(2 * k)
+            out[:, j, :] = _errors(earth, state, att, v, pos)
+            if velocity_error == "components":
+                out[:, j, 3:6] = v - state.velocity
         if k == n_steps:
             break
         inputs = [comp.sensed(s.omega_ib_body[i], s.specific_force_body[i]) + (s.altitude[i],)
