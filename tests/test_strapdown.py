@@ -272,8 +272,8 @@ def test_fourth_order_convergence():
 def test_at_rest_agrees_with_the_ecef_navigator():
     """On the sphere at rest it matches mechanization.navigate for the same errors, to round-off.
 
-    Measured over 20 min, 14 cases: ≤ 4e-11 of each block's peak, absolute ≤ 2e-15 rad,
-    5e-12 m/s, 1.3e-8 m (round-off of ECEF positions).
+    Measured over 20 min, 14 cases: at most 1.7e-15 rad, 1.1e-11 m/s, 1.3e-8 m (round-off of
+    ECEF positions), i.e. ≤ 8e-10 of the δv and 9e-9 of the δr peaks (the smallest: 0.95 m).
 
     Both are exact nonlinear navigators on the same earth (plumb-line gravity exactly radial,
     centripetal terms neglected alike), so only their integration floors separate them.
