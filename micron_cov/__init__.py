@@ -43,15 +43,17 @@ Python API
 
     Bad input raises :class:`ScenarioError` naming the key; see docs/api.md.
 
-Layout
-    shared            :mod:`errors`, :mod:`frames`, :mod:`units`, :mod:`states`,
-                      :mod:`sources`, :mod:`discretisation`
-    models            :mod:`models` (registry), :mod:`models.micron45`, :mod:`models.exact`
-    engine            :mod:`engine` (run plan, the walk, transitions, factored covariance, checks)
-    analysis          :mod:`analysis` (propagate, budget, sweep, compare, Monte Carlo)
-    I/O               :mod:`io` (scenario loading, result files, plots)
-    validation        :mod:`validation` (textbook reference loop, nonlinear navigator, S-frame simulation,
-                      ODE reference)
+Layout (docs/architecture.md)
+    shared            :mod:`errors`, :mod:`frames`, :mod:`units`, :mod:`states` (every state
+                      is defined there), :mod:`sources`, :mod:`discretisation`,
+                      :mod:`resources`, :mod:`earth`, :mod:`trajectory`
+    models            :mod:`models` (``base`` Protocol, ``registry``, ``navigation``,
+                      ``micron45``, ``exact``, ``sensing``)
+    engine            :mod:`engine` (``plan``, ``runner``, ``transitions``, ``factored``, ``checks``)
+    analysis          :mod:`analysis` (``propagate``, ``budget``, ``montecarlo``, ``sweep``, ``compare``)
+    I/O               :mod:`io` (scenario loading, result directory, writers, tables, plots)
+    validation        :mod:`validation` (textbook loop, nonlinear navigators, S-frame
+                      simulation, ODE reference)
     command line      :mod:`cli`
 """
 
