@@ -16,7 +16,20 @@ import pytest
 
 HERE = pathlib.Path(__file__).resolve().parent
 GOLDEN = HERE / "data" / "golden"
-SCENARIOS = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml"))
+SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml"))
+#: Shipped moving-vehicle scenarios without golden files yet, each with the reason. Their golden
+#: files are written once the exact model runs along a trajectory; until then they are held by
+#: tests/test_trajectory_scenario.py (they load, and micron45 refuses them).
+MOVING = {
+    "turn_5min": "moving vehicle: golden file once the exact model runs along a trajectory",
+    "trajectory_4": "moving vehicle: golden file once the exact model runs along a trajectory",
+    "trajectory_4a": "moving vehicle: golden file once the exact model runs along a trajectory",
+    "scorsby_lab": "table motion: golden file once the exact model runs along a trajectory",
+    "yaw_rate_lab": "table motion: golden file once the exact model runs along a trajectory",
+    "van_triangle": "moving vehicle: golden file once the exact model runs along a trajectory",
+    "flight_4h": "moving vehicle: golden file once the exact model runs along a trajectory",
+}
+SCENARIOS = [name for name in SHIPPED if name not in MOVING]
 #: Largest difference accepted, as a fraction of each state's peak over the run [-].
 TOLERANCE = 1e-12
 
@@ -40,6 +53,14 @@ def _worst(new, old):
 def test_every_shipped_scenario_has_a_golden_file():
     assert SCENARIOS, "no shipped scenarios found"
     assert sorted(p.stem for p in GOLDEN.glob("*.npz")) == SCENARIOS
+
+
+def test_every_shipped_scenario_is_golden_or_listed_as_moving():
+    golden = {p.stem for p in GOLDEN.glob("*.npz")}
+    assert set(MOVING) <= set(SHIPPED), "MOVING names a scenario that is not shipped"
+    assert not set(MOVING) & golden, "a scenario in MOVING has a golden file: remove it from MOVING"
+    assert all(reason.strip() for reason in MOVING.values())
+    assert sorted(golden | set(MOVING)) == SHIPPED
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

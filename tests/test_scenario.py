@@ -66,7 +66,8 @@ def test_every_scenario_file_loads(path):
     scenario = load_scenario(path)
     assert scenario.source == str(path)
     assert scenario.name == path.stem
-    assert scenario.latitude == pytest.approx(33.835 * DEG, abs=1e-15)
+    if not scenario.moving:  # the moving scenarios are checked in tests/test_trajectory_scenario.py
+        assert scenario.latitude == pytest.approx(33.835 * DEG, abs=1e-15)
     assert rotation_defect(scenario.C_ML) < 1e-12
 
 

@@ -24,6 +24,11 @@ Extensions to the docs/scenario.md contract (all optional):
 * ``time.output_step`` -- record results only every output_step (a whole multiple
   of ``time.step``, default ``step``) while still propagating at ``step``: a
   30-day run at 1 s steps need not keep 2.6 million rows.
+* ``trajectory`` -- besides ``start``/``segments`` and ``file`` of the contract:
+  ``table`` (a turntable at a fixed site turning at a constant ``yaw_rate``) and
+  ``scorsby`` (sinusoidal roll, pitch and yaw at a fixed site), and ``max_gap``
+  (largest time between two rows of a trajectory ``file``, default 1 s).
+  ``time.duration`` is optional with a trajectory (default: the motion's).
 """
 
 from __future__ import annotations
@@ -31,23 +36,25 @@ from __future__ import annotations
 import copy
 import math
 import os
+import stat
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
-from ..errors import ArgumentTypeError, ScenarioError
+from ..earth import EARTH_MODELS, earth_model
+from ..errors import ArgumentTypeError, ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from .schema import (NONNEG, POSITIVE, Choice, ListOf, Numbers, Paths, PositiveNumber, Quantity, Section, Text,
-                     Triad, check_depth, describe, walk)
+from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, ListOf, Numbers, Paths, PositiveNumber, Quantity,
+                     Section, Text, Triad, check_depth, describe, walk)
 from .yaml_safe import check_path, read_yaml
 
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
-           "SCHEMA", "ERRORS", "INSTRUMENT", "Quantity", "Triad"]
+           "SCHEMA", "ERRORS", "INSTRUMENT", "TRAJECTORY", "MOTION_KINDS", "Quantity", "Triad"]
 
 # --- limits ------------------------------------------------------------------
 MAX_STEPS = 50_000_000  # output steps per run
@@ -56,6 +63,8 @@ ORTHONORMAL_TOL = 1e-12  # largest |CᵀC − I| accepted as a rotation unchange
 NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
 PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
 ZERO_LENGTH = 1e-9  # shortest RSA vector accepted before normalisation [-]
+MAX_TRAJECTORY_BYTES = 256 * 1024 * 1024  # largest trajectory file read [bytes] (4 h at 10 Hz is ~15 MB)
+DEFAULT_MAX_GAP = 1.0  # largest time between two rows of a trajectory file [s]
 
 MODELS = model_names()
 DISPLAY_UNITS = {
@@ -106,20 +115,72 @@ ERRORS = Section(
     }
 )
 
+SITE = Section({"latitude": Quantity("angle", required=True)}, required=True)
+
+
+def _euler():
+    """3-2-1 Euler angles, all three required."""
+    return Section({"roll": Quantity("angle", required=True), "pitch": Quantity("angle", required=True),
+                    "heading": Quantity("angle", required=True)})
+
+
+SCORSBY_AXIS = Section(
+    {"amplitude": Quantity("angle", required=True),  # peak excursion
+     "period": Quantity("time", POSITIVE, required=True),
+     "phase": Quantity("angle"),  # at t = 0, default 0
+     "mean": Quantity("angle")}  # centre of the oscillation, default 0
+)
+
+TRAJECTORY = Section(
+    {
+        "start": Section(  # the vehicle at t = 0; every key but latitude defaults to 0
+            {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
+             "altitude": Quantity("length"), "speed": Quantity("velocity"), "heading": Quantity("angle"),
+             "pitch": Quantity("angle"), "roll": Quantity("angle")}
+        ),
+        "segments": ListOf(Section(
+            {"duration": Quantity("time", POSITIVE, required=True), "acceleration": Quantity("acceleration"),
+             "heading_rate": Quantity("rate"), "pitch_rate": Quantity("rate"),
+             "roll_acceleration": AngularAcceleration(), "roll_rate": Quantity("rate")},
+            required=True)),
+        "file": Text(),  # a recorded trajectory (CSV), relative to the scenario's directory
+        "max_gap": Quantity("time", POSITIVE),  # with file: largest time between two rows
+        "table": Section(  # a turntable: constant yaw rate about the local vertical at a fixed site
+            {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
+             "altitude": Quantity("length"), "heading": Quantity("angle"), "pitch": Quantity("angle"),
+             "roll": Quantity("angle"), "yaw_rate": Quantity("rate", required=True),
+             "duration": Quantity("time", POSITIVE, required=True)}
+        ),
+        "scorsby": Section(  # sinusoidal roll, pitch and yaw at a fixed site
+            {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
+             "altitude": Quantity("length"), "roll": SCORSBY_AXIS, "pitch": SCORSBY_AXIS, "yaw": SCORSBY_AXIS,
+             "duration": Quantity("time", POSITIVE, required=True)}
+        ),
+    },
+    one_of=("segments", "file", "table", "scorsby"),
+)
+"""The ``trajectory`` block: exactly one of segments (with start), file, table, scorsby."""
+
+#: The kind of motion each key of :data:`TRAJECTORY` describes.
+MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable", "scorsby": "scorsby"}
+
 SCHEMA = Section(
     {
         "name": Text(),
         "model": Choice(MODELS),
         "instruments": Paths(),
-        "site": Section({"latitude": Quantity("angle", required=True)}, required=True),
+        "site": replace(SITE, required=False),  # required unless trajectory is given
         "constants": Section(
             {"earth_radius": Quantity("length", POSITIVE), "gravity": Quantity("acceleration", POSITIVE),
              "earth_rate": Quantity("rate", POSITIVE)}
         ),
-        "attitude": ATTITUDE,
+        "attitude": replace(ATTITUDE, required=False),  # required unless trajectory is given
+        "trajectory": TRAJECTORY,  # a moving vehicle, instead of site and attitude
+        "earth": Choice(EARTH_MODELS),  # with a trajectory: sphere (default) or wgs84
+        "mount": Section({"C_MB": Numbers((3, 3)), "euler": _euler()}, one_of=("C_MB", "euler")),  # M in B
         "rsa": Section({"gamma1": Numbers((3,), required=True), "gamma2": Numbers((3,), required=True)},
                        required=True),
-        "time": Section({"duration": Quantity("time", POSITIVE, required=True),
+        "time": Section({"duration": Quantity("time", POSITIVE),  # required unless trajectory is given
                          "step": Quantity("time", POSITIVE, required=True),
                          "output_step": Quantity("time", POSITIVE)}, required=True),  # a multiple of step
         "vertical_channel": Section({"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber()}),
@@ -225,6 +286,19 @@ class Scenario:
         Path of the file it came from.
     output_step : float or None [s]
         Output step, a whole multiple of ``step``; None means ``step``.
+    trajectory : Motion or None
+        The true motion of a moving vehicle (a :class:`micron_cov.trajectory.Trajectory`,
+        ``Turntable``, ``Scorsby`` or :class:`micron_cov.io.trajectory_file.RecordedTrajectory`,
+        each with ``duration`` [s] and ``state(t)``); None for the stationary laboratory.
+    earth : EarthModel or None
+        The earth the motion happens on (:func:`micron_cov.earth.earth_model`); None means
+        the sphere of ``constants``.
+    C_MB : ndarray, shape (3, 3) or None
+        The mount: case frame M to body frame B (orthonormal); None means identity. The case
+        attitude is C_ML(t) = C_BL(t) C_MB, and ``C_ML`` above is C_ML(0).
+    moving : bool
+        True when ``trajectory`` is given. Then ``latitude`` is the start latitude,
+        ``duration`` the motion's (or ``time.duration`` if shorter) and ``events`` is empty.
     """
 
     name: str
@@ -247,6 +321,10 @@ class Scenario:
     document: dict = field(default_factory=dict)
     source: str | None = None
     output_step: float | None = None
+    trajectory: object | None = None
+    earth: object | None = None
+    C_MB: np.ndarray | None = None
+    moving: bool = False
 
     @property
     def n_steps(self):
@@ -363,7 +441,7 @@ def scenario_from_dict(document, base_dir=None, source=None):
     notes = []
     merged = _merge_instruments(document, own.get("instruments"), base_dir, notes)
     values = walk(merged, SCHEMA, "") if "instruments" in own else own
-    return _build(values, merged, source, notes)
+    return _build(values, merged, source, notes, base_dir)
 
 
 # --- instrument files ------------------------------------------------------------------
@@ -413,10 +491,15 @@ def _deep_merge(base, override):
 
 
 # --- building the Scenario ---------------------------------------------------------------
-def _build(values, document, source, notes):
+def _build(values, document, source, notes, base_dir=None):
     """The Scenario from walked ``values`` (checks that involve several values happen here)."""
     model = values.get("model", DEFAULTS["model"])
-    duration, step, output_step = _time(values["time"])
+    constants = Constants(**values.get("constants", {}))
+    if "trajectory" in values:
+        place = _moving(values, constants, document, base_dir, notes)
+    else:
+        place = _stationary(values, notes)
+    duration, step, output_step = _time(values["time"], place.pop("motion_duration"))
     gamma1, gamma2 = _rsa(values["rsa"], model, notes)
     errors, taus = _errors(values.get("errors", {}), model)
     vertical = values.get("vertical_channel", {})
@@ -424,9 +507,7 @@ def _build(values, document, source, notes):
     return Scenario(
         name=values.get("name", Path(source).stem if source else "unnamed"),
         model=model,
-        latitude=_latitude(values["site"]["latitude"]),
-        constants=Constants(**values.get("constants", {})),
-        C_ML=_attitude(values["attitude"], "attitude", notes),
+        constants=constants,
         gamma1=gamma1,
         gamma2=gamma2,
         duration=duration,
@@ -442,7 +523,102 @@ def _build(values, document, source, notes):
         document=document,
         source=source,
         output_step=output_step,
+        **place,
     )
+
+
+def _missing(key, spec):
+    return ScenarioError(key, f"missing: expected {spec.expects()}")
+
+
+def _stationary(values, notes):
+    """Latitude and C_ML of the laboratory (site and attitude); earth and mount belong to a trajectory."""
+    for key in ("site", "attitude"):
+        if key not in values:
+            raise _missing(key, SCHEMA.fields[key])
+    for key in ("earth", "mount"):
+        if key in values:
+            raise ScenarioError(key, "applies only to a moving vehicle: give a trajectory block, or remove "
+                                     f"'{key}' (the laboratory uses site, attitude and constants)")
+    return {"latitude": _latitude(values["site"]["latitude"]), "C_ML": _attitude(values["attitude"], "attitude", notes),
+            "motion_duration": None}
+
+
+def _moving(values, constants, document, base_dir, notes):
+    """The motion, its earth and mount, and what the stationary fields become at t0 (TRAJ interface)."""
+    for key in ("site", "attitude"):
+        if key in values:
+            raise ScenarioError(key, f"not allowed beside trajectory: the trajectory gives the position and "
+                                     f"the body attitude (the mount gives the case in the body); remove '{key}'")
+    if values.get("events"):
+        raise ScenarioError("events", "not allowed beside trajectory: the trajectory moves the body and the "
+                                      "mount fixes the case in it; remove the attitude events")
+    earth = earth_model(values.get("earth", "sphere"), constants)
+    c_mb = _attitude(values["mount"], "mount", notes, key="C_MB") if "mount" in values else _frozen(np.eye(3))
+    motion = _motion(values["trajectory"], earth, document, base_dir)
+    state = motion.state(0.0)
+    return {"latitude": float(state.latitude), "C_ML": _frozen(state.C_BL @ c_mb),
+            "trajectory": motion, "earth": earth, "C_MB": c_mb, "moving": True, "motion_duration": motion.duration}
+
+
+def _motion(block, earth, document, base_dir):
+    """The motion object a ``trajectory`` block describes (all values already SI)."""
+    from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, Turntable
+
+    kind = next(key for key in MOTION_KINDS if key in block)
+    for key, only in (("start", "segments"), ("max_gap", "file")):
+        if key in block and kind != only:
+            raise ScenarioError(f"trajectory.{key}", f"belongs with trajectory.{only}, not trajectory.{kind}")
+    if kind == "segments":
+        if "start" not in block:
+            raise _missing("trajectory.start", TRAJECTORY.fields["start"])
+        return Trajectory(StartState(**block["start"]), [Segment(**seg) for seg in block["segments"]], earth,
+                          path="trajectory")
+    if kind == "file":
+        return _recorded(block, earth, document, base_dir)
+    if kind == "table":
+        t = block[kind]
+        return Turntable(t["latitude"], t.get("longitude", 0.0), t["yaw_rate"], t["duration"],
+                         heading=t.get("heading", 0.0), pitch=t.get("pitch", 0.0), roll=t.get("roll", 0.0),
+                         altitude=t.get("altitude", 0.0), earth=earth, path="trajectory.table")
+    t = block[kind]
+    axes = [ScorsbyAxis(**t[axis]) if axis in t else ScorsbyAxis() for axis in ("roll", "pitch", "yaw")]
+    return Scorsby(t["latitude"], t.get("longitude", 0.0), *axes, t["duration"], altitude=t.get("altitude", 0.0),
+                   earth=earth, path="trajectory.scorsby")
+
+
+def _recorded(block, earth, document, base_dir):
+    """A recorded trajectory file: checked like instrument files, its errors under ``trajectory.file``."""
+    from ..trajectory import TrajectoryError
+    from .trajectory_file import read_trajectory_file
+
+    where = "trajectory.file"
+    path = Path(check_path(block["file"], where))
+    if not path.is_absolute():
+        path = Path(base_dir if base_dir is not None else Path.cwd()) / path
+    _check_regular_file(path, where)
+    try:
+        motion = read_trajectory_file(path, earth, block.get("max_gap", DEFAULT_MAX_GAP))
+    except TrajectoryError as exc:
+        raise ScenarioError(where, f"{exc.path}: {exc.message}") from None
+    document["trajectory"]["file"] = str(path.resolve())  # the document stays self-contained
+    return motion
+
+
+def _check_regular_file(path, where):
+    """Refuse a missing file, a directory, a FIFO or device, and a file too large, before opening it."""
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise ScenarioError(where, f"file not found: {shorten(str(path))}") from None
+    except OSError as exc:
+        raise ScenarioError(where, f"cannot read {shorten(str(path))}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file (a FIFO, socket or device)"
+        raise ScenarioError(where, f"expected a trajectory file (CSV), got {kind}: {shorten(str(path))}")
+    if info.st_size > MAX_TRAJECTORY_BYTES:
+        raise ScenarioError(where, f"file too large: {info.st_size} bytes (at most {MAX_TRAJECTORY_BYTES}): "
+                                   f"{shorten(str(path))}")
 
 
 def _frozen(array):
@@ -461,9 +637,21 @@ def _latitude(latitude):
     return latitude
 
 
-def _time(section):
-    """Duration and step [s], the step no longer than the run and not too many steps."""
-    duration, step = section["duration"], section["step"]
+def _time(section, motion_duration=None):
+    """Duration and step [s], the step no longer than the run and not too many steps.
+
+    With a trajectory (``motion_duration`` [s] given) the duration is optional: default the
+    motion's, and never longer.
+    """
+    step = section["step"]
+    duration = section.get("duration")
+    if motion_duration is None and duration is None:
+        raise _missing("time.duration", SCHEMA.fields["time"].fields["duration"])
+    if motion_duration is not None:
+        if duration is not None and duration > motion_duration * (1 + 1e-12):
+            raise ScenarioError("time.duration", f"expected at most the trajectory's duration "
+                                                 f"({motion_duration:g} s), got {duration:g} s")
+        duration = motion_duration if duration is None else duration
     if step > duration:
         raise ScenarioError("time.step", f"expected a step no longer than the duration ({duration:g} s), "
                                          f"got {step:g} s")
@@ -487,12 +675,12 @@ def _output_step(output_step, duration, step):
     return float(round(ratio) * step)
 
 
-def _attitude(section, path, notes):
-    """C_ML (orthonormal) from a C_ML matrix or 3-2-1 Euler angles [rad]."""
+def _attitude(section, path, notes, key="C_ML"):
+    """A DCM (orthonormal) from a matrix under ``key`` or 3-2-1 Euler angles [rad]."""
     if "euler" in section:
         angles = section["euler"]
         return _frozen(euler_to_dcm(angles["roll"], angles["pitch"], angles["heading"]))
-    matrix, path = section["C_ML"], f"{path}.C_ML"
+    matrix, path = section[key], f"{path}.{key}"
     worst = np.unravel_index(int(np.argmax(np.abs(matrix))), matrix.shape)
     if abs(matrix[worst]) > 1 + NOT_A_ROTATION:
         raise ScenarioError(path, f"not a rotation: expected direction cosines between -1 and 1, "

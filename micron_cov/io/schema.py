@@ -20,8 +20,8 @@ from ..errors import ScenarioError, nearest_name, shorten
 from ..units import KINDS, parse_quantity
 from .yaml_safe import MAX_DEPTH
 
-__all__ = ["Spec", "Quantity", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths", "Section", "ListOf",
-           "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
+__all__ = ["Spec", "Quantity", "AngularAcceleration", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths",
+           "Section", "ListOf", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
 
 ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
 
@@ -86,6 +86,25 @@ class Quantity(Spec):
 
     def convert(self, value, path):
         return _quantity(value, self.kind, self.sign, path)
+
+
+@dataclass(frozen=True)
+class AngularAcceleration(Spec):
+    """One angular acceleration such as ``"400 deg/s^2"`` (a rate per time unit, squared).
+
+    Parameters
+    ----------
+    required : bool
+        Whether the key must be given.
+    """
+
+    required: bool = False
+
+    def expects(self):
+        return "an angular acceleration such as '400 deg/s^2'"
+
+    def convert(self, value, path):
+        return _angular_acceleration(value, path, self.expects())
 
 
 @dataclass(frozen=True)
@@ -379,6 +398,23 @@ def _quantity(value, kind, sign, path):
     if sign == POSITIVE and not si > 0:
         raise ScenarioError(path, f"expected a positive {kind}, got {shorten(repr(value))}")
     return si
+
+
+def _angular_acceleration(value, path, expects):
+    """SI value [rad/s²] of ``"N ANGLE/TIME^2"``: the rate ``N ANGLE/TIME`` divided by one TIME."""
+    if isinstance(value, str):
+        head, slash, tail = value.rpartition("/")
+        tail = tail.strip()
+        for power in ("^2", "**2", "²"):
+            if slash and tail.endswith(power) and tail[: -len(power)].strip():
+                unit = tail[: -len(power)].strip()
+                try:
+                    rate = parse_quantity(f"{head}/{unit}", "rate", path)
+                    per = parse_quantity(f"1 {unit}", "time", path)
+                except ScenarioError:
+                    break
+                return rate / per
+    raise ScenarioError(path, f"expected {expects}, got {describe(value)}")
 
 
 def _triad(value, kind, sign, path):

@@ -78,7 +78,8 @@ REGISTRY = {e.name: e for e in (
     ModelEntry("micron45", "micron_cov.models.micron45:Micron45",
                "the report's 45-state model, linear time-invariant (Table B-1, Fig. B-1)"),
     ModelEntry("exact", "micron_cov.models.exact:Exact",
-               "35 states: raw constants in their own frames, F(t) without the report's simplifications"),
+               "35 states: raw constants in their own frames, F(t) without the report's simplifications",
+               moving=True),
 )}
 
 
@@ -154,7 +155,8 @@ def build_model(scenario, name=None):
     Raises
     ------
     ScenarioError
-        If the name is unknown or the scenario does not suit the model.
+        If the name is unknown or the scenario does not suit the model; at key
+        ``trajectory`` if the scenario moves and the model's entry is not ``moving``.
     ArgumentTypeError
         If ``scenario`` is not a Scenario.
     """
@@ -163,4 +165,9 @@ def build_model(scenario, name=None):
     require_scenario(scenario, "propagate")  # every propagation builds its model here
     if hasattr(name, "dynamics"):
         return name
-    return model_entry(name or scenario.model).build(scenario)
+    entry = model_entry(name or scenario.model)
+    if getattr(scenario, "moving", False) and not entry.moving:
+        movers = ", ".join(e.name for e in REGISTRY.values() if e.moving) or "none yet"
+        raise ScenarioError("trajectory", f"model {entry.name} is for a stationary navigator only and cannot "
+                                          f"follow a moving vehicle; use a model that can ({movers})")
+    return entry.build(scenario)
