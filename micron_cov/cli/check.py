@@ -21,7 +21,8 @@ def check(scenario_file, model):
     """Validate the scenario in FILE and print what it means.
 
     Prints the model, the site, the attitude (C_ML and its 3-2-1 Euler
-    angles), the spin axes, the time grid, the vertical channel, every
+    angles) -- for a moving vehicle instead the earth model, the mount, the
+    motion's kind, duration and start and the case attitude at t0 --, the spin axes, the time grid, the vertical channel, every
     non-zero error source with its 1σ in display units, the events and the
     loader's notes. Exit code 0 if the file is valid, 2 (with a one-line
     error naming the key) if not. Nothing is written.
@@ -65,11 +66,12 @@ def describe(scenario, model, n_states):
     from ..units import display_factor
 
     sc = scenario
+    where = _motion_lines(sc) if getattr(sc, "moving", False) else [
+        f"  site       latitude {math.degrees(sc.latitude):.6f} deg", *_constants(sc),
+        *_attitude_lines("  attitude", sc.C_ML)]
     lines = [f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else ""),
              f"  model      {model}, {n_states} states",
-             f"  site       latitude {math.degrees(sc.latitude):.6f} deg",
-             *_constants(sc),
-             *_attitude_lines("  attitude", sc.C_ML),
+             *where,
              f"  rsa        gamma1 = {_vector(sc.gamma1)} (L), gamma2 = {_vector(sc.gamma2)} (L), "
              f"angle {math.degrees(math.acos(max(-1.0, min(1.0, float(sc.gamma1 @ sc.gamma2))))):.6g} deg",
              f"  time       0 to {_time(sc.duration)}, step {_time(sc.step)} ({sc.n_steps} steps), "
@@ -91,6 +93,54 @@ def describe(scenario, model, n_states):
                  f"dr in {sc.output_units['dr']}")
     lines += [f"note: {note}" for note in sc.notes]
     return lines
+
+
+def _motion_lines(sc):
+    """Earth, mount, motion (kind, duration, start) and the case at t0 of a moving scenario."""
+    import numpy as np
+
+    from ..io import tables
+
+    motion = sc.trajectory
+    earth = sc.earth
+    if earth is None or earth.name == "sphere":
+        lines = [f"  earth      sphere" + ("" if earth is None else f", R = {earth.semi_major_axis:.10g} m, "
+                 f"g = {earth.surface_gravity:.10g} m/s^2 at the surface, Ω = {earth.rate:.10g} rad/s")]
+    else:
+        lines = [f"  earth      {earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "
+                 f"Ω = {earth.rate:.10g} rad/s"]
+    c_mb = sc.C_MB if sc.C_MB is not None else np.eye(3)
+    lines += _attitude_lines("  mount", c_mb, "C_MB")
+    lines += [f"  motion     {_motion_kind(motion)}, {_time(motion.duration)}"
+              + (f" (the run stops at {_time(sc.duration)})" if sc.duration < motion.duration else "")]
+    s0 = motion.state(0.0)
+    roll, pitch, heading = (math.degrees(a) + 0.0 for a in s0.euler)
+    lines += [f"  start      latitude {math.degrees(float(s0.latitude)):.6f} deg, "
+              f"longitude {math.degrees(float(s0.longitude)):.6f} deg, altitude {float(s0.altitude):.6g} m, "
+              f"speed {float(np.linalg.norm(s0.velocity)):.6g} m/s",
+              f"{'':<{LABEL}}body 3-2-1 roll {roll:.6g} deg, pitch {pitch:.6g} deg, heading {heading:.6g} deg"]
+    lines += _attitude_lines("  case at t0", sc.C_ML)
+    more = getattr(tables, "trajectory_lines", None)
+    if more is not None:
+        lines += list(more(sc))
+    return lines
+
+
+def _motion_kind(motion):
+    """The kind of a motion in a few words."""
+    name = type(motion).__name__
+    if name == "Trajectory":
+        n = len(motion.segments)
+        return f"segment trajectory, {n} segment{'s' if n != 1 else ''}"
+    if name == "Turntable":
+        return f"turntable, yaw rate {math.degrees(motion.heading_rate):.6g} deg/s"
+    if name == "Scorsby":
+        amps = ", ".join(f"{axis} ±{math.degrees(a.amplitude):.6g} deg / {_time(a.period)}"
+                         for axis, a in zip(("roll", "pitch", "yaw"), motion.axes))
+        return f"Scorsby table, {amps}"
+    if name == "RecordedTrajectory":
+        return f"recorded trajectory, {len(motion.sample_times)} samples from {motion.source}"
+    return name
 
 
 def _constants(sc):
@@ -118,12 +168,13 @@ def euler_angles(c_ml):
     return roll, pitch, heading
 
 
-def _attitude_lines(head, c_ml):
-    """C_ML as three rows and its Euler angles, under a label padded to :data:`LABEL` columns."""
+def _attitude_lines(head, c_ml, name="C_ML"):
+    """A DCM as three rows and its Euler angles, under a label padded to :data:`LABEL` columns."""
     roll, pitch, heading = (math.degrees(a) + 0.0 for a in euler_angles(c_ml))
     rows = [" ".join(f"{v + 0.0:+.6f}" for v in row) for row in c_ml]
     pad = " " * LABEL
-    return [f"{head:<{LABEL}}C_ML [{rows[0]}]", f"{pad}     [{rows[1]}]", f"{pad}     [{rows[2]}]",
+    gap = " " * (len(name) + 1)
+    return [f"{head:<{LABEL}}{name} [{rows[0]}]", f"{pad}{gap}[{rows[1]}]", f"{pad}{gap}[{rows[2]}]",
             f"{pad}3-2-1 roll {roll:.6g} deg, pitch {pitch:.6g} deg, heading {heading:.6g} deg"]
 
 
