@@ -2,7 +2,7 @@
 # runway heading 250 deg), a climbing 180-deg left turn onto 070 deg, a climb to about
 # 11 100 m (36 600 ft), cruise at 241 m/s with two course changes (to 090 and 060 deg,
 # each with a 20-deg bank rolled in and out at 5 deg/s), a 3-deg descent, an approach
-# and landing near 42.8 N, 84.5 W (about 48 m above the sphere), and a stop.
+# and landing near 42.8 N, 84.5 W (about 48 m above the WGS 84 ellipsoid), and a stop.
 # AFAL-TR-75-66 gives no such profile: the report's Chapter 4 expects larger errors in
 # flight than in the lab and van tests ("the high acceleration and velocity environments
 # of an aircraft", §4.3), which the N57A flight tests were to measure. Every number here
