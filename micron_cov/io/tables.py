@@ -12,7 +12,8 @@ from ..units import display_factor
 from .results import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL, budget_table, sweep_table
 
 __all__ = ["budget_lines", "compare_lines", "montecarlo_lines", "familywise_pass", "sweep_lines",
-           "source_lines", "sweep_key_lines"]
+           "source_lines", "sweep_key_lines", "trajectory_lines", "trajectory_summary", "segment_text",
+           "STANDARD_GRAVITY", "SUMMARY_INTERVALS"]
 
 
 def budget_lines(budget, top):
@@ -227,3 +228,209 @@ def sweep_key_lines(keys, document=None):
         lines.append(f"  {key:<{width}} {size:>7}  {value}")
     lines.append("  —: not in the file, the default applies (attitude.euler.*: a C_ML is converted to its 3-2-1 angles)")
     return lines
+
+
+#: Standard gravity: the g in which specific forces are shown [m/s²].
+STANDARD_GRAVITY = 9.80665
+#: Sample intervals over a motion for its summary (Simpson's rule between samples).
+SUMMARY_INTERVALS = 4000
+
+
+def _time_text(t):
+    from .plots.layout import time_unit
+
+    factor, name = time_unit(t)
+    return f"{t / factor:.6g} {name}"
+
+
+def _summary_times(motion, duration):
+    """Sample times and Simpson weights over ``[0, duration]``, knots at the segment boundaries."""
+    knots = [0.0, *(float(b) for b in getattr(motion, "boundaries", ()) if 0.0 < b < duration), duration]
+    knots = sorted(set(knots))
+    times, weights = [], []
+    for a, b in zip(knots[:-1], knots[1:]):
+        n = 2 * max(1, int(np.ceil(SUMMARY_INTERVALS * (b - a) / duration / 2)))
+        t = np.linspace(a, b, n + 1)
+        w = np.ones(n + 1)
+        w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+        times.append(t)
+        weights.append(w * (b - a) / (3 * n))
+    # just before every interior boundary: the end of the segment that stops there
+    before = [k - 1e-9 * max(1.0, duration) for k in knots[1:-1]]
+    return np.concatenate(times), np.concatenate(weights), np.array(before)
+
+
+def trajectory_summary(motion, duration=None):
+    """What a motion does, in numbers: distances, altitude range, extreme specific force and body rates.
+
+    The motion is sampled at about :data:`SUMMARY_INTERVALS` intervals with knots at its
+    segment boundaries (and just before each, for the end of the segment that stops
+    there); the distance along the path is Simpson's rule on the speed |v_L| (exact for
+    a segment trajectory, whose speed is linear in each segment).
+
+    Parameters
+    ----------
+    motion : Motion
+        A segment trajectory, table motion or recorded trajectory.
+    duration : float, optional [s]
+        The part of the motion that is run, ``[0, duration]``; default all of it.
+
+    Returns
+    -------
+    dict
+        ``duration`` [s]; ``distance_along`` [m], ∫|v_L| dt; ``distance_straight`` [m],
+        the straight line (earth-fixed chord) from the start to the end position;
+        ``altitude`` (min, max) [m]; ``specific_force`` (min, max) of |f| [m/s²];
+        ``body_rate`` [rad/s], shape (3,), the largest |ω_IB^B| about each body axis;
+        ``body_rate_norm`` [rad/s], the largest |ω_IB^B|; ``start``, ``end``: the
+        :class:`~micron_cov.trajectory.KinematicState` at both ends.
+    """
+    from ..validation.strapdown import ecef_position
+
+    duration = float(motion.duration if duration is None else min(duration, motion.duration))
+    t, w, before = _summary_times(motion, duration)
+    s = motion.state(t)
+    both = motion.state(np.concatenate([t, before])) if before.size else s
+    f = np.linalg.norm(both.specific_force, axis=-1)
+    rate = np.abs(both.omega_ib_body)
+    ends = motion.state(np.array([0.0, duration]))
+    ecef = ecef_position(motion.earth, ends.latitude, ends.longitude, ends.altitude)
+    return {"duration": duration,
+            "distance_along": float(w @ np.linalg.norm(s.velocity, axis=-1)),
+            "distance_straight": float(np.linalg.norm(ecef[1] - ecef[0])),
+            "altitude": (float(both.altitude.min()), float(both.altitude.max())),
+            "specific_force": (float(f.min()), float(f.max())),
+            "body_rate": rate.max(axis=0),
+            "body_rate_norm": float(np.linalg.norm(both.omega_ib_body, axis=-1).max()),
+            "start": ends.at_index(0), "end": ends.at_index(1)}
+
+
+def _deg(x):
+    return float(np.degrees(x)) + 0.0
+
+
+def _heading_text(x):
+    return f"{_deg(x) % 360.0:.4g}"
+
+
+def segment_text(segment, start, end):
+    """What one segment of a trajectory does, in display units.
+
+    Parameters
+    ----------
+    segment : Segment
+        The segment (its rates, SI).
+    start, end : KinematicState
+        The motion at the segment's start and end (speed, angles, altitude: continuous
+        across a boundary, so the next segment's start serves as the end).
+
+    Returns
+    -------
+    str
+        E.g. ``turn +3 deg/s, heading 0 → 180 deg; altitude 1000 m`` or
+        ``steady at 200 m/s``.
+    """
+    v0, v1 = (float(np.linalg.norm(x.velocity)) for x in (start, end))
+    parts = []
+    if segment.acceleration:
+        parts.append(f"speed {v0:.4g} → {v1:.4g} m/s ({segment.acceleration:+.4g} m/s^2)")
+    if segment.heading_rate:
+        parts.append(f"turn {_deg(segment.heading_rate):+.4g} deg/s, heading {_heading_text(start.euler[2])} → "
+                     f"{_heading_text(end.euler[2])} deg")
+    if segment.pitch_rate:
+        parts.append(f"pitch {_deg(segment.pitch_rate):+.4g} deg/s, {_deg(start.euler[1]):.4g} → "
+                     f"{_deg(end.euler[1]):.4g} deg")
+    roll0, roll1 = _deg(start.euler[0]), _deg(end.euler[0])
+    if segment.roll_acceleration:
+        parts.append(f"roll {roll0:.4g} → {roll1:.4g} deg ({_deg(segment.roll_acceleration):+.4g} deg/s^2)")
+    elif abs(roll1 - roll0) > 1e-9:
+        parts.append(f"roll {roll0:.4g} → {roll1:.4g} deg ({_deg(start.euler_rates[0]):+.4g} deg/s)")
+    h0, h1 = float(start.altitude), float(end.altitude)
+    if abs(h1 - h0) > 1e-6:
+        parts.append(f"altitude {h0:.6g} → {h1:.6g} m")
+    if not parts:
+        parts.append(f"steady at {v0:.4g} m/s" if v0 > 0 else "at rest")
+    elif not segment.acceleration and v0 > 0:
+        parts.append(f"at {v0:.4g} m/s")
+    return "; ".join(parts)
+
+
+def _kind_lines(motion, duration):
+    """The motion's kind and, for a segment trajectory, its start and segments."""
+    from ..trajectory import Scorsby, Trajectory, Turntable
+
+    run = "" if duration >= motion.duration else f" (the run uses 0 to {_time_text(duration)})"
+    if isinstance(motion, Trajectory):
+        st = motion.start
+        lines = [f"  trajectory segment trajectory, {len(motion.segments)} segment(s), "
+                 f"{_time_text(motion.duration)}{run}",
+                 f"  start      latitude {_deg(st.latitude):.6g} deg, longitude {_deg(st.longitude):.6g} deg, "
+                 f"altitude {st.altitude:.6g} m, speed {st.speed:.6g} m/s, heading {_deg(st.heading):.6g} deg, "
+                 f"pitch {_deg(st.pitch):.6g} deg, roll {_deg(st.roll):.6g} deg",
+                 f"  segments   {'#':>3}  {'start':>10}  {'duration':>10}  what it does"]
+        b = np.asarray(motion.boundaries, float)
+        starts = motion.state(b[:-1])
+        ends = motion.state(b[1:])  # speed, angles and altitude are continuous across a boundary
+        for i, seg in enumerate(motion.segments):
+            lines.append(f"             {i:>3}  {_time_text(b[i]):>10}  {_time_text(seg.duration):>10}  "
+                         f"{segment_text(seg, starts.at_index(i), ends.at_index(i))}")
+        return lines
+    lat, lon, h = (getattr(motion, "site", None) or (None,) * 3)
+    site = (f" at latitude {_deg(lat):.6g} deg, longitude {_deg(lon):.6g} deg, altitude {h:.6g} m"
+            if lat is not None else "")
+    if isinstance(motion, Turntable):
+        what = (f"turntable{site}: heading rate {_deg(motion.heading_rate):+.6g} deg/s from heading "
+                f"{_deg(motion.heading0):.6g} deg, table top pitch {_deg(motion.pitch):.6g} deg, "
+                f"roll {_deg(motion.roll):.6g} deg")
+    elif isinstance(motion, Scorsby):
+        axes = ", ".join(f"{name} {_deg(a.amplitude):.4g} deg every {a.period:.4g} s"
+                         for name, a in zip(("roll", "pitch", "heading"), motion.axes) if a.amplitude)
+        what = f"Scorsby motion{site}: {axes or 'no oscillation'}"
+    elif hasattr(motion, "sample_times"):
+        n = len(motion.sample_times)
+        what = (f"recorded trajectory {motion.source or ''}".rstrip() +
+                f": {n} samples, largest step {float(np.diff(motion.sample_times).max()):.4g} s")
+    else:
+        what = type(motion).__name__
+    return [f"  trajectory {what}, {_time_text(motion.duration)}{run}"]
+
+
+def _earth_text(earth):
+    if earth.flattening == 0.0:
+        return (f"{earth.name}, R = {earth.semi_major_axis:.10g} m, g = {earth.surface_gravity:.10g} m/s^2, "
+                f"Ω = {earth.rate:.10g} rad/s")
+    return (f"{earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "
+            f"Ω = {earth.rate:.10g} rad/s")
+
+
+def trajectory_lines(scenario):
+    """What ``micron-cov check`` prints about the motion of a moving scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario; a stationary one (``trajectory`` None) gives no lines.
+
+    Returns
+    -------
+    list of str
+        The motion's kind; for a segment trajectory its start and one line per segment
+        (index, start, duration, what it does); the duration, the distance along the
+        path and from start to end, the altitude range, the extreme specific force
+        |f| [g] and body rates [deg/s] (:func:`trajectory_summary`), and the earth model.
+    """
+    motion = getattr(scenario, "trajectory", None)
+    if motion is None:
+        return []
+    duration = min(float(scenario.duration), motion.duration)
+    s = trajectory_summary(motion, duration)
+    (h_lo, h_hi), (f_lo, f_hi), w = s["altitude"], s["specific_force"], np.degrees(s["body_rate"])
+    g = STANDARD_GRAVITY
+    return [*_kind_lines(motion, duration),
+            f"  distance   {s['distance_along'] / 1000:.6g} km along the path, {s['distance_straight'] / 1000:.6g} km "
+            f"from start to end (straight line), over {_time_text(duration)}",
+            f"  altitude   {h_lo:.6g} to {h_hi:.6g} m",
+            f"  force      |f| {f_lo / g:.5g} to {f_hi / g:.5g} g ({f_lo:.6g} to {f_hi:.6g} m/s^2; g = {g} m/s^2)",
+            f"  body rate  largest |ω_IB| about x {w[0]:.4g}, y {w[1]:.4g}, z {w[2]:.4g} deg/s; "
+            f"|ω_IB| up to {np.degrees(s['body_rate_norm']):.4g} deg/s",
+            f"  earth      {_earth_text(motion.earth)}"]

@@ -15,7 +15,8 @@ import numpy as np
 from ...states import LEVEL_AXES as _STATE_AXES
 
 __all__ = ["pyplot", "NAV_ROWS", "LEVEL_AXES", "AXIS_NAMES", "NAV_STATES", "nav_title", "time_unit", "time_axis",
-           "readable_ticks", "value_limits", "mark_events", "nav_figure", "save"]
+           "readable_ticks", "value_limits", "mark_times", "mark_events", "BOUNDARY_LABEL", "interior_boundaries",
+           "mark_boundaries", "nav_figure", "save"]
 
 #: Rows of the navigation figures: state prefix and what it is.
 NAV_ROWS = (("psi", "ψ"), ("dv", "velocity error"), ("dr", "position error"))
@@ -149,6 +150,34 @@ def value_limits(ax, top, bottom_zero=True):
     ax.set_ylim(lo, 1.08 * top)
 
 
+def mark_times(axes, times, factor, label, color="0.35", ls=":"):
+    """Mark times with a vertical line on every panel, labelled once (on the first panel).
+
+    Parameters
+    ----------
+    axes : iterable of matplotlib Axes
+        Every panel with a time axis; the first carries the legend label.
+    times : sequence of float [s]
+        The times to mark.
+    factor : float [s]
+        Seconds per unit of the time axis (:func:`time_unit`).
+    label : str
+        Legend entry of the lines.
+    color, ls : str
+        Colour and line style of the lines.
+
+    Returns
+    -------
+    int
+        Number of times marked.
+    """
+    values = [float(t) / factor for t in times]
+    for k, ax in enumerate(axes):
+        for i, t in enumerate(values):
+            ax.axvline(t, color=color, ls=ls, lw=1.0, zorder=0.5, label=label if (k == 0 and i == 0) else None)
+    return len(values)
+
+
 def mark_events(axes, events, factor, label="attitude change"):
     """Mark attitude changes with a dotted vertical line on every panel, labelled once.
 
@@ -168,12 +197,55 @@ def mark_events(axes, events, factor, label="attitude change"):
     int
         Number of events marked.
     """
-    times = [float(e.time) / factor for e in events]
-    for k, ax in enumerate(axes):
-        for i, t in enumerate(times):
-            ax.axvline(t, color="0.35", ls=":", lw=1.0, zorder=0.5,
-                       label=label if (k == 0 and i == 0) else None)
-    return len(times)
+    return mark_times(axes, [e.time for e in events], factor, label)
+
+
+#: Legend entry of the segment-boundary marks.
+BOUNDARY_LABEL = "segment boundary"
+
+
+def interior_boundaries(motion, t_end):
+    """The segment boundaries of a motion strictly inside a run ``(0, t_end)``.
+
+    Parameters
+    ----------
+    motion : Motion or None
+        A segment trajectory has ``boundaries``; other motions (and None) have none.
+    t_end : float [s]
+        End of the run.
+
+    Returns
+    -------
+    list of float [s]
+        The boundaries between segments that the run reaches.
+    """
+    bounds = getattr(motion, "boundaries", ())
+    slack = 1e-9 * max(1.0, t_end)
+    return [float(b) for b in bounds if slack < b < t_end - slack]
+
+
+def mark_boundaries(axes, motion, factor, t_end, label=BOUNDARY_LABEL):
+    """Mark the segment boundaries of a motion with a dashed vertical line on every panel, labelled once.
+
+    Parameters
+    ----------
+    axes : iterable of matplotlib Axes
+        Every panel with a time axis; the first carries the legend label.
+    motion : Motion or None
+        The scenario's trajectory (``scenario.trajectory``).
+    factor : float [s]
+        Seconds per unit of the time axis (:func:`time_unit`).
+    t_end : float [s]
+        End of the run (boundaries at its ends are not marked).
+    label : str
+        Legend entry of the lines.
+
+    Returns
+    -------
+    int
+        Number of boundaries marked.
+    """
+    return mark_times(axes, interior_boundaries(motion, t_end), factor, label, color="tab:purple", ls="--")
 
 
 def nav_figure(states=NAV_STATES, width=4.1, height=2.8):

@@ -3,21 +3,17 @@
 from __future__ import annotations
 
 from ...units import display_factor
-from .layout import NAV_STATES, mark_events, nav_figure, nav_title, readable_ticks, save, time_unit, value_limits
+from .layout import (NAV_STATES, mark_boundaries, mark_events, nav_figure, nav_title, readable_ticks, save,
+                     time_unit, value_limits)
 
-__all__ = ["plot_rms"]
+__all__ = ["plot_rms", "rms_figure"]
 
 
-def plot_rms(path, results, labels=None, title=None):
-    """RMS ψ, velocity and position histories in the report's layout (3 × 3 panels).
-
-    Times are in s, min or hr after the run's length (:func:`~.layout.time_unit`);
-    attitude changes of the (first) scenario are marked on every panel.
+def rms_figure(results, labels=None, title=None):
+    """The figure of :func:`plot_rms`, not yet written (to inspect or write elsewhere).
 
     Parameters
     ----------
-    path : path-like
-        PNG to write.
     results : Result or sequence of Result
         One or more runs to overlay (e.g. both models).
     labels : sequence of str, optional
@@ -27,8 +23,8 @@ def plot_rms(path, results, labels=None, title=None):
 
     Returns
     -------
-    path-like
-        ``path``.
+    matplotlib Figure
+        Nine panels in :data:`~.layout.NAV_STATES` order.
     """
     results = [results] if not isinstance(results, (list, tuple)) else list(results)
     fig, panels = nav_figure()
@@ -51,9 +47,37 @@ def plot_rms(path, results, labels=None, title=None):
         if k >= 6:
             ax.set_xlabel(f"time [{t_name}]")
     ax0 = panels[0]
-    n_events = mark_events(panels, results[0].scenario.events, factor)
+    scenario = results[0].scenario
+    n_marks = mark_events(panels, scenario.events, factor)
+    n_marks += mark_boundaries(panels, getattr(scenario, "trajectory", None), factor, t_end)
     ax0.set_xlim(0.0, t_end / factor)
-    if labels or n_events:
+    if labels or n_marks:
         ax0.legend(fontsize=8)
-    fig.suptitle(title or results[0].scenario.name)
-    return save(fig, path)
+    fig.suptitle(title or scenario.name)
+    return fig
+
+
+def plot_rms(path, results, labels=None, title=None):
+    """RMS ψ, velocity and position histories in the report's layout (3 × 3 panels).
+
+    Times are in s, min or hr after the run's length (:func:`~.layout.time_unit`);
+    attitude changes and the segment boundaries of a trajectory of the (first)
+    scenario are marked on every panel.
+
+    Parameters
+    ----------
+    path : path-like
+        PNG to write.
+    results : Result or sequence of Result
+        One or more runs to overlay (e.g. both models).
+    labels : sequence of str, optional
+        Legend entries, one per result.
+    title : str, optional
+        Figure title; default the scenario name.
+
+    Returns
+    -------
+    path-like
+        ``path``.
+    """
+    return save(rms_figure(results, labels, title), path)
