@@ -15,14 +15,16 @@ FORMATS = ("csv", "json", "npz")
 
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png")
+PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png", "trajectory.csv",
+                   "trajectory.png")
 
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
               help="Directory for rms.csv and summary.json [default: out/NAME].")
-@click.option("--plot", is_flag=True, help="Also write rms.png (ψ, velocity, position histories).")
+@click.option("--plot", is_flag=True,
+              help="Also write rms.png (ψ, velocity, position histories) and, for a moving scenario, trajectory.png.")
 @click.option("--model", type=click.Choice(model_names()), default=None,
               help="Override the scenario's model.")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
@@ -43,7 +45,9 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     Writes DIR/rms.csv (RMS of every state at every output time, display
     units), DIR/summary.json (terminal and peak RMS in SI, PSD checks, run
     log), with --format json DIR/rms.json, with --format npz or --snapshots
-    DIR/covariance.npz, and with --plot DIR/rms.png. Files appear only when
+    DIR/covariance.npz, and with --plot DIR/rms.png. A moving scenario also
+    writes DIR/trajectory.csv (the true motion at the output times) and, with
+    --plot, DIR/trajectory.png. Files appear only when
     the run has succeeded; Ctrl-C, SIGTERM or SIGHUP leave none (exit codes
     130, 143, 129).
 
@@ -57,6 +61,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
                           write_summary)
     from ..analysis.propagate import propagate as run_propagation
     from ..io.scenario import load_scenario
+    from ..io.trajectory_file import write_trajectory_file
     from ..sources import select_sources
 
     log = run_log()
@@ -85,11 +90,17 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             write_covariance_npz(writer.path("covariance.npz"), result)
             written.append("covariance.npz")
         write_summary(writer.path("summary.json"), result, run=log)
+        if scenario.moving:
+            write_trajectory_file(writer.path("trajectory.csv"), scenario.trajectory, result.times)
+            written.append("trajectory.csv")
         if plot:
-            from ..io.plots import plot_rms
+            from ..io.plots import plot_rms, plot_trajectory
 
             plot_rms(writer.path("rms.png"), result)
             written.append("rms.png")
+            if scenario.moving:
+                plot_trajectory(writer.path("trajectory.png"), scenario.trajectory, scenario.duration, scenario.name)
+                written.append("trajectory.png")
     if not quiet:
         report(scenario, result, snap_times, snapshots)
         click.echo(f"wrote {outdir}/{', '.join(written)}")
