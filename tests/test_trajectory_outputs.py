@@ -270,3 +270,21 @@ def test_rms_figure_marks_the_segment_boundaries_once(tmp_path):
     finally:
         pyplot().close(still)
     assert plot_rms(tmp_path / "rms.png", result).stat().st_size > 20_000
+
+
+def test_ground_track_in_distance_then_in_degrees_for_long_flights():
+    from micron_cov.io.plots import LONG_FLIGHT, ground_track
+
+    for T, unit in ((30.0, "m"), (600.0, "km"), (3000.0, "deg")):  # 6 km, 120 km, 600 km due east
+        motion = Trajectory(StartState(latitude=0.6, longitude=0.2, speed=V, heading=math.pi / 2), [Segment(T)])
+        state = motion.state(np.linspace(0.0, T, 11))
+        east, north, got = ground_track(motion, state)
+        assert got == unit
+        if unit == "deg":
+            assert V * T > LONG_FLIGHT
+            np.testing.assert_allclose(east, np.degrees(state.longitude), rtol=1e-15)
+            np.testing.assert_allclose(north, np.degrees(state.latitude), rtol=1e-15)
+        else:
+            scale = 1000.0 if unit == "km" else 1.0
+            assert east[-1] * scale == pytest.approx(V * T, rel=1e-10)  # due east: along the parallel
+            assert abs(north).max() * scale < 1e-9 * V * T
