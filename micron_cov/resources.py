@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from .errors import ResourceError
 
 __all__ = ["Estimate", "available_memory", "propagate_estimate", "budget_estimate", "montecarlo_estimate",
-           "sweep_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
+           "sweep_estimate", "combined_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
            "CONFIRM_SECONDS"]
 
 FLOAT = 8  # bytes per float64
@@ -294,6 +294,27 @@ def sweep_estimate(point, n_points, n_values):
     return Estimate(f"a sweep of {n_points} points", point.bytes + n_points * per_point,
                     n_points * (point.seconds + SWEEP_POINT_SECONDS),
                     f"at most about {fit} points fit: give fewer values to --set")
+
+
+def combined_estimate(what, estimates):
+    """Memory and work of runs made one after the other whose results are all kept (``compare``).
+
+    Parameters
+    ----------
+    what : str
+        The runs together, in words.
+    estimates : sequence of Estimate
+        One per run.
+
+    Returns
+    -------
+    Estimate
+        Their bytes and seconds added (the fixed overhead counted once), with
+        the advice of the largest.
+    """
+    largest = max(estimates, key=lambda e: e.bytes)
+    total = sum(e.bytes for e in estimates) - (len(estimates) - 1) * BASE_BYTES
+    return Estimate(what, total, sum(e.seconds for e in estimates), largest.advice)
 
 
 def require_fit(estimate):

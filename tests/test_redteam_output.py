@@ -352,6 +352,95 @@ def read_only_output_directory(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["listing.txt", "mnt", "s.yaml"]
 
 
+#: Every command that writes results, with arguments after FILE (short runs: the refusal must come first anyway).
+WRITING_COMMANDS = {
+    "propagate": [],
+    "budget": [],
+    "compare": [],
+    "montecarlo": ["-n", "20"],
+    "sweep": ["--set", "site.latitude=0 deg,30 deg"],
+}
+
+
+def _read_only_stage(monkeypatch, out):
+    """Make staging into ``out`` fail as on a read-only filesystem (EROFS), as root meets it."""
+    import tempfile
+
+    real_mkdtemp = tempfile.mkdtemp
+
+    def mkdtemp(*args, dir=None, **kwargs):
+        if dir is not None and Path(dir) == out:
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(Path(dir) / ".micron-cov.stage-x"))
+        return real_mkdtemp(*args, dir=dir, **kwargs)
+
+    monkeypatch.setattr(tempfile, "mkdtemp", mkdtemp)
+
+
+@pytest.mark.parametrize("command", sorted(WRITING_COMMANDS))
+def test_a_read_only_output_directory_is_refused_before_any_computation(command, tmp_path, monkeypatch, work):
+    """-o a read-only DIR: one line, exit 2, before a single propagation (or any run of the engine) starts."""
+    from micron_cov.engine import runner
+
+    out = tmp_path / "ro"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    runs = []
+    real_init = runner.Run.__init__
+
+    def counting_init(self, *args, **kwargs):
+        runs.append(args)
+        real_init(self, *args, **kwargs)
+
+    monkeypatch.setattr(runner.Run, "__init__", counting_init)
+    _read_only_stage(monkeypatch, out)
+    result = cli(command, scenario(tmp_path, duration="6 hr", step="60 s"), *WRITING_COMMANDS[command], "-o", out)
+    assert_one_line_error(result, str(out), "Read-only file system")
+    assert (work.propagations, runs) == (0, [])
+    assert sorted(p.name for p in out.iterdir()) == ["old.txt"]
+
+
+@pytest.mark.parametrize("command", sorted(WRITING_COMMANDS))
+def test_the_output_directory_is_locked_for_the_whole_run(command, tmp_path, monkeypatch):
+    """While a command computes, DIR is already locked (by this run): a second run would wait, then be refused."""
+    from micron_cov.engine import runner
+
+    out = tmp_path / "res"
+    seen = []
+    real_init = runner.Run.__init__
+
+    def probing_init(self, *args, **kwargs):
+        fd = os.open(out, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            seen.append("unlocked")
+        except BlockingIOError:
+            seen.append("locked")
+        finally:
+            os.close(fd)
+        real_init(self, *args, **kwargs)
+
+    monkeypatch.setattr(runner.Run, "__init__", probing_init)
+    result = cli(command, scenario(tmp_path, duration="2 hr", step="60 s"), *WRITING_COMMANDS[command], "-o", out,
+                 "-q")
+    assert result.exit_code == 0, result.output
+    assert seen and set(seen) == {"locked"}, seen
+    assert_one_complete_set(out, command)
+
+
+@hostile("5")
+def read_only_output_directory_before_a_long_run(tmp_path, monkeypatch):
+    """A read-only bind as -o of a 1-day run at 1 s for every command: refused at once, DIR unchanged."""
+    (tmp_path / "mnt").mkdir()
+    (tmp_path / "mnt" / "old.txt").write_text("old")
+    path = big_scenario(tmp_path)
+    for command, extra in WRITING_COMMANDS.items():
+        code, err, listing = in_mount_namespace(
+            tmp_path, 'mount --bind "$MNT" "$MNT" && mount -o remount,bind,ro "$MNT"',
+            [command, path, *extra, "-o", tmp_path / "mnt", "--yes"])
+        assert_one_line_error((code, err), str(tmp_path / "mnt"), "Read-only file system")
+        assert listing == ["old.txt"], command
+
+
 @hostile("5")
 def output_path_through_a_regular_file(tmp_path, monkeypatch):
     """-o afile/out: one line naming the path and 'Not a directory'."""
@@ -436,3 +525,36 @@ def test_a_manifest_never_removes_anything_outside_its_directory(tmp_path):
     assert cli("propagate", scenario(tmp_path), "-o", out, "-q").exit_code == 0
     assert (tmp_path / "x").read_text() == "mine" and (out / ".hidden").read_text() == "mine"
     assert (out / "sub").is_dir()
+
+
+def test_a_directory_entry_is_published_listed_and_removed_with_its_set(tmp_path):
+    """sweep's points/ is one entry of the set: in the manifest, replaced whole, gone with the set."""
+    out = tmp_path / "res"
+    path = scenario(tmp_path, duration="2 hr", step="60 s")
+    assert cli("sweep", path, "--set", "site.latitude=0 deg,30 deg", "-o", out, "-q").exit_code == 0
+    manifest = assert_one_complete_set(out, "sweep")
+    assert (manifest["files"], manifest["directories"]) == (["points", "sweep.csv"], ["points"])
+    assert len(list((out / "points").iterdir())) == 2
+    (out / "mine").mkdir()  # a directory of the user's, never named by a manifest
+    assert cli("propagate", path, "-o", out, "-q").exit_code == 0  # another command: the sweep set goes whole
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "mine", "rms.csv", "summary.json"]
+    assert assert_one_complete_set(out, "propagate")["directories"] == []
+
+
+def test_a_directory_entry_is_restored_when_publication_fails(tmp_path, monkeypatch):
+    """The disk fails on the last rename of a sweep's publication: the previous points/ is back, byte for byte."""
+    out = tmp_path / "res"
+    path = scenario(tmp_path, duration="2 hr", step="60 s")
+    assert cli("sweep", path, "--set", "site.latitude=0 deg", "-o", out, "-q").exit_code == 0
+    before = snapshot(out)
+    real_replace = os.replace
+
+    def replace(src, dst):
+        if Path(dst) == out / MANIFEST and str(src).endswith(".final"):
+            raise OSError(errno.EIO, os.strerror(errno.EIO), str(dst))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", replace)
+    result = cli("sweep", path, "--set", "site.latitude=10 deg,20 deg", "-o", out, "-q")
+    assert_one_line_error(result, "Input/output error")
+    assert snapshot(out) == before

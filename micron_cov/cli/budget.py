@@ -48,15 +48,15 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
       micron-cov budget scenarios/lab_anaheim.yaml -o out/lab_budget --plot
     """
     from ..analysis.budget import error_budget
-    from ..io.results import ResultWriter
+    from ..io.outdir import ResultWriter
     from ..io.results import write_budget_csv, write_budget_histories
     from ..io.scenario import load_scenario
 
     scenario = load_scenario(scenario_file)
     check_budget(scenario, model, yes)
-    result = error_budget(scenario, model=model, check=True)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/budget")
-    with ResultWriter(outdir, family=BUDGET_FILES, command="budget") as writer:
+    with ResultWriter(outdir, family=BUDGET_FILES, command="budget") as writer:  # DIR checked before the run
+        result = error_budget(scenario, model=model, check=True)
         write_budget_csv(writer.path("budget.csv"), result)
         write_budget_csv(writer.path("budget_peak.csv"), result, at="peak")
         write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)

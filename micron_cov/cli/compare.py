@@ -6,6 +6,7 @@ import click
 
 from . import main
 from .common import default_outdir, fail
+from .preflight import check_compare, yes_option
 
 
 def print_compare_table(comparison, title=None):
@@ -36,7 +37,8 @@ COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def compare(scenario_file, outdir, plot, only, quiet):
+@yes_option
+def compare(scenario_file, outdir, plot, only, quiet, yes):
     """Run micron45 and exact on the scenario in FILE and compare them.
 
     Writes DIR/compare.csv (per navigation state the RMS history of each model
@@ -52,7 +54,7 @@ def compare(scenario_file, outdir, plot, only, quiet):
       micron-cov compare scenarios/lab_anaheim.yaml --only aro
     """
     from ..analysis.compare import compare_models
-    from ..io.results import ResultWriter
+    from ..io.outdir import ResultWriter
     from ..io.results import write_compare_csv, write_compare_summary
     from ..io.scenario import load_scenario
     from ..sources import select_sources
@@ -64,9 +66,10 @@ def compare(scenario_file, outdir, plot, only, quiet):
             selection = select_sources(only)
         except ValueError as exc:
             fail(f"--only: {exc}")
-    comparison = compare_models(scenario, only=selection)
+    check_compare(scenario, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}-compare")
-    with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:
+    with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:  # DIR checked before the runs
+        comparison = compare_models(scenario, only=selection)
         write_compare_csv(writer.path("compare.csv"), comparison)
         write_compare_summary(writer.path("summary.json"), comparison)
         if plot:

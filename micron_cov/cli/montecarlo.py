@@ -63,7 +63,7 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
     Example:
       micron-cov montecarlo scenarios/lab_anaheim.yaml -n 10000 --seed 1 --plot
     """
-    from ..analysis.montecarlo import monte_carlo
+    from ..io.outdir import ResultWriter
     from ..io.scenario import load_scenario
     from ..sources import select_sources
 
@@ -77,20 +77,10 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
             fail(f"--only: {exc}")
     scenario = load_scenario(scenario_file)
     check_montecarlo(scenario, model, n_samples, yes)
-    show = not quiet and sys.stderr.isatty()
-    if show:
-        with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:
-            state = {"done": 0}
-
-            def progress(done):
-                bar.update(done - state["done"])
-                state["done"] = done
-
-            result = monte_carlo(scenario, n_samples, seed, model=model, only=selection, progress=progress)
-    else:
-        result = monte_carlo(scenario, n_samples, seed, model=model, only=selection)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/montecarlo")
-    _write(outdir, result, plot)
+    with ResultWriter(outdir, family=MONTECARLO_FILES, command="montecarlo") as writer:  # DIR checked first
+        result = _sample(scenario, n_samples, seed, model, selection, show=not quiet and sys.stderr.isatty())
+        _write(writer, result, plot)
     if not quiet:
         from ..io.tables import montecarlo_lines
 
@@ -99,15 +89,29 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
         click.echo(f"wrote {outdir}/montecarlo.csv, summary.json" + (", montecarlo.png" if plot else ""))
 
 
-def _write(outdir, result, plot):
-    """All result files, atomically."""
-    from ..io.results import ResultWriter
+def _sample(scenario, n_samples, seed, model, selection, show):
+    """The Monte Carlo run, with a progress bar on stderr when ``show``."""
+    from ..analysis.montecarlo import monte_carlo
+
+    if not show:
+        return monte_carlo(scenario, n_samples, seed, model=model, only=selection)
+    with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:
+        state = {"done": 0}
+
+        def progress(done):
+            bar.update(done - state["done"])
+            state["done"] = done
+
+        return monte_carlo(scenario, n_samples, seed, model=model, only=selection, progress=progress)
+
+
+def _write(writer, result, plot):
+    """All result files, into the writer's staging directory."""
     from ..io.results import write_montecarlo_csv, write_montecarlo_summary
 
-    with ResultWriter(outdir, family=MONTECARLO_FILES, command="montecarlo") as writer:
-        write_montecarlo_csv(writer.path("montecarlo.csv"), result, BAND_LEVEL)
-        write_montecarlo_summary(writer.path("summary.json"), result)
-        if plot:
-            from ..io.plots import plot_montecarlo
+    write_montecarlo_csv(writer.path("montecarlo.csv"), result, BAND_LEVEL)
+    write_montecarlo_summary(writer.path("summary.json"), result)
+    if plot:
+        from ..io.plots import plot_montecarlo
 
-            plot_montecarlo(writer.path("montecarlo.png"), result, level=BAND_LEVEL)
+        plot_montecarlo(writer.path("montecarlo.png"), result, level=BAND_LEVEL)

@@ -14,7 +14,8 @@ import click
 
 from .common import fail
 
-__all__ = ["yes_option", "confirm_run", "check_propagate", "check_budget", "check_montecarlo", "check_sweep"]
+__all__ = ["yes_option", "confirm_run", "check_propagate", "check_budget", "check_compare", "check_montecarlo",
+           "check_sweep"]
 
 
 def yes_option(command):
@@ -82,6 +83,24 @@ def check_propagate(scenario, model, yes):
     from ..resources import propagate_estimate
 
     confirm_run(propagate_estimate(scenario, *_shape(scenario, model)), yes)
+
+
+def check_compare(scenario, yes):
+    """Pre-flight of ``compare``: both models' propagations, whose results are held together.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    yes : bool
+        ``--yes`` was given.
+    """
+    from ..analysis.compare import default_pair
+    from ..resources import combined_estimate, propagate_estimate
+
+    models = default_pair()
+    runs = [propagate_estimate(scenario, *_shape(scenario, name)) for name in models]
+    confirm_run(combined_estimate(f"a comparison of {' and '.join(models)}", runs), yes)
 
 
 def check_budget(scenario, model, yes):

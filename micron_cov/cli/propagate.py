@@ -53,8 +53,8 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
       micron-cov propagate scenarios/lab_anaheim.yaml --only mesg1.bias_drift.x
       micron-cov propagate scenarios/lab_anaheim.yaml --snapshots 1h,6h,12h
     """
-    from ..io.results import (ResultWriter, write_covariance_npz, write_rms_csv, write_rms_json,
-                          write_summary)
+    from ..io.outdir import ResultWriter
+    from ..io.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary
     from ..analysis.propagate import propagate as run_propagation
     from ..io.scenario import load_scenario
     from ..sources import select_sources
@@ -70,11 +70,11 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
         except ValueError as exc:
             fail(f"--only: {exc}")
     check_propagate(scenario, model, yes)
-    with RunProgress(scenario.duration, show_progress, quiet) as progress:
-        result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
     outdir = outdir or default_outdir(scenario.name)
     written = ["summary.json"]
-    with ResultWriter(outdir, family=PROPAGATE_FILES, command="propagate") as writer:
+    with ResultWriter(outdir, family=PROPAGATE_FILES, command="propagate") as writer:  # DIR checked before the run
+        with RunProgress(scenario.duration, show_progress, quiet) as progress:
+            result = run_propagation(scenario, model=model, only=selection, snapshots=snap_times, progress=progress)
         if "csv" in chosen:
             write_rms_csv(writer.path("rms.csv"), result)
             written.insert(0, "rms.csv")

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
-import shutil
 import sys
 from pathlib import Path
 
@@ -19,10 +16,10 @@ from .preflight import yes_option
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 
 
-#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-SWEEP_FILES = ("sweep.csv", "sweep.png", "sweep_histories.png")
-#: Subdirectory of the per-point histories (replaced as a whole by every run).
+#: Subdirectory of the per-point histories: one entry of the result set, replaced as a whole by every run.
 POINTS_DIR = "points"
+#: Every entry this command can write (DIR/.micron-cov.json records which ones a run wrote).
+SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
 
 
 @main.command()
@@ -93,21 +90,20 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
     check_sweep(scenario, model, settings, n_points, yes)
     base_dir = Path(scenario_file).parent
     run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model, keep_results=histories or plot)
-    if not quiet and n_points > 1:
-        with click.progressbar(length=n_points, label=f"sweep of {n_points} points", file=sys.stderr) as bar:
-            points = run_sweep(scenario.document, settings, outputs, progress=lambda: bar.update(1), **run)
-    else:
-        points = run_sweep(scenario.document, settings, outputs, **run)
-    ran = [p for p in points if p.error is None]
-    if not ran:
-        fail(f"no sweep point ran; first error: {points[0].error}")
-    _check_plot_states(shown, ran)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/sweep")
-    with _replaced_directory(Path(outdir) / POINTS_DIR), \
-            ResultWriter(outdir, family=SWEEP_FILES, command="sweep") as writer:
+    with ResultWriter(outdir, family=SWEEP_FILES, command="sweep") as writer:  # DIR checked before the points
+        if not quiet and n_points > 1:
+            with click.progressbar(length=n_points, label=f"sweep of {n_points} points", file=sys.stderr) as bar:
+                points = run_sweep(scenario.document, settings, outputs, progress=lambda: bar.update(1), **run)
+        else:
+            points = run_sweep(scenario.document, settings, outputs, **run)
+        ran = [p for p in points if p.error is None]
+        if not ran:
+            fail(f"no sweep point ran; first error: {points[0].error}")
+        _check_plot_states(shown, ran)
         write_sweep_csv(writer.path("sweep.csv"), points, settings, outputs)
         if histories:
-            write_sweep_histories(writer.path(POINTS_DIR), points, settings)
+            write_sweep_histories(writer.path(POINTS_DIR), points, settings)  # one directory entry of the set
         if plot:
             from ..io.plots import plot_sweep, plot_sweep_histories
 
@@ -149,31 +145,3 @@ def _check_plot_states(names, points):
     for name in names:
         if name not in result.names:
             fail(f"--plot-states: unknown state '{name}' of model {result.model}")
-
-
-@contextlib.contextmanager
-def _replaced_directory(path):
-    """Set an existing directory aside while the block writes its successor; drop it after, restore it on failure.
-
-    The result writer moves each new entry into place, which a non-empty directory
-    of the same name would block; so the old ``points`` directory is renamed to a
-    hidden name in the same directory (atomic), put back if the block fails or is
-    interrupted, and removed once the new files are in place. A run that writes
-    no histories therefore also removes the old ones.
-    """
-    aside = None
-    if path.is_dir():
-        aside = path.with_name(f".{path.name}.old-{os.getpid()}")
-        os.replace(path, aside)
-    try:
-        yield
-    except BaseException as exc:
-        # a Ctrl-C held during the writer's final move ends here as InterruptedAfterWrite: the new
-        # set is in place and the old one goes; any other failure brings the old one back
-        written = any(c.__name__ == "InterruptedAfterWrite" for c in type(exc).__mro__)
-        if aside is not None and not path.exists() and not written:
-            os.replace(aside, path)
-        raise
-    finally:
-        if aside is not None and aside.exists():
-            shutil.rmtree(aside, ignore_errors=True)

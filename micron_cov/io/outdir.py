@@ -1,23 +1,29 @@
 """Output directories: one complete result set per directory, from one run.
 
-A command's files are published by :class:`ResultWriter`:
+A command's files are published by :class:`ResultWriter`, which a command
+enters *before* it computes, so that an unusable output directory is reported
+before a long run rather than after it:
 
 1. The output directory ``DIR`` (and any missing parents) is created and
    locked: an exclusive :func:`fcntl.flock` on the directory itself, held
-   from staging to publication. A second run into ``DIR`` waits up to
-   :data:`DEFAULT_LOCK_WAIT` seconds (environment variable
+   from before the computation until publication. A second run into ``DIR``
+   waits up to :data:`DEFAULT_LOCK_WAIT` seconds (environment variable
    ``MICRON_COV_LOCK_WAIT``) and is then refused.
-2. Files are written into a hidden staging directory inside ``DIR``
+2. A hidden staging directory is created inside ``DIR``
    (``DIR/.micron-cov.stage-*``): the same filesystem, so the final renames
-   work on any mount.
+   work on any mount. A read-only or unusable ``DIR`` fails here. The files
+   are written into it; an entry may also be a directory (``sweep``'s
+   ``points``), which is published, replaced and removed as one entry.
 3. With SIGINT, SIGTERM and SIGHUP held, the set is published: the manifest
    ``DIR/.micron-cov.json`` is first rewritten as a journal (``complete:
-   false``, the new files and those they replace), then the previous set's
-   files (those named by the previous manifest) and the namesakes of the new
-   files are moved aside, the new files moved in, and the manifest rewritten
-   as ``complete: true`` naming exactly the new set. A failure part-way rolls
-   every step back. Files the manifest does not name are never touched,
-   unless a new file of the same name replaces them.
+   false``, the new entries and those they replace), then the previous set's
+   entries (those named by the previous manifest) and the namesakes of the new
+   entries are moved aside, the new entries moved in, and the manifest
+   rewritten as ``complete: true`` naming exactly the new set. A failure
+   part-way rolls every step back. Files the manifest does not name are never
+   touched, unless a new entry of the same name replaces them; a directory is
+   moved aside only when the previous manifest lists it among its
+   ``directories`` or a new directory entry replaces it.
 
 Anything that stops a run before publication (an error, a full disk, a
 signal) leaves ``DIR`` as it was and removes the directories the run created.
@@ -47,7 +53,7 @@ except ImportError:  # pragma: no cover
     fcntl = None
 
 __all__ = ["ResultWriter", "OutputError", "Interrupted", "InterruptedAfterWrite", "signals_deferred",
-           "sigint_deferred", "terminating_signals", "safe_component", "read_manifest", "MANIFEST",
+           "terminating_signals", "safe_component", "read_manifest", "MANIFEST",
            "STAGE_PREFIX", "DEFAULT_LOCK_WAIT", "LOCK_WAIT_ENV", "HELD_SIGNALS", "PUBLISHED"]
 
 #: Name of the manifest beside the results: which command and run wrote which files.
@@ -172,10 +178,6 @@ def _deliver(signum, handler):
         signal.raise_signal(signum)
 
 
-#: The older name: it now holds SIGTERM and SIGHUP as well.
-sigint_deferred = signals_deferred
-
-
 def _raise_interrupted(signum, frame):
     raise Interrupted(signum)
 
@@ -238,6 +240,14 @@ def _plain_name(name):
             and "/" not in name and "\\" not in name and "\0" not in name)
 
 
+def _real_directory(path):
+    return path.is_dir() and not path.is_symlink()
+
+
+def _names(value):
+    return [n for n in value if _plain_name(n)] if isinstance(value, list) else []
+
+
 def read_manifest(outdir):
     """The manifest of the result set in ``outdir``, or None if there is none (or it is unreadable).
 
@@ -251,8 +261,10 @@ def read_manifest(outdir):
     dict or None
         ``tool``, ``format``, ``version``, ``command``, ``run_id``, ``written_utc``,
         ``complete`` (False only while a set is being published, or if that was
-        cut short by SIGKILL), ``files`` (the set) and, while publishing,
-        ``replaces`` (the previous set's files).
+        cut short by SIGKILL), ``files`` (the set's entries), ``directories``
+        (those of them that are directories, published and removed whole; while
+        publishing also the replaced ones) and, while publishing, ``replaces``
+        (the previous set's entries).
     """
     try:
         with open(Path(outdir) / MANIFEST) as fh:
@@ -274,8 +286,10 @@ def _lock_wait():
 class ResultWriter(contextlib.AbstractContextManager):
     """Write a set of result files into ``outdir``: complete, from one run, or not at all.
 
-    See the module's description for the steps. On an exception or a signal
-    before publication the staging directory and any directories this writer
+    See the module's description for the steps. A command enters it before it
+    computes: the directory is then checked (created, locked, staged into)
+    before any work and stays locked for the whole run. On an exception or a
+    signal before publication the staging directory and any directories this writer
     created are removed; an :class:`OSError` (full disk, read-only or missing
     directory, a name too long) becomes an :class:`OutputError` naming the
     path. A signal that arrives during publication is delivered afterwards as
@@ -371,12 +385,15 @@ class ResultWriter(contextlib.AbstractContextManager):
         return False
 
     def path(self, name):
-        """Where to write a file while the set is being staged.
+        """Where to write a file, or make a directory, while the set is being staged.
+
+        A directory made there is one entry of the set: published, replaced and
+        removed as a whole (listed in the manifest's ``directories``).
 
         Parameters
         ----------
         name : str
-            File name inside the output directory (one plain component).
+            Entry name inside the output directory (one plain component).
 
         Returns
         -------
@@ -427,10 +444,10 @@ class ResultWriter(contextlib.AbstractContextManager):
             os.close(self._fd)  # releases the lock
             self._fd = None
 
-    def _manifest(self, files, replaces=None):
+    def _manifest(self, files, directories, replaces=None):
         doc = {"tool": "micron-cov", "format": _MANIFEST_FORMAT, "version": __version__, "command": self.command,
                "run_id": self.run_id, "written_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-               "complete": replaces is None, "files": sorted(files)}
+               "complete": replaces is None, "files": sorted(files), "directories": sorted(directories)}
         if replaces is not None:
             doc["replaces"] = sorted(replaces)
         path = self._stage / (MANIFEST + (".journal" if replaces is not None else ".final"))
@@ -443,8 +460,10 @@ class ResultWriter(contextlib.AbstractContextManager):
 
     def _publish(self):
         new = sorted(p.name for p in self._stage.iterdir() if _plain_name(p.name))
+        new_dirs = {n for n in new if _real_directory(self._stage / n)}
         old = read_manifest(self._dir) or {}
         previous = {n for n in [*old.get("files", []), *old.get("replaces", [])] if _plain_name(n)}
+        old_dirs = previous & set(_names(old.get("directories")))
         backup = self._stage / _BACKUP
         backup.mkdir()
         moved_out, moved_in, journal = [], [], False
@@ -452,17 +471,19 @@ class ResultWriter(contextlib.AbstractContextManager):
             if os.path.lexists(self._dir / MANIFEST):
                 os.replace(self._dir / MANIFEST, backup / MANIFEST)
                 moved_out.append(MANIFEST)
-            os.replace(self._manifest(new, replaces=previous - set(new)), self._dir / MANIFEST)
+            journal_dirs = new_dirs | old_dirs
+            os.replace(self._manifest(new, journal_dirs, replaces=previous - set(new)), self._dir / MANIFEST)
             journal = True
             for name in sorted(set(new) | previous):
                 target = self._dir / name
-                if os.path.lexists(target) and not (target.is_dir() and not target.is_symlink()):
+                # a directory goes aside only if it is an entry of a set (old or new), never as a plain name
+                if os.path.lexists(target) and (not _real_directory(target) or name in journal_dirs):
                     os.replace(target, backup / name)
                     moved_out.append(name)
             for name in new:
                 os.replace(self._stage / name, self._dir / name)
                 moved_in.append(name)
-            os.replace(self._manifest(new), self._dir / MANIFEST)
+            os.replace(self._manifest(new, new_dirs), self._dir / MANIFEST)
             _fsync_dir(self._dir)
         except BaseException:
             self._roll_back(moved_in, moved_out, journal, backup)

@@ -1,9 +1,9 @@
 """Result files: every writer in one place.
 
 The writers write one file each, at the path they are given. A command
-writes them through :class:`~micron_cov.io.outdir.ResultWriter` (re-exported
-here), which stages them inside the output directory and publishes the set
-whole, from one run, or not at all.
+writes them through :class:`~micron_cov.io.outdir.ResultWriter`, which
+stages them inside the output directory and publishes the set whole, from
+one run, or not at all.
 """
 
 from __future__ import annotations
@@ -17,10 +17,9 @@ import numpy as np
 
 from .. import __version__
 from ..units import display_factor
-from .outdir import InterruptedAfterWrite, ResultWriter, sigint_deferred  # noqa: F401  (their old home)
 
-__all__ = ["ResultWriter", "rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
-           "write_summary", "inputs_hash", "format_number", "si_unit", "InterruptedAfterWrite"]
+__all__ = ["rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
+           "write_summary", "inputs_hash", "format_number", "si_unit"]
 
 
 def format_number(x):
