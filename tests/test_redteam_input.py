@@ -315,3 +315,69 @@ def test_long_run_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
     started = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
     assert started.exit_code == 0, started.stderr
     assert (tmp_path / "out" / "summary.json").exists()
+
+
+# --- runs that cannot fit, refused by the API as by the command line ------------------------------
+def _long_lab():
+    return micron_cov.scenario_from_dict(lab_doc(time={"duration": "578 day", "step": "1 s"}))
+
+
+def _budget(scenario):
+    from micron_cov.analysis.budget import error_budget
+
+    return error_budget(scenario)
+
+
+def _monte_carlo(scenario, n_samples):
+    from micron_cov.analysis.montecarlo import monte_carlo
+
+    return monte_carlo(scenario, n_samples, 0)
+
+
+def _compare(scenario):
+    from micron_cov.analysis.compare import compare_models
+
+    return compare_models(scenario)
+
+
+TOO_LARGE_API_CASES = {
+    "propagate_578_days": (lambda: micron_cov.propagate(_long_lab()), "output rows fit"),
+    "budget_578_days": (lambda: _budget(_long_lab()), "output rows fit"),
+    "compare_578_days": (lambda: _compare(_long_lab()), "output rows fit"),
+    "montecarlo_578_days": (lambda: _monte_carlo(_long_lab(), 100), "output rows fit"),
+    "montecarlo_1e12_samples": (lambda: _monte_carlo(_lab(), 10**12), "samples fit"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TOO_LARGE_API_CASES))
+def test_api_refuses_what_cannot_fit(case, monkeypatch):
+    """A run too large for memory raises ResourceError from the API too, before any large array exists."""
+    from micron_cov.errors import ResourceError
+
+    call, fragment = TOO_LARGE_API_CASES[case]
+    monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    for name in ("empty", "zeros", "ones", "arange"):
+        monkeypatch.setattr(np, name, _bounded_any(getattr(np, name)))
+    with pytest.raises(ResourceError) as caught:
+        call()
+    assert fragment in str(caught.value), str(caught.value)
+    assert "needs about" in str(caught.value) and "available" in str(caught.value)
+
+
+def _bounded_any(alloc):
+    """``alloc`` refusing any array of more than :data:`BIG` elements (shape or arange length)."""
+    def guarded(*args, **kwargs):
+        if alloc is np.arange:
+            size = len(range(*(int(a) for a in args))) if args and all(isinstance(a, int) for a in args) else 0
+        else:
+            size = math.prod(np.atleast_1d(np.asarray(args[0] if args else kwargs["shape"], dtype=object)).tolist())
+        if size > BIG:
+            raise AssertionError(f"allocated an array of {size} elements before refusing the run")
+        return alloc(*args, **kwargs)
+    return guarded
+
+
+def test_api_runs_what_fits_under_the_same_cap(monkeypatch):
+    """The check is no blanket refusal: the 2-h laboratory run fits under the cap and runs."""
+    monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    assert micron_cov.propagate(_lab()).rms_of("dr_N")[-1] > 0

@@ -30,6 +30,7 @@ from .. import sources as src
 from ..discretisation import discrete_noise, psd_factor
 from ..engine.factored import doubling_psi, markov_noise, power_and_noise
 from ..engine.runner import Run, display_states, walk
+from ..resources import budget_estimate
 from ..states import N_NAV
 from ..units import display_factor
 
@@ -193,9 +194,12 @@ def error_budget(scenario, model=None, check=False, progress=None):
     ------
     CovarianceError
         From the check run, if its covariance stops being valid.
+    ResourceError
+        If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
+        before anything is propagated.
     """
     start = _time.perf_counter()
-    run = Run(scenario, model, None, None)
+    run = Run(scenario, model, None, None, estimate=budget_estimate)
     one = BudgetConsumer(run, progress)
     n_steps = walk(run, one)
     wall = _time.perf_counter() - start

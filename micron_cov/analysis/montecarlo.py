@@ -30,6 +30,7 @@ Randomness
 
 from __future__ import annotations
 
+import functools
 import time as _time
 from dataclasses import dataclass, field
 
@@ -38,6 +39,7 @@ import numpy as np
 from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
 from ..engine.runner import Run, walk
+from ..resources import montecarlo_estimate
 from ..discretisation import psd_factor
 from ..states import N_NAV
 
@@ -613,6 +615,9 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     ------
     ValueError
         If ``n_samples``, ``seed`` or ``chunk`` is invalid, or ``p_raw`` is not PSD.
+    ResourceError
+        If the run would not fit in memory (:func:`~micron_cov.resources.montecarlo_estimate`),
+        before anything is propagated.
 
     Notes
     -----
@@ -626,13 +631,17 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     _check_arguments(n_samples, seed, chunk)
     from .propagate import propagate
 
-    covariance = propagate(scenario, model=model, only=only, p_raw=p_raw)
+    chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
+    size = functools.partial(montecarlo_estimate, n_samples=int(n_samples), chunk=chunk, block=BLOCK)
     start = _time.perf_counter()
     with _single_threaded_blas():
-        run = Run(scenario, model, only, p_raw)
+        run = Run(scenario, model, only, p_raw, estimate=size)  # refuses what cannot fit, before the covariance
+    setup = _time.perf_counter() - start
+    covariance = propagate(scenario, model=model, only=only, p_raw=p_raw)
+    start = _time.perf_counter() - setup
+    with _single_threaded_blas():
         sampler, back = _sampler(run, int(seed), bool(scenario.events))
         done = 0
-        chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
         for blocks in _blocks(int(n_samples), chunk):
             sampler.run_chunk(blocks)
             done += sum(s for _, s in blocks)

@@ -274,6 +274,9 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     ------
     CovarianceError
         If P stops being finite, symmetric PSD.
+    ResourceError
+        If the run would not fit in memory (:func:`~micron_cov.resources.propagate_estimate`),
+        before anything of its size is allocated.
     """
     start = _time.perf_counter()
     run = Run(scenario, model, only, p_raw)

@@ -39,6 +39,7 @@ import numpy as np
 
 from .. import sources as src
 from ..models import build_model
+from ..resources import propagate_estimate, require_fit
 from .factored import FactoredCovariance, markov_noise, markov_variances, noise_subspace, raw_covariance
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
@@ -145,11 +146,24 @@ class Run:
         Keep only these sources.
     p_raw : ndarray, shape (29, 29) or None [SI²]
         Raw-constant covariance replacing the scenario's diagonal one.
+    estimate : callable, optional
+        ``estimate(scenario, n_states, time_invariant)`` → :class:`~micron_cov.resources.Estimate`
+        of what the consumer will need; default
+        :func:`~micron_cov.resources.propagate_estimate`. Checked by
+        :func:`~micron_cov.resources.require_fit` once the model is built and
+        before anything of the size of the run is allocated.
+
+    Raises
+    ------
+    ResourceError
+        If the run would not fit in memory.
     """
 
-    def __init__(self, scenario, model=None, only=None, p_raw=None):
+    def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None):
         self.scenario = scenario
         self.model = build_model(scenario, model)
+        require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),
+                                                     bool(self.model.time_invariant)))
         self.only = selected_sources(only)
         self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else src.require_raw_covariance(p_raw)
         self.mvar, self.beta = markov_variances(scenario, self.only)
