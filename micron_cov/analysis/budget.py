@@ -29,7 +29,7 @@ import numpy as np
 from .. import sources as src
 from ..discretisation import discrete_noise, psd_factor
 from ..engine.factored import doubling_psi, markov_noise, power_and_noise
-from ..engine.runner import Run, display_states, walk
+from ..engine.runner import Consumer, Run, display_states, walk
 from ..resources import budget_estimate
 from ..states import N_NAV
 from ..units import display_factor
@@ -289,7 +289,7 @@ def markov_stack_diagonals(phi, q, m0, k):
     return diag, m_end
 
 
-class BudgetConsumer:
+class BudgetConsumer(Consumer):
     """The walk's consumer of a budget: Ψ for the constants, one M per Markov source.
 
     Parameters
@@ -315,7 +315,7 @@ class BudgetConsumer:
         self.m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
             -1, run.idx.size, run.idx.size)
         self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
-        self.transitions, self.b, self._noise = None, None, {}
+        self.b, self._noise = None, {}
 
     def _variances(self, psi_stack, m_diag):
         """Contributions (L, n_sources, 9) from Ψ's nav rows (9, L, 29) and the M diagonals (L, B, s)."""
@@ -331,7 +331,7 @@ class BudgetConsumer:
         return np.diagonal(self.m, axis1=1, axis2=2)[None]
 
     def begin_segment(self, segment, transitions):
-        """Keep the segment's transitions and Markov directions.
+        """Keep the segment's transitions (:meth:`Consumer.begin_segment`) and its Markov directions.
 
         Parameters
         ----------
@@ -340,7 +340,8 @@ class BudgetConsumer:
         transitions : Transitions
             Its step matrices.
         """
-        self.transitions, self.b, self._noise = transitions, self.run.model.markov_map(segment.C_ML), {}
+        super().begin_segment(segment, transitions)
+        self.b, self._noise = self.run.model.markov_map(segment.C_ML), {}
 
     def _markov_noise(self, dt, substeps):
         """Φ_s and one Q_k per Markov source on the subspace over ``substeps`` steps of ``dt``."""

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
-from ..engine.runner import Run, walk
+from ..engine.runner import Consumer, Run, walk
 from ..resources import montecarlo_estimate
 from ..discretisation import psd_factor
 from ..states import N_NAV
@@ -428,7 +428,7 @@ class Sampler:
             self.total[row] += sm[i]
 
 
-class SampleChunk:
+class SampleChunk(Consumer):
     """The walk's consumer that moves one chunk of samples: ``x ← Φ x``, ``x[:s] += L z``, events.
 
     Parameters
@@ -455,19 +455,6 @@ class SampleChunk:
         self.buf = np.empty_like(self.x)
         self.noise_buf = {}
         self.nb, self.size = nb, size
-        self.transitions = None
-
-    def begin_segment(self, segment, transitions):
-        """Keep the segment's transitions.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment.
-        transitions : Transitions
-            Its step matrices.
-        """
-        self.transitions = transitions
 
     def advance(self, stretch):
         """Every step of a stretch: transition, process noise, record.

@@ -21,7 +21,7 @@ import numpy as np
 from ..engine.checks import CovarianceChecks, check_rows
 from ..engine.factored import doubling_m, group_variances
 from ..engine.plan import matching_time, snapshot_times
-from ..engine.runner import Run, display_states, walk
+from ..engine.runner import Consumer, Run, display_states, walk
 
 __all__ = ["Result", "propagate", "FactoredConsumer"]
 
@@ -142,7 +142,7 @@ class Result:
         return pd.DataFrame(data, index=pd.Index(self.times, name="t [s]"), columns=cols)
 
 
-class FactoredConsumer:
+class FactoredConsumer(Consumer):
     """The walk's consumer that pushes the factored covariance and records its diagonal.
 
     Parameters
@@ -163,23 +163,10 @@ class FactoredConsumer:
         self.checks = CovarianceChecks()
         self.rows = [self.state.current_variances()[None]]
         self.kept = {}
-        self.transitions = None
         p, asym = self.state.covariance()
         if 0.0 in self.snaps:
             self.kept[0.0] = p
         self.checks.check(p, asym, 0.0)
-
-    def begin_segment(self, segment, transitions):
-        """Keep the segment's transitions.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment.
-        transitions : Transitions
-            Its step matrices.
-        """
-        self.transitions = transitions
 
     def advance(self, stretch):
         """Push Ψ and M through a stretch, record the marked rows, check the full P at its end.

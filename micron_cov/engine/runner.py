@@ -17,6 +17,9 @@ each piece to a consumer:
 ``record(t)``
     Record a row after an event at an output time t.
 
+:class:`Consumer` is their base: it keeps each segment's transitions and
+documents the four calls once.
+
 A consumer's ``coarse`` attribute says whether a stretch may join the steps
 between two recorded times into one (``Φ^L``, ``Q_L``): the covariance and the
 budget do, the Monte Carlo sampler and the reference loop step every step.
@@ -33,8 +36,6 @@ The consumers are :func:`micron_cov.analysis.propagate.propagate`,
 
 from __future__ import annotations
 
-from typing import Protocol
-
 import numpy as np
 
 from .. import sources as src
@@ -47,13 +48,29 @@ from .transitions import Transitions
 __all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources"]
 
 
-class Consumer(Protocol):
-    """What :func:`walk` calls (see the module docstring)."""
+class Consumer:
+    """Base of what :func:`walk` calls (see the module docstring): the shared defaults, written once.
 
-    coarse: bool
+    A consumer sets ``coarse`` and implements :meth:`advance`, :meth:`event`
+    and :meth:`record`; :meth:`begin_segment` keeps the segment's transitions
+    in ``self.transitions``, which is all most consumers need (extend it to keep
+    more). The three others have no default on purpose: a consumer that ignored
+    an attitude event or an event row would answer wrongly without a sound.
+
+    Attributes
+    ----------
+    coarse : bool
+        Whether a stretch may join the steps between two recorded times
+        (``substeps > 1``).
+    transitions : Transitions or None
+        The current segment's step matrices.
+    """
+
+    coarse = True
+    transitions = None
 
     def begin_segment(self, segment, transitions):
-        """A segment starts.
+        """A segment starts: keep its transitions.
 
         Parameters
         ----------
@@ -62,6 +79,7 @@ class Consumer(Protocol):
         transitions : Transitions
             Its step matrices.
         """
+        self.transitions = transitions
 
     def advance(self, stretch):
         """Push through a stretch; record the rows it marks.
@@ -71,6 +89,7 @@ class Consumer(Protocol):
         stretch : Stretch
             The steps (``substeps > 1`` only for a consumer whose ``coarse`` is True).
         """
+        raise NotImplementedError(f"{type(self).__name__}.advance")
 
     def event(self, segment, t_x, t_r):
         """The attitude change at the segment's end.
@@ -84,6 +103,7 @@ class Consumer(Protocol):
         t_r : ndarray, shape (n, 29)
             Map of the raw constants.
         """
+        raise NotImplementedError(f"{type(self).__name__}.event")
 
     def record(self, t):
         """A row after an event at an output time.
@@ -93,6 +113,7 @@ class Consumer(Protocol):
         t : float [s]
             The event time.
         """
+        raise NotImplementedError(f"{type(self).__name__}.record")
 
 
 def selected_sources(only):

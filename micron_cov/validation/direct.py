@@ -12,12 +12,12 @@ import time as _time
 import numpy as np
 
 from ..engine.checks import CANCELLATION, CovarianceChecks, check_rows
-from ..engine.runner import Run, display_states, walk
+from ..engine.runner import Consumer, Run, display_states, walk
 
 __all__ = ["propagate_direct", "DirectConsumer"]
 
 
-class DirectConsumer:
+class DirectConsumer(Consumer):
     """The walk's consumer for ``P_z ← Φ_z P_z Φ_zᵀ + Q_k`` on ``z = [x; r]``.
 
     Parameters
@@ -46,19 +46,6 @@ class DirectConsumer:
         # |Ψ| σ_raw: the size of the terms each variance is summed from (cancellation floor)
         self.psi, self.sd_raw = g.copy(), np.sqrt(np.diag(run.p_raw))
         self.floor = np.zeros(n)
-        self.transitions = None
-
-    def begin_segment(self, segment, transitions):
-        """Keep the segment's transitions.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment.
-        transitions : Transitions
-            Its step matrices.
-        """
-        self.transitions = transitions
 
     def advance(self, stretch):
         """Step P through every step of the stretch; record and check at the output times.
