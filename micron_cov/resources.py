@@ -164,8 +164,23 @@ def _rows_and_steps(scenario):
     return rows, steps
 
 
-def _propagation_rate(time_invariant):
-    return RATE_TIME_INVARIANT if time_invariant else RATE_TIME_VARYING
+def _propagation_seconds(scenario, n_states, time_invariant):
+    """Rough duration of one propagation [s]: steps × states² at the model's rate."""
+    rate = RATE_TIME_INVARIANT if time_invariant else RATE_TIME_VARYING
+    return scenario.n_steps * n_states**2 / rate
+
+
+def _limit():
+    """Bytes a run may plan to use."""
+    return MEMORY_FRACTION * available_memory()
+
+
+def _recording_run(what, scenario, per_row, seconds):
+    """A run that keeps ``per_row`` bytes per output row besides the step grid, with the output step that fits."""
+    rows, steps = _rows_and_steps(scenario)
+    fixed = BASE_BYTES + steps * STEP_BYTES
+    return Estimate(f"{what} of {steps} steps recording {rows} output rows", fixed + rows * per_row, seconds,
+                    _output_advice(scenario, per_row, fixed, _limit()))
 
 
 def _output_advice(scenario, per_row, fixed, limit):
@@ -196,13 +211,8 @@ def propagate_estimate(scenario, n_states, time_invariant):
     Estimate
         Peak bytes, rough seconds, and the output step that would fit.
     """
-    rows, steps = _rows_and_steps(scenario)
-    per_row = ROW_COPIES * n_states * FLOAT
-    fixed = BASE_BYTES + steps * STEP_BYTES
-    limit = MEMORY_FRACTION * available_memory()
-    seconds = steps * n_states**2 / _propagation_rate(time_invariant)
-    return Estimate(f"a propagation of {steps} steps recording {rows} output rows", fixed + rows * per_row,
-                    seconds, _output_advice(scenario, per_row, fixed, limit))
+    return _recording_run("a propagation", scenario, ROW_COPIES * n_states * FLOAT,
+                          _propagation_seconds(scenario, n_states, time_invariant))
 
 
 def budget_estimate(scenario, n_states, time_invariant, n_sources=35):
@@ -224,13 +234,9 @@ def budget_estimate(scenario, n_states, time_invariant, n_sources=35):
     Estimate
         Peak bytes, rough seconds, and the output step that would fit.
     """
-    base = propagate_estimate(scenario, n_states, time_invariant)
-    rows, steps = _rows_and_steps(scenario)
     per_row = ROW_COPIES * n_states * FLOAT + n_sources * BUDGET_ROW_BYTES_PER_SOURCE
-    fixed = BASE_BYTES + steps * STEP_BYTES
-    limit = MEMORY_FRACTION * available_memory()
-    return Estimate(f"an error budget of {steps} steps recording {rows} output rows", fixed + rows * per_row,
-                    base.seconds * (BUDGET_FACTOR + 1), _output_advice(scenario, per_row, fixed, limit))
+    return _recording_run("an error budget", scenario, per_row,
+                          _propagation_seconds(scenario, n_states, time_invariant) * (BUDGET_FACTOR + 1))
 
 
 def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=5000, block=1000):
@@ -264,7 +270,7 @@ def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=500
     plan = math.ceil(n_samples / block) * MC_BLOCK_BYTES
     total = base.bytes + chunk_bytes + totals + steps * per_step + plan
     seconds = base.seconds + n_samples * steps * n_states**2 / RATE_MONTECARLO
-    limit = MEMORY_FRACTION * available_memory()
+    limit = _limit()
     fit = int(max(0.0, limit - (total - plan)) // MC_BLOCK_BYTES) * block
     advice = (f"at most about {fit} samples fit: use a smaller -n" if plan > limit - (total - plan) and fit > 0
               else base.advice)
@@ -289,7 +295,7 @@ def sweep_estimate(point, n_points, n_values):
         Peak bytes and rough seconds.
     """
     per_point = SWEEP_POINT_BYTES + 2 * FLOAT * n_values
-    limit = MEMORY_FRACTION * available_memory()
+    limit = _limit()
     fit = int(max(0.0, limit - point.bytes) // per_point)
     return Estimate(f"a sweep of {n_points} points", point.bytes + n_points * per_point,
                     n_points * (point.seconds + SWEEP_POINT_SECONDS),

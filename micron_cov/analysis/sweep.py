@@ -317,11 +317,16 @@ def sweep_points(settings):
     SweepError
         If a key is set twice.
     """
+    _require_distinct(settings)
+    return list(itertools.product(*(s.values for s in settings)))
+
+
+def _require_distinct(settings):
+    """Refuse a key set twice (its points would overwrite each other's values)."""
     labels = [s.label for s in settings]
     for label in labels:
         if labels.count(label) > 1:
             raise SweepError(f"--set: {label} is given more than once")
-    return list(itertools.product(*(s.values for s in settings)))
 
 
 def sweep_size(settings):
@@ -342,7 +347,7 @@ def sweep_size(settings):
     SweepError
         If a key is set twice.
     """
-    sweep_points([Setting(s.key, s.index, s.values[:1]) for s in settings])  # the duplicate check
+    _require_distinct(settings)
     return math.prod(len(s.values) for s in settings)
 
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import click
 
-from ..models.registry import model_names
 from . import main
-from .common import default_outdir
-from .preflight import check_budget, yes_option
+from .common import default_outdir, model_option, output_option, quiet_option
+from .preflight import check_run, yes_option
 
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
@@ -17,14 +16,12 @@ BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_hi
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-              help="Directory for budget.csv and the other files [default: out/NAME/budget].")
+@output_option("budget.csv and the other files", "out/NAME/budget")
 @click.option("--plot", is_flag=True, help="Also write budget.png (variance shares) and budget_histories.png.")
-@click.option("--model", type=click.Choice(model_names()), default=None,
-              help="Override the scenario's model.")
+@model_option
 @click.option("--top", type=click.IntRange(min=1), default=15, show_default=True,
               help="Sources listed on the terminal (all are in the files).")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@quiet_option
 @yes_option
 def budget(scenario_file, outdir, plot, model, top, quiet, yes):
     """Error budget of the scenario in FILE: each raw source's share of the RMS errors.
@@ -51,9 +48,10 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
     from ..io.outdir import ResultWriter
     from ..io.results import write_budget_csv, write_budget_histories
     from ..io.scenario import load_scenario
+    from ..resources import budget_estimate
 
     scenario = load_scenario(scenario_file)
-    check_budget(scenario, model, yes)
+    check_run(budget_estimate, scenario, model, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/budget")
     with ResultWriter(outdir, family=BUDGET_FILES, command="budget") as writer:  # DIR checked before the run
         result = error_budget(scenario, model=model, check=True)

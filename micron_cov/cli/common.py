@@ -8,7 +8,8 @@ import click
 
 from ..errors import MicronCovError
 
-__all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "EXIT_USAGE"]
+__all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "output_option", "model_option",
+           "quiet_option", "parse_only", "EXIT_USAGE"]
 
 EXIT_USAGE = 2
 
@@ -102,6 +103,83 @@ def default_outdir(scenario_name, template="out/{name}"):
     from ..io.outdir import safe_component
 
     return template.format(name=safe_component(scenario_name))
+
+
+def output_option(contents, default):
+    """The ``-o/--output DIR`` option of a command that writes results.
+
+    Parameters
+    ----------
+    contents : str
+        What the directory receives, for the help (``rms.csv and summary.json``).
+    default : str
+        The directory without ``-o``, for the help (``out/NAME``).
+
+    Returns
+    -------
+    callable
+        The click decorator.
+    """
+    return click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
+                        help=f"Directory for {contents} [default: {default}].")
+
+
+def model_option(command):
+    """The ``--model`` option that overrides the scenario's model.
+
+    Parameters
+    ----------
+    command : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        It, with the option added.
+    """
+    from ..models.registry import model_names
+
+    return click.option("--model", type=click.Choice(model_names()), default=None,
+                        help="Override the scenario's model.")(command)
+
+
+def quiet_option(command):
+    """The ``-q/--quiet`` flag.
+
+    Parameters
+    ----------
+    command : callable
+        The click command function.
+
+    Returns
+    -------
+    callable
+        It, with the option added.
+    """
+    return click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")(command)
+
+
+def parse_only(text):
+    """The sources selected by ``--only`` (None when it is not given), or a one-line error.
+
+    Parameters
+    ----------
+    text : str or None
+        The option's value, e.g. ``mesg1.bias_drift.x,aro``.
+
+    Returns
+    -------
+    frozenset of str or None
+        The selected source names.
+    """
+    from ..sources import select_sources
+
+    if text is None:
+        return None
+    try:
+        return select_sources(text)
+    except ValueError as exc:
+        fail(f"--only: {exc}")
 
 
 def fail(message):

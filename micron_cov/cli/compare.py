@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from . import main
-from .common import default_outdir, fail
+from .common import default_outdir, output_option, parse_only, quiet_option
 from .preflight import check_compare, yes_option
 
 
@@ -31,12 +31,11 @@ COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-              help="Directory for compare.csv and summary.json [default: out/NAME-compare].")
+@output_option("compare.csv and summary.json", "out/NAME-compare")
 @click.option("--plot", is_flag=True, help="Also write compare.png (both models overlaid, the report's layout).")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@quiet_option
 @yes_option
 def compare(scenario_file, outdir, plot, only, quiet, yes):
     """Run micron45 and exact on the scenario in FILE and compare them.
@@ -57,15 +56,9 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
     from ..io.outdir import ResultWriter
     from ..io.results import write_compare_csv, write_compare_summary
     from ..io.scenario import load_scenario
-    from ..sources import select_sources
 
     scenario = load_scenario(scenario_file)
-    selection = None
-    if only is not None:
-        try:
-            selection = select_sources(only)
-        except ValueError as exc:
-            fail(f"--only: {exc}")
+    selection = parse_only(only)
     check_compare(scenario, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}-compare")
     with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:  # DIR checked before the runs

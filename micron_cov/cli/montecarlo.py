@@ -7,11 +7,10 @@ import sys
 import click
 
 from ..io.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
-from ..models.registry import model_names
 from . import main
 from ..errors import shorten
-from .common import default_outdir, fail
-from .preflight import check_montecarlo, yes_option
+from .common import default_outdir, fail, model_option, output_option, parse_only, quiet_option
+from .preflight import check_run, yes_option
 
 
 def _parse_int(option, text, minimum, what):
@@ -35,14 +34,12 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
               help="Number of sampled error histories (at least 2).")
 @click.option("--seed", "seed_text", default="0", show_default=True, metavar="S",
               help="Seed (non-negative integer); equal seeds give identical files.")
-@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-              help="Directory for montecarlo.csv and summary.json [default: out/NAME/montecarlo].")
-@click.option("--model", type=click.Choice(model_names()), default=None,
-              help="Override the scenario's model.")
+@output_option("montecarlo.csv and summary.json", "out/NAME/montecarlo")
+@model_option
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (as propagate --only; `micron-cov sources FILE` lists them).")
 @click.option("--plot", is_flag=True, help="Also write montecarlo.png (ensemble RMS, covariance RMS, band).")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@quiet_option
 @yes_option
 def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet, yes):
     """Check the covariance of FILE against N sampled error histories.
@@ -63,20 +60,16 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
     Example:
       micron-cov montecarlo scenarios/lab_anaheim.yaml -n 10000 --seed 1 --plot
     """
+    from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
     from ..io.outdir import ResultWriter
     from ..io.scenario import load_scenario
-    from ..sources import select_sources
+    from ..resources import montecarlo_estimate
 
     n_samples = _parse_int("-n", n_text, 2, "an integer of at least 2")
     seed = _parse_int("--seed", seed_text, 0, "a non-negative integer")
-    selection = None
-    if only is not None:
-        try:
-            selection = select_sources(only)
-        except ValueError as exc:
-            fail(f"--only: {exc}")
+    selection = parse_only(only)
     scenario = load_scenario(scenario_file)
-    check_montecarlo(scenario, model, n_samples, yes)
+    check_run(montecarlo_estimate, scenario, model, yes, n_samples=n_samples, chunk=DEFAULT_CHUNK, block=BLOCK)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/montecarlo")
     with ResultWriter(outdir, family=MONTECARLO_FILES, command="montecarlo") as writer:  # DIR checked first
         result = _sample(scenario, n_samples, seed, model, selection, show=not quiet and sys.stderr.isatty())

@@ -14,8 +14,7 @@ import click
 
 from .common import fail
 
-__all__ = ["yes_option", "confirm_run", "check_propagate", "check_budget", "check_compare", "check_montecarlo",
-           "check_sweep"]
+__all__ = ["yes_option", "confirm_run", "check_run", "check_compare", "check_sweep"]
 
 
 def yes_option(command):
@@ -68,21 +67,26 @@ def _shape(scenario, model):
     return len(built.states), bool(built.time_invariant)
 
 
-def check_propagate(scenario, model, yes):
-    """Pre-flight of ``propagate`` (and ``compare``-like single runs).
+def check_run(estimate, scenario, model, yes, **options):
+    """Pre-flight of a single run (``propagate``, ``budget``, ``montecarlo``).
 
     Parameters
     ----------
+    estimate : callable
+        ``estimate(scenario, n_states, time_invariant, **options)`` of
+        :mod:`micron_cov.resources` (:func:`~micron_cov.resources.propagate_estimate`,
+        :func:`~micron_cov.resources.budget_estimate`, :func:`~micron_cov.resources.montecarlo_estimate`):
+        the same estimate the engine's ``Run`` checks.
     scenario : Scenario
         The run.
     model : str or None
         Model override.
     yes : bool
         ``--yes`` was given.
+    **options
+        Further arguments of ``estimate`` (``n_samples``, ``chunk``, ``block`` of a Monte Carlo run).
     """
-    from ..resources import propagate_estimate
-
-    confirm_run(propagate_estimate(scenario, *_shape(scenario, model)), yes)
+    confirm_run(estimate(scenario, *_shape(scenario, model), **options), yes)
 
 
 def check_compare(scenario, yes):
@@ -101,43 +105,6 @@ def check_compare(scenario, yes):
     models = default_pair()
     runs = [propagate_estimate(scenario, *_shape(scenario, name)) for name in models]
     confirm_run(combined_estimate(f"a comparison of {' and '.join(models)}", runs), yes)
-
-
-def check_budget(scenario, model, yes):
-    """Pre-flight of ``budget``.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The run.
-    model : str or None
-        Model override.
-    yes : bool
-        ``--yes`` was given.
-    """
-    from ..resources import budget_estimate
-
-    confirm_run(budget_estimate(scenario, *_shape(scenario, model)), yes)
-
-
-def check_montecarlo(scenario, model, n_samples, yes):
-    """Pre-flight of ``montecarlo``.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The run.
-    model : str or None
-        Model override.
-    n_samples : int
-        ``-n``.
-    yes : bool
-        ``--yes`` was given.
-    """
-    from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
-    from ..resources import montecarlo_estimate
-
-    confirm_run(montecarlo_estimate(scenario, *_shape(scenario, model), n_samples, DEFAULT_CHUNK, BLOCK), yes)
 
 
 def check_sweep(scenario, model, settings, n_points, yes):

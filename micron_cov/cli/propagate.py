@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import click
 
-from ..models.registry import model_names
 from . import main
 from ..errors import shorten
-from .common import default_outdir, fail, print_nav_table
-from .preflight import check_propagate, yes_option
+from .common import default_outdir, fail, model_option, output_option, parse_only, print_nav_table, quiet_option
+from .preflight import check_run, yes_option
 from .progress import RunProgress, run_log
 
 FORMATS = ("csv", "json", "npz")
@@ -20,11 +19,9 @@ PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-              help="Directory for rms.csv and summary.json [default: out/NAME].")
+@output_option("rms.csv and summary.json", "out/NAME")
 @click.option("--plot", is_flag=True, help="Also write rms.png (ψ, velocity, position histories).")
-@click.option("--model", type=click.Choice(model_names()), default=None,
-              help="Override the scenario's model.")
+@model_option
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. mesg1.bias_drift.x, accelerometer.bias, mesg1, aro).")
 @click.option("--format", "formats", metavar="FMT[,FMT…]", default="csv", show_default=True,
@@ -35,7 +32,7 @@ PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms
                    "(implies --format npz; default: the final time).")
 @click.option("--progress/--no-progress", "show_progress", default=None,
               help="Show progress [default: a bar on a terminal for runs longer than about a second].")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@quiet_option
 @yes_option
 def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet, yes):
     """Propagate the covariance of the scenario in FILE.
@@ -57,19 +54,14 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     from ..io.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary
     from ..analysis.propagate import propagate as run_propagation
     from ..io.scenario import load_scenario
-    from ..sources import select_sources
+    from ..resources import propagate_estimate
 
     log = run_log()
     chosen = parse_formats(formats, snapshots is not None)
     scenario = load_scenario(scenario_file)
     snap_times = parse_snapshots(snapshots, scenario) if snapshots is not None else ()
-    selection = None
-    if only is not None:
-        try:
-            selection = select_sources(only)
-        except ValueError as exc:
-            fail(f"--only: {exc}")
-    check_propagate(scenario, model, yes)
+    selection = parse_only(only)
+    check_run(propagate_estimate, scenario, model, yes)
     outdir = outdir or default_outdir(scenario.name)
     written = ["summary.json"]
     with ResultWriter(outdir, family=PROPAGATE_FILES, command="propagate") as writer:  # DIR checked before the run

@@ -7,10 +7,9 @@ from pathlib import Path
 
 import click
 
-from ..models.registry import model_names
 from . import main
 from ..errors import nearest_name, shorten
-from .common import default_outdir, fail
+from .common import default_outdir, fail, model_option, output_option, quiet_option
 from .preflight import yes_option
 
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
@@ -26,8 +25,7 @@ SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("--set", "sets", metavar="KEY=VALUES", multiple=True, required=True,
               help="A key and its values: a list V1,V2,… or a range START:STOP:N. Repeat for a product.")
-@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-              help="Directory for sweep.csv [default: out/NAME/sweep].")
+@output_option("sweep.csv", "out/NAME/sweep")
 @click.option("--plot", is_flag=True,
               help="Also write sweep.png (outputs against the first key) and sweep_histories.png.")
 @click.option("--output-state", "output_states", default=DEFAULT_OUTPUTS, show_default=True,
@@ -38,9 +36,8 @@ SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
               help="Write DIR/points/NNN_LABEL/rms.csv, the RMS history of every point.")
 @click.option("--at", type=click.Choice(["end", "peak"]), default="end", show_default=True,
               help="Terminal RMS, or the peak RMS over the run.")
-@click.option("--model", type=click.Choice(model_names()), default=None,
-              help="Override the scenario's model.")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+@model_option
+@quiet_option
 @yes_option
 def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, quiet, yes):
     """Run the scenario in FILE over a grid of values of one or more keys.
