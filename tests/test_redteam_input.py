@@ -14,6 +14,8 @@ belongs to:
 * :data:`SUBPROCESS_CASES` -- the same, run by the installed ``micron-cov``
   (for inputs that would block or crash the interpreter: FIFOs, deep nesting).
 * :data:`API_CASES` -- a Python call that must raise a given MicronCovError subclass.
+* :data:`TOO_LARGE_API_CASES` -- a Python call of a run that cannot fit: ResourceError, raised
+  before any array of more than :data:`BIG` elements is allocated.
 """
 
 from __future__ import annotations
@@ -156,6 +158,7 @@ CLI_CASES = {
         ("time.output_step", "output rows fit")),
     "propagate_578_days": CliCase(lambda t: ["propagate", long_run(t)], ("time.output_step", "output rows fit")),
     "budget_578_days": CliCase(lambda t: ["budget", long_run(t)], ("time.output_step", "output rows fit")),
+    "compare_578_days": CliCase(lambda t: ["compare", long_run(t)], ("comparison", "time.output_step", "output rows fit")),
     "montecarlo_1e12_samples": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**12)],
                                        ("-n", "samples fit")),
     "montecarlo_1e9_samples_without_yes": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**9)],
@@ -220,7 +223,7 @@ def test_cli_refuses(tmp_path, guarded, monkeypatch, case):
     for name, value in spec.env.items():
         monkeypatch.setenv(name, value)
     args = [str(a) for a in spec.args(tmp_path)]
-    if args[0] in ("propagate", "budget", "montecarlo", "sweep"):
+    if args[0] in ("propagate", "budget", "compare", "montecarlo", "sweep"):
         args += ["-o", str(tmp_path / "out")]
     result = CliRunner().invoke(main, args, catch_exceptions=False)
     assert_one_line_refusal(result.exit_code, result.stderr, spec.fragments, tmp_path)
@@ -315,6 +318,19 @@ def test_long_run_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
     started = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
     assert started.exit_code == 0, started.stderr
     assert (tmp_path / "out" / "summary.json").exists()
+
+
+def test_long_compare_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
+    import micron_cov.resources as resources
+
+    monkeypatch.setattr(resources, "CONFIRM_SECONDS", 0.0)
+    path = short_lab(tmp_path)
+    refused = CliRunner().invoke(main, ["compare", str(path), "-o", str(tmp_path / "out"), "-q"])
+    assert_one_line_refusal(refused.exit_code, refused.stderr, ("a comparison of micron45 and exact", "--yes"),
+                            tmp_path)
+    started = CliRunner().invoke(main, ["compare", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
+    assert started.exit_code == 0, started.stderr
+    assert (tmp_path / "out" / "compare.csv").exists()
 
 
 # --- runs that cannot fit, refused by the API as by the command line ------------------------------
