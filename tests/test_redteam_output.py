@@ -427,6 +427,7 @@ def test_the_output_directory_is_locked_for_the_whole_run(command, tmp_path, mon
     assert_one_complete_set(out, command)
 
 
+@pytest.mark.slow
 @hostile("5")
 def read_only_output_directory_before_a_long_run(tmp_path, monkeypatch):
     """A read-only bind as -o of a 1-day run at 1 s for every command: refused at once, DIR unchanged."""
@@ -476,7 +477,8 @@ def output_name_too_long(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", [pytest.param(name, marks=getattr(CASES[name], "pytestmark", []))
+                                  for name in sorted(CASES)])  # a case's own marks (slow) apply to its test
 def test_hostile(case, tmp_path, monkeypatch):
     CASES[case](tmp_path, monkeypatch)
 
