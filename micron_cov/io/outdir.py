@@ -372,8 +372,8 @@ class ResultWriter(contextlib.AbstractContextManager):
                 break
             except BlockingIOError:
                 if time.monotonic() >= deadline:
-                    raise OutputError(f"output directory {self.outdir}: another micron-cov run is writing its "
-                                      f"results there (waited {_lock_wait():g} s; {LOCK_WAIT_ENV} sets the wait)")
+                    raise OutputError(f"output directory {self.outdir}: another micron-cov run is computing or "
+                                      f"writing its results there (waited {_lock_wait():g} s; {LOCK_WAIT_ENV} sets the wait)")
                 time.sleep(0.05)
         held, now = os.fstat(self._fd), None
         with contextlib.suppress(OSError):
