@@ -7,6 +7,7 @@ import sys
 import click
 
 from ..errors import MicronCovError
+from ..models.registry import model_names
 
 __all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "output_option", "model_option",
            "quiet_option", "parse_only", "EXIT_USAGE"]
@@ -124,39 +125,12 @@ def output_option(contents, default):
                         help=f"Directory for {contents} [default: {default}].")
 
 
-def model_option(command):
-    """The ``--model`` option that overrides the scenario's model.
+#: The ``--model`` option that overrides the scenario's model.
+model_option = click.option("--model", type=click.Choice(model_names()), default=None,
+                            help="Override the scenario's model.")
 
-    Parameters
-    ----------
-    command : callable
-        The click command function.
-
-    Returns
-    -------
-    callable
-        It, with the option added.
-    """
-    from ..models.registry import model_names
-
-    return click.option("--model", type=click.Choice(model_names()), default=None,
-                        help="Override the scenario's model.")(command)
-
-
-def quiet_option(command):
-    """The ``-q/--quiet`` flag.
-
-    Parameters
-    ----------
-    command : callable
-        The click command function.
-
-    Returns
-    -------
-    callable
-        It, with the option added.
-    """
-    return click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")(command)
+#: The ``-q/--quiet`` flag.
+quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
 
 
 def parse_only(text):

@@ -17,21 +17,9 @@ from .common import fail
 __all__ = ["yes_option", "confirm_run", "check_run", "check_compare", "check_sweep"]
 
 
-def yes_option(command):
-    """The ``--yes`` flag of a command that may start a long run.
-
-    Parameters
-    ----------
-    command : callable
-        The click command function.
-
-    Returns
-    -------
-    callable
-        It, with the option added.
-    """
-    return click.option("--yes", "yes", is_flag=True,
-                        help="Start a run expected to take long without asking for confirmation.")(command)
+#: The ``--yes`` flag of a command that may start a long run.
+yes_option = click.option("--yes", "yes", is_flag=True,
+                          help="Start a run expected to take long without asking for confirmation.")
 
 
 def confirm_run(estimate, yes):
