@@ -14,6 +14,8 @@ belongs to:
 * :data:`SUBPROCESS_CASES` -- the same, run by the installed ``micron-cov``
   (for inputs that would block or crash the interpreter: FIFOs, deep nesting).
 * :data:`API_CASES` -- a Python call that must raise a given MicronCovError subclass.
+* :data:`TOO_LARGE_API_CASES` -- a Python call of a run that cannot fit: ResourceError, raised
+  before any array of more than :data:`BIG` elements is allocated.
 """
 
 from __future__ import annotations
@@ -156,6 +158,7 @@ CLI_CASES = {
         ("time.output_step", "output rows fit")),
     "propagate_578_days": CliCase(lambda t: ["propagate", long_run(t)], ("time.output_step", "output rows fit")),
     "budget_578_days": CliCase(lambda t: ["budget", long_run(t)], ("time.output_step", "output rows fit")),
+    "compare_578_days": CliCase(lambda t: ["compare", long_run(t)], ("comparison", "time.output_step", "output rows fit")),
     "montecarlo_1e12_samples": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**12)],
                                        ("-n", "samples fit")),
     "montecarlo_1e9_samples_without_yes": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**9)],
@@ -220,7 +223,7 @@ def test_cli_refuses(tmp_path, guarded, monkeypatch, case):
     for name, value in spec.env.items():
         monkeypatch.setenv(name, value)
     args = [str(a) for a in spec.args(tmp_path)]
-    if args[0] in ("propagate", "budget", "montecarlo", "sweep"):
+    if args[0] in ("propagate", "budget", "compare", "montecarlo", "sweep"):
         args += ["-o", str(tmp_path / "out")]
     result = CliRunner().invoke(main, args, catch_exceptions=False)
     assert_one_line_refusal(result.exit_code, result.stderr, spec.fragments, tmp_path)
@@ -315,3 +318,82 @@ def test_long_run_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
     started = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
     assert started.exit_code == 0, started.stderr
     assert (tmp_path / "out" / "summary.json").exists()
+
+
+def test_long_compare_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
+    import micron_cov.resources as resources
+
+    monkeypatch.setattr(resources, "CONFIRM_SECONDS", 0.0)
+    path = short_lab(tmp_path)
+    refused = CliRunner().invoke(main, ["compare", str(path), "-o", str(tmp_path / "out"), "-q"])
+    assert_one_line_refusal(refused.exit_code, refused.stderr, ("a comparison of micron45 and exact", "--yes"),
+                            tmp_path)
+    started = CliRunner().invoke(main, ["compare", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
+    assert started.exit_code == 0, started.stderr
+    assert (tmp_path / "out" / "compare.csv").exists()
+
+
+# --- runs that cannot fit, refused by the API as by the command line ------------------------------
+def _long_lab():
+    return micron_cov.scenario_from_dict(lab_doc(time={"duration": "578 day", "step": "1 s"}))
+
+
+def _budget(scenario):
+    from micron_cov.analysis.budget import error_budget
+
+    return error_budget(scenario)
+
+
+def _monte_carlo(scenario, n_samples):
+    from micron_cov.analysis.montecarlo import monte_carlo
+
+    return monte_carlo(scenario, n_samples, 0)
+
+
+def _compare(scenario):
+    from micron_cov.analysis.compare import compare_models
+
+    return compare_models(scenario)
+
+
+TOO_LARGE_API_CASES = {
+    "propagate_578_days": (lambda: micron_cov.propagate(_long_lab()), "output rows fit"),
+    "budget_578_days": (lambda: _budget(_long_lab()), "output rows fit"),
+    "compare_578_days": (lambda: _compare(_long_lab()), "output rows fit"),
+    "montecarlo_578_days": (lambda: _monte_carlo(_long_lab(), 100), "output rows fit"),
+    "montecarlo_1e12_samples": (lambda: _monte_carlo(_lab(), 10**12), "samples fit"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TOO_LARGE_API_CASES))
+def test_api_refuses_what_cannot_fit(case, monkeypatch):
+    """A run too large for memory raises ResourceError from the API too, before any large array exists."""
+    from micron_cov.errors import ResourceError
+
+    call, fragment = TOO_LARGE_API_CASES[case]
+    monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    for name in ("empty", "zeros", "ones", "arange"):
+        monkeypatch.setattr(np, name, _bounded_any(getattr(np, name)))
+    with pytest.raises(ResourceError) as caught:
+        call()
+    assert fragment in str(caught.value), str(caught.value)
+    assert "needs about" in str(caught.value) and "available" in str(caught.value)
+
+
+def _bounded_any(alloc):
+    """``alloc`` refusing any array of more than :data:`BIG` elements (shape or arange length)."""
+    def guarded(*args, **kwargs):
+        if alloc is np.arange:
+            size = len(range(*(int(a) for a in args))) if args and all(isinstance(a, int) for a in args) else 0
+        else:
+            size = math.prod(np.atleast_1d(np.asarray(args[0] if args else kwargs["shape"], dtype=object)).tolist())
+        if size > BIG:
+            raise AssertionError(f"allocated an array of {size} elements before refusing the run")
+        return alloc(*args, **kwargs)
+    return guarded
+
+
+def test_api_runs_what_fits_under_the_same_cap(monkeypatch):
+    """The check is no blanket refusal: the 2-h laboratory run fits under the cap and runs."""
+    monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    assert micron_cov.propagate(_lab()).rms_of("dr_N")[-1] > 0

@@ -104,7 +104,7 @@ def _motion_lines(sc):
     motion = sc.trajectory
     earth = sc.earth
     if earth is None or earth.name == "sphere":
-        lines = [f"  earth      sphere" + ("" if earth is None else f", R = {earth.semi_major_axis:.10g} m, "
+        lines = ["  earth      sphere" + ("" if earth is None else f", R = {earth.semi_major_axis:.10g} m, "
                  f"g = {earth.surface_gravity:.10g} m/s^2 at the surface, Ω = {earth.rate:.10g} rad/s")]
     else:
         lines = [f"  earth      {earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "

@@ -7,8 +7,10 @@ import sys
 import click
 
 from ..errors import MicronCovError
+from ..models.registry import model_names
 
-__all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "EXIT_USAGE"]
+__all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "output_option", "model_option",
+           "quiet_option", "parse_only", "EXIT_USAGE"]
 
 EXIT_USAGE = 2
 
@@ -102,6 +104,56 @@ def default_outdir(scenario_name, template="out/{name}"):
     from ..io.outdir import safe_component
 
     return template.format(name=safe_component(scenario_name))
+
+
+def output_option(contents, default):
+    """The ``-o/--output DIR`` option of a command that writes results.
+
+    Parameters
+    ----------
+    contents : str
+        What the directory receives, for the help (``rms.csv and summary.json``).
+    default : str
+        The directory without ``-o``, for the help (``out/NAME``).
+
+    Returns
+    -------
+    callable
+        The click decorator.
+    """
+    return click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
+                        help=f"Directory for {contents} [default: {default}].")
+
+
+#: The ``--model`` option that overrides the scenario's model.
+model_option = click.option("--model", type=click.Choice(model_names()), default=None,
+                            help="Override the scenario's model.")
+
+#: The ``-q/--quiet`` flag.
+quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+
+
+def parse_only(text):
+    """The sources selected by ``--only`` (None when it is not given), or a one-line error.
+
+    Parameters
+    ----------
+    text : str or None
+        The option's value, e.g. ``mesg1.bias_drift.x,aro``.
+
+    Returns
+    -------
+    frozenset of str or None
+        The selected source names.
+    """
+    from ..sources import select_sources
+
+    if text is None:
+        return None
+    try:
+        return select_sources(text)
+    except ValueError as exc:
+        fail(f"--only: {exc}")
 
 
 def fail(message):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import click
 
 from . import main
-from .common import default_outdir, fail
+from .common import default_outdir, output_option, parse_only, quiet_option
+from .preflight import check_compare, yes_option
 
 
 def print_compare_table(comparison, title=None):
@@ -30,13 +31,13 @@ COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-              help="Directory for compare.csv and summary.json [default: out/NAME-compare].")
+@output_option("compare.csv and summary.json", "out/NAME-compare")
 @click.option("--plot", is_flag=True, help="Also write compare.png (both models overlaid, the report's layout).")
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
-def compare(scenario_file, outdir, plot, only, quiet):
+@quiet_option
+@yes_option
+def compare(scenario_file, outdir, plot, only, quiet, yes):
     """Run micron45 and exact on the scenario in FILE and compare them.
 
     Writes DIR/compare.csv (per navigation state the RMS history of each model
@@ -52,21 +53,16 @@ def compare(scenario_file, outdir, plot, only, quiet):
       micron-cov compare scenarios/lab_anaheim.yaml --only aro
     """
     from ..analysis.compare import compare_models
-    from ..io.results import ResultWriter
+    from ..io.outdir import ResultWriter
     from ..io.results import write_compare_csv, write_compare_summary
     from ..io.scenario import load_scenario
-    from ..sources import select_sources
 
     scenario = load_scenario(scenario_file)
-    selection = None
-    if only is not None:
-        try:
-            selection = select_sources(only)
-        except ValueError as exc:
-            fail(f"--only: {exc}")
-    comparison = compare_models(scenario, only=selection)
+    selection = parse_only(only)
+    check_compare(scenario, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}-compare")
-    with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:
+    with ResultWriter(outdir, family=COMPARE_FILES, command="compare") as writer:  # DIR checked before the runs
+        comparison = compare_models(scenario, only=selection)
         write_compare_csv(writer.path("compare.csv"), comparison)
         write_compare_summary(writer.path("summary.json"), comparison)
         if plot:

@@ -17,6 +17,9 @@ each piece to a consumer:
 ``record(t)``
     Record a row after an event at an output time t.
 
+:class:`Consumer` is their base: it keeps each segment's transitions and
+documents the four calls once.
+
 A consumer's ``coarse`` attribute says whether a stretch may join the steps
 between two recorded times into one (``Φ^L``, ``Q_L``): the covariance and the
 budget do, the Monte Carlo sampler and the reference loop step every step.
@@ -33,12 +36,11 @@ The consumers are :func:`micron_cov.analysis.propagate.propagate`,
 
 from __future__ import annotations
 
-from typing import Protocol
-
 import numpy as np
 
 from .. import sources as src
 from ..models import build_model
+from ..resources import propagate_estimate, require_fit
 from .factored import FactoredCovariance, markov_noise, markov_variances, noise_subspace, raw_covariance
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
@@ -46,13 +48,29 @@ from .transitions import Transitions
 __all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources"]
 
 
-class Consumer(Protocol):
-    """What :func:`walk` calls (see the module docstring)."""
+class Consumer:
+    """Base of what :func:`walk` calls (see the module docstring): the shared defaults, written once.
 
-    coarse: bool
+    A consumer sets ``coarse`` and implements :meth:`advance`, :meth:`event`
+    and :meth:`record`; :meth:`begin_segment` keeps the segment's transitions
+    in ``self.transitions``, which is all most consumers need (extend it to keep
+    more). The three others have no default on purpose: a consumer that ignored
+    an attitude event or an event row would answer wrongly without a sound.
+
+    Attributes
+    ----------
+    coarse : bool
+        Whether a stretch may join the steps between two recorded times
+        (``substeps > 1``).
+    transitions : Transitions or None
+        The current segment's step matrices.
+    """
+
+    coarse = True
+    transitions = None
 
     def begin_segment(self, segment, transitions):
-        """A segment starts.
+        """A segment starts: keep its transitions.
 
         Parameters
         ----------
@@ -61,6 +79,7 @@ class Consumer(Protocol):
         transitions : Transitions
             Its step matrices.
         """
+        self.transitions = transitions
 
     def advance(self, stretch):
         """Push through a stretch; record the rows it marks.
@@ -70,6 +89,7 @@ class Consumer(Protocol):
         stretch : Stretch
             The steps (``substeps > 1`` only for a consumer whose ``coarse`` is True).
         """
+        raise NotImplementedError(f"{type(self).__name__}.advance")
 
     def event(self, segment, t_x, t_r):
         """The attitude change at the segment's end.
@@ -83,6 +103,7 @@ class Consumer(Protocol):
         t_r : ndarray, shape (n, 29)
             Map of the raw constants.
         """
+        raise NotImplementedError(f"{type(self).__name__}.event")
 
     def record(self, t):
         """A row after an event at an output time.
@@ -92,6 +113,7 @@ class Consumer(Protocol):
         t : float [s]
             The event time.
         """
+        raise NotImplementedError(f"{type(self).__name__}.record")
 
 
 def selected_sources(only):
@@ -145,11 +167,24 @@ class Run:
         Keep only these sources.
     p_raw : ndarray, shape (29, 29) or None [SI²]
         Raw-constant covariance replacing the scenario's diagonal one.
+    estimate : callable, optional
+        ``estimate(scenario, n_states, time_invariant)`` → :class:`~micron_cov.resources.Estimate`
+        of what the consumer will need; default
+        :func:`~micron_cov.resources.propagate_estimate`. Checked by
+        :func:`~micron_cov.resources.require_fit` once the model is built and
+        before anything of the size of the run is allocated.
+
+    Raises
+    ------
+    ResourceError
+        If the run would not fit in memory.
     """
 
-    def __init__(self, scenario, model=None, only=None, p_raw=None):
+    def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None):
         self.scenario = scenario
         self.model = build_model(scenario, model)
+        require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),
+                                                     bool(self.model.time_invariant)))
         self.only = selected_sources(only)
         self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else src.require_raw_covariance(p_raw)
         self.mvar, self.beta = markov_variances(scenario, self.only)
