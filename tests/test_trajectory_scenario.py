@@ -417,7 +417,8 @@ def test_shipped_moving_scenario_loads_and_checks(name):
         np.testing.assert_array_equal(sc.errors[key], sigma, err_msg=key)
     result = run("check", path)
     assert result.exit_code == 0, result.output
-    for fragment in ("earth", "mount      C_MB", "motion", "start", "case at t0", f"{path}: valid"):
+    for fragment in ("earth", "mount      C_MB", "trajectory ", "case at t0", "distance", "force", "body rate",
+                     f"{path}: valid"):
         assert fragment in result.output
 
 

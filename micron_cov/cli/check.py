@@ -22,8 +22,9 @@ def check(scenario_file, model):
 
     Prints the model, the site, the attitude (C_ML and its 3-2-1 Euler
     angles) -- for a moving vehicle instead the earth model, the mount, the
-    motion's kind, duration and start and the case attitude at t0 --, the spin axes, the time grid, the vertical channel, every
-    non-zero error source with its 1σ in display units, the events and the
+    case attitude at t0 and the trajectory: its segments, duration, distance,
+    extreme specific force and body rates --, the spin axes, the time grid,
+    the vertical channel, every non-zero error source with its 1σ in display units, the events and the
     loader's notes. Exit code 0 if the file is valid, 2 (with a one-line
     error naming the key) if not. Nothing is written.
 
@@ -111,36 +112,12 @@ def _motion_lines(sc):
                  f"Ω = {earth.rate:.10g} rad/s"]
     c_mb = sc.C_MB if sc.C_MB is not None else np.eye(3)
     lines += _attitude_lines("  mount", c_mb, "C_MB")
-    lines += [f"  motion     {_motion_kind(motion)}, {_time(motion.duration)}"
-              + (f" (the run stops at {_time(sc.duration)})" if sc.duration < motion.duration else "")]
-    s0 = motion.state(0.0)
-    roll, pitch, heading = (math.degrees(a) + 0.0 for a in s0.euler)
-    lines += [f"  start      latitude {math.degrees(float(s0.latitude)):.6f} deg, "
-              f"longitude {math.degrees(float(s0.longitude)):.6f} deg, altitude {float(s0.altitude):.6g} m, "
-              f"speed {float(np.linalg.norm(s0.velocity)):.6g} m/s",
-              f"{'':<{LABEL}}body 3-2-1 roll {roll:.6g} deg, pitch {pitch:.6g} deg, heading {heading:.6g} deg"]
+    if sc.duration < motion.duration:
+        lines.append(f"  run        stops at {_time(sc.duration)} of the motion's {_time(motion.duration)}")
     lines += _attitude_lines("  case at t0", sc.C_ML)
-    more = getattr(tables, "trajectory_lines", None)
-    if more is not None:
-        lines += list(more(sc))
+    # the motion itself: kind, start, segments, distance, extremes (the earth line is already above)
+    lines += [line for line in tables.trajectory_lines(sc) if not line.startswith("  earth")]
     return lines
-
-
-def _motion_kind(motion):
-    """The kind of a motion in a few words."""
-    name = type(motion).__name__
-    if name == "Trajectory":
-        n = len(motion.segments)
-        return f"segment trajectory, {n} segment{'s' if n != 1 else ''}"
-    if name == "Turntable":
-        return f"turntable, yaw rate {math.degrees(motion.heading_rate):.6g} deg/s"
-    if name == "Scorsby":
-        amps = ", ".join(f"{axis} ±{math.degrees(a.amplitude):.6g} deg / {_time(a.period)}"
-                         for axis, a in zip(("roll", "pitch", "yaw"), motion.axes))
-        return f"Scorsby table, {amps}"
-    if name == "RecordedTrajectory":
-        return f"recorded trajectory, {len(motion.sample_times)} samples from {motion.source}"
-    return name
 
 
 def _constants(sc):
