@@ -176,11 +176,16 @@ class Run:
 
     Raises
     ------
+    ArgumentTypeError
+        If ``scenario`` is not a Scenario.
     ResourceError
         If the run would not fit in memory.
     """
 
     def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None):
+        from ..io.scenario import require_scenario
+
+        require_scenario(scenario, "propagate")  # every propagation starts here
         self.scenario = scenario
         self.model = build_model(scenario, model)
         require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),

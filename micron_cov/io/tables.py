@@ -285,7 +285,7 @@ def trajectory_summary(motion, duration=None):
         ``body_rate_norm`` [rad/s], the largest |ω_IB^B|; ``start``, ``end``: the
         :class:`~micron_cov.trajectory.KinematicState` at both ends.
     """
-    from ..validation.strapdown import ecef_position
+    from ..earth import ecef_position
 
     duration = float(motion.duration if duration is None else min(duration, motion.duration))
     t, w, before = _summary_times(motion, duration)

@@ -157,12 +157,7 @@ def build_model(scenario, name=None):
     ScenarioError
         If the name is unknown or the scenario does not suit the model; at key
         ``trajectory`` if the scenario moves and the model's entry is not ``moving``.
-    ArgumentTypeError
-        If ``scenario`` is not a Scenario.
     """
-    from ..io.scenario import require_scenario
-
-    require_scenario(scenario, "propagate")  # every propagation builds its model here
     if hasattr(name, "dynamics"):
         return name
     entry = model_entry(name or scenario.model)

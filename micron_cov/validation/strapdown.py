@@ -60,6 +60,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models.micron45 import vertical_gains
+from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
 
 __all__ = ["StrapdownErrors", "navigate", "ecef_position", "ecef_to_geodetic", "ned_to_ecef",
            "NAVIGATION_STATES", "VELOCITY_ERRORS"]
@@ -126,92 +127,6 @@ class StrapdownErrors:
         """
         return StrapdownErrors(k * self.psi0, k * self.dv0, k * self.dr0, k * self.acc_bias, k * self.acc_scale,
                                k * self.drift, k * self.alt_bias, k * self.gravity_bias)
-
-
-def ned_to_ecef(latitude, longitude):
-    """C_L^E, the NED frame at a position to the earth-fixed frame E.
-
-    Parameters
-    ----------
-    latitude, longitude : array_like [rad]
-        Geodetic position.
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
-        Columns: north, east, down in E (E: z along the earth's axis, x through latitude 0,
-        longitude 0).
-    """
-    lat, lon = np.broadcast_arrays(np.asarray(latitude, float), np.asarray(longitude, float))
-    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
-    c = np.empty(lat.shape + (3, 3))
-    c[..., :, 0] = np.stack([-sl * co, -sl * so, cl], -1)
-    c[..., :, 1] = np.stack([-so, co, np.zeros_like(lat)], -1)
-    c[..., :, 2] = np.stack([-cl * co, -cl * so, -sl], -1)
-    return c
-
-
-def ecef_position(earth, latitude, longitude, height):
-    """Earth-fixed position of a geodetic position.
-
-    Parameters
-    ----------
-    earth : EarthModel
-        Sphere or ellipsoid.
-    latitude, longitude : array_like [rad]
-        Geodetic position.
-    height : array_like [m]
-        Height above the surface.
-
-    Returns
-    -------
-    ndarray, shape (..., 3) [m]
-        ``[(R_E+h) cos φ cos λ, (R_E+h) cos φ sin λ, (R_E(1−e²)+h) sin φ]``.
-    """
-    lat, lon, h = np.broadcast_arrays(*(np.asarray(x, float) for x in (latitude, longitude, height)))
-    _, r_e = earth.radii(lat)
-    e2 = earth.eccentricity_squared
-    return np.stack([(r_e + h) * np.cos(lat) * np.cos(lon), (r_e + h) * np.cos(lat) * np.sin(lon),
-                     (r_e * (1.0 - e2) + h) * np.sin(lat)], -1)
-
-
-def ecef_to_geodetic(earth, position, iterations=8):
-    """Geodetic latitude, longitude and height of earth-fixed positions.
-
-    Parameters
-    ----------
-    earth : EarthModel
-        Sphere or ellipsoid.
-    position : array_like, shape (..., 3) [m]
-        Positions in E, away from the axis.
-    iterations : int
-        Fixed-point iterations on the latitude (exact at once on the sphere; near the
-        surface each gains ~e² ≈ 7e-3 in accuracy, 8 reach round-off).
-
-    Returns
-    -------
-    ndarray, shape (..., 3) [rad, rad, m]
-        (lat, lon, h).
-    """
-    r = np.asarray(position, float)
-    p = np.hypot(r[..., 0], r[..., 1])
-    lon = np.arctan2(r[..., 1], r[..., 0])
-    e2 = earth.eccentricity_squared
-    lat = np.arctan2(r[..., 2], p * (1.0 - e2))
-    for _ in range(iterations if e2 > 0 else 1):
-        h = _height(earth, lat, p, r[..., 2])
-        _, r_e = earth.radii(lat)
-        lat = np.arctan2(r[..., 2], p * (1.0 - e2 * r_e / (r_e + h)))
-    return np.stack([lat, lon, _height(earth, lat, p, r[..., 2])], -1)
-
-
-def _height(earth, lat, p, z):
-    """Height from the latitude and the axial distance p or z, whichever is better conditioned."""
-    _, r_e = earth.radii(lat)
-    c, s = np.cos(lat), np.sin(lat)
-    equatorial = np.abs(c) > 0.5
-    return np.where(equatorial, p / np.where(equatorial, c, 1.0) - r_e,
-                    z / np.where(equatorial, 1.0, s) - r_e * (1.0 - earth.eccentricity_squared))
 
 
 def _skew(v):
