@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
-from ..engine.factored import doubling_m, group_variances
+from ..engine.factored import group_variances
 from ..engine.plan import matching_time, snapshot_times
 from ..engine.runner import Run, display_states, walk
 
@@ -198,8 +198,7 @@ class FactoredConsumer:
             for rows, cols, stack in groups:
                 cov = state.diag_raw[cols] if state.diag_raw is not None else state.p_raw[np.ix_(cols, cols)]
                 var[rows] += group_variances(stack, cov).T
-        noise = self.transitions.coarse(stretch.dt, stretch.substeps)
-        m_stack = doubling_m(noise.phi_s, noise.q_s, state.m, stretch.count)
+        m_stack = self.transitions.push_noise(stretch, state.m)
         if n_rec:
             diag = np.diagonal(m_stack, axis1=1, axis2=2)
             var[state.idx] += (diag if n_rec == stretch.count else diag[rec]).T

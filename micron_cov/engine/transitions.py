@@ -4,9 +4,17 @@ A time-invariant model (``model.time_invariant``) has one ``Φ = e^{FΔt}`` per
 step size, and a stretch of equal steps is pushed by doubling with it (and,
 between two recorded times L steps apart, with ``Φ^L`` and ``Q_L``). A
 time-varying model has its own ``Φ(t + Δt, t)`` per step from
-``model.transition``, applied step by step. Either way the discrete noise
+``model.transition``, applied step by step. In the laboratory the discrete noise
 lives on the noise subspace, whose part of F does not depend on time, so
 ``Φ_s``, ``Q_s`` (and their L-step versions) are constant per step size.
+
+On a moving vehicle (``model.moving``) the navigation and Markov blocks vary
+too (ρ(t), f^L(t), C_M^L(t)): every fine step then has its own Φ and Q_k on
+the noise subspace, both from the model's step builder (``model.moving_step``,
+4th-order Magnus substeps and Van Loan on the Magnus generator, docs/model.md
+§7), computed once per stretch and shared by :meth:`Transitions.each_step`,
+:meth:`Transitions.push` and :meth:`Transitions.push_noise`. This is the only
+place that difference is handled.
 
 Consumers ask :class:`Transitions` for what they need and never test
 ``time_invariant`` themselves.
@@ -19,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..discretisation import discrete_noise
-from .factored import column_groups, doubling_psi, power_and_noise
+from .factored import column_groups, doubling_m, doubling_psi, power_and_noise
 
 __all__ = ["StepMatrices", "Transitions"]
 
@@ -66,7 +74,25 @@ class Transitions:
     def __init__(self, model, C_ML, f, qc, idx):
         self.model, self.C_ML, self.f, self.qc, self.idx = model, C_ML, f, qc, idx
         self.time_invariant = bool(model.time_invariant)
+        self.moving = bool(getattr(model, "moving", False))
         self._steps, self._coarse = {}, {}
+        self._stretch = (None, None, None)
+        self._builder = None
+        if self.moving:
+            s = np.ix_(idx, idx)
+            self._builder = model.moving_step(qc[s], idx)
+
+    def _moving_matrices(self, stretch):
+        """Φ and Q_k (noise subspace) of every fine step of a stretch on a moving vehicle, once per stretch."""
+        key = (float(stretch.t), float(stretch.dt), stretch.fine_steps, float(stretch.origin), stretch.first)
+        if self._stretch[0] != key:
+            phis, qs = [], []
+            for j in range(stretch.fine_steps):
+                phi, q = self._builder(stretch.step_start(j), stretch.dt)
+                phis.append(phi)
+                qs.append(q)
+            self._stretch = (key, phis, qs)
+        return self._stretch[1], self._stretch[2]
 
     def step(self, dt):
         """Matrices of one step of ``dt``, computed once per step size.
@@ -83,7 +109,9 @@ class Transitions:
         """
         if dt not in self._steps:
             s = np.ix_(self.idx, self.idx)
-            if self.time_invariant:
+            if self.moving:
+                self._steps[dt] = self._moving_step(dt)
+            elif self.time_invariant:
                 phi, q = discrete_noise(self.f, self.qc, dt)
                 self._steps[dt] = StepMatrices(phi, q, phi[s], q[s])
             else:
@@ -92,6 +120,15 @@ class Transitions:
                 q[s] = q_s
                 self._steps[dt] = StepMatrices(None, q, phi_s, q_s)
         return self._steps[dt]
+
+    def _moving_step(self, dt):
+        """A moving vehicle has no one Q_k per step size: zero if there is no noise, else refused."""
+        s = np.ix_(self.idx, self.idx)
+        if np.any(self.qc[s]):
+            raise NotImplementedError("on a moving vehicle Q_k differs at every step: use Transitions.push_noise "
+                                      "or Transitions.each_noise")
+        zero = np.zeros((self.idx.size, self.idx.size))
+        return StepMatrices(None, np.zeros_like(self.f), None, zero)
 
     def coarse(self, dt, substeps):
         """Matrices of ``substeps`` steps of ``dt`` joined into one (``Φ^L``, ``Q_L``).
@@ -137,6 +174,9 @@ class Transitions:
         ndarray, shape (n, n)
             Φ of the step.
         """
+        if self.moving:
+            yield from self._moving_matrices(stretch)[0]
+            return
         fine = self.step(stretch.dt)
         for j in range(stretch.fine_steps):
             if fine.phi is not None:
@@ -170,6 +210,8 @@ class Transitions:
         """
         rec = stretch.record
         every = bool(np.all(rec))
+        if self.moving:
+            return self._push_each(stretch, psi)
         fine = self.step(stretch.dt)
         if fine.phi is None:
             return self._push_each(stretch, psi)
@@ -195,3 +237,56 @@ class Transitions:
                 stack[:, r] = psi
                 r += 1
         return [(np.arange(n), np.arange(c), stack)], np.ascontiguousarray(psi)
+
+    def each_noise(self, stretch):
+        """Φ and Q_k on the noise subspace of every fine step of a stretch, in order.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+
+        Yields
+        ------
+        phi_s : ndarray, shape (s, s)
+            Φ of the step on the noise subspace.
+        q_s : ndarray, shape (s, s) [SI²]
+            Q_k of the step there.
+        """
+        s = np.ix_(self.idx, self.idx)
+        if not self.moving:
+            fine = self.step(stretch.dt)
+            for _ in range(stretch.fine_steps):
+                yield fine.phi_s, fine.q_s
+            return
+        phis, qs = self._moving_matrices(stretch)
+        zero = np.zeros((self.idx.size, self.idx.size))
+        for phi, q in zip(phis, qs):
+            yield phi[s], (zero if q is None else q)
+
+    def push_noise(self, stretch, m):
+        """Push the Markov part ``M ← Φ M Φᵀ + Q_k`` through a stretch.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps (coarse steps of ``substeps`` fine steps each).
+        m : ndarray, shape (s, s) [SI²]
+            M at the start, on the noise subspace.
+
+        Returns
+        -------
+        ndarray, shape (count, s, s)
+            M after each (coarse) step of the stretch: by doubling with ``Φ^L``, ``Q_L`` when
+            the noise block is constant, step by step on a moving vehicle.
+        """
+        if not self.moving:
+            noise = self.coarse(stretch.dt, stretch.substeps)
+            return doubling_m(noise.phi_s, noise.q_s, m, stretch.count)
+        out = np.empty((stretch.count,) + m.shape)
+        L = stretch.substeps
+        for j, (phi, q) in enumerate(self.each_noise(stretch)):
+            m = phi @ m @ phi.T + q
+            if (j + 1) % L == 0:
+                out[(j + 1) // L - 1] = m
+        return out

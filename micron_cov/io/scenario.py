@@ -247,6 +247,10 @@ class Scenario:
     document: dict = field(default_factory=dict)
     source: str | None = None
     output_step: float | None = None
+    trajectory: object | None = None
+    earth: object | None = None
+    C_MB: np.ndarray | None = None
+    moving: bool = False
 
     @property
     def n_steps(self):

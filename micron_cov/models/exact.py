@@ -39,15 +39,16 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability
-from ..frames import earth_rotation
-from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block
+from ..frames import earth_rotation, skew
+from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block, vertical_gains
 from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
 from ..states import (
     EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
     EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, PSI, VEL,
 )
 
-__all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition"]
+__all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
+           "magnus_generator", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP"]
 
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
@@ -57,6 +58,11 @@ ARO_TERMS = ("projection", "redundant_axis", "report")
 _R = src.CONSTANT_INDEX
 #: Samples per period for the harmonic fit: exact for degree ≤ 7 (F_v has degree ≤ 4).
 _N_SAMPLES = 16
+#: Largest rotation of the case per Magnus substep on a moving vehicle [rad] (docs/model.md §7).
+MAGNUS_ANGLE = 0.02
+#: Longest Magnus substep on a moving vehicle [s] (bounds the slow navigation-block variation).
+MAGNUS_MAX_STEP = 10.0
+_C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):
@@ -88,6 +94,209 @@ def magnus_transition(dynamics, t, dt, substeps=1):
         step = balanced_expm(omega)
         phi = step if phi is None else step @ phi
     return phi
+
+
+def magnus_generator(a1, a2, h):
+    """The 4th-order Magnus exponent ``h/2 (A1 + A2) − √3 h²/12 [A1, A2]``.
+
+    Parameters
+    ----------
+    a1, a2 : ndarray, shape (..., n, n)
+        F at the two Gauss–Legendre points ``t + (1/2 ∓ √3/6) h`` [1/s].
+    h : float [s]
+        Substep.
+
+    Returns
+    -------
+    ndarray, shape (..., n, n)
+        Ω, with ``Φ(t + h, t) ≈ expm(Ω)`` to O(h⁵) per substep.
+    """
+    return 0.5 * h * (a1 + a2) - (np.sqrt(3.0) / 12.0) * h * h * (a1 @ a2 - a2 @ a1)
+
+
+class SpinAxes:
+    """Inertially fixed spin axes seen from the moving L frame: ``γ̇^L = −ω_IL × γ^L`` (docs/model.md §7).
+
+    ``Γ̇ = −[ω_IL(t)×] Γ``, Γ(0) = I, is integrated once with DOP853 (rtol 1e-12) piece by
+    piece between the motion's segment boundaries and kept as dense output;
+    ``γ_i^L(t) = Γ(t) γ_i^L(0)``.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion (``state(t).omega_il`` [rad/s], ``duration`` [s]).
+    gamma1, gamma2 : array_like, shape (3,)
+        γ1^L(0), γ2^L(0) [-].
+    """
+
+    def __init__(self, motion, gamma1, gamma2):
+        from scipy.integrate import solve_ivp
+
+        self.gammas = np.column_stack([np.asarray(gamma1, float), np.asarray(gamma2, float)])
+        cuts = np.unique(np.concatenate([[0.0, motion.duration], np.asarray(getattr(motion, "boundaries", ()), float)]))
+        self.cuts = cuts[(cuts >= 0.0) & (cuts <= motion.duration)]
+        self.pieces = []
+        y = np.eye(3).ravel()
+
+        def rhs(t, y):
+            return (-skew(motion.state(t).omega_il) @ y.reshape(3, 3)).ravel()
+
+        for a, b in zip(self.cuts[:-1], self.cuts[1:]):
+            sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-12, atol=1e-15, dense_output=True)
+            if not sol.success:  # pragma: no cover - a smooth, slow rotation
+                raise RuntimeError(f"spin-axis integration failed: {sol.message}")
+            self.pieces.append(sol.sol)
+            y = sol.y[:, -1]
+
+    def rotation(self, t):
+        """Γ(t), the rotation carrying γ^L(0) to γ^L(t).
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+            Γ(t).
+        """
+        k = int(np.clip(np.searchsorted(self.cuts, t, side="right") - 1, 0, len(self.pieces) - 1))
+        return self.pieces[k](t).reshape(3, 3)
+
+    def __call__(self, t):
+        """γ1^L(t), γ2^L(t).
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        gamma1, gamma2 : ndarray, shape (3,)
+            The spin axes in L at t.
+        """
+        g = self.rotation(t) @ self.gammas
+        return g[:, 0], g[:, 1]
+
+
+class MovingStep:
+    """Φ(t + Δt, t) and the discrete noise Q_k of the exact model along a motion (docs/model.md §7).
+
+    The step is cut at the motion's segment boundaries (F jumps there) and each piece into
+    equal substeps ``h = min(piece, MAGNUS_ANGLE/w, MAGNUS_MAX_STEP)``, w the largest body
+    rate ``|ω_IB^B|`` sampled at nine points of the piece. Each substep is one 4th-order
+    Magnus step ``expm(Ω)``; Q_k on the noise subspace comes from the same Magnus step
+    applied to Van Loan's augmented system ``Ż = [[F, Q_c], [0, −Fᵀ]] Z``, whose exponent is
+    block triangular: ``expm(Ω_M) = [[Φ, E12], [0, Φ⁻ᵀ]]`` and ``Q = E12 Φᵀ`` (exact for
+    any F(t), so Q_k is 4th order too). Substeps are joined ``Φ ← Φ_j Φ``,
+    ``Q ← Φ_j Q Φ_jᵀ + Q_j``.
+
+    Parameters
+    ----------
+    model : Exact
+        A model on a moving scenario (:meth:`Exact.dynamics_at`).
+    qc : ndarray, shape (s, s) or None
+        Noise spectral density on the noise subspace; None or zero: no Q_k.
+    idx : ndarray of int, shape (s,) or None
+        The noise subspace.
+    """
+
+    def __init__(self, model, qc=None, idx=None):
+        self.model = model
+        self.idx = None if idx is None else np.asarray(idx, int)
+        self.qc = None if qc is None or not np.any(qc) else np.asarray(qc, float)
+        self.substeps_taken = 0
+
+    def substeps(self, t0, t1):
+        """Substep count of one piece ``[t0, t1]`` without a segment boundary inside.
+
+        Parameters
+        ----------
+        t0, t1 : float [s]
+            The piece.
+
+        Returns
+        -------
+        int
+            At least 1.
+        """
+        span = t1 - t0
+        probe = self.model.motion.state(np.linspace(t0, t1, 9))
+        w = float(np.max(np.linalg.norm(probe.omega_ib_body, axis=-1)))
+        h = min(span, MAGNUS_MAX_STEP, MAGNUS_ANGLE / w if w > 0 else np.inf)
+        return max(1, int(np.ceil(span / h - 1e-9)))
+
+    def pieces(self, t, dt):
+        """The step cut at the motion's segment boundaries.
+
+        Parameters
+        ----------
+        t : float [s]
+            Step start.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        list of (float, float)
+            Pieces ``(t0, t1)`` in order.
+        """
+        b = np.asarray(getattr(self.model.motion, "boundaries", ()), float)
+        tol = 1e-9 * max(1.0, abs(t) + dt)
+        inner = b[(b > t + tol) & (b < t + dt - tol)]
+        edges = np.concatenate([[t], inner, [t + dt]])
+        return list(zip(edges[:-1], edges[1:]))
+
+    def __call__(self, t, dt):
+        """Φ and Q_k of the step ``[t, t + Δt]``.
+
+        Parameters
+        ----------
+        t : float [s]
+            Step start.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        phi : ndarray, shape (35, 35)
+            Φ(t + Δt, t).
+        q : ndarray, shape (s, s) or None [SI²]
+            Q_k on the noise subspace (None without noise).
+        """
+        n = N_STATES
+        phi = np.eye(n)
+        q = None if self.qc is None else np.zeros_like(self.qc)
+        for t0, t1 in self.pieces(t, dt):
+            k = self.substeps(t0, t1)
+            h = (t1 - t0) / k
+            starts = t0 + h * np.arange(k)
+            nodes = np.concatenate([starts + _C1 * h, starts + _C2 * h])
+            fs = self.model.dynamics_at(nodes)
+            for j in range(k):
+                a1, a2 = fs[j], fs[k + j]
+                step = balanced_expm(magnus_generator(a1, a2, h))
+                phi = step @ phi
+                if q is not None:
+                    step_s, q_j = self._noise(a1, a2, h)
+                    q = step_s @ q @ step_s.T + q_j
+            self.substeps_taken += k
+        return phi, (None if q is None else 0.5 * (q + q.T))
+
+    def _noise(self, a1, a2, h):
+        s = np.ix_(self.idx, self.idx)
+        m = self.idx.size
+        aug = []
+        for a in (a1, a2):
+            z = np.zeros((2 * m, 2 * m))
+            z[:m, :m] = a[s]
+            z[:m, m:] = self.qc
+            z[m:, m:] = -a[s].T
+            aug.append(z)
+        e = balanced_expm(magnus_generator(aug[0], aug[1], h))
+        return e[:m, :m], e[:m, m:] @ e[:m, :m].T
 
 
 def _trig_integrals(f, nu, dt):
@@ -283,6 +492,25 @@ class Exact:
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
         self._cache = {}
+        self.moving = bool(getattr(scenario, "moving", False))
+        self.motion = self.earth = self.spin_axes = self.C_MB = self.loop_gains = None
+        if self.moving:
+            self._bind_motion(scenario)
+
+    def _bind_motion(self, scenario):
+        """Motion, earth, mount, spin axes and the computer's held vertical gains (docs/model.md §7)."""
+        from ..earth import earth_model
+
+        self.motion = scenario.trajectory
+        self.earth = scenario.earth if scenario.earth is not None else earth_model("sphere", scenario.constants)
+        self.C_MB = np.eye(3) if scenario.C_MB is None else np.asarray(scenario.C_MB, float)
+        self.spin_axes = SpinAxes(self.motion, scenario.gamma1, scenario.gamma2)
+        s0 = self.motion.state(0.0)
+        r_n, r_e = (float(x) for x in self.earth.radii(float(s0.latitude)))
+        h0 = float(s0.altitude)
+        g0 = float(self.earth.gravity(float(s0.latitude), h0))
+        # the computer's constants: ω_s² = g(h0)/(√(R_N R_E) + h0) at the start, held (as the navigator does)
+        self.loop_gains = vertical_gains(scenario.tau_vertical, scenario.zeta, np.sqrt(g0 / (np.sqrt(r_n * r_e) + h0)))
 
     # --- geometry -------------------------------------------------------------
     def rsa(self, t):
@@ -298,12 +526,14 @@ class Exact:
         gamma1, gamma2 : ndarray, shape (3,)
             γ1^L, γ2^L (L frame; inertially fixed, seen from the earth).
         """
+        if self.moving:
+            return self.spin_axes(t)
         s = self.scenario
         e = earth_rotation(s.latitude, s.constants.earth_rate, t)
         return e @ s.gamma1, e @ s.gamma2
 
     def navigation_inputs(self, t):
-        """The inputs of the navigation block at a time (the laboratory site, at rest).
+        """The inputs of the navigation block at a time.
 
         Parameters
         ----------
@@ -313,29 +543,55 @@ class Exact:
         Returns
         -------
         NavigationInputs
-            Site, specific force and vertical channel.
+            Site, specific force and vertical channel; on a moving scenario the motion's
+            point at t (:meth:`NavigationInputs.on_motion`, vertical gains held at the start's).
         """
+        if self.moving:
+            return self._inputs(self.motion.state(t))
         return self.navigation
+
+    def _inputs(self, state):
+        s = self.scenario
+        return NavigationInputs.on_motion(state, self.earth, s.tau_vertical, s.zeta, self.loop_gains)
+
+    def case_attitude(self, t):
+        """C_M^L(t) = C_B^L(t) C_M^B on a moving scenario.
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+            Case-to-level DCM; the scenario's C_ML for the laboratory.
+        """
+        if not self.moving:
+            return np.asarray(self.scenario.C_ML, float)
+        return self.motion.state(t).C_BL @ self.C_MB
 
     def specific_force(self):
         """Specific force in L [m/s²] (``[0, 0, −g]`` at rest), from :meth:`navigation_inputs`."""
         return np.array(self.navigation_inputs(0.0).specific_force)
 
     # --- F ---------------------------------------------------------------------
-    def constant_dynamics(self, C_ML):
+    def constant_dynamics(self, C_ML, nav=None):
         """F_c: every term of F that does not depend on t (zero in :data:`TV_COLS`).
 
         Parameters
         ----------
         C_ML : ndarray, shape (3, 3)
             Case-to-level DCM.
+        nav : NavigationInputs, optional
+            The point (default the laboratory's, :meth:`navigation_inputs`).
 
         Returns
         -------
         ndarray, shape (35, 35) [SI]
             Navigation errors, vertical channel, the γ-free source couplings and the Markov decay.
         """
-        nav = self.navigation_inputs(0.0)
+        nav = self.navigation_inputs(0.0) if nav is None else nav
         c = np.asarray(C_ML, float)
         f_L = nav.specific_force
         f = np.zeros((N_STATES, N_STATES))
@@ -345,13 +601,13 @@ class Exact:
         for cols, m in acc:
             f[VEL, cols] = m
             f[PSI, cols] = self.scenario.mass_unbalance_coefficient * m
-        f[PSI, EX_DPG] = -f_L  # δP_g g^L, g^L = −f^L at rest
+        f[PSI, EX_DPG] = -f_L  # δP_g (−f^L): δP_g g^L at rest, following the specific force when moving
         f[PSI, EX_DRIFT_RANDOM] = np.eye(3)
         f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
         f[EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
         return f
 
-    def coupling(self, C_ML, t):
+    def coupling(self, C_ML, t, gammas=None, f_L=None):
         """F_v(t) on its non-zero block: rows ψ, δv; columns ε_B1, ε_B2, δC_1, δC_2.
 
         Parameters
@@ -360,6 +616,10 @@ class Exact:
             Case-to-level DCM.
         t : float [s]
             Time since t0.
+        gammas : tuple of ndarray, optional
+            γ1^L, γ2^L at t (default :meth:`rsa`).
+        f_L : ndarray, shape (3,), optional
+            Specific force in L at t [m/s²] (default the laboratory's).
 
         Returns
         -------
@@ -367,8 +627,9 @@ class Exact:
             ``F[NAV, TV_COLS]`` at t (position rows are zero).
         """
         c = np.asarray(C_ML, float)
-        g1L, g2L = self.rsa(t)
-        g1, g2, f_M = c.T @ g1L, c.T @ g2L, c.T @ self.specific_force()
+        g1L, g2L = self.rsa(t) if gammas is None else gammas
+        f_L = self.specific_force() if f_L is None else np.asarray(f_L, float)
+        g1, g2, f_M = c.T @ g1L, c.T @ g2L, c.T @ f_L
         out = np.zeros((N_NAV, TV_COLS.size))
         d1, d2 = drift_maps(g1, g2)
         out[PSI, 0:3] = c @ d1
@@ -396,11 +657,59 @@ class Exact:
         Returns
         -------
         ndarray, shape (35, 35) [SI]
-            ``F_c + F_v(t)``; the block on the navigation and Markov states does not depend on t.
+            ``F_c + F_v(t)``; in the laboratory the block on the navigation and Markov states
+            does not depend on t. On a moving scenario C_ML is ignored: F(t) of §7 at the
+            motion's point, attitude and spin axes (:meth:`dynamics_at`).
         """
+        if self.moving:
+            return self.dynamics_at(np.array([float(t)]))[0]
         f = self.constant_dynamics(C_ML)
         f[:N_NAV, TV_COLS] = self.coupling(C_ML, t)
         return f
+
+    def dynamics_at(self, times):
+        """F(t) of docs/model.md §7 along the motion, at several times.
+
+        Parameters
+        ----------
+        times : array_like, shape (k,) [s]
+            Times since t0, in the motion.
+
+        Returns
+        -------
+        ndarray, shape (k, 35, 35) [SI]
+            F at each time: navigation block with ω, ρ(t), f^L(t), g(h), the gravity gradient
+            and the held vertical gains; C_M^L(t) = C_B^L(t) C_M^B; the MESG and accelerometer
+            columns with γ^M(t) = C_L^M(t) γ^L(t) and f^M(t).
+        """
+        times = np.atleast_1d(np.asarray(times, float))
+        states = self.motion.state(times)
+        out = np.empty((times.size, N_STATES, N_STATES))
+        for i, t in enumerate(times):
+            st = states.at_index(i)
+            nav = self._inputs(st)
+            c = st.C_BL @ self.C_MB
+            f = self.constant_dynamics(c, nav)
+            f[:N_NAV, TV_COLS] = self.coupling(c, t, self.spin_axes(t), nav.specific_force)
+            out[i] = f
+        return out
+
+    def moving_step(self, qc=None, idx=None):
+        """The step builder along the motion (:class:`MovingStep`).
+
+        Parameters
+        ----------
+        qc : ndarray, shape (s, s), optional
+            Noise spectral density on the noise subspace [SI²/s].
+        idx : ndarray of int, shape (s,), optional
+            The noise subspace.
+
+        Returns
+        -------
+        MovingStep
+            Callable ``(t, dt)`` → (Φ, Q_k on the subspace or None).
+        """
+        return MovingStep(self, qc, idx)
 
     # --- Φ ---------------------------------------------------------------------
     def harmonic(self, C_ML, dt):
@@ -441,6 +750,10 @@ class Exact:
         ndarray, shape (35, 35)
             Transition matrix.
         """
+        if self.moving:
+            if "step" not in self._cache:
+                self._cache["step"] = MovingStep(self)
+            return self._cache["step"](t, dt)[0]
         if self.method == "magnus":
             return magnus_transition(lambda u: self.dynamics(C_ML, u), t, dt, self.substeps)
         return self.harmonic(C_ML, dt)(t)

@@ -40,6 +40,7 @@ __all__ = [
     "markov_rates",
     "markov_decay",
     "transport_rate",
+    "gravity_gradient",
 ]
 
 #: Row of δv_D and of δr_D in the nine navigation errors.
@@ -74,6 +75,12 @@ class NavigationInputs:
         Vertical-channel damping ratio ξ.
     transport_rate : array_like, shape (3,) [rad/s]
         ρ = ω_EL in L (zero at rest).
+    gravity_gradient : array_like, shape (3, 3) [1/s²], optional
+        δg^L = G δr. Default (None) the sphere's ``(g/r) diag(−1, −1, 2)``; on an
+        ellipsoid :func:`gravity_gradient` (docs/model.md §7).
+    loop_gains : tuple of float, optional
+        (k1 [1/s], k2 [1/s²]) of the vertical loop held fixed (the computer's constants);
+        default (None) from this point's ω_s² = g/r.
     """
 
     latitude: float
@@ -84,12 +91,20 @@ class NavigationInputs:
     tau_vertical: float = 100.0
     zeta: float = 0.7
     transport_rate: np.ndarray = field(default_factory=lambda: _triad((0.0, 0.0, 0.0)))
+    gravity_gradient: np.ndarray | None = None
+    loop_gains: tuple | None = None
 
     def __post_init__(self):
         for name in ("latitude", "radius", "gravity", "earth_rate", "tau_vertical", "zeta"):
             object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "specific_force", _triad(self.specific_force))
         object.__setattr__(self, "transport_rate", _triad(self.transport_rate))
+        if self.gravity_gradient is not None:
+            g = np.array(self.gravity_gradient, dtype=float).reshape(3, 3)
+            g.setflags(write=False)
+            object.__setattr__(self, "gravity_gradient", g)
+        if self.loop_gains is not None:
+            object.__setattr__(self, "loop_gains", tuple(float(k) for k in self.loop_gains))
 
     @classmethod
     def at_rest(cls, latitude, radius, gravity, earth_rate, tau_vertical=100.0, zeta=0.7):
@@ -137,6 +152,35 @@ class NavigationInputs:
         return cls.at_rest(scenario.latitude, c.earth_radius, c.gravity, c.earth_rate,
                            scenario.tau_vertical, scenario.zeta)
 
+    @classmethod
+    def on_motion(cls, state, earth, tau_vertical=100.0, zeta=0.7, loop_gains=None):
+        """The inputs at one point of a true motion (docs/model.md §7).
+
+        Parameters
+        ----------
+        state : KinematicState
+            The motion at one time (:meth:`micron_cov.trajectory.Motion.state`): latitude,
+            altitude, f^L, ρ.
+        earth : EarthModel
+            The earth the motion is on (radii, gravity, rate).
+        tau_vertical : float [s]
+            Vertical-channel time constant τ.
+        zeta : float [-]
+            Vertical-channel damping ratio ξ.
+        loop_gains : tuple of float, optional
+            (k1 [1/s], k2 [1/s²]) held fixed; default from this point's g/r.
+
+        Returns
+        -------
+        NavigationInputs
+            With r = √(R_N R_E) + h, g = g(φ, h) and the earth model's gravity gradient.
+        """
+        lat, h = float(state.latitude), float(state.altitude)
+        r_n, r_e = (float(x) for x in earth.radii(lat))
+        g = float(earth.gravity(lat, h))
+        return cls(lat, np.sqrt(r_n * r_e) + h, g, earth.rate, state.specific_force, tau_vertical, zeta,
+                   state.transport_rate, gravity_gradient(earth, lat, h), loop_gains)
+
     @property
     def earth_rate_vector(self):
         """ω, the earth rate in L [rad/s]: ``Ω [cos φ, 0, −sin φ]``."""
@@ -149,7 +193,9 @@ class NavigationInputs:
 
     @property
     def gains(self):
-        """(k1 [1/s], k2 [1/s²]) of the vertical channel (:func:`vertical_gains`)."""
+        """(k1 [1/s], k2 [1/s²]) of the vertical channel: :attr:`loop_gains`, else :func:`vertical_gains` at g/r."""
+        if self.loop_gains is not None:
+            return self.loop_gains
         return vertical_gains(self.tau_vertical, self.zeta, np.sqrt(self.gravity / self.radius))
 
 
@@ -187,14 +233,17 @@ def inertial_block(inputs):
     -------
     ndarray, shape (9, 9) [SI]
         ``ψ̇ = −(ω + ρ)×ψ``, ``δv̇ = −(2ω + ρ)×δv − ψ×f + (g/r) diag(−1, −1, 2) δr``,
-        ``δṙ = −ρ×δr + δv``.
+        ``δṙ = −ρ×δr + δv``; δg = :attr:`NavigationInputs.gravity_gradient` δr when given.
     """
     w, rho, f_L = inputs.earth_rate_vector, inputs.transport_rate, inputs.specific_force
     f = np.zeros((N_NAV, N_NAV))
     f[PSI, PSI] = -skew(w + rho)
     f[VEL, VEL] = -skew(2.0 * w + rho)
     f[VEL, PSI] = skew(f_L)  # −ψ × f = f × ψ
-    f[VEL, POS] = (inputs.gravity / inputs.radius) * np.diag([-1.0, -1.0, 2.0])
+    if inputs.gravity_gradient is None:
+        f[VEL, POS] = (inputs.gravity / inputs.radius) * np.diag([-1.0, -1.0, 2.0])
+    else:
+        f[VEL, POS] = inputs.gravity_gradient
     f[POS, VEL] = np.eye(3)
     f[POS, POS] = -skew(rho)
     return f
@@ -297,3 +346,41 @@ def transport_rate(velocity, latitude, radius):
     """
     v = np.asarray(velocity, float)
     return np.array([v[1], -v[0], -v[1] * np.tan(latitude)]) / radius
+
+
+def gravity_gradient(earth, latitude, height):
+    """δg^L = G δr of an earth model's plumb-bob gravity (docs/model.md §7).
+
+    Horizontal rows ``−g/(R_N+h)``, ``−g/(R_E+h)`` (the tilt of the plumb line over a
+    displacement; −g/r on the sphere); the down row is the normal-gravity gradient
+    ``δg_D = (∂g/∂φ)/(R_N+h) δr_N − (∂g/∂h) δr_D``, which on the sphere is ``2(g/r) δr_D``
+    exactly. On an ellipsoid the derivatives are central differences of
+    ``earth.gravity`` (quadratic in h, so exact there; 1e-5 rad in latitude, ~1e-10 relative).
+
+    Parameters
+    ----------
+    earth : EarthModel
+        Radii and gravity.
+    latitude : float [rad]
+        Geodetic latitude.
+    height : float [m]
+        Height above the surface.
+
+    Returns
+    -------
+    ndarray, shape (3, 3) [1/s²]
+        G, with rows N, E, D and columns δr_N, δr_E, δr_D [m].
+    """
+    lat, h = float(latitude), float(height)
+    r_n, r_e = (float(x) for x in earth.radii(lat))
+    g = float(earth.gravity(lat, h))
+    out = np.diag([-g / (r_n + h), -g / (r_e + h), 0.0])
+    if earth.flattening == 0.0:
+        out[2, 2] = 2.0 * g / (r_n + h)
+        return out
+    dl, dh = 1e-5, 1.0
+    by_lat = float(earth.gravity(lat + dl, h) - earth.gravity(lat - dl, h)) / (2.0 * dl)
+    by_h = float(earth.gravity(lat, h + dh) - earth.gravity(lat, h - dh)) / (2.0 * dh)
+    out[2, 0] = by_lat / (r_n + h)
+    out[2, 2] = -by_h
+    return out
