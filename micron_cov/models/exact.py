@@ -40,15 +40,20 @@ import numpy as np
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability
 from ..frames import earth_rotation, skew
-from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block, vertical_gains
-from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
+from .navigation import (
+    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
+    vertical_loop,
+)
+from .sensing import (
+    aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps, moving_couplings,
+)
 from ..states import (
     EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
-    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, PSI, VEL,
+    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
 )
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
-           "magnus_generator", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP"]
+           "magnus_generator", "common_balanced_expm", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP"]
 
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
@@ -59,7 +64,7 @@ _R = src.CONSTANT_INDEX
 #: Samples per period for the harmonic fit: exact for degree ≤ 7 (F_v has degree ≤ 4).
 _N_SAMPLES = 16
 #: Largest rotation of the case per Magnus substep on a moving vehicle [rad] (docs/model.md §7).
-MAGNUS_ANGLE = 0.02
+MAGNUS_ANGLE = 0.1
 #: Longest Magnus substep on a moving vehicle [s] (bounds the slow navigation-block variation).
 MAGNUS_MAX_STEP = 10.0
 _C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
@@ -163,6 +168,27 @@ class SpinAxes:
         """
         k = int(np.clip(np.searchsorted(self.cuts, t, side="right") - 1, 0, len(self.pieces) - 1))
         return self.pieces[k](t).reshape(3, 3)
+
+    def at(self, times):
+        """γ1^L and γ2^L at many times.
+
+        Parameters
+        ----------
+        times : ndarray, shape (k,) [s]
+            Times since t0.
+
+        Returns
+        -------
+        ndarray, shape (k, 3, 2)
+            Columns γ1^L(t), γ2^L(t) at each time.
+        """
+        times = np.atleast_1d(np.asarray(times, float))
+        piece = np.clip(np.searchsorted(self.cuts, times, side="right") - 1, 0, len(self.pieces) - 1)
+        rot = np.empty((times.size, 3, 3))
+        for k in np.unique(piece):
+            on = piece == k
+            rot[on] = self.pieces[k](times[on]).T.reshape(-1, 3, 3)
+        return rot @ self.gammas
 
     def __call__(self, t):
         """γ1^L(t), γ2^L(t).
@@ -275,28 +301,59 @@ class MovingStep:
             starts = t0 + h * np.arange(k)
             nodes = np.concatenate([starts + _C1 * h, starts + _C2 * h])
             fs = self.model.dynamics_at(nodes)
-            for j in range(k):
-                a1, a2 = fs[j], fs[k + j]
-                step = balanced_expm(magnus_generator(a1, a2, h))
+            a1, a2 = fs[:k], fs[k:]
+            for step in common_balanced_expm(magnus_generator(a1, a2, h)):
                 phi = step @ phi
-                if q is not None:
-                    step_s, q_j = self._noise(a1, a2, h)
+            if q is not None:
+                for step_s, q_j in self._noise(a1, a2, h):
                     q = step_s @ q @ step_s.T + q_j
             self.substeps_taken += k
         return phi, (None if q is None else 0.5 * (q + q.T))
 
     def _noise(self, a1, a2, h):
+        """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system."""
         s = np.ix_(self.idx, self.idx)
-        m = self.idx.size
+        m, k = self.idx.size, a1.shape[0]
         aug = []
         for a in (a1, a2):
-            z = np.zeros((2 * m, 2 * m))
-            z[:m, :m] = a[s]
-            z[:m, m:] = self.qc
-            z[m:, m:] = -a[s].T
+            z = np.zeros((k, 2 * m, 2 * m))
+            z[:, :m, :m] = a[:, self.idx][:, :, self.idx]
+            z[:, :m, m:] = self.qc
+            z[:, m:, m:] = -np.swapaxes(z[:, :m, :m], -1, -2)
             aug.append(z)
-        e = balanced_expm(magnus_generator(aug[0], aug[1], h))
-        return e[:m, :m], e[:m, m:] @ e[:m, :m].T
+        e = common_balanced_expm(magnus_generator(aug[0], aug[1], h))
+        phis = e[:, :m, :m]
+        return zip(phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2))
+
+
+def common_balanced_expm(stack):
+    """``expm`` of a stack of matrices under one diagonal balancing (powers of two).
+
+    The balancing ``T`` (LAPACK gebal, no permutation) of ``Σ|Ω_j|`` is applied to every
+    matrix: ``expm(Ω) = T expm(T⁻¹ Ω T) T⁻¹`` holds for any diagonal T, and one T serves a
+    step's substeps, whose matrices share their pattern of scales.
+
+    Parameters
+    ----------
+    stack : ndarray, shape (k, n, n)
+        Matrices.
+
+    Returns
+    -------
+    ndarray, shape (k, n, n)
+        Their exponentials.
+    """
+    from scipy.linalg import expm
+    from scipy.linalg.lapack import dgebal
+
+    total = np.sum(np.abs(stack), axis=0)
+    if not np.any(total):
+        return np.broadcast_to(np.eye(stack.shape[-1]), stack.shape).copy()
+    _, _, _, scale, info = dgebal(np.array(total, dtype=float, order="F"), scale=1, permute=0)
+    if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
+        raise ValueError(f"balancing failed (dgebal info {info})")
+    e = expm(stack * scale[None, None, :] / scale[None, :, None])
+    return e * scale[None, :, None] / scale[None, None, :]
 
 
 def _trig_integrals(f, nu, dt):
@@ -683,16 +740,38 @@ class Exact:
             columns with γ^M(t) = C_L^M(t) γ^L(t) and f^M(t).
         """
         times = np.atleast_1d(np.asarray(times, float))
-        states = self.motion.state(times)
-        out = np.empty((times.size, N_STATES, N_STATES))
-        for i, t in enumerate(times):
-            st = states.at_index(i)
-            nav = self._inputs(st)
-            c = st.C_BL @ self.C_MB
-            f = self.constant_dynamics(c, nav)
-            f[:N_NAV, TV_COLS] = self.coupling(c, t, self.spin_axes(t), nav.specific_force)
-            out[i] = f
-        return out
+        st = self.motion.state(times)
+        k, sc = times.size, self.scenario
+        c = st.C_BL @ self.C_MB
+        c_t = np.swapaxes(c, -1, -2)
+        f_L = st.specific_force
+        f_M = np.einsum("kij,kj->ki", c_t, f_L)
+        gam = np.einsum("kij,kjn->kin", c_t, self.spin_axes.at(times))
+        f = np.zeros((k, N_STATES, N_STATES))
+        f[:, PSI, PSI] = -skew_stack(st.omega_il)
+        f[:, VEL, VEL] = -skew_stack(2.0 * st.earth_rate + st.transport_rate)
+        f[:, VEL, PSI] = skew_stack(f_L)
+        f[:, VEL, POS] = gravity_gradients(self.earth, st.latitude, st.altitude)
+        f[:, POS, VEL] = np.eye(3)
+        f[:, POS, POS] = -skew_stack(st.transport_rate)
+        feedback, altimeter = vertical_loop(*self.loop_gains)
+        f[:, :N_NAV, :N_NAV] += feedback
+        f[:, :N_NAV, EX_ALT] = altimeter
+        sf = c * f_M[:, None, :]  # C_M^L diag(f^M)
+        for cols, m in ((EX_ACC_BIAS, c), (EX_ACC_RANDOM, c), (EX_ACC_SF, sf)):
+            f[:, VEL, cols] = m
+            f[:, PSI, cols] = sc.mass_unbalance_coefficient * m
+        f[:, PSI, EX_DPG] = -f_L
+        f[:, PSI, EX_DRIFT_RANDOM] = np.eye(3)
+        f[:, EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
+        f[:, EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
+        terms = tuple(t for t in self.aro_terms)
+        d1, d2, j1, j2 = moving_couplings(c, gam[..., 0], gam[..., 1], f_M, terms)
+        f[:, PSI, EX_DRIFT_B1] = c @ d1
+        f[:, PSI, EX_DRIFT_B2] = c @ d2
+        f[:, VEL, EX_ARO1] = j1
+        f[:, VEL, EX_ARO2] = j2
+        return f
 
     def moving_step(self, qc=None, idx=None):
         """The step builder along the motion (:class:`MovingStep`).

@@ -41,6 +41,8 @@ __all__ = [
     "markov_decay",
     "transport_rate",
     "gravity_gradient",
+    "gravity_gradients",
+    "skew_stack",
 ]
 
 #: Row of δv_D and of δr_D in the nine navigation errors.
@@ -383,4 +385,57 @@ def gravity_gradient(earth, latitude, height):
     by_h = float(earth.gravity(lat, h + dh) - earth.gravity(lat, h - dh)) / (2.0 * dh)
     out[2, 0] = by_lat / (r_n + h)
     out[2, 2] = -by_h
+    return out
+
+
+def gravity_gradients(earth, latitude, height):
+    """:func:`gravity_gradient` at many points at once.
+
+    Parameters
+    ----------
+    earth : EarthModel
+        Radii and gravity.
+    latitude : ndarray, shape (k,) [rad]
+        Geodetic latitudes.
+    height : ndarray, shape (k,) [m]
+        Heights.
+
+    Returns
+    -------
+    ndarray, shape (k, 3, 3) [1/s²]
+        G at each point.
+    """
+    lat, h = np.asarray(latitude, float), np.asarray(height, float)
+    r_n, r_e = earth.radii(lat)
+    g = earth.gravity(lat, h)
+    out = np.zeros(lat.shape + (3, 3))
+    out[..., 0, 0] = -g / (r_n + h)
+    out[..., 1, 1] = -g / (r_e + h)
+    if earth.flattening == 0.0:
+        out[..., 2, 2] = 2.0 * g / (r_n + h)
+        return out
+    dl, dh = 1e-5, 1.0
+    out[..., 2, 0] = (earth.gravity(lat + dl, h) - earth.gravity(lat - dl, h)) / (2.0 * dl) / (r_n + h)
+    out[..., 2, 2] = -(earth.gravity(lat, h + dh) - earth.gravity(lat, h - dh)) / (2.0 * dh)
+    return out
+
+
+def skew_stack(v):
+    """Cross-product matrices of many vectors.
+
+    Parameters
+    ----------
+    v : ndarray, shape (k, 3)
+        Vectors [any unit].
+
+    Returns
+    -------
+    ndarray, shape (k, 3, 3)
+        ``[v×]`` of each.
+    """
+    v = np.asarray(v, float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
     return out

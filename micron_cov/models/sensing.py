@@ -33,6 +33,7 @@ __all__ = [
     "aro_redundant_axis_jacobians",
     "aro_jacobians",
     "drift_maps",
+    "moving_couplings",
 ]
 
 
@@ -233,3 +234,65 @@ def drift_maps(g1, g2):
     D1 = P1 + (c / s2) * np.outer(g1, g2 @ P1)
     D2 = np.outer(g1, g1 - c * g2) / s2
     return D1, D2
+
+
+def _bmv(m, v):
+    return np.einsum("...ij,...j->...i", m, v)
+
+
+def moving_couplings(C_ML, g1, g2, f_M, terms=("projection", "redundant_axis")):
+    """Drift maps and ARO jacobians at many times at once (the vectorised form of this module).
+
+    Each time's result equals :func:`drift_maps` and the sum of the chosen ARO jacobians
+    (:func:`aro_projection_jacobians`, :func:`aro_report_jacobians`,
+    :func:`aro_redundant_axis_jacobians`) at that time; the moving exact model uses it to
+    build F(t) at every Magnus node of a step in one pass.
+
+    Parameters
+    ----------
+    C_ML : ndarray, shape (k, 3, 3)
+        Case-to-level rotations.
+    g1, g2 : ndarray, shape (k, 3)
+        Unit RSA vectors in M [-].
+    f_M : ndarray, shape (k, 3)
+        Specific force in M [m/s²].
+    terms : sequence of str
+        ARO terms: ``"projection"``, ``"report"``, ``"redundant_axis"``.
+
+    Returns
+    -------
+    D1, D2 : ndarray, shape (k, 3, 3) [-]
+        ``ε^M = D1 δP1 + D2 δP2``.
+    J1, J2 : ndarray, shape (k, 3, 3) [m/s² per unit scale factor]
+        ``δf^L = J1 δC_1 + J2 δC_2``.
+    """
+    c = np.asarray(C_ML, float)
+    g1, g2, f = (np.asarray(x, float) for x in (g1, g2, f_M))
+    dot = np.sum(g1 * g2, axis=-1)
+    s2 = 1.0 - dot * dot
+    eye = np.eye(3)
+    p1 = eye - g1[:, :, None] * g1[:, None, :]
+    d1 = p1 + (dot / s2)[:, None, None] * g1[:, :, None] * _bmv(np.swapaxes(p1, -1, -2), g2)[:, None, :]
+    d2 = g1[:, :, None] * (g1 - dot[:, None] * g2)[:, None, :] / s2[:, None, None]
+    j1 = np.zeros_like(c)
+    j2 = np.zeros_like(c)
+    if not terms:
+        return d1, d2, j1, j2
+    g12 = np.cross(g1, g2)
+    csl = c @ np.linalg.inv(np.stack([g1, g2, g12], axis=-2))
+    zero = np.zeros_like(f)
+    rows1 = np.stack([f, zero, np.cross(g2, f)], axis=-2)
+    rows2 = np.stack([zero, f, np.cross(f, g1)], axis=-2)
+    if "projection" in terms:
+        j1 = j1 + (csl @ rows1) * g1[:, None, :]
+        j2 = j2 + (csl @ rows2) * g2[:, None, :]
+    if "report" in terms:
+        j1 = j1 + (c @ rows1) * g1[:, None, :]
+        j2 = j2 + (c @ rows2) * g2[:, None, :]
+    if "redundant_axis" in terms:
+        row = np.stack([np.zeros_like(dot), np.sum(f * (g1 - dot[:, None] * g2), axis=-1),
+                        -dot * np.sum(f * g12, axis=-1)], axis=-1) / s2[:, None]
+        u = -_bmv(csl, row)
+        j = u[:, :, None] * (g1 * g2)[:, None, :]
+        j1, j2 = j1 + j, j2 + j
+    return d1, d2, j1, j2

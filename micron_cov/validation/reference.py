@@ -16,14 +16,28 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-__all__ = ["ode_transition", "ode_sensitivities", "ode_covariance"]
+__all__ = ["ode_transition", "ode_sensitivities", "ode_covariance", "turn_motion", "roll_motion",
+           "scorsby_motion", "flight_motion", "REFERENCE_MOTIONS"]
 
 
-def _solve(rhs, y0, t0, times, rtol, atol):
-    sol = solve_ivp(rhs, (t0, float(times[-1])), y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
-    if not sol.success:
-        raise RuntimeError(f"ODE reference failed: {sol.message}")
-    return sol.y
+def _solve(rhs, y0, t0, times, rtol, atol, breaks=()):
+    """DOP853 from t0 through ``times``, restarted at every break (F may jump there)."""
+    times = np.asarray(times, float)
+    cuts = np.unique(np.concatenate([[t0, times[-1]], np.asarray(breaks, float)]))
+    cuts = cuts[(cuts >= t0) & (cuts <= times[-1])]
+    out = np.empty((np.size(y0), times.size))
+    done = times <= t0
+    out[:, done] = np.asarray(y0, float)[:, None]
+    y = np.asarray(y0, float)
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        inside = (times > a) & (times <= b)
+        sol = solve_ivp(rhs, (a, b), y, method="DOP853", t_eval=np.unique(np.append(times[inside], b)),
+                        rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(f"ODE reference failed: {sol.message}")
+        out[:, inside] = sol.y[:, :int(inside.sum())]
+        y = sol.y[:, -1]
+    return out
 
 
 def ode_transition(dynamics, t, dt, scale=None, rtol=1e-12):
@@ -59,7 +73,7 @@ def ode_transition(dynamics, t, dt, scale=None, rtol=1e-12):
     return y[:, -1].reshape(n, n) * s[:, None] / s[None, :]
 
 
-def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12):
+def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12, breaks=()):
     """Ψ(t) = ∂x/∂r from Ψ̇ = F(t)Ψ at the given times, by DOP853.
 
     Parameters
@@ -75,6 +89,8 @@ def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12):
         Scale of each row of Ψ [SI]; the absolute tolerance is ``1e-3 rtol`` of it.
     rtol : float
         Relative tolerance.
+    breaks : sequence of float [s]
+        Times where F may jump (a motion's segment boundaries); the solve restarts there.
 
     Returns
     -------
@@ -88,11 +104,11 @@ def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12):
         f = dynamics(u) * s[None, :] / s[:, None]
         return (f @ y.reshape(n, c)).ravel()
 
-    y = _solve(rhs, (psi0 / s[:, None]).ravel(), float(times[0]), times, rtol, 1e-3 * rtol)
+    y = _solve(rhs, (psi0 / s[:, None]).ravel(), float(times[0]), times, rtol, 1e-3 * rtol, breaks)
     return y.T.reshape(-1, n, c) * s[None, :, None]
 
 
-def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12):
+def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12, breaks=()):
     """P(t) from Ṗ = F(t)P + PF(t)ᵀ + Q_c at the given times, by DOP853.
 
     Parameters
@@ -109,6 +125,8 @@ def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12):
         RMS scale of each state [SI]; P is integrated as ``P_ij / (s_i s_j)``.
     rtol : float
         Relative tolerance.
+    breaks : sequence of float [s]
+        Times where F may jump (a motion's segment boundaries); the solve restarts there.
 
     Returns
     -------
@@ -126,5 +144,106 @@ def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12):
         fp = f @ p
         return (fp + fp.T + q).ravel()
 
-    y = _solve(rhs, (p0 / ss).ravel(), float(times[0]), times, rtol, 1e-3 * rtol)
+    y = _solve(rhs, (p0 / ss).ravel(), float(times[0]), times, rtol, 1e-3 * rtol, breaks)
     return y.T.reshape(-1, n, n) * ss[None]
+
+
+# --- the motions the moving exact model is checked on (docs/model.md §7) -------------------
+
+def turn_motion(earth=None):
+    """Level flight at 200 m/s, 45° N, 3 km: straight, a 180° turn right at 3°/s, straight, 90° left, straight (300 s).
+
+    Parameters
+    ----------
+    earth : EarthModel, optional
+        Default the sphere.
+
+    Returns
+    -------
+    Trajectory
+        The motion.
+    """
+    from ..trajectory import Segment, StartState, Trajectory
+
+    d = np.radians
+    return Trajectory(StartState(latitude=d(45), altitude=3000.0, speed=200.0, heading=d(20)),
+                      [Segment(60.0), Segment(60.0, heading_rate=d(3)), Segment(90.0),
+                       Segment(30.0, heading_rate=d(-3)), Segment(60.0)], earth)
+
+
+def roll_motion(earth=None):
+    """Trajectory-4a-like rolls: level at 250 m/s, rolling at 200 deg/s for 30 s after a 1 s spin-up.
+
+    Parameters
+    ----------
+    earth : EarthModel, optional
+        Default the sphere.
+
+    Returns
+    -------
+    Trajectory
+        The motion (31 s).
+    """
+    from ..trajectory import Segment, StartState, Trajectory
+
+    d = np.radians
+    return Trajectory(StartState(latitude=d(35), altitude=6000.0, speed=250.0, heading=d(75)),
+                      [Segment(1.0, roll_acceleration=d(200)), Segment(30.0, roll_rate=d(200))], earth)
+
+
+def scorsby_motion(duration=300.0, earth=None):
+    """Scorsby table at 45° N: roll ±20°/8 s, pitch ±15°/12 s, heading ±25°/10 s about 30°.
+
+    Parameters
+    ----------
+    duration : float [s]
+        Length.
+    earth : EarthModel, optional
+        Default the sphere.
+
+    Returns
+    -------
+    Scorsby
+        The motion.
+    """
+    from ..trajectory import Scorsby, ScorsbyAxis
+
+    d = np.radians
+    return Scorsby(d(45), 0.0, ScorsbyAxis(d(20), 8.0), ScorsbyAxis(d(15), 12.0, 0.5),
+                   ScorsbyAxis(d(25), 10.0, 1.0, d(30)), duration, earth=earth)
+
+
+def flight_motion(earth=None):
+    """A 4-h flight at 220 m/s from 40° N with turns (3°/s, banked), climbs and accelerations.
+
+    Parameters
+    ----------
+    earth : EarthModel, optional
+        Default the sphere.
+
+    Returns
+    -------
+    Trajectory
+        The motion (14 400 s).
+    """
+    from ..trajectory import Segment, StartState, Trajectory
+
+    d = np.radians
+    legs = [Segment(1800.0),
+            Segment(5.0, roll_rate=d(6)), Segment(30.0, heading_rate=d(3), roll_rate=0.0),
+            Segment(5.0, roll_rate=d(-6)), Segment(1500.0, roll_rate=0.0),
+            Segment(20.0, pitch_rate=d(0.5)), Segment(400.0, acceleration=0.2), Segment(20.0, pitch_rate=d(-0.5)),
+            Segment(2400.0),
+            Segment(5.0, roll_rate=d(-6)), Segment(60.0, heading_rate=d(-3), roll_rate=0.0),
+            Segment(5.0, roll_rate=d(6)), Segment(3000.0, roll_rate=0.0),
+            Segment(60.0, acceleration=-0.5), Segment(20.0, pitch_rate=d(-0.5)), Segment(300.0),
+            Segment(20.0, pitch_rate=d(0.5)), Segment(2000.0),
+            Segment(5.0, roll_rate=d(6)), Segment(40.0, heading_rate=d(3), roll_rate=0.0),
+            Segment(5.0, roll_rate=d(-6))]
+    used = sum(s.duration for s in legs)
+    legs.append(Segment(14400.0 - used, roll_rate=0.0))
+    return Trajectory(StartState(latitude=d(40), altitude=9000.0, speed=220.0, heading=d(45)), legs, earth)
+
+
+#: name → builder of the motions above.
+REFERENCE_MOTIONS = {"turn": turn_motion, "rolls": roll_motion, "scorsby": scorsby_motion, "flight": flight_motion}
