@@ -86,12 +86,8 @@ class Transitions:
         """Φ and Q_k (noise subspace) of every fine step of a stretch on a moving vehicle, once per stretch."""
         key = (float(stretch.t), float(stretch.dt), stretch.fine_steps, float(stretch.origin), stretch.first)
         if self._stretch[0] != key:
-            phis, qs = [], []
-            for j in range(stretch.fine_steps):
-                phi, q = self._builder(stretch.step_start(j), stretch.dt)
-                phis.append(phi)
-                qs.append(q)
-            self._stretch = (key, phis, qs)
+            steps = self._builder.steps([stretch.step_start(j) for j in range(stretch.fine_steps)], stretch.dt)
+            self._stretch = (key, [phi for phi, _ in steps], [q for _, q in steps])
         return self._stretch[1], self._stretch[2]
 
     def step(self, dt):

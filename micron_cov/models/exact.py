@@ -53,7 +53,8 @@ from ..states import (
 )
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
-           "magnus_generator", "common_balanced_expm", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP"]
+           "magnus_generator", "common_balanced_expm", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
+           "SPIN_STEP"]
 
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
@@ -68,6 +69,9 @@ MAGNUS_ANGLE = 0.1
 #: Longest Magnus substep on a moving vehicle [s] (bounds the slow navigation-block variation).
 MAGNUS_MAX_STEP = 10.0
 _C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
+_BATCH = 1024  # Magnus substeps whose F(t) is built at once
+#: Longest interval of the spin-axis grid [s] (:class:`SpinAxes`).
+SPIN_STEP = 2.0
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):
@@ -108,7 +112,7 @@ def magnus_generator(a1, a2, h):
     ----------
     a1, a2 : ndarray, shape (..., n, n)
         F at the two Gauss–Legendre points ``t + (1/2 ∓ √3/6) h`` [1/s].
-    h : float [s]
+    h : float or ndarray broadcasting against a1 [s]
         Substep.
 
     Returns
@@ -122,8 +126,12 @@ def magnus_generator(a1, a2, h):
 class SpinAxes:
     """Inertially fixed spin axes seen from the moving L frame: ``γ̇^L = −ω_IL × γ^L`` (docs/model.md §7).
 
-    ``Γ̇ = −[ω_IL(t)×] Γ``, Γ(0) = I, is integrated once with DOP853 (rtol 1e-12) piece by
-    piece between the motion's segment boundaries and kept as dense output;
+    ``Γ̇ = −[ω_IL(t)×] Γ``, Γ(0) = I, is integrated once on a grid of at most
+    :data:`SPIN_STEP` per interval, restarted at the motion's segment boundaries, each
+    interval by the 4th-order Magnus rotation ``exp(−[θ×])``,
+    ``θ = h/2 (ω1 + ω2) + (√3/12) h² ω1 × ω2`` (ω at the two Gauss–Legendre points), so
+    Γ stays a rotation. Between grid points Γ is the cubic Hermite interpolant of Γ and Γ̇
+    (error ≤ h⁴/384 |Γ⁗|, below 1e-10 rad in a 3°/s turn at 200 m/s).
     ``γ_i^L(t) = Γ(t) γ_i^L(0)``.
 
     Parameters
@@ -135,23 +143,32 @@ class SpinAxes:
     """
 
     def __init__(self, motion, gamma1, gamma2):
-        from scipy.integrate import solve_ivp
-
         self.gammas = np.column_stack([np.asarray(gamma1, float), np.asarray(gamma2, float)])
         cuts = np.unique(np.concatenate([[0.0, motion.duration], np.asarray(getattr(motion, "boundaries", ()), float)]))
-        self.cuts = cuts[(cuts >= 0.0) & (cuts <= motion.duration)]
-        self.pieces = []
-        y = np.eye(3).ravel()
-
-        def rhs(t, y):
-            return (-skew(motion.state(t).omega_il) @ y.reshape(3, 3)).ravel()
-
-        for a, b in zip(self.cuts[:-1], self.cuts[1:]):
-            sol = solve_ivp(rhs, (a, b), y, method="DOP853", rtol=1e-12, atol=1e-15, dense_output=True)
-            if not sol.success:  # pragma: no cover - a smooth, slow rotation
-                raise RuntimeError(f"spin-axis integration failed: {sol.message}")
-            self.pieces.append(sol.sol)
-            y = sol.y[:, -1]
+        cuts = cuts[(cuts >= 0.0) & (cuts <= motion.duration)]
+        grids = [np.linspace(a, b, max(1, int(np.ceil((b - a) / SPIN_STEP))) + 1) for a, b in zip(cuts[:-1], cuts[1:])]
+        times, rot, rate = [], [], []
+        g = np.eye(3)
+        for grid in grids:
+            h = np.diff(grid)
+            left = grid[:-1]
+            nodes = np.concatenate([grid, left + _C1 * h, left + _C2 * h])
+            w = motion.state(nodes).omega_il
+            k = h.size
+            w_grid, w1, w2 = w[:k + 1], w[k + 1:2 * k + 1], w[2 * k + 1:]
+            theta = 0.5 * h[:, None] * (w1 + w2) + (np.sqrt(3.0) / 12.0) * (h * h)[:, None] * np.cross(w1, w2)
+            steps = _rotations(-theta)
+            piece = [g]
+            for r in steps:
+                g = r @ g
+                piece.append(g)
+            piece = np.array(piece)
+            times.append(grid)
+            rot.append(piece)
+            rate.append(-skew_stack(w_grid) @ piece)
+        self.times = np.concatenate(times)
+        self.rot = np.concatenate(rot)
+        self.rate = np.concatenate(rate)
 
     def rotation(self, t):
         """Γ(t), the rotation carrying γ^L(0) to γ^L(t).
@@ -166,8 +183,17 @@ class SpinAxes:
         ndarray, shape (3, 3)
             Γ(t).
         """
-        k = int(np.clip(np.searchsorted(self.cuts, t, side="right") - 1, 0, len(self.pieces) - 1))
-        return self.pieces[k](t).reshape(3, 3)
+        return self._interpolate(np.array([float(t)]))[0]
+
+    def _interpolate(self, times):
+        i = np.clip(np.searchsorted(self.times, times, side="right") - 1, 0, self.times.size - 2)
+        t0, t1 = self.times[i], self.times[i + 1]
+        h = t1 - t0
+        s = ((times - t0) / h)[:, None, None]
+        h = h[:, None, None]
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return h00 * self.rot[i] + h10 * h * self.rate[i] + h01 * self.rot[i + 1] + h11 * h * self.rate[i + 1]
 
     def at(self, times):
         """γ1^L and γ2^L at many times.
@@ -182,13 +208,7 @@ class SpinAxes:
         ndarray, shape (k, 3, 2)
             Columns γ1^L(t), γ2^L(t) at each time.
         """
-        times = np.atleast_1d(np.asarray(times, float))
-        piece = np.clip(np.searchsorted(self.cuts, times, side="right") - 1, 0, len(self.pieces) - 1)
-        rot = np.empty((times.size, 3, 3))
-        for k in np.unique(piece):
-            on = piece == k
-            rot[on] = self.pieces[k](times[on]).T.reshape(-1, 3, 3)
-        return rot @ self.gammas
+        return self._interpolate(np.atleast_1d(np.asarray(times, float))) @ self.gammas
 
     def __call__(self, t):
         """γ1^L(t), γ2^L(t).
@@ -205,6 +225,17 @@ class SpinAxes:
         """
         g = self.rotation(t) @ self.gammas
         return g[:, 0], g[:, 1]
+
+
+def _rotations(theta):
+    """``exp([θ×])`` of each row of θ (Rodrigues)."""
+    angle = np.linalg.norm(theta, axis=-1)
+    k = skew_stack(theta)
+    small = angle < 1e-8
+    safe = np.where(small, 1.0, angle)
+    a = np.where(small, 1.0 - angle**2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - angle**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    return np.eye(3) + a[:, None, None] * k + b[:, None, None] * (k @ k)
 
 
 class MovingStep:
@@ -248,11 +279,16 @@ class MovingStep:
         int
             At least 1.
         """
-        span = t1 - t0
-        probe = self.model.motion.state(np.linspace(t0, t1, 9))
-        w = float(np.max(np.linalg.norm(probe.omega_ib_body, axis=-1)))
-        h = min(span, MAGNUS_MAX_STEP, MAGNUS_ANGLE / w if w > 0 else np.inf)
-        return max(1, int(np.ceil(span / h - 1e-9)))
+        return int(self._counts(np.array([[t0, t1]]))[0])
+
+    def _counts(self, pieces):
+        """Substeps of each piece, from its body rate at nine points (one motion call for all)."""
+        span = pieces[:, 1] - pieces[:, 0]
+        probe = pieces[:, :1] + span[:, None] * np.linspace(0.0, 1.0, 9)[None, :]
+        rate = np.linalg.norm(self.model.motion.state(probe.ravel()).omega_ib_body, axis=-1)
+        w = np.max(rate.reshape(-1, 9), axis=1)
+        h = np.minimum(np.minimum(span, MAGNUS_MAX_STEP), np.where(w > 0, MAGNUS_ANGLE / np.where(w > 0, w, 1.0), np.inf))
+        return np.maximum(1, np.ceil(span / h - 1e-9).astype(int))
 
     def pieces(self, t, dt):
         """The step cut at the motion's segment boundaries.
@@ -273,7 +309,7 @@ class MovingStep:
         tol = 1e-9 * max(1.0, abs(t) + dt)
         inner = b[(b > t + tol) & (b < t + dt - tol)]
         edges = np.concatenate([[t], inner, [t + dt]])
-        return list(zip(edges[:-1], edges[1:]))
+        return [(float(x), float(y)) for x, y in zip(edges[:-1], edges[1:])]
 
     def __call__(self, t, dt):
         """Φ and Q_k of the step ``[t, t + Δt]``.
@@ -292,27 +328,58 @@ class MovingStep:
         q : ndarray, shape (s, s) or None [SI²]
             Q_k on the noise subspace (None without noise).
         """
-        n = N_STATES
-        phi = np.eye(n)
-        q = None if self.qc is None else np.zeros_like(self.qc)
-        for t0, t1 in self.pieces(t, dt):
-            k = self.substeps(t0, t1)
-            h = (t1 - t0) / k
-            starts = t0 + h * np.arange(k)
-            nodes = np.concatenate([starts + _C1 * h, starts + _C2 * h])
-            fs = self.model.dynamics_at(nodes)
-            a1, a2 = fs[:k], fs[k:]
-            for step in common_balanced_expm(magnus_generator(a1, a2, h)):
-                phi = step @ phi
-            if q is not None:
-                for step_s, q_j in self._noise(a1, a2, h):
-                    q = step_s @ q @ step_s.T + q_j
-            self.substeps_taken += k
-        return phi, (None if q is None else 0.5 * (q + q.T))
+        return self.steps([t], dt)[0]
+
+    def steps(self, starts, dt):
+        """Φ and Q_k of several steps of one size, their F(t) evaluated in batches.
+
+        Parameters
+        ----------
+        starts : sequence of float [s]
+            Step starts.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        list of (ndarray, ndarray or None)
+            (Φ, Q_k on the noise subspace or None) of each step, in order.
+        """
+        owner, pieces = [], []
+        for i, t in enumerate(starts):
+            for piece in self.pieces(float(t), float(dt)):
+                owner.append(i)
+                pieces.append(piece)
+        pieces = np.array(pieces)
+        counts = self._counts(pieces)
+        out = [[np.eye(N_STATES), None if self.qc is None else np.zeros_like(self.qc)] for _ in starts]
+        lo = 0
+        while lo < len(pieces):  # batches of about _BATCH substeps
+            hi = lo + max(1, int(np.searchsorted(np.cumsum(counts[lo:]), _BATCH, side="right")))
+            self._fold(pieces[lo:hi], counts[lo:hi], owner[lo:hi], out)
+            lo = hi
+        self.substeps_taken += int(np.sum(counts))
+        return [(phi, None if q is None else 0.5 * (q + q.T)) for phi, q in out]
+
+    def _fold(self, pieces, counts, owner, out):
+        """Magnus substeps of a batch of pieces, joined into their steps' Φ and Q_k."""
+        h = (pieces[:, 1] - pieces[:, 0]) / counts
+        piece = np.repeat(np.arange(len(pieces)), counts)
+        j = np.arange(piece.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        start = pieces[piece, 0] + h[piece] * j
+        hs = h[piece][:, None, None]
+        fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
+        a1, a2 = fs[:piece.size], fs[piece.size:]
+        phis = common_balanced_expm(magnus_generator(a1, a2, hs))
+        noise = None if self.qc is None else self._noise(a1, a2, hs)
+        for i in range(piece.size):
+            step = out[owner[piece[i]]]
+            step[0] = phis[i] @ step[0]
+            if noise is not None:
+                step[1] = noise[0][i] @ step[1] @ noise[0][i].T + noise[1][i]
 
     def _noise(self, a1, a2, h):
         """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system."""
-        s = np.ix_(self.idx, self.idx)
         m, k = self.idx.size, a1.shape[0]
         aug = []
         for a in (a1, a2):
@@ -323,7 +390,7 @@ class MovingStep:
             aug.append(z)
         e = common_balanced_expm(magnus_generator(aug[0], aug[1], h))
         phis = e[:, :m, :m]
-        return zip(phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2))
+        return phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2)
 
 
 def common_balanced_expm(stack):
