@@ -153,7 +153,7 @@ def riccati_error(name, motion=None):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["turn", "rolls", "scorsby", "flight"])
 def test_covariance_matches_the_riccati_solution(name):
-    """Magnus steps with Van Loan Q_k: ≤ 1e-6 of each state's peak (measured 1.1e-8 turn, 1.3e-11 rolls, 1.9e-9 Scorsby, 6.2e-8 the 4-h flight)."""
+    """Magnus steps with Van Loan Q_k: ≤ 1e-6 of each state's peak (measured 1.1e-8 turn, 1.6e-11 rolls, 7.6e-10 Scorsby, 6.4e-8 the 4-h flight)."""
     err, res = riccati_error(name)
     assert np.all(err < 1e-6), (name, err.max())
     assert np.max(res.rms[:, :9]) > 0
@@ -190,7 +190,7 @@ MOTIONS = {"turn": (turn, 0.2), "climb": (climb, 0.2), "scorsby": (scorsby, 0.1)
 SD_CLASSES = {k: v for k, v in CLASSES.items() if k != "alt_gravity"}
 
 
-def halving(name, classes=SD_CLASSES, earth=EARTH, every=10.0):
+def halving(name, classes=SD_CLASSES, earth=EARTH, every=10.0, velocity_error="earth"):
     """Residual |nonlinear − Φ x0| per class and block at full and half size, and the linear peaks."""
     make, step = MOTIONS[name]
     motion = make(earth=earth)
@@ -198,7 +198,8 @@ def halving(name, classes=SD_CLASSES, earth=EARTH, every=10.0):
     model = Exact(moving(motion, mass_unbalance_coefficient=0.0, tau_vertical=100.0, zeta=0.7))
     full = list(classes.values())
     lin = response(model, full, times)
-    nl = navigate(motion, [StrapdownErrors()] + full + [c.scaled(0.5) for c in full], times, step, C_MB=C_MB)
+    nl = navigate(motion, [StrapdownErrors()] + full + [c.scaled(0.5) for c in full], times, step, C_MB=C_MB,
+                  velocity_error=velocity_error)
     nl = nl[1:] - nl[:1]
     n = len(full)
     return block_max(nl[:n] - lin), block_max(nl[n:] - 0.5 * lin), block_max(lin)
@@ -226,6 +227,29 @@ def test_second_order_on_wgs84_with_the_normal_gravity_gradient():
     classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
     full, half, peak = halving("climb", classes, earth=wgs84())
     assert np.all(np.abs(full[:, 1:] / half[:, 1:] - 4.0) < 0.1)
+
+
+@pytest.mark.slow
+def test_the_findings_are_seen(monkeypatch):
+    """What the comparison would catch: §7's 2(g/r) δr_D on WGS 84, and δv taken as v̂^N − v^L (both first order)."""
+    from micron_cov.models import exact
+
+    def section_7(earth, latitude, height):
+        r_n, r_e = earth.radii(latitude)
+        g = earth.gravity(latitude, height)
+        out = np.zeros(np.shape(latitude) + (3, 3))
+        out[..., 0, 0], out[..., 1, 1] = -g / (r_n + height), -g / (r_e + height)
+        out[..., 2, 2] = 2 * g / (np.sqrt(r_n * r_e) + height)
+        return out
+
+    classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
+    with monkeypatch.context() as m:
+        m.setattr(exact, "gravity_gradients", section_7)
+        full, half, _ = halving("climb", classes, earth=wgs84())
+    assert np.all(full[:, 1] / half[:, 1] < 3.0)  # δv: first order
+    classes = {k: SD_CLASSES[k] for k in ("dr", "acc_bias")}
+    full, half, _ = halving("turn", classes, every=30.0, velocity_error="components")
+    assert np.all(np.abs(full[:, 1] / half[:, 1] - 2.0) < 0.1)
 
 
 # --------------------------------------------------------------------------------------------
@@ -302,11 +326,44 @@ def _print_measurements():  # pragma: no cover - the numbers of docs/model.md §
     for name in REFERENCE_MOTIONS:
         err, _ = riccati_error(name)
         print(f"Riccati (DOP853) vs propagate, {name:8s}: max error / peak {err.max():.2e}")
+    from unittest import mock
+
+    from micron_cov.models import exact
+
     for name in MOTIONS:
         full, half, peak = halving(name)
         for i, cls in enumerate(SD_CLASSES):
             print(f"  {name:8s} {cls:9s} " + "  ".join(f"{peak[i, j]:9.3e} {full[i, j]:9.2e} {full[i, j] / half[i, j]:5.2f}"
                                                      for j in range(3)))
+
+
+    classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
+    for label, patch in (("wgs84 climb, normal gradient", None), ("wgs84 climb, 2g/r", True)):
+        with mock.patch.object(exact, "gravity_gradients", _section_7_gradient) if patch else _nothing():
+            full, half, peak = halving("climb", classes, earth=wgs84())
+        print(f"  {label}: dv residual/peak {np.max(full[:, 1] / peak[:, 1]):.1e}, ratios "
+              + " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1]))
+    full, half, peak = halving("turn", {k: SD_CLASSES[k] for k in ("dr", "acc_bias")}, every=30.0,
+                               velocity_error="components")
+    print("  turn, dv = v^N - v^L: dv residual/peak", " ".join(f"{x:.1e}" for x in full[:, 1] / peak[:, 1]),
+          "ratios", " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1]))
+
+
+def _section_7_gradient(earth, latitude, height):  # pragma: no cover - for _print_measurements
+    r_n, r_e = earth.radii(latitude)
+    g = earth.gravity(latitude, height)
+    out = np.zeros(np.shape(latitude) + (3, 3))
+    out[..., 0, 0], out[..., 1, 1] = -g / (r_n + height), -g / (r_e + height)
+    out[..., 2, 2] = 2 * g / (np.sqrt(r_n * r_e) + height)
+    return out
+
+
+class _nothing:  # pragma: no cover - a context that does nothing
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
 
 
 if __name__ == "__main__":  # pragma: no cover

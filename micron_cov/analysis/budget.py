@@ -340,6 +340,8 @@ class BudgetConsumer:
 
     def _markov_noise(self, dt, substeps):
         """Φ_s and one Q_k per Markov source on the subspace over ``substeps`` steps of ``dt``."""
+        if self.transitions.moving:  # Q_k differs at every step there (engine/transitions.py)
+            raise NotImplementedError("the budget of Markov sources along a trajectory is not implemented")
         key = (dt, substeps)
         if key not in self._noise:
             run, s = self.run, self.run.idx
