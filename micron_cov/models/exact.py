@@ -31,6 +31,13 @@ identity rows, so the Duhamel series stops after one term). The harmonics
 of F_v are taken by an FFT of F_v over one period and checked off-grid; the
 integrals of each harmonic come from one block exponential. A 4th-order
 Magnus step (:func:`magnus_transition`) is the independent check.
+
+On a moving vehicle (``scenario.moving``, docs/model.md §7) F(t) is that of
+§7 at the motion's point: ω, ρ(t), f^L(t), the earth model's gravity gradient,
+C_M^L(t) = C_B^L(t) C_M^B, and the spin axes kept inertially fixed
+(:class:`SpinAxes`); every block varies in time. Φ and Q_k then come from
+4th-order Magnus substeps set by the body rate (:class:`MovingStep`), with
+Q_k from the same Magnus step of Van Loan's augmented system.
 """
 
 from __future__ import annotations
@@ -586,7 +593,8 @@ class Exact:
         report's C_M^L resolution, Eq. 3.2-12 as printed). Default: the
         physical pair. ``"report"`` and ``"projection"`` exclude each other.
     method : str, optional
-        ``"harmonic"`` (exact, default) or ``"magnus"`` for :meth:`transition`.
+        ``"harmonic"`` (exact, default) or ``"magnus"`` for :meth:`transition` in the
+        laboratory; a moving scenario always uses :class:`MovingStep`.
     substeps : int, optional
         Magnus substeps per step.
 
