@@ -31,6 +31,13 @@ identity rows, so the Duhamel series stops after one term). The harmonics
 of F_v are taken by an FFT of F_v over one period and checked off-grid; the
 integrals of each harmonic come from one block exponential. A 4th-order
 Magnus step (:func:`magnus_transition`) is the independent check.
+
+On a moving vehicle (``scenario.moving``, docs/model.md §7) F(t) is that of
+§7 at the motion's point: ω, ρ(t), f^L(t), the earth model's gravity gradient,
+C_M^L(t) = C_B^L(t) C_M^B, and the spin axes kept inertially fixed
+(:class:`SpinAxes`); every block varies in time. Φ and Q_k then come from
+4th-order Magnus substeps set by the body rate (:class:`MovingStep`), with
+Q_k from the same Magnus step of Van Loan's augmented system.
 """
 
 from __future__ import annotations
@@ -39,15 +46,22 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability
-from ..frames import earth_rotation
-from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block
-from .sensing import aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps
+from ..frames import earth_rotation, skew
+from .navigation import (
+    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
+    vertical_loop,
+)
+from .sensing import (
+    aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps, moving_couplings,
+)
 from ..states import (
     EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
-    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, PSI, VEL,
+    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
 )
 
-__all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition"]
+__all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
+           "magnus_generator", "common_balanced_expm", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
+           "SPIN_STEP"]
 
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
@@ -57,6 +71,14 @@ ARO_TERMS = ("projection", "redundant_axis", "report")
 _R = src.CONSTANT_INDEX
 #: Samples per period for the harmonic fit: exact for degree ≤ 7 (F_v has degree ≤ 4).
 _N_SAMPLES = 16
+#: Largest rotation of the case per Magnus substep on a moving vehicle [rad] (docs/model.md §7).
+MAGNUS_ANGLE = 0.1
+#: Longest Magnus substep on a moving vehicle [s] (bounds the slow navigation-block variation).
+MAGNUS_MAX_STEP = 10.0
+_C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
+_BATCH = 1024  # Magnus substeps whose F(t) is built at once
+#: Longest interval of the spin-axis grid [s] (:class:`SpinAxes`).
+SPIN_STEP = 2.0
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):
@@ -88,6 +110,324 @@ def magnus_transition(dynamics, t, dt, substeps=1):
         step = balanced_expm(omega)
         phi = step if phi is None else step @ phi
     return phi
+
+
+def magnus_generator(a1, a2, h):
+    """The 4th-order Magnus exponent ``h/2 (A1 + A2) − √3 h²/12 [A1, A2]``.
+
+    Parameters
+    ----------
+    a1, a2 : ndarray, shape (..., n, n)
+        F at the two Gauss–Legendre points ``t + (1/2 ∓ √3/6) h`` [1/s].
+    h : float or ndarray broadcasting against a1 [s]
+        Substep.
+
+    Returns
+    -------
+    ndarray, shape (..., n, n)
+        Ω, with ``Φ(t + h, t) ≈ expm(Ω)`` to O(h⁵) per substep.
+    """
+    return 0.5 * h * (a1 + a2) - (np.sqrt(3.0) / 12.0) * h * h * (a1 @ a2 - a2 @ a1)
+
+
+class SpinAxes:
+    """Inertially fixed spin axes seen from the moving L frame: ``γ̇^L = −ω_IL × γ^L`` (docs/model.md §7).
+
+    ``Γ̇ = −[ω_IL(t)×] Γ``, Γ(0) = I, is integrated once on a grid of at most
+    :data:`SPIN_STEP` per interval, restarted at the motion's segment boundaries, each
+    interval by the 4th-order Magnus rotation ``exp(−[θ×])``,
+    ``θ = h/2 (ω1 + ω2) + (√3/12) h² ω1 × ω2`` (ω at the two Gauss–Legendre points), so
+    Γ stays a rotation. Between grid points Γ is the cubic Hermite interpolant of Γ and Γ̇
+    (error ≤ h⁴/384 |Γ⁗|, below 1e-10 rad in a 3°/s turn at 200 m/s).
+    ``γ_i^L(t) = Γ(t) γ_i^L(0)``.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion (``state(t).omega_il`` [rad/s], ``duration`` [s]).
+    gamma1, gamma2 : array_like, shape (3,)
+        γ1^L(0), γ2^L(0) [-].
+    """
+
+    def __init__(self, motion, gamma1, gamma2):
+        self.gammas = np.column_stack([np.asarray(gamma1, float), np.asarray(gamma2, float)])
+        cuts = np.unique(np.concatenate([[0.0, motion.duration], np.asarray(getattr(motion, "boundaries", ()), float)]))
+        cuts = cuts[(cuts >= 0.0) & (cuts <= motion.duration)]
+        grids = [np.linspace(a, b, max(1, int(np.ceil((b - a) / SPIN_STEP))) + 1) for a, b in zip(cuts[:-1], cuts[1:])]
+        times, rot, rate = [], [], []
+        g = np.eye(3)
+        for grid in grids:
+            h = np.diff(grid)
+            left = grid[:-1]
+            nodes = np.concatenate([grid, left + _C1 * h, left + _C2 * h])
+            w = motion.state(nodes).omega_il
+            k = h.size
+            w_grid, w1, w2 = w[:k + 1], w[k + 1:2 * k + 1], w[2 * k + 1:]
+            theta = 0.5 * h[:, None] * (w1 + w2) + (np.sqrt(3.0) / 12.0) * (h * h)[:, None] * np.cross(w1, w2)
+            steps = _rotations(-theta)
+            piece = [g]
+            for r in steps:
+                g = r @ g
+                piece.append(g)
+            piece = np.array(piece)
+            times.append(grid)
+            rot.append(piece)
+            rate.append(-skew_stack(w_grid) @ piece)
+        self.times = np.concatenate(times)
+        self.rot = np.concatenate(rot)
+        self.rate = np.concatenate(rate)
+
+    def rotation(self, t):
+        """Γ(t), the rotation carrying γ^L(0) to γ^L(t).
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+            Γ(t).
+        """
+        return self._interpolate(np.array([float(t)]))[0]
+
+    def _interpolate(self, times):
+        i = np.clip(np.searchsorted(self.times, times, side="right") - 1, 0, self.times.size - 2)
+        t0, t1 = self.times[i], self.times[i + 1]
+        h = t1 - t0
+        s = ((times - t0) / h)[:, None, None]
+        h = h[:, None, None]
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return h00 * self.rot[i] + h10 * h * self.rate[i] + h01 * self.rot[i + 1] + h11 * h * self.rate[i + 1]
+
+    def at(self, times):
+        """γ1^L and γ2^L at many times.
+
+        Parameters
+        ----------
+        times : ndarray, shape (k,) [s]
+            Times since t0.
+
+        Returns
+        -------
+        ndarray, shape (k, 3, 2)
+            Columns γ1^L(t), γ2^L(t) at each time.
+        """
+        return self._interpolate(np.atleast_1d(np.asarray(times, float))) @ self.gammas
+
+    def __call__(self, t):
+        """γ1^L(t), γ2^L(t).
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        gamma1, gamma2 : ndarray, shape (3,)
+            The spin axes in L at t.
+        """
+        g = self.rotation(t) @ self.gammas
+        return g[:, 0], g[:, 1]
+
+
+def _rotations(theta):
+    """``exp([θ×])`` of each row of θ (Rodrigues)."""
+    angle = np.linalg.norm(theta, axis=-1)
+    k = skew_stack(theta)
+    small = angle < 1e-8
+    safe = np.where(small, 1.0, angle)
+    a = np.where(small, 1.0 - angle**2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - angle**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    return np.eye(3) + a[:, None, None] * k + b[:, None, None] * (k @ k)
+
+
+class MovingStep:
+    """Φ(t + Δt, t) and the discrete noise Q_k of the exact model along a motion (docs/model.md §7).
+
+    The step is cut at the motion's segment boundaries (F jumps there) and each piece into
+    equal substeps ``h = min(piece, MAGNUS_ANGLE/w, MAGNUS_MAX_STEP)``, w the largest body
+    rate ``|ω_IB^B|`` sampled at nine points of the piece. Each substep is one 4th-order
+    Magnus step ``expm(Ω)``; Q_k on the noise subspace comes from the same Magnus step
+    applied to Van Loan's augmented system ``Ż = [[F, Q_c], [0, −Fᵀ]] Z``, whose exponent is
+    block triangular: ``expm(Ω_M) = [[Φ, E12], [0, Φ⁻ᵀ]]`` and ``Q = E12 Φᵀ`` (exact for
+    any F(t), so Q_k is 4th order too). Substeps are joined ``Φ ← Φ_j Φ``,
+    ``Q ← Φ_j Q Φ_jᵀ + Q_j``.
+
+    Parameters
+    ----------
+    model : Exact
+        A model on a moving scenario (:meth:`Exact.dynamics_at`).
+    qc : ndarray, shape (s, s) or None
+        Noise spectral density on the noise subspace; None or zero: no Q_k.
+    idx : ndarray of int, shape (s,) or None
+        The noise subspace.
+    """
+
+    def __init__(self, model, qc=None, idx=None):
+        self.model = model
+        self.idx = None if idx is None else np.asarray(idx, int)
+        self.qc = None if qc is None or not np.any(qc) else np.asarray(qc, float)
+        self.substeps_taken = 0
+
+    def substeps(self, t0, t1):
+        """Substep count of one piece ``[t0, t1]`` without a segment boundary inside.
+
+        Parameters
+        ----------
+        t0, t1 : float [s]
+            The piece.
+
+        Returns
+        -------
+        int
+            At least 1.
+        """
+        return int(self._counts(np.array([[t0, t1]]))[0])
+
+    def _counts(self, pieces):
+        """Substeps of each piece, from its body rate at nine points (one motion call for all)."""
+        span = pieces[:, 1] - pieces[:, 0]
+        probe = pieces[:, :1] + span[:, None] * np.linspace(0.0, 1.0, 9)[None, :]
+        rate = np.linalg.norm(self.model.motion.state(probe.ravel()).omega_ib_body, axis=-1)
+        w = np.max(rate.reshape(-1, 9), axis=1)
+        h = np.minimum(np.minimum(span, MAGNUS_MAX_STEP), np.where(w > 0, MAGNUS_ANGLE / np.where(w > 0, w, 1.0), np.inf))
+        return np.maximum(1, np.ceil(span / h - 1e-9).astype(int))
+
+    def pieces(self, t, dt):
+        """The step cut at the motion's segment boundaries.
+
+        Parameters
+        ----------
+        t : float [s]
+            Step start.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        list of (float, float)
+            Pieces ``(t0, t1)`` in order.
+        """
+        b = np.asarray(getattr(self.model.motion, "boundaries", ()), float)
+        tol = 1e-9 * max(1.0, abs(t) + dt)
+        inner = b[(b > t + tol) & (b < t + dt - tol)]
+        edges = np.concatenate([[t], inner, [t + dt]])
+        return [(float(x), float(y)) for x, y in zip(edges[:-1], edges[1:])]
+
+    def __call__(self, t, dt):
+        """Φ and Q_k of the step ``[t, t + Δt]``.
+
+        Parameters
+        ----------
+        t : float [s]
+            Step start.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        phi : ndarray, shape (35, 35)
+            Φ(t + Δt, t).
+        q : ndarray, shape (s, s) or None [SI²]
+            Q_k on the noise subspace (None without noise).
+        """
+        return self.steps([t], dt)[0]
+
+    def steps(self, starts, dt):
+        """Φ and Q_k of several steps of one size, their F(t) evaluated in batches.
+
+        Parameters
+        ----------
+        starts : sequence of float [s]
+            Step starts.
+        dt : float [s]
+            Step.
+
+        Returns
+        -------
+        list of (ndarray, ndarray or None)
+            (Φ, Q_k on the noise subspace or None) of each step, in order.
+        """
+        owner, pieces = [], []
+        for i, t in enumerate(starts):
+            for piece in self.pieces(float(t), float(dt)):
+                owner.append(i)
+                pieces.append(piece)
+        pieces = np.array(pieces)
+        counts = self._counts(pieces)
+        out = [[np.eye(N_STATES), None if self.qc is None else np.zeros_like(self.qc)] for _ in starts]
+        lo = 0
+        while lo < len(pieces):  # batches of about _BATCH substeps
+            hi = lo + max(1, int(np.searchsorted(np.cumsum(counts[lo:]), _BATCH, side="right")))
+            self._fold(pieces[lo:hi], counts[lo:hi], owner[lo:hi], out)
+            lo = hi
+        self.substeps_taken += int(np.sum(counts))
+        return [(phi, None if q is None else 0.5 * (q + q.T)) for phi, q in out]
+
+    def _fold(self, pieces, counts, owner, out):
+        """Magnus substeps of a batch of pieces, joined into their steps' Φ and Q_k."""
+        h = (pieces[:, 1] - pieces[:, 0]) / counts
+        piece = np.repeat(np.arange(len(pieces)), counts)
+        j = np.arange(piece.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        start = pieces[piece, 0] + h[piece] * j
+        hs = h[piece][:, None, None]
+        fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
+        a1, a2 = fs[:piece.size], fs[piece.size:]
+        phis = common_balanced_expm(magnus_generator(a1, a2, hs))
+        noise = None if self.qc is None else self._noise(a1, a2, hs)
+        for i in range(piece.size):
+            step = out[owner[piece[i]]]
+            step[0] = phis[i] @ step[0]
+            if noise is not None:
+                step[1] = noise[0][i] @ step[1] @ noise[0][i].T + noise[1][i]
+
+    def _noise(self, a1, a2, h):
+        """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system."""
+        m, k = self.idx.size, a1.shape[0]
+        aug = []
+        for a in (a1, a2):
+            z = np.zeros((k, 2 * m, 2 * m))
+            z[:, :m, :m] = a[:, self.idx][:, :, self.idx]
+            z[:, :m, m:] = self.qc
+            z[:, m:, m:] = -np.swapaxes(z[:, :m, :m], -1, -2)
+            aug.append(z)
+        e = common_balanced_expm(magnus_generator(aug[0], aug[1], h))
+        phis = e[:, :m, :m]
+        return phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2)
+
+
+def common_balanced_expm(stack):
+    """``expm`` of a stack of matrices under one diagonal balancing (powers of two).
+
+    The balancing ``T`` (LAPACK gebal, no permutation) of ``Σ|Ω_j|`` is applied to every
+    matrix: ``expm(Ω) = T expm(T⁻¹ Ω T) T⁻¹`` holds for any diagonal T, and one T serves a
+    step's substeps, whose matrices share their pattern of scales.
+
+    Parameters
+    ----------
+    stack : ndarray, shape (k, n, n)
+        Matrices.
+
+    Returns
+    -------
+    ndarray, shape (k, n, n)
+        Their exponentials.
+    """
+    from scipy.linalg import expm
+    from scipy.linalg.lapack import dgebal
+
+    total = np.sum(np.abs(stack), axis=0)
+    if not np.any(total):
+        return np.broadcast_to(np.eye(stack.shape[-1]), stack.shape).copy()
+    _, _, _, scale, info = dgebal(np.array(total, dtype=float, order="F"), scale=1, permute=0)
+    if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
+        raise ValueError(f"balancing failed (dgebal info {info})")
+    e = expm(stack * scale[None, None, :] / scale[None, :, None])
+    return e * scale[None, :, None] / scale[None, None, :]
 
 
 def _trig_integrals(f, nu, dt):
@@ -253,7 +593,8 @@ class Exact:
         report's C_M^L resolution, Eq. 3.2-12 as printed). Default: the
         physical pair. ``"report"`` and ``"projection"`` exclude each other.
     method : str, optional
-        ``"harmonic"`` (exact, default) or ``"magnus"`` for :meth:`transition`.
+        ``"harmonic"`` (exact, default) or ``"magnus"`` for :meth:`transition` in the
+        laboratory; a moving scenario always uses :class:`MovingStep`.
     substeps : int, optional
         Magnus substeps per step.
 
@@ -283,6 +624,25 @@ class Exact:
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
         self._cache = {}
+        self.moving = bool(getattr(scenario, "moving", False))
+        self.motion = self.earth = self.spin_axes = self.C_MB = self.loop_gains = None
+        if self.moving:
+            self._bind_motion(scenario)
+
+    def _bind_motion(self, scenario):
+        """Motion, earth, mount, spin axes and the computer's held vertical gains (docs/model.md §7)."""
+        from ..earth import earth_model
+
+        self.motion = scenario.trajectory
+        self.earth = scenario.earth if scenario.earth is not None else earth_model("sphere", scenario.constants)
+        self.C_MB = np.eye(3) if scenario.C_MB is None else np.asarray(scenario.C_MB, float)
+        self.spin_axes = SpinAxes(self.motion, scenario.gamma1, scenario.gamma2)
+        s0 = self.motion.state(0.0)
+        r_n, r_e = (float(x) for x in self.earth.radii(float(s0.latitude)))
+        h0 = float(s0.altitude)
+        g0 = float(self.earth.gravity(float(s0.latitude), h0))
+        # the computer's constants: ω_s² = g(h0)/(√(R_N R_E) + h0) at the start, held (as the navigator does)
+        self.loop_gains = vertical_gains(scenario.tau_vertical, scenario.zeta, np.sqrt(g0 / (np.sqrt(r_n * r_e) + h0)))
 
     # --- geometry -------------------------------------------------------------
     def rsa(self, t):
@@ -298,12 +658,14 @@ class Exact:
         gamma1, gamma2 : ndarray, shape (3,)
             γ1^L, γ2^L (L frame; inertially fixed, seen from the earth).
         """
+        if self.moving:
+            return self.spin_axes(t)
         s = self.scenario
         e = earth_rotation(s.latitude, s.constants.earth_rate, t)
         return e @ s.gamma1, e @ s.gamma2
 
     def navigation_inputs(self, t):
-        """The inputs of the navigation block at a time (the laboratory site, at rest).
+        """The inputs of the navigation block at a time.
 
         Parameters
         ----------
@@ -313,29 +675,55 @@ class Exact:
         Returns
         -------
         NavigationInputs
-            Site, specific force and vertical channel.
+            Site, specific force and vertical channel; on a moving scenario the motion's
+            point at t (:meth:`NavigationInputs.on_motion`, vertical gains held at the start's).
         """
+        if self.moving:
+            return self._inputs(self.motion.state(t))
         return self.navigation
+
+    def _inputs(self, state):
+        s = self.scenario
+        return NavigationInputs.on_motion(state, self.earth, s.tau_vertical, s.zeta, self.loop_gains)
+
+    def case_attitude(self, t):
+        """C_M^L(t) = C_B^L(t) C_M^B on a moving scenario.
+
+        Parameters
+        ----------
+        t : float [s]
+            Time since t0.
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+            Case-to-level DCM; the scenario's C_ML for the laboratory.
+        """
+        if not self.moving:
+            return np.asarray(self.scenario.C_ML, float)
+        return self.motion.state(t).C_BL @ self.C_MB
 
     def specific_force(self):
         """Specific force in L [m/s²] (``[0, 0, −g]`` at rest), from :meth:`navigation_inputs`."""
         return np.array(self.navigation_inputs(0.0).specific_force)
 
     # --- F ---------------------------------------------------------------------
-    def constant_dynamics(self, C_ML):
+    def constant_dynamics(self, C_ML, nav=None):
         """F_c: every term of F that does not depend on t (zero in :data:`TV_COLS`).
 
         Parameters
         ----------
         C_ML : ndarray, shape (3, 3)
             Case-to-level DCM.
+        nav : NavigationInputs, optional
+            The point (default the laboratory's, :meth:`navigation_inputs`).
 
         Returns
         -------
         ndarray, shape (35, 35) [SI]
             Navigation errors, vertical channel, the γ-free source couplings and the Markov decay.
         """
-        nav = self.navigation_inputs(0.0)
+        nav = self.navigation_inputs(0.0) if nav is None else nav
         c = np.asarray(C_ML, float)
         f_L = nav.specific_force
         f = np.zeros((N_STATES, N_STATES))
@@ -345,13 +733,13 @@ class Exact:
         for cols, m in acc:
             f[VEL, cols] = m
             f[PSI, cols] = self.scenario.mass_unbalance_coefficient * m
-        f[PSI, EX_DPG] = -f_L  # δP_g g^L, g^L = −f^L at rest
+        f[PSI, EX_DPG] = -f_L  # δP_g (−f^L): δP_g g^L at rest, following the specific force when moving
         f[PSI, EX_DRIFT_RANDOM] = np.eye(3)
         f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
         f[EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
         return f
 
-    def coupling(self, C_ML, t):
+    def coupling(self, C_ML, t, gammas=None, f_L=None):
         """F_v(t) on its non-zero block: rows ψ, δv; columns ε_B1, ε_B2, δC_1, δC_2.
 
         Parameters
@@ -360,6 +748,10 @@ class Exact:
             Case-to-level DCM.
         t : float [s]
             Time since t0.
+        gammas : tuple of ndarray, optional
+            γ1^L, γ2^L at t (default :meth:`rsa`).
+        f_L : ndarray, shape (3,), optional
+            Specific force in L at t [m/s²] (default the laboratory's).
 
         Returns
         -------
@@ -367,8 +759,9 @@ class Exact:
             ``F[NAV, TV_COLS]`` at t (position rows are zero).
         """
         c = np.asarray(C_ML, float)
-        g1L, g2L = self.rsa(t)
-        g1, g2, f_M = c.T @ g1L, c.T @ g2L, c.T @ self.specific_force()
+        g1L, g2L = self.rsa(t) if gammas is None else gammas
+        f_L = self.specific_force() if f_L is None else np.asarray(f_L, float)
+        g1, g2, f_M = c.T @ g1L, c.T @ g2L, c.T @ f_L
         out = np.zeros((N_NAV, TV_COLS.size))
         d1, d2 = drift_maps(g1, g2)
         out[PSI, 0:3] = c @ d1
@@ -396,11 +789,81 @@ class Exact:
         Returns
         -------
         ndarray, shape (35, 35) [SI]
-            ``F_c + F_v(t)``; the block on the navigation and Markov states does not depend on t.
+            ``F_c + F_v(t)``; in the laboratory the block on the navigation and Markov states
+            does not depend on t. On a moving scenario C_ML is ignored: F(t) of §7 at the
+            motion's point, attitude and spin axes (:meth:`dynamics_at`).
         """
+        if self.moving:
+            return self.dynamics_at(np.array([float(t)]))[0]
         f = self.constant_dynamics(C_ML)
         f[:N_NAV, TV_COLS] = self.coupling(C_ML, t)
         return f
+
+    def dynamics_at(self, times):
+        """F(t) of docs/model.md §7 along the motion, at several times.
+
+        Parameters
+        ----------
+        times : array_like, shape (k,) [s]
+            Times since t0, in the motion.
+
+        Returns
+        -------
+        ndarray, shape (k, 35, 35) [SI]
+            F at each time: navigation block with ω, ρ(t), f^L(t), g(h), the gravity gradient
+            and the held vertical gains; C_M^L(t) = C_B^L(t) C_M^B; the MESG and accelerometer
+            columns with γ^M(t) = C_L^M(t) γ^L(t) and f^M(t).
+        """
+        times = np.atleast_1d(np.asarray(times, float))
+        st = self.motion.state(times)
+        k, sc = times.size, self.scenario
+        c = st.C_BL @ self.C_MB
+        c_t = np.swapaxes(c, -1, -2)
+        f_L = st.specific_force
+        f_M = np.einsum("kij,kj->ki", c_t, f_L)
+        gam = np.einsum("kij,kjn->kin", c_t, self.spin_axes.at(times))
+        f = np.zeros((k, N_STATES, N_STATES))
+        f[:, PSI, PSI] = -skew_stack(st.omega_il)
+        f[:, VEL, VEL] = -skew_stack(2.0 * st.earth_rate + st.transport_rate)
+        f[:, VEL, PSI] = skew_stack(f_L)
+        f[:, VEL, POS] = gravity_gradients(self.earth, st.latitude, st.altitude)
+        f[:, POS, VEL] = np.eye(3)
+        f[:, POS, POS] = -skew_stack(st.transport_rate)
+        feedback, altimeter = vertical_loop(*self.loop_gains)
+        f[:, :N_NAV, :N_NAV] += feedback
+        f[:, :N_NAV, EX_ALT] = altimeter
+        sf = c * f_M[:, None, :]  # C_M^L diag(f^M)
+        for cols, m in ((EX_ACC_BIAS, c), (EX_ACC_RANDOM, c), (EX_ACC_SF, sf)):
+            f[:, VEL, cols] = m
+            f[:, PSI, cols] = sc.mass_unbalance_coefficient * m
+        f[:, PSI, EX_DPG] = -f_L
+        f[:, PSI, EX_DRIFT_RANDOM] = np.eye(3)
+        f[:, EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
+        f[:, EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
+        terms = tuple(t for t in self.aro_terms)
+        d1, d2, j1, j2 = moving_couplings(c, gam[..., 0], gam[..., 1], f_M, terms)
+        f[:, PSI, EX_DRIFT_B1] = c @ d1
+        f[:, PSI, EX_DRIFT_B2] = c @ d2
+        f[:, VEL, EX_ARO1] = j1
+        f[:, VEL, EX_ARO2] = j2
+        return f
+
+    def moving_step(self, qc=None, idx=None):
+        """The step builder along the motion (:class:`MovingStep`).
+
+        Parameters
+        ----------
+        qc : ndarray, shape (s, s), optional
+            Noise spectral density on the noise subspace [SI²/s].
+        idx : ndarray of int, shape (s,), optional
+            The noise subspace.
+
+        Returns
+        -------
+        MovingStep
+            Callable ``(t, dt)`` → (Φ, Q_k on the subspace or None).
+        """
+        return MovingStep(self, qc, idx)
 
     # --- Φ ---------------------------------------------------------------------
     def harmonic(self, C_ML, dt):
@@ -441,6 +904,10 @@ class Exact:
         ndarray, shape (35, 35)
             Transition matrix.
         """
+        if self.moving:
+            if "step" not in self._cache:
+                self._cache["step"] = MovingStep(self)
+            return self._cache["step"](t, dt)[0]
         if self.method == "magnus":
             return magnus_transition(lambda u: self.dynamics(C_ML, u), t, dt, self.substeps)
         return self.harmonic(C_ML, dt)(t)
