@@ -46,7 +46,7 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability
-from ..frames import earth_rotation, skew
+from ..frames import earth_rotation
 from .navigation import (
     NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
     vertical_loop,
