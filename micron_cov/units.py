@@ -76,7 +76,9 @@ KINDS = {
     "rate_per_g": ("[time]/[length]", True, "a drift per g such as '0.1 deg/hr/g'"),
 }
 
-_ANGLE_TOKENS = {"rad", "mrad", "urad", "µrad", "deg", "degree", "degrees", "arcsec", "arcmin", "radian", "radians"}
+_ANGLE_TOKENS = {"rad", "mrad", "urad", "µrad", "μrad", "deg", "degree", "degrees", "arcsec", "arcmin", "radian", "radians",
+                 "arcsecond", "arcminute", "arc_second", "arc_minute", "angular_second", "angular_minute",
+                 "turn", "revolution", "cycle", "circle", "arcdeg", "arcdegree", "angular_degree"}
 _KNOWN_TOKENS = sorted(
     {"rad", "mrad", "urad", "deg", "arcsec", "arcmin", "hr", "h", "min", "s", "ms", "day",
      "m", "km", "ft", "nm", "nmi", "kts", "knot", "g", "ug", "mg", "ppm", "ppb", "percent"}

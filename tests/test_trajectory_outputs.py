@@ -183,7 +183,7 @@ def test_check_lines_of_a_flight():
     lines = tables.trajectory_lines(scenario)
     text = "\n".join(lines)
     s = tables.trajectory_summary(motion)
-    assert lines[0] == "  trajectory segment trajectory, 7 segment(s), 260 s"
+    assert lines[0] == "  trajectory 7 segments, 260 s"
     rows = [line for line in lines if line.startswith("             ")]
     assert len(rows) == 7
     assert [r.split()[0] for r in rows] == [str(i) for i in range(7)]

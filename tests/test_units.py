@@ -132,3 +132,19 @@ def test_an_empty_cache_dir_turns_the_memo_off(fresh_memo, monkeypatch):
     assert units.parse_quantity("3 ft", "length", "k") == pytest.approx(0.9144, rel=1e-15)
     units._memo().save()
     assert list(fresh_memo.iterdir()) == []
+
+
+def test_every_angle_name_of_the_registry_is_an_angle():
+    """Each spelling the registry defines for an angle (radian, turn, degree, arcminute, arcsecond) reads as one."""
+    from micron_cov.units import DEFINITIONS, parse_quantity
+
+    angles = ("radian", "turn", "degree", "arcminute", "arcsecond")
+    names = set()
+    for line in DEFINITIONS.splitlines():
+        parts = [p.strip() for p in line.split("=")]
+        if parts and parts[0] in angles:
+            names.update(p for p in parts[2:] if p and p != "_")
+            names.add(parts[0])
+    assert {"arcsec", "arcmin", "deg", "rad", "revolution"} <= names
+    for name in sorted(names):
+        assert parse_quantity(f"1 {name}", "angle", "x") > 0, name

@@ -185,7 +185,7 @@ class Run:
     def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None):
         from ..io.scenario import require_scenario
 
-        require_scenario(scenario, "propagate")  # every propagation starts here
+        require_scenario(scenario, "scenario")  # every propagation, budget and Monte Carlo run starts here
         self.scenario = scenario
         self.model = build_model(scenario, model)
         require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),

@@ -277,10 +277,17 @@ def read_manifest(outdir):
 
 
 def _lock_wait():
-    try:
-        return max(0.0, float(os.environ.get(LOCK_WAIT_ENV, DEFAULT_LOCK_WAIT)))
-    except ValueError:
+    """Seconds to wait for a locked directory: :data:`LOCK_WAIT_ENV`, else the default."""
+    text = os.environ.get(LOCK_WAIT_ENV)
+    if text is None:
         return DEFAULT_LOCK_WAIT
+    try:
+        wait = float(text)
+    except ValueError:
+        wait = float("nan")
+    if not 0.0 <= wait < float("inf"):
+        raise OutputError(f"{LOCK_WAIT_ENV}: expected a number of seconds, 0 or more, got {text[:40]!r}")
+    return wait
 
 
 class ResultWriter(contextlib.AbstractContextManager):

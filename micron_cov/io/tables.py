@@ -362,7 +362,8 @@ def _kind_lines(motion, duration):
     run = "" if duration >= motion.duration else f" (the run uses 0 to {_time_text(duration)})"
     if isinstance(motion, Trajectory):
         st = motion.start
-        lines = [f"  trajectory segment trajectory, {len(motion.segments)} segment(s), "
+        count = len(motion.segments)
+        lines = [f"  trajectory {count} segment{'s' if count != 1 else ''}, "
                  f"{_time_text(motion.duration)}{run}",
                  f"  start      latitude {_deg(st.latitude):.6g} deg, longitude {_deg(st.longitude):.6g} deg, "
                  f"altitude {st.altitude:.6g} m, speed {st.speed:.6g} m/s, heading {_deg(st.heading):.6g} deg, "
