@@ -11,7 +11,11 @@ propagation of :mod:`micron_cov.analysis.propagate` already carries what that ne
   them, and remapped at an attitude change by ``Ψ ← T_x Ψ + T_r``;
 * a Markov source j contributes the diagonal of its own ``M_j``, propagated
   with ``M_j ← Φ_s M_j Φ_sᵀ + Q_k^j`` on the small noise subspace (``Q_k`` is
-  linear in the spectral density, so ``Σ_j Q_k^j = Q_k``).
+  linear in the spectral density, so ``Σ_j Q_k^j = Q_k``). On a moving vehicle
+  Φ_s and every ``Q_k^j`` differ at each fine step: each source's comes from the
+  model's Magnus Van Loan step with its density alone
+  (:meth:`~micron_cov.engine.transitions.Transitions.each_source_noise`) and
+  ``M_j`` is pushed step by step.
 
 A budget over all 35 sources therefore costs about one propagation, not 35.
 :func:`error_budget` returns a :class:`Budget`; ``budget.total`` equals the
@@ -343,10 +347,28 @@ class BudgetConsumer(Consumer):
         super().begin_segment(segment, transitions)
         self.b, self._noise = self.run.model.markov_map(segment.C_ML), {}
 
+    def _source_densities(self):
+        """Spectral density of each Markov source alone on the noise subspace, shape (B, s, s) [SI²/s]."""
+        run, s = self.run, self.run.idx
+        qcs = [markov_noise(self.b[s][:, [j]], run.mvar[[j]], run.beta[[j]]) for j in self.markov]
+        return np.array(qcs).reshape(self.m.shape)
+
+    def _markov_moving(self, stretch):
+        """Diagonals (count, B, s) of every M_j after each coarse step, one Φ_s and Q_k^j per fine step."""
+        L = stretch.substeps
+        diag = np.empty((stretch.count, self.markov.size, self.run.idx.size))
+        noise = zip(self.transitions.each_noise(stretch), self.transitions.each_source_noise(
+            stretch, self._source_densities()))
+        m = self.m
+        for j, ((phi, _), q) in enumerate(noise):
+            m = phi @ m @ phi.T + q
+            if (j + 1) % L == 0:
+                diag[(j + 1) // L - 1] = np.diagonal(m, axis1=1, axis2=2)
+        self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
+        return diag
+
     def _markov_noise(self, dt, substeps):
         """Φ_s and one Q_k per Markov source on the subspace over ``substeps`` steps of ``dt``."""
-        if self.transitions.moving:  # Q_k differs at every step there (engine/transitions.py)
-            raise NotImplementedError("the budget of Markov sources along a trajectory is not implemented")
         key = (dt, substeps)
         if key not in self._noise:
             run, s = self.run, self.run.idx
@@ -383,8 +405,11 @@ class BudgetConsumer(Consumer):
                     psi_rec[np.ix_(rows[nav], np.arange(n_rec), cols)] = stack[nav]
         m_rec = None
         if self.markov.size:
-            phi_s, qks = self._markov_noise(stretch.dt, stretch.substeps)
-            diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, stretch.count)
+            if self.transitions.moving:  # Φ_s and Q_k differ at every step (engine/transitions.py)
+                diag = self._markov_moving(stretch)
+            else:
+                phi_s, qks = self._markov_noise(stretch.dt, stretch.substeps)
+                diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, stretch.count)
             m_rec = diag[rec]
         if n_rec:
             self.rows.append(self._variances(psi_rec, m_rec))

@@ -20,6 +20,11 @@ Sampling band
     level ``1 − α`` is ``σ √(χ²_{N,α/2}/N) ≤ rms ≤ σ √(χ²_{N,1−α/2}/N)``
     (≈ ``σ (1 ± z/√(2N))``). The sample mean is ``N(0, σ²/N)``.
 
+Along a trajectory Φ and Q_k differ at every step: each step then has its own
+factor ``L_k`` (``L_k L_kᵀ = Q_k``), and ``w = L_k z`` with ``z`` drawn exactly as
+on a laboratory run (one draw of the factor's width per step, per block, in
+step order).
+
 Randomness
     Samples are drawn in blocks of :data:`BLOCK`; block ``b`` has its own
     stream ``SeedSequence(seed, spawn_key=(b,))`` (the ``b``-th child of
@@ -298,6 +303,7 @@ class StepCache:
         self.perm = perm
         self._phis, self._factors, self._stretches = {}, {}, {}
         self.kept_steps = 0
+        self.moving_rank = 0
 
     def noise_factor(self, transitions, dt):
         """Factor ``L`` (``L Lᵀ = Q_k`` on the noise subspace) of one step, None if there is no noise.
@@ -322,7 +328,8 @@ class StepCache:
 
     def noise_rank(self):
         """Largest rank of the noise factors used."""
-        return max((f.shape[1] for _, f in self._factors.values() if f is not None), default=0)
+        return max(max((f.shape[1] for _, f in self._factors.values() if f is not None), default=0),
+                   self.moving_rank)
 
     def steps(self, transitions, stretch):
         """Φ of every step of a stretch in the samples' state order.
@@ -348,6 +355,43 @@ class StepCache:
             self._stretches[key] = (transitions, phis)
             self.kept_steps += stretch.count
         return phis
+
+    def moving_steps(self, transitions, stretch):
+        """Φ (samples' state order) and the noise factor of every step of a stretch on a moving vehicle.
+
+        There Q_k differs at every step (:meth:`~micron_cov.engine.transitions.Transitions.each_noise`),
+        so each step has its own factor ``L_k`` (``L_k L_kᵀ = Q_k`` on the noise subspace).
+        Kept, like :meth:`steps`, while at most :data:`~micron_cov.engine.plan.CHUNK` steps are held.
+
+        Parameters
+        ----------
+        transitions : Transitions
+            The segment's step matrices.
+        stretch : Stretch
+            Fine steps.
+
+        Returns
+        -------
+        iterable of (ndarray, ndarray or None)
+            Φ, shape (n, n), and ``L_k``, shape (s, k), or None without noise, per step.
+        """
+        key = (id(transitions), stretch.t, stretch.dt, stretch.count, "moving")
+        if key in self._stretches:
+            return self._stretches[key][1]
+        pairs = ((self._permuted(phi), self._step_factor(q))
+                 for phi, (_, q) in zip(transitions.each_step(stretch), transitions.each_noise(stretch)))
+        if self.kept_steps + stretch.count <= CHUNK:
+            pairs = list(pairs)
+            self._stretches[key] = (transitions, pairs)
+            self.kept_steps += stretch.count
+        return pairs
+
+    def _step_factor(self, q):
+        factor = psd_factor(q, RANK_TOLERANCE, PSD_TOLERANCE)
+        if not factor.shape[1]:
+            return None
+        self.moving_rank = max(self.moving_rank, factor.shape[1])
+        return factor
 
     def _permuted(self, phi):
         if id(phi) in self._phis:
@@ -464,6 +508,9 @@ class SampleChunk(Consumer):
         stretch : Stretch
             Fine steps.
         """
+        if self.transitions.moving:
+            self._advance_moving(stretch)
+            return
         cache, n_noise = self.sampler.cache, self.sampler.n_noise
         noise = cache.noise_factor(self.transitions, stretch.dt)
         z = None
@@ -476,6 +523,25 @@ class SampleChunk(Consumer):
             np.matmul(phi, x, out=buf)
             x, buf = buf, x
             if noise is not None:
+                for i, g in enumerate(self.rngs):
+                    g.standard_normal(out=z[i])
+                x[:, :n_noise] += np.matmul(noise, z)
+            if stretch.record[j]:
+                self.row += 1
+                self.sampler.add(self.row, x)
+        self.x, self.buf = x, buf
+
+    def _advance_moving(self, stretch):
+        """Every step of a stretch on a moving vehicle: its own Φ and noise factor; draws as :meth:`advance`."""
+        n_noise = self.sampler.n_noise
+        x, buf = self.x, self.buf
+        for j, (phi, noise) in enumerate(self.sampler.cache.moving_steps(self.transitions, stretch)):
+            np.matmul(phi, x, out=buf)
+            x, buf = buf, x
+            if noise is not None:
+                z = self.noise_buf.get(noise.shape[1])
+                if z is None:
+                    z = self.noise_buf[noise.shape[1]] = np.empty((self.nb, noise.shape[1], self.size))
                 for i, g in enumerate(self.rngs):
                     g.standard_normal(out=z[i])
                 x[:, :n_noise] += np.matmul(noise, z)

@@ -14,7 +14,10 @@ the noise subspace, both from the model's step builder (``model.moving_step``,
 4th-order Magnus substeps and Van Loan on the Magnus generator, docs/model.md
 §7), computed once per stretch and shared by :meth:`Transitions.each_step`,
 :meth:`Transitions.push` and :meth:`Transitions.push_noise`. This is the only
-place that difference is handled.
+place that difference is handled. A budget asks for one Q_k per Markov source and
+fine step (:meth:`Transitions.each_source_noise`): Q_k is linear in the spectral
+density, so each source's is the same Magnus Van Loan step with that source's
+density alone, and the sources' Q_k sum to the full one in round-off.
 
 Consumers ask :class:`Transitions` for what they need and never test
 ``time_invariant`` themselves.
@@ -29,7 +32,10 @@ import numpy as np
 from ..discretisation import discrete_noise
 from .factored import column_groups, doubling_m, doubling_psi, power_and_noise
 
-__all__ = ["StepMatrices", "Transitions"]
+__all__ = ["StepMatrices", "Transitions", "SOURCE_BATCH"]
+
+#: Fine steps whose per-source Q_k are formed together on a moving vehicle (bounds memory).
+SOURCE_BATCH = 256
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,7 @@ class Transitions:
         self.moving = bool(getattr(model, "moving", False))
         self._steps, self._coarse = {}, {}
         self._stretch = (None, None, None)
-        self._builder = None
+        self._builder, self._source_builders = None, {}
         if self.moving:
             s = np.ix_(idx, idx)
             self._builder = model.moving_step(qc[s], idx)
@@ -286,3 +292,46 @@ class Transitions:
             if (j + 1) % L == 0:
                 out[(j + 1) // L - 1] = m
         return out
+
+    def each_source_noise(self, stretch, qcs):
+        """Q_k on the noise subspace of every fine step of a stretch, one per noise source, in order.
+
+        Q_k is linear in the spectral density: source j's is the step's Van Loan
+        (on a moving vehicle: Magnus Van Loan, the same substeps as the full run)
+        with ``qcs[j]`` alone, and ``Σ_j`` of them is the step's Q_k.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+        qcs : ndarray, shape (B, s, s) [SI²/s]
+            Spectral density of each source on the noise subspace.
+
+        Yields
+        ------
+        ndarray, shape (B, s, s) [SI²]
+            Each source's Q_k of the step. A constant noise block yields one array
+            for every step; on a moving vehicle the steps are formed
+            :data:`SOURCE_BATCH` at a time, so memory does not grow with the stretch.
+        """
+        qcs = np.asarray(qcs, float)
+        if not self.moving:
+            f_s = self.f[np.ix_(self.idx, self.idx)]
+            q = np.array([discrete_noise(f_s, qc, stretch.dt)[1] for qc in qcs]).reshape(qcs.shape)
+            for _ in range(stretch.fine_steps):
+                yield q
+            return
+        builders = [self._source_builder(qc) for qc in qcs]
+        zero = np.zeros(qcs.shape[1:])
+        for lo in range(0, stretch.fine_steps, SOURCE_BATCH):
+            starts = [stretch.step_start(j) for j in range(lo, min(lo + SOURCE_BATCH, stretch.fine_steps))]
+            per_source = [[zero if q is None else q for _, q in b.steps(starts, stretch.dt)] for b in builders]
+            for i in range(len(starts)):
+                yield np.array([qs[i] for qs in per_source]).reshape(qcs.shape)
+
+    def _source_builder(self, qc):
+        """The model's step builder for one source's spectral density, once per density."""
+        key = qc.tobytes()
+        if key not in self._source_builders:
+            self._source_builders[key] = self.model.moving_step(qc, self.idx)
+        return self._source_builders[key]
