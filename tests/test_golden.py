@@ -17,18 +17,10 @@ import pytest
 HERE = pathlib.Path(__file__).resolve().parent
 GOLDEN = HERE / "data" / "golden"
 SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml"))
-#: Shipped moving-vehicle scenarios without golden files yet, each with the reason. Their golden
-#: files are written once the exact model runs along a trajectory; until then they are held by
-#: tests/test_trajectory_scenario.py (they load, and micron45 refuses them).
-MOVING = {
-    "turn_5min": "moving vehicle: golden file once the exact model runs along a trajectory",
-    "trajectory_4": "moving vehicle: golden file once the exact model runs along a trajectory",
-    "trajectory_4a": "moving vehicle: golden file once the exact model runs along a trajectory",
-    "scorsby_lab": "table motion: golden file once the exact model runs along a trajectory",
-    "yaw_rate_lab": "table motion: golden file once the exact model runs along a trajectory",
-    "van_triangle": "moving vehicle: golden file once the exact model runs along a trajectory",
-    "flight_4h": "moving vehicle: golden file once the exact model runs along a trajectory",
-}
+#: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
+#: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
+#: span ``make_golden.MOVING_SPANS`` gives).
+MOVING = {}
 SCENARIOS = [name for name in SHIPPED if name not in MOVING]
 #: Largest difference accepted, as a fraction of each state's peak over the run [-].
 TOLERANCE = 1e-12
@@ -52,7 +44,20 @@ def _worst(new, old):
 
 def test_every_shipped_scenario_has_a_golden_file():
     assert SCENARIOS, "no shipped scenarios found"
-    assert sorted(p.stem for p in GOLDEN.glob("*.npz")) == SCENARIOS
+    assert not MOVING, "every shipped scenario, moving ones included, has a golden file"
+    assert sorted(p.stem for p in GOLDEN.glob("*.npz")) == SHIPPED
+
+
+@pytest.mark.slow
+def test_moving_golden_files_hold_the_exact_model_over_their_span():
+    """micron45 refuses a trajectory: a moving scenario's file holds the exact model only, up to its span."""
+    maker = _maker()
+    assert set(maker.MOVING_SPANS) == {n for n in SHIPPED if maker.load(HERE.parent / "scenarios" / f"{n}.yaml").moving}
+    for name in maker.MOVING_SPANS:
+        old = np.load(GOLDEN / f"{name}.npz")
+        assert {k.split("/")[0] for k in old.files} == {"exact"}, name
+        scenario = maker.load(HERE.parent / "scenarios" / f"{name}.yaml")
+        assert old["exact/times"][-1] == scenario.duration, name
 
 
 def test_every_shipped_scenario_is_golden_or_listed_as_moving():
@@ -63,7 +68,11 @@ def test_every_shipped_scenario_is_golden_or_listed_as_moving():
     assert sorted(golden | set(MOVING)) == SHIPPED
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+#: Moving scenarios whose held span takes more than ~2 s to recompute (their motions are long).
+LONG = ("scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in LONG else n for n in SCENARIOS])
 def test_results_unchanged(name):
     old = np.load(GOLDEN / f"{name}.npz")
     new = _maker().results(HERE.parent / "scenarios" / f"{name}.yaml")
