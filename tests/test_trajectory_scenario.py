@@ -45,10 +45,11 @@ SEGMENTS = [
 
 
 def golden_moving():
-    spec = importlib.util.spec_from_file_location("golden_list", ROOT / "tests" / "test_golden.py")
+    """The shipped moving scenarios, as the golden-file maker holds them (``MOVING_SPANS``)."""
+    spec = importlib.util.spec_from_file_location("golden_maker", ROOT / "tests" / "data" / "golden" / "make_golden.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.MOVING
+    return module.MOVING_SPANS
 
 
 def moving_document(**trajectory):
