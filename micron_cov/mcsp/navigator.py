@@ -1,0 +1,200 @@
+"""Slow loop of the MCSP: the MICRON navigation computer (docs/mcsp.md, "Slow loop").
+
+Frame N: free azimuth, local level (z down) at the computed position, not turning about
+its vertical in inertial space (ω_IN^N · z = 0); ``C_N^E`` (position matrix) carries the
+computed latitude, longitude and wander angle, ĥ the computed height. In N::
+
+    v̇ = C_S^N f^S − (2ω_IE^N + ω_EN^N) × v + g^N + [0, 0, k2 e]
+    Ċ_N^E = C_N^E [ω_EN^N ×],   ω_EN^N = C_L^N [ρ_N, ρ_E, 0] − [0, 0, ω_IE,z^N]
+    ḣ = −v_z − k1 e,            e = ĥ − (h + δh_R)
+    Ṡ_Ni = −(ω_IN^N − ε̂^N) × S_Ni,   ε̂^N = −P_g f̂^N   (drift model: mass-unbalance compensation)
+
+with ``C_S^N = [S_N1; S_N2; S_N1×S_N2]⁻¹`` (the non-orthogonal resolution, Eq. 3.2-6) and
+``C_S^N f^S`` integrated as ``C_S^N(t + H/2) Δv^S`` from the fast loop's sum. One SLF step
+is the explicit midpoint method (second order): every rate at the start predicts the
+midpoint (S, v, C_N^E, ĥ), the midpoint rates take the full step; attitude and position
+matrices advance by exact rotations. Then one pass of the redundant-axis control
+(Appendix C, Eqs. C-2, C-3) moves S_N2 towards ``S_N1·S_N2 = γc1·γc2`` with the readouts at
+the step's end (or, with gain None, onto that fixed point exactly).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..validation.simulation import redundant_axis_solve, redundant_axis_step
+
+__all__ = ["SlowLoop"]
+
+
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _rot(theta):
+    """expm([θ×]) of one rotation vector (Rodrigues, series below 1e-4 rad)."""
+    x, y, z = float(theta[0]), float(theta[1]), float(theta[2])
+    a2 = x * x + y * y + z * z
+    if a2 < 1e-8:
+        s, c = 1.0 - a2 / 6.0 + a2 * a2 / 120.0, 0.5 - a2 / 24.0 + a2 * a2 / 720.0
+    else:
+        a = math.sqrt(a2)
+        s, c = math.sin(a) / a, (1.0 - math.cos(a)) / a2
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return np.eye(3) + s * k + c * (k @ k)
+
+
+def _ned_to_ecef(lat, lon):
+    """C_L^E of one point (columns north, east, down in E)."""
+    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+    return np.array([[-sl * co, -so, -cl * co], [-sl * so, co, -cl * so], [cl, 0.0, -sl]])
+
+
+class SlowLoop:
+    """The navigation computer's state and its SLF step.
+
+    Parameters
+    ----------
+    earth : EarthModel
+        The computer's earth model (the motion's).
+    gains : tuple of float
+        (k1 [1/s], k2 [1/s²]) of the altimeter-damped vertical channel (Appendix A).
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g of the drift model.
+    step : float [s]
+        SLF step H.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3); None solves the control's fixed point each step.
+    C_NE : ndarray, shape (3, 3)
+        Initial position matrix (N to E).
+    height : float [m]
+        Initial computed height.
+    velocity : ndarray, shape (3,) [m/s]
+        Initial computed velocity in N.
+    S : ndarray, shape (2, 3)
+        Initial spin-axis estimates S_N1, S_N2 in N.
+    """
+
+    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height,
+                 velocity, S):
+        self.earth, (self.k1, self.k2) = earth, gains
+        self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
+        self.C_NE, self.h = np.array(C_NE, float), float(height)
+        self.v, self.S = np.array(velocity, float), np.array(S, float)
+
+    def position(self, C_NE=None):
+        """Computed geodetic latitude, longitude [rad] and C_N^L of a position matrix.
+
+        Parameters
+        ----------
+        C_NE : ndarray, shape (3, 3), optional
+            Default the current one.
+
+        Returns
+        -------
+        lat, lon : float [rad]
+            Latitude and longitude.
+        C_NL : ndarray, shape (3, 3)
+            N to the NED frame at that point (a rotation about down by the wander angle).
+        """
+        C = self.C_NE if C_NE is None else C_NE
+        lat = float(np.arcsin(np.clip(-C[2, 2], -1.0, 1.0)))
+        lon = float(np.arctan2(-C[1, 2], -C[0, 2]))
+        return lat, lon, _ned_to_ecef(lat, lon).T @ C
+
+    def rates(self, C_NE, h, v):
+        """ω_IE^N, ω_EN^N [rad/s] and g^N [m/s²] at a computed position and velocity.
+
+        Parameters
+        ----------
+        C_NE : ndarray, shape (3, 3)
+            Position matrix.
+        h : float [m]
+            Height.
+        v : ndarray, shape (3,) [m/s]
+            Velocity in N.
+
+        Returns
+        -------
+        w_ie, w_en, g : ndarray, shape (3,)
+            Earth rate, free-azimuth transport rate and plumb-bob gravity in N.
+        """
+        lat, _, C_NL = self.position(C_NE)
+        w_ie = self.earth.rate * np.array([math.cos(lat), 0.0, -math.sin(lat)]) @ C_NL
+        v_l = C_NL @ v
+        r_n, r_e = self.earth.radii(lat)
+        w_en = np.array([v_l[1] / (float(r_e) + h), -v_l[0] / (float(r_n) + h), 0.0]) @ C_NL
+        w_en[2] = -w_ie[2]
+        return w_ie, w_en, np.array([0.0, 0.0, float(self.earth.gravity(lat, h))])
+
+    @staticmethod
+    def resolve(S, dv_S):
+        """``C_S^N Δv^S``: the S-frame projections resolved in N through the non-orthogonal basis.
+
+        Parameters
+        ----------
+        S : ndarray, shape (2, 3)
+            S_N1, S_N2.
+        dv_S : ndarray, shape (3,) [m/s]
+            Projections on γc1, γc2, γc1×γc2.
+
+        Returns
+        -------
+        ndarray, shape (3,) [m/s]
+            The increment in N.
+        """
+        return np.linalg.solve(np.array([S[0], S[1], _cross(S[0], S[1])]), dv_S)
+
+    def _acceleration(self, rates, v, e):
+        w_ie, w_en, g = rates
+        a = g - _cross(2.0 * w_ie + w_en, v)
+        a[2] += self.k2 * e
+        return a
+
+    def _turn_spin_axes(self, rates, f_N, dt):
+        w_ie, w_en, _ = rates
+        return self.S @ _rot(-(w_ie + w_en + self.P_g * f_N) * dt).T
+
+    def step(self, dv_S, altimeter, target):
+        """One SLF step.
+
+        Parameters
+        ----------
+        dv_S : ndarray, shape (3,) [m/s]
+            The fast loop's S-frame sum over the step.
+        altimeter : tuple of float [m]
+            Altimeter readings (true height plus bias) at the step's start and end.
+        target : float [-]
+            Readout dot product γc1·γc2 at the step's end.
+        """
+        H = self.H
+        r0 = self.rates(self.C_NE, self.h, self.v)
+        e0 = self.h - altimeter[0]
+        f0 = self.resolve(self.S, dv_S) / H
+        S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
+        dv_f = self.resolve(S_mid, dv_S)
+        v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
+        h_mid = self.h + 0.5 * H * (-self.v[2] - self.k1 * e0)
+        C_mid = self.C_NE @ _rot(0.5 * H * r0[1])
+        e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
+        rm = self.rates(C_mid, h_mid, v_mid)
+        self.S = self._turn_spin_axes(rm, dv_f / H, H)
+        self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
+        self.h = self.h + H * (-v_mid[2] - self.k1 * e_mid)
+        self.C_NE = self.C_NE @ _rot(H * rm[1])
+        self.redundant_axis(target)
+
+    def redundant_axis(self, target):
+        """Redundant-axis control: S_N2 towards ``S_N1·S_N2 = target`` (Appendix C).
+
+        Parameters
+        ----------
+        target : float [-]
+            Measured γc1·γc2.
+        """
+        if self.k_c is None:
+            self.S[1] = redundant_axis_solve(self.S[0], self.S[1], target)
+        else:
+            self.S[1] = redundant_axis_step(self.S[0], self.S[1], target, self.k_c)

@@ -1,0 +1,342 @@
+"""One MCSP trial: truth, fast and slow loops along a scenario's motion (docs/mcsp.md).
+
+:func:`simulate` runs the mechanization of :mod:`micron_cov.mcsp.truth` and
+:mod:`micron_cov.mcsp.navigator` with one set of signed errors and returns the navigation
+errors ψ, δv, δr at the output times, resolved in the true L at the true position::
+
+    expm(−[ψ×]) = T̂ Tᵀ          (TRIAD: S_N1 and the S_N1–S_N2 plane's normal, computed
+                                  in L through C_E^L C_N̂^E, against the true γ1, γ1×γ2)
+    δv^L = C_E^L (C_N̂^E v̂^N − C_L^E v^L),   δr^L = C_E^L (R̂^E − R^E)
+
+ψ so defined is the rotation of the computed spin frame: the in-plane shift of S_N2 that
+the redundant-axis control makes (a deformation, not a rotation) is not in it, as in the
+linear models (docs/sensing.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..earth import ecef_position, ecef_to_geodetic, earth_model, ned_to_ecef
+from ..models.navigation import vertical_gains
+from ..trajectory import Turntable
+from ..validation.simulation import rotation_matrix_vector, rotation_vector_matrix
+from .navigator import SlowLoop
+from .truth import TruthLoop, earth_to_inertial
+
+__all__ = ["Rates", "Trial", "simulate", "motion_of", "NAVIGATION_STATES", "DEFAULT_RATES",
+           "DEFAULT_REDUNDANT_AXIS_GAIN"]
+
+#: The nine outputs, in order (the navigation states of rms.csv).
+NAVIGATION_STATES = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
+#: k_c of Eq. (C-3) when none is given (k/(1+k) = 1/2 for orthogonal spin axes); the report gives no value.
+DEFAULT_REDUNDANT_AXIS_GAIN = 1.0
+_MAX_CHUNK = 1 << 15  # TLF steps handled at once
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Loop frequencies of the mechanization: TLF ≥ FLF ≥ SLF, integer ratios.
+
+    Parameters
+    ----------
+    tlf : float [Hz]
+        Truth loop frequency.
+    flf : float [Hz]
+        Fast loop frequency (accelerometer sampling and S-frame projection).
+    slf : float [Hz]
+        Slow loop frequency (navigation, spin-axis propagation, redundant-axis control).
+    """
+
+    tlf: float = 64.0
+    flf: float = 64.0
+    slf: float = 16.0
+
+    def __post_init__(self):
+        for name in ("tlf", "flf", "slf"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name}: expected a positive frequency, got {value!r}")
+            object.__setattr__(self, name, value)
+        for high, low in (("tlf", "flf"), ("flf", "slf")):
+            ratio = getattr(self, high) / getattr(self, low)
+            if ratio < 1 - 1e-12 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                raise ValueError(f"{high}: expected a whole multiple of {low} ({getattr(self, low):g} Hz), "
+                                 f"got {getattr(self, high):g} Hz")
+
+    @property
+    def truth_per_fast(self):
+        """TLF steps per FLF step."""
+        return int(round(self.tlf / self.flf))
+
+    @property
+    def fast_per_slow(self):
+        """FLF steps per SLF step."""
+        return int(round(self.flf / self.slf))
+
+    def scaled(self, k):
+        """Every frequency times an integer ``k`` (for the convergence checks).
+
+        Parameters
+        ----------
+        k : int
+            Factor.
+
+        Returns
+        -------
+        Rates
+            ``Rates(k tlf, k flf, k slf)``.
+        """
+        return Rates(k * self.tlf, k * self.flf, k * self.slf)
+
+
+DEFAULT_RATES = Rates()
+
+
+@dataclass(frozen=True)
+class Trial:
+    """Signed navigation errors of one trial.
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,) [s]
+        Output times.
+    errors : ndarray, shape (n, 9) [rad, m/s, m]
+        ψ (N, E, D), δv, δr in the true L (:data:`NAVIGATION_STATES`).
+    rates : Rates
+        The loop frequencies used.
+    inputs : TrialErrors
+        The injected errors.
+    """
+
+    times: np.ndarray
+    errors: np.ndarray
+    rates: Rates
+    inputs: object
+
+
+def motion_of(scenario):
+    """The true motion and mount of a scenario (a resting turntable for the laboratory).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Moving (its ``trajectory``, ``C_MB``) or stationary (latitude, ``C_ML``, duration).
+
+    Returns
+    -------
+    motion : Motion
+        The true motion; the laboratory is a table at rest at longitude 0 (B = L), on the
+        sphere of the scenario's constants.
+    C_MB : ndarray, shape (3, 3)
+        Case frame M in B (the laboratory's C_ML).
+    """
+    if scenario.moving:
+        c_mb = np.eye(3) if scenario.C_MB is None else np.asarray(scenario.C_MB, float)
+        return scenario.trajectory, c_mb
+    earth = earth_model("sphere", scenario.constants)
+    return Turntable(scenario.latitude, 0.0, 0.0, scenario.duration, earth=earth), np.asarray(scenario.C_ML, float)
+
+
+def _gains(scenario, motion):
+    """k1, k2 of the vertical channel at the start point (ω_s² = g(h0)/(√(R_N R_E) + h0))."""
+    s0 = motion.state(0.0)
+    r_n, r_e = motion.earth.radii(s0.latitude)
+    g0 = float(motion.earth.gravity(s0.latitude, s0.altitude))
+    ws = np.sqrt(g0 / (np.sqrt(r_n * r_e) + float(s0.altitude)))
+    return vertical_gains(scenario.tau_vertical, scenario.zeta, ws)
+
+
+def _triad(a, b):
+    """Orthonormal frame (columns) from a primary vector and the normal of the (a, b) plane."""
+    u1 = a / np.linalg.norm(a)
+    u3 = np.cross(a, b)
+    u3 /= np.linalg.norm(u3)
+    return np.column_stack([u1, np.cross(u3, u1), u3])
+
+
+def _initial(motion, errors, gammas_L, earth):
+    """The computer's position matrix, height, velocity and spin axes at t = 0 carrying the errors."""
+    s0 = motion.state(0.0)
+    C_LE = ned_to_ecef(s0.latitude, s0.longitude)
+    r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + C_LE @ errors.dr0
+    lat, lon, h = ecef_to_geodetic(earth, r)
+    C_NE = ned_to_ecef(lat, lon)
+    to_n = C_NE.T @ C_LE
+    tilt = rotation_vector_matrix(-errors.psi0)
+    S = np.array([to_n @ tilt @ (g / np.linalg.norm(g)) for g in gammas_L])
+    return C_NE, float(h), to_n @ (s0.velocity + errors.dv0), S
+
+
+def navigation_errors(earth, truth, gamma_L, C_NE, h, v, S):
+    """ψ, δv, δr (9,) of the computer's state against one true state.
+
+    Parameters
+    ----------
+    earth : EarthModel
+        Earth model.
+    truth : KinematicState
+        True state at one time.
+    gamma_L : ndarray, shape (2, 3)
+        True spin axes in L.
+    C_NE : ndarray, shape (3, 3)
+        Computed position matrix.
+    h : float [m]
+        Computed height.
+    v : ndarray, shape (3,) [m/s]
+        Computed velocity in N.
+    S : ndarray, shape (2, 3)
+        Computed spin axes in N.
+
+    Returns
+    -------
+    ndarray, shape (9,) [rad, m/s, m]
+        The errors in the true L.
+    """
+    C_LE = ned_to_ecef(truth.latitude, truth.longitude)
+    to_l = C_LE.T @ C_NE
+    s = S @ to_l.T
+    rot = _triad(s[0], s[1]) @ _triad(gamma_L[0], gamma_L[1]).T
+    out = np.empty(9)
+    out[0:3] = -rotation_matrix_vector(rot)
+    out[3:6] = to_l @ v - truth.velocity
+    lat = float(np.arcsin(np.clip(-C_NE[2, 2], -1.0, 1.0)))
+    lon = float(np.arctan2(-C_NE[1, 2], -C_NE[0, 2]))
+    r_hat = ecef_position(earth, lat, lon, h)
+    out[6:9] = C_LE.T @ (r_hat - ecef_position(earth, truth.latitude, truth.longitude, truth.altitude))
+    return out
+
+
+__all__ += ["navigation_errors"]
+
+
+def _output_nodes(times, slow_step, duration):
+    """SLF node index of each output time (they must lie on the SLF grid)."""
+    times = np.asarray(times, float)
+    idx = np.rint(times / slow_step).astype(int)
+    if (np.any(np.abs(idx * slow_step - times) > 1e-9 * max(1.0, float(np.max(times)))) or np.any(np.diff(idx) < 0)
+            or np.any(idx < 0)):
+        raise ValueError(f"output times must be increasing whole multiples of the slow-loop step {slow_step:g} s")
+    if idx.max() * slow_step > duration * (1 + 1e-12):
+        raise ValueError(f"output times must lie within the motion's {duration:g} s")
+    return idx
+
+
+def _markov(scenario, rng):
+    """(β_drift, σ_drift, β_acc, σ_acc, rng) of the two Markov processes."""
+    betas = []
+    for key in ("random_drift", "accelerometer.random"):
+        tau = np.asarray(scenario.correlation_times.get(key, np.full(3, np.inf)), float)
+        betas.append(np.where(np.isfinite(tau) & (tau > 0), 1.0 / np.where(tau > 0, tau, 1.0), 0.0))
+    sig = [np.asarray(scenario.errors.get(k, np.zeros(3)), float) for k in ("random_drift", "accelerometer.random")]
+    return betas[0], sig[0], betas[1], sig[1], rng
+
+
+def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
+             noise_seed=None):
+    """One trial of the direct simulation of the MICRON mechanization.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Motion (or laboratory), mount, spin axes (L at t = 0), vertical channel, P_g, Markov
+        correlation times and σ (the σ only drive the Markov noise when ``noise_seed`` is given).
+    errors : TrialErrors
+        Signed error values.
+    times : array_like, optional [s]
+        Output times, whole multiples of the SLF step; default the scenario's output times.
+    rates : Rates
+        Loop frequencies.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3); None solves the redundant-axis fixed point every SLF step.
+    noise_seed : int or numpy.random.SeedSequence, optional
+        Drives the random drift and accelerometer random error (exact discrete Markov noise at
+        the TLF); None lets them decay from their initial values.
+
+    Returns
+    -------
+    Trial
+        The error histories at the output times.
+
+    Raises
+    ------
+    ValueError
+        For output times off the SLF grid or beyond the motion.
+    """
+    motion, C_MB = motion_of(scenario)
+    earth = motion.earth
+    times = scenario.output_times() if times is None else np.asarray(times, float)
+    H = 1.0 / rates.slf
+    idx = _output_nodes(times, H, motion.duration)
+    per_slow = rates.truth_per_fast * rates.fast_per_slow
+    rng = None if noise_seed is None else np.random.default_rng(noise_seed)
+    truth = TruthLoop(motion, C_MB, (scenario.gamma1, scenario.gamma2), errors, scenario.mass_unbalance_coefficient,
+                      _markov(scenario, rng), 1.0 / rates.tlf, rates.truth_per_fast)
+    C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
+    nav = SlowLoop(earth, _gains(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
+                   C_NE, h, v, S)
+    want = {}
+    for j, k in enumerate(idx):
+        want.setdefault(int(k), []).append(j)
+    out = np.empty((len(times), 9))
+    n_slow = int(idx.max())
+    chunk = max(1, _MAX_CHUNK // per_slow)
+    k = 0
+    target, alt, gammas = _start_readouts(truth, errors)
+    nav.redundant_axis(target)  # the computer's initial alignment meets the measured angle
+    _record(want, 0, out, earth, motion, truth, gammas, nav)
+    while k < n_slow:
+        m = min(chunk, n_slow - k)
+        _, dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)
+        f = rates.fast_per_slow
+        dv_slow = dv_S.reshape(m, f, 3).sum(axis=1)
+        targets = np.sum(readouts[0] * readouts[1], axis=1)[::f]
+        heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude + errors.alt_bias
+        for i in range(m):
+            nav.step(dv_slow[i], (heights[i], heights[i + 1]), targets[i + 1])
+            _record(want, k + i + 1, out, earth, motion, truth, gammas[:, (i + 1) * f], nav)
+        k += m
+    return Trial(times, out, rates, errors)
+
+
+def _start_readouts(truth, errors):
+    """Readout dot product, altitude and true spin axes (I) at t = 0."""
+    s0 = truth.motion.state(0.0)
+    C_MI = (ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ truth.C_MB)
+    g = [(1.0 + a) * (C_MI.T @ x) for a, x in zip((errors.aro1, errors.aro2), truth.gamma)]
+    return float(g[0] @ g[1]), float(s0.altitude), truth.gamma.copy()
+
+
+def _record(want, k, out, earth, motion, truth, gamma_I, nav):
+    """Errors at SLF node k into the rows of ``out`` that want it."""
+    rows = want.get(k)
+    if not rows:
+        return
+    t = min(k * nav.H, motion.duration)
+    state = motion.state(t)
+    C_IL = (earth_to_inertial(np.array([earth.rate * t]))[0] @ ned_to_ecef(state.latitude, state.longitude)).T
+    e = navigation_errors(earth, state, gamma_I @ C_IL.T, nav.C_NE, nav.h, nav.v, nav.S)
+    for j in rows:
+        out[j] = e
+
+
+def with_rates(scenario_rates):
+    """:class:`Rates` from a ``(tlf, flf, slf)`` mapping (the scenario's ``simulation`` block).
+
+    Parameters
+    ----------
+    scenario_rates : mapping
+        ``{"tlf": Hz, "flf": Hz, "slf": Hz}``; missing keys take the defaults.
+
+    Returns
+    -------
+    Rates
+        The loop frequencies.
+    """
+    return dataclasses.replace(DEFAULT_RATES, **dict(scenario_rates))
+
+
+__all__ += ["with_rates"]

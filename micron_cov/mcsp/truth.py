@@ -1,0 +1,265 @@
+"""Truth loop and fast loop of the MCSP (docs/mcsp.md, "Truth loop", "Fast loop").
+
+Truth loop (TLF, step h_T). The motion's ``state(t)`` gives the true position, velocity,
+attitude C_B^L, f^B at every TLF node. The case attitude in inertial space is
+``C_M^I = C_E^I(t) C_L^E(φ, λ) C_B^L C_M^B`` (I = E at t = 0, ``C_E^I = R_z(Ωt)``). The two
+rotor spin axes γ_i^I are inertially fixed except for their residual drift::
+
+    γ̇_i^I = w_i × γ_i^I,   w_i = C_M^I (ε_Bi^M − (P_g + δP_g) f^M) + C_L^I ε_r^L
+
+integrated per TLF step as an exact rotation by ``θ = h_T (w(t_j) + w(t_{j+1}⁻))/2`` (second
+order). The ARO readouts are ``γc_i^M = (I + diag(δC_i)) C_I^M γ_i^I`` (Eq. 3.3-2, not
+renormalised). The accelerometers measure ``f̃^M = f^M + ∇_b + ∇_r + K f^M``.
+
+Fast loop (FLF, step h_F = r_TF h_T). Each FLF interval's accelerometer increment
+``Δv^M = Σ h_T (f̃^M(t_j) + f̃^M(t_{j+1}⁻))/2`` (trapezoid over the TLF samples) is projected
+on the S frame of the readouts, ``Δv^S = ½(Γc(t_k) + Γc(t_{k+1})) Δv^M`` with
+``Γc = [γc1; γc2; γc1×γc2]`` (Eq. 3.2-6); the slow loop receives their sum over its
+interval. Rates and specific force may jump at a segment boundary: a step that ends on one
+takes the left limit (``state`` 1e-9 s earlier).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..earth import ned_to_ecef
+
+__all__ = ["TruthLoop", "SlowInputs", "rotation_matrices", "cumulative_rotate", "earth_to_inertial"]
+
+
+def _skew(v):
+    z = np.zeros(v.shape[:-1])
+    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1), np.stack([v[..., 2], z, -v[..., 0]], -1),
+                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+
+
+def rotation_matrices(theta):
+    """expm([θ×]) by Rodrigues for rows of θ.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (..., 3) [rad]
+        Rotation vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        Rotation matrices.
+    """
+    theta = np.asarray(theta, float)
+    a2 = np.sum(theta * theta, axis=-1)
+    a = np.sqrt(a2)
+    small = a < 1e-4
+    safe = np.where(small, 1.0, a)
+    s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
+    c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
+    k = _skew(theta)
+    return np.eye(3) + s[..., None, None] * k + c[..., None, None] * (k @ k)
+
+
+def cumulative_rotate(rotations, vector):
+    """``[x_0, R_0 x_0, R_1 R_0 x_0, …]``: a vector carried through a sequence of rotations.
+
+    Two-level scan (prefix products inside blocks of ~√n, then across blocks), so the
+    Python loops run about 2√n times over batched 3×3 products.
+
+    Parameters
+    ----------
+    rotations : ndarray, shape (n, 3, 3)
+        R_0 … R_{n−1}.
+    vector : ndarray, shape (3,)
+        x_0.
+
+    Returns
+    -------
+    ndarray, shape (n + 1, 3)
+        The vector after 0 … n rotations.
+    """
+    n = len(rotations)
+    out = np.empty((n + 1, 3))
+    out[0] = vector
+    if n == 0:
+        return out
+    b = max(1, int(np.ceil(np.sqrt(n))))
+    m = -(-n // b)
+    pad = np.broadcast_to(np.eye(3), (m * b - n, 3, 3))
+    blocks = np.concatenate([rotations, pad]).reshape(m, b, 3, 3)
+    prefix = np.empty_like(blocks)
+    prefix[:, 0] = blocks[:, 0]
+    for i in range(1, b):
+        prefix[:, i] = blocks[:, i] @ prefix[:, i - 1]
+    starts = np.empty((m, 3))
+    starts[0] = vector
+    for j in range(1, m):
+        starts[j] = prefix[j - 1, -1] @ starts[j - 1]
+    carried = np.einsum("mbij,mj->mbi", prefix, starts).reshape(m * b, 3)
+    out[1:] = carried[:n]
+    return out
+
+
+def earth_to_inertial(angle):
+    """C_E^I = R_z(Ωt) for earth angles Ωt.
+
+    Parameters
+    ----------
+    angle : ndarray, shape (n,) [rad]
+        Ωt.
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+        Earth-to-inertial rotations (I = E at t = 0).
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros(np.shape(angle) + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
+    return out
+
+
+def _left_limits(motion, t):
+    """The true state at step ends, the left limit where a segment boundary falls on one."""
+    t = np.minimum(np.asarray(t, float), motion.duration)
+    inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
+    if inner.size:
+        on = np.any(np.abs(t[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1)
+        t = np.where(on, t - 1e-9, t)
+    return motion.state(t)
+
+
+@dataclass
+class SlowInputs:
+    """What the truth and fast loops hand the slow loop for a run of SLF intervals.
+
+    Parameters
+    ----------
+    dv_S : ndarray, shape (n, 3) [m/s]
+        Integrated S-frame projections of each SLF interval.
+    target : ndarray, shape (n + 1,) [-]
+        Readout dot product γc1·γc2 at the SLF nodes.
+    altitude : ndarray, shape (n + 1,) [m]
+        True altitude at the SLF nodes.
+    gamma_I : ndarray, shape (2, n + 1, 3) [-]
+        True spin axes in I at the SLF nodes.
+    """
+
+    dv_S: np.ndarray
+    target: np.ndarray
+    altitude: np.ndarray
+    gamma_I: np.ndarray
+
+
+class TruthLoop:
+    """True motion, spin axes, readouts and accelerometers; the fast loop's projections.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion.
+    C_MB : ndarray, shape (3, 3)
+        Case frame M in the body B.
+    gammas_L : tuple of ndarray, shape (3,)
+        Spin axes in L at t = 0 (normalised here).
+    errors : TrialErrors
+        Signed errors.
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g (the part the computer compensates).
+    markov : tuple
+        ``(beta_drift (3,), sigma_drift (3,), beta_acc (3,), sigma_acc (3,), rng or None)``: the
+        random drift (L) and accelerometer random error (M), first-order Markov processes sampled
+        exactly at the TLF; with ``rng`` None they decay from their initial values without noise.
+    truth_step : float [s]
+        h_T.
+    per_fast : int
+        TLF steps per FLF step.
+    """
+
+    def __init__(self, motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, truth_step, per_fast):
+        self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
+        self.h, self.per_fast = float(truth_step), int(per_fast)
+        self.P_g = float(mass_unbalance_coefficient)
+        self.rate = motion.earth.rate
+        s0 = motion.state(0.0)
+        C_LI = ned_to_ecef(s0.latitude, s0.longitude)
+        self.gamma = np.array([C_LI @ (g / np.linalg.norm(g)) for g in gammas_L])
+        self.beta_d, self.sig_d, self.beta_a, self.sig_a, self.rng = markov
+        self.drift_r, self.acc_r = errors.random_drift.copy(), errors.acc_random.copy()
+
+    def _markov(self, n, x, beta, sigma):
+        """n + 1 exact samples of a first-order Markov process starting at x (and the last)."""
+        a = np.exp(-np.asarray(beta, float) * self.h)
+        out = np.empty((n + 1, 3))
+        out[0] = x
+        noise = np.zeros((n, 3))
+        if self.rng is not None:
+            noise = self.rng.standard_normal((n, 3)) * np.asarray(sigma, float) * np.sqrt(1.0 - a * a)
+        for j in range(n):
+            out[j + 1] = a * out[j] + noise[j]
+        return out
+
+    def _frames(self, state, t):
+        """C_M^I and C_L^I at the given states."""
+        C_LI = earth_to_inertial(self.rate * t) @ ned_to_ecef(state.latitude, state.longitude)
+        return C_LI @ state.C_BL @ self.C_MB, C_LI
+
+    def _sensed(self, state, acc_r):
+        """f^M and the accelerometer outputs f̃^M."""
+        f_M = state.specific_force_body @ self.C_MB
+        return f_M, f_M + self.e.acc_bias + acc_r + self.e.acc_scale * f_M
+
+    def _drift_rates(self, C_MI, C_LI, f_M, drift_r):
+        """The rotors' inertial drift rates w_1, w_2 (n, 3) each."""
+        common = -(self.P_g + self.e.mass_unbalance) * f_M
+        out = []
+        for bias in (self.e.bias_drift1, self.e.bias_drift2):
+            out.append(np.einsum("nij,nj->ni", C_MI, bias + common) + np.einsum("nij,nj->ni", C_LI, drift_r))
+        return out
+
+    def run(self, j0, n):
+        """Advance over TLF steps j0 … j0 + n (n a multiple of the TLF steps per SLF step).
+
+        Parameters
+        ----------
+        j0 : int
+            Index of the first TLF node.
+        n : int
+            Number of TLF steps.
+
+        Returns
+        -------
+        dv_M : ndarray, shape (n / per_fast, 3) [m/s]
+            Accelerometer increments of each FLF interval.
+        dv_S : ndarray, shape (n / per_fast, 3) [m/s]
+            Their projections on the S frame.
+        readouts : ndarray, shape (2, n / per_fast + 1, 3) [-]
+            γc_1^M, γc_2^M at the FLF nodes.
+        gamma : ndarray, shape (2, n / per_fast + 1, 3) [-]
+            True spin axes in I at the FLF nodes.
+        """
+        t = self.h * np.arange(j0, j0 + n + 1)
+        right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
+        left = _left_limits(self.motion, t[1:])
+        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
+        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
+        self.acc_r, self.drift_r = acc_r[-1].copy(), drift_r[-1].copy()
+        C_MI_r, C_LI_r = self._frames(right, t[:-1])
+        C_MI_l, C_LI_l = self._frames(left, t[1:])
+        f_r, fs_r = self._sensed(right, acc_r[:-1])
+        f_l, fs_l = self._sensed(left, acc_r[1:])
+        w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:-1])
+        w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[1:])
+        C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])  # attitude is continuous: node values
+        gammas = np.array([cumulative_rotate(rotation_matrices(0.5 * self.h * (a + b)), g)
+                           for a, b, g in zip(w_r, w_l, self.gamma)])
+        self.gamma = gammas[:, -1].copy()
+        k = self.per_fast
+        gammas = gammas[:, ::k]
+        C_MI = C_MI[::k]
+        dv_M = (0.5 * self.h * (fs_r + fs_l)).reshape(-1, k, 3).sum(axis=1)
+        readouts = np.einsum("nji,snj->sni", C_MI, gammas)  # γ^M = C_I^M γ^I
+        readouts = readouts * (1.0 + np.stack([self.e.aro1, self.e.aro2]))[:, None, :]
+        basis = np.stack([readouts[0], readouts[1], np.cross(readouts[0], readouts[1])], axis=1)  # (m+1, 3, 3)
+        dv_S = np.einsum("nij,nj->ni", 0.5 * (basis[:-1] + basis[1:]), dv_M)
+        return dv_M, dv_S, readouts, gammas
