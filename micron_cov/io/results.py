@@ -701,3 +701,103 @@ def write_montecarlo_summary(path, result):
     with open(path, "w") as fh:
         json.dump(montecarlo_summary(result), fh, indent=2)
         fh.write("\n")
+
+
+# --- the direct simulation (micron-cov simulate) -----------------------------------------------
+__all__ += ["errors_table", "write_errors_csv", "simulation_summary", "write_simulation_summary"]
+
+
+def errors_table(trial, states):
+    """Header and rows of ``errors.csv``: signed navigation errors, the columns of ``rms.csv``.
+
+    Parameters
+    ----------
+    trial : Trial
+        One MCSP trial (:func:`micron_cov.mcsp.simulate`).
+    states : sequence of StateInfo
+        The nine navigation states with their display units (:func:`micron_cov.states.nav_states`).
+
+    Returns
+    -------
+    header : list of str
+        ``t [s]`` then ``STATE [UNIT]``.
+    data : ndarray, shape (N, 10)
+        Time [s] and the signed errors in display units.
+    """
+    header = ["t [s]"] + [f"{s.name} [{s.unit}]" for s in states]
+    factors = np.array([display_factor(s.unit) for s in states])
+    return header, np.column_stack([trial.times, trial.errors / factors])
+
+
+def write_errors_csv(path, trial, states):
+    """Write ``errors.csv`` (:func:`errors_table`).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    trial : Trial
+        One MCSP trial.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    """
+    write_csv(path, *errors_table(trial, states))
+
+
+def simulation_summary(trial, scenario, states, seed=None):
+    """Contents of the ``summary.json`` of ``micron-cov simulate``.
+
+    Parameters
+    ----------
+    trial : Trial
+        One MCSP trial.
+    scenario : Scenario
+        Its scenario.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    seed : int, optional
+        Seed the errors were drawn with (None: none drawn).
+
+    Returns
+    -------
+    dict
+        Name, loop frequencies [Hz], seed, final time, terminal and maximum absolute errors (SI)
+        with the time of each maximum, display units and the run log.
+    """
+    names = [s.name for s in states]
+    err = np.asarray(trial.errors, float)
+    peak = np.argmax(np.abs(err), axis=0)
+    return {
+        "name": scenario.name,
+        "rates_hz": {"tlf": trial.rates.tlf, "flf": trial.rates.flf, "slf": trial.rates.slf},
+        "seed": seed,
+        "t_final_s": float(trial.times[-1]),
+        "n_outputs": int(trial.times.size),
+        "terminal_error_si": {n: float(err[-1, j]) for j, n in enumerate(names)},
+        "max_abs_error_si": {n: float(abs(err[peak[j], j])) for j, n in enumerate(names)},
+        "max_abs_error_time_s": {n: float(trial.times[peak[j]]) for j, n in enumerate(names)},
+        "display_units": {s.name: s.unit for s in states},
+        "run": {"version": __version__, "scenario": scenario.source, "inputs_sha256": inputs_hash(scenario),
+                "python": platform.python_version(), "numpy": np.__version__},
+    }
+
+
+def write_simulation_summary(path, trial, scenario, states, seed=None):
+    """Write the ``summary.json`` of ``micron-cov simulate`` (:func:`simulation_summary`, indented).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    trial : Trial
+        One MCSP trial.
+    scenario : Scenario
+        Its scenario.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    seed : int, optional
+        Seed the errors were drawn with.
+    """
+    with open(path, "w") as fh:
+        json.dump(simulation_summary(trial, scenario, states, seed), fh, indent=2, default=_json_default)
+        fh.write("\n")

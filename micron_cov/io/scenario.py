@@ -164,6 +164,47 @@ TRAJECTORY = Section(
 #: The kind of motion each key of :data:`TRAJECTORY` describes.
 MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable", "scorsby": "scorsby"}
 
+# --- the simulation block: loop frequencies of the direct simulation (micron_cov.mcsp) --------------
+SIMULATION = Section({"tlf": PositiveNumber(), "flf": PositiveNumber(), "slf": PositiveNumber()})
+"""The ``simulation`` block: truth, fast and slow loop frequencies [Hz] of ``micron-cov simulate``."""
+#: Loop frequencies [Hz] when the block (or a key) is absent (docs/mcsp.md).
+SIMULATION_DEFAULTS = {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
+
+
+def simulation_rates(block):
+    """Checked loop frequencies of a walked ``simulation`` block: TLF ≥ FLF ≥ SLF, integer ratios.
+
+    Parameters
+    ----------
+    block : mapping
+        ``{"tlf": Hz, "flf": Hz, "slf": Hz}`` (numbers, as :data:`SIMULATION` converts them);
+        missing keys take :data:`SIMULATION_DEFAULTS`.
+
+    Returns
+    -------
+    dict
+        ``{"tlf", "flf", "slf"}`` [Hz].
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``simulation.tlf`` or ``simulation.flf`` when it is below, or not a whole
+        multiple of, the next slower loop.
+    """
+    rates = dict(SIMULATION_DEFAULTS, **dict(block))
+    for high, low in (("tlf", "flf"), ("flf", "slf")):
+        ratio = rates[high] / rates[low]
+        if ratio < 1.0 - 1e-12:
+            raise ScenarioError(f"simulation.{high}", f"expected at least simulation.{low} ({rates[low]:g} Hz), "
+                                                      f"got {rates[high]:g} Hz")
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ScenarioError(f"simulation.{high}", f"expected a whole multiple of simulation.{low} "
+                                                      f"({rates[low]:g} Hz), got {rates[high]:g} Hz")
+    return rates
+
+
+__all__ += ["SIMULATION", "SIMULATION_DEFAULTS", "simulation_rates"]
+
 SCHEMA = Section(
     {
         "name": Text(),
@@ -187,6 +228,7 @@ SCHEMA = Section(
         "errors": ERRORS,
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
+        "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
     }
 )
 """Every key of a scenario file, the kind of its value, and whether it is required."""
@@ -495,6 +537,7 @@ def _build(values, document, source, notes, base_dir=None):
     """The Scenario from walked ``values`` (checks that involve several values happen here)."""
     model = values.get("model", DEFAULTS["model"])
     constants = Constants(**values.get("constants", {}))
+    simulation_rates(values.get("simulation", {}))  # checked here so that every command refuses bad rates
     if "trajectory" in values:
         place = _moving(values, constants, document, base_dir, notes)
     else:

@@ -28,7 +28,7 @@ from .navigator import SlowLoop
 from .truth import TruthLoop, earth_to_inertial
 
 __all__ = ["Rates", "Trial", "simulate", "motion_of", "NAVIGATION_STATES", "DEFAULT_RATES",
-           "DEFAULT_REDUNDANT_AXIS_GAIN"]
+           "DEFAULT_REDUNDANT_AXIS_GAIN", "output_nodes"]
 
 #: The nine outputs, in order (the navigation states of rms.csv).
 NAVIGATION_STATES = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
@@ -213,8 +213,28 @@ def navigation_errors(earth, truth, gamma_L, C_NE, h, v, S):
 __all__ += ["navigation_errors"]
 
 
-def _output_nodes(times, slow_step, duration):
-    """SLF node index of each output time (they must lie on the SLF grid)."""
+def output_nodes(times, slow_step, duration):
+    """SLF node index of each output time.
+
+    Parameters
+    ----------
+    times : array_like [s]
+        Output times.
+    slow_step : float [s]
+        SLF step.
+    duration : float [s]
+        Length of the motion.
+
+    Returns
+    -------
+    ndarray of int
+        Node indices.
+
+    Raises
+    ------
+    ValueError
+        For times off the SLF grid, decreasing, negative or beyond the motion.
+    """
     times = np.asarray(times, float)
     idx = np.rint(times / slow_step).astype(int)
     if (np.any(np.abs(idx * slow_step - times) > 1e-9 * max(1.0, float(np.max(times)))) or np.any(np.diff(idx) < 0)
@@ -270,7 +290,7 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
     H = 1.0 / rates.slf
-    idx = _output_nodes(times, H, motion.duration)
+    idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
     truth = TruthLoop(motion, C_MB, (scenario.gamma1, scenario.gamma2), errors, scenario.mass_unbalance_coefficient,
