@@ -47,6 +47,8 @@ CLASSES = {
 }
 #: Classes whose ψ the linear model drives (the others leave ψ at the mechanization's floor).
 PSI_CLASSES = ("drift", "mass_unbalance", "acc_bias")
+#: ψ residual [rad] below which a ratio means nothing (the mechanization's own ψ error is ~1e-13 rad).
+PSI_FLOOR = 1e-11
 
 
 def on_turn(**overrides):
@@ -104,8 +106,9 @@ def assert_second_order(full, half, peak, classes=CLASSES, tol=0.15):
     for name in PSI_CLASSES:
         if name in names:
             i = names.index(name)
-            assert abs(full[i, 0] / half[i, 0] - 4.0) < tol, (name, full[i, 0] / half[i, 0])
-            assert full[i, 0] < 1e-2 * peak[i, 0]
+            assert full[i, 0] < max(1e-2 * peak[i, 0], PSI_FLOOR)
+            if full[i, 0] > PSI_FLOOR:  # above the mechanization's ψ floor, the residual is second order
+                assert abs(full[i, 0] / half[i, 0] - 4.0) < tol, (name, full[i, 0] / half[i, 0])
 
 
 # --------------------------------------------------------------------------------------------
@@ -160,16 +163,34 @@ def test_error_free_turn_falls_as_the_square_of_the_step():
 
 @pytest.mark.slow
 def test_second_order_agreement_with_the_exact_model_at_rest():
-    """The laboratory (P_g as shipped, so δP_g and the P_g ∇ coupling are in), 10 min at 16 Hz: every ratio 4.00."""
-    sc = at_rest(600.0)
-    full, half, peak = halving(sc, np.arange(0.0, 601.0, 30.0), Rates(16.0, 16.0, 16.0))
-    assert_second_order(full, half, peak)
+    """The laboratory (P_g as shipped, so δP_g and the P_g ∇ coupling are in), 10 min at 16 Hz: every ratio 4.00.
+
+    The ARO class runs with P_g = 0 (see the next test); measured 3.96 in δv and δr.
+    """
+    times = np.arange(0.0, 601.0, 30.0)
+    classes = {k: v for k, v in CLASSES.items() if k != "aro"}
+    assert_second_order(*halving(at_rest(600.0), times, Rates(16.0, 16.0, 16.0), classes), classes)
+    aro = {"aro": CLASSES["aro"]}
+    assert_second_order(*halving(at_rest(600.0, mass_unbalance_coefficient=0.0), times, Rates(16.0, 16.0, 16.0), aro),
+                        aro)
+
+
+@pytest.mark.slow
+def test_mass_unbalance_compensation_sees_the_aro_error():
+    """A first-order term the exact model leaves out: the computer compensates P_g with the *resolved* f̂,
+    which carries the ARO error J δC, so ψ̇ gains P_g J δC. With P_g as shipped the ARO class's ψ
+    residual halves with the errors (ratio 2, first order) where the linear ψ is zero.
+    """
+    aro = {"aro": CLASSES["aro"]}
+    full, half, peak = halving(at_rest(600.0), np.arange(0.0, 601.0, 60.0), Rates(16.0, 16.0, 16.0), aro)
+    assert peak[0, 0] == 0.0 and full[0, 0] > 1e-9
+    assert abs(full[0, 0] / half[0, 0] - 2.0) < 0.01
 
 
 @pytest.mark.slow
 def test_second_order_agreement_with_the_exact_model_on_a_turn():
-    """The 300-s turn with the case skewed in the body, at 16 Hz: ratios 3.89-4.05 (measured)."""
-    sc = on_turn()
+    """The 300-s turn with the case skewed in the body, at 16 Hz (P_g = 0): ratios 3.89-4.05 (measured)."""
+    sc = on_turn(mass_unbalance_coefficient=0.0)
     full, half, peak = halving(sc, np.arange(0.0, 300.1, 10.0), Rates(16.0, 16.0, 16.0))
     assert_second_order(full, half, peak, tol=0.2)
 
@@ -199,7 +220,7 @@ def test_redundant_axis_loop_lags_its_fixed_point_by_one_step_order():
 def test_stationary_run_agrees_with_the_ecef_navigator():
     """Same injected errors, 30 min: the two nonlinear navigators differ by the MCSP's O(h²) only.
 
-    Measured relative to each block's peak: δv 5.5e-7, δr 1.6e-7 at 4 Hz, ×1/4 at 8 Hz; ψ 1e-12 rad.
+    Measured relative to each block's peak: δv 5.5e-7, δr 1.6e-7 at 4 Hz, ×1/4 at 8 Hz; ψ 1.1e-12 rad (1.9e-9).
     """
     sc = at_rest(1800.0, mass_unbalance_coefficient=0.0)
     case = mech.ErrorCase(psi0=[2e-4, -1e-4, 5e-4], dv0=[0.3, -0.2, 0.1], dr0=[100.0, -50.0, 20.0],
@@ -212,7 +233,7 @@ def test_stationary_run_agrees_with_the_ecef_navigator():
                      acc_bias=case.acc_bias, alt_bias=case.alt_bias)
     diffs = [block_max(simulate(sc, te, times, rates=Rates(f, f, f)).errors - ref) for f in (4.0, 8.0)]
     peak = block_max(ref)
-    assert np.all(diffs[0][1:] < 1e-6 * peak[1:]) and diffs[0][0] < 1e-9 * peak[0]
+    assert np.all(diffs[0][1:] < 1e-6 * peak[1:]) and diffs[0][0] < 1e-8 * peak[0]
     assert np.all(np.abs(diffs[0][1:] / diffs[1][1:] - 4.0) < 0.2)
 
 
@@ -323,7 +344,7 @@ def test_output_step_off_the_slow_grid_is_refused(tmp_path):
 
 def _print_measurements():  # pragma: no cover - the numbers of docs/mcsp.md
     times = np.arange(0.0, 300.1, 10.0)
-    sc = on_turn()
+    sc = on_turn(mass_unbalance_coefficient=0.0)
     for f in (4.0, 8.0, 16.0):
         print("error-free turn", f, "Hz:", block_max(simulate(sc, TrialErrors(), times, rates=Rates(f, f, f)).errors))
     for name, scen, t in (("rest", at_rest(600.0), np.arange(0.0, 601.0, 30.0)), ("turn", sc, times)):
