@@ -189,6 +189,8 @@ class TruthLoop:
 
     def _markov(self, n, x, beta, sigma):
         """n + 1 exact samples of a first-order Markov process starting at x (and the last)."""
+        if self.rng is None and not np.any(x):
+            return np.zeros((n + 1, 3))  # no initial value and no noise: the process stays zero
         a = np.exp(-np.asarray(beta, float) * self.h)
         out = np.empty((n + 1, 3))
         out[0] = x
