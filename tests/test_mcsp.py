@@ -85,7 +85,7 @@ def linear_response(scenario, errors, times):
 
 
 def halving(scenario, times, rates, classes=CLASSES):
-    """Residual |trial − error-free trial − Φ x0| per class and block at full and half size, and the linear peaks."""
+    """Residual |trial − error-free trial − Φ x0| per class and block, full and half size; the linear peaks."""
     lin = linear_response(scenario, classes.values(), times)
     zero = simulate(scenario, TrialErrors(), times, rates=rates, redundant_axis_gain=None).errors
     full, half = [], []

@@ -61,7 +61,8 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
 
     seed = _seed(seed_text)
     if str(trials_text).strip() != "1":
-        fail(f"--trials: only one trial is available (ensembles are not implemented yet), got {shorten(repr(trials_text))}")
+        fail(f"--trials: only one trial is available (ensembles are not implemented yet), "
+             f"got {shorten(repr(trials_text))}")
     scenario = load_scenario(scenario_file)
     rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
     times = scenario.output_times()
