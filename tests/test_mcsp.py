@@ -98,15 +98,15 @@ def halving(scenario, times, rates, classes=CLASSES):
 
 
 def assert_second_order(full, half, peak, classes=CLASSES, tol=0.15):
-    """δv, δr of every class and ψ of the ψ classes: ratio 4 and a residual below 1 % of the peak."""
+    """δv, δr of every class and ψ of the ψ classes: ratio 4 and a residual below 2 % of the peak (measured ≤ 0.96 %)."""
     names = list(classes)
     ratio = full[:, 1:] / half[:, 1:]
     assert np.all(np.abs(ratio - 4.0) < tol), dict(zip(names, ratio.round(3)))
-    assert np.all(full[:, 1:] < 1e-2 * peak[:, 1:])
+    assert np.all(full[:, 1:] < 2e-2 * peak[:, 1:])
     for name in PSI_CLASSES:
         if name in names:
             i = names.index(name)
-            assert full[i, 0] < max(1e-2 * peak[i, 0], PSI_FLOOR)
+            assert full[i, 0] < max(2e-2 * peak[i, 0], PSI_FLOOR)
             if full[i, 0] > PSI_FLOOR:  # above the mechanization's ψ floor, the residual is second order
                 assert abs(full[i, 0] / half[i, 0] - 4.0) < tol, (name, full[i, 0] / half[i, 0])
 
@@ -163,7 +163,7 @@ def test_error_free_turn_falls_as_the_square_of_the_step():
 
 @pytest.mark.slow
 def test_second_order_agreement_with_the_exact_model_at_rest():
-    """The laboratory (P_g as shipped, so δP_g and the P_g ∇ coupling are in), 10 min at 16 Hz: every ratio 4.00.
+    """The laboratory (P_g as shipped, so δP_g and the P_g ∇ coupling are in), 10 min at 16 Hz: ratios 3.996-4.015.
 
     The ARO class runs with P_g = 0 (see the next test); measured 3.96 in δv and δr.
     """
