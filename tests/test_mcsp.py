@@ -98,7 +98,7 @@ def halving(scenario, times, rates, classes=CLASSES):
 
 
 def assert_second_order(full, half, peak, classes=CLASSES, tol=0.15):
-    """δv, δr of every class and ψ of the ψ classes: ratio 4 and a residual below 2 % of the peak (measured ≤ 0.96 %)."""
+    """δv, δr of every class, ψ of the ψ classes: ratio 4, residual below 2 % of the peak (measured ≤ 0.96 %)."""
     names = list(classes)
     ratio = full[:, 1:] / half[:, 1:]
     assert np.all(np.abs(ratio - 4.0) < tol), dict(zip(names, ratio.round(3)))
