@@ -72,6 +72,7 @@ KINDS = {
     "length": ("[length]", False, "a length such as '100 ft', '0.1 nm', '30 m'"),
     "acceleration": ("[length]/[time]**2", False, "an acceleration such as '50 ug' or '1e-4 m/s^2'"),
     "time": ("[time]", False, "a time such as '60 s', '10 min', '12 hr'"),
+    "frequency": ("1/[time]", False, "a frequency such as '64 Hz'"),
     "dimensionless": ("[]", None, "a dimensionless ratio such as '100 ppm' or '0.1 mrad'"),
     "rate_per_g": ("[time]/[length]", True, "a drift per g such as '0.1 deg/hr/g'"),
 }
@@ -81,7 +82,7 @@ _ANGLE_TOKENS = {"rad", "mrad", "urad", "µrad", "μrad", "deg", "degree", "degr
                  "turn", "revolution", "cycle", "circle", "arcdeg", "arcdegree", "angular_degree"}
 _KNOWN_TOKENS = sorted(
     {"rad", "mrad", "urad", "deg", "arcsec", "arcmin", "hr", "h", "min", "s", "ms", "day",
-     "m", "km", "ft", "nm", "nmi", "kts", "knot", "g", "ug", "mg", "ppm", "ppb", "percent"}
+     "m", "km", "ft", "nm", "nmi", "kts", "knot", "g", "ug", "mg", "ppm", "ppb", "percent", "Hz"}
 )
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _TOKEN = re.compile(r"[A-Za-zµμ_]+")
@@ -105,6 +106,7 @@ kilo- = 1e3 = k-
 pi = 3.1415926535897932384626433832795028841971693993751 = π
 meter = [length] = m = metre
 second = [time] = s = sec
+hertz = 1 / second = Hz
 radian = [] = rad
 turn = 2 * π * radian = _ = revolution = cycle = circle
 degree = π / 180 * radian = deg = arcdeg = arcdegree = angular_degree

@@ -288,7 +288,7 @@ def run(*args):
 
 
 def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
-    path = short_lab(tmp_path, simulation={"tlf": 8, "flf": 8, "slf": 4})
+    path = short_lab(tmp_path, simulation={"tlf": "8 Hz", "flf": "8 Hz", "slf": "4 Hz"})
     out = tmp_path / "out"
     res = run("simulate", path, "-o", out, "--seed", "3")
     assert res.exit_code == 0, res.output
@@ -307,11 +307,13 @@ def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
     assert (again / "errors.csv").read_bytes() == (out / "errors.csv").read_bytes()
 
 
-@pytest.mark.parametrize("block, key", [({"tlf": 48, "flf": 32, "slf": 16}, "simulation.tlf"),
-                                        ({"tlf": 32, "flf": 64, "slf": 16}, "simulation.tlf"),
-                                        ({"tlf": 120, "flf": 40}, "simulation.flf"),
-                                        ({"slf": 0}, "simulation.slf"),
-                                        ({"slow": 16}, "simulation.slow")])
+@pytest.mark.parametrize("block, key", [({"tlf": "48 Hz", "flf": "32 Hz", "slf": "16 Hz"}, "simulation.tlf"),
+                                        ({"tlf": "32 Hz", "flf": "64 Hz", "slf": "16 Hz"}, "simulation.tlf"),
+                                        ({"tlf": "120 Hz", "flf": "40 Hz"}, "simulation.flf"),
+                                        ({"slf": "0 Hz"}, "simulation.slf"),
+                                        ({"slf": 16}, "simulation.slf"),  # a frequency has a unit
+                                        ({"tlf": "64 s"}, "simulation.tlf"),
+                                        ({"slow": "16 Hz"}, "simulation.slow")])
 def test_bad_simulation_block_is_one_line_and_writes_nothing(tmp_path, block, key):
     doc = lab_document()
     doc["simulation"] = block

@@ -165,7 +165,8 @@ TRAJECTORY = Section(
 MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable", "scorsby": "scorsby"}
 
 # --- the simulation block: loop frequencies of the direct simulation (micron_cov.mcsp) --------------
-SIMULATION = Section({"tlf": PositiveNumber(), "flf": PositiveNumber(), "slf": PositiveNumber()})
+SIMULATION = Section({"tlf": Quantity("frequency", POSITIVE), "flf": Quantity("frequency", POSITIVE),
+                      "slf": Quantity("frequency", POSITIVE)})
 """The ``simulation`` block: truth, fast and slow loop frequencies [Hz] of ``micron-cov simulate``."""
 #: Loop frequencies [Hz] when the block (or a key) is absent (docs/mcsp.md).
 SIMULATION_DEFAULTS = {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
@@ -177,7 +178,7 @@ def simulation_rates(block):
     Parameters
     ----------
     block : mapping
-        ``{"tlf": Hz, "flf": Hz, "slf": Hz}`` (numbers, as :data:`SIMULATION` converts them);
+        ``{"tlf": Hz, "flf": Hz, "slf": Hz}`` (SI, as :data:`SIMULATION` converts ``"64 Hz"``);
         missing keys take :data:`SIMULATION_DEFAULTS`.
 
     Returns
