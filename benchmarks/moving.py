@@ -9,9 +9,9 @@ Trajectory-4a-like 200 deg/s rolls (31 s, 1-s output step) of
 :mod:`micron_cov.validation.reference`, with every error source of the
 laboratory scenario on:
 
-1. the wall time of ``micron_cov.propagate`` (model built fresh, best of 3) and
+1. the CPU time of ``micron_cov.propagate`` (model built fresh, best of 3) and
    its ratio to the goal (5 s for the flight, 1 s for the rolls);
-2. the wall time of a plain loop over the *same* substeps (the same Magnus
+2. the CPU time of a plain loop over the *same* substeps (the same Magnus
    exponent from two F(t) evaluations per substep, so the same accuracy):
    ``scipy.linalg.expm`` of the 70 × 70 Van Loan matrix and ``P ← Φ P Φᵀ + Q`` on
    the full 35-state P, and the speed-up of ``propagate`` over it;
@@ -19,8 +19,9 @@ laboratory scenario on:
    segment boundaries): the largest RMS error of any state relative to its peak
    (skipped with ``--quick``).
 
-The machine these numbers were taken on was shared; read the ratios, which were
-measured side by side in one run, rather than the seconds.
+Times are the process's CPU time (``time.process_time``, one BLAS thread), so that the
+other processes of a shared machine do not enter them as they enter wall time; read
+the ratios, which were measured side by side in one run, rather than the seconds.
 """
 
 from __future__ import annotations
@@ -57,12 +58,12 @@ def scenario(name, step):
 
 
 def best_of(fn, repeats=3):
-    """Best wall time [s] of ``fn()`` and its last result."""
+    """Best CPU time [s] of ``fn()`` and its last result."""
     best, out = np.inf, None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, out
 
 
@@ -111,13 +112,13 @@ def relative_error(rms, ref):
 
 def main(quick=False):
     """Print the table of the module docstring."""
-    print("machine shared and loaded: compare the ratios, measured side by side, not the seconds")
+    print("CPU seconds of this process on a shared, loaded machine: compare the ratios, measured side by side")
     for name, step, goal in CASES:
         sc = scenario(name, step)
         t_ours, res = best_of(lambda: propagate(sc))
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         plain, taken = plain_loop(sc, res.times)
-        t_plain = time.perf_counter() - t0
+        t_plain = time.process_time() - t0
         print(f"{name:7s} {sc.duration:7.0f} s, output step {step:g} s, {taken} Magnus substeps")
         print(f"  propagate   {t_ours:7.3f} s   (goal {goal:g} s: {t_ours / goal:5.2f} of it)")
         print(f"  plain loop  {t_plain:7.3f} s   propagate is {t_plain / t_ours:5.1f}x faster")

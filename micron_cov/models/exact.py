@@ -76,7 +76,7 @@ MAGNUS_ANGLE = 0.1
 #: Longest Magnus substep on a moving vehicle [s] (bounds the slow navigation-block variation).
 MAGNUS_MAX_STEP = 10.0
 _C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
-_BATCH = 1024  # Magnus substeps whose F(t) is built at once
+_BATCH = 128  # Magnus substeps whose F(t) is built at once (their stacks, ~1.3 MB, stay in cache)
 #: Longest interval of the spin-axis grid [s] (:class:`SpinAxes`).
 SPIN_STEP = 2.0
 
@@ -377,7 +377,7 @@ class MovingStep:
         hs = h[piece][:, None, None]
         fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
         a1, a2 = fs[:piece.size], fs[piece.size:]
-        phis = common_balanced_expm(magnus_generator(a1, a2, hs))
+        phis = common_balanced_expm(_row_sparse_generator(a1, a2, hs))
         noise = None if self.qc is None else self._noise(a1, a2, hs)
         for i in range(piece.size):
             step = out[owner[piece[i]]]
@@ -386,18 +386,38 @@ class MovingStep:
                 step[1] = noise[0][i] @ step[1] @ noise[0][i].T + noise[1][i]
 
     def _noise(self, a1, a2, h):
-        """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system."""
+        """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system.
+
+        The augmented matrices ``[[A_i, Q_c], [0, −A_iᵀ]]`` (A_i = F on the noise subspace)
+        give a block-triangular Magnus exponent, assembled from its blocks:
+        ``[[Ω_s, h Q_c − (√3/12) h² (D Q_c + Q_c Dᵀ)], [0, −Ω_sᵀ]]`` with Ω_s the Magnus
+        exponent of A_1, A_2 and ``D = A_1 − A_2`` (the commutator's blocks written out).
+        """
         m, k = self.idx.size, a1.shape[0]
-        aug = []
-        for a in (a1, a2):
-            z = np.zeros((k, 2 * m, 2 * m))
-            z[:, :m, :m] = a[:, self.idx][:, :, self.idx]
-            z[:, :m, m:] = self.qc
-            z[:, m:, m:] = -np.swapaxes(z[:, :m, :m], -1, -2)
-            aug.append(z)
-        e = common_balanced_expm(magnus_generator(aug[0], aug[1], h))
+        sub = (slice(None), self.idx[:, None], self.idx)
+        s1, s2 = a1[sub], a2[sub]
+        d = s1 - s2
+        z = np.empty((k, 2 * m, 2 * m))
+        z[:, :m, :m] = magnus_generator(s1, s2, h)
+        z[:, :m, m:] = h * self.qc - (np.sqrt(3.0) / 12.0) * h * h * (d @ self.qc + self.qc @ np.swapaxes(d, -1, -2))
+        z[:, m:, :m] = 0.0
+        z[:, m:, m:] = -np.swapaxes(z[:, :m, :m], -1, -2)
+        e = common_balanced_expm(z)
         phis = e[:, :m, :m]
         return phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2)
+
+
+def _row_sparse_generator(a1, a2, h):
+    """:func:`magnus_generator` with the commutator taken on the rows where A1 or A2 is non-zero.
+
+    F(t) of the exact model has zero rows (the raw constants): ``(A1 A2)[i] = Σ_j A1[i, j] A2[j]``
+    runs over the non-zero rows j of A2 only, and row i of the commutator is zero where both are.
+    """
+    rows = np.flatnonzero(np.any(a1 != 0.0, axis=(0, 2)) | np.any(a2 != 0.0, axis=(0, 2)))
+    x1, x2 = a1[:, rows], a2[:, rows]
+    comm = np.zeros_like(a1)
+    comm[:, rows] = x1[:, :, rows] @ x2 - x2[:, :, rows] @ x1
+    return 0.5 * h * (a1 + a2) - (np.sqrt(3.0) / 12.0) * h * h * comm
 
 
 def common_balanced_expm(stack):
