@@ -156,11 +156,11 @@ class SpinAxes:
         grids = [np.linspace(a, b, max(1, int(np.ceil((b - a) / SPIN_STEP))) + 1) for a, b in zip(cuts[:-1], cuts[1:])]
         times, rot, rate = [], [], []
         g = np.eye(3)
-        for grid in grids:
+        nodes = [np.concatenate([grid, grid[:-1] + _C1 * np.diff(grid), grid[:-1] + _C2 * np.diff(grid)])
+                 for grid in grids]
+        rates = np.split(motion.state(np.concatenate(nodes)).omega_il, np.cumsum([x.size for x in nodes])[:-1])
+        for grid, w in zip(grids, rates):  # the motion evaluated once at every grid's nodes
             h = np.diff(grid)
-            left = grid[:-1]
-            nodes = np.concatenate([grid, left + _C1 * h, left + _C2 * h])
-            w = motion.state(nodes).omega_il
             k = h.size
             w_grid, w1, w2 = w[:k + 1], w[k + 1:2 * k + 1], w[2 * k + 1:]
             theta = 0.5 * h[:, None] * (w1 + w2) + (np.sqrt(3.0) / 12.0) * (h * h)[:, None] * np.cross(w1, w2)
