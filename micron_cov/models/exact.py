@@ -413,11 +413,14 @@ def _row_sparse_generator(a1, a2, h):
     F(t) of the exact model has zero rows (the raw constants): ``(A1 A2)[i] = Σ_j A1[i, j] A2[j]``
     runs over the non-zero rows j of A2 only, and row i of the commutator is zero where both are.
     """
-    rows = np.flatnonzero(np.any(a1 != 0.0, axis=(0, 2)) | np.any(a2 != 0.0, axis=(0, 2)))
+    rows = np.flatnonzero(np.any(a1, axis=(0, 2)) | np.any(a2, axis=(0, 2)))
     x1, x2 = a1[:, rows], a2[:, rows]
-    comm = np.zeros_like(a1)
-    comm[:, rows] = x1[:, :, rows] @ x2 - x2[:, :, rows] @ x1
-    return 0.5 * h * (a1 + a2) - (np.sqrt(3.0) / 12.0) * h * h * comm
+    comm = x1[:, :, rows] @ x2
+    comm -= x2[:, :, rows] @ x1
+    out = a1 + a2
+    out *= 0.5 * h
+    out[:, rows] -= (np.sqrt(3.0) / 12.0) * h * h * comm
+    return out
 
 
 def common_balanced_expm(stack):
@@ -446,8 +449,10 @@ def common_balanced_expm(stack):
     _, _, _, scale, info = dgebal(np.array(total, dtype=float, order="F"), scale=1, permute=0)
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
-    e = expm(stack * scale[None, None, :] / scale[None, :, None])
-    return e * scale[None, :, None] / scale[None, None, :]
+    ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ Ω T and T E T⁻¹ entry by entry, exactly
+    e = expm(stack * ratio)
+    e *= ratio.T
+    return e
 
 
 def _trig_integrals(f, nu, dt):
