@@ -76,7 +76,7 @@ MAGNUS_ANGLE = 0.1
 #: Longest Magnus substep on a moving vehicle [s] (bounds the slow navigation-block variation).
 MAGNUS_MAX_STEP = 10.0
 _C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
-_BATCH = 1024  # Magnus substeps whose F(t) is built at once
+_BATCH = 128  # Magnus substeps whose F(t) is built at once (their stacks, ~1.3 MB, stay in cache)
 #: Longest interval of the spin-axis grid [s] (:class:`SpinAxes`).
 SPIN_STEP = 2.0
 
@@ -156,11 +156,11 @@ class SpinAxes:
         grids = [np.linspace(a, b, max(1, int(np.ceil((b - a) / SPIN_STEP))) + 1) for a, b in zip(cuts[:-1], cuts[1:])]
         times, rot, rate = [], [], []
         g = np.eye(3)
-        for grid in grids:
+        nodes = [np.concatenate([grid, grid[:-1] + _C1 * np.diff(grid), grid[:-1] + _C2 * np.diff(grid)])
+                 for grid in grids]
+        rates = np.split(motion.state(np.concatenate(nodes)).omega_il, np.cumsum([x.size for x in nodes])[:-1])
+        for grid, w in zip(grids, rates):  # the motion evaluated once at every grid's nodes
             h = np.diff(grid)
-            left = grid[:-1]
-            nodes = np.concatenate([grid, left + _C1 * h, left + _C2 * h])
-            w = motion.state(nodes).omega_il
             k = h.size
             w_grid, w1, w2 = w[:k + 1], w[k + 1:2 * k + 1], w[2 * k + 1:]
             theta = 0.5 * h[:, None] * (w1 + w2) + (np.sqrt(3.0) / 12.0) * (h * h)[:, None] * np.cross(w1, w2)
@@ -377,7 +377,7 @@ class MovingStep:
         hs = h[piece][:, None, None]
         fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
         a1, a2 = fs[:piece.size], fs[piece.size:]
-        phis = common_balanced_expm(magnus_generator(a1, a2, hs))
+        phis = common_balanced_expm(_row_sparse_generator(a1, a2, hs))
         noise = None if self.qc is None else self._noise(a1, a2, hs)
         for i in range(piece.size):
             step = out[owner[piece[i]]]
@@ -386,18 +386,41 @@ class MovingStep:
                 step[1] = noise[0][i] @ step[1] @ noise[0][i].T + noise[1][i]
 
     def _noise(self, a1, a2, h):
-        """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system."""
+        """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system.
+
+        The augmented matrices ``[[A_i, Q_c], [0, −A_iᵀ]]`` (A_i = F on the noise subspace)
+        give a block-triangular Magnus exponent, assembled from its blocks:
+        ``[[Ω_s, h Q_c − (√3/12) h² (D Q_c + Q_c Dᵀ)], [0, −Ω_sᵀ]]`` with Ω_s the Magnus
+        exponent of A_1, A_2 and ``D = A_1 − A_2`` (the commutator's blocks written out).
+        """
         m, k = self.idx.size, a1.shape[0]
-        aug = []
-        for a in (a1, a2):
-            z = np.zeros((k, 2 * m, 2 * m))
-            z[:, :m, :m] = a[:, self.idx][:, :, self.idx]
-            z[:, :m, m:] = self.qc
-            z[:, m:, m:] = -np.swapaxes(z[:, :m, :m], -1, -2)
-            aug.append(z)
-        e = common_balanced_expm(magnus_generator(aug[0], aug[1], h))
+        sub = (slice(None), self.idx[:, None], self.idx)
+        s1, s2 = a1[sub], a2[sub]
+        d = s1 - s2
+        z = np.empty((k, 2 * m, 2 * m))
+        z[:, :m, :m] = magnus_generator(s1, s2, h)
+        z[:, :m, m:] = h * self.qc - (np.sqrt(3.0) / 12.0) * h * h * (d @ self.qc + self.qc @ np.swapaxes(d, -1, -2))
+        z[:, m:, :m] = 0.0
+        z[:, m:, m:] = -np.swapaxes(z[:, :m, :m], -1, -2)
+        e = common_balanced_expm(z)
         phis = e[:, :m, :m]
         return phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2)
+
+
+def _row_sparse_generator(a1, a2, h):
+    """:func:`magnus_generator` with the commutator taken on the rows where A1 or A2 is non-zero.
+
+    F(t) of the exact model has zero rows (the raw constants): ``(A1 A2)[i] = Σ_j A1[i, j] A2[j]``
+    runs over the non-zero rows j of A2 only, and row i of the commutator is zero where both are.
+    """
+    rows = np.flatnonzero(np.any(a1, axis=(0, 2)) | np.any(a2, axis=(0, 2)))
+    x1, x2 = a1[:, rows], a2[:, rows]
+    comm = x1[:, :, rows] @ x2
+    comm -= x2[:, :, rows] @ x1
+    out = a1 + a2
+    out *= 0.5 * h
+    out[:, rows] -= (np.sqrt(3.0) / 12.0) * h * h * comm
+    return out
 
 
 def common_balanced_expm(stack):
@@ -426,8 +449,10 @@ def common_balanced_expm(stack):
     _, _, _, scale, info = dgebal(np.array(total, dtype=float, order="F"), scale=1, permute=0)
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
-    e = expm(stack * scale[None, None, :] / scale[None, :, None])
-    return e * scale[None, :, None] / scale[None, None, :]
+    ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ Ω T and T E T⁻¹ entry by entry, exactly
+    e = expm(stack * ratio)
+    e *= ratio.T
+    return e
 
 
 def _trig_integrals(f, nu, dt):
