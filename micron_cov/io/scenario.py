@@ -165,8 +165,65 @@ TRAJECTORY = Section(
 MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable", "scorsby": "scorsby"}
 
 # --- the simulation block: loop frequencies of the direct simulation (micron_cov.mcsp) --------------
+# --- simulation.vibration: the vibro-pendulous motion of the vibration studies (micron_cov.vibration) --
+VIBRATION = Section({"frequency": Quantity("frequency", POSITIVE, required=True),
+                     "max_normal_acceleration": Quantity("acceleration", POSITIVE),
+                     "moment_arm": Quantity("length", POSITIVE), "max_angle": Quantity("angle", POSITIVE),
+                     "axis": Choice(("x", "y", "z")), "arm": Choice(("x", "y", "z"))},
+                    one_of=("max_normal_acceleration", "moment_arm"))
+"""``simulation.vibration``: f_p, a_n,max or LMA, β_max (default k/ω_p², Eq. 2.3-2), pivot axis and arm in B."""
+
+
+def vibration_settings(block, tlf):
+    """The checked pendulum of a walked ``simulation.vibration`` block (docs/mcsp.md, "Vibration").
+
+    Parameters
+    ----------
+    block : mapping
+        Walked :data:`VIBRATION` values (SI): ``frequency`` [Hz], ``max_normal_acceleration``
+        [m/s²] or ``moment_arm`` [m], optional ``max_angle`` [rad], ``axis``, ``arm``.
+    tlf : float [Hz]
+        Truth loop frequency; the vibration must lie below TLF/2.
+
+    Returns
+    -------
+    dict
+        ``frequency`` [Hz], ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``
+        (defaults: β_max = k/ω_p² with k = 1 s⁻², pivot axis x, arm z: hanging down).
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``simulation.vibration.frequency`` above TLF/2, ``…max_angle`` of 90 deg or
+        more, ``…arm`` along the pivot axis.
+    """
+    from ..vibration import PENDULUM_K, max_angle_of
+
+    path = "simulation.vibration"
+    f = block["frequency"]
+    if f >= 0.5 * tlf:
+        raise ScenarioError(f"{path}.frequency", f"expected a vibration below TLF/2 ({0.5 * tlf:g} Hz: "
+                                                 f"simulation.tlf {tlf:g} Hz), got {f:g} Hz")
+    beta = block.get("max_angle", max_angle_of(f))
+    if beta >= math.pi / 2:
+        key = "max_angle" if "max_angle" in block else "frequency"
+        raise ScenarioError(f"{path}.{key}", f"expected β_max below 90 deg, got {math.degrees(beta):g} deg "
+                                             f"(β_max = {PENDULUM_K:g} s^-2 / ω_p² unless max_angle is given)")
+    axis = block.get("axis", "x")
+    arm = block.get("arm", "x" if axis == "z" else "z")
+    if arm == axis:
+        raise ScenarioError(f"{path}.arm", f"expected an arm perpendicular to the pivot axis '{axis}', got '{arm}'")
+    omega = 2.0 * math.pi * f
+    arm_length = block.get("moment_arm")
+    if arm_length is None:
+        arm_length = block["max_normal_acceleration"] / (omega ** 2 * beta)  # Eq. (2.3-1)
+    return {"frequency": f, "moment_arm": arm_length, "max_angle": beta, "axis": axis, "arm": arm}
+
+
+__all__ += ["VIBRATION", "vibration_settings"]
+
 SIMULATION = Section({"tlf": Quantity("frequency", POSITIVE), "flf": Quantity("frequency", POSITIVE),
-                      "slf": Quantity("frequency", POSITIVE)})
+                      "slf": Quantity("frequency", POSITIVE), "vibration": VIBRATION})
 """The ``simulation`` block: truth, fast and slow loop frequencies [Hz] of ``micron-cov simulate``."""
 #: Loop frequencies [Hz] when the block (or a key) is absent (docs/mcsp.md).
 SIMULATION_DEFAULTS = {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
@@ -192,7 +249,9 @@ def simulation_rates(block):
         Naming ``simulation.tlf`` or ``simulation.flf`` when it is below, or not a whole
         multiple of, the next slower loop.
     """
-    rates = dict(SIMULATION_DEFAULTS, **dict(block))
+    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k != "vibration"})
+    if "vibration" in block:  # checked here, against the TLF, so that every command refuses a bad one
+        vibration_settings(block["vibration"], rates["tlf"])
     for high, low in (("tlf", "flf"), ("flf", "slf")):
         ratio = rates[high] / rates[low]
         if ratio < 1.0 - 1e-12:

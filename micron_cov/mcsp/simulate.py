@@ -24,6 +24,7 @@ from ..earth import ecef_position, ecef_to_geodetic, earth_model, ned_to_ecef
 from ..models.navigation import vertical_gains
 from ..trajectory import Turntable
 from ..validation.simulation import rotation_matrix_vector, rotation_vector_matrix
+from ..vibration import scenario_vibration, vibrated
 from .navigator import SlowLoop
 from .truth import TruthLoop, earth_to_inertial
 
@@ -130,15 +131,17 @@ def motion_of(scenario):
     -------
     motion : Motion
         The true motion; the laboratory is a table at rest at longitude 0 (B = L), on the
-        sphere of the scenario's constants.
+        sphere of the scenario's constants; with a ``simulation.vibration`` block, the
+        vibro-pendulous motion about it (:mod:`micron_cov.vibration`).
     C_MB : ndarray, shape (3, 3)
         Case frame M in B (the laboratory's C_ML).
     """
     if scenario.moving:
         c_mb = np.eye(3) if scenario.C_MB is None else np.asarray(scenario.C_MB, float)
-        return scenario.trajectory, c_mb
+        return vibrated(scenario.trajectory, scenario_vibration(scenario)), c_mb
     earth = earth_model("sphere", scenario.constants)
-    return Turntable(scenario.latitude, 0.0, 0.0, scenario.duration, earth=earth), np.asarray(scenario.C_ML, float)
+    table = Turntable(scenario.latitude, 0.0, 0.0, scenario.duration, earth=earth)
+    return vibrated(table, scenario_vibration(scenario)), np.asarray(scenario.C_ML, float)
 
 
 def _gains(scenario, motion):
