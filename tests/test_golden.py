@@ -16,7 +16,10 @@ import pytest
 
 HERE = pathlib.Path(__file__).resolve().parent
 GOLDEN = HERE / "data" / "golden"
-SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml"))
+#: Shipped scenarios without golden files, each with the reason (golden files hold covariance runs).
+DIRECT_SIMULATION = {name: "direct-simulation scenarios: checked in tests/test_vibration.py"
+                     for name in ["vibration_baseline"] + [f"vibration_case_{i}" for i in range(1, 9)]}
+SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml") if p.stem not in DIRECT_SIMULATION)
 #: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
 #: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
 #: span ``make_golden.MOVING_SPANS`` gives).
