@@ -260,9 +260,9 @@ def test_trapezoid_increments_give_the_integration_gain():
     motion, _ = motion_of(sc)
     v_true = motion.state(t).velocity[:, 1]
     G = integration_gain(motion.omega, 1 / 64)
-    np.testing.assert_allclose(e[:, 4] - e0[:, 4], (G - 1.0) * (v_true - v_true[0]), atol=2e-3 * abs(v_true[0]))
+    np.testing.assert_allclose(e[:, 4] - e0[:, 4], (G - 1.0) * (v_true - v_true[0]), atol=1e-4 * abs(v_true[0]))
     drift = (e[-1, 7] - e0[-1, 7]) / t[-1]
-    assert drift == pytest.approx((1.0 - G) * v_true[0], rel=2e-3)
+    assert drift == pytest.approx((1.0 - G) * v_true[0], rel=1e-4)
     assert abs(v_true[0]) == pytest.approx(3 * G0 / motion.omega, rel=1e-6)
 
 
@@ -280,7 +280,7 @@ def test_sculling_rectifies_into_the_closed_form_velocity_drift(tlf):
     coriolis = -2 * 7.292115e-5 * math.sin(LAT) * (1 - integration_gain(omega, 1 / tlf)) * 3 * G0 / omega
     rate = np.polyfit(t, e[:, 3] - e0[:, 3], 1)[0]
     # direction: θ × f = β ẑ × (−A sin ŷ) = +βA sin² x̂ (north); the computed product falls short
-    assert rate == pytest.approx(expected + coriolis, rel=2e-3)
+    assert rate == pytest.approx(expected + coriolis, rel=2e-4)
     assert abs(expected) > 1e-4 and abs(coriolis) < 2e-2 * abs(expected)  # well above the error-free floor
     if tlf == 64:
         assert expected == pytest.approx(-0.5 * beta * 3 * G0 * math.sin(omega / 128) ** 2, rel=1e-12)
@@ -336,7 +336,7 @@ def test_coning_leaves_the_read_out_attitude_exact():
     err = C.T @ true  # body-frame error rotation
     drift = np.array([err[2, 1] - err[1, 2], err[0, 2] - err[2, 0], err[1, 0] - err[0, 1]]) / 2 / duration
     classical = 0.5 * alpha ** 2 * Omega * (1 - math.sin(Omega * H) / (Omega * H))
-    assert abs(drift[2]) == pytest.approx(classical, rel=2e-2)
+    assert abs(drift[2]) == pytest.approx(classical, rel=2e-3)
     t, e = error_free(sc, Rates(64, 64, 16))
     assert np.max(np.abs(e[:, 0:3])) < 1e-13  # round-off; the first-order integration: 1.9e-3 rad
 

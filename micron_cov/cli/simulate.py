@@ -80,6 +80,10 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     if not quiet:
         click.echo(f"simulated {scenario.name}: {trial.times[-1]:g} s at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
                    f"SLF {rates.slf:g} Hz, seed {seed}")
+        m = motion_of(scenario)[0]
+        if hasattr(m, "max_normal_acceleration"):  # the vibro-pendulous motion of simulation.vibration
+            click.echo(f"  vibration {m.frequency:g} Hz, a_n,max {m.max_normal_acceleration / 9.80665:g} g, "
+                       f"LMA {m.moment_arm:g} m, beta_max {m.max_angle:.4g} rad")
         final = trial.errors[-1]
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final {final[j] / display_factor(s.unit):+.6g} {s.unit}")
