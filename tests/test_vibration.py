@@ -148,6 +148,16 @@ def test_keys_give_the_pendulum():
     assert not isinstance(motion_of(lab())[0], VibroPendulous)
 
 
+def test_vibration_applies_to_a_trajectory_too():
+    doc = read_yaml(SCENARIOS / "turn_5min.yaml")
+    doc["simulation"] = {"vibration": {"frequency": "5 Hz", "moment_arm": "0.5 m", "axis": "y", "arm": "z"}}
+    sc = scenario_from_dict(doc, base_dir=SCENARIOS)
+    motion, _ = motion_of(sc)
+    assert isinstance(motion, VibroPendulous) and motion.base is sc.trajectory
+    assert motion.duration == sc.trajectory.duration
+    np.testing.assert_array_equal(motion.boundaries, sc.trajectory.boundaries)
+
+
 @pytest.mark.parametrize("vibration,tlf,key", [
     ({"frequency": "40 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # above TLF/2
     ({"frequency": "32 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # at TLF/2
