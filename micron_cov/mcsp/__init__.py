@@ -14,3 +14,6 @@ from .simulate import DEFAULT_RATES, NAVIGATION_STATES, Rates, Trial, motion_of,
 
 __all__ = ["TrialErrors", "draw_errors", "raw_constants", "Rates", "DEFAULT_RATES", "NAVIGATION_STATES",
            "Trial", "simulate", "motion_of", "with_rates"]
+from .ensemble import Ensemble, simulate_ensemble, simulate_trials, trial_seed
+
+__all__ += ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed"]

@@ -131,15 +131,15 @@ def draw_errors(scenario, seed):
     ----------
     scenario : Scenario
         Supplies ``errors`` (1σ, SI).
-    seed : int
-        Non-negative seed.
+    seed : int or numpy.random.SeedSequence
+        Non-negative seed, or a seed sequence (one trial of an ensemble).
 
     Returns
     -------
     TrialErrors
         One draw.
     """
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    rng = np.random.default_rng(seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed))
     values = {}
     for blocks, fields in ((src.CONSTANT_BLOCKS, CONSTANT_FIELDS), (src.MARKOV_BLOCKS, MARKOV_FIELDS)):
         for b in blocks:

@@ -25,8 +25,9 @@ import math
 import numpy as np
 
 from ..validation.simulation import redundant_axis_solve, redundant_axis_step
+from .batch import cross, matmul, matvec, rodrigues, transpose
 
-__all__ = ["SlowLoop"]
+__all__ = ["SlowLoop", "SlowLoops"]
 
 
 def _cross(a, b):
@@ -198,3 +199,178 @@ class SlowLoop:
             self.S[1] = redundant_axis_solve(self.S[0], self.S[1], target)
         else:
             self.S[1] = redundant_axis_step(self.S[0], self.S[1], target, self.k_c)
+
+
+def _ned_to_ecef_batch(lat, lon):
+    """C_L^E of stacked points (T, 3, 3)."""
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    z = np.zeros_like(lat)
+    return np.stack([np.stack([-sl * co, -so, -cl * co], -1), np.stack([-sl * so, co, -cl * so], -1),
+                     np.stack([cl, z, -sl], -1)], -2)
+
+
+class SlowLoops:
+    """The navigation computers of T trials, stepped together (the trial axis first).
+
+    The same equations and order of operations as :class:`SlowLoop`, every array with a
+    leading trial axis, every product written element by element
+    (:mod:`micron_cov.mcsp.batch`): a trial's numbers do not depend on how many share
+    the step.
+
+    Parameters
+    ----------
+    earth : EarthModel
+        The computer's earth model.
+    gains : tuple of float
+        (k1 [1/s], k2 [1/s²]) of the vertical channel.
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g of the drift model.
+    step : float [s]
+        SLF step H.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3); None solves the fixed point each step.
+    C_NE : ndarray, shape (T, 3, 3)
+        Initial position matrices.
+    height : ndarray, shape (T,) [m]
+        Initial computed heights.
+    velocity : ndarray, shape (T, 3) [m/s]
+        Initial computed velocities in N.
+    S : ndarray, shape (T, 2, 3)
+        Initial spin-axis estimates.
+    """
+
+    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height,
+                 velocity, S):
+        self.earth, (self.k1, self.k2) = earth, gains
+        self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
+        self.C_NE, self.h = np.array(C_NE, float), np.array(height, float)
+        self.v, self.S = np.array(velocity, float), np.array(S, float)
+
+    @staticmethod
+    def position(C_NE):
+        """Computed latitudes, longitudes [rad] and C_N^L of stacked position matrices.
+
+        Parameters
+        ----------
+        C_NE : ndarray, shape (T, 3, 3)
+            Position matrices.
+
+        Returns
+        -------
+        lat, lon : ndarray, shape (T,) [rad]
+            Latitudes and longitudes.
+        C_NL : ndarray, shape (T, 3, 3)
+            N to the NED frame at each point.
+        """
+        lat = np.arcsin(np.clip(-C_NE[:, 2, 2], -1.0, 1.0))
+        lon = np.arctan2(-C_NE[:, 1, 2], -C_NE[:, 0, 2])
+        return lat, lon, matmul(transpose(_ned_to_ecef_batch(lat, lon)), C_NE)
+
+    def rates(self, C_NE, h, v):
+        """ω_IE^N, ω_EN^N [rad/s] and g^N [m/s²] of every trial.
+
+        Parameters
+        ----------
+        C_NE : ndarray, shape (T, 3, 3)
+            Position matrices.
+        h : ndarray, shape (T,) [m]
+            Heights.
+        v : ndarray, shape (T, 3) [m/s]
+            Velocities in N.
+
+        Returns
+        -------
+        w_ie, w_en, g : ndarray, shape (T, 3)
+            Earth rate, free-azimuth transport rate and plumb-bob gravity in N.
+        """
+        lat, _, C_NL = self.position(C_NE)
+        z = np.zeros_like(lat)
+        C_LN = transpose(C_NL)
+        w_ie = matvec(C_LN, self.earth.rate * np.stack([np.cos(lat), z, -np.sin(lat)], -1))
+        v_l = matvec(C_NL, v)
+        r_n, r_e = self.earth.radii(lat)
+        w_en = matvec(C_LN, np.stack([v_l[:, 1] / (r_e + h), -v_l[:, 0] / (r_n + h), z], -1))
+        w_en[:, 2] = -w_ie[:, 2]
+        return w_ie, w_en, np.stack([z, z, self.earth.gravity(lat, h)], -1)
+
+    @staticmethod
+    def resolve(S, dv_S):
+        """``C_S^N Δv^S`` of every trial (the non-orthogonal basis).
+
+        Parameters
+        ----------
+        S : ndarray, shape (T, 2, 3)
+            S_N1, S_N2.
+        dv_S : ndarray, shape (T, 3) [m/s]
+            Projections on γc1, γc2, γc1×γc2.
+
+        Returns
+        -------
+        ndarray, shape (T, 3) [m/s]
+            The increments in N.
+        """
+        basis = np.stack([S[:, 0], S[:, 1], cross(S[:, 0], S[:, 1])], axis=1)
+        return np.linalg.solve(basis, dv_S[..., None])[..., 0]
+
+    def _acceleration(self, rates, v, e):
+        w_ie, w_en, g = rates
+        a = g - cross(2.0 * w_ie + w_en, v)
+        a[:, 2] += self.k2 * e
+        return a
+
+    def _turn_spin_axes(self, rates, f_N, dt):
+        w_ie, w_en, _ = rates
+        return matvec(rodrigues(-(w_ie + w_en + self.P_g * f_N) * dt)[:, None], self.S)
+
+    def step(self, dv_S, altimeter, target):
+        """One SLF step of every trial.
+
+        Parameters
+        ----------
+        dv_S : ndarray, shape (T, 3) [m/s]
+            The fast loop's S-frame sums.
+        altimeter : tuple of ndarray, shape (T,) [m]
+            Altimeter readings at the step's start and end.
+        target : ndarray, shape (T,) [-]
+            Readout dot products γc1·γc2 at the step's end.
+        """
+        H = self.H
+        r0 = self.rates(self.C_NE, self.h, self.v)
+        e0 = self.h - altimeter[0]
+        f0 = self.resolve(self.S, dv_S) / H
+        S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
+        dv_f = self.resolve(S_mid, dv_S)
+        v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
+        h_mid = self.h + 0.5 * H * (-self.v[:, 2] - self.k1 * e0)
+        C_mid = matmul(self.C_NE, rodrigues(0.5 * H * r0[1]))
+        e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
+        rm = self.rates(C_mid, h_mid, v_mid)
+        self.S = self._turn_spin_axes(rm, dv_f / H, H)
+        self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
+        self.h = self.h + H * (-v_mid[:, 2] - self.k1 * e_mid)
+        self.C_NE = matmul(self.C_NE, rodrigues(H * rm[1]))
+        self.redundant_axis(target)
+
+    def redundant_axis(self, target):
+        """Redundant-axis control of every trial (Appendix C; see :meth:`SlowLoop.redundant_axis`).
+
+        Parameters
+        ----------
+        target : ndarray, shape (T,) [-]
+            Measured γc1·γc2.
+        """
+        s1, s2 = self.S[:, 0], self.S[:, 1]
+        d = s1[:, 0] * s2[:, 0] + s1[:, 1] * s2[:, 1] + s1[:, 2] * s2[:, 2]
+        if self.k_c is None:
+            w = s2 - d[:, None] * s1
+            w = w / _norm(w)[:, None]
+            s2 = target[:, None] * s1 + np.sqrt(1.0 - target * target)[:, None] * w
+        else:
+            k = self.k_c / (1.0 - d * d)
+            s2 = s2 + ((k / (1.0 + k)) * (target - d))[:, None] * s1
+            s2 = s2 / _norm(s2)[:, None]
+        self.S = np.stack([s1, s2], axis=1)
+
+
+def _norm(x):
+    return np.sqrt(x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1] + x[:, 2] * x[:, 2])

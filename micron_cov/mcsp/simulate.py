@@ -28,7 +28,7 @@ from .navigator import SlowLoop
 from .truth import TruthLoop, earth_to_inertial
 
 __all__ = ["Rates", "Trial", "simulate", "motion_of", "NAVIGATION_STATES", "DEFAULT_RATES",
-           "DEFAULT_REDUNDANT_AXIS_GAIN", "output_nodes"]
+           "DEFAULT_REDUNDANT_AXIS_GAIN", "output_nodes", "gains_of", "markov_parameters"]
 
 #: The nine outputs, in order (the navigation states of rms.csv).
 NAVIGATION_STATES = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
@@ -141,8 +141,21 @@ def motion_of(scenario):
     return Turntable(scenario.latitude, 0.0, 0.0, scenario.duration, earth=earth), np.asarray(scenario.C_ML, float)
 
 
-def _gains(scenario, motion):
-    """k1, k2 of the vertical channel at the start point (ω_s² = g(h0)/(√(R_N R_E) + h0))."""
+def gains_of(scenario, motion):
+    """k1, k2 of the vertical channel at the start point (ω_s² = g(h0)/(√(R_N R_E) + h0)).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies τ and ζ of the vertical channel.
+    motion : Motion
+        The true motion (its start point and earth model).
+
+    Returns
+    -------
+    tuple of float
+        (k1 [1/s], k2 [1/s²]).
+    """
     s0 = motion.state(0.0)
     r_n, r_e = motion.earth.radii(s0.latitude)
     g0 = float(motion.earth.gravity(s0.latitude, s0.altitude))
@@ -245,14 +258,25 @@ def output_nodes(times, slow_step, duration):
     return idx
 
 
-def _markov(scenario, rng):
-    """(β_drift, σ_drift, β_acc, σ_acc, rng) of the two Markov processes."""
+def markov_parameters(scenario):
+    """(β_drift, σ_drift, β_acc, σ_acc) of the two Markov processes.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies the correlation times and σ of ``random_drift`` and ``accelerometer.random``.
+
+    Returns
+    -------
+    tuple of ndarray, shape (3,)
+        β [1/s] (0 for an infinite or zero correlation time) and σ (SI) of each process.
+    """
     betas = []
     for key in ("random_drift", "accelerometer.random"):
         tau = np.asarray(scenario.correlation_times.get(key, np.full(3, np.inf)), float)
         betas.append(np.where(np.isfinite(tau) & (tau > 0), 1.0 / np.where(tau > 0, tau, 1.0), 0.0))
     sig = [np.asarray(scenario.errors.get(k, np.zeros(3)), float) for k in ("random_drift", "accelerometer.random")]
-    return betas[0], sig[0], betas[1], sig[1], rng
+    return betas[0], sig[0], betas[1], sig[1]
 
 
 def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
@@ -294,9 +318,9 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
     truth = TruthLoop(motion, C_MB, (scenario.gamma1, scenario.gamma2), errors, scenario.mass_unbalance_coefficient,
-                      _markov(scenario, rng), 1.0 / rates.tlf, rates.truth_per_fast)
+                      (*markov_parameters(scenario), rng), 1.0 / rates.tlf, rates.truth_per_fast)
     C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
-    nav = SlowLoop(earth, _gains(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
+    nav = SlowLoop(earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
                    C_NE, h, v, S)
     want = {}
     for j, k in enumerate(idx):

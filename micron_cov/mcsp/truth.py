@@ -265,3 +265,24 @@ class TruthLoop:
         basis = np.stack([readouts[0], readouts[1], np.cross(readouts[0], readouts[1])], axis=1)  # (m+1, 3, 3)
         dv_S = np.einsum("nij,nj->ni", 0.5 * (basis[:-1] + basis[1:]), dv_M)
         return dv_M, dv_S, readouts, gammas
+
+
+def left_limits(motion, t):
+    """The true states at step ends, the left limit where a segment boundary falls on one.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion.
+    t : array_like [s]
+        Step-end times.
+
+    Returns
+    -------
+    KinematicState
+        The states (1e-9 s before a boundary that a time falls on).
+    """
+    return _left_limits(motion, t)
+
+
+__all__ += ["left_limits"]

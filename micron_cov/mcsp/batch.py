@@ -1,0 +1,145 @@
+"""Small 3-vector algebra over a leading trial axis, written element by element (docs/mcsp.md, "Ensembles").
+
+Every product is spelled out as sums of elementwise products in a fixed order, so a
+trial's result does not depend on how many trials share the array (no BLAS kernel or
+pairwise reduction whose order could change with the batch size): an ensemble run is
+bit-identical whatever its chunk of trials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["matvec", "matmul", "transpose", "cross", "rodrigues", "cumulative_rotate_batch"]
+
+
+def matvec(A, x):
+    """``A x`` over leading axes.
+
+    Parameters
+    ----------
+    A : ndarray, shape (..., 3, 3)
+        Matrices.
+    x : ndarray, shape (..., 3)
+        Vectors (broadcast against ``A``'s leading axes).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The products.
+    """
+    return A[..., :, 0] * x[..., None, 0] + A[..., :, 1] * x[..., None, 1] + A[..., :, 2] * x[..., None, 2]
+
+
+def matmul(A, B):
+    """``A B`` over leading axes.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (..., 3, 3)
+        Matrices (leading axes broadcast).
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        The products.
+    """
+    return (A[..., :, 0, None] * B[..., None, 0, :] + A[..., :, 1, None] * B[..., None, 1, :]
+            + A[..., :, 2, None] * B[..., None, 2, :])
+
+
+def transpose(A):
+    """The transposes of stacked matrices.
+
+    Parameters
+    ----------
+    A : ndarray, shape (..., 3, 3)
+        Matrices.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        A view with the last two axes swapped.
+    """
+    return np.swapaxes(A, -1, -2)
+
+
+def cross(a, b):
+    """``a × b`` over leading axes.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (..., 3)
+        Vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The cross products.
+    """
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], -1)
+
+
+def rodrigues(theta):
+    """``expm([θ×])`` for stacked rotation vectors (series below 1e-4 rad).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (..., 3) [rad]
+        Rotation vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        Rotation matrices.
+    """
+    a2 = theta[..., 0] * theta[..., 0] + theta[..., 1] * theta[..., 1] + theta[..., 2] * theta[..., 2]
+    small = a2 < 1e-8
+    safe = np.where(small, 1.0, np.sqrt(a2))
+    s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
+    c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
+    z = np.zeros_like(a2)
+    x, y, w = theta[..., 0], theta[..., 1], theta[..., 2]
+    k = np.stack([np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2)
+    return np.eye(3) + s[..., None, None] * k + c[..., None, None] * matmul(k, k)
+
+
+def cumulative_rotate_batch(rotations, vectors):
+    """Vectors carried through sequences of rotations, one sequence per trial.
+
+    The two-level scan of :func:`micron_cov.mcsp.truth.cumulative_rotate` (prefix products
+    inside blocks of ~√n, then across blocks) with a leading trial axis.
+
+    Parameters
+    ----------
+    rotations : ndarray, shape (T, n, 3, 3)
+        R_0 … R_{n−1} of each trial.
+    vectors : ndarray, shape (T, 3)
+        x_0 of each trial.
+
+    Returns
+    -------
+    ndarray, shape (T, n + 1, 3)
+        ``[x_0, R_0 x_0, R_1 R_0 x_0, …]`` of each trial.
+    """
+    T, n = rotations.shape[:2]
+    out = np.empty((T, n + 1, 3))
+    out[:, 0] = vectors
+    if n == 0:
+        return out
+    b = max(1, int(np.ceil(np.sqrt(n))))
+    m = -(-n // b)
+    pad = np.broadcast_to(np.eye(3), (T, m * b - n, 3, 3))
+    blocks = np.concatenate([rotations, pad], axis=1).reshape(T, m, b, 3, 3)
+    prefix = np.empty_like(blocks)
+    prefix[:, :, 0] = blocks[:, :, 0]
+    for i in range(1, b):
+        prefix[:, :, i] = matmul(blocks[:, :, i], prefix[:, :, i - 1])
+    starts = np.empty((T, m, 3))
+    starts[:, 0] = vectors
+    for j in range(1, m):
+        starts[:, j] = matvec(prefix[:, j - 1, -1], starts[:, j - 1])
+    carried = matvec(prefix, starts[:, :, None, :]).reshape(T, m * b, 3)
+    out[:, 1:] = carried[:, :n]
+    return out

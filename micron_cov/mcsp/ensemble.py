@@ -1,0 +1,496 @@
+"""Ensembles of MCSP trials, vectorised over trials (docs/mcsp.md, "Ensembles").
+
+:func:`simulate_ensemble` flies N trials of the mechanization of :func:`micron_cov.mcsp.simulate`
+together: the truth loop's and the navigation computer's state arrays carry a leading
+trial axis, so each loop step is one array operation for every trial of a chunk. Trial
+``i`` draws its errors from ``SeedSequence(seed, spawn_key=(i,))`` and its Markov noise from
+``SeedSequence(seed, spawn_key=(i, 0))``: a trial's numbers do not depend on N or on the
+chunk of trials it ran in, and the RMS over trials is accumulated trial by trial in order,
+so the result is bit-identical whatever the chunk size.
+
+The truth loop runs in fixed blocks of :data:`TRUTH_BLOCK` TLF steps whatever the number of
+trials; a chunk of T trials holds about ``T ×`` :func:`trial_bytes` bytes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..errors import ResourceError
+from .batch import cross, cumulative_rotate_batch, matmul, matvec, rodrigues, transpose
+from .errors import draw_errors
+from .navigator import SlowLoops
+from .simulate import DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, gains_of, markov_parameters, motion_of, output_nodes
+from .truth import earth_to_inertial, left_limits
+
+__all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
+           "check_ensemble_fits", "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
+
+#: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
+TRUTH_BLOCK = 1024
+#: Memory a chunk of trials may take when no chunk size is given [bytes].
+DEFAULT_CHUNK_BYTES = 256 * 2**20
+_FIELDS = ("psi0", "dv0", "dr0", "bias_drift1", "bias_drift2", "aro1", "aro2", "mass_unbalance", "acc_bias",
+           "acc_scale", "alt_bias", "random_drift", "acc_random")
+
+
+def trial_seed(seed, trial):
+    """The seed sequence of one trial's error draw.
+
+    Parameters
+    ----------
+    seed : int
+        The ensemble's non-negative seed.
+    trial : int
+        Trial index (from 0).
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        ``SeedSequence(seed, spawn_key=(trial,))``; its Markov noise uses ``spawn_key=(trial, 0)``.
+    """
+    return np.random.SeedSequence(seed, spawn_key=(int(trial),))
+
+
+@dataclass(frozen=True)
+class Ensemble:
+    """RMS over the trials of an ensemble (and, when kept, every trial's signed errors).
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,) [s]
+        Output times.
+    rms : ndarray, shape (n, 9) [rad, m/s, m]
+        √(mean over trials of the squared error) of ψ, δv, δr in the true L.
+    trials : int
+        Number of trials N.
+    seed : int or None
+        Ensemble seed (None: errors given).
+    rates : Rates
+        Loop frequencies.
+    chunk : int
+        Trials per chunk.
+    errors : ndarray, shape (N, n, 9), optional
+        Signed errors of every trial (``keep=True``).
+    """
+
+    times: np.ndarray
+    rms: np.ndarray
+    trials: int
+    seed: object
+    rates: object
+    chunk: int
+    errors: object = None
+
+
+def _stack(errors):
+    """TrialErrors → dict of arrays with a leading trial axis."""
+    return {f: np.array([getattr(e, f) for e in errors], float) for f in _FIELDS}
+
+
+def trial_bytes(rates):
+    """Working memory of one trial in a chunk [bytes] (estimate, a truth block dominates).
+
+    Parameters
+    ----------
+    rates : Rates
+        Loop frequencies.
+
+    Returns
+    -------
+    int
+        About 1.6 kB per TLF step of a block, plus the slow loop's state.
+    """
+    return int(_block_steps(rates) * 1600 + 65536)
+
+
+def ensemble_bytes(n_times, trials, chunk, rates, keep=False):
+    """Memory an ensemble run holds at once [bytes].
+
+    Parameters
+    ----------
+    n_times : int
+        Output times.
+    trials : int
+        N.
+    chunk : int
+        Trials per chunk.
+    rates : Rates
+        Loop frequencies.
+    keep : bool
+        Whether every trial's errors are kept.
+
+    Returns
+    -------
+    int
+        The chunk's working memory, the accumulators and the kept errors.
+    """
+    per_time = 9 * 8
+    kept = trials * n_times * per_time if keep else 0
+    return int(min(chunk, trials) * (trial_bytes(rates) + n_times * per_time) + 2 * n_times * per_time + kept)
+
+
+def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=None):
+    """Refuse, before anything is allocated, an ensemble that would not fit in memory.
+
+    Parameters
+    ----------
+    n_times : int
+        Output times.
+    trials : int
+        N.
+    chunk : int
+        Trials per chunk.
+    rates : Rates
+        Loop frequencies.
+    keep : bool
+        Whether every trial's errors are kept.
+    available : int, optional
+        Memory [bytes]; default :func:`micron_cov.resources.available_memory`.
+
+    Raises
+    ------
+    ResourceError
+        Naming the memory needed and the number of trials (or chunk) that would fit.
+    """
+    from ..resources import available_memory, format_bytes
+
+    available = available_memory() if available is None else int(available)
+    need = ensemble_bytes(n_times, trials, chunk, rates, keep)
+    if need <= available:
+        return
+    base = ensemble_bytes(n_times, 1, 1, rates, False)
+    if keep:
+        fit = max(0, (available - ensemble_bytes(n_times, 1, chunk, rates, False)) // (n_times * 72))
+        what = f"at most {fit} trials would fit with every trial's errors kept"
+    elif base > available:
+        what = "not even one trial fits (shorten the output grid or lower the loop frequencies)"
+    else:
+        fit = max(1, (available - base) // (trial_bytes(rates) + n_times * 72))
+        what = f"a chunk of at most {fit} trials would fit"
+    raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} "
+                        f"available; {what}")
+
+
+def _block_steps(rates):
+    per_slow = rates.truth_per_fast * rates.fast_per_slow
+    return per_slow * max(1, -(-TRUTH_BLOCK // per_slow))
+
+
+class TruthLoops:
+    """The truth and fast loops of T trials along one motion (see :class:`micron_cov.mcsp.truth.TruthLoop`).
+
+    What is common to every trial (the true states, C_M^I, C_L^I, f^M) is computed once per
+    block; what differs (drift, readouts, sensed f, Markov processes) carries the trial axis.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion.
+    C_MB : ndarray, shape (3, 3)
+        Case frame in B.
+    gammas_L : tuple of ndarray, shape (3,)
+        Spin axes in L at t = 0.
+    errors : dict of ndarray
+        TrialErrors fields, each with a leading trial axis.
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g.
+    markov : tuple
+        ``(beta_drift, sigma_drift, beta_acc, sigma_acc)`` (3,) each.
+    rngs : list of numpy.random.Generator or None
+        One noise generator per trial; None: the Markov processes decay without noise.
+    truth_step : float [s]
+        h_T.
+    per_fast : int
+        TLF steps per FLF step.
+    """
+
+    def __init__(self, motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, rngs, truth_step,
+                 per_fast):
+        self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
+        self.h, self.per_fast, self.P_g = float(truth_step), int(per_fast), float(mass_unbalance_coefficient)
+        self.rate = motion.earth.rate
+        s0 = motion.state(0.0)
+        C_LI = ned_to_ecef(s0.latitude, s0.longitude)
+        T = len(errors["psi0"])
+        g = np.array([C_LI @ (x / np.linalg.norm(x)) for x in gammas_L])
+        self.gamma = np.broadcast_to(g, (T, 2, 3)).copy()
+        self.beta_d, self.sig_d, self.beta_a, self.sig_a = markov
+        self.rngs = rngs
+        self.drift_r, self.acc_r = errors["random_drift"].copy(), errors["acc_random"].copy()
+
+    def _markov(self, n, x, beta, sigma):
+        """(T, n + 1, 3) exact samples of first-order Markov processes starting at x."""
+        T = len(x)
+        if self.rngs is None and not np.any(x):
+            return np.zeros((T, n + 1, 3))
+        a = np.exp(-np.asarray(beta, float) * self.h)
+        out = np.empty((T, n + 1, 3))
+        out[:, 0] = x
+        noise = np.zeros((T, n, 3))
+        if self.rngs is not None:
+            noise = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (np.asarray(sigma, float)
+                                                                                 * np.sqrt(1.0 - a * a))
+        for j in range(n):
+            out[:, j + 1] = a * out[:, j] + noise[:, j]
+        return out
+
+    def _frames(self, state, t):
+        C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
+        return matmul(matmul(C_LI, state.C_BL), self.C_MB), C_LI
+
+    def _drift_rates(self, C_MI, C_LI, f_M, drift_r):
+        e = self.e
+        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * f_M[None]
+        random = matvec(C_LI[None], drift_r)
+        return [matvec(C_MI[None], e[b][:, None, :] + common) + random for b in ("bias_drift1", "bias_drift2")]
+
+    def run(self, j0, n):
+        """Advance every trial over TLF steps j0 … j0 + n.
+
+        Parameters
+        ----------
+        j0 : int
+            First TLF node.
+        n : int
+            TLF steps (a multiple of the TLF steps per SLF step).
+
+        Returns
+        -------
+        dv_S : ndarray, shape (T, n / per_fast, 3) [m/s]
+            S-frame projections of each FLF interval.
+        readouts : ndarray, shape (T, 2, n / per_fast + 1, 3) [-]
+            γc_1^M, γc_2^M at the FLF nodes.
+        gamma : ndarray, shape (T, 2, n / per_fast + 1, 3) [-]
+            True spin axes in I at the FLF nodes.
+        """
+        e = self.e
+        t = self.h * np.arange(j0, j0 + n + 1)
+        right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
+        left = left_limits(self.motion, t[1:])
+        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
+        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
+        self.acc_r, self.drift_r = acc_r[:, -1].copy(), drift_r[:, -1].copy()
+        C_MI_r, C_LI_r = self._frames(right, t[:-1])
+        C_MI_l, C_LI_l = self._frames(left, t[1:])
+        f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
+        f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
+        fs_r = f_r[None] + e["acc_bias"][:, None] + acc_r[:, :-1] + e["acc_scale"][:, None] * f_r[None]
+        fs_l = f_l[None] + e["acc_bias"][:, None] + acc_r[:, 1:] + e["acc_scale"][:, None] * f_l[None]
+        w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:, :-1])
+        w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[:, 1:])
+        C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])
+        gammas = np.stack([cumulative_rotate_batch(rodrigues(0.5 * self.h * (a + b)), self.gamma[:, i])
+                           for i, (a, b) in enumerate(zip(w_r, w_l))], axis=1)
+        self.gamma = gammas[:, :, -1].copy()
+        k = self.per_fast
+        gammas = gammas[:, :, ::k]
+        C_IM = transpose(C_MI[::k])
+        dv_M = (0.5 * self.h * (fs_r + fs_l)).reshape(len(fs_r), -1, k, 3)
+        dv_M = _ordered_sum(dv_M)
+        readouts = matvec(C_IM[None, None], gammas) * (1.0 + np.stack([e["aro1"], e["aro2"]], 1))[:, :, None, :]
+        basis = np.stack([readouts[:, 0], readouts[:, 1], cross(readouts[:, 0], readouts[:, 1])], axis=2)
+        dv_S = matvec(0.5 * (basis[:, :-1] + basis[:, 1:]), dv_M)
+        return dv_S, readouts, gammas
+
+
+def _ordered_sum(x):
+    """Sum over axis −2 in index order (no pairwise reduction)."""
+    out = x[..., 0, :].copy()
+    for i in range(1, x.shape[-2]):
+        out = out + x[..., i, :]
+    return out
+
+
+def _initial_batch(motion, errors, gammas_L, earth):
+    """The computers' position matrices, heights, velocities and spin axes at t = 0 (T trials)."""
+    from ..validation.simulation import rotation_vector_matrix
+
+    s0 = motion.state(0.0)
+    C_LE = ned_to_ecef(s0.latitude, s0.longitude)
+    r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + matvec(C_LE[None], errors["dr0"])
+    llh = ecef_to_geodetic(earth, r)
+    C_NE = ned_to_ecef(llh[:, 0], llh[:, 1])
+    to_n = matmul(transpose(C_NE), C_LE[None])
+    tilt = np.array([rotation_vector_matrix(-p) for p in errors["psi0"]])
+    units = np.array([g / np.linalg.norm(g) for g in gammas_L])
+    S = np.stack([matvec(matmul(to_n, tilt), np.broadcast_to(u, (len(tilt), 3))) for u in units], axis=1)
+    return C_NE, llh[:, 2], matvec(to_n, s0.velocity[None] + errors["dv0"]), S
+
+
+def _triads(a, b):
+    """Orthonormal frames (columns) of primary vectors and the normals of the (a, b) planes."""
+    u1 = a / _norm(a)[:, None]
+    u3 = cross(a, b)
+    u3 = u3 / _norm(u3)[:, None]
+    return np.stack([u1, cross(u3, u1), u3], axis=-1)
+
+
+def _norm(x):
+    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
+
+
+def _rotation_vectors(R):
+    """Rotation vectors of stacked rotations (angles below π)."""
+    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], -1)
+    sin_a = _norm(v)
+    a = np.arctan2(sin_a, 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0))
+    return np.where((sin_a < 1e-12)[:, None], v, v * (a / np.where(sin_a < 1e-12, 1.0, sin_a))[:, None])
+
+
+def _errors_now(earth, state, gamma_L, nav):
+    """(T, 9) ψ, δv, δr of every computer against one true state."""
+    C_LE = ned_to_ecef(state.latitude, state.longitude)
+    to_l = matmul(C_LE.T[None], nav.C_NE)
+    s = matvec(to_l[:, None], nav.S)
+    rot = matmul(_triads(s[:, 0], s[:, 1]), transpose(_triads(gamma_L[:, 0], gamma_L[:, 1])))
+    lat, lon, _ = SlowLoops.position(nav.C_NE)
+    r_hat = ecef_position(earth, lat, lon, nav.h)
+    r = ecef_position(earth, state.latitude, state.longitude, state.altitude)
+    return np.concatenate([-_rotation_vectors(rot), matvec(to_l, nav.v) - state.velocity[None],
+                           matvec(C_LE.T[None], r_hat - r[None])], axis=1)
+
+
+def simulate_trials(scenario, errors, times=None, rates=DEFAULT_RATES,
+                    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise_seeds=None):
+    """Trials with given errors flown together (one chunk; the trial axis first).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        As :func:`micron_cov.mcsp.simulate`.
+    errors : sequence of TrialErrors
+        One per trial.
+    times : array_like, optional [s]
+        Output times (whole multiples of the SLF step); default the scenario's.
+    rates : Rates
+        Loop frequencies.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3); None: the fixed point each step.
+    noise_seeds : sequence of SeedSequence, optional
+        One Markov-noise seed per trial; None: the Markov processes decay without noise.
+
+    Returns
+    -------
+    ndarray, shape (T, n, 9) [rad, m/s, m]
+        Signed ψ, δv, δr of every trial in the true L.
+    """
+    motion, C_MB = motion_of(scenario)
+    earth = motion.earth
+    times = scenario.output_times() if times is None else np.asarray(times, float)
+    H = 1.0 / rates.slf
+    idx = output_nodes(times, H, motion.duration)
+    per_slow = rates.truth_per_fast * rates.fast_per_slow
+    E = _stack(errors)
+    T = len(errors)
+    rngs = None if noise_seeds is None else [np.random.default_rng(s) for s in noise_seeds]
+    gammas_L = (scenario.gamma1, scenario.gamma2)
+    truth = TruthLoops(motion, C_MB, gammas_L, E, scenario.mass_unbalance_coefficient,
+                       markov_parameters(scenario), rngs, 1.0 / rates.tlf, rates.truth_per_fast)
+    nav = SlowLoops(earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H,
+                    redundant_axis_gain, *_initial_batch(motion, E, gammas_L, earth))
+    want = {}
+    for j, k in enumerate(idx):
+        want.setdefault(int(k), []).append(j)
+    out = np.empty((T, len(times), 9))
+    s0 = motion.state(0.0)
+    C_MI0 = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ C_MB
+    g0 = [(1.0 + E[a]) * (C_MI0.T @ truth.gamma[0, i])[None] for i, a in enumerate(("aro1", "aro2"))]
+    nav.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
+    _record(want, 0, out, earth, motion, truth.gamma, nav)
+    f = rates.fast_per_slow
+    n_slow, k = int(idx.max()), 0
+    block = _block_steps(rates) // per_slow
+    while k < n_slow:
+        m = min(block, n_slow - k)
+        dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)
+        dv_slow = _ordered_sum(dv_S.reshape(T, m, f, 3))
+        r = readouts[:, :, ::f]
+        targets = r[:, 0, :, 0] * r[:, 1, :, 0] + r[:, 0, :, 1] * r[:, 1, :, 1] + r[:, 0, :, 2] * r[:, 1, :, 2]
+        heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude
+        for i in range(m):
+            alt = (heights[i] + E["alt_bias"], heights[i + 1] + E["alt_bias"])
+            nav.step(dv_slow[:, i], alt, targets[:, i + 1])
+            _record(want, k + i + 1, out, earth, motion, gammas[:, :, (i + 1) * f], nav)
+        k += m
+    return out
+
+
+def _record(want, k, out, earth, motion, gamma_I, nav):
+    rows = want.get(k)
+    if not rows:
+        return
+    t = min(k * nav.H, motion.duration)
+    state = motion.state(t)
+    C_IL = (earth_to_inertial(np.array([earth.rate * t]))[0] @ ned_to_ecef(state.latitude, state.longitude)).T
+    e = _errors_now(earth, state, matvec(C_IL[None, None], gamma_I), nav)
+    for j in rows:
+        out[:, j] = e
+
+
+def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
+                      redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, chunk=None, keep=False, noise=True,
+                      available=None):
+    """N seeded trials in chunks, vectorised over the trials of a chunk; the RMS over trials.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Motion, instruments and 1σ errors.
+    seed : int
+        Non-negative seed; trial i uses :func:`trial_seed` ``(seed, i)``.
+    trials : int
+        N ≥ 1.
+    times : array_like, optional [s]
+        Output times; default the scenario's.
+    rates : Rates
+        Loop frequencies.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3).
+    chunk : int, optional
+        Trials flown together; default as many as :data:`DEFAULT_CHUNK_BYTES` holds.
+    keep : bool
+        Keep every trial's signed errors (``Ensemble.errors``).
+    noise : bool
+        Drive the Markov processes with seeded noise (else they decay from their draws).
+    available : int, optional
+        Memory [bytes] the run may use; default :func:`micron_cov.resources.available_memory`.
+
+    Returns
+    -------
+    Ensemble
+        RMS over trials (and the errors when kept); identical for every ``chunk``.
+
+    Raises
+    ------
+    ResourceError
+        Before anything is allocated, when the run would not fit in memory.
+    ValueError
+        For N < 1 or a chunk < 1.
+    """
+    trials = int(trials)
+    if trials < 1:
+        raise ValueError(f"trials: expected at least 1, got {trials}")
+    times = scenario.output_times() if times is None else np.asarray(times, float)
+    if chunk is None:
+        chunk = max(1, DEFAULT_CHUNK_BYTES // (trial_bytes(rates) + 72 * times.size))
+    chunk = min(int(chunk), trials)
+    if chunk < 1:
+        raise ValueError(f"chunk: expected at least 1, got {chunk}")
+    check_ensemble_fits(times.size, trials, chunk, rates, keep, available)
+    sumsq = np.zeros((times.size, 9))
+    kept = np.empty((trials, times.size, 9)) if keep else None
+    for start in range(0, trials, chunk):
+        ids = range(start, min(trials, start + chunk))
+        errs = [draw_errors(scenario, trial_seed(seed, i)) for i in ids]
+        seeds = [np.random.SeedSequence(seed, spawn_key=(i, 0)) for i in ids] if noise else None
+        out = simulate_trials(scenario, errs, times, rates, redundant_axis_gain, seeds)
+        for j, e in enumerate(out):  # trial by trial, in order: the sum does not depend on the chunk
+            sumsq += e * e
+            if keep:
+                kept[start + j] = e
+    return Ensemble(times, np.sqrt(sumsq / trials), trials, seed, rates, chunk, kept)
+
