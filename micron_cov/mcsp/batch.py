@@ -94,15 +94,25 @@ def rodrigues(theta):
     ndarray, shape (..., 3, 3)
         Rotation matrices.
     """
-    a2 = theta[..., 0] * theta[..., 0] + theta[..., 1] * theta[..., 1] + theta[..., 2] * theta[..., 2]
+    x, y, z = theta[..., 0], theta[..., 1], theta[..., 2]
+    a2 = x * x + y * y + z * z
     small = a2 < 1e-8
     safe = np.where(small, 1.0, np.sqrt(a2))
     s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
     c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
-    z = np.zeros_like(a2)
-    x, y, w = theta[..., 0], theta[..., 1], theta[..., 2]
-    k = np.stack([np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2)
-    return np.eye(3) + s[..., None, None] * k + c[..., None, None] * matmul(k, k)
+    out = c[..., None, None] * (theta[..., :, None] * theta[..., None, :])  # c θθᵀ
+    d = 1.0 - c * a2  # I + s[θ×] + c[θ×]² = (1 − c a²) I + s[θ×] + c θθᵀ
+    sx, sy, sz = s * x, s * y, s * z
+    out[..., 0, 0] += d
+    out[..., 1, 1] += d
+    out[..., 2, 2] += d
+    out[..., 0, 1] -= sz
+    out[..., 0, 2] += sy
+    out[..., 1, 0] += sz
+    out[..., 1, 2] -= sx
+    out[..., 2, 0] -= sy
+    out[..., 2, 1] += sx
+    return out
 
 
 def cumulative_rotate_batch(rotations, vectors):

@@ -225,13 +225,14 @@ class TruthLoops:
     def _markov(self, n, x, beta, sigma):
         """(T, n + 1, 3) exact samples of first-order Markov processes starting at x."""
         T = len(x)
-        if self.rngs is None and not np.any(x):
-            return np.zeros((T, n + 1, 3))
+        quiet = self.rngs is None or not np.any(sigma)
+        if quiet and not np.any(x):
+            return np.zeros((T, n + 1, 3))  # no initial value and no noise: the processes stay zero
         a = np.exp(-np.asarray(beta, float) * self.h)
         out = np.empty((T, n + 1, 3))
         out[:, 0] = x
         noise = np.zeros((T, n, 3))
-        if self.rngs is not None:
+        if not quiet:
             noise = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (np.asarray(sigma, float)
                                                                                  * np.sqrt(1.0 - a * a))
         for j in range(n):
