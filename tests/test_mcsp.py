@@ -327,9 +327,9 @@ def test_bad_simulation_block_is_one_line_and_writes_nothing(tmp_path, block, ke
     assert not out.exists()
 
 
-def test_more_than_one_trial_is_refused(tmp_path):
+def test_a_trial_count_below_one_is_refused(tmp_path):
     out = tmp_path / "out"
-    res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "5")
+    res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "0")
     assert res.exit_code == 2 and "--trials" in res.output and len(res.output.strip().splitlines()) == 1
     assert not out.exists()
 

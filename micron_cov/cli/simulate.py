@@ -1,4 +1,4 @@
-"""``micron-cov simulate``: one trial of the direct simulation of the MICRON mechanization (docs/mcsp.md)."""
+"""``micron-cov simulate``: trials of the direct simulation of the MICRON mechanization (docs/mcsp.md)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,17 @@ from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, output_option, quiet_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-SIMULATE_FILES = ("errors.csv", "summary.json")
+SIMULATE_FILES = ("errors.csv", "rms.csv", "summary.json")
+
+
+def _trials(text):
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        value = 0
+    if value < 1:
+        fail(f"--trials: expected a positive integer, got {shorten(repr(text))}")
+    return value
 
 
 def _seed(text):
@@ -27,11 +37,11 @@ def _seed(text):
 @click.option("--seed", "seed_text", default="0", show_default=True, metavar="S",
               help="Seed of the error draw (non-negative integer); equal seeds give identical files.")
 @click.option("--trials", "trials_text", default="1", show_default=True, metavar="N",
-              help="Number of trials; only 1 (ensembles are not available yet).")
-@output_option("errors.csv and summary.json", "out/NAME/simulate")
+              help="Number of trials; above 1 writes the RMS over trials (rms.csv) instead of errors.csv.")
+@output_option("errors.csv (or rms.csv) and summary.json", "out/NAME/simulate")
 @quiet_option
 def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
-    """Fly FILE once through the direct simulation of the MICRON mechanization.
+    """Fly FILE through the direct simulation of the MICRON mechanization.
 
     Draws every error of the scenario from its 1σ (seeded), simulates the true
     motion and the MESG rotors at the truth loop frequency, the S-frame
@@ -40,13 +50,19 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     block: tlf, flf, slf in Hz, default 64, 64, 16), and writes the signed
     navigation errors.
 
-    Writes DIR/errors.csv (signed ψ, δv, δr at the output times, the columns
-    of rms.csv) and DIR/summary.json (terminal and maximum errors). Files appear
-    only when the run has succeeded.
+    One trial writes DIR/errors.csv (signed ψ, δv, δr at the output times,
+    the columns of rms.csv) and DIR/summary.json (terminal and maximum
+    errors). With --trials N > 1, trial i draws from SeedSequence(S,
+    spawn_key=(i,)); the trials run vectorised in chunks bounded in memory and
+    DIR/rms.csv (the RMS over trials, as propagate writes it) and
+    DIR/summary.json (trials, terminal and peak RMS) are written. A trial
+    count that would not fit in memory is refused before the run. Files
+    appear only when the run has succeeded.
 
     \b
-    Example:
+    Examples:
       micron-cov simulate scenarios/lab_anaheim.yaml -o out/lab-sim --seed 3
+      micron-cov simulate scenarios/turn_5min.yaml -o out/turn-mc --trials 200
     """
     import numpy as np
 
@@ -60,9 +76,7 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     from ..units import display_factor
 
     seed = _seed(seed_text)
-    if str(trials_text).strip() != "1":
-        fail(f"--trials: only one trial is available (ensembles are not implemented yet), "
-             f"got {shorten(repr(trials_text))}")
+    trials = _trials(trials_text)
     scenario = load_scenario(scenario_file)
     rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
     times = scenario.output_times()
@@ -72,6 +86,9 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
         raise ScenarioError("time.step", f"{exc} (simulation.slf {rates.slf:g} Hz)") from None
     states = nav_states(scenario.output_units)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/simulate")
+    if trials > 1:
+        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet)
+        return
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed)
         trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0])
@@ -84,3 +101,28 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final {final[j] / display_factor(s.unit):+.6g} {s.unit}")
         click.echo(f"wrote {outdir}/errors.csv, summary.json")
+
+
+def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet):
+    """Run N trials, write DIR/rms.csv and DIR/summary.json (the memory check comes first)."""
+    import time
+
+    from ..io.outdir import ResultWriter
+    from ..io.results import write_ensemble_rms_csv, write_ensemble_summary
+    from ..mcsp.ensemble import check_ensemble_fits, default_chunk, simulate_ensemble
+    from ..units import display_factor
+
+    chunk = default_chunk(rates, times.size, trials)
+    check_ensemble_fits(times.size, trials, chunk, rates)
+    with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:
+        start = time.perf_counter()
+        ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk)
+        wall = time.perf_counter() - start
+        write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)
+        write_ensemble_summary(writer.path("summary.json"), ensemble, scenario, states, wall)
+    if not quiet:
+        click.echo(f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
+                   f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed} ({trials / wall:.3g} trials/s)")
+        for j, s in enumerate(states):
+            click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
+        click.echo(f"wrote {outdir}/rms.csv, summary.json")

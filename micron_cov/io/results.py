@@ -801,3 +801,105 @@ def write_simulation_summary(path, trial, scenario, states, seed=None):
     with open(path, "w") as fh:
         json.dump(simulation_summary(trial, scenario, states, seed), fh, indent=2, default=_json_default)
         fh.write("\n")
+
+
+# --- ensembles of the direct simulation (micron-cov simulate --trials N) ------------------------
+__all__ += ["ensemble_rms_table", "write_ensemble_rms_csv", "ensemble_summary", "write_ensemble_summary"]
+
+
+def ensemble_rms_table(ensemble, states):
+    """Header and rows of an ensemble's ``rms.csv`` (the columns of ``propagate``'s nine navigation states).
+
+    Parameters
+    ----------
+    ensemble : Ensemble
+        From :func:`micron_cov.mcsp.simulate_ensemble`.
+    states : sequence of StateInfo
+        The nine navigation states with their display units.
+
+    Returns
+    -------
+    header : list of str
+        ``t [s]`` then ``STATE [UNIT]``.
+    data : ndarray, shape (N, 10)
+        Time [s] and the RMS over trials in display units.
+    """
+    header = ["t [s]"] + [f"{s.name} [{s.unit}]" for s in states]
+    factors = np.array([display_factor(s.unit) for s in states])
+    return header, np.column_stack([ensemble.times, ensemble.rms / factors])
+
+
+def write_ensemble_rms_csv(path, ensemble, states):
+    """Write an ensemble's ``rms.csv`` (:func:`ensemble_rms_table`, 12 significant digits).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    ensemble : Ensemble
+        The ensemble.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    """
+    write_csv(path, *ensemble_rms_table(ensemble, states))
+
+
+def ensemble_summary(ensemble, scenario, states, wall_time=None):
+    """Contents of the ``summary.json`` of ``micron-cov simulate --trials N``.
+
+    Parameters
+    ----------
+    ensemble : Ensemble
+        The ensemble.
+    scenario : Scenario
+        Its scenario.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    wall_time : float, optional [s]
+        Wall time of the run.
+
+    Returns
+    -------
+    dict
+        Name, ``trials``, seed, loop frequencies [Hz], trials per chunk, final time,
+        ``terminal_rms_si`` and ``peak_rms_si`` (SI), display units and the run log.
+    """
+    names = [s.name for s in states]
+    rms = np.asarray(ensemble.rms, float)
+    rates = ensemble.rates
+    return {
+        "name": scenario.name,
+        "trials": int(ensemble.trials),
+        "seed": ensemble.seed,
+        "rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf},
+        "chunk": int(ensemble.chunk),
+        "t_final_s": float(ensemble.times[-1]),
+        "n_outputs": int(ensemble.times.size),
+        "terminal_rms_si": {n: float(rms[-1, j]) for j, n in enumerate(names)},
+        "peak_rms_si": {n: float(rms[:, j].max()) for j, n in enumerate(names)},
+        "display_units": {s.name: s.unit for s in states},
+        "run": {"version": __version__, "scenario": scenario.source, "inputs_sha256": inputs_hash(scenario),
+                "wall_time_s": None if wall_time is None else round(float(wall_time), 6),
+                "python": platform.python_version(), "numpy": np.__version__},
+    }
+
+
+def write_ensemble_summary(path, ensemble, scenario, states, wall_time=None):
+    """Write the ``summary.json`` of an ensemble (:func:`ensemble_summary`, indented).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    ensemble : Ensemble
+        The ensemble.
+    scenario : Scenario
+        Its scenario.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    wall_time : float, optional [s]
+        Wall time of the run.
+    """
+    with open(path, "w") as fh:
+        json.dump(ensemble_summary(ensemble, scenario, states, wall_time), fh, indent=2, default=_json_default)
+        fh.write("\n")

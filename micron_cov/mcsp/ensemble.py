@@ -27,7 +27,7 @@ from .simulate import DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, gains_of, mark
 from .truth import earth_to_inertial, left_limits
 
 __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
-           "check_ensemble_fits", "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
+           "check_ensemble_fits", "default_chunk", "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
 
 #: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
 TRUTH_BLOCK = 1024
@@ -173,6 +173,26 @@ def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=Non
         what = f"a chunk of at most {fit} trials would fit"
     raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} "
                         f"available; {what}")
+
+
+def default_chunk(rates, n_times, trials):
+    """Trials flown together when no chunk is given: as many as :data:`DEFAULT_CHUNK_BYTES` holds.
+
+    Parameters
+    ----------
+    rates : Rates
+        Loop frequencies.
+    n_times : int
+        Output times.
+    trials : int
+        N.
+
+    Returns
+    -------
+    int
+        The chunk, at least 1 and at most N.
+    """
+    return int(max(1, min(trials, DEFAULT_CHUNK_BYTES // (trial_bytes(rates) + 72 * n_times))))
 
 
 def _block_steps(rates):
@@ -476,9 +496,7 @@ def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
     if trials < 1:
         raise ValueError(f"trials: expected at least 1, got {trials}")
     times = scenario.output_times() if times is None else np.asarray(times, float)
-    if chunk is None:
-        chunk = max(1, DEFAULT_CHUNK_BYTES // (trial_bytes(rates) + 72 * times.size))
-    chunk = min(int(chunk), trials)
+    chunk = default_chunk(rates, times.size, trials) if chunk is None else min(int(chunk), trials)
     if chunk < 1:
         raise ValueError(f"chunk: expected at least 1, got {chunk}")
     check_ensemble_fits(times.size, trials, chunk, rates, keep, available)
