@@ -180,6 +180,6 @@ def test_ensemble_rms_sits_in_the_chi2_band_of_the_covariance_at_rest():
 
 @pytest.mark.slow
 def test_ensemble_rms_sits_in_the_chi2_band_of_the_covariance_on_a_turn():
-    sc = on_turn(errors=SMALL, step=10.0, duration=150.0)
+    sc = on_turn(errors=SMALL, step=10.0)  # the 300-s turn: straight, 180° right, straight, 90° left
     inside, ratio, level = chi2_check(sc, Rates(16.0, 16.0, 16.0))
     assert inside.all(), (np.argwhere(~inside), ratio)
