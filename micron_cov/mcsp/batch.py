@@ -97,9 +97,12 @@ def rodrigues(theta):
     x, y, z = theta[..., 0], theta[..., 1], theta[..., 2]
     a2 = x * x + y * y + z * z
     small = a2 < 1e-8
-    safe = np.where(small, 1.0, np.sqrt(a2))
-    s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
-    c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
+    s = 1.0 - a2 / 6.0 + a2 * a2 / 120.0
+    c = 0.5 - a2 / 24.0 + a2 * a2 / 720.0
+    if not small.all():  # elementwise choice: a trial's value does not depend on its neighbours
+        safe = np.where(small, 1.0, np.sqrt(a2))
+        s = np.where(small, s, np.sin(safe) / safe)
+        c = np.where(small, c, (1.0 - np.cos(safe)) / (safe * safe))
     out = c[..., None, None] * (theta[..., :, None] * theta[..., None, :])  # c θθᵀ
     d = 1.0 - c * a2  # I + s[θ×] + c[θ×]² = (1 − c a²) I + s[θ×] + c θθᵀ
     sx, sy, sz = s * x, s * y, s * z

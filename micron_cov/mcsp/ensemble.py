@@ -265,9 +265,10 @@ class TruthLoops:
 
     def _drift_rates(self, C_MI, C_LI, f_M, drift_r):
         e = self.e
-        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * f_M[None]
-        random = matvec(C_LI[None], drift_r)
-        return [matvec(C_MI[None], e[b][:, None, :] + common) + random for b in ("bias_drift1", "bias_drift2")]
+        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * matvec(C_MI, f_M)[None]  # C_M^I f^M once
+        if np.any(drift_r):
+            common = common + matvec(C_LI[None], drift_r)
+        return [matvec(C_MI[None], e[b][:, None, :]) + common for b in ("bias_drift1", "bias_drift2")]
 
     def run(self, j0, n):
         """Advance every trial over TLF steps j0 … j0 + n.

@@ -283,13 +283,19 @@ class SlowLoops:
         w_ie, w_en, g : ndarray, shape (T, 3)
             Earth rate, free-azimuth transport rate and plumb-bob gravity in N.
         """
-        lat, _, C_NL = self.position(C_NE)
+        lat = np.arcsin(np.clip(-C_NE[:, 2, 2], -1.0, 1.0))
+        lon = np.arctan2(-C_NE[:, 1, 2], -C_NE[:, 0, 2])
+        sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
         z = np.zeros_like(lat)
-        C_LN = transpose(C_NL)
-        w_ie = matvec(C_LN, self.earth.rate * np.stack([np.cos(lat), z, -np.sin(lat)], -1))
-        v_l = matvec(C_NL, v)
+        C_EN = transpose(C_NE)
+        w_ie = self.earth.rate * C_NE[:, 2, :]  # C_E^N [0, 0, Ω]
+        v_E = matvec(C_NE, v)
+        v_n = -sl * co * v_E[:, 0] - sl * so * v_E[:, 1] + cl * v_E[:, 2]
+        v_e = -so * v_E[:, 0] + co * v_E[:, 1]
         r_n, r_e = self.earth.radii(lat)
-        w_en = matvec(C_LN, np.stack([v_l[:, 1] / (r_e + h), -v_l[:, 0] / (r_n + h), z], -1))
+        rho_n, rho_e = v_e / (r_e + h), -v_n / (r_n + h)  # [ρ_N, ρ_E, 0] in L, then to E and N
+        rho_E = np.stack([-rho_n * sl * co - rho_e * so, -rho_n * sl * so + rho_e * co, rho_n * cl], -1)
+        w_en = matvec(C_EN, rho_E)
         w_en[:, 2] = -w_ie[:, 2]
         return w_ie, w_en, np.stack([z, z, self.earth.gravity(lat, h)], -1)
 
