@@ -30,7 +30,7 @@ THOUSAND_GOAL = 60.0  # [s] for 1000 trials
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=200, help="trials of the ensemble run (default 200)")
+    parser.add_argument("--trials", type=int, default=500, help="trials of the ensemble run (default 500)")
     parser.add_argument("--chunk", type=int, default=None, help="trials per chunk (default: memory-bounded)")
     args = parser.parse_args()
     sc = load_scenario(TURN)

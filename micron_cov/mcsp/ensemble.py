@@ -32,7 +32,7 @@ __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "tr
 #: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
 TRUTH_BLOCK = 1024
 #: Memory a chunk of trials may take when no chunk size is given [bytes].
-DEFAULT_CHUNK_BYTES = 256 * 2**20
+DEFAULT_CHUNK_BYTES = 512 * 2**20
 _FIELDS = ("psi0", "dv0", "dr0", "bias_drift1", "bias_drift2", "aro1", "aro2", "mass_unbalance", "acc_bias",
            "acc_scale", "alt_bias", "random_drift", "acc_random")
 
@@ -102,9 +102,10 @@ def trial_bytes(rates):
     Returns
     -------
     int
-        About 1.6 kB per TLF step of a block, plus the slow loop's state.
+        About 700 B per TLF step of a block (measured: 0.55 MB a trial at 64 Hz), plus the slow
+        loop's state.
     """
-    return int(_block_steps(rates) * 1600 + 65536)
+    return int(_block_steps(rates) * 700 + 65536)
 
 
 def ensemble_bytes(n_times, trials, chunk, rates, keep=False):
