@@ -256,8 +256,10 @@ class TruthLoops:
         if not quiet:
             noise = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (np.asarray(sigma, float)
                                                                                  * np.sqrt(1.0 - a * a))
-        for j in range(n):
-            out[:, j + 1] = a * out[:, j] + noise[:, j]
+        from scipy.signal import lfilter  # x_{j+1} = a x_j + w_j along each trial's row, in order
+
+        for c in range(3):
+            out[:, 1:, c] = lfilter([1.0], [1.0, -a[c]], noise[:, :, c], axis=1, zi=a[c] * out[:, :1, c])[0]
         return out
 
     def _frames(self, state, t):
@@ -306,8 +308,10 @@ class TruthLoops:
         w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:, :-1])
         w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[:, 1:])
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])
-        gammas = np.stack([cumulative_rotate_batch(rodrigues(0.5 * self.h * (a + b)), self.gamma[:, i])
-                           for i, (a, b) in enumerate(zip(w_r, w_l))], axis=1)
+        T = len(self.gamma)  # both rotors in one scan: (2T, n) rotations
+        theta = 0.5 * self.h * (np.concatenate(w_r) + np.concatenate(w_l))
+        start = np.concatenate([self.gamma[:, 0], self.gamma[:, 1]])
+        gammas = cumulative_rotate_batch(rodrigues(theta), start).reshape(2, T, n + 1, 3).swapaxes(0, 1)
         self.gamma = gammas[:, :, -1].copy()
         k = self.per_fast
         gammas = gammas[:, :, ::k]
