@@ -25,7 +25,7 @@ from test_strapdown import C_MB, turn
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
 from micron_cov.io.scenario import scenario_from_dict, simulation_rates
-from micron_cov.mcsp import Rates, TrialErrors, draw_errors, raw_constants, simulate
+from micron_cov.mcsp import Rates, TrialErrors, draw_errors, raw_constants, simulate, simulate_trials
 from micron_cov.models.exact import Exact
 from micron_cov.validation import mechanization as mech
 
@@ -87,13 +87,13 @@ def linear_response(scenario, errors, times):
 def halving(scenario, times, rates, classes=CLASSES):
     """Residual |trial − error-free trial − Φ x0| per class and block, full and half size; the linear peaks."""
     lin = linear_response(scenario, classes.values(), times)
-    zero = simulate(scenario, TrialErrors(), times, rates=rates, redundant_axis_gain=None).errors
-    full, half = [], []
-    for e, l in zip(classes.values(), lin):
-        a = simulate(scenario, e, times, rates=rates, redundant_axis_gain=None).errors - zero
-        b = simulate(scenario, e.scaled(0.5), times, rates=rates, redundant_axis_gain=None).errors - zero
-        full.append(block_max(a - l))
-        half.append(block_max(b - 0.5 * l))
+    # every trial of the check flown together (the ensemble equals single trials to round-off:
+    # tests/test_mcsp_ensemble.py); trial 0 is error-free
+    cases = [TrialErrors()] + [e for e in classes.values()] + [e.scaled(0.5) for e in classes.values()]
+    runs = simulate_trials(scenario, cases, times, rates=rates, redundant_axis_gain=None)
+    zero, k = runs[0], len(classes)
+    full = [block_max(runs[1 + j] - zero - l) for j, l in enumerate(lin)]
+    half = [block_max(runs[1 + k + j] - zero - 0.5 * l) for j, l in enumerate(lin)]
     return np.array(full), np.array(half), block_max(lin)
 
 

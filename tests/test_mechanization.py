@@ -59,6 +59,7 @@ def trajectory(a, name):
     return a.nonlinear[a.names.index(name)], a.linear[a.names.index(name)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("run", ["no_earth_rate", "earth_rate"])
 def test_residual_is_second_order(request, run):
     """Halving every error divides the residual by 4 (measured 3.94–4.05) wherever it stands above the floor."""

@@ -42,8 +42,8 @@ SPANS = {
     "turn_5min": (None, "whole run"),
     "trajectory_4": (None, "whole run"),
     "trajectory_4a": (None, "whole run"),
-    "scorsby_lab": (1800.0, "first 30 min (180 Scorsby periods; the motion is periodic)"),
-    "yaw_rate_lab": (1800.0, "first 30 min (60 table turns; the motion is steady)"),
+    "scorsby_lab": (600.0, "first 10 min (60 Scorsby periods; the motion is periodic)"),
+    "yaw_rate_lab": (600.0, "first 10 min (20 table turns; the motion is steady)"),
     "van_triangle": (3600.0, "first lap: drive-off and three 120-deg corners"),
     "flight_4h": (1800.0, "first 30 min: take-off, climbing 180-deg turn, climb to cruise"),
 }

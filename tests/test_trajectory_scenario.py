@@ -279,7 +279,13 @@ def refused(tmp_path):
     return check
 
 
-@pytest.mark.parametrize("edits, path, fragment", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+#: Cases that integrate a long way before they fail (the flight over the pole): out of the fast lane.
+SLOW_CASES = {"pole"}
+
+
+@pytest.mark.parametrize("edits, path, fragment",
+                         [pytest.param(*b[1:], id=b[0], marks=pytest.mark.slow if b[0] in SLOW_CASES else ())
+                          for b in BAD])
 def test_bad_moving_scenario_is_refused(refused, edits, path, fragment):
     doc = moving_document()
     for key, value in edits.items():
