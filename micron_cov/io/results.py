@@ -19,7 +19,7 @@ from .. import __version__
 from ..units import display_factor
 
 __all__ = ["rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
-           "write_summary", "inputs_hash", "format_number", "si_unit"]
+           "write_summary", "write_json", "inputs_hash", "format_number", "si_unit"]
 
 
 def format_number(x):
@@ -240,9 +240,7 @@ def write_summary(path, result, extra=None, run=None):
     """
     doc = summary_dict(result, run)
     doc.update(extra or {})
-    with open(path, "w") as fh:
-        json.dump(doc, fh, indent=2, sort_keys=False, default=_json_default)
-        fh.write("\n")
+    write_json(path, doc)
 
 
 def _json_default(obj):
@@ -251,6 +249,21 @@ def _json_default(obj):
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def write_json(path, doc):
+    """Write a JSON document, indented, numpy values as plain numbers, with a final newline.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    doc : dict
+        The document.
+    """
+    with open(path, "w") as fh:
+        json.dump(doc, fh, indent=2, default=_json_default)
+        fh.write("\n")
 
 
 def nav_summary_rows(result):
@@ -584,9 +597,7 @@ def write_compare_summary(path, comparison):
     comparison : Comparison
         Both runs.
     """
-    with open(path, "w") as fh:
-        json.dump(compare_summary(comparison), fh, indent=2, default=float)
-        fh.write("\n")
+    write_json(path, compare_summary(comparison))
 
 
 # --- Monte Carlo ---------------------------------------------------------------------
@@ -698,9 +709,7 @@ def write_montecarlo_summary(path, result):
     result : MonteCarloResult
         A Monte Carlo run.
     """
-    with open(path, "w") as fh:
-        json.dump(montecarlo_summary(result), fh, indent=2)
-        fh.write("\n")
+    write_json(path, montecarlo_summary(result))
 
 
 # --- the direct simulation (micron-cov simulate) -----------------------------------------------
@@ -798,9 +807,7 @@ def write_simulation_summary(path, trial, scenario, states, seed=None):
     seed : int, optional
         Seed the errors were drawn with.
     """
-    with open(path, "w") as fh:
-        json.dump(simulation_summary(trial, scenario, states, seed), fh, indent=2, default=_json_default)
-        fh.write("\n")
+    write_json(path, simulation_summary(trial, scenario, states, seed))
 
 
 # --- ensembles of the direct simulation (micron-cov simulate --trials N) ------------------------
@@ -900,6 +907,4 @@ def write_ensemble_summary(path, ensemble, scenario, states, wall_time=None):
     wall_time : float, optional [s]
         Wall time of the run.
     """
-    with open(path, "w") as fh:
-        json.dump(ensemble_summary(ensemble, scenario, states, wall_time), fh, indent=2, default=_json_default)
-        fh.write("\n")
+    write_json(path, ensemble_summary(ensemble, scenario, states, wall_time))
