@@ -23,6 +23,17 @@ if "MICRON_COV_CACHE_DIR" not in os.environ:
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import signal  # noqa: E402
+
+# A suite started in the background of a script or under nohup inherits SIGINT or SIGHUP as
+# ignored, and the CLI rightly keeps an ignored signal ignored: the signal tests would then see
+# exit 0. They test the CLI's handling of signals a user sends, so the suite runs with the
+# default dispositions whatever started it (child processes inherit them).
+for _sig, _default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGHUP, signal.SIG_DFL),
+                       (signal.SIGTERM, signal.SIG_DFL)):
+    if signal.getsignal(_sig) == signal.SIG_IGN:
+        signal.signal(_sig, _default)
+
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
