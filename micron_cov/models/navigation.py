@@ -346,8 +346,9 @@ def transport_rate(velocity, latitude, radius):
     ndarray, shape (3,) [rad/s]
         ``[v_E/r, −v_N/r, −v_E tan φ / r]`` (docs/model.md §7).
     """
-    v = np.asarray(velocity, float)
-    return np.array([v[1], -v[0], -v[1] * np.tan(latitude)]) / radius
+    from ..earth import sphere
+
+    return sphere(radius=radius).transport_rate(latitude, 0.0, np.asarray(velocity, float))
 
 
 def gravity_gradient(earth, latitude, height):
