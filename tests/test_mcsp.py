@@ -292,7 +292,8 @@ def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
     out = tmp_path / "out"
     res = run("simulate", path, "-o", out, "--seed", "3")
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "errors.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "errors.csv", "errors_table.csv", "summary.json",
+                                                     "trajectory.csv"]  # the last two: tests/test_mcsp_outputs.py
     rows = list(csv.reader((out / "errors.csv").read_text().splitlines()))
     assert rows[0] == ["t [s]", "psi_N [arcsec]", "psi_E [arcsec]", "psi_D [arcsec]", "dv_N [kts]", "dv_E [kts]",
                        "dv_D [kts]", "dr_N [nm]", "dr_E [nm]", "dr_D [nm]"]

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
+from test_golden import DIRECT_SIMULATION  # the direct-simulation scenarios (tests/test_mcsp_outputs.py)
 
 import micron_cov
 from micron_cov import sources as src
@@ -56,7 +57,7 @@ def turn_budget(turn):
 
 def test_every_shipped_moving_scenario_is_listed():
     moving = {p.stem for p in SCENARIOS.glob("*.yaml") if micron_cov.load_scenario(p).moving}
-    assert moving == set(MOVING)
+    assert moving - set(DIRECT_SIMULATION) == set(MOVING)
 
 
 def test_source_noise_sums_to_the_step_noise(turn):

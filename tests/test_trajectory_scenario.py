@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
+from test_golden import DIRECT_SIMULATION  # the direct-simulation scenarios (tests/test_mcsp_outputs.py)
 
 from micron_cov import load_scenario
 from micron_cov.cli import main
@@ -432,7 +433,7 @@ def test_shipped_moving_scenario_loads_and_checks(name):
 def test_shipped_moving_scenarios_are_all_listed():
     shipped = {p.stem for p in (ROOT / "scenarios").glob("*.yaml")}
     moving = {name for name in shipped if load_scenario(ROOT / "scenarios" / f"{name}.yaml").moving}
-    assert moving == set(MOVING)
+    assert moving - set(DIRECT_SIMULATION) == set(MOVING)  # those: tests/test_mcsp_outputs.py
 
 
 def _state(name, t):

@@ -24,7 +24,8 @@ def check(scenario_file, model):
     angles) -- for a moving vehicle instead the earth model, the mount, the
     case attitude at t0 and the trajectory: its segments, duration, distance,
     extreme specific force and body rates --, the spin axes, the time grid,
-    the vertical channel, every non-zero error source with its 1σ in display units, the events and the
+    the vertical channel, the simulation block (loop frequencies, vibration) when
+    given, every non-zero error source with its 1σ in display units, the events and the
     loader's notes. Exit code 0 if the file is valid, 2 (with a one-line
     error naming the key) if not. Nothing is written.
 
@@ -64,6 +65,7 @@ def describe(scenario, model, n_states):
         The report, one line per item.
     """
     from .. import sources as src
+    from ..io import tables
     from ..units import display_factor
 
     sc = scenario
@@ -77,7 +79,8 @@ def describe(scenario, model, n_states):
              f"angle {math.degrees(math.acos(max(-1.0, min(1.0, float(sc.gamma1 @ sc.gamma2))))):.6g} deg",
              f"  time       0 to {_time(sc.duration)}, step {_time(sc.step)} ({sc.n_steps} steps), "
              f"output every {_time(sc.output_step or sc.step)} ({len(sc.output_times())} rows)",
-             f"  vertical   tau {_time(sc.tau_vertical)}, zeta {sc.zeta:g}"]
+             f"  vertical   tau {_time(sc.tau_vertical)}, zeta {sc.zeta:g}",
+             *tables.simulation_lines(sc)]  # micron-cov simulate's loops and vibration, when given
     sources = [s for s in src.all_sources(sc) if s.sigma != 0]
     lines.append(f"  sources    {len(sources)} non-zero (1σ)" if sources else "  sources    none (every σ is zero)")
     for s in sources:

@@ -9,7 +9,8 @@ from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, output_option, quiet_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-SIMULATE_FILES = ("errors.csv", "rms.csv", "summary.json")
+SIMULATE_FILES = ("errors.csv", "errors_table.csv", "trajectory.csv", "rms.csv", "summary.json", "errors.png",
+                  "rms.png")
 
 
 def _trials(text):
@@ -38,9 +39,11 @@ def _seed(text):
               help="Seed of the error draw (non-negative integer); equal seeds give identical files.")
 @click.option("--trials", "trials_text", default="1", show_default=True, metavar="N",
               help="Number of trials; above 1 writes the RMS over trials (rms.csv) instead of errors.csv.")
-@output_option("errors.csv (or rms.csv) and summary.json", "out/NAME/simulate")
+@click.option("--plot", is_flag=True,
+              help="Also write DIR/errors.png (one trial's errors) or DIR/rms.png (an ensemble's RMS beside σ).")
+@output_option("errors.csv, errors_table.csv, trajectory.csv (or rms.csv) and summary.json", "out/NAME/simulate")
 @quiet_option
-def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
+def simulate(scenario_file, seed_text, trials_text, plot, outdir, quiet):
     """Fly FILE through the direct simulation of the MICRON mechanization.
 
     Draws every error of the scenario from its 1σ (seeded), simulates the true
@@ -51,11 +54,16 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     navigation errors.
 
     One trial writes DIR/errors.csv (signed ψ, δv, δr at the output times,
-    the columns of rms.csv) and DIR/summary.json (terminal and maximum
-    errors). With --trials N > 1, trial i draws from SeedSequence(S,
+    the columns of rms.csv), DIR/errors_table.csv (terminal and maximum
+    north, east and radial position and velocity errors in ft and ft/s, as
+    the report's Tables 2.2-2, 2.3-2 and 2.4-3 give them; also printed),
+    DIR/trajectory.csv (the true motion flown, the trajectory-file format),
+    DIR/summary.json (the simulation block as run, terminal and maximum
+    errors) and, with --plot, DIR/errors.png. With --trials N > 1, trial i draws from SeedSequence(S,
     spawn_key=(i,)); the trials run vectorised in chunks bounded in memory and
     DIR/rms.csv (the RMS over trials, as propagate writes it) and
-    DIR/summary.json (trials, terminal and peak RMS) are written. A trial
+    DIR/summary.json (trials, terminal and peak RMS) are written, with --plot
+    DIR/rms.png (the RMS beside propagate's σ). A trial
     count that would not fit in memory is refused before the run. Files
     appear only when the run has succeeded.
 
@@ -63,11 +71,13 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     Examples:
       micron-cov simulate scenarios/lab_anaheim.yaml -o out/lab-sim --seed 3
       micron-cov simulate scenarios/turn_5min.yaml -o out/turn-mc --trials 200
+      micron-cov simulate scenarios/high_roll_4a_nominal.yaml -o out/roll --seed 1 --plot
     """
     import numpy as np
 
     from ..io.outdir import ResultWriter
-    from ..io.results import write_errors_csv, write_simulation_summary
+    from ..io.results import write_simulation_outputs
+    from ..io.tables import report_error_lines, simulation_lines
     from ..io.scenario import SIMULATION, load_scenario, simulation_rates
     from ..io.schema import walk
     from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
@@ -87,27 +97,34 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     states = nav_states(scenario.output_units)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/simulate")
     if trials > 1:
-        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet)
+        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, plot)
         return
+    motion = motion_of(scenario)[0]
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed)
         trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0])
-        write_errors_csv(writer.path("errors.csv"), trial, states)
-        write_simulation_summary(writer.path("summary.json"), trial, scenario, states, seed)
+        written = write_simulation_outputs(writer, trial, scenario, states, seed, motion)
+        if plot:
+            from ..io.plots import plot_simulation
+
+            plot_simulation(writer.path("errors.png"), trial.times, trial.errors, states,
+                            f"{scenario.name}: one trial, seed {seed}", motion)
+            written.append("errors.png")
     if not quiet:
         click.echo(f"simulated {scenario.name}: {trial.times[-1]:g} s at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
                    f"SLF {rates.slf:g} Hz, seed {seed}")
-        m = motion_of(scenario)[0]
-        if hasattr(m, "max_normal_acceleration"):  # the vibro-pendulous motion of simulation.vibration
-            click.echo(f"  vibration {m.frequency:g} Hz, a_n,max {m.max_normal_acceleration / 9.80665:g} g, "
-                       f"LMA {m.moment_arm:g} m, beta_max {m.max_angle:.4g} rad")
+        for line in simulation_lines(scenario)[1:]:  # the vibration, when there is one
+            if "no vibration" not in line:
+                click.echo("  " + line.strip())
         final = trial.errors[-1]
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final {final[j] / display_factor(s.unit):+.6g} {s.unit}")
-        click.echo(f"wrote {outdir}/errors.csv, summary.json")
+        for line in report_error_lines(trial.times, trial.errors):
+            click.echo(line)
+        click.echo(f"wrote {outdir}/{', '.join(written)}")
 
 
-def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet):
+def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, plot=False):
     """Run N trials, write DIR/rms.csv and DIR/summary.json (the memory check comes first)."""
     import time
 
@@ -124,9 +141,37 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet):
         wall = time.perf_counter() - start
         write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)
         write_ensemble_summary(writer.path("summary.json"), ensemble, scenario, states, wall)
+        if plot:
+            plot_ensemble_rms(writer.path("rms.png"), ensemble, scenario, states)
     if not quiet:
         click.echo(f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
                    f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed} ({trials / wall:.3g} trials/s)")
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
-        click.echo(f"wrote {outdir}/rms.csv, summary.json")
+        click.echo(f"wrote {outdir}/rms.csv, summary.json" + (", rms.png" if plot else ""))
+
+
+def plot_ensemble_rms(path, ensemble, scenario, states):
+    """Write DIR/rms.png: the ensemble's RMS beside propagate's σ (the scenario's model, its output times).
+
+    Parameters
+    ----------
+    path : path-like
+        PNG to write.
+    ensemble : Ensemble
+        The finished ensemble.
+    scenario : Scenario
+        Its scenario (propagated once for σ: cheap beside the trials).
+    states : sequence of StateInfo
+        Navigation states with display units.
+    """
+    import numpy as np
+
+    from ..analysis.propagate import propagate
+    from ..io.plots import plot_ensemble
+    from ..mcsp import motion_of
+
+    cov = propagate(scenario)
+    sigma = cov.rms[:, [cov.index(s.name) for s in states]] if np.allclose(cov.times, ensemble.times) else None
+    plot_ensemble(path, ensemble.times, ensemble.rms, states, f"{scenario.name}: {ensemble.trials} trials, "
+                  f"seed {ensemble.seed}", sigma, ensemble.trials, motion_of(scenario)[0])

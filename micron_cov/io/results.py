@@ -770,8 +770,10 @@ def simulation_summary(trial, scenario, states, seed=None):
     Returns
     -------
     dict
-        Name, loop frequencies [Hz], seed, final time, terminal and maximum absolute errors (SI)
-        with the time of each maximum, display units and the run log.
+        Name, loop frequencies [Hz], seed, the simulation block as run
+        (:func:`simulation_block`), final time, terminal and maximum absolute errors (SI) with
+        the time of each maximum, the report's table (:func:`report_errors`), display units
+        and the run log.
     """
     names = [s.name for s in states]
     err = np.asarray(trial.errors, float)
@@ -780,11 +782,14 @@ def simulation_summary(trial, scenario, states, seed=None):
         "name": scenario.name,
         "rates_hz": {"tlf": trial.rates.tlf, "flf": trial.rates.flf, "slf": trial.rates.slf},
         "seed": seed,
+        "simulation": simulation_block(scenario, trial.rates, seed),
         "t_final_s": float(trial.times[-1]),
         "n_outputs": int(trial.times.size),
         "terminal_error_si": {n: float(err[-1, j]) for j, n in enumerate(names)},
         "max_abs_error_si": {n: float(abs(err[peak[j], j])) for j, n in enumerate(names)},
         "max_abs_error_time_s": {n: float(trial.times[peak[j]]) for j, n in enumerate(names)},
+        "report_errors": {row["quantity"]: {k: row[k] for k in ("unit", "terminal", "maximum", "time_of_maximum_s")}
+                          for row in report_errors(trial.times, err)},
         "display_units": {s.name: s.unit for s in states},
         "run": {"version": __version__, "scenario": scenario.source, "inputs_sha256": inputs_hash(scenario),
                 "python": platform.python_version(), "numpy": np.__version__},
@@ -908,3 +913,133 @@ def write_ensemble_summary(path, ensemble, scenario, states, wall_time=None):
         Wall time of the run.
     """
     write_json(path, ensemble_summary(ensemble, scenario, states, wall_time))
+
+
+# --- the report's tables of the direct simulation (Tables 2.2-2, 2.3-2, 2.4-3) ----------------------
+__all__ += ["REPORT_QUANTITIES", "report_errors", "write_errors_table_csv", "simulation_block",
+            "write_simulation_outputs"]
+
+#: The quantities of the report's MCSP tables: name, unit, how each is formed from the nine errors.
+#: "radial" is Table 2.2-2's: the horizontal magnitude √(N² + E²) (its rows give exactly that).
+REPORT_QUANTITIES = (("north position error", "ft", ("dr_N",)), ("east position error", "ft", ("dr_E",)),
+                     ("radial position error", "ft", ("dr_N", "dr_E")),
+                     ("north velocity error", "ft/s", ("dv_N",)), ("east velocity error", "ft/s", ("dv_E",)),
+                     ("radial velocity error", "ft/s", ("dv_N", "dv_E")))
+
+
+def report_errors(times, errors):
+    """Terminal and maximum errors as the report's MCSP tables give them (ft, ft/s).
+
+    Tables 2.2-2 and 2.4-3 give the terminal north, east (and in 2.2-2 radial) position and
+    velocity errors of one trial, Table 2.3-2 the maximum: here the signed value where the
+    magnitude is largest over the output times (the radial ones are magnitudes).
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,) [s]
+        Output times.
+    errors : ndarray, shape (n, 9) [rad, m/s, m]
+        Signed ψ, δv, δr in L (:data:`micron_cov.mcsp.NAVIGATION_STATES` order).
+
+    Returns
+    -------
+    list of dict
+        One per :data:`REPORT_QUANTITIES` row: ``quantity``, ``unit``, ``terminal``, ``maximum``
+        (display unit) and ``time_of_maximum_s`` [s].
+    """
+    from ..mcsp.simulate import NAVIGATION_STATES
+
+    errors = np.asarray(errors, float)
+    rows = []
+    for quantity, unit, parts in REPORT_QUANTITIES:
+        cols = errors[:, [NAVIGATION_STATES.index(p) for p in parts]] / display_factor(unit)
+        value = cols[:, 0] if len(parts) == 1 else np.hypot(cols[:, 0], cols[:, 1])
+        k = int(np.argmax(np.abs(value)))
+        rows.append({"quantity": quantity, "unit": unit, "terminal": float(value[-1]), "maximum": float(value[k]),
+                     "time_of_maximum_s": float(times[k])})
+    return rows
+
+
+def write_errors_table_csv(path, times, errors):
+    """Write ``errors_table.csv``: :func:`report_errors`, one row per quantity, 6 significant digits.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    times : ndarray, shape (n,) [s]
+        Output times.
+    errors : ndarray, shape (n, 9) [rad, m/s, m]
+        Signed navigation errors.
+    """
+    with open(path, "w", newline="") as fh:
+        fh.write("quantity,unit,terminal,maximum,time of maximum [s]\n")
+        for row in report_errors(times, errors):
+            fh.write(f"{row['quantity']},{row['unit']},{row['terminal']:.6g},{row['maximum']:.6g},"
+                     f"{row['time_of_maximum_s']:.6g}\n")
+
+
+def simulation_block(scenario, rates, seed=None):
+    """The ``simulation`` block as run: loop frequencies, vibration, seed and how the errors were drawn.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its ``simulation.vibration``, when present).
+    rates : Rates
+        Loop frequencies used.
+    seed : int, optional
+        Seed of the draw.
+
+    Returns
+    -------
+    dict
+        ``rates_hz``; ``vibration`` (``frequency_hz``, ``max_normal_acceleration_m_s2``,
+        ``moment_arm_m``, ``max_angle_rad``, ``axis``, ``arm``) or None; ``seed``;
+        ``error_draw``: the errors drawn from the scenario's 1σ with
+        ``numpy.random.default_rng(SeedSequence(seed))``.
+    """
+    from ..vibration import scenario_vibration
+
+    vib = scenario_vibration(scenario)
+    if vib is not None:
+        omega = 2.0 * np.pi * vib["frequency"]
+        vib = {"frequency_hz": vib["frequency"],
+               "max_normal_acceleration_m_s2": float(vib["moment_arm"] * omega ** 2 * vib["max_angle"]),
+               "moment_arm_m": vib["moment_arm"], "max_angle_rad": vib["max_angle"], "axis": vib["axis"],
+               "arm": vib["arm"]}
+    return {"rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf}, "vibration": vib, "seed": seed,
+            "error_draw": "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); "
+                          "Markov noise from SeedSequence(seed).spawn(1)[0]"}
+
+
+def write_simulation_outputs(writer, trial, scenario, states, seed, motion):
+    """Write every file of a single ``micron-cov simulate`` trial through a ResultWriter.
+
+    Parameters
+    ----------
+    writer : ResultWriter
+        The open output directory.
+    trial : Trial
+        The trial.
+    scenario : Scenario
+        Its scenario.
+    states : sequence of StateInfo
+        Navigation states with display units.
+    seed : int
+        Seed of the draw.
+    motion : Motion
+        The true motion flown (with the vibration, when the scenario has one).
+
+    Returns
+    -------
+    list of str
+        The files written, in order.
+    """
+    from .trajectory_file import write_trajectory_file
+
+    write_errors_csv(writer.path("errors.csv"), trial, states)
+    write_errors_table_csv(writer.path("errors_table.csv"), trial.times, trial.errors)
+    write_trajectory_file(writer.path("trajectory.csv"), motion, trial.times)
+    write_simulation_summary(writer.path("summary.json"), trial, scenario, states, seed)
+    return ["errors.csv", "errors_table.csv", "trajectory.csv", "summary.json"]

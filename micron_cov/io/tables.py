@@ -435,3 +435,71 @@ def trajectory_lines(scenario):
             f"  body rate  largest |ω_IB| about x {w[0]:.4g}, y {w[1]:.4g}, z {w[2]:.4g} deg/s; "
             f"|ω_IB| up to {np.degrees(s['body_rate_norm']):.4g} deg/s",
             f"  earth      {_earth_text(motion.earth)}"]
+
+
+# --- the direct simulation (micron-cov simulate, micron-cov check) -----------------------------------
+__all__ += ["report_error_lines", "simulation_lines"]
+
+
+def report_error_lines(times, errors, title="the report's table"):
+    """The terminal and maximum errors of one trial as the report's MCSP tables give them.
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,) [s]
+        Output times.
+    errors : ndarray, shape (n, 9) [rad, m/s, m]
+        Signed navigation errors (:data:`micron_cov.mcsp.NAVIGATION_STATES` order).
+    title : str
+        First line.
+
+    Returns
+    -------
+    list of str
+        A title, a header and one line per quantity of
+        :data:`micron_cov.io.results.REPORT_QUANTITIES` (ft, ft/s).
+    """
+    from .results import report_errors
+
+    lines = [f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
+             f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}"]
+    for row in report_errors(times, errors):
+        lines.append(f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>+12.4g}{row['maximum']:>+12.4g}"
+                     f"{row['time_of_maximum_s']:>10.6g}")
+    return lines
+
+
+def simulation_lines(scenario):
+    """What ``micron-cov simulate`` will run from a scenario's ``simulation`` block (none: no lines).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+
+    Returns
+    -------
+    list of str
+        The loop frequencies with their ratios and, with ``simulation.vibration``, the
+        pendulum (f_p, a_n,max, LMA, β_max, pivot axis, arm); empty when the scenario has no
+        ``simulation`` block.
+    """
+    from .scenario import SIMULATION, simulation_rates
+    from .schema import walk
+    from ..vibration import scenario_vibration
+
+    document = getattr(scenario, "document", None) or {}
+    if "simulation" not in document:
+        return []
+    r = simulation_rates(walk(document["simulation"] or {}, SIMULATION, "simulation"))
+    lines = [f"  simulation TLF {r['tlf']:g} Hz, FLF {r['flf']:g} Hz, SLF {r['slf']:g} Hz "
+             f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); errors drawn from the 1σ (--seed)"]
+    vib = scenario_vibration(scenario)
+    if vib is None:
+        lines.append("             no vibration")
+    else:
+        a_n = vib["moment_arm"] * (2.0 * np.pi * vib["frequency"]) ** 2 * vib["max_angle"]
+        lines.append(f"             vibration {vib['frequency']:g} Hz, a_n,max {a_n / STANDARD_GRAVITY:.6g} g, "
+                     f"LMA {vib['moment_arm']:.6g} m, beta_max {vib['max_angle']:.4g} rad, "
+                     f"pivot axis {vib['axis']}, arm {vib['arm']}")
+    return lines

@@ -4,7 +4,9 @@
 * :func:`plot_budget_shares`, :func:`plot_budget_histories` — error budgets;
 * :func:`plot_sweep`, :func:`plot_sweep_histories` — sweeps;
 * :func:`plot_montecarlo` — the Monte Carlo check;
-* :func:`plot_trajectory` — the true motion of a moving scenario.
+* :func:`plot_trajectory` — the true motion of a moving scenario;
+* :func:`plot_simulation`, :func:`plot_ensemble` — one trial's signed errors and an
+  ensemble's RMS of the direct simulation (``simulate``).
 
 The shared layout (3 × 3 navigation panels, time units, readable ticks,
 attitude-change and segment-boundary marks) is :mod:`micron_cov.io.plots.layout`.
@@ -18,6 +20,7 @@ from .layout import (AXIS_NAMES, BOUNDARY_LABEL, LEVEL_AXES, NAV_ROWS, NAV_STATE
                      time_axis, time_unit, value_limits)
 from .montecarlo import plot_montecarlo
 from .rms import plot_rms, rms_figure
+from .simulation import ensemble_figure, plot_ensemble, plot_simulation, simulation_figure
 from .sweep import axis_value, plot_sweep, plot_sweep_histories, point_label, quantity_name, sweep_axis
 from .trajectory import LONG_FLIGHT, TRACK_SAMPLES, ground_track, plot_trajectory, trajectory_figure
 
@@ -26,4 +29,5 @@ __all__ = ["plot_rms", "plot_budget_shares", "plot_budget_histories", "plot_swee
            "nav_figure", "nav_title", "pyplot", "readable_ticks", "save", "time_axis", "time_unit", "value_limits",
            "axis_value", "point_label", "quantity_name", "sweep_axis", "rms_figure", "BOUNDARY_LABEL",
            "interior_boundaries", "mark_boundaries", "mark_times", "plot_trajectory", "trajectory_figure",
-           "ground_track", "TRACK_SAMPLES", "LONG_FLIGHT"]
+           "ground_track", "TRACK_SAMPLES", "LONG_FLIGHT", "plot_simulation", "simulation_figure", "plot_ensemble",
+           "ensemble_figure"]
