@@ -183,3 +183,33 @@ def test_ensemble_rms_sits_in_the_chi2_band_of_the_covariance_on_a_turn():
     sc = on_turn(errors=SMALL, step=10.0)  # the 300-s turn: straight, 180° right, straight, 90° left
     inside, ratio, level = chi2_check(sc, Rates(16.0, 16.0, 16.0))
     assert inside.all(), (np.argwhere(~inside), ratio)
+
+
+
+#: The two Markov sources alone (1σ, SI; every constant zero), so that they set the covariance the
+#: check holds the ensemble to; correlated over a fraction of the run.
+MARKOV = {"random_drift": [0.05 * DEG_PER_HR] * 3, "accelerometer.random": [3e-4] * 3}
+MARKOV_TIMES = {"tau_drift": 300.0, "tau_acc": 120.0}  # [s]
+
+
+@pytest.mark.slow
+def test_ensemble_rms_sits_in_the_chi2_band_with_the_markov_sources_at_rest():
+    """The Markov sources driven along every trial (seeded per trial) against the covariance.
+
+    Random drift and accelerometer random error, first-order Markov, drawn at their steady-state σ
+    at t = 0 and driven by exact discrete noise at the TLF; 200 trials, 10 min at 4 Hz. Every
+    (time, state) point lies in the band at the Bonferroni level 1 − 1e-3/K: the probability
+    that a correct covariance fails the check anywhere (its false-alarm rate) is at most 1e-3;
+    a covariance 30 % off is caught.
+    """
+    sc = at_rest(600.0, errors=MARKOV, step=30.0, **MARKOV_TIMES)
+    inside, ratio, level = chi2_check(sc, Rates(4.0, 4.0, 4.0))
+    assert inside.all(), (np.argwhere(~inside), ratio)
+
+
+@pytest.mark.slow
+def test_ensemble_rms_sits_in_the_chi2_band_with_the_markov_sources_on_a_turn():
+    """As at rest, along the 300-s turn at 16 Hz (false-alarm rate at most 1e-3 over the whole check)."""
+    sc = on_turn(errors=MARKOV, step=10.0, **MARKOV_TIMES)
+    inside, ratio, level = chi2_check(sc, Rates(16.0, 16.0, 16.0))
+    assert inside.all(), (np.argwhere(~inside), ratio)
