@@ -253,3 +253,67 @@ def test_study_scenarios_run_with_mechanization_errors_below_the_mesg_errors():
     assert horizontal_ft(trials["high_roll_4_perfect"]) < 0.5
     for level in ("calibration_only", "reduced_preload"):
         assert horizontal_ft(trials[f"mesg_study_{level}"]) > 10 * horizontal_ft(trials["mesg_study_perfect"])
+
+
+# --- fixed signed error values: simulation.errors ----------------------------------------------------
+FIXED = {"initial": {"psi": ["1 arcsec", "-2 arcsec", "3 arcmin"]}, "mesg1": {"bias_drift": "-0.01 deg/hr"},
+         "mesg2": {"aro_scale_factor": ["0.1 mrad", "-0.1 mrad", "0 mrad"]},
+         "accelerometer": {"bias": ["-50 ug", "20 ug", "0 ug"], "random": ["10 ug", "-10 ug", "0 ug"]},
+         "mass_unbalance": {"error": "-0.001 deg/hr/g"}, "random_drift": "-0.002 deg/hr", "altimeter": {"bias": "-50 ft"}}
+
+
+def test_fixed_error_values_are_the_trials_signed_values(tmp_path):
+    from micron_cov.mcsp import TrialErrors
+
+    path = short_lab(tmp_path, {"tlf": "8 Hz", "flf": "8 Hz", "slf": "4 Hz", "errors": FIXED})
+    out = tmp_path / "out"
+    res = run("simulate", path, "-o", out, "--seed", "2")
+    assert res.exit_code == 0, res.output
+    ug, arcsec = 9.80665e-6, math.radians(1.0) / 3600.0
+    want = TrialErrors(psi0=[arcsec, -2 * arcsec, 180 * arcsec], bias_drift1=[-0.01 * DEG_PER_HR] * 3,
+                       aro2=[1e-4, -1e-4, 0.0], acc_bias=[-50 * ug, 20 * ug, 0.0], acc_random=[10 * ug, -10 * ug, 0.0],
+                       mass_unbalance=-0.001 * DEG_PER_HR / 9.80665, random_drift=[-0.002 * DEG_PER_HR] * 3,
+                       alt_bias=-50 * FT)
+    sc = load_scenario(path)
+    trial = simulate(sc, want, rates=Rates(8.0, 8.0, 4.0), noise_seed=np.random.SeedSequence(2).spawn(1)[0])
+    data = np.loadtxt(out / "errors.csv", delimiter=",", skiprows=1)
+    with open(out / "errors.csv") as fh:
+        header = next(csv.reader(fh))
+    scale = np.array([display_factor(h.split("[")[1].rstrip("]")) for h in header[1:]])
+    np.testing.assert_allclose(data[:, 1:] * scale, trial.errors, rtol=1e-11, atol=1e-15)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["simulation"]["error_draw"].startswith("fixed")
+    again = tmp_path / "again"  # the seed drives only the Markov noise now
+    assert run("simulate", path, "-o", again, "--seed", "3").exit_code == 0
+    other = np.loadtxt(again / "errors.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(other[0], data[0]) and not np.array_equal(other, data)
+    check = run("check", path)
+    assert "errors fixed by simulation.errors" in check.output
+    assert "fixed mesg1.bias_drift" in check.output and "[-0.01, -0.01, -0.01] deg/hr" in check.output
+
+
+def test_fixed_error_values_refuse_an_ensemble(tmp_path):
+    path = short_lab(tmp_path, {"tlf": "8 Hz", "flf": "8 Hz", "slf": "4 Hz", "errors": FIXED})
+    out = tmp_path / "out"
+    res = run("simulate", path, "-o", out, "--trials", "4")
+    assert res.exit_code == 2
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "--trials" in lines[0] and "simulation.errors" in lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("errors, key", [({"mesg1": {"bias_drift": "1 m"}}, "simulation.errors.mesg1.bias_drift"),
+                                         ({"mesg3": {"bias_drift": "1 deg/hr"}}, "simulation.errors.mesg3"),
+                                         ({"random_drift": {"sigma": "1 deg/hr"}}, "simulation.errors.random_drift")])
+def test_bad_fixed_error_values_are_one_line(tmp_path, errors, key):
+    doc = lab_document()
+    doc["simulation"] = {"errors": errors}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    for command in ("simulate", "check"):
+        out = tmp_path / "out"
+        res = run(command, path, *(["-o", out] if command == "simulate" else []))
+        assert res.exit_code == 2, res.output
+        lines = res.output.strip().splitlines()
+        assert len(lines) == 1 and key in lines[0], res.output
+        assert not out.exists()

@@ -46,7 +46,8 @@ def _seed(text):
 def simulate(scenario_file, seed_text, trials_text, plot, outdir, quiet):
     """Fly FILE through the direct simulation of the MICRON mechanization.
 
-    Draws every error of the scenario from its 1σ (seeded), simulates the true
+    Draws every error of the scenario from its 1σ (seeded; or takes the signed
+    values of the scenario's simulation.errors block), simulates the true
     motion and the MESG rotors at the truth loop frequency, the S-frame
     projection of the accelerometers at the fast loop frequency and the
     navigation computer at the slow loop frequency (the scenario's simulation
@@ -81,6 +82,7 @@ def simulate(scenario_file, seed_text, trials_text, plot, outdir, quiet):
     from ..io.scenario import SIMULATION, load_scenario, simulation_rates
     from ..io.schema import walk
     from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
+    from ..mcsp.errors import fixed_errors
     from ..mcsp.simulate import output_nodes
     from ..states import nav_states
     from ..units import display_factor
@@ -96,12 +98,16 @@ def simulate(scenario_file, seed_text, trials_text, plot, outdir, quiet):
         raise ScenarioError("time.step", f"{exc} (simulation.slf {rates.slf:g} Hz)") from None
     states = nav_states(scenario.output_units)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/simulate")
+    fixed = fixed_errors(scenario)
+    if fixed is not None and trials > 1:
+        fail("--trials: simulation.errors fixes the error values of one trial; an ensemble draws them "
+             "(remove simulation.errors or give --trials 1)")
     if trials > 1:
         _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, plot)
         return
     motion = motion_of(scenario)[0]
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
-        errors = draw_errors(scenario, seed)
+        errors = draw_errors(scenario, seed) if fixed is None else fixed  # simulation.errors: given signed values
         trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0])
         written = write_simulation_outputs(writer, trial, scenario, states, seed, motion)
         if plot:

@@ -996,8 +996,9 @@ def simulation_block(scenario, rates, seed=None):
     dict
         ``rates_hz``; ``vibration`` (``frequency_hz``, ``max_normal_acceleration_m_s2``,
         ``moment_arm_m``, ``max_angle_rad``, ``axis``, ``arm``) or None; ``seed``;
-        ``error_draw``: the errors drawn from the scenario's 1σ with
-        ``numpy.random.default_rng(SeedSequence(seed))``.
+        ``error_draw``: ``seeded: …`` (the errors drawn from the scenario's 1σ with
+        ``numpy.random.default_rng(SeedSequence(seed))``) or ``fixed: …`` (the signed values
+        of ``simulation.errors``).
     """
     from ..vibration import scenario_vibration
 
@@ -1008,9 +1009,11 @@ def simulation_block(scenario, rates, seed=None):
                "max_normal_acceleration_m_s2": float(vib["moment_arm"] * omega ** 2 * vib["max_angle"]),
                "moment_arm_m": vib["moment_arm"], "max_angle_rad": vib["max_angle"], "axis": vib["axis"],
                "arm": vib["arm"]}
+    fixed = "errors" in ((getattr(scenario, "document", None) or {}).get("simulation") or {})
+    draw = ("fixed: the signed values of simulation.errors (blocks not given zero); " if fixed else
+            "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); ")
     return {"rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf}, "vibration": vib, "seed": seed,
-            "error_draw": "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); "
-                          "Markov noise from SeedSequence(seed).spawn(1)[0]"}
+            "error_draw": draw + "Markov noise from SeedSequence(seed).spawn(1)[0]"}
 
 
 def write_simulation_outputs(writer, trial, scenario, states, seed, motion):

@@ -222,8 +222,24 @@ def vibration_settings(block, tlf):
 
 __all__ += ["VIBRATION", "vibration_settings"]
 
+# --- simulation.errors: fixed signed error values of one trial instead of a draw (micron_cov.mcsp) ------
+FIXED_ERRORS = Section(
+    {   # the blocks of sources.BLOCKS, signed values (not 1σ); a Markov block's value is its initial value
+        "initial": Section({"psi": Triad("angle"), "velocity": Triad("velocity"), "position": Triad("length")}),
+        "mesg1": Section({"bias_drift": Triad("rate"), "aro_scale_factor": Triad("dimensionless")}),
+        "mesg2": Section({"bias_drift": Triad("rate"), "aro_scale_factor": Triad("dimensionless")}),
+        "mass_unbalance": Section({"error": Quantity("rate_per_g")}),
+        "random_drift": Triad("rate"),
+        "accelerometer": Section({"bias": Triad("acceleration"), "scale_factor": Triad("dimensionless"),
+                                  "random": Triad("acceleration")}),
+        "altimeter": Section({"bias": Quantity("length")}),
+    }
+)
+"""``simulation.errors``: the signed values of a single trial's errors (docs/mcsp.md); blocks not given are zero."""
+__all__ += ["FIXED_ERRORS"]
+
 SIMULATION = Section({"tlf": Quantity("frequency", POSITIVE), "flf": Quantity("frequency", POSITIVE),
-                      "slf": Quantity("frequency", POSITIVE), "vibration": VIBRATION})
+                      "slf": Quantity("frequency", POSITIVE), "vibration": VIBRATION, "errors": FIXED_ERRORS})
 """The ``simulation`` block: truth, fast and slow loop frequencies [Hz] of ``micron-cov simulate``."""
 #: Loop frequencies [Hz] when the block (or a key) is absent (docs/mcsp.md).
 SIMULATION_DEFAULTS = {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
@@ -249,7 +265,7 @@ def simulation_rates(block):
         Naming ``simulation.tlf`` or ``simulation.flf`` when it is below, or not a whole
         multiple of, the next slower loop.
     """
-    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k != "vibration"})
+    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k not in ("vibration", "errors")})
     if "vibration" in block:  # checked here, against the TLF, so that every command refuses a bad one
         vibration_settings(block["vibration"], rates["tlf"])
     for high, low in (("tlf", "flf"), ("flf", "slf")):

@@ -493,7 +493,9 @@ def simulation_lines(scenario):
         return []
     r = simulation_rates(walk(document["simulation"] or {}, SIMULATION, "simulation"))
     lines = [f"  simulation TLF {r['tlf']:g} Hz, FLF {r['flf']:g} Hz, SLF {r['slf']:g} Hz "
-             f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); errors drawn from the 1σ (--seed)"]
+             f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); "
+             + ("errors fixed by simulation.errors" if "errors" in (document["simulation"] or {})
+                else "errors drawn from the 1σ (--seed)")]
     vib = scenario_vibration(scenario)
     if vib is None:
         lines.append("             no vibration")
@@ -502,4 +504,23 @@ def simulation_lines(scenario):
         lines.append(f"             vibration {vib['frequency']:g} Hz, a_n,max {a_n / STANDARD_GRAVITY:.6g} g, "
                      f"LMA {vib['moment_arm']:.6g} m, beta_max {vib['max_angle']:.4g} rad, "
                      f"pivot axis {vib['axis']}, arm {vib['arm']}")
+    lines += _fixed_error_lines(scenario)
     return lines
+
+
+def _fixed_error_lines(scenario):
+    """The non-zero values of ``simulation.errors``, one line per block, in display units."""
+    from .. import sources as src
+    from ..mcsp.errors import CONSTANT_FIELDS, MARKOV_FIELDS, fixed_errors
+
+    fixed = fixed_errors(scenario)
+    if fixed is None:
+        return []
+    units = {b.key: b.unit for b in (*src.CONSTANT_BLOCKS, *src.MARKOV_BLOCKS)}
+    lines = []
+    for key, name in {**CONSTANT_FIELDS, **MARKOV_FIELDS}.items():
+        value = np.atleast_1d(getattr(fixed, name))
+        if np.any(value != 0):
+            shown = ", ".join(f"{x / display_factor(units[key]):+.6g}" for x in value)
+            lines.append(f"             fixed {key:<26} [{shown}] {units[key]}")
+    return lines or ["             fixed errors: every value zero"]

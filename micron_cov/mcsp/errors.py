@@ -147,3 +147,39 @@ def draw_errors(scenario, seed):
             x = sigma * rng.standard_normal(b.size)
             values[fields[b.key]] = float(x[0]) if b.size == 1 else x
     return TrialErrors(**values)
+
+
+def fixed_errors(scenario):
+    """The signed errors of the scenario's ``simulation.errors`` block, or None when it has none.
+
+    The block takes the keys of the ``errors`` block with signed values instead of 1σ (a
+    Markov block's value is its initial value; no correlation times); every block it does not
+    give is zero (docs/mcsp.md, "Errors and outputs").
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario (its ``document`` holds the block as written).
+
+    Returns
+    -------
+    TrialErrors or None
+        The fixed values, SI.
+    """
+    from ..io.scenario import SIMULATION
+    from ..io.schema import walk
+
+    block = walk((getattr(scenario, "document", None) or {}).get("simulation") or {}, SIMULATION, "simulation")
+    if "errors" not in block:
+        return None
+    values = {}
+    for key, name in {**CONSTANT_FIELDS, **MARKOV_FIELDS}.items():
+        node = block["errors"]
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is not None:
+            values[name] = node
+    return TrialErrors(**values)
+
+
+__all__ += ["fixed_errors"]
