@@ -46,11 +46,12 @@ import numpy as np
 from ..earth import EARTH_MODELS, earth_model
 from ..errors import ArgumentTypeError, ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
+from ..models.measurements import MEASUREMENT_AXES, MEASUREMENT_KINDS, MEASUREMENT_TYPES, MeasurementSpec
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, ListOf, Numbers, Paths, PositiveNumber, Quantity,
-                     Section, Text, Triad, check_depth, describe, walk)
+                     Section, Sigmas, Text, Triad, check_depth, describe, walk)
 from .yaml_safe import check_path, read_yaml
 
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
@@ -265,6 +266,20 @@ def simulation_rates(block):
 
 __all__ += ["SIMULATION", "SIMULATION_DEFAULTS", "simulation_rates"]
 
+# --- the measurements block: updates of an aided covariance run (docs/scenario.md, docs/aided.md) --------
+MEASUREMENT = Section(
+    {"type": Choice(MEASUREMENT_TYPES, required=True),
+     "sigma": Sigmas(required=True),  # per axis, or one value for every axis; units of the type
+     "axes": Choice(("all", "horizontal")),  # position, velocity, zero_velocity: N, E, D (all) or N, E
+     "every": Quantity("time", POSITIVE),  # updates at from + every, from + 2 every, … up to until
+     "at": ListOf(Quantity("time", required=True)),  # or a list of times
+     "from": Quantity("time"),  # with every; default the start
+     "until": Quantity("time")},  # with every; default the end
+    required=True, one_of=("every", "at"))
+"""One entry of the ``measurements`` list."""
+
+__all__ += ["MEASUREMENT"]
+
 SCHEMA = Section(
     {
         "name": Text(),
@@ -289,6 +304,7 @@ SCHEMA = Section(
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
         "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
+        "measurements": ListOf(MEASUREMENT),  # measurement updates (an aided run)
     }
 )
 """Every key of a scenario file, the kind of its value, and whether it is required."""
@@ -401,6 +417,9 @@ class Scenario:
     moving : bool
         True when ``trajectory`` is given. Then ``latitude`` is the start latitude,
         ``duration`` the motion's (or ``time.duration`` if shorter) and ``events`` is empty.
+    measurements : tuple of MeasurementSpec
+        The ``measurements`` block (:class:`micron_cov.models.measurements.MeasurementSpec`,
+        in the file's order, every time inside the run); empty for an unaided run.
     """
 
     name: str
@@ -427,6 +446,7 @@ class Scenario:
     earth: object | None = None
     C_MB: np.ndarray | None = None
     moving: bool = False
+    measurements: tuple = ()
 
     @property
     def n_steps(self):
@@ -603,6 +623,7 @@ def _build(values, document, source, notes, base_dir=None):
     else:
         place = _stationary(values, notes)
     duration, step, output_step = _time(values["time"], place.pop("motion_duration"))
+    measurements = _measurements(values.get("measurements", []), model, duration, place.get("trajectory"))
     gamma1, gamma2 = _rsa(values["rsa"], model, notes)
     errors, taus = _errors(values.get("errors", {}), model)
     vertical = values.get("vertical_channel", {})
@@ -626,6 +647,7 @@ def _build(values, document, source, notes, base_dir=None):
         document=document,
         source=source,
         output_step=output_step,
+        measurements=measurements,
         **place,
     )
 
@@ -877,3 +899,100 @@ def _events(items, duration, notes):
     if [e[1] for e in ordered] != list(range(len(events))):
         notes.append("events sorted by time (the file lists them out of order)")
     return tuple(AttitudeEvent(at, matrix) for at, _, matrix in ordered)
+
+
+# --- measurements ------------------------------------------------------------------------
+#: Largest speed at which a zero-velocity update is accepted [m/s].
+REST_SPEED = 1e-6
+
+
+def _measurements(items, model, duration, motion):
+    """MeasurementSpecs of the walked ``measurements`` list, every time inside the run."""
+    from ..models.measurements import observation_matrix
+    from ..models.registry import model_class
+
+    specs = []
+    for i, item in enumerate(items):
+        key = f"measurements[{i}]"
+        kind = item["type"]
+        axes = _measurement_axes(item, kind, key)
+        spec = MeasurementSpec(type=kind, axes=axes, sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
+                               times=_frozen(_measurement_times(item, duration, key)), key=key)
+        observation_matrix(spec, [s.name for s in model_class(model).states])  # the model has the states
+        if kind == "zero_velocity" and motion is not None:
+            _check_at_rest(spec, motion)
+        specs.append(spec)
+    return tuple(specs)
+
+
+def _measurement_axes(item, kind, key):
+    options = MEASUREMENT_AXES[kind]
+    if "axes" not in item:
+        return options[0]
+    if len(options) == 1:
+        raise ScenarioError(f"{key}.axes", f"a {kind} measurement has one axis ({options[0][0]}); remove 'axes'")
+    return options[0] if item["axes"] == "all" else options[1]
+
+
+def _measurement_sigma(value, kind, axes, key):
+    """σ per axis [SI], each > 0, from one value or one per axis."""
+    from ..units import parse_quantity
+
+    items = value if isinstance(value, list) else [value] * len(axes)
+    if len(items) != len(axes):
+        raise ScenarioError(f"{key}.sigma", f"expected one value per measured axis ({', '.join(axes)}) or one value "
+                                            f"for all, got {describe(value)}")
+    sigma = []
+    for j, item in enumerate(items):
+        where = f"{key}.sigma[{j}]" if isinstance(value, list) else f"{key}.sigma"
+        si = parse_quantity(item, MEASUREMENT_KINDS[kind], where)
+        if not (si > 0 and math.isfinite(si)):
+            raise ScenarioError(where, f"expected a positive finite 1σ (a reference with no error is a limit, "
+                                       f"not a value: give a small σ), got {shorten(repr(item))}")
+        sigma.append(si)
+    return np.array(sigma)
+
+
+def _measurement_times(item, duration, key):
+    """Update times [s]: sorted, distinct, inside the run (0 < t <= duration)."""
+    if "at" in item:
+        for name in ("from", "until"):
+            if name in item:
+                raise ScenarioError(f"{key}.{name}", "belongs with 'every', not with 'at' (list only the times)")
+        times = np.array(item["at"], dtype=float)
+        for j, t in enumerate(times):
+            if not 0 < t <= duration * (1 + 1e-12):
+                raise ScenarioError(f"{key}.at[{j}]", f"expected a time inside the run (0 s < t <= {duration:g} s; "
+                                                      f"the state at 0 s is errors.initial), got {t:g} s")
+        order = np.sort(times)
+        same = np.flatnonzero(np.diff(order) == 0)
+        if same.size:
+            raise ScenarioError(f"{key}.at", f"expected distinct times, got {order[same[0]]:g} s twice")
+        return np.minimum(order, duration)
+    every = item["every"]
+    start, end = item.get("from", 0.0), item.get("until", duration)
+    if not 0 <= start < duration:
+        raise ScenarioError(f"{key}.from", f"expected a time inside the run (0 s <= from < {duration:g} s), "
+                                           f"got {start:g} s")
+    if not start < end <= duration * (1 + 1e-12):
+        raise ScenarioError(f"{key}.until", f"expected a time after from ({start:g} s) and not after the end of the "
+                                            f"run ({duration:g} s), got {end:g} s")
+    if every > (end - start) * (1 + 1e-12):
+        span = "the run" if end - start == duration else f"from-until ({end - start:g} s)"
+        raise ScenarioError(f"{key}.every", f"expected an interval no longer than {span} ({end - start:g} s), "
+                                            f"got {every:g} s: it gives no update")
+    count = int(math.floor((end - start) / every * (1 + 1e-12)))
+    if count > MAX_STEPS:
+        raise ScenarioError(f"{key}.every", f"expected at most {MAX_STEPS:.0e} updates, got {count:.3g}")
+    return np.minimum(start + every * np.arange(1, count + 1), min(end, duration))
+
+
+def _check_at_rest(spec, motion):
+    """Refuse a zero-velocity update at a time the vehicle moves."""
+    speed = np.linalg.norm(np.atleast_2d(motion.state(spec.times).velocity), axis=-1)
+    moving = np.flatnonzero(speed > REST_SPEED)
+    if moving.size:
+        j = int(moving[0])
+        raise ScenarioError(spec.key, f"zero-velocity updates need the vehicle at rest; at t = {spec.times[j]:g} s "
+                                      f"it moves at {speed[j]:.3g} m/s (use type: velocity with a reference, "
+                                      f"or times when it stands still)")

@@ -21,7 +21,7 @@ from ..units import KINDS, parse_quantity
 from .yaml_safe import MAX_DEPTH
 
 __all__ = ["Spec", "Quantity", "AngularAcceleration", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths",
-           "Section", "ListOf", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
+           "Section", "ListOf", "Sigmas", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
 
 ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
 
@@ -231,6 +231,39 @@ class Paths(Spec):
 
     def convert(self, value, path):
         return _paths(value, path)
+
+
+@dataclass(frozen=True)
+class Sigmas(Spec):
+    """1σ values of a kind decided by a sibling key (a measurement's ``type``): one quantity
+    string, or a list of 1 to ``max_items`` of them. Checked here for shape only; the caller
+    converts each item with :func:`micron_cov.units.parse_quantity` once it knows the kind.
+
+    Parameters
+    ----------
+    max_items : int
+        Longest list accepted.
+    required : bool
+        Whether the key must be given.
+    """
+
+    max_items: int = 3
+    required: bool = False
+
+    def expects(self):
+        return "a 1σ value such as '30 m', or a list of one per measured axis"
+
+    def convert(self, value, path):
+        if isinstance(value, list):
+            if not 1 <= len(value) <= self.max_items:
+                raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
+            for i, item in enumerate(value):
+                if isinstance(item, (list, dict)) or item is None:
+                    raise ScenarioError(f"{path}[{i}]", f"expected a 1σ value such as '30 m', got {describe(item)}")
+            return list(value)
+        if isinstance(value, dict) or value is None:
+            raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
+        return value
 
 
 @dataclass(frozen=True)
