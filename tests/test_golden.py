@@ -19,7 +19,11 @@ GOLDEN = HERE / "data" / "golden"
 #: Shipped scenarios without golden files, each with the reason (golden files hold covariance runs).
 DIRECT_SIMULATION = {name: "direct-simulation scenarios: checked in tests/test_vibration.py"
                      for name in ["vibration_baseline"] + [f"vibration_case_{i}" for i in range(1, 9)]}
-SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml") if p.stem not in DIRECT_SIMULATION)
+#: Shipped scenarios that start from their alignment (errors.initial: from_alignment), which budget and
+#: Monte Carlo refuse: their alignment and propagate are checked in tests/test_alignment.py.
+ALIGNMENT_HANDOFF = {"lab_alignment": "starts from its alignment: checked in tests/test_alignment.py"}
+SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml")
+                 if p.stem not in DIRECT_SIMULATION and p.stem not in ALIGNMENT_HANDOFF)
 #: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
 #: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
 #: span ``make_golden.MOVING_SPANS`` gives).

@@ -33,7 +33,7 @@ import numpy as np
 from .. import sources as src
 from ..discretisation import discrete_noise, psd_factor
 from ..engine.factored import doubling_psi, markov_noise, power_and_noise
-from ..engine.runner import Consumer, Run, display_states, walk
+from ..engine.runner import Consumer, Run, display_states, refuse_alignment_handoff, walk
 from ..resources import budget_estimate
 from ..states import N_NAV
 from ..units import display_factor
@@ -202,6 +202,7 @@ def error_budget(scenario, model=None, check=False, progress=None):
         If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
         before anything is propagated.
     """
+    refuse_alignment_handoff(scenario, "budget")
     start = _time.perf_counter()
     run = Run(scenario, model, None, None, estimate=budget_estimate)
     one = BudgetConsumer(run, progress)

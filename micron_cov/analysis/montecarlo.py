@@ -43,7 +43,7 @@ import numpy as np
 
 from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
-from ..engine.runner import Consumer, Run, walk
+from ..engine.runner import Consumer, Run, refuse_alignment_handoff, walk
 from ..resources import montecarlo_estimate
 from ..discretisation import psd_factor
 from ..states import N_NAV
@@ -682,6 +682,7 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     steps, not the length of the run.
     """
     _check_arguments(n_samples, seed, chunk)
+    refuse_alignment_handoff(scenario, "montecarlo")
     from .propagate import propagate
 
     chunk = DEFAULT_CHUNK if chunk is None else int(chunk)

@@ -45,7 +45,7 @@ from .factored import FactoredCovariance, markov_noise, markov_variances, noise_
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
 
-__all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources"]
+__all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources", "refuse_alignment_handoff"]
 
 
 class Consumer:
@@ -199,6 +199,13 @@ class Run:
         self._dynamics = {}
         self._transitions = {}
         self.idx = self._subspace()
+        self.joint0 = None  # errors.initial: from_alignment: P of [x; r] at t0, the alignment's final one
+        if getattr(scenario, "from_alignment", False):
+            from ..analysis.alignment import handoff_covariance
+
+            self.joint0 = handoff_covariance(scenario, self.model.name, only, p_raw)
+            n = len(self.model.states)
+            self.p_raw = 0.5 * (self.joint0[n:, n:] + self.joint0[n:, n:].T)
 
     def _subspace(self):
         union = np.zeros(len(self.model.states), bool)
@@ -270,12 +277,41 @@ class Run:
         Returns
         -------
         FactoredCovariance
-            ``G P_raw Gᵀ + B Σ Bᵀ`` as ``Ψ = G``, ``M = B Σ Bᵀ`` on the noise subspace.
+            ``G P_raw Gᵀ + B Σ Bᵀ`` as ``Ψ = G``, ``M = B Σ Bᵀ`` on the noise subspace; with
+            ``errors.initial: from_alignment`` the alignment's final covariance of ``[x; r]``
+            (:func:`micron_cov.analysis.alignment.handoff_state`).
         """
+        if self.joint0 is not None:
+            from ..analysis.alignment import handoff_state
+
+            return handoff_state(self.joint0, len(self.model.states), self.idx)
         c = self.scenario.C_ML
         psi = self.model.initial_map(c, 0.0)
         b = self.model.markov_map(c)[self.idx]
         return FactoredCovariance(psi, self.p_raw, (b * self.mvar) @ b.T, self.idx)
+
+
+def refuse_alignment_handoff(scenario, command):
+    """Refuse ``errors.initial: from_alignment`` in an analysis that cannot start from a joint P0 yet.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    command : str
+        The analysis, for the message (``budget``, ``montecarlo``).
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``errors.initial`` when the scenario starts from its alignment.
+    """
+    if getattr(scenario, "from_alignment", False):
+        from ..errors import ScenarioError
+
+        raise ScenarioError("errors.initial", f"from_alignment: {command} cannot start from the alignment's "
+                                              f"covariance yet (it couples the initial errors with the sources; "
+                                              f"docs/alignment.md); run propagate, or give the initial sigmas")
 
 
 def walk(run, consumer, snapshots=()):

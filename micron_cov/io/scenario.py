@@ -94,7 +94,8 @@ ERRORS = Section(
         "initial": Section(
             {"psi": Triad("angle", NONNEG),  # L
              "velocity": Triad("velocity", NONNEG),  # L
-             "position": Triad("length", NONNEG)}  # L
+             "position": Triad("length", NONNEG)},  # L
+            word="from_alignment",  # P0 from the alignment block's final covariance
         ),
         "mesg1": Section({"bias_drift": Triad("rate", NONNEG), "aro_scale_factor": Triad("dimensionless", NONNEG)}),
         "mesg2": Section({"bias_drift": Triad("rate", NONNEG), "aro_scale_factor": Triad("dimensionless", NONNEG)}),
@@ -280,6 +281,47 @@ MEASUREMENT = Section(
 
 __all__ += ["MEASUREMENT"]
 
+# --- the alignment block: a stationary alignment before the run (docs/alignment.md) ------------
+ALIGNMENT = Section(
+    {"duration": Quantity("time", POSITIVE, required=True),
+     "zero_velocity": Section({"sigma": Sigmas(required=True), "every": Quantity("time", POSITIVE, required=True)},
+                              required=True),  # N, E, D zero-velocity updates; every is the alignment's step
+     "heading": Section({"sigma": Quantity("angle", POSITIVE, required=True),
+                         "every": Quantity("time", POSITIVE, required=True)}),  # optional heading aid
+     "initial": replace(ERRORS.fields["initial"], required=True, word=None),  # σ the alignment starts from
+     "output_step": Quantity("time", POSITIVE)},  # rows of alignment.csv, a multiple of zero_velocity.every
+)
+"""The ``alignment`` block: duration, zero-velocity updates, an optional heading aid, the starting σ."""
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """A stationary alignment at the scenario's site and attitude (docs/alignment.md).
+
+    Parameters
+    ----------
+    duration : float [s]
+        Length of the alignment.
+    step : float [s]
+        Its propagation step: the zero-velocity update interval.
+    output_step : float [s]
+        Its output step, a whole multiple of ``step``.
+    measurements : tuple of MeasurementSpec
+        The zero-velocity updates (``alignment.zero_velocity``) and the optional heading aid.
+    initial : mapping of str to ndarray
+        1σ it starts from, ``"initial.psi"``, ``"initial.velocity"``, ``"initial.position"``
+        (each shape (3,), in L, SI).
+    """
+
+    duration: float
+    step: float
+    output_step: float
+    measurements: tuple
+    initial: Mapping[str, np.ndarray]
+
+
+__all__ += ["ALIGNMENT", "Alignment"]
+
 SCHEMA = Section(
     {
         "name": Text(),
@@ -305,6 +347,7 @@ SCHEMA = Section(
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
         "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
         "measurements": ListOf(MEASUREMENT),  # measurement updates (an aided run)
+        "alignment": ALIGNMENT,  # a stationary alignment before the run (micron-cov align, from_alignment)
     }
 )
 """Every key of a scenario file, the kind of its value, and whether it is required."""
@@ -420,6 +463,12 @@ class Scenario:
     measurements : tuple of MeasurementSpec
         The ``measurements`` block (:class:`micron_cov.models.measurements.MeasurementSpec`,
         in the file's order, every time inside the run); empty for an unaided run.
+    alignment : Alignment or None
+        The ``alignment`` block (a stationary scenario only); None when absent.
+    from_alignment : bool
+        ``errors.initial: from_alignment``: the run starts from the alignment's final
+        covariance (:func:`micron_cov.analysis.alignment.handoff_covariance`), and the
+        ``initial.*`` entries of ``errors`` are zero.
     """
 
     name: str
@@ -447,6 +496,8 @@ class Scenario:
     C_MB: np.ndarray | None = None
     moving: bool = False
     measurements: tuple = ()
+    alignment: Alignment | None = None
+    from_alignment: bool = False
 
     @property
     def n_steps(self):
@@ -628,6 +679,8 @@ def _build(values, document, source, notes, base_dir=None):
     errors, taus = _errors(values.get("errors", {}), model)
     vertical = values.get("vertical_channel", {})
     units = dict(NAV_DEFAULT_UNITS, **values.get("output", {}).get("units", {}))
+    alignment = _alignment(values.get("alignment"), place, notes)
+    from_alignment = _from_alignment(values, notes)
     return Scenario(
         name=values.get("name", Path(source).stem if source else "unnamed"),
         model=model,
@@ -648,6 +701,8 @@ def _build(values, document, source, notes, base_dir=None):
         source=source,
         output_step=output_step,
         measurements=measurements,
+        alignment=alignment,
+        from_alignment=from_alignment,
         **place,
     )
 
@@ -996,3 +1051,61 @@ def _check_at_rest(spec, motion):
         raise ScenarioError(spec.key, f"zero-velocity updates need the vehicle at rest; at t = {spec.times[j]:g} s "
                                       f"it moves at {speed[j]:.3g} m/s (use type: velocity with a reference, "
                                       f"or times when it stands still)")
+
+
+# --- alignment ------------------------------------------------------------------------------
+def _alignment(block, place, notes):
+    """The :class:`Alignment` of a walked ``alignment`` block (None if absent); refused on a moving vehicle."""
+    if block is None:
+        return None
+    if place.get("moving"):
+        raise ScenarioError("alignment", "a stationary alignment needs the navigator at rest at site and attitude: "
+                                         "remove 'alignment' or the trajectory")
+    duration = block["duration"]
+    zv = block["zero_velocity"]
+    step = zv["every"]
+    if step > duration * (1 + 1e-12):
+        raise ScenarioError("alignment.zero_velocity.every", f"expected an interval no longer than "
+                                                             f"alignment.duration ({duration:g} s), got {step:g} s")
+    n = duration / step
+    if abs(n - round(n)) > 1e-9 * n:
+        raise ScenarioError("alignment.duration", f"expected a whole multiple of alignment.zero_velocity.every "
+                                                  f"({step:g} s), got {duration:g} s ({n:.6g} intervals)")
+    axes = MEASUREMENT_AXES["zero_velocity"][0]
+    specs = [MeasurementSpec("zero_velocity", axes, _frozen(_measurement_sigma(zv["sigma"], "zero_velocity", axes,
+                                                                              "alignment.zero_velocity")),
+                             _frozen(step * np.arange(1, round(n) + 1)), "alignment.zero_velocity")]
+    if "heading" in block:
+        every = block["heading"]["every"]
+        ratio = every / step
+        if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio) or every > duration * (1 + 1e-12):
+            raise ScenarioError("alignment.heading.every", f"expected a whole multiple of "
+                                                           f"alignment.zero_velocity.every ({step:g} s) within "
+                                                           f"alignment.duration ({duration:g} s), got {every:g} s")
+        times = every * np.arange(1, int(round(n) // round(ratio)) + 1)
+        specs.append(MeasurementSpec("heading", ("heading",), _frozen([block["heading"]["sigma"]]), _frozen(times),
+                                     "alignment.heading"))
+    output_step = block.get("output_step", step)
+    ratio = output_step / step
+    if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio) or output_step > duration * (1 + 1e-12):
+        raise ScenarioError("alignment.output_step", f"expected a whole multiple of alignment.zero_velocity.every "
+                                                     f"({step:g} s) within alignment.duration ({duration:g} s), "
+                                                     f"got {output_step:g} s")
+    initial = {f"initial.{key}": _frozen(np.reshape(block["initial"].get(key, np.zeros(3)), 3))
+               for key in ("psi", "velocity", "position")}
+    if np.max(initial["initial.psi"]) > math.radians(5.0):
+        notes.append("alignment.initial.psi above 5 deg: the linear error model holds for small angles only "
+                     "(docs/alignment.md)")
+    return Alignment(duration, step, float(round(ratio) * step), tuple(specs), initial)
+
+
+def _from_alignment(values, notes):
+    """Whether ``errors.initial`` is ``from_alignment``; refused without an ``alignment`` block."""
+    if values.get("errors", {}).get("initial") != "from_alignment":
+        return False
+    if "alignment" not in values:
+        raise ScenarioError("errors.initial", "from_alignment needs an alignment block (docs/alignment.md), "
+                                              "or give the initial sigmas psi, velocity, position")
+    notes.append(f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
+                 f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)")
+    return True

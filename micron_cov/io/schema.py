@@ -278,14 +278,19 @@ class Section(Spec):
         Whether the key must be given.
     one_of : tuple of str
         Keys of which exactly one must be given.
+    word : str or None
+        A word accepted in place of the mapping (``errors.initial: from_alignment``),
+        returned as it is.
     """
 
     fields: dict
     required: bool = False
     one_of: tuple = ()
+    word: str | None = None
 
     def expects(self):
-        return "a mapping with keys " + ", ".join(self.fields)
+        keys = "a mapping with keys " + ", ".join(self.fields)
+        return keys if self.word is None else f"{keys}, or the word '{self.word}'"
 
 
 @dataclass(frozen=True)
@@ -340,6 +345,8 @@ def walk(value, spec, path):
 
 
 def _walk_section(value, spec, path):
+    if spec.word is not None and value == spec.word:
+        return value
     if not isinstance(value, dict):
         raise ScenarioError(path, f"expected {spec.expects()}, got {describe(value)}")
     for key in value:

@@ -1,0 +1,250 @@
+"""Stationary alignment: levelling and gyrocompassing limits, the hand-off to a run, bad input.
+
+docs/alignment.md. The closed forms are checked twice: the code's limits against the
+textbook formulas (σ_a/g, ε_E/(Ω cos φ) with the tilt coupling), and the covariance run
+against the limits, in arcsec.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import pathlib
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from micron_cov import sources as src
+from micron_cov.analysis.alignment import align, alignment_scenario
+from micron_cov.analysis.budget import error_budget
+from micron_cov.analysis.montecarlo import monte_carlo
+from micron_cov.analysis.propagate import propagate
+from micron_cov.cli import main
+from micron_cov.engine.factored import raw_covariance
+from micron_cov.engine.runner import Run, walk
+from micron_cov.errors import ScenarioError
+from micron_cov.io.scenario import load_scenario, scenario_from_dict
+from micron_cov.validation.direct import DirectConsumer
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+ARCSEC = math.pi / (180.0 * 3600.0)
+DEG_PER_HR = math.pi / (180.0 * 3600.0)
+G0, EARTH_RATE, RADIUS = 9.80665, 7.292115e-5, 6378137.0
+FT = 0.3048
+
+#: A navigator whose gyro drift is constant in L: case axes on N, E, D, MESG 1 spin axis down, and
+#: MESG 1 and 2 drifts of one realisation (p_raw below), so the polar term δP_C (rule R4) is zero.
+TEXTBOOK = {
+    "name": "textbook", "model": "micron45",
+    "site": {"latitude": "45 deg"},
+    "attitude": {"C_ML": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
+    "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
+    "time": {"duration": "2 hr", "step": "60 s"},
+    "errors": {"initial": "from_alignment",
+               "mesg1": {"bias_drift": "0.01 deg/hr"}, "mesg2": {"bias_drift": "0.01 deg/hr"},
+               "accelerometer": {"bias": "50 ug"}},
+    "alignment": {"duration": "1 hr", "zero_velocity": {"sigma": "1 mm/s", "every": "10 s"},
+                  "initial": {"psi": ["1 deg", "1 deg", "10 deg"], "velocity": "0.1 ft/s",
+                              "position": ["100 ft", "100 ft", "50 ft"]},
+                  "output_step": "60 s"},
+}
+
+
+def textbook(**alignment):
+    doc = copy.deepcopy(TEXTBOOK)
+    doc["alignment"].update(alignment)
+    return scenario_from_dict(doc)
+
+
+def one_realisation(scenario):
+    """P_raw with MESG 1 and MESG 2 bias drifts fully correlated per axis (ε_B1 = ε_B2)."""
+    p = raw_covariance(alignment_scenario(scenario))
+    names = [s.name for s in src.constant_sources(scenario)]
+    for axis in "xyz":
+        i, j = names.index(f"mesg1.bias_drift.{axis}"), names.index(f"mesg2.bias_drift.{axis}")
+        p[i, j] = p[j, i] = math.sqrt(p[i, i] * p[j, j])
+    return p
+
+
+@pytest.fixture(scope="module")
+def aligned():
+    s = textbook()
+    return s, align(s, p_raw=one_realisation(s))
+
+
+def test_limits_are_the_textbook_closed_forms(aligned):
+    s, a = aligned
+    phi = s.latitude
+    tilt = math.hypot(50e-6, 100 * FT / RADIUS)  # σ_a/g with the position error's gravity tilt σ_r/R
+    eps = 0.01 * DEG_PER_HR
+    gyro = math.hypot(eps / (EARTH_RATE * math.cos(phi)), math.tan(phi) * tilt)
+    assert a.limits["tilt_N"] == pytest.approx(tilt, rel=1e-9)
+    assert a.limits["gyrocompass"] == pytest.approx(gyro, rel=1e-9)
+    assert a.limits["gyrocompass"] / ARCSEC == pytest.approx(194.2139, abs=1e-4)
+    # the starting σ is information too: combined harmonically
+    assert a.limits["psi_D"] == pytest.approx((gyro ** -2 + math.radians(10) ** -2) ** -0.5, rel=1e-9)
+
+
+def test_tilt_reaches_sigma_a_over_g(aligned):
+    _, a = aligned
+    for name in ("psi_N", "psi_E"):
+        assert abs(a.rms_of(name)[-1] - a.limits[name]) < 0.01 * ARCSEC, name
+    assert a.rms_of("psi_N")[0] == pytest.approx(math.radians(1.0))
+
+
+def test_azimuth_reaches_the_gyrocompass_limit(aligned):
+    _, a = aligned
+    final = a.rms_of("psi_D")[-1]
+    assert abs(final - a.limits["psi_D"]) < 0.1 * ARCSEC
+    above = (a.rms_of("psi_D") - a.limits["psi_D"]) / ARCSEC
+    assert above[int(np.searchsorted(a.times, 300.0))] > 1.0  # it converges: 1.3 arcsec above after 5 min,
+    assert above[int(np.searchsorted(a.times, 540.0))] < 0.1  # within 0.1 arcsec after 9 min (docs/alignment.md)
+    assert a.diagnostics["psd"] and a.diagnostics["n_updates"] == 360
+
+
+def test_perfect_zero_velocity_updates_reach_the_limits_at_once():
+    s = textbook(zero_velocity={"sigma": "1e-3 mm/s", "every": "10 s"}, duration="20 min")
+    a = align(s, p_raw=one_realisation(s))
+    at_5min = int(np.searchsorted(a.times, 300.0))
+    for name in ("psi_N", "psi_E", "psi_D"):
+        assert abs(a.rms_of(name)[at_5min] - a.limits[name]) < 0.1 * ARCSEC, name
+        assert abs(a.rms_of(name)[-1] - a.limits[name]) < 0.01 * ARCSEC, name
+    assert a.rms_of("dv_N")[-1] < 1e-6  # the velocity error held below the update σ
+    assert a.diagnostics["psd"]
+
+
+def test_a_noisier_update_leaves_the_azimuth_further_from_its_limit(aligned):
+    s, a = aligned
+    coarse = textbook(zero_velocity={"sigma": "10 mm/s", "every": "10 s"})
+    b = align(coarse, p_raw=one_realisation(coarse))
+    at_5min = int(np.searchsorted(a.times, 300.0))
+    assert b.rms_of("psi_D")[at_5min] > a.rms_of("psi_D")[at_5min] + 10 * ARCSEC  # slower to converge
+    assert abs(b.rms_of("psi_D")[-1] - b.limits["psi_D"]) < 0.1 * ARCSEC  # to the same limit
+    assert b.limits == a.limits  # the limit depends on the instruments, not on the updates
+
+
+def test_a_heading_aid_bounds_the_azimuth():
+    s = textbook(heading={"sigma": "20 arcsec", "every": "60 s"})
+    a = align(s, p_raw=one_realisation(s))
+    assert a.rms_of("psi_D")[-1] < 20 * ARCSEC / math.sqrt(2)  # many 20-arcsec fixes, well below one
+
+
+def direct_from(scenario, joint):
+    """The textbook loop P_z ← Φ_z P_z Φ_zᵀ + Q_k started from an explicitly given P_z."""
+    run = Run(dataclasses.replace(scenario, from_alignment=False))
+    consumer = DirectConsumer(run)
+    consumer.big = joint.copy()
+    consumer.rows = [np.diag(joint)[:consumer.n].copy()]
+    walk(run, consumer)
+    return np.array(consumer.rows)
+
+
+@pytest.mark.parametrize("with_event", [False, True])
+def test_handoff_reproduces_a_run_started_from_the_full_p0(with_event):
+    doc = copy.deepcopy(TEXTBOOK)
+    doc["errors"].update({"mesg1": {"bias_drift": "0.01 deg/hr", "aro_scale_factor": "0.1 mrad"},
+                          "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
+                          "accelerometer": {"bias": "50 ug", "random": {"sigma": "10 ug",
+                                                                        "correlation_time": "10 min"}}})
+    if with_event:  # an attitude change remaps the constant sources through T_r
+        doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg",
+                                                                "heading": "90 deg"}}}]
+    s = scenario_from_dict(doc)
+    result = propagate(s)
+    expected = direct_from(s, align(s).joint)
+    peak = expected.max(axis=0)
+    assert np.all(peak[:9] > 0)
+    worst = np.abs(result.variance - expected).max(axis=0)
+    assert np.all(worst <= 1e-9 * peak + 1e-30), result.names[int(np.argmax(worst / (peak + 1e-30)))]
+
+
+def test_the_handoff_carries_the_correlations():
+    s = load_scenario(ROOT / "scenarios" / "lab_alignment.yaml")
+    s = dataclasses.replace(s, duration=3 * 3600.0)
+    joint = align(s).joint
+    result = propagate(s)
+    diagonal = direct_from(s, np.diag(np.diag(joint)))  # the same σ, no correlations
+    assert result.variance[0] == pytest.approx(diagonal[0], rel=1e-12)
+    psi_n = result.index("psi_N")
+    assert math.sqrt(result.variance[-1, psi_n]) < 0.8 * math.sqrt(diagonal[-1, psi_n])
+
+
+def test_lab_alignment_prints_its_azimuth():
+    s = load_scenario(ROOT / "scenarios" / "lab_alignment.yaml")
+    a = align(s)
+    final = a.rms_of("psi_D")[-1] / (60 * ARCSEC)
+    assert 2.0 < final < 4.0  # docs/alignment.md: inside the N57A's 4-min target
+    assert a.rms_of("psi_N")[-1] / ARCSEC == pytest.approx(10.72, abs=0.01)
+    terminal = propagate(s).terminal_rms_si()  # docs/alignment.md: the 12-hour run from the alignment
+    assert terminal["psi_N"] / ARCSEC == pytest.approx(212.32, abs=0.01)
+    assert terminal["dr_E"] / 1852.0 == pytest.approx(3.5455, abs=1e-4)
+
+
+# --- the command and bad input ---------------------------------------------------------------
+def test_align_command_writes_its_files(tmp_path):
+    out = tmp_path / "al"
+    r = CliRunner().invoke(main, ["align", str(ROOT / "scenarios" / "lab_alignment.yaml"), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "limit" in r.output and "psi_D [arcmin]" in r.output
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["alignment.csv", "summary.json"]
+    header = (out / "alignment.csv").read_text().splitlines()[0]
+    assert header.startswith("t [s],psi_N [arcsec],psi_E [arcsec],psi_D [arcsec]")
+    assert len((out / "alignment.csv").read_text().splitlines()) == 1 + 61
+
+
+def write(tmp_path, doc):
+    import yaml
+
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+BAD = [
+    (lambda d: d["alignment"]["zero_velocity"].update(sigma="0 mm/s"), "alignment.zero_velocity.sigma"),
+    (lambda d: d["alignment"]["zero_velocity"].update(every="2 hr"), "alignment.zero_velocity.every"),
+    (lambda d: d["alignment"].update(duration="55 s"), "alignment.duration"),
+    (lambda d: d["alignment"].update(heading={"sigma": "1 arcmin", "every": "15 s"}), "alignment.heading.every"),
+    (lambda d: d["alignment"].pop("initial"), "alignment.initial"),
+    (lambda d: d["alignment"].update(speed="1 m/s"), "alignment.speed"),
+    (lambda d: d.pop("alignment"), "errors.initial"),
+    (lambda d: d["errors"].update(initial="from_alignmnet"), "errors.initial"),
+]
+
+
+@pytest.mark.parametrize("spoil, key", BAD)
+def test_bad_alignment_input_names_the_key(tmp_path, spoil, key):
+    doc = copy.deepcopy(TEXTBOOK)
+    spoil(doc)
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(doc)
+    assert info.value.path == key
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["align", str(write(tmp_path, doc)), "-o", str(out)])
+    assert r.exit_code == 2 and key in r.output and not out.exists()
+
+
+def test_a_moving_scenario_is_refused_for_alignment():
+    doc = copy.deepcopy(TEXTBOOK)
+    for key in ("site", "attitude"):
+        doc.pop(key)
+    doc["trajectory"] = {"table": {"latitude": "45 deg", "yaw_rate": "1 deg/s", "duration": "2 hr"}}
+    with pytest.raises(ScenarioError, match="at rest") as info:
+        scenario_from_dict(doc)
+    assert info.value.path == "alignment"
+
+
+def test_budget_and_montecarlo_refuse_the_handoff_in_one_line():
+    s = textbook()
+    for run in (lambda: error_budget(s), lambda: monte_carlo(s, 10, 1)):
+        with pytest.raises(ScenarioError, match="from_alignment") as info:
+            run()
+        assert info.value.path == "errors.initial"
+
+
+def test_align_without_an_alignment_block_is_one_line(tmp_path):
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["align", str(ROOT / "scenarios" / "lab_anaheim.yaml"), "-o", str(out)])
+    assert r.exit_code == 2 and "alignment" in r.output and not out.exists()
