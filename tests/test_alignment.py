@@ -236,12 +236,29 @@ def test_a_moving_scenario_is_refused_for_alignment():
     assert info.value.path == "alignment"
 
 
-def test_budget_and_montecarlo_refuse_the_handoff_in_one_line():
+@pytest.mark.parametrize("with_event", [False, True])
+def test_budget_from_the_alignment_is_the_residual_and_the_markov_sources(with_event):
+    s = load_scenario(ROOT / "scenarios" / "lab_alignment.yaml")
+    doc = copy.deepcopy(s.document)
+    doc["time"]["duration"] = "2 hr"
+    if with_event:
+        doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg",
+                                                                "heading": "90 deg"}}}]
+    s = scenario_from_dict(doc)
+    budget = error_budget(s, check=True)
+    assert budget.names[0] == "alignment_residual" and budget.sources[0].group == "initial"
+    assert budget.names[1:] == tuple(m.name for m in src.markov_sources(s))
+    assert budget.closure() < 1e-9  # the rows sum to the run from the alignment
+    at_start = budget.variance[0]
+    assert np.all(at_start[1:] == 0)  # the Markov rows hold only the noise after the hand-off
+    np.testing.assert_allclose(at_start[0], np.diag(align(s).covariance)[:9], rtol=1e-12)
+
+
+def test_montecarlo_refuses_the_handoff_in_one_line():
     s = textbook()
-    for run in (lambda: error_budget(s), lambda: monte_carlo(s, 10, 1)):
-        with pytest.raises(ScenarioError, match="from_alignment") as info:
-            run()
-        assert info.value.path == "errors.initial"
+    with pytest.raises(ScenarioError, match="from_alignment") as info:
+        monte_carlo(s, 10, 1)
+    assert info.value.path == "errors.initial"
 
 
 def test_align_without_an_alignment_block_is_one_line(tmp_path):

@@ -33,7 +33,7 @@ import numpy as np
 from .. import sources as src
 from ..discretisation import discrete_noise, psd_factor
 from ..engine.factored import doubling_psi, markov_noise, power_and_noise
-from ..engine.runner import Consumer, Run, display_states, refuse_alignment_handoff, walk
+from ..engine.runner import Consumer, Run, display_states, walk
 from ..resources import budget_estimate
 from ..states import N_NAV
 from ..units import display_factor
@@ -202,7 +202,10 @@ def error_budget(scenario, model=None, check=False, progress=None):
         If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
         before anything is propagated.
     """
-    refuse_alignment_handoff(scenario, "budget")
+    if getattr(scenario, "from_alignment", False):  # the alignment's residual and the Markov sources
+        from .alignment import handoff_budget
+
+        return handoff_budget(scenario, model, check, progress)
     start = _time.perf_counter()
     run = Run(scenario, model, None, None, estimate=budget_estimate)
     one = BudgetConsumer(run, progress)
