@@ -141,8 +141,8 @@ def direct_from(scenario, joint):
     return np.array(consumer.rows)
 
 
-@pytest.mark.parametrize("with_event", [False, True])
-def test_handoff_reproduces_a_run_started_from_the_full_p0(with_event):
+@pytest.mark.parametrize("model, with_event", [("micron45", False), ("micron45", True), ("exact", True)])
+def test_handoff_reproduces_a_run_started_from_the_full_p0(model, with_event):
     doc = copy.deepcopy(TEXTBOOK)
     doc["errors"].update({"mesg1": {"bias_drift": "0.01 deg/hr", "aro_scale_factor": "0.1 mrad"},
                           "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
@@ -151,6 +151,7 @@ def test_handoff_reproduces_a_run_started_from_the_full_p0(with_event):
     if with_event:  # an attitude change remaps the constant sources through T_r
         doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg",
                                                                 "heading": "90 deg"}}}]
+    doc["model"] = model
     s = scenario_from_dict(doc)
     result = propagate(s)
     expected = direct_from(s, align(s).joint)
@@ -265,3 +266,15 @@ def test_align_without_an_alignment_block_is_one_line(tmp_path):
     out = tmp_path / "out"
     r = CliRunner().invoke(main, ["align", str(ROOT / "scenarios" / "lab_anaheim.yaml"), "-o", str(out)])
     assert r.exit_code == 2 and "alignment" in r.output and not out.exists()
+
+
+@pytest.mark.slow
+def test_long_alignment_with_frequent_updates_stays_psd():
+    s = load_scenario(ROOT / "scenarios" / "lab_alignment.yaml")
+    doc = copy.deepcopy(s.document)
+    doc["alignment"].update(duration="4 hr", zero_velocity={"sigma": "1 mm/s", "every": "1 s"})
+    a = align(scenario_from_dict(doc))
+    assert a.diagnostics["n_updates"] == 4 * 3600
+    assert a.diagnostics["psd"] and a.diagnostics["min_scaled_eigenvalue"] > -1e-12
+    assert np.array_equal(a.joint, a.joint.T)
+    assert np.linalg.eigvalsh(a.joint).min() > -1e-12 * np.abs(np.diag(a.joint)).max()
