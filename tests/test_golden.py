@@ -23,7 +23,11 @@ DIRECT_SIMULATION.update({name: "direct-simulation scenarios of §2.2 and §2.4:
                           for name in [f"mesg_study_{k}" for k in ("perfect", "nominal", "calibration_only",
                                                                    "reduced_preload")]
                           + [f"high_roll_{t}_{k}" for t in ("4", "4a") for k in ("perfect", "nominal")]})
-SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml") if p.stem not in DIRECT_SIMULATION)
+#: Shipped scenarios that start from their alignment (errors.initial: from_alignment), which Monte Carlo
+#: refuses: their alignment and propagate are checked in tests/test_alignment.py.
+ALIGNMENT_HANDOFF = {"lab_alignment": "starts from its alignment: checked in tests/test_alignment.py"}
+SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml")
+                 if p.stem not in DIRECT_SIMULATION and p.stem not in ALIGNMENT_HANDOFF)
 #: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
 #: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
 #: span ``make_golden.MOVING_SPANS`` gives).

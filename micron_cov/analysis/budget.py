@@ -202,6 +202,10 @@ def error_budget(scenario, model=None, check=False, progress=None):
         If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
         before anything is propagated.
     """
+    if getattr(scenario, "from_alignment", False):  # the alignment's residual and the Markov sources
+        from .alignment import handoff_budget
+
+        return handoff_budget(scenario, model, check, progress)
     start = _time.perf_counter()
     run = Run(scenario, model, None, None, estimate=budget_estimate)
     one = BudgetConsumer(run, progress)

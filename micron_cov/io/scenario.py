@@ -46,11 +46,12 @@ import numpy as np
 from ..earth import EARTH_MODELS, earth_model
 from ..errors import ArgumentTypeError, ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
+from ..models.measurements import MEASUREMENT_AXES, MEASUREMENT_KINDS, MEASUREMENT_TYPES, MeasurementSpec
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, ListOf, Numbers, Paths, PositiveNumber, Quantity,
-                     Section, Text, Triad, check_depth, describe, walk)
+                     Section, Sigmas, Text, Triad, check_depth, describe, walk)
 from .yaml_safe import check_path, read_yaml
 
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
@@ -93,7 +94,8 @@ ERRORS = Section(
         "initial": Section(
             {"psi": Triad("angle", NONNEG),  # L
              "velocity": Triad("velocity", NONNEG),  # L
-             "position": Triad("length", NONNEG)}  # L
+             "position": Triad("length", NONNEG)},  # L
+            word="from_alignment",  # P0 from the alignment block's final covariance
         ),
         "mesg1": Section({"bias_drift": Triad("rate", NONNEG), "aro_scale_factor": Triad("dimensionless", NONNEG)}),
         "mesg2": Section({"bias_drift": Triad("rate", NONNEG), "aro_scale_factor": Triad("dimensionless", NONNEG)}),
@@ -281,6 +283,61 @@ def simulation_rates(block):
 
 __all__ += ["SIMULATION", "SIMULATION_DEFAULTS", "simulation_rates"]
 
+# --- the measurements block: updates of an aided covariance run (docs/scenario.md, docs/aided.md) --------
+MEASUREMENT = Section(
+    {"type": Choice(MEASUREMENT_TYPES, required=True),
+     "sigma": Sigmas(required=True),  # per axis, or one value for every axis; units of the type
+     "axes": Choice(("all", "horizontal")),  # position, velocity, zero_velocity: N, E, D (all) or N, E
+     "every": Quantity("time", POSITIVE),  # updates at from + every, from + 2 every, … up to until
+     "at": ListOf(Quantity("time", required=True)),  # or a list of times
+     "from": Quantity("time"),  # with every; default the start
+     "until": Quantity("time")},  # with every; default the end
+    required=True, one_of=("every", "at"))
+"""One entry of the ``measurements`` list."""
+
+__all__ += ["MEASUREMENT"]
+
+# --- the alignment block: a stationary alignment before the run (docs/alignment.md) ------------
+ALIGNMENT = Section(
+    {"duration": Quantity("time", POSITIVE, required=True),
+     "zero_velocity": Section({"sigma": Sigmas(required=True), "every": Quantity("time", POSITIVE, required=True)},
+                              required=True),  # N, E, D zero-velocity updates; every is the alignment's step
+     "heading": Section({"sigma": Quantity("angle", POSITIVE, required=True),
+                         "every": Quantity("time", POSITIVE, required=True)}),  # optional heading aid
+     "initial": replace(ERRORS.fields["initial"], required=True, word=None),  # σ the alignment starts from
+     "output_step": Quantity("time", POSITIVE)},  # rows of alignment.csv, a multiple of zero_velocity.every
+)
+"""The ``alignment`` block: duration, zero-velocity updates, an optional heading aid, the starting σ."""
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """A stationary alignment at the scenario's site and attitude (docs/alignment.md).
+
+    Parameters
+    ----------
+    duration : float [s]
+        Length of the alignment.
+    step : float [s]
+        Its propagation step: the zero-velocity update interval.
+    output_step : float [s]
+        Its output step, a whole multiple of ``step``.
+    measurements : tuple of MeasurementSpec
+        The zero-velocity updates (``alignment.zero_velocity``) and the optional heading aid.
+    initial : mapping of str to ndarray
+        1σ it starts from, ``"initial.psi"``, ``"initial.velocity"``, ``"initial.position"``
+        (each shape (3,), in L, SI).
+    """
+
+    duration: float
+    step: float
+    output_step: float
+    measurements: tuple
+    initial: Mapping[str, np.ndarray]
+
+
+__all__ += ["ALIGNMENT", "Alignment"]
+
 SCHEMA = Section(
     {
         "name": Text(),
@@ -305,6 +362,8 @@ SCHEMA = Section(
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
         "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
+        "measurements": ListOf(MEASUREMENT),  # measurement updates (an aided run)
+        "alignment": ALIGNMENT,  # a stationary alignment before the run (micron-cov align, from_alignment)
     }
 )
 """Every key of a scenario file, the kind of its value, and whether it is required."""
@@ -417,6 +476,15 @@ class Scenario:
     moving : bool
         True when ``trajectory`` is given. Then ``latitude`` is the start latitude,
         ``duration`` the motion's (or ``time.duration`` if shorter) and ``events`` is empty.
+    measurements : tuple of MeasurementSpec
+        The ``measurements`` block (:class:`micron_cov.models.measurements.MeasurementSpec`,
+        in the file's order, every time inside the run); empty for an unaided run.
+    alignment : Alignment or None
+        The ``alignment`` block (a stationary scenario only); None when absent.
+    from_alignment : bool
+        ``errors.initial: from_alignment``: the run starts from the alignment's final
+        covariance (:func:`micron_cov.analysis.alignment.handoff_covariance`), and the
+        ``initial.*`` entries of ``errors`` are zero.
     """
 
     name: str
@@ -443,6 +511,9 @@ class Scenario:
     earth: object | None = None
     C_MB: np.ndarray | None = None
     moving: bool = False
+    measurements: tuple = ()
+    alignment: Alignment | None = None
+    from_alignment: bool = False
 
     @property
     def n_steps(self):
@@ -619,10 +690,13 @@ def _build(values, document, source, notes, base_dir=None):
     else:
         place = _stationary(values, notes)
     duration, step, output_step = _time(values["time"], place.pop("motion_duration"))
+    measurements = _measurements(values.get("measurements", []), model, duration, place.get("trajectory"))
     gamma1, gamma2 = _rsa(values["rsa"], model, notes)
     errors, taus = _errors(values.get("errors", {}), model)
     vertical = values.get("vertical_channel", {})
     units = dict(NAV_DEFAULT_UNITS, **values.get("output", {}).get("units", {}))
+    alignment = _alignment(values.get("alignment"), place, notes)
+    from_alignment = _from_alignment(values, notes)
     return Scenario(
         name=values.get("name", Path(source).stem if source else "unnamed"),
         model=model,
@@ -642,6 +716,9 @@ def _build(values, document, source, notes, base_dir=None):
         document=document,
         source=source,
         output_step=output_step,
+        measurements=measurements,
+        alignment=alignment,
+        from_alignment=from_alignment,
         **place,
     )
 
@@ -893,3 +970,158 @@ def _events(items, duration, notes):
     if [e[1] for e in ordered] != list(range(len(events))):
         notes.append("events sorted by time (the file lists them out of order)")
     return tuple(AttitudeEvent(at, matrix) for at, _, matrix in ordered)
+
+
+# --- measurements ------------------------------------------------------------------------
+#: Largest speed at which a zero-velocity update is accepted [m/s].
+REST_SPEED = 1e-6
+
+
+def _measurements(items, model, duration, motion):
+    """MeasurementSpecs of the walked ``measurements`` list, every time inside the run."""
+    from ..models.measurements import observation_matrix
+    from ..models.registry import model_class
+
+    specs = []
+    for i, item in enumerate(items):
+        key = f"measurements[{i}]"
+        kind = item["type"]
+        axes = _measurement_axes(item, kind, key)
+        spec = MeasurementSpec(type=kind, axes=axes, sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
+                               times=_frozen(_measurement_times(item, duration, key)), key=key)
+        observation_matrix(spec, [s.name for s in model_class(model).states])  # the model has the states
+        if kind == "zero_velocity" and motion is not None:
+            _check_at_rest(spec, motion)
+        specs.append(spec)
+    return tuple(specs)
+
+
+def _measurement_axes(item, kind, key):
+    options = MEASUREMENT_AXES[kind]
+    if "axes" not in item:
+        return options[0]
+    if len(options) == 1:
+        raise ScenarioError(f"{key}.axes", f"a {kind} measurement has one axis ({options[0][0]}); remove 'axes'")
+    return options[0] if item["axes"] == "all" else options[1]
+
+
+def _measurement_sigma(value, kind, axes, key):
+    """σ per axis [SI], each > 0, from one value or one per axis."""
+    from ..units import parse_quantity
+
+    items = value if isinstance(value, list) else [value] * len(axes)
+    if len(items) != len(axes):
+        raise ScenarioError(f"{key}.sigma", f"expected one value per measured axis ({', '.join(axes)}) or one value "
+                                            f"for all, got {describe(value)}")
+    sigma = []
+    for j, item in enumerate(items):
+        where = f"{key}.sigma[{j}]" if isinstance(value, list) else f"{key}.sigma"
+        si = parse_quantity(item, MEASUREMENT_KINDS[kind], where)
+        if not (si > 0 and math.isfinite(si)):
+            raise ScenarioError(where, f"expected a positive finite 1σ (a reference with no error is a limit, "
+                                       f"not a value: give a small σ), got {shorten(repr(item))}")
+        sigma.append(si)
+    return np.array(sigma)
+
+
+def _measurement_times(item, duration, key):
+    """Update times [s]: sorted, distinct, inside the run (0 < t <= duration)."""
+    if "at" in item:
+        for name in ("from", "until"):
+            if name in item:
+                raise ScenarioError(f"{key}.{name}", "belongs with 'every', not with 'at' (list only the times)")
+        times = np.array(item["at"], dtype=float)
+        for j, t in enumerate(times):
+            if not 0 < t <= duration * (1 + 1e-12):
+                raise ScenarioError(f"{key}.at[{j}]", f"expected a time inside the run (0 s < t <= {duration:g} s; "
+                                                      f"the state at 0 s is errors.initial), got {t:g} s")
+        order = np.sort(times)
+        same = np.flatnonzero(np.diff(order) == 0)
+        if same.size:
+            raise ScenarioError(f"{key}.at", f"expected distinct times, got {order[same[0]]:g} s twice")
+        return np.minimum(order, duration)
+    every = item["every"]
+    start, end = item.get("from", 0.0), item.get("until", duration)
+    if not 0 <= start < duration:
+        raise ScenarioError(f"{key}.from", f"expected a time inside the run (0 s <= from < {duration:g} s), "
+                                           f"got {start:g} s")
+    if not start < end <= duration * (1 + 1e-12):
+        raise ScenarioError(f"{key}.until", f"expected a time after from ({start:g} s) and not after the end of the "
+                                            f"run ({duration:g} s), got {end:g} s")
+    if every > (end - start) * (1 + 1e-12):
+        span = "the run" if end - start == duration else f"from-until ({end - start:g} s)"
+        raise ScenarioError(f"{key}.every", f"expected an interval no longer than {span} ({end - start:g} s), "
+                                            f"got {every:g} s: it gives no update")
+    count = int(math.floor((end - start) / every * (1 + 1e-12)))
+    if count > MAX_STEPS:
+        raise ScenarioError(f"{key}.every", f"expected at most {MAX_STEPS:.0e} updates, got {count:.3g}")
+    return np.minimum(start + every * np.arange(1, count + 1), min(end, duration))
+
+
+def _check_at_rest(spec, motion):
+    """Refuse a zero-velocity update at a time the vehicle moves."""
+    speed = np.linalg.norm(np.atleast_2d(motion.state(spec.times).velocity), axis=-1)
+    moving = np.flatnonzero(speed > REST_SPEED)
+    if moving.size:
+        j = int(moving[0])
+        raise ScenarioError(spec.key, f"zero-velocity updates need the vehicle at rest; at t = {spec.times[j]:g} s "
+                                      f"it moves at {speed[j]:.3g} m/s (use type: velocity with a reference, "
+                                      f"or times when it stands still)")
+
+
+# --- alignment ------------------------------------------------------------------------------
+def _alignment(block, place, notes):
+    """The :class:`Alignment` of a walked ``alignment`` block (None if absent); refused on a moving vehicle."""
+    if block is None:
+        return None
+    if place.get("moving"):
+        raise ScenarioError("alignment", "a stationary alignment needs the navigator at rest at site and attitude: "
+                                         "remove 'alignment' or the trajectory")
+    duration = block["duration"]
+    zv = block["zero_velocity"]
+    step = zv["every"]
+    if step > duration * (1 + 1e-12):
+        raise ScenarioError("alignment.zero_velocity.every", f"expected an interval no longer than "
+                                                             f"alignment.duration ({duration:g} s), got {step:g} s")
+    n = duration / step
+    if abs(n - round(n)) > 1e-9 * n:
+        raise ScenarioError("alignment.duration", f"expected a whole multiple of alignment.zero_velocity.every "
+                                                  f"({step:g} s), got {duration:g} s ({n:.6g} intervals)")
+    axes = MEASUREMENT_AXES["zero_velocity"][0]
+    specs = [MeasurementSpec("zero_velocity", axes, _frozen(_measurement_sigma(zv["sigma"], "zero_velocity", axes,
+                                                                              "alignment.zero_velocity")),
+                             _frozen(step * np.arange(1, round(n) + 1)), "alignment.zero_velocity")]
+    if "heading" in block:
+        every = block["heading"]["every"]
+        ratio = every / step
+        if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio) or every > duration * (1 + 1e-12):
+            raise ScenarioError("alignment.heading.every", f"expected a whole multiple of "
+                                                           f"alignment.zero_velocity.every ({step:g} s) within "
+                                                           f"alignment.duration ({duration:g} s), got {every:g} s")
+        times = every * np.arange(1, int(round(n) // round(ratio)) + 1)
+        specs.append(MeasurementSpec("heading", ("heading",), _frozen([block["heading"]["sigma"]]), _frozen(times),
+                                     "alignment.heading"))
+    output_step = block.get("output_step", step)
+    ratio = output_step / step
+    if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio) or output_step > duration * (1 + 1e-12):
+        raise ScenarioError("alignment.output_step", f"expected a whole multiple of alignment.zero_velocity.every "
+                                                     f"({step:g} s) within alignment.duration ({duration:g} s), "
+                                                     f"got {output_step:g} s")
+    initial = {f"initial.{key}": _frozen(np.reshape(block["initial"].get(key, np.zeros(3)), 3))
+               for key in ("psi", "velocity", "position")}
+    if np.max(initial["initial.psi"]) > math.radians(5.0):
+        notes.append("alignment.initial.psi above 5 deg: the linear error model holds for small angles only "
+                     "(docs/alignment.md)")
+    return Alignment(duration, step, float(round(ratio) * step), tuple(specs), initial)
+
+
+def _from_alignment(values, notes):
+    """Whether ``errors.initial`` is ``from_alignment``; refused without an ``alignment`` block."""
+    if values.get("errors", {}).get("initial") != "from_alignment":
+        return False
+    if "alignment" not in values:
+        raise ScenarioError("errors.initial", "from_alignment needs an alignment block (docs/alignment.md), "
+                                              "or give the initial sigmas psi, velocity, position")
+    notes.append(f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
+                 f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)")
+    return True
