@@ -49,3 +49,5 @@ from . import compare as _compare  # noqa: E402,F401
 from . import check as _check  # noqa: E402,F401
 from . import sources as _sources  # noqa: E402,F401
 from . import simulate as _simulate  # noqa: E402,F401
+from . import evaluate as _evaluate  # noqa: E402,F401
+from . import predict as _predict  # noqa: E402,F401

@@ -1,0 +1,122 @@
+"""``micron-cov evaluate``: the figures of recorded navigation runs against the targets (Chapter 4)."""
+
+from __future__ import annotations
+
+import click
+
+from . import main
+from .common import output_option, quiet_option
+
+#: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
+EVALUATE_FILES = ("metrics.csv", "summary.json", "evaluation.png")
+
+
+def targets_option(command):
+    """The ``--targets FILE`` option of evaluate and predict.
+
+    Parameters
+    ----------
+    command : callable
+        The click command being decorated.
+
+    Returns
+    -------
+    callable
+        The decorated command.
+    """
+    return click.option("--targets", "targets_file", type=click.Path(dir_okay=False), default=None, metavar="FILE",
+                        help="Targets file (YAML; default Table 4.1-1's, as models/n57a_targets.yaml).")(command)
+
+
+def load_targets(targets_file):
+    """The targets of ``--targets``, or Table 4.1-1's.
+
+    Parameters
+    ----------
+    targets_file : str or None
+        The option's value.
+
+    Returns
+    -------
+    tuple of Target
+        The targets checked.
+    """
+    from ..analysis.evaluation import DEFAULT_TARGETS
+    from ..io.evaluation_files import read_targets
+
+    return DEFAULT_TARGETS if targets_file is None else read_targets(targets_file)
+
+
+def write_results(writer, document, metrics, plot, title):
+    """metrics.csv, summary.json and, with ``plot``, evaluation.png into the writer's staging directory.
+
+    Parameters
+    ----------
+    writer : ResultWriter
+        The open writer.
+    document : dict
+        The summary document.
+    metrics : RunMetrics
+        The runs.
+    plot : bool
+        Also draw the histograms.
+    title : str
+        Figure title.
+    """
+    from ..io.evaluation_files import write_evaluation_summary, write_metrics_csv
+
+    write_metrics_csv(writer.path("metrics.csv"), metrics)
+    write_evaluation_summary(writer.path("summary.json"), document)
+    if plot:
+        from ..io.plots.evaluation import plot_evaluation
+
+        plot_evaluation(writer.path("evaluation.png"), document, title)
+
+
+@main.command()
+@click.argument("run_files", metavar="RUN...", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@output_option("metrics.csv and summary.json", "out/evaluate")
+@targets_option
+@click.option("--plot", is_flag=True, help="Also write evaluation.png (histograms by test type, Figs. 4.2-1 to 4.2-3).")
+@quiet_option
+def evaluate(run_files, outdir, targets_file, plot, quiet):
+    """Evaluate recorded navigation runs as the report's Chapter 4 did.
+
+    Each RUN is a run file (docs/scenario.md, "Run files"): the signed
+    navigation errors of one run in the columns of rms.csv, with `# key: value`
+    metadata lines (type, latitude, attitude, duration, ...). Every run needs
+    dr_N and dr_E.
+
+    Per run: the radial error rate (slope of the least-squares line with
+    intercept through sqrt(dr_N^2 + dr_E^2); the slope through the origin
+    beside it), the time-RMS velocity error per axis, vertical velocity and
+    tilt. Over the runs: the CEP rate (median radial error rate), the 68th
+    percentiles, and each against its target (Table 4.1-1 unless --targets).
+
+    Writes DIR/metrics.csv, DIR/summary.json and, with --plot,
+    DIR/evaluation.png; nothing when a run file is bad.
+
+    \b
+    Example:
+      micron-cov evaluate runs/*.csv -o out/n57a --plot
+    """
+    from ..analysis.evaluation import missing_states, run_metrics
+    from ..io.evaluation_files import evaluation_lines, summary_document
+    from ..io.outdir import ResultWriter
+    from ..io.run_file import RunFileError, read_runs
+
+    targets = load_targets(targets_file)
+    records = read_runs(run_files)
+    for path, record in zip(run_files, records):
+        absent = missing_states(record)
+        if absent:
+            raise RunFileError(path, f"missing column {', '.join(absent)}: the radial error rate needs dr_N and dr_E")
+    metrics = run_metrics(records)
+    document = summary_document(metrics, targets)
+    outdir = outdir or "out/evaluate"
+    with ResultWriter(outdir, family=EVALUATE_FILES, command="evaluate") as writer:
+        write_results(writer, document, metrics, plot, f"{len(records)} runs evaluated")
+    if not quiet:
+        for line in evaluation_lines(document, f"evaluate: {len(records)} runs"):
+            click.echo(line)
+        click.echo(f"wrote {outdir}/metrics.csv, summary.json" + (", evaluation.png" if plot else ""))

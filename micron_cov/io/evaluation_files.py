@@ -1,0 +1,270 @@
+"""The result files and tables of ``micron-cov evaluate`` and ``micron-cov predict``, and targets files.
+
+Both commands write the same two files (docs/evaluation.md), so that measured and predicted
+figures sit side by side:
+
+``metrics.csv``
+    one row per run (or predicted history): ``run``, ``radial_error_rate [nm/hr]``,
+    ``velocity_time_rms_N [ft/s]``, ``velocity_time_rms_E [ft/s]`` (the contract's four columns,
+    first and in this order), then ``radial_error_rate_origin [nm/hr]``,
+    ``vertical_velocity_time_rms [ft/s]``, ``tilt_time_rms_N [arcmin]``, ``tilt_time_rms_E
+    [arcmin]``, ``initial_azimuth_error [arcmin]``, ``duration [hr]``, ``type``, ``group``; an empty
+    cell where a run lacks the data.
+``summary.json``
+    ``runs``, ``cep_rate_nm_per_hr``, ``velocity_time_rms_68_ft_per_s`` and every other figure of
+    :data:`~micron_cov.analysis.evaluation.STATISTICS` as ``KEY_UNIT`` (null without data), the
+    percentile definition, runs by type, the targets with pass/fail, the histograms; ``predict``
+    adds ``prediction`` (scenario, model, samples, seed) and ``campaign`` (the spread of M runs).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import ScenarioError, nearest_name, shorten
+
+__all__ = ["METRICS_COLUMNS", "metrics_table", "write_metrics_csv", "summary_document", "write_evaluation_summary",
+           "evaluation_lines", "read_targets", "summary_key", "PERCENTILE_DEFINITION"]
+
+#: Header of metrics.csv.
+METRICS_COLUMNS = ("run", "radial_error_rate [nm/hr]", "velocity_time_rms_N [ft/s]", "velocity_time_rms_E [ft/s]",
+                   "radial_error_rate_origin [nm/hr]", "vertical_velocity_time_rms [ft/s]",
+                   "tilt_time_rms_N [arcmin]", "tilt_time_rms_E [arcmin]", "initial_azimuth_error [arcmin]",
+                   "duration [hr]", "type", "group")
+#: How the 68th percentiles are computed, in words (summary.json).
+PERCENTILE_DEFINITION = ("the smallest value that at least 68 % of the values do not exceed: the k-th smallest, "
+                         "k = ceil(0.68 n) (numpy method 'inverted_cdf'); CEP rate: numpy.median")
+_UNIT_SUFFIX = {"nm/hr": "nm_per_hr", "ft/s": "ft_per_s", "arcmin": "arcmin"}
+
+
+def summary_key(statistic):
+    """The summary.json key of a figure: its key and unit (``cep_rate_nm_per_hr``).
+
+    Parameters
+    ----------
+    statistic : Statistic
+        A figure of :data:`~micron_cov.analysis.evaluation.STATISTICS`.
+
+    Returns
+    -------
+    str
+        The key.
+    """
+    return f"{statistic.key}_{_UNIT_SUFFIX[statistic.unit]}"
+
+
+def _cell(x):
+    return "" if isinstance(x, float) and math.isnan(x) else (f"{x:.12g}" if isinstance(x, float) else str(x))
+
+
+def metrics_table(metrics):
+    """Header and rows of metrics.csv, in display units.
+
+    Parameters
+    ----------
+    metrics : RunMetrics
+        Evaluated runs.
+
+    Returns
+    -------
+    header : tuple of str
+        :data:`METRICS_COLUMNS`.
+    rows : list of list of str
+        One per run; empty cells without data.
+    """
+    from ..units import ARCMIN, FT, HR, NM
+
+    rate = NM / HR
+    rows = []
+    for i, name in enumerate(metrics.names):
+        values = (metrics.radial_rate[i] / rate, metrics.velocity[i, 0] / FT, metrics.velocity[i, 1] / FT,
+                  metrics.radial_rate_origin[i] / rate, metrics.vertical_velocity[i] / FT,
+                  metrics.tilt[i, 0] / ARCMIN, metrics.tilt[i, 1] / ARCMIN, metrics.initial_azimuth[i] / ARCMIN,
+                  metrics.duration[i] / HR)
+        rows.append([name] + [_cell(float(v)) for v in values] + [metrics.run_types[i], metrics.groups[i]])
+    return METRICS_COLUMNS, rows
+
+
+def write_metrics_csv(path, metrics):
+    """Write metrics.csv (module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    metrics : RunMetrics
+        Evaluated runs.
+    """
+    import csv
+
+    header, rows = metrics_table(metrics)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _finite_or_none(x):
+    return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
+
+
+def summary_document(metrics, targets, prediction=None, campaign=None, bins=10):
+    """Contents of summary.json.
+
+    Parameters
+    ----------
+    metrics : RunMetrics
+        Evaluated runs (or predicted histories).
+    targets : sequence of Target
+        Targets checked.
+    prediction : dict, optional
+        ``predict``'s inputs (scenario, model, samples, seed).
+    campaign : dict, optional
+        :func:`~micron_cov.analysis.evaluation.campaign_spread` (SI), written in display units.
+    bins : int
+        Histogram bins.
+
+    Returns
+    -------
+    dict
+        The document; NaN written as null.
+    """
+    from ..analysis.evaluation import STATISTICS, check_targets, histograms, summarize
+
+    summary = summarize(metrics)
+    doc = {"runs": summary["runs"]}
+    for s in STATISTICS:
+        doc[summary_key(s)] = _finite_or_none(summary[s.key] / s.factor)
+    doc["percentile"] = {"q": 0.68, "definition": PERCENTILE_DEFINITION}
+    doc["runs_by_type"] = summary["runs_by_type"]
+    doc["values_used"] = summary["data"]
+    doc["targets"] = [{k: _finite_or_none(v) for k, v in row.items()} for row in check_targets(summary, targets)]
+    doc["histograms"] = histograms(metrics, bins)
+    if prediction is not None:
+        doc["prediction"] = prediction
+    if campaign is not None:
+        doc["campaign"] = _campaign_display(campaign)
+    return doc
+
+
+def _campaign_display(campaign):
+    from ..analysis.evaluation import STATISTICS
+
+    by_key = {s.key: s for s in STATISTICS}
+    ranges = {summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
+              for k, v in campaign["ranges"].items()}
+    interval = {summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
+                for k, v in campaign["median_interval"].items()}
+    return {"runs": campaign["runs"], "campaigns": campaign["campaigns"], "level": campaign["level"],
+            "ranges": ranges, "median_order_statistic_interval": interval}
+
+
+def write_evaluation_summary(path, document):
+    """Write summary.json.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    document : dict
+        From :func:`summary_document`.
+    """
+    from .results import write_json
+
+    write_json(path, document)
+
+
+def evaluation_lines(document, title):
+    """The terminal table: every figure, its target and pass/fail, and the campaign spread if predicted.
+
+    Parameters
+    ----------
+    document : dict
+        From :func:`summary_document`.
+    title : str
+        First line.
+
+    Returns
+    -------
+    list of str
+        Lines to print.
+    """
+    from ..analysis.evaluation import STATISTICS
+
+    by_type = ", ".join(f"{t} {n}" for t, n in document["runs_by_type"].items())
+    lines = [title, f"  {document['runs']} runs: {by_type}"]
+    targets = {row["statistic"]: row for row in document["targets"]}
+    campaign = document.get("campaign")
+    head = f"  {'figure':<58} {'value':>9} {'unit':<7} {'target':>9}  {'':<4}"
+    if campaign:
+        head += f"  {campaign['runs']}-run campaigns {100 * campaign['level']:.0f} %"
+    lines.append(head)
+    for s in STATISTICS:
+        key = summary_key(s)
+        value = document[key]
+        row = targets.get(s.key)
+        target = f"{row['limit']:9.4g}" if row else f"{'':>9}"
+        verdict = "" if row is None else {True: "pass", False: "FAIL", None: "-"}[row["pass"]]
+        text = f"  {s.label:<58} {_show(value)} {s.unit:<7} {target}  {verdict:<4}"
+        if campaign and key in campaign["ranges"]:
+            lo, hi = campaign["ranges"][key]
+            text += f"  {_show(lo).strip()} – {_show(hi).strip()}"
+        lines.append(text)
+    if campaign:
+        interval = campaign["median_order_statistic_interval"]
+        for key, (lo, hi) in interval.items():
+            lines.append(f"  order-statistic interval of the median, {campaign['runs']} runs, {key}: "
+                         f"{_show(lo).strip()} – {_show(hi).strip()}")
+    return lines
+
+
+def _show(x):
+    return f"{'-':>9}" if x is None else f"{x:9.4g}"
+
+
+def read_targets(path):
+    """Read a targets file: ``targets: {KEY: "VALUE UNIT", …}`` and an optional ``name``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The YAML file (:data:`~micron_cov.analysis.evaluation.TARGET_KEYS` are its keys; the targets
+        it lists are the ones checked).
+
+    Returns
+    -------
+    tuple of Target
+        In the file's order.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key: an unknown key, a value without a unit of the right kind, no targets.
+    """
+    from ..analysis.evaluation import TARGET_KEYS, Target
+    from ..units import parse_quantity
+    from .yaml_safe import read_yaml
+
+    doc = read_yaml(path, "--targets")
+    if not isinstance(doc, dict):
+        raise ScenarioError("--targets", f"{shorten(str(path), 120)}: expected a mapping with the key 'targets'")
+    for key in doc:
+        if key not in ("name", "targets"):
+            raise ScenarioError(f"--targets: {shorten(str(key))}", "unknown key; expected name, targets")
+    block = doc.get("targets")
+    if not isinstance(block, dict) or not block:
+        raise ScenarioError("--targets: targets", f"expected a mapping of {', '.join(TARGET_KEYS)} to values "
+                                                  "with units")
+    out = []
+    for key, value in block.items():
+        if key not in TARGET_KEYS:
+            close = nearest_name(str(key), TARGET_KEYS)
+            hint = f" (did you mean '{close}'?)" if close else ""
+            raise ScenarioError(f"--targets: targets.{shorten(str(key))}", f"unknown target{hint}; expected "
+                                                                           f"{', '.join(TARGET_KEYS)}")
+        statistic, kind = TARGET_KEYS[key]
+        si = parse_quantity(value, kind, f"--targets: targets.{key}")
+        if si <= 0:
+            raise ScenarioError(f"--targets: targets.{key}", f"expected a positive value, got {value!r}")
+        out.append(Target(key, statistic, si, value))
+    return tuple(out)
