@@ -332,3 +332,46 @@ def test_summary_document_nan_is_null():
     doc = summary_document(m, ev.DEFAULT_TARGETS)
     json.dumps(doc, allow_nan=False)
     assert doc["velocity_time_rms_68_ft_per_s"] is None and doc["cep_rate_nm_per_hr"] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+def test_the_ks_false_alarm_rate_is_what_it_says(predicted):
+    """60 campaigns of 90 runs from the model itself: at α = 0.05 the KS test rejects about 3 of them.
+
+    The count is Binomial(60, 0.05) for a calibrated test; 10 or more has probability 0.002.
+    """
+    scenario = lab_scenario(**SHORT)
+    rejected = 0
+    for seed in range(10, 70):
+        times, h = ev.sample_histories(scenario, 90, seed)
+        runs = ev.history_metrics(times, h, [str(i) for i in range(90)])
+        rejected += ev.distribution_tests(runs, predicted)["radial_rate_ks"]["p"] < 0.05
+    assert rejected < 10
+
+
+def test_metrics_csv_reads_back_and_evaluate_against_a_prediction(tmp_path):
+    from micron_cov.io.evaluation_files import read_metrics_csv, write_metrics_csv
+
+    predicted = ev.predict_metrics(lab_scenario(duration=HR), 300, 8)
+    write_metrics_csv(tmp_path / "metrics.csv", predicted)
+    back = read_metrics_csv(tmp_path)
+    for name in ("radial_rate", "radial_rate_origin", "velocity", "vertical_velocity", "tilt", "initial_azimuth",
+                 "duration"):
+        np.testing.assert_allclose(getattr(back, name), getattr(predicted, name), rtol=1e-11)
+    runs = _write_campaign(tmp_path, 30)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["evaluate", *runs, "-o", str(out), "--against", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "predicted" in result.output and "KS radial error rate p = " in result.output
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["against"]["runs"] == 300 and doc["against"]["tests"]["radial_rate_ks"]["p"] > FALSE_ALARM
+    assert doc["against"]["figures"]["cep_rate_nm_per_hr"] == pytest.approx(
+        np.median(predicted.radial_rate) / RATE, rel=1e-11)
+
+
+def test_a_bad_metrics_file_for_against(tmp_path):
+    (tmp_path / "metrics.csv").write_text("run,radial_error_rate [nm/hr]\nx,1\n")
+    runs = _write_campaign(tmp_path, 3)
+    result = CliRunner().invoke(main, ["evaluate", *runs, "-o", str(tmp_path / "out"), "--against", str(tmp_path)])
+    assert result.exit_code == 2 and "missing column(s) velocity_time_rms_N [ft/s]" in result.output
+    assert not (tmp_path / "out").exists()

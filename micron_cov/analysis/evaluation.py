@@ -617,8 +617,8 @@ def distribution_tests(measured, predicted, bins=10):
         ``{"radial_rate_ks": {"statistic", "p"}}`` -- the two-sample KS test of the radial error
         rates -- and ``{"velocity_N_chi2": {"statistic", "dof", "p"}, "velocity_E_chi2": …}`` --
         the chi-square test of homogeneity of the two samples' counts in the bins of each axis's
-        velocity time RMS (a 2 × bins table, bins − 1 degrees of freedom). Reject at a
-        false-alarm rate α when ``p < α``.
+        velocity time RMS (a 2 × bins table, bins − 1 degrees of freedom), None when either
+        side has no velocity data. Reject at a false-alarm rate α when ``p < α``.
     """
     from scipy.stats import chi2_contingency, ks_2samp
 
@@ -626,6 +626,10 @@ def distribution_tests(measured, predicted, bins=10):
     out = {"radial_rate_ks": {"statistic": float(ks.statistic), "p": float(ks.pvalue)}}
     for j, axis in enumerate("NE"):
         p_values, m_values = predicted.velocity[:, j], measured.velocity[:, j]
+        p_values, m_values = p_values[~np.isnan(p_values)], m_values[~np.isnan(m_values)]
+        if p_values.size < bins or m_values.size == 0:
+            out[f"velocity_{axis}_chi2"] = None
+            continue
         edges = np.quantile(p_values, np.linspace(0, 1, bins + 1))
         edges[0], edges[-1] = -np.inf, np.inf
         table = np.array([np.histogram(m_values, edges)[0], np.histogram(p_values, edges)[0]])
@@ -698,7 +702,7 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
     scenario : Scenario
         A loaded scenario.
     n_samples : int
-        Histories (at least 2).
+        Histories (at least 1).
     seed : int
         Non-negative seed.
     model : str, optional
@@ -719,8 +723,8 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
     from ..resources import Estimate, propagate_estimate
     from .montecarlo import BLOCK
 
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
-        raise ValueError(f"n_samples must be an integer of at least 2, got {n_samples!r}")
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
+        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
 

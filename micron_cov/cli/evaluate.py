@@ -77,9 +77,12 @@ def write_results(writer, document, metrics, plot, title):
 @click.argument("run_files", metavar="RUN...", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @output_option("metrics.csv and summary.json", "out/evaluate")
 @targets_option
+@click.option("--against", "against", type=click.Path(), default=None, metavar="DIR",
+              help="A predict output directory (or its metrics.csv): print its figures beside the measured ones "
+                   "and test the runs against its distribution (KS, chi-square).")
 @click.option("--plot", is_flag=True, help="Also write evaluation.png (histograms by test type, Figs. 4.2-1 to 4.2-3).")
 @quiet_option
-def evaluate(run_files, outdir, targets_file, plot, quiet):
+def evaluate(run_files, outdir, targets_file, against, plot, quiet):
     """Evaluate recorded navigation runs as the report's Chapter 4 did.
 
     Each RUN is a run file (docs/scenario.md, "Run files"): the signed
@@ -94,18 +97,24 @@ def evaluate(run_files, outdir, targets_file, plot, quiet):
     percentiles, and each against its target (Table 4.1-1 unless --targets).
 
     Writes DIR/metrics.csv, DIR/summary.json and, with --plot,
-    DIR/evaluation.png; nothing when a run file is bad.
+    DIR/evaluation.png; nothing when a run file is bad. With --against DIR
+    (a `micron-cov predict` output), the predicted figures sit beside the
+    measured ones and the runs are tested against the predicted distribution:
+    two-sample Kolmogorov-Smirnov on the radial error rates, chi-square on the
+    per-axis velocity time RMS in deciles of the prediction (p-values; reject
+    at a false-alarm rate a when p < a).
 
     \b
     Example:
       micron-cov evaluate runs/*.csv -o out/n57a --plot
     """
     from ..analysis.evaluation import missing_states, run_metrics
-    from ..io.evaluation_files import evaluation_lines, summary_document
+    from ..io.evaluation_files import against_document, evaluation_lines, read_metrics_csv, summary_document
     from ..io.outdir import ResultWriter
     from ..io.run_file import RunFileError, read_runs
 
     targets = load_targets(targets_file)
+    predicted = read_metrics_csv(against) if against is not None else None
     records = read_runs(run_files)
     for path, record in zip(run_files, records):
         absent = missing_states(record)
@@ -113,6 +122,8 @@ def evaluate(run_files, outdir, targets_file, plot, quiet):
             raise RunFileError(path, f"missing column {', '.join(absent)}: the radial error rate needs dr_N and dr_E")
     metrics = run_metrics(records)
     document = summary_document(metrics, targets)
+    if predicted is not None:
+        document["against"] = against_document(metrics, predicted, str(against))
     outdir = outdir or "out/evaluate"
     with ResultWriter(outdir, family=EVALUATE_FILES, command="evaluate") as writer:
         write_results(writer, document, metrics, plot, f"{len(records)} runs evaluated")

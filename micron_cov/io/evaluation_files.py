@@ -24,7 +24,8 @@ import math
 from ..errors import ScenarioError, nearest_name, shorten
 
 __all__ = ["METRICS_COLUMNS", "metrics_table", "write_metrics_csv", "summary_document", "write_evaluation_summary",
-           "evaluation_lines", "read_targets", "summary_key", "PERCENTILE_DEFINITION"]
+           "evaluation_lines", "read_targets", "summary_key", "PERCENTILE_DEFINITION", "read_metrics_csv",
+           "against_document"]
 
 #: Header of metrics.csv.
 METRICS_COLUMNS = ("run", "radial_error_rate [nm/hr]", "velocity_time_rms_N [ft/s]", "velocity_time_rms_E [ft/s]",
@@ -195,7 +196,10 @@ def evaluation_lines(document, title):
     lines = [title, f"  {document['runs']} runs: {by_type}"]
     targets = {row["statistic"]: row for row in document["targets"]}
     campaign = document.get("campaign")
+    against = document.get("against")
     head = f"  {'figure':<58} {'value':>9} {'unit':<7} {'target':>9}  {'':<4}"
+    if against:
+        head += f"  {'predicted':>9}"
     if campaign:
         head += f"  {campaign['runs']}-run campaigns {100 * campaign['level']:.0f} %"
     lines.append(head)
@@ -206,16 +210,27 @@ def evaluation_lines(document, title):
         target = f"{row['limit']:9.4g}" if row else f"{'':>9}"
         verdict = "" if row is None else {True: "pass", False: "FAIL", None: "-"}[row["pass"]]
         text = f"  {s.label:<58} {_show(value)} {s.unit:<7} {target}  {verdict:<4}"
+        if against:
+            text += f"  {_show(against['figures'][key])}"
         if campaign and key in campaign["ranges"]:
             lo, hi = campaign["ranges"][key]
             text += f"  {_show(lo).strip()} – {_show(hi).strip()}"
         lines.append(text)
+    if against:
+        lines.append(f"  against {against['runs']} predicted histories ({against['metrics']}): "
+                     + ", ".join(_test_text(name, t) for name, t in against["tests"].items()))
     if campaign:
         interval = campaign["median_order_statistic_interval"]
         for key, (lo, hi) in interval.items():
             lines.append(f"  order-statistic interval of the median, {campaign['runs']} runs, {key}: "
                          f"{_show(lo).strip()} – {_show(hi).strip()}")
     return lines
+
+
+def _test_text(name, test):
+    words = {"radial_rate_ks": "KS radial error rate", "velocity_N_chi2": "chi2 velocity N",
+             "velocity_E_chi2": "chi2 velocity E"}[name]
+    return f"{words} p = -" if test is None else f"{words} p = {test['p']:.3g}"
 
 
 def _show(x):
@@ -268,3 +283,99 @@ def read_targets(path):
             raise ScenarioError(f"--targets: targets.{key}", f"expected a positive value, got {value!r}")
         out.append(Target(key, statistic, si, value))
     return tuple(out)
+
+
+#: Columns read_metrics_csv needs (the contract's), the others are optional.
+REQUIRED_METRICS = METRICS_COLUMNS[:4]
+
+
+def read_metrics_csv(path):
+    """Read a metrics.csv (of ``evaluate`` or ``predict``) back into metrics, SI.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file, or a directory holding ``metrics.csv``.
+
+    Returns
+    -------
+    RunMetrics
+        One entry per row; NaN for empty cells and absent optional columns.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, row and column: missing file, a missing required column, a value that
+        is not a finite number, no rows.
+    """
+    import csv
+    import os
+    from pathlib import Path
+
+    import numpy as np
+
+    from ..analysis.evaluation import RunMetrics
+    from ..units import ARCMIN, FT, HR, NM
+
+    file = Path(path) / "metrics.csv" if os.path.isdir(path) else Path(path)
+    shown = shorten(str(file), 120)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(shown, f"cannot read the metrics file: {getattr(exc, 'strerror', None) or exc}") from None
+    rows = list(csv.reader(text.splitlines()))
+    header = rows[0] if rows else []
+    absent = [c for c in REQUIRED_METRICS if c not in header]
+    if absent:
+        raise ScenarioError(f"{shown}, line 1", f"missing column(s) {', '.join(absent)}: not a metrics.csv")
+    if len(rows) < 2:
+        raise ScenarioError(shown, "no runs in the metrics file")
+    factors = dict(zip(METRICS_COLUMNS[1:10], (NM / HR, FT, FT, NM / HR, FT, ARCMIN, ARCMIN, ARCMIN, HR)))
+    data = {c: np.full(len(rows) - 1, np.nan) for c in factors}
+    for r, row in enumerate(rows[1:], start=1):
+        if len(row) != len(header):
+            raise ScenarioError(f"{shown}, row {r} (line {r + 1})", f"expected {len(header)} values, found {len(row)}")
+        for j, column in enumerate(header):
+            if column not in factors or row[j] == "":
+                continue
+            try:
+                value = float(row[j])
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise ScenarioError(f"{shown}, row {r} (line {r + 1}), column '{column}'",
+                                    f"expected a finite number, got {shorten(repr(row[j]))}")
+            data[column][r - 1] = value * factors[column]
+    text_col = {c: [row[header.index(c)] if c in header else "predicted" for row in rows[1:]] for c in ("type", "group")}
+    c = METRICS_COLUMNS
+    if np.isnan(data[c[1]]).any():
+        raise ScenarioError(f"{shown}, column '{c[1]}'", "every run needs its radial error rate")
+    return RunMetrics(tuple(row[0] for row in rows[1:]), tuple(text_col["type"]), tuple(text_col["group"]),
+                      data[c[1]], data[c[4]], np.column_stack([data[c[2]], data[c[3]]]), data[c[5]],
+                      np.column_stack([data[c[6]], data[c[7]]]), data[c[8]], data[c[9]])
+
+
+def against_document(measured, predicted, source):
+    """What ``evaluate --against`` adds to summary.json: the predicted figures and the distribution tests.
+
+    Parameters
+    ----------
+    measured : RunMetrics
+        The runs evaluated.
+    predicted : RunMetrics
+        The metrics read from a predict directory.
+    source : str
+        Where they were read.
+
+    Returns
+    -------
+    dict
+        ``{"metrics", "runs", "figures": {KEY_UNIT: value}, "tests": {...}}``
+        (:func:`~micron_cov.analysis.evaluation.distribution_tests`).
+    """
+    from ..analysis.evaluation import STATISTICS, distribution_tests, summarize
+
+    figures = summarize(predicted)
+    return {"metrics": source, "runs": len(predicted),
+            "figures": {summary_key(s): _finite_or_none(figures[s.key] / s.factor) for s in STATISTICS},
+            "tests": distribution_tests(measured, predicted)}

@@ -409,13 +409,13 @@ def read_runs(paths):
 
 
 def _meta_text(key, value):
-    """A metadata value as written: text as is, quantities in a display unit with 12 digits."""
+    """A metadata value as written: text as is, quantities in deg, hr or arcmin with 12 digits."""
     kind = META_KEYS[key]
     if kind == "text":
         return str(value)
     from ..units import display_factor
 
-    unit = {"angle": "deg", "time": "s"}[kind] if key != "initial_azimuth_error" else "arcmin"
+    unit = {"angle": "deg", "time": "hr"}[kind] if key != "initial_azimuth_error" else "arcmin"
     return f"{float(value) / display_factor(unit):.12g} {unit}"
 
 
