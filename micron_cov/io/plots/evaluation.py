@@ -34,6 +34,8 @@ def plot_evaluation(path, document, title=None):
     path-like
         ``path``.
     """
+    from matplotlib.ticker import MaxNLocator
+
     plt = pyplot()
     keys = [k for k in HISTOGRAM_TITLES if k in document["histograms"]]
     fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys), 3.6), squeeze=False)
@@ -58,6 +60,7 @@ def plot_evaluation(path, document, title=None):
         ax.set_ylabel("number of runs" if key != "velocity_time_rms" else "number of run axes")
         ax.set_title(HISTOGRAM_TITLES[key], fontsize=9)
         readable_ticks(ax.xaxis)
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         ax.legend(fontsize=7)
     fig.suptitle(title or f"{document['runs']} runs", fontsize=10)
     fig.tight_layout()
