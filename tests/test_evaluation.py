@@ -173,9 +173,20 @@ def test_the_order_statistic_interval_of_the_median():
 SHORT = dict(duration=4 * HR)
 
 
-def test_sampled_histories_are_the_montecarlo_samples():
+def _scenario(kind):
+    if kind == "lab":
+        return lab_scenario(**SHORT)
+    if kind == "attitude change":
+        return lab_scenario(events=((2 * HR, np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]])),), **SHORT)
+    from micron_cov import load_scenario
+
+    return load_scenario(ROOT / "scenarios" / "turn_5min.yaml")  # moving: the exact model, per-step Φ and Q
+
+
+@pytest.mark.parametrize("kind", ["lab", "attitude change", pytest.param("moving", marks=pytest.mark.slow)])
+def test_sampled_histories_are_the_montecarlo_samples(kind):
     """Same seed, same streams: the RMS of the histories is monte_carlo's ensemble RMS."""
-    scenario = lab_scenario(**SHORT)
+    scenario = _scenario(kind)
     times, h = ev.sample_histories(scenario, 300, 5)
     mc = monte_carlo(scenario, 300, 5)
     np.testing.assert_allclose(times, mc.times, rtol=0, atol=0)
