@@ -50,3 +50,5 @@ from . import check as _check  # noqa: E402,F401
 from . import sources as _sources  # noqa: E402,F401
 from . import simulate as _simulate  # noqa: E402,F401
 from . import align as _align  # noqa: E402,F401
+from . import evaluate as _evaluate  # noqa: E402,F401
+from . import predict as _predict  # noqa: E402,F401
