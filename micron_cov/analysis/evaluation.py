@@ -39,7 +39,7 @@ Every function here computes; reading and writing is in :mod:`micron_cov.io.run_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
