@@ -49,7 +49,8 @@ from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, ListOf, Numbers, Paths, PositiveNumber, Quantity,
+from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, Entries, ListOf, Names, Numbers, Paths,
+                     PositiveNumber, Quantity,
                      Section, Text, Triad, check_depth, describe, walk)
 from .yaml_safe import check_path, read_yaml
 
@@ -289,6 +290,8 @@ SCHEMA = Section(
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
         "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
+        "filter": Section({"states": Names(required=True),  # the filter model of micron-cov filter
+                           "process_noise": Entries(), "initial_sigma": Entries()}),
     }
 )
 """Every key of a scenario file, the kind of its value, and whether it is required."""
@@ -401,6 +404,8 @@ class Scenario:
     moving : bool
         True when ``trajectory`` is given. Then ``latitude`` is the start latitude,
         ``duration`` the motion's (or ``time.duration`` if shorter) and ``events`` is empty.
+    filter : FilterSpec or None
+        The filter model of ``micron-cov filter`` (the ``filter`` block); None without one.
     """
 
     name: str
@@ -427,6 +432,7 @@ class Scenario:
     earth: object | None = None
     C_MB: np.ndarray | None = None
     moving: bool = False
+    filter: object | None = None
 
     @property
     def n_steps(self):
@@ -626,6 +632,7 @@ def _build(values, document, source, notes, base_dir=None):
         document=document,
         source=source,
         output_step=output_step,
+        filter=_filter(values.get("filter"), model),
         **place,
     )
 
@@ -877,3 +884,85 @@ def _events(items, duration, notes):
     if [e[1] for e in ordered] != list(range(len(events))):
         notes.append("events sorted by time (the file lists them out of order)")
     return tuple(AttitudeEvent(at, matrix) for at, _, matrix in ordered)
+
+
+# --- the filter block (micron-cov filter) --------------------------------------------------
+__all__ += ["FilterSpec", "FILTER_STATES_SHORTHAND"]
+
+#: The word that stands for the nine navigation states in ``filter.states``.
+FILTER_STATES_SHORTHAND = "navigation"
+#: Quantity kind of a state's value, by its display unit (micron_cov.states).
+_STATE_KINDS = {"arcsec": "angle", "kts": "velocity", "nm": "length", "mrad": "dimensionless",
+                "deg/hr": "rate", "ug": "acceleration", "ft": "length", "deg/hr/g": "rate_per_g",
+                "ppm": "dimensionless"}
+DEFAULT_NOISE_INTERVAL = 3600.0  # [s] ``per`` of a process_noise entry when not given
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """The ``filter`` block: which states the filter models and how it is tuned (docs/scenario.md).
+
+    Parameters
+    ----------
+    states : tuple of str
+        The filter's states (names of :mod:`micron_cov.states`), ``navigation`` expanded.
+    process_noise : mapping of str to float [SI²/s]
+        White-noise density added on a filter state (``σ² / per`` of the file's entry).
+    initial_sigma : mapping of str to float [SI]
+        Initial 1σ of a filter state, replacing the truth model's.
+    """
+
+    states: tuple
+    process_noise: Mapping[str, float]
+    initial_sigma: Mapping[str, float]
+
+
+def _filter(block, model):
+    """FilterSpec of a walked ``filter`` block, its names checked against the model's states."""
+    if block is None:
+        return None
+    from ..errors import nearest_name
+    from ..models.registry import model_class
+
+    infos = {s.name: s for s in model_class(model).states}
+    options = list(infos) + [FILTER_STATES_SHORTHAND]
+    states = []
+    for key, name in block["states"]:
+        if name == FILTER_STATES_SHORTHAND:
+            states.extend(n for n in list(infos)[:9] if n not in states)
+            continue
+        if name not in infos:
+            close = nearest_name(name, options)
+            hint = f" (did you mean '{close}'?)" if close else f"; see micron-cov states --model {model}"
+            raise ScenarioError(key, f"unknown state {shorten(repr(name))} of model {model}{hint}")
+        if name not in states:
+            states.append(name)
+    missing = [n for n in list(infos)[:9] if n not in states]
+    if missing:
+        raise ScenarioError("filter.states", f"expected the nine navigation states among the filter's states "
+                                             f"(add '{FILTER_STATES_SHORTHAND}'); missing {', '.join(missing)}")
+    noise = {name: _noise_density(value, f"filter.process_noise.{name}", _state_kind(name, states, infos, "process_noise"))
+             for name, value in block.get("process_noise", {}).items()}
+    sigma = {}
+    for name, value in block.get("initial_sigma", {}).items():
+        kind = _state_kind(name, states, infos, "initial_sigma")
+        sigma[name] = walk(value, Quantity(kind, NONNEG), f"filter.initial_sigma.{name}")
+    return FilterSpec(tuple(states), noise, sigma)
+
+
+def _state_kind(name, states, infos, key):
+    """Quantity kind of a filter state named under ``filter.KEY``; a state the filter lacks is an error."""
+    from ..errors import nearest_name
+
+    if name not in states:
+        close = nearest_name(name, states)
+        hint = f" (did you mean '{close}'?)" if close else "; name one of the states listed in filter.states"
+        raise ScenarioError(f"filter.{key}.{shorten(name)}", f"not a state of the filter{hint}")
+    return _STATE_KINDS[infos[name].unit]
+
+
+def _noise_density(value, path, kind):
+    """σ²/per [SI²/s] of a ``{sigma, per}`` entry: white noise that grows the state's σ by ``sigma`` every ``per``."""
+    spec = Section({"sigma": Quantity(kind, NONNEG, required=True), "per": Quantity("time", POSITIVE)})
+    entry = walk(value, spec, path)
+    return entry["sigma"] ** 2 / entry.get("per", DEFAULT_NOISE_INTERVAL)

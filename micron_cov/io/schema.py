@@ -21,7 +21,7 @@ from ..units import KINDS, parse_quantity
 from .yaml_safe import MAX_DEPTH
 
 __all__ = ["Spec", "Quantity", "AngularAcceleration", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths",
-           "Section", "ListOf", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
+           "Section", "ListOf", "Names", "Entries", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
 
 ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
 
@@ -231,6 +231,56 @@ class Paths(Spec):
 
     def convert(self, value, path):
         return _paths(value, path)
+
+
+@dataclass(frozen=True)
+class Names(Spec):
+    """One word, or a list of words (names checked by the caller); converted to a tuple of (key path, word).
+
+    Parameters
+    ----------
+    required : bool
+        Whether the key must be given.
+    """
+
+    required: bool = False
+
+    def expects(self):
+        return "a name or a list of names"
+
+    def convert(self, value, path):
+        items = [(path, value)] if isinstance(value, str) else (
+            [(f"{path}[{i}]", v) for i, v in enumerate(value)] if isinstance(value, list) else None)
+        if not items:
+            raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
+        for key, word in items:
+            if not isinstance(word, str) or not word.strip():
+                raise ScenarioError(key, f"expected a name, got {describe(word)}")
+        return tuple((key, word.strip()) for key, word in items)
+
+
+@dataclass(frozen=True)
+class Entries(Spec):
+    """A mapping whose keys are names the caller checks (state names …); the values are kept as parsed.
+
+    Parameters
+    ----------
+    required : bool
+        Whether the key must be given.
+    """
+
+    required: bool = False
+
+    def expects(self):
+        return "a mapping of names to values"
+
+    def convert(self, value, path):
+        if not isinstance(value, dict):
+            raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
+        for key in value:
+            if not isinstance(key, str):
+                raise ScenarioError(path, f"expected names as keys, got {describe(key)}")
+        return dict(value)
 
 
 @dataclass(frozen=True)
