@@ -183,17 +183,15 @@ def update_schedule(measurements, run):
     Raises
     ------
     ScenarioError
-        At a measurement's key if one of its times is not a propagation step time.
+        At a measurement's key if one of its times does not end a propagation step.
     """
-    sc, tol = run.scenario, run.tol
+    tol = run.tol
     merged = []
     for i, spec in enumerate(measurements):
         for t in np.asarray(spec.times, float):
-            k = int(round(t / sc.step))
-            on_step = abs(k * sc.step - t) <= tol or abs(t - sc.duration) <= tol
-            if not on_step or t < -tol or t > sc.duration + tol:
-                raise ScenarioError(spec.key, f"expected update times on the propagation steps (multiples of "
-                                              f"time.step = {sc.step:g} s, inside the run), got {t:g} s")
+            if not _on_a_step(run, t):
+                raise ScenarioError(spec.key, f"expected update times at the end of a propagation step "
+                                              f"(multiples of time.step = {run.scenario.step:g} s), got {t:g} s")
             merged.append((float(t), i))
     merged.sort()
     out = []
@@ -203,6 +201,13 @@ def update_schedule(measurements, run):
         else:
             out.append((t, (i,)))
     return out
+
+
+def _on_a_step(run, t):
+    """Whether t ends a step of the run's plan (or is its start)."""
+    if abs(t) <= run.tol:
+        return True
+    return any(step_run.position_of(t, run.tol) is not None for seg in run.plan for step_run in seg.runs)
 
 
 class _FilterSteps:
@@ -331,7 +336,9 @@ class _FilterWalk(Consumer):
         from ..models.measurements import measurement_noise, observation_matrix
 
         names = [s.name for s in self.run.model.states]
-        hs = [np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names), float)) for i in specs]
+        sc = self.run.scenario
+        hs = [np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names, sc.latitude,
+                                                          sc.constants.earth_radius), float)) for i in specs]
         rs = [np.atleast_2d(np.asarray(measurement_noise(self.measurements[i]), float)) for i in specs]
         m = sum(h.shape[0] for h in hs)
         R = np.zeros((m, m))
