@@ -19,6 +19,7 @@ GOLDEN = HERE / "data" / "golden"
 #: Shipped scenarios without golden files, each with the reason (golden files hold covariance runs).
 DIRECT_SIMULATION = {name: "direct-simulation scenarios: checked in tests/test_vibration.py"
                      for name in ["vibration_baseline"] + [f"vibration_case_{i}" for i in range(1, 9)]}
+DIRECT_SIMULATION["lab_filter_design"] = "a filter-design scenario: checked in tests/test_filter_design.py"
 SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml") if p.stem not in DIRECT_SIMULATION)
 #: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
 #: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
