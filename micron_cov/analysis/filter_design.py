@@ -54,6 +54,7 @@ from ..states import N_NAV
 from .budget import Budget
 
 __all__ = ["FilterModel", "GainRecord", "FilterResult", "FilterSample", "filter_model", "filter_design",
+           "check_filter_scenario", "FilterCovariance", "FilterSampler",
            "sample_filter", "update_schedule", "MEASUREMENT_GROUP"]
 
 #: Budget group of the measurement-noise sources of an aided run.
@@ -649,7 +650,19 @@ def _one_blas_thread():
     return threadpool_limits(limits=1, user_api="blas")
 
 
-def _require_supported(scenario):
+def check_filter_scenario(scenario):
+    """Refuse what filter design cannot run, before anything is computed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+
+    Raises
+    ------
+    ScenarioError
+        At ``trajectory`` or ``events`` (not supported yet), at ``filter`` when the block is missing.
+    """
     if getattr(scenario, "moving", False):
         raise ScenarioError("trajectory", "filter design runs on a stationary navigator only (no trajectory) for now")
     if scenario.events:
@@ -686,7 +699,7 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
         filter states the model lacks, or update times off the propagation steps.
     """
     start = _time.perf_counter()
-    _require_supported(scenario)
+    check_filter_scenario(scenario)
     measurements = tuple(getattr(scenario, "measurements", ()) if measurements is None else measurements)
     run = Run(scenario, model)
     fm = filter_model(scenario.filter, run.model)

@@ -38,12 +38,13 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
     Example:
       micron-cov filter scenarios/lab_filter_design.yaml -o out/lab_filter --plot
     """
-    from ..analysis.filter_design import filter_design
+    from ..analysis.filter_design import check_filter_scenario, filter_design
     from ..io.outdir import ResultWriter
     from ..io.results import write_budget_csv, write_rms_csv
     from ..io.scenario import load_scenario
 
     scenario = load_scenario(scenario_file)
+    check_filter_scenario(scenario)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/filter")
     with ResultWriter(outdir, family=FILTER_FILES, command="filter") as writer:  # DIR checked before the run
         result = filter_design(scenario, model=model)
