@@ -386,7 +386,7 @@ class FilterCovariance(_FilterWalk):
         self.d[:, :N_NAV] = -np.eye(N_NAV)
         self.d[:, n_t:n_t + N_NAV] = np.eye(N_NAV)  # the filter's navigation states lead its order
         self.gains, self.true_rows, self.believed_rows, self.share_rows = [], [], [], []
-        self._a = {}
+        self._a = None
         self._start()
 
     def begin_segment(self, segment, transitions):
@@ -423,14 +423,14 @@ class FilterCovariance(_FilterWalk):
         return iter(self.transitions.each_source_noise(stretch, self.qcs))
 
     def _augmented(self, phi_t, phi_f):
-        key = (id(phi_t), id(phi_f))
-        a = self._a.get(key)
-        if a is None:
-            a = np.zeros((self.n_a, self.n_a))
-            a[:self.n_t, :self.n_t] = phi_t
-            a[self.n_t:, self.n_t:] = phi_f
-            if self.transitions.time_invariant:
-                self._a = {key: a}
+        """A = blkdiag(Φ, Φ_f); kept while a time-invariant model repeats the same two matrices."""
+        kept = self._a
+        if kept is not None and kept[0] is phi_t and kept[1] is phi_f:
+            return kept[2]
+        a = np.zeros((self.n_a, self.n_a))
+        a[:self.n_t, :self.n_t] = phi_t
+        a[self.n_t:, self.n_t:] = phi_f
+        self._a = (phi_t, phi_f, a) if self.transitions.time_invariant else None
         return a
 
     def step(self, phi_t, q_s, q_src, phi_f, q_f):
@@ -451,12 +451,13 @@ class FilterCovariance(_FilterWalk):
         self.psi = a @ self.psi
         self.total = a @ self.total @ a.T
         self.total[np.ix_(idx, idx)] += q_s
+        self.total = _symmetric(self.total)
         if self.markov.size:
             self.z = a @ self.z @ a.T
             self.z[:, idx[:, None], idx[None, :]] += q_src
         if self.w.size:
             self.w = a @ self.w @ a.T
-        self.p_f = phi_f @ self.p_f @ phi_f.T + q_f
+        self.p_f = _symmetric(phi_f @ self.p_f @ phi_f.T + q_f)
 
     def update(self, t, specs):
         """An update with the filter's own gain, applied to P_f, Z and every part.
