@@ -87,6 +87,33 @@ def test_the_sources_shares_of_the_true_error_add_up_to_it(model):
     assert np.all(budget.variance[~after][:, fix] == 0)
 
 
+#: The lab's initial σ, given to the filter itself so that its gains do not depend on the truth's sources.
+NAV_SIGMA = {"psi_N": "20 arcsec", "psi_E": "20 arcsec", "psi_D": "3 arcmin", "dv_N": "0.1 ft/s",
+             "dv_E": "0.1 ft/s", "dv_D": "0.1 ft/s", "dr_N": "100 ft", "dr_E": "100 ft", "dr_D": "50 ft"}
+
+
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+@pytest.mark.parametrize("block", ["mesg1", "random_drift"])
+def test_a_sources_share_is_the_true_error_of_that_source_alone(model, block):
+    """With gains that do not depend on the truth's sources (a navigation filter with its own P0 and Q),
+    a source's share plus the fixes' noise is the true error of a truth that has only that source."""
+    tuning = {"states": "navigation", "initial_sigma": NAV_SIGMA, "process_noise": TUNING}
+    full = filter_design(aided_lab(model, tuning, hours=4))
+    doc = lab_document()
+    doc.update(model=model, measurements=FIXES, filter=tuning)
+    doc["time"]["duration"] = "4 hr"
+    doc["errors"] = {block: doc["errors"][block],
+                     "mass_unbalance": {"coefficient": doc["errors"]["mass_unbalance"]["coefficient"]}}
+    alone = filter_design(scenario_from_dict(doc))
+    for a, b in zip(full.gains, alone.gains):
+        assert np.array_equal(a.K, b.K)
+    rows = [i for i, n in enumerate(full.budget.names) if n.startswith(block + ".")]
+    assert len(rows) == (6 if block == "mesg1" else 3)  # bias drift and ARO, or the three Markov axes
+    rows.append(full.budget.names.index("measurements[0].position"))
+    share = full.budget.variance[:, rows].sum(axis=1)
+    assert _relative(share, alone.true_variance) < 1e-9
+
+
 def test_ignoring_sources_is_optimistic_and_process_noise_brings_the_filter_closer():
     bare = filter_design(aided_lab(filter_block={"states": ["navigation"] + GYRO_BIAS["micron45"]}, hours=12))
     tuned = filter_design(aided_lab(filter_block={"states": ["navigation"] + GYRO_BIAS["micron45"],
