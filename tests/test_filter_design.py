@@ -127,20 +127,36 @@ def test_ignoring_sources_is_optimistic_and_process_noise_brings_the_filter_clos
     assert np.all(tuned.true_rms[-1, horizontal] < bare.true_rms[-1, horizontal])  # and the tuned filter is better
 
 
-@pytest.mark.parametrize("model", ["micron45", "exact"])
+#: The exact model's transitions are formed every step: its Monte Carlo runs take a few seconds.
+MC_MODELS = ["micron45", pytest.param("exact", marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("model", MC_MODELS)
 def test_monte_carlo_of_the_suboptimal_filter_is_inside_the_band_of_the_true_sigma(model):
     scenario = aided_lab(model, {"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING},
                          output_step="10 min")
     result = filter_design(scenario)
-    n = 2000
-    sample = sample_filter(result, n, seed=12)
+    sample = _inside_the_true_band(result)
+    # the band has power: the filter's belief is far outside it
+    rows = slice(1, None)
+    lo_b, hi_b = rms_band(result.believed_rms[rows], sample.n_samples, 1 - 1e-3 / sample.rms[rows].size)
+    assert np.mean((sample.rms[rows] >= lo_b) & (sample.rms[rows] <= hi_b)) < 0.5
+
+
+@pytest.mark.parametrize("model", MC_MODELS)
+def test_monte_carlo_of_the_optimal_filter_is_inside_the_band_of_its_sigma(model):
+    result = filter_design(aided_lab(model, {"states": ALL_STATES[model]}, output_step="10 min"))
+    _inside_the_true_band(result)
+
+
+def _inside_the_true_band(result, n=2000, seed=12):
+    """The ensemble RMS of the filter's navigation error inside the χ² band of the true σ at every point."""
+    sample = sample_filter(result, n, seed=seed)
     rows = slice(1, None)  # at t0 the filter's error is the sampled initial error itself
     points = sample.rms[rows].size
     lo, hi = rms_band(result.true_rms[rows], n, 1 - 1e-3 / points)  # family-wise false alarm 1e-3
     assert np.all((sample.rms[rows] >= lo) & (sample.rms[rows] <= hi))
-    # the band has power: the filter's belief is far outside it
-    lo_b, hi_b = rms_band(result.believed_rms[rows], n, 1 - 1e-3 / points)
-    assert np.mean((sample.rms[rows] >= lo_b) & (sample.rms[rows] <= hi_b)) < 0.5
+    return sample
 
 
 def test_monte_carlo_sampler_reproduces_a_seed():
