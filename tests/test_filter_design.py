@@ -159,6 +159,33 @@ def _inside_the_true_band(result, n=2000, seed=12):
     return sample
 
 
+def moving_turn(filter_block):
+    """The shipped 5-min turn (exact model, 1 s steps) with position fixes every minute and velocity every 30 s."""
+    import yaml
+
+    doc = yaml.safe_load((ROOT / "scenarios" / "turn_5min.yaml").read_text())
+    doc["instruments"] = str(ROOT / "models" / "mesg_nominal.yaml")
+    doc["measurements"] = [{"type": "position", "sigma": "30 m", "every": "60 s"},
+                           {"type": "velocity", "sigma": "0.1 m/s", "every": "30 s"}]
+    doc["filter"] = filter_block
+    return scenario_from_dict(doc)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("optimal", [True, False])
+def test_on_a_moving_vehicle_the_filter_design_holds(optimal):
+    block = {"states": ALL_STATES["exact"]} if optimal else {"states": ["navigation"] + GYRO_BIAS["exact"],
+                                                             "process_noise": TUNING}
+    result = filter_design(moving_turn(block))
+    assert len(result.gains) == 10  # the 60-s and 30-s updates coincide every minute: one joint update there
+    assert result.budget.closure() < 1e-9
+    if optimal:
+        assert _relative(result.true_variance, result.believed_variance) < 1e-9
+    else:
+        assert np.max(result.true_rms[-1] / result.believed_rms[-1]) > 2
+    _inside_the_true_band(result)
+
+
 def test_monte_carlo_sampler_reproduces_a_seed():
     result = filter_design(aided_lab(hours=2))
     a, b = sample_filter(result, 50, seed=3), sample_filter(result, 50, seed=3)

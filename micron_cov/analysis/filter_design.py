@@ -32,10 +32,12 @@ only by ``K_i R_i K_iᵀ`` at its updates. The parts sum to Z (the budget of an
 aided system, checked against the separately propagated Z as its closure).
 When the filter keeps every state it is the optimal filter and true = believed.
 
-On a time-varying model (exact) the filter's transition is the truth's block
-``Φ[s, s]``; that is the transition of ``F_f`` because no kept state drives a
-dropped one (checked). Its discrete noise is Van Loan's with F_f at the middle
-of the step. Attitude events and moving vehicles are not supported yet.
+On a time-varying model (exact, in the laboratory or on a moving vehicle) the
+filter's transition is the truth's block ``Φ[s, s]``; that is the transition of
+``F_f`` because no kept state drives a dropped one (checked). Its discrete noise
+is the truth's Q_k block when it keeps every noise-driven state, and Van Loan's
+with F_f at the middle of the step for what it adds (or when it drops a
+noise-driven state). Attitude events are not supported yet.
 """
 
 from __future__ import annotations
@@ -212,36 +214,57 @@ def _on_a_step(run, t):
 
 
 class _FilterSteps:
-    """Φ_f and Q_f of the filter per step (once per step size for a time-invariant model)."""
+    """Φ_f and Q_f of the filter per step (once per step size for a time-invariant model).
+
+    Time-invariant model: Van Loan on (F_f, Q_c,f). Time-varying model: Φ_f = Φ[s, s]; Q_f is the
+    truth's own Q_k block when the filter keeps every noise-driven state (then exact), else Van
+    Loan with F_f at mid-step, and the added process noise always Van Loan with F_f at mid-step.
+    """
 
     def __init__(self, run, fm):
         self.run, self.fm = run, fm
         self.s = fm.index
         self._cache = {}
+        idx = run.idx
+        self.keeps_noise = bool(np.all(np.isin(idx, self.s)))
+        self.noise_rows = np.searchsorted(self.s, idx) if self.keeps_noise else None
 
     def segment(self, transitions):
         self.transitions = transitions
         self._cache = {}
         s = self.s
-        self.qc_f = transitions.qc[np.ix_(s, s)] + np.diag(self.fm.added_noise)
+        self.qc_truth = transitions.qc[np.ix_(s, s)]
+        self.qc_added = np.diag(self.fm.added_noise)
+        self.qc_f = self.qc_truth + self.qc_added
         if not transitions.time_invariant:
             dropped = np.setdiff1d(np.arange(transitions.f.shape[0]), s)
             if np.any(transitions.f[np.ix_(dropped, s)]):
                 raise ScenarioError("filter.states", "a kept state drives a dropped one in this time-varying "
                                                      "model; keep the states it drives too")
 
-    def matrices(self, phi_t, t0, dt):
-        """(Φ_f, Q_f) of the step from t0 of ``dt`` [s]."""
+    def matrices(self, phi_t, q_s, t0, dt):
+        """(Φ_f, Q_f) of the step from t0 of ``dt`` [s]; q_s is the truth's Q_k on its noise subspace."""
         s, tr = self.s, self.transitions
         if tr.time_invariant:
             if dt not in self._cache:
                 self._cache[dt] = discrete_noise(tr.f[np.ix_(s, s)], self.qc_f, dt)
             return self._cache[dt]
         phi_f = phi_t[np.ix_(s, s)]
-        if not np.any(self.qc_f):
-            return phi_f, np.zeros_like(phi_f)
-        f_mid = np.asarray(self.run.model.dynamics(tr.C_ML, t0 + 0.5 * dt), float)[np.ix_(s, s)]
-        return phi_f, discrete_noise(f_mid, self.qc_f, dt)[1]
+        q_f = np.zeros_like(phi_f)
+        mid = None
+        if self.keeps_noise:
+            q_f[np.ix_(self.noise_rows, self.noise_rows)] = q_s
+        elif np.any(self.qc_truth):
+            mid = self._mid(t0, dt)
+            q_f += discrete_noise(mid, self.qc_truth, dt)[1]
+        if np.any(self.qc_added):
+            mid = self._mid(t0, dt) if mid is None else mid
+            q_f += discrete_noise(mid, self.qc_added, dt)[1]
+        return phi_f, q_f
+
+    def _mid(self, t0, dt):
+        """F_f at the middle of the step."""
+        return np.asarray(self.run.model.dynamics(self.transitions.C_ML, t0 + 0.5 * dt), float)[np.ix_(self.s, self.s)]
 
 
 class _FilterWalk(Consumer):
@@ -294,7 +317,7 @@ class _FilterWalk(Consumer):
         src_noise = self.source_noise(stretch)
         for j, (phi_t, (_, q_s)) in enumerate(zip(tr.each_step(stretch), tr.each_noise(stretch))):
             t0 = stretch.step_start(j)
-            phi_f, q_f = self.steps.matrices(phi_t, t0, stretch.dt)
+            phi_f, q_f = self.steps.matrices(phi_t, q_s, t0, stretch.dt)
             self.step(phi_t, q_s, None if src_noise is None else next(src_noise), phi_f, q_f)
             due = self._due(float(stretch.ends[j]))
             if due is not None:
@@ -332,14 +355,24 @@ class _FilterWalk(Consumer):
         """
         raise ScenarioError("events", "filter design does not support attitude events yet")
 
-    def observation(self, specs):
-        """Stacked H on the truth states, block-diagonal R and each measurement's rows."""
+    def _place(self, t):
+        """Latitude [rad] and radius of the parallel's curvature R_E + h [m] at t (the heading row)."""
+        sc = self.run.scenario
+        if not getattr(sc, "moving", False):
+            return sc.latitude, sc.constants.earth_radius
+        st = sc.trajectory.state(float(t))
+        lat = float(st.latitude)
+        r_e = float(sc.earth.radii(lat)[1]) if sc.earth is not None else sc.constants.earth_radius
+        return lat, r_e + float(st.altitude)
+
+    def observation(self, specs, t):
+        """Stacked H on the truth states at time t [s], block-diagonal R and each measurement's rows."""
         from ..models.measurements import measurement_noise, observation_matrix
 
         names = [s.name for s in self.run.model.states]
-        sc = self.run.scenario
-        hs = [np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names, sc.latitude,
-                                                          sc.constants.earth_radius), float)) for i in specs]
+        latitude, radius = self._place(t)
+        hs = [np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names, latitude, radius), float))
+              for i in specs]
         rs = [np.atleast_2d(np.asarray(measurement_noise(self.measurements[i]), float)) for i in specs]
         m = sum(h.shape[0] for h in hs)
         R = np.zeros((m, m))
@@ -471,7 +504,7 @@ class FilterCovariance(_FilterWalk):
         """
         from ..engine.updates import joseph_update
 
-        h, r, rows = self.observation(specs)
+        h, r, rows = self.observation(specs, t)
         h_f = h[:, self.fm.index]
         up = joseph_update(self.p_f, h_f, r)
         k = np.asarray(up.K, float)
@@ -662,10 +695,8 @@ def check_filter_scenario(scenario):
     Raises
     ------
     ScenarioError
-        At ``trajectory`` or ``events`` (not supported yet), at ``filter`` when the block is missing.
+        At ``events`` (not supported yet), at ``filter`` when the block is missing.
     """
-    if getattr(scenario, "moving", False):
-        raise ScenarioError("trajectory", "filter design runs on a stationary navigator only (no trajectory) for now")
     if scenario.events:
         raise ScenarioError("events", "filter design does not support attitude events yet; remove the events")
     if getattr(scenario, "filter", None) is None:
@@ -696,7 +727,7 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     Raises
     ------
     ScenarioError
-        Without a ``filter`` block, with attitude events or a trajectory, with
+        Without a ``filter`` block, with attitude events, with
         filter states the model lacks, or update times off the propagation steps.
     """
     start = _time.perf_counter()
