@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from . import main
@@ -122,10 +124,15 @@ def write_filter_summary(path, result):
         "update_times_s": result.update_times,
         "terminal_true_rms_si": dict(zip(names, result.true_rms[-1].tolist())),
         "terminal_believed_rms_si": dict(zip(names, result.believed_rms[-1].tolist())),
-        "terminal_ratio": dict(zip(names, result.ratio().tolist())),
-        "largest_ratio": {"ratio": worst, "state": state, "t_s": at},
+        "terminal_ratio": dict(zip(names, [_finite(r) for r in result.ratio()])),
+        "largest_ratio": {"ratio": _finite(worst), "state": state, "t_s": at},
         "display_units": {s.name: s.unit for s in result.states},
         "checks": result.diagnostics,
         "run": {"version": __version__, "scenario": result.scenario.source,
                 "inputs_sha256": inputs_hash(result.scenario), "wall_time_s": round(float(result.wall_time), 6)},
     })
+
+
+def _finite(x):
+    """A float for JSON, None where the filter believes a zero σ (an infinite ratio)."""
+    return float(x) if math.isfinite(x) else None
