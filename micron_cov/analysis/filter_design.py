@@ -529,16 +529,21 @@ class FilterCovariance(_FilterWalk):
     def record_row(self):
         """Append the true and believed navigation variances and every source's share."""
         d = self.d
-        self.true_rows.append(np.einsum("ia,ab,ib->i", d, self.total, d))
+        self.true_rows.append(_quadratic_diagonal(d, self.total))
         self.believed_rows.append(np.diag(self.p_f)[:N_NAV].copy())
         dpsi = d @ self.psi
         shares = np.zeros((self.sig2.size + src.N_MARKOV + len(self.measurements), N_NAV))
         shares[:self.sig2.size] = (dpsi ** 2 * self.sig2).T
         if self.markov.size:
-            shares[self.sig2.size + self.markov] = np.einsum("ia,kab,ib->ki", d, self.z, d)
+            shares[self.sig2.size + self.markov] = _quadratic_diagonal(d, self.z)
         if self.w.size:
-            shares[self.sig2.size + src.N_MARKOV:] = np.einsum("ia,kab,ib->ki", d, self.w, d)
+            shares[self.sig2.size + src.N_MARKOV:] = _quadratic_diagonal(d, self.w)
         self.share_rows.append(shares)
+
+
+def _quadratic_diagonal(d, m):
+    """diag(D M Dᵀ) of one matrix M (n, n) or of each of a stack (k, n, n)."""
+    return np.sum((d @ m) * d, axis=-1)
 
 
 def _symmetric(m):
