@@ -186,6 +186,26 @@ def test_on_a_moving_vehicle_the_filter_design_holds(optimal):
     _inside_the_true_band(result)
 
 
+@pytest.mark.parametrize("model", MC_MODELS)
+def test_through_an_attitude_change_the_truth_follows_the_event_and_the_band_holds(model):
+    """The shipped heading change at 4 hr, fixes after it: before the first fix the true error is the
+    unaided run's (events and all); the Monte Carlo of the filter stays in the band of the true σ."""
+    import yaml
+
+    doc = yaml.safe_load((ROOT / "scenarios" / "lab_anaheim_heading_change.yaml").read_text())
+    doc.update(instruments=str(ROOT / "models" / "mesg_nominal.yaml"), model=model,
+               measurements=[{"type": "position", "sigma": "30 m", "at": ["5 hr", "6 hr", "7 hr"]}],
+               filter={"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING})
+    doc["time"].update(duration="8 hr", output_step="10 min")
+    scenario = scenario_from_dict(doc)
+    result = filter_design(scenario)
+    unaided = propagate(scenario).variance[:, :9]
+    before = result.times < 5 * 3600 - 1
+    assert _relative(result.true_variance[before], unaided[before]) < 1e-9
+    assert result.budget.closure() < 1e-9
+    _inside_the_true_band(result)
+
+
 def test_monte_carlo_sampler_reproduces_a_seed():
     result = filter_design(aided_lab(hours=2))
     a, b = sample_filter(result, 50, seed=3), sample_filter(result, 50, seed=3)

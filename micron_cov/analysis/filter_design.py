@@ -37,7 +37,10 @@ filter's transition is the truth's block ``Φ[s, s]``; that is the transition of
 ``F_f`` because no kept state drives a dropped one (checked). Its discrete noise
 is the truth's Q_k block when it keeps every noise-driven state, and Van Loan's
 with F_f at the middle of the step for what it adds (or when it drops a
-noise-driven state). Attitude events are not supported yet.
+noise-driven state). At an attitude change the truth moves as ``x ← T_x x + T_r r``
+(the raw constants r carried beside z) and the filter, which does not carry r,
+as ``x̂ ← T_x[s, s] x̂`` with ``P_f ← T_f P_f T_fᵀ + (T_r P_raw T_rᵀ)[s, s]``: a
+filter of every state is then no longer optimal.
 """
 
 from __future__ import annotations
@@ -332,7 +335,7 @@ class _FilterWalk(Consumer):
         return None
 
     def event(self, segment, t_x, t_r):
-        """Attitude events are refused before the walk (see :func:`filter_design`).
+        """The attitude change: the truth ``x ← T_x x + T_r r``, the filter ``x̂ ← T_x[s, s] x̂``.
 
         Parameters
         ----------
@@ -343,17 +346,18 @@ class _FilterWalk(Consumer):
         t_r : ndarray, shape (n, 29)
             Map of the raw constants.
         """
-        raise ScenarioError("events", "filter design does not support attitude events yet")
+        s = self.fm.index
+        self.remap(np.asarray(t_x, float), np.asarray(t_r, float), np.asarray(t_x, float)[np.ix_(s, s)])
 
     def record(self, t):
-        """Attitude events are refused before the walk.
+        """A row after an event at an output time.
 
         Parameters
         ----------
         t : float [s]
             The event time.
         """
-        raise ScenarioError("events", "filter design does not support attitude events yet")
+        self.record_row()
 
     def _place(self, t):
         """Latitude [rad] and radius of the parallel's curvature R_E + h [m] at t (the heading row)."""
@@ -412,15 +416,29 @@ class FilterCovariance(_FilterWalk):
             self.z[k, :n_t, :n_t] = run.mvar[j] * np.outer(b[:, j], b[:, j])
         self.w = np.zeros((len(self.measurements), n_a, n_a))
         p0 = g @ run.p_raw @ g.T + (b * run.mvar) @ b.T
-        self.total = np.zeros((n_a, n_a))
+        self.n_r = n_r = run.p_raw.shape[0] if run.scenario.events else 0  # the raw constants, for events
+        self.total = np.zeros((n_a + n_r, n_a + n_r))
         self.total[:n_t, :n_t] = p0
+        if n_r:
+            self.total[:n_t, n_a:] = g @ run.p_raw
+            self.total[n_a:, :n_t] = run.p_raw @ g.T
+            self.total[n_a:, n_a:] = run.p_raw
         self.p_f = _initial_filter_covariance(p0[np.ix_(s, s)], fm)
         self.d = np.zeros((N_NAV, n_a))
         self.d[:, :N_NAV] = -np.eye(N_NAV)
         self.d[:, n_t:n_t + N_NAV] = np.eye(N_NAV)  # the filter's navigation states lead its order
+        self.d_total = np.hstack([self.d, np.zeros((N_NAV, n_r))])
         self.gains, self.true_rows, self.believed_rows, self.share_rows = [], [], [], []
-        self._a = None
+        self._a, self._a_total = None, (None, None)
         self._start()
+
+    def _with_constants(self, m):
+        """blkdiag(m, I) over the carried raw constants (m itself without events)."""
+        if not self.n_r:
+            return m
+        out = np.eye(m.shape[0] + self.n_r)
+        out[:m.shape[0], :m.shape[1]] = m
+        return out
 
     def begin_segment(self, segment, transitions):
         """Keep the segment's transitions and each Markov source's density on the noise subspace.
@@ -482,7 +500,9 @@ class FilterCovariance(_FilterWalk):
         """
         a, idx = self._augmented(phi_t, phi_f), self.run.idx
         self.psi = a @ self.psi
-        self.total = a @ self.total @ a.T
+        a_total = self._a_total if self._a_total[0] is a else (a, self._with_constants(a))
+        self._a_total = a_total
+        self.total = a_total[1] @ self.total @ a_total[1].T
         self.total[np.ix_(idx, idx)] += q_s
         self.total = _symmetric(self.total)
         if self.markov.size:
@@ -516,7 +536,8 @@ class FilterCovariance(_FilterWalk):
         kbar = np.zeros((self.n_a, h.shape[0]))
         kbar[n_t:] = k
         self.psi = u @ self.psi
-        self.total = _symmetric(u @ self.total @ u.T + kbar @ r @ kbar.T)
+        u_total, kbar_total = self._with_constants(u), np.vstack([kbar, np.zeros((self.n_r, kbar.shape[1]))])
+        self.total = _symmetric(u_total @ self.total @ u_total.T + kbar_total @ r @ kbar_total.T)
         if self.markov.size:
             self.z = _symmetric(u @ self.z @ u.T)
         if self.w.size:
@@ -526,10 +547,41 @@ class FilterCovariance(_FilterWalk):
             self.w = _symmetric(self.w)
         self.gains.append(GainRecord(float(t), tuple(specs), h, r, k, np.asarray(up.S, float)))
 
+    def remap(self, t_x, t_r, t_f):
+        """Attitude change: every part by ``T = blkdiag(T_x, T_f)``, the constants by ``T_r``; the filter's
+        P_f by ``T_f`` plus the jump ``(T_r P_raw T_rᵀ)[s, s]`` it cannot attribute.
+
+        Parameters
+        ----------
+        t_x : ndarray, shape (n_t, n_t)
+            Map of the truth states.
+        t_r : ndarray, shape (n_t, 29)
+            Map of the raw constants.
+        t_f : ndarray, shape (n_f, n_f)
+            The filter's map, ``T_x[s, s]``.
+        """
+        n_t, n_a, s = self.n_t, self.n_a, self.fm.index
+        t_a = np.zeros((n_a, n_a))
+        t_a[:n_t, :n_t] = t_x
+        t_a[n_t:, n_t:] = t_f
+        jump = np.zeros((n_a, t_r.shape[1]))
+        jump[:n_t] = t_r
+        self.psi = t_a @ self.psi + jump
+        t_total = self._with_constants(t_a)
+        t_total[:n_a, n_a:] = jump
+        self.total = _symmetric(t_total @ self.total @ t_total.T)
+        if self.markov.size:
+            self.z = _symmetric(t_a @ self.z @ t_a.T)
+        if self.w.size:
+            self.w = _symmetric(t_a @ self.w @ t_a.T)
+        raw = t_r[s] @ self.run.p_raw @ t_r[s].T
+        self.p_f = _symmetric(t_f @ self.p_f @ t_f.T + raw)
+        self._a, self._a_total = None, (None, None)
+
     def record_row(self):
         """Append the true and believed navigation variances and every source's share."""
         d = self.d
-        self.true_rows.append(_quadratic_diagonal(d, self.total))
+        self.true_rows.append(_quadratic_diagonal(self.d_total, self.total))
         self.believed_rows.append(np.diag(self.p_f)[:N_NAV].copy())
         dpsi = d @ self.psi
         shares = np.zeros((self.sig2.size + src.N_MARKOV + len(self.measurements), N_NAV))
@@ -700,10 +752,8 @@ def check_filter_scenario(scenario):
     Raises
     ------
     ScenarioError
-        At ``events`` (not supported yet), at ``filter`` when the block is missing.
+        At ``filter`` when the block is missing.
     """
-    if scenario.events:
-        raise ScenarioError("events", "filter design does not support attitude events yet; remove the events")
     if getattr(scenario, "filter", None) is None:
         raise ScenarioError("filter", "missing: expected a filter block naming the filter's states "
                                       "(e.g. filter: {states: navigation})")
@@ -732,7 +782,7 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     Raises
     ------
     ScenarioError
-        Without a ``filter`` block, with attitude events, with
+        Without a ``filter`` block, with
         filter states the model lacks, or update times off the propagation steps.
     """
     start = _time.perf_counter()
@@ -753,9 +803,9 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     wall = _time.perf_counter() - start
     budget = Budget(scenario, run.model.name, states, run.grid, sources, np.array(consumer.share_rows),
                     true_var, wall, {"n_steps": n_steps, "method": "filter design"})
-    dz = np.zeros((fm.size, consumer.n_a))
+    dz = np.zeros((fm.size, consumer.total.shape[0]))
     dz[:, fm.index] = -np.eye(fm.size)
-    dz[:, consumer.n_t:] = np.eye(fm.size)
+    dz[:, consumer.n_t:consumer.n_a] = np.eye(fm.size)
     true_cov = _symmetric(dz @ consumer.total @ dz.T)
     eig = np.linalg.eigvalsh(consumer.total)
     diagnostics = {"n_steps": n_steps, "n_updates": len(consumer.gains), "n_filter_states": fm.size,
@@ -821,8 +871,9 @@ class FilterSampler(_FilterWalk):
         keep = run.mvar > 0
         r_factor = psd_factor(run.p_raw, 1e-12, 1e-9)
         m_factor = b[:, keep] * np.sqrt(run.mvar[keep])
-        self.x = (g @ r_factor @ rng.standard_normal((r_factor.shape[1], self.n))
-                  + m_factor @ rng.standard_normal((m_factor.shape[1], self.n)))
+        r = r_factor @ rng.standard_normal((r_factor.shape[1], self.n))
+        self.x = g @ r + m_factor @ rng.standard_normal((m_factor.shape[1], self.n))
+        self.r = r if run.scenario.events else None
         self.xf = np.zeros((fm.size, self.n))
         self.factors = {}
         self.sum_sq, self.total, self.used = [], [], 0
@@ -871,6 +922,21 @@ class FilterSampler(_FilterWalk):
         v = psd_factor(g.R, 0.0, 1e-9) @ self.rng.standard_normal((g.R.shape[0], self.n))
         y = g.H @ self.x + v
         self.xf = self.xf + g.K @ (y - g.H[:, self.fm.index] @ self.xf)
+
+    def remap(self, t_x, t_r, t_f):
+        """Attitude change: ``x ← T_x x + T_r r``, ``x̂ ← T_f x̂``.
+
+        Parameters
+        ----------
+        t_x : ndarray, shape (n_t, n_t)
+            Map of the truth states.
+        t_r : ndarray, shape (n_t, 29)
+            Map of the raw constants.
+        t_f : ndarray, shape (n_f, n_f)
+            The filter's map.
+        """
+        self.x = t_x @ self.x + t_r @ self.r
+        self.xf = t_f @ self.xf
 
     def record_row(self):
         """Append the sums of ``e`` and ``e²`` over the ensemble, e = x̂_nav − x_nav."""
