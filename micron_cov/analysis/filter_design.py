@@ -796,6 +796,8 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     with _one_blas_thread():
         n_steps = walk(run, consumer)
     true_var, believed = np.array(consumer.true_rows), np.array(consumer.believed_rows)
+    if consumer.next != len(consumer.schedule):
+        raise AssertionError(f"applied {consumer.next} of {len(consumer.schedule)} updates")
     if true_var.shape[0] != run.grid.size:
         raise AssertionError(f"recorded {true_var.shape[0]} rows for {run.grid.size} output times")
     states = display_states(run.model, scenario)[:N_NAV]
