@@ -26,8 +26,10 @@ DIRECT_SIMULATION.update({name: "direct-simulation scenarios of §2.2 and §2.4:
 #: Shipped scenarios that start from their alignment (errors.initial: from_alignment), which Monte Carlo
 #: refuses: their alignment and propagate are checked in tests/test_alignment.py.
 ALIGNMENT_HANDOFF = {"lab_alignment": "starts from its alignment: checked in tests/test_alignment.py"}
+#: Shipped filter-design scenarios (micron-cov filter): checked in tests/test_filter_design.py.
+FILTER_DESIGN = {"lab_filter_design": "a filter-design scenario: checked in tests/test_filter_design.py"}
 SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml")
-                 if p.stem not in DIRECT_SIMULATION and p.stem not in ALIGNMENT_HANDOFF)
+                 if p.stem not in {**DIRECT_SIMULATION, **ALIGNMENT_HANDOFF, **FILTER_DESIGN})
 #: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
 #: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
 #: span ``make_golden.MOVING_SPANS`` gives).
