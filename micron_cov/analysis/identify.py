@@ -1,0 +1,722 @@
+"""Identifying a navigator's error sources from its recorded navigation errors.
+
+A run's measured errors are linear in the 29 raw constants ``r`` of
+:mod:`micron_cov.sources` (the initial errors among them)::
+
+    y_k = H Ψ(t_k) r + H m(t_k) + v_k
+
+* ``Ψ(t) = ∂x/∂r`` is the factored propagation's sensitivity
+  (:mod:`micron_cov.engine.factored`), pushed exactly as ``propagate`` and
+  ``budget`` push it and remapped at every attitude change; ``H`` picks the
+  navigation states the run recorded.
+* ``m(t)`` is the Markov part: the six first-order Markov sources and the
+  navigation errors they drive, ``m_{k+1} = Φ_s m_k + w_k`` on the noise
+  subspace with the exact discrete noise ``Q`` of the step, ``m_0`` from the
+  sources' steady state. It is correlated in time.
+* ``v_k ~ N(0, R)``: the measurement noise of the run, white, ``R`` diagonal.
+
+Treatment of the Markov sources: generalised least squares
+    ``e_k = H m(t_k) + v_k`` is correlated noise with a state-space model, so
+    its full covariance over a run is never formed. A Kalman filter of that
+    noise model whitens it: its innovations are independent with covariances
+    ``S_k``. The filter's gains do not depend on the data, so the same filter
+    applied to every column of ``H Ψ`` gives the whitened regressors, and
+    ``rows = S_k^{-1/2} (ν_y, ν_Ψ)`` turn the problem into ordinary least
+    squares. This is exact generalised least squares with the Markov
+    covariance (and equals the constants' part of a Kalman smoother of the
+    model augmented with ``r``), at the cost of one filter pass of the
+    15-state noise subspace per run. The Markov sources' own histories then
+    come from a Rauch–Tung–Striebel smoother of ``m`` given the estimated
+    constants (:func:`smooth_markov`).
+
+Estimate (Bayesian, regularised least squares)
+    The scenario's σ of every constant is its prior, ``r ~ N(0, P_raw)``.
+    Information ``Λ = P_raw⁻¹ + J`` with the prior-free information
+    ``J = Σ_k A_kᵀ A_k`` (``A_k`` the whitened regressor rows), the estimate
+    ``r̂ = Λ⁻¹ Σ_k A_kᵀ w_k`` and its posterior covariance ``Λ⁻¹``. Constants
+    of zero σ are held at zero (not estimated). Runs — one per attitude or
+    site, or a run with attitude events — stack their rows.
+
+Separability
+    ``J̃ = D J D`` with ``D = diag(prior σ)`` is the information in prior units.
+    An eigenvector of ``J̃`` with eigenvalue ``λ`` is a combination the runs
+    reduce from its prior variance 1 to ``1/(1 + λ)``; with ``λ`` below
+    :data:`SEPARATION_THRESHOLD` (the runs tell less about it than the prior
+    did: its posterior σ stays above ``1/√2`` of the prior's) it is a
+    combination the runs cannot separate, reported with its sources.
+
+Model check
+    ``χ² = Σ_k |w_k − A_k r̂|² + Σ_j (r̂_j/σ_j)²`` is exactly χ² distributed with
+    ``N`` degrees of freedom (the number of scalar measurements) when the runs
+    follow the model: it is the minimum of the regularised least-squares
+    objective, which equals ``yᵀ (Σ_e + H Ψ P_raw Ψᵀ Hᵀ)⁻¹ y``. A run the model
+    cannot explain gives a small p-value; it is reported, never raised.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import sources as src
+from ..discretisation import psd_factor
+from ..engine.runner import Consumer, Run, walk
+from ..errors import ScenarioError
+from ..states import N_NAV, NAV_STATES
+
+#: The nine navigation state names, in state order.
+NAV_NAMES = tuple(s.name for s in NAV_STATES)
+
+__all__ = ["RunModel", "Identification", "SEPARATION_THRESHOLD", "CHI2_FALSE_ALARM", "DEFAULT_NOISE",
+           "run_model", "run_scenario", "whiten", "solve", "identify", "synthetic_values",
+           "identified_sigma", "smooth_markov", "measurement_variances"]
+
+#: Prior-unit information below which a combination of sources counts as not separated [-].
+SEPARATION_THRESHOLD = 1.0
+#: False-alarm rate of the χ² test: the probability that runs following the model are rejected [-].
+CHI2_FALSE_ALARM = 0.01
+#: Default 1σ measurement noise by state kind [SI: rad, m/s, m].
+DEFAULT_NOISE = {"psi": 1.0 * np.pi / (180 * 3600), "dv": 0.003048, "dr": 0.3048}
+#: Smallest weight of a source named in a combination (components of a unit vector) [-].
+COMBINATION_WEIGHT = 0.2
+
+
+def measurement_variances(states, noise=None):
+    """Measurement-noise variances of the recorded states.
+
+    Parameters
+    ----------
+    states : sequence of str
+        Navigation state names (``dr_N`` …).
+    noise : mapping of str to float, optional
+        1σ [SI] by state name (``dr_N``) or kind (``dr``, ``dv``, ``psi``); default :data:`DEFAULT_NOISE`.
+
+    Returns
+    -------
+    ndarray, shape (len(states),) [SI²]
+        R's diagonal.
+    """
+    noise = dict(DEFAULT_NOISE, **(noise or {}))
+    return np.array([float(noise.get(s, noise[s.split("_")[0]])) ** 2 for s in states])
+
+
+def run_scenario(scenario, duration, output_step=None, latitude=None, C_ML=None):
+    """The scenario of one run: the navigator's errors, the run's length, site and attitude.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The navigator's scenario (errors, model, events).
+    duration : float [s]
+        The run's length; events at or after it are dropped.
+    output_step : float [s], optional
+        The run's sampling interval (a whole multiple of the scenario's step); default the step.
+    latitude : float [rad], optional
+        The run's site; default the scenario's.
+    C_ML : array_like, shape (3, 3), optional
+        The run's initial attitude; default the scenario's.
+
+    Returns
+    -------
+    Scenario
+        Rebuilt and validated from the scenario's document.
+    """
+    from ..io.scenario import scenario_from_dict
+
+    doc = {k: v for k, v in scenario.document.items()}
+    time = dict(doc.get("time", {}))
+    time["duration"] = f"{float(duration)!r} s"
+    time["step"] = f"{float(scenario.step)!r} s"
+    time.pop("output_step", None)
+    if output_step is not None and abs(output_step - scenario.step) > 1e-9 * scenario.step:
+        time["output_step"] = f"{float(output_step)!r} s"
+    doc["time"] = time
+    if latitude is not None:
+        doc["site"] = dict(doc.get("site", {}), latitude=f"{float(latitude)!r} rad")
+    if C_ML is not None:
+        doc["attitude"] = {"C_ML": np.asarray(C_ML, float).tolist()}
+    kept = [e for e, ev in zip(doc.get("events", []), scenario.events) if ev.time < duration]
+    if kept:
+        doc["events"] = kept
+    else:
+        doc.pop("events", None)
+    return scenario_from_dict(doc, source=scenario.source)
+
+
+@dataclass
+class RunModel:
+    """The linear model of one run's measurements, built from its scenario.
+
+    Parameters
+    ----------
+    name : str
+        The run's name.
+    times : ndarray, shape (T,) [s]
+        Measurement times.
+    states : tuple of str
+        Recorded navigation states.
+    d : ndarray, shape (T, m, 29)
+        ``H Ψ(t_k)``: the measurements' sensitivities to the raw constants [SI per SI].
+    c : ndarray, shape (m, s)
+        ``H`` on the noise subspace.
+    m0 : ndarray, shape (s, s) [SI²]
+        Covariance of the Markov part at t = 0.
+    steps : list
+        Between measurements, in order: ``("step", Φ_s, Q_s)``, ``("event", T_s)``, ``("measure", k)``.
+    markov_map : ndarray, shape (s, 6)
+        Directions of the six Markov sources on the noise subspace (at t = 0).
+    prior : ndarray, shape (29,) [SI]
+        The scenario's σ of every constant.
+    """
+
+    name: str
+    times: np.ndarray
+    states: tuple
+    d: np.ndarray
+    c: np.ndarray
+    m0: np.ndarray
+    steps: list
+    markov_map: np.ndarray
+    prior: np.ndarray
+
+
+class _SensitivityConsumer(Consumer):
+    """Records ``Ψ``'s navigation rows at every output time and the Markov part's steps between them."""
+
+    coarse = True
+
+    def __init__(self, run):
+        self.run = run
+        c = run.scenario.C_ML
+        self.psi = run.model.initial_map(c, 0.0)
+        self.rows = [self.psi[:N_NAV].copy()]
+        self.steps = [("measure", 0)]
+        self.cache = {}
+
+    def advance(self, stretch):
+        """Push Ψ through a stretch; log each coarse step's ``Φ_s``, ``Q_s`` (see :class:`Consumer`).
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+        """
+        groups, self.psi = self.transitions.push(stretch, self.psi, None)
+        stack = groups[0][2]  # one group: every row and column
+        noise = self._noise(stretch)
+        r = 0
+        for j, rec in enumerate(stretch.record):
+            self.steps.append(("step",) + noise[j])
+            if rec:
+                self.rows.append(stack[:N_NAV, r].copy())
+                self.steps.append(("measure", len(self.rows) - 1))
+                r += 1
+
+    def _noise(self, stretch):
+        """``(Φ_s, Q_s)`` of every coarse step of the stretch."""
+        t = self.transitions
+        if not t.moving:
+            key = (id(t), stretch.dt, stretch.substeps)
+            if key not in self.cache:
+                m = t.coarse(stretch.dt, stretch.substeps)
+                self.cache[key] = (m.phi_s, m.q_s)
+            return [self.cache[key]] * stretch.count
+        out, phi, q, L = [], None, None, stretch.substeps
+        for j, (p, qk) in enumerate(t.each_noise(stretch)):
+            phi, q = (p, qk) if phi is None else (p @ phi, p @ q @ p.T + qk)
+            if (j + 1) % L == 0:
+                out.append((phi, 0.5 * (q + q.T)))
+                phi = q = None
+        return out
+
+    def event(self, segment, t_x, t_r):
+        """Attitude change: ``Ψ ← T_x Ψ + T_r``, the Markov part ``m ← T_s m``.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+        self.psi = t_x @ self.psi + t_r
+        self.steps.append(("event", t_x[np.ix_(self.run.idx, self.run.idx)]))
+
+    def record(self, t):
+        """A measurement time right after an event.
+
+        Parameters
+        ----------
+        t : float [s]
+            The event time.
+        """
+        self.rows.append(self.psi[:N_NAV].copy())
+        self.steps.append(("measure", len(self.rows) - 1))
+
+
+def _grid_positions(grid, times, tol, name):
+    """Index into the output grid of every run time (each must be one)."""
+    pos = np.clip(np.searchsorted(grid, times), 0, grid.size - 1)
+    left = np.clip(pos - 1, 0, grid.size - 1)
+    pos = np.where(np.abs(grid[left] - times) < np.abs(grid[pos] - times), left, pos)
+    off = np.abs(grid[pos] - times) > tol
+    if np.any(off):
+        k = int(np.flatnonzero(off)[0])
+        raise ScenarioError(f"{name}: row {k + 1}", f"expected a time on the run's {grid[1] - grid[0]:g} s "
+                                                    f"grid, got {times[k]:g} s")
+    return pos
+
+
+def run_model(scenario, times, states, name="run", model=None):
+    """The sensitivities and noise model of one run's measurements.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario (:func:`run_scenario`): its output grid must hold every time.
+    times : array_like, shape (T,) [s]
+        Measurement times, sorted.
+    states : sequence of str
+        Recorded navigation states (``dr_N`` …).
+    name : str
+        The run's name, for messages.
+    model : str, optional
+        Model name; default the scenario's.
+
+    Returns
+    -------
+    RunModel
+        ``H Ψ`` at the times, ``H`` on the noise subspace, the Markov steps.
+
+    Raises
+    ------
+    ScenarioError
+        If a state is not a navigation state or a time is off the scenario's output grid.
+    """
+    states = tuple(states)
+    for j, s in enumerate(states):
+        if s not in NAV_NAMES:
+            raise ScenarioError(f"{name}: column {j + 1}", f"expected a navigation state "
+                                                           f"({', '.join(NAV_NAMES)}), got {s!r}")
+    run = Run(scenario, model)
+    consumer = _SensitivityConsumer(run)
+    walk(run, consumer)
+    times = np.asarray(times, float)
+    pos = _grid_positions(run.grid, times, run.tol, name)
+    keep = {int(p): k for k, p in enumerate(pos)}
+    sel = np.array([NAV_NAMES.index(s) for s in states])
+    psi = np.array(consumer.rows)  # (n_grid, 9, 29)
+    d = psi[pos][:, sel, :]
+    steps = []
+    for item in consumer.steps:
+        if item[0] != "measure":
+            steps.append(item)
+        elif item[1] in keep:
+            steps.append(("measure", keep[item[1]]))
+    idx = run.idx
+    h = np.zeros((len(states), idx.size))
+    for i, j in enumerate(sel):
+        hit = np.flatnonzero(idx == j)
+        if hit.size:
+            h[i, hit[0]] = 1.0
+    b = run.model.markov_map(scenario.C_ML)[idx]
+    return RunModel(name, times, states, d, h, (b * run.mvar) @ b.T, steps, b,
+                    np.sqrt(np.diag(run.p_raw)))
+
+
+def _filter(rm, cols, r_var, keep=False):
+    """Kalman filter of the Markov noise model applied to columns ``cols`` (T, m, c): whitened rows.
+
+    Returns the whitened columns (T, m, c) and, with ``keep``, the filter's history for the smoother.
+    """
+    s = rm.c.shape[1]
+    p = rm.m0.copy()
+    x = np.zeros((s, cols.shape[2]))
+    out = np.empty_like(cols)
+    rmat = np.diag(r_var)
+    hist = []
+    for item in rm.steps:
+        kind = item[0]
+        if kind == "step":
+            phi, q = item[1], item[2]
+            x = phi @ x
+            p = phi @ p @ phi.T + q
+            if keep:
+                hist.append(("step", phi, None, None))
+        elif kind == "event":
+            t = item[1]
+            x = t @ x
+            p = t @ p @ t.T
+            if keep:
+                hist.append(("step", t, None, None))
+        else:
+            k = item[1]
+            if keep:
+                hist.append(("pred", None, x.copy(), p.copy()))
+            nu = cols[k] - rm.c @ x
+            ph = p @ rm.c.T
+            sk = rm.c @ ph + rmat
+            chol = np.linalg.cholesky(0.5 * (sk + sk.T))
+            gain = np.linalg.solve(sk, ph.T).T
+            x = x + gain @ nu
+            ikc = np.eye(s) - gain @ rm.c
+            p = ikc @ p @ ikc.T + gain @ rmat @ gain.T
+            p = 0.5 * (p + p.T)
+            out[k] = np.linalg.solve(chol, nu)
+            if keep:
+                hist.append(("filt", k, x.copy(), p.copy()))
+    return (out, hist) if keep else out
+
+
+def whiten(rm, values, r_var):
+    """Whitened regressor rows and data of one run (generalised least squares by a Kalman filter).
+
+    Parameters
+    ----------
+    rm : RunModel
+        The run's model.
+    values : ndarray, shape (T, m) or (T, m, K) [SI]
+        The recorded errors (K data sets at once: the same filter whitens them all).
+    r_var : ndarray, shape (m,) [SI²]
+        Measurement-noise variances.
+
+    Returns
+    -------
+    a : ndarray, shape (T·m, 29)
+        Whitened sensitivities.
+    w : ndarray, shape (T·m,) or (T·m, K)
+        Whitened data.
+    """
+    values = np.asarray(values, float)
+    single = values.ndim == 2
+    v = values[:, :, None] if single else values
+    cols = np.concatenate([rm.d, v], axis=2)
+    out = _filter(rm, cols, np.asarray(r_var, float))
+    n = out.shape[0] * out.shape[1]
+    flat = out.reshape(n, -1)
+    a, w = flat[:, :src.N_CONSTANTS], flat[:, src.N_CONSTANTS:]
+    return a, (w[:, 0] if single else w)
+
+
+@dataclass
+class Identification:
+    """Estimates of the raw constants from one or more runs.
+
+    Parameters
+    ----------
+    names : tuple of str
+        The 29 constants, in the order of ``r``.
+    units : tuple of str
+        Their display units.
+    prior : ndarray, shape (29,) [SI]
+        Prior σ (the scenario's).
+    estimate : ndarray, shape (29,) [SI]
+        Posterior mean (zero where the prior σ is zero).
+    covariance : ndarray, shape (29, 29) [SI²]
+        Posterior covariance.
+    information : ndarray, shape (29, 29) [1/SI²]
+        Prior-free information ``J`` of the runs.
+    eigenvalues : ndarray [-]
+        Of the prior-unit information ``D J D`` on the estimated constants, ascending.
+    eigenvectors : ndarray, shape (29, n_est)
+        Their unit eigenvectors in prior units (zero rows for constants not estimated).
+    chi2 : float [-]
+        Weighted residuals plus prior term (see the module docstring).
+    dof : int
+        Scalar measurements.
+    chi2_residual : float [-]
+        The residuals' part alone.
+    runs : list of dict
+        Per run: name, measurements, χ² of its whitened residuals.
+    threshold : float [-]
+        :data:`SEPARATION_THRESHOLD` used.
+    wall_time : float [s]
+        Time the identification took.
+    """
+
+    names: tuple
+    units: tuple
+    prior: np.ndarray
+    estimate: np.ndarray
+    covariance: np.ndarray
+    information: np.ndarray
+    eigenvalues: np.ndarray
+    eigenvectors: np.ndarray
+    chi2: float
+    dof: int
+    chi2_residual: float
+    runs: list = field(default_factory=list)
+    threshold: float = SEPARATION_THRESHOLD
+    wall_time: float = 0.0
+
+    @property
+    def sigma(self):
+        """Posterior σ of every constant [SI], shape (29,)."""
+        return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
+
+    @property
+    def estimated(self):
+        """Constants with a non-zero prior σ (the ones estimated), shape (29,) of bool."""
+        return self.prior > 0
+
+    @property
+    def correlation(self):
+        """Posterior correlation matrix [-], shape (29, 29) (zero rows for constants not estimated)."""
+        s = self.sigma
+        d = np.where(s > 0, s, 1.0)
+        corr = self.covariance / np.outer(d, d)
+        corr[s == 0] = 0.0
+        corr[:, s == 0] = 0.0
+        return corr
+
+    @property
+    def observable(self):
+        """Whether the runs determine each constant: posterior σ below ``prior σ/√(1 + threshold)``."""
+        return self.estimated & (self.sigma < self.prior / np.sqrt(1.0 + self.threshold))
+
+    def p_value(self):
+        """Probability of a χ² at least this large for runs that follow the model [-]."""
+        from scipy.stats import chi2
+
+        return float(chi2.sf(self.chi2, self.dof))
+
+    def explained(self, false_alarm=CHI2_FALSE_ALARM):
+        """Whether the χ² test accepts the model at the given false-alarm rate.
+
+        Parameters
+        ----------
+        false_alarm : float [-]
+            Probability of rejecting runs that follow the model.
+
+        Returns
+        -------
+        bool
+            True when the p-value is at least ``false_alarm``.
+        """
+        return self.p_value() >= false_alarm
+
+    def combinations(self):
+        """The combinations the runs cannot separate: eigenvectors with eigenvalue below the threshold.
+
+        Returns
+        -------
+        list of dict
+            ``eigenvalue`` [-], ``posterior_ratio`` (the combination's posterior σ over its prior σ)
+            and ``terms``: ``(source, weight)`` with ``|weight| ≥`` :data:`COMBINATION_WEIGHT`,
+            weights of the combination ``Σ weight · r_j / σ_j`` (prior units), largest first.
+        """
+        out = []
+        for lam, vec in zip(self.eigenvalues, self.eigenvectors.T):
+            if lam >= self.threshold:
+                break
+            order = np.argsort(-np.abs(vec), kind="stable")
+            sign = np.sign(vec[order[0]]) or 1.0
+            terms = [(self.names[i], float(sign * vec[i])) for i in order if abs(vec[i]) >= COMBINATION_WEIGHT]
+            out.append({"eigenvalue": float(lam), "posterior_ratio": float(1.0 / np.sqrt(1.0 + max(lam, 0.0))),
+                        "terms": terms})
+        return out
+
+
+def solve(rows, prior, names=None, units=None, threshold=SEPARATION_THRESHOLD):
+    """Regularised least squares on stacked whitened rows.
+
+    Parameters
+    ----------
+    rows : list of (ndarray, ndarray, str)
+        ``(a, w, name)`` per run from :func:`whiten`: a (N_i, 29), w (N_i,).
+    prior : ndarray, shape (29,) [SI]
+        Prior σ of every constant (zero: held at zero).
+    names, units : tuple of str, optional
+        Source names and display units; default those of :mod:`micron_cov.sources`.
+    threshold : float [-]
+        Prior-unit information below which a combination is not separated.
+
+    Returns
+    -------
+    Identification
+        Estimates, posterior covariance, separability and the χ² test.
+    """
+    prior = np.asarray(prior, float)
+    est = np.flatnonzero(prior > 0)
+    n = prior.size
+    j_full = np.zeros((n, n))
+    b = np.zeros(n)
+    for a, w, _ in rows:
+        j_full += a.T @ a
+        b += a.T @ w
+    d = prior[est]
+    jt = d[:, None] * j_full[np.ix_(est, est)] * d[None, :]  # prior units
+    lam_info = jt + np.eye(est.size)
+    cho = np.linalg.cholesky(lam_info)
+    u = np.linalg.solve(cho.T, np.linalg.solve(cho, d * b[est]))
+    cov_u = np.linalg.solve(cho.T, np.linalg.solve(cho, np.eye(est.size)))
+    estimate = np.zeros(n)
+    estimate[est] = d * u
+    cov = np.zeros((n, n))
+    cov[np.ix_(est, est)] = d[:, None] * cov_u * d[None, :]
+    runs, chi2_res, dof = [], 0.0, 0
+    for a, w, name in rows:
+        res = w - a @ estimate
+        c = float(res @ res)
+        runs.append({"name": name, "measurements": int(w.size), "chi2": c})
+        chi2_res += c
+        dof += int(w.size)
+    lam, vec = np.linalg.eigh(0.5 * (jt + jt.T))
+    vectors = np.zeros((n, est.size))
+    vectors[est] = vec
+    names = names or tuple(s for b_ in src.CONSTANT_BLOCKS for s in b_.names)
+    units = units or tuple(b_.unit for b_ in src.CONSTANT_BLOCKS for _ in b_.names)
+    return Identification(tuple(names), tuple(units), prior, estimate, 0.5 * (cov + cov.T), j_full, lam, vectors,
+                          chi2_res + float(u @ u), dof, chi2_res, runs, threshold)
+
+
+def identify(runs, noise=None, model=None, threshold=SEPARATION_THRESHOLD):
+    """Estimate the raw constants from runs, each with the scenario of its attitude, site and length.
+
+    Parameters
+    ----------
+    runs : sequence of (Scenario, RunRecord-like)
+        Each run's scenario (:func:`run_scenario`) and its record: ``name``, ``times`` [s],
+        ``states`` (navigation state names) and ``values`` (T, m) [SI].
+    noise : mapping of str to float, optional
+        Measurement-noise 1σ [SI] by state or kind (:func:`measurement_variances`).
+    model : str, optional
+        Model name; default each scenario's.
+    threshold : float [-]
+        Prior-unit information below which a combination is not separated.
+
+    Returns
+    -------
+    Identification
+        The estimates of all runs together.
+    """
+    start = _time.perf_counter()
+    rows, prior = [], None
+    for scenario, record in runs:
+        rm = run_model(scenario, record.times, record.states, record.name, model)
+        a, w = whiten(rm, record.values, measurement_variances(rm.states, noise))
+        rows.append((a, w, record.name))
+        prior = rm.prior if prior is None else prior
+    result = solve(rows, prior, threshold=threshold)
+    result.wall_time = _time.perf_counter() - start
+    return result
+
+
+def synthetic_values(rm, r, r_var, rng, count=None):
+    """Measurements of a run made from the model: ``H Ψ r + H m + v`` with sampled Markov part and noise.
+
+    Parameters
+    ----------
+    rm : RunModel
+        The run's model.
+    r : ndarray, shape (29,) or (29, K) [SI]
+        Injected constants (K sets).
+    r_var : ndarray, shape (m,) [SI²]
+        Measurement-noise variances.
+    rng : numpy.random.Generator
+        Random stream.
+    count : int, optional
+        Data sets K when ``r`` is one vector shared by all (default: as many as ``r`` has columns).
+
+    Returns
+    -------
+    ndarray, shape (T, m) or (T, m, K) [SI]
+        Recorded errors.
+    """
+    r = np.asarray(r, float)
+    single = r.ndim == 1 and count is None
+    r2 = r[:, None] if r.ndim == 1 else r
+    k = r2.shape[1] if count is None else count
+    if r2.shape[1] != k:
+        r2 = np.repeat(r2, k, axis=1)
+    s = rm.c.shape[1]
+    x = psd_factor(rm.m0, 1e-15, None)
+    m = x @ rng.standard_normal((x.shape[1], k)) if x.shape[1] else np.zeros((s, k))
+    factors = {}
+    out = np.einsum("tmc,ck->tmk", rm.d, r2)
+    sd = np.sqrt(np.asarray(r_var, float))
+    for item in rm.steps:
+        if item[0] == "step":
+            key = id(item[2])
+            if key not in factors:
+                factors[key] = psd_factor(item[2], 1e-15, None)
+            f = factors[key]
+            m = item[1] @ m + (f @ rng.standard_normal((f.shape[1], k)) if f.shape[1] else 0.0)
+        elif item[0] == "event":
+            m = item[1] @ m
+        else:
+            out[item[1]] += rm.c @ m + sd[:, None] * rng.standard_normal((sd.size, k))
+    return out[:, :, 0] if single else out
+
+
+def smooth_markov(rm, values, r_var, estimate):
+    """Rauch–Tung–Striebel smoothed Markov sources of one run, given the estimated constants.
+
+    Parameters
+    ----------
+    rm : RunModel
+        The run's model.
+    values : ndarray, shape (T, m) [SI]
+        Recorded errors.
+    r_var : ndarray, shape (m,) [SI²]
+        Measurement-noise variances.
+    estimate : ndarray, shape (29,) [SI]
+        The constants' estimates.
+
+    Returns
+    -------
+    mean : ndarray, shape (T, 6) [SI]
+        Smoothed value of each Markov source at each measurement time.
+    sigma : ndarray, shape (T, 6) [SI]
+        Their smoothed σ.
+    """
+    z = np.asarray(values, float) - np.einsum("tmc,c->tm", rm.d, estimate)
+    _, hist = _filter(rm, z[:, :, None], np.asarray(r_var, float), keep=True)
+    pinv = np.linalg.pinv(rm.markov_map)
+    # collapse the history into (filtered x, P at measurement k), (predicted x, P at k+1), Φ from k to k+1
+    filt, pred, phis, acc = [], [], [], None
+    for kind, a, x, p in hist:
+        if kind == "step":
+            acc = a if acc is None else a @ acc
+        elif kind == "pred":
+            if filt:
+                phis.append(acc if acc is not None else np.eye(p.shape[0]))
+                pred.append((x[:, 0], p))
+            acc = None
+        else:
+            filt.append((x[:, 0], p))
+    xs, ps = filt[-1]
+    means, sigmas = [pinv @ xs], [np.sqrt(np.maximum(np.diag(pinv @ ps @ pinv.T), 0.0))]
+    for k in range(len(filt) - 2, -1, -1):
+        xf, pf = filt[k]
+        xp, pp = pred[k]
+        g = np.linalg.lstsq(pp, phis[k] @ pf, rcond=1e-12)[0].T
+        xs = xf + g @ (xs - xp)
+        ps = pf + g @ (ps - pp) @ g.T
+        means.append(pinv @ xs)
+        sigmas.append(np.sqrt(np.maximum(np.diag(pinv @ (0.5 * (ps + ps.T)) @ pinv.T), 0.0)))
+    return np.array(means[::-1]), np.array(sigmas[::-1])
+
+
+def identified_sigma(result):
+    """Error level of every constant for the identified scenario: ``√(r̂² + σ_post²)`` [SI].
+
+    ``E[r_j² | runs] = r̂_j² + σ_j²``: the RMS of the source given the runs,
+    which covers both the value the runs found and what they left uncertain
+    (an unobservable source keeps about its prior σ).
+
+    Parameters
+    ----------
+    result : Identification
+        From :func:`identify`.
+
+    Returns
+    -------
+    ndarray, shape (29,) [SI]
+        The levels (zero where the prior σ was zero).
+    """
+    return np.hypot(result.estimate, result.sigma)
