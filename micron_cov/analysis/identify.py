@@ -71,7 +71,7 @@ NAV_NAMES = tuple(s.name for s in NAV_STATES)
 
 __all__ = ["RunModel", "Identification", "SEPARATION_THRESHOLD", "CHI2_FALSE_ALARM", "DEFAULT_NOISE",
            "run_model", "run_scenario", "whiten", "solve", "identify", "synthetic_values",
-           "identified_sigma", "smooth_markov", "measurement_variances"]
+           "identified_sigma", "smooth_markov", "measurement_variances", "MarkovLevels", "markov_levels", "FilterHistory", "smooth_history"]
 
 #: Prior-unit information below which a combination of sources counts as not separated [-].
 SEPARATION_THRESHOLD = 1.0
@@ -79,6 +79,8 @@ SEPARATION_THRESHOLD = 1.0
 CHI2_FALSE_ALARM = 0.01
 #: Default 1σ measurement noise by state kind [SI: rad, m/s, m].
 DEFAULT_NOISE = {"psi": 1.0 * np.pi / (180 * 3600), "dv": 0.003048, "dr": 0.3048}
+#: Distance from an output time, as a fraction of the step, below which a run time is that output time [-].
+GRID_TOLERANCE = 1e-6
 #: Smallest weight of a source named in a combination (components of a unit vector) [-].
 COMBINATION_WEIGHT = 0.2
 
@@ -165,8 +167,9 @@ class RunModel:
         Covariance of the Markov part at t = 0.
     steps : list
         Between measurements, in order: ``("step", Φ_s, Q_s)``, ``("event", T_s)``, ``("measure", k)``.
-    markov_map : ndarray, shape (s, 6)
-        Directions of the six Markov sources on the noise subspace (at t = 0).
+    markov_map : ndarray, shape (T, s, 6)
+        Directions of the six Markov sources on the noise subspace at each measurement (the
+        case-frame accelerometer sources turn with the case at an attitude change).
     prior : ndarray, shape (29,) [SI]
         The scenario's σ of every constant.
     """
@@ -191,9 +194,16 @@ class _SensitivityConsumer(Consumer):
         self.run = run
         c = run.scenario.C_ML
         self.psi = run.model.initial_map(c, 0.0)
-        self.rows = [self.psi[:N_NAV].copy()]
+        self.active = np.diag(run.p_raw) > 0  # a constant of zero σ is held at zero: its column stays zero
+        self.b = run.model.markov_map(c)[run.idx]
+        self.rows, self.maps = [self.psi[:N_NAV].copy()], [self.b]
         self.steps = [("measure", 0)]
         self.cache = {}
+
+    def _keep(self, psi_nav):
+        self.rows.append(psi_nav)
+        self.maps.append(self.b)
+        self.steps.append(("measure", len(self.rows) - 1))
 
     def advance(self, stretch):
         """Push Ψ through a stretch; log each coarse step's ``Φ_s``, ``Q_s`` (see :class:`Consumer`).
@@ -203,15 +213,19 @@ class _SensitivityConsumer(Consumer):
         stretch : Stretch
             The steps.
         """
-        groups, self.psi = self.transitions.push(stretch, self.psi, None)
-        stack = groups[0][2]  # one group: every row and column
+        groups, self.psi = self.transitions.push(stretch, self.psi, self.active)
+        n_rec = int(np.count_nonzero(stretch.record))
+        nav = np.zeros((n_rec, N_NAV, self.psi.shape[1]))
+        for rows, cols, stack in groups:  # columns pushed on the rows they reach (engine/factored.py)
+            on = rows < N_NAV
+            if np.any(on):
+                nav[np.ix_(np.arange(n_rec), rows[on], cols)] = np.transpose(stack[on], (1, 0, 2))
         noise = self._noise(stretch)
         r = 0
         for j, rec in enumerate(stretch.record):
             self.steps.append(("step",) + noise[j])
             if rec:
-                self.rows.append(stack[:N_NAV, r].copy())
-                self.steps.append(("measure", len(self.rows) - 1))
+                self._keep(nav[r])
                 r += 1
 
     def _noise(self, stretch):
@@ -245,6 +259,7 @@ class _SensitivityConsumer(Consumer):
         """
         self.psi = t_x @ self.psi + t_r
         self.steps.append(("event", t_x[np.ix_(self.run.idx, self.run.idx)]))
+        self.b = self.run.model.markov_map(segment.next_C_ML)[self.run.idx]
 
     def record(self, t):
         """A measurement time right after an event.
@@ -254,8 +269,7 @@ class _SensitivityConsumer(Consumer):
         t : float [s]
             The event time.
         """
-        self.rows.append(self.psi[:N_NAV].copy())
-        self.steps.append(("measure", len(self.rows) - 1))
+        self._keep(self.psi[:N_NAV].copy())
 
 
 def _grid_positions(grid, times, tol, name):
@@ -306,7 +320,8 @@ def run_model(scenario, times, states, name="run", model=None):
     consumer = _SensitivityConsumer(run)
     walk(run, consumer)
     times = np.asarray(times, float)
-    pos = _grid_positions(run.grid, times, run.tol, name)
+    # a run file keeps 12 significant digits: a time in hours is then off by up to ~1e-7 s
+    pos = _grid_positions(run.grid, times, max(run.tol, GRID_TOLERANCE * scenario.step), name)
     keep = {int(p): k for k, p in enumerate(pos)}
     sel = np.array([NAV_NAMES.index(s) for s in states])
     psi = np.array(consumer.rows)  # (n_grid, 9, 29)
@@ -323,56 +338,71 @@ def run_model(scenario, times, states, name="run", model=None):
         hit = np.flatnonzero(idx == j)
         if hit.size:
             h[i, hit[0]] = 1.0
-    b = run.model.markov_map(scenario.C_ML)[idx]
-    return RunModel(name, times, states, d, h, (b * run.mvar) @ b.T, steps, b,
+    b = consumer.maps[0]
+    return RunModel(name, times, states, d, h, (b * run.mvar) @ b.T, steps, np.array(consumer.maps)[pos],
                     np.sqrt(np.diag(run.p_raw)))
 
 
-def _filter(rm, cols, r_var, keep=False):
-    """Kalman filter of the Markov noise model applied to columns ``cols`` (T, m, c): whitened rows.
+@dataclass
+class FilterHistory:
+    """What the smoother needs from a filter pass over one run (T measurements, c columns).
 
-    Returns the whitened columns (T, m, c) and, with ``keep``, the filter's history for the smoother.
+    Parameters
+    ----------
+    x_pred, x_filt : ndarray, shape (T, s, c)
+        Predicted and filtered estimates of the Markov part, per column.
+    p_pred, p_filt : ndarray, shape (T, s, s) [SI²]
+        Their covariances.
+    phi : ndarray, shape (T, s, s)
+        Transition of the Markov part from measurement k−1 to k (``phi[0]``: from t = 0).
     """
-    s = rm.c.shape[1]
+
+    x_pred: np.ndarray
+    x_filt: np.ndarray
+    p_pred: np.ndarray
+    p_filt: np.ndarray
+    phi: np.ndarray
+
+
+def _filter(rm, cols, r_var):
+    """Kalman filter of the Markov noise model applied to columns ``cols`` (T, m, c).
+
+    Returns the whitened columns (T, m, c) and the :class:`FilterHistory`.
+    """
+    s, (n_t, _, c) = rm.c.shape[1], cols.shape
     p = rm.m0.copy()
-    x = np.zeros((s, cols.shape[2]))
+    x = np.zeros((s, c))
     out = np.empty_like(cols)
     rmat = np.diag(r_var)
-    hist = []
+    hist = FilterHistory(np.empty((n_t, s, c)), np.empty((n_t, s, c)), np.empty((n_t, s, s)),
+                         np.empty((n_t, s, s)), np.empty((n_t, s, s)))
+    acc, eye, h = np.eye(s), np.eye(s), rm.c
     for item in rm.steps:
         kind = item[0]
-        if kind == "step":
-            phi, q = item[1], item[2]
+        if kind != "measure":
+            phi = item[1]
             x = phi @ x
-            p = phi @ p @ phi.T + q
-            if keep:
-                hist.append(("step", phi, None, None))
-        elif kind == "event":
-            t = item[1]
-            x = t @ x
-            p = t @ p @ t.T
-            if keep:
-                hist.append(("step", t, None, None))
-        else:
-            k = item[1]
-            if keep:
-                hist.append(("pred", None, x.copy(), p.copy()))
-            nu = cols[k] - rm.c @ x
-            ph = p @ rm.c.T
-            sk = rm.c @ ph + rmat
-            chol = np.linalg.cholesky(0.5 * (sk + sk.T))
-            gain = np.linalg.solve(sk, ph.T).T
-            x = x + gain @ nu
-            ikc = np.eye(s) - gain @ rm.c
-            p = ikc @ p @ ikc.T + gain @ rmat @ gain.T
-            p = 0.5 * (p + p.T)
-            out[k] = np.linalg.solve(chol, nu)
-            if keep:
-                hist.append(("filt", k, x.copy(), p.copy()))
-    return (out, hist) if keep else out
+            p = phi @ p @ phi.T + (item[2] if kind == "step" else 0.0)
+            acc = phi @ acc
+            continue
+        k = item[1]
+        hist.x_pred[k], hist.p_pred[k], hist.phi[k] = x, p, acc
+        acc = eye
+        nu = cols[k] - h @ x
+        ph = p @ h.T
+        sk = h @ ph + rmat
+        white = np.linalg.inv(np.linalg.cholesky(0.5 * (sk + sk.T)))  # L⁻¹ with L Lᵀ = S (m × m, small)
+        gain = (ph @ white.T) @ white  # P Hᵀ S⁻¹
+        x = x + gain @ nu
+        ikc = eye - gain @ h
+        p = ikc @ p @ ikc.T + gain @ rmat @ gain.T
+        p = 0.5 * (p + p.T)
+        out[k] = white @ nu
+        hist.x_filt[k], hist.p_filt[k] = x, p
+    return out, hist
 
 
-def whiten(rm, values, r_var):
+def whiten(rm, values, r_var, keep=False):
     """Whitened regressor rows and data of one run (generalised least squares by a Kalman filter).
 
     Parameters
@@ -383,6 +413,8 @@ def whiten(rm, values, r_var):
         The recorded errors (K data sets at once: the same filter whitens them all).
     r_var : ndarray, shape (m,) [SI²]
         Measurement-noise variances.
+    keep : bool
+        Also return the filter's history (for :func:`smooth_history`).
 
     Returns
     -------
@@ -390,16 +422,18 @@ def whiten(rm, values, r_var):
         Whitened sensitivities.
     w : ndarray, shape (T·m,) or (T·m, K)
         Whitened data.
+    history : FilterHistory
+        With ``keep``: columns the 29 sensitivities, then the data.
     """
     values = np.asarray(values, float)
     single = values.ndim == 2
     v = values[:, :, None] if single else values
     cols = np.concatenate([rm.d, v], axis=2)
-    out = _filter(rm, cols, np.asarray(r_var, float))
+    out, hist = _filter(rm, cols, np.asarray(r_var, float))
     n = out.shape[0] * out.shape[1]
     flat = out.reshape(n, -1)
     a, w = flat[:, :src.N_CONSTANTS], flat[:, src.N_CONSTANTS:]
-    return a, (w[:, 0] if single else w)
+    return (a, (w[:, 0] if single else w), hist) if keep else (a, (w[:, 0] if single else w))
 
 
 @dataclass
@@ -436,6 +470,8 @@ class Identification:
         :data:`SEPARATION_THRESHOLD` used.
     wall_time : float [s]
         Time the identification took.
+    markov : MarkovLevels or None
+        The Markov sources smoothed over the runs (:func:`markov_levels`).
     """
 
     names: tuple
@@ -452,6 +488,7 @@ class Identification:
     runs: list = field(default_factory=list)
     threshold: float = SEPARATION_THRESHOLD
     wall_time: float = 0.0
+    markov: object = None
 
     @property
     def sigma(self):
@@ -595,18 +632,87 @@ def identify(runs, noise=None, model=None, threshold=SEPARATION_THRESHOLD):
         The estimates of all runs together.
     """
     start = _time.perf_counter()
-    rows, prior = [], None
+    rows, models, prior = [], [], None
     for scenario, record in runs:
         rm = run_model(scenario, record.times, record.states, record.name, model)
-        a, w = whiten(rm, record.values, measurement_variances(rm.states, noise))
+        r_var = measurement_variances(rm.states, noise)
+        a, w, hist = whiten(rm, record.values, r_var, keep=True)
         rows.append((a, w, record.name))
+        models.append((rm, hist))
         prior = rm.prior if prior is None else prior
     result = solve(rows, prior, threshold=threshold)
+    result.markov = markov_levels(models, result.estimate, runs[0][0])
     result.wall_time = _time.perf_counter() - start
     return result
 
 
-def synthetic_values(rm, r, r_var, rng, count=None):
+@dataclass
+class MarkovLevels:
+    """The six Markov sources as the runs' smoother sees them.
+
+    Parameters
+    ----------
+    names, units : tuple of str
+        Source names and display units.
+    prior : ndarray, shape (6,) [SI]
+        The scenario's steady-state σ.
+    rms : ndarray, shape (6,) [SI]
+        Time-RMS over all runs of the smoothed history.
+    sigma : ndarray, shape (6,) [SI]
+        Time-RMS of the smoothed σ.
+    level : ndarray, shape (6,) [SI]
+        ``√(mean(x̂² + σ²))`` = ``√E[x² | runs]`` averaged over the runs' times: the variance
+        update of one expectation-maximisation step from the prior (the prior itself where
+        the runs resolve nothing).
+    """
+
+    names: tuple
+    units: tuple
+    prior: np.ndarray
+    rms: np.ndarray
+    sigma: np.ndarray
+    level: np.ndarray
+
+    @property
+    def resolved(self):
+        """Whether the runs resolve each source's history: smoothed σ below ``prior/√2``."""
+        return (self.prior > 0) & (self.sigma < self.prior / np.sqrt(2.0))
+
+
+def markov_levels(models, estimate, scenario):
+    """Smooth every run's Markov sources given the constants and pool them (:class:`MarkovLevels`).
+
+    Parameters
+    ----------
+    models : list of (RunModel, FilterHistory)
+        Each run's model and its filter pass (:func:`whiten` with ``keep``).
+    estimate : ndarray, shape (29,) [SI]
+        The constants' estimates.
+    scenario : Scenario
+        For the Markov sources' names and prior σ.
+
+    Returns
+    -------
+    MarkovLevels
+        Pooled over all runs' measurement times.
+    """
+    sources = src.markov_sources(scenario)
+    prior = np.array([s.sigma for s in sources])
+    sq, var, n = np.zeros(prior.size), np.zeros(prior.size), 0
+    coefficients = np.append(-np.asarray(estimate, float), 1.0)
+    for rm, hist in models:
+        mean, sigma = smooth_history(rm, hist, coefficients)
+        sq += (mean ** 2).sum(axis=0)
+        var += (sigma ** 2).sum(axis=0)
+        n += mean.shape[0]
+    live = prior > 0
+    rms = np.where(live, np.sqrt(sq / n), 0.0)
+    sig = np.where(live, np.sqrt(var / n), 0.0)
+    return MarkovLevels(tuple(s.name for s in sources), tuple(s.unit for s in sources), prior, rms, sig,
+                        np.hypot(rms, sig))
+
+
+def synthetic_values(rm, r, r_var, rng, count=None, with_markov=False):
     """Measurements of a run made from the model: ``H Ψ r + H m + v`` with sampled Markov part and noise.
 
     Parameters
@@ -621,11 +727,15 @@ def synthetic_values(rm, r, r_var, rng, count=None):
         Random stream.
     count : int, optional
         Data sets K when ``r`` is one vector shared by all (default: as many as ``r`` has columns).
+    with_markov : bool
+        Also return the sampled Markov sources.
 
     Returns
     -------
-    ndarray, shape (T, m) or (T, m, K) [SI]
+    values : ndarray, shape (T, m) or (T, m, K) [SI]
         Recorded errors.
+    markov : ndarray, shape (T, 6) or (T, 6, K) [SI]
+        The six Markov sources at the measurement times (with ``with_markov``).
     """
     r = np.asarray(r, float)
     single = r.ndim == 1 and count is None
@@ -638,6 +748,8 @@ def synthetic_values(rm, r, r_var, rng, count=None):
     m = x @ rng.standard_normal((x.shape[1], k)) if x.shape[1] else np.zeros((s, k))
     factors = {}
     out = np.einsum("tmc,ck->tmk", rm.d, r2)
+    truth = np.zeros((out.shape[0], rm.markov_map.shape[2], k))
+    pinvs = np.linalg.pinv(rm.markov_map)
     sd = np.sqrt(np.asarray(r_var, float))
     for item in rm.steps:
         if item[0] == "step":
@@ -650,7 +762,10 @@ def synthetic_values(rm, r, r_var, rng, count=None):
             m = item[1] @ m
         else:
             out[item[1]] += rm.c @ m + sd[:, None] * rng.standard_normal((sd.size, k))
-    return out[:, :, 0] if single else out
+            truth[item[1]] = pinvs[item[1]] @ m
+    if single:
+        out, truth = out[:, :, 0], truth[:, :, 0]
+    return (out, truth) if with_markov else out
 
 
 def smooth_markov(rm, values, r_var, estimate):
@@ -674,32 +789,53 @@ def smooth_markov(rm, values, r_var, estimate):
     sigma : ndarray, shape (T, 6) [SI]
         Their smoothed σ.
     """
-    z = np.asarray(values, float) - np.einsum("tmc,c->tm", rm.d, estimate)
-    _, hist = _filter(rm, z[:, :, None], np.asarray(r_var, float), keep=True)
-    pinv = np.linalg.pinv(rm.markov_map)
-    # collapse the history into (filtered x, P at measurement k), (predicted x, P at k+1), Φ from k to k+1
-    filt, pred, phis, acc = [], [], [], None
-    for kind, a, x, p in hist:
-        if kind == "step":
-            acc = a if acc is None else a @ acc
-        elif kind == "pred":
-            if filt:
-                phis.append(acc if acc is not None else np.eye(p.shape[0]))
-                pred.append((x[:, 0], p))
-            acc = None
-        else:
-            filt.append((x[:, 0], p))
-    xs, ps = filt[-1]
-    means, sigmas = [pinv @ xs], [np.sqrt(np.maximum(np.diag(pinv @ ps @ pinv.T), 0.0))]
-    for k in range(len(filt) - 2, -1, -1):
-        xf, pf = filt[k]
-        xp, pp = pred[k]
-        g = np.linalg.lstsq(pp, phis[k] @ pf, rcond=1e-12)[0].T
-        xs = xf + g @ (xs - xp)
+    _, _, hist = whiten(rm, values, r_var, keep=True)
+    return smooth_history(rm, hist, np.append(-np.asarray(estimate, float), 1.0))
+
+
+def smooth_history(rm, hist, coefficients):
+    """The RTS smoother over a filter pass, for the data column ``Σ_j coefficients_j · column_j``.
+
+    The filter is linear in its columns, so the estimates of the Markov part for
+    data ``y − HΨ r̂`` are those of the columns combined with ``(−r̂, 1)``.
+
+    Parameters
+    ----------
+    rm : RunModel
+        The run's model.
+    hist : FilterHistory
+        From :func:`whiten` with ``keep``.
+    coefficients : ndarray, shape (c,)
+        Weights of the columns.
+
+    Returns
+    -------
+    mean : ndarray, shape (T, 6) [SI]
+        Smoothed Markov sources.
+    sigma : ndarray, shape (T, 6) [SI]
+        Their smoothed σ.
+    """
+    xf = hist.x_filt @ coefficients
+    xp = hist.x_pred @ coefficients
+    pinvs = np.linalg.pinv(rm.markov_map)  # (T, 6, s)
+    n_t = xf.shape[0]
+    xs, ps = xf[-1], hist.p_filt[-1]
+    means, variances = np.empty((n_t, pinvs.shape[1])), np.empty((n_t, pinvs.shape[1]))
+    means[-1] = pinvs[-1] @ xs
+    variances[-1] = np.einsum("ij,jk,ik->i", pinvs[-1], ps, pinvs[-1])
+    for k in range(n_t - 2, -1, -1):
+        pf, pp, phi = hist.p_filt[k], hist.p_pred[k + 1], hist.phi[k + 1]
+        rhs = phi @ pf
+        try:
+            g = np.linalg.solve(pp, rhs).T
+        except np.linalg.LinAlgError:
+            g = np.linalg.lstsq(pp, rhs, rcond=1e-12)[0].T
+        xs = xf[k] + g @ (xs - xp[k + 1])
         ps = pf + g @ (ps - pp) @ g.T
-        means.append(pinv @ xs)
-        sigmas.append(np.sqrt(np.maximum(np.diag(pinv @ (0.5 * (ps + ps.T)) @ pinv.T), 0.0)))
-    return np.array(means[::-1]), np.array(sigmas[::-1])
+        ps = 0.5 * (ps + ps.T)
+        means[k] = pinvs[k] @ xs
+        variances[k] = np.einsum("ij,jk,ik->i", pinvs[k], ps, pinvs[k])
+    return means, np.sqrt(np.maximum(variances, 0.0))
 
 
 def identified_sigma(result):

@@ -49,3 +49,4 @@ from . import compare as _compare  # noqa: E402,F401
 from . import check as _check  # noqa: E402,F401
 from . import sources as _sources  # noqa: E402,F401
 from . import simulate as _simulate  # noqa: E402,F401
+from . import identify as _identify  # noqa: E402,F401

@@ -1,0 +1,340 @@
+"""What ``micron-cov identify`` reads from a run file and writes: the run's scenario, estimates, the identified scenario.
+
+* :func:`scenario_of_run`: the navigator's scenario at a run's site, attitude and length,
+  from the run file's metadata (``latitude``, ``attitude``, ``duration``); what the run does
+  not say, the scenario gives (its events inside the run included).
+* ``estimates.csv``, ``correlations.csv``, ``summary.json`` and ``identified.yaml``
+  (docs/evaluation.md, "Identifying the error model").
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ..errors import ScenarioError, shorten
+from ..units import display_factor
+from .results import format_number, write_json
+
+__all__ = ["IDENTIFY_FILES", "run_attitude", "run_output_step", "scenario_of_run", "estimate_rows",
+           "write_estimates_csv", "write_correlations_csv", "identify_summary", "identified_document",
+           "write_identified_scenario", "estimate_lines", "combination_lines"]
+
+#: Every file ``identify`` writes.
+IDENTIFY_FILES = ("estimates.csv", "correlations.csv", "summary.json", "identified.yaml")
+
+_ANGLE_WORD = re.compile(r"\b(roll|pitch|heading)\s+([-+]?[0-9.eE+-]+\s*[A-Za-z]+)")
+
+
+def run_attitude(text, where):
+    """The case attitude a run file's ``attitude`` line gives, as a DCM.
+
+    The text names 3-2-1 Euler angles (NED) with units, any of them, in any order:
+    ``heading 45 deg``, ``roll 0 deg pitch 0 deg heading 90 deg``; ``level`` is all zero.
+    A missing angle is zero.
+
+    Parameters
+    ----------
+    text : str
+        The metadata value.
+    where : str
+        The run file, for messages.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        C_ML.
+
+    Raises
+    ------
+    ScenarioError
+        If the text names no angle, an angle twice, or holds anything else.
+    """
+    from ..frames import euler_to_dcm
+    from ..units import parse_quantity
+
+    words = text.strip()
+    if words.lower() == "level":
+        return np.eye(3)
+    angles, rest = {}, _ANGLE_WORD.sub(" ", words).strip(" ,;")
+    for name, value in _ANGLE_WORD.findall(words):
+        if name in angles:
+            raise ScenarioError(f"{where}: attitude", f"'{name}' given twice")
+        angles[name] = parse_quantity(value, "angle", f"{where}: attitude {name}")
+    if not angles or rest:
+        raise ScenarioError(f"{where}: attitude", f"expected 3-2-1 Euler angles such as 'heading 45 deg' or "
+                                                  f"'roll 0 deg pitch 0 deg heading 90 deg', or 'level', "
+                                                  f"got '{shorten(words)}'")
+    return euler_to_dcm(angles.get("roll", 0.0), angles.get("pitch", 0.0), angles.get("heading", 0.0))
+
+
+def run_output_step(record, step):
+    """The run's sampling interval if its times are equally spaced, else the scenario's step [s].
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run.
+    step : float [s]
+        The scenario's propagation step.
+
+    Returns
+    -------
+    float [s]
+        A whole multiple of ``step`` (the times must then lie on it; :func:`micron_cov.analysis.identify.run_model`
+        says where one does not).
+    """
+    gaps = np.diff(record.times)
+    ratio = gaps[0] / step
+    if np.allclose(gaps, gaps[0], rtol=1e-9, atol=1e-9 * step) and abs(ratio - round(ratio)) < 1e-9 * max(1, ratio):
+        return float(round(ratio) * step)
+    return float(step)
+
+
+def scenario_of_run(scenario, record):
+    """The navigator's scenario at a run's site, attitude and duration.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The navigator's scenario.
+    record : RunRecord
+        The run (``meta``: ``latitude`` [rad], ``attitude`` text, ``duration`` [s], all optional).
+
+    Returns
+    -------
+    Scenario
+        :func:`micron_cov.analysis.identify.run_scenario` for the run.
+
+    Raises
+    ------
+    ScenarioError
+        If the run starts before t = 0, ends after its stated duration, or names an attitude that does not parse.
+    """
+    from ..analysis.identify import run_scenario
+
+    where = record.name
+    if record.times[0] < 0:
+        raise ScenarioError(f"{where}: row 1", f"expected times from the start of navigation (t >= 0), "
+                                               f"got {record.times[0]:g} s")
+    end = float(record.times[-1])
+    duration = float(record.meta.get("duration", end))
+    if end > duration * (1 + 1e-12):
+        raise ScenarioError(f"{where}: duration", f"expected the last time ({end:g} s) inside the duration "
+                                                  f"({duration:g} s)")
+    attitude = record.meta.get("attitude")
+    c_ml = run_attitude(attitude, where) if attitude is not None else None
+    return run_scenario(scenario, end, run_output_step(record, scenario.step), record.meta.get("latitude"), c_ml)
+
+
+def estimate_rows(result):
+    """One row per source: constants from least squares, then the smoothed Markov sources.
+
+    Parameters
+    ----------
+    result : Identification
+        From :func:`micron_cov.analysis.identify.identify`.
+
+    Returns
+    -------
+    list of tuple
+        ``(source, kind, unit, prior σ, estimate, posterior σ, identified level, observable)``, values in
+        the unit (kind ``constant`` or ``markov``; a Markov source's estimate is the time-RMS of its
+        smoothed history, its σ the time-RMS of the smoothed σ).
+    """
+    from ..analysis.identify import identified_sigma
+
+    rows = []
+    level = identified_sigma(result)
+    for i, (name, unit) in enumerate(zip(result.names, result.units)):
+        f = display_factor(unit)
+        rows.append((name, "constant", unit, result.prior[i] / f, result.estimate[i] / f, result.sigma[i] / f,
+                     level[i] / f, bool(result.observable[i])))
+    mk = result.markov
+    if mk is not None:
+        for i, (name, unit) in enumerate(zip(mk.names, mk.units)):
+            f = display_factor(unit)
+            rows.append((name, "markov", unit, mk.prior[i] / f, mk.rms[i] / f, mk.sigma[i] / f, mk.level[i] / f,
+                         bool(mk.resolved[i])))
+    return rows
+
+
+def write_estimates_csv(path, result):
+    """Write ``estimates.csv``: every source's prior σ, estimate, posterior σ and identified level.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    result : Identification
+        The identification.
+    """
+    with open(path, "w", newline="") as fh:
+        fh.write("source,kind,unit,prior_sigma,estimate,posterior_sigma,identified_sigma,observable\n")
+        for name, kind, unit, *values, obs in estimate_rows(result):
+            fh.write(",".join([name, kind, unit] + [format_number(v) for v in values] + [str(obs).lower()]) + "\n")
+
+
+def write_correlations_csv(path, result):
+    """Write ``correlations.csv``: the posterior correlation matrix of the 29 constants.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    result : Identification
+        The identification.
+    """
+    corr = result.correlation
+    with open(path, "w", newline="") as fh:
+        fh.write("source," + ",".join(result.names) + "\n")
+        for name, row in zip(result.names, corr):
+            fh.write(name + "," + ",".join(format_number(v) for v in row) + "\n")
+
+
+def identify_summary(result, scenario_source=None, runs=()):
+    """The ``summary.json`` document of an identification.
+
+    Parameters
+    ----------
+    result : Identification
+        The identification.
+    scenario_source : str, optional
+        The scenario file.
+    runs : sequence of str
+        The run files.
+
+    Returns
+    -------
+    dict
+        χ² test, unresolved combinations, per-run χ², estimates (SI), wall time.
+    """
+    from ..analysis.identify import CHI2_FALSE_ALARM
+
+    p = result.p_value()
+    return {
+        "command": "identify",
+        "scenario": scenario_source,
+        "run_files": list(runs),
+        "chi2": {"value": result.chi2, "dof": result.dof, "residual_part": result.chi2_residual,
+                 "prior_part": result.chi2 - result.chi2_residual, "p_value": p,
+                 "false_alarm": CHI2_FALSE_ALARM, "explained": bool(p >= CHI2_FALSE_ALARM)},
+        "runs": [dict(r, chi2_per_measurement=r["chi2"] / max(r["measurements"], 1)) for r in result.runs],
+        "separation_threshold": result.threshold,
+        "unresolved": [{"eigenvalue": c["eigenvalue"], "posterior_ratio": c["posterior_ratio"],
+                        "terms": [{"source": n, "weight": w} for n, w in c["terms"]]} for c in result.combinations()],
+        "estimates_si": [{"source": r[0], "kind": r[1], "prior_sigma": r[3] * display_factor(r[2]),
+                          "estimate": r[4] * display_factor(r[2]), "posterior_sigma": r[5] * display_factor(r[2]),
+                          "identified_sigma": r[6] * display_factor(r[2]), "observable": r[7]}
+                         for r in estimate_rows(result)],
+        "identified_level": "sqrt(estimate^2 + posterior_sigma^2) = sqrt(E[x^2 | runs])",
+        "wall_time_s": result.wall_time,
+    }
+
+
+def identified_document(scenario, result):
+    """The scenario document with every σ replaced by its identified level.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The navigator's scenario (its ``document`` is self-contained).
+    result : Identification
+        The identification.
+
+    Returns
+    -------
+    dict
+        A scenario document :func:`micron_cov.io.scenario.scenario_from_dict` accepts.
+    """
+    import copy
+
+    from ..sources import BLOCKS
+
+    levels = {r[0]: (r[6], r[2]) for r in estimate_rows(result)}
+    doc = copy.deepcopy(scenario.document)
+    doc["name"] = f"{scenario.name}_identified"
+    errors = doc.setdefault("errors", {})
+    for block in BLOCKS:
+        texts = [f"{format_number(levels[n][0])} {levels[n][1]}" for n in block.names]
+        parts = block.key.split(".")
+        node = errors
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        value = texts if block.size == 3 else texts[0]
+        if block.markov:
+            entry = node.setdefault(parts[-1], {})
+            entry["sigma"] = value
+        else:
+            node[parts[-1]] = value
+    return doc
+
+
+def write_identified_scenario(path, scenario, result):
+    """Write ``identified.yaml``: the scenario with the identified error levels, ready for ``propagate``.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    scenario : Scenario
+        The navigator's scenario.
+    result : Identification
+        The identification.
+    """
+    import yaml
+
+    doc = identified_document(scenario, result)
+    head = (f"# {scenario.name} with the error levels identified by micron-cov identify:\n"
+            f"# every sigma is sqrt(estimate^2 + posterior sigma^2) (a Markov source: of its smoothed history)\n")
+    with open(path, "w") as fh:
+        fh.write(head)
+        yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None, allow_unicode=True)
+
+
+def estimate_lines(result):
+    """The terminal table of the estimates.
+
+    Parameters
+    ----------
+    result : Identification
+        The identification.
+
+    Returns
+    -------
+    list of str
+        Header and one line per source (sources of zero prior σ left out).
+    """
+    lines = [f"  {'source':<29} {'unit':<9} {'prior σ':>11} {'estimate':>12} {'posterior σ':>12} {'observable':>10}"]
+    for name, kind, unit, prior, est, sig, _, obs in estimate_rows(result):
+        if prior == 0:
+            continue
+        tag = ("yes" if obs else "no") if kind == "constant" else ("smoothed" if obs else "prior")
+        lines.append(f"  {name:<29} {unit:<9} {prior:11.4g} {est:12.4g} {sig:12.4g} {tag:>10}")
+    return lines
+
+
+def combination_lines(result, top=6):
+    """Terminal lines of the combinations the runs cannot separate.
+
+    Parameters
+    ----------
+    result : Identification
+        The identification.
+    top : int
+        Largest number of combinations printed.
+
+    Returns
+    -------
+    list of str
+        One line per combination, its terms ``weight × source/σ``.
+    """
+    combos = result.combinations()
+    lines = []
+    for c in combos[:top]:
+        terms = " ".join(f"{w:+.2f}·{n}" for n, w in c["terms"])
+        lines.append(f"  λ = {c['eigenvalue']:9.2e}  σ_post/σ_prior = {c['posterior_ratio']:.3f}:  {terms}")
+    if len(combos) > top:
+        lines.append(f"  … and {len(combos) - top} more (summary.json)")
+    return lines
