@@ -35,7 +35,11 @@ Estimate (Bayesian, regularised least squares)
     ``J = Σ_k A_kᵀ A_k`` (``A_k`` the whitened regressor rows), the estimate
     ``r̂ = Λ⁻¹ Σ_k A_kᵀ w_k`` and its posterior covariance ``Λ⁻¹``. Constants
     of zero σ are held at zero (not estimated). Runs — one per attitude or
-    site, or a run with attitude events — stack their rows.
+    site, or a run with attitude events — stack their rows. The instrument
+    constants (20: drifts, ARO, mass unbalance, accelerometer bias and scale
+    factor, altimeter bias) are the navigator's and shared by every run; the
+    initial errors (9: ψ, δv, δr at t = 0) are each run's own, since every run
+    starts from its own alignment (:func:`parameter_layout`).
 
 Separability
     ``J̃ = D J D`` with ``D = diag(prior σ)`` is the information in prior units.
@@ -70,9 +74,12 @@ from ..states import N_NAV, NAV_STATES
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
 
 __all__ = ["RunModel", "Identification", "SEPARATION_THRESHOLD", "CHI2_FALSE_ALARM", "DEFAULT_NOISE",
-           "run_model", "run_scenario", "whiten", "solve", "identify", "synthetic_values",
+           "run_model", "run_scenario", "whiten", "solve", "parameter_layout", "PER_RUN_BLOCKS", "PER_RUN", "identify", "synthetic_values",
            "identified_sigma", "smooth_markov", "measurement_variances", "MarkovLevels", "markov_levels", "FilterHistory", "smooth_history"]
 
+#: The constants each run has its own value of: the initial errors of its alignment.
+PER_RUN_BLOCKS = ("initial.psi", "initial.velocity", "initial.position")
+PER_RUN = np.concatenate([np.arange(src.CONSTANT_INDEX[k].start, src.CONSTANT_INDEX[k].stop) for k in PER_RUN_BLOCKS])
 #: Prior-unit information below which a combination of sources counts as not separated [-].
 SEPARATION_THRESHOLD = 1.0
 #: False-alarm rate of the χ² test: the probability that runs following the model are rejected [-].
@@ -443,20 +450,21 @@ class Identification:
     Parameters
     ----------
     names : tuple of str
-        The 29 constants, in the order of ``r``.
+        The n parameters (:func:`parameter_layout`: the 29 constants in the order of ``r`` for
+        one run; the shared instrument constants, then each run's initial errors, for several).
     units : tuple of str
         Their display units.
-    prior : ndarray, shape (29,) [SI]
+    prior : ndarray, shape (n,) [SI]
         Prior σ (the scenario's).
-    estimate : ndarray, shape (29,) [SI]
+    estimate : ndarray, shape (n,) [SI]
         Posterior mean (zero where the prior σ is zero).
-    covariance : ndarray, shape (29, 29) [SI²]
+    covariance : ndarray, shape (n, n) [SI²]
         Posterior covariance.
-    information : ndarray, shape (29, 29) [1/SI²]
+    information : ndarray, shape (n, n) [1/SI²]
         Prior-free information ``J`` of the runs.
     eigenvalues : ndarray [-]
         Of the prior-unit information ``D J D`` on the estimated constants, ascending.
-    eigenvectors : ndarray, shape (29, n_est)
+    eigenvectors : ndarray, shape (n, n_est)
         Their unit eigenvectors in prior units (zero rows for constants not estimated).
     chi2 : float [-]
         Weighted residuals plus prior term (see the module docstring).
@@ -472,6 +480,10 @@ class Identification:
         Time the identification took.
     markov : MarkovLevels or None
         The Markov sources smoothed over the runs (:func:`markov_levels`).
+    source : ndarray of int
+        Index in ``r`` of every parameter (:func:`parameter_layout`).
+    run : ndarray of int
+        Run of every parameter (-1: shared by all runs).
     """
 
     names: tuple
@@ -489,20 +501,22 @@ class Identification:
     threshold: float = SEPARATION_THRESHOLD
     wall_time: float = 0.0
     markov: object = None
+    source: np.ndarray = None
+    run: np.ndarray = None
 
     @property
     def sigma(self):
-        """Posterior σ of every constant [SI], shape (29,)."""
+        """Posterior σ of every parameter [SI], shape (n,)."""
         return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
 
     @property
     def estimated(self):
-        """Constants with a non-zero prior σ (the ones estimated), shape (29,) of bool."""
+        """Parameters with a non-zero prior σ (the ones estimated), shape (n,) of bool."""
         return self.prior > 0
 
     @property
     def correlation(self):
-        """Posterior correlation matrix [-], shape (29, 29) (zero rows for constants not estimated)."""
+        """Posterior correlation matrix [-], shape (n, n) (zero rows for constants not estimated)."""
         s = self.sigma
         d = np.where(s > 0, s, 1.0)
         corr = self.covariance / np.outer(d, d)
@@ -514,6 +528,24 @@ class Identification:
     def observable(self):
         """Whether the runs determine each constant: posterior σ below ``prior σ/√(1 + threshold)``."""
         return self.estimated & (self.sigma < self.prior / np.sqrt(1.0 + self.threshold))
+
+    def run_estimate(self, k):
+        """The 29 constants of run k as estimated: shared ones and the run's own initial errors [SI].
+
+        Parameters
+        ----------
+        k : int
+            The run (its position in the runs given).
+
+        Returns
+        -------
+        ndarray, shape (29,) [SI]
+            In the order of ``r``.
+        """
+        take = (self.run == -1) | (self.run == k)
+        out = np.zeros(src.N_CONSTANTS)
+        out[self.source[take]] = self.estimate[take]
+        return out
 
     def p_value(self):
         """Probability of a χ² at least this large for runs that follow the model [-]."""
@@ -558,7 +590,50 @@ class Identification:
         return out
 
 
-def solve(rows, prior, names=None, units=None, threshold=SEPARATION_THRESHOLD):
+def parameter_layout(run_names):
+    """Where each run's 29 constants sit in the vector the runs estimate together.
+
+    The instrument constants are the navigator's, shared by all runs; the initial
+    errors (:data:`PER_RUN_BLOCKS`) are each run's own (every run has its own
+    alignment). One run keeps the order of ``r``; several put the shared constants
+    first, then each run's initial errors, named ``source@run``.
+
+    Parameters
+    ----------
+    run_names : sequence of str
+        The runs.
+
+    Returns
+    -------
+    columns : list of ndarray of int, shape (29,)
+        Per run, the position of each of its constants in the joint vector.
+    names : tuple of str
+        Name of every joint parameter.
+    source : ndarray of int
+        Index in ``r`` (0 … 28) of every joint parameter.
+    run : ndarray of int
+        Run of every joint parameter (-1: shared).
+    """
+    all_names = tuple(s for b in src.CONSTANT_BLOCKS for s in b.names)
+    if len(run_names) == 1:
+        return [np.arange(src.N_CONSTANTS)], all_names, np.arange(src.N_CONSTANTS), np.full(src.N_CONSTANTS, -1)
+    shared = np.setdiff1d(np.arange(src.N_CONSTANTS), PER_RUN)
+    source = list(shared)
+    run = [-1] * shared.size
+    names = [all_names[i] for i in shared]
+    columns = []
+    for k, rn in enumerate(run_names):
+        col = np.empty(src.N_CONSTANTS, int)
+        col[shared] = np.arange(shared.size)
+        col[PER_RUN] = len(source) + np.arange(PER_RUN.size)
+        source += list(PER_RUN)
+        run += [k] * PER_RUN.size
+        names += [f"{all_names[i]}@{rn}" for i in PER_RUN]
+        columns.append(col)
+    return columns, tuple(names), np.array(source), np.array(run)
+
+
+def solve(rows, prior, threshold=SEPARATION_THRESHOLD):
     """Regularised least squares on stacked whitened rows.
 
     Parameters
@@ -567,28 +642,27 @@ def solve(rows, prior, names=None, units=None, threshold=SEPARATION_THRESHOLD):
         ``(a, w, name)`` per run from :func:`whiten`: a (N_i, 29), w (N_i,).
     prior : ndarray, shape (29,) [SI]
         Prior σ of every constant (zero: held at zero).
-    names, units : tuple of str, optional
-        Source names and display units; default those of :mod:`micron_cov.sources`.
     threshold : float [-]
         Prior-unit information below which a combination is not separated.
 
     Returns
     -------
     Identification
-        Estimates, posterior covariance, separability and the χ² test.
+        Estimates, posterior covariance, separability and the χ² test, over the joint
+        parameters of :func:`parameter_layout`.
     """
-    prior = np.asarray(prior, float)
+    columns, names, source, run = parameter_layout([r[2] for r in rows])
+    prior = np.asarray(prior, float)[source]
     est = np.flatnonzero(prior > 0)
     n = prior.size
     j_full = np.zeros((n, n))
     b = np.zeros(n)
-    for a, w, _ in rows:
-        j_full += a.T @ a
-        b += a.T @ w
+    for (a, w, _), col in zip(rows, columns):
+        j_full[np.ix_(col, col)] += a.T @ a
+        b[col] += a.T @ w
     d = prior[est]
     jt = d[:, None] * j_full[np.ix_(est, est)] * d[None, :]  # prior units
-    lam_info = jt + np.eye(est.size)
-    cho = np.linalg.cholesky(lam_info)
+    cho = np.linalg.cholesky(jt + np.eye(est.size))
     u = np.linalg.solve(cho.T, np.linalg.solve(cho, d * b[est]))
     cov_u = np.linalg.solve(cho.T, np.linalg.solve(cho, np.eye(est.size)))
     estimate = np.zeros(n)
@@ -596,8 +670,8 @@ def solve(rows, prior, names=None, units=None, threshold=SEPARATION_THRESHOLD):
     cov = np.zeros((n, n))
     cov[np.ix_(est, est)] = d[:, None] * cov_u * d[None, :]
     runs, chi2_res, dof = [], 0.0, 0
-    for a, w, name in rows:
-        res = w - a @ estimate
+    for (a, w, name), col in zip(rows, columns):
+        res = w - a @ estimate[col]
         c = float(res @ res)
         runs.append({"name": name, "measurements": int(w.size), "chi2": c})
         chi2_res += c
@@ -605,10 +679,10 @@ def solve(rows, prior, names=None, units=None, threshold=SEPARATION_THRESHOLD):
     lam, vec = np.linalg.eigh(0.5 * (jt + jt.T))
     vectors = np.zeros((n, est.size))
     vectors[est] = vec
-    names = names or tuple(s for b_ in src.CONSTANT_BLOCKS for s in b_.names)
-    units = units or tuple(b_.unit for b_ in src.CONSTANT_BLOCKS for _ in b_.names)
-    return Identification(tuple(names), tuple(units), prior, estimate, 0.5 * (cov + cov.T), j_full, lam, vectors,
-                          chi2_res + float(u @ u), dof, chi2_res, runs, threshold)
+    units = tuple(b_.unit for b_ in src.CONSTANT_BLOCKS for _ in b_.names)
+    return Identification(names, tuple(units[i] for i in source), prior, estimate, 0.5 * (cov + cov.T), j_full,
+                          lam, vectors, chi2_res + float(u @ u), dof, chi2_res, runs, threshold, source=source,
+                          run=run)
 
 
 def identify(runs, noise=None, model=None, threshold=SEPARATION_THRESHOLD):
@@ -641,7 +715,7 @@ def identify(runs, noise=None, model=None, threshold=SEPARATION_THRESHOLD):
         models.append((rm, hist))
         prior = rm.prior if prior is None else prior
     result = solve(rows, prior, threshold=threshold)
-    result.markov = markov_levels(models, result.estimate, runs[0][0])
+    result.markov = markov_levels(models, [result.run_estimate(k) for k in range(len(models))], runs[0][0])
     result.wall_time = _time.perf_counter() - start
     return result
 
@@ -686,8 +760,8 @@ def markov_levels(models, estimate, scenario):
     ----------
     models : list of (RunModel, FilterHistory)
         Each run's model and its filter pass (:func:`whiten` with ``keep``).
-    estimate : ndarray, shape (29,) [SI]
-        The constants' estimates.
+    estimate : list of ndarray, shape (29,) [SI]
+        Each run's constants as estimated (:meth:`Identification.run_estimate`).
     scenario : Scenario
         For the Markov sources' names and prior σ.
 
@@ -699,9 +773,8 @@ def markov_levels(models, estimate, scenario):
     sources = src.markov_sources(scenario)
     prior = np.array([s.sigma for s in sources])
     sq, var, n = np.zeros(prior.size), np.zeros(prior.size), 0
-    coefficients = np.append(-np.asarray(estimate, float), 1.0)
-    for rm, hist in models:
-        mean, sigma = smooth_history(rm, hist, coefficients)
+    for (rm, hist), r_hat in zip(models, estimate):
+        mean, sigma = smooth_history(rm, hist, np.append(-np.asarray(r_hat, float), 1.0))
         sq += (mean ** 2).sum(axis=0)
         var += (sigma ** 2).sum(axis=0)
         n += mean.shape[0]
@@ -797,7 +870,8 @@ def smooth_history(rm, hist, coefficients):
     """The RTS smoother over a filter pass, for the data column ``Σ_j coefficients_j · column_j``.
 
     The filter is linear in its columns, so the estimates of the Markov part for
-    data ``y − HΨ r̂`` are those of the columns combined with ``(−r̂, 1)``.
+    data ``y − HΨ r̂`` are those of the columns combined with ``(−r̂, 1)``; the
+    smoother's gains do not depend on the data, so K combinations are smoothed at once.
 
     Parameters
     ----------
@@ -805,22 +879,24 @@ def smooth_history(rm, hist, coefficients):
         The run's model.
     hist : FilterHistory
         From :func:`whiten` with ``keep``.
-    coefficients : ndarray, shape (c,)
-        Weights of the columns.
+    coefficients : ndarray, shape (c,) or (c, K)
+        Weights of the columns (K data sets).
 
     Returns
     -------
-    mean : ndarray, shape (T, 6) [SI]
+    mean : ndarray, shape (T, 6) or (T, 6, K) [SI]
         Smoothed Markov sources.
     sigma : ndarray, shape (T, 6) [SI]
-        Their smoothed σ.
+        Their smoothed σ (the same for every data set).
     """
+    coefficients = np.asarray(coefficients, float)
     xf = hist.x_filt @ coefficients
     xp = hist.x_pred @ coefficients
     pinvs = np.linalg.pinv(rm.markov_map)  # (T, 6, s)
     n_t = xf.shape[0]
     xs, ps = xf[-1], hist.p_filt[-1]
-    means, variances = np.empty((n_t, pinvs.shape[1])), np.empty((n_t, pinvs.shape[1]))
+    means = np.empty((n_t, pinvs.shape[1]) + xf.shape[2:])
+    variances = np.empty((n_t, pinvs.shape[1]))
     means[-1] = pinvs[-1] @ xs
     variances[-1] = np.einsum("ij,jk,ik->i", pinvs[-1], ps, pinvs[-1])
     for k in range(n_t - 2, -1, -1):
@@ -839,20 +915,24 @@ def smooth_history(rm, hist, coefficients):
 
 
 def identified_sigma(result):
-    """Error level of every constant for the identified scenario: ``√(r̂² + σ_post²)`` [SI].
+    """Error level of every raw constant for the identified scenario: ``√E[r_j² | runs]`` [SI].
 
-    ``E[r_j² | runs] = r̂_j² + σ_j²``: the RMS of the source given the runs,
-    which covers both the value the runs found and what they left uncertain
-    (an unobservable source keeps about its prior σ).
+    ``E[r_j² | runs] = r̂_j² + σ_j²`` (estimate and posterior σ): the RMS of the
+    source given the runs, which covers both the value the runs found and what
+    they left uncertain (an unobservable source keeps about its prior σ). An
+    initial error, each run's own, takes the mean of ``r̂² + σ²`` over the runs.
 
     Parameters
     ----------
     result : Identification
-        From :func:`identify`.
+        From :func:`identify` or :func:`solve`.
 
     Returns
     -------
     ndarray, shape (29,) [SI]
         The levels (zero where the prior σ was zero).
     """
-    return np.hypot(result.estimate, result.sigma)
+    second = result.estimate ** 2 + result.sigma ** 2
+    total = np.bincount(result.source, weights=second, minlength=src.N_CONSTANTS)
+    count = np.bincount(result.source, minlength=src.N_CONSTANTS)
+    return np.sqrt(total / np.maximum(count, 1))

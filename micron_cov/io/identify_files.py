@@ -19,7 +19,7 @@ from .results import format_number, write_json
 
 __all__ = ["IDENTIFY_FILES", "run_attitude", "run_output_step", "scenario_of_run", "estimate_rows",
            "write_estimates_csv", "write_correlations_csv", "identify_summary", "identified_document",
-           "write_identified_scenario", "estimate_lines", "combination_lines"]
+           "write_identified_scenario", "estimate_lines", "combination_lines", "identified_levels"]
 
 #: Every file ``identify`` writes.
 IDENTIFY_FILES = ("estimates.csv", "correlations.csv", "summary.json", "identified.yaml")
@@ -129,7 +129,7 @@ def scenario_of_run(scenario, record):
 
 
 def estimate_rows(result):
-    """One row per source: constants from least squares, then the smoothed Markov sources.
+    """One row per estimated parameter: constants from least squares, then the smoothed Markov sources.
 
     Parameters
     ----------
@@ -139,29 +139,37 @@ def estimate_rows(result):
     Returns
     -------
     list of tuple
-        ``(source, kind, unit, prior σ, estimate, posterior σ, identified level, observable)``, values in
-        the unit (kind ``constant`` or ``markov``; a Markov source's estimate is the time-RMS of its
-        smoothed history, its σ the time-RMS of the smoothed σ).
+        ``(source, run, kind, unit, prior σ, estimate, posterior σ, √(estimate² + σ²), observable)``,
+        values in the unit. ``run`` is the run's name for an initial error of several runs, else
+        empty; kind ``constant`` or ``markov`` (a Markov source's estimate is the time-RMS of its
+        smoothed history over all runs, its σ the time-RMS of the smoothed σ).
     """
-    from ..analysis.identify import identified_sigma
-
     rows = []
-    level = identified_sigma(result)
-    for i, (name, unit) in enumerate(zip(result.names, result.units)):
+    raw = tuple(s for b in _constant_blocks() for s in b.names)
+    names = [r["name"] for r in result.runs]
+    for i, unit in enumerate(result.units):
         f = display_factor(unit)
-        rows.append((name, "constant", unit, result.prior[i] / f, result.estimate[i] / f, result.sigma[i] / f,
-                     level[i] / f, bool(result.observable[i])))
+        run = names[result.run[i]] if result.run[i] >= 0 else ""
+        rows.append((raw[result.source[i]], run, "constant", unit, result.prior[i] / f, result.estimate[i] / f,
+                     result.sigma[i] / f, float(np.hypot(result.estimate[i], result.sigma[i])) / f,
+                     bool(result.observable[i])))
     mk = result.markov
     if mk is not None:
         for i, (name, unit) in enumerate(zip(mk.names, mk.units)):
             f = display_factor(unit)
-            rows.append((name, "markov", unit, mk.prior[i] / f, mk.rms[i] / f, mk.sigma[i] / f, mk.level[i] / f,
+            rows.append((name, "", "markov", unit, mk.prior[i] / f, mk.rms[i] / f, mk.sigma[i] / f, mk.level[i] / f,
                          bool(mk.resolved[i])))
     return rows
 
 
+def _constant_blocks():
+    from ..sources import CONSTANT_BLOCKS
+
+    return CONSTANT_BLOCKS
+
+
 def write_estimates_csv(path, result):
-    """Write ``estimates.csv``: every source's prior σ, estimate, posterior σ and identified level.
+    """Write ``estimates.csv``: every parameter's prior σ, estimate, posterior σ and ``√(estimate² + σ²)``.
 
     Parameters
     ----------
@@ -171,9 +179,10 @@ def write_estimates_csv(path, result):
         The identification.
     """
     with open(path, "w", newline="") as fh:
-        fh.write("source,kind,unit,prior_sigma,estimate,posterior_sigma,identified_sigma,observable\n")
-        for name, kind, unit, *values, obs in estimate_rows(result):
-            fh.write(",".join([name, kind, unit] + [format_number(v) for v in values] + [str(obs).lower()]) + "\n")
+        fh.write("source,run,kind,unit,prior_sigma,estimate,posterior_sigma,rms_given_runs,observable\n")
+        for name, run, kind, unit, *values, obs in estimate_rows(result):
+            fh.write(",".join([name, run, kind, unit] + [format_number(v) for v in values] + [str(obs).lower()])
+                     + "\n")
 
 
 def write_correlations_csv(path, result):
@@ -224,11 +233,13 @@ def identify_summary(result, scenario_source=None, runs=()):
         "separation_threshold": result.threshold,
         "unresolved": [{"eigenvalue": c["eigenvalue"], "posterior_ratio": c["posterior_ratio"],
                         "terms": [{"source": n, "weight": w} for n, w in c["terms"]]} for c in result.combinations()],
-        "estimates_si": [{"source": r[0], "kind": r[1], "prior_sigma": r[3] * display_factor(r[2]),
-                          "estimate": r[4] * display_factor(r[2]), "posterior_sigma": r[5] * display_factor(r[2]),
-                          "identified_sigma": r[6] * display_factor(r[2]), "observable": r[7]}
+        "estimates_si": [{"source": r[0], "run": r[1], "kind": r[2], "prior_sigma": r[4] * display_factor(r[3]),
+                          "estimate": r[5] * display_factor(r[3]), "posterior_sigma": r[6] * display_factor(r[3]),
+                          "rms_given_runs": r[7] * display_factor(r[3]), "observable": r[8]}
                          for r in estimate_rows(result)],
-        "identified_level": "sqrt(estimate^2 + posterior_sigma^2) = sqrt(E[x^2 | runs])",
+        "identified_si": dict(zip(_raw_names(), identified_levels(result))),
+        "identified_level": "sqrt(E[x^2 | runs]): sqrt(estimate^2 + posterior_sigma^2), averaged over the runs "
+                            "for an initial error; a Markov source: sqrt(mean(smoothed^2 + smoothed sigma^2))",
         "wall_time_s": result.wall_time,
     }
 
@@ -252,7 +263,8 @@ def identified_document(scenario, result):
 
     from ..sources import BLOCKS
 
-    levels = {r[0]: (r[6], r[2]) for r in estimate_rows(result)}
+    units = {s: b.unit for b in BLOCKS for s in b.names}
+    levels = {n: (v / display_factor(units[n]), units[n]) for n, v in zip(_raw_names(), identified_levels(result))}
     doc = copy.deepcopy(scenario.document)
     doc["name"] = f"{scenario.name}_identified"
     errors = doc.setdefault("errors", {})
@@ -269,6 +281,32 @@ def identified_document(scenario, result):
         else:
             node[parts[-1]] = value
     return doc
+
+
+def _raw_names():
+    from ..sources import BLOCKS
+
+    return tuple(s for b in BLOCKS for s in b.names)
+
+
+def identified_levels(result):
+    """The identified σ of all 35 raw sources [SI], in the order of :data:`micron_cov.sources.BLOCKS`.
+
+    Parameters
+    ----------
+    result : Identification
+        The identification.
+
+    Returns
+    -------
+    ndarray, shape (35,) [SI]
+        The 29 constants' ``√E[r² | runs]`` (:func:`micron_cov.analysis.identify.identified_sigma`),
+        then the Markov sources' levels (their prior σ when no smoother ran).
+    """
+    from ..analysis.identify import identified_sigma
+
+    markov = result.markov.level if result.markov is not None else np.zeros(6)
+    return np.concatenate([identified_sigma(result), markov])
 
 
 def write_identified_scenario(path, scenario, result):
@@ -293,25 +331,41 @@ def write_identified_scenario(path, scenario, result):
         yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None, allow_unicode=True)
 
 
-def estimate_lines(result):
+def estimate_lines(result, per_run_limit=2):
     """The terminal table of the estimates.
 
     Parameters
     ----------
     result : Identification
         The identification.
+    per_run_limit : int
+        Up to this many runs every run's initial errors have their own rows; with more, one row per
+        initial error gives the RMS over the runs of the estimates and of the posterior σ.
 
     Returns
     -------
     list of str
         Header and one line per source (sources of zero prior σ left out).
     """
-    lines = [f"  {'source':<29} {'unit':<9} {'prior σ':>11} {'estimate':>12} {'posterior σ':>12} {'observable':>10}"]
-    for name, kind, unit, prior, est, sig, _, obs in estimate_rows(result):
+    lines = [f"  {'source':<36} {'unit':<9} {'prior σ':>10} {'estimate':>11} {'posterior σ':>11} {'observable':>10}"]
+    rows = estimate_rows(result)
+    many = len(result.runs) > per_run_limit
+    pooled = {}
+    for name, run, kind, unit, prior, est, sig, _, obs in rows:
         if prior == 0:
             continue
+        if run and many:
+            pooled.setdefault((name, unit, prior), []).append((est, sig, obs))
+            continue
+        label = f"{name}@{run}" if run else name
         tag = ("yes" if obs else "no") if kind == "constant" else ("smoothed" if obs else "prior")
-        lines.append(f"  {name:<29} {unit:<9} {prior:11.4g} {est:12.4g} {sig:12.4g} {tag:>10}")
+        lines.append(f"  {label:<36} {unit:<9} {prior:10.4g} {est:11.4g} {sig:11.4g} {tag:>10}")
+    for (name, unit, prior), vals in pooled.items():
+        v = np.array([(e, s) for e, s, _ in vals])
+        rms_e, rms_s = np.sqrt((v ** 2).mean(axis=0))
+        n_obs = sum(o for _, _, o in vals)
+        label = f"{name} (rms of {len(vals)} runs)"
+        lines.append(f"  {label:<36} {unit:<9} {prior:10.4g} {rms_e:11.4g} {rms_s:11.4g} {f'{n_obs}/{len(vals)}':>10}")
     return lines
 
 

@@ -1,0 +1,325 @@
+"""identify: the error sources estimated from runs made from the model.
+
+Synthetic runs come from the linear model itself (:func:`synthetic_values`):
+the 29 raw constants injected (drawn from the scenario's σ, so that the
+posterior is exactly Gaussian around them), the Markov part sampled with
+the exact discrete noise of each step and a white measurement noise.
+Statistical assertions use fixed seeds; each states its false-alarm rate
+(the probability that a correct implementation fails with a fresh seed).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from micron_cov import load_scenario
+from micron_cov.analysis import identify as idn
+from micron_cov.cli import main
+from micron_cov.frames import euler_to_dcm
+from micron_cov.io.identify_files import run_attitude, scenario_of_run
+from micron_cov.io.run_file import RunRecord, read_run, write_run
+from micron_cov.sources import markov_sources
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
+STATES = ("dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
+HOURS = 6.0
+G = 9.80665
+
+
+@pytest.fixture(scope="module")
+def lab():
+    return load_scenario(LAB)
+
+
+def level_run(scenario, heading_deg=0.0, hours=HOURS, states=STATES):
+    """The RunModel of a level-case run at a heading, sampled every 60 s."""
+    sc = idn.run_scenario(scenario, hours * 3600.0, 60.0, C_ML=euler_to_dcm(0.0, 0.0, np.radians(heading_deg)))
+    return idn.run_model(sc, sc.output_times(), states, name=f"h{heading_deg:g}")
+
+
+def information_of(rms):
+    """The identification of runs from their models alone (zero data: only J matters)."""
+    rows = []
+    for rm in rms:
+        a, w = idn.whiten(rm, np.zeros(rm.d.shape[:2]), idn.measurement_variances(rm.states))
+        rows.append((a, w, rm.name))
+    return idn.solve(rows, rms[0].prior)
+
+
+def binomial_band(n, p, false_alarm):
+    """Two-sided band of a binomial count with the given false-alarm rate."""
+    from scipy.stats import binom
+
+    return binom.ppf(0.5 * false_alarm, n, p), binom.isf(0.5 * false_alarm, n, p)
+
+
+# --- recovery within the reported σ ---------------------------------------------------------
+
+@pytest.mark.slow
+def test_observable_sources_recovered_within_their_sigma_68_percent_of_the_time(lab):
+    """Over 300 seeds each observable source lies within its posterior 1σ about 68.27 % of the time.
+
+    Two level runs at headings 0° and 90°: the instrument constants shared, each run with its own
+    initial errors. The injected constants are drawn from the prior, so ``(r̂ − r)/σ`` is exactly
+    N(0, 1) for every parameter when the estimate and σ are right. Per parameter the count inside
+    1σ is binomial; the band has a family-wise false-alarm rate of 1e-3 over the parameters
+    (Bonferroni). A σ off by 20 % moves the coverage to 58 % or 76 % and fails.
+    """
+    rms = [level_run(lab, 0.0), level_run(lab, 90.0)]
+    seeds, rng = 300, np.random.default_rng(20261216)
+    columns, names, source, run = idn.parameter_layout([rm.name for rm in rms])
+    truth = np.zeros((len(names), seeds))
+    shared = rms[0].prior[:, None] * rng.standard_normal((29, seeds))
+    rows = []
+    for rm, col in zip(rms, columns):
+        r_true = shared.copy()
+        r_true[idn.PER_RUN] = rm.prior[idn.PER_RUN, None] * rng.standard_normal((idn.PER_RUN.size, seeds))
+        truth[col] = r_true
+        r_var = idn.measurement_variances(rm.states)
+        y = idn.synthetic_values(rm, r_true, r_var, rng)
+        rows.append(idn.whiten(rm, y, r_var))
+    hits, z_all, chi2 = None, [], []
+    for k in range(seeds):
+        res = idn.solve([(a, w[:, k], rm.name) for (a, w), rm in zip(rows, rms)], rms[0].prior)
+        obs = res.observable
+        z = (res.estimate - truth[:, k])[obs] / res.sigma[obs]
+        hits = (np.abs(z) <= 1.0).astype(int) if hits is None else hits + (np.abs(z) <= 1.0)
+        z_all.append(z)
+        chi2.append(res.chi2)
+    assert res.names == names and obs.sum() >= 20
+    lo, hi = binomial_band(seeds, 0.6827, 1e-3 / obs.sum())
+    assert np.all((hits >= lo) & (hits <= hi)), (hits, lo, hi)
+    # pooled: the mean square of the normalised errors is 1 (sources correlated: a loose 4-sigma band)
+    z_all = np.array(z_all)
+    assert abs((z_all ** 2).mean() - 1.0) < 4.0 * np.sqrt(2.0 / seeds), (z_all ** 2).mean()
+    # the chi-square of runs that follow the model: mean = dof within 4 standard errors (false alarm 6e-5)
+    dof = res.dof
+    assert abs(np.mean(chi2) - dof) < 4.0 * np.sqrt(2.0 * dof / seeds), (np.mean(chi2), dof)
+
+
+def test_estimates_recover_injected_constants_of_one_draw(lab):
+    """One draw: every observable constant within 4 posterior σ (false alarm about 6e-5 per source)."""
+    rm = level_run(lab, 0.0)
+    rng = np.random.default_rng(7)
+    r = rm.prior * rng.standard_normal(29)
+    r_var = idn.measurement_variances(rm.states)
+    a, w = idn.whiten(rm, idn.synthetic_values(rm, r, r_var, rng), r_var)
+    res = idn.solve([(a, w, "run")], rm.prior)
+    obs = res.observable
+    assert np.all(np.abs(res.estimate - r)[obs] <= 4.0 * res.sigma[obs])
+    assert np.all(res.sigma <= rm.prior * (1 + 1e-9))  # data never widen the prior
+    assert res.explained()
+
+
+# --- what the runs cannot separate ----------------------------------------------------------
+
+def test_at_rest_north_bias_and_east_tilt_are_the_unseparated_pair(lab):
+    """At rest ``δv̇_N = g ψ_E + ∇_N``: the combination ∇_N = −g ψ_E is what the Gramian leaves unresolved.
+
+    In prior units its information is below the threshold and it lies in the span of the reported
+    combinations, while the opposite combination ∇_N = +g ψ_E is determined a hundred times better.
+    """
+    res = information_of([level_run(lab, 0.0)])
+    jt = res.prior[:, None] * res.information * res.prior[None, :]
+    i, j = res.names.index("initial.psi.E"), res.names.index("accelerometer.bias.x")  # level case: x is north
+
+    def unit(sign):
+        d = np.zeros(29)
+        d[i], d[j] = 1.0, sign * G
+        u = d / np.where(res.prior > 0, res.prior, 1.0)
+        return u / np.linalg.norm(u)
+
+    pair, other = unit(-1.0), unit(+1.0)
+    assert pair @ jt @ pair < res.threshold
+    assert other @ jt @ other > 100 * res.threshold
+    unresolved = np.array([v for v, lam in zip(res.eigenvectors.T, res.eigenvalues) if lam < res.threshold]).T
+    assert len(res.combinations()) == unresolved.shape[1]
+    assert np.linalg.norm(unresolved.T @ pair) > 0.99
+    assert abs(res.correlation[i, j]) > 0.2  # the posterior ties the two
+
+
+def test_runs_at_several_attitudes_separate_more(lab):
+    """Runs at more headings: the shared constants' σ no larger, drifts and biases smaller, fewer unresolved.
+
+    Each run has its own initial errors, so more runs add parameters, yet the number of
+    combinations left unresolved falls (14 → 12 → 11 for 1, 2 and 4 headings).
+    """
+    sets = [information_of([level_run(lab, h) for h in hs]) for hs in ((0.0,), (0.0, 90.0), (0.0, 90.0, 180.0, 270.0))]
+    shared = [np.flatnonzero(r.run == -1) for r in sets]
+    for before, after, sb, sa in zip(sets, sets[1:], shared, shared[1:]):
+        by_name = {before.names[i]: before.sigma[i] for i in sb}
+        for i in sa:
+            assert after.sigma[i] <= by_name[after.names[i]] * (1 + 1e-9), after.names[i]
+        assert len(after.combinations()) < len(before.combinations())
+    for name in ("accelerometer.bias.y", "mesg1.bias_drift.x", "mesg1.bias_drift.z"):
+        one, four = (r.sigma[r.names.index(name)] for r in (sets[0], sets[2]))
+        assert four < 0.8 * one, name
+
+
+def test_attitude_event_in_one_run_separates_more(lab):
+    """The heading change of lab_anaheim_heading_change within one 12-hr run: fewer unresolved combinations,
+    the accelerometer bias and the east tilt better separated than in the run without it."""
+    turned = load_scenario(ROOT / "scenarios" / "lab_anaheim_heading_change.yaml")
+    plain = idn.run_scenario(lab, 12 * 3600.0, 60.0)
+    event = idn.run_scenario(turned, 12 * 3600.0, 60.0)
+    assert len(event.events) == 1 and not plain.events
+    a = information_of([idn.run_model(plain, plain.output_times(), STATES)])
+    b = information_of([idn.run_model(event, event.output_times(), STATES)])
+    assert len(b.combinations()) < len(a.combinations())
+    for name in ("accelerometer.bias.x", "accelerometer.scale_factor.z", "initial.psi.E"):
+        k = a.names.index(name)
+        assert b.sigma[k] < 0.9 * a.sigma[k], name
+
+
+# --- the chi-square test and the smoother ---------------------------------------------------
+
+def test_chi_square_reports_a_run_the_model_cannot_explain(lab):
+    """A velocity error the model has no source for (a 0.05 ft/s sinusoid of 3 hr period) fails the test."""
+    rm = level_run(lab, 0.0)
+    rng = np.random.default_rng(3)
+    r_var = idn.measurement_variances(rm.states)
+    y = idn.synthetic_values(rm, rm.prior * rng.standard_normal(29), r_var, rng)
+    a, w = idn.whiten(rm, y, r_var)
+    assert idn.solve([(a, w, "good")], rm.prior).explained()
+    bad = y.copy()
+    bad[:, 0] += 0.05 * 0.3048 * np.sin(2 * np.pi * rm.times / 10800.0)
+    a, w = idn.whiten(rm, bad, r_var)
+    res = idn.solve([(a, w, "bad")], rm.prior)
+    assert not res.explained()
+    assert res.p_value() < 1e-6
+
+
+def test_smoother_follows_the_markov_sources(lab):
+    """Over 40 seeds the RTS smoother's errors on the sampled Markov sources, in its own σ, have unit RMS.
+
+    The band (±20 %) is about five standard errors of a mean square of 40 × 361 correlated samples.
+    """
+    rm = level_run(lab, 0.0)
+    seeds, rng = 40, np.random.default_rng(11)
+    r = rm.prior[:, None] * rng.standard_normal((29, seeds))
+    r_var = idn.measurement_variances(rm.states)
+    y, truth = idn.synthetic_values(rm, r, r_var, rng, with_markov=True)
+    _, _, hist = idn.whiten(rm, y, r_var, keep=True)
+    mean, sigma = idn.smooth_history(rm, hist, np.vstack([-r, np.eye(seeds)]))
+    z = (mean - truth) / sigma[:, :, None]
+    assert np.all(np.abs(np.sqrt((z ** 2).mean(axis=(0, 2))) - 1.0) < 0.2)
+    one, one_sigma = idn.smooth_markov(rm, y[:, :, 0], r_var, r[:, 0])
+    assert np.allclose(one, mean[:, :, 0], rtol=1e-9, atol=1e-12 * np.abs(mean).max())
+    assert np.allclose(one_sigma, sigma)
+    prior = np.array([s.sigma for s in markov_sources(lab)])
+    assert np.all(sigma[-1] < prior)  # the runs resolve every Markov source somewhat
+
+
+def test_identified_level_is_rms_given_the_runs(lab):
+    """The identified σ is √(estimate² + posterior σ²), at most √(estimate² + prior σ²)."""
+    res = information_of([level_run(lab, 0.0)])
+    res.estimate[:] = np.linspace(0, 1, 29) * res.prior
+    level = idn.identified_sigma(res)
+    assert np.allclose(level, np.hypot(res.estimate, res.sigma))
+    assert np.all(level <= np.hypot(res.estimate, res.prior) * (1 + 1e-12))
+
+
+def test_run_off_the_grid_is_named(lab):
+    sc = idn.run_scenario(lab, 3600.0, 60.0)
+    times = sc.output_times().copy()
+    times[5] += 7.0
+    with pytest.raises(idn.ScenarioError, match=r"run: row 6"):
+        idn.run_model(sc, times, STATES)
+
+
+# --- run-file metadata ------------------------------------------------------------------------
+
+def test_run_attitude_text():
+    assert np.allclose(run_attitude("level", "f"), np.eye(3))
+    assert np.allclose(run_attitude("heading 90 deg", "f"), euler_to_dcm(0, 0, np.pi / 2))
+    assert np.allclose(run_attitude("roll 1 deg pitch 2 deg heading 30 deg", "f"),
+                       euler_to_dcm(*np.radians([1, 2, 30])))
+    for bad in ("north up", "heading 90", "heading 90 deg heading 10 deg", "heading 90 deg and more"):
+        with pytest.raises(idn.ScenarioError, match="attitude"):
+            run_attitude(bad, "f")
+
+
+def test_scenario_of_run_takes_site_attitude_and_duration(lab):
+    times = np.arange(0.0, 7201.0, 120.0)
+    rec = RunRecord("r", times, ("dr_N",), np.zeros((times.size, 1)),
+                    {"latitude": np.radians(45.0), "attitude": "heading 90 deg", "duration": 7200.0})
+    sc = scenario_of_run(lab, rec)
+    assert sc.duration == 7200.0 and sc.output_step == 120.0
+    assert np.isclose(sc.latitude, np.radians(45.0))
+    assert np.allclose(sc.C_ML, euler_to_dcm(0, 0, np.pi / 2))
+    assert sc.errors["accelerometer.bias"][0] == lab.errors["accelerometer.bias"][0]
+
+
+# --- the command ------------------------------------------------------------------------------
+
+def write_runs(directory, scenario, headings, seed=5, hours=2.0):
+    rng = np.random.default_rng(seed)
+    r = None
+    paths = []
+    for h in headings:
+        rm = level_run(scenario, h, hours)
+        r = rm.prior * rng.standard_normal(29) if r is None else r
+        y = idn.synthetic_values(rm, r, idn.measurement_variances(rm.states), rng)
+        meta = {"type": "lab_stationary", "attitude": f"heading {h:g} deg", "duration": hours * 3600.0}
+        path = Path(directory) / f"run_{h:03.0f}.csv"
+        write_run(path, RunRecord(path.stem, rm.times, rm.states, y, meta), units={"t": "hr", "dr": "ft", "dv": "ft/s"})
+        paths.append(str(path))
+    return paths
+
+
+def test_cli_writes_estimates_and_an_identified_scenario_propagate_runs(lab, tmp_path):
+    runs = write_runs(tmp_path, lab, (0.0, 90.0))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(LAB), *runs, "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "chi-square:" in res.output and "the model explains the runs" in res.output
+    assert "combinations the runs cannot separate" in res.output
+    for name in ("estimates.csv", "correlations.csv", "summary.json", "identified.yaml"):
+        assert (out / name).is_file()
+    lines = (out / "estimates.csv").read_text().splitlines()
+    assert lines[0] == "source,run,kind,unit,prior_sigma,estimate,posterior_sigma,rms_given_runs,observable"
+    assert len(lines) == 1 + 20 + 2 * 9 + 6  # shared constants, each run's initial errors, Markov sources
+    corr = np.loadtxt(out / "correlations.csv", delimiter=",", skiprows=1, usecols=range(1, 39))
+    assert np.allclose(np.diag(corr)[np.diag(corr) != 0], 1.0) and np.allclose(corr, corr.T)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["chi2"]["dof"] == 2 * 121 * 6 and summary["chi2"]["explained"]
+    ident = load_scenario(out / "identified.yaml")
+    est = [row.split(",") for row in lines[1:]]
+    bias = next(r for r in est if r[0] == "accelerometer.bias.y")
+    assert np.isclose(ident.errors["accelerometer.bias"][1] / 9.80665e-6, float(bias[7]), rtol=1e-9)
+    pos = [float(r[7]) for r in est if r[0] == "initial.position.N"]  # one per run: pooled as an RMS
+    assert len(pos) == 2
+    assert np.isclose(ident.errors["initial.position"][0] / 0.3048, np.sqrt(np.mean(np.square(pos))), rtol=1e-9)
+    prop = CliRunner().invoke(main, ["propagate", str(out / "identified.yaml"), "-o", str(tmp_path / "p")])
+    assert prop.exit_code == 0, prop.output
+    assert (tmp_path / "p" / "rms.csv").is_file()
+
+
+def test_cli_bad_run_is_one_line_and_writes_nothing(lab, tmp_path):
+    runs = write_runs(tmp_path, lab, (0.0,))
+    text = Path(runs[0]).read_text().replace("# attitude: heading 0 deg", "# attitude: sideways")
+    bad = tmp_path / "bad.csv"
+    bad.write_text(text)
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(LAB), str(bad), "-o", str(out)])
+    assert res.exit_code == 2
+    assert "bad: attitude" in res.output and "Traceback" not in res.output
+    assert not out.exists()
+    res = CliRunner().invoke(main, ["identify", str(LAB), runs[0], "--noise", "dr=-1 ft", "-o", str(out)])
+    assert res.exit_code == 2 and "--noise dr" in res.output
+    assert not out.exists()
+
+
+def test_written_run_reads_back_on_the_grid(lab, tmp_path):
+    """A run written in hours (12 digits) still lands on the 60 s grid."""
+    path = write_runs(tmp_path, lab, (0.0,), hours=12.0)[0]
+    rec = read_run(path)
+    sc = scenario_of_run(lab, rec)
+    rm = idn.run_model(sc, rec.times, rec.states)
+    assert rm.d.shape == (721, 6, 29)
