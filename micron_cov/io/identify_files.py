@@ -328,7 +328,7 @@ def write_identified_scenario(path, scenario, result):
             f"# every sigma is sqrt(estimate^2 + posterior sigma^2) (a Markov source: of its smoothed history)\n")
     with open(path, "w") as fh:
         fh.write(head)
-        yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None, allow_unicode=True)
+        yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None, allow_unicode=True, width=1000)
 
 
 def estimate_lines(result, per_run_limit=2):
