@@ -323,3 +323,16 @@ def test_written_run_reads_back_on_the_grid(lab, tmp_path):
     sc = scenario_of_run(lab, rec)
     rm = idn.run_model(sc, rec.times, rec.states)
     assert rm.d.shape == (721, 6, 29)
+
+
+def test_cli_refuses_a_moving_scenario_and_a_run_off_the_grid(lab, tmp_path):
+    runs = write_runs(tmp_path, lab, (0.0,))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(ROOT / "scenarios" / "flight_4h.yaml"), runs[0], "-o", str(out)])
+    assert res.exit_code == 2 and "trajectory" in res.output and not out.exists()
+    rec = read_run(runs[0])
+    shifted = RunRecord("shifted", rec.times + 30.0, rec.states, rec.values, dict(rec.meta, duration=rec.times[-1] + 30.0))
+    write_run(tmp_path / "shifted.csv", shifted)
+    res = CliRunner().invoke(main, ["identify", str(LAB), str(tmp_path / "shifted.csv"), "-o", str(out)])
+    assert res.exit_code == 2 and "shifted: row" in res.output and "grid" in res.output
+    assert not out.exists()
