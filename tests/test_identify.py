@@ -336,3 +336,52 @@ def test_cli_refuses_a_moving_scenario_and_a_run_off_the_grid(lab, tmp_path):
     res = CliRunner().invoke(main, ["identify", str(LAB), str(tmp_path / "shifted.csv"), "-o", str(out)])
     assert res.exit_code == 2 and "shifted: row" in res.output and "grid" in res.output
     assert not out.exists()
+
+
+def test_filter_whitening_is_exact_generalised_least_squares(lab):
+    """On a 1-hr run with an attitude event the estimate, covariance and χ² equal those of the dense
+    generalised least squares with the Markov covariance of every pair of times formed explicitly."""
+    turned = load_scenario(ROOT / "scenarios" / "lab_anaheim_heading_change.yaml")
+    doc = dict(turned.document, events=[dict(turned.document["events"][0], at="30 min")])
+    from micron_cov.io.scenario import scenario_from_dict
+
+    sc = idn.run_scenario(scenario_from_dict(doc), 3600.0, 120.0)
+    rm = idn.run_model(sc, sc.output_times(), STATES)
+    r_var = idn.measurement_variances(rm.states)
+    rng = np.random.default_rng(2)
+    y = idn.synthetic_values(rm, rm.prior * rng.standard_normal(29), r_var, rng)
+    # the Markov part's covariance at each measurement and the transitions between measurements
+    s = rm.c.shape[1]
+    p, acc, cov_at, trans = rm.m0.copy(), np.eye(s), [], []
+    for item in rm.steps:
+        if item[0] == "measure":
+            cov_at.append(p.copy())
+            trans.append(acc)
+            acc = np.eye(s)
+        else:
+            p = item[1] @ p @ item[1].T + (item[2] if item[0] == "step" else 0.0)
+            acc = item[1] @ acc
+    n_t, m = y.shape
+    sigma = np.zeros((n_t * m, n_t * m))
+    for i in range(n_t):
+        phi = np.eye(s)
+        for j in range(i, n_t):
+            if j > i:
+                phi = trans[j] @ phi
+            block = rm.c @ phi @ cov_at[i] @ rm.c.T
+            sigma[j * m:(j + 1) * m, i * m:(i + 1) * m] = block
+            sigma[i * m:(i + 1) * m, j * m:(j + 1) * m] = block.T
+    sigma += np.diag(np.tile(r_var, n_t))
+    d = rm.d.reshape(n_t * m, 29)
+    yv = y.reshape(-1)
+    p_raw = np.diag(rm.prior ** 2)
+    info = np.linalg.inv(p_raw) + d.T @ np.linalg.solve(sigma, d)
+    r_dense = np.linalg.solve(info, d.T @ np.linalg.solve(sigma, yv))
+    chi2_dense = yv @ np.linalg.solve(sigma + d @ p_raw @ d.T, yv)
+    a, w = idn.whiten(rm, y, r_var)
+    res = idn.solve([(a, w, "run")], rm.prior)
+    assert np.allclose(res.estimate / rm.prior, r_dense / rm.prior, rtol=0, atol=1e-7)
+    cov_dense = np.linalg.inv(info)
+    assert np.allclose(res.covariance / np.outer(rm.prior, rm.prior), cov_dense / np.outer(rm.prior, rm.prior),
+                       rtol=0, atol=1e-7)
+    assert np.isclose(res.chi2, chi2_dense, rtol=1e-8)
