@@ -53,3 +53,4 @@ from . import align as _align  # noqa: E402,F401
 from . import evaluate as _evaluate  # noqa: E402,F401
 from . import predict as _predict  # noqa: E402,F401
 from . import filter as _filter  # noqa: E402,F401
+from . import identify as _identify  # noqa: E402,F401
