@@ -409,14 +409,17 @@ def read_runs(paths):
 
 
 def _meta_text(key, value):
-    """A metadata value as written: text as is, quantities in deg, hr or arcmin with 12 digits."""
+    """A metadata value as written: text as is, quantities in deg, hr (s where hours are inexact) or arcmin, 12 digits."""
     kind = META_KEYS[key]
     if kind == "text":
         return str(value)
     from ..units import display_factor
 
     unit = {"angle": "deg", "time": "hr"}[kind] if key != "initial_azimuth_error" else "arcmin"
-    return f"{float(value) / display_factor(unit):.12g} {unit}"
+    text = f"{float(value) / display_factor(unit):.12g}"
+    if kind == "time" and float(text) * display_factor(unit) != float(value):
+        unit, text = "s", f"{float(value):.12g}"  # a duration that hours do not hold exactly (7230 s)
+    return f"{text} {unit}"
 
 
 def write_run(path, record, units=None):
