@@ -18,7 +18,8 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.linalg.lapack import dgebal
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "reachability", "psd_factor", "stiff_halvings"]
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "lyapunov_residual", "reachability",
+           "psd_factor", "stiff_halvings"]
 
 #: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
 #: Its ``expm(−F Δt)`` block grows as e^{|λ| Δt}, and ``Q_k = Φ E₁₂`` cancels that
@@ -91,6 +92,69 @@ def _balance(m):
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
     return balanced, scale
+
+
+#: Taylor degree of :func:`stacked_phi1` and the largest balanced 1-norm it takes unscaled:
+#: the remainder Σ_{k>14} 0.5^k/(k+1)! is 1.5e-18, below the unit round-off.
+PHI1_DEGREE, PHI1_NORM = 14, 0.5
+
+
+def stacked_phi1(stack):
+    """``e^A`` and ``φ₁(A) = Σ_k A^k/(k+1)! = ∫₀¹ e^{As} ds`` of a stack of matrices, the stack at once.
+
+    One diagonal balancing (powers of two, :func:`_balance` of ``Σ|A_j|``) serves the stack;
+    φ₁ of the balanced matrices scaled by ``2^-s`` (largest 1-norm ≤ :data:`PHI1_NORM`) is
+    their Taylor polynomial of degree :data:`PHI1_DEGREE` (Paterson–Stockmeyer, six
+    products), ``e^A = I + A φ₁(A)``, and each of the s doublings is
+    ``φ₁(2A) = φ₁(A) (e^A + I)/2``, ``e^{2A} = (e^A)²``. φ₁ gives the response to a
+    constant input over a step: ``expm([[A, B], [0, 0]]) = [[e^A, φ₁(A) B], [0, I]]``.
+
+    Parameters
+    ----------
+    stack : ndarray, shape (k, n, n)
+        Matrices (their entries multiplied by the step, dimensionless).
+
+    Returns
+    -------
+    expA : ndarray, shape (k, n, n)
+        ``e^A`` of each.
+    phi1 : ndarray, shape (k, n, n)
+        ``φ₁(A)`` of each.
+    """
+    a = np.asarray(stack, float)
+    eye = np.eye(a.shape[-1])
+    total = np.sum(np.abs(a), axis=0)
+    if not np.any(total):
+        ones = np.broadcast_to(eye, a.shape).copy()
+        return ones, ones.copy()
+    scale = _balance(total)[1]
+    ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ A T entry by entry, exactly
+    b = a * ratio
+    norm = float(np.max(np.sum(np.abs(b), axis=-2)))
+    s = 0 if norm <= PHI1_NORM else int(np.ceil(np.log2(norm / PHI1_NORM)))
+    b *= 2.0 ** -s
+    factorial = np.cumprod(np.arange(1.0, PHI1_DEGREE + 2.0))
+    phi = _polynomial(b, 1.0 / factorial)  # coefficients 1/(k+1)!
+    e = eye + b @ phi
+    for _ in range(s):
+        phi = 0.5 * (phi + phi @ e)
+        e = e @ e
+    back = ratio.T
+    return e * back, phi * back
+
+
+def _polynomial(a, c):
+    """``Σ_k c_k A^k`` of a stack A by Paterson–Stockmeyer (about 2√deg products)."""
+    d = len(c) - 1
+    p = max(1, int(round(np.sqrt(d))))
+    powers = [np.broadcast_to(np.eye(a.shape[-1]), a.shape), a]
+    while len(powers) <= p:
+        powers.append(powers[-1] @ a)
+    r = d // p
+    x = sum(c[r * p + j] * powers[j] for j in range(d - r * p + 1))
+    for i in range(r - 1, -1, -1):
+        x = sum(c[i * p + j] * powers[j] for j in range(p)) + powers[p] @ x
+    return x
 
 
 def transition_matrix(F, dt):

@@ -45,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
-from ..discretisation import balanced_expm, reachability
+from ..discretisation import balanced_expm, reachability, stacked_phi1
 from ..frames import earth_rotation
 from .navigation import (
     NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
@@ -60,7 +60,7 @@ from ..states import (
 )
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
-           "magnus_generator", "magnus_transitions", "common_balanced_expm", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
+           "magnus_generator", "magnus_transitions", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
            "SPIN_STEP"]
 
 N_STATES = 35
@@ -79,12 +79,12 @@ _C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
 _BATCH = 128  # Magnus substeps whose F(t) is built at once (their stacks, ~1.3 MB, stay in cache)
 #: Longest interval of the spin-axis grid [s] (:class:`SpinAxes`).
 SPIN_STEP = 2.0
-#: The Markov states, whose rows of F are their decay alone (diagonal).
-_MARKOV = np.r_[np.arange(EX_ACC_RANDOM.start, EX_ACC_RANDOM.stop), np.arange(EX_DRIFT_RANDOM.start, EX_DRIFT_RANDOM.stop)]
-#: The states whose rows of F are not zero: navigation errors and Markov states.
-_DRIVEN = np.r_[np.arange(N_NAV), _MARKOV]
-#: The raw constants (zero rows of F).
-_CONSTANT = np.setdiff1d(np.arange(N_STATES), _DRIVEN)
+#: The Markov states (contiguous, after the raw constants), whose rows of F are their decay alone.
+_MARKOV = slice(EX_ACC_RANDOM.start, EX_DRIFT_RANDOM.stop)
+#: The raw constants (zero rows of F), between the navigation and the Markov states.
+_CONSTANT = slice(N_NAV, EX_ACC_RANDOM.start)
+#: The states whose rows of F are not zero: navigation errors and Markov states (the noise reaches no others).
+DRIVEN = np.r_[np.arange(N_NAV), np.arange(_MARKOV.start, _MARKOV.stop)]
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):
@@ -383,8 +383,10 @@ class MovingStep:
         hs = h[piece][:, None, None]
         fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
         a1, a2 = fs[:piece.size], fs[piece.size:]
-        phis = magnus_transitions(a1, a2, hs)
         noise = None if self.qc is None else self._noise(a1, a2, hs)
+        # Van Loan's exponential holds Φ on the noise subspace; when that is every driven state, it is Φ_d
+        shared = noise is not None and np.array_equal(self.idx, DRIVEN)
+        phis = magnus_transitions(a1, a2, hs, noise[0] if shared else None)
         for i in range(piece.size):
             step = out[owner[piece[i]]]
             step[0] = phis[i] @ step[0]
@@ -413,19 +415,19 @@ class MovingStep:
         return phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2)
 
 
-def magnus_transitions(a1, a2, h):
-    """``expm(Ω)`` of the exact model's Magnus exponents, from their one non-trivial block.
+def magnus_transitions(a1, a2, h, driven=None):
+    """``expm(Ω)`` of the exact model's Magnus exponents, from their one non-trivial block row.
 
     F has nine navigation rows, diagonal Markov rows (decay −β) and zero rows (the raw
     constants), so Ω has the same pattern: ``Ω = [[Ω_nn, Ω_nm, Ω_nc], [0, Λ, 0], [0, 0, 0]]``
     (n navigation, m Markov, c constant states; Λ = h/2 diag(d1 + d2), the commutator's Markov
     and constant rows being zero). Its exponential is exactly
 
-        Φ = [[e^{Ω_nn}, X, φ₁(Ω_nn) Ω_nc], [0, e^Λ, 0], [0, 0, I]],
+        Φ = [[Φ_d, φ₁(Ω_nn) Ω_nc], [0, I]],   Φ_d = expm([[Ω_nn, Ω_nm], [0, Λ]]),
 
-    ``φ₁(A) = Σ A^k/(k+1)!``, and ``[e^{Ω_nn}, X, φ₁(Ω_nn)]`` is the top block row of one
-    exponential of order 2n + m = 24 (instead of 35):
-    ``expm([[Ω_nn, Ω_nm, I], [0, Λ, 0], [0, 0, 0]])``.
+    ``φ₁(A) = Σ A^k/(k+1)!`` (:func:`~micron_cov.discretisation.stacked_phi1`): the 35 × 35
+    exponential is one of order 15 (Φ_d, on the navigation and Markov states, which Van Loan's
+    exponential of the noise already holds) and a φ₁ of order 9.
 
     Parameters
     ----------
@@ -433,32 +435,37 @@ def magnus_transitions(a1, a2, h):
         F of the exact model at the two Gauss–Legendre points of each substep [1/s].
     h : ndarray, shape (k, 1, 1) [s]
         Substeps.
+    driven : ndarray, shape (k, 15, 15), optional
+        Φ_d of each substep when known (on :data:`DRIVEN`, in its order); default computed here.
 
     Returns
     -------
     ndarray, shape (k, 35, 35)
         Φ of each substep; the constant states' rows are exactly unit rows.
     """
-    n, m, k = N_NAV, _MARKOV.size, a1.shape[0]
+    n = N_NAV
     nav1, nav2 = a1[:, :n], a2[:, :n]
-    comm = nav1[:, :, _DRIVEN] @ a2[:, _DRIVEN]  # (A1 A2)[nav]: A2's zero rows add nothing
-    comm -= nav2[:, :, _DRIVEN] @ a1[:, _DRIVEN]
+    comm = nav1[:, :, :n] @ a2[:, :n]  # (A1 A2)[nav]: A2's zero rows add nothing, its Markov rows are diagonal
+    comm[:, :, _MARKOV] += nav1[:, :, _MARKOV] * np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2)[:, None, :]
+    comm -= nav2[:, :, :n] @ a1[:, :n]
+    comm[:, :, _MARKOV] -= nav2[:, :, _MARKOV] * np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)[:, None, :]
     omega = nav1 + nav2
     omega *= 0.5 * h
     omega -= (np.sqrt(3.0) / 12.0) * h * h * comm
-    lam = 0.5 * h[:, :, 0] * (a1[:, _MARKOV, _MARKOV] + a2[:, _MARKOV, _MARKOV])
-    z = np.zeros((k, 2 * n + m, 2 * n + m))
-    z[:, :n, :n] = omega[:, :, :n]
-    z[:, :n, n:n + m] = omega[:, :, _MARKOV]
-    z[:, :n, n + m:] = np.eye(n)
-    z[:, np.arange(n, n + m), np.arange(n, n + m)] = lam
-    e = common_balanced_expm(z)
     phi = np.zeros(a1.shape)
-    phi[:, _CONSTANT, _CONSTANT] = 1.0
-    phi[:, :n, :n] = e[:, :n, :n]
-    phi[:, :n, _MARKOV] = e[:, :n, n:n + m]
-    phi[:, :n, _CONSTANT] = e[:, :n, n + m:] @ omega[:, :, _CONSTANT]
-    phi[:, _MARKOV, _MARKOV] = np.exp(lam)
+    phi[:, _CONSTANT, _CONSTANT] = np.eye(_CONSTANT.stop - _CONSTANT.start)
+    if driven is None:
+        lam = 0.5 * h[:, :, 0] * (np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
+                                  + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2))
+        z = np.zeros((a1.shape[0], DRIVEN.size, DRIVEN.size))
+        z[:, :n, :n] = omega[:, :, :n]
+        z[:, :n, n:] = omega[:, :, _MARKOV]
+        z[:, np.arange(n, DRIVEN.size), np.arange(n, DRIVEN.size)] = lam
+        driven = common_balanced_expm(z)
+    phi[:, :n, :n] = driven[:, :n, :n]
+    phi[:, :n, _MARKOV] = driven[:, :n, n:]
+    phi[:, _MARKOV, _MARKOV] = driven[:, n:, n:]
+    phi[:, :n, _CONSTANT] = stacked_phi1(omega[:, :, :n])[1] @ omega[:, :, _CONSTANT]
     return phi
 
 
