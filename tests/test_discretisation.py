@@ -8,7 +8,9 @@ from filterpy.common import van_loan_discretization
 from scipy.linalg import expm, matrix_balance
 
 from conftest import make_scenario
-from micron_cov.discretisation import discrete_noise, lyapunov_residual, reachability, transition_matrix
+from micron_cov.discretisation import (
+    PHI1_NORM, discrete_noise, lyapunov_residual, reachability, stacked_phi1, transition_matrix,
+)
 from micron_cov.models.micron45 import Micron45
 from micron_cov.engine.factored import markov_noise, markov_variances
 from micron_cov.io.scenario import Constants
@@ -121,3 +123,30 @@ def test_zero_noise_gives_zero_qk_and_exact_phi():
     assert not np.any(qk)
     np.testing.assert_allclose(phi, [[np.cos(WS * 100), -WS * np.sin(WS * 100)],
                                      [np.sin(WS * 100) / WS, np.cos(WS * 100)]], rtol=1e-13, atol=1e-16)
+
+
+@pytest.mark.parametrize("size", [1e-3, 0.4, 3.0, 40.0])
+def test_stacked_phi1_is_the_block_of_the_augmented_exponential(size):
+    """e^A and φ₁(A) of a stack, unscaled and with doublings, against expm([[A, I], [0, 0]]) (badly scaled A)."""
+    rng = np.random.default_rng(3)
+    n = 9
+    d = 2.0 ** rng.integers(-20, 20, n)  # states whose units differ by 12 decades
+    a = rng.standard_normal((6, n, n)) * size / n
+    a = a * d[:, None] / d[None, :]
+    e, phi = stacked_phi1(a)
+    for k in range(a.shape[0]):
+        z = np.zeros((2 * n, 2 * n))
+        z[:n, :n], z[:n, n:] = a[k] / (d[:, None] / d[None, :]), np.eye(n)  # balanced by hand
+        ref = expm(z)
+        back = d[:, None] / d[None, :]
+        assert np.max(np.abs(e[k] / back - ref[:n, :n])) < 1e-13 * max(1.0, np.max(np.abs(ref)))
+        assert np.max(np.abs(phi[k] / back - ref[:n, n:])) < 1e-13 * max(1.0, np.max(np.abs(ref)))
+    norm = np.max(np.sum(np.abs(a / (d[:, None] / d[None, :])), axis=-2))
+    assert norm < PHI1_NORM if size < 0.01 else True  # the smallest stack is taken unscaled, the two largest
+    assert norm > 4 * PHI1_NORM if size > 1.0 else True  # by two or more doublings
+
+
+def test_stacked_phi1_of_zero_is_the_identity():
+    e, phi = stacked_phi1(np.zeros((2, 4, 4)))
+    assert np.array_equal(e, np.broadcast_to(np.eye(4), (2, 4, 4)))
+    assert np.array_equal(phi, e)

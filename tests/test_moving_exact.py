@@ -23,7 +23,9 @@ from micron_cov import sources as src
 from micron_cov.earth import earth_model, sphere, wgs84
 from micron_cov.engine.factored import markov_noise
 from micron_cov.engine.runner import Run
-from micron_cov.models.exact import TV_COLS, Exact, MovingStep
+from micron_cov.models.exact import (
+    DRIVEN, TV_COLS, Exact, MovingStep, common_balanced_expm, magnus_generator, magnus_transitions,
+)
 from micron_cov.models.navigation import gravity_gradient
 from micron_cov.trajectory import Segment, StartState, Trajectory, Turntable
 from micron_cov.validation.reference import REFERENCE_MOTIONS, ode_covariance
@@ -180,6 +182,61 @@ def test_substeps_follow_the_largest_rate():
     assert MovingStep(Exact(moving(flight))).substeps(100.0, 160.0) == 6
     # a step across a segment boundary is cut there
     assert MovingStep(Exact(moving(rolls))).pieces(0.5, 1.0) == [(0.5, 1.0), (1.0, 1.5)]
+
+
+def _extended_expm(m):
+    """expm of a balanced matrix in long double (scaling 2^-8, Taylor to degree 30, squaring)."""
+    x = np.asarray(m, np.longdouble) / 2**8
+    e, term = np.eye(m.shape[0], dtype=np.longdouble), np.eye(m.shape[0], dtype=np.longdouble)
+    for k in range(1, 31):
+        term = term @ x / k
+        e = e + term
+    for _ in range(8):
+        e = e @ e
+    return e
+
+
+@pytest.mark.parametrize("name", ["rolls", "flight"])
+def test_structured_transitions_are_the_exponential_of_the_magnus_exponent(name):
+    """Φ from the navigation-and-Markov block and φ₁ equals expm of the full 35 × 35 Magnus exponent.
+
+    F's rows outside :data:`DRIVEN` (the raw constants) are zero and its Markov rows diagonal, so the
+    structured Φ is exact; both ways of getting the block (Van Loan's noise exponential, or its own)
+    agree with an extended-precision exponential of the balanced exponent to 4e-16, as the 35 × 35
+    exponential does, and the constant states' rows are unit rows exactly.
+    """
+    from scipy.linalg.lapack import dgebal
+
+    motion = REFERENCE_MOTIONS[name]()
+    run = Run(dataclasses.replace(moving(motion), step=STEPS[name]))
+    model = run.model
+    h = np.full(6, 10.0 if name == "flight" else 0.02)
+    t = np.linspace(0.0, 0.9 * motion.duration, h.size)
+    a1, a2 = model.dynamics_at(t + (0.5 - np.sqrt(3) / 6) * h), model.dynamics_at(t + (0.5 + np.sqrt(3) / 6) * h)
+    others = np.setdiff1d(np.arange(35), DRIVEN)
+    markov = DRIVEN[9:]
+    assert not np.any(a1[:, others]) and not np.any(a2[:, others])
+    assert np.array_equal(a1[:, markov][:, :, markov], np.broadcast_to(np.diag(np.diagonal(a1[0][np.ix_(markov, markov)])), (6, 6, 6)))
+    assert not np.any(a1[:, markov][:, :, np.setdiff1d(np.arange(35), markov)])
+    hs = h[:, None, None]
+    omega = magnus_generator(a1, a2, hs)
+    block = common_balanced_expm(omega[:, DRIVEN][:, :, DRIVEN])  # what Van Loan's exponential holds
+    own, shared = magnus_transitions(a1, a2, hs), magnus_transitions(a1, a2, hs, block)
+    full = common_balanced_expm(omega)
+    scale = dgebal(np.array(np.sum(np.abs(omega), axis=0), order="F"), scale=1, permute=0)[3]
+    ratio = scale[None, :] / scale[:, None]
+    for k in range(h.size):
+        ref = _extended_expm(omega[k] * ratio)
+        for phi in (own[k], shared[k], full[k]):
+            assert np.max(np.abs(phi * ratio - ref)) < 4e-16
+        assert np.array_equal(own[k][others], np.eye(35)[others])
+        assert np.array_equal(shared[k][others], np.eye(35)[others])
+    # the steps with Markov noise take the block from Van Loan's exponential, those without compute it
+    qc = markov_noise(model.markov_map(None), run.mvar, run.beta)
+    assert np.array_equal(run.idx, DRIVEN)
+    with_noise = MovingStep(model, qc[np.ix_(run.idx, run.idx)], run.idx)(t[1], STEPS[name])[0]
+    without = MovingStep(model)(t[1], STEPS[name])[0]
+    assert np.max(np.abs((with_noise - without) * ratio)) < 1e-14
 
 
 # --------------------------------------------------------------------------------------------

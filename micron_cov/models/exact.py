@@ -83,6 +83,7 @@ SPIN_STEP = 2.0
 _MARKOV = slice(EX_ACC_RANDOM.start, EX_DRIFT_RANDOM.stop)
 #: The raw constants (zero rows of F), between the navigation and the Markov states.
 _CONSTANT = slice(N_NAV, EX_ACC_RANDOM.start)
+_UNIT_CONSTANTS = np.diag(np.isin(np.arange(N_STATES), np.arange(_CONSTANT.start, _CONSTANT.stop)).astype(float))
 #: The states whose rows of F are not zero: navigation errors and Markov states (the noise reaches no others).
 DRIVEN = np.r_[np.arange(N_NAV), np.arange(_MARKOV.start, _MARKOV.stop)]
 
@@ -452,8 +453,7 @@ def magnus_transitions(a1, a2, h, driven=None):
     omega = nav1 + nav2
     omega *= 0.5 * h
     omega -= (np.sqrt(3.0) / 12.0) * h * h * comm
-    phi = np.zeros(a1.shape)
-    phi[:, _CONSTANT, _CONSTANT] = np.eye(_CONSTANT.stop - _CONSTANT.start)
+    phi = np.broadcast_to(_UNIT_CONSTANTS, a1.shape).copy()
     if driven is None:
         lam = 0.5 * h[:, :, 0] * (np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
                                   + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2))
@@ -467,22 +467,6 @@ def magnus_transitions(a1, a2, h, driven=None):
     phi[:, _MARKOV, _MARKOV] = driven[:, n:, n:]
     phi[:, :n, _CONSTANT] = stacked_phi1(omega[:, :, :n])[1] @ omega[:, :, _CONSTANT]
     return phi
-
-
-def _row_sparse_generator(a1, a2, h):
-    """:func:`magnus_generator` with the commutator taken on the rows where A1 or A2 is non-zero.
-
-    F(t) of the exact model has zero rows (the raw constants): ``(A1 A2)[i] = Σ_j A1[i, j] A2[j]``
-    runs over the non-zero rows j of A2 only, and row i of the commutator is zero where both are.
-    """
-    rows = np.flatnonzero(np.any(a1, axis=(0, 2)) | np.any(a2, axis=(0, 2)))
-    x1, x2 = a1[:, rows], a2[:, rows]
-    comm = x1[:, :, rows] @ x2
-    comm -= x2[:, :, rows] @ x1
-    out = a1 + a2
-    out *= 0.5 * h
-    out[:, rows] -= (np.sqrt(3.0) / 12.0) * h * h * comm
-    return out
 
 
 def common_balanced_expm(stack):
