@@ -45,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
-from ..discretisation import balanced_expm, reachability, stacked_phi1
+from ..discretisation import balanced_expm, reachability, sliced_expm, stacked_phi1
 from ..frames import earth_rotation
 from .navigation import (
     NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
@@ -486,7 +486,6 @@ def common_balanced_expm(stack):
     ndarray, shape (k, n, n)
         Their exponentials.
     """
-    from scipy.linalg import expm
     from scipy.linalg.lapack import dgebal
 
     total = np.sum(np.abs(stack), axis=0)
@@ -496,7 +495,7 @@ def common_balanced_expm(stack):
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
     ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ Ω T and T E T⁻¹ entry by entry, exactly
-    e = expm(stack * ratio)
+    e = sliced_expm(stack * ratio)
     e *= ratio.T
     return e
 
