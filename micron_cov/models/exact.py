@@ -60,7 +60,7 @@ from ..states import (
 )
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
-           "magnus_generator", "magnus_transitions", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
+           "magnus_generator", "magnus_transitions", "magnus_blocks", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
            "SPIN_STEP"]
 
 N_STATES = 35
@@ -366,14 +366,14 @@ class MovingStep:
                 pieces.append(piece)
         pieces = np.array(pieces)
         counts = self._counts(pieces)
-        out = [[np.eye(N_STATES), None if self.qc is None else np.zeros_like(self.qc)] for _ in starts]
+        out = [[None, None, None] for _ in starts]  # (Φ_d, Φ_nc, Q_k) so far; None before the first substep
         lo = 0
         while lo < len(pieces):  # batches of about _BATCH substeps
             hi = lo + max(1, int(np.searchsorted(np.cumsum(counts[lo:]), _BATCH, side="right")))
             self._fold(pieces[lo:hi], counts[lo:hi], owner[lo:hi], out)
             lo = hi
         self.substeps_taken += int(np.sum(counts))
-        return [(phi, None if q is None else 0.5 * (q + q.T)) for phi, q in out]
+        return [(_assemble(driven, coupling), None if q is None else 0.5 * (q + q.T)) for driven, coupling, q in out]
 
     def _fold(self, pieces, counts, owner, out):
         """Magnus substeps of a batch of pieces, joined into their steps' Φ and Q_k."""
@@ -387,12 +387,18 @@ class MovingStep:
         noise = None if self.qc is None else self._noise(a1, a2, hs)
         # Van Loan's exponential holds Φ on the noise subspace; when that is every driven state, it is Φ_d
         shared = noise is not None and np.array_equal(self.idx, DRIVEN)
-        phis = magnus_transitions(a1, a2, hs, noise[0] if shared else None)
-        for i in range(piece.size):
-            step = out[owner[piece[i]]]
-            step[0] = phis[i] @ step[0]
-            if noise is not None:
-                step[1] = noise[0][i] @ step[1] @ noise[0][i].T + noise[1][i]
+        driven, coupling = magnus_blocks(a1, a2, hs, noise[0] if shared else None)
+        n = N_NAV
+        for i, p in enumerate(piece):  # [[D, C], [0, I]] products: D ← D_j D, C ← D_j[nav, nav] C + C_j
+            step = out[owner[p]]
+            if step[0] is None:
+                step[0], step[1] = driven[i].copy(), coupling[i].copy()
+            else:
+                step[1] = driven[i, :n, :n] @ step[1] + coupling[i]
+                step[0] = driven[i] @ step[0]
+            if noise is not None:  # Φ_j Q Φ_jᵀ + Q_j; the first substep's is Q_j itself (Φ 0 Φᵀ = 0 exactly)
+                phi_s = noise[0][i]
+                step[2] = noise[1][i].copy() if step[2] is None else phi_s @ step[2] @ phi_s.T + noise[1][i]
 
     def _noise(self, a1, a2, h):
         """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system.
@@ -428,7 +434,7 @@ def magnus_transitions(a1, a2, h, driven=None):
 
     ``φ₁(A) = Σ A^k/(k+1)!`` (:func:`~micron_cov.discretisation.stacked_phi1`): the 35 × 35
     exponential is one of order 15 (Φ_d, on the navigation and Markov states, which Van Loan's
-    exponential of the noise already holds) and a φ₁ of order 9.
+    exponential of the noise already holds) and a φ₁ of order 9 (:func:`magnus_blocks`).
 
     Parameters
     ----------
@@ -444,6 +450,33 @@ def magnus_transitions(a1, a2, h, driven=None):
     ndarray, shape (k, 35, 35)
         Φ of each substep; the constant states' rows are exactly unit rows.
     """
+    d, c = magnus_blocks(a1, a2, h, driven)
+    return np.array([_assemble(x, y) for x, y in zip(d, c)]).reshape(a1.shape)
+
+
+def magnus_blocks(a1, a2, h, driven=None):
+    """The two non-trivial blocks of :func:`magnus_transitions`: Φ_d and ``φ₁(Ω_nn) Ω_nc``.
+
+    Products of such transitions stay in the form ``[[D, C], [0, I]]`` (rows :data:`DRIVEN`
+    and the constants; C non-zero on the navigation rows only), so steps are joined block by
+    block: ``D ← D_j D``, ``C ← D_j[nav, nav] C + C_j``.
+
+    Parameters
+    ----------
+    a1, a2 : ndarray, shape (k, 35, 35)
+        F at the two Gauss–Legendre points of each substep [1/s].
+    h : ndarray, shape (k, 1, 1) [s]
+        Substeps.
+    driven : ndarray, shape (k, 15, 15), optional
+        Φ_d of each substep when known; default computed here.
+
+    Returns
+    -------
+    driven : ndarray, shape (k, 15, 15)
+        Φ on :data:`DRIVEN` (navigation errors, then the Markov states).
+    coupling : ndarray, shape (k, 9, 20)
+        Φ[navigation, raw constants].
+    """
     n = N_NAV
     nav1, nav2 = a1[:, :n], a2[:, :n]
     comm = nav1[:, :, :n] @ a2[:, :n]  # (A1 A2)[nav]: A2's zero rows add nothing, its Markov rows are diagonal
@@ -453,7 +486,6 @@ def magnus_transitions(a1, a2, h, driven=None):
     omega = nav1 + nav2
     omega *= 0.5 * h
     omega -= (np.sqrt(3.0) / 12.0) * h * h * comm
-    phi = np.broadcast_to(_UNIT_CONSTANTS, a1.shape).copy()
     if driven is None:
         lam = 0.5 * h[:, :, 0] * (np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
                                   + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2))
@@ -462,10 +494,14 @@ def magnus_transitions(a1, a2, h, driven=None):
         z[:, :n, n:] = omega[:, :, _MARKOV]
         z[:, np.arange(n, DRIVEN.size), np.arange(n, DRIVEN.size)] = lam
         driven = common_balanced_expm(z)
-    phi[:, :n, :n] = driven[:, :n, :n]
-    phi[:, :n, _MARKOV] = driven[:, :n, n:]
-    phi[:, _MARKOV, _MARKOV] = driven[:, n:, n:]
-    phi[:, :n, _CONSTANT] = stacked_phi1(omega[:, :, :n])[1] @ omega[:, :, _CONSTANT]
+    return driven, stacked_phi1(omega[:, :, :n])[1] @ omega[:, :, _CONSTANT]
+
+
+def _assemble(driven, coupling):
+    """The 35 × 35 Φ of :func:`magnus_transitions` from its two blocks."""
+    phi = _UNIT_CONSTANTS.copy()
+    phi[np.ix_(DRIVEN, DRIVEN)] = driven
+    phi[:N_NAV, _CONSTANT] = coupling
     return phi
 
 
