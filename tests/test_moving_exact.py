@@ -279,6 +279,29 @@ def test_second_order_agreement_with_the_strapdown_navigator(name):
 
 
 @pytest.mark.slow
+def test_first_order_residual_of_the_rocket_runs_is_the_propagation_substep(monkeypatch):
+    """Trajectory 4a: the accelerometer classes' halving ratios (3.82 bias, 3.86 scale factor in δv)
+    come from Φ x0's own Magnus substeps, not from the navigator or a term §7 lacks.
+
+    At the check's 1-s output steps the substeps of straight flight are the whole second, and
+    Φ x0 is 1.3e-8 of peak off an independent DOP853 solution of §7 (tests/test_strapdown.py);
+    the navigator's step halved leaves the ratios unchanged. With substeps 8× shorter (and at most
+    0.05 s) the residual is second order: every ratio is 4.00.
+    """
+    from test_shipped_trajectories import ACCELEROMETER
+    from test_shipped_trajectories import halving as shipped_halving
+
+    from micron_cov.models import exact
+
+    monkeypatch.setattr(exact, "MAGNUS_ANGLE", exact.MAGNUS_ANGLE / 8)
+    monkeypatch.setattr(exact, "MAGNUS_MAX_STEP", 0.05)
+    full, half, _ = shipped_halving("trajectory_4a")
+    rows = [list(SD_CLASSES).index(k) for k in ACCELEROMETER]
+    ratio = full[rows, 1:] / half[rows, 1:]
+    assert np.all(np.abs(ratio - 4.0) < 0.02), ratio
+
+
+@pytest.mark.slow
 def test_second_order_on_wgs84_with_the_normal_gravity_gradient():
     """The climb on WGS 84 (where §7's 2g/r would leave a first-order residual): every ratio 4.00."""
     classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
