@@ -18,7 +18,8 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.linalg.lapack import dgebal
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "lyapunov_residual", "reachability", "psd_factor", "stiff_halvings"]
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "sliced_expm", "lyapunov_residual", "reachability",
+           "psd_factor", "stiff_halvings"]
 
 #: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
 #: Its ``expm(−F Δt)`` block grows as e^{|λ| Δt}, and ``Q_k = Φ E₁₂`` cancels that
@@ -91,6 +92,133 @@ def _balance(m):
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
     return balanced, scale
+
+
+def sliced_expm(stack):
+    """:func:`scipy.linalg.expm` of every matrix of a stack, bit for bit, without its per-slice dispatch.
+
+    scipy's expm loops over a stack's slices in Python, spending about a third of a small
+    (30 × 30) slice's time on its own dispatch (bandwidth test, array conversions) around
+    the two compiled kernels of Al-Mohy & Higham's algorithm (degree and scaling choice; Padé
+    approximant). For a stack of full (not triangular) matrices this calls the same two
+    kernels on each slice and squares as expm does, so the result is expm's to the bit:
+    checked against expm once per process, and expm itself serves any stack with a
+    triangular or diagonal slice, a scipy without those kernels, or a failed check.
+
+    Parameters
+    ----------
+    stack : ndarray, shape (k, n, n)
+        Matrices (float64).
+
+    Returns
+    -------
+    ndarray, shape (k, n, n)
+        ``scipy.linalg.expm(stack)``.
+    """
+    a = np.ascontiguousarray(stack, dtype=float)
+    full = np.any(np.tril(a, -1), axis=(-2, -1)) & np.any(np.triu(a, 1), axis=(-2, -1))
+    if a.ndim != 3 or a.shape[-1] < 2 or not np.all(full) or not _kernels_agree(a[:1]):
+        return expm(a)
+    return _sliced(a, _EXPM_KERNELS[0])
+
+
+#: scipy's compiled expm kernels (pick_pade_structure, pade_UV_calc) and whether they reproduce expm.
+_EXPM_KERNELS = [None, None]
+
+
+def _kernels_agree(probe):
+    """Whether the kernels exist and give expm's bits on a probe stack (decided once per process)."""
+    if _EXPM_KERNELS[1] is None:
+        try:
+            from scipy.linalg._matfuncs_expm import pade_UV_calc, pick_pade_structure
+
+            _EXPM_KERNELS[0] = (pick_pade_structure, pade_UV_calc)
+            _EXPM_KERNELS[1] = all(np.array_equal(_sliced(x, _EXPM_KERNELS[0]), expm(x))
+                                   for x in (probe, probe * 64.0))  # without and with squaring
+        except Exception:  # noqa: BLE001 - any difference of scipy's internals: use expm
+            _EXPM_KERNELS[1] = False
+    return _EXPM_KERNELS[1]
+
+
+def _sliced(a, kernels):
+    """The loop of scipy.linalg.expm over full slices: degree and scaling, Padé, s squarings."""
+    pick, pade = kernels
+    out = np.empty_like(a)
+    work = np.empty((5,) + a.shape[1:])
+    for i in range(a.shape[0]):
+        work[0] = a[i]
+        m, s = pick(work)
+        if m < 0 or pade(work, m) != 0:
+            out[i] = expm(a[i])  # expm raises its own error
+            continue
+        e = work[0]
+        for _ in range(s):
+            e = e @ e
+        out[i] = e
+    return out
+
+
+#: Taylor degree of :func:`stacked_phi1` and the largest balanced 1-norm it takes unscaled:
+#: the remainder Σ_{k>14} 0.5^k/(k+1)! is 1.5e-18, below the unit round-off.
+PHI1_DEGREE, PHI1_NORM = 14, 0.5
+
+
+def stacked_phi1(stack):
+    """``e^A`` and ``φ₁(A) = Σ_k A^k/(k+1)! = ∫₀¹ e^{As} ds`` of a stack of matrices, the stack at once.
+
+    One diagonal balancing (powers of two, :func:`_balance` of ``Σ|A_j|``) serves the stack;
+    φ₁ of the balanced matrices scaled by ``2^-s`` (largest 1-norm ≤ :data:`PHI1_NORM`) is
+    their Taylor polynomial of degree :data:`PHI1_DEGREE` (Paterson–Stockmeyer, six
+    products), ``e^A = I + A φ₁(A)``, and each of the s doublings is
+    ``φ₁(2A) = φ₁(A) (e^A + I)/2``, ``e^{2A} = (e^A)²``. φ₁ gives the response to a
+    constant input over a step: ``expm([[A, B], [0, 0]]) = [[e^A, φ₁(A) B], [0, I]]``.
+
+    Parameters
+    ----------
+    stack : ndarray, shape (k, n, n)
+        Matrices (their entries multiplied by the step, dimensionless).
+
+    Returns
+    -------
+    expA : ndarray, shape (k, n, n)
+        ``e^A`` of each.
+    phi1 : ndarray, shape (k, n, n)
+        ``φ₁(A)`` of each.
+    """
+    a = np.asarray(stack, float)
+    eye = np.eye(a.shape[-1])
+    total = np.sum(np.abs(a), axis=0)
+    if not np.any(total):
+        ones = np.broadcast_to(eye, a.shape).copy()
+        return ones, ones.copy()
+    scale = _balance(total)[1]
+    ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ A T entry by entry, exactly
+    b = a * ratio
+    norm = float(np.max(np.sum(np.abs(b), axis=-2)))
+    s = 0 if norm <= PHI1_NORM else int(np.ceil(np.log2(norm / PHI1_NORM)))
+    b *= 2.0 ** -s
+    factorial = np.cumprod(np.arange(1.0, PHI1_DEGREE + 2.0))
+    phi = _polynomial(b, 1.0 / factorial)  # coefficients 1/(k+1)!
+    e = eye + b @ phi
+    for _ in range(s):
+        phi = 0.5 * (phi + phi @ e)
+        e = e @ e
+    back = ratio.T
+    return e * back, phi * back
+
+
+def _polynomial(a, c):
+    """``Σ_k c_k A^k`` of a stack A by Paterson–Stockmeyer (about 2√deg products)."""
+    d = len(c) - 1
+    p = max(1, int(round(np.sqrt(d))))
+    powers = [np.broadcast_to(np.eye(a.shape[-1]), a.shape), a]
+    while len(powers) <= p:
+        powers.append(powers[-1] @ a)
+    r = d // p
+    x = sum(c[r * p + j] * powers[j] for j in range(d - r * p + 1))
+    for i in range(r - 1, -1, -1):
+        x = sum(c[i * p + j] * powers[j] for j in range(p)) + powers[p] @ x
+    return x
 
 
 def transition_matrix(F, dt):

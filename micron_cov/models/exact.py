@@ -45,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
-from ..discretisation import balanced_expm, reachability
+from ..discretisation import balanced_expm, reachability, sliced_expm, stacked_phi1
 from ..frames import earth_rotation
 from .navigation import (
     NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
@@ -60,7 +60,7 @@ from ..states import (
 )
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
-           "magnus_generator", "common_balanced_expm", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
+           "magnus_generator", "magnus_transitions", "magnus_blocks", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
            "SPIN_STEP"]
 
 N_STATES = 35
@@ -79,6 +79,13 @@ _C1, _C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
 _BATCH = 128  # Magnus substeps whose F(t) is built at once (their stacks, ~1.3 MB, stay in cache)
 #: Longest interval of the spin-axis grid [s] (:class:`SpinAxes`).
 SPIN_STEP = 2.0
+#: The Markov states (contiguous, after the raw constants), whose rows of F are their decay alone.
+_MARKOV = slice(EX_ACC_RANDOM.start, EX_DRIFT_RANDOM.stop)
+#: The raw constants (zero rows of F), between the navigation and the Markov states.
+_CONSTANT = slice(N_NAV, EX_ACC_RANDOM.start)
+_UNIT_CONSTANTS = np.diag(np.isin(np.arange(N_STATES), np.arange(_CONSTANT.start, _CONSTANT.stop)).astype(float))
+#: The states whose rows of F are not zero: navigation errors and Markov states (the noise reaches no others).
+DRIVEN = np.r_[np.arange(N_NAV), np.arange(_MARKOV.start, _MARKOV.stop)]
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):
@@ -359,14 +366,14 @@ class MovingStep:
                 pieces.append(piece)
         pieces = np.array(pieces)
         counts = self._counts(pieces)
-        out = [[np.eye(N_STATES), None if self.qc is None else np.zeros_like(self.qc)] for _ in starts]
+        out = [[None, None, None] for _ in starts]  # (Φ_d, Φ_nc, Q_k) so far; None before the first substep
         lo = 0
         while lo < len(pieces):  # batches of about _BATCH substeps
             hi = lo + max(1, int(np.searchsorted(np.cumsum(counts[lo:]), _BATCH, side="right")))
             self._fold(pieces[lo:hi], counts[lo:hi], owner[lo:hi], out)
             lo = hi
         self.substeps_taken += int(np.sum(counts))
-        return [(phi, None if q is None else 0.5 * (q + q.T)) for phi, q in out]
+        return [(_assemble(driven, coupling), None if q is None else 0.5 * (q + q.T)) for driven, coupling, q in out]
 
     def _fold(self, pieces, counts, owner, out):
         """Magnus substeps of a batch of pieces, joined into their steps' Φ and Q_k."""
@@ -377,13 +384,21 @@ class MovingStep:
         hs = h[piece][:, None, None]
         fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
         a1, a2 = fs[:piece.size], fs[piece.size:]
-        phis = common_balanced_expm(_row_sparse_generator(a1, a2, hs))
         noise = None if self.qc is None else self._noise(a1, a2, hs)
-        for i in range(piece.size):
-            step = out[owner[piece[i]]]
-            step[0] = phis[i] @ step[0]
-            if noise is not None:
-                step[1] = noise[0][i] @ step[1] @ noise[0][i].T + noise[1][i]
+        # Van Loan's exponential holds Φ on the noise subspace; when that is every driven state, it is Φ_d
+        shared = noise is not None and np.array_equal(self.idx, DRIVEN)
+        driven, coupling = magnus_blocks(a1, a2, hs, noise[0] if shared else None)
+        n = N_NAV
+        for i, p in enumerate(piece):  # [[D, C], [0, I]] products: D ← D_j D, C ← D_j[nav, nav] C + C_j
+            step = out[owner[p]]
+            if step[0] is None:
+                step[0], step[1] = driven[i].copy(), coupling[i].copy()
+            else:
+                step[1] = driven[i, :n, :n] @ step[1] + coupling[i]
+                step[0] = driven[i] @ step[0]
+            if noise is not None:  # Φ_j Q Φ_jᵀ + Q_j; the first substep's is Q_j itself (Φ 0 Φᵀ = 0 exactly)
+                phi_s = noise[0][i]
+                step[2] = noise[1][i].copy() if step[2] is None else phi_s @ step[2] @ phi_s.T + noise[1][i]
 
     def _noise(self, a1, a2, h):
         """(Φ_s, Q_j) of each substep from the Magnus step of Van Loan's augmented system.
@@ -407,20 +422,87 @@ class MovingStep:
         return phis, e[:, :m, m:] @ np.swapaxes(phis, -1, -2)
 
 
-def _row_sparse_generator(a1, a2, h):
-    """:func:`magnus_generator` with the commutator taken on the rows where A1 or A2 is non-zero.
+def magnus_transitions(a1, a2, h, driven=None):
+    """``expm(Ω)`` of the exact model's Magnus exponents, from their one non-trivial block row.
 
-    F(t) of the exact model has zero rows (the raw constants): ``(A1 A2)[i] = Σ_j A1[i, j] A2[j]``
-    runs over the non-zero rows j of A2 only, and row i of the commutator is zero where both are.
+    F has nine navigation rows, diagonal Markov rows (decay −β) and zero rows (the raw
+    constants), so Ω has the same pattern: ``Ω = [[Ω_nn, Ω_nm, Ω_nc], [0, Λ, 0], [0, 0, 0]]``
+    (n navigation, m Markov, c constant states; Λ = h/2 diag(d1 + d2), the commutator's Markov
+    and constant rows being zero). Its exponential is exactly
+
+        Φ = [[Φ_d, φ₁(Ω_nn) Ω_nc], [0, I]],   Φ_d = expm([[Ω_nn, Ω_nm], [0, Λ]]),
+
+    ``φ₁(A) = Σ A^k/(k+1)!`` (:func:`~micron_cov.discretisation.stacked_phi1`): the 35 × 35
+    exponential is one of order 15 (Φ_d, on the navigation and Markov states, which Van Loan's
+    exponential of the noise already holds) and a φ₁ of order 9 (:func:`magnus_blocks`).
+
+    Parameters
+    ----------
+    a1, a2 : ndarray, shape (k, 35, 35)
+        F of the exact model at the two Gauss–Legendre points of each substep [1/s].
+    h : ndarray, shape (k, 1, 1) [s]
+        Substeps.
+    driven : ndarray, shape (k, 15, 15), optional
+        Φ_d of each substep when known (on :data:`DRIVEN`, in its order); default computed here.
+
+    Returns
+    -------
+    ndarray, shape (k, 35, 35)
+        Φ of each substep; the constant states' rows are exactly unit rows.
     """
-    rows = np.flatnonzero(np.any(a1, axis=(0, 2)) | np.any(a2, axis=(0, 2)))
-    x1, x2 = a1[:, rows], a2[:, rows]
-    comm = x1[:, :, rows] @ x2
-    comm -= x2[:, :, rows] @ x1
-    out = a1 + a2
-    out *= 0.5 * h
-    out[:, rows] -= (np.sqrt(3.0) / 12.0) * h * h * comm
-    return out
+    d, c = magnus_blocks(a1, a2, h, driven)
+    return np.array([_assemble(x, y) for x, y in zip(d, c)]).reshape(a1.shape)
+
+
+def magnus_blocks(a1, a2, h, driven=None):
+    """The two non-trivial blocks of :func:`magnus_transitions`: Φ_d and ``φ₁(Ω_nn) Ω_nc``.
+
+    Products of such transitions stay in the form ``[[D, C], [0, I]]`` (rows :data:`DRIVEN`
+    and the constants; C non-zero on the navigation rows only), so steps are joined block by
+    block: ``D ← D_j D``, ``C ← D_j[nav, nav] C + C_j``.
+
+    Parameters
+    ----------
+    a1, a2 : ndarray, shape (k, 35, 35)
+        F at the two Gauss–Legendre points of each substep [1/s].
+    h : ndarray, shape (k, 1, 1) [s]
+        Substeps.
+    driven : ndarray, shape (k, 15, 15), optional
+        Φ_d of each substep when known; default computed here.
+
+    Returns
+    -------
+    driven : ndarray, shape (k, 15, 15)
+        Φ on :data:`DRIVEN` (navigation errors, then the Markov states).
+    coupling : ndarray, shape (k, 9, 20)
+        Φ[navigation, raw constants].
+    """
+    n = N_NAV
+    nav1, nav2 = a1[:, :n], a2[:, :n]
+    comm = nav1[:, :, :n] @ a2[:, :n]  # (A1 A2)[nav]: A2's zero rows add nothing, its Markov rows are diagonal
+    comm[:, :, _MARKOV] += nav1[:, :, _MARKOV] * np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2)[:, None, :]
+    comm -= nav2[:, :, :n] @ a1[:, :n]
+    comm[:, :, _MARKOV] -= nav2[:, :, _MARKOV] * np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)[:, None, :]
+    omega = nav1 + nav2
+    omega *= 0.5 * h
+    omega -= (np.sqrt(3.0) / 12.0) * h * h * comm
+    if driven is None:
+        lam = 0.5 * h[:, :, 0] * (np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
+                                  + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2))
+        z = np.zeros((a1.shape[0], DRIVEN.size, DRIVEN.size))
+        z[:, :n, :n] = omega[:, :, :n]
+        z[:, :n, n:] = omega[:, :, _MARKOV]
+        z[:, np.arange(n, DRIVEN.size), np.arange(n, DRIVEN.size)] = lam
+        driven = common_balanced_expm(z)
+    return driven, stacked_phi1(omega[:, :, :n])[1] @ omega[:, :, _CONSTANT]
+
+
+def _assemble(driven, coupling):
+    """The 35 × 35 Φ of :func:`magnus_transitions` from its two blocks."""
+    phi = _UNIT_CONSTANTS.copy()
+    phi[np.ix_(DRIVEN, DRIVEN)] = driven
+    phi[:N_NAV, _CONSTANT] = coupling
+    return phi
 
 
 def common_balanced_expm(stack):
@@ -440,7 +522,6 @@ def common_balanced_expm(stack):
     ndarray, shape (k, n, n)
         Their exponentials.
     """
-    from scipy.linalg import expm
     from scipy.linalg.lapack import dgebal
 
     total = np.sum(np.abs(stack), axis=0)
@@ -450,7 +531,7 @@ def common_balanced_expm(stack):
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
     ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ Ω T and T E T⁻¹ entry by entry, exactly
-    e = expm(stack * ratio)
+    e = sliced_expm(stack * ratio)
     e *= ratio.T
     return e
 
