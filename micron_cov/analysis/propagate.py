@@ -9,6 +9,16 @@ costs about as much as its output rows. At every stop the full P is
 assembled and checked (:class:`~micron_cov.engine.checks.CovarianceChecks`).
 :func:`micron_cov.validation.direct.propagate_direct` is the textbook loop
 ``P ← Φ P Φᵀ + Q_k`` the tests hold this to.
+
+An aided run (a scenario with ``measurements``, docs/aided.md) cannot keep the
+factored form as it is — an update mixes every state — so :class:`AidedConsumer`
+carries the dense P instead, through the same plan: the update times are stops
+of the walk (:func:`micron_cov.engine.plan.update_times`), P is pushed between
+them with the segment's Φ and Q_k (by doubling with a constant Φ, or the
+coarse ``Φ^L``, ``Q_L`` between recorded times, for a time-invariant model;
+step by step otherwise) and each update is applied in Joseph form
+(:func:`micron_cov.engine.updates.joseph_update`) after the propagation to its
+time, so that the row recorded at an update time is the posterior.
 """
 
 from __future__ import annotations
@@ -19,11 +29,44 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
-from ..engine.factored import group_variances
-from ..engine.plan import matching_time, snapshot_times
+from ..engine.factored import doubling_m, group_variances
+from ..engine.updates import joseph_update, step_and_update
+from ..models.measurements import measurement_noise, observation_matrix
+from ..engine.plan import matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
 
-__all__ = ["Result", "propagate", "FactoredConsumer"]
+__all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord"]
+
+
+@dataclass(frozen=True)
+class UpdateRecord:
+    """One measurement update of an aided run.
+
+    Parameters
+    ----------
+    time : float [s]
+        When it was applied (after the propagation to this time).
+    index : int
+        Position of its measurement in ``scenario.measurements``.
+    type : str
+        The measurement's type.
+    axes : tuple of str
+        Its measured axes.
+    innovation_sigma : ndarray, shape (m,) [SI]
+        √diag(S), S = H P⁻ Hᵀ + R: the 1σ of each axis's innovation.
+    gain : ndarray, shape (n, m)
+        The gain K applied.
+    H : ndarray, shape (m, n)
+        The observation matrix applied.
+    """
+
+    time: float
+    index: int
+    type: str
+    axes: tuple
+    innovation_sigma: np.ndarray
+    gain: np.ndarray
+    H: np.ndarray
 
 
 @dataclass
@@ -52,6 +95,8 @@ class Result:
         Sources kept by ``only`` (None: all).
     wall_time : float [s]
         Time the propagation took.
+    updates : tuple of UpdateRecord
+        The measurement updates applied, in time order (empty for an unaided run).
     """
 
     scenario: object
@@ -64,6 +109,7 @@ class Result:
     diagnostics: dict = field(default_factory=dict)
     only: frozenset | None = None
     wall_time: float = 0.0
+    updates: tuple = ()
 
     @property
     def rms(self):
@@ -202,6 +248,18 @@ class FactoredConsumer(Consumer):
         if self.progress is not None:
             self.progress(t)
 
+    def final_covariance(self):
+        """The full P at the end of the walk and its asymmetry before symmetrising.
+
+        Returns
+        -------
+        p : ndarray, shape (n, n) [SI²]
+            Symmetrised P.
+        asym : float [-]
+            :func:`~micron_cov.engine.checks.scaled_asymmetry` before symmetrising.
+        """
+        return self.state.covariance()
+
     def event(self, segment, t_x, t_r):
         """Remap at the attitude change and check P.
 
@@ -229,6 +287,242 @@ class FactoredConsumer(Consumer):
         snap = matching_time(t, self.snaps, self.run.tol)
         if snap is not None:
             self.kept[snap] = self.state.covariance()[0]
+
+
+def _peak_asymmetry(p, peak):
+    """Largest ``|P_ij − P_ji| / sqrt(peak_i peak_j)``: the asymmetry on each state's scale over the run.
+
+    A product state whose variance passes through zero (docs/model.md §3) is judged against its
+    own peak, as the PSD check judges it, not against its momentary variance.
+    """
+    scale = np.sqrt(np.maximum(np.maximum(np.abs(np.diag(p)), peak), np.finfo(float).tiny))
+    return float(np.max(np.abs(p - p.T) / scale[:, None] / scale[None, :]))
+
+
+#: Updates between two eigenvalue (PSD) checks of an aided run. Every stop that is not an update,
+#: and the end, is checked too; every recorded row is checked finite and non-negative.
+CHECK_EVERY = 32
+
+
+class AidedConsumer(Consumer):
+    """The walk's consumer of an aided run: the dense P, pushed between stops, updated at update times.
+
+    Parameters
+    ----------
+    run : Run
+        The run; its scenario has ``measurements``.
+    snapshots : tuple of float [s]
+        Output times at which to keep the full P.
+    progress : callable or None
+        Called with the time reached [s] at every stop.
+
+    Attributes
+    ----------
+    update_times : tuple of float [s]
+        The stops the walk must make for the updates.
+    updates : list of UpdateRecord
+        The updates applied, in order.
+    """
+
+    def __init__(self, run, snapshots=(), progress=None):
+        self.run, self.snaps, self.progress = run, snapshots, progress
+        self.coarse = bool(run.model.time_invariant)  # a constant Φ: coarse steps and doubling
+        self.names = [s.name for s in run.model.states]
+        state = run.initial()
+        self.p, self.asym = state.covariance()
+        # an attitude event maps x ← T_x x + T_r r: keep the cross-covariance E[x rᵀ] for it
+        self.c = run.model.initial_map(run.scenario.C_ML, 0.0) @ run.p_raw if len(run.plan) > 1 else None
+        self.checks = CovarianceChecks()
+        self.checks.check(self.p, self.asym, 0.0)
+        self.rows = [np.diag(self.p)[None].copy()]
+        self._peak = np.abs(self.rows[0][0])
+        self.kept = {0.0: self.p.copy()} if 0.0 in snapshots else {}
+        times = update_times(run.scenario)
+        self.update_times = tuple(float(t) for t in times)
+        self._times = times
+        self._due = [[] for _ in times]  # measurement indices due at each update time, in file order
+        for i, spec in enumerate(run.scenario.measurements):
+            for j in self._nearest(np.asarray(spec.times, float)):
+                self._due[j].append(i)
+        self.updates, self._h, self._unchecked, self._next, self._updated_at = [], {}, 0, 0, None
+
+    def _nearest(self, t):
+        """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
+        j = np.clip(np.searchsorted(self._times, t), 1, max(1, self._times.size - 1))
+        left = np.abs(self._times[np.maximum(j - 1, 0)] - t) <= np.abs(self._times[np.minimum(j, self._times.size - 1)] - t)
+        return np.where(left, j - 1, j).astype(int) if self._times.size > 1 else np.zeros(np.size(t), int)
+
+    def advance(self, stretch):
+        """Push P through a stretch, record the marked rows, apply the updates due at its end.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+        """
+        rec, t = stretch.record, stretch.t_end
+        due = self._due_at(t)
+        if due and self.coarse and stretch.count == 1:  # one step and an update: joined (engine/updates.py)
+            self._step_and_update(stretch, due[0], t)
+            diag = np.diag(self.p)[None].copy() if rec[0] else np.zeros((0, self.p.shape[0]))
+            due = due[1:]
+        else:
+            p, diag = self._doubling(stretch) if self.coarse else self._each_step(stretch)
+            self.p = 0.5 * (p + p.T)
+            self._raw = p
+        for i in due:
+            self._update(i, t)
+        if self._updated_at == t and rec[-1]:
+            diag[-1] = np.diag(self.p)
+        if diag.shape[0]:
+            self.rows.append(diag)
+            self._peak = np.maximum(self._peak, diag.max(axis=0))
+        self._stop(t, self._updated_at == t)
+
+    def _step_and_update(self, stretch, i, t):
+        """One (coarse) step and the update by measurement i at its end, without forming P⁻."""
+        mats = self.transitions.coarse(stretch.dt, stretch.substeps)
+        spec = self.run.scenario.measurements[i]
+        H = self._observation(i, spec, t)
+        up = step_and_update(self.p, mats.phi, mats.q_s, H, measurement_noise(spec), self.run.idx)
+        if self.c is not None:
+            self.c = (mats.phi - up.K @ (H @ mats.phi)) @ self.c
+        self._record_update(up, i, spec, H, t)
+
+    def _doubling(self, stretch):
+        """P after each (coarse) step by doubling with the constant Φ^L, Q_L; the recorded diagonals."""
+        mats = self.transitions.coarse(stretch.dt, stretch.substeps)
+        if self.c is not None:
+            self.c = np.linalg.matrix_power(mats.phi, stretch.count) @ self.c
+        if stretch.count == 1:
+            p = mats.phi @ self.p @ mats.phi.T + mats.q
+            return p, (np.diag(p)[None].copy() if stretch.record[0] else np.zeros((0, p.shape[0])))
+        stack = doubling_m(mats.phi, mats.q, self.p, stretch.count)
+        return stack[-1], np.einsum("kii->ki", stack)[stretch.record].copy()
+
+    def _each_step(self, stretch):
+        """P through every fine step of a time-varying model (its own Φ, Q_k on the noise subspace)."""
+        s = np.ix_(self.run.idx, self.run.idx)
+        p, c, L, rec = self.p, self.c, stretch.substeps, stretch.record
+        rows = []
+        noise = self.transitions.each_noise(stretch)
+        for j, phi in enumerate(self.transitions.each_step(stretch)):
+            _, q_s = next(noise)
+            p = phi @ p @ phi.T
+            p[s] += q_s
+            if c is not None:
+                c = phi @ c
+            if (j + 1) % L == 0 and rec[(j + 1) // L - 1]:
+                rows.append(np.diag(p).copy())
+        self.c = c
+        return p, (np.array(rows) if rows else np.zeros((0, p.shape[0])))
+
+    def _due_at(self, t):
+        """The measurements due at t, in file order (none if t is not an update time)."""
+        j = self._next  # stops come in time order: the next update time is the only candidate
+        while j < self._times.size and self._times[j] < t - self.run.tol:
+            j += 1
+        self._next = j
+        if j == self._times.size or abs(self._times[j] - t) > self.run.tol:
+            return []
+        self._next = j + 1
+        return list(self._due[j])
+
+    def _update(self, i, t):
+        """One Joseph-form update by measurement i at t (after the propagation to t)."""
+        spec = self.run.scenario.measurements[i]
+        H = self._observation(i, spec, t)
+        up = joseph_update(self.p, H, measurement_noise(spec))
+        if self.c is not None:
+            self.c = self.c - up.K @ (H @ self.c)
+        self._record_update(up, i, spec, H, t)
+
+    def _record_update(self, up, i, spec, H, t):
+        self.p = up.P
+        self._updated_at = t
+        self.updates.append(UpdateRecord(float(t), i, spec.type, tuple(spec.axes), np.sqrt(np.diag(up.S)), up.K, H))
+
+    def _observation(self, i, spec, t):
+        """H of measurement i at t (the heading row depends on the latitude: per time on a moving vehicle)."""
+        moving = self.run.scenario.trajectory is not None and spec.type == "heading"
+        if i in self._h and not moving:
+            return self._h[i]
+        scenario = self.run.scenario
+        if scenario.trajectory is None:
+            latitude, radius = scenario.latitude, scenario.constants.earth_radius
+        else:
+            state = scenario.trajectory.state(t)
+            latitude = float(state.latitude)
+            earth = scenario.earth
+            radius = float(earth.radii(latitude)[1]) + float(state.altitude) if earth is not None else \
+                scenario.constants.earth_radius
+        H = observation_matrix(spec, self.names, latitude, radius)
+        if not moving:
+            self._h[i] = H
+        return H
+
+    def _stop(self, t, updated):
+        """Check P (every CHECK_EVERY updates, and at every other stop), keep a snapshot, report progress."""
+        self._unchecked += 1
+        if not updated or self._unchecked >= CHECK_EVERY:
+            asym = _peak_asymmetry(self._raw if not updated else self.p, self._peak)
+            self.checks.check(self.p, asym, t, self._peak)  # each state judged on its scale over every row
+            self._unchecked = 0
+        snap = matching_time(t, self.snaps, self.run.tol)
+        if snap is not None:
+            self.kept[snap] = self.p.copy()
+        if self.progress is not None:
+            self.progress(t)
+
+    def event(self, segment, t_x, t_r):
+        """Attitude change: ``P ← T_x P T_xᵀ + T_x C T_rᵀ + T_r Cᵀ T_xᵀ + T_r P_raw T_rᵀ``, ``C ← T_x C + T_r P_raw``.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+        p_raw = self.run.p_raw
+        cross = t_x @ self.c @ t_r.T
+        p = t_x @ self.p @ t_x.T + cross + cross.T + t_r @ p_raw @ t_r.T
+        self.c = t_x @ self.c + t_r @ p_raw
+        self.p = 0.5 * (p + p.T)
+        self._raw = p
+        self.checks.check(self.p, _peak_asymmetry(p, self._peak), segment.t1, self._peak)
+
+    def record(self, t):
+        """Record the row after an event at an output time (and its snapshot).
+
+        Parameters
+        ----------
+        t : float [s]
+            The event time.
+        """
+        self.rows.append(np.diag(self.p)[None].copy())
+        snap = matching_time(t, self.snaps, self.run.tol)
+        if snap is not None:
+            self.kept[snap] = self.p.copy()
+
+    @property
+    def peak(self):
+        """Largest recorded variance of each state so far [SI²]: the scale its PSD check uses."""
+        return self._peak
+
+    def final_covariance(self):
+        """The full P at the end of the walk and its asymmetry before symmetrising.
+
+        Returns
+        -------
+        p : ndarray, shape (n, n) [SI²]
+            Symmetrised P.
+        asym : float [-]
+            :func:`~micron_cov.engine.checks.scaled_asymmetry` of the last P before symmetrising.
+        """
+        return self.p, _peak_asymmetry(getattr(self, "_raw", self.p), self._peak)
 
 
 def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progress=None):
@@ -266,14 +560,23 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     """
     start = _time.perf_counter()
     run = Run(scenario, model, only, p_raw)
-    consumer = FactoredConsumer(run, snapshot_times(run.grid, snapshots), progress)
-    n_steps = walk(run, consumer, consumer.snaps)
+    snaps = snapshot_times(run.grid, snapshots)
+    if getattr(scenario, "measurements", ()):
+        consumer = AidedConsumer(run, snaps, progress)
+        stops = np.union1d(np.asarray(snaps, float), np.asarray(consumer.update_times, float))
+        method = "aided"
+    else:
+        consumer, stops, method = FactoredConsumer(run, snaps, progress), snaps, "factored"
+    n_steps = walk(run, consumer, stops)
     variance = np.concatenate(consumer.rows)
     check_rows(variance, run.grid)
-    p_final, asym = consumer.state.covariance()
+    p_final, asym = consumer.final_covariance()
     checks = consumer.checks
     if checks.last_time != float(run.grid[-1]):
-        checks.check(p_final, asym, float(run.grid[-1]))
-    diagnostics = dict(checks.summary(), n_steps=n_steps, method="factored")
+        checks.check(p_final, asym, float(run.grid[-1]), getattr(consumer, "peak", None))
+    diagnostics = dict(checks.summary(), n_steps=n_steps, method=method)
+    if method == "aided":
+        diagnostics["n_updates"] = len(consumer.updates)
     return Result(scenario, run.model.name, display_states(run.model, scenario), run.grid, variance,
-                  p_final, consumer.kept, diagnostics, run.only, _time.perf_counter() - start)
+                  p_final, consumer.kept, diagnostics, run.only, _time.perf_counter() - start,
+                  tuple(getattr(consumer, "updates", ())))

@@ -15,7 +15,7 @@ FORMATS = ("csv", "json", "npz")
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png", "trajectory.csv",
-                   "trajectory.png")
+                   "trajectory.png", "updates.csv")
 
 
 @main.command()
@@ -42,7 +42,8 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     Writes DIR/rms.csv (RMS of every state at every output time, display
     units), DIR/summary.json (terminal and peak RMS in SI, PSD checks, run
     log), with --format json DIR/rms.json, with --format npz or --snapshots
-    DIR/covariance.npz, and with --plot DIR/rms.png. A moving scenario also
+    DIR/covariance.npz, and with --plot DIR/rms.png. An aided scenario (a
+    measurements block) also writes DIR/updates.csv. A moving scenario also
     writes DIR/trajectory.csv (the true motion at the output times) and, with
     --plot, DIR/trajectory.png. Files appear only when
     the run has succeeded; Ctrl-C, SIGTERM or SIGHUP leave none (exit codes
@@ -55,7 +56,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
       micron-cov propagate scenarios/lab_anaheim.yaml --snapshots 1h,6h,12h
     """
     from ..io.outdir import ResultWriter
-    from ..io.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary
+    from ..io.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary, write_updates_csv
     from ..analysis.propagate import propagate as run_propagation
     from ..io.scenario import load_scenario
     from ..io.trajectory_file import write_trajectory_file
@@ -82,6 +83,9 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             write_covariance_npz(writer.path("covariance.npz"), result)
             written.append("covariance.npz")
         write_summary(writer.path("summary.json"), result, run=log)
+        if scenario.measurements:
+            write_updates_csv(writer.path("updates.csv"), result)
+            written.append("updates.csv")
         if scenario.moving:
             write_trajectory_file(writer.path("trajectory.csv"), scenario.trajectory, result.times)
             written.append("trajectory.csv")
@@ -114,6 +118,8 @@ def report(scenario, result, snap_times, snapshots_text):
                             f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s")
     click.echo(f"  P symmetric PSD: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
                f"asymmetry {d['symmetry_error']:.1e}")
+    if result.updates:
+        click.echo(f"  {len(result.updates)} measurement updates (Joseph form), posterior rows at the update times")
 
 
 def parse_formats(text, snapshots_given):

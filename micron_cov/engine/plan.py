@@ -4,8 +4,15 @@ A run is cut at its attitude events into :class:`Segment` s. Each segment's
 steps land on every propagation time inside it and end at the event; steps of
 equal length form a :class:`StepRun`. The walk (:mod:`micron_cov.engine.runner`)
 hands a run to its consumers in :class:`Stretch` es, cut where the full state
-is needed: snapshot times, the end of the run and every :data:`CHUNK` steps
-(which bounds the memory of a stretch).
+is needed: snapshot times, measurement-update times, the end of the run and
+every :data:`CHUNK` steps (which bounds the memory of a stretch).
+
+Measurement updates (``scenario.measurements``, docs/aided.md) are stops: an
+update time that is a step time ends a stretch there (also inside a coarse
+stretch, whose joined steps then end at it too); one that is not is a cut, and
+the step that contains it is split there, as at an attitude event but without a
+new segment. :func:`update_times` gives them, snapped onto the step times they
+lie within the tolerance of.
 
 A coarse stretch joins the steps between two recorded times into one step of
 ``substeps`` fine steps (``Φ^L``, ``Q_L``): what a long run with a sparse output
@@ -25,7 +32,7 @@ import numpy as np
 from ..errors import ScenarioError
 
 __all__ = ["CHUNK", "TIME_TOLERANCE", "StepRun", "Segment", "Stretch", "time_tolerance", "build_plan",
-           "equal_runs", "snapshot_times", "matching_time", "stretches", "output_grid"]
+           "equal_runs", "snapshot_times", "matching_time", "stretches", "output_grid", "update_times"]
 
 #: Steps (coarse steps for a coarse stretch) in one stretch at most: bounds memory (~CHUNK × n × 29 floats).
 CHUNK = 2048
@@ -316,8 +323,10 @@ def output_grid(scenario):
 class _StepTimes:
     """Step time k of a run: ``k × step``, the last one the duration."""
 
-    def __init__(self, scenario):
-        self.n, self.step, self.duration = scenario.n_steps, scenario.step, float(scenario.duration)
+    def __init__(self, scenario, split=1):
+        self.step = scenario.step / split
+        self.duration = float(scenario.duration)
+        self.n = scenario.n_steps if split == 1 else int(np.ceil(self.duration / self.step - 1e-9))
 
     def __call__(self, k):
         return self.duration if k >= self.n else float(k) * self.step
@@ -387,6 +396,70 @@ def _segment_runs(times, t0, t1, tol, stride, final):
     return runs
 
 
+def update_times(scenario):
+    """Every measurement-update time of a scenario, snapped onto a step time within the tolerance.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``measurements`` (empty for an unaided run), step and duration.
+
+    Returns
+    -------
+    ndarray [s]
+        Sorted, distinct update times (several measurements at one time count once).
+    """
+    specs = getattr(scenario, "measurements", ())
+    if not specs:
+        return np.zeros(0)
+    tol = time_tolerance(scenario.step, scenario.duration)
+    t = np.unique(np.concatenate([np.asarray(m.times, float) for m in specs]))
+    near = _nearest_step_times(scenario, t)
+    out = np.sort(np.where(np.abs(near - t) <= tol, near, t))
+    if out.size > 1:
+        out = out[np.concatenate([[True], np.diff(out) > tol])]
+    return out
+
+
+def _nearest_step_times(scenario, t):
+    """The step time (``k × step``, the last one the duration) nearest to each of ``t`` [s]."""
+    n, step, duration = scenario.n_steps, scenario.step, float(scenario.duration)
+    k = np.clip(np.round(np.asarray(t, float) / step), 0, n)
+    cands = np.stack([np.clip(k + d, 0, n) for d in (-1, 0, 1)])
+    values = np.where(cands >= n, duration, cands * step)
+    return values[np.argmin(np.abs(values - t), axis=0), np.arange(values.shape[1])]
+
+
+def _cuts(scenario, times, events, tol):
+    """Update times that are not step times nor event times: the steps containing them are split there."""
+    t = update_times(scenario)
+    t = t[np.abs(np.array([times(times.nearest(x)) for x in t]) - t) > tol] if t.size else t
+    return [float(x) for x in t if matching_time(x, events, tol) is None and tol < x < scenario.duration - tol]
+
+
+#: Largest number of equal parts a step is split into so that every update time is a step end.
+MAX_SPLIT = 64
+
+
+def _split(scenario, times, tol):
+    """The smallest q <= MAX_SPLIT such that every off-grid update time is a multiple of step/q (1 if none).
+
+    Updates at a regular interval that does not divide the step (every 10 s at a 60 s step)
+    then become step ends of a grid q times finer, and the steps stay runs of equal length;
+    otherwise each off-grid update is a cut (:func:`_cuts`).
+    """
+    off = update_times(scenario)
+    off = off[np.abs(_nearest_step_times(scenario, off) - off) > tol]
+    if off.size == 0:
+        return 1
+    for q in range(2, MAX_SPLIT + 1):
+        fine = scenario.step / q
+        k = np.round(off / fine)
+        if np.all(np.abs(k * fine - off) <= tol):
+            return q
+    return 1
+
+
 def build_plan(scenario):
     """The whole run as segments of equal-step runs.
 
@@ -409,21 +482,28 @@ def build_plan(scenario):
         the end or another event.
     """
     tol = time_tolerance(scenario.step, scenario.duration)
-    times = _StepTimes(scenario)
-    stride = scenario.output_stride
+    split = _split(scenario, _StepTimes(scenario), tol)
+    times = _StepTimes(scenario, split)  # an aided run may need a finer grid of step ends
+    stride = scenario.output_stride * split
     events = _event_times(scenario, times, tol)
+    cuts = _cuts(scenario, times, events, tol)
     bounds = [0.0] + events + [float(scenario.duration)]
     attitudes = [scenario.C_ML] + [e.C_ML for e in scenario.events]
     plan = []
     for si, c in enumerate(attitudes):
         t0, t1 = bounds[si], bounds[si + 1]
         event_after = si < len(events)
-        runs = _segment_runs(times, t0, t1, tol, stride, not event_after)
+        inner = [t for t in cuts if t0 < t < t1]
+        pieces = list(zip([t0] + inner, inner + [t1]))
+        runs = []
+        for pi, (a, b) in enumerate(pieces):
+            runs += _segment_runs(times, a, b, tol, stride, not event_after and pi == len(pieces) - 1)
         on_grid = False
         if event_after:
             k = times.nearest(t1)
             on_grid = abs(times(k) - t1) <= tol and k % stride == 0
-        plan.append(Segment(si, t0, t1, c, tuple(runs), attitudes[si + 1] if event_after else None, on_grid))
+        plan.append(Segment(si, t0, t1, c, tuple(r for r in runs if r.count), attitudes[si + 1] if event_after
+                            else None, on_grid))
     return plan
 
 
@@ -479,6 +559,20 @@ def matching_time(t, times, tol):
     return None
 
 
+def _member(t, times, tol):
+    """Whether the sorted array ``times`` holds t (within ``tol``)."""
+    i = int(np.searchsorted(times, t - tol, "left"))
+    return i < times.size and times[i] <= t + tol
+
+
+def _within(times, t0, t1, tol):
+    """The members of ``times`` from t0 to t1 (within ``tol``), as a sorted array."""
+    arr = np.asarray(times, dtype=float)
+    if arr.size > 1 and np.any(arr[1:] < arr[:-1]):
+        arr = np.sort(arr)
+    return arr[np.searchsorted(arr, t0 - tol, "left"):np.searchsorted(arr, t1 + tol, "right")]
+
+
 def stretches(step_run, snaps, tol, coarse=False, chunk=CHUNK):
     """Cut a run of equal steps into the stretches handed to the consumers.
 
@@ -486,8 +580,8 @@ def stretches(step_run, snaps, tol, coarse=False, chunk=CHUNK):
     ----------
     step_run : StepRun
         The steps.
-    snaps : tuple of float [s]
-        Snapshot times (a stretch ends at each).
+    snaps : tuple or ndarray of float [s]
+        Stops: snapshot and update times (a stretch ends at each).
     tol : float [s]
         Time tolerance.
     coarse : bool
@@ -503,9 +597,10 @@ def stretches(step_run, snaps, tol, coarse=False, chunk=CHUNK):
         In time order; together they cover every step once.
     """
     count = step_run.count
+    snaps = _within(snaps, step_run.t, float(step_run.end_at(count - 1)), tol)  # an aided run has thousands
     hits = [p for p in (step_run.position_of(s, tol) for s in snaps) if p is not None]
-    if coarse:
-        marks = np.union1d(step_run.recorded() + 1, [count])
+    if coarse:  # joined steps end at every recorded step and at every stop (an update may fall between rows)
+        marks = np.union1d(np.union1d(step_run.recorded() + 1, [count]), np.array(hits, dtype=int) + 1)
         groups = equal_runs(np.diff(np.concatenate([[0], marks])), 0.5)
     else:
         marks, groups = None, [(1, count)]
@@ -527,6 +622,6 @@ def stretches(step_run, snaps, tol, coarse=False, chunk=CHUNK):
             first = int(idx[0]) - gap + 1
             ends = step_run.end_at(idx)
             yield Stretch(step_run.t + first * step_run.dt, step_run.dt, gap, ends, step_run.record_at(idx),
-                          matching_time(float(ends[-1]), snaps, tol) is not None, step_run.t, first)
+                          _member(float(ends[-1]), snaps, tol), step_run.t, first)
             lo = stop
         done += m

@@ -19,7 +19,8 @@ from .. import __version__
 from ..units import display_factor
 
 __all__ = ["rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
-           "write_summary", "write_json", "inputs_hash", "format_number", "si_unit"]
+           "write_summary", "write_json", "inputs_hash", "format_number", "si_unit", "write_updates_csv",
+           "updates_columns"]
 
 
 def format_number(x):
@@ -73,6 +74,68 @@ def write_csv(path, header, data):
     with open(path, "w", newline="") as fh:
         fh.write(",".join(header) + "\n")
         np.savetxt(fh, data, delimiter=",", fmt="%.12g")
+
+
+#: Display-unit key (``output.units``) of each measurement type's innovation σ.
+_UPDATE_UNIT_KEYS = {"position": "dr", "altitude": "dr", "velocity": "dv", "zero_velocity": "dv", "heading": "psi"}
+
+
+def updates_columns(result):
+    """The innovation-σ columns of ``updates.csv``: one per (type, axis) the scenario measures.
+
+    Parameters
+    ----------
+    result : Result
+        An aided propagation result.
+
+    Returns
+    -------
+    list of (str, str, str)
+        ``(type, axis, display unit)`` in the order of first appearance in ``scenario.measurements``.
+    """
+    units = result.scenario.output_units
+    out = []
+    for spec in result.scenario.measurements:
+        for axis in spec.axes:
+            key = (spec.type, axis, units[_UPDATE_UNIT_KEYS[spec.type]])
+            if key not in out:
+                out.append(key)
+    return out
+
+
+def _column_name(kind, axis, unit):
+    name = kind if kind in ("altitude", "heading") else f"{kind}_{axis}"
+    return f"{name} [{unit}]"
+
+
+def write_updates_csv(path, result):
+    """Write ``updates.csv``: one row per measurement update (docs/scenario.md, "Result files").
+
+    Columns ``t [s]``, ``type``, then the innovation σ √(H P⁻ Hᵀ + R)_ii of every measured axis in
+    display units: one column per type and axis the scenario measures (``position_N [nm]``,
+    ``velocity_E [kts]``, ``altitude [nm]``, ``heading [arcsec]`` …), empty where a row's type
+    does not measure it.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    result : Result
+        An aided propagation result (``result.updates``).
+    """
+    from ..units import display_factor
+
+    columns = updates_columns(result)
+    where = {(kind, axis): i for i, (kind, axis, _) in enumerate(columns)}
+    factors = [display_factor(unit) for _, _, unit in columns]
+    with open(path, "w", newline="") as fh:
+        fh.write(",".join(["t [s]", "type"] + [_column_name(*c) for c in columns]) + "\n")
+        for u in result.updates:
+            cells = [""] * len(columns)
+            for axis, sigma in zip(u.axes, u.innovation_sigma):
+                i = where[(u.type, axis)]
+                cells[i] = format_number(float(sigma) / factors[i])
+            fh.write(",".join([format_number(u.time), u.type] + cells) + "\n")
 
 
 def write_rms_csv(path, result):

@@ -6,7 +6,7 @@ from ...units import display_factor
 from .layout import (NAV_STATES, mark_boundaries, mark_events, nav_figure, nav_title, readable_ticks, save,
                      time_unit, value_limits)
 
-__all__ = ["plot_rms", "rms_figure"]
+__all__ = ["plot_rms", "rms_figure", "mark_updates", "UPDATE_LABEL"]
 
 
 def rms_figure(results, labels=None, title=None):
@@ -50,6 +50,7 @@ def rms_figure(results, labels=None, title=None):
     scenario = results[0].scenario
     n_marks = mark_events(panels, scenario.events, factor)
     n_marks += mark_boundaries(panels, getattr(scenario, "trajectory", None), factor, t_end)
+    n_marks += mark_updates(panels, getattr(results[0], "updates", ()), factor)
     ax0.set_xlim(0.0, t_end / factor)
     if labels or n_marks:
         ax0.legend(fontsize=8)
@@ -57,12 +58,49 @@ def rms_figure(results, labels=None, title=None):
     return fig
 
 
+#: Legend entry of the measurement-update marks.
+UPDATE_LABEL = "measurement update"
+
+
+def mark_updates(axes, updates, factor):
+    """Mark the measurement-update times with a rug of short ticks along the foot of every panel.
+
+    A tick per update time, in axes coordinates (the bottom 4 % of the panel), thin and light,
+    so that thousands of updates (one every 10 s for 12 h) read as a band without hiding the curves.
+
+    Parameters
+    ----------
+    axes : iterable of matplotlib Axes
+        Every panel with a time axis; the first carries the legend label.
+    updates : sequence of UpdateRecord
+        The run's updates (their ``time`` [s]).
+    factor : float [s]
+        Seconds per unit of the time axis.
+
+    Returns
+    -------
+    int
+        Number of distinct update times marked.
+    """
+    import numpy as np
+
+    times = np.unique([u.time for u in updates]) / factor if updates else np.zeros(0)
+    if not times.size:
+        return 0
+    width = 0.6 if times.size < 200 else 0.3
+    for k, ax in enumerate(axes):
+        ax.vlines(times, 0.0, 0.04, transform=ax.get_xaxis_transform(), colors="tab:green", alpha=0.5,
+                  linewidth=width, label=UPDATE_LABEL if k == 0 else None)
+    return int(times.size)
+
+
 def plot_rms(path, results, labels=None, title=None):
     """RMS ψ, velocity and position histories in the report's layout (3 × 3 panels).
 
     Times are in s, min or hr after the run's length (:func:`~.layout.time_unit`);
     attitude changes and the segment boundaries of a trajectory of the (first)
-    scenario are marked on every panel.
+    scenario are marked on every panel, and the measurement updates of an aided
+    (first) run as a rug of ticks along the foot of each panel.
 
     Parameters
     ----------
