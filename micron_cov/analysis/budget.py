@@ -18,6 +18,15 @@ propagation of :mod:`micron_cov.analysis.propagate` already carries what that ne
   ``M_j`` is pushed step by step.
 
 A budget over all 35 sources therefore costs about one propagation, not 35.
+
+An aided run (``measurements``, docs/aided.md, docs/budget.md) stays exact: with the gains K_k
+of the full run fixed (:func:`~micron_cov.analysis.propagate.propagate` computes them), the
+true error is linear in the independent sources, so each source's covariance propagates on its
+own: a constant's column ``Ψ_j ← Φ Ψ_j``, ``Ψ_j ← (I − K H) Ψ_j`` at an update; a Markov
+source's (now dense) ``M_j ← Φ M_j Φᵀ + Q_k^j``, ``M_j ← (I − K H) M_j (I − K H)ᵀ``; and each
+measurement's noise is one more source, ``M_v ← Φ M_v Φᵀ``, ``M_v ← (I − K H) M_v (I − K H)ᵀ
++ K R Kᵀ`` at its own updates (the other updates apply only their (I − K H)). The sum is the
+full run's P (:class:`AidedBudgetConsumer`).
 :func:`error_budget` returns a :class:`Budget`; ``budget.total`` equals the
 diagonal of :func:`~micron_cov.analysis.propagate.propagate` to round-off, and each
 source's row equals ``propagate(scenario, only=[name])``.
@@ -38,10 +47,13 @@ from ..resources import budget_estimate
 from ..states import N_NAV
 from ..units import display_factor
 
-__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "markov_stack_diagonals"]
+__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "markov_stack_diagonals", "AidedBudgetConsumer",
+           "MEASUREMENT_GROUP", "measurement_sources"]
 
 #: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
 GROUPS = tuple(dict.fromkeys(b.group for b in src.BLOCKS))
+#: Group of the measurement-noise sources of an aided run (after :data:`GROUPS`).
+MEASUREMENT_GROUP = "measurement"
 
 
 @dataclass
@@ -98,7 +110,7 @@ class Budget:
     def groups(self):
         """Group names present, in :data:`GROUPS` order."""
         present = {s.group for s in self.sources}
-        return tuple(g for g in GROUPS if g in present)
+        return tuple(g for g in GROUPS + (MEASUREMENT_GROUP,) if g in present)
 
     def group_variance(self):
         """Contribution of every group (sum of its members), shape (N, n_groups, 9) [SI²]."""
@@ -202,6 +214,8 @@ def error_budget(scenario, model=None, check=False, progress=None):
         If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
         before anything is propagated.
     """
+    if getattr(scenario, "measurements", ()):
+        return _aided_budget(scenario, model, check, progress)
     start = _time.perf_counter()
     run = Run(scenario, model, None, None, estimate=budget_estimate)
     one = BudgetConsumer(run, progress)
@@ -443,3 +457,188 @@ class BudgetConsumer(Consumer):
             The event time.
         """
         self.rows.append(self._variances(self.psi[:, None, :], self._current_m_diag()))
+
+
+# --- aided runs ---------------------------------------------------------------------------
+def measurement_sources(scenario):
+    """One budget source per entry of ``scenario.measurements``: that measurement's noise.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        An aided scenario.
+
+    Returns
+    -------
+    tuple of Source
+        ``measurements[i].TYPE``, group :data:`MEASUREMENT_GROUP`, σ the largest of its axes [SI].
+    """
+    from ..models.measurements import MEASUREMENT_KINDS
+
+    units = {"length": "m", "velocity": "m/s", "angle": "rad"}
+    return tuple(src.Source(f"measurements[{i}].{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)),
+                            units[MEASUREMENT_KINDS[m.type]], False, float("nan"), i)
+                 for i, m in enumerate(scenario.measurements))
+
+
+def _aided_budget(scenario, model, check, progress):
+    """The budget of an aided run: the full run's gains, then every source on its own."""
+    from .propagate import propagate
+
+    full_run = propagate(scenario, model=model)
+    start = _time.perf_counter()
+    run = Run(scenario, model, None, None, estimate=budget_estimate)
+    one = AidedBudgetConsumer(run, full_run.updates, progress)
+    n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))
+    wall = _time.perf_counter() - start
+    diagnostics = {"n_steps": n_steps, "method": "aided budget", "n_updates": len(full_run.updates)}
+    full = None
+    if check:
+        full = full_run.variance[:, :N_NAV]
+        diagnostics["full_run_wall_time_s"] = full_run.wall_time
+    budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
+                    src.all_sources(scenario) + measurement_sources(scenario), np.concatenate(one.rows), full, wall,
+                    diagnostics)
+    if check:
+        budget.diagnostics["closure"] = budget.closure()
+    return budget
+
+
+class AidedBudgetConsumer(BudgetConsumer):
+    """The walk's consumer of an aided budget: Ψ, a dense M per Markov source and per measurement noise.
+
+    The gains are the full run's (:attr:`~micron_cov.analysis.propagate.Result.updates`), applied
+    at their times after the propagation to them.
+
+    Parameters
+    ----------
+    run : Run
+        The run (the scenario's diagonal P_raw).
+    updates : sequence of UpdateRecord
+        The full run's updates, in time order.
+    progress : callable or None
+        Called with the time reached [s] at every stop.
+    """
+
+    def __init__(self, run, updates, progress=None):
+        super().__init__(run, progress)
+        self.coarse = bool(run.model.time_invariant)
+        n, idx = len(run.model.states), run.idx
+        self.n_meas = len(run.scenario.measurements)
+        dense = np.zeros((self.markov.size + self.n_meas, n, n))
+        dense[:self.markov.size][:, idx[:, None], idx[None, :]] = self.m
+        self.dense = dense
+        self.updates, self.next_update = tuple(updates), 0
+        self.rows = [self._dense_variances(self.psi[:N_NAV, None, :], np.diagonal(dense, axis1=1, axis2=2)[None])]
+
+    def _dense_variances(self, psi_nav, dense_diag):
+        """Contributions (L, 35 + measurements, 9) from Ψ's nav rows (9, L, 29) and the dense diagonals (L, B, n)."""
+        L = psi_nav.shape[1]
+        out = np.zeros((L, self.n_const + src.N_MARKOV + self.n_meas, N_NAV))
+        out[:, :self.n_const, :] = np.transpose(psi_nav ** 2 * self.sig2, (1, 2, 0))
+        nm = self.markov.size
+        if nm:
+            out[:, self.n_const + self.markov, :] = dense_diag[:, :nm, :N_NAV]
+        out[:, self.n_const + src.N_MARKOV:, :] = dense_diag[:, nm:, :N_NAV]
+        return out
+
+    def _step_noise(self, stretch):
+        """Φ and each Markov source's Q_k (dense, n × n) of every (coarse) step of the stretch, in order."""
+        idx, n = self.run.idx, len(self.run.model.states)
+        nm = self.markov.size
+
+        def dense(q_s):
+            q = np.zeros((nm, n, n))
+            q[:, idx[:, None], idx[None, :]] = q_s
+            return q
+
+        if self.coarse:
+            phi = self.transitions.coarse(stretch.dt, stretch.substeps).phi
+            q = dense(self._markov_noise(stretch.dt, stretch.substeps)[1]) if nm else None
+            for _ in range(stretch.count):
+                yield phi, q
+            return
+        phis = self.transitions.each_step(stretch)
+        if not nm:
+            for phi in phis:
+                yield phi, None
+            return
+        if self.transitions.moving:
+            for phi, q_s in zip(phis, self.transitions.each_source_noise(stretch, self._source_densities())):
+                yield phi, dense(q_s)
+            return
+        q = dense(self._markov_noise(stretch.dt, 1)[1])
+        for phi in phis:
+            yield phi, q
+
+    def advance(self, stretch):
+        """Push Ψ and every dense M through a stretch, applying the full run's gains at their times.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps (fine for a time-varying model).
+        """
+        rec, L = stretch.record, (stretch.substeps if not self.coarse else 1)
+        psi, dense, nm = self.psi, self.dense, self.markov.size
+        psi_rows, dense_rows = [], []
+        for j, (phi, q) in enumerate(self._step_noise(stretch)):
+            psi = phi @ psi
+            dense = np.matmul(np.matmul(phi, dense), phi.T)
+            if q is not None:
+                dense[:nm] += q
+            if (j + 1) % L:
+                continue
+            k = (j + 1) // L - 1
+            psi, dense = self._apply_gains(float(stretch.ends[k]), psi, dense)
+            if rec[k]:
+                psi_rows.append(psi[:N_NAV])
+                dense_rows.append(np.diagonal(dense, axis1=1, axis2=2).copy())
+        self.psi, self.dense = psi, 0.5 * (dense + np.swapaxes(dense, 1, 2))
+        if psi_rows:
+            self.rows.append(self._dense_variances(np.stack(psi_rows, axis=1), np.array(dense_rows)))
+        if self.progress is not None:
+            self.progress(stretch.t_end)
+
+    def _apply_gains(self, t, psi, dense):
+        """Every update of the full run at t: Ψ ← A Ψ, M ← A M Aᵀ, and K R Kᵀ into its measurement's noise."""
+        from ..models.measurements import measurement_noise
+
+        tol = self.run.tol
+        while self.next_update < len(self.updates) and self.updates[self.next_update].time <= t + tol:
+            u = self.updates[self.next_update]
+            self.next_update += 1
+            a = -(u.gain @ u.H)
+            a.flat[::a.shape[0] + 1] += 1.0
+            psi = a @ psi
+            dense = np.matmul(np.matmul(a, dense), a.T)
+            k = u.gain
+            dense[self.markov.size + u.index] += k @ measurement_noise(self.run.scenario.measurements[u.index]) @ k.T
+        return psi, dense
+
+    def event(self, segment, t_x, t_r):
+        """Attitude change: ``Ψ ← T_x Ψ + T_r``, every dense ``M ← T_x M T_xᵀ``.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+        self.psi = t_x @ self.psi + t_r
+        m = np.matmul(np.matmul(t_x, self.dense), t_x.T)
+        self.dense = 0.5 * (m + np.swapaxes(m, 1, 2))
+
+    def record(self, t):
+        """Record the contributions after an event at an output time.
+
+        Parameters
+        ----------
+        t : float [s]
+            The event time.
+        """
+        self.rows.append(self._dense_variances(self.psi[:N_NAV, None, :],
+                                               np.diagonal(self.dense, axis1=1, axis2=2)[None]))

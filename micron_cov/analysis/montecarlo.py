@@ -25,6 +25,13 @@ factor ``L_k`` (``L_k L_kᵀ = Q_k``), and ``w = L_k z`` with ``z`` drawn exactl
 on a laboratory run (one draw of the factor's width per step, per block, in
 step order).
 
+Aided runs
+    With ``measurements`` (docs/aided.md) every sample is corrected at each update time as the
+    filter of the covariance run corrects it, with that run's gains:
+    ``x ← (I − K H) x − K v``, ``v ~ N(0, R)`` drawn per sample (after the step's process
+    noise, from the block's stream). The ensemble then estimates the true-error covariance of
+    that filter, which for the optimal gains is the covariance run's P.
+
 Randomness
     Samples are drawn in blocks of :data:`BLOCK`; block ``b`` has its own
     stream ``SeedSequence(seed, spawn_key=(b,))`` (the ``b``-th child of
@@ -441,6 +448,7 @@ class Sampler:
     sum_sq: np.ndarray
     total: np.ndarray
     n_steps: int = 0
+    updates: tuple = ()
 
     def run_chunk(self, blocks):
         """Propagate whole blocks ``[(index, size), …]`` of equal size and add them to the totals.
@@ -499,6 +507,8 @@ class SampleChunk(Consumer):
         self.buf = np.empty_like(self.x)
         self.noise_buf = {}
         self.nb, self.size = nb, size
+        self.corrections = _corrections(sampler)  # (time, K, H, R factor) per update, samples' state order
+        self.next_update = 0
 
     def advance(self, stretch):
         """Every step of a stretch: transition, process noise, record.
@@ -526,10 +536,23 @@ class SampleChunk(Consumer):
                 for i, g in enumerate(self.rngs):
                     g.standard_normal(out=z[i])
                 x[:, :n_noise] += np.matmul(noise, z)
+            if self.corrections:
+                self._correct(x, float(stretch.ends[j]))
             if stretch.record[j]:
                 self.row += 1
                 self.sampler.add(self.row, x)
         self.x, self.buf = x, buf
+
+    def _correct(self, x, t):
+        """The filter's corrections due at t, in place: ``x ← x − K (H x + v)``."""
+        tol = self.sampler.run.tol
+        while self.next_update < len(self.corrections) and self.corrections[self.next_update][0] <= t + tol:
+            t_u, gain, h, r_factor = self.corrections[self.next_update]
+            self.next_update += 1
+            if t_u < t - tol:
+                raise AssertionError(f"update at {t_u:g} s passed without a step ending there (at {t:g} s)")
+            v = np.stack([r_factor @ g.standard_normal((r_factor.shape[1], self.size)) for g in self.rngs])
+            x -= np.matmul(gain, np.matmul(h, x) + v)
 
     def _advance_moving(self, stretch):
         """Every step of a stretch on a moving vehicle: its own Φ and noise factor; draws as :meth:`advance`."""
@@ -545,6 +568,8 @@ class SampleChunk(Consumer):
                 for i, g in enumerate(self.rngs):
                     g.standard_normal(out=z[i])
                 x[:, :n_noise] += np.matmul(noise, z)
+            if self.corrections:
+                self._correct(x, float(stretch.ends[j]))
             if stretch.record[j]:
                 self.row += 1
                 self.sampler.add(self.row, x)
@@ -577,6 +602,18 @@ class SampleChunk(Consumer):
         """
         self.row += 1
         self.sampler.add(self.row, self.x)
+
+
+def _corrections(sampler):
+    """The covariance run's updates as ``(time, K, H, R^½)`` in the samples' state order."""
+    if not sampler.updates:
+        return ()
+    from ..models.measurements import measurement_noise
+
+    perm = sampler.cache.perm
+    specs = sampler.run.scenario.measurements
+    return tuple((u.time, u.gain[perm], u.H[:, perm], np.sqrt(measurement_noise(specs[u.index])))
+                 for u in sampler.updates)
 
 
 def _sampler(run, seed, carry_r):
@@ -694,6 +731,7 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     start = _time.perf_counter() - setup
     with _single_threaded_blas():
         sampler, back = _sampler(run, int(seed), bool(scenario.events))
+        sampler.updates = covariance.updates  # an aided run: the filter's gains (empty otherwise)
         done = 0
         for blocks in _blocks(int(n_samples), chunk):
             sampler.run_chunk(blocks)

@@ -1,0 +1,306 @@
+"""Aided covariance runs: updates through the engine, their closed forms, budgets and Monte Carlo.
+
+docs/aided.md states what these hold: the row at an update time is the posterior, a fix on an
+uncorrelated state gives the textbook (σ⁻² + σ_p⁻²)⁻¹, hourly perfect fixes bound the Schuler
+growth as the closed form of a periodically reset error predicts, an aided budget closes on the
+full run, and a Monte Carlo of the filter with the covariance run's gains matches it.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from micron_cov.analysis.budget import error_budget
+from micron_cov.analysis.propagate import propagate
+from micron_cov.cli import main
+from micron_cov.engine.runner import Run
+from micron_cov.engine.updates import joseph_update, step_and_update
+from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.models.measurements import measurement_noise, observation_matrix
+
+from lab import lab_document
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXES = ROOT / "scenarios" / "lab_position_fixes.yaml"
+
+
+def _lab(measurements, errors=None, **time):
+    """The lab document with these measurements (and, if given, only these errors)."""
+    doc = lab_document()
+    doc["measurements"] = measurements
+    if errors is not None:
+        doc["errors"] = errors
+    doc["time"].update(time)
+    return scenario_from_dict(doc)
+
+
+def _unaided(scenario):
+    doc = copy.deepcopy(scenario.document)
+    doc.pop("measurements")
+    return scenario_from_dict(doc)
+
+
+def _worst(new, old):
+    peak = np.maximum(np.max(np.abs(old), axis=0), np.finfo(float).tiny)
+    return float(np.max(np.abs(new - old) / peak))
+
+
+# --- the update, through the engine ----------------------------------------------------------
+def test_step_and_update_is_the_joseph_update_of_the_propagated_covariance():
+    rng = np.random.default_rng(5)
+    n, idx = 12, np.array([0, 3, 4, 7])
+    a = rng.standard_normal((n, n))
+    P = a @ a.T
+    phi = np.eye(n) + 0.1 * rng.standard_normal((n, n))
+    b = rng.standard_normal((idx.size, idx.size))
+    q_s = b @ b.T
+    q = np.zeros((n, n))
+    q[np.ix_(idx, idx)] = q_s
+    H = rng.standard_normal((2, n))
+    R = np.diag([0.2, 0.5])
+    joined = step_and_update(P, phi, q_s, H, R, idx)
+    apart = joseph_update(phi @ P @ phi.T + q, H, R)
+    scale = np.sqrt(np.outer(np.diag(apart.P), np.diag(apart.P)))
+    assert np.max(np.abs(joined.P - apart.P) / scale) < 1e-12
+    np.testing.assert_allclose(joined.K, apart.K, rtol=1e-10)
+
+
+def test_a_fix_on_an_uncorrelated_state_gives_the_textbook_posterior():
+    """Only a vertical position error and an azimuth error, no earth rate: dr_D and psi_D are then
+    uncorrelated with every other measured state, so each fix gives (σ⁻² + σ_p⁻²)⁻¹ exactly, and
+    the whole posterior is the Joseph update of the unaided prior at that time."""
+    sigma_p, sigma_h = 3.0, math.radians(1 / 60)
+    doc = lab_document()
+    doc["errors"] = {"initial": {"position": ["0 ft", "0 ft", "50 ft"], "psi": ["0 arcsec", "0 arcsec", "3 arcmin"]}}
+    doc["constants"] = {"earth_rate": "1e-12 rad/s"}
+    doc["time"]["duration"] = "1 hr"
+    doc["measurements"] = [{"type": "position", "sigma": f"{sigma_p} m", "at": ["10 min"]},
+                           {"type": "heading", "sigma": "1 arcmin", "at": ["20 min"]}]
+    aided = scenario_from_dict(doc)
+    prior = propagate(_unaided(aided), snapshots=(600.0,))
+    post = propagate(aided, snapshots=(600.0,))
+    k, j = int(np.searchsorted(post.times, 600.0)), int(np.searchsorted(post.times, 1200.0))
+    for name, row, sigma in (("dr_D", k, sigma_p), ("psi_D", j, sigma_h)):
+        var = prior.variance[row, prior.index(name)]
+        assert var > 0
+        assert post.variance[row, post.index(name)] == pytest.approx(1.0 / (1.0 / var + sigma ** -2), rel=1e-12), name
+        assert post.variance[row - 1, post.index(name)] == pytest.approx(prior.variance[row - 1, prior.index(name)],
+                                                                         rel=1e-12)  # the row before: prior
+    spec = aided.measurements[0]
+    expected = joseph_update(prior.snapshots[600.0], observation_matrix(spec, post.names), measurement_noise(spec)).P
+    scale = np.sqrt(np.maximum(np.outer(np.diag(expected), np.diag(expected)), 1e-300))
+    assert np.max(np.abs(post.snapshots[600.0] - expected) / scale) < 1e-12
+    assert [u.type for u in post.updates] == ["position", "heading"]
+    var = prior.variance[k, prior.index("dr_D")]
+    assert post.updates[0].innovation_sigma[2] == pytest.approx(math.sqrt(var + sigma_p ** 2), rel=1e-12)
+
+
+def _reference(scenario, model=None):
+    """The textbook loop P ← Φ P Φᵀ + Q_k over every step end and update time, Joseph at the updates."""
+    run = Run(scenario, model)
+    tr = run.transitions(run.plan[0])
+    P = run.initial().covariance()[0]
+    names = [s.name for s in run.model.states]
+    updates = {}
+    for i, m in enumerate(scenario.measurements):
+        for t in m.times:
+            updates.setdefault(round(float(t), 6), []).append(i)
+    ends = np.union1d(scenario.step_times(), np.array(sorted(updates)))
+    out, t0 = {0.0: np.diag(P).copy()}, 0.0
+    for t in ends[1:]:
+        mats = tr.step(float(t - t0))
+        P = mats.phi @ P @ mats.phi.T + mats.q
+        for i in updates.get(round(float(t), 6), []):
+            m = scenario.measurements[i]
+            P = joseph_update(P, observation_matrix(m, names, scenario.latitude), measurement_noise(m)).P
+        out[round(float(t), 6)] = np.diag(P).copy()
+        t0 = t
+    return np.array([out[round(float(t), 6)] for t in scenario.output_times()])
+
+
+@pytest.mark.parametrize("times", [{"every": "25 s"}, {"at": ["90 s", "137 s", "1 hr", "3599.5 s"]}],
+                         ids=["regular-off-grid", "irregular"])
+def test_updates_off_the_step_grid_split_the_steps_and_rows_are_posterior(times):
+    scenario = _lab([dict({"type": "position", "sigma": "30 m"}, **times),
+                     dict({"type": "heading", "sigma": "20 arcsec"}, **times)], duration="2 hr")
+    result = propagate(scenario)
+    assert np.array_equal(result.times, scenario.output_times())
+    assert len(result.updates) == 2 * len(scenario.measurements[0].times)
+    assert _worst(result.variance, _reference(scenario)) < 1e-10
+
+
+def test_updates_beside_an_attitude_event_remap_with_the_raw_constants():
+    doc = lab_document()
+    doc["time"]["duration"] = "2 hr"
+    doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}]
+    doc["measurements"] = [{"type": "position", "sigma": "30 m", "every": "20 min"}]
+    scenario = scenario_from_dict(doc)
+    budget = error_budget(scenario, check=True)
+    assert budget.diagnostics["closure"] < 1e-9
+    unaided = propagate(_unaided(scenario))
+    aided = propagate(scenario)
+    assert np.all(aided.variance[-1, 6:9] < unaided.variance[-1, 6:9])
+
+
+# --- the closed form of a periodically reset Schuler error --------------------------------------
+def _reset_closed_form(times, q, ws, every):
+    """σ_r² of ẍ = −ω_s² x + w (PSD q) with perfect position fixes every ``every`` [s].
+
+    Between fixes, from (x, v) = (0, v) with Var v = V: P_rr = V sin²/ω² + (q/ω²)(τ/2 − sin 2ωτ/(4ω)),
+    P_rv = V sin cos/ω + q sin²/(2ω²), P_vv = V cos² + q (τ/2 + sin 2ωτ/(4ω)); a perfect fix leaves
+    V = P_vv − P_rv²/P_rr (docs/aided.md)."""
+    def grown(V, tau):
+        s, c, s2 = math.sin(ws * tau), math.cos(ws * tau), math.sin(2 * ws * tau) / (4 * ws)
+        return (V * s * s / ws ** 2 + q / ws ** 2 * (tau / 2 - s2), V * s * c / ws + q * s * s / (2 * ws ** 2),
+                V * c * c + q * (tau / 2 + s2))
+
+    after = [0.0]  # Var v after each fix
+    out = np.empty(len(times))
+    for k, t in enumerate(times):
+        n = int(np.floor(t / every + 1e-9))
+        while len(after) <= n:
+            prr, prv, pvv = grown(after[-1], every)
+            after.append(pvv - prv ** 2 / prr)
+        out[k] = grown(after[n], t - n * every)[0]
+    return out
+
+
+def test_hourly_perfect_fixes_bound_the_schuler_growth_as_the_reset_closed_form():
+    """White accelerometer noise (a Markov process of 1 s correlation time, PSD q = 2σ²τ_c) on a
+    laboratory without earth rate: each horizontal channel is ẍ = −ω_s² x + w, and perfect hourly
+    fixes bound σ_r to the closed form of a periodically reset error."""
+    sigma, tau_c, every = 1e-3, 1.0, 3600.0
+    errors = {"accelerometer": {"random": {"sigma": f"{sigma} m/s^2", "correlation_time": f"{tau_c} s"}}}
+    doc = lab_document()
+    doc["errors"] = errors
+    doc["constants"] = {"earth_rate": "1e-12 rad/s"}
+    doc["time"] = {"duration": "4 hr", "step": "10 s", "output_step": "60 s"}
+    doc["measurements"] = [{"type": "position", "sigma": "1 mm", "every": "1 hr"}]
+    aided = scenario_from_dict(doc)
+    result = propagate(aided)
+    unaided = propagate(_unaided(aided))
+    ws = aided.constants.schuler_frequency
+    expected = _reset_closed_form(result.times, 2 * sigma ** 2 * tau_c, ws, every)
+    peak = expected.max()
+    for name in ("dr_N", "dr_E"):
+        got = result.variance[:, result.index(name)]
+        assert np.max(np.abs(got - expected)) < 2e-3 * peak, name
+        assert unaided.variance[-2, unaided.index(name)] > 2 * got.max()  # it keeps growing without the fixes
+    first = _reset_closed_form(np.array([every - 60.0]), 2 * sigma ** 2 * tau_c, ws, every)[0]
+    assert result.variance[:60, result.index("dr_N")].max() <= first * (1 + 2e-3)
+
+
+# --- long runs: symmetric and PSD to round-off -----------------------------------------------------
+def test_frequent_updates_keep_p_symmetric_psd_over_12_hours():
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "60 s"},
+                     {"type": "heading", "sigma": "10 arcsec", "every": "60 s"},
+                     {"type": "velocity", "axes": "horizontal", "sigma": "0.01 m/s", "every": "2 min"}])
+    result = propagate(scenario)
+    d = result.diagnostics
+    assert d["method"] == "aided" and d["n_updates"] == 720 + 720 + 360
+    assert d["psd"] and d["min_scaled_eigenvalue"] > -1e-12 and d["symmetry_error"] < 1e-14
+    assert d["psd_checks"] >= 720 // 32  # every 32nd of the 720 update times, and every other stop
+    p = result.covariance
+    assert np.array_equal(p, p.T)
+
+
+@pytest.mark.slow
+def test_updates_every_10_s_for_12_hours_stay_psd():
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}])
+    d = propagate(scenario).diagnostics
+    assert d["n_updates"] == 4320 and d["min_scaled_eigenvalue"] > -1e-12 and d["symmetry_error"] < 1e-14
+
+
+# --- budgets ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+def test_aided_budget_closes_on_the_full_run(model):
+    from micron_cov import load_scenario
+
+    scenario = load_scenario(FIXES)
+    budget = error_budget(scenario, model=model, check=True)
+    assert budget.diagnostics["method"] == "aided budget"
+    assert budget.closure() < 1e-9
+    assert budget.names[-1] == "measurements[0].position" and "measurement" in budget.groups()
+    fix = budget.variance[:, -1, 6]
+    assert fix[0] == 0.0 and fix[-1] > 0.0  # the fixes' own noise is a share of the position error after them
+
+
+def test_aided_budget_of_a_constant_is_the_run_with_only_that_constant_under_the_same_gains():
+    """With fixed gains the error is linear in each source: zeroing every source but one in the budget
+    pass is what a source's row means. Checked on the heading-only case, where one source remains."""
+    errors = {"initial": {"psi": ["0 arcsec", "0 arcsec", "3 arcmin"]}}
+    scenario = _lab([{"type": "heading", "sigma": "1 arcmin", "every": "1 hr"}], errors, duration="3 hr")
+    budget = error_budget(scenario, check=True)
+    names = list(budget.names)
+    psi_row = budget.variance[:, names.index("initial.psi.D"), 2]
+    noise_row = budget.variance[:, names.index("measurements[0].heading"), 2]
+    assert np.allclose(psi_row + noise_row, budget.full[:, 2], rtol=1e-12, atol=0)
+
+
+# --- Monte Carlo of the filter -------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+def test_monte_carlo_of_the_optimal_filter_matches_the_covariance(model):
+    from micron_cov import load_scenario
+    from micron_cov.analysis.montecarlo import monte_carlo
+
+    doc = copy.deepcopy(load_scenario(FIXES).document)
+    doc["time"]["duration"] = "3 hr"
+    doc["measurements"] = [{"type": "position", "sigma": ["100 ft", "100 ft", "50 ft"], "every": "30 min"},
+                           {"type": "velocity", "sigma": "0.05 ft/s", "every": "45 min"}]
+    scenario = scenario_from_dict(doc, base_dir=FIXES.parent)
+    mc = monte_carlo(scenario, 2000, seed=21, model=model)
+    names = [s.name for s in mc.states][:9]
+    level = mc.familywise_level(1e-3, names)
+    inside = mc.inside(level, names)
+    assert inside.all(), f"{np.count_nonzero(~inside)} points outside the band"
+    # without the corrections the samples would spread as the unaided run does
+    unaided = propagate(_unaided(scenario), model=model)
+    assert np.all(mc.rms[-1, 6:8] < 0.5 * unaided.rms[-1, 6:8])
+
+
+# --- the command line --------------------------------------------------------------------------
+def test_propagate_writes_updates_csv_and_marks_the_plot(tmp_path):
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["propagate", str(FIXES), "-o", str(out), "--plot", "-q"])
+    assert res.exit_code == 0, res.output
+    with open(out / "updates.csv") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["t [s]", "type", "position_N [nm]", "position_E [nm]", "position_D [nm]"]
+    assert [float(r[0]) for r in rows[1:]] == [3600.0 * k for k in range(1, 13)]
+    assert all(r[1] == "position" and all(float(x) > 0 for x in r[2:]) for r in rows[1:])
+    with open(out / "rms.csv") as fh:
+        table = list(csv.reader(fh))
+    header, data = table[0], np.array(table[1:], float)
+    k = int(np.flatnonzero(data[:, 0] == 3600.0)[0])
+    j = header.index("dr_N [nm]")
+    assert data[k, j] < 0.1 * data[k - 1, j]  # the row at the fix is the posterior
+    assert (out / "rms.png").stat().st_size > 0
+
+
+def test_plot_marks_every_update_time():
+    from micron_cov import load_scenario
+    from micron_cov.io.plots.rms import UPDATE_LABEL, rms_figure
+
+    result = propagate(load_scenario(FIXES))
+    fig = rms_figure(result)
+    marks = [c for c in fig.axes[0].collections if c.get_label() == UPDATE_LABEL]
+    assert len(marks) == 1 and len(marks[0].get_segments()) == 12
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def test_budget_command_on_an_aided_scenario(tmp_path):
+    out = tmp_path / "b"
+    res = CliRunner().invoke(main, ["budget", str(FIXES), "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    text = (out / "budget.csv").read_text()
+    assert "measurements[0].position,measurement," in text
