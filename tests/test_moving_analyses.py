@@ -29,7 +29,8 @@ from micron_cov.engine.plan import stretches
 from micron_cov.engine.runner import Run
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
-MOVING = ("turn_5min", "trajectory_4", "trajectory_4a", "scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h")
+MOVING = ("turn_5min", "trajectory_4", "trajectory_4a", "scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h",
+          "van_triangle_aided")
 #: Closure of the budget on propagate, relative to each state's peak variance [-].
 CLOSURE = 1e-9
 FALSE_ALARM = 1e-3
