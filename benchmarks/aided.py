@@ -15,7 +15,9 @@ both alike. Prints
 2. the same for the unaided run at a 10 s step (the aided run's grid, 4320 steps): the ratio
    of the whole calls on one grid;
 3. the PSD and symmetry diagnostics of the aided run (smallest eigenvalue of P scaled by
-   each state's peak, largest scaled asymmetry, number of checks).
+   each state's peak, largest scaled asymmetry, number of checks);
+4. what one joined step and update costs (``engine.updates.step_and_update`` on the run's
+   final P, Φ and Q_k of the 10 s step) beside one 45 × 45 matrix product.
 """
 
 from __future__ import annotations
@@ -71,6 +73,26 @@ def main():
     d = r_a.diagnostics
     print(f"aided run checks: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
           f"symmetry error {d['symmetry_error']:.1e}, {d['psd_checks']} PSD checks, psd {d['psd']}")
+    kernel(aided, r_a)
+
+
+def kernel(scenario, result, number=2000):
+    """Time one joined step and update, and one n × n product, on the run's own matrices."""
+    import timeit
+
+    from micron_cov.engine.runner import Run
+    from micron_cov.engine.updates import step_and_update
+    from micron_cov.models.measurements import measurement_noise, observation_matrix
+
+    run = Run(scenario)
+    mats = run.transitions(run.plan[0]).coarse(10.0, 1)
+    spec = scenario.measurements[0]
+    H, R, P = observation_matrix(spec, result.names), measurement_noise(spec), result.covariance
+    joined = min(timeit.repeat(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx), number=number,
+                               repeat=3)) / number
+    product = min(timeit.repeat(lambda: mats.phi @ P, number=number, repeat=3)) / number
+    print(f"one step and update (step_and_update): {joined * 1e6:.1f} us; one {P.shape[0]} x {P.shape[0]} "
+          f"product: {product * 1e6:.1f} us")
 
 
 if __name__ == "__main__":

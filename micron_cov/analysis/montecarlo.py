@@ -435,6 +435,9 @@ class Sampler:
         Running sums of squares and sums per output time.
     n_steps : int
         Steps per sample (set by the first chunk).
+    updates : tuple of UpdateRecord
+        The covariance run's measurement updates (an aided run; empty otherwise): the gains
+        every sample is corrected with.
     """
 
     run: object
