@@ -344,7 +344,7 @@ class AidedConsumer(Consumer):
         for i, spec in enumerate(run.scenario.measurements):
             for j in self._nearest(np.asarray(spec.times, float)):
                 self._due[j].append(i)
-        self.updates, self._h, self._unchecked, self._next, self._updated_at = [], {}, 0, 0, None
+        self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
 
     def _nearest(self, t):
         """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
@@ -384,7 +384,7 @@ class AidedConsumer(Consumer):
         mats = self.transitions.coarse(stretch.dt, stretch.substeps)
         spec = self.run.scenario.measurements[i]
         H = self._observation(i, spec, t)
-        up = step_and_update(self.p, mats.phi, mats.q_s, H, measurement_noise(spec), self.run.idx)
+        up = step_and_update(self.p, mats.phi, mats.q_s, H, self._noise(i), self.run.idx)
         if self.c is not None:
             self.c = (mats.phi - up.K @ (H @ mats.phi)) @ self.c
         self._record_update(up, i, spec, H, t)
@@ -432,10 +432,16 @@ class AidedConsumer(Consumer):
         """One Joseph-form update by measurement i at t (after the propagation to t)."""
         spec = self.run.scenario.measurements[i]
         H = self._observation(i, spec, t)
-        up = joseph_update(self.p, H, measurement_noise(spec))
+        up = joseph_update(self.p, H, self._noise(i))
         if self.c is not None:
             self.c = self.c - up.K @ (H @ self.c)
         self._record_update(up, i, spec, H, t)
+
+    def _noise(self, i):
+        """R of measurement i, formed once."""
+        if i not in self._r:
+            self._r[i] = measurement_noise(self.run.scenario.measurements[i])
+        return self._r[i]
 
     def _record_update(self, up, i, spec, H, t):
         self.p = up.P

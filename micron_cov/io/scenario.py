@@ -918,7 +918,9 @@ def _measurements(items, model, duration, motion):
         axes = _measurement_axes(item, kind, key)
         spec = MeasurementSpec(type=kind, axes=axes, sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
                                times=_frozen(_measurement_times(item, duration, key)), key=key)
-        observation_matrix(spec, [s.name for s in model_class(model).states])  # the model has the states
+        states = getattr(model_class(model), "states", None)
+        if states is not None:  # the model has the states the measurement needs (or the key is named)
+            observation_matrix(spec, [s.name for s in states])
         if kind == "zero_velocity" and motion is not None:
             _check_at_rest(spec, motion)
         specs.append(spec)
