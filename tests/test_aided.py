@@ -125,11 +125,13 @@ def _reference(scenario, model=None):
     return np.array([out[round(float(t), 6)] for t in scenario.output_times()])
 
 
-@pytest.mark.parametrize("times", [{"every": "25 s"}, {"at": ["90 s", "137 s", "1 hr", "3599.5 s"]}],
-                         ids=["regular-off-grid", "irregular"])
-def test_updates_off_the_step_grid_split_the_steps_and_rows_are_posterior(times):
-    scenario = _lab([dict({"type": "position", "sigma": "30 m"}, **times),
-                     dict({"type": "heading", "sigma": "20 arcsec"}, **times)], duration="2 hr")
+@pytest.mark.parametrize("times, kinds", [
+    ({"every": "25 s"}, (("position", "30 m"), ("heading", "20 arcsec"))),
+    ({"at": ["90 s", "137 s", "1 hr", "3599.5 s"]}, (("position", "30 m"), ("heading", "20 arcsec"))),
+    ({"every": "150 s"}, (("zero_velocity", "0.01 ft/s"), ("altitude", "10 ft"))),
+], ids=["regular-off-grid", "irregular", "zero-velocity-and-altitude"])
+def test_updates_off_the_step_grid_split_the_steps_and_rows_are_posterior(times, kinds):
+    scenario = _lab([dict({"type": kind, "sigma": sigma}, **times) for kind, sigma in kinds], duration="2 hr")
     result = propagate(scenario)
     assert np.array_equal(result.times, scenario.output_times())
     assert len(result.updates) == 2 * len(scenario.measurements[0].times)

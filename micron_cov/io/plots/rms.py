@@ -65,7 +65,7 @@ UPDATE_LABEL = "measurement update"
 def mark_updates(axes, updates, factor):
     """Mark the measurement-update times with a rug of short ticks along the foot of every panel.
 
-    A tick per update time, in axes coordinates (the bottom 4 % of the panel), thin and light,
+    A tick per update time, in axes coordinates (the bottom 3 % of the panel), thin and light,
     so that thousands of updates (one every 10 s for 12 h) read as a band without hiding the curves.
 
     Parameters
@@ -87,10 +87,11 @@ def mark_updates(axes, updates, factor):
     times = np.unique([u.time for u in updates]) / factor if updates else np.zeros(0)
     if not times.size:
         return 0
-    width = 0.6 if times.size < 200 else 0.3
+    dense = times.size >= 200  # thousands of ticks merge into a light band
     for k, ax in enumerate(axes):
-        ax.vlines(times, 0.0, 0.04, transform=ax.get_xaxis_transform(), colors="tab:green", alpha=0.5,
-                  linewidth=width, label=UPDATE_LABEL if k == 0 else None)
+        ax.vlines(times, 0.0, 0.03, transform=ax.get_xaxis_transform(), colors="tab:green",
+                  alpha=0.25 if dense else 0.6, linewidth=0.4 if dense else 0.8,
+                  label=UPDATE_LABEL if k == 0 else None)
     return int(times.size)
 
 
