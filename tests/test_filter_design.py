@@ -9,6 +9,7 @@ filter that ignores sources is optimistic and process noise brings it closer.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -45,6 +46,11 @@ def aided_lab(model="micron45", filter_block=None, hours=6, measurements=FIXES, 
     return scenario_from_dict(doc)
 
 
+def _unaided(scenario):
+    """The covariance run of a scenario with its measurements taken away."""
+    return propagate(dataclasses.replace(scenario, measurements=()))
+
+
 def _relative(a, b):
     """Largest |a − b| relative to each column's peak of b."""
     return float(np.max(np.abs(a - b) / np.max(np.abs(b), axis=0)))
@@ -56,8 +62,10 @@ def test_a_filter_of_every_state_is_the_optimal_filter(model):
     assert result.filter.optimal and result.filter.size == len(ALL_STATES[model])
     assert len(result.gains) == 6
     assert _relative(result.true_variance, result.believed_variance) < 1e-9
+    # the optimal filter's error is the aided covariance run's (an independent formulation: propagate's update path)
+    assert _relative(result.true_variance, propagate(result.scenario).variance[:, :9]) < 1e-9
     # and the fixes do something: the horizontal position error after the last fix is far below the unaided one
-    unaided = propagate(result.scenario).rms[-1, 6:8]
+    unaided = _unaided(result.scenario).rms[-1, 6:8]
     assert np.all(result.true_rms[-1, 6:8] < 0.1 * unaided)
 
 
@@ -65,7 +73,7 @@ def test_a_filter_of_every_state_is_the_optimal_filter(model):
 def test_before_the_first_update_the_true_error_is_the_unaided_error(model):
     scenario = aided_lab(model, hours=3, measurements=[{"type": "position", "sigma": "30 m", "at": ["2 hr"]}])
     result = filter_design(scenario)
-    unaided = propagate(scenario).variance[:, :9]
+    unaided = _unaided(scenario).variance[:, :9]
     before = result.times < 2 * 3600 - 1
     assert _relative(result.true_variance[before], unaided[before]) < 1e-9
     after = result.times >= 2 * 3600
@@ -199,7 +207,7 @@ def test_through_an_attitude_change_the_truth_follows_the_event_and_the_band_hol
     doc["time"].update(duration="8 hr", output_step="10 min")
     scenario = scenario_from_dict(doc)
     result = filter_design(scenario)
-    unaided = propagate(scenario).variance[:, :9]
+    unaided = _unaided(scenario).variance[:, :9]
     before = result.times < 5 * 3600 - 1
     assert _relative(result.true_variance[before], unaided[before]) < 1e-9
     assert result.budget.closure() < 1e-9
@@ -251,11 +259,15 @@ def test_filter_states_are_checked_against_the_truth_model_run():
     assert err.value.path == "filter.states[9]" and "did you mean 'drift_B1_x'" in err.value.message
 
 
-def test_update_times_off_the_steps_are_refused():
-    scenario = aided_lab(hours=1, measurements=[{"type": "position", "sigma": "30 m", "at": ["90 s"]}])
-    with pytest.raises(ScenarioError) as err:
-        filter_design(scenario)
-    assert err.value.path == "measurements[0]" and "60 s" in err.value.message
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+def test_update_times_off_the_steps_split_them_as_propagate_does(model):
+    """An update at 90 s with 60-s steps: the plan splits the step, and the optimal filter is propagate's aided run."""
+    scenario = aided_lab(model, {"states": ALL_STATES[model]}, hours=1,
+                         measurements=[{"type": "position", "sigma": "30 m", "at": ["90 s", "1530 s"]}])
+    result = filter_design(scenario)
+    assert len(result.gains) == 2
+    assert _relative(result.true_variance, propagate(scenario).variance[:, :9]) < 1e-9
+    assert np.all(result.true_variance[-1, 6:8] < _unaided(scenario).variance[-1, 6:8])
 
 
 @pytest.mark.parametrize("edit, words", [

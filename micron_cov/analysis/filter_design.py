@@ -189,7 +189,8 @@ def update_schedule(measurements, run):
     Raises
     ------
     ScenarioError
-        At a measurement's key if one of its times does not end a propagation step.
+        At a measurement's key if one of its times does not end a step of the run's plan
+        (the plan splits steps at update times, so this guards against a plan that did not).
     """
     tol = run.tol
     merged = []
