@@ -32,15 +32,43 @@ def _seed(text):
     return value
 
 
+def _cluster_options(scheduler_text, workers_text, trials):
+    """``(scheduler, workers)`` of --scheduler / --workers (None when neither), checked before anything runs."""
+    if scheduler_text is None and workers_text is None:
+        return None
+    if scheduler_text is not None and workers_text is not None:
+        fail("--workers: not with --scheduler (the cluster of the scheduler has its own workers)")
+    option = "--scheduler" if scheduler_text is not None else "--workers"
+    if trials < 2:
+        fail(f"{option}: only for an ensemble (--trials N with N > 1)")
+    if scheduler_text is not None:
+        from ..mcsp.distributed import parse_scheduler_address, scheduler_timeout  # dask itself is not loaded
+
+        scheduler_timeout()  # a bad MICRON_COV_SCHEDULER_TIMEOUT is refused now
+        return parse_scheduler_address(scheduler_text), None
+    try:
+        workers = int(str(workers_text).strip())
+    except ValueError:
+        workers = 0
+    if workers < 1:
+        fail(f"--workers: expected a positive integer, got {shorten(repr(workers_text))}")
+    return None, workers
+
+
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.option("--seed", "seed_text", default="0", show_default=True, metavar="S",
               help="Seed of the error draw (non-negative integer); equal seeds give identical files.")
 @click.option("--trials", "trials_text", default="1", show_default=True, metavar="N",
               help="Number of trials; above 1 writes the RMS over trials (rms.csv) instead of errors.csv.")
+@click.option("--scheduler", "scheduler_text", default=None, metavar="ADDRESS",
+              help="With --trials: fly the chunks of trials on the dask.distributed cluster of this scheduler "
+                   "(tcp://host:8786); same files as in one process.")
+@click.option("--workers", "workers_text", default=None, metavar="N",
+              help="With --trials: fly the chunks of trials on a local dask cluster of N worker processes.")
 @output_option("errors.csv (or rms.csv) and summary.json", "out/NAME/simulate")
 @quiet_option
-def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
+def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text, outdir, quiet):
     """Fly FILE through the direct simulation of the MICRON mechanization.
 
     Draws every error of the scenario from its 1σ (seeded), simulates the true
@@ -77,6 +105,7 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
 
     seed = _seed(seed_text)
     trials = _trials(trials_text)
+    cluster = _cluster_options(scheduler_text, workers_text, trials)
     scenario = load_scenario(scenario_file)
     rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
     times = scenario.output_times()
@@ -87,7 +116,7 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
     states = nav_states(scenario.output_units)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/simulate")
     if trials > 1:
-        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet)
+        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster)
         return
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed)
@@ -107,26 +136,53 @@ def simulate(scenario_file, seed_text, trials_text, outdir, quiet):
         click.echo(f"wrote {outdir}/errors.csv, summary.json")
 
 
-def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet):
-    """Run N trials, write DIR/rms.csv and DIR/summary.json (the memory check comes first)."""
+def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None):
+    """Run N trials, write DIR/rms.csv and DIR/summary.json (the memory and cluster checks come first)."""
+    import contextlib
+    import sys
     import time
 
     from ..io.outdir import ResultWriter
     from ..io.results import write_ensemble_rms_csv, write_ensemble_summary
-    from ..mcsp.ensemble import check_ensemble_fits, default_chunk, simulate_ensemble
+    from ..mcsp.ensemble import check_ensemble_fits, default_chunk, simulate_ensemble, trial_chunks
     from ..units import display_factor
 
-    chunk = default_chunk(rates, times.size, trials)
-    check_ensemble_fits(times.size, trials, chunk, rates)
-    with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:
-        start = time.perf_counter()
-        ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk)
-        wall = time.perf_counter() - start
-        write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)
-        write_ensemble_summary(writer.path("summary.json"), ensemble, scenario, states, wall)
+    with contextlib.ExitStack() as stack:
+        if cluster is None:
+            chunk, runner, where = default_chunk(rates, times.size, trials), None, ""
+            check_ensemble_fits(times.size, trials, chunk, rates)
+        else:
+            plan = stack.enter_context(_cluster(rates, times.size, trials, *cluster))
+            chunk, runner = plan.chunk, plan.runner
+            where = f" on {plan.workers} workers ({plan.threads} threads) of {plan.address}"
+        with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:
+            n_chunks = len(trial_chunks(trials, chunk))
+            start = time.perf_counter()
+            if quiet or not sys.stderr.isatty():
+                ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk, runner=runner)
+            else:
+                with click.progressbar(length=n_chunks, label=f"{trials} trials in {n_chunks} chunks",
+                                       file=sys.stderr) as bar:
+                    ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk,
+                                                 runner=runner, progress=lambda: bar.update(1))
+            wall = time.perf_counter() - start
+            write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)
+            write_ensemble_summary(writer.path("summary.json"), ensemble, scenario, states, wall)
     if not quiet:
         click.echo(f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
-                   f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed} ({trials / wall:.3g} trials/s)")
+                   f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)")
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
         click.echo(f"wrote {outdir}/rms.csv, summary.json")
+
+
+def _cluster(rates, n_times, trials, scheduler, workers):
+    """The dask cluster of --scheduler / --workers (:func:`micron_cov.mcsp.distributed.ensemble_cluster`)."""
+    option = "--scheduler" if scheduler is not None else "--workers"
+    try:
+        import distributed  # noqa: F401  (only for these options: the command line starts without dask)
+    except ImportError:
+        fail(f"{option}: needs dask.distributed (pip install 'micron-cov[distributed]')")
+    from ..mcsp.distributed import ensemble_cluster
+
+    return ensemble_cluster(rates, n_times, trials, scheduler=scheduler, workers=workers)

@@ -6,7 +6,9 @@ trial axis, so each loop step is one array operation for every trial of a chunk.
 ``i`` draws its errors from ``SeedSequence(seed, spawn_key=(i,))`` and its Markov noise from
 ``SeedSequence(seed, spawn_key=(i, 0))``: a trial's numbers do not depend on N or on the
 chunk of trials it ran in, and the RMS over trials is accumulated trial by trial in order,
-so the result is bit-identical whatever the chunk size.
+so the result is bit-identical whatever the chunk size, and whatever ran the chunks: a
+``runner`` (:mod:`micron_cov.mcsp.distributed`) may fly them on a cluster, each chunk comes
+back as its trials' signed errors and the squares are added here, in trial order.
 
 The truth loop runs in fixed blocks of :data:`TRUTH_BLOCK` TLF steps whatever the number of
 trials; a chunk of T trials holds about ``T ×`` :func:`trial_bytes` bytes.
@@ -27,7 +29,8 @@ from .simulate import DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, gains_of, mark
 from .truth import earth_to_inertial, left_limits
 
 __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
-           "check_ensemble_fits", "default_chunk", "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
+           "check_ensemble_fits", "check_client_fits", "default_chunk", "trial_chunks", "fly_chunk", "fly_serially",
+           "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
 
 #: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
 TRUTH_BLOCK = 1024
@@ -174,6 +177,45 @@ def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=Non
         what = f"a chunk of at most {fit} trials would fit"
     raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} "
                         f"available; {what}")
+
+
+def check_client_fits(n_times, trials, chunk, keep=False, available=None):
+    """Refuse an ensemble whose sums, one chunk's errors and kept errors would not fit here.
+
+    What the process that adds up an ensemble flown elsewhere (:func:`simulate_ensemble` with a
+    ``runner``) holds at once; the chunks' working memory is the workers' concern.
+
+    Parameters
+    ----------
+    n_times : int
+        Output times.
+    trials : int
+        N.
+    chunk : int
+        Trials per chunk.
+    keep : bool
+        Whether every trial's errors are kept.
+    available : int, optional
+        Memory [bytes]; default :func:`micron_cov.resources.available_memory`.
+
+    Raises
+    ------
+    ResourceError
+        Naming the memory needed and what would fit.
+    """
+    from ..resources import available_memory, format_bytes
+
+    available = available_memory() if available is None else int(available)
+    per_trial = n_times * 72
+    need = (min(chunk, trials) + 2) * per_trial + (trials * per_trial if keep else 0)
+    if need <= available:
+        return
+    if keep:
+        what = f"at most {max(0, available // per_trial - min(chunk, trials) - 2)} trials would fit with every trial's errors kept"
+    else:
+        what = f"a chunk of at most {max(0, available // per_trial - 2)} trials would fit"
+    raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)} here to add up the chunks, "
+                        f"{format_bytes(available)} available; {what}")
 
 
 def default_chunk(rates, n_times, trials):
@@ -458,9 +500,89 @@ def _record(want, k, out, earth, motion, gamma_I, nav):
         out[:, j] = e
 
 
+def trial_chunks(trials, chunk):
+    """The chunks of an ensemble: consecutive trial ranges, in trial order.
+
+    Parameters
+    ----------
+    trials : int
+        N.
+    chunk : int
+        Trials per chunk (the last may hold fewer).
+
+    Returns
+    -------
+    list of tuple of int
+        ``(start, stop)`` of each chunk: trials ``start … stop − 1``.
+    """
+    return [(start, min(trials, start + chunk)) for start in range(0, trials, chunk)]
+
+
+def fly_chunk(scenario, seed, start, stop, times, rates=DEFAULT_RATES,
+              redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True):
+    """The signed errors of one chunk of an ensemble's trials (what a cluster's worker computes).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Motion, instruments and 1σ errors.
+    seed : int
+        The ensemble's seed; trial i draws from :func:`trial_seed` ``(seed, i)``.
+    start, stop : int
+        Trials ``start … stop − 1``.
+    times : ndarray, shape (n,) [s]
+        Output times.
+    rates : Rates
+        Loop frequencies.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3).
+    noise : bool
+        Drive the Markov processes with seeded noise (``SeedSequence(seed, spawn_key=(i, 0))``).
+
+    Returns
+    -------
+    ndarray, shape (stop − start, n, 9) [rad, m/s, m]
+        Signed ψ, δv, δr of each trial in the true L; a trial's rows do not depend on the chunk.
+    """
+    ids = range(int(start), int(stop))
+    errs = [draw_errors(scenario, trial_seed(seed, i)) for i in ids]
+    seeds = [np.random.SeedSequence(seed, spawn_key=(i, 0)) for i in ids] if noise else None
+    return simulate_trials(scenario, errs, times, rates, redundant_axis_gain, seeds)
+
+
+def fly_serially(scenario, seed, chunks, times, rates=DEFAULT_RATES,
+                 redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True):
+    """Fly the chunks one after the other in this process (the default runner of :func:`simulate_ensemble`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Motion, instruments and 1σ errors.
+    seed : int
+        The ensemble's seed.
+    chunks : sequence of tuple of int
+        ``(start, stop)`` of each chunk (:func:`trial_chunks`).
+    times : ndarray, shape (n,) [s]
+        Output times.
+    rates : Rates
+        Loop frequencies.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3).
+    noise : bool
+        Drive the Markov processes with seeded noise.
+
+    Yields
+    ------
+    ndarray, shape (stop − start, n, 9) [rad, m/s, m]
+        :func:`fly_chunk` of each chunk, in the order of ``chunks``.
+    """
+    for start, stop in chunks:
+        yield fly_chunk(scenario, seed, start, stop, times, rates, redundant_axis_gain, noise)
+
+
 def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
                       redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, chunk=None, keep=False, noise=True,
-                      available=None):
+                      available=None, runner=None, progress=None):
     """N seeded trials in chunks, vectorised over the trials of a chunk; the RMS over trials.
 
     Parameters
@@ -485,11 +607,20 @@ def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
         Drive the Markov processes with seeded noise (else they decay from their draws).
     available : int, optional
         Memory [bytes] the run may use; default :func:`micron_cov.resources.available_memory`.
+    runner : callable, optional
+        Where the chunks fly: called as :func:`fly_serially` is (the default, this process) and
+        yielding each chunk's :func:`fly_chunk` in chunk order;
+        :class:`micron_cov.mcsp.distributed.DaskRunner` sends them to a cluster. A runner other
+        than the default checks the memory where the chunks run; this process then checks only
+        what it holds (the sums, one chunk's errors and the kept errors).
+    progress : callable, optional
+        Called with no argument after each chunk has been added to the sums.
 
     Returns
     -------
     Ensemble
-        RMS over trials (and the errors when kept); identical for every ``chunk``.
+        RMS over trials (and the errors when kept); identical for every ``chunk`` and runner:
+        the squares are added trial by trial in trial order, here, whatever ran the chunks.
 
     Raises
     ------
@@ -505,17 +636,23 @@ def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
     chunk = default_chunk(rates, times.size, trials) if chunk is None else min(int(chunk), trials)
     if chunk < 1:
         raise ValueError(f"chunk: expected at least 1, got {chunk}")
-    check_ensemble_fits(times.size, trials, chunk, rates, keep, available)
+    if runner is None:
+        runner = fly_serially
+        check_ensemble_fits(times.size, trials, chunk, rates, keep, available)
+    else:
+        check_client_fits(times.size, trials, chunk, keep, available)
     sumsq = np.zeros((times.size, 9))
     kept = np.empty((trials, times.size, 9)) if keep else None
-    for start in range(0, trials, chunk):
-        ids = range(start, min(trials, start + chunk))
-        errs = [draw_errors(scenario, trial_seed(seed, i)) for i in ids]
-        seeds = [np.random.SeedSequence(seed, spawn_key=(i, 0)) for i in ids] if noise else None
-        out = simulate_trials(scenario, errs, times, rates, redundant_axis_gain, seeds)
+    chunks = trial_chunks(trials, chunk)
+    results = runner(scenario, seed, chunks, times, rates, redundant_axis_gain, noise)
+    for (start, stop), out in zip(chunks, results):
+        out = np.asarray(out)
+        if out.shape != (stop - start, times.size, 9):
+            raise RuntimeError(f"chunk of trials {start}-{stop - 1}: got errors of shape {out.shape}")
         for j, e in enumerate(out):  # trial by trial, in order: the sum does not depend on the chunk
             sumsq += e * e
             if keep:
                 kept[start + j] = e
+        if progress is not None:
+            progress()
     return Ensemble(times, np.sqrt(sumsq / trials), trials, seed, rates, chunk, kept)
-
