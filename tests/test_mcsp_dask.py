@@ -24,10 +24,10 @@ from test_mcsp_ensemble import DEG_PER_HR, FAST, short_lab, short_turn
 from micron_cov.cli import main
 from micron_cov.errors import ResourceError
 from micron_cov.mcsp import simulate_ensemble
-from micron_cov.mcsp.distributed import (LOCAL_SCHEDULER_OPTIONS, TIMEOUT_ENV, WORKER_MEMORY_FRACTION, ClusterError, DaskRunner,
-                                         check_worker_versions, parse_scheduler_address, scheduler_timeout,
+from micron_cov.mcsp.distributed import (LOCAL_SCHEDULER_OPTIONS, TIMEOUT_ENV, WORKER_MEMORY_FRACTION, ClusterError,
+                                         DaskRunner, check_worker_versions, parse_scheduler_address, scheduler_timeout,
                                          software_versions, worker_chunk)
-from micron_cov.mcsp.ensemble import trial_bytes
+from micron_cov.mcsp.ensemble import check_client_fits, trial_bytes
 
 LOCAL = LOCAL_SCHEDULER_OPTIONS  # no scheduler on port 8787: another cluster on the machine may hold it
 NOISY = {"random_drift": [0.01 * DEG_PER_HR] * 3, "accelerometer.random": [1e-4] * 3}
@@ -121,6 +121,19 @@ def test_the_chunk_fits_the_smallest_worker_and_balances_the_threads():
         worker_chunk(FAST, 101, 1000, [("a", 1, big), ("b", 2, int(1.5 * per_trial / WORKER_MEMORY_FRACTION))])
 
 
+def test_what_this_process_holds_of_an_ensemble_flown_elsewhere_is_checked():
+    per_trial = 72 * 101  # one trial's errors at 101 output times
+    check_client_fits(101, 10**6, 100, available=102 * per_trial)  # the sums and one chunk, whatever N
+    with pytest.raises(ResourceError, match="a chunk of at most 100 trials would fit"):
+        check_client_fits(101, 10**6, 101, available=102 * per_trial)
+    with pytest.raises(ResourceError, match=r"at most 10 trials would fit with every trial's errors kept"):
+        check_client_fits(101, 11, 5, keep=True, available=17 * per_trial)
+    check_client_fits(101, 10, 5, keep=True, available=17 * per_trial)
+    sc, times = short_turn()
+    with pytest.raises(ResourceError):  # before a chunk is submitted
+        simulate_ensemble(sc, 0, 3, times, rates=FAST, runner=lambda *a: pytest.fail("submitted"), available=100)
+
+
 def test_workers_without_the_memory_for_one_trial_are_refused_before_the_cluster_starts(tmp_path):
     out = tmp_path / "out"
     res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "50", "--workers", "2",
@@ -210,7 +223,7 @@ def test_a_bad_timeout_is_one_line(tmp_path, text):
 def test_workers_with_other_versions_are_refused(cluster):
     class OtherNumpy:  # what Client.run returns when a worker has another numpy
         def run(self, function):
-            return {"tcp://10.0.0.9:4000": dict(function(), numpy="0.0.1")}
+            return {"tcp://10.0.0.9:4000": dict(function(), numpy="0.0.1")}  # function: prepare_worker
 
     with pytest.raises(ClusterError, match=r"worker tcp://10.0.0.9:4000 runs numpy 0.0.1 \(here .*\): results would"):
         check_worker_versions(OtherNumpy())

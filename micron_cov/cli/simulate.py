@@ -144,7 +144,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
 
     from ..io.outdir import ResultWriter
     from ..io.results import write_ensemble_rms_csv, write_ensemble_summary
-    from ..mcsp.ensemble import check_ensemble_fits, default_chunk, simulate_ensemble, trial_chunks
+    from ..mcsp.ensemble import check_client_fits, check_ensemble_fits, default_chunk, simulate_ensemble, trial_chunks
     from ..units import display_factor
 
     with contextlib.ExitStack() as stack:
@@ -154,6 +154,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
         else:
             plan = stack.enter_context(_cluster(rates, times.size, trials, *cluster))
             chunk, runner = plan.chunk, plan.runner
+            check_client_fits(times.size, trials, chunk)  # the sums and one chunk's errors, here
             where = f" on {plan.workers} workers ({plan.threads} threads) of {plan.address}"
         with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:
             n_chunks = len(trial_chunks(trials, chunk))

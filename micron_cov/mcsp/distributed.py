@@ -23,8 +23,9 @@ from ..errors import MicronCovError, ResourceError, shorten
 from .ensemble import DEFAULT_CHUNK_BYTES, fly_chunk, trial_bytes
 
 __all__ = ["ClusterError", "ClusterPlan", "DaskRunner", "parse_scheduler_address", "scheduler_timeout",
-           "software_versions", "check_worker_versions", "worker_chunk", "ensemble_cluster", "TIMEOUT_ENV", "DEFAULT_TIMEOUT",
-           "DEFAULT_PORT", "WORKER_MEMORY_FRACTION", "CHUNKS_PER_THREAD", "LOCAL_SCHEDULER_OPTIONS"]
+           "software_versions", "prepare_worker", "check_worker_versions", "worker_chunk", "ensemble_cluster",
+           "TIMEOUT_ENV", "DEFAULT_TIMEOUT", "DEFAULT_PORT", "WORKER_MEMORY_FRACTION", "CHUNKS_PER_THREAD",
+           "LOCAL_SCHEDULER_OPTIONS"]
 
 #: Environment variable: seconds to wait for the scheduler (and for its first worker).
 TIMEOUT_ENV = "MICRON_COV_SCHEDULER_TIMEOUT"
@@ -372,8 +373,25 @@ def _worker_info(client):
     return [(name, int(w.get("nthreads", 1)), w.get("memory_limit")) for name, w in sorted(workers.items())]
 
 
+def prepare_worker():
+    """Load on a worker what a chunk needs (so the first chunk does not pay the imports); its versions.
+
+    Returns
+    -------
+    dict
+        :func:`software_versions` of the worker.
+    """
+    import scipy.signal  # noqa: F401  (the Markov processes' filter)
+
+    from . import ensemble  # noqa: F401
+
+    return software_versions()
+
+
 def check_worker_versions(client):
     """Refuse workers whose :func:`software_versions` differ from this process's.
+
+    Each worker runs :func:`prepare_worker` (and so has loaded what a chunk needs).
 
     Parameters
     ----------
@@ -387,7 +405,7 @@ def check_worker_versions(client):
     """
     here = software_versions()
     try:
-        there = client.run(software_versions)
+        there = client.run(prepare_worker)
     except Exception as exc:  # noqa: BLE001 (a worker that cannot import micron-cov, whatever it raises)
         raise ClusterError(f"--scheduler: the workers cannot run micron-cov {here['micron-cov']} "
                            f"({shorten(type(exc).__name__ + ': ' + str(exc))}); install it on every worker") from None

@@ -211,7 +211,8 @@ def check_client_fits(n_times, trials, chunk, keep=False, available=None):
     if need <= available:
         return
     if keep:
-        what = f"at most {max(0, available // per_trial - min(chunk, trials) - 2)} trials would fit with every trial's errors kept"
+        fit = max(0, available // per_trial - min(chunk, trials) - 2)
+        what = f"at most {fit} trials would fit with every trial's errors kept"
     else:
         what = f"a chunk of at most {max(0, available // per_trial - 2)} trials would fit"
     raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)} here to add up the chunks, "
@@ -645,14 +646,17 @@ def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
     kept = np.empty((trials, times.size, 9)) if keep else None
     chunks = trial_chunks(trials, chunk)
     results = runner(scenario, seed, chunks, times, rates, redundant_axis_gain, noise)
-    for (start, stop), out in zip(chunks, results):
-        out = np.asarray(out)
-        if out.shape != (stop - start, times.size, 9):
-            raise RuntimeError(f"chunk of trials {start}-{stop - 1}: got errors of shape {out.shape}")
-        for j, e in enumerate(out):  # trial by trial, in order: the sum does not depend on the chunk
-            sumsq += e * e
-            if keep:
-                kept[start + j] = e
-        if progress is not None:
-            progress()
+    try:
+        for (start, stop), out in zip(chunks, results):
+            out = np.asarray(out)
+            if out.shape != (stop - start, times.size, 9):
+                raise RuntimeError(f"chunk of trials {start}-{stop - 1}: got errors of shape {out.shape}")
+            for j, e in enumerate(out):  # trial by trial, in order: the sum does not depend on the chunk
+                sumsq += e * e
+                if keep:
+                    kept[start + j] = e
+            if progress is not None:
+                progress()
+    finally:
+        getattr(results, "close", lambda: None)()  # a runner's pending chunks are cancelled on an error
     return Ensemble(times, np.sqrt(sumsq / trials), trials, seed, rates, chunk, kept)
