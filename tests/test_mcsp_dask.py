@@ -90,7 +90,7 @@ def test_the_command_writes_the_same_bytes_on_a_cluster(cluster, tmp_path):
     assert (there / "rms.csv").read_bytes() == (here / "rms.csv").read_bytes()
     a, b = (json.loads((d / "summary.json").read_text()) for d in (here, there))
     assert a["terminal_rms_si"] == b["terminal_rms_si"] and a["peak_rms_si"] == b["peak_rms_si"]
-    assert (a["chunk"], b["chunk"]) == (9, 3)  # 9 trials over 2 threads, 2 chunks a thread: chunks of 3
+    assert (a["chunk"], b["chunk"]) == (9, 5)  # 9 trials over 2 threads, one chunk a thread: 5 and 4
 
 
 @pytest.mark.slow
@@ -111,12 +111,12 @@ def test_workers_start_a_local_cluster_with_the_same_bytes(tmp_path):
 def test_the_chunk_fits_the_smallest_worker_and_balances_the_threads():
     per_trial = trial_bytes(FAST) + 72 * 101
     big = 10**12
-    assert worker_chunk(FAST, 101, 1000, [("a", 1, big), ("b", 1, big)]) == 250  # 2 chunks a thread
+    assert worker_chunk(FAST, 101, 1000, [("a", 1, big), ("b", 1, big)]) == 500  # one chunk a thread
     assert worker_chunk(FAST, 101, 3, [("a", 4, big)]) == 1
     small = int(10.5 * per_trial / WORKER_MEMORY_FRACTION)  # 10 trials in one thread, 5 in each of two
     assert worker_chunk(FAST, 101, 1000, [("a", 1, big), ("b", 1, small)]) == 10
     assert worker_chunk(FAST, 101, 1000, [("a", 2, small)]) == 5
-    assert worker_chunk(FAST, 101, 1000, [("a", 1, 0), ("b", 1, None)]) == 250  # no limit given
+    assert worker_chunk(FAST, 101, 1000, [("a", 1, 0), ("b", 1, None)]) == 500  # no limit given
     with pytest.raises(ResourceError, match=r"--trials: one trial needs .* not even one trial fits"):
         worker_chunk(FAST, 101, 1000, [("a", 1, big), ("b", 2, int(1.5 * per_trial / WORKER_MEMORY_FRACTION))])
 

@@ -35,8 +35,10 @@ DEFAULT_TIMEOUT = 10.0
 DEFAULT_PORT = 8786
 #: Share of a worker's memory limit its chunks may take (dask spills at 60 %, pauses at 80 %).
 WORKER_MEMORY_FRACTION = 0.5
-#: Chunks per worker thread an ensemble is cut into at least (load balance, progress), memory allowing.
-CHUNKS_PER_THREAD = 2
+#: Chunks per worker thread an ensemble is cut into, memory allowing. A chunk costs a fixed part (its
+#: loop steps are driven from Python whatever its trials: about one lone trial) plus a small part per
+#: trial, so one chunk a thread pays the fixed part once per thread and finishes soonest.
+CHUNKS_PER_THREAD = 1
 
 #: Scheduler options of a local cluster: no dashboard, and its HTTP routes (health, metrics) on a free
 #: loopback port, not on 8787 (which another cluster on the machine may hold: dask then warns).
