@@ -198,6 +198,18 @@ def test_workers_must_be_a_positive_integer(tmp_path, workers):
     assert "--workers: expected a positive integer" in one_line_refusal(res, "--workers", out)
 
 
+def test_the_api_refuses_what_the_command_refuses():
+    from micron_cov.mcsp.distributed import ensemble_cluster
+
+    for kwargs, option in (({"workers": 0}, "--workers: expected a positive integer"),
+                           ({"workers": 2, "scheduler": "node7"}, "--workers: not with --scheduler"),
+                           ({}, "--scheduler: give --scheduler ADDRESS or --workers N"),
+                           ({"scheduler": "http://node7"}, "--scheduler: expected one of the schemes")):
+        with pytest.raises(ClusterError, match=option):
+            with ensemble_cluster(FAST, 11, 10, **kwargs):
+                pytest.fail("a cluster was made")
+
+
 def test_workers_and_scheduler_together_are_one_line(tmp_path):
     out = tmp_path / "out"
     res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--workers", "2",

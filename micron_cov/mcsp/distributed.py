@@ -316,6 +316,8 @@ def ensemble_cluster(rates, n_times, trials, scheduler=None, workers=None, timeo
         raise ClusterError("--workers: not with --scheduler (the cluster at the scheduler has its own workers)")
     if scheduler is None and workers is None:
         raise ClusterError("--scheduler: give --scheduler ADDRESS or --workers N to run on a cluster")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ClusterError(f"--workers: expected a positive integer, got {shorten(repr(workers))}")
     timeout = scheduler_timeout() if timeout is None else float(timeout)
     with contextlib.ExitStack() as stack:
         if workers is not None:
