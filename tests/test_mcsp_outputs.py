@@ -147,6 +147,29 @@ def test_plot_writes_the_error_figure_of_a_trial_and_the_rms_figure_of_an_ensemb
     assert not (one / "rms.png").exists() and not (many / "errors.png").exists()
 
 
+def test_an_ensemble_writes_the_reports_table_of_its_rms_and_the_trajectory(tmp_path):
+    """--trials N: errors_table.csv of the RMS over trials (radial RMS = √(RMS_N² + RMS_E²)) and trajectory.csv."""
+    path = SCENARIOS / "turn_5min.yaml"
+    out = tmp_path / "ens"
+    res = run("simulate", path, "-o", out, "--trials", "4", "--seed", "2")
+    assert res.exit_code == 0, res.output
+    with open(out / "rms.csv") as fh:
+        header = next(csv.reader(fh))
+    rms = np.loadtxt(out / "rms.csv", delimiter=",", skiprows=1)
+    col = {name.split(" ")[0]: j for j, name in enumerate(header)}
+    ft = display_factor("ft")
+    with open(out / "errors_table.csv") as fh:
+        rows = {r["quantity"]: r for r in csv.DictReader(fh)}
+    north = rms[-1, col["dr_N"]] * display_factor(header[col["dr_N"]].split("[")[1][:-1]) / ft
+    east = rms[-1, col["dr_E"]] * display_factor(header[col["dr_E"]].split("[")[1][:-1]) / ft
+    assert float(rows["north position error"]["terminal"]) == pytest.approx(north, rel=1e-5)
+    assert float(rows["radial position error"]["terminal"]) == pytest.approx(math.hypot(north, east), rel=1e-5)
+    recorded = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(recorded[:, 0], rms[:, 0])
+    truth = motion_of(load_scenario(path))[0].state(recorded[:, 0])
+    np.testing.assert_allclose(recorded[:, 4:7], truth.velocity, atol=1e-12)
+
+
 def test_without_plot_no_figure_is_written(tmp_path):
     out = tmp_path / "out"
     assert run("simulate", short_lab(tmp_path), "-o", out).exit_code == 0

@@ -91,7 +91,8 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     errors) and, with --plot, DIR/errors.png. With --trials N > 1, trial i draws from SeedSequence(S,
     spawn_key=(i,)); the trials run vectorised in chunks bounded in memory and
     DIR/rms.csv (the RMS over trials, as propagate writes it) and
-    DIR/summary.json (trials, terminal and peak RMS) are written, with --plot
+    DIR/summary.json (trials, terminal and peak RMS), DIR/errors_table.csv (the
+    report's table of the RMS) and DIR/trajectory.csv are written, with --plot
     DIR/rms.png (the RMS beside propagate's σ). A trial
     count that would not fit in memory is refused before the run. Files
     appear only when the run has succeeded.
@@ -166,7 +167,10 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     import time
 
     from ..io.outdir import ResultWriter
-    from ..io.results import write_ensemble_rms_csv, write_ensemble_summary
+    from ..io.results import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
+    from ..io.tables import report_error_lines
+    from ..io.trajectory_file import write_trajectory_file
+    from ..mcsp import motion_of
     from ..mcsp.ensemble import check_client_fits, check_ensemble_fits, default_chunk, simulate_ensemble, trial_chunks
     from ..units import display_factor
 
@@ -192,6 +196,9 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
             wall = time.perf_counter() - start
             write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)
             write_ensemble_summary(writer.path("summary.json"), ensemble, scenario, states, wall)
+            # the report's table of the RMS over trials (radial: the RMS of the horizontal magnitude)
+            write_errors_table_csv(writer.path("errors_table.csv"), ensemble.times, ensemble.rms)
+            write_trajectory_file(writer.path("trajectory.csv"), motion_of(scenario)[0], ensemble.times)
             if plot:
                 plot_ensemble_rms(writer.path("rms.png"), ensemble, scenario, states)
     if not quiet:
@@ -199,7 +206,9 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
                    f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)")
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
-        click.echo(f"wrote {outdir}/rms.csv, summary.json" + (", rms.png" if plot else ""))
+        for line in report_error_lines(ensemble.times, ensemble.rms, title=f"the report's table, RMS of {trials} trials"):
+            click.echo(line)
+        click.echo(f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv" + (", rms.png" if plot else ""))
 
 
 def plot_ensemble_rms(path, ensemble, scenario, states):
