@@ -90,6 +90,8 @@ DEFAULT_NOISE = {"psi": 1.0 * np.pi / (180 * 3600), "dv": 0.003048, "dr": 0.3048
 GRID_TOLERANCE = 1e-6
 #: Smallest weight of a source named in a combination (components of a unit vector) [-].
 COMBINATION_WEIGHT = 0.2
+#: Terms named for a combination with no weight of at least COMBINATION_WEIGHT [-].
+SPREAD_TERMS = 3
 
 
 def measurement_variances(states, noise=None):
@@ -576,7 +578,9 @@ class Identification:
         list of dict
             ``eigenvalue`` [-], ``posterior_ratio`` (the combination's posterior σ over its prior σ)
             and ``terms``: ``(source, weight)`` with ``|weight| ≥`` :data:`COMBINATION_WEIGHT`,
-            weights of the combination ``Σ weight · r_j / σ_j`` (prior units), largest first.
+            weights of the combination ``Σ weight · r_j / σ_j`` (prior units), largest first; a
+            combination with no weight that large (spread over many runs' initial errors) lists its
+            :data:`SPREAD_TERMS` largest.
         """
         out = []
         for lam, vec in zip(self.eigenvalues, self.eigenvectors.T):
@@ -585,6 +589,8 @@ class Identification:
             order = np.argsort(-np.abs(vec), kind="stable")
             sign = np.sign(vec[order[0]]) or 1.0
             terms = [(self.names[i], float(sign * vec[i])) for i in order if abs(vec[i]) >= COMBINATION_WEIGHT]
+            if not terms:  # spread thinly over many runs' initial errors: name its largest terms anyway
+                terms = [(self.names[i], float(sign * vec[i])) for i in order[:SPREAD_TERMS]]
             out.append({"eigenvalue": float(lam), "posterior_ratio": float(1.0 / np.sqrt(1.0 + max(lam, 0.0))),
                         "terms": terms})
         return out
