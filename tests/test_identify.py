@@ -385,3 +385,75 @@ def test_filter_whitening_is_exact_generalised_least_squares(lab):
     assert np.allclose(res.covariance / np.outer(rm.prior, rm.prior), cov_dense / np.outer(rm.prior, rm.prior),
                        rtol=0, atol=1e-7)
     assert np.isclose(res.chi2, chi2_dense, rtol=1e-8)
+
+
+def test_a_combination_spread_thinly_names_its_largest_terms(lab):
+    """A null direction with no weight of 0.2 (spread over many runs' initial errors) is not an empty line."""
+    from dataclasses import replace
+
+    rm = level_run(lab, 0.0, hours=1.0)
+    rng = np.random.default_rng(2)
+    r_var = idn.measurement_variances(rm.states)
+    a, w = idn.whiten(rm, idn.synthetic_values(rm, rm.prior * rng.standard_normal(29), r_var, rng), r_var)
+    res = idn.solve([(a, w, "run")], rm.prior)
+    n_est = res.eigenvectors.shape[1]
+    spread = np.zeros((29, n_est))
+    spread[np.flatnonzero(res.prior > 0), 0] = 0.1  # every weight below COMBINATION_WEIGHT
+    spread[np.flatnonzero(res.prior > 0)[1], 0] = -0.15
+    lam = np.r_[0.0, np.full(n_est - 1, 10.0)]
+    combos = replace(res, eigenvectors=spread, eigenvalues=lam).combinations()
+    assert len(combos) == 1
+    terms = combos[0]["terms"]
+    assert len(terms) == idn.SPREAD_TERMS
+    assert terms[0][0] == res.names[np.flatnonzero(res.prior > 0)[1]]
+    assert terms[0][1] == pytest.approx(0.15)  # the sign of the largest weight made positive
+    assert all(abs(w_) < idn.COMBINATION_WEIGHT for _, w_ in terms)
+
+
+@pytest.mark.parametrize("break_it, expected", [
+    (lambda t: t.replace("dr_N [ft]", "dr_N [furlong/fortnight]"), "column 'dr_N [furlong/fortnight]'"),
+    (lambda t: t.replace("dv_E [ft/s]", "dv_E [ft]"), "column 'dv_E [ft]': cannot use the unit [ft]"),
+    (lambda t: "\n".join(t.splitlines()[:5]) + "\n", "too few rows"),
+    (lambda t: t.replace("# duration: 2 hr", "# duration: 1 hr"), "expected the last time (7200 s) inside the duration"),
+    (lambda t: t.replace("\n0,", "\n-0.5,", 1), "expected times from the start of navigation"),
+    (lambda t: t.replace("# duration: 2 hr", "# duration: 2 parsec"), "metadata duration"),
+])
+def test_cli_bad_run_file_names_the_problem_exit_2_nothing_written(lab, tmp_path, break_it, expected):
+    runs = write_runs(tmp_path, lab, (0.0, 90.0))
+    bad = Path(runs[1])
+    bad.write_text(break_it(bad.read_text()))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(LAB), *runs, "-o", str(out)])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "run_090" in lines[0] and expected in lines[0], lines
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("noise, expected", [
+    ("dr=1 parsec", "--noise dr"), ("dr=1 ft/s", "--noise dr"), ("dr_X=1 ft", "dr_X"), ("dr", "--noise"),
+])
+def test_cli_bad_noise_is_one_line(lab, tmp_path, noise, expected):
+    runs = write_runs(tmp_path, lab, (0.0,))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(LAB), runs[0], "--noise", noise, "-o", str(out)])
+    assert res.exit_code == 2 and expected in res.output and "Traceback" not in res.output, res.output
+    assert len(res.output.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_cli_a_run_the_model_cannot_explain_is_reported_not_raised(lab, tmp_path):
+    """0.05 ft/s of unmodelled velocity error: exit 0, the χ² verdict printed and in summary.json, the files written."""
+    runs = write_runs(tmp_path, lab, (0.0, 90.0))
+    rec = read_run(runs[1])
+    values = rec.values.copy()
+    values[:, rec.states.index("dv_N")] += 0.05 * 0.3048 * np.sin(2 * np.pi * rec.times / 3600.0)
+    write_run(runs[1], RunRecord(rec.name, rec.times, rec.states, values, rec.meta),
+              units={"t": "hr", "dr": "ft", "dv": "ft/s"})
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(LAB), *runs, "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "the model does NOT explain the runs" in res.output and "largest misfit: run run_090" in res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["chi2"]["explained"] is False and summary["chi2"]["p_value"] < 1e-6
+    assert (out / "identified.yaml").is_file()
