@@ -664,25 +664,19 @@ def history_bytes(scenario, n_samples):
 def _history_sampler(run, seed):
     """A Sampler whose ``add`` keeps the navigation states of its block (the totals are not formed).
 
-    The factors are those of :func:`micron_cov.analysis.montecarlo.monte_carlo`: P_raw factored,
-    the initial map at t = 0, the Markov directions scaled by their steady-state σ; the state order
-    is the noise subspace first.
+    The factors and the state order (noise subspace first) are those of
+    :func:`micron_cov.analysis.montecarlo.monte_carlo`
+    (:func:`~micron_cov.analysis.montecarlo.initial_factors`,
+    :func:`~micron_cov.analysis.montecarlo.noise_first_order`).
     """
-    from ..discretisation import psd_factor
-    from ..engine.checks import PSD_TOLERANCE
-    from .montecarlo import RANK_TOLERANCE, Sampler, StepCache
+    from .montecarlo import Sampler, StepCache, initial_factors, noise_first_order
 
     class HistorySampler(Sampler):
         def add(self, row, x):
             self.histories[row] = x[0][self.nav_rows]
 
-    c = run.scenario.C_ML
-    g = run.model.initial_map(c, 0.0)
-    n = g.shape[0]
-    r_factor = psd_factor(run.p_raw, RANK_TOLERANCE, PSD_TOLERANCE)
-    keep = run.mvar > 0
-    m_factor = run.model.markov_map(c)[:, keep] * np.sqrt(run.mvar[keep])
-    perm = np.concatenate([run.idx, np.setdiff1d(np.arange(n), run.idx)])
+    g, r_factor, m_factor = initial_factors(run)
+    perm = noise_first_order(run.idx, g.shape[0])
     empty = np.zeros((0, 0))
     sampler = HistorySampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed,
                              bool(run.scenario.events), empty, empty)

@@ -49,7 +49,7 @@ from ..discretisation import psd_factor
 from ..states import N_NAV
 
 __all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "BLOCK", "DEFAULT_CHUNK",
-           "Sampler", "SampleChunk", "StepCache"]
+           "Sampler", "SampleChunk", "StepCache", "initial_factors", "noise_first_order"]
 
 #: Samples per random stream (and per matrix product within a chunk).
 BLOCK = 1000
@@ -583,7 +583,7 @@ def _sampler(run, seed, carry_r):
     """The sampler of a run (states permuted: noise subspace first) and the permutation back."""
     g, r_factor, m_factor = _initial_factors(run)
     n = g.shape[0]
-    perm = np.concatenate([run.idx, np.setdiff1d(np.arange(n), run.idx)])
+    perm = noise_first_order(run.idx, n)
     zeros = np.zeros((run.grid.size, n))
     sampler = Sampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
                       zeros, zeros.copy())
@@ -601,8 +601,48 @@ def _blocks(n_samples, chunk):
     return out
 
 
+def noise_first_order(idx, n):
+    """The state order of the samplers: the noise subspace first, then the other states.
+
+    Parameters
+    ----------
+    idx : ndarray of int
+        The states the process noise reaches (``Run.idx``).
+    n : int
+        Number of states.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        A permutation; ``numpy.argsort`` of it maps back.
+    """
+    return np.concatenate([idx, np.setdiff1d(np.arange(n), idx)])
+
+
 def _initial_factors(run):
-    """Factor of P_raw, and Markov directions scaled by their steady-state σ (zero-σ sources dropped)."""
+    """The factors :func:`_sampler` starts from (:func:`initial_factors`; a seam the tests replace)."""
+    return initial_factors(run)
+
+
+def initial_factors(run):
+    """How a sample starts: the initial map, a factor of P_raw and the Markov steady state.
+
+    Every sample is ``x(0) = G r + M z`` with ``r = F u``, ``u`` and ``z`` standard normal.
+
+    Parameters
+    ----------
+    run : Run
+        The run (:class:`micron_cov.engine.runner.Run`: its scenario, model, ``p_raw``, ``mvar``).
+
+    Returns
+    -------
+    g : ndarray, shape (n, 29)
+        The model's initial map ``G`` at the scenario's attitude, t = 0.
+    r_factor : ndarray, shape (29, k)
+        ``F`` with ``F Fᵀ = P_raw`` (rank k).
+    m_factor : ndarray, shape (n, m)
+        The Markov directions scaled by their steady-state σ, zero-σ sources dropped.
+    """
     c = run.scenario.C_ML
     r_factor = psd_factor(run.p_raw, RANK_TOLERANCE, PSD_TOLERANCE)
     b = run.model.markov_map(c)
