@@ -112,6 +112,11 @@ def test_read_runs_keeps_order_and_refuses_duplicate_names(tmp_path):
     ("t [s],dr_N [ft/s]\n0,0\n1,1\n2,2\n", "column 'dr_N [ft/s]': cannot use the unit [ft/s]: wrong unit"),
     ("t [m],dr_N [nm]\n0,0\n1,1\n2,2\n", "column 't [m]': cannot use the unit [m]"),
     ("t [s],psi_N [m]\n0,0\n1,1\n2,2\n", "column 'psi_N [m]'"),
+    ("t [s],dv_N [ft/]\n0,0\n1,1\n2,2\n", "column 'dv_N [ft/]': cannot use the unit [ft/]: cannot read the unit of '1 ft/'"),
+    ("t [s],dv_N [3 ft/s]\n0,0\n1,1\n2,2\n", "column 'dv_N [3 ft/s]': cannot use the unit [3 ft/s]"),
+    ("t [s],dv_N [ft/s; x]\n0,0\n1,1\n2,2\n", "cannot use the unit [ft/s; x]: unknown unit 'x' in '1 ft/s; x'"),
+    ("t [s],dv_N [m/s/s]\n0,0\n1,1\n2,2\n", "cannot use the unit [m/s/s]: wrong unit: expected a velocity"),
+    ("t [s],dv_N []\n0,0\n1,1\n2,2\n", "column 'dv_N []': expected a column such as 'dr_N [nm]'"),
     # values
     ("t [s],dr_N [nm]\n0,0\n1,x\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number, got 'x'"),
     ("t [s],dr_N [nm]\n0,0\n1,nan\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': value is not finite"),
@@ -142,6 +147,7 @@ def test_bad_input_names_file_row_and_column(tmp_path, text, expected):
     assert message.startswith(str(tmp_path / "run.csv"))
     assert expected in message, message
     assert "\n" not in message
+    assert not message.rstrip().endswith(":"), message  # never an empty detail
 
 
 def test_blank_lines_and_whitespace_are_accepted(tmp_path):

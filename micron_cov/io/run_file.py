@@ -251,8 +251,9 @@ def _parse_header(fields, file, line):
         try:
             factor = parse_quantity(f"1 {unit}", kind, "unit")
         except ScenarioError as exc:
+            detail = exc.message.rstrip(": ")  # a parser error without text leaves a bare colon
             raise RunFileError(_where(file, line=line, column=text.strip()),
-                               f"cannot use the unit [{shorten(unit)}]: {exc.message}") from None
+                               f"cannot use the unit [{shorten(unit)}]: {detail}") from None
         names.append(name)
         factors.append(factor)
     if len(names) < 2:
