@@ -41,7 +41,9 @@ claim (the truth scenarios are written beside them as ``truth_*.yaml``).
         [--random-drift "0.006 deg/hr"]
 
 ``--compare DIR/estimates.csv`` prints the observable shared constants of a ``micron-cov identify``
-output beside the injected values of ``OUT/injected.csv``.
+output beside the injected values of ``OUT/injected.csv``. ``--identify-all`` identifies the 69 runs
+of ``OUT`` together, each with the scenario it claims (the attitude-change runs with theirs: the
+command line takes one scenario for all its runs, the API one per run), and compares.
 """
 
 from __future__ import annotations
@@ -193,6 +195,30 @@ def compare(injected_csv, estimates_csv):
     print(f"  {inside} of {shown} observable shared constants within 1 posterior σ of the injected value")
 
 
+def identify_all(out):
+    """Identify the navigator from all its runs together, each with the scenario it claims (the API does this).
+
+    Writes ``OUT/id69/estimates.csv`` and prints the χ² verdict and the comparison with the truth.
+    """
+    from micron_cov.analysis.identify import identify
+    from micron_cov.io.identify_files import scenario_of_run, write_estimates_csv
+    from micron_cov.io.run_file import read_runs
+
+    claimed = {name: load_scenario(out / "scenarios" / f"{name}.yaml") for name in ("lab_4h", "lab_4h_heading_change")}
+    made_from = {run_type: name for run_type, _, name, _ in MIX}
+    records = read_runs(sorted((out / "runs").glob("*.csv")))
+    result = identify([(scenario_of_run(claimed[made_from[r.run_type]], r), r) for r in records])
+    folder = out / "id69"
+    folder.mkdir(parents=True, exist_ok=True)
+    write_estimates_csv(folder / "estimates.csv", result)
+    print(f"identify: {len(records)} runs together ({sum(made_from[r.run_type] == 'lab_4h_heading_change' for r in records)} "
+          f"with the attitude change), {result.dof} measurements, {int(result.estimated.sum())} parameters, "
+          f"{result.wall_time:.2f} s")
+    print(f"  chi-square {result.chi2:.1f} on {result.dof} dof, p = {result.p_value():.3g}; "
+          f"{len(result.combinations())} combinations unresolved; wrote {folder / 'estimates.csv'}")
+    compare(out / "injected.csv", folder / "estimates.csv")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/campaign")
@@ -203,8 +229,13 @@ def main(argv=None):
                         help="with --navigator: the runs' random drift sigma, e.g. '0.006 deg/hr'")
     parser.add_argument("--compare", metavar="ESTIMATES_CSV", default=None,
                         help="print identify's estimates.csv beside OUT/injected.csv and stop")
+    parser.add_argument("--identify-all", action="store_true",
+                        help="identify OUT's runs of one navigator together, each with the scenario it was made from")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.identify_all:
+        identify_all(out)
+        return
     if args.compare is not None:
         compare(out / "injected.csv", args.compare)
         return
