@@ -195,6 +195,20 @@ def test_chi_square_reports_a_run_the_model_cannot_explain(lab):
     assert res.p_value() < 1e-6
 
 
+def test_chi_square_is_two_sided_a_model_that_overstates_the_noise_is_reported(lab):
+    """Runs whose measurement noise is a third of what the model says fit too well: the lower tail flags it."""
+    rm = level_run(lab, 0.0)
+    rng = np.random.default_rng(5)
+    r_var = idn.measurement_variances(rm.states)
+    y = idn.synthetic_values(rm, rm.prior * rng.standard_normal(29), r_var / 9.0, rng)
+    a, w = idn.whiten(rm, y, r_var)
+    res = idn.solve([(a, w, "quiet")], rm.prior)
+    assert res.verdict() == "overstated" and not res.explained()
+    assert res.p_value_low() < 1e-6 and res.p_value() > 0.5
+    a, w = idn.whiten(rm, idn.synthetic_values(rm, rm.prior * rng.standard_normal(29), r_var, rng), r_var)
+    assert idn.solve([(a, w, "true")], rm.prior).verdict() == "explained"
+
+
 def test_smoother_follows_the_markov_sources(lab):
     """Over 40 seeds the RTS smoother's errors on the sampled Markov sources, in its own σ, have unit RMS.
 

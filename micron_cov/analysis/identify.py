@@ -550,25 +550,55 @@ class Identification:
         return out
 
     def p_value(self):
-        """Probability of a χ² at least this large for runs that follow the model [-]."""
+        """Probability of a χ² at least this large for runs that follow the model [-] (upper tail)."""
         from scipy.stats import chi2
 
         return float(chi2.sf(self.chi2, self.dof))
 
-    def explained(self, false_alarm=CHI2_FALSE_ALARM):
-        """Whether the χ² test accepts the model at the given false-alarm rate.
+    def p_value_low(self):
+        """Probability of a χ² at most this large for runs that follow the model [-] (lower tail).
+
+        A small value says the runs fit better than the model's σ allow: the model overstates
+        the errors (e.g. a scenario whose levels were inflated, or identified twice).
+        """
+        from scipy.stats import chi2
+
+        return float(chi2.cdf(self.chi2, self.dof))
+
+    def verdict(self, false_alarm=CHI2_FALSE_ALARM):
+        """The two-sided χ² verdict: ``"explained"``, ``"understated"`` or ``"overstated"``.
 
         Parameters
         ----------
         false_alarm : float [-]
-            Probability of rejecting runs that follow the model.
+            Probability of either rejection for runs that follow the model (half in each tail).
+
+        Returns
+        -------
+        str
+            ``"understated"`` when χ² is in the upper ``false_alarm/2`` tail (the runs miss the
+            model by more than its σ), ``"overstated"`` in the lower tail, else ``"explained"``.
+        """
+        if self.p_value() < false_alarm / 2:
+            return "understated"
+        if self.p_value_low() < false_alarm / 2:
+            return "overstated"
+        return "explained"
+
+    def explained(self, false_alarm=CHI2_FALSE_ALARM):
+        """Whether the two-sided χ² test accepts the model at the given false-alarm rate.
+
+        Parameters
+        ----------
+        false_alarm : float [-]
+            Probability of rejecting runs that follow the model (half in each tail).
 
         Returns
         -------
         bool
-            True when the p-value is at least ``false_alarm``.
+            True when :meth:`verdict` is ``"explained"``.
         """
-        return self.p_value() >= false_alarm
+        return self.verdict(false_alarm) == "explained"
 
     def combinations(self):
         """The combinations the runs cannot separate: eigenvectors with eigenvalue below the threshold.

@@ -134,11 +134,15 @@ def print_identification(scenario, result, n_runs, outdir):
     for line in combination_lines(result):
         click.echo(line)
     p = result.p_value()
-    verdict = "the model explains the runs" if p >= CHI2_FALSE_ALARM else "the model does NOT explain the runs"
+    verdict = {"explained": "the model explains the runs",
+               "understated": "the model does NOT explain the runs (they miss it by more than its sigma)",
+               "overstated": "the runs fit better than the model's sigma allow: the model overstates the errors",
+               }[result.verdict()]
     click.echo(f"chi-square: {result.chi2:.1f} on {result.dof} degrees of freedom, p = {p:.3g} "
-               f"(false-alarm rate {CHI2_FALSE_ALARM:g}): {verdict}")
+               f"(lower tail {result.p_value_low():.3g}; false-alarm rate {CHI2_FALSE_ALARM:g}, "
+               f"two-sided): {verdict}")
     worst = max(result.runs, key=lambda r: r["chi2"] / max(r["measurements"], 1))
-    if p < CHI2_FALSE_ALARM:
+    if result.verdict() == "understated":
         click.echo(f"  largest misfit: run {worst['name']}, chi-square per measurement "
                    f"{worst['chi2'] / max(worst['measurements'], 1):.2f}")
     click.echo(f"wrote {outdir}/estimates.csv, correlations.csv, summary.json, identified.yaml")
