@@ -111,7 +111,8 @@ def test_trials_write_the_rms_over_trials_and_a_summary(tmp_path):
     path, out = short_lab(tmp_path), tmp_path / "out"
     res = run("simulate", path, "-o", out, "--seed", "2", "--trials", "3")
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "rms.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "errors_table.csv", "rms.csv", "summary.json",
+                                                    "trajectory.csv"]
     prop = tmp_path / "prop"
     assert run("propagate", path, "-o", prop).exit_code == 0
     header = next(csv.reader((prop / "rms.csv").read_text().splitlines()))
