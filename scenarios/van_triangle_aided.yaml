@@ -5,8 +5,9 @@
 #
 # The report gives no accuracy for either aid, so these are assumed (docs/aided.md):
 # - the altimeter read as a measurement every 10 s, 10 ft 1σ of white reading noise (a
-#   barometric altimeter over a level course), beside its bias errors.altimeter.bias, which the
-#   damped vertical channel of Appendix A already carries;
+#   barometric altimeter over a level course), beside its bias errors.altimeter.bias; the
+#   measurement replaces the damping loop of Appendix A (vertical_channel.damping defaults to
+#   none with an altitude measurement: the pure inertial channel, held by the updates);
 # - a horizontal velocity reference in the van (a fifth wheel or a doppler unit), 0.1 ft/s 1σ
 #   per axis, every 10 s: the level of errors.initial.velocity.
 name: van_triangle_aided
@@ -50,7 +51,7 @@ trajectory:
 time:
   step: "1 s"
   output_step: "60 s"
-vertical_channel:                            # Appendix A, as in the laboratory case
+vertical_channel:                            # tau, zeta unused: undamped, the altitude updates replace the loop
   tau: "100 s"
   zeta: 0.7
 errors:                                      # 1 sigma: the laboratory case's levels (scenarios/lab_anaheim.yaml)

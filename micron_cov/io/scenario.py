@@ -47,6 +47,7 @@ from ..earth import EARTH_MODELS, earth_model
 from ..errors import ArgumentTypeError, ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..models.measurements import MEASUREMENT_AXES, MEASUREMENT_KINDS, MEASUREMENT_TYPES, MeasurementSpec
+from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
@@ -357,7 +358,8 @@ SCHEMA = Section(
         "time": Section({"duration": Quantity("time", POSITIVE),  # required unless trajectory is given
                          "step": Quantity("time", POSITIVE, required=True),
                          "output_step": Quantity("time", POSITIVE)}, required=True),  # a multiple of step
-        "vertical_channel": Section({"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber()}),
+        "vertical_channel": Section({"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber(),
+                                     "damping": Choice(VERTICAL_DAMPING)}),  # default: none with altitude updates
         "errors": ERRORS,
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
@@ -440,6 +442,11 @@ class Scenario:
         Vertical-channel time constant τ (Appendix A).
     zeta : float [-]
         Vertical-channel damping ratio ξ.
+    vertical_damping : str
+        ``vertical_channel.damping``: ``"altimeter"`` (the loop of Appendix A with τ, ξ) or
+        ``"none"`` (the pure inertial vertical channel, its gains zero). Default ``"none"``
+        when the scenario has an ``altitude`` measurement (the altimeter is then read by the
+        updates instead of the loop), ``"altimeter"`` otherwise.
     errors : mapping of str to ndarray
         1σ of every block of :data:`micron_cov.sources.BLOCKS`, keyed by block key
         (``"mesg1.bias_drift"`` …), SI, zeros where the scenario gives none. Every
@@ -519,6 +526,7 @@ class Scenario:
     alignment: Alignment | None = None
     from_alignment: bool = False
     filter: object | None = None
+    vertical_damping: str = "altimeter"
 
     @property
     def n_steps(self):
@@ -702,6 +710,7 @@ def _build(values, document, source, notes, base_dir=None):
     units = dict(NAV_DEFAULT_UNITS, **values.get("output", {}).get("units", {}))
     alignment = _alignment(values.get("alignment"), place, notes)
     from_alignment = _from_alignment(values, notes)
+    damping = _vertical_damping(vertical, measurements, duration, constants, notes)
     return Scenario(
         name=values.get("name", Path(source).stem if source else "unnamed"),
         model=model,
@@ -725,6 +734,7 @@ def _build(values, document, source, notes, base_dir=None):
         alignment=alignment,
         from_alignment=from_alignment,
         filter=_filter(values.get("filter"), model),
+        vertical_damping=damping,
         **place,
     )
 
@@ -1078,6 +1088,44 @@ def _check_at_rest(spec, motion):
 
 
 # --- alignment ------------------------------------------------------------------------------
+#: Largest growth of the undamped vertical channel's σ, cosh(gap/τ_s), a run may have between
+#: altitude updates (a thousandfold: 50 ft become 8 nm, far outside the small-error model).
+VERTICAL_GROWTH_LIMIT = 1e3
+
+
+def _vertical_damping(block, measurements, duration, constants, notes):
+    """``vertical_channel.damping``: explicit, else ``none`` with altitude updates, else ``altimeter``.
+
+    An undamped channel without altitude updates over a stretch of the run long enough for its
+    σ to grow more than :data:`VERTICAL_GROWTH_LIMIT`-fold is refused; a shorter one is noted.
+    """
+    altitude = [m for m in measurements if m.type == "altitude"]
+    damping = block.get("damping", "none" if altitude else "altimeter")
+    if damping == "altimeter":
+        if altitude:
+            notes.append("vertical_channel.damping: altimeter with altitude measurements: the loop of Appendix A "
+                         "stays on and the updates read the same altimeter as well (omit 'damping' to let the "
+                         "updates replace the loop)")
+        return damping
+    tau_s = unstable_time_constant(constants.earth_radius, constants.gravity)
+    stops = np.unique(np.concatenate([[0.0, duration]] + [m.times for m in altitude]))
+    gap = float(np.max(np.diff(stops)))
+    growth = math.cosh(min(gap / tau_s, 700.0))
+    where = "vertical_channel.damping" if "damping" in block else "measurements"
+    if growth > VERTICAL_GROWTH_LIMIT:
+        what = "the run" if not altitude else "the longest stretch without an altitude update"
+        raise ScenarioError(where, f"the undamped vertical channel grows as cosh(t/{tau_s:.0f} s): over {what} "
+                                   f"({gap:g} s) its σ would grow {growth:.3g}-fold (limit "
+                                   f"{VERTICAL_GROWTH_LIMIT:g}); add altitude updates or use damping: altimeter")
+    if not altitude:
+        notes.append(f"vertical_channel.damping: none without altitude updates: the vertical channel is undamped "
+                     f"(σ grows as cosh(t/{tau_s:.0f} s), {growth:.3g}-fold by the end)")
+    elif "damping" not in block:
+        notes.append("vertical channel undamped: the altitude measurements read the altimeter in place of the "
+                     "damping loop (vertical_channel.damping: none; docs/aided.md)")
+    return damping
+
+
 def _alignment(block, place, notes):
     """The :class:`Alignment` of a walked ``alignment`` block (None if absent); refused on a moving vehicle."""
     if block is None:

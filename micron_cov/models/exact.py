@@ -48,7 +48,7 @@ from .. import sources as src
 from ..discretisation import balanced_expm, reachability, sliced_expm, stacked_phi1
 from ..frames import earth_rotation
 from .navigation import (
-    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, vertical_gains,
+    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, loop_gains_of,
     vertical_loop,
 )
 from .sensing import (
@@ -748,7 +748,7 @@ class Exact:
         h0 = float(s0.altitude)
         g0 = float(self.earth.gravity(float(s0.latitude), h0))
         # the computer's constants: ω_s² = g(h0)/(√(R_N R_E) + h0) at the start, held (as the navigator does)
-        self.loop_gains = vertical_gains(scenario.tau_vertical, scenario.zeta, np.sqrt(g0 / (np.sqrt(r_n * r_e) + h0)))
+        self.loop_gains = loop_gains_of(scenario, np.sqrt(g0 / (np.sqrt(r_n * r_e) + h0)))
 
     # --- geometry -------------------------------------------------------------
     def rsa(self, t):

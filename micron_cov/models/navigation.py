@@ -15,6 +15,11 @@ altimeter-damped vertical channel of Appendix A::
     δṙ_D += −k1 (δr_D + δh_R),   δv̇_D += −k2 (δr_D + δh_R)
     k1 = 2/τ,   k2 = 2ω_s² + 1/(τξ)²,   ω_s² = g/r
 
+or, with ``vertical_channel: {damping: none}`` (the default of a scenario that reads the
+altimeter as an ``altitude`` measurement instead, docs/aided.md), k1 = k2 = 0: the pure
+inertial vertical channel δr̈_D = 2(g/r) δr_D, unstable with the time constant
+τ_s = √(r/(2g)) ≈ 570 s (:func:`loop_gains_of`, :func:`unstable_time_constant`).
+
 What changes along a run (the point, its motion, the specific force) enters
 through one :class:`NavigationInputs`; a model asks for the inputs at a time
 and builds its block from them, so a moving vehicle changes the inputs, not
@@ -24,7 +29,7 @@ The models add their own error-source columns (ε, δf, δh_R's source) to this 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -34,6 +39,9 @@ from ..states import N_NAV, POS, PSI, VEL
 __all__ = [
     "NavigationInputs",
     "vertical_gains",
+    "loop_gains_of",
+    "unstable_time_constant",
+    "VERTICAL_DAMPING",
     "inertial_block",
     "vertical_loop",
     "navigation_block",
@@ -44,6 +52,9 @@ __all__ = [
     "gravity_gradients",
     "skew_stack",
 ]
+
+#: The settings of ``vertical_channel.damping``: the altimeter loop of Appendix A, or none.
+VERTICAL_DAMPING = ("altimeter", "none")
 
 #: Row of δv_D and of δr_D in the nine navigation errors.
 VEL_D, POS_D = VEL.start + 2, POS.start + 2
@@ -148,11 +159,15 @@ class NavigationInputs:
         Returns
         -------
         NavigationInputs
-            :meth:`at_rest` at the scenario's site.
+            :meth:`at_rest` at the scenario's site; with ``vertical_damping == "none"`` its
+            loop gains held at zero (the undamped channel, :func:`loop_gains_of`).
         """
         c = scenario.constants
-        return cls.at_rest(scenario.latitude, c.earth_radius, c.gravity, c.earth_rate,
+        site = cls.at_rest(scenario.latitude, c.earth_radius, c.gravity, c.earth_rate,
                            scenario.tau_vertical, scenario.zeta)
+        if getattr(scenario, "vertical_damping", "altimeter") == "none":
+            return replace(site, loop_gains=(0.0, 0.0))
+        return site
 
     @classmethod
     def on_motion(cls, state, earth, tau_vertical=100.0, zeta=0.7, loop_gains=None):
@@ -221,6 +236,50 @@ def vertical_gains(tau, zeta, schuler_frequency):
         ``2ω_s² + 1/(τξ)²`` (A-2).
     """
     return 2.0 / tau, 2.0 * schuler_frequency**2 + 1.0 / (tau * zeta) ** 2
+
+
+def loop_gains_of(scenario, schuler_frequency):
+    """The vertical-channel gains a scenario's navigator uses.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies ``tau_vertical`` [s], ``zeta`` [-] and ``vertical_damping``
+        (:data:`VERTICAL_DAMPING`; ``"altimeter"`` when the attribute is absent).
+    schuler_frequency : float [rad/s]
+        ω_s at which the computer's constants are set.
+
+    Returns
+    -------
+    tuple of float
+        (k1 [1/s], k2 [1/s²]): :func:`vertical_gains` with altimeter damping, (0, 0) for
+        ``damping: none`` (the pure inertial vertical channel; the altimeter, if any, is
+        read by ``altitude`` measurement updates instead).
+    """
+    if getattr(scenario, "vertical_damping", "altimeter") == "none":
+        return 0.0, 0.0
+    return vertical_gains(scenario.tau_vertical, scenario.zeta, schuler_frequency)
+
+
+def unstable_time_constant(radius, gravity):
+    """Time constant of the undamped vertical channel.
+
+    With k1 = k2 = 0, δr̈_D = 2(g/r) δr_D, so δr_D(t) = δr_D(0) cosh(t/τ_s) +
+    δv_D(0) τ_s sinh(t/τ_s).
+
+    Parameters
+    ----------
+    radius : float [m]
+        r = R + h.
+    gravity : float [m/s²]
+        g.
+
+    Returns
+    -------
+    float [s]
+        τ_s = √(r/(2g)) (570.3 s on the report's sphere).
+    """
+    return float(np.sqrt(radius / (2.0 * gravity)))
 
 
 def inertial_block(inputs):
