@@ -24,8 +24,9 @@ def check(scenario_file, model):
     angles) -- for a moving vehicle instead the earth model, the mount, the
     case attitude at t0 and the trajectory: its segments, duration, distance,
     extreme specific force and body rates --, the spin axes, the time grid,
-    the vertical channel, the simulation block (loop frequencies, vibration) when
-    given, every non-zero error source with its 1σ in display units, the events and the
+    the vertical channel and its damping, the measurements (type, axes, σ, number of
+    updates, first and last time), the alignment and filter blocks when given, the
+    simulation block (loop frequencies, vibration) when given, every non-zero error source with its 1σ in display units, the events and the
     loader's notes. Exit code 0 if the file is valid, 2 (with a one-line
     error naming the key) if not. Nothing is written.
 
@@ -80,6 +81,7 @@ def describe(scenario, model, n_states):
              f"  time       0 to {_time(sc.duration)}, step {_time(sc.step)} ({sc.n_steps} steps), "
              f"output every {_time(sc.output_step or sc.step)} ({len(sc.output_times())} rows)",
              f"  vertical   tau {_time(sc.tau_vertical)}, zeta {sc.zeta:g}",
+             *tables.measurement_lines(sc),  # damping, measurements, alignment, filter
              *tables.simulation_lines(sc)]  # micron-cov simulate's loops and vibration, when given
     sources = [s for s in src.all_sources(sc) if s.sigma != 0]
     lines.append(f"  sources    {len(sources)} non-zero (1σ)" if sources else "  sources    none (every σ is zero)")

@@ -13,7 +13,7 @@ from .results import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL, budget_table
 
 __all__ = ["budget_lines", "compare_lines", "montecarlo_lines", "familywise_pass", "sweep_lines",
            "source_lines", "sweep_key_lines", "trajectory_lines", "trajectory_summary", "segment_text",
-           "STANDARD_GRAVITY", "SUMMARY_INTERVALS"]
+           "STANDARD_GRAVITY", "SUMMARY_INTERVALS", "measurement_lines", "MEASUREMENT_UNITS"]
 
 
 def budget_lines(budget, top):
@@ -524,3 +524,95 @@ def _fixed_error_lines(scenario):
             shown = ", ".join(f"{x / display_factor(units[key]):+.6g}" for x in value)
             lines.append(f"             fixed {key:<26} [{shown}] {units[key]}")
     return lines or ["             fixed errors: every value zero"]
+
+
+#: Display unit of a measurement's σ, by type (``micron-cov check``).
+MEASUREMENT_UNITS = {"position": "m", "velocity": "m/s", "zero_velocity": "m/s", "altitude": "m",
+                     "heading": "arcsec"}
+
+
+def _times_text(times):
+    """Count and first/last time of a measurement's updates."""
+    times = np.asarray(times, float)
+    if times.size == 0:
+        return "no updates"
+    span = f"at {_time_text(float(times[0]))}" if times.size == 1 else \
+        f"{_time_text(float(times[0]))} to {_time_text(float(times[-1]))}"
+    return f"{times.size} update{'s' if times.size != 1 else ''}, {span}"
+
+
+def _measurement_text(spec):
+    unit = MEASUREMENT_UNITS[spec.type]
+    sigma = np.asarray(spec.sigma, float) / display_factor(unit)
+    shown = f"{sigma[0]:.6g}" if np.all(sigma == sigma[0]) else "[" + ", ".join(f"{s:.6g}" for s in sigma) + "]"
+    return f"{spec.type} {','.join(spec.axes)}, sigma {shown} {unit}, {_times_text(spec.times)}"
+
+
+def measurement_lines(scenario):
+    """The measurements, the alignment and the filter block of a scenario, as ``micron-cov check`` prints them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+
+    Returns
+    -------
+    list of str
+        The vertical channel's damping; one line per measurement (type, axes, σ in m, m/s or
+        arcsec, number of updates, first and last time [display time unit]); with an
+        ``alignment`` block its duration, updates and starting σ and whether the run starts
+        from it; with a ``filter`` block its states, process noise and initial σ overrides.
+    """
+    lines = []
+    damping = getattr(scenario, "vertical_damping", "altimeter")
+    lines.append("  damping    " + ("altimeter loop (Appendix A)" if damping == "altimeter" else
+                                    "none: the pure inertial vertical channel (gains zero; tau, zeta unused)"))
+    measurements = getattr(scenario, "measurements", ())
+    lines.append(f"  measurements {len(measurements)}" if measurements else "  measurements none (unaided)")
+    for spec in measurements:
+        lines.append(f"    {spec.key:<24} {_measurement_text(spec)}")
+    lines += _alignment_lines(scenario)
+    lines += _filter_lines(scenario)
+    return lines
+
+
+def _alignment_lines(scenario):
+    block = getattr(scenario, "alignment", None)
+    if block is None:
+        return []
+    start = block.initial
+    lines = [f"  alignment  {_time_text(block.duration)} at the site and attitude, step {_time_text(block.step)}, "
+             f"output every {_time_text(block.output_step)}; the run "
+             + ("starts from its final covariance (errors.initial: from_alignment)"
+                if getattr(scenario, "from_alignment", False) else "does not use it (errors.initial is typed)")]
+    for spec in block.measurements:
+        lines.append(f"    {spec.key:<24} {_measurement_text(spec)}")
+    psi = np.asarray(start["initial.psi"], float) / display_factor("arcsec")
+    vel = np.asarray(start["initial.velocity"], float)
+    pos = np.asarray(start["initial.position"], float)
+    fmt = lambda v: ", ".join(f"{x:.6g}" for x in v)  # noqa: E731
+    lines.append(f"    {'starts from':<24} psi [{fmt(psi)}] arcsec, velocity [{fmt(vel)}] m/s, "
+                 f"position [{fmt(pos)}] m")
+    return lines
+
+
+def _filter_lines(scenario):
+    spec = getattr(scenario, "filter", None)
+    if spec is None:
+        return []
+    from ..models.registry import model_class
+
+    units = {s.name: s.unit for s in getattr(model_class(scenario.model), "states", ())}
+    lines = [f"  filter     {len(spec.states)} states: {', '.join(spec.states)}"]
+
+    def shown(name, value):
+        unit = units.get(name)
+        return f"{value:.6g} SI" if unit is None else f"{value / display_factor(unit):.6g} {unit}"
+
+    for name, q in spec.process_noise.items():
+        lines.append(f"    {'process noise':<24} {name}: σ grows {shown(name, float(np.sqrt(q * 3600.0)))} "
+                     f"per hr (density {q:.6g} SI²/s)")
+    for name, sigma in spec.initial_sigma.items():
+        lines.append(f"    {'initial sigma':<24} {name}: {shown(name, float(sigma))}")
+    return lines
