@@ -26,6 +26,8 @@ from micron_cov.engine.factored import raw_covariance
 from micron_cov.engine.runner import Run, walk
 from micron_cov.errors import ScenarioError
 from micron_cov.io.scenario import load_scenario, scenario_from_dict
+from micron_cov.engine.updates import joseph_update
+from micron_cov.models.measurements import measurement_noise, observation_matrix
 from micron_cov.validation.direct import DirectConsumer
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -278,3 +280,83 @@ def test_long_alignment_with_frequent_updates_stays_psd():
     assert a.diagnostics["psd"] and a.diagnostics["min_scaled_eigenvalue"] > -1e-12
     assert np.array_equal(a.joint, a.joint.T)
     assert np.linalg.eigvalsh(a.joint).min() > -1e-12 * np.abs(np.diag(a.joint)).max()
+
+
+# --- an aided run from its alignment ------------------------------------------------------------
+class AidedDirect(DirectConsumer):
+    """The textbook loop on z = [x; r] from an explicitly given P_z, with every measurement's
+    Joseph update at its time, after the step that reaches it: the navigation filter's gain K of
+    the state x (K = P_x Hᵀ S⁻¹) acts on x alone, the raw constants r are not estimated, so
+    z ← A_z z − [K; 0] v with A_z = [[I − K H, 0], [0, I]] (as the aided run carries E[x rᵀ])."""
+
+    def __init__(self, run, joint):
+        super().__init__(run)
+        self.big = joint.copy()
+        self.rows = [np.diag(joint)[:self.n].copy()]
+        names = [s.name for s in run.model.states]
+        self.pending = sorted((float(t), i) for i, m in enumerate(run.scenario.measurements) for t in m.times)
+        self.h = [np.hstack([observation_matrix(m, names, run.scenario.latitude), np.zeros((m.size, 29))])
+                  for m in run.scenario.measurements]
+
+    def advance(self, stretch):
+        n = self.n
+        qk = self.transitions.step(stretch.dt).q
+        phi_z = np.eye(self.big.shape[0])
+        for j, phi in enumerate(self.transitions.each_step(stretch)):
+            phi_z[:n, :n] = phi
+            big = phi_z @ self.big @ phi_z.T
+            big[:n, :n] += qk
+            while self.pending and self.pending[0][0] <= float(stretch.ends[j]) + 1e-6:
+                i = self.pending.pop(0)[1]
+                h, r = self.h[i], measurement_noise(self.run.scenario.measurements[i])
+                gain = np.zeros((big.shape[0], h.shape[0]))
+                gain[:n] = joseph_update(big[:n, :n], h[:, :n], r).K
+                a_z = np.eye(big.shape[0]) - gain @ h
+                big = a_z @ big @ a_z.T + gain @ r @ gain.T
+            self.big = 0.5 * (big + big.T)
+            if stretch.record[j]:
+                self.rows.append(np.diag(self.big)[:n].copy())
+
+
+def aided_from_alignment(model="micron45", with_event=False):
+    doc = copy.deepcopy(TEXTBOOK)
+    doc["errors"].update({"random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
+                          "accelerometer": {"bias": "50 ug", "scale_factor": "100 ppm",
+                                            "random": {"sigma": "10 ug", "correlation_time": "10 min"}},
+                          "altimeter": {"bias": "50 ft"}})
+    doc["measurements"] = [{"type": "position", "axes": "horizontal", "sigma": "30 m", "every": "20 min"},
+                           {"type": "heading", "sigma": "20 arcsec", "every": "30 min"}]
+    if with_event:
+        doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}]
+    doc["model"] = model
+    return scenario_from_dict(doc)
+
+
+@pytest.mark.parametrize("model, with_event", [("micron45", False), ("micron45", True), ("exact", False)])
+def test_an_aided_run_from_the_alignment_is_the_textbook_loop_from_its_covariance(model, with_event):
+    s = aided_from_alignment(model, with_event)
+    result = propagate(s)
+    assert len(result.updates) == 6 + 4
+    run = Run(dataclasses.replace(s, from_alignment=False))
+    reference = AidedDirect(run, align(s).joint)
+    walk(run, reference)
+    expected = np.array(reference.rows)
+    peak = expected.max(axis=0)
+    worst = np.abs(result.variance - expected).max(axis=0)
+    assert np.all(worst <= 1e-9 * peak + 1e-30), result.names[int(np.argmax(worst / (peak + 1e-30)))]
+    unaided = propagate(dataclasses.replace(s, measurements=()))
+    assert result.variance[-1, result.index("dr_N")] < 0.1 * unaided.variance[-1, unaided.index("dr_N")]
+
+
+@pytest.mark.parametrize("with_event", [False, True])
+def test_budget_of_an_aided_run_from_the_alignment_closes(with_event):
+    s = aided_from_alignment("micron45", with_event)
+    budget = error_budget(s, check=True)
+    assert budget.names[0] == "alignment_residual"
+    assert budget.names[1:7] == tuple(m.name for m in src.markov_sources(s))
+    assert budget.names[7:] == ("measurements[0].position", "measurements[1].heading")
+    assert budget.closure() < 1e-9
+    np.testing.assert_allclose(budget.variance[0, 0], np.diag(align(s).covariance)[:9], rtol=1e-12)
+    assert np.all(budget.variance[0, 1:] == 0)
+    fixes = budget.variance[-1, budget.names.index("measurements[0].position"), 6]  # the fixes' share of dr_N
+    assert fixes > 0.1 * budget.full[-1, 6]  # at a fix the fixes' own noise is a large share of dr_N

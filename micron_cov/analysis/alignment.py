@@ -17,7 +17,9 @@ as ``P_z = L Lᵀ``: ``Ψ₀ = L_x`` (the state rows of L), the raw constants ``
 ``M₀ = 0``: the Markov states' covariance at the hand-off, and its correlation with
 ψ, are inside ``L_x``; M holds only the noise that drives them after it. The budget of such a
 run (:func:`handoff_budget`) is that residual as one row plus each Markov source's noise after
-the hand-off: the constant sources no longer split from the initial errors.
+the hand-off: the constant sources no longer split from the initial errors. An aided run from its
+alignment (``measurements`` beside ``from_alignment``) adds one row per measurement's noise, every
+row pushed through the full run's gains (:class:`HandoffAidedBudgetConsumer`).
 
 Closed forms (:func:`closed_form_limits`): with the navigator at rest and the
 velocity error held at zero, ψ, the accelerometer biases ∇ and the gyro drift ε
@@ -46,11 +48,11 @@ from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
 from ..models.measurements import measurement_noise, observation_matrix
 from ..states import N_NAV
-from .budget import Budget, BudgetConsumer
+from .budget import AidedBudgetConsumer, Budget, BudgetConsumer, measurement_sources
 
 __all__ = ["AlignmentResult", "AlignmentConsumer", "align", "alignment_scenario", "closed_form_limits",
            "handoff_covariance", "handoff_state", "handoff_budget", "HandoffBudgetConsumer", "LIMIT_STATES",
-           "RESIDUAL"]
+           "RESIDUAL", "HandoffAidedBudgetConsumer"]
 
 #: The states whose closed-form limits :func:`closed_form_limits` gives: the two tilts and the azimuth.
 LIMIT_STATES = ("psi_N", "psi_E", "psi_D")
@@ -429,31 +431,41 @@ def handoff_budget(scenario, model=None, check=False, progress=None):
     Returns
     -------
     Budget
-        Rows :data:`RESIDUAL` then the six Markov sources.
+        Rows :data:`RESIDUAL`, the six Markov sources and, for an aided run, one row per
+        measurement's noise (``measurements[i].TYPE``).
     """
     import time as _time
 
     from .. import sources as src
     from ..resources import budget_estimate
 
+    from .propagate import propagate
+
+    aided = bool(getattr(scenario, "measurements", ()))
+    full_run = propagate(scenario, model=model) if (check or aided) else None
     start = _time.perf_counter()
     run = Run(scenario, model, None, None, estimate=budget_estimate)
-    one = HandoffBudgetConsumer(run, progress)
-    n_steps = walk(run, one)
+    if aided:  # the full run's gains, then the residual, each Markov source and each measurement's noise
+        one = HandoffAidedBudgetConsumer(run, full_run.updates, progress)
+        n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))
+    else:
+        one = HandoffBudgetConsumer(run, progress)
+        n_steps = walk(run, one)
     wall = _time.perf_counter() - start
     rows = np.concatenate(one.rows)
     k = one.n_const
     variance = np.concatenate([rows[:, :k].sum(axis=1, keepdims=True), rows[:, k:]], axis=1)
     residual = src.Source(RESIDUAL, "initial", 1.0, "-", False, float("nan"), 0)  # unit weight: P_z = L Lᵀ
-    full, diagnostics = None, {"n_steps": n_steps, "method": "factored budget from the alignment"}
+    method = "aided budget from the alignment" if aided else "factored budget from the alignment"
+    full, diagnostics = None, {"n_steps": n_steps, "method": method}
+    if aided:
+        diagnostics["n_updates"] = len(full_run.updates)
     if check:
-        from .propagate import propagate
-
-        result = propagate(scenario, model=model)
-        full = result.variance[:, :N_NAV]
-        diagnostics["full_run_wall_time_s"] = result.wall_time
+        full = full_run.variance[:, :N_NAV]
+        diagnostics["full_run_wall_time_s"] = full_run.wall_time
+    sources = (residual,) + src.markov_sources(scenario) + (measurement_sources(scenario) if aided else ())
     budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
-                    (residual,) + src.markov_sources(scenario), variance, full, wall, diagnostics)
+                    sources, variance, full, wall, diagnostics)
     if check:
         budget.diagnostics["closure"] = budget.closure()
     return budget
@@ -485,6 +497,49 @@ class HandoffBudgetConsumer(BudgetConsumer):
 
     def event(self, segment, t_x, t_r):
         """Attitude change: ``Ψ ← T_x Ψ + T_r L_r``, ``M_j ← T_s M_j T_sᵀ``.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment that ends.
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+        """
+        super().event(segment, t_x, t_r @ self.factor)
+
+
+class HandoffAidedBudgetConsumer(AidedBudgetConsumer):
+    """The aided budget's consumer started from the alignment: Ψ = L_x (unit weights), every dense M = 0.
+
+    The full run's gains act on every part alike (``Ψ ← A Ψ``, ``M ← A M Aᵀ``, ``K R Kᵀ`` into its
+    measurement's part), so the residual row, the Markov rows and the measurement rows sum to the
+    aided run from the alignment.
+
+    Parameters
+    ----------
+    run : Run
+        A run whose scenario starts from its alignment (``run.joint0``) and has measurements.
+    updates : sequence of UpdateRecord
+        The full run's updates, in time order.
+    progress : callable or None
+        Called with the time reached [s] at every stop.
+    """
+
+    def __init__(self, run, updates, progress=None):
+        super().__init__(run, updates, progress)
+        state = run.initial()
+        self.psi, self.factor = state.psi, state.factor
+        self.sig2 = np.ones(self.psi.shape[1])
+        self.n_const = self.sig2.size
+        self.m = np.zeros_like(self.m)
+        self.dense = np.zeros_like(self.dense)
+        self.rows = [self._dense_variances(self.psi[:N_NAV, None, :],
+                                           np.diagonal(self.dense, axis1=1, axis2=2)[None])]
+
+    def event(self, segment, t_x, t_r):
+        """Attitude change: ``Ψ ← T_x Ψ + T_r L_r``, every dense ``M ← T_x M T_xᵀ``.
 
         Parameters
         ----------

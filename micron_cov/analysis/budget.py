@@ -214,7 +214,7 @@ def error_budget(scenario, model=None, check=False, progress=None):
         If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
         before anything is propagated.
     """
-    if getattr(scenario, "from_alignment", False) and not getattr(scenario, "measurements", ()):  # the alignment's residual and the Markov sources
+    if getattr(scenario, "from_alignment", False):  # the alignment's residual, the Markov sources, the measurements
         from .alignment import handoff_budget
 
         return handoff_budget(scenario, model, check, progress)

@@ -331,7 +331,9 @@ class AidedConsumer(Consumer):
         state = run.initial()
         self.p, self.asym = state.covariance()
         # an attitude event maps x ← T_x x + T_r r: keep the cross-covariance E[x rᵀ] for it
-        self.c = run.model.initial_map(run.scenario.C_ML, 0.0) @ run.p_raw if len(run.plan) > 1 else None
+        self.c = None if len(run.plan) == 1 else (  # from an alignment r = L_r ξ: E[x rᵀ] = L_x L_rᵀ
+            state.psi @ state.factor.T if run.joint0 is not None else
+            run.model.initial_map(run.scenario.C_ML, 0.0) @ run.p_raw)
         self.checks = CovarianceChecks()
         self.checks.check(self.p, self.asym, 0.0)
         self.rows = [np.diag(self.p)[None].copy()]
