@@ -257,11 +257,18 @@ def test_budget_from_the_alignment_is_the_residual_and_the_markov_sources(with_e
     np.testing.assert_allclose(at_start[0], np.diag(align(s).covariance)[:9], rtol=1e-12)
 
 
-def test_montecarlo_refuses_the_handoff_in_one_line():
-    s = textbook()
-    with pytest.raises(ScenarioError, match="from_alignment") as info:
-        monte_carlo(s, 10, 1)
-    assert info.value.path == "errors.initial"
+@pytest.mark.parametrize("aided, with_event", [(False, False), (True, True)])
+def test_montecarlo_from_the_alignment_matches_the_covariance(aided, with_event):
+    """Samples drawn from the alignment's joint P_z ([x; r] = L ξ), corrected with the covariance
+    run's gains when aided: the ensemble RMS lies in the χ² band of propagate's σ (family-wise 1e-3)."""
+    s = aided_from_alignment("micron45", with_event)
+    if not aided:
+        s = dataclasses.replace(s, measurements=())
+    mc = monte_carlo(s, 2000, 5)
+    names = [m.name for m in mc.states][:9]
+    inside = mc.inside(mc.familywise_level(1e-3, names), names)
+    assert inside.all(), f"{np.count_nonzero(~inside)} points outside the band"
+    np.testing.assert_allclose(mc.rms[0, :9] ** 2, np.diag(align(s).covariance)[:9], rtol=0.15)
 
 
 def test_align_without_an_alignment_block_is_one_line(tmp_path):

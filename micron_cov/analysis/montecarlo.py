@@ -50,7 +50,7 @@ import numpy as np
 
 from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
-from ..engine.runner import Consumer, Run, refuse_alignment_handoff, walk
+from ..engine.runner import Consumer, Run, walk
 from ..resources import montecarlo_estimate
 from ..discretisation import psd_factor
 from ..states import N_NAV
@@ -438,6 +438,11 @@ class Sampler:
     updates : tuple of UpdateRecord
         The covariance run's measurement updates (an aided run; empty otherwise): the gains
         every sample is corrected with.
+    handoff : tuple of ndarray or None
+        ``errors.initial: from_alignment``: (L_x permuted, shape (n, k); L_r, shape (29, k)), the
+        factor of the alignment's final covariance of ``[x; r]``; each sample starts from
+        ``x = L_x ξ``, ``r = L_r ξ``, ξ ~ N(0, I_k) (the Markov states' covariance is inside L_x).
+        None otherwise.
     """
 
     run: object
@@ -452,6 +457,7 @@ class Sampler:
     total: np.ndarray
     n_steps: int = 0
     updates: tuple = ()
+    handoff: tuple | None = None
 
     def run_chunk(self, blocks):
         """Propagate whole blocks ``[(index, size), …]`` of equal size and add them to the totals.
@@ -500,10 +506,15 @@ class SampleChunk(Consumer):
         self.sampler = sampler
         nb, size = len(blocks), blocks[0][1]
         self.rngs = [np.random.default_rng(np.random.SeedSequence(sampler.seed, spawn_key=(b,))) for b, _ in blocks]
-        z_r = np.stack([g.standard_normal((sampler.r_factor.shape[1], size)) for g in self.rngs])
-        z_m = np.stack([g.standard_normal((sampler.m_factor.shape[1], size)) for g in self.rngs])
-        r = np.matmul(sampler.r_factor, z_r)  # (nb, 29, size)
-        self.x = np.matmul(sampler.g, r) + np.matmul(sampler.m_factor, z_m)
+        if sampler.handoff is not None:  # from the alignment: [x; r] = L ξ
+            l_x, l_r = sampler.handoff
+            xi = np.stack([g.standard_normal((l_x.shape[1], size)) for g in self.rngs])
+            r, self.x = np.matmul(l_r, xi), np.matmul(l_x, xi)
+        else:
+            z_r = np.stack([g.standard_normal((sampler.r_factor.shape[1], size)) for g in self.rngs])
+            z_m = np.stack([g.standard_normal((sampler.m_factor.shape[1], size)) for g in self.rngs])
+            r = np.matmul(sampler.r_factor, z_r)  # (nb, 29, size)
+            self.x = np.matmul(sampler.g, r) + np.matmul(sampler.m_factor, z_m)
         self.r = r if sampler.carry_r else None
         self.row = 0
         sampler.add(0, self.x)
@@ -627,6 +638,9 @@ def _sampler(run, seed, carry_r):
     zeros = np.zeros((run.grid.size, n))
     sampler = Sampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
                       zeros, zeros.copy())
+    if run.joint0 is not None:  # errors.initial: from_alignment
+        state = run.initial()
+        sampler.handoff = (state.psi[perm], state.factor)
     return sampler, np.argsort(perm)
 
 
@@ -722,7 +736,6 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     steps, not the length of the run.
     """
     _check_arguments(n_samples, seed, chunk)
-    refuse_alignment_handoff(scenario, "montecarlo")
     from .propagate import propagate
 
     chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
