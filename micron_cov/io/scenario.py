@@ -444,9 +444,10 @@ class Scenario:
         Vertical-channel damping ratio ξ.
     vertical_damping : str
         ``vertical_channel.damping``: ``"altimeter"`` (the loop of Appendix A with τ, ξ) or
-        ``"none"`` (the pure inertial vertical channel, its gains zero). Default ``"none"``
-        when the scenario has an ``altitude`` measurement (the altimeter is then read by the
-        updates instead of the loop), ``"altimeter"`` otherwise.
+        ``"none"`` (the pure inertial vertical channel, its gains zero). The loader's default
+        is ``"none"`` when the file has an ``altitude`` measurement (the altimeter is then read
+        by the updates instead of the loop), ``"altimeter"`` otherwise; a Scenario built
+        directly keeps ``"altimeter"`` unless given.
     errors : mapping of str to ndarray
         1σ of every block of :data:`micron_cov.sources.BLOCKS`, keyed by block key
         (``"mesg1.bias_drift"`` …), SI, zeros where the scenario gives none. Every
