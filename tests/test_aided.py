@@ -20,6 +20,7 @@ from click.testing import CliRunner
 from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
+from micron_cov.engine.checks import ROUND_OFF_VARIANCE
 from micron_cov.engine.runner import Run
 from micron_cov.engine.updates import joseph_update, step_and_update
 from micron_cov.io.scenario import scenario_from_dict
@@ -211,6 +212,18 @@ def test_frequent_updates_keep_p_symmetric_psd_over_12_hours():
     assert d["psd_checks"] >= 720 // 32  # every 32nd of the 720 update times, and every other stop
     p = result.covariance
     assert np.array_equal(p, p.T)
+
+
+def test_a_state_without_variance_touched_by_round_off_is_not_judged_against_it():
+    """Zero accelerometer scale factors: the update leaves ±1e-46 on δC_v, which is not a PSD failure."""
+    doc = lab_document()
+    doc["errors"]["accelerometer"]["scale_factor"] = "0 ppm"
+    doc["measurements"] = [{"type": "position", "axes": "horizontal", "sigma": "30 m", "every": "20 min"}]
+    result = propagate(scenario_from_dict(doc))
+    d = result.diagnostics
+    assert d["psd"] and d["min_scaled_eigenvalue"] > -1e-12
+    k = result.index("dCv")
+    assert np.max(np.abs(result.variance[:, k])) <= ROUND_OFF_VARIANCE  # unexcited, to round-off
 
 
 @pytest.mark.slow

@@ -12,12 +12,17 @@ import numpy as np
 
 from ..errors import CovarianceError
 
-__all__ = ["PSD_TOLERANCE", "CANCELLATION", "CovarianceChecks", "scaled_asymmetry", "check_rows"]
+__all__ = ["PSD_TOLERANCE", "CANCELLATION", "ROUND_OFF_VARIANCE", "CovarianceChecks", "scaled_asymmetry",
+           "check_rows"]
 
 #: Smallest eigenvalue of the correlation matrix accepted as PSD round-off [-].
 PSD_TOLERANCE = 1e-9
 #: Fraction of the summed term sizes below which a variance counts as cancelled to zero [-].
 CANCELLATION = 1e-4
+#: Variance [SI²] below which a state counts as unexcited: σ < 1e-20 in SI (2e-15 arcsec, 1e-20 m,
+#: 1e-20 m/s) is far below any error a navigator has; a state with no σ of its own that an update
+#: touches through round-off (a Joseph update leaves ±1e-46) is not judged against that round-off.
+ROUND_OFF_VARIANCE = 1e-40
 
 
 class CovarianceChecks:
@@ -58,7 +63,7 @@ class CovarianceChecks:
         d = np.diag(p)
         size = np.abs(d) if floor is None else np.maximum(np.abs(d), floor)
         self.peak = size if self.peak is None else np.maximum(self.peak, size)
-        keep = self.peak > 0
+        keep = self.peak > ROUND_OFF_VARIANCE
         if np.any(d[keep] < -PSD_TOLERANCE * self.peak[keep]):
             worst = int(np.argmin(np.where(keep, d / np.where(keep, self.peak, 1.0), 0.0)))
             raise CovarianceError(t, f"negative variance of state {worst}")
@@ -132,7 +137,7 @@ def check_rows(variance, grid, floor=None):
     peak = np.max(np.abs(variance), axis=0) if np.all(np.isfinite(variance)) else np.inf
     if floor is not None:
         peak = np.maximum(peak, floor)
-    bad = ~np.isfinite(variance) | (variance < -PSD_TOLERANCE * peak)
+    bad = ~np.isfinite(variance) | ((variance < -PSD_TOLERANCE * peak) & (peak > ROUND_OFF_VARIANCE))
     if np.any(bad):
         k = int(np.argwhere(bad)[0][0])
         raise CovarianceError(float(grid[k]), "non-finite or negative variance")
