@@ -102,6 +102,7 @@ NAV_SIGMA = {"psi_N": "20 arcsec", "psi_E": "20 arcsec", "psi_D": "3 arcmin", "d
 
 @pytest.mark.parametrize("model", ["micron45", "exact"])
 @pytest.mark.parametrize("block", ["mesg1", "random_drift"])
+@pytest.mark.slow
 def test_a_sources_share_is_the_true_error_of_that_source_alone(model, block):
     """With gains that do not depend on the truth's sources (a navigation filter with its own P0 and Q),
     a source's share plus the fixes' noise is the true error of a truth that has only that source."""

@@ -147,6 +147,7 @@ def test_plot_writes_the_error_figure_of_a_trial_and_the_rms_figure_of_an_ensemb
     assert not (one / "rms.png").exists() and not (many / "errors.png").exists()
 
 
+@pytest.mark.slow
 def test_an_ensemble_writes_the_reports_table_of_its_rms_and_the_trajectory(tmp_path):
     """--trials N: errors_table.csv of the RMS over trials (radial RMS = √(RMS_N² + RMS_E²)) and trajectory.csv."""
     path = SCENARIOS / "turn_5min.yaml"
@@ -257,6 +258,7 @@ def horizontal_ft(trial):
     return float(np.max(np.hypot(trial.errors[:, 6], trial.errors[:, 7]))) / FT
 
 
+@pytest.mark.slow
 def test_high_roll_perfect_mesg_errors_are_tenths_of_a_foot_and_nominal_errors_larger():
     """Table 2.4-3: perfect MESGs leave the mechanization's own errors, a few tenths of a foot in 30 s."""
     perfect = study_trial("high_roll_4a_perfect")

@@ -72,6 +72,7 @@ def test_residual_is_second_order(request, run):
 
 
 @pytest.mark.parametrize("run", ["no_earth_rate", "earth_rate"])
+@pytest.mark.slow
 def test_absolute_agreement(request, run):
     """Each block within 3 s of its peak, s = max(ψ, δr/R) the errors' dimensionless size (measured ≤ 2.5 s)."""
     sc, a = request.getfixturevalue(run)
@@ -191,6 +192,7 @@ def test_exact_model_gives_the_same_response(earth_rate):
     assert np.all(np.abs(ex - a.linear[i][::30]) <= 1e-9 * scale)
 
 
+@pytest.mark.slow
 def test_point_mass_earth_shows_the_neglected_centripetal_terms():
     """A true point mass with Ω on: the linear model's f = [0,0,−g], δg = (g/R)diag(−1,−1,2) miss Ω²R/g terms.
 
@@ -213,6 +215,7 @@ def test_point_mass_earth_shows_the_neglected_centripetal_terms():
     assert np.all(np.abs(a.relative[schuler, 1] / slip - 1.0) < 0.15)
 
 
+@pytest.mark.slow
 def test_step_floor():
     """The RK4 floor at a 2-s step: a 1-s step changes the vertical cases by < 1e-8 of their peak."""
     sc = make_scenario(constants=Constants(earth_rate=0.0))

@@ -330,6 +330,7 @@ def cli(monkeypatch):
     return invoke
 
 
+@pytest.mark.slow
 def test_cli_writes_the_table_summary_and_figure(cli, tmp_path):
     import json
 
