@@ -30,12 +30,12 @@ import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
 from ..engine.factored import doubling_m, group_variances
-from ..engine.updates import joseph_update, step_and_update
+from ..engine.updates import joseph_update, sparse_joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
-from ..engine.plan import matching_time, snapshot_times, update_times
+from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
 
-__all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord"]
+__all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord", "ConstantFrame"]
 
 
 @dataclass(frozen=True)
@@ -304,6 +304,185 @@ def _peak_asymmetry(p, peak):
 CHECK_EVERY = 32
 
 
+class ConstantFrame:
+    """An aided run's P between frequent updates, in the frame that turns with the constant states.
+
+    The states outside the noise subspace (the instrument constants and their products,
+    ``c``) are driven by nothing inside it: with the noise subspace ``s`` first,
+    ``Φ = [[Φ_ss, Φ_sc], [0, Φ_cc]]``. In the co-ordinates ``y_s = x_s``,
+    ``y_c = Φ_cc⁻ᵏ x_c`` (k steps into the frame) the constant block stands still and step k is
+    ``y ← [[Φ_ss, Φ_sc Φ_cc^k], [0, I]] y``: ``P_y ← X_k P_y X_kᵀ`` costs ``X_k P_y``
+    (s × n by n × n) and one s × s block, where the dense ``Φ P Φᵀ`` costs two n × n products.
+    ``Φ_cc^k`` and ``X_k`` are formed :attr:`CHUNK` steps at a time (``X_k`` in one batched
+    product). H touches a few columns (docs/aided.md) and the update is
+    :func:`~micron_cov.engine.updates.sparse_joseph_update` in y, with
+    ``H_y = [H_s, H_c Φ_cc^k]``; the gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``) a chunk
+    at a time. P in x is assembled only where it is needed: recorded rows (its diagonal),
+    checks, snapshots and the end of the frame. The s × s block is symmetrised at each step
+    and the update adds a symmetric term, so P_y stays symmetric exactly.
+
+    Parameters
+    ----------
+    p : ndarray, shape (n, n) [SI²]
+        P at the start of the frame, symmetric.
+    c : ndarray, shape (n, 29) or None
+        Cross-covariance ``E[x rᵀ]`` with the raw constants (kept for an attitude event).
+    mats : StepMatrices
+        The step's Φ and Q_k (noise-subspace block).
+    idx : ndarray of int, shape (s,)
+        The noise subspace.
+    sink : list
+        Where the frame appends an :class:`UpdateRecord` per update, in order (a chunk at a
+        time; all of them by :meth:`covariance` … :meth:`flush`).
+    """
+
+    #: Steps whose Φ_cc^k and X_k are formed together.
+    CHUNK = 256
+
+    def __init__(self, p, c, mats, idx, sink):
+        n, ns = p.shape[0], idx.size
+        self.perm = np.concatenate([idx, np.setdiff1d(np.arange(n), idx)])
+        self.inv = np.argsort(self.perm)
+        phi = mats.phi[np.ix_(self.perm, self.perm)]
+        self.ns, self.phi_ss, self.phi_sc, self.phi_cc = ns, phi[:ns, :ns], phi[:ns, ns:], phi[ns:, ns:]
+        self.q_half = 0.5 * mats.q_s
+        self.p = p[np.ix_(self.perm, self.perm)]
+        self.c = None if c is None else c[self.perm]
+        self.t, self.j, self.ts, self.xs = np.eye(n - ns), 0, None, None
+        self.sink, self.pending, self._h = sink, [], {}
+
+    @staticmethod
+    def holds(mats, idx):
+        """Whether a step's Φ has the block form (nothing outside ``idx`` driven from inside).
+
+        Parameters
+        ----------
+        mats : StepMatrices
+            The step's matrices (``phi`` None for a time-varying model: never).
+        idx : ndarray of int
+            The noise subspace.
+
+        Returns
+        -------
+        bool
+            True when the frame can carry the steps.
+        """
+        if mats.phi is None or idx.size == mats.phi.shape[0]:
+            return False
+        rest = np.setdiff1d(np.arange(mats.phi.shape[0]), idx)
+        return not np.any(mats.phi[np.ix_(rest, idx)])
+
+    def _chunk(self):
+        """Φ_cc^k for the next CHUNK steps and the X_k of those steps."""
+        self.flush()
+        ts = np.empty((self.CHUNK + 1,) + self.t.shape)
+        ts[0] = self.t
+        for j in range(self.CHUNK):  # Φ_cc^k one step at a time, as the steps themselves form it
+            np.matmul(self.phi_cc, ts[j], out=ts[j + 1])
+        xs = np.empty((self.CHUNK, self.ns, self.p.shape[0]))
+        xs[:, :, :self.ns] = self.phi_ss
+        xs[:, :, self.ns:] = np.matmul(self.phi_sc, ts[:-1])
+        self.ts, self.xs, self.j = ts, xs, 0
+
+    def step(self):
+        """One step ``P_y ← X_k P_y X_kᵀ + Q_k`` (and ``C_y ← X̃_k C_y``)."""
+        if self.xs is None or self.j == self.CHUNK:
+            self._chunk()
+        ns, x, p = self.ns, self.xs[self.j], self.p
+        xp = x @ p
+        block = xp @ x.T
+        block *= 0.5
+        block += self.q_half
+        np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
+        p[:ns, ns:] = xp[:, ns:]
+        p[ns:, :ns] = xp[:, ns:].T
+        if self.c is not None:
+            self.c[:ns] = x @ self.c
+        self.j += 1
+        self.t = self.ts[self.j]
+
+    def _observation(self, H):
+        """``(cols, h)`` of H in y for :func:`sparse_joseph_update` (h None: H selects)."""
+        key = id(H)
+        hit = self._h.get(key)
+        if hit is not None and hit[0] is H:
+            return hit[1]
+        hp = H[:, self.perm]
+        moving = bool(np.any(hp[:, self.ns:]))
+        if moving:  # H on the constant block turns with it
+            hp = hp.copy()
+            hp[:, self.ns:] = hp[:, self.ns:] @ self.t
+        cols = np.flatnonzero(np.any(hp != 0, axis=0))
+        h = hp[:, cols]
+        if h.shape[0] == h.shape[1] and np.array_equal(h, np.eye(h.shape[0])):
+            h = None
+            if np.array_equal(cols, np.arange(cols[0], cols[-1] + 1)):
+                cols = slice(int(cols[0]), int(cols[-1]) + 1)
+        if not moving:
+            self._h[key] = (H, (cols, h))
+        return cols, h
+
+    def update(self, H, r, tag):
+        """The optimal Joseph update by ``z = H x + v`` at the frame's current step.
+
+        Parameters
+        ----------
+        H : ndarray, shape (m, n)
+            Observation matrix in x (the model's state order).
+        r : ndarray, shape (m,)
+            Diagonal of R.
+        tag : tuple
+            ``(time, index, type, axes)`` of the :class:`UpdateRecord` to be made.
+        """
+        cols, h = self._observation(H)
+        up = sparse_joseph_update(self.p, cols, h, r)
+        self.p = up.P
+        if self.c is not None:
+            hc = self.c[cols] if h is None else h @ self.c[cols]
+            self.c -= up.K @ hc
+        self.pending.append((tag, H, up.K, up.S, self.j))
+
+    def flush(self):
+        """Turn the pending updates' gains back into x and hand their records to the sink."""
+        if not self.pending:
+            return
+        ns, pending, out = self.ns, self.pending, [None] * len(self.pending)
+        for m in {k.shape[1] for _, _, k, _, _ in pending}:  # one batch per number of measured axes
+            at = [i for i, item in enumerate(pending) if item[2].shape[1] == m]
+            ks = np.array([pending[i][2] for i in at])
+            ks[:, ns:] = np.matmul(self.ts[[pending[i][4] for i in at]], ks[:, ns:])
+            ks = ks[:, self.inv]
+            sig = np.sqrt(np.diagonal(np.array([pending[i][3] for i in at]), axis1=1, axis2=2))
+            for i, k, sg in zip(at, ks, sig):
+                out[i] = UpdateRecord(*pending[i][0], sg, k, pending[i][1])
+        self.sink.extend(out)
+        self.pending = []
+
+    def diagonal(self):
+        """Diagonal of P in x, shape (n,), the model's order."""
+        d = np.empty(self.p.shape[0])
+        d[:self.ns] = np.diag(self.p)[:self.ns]
+        d[self.ns:] = ((self.t @ self.p[self.ns:, self.ns:]) * self.t).sum(axis=1)
+        return d[self.inv]
+
+    def covariance(self):
+        """P and ``E[x rᵀ]`` in x (the model's order), P symmetrised, and P before symmetrising."""
+        self.flush()
+        ns, t, p = self.ns, self.t, self.p
+        out = np.empty_like(p)
+        out[:ns, :ns] = p[:ns, :ns]
+        out[:ns, ns:] = p[:ns, ns:] @ t.T
+        out[ns:, :ns] = t @ p[ns:, :ns]
+        out[ns:, ns:] = t @ p[ns:, ns:] @ t.T
+        raw = out[np.ix_(self.inv, self.inv)]
+        c = None
+        if self.c is not None:
+            c = self.c.copy()
+            c[ns:] = t @ c[ns:]
+            c = c[self.inv]
+        return 0.5 * (raw + raw.T), raw, c
+
+
 class AidedConsumer(Consumer):
     """The walk's consumer of an aided run: the dense P, pushed between stops, updated at update times.
 
@@ -345,6 +524,12 @@ class AidedConsumer(Consumer):
             for j in self._nearest(np.asarray(spec.times, float)):
                 self._due[j].append(i)
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
+        self._frame = self._frame_mats = None  # ConstantFrame while updates follow single steps
+        self._r_diag = {}
+        # a time-invariant model: fine stretches, the updates applied at their step ends inside them
+        self.inline = self.coarse
+        if self.inline:
+            self.coarse = False
 
     def _nearest(self, t):
         """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
@@ -360,6 +545,9 @@ class AidedConsumer(Consumer):
         stretch : Stretch
             The steps.
         """
+        if self.inline:
+            self._advance_inline(stretch)
+            return
         rec, t = stretch.record, stretch.t_end
         due = self._due_at(t)
         if due and self.coarse and stretch.count == 1:  # one step and an update: joined (engine/updates.py)
@@ -378,6 +566,124 @@ class AidedConsumer(Consumer):
             self.rows.append(diag)
             self._peak = np.maximum(self._peak, diag.max(axis=0))
         self._stop(t, self._updated_at == t)
+
+    def _updates_in(self, ends):
+        """``(k, measurements due)`` for every step k of ``ends`` that ends at an update time, in order."""
+        times, tol = self._times, self.run.tol
+        if not times.size:
+            return []
+        j = np.minimum(np.searchsorted(times, ends - tol), times.size - 1)
+        hit = np.flatnonzero(np.abs(times[j] - ends) <= tol)
+        return [(int(k), self._due[j[k]]) for k in hit]
+
+    def _advance_inline(self, stretch):
+        """A fine stretch of a time-invariant model with the updates at its step ends applied inside it.
+
+        Steps that follow an update and end at the next one go through the frame
+        (:class:`ConstantFrame`); longer runs between updates by doubling, the update after them on
+        the dense P (:meth:`_update`), as the stops of a time-varying model are.
+        """
+        ends, rec, lo = stretch.ends, stretch.record, 0
+        updated_last = False
+        for k, due in self._updates_in(ends):
+            t = float(ends[k])
+            if k == lo and self._in_frame(stretch.dt):
+                self._frame_step(due, t, rec[k])
+            else:
+                diag = self._push(stretch, lo, k + 1)
+                for i in due:
+                    self._update(i, t)
+                if rec[k]:
+                    diag[-1] = np.diag(self.p)  # the row at an update time is the posterior
+                self._append(diag)
+            self._unchecked += 1
+            if self._unchecked >= CHECK_EVERY:
+                self._check(t, True)
+            lo, updated_last = k + 1, True
+        if lo < stretch.count:
+            self._append(self._push(stretch, lo, stretch.count))
+            updated_last = False
+        t = stretch.t_end
+        if not updated_last:
+            self._check(t, False)
+        self._keep(t)
+
+    def _push(self, stretch, lo, hi):
+        """The steps lo … hi − 1 of a fine stretch on the dense P (doubling); returns their recorded rows."""
+        self._leave_frame()
+        start = float(stretch.ends[lo - 1]) if lo else stretch.t
+        piece = Stretch(start, stretch.dt, 1, stretch.ends[lo:hi], stretch.record[lo:hi])
+        p, diag = self._doubling(piece)
+        self.p, self._raw = 0.5 * (p + p.T), p
+        return diag
+
+    def _append(self, diag):
+        """Recorded rows (n_rows, n) and the peaks they raise."""
+        if diag.shape[0]:
+            self.rows.append(diag)
+            self._peak = np.maximum(self._peak, diag.max(axis=0))
+
+    def _check(self, t, updated):
+        """Check P in x (assembled from the frame if need be; the frame goes on)."""
+        p = self._frame.covariance()[0] if self._frame is not None else self.p
+        self.checks.check(p, _peak_asymmetry(self._raw if not updated else p, self._peak), t, self._peak)
+        self._unchecked = 0
+
+    def _keep(self, t):
+        """A snapshot at t if one is asked for, and the progress report."""
+        snap = matching_time(t, self.snaps, self.run.tol)
+        if snap is not None:
+            self.kept[snap] = (self._frame.covariance()[0] if self._frame is not None else self.p).copy()
+        if self.progress is not None:
+            self.progress(t)
+
+    def _in_frame(self, dt):
+        """Carry the step in the constant states' frame (:class:`ConstantFrame`), entering it if need be."""
+        mats = self.transitions.step(dt)
+        if self._frame is not None and self._frame_mats is mats:
+            return True
+        self._leave_frame()
+        if not ConstantFrame.holds(mats, self.run.idx):
+            return False
+        self._frame, self._frame_mats = ConstantFrame(self.p, self.c, mats, self.run.idx, self.updates), mats
+        return True
+
+    def _leave_frame(self):
+        """P (and E[x rᵀ]) back in x from the frame, which ends."""
+        if self._frame is not None:
+            self.p, self._raw, c = self._frame.covariance()
+            if self.c is not None:
+                self.c = c
+            self._frame = self._frame_mats = None
+
+    def _frame_step(self, due, t, recorded):
+        """One step and the updates due at its end, in the frame; the row (its diagonal) if recorded."""
+        frame = self._frame
+        frame.step()
+        for i in due:
+            spec = self.run.scenario.measurements[i]
+            frame.update(self._observation(i, spec, t), self._noise_diag(i), (t, i, spec.type, tuple(spec.axes)))
+        if recorded:
+            self._append(frame.diagonal()[None])
+
+    def _noise_diag(self, i):
+        """Diagonal of R of measurement i, formed once."""
+        if i not in self._r_diag:
+            self._r_diag[i] = np.diag(self._noise(i)).copy()
+        return self._r_diag[i]
+
+    def begin_segment(self, segment, transitions):
+        """A segment starts: leave the frame of the last one, keep the new transitions.
+
+        Parameters
+        ----------
+        segment : Segment
+            The segment.
+        transitions : Transitions
+            Its step matrices.
+        """
+        self._leave_frame()
+        super().begin_segment(segment, transitions)
 
     def _step_and_update(self, stretch, i, t):
         """One (coarse) step and the update by measurement i at its end, without forming P⁻."""
@@ -492,6 +798,7 @@ class AidedConsumer(Consumer):
         t_r : ndarray, shape (n, 29)
             Map of the raw constants.
         """
+        self._leave_frame()
         p_raw = self.run.p_raw
         cross = t_x @ self.c @ t_r.T
         p = t_x @ self.p @ t_x.T + cross + cross.T + t_r @ p_raw @ t_r.T
@@ -508,6 +815,7 @@ class AidedConsumer(Consumer):
         t : float [s]
             The event time.
         """
+        self._leave_frame()
         self.rows.append(np.diag(self.p)[None].copy())
         snap = matching_time(t, self.snaps, self.run.tol)
         if snap is not None:
@@ -528,6 +836,7 @@ class AidedConsumer(Consumer):
         asym : float [-]
             :func:`~micron_cov.engine.checks.scaled_asymmetry` of the last P before symmetrising.
         """
+        self._leave_frame()
         return self.p, _peak_asymmetry(getattr(self, "_raw", self.p), self._peak)
 
 
@@ -569,7 +878,8 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     snaps = snapshot_times(run.grid, snapshots)
     if getattr(scenario, "measurements", ()):
         consumer = AidedConsumer(run, snaps, progress)
-        stops = np.union1d(np.asarray(snaps, float), np.asarray(consumer.update_times, float))
+        stops = snaps if consumer.inline else np.union1d(np.asarray(snaps, float),
+                                                         np.asarray(consumer.update_times, float))
         method = "aided"
     else:
         consumer, stops, method = FactoredConsumer(run, snaps, progress), snaps, "factored"

@@ -336,6 +336,14 @@ class _StepTimes:
         k = min(max(int(round(t / self.step)), 0), self.n)
         return min((j for j in (k - 1, k, k + 1) if 0 <= j <= self.n), key=lambda j: abs(self(j) - t))
 
+    def nearest_values(self, t):
+        """The step time nearest to each of ``t`` (an array; :meth:`nearest` for every element at once)."""
+        t = np.asarray(t, float)
+        k = np.clip(np.round(t / self.step), 0, self.n)
+        cands = np.stack([np.clip(k + d, 0, self.n) for d in (-1, 0, 1)])
+        values = np.where(cands >= self.n, self.duration, cands * self.step)
+        return values[np.argmin(np.abs(values - t), axis=0), np.arange(t.size)]
+
     def first_after(self, t):
         """Smallest k ≥ 1 with step time k > t."""
         k = max(1, int(np.floor(t / self.step)) + 1)
@@ -433,7 +441,7 @@ def _nearest_step_times(scenario, t):
 def _cuts(scenario, times, events, tol):
     """Update times that are not step times nor event times: the steps containing them are split there."""
     t = update_times(scenario)
-    t = t[np.abs(np.array([times(times.nearest(x)) for x in t]) - t) > tol] if t.size else t
+    t = t[np.abs(times.nearest_values(t) - t) > tol] if t.size else t
     return [float(x) for x in t if matching_time(x, events, tol) is None and tol < x < scenario.duration - tol]
 
 

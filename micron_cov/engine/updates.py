@@ -14,6 +14,11 @@ applied; the result is symmetrised once more to remove the last round-off asymme
 that follows it: ``P⁺ = M P Mᵀ + A Q Aᵀ + K R Kᵀ`` with ``A = I − K H``, ``M = A Φ``,
 the same Joseph form of the same P⁻ (``A P⁻ Aᵀ + K R Kᵀ``) without forming P⁻: two
 products of the size of P instead of four, which is what an update after every step costs.
+
+:func:`sparse_joseph_update` is the same Joseph form for an H that touches a few columns only
+(every measurement of docs/aided.md: at most four), with ``B = P Hᵀ`` (P's columns that H
+picks): the Joseph form expanded into rank-m terms, ``P + E + Eᵀ`` with ``E = K (½ S Kᵀ − Bᵀ)``
+(equal to it for any gain), O(n² m) and no n × n product.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Update", "joseph_update", "gain_update", "optimal_gain", "step_and_update"]
+__all__ = ["Update", "joseph_update", "gain_update", "optimal_gain", "step_and_update", "sparse_joseph_update"]
 
 
 @dataclass(frozen=True)
@@ -193,3 +198,39 @@ def step_and_update(P, phi, q, H, R, idx=None):
     A_s[idx, np.arange(idx.size)] += 1.0
     out = M @ P @ M.T + A_s @ q @ A_s.T + K @ R @ K.T
     return Update(P=0.5 * (out + out.T), K=K, S=S)
+
+
+
+def sparse_joseph_update(P, cols, h, r):
+    """The optimal Joseph update for an H whose non-zero columns are ``cols``, in O(n² m).
+
+    With ``B = P Hᵀ`` (P's columns that H picks) and ``S = H P Hᵀ + R``, the Joseph form
+    expands, for any gain K, into ``(I − K H) P (I − K H)ᵀ + K R Kᵀ = P + E + Eᵀ`` with
+    ``E = K (½ S Kᵀ − Bᵀ)``: rank-m terms, no n × n product. The sum ``P + (E + Eᵀ)`` is
+    symmetric exactly when P is, and a gain's error δK enters it to second order only
+    (the first-order terms ``−δK (Bᵀ − S Kᵀ)`` and their transpose vanish for the optimal
+    K = B S⁻¹), which is what makes the Joseph form stable.
+
+    Parameters
+    ----------
+    P : ndarray, shape (n, n)
+        Prior covariance [SI], symmetric.
+    cols : ndarray of int or slice
+        The columns of H that are not zero.
+    h : ndarray, shape (m, j), or None
+        H on those columns (``H[:, cols]``); None when that block is the identity (H selects).
+    r : ndarray, shape (m,)
+        Diagonal of R [SI of the measurement, squared], positive.
+
+    Returns
+    -------
+    Update
+        ``P`` = (I − K H) P (I − K H)ᵀ + K R Kᵀ, ``K`` = P Hᵀ S⁻¹ (a Cholesky solve) and
+        ``S`` = H P Hᵀ + R; equal to :func:`joseph_update` with the full H to round-off.
+    """
+    B = P[:, cols] if h is None else P[:, cols] @ h.T  # P Hᵀ
+    S = B[cols] if h is None else h @ B[cols]
+    S = S + np.diag(r)
+    K = _solved(S, B)
+    E = K @ (0.5 * (S @ K.T) - B.T)
+    return Update(P=P + (E + E.T), K=K, S=S)
