@@ -1,23 +1,24 @@
 """Benchmark: the cost of an aided covariance run against the unaided one, side by side.
 
-Run from the repository root::
+Run from ``benchmarks/``::
 
-    python benchmarks/aided.py [--repeats N]
+    python aided.py [--runs 3] [--repeats 5]
 
 The laboratory case (``scenarios/lab_anaheim.yaml``, 12 h at a 60 s step) with a position
 fix every 10 s (4320 updates, docs/aided.md), timed beside the same case unaided, each
-call alternating with the other and the best of ``N`` kept, so that a loaded machine slows
-both alike. Prints
+call alternating with the other and the best of ``--repeats`` kept, so that a loaded
+machine slows both alike. Prints, for each of ``--runs`` runs, one line with
 
-1. the unaided run at its 60 s step (720 steps) and the aided run (the updates split each
-   step into six: 4320 steps, 4320 updates), their wall times and their cost per step, and
-   the ratio of the costs per step (goal: at most 2);
-2. the same for the unaided run at a 10 s step (the aided run's grid, 4320 steps): the ratio
-   of the whole calls on one grid;
-3. the PSD and symmetry diagnostics of the aided run (smallest eigenvalue of P scaled by
-   each state's peak, largest scaled asymmetry, number of checks);
-4. what one joined step and update costs (``engine.updates.step_and_update`` on the run's
-   final P, Φ and Q_k of the 10 s step) beside one 45 × 45 matrix product.
+* the unaided run at its 60 s step (720 steps): wall time and cost per step;
+* the aided run (the updates split each step into six: 4320 steps, 4320 updates): wall
+  time and cost per step;
+* their ratio per step (goal: at most 2) and of the whole calls;
+
+then whether the goal is met in every run, the same ratio against the unaided run at a
+10 s step (the aided run's grid, 4320 steps: the whole calls on one grid), the PSD and
+symmetry diagnostics of the aided run, and what one step and update in the frame of
+``analysis.propagate.ConstantFrame`` costs beside one 45 × 45 product and the dense
+``engine.updates.step_and_update``.
 """
 
 from __future__ import annotations
@@ -59,40 +60,68 @@ def side_by_side(first, second, repeats):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     lab, aided = load_scenario(LAB), aided_lab()
-    propagate(lab)  # imports and unit memo warm
-    for label, unaided in (("unaided at 60 s", lab), ("unaided at 10 s", replace(lab, step=10.0))):
-        (t_u, t_a), (r_u, r_a) = side_by_side(unaided, aided, args.repeats)
-        n_u, n_a = r_u.diagnostics["n_steps"], r_a.diagnostics["n_steps"]
-        per_u, per_a = t_u / n_u, t_a / n_a
-        print(f"{label}: {n_u} steps {t_u * 1e3:.1f} ms ({per_u * 1e6:.1f} us/step) | aided: {n_a} steps, "
-              f"{len(r_a.updates)} updates, {t_a * 1e3:.1f} ms ({per_a * 1e6:.1f} us/step) | "
-              f"cost per step aided/unaided {per_a / per_u:.2f}, whole call {t_a / t_u:.2f}")
+    propagate(lab), propagate(aided)  # imports and unit memo warm
+    ratios = []
+    for run in range(1, args.runs + 1):
+        (t_u, t_a), (r_u, r_a) = side_by_side(lab, aided, args.repeats)
+        ratios.append(report(f"run {run}: unaided at 60 s", t_u, t_a, r_u, r_a))
+    verdict = "met" if max(ratios) <= GOAL else "not met"
+    print(f"goal: aided cost per step <= {GOAL:g} x unaided; ratios {', '.join(f'{r:.2f}' for r in ratios)}: "
+          f"{verdict}")
+    (t_u, t_a), (r_u, r_a) = side_by_side(replace(lab, step=10.0), aided, args.repeats)
+    report("unaided at 10 s", t_u, t_a, r_u, r_a)
     d = r_a.diagnostics
     print(f"aided run checks: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
           f"symmetry error {d['symmetry_error']:.1e}, {d['psd_checks']} PSD checks, psd {d['psd']}")
     kernel(aided, r_a)
 
 
+#: The issue's goal: an aided run's cost per step within this factor of the unaided run's.
+GOAL = 2.0
+
+
+def report(label, t_u, t_a, r_u, r_a):
+    """Print one side-by-side line and return the ratio of the costs per step."""
+    n_u, n_a = r_u.diagnostics["n_steps"], r_a.diagnostics["n_steps"]
+    per_u, per_a = t_u / n_u, t_a / n_a
+    print(f"{label}: {n_u} steps {t_u * 1e3:.1f} ms ({per_u * 1e6:.1f} us/step) | aided: {n_a} steps, "
+          f"{len(r_a.updates)} updates, {t_a * 1e3:.1f} ms ({per_a * 1e6:.1f} us/step) | "
+          f"cost per step aided/unaided {per_a / per_u:.2f}, whole call {t_a / t_u:.2f}")
+    return per_a / per_u
+
+
 def kernel(scenario, result, number=2000):
-    """Time one joined step and update, and one n × n product, on the run's own matrices."""
+    """Time one step and update in the constant states' frame, the dense one, and one n × n product."""
     import timeit
 
+    from micron_cov.analysis.propagate import ConstantFrame
     from micron_cov.engine.runner import Run
     from micron_cov.engine.updates import step_and_update
     from micron_cov.models.measurements import measurement_noise, observation_matrix
 
     run = Run(scenario)
-    mats = run.transitions(run.plan[0]).coarse(10.0, 1)
+    mats = run.transitions(run.plan[0]).step(10.0)
     spec = scenario.measurements[0]
     H, R, P = observation_matrix(spec, result.names), measurement_noise(spec), result.covariance
-    joined = min(timeit.repeat(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx), number=number,
-                               repeat=3)) / number
-    product = min(timeit.repeat(lambda: mats.phi @ P, number=number, repeat=3)) / number
-    print(f"one step and update (step_and_update): {joined * 1e6:.1f} us; one {P.shape[0]} x {P.shape[0]} "
-          f"product: {product * 1e6:.1f} us")
+    frame = ConstantFrame(P, None, mats, run.idx, [])
+
+    def framed():
+        frame.step()
+        frame.update(H, R, (0.0, 0, spec.type, tuple(spec.axes)))
+        if len(frame.pending) >= frame.CHUNK - 1:
+            frame.flush()
+
+    def best(f):
+        return min(timeit.repeat(f, number=number, repeat=3)) / number
+
+    joined = best(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx))
+    product = best(lambda: mats.phi @ P)
+    print(f"one step and update: in the frame {best(framed) * 1e6:.1f} us, dense (step_and_update) "
+          f"{joined * 1e6:.1f} us; one {P.shape[0]} x {P.shape[0]} product: {product * 1e6:.1f} us")
 
 
 if __name__ == "__main__":

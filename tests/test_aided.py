@@ -18,10 +18,11 @@ import pytest
 from click.testing import CliRunner
 
 from micron_cov.analysis.budget import error_budget
-from micron_cov.analysis.propagate import propagate
+from micron_cov.analysis import propagate as propagate_module
+from micron_cov.analysis.propagate import ConstantFrame, propagate
 from micron_cov.cli import main
 from micron_cov.engine.runner import Run
-from micron_cov.engine.updates import joseph_update, step_and_update
+from micron_cov.engine.updates import joseph_update, sparse_joseph_update, step_and_update
 from micron_cov.io.scenario import scenario_from_dict
 from micron_cov.models.measurements import measurement_noise, observation_matrix
 
@@ -70,6 +71,90 @@ def test_step_and_update_is_the_joseph_update_of_the_propagated_covariance():
     scale = np.sqrt(np.outer(np.diag(apart.P), np.diag(apart.P)))
     assert np.max(np.abs(joined.P - apart.P) / scale) < 1e-12
     np.testing.assert_allclose(joined.K, apart.K, rtol=1e-10)
+
+
+@pytest.mark.parametrize("cols, h", [
+    (slice(6, 9), None),  # a position fix: H selects dr_N, dr_E, dr_D
+    (np.array([2, 7]), np.array([[-1.0, 3e-7]])),  # a heading row: −ψ_D and tan φ / R on dr_E
+    (np.array([8, 36]), np.array([[-1.0, -1.0]])),  # an altitude row: −dr_D − alt_bias
+], ids=["position", "heading", "altitude"])
+def test_sparse_joseph_update_is_the_joseph_update_and_filterpys(cols, h):
+    from filterpy.kalman import KalmanFilter
+
+    rng = np.random.default_rng(11)
+    n = 45
+    a = rng.standard_normal((n, n))
+    P = a @ a.T
+    m = 3 if h is None else h.shape[0]
+    H = np.zeros((m, n))
+    H[:, cols] = np.eye(m) if h is None else h
+    R = np.diag(rng.uniform(0.1, 1.0, m))
+    fast = sparse_joseph_update(P, cols, h, R)
+    dense = joseph_update(P, H, R)
+    kf = KalmanFilter(dim_x=n, dim_z=m)
+    kf.x, kf.P, kf.H, kf.R = np.zeros((n, 1)), P.copy(), H, R
+    kf.update(np.zeros((m, 1)))
+    for reference in (dense.P, kf.P):
+        assert np.max(np.abs(np.diag(fast.P) - np.diag(reference)) / np.diag(reference)) < 1e-12
+    scale = np.sqrt(np.outer(np.diag(dense.P), np.diag(dense.P)))
+    assert np.max(np.abs(fast.P - dense.P) / scale) < 1e-12
+    assert np.array_equal(fast.P, fast.P.T)  # P + (E + Eᵀ): symmetric exactly
+    np.testing.assert_allclose(fast.K, dense.K, rtol=1e-10, atol=1e-14 * np.abs(dense.K).max())
+
+
+def _dense(scenario, monkeypatch, **options):
+    """The same run with the frame refused: every step and update on the dense P."""
+    with monkeypatch.context() as m:
+        m.setattr(ConstantFrame, "holds", staticmethod(lambda mats, idx: False))
+        return propagate(scenario, **options)
+
+
+def _same_run(fast, dense, tol=1e-12):
+    assert _worst(fast.variance, dense.variance) < tol
+    assert [(u.time, u.index) for u in fast.updates] == [(u.time, u.index) for u in dense.updates]
+    worst_gain = max(np.max(np.abs(f.gain - d.gain)) / np.max(np.abs(d.gain)) for f, d in zip(fast.updates, dense.updates))
+    assert worst_gain < 1e-10
+    sig = max(np.max(np.abs(f.innovation_sigma / d.innovation_sigma - 1)) for f, d in zip(fast.updates, dense.updates))
+    assert sig < 1e-12
+    scale = np.sqrt(np.outer(np.diag(dense.covariance), np.diag(dense.covariance)))
+    assert np.max(np.abs(fast.covariance - dense.covariance) / np.maximum(scale, 1e-300)) < tol
+
+
+def test_updates_after_every_step_in_the_constant_frame_equal_the_dense_run(monkeypatch):
+    calls = []
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"},
+                     {"type": "heading", "sigma": "20 arcsec", "every": "20 s"},
+                     {"type": "altitude", "sigma": "10 m", "every": "30 s"}], duration="1 hr")
+    with monkeypatch.context() as m:
+        frame_step = ConstantFrame.step
+        m.setattr(ConstantFrame, "step", lambda self: (calls.append(1), frame_step(self))[1])
+        fast = propagate(scenario, snapshots=[1800.0])
+    assert len(calls) == 360  # every step, since each ends at an update
+    dense = _dense(scenario, monkeypatch, snapshots=[1800.0])
+    _same_run(fast, dense)
+    assert fast.diagnostics["psd"] and fast.diagnostics["symmetry_error"] < 1e-14
+    p = fast.snapshots[1800.0]
+    assert np.max(np.abs(p - dense.snapshots[1800.0])) <= 1e-12 * np.max(np.abs(p))
+
+
+def test_the_walk_hands_an_aided_lab_run_its_stretches_not_one_per_update(monkeypatch):
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="2 hr")
+    seen = []
+    advance = propagate_module.AidedConsumer.advance
+    monkeypatch.setattr(propagate_module.AidedConsumer, "advance",
+                        lambda self, stretch: (seen.append(stretch.count), advance(self, stretch))[1])
+    result = propagate(scenario)
+    assert len(result.updates) == 720 and sum(seen) == 720
+    assert len(seen) <= 2  # the updates are applied inside the stretches (engine/plan.py CHUNK steps at most)
+
+
+def test_frequent_updates_across_an_attitude_event_equal_the_dense_run(monkeypatch):
+    doc = lab_document()
+    doc["time"]["duration"] = "1 hr"
+    doc["events"] = [{"at": "30 min", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}]
+    doc["measurements"] = [{"type": "position", "sigma": "30 m", "every": "10 s"}]
+    scenario = scenario_from_dict(doc)
+    _same_run(propagate(scenario), _dense(scenario, monkeypatch))
 
 
 def test_a_fix_on_an_uncorrelated_state_gives_the_textbook_posterior():

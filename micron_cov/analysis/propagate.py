@@ -422,20 +422,20 @@ class ConstantFrame:
             self._h[key] = (H, (cols, h))
         return cols, h
 
-    def update(self, H, r, tag):
+    def update(self, H, R, tag):
         """The optimal Joseph update by ``z = H x + v`` at the frame's current step.
 
         Parameters
         ----------
         H : ndarray, shape (m, n)
             Observation matrix in x (the model's state order).
-        r : ndarray, shape (m,)
-            Diagonal of R.
+        R : ndarray, shape (m, m)
+            Measurement-noise covariance.
         tag : tuple
             ``(time, index, type, axes)`` of the :class:`UpdateRecord` to be made.
         """
         cols, h = self._observation(H)
-        up = sparse_joseph_update(self.p, cols, h, r)
+        up = sparse_joseph_update(self.p, cols, h, R)
         self.p = up.P
         if self.c is not None:
             hc = self.c[cols] if h is None else h @ self.c[cols]
@@ -525,7 +525,6 @@ class AidedConsumer(Consumer):
                 self._due[j].append(i)
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # ConstantFrame while updates follow single steps
-        self._r_diag = {}
         # a time-invariant model: fine stretches, the updates applied at their step ends inside them
         self.inline = self.coarse
         if self.inline:
@@ -662,15 +661,9 @@ class AidedConsumer(Consumer):
         frame.step()
         for i in due:
             spec = self.run.scenario.measurements[i]
-            frame.update(self._observation(i, spec, t), self._noise_diag(i), (t, i, spec.type, tuple(spec.axes)))
+            frame.update(self._observation(i, spec, t), self._noise(i), (t, i, spec.type, tuple(spec.axes)))
         if recorded:
             self._append(frame.diagonal()[None])
-
-    def _noise_diag(self, i):
-        """Diagonal of R of measurement i, formed once."""
-        if i not in self._r_diag:
-            self._r_diag[i] = np.diag(self._noise(i)).copy()
-        return self._r_diag[i]
 
     def begin_segment(self, segment, transitions):
         """A segment starts: leave the frame of the last one, keep the new transitions.

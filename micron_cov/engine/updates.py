@@ -93,11 +93,17 @@ def _gain(P, H, R):
     return _solved(S, PHt), S
 
 
+_DPOSV = None  # LAPACK's dposv, imported at the first solve (scipy is a heavy import)
+
+
 def _solved(S, B):
     """K = B S⁻¹ from a Cholesky solve of S Kᵀ = Bᵀ (S symmetric positive definite)."""
-    from scipy.linalg import lapack
+    global _DPOSV
+    if _DPOSV is None:
+        from scipy.linalg import lapack
 
-    _, kt, info = lapack.dposv(S, B.T)
+        _DPOSV = lapack.dposv
+    _, kt, info = _DPOSV(S, B.T)
     if info != 0:
         raise np.linalg.LinAlgError(f"innovation covariance not positive definite (LAPACK dposv info {info})")
     return np.ascontiguousarray(kt.T)
@@ -201,7 +207,7 @@ def step_and_update(P, phi, q, H, R, idx=None):
 
 
 
-def sparse_joseph_update(P, cols, h, r):
+def sparse_joseph_update(P, cols, h, R):
     """The optimal Joseph update for an H whose non-zero columns are ``cols``, in O(n² m).
 
     With ``B = P Hᵀ`` (P's columns that H picks) and ``S = H P Hᵀ + R``, the Joseph form
@@ -219,8 +225,8 @@ def sparse_joseph_update(P, cols, h, r):
         The columns of H that are not zero.
     h : ndarray, shape (m, j), or None
         H on those columns (``H[:, cols]``); None when that block is the identity (H selects).
-    r : ndarray, shape (m,)
-        Diagonal of R [SI of the measurement, squared], positive.
+    R : ndarray, shape (m, m)
+        Measurement-noise covariance [SI of the measurement, squared], positive definite.
 
     Returns
     -------
@@ -229,8 +235,7 @@ def sparse_joseph_update(P, cols, h, r):
         ``S`` = H P Hᵀ + R; equal to :func:`joseph_update` with the full H to round-off.
     """
     B = P[:, cols] if h is None else P[:, cols] @ h.T  # P Hᵀ
-    S = B[cols] if h is None else h @ B[cols]
-    S = S + np.diag(r)
+    S = (B[cols] if h is None else h @ B[cols]) + R
     K = _solved(S, B)
     E = K @ (0.5 * (S @ K.T) - B.T)
     return Update(P=P + (E + E.T), K=K, S=S)
