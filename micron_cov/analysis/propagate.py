@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
-from ..engine.factored import doubling_m, group_variances
+from ..engine.factored import doubling_m, doubling_psi, group_variances
 from ..engine.updates import joseph_update, sparse_joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
 from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
@@ -313,8 +313,8 @@ class ConstantFrame:
     ``y_c = Φ_cc⁻ᵏ x_c`` (k steps into the frame) the constant block stands still and step k is
     ``y ← [[Φ_ss, Φ_sc Φ_cc^k], [0, I]] y``: ``P_y ← X_k P_y X_kᵀ`` costs ``X_k P_y``
     (s × n by n × n) and one s × s block, where the dense ``Φ P Φᵀ`` costs two n × n products.
-    ``Φ_cc^k`` and ``X_k`` are formed :attr:`CHUNK` steps at a time (``X_k`` in one batched
-    product). H touches a few columns (docs/aided.md) and the update is
+    ``Φ_cc^k`` and ``X_k`` are formed :attr:`CHUNK` steps at a time, by doubling
+    (:func:`~micron_cov.engine.factored.doubling_psi`) and one batched product. H touches a few columns (docs/aided.md) and the update is
     :func:`~micron_cov.engine.updates.sparse_joseph_update` in y, with
     ``H_y = [H_s, H_c Φ_cc^k]``; the gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``) a chunk
     at a time. P in x is assembled only where it is needed: recorded rows (its diagonal),
@@ -377,8 +377,7 @@ class ConstantFrame:
         self.flush()
         ts = np.empty((self.CHUNK + 1,) + self.t.shape)
         ts[0] = self.t
-        for j in range(self.CHUNK):  # Φ_cc^k one step at a time, as the steps themselves form it
-            np.matmul(self.phi_cc, ts[j], out=ts[j + 1])
+        ts[1:] = doubling_psi(self.phi_cc, self.t, self.CHUNK).transpose(1, 0, 2)
         xs = np.empty((self.CHUNK, self.ns, self.p.shape[0]))
         xs[:, :, :self.ns] = self.phi_ss
         xs[:, :, self.ns:] = np.matmul(self.phi_sc, ts[:-1])
