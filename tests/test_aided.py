@@ -148,6 +148,14 @@ def test_the_walk_hands_an_aided_lab_run_its_stretches_not_one_per_update(monkey
     assert len(seen) <= 2  # the updates are applied inside the stretches (engine/plan.py CHUNK steps at most)
 
 
+def test_the_budget_of_a_fix_after_every_step_closes_with_the_frames_gains():
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"},
+                     {"type": "heading", "sigma": "20 arcsec", "every": "20 s"}], duration="1 hr", output_step="5 min")
+    budget = error_budget(scenario, check=True)
+    assert budget.diagnostics["n_updates"] == 540 and budget.times.size == 13
+    assert budget.diagnostics["closure"] < 1e-9
+
+
 def test_frequent_updates_across_an_attitude_event_equal_the_dense_run(monkeypatch):
     doc = lab_document()
     doc["time"]["duration"] = "1 hr"
