@@ -524,6 +524,7 @@ class AidedConsumer(Consumer):
                 self._due[j].append(i)
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # ConstantFrame while updates follow single steps
+        self._cache = {}
         # a time-invariant model: fine stretches, the updates applied at their step ends inside them
         self.inline = self.coarse
         if self.inline:
@@ -659,10 +660,21 @@ class AidedConsumer(Consumer):
         frame = self._frame
         frame.step()
         for i in due:
-            spec = self.run.scenario.measurements[i]
-            frame.update(self._observation(i, spec, t), self._noise(i), (t, i, spec.type, tuple(spec.axes)))
+            H, R, kind, axes = self._fixed(i, t)
+            frame.update(H, R, (t, i, kind, axes))
         if recorded:
             self._append(frame.diagonal()[None])
+
+    def _fixed(self, i, t):
+        """H, R, type and axes of measurement i (H at t; formed once where it does not move)."""
+        hit = self._cache.get(i)
+        if hit is None:
+            spec = self.run.scenario.measurements[i]
+            hit = (self._observation(i, spec, t), self._noise(i), spec.type, tuple(spec.axes))
+            if self.run.scenario.trajectory is not None and spec.type == "heading":
+                return hit  # the heading row moves with the vehicle's latitude
+            self._cache[i] = hit
+        return hit
 
     def begin_segment(self, segment, transitions):
         """A segment starts: leave the frame of the last one, keep the new transitions.

@@ -236,6 +236,10 @@ def sparse_joseph_update(P, cols, h, R):
     """
     B = P[:, cols] if h is None else P[:, cols] @ h.T  # P Hᵀ
     S = (B[cols] if h is None else h @ B[cols]) + R
-    K = _solved(S, B)
-    E = K @ (0.5 * (S @ K.T) - B.T)
-    return Update(P=P + (E + E.T), K=K, S=S)
+    kt = _solved(S, B).T  # Kᵀ, m × n
+    half = S @ kt
+    half *= 0.5
+    half -= B.T  # ½ S Kᵀ − Bᵀ
+    E = kt.T @ half
+    E += E.T
+    return Update(P=P + E, K=kt.T, S=S)
