@@ -137,6 +137,14 @@ def test_updates_after_every_step_in_the_constant_frame_equal_the_dense_run(monk
     assert np.max(np.abs(p - dense.snapshots[1800.0])) <= 1e-12 * np.max(np.abs(p))
 
 
+def test_a_fix_gains_every_state_outside_the_noise_subspace():
+    # why an aided run carries P (docs/aided.md): the factored e = A r + w would need cov w on every state
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="10 min")
+    gain = propagate(scenario).updates[-1].gain
+    rest = np.setdiff1d(np.arange(gain.shape[0]), Run(scenario).idx)
+    assert rest.size == 30 and np.all(np.any(gain[rest] != 0, axis=1))
+
+
 def test_the_walk_hands_an_aided_lab_run_its_stretches_not_one_per_update(monkeypatch):
     scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="2 hr")
     seen = []
