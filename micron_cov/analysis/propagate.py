@@ -11,14 +11,17 @@ assembled and checked (:class:`~micron_cov.engine.checks.CovarianceChecks`).
 ``P ← Φ P Φᵀ + Q_k`` the tests hold this to.
 
 An aided run (a scenario with ``measurements``, docs/aided.md) cannot keep the
-factored form as it is — an update mixes every state — so :class:`AidedConsumer`
-carries the dense P instead, through the same plan: the update times are stops
-of the walk (:func:`micron_cov.engine.plan.update_times`), P is pushed between
-them with the segment's Φ and Q_k (by doubling with a constant Φ, or the
-coarse ``Φ^L``, ``Q_L`` between recorded times, for a time-invariant model;
-step by step otherwise) and each update is applied in Joseph form
-(:func:`micron_cov.engine.updates.joseph_update`) after the propagation to its
-time, so that the row recorded at an update time is the posterior.
+factored form as it is — the gain reaches every state, so the part of the error
+independent of the raw constants leaves the noise subspace — so :class:`AidedConsumer`
+carries P instead, through the same plan. For a time-invariant model the walk hands it
+fine stretches and it applies the updates at the step ends they fall on: a run of steps
+between two updates by doubling, and a single step before an update in the frame that
+turns with the constant states (:class:`ConstantFrame`: ``X_k P X_kᵀ`` on the noise rows,
+the Joseph form in rank-m terms, :func:`micron_cov.engine.updates.sparse_joseph_update`).
+For a time-varying model the update times are stops of the walk
+(:func:`micron_cov.engine.plan.update_times`) and P is pushed step by step. Each update
+is applied in Joseph form after the propagation to its time, so that the row recorded at
+an update time is the posterior.
 """
 
 from __future__ import annotations
@@ -483,7 +486,7 @@ class ConstantFrame:
 
 
 class AidedConsumer(Consumer):
-    """The walk's consumer of an aided run: the dense P, pushed between stops, updated at update times.
+    """The walk's consumer of an aided run: P pushed through the steps and updated at the update times.
 
     Parameters
     ----------
@@ -497,7 +500,11 @@ class AidedConsumer(Consumer):
     Attributes
     ----------
     update_times : tuple of float [s]
-        The stops the walk must make for the updates.
+        The update times (snapped onto the step grid).
+    inline : bool
+        True for a time-invariant model: the walk need not stop at the update times (fine
+        stretches, the updates applied at their step ends inside them); False: the update
+        times must be stops of the walk.
     updates : list of UpdateRecord
         The updates applied, in order.
     """
