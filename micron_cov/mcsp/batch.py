@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["matvec", "matmul", "transpose", "cross", "rodrigues", "cumulative_rotate_batch"]
+__all__ = ["matvec", "matmul", "transpose", "cross", "rodrigues", "cumulative_rotate_batch", "rotate_through"]
 
 
 def matvec(A, x):
@@ -156,3 +156,53 @@ def cumulative_rotate_batch(rotations, vectors):
     carried = matvec(prefix, starts[:, :, None, :]).reshape(T, m * b, 3)
     out[:, 1:] = carried[:, :n]
     return out
+
+
+def _rodrigues_coefficients(a2):
+    """sin(a)/a and (1 − cos(a))/a² of squared angles a² (series below 1e-4 rad), elementwise."""
+    small = a2 < 1e-8
+    s = 1.0 - a2 / 6.0 + a2 * a2 / 120.0
+    c = 0.5 - a2 / 24.0 + a2 * a2 / 720.0
+    if not small.all():
+        safe = np.where(small, 1.0, np.sqrt(a2))
+        s = np.where(small, s, np.sin(safe) / safe)
+        c = np.where(small, c, (1.0 - np.cos(safe)) / (safe * safe))
+    return s, c
+
+
+def rotate_through(theta, vectors):
+    """Vectors carried step by step through the rotations ``expm([θ_k×])``, one sequence per trial.
+
+    ``x_{k+1} = x_k + s_k θ_k × x_k + c_k θ_k × (θ_k × x_k)`` (Rodrigues applied to the vector,
+    s = sin(a)/a, c = (1 − cos a)/a², series below 1e-4 rad): no rotation matrix is formed,
+    and each step is a few elementwise operations over the trials, so a trial's result does
+    not depend on how many trials share the array.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (T, n, 3) [rad]
+        Rotation vectors θ_0 … θ_{n−1} of each trial.
+    vectors : ndarray, shape (T, 3)
+        x_0 of each trial.
+
+    Returns
+    -------
+    ndarray, shape (T, n + 1, 3)
+        ``[x_0, R_0 x_0, R_1 R_0 x_0, …]`` of each trial.
+    """
+    T, n = theta.shape[:2]
+    steps = np.ascontiguousarray(np.swapaxes(theta, 0, 1))  # (n, T, 3): one step's trials contiguous
+    x, y, z = steps[..., 0], steps[..., 1], steps[..., 2]
+    s, c = _rodrigues_coefficients(x * x + y * y + z * z)
+    s, c = s[..., None], c[..., None]
+    first = steps[..., [1, 2, 0]]  # θ × u = first · u[[2, 0, 1]] − second · u[[1, 2, 0]]
+    second = steps[..., [2, 0, 1]]
+    out = np.empty((n + 1, T, 3))
+    out[0] = vectors
+    up, down = [2, 0, 1], [1, 2, 0]
+    for k in range(n):
+        v = out[k]
+        u = first[k] * v[:, up] - second[k] * v[:, down]
+        w = first[k] * u[:, up] - second[k] * u[:, down]
+        out[k + 1] = v + s[k] * u + c[k] * w
+    return np.swapaxes(out, 0, 1)

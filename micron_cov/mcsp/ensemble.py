@@ -22,7 +22,7 @@ import numpy as np
 
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
 from ..errors import ResourceError
-from .batch import cross, cumulative_rotate_batch, matmul, matvec, rodrigues, transpose
+from .batch import cross, matmul, matvec, rotate_through, transpose
 from .errors import draw_errors
 from .navigator import SlowLoops
 from .simulate import DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, gains_of, markov_parameters, motion_of, output_nodes
@@ -354,7 +354,7 @@ class TruthLoops:
         T = len(self.gamma)  # both rotors in one scan: (2T, n) rotations
         theta = 0.5 * self.h * (np.concatenate(w_r) + np.concatenate(w_l))
         start = np.concatenate([self.gamma[:, 0], self.gamma[:, 1]])
-        gammas = cumulative_rotate_batch(rodrigues(theta), start).reshape(2, T, n + 1, 3).swapaxes(0, 1)
+        gammas = rotate_through(theta, start).reshape(2, T, n + 1, 3).swapaxes(0, 1)
         self.gamma = gammas[:, :, -1].copy()
         k = self.per_fast
         gammas = gammas[:, :, ::k]

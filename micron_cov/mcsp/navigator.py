@@ -315,8 +315,11 @@ class SlowLoops:
         ndarray, shape (T, 3) [m/s]
             The increments in N.
         """
-        basis = np.stack([S[:, 0], S[:, 1], cross(S[:, 0], S[:, 1])], axis=1)
-        return np.linalg.solve(basis, dv_S[..., None])[..., 0]
+        a, b = S[:, 0], S[:, 1]  # rows a, b, c = a × b: the inverse's columns are b × c, c × a, a × b
+        c = cross(a, b)
+        bc, ca = cross(b, c), cross(c, a)
+        det = a[:, 0] * bc[:, 0] + a[:, 1] * bc[:, 1] + a[:, 2] * bc[:, 2]
+        return (dv_S[:, 0, None] * bc + dv_S[:, 1, None] * ca + dv_S[:, 2, None] * c) / det[:, None]
 
     def _acceleration(self, rates, v, e):
         w_ie, w_en, g = rates
