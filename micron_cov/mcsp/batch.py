@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["matvec", "matmul", "transpose", "cross", "rodrigues", "cumulative_rotate_batch", "rotate_through"]
+__all__ = ["matvec", "matmul", "transpose", "cross", "rodrigues", "cumulative_rotate_batch", "rotate_through", "rotate"]
 
 
 def matvec(A, x):
@@ -77,8 +77,11 @@ def cross(a, b):
     ndarray, shape (..., 3)
         The cross products.
     """
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], -1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for i, (j, k) in enumerate(((1, 2), (2, 0), (0, 1))):
+        np.multiply(a[..., j], b[..., k], out=out[..., i])
+        out[..., i] -= a[..., k] * b[..., j]
+    return out
 
 
 def rodrigues(theta):
@@ -206,3 +209,30 @@ def rotate_through(theta, vectors):
         w = first[k] * u[:, up] - second[k] * u[:, down]
         out[k + 1] = v + s[k] * u + c[k] * w
     return np.swapaxes(out, 0, 1)
+
+
+def rotate(theta, vectors):
+    """``expm([θ×]) x`` of each trial's vectors, by Rodrigues on the vectors (no matrix formed).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (T, 3) [rad]
+        One rotation vector per trial.
+    vectors : ndarray, shape (T, k, 3)
+        The k vectors of each trial.
+
+    Returns
+    -------
+    ndarray, shape (T, k, 3)
+        ``x + s θ × x + c θ × (θ × x)``, s = sin(a)/a, c = (1 − cos a)/a² (series below 1e-4 rad).
+    """
+    x, y, z = theta[:, 0], theta[:, 1], theta[:, 2]
+    s, c = _rodrigues_coefficients(x * x + y * y + z * z)
+    th = theta[:, None, :]
+    u = cross(th, vectors)
+    w = cross(th, u)
+    u *= s[:, None, None]
+    w *= c[:, None, None]
+    u += vectors
+    u += w
+    return u

@@ -293,28 +293,55 @@ class TruthLoops:
         if quiet and not np.any(x):
             return np.zeros((T, n + 1, 3))  # no initial value and no noise: the processes stay zero
         a = np.exp(-np.asarray(beta, float) * self.h)
-        out = np.empty((T, n + 1, 3))
-        out[:, 0] = x
-        noise = np.zeros((T, n, 3))
-        if not quiet:
-            noise = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (np.asarray(sigma, float)
-                                                                                 * np.sqrt(1.0 - a * a))
-        from scipy.signal import lfilter  # x_{j+1} = a x_j + w_j along each trial's row, in order
-
-        for c in range(3):
-            out[:, 1:, c] = lfilter([1.0], [1.0, -a[c]], noise[:, :, c], axis=1, zi=a[c] * out[:, :1, c])[0]
-        return out
+        out = np.empty((n + 1, T, 3))  # steps first: each step's trials contiguous
+        out[0] = x
+        if quiet:
+            for j in range(n):
+                np.multiply(a, out[j], out=out[j + 1])
+            return np.swapaxes(out, 0, 1)
+        scale = np.asarray(sigma, float) * np.sqrt(1.0 - a * a)
+        noise = np.empty((n, T, 3))
+        for i, r in enumerate(self.rngs):
+            noise[:, i] = r.standard_normal((n, 3))
+        noise *= scale
+        for j in range(n):  # x_{j+1} = a x_j + w_j, in order
+            np.multiply(a, out[j], out=out[j + 1])
+            out[j + 1] += noise[j]
+        return np.swapaxes(out, 0, 1)
 
     def _frames(self, state, t):
         C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
         return matmul(matmul(C_LI, state.C_BL), self.C_MB), C_LI
 
-    def _drift_rates(self, C_MI, C_LI, f_M, drift_r):
+    def _rotation_vectors(self, C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r):
+        """θ = h/2 (w(t_j) + w(t_{j+1})) of both rotors, (2T, n, 3): rotor 1's trials, then rotor 2's.
+
+        w_i = C_M^I (b_i − (P_g + μ) f^M) + C_L^I ε_r; the sums over the step's two ends of
+        what every trial shares (C_M^I, C_M^I f^M) are formed once, not once per trial.
+        """
         e = self.e
-        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * matvec(C_MI, f_M)[None]  # C_M^I f^M once
+        C_sum = C_MI_r + C_MI_l  # (n, 3, 3), common to every trial
+        f_sum = matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l)
+        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * f_sum[None]
         if np.any(drift_r):
-            common = common + matvec(C_LI[None], drift_r)
-        return [matvec(C_MI[None], e[b][:, None, :]) + common for b in ("bias_drift1", "bias_drift2")]
+            common = common + matvec(C_LI_r[None], drift_r[:, :-1]) + matvec(C_LI_l[None], drift_r[:, 1:])
+        bias = np.concatenate([e["bias_drift1"], e["bias_drift2"]])[:, None, :]
+        theta = matvec(C_sum[None], bias)
+        T = len(common)
+        theta[:T] += common
+        theta[T:] += common
+        theta *= 0.5 * self.h
+        return theta
+
+    def _increments(self, f_r, f_l, acc_r):
+        """Δv^M of each TLF step (T, n, 3): h/2 (f̃^M(t_j) + f̃^M(t_{j+1}))."""
+        e = self.e
+        f_sum = (f_r + f_l)[None]  # common to every trial
+        dv = f_sum + (2.0 * e["acc_bias"])[:, None] + e["acc_scale"][:, None] * f_sum
+        if np.any(acc_r):
+            dv += acc_r[:, :-1] + acc_r[:, 1:]
+        dv *= 0.5 * self.h
+        return dv
 
     def run(self, j0, n):
         """Advance every trial over TLF steps j0 … j0 + n.
@@ -346,25 +373,29 @@ class TruthLoops:
         C_MI_l, C_LI_l = self._frames(left, t[1:])
         f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
         f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
-        fs_r = f_r[None] + e["acc_bias"][:, None] + acc_r[:, :-1] + e["acc_scale"][:, None] * f_r[None]
-        fs_l = f_l[None] + e["acc_bias"][:, None] + acc_r[:, 1:] + e["acc_scale"][:, None] * f_l[None]
-        w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:, :-1])
-        w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[:, 1:])
+        theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r)
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])
         T = len(self.gamma)  # both rotors in one scan: (2T, n) rotations
-        theta = 0.5 * self.h * (np.concatenate(w_r) + np.concatenate(w_l))
         start = np.concatenate([self.gamma[:, 0], self.gamma[:, 1]])
         gammas = rotate_through(theta, start).reshape(2, T, n + 1, 3).swapaxes(0, 1)
         self.gamma = gammas[:, :, -1].copy()
         k = self.per_fast
         gammas = gammas[:, :, ::k]
         C_IM = transpose(C_MI[::k])
-        dv_M = (0.5 * self.h * (fs_r + fs_l)).reshape(len(fs_r), -1, k, 3)
-        dv_M = _ordered_sum(dv_M)
+        dv_M = _ordered_sum(self._increments(f_r, f_l, acc_r).reshape(T, -1, k, 3))
         readouts = matvec(C_IM[None, None], gammas) * (1.0 + np.stack([e["aro1"], e["aro2"]], 1))[:, :, None, :]
-        basis = np.stack([readouts[:, 0], readouts[:, 1], cross(readouts[:, 0], readouts[:, 1])], axis=2)
-        dv_S = matvec(0.5 * (basis[:, :-1] + basis[:, 1:]), dv_M)
-        return dv_S, readouts, gammas
+        return _project(readouts, dv_M), readouts, gammas
+
+
+def _project(readouts, dv_M):
+    """Δv^S: each FLF increment projected on the mean of its ends' γc1, γc2, γc1×γc2."""
+    a, b = readouts[:, 0], readouts[:, 1]
+    out = np.empty(dv_M.shape)
+    for i, u in enumerate((a, b, cross(a, b))):
+        r = u[:, :-1] + u[:, 1:]
+        r *= 0.5
+        out[..., i] = r[..., 0] * dv_M[..., 0] + r[..., 1] * dv_M[..., 1] + r[..., 2] * dv_M[..., 2]
+    return out
 
 
 def _ordered_sum(x):

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ..validation.simulation import redundant_axis_solve, redundant_axis_step
-from .batch import cross, matmul, matvec, rodrigues, transpose
+from .batch import cross, matmul, matvec, rodrigues, rotate, transpose
 
 __all__ = ["SlowLoop", "SlowLoops"]
 
@@ -286,7 +286,6 @@ class SlowLoops:
         lat = np.arcsin(np.clip(-C_NE[:, 2, 2], -1.0, 1.0))
         lon = np.arctan2(-C_NE[:, 1, 2], -C_NE[:, 0, 2])
         sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
-        z = np.zeros_like(lat)
         C_EN = transpose(C_NE)
         w_ie = self.earth.rate * C_NE[:, 2, :]  # C_E^N [0, 0, Ω]
         v_E = matvec(C_NE, v)
@@ -294,10 +293,15 @@ class SlowLoops:
         v_e = -so * v_E[:, 0] + co * v_E[:, 1]
         r_n, r_e = self.earth.radii(lat)
         rho_n, rho_e = v_e / (r_e + h), -v_n / (r_n + h)  # [ρ_N, ρ_E, 0] in L, then to E and N
-        rho_E = np.stack([-rho_n * sl * co - rho_e * so, -rho_n * sl * so + rho_e * co, rho_n * cl], -1)
+        rho_E = np.empty(v.shape)
+        rho_E[:, 0] = -rho_n * sl * co - rho_e * so
+        rho_E[:, 1] = -rho_n * sl * so + rho_e * co
+        rho_E[:, 2] = rho_n * cl
         w_en = matvec(C_EN, rho_E)
         w_en[:, 2] = -w_ie[:, 2]
-        return w_ie, w_en, np.stack([z, z, self.earth.gravity(lat, h)], -1)
+        g = np.zeros(v.shape)
+        g[:, 2] = self.earth.gravity(lat, h)
+        return w_ie, w_en, g
 
     @staticmethod
     def resolve(S, dv_S):
@@ -329,7 +333,7 @@ class SlowLoops:
 
     def _turn_spin_axes(self, rates, f_N, dt):
         w_ie, w_en, _ = rates
-        return matvec(rodrigues(-(w_ie + w_en + self.P_g * f_N) * dt)[:, None], self.S)
+        return rotate(-(w_ie + w_en + self.P_g * f_N) * dt, self.S)
 
     def step(self, dv_S, altimeter, target):
         """One SLF step of every trial.
@@ -378,7 +382,7 @@ class SlowLoops:
             k = self.k_c / (1.0 - d * d)
             s2 = s2 + ((k / (1.0 + k)) * (target - d))[:, None] * s1
             s2 = s2 / _norm(s2)[:, None]
-        self.S = np.stack([s1, s2], axis=1)
+        self.S[:, 1] = s2
 
 
 def _norm(x):
