@@ -4,9 +4,10 @@ The scenario is ``scenarios/turn_5min.yaml`` at FLF 64 Hz, SLF 16 Hz, TLF 64 Hz 
 rates). Times one trial (:func:`micron_cov.mcsp.simulate`, goal under 2 s) and N trials
 vectorised over trials (:func:`micron_cov.mcsp.simulate_ensemble`, default chunk), reports
 trials per second and the time 1000 trials would take (goal under 60 s), and the load
-average of the machine, since the numbers mean little on a loaded machine.
+average of the machine, since the numbers mean little on a loaded machine. ``--table C1,C2,…``
+also times the ensemble at each chunk size (the table the default chunk was chosen from).
 
-    PYTHONPATH=. python benchmarks/mcsp.py [--trials N] [--chunk C]
+    PYTHONPATH=.:benchmarks python benchmarks/mcsp.py [--trials N] [--chunk C] [--table C1,C2,...]
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=500, help="trials of the ensemble run (default 500)")
     parser.add_argument("--chunk", type=int, default=None, help="trials per chunk (default: memory-bounded)")
+    parser.add_argument("--table", default=None, help="comma-separated chunk sizes to time N trials at")
     args = parser.parse_args()
     sc = load_scenario(TURN)
     times = sc.output_times()
@@ -51,6 +53,12 @@ def main():
           f"{many / args.trials * 1e3:.1f} ms per trial ({one / (many / args.trials):.1f}x one trial alone)")
     print(f"1000 trials:    {thousand:7.1f} s (extrapolated)   goal < {THOUSAND_GOAL:g} s: "
           f"{'met' if thousand < THOUSAND_GOAL else 'NOT met'}")
+    for chunk in [int(c) for c in args.table.split(",")] if args.table else []:
+        start = time.perf_counter()
+        simulate_ensemble(sc, 1, args.trials, times, rates=RATES, chunk=chunk)
+        many = time.perf_counter() - start
+        print(f"chunk {chunk:5d}:    {many:7.2f} s = {many / args.trials * 1e3:.1f} ms per trial, "
+              f"1000 trials {1000.0 * many / args.trials:.1f} s (load average {os.getloadavg()[0]:.1f})")
 
 
 if __name__ == "__main__":
