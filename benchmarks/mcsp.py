@@ -1,7 +1,8 @@
 """Cost of the direct simulation (MCSP): one trial and an ensemble of the 5-min turn.
 
 The scenario is ``scenarios/turn_5min.yaml`` at FLF 64 Hz, SLF 16 Hz, TLF 64 Hz (the MICRON
-rates). Times one trial (:func:`micron_cov.mcsp.simulate`, goal under 2 s) and N trials
+rates). Times one trial (:func:`micron_cov.mcsp.simulate`, goal under 2 s), one trial of
+vibration case 1 (``scenarios/vibration_case_1.yaml``: 30 s at TLF 256 Hz, goal under 2 s) and N trials
 vectorised over trials (:func:`micron_cov.mcsp.simulate_ensemble`, default chunk), reports
 trials per second and the time 1000 trials would take (goal under 60 s), and the load
 average of the machine, since the numbers mean little on a loaded machine. ``--table C1,C2,…``
@@ -20,10 +21,13 @@ import time
 from pathlib import Path
 
 from micron_cov import load_scenario
+from micron_cov.io.scenario import SIMULATION, simulation_rates
+from micron_cov.io.schema import walk
 from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble
 
 ROOT = Path(__file__).resolve().parents[1]
 TURN = ROOT / "scenarios" / "turn_5min.yaml"
+VIBRATION = ROOT / "scenarios" / "vibration_case_1.yaml"  # 120 Hz, 0.1 g, 30 s at TLF 256 Hz (Table 2.3-1)
 RATES = Rates(tlf=64.0, flf=64.0, slf=16.0)
 ONE_TRIAL_GOAL = 2.0  # [s]
 THOUSAND_GOAL = 60.0  # [s] for 1000 trials
@@ -44,6 +48,13 @@ def main():
     simulate(sc, draw_errors(sc, 1), times, rates=RATES)
     one = time.perf_counter() - start
     print(f"one trial:      {one:7.2f} s   goal < {ONE_TRIAL_GOAL:g} s: {'met' if one < ONE_TRIAL_GOAL else 'NOT met'}")
+    vib = load_scenario(VIBRATION)
+    vib_rates = Rates(**simulation_rates(walk(vib.document.get("simulation", {}), SIMULATION, "simulation")))
+    start = time.perf_counter()
+    simulate(vib, draw_errors(vib, 1), vib.output_times(), rates=vib_rates)
+    one_vib = time.perf_counter() - start
+    print(f"vibration case 1 ({vib.output_times()[-1]:g} s at TLF {vib_rates.tlf:g} Hz), one trial: {one_vib:7.2f} s   "
+          f"goal < {ONE_TRIAL_GOAL:g} s: {'met' if one_vib < ONE_TRIAL_GOAL else 'NOT met'}")
     start = time.perf_counter()
     ens = simulate_ensemble(sc, 1, args.trials, times, rates=RATES, chunk=args.chunk)
     many = time.perf_counter() - start
