@@ -185,3 +185,33 @@ def print_nav_table(result, title=None):
     click.echo(f"  {'state':<7} {'unit':<7} {'terminal':>12} {'peak':>12} {'at [hr]':>8}")
     for name, unit, term, peak, t_peak in nav_summary_rows(result):
         click.echo(f"  {name:<7} {unit:<7} {term:12.5g} {peak:12.5g} {t_peak / 3600:8.2f}")
+
+
+def with_sample_progress(run, n_samples, show):
+    """Call ``run(progress)`` with a click progress bar over samples on stderr when ``show``.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(progress)`` computes the result; ``progress(done)`` is called with the number of
+        samples done so far, or ``progress`` is None when nothing is shown.
+    n_samples : int [-]
+        Samples in all (the bar's length).
+    show : bool
+        Whether to show the bar (a terminal, and no ``--quiet``).
+
+    Returns
+    -------
+    object
+        What ``run`` returns.
+    """
+    if not show:
+        return run(None)
+    with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:
+        state = {"done": 0}
+
+        def progress(done):
+            bar.update(done - state["done"])
+            state["done"] = done
+
+        return run(progress)

@@ -9,7 +9,8 @@ import click
 from ..io.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
 from . import main
 from ..errors import shorten
-from .common import default_outdir, fail, model_option, output_option, parse_only, quiet_option
+from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
+                     with_sample_progress)
 from .preflight import check_run, yes_option
 
 
@@ -86,16 +87,8 @@ def _sample(scenario, n_samples, seed, model, selection, show):
     """The Monte Carlo run, with a progress bar on stderr when ``show``."""
     from ..analysis.montecarlo import monte_carlo
 
-    if not show:
-        return monte_carlo(scenario, n_samples, seed, model=model, only=selection)
-    with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:
-        state = {"done": 0}
-
-        def progress(done):
-            bar.update(done - state["done"])
-            state["done"] = done
-
-        return monte_carlo(scenario, n_samples, seed, model=model, only=selection, progress=progress)
+    return with_sample_progress(lambda progress: monte_carlo(scenario, n_samples, seed, model=model, only=selection,
+                                                      progress=progress), n_samples, show)
 
 
 def _write(writer, result, plot):

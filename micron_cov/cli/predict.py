@@ -8,7 +8,8 @@ import click
 
 from . import main
 from ..errors import shorten
-from .common import default_outdir, fail, model_option, output_option, parse_only, quiet_option
+from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
+                     with_sample_progress)
 from .evaluate import EVALUATE_FILES, load_targets, targets_option, write_results
 from .preflight import check_run, yes_option
 
@@ -113,13 +114,5 @@ def _sample(scenario, n_samples, seed, model, selection, show):
     """The predicted metrics, with a progress bar on stderr when ``show``."""
     from ..analysis.evaluation import predict_metrics
 
-    if not show:
-        return predict_metrics(scenario, n_samples, seed, model=model, only=selection)
-    with click.progressbar(length=n_samples, label="sampling", file=sys.stderr) as bar:
-        state = {"done": 0}
-
-        def progress(done):
-            bar.update(done - state["done"])
-            state["done"] = done
-
-        return predict_metrics(scenario, n_samples, seed, model=model, only=selection, progress=progress)
+    return with_sample_progress(lambda progress: predict_metrics(scenario, n_samples, seed, model=model, only=selection,
+                                                      progress=progress), n_samples, show)

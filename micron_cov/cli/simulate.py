@@ -206,9 +206,11 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
                    f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)")
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
-        for line in report_error_lines(ensemble.times, ensemble.rms, title=f"the report's table, RMS of {trials} trials"):
+        title = f"the report's table, RMS of {trials} trials"
+        for line in report_error_lines(ensemble.times, ensemble.rms, title=title):
             click.echo(line)
-        click.echo(f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv" + (", rms.png" if plot else ""))
+        click.echo(f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv"
+                   + (", rms.png" if plot else ""))
 
 
 def plot_ensemble_rms(path, ensemble, scenario, states):
