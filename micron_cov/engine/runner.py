@@ -45,7 +45,7 @@ from .factored import FactoredCovariance, markov_noise, markov_variances, noise_
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
 
-__all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources", "refuse_alignment_handoff"]
+__all__ = ["Consumer", "Run", "walk", "display_states", "selected_sources"]
 
 
 class Consumer:
@@ -289,29 +289,6 @@ class Run:
         psi = self.model.initial_map(c, 0.0)
         b = self.model.markov_map(c)[self.idx]
         return FactoredCovariance(psi, self.p_raw, (b * self.mvar) @ b.T, self.idx)
-
-
-def refuse_alignment_handoff(scenario, command):
-    """Refuse ``errors.initial: from_alignment`` in an analysis that cannot start from a joint P0 yet.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario.
-    command : str
-        The analysis, for the message (``budget``, ``montecarlo``).
-
-    Raises
-    ------
-    ScenarioError
-        Naming ``errors.initial`` when the scenario starts from its alignment.
-    """
-    if getattr(scenario, "from_alignment", False):
-        from ..errors import ScenarioError
-
-        raise ScenarioError("errors.initial", f"from_alignment: {command} cannot start from the alignment's "
-                                              f"covariance yet (it couples the initial errors with the sources; "
-                                              f"docs/alignment.md); run propagate, or give the initial sigmas")
 
 
 def walk(run, consumer, snapshots=()):
