@@ -298,6 +298,8 @@ def parse_quantity(value, kind, path):
     if not unit_text:
         raise ScenarioError(path, f"missing unit: expected {example}, got {value!r}")
     number = float(number_text)
+    if "//" in unit_text:  # pint reads it as floor division, i.e. '/': a typo must not pass
+        raise ScenarioError(path, f"cannot read the unit of {value!r}: '//' is not a unit operator (write '/')")
     tokens = _TOKEN.findall(unit_text)
     try:
         factor, found_dims = _unit_si(unit_text)

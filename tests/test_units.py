@@ -62,6 +62,8 @@ def test_parse_quantity_si(text, kind, si):
     ("3 arcmn", "angle", "did you mean 'arcmin'"),
     ("3 ft", "angle", "wrong unit"),
     ("3 deg", "length", "wrong unit"),
+    ("1 ft//s", "velocity", "not a unit operator"),  # pint would read floor division as /
+    ("0.01 deg//hr", "rate", "not a unit operator"),
 ])
 def test_bad_units_refused(text, kind, message):
     with pytest.raises(ScenarioError, match=message):
