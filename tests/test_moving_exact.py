@@ -153,9 +153,13 @@ def riccati_error(name, motion=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["turn", "rolls", "scorsby", "flight"])
+@pytest.mark.parametrize("name", ["turn", "rolls"])
 def test_covariance_matches_the_riccati_solution(name):
-    """Magnus steps with Van Loan Q_k: ≤ 1e-6 of each state's peak (measured 1.1e-8 turn, 1.6e-11 rolls, 7.6e-10 Scorsby, 6.4e-8 the 4-h flight)."""
+    """Magnus steps with Van Loan Q_k: ≤ 1e-6 of each state's peak (measured 1.1e-8 turn, 1.6e-11 rolls).
+
+    The Scorsby table and the 4-h flight are held the same way as shipped scenarios
+    (tests/test_shipped_trajectories.py: scorsby_lab, flight_4h).
+    """
     err, res = riccati_error(name)
     assert np.all(err < 1e-6), (name, err.max())
     assert np.max(res.rms[:, :9]) > 0
