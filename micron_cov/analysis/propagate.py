@@ -33,7 +33,7 @@ import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
 from ..engine.factored import doubling_m, doubling_psi, group_variances
-from ..engine.updates import joseph_update, sparse_joseph_update, step_and_update
+from ..engine.updates import SelectionUpdate, joseph_update, sparse_joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
 from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
@@ -351,8 +351,9 @@ class ConstantFrame:
         self.q_half = 0.5 * mats.q_s
         self.p = p[np.ix_(self.perm, self.perm)]
         self.c = None if c is None else c[self.perm]
-        self.t, self.j, self.ts, self.xs = np.eye(n - ns), 0, None, None
-        self.sink, self.pending, self._h = sink, [], {}
+        self.t, self.j, self.ts, self.xs, self.xh = np.eye(n - ns), 0, None, None, None
+        self.sink, self.pending, self._h, self._fast = sink, [], {}, {}
+        self._block, self._xp = np.empty((ns, ns)), np.empty((ns, n))
 
     @staticmethod
     def holds(mats, idx):
@@ -385,23 +386,24 @@ class ConstantFrame:
         xs[:, :, :self.ns] = self.phi_ss
         xs[:, :, self.ns:] = np.matmul(self.phi_sc, ts[:-1])
         self.ts, self.xs, self.j = ts, xs, 0
+        self.xh = np.ascontiguousarray(0.5 * xs.transpose(0, 2, 1))  # ½ X_kᵀ (½ is exact)
 
     def step(self):
         """One step ``P_y ← X_k P_y X_kᵀ + Q_k`` (and ``C_y ← X̃_k C_y``)."""
         if self.xs is None or self.j == self.CHUNK:
             self._chunk()
-        ns, x, p = self.ns, self.xs[self.j], self.p
-        xp = x @ p
-        block = xp @ x.T
-        block *= 0.5
-        block += self.q_half
-        np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
-        p[:ns, ns:] = xp[:, ns:]
-        p[ns:, :ns] = xp[:, ns:].T
+        ns, j, p = self.ns, self.j, self.p
+        x = self.xs[j]
         if self.c is not None:
             self.c[:ns] = x @ self.c
-        self.j += 1
-        self.t = self.ts[self.j]
+        xp = np.matmul(x, p, out=self._xp)  # X_k P_y
+        block = np.matmul(xp, self.xh[j], out=self._block)  # ½ X_k P_y X_kᵀ
+        block += self.q_half
+        np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
+        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still
+        p[ns:, :ns] = xp[:, ns:].T
+        self.j = j + 1
+        self.t = self.ts[j + 1]
 
     def _observation(self, H):
         """``(cols, h)`` of H in y for :func:`sparse_joseph_update` (h None: H selects)."""
@@ -436,13 +438,23 @@ class ConstantFrame:
         tag : tuple
             ``(time, index, type, axes)`` of the :class:`UpdateRecord` to be made.
         """
-        cols, h = self._observation(H)
-        up = sparse_joseph_update(self.p, cols, h, R)
-        self.p = up.P
+        fast = self._fast.get(id(H))
+        if fast is not None and fast[0] is H and fast[1] is R:
+            cols, h = fast[2], None
+            K, S = fast[3](self.p)
+        else:
+            cols, h = self._observation(H)
+            if h is None and isinstance(cols, slice) and cols.stop - cols.start <= 3 and id(H) in self._h:
+                fast = (H, R, cols, SelectionUpdate(self.p.shape[0], cols.start, cols.stop, R))
+                self._fast[id(H)] = fast  # H on s only (it does not turn): the selection is fixed
+                K, S = fast[3](self.p)
+            else:
+                up = sparse_joseph_update(self.p, cols, h, R)
+                self.p, K, S = up.P, up.K, up.S
         if self.c is not None:
             hc = self.c[cols] if h is None else h @ self.c[cols]
-            self.c -= up.K @ hc
-        self.pending.append((tag, H, up.K, up.S, self.j))
+            self.c -= K @ hc
+        self.pending.append((tag, H, K, S, self.j))
 
     def flush(self):
         """Turn the pending updates' gains back into x and hand their records to the sink."""

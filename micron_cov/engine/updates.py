@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Update", "joseph_update", "gain_update", "optimal_gain", "step_and_update", "sparse_joseph_update"]
+__all__ = ["Update", "joseph_update", "gain_update", "optimal_gain", "step_and_update", "sparse_joseph_update",
+           "SelectionUpdate"]
 
 
 @dataclass(frozen=True)
@@ -243,3 +244,81 @@ def sparse_joseph_update(P, cols, h, R):
     E = kt.T @ half
     E += E.T
     return Update(P=P + E, K=kt.T, S=S)
+
+
+def _small_inverse(s):
+    """Inverse of a symmetric positive-definite m × m matrix (m ≤ 3) given as nested lists, by cofactors.
+
+    Raises numpy.linalg.LinAlgError when a leading principal minor is not positive.
+    """
+    if len(s) == 1:
+        (a,), = s
+        if not a > 0.0:
+            raise np.linalg.LinAlgError("innovation covariance not positive definite (1 x 1)")
+        return [[1.0 / a]]
+    if len(s) == 2:
+        (a, b), (c, d) = s
+        det = a * d - b * c
+        if not (a > 0.0 and det > 0.0):
+            raise np.linalg.LinAlgError("innovation covariance not positive definite (2 x 2)")
+        return [[d / det, -b / det], [-c / det, a / det]]
+    (a, b, c), (d, e, f), (g, h, i) = s
+    c00, c10, c20 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c00 + b * c10 + c * c20
+    if not (a > 0.0 and a * e - b * d > 0.0 and det > 0.0):
+        raise np.linalg.LinAlgError("innovation covariance not positive definite (3 x 3)")
+    r = 1.0 / det
+    return [[c00 * r, (c * h - b * i) * r, (b * f - c * e) * r],
+            [c10 * r, (a * i - c * g) * r, (c * d - a * f) * r],
+            [c20 * r, (b * g - a * h) * r, (a * e - b * d) * r]]
+
+
+class SelectionUpdate:
+    """The optimal Joseph update, in place, for an H that selects m ≤ 3 adjacent states.
+
+    For ``H = [0 … I_m … 0]`` (columns ``lo … hi − 1``) ``B = P Hᵀ`` is a slice of P and
+    ``S = P[lo:hi, lo:hi] + R``; the Joseph form is the rank-m correction
+    ``P ← P + (E + Eᵀ)``, ``E = K (½ S Kᵀ − Bᵀ)``, ``K = B S⁻¹`` (as
+    :func:`sparse_joseph_update`), with S inverted by cofactors and every n × n term written
+    into buffers made once: about ten numpy calls an update.
+
+    Parameters
+    ----------
+    n : int
+        Number of states.
+    lo, hi : int
+        The selected states ``lo … hi − 1`` (``hi − lo`` ≤ 3).
+    R : ndarray, shape (m, m)
+        Measurement-noise covariance [SI of the measurement, squared], positive definite.
+    """
+
+    def __init__(self, n, lo, hi, R):
+        if not 1 <= hi - lo <= 3:
+            raise ValueError(f"a selection of 1 to 3 states, not {hi - lo}")
+        self.lo, self.hi, self.R = lo, hi, np.asarray(R, dtype=float)
+        self._e, self._sym = np.empty((n, n)), np.empty((n, n))
+
+    def __call__(self, P):
+        """Update P (symmetric, shape (n, n)) in place; return ``(K, S)``.
+
+        Parameters
+        ----------
+        P : ndarray, shape (n, n)
+            Prior covariance [SI], symmetric; overwritten by the posterior (symmetric exactly).
+
+        Returns
+        -------
+        K : ndarray, shape (n, m)
+            The gain ``P Hᵀ S⁻¹``.
+        S : ndarray, shape (m, m)
+            ``H P Hᵀ + R``.
+        """
+        lo, hi = self.lo, self.hi
+        bt = P[lo:hi]  # Bᵀ = H P: rows of P (P symmetric), contiguous
+        S = P[lo:hi, lo:hi] + self.R
+        kt = np.array(_small_inverse(S.tolist())) @ bt  # Kᵀ = S⁻¹ Bᵀ
+        half = (0.5 * S) @ kt
+        half -= bt  # ½ S Kᵀ − Bᵀ
+        e = np.matmul(kt.T, half, out=self._e)
+        np.add(P, np.add(e, e.T, out=self._sym), out=P)
+        return kt.T, S
