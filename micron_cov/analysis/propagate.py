@@ -57,8 +57,10 @@ class UpdateRecord:
         Its measured axes.
     innovation_sigma : ndarray, shape (m,) [SI]
         √diag(S), S = H P⁻ Hᵀ + R: the 1σ of each axis's innovation.
-    gain : ndarray, shape (n, m)
-        The gain K applied.
+    gain_source : ndarray, shape (n, m), or tuple (FrameGains, int)
+        The gain K applied, or where to form it (an update in the constant states' frame:
+        its gains are turned back to x when one of them is first asked for). Read
+        :attr:`gain`.
     H : ndarray, shape (m, n)
         The observation matrix applied.
     """
@@ -68,8 +70,56 @@ class UpdateRecord:
     type: str
     axes: tuple
     innovation_sigma: np.ndarray
-    gain: np.ndarray
+    gain_source: object
     H: np.ndarray
+
+    @property
+    def gain(self):
+        """The gain K applied, shape (n, m), in the model's state order."""
+        source = self.gain_source
+        return source if isinstance(source, np.ndarray) else source[0].gain(source[1])
+
+
+class FrameGains:
+    """The gains of a run of updates in the constant states' frame, turned back to x when first asked for.
+
+    ``K_x = [K_s; Φ_cc^k K_c]`` (docs/aided.md), a batched product for the whole run.
+
+    Parameters
+    ----------
+    gains : list of ndarray, shape (n, m) each
+        The gains in y (noise subspace first), all with the same m.
+    steps : list of int
+        The step k of each in the chunk (its index in ``powers``).
+    powers : ndarray, shape (k, n − s, n − s)
+        Φ_cc^k of the chunk's steps.
+    ns : int
+        Size s of the noise subspace.
+    inv : ndarray of int, shape (n,)
+        The permutation from y's order back to the model's.
+    """
+
+    def __init__(self, gains, steps, powers, ns, inv):
+        self._y, self._steps, self._powers, self._ns, self._inv, self._x = gains, steps, powers, ns, inv, None
+
+    def gain(self, i):
+        """The gain of the i-th update in x, shape (n, m).
+
+        Parameters
+        ----------
+        i : int
+            Position of the update in the run.
+
+        Returns
+        -------
+        ndarray, shape (n, m)
+            Its gain in the model's state order.
+        """
+        if self._x is None:
+            ks, ns = np.array(self._y), self._ns
+            ks[:, ns:] = np.matmul(self._powers[self._steps], ks[:, ns:])
+            self._x, self._y = ks[:, self._inv], None
+        return self._x[i]
 
 
 @dataclass
@@ -463,12 +513,10 @@ class ConstantFrame:
         ns, pending, out = self.ns, self.pending, [None] * len(self.pending)
         for m in {k.shape[1] for _, _, k, _, _ in pending}:  # one batch per number of measured axes
             at = [i for i, item in enumerate(pending) if item[2].shape[1] == m]
-            ks = np.array([pending[i][2] for i in at])
-            ks[:, ns:] = np.matmul(self.ts[[pending[i][4] for i in at]], ks[:, ns:])
-            ks = ks[:, self.inv]
+            gains = FrameGains([pending[i][2] for i in at], [pending[i][4] for i in at], self.ts, ns, self.inv)
             sig = np.sqrt(np.diagonal(np.array([pending[i][3] for i in at]), axis1=1, axis2=2))
-            for i, k, sg in zip(at, ks, sig):
-                out[i] = UpdateRecord(*pending[i][0], sg, k, pending[i][1])
+            for r, (i, sg) in enumerate(zip(at, sig)):
+                out[i] = UpdateRecord(*pending[i][0], sg, (gains, r), pending[i][1])
         self.sink.extend(out)
         self.pending = []
 
