@@ -90,17 +90,17 @@ class FrameGains:
     gains : list of ndarray, shape (n, m) each
         The gains in y (noise subspace first), all with the same m.
     steps : list of int
-        The step k of each in the chunk (its index in ``powers``).
-    powers : ndarray, shape (k, n − s, n − s)
-        Φ_cc^k of the chunk's steps.
+        The step k into the frame of each (non-decreasing).
+    phi_cc : ndarray, shape (n − s, n − s)
+        The constant block of one step's Φ.
     ns : int
         Size s of the noise subspace.
     inv : ndarray of int, shape (n,)
         The permutation from y's order back to the model's.
     """
 
-    def __init__(self, gains, steps, powers, ns, inv):
-        self._y, self._steps, self._powers, self._ns, self._inv, self._x = gains, steps, powers, ns, inv, None
+    def __init__(self, gains, steps, phi_cc, ns, inv):
+        self._y, self._steps, self._phi, self._ns, self._inv, self._x = gains, steps, phi_cc, ns, inv, None
 
     def gain(self, i):
         """The gain of the i-th update in x, shape (n, m).
@@ -116,8 +116,11 @@ class FrameGains:
             Its gain in the model's state order.
         """
         if self._x is None:
-            ks, ns = np.array(self._y), self._ns
-            ks[:, ns:] = np.matmul(self._powers[self._steps], ks[:, ns:])
+            ks, ns, first = np.array(self._y), self._ns, self._steps[0]
+            powers = np.empty((self._steps[-1] - first + 1,) + self._phi.shape)
+            powers[0] = np.linalg.matrix_power(self._phi, first)
+            powers[1:] = doubling_psi(self._phi, powers[0], len(powers) - 1).transpose(1, 0, 2)
+            ks[:, ns:] = np.matmul(powers[np.asarray(self._steps) - first], ks[:, ns:])
             self._x, self._y = ks[:, self._inv], None
         return self._x[i]
 
@@ -401,7 +404,9 @@ class ConstantFrame:
         self.q_half = 0.5 * mats.q_s
         self.p = p[np.ix_(self.perm, self.perm)]
         self.c = None if c is None else c[self.perm]
-        self.t, self.j, self.ts, self.xs, self.xh = np.eye(n - ns), 0, None, None, None
+        self.k, self.j, self.xs, self.xh = 0, 0, None, None  # steps into the frame; step in the chunk
+        self._w = self.phi_sc.copy()  # Φ_sc Φ_cc^k for the next step
+        self._tk, self._powers = (0, np.eye(n - ns)), {}  # (k, Φ_cc^k) last formed; Φ_cc^d by d
         self.sink, self.pending, self._h, self._fast = sink, [], {}, {}
         self._block, self._xp = np.empty((ns, ns)), np.empty((ns, n))
 
@@ -429,14 +434,14 @@ class ConstantFrame:
     def _chunk(self):
         """Φ_cc^k for the next CHUNK steps and the X_k of those steps."""
         self.flush()
-        ts = np.empty((self.CHUNK + 1,) + self.t.shape)
-        ts[0] = self.t
-        ts[1:] = doubling_psi(self.phi_cc, self.t, self.CHUNK).transpose(1, 0, 2)
+        ws = doubling_psi(self.phi_cc.T, self._w.T, self.CHUNK)  # (Φ_sc Φ_cc^(k+j))ᵀ, j = 1 … CHUNK
         xs = np.empty((self.CHUNK, self.ns, self.p.shape[0]))
         xs[:, :, :self.ns] = self.phi_ss
-        xs[:, :, self.ns:] = np.matmul(self.phi_sc, ts[:-1])
-        self.ts, self.xs, self.j = ts, xs, 0
-        self.xh = np.ascontiguousarray(0.5 * xs.transpose(0, 2, 1))  # ½ X_kᵀ (½ is exact)
+        xs[0, :, self.ns:] = self._w
+        xs[1:, :, self.ns:] = ws[:, :-1].transpose(1, 2, 0)
+        self._w = ws[:, -1].T.copy()
+        self.xs, self.j = xs, 0
+        self.xh = 0.5 * xs  # ½ X_k (½ is exact)
 
     def step(self):
         """One step ``P_y ← X_k P_y X_kᵀ + Q_k`` (and ``C_y ← X̃_k C_y``)."""
@@ -447,13 +452,24 @@ class ConstantFrame:
         if self.c is not None:
             self.c[:ns] = x @ self.c
         xp = np.matmul(x, p, out=self._xp)  # X_k P_y
-        block = np.matmul(xp, self.xh[j], out=self._block)  # ½ X_k P_y X_kᵀ
+        block = np.matmul(xp, self.xh[j].T, out=self._block)  # ½ X_k P_y X_kᵀ
         block += self.q_half
         np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
         p[:ns, ns:] = xp[:, ns:]  # the constant block stands still
         p[ns:, :ns] = xp[:, ns:].T
-        self.j = j + 1
-        self.t = self.ts[j + 1]
+        self.j, self.k = j + 1, self.k + 1
+
+    @property
+    def t(self):
+        """Φ_cc^k at the frame's current step k, shape (n − s, n − s) (formed from the last one)."""
+        k0, t0 = self._tk
+        if k0 != self.k:
+            d = self.k - k0
+            power = self._powers.get(d)
+            if power is None:
+                power = self._powers[d] = np.linalg.matrix_power(self.phi_cc, d)
+            self._tk = (self.k, power @ t0)
+        return self._tk[1]
 
     def _observation(self, H):
         """``(cols, h)`` of H in y for :func:`sparse_joseph_update` (h None: H selects)."""
@@ -504,7 +520,7 @@ class ConstantFrame:
         if self.c is not None:
             hc = self.c[cols] if h is None else h @ self.c[cols]
             self.c -= K @ hc
-        self.pending.append((tag, H, K, S, self.j))
+        self.pending.append((tag, H, K, S, self.k))
 
     def flush(self):
         """Turn the pending updates' gains back into x and hand their records to the sink."""
@@ -513,7 +529,7 @@ class ConstantFrame:
         ns, pending, out = self.ns, self.pending, [None] * len(self.pending)
         for m in {k.shape[1] for _, _, k, _, _ in pending}:  # one batch per number of measured axes
             at = [i for i, item in enumerate(pending) if item[2].shape[1] == m]
-            gains = FrameGains([pending[i][2] for i in at], [pending[i][4] for i in at], self.ts, ns, self.inv)
+            gains = FrameGains([pending[i][2] for i in at], [pending[i][4] for i in at], self.phi_cc, ns, self.inv)
             sig = np.sqrt(np.diagonal(np.array([pending[i][3] for i in at]), axis1=1, axis2=2))
             for r, (i, sg) in enumerate(zip(at, sig)):
                 out[i] = UpdateRecord(*pending[i][0], sg, (gains, r), pending[i][1])
