@@ -408,7 +408,12 @@ class ConstantFrame:
         self._w = self.phi_sc.copy()  # Φ_sc Φ_cc^k for the next step
         self._tk, self._powers = (0, np.eye(n - ns)), {}  # (k, Φ_cc^k) last formed; Φ_cc^d by d
         self.sink, self.pending, self._h, self._fast = sink, [], {}, {}
-        self._block, self._xp = np.empty((ns, ns)), np.empty((ns, n))
+        self._block, self._xp = np.empty((ns, ns)), np.zeros((ns, n))
+        # P_y is held by its upper triangle: the lower one is mirrored before it is read (stale)
+        self._stale, self._fresh, self._lower = False, False, np.tril_indices(n, -1)
+        from scipy.linalg import blas
+
+        self._symm = blas.dsymm
 
     @staticmethod
     def holds(mats, idx):
@@ -451,12 +456,13 @@ class ConstantFrame:
         x = self.xs[j]
         if self.c is not None:
             self.c[:ns] = x @ self.c
-        xp = np.matmul(x, p, out=self._xp)  # X_k P_y
+        xp = self._xp  # X_k P_y from P_y's upper triangle (Fortran's lower one of its memory)
+        self._symm(1.0, p.T, x.T, beta=0.0, c=xp.T, side=0, lower=1, overwrite_c=1)
         block = np.matmul(xp, self.xh[j].T, out=self._block)  # ½ X_k P_y X_kᵀ
         block += self.q_half
         np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
-        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still
-        p[ns:, :ns] = xp[:, ns:].T
+        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still; rows of s now valid in full
+        self._stale, self._fresh = True, True
         self.j, self.k = j + 1, self.k + 1
 
     @property
@@ -505,22 +511,36 @@ class ConstantFrame:
             ``(time, index, type, axes)`` of the :class:`UpdateRecord` to be made.
         """
         fast = self._fast.get(id(H))
+        if not self._fresh:
+            self.mirror()
         if fast is not None and fast[0] is H and fast[1] is R:
-            cols, h = fast[2], None
+            cols, h, upper = fast[2], None, True
             K, S = fast[3](self.p)
         else:
+            upper = False
             cols, h = self._observation(H)
-            if h is None and isinstance(cols, slice) and cols.stop - cols.start <= 3 and id(H) in self._h:
-                fast = (H, R, cols, SelectionUpdate(self.p.shape[0], cols.start, cols.stop, R))
+            if h is None and isinstance(cols, slice) and cols.stop <= self.ns and cols.stop - cols.start <= 3 \
+                    and id(H) in self._h:
+                fast = (H, R, cols, SelectionUpdate(self.p.shape[0], cols.start, cols.stop, R, upper=True))
                 self._fast[id(H)] = fast  # H on s only (it does not turn): the selection is fixed
                 K, S = fast[3](self.p)
+                upper = True
             else:
+                self.mirror()
                 up = sparse_joseph_update(self.p, cols, h, R)
                 self.p, K, S = up.P, up.K, up.S
         if self.c is not None:
             hc = self.c[cols] if h is None else h @ self.c[cols]
             self.c -= K @ hc
         self.pending.append((tag, H, K, S, self.k))
+        if upper:  # the update left the lower triangle (rows of s included) stale
+            self._stale, self._fresh = True, False
+
+    def mirror(self):
+        """Make P_y whole: its lower triangle from its upper one (exactly symmetric)."""
+        if self._stale:
+            self.p[self._lower] = self.p.T[self._lower]
+            self._stale, self._fresh = False, True
 
     def flush(self):
         """Turn the pending updates' gains back into x and hand their records to the sink."""
@@ -538,6 +558,7 @@ class ConstantFrame:
 
     def diagonal(self):
         """Diagonal of P in x, shape (n,), the model's order."""
+        self.mirror()
         d = np.empty(self.p.shape[0])
         d[:self.ns] = np.diag(self.p)[:self.ns]
         d[self.ns:] = ((self.t @ self.p[self.ns:, self.ns:]) * self.t).sum(axis=1)
@@ -546,6 +567,7 @@ class ConstantFrame:
     def covariance(self):
         """P and ``E[x rᵀ]`` in x (the model's order), P symmetrised, and P before symmetrising."""
         self.flush()
+        self.mirror()
         ns, t, p = self.ns, self.t, self.p
         out = np.empty_like(p)
         out[:ns, :ns] = p[:ns, :ns]

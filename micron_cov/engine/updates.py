@@ -290,13 +290,22 @@ class SelectionUpdate:
         The selected states ``lo … hi − 1`` (``hi − lo`` ≤ 3).
     R : ndarray, shape (m, m)
         Measurement-noise covariance [SI of the measurement, squared], positive definite.
+    upper : bool
+        Update only P's upper triangle, in one BLAS ``dsyr2k`` (``P + K Hᵀ… `` as
+        ``P + Kh + hᵀKᵀ``, h = ½ S Kᵀ − Bᵀ): the lower triangle is then left as it was and the
+        caller mirrors the upper one before it reads it. P must be C-contiguous and its rows
+        ``lo … hi − 1`` valid in full.
     """
 
-    def __init__(self, n, lo, hi, R):
+    def __init__(self, n, lo, hi, R, upper=False):
         if not 1 <= hi - lo <= 3:
             raise ValueError(f"a selection of 1 to 3 states, not {hi - lo}")
-        self.lo, self.hi, self.R = lo, hi, np.asarray(R, dtype=float)
+        self.lo, self.hi, self.R, self.upper = lo, hi, np.asarray(R, dtype=float), upper
         self._e, self._sym = np.empty((n, n)), np.empty((n, n))
+        if upper:
+            from scipy.linalg import blas
+
+            self._syr2k = blas.dsyr2k
 
     def __call__(self, P):
         """Update P (symmetric, shape (n, n)) in place; return ``(K, S)``.
@@ -319,6 +328,9 @@ class SelectionUpdate:
         kt = np.array(_small_inverse(S.tolist())) @ bt  # Kᵀ = S⁻¹ Bᵀ
         half = (0.5 * S) @ kt
         half -= bt  # ½ S Kᵀ − Bᵀ
+        if self.upper:  # P's memory read as Fortran's is Pᵀ: its lower triangle is P's upper one
+            self._syr2k(1.0, kt.T, half.T, beta=1.0, c=P.T, lower=1, overwrite_c=1)
+            return kt.T, S
         e = np.matmul(kt.T, half, out=self._e)
         np.add(P, np.add(e, e.T, out=self._sym), out=P)
         return kt.T, S
