@@ -409,11 +409,8 @@ class ConstantFrame:
         self._tk, self._powers = (0, np.eye(n - ns)), {}  # (k, Φ_cc^k) last formed; Φ_cc^d by d
         self.sink, self.pending, self._h, self._fast = sink, [], {}, {}
         self._block, self._xp = np.empty((ns, ns)), np.zeros((ns, n))
-        # P_y is held by its upper triangle: the lower one is mirrored before it is read (stale)
-        self._stale, self._fresh, self._lower = False, False, np.tril_indices(n, -1)
-        from scipy.linalg import blas
-
-        self._symm = blas.dsymm
+        # after a step or an update P_y's lower triangle is stale until mirrored from the upper one
+        self._stale, self._fresh, self._lower = False, False, np.tri(n, n, -1, dtype=bool)
 
     @staticmethod
     def holds(mats, idx):
@@ -456,12 +453,13 @@ class ConstantFrame:
         x = self.xs[j]
         if self.c is not None:
             self.c[:ns] = x @ self.c
-        xp = self._xp  # X_k P_y from P_y's upper triangle (Fortran's lower one of its memory)
-        self._symm(1.0, p.T, x.T, beta=0.0, c=xp.T, side=0, lower=1, overwrite_c=1)
+        if self._stale:
+            self.mirror()
+        xp = np.matmul(x, p, out=self._xp)  # X_k P_y
         block = np.matmul(xp, self.xh[j].T, out=self._block)  # ½ X_k P_y X_kᵀ
         block += self.q_half
         np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
-        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still; rows of s now valid in full
+        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still; rows of s valid in full, P[c, s] stale
         self._stale, self._fresh = True, True
         self.j, self.k = j + 1, self.k + 1
 
@@ -533,13 +531,14 @@ class ConstantFrame:
             hc = self.c[cols] if h is None else h @ self.c[cols]
             self.c -= K @ hc
         self.pending.append((tag, H, K, S, self.k))
-        if upper:  # the update left the lower triangle (rows of s included) stale
-            self._stale, self._fresh = True, False
+        if upper:  # the update left the lower triangle as it was
+            self._stale = True
+            self.mirror()
 
     def mirror(self):
         """Make P_y whole: its lower triangle from its upper one (exactly symmetric)."""
         if self._stale:
-            self.p[self._lower] = self.p.T[self._lower]
+            np.copyto(self.p, self.p.T, where=self._lower)
             self._stale, self._fresh = False, True
 
     def flush(self):
