@@ -369,13 +369,17 @@ class ConstantFrame:
     ``y_c = Φ_cc⁻ᵏ x_c`` (k steps into the frame) the constant block stands still and step k is
     ``y ← [[Φ_ss, Φ_sc Φ_cc^k], [0, I]] y``: ``P_y ← X_k P_y X_kᵀ`` costs ``X_k P_y``
     (s × n by n × n) and one s × s block, where the dense ``Φ P Φᵀ`` costs two n × n products.
-    ``Φ_cc^k`` and ``X_k`` are formed :attr:`CHUNK` steps at a time, by doubling
-    (:func:`~micron_cov.engine.factored.doubling_psi`) and one batched product. H touches a few columns (docs/aided.md) and the update is
-    :func:`~micron_cov.engine.updates.sparse_joseph_update` in y, with
-    ``H_y = [H_s, H_c Φ_cc^k]``; the gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``) a chunk
-    at a time. P in x is assembled only where it is needed: recorded rows (its diagonal),
-    checks, snapshots and the end of the frame. The s × s block is symmetrised at each step
-    and the update adds a symmetric term, so P_y stays symmetric exactly.
+    The moving block of X_k, ``W_k = Φ_sc Φ_cc^k``, is formed :attr:`CHUNK` steps at a time by
+    doubling from the last (:func:`~micron_cov.engine.factored.doubling_psi`, s × (n − s) a
+    step); ``Φ_cc^k`` itself only where P in x or a gain is asked for. H touches a few columns
+    (docs/aided.md): an H that selects up to three states of s (a position fix) is applied by
+    :class:`~micron_cov.engine.updates.SelectionUpdate` in place (the rank-m Joseph terms in one
+    BLAS ``dsyr2k`` on the upper triangle, the lower one mirrored from it), any other by
+    :func:`~micron_cov.engine.updates.sparse_joseph_update` with ``H_y = [H_s, H_c Φ_cc^k]``; the
+    gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``, :class:`FrameGains`) when first asked for.
+    P in x is assembled only where it is needed: recorded rows (its diagonal), checks,
+    snapshots and the end of the frame. The s × s block is symmetrised at each step and the
+    update adds a symmetric term, so P_y stays symmetric exactly.
 
     Parameters
     ----------
@@ -392,7 +396,7 @@ class ConstantFrame:
         time; all of them by :meth:`covariance` … :meth:`flush`).
     """
 
-    #: Steps whose Φ_cc^k and X_k are formed together.
+    #: Steps whose X_k are formed together.
     CHUNK = 256
 
     def __init__(self, p, c, mats, idx, sink):
@@ -434,7 +438,7 @@ class ConstantFrame:
         return not np.any(mats.phi[np.ix_(rest, idx)])
 
     def _chunk(self):
-        """Φ_cc^k for the next CHUNK steps and the X_k of those steps."""
+        """The X_k of the next CHUNK steps (and ½ X_k)."""
         self.flush()
         ws = doubling_psi(self.phi_cc.T, self._w.T, self.CHUNK)  # (Φ_sc Φ_cc^(k+j))ᵀ, j = 1 … CHUNK
         xs = np.empty((self.CHUNK, self.ns, self.p.shape[0]))

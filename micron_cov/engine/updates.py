@@ -280,7 +280,8 @@ class SelectionUpdate:
     ``S = P[lo:hi, lo:hi] + R``; the Joseph form is the rank-m correction
     ``P ← P + (E + Eᵀ)``, ``E = K (½ S Kᵀ − Bᵀ)``, ``K = B S⁻¹`` (as
     :func:`sparse_joseph_update`), with S inverted by cofactors and every n × n term written
-    into buffers made once: about ten numpy calls an update.
+    into buffers made once: about ten numpy calls an update. ``tests/test_aided.py`` holds it,
+    in the aided run, to the dense path.
 
     Parameters
     ----------
@@ -291,10 +292,10 @@ class SelectionUpdate:
     R : ndarray, shape (m, m)
         Measurement-noise covariance [SI of the measurement, squared], positive definite.
     upper : bool
-        Update only P's upper triangle, in one BLAS ``dsyr2k`` (``P + K Hᵀ… `` as
-        ``P + Kh + hᵀKᵀ``, h = ½ S Kᵀ − Bᵀ): the lower triangle is then left as it was and the
-        caller mirrors the upper one before it reads it. P must be C-contiguous and its rows
-        ``lo … hi − 1`` valid in full.
+        Update only P's upper triangle, ``P + K h + hᵀ Kᵀ`` (h = ½ S Kᵀ − Bᵀ) in one BLAS
+        ``dsyr2k``: the lower triangle is left as it was and the caller mirrors the upper one
+        into it before P is read in full. P must be C-contiguous and its rows
+        ``lo … hi − 1`` valid in full (the lower triangle may be stale elsewhere).
     """
 
     def __init__(self, n, lo, hi, R, upper=False):
