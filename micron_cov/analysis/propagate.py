@@ -626,12 +626,9 @@ class AidedConsumer(Consumer):
         self._peak = np.abs(self.rows[0][0])
         self.kept = {0.0: self.p.copy()} if 0.0 in snapshots else {}
         times = update_times(run.scenario)
-        self.update_times = tuple(float(t) for t in times)
+        self.update_times = tuple(np.asarray(times, float).tolist())
         self._times = times
-        self._due = [[] for _ in times]  # measurement indices due at each update time, in file order
-        for i, spec in enumerate(run.scenario.measurements):
-            for j in self._nearest(np.asarray(spec.times, float)):
-                self._due[j].append(i)
+        self._due = self._due_lists(run.scenario.measurements)
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # ConstantFrame while updates follow single steps
         self._cache = {}
@@ -639,6 +636,17 @@ class AidedConsumer(Consumer):
         self.inline = self.coarse
         if self.inline:
             self.coarse = False
+
+    def _due_lists(self, measurements):
+        """The measurement indices due at each update time, in file order (one tuple per pattern, shared)."""
+        if not self._times.size:
+            return []
+        counts = np.zeros((len(measurements), self._times.size), int)
+        for i, spec in enumerate(measurements):
+            np.add.at(counts[i], self._nearest(np.asarray(spec.times, float)), 1)
+        patterns, which = np.unique(counts, axis=1, return_inverse=True)
+        due = [tuple(int(i) for i in np.repeat(np.arange(len(measurements)), pattern)) for pattern in patterns.T]
+        return [due[k] for k in np.ravel(which).tolist()]
 
     def _nearest(self, t):
         """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
