@@ -33,7 +33,7 @@ import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
 from ..engine.factored import doubling_m, doubling_psi, group_variances
-from ..engine.updates import joseph_update, sparse_joseph_update, step_and_update
+from ..engine.updates import SelectionUpdate, joseph_update, sparse_joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
 from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
@@ -57,8 +57,10 @@ class UpdateRecord:
         Its measured axes.
     innovation_sigma : ndarray, shape (m,) [SI]
         √diag(S), S = H P⁻ Hᵀ + R: the 1σ of each axis's innovation.
-    gain : ndarray, shape (n, m)
-        The gain K applied.
+    gain_source : ndarray, shape (n, m), or tuple (FrameGains, int)
+        The gain K applied, or where to form it (an update in the constant states' frame:
+        its gains are turned back to x when one of them is first asked for). Read
+        :attr:`gain`.
     H : ndarray, shape (m, n)
         The observation matrix applied.
     """
@@ -68,8 +70,59 @@ class UpdateRecord:
     type: str
     axes: tuple
     innovation_sigma: np.ndarray
-    gain: np.ndarray
+    gain_source: object
     H: np.ndarray
+
+    @property
+    def gain(self):
+        """The gain K applied, shape (n, m), in the model's state order."""
+        source = self.gain_source
+        return source if isinstance(source, np.ndarray) else source[0].gain(source[1])
+
+
+class FrameGains:
+    """The gains of a run of updates in the constant states' frame, turned back to x when first asked for.
+
+    ``K_x = [K_s; Φ_cc^k K_c]`` (docs/aided.md), a batched product for the whole run.
+
+    Parameters
+    ----------
+    gains : list of ndarray, shape (n, m) each
+        The gains in y (noise subspace first), all with the same m.
+    steps : list of int
+        The step k into the frame of each (non-decreasing).
+    phi_cc : ndarray, shape (n − s, n − s)
+        The constant block of one step's Φ.
+    ns : int
+        Size s of the noise subspace.
+    inv : ndarray of int, shape (n,)
+        The permutation from y's order back to the model's.
+    """
+
+    def __init__(self, gains, steps, phi_cc, ns, inv):
+        self._y, self._steps, self._phi, self._ns, self._inv, self._x = gains, steps, phi_cc, ns, inv, None
+
+    def gain(self, i):
+        """The gain of the i-th update in x, shape (n, m).
+
+        Parameters
+        ----------
+        i : int
+            Position of the update in the run.
+
+        Returns
+        -------
+        ndarray, shape (n, m)
+            Its gain in the model's state order.
+        """
+        if self._x is None:
+            ks, ns, first = np.array(self._y), self._ns, self._steps[0]
+            powers = np.empty((self._steps[-1] - first + 1,) + self._phi.shape)
+            powers[0] = np.linalg.matrix_power(self._phi, first)
+            powers[1:] = doubling_psi(self._phi, powers[0], len(powers) - 1).transpose(1, 0, 2)
+            ks[:, ns:] = np.matmul(powers[np.asarray(self._steps) - first], ks[:, ns:])
+            self._x, self._y = ks[:, self._inv], None
+        return self._x[i]
 
 
 @dataclass
@@ -316,13 +369,17 @@ class ConstantFrame:
     ``y_c = Φ_cc⁻ᵏ x_c`` (k steps into the frame) the constant block stands still and step k is
     ``y ← [[Φ_ss, Φ_sc Φ_cc^k], [0, I]] y``: ``P_y ← X_k P_y X_kᵀ`` costs ``X_k P_y``
     (s × n by n × n) and one s × s block, where the dense ``Φ P Φᵀ`` costs two n × n products.
-    ``Φ_cc^k`` and ``X_k`` are formed :attr:`CHUNK` steps at a time, by doubling
-    (:func:`~micron_cov.engine.factored.doubling_psi`) and one batched product. H touches a few columns (docs/aided.md) and the update is
-    :func:`~micron_cov.engine.updates.sparse_joseph_update` in y, with
-    ``H_y = [H_s, H_c Φ_cc^k]``; the gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``) a chunk
-    at a time. P in x is assembled only where it is needed: recorded rows (its diagonal),
-    checks, snapshots and the end of the frame. The s × s block is symmetrised at each step
-    and the update adds a symmetric term, so P_y stays symmetric exactly.
+    The moving block of X_k, ``W_k = Φ_sc Φ_cc^k``, is formed :attr:`CHUNK` steps at a time by
+    doubling from the last (:func:`~micron_cov.engine.factored.doubling_psi`, s × (n − s) a
+    step); ``Φ_cc^k`` itself only where P in x or a gain is asked for. H touches a few columns
+    (docs/aided.md): an H that selects up to three states of s (a position fix) is applied by
+    :class:`~micron_cov.engine.updates.SelectionUpdate` in place (the rank-m Joseph terms in one
+    BLAS ``dsyr2k`` on the upper triangle, the lower one mirrored from it), any other by
+    :func:`~micron_cov.engine.updates.sparse_joseph_update` with ``H_y = [H_s, H_c Φ_cc^k]``; the
+    gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``, :class:`FrameGains`) when first asked for.
+    P in x is assembled only where it is needed: recorded rows (its diagonal), checks,
+    snapshots and the end of the frame. The s × s block is symmetrised at each step and the
+    update adds a symmetric term, so P_y stays symmetric exactly.
 
     Parameters
     ----------
@@ -339,7 +396,7 @@ class ConstantFrame:
         time; all of them by :meth:`covariance` … :meth:`flush`).
     """
 
-    #: Steps whose Φ_cc^k and X_k are formed together.
+    #: Steps whose X_k are formed together.
     CHUNK = 256
 
     def __init__(self, p, c, mats, idx, sink):
@@ -351,8 +408,13 @@ class ConstantFrame:
         self.q_half = 0.5 * mats.q_s
         self.p = p[np.ix_(self.perm, self.perm)]
         self.c = None if c is None else c[self.perm]
-        self.t, self.j, self.ts, self.xs = np.eye(n - ns), 0, None, None
-        self.sink, self.pending, self._h = sink, [], {}
+        self.k, self.j, self.xs, self.xh = 0, 0, None, None  # steps into the frame; step in the chunk
+        self._w = self.phi_sc.copy()  # Φ_sc Φ_cc^k for the next step
+        self._tk, self._powers = (0, np.eye(n - ns)), {}  # (k, Φ_cc^k) last formed; Φ_cc^d by d
+        self.sink, self.pending, self._h, self._fast = sink, [], {}, {}
+        self._block, self._xp = np.empty((ns, ns)), np.zeros((ns, n))
+        # after a step or an update P_y's lower triangle is stale until mirrored from the upper one
+        self._stale, self._fresh, self._lower = False, False, np.tri(n, n, -1, dtype=bool)
 
     @staticmethod
     def holds(mats, idx):
@@ -376,32 +438,46 @@ class ConstantFrame:
         return not np.any(mats.phi[np.ix_(rest, idx)])
 
     def _chunk(self):
-        """Φ_cc^k for the next CHUNK steps and the X_k of those steps."""
+        """The X_k of the next CHUNK steps (and ½ X_k)."""
         self.flush()
-        ts = np.empty((self.CHUNK + 1,) + self.t.shape)
-        ts[0] = self.t
-        ts[1:] = doubling_psi(self.phi_cc, self.t, self.CHUNK).transpose(1, 0, 2)
+        ws = doubling_psi(self.phi_cc.T, self._w.T, self.CHUNK)  # (Φ_sc Φ_cc^(k+j))ᵀ, j = 1 … CHUNK
         xs = np.empty((self.CHUNK, self.ns, self.p.shape[0]))
         xs[:, :, :self.ns] = self.phi_ss
-        xs[:, :, self.ns:] = np.matmul(self.phi_sc, ts[:-1])
-        self.ts, self.xs, self.j = ts, xs, 0
+        xs[0, :, self.ns:] = self._w
+        xs[1:, :, self.ns:] = ws[:, :-1].transpose(1, 2, 0)
+        self._w = ws[:, -1].T.copy()
+        self.xs, self.j = xs, 0
+        self.xh = 0.5 * xs  # ½ X_k (½ is exact)
 
     def step(self):
         """One step ``P_y ← X_k P_y X_kᵀ + Q_k`` (and ``C_y ← X̃_k C_y``)."""
         if self.xs is None or self.j == self.CHUNK:
             self._chunk()
-        ns, x, p = self.ns, self.xs[self.j], self.p
-        xp = x @ p
-        block = xp @ x.T
-        block *= 0.5
-        block += self.q_half
-        np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
-        p[:ns, ns:] = xp[:, ns:]
-        p[ns:, :ns] = xp[:, ns:].T
+        ns, j, p = self.ns, self.j, self.p
+        x = self.xs[j]
         if self.c is not None:
             self.c[:ns] = x @ self.c
-        self.j += 1
-        self.t = self.ts[self.j]
+        if self._stale:
+            self.mirror()
+        xp = np.matmul(x, p, out=self._xp)  # X_k P_y
+        block = np.matmul(xp, self.xh[j].T, out=self._block)  # ½ X_k P_y X_kᵀ
+        block += self.q_half
+        np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
+        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still; rows of s valid in full, P[c, s] stale
+        self._stale, self._fresh = True, True
+        self.j, self.k = j + 1, self.k + 1
+
+    @property
+    def t(self):
+        """Φ_cc^k at the frame's current step k, shape (n − s, n − s) (formed from the last one)."""
+        k0, t0 = self._tk
+        if k0 != self.k:
+            d = self.k - k0
+            power = self._powers.get(d)
+            if power is None:
+                power = self._powers[d] = np.linalg.matrix_power(self.phi_cc, d)
+            self._tk = (self.k, power @ t0)
+        return self._tk[1]
 
     def _observation(self, H):
         """``(cols, h)`` of H in y for :func:`sparse_joseph_update` (h None: H selects)."""
@@ -436,13 +512,38 @@ class ConstantFrame:
         tag : tuple
             ``(time, index, type, axes)`` of the :class:`UpdateRecord` to be made.
         """
-        cols, h = self._observation(H)
-        up = sparse_joseph_update(self.p, cols, h, R)
-        self.p = up.P
+        fast = self._fast.get(id(H))
+        if not self._fresh:
+            self.mirror()
+        if fast is not None and fast[0] is H and fast[1] is R:
+            cols, h, upper = fast[2], None, True
+            K, S = fast[3](self.p)
+        else:
+            upper = False
+            cols, h = self._observation(H)
+            if h is None and isinstance(cols, slice) and cols.stop <= self.ns and cols.stop - cols.start <= 3 \
+                    and id(H) in self._h:
+                fast = (H, R, cols, SelectionUpdate(self.p.shape[0], cols.start, cols.stop, R, upper=True))
+                self._fast[id(H)] = fast  # H on s only (it does not turn): the selection is fixed
+                K, S = fast[3](self.p)
+                upper = True
+            else:
+                self.mirror()
+                up = sparse_joseph_update(self.p, cols, h, R)
+                self.p, K, S = up.P, up.K, up.S
         if self.c is not None:
             hc = self.c[cols] if h is None else h @ self.c[cols]
-            self.c -= up.K @ hc
-        self.pending.append((tag, H, up.K, up.S, self.j))
+            self.c -= K @ hc
+        self.pending.append((tag, H, K, S, self.k))
+        if upper:  # the update left the lower triangle as it was
+            self._stale = True
+            self.mirror()
+
+    def mirror(self):
+        """Make P_y whole: its lower triangle from its upper one (exactly symmetric)."""
+        if self._stale:
+            np.copyto(self.p, self.p.T, where=self._lower)
+            self._stale, self._fresh = False, True
 
     def flush(self):
         """Turn the pending updates' gains back into x and hand their records to the sink."""
@@ -451,17 +552,16 @@ class ConstantFrame:
         ns, pending, out = self.ns, self.pending, [None] * len(self.pending)
         for m in {k.shape[1] for _, _, k, _, _ in pending}:  # one batch per number of measured axes
             at = [i for i, item in enumerate(pending) if item[2].shape[1] == m]
-            ks = np.array([pending[i][2] for i in at])
-            ks[:, ns:] = np.matmul(self.ts[[pending[i][4] for i in at]], ks[:, ns:])
-            ks = ks[:, self.inv]
+            gains = FrameGains([pending[i][2] for i in at], [pending[i][4] for i in at], self.phi_cc, ns, self.inv)
             sig = np.sqrt(np.diagonal(np.array([pending[i][3] for i in at]), axis1=1, axis2=2))
-            for i, k, sg in zip(at, ks, sig):
-                out[i] = UpdateRecord(*pending[i][0], sg, k, pending[i][1])
+            for r, (i, sg) in enumerate(zip(at, sig)):
+                out[i] = UpdateRecord(*pending[i][0], sg, (gains, r), pending[i][1])
         self.sink.extend(out)
         self.pending = []
 
     def diagonal(self):
         """Diagonal of P in x, shape (n,), the model's order."""
+        self.mirror()
         d = np.empty(self.p.shape[0])
         d[:self.ns] = np.diag(self.p)[:self.ns]
         d[self.ns:] = ((self.t @ self.p[self.ns:, self.ns:]) * self.t).sum(axis=1)
@@ -470,6 +570,7 @@ class ConstantFrame:
     def covariance(self):
         """P and ``E[x rᵀ]`` in x (the model's order), P symmetrised, and P before symmetrising."""
         self.flush()
+        self.mirror()
         ns, t, p = self.ns, self.t, self.p
         out = np.empty_like(p)
         out[:ns, :ns] = p[:ns, :ns]
@@ -525,12 +626,9 @@ class AidedConsumer(Consumer):
         self._peak = np.abs(self.rows[0][0])
         self.kept = {0.0: self.p.copy()} if 0.0 in snapshots else {}
         times = update_times(run.scenario)
-        self.update_times = tuple(float(t) for t in times)
+        self.update_times = tuple(np.asarray(times, float).tolist())
         self._times = times
-        self._due = [[] for _ in times]  # measurement indices due at each update time, in file order
-        for i, spec in enumerate(run.scenario.measurements):
-            for j in self._nearest(np.asarray(spec.times, float)):
-                self._due[j].append(i)
+        self._due = self._due_lists(run.scenario.measurements)
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # ConstantFrame while updates follow single steps
         self._cache = {}
@@ -538,6 +636,17 @@ class AidedConsumer(Consumer):
         self.inline = self.coarse
         if self.inline:
             self.coarse = False
+
+    def _due_lists(self, measurements):
+        """The measurement indices due at each update time, in file order (one tuple per pattern, shared)."""
+        if not self._times.size:
+            return []
+        counts = np.zeros((len(measurements), self._times.size), int)
+        for i, spec in enumerate(measurements):
+            np.add.at(counts[i], self._nearest(np.asarray(spec.times, float)), 1)
+        patterns, which = np.unique(counts, axis=1, return_inverse=True)
+        due = [tuple(int(i) for i in np.repeat(np.arange(len(measurements)), pattern)) for pattern in patterns.T]
+        return [due[k] for k in np.ravel(which).tolist()]
 
     def _nearest(self, t):
         """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
