@@ -383,6 +383,7 @@ def test_monte_carlo_of_the_optimal_filter_matches_the_covariance(model):
 
 
 # --- the command line --------------------------------------------------------------------------
+@pytest.mark.slow
 def test_propagate_writes_updates_csv_and_marks_the_plot(tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["propagate", str(FIXES), "-o", str(out), "--plot", "-q"])

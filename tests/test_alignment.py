@@ -258,6 +258,7 @@ def test_budget_from_the_alignment_is_the_residual_and_the_markov_sources(with_e
 
 
 @pytest.mark.parametrize("aided, with_event", [(False, False), (True, True)])
+@pytest.mark.slow
 def test_montecarlo_from_the_alignment_matches_the_covariance(aided, with_event):
     """Samples drawn from the alignment's joint P_z ([x; r] = L ξ), corrected with the covariance
     run's gains when aided: the ensemble RMS lies in the χ² band of propagate's σ (family-wise 1e-3)."""

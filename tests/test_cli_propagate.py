@@ -140,6 +140,7 @@ def test_console_script_help_and_states():
     assert "45 states" in table and "dCNE_g1E_g2N" in table
 
 
+@pytest.mark.slow
 def test_a_rerun_removes_its_own_stale_files_and_keeps_others(tmp_path):
     out = tmp_path / "lab"
     assert run(["propagate", LAB, "-o", out, "--plot", "--format", "csv,npz", "--snapshots", "6h", "-q"]).exit_code == 0

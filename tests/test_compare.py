@@ -51,6 +51,7 @@ def test_rms_ratio_conventions():
     assert np.isnan(rms_ratio(1.0, 0.0))
 
 
+@pytest.mark.slow
 def test_cli_writes_csv_summary_and_plot(tmp_path):
     out = tmp_path / "cmp"
     res = CliRunner().invoke(main, ["compare", str(SCENARIOS / "fig_3_3_3.yaml"), "-o", str(out), "--plot"])

@@ -218,6 +218,7 @@ def _measured(scenario, tmp_path, n=200, seed=2):
     return ev.run_metrics(read_runs(paths))
 
 
+@pytest.mark.slow
 def test_evaluated_sampled_runs_reproduce_the_prediction(tmp_path, predicted):
     """200 runs sampled with another seed, written, read and evaluated: KS and chi-square accept.
 
@@ -229,6 +230,7 @@ def test_evaluated_sampled_runs_reproduce_the_prediction(tmp_path, predicted):
     assert tests["velocity_E_chi2"]["p"] > FALSE_ALARM, tests
 
 
+@pytest.mark.slow
 def test_runs_of_a_worse_navigator_are_told_apart(tmp_path, predicted):
     """The same tests reject runs whose every error source is 1.5 times the model's."""
     worse = lab_scenario(errors={k: 1.5 * v for k, v in LAB_ERRORS.items()}, **SHORT)

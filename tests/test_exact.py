@@ -297,6 +297,7 @@ def test_correlated_p_raw_factored_matches_direct(model):
     assert_nav_close(propagate(sc, model, p_raw=p_raw), propagate_direct(sc, model, p_raw=p_raw), 1e-9)
 
 
+@pytest.mark.slow
 def test_magnus_run_within_a_millionth_of_exact():
     """The Magnus method with 2 substeps per 60-s step: RMS histories within 1e-6 of the closed form
     (benchmarks/exact.py measures the same over 12 h)."""

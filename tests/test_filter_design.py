@@ -141,6 +141,7 @@ MC_MODELS = ["micron45", pytest.param("exact", marks=pytest.mark.slow)]
 
 
 @pytest.mark.parametrize("model", MC_MODELS)
+@pytest.mark.slow
 def test_monte_carlo_of_the_suboptimal_filter_is_inside_the_band_of_the_true_sigma(model):
     scenario = aided_lab(model, {"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING},
                          output_step="10 min")
@@ -153,6 +154,7 @@ def test_monte_carlo_of_the_suboptimal_filter_is_inside_the_band_of_the_true_sig
 
 
 @pytest.mark.parametrize("model", MC_MODELS)
+@pytest.mark.slow
 def test_monte_carlo_of_the_optimal_filter_is_inside_the_band_of_its_sigma(model):
     result = filter_design(aided_lab(model, {"states": ALL_STATES[model]}, output_step="10 min"))
     _inside_the_true_band(result)
@@ -196,6 +198,7 @@ def test_on_a_moving_vehicle_the_filter_design_holds(optimal):
 
 
 @pytest.mark.parametrize("model", MC_MODELS)
+@pytest.mark.slow
 def test_through_an_attitude_change_the_truth_follows_the_event_and_the_band_holds(model):
     """The shipped heading change at 4 hr, fixes after it: before the first fix the true error is the
     unaided run's (events and all); the Monte Carlo of the filter stays in the band of the true σ."""
@@ -293,6 +296,7 @@ def test_the_command_refuses_in_one_line_and_writes_nothing(tmp_path, edit, word
 
 # --- the command --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_the_command_writes_true_and_believed_sigma_and_the_budget(tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["filter", str(SHIPPED), "-o", str(out), "--plot"])

@@ -81,8 +81,9 @@ def test_every_shipped_scenario_is_golden_or_listed_as_moving():
     assert sorted(golden | set(MOVING)) == SHIPPED
 
 
-#: Moving scenarios whose held span takes more than ~2 s to recompute (their motions are long).
-LONG = ("scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h")
+#: Moving scenarios held in the full suite only (each takes 0.5-3 s to recompute; the fast lane keeps
+#: trajectory_4a, the 200 deg/s rolls, and every stationary scenario).
+LONG = ("scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h", "van_triangle_aided", "trajectory_4", "turn_5min")
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in LONG else n for n in SCENARIOS])

@@ -294,6 +294,7 @@ def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, m
     assert "0 deg" in (out / "sweep.csv").read_text()
 
 
+@pytest.mark.slow
 def test_sweep_plot_writes_the_overlay_of_the_chosen_states(tmp_path):
     scenario = short_lab(tmp_path / "lab.yaml")
     out = tmp_path / "sweep"

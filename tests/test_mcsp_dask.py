@@ -65,6 +65,7 @@ def one_line_refusal(res, option, out):
 # Bit-identity
 # --------------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_an_ensemble_on_the_cluster_is_bit_identical_to_one_process_whatever_the_chunk(cluster):
     sc, times = short_turn(**NOISY)
     serial = simulate_ensemble(sc, 11, 5, times, rates=FAST, keep=True)
@@ -80,6 +81,7 @@ def test_an_ensemble_on_the_cluster_is_bit_identical_to_one_process_whatever_the
     assert not np.array_equal(other.rms, serial.rms)  # the seed reaches the workers
 
 
+@pytest.mark.slow
 def test_the_command_writes_the_same_bytes_on_a_cluster(cluster, tmp_path):
     path = short_lab(tmp_path)
     here, there = tmp_path / "here", tmp_path / "there"
@@ -165,6 +167,7 @@ def test_an_unreachable_scheduler_is_one_line_after_the_timeout(tmp_path):
     assert f"no scheduler answered at {address} within 0.5 s" in line and TIMEOUT_ENV in line
 
 
+@pytest.mark.slow
 def test_a_scheduler_without_workers_is_one_line(tmp_path):
     with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", dashboard_address=None,
                                   scheduler_kwargs=LOCAL) as empty:

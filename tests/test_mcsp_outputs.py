@@ -135,6 +135,7 @@ def test_the_trajectory_file_holds_the_vibrated_motion(tmp_path):
     assert v["max_angle_rad"] == pytest.approx(1.0 / (2 * math.pi * 2.0) ** 2, rel=1e-12)  # k/ω_p², Eq. 2.3-2
 
 
+@pytest.mark.slow
 def test_plot_writes_the_error_figure_of_a_trial_and_the_rms_figure_of_an_ensemble(tmp_path):
     path = short_lab(tmp_path)
     one, many = tmp_path / "one", tmp_path / "many"

@@ -85,6 +85,7 @@ def test_absolute_agreement(request, run):
     assert a.residual[i, 2] < 2.5e-3 * a.peak[i, 2]
 
 
+@pytest.mark.slow
 def test_closed_forms_without_earth_rate(no_earth_rate):
     """docs/model.md §6 at Ω = 0 from the nonlinear navigator alone: the signs of −ψ×f and δg."""
     sc, a = no_earth_rate
@@ -119,6 +120,7 @@ def test_closed_forms_without_earth_rate(no_earth_rate):
     assert nl[-1, 8] == pytest.approx(-k2 * dh / (k2 - 2 * WS**2), rel=3.0 * s[i])
 
 
+@pytest.mark.slow
 def test_foucault_turn_is_clockwise(earth_rate):
     """An initial north position error swings in a plane that turns north→east at Ω sin φ."""
     _, a = earth_rate

@@ -146,6 +146,7 @@ def test_initial_tilt():
 
 # --- noise, mixed scenario, events -------------------------------------------------
 
+@pytest.mark.slow
 def test_markov_drift_and_accelerometer_noise():
     """Random drift (1 h) and accelerometer noise (10 min): discrete noise factor and steady-state start."""
     sc = make_scenario({"random_drift": 0.002 * DEG_PER_HR, "accelerometer.random": 10 * UG}, duration=6 * 3600.0)
@@ -160,6 +161,7 @@ def lab_mc():
     return monte_carlo(lab_scenario(), 8000, seed=5)
 
 
+@pytest.mark.slow
 def test_lab_scenario(lab_mc):
     """Every source of the lab case at once, 12 h, all 45 states."""
     assert_matches_covariance(lab_mc)
@@ -176,6 +178,7 @@ def _heading_change():
     return lab_scenario(duration=8 * 3600.0, events=[(4 * 3600.0, euler_to_dcm(0.0, 0.0, np.radians(90.0)))])
 
 
+@pytest.mark.slow
 def test_attitude_change_remaps_with_the_raw_constants():
     """micron45 heading change at 4 h: x ← T_x x + T_r r with r carried beside x."""
     mc = monte_carlo(_heading_change(), 3000, seed=6)
@@ -213,6 +216,7 @@ class _TimeVarying(Micron45):
         return transition_matrix(self.dynamics(C_ML, t + 0.5 * dt), dt)
 
 
+@pytest.mark.slow
 def test_time_varying_model_path(monkeypatch):
     """Per-step transitions and Van Loan noise on the noise subspace, as propagation steps them."""
     monkeypatch.setattr(runner, "build_model", lambda scenario, name=None: _TimeVarying(scenario))

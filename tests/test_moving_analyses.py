@@ -56,6 +56,7 @@ def turn_budget(turn):
     return error_budget(turn, check=True)
 
 
+@pytest.mark.slow
 def test_every_shipped_moving_scenario_is_listed():
     moving = {p.stem for p in SCENARIOS.glob("*.yaml") if micron_cov.load_scenario(p).moving}
     assert moving - set(DIRECT_SIMULATION) == set(MOVING)

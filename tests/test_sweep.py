@@ -181,6 +181,7 @@ def _invoke(*args):
     return CliRunner().invoke(main, ["sweep", *map(str, args)])
 
 
+@pytest.mark.slow
 def test_sweep_command_table_csv_and_plot(lab_file, tmp_path):
     out = tmp_path / "s"
     res = _invoke(lab_file, "--set", "site.latitude=0 deg:60 deg:3", "--set",

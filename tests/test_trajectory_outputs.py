@@ -106,6 +106,7 @@ def run_cli(monkeypatch, tmp_path, scenario, *args):
     return out, result, res.output
 
 
+@pytest.mark.slow
 def test_propagate_of_a_moving_scenario_writes_trajectory_csv_and_png(monkeypatch, tmp_path):
     motion = flight()
     scenario = moving_scenario(motion)
@@ -230,6 +231,7 @@ def legend_labels(fig):
     return [label for ax in fig.axes for label in ax.get_legend_handles_labels()[1]]
 
 
+@pytest.mark.slow
 def test_trajectory_figure_marks_the_boundaries(tmp_path):
     motion = flight()
     fig = trajectory_figure(motion, title="flight")
@@ -250,6 +252,7 @@ def test_trajectory_figure_marks_the_boundaries(tmp_path):
     assert path.stat().st_size > 20_000
 
 
+@pytest.mark.slow
 def test_rms_figure_marks_the_segment_boundaries_once(tmp_path):
     motion = flight()
     result = stationary_result(moving_scenario(motion))

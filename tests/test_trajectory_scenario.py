@@ -430,6 +430,7 @@ def test_shipped_moving_scenario_loads_and_checks(name):
         assert fragment in result.output
 
 
+@pytest.mark.slow
 def test_shipped_moving_scenarios_are_all_listed():
     shipped = {p.stem for p in (ROOT / "scenarios").glob("*.yaml")}
     moving = {name for name in shipped if load_scenario(ROOT / "scenarios" / f"{name}.yaml").moving}
