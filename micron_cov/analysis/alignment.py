@@ -47,6 +47,7 @@ from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
 from ..models.measurements import measurement_noise, observation_matrix
+from .propagate import StateHistories
 from ..states import N_NAV
 from .budget import AidedBudgetConsumer, Budget, BudgetConsumer, measurement_sources
 
@@ -59,7 +60,7 @@ LIMIT_STATES = ("psi_N", "psi_E", "psi_D")
 
 
 @dataclass
-class AlignmentResult:
+class AlignmentResult(StateHistories):
     """σ histories and the final covariance of a stationary alignment.
 
     Parameters
@@ -90,31 +91,6 @@ class AlignmentResult:
     joint: np.ndarray
     limits: dict = field(default_factory=dict)
     diagnostics: dict = field(default_factory=dict)
-
-    @property
-    def rms(self):
-        """σ histories [SI], shape (N, n)."""
-        return np.sqrt(np.maximum(self.variance, 0.0))
-
-    @property
-    def names(self):
-        """State names, in column order."""
-        return tuple(s.name for s in self.states)
-
-    def rms_of(self, name):
-        """σ history of one state [SI].
-
-        Parameters
-        ----------
-        name : str
-            State name (``psi_D`` …).
-
-        Returns
-        -------
-        ndarray, shape (N,)
-            Its σ at each output time.
-        """
-        return self.rms[:, self.names.index(name)]
 
     def rms_display(self):
         """σ histories in each state's display unit, shape (N, n)."""

@@ -125,47 +125,11 @@ class FrameGains:
         return self._x[i]
 
 
-@dataclass
-class Result:
-    """RMS histories of one covariance run.
+class StateHistories:
+    """σ-history accessors of a result with ``states`` and ``variance`` (shape (N, n) [SI²]).
 
-    Parameters
-    ----------
-    scenario : Scenario
-        What was run.
-    model : str
-        Model name.
-    states : tuple of StateInfo
-        Names and display units, navigation units as the scenario asks.
-    times : ndarray, shape (N,) [s]
-        Output times.
-    variance : ndarray, shape (N, n) [SI²]
-        Diagonal of P at each output time.
-    covariance : ndarray, shape (n, n) [SI²]
-        P at the final time.
-    snapshots : dict of float to ndarray
-        Full P at requested times [s].
-    diagnostics : dict
-        PSD and symmetry checks, step counts.
-    only : frozenset of str or None
-        Sources kept by ``only`` (None: all).
-    wall_time : float [s]
-        Time the propagation took.
-    updates : tuple of UpdateRecord
-        The measurement updates applied, in time order (empty for an unaided run).
+    Shared by :class:`Result` and :class:`~micron_cov.analysis.alignment.AlignmentResult`.
     """
-
-    scenario: object
-    model: str
-    states: tuple
-    times: np.ndarray
-    variance: np.ndarray
-    covariance: np.ndarray
-    snapshots: dict = field(default_factory=dict)
-    diagnostics: dict = field(default_factory=dict)
-    only: frozenset | None = None
-    wall_time: float = 0.0
-    updates: tuple = ()
 
     @property
     def rms(self):
@@ -206,6 +170,49 @@ class Result:
             Its RMS at each output time.
         """
         return self.rms[:, self.index(name)]
+
+
+@dataclass
+class Result(StateHistories):
+    """RMS histories of one covariance run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What was run.
+    model : str
+        Model name.
+    states : tuple of StateInfo
+        Names and display units, navigation units as the scenario asks.
+    times : ndarray, shape (N,) [s]
+        Output times.
+    variance : ndarray, shape (N, n) [SI²]
+        Diagonal of P at each output time.
+    covariance : ndarray, shape (n, n) [SI²]
+        P at the final time.
+    snapshots : dict of float to ndarray
+        Full P at requested times [s].
+    diagnostics : dict
+        PSD and symmetry checks, step counts.
+    only : frozenset of str or None
+        Sources kept by ``only`` (None: all).
+    wall_time : float [s]
+        Time the propagation took.
+    updates : tuple of UpdateRecord
+        The measurement updates applied, in time order (empty for an unaided run).
+    """
+
+    scenario: object
+    model: str
+    states: tuple
+    times: np.ndarray
+    variance: np.ndarray
+    covariance: np.ndarray
+    snapshots: dict = field(default_factory=dict)
+    diagnostics: dict = field(default_factory=dict)
+    only: frozenset | None = None
+    wall_time: float = 0.0
+    updates: tuple = ()
 
     def terminal_rms_si(self):
         """Final RMS of every state, ``{name: value}`` in SI."""
