@@ -779,6 +779,30 @@ def write_montecarlo_summary(path, result):
 __all__ += ["errors_table", "write_errors_csv", "simulation_summary", "write_simulation_summary"]
 
 
+def display_columns(times, values, states):
+    """Header and rows of a time table in the columns of ``rms.csv``: ``t [s]``, then ``STATE [UNIT]``.
+
+    Parameters
+    ----------
+    times : ndarray, shape (N,) [s]
+        Output times.
+    values : ndarray, shape (N, n) [SI]
+        One column per state.
+    states : sequence of StateInfo
+        The states with their display units.
+
+    Returns
+    -------
+    header : list of str
+        ``t [s]`` then ``STATE [UNIT]``.
+    data : ndarray, shape (N, 1 + n)
+        Time [s] and the values in display units.
+    """
+    header = ["t [s]"] + [f"{s.name} [{s.unit}]" for s in states]
+    factors = np.array([display_factor(s.unit) for s in states])
+    return header, np.column_stack([times, np.asarray(values) / factors])
+
+
 def errors_table(trial, states):
     """Header and rows of ``errors.csv``: signed navigation errors, the columns of ``rms.csv``.
 
@@ -796,9 +820,7 @@ def errors_table(trial, states):
     data : ndarray, shape (N, 10)
         Time [s] and the signed errors in display units.
     """
-    header = ["t [s]"] + [f"{s.name} [{s.unit}]" for s in states]
-    factors = np.array([display_factor(s.unit) for s in states])
-    return header, np.column_stack([trial.times, trial.errors / factors])
+    return display_columns(trial.times, trial.errors, states)
 
 
 def write_errors_csv(path, trial, states):
@@ -899,9 +921,7 @@ def ensemble_rms_table(ensemble, states):
     data : ndarray, shape (N, 10)
         Time [s] and the RMS over trials in display units.
     """
-    header = ["t [s]"] + [f"{s.name} [{s.unit}]" for s in states]
-    factors = np.array([display_factor(s.unit) for s in states])
-    return header, np.column_stack([ensemble.times, ensemble.rms / factors])
+    return display_columns(ensemble.times, ensemble.rms, states)
 
 
 def write_ensemble_rms_csv(path, ensemble, states):
