@@ -776,7 +776,7 @@ def write_montecarlo_summary(path, result):
 
 
 # --- the direct simulation (micron-cov simulate) -----------------------------------------------
-__all__ += ["errors_table", "write_errors_csv", "simulation_summary", "write_simulation_summary"]
+__all__ += ["display_columns", "errors_table", "write_errors_csv", "simulation_summary", "write_simulation_summary"]
 
 
 def display_columns(times, values, states):
