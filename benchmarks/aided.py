@@ -16,9 +16,9 @@ machine slows both alike. Prints, for each of ``--runs`` runs, one line with
 
 then whether the goal is met in every run, the same ratio against the unaided run at a
 10 s step (the aided run's grid, 4320 steps: the whole calls on one grid), the PSD and
-symmetry diagnostics of the aided run, and what one step and update in the frame of
-``analysis.propagate.ConstantFrame`` costs beside one 45 × 45 product and the dense
-``engine.updates.step_and_update``.
+symmetry diagnostics of the aided run, and what one step and fix in the two-stage frame
+(``engine.two_stage.TwoStageFrame``, a batch of 32 with its conditioning) costs beside the
+dense ``engine.updates.step_and_update`` and one 45 × 45 product.
 """
 
 from __future__ import annotations
@@ -94,12 +94,12 @@ def report(label, t_u, t_a, r_u, r_a):
     return per_a / per_u
 
 
-def kernel(scenario, result, number=2000):
-    """Time one step and update in the constant states' frame, the dense one, and one n × n product."""
+def kernel(scenario, result, number=64):
+    """Time a step and fix in the two-stage frame (32 at a time, conditioning included), the dense one, one n × n product."""
     import timeit
 
-    from micron_cov.analysis.propagate import ConstantFrame
     from micron_cov.engine.runner import Run
+    from micron_cov.engine.two_stage import TwoStageFrame
     from micron_cov.engine.updates import step_and_update
     from micron_cov.models.measurements import measurement_noise, observation_matrix
 
@@ -107,20 +107,17 @@ def kernel(scenario, result, number=2000):
     mats = run.transitions(run.plan[0]).step(10.0)
     spec = scenario.measurements[0]
     H, R, P = observation_matrix(spec, result.names), measurement_noise(spec), result.covariance
-    frame = ConstantFrame(P, None, mats, run.idx, [])
+    frame = TwoStageFrame(P, None, mats.phi, mats.q_s, run.idx, lambda records: None)
+    steps = [(10.0 * (k + 1), (0,), False) for k in range(TwoStageFrame.BATCH)]
+    fixed = (lambda i, t: (H, R, spec.type, tuple(spec.axes)))
 
-    def framed():
-        frame.step()
-        frame.update(H, R, (0.0, 0, spec.type, tuple(spec.axes)))
-        if len(frame.pending) >= frame.CHUNK - 1:
-            frame.flush()
+    def best(f, n):
+        return min(timeit.repeat(f, number=n, repeat=3)) / n
 
-    def best(f):
-        return min(timeit.repeat(f, number=number, repeat=3)) / number
-
-    joined = best(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx))
-    product = best(lambda: mats.phi @ P)
-    print(f"one step and update: in the frame {best(framed) * 1e6:.1f} us, dense (step_and_update) "
+    framed = best(lambda: frame.run(steps, fixed), number) / len(steps)
+    joined = best(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx), 2000)
+    product = best(lambda: mats.phi @ P, 2000)
+    print(f"one step and fix: in the two-stage frame {framed * 1e6:.1f} us, dense (step_and_update) "
           f"{joined * 1e6:.1f} us; one {P.shape[0]} x {P.shape[0]} product: {product * 1e6:.1f} us")
 
 

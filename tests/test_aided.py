@@ -19,11 +19,12 @@ from click.testing import CliRunner
 
 from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis import propagate as propagate_module
-from micron_cov.analysis.propagate import ConstantFrame, propagate
+from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.engine.checks import ROUND_OFF_VARIANCE
 from micron_cov.engine.runner import Run
-from micron_cov.engine.updates import joseph_update, sparse_joseph_update, step_and_update
+from micron_cov.engine.two_stage import TwoStageFrame
+from micron_cov.engine.updates import joseph_update, step_and_update
 from micron_cov.io.scenario import scenario_from_dict
 from micron_cov.models.measurements import measurement_noise, observation_matrix
 
@@ -74,39 +75,73 @@ def test_step_and_update_is_the_joseph_update_of_the_propagated_covariance():
     np.testing.assert_allclose(joined.K, apart.K, rtol=1e-10)
 
 
-@pytest.mark.parametrize("cols, h", [
-    (slice(6, 9), None),  # a position fix: H selects dr_N, dr_E, dr_D
-    (np.array([2, 7]), np.array([[-1.0, 3e-7]])),  # a heading row: −ψ_D and tan φ / R on dr_E
-    (np.array([8, 36]), np.array([[-1.0, -1.0]])),  # an altitude row: −dr_D − alt_bias
-], ids=["position", "heading", "altitude"])
-def test_sparse_joseph_update_is_the_joseph_update_and_filterpys(cols, h):
+def _block_system(rng, n=12, idx=(0, 3, 4, 7, 9)):
+    """A random Φ of the block form (nothing outside idx driven from idx), Q on idx, and a P."""
+    idx = np.array(idx)
+    rest = np.setdiff1d(np.arange(n), idx)
+    phi = np.eye(n) + 0.03 * rng.standard_normal((n, n))
+    phi[np.ix_(rest, idx)] = 0.0
+    b = rng.standard_normal((idx.size, idx.size))
+    a = rng.standard_normal((n, n))
+    return phi, 0.1 * b @ b.T, a @ a.T, idx, rest
+
+
+@pytest.mark.parametrize("entry", ["uncorrelated", "correlated"])
+@pytest.mark.parametrize("kind", ["selection", "dense on s", "on a constant"])
+def test_the_two_stage_frame_is_the_joseph_filter_and_filterpys(kind, entry):
+    # the separate-bias form P = [[P̄ + V C Vᵀ, V C], [C Vᵀ, C]] against the dense Joseph steps and filterpy
     from filterpy.kalman import KalmanFilter
 
-    rng = np.random.default_rng(11)
-    n = 45
-    a = rng.standard_normal((n, n))
-    P = a @ a.T
-    m = 3 if h is None else h.shape[0]
-    H = np.zeros((m, n))
-    H[:, cols] = np.eye(m) if h is None else h
-    R = np.diag(rng.uniform(0.1, 1.0, m))
-    fast = sparse_joseph_update(P, cols, h, R)
-    dense = joseph_update(P, H, R)
-    kf = KalmanFilter(dim_x=n, dim_z=m)
-    kf.x, kf.P, kf.H, kf.R = np.zeros((n, 1)), P.copy(), H, R
-    kf.update(np.zeros((m, 1)))
-    for reference in (dense.P, kf.P):
-        assert np.max(np.abs(np.diag(fast.P) - np.diag(reference)) / np.diag(reference)) < 1e-12
-    scale = np.sqrt(np.outer(np.diag(dense.P), np.diag(dense.P)))
-    assert np.max(np.abs(fast.P - dense.P) / scale) < 1e-12
-    assert np.array_equal(fast.P, fast.P.T)  # P + (E + Eᵀ): symmetric exactly
-    np.testing.assert_allclose(fast.K, dense.K, rtol=1e-10, atol=1e-14 * np.abs(dense.K).max())
+    rng = np.random.default_rng(3)
+    phi, q_s, P, idx, rest = _block_system(rng)
+    n = P.shape[0]
+    if entry == "uncorrelated":  # θ = the constants alone; otherwise θ takes y_s at entry too
+        P[np.ix_(idx, rest)] = P[np.ix_(rest, idx)] = 0.0
+    H = np.zeros((2, n))
+    if kind == "selection":
+        H[:, idx[1:3]] = np.eye(2)
+    else:
+        H[:, idx] = rng.standard_normal((2, idx.size))
+        if kind == "on a constant":
+            H[:, rest[2]] = [1.0, -0.5]
+    R = np.diag([0.3, 0.7])
+    q = np.zeros((n, n))
+    q[np.ix_(idx, idx)] = q_s
+    records = []
+    frame = TwoStageFrame(P, None, phi, q_s, idx, records.extend)
+    assert frame.off == (0 if entry == "uncorrelated" else idx.size)
+    steps = [(float(k + 1), (0,) if k % 3 else (), k % 2 == 1) for k in range(40)]
+    rows = frame.run(steps, lambda i, t: (H, R, "test", ("a", "b")))
+    dense, kf, dense_rows, gains, sigmas = P.copy(), KalmanFilter(dim_x=n, dim_z=2), [], [], []
+    kf.x, kf.P, kf.F, kf.Q, kf.H, kf.R = np.zeros((n, 1)), P.copy(), phi, q, H, R
+    for _, due, recorded in steps:
+        dense = phi @ dense @ phi.T + q
+        kf.predict()
+        if due:
+            up = joseph_update(dense, H, R)
+            dense = up.P
+            gains.append(up.K)
+            sigmas.append(np.sqrt(np.diag(up.S)))
+            kf.update(np.zeros((2, 1)))
+        if recorded:
+            dense_rows.append(np.diag(dense))
+    p, raw, _ = frame.covariance()
+    scale = np.sqrt(np.outer(np.diag(dense), np.diag(dense)))
+    for reference in (dense, kf.P):
+        assert np.max(np.abs(p - reference) / scale) < 1e-12
+    assert np.array_equal(p, p.T) and np.max(np.abs(raw - raw.T) / scale) < 1e-14
+    assert _worst(rows, np.array(dense_rows)) < 1e-12
+    assert [r[0] for r in records] == [t for t, due, _ in steps if due]
+    assert max(np.max(np.abs(r[4] / sg - 1)) for r, sg in zip(records, sigmas)) < 1e-12
+    for r, k in zip(records, gains):
+        source, i = r[5]
+        np.testing.assert_allclose(source.gain(i), k, rtol=1e-9, atol=1e-11 * np.abs(k).max())
 
 
 def _dense(scenario, monkeypatch, **options):
     """The same run with the frame refused: every step and update on the dense P."""
     with monkeypatch.context() as m:
-        m.setattr(ConstantFrame, "holds", staticmethod(lambda mats, idx: False))
+        m.setattr(propagate_module, "holds_block_form", lambda phi, idx: False)
         return propagate(scenario, **options)
 
 
@@ -127,10 +162,10 @@ def test_updates_after_every_step_in_the_constant_frame_equal_the_dense_run(monk
                      {"type": "heading", "sigma": "20 arcsec", "every": "20 s"},
                      {"type": "altitude", "sigma": "10 m", "every": "30 s"}], duration="1 hr")
     with monkeypatch.context() as m:
-        frame_step = ConstantFrame.step
-        m.setattr(ConstantFrame, "step", lambda self: (calls.append(1), frame_step(self))[1])
+        frame_run = TwoStageFrame.run
+        m.setattr(TwoStageFrame, "run", lambda self, steps, fixed: (calls.append(len(steps)), frame_run(self, steps, fixed))[1])
         fast = propagate(scenario, snapshots=[1800.0])
-    assert len(calls) == 360  # every step, since each ends at an update
+    assert sum(calls) == 360  # every step, since each ends at an update
     dense = _dense(scenario, monkeypatch, snapshots=[1800.0])
     _same_run(fast, dense)
     assert fast.diagnostics["psd"] and fast.diagnostics["symmetry_error"] < 1e-14
@@ -310,7 +345,7 @@ def test_frequent_updates_keep_p_symmetric_psd_over_12_hours():
     d = result.diagnostics
     assert d["method"] == "aided" and d["n_updates"] == 720 + 720 + 360
     assert d["psd"] and d["min_scaled_eigenvalue"] > -1e-12 and d["symmetry_error"] < 1e-14
-    assert d["psd_checks"] >= 720 // 32  # every 32nd of the 720 update times, and every other stop
+    assert d["psd_checks"] >= 720 // propagate_module.FRAME_CHECK_EVERY  # every so many of the 720 update times
     p = result.covariance
     assert np.array_equal(p, p.T)
 

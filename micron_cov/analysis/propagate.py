@@ -14,10 +14,10 @@ An aided run (a scenario with ``measurements``, docs/aided.md) cannot keep the
 factored form as it is — the gain reaches every state, so the part of the error
 independent of the raw constants leaves the noise subspace — so :class:`AidedConsumer`
 carries P instead, through the same plan. For a time-invariant model the walk hands it
-fine stretches and it applies the updates at the step ends they fall on: a run of steps
-between two updates by doubling, and a single step before an update in the frame that
-turns with the constant states (:class:`ConstantFrame`: ``X_k P X_kᵀ`` on the noise rows,
-the Joseph form in rank-m terms, :func:`micron_cov.engine.updates.sparse_joseph_update`).
+fine stretches and it applies the updates at the step ends they fall on: a long run of steps
+between two updates by doubling, and steps with updates close behind each other as a bias-free
+filter and its constants (:class:`micron_cov.engine.two_stage.TwoStageFrame`: s × s and s × q
+blocks a step, the constants conditioned a batch of updates at a time).
 For a time-varying model the update times are stops of the walk
 (:func:`micron_cov.engine.plan.update_times`) and P is pushed step by step. Each update
 is applied in Joseph form after the propagation to its time, so that the row recorded at
@@ -28,22 +28,23 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from ..engine.checks import CovarianceChecks, check_rows
-from ..engine.factored import doubling_m, doubling_psi, group_variances
-from ..engine.updates import SelectionUpdate, joseph_update, sparse_joseph_update, step_and_update
+from ..engine.factored import doubling_m, group_variances
+from ..engine.two_stage import TwoStageFrame, holds_block_form
+from ..engine.updates import joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
 from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
 
-__all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord", "ConstantFrame"]
+__all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord"]
 
 
-@dataclass(frozen=True)
-class UpdateRecord:
-    """One measurement update of an aided run.
+class UpdateRecord(NamedTuple):
+    """One measurement update of an aided run (immutable; a named tuple: an aided run makes thousands).
 
     Parameters
     ----------
@@ -58,9 +59,9 @@ class UpdateRecord:
     innovation_sigma : ndarray, shape (m,) [SI]
         √diag(S), S = H P⁻ Hᵀ + R: the 1σ of each axis's innovation.
     gain_source : ndarray, shape (n, m), or tuple (FrameGains, int)
-        The gain K applied, or where to form it (an update in the constant states' frame:
-        its gains are turned back to x when one of them is first asked for). Read
-        :attr:`gain`.
+        The gain K applied, or where to form it (an update in the two-stage frame: its batch's
+        gains are formed when one of them is first asked for,
+        :class:`micron_cov.engine.two_stage.FrameGains`). Read :attr:`gain`.
     H : ndarray, shape (m, n)
         The observation matrix applied.
     """
@@ -78,51 +79,6 @@ class UpdateRecord:
         """The gain K applied, shape (n, m), in the model's state order."""
         source = self.gain_source
         return source if isinstance(source, np.ndarray) else source[0].gain(source[1])
-
-
-class FrameGains:
-    """The gains of a run of updates in the constant states' frame, turned back to x when first asked for.
-
-    ``K_x = [K_s; Φ_cc^k K_c]`` (docs/aided.md), a batched product for the whole run.
-
-    Parameters
-    ----------
-    gains : list of ndarray, shape (n, m) each
-        The gains in y (noise subspace first), all with the same m.
-    steps : list of int
-        The step k into the frame of each (non-decreasing).
-    phi_cc : ndarray, shape (n − s, n − s)
-        The constant block of one step's Φ.
-    ns : int
-        Size s of the noise subspace.
-    inv : ndarray of int, shape (n,)
-        The permutation from y's order back to the model's.
-    """
-
-    def __init__(self, gains, steps, phi_cc, ns, inv):
-        self._y, self._steps, self._phi, self._ns, self._inv, self._x = gains, steps, phi_cc, ns, inv, None
-
-    def gain(self, i):
-        """The gain of the i-th update in x, shape (n, m).
-
-        Parameters
-        ----------
-        i : int
-            Position of the update in the run.
-
-        Returns
-        -------
-        ndarray, shape (n, m)
-            Its gain in the model's state order.
-        """
-        if self._x is None:
-            ks, ns, first = np.array(self._y), self._ns, self._steps[0]
-            powers = np.empty((self._steps[-1] - first + 1,) + self._phi.shape)
-            powers[0] = np.linalg.matrix_power(self._phi, first)
-            powers[1:] = doubling_psi(self._phi, powers[0], len(powers) - 1).transpose(1, 0, 2)
-            ks[:, ns:] = np.matmul(powers[np.asarray(self._steps) - first], ks[:, ns:])
-            self._x, self._y = ks[:, self._inv], None
-        return self._x[i]
 
 
 class StateHistories:
@@ -365,232 +321,13 @@ def _peak_asymmetry(p, peak):
 #: Updates between two eigenvalue (PSD) checks of an aided run. Every stop that is not an update,
 #: and the end, is checked too; every recorded row is checked finite and non-negative.
 CHECK_EVERY = 32
-
-
-class ConstantFrame:
-    """An aided run's P between frequent updates, in the frame that turns with the constant states.
-
-    The states outside the noise subspace (the instrument constants and their products,
-    ``c``) are driven by nothing inside it: with the noise subspace ``s`` first,
-    ``Φ = [[Φ_ss, Φ_sc], [0, Φ_cc]]``. In the co-ordinates ``y_s = x_s``,
-    ``y_c = Φ_cc⁻ᵏ x_c`` (k steps into the frame) the constant block stands still and step k is
-    ``y ← [[Φ_ss, Φ_sc Φ_cc^k], [0, I]] y``: ``P_y ← X_k P_y X_kᵀ`` costs ``X_k P_y``
-    (s × n by n × n) and one s × s block, where the dense ``Φ P Φᵀ`` costs two n × n products.
-    The moving block of X_k, ``W_k = Φ_sc Φ_cc^k``, is formed :attr:`CHUNK` steps at a time by
-    doubling from the last (:func:`~micron_cov.engine.factored.doubling_psi`, s × (n − s) a
-    step); ``Φ_cc^k`` itself only where P in x or a gain is asked for. H touches a few columns
-    (docs/aided.md): an H that selects up to three states of s (a position fix) is applied by
-    :class:`~micron_cov.engine.updates.SelectionUpdate` in place (the rank-m Joseph terms in one
-    BLAS ``dsyr2k`` on the upper triangle, the lower one mirrored from it), any other by
-    :func:`~micron_cov.engine.updates.sparse_joseph_update` with ``H_y = [H_s, H_c Φ_cc^k]``; the
-    gains go back to x (``K_x = [K_s; Φ_cc^k K_c]``, :class:`FrameGains`) when first asked for.
-    P in x is assembled only where it is needed: recorded rows (its diagonal), checks,
-    snapshots and the end of the frame. The s × s block is symmetrised at each step and the
-    update adds a symmetric term, so P_y stays symmetric exactly.
-
-    Parameters
-    ----------
-    p : ndarray, shape (n, n) [SI²]
-        P at the start of the frame, symmetric.
-    c : ndarray, shape (n, 29) or None
-        Cross-covariance ``E[x rᵀ]`` with the raw constants (kept for an attitude event).
-    mats : StepMatrices
-        The step's Φ and Q_k (noise-subspace block).
-    idx : ndarray of int, shape (s,)
-        The noise subspace.
-    sink : list
-        Where the frame appends an :class:`UpdateRecord` per update, in order (a chunk at a
-        time; all of them by :meth:`covariance` … :meth:`flush`).
-    """
-
-    #: Steps whose X_k are formed together.
-    CHUNK = 256
-
-    def __init__(self, p, c, mats, idx, sink):
-        n, ns = p.shape[0], idx.size
-        self.perm = np.concatenate([idx, np.setdiff1d(np.arange(n), idx)])
-        self.inv = np.argsort(self.perm)
-        phi = mats.phi[np.ix_(self.perm, self.perm)]
-        self.ns, self.phi_ss, self.phi_sc, self.phi_cc = ns, phi[:ns, :ns], phi[:ns, ns:], phi[ns:, ns:]
-        self.q_half = 0.5 * mats.q_s
-        self.p = p[np.ix_(self.perm, self.perm)]
-        self.c = None if c is None else c[self.perm]
-        self.k, self.j, self.xs, self.xh = 0, 0, None, None  # steps into the frame; step in the chunk
-        self._w = self.phi_sc.copy()  # Φ_sc Φ_cc^k for the next step
-        self._tk, self._powers = (0, np.eye(n - ns)), {}  # (k, Φ_cc^k) last formed; Φ_cc^d by d
-        self.sink, self.pending, self._h, self._fast = sink, [], {}, {}
-        self._block, self._xp = np.empty((ns, ns)), np.zeros((ns, n))
-        # after a step or an update P_y's lower triangle is stale until mirrored from the upper one
-        self._stale, self._fresh, self._lower = False, False, np.tri(n, n, -1, dtype=bool)
-
-    @staticmethod
-    def holds(mats, idx):
-        """Whether a step's Φ has the block form (nothing outside ``idx`` driven from inside).
-
-        Parameters
-        ----------
-        mats : StepMatrices
-            The step's matrices (``phi`` None for a time-varying model: never).
-        idx : ndarray of int
-            The noise subspace.
-
-        Returns
-        -------
-        bool
-            True when the frame can carry the steps.
-        """
-        if mats.phi is None or idx.size == mats.phi.shape[0]:
-            return False
-        rest = np.setdiff1d(np.arange(mats.phi.shape[0]), idx)
-        return not np.any(mats.phi[np.ix_(rest, idx)])
-
-    def _chunk(self):
-        """The X_k of the next CHUNK steps (and ½ X_k)."""
-        self.flush()
-        ws = doubling_psi(self.phi_cc.T, self._w.T, self.CHUNK)  # (Φ_sc Φ_cc^(k+j))ᵀ, j = 1 … CHUNK
-        xs = np.empty((self.CHUNK, self.ns, self.p.shape[0]))
-        xs[:, :, :self.ns] = self.phi_ss
-        xs[0, :, self.ns:] = self._w
-        xs[1:, :, self.ns:] = ws[:, :-1].transpose(1, 2, 0)
-        self._w = ws[:, -1].T.copy()
-        self.xs, self.j = xs, 0
-        self.xh = 0.5 * xs  # ½ X_k (½ is exact)
-
-    def step(self):
-        """One step ``P_y ← X_k P_y X_kᵀ + Q_k`` (and ``C_y ← X̃_k C_y``)."""
-        if self.xs is None or self.j == self.CHUNK:
-            self._chunk()
-        ns, j, p = self.ns, self.j, self.p
-        x = self.xs[j]
-        if self.c is not None:
-            self.c[:ns] = x @ self.c
-        if self._stale:
-            self.mirror()
-        xp = np.matmul(x, p, out=self._xp)  # X_k P_y
-        block = np.matmul(xp, self.xh[j].T, out=self._block)  # ½ X_k P_y X_kᵀ
-        block += self.q_half
-        np.add(block, block.T, out=p[:ns, :ns])  # symmetric: ½(X P Xᵀ + (X P Xᵀ)ᵀ) + Q_k
-        p[:ns, ns:] = xp[:, ns:]  # the constant block stands still; rows of s valid in full, P[c, s] stale
-        self._stale, self._fresh = True, True
-        self.j, self.k = j + 1, self.k + 1
-
-    @property
-    def t(self):
-        """Φ_cc^k at the frame's current step k, shape (n − s, n − s) (formed from the last one)."""
-        k0, t0 = self._tk
-        if k0 != self.k:
-            d = self.k - k0
-            power = self._powers.get(d)
-            if power is None:
-                power = self._powers[d] = np.linalg.matrix_power(self.phi_cc, d)
-            self._tk = (self.k, power @ t0)
-        return self._tk[1]
-
-    def _observation(self, H):
-        """``(cols, h)`` of H in y for :func:`sparse_joseph_update` (h None: H selects)."""
-        key = id(H)
-        hit = self._h.get(key)
-        if hit is not None and hit[0] is H:
-            return hit[1]
-        hp = H[:, self.perm]
-        moving = bool(np.any(hp[:, self.ns:]))
-        if moving:  # H on the constant block turns with it
-            hp = hp.copy()
-            hp[:, self.ns:] = hp[:, self.ns:] @ self.t
-        cols = np.flatnonzero(np.any(hp != 0, axis=0))
-        h = hp[:, cols]
-        if h.shape[0] == h.shape[1] and np.array_equal(h, np.eye(h.shape[0])):
-            h = None
-            if np.array_equal(cols, np.arange(cols[0], cols[-1] + 1)):
-                cols = slice(int(cols[0]), int(cols[-1]) + 1)
-        if not moving:
-            self._h[key] = (H, (cols, h))
-        return cols, h
-
-    def update(self, H, R, tag):
-        """The optimal Joseph update by ``z = H x + v`` at the frame's current step.
-
-        Parameters
-        ----------
-        H : ndarray, shape (m, n)
-            Observation matrix in x (the model's state order).
-        R : ndarray, shape (m, m)
-            Measurement-noise covariance.
-        tag : tuple
-            ``(time, index, type, axes)`` of the :class:`UpdateRecord` to be made.
-        """
-        fast = self._fast.get(id(H))
-        if not self._fresh:
-            self.mirror()
-        if fast is not None and fast[0] is H and fast[1] is R:
-            cols, h, upper = fast[2], None, True
-            K, S = fast[3](self.p)
-        else:
-            upper = False
-            cols, h = self._observation(H)
-            if h is None and isinstance(cols, slice) and cols.stop <= self.ns and cols.stop - cols.start <= 3 \
-                    and id(H) in self._h:
-                fast = (H, R, cols, SelectionUpdate(self.p.shape[0], cols.start, cols.stop, R, upper=True))
-                self._fast[id(H)] = fast  # H on s only (it does not turn): the selection is fixed
-                K, S = fast[3](self.p)
-                upper = True
-            else:
-                self.mirror()
-                up = sparse_joseph_update(self.p, cols, h, R)
-                self.p, K, S = up.P, up.K, up.S
-        if self.c is not None:
-            hc = self.c[cols] if h is None else h @ self.c[cols]
-            self.c -= K @ hc
-        self.pending.append((tag, H, K, S, self.k))
-        if upper:  # the update left the lower triangle as it was
-            self._stale = True
-            self.mirror()
-
-    def mirror(self):
-        """Make P_y whole: its lower triangle from its upper one (exactly symmetric)."""
-        if self._stale:
-            np.copyto(self.p, self.p.T, where=self._lower)
-            self._stale, self._fresh = False, True
-
-    def flush(self):
-        """Turn the pending updates' gains back into x and hand their records to the sink."""
-        if not self.pending:
-            return
-        ns, pending, out = self.ns, self.pending, [None] * len(self.pending)
-        for m in {k.shape[1] for _, _, k, _, _ in pending}:  # one batch per number of measured axes
-            at = [i for i, item in enumerate(pending) if item[2].shape[1] == m]
-            gains = FrameGains([pending[i][2] for i in at], [pending[i][4] for i in at], self.phi_cc, ns, self.inv)
-            sig = np.sqrt(np.diagonal(np.array([pending[i][3] for i in at]), axis1=1, axis2=2))
-            for r, (i, sg) in enumerate(zip(at, sig)):
-                out[i] = UpdateRecord(*pending[i][0], sg, (gains, r), pending[i][1])
-        self.sink.extend(out)
-        self.pending = []
-
-    def diagonal(self):
-        """Diagonal of P in x, shape (n,), the model's order."""
-        self.mirror()
-        d = np.empty(self.p.shape[0])
-        d[:self.ns] = np.diag(self.p)[:self.ns]
-        d[self.ns:] = ((self.t @ self.p[self.ns:, self.ns:]) * self.t).sum(axis=1)
-        return d[self.inv]
-
-    def covariance(self):
-        """P and ``E[x rᵀ]`` in x (the model's order), P symmetrised, and P before symmetrising."""
-        self.flush()
-        self.mirror()
-        ns, t, p = self.ns, self.t, self.p
-        out = np.empty_like(p)
-        out[:ns, :ns] = p[:ns, :ns]
-        out[:ns, ns:] = p[:ns, ns:] @ t.T
-        out[ns:, :ns] = t @ p[ns:, :ns]
-        out[ns:, ns:] = t @ p[ns:, ns:] @ t.T
-        raw = out[np.ix_(self.inv, self.inv)]
-        c = None
-        if self.c is not None:
-            c = self.c.copy()
-            c[ns:] = t @ c[ns:]
-            c = c[self.inv]
-        return 0.5 * (raw + raw.T), raw, c
+#: Updates between two PSD checks inside the two-stage frame: a check there assembles P in x
+#: (a few 45 × 45 products and an eigenvalue solve, ten steps' worth of work), so it is made less
+#: often than on the dense path, where a step costs more than a check.
+FRAME_CHECK_EVERY = 128
+#: Largest number of steps without an update inside one run of the two-stage frame: a longer gap
+#: is pushed by doubling on the dense P.
+FRAME_GAP = 8
 
 
 class AidedConsumer(Consumer):
@@ -637,7 +374,7 @@ class AidedConsumer(Consumer):
         self._times = times
         self._due = self._due_lists(run.scenario.measurements)
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
-        self._frame = self._frame_mats = None  # ConstantFrame while updates follow single steps
+        self._frame = self._frame_mats = None  # TwoStageFrame while updates follow each other closely
         self._cache = {}
         # a time-invariant model: fine stretches, the updates applied at their step ends inside them
         self.inline = self.coarse
@@ -703,27 +440,39 @@ class AidedConsumer(Consumer):
     def _advance_inline(self, stretch):
         """A fine stretch of a time-invariant model with the updates at its step ends applied inside it.
 
-        Steps that follow an update and end at the next one go through the frame
-        (:class:`ConstantFrame`); longer runs between updates by doubling, the update after them on
-        the dense P (:meth:`_update`), as the stops of a time-varying model are.
+        Updates that follow each other within :data:`FRAME_GAP` steps go through the two-stage
+        frame (:class:`~micron_cov.engine.two_stage.TwoStageFrame`), the steps between them
+        included; a longer run between updates by doubling, the update after it on the dense P
+        (:meth:`_update`), as the stops of a time-varying model are.
         """
         ends, rec, lo = stretch.ends, stretch.record, 0
-        updated_last = False
-        for k, due in self._updates_in(ends):
-            t = float(ends[k])
-            if k == lo and self._in_frame(stretch.dt):
-                self._frame_step(due, t, rec[k])
+        ups, u, updated_last = self._updates_in(ends), 0, False
+        while u < len(ups):
+            k, due = ups[u]
+            if k - lo < FRAME_GAP and self._in_frame(stretch.dt):
+                v, room = u + 1, max(1, FRAME_CHECK_EVERY - self._unchecked)
+                while v < len(ups) and ups[v][0] - ups[v - 1][0] <= FRAME_GAP and v - u < room:
+                    v += 1
+                last, dues = ups[v - 1][0], dict(ups[u:v])
+                steps = [(float(ends[j]), dues.get(j, ()), bool(rec[j])) for j in range(lo, last + 1)]
+                self._append(self._frame.run(steps, self._fixed))
+                self._unchecked += v - u
+                t, lo, u = steps[-1][0], last + 1, v
+                if self._unchecked >= FRAME_CHECK_EVERY:
+                    self._check(t, True)
             else:
+                t = float(ends[k])
                 diag = self._push(stretch, lo, k + 1)
                 for i in due:
                     self._update(i, t)
                 if rec[k]:
                     diag[-1] = np.diag(self.p)  # the row at an update time is the posterior
                 self._append(diag)
-            self._unchecked += 1
-            if self._unchecked >= CHECK_EVERY:
-                self._check(t, True)
-            lo, updated_last = k + 1, True
+                self._unchecked += 1
+                lo, u = k + 1, u + 1
+                if self._unchecked >= CHECK_EVERY:
+                    self._check(t, True)
+            updated_last = True
         if lo < stretch.count:
             self._append(self._push(stretch, lo, stretch.count))
             updated_last = False
@@ -762,15 +511,20 @@ class AidedConsumer(Consumer):
             self.progress(t)
 
     def _in_frame(self, dt):
-        """Carry the step in the constant states' frame (:class:`ConstantFrame`), entering it if need be."""
+        """Carry the steps in the two-stage frame (:class:`~micron_cov.engine.two_stage.TwoStageFrame`), entering it if need be."""
         mats = self.transitions.step(dt)
         if self._frame is not None and self._frame_mats is mats:
             return True
         self._leave_frame()
-        if not ConstantFrame.holds(mats, self.run.idx):
+        if not holds_block_form(mats.phi, self.run.idx):
             return False
-        self._frame, self._frame_mats = ConstantFrame(self.p, self.c, mats, self.run.idx, self.updates), mats
+        self._frame = TwoStageFrame(self.p, self.c, mats.phi, mats.q_s, self.run.idx, self._sink)
+        self._frame_mats = mats
         return True
+
+    def _sink(self, records):
+        """Updates applied in the frame: ``(time, index, type, axes, innovation σ, gain source, H)`` each."""
+        self.updates.extend(map(UpdateRecord._make, records))
 
     def _leave_frame(self):
         """P (and E[x rᵀ]) back in x from the frame, which ends."""
@@ -779,16 +533,6 @@ class AidedConsumer(Consumer):
             if self.c is not None:
                 self.c = c
             self._frame = self._frame_mats = None
-
-    def _frame_step(self, due, t, recorded):
-        """One step and the updates due at its end, in the frame; the row (its diagonal) if recorded."""
-        frame = self._frame
-        frame.step()
-        for i in due:
-            H, R, kind, axes = self._fixed(i, t)
-            frame.update(H, R, (t, i, kind, axes))
-        if recorded:
-            self._append(frame.diagonal()[None])
 
     def _fixed(self, i, t):
         """H, R, type and axes of measurement i (H at t; formed once where it does not move)."""
