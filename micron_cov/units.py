@@ -303,6 +303,8 @@ def parse_quantity(value, kind, path):
     tokens = _TOKEN.findall(unit_text)
     try:
         factor, found_dims = _unit_si(unit_text)
+    except ImportError:  # pint missing is a broken installation, not a bad unit
+        raise
     except Exception as exc:  # pint raises several types for bad expressions
         unknown = next((t for t in tokens if _is_undefined(t)), None)
         if unknown is not None:

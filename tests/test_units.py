@@ -100,6 +100,15 @@ def test_a_parsed_unit_is_remembered_and_read_back_without_pint(fresh_memo, monk
     assert units.parse_quantity("0.2 deg/hr/g", "rate_per_g", "k") == pytest.approx(9.8874474180181e-08, rel=1e-15)
 
 
+def test_a_missing_units_library_is_not_reported_as_an_unknown_unit(fresh_memo, monkeypatch):
+    def no_pint():
+        raise ModuleNotFoundError("No module named 'pint'")
+
+    monkeypatch.setattr(units, "unit_registry", no_pint)
+    with pytest.raises(ModuleNotFoundError, match="pint"):  # not "unknown unit 'deg' (did you mean 'deg'?)"
+        units.parse_quantity("33.8 deg", "angle", "site.latitude")
+
+
 def test_a_refused_unit_is_never_remembered(fresh_memo):
     with pytest.raises(ScenarioError, match="unknown unit 'parsec'"):
         units.parse_quantity("5 parsec", "length", "k")
