@@ -180,10 +180,16 @@ def _scenario(kind):
         return lab_scenario(events=((2 * HR, np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]])),), **SHORT)
     from micron_cov import load_scenario
 
+    if kind == "aided":  # the samples corrected with the filter's gains
+        return lab_scenario(measurements=load_scenario(ROOT / "scenarios" / "lab_position_fixes.yaml").measurements,
+                            **SHORT)
+    if kind == "from an alignment":  # the samples start from the alignment's covariance of [x; r]
+        return load_scenario(ROOT / "scenarios" / "lab_alignment.yaml")
     return load_scenario(ROOT / "scenarios" / "turn_5min.yaml")  # moving: the exact model, per-step Φ and Q
 
 
-@pytest.mark.parametrize("kind", ["lab", "attitude change", pytest.param("moving", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("kind", ["lab", "attitude change", "aided", "from an alignment",
+                                  pytest.param("moving", marks=pytest.mark.slow)])
 def test_sampled_histories_are_the_montecarlo_samples(kind):
     """Same seed, same streams: the RMS of the histories is monte_carlo's ensemble RMS."""
     scenario = _scenario(kind)

@@ -661,13 +661,14 @@ def history_bytes(scenario, n_samples):
     return 8 * N_NAV * output_grid(scenario).size * int(n_samples)
 
 
-def _history_sampler(run, seed):
+def _history_sampler(run, seed, updates=()):
     """A Sampler whose ``add`` keeps the navigation states of its block (the totals are not formed).
 
     The factors and the state order (noise subspace first) are those of
     :func:`micron_cov.analysis.montecarlo.monte_carlo`
     (:func:`~micron_cov.analysis.montecarlo.initial_factors`,
-    :func:`~micron_cov.analysis.montecarlo.noise_first_order`).
+    :func:`~micron_cov.analysis.montecarlo.noise_first_order`), and so are an aided run's
+    corrections (the covariance run's ``updates``) and a start from an alignment.
     """
     from .montecarlo import Sampler, StepCache, initial_factors, noise_first_order
 
@@ -681,6 +682,10 @@ def _history_sampler(run, seed):
     sampler = HistorySampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed,
                              bool(run.scenario.events), empty, empty)
     sampler.nav_rows = np.argsort(perm)[:N_NAV]
+    sampler.updates = tuple(updates)
+    if run.joint0 is not None:  # errors.initial: from_alignment
+        state = run.initial()
+        sampler.handoff = (state.psi[perm], state.factor)
     return sampler
 
 
@@ -689,7 +694,10 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
 
     The samples are :func:`~micron_cov.analysis.montecarlo.monte_carlo`'s: block b of
     :data:`~micron_cov.analysis.montecarlo.BLOCK` samples draws from ``SeedSequence(seed,
-    spawn_key=(b,))`` and moves through the same exact transitions and discrete noise.
+    spawn_key=(b,))`` and moves through the same exact transitions and discrete noise; with
+    ``measurements`` each sample is corrected at the update times with the covariance run's
+    gains, ``x ← (I − K H) x − K v``, and with ``errors.initial: from_alignment`` it starts from
+    the alignment's covariance, as in :func:`~micron_cov.analysis.montecarlo.monte_carlo`.
 
     Parameters
     ----------
@@ -730,7 +738,12 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
 
     with threadpool_limits(limits=1, user_api="blas"):
         run = Run(scenario, model, only, estimate=estimate)
-        sampler = _history_sampler(run, int(seed))
+        updates = ()
+        if scenario.measurements:  # an aided run: each sample corrected with the filter's gains
+            from .propagate import propagate
+
+            updates = propagate(scenario, model=model, only=only).updates
+        sampler = _history_sampler(run, int(seed), updates)
         for b, start in enumerate(range(0, int(n_samples), BLOCK)):
             size = min(BLOCK, int(n_samples) - start)
             sampler.histories = np.empty((run.grid.size, N_NAV, size))
