@@ -17,8 +17,8 @@ machine slows both alike. Prints, for each of ``--runs`` runs, one line with
 then whether the goal is met in every run, the same ratio against the unaided run at a
 10 s step (the aided run's grid, 4320 steps: the whole calls on one grid), the PSD and
 symmetry diagnostics of the aided run, and what one step and fix in the two-stage frame
-(``engine.two_stage.TwoStageFrame``, a batch of 32 with its conditioning) costs beside the
-dense ``engine.updates.step_and_update`` and one 45 × 45 product.
+(``engine.two_stage.TwoStageFrame``, a batch of 32 with its conditioning) and a step there
+without a fix cost beside the dense ``engine.updates.step_and_update`` and one 45 × 45 product.
 """
 
 from __future__ import annotations
@@ -114,11 +114,14 @@ def kernel(scenario, result, number=64):
     def best(f, n):
         return min(timeit.repeat(f, number=n, repeat=3)) / n
 
+    bare = [(t, (), False) for t, _, _ in steps]
     framed = best(lambda: frame.run(steps, fixed), number) / len(steps)
+    stepped = best(lambda: frame.run(bare, fixed), number) / len(steps)
     joined = best(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx), 2000)
     product = best(lambda: mats.phi @ P, 2000)
-    print(f"one step and fix: in the two-stage frame {framed * 1e6:.1f} us, dense (step_and_update) "
-          f"{joined * 1e6:.1f} us; one {P.shape[0]} x {P.shape[0]} product: {product * 1e6:.1f} us")
+    print(f"one step and fix: in the two-stage frame {framed * 1e6:.1f} us (a step without a fix there "
+          f"{stepped * 1e6:.1f} us), dense (step_and_update) {joined * 1e6:.1f} us; "
+          f"one {P.shape[0]} x {P.shape[0]} product: {product * 1e6:.1f} us")
 
 
 if __name__ == "__main__":

@@ -34,6 +34,9 @@ applied one at a time, and the rows recorded between them are formed from the pa
 rides along: ``D = cov(x̄, r)`` with V's rows, ``cov(θ, r)`` conditioned with C.
 
 Frames: y as above; everything handed in or out is in x, the model's state order. Units: SI.
+
+Reference: B. Friedland, "Treatment of bias in recursive filtering", IEEE Trans. Automatic
+Control AC-14 (4), 359–367, 1969 (the separate-bias filter).
 """
 
 from __future__ import annotations
@@ -197,6 +200,24 @@ class _Observation:
             self.at_rows, self.i_rows = self.xt[lo:hi], np.eye(s)[lo:hi].copy()
             self.rows = [pm[lo:hi] for pm in frame.pm]  # H P̄⁻ (P̄⁻ symmetric)
             self.block = [pm[lo:hi, lo:hi] for pm in frame.pm]
+            self.s_inv = np.empty((m, m))
+            self._flat = self.s_inv.reshape(-1)
+
+    def inverse(self, block):
+        """S̄⁻¹ = (block + R)⁻¹ into :attr:`s_inv`, by cofactors; block the symmetric H P̄⁻ Hᵀ as nested lists."""
+        if self.m != 3:
+            self.s_inv[:] = _select_inverse(block, self.noise)
+            return
+        (a, b, c), (_, e, f), (_, _, i) = block
+        r0, r1, r2 = self.noise
+        a, e, i = a + r0, e + r1, i + r2
+        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
+        det = a * c00 + b * c01 + c * c02
+        if not (a > 0.0 and a * e - b * b > 0.0 and det > 0.0):
+            raise np.linalg.LinAlgError("innovation covariance not positive definite (3 x 3)")
+        r = 1.0 / det
+        c01, c02, c12 = c01 * r, c02 * r, (b * c - a * f) * r
+        self._flat[:] = (c00 * r, c01, c02, c01, (a * i - c * c) * r, c12, c02, c12, (a * e - b * b) * r)
 
     def update(self, b, v_out, p_out, hc_y):
         """The same for any H: H_s dense, H_c (turned to the frame: ``hc_y``, m × (n − s)) or None."""
@@ -296,6 +317,7 @@ class TwoStageFrame:
         if cy is not None and self.off == 0:
             self.vw[0, :s, q:] = cy[:s]
         self.pm, self.vm = np.empty((self.BATCH, s, s)), np.empty((self.BATCH, s, width))
+        self._vw, self._pm, self._vm = list(self.vw), list(self.pm), list(self.vm)  # views made once
         self._t1, self._blk = np.empty((s, s)), np.empty((s, s))
         self._blk_t = self._blk.T
         self.k, self.j, self._w = 0, 0, phi[:s, s:].copy()  # steps into the frame; step in the chunk; W_k
@@ -362,7 +384,7 @@ class TwoStageFrame:
         """
         dot, add, copyto = np.dot, np.add, np.copyto
         pss, phi_half_t, q_half, phi_i = self.pss, self._phi_half_t, self._q_half, self._phi_i
-        t1, blk, blk_t, pb, vw, vtop, pm, vm = self._t1, self._blk, self._blk_t, self.pb, self.vw, self.vtop, self.pm, self.vm
+        t1, blk, blk_t, pb, vw, vtop, pm, vm = self._t1, self._blk, self._blk_t, self.pb, self._vw, self.vtop, self._pm, self._vm
         slots, recs, obs_of, q, batch, chunk = self._slots, self._recs, self._obs, self.q, self.BATCH, self.CHUNK
         j, k, nrows = self.j, self.k, self._nrows
         for t, due, recorded in steps:
@@ -388,9 +410,10 @@ class TwoStageFrame:
                     b += 1
                     copyto(pm[b], pb)
                     copyto(vm[b], v_out)
-                if obs.select:  # the bias-free Joseph update (_Observation.select_update, inlined)
+                if obs.select:  # the bias-free Joseph update, K̄ᵀ = S̄⁻¹ H P̄⁻ (P̄⁻ symmetric)
                     kt = obs.kt
-                    dot(_select_inverse(obs.block[b].tolist(), obs.noise), obs.rows[b], out=kt)
+                    obs.inverse(obs.block[b].tolist())
+                    dot(obs.s_inv, obs.rows[b], out=kt)
                     np.subtract(obs.i_rows, kt, out=obs.at_rows)
                     dot(obs.a, vm[b], out=v_out)
                     dot(pm[b], obs.xt_top, out=obs.yt_top)
@@ -433,15 +456,25 @@ class TwoStageFrame:
             return
         q, C = self.q, self.C
         yt = L = None
-        if slots:
-            groups, Z = self._stacked()
+        first = slots[0][0] if slots else None
+        uniform = first is not None and first.select and all(sl[0] is first for sl in slots)
+        if uniform:  # one selecting H throughout: every stack is a slice of the slots
+            nb, m, lo, hi = len(slots), first.m, first.lo, first.hi
+            Z = self.vm[:nb, lo:hi].reshape(nb * m, -1)
             G = Z[:, :q]
             Y = C @ G.T
             S = G @ Y  # S_blk = blockdiag(S̄) + Γ C Γᵀ
+            _diagonal_blocks(S, m)[...] += self.pm[:nb, lo:hi, lo:hi] + first.R
+        elif slots:
+            groups, Z = self._stacked()
+            G = Z[:, :q]
+            Y = C @ G.T
+            S = G @ Y
             starts = np.cumsum([0] + [sl[0].m for sl in slots])
             for m, bs, sbar, _ in groups:
                 ri = starts[bs][:, None] + np.arange(m)
                 S[ri[:, :, None], ri[:, None, :]] += sbar
+        if slots:
             L = _cholesky(S)
             yt = _lower_solve(L, Y.T)  # Ỹᵀ = L⁻¹ Γ C
         if recs:
@@ -452,7 +485,10 @@ class TwoStageFrame:
         if self.er is not None:  # cov(θ, r) ← cov(θ, r) − K cov(z, r), K = Ỹ L⁻¹
             self.er -= yt.T @ _lower_solve(L, Z[:, q:] + G @ self.er)
         self.C = C - yt.T @ yt
-        self._records(groups, starts, L, yt)
+        if uniform:
+            self._uniform_records(first, L, yt)
+        else:
+            self._records(groups, starts, L, yt)
         slots.clear()
         self._nrows = 0
 
@@ -480,6 +516,17 @@ class TwoStageFrame:
         d[:, :s] = np.array([r[1] for r in recs]) + (np.matmul(v, c_r) * v).sum(axis=2)
         d[:, s:] = (np.matmul(t, c_r[:, off:, off:]) * t).sum(axis=2)
         return d[:, self.inv]
+
+    def _uniform_records(self, obs, L, yt):
+        """:meth:`_records` where every pending update is by the same selecting H."""
+        slots, m, q = self._slots, obs.m, self.q
+        nb = len(slots)
+        block = np.array(_diagonal_blocks(L, m))  # L_jj: S_j = L_jj L_jjᵀ
+        sigma = np.sqrt((block ** 2).sum(axis=2))
+        makings = (block, yt.reshape(nb, m, q), self.pm[:nb, :, obs.lo:obs.hi].copy(), self.vm[:nb, :, :q].copy())
+        gains = FrameGains(makings, [sl[3] for sl in slots], self.pcc, self.ns, self.inv, self.off)
+        kind, axes, H = obs.kind, obs.axes, obs.H
+        self.sink([(t, i, kind, axes, sg, (gains, r), H) for r, ((_, t, i, _), sg) in enumerate(zip(slots, sigma))])
 
     def _records(self, groups, starts, L, yt):
         """Each update's innovation σ (from L's diagonal blocks) and its gain's makings; handed to the sink."""
@@ -522,6 +569,12 @@ class TwoStageFrame:
             c[s:] = t @ self.er[off:]
             c = c[self.inv]
         return 0.5 * (raw + raw.T), raw, c
+
+
+def _diagonal_blocks(A, m):
+    """The m × m blocks on the diagonal of a square A, as a view of shape (n / m, m, m)."""
+    s0, s1 = A.strides
+    return np.lib.stride_tricks.as_strided(A, shape=(A.shape[0] // m, m, m), strides=(m * (s0 + s1), s0, s1))
 
 
 def _cholesky(S):
