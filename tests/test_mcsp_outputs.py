@@ -343,3 +343,34 @@ def test_bad_fixed_error_values_are_one_line(tmp_path, errors, key):
         lines = res.output.strip().splitlines()
         assert len(lines) == 1 and key in lines[0], res.output
         assert not out.exists()
+
+
+@pytest.mark.parametrize("damping", ["none", "altimeter"])
+def test_the_vertical_channel_is_flown_as_the_scenario_damps_it(damping):
+    # undamped: δr_D(t) = δr_D(0) cosh(t/τ_s), τ_s = √(r/2g) (the covariance model's closed form)
+    from micron_cov.mcsp import TrialErrors
+
+    doc = lab_document()
+    doc["time"].update({"duration": "20 min", "step": "5 min"})
+    doc["vertical_channel"] = {**doc.get("vertical_channel", {}), "damping": damping}
+    sc = scenario_from_dict(doc)
+    trial = simulate(sc, TrialErrors(dr0=[0.0, 0.0, 10.0]), rates=Rates(8.0, 8.0, 4.0))
+    dr_d = trial.errors[:, NAVIGATION_STATES.index("dr_D")]
+    r, g = sc.constants.earth_radius, float(motion_of(sc)[0].earth.gravity(sc.latitude, 0.0))
+    cosh = 10.0 * np.cosh(trial.times / math.sqrt(r / (2.0 * g)))
+    if damping == "none":
+        np.testing.assert_allclose(dr_d, cosh, rtol=2e-3)
+    else:
+        assert np.all(np.abs(dr_d) < 12.0) and abs(dr_d[-1]) < 0.5 * cosh[-1]
+
+
+def test_simulate_refuses_a_scenario_with_measurements(tmp_path):
+    doc = lab_document()
+    doc["measurements"] = [{"type": "position", "sigma": "30 m", "every": "10 min"}]
+    path = tmp_path / "aided.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "out"
+    res = run("simulate", path, "-o", out)
+    lines = res.output.strip().splitlines()
+    assert res.exit_code == 2 and len(lines) == 1 and "measurements" in lines[0] and "unaided" in lines[0]
+    assert not out.exists()

@@ -120,6 +120,9 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     trials = _trials(trials_text)
     cluster = _cluster_options(scheduler_text, workers_text, trials)
     scenario = load_scenario(scenario_file)
+    if scenario.measurements:  # not silently flown unaided
+        raise ScenarioError("measurements", "the direct simulation flies the unaided mechanization: it has no "
+                            "measurement updates (remove the block, or run propagate for the aided covariance)")
     rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
     times = scenario.output_times()
     try:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..earth import ecef_position, ecef_to_geodetic, earth_model, ned_to_ecef
-from ..models.navigation import vertical_gains
+from ..models.navigation import loop_gains_of
 from ..trajectory import Turntable
 from ..validation.simulation import rotation_matrix_vector, rotation_vector_matrix
 from ..vibration import scenario_vibration, vibrated
@@ -147,10 +147,13 @@ def motion_of(scenario):
 def gains_of(scenario, motion):
     """k1, k2 of the vertical channel at the start point (ω_s² = g(h0)/(√(R_N R_E) + h0)).
 
+    As the covariance model's (:func:`micron_cov.models.navigation.loop_gains_of`): the
+    altimeter-damped loop of Appendix A, or (0, 0) for ``vertical_channel.damping: none``.
+
     Parameters
     ----------
     scenario : Scenario
-        Supplies τ and ζ of the vertical channel.
+        Supplies τ, ζ and the damping of the vertical channel.
     motion : Motion
         The true motion (its start point and earth model).
 
@@ -163,7 +166,7 @@ def gains_of(scenario, motion):
     r_n, r_e = motion.earth.radii(s0.latitude)
     g0 = float(motion.earth.gravity(s0.latitude, s0.altitude))
     ws = np.sqrt(g0 / (np.sqrt(r_n * r_e) + float(s0.altitude)))
-    return vertical_gains(scenario.tau_vertical, scenario.zeta, ws)
+    return loop_gains_of(scenario, ws)
 
 
 def _triad(a, b):
