@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import json
 import math
 
@@ -26,6 +27,7 @@ from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
 from micron_cov.io.scenario import scenario_from_dict, simulation_rates
 from micron_cov.mcsp import Rates, TrialErrors, draw_errors, raw_constants, simulate, simulate_trials
+from micron_cov.mcsp.simulate import DEFAULT_REDUNDANT_AXIS_GAIN
 from micron_cov.models.exact import Exact
 from micron_cov.validation import mechanization as mech
 
@@ -84,17 +86,42 @@ def linear_response(scenario, errors, times):
     return np.array(out)
 
 
-def halving(scenario, times, rates, classes=CLASSES):
-    """Residual |trial − error-free trial − Φ x0| per class and block, full and half size; the linear peaks."""
+def responses(scenario, times, rates, classes=CLASSES):
+    """Φ x0 of every class (n, nt, 9) and the trials: error-free, every class at full, then at half size."""
     lin = linear_response(scenario, classes.values(), times)
     # every trial of the check flown together (the ensemble equals single trials to round-off:
     # tests/test_mcsp_ensemble.py); trial 0 is error-free
     cases = [TrialErrors()] + [e for e in classes.values()] + [e.scaled(0.5) for e in classes.values()]
     runs = simulate_trials(scenario, cases, times, rates=rates, redundant_axis_gain=None)
-    zero, k = runs[0], len(classes)
+    return lin, runs
+
+
+def residuals(lin, runs, every=1):
+    """Residual |trial − error-free trial − Φ x0| per class and block, full and half size; the linear peaks.
+
+    ``every``: take every k-th output time only.
+    """
+    lin, runs = lin[:, ::every], runs[:, ::every]
+    zero, k = runs[0], len(lin)
     full = [block_max(runs[1 + j] - zero - l) for j, l in enumerate(lin)]
     half = [block_max(runs[1 + k + j] - zero - 0.5 * l) for j, l in enumerate(lin)]
     return np.array(full), np.array(half), block_max(lin)
+
+
+def halving(scenario, times, rates, classes=CLASSES):
+    """Residual |trial − error-free trial − Φ x0| per class and block, full and half size; the linear peaks."""
+    return residuals(*responses(scenario, times, rates, classes))
+
+
+@functools.lru_cache(maxsize=None)
+def laboratory_at_rest():
+    """:func:`responses` of every class on the laboratory (P_g as shipped), 10 min at 16 Hz, every 30 s.
+
+    One simulation serves the second-order check and the mass-unbalance check below.
+    """
+    lin, runs = responses(at_rest(600.0), np.arange(0.0, 601.0, 30.0), Rates(16.0, 16.0, 16.0))
+    lin.flags.writeable = runs.flags.writeable = False
+    return lin, runs
 
 
 def assert_second_order(full, half, peak, classes=CLASSES, tol=0.15):
@@ -169,7 +196,8 @@ def test_second_order_agreement_with_the_exact_model_at_rest():
     """
     times = np.arange(0.0, 601.0, 30.0)
     classes = {k: v for k, v in CLASSES.items() if k != "aro"}
-    assert_second_order(*halving(at_rest(600.0), times, Rates(16.0, 16.0, 16.0), classes), classes)
+    rows = [list(CLASSES).index(k) for k in classes]
+    assert_second_order(*(x[rows] for x in residuals(*laboratory_at_rest())), classes)
     aro = {"aro": CLASSES["aro"]}
     assert_second_order(*halving(at_rest(600.0, mass_unbalance_coefficient=0.0), times, Rates(16.0, 16.0, 16.0), aro),
                         aro)
@@ -181,8 +209,8 @@ def test_mass_unbalance_compensation_sees_the_aro_error():
     which carries the ARO error J δC, so ψ̇ gains P_g J δC. With P_g as shipped the ARO class's ψ
     residual halves with the errors (ratio 2, first order) where the linear ψ is zero.
     """
-    aro = {"aro": CLASSES["aro"]}
-    full, half, peak = halving(at_rest(600.0), np.arange(0.0, 601.0, 60.0), Rates(16.0, 16.0, 16.0), aro)
+    aro = [list(CLASSES).index("aro")]
+    full, half, peak = (x[aro] for x in residuals(*laboratory_at_rest(), every=2))  # every 60 s
     assert peak[0, 0] == 0.0 and full[0, 0] > 1e-9
     assert abs(full[0, 0] / half[0, 0] - 2.0) < 0.01
 
@@ -209,7 +237,8 @@ def test_redundant_axis_loop_lags_its_fixed_point_by_one_step_order():
         lag.append(block_max(a - b))
     ratio = lag[0][1:] / lag[1][1:]
     assert np.all(np.abs(ratio - 2.0) < 0.1), ratio
-    assert lag[1][1] < 1e-3 * np.abs(simulate(sc, e, times, rates=Rates(16, 16, 16)).errors[:, 3:6]).max()
+    assert DEFAULT_REDUNDANT_AXIS_GAIN == 1.0  # b at 16 Hz is the default run
+    assert lag[1][1] < 1e-3 * np.abs(b[:, 3:6]).max()
 
 
 # --------------------------------------------------------------------------------------------

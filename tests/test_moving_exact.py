@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 from lab import lab_scenario
-from test_strapdown import CLASSES, C_MB, block_max, climb, scorsby, turn
+from test_strapdown import CLASSES, C_MB, EARTHS, MOTIONS, block_max, climb, navigated, scorsby, turn
 
 import micron_cov
 from micron_cov import sources as src
@@ -29,7 +29,7 @@ from micron_cov.models.exact import (
 from micron_cov.models.navigation import gravity_gradient
 from micron_cov.trajectory import Segment, StartState, Trajectory, Turntable
 from micron_cov.validation.reference import REFERENCE_MOTIONS, ode_covariance
-from micron_cov.validation.strapdown import StrapdownErrors, navigate
+from micron_cov.validation.strapdown import StrapdownErrors
 
 D = math.radians
 EARTH = sphere()
@@ -247,23 +247,23 @@ def test_structured_transitions_are_the_exponential_of_the_magnus_exponent(name)
 # Against the nonlinear strapdown navigator: second order
 # --------------------------------------------------------------------------------------------
 
-MOTIONS = {"turn": (turn, 0.2), "climb": (climb, 0.2), "scorsby": (scorsby, 0.1)}  # motion, RK4 step [s]
 SD_CLASSES = {k: v for k, v in CLASSES.items() if k != "alt_gravity"}
 
 
-def halving(name, classes=SD_CLASSES, earth=EARTH, every=10.0, velocity_error="earth"):
-    """Residual |nonlinear − Φ x0| per class and block at full and half size, and the linear peaks."""
-    make, step = MOTIONS[name]
-    motion = make(earth=earth)
+def halving(name, classes=SD_CLASSES, earth="sphere", every=10.0, velocity_error="earth"):
+    """Residual |nonlinear − Φ x0| per class and block at full and half size, and the linear peaks.
+
+    ``name`` is a motion of tests/test_strapdown.py's MOTIONS (the navigator's run along it is
+    shared with those checks), ``earth`` an earth model's name there (EARTHS).
+    """
+    make, _ = MOTIONS[name]
+    motion = make(earth=EARTHS[earth])
     times = np.arange(0.0, motion.duration + 1e-9, every)
     model = Exact(moving(motion, mass_unbalance_coefficient=0.0, tau_vertical=100.0, zeta=0.7))
     full = list(classes.values())
     lin = response(model, full, times)
-    nl = navigate(motion, [StrapdownErrors()] + full + [c.scaled(0.5) for c in full], times, step, C_MB=C_MB,
-                  velocity_error=velocity_error)
-    nl = nl[1:] - nl[:1]
-    n = len(full)
-    return block_max(nl[:n] - lin), block_max(nl[n:] - 0.5 * lin), block_max(lin)
+    nl_full, nl_half = navigated(name, classes, every, earth, velocity_error)
+    return block_max(nl_full - lin), block_max(nl_half - 0.5 * lin), block_max(lin)
 
 
 @pytest.mark.slow
@@ -309,7 +309,7 @@ def test_first_order_residual_of_the_rocket_runs_is_the_propagation_substep(monk
 def test_second_order_on_wgs84_with_the_normal_gravity_gradient():
     """The climb on WGS 84 (where §7's 2g/r would leave a first-order residual): every ratio 4.00."""
     classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
-    full, half, peak = halving("climb", classes, earth=wgs84())
+    full, half, peak = halving("climb", classes, earth="wgs84")
     assert np.all(np.abs(full[:, 1:] / half[:, 1:] - 4.0) < 0.1)
 
 
@@ -329,7 +329,7 @@ def test_the_findings_are_seen(monkeypatch):
     classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
     with monkeypatch.context() as m:
         m.setattr(exact, "gravity_gradients", section_7)
-        full, half, _ = halving("climb", classes, earth=wgs84())
+        full, half, _ = halving("climb", classes, earth="wgs84")
     assert np.all(full[:, 1] / half[:, 1] < 3.0)  # δv: first order
     classes = {k: SD_CLASSES[k] for k in ("dr", "acc_bias")}
     full, half, _ = halving("turn", classes, every=30.0, velocity_error="components")
@@ -424,7 +424,7 @@ def _print_measurements():  # pragma: no cover - the numbers of docs/model.md §
     classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
     for label, patch in (("wgs84 climb, normal gradient", None), ("wgs84 climb, 2g/r", True)):
         with mock.patch.object(exact, "gravity_gradients", _section_7_gradient) if patch else _nothing():
-            full, half, peak = halving("climb", classes, earth=wgs84())
+            full, half, peak = halving("climb", classes, earth="wgs84")
         print(f"  {label}: dv residual/peak {np.max(full[:, 1] / peak[:, 1]):.1e}, ratios "
               + " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1]))
     full, half, peak = halving("turn", {k: SD_CLASSES[k] for k in ("dr", "acc_bias")}, every=30.0,

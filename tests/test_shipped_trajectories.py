@@ -20,6 +20,7 @@ docs/model.md §7 (``--whole`` adds DOP853 over the whole multi-hour runs, sever
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -88,19 +89,40 @@ def riccati_error(name, whole=False):
     return np.max(np.abs(rms - res.rms), axis=0) / np.where(peak > 0, peak, 1.0), res
 
 
-def halving(name):
-    """Residual |nonlinear − Φ x0| per class and block (ψ, δv, δr) at full and half size, and the linear peaks."""
-    span, every, step, size, _ = HALVING[name]
+def classes(name):
+    """The error classes of the second-order check, the accelerometer ones sized for the scenario."""
+    size = HALVING[name][3]
+    return [c.scaled(size if k in ACCELEROMETER else 1.0) for k, c in SD_CLASSES.items()]
+
+
+@functools.lru_cache(maxsize=None)
+def navigated(name):
+    """The nonlinear navigator's errors less its error-free run: the classes at full, then at half size.
+
+    Remembered: the navigator does not depend on the exact model, so a check that alters the
+    model's substeps (tests/test_moving_exact.py) reuses the run.
+    """
+    span, every, step, _, _ = HALVING[name]
     sc = shipped(name)
     times = np.arange(0.0, span + 1e-9, every)
-    model = Exact(dataclasses.replace(sc, mass_unbalance_coefficient=0.0, duration=span))
-    full = [c.scaled(size if k in ACCELEROMETER else 1.0) for k, c in SD_CLASSES.items()]
-    lin = response(model, full, times)
+    full = classes(name)
     nl = navigate(sc.trajectory, [StrapdownErrors()] + full
                   + [c.scaled(0.5) for c in full], times, step, C_MB=sc.C_MB, tau_vertical=sc.tau_vertical,
                   zeta=sc.zeta)
     nl = nl[1:] - nl[:1]
-    n = len(full)
+    nl.flags.writeable = False
+    return nl
+
+
+def halving(name):
+    """Residual |nonlinear − Φ x0| per class and block (ψ, δv, δr) at full and half size, and the linear peaks."""
+    span, every, _, _, _ = HALVING[name]
+    sc = shipped(name)
+    times = np.arange(0.0, span + 1e-9, every)
+    model = Exact(dataclasses.replace(sc, mass_unbalance_coefficient=0.0, duration=span))
+    lin = response(model, classes(name), times)
+    nl = navigated(name)
+    n = len(lin)
     return block_max(nl[:n] - lin), block_max(nl[n:] - 0.5 * lin), block_max(lin)
 
 

@@ -10,13 +10,14 @@ divides the residual by 4), and closed forms a reviewer can check by hand.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
 from conftest import make_scenario
 
-from micron_cov.earth import sphere
+from micron_cov.earth import sphere, wgs84
 from micron_cov.models.micron45 import vertical_gains
 from micron_cov.trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, Turntable
 from micron_cov.validation import mechanization as mech
@@ -32,6 +33,8 @@ G0 = 9.80665
 DEG_PER_HR = D(1.0) / 3600.0
 BLOCKS = (slice(0, 3), slice(3, 6), slice(6, 9))
 EARTH = sphere()
+#: The earth models the checks run on, by name (the key of the shared runs below).
+EARTHS = {"sphere": EARTH, "wgs84": wgs84()}
 
 
 # --------------------------------------------------------------------------------------------
@@ -79,7 +82,9 @@ CLASSES = {
 # --------------------------------------------------------------------------------------------
 
 def _cross(a, b):
-    return np.cross(a, b, axis=0)
+    """a × b along axis 0 (3, ...), written out: numpy.cross's axis handling costs more than the products."""
+    a, b = np.broadcast_arrays(a, b)
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7, gradient="section7", omit=()):
@@ -167,22 +172,71 @@ def block_max(x):
     return np.stack([np.max(np.abs(x[:, :, s]), axis=(1, 2)) for s in BLOCKS], axis=1)
 
 
-def halving(name, classes=CLASSES, every=10.0, earth=EARTH, gradient="section7", omit=(), velocity_error="earth"):
+#: Output step of the shared runs [s]; a check at a coarser step takes every k-th output.
+EVERY = 10.0
+#: The error-free run, every class at full size, then every class at half size: one navigator
+#: run (and one solution of §7) per motion serves every check that picks classes from it.
+BATCH = [StrapdownErrors()] + list(CLASSES.values()) + [c.scaled(0.5) for c in CLASSES.values()]
+
+
+def _thinning(every):
+    k = int(round(every / EVERY))
+    assert k >= 1 and abs(k * EVERY - every) < 1e-9, every
+    return k
+
+
+def _rows(classes):
+    """Rows of ``BATCH[1:]`` of the given classes (taken from CLASSES) at full and at half size."""
+    names = list(CLASSES)
+    assert all(classes[k] is CLASSES[k] for k in classes), "classes must be taken from CLASSES"
+    full = [names.index(k) for k in classes]
+    return full, [len(names) + i for i in full]
+
+
+def _frozen(x):
+    x.flags.writeable = False
+    return x
+
+
+@functools.lru_cache(maxsize=None)
+def _navigated(name, earth, velocity_error):
+    make, step = MOTIONS[name]
+    motion = make(earth=EARTHS[earth])
+    times = np.arange(0.0, motion.duration + 1e-9, EVERY)
+    nl = navigate(motion, BATCH, times, step, C_MB=C_MB, velocity_error=velocity_error)
+    return _frozen(nl[1:] - nl[:1])
+
+
+def navigated(name, classes, every=10.0, earth="sphere", velocity_error="earth"):
+    """The nonlinear navigator along a motion of MOTIONS less its own error-free run, at full and half size.
+
+    Parameters: the motion's name, the classes (from CLASSES), the output step [s] (a multiple
+    of EVERY), the earth model's name in EARTHS and navigate's ``velocity_error``. Returns two
+    arrays (n, nt, 9). The run is shared by every check of the same motion, earth and δv.
+    """
+    full, half = _rows(classes)
+    nl = _navigated(name, earth, velocity_error)[:, ::_thinning(every)]
+    return nl[full], nl[half]
+
+
+@functools.lru_cache(maxsize=None)
+def _linear(name, earth, gradient, omit):
+    make, _ = MOTIONS[name]
+    motion = make(earth=EARTHS[earth])
+    times = np.arange(0.0, motion.duration + 1e-9, EVERY)
+    return _frozen(linear_errors(motion, BATCH[1:], times, C_MB=C_MB, gradient=gradient, omit=omit))
+
+
+def halving(name, classes=CLASSES, every=10.0, earth="sphere", gradient="section7", omit=(), velocity_error="earth"):
     """Residual |nonlinear − linear| per class and block at full and half size, and the peaks.
 
     The navigator's own error with no injected error (its RK4 floor) is subtracted first.
+    ``earth`` names the earth model (EARTHS).
     """
-    make, step = MOTIONS[name]
-    motion = make(earth=earth)
-    times = np.arange(0.0, motion.duration + 1e-9, every)
-    full = list(classes.values())
-    batch = [StrapdownErrors()] + full + [c.scaled(0.5) for c in full]
-    nl = navigate(motion, batch, times, step, C_MB=C_MB, velocity_error=velocity_error)
-    nl = nl[1:] - nl[:1]
-    li = linear_errors(motion, batch[1:], times, C_MB=C_MB, gradient=gradient, omit=omit)
-    n = len(full)
-    res = block_max(nl - li)
-    return res[:n], res[n:], block_max(li[:n])
+    nl_full, nl_half = navigated(name, classes, every, earth, velocity_error)
+    full, half = _rows(classes)
+    li = _linear(name, earth, gradient, tuple(omit))[:, ::_thinning(every)]
+    return block_max(nl_full - li[full]), block_max(nl_half - li[half]), block_max(li[full])
 
 
 @pytest.fixture(scope="module", params=list(MOTIONS))
@@ -219,14 +273,12 @@ def test_section_7_gravity_gradient_on_wgs84():
     of the normal gravity every ratio is 4.00. At 30° N the free-air gradient −∂g/∂h is 0.34 %
     above §7's 2g/r, and the latitude term (∂g/∂φ)/(R_N+h), absent from §7, is 0.23 % of it.
     """
-    from micron_cov.earth import wgs84
-
     classes = {k: CLASSES[k] for k in ("dv", "dr", "acc_bias")}
-    full, half, peak = halving("climb", classes, earth=wgs84(), gradient="normal")
+    full, half, peak = halving("climb", classes, earth="wgs84", gradient="normal")
     significant = (peak > 0) & (full > 1e-6 * peak)
     assert np.all(significant[:, 1:])
     assert np.all(np.abs(full[significant] / half[significant] - 4.0) < 0.1)
-    full, half, peak = halving("climb", classes, earth=wgs84())
+    full, half, peak = halving("climb", classes, earth="wgs84")
     ratio = full[:, 1] / half[:, 1]  # δv
     assert np.all(ratio < 3.0), ratio
 
@@ -390,8 +442,6 @@ def test_ecef_round_trip():
 
 
 def _print_measurements():  # pragma: no cover - the numbers of docs/trajectories.md
-    from micron_cov.earth import wgs84
-
     print("convergence (no injected error): max |error| per block psi [rad], dv [m/s], dr [m] at the end")
     short = Trajectory(StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
                        [Segment(5.0), Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
@@ -412,8 +462,8 @@ def _print_measurements():  # pragma: no cover - the numbers of docs/trajectorie
     variants = (("turn", ("dr", "acc_bias"), {"velocity_error": "components"}, "dv = v^N - v^L"),
                 ("turn", ("dr",), {"omit": ("rho_position",)}, "without -rho x dr"),
                 ("turn", ("dv",), {"omit": ("rho_coriolis",)}, "without rho in Coriolis"),
-                ("climb", ("dv", "dr", "acc_bias"), {"earth": wgs84()}, "wgs84, section 7 dg"),
-                ("climb", ("dv", "dr", "acc_bias"), {"earth": wgs84(), "gradient": "normal"}, "wgs84, normal dg"))
+                ("climb", ("dv", "dr", "acc_bias"), {"earth": "wgs84"}, "wgs84, section 7 dg"),
+                ("climb", ("dv", "dr", "acc_bias"), {"earth": "wgs84", "gradient": "normal"}, "wgs84, normal dg"))
     for m, names, kw, label in variants:
         f, h, p = halving(m, {k: CLASSES[k] for k in names}, every=30.0, **kw)
         for i, cls in enumerate(names):
