@@ -146,7 +146,7 @@ def riccati_error(name, motion=None):
     qc = markov_noise(run.model.markov_map(None), run.mvar, run.beta)
     scale = np.sqrt(np.maximum(np.diag(p0), 1e-30)) + np.max(res.rms, axis=0)
     ref = ode_covariance(lambda t: run.model.dynamics(None, t), p0, qc, res.times, scale, rtol=1e-11,
-                         breaks=getattr(motion, "boundaries", ()))
+                         breaks=getattr(motion, "boundaries", ()), dynamics_at=run.model.dynamics_at)
     rms = np.sqrt(np.maximum(np.einsum("kii->ki", ref), 0.0))
     peak = np.max(rms, axis=0)
     return np.max(np.abs(rms - res.rms), axis=0) / np.where(peak > 0, peak, 1.0), res

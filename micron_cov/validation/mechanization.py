@@ -259,11 +259,18 @@ class _Navigator:
     def derivative(self, d, v, force):
         """ḋ and v̂̇ for offsets d and velocities v (n, 3) with the resolved sensed force."""
         r = self.r0 + d
-        rho = np.linalg.norm(r, axis=1, keepdims=True)
-        e = (2.0 * d @ self.r0 + np.sum(d * d, axis=1))[:, None] / (rho + self.R) - self.alt_bias[:, None]
+        rho = np.sqrt(np.einsum("ij,ij->i", r, r))[:, None]
+        e = (2.0 * d @ self.r0 + np.einsum("ij,ij->i", d, d))[:, None] / (rho + self.R) - self.alt_bias[:, None]
         up = r / rho
-        coriolis = 2.0 * self.rate * np.stack([-v[:, 1], v[:, 0], np.zeros(len(v))], axis=1)
-        grav = gravitation(r, self.mu, self.rate, self.gravity) - _centripetal(r, self.rate)
+        coriolis = np.zeros_like(v)
+        coriolis[:, 0], coriolis[:, 1] = -v[:, 1], v[:, 0]
+        coriolis *= 2.0 * self.rate
+        # gravitation(r) less the centripetal term, as gravitation() computes it (one norm, no calls)
+        grav = -self.mu * r / rho**3
+        centripetal = _centripetal(r, self.rate)
+        if self.gravity == "plumb":
+            grav = grav + centripetal
+        grav = grav - centripetal
         return v - self.k1 * e * up, force + grav - coriolis - self.k2 * e * up
 
 

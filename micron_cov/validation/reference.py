@@ -14,14 +14,73 @@ orders of magnitude, so each is integrated in units of its own scale
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, solve_ivp
 
 __all__ = ["ode_transition", "ode_sensitivities", "ode_covariance", "turn_motion", "roll_motion",
            "scorsby_motion", "flight_motion", "REFERENCE_MOTIONS"]
 
 
-def _solve(rhs, y0, t0, times, rtol, atol, breaks=()):
-    """DOP853 from t0 through ``times``, restarted at every break (F may jump there)."""
+class _Dynamics:
+    """F(t) as the solves take it: the left limit at a piece's end, a step's stage times from one call.
+
+    A piece of the solve ends at a break, where F may jump; the step that ends there belongs
+    to the piece before it, so F is taken at the last float before the piece's end (its left
+    limit there), never at the next piece's values.
+
+    With ``dynamics_at``: F does not depend on the state, and an explicit Runge-Kutta step's
+    stage times are known once its size is. At the first stage of each try (time ``t + c₁h``
+    past the solver's ``t``) F is evaluated at every stage time of the step and of its dense
+    output by one call; a later call at one of those times (to 1e-12 of the time, s: the step
+    size is recovered from ``c₁h`` to round-off) takes that F, any other calls ``dynamics``.
+    """
+
+    #: Stage times of a DOP853 step and of its dense output, in units of the step from its start.
+    FRACTIONS = np.concatenate([DOP853.C[1:], [1.0], DOP853.C_EXTRA])
+
+    def __init__(self, dynamics, dynamics_at=None):
+        self.dynamics, self.dynamics_at = dynamics, dynamics_at
+        self.last, self.solver, self.times, self.values = np.inf, None, np.empty(0), None
+
+    def piece(self, end):
+        """Begin a solve ending at ``end`` [s]; returns the method for solve_ivp."""
+        self.last = np.nextafter(float(end), -np.inf)
+        self.solver, self.times, self.values = None, np.empty(0), None
+        if self.dynamics_at is None:
+            return "DOP853"
+        dynamics = self
+
+        class Staged(DOP853):
+            def __init__(self, *args, **kwargs):
+                super().__init__(*args, **kwargs)
+                dynamics.solver = self
+
+        return Staged
+
+    def __call__(self, t):
+        t = min(float(t), self.last)
+        hit = self._cached(t)
+        if hit is not None:
+            return hit
+        start = None if self.solver is None else self.solver.t
+        if self.dynamics_at is None or start is None or not t > start:
+            return self.dynamics(t)
+        self.times = np.minimum(start + (t - start) / DOP853.C[1] * self.FRACTIONS, self.last)
+        self.values = self.dynamics_at(self.times)
+        hit = self._cached(t)
+        return hit if hit is not None else self.dynamics(t)
+
+    def _cached(self, t):
+        if not self.times.size:
+            return None
+        i = int(np.argmin(np.abs(self.times - t)))
+        return self.values[i] if abs(self.times[i] - t) <= 1e-12 * max(1.0, abs(t)) else None
+
+
+def _solve(rhs, y0, t0, times, rtol, atol, dynamics, breaks=()):
+    """DOP853 from t0 through ``times``, restarted at every break (F may jump there).
+
+    ``dynamics`` is the :class:`_Dynamics` that ``rhs`` takes F from.
+    """
     times = np.asarray(times, float)
     cuts = np.unique(np.concatenate([[t0, times[-1]], np.asarray(breaks, float)]))
     cuts = cuts[(cuts >= t0) & (cuts <= times[-1])]
@@ -31,7 +90,7 @@ def _solve(rhs, y0, t0, times, rtol, atol, breaks=()):
     y = np.asarray(y0, float)
     for a, b in zip(cuts[:-1], cuts[1:]):
         inside = (times > a) & (times <= b)
-        sol = solve_ivp(rhs, (a, b), y, method="DOP853", t_eval=np.unique(np.append(times[inside], b)),
+        sol = solve_ivp(rhs, (a, b), y, method=dynamics.piece(b), t_eval=np.unique(np.append(times[inside], b)),
                         rtol=rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(f"ODE reference failed: {sol.message}")
@@ -64,16 +123,17 @@ def ode_transition(dynamics, t, dt, scale=None, rtol=1e-12):
     """
     n = dynamics(t).shape[0]
     s = np.ones(n) if scale is None else np.asarray(scale, float)
+    f_of = _Dynamics(dynamics)
 
     def rhs(u, y):
-        f = dynamics(u) * s[None, :] / s[:, None]
+        f = f_of(u) * s[None, :] / s[:, None]
         return (f @ y.reshape(n, n)).ravel()
 
-    y = _solve(rhs, np.eye(n).ravel(), t, np.array([t + dt]), rtol, 1e-14)
+    y = _solve(rhs, np.eye(n).ravel(), t, np.array([t + dt]), rtol, 1e-14, f_of)
     return y[:, -1].reshape(n, n) * s[:, None] / s[None, :]
 
 
-def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12, breaks=()):
+def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12, breaks=(), dynamics_at=None):
     """Ψ(t) = ∂x/∂r from Ψ̇ = F(t)Ψ at the given times, by DOP853.
 
     Parameters
@@ -91,6 +151,9 @@ def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12, breaks=()):
         Relative tolerance.
     breaks : sequence of float [s]
         Times where F may jump (a motion's segment boundaries); the solve restarts there.
+    dynamics_at : callable, optional
+        ``dynamics_at(times)`` → F at several times [1/s], shape (k, n, n): F at a step's
+        stage times is then taken from one call (the same solution, less time per step).
 
     Returns
     -------
@@ -99,16 +162,17 @@ def ode_sensitivities(dynamics, psi0, times, absolute, rtol=1e-12, breaks=()):
     """
     n, c = psi0.shape
     s = np.maximum(np.asarray(absolute, float), np.finfo(float).tiny)
+    f_of = _Dynamics(dynamics, dynamics_at)
 
     def rhs(u, y):
-        f = dynamics(u) * s[None, :] / s[:, None]
+        f = f_of(u) * s[None, :] / s[:, None]
         return (f @ y.reshape(n, c)).ravel()
 
-    y = _solve(rhs, (psi0 / s[:, None]).ravel(), float(times[0]), times, rtol, 1e-3 * rtol, breaks)
+    y = _solve(rhs, (psi0 / s[:, None]).ravel(), float(times[0]), times, rtol, 1e-3 * rtol, f_of, breaks)
     return y.T.reshape(-1, n, c) * s[None, :, None]
 
 
-def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12, breaks=()):
+def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12, breaks=(), dynamics_at=None):
     """P(t) from Ṗ = F(t)P + PF(t)ᵀ + Q_c at the given times, by DOP853.
 
     Parameters
@@ -127,6 +191,9 @@ def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12, breaks=()):
         Relative tolerance.
     breaks : sequence of float [s]
         Times where F may jump (a motion's segment boundaries); the solve restarts there.
+    dynamics_at : callable, optional
+        ``dynamics_at(times)`` → F at several times [1/s], shape (k, n, n): F at a step's
+        stage times is then taken from one call (the same solution, less time per step).
 
     Returns
     -------
@@ -137,14 +204,15 @@ def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12, breaks=()):
     s = np.maximum(np.asarray(absolute, float), np.finfo(float).tiny)
     ss = np.outer(s, s)
     q = qc / ss
+    f_of = _Dynamics(dynamics, dynamics_at)
 
     def rhs(u, y):
-        f = dynamics(u) * s[None, :] / s[:, None]
+        f = f_of(u) * s[None, :] / s[:, None]
         p = y.reshape(n, n)
         fp = f @ p
         return (fp + fp.T + q).ravel()
 
-    y = _solve(rhs, (p0 / ss).ravel(), float(times[0]), times, rtol, 1e-3 * rtol, breaks)
+    y = _solve(rhs, (p0 / ss).ravel(), float(times[0]), times, rtol, 1e-3 * rtol, f_of, breaks)
     return y.T.reshape(-1, n, n) * ss[None]
 
 
