@@ -114,8 +114,10 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7, gr
     r0 = np.sqrt(np.prod(motion.earth.radii(s0.latitude))) + s0.altitude
     k1, k2 = vertical_gains(tau, zeta, math.sqrt(float(s0.gravity[2]) / r0))
 
+    last = [np.inf]  # the last float of the piece being solved: F there is its left limit, not the next segment's
+
     def rhs(t, y):
-        s = motion.state(t)
+        s = motion.state(min(t, last[0]))
         x = y.reshape(9, n)
         psi, dv, dr = x[0:3], x[3:6], x[6:9]
         C_ML = s.C_BL @ C_MB
@@ -146,6 +148,7 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7, gr
     out[:, times == 0.0, :] = x.reshape(9, n).T[:, None, :]
     for a, b in zip(breaks[:-1], breaks[1:]):
         inside = (times > a) & (times <= b)
+        last[0] = np.nextafter(b, -np.inf)
         sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-11, atol=atol,
                         t_eval=np.unique(np.append(times[inside], b)), max_step=1.0)
         assert sol.status == 0
