@@ -173,7 +173,7 @@ def _bortz(phi, w):
 
 def _cross(a, b):
     """Row-wise a × b (faster than numpy.cross for short rows)."""
-    out = np.empty(np.broadcast_shapes(np.shape(a), np.shape(b)))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
@@ -203,10 +203,10 @@ class _Computer:
         return w_ib - self.drift_B, f_b + acc_err
 
     def derivative(self, C_k, phi, v, pos, w_meas, f_meas, h_true):
-        """(φ̇, v̂̇, position rate) of every case."""
+        """(φ̇, v̂̇, position rate) of every case; ``phi`` None at the step's start (φ = 0: Ĉ = Ĉ_k, φ̇ = ω)."""
         earth = self.earth
         lat, h = pos[:, 0], pos[:, 2]
-        C = C_k @ _expm_skew(phi)
+        C = C_k if phi is None else C_k @ _expm_skew(phi)
         omega = earth.earth_rate(lat)
         rho = earth.transport_rate(lat, h, v)
         w_body = w_meas - _mv(np.swapaxes(C, -1, -2), omega + rho)
@@ -215,7 +215,7 @@ class _Computer:
         acc[:, 2] += self.k2 * e
         rate = earth.position_rate(lat, h, v)
         rate[:, 2] -= self.k1 * e
-        return _bortz(phi, w_body), acc, rate
+        return (w_body if phi is None else _bortz(phi, w_body)), acc, rate
 
 
 def _initial(earth, truth, errors):
@@ -327,7 +327,6 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
         want.setdefault(int(k), []).append(j)
     out = np.empty((len(errors), len(times), 9))
     h = float(step)
-    zero = np.zeros_like(v)
     for k in range(n_steps + 1):
         for j in want.get(k, ()):
             state = truth.at_index(2 * k)
@@ -338,7 +337,7 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
             break
         inputs = [comp.sensed(s.omega_ib_body[i], s.specific_force_body[i]) + (s.altitude[i],)
                   for s, i in ((truth, 2 * k), (truth, 2 * k + 1), (ends, k))]
-        a = comp.derivative(att, zero, v, pos, *inputs[0])
+        a = comp.derivative(att, None, v, pos, *inputs[0])
         b = comp.derivative(att, 0.5 * h * a[0], v + 0.5 * h * a[1], pos + 0.5 * h * a[2], *inputs[1])
         c = comp.derivative(att, 0.5 * h * b[0], v + 0.5 * h * b[1], pos + 0.5 * h * b[2], *inputs[1])
         d = comp.derivative(att, h * c[0], v + h * c[1], pos + h * c[2], *inputs[2])
