@@ -41,7 +41,7 @@ __all__ = ["TrajectoryError", "StartState", "Segment", "KinematicState", "Motion
 #: Relative tolerance of the position integration (DOP853).
 POSITION_RTOL = 1e-12
 _POSITION_ATOL = np.array([1e-15, 1e-15, 1e-9])  # [rad, rad, m]
-_POLE_MARGIN = 1e-9  # [rad] of colatitude: closer than this is "at the pole"
+_POLE_MARGIN = 1e-6  # [rad] of colatitude (6.4 m): closer than this is "at the pole"
 
 #: Keys of a segment and the kind of quantity each is (docs/scenario.md).
 SEGMENT_KEYS = {"duration": "time", "acceleration": "acceleration", "heading_rate": "rate",
@@ -515,8 +515,9 @@ class Trajectory(Motion):
             sol = solve_ivp(rhs, (0.0, seg.duration), y - origin, method="DOP853", rtol=POSITION_RTOL,
                             atol=_POSITION_ATOL, dense_output=True, events=pole)
             if sol.status == 1:
-                raise TrajectoryError(f"{self.path}.segments[{i}]", "the latitude reaches ±90 deg (a pole) at "
-                                      f"t = {k.t0 + sol.t_events[0][0]:.6g} s; the NED frame is undefined there")
+                raise TrajectoryError(f"{self.path}.segments[{i}]", "the latitude reaches ±90 deg (a pole: within "
+                                      f"{_POLE_MARGIN:g} rad) at t = {k.t0 + sol.t_events[0][0]:.6g} s; the NED "
+                                      "frame is undefined there")
             if sol.status != 0:  # pragma: no cover - DOP853 on a smooth field
                 raise TrajectoryError(f"{self.path}.segments[{i}]", f"position integration failed: {sol.message}")
             solutions.append(_FlyingSegment(sol.sol, origin))

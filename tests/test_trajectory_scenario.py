@@ -280,21 +280,12 @@ def refused(tmp_path):
     return check
 
 
-#: Cases that integrate a long way before they fail (the flight over the pole): out of the fast lane,
-#: and refused by propagate only: check and propagate load a scenario through the same loader
-#: (every other case shows both refusing alike), and each load of this one integrates for seconds.
-SLOW_CASES = {"pole"}
-
-
-@pytest.mark.parametrize("edits, path, fragment",
-                         [pytest.param(*b[1:], id=b[0], marks=pytest.mark.slow if b[0] in SLOW_CASES else ())
-                          for b in BAD])
-def test_bad_moving_scenario_is_refused(request, refused, edits, path, fragment):
+@pytest.mark.parametrize("edits, path, fragment", [pytest.param(*b[1:], id=b[0]) for b in BAD])
+def test_bad_moving_scenario_is_refused(refused, edits, path, fragment):
     doc = moving_document()
     for key, value in edits.items():
         _set(doc, key, value)
-    slow = request.node.callspec.id in SLOW_CASES
-    refused(doc, path, fragment, commands=("propagate",) if slow else ("check", "propagate"))
+    refused(doc, path, fragment)
 
 
 def test_pole_error_is_an_error_of_the_trajectory_module():
