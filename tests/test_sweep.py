@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -217,3 +218,25 @@ def test_cli_errors_are_one_line_and_exit_2(lab_file, tmp_path, args, words):
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("micron-cov: error:") and words in lines[0], res.output
     assert "Traceback" not in res.output and not out.exists()
+
+
+def test_a_run_from_an_alignment_sweeps_the_alignment():
+    # the alignment's length: the run starts from the alignment's final azimuth σ, which shrinks with it
+    import copy
+
+    from micron_cov import load_scenario
+    from micron_cov.analysis.alignment import align
+
+    folder = Path(__file__).resolve().parents[1] / "scenarios"
+    doc = copy.deepcopy(load_scenario(folder / "lab_alignment.yaml").document)
+    doc["time"].update({"duration": "2 min", "step": "60 s"})
+    pts = run_sweep(doc, [parse_set("alignment.duration=15 min,60 min")], ["psi_D"], base_dir=folder)
+    assert [p.error for p in pts] == [None, None]
+    for point, length in zip(pts, ("15 min", "60 min")):
+        aligned = copy.deepcopy(doc)
+        aligned["alignment"]["duration"] = length
+        scenario = scenario_from_dict(aligned, base_dir=folder)
+        run = propagate(scenario).rms_of("psi_D")
+        assert point.outputs["psi_D"] == pytest.approx(run[-1], rel=1e-12)
+        assert run[0] == pytest.approx(align(scenario).rms_of("psi_D")[-1], rel=1e-12)  # the hand-off
+    assert pts[1].outputs["psi_D"] < 0.95 * pts[0].outputs["psi_D"]

@@ -56,6 +56,9 @@ SWEEP_KEYS = dict({
     "attitude.euler.roll": 1, "attitude.euler.pitch": 1, "attitude.euler.heading": 1,
     "rsa.gamma1": 3, "rsa.gamma2": 3, "time.duration": 1, "time.step": 1,
     "vertical_channel.tau": 1, "vertical_channel.zeta": 1,
+    # the alignment a run starts from (errors.initial: from_alignment, docs/alignment.md)
+    "alignment.duration": 1, "alignment.zero_velocity.sigma": 3, "alignment.zero_velocity.every": 1,
+    "alignment.heading.sigma": 1, "alignment.heading.every": 1,
 }, **_error_keys())
 
 #: Most points one ``START:STOP:N`` range may hold (a product of ranges is bounded by the pre-flight check).
