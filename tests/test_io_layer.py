@@ -211,14 +211,28 @@ def test_every_listed_source_name_is_accepted_by_propagate_only(tmp_path):
 
 
 @pytest.mark.slow
+def _short_alignment(path):
+    """``scenarios/lab_alignment.yaml`` (with a heading aid) aligning for 5 min, navigating 4 min."""
+    doc = yaml.safe_load((ROOT / "scenarios" / "lab_alignment.yaml").read_text())
+    doc["instruments"] = str(ROOT / "models" / "mesg_nominal.yaml")
+    doc["time"] = {"duration": "4 min", "step": "120 s"}
+    doc["alignment"].update({"duration": "5 min", "heading": {"sigma": "30 arcsec", "every": "60 s"}})
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
 def test_every_listed_key_is_accepted_by_sweep_set(tmp_path):
     from micron_cov.analysis.sweep import SWEEP_KEYS
 
     scenario = short_lab(tmp_path / "lab.yaml")
     _, _, keys = _sources_listing(scenario)
     assert list(keys) == list(SWEEP_KEYS)
+    _, _, aligned_keys = _sources_listing(_short_alignment(tmp_path / "aligned.yaml"))
     runner = CliRunner()
     for key, (size, shown) in keys.items():
+        target = scenario
+        if key.startswith("alignment."):  # the alignment a run starts from: a scenario with one
+            target, (size, shown) = tmp_path / "aligned.yaml", aligned_keys[key]
         if shown in ("—", "merged into errors"):
             value = UNSET_VALUES[key]
         elif shown.startswith("["):
@@ -227,8 +241,10 @@ def test_every_listed_key_is_accepted_by_sweep_set(tmp_path):
             value = shown
         if key == "time.duration":
             value = "4 min"
+        if key.startswith("alignment.") and "every" in key:
+            value = "60 s"  # a multiple of the alignment's own step
         out = tmp_path / "s"
-        res = runner.invoke(main, ["sweep", str(scenario), "--set", f"{key}={value}", "--output-state", "dr_N",
+        res = runner.invoke(main, ["sweep", str(target), "--set", f"{key}={value}", "--output-state", "dr_N",
                                    "-o", str(out), "-q", "--no-histories"])
         assert res.exit_code == 0, (key, value, res.output)
         rows = list(csv.DictReader(io.StringIO((out / "sweep.csv").read_text())))
