@@ -173,6 +173,24 @@ def test_updates_after_every_step_in_the_constant_frame_equal_the_dense_run(monk
     assert np.max(np.abs(p - dense.snapshots[1800.0])) <= 1e-12 * np.max(np.abs(p))
 
 
+def test_sparser_fixes_in_and_out_of_the_frame_equal_the_dense_run(monkeypatch):
+    # fixes every 30 s at a 10-s grid: steps without a fix inside the frame's runs; then fixes every
+    # 2 min (a gap of 12 steps, pushed by doubling on the dense P) and every 10 s again (the frame re-entered)
+    calls = []
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "30 s", "until": "20 min"},
+                     {"type": "velocity", "sigma": "0.05 m/s", "every": "2 min", "from": "20 min", "until": "40 min"},
+                     {"type": "position", "sigma": "30 m", "every": "10 s", "from": "40 min"}],
+                    duration="1 hr", step="10 s")
+    with monkeypatch.context() as m:
+        frame_run = TwoStageFrame.run
+        m.setattr(TwoStageFrame, "run", lambda self, steps, fixed: (calls.append(sum(bool(d) for _, d, _ in steps)),
+                                                                     frame_run(self, steps, fixed))[1])
+        fast = propagate(scenario)
+    assert len(fast.updates) == 40 + 10 + 120 and sum(calls) == 40 + 120  # the 2-min fixes on the dense P
+    _same_run(fast, _dense(scenario, monkeypatch))
+    assert fast.diagnostics["psd"] and fast.diagnostics["symmetry_error"] < 1e-14
+
+
 def test_a_fix_gains_every_state_outside_the_noise_subspace():
     # why an aided run carries P (docs/aided.md): the factored e = A r + w would need cov w on every state
     scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="10 min")
