@@ -191,6 +191,13 @@ def test_sparser_fixes_in_and_out_of_the_frame_equal_the_dense_run(monkeypatch):
     assert fast.diagnostics["psd"] and fast.diagnostics["symmetry_error"] < 1e-14
 
 
+def test_more_updates_at_one_step_than_a_batch_holds_equal_the_dense_run(monkeypatch):
+    # 33 position fixes at every step: the frame conditions them in a batch large enough for one step
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "60 s"}] * (TwoStageFrame.BATCH + 1),
+                    duration="10 min")
+    _same_run(propagate(scenario), _dense(scenario, monkeypatch))
+
+
 def test_a_fix_gains_every_state_outside_the_noise_subspace():
     # why an aided run carries P (docs/aided.md): the factored e = A r + w would need cov w on every state
     scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="10 min")

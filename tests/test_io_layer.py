@@ -232,7 +232,7 @@ def test_every_listed_key_is_accepted_by_sweep_set(tmp_path):
     for key, (size, shown) in keys.items():
         target = scenario
         if key.startswith("alignment."):  # the alignment a run starts from: a scenario with one
-            target, (size, shown) = tmp_path / "aligned.yaml", aligned_keys[key]
+            target, shown = tmp_path / "aligned.yaml", aligned_keys[key][1]
         if shown in ("—", "merged into errors"):
             value = UNSET_VALUES[key]
         elif shown.startswith("["):

@@ -518,7 +518,8 @@ class AidedConsumer(Consumer):
         self._leave_frame()
         if not holds_block_form(mats.phi, self.run.idx):
             return False
-        self._frame = TwoStageFrame(self.p, self.c, mats.phi, mats.q_s, self.run.idx, self._sink)
+        self._frame = TwoStageFrame(self.p, self.c, mats.phi, mats.q_s, self.run.idx, self._sink,
+                                    batch=max(TwoStageFrame.BATCH, len(self.run.scenario.measurements)))
         self._frame_mats = mats
         return True
 

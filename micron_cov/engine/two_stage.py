@@ -284,6 +284,9 @@ class TwoStageFrame:
         Called with a list of ``(time, index, type, axes, innovation σ, (FrameGains, i), H)``,
         one per update in order, when the updates' θ rows are conditioned (every :attr:`BATCH`
         updates, at the end of :meth:`run` and by :meth:`covariance`).
+    batch : int, optional
+        Updates conditioned together (default :attr:`BATCH`); at least the most updates that
+        fall at one step.
     """
 
     #: Steps whose W_k are formed together.
@@ -291,8 +294,9 @@ class TwoStageFrame:
     #: Updates whose θ rows are conditioned together.
     BATCH = 32
 
-    def __init__(self, p, c, phi, q_s, idx, sink):
+    def __init__(self, p, c, phi, q_s, idx, sink, batch=None):
         n, s = p.shape[0], idx.size
+        self.BATCH = self.BATCH if batch is None else max(1, int(batch))
         self.n, self.ns, self.nc, self.sink = n, s, n - s, sink
         self.perm = np.concatenate([idx, np.setdiff1d(np.arange(n), idx)])
         self.inv = np.argsort(self.perm)
