@@ -325,8 +325,9 @@ CHECK_EVERY = 32
 #: (a few 45 × 45 products and an eigenvalue solve, ten steps' worth of work), so it is made less
 #: often than on the dense path, where a step costs more than a check.
 FRAME_CHECK_EVERY = 128
-#: Largest number of steps without an update inside one run of the two-stage frame: a longer gap
-#: is pushed by doubling on the dense P.
+#: Updates at most this many steps apart (up to FRAME_GAP − 1 steps without one between them, or
+#: before the first in a stretch) stay inside one run of the two-stage frame; a longer gap is pushed
+#: by doubling on the dense P.
 FRAME_GAP = 8
 
 

@@ -206,7 +206,8 @@ class _Observation:
     def inverse(self, block):
         """S̄⁻¹ = (block + R)⁻¹ into :attr:`s_inv`, by cofactors; block the symmetric H P̄⁻ Hᵀ as nested lists."""
         if self.m != 3:
-            self.s_inv[:] = _select_inverse(block, self.noise)
+            self.s_inv[:] = _small_inverse([[x + (r if j == k else 0.0) for k, x in enumerate(row)]
+                                            for j, (row, r) in enumerate(zip(block, self.noise))])
             return
         (a, b, c), (_, e, f), (_, _, i) = block
         r0, r1, r2 = self.noise
@@ -246,23 +247,6 @@ class _Observation:
         parts = [self.extra.pop(b) for b in bs]
         return (np.array([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
                 np.array([p[2] for p in parts]))
-
-
-def _select_inverse(block, noise):
-    """(block + diag(noise))⁻¹ by cofactors, block a symmetric m × m nested list (m ≤ 3)."""
-    if len(block) == 3:
-        (a, b, c), (_, e, f), (_, _, i) = block
-        a, e, i = a + noise[0], e + noise[1], i + noise[2]
-        c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
-        det = a * c00 + b * c01 + c * c02
-        if not (a > 0.0 and a * e - b * b > 0.0 and det > 0.0):
-            raise np.linalg.LinAlgError("innovation covariance not positive definite (3 x 3)")
-        r = 1.0 / det
-        c00, c01, c02 = c00 * r, c01 * r, c02 * r
-        c11, c12, c22 = (a * i - c * c) * r, (b * c - a * f) * r, (a * e - b * b) * r
-        return np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]])
-    return np.array(_small_inverse([[x + (y if j == k else 0.0) for k, x in enumerate(row)]
-                                    for j, (row, y) in enumerate(zip(block, noise))]))
 
 
 class TwoStageFrame:
@@ -436,12 +420,17 @@ class TwoStageFrame:
         return np.array(rows).reshape(-1, self.n)
 
     def _stacked(self):
-        """S̄ blocks, Z rows, P̄⁻ H_sᵀ of the pending updates, in order (one gather where they share H)."""
+        """The pending updates grouped by H, and their θ rows Z in update order.
+
+        Each group is ``(m, slots, rows, S̄, P̄⁻ H_sᵀ)``: its m, its slot indices, the indices of its
+        rows in Z as an array (its_updates, m), or None where one H made every update (its rows
+        are then all of Z, in order, and its blocks the diagonal blocks of S and L).
+        """
         slots = self._slots
         first = slots[0][0]
         if all(sl[0] is first for sl in slots):
             sbar, Z, pht = first.batch(slice(0, len(slots)))
-            return [(first.m, np.arange(len(slots)), sbar, pht)], Z
+            return [(first.m, np.arange(len(slots)), None, sbar, pht)], Z
         groups, rows = {}, []
         for b, sl in enumerate(slots):
             groups.setdefault(sl[0], []).append(b)
@@ -451,7 +440,9 @@ class TwoStageFrame:
             obs = sl[0]
             rows.append(parts[obs][1][cursor[obs] * obs.m:(cursor[obs] + 1) * obs.m])
             cursor[obs] += 1
-        return [(obs.m, np.array(bs), parts[obs][0], parts[obs][2]) for obs, bs in groups.items()], np.concatenate(rows)
+        starts = np.cumsum([0] + [sl[0].m for sl in slots])
+        return [(obs.m, np.array(bs), starts[bs][:, None] + np.arange(obs.m), parts[obs][0], parts[obs][2])
+                for obs, bs in groups.items()], np.concatenate(rows)
 
     def _condition(self):
         """Condition θ on the pending updates' rows; form their records and the pending recorded rows."""
@@ -460,25 +451,16 @@ class TwoStageFrame:
             return
         q, C = self.q, self.C
         yt = L = None
-        first = slots[0][0] if slots else None
-        uniform = first is not None and first.select and all(sl[0] is first for sl in slots)
-        if uniform:  # one selecting H throughout: every stack is a slice of the slots
-            nb, m, lo, hi = len(slots), first.m, first.lo, first.hi
-            Z = self.vm[:nb, lo:hi].reshape(nb * m, -1)
-            G = Z[:, :q]
-            Y = C @ G.T
-            S = G @ Y  # S_blk = blockdiag(S̄) + Γ C Γᵀ
-            _diagonal_blocks(S, m)[...] += self.pm[:nb, lo:hi, lo:hi] + first.R
-        elif slots:
+        if slots:
             groups, Z = self._stacked()
             G = Z[:, :q]
             Y = C @ G.T
-            S = G @ Y
-            starts = np.cumsum([0] + [sl[0].m for sl in slots])
-            for m, bs, sbar, _ in groups:
-                ri = starts[bs][:, None] + np.arange(m)
-                S[ri[:, :, None], ri[:, None, :]] += sbar
-        if slots:
+            S = G @ Y  # S_blk = blockdiag(S̄) + Γ C Γᵀ
+            for m, _, ri, sbar, _ in groups:
+                if ri is None:  # one H throughout: its blocks are S's diagonal blocks, in order
+                    _diagonal_blocks(S, m)[...] += sbar
+                else:
+                    S[ri[:, :, None], ri[:, None, :]] += sbar
             L = _cholesky(S)
             yt = _lower_solve(L, Y.T)  # Ỹᵀ = L⁻¹ Γ C
         if recs:
@@ -489,10 +471,7 @@ class TwoStageFrame:
         if self.er is not None:  # cov(θ, r) ← cov(θ, r) − K cov(z, r), K = Ỹ L⁻¹
             self.er -= yt.T @ _lower_solve(L, Z[:, q:] + G @ self.er)
         self.C = C - yt.T @ yt
-        if uniform:
-            self._uniform_records(first, L, yt)
-        else:
-            self._records(groups, starts, L, yt)
+        self._records(groups, L, yt)
         slots.clear()
         self._nrows = 0
 
@@ -521,25 +500,16 @@ class TwoStageFrame:
         d[:, s:] = (np.matmul(t, c_r[:, off:, off:]) * t).sum(axis=2)
         return d[:, self.inv]
 
-    def _uniform_records(self, obs, L, yt):
-        """:meth:`_records` where every pending update is by the same selecting H."""
-        slots, m, q = self._slots, obs.m, self.q
-        nb = len(slots)
-        block = np.array(_diagonal_blocks(L, m))  # L_jj: S_j = L_jj L_jjᵀ
-        sigma = np.sqrt((block ** 2).sum(axis=2))
-        makings = (block, yt.reshape(nb, m, q), self.pm[:nb, :, obs.lo:obs.hi].copy(), self.vm[:nb, :, :q].copy())
-        gains = FrameGains(makings, [sl[3] for sl in slots], self.pcc, self.ns, self.inv, self.off)
-        kind, axes, H = obs.kind, obs.axes, obs.H
-        self.sink([(t, i, kind, axes, sg, (gains, r), H) for r, ((_, t, i, _), sg) in enumerate(zip(slots, sigma))])
-
-    def _records(self, groups, starts, L, yt):
+    def _records(self, groups, L, yt):
         """Each update's innovation σ (from L's diagonal blocks) and its gain's makings; handed to the sink."""
-        slots, out = self._slots, [None] * len(self._slots)
-        for m, bs, _, pht in groups:
-            ri = starts[bs][:, None] + np.arange(m)
-            block = L[ri[:, :, None], ri[:, None, :]]  # L_jj: S_j = L_jj L_jjᵀ
-            sigma = np.sqrt((block ** 2).sum(axis=2))
-            gains = FrameGains((block, yt[ri], np.array(pht), self.vm[bs, :, :self.q]),
+        slots, q, out = self._slots, self.q, [None] * len(self._slots)
+        for m, bs, ri, _, pht in groups:
+            if ri is None:  # one H throughout
+                block, theta = np.array(_diagonal_blocks(L, m)), yt.reshape(bs.size, m, q)
+            else:
+                block, theta = L[ri[:, :, None], ri[:, None, :]], yt[ri]
+            sigma = np.sqrt((block ** 2).sum(axis=2))  # L_jj: S_j = L_jj L_jjᵀ
+            gains = FrameGains((block, theta, np.array(pht), self.vm[bs, :, :q]),
                                [slots[b][3] for b in bs], self.pcc, self.ns, self.inv, self.off)
             for r, (b, sg) in enumerate(zip(bs.tolist(), sigma)):
                 out[b] = (sg, (gains, r))
