@@ -80,7 +80,8 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     projection of the accelerometers at the fast loop frequency and the
     navigation computer at the slow loop frequency (the scenario's simulation
     block: tlf, flf, slf in Hz, default 64, 64, 16), and writes the signed
-    navigation errors.
+    navigation errors. The vertical channel is damped as vertical_channel.damping
+    says; a scenario with measurements is refused (the simulation has no updates).
 
     One trial writes DIR/errors.csv (signed ψ, δv, δr at the output times,
     the columns of rms.csv), DIR/errors_table.csv (terminal and maximum

@@ -47,6 +47,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
       site.latitude, time.duration, time.step, attitude.euler.heading (roll, pitch),
       errors.mesg1.bias_drift (all three axes) or errors.mesg1.bias_drift[0] (x only),
       errors.random_drift.sigma, errors.accelerometer.random.correlation_time, …,
+      alignment.duration (the alignment a from_alignment run starts from), …,
       instruments (an instrument model file, e.g. models/mesg_nominal.yaml: its
       errors replace the scenario's for the keys it gives).
       `micron-cov sources FILE` lists every key and its value in FILE.
