@@ -15,11 +15,11 @@ powers of two, hence exact) and transformed back.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import LinAlgError, cholesky, expm
 from scipy.linalg.lapack import dgebal
 
 __all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "sliced_expm", "lyapunov_residual", "reachability",
-           "psd_factor", "stiff_halvings"]
+           "psd_factor", "sampling_factor", "PIVOT_TOLERANCE", "stiff_halvings"]
 
 #: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
 #: Its ``expm(−F Δt)`` block grows as e^{|λ| Δt}, and ``Q_k = Φ E₁₂`` cancels that
@@ -388,3 +388,109 @@ def psd_factor(m, rtol=0.0, negative_tolerance=1e-9):
     out = np.zeros((n, int(np.count_nonzero(big))))
     out[keep] = d[:, None] * v[:, big] * np.sqrt(w[big])
     return out
+
+
+def sampling_factor(m, rtol=0.0, negative_tolerance=1e-9):
+    """The factor ``L`` (``L Lᵀ = M``) that turns standard normal draws into samples of a PSD ``M``.
+
+    ``M`` is factored as its correlation matrix ``C = D⁻¹ M D⁻¹`` (``D = √diag M``),
+    so states whose scales differ by many decades are all factored to full
+    relative precision, by the Cholesky algorithm in the states' own order
+    (no pivoting). Column ``j`` of the factor is state ``j``'s part of ``M`` not
+    explained by the states before it; its pivot ``d_j`` (that residual
+    variance as a fraction of the state's own, between 0 and 1) decides:
+
+    * ``d_j >`` :data:`PIVOT_TOLERANCE` (or ``rtol``, the larger): the column is kept;
+    * otherwise the state is fixed by the states before it (a singular ``M``:
+      rank deficiency, or round-off of a zero) and the column is dropped, which
+      leaves out at most that fraction of its variance.
+
+    The factor is lower trapezoidal, so it is a continuous function of ``M``
+    wherever no pivot crosses the tolerance: the same ``M`` to round-off
+    gives the same ``L`` to round-off, and so the same samples ``L z`` from
+    the same draws ``z``, whatever the BLAS kernel.
+    (An eigen-factor, :func:`psd_factor`, is not: its basis turns freely inside
+    an eigenspace of repeated eigenvalues with the last bit of ``M``.) States of
+    zero variance get zero rows.
+
+    Where ``M`` is singular, a dropped pivot ``d_j`` leaves out ``d_j`` of state
+    ``j``'s variance and at most ``√d_j`` of its correlations with later states;
+    use :func:`psd_factor` where only ``L Lᵀ`` matters (a budget, a factored
+    covariance): its truncation is smaller (eigenvalues below ``rtol`` of the
+    largest) and its basis does not show.
+
+    Parameters
+    ----------
+    m : ndarray, shape (n, n) [SI²]
+        Covariance.
+    rtol : float [-]
+        Smallest pivot kept, as a fraction of the state's variance; at least
+        :data:`PIVOT_TOLERANCE`, which is far above the round-off of a pivot
+        (about ``n ε`` ≈ 1e-14).
+    negative_tolerance : float [-] or None
+        Largest negative eigenvalue of the correlation matrix accepted as round-off.
+        None for a matrix the program computed itself: negative variances and
+        eigenvalues are then taken as round-off and dropped, never an error.
+
+    Returns
+    -------
+    ndarray, shape (n, k) [SI]
+        ``L``; ``k`` is the number of pivots kept, the numerical rank (0 for ``M = 0``).
+
+    Raises
+    ------
+    ValueError
+        If ``M`` has a negative variance or a clearly negative eigenvalue.
+    """
+    m = np.asarray(m, float)
+    m = 0.5 * (m + m.T)
+    n = m.shape[0]
+    diag = np.diag(m)
+    if negative_tolerance is not None and np.any(diag < 0.0):
+        raise ValueError("covariance has a negative variance")
+    keep = diag > 0.0
+    if not np.any(keep):
+        return np.zeros((n, 0))
+    d = np.sqrt(diag[keep])
+    c = m[np.ix_(keep, keep)] / np.outer(d, d)
+    tol = max(float(rtol), PIVOT_TOLERANCE)
+    low = _full_rank_cholesky(c, tol)
+    if low is None:
+        if negative_tolerance is not None:
+            w0 = float(np.linalg.eigvalsh(c)[0])
+            if w0 < -negative_tolerance:
+                raise ValueError(f"covariance is not positive semidefinite (scaled eigenvalue {w0:.2e})")
+        low = _thresholded_cholesky(c, tol)
+    out = np.zeros((n, low.shape[1]))
+    out[keep] = d[:, None] * low
+    return out
+
+
+#: Smallest pivot of :func:`sampling_factor` kept, as a fraction of the state's variance [-]: a hundred
+#: times the round-off of a pivot of a 45-state correlation matrix (``n ε`` ≈ 1e-14), so that
+#: round-off never decides whether a column is kept.
+PIVOT_TOLERANCE = 1e-12
+
+
+def _full_rank_cholesky(c, tol):
+    # LAPACK's Cholesky when every pivot clears tol; None when one does not (or C is singular).
+    try:
+        low = cholesky(c, lower=True, check_finite=False)
+    except LinAlgError:
+        return None
+    return low if np.min(np.diag(low)) ** 2 > tol else None
+
+
+def _thresholded_cholesky(c, tol):
+    # Left-looking Cholesky in the states' order; a pivot at or below tol drops its column.
+    n = c.shape[0]
+    low = np.zeros((n, n))
+    k = 0
+    for j in range(n):
+        row = low[j, :k]
+        pivot = c[j, j] - row @ row
+        if pivot <= tol:
+            continue
+        low[j:, k] = (c[j:, j] - low[j:, :k] @ row) / np.sqrt(pivot)
+        k += 1
+    return low[:, :k]

@@ -9,6 +9,7 @@ from scipy.linalg import expm, matrix_balance
 
 from conftest import make_scenario
 from micron_cov.discretisation import (
+    psd_factor, sampling_factor,
     PHI1_NORM, discrete_noise, lyapunov_residual, reachability, sliced_expm, stacked_phi1, transition_matrix,
 )
 from micron_cov.models.micron45 import Micron45
@@ -160,3 +161,64 @@ def test_sliced_expm_is_scipy_expm_to_the_bit(size):
     assert np.array_equal(sliced_expm(a), expm(a))
     a[3] = np.triu(a[3])
     assert np.array_equal(sliced_expm(a), expm(a))
+
+
+# --- the sampling factor: a Cholesky-type factor, continuous in M ----------------------------------
+
+def _three_alike_axes():
+    """Drift and tilt of three alike axes: a correlation matrix with two triple eigenvalues (1 ± ρ)."""
+    c = np.kron(np.array([[1.0, 0.8], [0.8, 1.0]]), np.eye(3))
+    d = np.array([1e-8, 1e-8, 1e-8, 3e-5, 3e-5, 3e-5])
+    return c * np.outer(d, d)
+
+
+def test_sampling_factor_of_a_pair_is_the_closed_form():
+    """[[σ₁², ρσ₁σ₂], [ρσ₁σ₂, σ₂²]] → L = [[σ₁, 0], [ρσ₂, σ₂√(1 − ρ²)]], whatever the scales."""
+    s1, s2, rho = 3e-6, 4e3, 0.6
+    m = np.array([[s1 * s1, rho * s1 * s2], [rho * s1 * s2, s2 * s2]])
+    want = np.array([[s1, 0.0], [rho * s2, s2 * np.sqrt(1 - rho * rho)]])
+    np.testing.assert_allclose(sampling_factor(m), want, rtol=1e-15, atol=0.0)
+
+
+def test_sampling_factor_is_continuous_where_the_eigen_factor_turns():
+    """Round-off changes of M (1e-14 of it) move the sampling factor by round-off, the eigen-factor by O(1).
+
+    The reason a seed drew other samples on another BLAS kernel: the eigenvectors of a repeated
+    eigenvalue are any basis of its eigenspace, and the last bit of M picks one.
+    """
+    m = _three_alike_axes()
+    scale = np.sqrt(np.outer(np.diag(m), np.diag(m)))
+    m1, m2 = (m + 0.5 * (e + e.T) * scale for e in np.random.default_rng(1).standard_normal((2, 6, 6)) * 1e-14)
+    a, b = sampling_factor(m1), sampling_factor(m2)
+    assert np.max(np.abs(a - b) / np.sqrt(np.diag(m))[:, None]) < 1e-12
+    ea, eb = psd_factor(m1), psd_factor(m2)
+    assert np.max(np.abs(ea - eb) / np.sqrt(np.diag(m))[:, None]) > 1e-3  # the eigen-factor's basis turned (its L Lᵀ did not)
+    assert np.max(np.abs(ea @ ea.T - eb @ eb.T) / scale) < 1e-12
+
+
+def test_sampling_factor_drops_a_state_fixed_by_the_states_before_it():
+    """Rank 2 of 3 (x₃ = x₁ − 2 x₂): the third column goes, L Lᵀ = M to round-off, and a round-off
+    change of M keeps the width (so a seed draws as many numbers)."""
+    a = np.array([[1.0, 0.0], [0.5, 2.0], [0.0, -4.0]]) * np.array([[1e-6], [1e-6], [1e-6]])
+    a[2] = a[0] - 2 * a[1]
+    m = a @ a.T
+    f = sampling_factor(m, 0.0, 1e-9)
+    assert f.shape == (3, 2)
+    np.testing.assert_allclose(f @ f.T, m, rtol=0.0, atol=1e-14 * np.abs(m).max())
+    noise = np.random.default_rng(2).standard_normal(m.shape) * 1e-16 * np.abs(m).max()
+    assert sampling_factor(m + 0.5 * (noise + noise.T), 0.0, None).shape == (3, 2)
+    assert np.all(f[:2][np.triu_indices(2, 1)] == 0.0)  # lower trapezoidal: state 1 only in column 1
+
+
+def test_sampling_factor_keeps_states_of_zero_variance_as_zero_rows():
+    m = np.diag([4.0, 0.0, 9.0])
+    f = sampling_factor(m)
+    np.testing.assert_array_equal(f, [[2.0, 0.0], [0.0, 0.0], [0.0, 3.0]])
+
+
+@pytest.mark.parametrize("m", [np.array([[1.0, 2.0], [2.0, 1.0]]),
+                               np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]),
+                               np.diag([1.0, -1e-3])])
+def test_sampling_factor_refuses_what_is_not_psd(m):
+    with pytest.raises(ValueError, match="negative variance|positive semidefinite"):
+        sampling_factor(m)

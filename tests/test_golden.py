@@ -3,7 +3,14 @@
 The files hold the variance histories of ``propagate``, the per-source
 budgets and a seeded Monte Carlo ensemble, for both models
 (``tests/data/golden/make_golden.py`` writes them). A restructuring changes
-none of them by more than 1e-12 of each state's peak.
+none of them by more than :data:`TOLERANCE` of each state's peak.
+
+How the tolerance was chosen: every golden quantity of every shipped scenario
+was computed under OpenBLAS's Haswell and Prescott kernels, each with one and
+two BLAS threads, and the four compared pairwise. The largest difference,
+:data:`KERNEL_SPREAD`, is the round-off that the order of BLAS's sums leaves;
+:data:`TOLERANCE` stands 40 times above it, and a failure says how the
+difference compares with it.
 """
 
 from __future__ import annotations
@@ -35,8 +42,12 @@ SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml")
 #: span ``make_golden.MOVING_SPANS`` gives).
 MOVING = {}
 SCENARIOS = [name for name in SHIPPED if name not in MOVING]
+#: Largest difference between OpenBLAS kernels (Haswell, Prescott) and thread counts (1, 2) seen
+#: in any golden quantity, as a fraction of each state's peak [-] (flight_4h's final covariance;
+#: its variances 1.9e-13, budgets 1.8e-13, Monte Carlo RMS 7.8e-14).
+KERNEL_SPREAD = 2.4e-13
 #: Largest difference accepted, as a fraction of each state's peak over the run [-].
-TOLERANCE = 1e-12
+TOLERANCE = 1e-11
 
 
 def _maker():
@@ -46,13 +57,33 @@ def _maker():
     return module
 
 
-def _worst(new, old):
-    """Largest ``|new − old|`` relative to the peak of each column [-]."""
-    axis = tuple(range(old.ndim - 1))
-    peak = np.max(np.abs(old), axis=axis)
-    err = np.max(np.abs(new - old), axis=axis)
-    scale = np.where(peak > 0, peak, 1.0)
-    return float(np.max(np.where(peak > 0, err / scale, err)))
+def _worst(new, old, peak_variance=None):
+    """Largest ``|new − old|`` relative to each state's peak, and the column where it is [-].
+
+    A history (time first, state last) is held to each column's peak; a covariance ``P_ij`` to
+    ``√(peak_i peak_j)``, the peaks of the two states' variances over the run.
+    """
+    if peak_variance is None:
+        axis = tuple(range(old.ndim - 1))
+        peak = np.max(np.abs(old), axis=axis)
+        err = np.max(np.abs(new - old), axis=axis)
+    else:
+        peak = np.sqrt(np.outer(peak_variance, peak_variance))
+        err = np.abs(new - old)
+    rel = np.where(peak > 0, err / np.where(peak > 0, peak, 1.0), err)
+    where = np.unravel_index(int(np.argmax(rel)), rel.shape)
+    return float(rel[where]), where
+
+
+def _verdict(key, worst, where):
+    """What a golden difference means, in one message."""
+    if worst <= 10 * KERNEL_SPREAD:
+        meaning = "within what other BLAS kernels and thread counts produce"
+    else:
+        meaning = (f"{worst / KERNEL_SPREAD:.0f}× the {KERNEL_SPREAD:.1e} that other BLAS kernels and thread counts "
+                   "produce: a change of numbers, not round-off (regenerate with make_golden.py only when it is "
+                   "intended and explained)")
+    return f"{key} at index {tuple(int(i) for i in where)}: {worst:.2e} of the state's peak > {TOLERANCE:.0e}; {meaning}"
 
 
 def test_every_shipped_scenario_has_a_golden_file():
@@ -96,4 +127,20 @@ def test_results_unchanged(name):
             np.testing.assert_array_equal(new[key], old[key])
             continue
         assert new[key].shape == old[key].shape, key
-        assert _worst(new[key], old[key]) <= TOLERANCE, key
+        peak = np.max(old[key.replace("final_covariance", "variance")], axis=0) if key.endswith("/final_covariance") else None
+        worst, where = _worst(new[key], old[key], peak)
+        assert worst <= TOLERANCE, _verdict(key, worst, where)
+
+
+def test_a_golden_difference_is_explained():
+    """The message names the quantity, the size against the tolerance, and what other machines produce."""
+    old = np.array([[1.0, 2.0], [3.0, 4.0]])
+    worst, where = _worst(old * (1 + np.array([[0.0, 0.0], [0.0, 5e-9]])), old)
+    assert worst == pytest.approx(5e-9) and where == (1,)
+    message = _verdict("exact/variance", worst, where)
+    assert "exact/variance at index (1,): 5.00e-09 of the state's peak > 1e-11" in message
+    assert "a change of numbers" in message
+    assert "within what other BLAS kernels" in _verdict("exact/variance", 2 * KERNEL_SPREAD, (0,))
+    cov = np.array([[4.0, 1e-3], [1e-3, 1e-6]])
+    bumped = cov + np.array([[0.0, 2e-14], [2e-14, 0.0]])
+    assert _worst(bumped, cov, np.array([4.0, 1e-6]))[0] == pytest.approx(2e-14 / 2e-3)

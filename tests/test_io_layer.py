@@ -43,6 +43,9 @@ FILES = {
 VOLATILE = {"wall_time_s", "samples_steps_per_second", "covariance_wall_time_s", "scenario", "inputs_sha256"}
 #: Largest relative difference of a number (to its column's largest magnitude) put down to round-off.
 ROUND_OFF = 1e-9
+#: Round-off diagnostics of summary.json: bounded, never compared (their value is the last bits of
+#: sums whose order the BLAS kernel chooses), and the time of a round-off eigenvalue is arbitrary.
+ROUND_OFF_LEVEL = 1e-12
 
 
 def short_lab(path):
@@ -116,6 +119,8 @@ def _close(a, b, where):
     if isinstance(b, dict):
         assert list(a) == list(b), f"{where}: keys {list(a)} != {list(b)}"
         for k in b:
+            if _round_off_diagnostic(a, b, k, where):
+                continue
             _close(a[k], b[k], f"{where}.{k}")
     elif isinstance(b, list):
         assert len(a) == len(b), where
@@ -126,6 +131,18 @@ def _close(a, b, where):
             f"{where}: {a} != {b}"
     else:
         assert a == b, f"{where}: {a!r} != {b!r}"
+
+
+def _round_off_diagnostic(a, b, key, where):
+    """Check a round-off diagnostic of ``checks`` by its bound; False for any other key."""
+    if key == "symmetry_error":
+        assert 0.0 <= a[key] <= ROUND_OFF_LEVEL, f"{where}.{key}: {a[key]} is not round-off"
+        return True
+    small = abs(b.get("min_scaled_eigenvalue", 1.0)) < ROUND_OFF_LEVEL
+    if key == "min_scaled_eigenvalue" and small:
+        assert abs(a[key]) < ROUND_OFF_LEVEL, f"{where}.{key}: {a[key]} is not round-off, as {b[key]} was"
+        return True
+    return key == "min_eigenvalue_time_s" and small
 
 
 @pytest.mark.slow

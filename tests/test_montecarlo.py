@@ -33,7 +33,8 @@ from micron_cov.engine import runner
 from micron_cov.discretisation import discrete_noise, transition_matrix
 from micron_cov.frames import euler_to_dcm
 from micron_cov.models.micron45 import Micron45
-from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band
+from micron_cov.discretisation import PIVOT_TOLERANCE
+from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band, sampling_factor
 from micron_cov.io.scenario import Constants
 from micron_cov.states import M45_ACC_BIAS, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, UG
@@ -96,20 +97,39 @@ def test_band_tends_to_the_normal_approximation():
     assert hi == pytest.approx(2.0 * (1 + z / np.sqrt(2 * n)), abs=4.0 / n)
 
 
-def test_psd_factor_reproduces_the_rank_deficient_badly_scaled_discrete_noise():
-    """Q_k of the lab's Markov sources (ψ ~ 1e-6 rad beside metres): L Lᵀ = Q_k in correlation scale."""
+def _lab_noise(dt=60.0):
+    """Q_k of the lab's Markov sources on the noise subspace (ψ ~ 1e-6 rad beside metres) [SI²]."""
     sc = lab_scenario()
     run = Run(sc, None, None, None)
     f, qc = run.segment_matrices(sc.C_ML, 0.0)
-    _, qk = discrete_noise(f, qc, 60.0)
-    s = run.idx
-    q = qk[np.ix_(s, s)]
-    lf = psd_factor(q)
+    _, qk = discrete_noise(f, qc, dt)
+    return qk[np.ix_(run.idx, run.idx)]
+
+
+@pytest.mark.parametrize("factor", [psd_factor, sampling_factor])
+def test_factors_reproduce_the_rank_deficient_badly_scaled_discrete_noise(factor):
+    """L Lᵀ = Q_k in correlation scale, for the eigen-factor and the sampling (Cholesky-type) factor."""
+    q = _lab_noise()
+    lf = factor(q)
     d = np.sqrt(np.diag(q))
     assert np.max(np.abs(lf @ lf.T - q) / np.outer(d, d)) < 1e-10
-    assert psd_factor(np.zeros((4, 4))).shape == (4, 0)
+    assert factor(np.zeros((4, 4))).shape == (4, 0)
     with pytest.raises(ValueError, match="positive semidefinite"):
-        psd_factor(np.array([[1.0, 2.0], [2.0, 1.0]]))
+        factor(np.array([[1.0, 2.0], [2.0, 1.0]]))
+
+
+@pytest.mark.parametrize("dt", [1.0, 60.0, 600.0])
+def test_the_lab_noise_pivots_stand_clear_of_the_tolerance(dt):
+    """Every pivot of the lab's Q_k (its correlation form) is kept, far above PIVOT_TOLERANCE.
+
+    A pivot near the tolerance would let round-off decide whether its column is kept, and so the
+    samples a seed draws; measured: the smallest is above 1e-7 at these steps.
+    """
+    q = _lab_noise(dt)
+    d = np.sqrt(np.diag(q))
+    pivots = np.diag(np.linalg.cholesky(q / np.outer(d, d))) ** 2
+    assert pivots.min() > 1e4 * PIVOT_TOLERANCE
+    assert sampling_factor(q).shape == q.shape
 
 
 # --- single classical sources: covariance and closed form ------------------------

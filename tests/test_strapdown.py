@@ -327,11 +327,13 @@ def test_fourth_order_convergence():
 def test_at_rest_agrees_with_the_ecef_navigator():
     """On the sphere at rest it matches mechanization.navigate for the same errors, to round-off.
 
-    Measured over 20 min, 14 cases: at most 1.7e-15 rad, 1.1e-11 m/s, 1.3e-8 m (round-off of
-    ECEF positions), i.e. ≤ 8e-10 of the δv and 9e-9 of the δr peaks (the smallest: 0.95 m).
-
     Both are exact nonlinear navigators on the same earth (plumb-line gravity exactly radial,
-    centripetal terms neglected alike), so only their integration floors separate them.
+    centripetal terms neglected alike), so only their round-off separates them, and the floor of
+    that is the ECEF position's: N = 600 steps of unit round-off u = 2⁻⁵³ of R, N u R = 4.2e-7 m,
+    then ω_s N u R = 5.2e-10 m/s and N u = 6.7e-14 rad. Measured over 20 min, 14 cases, under
+    OpenBLAS's Haswell and Prescott kernels: at most 1.7e-15 rad, 1.1e-11 m/s, 1.3e-8 m, a 30×
+    margin or more under each floor (the smallest δr peak is 0.95 m, so relative to the peaks
+    the δr round-off reaches 1.4e-8: a relative bound would say nothing of the numerics).
     """
     sc = make_scenario()
     const = sc.constants
@@ -345,8 +347,9 @@ def test_at_rest_agrees_with_the_ecef_navigator():
                                             drift=C.T @ c.drift, alt_bias=c.alt_bias) for c in cases.values()],
                     times, 2.0, C_MB=C, tau_vertical=sc.tau_vertical, zeta=sc.zeta)
     diff, peak = block_max(ours - ref), block_max(ref)
-    assert np.all(diff < 1e-10 * peak + np.array([1e-14, 1e-10, 1e-7])), (diff, peak)
-    assert np.max(diff[:, 1:] / peak[:, 1:]) < 1e-8  # the smallest δr peak is 1 m (vel_D)
+    radius, schuler = const.earth_radius, np.sqrt(const.gravity / const.earth_radius)
+    floor = 600 * 2.0**-53 * np.array([1.0, schuler * radius, radius])  # ψ [rad], δv [m/s], δr [m]
+    assert np.all(diff < 1e-10 * peak + floor), (diff, peak, floor)
 
 
 def test_azimuth_error_under_acceleration():

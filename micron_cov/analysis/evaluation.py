@@ -670,7 +670,7 @@ def _history_sampler(run, seed, updates=()):
     :func:`~micron_cov.analysis.montecarlo.noise_first_order`), and so are an aided run's
     corrections (the covariance run's ``updates``) and a start from an alignment.
     """
-    from .montecarlo import Sampler, StepCache, initial_factors, noise_first_order
+    from .montecarlo import Sampler, StepCache, handoff_factors, initial_factors, noise_first_order
 
     class HistorySampler(Sampler):
         def add(self, row, x):
@@ -684,8 +684,7 @@ def _history_sampler(run, seed, updates=()):
     sampler.nav_rows = np.argsort(perm)[:N_NAV]
     sampler.updates = tuple(updates)
     if run.joint0 is not None:  # errors.initial: from_alignment
-        state = run.initial()
-        sampler.handoff = (state.psi[perm], state.factor)
+        sampler.handoff = handoff_factors(run, perm)
     return sampler
 
 

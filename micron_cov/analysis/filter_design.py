@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sources as src
-from ..discretisation import discrete_noise, psd_factor
+from ..discretisation import discrete_noise, sampling_factor
 from ..engine.factored import markov_noise
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..errors import ScenarioError, nearest_name
@@ -872,7 +872,7 @@ class FilterSampler(_FilterWalk):
         c = run.scenario.C_ML
         g, b = run.model.initial_map(c, 0.0), run.model.markov_map(c)
         keep = run.mvar > 0
-        r_factor = psd_factor(run.p_raw, 1e-12, 1e-9)
+        r_factor = sampling_factor(run.p_raw, 1e-12, 1e-9)
         m_factor = b[:, keep] * np.sqrt(run.mvar[keep])
         r = r_factor @ rng.standard_normal((r_factor.shape[1], self.n))
         self.x = g @ r + m_factor @ rng.standard_normal((m_factor.shape[1], self.n))
@@ -885,7 +885,7 @@ class FilterSampler(_FilterWalk):
     def _factor(self, q_s):
         key = id(q_s)
         if key not in self.factors:
-            self.factors = {key: (q_s, psd_factor(q_s, 1e-12, 1e-9))}
+            self.factors = {key: (q_s, sampling_factor(q_s, 1e-12, 1e-9))}
         return self.factors[key][1]
 
     def step(self, phi_t, q_s, q_src, phi_f, q_f):
@@ -922,7 +922,7 @@ class FilterSampler(_FilterWalk):
         self.used += 1
         if abs(g.time - t) > self.run.tol or tuple(g.specs) != tuple(specs):
             raise AssertionError(f"update at {t:g} s does not match the recorded gain at {g.time:g} s")
-        v = psd_factor(g.R, 0.0, 1e-9) @ self.rng.standard_normal((g.R.shape[0], self.n))
+        v = sampling_factor(g.R, 0.0, 1e-9) @ self.rng.standard_normal((g.R.shape[0], self.n))
         y = g.H @ self.x + v
         self.xf = self.xf + g.K @ (y - g.H[:, self.fm.index] @ self.xf)
 

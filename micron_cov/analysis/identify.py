@@ -65,7 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sources as src
-from ..discretisation import psd_factor
+from ..discretisation import sampling_factor
 from ..engine.runner import Consumer, Run, walk
 from ..errors import ScenarioError
 from ..states import N_NAV, NAV_STATES
@@ -853,7 +853,7 @@ def synthetic_values(rm, r, r_var, rng, count=None, with_markov=False):
     if r2.shape[1] != k:
         r2 = np.repeat(r2, k, axis=1)
     s = rm.c.shape[1]
-    x = psd_factor(rm.m0, 1e-15, None)
+    x = sampling_factor(rm.m0, 1e-15, None)
     m = x @ rng.standard_normal((x.shape[1], k)) if x.shape[1] else np.zeros((s, k))
     factors = {}
     out = np.einsum("tmc,ck->tmk", rm.d, r2)
@@ -864,7 +864,7 @@ def synthetic_values(rm, r, r_var, rng, count=None, with_markov=False):
         if item[0] == "step":
             key = id(item[2])
             if key not in factors:
-                factors[key] = psd_factor(item[2], 1e-15, None)
+                factors[key] = sampling_factor(item[2], 1e-15, None)
             f = factors[key]
             m = item[1] @ m + (f @ rng.standard_normal((f.shape[1], k)) if f.shape[1] else 0.0)
         elif item[0] == "event":

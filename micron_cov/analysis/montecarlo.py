@@ -52,10 +52,10 @@ from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
 from ..engine.runner import Consumer, Run, walk
 from ..resources import montecarlo_estimate
-from ..discretisation import psd_factor
+from ..discretisation import psd_factor, sampling_factor
 from ..states import N_NAV
 
-__all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "BLOCK", "DEFAULT_CHUNK",
+__all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "sampling_factor", "handoff_factors", "BLOCK", "DEFAULT_CHUNK",
            "Sampler", "SampleChunk", "StepCache", "initial_factors", "noise_first_order"]
 
 #: Samples per random stream (and per matrix product within a chunk).
@@ -329,7 +329,7 @@ class StepCache:
         """
         key = (id(transitions), dt)
         if key not in self._factors:
-            factor = psd_factor(transitions.step(dt).q_s, RANK_TOLERANCE, PSD_TOLERANCE)
+            factor = sampling_factor(transitions.step(dt).q_s, RANK_TOLERANCE, PSD_TOLERANCE)
             self._factors[key] = (transitions, factor if factor.shape[1] else None)
         return self._factors[key][1]
 
@@ -394,7 +394,7 @@ class StepCache:
         return pairs
 
     def _step_factor(self, q):
-        factor = psd_factor(q, RANK_TOLERANCE, PSD_TOLERANCE)
+        factor = sampling_factor(q, RANK_TOLERANCE, PSD_TOLERANCE)
         if not factor.shape[1]:
             return None
         self.moving_rank = max(self.moving_rank, factor.shape[1])
@@ -639,9 +639,34 @@ def _sampler(run, seed, carry_r):
     sampler = Sampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
                       zeros, zeros.copy())
     if run.joint0 is not None:  # errors.initial: from_alignment
-        state = run.initial()
-        sampler.handoff = (state.psi[perm], state.factor)
+        sampler.handoff = handoff_factors(run, perm)
     return sampler, np.argsort(perm)
+
+
+def handoff_factors(run, perm):
+    """How a sample starts from the alignment: ``[x; r] = L ξ``, ``L`` the sampling factor of its covariance.
+
+    ``L`` is :func:`~micron_cov.discretisation.sampling_factor` of the joint covariance of the
+    states and the raw constants the alignment hands over (``run.joint0``), so the samples a
+    seed draws do not depend on how the alignment's own factor came out.
+
+    Parameters
+    ----------
+    run : Run
+        A run started from its alignment (``run.joint0`` set).
+    perm : ndarray of int, shape (n,)
+        The samples' state order (:func:`noise_first_order`).
+
+    Returns
+    -------
+    l_x : ndarray, shape (n, k)
+        The states' rows, in the samples' order.
+    l_r : ndarray, shape (29, k)
+        The raw constants' rows.
+    """
+    n = perm.size
+    joint = sampling_factor(run.joint0, RANK_TOLERANCE, None)
+    return joint[:n][perm], joint[n:]
 
 
 def _blocks(n_samples, chunk):
@@ -698,7 +723,7 @@ def initial_factors(run):
         The Markov directions scaled by their steady-state σ, zero-σ sources dropped.
     """
     c = run.scenario.C_ML
-    r_factor = psd_factor(run.p_raw, RANK_TOLERANCE, PSD_TOLERANCE)
+    r_factor = sampling_factor(run.p_raw, RANK_TOLERANCE, PSD_TOLERANCE)
     b = run.model.markov_map(c)
     keep = run.mvar > 0
     return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mvar[keep])

@@ -11,7 +11,8 @@ states, and a small seeded Monte Carlo ensemble; every 12th output row and the
 last, compressed. A moving-vehicle scenario stores the exact model only
 (micron45 refuses a trajectory), over the span :data:`MOVING_SPANS` gives (the
 first part of a long motion, a ``time.duration`` override). Names on the
-command line write only those scenarios' files::
+command line write only those scenarios' files (without names, every file there is is
+rewritten; the scenarios ``tests/test_golden.py`` leaves out get none)::
 
     python tests/data/golden/make_golden.py turn_5min flight_4h
 """
@@ -71,8 +72,10 @@ def results(path):
 
 
 def main(names=()):
+    """Rewrite the golden files named (default: every one there is; a new name adds its file)."""
+    names = set(names) or {p.stem for p in HERE.glob("*.npz")}
     for path in sorted((ROOT / "scenarios").glob("*.yaml")):
-        if names and path.stem not in names:
+        if path.stem not in names:
             continue
         np.savez_compressed(HERE / f"{path.stem}.npz", **results(path))
         print("wrote", (HERE / f"{path.stem}.npz").relative_to(ROOT))
