@@ -144,6 +144,124 @@ def test_at_rest_north_bias_and_east_tilt_are_the_unseparated_pair(lab):
     assert abs(res.correlation[i, j]) > 0.2  # the posterior ties the two
 
 
+@pytest.fixture(scope="module")
+def one_run(lab):
+    """The identification of one level run at heading 0 (its information alone): 12 directions it does not see."""
+    return information_of([level_run(lab, 0.0)])
+
+
+def prior_unit_information(res):
+    return res.prior[:, None] * res.information * res.prior[None, :]
+
+
+def with_eigenbasis(res, lam, vec):
+    """The identification with another eigendecomposition (what another BLAS kernel hands back)."""
+    from dataclasses import replace
+
+    return replace(res, eigenvalues=lam, eigenvectors=vec)
+
+
+def test_at_rest_north_bias_and_east_tilt_are_one_canonical_combination(one_run):
+    """The unresolved pair ∇_N = −g ψ_E is one printed combination: led by the north bias, the east tilt beside it.
+
+    In the canonical basis the combination led by ``accelerometer.bias.x`` names the tilt and nothing
+    else, and its weights in SI units are in the ratio of δv̇_N = g ψ_E + ∇_N: ∇_N / ψ_E = −g to 1e-6.
+    """
+    res = one_run
+    i, j = res.names.index("initial.psi.E"), res.names.index("accelerometer.bias.x")
+    combo = next(c for c in res.combinations() if c["leading"] == "accelerometer.bias.x")
+    assert combo["below_round_off"] and combo["eigenvalue"] == 0.0 and combo["posterior_ratio"] == 1.0
+    assert [n for n, _ in combo["terms"]] == ["accelerometer.bias.x", "initial.psi.E"]
+    v = combo["vector"]
+    assert v[j] * res.prior[j] / (v[i] * res.prior[i]) == pytest.approx(-G, rel=1e-6)
+
+
+def test_unresolved_combinations_are_unit_null_vectors_spanning_the_null_space(one_run):
+    """Every combination below round-off is a unit vector with J̃ v ≈ 0; together they span the null space.
+
+    J̃ is the prior-unit information; ``|J̃ v|`` is held to the round-off tolerance (5e-7 here against
+    a largest eigenvalue of 2e5), and the projector of the canonical basis equals that of the
+    eigenvectors with eigenvalue below it to 1e-10. Each combination leads with its own source, has
+    weight 0 on the others' leading sources and a positive leading weight; they come in the order
+    of their leading sources. A combination of a distinct eigenvalue is that eigenvector.
+    """
+    res = one_run
+    jt = prior_unit_information(res)
+    combos = res.combinations()
+    null = [c for c in combos if c["below_round_off"]]
+    assert len(null) == 12 and len(combos) == 14 and combos[:12] == null
+    tol = res.round_off
+    assert 0 < tol < 1e-11 * res.eigenvalues[-1]
+    basis = np.array([c["vector"] for c in null]).T
+    assert np.allclose(np.linalg.norm(basis, axis=0), 1.0, rtol=0, atol=1e-12)
+    assert np.all(np.linalg.norm(jt @ basis, axis=0) <= tol)
+    eig = res.eigenvectors[:, res.eigenvalues <= tol]
+    assert eig.shape[1] == 12
+    assert np.abs(basis @ np.linalg.pinv(basis) - eig @ eig.T).max() < 1e-10
+    lead = [res.names.index(c["leading"]) for c in null]
+    assert lead == sorted(set(lead))
+    assert np.all(basis[lead, np.arange(12)] > 0)
+    off = basis[lead].copy()
+    np.fill_diagonal(off, 0.0)
+    assert np.abs(off).max() < 1e-12
+    for c in combos[12:]:
+        k = int(np.argmin(np.abs(res.eigenvalues - c["eigenvalue"])))
+        assert c["eigenvalue"] == pytest.approx(res.eigenvalues[k], rel=1e-12) and c["eigenvalue"] > tol
+        assert abs(res.eigenvectors[:, k] @ c["vector"]) == pytest.approx(1.0, abs=1e-12)
+        assert c["posterior_ratio"] == pytest.approx(1.0 / np.sqrt(1.0 + res.eigenvalues[k]), rel=1e-12)
+
+
+def test_printed_combinations_do_not_depend_on_the_eigenbasis_round_off_picks(one_run):
+    """Another eigenbasis of the same null space, or J̃ off by round-off, prints the same lines.
+
+    What another BLAS kernel does: the 12 eigenvalues of the null space come out in another order
+    and sign, their eigenvectors in another basis of it. Here (a) the null space's eigenvectors are
+    turned by random rotations, their eigenvalues permuted and negated, and (b) J̃ is perturbed by
+    symmetric noise of 10 ε λ_max and decomposed again; the printed lines stay what they were, and
+    no eigenvalue is printed as a negative number.
+    """
+    from micron_cov.io.identify_files import combination_lines
+
+    res = one_run
+    printed = combination_lines(res, top=20)
+    assert not any("λ = -" in line for line in printed) and sum(line.startswith("  λ ≈ 0  ") for line in printed) == 12
+    rng = np.random.default_rng(18)
+    est = np.flatnonzero(res.prior > 0)
+    null = np.flatnonzero(np.abs(res.eigenvalues) < 1e-11 * res.eigenvalues[-1])
+    assert null.size == 12
+    jt = prior_unit_information(res)[np.ix_(est, est)]
+    for _ in range(3):
+        lam, vec = res.eigenvalues.copy(), res.eigenvectors.copy()
+        turn = np.linalg.qr(rng.standard_normal((null.size, null.size)))[0]
+        vec[:, null] = vec[:, null] @ turn
+        lam[null] = -rng.permutation(lam[null])
+        assert combination_lines(with_eigenbasis(res, lam, vec), top=20) == printed
+        noise = rng.standard_normal(jt.shape)
+        lam, v_est = np.linalg.eigh(jt + 10 * np.finfo(float).eps * res.eigenvalues[-1] * 0.5 * (noise + noise.T))
+        vec = np.zeros_like(res.eigenvectors)
+        vec[est] = v_est
+        assert combination_lines(with_eigenbasis(res, lam, vec), top=20) == printed
+
+
+def test_canonical_basis_is_fixed_by_the_subspace_ties_to_the_first_source():
+    """canonical_basis: the same vectors from any basis of a subspace; an exact tie goes to the first parameter.
+
+    The subspace of ``e0 − e1``, ``e2 − e3`` and ``e4 + e5 + e6`` has equal weights on 0 and 1 (and on 2
+    and 3): the pivots are 0, 2 and 4 and the vectors ``(e0 − e1)/√2``, ``(e2 − e3)/√2`` and
+    ``(e4 + e5 + e6)/√3`` whatever basis, rotation or 1e-13 round-off it is given in.
+    """
+    n = 8
+    e = np.eye(n)
+    span = np.array([e[0] - e[1], e[2] - e[3], e[4] + e[5] + e[6]]).T
+    expected = span / np.linalg.norm(span, axis=0)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        given = span @ rng.standard_normal((3, 3)) + 1e-13 * rng.standard_normal((n, 3))
+        basis, pivots = idn.canonical_basis(given)
+        assert pivots.tolist() == [0, 2, 4]
+        assert np.abs(basis - expected).max() < 1e-11
+
+
 def test_runs_at_several_attitudes_separate_more(lab):
     """Runs at more headings: the shared constants' σ no larger, drifts and biases smaller, fewer unresolved.
 
@@ -303,6 +421,13 @@ def test_cli_writes_estimates_and_an_identified_scenario_propagate_runs(lab, tmp
     assert np.allclose(np.diag(corr)[np.diag(corr) != 0], 1.0) and np.allclose(corr, corr.T)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["chi2"]["dof"] == 2 * 121 * 6 and summary["chi2"]["explained"]
+    # the null space printed as such, its dimension, tolerance and gap in summary.json, no negative λ
+    unresolved, null = summary["unresolved"], summary["null_space"]
+    assert null["dimension"] == sum(u["below_round_off"] for u in unresolved) > 0
+    assert all(u["eigenvalue"] == 0.0 for u in unresolved[:null["dimension"]])
+    assert all(u["eigenvalue"] > null["round_off"] for u in unresolved[null["dimension"]:])
+    assert null["dimension"] == 9 and null["next_eigenvalue"] > 5 * null["round_off"] > 0  # 2.9e-6 against 4.1e-7
+    assert "λ = -" not in res.output and "  λ ≈ 0  " in res.output
     ident = load_scenario(out / "identified.yaml")
     est = [row.split(",") for row in lines[1:]]
     bias = next(r for r in est if r[0] == "accelerometer.bias.y")
@@ -403,24 +528,25 @@ def test_filter_whitening_is_exact_generalised_least_squares(lab):
 
 def test_a_combination_spread_thinly_names_its_largest_terms(lab):
     """A null direction with no weight of 0.2 (spread over many runs' initial errors) is not an empty line."""
-    from dataclasses import replace
-
     rm = level_run(lab, 0.0, hours=1.0)
     rng = np.random.default_rng(2)
     r_var = idn.measurement_variances(rm.states)
     a, w = idn.whiten(rm, idn.synthetic_values(rm, rm.prior * rng.standard_normal(29), r_var, rng), r_var)
     res = idn.solve([(a, w, "run")], rm.prior)
+    est = np.flatnonzero(res.prior > 0)
     n_est = res.eigenvectors.shape[1]
     spread = np.zeros((29, n_est))
-    spread[np.flatnonzero(res.prior > 0), 0] = 0.1  # every weight below COMBINATION_WEIGHT
-    spread[np.flatnonzero(res.prior > 0)[1], 0] = -0.15
+    spread[est, 0] = 1.0
+    spread[est[1], 0] = -1.08
+    spread[est[2], 0] = 1.06
+    spread[:, 0] /= np.linalg.norm(spread[:, 0])  # every weight below COMBINATION_WEIGHT
     lam = np.r_[0.0, np.full(n_est - 1, 10.0)]
-    combos = replace(res, eigenvectors=spread, eigenvalues=lam).combinations()
+    combos = with_eigenbasis(res, lam, spread).combinations()
     assert len(combos) == 1
     terms = combos[0]["terms"]
     assert len(terms) == idn.SPREAD_TERMS
-    assert terms[0][0] == res.names[np.flatnonzero(res.prior > 0)[1]]
-    assert terms[0][1] == pytest.approx(0.15)  # the sign of the largest weight made positive
+    assert [n for n, _ in terms[:2]] == [res.names[est[1]], res.names[est[2]]]
+    assert terms[0][1] == pytest.approx(1.08 / np.linalg.norm(np.r_[np.ones(est.size - 2), 1.08, 1.06]))  # the sign of the largest weight made positive
     assert all(abs(w_) < idn.COMBINATION_WEIGHT for _, w_ in terms)
 
 

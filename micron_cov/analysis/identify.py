@@ -73,7 +73,8 @@ from ..states import N_NAV, NAV_STATES
 #: The nine navigation state names, in state order.
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
 
-__all__ = ["RunModel", "Identification", "SEPARATION_THRESHOLD", "CHI2_FALSE_ALARM", "DEFAULT_NOISE",
+__all__ = ["RunModel", "Identification", "SEPARATION_THRESHOLD", "ROUND_OFF", "PIVOT_TIE", "round_off_tolerance",
+           "canonical_basis", "unresolved_groups", "CHI2_FALSE_ALARM", "DEFAULT_NOISE",
            "run_model", "run_scenario", "whiten", "solve", "parameter_layout", "PER_RUN_BLOCKS", "PER_RUN", "identify", "synthetic_values",
            "identified_sigma", "smooth_markov", "measurement_variances", "MarkovLevels", "markov_levels", "FilterHistory", "smooth_history"]
 
@@ -92,6 +93,123 @@ GRID_TOLERANCE = 1e-6
 COMBINATION_WEIGHT = 0.2
 #: Terms named for a combination with no weight of at least COMBINATION_WEIGHT [-].
 SPREAD_TERMS = 3
+#: Round-off tolerance of the prior-unit information's eigenvalues, in units of ``n ε λ_max`` (``n``
+#: estimated parameters, ``ε`` the machine epsilon, ``λ_max`` the largest): an eigenvalue at or below
+#: it is zero, and eigenvalues closer than it are one eigenvalue of a degenerate subspace [-].
+ROUND_OFF = 100.0
+#: Pivots of a canonical basis: residual squared norms within this fraction of the largest tie, and
+#: the tie goes to the first parameter in order (well below the printed weights' 0.005) [-].
+PIVOT_TIE = 1e-3
+
+
+def round_off_tolerance(eigenvalues):
+    """Eigenvalues of the prior-unit information at or below this are round-off: ``ROUND_OFF · n ε λ_max``.
+
+    ``eigh``'s eigenvalues carry an error of a few ``ε λ_max``: a direction the runs do not see at
+    all comes out anywhere in ``±`` that, with a sign and a basis that follow the BLAS kernel's
+    order of sums, and an eigenvector is fixed only to about ``ε λ_max / gap``. Below
+    ``100 n ε λ_max`` an eigenvector is not fixed against the null space to ``1/(100 n)``, a few
+    parts in 10⁴ of the two printed decimals: all of that is one subspace, of information zero.
+    The documented runs (29 to 641 parameters, OpenBLAS Haswell and Prescott kernels) put the
+    round-off eigenvalues at up to 4.4e-15 λ_max (533 parameters; 2.2e-16 λ_max with 56), 2700
+    times or more below the tolerance, and the smallest information they hold at 2.1e-10 λ_max or
+    more, 300 times or more above it. Short runs hold information down to round-off (one 30-min
+    level run: 1.1e-13 λ_max, below the tolerance, counted as none; two 2-hr runs at headings 0
+    and 90 deg: 6e-12 λ_max, 7 times above it), so the gap is reported with every identification
+    (``summary.json`` ``null_space``, the terminal's last combination line).
+
+    Parameters
+    ----------
+    eigenvalues : array_like [-]
+        All eigenvalues of the prior-unit information.
+
+    Returns
+    -------
+    float [-]
+        The tolerance (zero when there are no eigenvalues or all are zero).
+    """
+    lam = np.asarray(eigenvalues, float)
+    if lam.size == 0:
+        return 0.0
+    return float(ROUND_OFF * lam.size * np.finfo(float).eps * np.max(np.abs(lam)))
+
+
+def canonical_basis(vectors, tie=PIVOT_TIE):
+    """The basis of a subspace fixed by the subspace alone: reduced over the parameters, unit, signs fixed.
+
+    Pivots are chosen as in a column-pivoted QR of ``vectorsᵀ`` (a pivoted Cholesky of the projector):
+    each time the parameter with the largest residual weight in the subspace (the diagonal of the
+    projector, less what the pivots already chosen take), a tie within ``tie`` of the largest going
+    to the first parameter in order. Those weights depend on the projector only, not on the basis
+    given. The basis ``V (V[P, :])⁻¹`` then has weight 1 at its own pivot and 0 at every other pivot
+    (a reduced row-echelon form of ``Vᵀ``), again a function of the subspace alone; each vector is
+    scaled to unit length (its pivot weight positive) and they are sorted by pivot.
+
+    Parameters
+    ----------
+    vectors : ndarray, shape (n, k)
+        Any basis of the subspace (independent columns).
+    tie : float [-]
+        Relative tie tolerance of the residual squared weights.
+
+    Returns
+    -------
+    basis : ndarray, shape (n, k)
+        Unit vectors spanning the same subspace, each zero at the other vectors' pivots.
+    pivots : ndarray of int, shape (k,)
+        The parameter each vector leads with, ascending.
+    """
+    v = np.asarray(vectors, float)
+    k = v.shape[1]
+    if k == 0:
+        return np.zeros_like(v), np.zeros(0, int)
+    q = np.linalg.qr(v)[0]  # orthonormal: the residual weights below are the projector's
+    res = q.copy()
+    pivots = []
+    for _ in range(k):
+        d = np.einsum("ij,ij->i", res, res)
+        d[pivots] = 0.0
+        p = int(np.flatnonzero(d >= (1.0 - tie) * d.max())[0])
+        pivots.append(p)
+        u = res[p] / np.sqrt(d[p])
+        res = res - np.outer(res @ u, u)
+    pivots = np.sort(np.array(pivots))
+    basis = q @ np.linalg.inv(q[pivots])
+    basis /= np.linalg.norm(basis, axis=0)
+    return basis, pivots
+
+
+def unresolved_groups(eigenvalues, threshold):
+    """The eigenvalues below the threshold, grouped into the subspaces the runs determine.
+
+    Eigenvalues at or below :func:`round_off_tolerance` are one group, the null space (the runs hold
+    no information on it); the others group where consecutive ones are closer than the tolerance (a
+    degenerate eigenvalue, whose eigenvectors the round-off picks).
+
+    Parameters
+    ----------
+    eigenvalues : ndarray [-]
+        Eigenvalues of the prior-unit information, ascending.
+    threshold : float [-]
+        :data:`SEPARATION_THRESHOLD`.
+
+    Returns
+    -------
+    list of (ndarray of int, bool)
+        The eigenvalues' indices in each group and whether it is the null space (first if any).
+    """
+    lam = np.asarray(eigenvalues, float)
+    tol = round_off_tolerance(lam)
+    low = np.flatnonzero(lam < threshold)
+    null = low[lam[low] <= tol]
+    groups = [(null, True)] if null.size else []
+    rest = low[lam[low] > tol]
+    start = 0
+    for j in range(1, rest.size + 1):
+        if j == rest.size or lam[rest[j]] - lam[rest[j - 1]] > tol:
+            groups.append((rest[start:j], False))
+            start = j
+    return groups
 
 
 def measurement_variances(states, noise=None):
@@ -600,30 +718,58 @@ class Identification:
         """
         return self.verdict(false_alarm) == "explained"
 
+    @property
+    def round_off(self):
+        """Eigenvalues at or below this are zero to round-off (:func:`round_off_tolerance`) [-]."""
+        return round_off_tolerance(self.eigenvalues)
+
     def combinations(self):
-        """The combinations the runs cannot separate: eigenvectors with eigenvalue below the threshold.
+        """The combinations the runs cannot separate, in a canonical form fixed by the sources.
+
+        The eigenvectors with eigenvalue below the threshold span what the runs leave unresolved.
+        Where eigenvalues are degenerate — the null space, every eigenvalue at or below
+        :attr:`round_off`, and any closer together than it — the eigenvectors are one basis among
+        many, picked by round-off; that subspace is reported in :func:`canonical_basis` form instead
+        (each combination led by its own source, with zero weight on the others' leading sources).
+        An eigenvector of a distinct eigenvalue is kept, its largest weight (the first parameter of
+        a tie) positive. Order: the null space first, then by eigenvalue, within a group by leading
+        source.
 
         Returns
         -------
         list of dict
-            ``eigenvalue`` [-], ``posterior_ratio`` (the combination's posterior σ over its prior σ)
-            and ``terms``: ``(source, weight)`` with ``|weight| ≥`` :data:`COMBINATION_WEIGHT`,
-            weights of the combination ``Σ weight · r_j / σ_j`` (prior units), largest first; a
-            combination with no weight that large (spread over many runs' initial errors) lists its
-            :data:`SPREAD_TERMS` largest.
+            ``eigenvalue`` [-] (the combination's information ``vᵀ J̃ v``; 0 in the null space),
+            ``below_round_off`` (in the null space), ``posterior_ratio`` (the combination's posterior
+            σ over its prior σ), ``leading`` (its leading source), ``vector`` (the unit vector of
+            weights over all parameters, zero for those not estimated) and ``terms``: ``(source,
+            weight)``, the leading source first, then those with ``|weight| ≥``
+            :data:`COMBINATION_WEIGHT`, largest first (equal printed weights in parameter order), of
+            the combination ``Σ weight · r_j / σ_j`` (prior units); a combination with no weight that
+            large (spread over many runs' initial errors) lists its :data:`SPREAD_TERMS` largest.
         """
         out = []
-        for lam, vec in zip(self.eigenvalues, self.eigenvectors.T):
-            if lam >= self.threshold:
-                break
-            order = np.argsort(-np.abs(vec), kind="stable")
-            sign = np.sign(vec[order[0]]) or 1.0
-            terms = [(self.names[i], float(sign * vec[i])) for i in order if abs(vec[i]) >= COMBINATION_WEIGHT]
-            if not terms:  # spread thinly over many runs' initial errors: name its largest terms anyway
-                terms = [(self.names[i], float(sign * vec[i])) for i in order[:SPREAD_TERMS]]
-            out.append({"eigenvalue": float(lam), "posterior_ratio": float(1.0 / np.sqrt(1.0 + max(lam, 0.0))),
-                        "terms": terms})
+        lam_all = np.asarray(self.eigenvalues, float)
+        for group, null in unresolved_groups(lam_all, self.threshold):
+            lam = np.zeros(group.size) if null else lam_all[group]
+            basis, pivots = canonical_basis(self.eigenvectors[:, group])
+            coeff = self.eigenvectors[:, group].T @ basis  # (group, k): each vector on the group's eigenvectors
+            coeff = coeff ** 2 / np.maximum((coeff ** 2).sum(axis=0), np.finfo(float).tiny)
+            for j, p in enumerate(pivots):
+                vec = basis[:, j]
+                info = float(coeff[:, j] @ lam)
+                ratio = float(np.sqrt(coeff[:, j] @ (1.0 / (1.0 + np.maximum(lam, 0.0)))))
+                out.append({"eigenvalue": info, "below_round_off": bool(null), "posterior_ratio": ratio,
+                            "leading": self.names[p], "vector": vec, "terms": self._terms(vec, int(p))})
         return out
+
+    def _terms(self, vec, lead):
+        """``(source, weight)`` of a combination: its leading source, then the large weights, largest first."""
+        shown = np.round(np.abs(vec), 2)
+        order = [i for i in np.lexsort((np.arange(vec.size), -shown)) if i != lead]
+        big = [i for i in order if abs(vec[i]) >= COMBINATION_WEIGHT]
+        if abs(vec[lead]) < COMBINATION_WEIGHT and not big:  # spread thinly over many runs' initial errors
+            big = order[:SPREAD_TERMS - 1]
+        return [(self.names[i], float(vec[i])) for i in [lead] + big]
 
 
 def parameter_layout(run_names):

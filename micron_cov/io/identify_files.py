@@ -217,11 +217,15 @@ def identify_summary(result, scenario_source=None, runs=()):
     Returns
     -------
     dict
-        χ² test, unresolved combinations, per-run χ², estimates (SI), wall time.
+        χ² test, unresolved combinations (:meth:`Identification.combinations`) and the null space's
+        dimension, round-off tolerance and the next eigenvalue above it, per-run χ², estimates (SI),
+        wall time.
     """
     from ..analysis.identify import CHI2_FALSE_ALARM
 
     p = result.p_value()
+    combos = result.combinations()
+    above = result.eigenvalues[result.eigenvalues > result.round_off]
     return {
         "command": "identify",
         "scenario": scenario_source,
@@ -232,8 +236,13 @@ def identify_summary(result, scenario_source=None, runs=()):
                  "verdict": result.verdict(), "explained": result.explained()},
         "runs": [dict(r, chi2_per_measurement=r["chi2"] / max(r["measurements"], 1)) for r in result.runs],
         "separation_threshold": result.threshold,
-        "unresolved": [{"eigenvalue": c["eigenvalue"], "posterior_ratio": c["posterior_ratio"],
-                        "terms": [{"source": n, "weight": w} for n, w in c["terms"]]} for c in result.combinations()],
+        "unresolved": [{"eigenvalue": c["eigenvalue"], "below_round_off": c["below_round_off"],
+                        "posterior_ratio": c["posterior_ratio"], "leading": c["leading"],
+                        "terms": [{"source": n, "weight": w} for n, w in c["terms"]]} for c in combos],
+        "null_space": {"dimension": int(sum(c["below_round_off"] for c in combos)), "round_off": result.round_off,
+                       "next_eigenvalue": float(above[0]) if above.size else None,
+                       "form": "reduced over the sources: each combination led by its own source, zero weight on "
+                               "the others' leading sources, unit length, leading weight positive"},
         "estimates_si": [{"source": r[0], "run": r[1], "kind": r[2], "prior_sigma": r[4] * display_factor(r[3]),
                           "estimate": r[5] * display_factor(r[3]), "posterior_sigma": r[6] * display_factor(r[3]),
                           "rms_given_runs": r[7] * display_factor(r[3]), "observable": r[8]}
@@ -383,13 +392,23 @@ def combination_lines(result, top=6):
     Returns
     -------
     list of str
-        One line per combination, its terms ``weight × source/σ``.
+        One line per combination, its terms ``weight × source/σ`` (the leading source first); an
+        information below round-off as ``λ ≈ 0``, never as the signed round-off; a last line on the
+        round-off tolerance when any is.
     """
     combos = result.combinations()
     lines = []
     for c in combos[:top]:
         terms = " ".join(f"{w:+.2f}·{n}" for n, w in c["terms"])
-        lines.append(f"  λ = {c['eigenvalue']:9.2e}  σ_post/σ_prior = {c['posterior_ratio']:.3f}:  {terms}")
+        lam = "λ ≈ 0" if c["below_round_off"] else f"λ = {c['eigenvalue']:.2e}"
+        lines.append(f"  {lam:<13}  σ_post/σ_prior = {c['posterior_ratio']:.3f}:  {terms}")
     if len(combos) > top:
         lines.append(f"  … and {len(combos) - top} more (summary.json)")
+    null = sum(c["below_round_off"] for c in combos)
+    if null:
+        above = result.eigenvalues[result.eigenvalues > result.round_off]
+        gap = f"; the next λ is {above[0]:.2g}" if above.size else ""
+        lines.append(f"  λ ≈ 0: below the round-off tolerance {result.round_off:.2g}{gap}; these {null} are a basis "
+                     f"reduced over the sources, each led by its own source, with no weight on the others' leading "
+                     f"sources")
     return lines
