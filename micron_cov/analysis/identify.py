@@ -750,14 +750,17 @@ class Identification:
         out = []
         lam_all = np.asarray(self.eigenvalues, float)
         for group, null in unresolved_groups(lam_all, self.threshold):
-            lam = np.zeros(group.size) if null else lam_all[group]
+            lam = lam_all[group]
             basis, pivots = canonical_basis(self.eigenvectors[:, group])
             coeff = self.eigenvectors[:, group].T @ basis  # (group, k): each vector on the group's eigenvectors
             coeff = coeff ** 2 / np.maximum((coeff ** 2).sum(axis=0), np.finfo(float).tiny)
             for j, p in enumerate(pivots):
                 vec = basis[:, j]
-                info = float(coeff[:, j] @ lam)
-                ratio = float(np.sqrt(coeff[:, j] @ (1.0 / (1.0 + np.maximum(lam, 0.0)))))
+                if null:  # no information: the prior's σ, exactly
+                    info, ratio = 0.0, 1.0
+                else:
+                    info = float(coeff[:, j] @ lam)
+                    ratio = float(np.sqrt(coeff[:, j] @ (1.0 / (1.0 + np.maximum(lam, 0.0)))))
                 out.append({"eigenvalue": info, "below_round_off": bool(null), "posterior_ratio": ratio,
                             "leading": self.names[p], "vector": vec, "terms": self._terms(vec, int(p))})
         return out
