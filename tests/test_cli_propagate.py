@@ -164,3 +164,15 @@ def test_command_line_mistakes_are_one_line_exit_2(args, fragment, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("micron-cov: error:") and fragment in lines[0], res.output
     assert "micron-cov" in lines[0].split("(see")[1] and "--help" in lines[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_the_psd_line_says_round_off_instead_of_printing_its_digits():
+    """Round-off figures (whose digits the BLAS kernel picks) are named as such; real ones printed."""
+    from micron_cov.cli.common import psd_text
+
+    line = psd_text({"min_scaled_eigenvalue": -1.6e-15, "symmetry_error": 3.3e-16})
+    assert line == "  P symmetric PSD: min scaled eigenvalue and asymmetry at round-off (|x| < 1e-12)"
+    line = psd_text({"min_scaled_eigenvalue": 1.01e-05, "symmetry_error": 2.2e-16})
+    assert line == "  P symmetric PSD: min scaled eigenvalue 1.01e-05, asymmetry at round-off (|x| < 1e-12)"
+    assert psd_text({"min_scaled_eigenvalue": -2e-9, "symmetry_error": 0.0}, asymmetry=False) == \
+        "  P symmetric PSD: min scaled eigenvalue -2.00e-09"

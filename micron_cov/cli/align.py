@@ -7,7 +7,7 @@ import math
 import click
 
 from . import main
-from .common import default_outdir, model_option, output_option, parse_only, quiet_option
+from .common import default_outdir, model_option, output_option, parse_only, psd_text, quiet_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 ALIGN_FILES = ("alignment.csv", "summary.json", "alignment.png")
@@ -122,7 +122,7 @@ def alignment_lines(result):
     lines.append(f"  final - limit: psi_N {(n[-1] - lim['psi_N']) / ARCSEC:+.4f} arcsec, "
                  f"psi_E {(e[-1] - lim['psi_E']) / ARCSEC:+.4f} arcsec, "
                  f"psi_D {(dn[-1] - lim['psi_D']) / ARCSEC:+.4f} arcsec")
-    lines.append(f"  P symmetric PSD: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}")
+    lines.append(psd_text(d, asymmetry=False))
     return lines
 
 

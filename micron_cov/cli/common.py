@@ -168,6 +168,37 @@ def fail(message):
     sys.exit(EXIT_USAGE)
 
 
+#: Size below which the PSD check's figures are round-off, printed as such [-] (their digits
+#: depend on the order of the BLAS kernel's sums).
+ROUND_OFF_FIGURE = 1e-12
+
+
+def psd_text(diagnostics, asymmetry=True):
+    """The PSD check's line: ``P symmetric PSD: min scaled eigenvalue …, asymmetry …``.
+
+    Parameters
+    ----------
+    diagnostics : dict
+        ``min_scaled_eigenvalue`` [-] and ``symmetry_error`` [-] of a run.
+    asymmetry : bool
+        Also give the asymmetry.
+
+    Returns
+    -------
+    str
+        The line, indented two spaces. A figure smaller than :data:`ROUND_OFF_FIGURE` is said
+        to be at round-off, not printed: its digits depend on the BLAS kernel, not on the run.
+    """
+    figures = {"min scaled eigenvalue": diagnostics["min_scaled_eigenvalue"]}
+    if asymmetry:
+        figures["asymmetry"] = diagnostics["symmetry_error"]
+    small = [k for k, v in figures.items() if abs(v) < ROUND_OFF_FIGURE]
+    parts = [f"{k} {v:.2e}" for k, v in figures.items() if k not in small]
+    if small:
+        parts.append(f"{' and '.join(small)} at round-off (|x| < {ROUND_OFF_FIGURE:.0e})")
+    return "  P symmetric PSD: " + ", ".join(parts)
+
+
 def print_nav_table(result, title=None):
     """Print the terminal and peak RMS of the nine navigation errors.
 

@@ -6,7 +6,7 @@ import click
 
 from . import main
 from ..errors import shorten
-from .common import default_outdir, fail, model_option, output_option, parse_only, print_nav_table, quiet_option
+from .common import default_outdir, fail, model_option, output_option, parse_only, print_nav_table, psd_text, quiet_option
 from .preflight import check_run, yes_option
 from .progress import RunProgress, run_log
 
@@ -116,8 +116,7 @@ def report(scenario, result, snap_times, snapshots_text):
     d = result.diagnostics
     print_nav_table(result, f"{scenario.name}: model {result.model}, {len(result.states)} states, "
                             f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s")
-    click.echo(f"  P symmetric PSD: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
-               f"asymmetry {d['symmetry_error']:.1e}")
+    click.echo(psd_text(d))
     if result.updates:
         click.echo(f"  {len(result.updates)} measurement updates (Joseph form), posterior rows at the update times")
 
