@@ -29,9 +29,11 @@ class MicronGroup(click.Group):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """Run the CLI; a bad option or argument is one line and exit code 2, like a bad scenario."""
+        from ..io.inputs import clear_inputs
         from ..io.outdir import PUBLISHED, terminating_signals
 
         PUBLISHED.clear()
+        clear_inputs()  # the files this command reads: never overwritten by its results
         with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
             if not standalone_mode:
                 return super().main(args, prog_name, complete_var, standalone_mode, **extra)

@@ -316,11 +316,13 @@ def read_metrics_csv(path):
 
     from ..analysis.evaluation import RunMetrics
     from ..units import ARCMIN, FT, HR, NM
+    from .inputs import note_input
 
     file = Path(path) / "metrics.csv" if os.path.isdir(path) else Path(path)
     shown = shorten(str(file), 120)
     try:
         text = file.read_text(encoding="utf-8")
+        note_input(file)  # an input: no output directory may overwrite it
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(shown, f"cannot read the metrics file: {getattr(exc, 'strerror', None) or exc}") from None
     rows = list(csv.reader(text.splitlines()))

@@ -27,6 +27,14 @@ before a long run rather than after it:
 
 Anything that stops a run before publication (an error, a full disk, a
 signal) leaves ``DIR`` as it was and removes the directories the run created.
+
+A run never overwrites or removes one of its own inputs (the files it has
+read, :mod:`micron_cov.io.inputs`): when a file it would write (a name of its
+``family``, the manifest) or remove (an entry of the previous set, a leftover
+staging directory) is one of them — the same file by device and inode, hard
+links included, the same resolved path, or a directory holding one — the run
+is refused when the writer is entered, before any computation, and again
+before publication (for files read meanwhile), with nothing written.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ import os
 import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 import time
@@ -45,7 +54,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from .. import __version__
-from ..errors import MicronCovError
+from ..errors import MicronCovError, shorten
+from .inputs import inputs_read, note_input
 
 try:  # POSIX; elsewhere runs are not locked against each other
     import fcntl
@@ -311,6 +321,10 @@ class ResultWriter(contextlib.AbstractContextManager):
         not this list, decides what a re-run removes).
     command : str, optional
         The command recorded in the manifest, e.g. ``propagate``.
+    inputs : iterable of path-like, optional
+        Files the run reads besides those its readers have noted
+        (:func:`micron_cov.io.inputs.inputs_read`); none of them is ever
+        overwritten or removed.
 
     Examples
     --------
@@ -318,9 +332,11 @@ class ResultWriter(contextlib.AbstractContextManager):
     ...     write_rms_csv(w.path("rms.csv"), result)
     """
 
-    def __init__(self, outdir, family=(), command=None):
+    def __init__(self, outdir, family=(), command=None, inputs=()):
         self.outdir = Path(outdir)
         self.family = frozenset(family)
+        for extra in inputs:
+            note_input(extra)
         self.command = command or "micron-cov"
         self.run_id = uuid.uuid4().hex
         self._dir = Path(os.path.abspath(self.outdir))
@@ -352,6 +368,11 @@ class ResultWriter(contextlib.AbstractContextManager):
                 self._make_dirs()
             if self._lock(deadline):
                 break
+        old = read_manifest(self._dir) or {}
+        leftovers = [p.name for p in self._dir.glob(STAGE_PREFIX + "*")]
+        self._refuse_inputs(written=[*sorted(self.family), MANIFEST],
+                            removed=[*_names(old.get("files", [])), *_names(old.get("replaces", [])), *leftovers],
+                            previous=old.get("command"))
         with signals_deferred():
             for leftover in self._dir.glob(STAGE_PREFIX + "*"):  # of a run killed by SIGKILL: we hold the lock
                 shutil.rmtree(leftover, ignore_errors=True)
@@ -390,6 +411,35 @@ class ResultWriter(contextlib.AbstractContextManager):
         os.close(self._fd)
         self._fd = None
         return False
+
+    def _refuse_inputs(self, written, removed, previous=None):
+        """Raise OutputError if a file to be written or removed in DIR is one of the run's inputs."""
+        inputs = inputs_read()
+        if not inputs:
+            return
+        root = Path(os.path.realpath(self._dir))
+        for name, how in [*((n, "overwrite") for n in written), *((n, "remove") for n in removed)]:
+            target = root / name
+            try:
+                st = os.lstat(target)
+            except OSError:
+                continue  # nothing there: nothing to lose
+            for f in inputs:
+                inside = stat.S_ISDIR(st.st_mode) and any(_within(p, target) for p in (f.path, f.real))
+                if inside or (st.st_dev, st.st_ino) == (f.device, f.inode) or str(target) in (f.path, f.real):
+                    raise OutputError(self._input_message(name, how, f, inside, previous))
+
+    def _input_message(self, name, how, f, inside, previous):
+        shown = self.outdir / name
+        same = os.path.abspath(f.shown) == os.path.abspath(shown)
+        what = (f"{shorten(shown, 120)}/, which holds the input {shorten(f.shown, 120)}" if inside
+                else f"{shorten(shown, 120)}, an input of this run" if same
+                else f"{shorten(shown, 120)}, the same file as the input {shorten(f.shown, 120)}")
+        why = (f"{self.command} writes {name} there" if how == "overwrite"
+               else f"it belongs to the result set{f' of {previous}' if isinstance(previous, str) else ''} there, "
+                    f"which a new set replaces")
+        return (f"output directory {shorten(self.outdir, 120)}: refused, the run would {how} {what} ({why}); "
+                f"nothing written, choose another output directory")
 
     def path(self, name):
         """Where to write a file, or make a directory, while the set is being staged.
@@ -471,6 +521,8 @@ class ResultWriter(contextlib.AbstractContextManager):
         old = read_manifest(self._dir) or {}
         previous = {n for n in [*old.get("files", []), *old.get("replaces", [])] if _plain_name(n)}
         old_dirs = previous & set(_names(old.get("directories")))
+        self._refuse_inputs(written=[*new, MANIFEST], removed=sorted(previous - set(new)),
+                            previous=old.get("command"))  # files read during the run, too
         backup = self._stage / _BACKUP
         backup.mkdir()
         moved_out, moved_in, journal = [], [], False
@@ -516,6 +568,11 @@ class ResultWriter(contextlib.AbstractContextManager):
         reason = err.strerror or str(err) or type(err).__name__
         place = f"output directory {self.outdir}" if where is None else str(where)
         return OutputError(f"{place}: {reason}")
+
+
+def _within(path, directory):
+    """Whether ``path`` lies inside ``directory`` (both absolute)."""
+    return Path(path) != directory and directory in Path(path).parents
 
 
 def _fsync_dir(path):

@@ -41,6 +41,7 @@ import numpy as np
 
 from ..errors import ArgumentTypeError, ScenarioError, nearest_name, shorten
 from ..states import NAV_STATES
+from .inputs import note_input
 
 __all__ = ["RunFileError", "RunRecord", "read_run", "read_runs", "write_run", "META_KEYS", "RUN_TYPES",
            "RUN_GROUPS", "STATE_KINDS", "MIN_ROWS", "MAX_BYTES", "DEFAULT_UNITS"]
@@ -167,11 +168,13 @@ def _read_text(file):
     except OSError as exc:
         raise RunFileError(shown, f"cannot read the run file: {exc.strerror or exc}") from None
     try:
-        mode = os.fstat(fd).st_mode
+        st = os.fstat(fd)
+        mode = st.st_mode
         if stat.S_ISDIR(mode):
             raise RunFileError(shown, "expected a run file (CSV), got a directory")
         if not stat.S_ISREG(mode):
             raise RunFileError(shown, "expected a run file (a regular file), got a FIFO, device or socket")
+        note_input(file, st)  # an input: no output directory may overwrite it
         chunks, size = [], 0
         while size <= MAX_BYTES:
             chunk = os.read(fd, MAX_BYTES + 1 - size)

@@ -39,6 +39,7 @@ import numpy as np
 from ..earth import sphere
 from ..errors import ScenarioError, nearest_name
 from ..trajectory import Motion, TrajectoryError, kinematic_state
+from .inputs import note_input
 
 __all__ = ["TrajectoryFileError", "RecordedTrajectory", "read_trajectory_file", "write_trajectory_file",
            "COLUMNS", "DEFAULT_UNITS", "DEFAULT_MAX_GAP"]
@@ -161,6 +162,7 @@ def _parse_header(fields, file):
 def _read_rows(file, max_gap):
     """The SI sample arrays, each row checked."""
     text = Path(file).read_text(encoding="utf-8-sig")
+    note_input(file)  # an input: no output directory may overwrite it
     lines = [(i + 1, row) for i, row in enumerate(csv.reader(text.splitlines())) if any(c.strip() for c in row)]
     if not lines or lines[0][0] != 1:
         raise TrajectoryFileError(_where(file, line=1), "expected a header line naming the columns")

@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ArgumentTypeError, ScenarioError, shorten
+from .inputs import note_input
 
 __all__ = ["read_yaml", "parse_yaml", "check_path", "MAX_BYTES", "MAX_LINES", "MAX_PARSED_NODES",
            "MAX_INT_DIGITS", "MAX_DEPTH", "MAX_ALIASES", "MAX_NODES"]
@@ -202,9 +203,11 @@ def _read_limited(path, where):
     except OSError as exc:
         raise ScenarioError(where, f"cannot read {shown}: {exc.strerror or exc}") from None
     try:
-        mode = os.fstat(fd).st_mode
+        st = os.fstat(fd)
+        mode = st.st_mode
         if not stat.S_ISREG(mode):
             raise ScenarioError(where, f"expected a YAML file (a regular file), got {_file_kind(mode)} {shown}")
+        note_input(path, st)  # an input: no output directory may overwrite it
         chunks, size = [], 0
         while size <= MAX_BYTES:
             chunk = os.read(fd, MAX_BYTES + 1 - size)
