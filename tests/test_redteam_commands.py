@@ -1,4 +1,4 @@
-"""Red team: every writing command against its own inputs.
+"""Red team: every writing command against its own inputs, and every printing command into a closed pipe.
 
 * :data:`OWN_INPUT_CASES` -- a command whose output directory holds one of its
   own inputs (a scenario, trajectory, run, metrics or identified file) that the
@@ -7,12 +7,16 @@
   naming the input, nothing written anywhere (docs/cli.md, "Your inputs").
   Each case builds its directory in ``tmp_path`` and returns the command line
   and the path the message must name.
+* :data:`PIPE_CASES` -- a command whose stdout is a pipe nobody reads
+  (``micron-cov states | head -1``): exit code 0 or 141, nothing on stderr.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -23,7 +27,9 @@ from micron_cov.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
+EXE = Path(sys.executable).parent / "micron-cov"
 MANIFEST = ".micron-cov.json"
+TIMEOUT = 120.0  # [s] far above what these runs need, even on a loaded machine
 
 
 def cli(*args):
@@ -241,3 +247,43 @@ def test_the_same_command_into_another_directory_still_runs(tmp_path):
     result = cli("evaluate", o / "errors.csv", "-o", tmp_path / "e", "-q")
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in (tmp_path / "e").iterdir()) == [MANIFEST, "metrics.csv", "summary.json"]
+
+
+# --- a closed pipe --------------------------------------------------------------------------
+PIPE_CASES = {
+    "states": ["states"],
+    "states_exact": ["states", "--model", "exact"],
+    "sources": ["sources", LAB],
+    "check": ["check", LAB],
+    "help": ["--help"],
+    "version": ["--version"],
+    "command_help": ["propagate", "--help"],
+}
+
+
+def _into_a_closed_pipe(args, cwd):
+    """Run the real executable with stdout a pipe whose reader has already gone."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        proc = subprocess.run([str(EXE), *map(str, args)], stdout=write_end, stderr=subprocess.PIPE, text=True,
+                              cwd=cwd, timeout=TIMEOUT)
+    finally:
+        os.close(write_end)
+    return proc.returncode, proc.stderr
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=[] if c == "states" else [pytest.mark.slow])
+                                  for c in sorted(PIPE_CASES)])
+def test_output_into_a_closed_pipe_ends_quietly(case, tmp_path):
+    """`micron-cov states | head -1`: exit 0 or the shell's 141, nothing on stderr."""
+    code, err = _into_a_closed_pipe(PIPE_CASES[case], tmp_path)
+    assert (code in (0, 141), err) == (True, "")
+
+
+@pytest.mark.slow
+def test_a_run_printing_into_a_closed_pipe_keeps_its_results(tmp_path):
+    """The results are published before the summary is printed: the closed pipe changes nothing of them."""
+    code, err = _into_a_closed_pipe(["propagate", lab(tmp_path), "-o", tmp_path / "out"], tmp_path)
+    assert (code in (0, 141), err) == (True, "")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [MANIFEST, "rms.csv", "summary.json"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import click
@@ -13,6 +14,8 @@ __all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "output_o
            "quiet_option", "parse_only", "EXIT_USAGE"]
 
 EXIT_USAGE = 2
+#: Exit code when the reader of stdout has gone (``micron-cov states | head -1``): the shell's 128 + SIGPIPE.
+EXIT_PIPE = 141
 
 
 class MicronGroup(click.Group):
@@ -25,7 +28,12 @@ class MicronGroup(click.Group):
 
     def parse_args(self, ctx, args):
         ctx.meta["argv"] = list(args)
-        return super().parse_args(ctx, args)
+        try:
+            return super().parse_args(ctx, args)
+        except BrokenPipeError:  # --help, --version into a closed pipe (click would exit 1)
+            if _stdout_gone():
+                stdout_closed()
+            raise
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """Run the CLI; a bad option or argument is one line and exit code 2, like a bad scenario."""
@@ -37,7 +45,10 @@ class MicronGroup(click.Group):
         with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
             if not standalone_mode:
                 return super().main(args, prog_name, complete_var, standalone_mode, **extra)
-            self._main_standalone(args, prog_name, complete_var, **extra)
+            try:
+                self._main_standalone(args, prog_name, complete_var, **extra)
+            finally:
+                _flush_stdout()  # what is still buffered, before the interpreter's own flush at exit
 
     def _main_standalone(self, args, prog_name, complete_var, **extra):
         try:
@@ -61,7 +72,58 @@ class MicronGroup(click.Group):
         except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP
             interrupted(exc)
         except OSError as exc:  # outside a ResultWriter (which names its own): still one line
+            if isinstance(exc, BrokenPipeError) and _stdout_gone():
+                stdout_closed()  # `micron-cov states | head -1`: not an error
             fail(f"{exc.filename}: {exc.strerror}" if exc.filename and exc.strerror else str(exc))
+
+
+def _stdout_fd():
+    try:
+        return sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # a test's captured stdout
+        return None
+
+
+def _stdout_gone():
+    """Whether stdout is a pipe (or socket) whose reader has closed it."""
+    fd = _stdout_fd()
+    if fd is None:
+        return False
+    try:
+        import select
+
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll(): a broken pipe on write is then taken as stdout's
+        return True
+
+
+def stdout_closed():
+    """End quietly with :data:`EXIT_PIPE`: the reader of stdout has gone (``| head``), which is not an error.
+
+    As the Python documentation's "Note on SIGPIPE" advises: stdout is pointed at
+    ``os.devnull``, so that the interpreter's final flush of what is still
+    buffered raises nothing.
+    """
+    fd = _stdout_fd()
+    if fd is not None:
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, fd)
+            os.close(devnull)
+        except OSError:
+            pass
+    sys.exit(EXIT_PIPE)
+
+
+def _flush_stdout():
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        stdout_closed()
+    except (AttributeError, OSError, ValueError):
+        pass
 
 
 def interrupted(exc):
