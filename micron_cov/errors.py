@@ -40,6 +40,11 @@ class ArgumentTypeError(MicronCovError, TypeError):
     """A function of the API was given an argument of the wrong type (a text where a Scenario belongs …)."""
 
 
+class ArgumentValueError(MicronCovError, ValueError):
+    """A function of the API was given an argument of the right type but a value it cannot use
+    (a negative seed, a snapshot time outside the run …)."""
+
+
 class SelectionError(MicronCovError, ValueError):
     """An ``only`` selection of error sources names nothing, or a name that matches no source."""
 

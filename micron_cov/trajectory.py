@@ -36,12 +36,14 @@ from .errors import ScenarioError, nearest_name
 
 __all__ = ["TrajectoryError", "StartState", "Segment", "KinematicState", "Motion", "Trajectory",
            "Turntable", "Scorsby", "ScorsbyAxis", "parse_trajectory", "kinematic_state", "euler_dcm", "body_rate_from_euler",
-           "SEGMENT_KEYS", "START_KEYS", "POSITION_RTOL"]
+           "SEGMENT_KEYS", "START_KEYS", "POSITION_RTOL", "MIN_ALTITUDE"]
 
 #: Relative tolerance of the position integration (DOP853).
 POSITION_RTOL = 1e-12
 _POSITION_ATOL = np.array([1e-15, 1e-15, 1e-9])  # [rad, rad, m]
 _POLE_MARGIN = 1e-6  # [rad] of colatitude (6.4 m): closer than this is "at the pole"
+#: Lowest altitude of any motion [m]: ten times the deepest ocean; the earth's centre is 6371 km down.
+MIN_ALTITUDE = -100e3
 
 #: Keys of a segment and the kind of quantity each is (docs/scenario.md).
 SEGMENT_KEYS = {"duration": "time", "acceleration": "acceleration", "heading_rate": "rate",
@@ -414,6 +416,13 @@ def _check(value, path, what):
     return float(value)
 
 
+def _check_altitude(value, path):
+    """Refuse an altitude below :data:`MIN_ALTITUDE` (toward or past the earth's centre)."""
+    if value < MIN_ALTITUDE:
+        raise TrajectoryError(path, f"expected an altitude of at least {MIN_ALTITUDE / 1e3:g} km, got {value / 1e3:g} km "
+                              "(the earth's centre is about 6371 km down)")
+
+
 class Trajectory(Motion):
     """A trajectory flown segment by segment from a start state (docs/scenario.md).
 
@@ -456,6 +465,7 @@ class Trajectory(Motion):
             _check(getattr(s, key), f"{p}.{key}", "number")
         if abs(s.latitude) >= math.pi / 2 - _POLE_MARGIN:
             raise TrajectoryError(f"{p}.latitude", "the trajectory may not start at a pole (|latitude| < 90 deg)")
+        _check_altitude(s.altitude, f"{p}.altitude")
         if s.speed < 0:
             raise TrajectoryError(f"{p}.speed", f"expected a speed >= 0, got {s.speed:g} m/s")
         if abs(s.pitch) >= math.pi / 2:
@@ -512,8 +522,16 @@ class Trajectory(Motion):
                 return math.pi / 2 - _POLE_MARGIN - abs(origin[0] + pos[0])
             pole.terminal = True
 
+            def floor(tau, pos):
+                return pos[2] - MIN_ALTITUDE
+            floor.terminal = True
+
             sol = solve_ivp(rhs, (0.0, seg.duration), y - origin, method="DOP853", rtol=POSITION_RTOL,
-                            atol=_POSITION_ATOL, dense_output=True, events=pole)
+                            atol=_POSITION_ATOL, dense_output=True, events=(pole, floor))
+            if sol.status == 1 and len(sol.t_events[1]):
+                raise TrajectoryError(f"{self.path}.segments[{i}]", f"the altitude falls below {MIN_ALTITUDE / 1e3:g} "
+                                      f"km at t = {k.t0 + sol.t_events[1][0]:.6g} s (the earth's centre is about "
+                                      "6371 km down)")
             if sol.status == 1:
                 raise TrajectoryError(f"{self.path}.segments[{i}]", "the latitude reaches ±90 deg (a pole: within "
                                       f"{_POLE_MARGIN:g} rad) at t = {k.t0 + sol.t_events[0][0]:.6g} s; the NED "
@@ -610,6 +628,7 @@ class _FixedSite(Motion):
             _check(value, f"{path}.{key}", key)
         if abs(latitude) >= math.pi / 2 - _POLE_MARGIN:
             raise TrajectoryError(f"{path}.latitude", "the site may not be at a pole (|latitude| < 90 deg)")
+        _check_altitude(altitude, f"{path}.altitude")
         super().__init__(earth, duration)
         self.site = (float(latitude), float(longitude), float(altitude))
         self.path = path

@@ -115,6 +115,41 @@ def long_run(tmp):
     return scenario_file(tmp, "long.yaml", time={"duration": "578 day", "step": "1 s"})
 
 
+def moving_file(tmp, name="moving.yaml", **trajectory):
+    """The laboratory's errors on a moving vehicle (model exact): ``trajectory`` is the block."""
+    doc = lab_doc(model="exact", trajectory=trajectory)
+    for key in ("site", "attitude", "events"):
+        doc.pop(key, None)
+    path = tmp / name
+    path.write_text(yaml.safe_dump(doc, sort_keys=False, allow_unicode=True))
+    return path
+
+
+START = {"latitude": "33.9 deg", "speed": "0 m/s", "heading": "0 deg", "pitch": "0 deg", "roll": "0 deg"}
+
+
+def trajectory_file(tmp, altitude_of_row_3="38"):
+    """A vehicle standing still for 2 hr at 1 s, one row's altitude replaced."""
+    rows = [f"{t},33.9,-118.0,{altitude_of_row_3 if t == 2 else '38'},0,0,0,0,0,0" for t in range(7201)]
+    path = tmp / "trajectory.csv"
+    path.write_text("t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
+                    "roll [deg],pitch [deg],heading [deg]\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def run_file(tmp, name="run.csv", meta=(), after_header=(), last_time=3600, value_of_row_2="0.001"):
+    """A run file of 4 rows on the laboratory's 60-s grid (dr_N, dr_E in nm)."""
+    times = [0, 60, 120, last_time]
+    rows = [f"{t},{value_of_row_2 if i == 1 else 0.001 * i},{-0.001 * i}" for i, t in enumerate(times)]
+    path = tmp / name
+    path.write_text("\n".join([*(f"# {m}" for m in meta), "t [s],dr_N [nm],dr_E [nm]", *after_header, *rows]) + "\n")
+    return path
+
+
+def identify_args(t, *options, run=None):
+    return ["identify", short_lab(t), run or run_file(t), *options, "-o", t / "out"]
+
+
 # --- command-line cases ----------------------------------------------------------------
 @dataclass(frozen=True)
 class CliCase:
@@ -163,6 +198,50 @@ CLI_CASES = {
                                        ("-n", "samples fit")),
     "montecarlo_1e9_samples_without_yes": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**9)],
                                                   ("--yes", "days")),
+    # positions toward the earth's centre, by key (once: "balancing failed" tracebacks, or silent runs)
+    "start_altitude_minus_7000_km": CliCase(
+        lambda t: ["propagate", moving_file(t, start=dict(START, altitude="-7000 km"), segments=[{"duration": "2 hr"}])],
+        ("trajectory.start.altitude", "at least -100 km")),
+    "segment_dives_below_100_km": CliCase(
+        lambda t: ["propagate", moving_file(t, start=dict(START, speed="3000 m/s"), segments=[
+            {"duration": "100 s", "pitch_rate": "-0.85 deg/s"}, {"duration": "7100 s"}])],
+        ("trajectory.segments[0]", "altitude falls below -100 km")),
+    "table_altitude_minus_7000_km": CliCase(
+        lambda t: ["propagate", moving_file(t, table={"latitude": "33.9 deg", "yaw_rate": "1 deg/s",
+                                                      "duration": "2 hr", "altitude": "-7000 km"})],
+        ("trajectory.table.altitude", "at least -100 km")),
+    "trajectory_file_row_at_the_centre": CliCase(
+        lambda t: ["propagate", moving_file(t, file=str(trajectory_file(t, "-6371000")))],
+        ("trajectory.csv", "row 3", "altitude [m]", "at least -100 km")),
+    # a 1σ whose square the covariance cannot hold, by key (once: overflow warnings, "covariance invalid")
+    "measurement_sigma_1e300_m": CliCase(
+        lambda t: ["propagate", scenario_file(t, measurements=[{"type": "position", "sigma": "1e300 m",
+                                                                "every": "10 min"}])],
+        ("measurements[0].sigma", "at most 1e+50 m")),
+    "initial_position_sigma_1e300_m": CliCase(
+        lambda t: ["propagate", scenario_file(t, errors=dict(lab_doc()["errors"], initial={
+            "psi": "20 arcsec", "velocity": "0.1 ft/s", "position": ["1e300 m", "100 ft", "50 ft"]}))],
+        ("errors.initial.position[0]", "at most 1e+50 m")),
+    # identify's options and runs (once: LinAlgError and OverflowError tracebacks, nan accepted)
+    "identify_noise_1e-300": CliCase(lambda t: identify_args(t, "--noise", "dr=1e-300 ft", "--noise", "dv=1e-300 ft/s"),
+                                     ("--noise dr", "between 1e-09 m and 1e+09 m", "1e-300 ft")),
+    "identify_noise_1e160": CliCase(lambda t: identify_args(t, "--noise", "dv=1e160 ft/s"),
+                                    ("--noise dv", "between")),
+    "identify_threshold_nan": CliCase(lambda t: identify_args(t, "--threshold", "nan"), ("--threshold", "finite")),
+    "identify_threshold_inf": CliCase(lambda t: identify_args(t, "--threshold", "inf"), ("--threshold",)),
+    "identify_run_longer_than_the_scenario": CliCase(
+        lambda t: identify_args(t, run=run_file(t, last_time=3 * 3600)),
+        ("run: row 4", "10800 s", "time.duration (7200 s")),
+    "identify_run_at_the_pole": CliCase(
+        lambda t: identify_args(t, run=run_file(t, "pole.csv", meta=["latitude: 90 deg"])),
+        ("pole: latitude", "strictly between -90 deg and 90 deg")),
+    # run files (once: overflow warnings and a passing -inf; a misleading field count)
+    "evaluate_value_overflowing_in_si": CliCase(
+        lambda t: ["evaluate", run_file(t, value_of_row_2="1e308"), "-o", t / "out"],
+        ("run.csv", "row 2", "dr_N [nm]", "too large")),
+    "evaluate_metadata_after_the_header": CliCase(
+        lambda t: ["evaluate", run_file(t, after_header=["# latitude: 30 deg"]), "-o", t / "out"],
+        ("run.csv", "line 2", "metadata 'latitude' after the header")),
 }
 
 
@@ -266,7 +345,54 @@ API_CASES = {
     "load_none": (lambda: micron_cov.load_scenario(None), TypeError, "load_scenario"),
     "latitude_near_pole": (lambda: micron_cov.scenario_from_dict(lab_doc(site={"latitude": "-89.99999999999 deg"})),
                            ValueError, "got -89.99999999999"),
+    "snapshots_text": (lambda: micron_cov.propagate(_lab(), snapshots=["1h"]), ValueError, "snapshots"),
+    "snapshots_one_number": (lambda: micron_cov.propagate(_lab(), snapshots=3600), TypeError, "snapshots"),
+    "align_text": (lambda: _align("x"), TypeError, "expected a Scenario"),
+    "montecarlo_seed_negative": (lambda: _monte_carlo(_lab(), 10, seed=-1), ValueError, "seed"),
+    "montecarlo_seed_text": (lambda: _monte_carlo(_lab(), 10, seed="abc"), ValueError, "seed"),
+    "predict_seed_negative": (lambda: _predict(_lab(), 10, seed=-1), ValueError, "seed"),
+    "start_below_the_centre": (lambda: _start(altitude=-7e6), ValueError, "start.altitude"),
 }
+
+
+def _align(scenario):
+    from micron_cov.analysis.alignment import align
+
+    return align(scenario)
+
+
+def _predict(scenario, n_samples, seed):
+    from micron_cov.analysis.evaluation import predict_metrics
+
+    return predict_metrics(scenario, n_samples, seed)
+
+
+def _start(**start):
+    from micron_cov.trajectory import Segment, StartState, Trajectory
+
+    return Trajectory(StartState(**dict(dict(latitude=0.6, longitude=0.0, altitude=0.0, speed=0.0, heading=0.0,
+                                             pitch=0.0, roll=0.0), **start)), [Segment(duration=10.0)])
+
+
+def test_a_figure_that_cannot_be_computed_never_passes():
+    """A summary figure of ±inf or nan has no verdict (None), never a pass."""
+    from micron_cov.analysis.evaluation import DEFAULT_TARGETS, check_targets
+
+    figures = {"cep_rate": -math.inf, "cep_rate_origin": math.inf, "velocity_time_rms_68": math.nan,
+               "vertical_velocity_time_rms_68": 0.0, "tilt_time_rms_68": -math.inf, "initial_azimuth_68": math.inf}
+    verdicts = {row["target"]: row["pass"] for row in check_targets(figures, DEFAULT_TARGETS)}
+    assert verdicts == {"cep_rate": None, "velocity_time_rms": None, "vertical_velocity": True,
+                        "tilt_time_rms": None, "initial_azimuth": None}
+
+
+def test_a_comment_among_a_run_files_rows_is_skipped(tmp_path):
+    """A `#` line after the header is a comment: the run reads as without it (rows counted without it)."""
+    from micron_cov.io.run_file import read_run
+
+    plain = read_run(run_file(tmp_path, "plain.csv"))
+    commented = read_run(run_file(tmp_path, "commented.csv", after_header=["# recorder restarted", "#"]))
+    np.testing.assert_array_equal(commented.times, plain.times)
+    np.testing.assert_array_equal(commented.values, plain.values)
 
 
 @pytest.mark.parametrize("case", sorted(API_CASES))
@@ -344,10 +470,10 @@ def _budget(scenario):
     return error_budget(scenario)
 
 
-def _monte_carlo(scenario, n_samples):
+def _monte_carlo(scenario, n_samples, seed=0):
     from micron_cov.analysis.montecarlo import monte_carlo
 
-    return monte_carlo(scenario, n_samples, 0)
+    return monte_carlo(scenario, n_samples, seed)
 
 
 def _compare(scenario):

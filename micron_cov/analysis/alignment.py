@@ -269,7 +269,9 @@ def align(scenario, model=None, only=None, p_raw=None):
     CovarianceError
         If P stops being finite, symmetric PSD.
     """
-    aligned = alignment_scenario(scenario)
+    from ..io.scenario import require_scenario
+
+    aligned = alignment_scenario(require_scenario(scenario, "align"))
     run = Run(aligned, model, only, p_raw)
     consumer = AlignmentConsumer(run)
     n_steps = walk(run, consumer)

@@ -468,13 +468,14 @@ def check_targets(summary, targets=DEFAULT_TARGETS):
     -------
     list of dict
         ``{"target", "statistic", "label", "unit", "value", "limit", "limit_text", "pass"}`` with
-        ``value`` and ``limit`` in the display unit; ``pass`` is True, False, or None without data.
+        ``value`` and ``limit`` in the display unit; ``pass`` is True, False, or None when the
+        figure has no finite value (no data, or one that cannot be computed): never a pass.
     """
     rows = []
     for target in targets:
         s = _BY_KEY[target.statistic]
         value = summary[s.key]
-        verdict = None if math.isnan(value) else bool(value <= target.value)
+        verdict = None if not math.isfinite(value) else bool(value <= target.value)  # not computed: no verdict
         rows.append({"target": target.key, "statistic": s.key, "label": s.label, "unit": s.unit,
                      "value": value / s.factor, "limit": target.value / s.factor, "limit_text": target.text,
                      "pass": verdict})
@@ -725,10 +726,12 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
     from ..resources import Estimate, propagate_estimate
     from .montecarlo import BLOCK
 
+    from ..errors import ArgumentValueError, shorten
+
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
-        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
+        raise ArgumentValueError(f"n_samples must be a positive integer, got {shorten(repr(n_samples))}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        raise ArgumentValueError(f"seed must be a non-negative integer, got {shorten(repr(seed))}")
 
     def estimate(sc, n_states, time_invariant):
         base = propagate_estimate(sc, n_states, time_invariant)

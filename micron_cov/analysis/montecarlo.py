@@ -721,12 +721,15 @@ def _single_threaded_blas():
 
 
 def _check_arguments(n_samples, seed, chunk):
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
-        raise ValueError(f"n_samples must be an integer of at least 2, got {n_samples!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if chunk is not None and (not isinstance(chunk, (int, np.integer)) or chunk < 1):
-        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+    from ..errors import ArgumentValueError, shorten
+
+    for name, value, low, what in (("n_samples", n_samples, 2, "an integer of at least 2"),
+                                   ("seed", seed, 0, "a non-negative integer"),
+                                   ("chunk", chunk, 1, "a positive integer")):
+        if name == "chunk" and value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ArgumentValueError(f"{name} must be {what}, got {shorten(repr(value))}")
 
 
 def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, progress=None, p_raw=None):
@@ -760,8 +763,10 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
 
     Raises
     ------
+    ArgumentValueError
+        If ``n_samples``, ``seed`` or ``chunk`` is not an integer in its range (a ValueError).
     ValueError
-        If ``n_samples``, ``seed`` or ``chunk`` is invalid, or ``p_raw`` is not PSD.
+        If ``p_raw`` is not PSD.
     ResourceError
         If the run would not fit in memory (:func:`~micron_cov.resources.montecarlo_estimate`),
         before anything is propagated.

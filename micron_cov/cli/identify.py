@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from . import main
@@ -9,6 +11,8 @@ from .common import fail, model_option, output_option, quiet_option
 
 #: State kinds whose measurement noise ``--noise`` sets.
 NOISE_KINDS = {"psi": "angle", "dv": "velocity", "dr": "length"}
+#: Range of a ``--noise`` 1σ by kind [SI]: below, the weights overflow the least squares; above, nothing is measured.
+NOISE_RANGE = {"angle": (1e-12, 3.2, "rad"), "velocity": (1e-9, 1e6, "m/s"), "length": (1e-9, 1e9, "m")}
 
 
 def parse_noise(items):
@@ -39,9 +43,19 @@ def parse_noise(items):
         except ScenarioError as exc:
             fail(str(exc))
         if not sigma > 0:
-            fail(f"--noise {key}: expected a positive 1σ, got {value.strip()}")
+            fail(f"--noise {key}: expected a positive 1σ, got {shorten(value.strip())}")
+        low, high, unit = NOISE_RANGE[kind]
+        if not low <= sigma <= high:
+            fail(f"--noise {key}: expected a 1σ between {low:g} {unit} and {high:g} {unit}, got {shorten(value.strip())}")
         out[key] = sigma
     return out
+
+
+def _finite_threshold(value):
+    """``--threshold``: FloatRange lets nan through (every comparison with it is false)."""
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"expected a finite number above 0, got {value}", param_hint="'--threshold'")
+    return value
 
 
 @main.command()
@@ -51,7 +65,8 @@ def parse_noise(items):
 @click.option("--noise", "noise", metavar="KIND=QTY", multiple=True,
               help="Measurement noise 1σ of the recorded errors, by kind (psi, dv, dr) or state (dr_N); "
                    "repeatable [default: psi=1 arcsec, dv=0.01 ft/s, dr=1 ft].")
-@click.option("--threshold", type=click.FloatRange(min=0.0, min_open=True), default=None,
+@click.option("--threshold", type=click.FloatRange(min=0.0, max=1e12, min_open=True), default=None,
+              callback=lambda ctx, param, value: _finite_threshold(value),
               help="Information in prior units below which a combination counts as not separated [default: 1].")
 @model_option
 @quiet_option

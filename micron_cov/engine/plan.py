@@ -532,14 +532,22 @@ def snapshot_times(grid, snapshots):
 
     Raises
     ------
-    ValueError
-        If a time lies outside the run.
+    ArgumentTypeError
+        If ``snapshots`` is not an iterable of numbers.
+    ArgumentValueError
+        If a time lies outside the run (or is not a number).
     """
+    from ..errors import ArgumentTypeError, ArgumentValueError, shorten
+
+    if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
+        raise ArgumentTypeError(f"snapshots: expected a list of times in seconds, got {shorten(repr(snapshots))}")
     out = []
     for t in snapshots:
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)):
+            raise ArgumentValueError(f"snapshots: expected times in seconds (numbers), got {shorten(repr(t))}")
         t = float(t)
         if not 0.0 <= t <= grid[-1] * (1 + 1e-12) + 1e-9:
-            raise ValueError(f"snapshot time {t:g} s is outside the run (0 to {grid[-1]:g} s)")
+            raise ArgumentValueError(f"snapshot time {t:g} s is outside the run (0 to {grid[-1]:g} s)")
         out.append(float(grid[np.argmin(np.abs(grid - t))]))
     return tuple(sorted(set(out)))
 

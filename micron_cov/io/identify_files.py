@@ -110,7 +110,8 @@ def scenario_of_run(scenario, record):
     Raises
     ------
     ScenarioError
-        If the run starts before t = 0, ends after its stated duration, or names an attitude that does not parse.
+        If the run starts before t = 0, ends after its stated duration (the scenario's when it states
+        none), or names an attitude that does not parse.
     """
     from ..analysis.identify import run_scenario
 
@@ -119,13 +120,22 @@ def scenario_of_run(scenario, record):
         raise ScenarioError(f"{where}: row 1", f"expected times from the start of navigation (t >= 0), "
                                                f"got {record.times[0]:g} s")
     end = float(record.times[-1])
+    if "duration" not in record.meta and end > scenario.duration * (1 + 1e-12):  # the scenario's, as documented
+        raise ScenarioError(f"{where}: row {len(record.times)}", f"expected the last time ({end:g} s) inside the "
+                            f"scenario's time.duration ({scenario.duration:g} s; the run states no duration)")
     duration = float(record.meta.get("duration", end))
     if end > duration * (1 + 1e-12):
         raise ScenarioError(f"{where}: duration", f"expected the last time ({end:g} s) inside the duration "
                                                   f"({duration:g} s)")
     attitude = record.meta.get("attitude")
     c_ml = run_attitude(attitude, where) if attitude is not None else None
-    return run_scenario(scenario, end, run_output_step(record, scenario.step), record.meta.get("latitude"), c_ml)
+    try:
+        return run_scenario(scenario, end, run_output_step(record, scenario.step), record.meta.get("latitude"), c_ml)
+    except ScenarioError as exc:  # a value of the run's, checked as the scenario's key: name the run's
+        key = {"site": "latitude", "time": "column t", "attitude": "attitude"}.get(re.split(r"[.\[]", exc.path)[0])
+        if key == "latitude" and "latitude" not in record.meta or key == "attitude" and attitude is None:
+            raise
+        raise ScenarioError(f"{where}: {key or 'metadata'}", f"{exc.message} (the run's scenario, key {exc.path})") from None
 
 
 def estimate_rows(result):

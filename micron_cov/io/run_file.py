@@ -46,6 +46,9 @@ from .inputs import note_input
 __all__ = ["RunFileError", "RunRecord", "read_run", "read_runs", "write_run", "META_KEYS", "RUN_TYPES",
            "RUN_GROUPS", "STATE_KINDS", "MIN_ROWS", "MAX_BYTES", "DEFAULT_UNITS"]
 
+#: Largest magnitude of a value in a run file [SI]: its square, summed over any run, stays far from overflow.
+MAX_VALUE = 1e100
+
 #: Kind of quantity of each navigation state (for :func:`micron_cov.units.parse_quantity`).
 STATE_KINDS = {s.name: {"psi": "angle", "dv": "velocity", "dr": "length"}[s.name.split("_")[0]]
                for s in NAV_STATES}
@@ -278,6 +281,11 @@ def _split(text, file):
             continue
         if header is None:
             header = (number, stripped)
+        elif stripped.startswith("#"):  # a comment among the rows: skipped, as CSV readers that skip '#' do
+            m = _META_LINE.match(stripped)
+            if m and m.group(1) in META_KEYS:
+                raise RunFileError(_where(file, line=number), f"metadata '{m.group(1)}' after the header line: "
+                                   "metadata lines come before it")
         else:
             rows.append((number, raw))
     if header is None:
@@ -318,6 +326,16 @@ def _values_slowly(rows, width, file, header_fields):
                                    f"value is not finite: {text.strip()!r}")
             data[r - 1, j] = value
     return data
+
+
+def _check_magnitudes(data, raw, rows, file, header_fields):
+    """Every value at most :data:`MAX_VALUE` in SI (finite once converted), else the first offending cell."""
+    bad = np.argwhere(~(np.abs(data) <= MAX_VALUE))
+    if bad.size:
+        r, j = (int(k) for k in bad[0])
+        raise RunFileError(_where(file, r + 1, rows[r][0], header_fields[j].strip()),
+                           f"value too large: {raw[r, j]:g} is beyond {MAX_VALUE:g} in SI units (m, m/s, rad, s), "
+                           "and the figures square and sum the values")
 
 
 def _check_times(times, rows, file, column):
@@ -375,7 +393,10 @@ def read_run(path):
     if len(rows) < MIN_ROWS:
         raise RunFileError(_where(file), f"too few rows: expected at least {MIN_ROWS} (a straight-line fit "
                            f"needs them), found {len(rows)}")
-    data = _values(rows, len(header_fields), file, header_fields) * factors
+    raw = _values(rows, len(header_fields), file, header_fields)
+    with np.errstate(over="ignore"):  # a value that overflows in SI is refused below, by row and column
+        data = raw * factors
+    _check_magnitudes(data, raw, rows, file, header_fields)
     _check_times(data[:, 0], rows, file, header_fields[0].strip())
     return RunRecord(Path(file).stem, data[:, 0].copy(), states, np.ascontiguousarray(data[:, 1:]), meta)
 

@@ -52,7 +52,8 @@ from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, Entries, ListOf, Names, Numbers, Paths,
-                     PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, describe, walk)
+                     PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe,
+                     walk)
 from .yaml_safe import check_path, read_yaml
 
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
@@ -1039,7 +1040,7 @@ def _measurement_sigma(value, kind, axes, key):
         if not (si > 0 and math.isfinite(si)):
             raise ScenarioError(where, f"expected a positive finite 1σ (a reference with no error is a limit, "
                                        f"not a value: give a small σ), got {shorten(repr(item))}")
-        sigma.append(si)
+        sigma.append(check_sigma(si, MEASUREMENT_KINDS[kind], where, item))
     return np.array(sigma)
 
 
@@ -1156,7 +1157,8 @@ def _alignment(block, place, notes):
                                                            f"alignment.zero_velocity.every ({step:g} s) within "
                                                            f"alignment.duration ({duration:g} s), got {every:g} s")
         times = every * np.arange(1, int(round(n) // round(ratio)) + 1)
-        specs.append(MeasurementSpec("heading", ("heading",), _frozen([block["heading"]["sigma"]]), _frozen(times),
+        sigma = check_sigma(block["heading"]["sigma"], "angle", "alignment.heading.sigma", block["heading"]["sigma"])
+        specs.append(MeasurementSpec("heading", ("heading",), _frozen([sigma]), _frozen(times),
                                      "alignment.heading"))
     output_step = block.get("output_step", step)
     ratio = output_step / step

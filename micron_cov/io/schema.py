@@ -21,9 +21,43 @@ from ..units import KINDS, parse_quantity
 from .yaml_safe import MAX_DEPTH
 
 __all__ = ["Spec", "Quantity", "AngularAcceleration", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths",
-           "Section", "ListOf", "Sigmas", "Names", "Entries", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
+           "Section", "ListOf", "Sigmas", "Names", "Entries", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth",
+           "check_sigma", "MAX_SIGMA"]
 
 ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
+
+#: Largest 1σ accepted [SI units of its kind]: the covariance holds σ², grown by the run; 1e50 leaves
+#: some 200 decades below the float's overflow, and is beyond anything physical in every kind.
+MAX_SIGMA = 1e50
+_SI_UNITS = {"angle": "rad", "rate": "rad/s", "velocity": "m/s", "length": "m", "acceleration": "m/s^2", "time": "s",
+             "frequency": "Hz", "dimensionless": "", "rate_per_g": "rad/s per m/s^2"}
+
+
+def check_sigma(si, kind, path, value):
+    """Refuse a 1σ too large for the covariance to hold (:data:`MAX_SIGMA`), naming ``path``.
+
+    Parameters
+    ----------
+    si : float
+        The 1σ [SI].
+    kind : str
+        Its quantity kind (``length`` …).
+    path : str
+        Key path for the message.
+    value : object
+        What the user wrote, echoed (shortened).
+
+    Returns
+    -------
+    float
+        ``si``.
+    """
+    if abs(si) > MAX_SIGMA:
+        unit = _SI_UNITS.get(kind, "")
+        raise ScenarioError(path, f"expected a 1σ of at most {MAX_SIGMA:g}{' ' + unit if unit else ''}, got "
+                                  f"{shorten(repr(value))} (the covariance holds its square: far beyond any instrument "
+                                  f"or reference)")
+    return si
 
 
 # --- value specifications -------------------------------------------------------
@@ -485,6 +519,8 @@ def _quantity(value, kind, sign, path):
     si = parse_quantity(value, kind, path)
     if sign == NONNEG and si < 0:
         raise ScenarioError(path, f"expected a 1σ value >= 0, got {shorten(repr(value))}")
+    if sign == NONNEG:
+        check_sigma(si, kind, path, value)
     if sign == POSITIVE and not si > 0:
         raise ScenarioError(path, f"expected a positive {kind}, got {shorten(repr(value))}")
     return si

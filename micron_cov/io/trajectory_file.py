@@ -38,7 +38,7 @@ import numpy as np
 
 from ..earth import sphere
 from ..errors import ScenarioError, nearest_name
-from ..trajectory import Motion, TrajectoryError, kinematic_state
+from ..trajectory import MIN_ALTITUDE, Motion, TrajectoryError, kinematic_state
 from .inputs import note_input
 
 __all__ = ["TrajectoryFileError", "RecordedTrajectory", "read_trajectory_file", "write_trajectory_file",
@@ -200,6 +200,9 @@ def _check_row(data, r, line, file, header, columns, max_gap):
                                   "undefined there")
     if abs(data["pitch"][i]) >= math.pi / 2:
         raise TrajectoryFileError(where("pitch"), "the pitch reaches ±90 deg; the Euler set is singular there")
+    if data["altitude"][i] < MIN_ALTITUDE:
+        raise TrajectoryFileError(where("altitude"), f"expected an altitude of at least {MIN_ALTITUDE / 1e3:g} km, "
+                                  f"got {data['altitude'][i] / 1e3:g} km (the earth's centre is about 6371 km down)")
     if i > 0:
         step = data["t"][i] - data["t"][i - 1]
         if step == 0:
