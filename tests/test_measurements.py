@@ -18,7 +18,7 @@ from micron_cov.cli import main
 from micron_cov.engine.updates import Update, gain_update, joseph_update
 from micron_cov.errors import ScenarioError
 from micron_cov.io.scenario import scenario_from_dict
-from micron_cov.models.measurements import (MEASUREMENT_TYPES, MeasurementSpec, measurement_noise,
+from micron_cov.models.measurements import (MEASUREMENT_REGISTRY, MeasurementSpec, measurement_noise,
                                             observation_matrix)
 from micron_cov.states import EXACT_STATES, MICRON45_STATES
 
@@ -79,9 +79,7 @@ def test_fix_on_an_uncorrelated_state_gives_the_textbook_posterior():
 
 # --- observation_matrix ------------------------------------------------------------------
 def _spec(kind, axes=None, **kw):
-    from micron_cov.models.measurements import MEASUREMENT_AXES
-
-    axes = axes or MEASUREMENT_AXES[kind][0]
+    axes = axes or MEASUREMENT_REGISTRY[kind].axes
     return MeasurementSpec(type=kind, axes=axes, sigma=np.ones(len(axes)), times=np.array([60.0]), **kw)
 
 
@@ -96,7 +94,7 @@ def test_every_type_observes_the_named_states(names):
         ("altitude", ("D",)): [{"dr_D": -1, "alt_bias": -1}],
         ("heading", ("heading",)): [{"psi_D": -1}],  # latitude 0: no meridian convergence
     }
-    assert {kind for kind, _ in expected} == set(MEASUREMENT_TYPES)
+    assert {kind for kind, _ in expected} == set(MEASUREMENT_REGISTRY)
     for (kind, axes), rows in expected.items():
         H = observation_matrix(_spec(kind, axes), names)
         want = np.zeros((len(rows), len(names)))

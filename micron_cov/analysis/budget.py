@@ -477,11 +477,8 @@ def measurement_sources(scenario):
     tuple of Source
         ``measurements[i].TYPE``, group :data:`MEASUREMENT_GROUP`, σ the largest of its axes [SI].
     """
-    from ..models.measurements import MEASUREMENT_KINDS
-
-    units = {"length": "m", "velocity": "m/s", "angle": "rad"}
     return tuple(src.Source(f"measurements[{i}].{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)),
-                            units[MEASUREMENT_KINDS[m.type]], False, float("nan"), i)
+                            m.kind.si_unit, False, float("nan"), i)
                  for i, m in enumerate(scenario.measurements))
 
 

@@ -542,8 +542,8 @@ class AidedConsumer(Consumer):
         if hit is None:
             spec = self.run.scenario.measurements[i]
             hit = (self._observation(i, spec, t), self._noise(i), spec.type, tuple(spec.axes))
-            if self.run.scenario.trajectory is not None and spec.type == "heading":
-                return hit  # the heading row moves with the vehicle's latitude
+            if self.run.scenario.trajectory is not None and spec.kind.moves_with_vehicle:
+                return hit  # the row moves with the vehicle's latitude (the heading's)
             self._cache[i] = hit
         return hit
 
@@ -630,8 +630,8 @@ class AidedConsumer(Consumer):
         self.updates.append(UpdateRecord(float(t), i, spec.type, tuple(spec.axes), np.sqrt(np.diag(up.S)), up.K, H))
 
     def _observation(self, i, spec, t):
-        """H of measurement i at t (the heading row depends on the latitude: per time on a moving vehicle)."""
-        moving = self.run.scenario.trajectory is not None and spec.type == "heading"
+        """H of measurement i at t (a row that depends on the latitude, the heading's: per time on a moving vehicle)."""
+        moving = self.run.scenario.trajectory is not None and spec.kind.moves_with_vehicle
         if i in self._h and not moving:
             return self._h[i]
         scenario = self.run.scenario

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..models.measurements import measurement_kind
 from ..units import display_factor
 
 __all__ = ["rms_table", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict",
@@ -76,10 +77,6 @@ def write_csv(path, header, data):
         np.savetxt(fh, data, delimiter=",", fmt="%.12g")
 
 
-#: Display-unit key (``output.units``) of each measurement type's innovation σ.
-_UPDATE_UNIT_KEYS = {"position": "dr", "altitude": "dr", "velocity": "dv", "zero_velocity": "dv", "heading": "psi"}
-
-
 def updates_columns(result):
     """The innovation-σ columns of ``updates.csv``: one per (type, axis) the scenario measures.
 
@@ -91,21 +88,22 @@ def updates_columns(result):
     Returns
     -------
     list of (str, str, str)
-        ``(type, axis, display unit)`` in the order of first appearance in ``scenario.measurements``.
+        ``(type, axis, display unit)`` in the order of first appearance in ``scenario.measurements``;
+        the unit is the ``output.units`` entry its kind names (``MeasurementKind.display``,
+        :mod:`micron_cov.models.measurements`).
     """
     units = result.scenario.output_units
     out = []
     for spec in result.scenario.measurements:
         for axis in spec.axes:
-            key = (spec.type, axis, units[_UPDATE_UNIT_KEYS[spec.type]])
+            key = (spec.type, axis, units[spec.kind.display])
             if key not in out:
                 out.append(key)
     return out
 
 
 def _column_name(kind, axis, unit):
-    name = kind if kind in ("altitude", "heading") else f"{kind}_{axis}"
-    return f"{name} [{unit}]"
+    return f"{measurement_kind(kind).column_name(axis)} [{unit}]"
 
 
 def write_updates_csv(path, result):

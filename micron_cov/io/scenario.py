@@ -46,7 +46,7 @@ import numpy as np
 from ..earth import EARTH_MODELS, earth_model
 from ..errors import ArgumentTypeError, ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
-from ..models.measurements import MEASUREMENT_AXES, MEASUREMENT_KINDS, MEASUREMENT_TYPES, MeasurementSpec
+from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_names
 from ..sources import BLOCKS
@@ -286,7 +286,7 @@ __all__ += ["SIMULATION", "SIMULATION_DEFAULTS", "simulation_rates"]
 
 # --- the measurements block: updates of an aided covariance run (docs/scenario.md, docs/aided.md) --------
 MEASUREMENT = Section(
-    {"type": Choice(MEASUREMENT_TYPES, required=True),
+    {"type": Choice(MEASUREMENT_REGISTRY, required=True),  # the registry itself: a kind registered later counts
      "sigma": Sigmas(required=True),  # per axis, or one value for every axis; units of the type
      "axes": Choice(("all", "horizontal")),  # position, velocity, zero_velocity: N, E, D (all) or N, E
      "every": Quantity("time", POSITIVE),  # updates at from + every, from + 2 every, … up to until
@@ -1009,14 +1009,14 @@ def _measurements(items, model, duration, motion):
         states = getattr(model_class(model), "states", None)
         if states is not None:  # the model has the states the measurement needs (or the key is named)
             observation_matrix(spec, [s.name for s in states])
-        if kind == "zero_velocity" and motion is not None:
+        if spec.kind.at_rest and motion is not None:
             _check_at_rest(spec, motion)
         specs.append(spec)
     return tuple(specs)
 
 
 def _measurement_axes(item, kind, key):
-    options = MEASUREMENT_AXES[kind]
+    options = measurement_kind(kind, key).axis_options
     if "axes" not in item:
         return options[0]
     if len(options) == 1:
@@ -1035,7 +1035,7 @@ def _measurement_sigma(value, kind, axes, key):
     sigma = []
     for j, item in enumerate(items):
         where = f"{key}.sigma[{j}]" if isinstance(value, list) else f"{key}.sigma"
-        si = parse_quantity(item, MEASUREMENT_KINDS[kind], where)
+        si = parse_quantity(item, measurement_kind(kind, key).quantity, where)
         if not (si > 0 and math.isfinite(si)):
             raise ScenarioError(where, f"expected a positive finite 1σ (a reference with no error is a limit, "
                                        f"not a value: give a small σ), got {shorten(repr(item))}")
@@ -1100,7 +1100,7 @@ def _vertical_damping(block, measurements, duration, constants, notes):
     An undamped channel without altitude updates over a stretch of the run long enough for its
     σ to grow more than :data:`VERTICAL_GROWTH_LIMIT`-fold is refused; a shorter one is noted.
     """
-    altitude = [m for m in measurements if m.type == "altitude"]
+    altitude = [m for m in measurements if m.kind.altimeter]
     damping = block.get("damping", "none" if altitude else "altimeter")
     if damping == "altimeter":
         if altitude:
@@ -1144,7 +1144,7 @@ def _alignment(block, place, notes):
     if abs(n - round(n)) > 1e-9 * n:
         raise ScenarioError("alignment.duration", f"expected a whole multiple of alignment.zero_velocity.every "
                                                   f"({step:g} s), got {duration:g} s ({n:.6g} intervals)")
-    axes = MEASUREMENT_AXES["zero_velocity"][0]
+    axes = measurement_kind("zero_velocity").axes
     specs = [MeasurementSpec("zero_velocity", axes, _frozen(_measurement_sigma(zv["sigma"], "zero_velocity", axes,
                                                                               "alignment.zero_velocity")),
                              _frozen(step * np.arange(1, round(n) + 1)), "alignment.zero_velocity")]

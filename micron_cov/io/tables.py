@@ -13,7 +13,7 @@ from .results import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL, budget_table
 
 __all__ = ["budget_lines", "compare_lines", "montecarlo_lines", "familywise_pass", "sweep_lines",
            "source_lines", "sweep_key_lines", "trajectory_lines", "trajectory_summary", "segment_text",
-           "STANDARD_GRAVITY", "SUMMARY_INTERVALS", "measurement_lines", "MEASUREMENT_UNITS"]
+           "STANDARD_GRAVITY", "SUMMARY_INTERVALS", "measurement_lines"]
 
 
 def budget_lines(budget, top):
@@ -526,11 +526,6 @@ def _fixed_error_lines(scenario):
     return lines or ["             fixed errors: every value zero"]
 
 
-#: Display unit of a measurement's σ, by type (``micron-cov check``).
-MEASUREMENT_UNITS = {"position": "m", "velocity": "m/s", "zero_velocity": "m/s", "altitude": "m",
-                     "heading": "arcsec"}
-
-
 def _times_text(times):
     """Count and first/last time of a measurement's updates."""
     times = np.asarray(times, float)
@@ -542,7 +537,7 @@ def _times_text(times):
 
 
 def _measurement_text(spec):
-    unit = MEASUREMENT_UNITS[spec.type]
+    unit = spec.kind.unit  # the display unit of its σ
     sigma = np.asarray(spec.sigma, float) / display_factor(unit)
     shown = f"{sigma[0]:.6g}" if np.all(sigma == sigma[0]) else "[" + ", ".join(f"{s:.6g}" for s in sigma) + "]"
     return f"{spec.type} {','.join(spec.axes)}, sigma {shown} {unit}, {_times_text(spec.times)}"
