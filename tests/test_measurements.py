@@ -265,3 +265,89 @@ def test_cli_bad_measurement_is_one_line_exit_2_and_writes_nothing(tmp_path):
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "measurements[0].sigma" in lines[0], res.output
     assert not out.exists()
+
+
+# --- a new kind is one record -----------------------------------------------------------------
+def test_a_kind_registered_in_the_registry_alone_runs_an_aided_propagate(monkeypatch, tmp_path):
+    """A toy kind observing δv_N only, added to MEASUREMENT_REGISTRY and nowhere else: the loader,
+    ``check``, the aided run and ``updates.csv`` take it, and its one update is the scalar closed form
+    σ⁺² = σ⁻² R / (σ⁻² + R) with the innovation σ √(σ⁻² + R)."""
+    import yaml
+
+    from micron_cov.analysis.propagate import propagate
+    from micron_cov.models.measurements import MeasurementKind, Term
+    from micron_cov.units import display_factor
+
+    toy = MeasurementKind("north_velocity", ("N",), (Term("dv_{axis}"),), "velocity", "m/s", "dv")
+    monkeypatch.setitem(MEASUREMENT_REGISTRY, toy.name, toy)  # removed again after the test
+    doc = lab_document()
+    doc["time"] = {"duration": "10 min", "step": "60 s"}
+    free = propagate(scenario_from_dict(doc))
+    doc["measurements"] = [{"type": "north_velocity", "sigma": "0.05 m/s", "at": ["5 min"]}]
+    aided = propagate(scenario_from_dict(doc))
+
+    k, n = int(np.flatnonzero(aided.times == 300.0)[0]), aided.names.index("dv_N")
+    prior, r = free.variance[k, n], 0.05 ** 2
+    assert aided.variance[k, n] == pytest.approx(prior * r / (prior + r), rel=1e-9)
+    np.testing.assert_allclose(aided.variance[:k], free.variance[:k], rtol=1e-9, atol=0)  # no update before
+    (update,) = aided.updates
+    assert update.type == "north_velocity" and update.axes == ("N",)
+    assert update.innovation_sigma[0] == pytest.approx(math.sqrt(prior + r), rel=1e-9)
+    assert np.flatnonzero(update.H[0]).tolist() == [n] and update.H[0, n] == 1.0
+
+    scenario = tmp_path / "toy.yaml"
+    scenario.write_text(yaml.safe_dump(doc))
+    res = CliRunner().invoke(main, ["check", str(scenario)])
+    assert res.exit_code == 0 and "north_velocity N, sigma 0.05 m/s, 1 update, at 300 s" in res.output, res.output
+    res = CliRunner().invoke(main, ["propagate", str(scenario), "-o", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output
+    unit = aided.scenario.output_units["dv"]
+    header, row = (tmp_path / "out" / "updates.csv").read_text().splitlines()
+    assert header == f"t [s],type,north_velocity_N [{unit}]"
+    t, kind, sigma = row.split(",")
+    assert (float(t), kind) == (300.0, "north_velocity")
+    assert float(sigma) * display_factor(unit) == pytest.approx(math.sqrt(prior + r), rel=1e-9)
+
+
+def test_an_unregistered_kind_is_refused_and_the_toy_kind_is_gone():
+    assert "north_velocity" not in MEASUREMENT_REGISTRY
+    with pytest.raises(ScenarioError, match=r"measurements\[0\].type: expected one of position, velocity, "
+                                            r"zero_velocity, altitude, heading, got the text 'north_velocity'"):
+        _with({"type": "north_velocity", "sigma": "0.05 m/s", "at": ["5 min"]})
+
+
+def _kind_cases(path, kinds):
+    """``(line, text)`` where a module tells kinds apart by name: ``x.type == 'heading'``, ``x.type in (…)``,
+    or a dict keyed by kind names only (a parallel table of the registry)."""
+    import ast
+
+    def names(node):
+        if isinstance(node, ast.Constant) and node.value in kinds:
+            return {node.value}
+        if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+            return set().union(*(names(e) for e in node.elts)) if node.elts else set()
+        return set()
+
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            typed = any(isinstance(s, ast.Attribute) and s.attr in ("type", "kind") for s in sides)
+            if typed and any(names(s) for s in sides):
+                found.append((node.lineno, ast.unparse(node)))
+        elif (isinstance(node, ast.Dict) and len(node.keys) >= 2
+              and all(k is not None and names(k) for k in node.keys)):
+            found.append((node.lineno, ast.unparse(node)[:60]))
+    return found
+
+
+def test_no_module_but_the_registry_tells_measurement_kinds_apart_by_name(tmp_path):
+    package = ROOT / "micron_cov"
+    home = package / "models" / "measurements.py"
+    kinds = set(MEASUREMENT_REGISTRY)
+    found = [f"{path.relative_to(ROOT)}:{line}: {text}" for path in sorted(package.rglob("*.py")) if path != home
+             for line, text in _kind_cases(path, kinds)]
+    assert not found, "special cases of a measurement kind outside its record:\n" + "\n".join(found)
+    probe = tmp_path / "probe.py"  # the check can fail
+    probe.write_text('if spec.type == "heading": pass\nU = {"position": "m", "altitude": "m"}\nx = u.type in ("a", "altitude")\n')
+    assert [line for line, _ in _kind_cases(probe, kinds)] == [1, 2, 3]
