@@ -349,5 +349,6 @@ def test_no_module_but_the_registry_tells_measurement_kinds_apart_by_name(tmp_pa
              for line, text in _kind_cases(path, kinds)]
     assert not found, "special cases of a measurement kind outside its record:\n" + "\n".join(found)
     probe = tmp_path / "probe.py"  # the check can fail
-    probe.write_text('if spec.type == "heading": pass\nU = {"position": "m", "altitude": "m"}\nx = u.type in ("a", "altitude")\n')
+    probe.write_text('if spec.type == "heading": pass\nU = {"position": "m", "altitude": "m"}\n'
+                     'x = u.type in ("a", "altitude")\n')
     assert [line for line, _ in _kind_cases(probe, kinds)] == [1, 2, 3]

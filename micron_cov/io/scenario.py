@@ -46,7 +46,7 @@ import numpy as np
 from ..earth import EARTH_MODELS, earth_model
 from ..errors import ArgumentTypeError, ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
-from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind
+from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind, observation_matrix
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_names
 from ..sources import BLOCKS
@@ -996,7 +996,6 @@ REST_SPEED = 1e-6
 
 def _measurements(items, model, duration, motion):
     """MeasurementSpecs of the walked ``measurements`` list, every time inside the run."""
-    from ..models.measurements import observation_matrix
     from ..models.registry import model_class
 
     specs = []
