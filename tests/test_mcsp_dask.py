@@ -10,6 +10,7 @@ the option, exit code 2, nothing written; the command line does not import dask 
 from __future__ import annotations
 
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -165,6 +166,90 @@ def test_an_unreachable_scheduler_is_one_line_after_the_timeout(tmp_path):
               env={TIMEOUT_ENV: "0.5"})
     line = one_line_refusal(res, "--scheduler", out)
     assert f"no scheduler answered at {address} within 0.5 s" in line and TIMEOUT_ENV in line
+
+
+class NotAScheduler:
+    """A server on 127.0.0.1 that is not a dask scheduler; it stops when the test leaves it, or after 30 s.
+
+    ``http``: an HTTP server (it waits for a request, as HTTP servers do); ``garbage``: it sends
+    bytes that are not dask's framing on every connection; ``framed``: a plausible 8-byte length,
+    then bytes that are no dask message; ``silent``: it accepts and says nothing.
+    """
+
+    LIFETIME = 30.0
+
+    def __init__(self, kind):
+        import http.server
+        import threading
+
+        self.kind, self.conns = kind, []
+        if kind == "http":
+            class Quiet(http.server.BaseHTTPRequestHandler):
+                def log_message(self, *args):
+                    pass
+
+            self.http = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+            self.port = self.http.server_address[1]
+            self.thread = threading.Thread(target=self.http.serve_forever, kwargs={"poll_interval": 0.05})
+        else:
+            self.http, self.sock = None, socket.socket()
+            self.sock.bind(("127.0.0.1", 0))
+            self.sock.listen(8)
+            self.sock.settimeout(0.05)
+            self.port = self.sock.getsockname()[1]
+            self.thread = threading.Thread(target=self._serve)
+        self.stop = threading.Event()
+        self.timer = threading.Timer(self.LIFETIME, self.stop.set)
+
+    def _serve(self):
+        while not self.stop.is_set():
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                continue
+            self.conns.append(conn)
+            if self.kind == "garbage":
+                conn.sendall(bytes(range(256)) * 4)
+            elif self.kind == "framed":
+                conn.sendall((40).to_bytes(8, "little") + bytes(range(200, 240)))
+
+    def __enter__(self):
+        self.thread.start()
+        self.timer.start()
+        return f"tcp://127.0.0.1:{self.port}"
+
+    def __exit__(self, *exc):
+        self.stop.set()
+        self.timer.cancel()
+        if self.http is not None:
+            self.http.shutdown()
+            self.http.server_close()
+        self.thread.join()
+        for conn in self.conns:
+            conn.close()
+        if self.http is None:
+            self.sock.close()
+
+
+@pytest.mark.parametrize("kind, says", [("http", "sent no dask handshake within 1 s"),
+                                        ("silent", "sent no dask handshake within 1 s"),
+                                        ("garbage", "does not speak the dask protocol"),
+                                        ("framed", "does not speak the dask protocol")])
+def test_a_server_that_is_not_a_scheduler_is_one_line_within_the_wait(tmp_path, kind, says):
+    """Whatever answers at the address, the command ends in one line within the stated wait (here 1 s)."""
+    out = tmp_path / "out"
+    path = short_lab(tmp_path)
+    with NotAScheduler(kind) as address:
+        try:
+            done = subprocess.run([sys.executable, "-m", "micron_cov", "simulate", str(path), "-o", str(out),
+                                   "--trials", "3", "--scheduler", address], capture_output=True, text=True,
+                                  timeout=30, env={**os.environ, TIMEOUT_ENV: "1"})
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"still running 30 s after a 1-s wait for {kind} at {address}")
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and not done.stdout, done.stderr[-2000:]
+    assert lines[0].startswith(f"micron-cov: error: --scheduler: {address} ") and says in lines[0], lines[0]
+    assert "not a dask scheduler" in lines[0] and not out.exists()
 
 
 @pytest.mark.slow

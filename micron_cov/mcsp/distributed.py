@@ -25,7 +25,7 @@ from .ensemble import DEFAULT_CHUNK_BYTES, fly_chunk, trial_bytes
 __all__ = ["ClusterError", "ClusterPlan", "DaskRunner", "parse_scheduler_address", "scheduler_timeout",
            "software_versions", "prepare_worker", "check_worker_versions", "worker_chunk", "ensemble_cluster",
            "TIMEOUT_ENV", "DEFAULT_TIMEOUT", "DEFAULT_PORT", "WORKER_MEMORY_FRACTION", "CHUNKS_PER_THREAD",
-           "LOCAL_SCHEDULER_OPTIONS"]
+           "LOCAL_SCHEDULER_OPTIONS", "check_speaks_dask", "MAX_HANDSHAKE_BYTES"]
 
 #: Environment variable: seconds to wait for the scheduler (and for its first worker).
 TIMEOUT_ENV = "MICRON_COV_SCHEDULER_TIMEOUT"
@@ -331,13 +331,102 @@ def ensemble_cluster(rates, n_times, trials, scheduler=None, workers=None, timeo
                           sum(n for _, n, _ in info))
 
 
+#: Largest first message accepted from a peer as a dask handshake [bytes] (a scheduler's is about 60).
+MAX_HANDSHAKE_BYTES = 1 << 16
+
+
+def check_speaks_dask(address, timeout):
+    """Refuse, within ``timeout``, a peer at a ``tcp://`` address that does not open with a dask handshake.
+
+    A dask scheduler writes its handshake (an 8-byte length, then the frames of a small mapping
+    holding ``python`` and ``compression``) as soon as a connection is accepted. Anything else
+    that answers at the address — an HTTP server (which waits for a request), a server that
+    says nothing, one that sends other bytes — is refused here, before a dask client is made
+    (which could wait past the timeout, or try to allocate what a garbage length says). Other
+    schemes (tls, ws, wss) are left to the client.
+
+    Parameters
+    ----------
+    address : str
+        ``SCHEME://HOST:PORT`` (:func:`parse_scheduler_address`).
+    timeout : float [s]
+        The whole wait: connecting, and reading the handshake.
+
+    Raises
+    ------
+    ClusterError
+        Naming ``--scheduler``, the address and what answered (nothing, silence, other bytes).
+    """
+    import socket
+    import struct
+    import time
+
+    scheme, rest = address.split("://", 1)
+    if scheme != "tcp":
+        return
+    host, port = rest.rsplit(":", 1)
+    host = host[1:-1] if host.startswith("[") else host
+    deadline = time.monotonic() + timeout
+    wait = f"within {timeout:g} s ({TIMEOUT_ENV} sets the wait)"
+    try:
+        sock = socket.create_connection((host, int(port)), timeout=timeout)
+    except OSError:
+        raise ClusterError(f"--scheduler: no scheduler answered at {address} {wait}") from None
+    with sock:
+        def read(n):
+            data = b""
+            while len(data) < n:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                sock.settimeout(left)
+                part = sock.recv(n - len(data))
+                if not part:
+                    raise ConnectionError
+                data += part
+            return data
+
+        head = b""
+        try:
+            head = read(8)
+            (size,) = struct.unpack("Q", head)
+            if not 0 < size <= MAX_HANDSHAKE_BYTES:
+                raise ValueError
+            body = read(size)
+            message = _handshake(body)
+        except (TimeoutError, socket.timeout):
+            raise ClusterError(f"--scheduler: {address} accepted the connection but sent no dask handshake "
+                               f"{wait}: not a dask scheduler") from None
+        except OSError:  # closed or reset
+            raise ClusterError(f"--scheduler: {address} closed the connection without a dask handshake: "
+                               f"not a dask scheduler") from None
+        except ValueError:
+            raise ClusterError(f"--scheduler: {address} does not speak the dask protocol (it sent "
+                               f"{shorten(repr(head), 40)}…): not a dask scheduler") from None
+    if not (isinstance(message, dict) and "python" in message and "compression" in message):
+        raise ClusterError(f"--scheduler: {address} does not speak the dask protocol (its first message is not "
+                           f"a dask handshake): not a dask scheduler")
+
+
+def _handshake(body):
+    """The message of a dask handshake's frames; ValueError for anything else."""
+    from distributed.protocol import loads
+    from distributed.protocol.utils import unpack_frames
+
+    try:
+        return loads(unpack_frames(body))
+    except Exception:  # noqa: BLE001 (whatever garbage makes the decoder raise)
+        raise ValueError("not a dask message") from None
+
+
 @contextlib.contextmanager
 def _remote_client(address, timeout):
     from distributed import Client
 
+    check_speaks_dask(address, timeout)
     try:
         client = Client(address, timeout=timeout, set_as_default=False)
-    except (OSError, TimeoutError, ValueError):
+    except Exception:  # noqa: BLE001 (whatever a peer that passed the handshake still makes the client raise)
         raise ClusterError(f"--scheduler: no scheduler answered at {address} within {timeout:g} s "
                            f"({TIMEOUT_ENV} sets the wait)") from None
     try:
