@@ -37,7 +37,10 @@ def check(scenario_file, model):
     from ..models import build_model
     from ..io.scenario import load_scenario
 
+    from ..engine.plan import build_plan
+
     scenario = load_scenario(scenario_file)
+    build_plan(scenario)  # what every run refuses (an event or an update at the start) is refused here too
     name = model or scenario.model
     try:
         states = build_model(scenario, name).states

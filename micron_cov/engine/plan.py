@@ -429,6 +429,23 @@ def update_times(scenario):
     return out
 
 
+def _check_update_times(scenario, tol):
+    """Refuse an update time within ``tol`` of the start, as an event there is: it would be the state at 0 s.
+
+    Such a time is one time with t = 0 (:func:`time_tolerance`), where the run starts from
+    ``errors.initial`` and no update is made; it is refused by key rather than dropped.
+    """
+    document = (getattr(scenario, "document", None) or {}).get("measurements")
+    for i, spec in enumerate(getattr(scenario, "measurements", ())):
+        times = np.asarray(spec.times, float)
+        if times.size and times[0] <= tol:
+            item = document[i] if isinstance(document, list) and i < len(document) else {}
+            key = f"{spec.key}.at" if isinstance(item, dict) and "at" in item else f"{spec.key}.every"
+            raise ScenarioError(key, f"expected update times at least {tol:.3g} s inside the run (0 s to "
+                                     f"{scenario.duration:g} s; the state at 0 s is errors.initial), got "
+                                     f"{float(times[0])!r} s")
+
+
 def _nearest_step_times(scenario, t):
     """The step time (``k × step``, the last one the duration) nearest to each of ``t`` [s]."""
     n, step, duration = scenario.n_steps, scenario.step, float(scenario.duration)
@@ -490,6 +507,7 @@ def build_plan(scenario):
         the end or another event.
     """
     tol = time_tolerance(scenario.step, scenario.duration)
+    _check_update_times(scenario, tol)
     split = _split(scenario, _StepTimes(scenario), tol)
     times = _StepTimes(scenario, split)  # an aided run may need a finer grid of step ends
     stride = scenario.output_stride * split
