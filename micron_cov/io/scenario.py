@@ -497,6 +497,13 @@ class Scenario:
         ``initial.*`` entries of ``errors`` are zero.
     filter : FilterSpec or None
         The filter model of ``micron-cov filter`` (the ``filter`` block); None without one.
+
+    Raises
+    ------
+    ScenarioError
+        On construction (and ``dataclasses.replace``), for fields the loader would refuse: a
+        latitude at a pole, a C_ML that is not a rotation, parallel spin axes, a non-positive
+        step … (:func:`micron_cov.io.scenario_fields.check_fields`), naming the file's key.
     """
 
     name: str
@@ -528,6 +535,11 @@ class Scenario:
     from_alignment: bool = False
     filter: object | None = None
     vertical_damping: str = "altimeter"
+
+    def __post_init__(self):
+        from .scenario_fields import check_fields
+
+        check_fields(self)  # a Scenario made or replaced in Python meets the loader's limits
 
     @property
     def n_steps(self):
