@@ -81,7 +81,8 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     navigation computer at the slow loop frequency (the scenario's simulation
     block: tlf, flf, slf in Hz, default 64, 64, 16), and writes the signed
     navigation errors. The vertical channel is damped as vertical_channel.damping
-    says; a scenario with measurements is refused (the simulation has no updates).
+    says; a scenario with measurements, attitude events or errors.initial:
+    from_alignment is refused (the simulation flies none of them).
 
     One trial writes DIR/errors.csv (signed ψ, δv, δr at the output times,
     the columns of rms.csv), DIR/errors_table.csv (terminal and maximum
@@ -113,17 +114,14 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     from ..io.schema import walk
     from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
     from ..mcsp.errors import fixed_errors
-    from ..mcsp.simulate import output_nodes
+    from ..mcsp.simulate import check_simulable, output_nodes
     from ..states import nav_states
     from ..units import display_factor
 
     seed = _seed(seed_text)
     trials = _trials(trials_text)
     cluster = _cluster_options(scheduler_text, workers_text, trials)
-    scenario = load_scenario(scenario_file)
-    if scenario.measurements:  # not silently flown unaided
-        raise ScenarioError("measurements", "the direct simulation flies the unaided mechanization: it has no "
-                            "measurement updates (remove the block, or run propagate for the aided covariance)")
+    scenario = check_simulable(load_scenario(scenario_file))  # measurements, events, from_alignment: refused
     rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
     times = scenario.output_times()
     try:

@@ -25,7 +25,8 @@ from ..errors import ResourceError
 from .batch import cross, matmul, matvec, rotate_through, transpose
 from .errors import draw_errors
 from .navigator import SlowLoops
-from .simulate import DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, gains_of, markov_parameters, motion_of, output_nodes
+from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulable, gains_of, markov_parameters,
+                       motion_of, output_nodes)
 from .truth import earth_to_inertial, left_limits
 
 __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
@@ -478,7 +479,14 @@ def simulate_trials(scenario, errors, times=None, rates=DEFAULT_RATES,
     -------
     ndarray, shape (T, n, 9) [rad, m/s, m]
         Signed ψ, δv, δr of every trial in the true L.
+
+    Raises
+    ------
+    ScenarioError
+        For a scenario with measurements, events or ``errors.initial: from_alignment``
+        (:func:`micron_cov.mcsp.simulate.check_simulable`).
     """
+    check_simulable(scenario, "simulate_trials")
     motion, C_MB = motion_of(scenario)
     earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
@@ -612,6 +620,17 @@ def fly_serially(scenario, seed, chunks, times, rates=DEFAULT_RATES,
         yield fly_chunk(scenario, seed, start, stop, times, rates, redundant_axis_gain, noise)
 
 
+def _count(value, name):
+    """``value`` as an int when it is a whole number (an int, or an integral numpy integer); else refused."""
+    import numbers
+
+    from ..errors import ArgumentTypeError, shorten
+
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return int(value)
+    raise ArgumentTypeError(f"{name}: expected a whole number (an int), got {shorten(repr(value))}")
+
+
 def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
                       redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, chunk=None, keep=False, noise=True,
                       available=None, runner=None, progress=None):
@@ -658,14 +677,20 @@ def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
     ------
     ResourceError
         Before anything is allocated, when the run would not fit in memory.
+    ScenarioError
+        For a scenario with measurements, events or ``errors.initial: from_alignment``
+        (:func:`micron_cov.mcsp.simulate.check_simulable`).
+    ArgumentTypeError
+        For N or a chunk that is not a whole number (``2.9``, ``"3"``, True).
     ValueError
         For N < 1 or a chunk < 1.
     """
-    trials = int(trials)
+    check_simulable(scenario, "simulate_ensemble")
+    trials = _count(trials, "trials")
     if trials < 1:
         raise ValueError(f"trials: expected at least 1, got {trials}")
     times = scenario.output_times() if times is None else np.asarray(times, float)
-    chunk = default_chunk(rates, times.size, trials) if chunk is None else min(int(chunk), trials)
+    chunk = default_chunk(rates, times.size, trials) if chunk is None else min(_count(chunk, "chunk"), trials)
     if chunk < 1:
         raise ValueError(f"chunk: expected at least 1, got {chunk}")
     if runner is None:

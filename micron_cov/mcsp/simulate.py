@@ -285,6 +285,53 @@ def markov_parameters(scenario):
     return betas[0], sig[0], betas[1], sig[1]
 
 
+def check_simulable(scenario, where="simulate"):
+    """Refuse what the direct simulation would not fly: a scenario it would run as if the key were absent.
+
+    The MCSP flies the unaided mechanization from errors drawn (or fixed) per source, with the
+    case fixed in the body; a scenario with ``measurements``, attitude ``events`` or
+    ``errors.initial: from_alignment`` is refused by key rather than flown without them
+    (docs/mcsp.md).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to fly.
+    where : str
+        The function it was passed to, for a message about its type.
+
+    Returns
+    -------
+    Scenario
+        ``scenario``, unchanged.
+
+    Raises
+    ------
+    ArgumentTypeError
+        If ``scenario`` is not a Scenario.
+    ScenarioError
+        Naming ``measurements``, ``events`` or ``errors.initial``.
+    """
+    from ..errors import ScenarioError
+    from ..io.scenario import require_scenario
+
+    require_scenario(scenario, where)
+    if scenario.measurements:
+        raise ScenarioError("measurements", "the direct simulation flies the unaided mechanization: it has no "
+                            "measurement updates (remove the block, or run propagate for the aided covariance)")
+    if scenario.events:
+        raise ScenarioError("events", "the direct simulation does not fly attitude events: the case stays at "
+                            "attitude.C_ML (remove the block, or run propagate for the covariance through them)")
+    if scenario.from_alignment:
+        raise ScenarioError("errors.initial", "from_alignment: the direct simulation does not start from an "
+                            "alignment's covariance (give the initial errors' 1σ, or run propagate or montecarlo "
+                            "for the hand-off)")
+    return scenario
+
+
+__all__ += ["check_simulable"]
+
+
 def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
              noise_seed=None):
     """One trial of the direct simulation of the MICRON mechanization.
@@ -315,7 +362,11 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     ------
     ValueError
         For output times off the SLF grid or beyond the motion.
+    ScenarioError
+        For a scenario with measurements, events or ``errors.initial: from_alignment``
+        (:func:`check_simulable`).
     """
+    check_simulable(scenario, "simulate")
     motion, C_MB = motion_of(scenario)
     earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
