@@ -32,10 +32,18 @@ class MicronGroup(click.Group):
         from ..io.outdir import PUBLISHED, terminating_signals
 
         PUBLISHED.clear()
-        with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
-            if not standalone_mode:
-                return super().main(args, prog_name, complete_var, standalone_mode, **extra)
-            self._main_standalone(args, prog_name, complete_var, **extra)
+        try:
+            with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
+                if not standalone_mode:
+                    return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+                try:
+                    self._main_standalone(args, prog_name, complete_var, **extra)
+                finally:
+                    if args is None:  # this process's own command line: it ends when the command ends
+                        _hold_until_exit()
+        finally:
+            if args is None and standalone_mode:
+                _hold_until_exit()  # the handlers the block restored give way again, to the end of the process
 
     def _main_standalone(self, args, prog_name, complete_var, **extra):
         try:
@@ -60,6 +68,46 @@ class MicronGroup(click.Group):
             interrupted(exc)
         except OSError as exc:  # outside a ResultWriter (which names its own): still one line
             fail(f"{exc.filename}: {exc.strerror}" if exc.filename and exc.strerror else str(exc))
+
+
+def _hold_until_exit():
+    """From here to the end of the process, a signal gives the documented line and its exit code at once.
+
+    The command has finished (its results published, or its error printed); what is left is the
+    interpreter's shutdown (atexit handlers, a local dask cluster closing, modules torn down),
+    during which the default action would kill the process by the raw signal (exit −15, no
+    line) and a raised KeyboardInterrupt would print a traceback. Signals the process ignores
+    stay ignored; only in the main thread.
+    """
+    import signal
+    import threading
+
+    from ..io.outdir import HELD_SIGNALS
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for signum in HELD_SIGNALS:
+        if signal.getsignal(signum) is not signal.SIG_IGN:
+            signal.signal(signum, _exit_at_once)
+
+
+def _exit_at_once(signum, frame):
+    """The line :func:`interrupted` prints for ``signum``, then ``os._exit(128 + signum)``: no shutdown left to run."""
+    import os
+
+    from ..io.outdir import PUBLISHED, Interrupted
+
+    signal = Interrupted(signum)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    try:
+        os.write(2, f"micron-cov: {signal.describe(PUBLISHED[-1] if PUBLISHED else None)}\n".encode())
+    except OSError:  # SIGHUP: the terminal may be gone
+        pass
+    os._exit(signal.exit_code)
 
 
 def interrupted(exc):
