@@ -446,15 +446,29 @@ def _local_cluster(rates, n_times, trials, workers, available):
 
     memory = (available_memory() if available is None else int(available)) // workers
     worker_chunk(rates, n_times, trials, [(f"{i + 1} of {workers}", 1, memory) for i in range(workers)])
+    import logging
+    import signal
+
     from distributed import Client, LocalCluster
 
+    # dask's own warnings (a cancelled chunk, a nanny killing a busy worker) are not the user's business:
+    # what fails is reported by this command in one line; errors still print
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           scheduler_kwargs=dict(LOCAL_SCHEDULER_OPTIONS), memory_limit=memory)
+                           scheduler_kwargs=dict(LOCAL_SCHEDULER_OPTIONS), memory_limit=memory,
+                           silence_logs=logging.ERROR)
+    pids = {}
     try:
         client = Client(cluster, set_as_default=False)
         try:
             client.wait_for_workers(workers)
+            pids = client.run(os.getpid)
             yield client
+        except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP: the workers hold nothing to keep; end them now
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)  # their scattered scenario is lost: wanted
+            for pid in pids.values():  # (closing would wait for the chunks they are flying, then kill them)
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
+            raise
         finally:
             client.close()
     finally:
