@@ -42,13 +42,19 @@ class MicronGroup(click.Group):
 
         PUBLISHED.clear()
         clear_inputs()  # the files this command reads: never overwritten by its results
-        with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
-            if not standalone_mode:
-                return super().main(args, prog_name, complete_var, standalone_mode, **extra)
-            try:
-                self._main_standalone(args, prog_name, complete_var, **extra)
-            finally:
-                _flush_stdout()  # what is still buffered, before the interpreter's own flush at exit
+        try:
+            with terminating_signals():  # SIGTERM and SIGHUP clean up like Ctrl-C
+                if not standalone_mode:
+                    return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+                try:
+                    self._main_standalone(args, prog_name, complete_var, **extra)
+                finally:
+                    _flush_stdout()  # what is still buffered, before the interpreter's own flush at exit
+                    if args is None:  # this process's own command line: it ends when the command ends
+                        _hold_until_exit()
+        finally:
+            if args is None and standalone_mode:
+                _hold_until_exit()  # the handlers the block restored give way again, to the end of the process
 
     def _main_standalone(self, args, prog_name, complete_var, **extra):
         try:
@@ -124,6 +130,45 @@ def _flush_stdout():
         stdout_closed()
     except (AttributeError, OSError, ValueError):
         pass
+
+def _hold_until_exit():
+    """From here to the end of the process, a signal gives the documented line and its exit code at once.
+
+    The command has finished (its results published, or its error printed); what is left is the
+    interpreter's shutdown (atexit handlers, a local dask cluster closing, modules torn down),
+    during which the default action would kill the process by the raw signal (exit −15, no
+    line) and a raised KeyboardInterrupt would print a traceback. Signals the process ignores
+    stay ignored; only in the main thread.
+    """
+    import signal
+    import threading
+
+    from ..io.outdir import HELD_SIGNALS
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for signum in HELD_SIGNALS:
+        if signal.getsignal(signum) is not signal.SIG_IGN:
+            signal.signal(signum, _exit_at_once)
+
+
+def _exit_at_once(signum, frame):
+    """The line :func:`interrupted` prints for ``signum``, then ``os._exit(128 + signum)``: no shutdown left to run."""
+    import os
+
+    from ..io.outdir import PUBLISHED, Interrupted
+
+    signal = Interrupted(signum)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    try:
+        os.write(2, f"micron-cov: {signal.describe(PUBLISHED[-1] if PUBLISHED else None)}\n".encode())
+    except OSError:  # SIGHUP: the terminal may be gone
+        pass
+    os._exit(signal.exit_code)
 
 
 def interrupted(exc):
