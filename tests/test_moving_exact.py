@@ -41,8 +41,9 @@ STEPS = {"turn": 10.0, "rolls": 1.0, "scorsby": 10.0, "flight": 60.0}
 def moving(motion, mount=C_MB, **overrides):
     """The laboratory's instruments on a moving vehicle (no loader needed)."""
     lab = lab_scenario(model="exact", **overrides)
+    step = min(lab.step, motion.duration)  # one step over a motion shorter than the lab's 60 s
     return dataclasses.replace(lab, trajectory=motion, earth=motion.earth, C_MB=np.asarray(mount, float),
-                               moving=True, duration=motion.duration)
+                               moving=True, duration=motion.duration, step=step)
 
 
 def raw_vector(e):
@@ -139,7 +140,7 @@ def test_gravity_gradient_rows():
 def riccati_error(name, motion=None):
     """max over time of |RMS(propagate) − RMS(DOP853 of Ṗ = FP + PFᵀ + Q)| / peak, per state, every source on."""
     motion = REFERENCE_MOTIONS[name]() if motion is None else motion
-    sc = dataclasses.replace(moving(motion), step=STEPS[name])
+    sc = moving(motion, step=STEPS[name])
     res = micron_cov.propagate(sc)
     run = Run(sc)
     p0 = run.initial().covariance()[0]
@@ -167,7 +168,7 @@ def test_covariance_matches_the_riccati_solution(name):
 
 def test_no_single_q_k_on_a_moving_vehicle():
     """With Markov noise there is no one Q_k per step size on a moving vehicle: asking for it is refused."""
-    run = Run(dataclasses.replace(moving(REFERENCE_MOTIONS["rolls"]()), step=1.0))
+    run = Run(moving(REFERENCE_MOTIONS["rolls"](), step=1.0))
     seg = run.plan[0]
     with pytest.raises(NotImplementedError, match="push_noise"):
         run.transitions(seg).step(1.0)
@@ -212,7 +213,7 @@ def test_structured_transitions_are_the_exponential_of_the_magnus_exponent(name)
     from scipy.linalg.lapack import dgebal
 
     motion = REFERENCE_MOTIONS[name]()
-    run = Run(dataclasses.replace(moving(motion), step=STEPS[name]))
+    run = Run(moving(motion, step=STEPS[name]))
     model = run.model
     h = np.full(6, 10.0 if name == "flight" else 0.02)
     t = np.linspace(0.0, 0.9 * motion.duration, h.size)
@@ -396,7 +397,7 @@ def test_monte_carlo_along_a_turn_stays_in_its_band():
     """2000 samples of every constant source along the turn: the ensemble RMS inside its χ² band (family-wise 1e-3)."""
     from micron_cov.analysis.montecarlo import monte_carlo
 
-    sc = dataclasses.replace(moving(REFERENCE_MOTIONS["turn"]()), step=10.0)
+    sc = moving(REFERENCE_MOTIONS["turn"](), step=10.0)
     constants = [s.name for s in src.constant_sources(sc)]
     mc = monte_carlo(sc, 2000, seed=7, only=constants)
     names = [s.name for s in mc.states[:9]]
