@@ -33,7 +33,7 @@ from pathlib import Path
 
 from micron_cov import load_scenario
 from micron_cov.analysis.propagate import propagate
-from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.scenario.loader import scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"

@@ -62,7 +62,7 @@ sys.path.insert(0, str(ROOT))
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.evaluation import sample_histories  # noqa: E402
-from micron_cov.io.run_file import RunRecord, write_run  # noqa: E402
+from micron_cov.scenario.run_file import RunRecord, write_run
 from micron_cov.states import NAV_STATES  # noqa: E402
 
 #: Table 4.2-1: test type, number of tests, scenario, attitude as the run file states it.
@@ -201,8 +201,8 @@ def identify_all(out):
     Writes ``OUT/id69/estimates.csv`` and prints the χ² verdict and the comparison with the truth.
     """
     from micron_cov.analysis.identify import identify
-    from micron_cov.io.identify_files import scenario_of_run, write_estimates_csv
-    from micron_cov.io.run_file import read_runs
+    from micron_cov.output.identify_files import scenario_of_run, write_estimates_csv
+    from micron_cov.scenario.run_file import read_runs
 
     claimed = {name: load_scenario(out / "scenarios" / f"{name}.yaml") for name in ("lab_4h", "lab_4h_heading_change")}
     made_from = {run_type: name for run_type, _, name, _ in MIX}

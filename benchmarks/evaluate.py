@@ -30,9 +30,9 @@ import numpy as np  # noqa: E402
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.evaluation import run_metrics, sample_histories  # noqa: E402
-from micron_cov.io.evaluation_files import summary_document  # noqa: E402
+from micron_cov.output.evaluation_files import summary_document
 from micron_cov.analysis.evaluation import DEFAULT_TARGETS  # noqa: E402
-from micron_cov.io.run_file import RunRecord, read_runs, write_run  # noqa: E402
+from micron_cov.scenario.run_file import RunRecord, read_runs, write_run
 from micron_cov.states import NAV_STATES  # noqa: E402
 
 GOAL_S = 5.0

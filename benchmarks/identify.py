@@ -29,8 +29,8 @@ from make_identify_runs import make_runs  # noqa: E402
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.identify import identify  # noqa: E402
 from micron_cov.analysis.propagate import propagate  # noqa: E402
-from micron_cov.io.identify_files import scenario_of_run  # noqa: E402
-from micron_cov.io.run_file import read_runs  # noqa: E402
+from micron_cov.output.identify_files import scenario_of_run
+from micron_cov.scenario.run_file import read_runs
 
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 HEADINGS = tuple(range(0, 360, 36))

@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 from micron_cov import load_scenario
-from micron_cov.io.scenario import SIMULATION, simulation_rates
-from micron_cov.io.schema import walk
+from micron_cov.scenario.loader import SIMULATION, simulation_rates
+from micron_cov.scenario.schema import walk
 from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -63,7 +63,7 @@ __all__ = ["load_scenario", "scenario_from_dict", "propagate", "propagate_direct
            "MicronCovError", "ScenarioError", "CovarianceError", "__version__"]
 
 _LAZY = {
-    "load_scenario": "io.scenario", "scenario_from_dict": "io.scenario", "Scenario": "io.scenario",
+    "load_scenario": "scenario.loader", "scenario_from_dict": "scenario.loader", "Scenario": "scenario.loader",
     "propagate": "analysis.propagate", "propagate_direct": "validation.direct", "Result": "analysis.propagate",
     "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
 }

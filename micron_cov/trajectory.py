@@ -20,7 +20,7 @@ Conventions (docs/scenario.md, "A moving vehicle"):
   numerical differencing.
 
 Every motion (:class:`Trajectory`, :class:`Turntable`, :class:`Scorsby` and the
-recorded trajectory of :mod:`micron_cov.io.trajectory_file`) answers
+recorded trajectory of :mod:`micron_cov.scenario.trajectory_file`) answers
 :meth:`Motion.state` with a :class:`KinematicState`, vectorised over times.
 """
 

@@ -233,7 +233,7 @@ def vibrated(motion, vibration):
         The scenario's motion (the base).
     vibration : mapping or None
         The checked ``simulation.vibration`` block of
-        :func:`micron_cov.io.scenario.vibration_settings`: ``frequency`` [Hz],
+        :func:`micron_cov.scenario.loader.vibration_settings`: ``frequency`` [Hz],
         ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``.
 
     Returns
@@ -266,10 +266,10 @@ def scenario_vibration(scenario):
     Returns
     -------
     dict or None
-        As :func:`micron_cov.io.scenario.vibration_settings` returns it.
+        As :func:`micron_cov.scenario.loader.vibration_settings` returns it.
     """
-    from .io.scenario import SIMULATION, SIMULATION_DEFAULTS, vibration_settings
-    from .io.schema import walk
+    from .scenario.loader import SIMULATION, SIMULATION_DEFAULTS, vibration_settings
+    from .scenario.schema import walk
 
     block = walk((getattr(scenario, "document", None) or {}).get("simulation") or {}, SIMULATION, "simulation")
     if "vibration" not in block:

@@ -25,7 +25,7 @@ from micron_cov.engine.checks import ROUND_OFF_VARIANCE
 from micron_cov.engine.runner import Run
 from micron_cov.engine.two_stage import TwoStageFrame
 from micron_cov.engine.updates import joseph_update, step_and_update
-from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.models.measurements import measurement_noise, observation_matrix
 
 from lab import lab_document
@@ -464,7 +464,7 @@ def test_propagate_writes_updates_csv_and_marks_the_plot(tmp_path):
 
 def test_plot_marks_every_update_time():
     from micron_cov import load_scenario
-    from micron_cov.io.plots.rms import UPDATE_LABEL, rms_figure
+    from micron_cov.output.plots.rms import UPDATE_LABEL, rms_figure
 
     result = propagate(load_scenario(FIXES))
     fig = rms_figure(result)

@@ -25,7 +25,7 @@ from micron_cov.cli import main
 from micron_cov.engine.factored import raw_covariance
 from micron_cov.engine.runner import Run, walk
 from micron_cov.errors import ScenarioError
-from micron_cov.io.scenario import load_scenario, scenario_from_dict
+from micron_cov.scenario.loader import load_scenario, scenario_from_dict
 from micron_cov.engine.updates import joseph_update
 from micron_cov.models.measurements import measurement_noise, observation_matrix
 from micron_cov.validation.direct import DirectConsumer

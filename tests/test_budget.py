@@ -112,7 +112,7 @@ def test_stacked_markov_diagonals_are_the_per_source_recursion():
 @pytest.fixture
 def lab_file(monkeypatch, tmp_path):
     """A scenario path whose loading returns the lab object with HEADING_EVENTS (no shipped file has them)."""
-    import micron_cov.io.scenario as scenario_module
+    import micron_cov.scenario.loader as scenario_module
 
     scenario = lab_scenario(events=HEADING_EVENTS, duration=6 * 3600.0)
     monkeypatch.setattr(scenario_module, "load_scenario", lambda path: scenario)

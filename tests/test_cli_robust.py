@@ -22,7 +22,7 @@ from click.testing import CliRunner
 from micron_cov.cli import main
 from micron_cov.cli.check import euler_angles
 from micron_cov.frames import euler_to_dcm
-from micron_cov.io.yaml_safe import MAX_BYTES, MAX_PARSED_NODES
+from micron_cov.scenario.yaml_safe import MAX_BYTES, MAX_PARSED_NODES
 from micron_cov.units import ARCSEC, NM
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -278,7 +278,7 @@ def test_output_step_must_be_a_multiple_of_step(tmp_path):
 
 # --- interrupts inside the process ---------------------------------------------------------------
 def test_interrupt_while_writing_leaves_nothing(tmp_path, monkeypatch):
-    from micron_cov.io import results as output
+    from micron_cov.output import results as output
 
     def half_written(path, result, extra=None, run=None):
         Path(path).write_text('{"model": "micr')
@@ -293,7 +293,7 @@ def test_interrupt_while_writing_leaves_nothing(tmp_path, monkeypatch):
 
 
 def test_interrupt_while_writing_keeps_old_results(tmp_path, monkeypatch):
-    from micron_cov.io import results as output
+    from micron_cov.output import results as output
 
     path = short_lab(tmp_path)
     assert run("propagate", path, "-o", tmp_path / "res", "-q").exit_code == 0
@@ -309,7 +309,7 @@ def test_interrupt_while_writing_keeps_old_results(tmp_path, monkeypatch):
 
 
 def test_sigint_during_the_final_move_is_held_until_the_files_are_complete(tmp_path, monkeypatch):
-    from micron_cov.io import outdir as output
+    from micron_cov.output import outdir as output
 
     real_replace = os.replace
 

@@ -10,9 +10,9 @@ from click.testing import CliRunner
 
 from micron_cov.cli import main
 from micron_cov.analysis.compare import compare_models, rms_ratio
-from micron_cov.io.results import compare_summary, compare_table
+from micron_cov.output.results import compare_summary, compare_table
 from micron_cov.analysis.propagate import propagate
-from micron_cov.io.scenario import load_scenario
+from micron_cov.scenario.loader import load_scenario
 from micron_cov.units import NM
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"

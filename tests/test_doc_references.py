@@ -81,7 +81,7 @@ def exists_inside(base, target):
 
 def test_the_scan_sees_the_documents():
     names = {p.as_posix() for p in FILES}
-    assert {"README.md", "docs/model.md", "docs/scenario.md", "micron_cov/io/scenario.py"} <= names
+    assert {"README.md", "docs/model.md", "docs/scenario.md", "micron_cov/scenario/loader.py"} <= names
     assert md_mentions("see docs/model.md §2 and fidelity.md, not https://x.org/a.md") == {
         "docs/model.md", "fidelity.md"}
     assert local_links("[a](model.md#1-frames) ![b](figures/x.png) [c](https://x.org) [d](#top)") == {

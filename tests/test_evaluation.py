@@ -17,8 +17,8 @@ from micron_cov.analysis import evaluation as ev
 from micron_cov.analysis.montecarlo import monte_carlo
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
-from micron_cov.io.evaluation_files import METRICS_COLUMNS, read_targets, summary_document
-from micron_cov.io.run_file import RunRecord, read_runs, write_run
+from micron_cov.output.evaluation_files import METRICS_COLUMNS, read_targets, summary_document
+from micron_cov.scenario.run_file import RunRecord, read_runs, write_run
 from micron_cov.states import NAV_STATES
 from micron_cov.units import ARCMIN, FT, HR, NM
 
@@ -369,7 +369,7 @@ def test_the_ks_false_alarm_rate_is_what_it_says(predicted):
 
 
 def test_metrics_csv_reads_back_and_evaluate_against_a_prediction(tmp_path):
-    from micron_cov.io.evaluation_files import read_metrics_csv, write_metrics_csv
+    from micron_cov.output.evaluation_files import read_metrics_csv, write_metrics_csv
 
     predicted = ev.predict_metrics(lab_scenario(duration=HR), 300, 8)
     write_metrics_csv(tmp_path / "metrics.csv", predicted)

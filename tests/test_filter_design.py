@@ -22,7 +22,7 @@ from micron_cov.analysis.montecarlo import rms_band
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
-from micron_cov.io.scenario import load_scenario, scenario_from_dict
+from micron_cov.scenario.loader import load_scenario, scenario_from_dict
 from micron_cov.states import EXACT_STATES, MICRON45_STATES
 
 SHIPPED = ROOT / "scenarios" / "lab_filter_design.yaml"

@@ -21,8 +21,8 @@ from micron_cov import load_scenario
 from micron_cov.analysis import identify as idn
 from micron_cov.cli import main
 from micron_cov.frames import euler_to_dcm
-from micron_cov.io.identify_files import run_attitude, scenario_of_run
-from micron_cov.io.run_file import RunRecord, read_run, write_run
+from micron_cov.output.identify_files import run_attitude, scenario_of_run
+from micron_cov.scenario.run_file import RunRecord, read_run, write_run
 from micron_cov.sources import markov_sources
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -220,7 +220,7 @@ def test_printed_combinations_do_not_depend_on_the_eigenbasis_round_off_picks(on
     symmetric noise of 10 ε λ_max and decomposed again; the printed lines stay what they were, and
     no eigenvalue is printed as a negative number.
     """
-    from micron_cov.io.identify_files import combination_lines
+    from micron_cov.output.identify_files import combination_lines
 
     res = one_run
     printed = combination_lines(res, top=20)
@@ -482,7 +482,7 @@ def test_filter_whitening_is_exact_generalised_least_squares(lab):
     generalised least squares with the Markov covariance of every pair of times formed explicitly."""
     turned = load_scenario(ROOT / "scenarios" / "lab_anaheim_heading_change.yaml")
     doc = dict(turned.document, events=[dict(turned.document["events"][0], at="30 min")])
-    from micron_cov.io.scenario import scenario_from_dict
+    from micron_cov.scenario.loader import scenario_from_dict
 
     sc = idn.run_scenario(scenario_from_dict(doc), 3600.0, 120.0)
     rm = idn.run_model(sc, sc.output_times(), STATES)

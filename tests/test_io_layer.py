@@ -2,7 +2,7 @@
 
 ``tests/data/io_layer/`` holds the CSV and JSON files that ``budget``, ``sweep``,
 ``compare`` and ``montecarlo`` wrote for a ten-minute lab case before the writers
-moved into :mod:`micron_cov.io`. The files written now must match them: every
+moved into :mod:`micron_cov.scenario`. The files written now must match them: every
 text cell and every number's formatting exactly, every number to round-off.
 """
 
@@ -199,7 +199,7 @@ def _sources_listing(scenario):
 
 def test_sources_lists_every_source_with_its_sigma(tmp_path):
     from micron_cov import sources as src
-    from micron_cov.io.scenario import load_scenario
+    from micron_cov.scenario.loader import load_scenario
 
     scenario = short_lab(tmp_path / "lab.yaml")
     res = CliRunner().invoke(main, ["sources", str(scenario)])
@@ -308,7 +308,7 @@ def test_failed_sweep_keeps_the_previous_histories(tmp_path):
 
 
 def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, monkeypatch):
-    import micron_cov.io.results as results
+    import micron_cov.output.results as results
 
     scenario = short_lab(tmp_path / "lab.yaml")
     runner = CliRunner()
@@ -341,7 +341,7 @@ def test_sweep_plot_writes_the_overlay_of_the_chosen_states(tmp_path):
 # --- figures ----------------------------------------------------------------------------
 
 def test_time_unit_follows_the_run_length():
-    from micron_cov.io.plots import time_axis, time_unit
+    from micron_cov.output.plots import time_axis, time_unit
 
     assert time_unit(300.0) == (1.0, "s")
     assert time_unit(2 * 3600.0) == (60.0, "min")
@@ -356,7 +356,7 @@ def _tick_texts(fig, axis):
 
 
 def test_small_values_get_readable_ticks():
-    from micron_cov.io.plots import pyplot, readable_ticks
+    from micron_cov.output.plots import pyplot, readable_ticks
 
     plt = pyplot()
     fig, ax = plt.subplots()
@@ -369,8 +369,8 @@ def test_small_values_get_readable_ticks():
 
 
 def test_events_are_marked_on_every_panel_and_labelled_once():
-    from micron_cov.io.plots import mark_events, nav_figure, pyplot
-    from micron_cov.io.scenario import AttitudeEvent
+    from micron_cov.output.plots import mark_events, nav_figure, pyplot
+    from micron_cov.scenario.loader import AttitudeEvent
 
     fig, panels = nav_figure()
     events = [AttitudeEvent(4 * 3600.0, None), AttitudeEvent(8 * 3600.0, None)]
@@ -384,7 +384,7 @@ def test_events_are_marked_on_every_panel_and_labelled_once():
 
 def test_sweep_axis_names_the_quantity_and_its_unit():
     from micron_cov.analysis.sweep import parse_set
-    from micron_cov.io.plots import sweep_axis
+    from micron_cov.output.plots import sweep_axis
 
     s = parse_set("errors.mesg1.bias_drift[0]=0.005 deg/hr,0.0075 deg/hr")
     x, label, ticks = sweep_axis(s, s.values)
@@ -397,7 +397,7 @@ def test_sweep_axis_names_the_quantity_and_its_unit():
 
 
 def test_sweep_ticks_do_not_collide():
-    from micron_cov.io.plots import pyplot, readable_ticks
+    from micron_cov.output.plots import pyplot, readable_ticks
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(4.2, 3.2))

@@ -25,7 +25,7 @@ from test_strapdown import C_MB, turn
 
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
-from micron_cov.io.scenario import scenario_from_dict, simulation_rates
+from micron_cov.scenario.loader import scenario_from_dict, simulation_rates
 from micron_cov.mcsp import Rates, TrialErrors, draw_errors, raw_constants, simulate, simulate_trials
 from micron_cov.mcsp.simulate import DEFAULT_REDUNDANT_AXIS_GAIN
 from micron_cov.models.exact import Exact

@@ -22,7 +22,7 @@ from micron_cov.analysis.montecarlo import rms_band
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.errors import ResourceError
-from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble, simulate_trials, trial_seed
 from micron_cov.mcsp.ensemble import check_ensemble_fits
 

@@ -23,9 +23,9 @@ from lab import lab_document
 
 from micron_cov import load_scenario
 from micron_cov.cli import main
-from micron_cov.io.results import REPORT_QUANTITIES, report_errors
-from micron_cov.io.scenario import scenario_from_dict
-from micron_cov.io.trajectory_file import read_trajectory_file
+from micron_cov.output.results import REPORT_QUANTITIES, report_errors
+from micron_cov.scenario.loader import scenario_from_dict
+from micron_cov.scenario.trajectory_file import read_trajectory_file
 from micron_cov.mcsp import Rates, draw_errors, motion_of, simulate
 from micron_cov.mcsp.simulate import NAVIGATION_STATES
 from micron_cov.units import display_factor
@@ -179,7 +179,7 @@ def test_without_plot_no_figure_is_written(tmp_path):
 
 
 def test_the_figures_show_the_signed_errors_and_the_rms_beside_sigma():
-    from micron_cov.io.plots import ensemble_figure, simulation_figure
+    from micron_cov.output.plots import ensemble_figure, simulation_figure
     from micron_cov.states import nav_states
 
     sc = scenario_from_dict(lab_document())

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 from micron_cov.cli import main
 from micron_cov.engine.updates import Update, gain_update, joseph_update
 from micron_cov.errors import ScenarioError
-from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.models.measurements import (MEASUREMENT_REGISTRY, MeasurementSpec, measurement_noise,
                                             observation_matrix)
 from micron_cov.states import EXACT_STATES, MICRON45_STATES
@@ -241,7 +241,7 @@ def test_bad_measurements_name_the_key(case):
 
 
 def test_zero_velocity_during_motion_is_refused():
-    from micron_cov.io.yaml_safe import read_yaml
+    from micron_cov.scenario.yaml_safe import read_yaml
 
     path = ROOT / "scenarios" / "van_triangle.yaml"
     doc = read_yaml(path, "")

@@ -35,7 +35,7 @@ from micron_cov.frames import euler_to_dcm
 from micron_cov.models.micron45 import Micron45
 from micron_cov.discretisation import PIVOT_TOLERANCE
 from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band, sampling_factor
-from micron_cov.io.scenario import Constants
+from micron_cov.scenario.loader import Constants
 from micron_cov.states import M45_ACC_BIAS, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, UG
 
@@ -343,7 +343,7 @@ def test_bad_arguments(kw, match):
 @pytest.fixture
 def cli(monkeypatch):
     """The CLI with the scenario loader replaced by a short lab case (the YAML loader is separate)."""
-    import micron_cov.io.scenario as scenario_module
+    import micron_cov.scenario.loader as scenario_module
     from micron_cov.cli import main
 
     monkeypatch.setattr(scenario_module, "load_scenario", lambda path: lab_scenario(duration=2 * 3600.0))

@@ -387,7 +387,7 @@ def test_a_figure_that_cannot_be_computed_never_passes():
 
 def test_a_comment_among_a_run_files_rows_is_skipped(tmp_path):
     """A `#` line after the header is a comment: the run reads as without it (rows counted without it)."""
-    from micron_cov.io.run_file import read_run
+    from micron_cov.scenario.run_file import read_run
 
     plain = read_run(run_file(tmp_path, "plain.csv"))
     commented = read_run(run_file(tmp_path, "commented.csv", after_header=["# recorder restarted", "#"]))

@@ -317,7 +317,7 @@ def sigterm_while_propagating(tmp_path, monkeypatch):
 @hostile("5")
 def disk_full_while_writing(tmp_path, monkeypatch):
     """ENOSPC half-way through rms.csv: one line naming the directory, nothing left, not even parents."""
-    from micron_cov.io import results
+    from micron_cov.output import results
 
     def full(path, result):
         Path(path).write_text("t [s],psi_N [arcsec]\n0,")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from micron_cov.errors import ArgumentTypeError, MicronCovError
-from micron_cov.io.run_file import (MIN_ROWS, RunFileError, RunRecord, read_run, read_runs, write_run)
+from micron_cov.scenario.run_file import MIN_ROWS, RunFileError, RunRecord, read_run, read_runs, write_run
 from micron_cov.units import ARCMIN, FT, NM
 
 GOOD = """\

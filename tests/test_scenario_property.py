@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from micron_cov.cli import main
-from micron_cov.io.scenario import load_scenario
+from micron_cov.scenario.loader import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = load_scenario(ROOT / "scenarios" / "lab_anaheim_heading_change.yaml").document  # instruments merged in

@@ -15,7 +15,7 @@ from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
 from micron_cov.analysis.propagate import propagate
 from micron_cov.analysis.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
-from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.scenario.loader import scenario_from_dict
 
 
 def _short(duration="2 hr"):

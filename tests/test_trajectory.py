@@ -300,9 +300,7 @@ def test_roll_acceleration_units():
 
 # ---------------------------------------------------------------- recorded trajectory files
 
-from micron_cov.io.trajectory_file import (  # noqa: E402
-    TrajectoryFileError, read_trajectory_file, write_trajectory_file,
-)
+from micron_cov.scenario.trajectory_file import TrajectoryFileError, read_trajectory_file, write_trajectory_file
 
 HEADER = "t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],roll [deg],pitch [deg],heading [deg]"
 

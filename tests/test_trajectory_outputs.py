@@ -12,9 +12,9 @@ import pytest
 from click.testing import CliRunner
 
 from lab import lab_scenario
-from micron_cov.io import tables
-from micron_cov.io.plots import BOUNDARY_LABEL, plot_rms, plot_trajectory, rms_figure, trajectory_figure
-from micron_cov.io.trajectory_file import read_trajectory_file, write_trajectory_file
+from micron_cov.output import tables
+from micron_cov.output.plots import BOUNDARY_LABEL, plot_rms, plot_trajectory, rms_figure, trajectory_figure
+from micron_cov.scenario.trajectory_file import read_trajectory_file, write_trajectory_file
 from micron_cov.trajectory import Segment, StartState, Trajectory, Turntable
 
 HEADER = ("t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
@@ -92,11 +92,11 @@ def run_cli(monkeypatch, tmp_path, scenario, *args):
     the scenario's time grid; everything the command then writes is the real thing.
     """
     import micron_cov.analysis.propagate
-    import micron_cov.io.scenario
+    import micron_cov.scenario.loader
     from micron_cov.cli import main
 
     result = stationary_result(scenario) if scenario.moving else None
-    monkeypatch.setattr(micron_cov.io.scenario, "load_scenario", lambda path: scenario)
+    monkeypatch.setattr(micron_cov.scenario.loader, "load_scenario", lambda path: scenario)
     if result is not None:
         monkeypatch.setattr(micron_cov.analysis.propagate, "propagate", lambda *a, **k: result)
     out = tmp_path / "out"
@@ -246,7 +246,7 @@ def test_trajectory_figure_marks_the_boundaries(tmp_path):
         assert legend_labels(fig).count(BOUNDARY_LABEL) == 2  # once on the track, once on the time panels
         assert track.get_xlabel() == "east of the start [km]"
     finally:
-        from micron_cov.io.plots import pyplot
+        from micron_cov.output.plots import pyplot
         pyplot().close(fig)
     path = plot_trajectory(tmp_path / "trajectory.png", motion, title="flight")
     assert path.stat().st_size > 20_000
@@ -256,7 +256,7 @@ def test_trajectory_figure_marks_the_boundaries(tmp_path):
 def test_rms_figure_marks_the_segment_boundaries_once(tmp_path):
     motion = flight()
     result = stationary_result(moving_scenario(motion))
-    from micron_cov.io.plots import pyplot
+    from micron_cov.output.plots import pyplot
 
     fig = rms_figure(result)
     try:
@@ -276,7 +276,7 @@ def test_rms_figure_marks_the_segment_boundaries_once(tmp_path):
 
 
 def test_ground_track_in_distance_then_in_degrees_for_long_flights():
-    from micron_cov.io.plots import LONG_FLIGHT, ground_track
+    from micron_cov.output.plots import LONG_FLIGHT, ground_track
 
     for T, unit in ((30.0, "m"), (600.0, "km"), (3000.0, "deg")):  # 6 km, 120 km, 600 km due east
         motion = Trajectory(StartState(latitude=0.6, longitude=0.2, speed=V, heading=math.pi / 2), [Segment(T)])

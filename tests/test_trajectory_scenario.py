@@ -25,8 +25,8 @@ from micron_cov.cli import main
 from micron_cov.earth import earth_model, sphere, wgs84
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
-from micron_cov.io.scenario import scenario_from_dict
-from micron_cov.io.trajectory_file import read_trajectory_file, write_trajectory_file
+from micron_cov.scenario.loader import scenario_from_dict
+from micron_cov.scenario.trajectory_file import read_trajectory_file, write_trajectory_file
 from micron_cov.models.registry import REGISTRY, ModelEntry, build_model
 from micron_cov.trajectory import (Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, Turntable,
                                    parse_trajectory)

@@ -21,7 +21,7 @@ from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.engine.updates import joseph_update
 from micron_cov.errors import ScenarioError
-from micron_cov.io.scenario import VERTICAL_GROWTH_LIMIT, scenario_from_dict
+from micron_cov.scenario.loader import VERTICAL_GROWTH_LIMIT, scenario_from_dict
 from micron_cov.models import build_model
 from micron_cov.models.navigation import loop_gains_of, unstable_time_constant
 

@@ -34,8 +34,8 @@ from micron_cov import load_scenario
 from micron_cov.cli import main
 from micron_cov.earth import ecef_position, ned_to_ecef
 from micron_cov.errors import ScenarioError
-from micron_cov.io.scenario import scenario_from_dict, vibration_settings
-from micron_cov.io.yaml_safe import read_yaml
+from micron_cov.scenario.loader import scenario_from_dict, vibration_settings
+from micron_cov.scenario.yaml_safe import read_yaml
 from micron_cov.mcsp import Rates, TrialErrors, motion_of, simulate
 from micron_cov.mcsp.truth import TruthLoop, earth_to_inertial, rotation_matrices
 from micron_cov.trajectory import Turntable

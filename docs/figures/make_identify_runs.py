@@ -26,7 +26,7 @@ import numpy as np
 from micron_cov import load_scenario
 from micron_cov.analysis.identify import PER_RUN, measurement_variances, run_model, run_scenario, synthetic_values
 from micron_cov.frames import euler_to_dcm
-from micron_cov.io.run_file import RunRecord, write_run
+from micron_cov.scenario.run_file import RunRecord, write_run
 from micron_cov.sources import constant_sources
 from micron_cov.units import display_factor
 

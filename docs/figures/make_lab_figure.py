@@ -6,7 +6,7 @@ Run from the repository root: ``python docs/figures/make_lab_figure.py``.
 from pathlib import Path
 
 from micron_cov import load_scenario, propagate
-from micron_cov.io.plots import plot_rms
+from micron_cov.output.plots import plot_rms
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent

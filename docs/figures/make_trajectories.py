@@ -34,9 +34,9 @@ import numpy as np
 
 from micron_cov import load_scenario
 from micron_cov.analysis.propagate import propagate
-from micron_cov.io.plots.layout import pyplot, save
-from micron_cov.io.plots.rms import rms_figure
-from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.output.plots.layout import pyplot, save
+from micron_cov.output.plots.rms import rms_figure
+from micron_cov.scenario.loader import scenario_from_dict
 
 HERE = Path(__file__).resolve().parent
 SCENARIOS = HERE.parents[1] / "scenarios"

@@ -32,8 +32,8 @@ runs drawn (with replacement) from the N samples; for the median also the order-
 interval: the sample median of M runs is ``F⁻¹(U)`` with ``U ~ Beta((M+1)/2, (M+1)/2)`` (exact
 for odd M, the continuous middle for even M), F the predicted distribution.
 
-Every function here computes; reading and writing is in :mod:`micron_cov.io.run_file` and
-:mod:`micron_cov.io.evaluation_files`.
+Every function here computes; reading and writing is in :mod:`micron_cov.scenario.run_file` and
+:mod:`micron_cov.output.evaluation_files`.
 """
 
 from __future__ import annotations
@@ -256,7 +256,7 @@ def run_metrics(records):
     Parameters
     ----------
     records : sequence of RunRecord
-        Runs (:func:`micron_cov.io.run_file.read_runs`), each with ``dr_N`` and ``dr_E``.
+        Runs (:func:`micron_cov.scenario.run_file.read_runs`), each with ``dr_N`` and ``dr_E``.
 
     Returns
     -------

@@ -252,7 +252,7 @@ def run_scenario(scenario, duration, output_step=None, latitude=None, C_ML=None)
     Scenario
         Rebuilt and validated from the scenario's document.
     """
-    from ..io.scenario import scenario_from_dict
+    from ..scenario.loader import scenario_from_dict
 
     doc = {k: v for k, v in scenario.document.items()}
     time = dict(doc.get("time", {}))

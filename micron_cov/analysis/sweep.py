@@ -215,7 +215,7 @@ def _euler_section(attitude):
 
 def _instrument_path(value, base_dir):
     """An instrument file path: as given if it exists, else relative to the scenario's directory."""
-    from ..io.yaml_safe import check_path
+    from ..scenario.yaml_safe import check_path
 
     path = Path(check_path(str(value), "--set instruments"))
     for candidate in (path, Path(base_dir or ".") / path):
@@ -234,7 +234,7 @@ def _leaf_keys(tree, prefix=()):
 
 def _apply_instrument(document, value, base_dir):
     """Point ``instruments`` at one file: its errors replace the scenario's for the keys it gives."""
-    from ..io.yaml_safe import read_yaml
+    from ..scenario.yaml_safe import read_yaml
 
     path = _instrument_path(value, base_dir)
     instrument = read_yaml(path, "instruments") or {}  # the scenario loader's limits, and no FIFOs
@@ -374,7 +374,7 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
         Label of the scenario file.
     loader : callable, optional
         ``loader(document, base_dir=…, source=…)`` → Scenario; default
-        :func:`micron_cov.io.scenario.scenario_from_dict`.
+        :func:`micron_cov.scenario.loader.scenario_from_dict`.
     model : str, optional
         Model override.
     keep_results : bool
@@ -392,7 +392,7 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
     if at not in ("end", "peak"):
         raise SweepError(f"--at: expected 'end' or 'peak', got {at!r}")
     if loader is None:
-        from ..io.scenario import scenario_from_dict as loader
+        from ..scenario.loader import scenario_from_dict as loader
     points = []
     for values in sweep_points(settings):
         point = SweepPoint({s.label: v for s, v in zip(settings, values)})

@@ -43,9 +43,9 @@ def align(scenario_file, outdir, plot, model, only, quiet):
       micron-cov propagate scenarios/lab_alignment.yaml   # starts from the alignment
     """
     from ..analysis.alignment import align as run_alignment
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_rms_csv
-    from ..io.scenario import load_scenario
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_rms_csv
+    from ..scenario.loader import load_scenario
 
     from .progress import run_log
 
@@ -63,7 +63,7 @@ def align(scenario_file, outdir, plot, model, only, quiet):
         write_rms_csv(writer.path("alignment.csv"), result)
         write_alignment_summary(writer.path("summary.json"), result, log)
         if plot:
-            from ..io.plots.alignment import plot_alignment
+            from ..output.plots.alignment import plot_alignment
 
             plot_alignment(writer.path("alignment.png"), result)
             written.append("alignment.png")
@@ -139,7 +139,7 @@ def write_alignment_summary(path, result, run=None):
         The command line and start time (:func:`micron_cov.cli.progress.run_log`).
     """
     from .. import __version__
-    from ..io.results import inputs_hash, write_json
+    from ..output.results import inputs_hash, write_json
 
     final = {name: float(result.rms_of(name)[-1]) for name in ("psi_N", "psi_E", "psi_D")}
     doc = {

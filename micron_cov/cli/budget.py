@@ -45,9 +45,9 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
       micron-cov budget scenarios/lab_anaheim.yaml -o out/lab_budget --plot
     """
     from ..analysis.budget import error_budget
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_budget_csv, write_budget_histories
-    from ..io.scenario import load_scenario
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_budget_csv, write_budget_histories
+    from ..scenario.loader import load_scenario
     from ..resources import budget_estimate
 
     scenario = load_scenario(scenario_file)
@@ -60,7 +60,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
         write_budget_csv(writer.path("budget_groups.csv"), result, grouped=True)
         write_budget_histories(writer.path("budget_histories.csv"), writer.path("budget_histories.npz"), result)
         if plot:
-            from ..io.plots import plot_budget_histories, plot_budget_shares
+            from ..output.plots import plot_budget_histories, plot_budget_shares
 
             plot_budget_shares(writer.path("budget.png"), result)
             plot_budget_histories(writer.path("budget_histories.png"), result)
@@ -78,7 +78,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
 
 
 def print_budget_table(result, top):
-    """Print sources and groups, largest mean variance share first (:func:`micron_cov.io.tables.budget_lines`).
+    """Print sources and groups, largest mean variance share first (:func:`micron_cov.output.tables.budget_lines`).
 
     Parameters
     ----------
@@ -87,7 +87,7 @@ def print_budget_table(result, top):
     top : int
         Source rows to print.
     """
-    from ..io.tables import budget_lines
+    from ..output.tables import budget_lines
 
     for line in budget_lines(result, top):
         click.echo(line)

@@ -35,7 +35,7 @@ def check(scenario_file, model):
       micron-cov check scenarios/lab_anaheim.yaml
     """
     from ..models import build_model
-    from ..io.scenario import load_scenario
+    from ..scenario.loader import load_scenario
 
     from ..engine.plan import build_plan
 
@@ -69,7 +69,7 @@ def describe(scenario, model, n_states):
         The report, one line per item.
     """
     from .. import sources as src
-    from ..io import tables
+    from ..output import tables
     from ..units import display_factor
 
     sc = scenario
@@ -108,7 +108,7 @@ def _motion_lines(sc):
     """Earth, mount, motion (kind, duration, start) and the case at t0 of a moving scenario."""
     import numpy as np
 
-    from ..io import tables
+    from ..output import tables
 
     motion = sc.trajectory
     earth = sc.earth

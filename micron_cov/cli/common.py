@@ -37,8 +37,8 @@ class MicronGroup(click.Group):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """Run the CLI; a bad option or argument is one line and exit code 2, like a bad scenario."""
-        from ..io.inputs import clear_inputs
-        from ..io.outdir import PUBLISHED, terminating_signals
+        from ..scenario.inputs import clear_inputs
+        from ..output.outdir import PUBLISHED, terminating_signals
 
         PUBLISHED.clear()
         clear_inputs()  # the files this command reads: never overwritten by its results
@@ -143,7 +143,7 @@ def _hold_until_exit():
     import signal
     import threading
 
-    from ..io.outdir import HELD_SIGNALS
+    from ..output.outdir import HELD_SIGNALS
 
     if threading.current_thread() is not threading.main_thread():
         return
@@ -156,7 +156,7 @@ def _exit_at_once(signum, frame):
     """The line :func:`interrupted` prints for ``signum``, then ``os._exit(128 + signum)``: no shutdown left to run."""
     import os
 
-    from ..io.outdir import PUBLISHED, Interrupted
+    from ..output.outdir import PUBLISHED, Interrupted
 
     signal = Interrupted(signum)
     for stream in (sys.stdout, sys.stderr):
@@ -177,10 +177,10 @@ def interrupted(exc):
     Parameters
     ----------
     exc : KeyboardInterrupt
-        Plain Ctrl-C, or an :class:`~micron_cov.io.outdir.Interrupted` for SIGTERM and SIGHUP
-        (an :class:`~micron_cov.io.outdir.InterruptedAfterWrite` names the complete results).
+        Plain Ctrl-C, or an :class:`~micron_cov.output.outdir.Interrupted` for SIGTERM and SIGHUP
+        (an :class:`~micron_cov.output.outdir.InterruptedAfterWrite` names the complete results).
     """
-    from ..io.outdir import PUBLISHED, Interrupted, InterruptedAfterWrite
+    from ..output.outdir import PUBLISHED, Interrupted, InterruptedAfterWrite
 
     signal = exc if isinstance(exc, Interrupted) else Interrupted()
     if isinstance(exc, InterruptedAfterWrite):
@@ -201,7 +201,7 @@ def default_outdir(scenario_name, template="out/{name}"):
     ----------
     scenario_name : str
         The scenario's ``name``; made into one safe path component
-        (:func:`micron_cov.io.outdir.safe_component`: ``../victim`` → ``_victim``).
+        (:func:`micron_cov.output.outdir.safe_component`: ``../victim`` → ``_victim``).
     template : str
         Where, with ``{name}``: ``out/{name}``, ``out/{name}-compare``, ``out/{name}/budget`` …
 
@@ -210,7 +210,7 @@ def default_outdir(scenario_name, template="out/{name}"):
     str
         The directory.
     """
-    from ..io.outdir import safe_component
+    from ..output.outdir import safe_component
 
     return template.format(name=safe_component(scenario_name))
 
@@ -318,7 +318,7 @@ def print_nav_table(result, title=None):
     title : str, optional
         Line printed above the table.
     """
-    from ..io.results import nav_summary_rows
+    from ..output.results import nav_summary_rows
 
     if title:
         click.echo(title)

@@ -10,7 +10,7 @@ from .preflight import check_compare, yes_option
 
 
 def print_compare_table(comparison, title=None):
-    """Print terminal and peak RMS of each model and their ratios (:func:`micron_cov.io.tables.compare_lines`).
+    """Print terminal and peak RMS of each model and their ratios (:func:`micron_cov.output.tables.compare_lines`).
 
     Parameters
     ----------
@@ -19,7 +19,7 @@ def print_compare_table(comparison, title=None):
     title : str, optional
         Line printed above the table.
     """
-    from ..io.tables import compare_lines
+    from ..output.tables import compare_lines
 
     for line in compare_lines(comparison, title):
         click.echo(line)
@@ -53,9 +53,9 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
       micron-cov compare scenarios/lab_anaheim.yaml --only aro
     """
     from ..analysis.compare import compare_models
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_compare_csv, write_compare_summary
-    from ..io.scenario import load_scenario
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_compare_csv, write_compare_summary
+    from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)
     selection = parse_only(only)
@@ -66,7 +66,7 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
         write_compare_csv(writer.path("compare.csv"), comparison)
         write_compare_summary(writer.path("summary.json"), comparison)
         if plot:
-            from ..io.plots import plot_rms
+            from ..output.plots import plot_rms
 
             plot_rms(writer.path("compare.png"), list(comparison.runs.values()),
                      labels=list(comparison.models), title=f"{scenario.name}: {' vs '.join(comparison.models)}")

@@ -42,7 +42,7 @@ def load_targets(targets_file):
         The targets checked.
     """
     from ..analysis.evaluation import DEFAULT_TARGETS
-    from ..io.evaluation_files import read_targets
+    from ..output.evaluation_files import read_targets
 
     return DEFAULT_TARGETS if targets_file is None else read_targets(targets_file)
 
@@ -63,12 +63,12 @@ def write_results(writer, document, metrics, plot, title):
     title : str
         Figure title.
     """
-    from ..io.evaluation_files import write_evaluation_summary, write_metrics_csv
+    from ..output.evaluation_files import write_evaluation_summary, write_metrics_csv
 
     write_metrics_csv(writer.path("metrics.csv"), metrics)
     write_evaluation_summary(writer.path("summary.json"), document)
     if plot:
-        from ..io.plots.evaluation import plot_evaluation
+        from ..output.plots.evaluation import plot_evaluation
 
         plot_evaluation(writer.path("evaluation.png"), document, title)
 
@@ -109,9 +109,9 @@ def evaluate(run_files, outdir, targets_file, against, plot, quiet):
       micron-cov evaluate runs/*.csv -o out/n57a --plot
     """
     from ..analysis.evaluation import missing_states, run_metrics
-    from ..io.evaluation_files import against_document, evaluation_lines, read_metrics_csv, summary_document
-    from ..io.outdir import ResultWriter
-    from ..io.run_file import RunFileError, read_runs
+    from ..output.evaluation_files import against_document, evaluation_lines, read_metrics_csv, summary_document
+    from ..output.outdir import ResultWriter
+    from ..scenario.run_file import RunFileError, read_runs
 
     targets = load_targets(targets_file)
     predicted = read_metrics_csv(against) if against is not None else None

@@ -41,9 +41,9 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
       micron-cov filter scenarios/lab_filter_design.yaml -o out/lab_filter --plot
     """
     from ..analysis.filter_design import check_filter_scenario, filter_design
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_budget_csv, write_rms_csv
-    from ..io.scenario import load_scenario
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_budget_csv, write_rms_csv
+    from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)
     check_filter_scenario(scenario)
@@ -56,7 +56,7 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
         write_budget_csv(writer.path("budget.csv"), result.budget)
         write_filter_summary(writer.path("summary.json"), result)
         if plot:
-            from ..io.plots.filter_design import plot_filter_design
+            from ..output.plots.filter_design import plot_filter_design
 
             plot_filter_design(writer.path("filter.png"), result)
     if quiet:
@@ -110,7 +110,7 @@ def write_filter_summary(path, result):
         From :func:`micron_cov.analysis.filter_design.filter_design`.
     """
     from .. import __version__
-    from ..io.results import inputs_hash, write_json
+    from ..output.results import inputs_hash, write_json
 
     names = [s.name for s in result.states]
     worst, state, at = result.largest_ratio()

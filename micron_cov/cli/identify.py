@@ -95,11 +95,10 @@ def identify(scenario_file, run_files, outdir, noise, threshold, model, quiet):
       micron-cov propagate out/identify/identified.yaml -o out/identified
     """
     from ..analysis.identify import SEPARATION_THRESHOLD, identify as run_identify
-    from ..io.identify_files import (IDENTIFY_FILES, identify_summary, scenario_of_run, write_correlations_csv,
-                                     write_estimates_csv, write_identified_scenario)
-    from ..io.outdir import ResultWriter
-    from ..io.run_file import read_runs
-    from ..io.scenario import load_scenario
+    from ..output.identify_files import IDENTIFY_FILES, identify_summary, scenario_of_run, write_correlations_csv, write_estimates_csv, write_identified_scenario
+    from ..output.outdir import ResultWriter
+    from ..scenario.run_file import read_runs
+    from ..scenario.loader import load_scenario
     from .common import default_outdir
 
     sigmas = parse_noise(noise)
@@ -114,7 +113,7 @@ def identify(scenario_file, run_files, outdir, noise, threshold, model, quiet):
         result = run_identify(runs, noise=sigmas, model=model, threshold=threshold or SEPARATION_THRESHOLD)
         write_estimates_csv(writer.path("estimates.csv"), result)
         write_correlations_csv(writer.path("correlations.csv"), result)
-        from ..io.results import write_json
+        from ..output.results import write_json
 
         write_json(writer.path("summary.json"), identify_summary(result, scenario_file, run_files))
         write_identified_scenario(writer.path("identified.yaml"), scenario, result)
@@ -137,7 +136,7 @@ def print_identification(scenario, result, n_runs, outdir):
         Where the files went.
     """
     from ..analysis.identify import CHI2_FALSE_ALARM
-    from ..io.identify_files import combination_lines, estimate_lines
+    from ..output.identify_files import combination_lines, estimate_lines
 
     click.echo(f"{scenario.name}: {n_runs} run(s), {result.dof} measurements, "
                f"{int(result.estimated.sum())} constants estimated ({result.wall_time:.2f} s)")

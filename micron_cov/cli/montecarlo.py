@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from ..io.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
+from ..output.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
 from . import main
 from ..errors import shorten
 from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
@@ -62,8 +62,8 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
       micron-cov montecarlo scenarios/lab_anaheim.yaml -n 10000 --seed 1 --plot
     """
     from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
-    from ..io.outdir import ResultWriter
-    from ..io.scenario import load_scenario
+    from ..output.outdir import ResultWriter
+    from ..scenario.loader import load_scenario
     from ..resources import montecarlo_estimate
 
     n_samples = _parse_int("-n", n_text, 2, "an integer of at least 2")
@@ -76,7 +76,7 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
         result = _sample(scenario, n_samples, seed, model, selection, show=not quiet and sys.stderr.isatty())
         _write(writer, result, plot)
     if not quiet:
-        from ..io.tables import montecarlo_lines
+        from ..output.tables import montecarlo_lines
 
         for line in montecarlo_lines(result, BAND_LEVEL):
             click.echo(line)
@@ -93,11 +93,11 @@ def _sample(scenario, n_samples, seed, model, selection, show):
 
 def _write(writer, result, plot):
     """All result files, into the writer's staging directory."""
-    from ..io.results import write_montecarlo_csv, write_montecarlo_summary
+    from ..output.results import write_montecarlo_csv, write_montecarlo_summary
 
     write_montecarlo_csv(writer.path("montecarlo.csv"), result, BAND_LEVEL)
     write_montecarlo_summary(writer.path("summary.json"), result)
     if plot:
-        from ..io.plots import plot_montecarlo
+        from ..output.plots import plot_montecarlo
 
         plot_montecarlo(writer.path("montecarlo.png"), result, level=BAND_LEVEL)

@@ -82,9 +82,9 @@ def predict(scenario_file, n_text, runs_text, seed_text, outdir, targets_file, m
     """
     from ..analysis.evaluation import campaign_spread, history_bytes
     from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
-    from ..io.evaluation_files import evaluation_lines, summary_document
-    from ..io.outdir import ResultWriter
-    from ..io.scenario import load_scenario
+    from ..output.evaluation_files import evaluation_lines, summary_document
+    from ..output.outdir import ResultWriter
+    from ..scenario.loader import load_scenario
     from ..resources import montecarlo_estimate
 
     n_samples = parse_int("-n", n_text, 2, "an integer of at least 2")

@@ -55,11 +55,11 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
       micron-cov propagate scenarios/lab_anaheim.yaml --only mesg1.bias_drift.x
       micron-cov propagate scenarios/lab_anaheim.yaml --snapshots 1h,6h,12h
     """
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary, write_updates_csv
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary, write_updates_csv
     from ..analysis.propagate import propagate as run_propagation
-    from ..io.scenario import load_scenario
-    from ..io.trajectory_file import write_trajectory_file
+    from ..scenario.loader import load_scenario
+    from ..scenario.trajectory_file import write_trajectory_file
     from ..resources import propagate_estimate
 
     log = run_log()
@@ -90,7 +90,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             write_trajectory_file(writer.path("trajectory.csv"), scenario.trajectory, result.times)
             written.append("trajectory.csv")
         if plot:
-            from ..io.plots import plot_rms, plot_trajectory
+            from ..output.plots import plot_rms, plot_trajectory
 
             plot_rms(writer.path("rms.png"), result)
             written.append("rms.png")

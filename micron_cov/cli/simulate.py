@@ -107,11 +107,11 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     """
     import numpy as np
 
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_simulation_outputs
-    from ..io.tables import report_error_lines, simulation_lines
-    from ..io.scenario import SIMULATION, load_scenario, simulation_rates
-    from ..io.schema import walk
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_simulation_outputs
+    from ..output.tables import report_error_lines, simulation_lines
+    from ..scenario.loader import SIMULATION, load_scenario, simulation_rates
+    from ..scenario.schema import walk
     from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
     from ..mcsp.errors import fixed_errors
     from ..mcsp.simulate import check_simulable, output_nodes
@@ -143,7 +143,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
         trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0])
         written = write_simulation_outputs(writer, trial, scenario, states, seed, motion)
         if plot:
-            from ..io.plots import plot_simulation
+            from ..output.plots import plot_simulation
 
             plot_simulation(writer.path("errors.png"), trial.times, trial.errors, states,
                             f"{scenario.name}: one trial, seed {seed}", motion)
@@ -168,10 +168,10 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     import sys
     import time
 
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
-    from ..io.tables import report_error_lines
-    from ..io.trajectory_file import write_trajectory_file
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
+    from ..output.tables import report_error_lines
+    from ..scenario.trajectory_file import write_trajectory_file
     from ..mcsp import motion_of
     from ..mcsp.ensemble import check_client_fits, check_ensemble_fits, default_chunk, simulate_ensemble, trial_chunks
     from ..units import display_factor
@@ -232,7 +232,7 @@ def plot_ensemble_rms(path, ensemble, scenario, states):
     import numpy as np
 
     from ..analysis.propagate import propagate
-    from ..io.plots import plot_ensemble
+    from ..output.plots import plot_ensemble
     from ..mcsp import motion_of
 
     cov = propagate(scenario)

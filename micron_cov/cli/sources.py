@@ -31,8 +31,8 @@ def sources(scenario_file):
     """
     from .. import sources as src
     from ..analysis.sweep import SWEEP_KEYS
-    from ..io.scenario import load_scenario
-    from ..io.tables import source_lines, sweep_key_lines
+    from ..scenario.loader import load_scenario
+    from ..output.tables import source_lines, sweep_key_lines
 
     scenario = load_scenario(scenario_file)
     every = src.all_sources(scenario)

@@ -74,10 +74,10 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
           --set attitude.euler.heading="0 deg,90 deg" --output-state dr_N,dr_E --at peak
     """
     from ..analysis.sweep import parse_set, run_sweep, sweep_size
-    from ..io.outdir import ResultWriter
-    from ..io.results import write_sweep_csv, write_sweep_histories
-    from ..io.scenario import load_scenario
-    from ..io.tables import sweep_lines
+    from ..output.outdir import ResultWriter
+    from ..output.results import write_sweep_csv, write_sweep_histories
+    from ..scenario.loader import load_scenario
+    from ..output.tables import sweep_lines
     from .preflight import check_sweep
 
     settings = [parse_set(s) for s in sets]
@@ -103,7 +103,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
         if histories:
             write_sweep_histories(writer.path(POINTS_DIR), points, settings)  # one directory entry of the set
         if plot:
-            from ..io.plots import plot_sweep, plot_sweep_histories
+            from ..output.plots import plot_sweep, plot_sweep_histories
 
             what = f"RMS at the {'end' if at == 'end' else 'peak'}"
             plot_sweep(writer.path("sweep.png"), points, settings, outputs, title=f"{scenario.name}: {what}")

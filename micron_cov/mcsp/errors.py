@@ -166,8 +166,8 @@ def fixed_errors(scenario):
     TrialErrors or None
         The fixed values, SI.
     """
-    from ..io.scenario import SIMULATION
-    from ..io.schema import walk
+    from ..scenario.loader import SIMULATION
+    from ..scenario.schema import walk
 
     block = walk((getattr(scenario, "document", None) or {}).get("simulation") or {}, SIMULATION, "simulation")
     if "errors" not in block:

@@ -1,7 +1,7 @@
 """Result files: every writer in one place.
 
 The writers write one file each, at the path they are given. A command
-writes them through :class:`~micron_cov.io.outdir.ResultWriter`, which
+writes them through :class:`~micron_cov.output.outdir.ResultWriter`, which
 stages them inside the output directory and publishes the set whole, from
 one run, or not at all.
 """
@@ -1120,7 +1120,7 @@ def write_simulation_outputs(writer, trial, scenario, states, seed, motion):
     list of str
         The files written, in order.
     """
-    from .trajectory_file import write_trajectory_file
+    from ..scenario.trajectory_file import write_trajectory_file
 
     write_errors_csv(writer.path("errors.csv"), trial, states)
     write_errors_table_csv(writer.path("errors_table.csv"), trial.times, trial.errors)

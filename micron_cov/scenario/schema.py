@@ -6,7 +6,7 @@ value specifications (:class:`Quantity`, :class:`Triad`, :class:`Numbers`,
 :func:`walk` checks a parsed document against it (unknown keys with the
 nearest valid name, required keys, types, units, signs) and returns the values
 converted to SI; :func:`describe` says in a few words what was found instead.
-The scenario's own table is :data:`micron_cov.io.scenario.SCHEMA`.
+The scenario's own table is :data:`micron_cov.scenario.loader.SCHEMA`.
 """
 
 from __future__ import annotations
@@ -634,7 +634,7 @@ def check_depth(value, path, depth=1):
     Raises
     ------
     ScenarioError
-        If anything lies deeper than :data:`micron_cov.io.yaml_safe.MAX_DEPTH`.
+        If anything lies deeper than :data:`micron_cov.scenario.yaml_safe.MAX_DEPTH`.
     """
     if depth > MAX_DEPTH:
         raise ScenarioError(path, f"nested deeper than {MAX_DEPTH} levels; a scenario needs at most 7")

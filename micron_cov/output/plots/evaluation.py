@@ -24,7 +24,7 @@ def plot_evaluation(path, document, title=None):
     path : path-like
         PNG to write.
     document : dict
-        The summary document (:func:`micron_cov.io.evaluation_files.summary_document`): its
+        The summary document (:func:`micron_cov.output.evaluation_files.summary_document`): its
         ``histograms`` (display units), figures and targets.
     title : str, optional
         Figure title.

@@ -277,7 +277,7 @@ def identified_document(scenario, result):
     Returns
     -------
     dict
-        A scenario document :func:`micron_cov.io.scenario.scenario_from_dict` accepts.
+        A scenario document :func:`micron_cov.scenario.loader.scenario_from_dict` accepts.
     """
     import copy
 

@@ -51,9 +51,7 @@ from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, Entries, ListOf, Names, Numbers, Paths,
-                     PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe,
-                     walk)
+from .schema import NONNEG, POSITIVE, AngularAcceleration, Choice, Entries, ListOf, Names, Numbers, Paths, PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe, walk
 from .yaml_safe import check_path, read_yaml
 
 __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
@@ -476,7 +474,7 @@ class Scenario:
         Output step, a whole multiple of ``step``; None means ``step``.
     trajectory : Motion or None
         The true motion of a moving vehicle (a :class:`micron_cov.trajectory.Trajectory`,
-        ``Turntable``, ``Scorsby`` or :class:`micron_cov.io.trajectory_file.RecordedTrajectory`,
+        ``Turntable``, ``Scorsby`` or :class:`micron_cov.scenario.trajectory_file.RecordedTrajectory`,
         each with ``duration`` [s] and ``state(t)``); None for the stationary laboratory.
     earth : EarthModel or None
         The earth the motion happens on (:func:`micron_cov.earth.earth_model`); None means
@@ -504,7 +502,7 @@ class Scenario:
     ScenarioError
         On construction (and ``dataclasses.replace``), for fields the loader would refuse: a
         latitude at a pole, a C_ML that is not a rotation, parallel spin axes, a non-positive
-        step … (:func:`micron_cov.io.scenario_fields.check_fields`), naming the file's key.
+        step … (:func:`micron_cov.scenario.fields.check_fields`), naming the file's key.
     """
 
     name: str
@@ -538,7 +536,7 @@ class Scenario:
     vertical_damping: str = "altimeter"
 
     def __post_init__(self):
-        from .scenario_fields import check_fields
+        from .fields import check_fields
 
         check_fields(self)  # a Scenario made or replaced in Python meets the loader's limits
 

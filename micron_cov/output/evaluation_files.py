@@ -258,7 +258,7 @@ def read_targets(path):
     """
     from ..analysis.evaluation import TARGET_KEYS, Target
     from ..units import parse_quantity
-    from .yaml_safe import read_yaml
+    from ..scenario.yaml_safe import read_yaml
 
     doc = read_yaml(path, "--targets")
     if not isinstance(doc, dict):
@@ -316,7 +316,7 @@ def read_metrics_csv(path):
 
     from ..analysis.evaluation import RunMetrics
     from ..units import ARCMIN, FT, HR, NM
-    from .inputs import note_input
+    from ..scenario.inputs import note_input
 
     file = Path(path) / "metrics.csv" if os.path.isdir(path) else Path(path)
     shown = shorten(str(file), 120)

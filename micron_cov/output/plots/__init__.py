@@ -9,15 +9,13 @@
   ensemble's RMS of the direct simulation (``simulate``).
 
 The shared layout (3 × 3 navigation panels, time units, readable ticks,
-attitude-change and segment-boundary marks) is :mod:`micron_cov.io.plots.layout`.
+attitude-change and segment-boundary marks) is :mod:`micron_cov.output.plots.layout`.
 """
 
 from __future__ import annotations
 
 from .budget import LABEL_SHARE, plot_budget_histories, plot_budget_shares
-from .layout import (AXIS_NAMES, BOUNDARY_LABEL, LEVEL_AXES, NAV_ROWS, NAV_STATES, interior_boundaries,
-                     mark_boundaries, mark_events, mark_times, nav_figure, nav_title, pyplot, readable_ticks, save,
-                     time_axis, time_unit, value_limits)
+from .layout import AXIS_NAMES, BOUNDARY_LABEL, LEVEL_AXES, NAV_ROWS, NAV_STATES, interior_boundaries, mark_boundaries, mark_events, mark_times, nav_figure, nav_title, pyplot, readable_ticks, save, time_axis, time_unit, value_limits
 from .montecarlo import plot_montecarlo
 from .rms import plot_rms, rms_figure
 from .simulation import ensemble_figure, plot_ensemble, plot_simulation, simulation_figure

@@ -29,7 +29,7 @@ Anything that stops a run before publication (an error, a full disk, a
 signal) leaves ``DIR`` as it was and removes the directories the run created.
 
 A run never overwrites or removes one of its own inputs (the files it has
-read, :mod:`micron_cov.io.inputs`): when a file it would write (a name of its
+read, :mod:`micron_cov.scenario.inputs`): when a file it would write (a name of its
 ``family``, the manifest) or remove (an entry of the previous set, a leftover
 staging directory) is one of them — the same file by device and inode, hard
 links included, the same resolved path, or a directory holding one — the run
@@ -55,7 +55,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import MicronCovError, shorten
-from .inputs import inputs_read, note_input
+from ..scenario.inputs import inputs_read, note_input
 
 try:  # POSIX; elsewhere runs are not locked against each other
     import fcntl
@@ -323,7 +323,7 @@ class ResultWriter(contextlib.AbstractContextManager):
         The command recorded in the manifest, e.g. ``propagate``.
     inputs : iterable of path-like, optional
         Files the run reads besides those its readers have noted
-        (:func:`micron_cov.io.inputs.inputs_read`); none of them is ever
+        (:func:`micron_cov.scenario.inputs.inputs_read`); none of them is ever
         overwritten or removed.
 
     Examples

@@ -1,7 +1,7 @@
 """The loader's checks of a Scenario's fields, for a Scenario built or replaced in Python.
 
-:func:`micron_cov.io.scenario.load_scenario` refuses a pole, a matrix that is not a rotation,
-parallel spin axes, a non-positive step … by key; a :class:`~micron_cov.io.scenario.Scenario`
+:func:`micron_cov.scenario.loader.load_scenario` refuses a pole, a matrix that is not a rotation,
+parallel spin axes, a non-positive step … by key; a :class:`~micron_cov.scenario.loader.Scenario`
 made directly (``Scenario(...)``, ``dataclasses.replace(lab, latitude=math.pi / 2)``) is held to
 the same limits by :func:`check_fields`, which ``Scenario.__post_init__`` runs. The messages name
 the scenario-file key the field comes from, as the loader's do. Fields the loader only
@@ -34,7 +34,7 @@ def check_fields(scenario):
         ``attitude.C_ML``, ``rsa.gamma2``, ``time.step``, ``errors.…``, ``events[i].at`` …).
     """
     from ..models.registry import model_names
-    from .scenario import PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
+    from .loader import PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
 
     if scenario.model not in model_names():
         raise ScenarioError("model", f"expected one of {', '.join(model_names())}, got "
@@ -103,7 +103,7 @@ def _positive(value, key):
 def _rotation(matrix, key):
     """Refuse what the loader refuses as ``not a rotation`` (it orthonormalises anything closer)."""
     from ..frames import rotation_defect
-    from .scenario import NOT_A_ROTATION
+    from .loader import NOT_A_ROTATION
 
     try:
         m = np.asarray(matrix, float)

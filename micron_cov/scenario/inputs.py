@@ -2,7 +2,7 @@
 
 Every reader of a user's file (scenario and model YAML, trajectory files, run
 files, metrics files) calls :func:`note_input` with the file it opened. A
-:class:`~micron_cov.io.outdir.ResultWriter` compares the files it would
+:class:`~micron_cov.output.outdir.ResultWriter` compares the files it would
 write or remove with these (the same file by device and inode, hard links
 included, or the same resolved path, symbolic links included) and refuses
 the run before anything is written. The CLI clears the record when a command

@@ -91,7 +91,7 @@ def familywise_pass(result):
     Returns
     -------
     bool
-        The family-wise check at :data:`micron_cov.io.results.FAMILYWISE_FALSE_ALARM`.
+        The family-wise check at :data:`micron_cov.output.results.FAMILYWISE_FALSE_ALARM`.
     """
     nav = [s.name for s in result.states[:9]]
     return bool(result.inside(result.familywise_level(FAMILYWISE_FALSE_ALARM), nav).all())
@@ -457,7 +457,7 @@ def report_error_lines(times, errors, title="the report's table"):
     -------
     list of str
         A title, a header and one line per quantity of
-        :data:`micron_cov.io.results.REPORT_QUANTITIES` (ft, ft/s).
+        :data:`micron_cov.output.results.REPORT_QUANTITIES` (ft, ft/s).
     """
     from .results import report_errors
 
@@ -484,8 +484,8 @@ def simulation_lines(scenario):
         pendulum (f_p, a_n,max, LMA, β_max, pivot axis, arm); empty when the scenario has no
         ``simulation`` block.
     """
-    from .scenario import SIMULATION, simulation_rates
-    from .schema import walk
+    from ..scenario.loader import SIMULATION, simulation_rates
+    from ..scenario.schema import walk
     from ..vibration import scenario_vibration
 
     document = getattr(scenario, "document", None) or {}
