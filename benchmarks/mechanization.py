@@ -37,7 +37,7 @@ from micron_cov.validation.mechanization import (  # noqa: E402
     DRIFT_CORRELATION_TIME, agreement, linear_errors, navigate, reference_cases,
 )
 from micron_cov.models.micron45 import Micron45  # noqa: E402
-from micron_cov.scenario.loader import Constants
+from micron_cov.scenario.spec import Constants
 from micron_cov.units import ARCSEC  # noqa: E402
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)

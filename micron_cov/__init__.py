@@ -63,7 +63,7 @@ __all__ = ["load_scenario", "scenario_from_dict", "propagate", "propagate_direct
            "MicronCovError", "ScenarioError", "CovarianceError", "__version__"]
 
 _LAZY = {
-    "load_scenario": "scenario.loader", "scenario_from_dict": "scenario.loader", "Scenario": "scenario.loader",
+    "load_scenario": "scenario.loader", "scenario_from_dict": "scenario.loader", "Scenario": "scenario.spec",
     "propagate": "analysis.propagate", "propagate_direct": "validation.direct", "Result": "analysis.propagate",
     "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
 }

@@ -41,7 +41,7 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 threadpool_limits(limits=1, user_api="blas")
 
 from micron_cov import sources as src  # noqa: E402
-from micron_cov.scenario.loader import AttitudeEvent, Constants, Scenario
+from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario
 
 from lab import lab_loaded  # noqa: E402
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from micron_cov import load_scenario
-from micron_cov.scenario.loader import AttitudeEvent
+from micron_cov.scenario.spec import AttitudeEvent
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB_FILE = ROOT / "scenarios" / "lab_anaheim.yaml"

@@ -14,7 +14,7 @@ from micron_cov.discretisation import (
 )
 from micron_cov.models.micron45 import Micron45
 from micron_cov.engine.factored import markov_noise, markov_variances
-from micron_cov.scenario.loader import Constants
+from micron_cov.scenario.spec import Constants
 from micron_cov.units import DEG_PER_HR, UG
 
 R = Constants().earth_radius

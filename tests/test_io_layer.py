@@ -370,7 +370,7 @@ def test_small_values_get_readable_ticks():
 
 def test_events_are_marked_on_every_panel_and_labelled_once():
     from micron_cov.output.plots import mark_events, nav_figure, pyplot
-    from micron_cov.scenario.loader import AttitudeEvent
+    from micron_cov.scenario.spec import AttitudeEvent
 
     fig, panels = nav_figure()
     events = [AttitudeEvent(4 * 3600.0, None), AttitudeEvent(8 * 3600.0, None)]

@@ -15,7 +15,8 @@ import pytest
 
 from lab import LAB_ERRORS, lab_document, lab_loaded, lab_scenario
 from micron_cov import sources as src
-from micron_cov.scenario.loader import Scenario, scenario_from_dict
+from micron_cov.scenario.spec import Scenario
+from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.units import DEG_PER_HR, FT
 
 

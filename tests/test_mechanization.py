@@ -25,7 +25,7 @@ from micron_cov.validation.mechanization import (
     reference_cases,
 )
 from micron_cov.models.micron45 import Micron45, vertical_gains
-from micron_cov.scenario.loader import Constants
+from micron_cov.scenario.spec import Constants
 from micron_cov.states import POS, PSI, VEL
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)  # 12 h, the laboratory run

@@ -17,7 +17,7 @@ from micron_cov.discretisation import transition_matrix
 from micron_cov.frames import euler_to_dcm, rsa_at
 from micron_cov.analysis.propagate import propagate
 from micron_cov.validation.direct import propagate_direct
-from micron_cov.scenario.loader import Constants
+from micron_cov.scenario.spec import Constants
 from micron_cov.states import M45_ACC_RANDOM, MICRON45_STATES
 from micron_cov.units import ARCSEC, DEG_PER_HR, UG
 

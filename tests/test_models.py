@@ -20,7 +20,8 @@ from micron_cov.analysis.compare import compare_models, default_pair
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import skew, transport_matrix
-from micron_cov.scenario.loader import SCHEMA, Constants
+from micron_cov.scenario.loader import SCHEMA
+from micron_cov.scenario.spec import Constants
 from micron_cov.models import ErrorModel, build_model, model_class, model_names, registry
 from micron_cov.models.navigation import (
     NavigationInputs, inertial_block, markov_decay, markov_rates, navigation_block, transport_rate,

@@ -35,7 +35,7 @@ from micron_cov.frames import euler_to_dcm
 from micron_cov.models.micron45 import Micron45
 from micron_cov.discretisation import PIVOT_TOLERANCE
 from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band, sampling_factor
-from micron_cov.scenario.loader import Constants
+from micron_cov.scenario.spec import Constants
 from micron_cov.states import M45_ACC_BIAS, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, UG
 

@@ -135,7 +135,7 @@ API_SCENARIOS = {
 
 @pytest.mark.parametrize("name", API_SCENARIOS)
 def test_a_scenario_made_in_python_meets_the_loaders_limits(name):
-    from micron_cov.scenario.loader import AttitudeEvent
+    from micron_cov.scenario.spec import AttitudeEvent
 
     fields, key = API_SCENARIOS[name]
     lab = lab_loaded()

@@ -11,7 +11,8 @@ import pytest
 
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm, rotation_defect
-from micron_cov.scenario.loader import ERRORS, AttitudeEvent, Quantity, Triad, load_scenario, scenario_from_dict
+from micron_cov.scenario.loader import ERRORS, Quantity, Triad, load_scenario, scenario_from_dict
+from micron_cov.scenario.spec import AttitudeEvent
 from micron_cov.sources import BLOCKS
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, G0, UG
 
@@ -806,7 +807,8 @@ def test_section_of_wrong_type(tmp_path):
 
 def test_split_modules_keep_the_public_names():
     from micron_cov.scenario import schema, yaml_safe
-    from micron_cov.scenario.loader import AttitudeEvent, Constants, Scenario, load_scenario, require_scenario, scenario_from_dict
+    from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario, require_scenario
+    from micron_cov.scenario.loader import load_scenario, scenario_from_dict
     from micron_cov.scenario import loader as module
 
     assert module.Quantity is schema.Quantity and module.Triad is schema.Triad

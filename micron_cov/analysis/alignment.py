@@ -269,7 +269,7 @@ def align(scenario, model=None, only=None, p_raw=None):
     CovarianceError
         If P stops being finite, symmetric PSD.
     """
-    from ..scenario.loader import require_scenario
+    from ..scenario.spec import require_scenario
 
     aligned = alignment_scenario(require_scenario(scenario, "align"))
     run = Run(aligned, model, only, p_raw)

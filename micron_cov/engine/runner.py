@@ -183,7 +183,7 @@ class Run:
     """
 
     def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None):
-        from ..scenario.loader import require_scenario
+        from ..scenario.spec import require_scenario
 
         require_scenario(scenario, "scenario")  # every propagation, budget and Monte Carlo run starts here
         self.scenario = scenario

@@ -313,7 +313,7 @@ def check_simulable(scenario, where="simulate"):
         Naming ``measurements``, ``events`` or ``errors.initial``.
     """
     from ..errors import ScenarioError
-    from ..scenario.loader import require_scenario
+    from ..scenario.spec import require_scenario
 
     require_scenario(scenario, where)
     if scenario.measurements:

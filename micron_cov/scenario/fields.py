@@ -1,7 +1,7 @@
 """The loader's checks of a Scenario's fields, for a Scenario built or replaced in Python.
 
 :func:`micron_cov.scenario.loader.load_scenario` refuses a pole, a matrix that is not a rotation,
-parallel spin axes, a non-positive step … by key; a :class:`~micron_cov.scenario.loader.Scenario`
+parallel spin axes, a non-positive step … by key; a :class:`~micron_cov.scenario.spec.Scenario`
 made directly (``Scenario(...)``, ``dataclasses.replace(lab, latitude=math.pi / 2)``) is held to
 the same limits by :func:`check_fields`, which ``Scenario.__post_init__`` runs. The messages name
 the scenario-file key the field comes from, as the loader's do. Fields the loader only

@@ -1,4 +1,4 @@
-"""Scenario files: the :class:`Scenario` object and its loader.
+"""Scenario files: the loader that reads YAML into a :class:`~micron_cov.scenario.spec.Scenario`.
 
 A scenario (docs/scenario.md) is read once, validated completely, and turned into
 a frozen :class:`Scenario` whose every number is SI. Nothing downstream sees
@@ -37,14 +37,13 @@ import copy
 import math
 import os
 import stat
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 
 from ..earth import EARTH_MODELS, earth_model
-from ..errors import ArgumentTypeError, ScenarioError, shorten
+from ..errors import ScenarioError, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind, observation_matrix
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
@@ -53,26 +52,48 @@ from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from .schema import NONNEG, POSITIVE, AngularAcceleration, Choice, Entries, ListOf, Names, Numbers, Paths, PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe, walk
 from .yaml_safe import check_path, read_yaml
+from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario
 
-__all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_from_dict", "require_scenario",
-           "SCHEMA", "ERRORS", "INSTRUMENT", "TRAJECTORY", "MOTION_KINDS", "Quantity", "Triad"]
+__all__ = ["load_scenario", "scenario_from_dict", "SCHEMA", "ERRORS", "INSTRUMENT", "TRAJECTORY", "MOTION_KINDS",
+           "Quantity", "Triad", "VIBRATION", "vibration_settings", "FIXED_ERRORS", "SIMULATION",
+           "SIMULATION_DEFAULTS", "simulation_rates", "MEASUREMENT", "ALIGNMENT", "FILTER_STATES_SHORTHAND"]
+
 
 # --- limits ------------------------------------------------------------------
 MAX_STEPS = 50_000_000  # output steps per run
+
+
 POLE_LIMIT = math.pi / 2 - 1e-12  # largest |latitude| accepted [rad]; the level frame is undefined at a pole
+
+
 ORTHONORMAL_TOL = 1e-12  # largest |CᵀC − I| accepted as a rotation unchanged [-]
+
+
 NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
+
+
 PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
+
+
 ZERO_LENGTH = 1e-9  # shortest RSA vector accepted before normalisation [-]
+
+
 MAX_TRAJECTORY_BYTES = 256 * 1024 * 1024  # largest trajectory file read [bytes] (4 h at 10 Hz is ~15 MB)
+
+
 DEFAULT_MAX_GAP = 1.0  # largest time between two rows of a trajectory file [s]
 
+
 MODELS = model_names()
+
+
 DISPLAY_UNITS = {
     "psi": ("arcsec", "arcmin", "rad", "mrad", "urad", "deg"),
     "dv": ("kts", "ft/s", "m/s"),
     "dr": ("nm", "ft", "m", "km"),
 }
+
+
 DEFAULTS = {"model": "micron45", "tau": 100.0, "zeta": 0.7}  # tau [s], zeta [-]
 
 
@@ -88,6 +109,7 @@ ATTITUDE = Section(
     required=True,
     one_of=("C_ML", "euler"),
 )
+
 
 ERRORS = Section(
     {   # every block of sources.BLOCKS (1σ, >= 0), and the deterministic P_g
@@ -117,6 +139,7 @@ ERRORS = Section(
     }
 )
 
+
 SITE = Section({"latitude": Quantity("angle", required=True)}, required=True)
 
 
@@ -132,6 +155,7 @@ SCORSBY_AXIS = Section(
      "phase": Quantity("angle"),  # at t = 0, default 0
      "mean": Quantity("angle")}  # centre of the oscillation, default 0
 )
+
 
 TRAJECTORY = Section(
     {
@@ -161,10 +185,14 @@ TRAJECTORY = Section(
     },
     one_of=("segments", "file", "table", "scorsby"),
 )
+
+
 """The ``trajectory`` block: exactly one of segments (with start), file, table, scorsby."""
+
 
 #: The kind of motion each key of :data:`TRAJECTORY` describes.
 MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable", "scorsby": "scorsby"}
+
 
 # --- the simulation block: loop frequencies of the direct simulation (micron_cov.mcsp) --------------
 # --- simulation.vibration: the vibro-pendulous motion of the vibration studies (micron_cov.vibration) --
@@ -173,6 +201,8 @@ VIBRATION = Section({"frequency": Quantity("frequency", POSITIVE, required=True)
                      "moment_arm": Quantity("length", POSITIVE), "max_angle": Quantity("angle", POSITIVE),
                      "axis": Choice(("x", "y", "z")), "arm": Choice(("x", "y", "z"))},
                     one_of=("max_normal_acceleration", "moment_arm"))
+
+
 """``simulation.vibration``: f_p, a_n,max or LMA, β_max (default k/ω_p², Eq. 2.3-2), pivot axis and arm in B."""
 
 
@@ -222,7 +252,6 @@ def vibration_settings(block, tlf):
     return {"frequency": f, "moment_arm": arm_length, "max_angle": beta, "axis": axis, "arm": arm}
 
 
-__all__ += ["VIBRATION", "vibration_settings"]
 
 # --- simulation.errors: fixed signed error values of one trial instead of a draw (micron_cov.mcsp) ------
 FIXED_ERRORS = Section(
@@ -237,12 +266,19 @@ FIXED_ERRORS = Section(
         "altimeter": Section({"bias": Quantity("length")}),
     }
 )
+
+
 """``simulation.errors``: the signed values of a single trial's errors (docs/mcsp.md); blocks not given are zero."""
-__all__ += ["FIXED_ERRORS"]
+
+
 
 SIMULATION = Section({"tlf": Quantity("frequency", POSITIVE), "flf": Quantity("frequency", POSITIVE),
                       "slf": Quantity("frequency", POSITIVE), "vibration": VIBRATION, "errors": FIXED_ERRORS})
+
+
 """The ``simulation`` block: truth, fast and slow loop frequencies [Hz] of ``micron-cov simulate``."""
+
+
 #: Loop frequencies [Hz] when the block (or a key) is absent (docs/mcsp.md).
 SIMULATION_DEFAULTS = {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
 
@@ -281,7 +317,6 @@ def simulation_rates(block):
     return rates
 
 
-__all__ += ["SIMULATION", "SIMULATION_DEFAULTS", "simulation_rates"]
 
 # --- the measurements block: updates of an aided covariance run (docs/scenario.md, docs/aided.md) --------
 MEASUREMENT = Section(
@@ -293,9 +328,11 @@ MEASUREMENT = Section(
      "from": Quantity("time"),  # with every; default the start
      "until": Quantity("time")},  # with every; default the end
     required=True, one_of=("every", "at"))
+
+
 """One entry of the ``measurements`` list."""
 
-__all__ += ["MEASUREMENT"]
+
 
 # --- the alignment block: a stationary alignment before the run (docs/alignment.md) ------------
 ALIGNMENT = Section(
@@ -307,36 +344,11 @@ ALIGNMENT = Section(
      "initial": replace(ERRORS.fields["initial"], required=True, word=None),  # σ the alignment starts from
      "output_step": Quantity("time", POSITIVE)},  # rows of alignment.csv, a multiple of zero_velocity.every
 )
+
+
 """The ``alignment`` block: duration, zero-velocity updates, an optional heading aid, the starting σ."""
 
 
-@dataclass(frozen=True)
-class Alignment:
-    """A stationary alignment at the scenario's site and attitude (docs/alignment.md).
-
-    Parameters
-    ----------
-    duration : float [s]
-        Length of the alignment.
-    step : float [s]
-        Its propagation step: the zero-velocity update interval.
-    output_step : float [s]
-        Its output step, a whole multiple of ``step``.
-    measurements : tuple of MeasurementSpec
-        The zero-velocity updates (``alignment.zero_velocity``) and the optional heading aid.
-    initial : mapping of str to ndarray
-        1σ it starts from, ``"initial.psi"``, ``"initial.velocity"``, ``"initial.position"``
-        (each shape (3,), in L, SI).
-    """
-
-    duration: float
-    step: float
-    output_step: float
-    measurements: tuple
-    initial: Mapping[str, np.ndarray]
-
-
-__all__ += ["ALIGNMENT", "Alignment"]
 
 SCHEMA = Section(
     {
@@ -369,205 +381,15 @@ SCHEMA = Section(
                            "process_noise": Entries(), "initial_sigma": Entries()}),
     }
 )
+
+
 """Every key of a scenario file, the kind of its value, and whether it is required."""
 
+
 INSTRUMENT = Section({"name": Text(), "description": Text(), "errors": replace(ERRORS, required=True)})
+
+
 """An instrument error-model file: a name, a description and an errors block."""
-
-
-@dataclass(frozen=True)
-class Constants:
-    """Physical constants (docs/model.md §1), each overridable by a scenario.
-
-    Parameters
-    ----------
-    earth_radius : float [m]
-        R.
-    gravity : float [m/s²]
-        g (magnitude of gravity at the site).
-    earth_rate : float [rad/s]
-        Ω.
-    """
-
-    earth_radius: float = 6378137.0
-    gravity: float = 9.80665
-    earth_rate: float = 7.292115e-5
-
-    @property
-    def schuler_frequency(self):
-        """ω_s = sqrt(g/R) [rad/s]."""
-        return float(np.sqrt(self.gravity / self.earth_radius))
-
-
-@dataclass(frozen=True)
-class AttitudeEvent:
-    """A discrete change of the case attitude.
-
-    Parameters
-    ----------
-    time : float [s]
-        When the case rotates (0 < time < duration).
-    C_ML : ndarray, shape (3, 3)
-        The new case-to-level DCM (orthonormal).
-    """
-
-    time: float
-    C_ML: np.ndarray
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario, all in SI.
-
-    Parameters
-    ----------
-    name : str
-        Free text.
-    model : str
-        ``"micron45"`` or ``"exact"``.
-    latitude : float [rad]
-        Site latitude.
-    constants : Constants
-        R, g, Ω.
-    C_ML : ndarray, shape (3, 3)
-        Case-to-level DCM at t0 (orthonormal).
-    gamma1, gamma2 : ndarray, shape (3,)
-        Unit RSA vectors in L at t0.
-    duration : float [s]
-        Length of the run.
-    step : float [s]
-        Propagation step (of micron45), and the output step unless ``output_step`` is given.
-    tau_vertical : float [s]
-        Vertical-channel time constant τ (Appendix A).
-    zeta : float [-]
-        Vertical-channel damping ratio ξ.
-    vertical_damping : str
-        ``vertical_channel.damping``: ``"altimeter"`` (the loop of Appendix A with τ, ξ) or
-        ``"none"`` (the pure inertial vertical channel, its gains zero). The loader's default
-        is ``"none"`` when the file has an ``altitude`` measurement (the altimeter is then read
-        by the updates instead of the loop), ``"altimeter"`` otherwise; a Scenario built
-        directly keeps ``"altimeter"`` unless given.
-    errors : mapping of str to ndarray
-        1σ of every block of :data:`micron_cov.sources.BLOCKS`, keyed by block key
-        (``"mesg1.bias_drift"`` …), SI, zeros where the scenario gives none. Every
-        value is a read-only array of shape ``(block.size,)``: (3,) for a triad,
-        (1,) for a scalar such as ``"altimeter.bias"``.
-    correlation_times : mapping of str to ndarray [s]
-        ``"random_drift"`` and ``"accelerometer.random"``: three correlation times each
-        (read-only, shape (3,)); ``inf`` where the file gives none, which it may only
-        do when that block's σ is zero (the process is absent).
-    mass_unbalance_coefficient : float [rad·s/m]
-        P_g, deterministic (deg/hr per g in the file).
-    events : tuple of AttitudeEvent
-        Sorted by time, each inside the run.
-    output_units : mapping of str to str
-        Display units of ``psi``, ``dv``, ``dr`` (default arcsec, kts, nm).
-    notes : tuple of str
-        What the loader did that the user should know (orthonormalised C_ML …).
-    document : dict
-        The parsed document with the instrument files' errors merged into its
-        ``errors`` and the ``instruments`` key removed, so that it is
-        self-contained: ``scenario_from_dict(s.document)`` rebuilds the scenario.
-    source : str or None
-        Path of the file it came from.
-    output_step : float or None [s]
-        Output step, a whole multiple of ``step``; None means ``step``.
-    trajectory : Motion or None
-        The true motion of a moving vehicle (a :class:`micron_cov.trajectory.Trajectory`,
-        ``Turntable``, ``Scorsby`` or :class:`micron_cov.scenario.trajectory_file.RecordedTrajectory`,
-        each with ``duration`` [s] and ``state(t)``); None for the stationary laboratory.
-    earth : EarthModel or None
-        The earth the motion happens on (:func:`micron_cov.earth.earth_model`); None means
-        the sphere of ``constants``.
-    C_MB : ndarray, shape (3, 3) or None
-        The mount: case frame M to body frame B (orthonormal); None means identity. The case
-        attitude is C_ML(t) = C_BL(t) C_MB, and ``C_ML`` above is C_ML(0).
-    moving : bool
-        True when ``trajectory`` is given. Then ``latitude`` is the start latitude,
-        ``duration`` the motion's (or ``time.duration`` if shorter) and ``events`` is empty.
-    measurements : tuple of MeasurementSpec
-        The ``measurements`` block (:class:`micron_cov.models.measurements.MeasurementSpec`,
-        in the file's order, every time inside the run); empty for an unaided run.
-    alignment : Alignment or None
-        The ``alignment`` block (a stationary scenario only); None when absent.
-    from_alignment : bool
-        ``errors.initial: from_alignment``: the run starts from the alignment's final
-        covariance (:func:`micron_cov.analysis.alignment.handoff_covariance`), and the
-        ``initial.*`` entries of ``errors`` are zero.
-    filter : FilterSpec or None
-        The filter model of ``micron-cov filter`` (the ``filter`` block); None without one.
-
-    Raises
-    ------
-    ScenarioError
-        On construction (and ``dataclasses.replace``), for fields the loader would refuse: a
-        latitude at a pole, a C_ML that is not a rotation, parallel spin axes, a non-positive
-        step … (:func:`micron_cov.scenario.fields.check_fields`), naming the file's key.
-    """
-
-    name: str
-    model: str
-    latitude: float
-    constants: Constants
-    C_ML: np.ndarray
-    gamma1: np.ndarray
-    gamma2: np.ndarray
-    duration: float
-    step: float
-    tau_vertical: float
-    zeta: float
-    errors: Mapping[str, np.ndarray]
-    correlation_times: Mapping[str, np.ndarray]
-    mass_unbalance_coefficient: float = 0.0
-    events: tuple = ()
-    output_units: Mapping[str, str] = field(default_factory=lambda: {"psi": "arcsec", "dv": "kts", "dr": "nm"})
-    notes: tuple = ()
-    document: dict = field(default_factory=dict)
-    source: str | None = None
-    output_step: float | None = None
-    trajectory: object | None = None
-    earth: object | None = None
-    C_MB: np.ndarray | None = None
-    moving: bool = False
-    measurements: tuple = ()
-    alignment: Alignment | None = None
-    from_alignment: bool = False
-    filter: object | None = None
-    vertical_damping: str = "altimeter"
-
-    def __post_init__(self):
-        from .fields import check_fields
-
-        check_fields(self)  # a Scenario made or replaced in Python meets the loader's limits
-
-    @property
-    def n_steps(self):
-        """Number of propagation steps (the last one may be shorter if the step does not divide the duration)."""
-        return int(np.ceil(self.duration / self.step - 1e-9))
-
-    @property
-    def output_stride(self):
-        """Propagation steps per output step (1 unless ``output_step`` is given)."""
-        if self.output_step is None:
-            return 1
-        return max(1, int(round(self.output_step / self.step)))
-
-    def step_times(self):
-        """Propagation times [s] at ``step``, t0 = 0 included, the duration included."""
-        times = np.arange(self.n_steps + 1, dtype=float) * self.step
-        times[-1] = self.duration
-        return times
-
-    def output_times(self):
-        """Output times [s]: every ``output_stride``-th propagation time, t0 and the duration included."""
-        times = self.step_times()
-        stride = self.output_stride
-        if stride == 1:
-            return times
-        out = times[::stride]
-        return out if out[-1] == times[-1] else np.append(out, times[-1])
-
-
 
 
 # --- entry points ------------------------------------------------------------------
@@ -596,32 +418,6 @@ def load_scenario(path):
     path = check_path(path, "load_scenario")
     document = read_yaml(path, "")
     return scenario_from_dict(document, base_dir=Path(path).parent, source=str(path))
-
-
-def require_scenario(obj, where):
-    """Refuse anything but a :class:`Scenario` with the library's own error.
-
-    Parameters
-    ----------
-    obj : object
-        What the caller passed as a scenario.
-    where : str
-        The function or argument it was passed to, for the message.
-
-    Returns
-    -------
-    Scenario
-        ``obj``, unchanged.
-
-    Raises
-    ------
-    ArgumentTypeError
-        If ``obj`` is not a Scenario (a path is pointed to :func:`load_scenario`).
-    """
-    if isinstance(obj, Scenario):
-        return obj
-    hint = " (load it first with micron_cov.load_scenario)" if isinstance(obj, (str, os.PathLike)) else ""
-    raise ArgumentTypeError(f"{where}: expected a Scenario, got {type(obj).__name__}{hint}")
 
 
 def scenario_from_dict(document, base_dir=None, source=None):
@@ -1193,35 +989,21 @@ def _from_alignment(values, notes):
     notes.append(f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
                  f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)")
     return True
+
+
 # --- the filter block (micron-cov filter) --------------------------------------------------
-__all__ += ["FilterSpec", "FILTER_STATES_SHORTHAND"]
 
 #: The word that stands for the nine navigation states in ``filter.states``.
 FILTER_STATES_SHORTHAND = "navigation"
+
+
 #: Quantity kind of a state's value, by its display unit (micron_cov.states).
 _STATE_KINDS = {"arcsec": "angle", "kts": "velocity", "nm": "length", "mrad": "dimensionless",
                 "deg/hr": "rate", "ug": "acceleration", "ft": "length", "deg/hr/g": "rate_per_g",
                 "ppm": "dimensionless"}
+
+
 DEFAULT_NOISE_INTERVAL = 3600.0  # [s] ``per`` of a process_noise entry when not given
-
-
-@dataclass(frozen=True)
-class FilterSpec:
-    """The ``filter`` block: which states the filter models and how it is tuned (docs/scenario.md).
-
-    Parameters
-    ----------
-    states : tuple of str
-        The filter's states (names of :mod:`micron_cov.states`), ``navigation`` expanded.
-    process_noise : mapping of str to float [SI²/s]
-        White-noise density added on a filter state (``σ² / per`` of the file's entry).
-    initial_sigma : mapping of str to float [SI]
-        Initial 1σ of a filter state, replacing the truth model's.
-    """
-
-    states: tuple
-    process_noise: Mapping[str, float]
-    initial_sigma: Mapping[str, float]
 
 
 def _filter(block, model):

@@ -1,0 +1,284 @@
+"""The typed scenario: frozen values, all in SI, that every analysis reads.
+
+:class:`Scenario` and the specifications it holds (:class:`Constants`, :class:`AttitudeEvent`,
+:class:`Alignment`, :class:`FilterSpec`, and the measurement specifications of
+:mod:`micron_cov.models.measurements`) are what a scenario file means once read: no units, no
+YAML, no raw document walked again. :mod:`micron_cov.scenario.loader` builds them from a file;
+a Scenario made in Python (``dataclasses.replace`` of a loaded one) meets the same limits
+(:mod:`micron_cov.scenario.fields`). Nothing here imports above the numerics floor.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ..errors import ArgumentTypeError
+from .fields import check_fields
+
+__all__ = ["Alignment", "Constants", "AttitudeEvent", "Scenario", "require_scenario", "FilterSpec"]
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """A stationary alignment at the scenario's site and attitude (docs/alignment.md).
+
+    Parameters
+    ----------
+    duration : float [s]
+        Length of the alignment.
+    step : float [s]
+        Its propagation step: the zero-velocity update interval.
+    output_step : float [s]
+        Its output step, a whole multiple of ``step``.
+    measurements : tuple of MeasurementSpec
+        The zero-velocity updates (``alignment.zero_velocity``) and the optional heading aid.
+    initial : mapping of str to ndarray
+        1σ it starts from, ``"initial.psi"``, ``"initial.velocity"``, ``"initial.position"``
+        (each shape (3,), in L, SI).
+    """
+
+    duration: float
+    step: float
+    output_step: float
+    measurements: tuple
+    initial: Mapping[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class Constants:
+    """Physical constants (docs/model.md §1), each overridable by a scenario.
+
+    Parameters
+    ----------
+    earth_radius : float [m]
+        R.
+    gravity : float [m/s²]
+        g (magnitude of gravity at the site).
+    earth_rate : float [rad/s]
+        Ω.
+    """
+
+    earth_radius: float = 6378137.0
+    gravity: float = 9.80665
+    earth_rate: float = 7.292115e-5
+
+    @property
+    def schuler_frequency(self):
+        """ω_s = sqrt(g/R) [rad/s]."""
+        return float(np.sqrt(self.gravity / self.earth_radius))
+
+
+@dataclass(frozen=True)
+class AttitudeEvent:
+    """A discrete change of the case attitude.
+
+    Parameters
+    ----------
+    time : float [s]
+        When the case rotates (0 < time < duration).
+    C_ML : ndarray, shape (3, 3)
+        The new case-to-level DCM (orthonormal).
+    """
+
+    time: float
+    C_ML: np.ndarray
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario, all in SI.
+
+    Parameters
+    ----------
+    name : str
+        Free text.
+    model : str
+        ``"micron45"`` or ``"exact"``.
+    latitude : float [rad]
+        Site latitude.
+    constants : Constants
+        R, g, Ω.
+    C_ML : ndarray, shape (3, 3)
+        Case-to-level DCM at t0 (orthonormal).
+    gamma1, gamma2 : ndarray, shape (3,)
+        Unit RSA vectors in L at t0.
+    duration : float [s]
+        Length of the run.
+    step : float [s]
+        Propagation step (of micron45), and the output step unless ``output_step`` is given.
+    tau_vertical : float [s]
+        Vertical-channel time constant τ (Appendix A).
+    zeta : float [-]
+        Vertical-channel damping ratio ξ.
+    vertical_damping : str
+        ``vertical_channel.damping``: ``"altimeter"`` (the loop of Appendix A with τ, ξ) or
+        ``"none"`` (the pure inertial vertical channel, its gains zero). The loader's default
+        is ``"none"`` when the file has an ``altitude`` measurement (the altimeter is then read
+        by the updates instead of the loop), ``"altimeter"`` otherwise; a Scenario built
+        directly keeps ``"altimeter"`` unless given.
+    errors : mapping of str to ndarray
+        1σ of every block of :data:`micron_cov.sources.BLOCKS`, keyed by block key
+        (``"mesg1.bias_drift"`` …), SI, zeros where the scenario gives none. Every
+        value is a read-only array of shape ``(block.size,)``: (3,) for a triad,
+        (1,) for a scalar such as ``"altimeter.bias"``.
+    correlation_times : mapping of str to ndarray [s]
+        ``"random_drift"`` and ``"accelerometer.random"``: three correlation times each
+        (read-only, shape (3,)); ``inf`` where the file gives none, which it may only
+        do when that block's σ is zero (the process is absent).
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g, deterministic (deg/hr per g in the file).
+    events : tuple of AttitudeEvent
+        Sorted by time, each inside the run.
+    output_units : mapping of str to str
+        Display units of ``psi``, ``dv``, ``dr`` (default arcsec, kts, nm).
+    notes : tuple of str
+        What the loader did that the user should know (orthonormalised C_ML …).
+    document : dict
+        The parsed document with the instrument files' errors merged into its
+        ``errors`` and the ``instruments`` key removed, so that it is
+        self-contained: ``scenario_from_dict(s.document)`` rebuilds the scenario.
+    source : str or None
+        Path of the file it came from.
+    output_step : float or None [s]
+        Output step, a whole multiple of ``step``; None means ``step``.
+    trajectory : Motion or None
+        The true motion of a moving vehicle (a :class:`micron_cov.trajectory.Trajectory`,
+        ``Turntable``, ``Scorsby`` or :class:`micron_cov.scenario.trajectory_file.RecordedTrajectory`,
+        each with ``duration`` [s] and ``state(t)``); None for the stationary laboratory.
+    earth : EarthModel or None
+        The earth the motion happens on (:func:`micron_cov.earth.earth_model`); None means
+        the sphere of ``constants``.
+    C_MB : ndarray, shape (3, 3) or None
+        The mount: case frame M to body frame B (orthonormal); None means identity. The case
+        attitude is C_ML(t) = C_BL(t) C_MB, and ``C_ML`` above is C_ML(0).
+    moving : bool
+        True when ``trajectory`` is given. Then ``latitude`` is the start latitude,
+        ``duration`` the motion's (or ``time.duration`` if shorter) and ``events`` is empty.
+    measurements : tuple of MeasurementSpec
+        The ``measurements`` block (:class:`micron_cov.models.measurements.MeasurementSpec`,
+        in the file's order, every time inside the run); empty for an unaided run.
+    alignment : Alignment or None
+        The ``alignment`` block (a stationary scenario only); None when absent.
+    from_alignment : bool
+        ``errors.initial: from_alignment``: the run starts from the alignment's final
+        covariance (:func:`micron_cov.analysis.alignment.handoff_covariance`), and the
+        ``initial.*`` entries of ``errors`` are zero.
+    filter : FilterSpec or None
+        The filter model of ``micron-cov filter`` (the ``filter`` block); None without one.
+
+    Raises
+    ------
+    ScenarioError
+        On construction (and ``dataclasses.replace``), for fields the loader would refuse: a
+        latitude at a pole, a C_ML that is not a rotation, parallel spin axes, a non-positive
+        step … (:func:`micron_cov.scenario.fields.check_fields`), naming the file's key.
+    """
+
+    name: str
+    model: str
+    latitude: float
+    constants: Constants
+    C_ML: np.ndarray
+    gamma1: np.ndarray
+    gamma2: np.ndarray
+    duration: float
+    step: float
+    tau_vertical: float
+    zeta: float
+    errors: Mapping[str, np.ndarray]
+    correlation_times: Mapping[str, np.ndarray]
+    mass_unbalance_coefficient: float = 0.0
+    events: tuple = ()
+    output_units: Mapping[str, str] = field(default_factory=lambda: {"psi": "arcsec", "dv": "kts", "dr": "nm"})
+    notes: tuple = ()
+    document: dict = field(default_factory=dict)
+    source: str | None = None
+    output_step: float | None = None
+    trajectory: object | None = None
+    earth: object | None = None
+    C_MB: np.ndarray | None = None
+    moving: bool = False
+    measurements: tuple = ()
+    alignment: Alignment | None = None
+    from_alignment: bool = False
+    filter: object | None = None
+    vertical_damping: str = "altimeter"
+
+    def __post_init__(self):
+        check_fields(self)  # a Scenario made or replaced in Python meets the loader's limits
+
+    @property
+    def n_steps(self):
+        """Number of propagation steps (the last one may be shorter if the step does not divide the duration)."""
+        return int(np.ceil(self.duration / self.step - 1e-9))
+
+    @property
+    def output_stride(self):
+        """Propagation steps per output step (1 unless ``output_step`` is given)."""
+        if self.output_step is None:
+            return 1
+        return max(1, int(round(self.output_step / self.step)))
+
+    def step_times(self):
+        """Propagation times [s] at ``step``, t0 = 0 included, the duration included."""
+        times = np.arange(self.n_steps + 1, dtype=float) * self.step
+        times[-1] = self.duration
+        return times
+
+    def output_times(self):
+        """Output times [s]: every ``output_stride``-th propagation time, t0 and the duration included."""
+        times = self.step_times()
+        stride = self.output_stride
+        if stride == 1:
+            return times
+        out = times[::stride]
+        return out if out[-1] == times[-1] else np.append(out, times[-1])
+
+
+def require_scenario(obj, where):
+    """Refuse anything but a :class:`Scenario` with the library's own error.
+
+    Parameters
+    ----------
+    obj : object
+        What the caller passed as a scenario.
+    where : str
+        The function or argument it was passed to, for the message.
+
+    Returns
+    -------
+    Scenario
+        ``obj``, unchanged.
+
+    Raises
+    ------
+    ArgumentTypeError
+        If ``obj`` is not a Scenario (a path is pointed to :func:`load_scenario`).
+    """
+    if isinstance(obj, Scenario):
+        return obj
+    hint = " (load it first with micron_cov.load_scenario)" if isinstance(obj, (str, os.PathLike)) else ""
+    raise ArgumentTypeError(f"{where}: expected a Scenario, got {type(obj).__name__}{hint}")
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """The ``filter`` block: which states the filter models and how it is tuned (docs/scenario.md).
+
+    Parameters
+    ----------
+    states : tuple of str
+        The filter's states (names of :mod:`micron_cov.states`), ``navigation`` expanded.
+    process_noise : mapping of str to float [SI²/s]
+        White-noise density added on a filter state (``σ² / per`` of the file's entry).
+    initial_sigma : mapping of str to float [SI]
+        Initial 1σ of a filter state, replacing the truth model's.
+    """
+
+    states: tuple
+    process_noise: Mapping[str, float]
+    initial_sigma: Mapping[str, float]
