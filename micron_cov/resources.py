@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from .errors import ResourceError
 
 __all__ = ["Estimate", "available_memory", "propagate_estimate", "budget_estimate", "montecarlo_estimate",
-           "sweep_estimate", "combined_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
+           "sweep_estimate", "combined_estimate", "update_count", "alignment_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
            "CONFIRM_SECONDS"]
 
 FLOAT = 8  # bytes per float64
@@ -45,6 +45,13 @@ MC_SAMPLE_BYTES_PER_STATE = 8 * FLOAT
 MC_BLOCK_BYTES = 160
 #: Bytes per sweep point (its values, its outcome, its table row), before the values themselves.
 SWEEP_POINT_BYTES = 2000
+#: Bytes per measurement update of an aided run (its record: gain or the makings of it, H,
+#: innovation σ; its time, its stop and its row of updates.csv), measured at 5 to 9 kB, rounded up.
+UPDATE_BYTES = 10 * 2**10
+#: Bytes per update of an alignment (its stacked H and R by step), measured at 2.4 kB, rounded up.
+ALIGNMENT_UPDATE_BYTES = 4 * 2**10
+#: Rough cost of one measurement update (a dense step, the Joseph form, its record) [s].
+UPDATE_SECONDS = 2e-3
 #: Fixed overhead of a run (model, plan, interpreter objects) [bytes].
 BASE_BYTES = 64 * 2**20
 #: Rough rates of this implementation [states² × steps per second]: a time-invariant model
@@ -157,6 +164,22 @@ def _env_cap():
 
 
 # --- estimates ------------------------------------------------------------------------
+def update_count(scenario):
+    """Measurement updates of a run (every time of every ``measurements`` entry), without building anything.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+
+    Returns
+    -------
+    int
+        The number of updates.
+    """
+    return int(sum(len(getattr(m, "times", ())) for m in getattr(scenario, "measurements", ()) or ()))
+
+
 def _rows_and_steps(scenario):
     """(output rows, propagation steps) of a scenario, without building its time grid."""
     steps = scenario.n_steps
@@ -167,7 +190,7 @@ def _rows_and_steps(scenario):
 def _propagation_seconds(scenario, n_states, time_invariant):
     """Rough duration of one propagation [s]: steps × states² at the model's rate."""
     rate = RATE_TIME_INVARIANT if time_invariant else RATE_TIME_VARYING
-    return scenario.n_steps * n_states**2 / rate
+    return scenario.n_steps * n_states**2 / rate + update_count(scenario) * UPDATE_SECONDS
 
 
 def _limit():
@@ -175,23 +198,43 @@ def _limit():
     return MEMORY_FRACTION * available_memory()
 
 
-def _recording_run(what, scenario, per_row, seconds):
+#: The keys an advice names: a run's (output step, step, duration) and an alignment's.
+RUN_KEYS = ("time.output_step", "time.step", "time.duration")
+ALIGNMENT_KEYS = ("alignment.output_step", "alignment.zero_velocity.every", "alignment.duration")
+
+
+def _recording_run(what, scenario, per_row, seconds, keys=RUN_KEYS, per_update=UPDATE_BYTES):
     """A run that keeps ``per_row`` bytes per output row besides the step grid, with the output step that fits."""
     rows, steps = _rows_and_steps(scenario)
     fixed = BASE_BYTES + steps * STEP_BYTES
-    return Estimate(f"{what} of {steps} steps recording {rows} output rows", fixed + rows * per_row, seconds,
-                    _output_advice(scenario, per_row, fixed, _limit()))
+    updates = update_count(scenario)
+    if not updates:
+        return Estimate(f"{what} of {steps} steps recording {rows} output rows", fixed + rows * per_row, seconds,
+                        _output_advice(scenario, per_row, fixed, _limit(), keys))
+    limit, kept = _limit(), updates * per_update
+    if fixed + rows * per_row <= limit < fixed + rows * per_row + kept:  # the updates are what does not fit
+        fit = int(max(0.0, limit - fixed - rows * per_row) // per_update)
+        busiest = max(scenario.measurements, key=lambda m: len(m.times))
+        where = getattr(busiest, "key", "measurements[i]")
+        every = keys[1] if keys is ALIGNMENT_KEYS else f"{where}.every"
+        advice = (f"at most about {fit} measurement updates fit: use a longer {every}, fewer updates "
+                  f"or a shorter {keys[2]}")
+    else:
+        advice = _output_advice(scenario, per_row, fixed + kept, limit, keys)
+    return Estimate(f"{what} of {steps} steps with {updates} measurement updates recording {rows} output rows",
+                    fixed + rows * per_row + kept, seconds, advice)
 
 
-def _output_advice(scenario, per_row, fixed, limit):
+def _output_advice(scenario, per_row, fixed, limit, keys=RUN_KEYS):
     """The output step that makes the recorded rows fit (or a shorter run if none does)."""
+    output_key, step_key, duration_key = keys
     rows_fit = int((limit - fixed) // per_row) if limit > fixed else 0
     if rows_fit < 2:
-        return "the propagation steps alone do not fit: use a longer time.step or a shorter time.duration"
+        return f"the propagation steps alone do not fit: use a longer {step_key} or a shorter {duration_key}"
     output_step = scenario.duration / (rows_fit - 1)
     multiple = max(1, math.ceil(output_step / scenario.step))
-    return (f"at most {rows_fit} output rows fit: use time.output_step of at least {multiple * scenario.step:g} s "
-            f"({multiple} steps of {scenario.step:g} s), or a longer time.step or a shorter time.duration")
+    return (f"at most {rows_fit} output rows fit: use {output_key} of at least {multiple * scenario.step:g} s "
+            f"({multiple} steps of {scenario.step:g} s), or a longer {step_key} or a shorter {duration_key}")
 
 
 def propagate_estimate(scenario, n_states, time_invariant):
@@ -213,6 +256,29 @@ def propagate_estimate(scenario, n_states, time_invariant):
     """
     return _recording_run("a propagation", scenario, ROW_COPIES * n_states * FLOAT,
                           _propagation_seconds(scenario, n_states, time_invariant))
+
+
+def alignment_estimate(scenario, n_states, time_invariant):
+    """Memory and work of a stationary alignment (its run as :func:`micron_cov.analysis.alignment.alignment_scenario`
+    makes it: the alignment's steps, zero-velocity and heading updates, output rows).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The alignment run.
+    n_states : int
+        States of its model.
+    time_invariant : bool
+        Whether the model is time-invariant.
+
+    Returns
+    -------
+    Estimate
+        Peak bytes, rough seconds, and what would fit, naming the ``alignment`` keys.
+    """
+    return _recording_run("an alignment", scenario, ROW_COPIES * n_states * FLOAT,
+                          _propagation_seconds(scenario, n_states, time_invariant), ALIGNMENT_KEYS,
+                          ALIGNMENT_UPDATE_BYTES)
 
 
 def budget_estimate(scenario, n_states, time_invariant, n_sources=35):

@@ -269,8 +269,10 @@ def align(scenario, model=None, only=None, p_raw=None):
     CovarianceError
         If P stops being finite, symmetric PSD.
     """
+    from ..resources import alignment_estimate
+
     aligned = alignment_scenario(scenario)
-    run = Run(aligned, model, only, p_raw)
+    run = Run(aligned, model, only, p_raw, estimate=alignment_estimate)
     consumer = AlignmentConsumer(run)
     n_steps = walk(run, consumer)
     diagnostics = dict(consumer.checks.summary(), n_steps=n_steps, n_updates=consumer.n_updates)

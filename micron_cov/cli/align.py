@@ -8,6 +8,7 @@ import click
 
 from . import main
 from .common import default_outdir, model_option, output_option, parse_only, quiet_option
+from .preflight import check_alignment, yes_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 ALIGN_FILES = ("alignment.csv", "summary.json", "alignment.png")
@@ -26,7 +27,8 @@ ARCSEC = math.pi / (180.0 * 3600.0)  # [rad]
 @click.option("--only", metavar="NAME[,NAME…]", default=None,
               help="Keep only these error sources (e.g. accelerometer.bias, mesg1).")
 @quiet_option
-def align(scenario_file, outdir, plot, model, only, quiet):
+@yes_option
+def align(scenario_file, outdir, plot, model, only, quiet, yes):
     """Run the stationary alignment of the scenario in FILE as a covariance analysis.
 
     The navigator stands at the scenario's site and attitude for
@@ -56,6 +58,7 @@ def align(scenario_file, outdir, plot, model, only, quiet):
         from ..errors import ScenarioError
 
         raise ScenarioError("alignment", "missing: align needs an alignment block (docs/alignment.md)")
+    check_alignment(scenario, model, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}-alignment")
     written = ["alignment.csv", "summary.json"]
     with ResultWriter(outdir, family=ALIGN_FILES, command="align") as writer:

@@ -14,7 +14,7 @@ import click
 
 from .common import fail
 
-__all__ = ["yes_option", "confirm_run", "check_run", "check_compare", "check_sweep"]
+__all__ = ["yes_option", "confirm_run", "check_run", "check_alignment", "check_compare", "check_sweep"]
 
 
 #: The ``--yes`` flag of a command that may start a long run.
@@ -74,7 +74,36 @@ def check_run(estimate, scenario, model, yes, **options):
     **options
         Further arguments of ``estimate`` (``n_samples``, ``chunk``, ``block`` of a Monte Carlo run).
     """
-    confirm_run(estimate(scenario, *_shape(scenario, model), **options), yes)
+    run = estimate(scenario, *_shape(scenario, model), **options)
+    if getattr(scenario, "from_alignment", False) and scenario.alignment is not None:  # the alignment runs first
+        from ..resources import combined_estimate, require_fit
+
+        alignment = require_fit(_alignment_estimate(scenario, model))
+        run = combined_estimate(f"{run.what} after {alignment.what}", [alignment, run])
+    confirm_run(run, yes)
+
+
+def _alignment_estimate(scenario, model):
+    from ..analysis.alignment import alignment_scenario
+    from ..resources import alignment_estimate
+
+    aligned = alignment_scenario(scenario)
+    return alignment_estimate(aligned, *_shape(aligned, model))
+
+
+def check_alignment(scenario, model, yes):
+    """Pre-flight of ``align``: the alignment's steps, updates and output rows.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario with an ``alignment`` block.
+    model : str or None
+        Model override.
+    yes : bool
+        ``--yes`` was given.
+    """
+    confirm_run(_alignment_estimate(scenario, model), yes)
 
 
 def check_compare(scenario, yes):
