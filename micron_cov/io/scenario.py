@@ -51,7 +51,7 @@ from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from .schema import (NONNEG, POSITIVE, AngularAcceleration, Choice, Entries, ListOf, Names, Numbers, Paths,
+from .schema import (NONNEG, POSITIVE, AngularAcceleration, Bound, Choice, Entries, ListOf, Names, Numbers, Paths,
                      PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, describe, walk)
 from .yaml_safe import check_path, read_yaml
 
@@ -60,6 +60,7 @@ __all__ = ["Constants", "AttitudeEvent", "Scenario", "load_scenario", "scenario_
 
 # --- limits ------------------------------------------------------------------
 MAX_STEPS = 50_000_000  # output steps per run
+MAX_UPDATES = 10_000_000  # measurement updates per run, all measurements together (and per alignment)
 POLE_LIMIT = math.pi / 2 - 1e-12  # largest |latitude| accepted [rad]; the level frame is undefined at a pole
 ORTHONORMAL_TOL = 1e-12  # largest |CᵀC − I| accepted as a rotation unchanged [-]
 NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
@@ -67,6 +68,25 @@ PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
 ZERO_LENGTH = 1e-9  # shortest RSA vector accepted before normalisation [-]
 MAX_TRAJECTORY_BYTES = 256 * 1024 * 1024  # largest trajectory file read [bytes] (4 h at 10 Hz is ~15 MB)
 DEFAULT_MAX_GAP = 1.0  # largest time between two rows of a trajectory file [s]
+
+# Physical bounds: a value beyond one is far outside any instrument or vehicle, taken for a mistake
+# of units or digits and refused by key (docs/scenario.md, "Physical bounds").
+_DEG, _G = math.pi / 180.0, 9.80665
+DRIFT_BOUND = Bound(_DEG, "3600 deg/hr", "1 deg/s, far beyond any gyro's drift")
+ARO_BOUND = Bound(0.1, "100 mrad", "far beyond any rotor-readout scale factor")
+ACCELEROMETER_BOUND = Bound(_G, "1 g", "far beyond any accelerometer's error")
+SCALE_FACTOR_BOUND = Bound(0.1, "1e+05 ppm", "10 %, far beyond any accelerometer's scale factor")
+PER_G_BOUND = Bound(_DEG / _G, "3600 deg/hr/g", "far beyond any gyro's mass unbalance")
+PSI_BOUND = Bound(math.pi, "180 deg", "a half turn")
+VELOCITY_ERROR_BOUND = Bound(1000.0, "1000 m/s", "far beyond any initial velocity error")
+POSITION_ERROR_BOUND = Bound(1e6, "1000 km", "far beyond any initial position error")
+ALTIMETER_BOUND = Bound(1e4, "10 km", "far beyond any altimeter's error")
+BODY_RATE_BOUND = Bound(2000.0 * _DEG, "2000 deg/s", "beyond any vehicle's motion or rate gyro's range")
+ANGULAR_ACCELERATION_BOUND = Bound(1e5 * _DEG, "1e+05 deg/s^2", "beyond any vehicle's motion")
+VEHICLE_ACCELERATION_BOUND = Bound(100.0 * _G, "100 g", "beyond any vehicle's motion or accelerometer's range")
+SPEED_BOUND = Bound(1e4, "10 km/s", "beyond any vehicle an inertial navigator flies in")
+VIBRATION_BOUND = Bound(100.0 * _G, "100 g", "beyond any vibration a navigator survives")
+ARM_BOUND = Bound(100.0, "100 m", "beyond any pendulum a navigator hangs on")
 
 MODELS = model_names()
 DISPLAY_UNITS = {
@@ -93,28 +113,31 @@ ATTITUDE = Section(
 ERRORS = Section(
     {   # every block of sources.BLOCKS (1σ, >= 0), and the deterministic P_g
         "initial": Section(
-            {"psi": Triad("angle", NONNEG),  # L
-             "velocity": Triad("velocity", NONNEG),  # L
-             "position": Triad("length", NONNEG)},  # L
+            {"psi": Triad("angle", NONNEG, bound=PSI_BOUND),  # L
+             "velocity": Triad("velocity", NONNEG, bound=VELOCITY_ERROR_BOUND),  # L
+             "position": Triad("length", NONNEG, bound=POSITION_ERROR_BOUND)},  # L
             word="from_alignment",  # P0 from the alignment block's final covariance
         ),
-        "mesg1": Section({"bias_drift": Triad("rate", NONNEG), "aro_scale_factor": Triad("dimensionless", NONNEG)}),
-        "mesg2": Section({"bias_drift": Triad("rate", NONNEG), "aro_scale_factor": Triad("dimensionless", NONNEG)}),
+        "mesg1": Section({"bias_drift": Triad("rate", NONNEG, bound=DRIFT_BOUND),
+                          "aro_scale_factor": Triad("dimensionless", NONNEG, bound=ARO_BOUND)}),
+        "mesg2": Section({"bias_drift": Triad("rate", NONNEG, bound=DRIFT_BOUND),
+                          "aro_scale_factor": Triad("dimensionless", NONNEG, bound=ARO_BOUND)}),
         "mass_unbalance": Section(
-            {"coefficient": Quantity("rate_per_g"),  # P_g, deterministic, any sign
-             "error": Quantity("rate_per_g", NONNEG)}  # δP_g
+            {"coefficient": Quantity("rate_per_g", bound=PER_G_BOUND),  # P_g, deterministic, any sign
+             "error": Quantity("rate_per_g", NONNEG, bound=PER_G_BOUND)}  # δP_g
         ),
         "random_drift": Section(  # L, first-order Markov
-            {"sigma": Triad("rate", NONNEG), "correlation_time": Triad("time", POSITIVE)}
+            {"sigma": Triad("rate", NONNEG, bound=DRIFT_BOUND), "correlation_time": Triad("time", POSITIVE)}
         ),
         "accelerometer": Section(
-            {"bias": Triad("acceleration", NONNEG),  # M
-             "scale_factor": Triad("dimensionless", NONNEG),  # M
+            {"bias": Triad("acceleration", NONNEG, bound=ACCELEROMETER_BOUND),  # M
+             "scale_factor": Triad("dimensionless", NONNEG, bound=SCALE_FACTOR_BOUND),  # M
              "random": Section(  # M, first-order Markov, one correlation time for micron45 (R6)
-                 {"sigma": Triad("acceleration", NONNEG), "correlation_time": Triad("time", POSITIVE)}
+                 {"sigma": Triad("acceleration", NONNEG, bound=ACCELEROMETER_BOUND),
+                  "correlation_time": Triad("time", POSITIVE)}
              )}
         ),
-        "altimeter": Section({"bias": Quantity("length", NONNEG)}),
+        "altimeter": Section({"bias": Quantity("length", NONNEG, bound=ALTIMETER_BOUND)}),
     }
 )
 
@@ -138,20 +161,23 @@ TRAJECTORY = Section(
     {
         "start": Section(  # the vehicle at t = 0; every key but latitude defaults to 0
             {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
-             "altitude": Quantity("length"), "speed": Quantity("velocity"), "heading": Quantity("angle"),
+             "altitude": Quantity("length"), "speed": Quantity("velocity", bound=SPEED_BOUND),
+             "heading": Quantity("angle"),
              "pitch": Quantity("angle"), "roll": Quantity("angle")}
         ),
         "segments": ListOf(Section(
-            {"duration": Quantity("time", POSITIVE, required=True), "acceleration": Quantity("acceleration"),
-             "heading_rate": Quantity("rate"), "pitch_rate": Quantity("rate"),
-             "roll_acceleration": AngularAcceleration(), "roll_rate": Quantity("rate")},
+            {"duration": Quantity("time", POSITIVE, required=True),
+             "acceleration": Quantity("acceleration", bound=VEHICLE_ACCELERATION_BOUND),
+             "heading_rate": Quantity("rate", bound=BODY_RATE_BOUND), "pitch_rate": Quantity("rate", bound=BODY_RATE_BOUND),
+             "roll_acceleration": AngularAcceleration(bound=ANGULAR_ACCELERATION_BOUND),
+             "roll_rate": Quantity("rate", bound=BODY_RATE_BOUND)},
             required=True)),
         "file": Text(),  # a recorded trajectory (CSV), relative to the scenario's directory
         "max_gap": Quantity("time", POSITIVE),  # with file: largest time between two rows
         "table": Section(  # a turntable: constant yaw rate about the local vertical at a fixed site
             {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
              "altitude": Quantity("length"), "heading": Quantity("angle"), "pitch": Quantity("angle"),
-             "roll": Quantity("angle"), "yaw_rate": Quantity("rate", required=True),
+             "roll": Quantity("angle"), "yaw_rate": Quantity("rate", required=True, bound=BODY_RATE_BOUND),
              "duration": Quantity("time", POSITIVE, required=True)}
         ),
         "scorsby": Section(  # sinusoidal roll, pitch and yaw at a fixed site
@@ -170,8 +196,9 @@ MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable"
 # --- the simulation block: loop frequencies of the direct simulation (micron_cov.mcsp) --------------
 # --- simulation.vibration: the vibro-pendulous motion of the vibration studies (micron_cov.vibration) --
 VIBRATION = Section({"frequency": Quantity("frequency", POSITIVE, required=True),
-                     "max_normal_acceleration": Quantity("acceleration", POSITIVE),
-                     "moment_arm": Quantity("length", POSITIVE), "max_angle": Quantity("angle", POSITIVE),
+                     "max_normal_acceleration": Quantity("acceleration", POSITIVE, bound=VIBRATION_BOUND),
+                     "moment_arm": Quantity("length", POSITIVE, bound=ARM_BOUND),
+                     "max_angle": Quantity("angle", POSITIVE),
                      "axis": Choice(("x", "y", "z")), "arm": Choice(("x", "y", "z"))},
                     one_of=("max_normal_acceleration", "moment_arm"))
 """``simulation.vibration``: f_p, a_n,max or LMA, β_max (default k/ω_p², Eq. 2.3-2), pivot axis and arm in B."""
@@ -220,6 +247,15 @@ def vibration_settings(block, tlf):
     arm_length = block.get("moment_arm")
     if arm_length is None:
         arm_length = block["max_normal_acceleration"] / (omega ** 2 * beta)  # Eq. (2.3-1)
+    elif arm_length * omega ** 2 * beta > VIBRATION_BOUND.si:  # Eq. (2.3-1): a_n,max of the arm given
+        raise ScenarioError(f"{path}.moment_arm", f"expected at most {VIBRATION_BOUND.si / (omega ** 2 * beta):.3g} m "
+                            f"at {f:g} Hz: this arm swings at {arm_length * omega ** 2 * beta / _G:.3g} g, more than "
+                            f"{VIBRATION_BOUND.text} ({VIBRATION_BOUND.why})")
+    if beta * omega > BODY_RATE_BOUND.si:
+        key = "max_angle" if "max_angle" in block else "frequency"
+        raise ScenarioError(f"{path}.{key}", f"expected a swing below {BODY_RATE_BOUND.text} at its peak "
+                                             f"(β_max ω_p), got {math.degrees(beta * omega):.3g} deg/s "
+                                             f"({BODY_RATE_BOUND.why})")
     return {"frequency": f, "moment_arm": arm_length, "max_angle": beta, "axis": axis, "arm": arm}
 
 
@@ -228,14 +264,18 @@ __all__ += ["VIBRATION", "vibration_settings"]
 # --- simulation.errors: fixed signed error values of one trial instead of a draw (micron_cov.mcsp) ------
 FIXED_ERRORS = Section(
     {   # the blocks of sources.BLOCKS, signed values (not 1σ); a Markov block's value is its initial value
-        "initial": Section({"psi": Triad("angle"), "velocity": Triad("velocity"), "position": Triad("length")}),
-        "mesg1": Section({"bias_drift": Triad("rate"), "aro_scale_factor": Triad("dimensionless")}),
-        "mesg2": Section({"bias_drift": Triad("rate"), "aro_scale_factor": Triad("dimensionless")}),
-        "mass_unbalance": Section({"error": Quantity("rate_per_g")}),
-        "random_drift": Triad("rate"),
-        "accelerometer": Section({"bias": Triad("acceleration"), "scale_factor": Triad("dimensionless"),
-                                  "random": Triad("acceleration")}),
-        "altimeter": Section({"bias": Quantity("length")}),
+        "initial": Section({"psi": Triad("angle", bound=PSI_BOUND), "velocity": Triad("velocity", bound=VELOCITY_ERROR_BOUND),
+                            "position": Triad("length", bound=POSITION_ERROR_BOUND)}),
+        "mesg1": Section({"bias_drift": Triad("rate", bound=DRIFT_BOUND),
+                          "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND)}),
+        "mesg2": Section({"bias_drift": Triad("rate", bound=DRIFT_BOUND),
+                          "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND)}),
+        "mass_unbalance": Section({"error": Quantity("rate_per_g", bound=PER_G_BOUND)}),
+        "random_drift": Triad("rate", bound=DRIFT_BOUND),
+        "accelerometer": Section({"bias": Triad("acceleration", bound=ACCELEROMETER_BOUND),
+                                  "scale_factor": Triad("dimensionless", bound=SCALE_FACTOR_BOUND),
+                                  "random": Triad("acceleration", bound=ACCELEROMETER_BOUND)}),
+        "altimeter": Section({"bias": Quantity("length", bound=ALTIMETER_BOUND)}),
     }
 )
 """``simulation.errors``: the signed values of a single trial's errors (docs/mcsp.md); blocks not given are zero."""
@@ -785,6 +825,7 @@ def _motion(block, earth, document, base_dir):
     if kind == "segments":
         if "start" not in block:
             raise _missing("trajectory.start", TRAJECTORY.fields["start"])
+        _segment_bounds(block["start"], block["segments"])
         return Trajectory(StartState(**block["start"]), [Segment(**seg) for seg in block["segments"]], earth,
                           path="trajectory")
     if kind == "file":
@@ -795,9 +836,37 @@ def _motion(block, earth, document, base_dir):
                          heading=t.get("heading", 0.0), pitch=t.get("pitch", 0.0), roll=t.get("roll", 0.0),
                          altitude=t.get("altitude", 0.0), earth=earth, path="trajectory.table")
     t = block[kind]
+    for axis in ("roll", "pitch", "yaw"):
+        if axis in t:
+            _scorsby_rate(t[axis], f"trajectory.scorsby.{axis}")
     axes = [ScorsbyAxis(**t[axis]) if axis in t else ScorsbyAxis() for axis in ("roll", "pitch", "yaw")]
     return Scorsby(t["latitude"], t.get("longitude", 0.0), *axes, t["duration"], altitude=t.get("altitude", 0.0),
                    earth=earth, path="trajectory.scorsby")
+
+
+def _segment_bounds(start, segments):
+    """Refuse segments whose roll rate or speed, carried over from segment to segment, leaves its bound."""
+    roll_rate, speed = 0.0, start.get("speed", 0.0)
+    for i, seg in enumerate(segments):
+        roll_rate = seg["roll_rate"] if "roll_rate" in seg else roll_rate + seg.get("roll_acceleration", 0.0) * seg["duration"]
+        speed += seg.get("acceleration", 0.0) * seg["duration"]
+        for value, bound, key, shown in ((roll_rate, BODY_RATE_BOUND, "roll_acceleration",
+                                          f"the roll rate reaches {math.degrees(roll_rate):.3g} deg/s"),
+                                         (speed, SPEED_BOUND, "acceleration", f"the speed reaches {speed:.3g} m/s")):
+            if abs(value) > bound.si:
+                raise ScenarioError(f"trajectory.segments[{i}].{key}", f"{shown} by the end of the segment, more "
+                                                                       f"than {bound.text} ({bound.why})")
+
+
+def _scorsby_rate(axis, path):
+    """Refuse a Scorsby axis whose peak rate 2π·amplitude/period exceeds :data:`BODY_RATE_BOUND`, naming its period."""
+    rate = 2.0 * math.pi * abs(axis["amplitude"]) / axis["period"]
+    if rate > BODY_RATE_BOUND.si:
+        shortest = 2.0 * math.pi * abs(axis["amplitude"]) / BODY_RATE_BOUND.si
+        raise ScenarioError(f"{path}.period", f"expected a period of at least {shortest:.3g} s: an amplitude of "
+                                              f"{math.degrees(abs(axis['amplitude'])):g} deg turns at "
+                                              f"{math.degrees(rate):.3g} deg/s at its peak, more than "
+                                              f"{BODY_RATE_BOUND.text} ({BODY_RATE_BOUND.why})")
 
 
 def _recorded(block, earth, document, base_dir):
@@ -999,13 +1068,14 @@ def _measurements(items, model, duration, motion):
     from ..models.measurements import observation_matrix
     from ..models.registry import model_class
 
-    specs = []
+    specs, left = [], MAX_UPDATES
     for i, item in enumerate(items):
         key = f"measurements[{i}]"
         kind = item["type"]
         axes = _measurement_axes(item, kind, key)
         spec = MeasurementSpec(type=kind, axes=axes, sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
-                               times=_frozen(_measurement_times(item, duration, key)), key=key)
+                               times=_frozen(_measurement_times(item, duration, key, left)), key=key)
+        left -= len(spec.times)
         states = getattr(model_class(model), "states", None)
         if states is not None:  # the model has the states the measurement needs (or the key is named)
             observation_matrix(spec, [s.name for s in states])
@@ -1043,7 +1113,14 @@ def _measurement_sigma(value, kind, axes, key):
     return np.array(sigma)
 
 
-def _measurement_times(item, duration, key):
+def _update_limit(count, left, where, run="a run"):
+    """Refuse ``count`` more updates when only ``left`` of :data:`MAX_UPDATES` remain (before any time is built)."""
+    if count > left:
+        others = "" if left == MAX_UPDATES else f" with the measurements before it ({MAX_UPDATES - left} updates)"
+        raise ScenarioError(where, f"expected at most {MAX_UPDATES:.0e} updates in {run}{others}, got {count:.3g}")
+
+
+def _measurement_times(item, duration, key, left=MAX_UPDATES):
     """Update times [s]: sorted, distinct, inside the run (0 < t <= duration)."""
     if "at" in item:
         for name in ("from", "until"):
@@ -1071,9 +1148,9 @@ def _measurement_times(item, duration, key):
         span = "the run" if end - start == duration else f"from-until ({end - start:g} s)"
         raise ScenarioError(f"{key}.every", f"expected an interval no longer than {span} ({end - start:g} s), "
                                             f"got {every:g} s: it gives no update")
-    count = int(math.floor((end - start) / every * (1 + 1e-12)))
-    if count > MAX_STEPS:
-        raise ScenarioError(f"{key}.every", f"expected at most {MAX_STEPS:.0e} updates, got {count:.3g}")
+    count = (end - start) / every * (1 + 1e-12)
+    _update_limit(count, left, f"{key}.every")
+    count = int(math.floor(count))
     return np.minimum(start + every * np.arange(1, count + 1), min(end, duration))
 
 
@@ -1144,6 +1221,7 @@ def _alignment(block, place, notes):
     if abs(n - round(n)) > 1e-9 * n:
         raise ScenarioError("alignment.duration", f"expected a whole multiple of alignment.zero_velocity.every "
                                                   f"({step:g} s), got {duration:g} s ({n:.6g} intervals)")
+    _update_limit(n, MAX_UPDATES, "alignment.zero_velocity.every", "an alignment")
     axes = MEASUREMENT_AXES["zero_velocity"][0]
     specs = [MeasurementSpec("zero_velocity", axes, _frozen(_measurement_sigma(zv["sigma"], "zero_velocity", axes,
                                                                               "alignment.zero_velocity")),

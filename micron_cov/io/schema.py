@@ -21,9 +21,44 @@ from ..units import KINDS, parse_quantity
 from .yaml_safe import MAX_DEPTH
 
 __all__ = ["Spec", "Quantity", "AngularAcceleration", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths",
-           "Section", "ListOf", "Sigmas", "Names", "Entries", "ANY", "NONNEG", "POSITIVE", "walk", "describe", "join_path", "check_depth"]
+           "Section", "ListOf", "Sigmas", "Names", "Entries", "ANY", "NONNEG", "POSITIVE", "Bound", "walk", "describe", "join_path", "check_depth"]
 
 ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The largest magnitude a quantity may have: beyond it the input is taken for a mistake (docs/scenario.md).
+
+    Parameters
+    ----------
+    si : float [SI]
+        The bound.
+    text : str
+        It as written in messages and the documentation (``"3600 deg/hr"``).
+    why : str
+        What it is beyond, for the message (``"far beyond any gyro"``).
+    """
+
+    si: float
+    text: str
+    why: str
+
+    def check(self, si, value, path):
+        """Refuse ``|si| > self.si``, naming ``path``.
+
+        Parameters
+        ----------
+        si : float [SI]
+            The converted value.
+        value : object
+            The value as written, for the message.
+        path : str
+            Its key path.
+        """
+        if abs(si) > self.si:
+            raise ScenarioError(path, f"expected at most {self.text} in magnitude ({self.why}), "
+                                      f"got {shorten(repr(value))}")
 
 
 # --- value specifications -------------------------------------------------------
@@ -80,12 +115,13 @@ class Quantity(Spec):
     kind: str
     sign: str = ANY
     required: bool = False
+    bound: Bound | None = None
 
     def expects(self):
         return KINDS[self.kind][2]
 
     def convert(self, value, path):
-        return _quantity(value, self.kind, self.sign, path)
+        return _quantity(value, self.kind, self.sign, path, self.bound)
 
 
 @dataclass(frozen=True)
@@ -99,12 +135,16 @@ class AngularAcceleration(Spec):
     """
 
     required: bool = False
+    bound: Bound | None = None
 
     def expects(self):
         return "an angular acceleration such as '400 deg/s^2'"
 
     def convert(self, value, path):
-        return _angular_acceleration(value, path, self.expects())
+        si = _angular_acceleration(value, path, self.expects())
+        if self.bound is not None:
+            self.bound.check(si, value, path)
+        return si
 
 
 @dataclass(frozen=True)
@@ -124,12 +164,13 @@ class Triad(Spec):
     kind: str
     sign: str = ANY
     required: bool = False
+    bound: Bound | None = None
 
     def expects(self):
         return f"a list of 3 values, each {KINDS[self.kind][2]} (or one value for all three axes)"
 
     def convert(self, value, path):
-        return _triad(value, self.kind, self.sign, path)
+        return _triad(value, self.kind, self.sign, path, self.bound)
 
 
 @dataclass(frozen=True)
@@ -478,8 +519,8 @@ def describe(value):
 
 
 # --- leaf converters -------------------------------------------------------------------
-def _quantity(value, kind, sign, path):
-    """SI value of one quantity string, checked for sign."""
+def _quantity(value, kind, sign, path, bound=None):
+    """SI value of one quantity string, checked for sign (and magnitude, with a :class:`Bound`)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
         raise ScenarioError(path, f"missing unit: expected {KINDS[kind][2]}, got {describe(value)}")
     si = parse_quantity(value, kind, path)
@@ -487,6 +528,8 @@ def _quantity(value, kind, sign, path):
         raise ScenarioError(path, f"expected a 1σ value >= 0, got {shorten(repr(value))}")
     if sign == POSITIVE and not si > 0:
         raise ScenarioError(path, f"expected a positive {kind}, got {shorten(repr(value))}")
+    if bound is not None:
+        bound.check(si, value, path)
     return si
 
 
@@ -507,14 +550,14 @@ def _angular_acceleration(value, path, expects):
     raise ScenarioError(path, f"expected {expects}, got {describe(value)}")
 
 
-def _triad(value, kind, sign, path):
+def _triad(value, kind, sign, path, bound=None):
     """Three SI values [SI], from a list of three strings or one string for all axes."""
     if not isinstance(value, list):
-        return np.full(3, _quantity(value, kind, sign, path))
+        return np.full(3, _quantity(value, kind, sign, path, bound))
     if len(value) != 3:
         raise ScenarioError(path, f"expected a list of 3 values (one per axis) or one value for all three, "
                                   f"got {describe(value)}")
-    return np.array([_quantity(item, kind, sign, f"{path}[{i}]") for i, item in enumerate(value)])
+    return np.array([_quantity(item, kind, sign, f"{path}[{i}]", bound) for i, item in enumerate(value)])
 
 
 def _numbers(value, shape, path):
