@@ -86,12 +86,15 @@ class Estimate:
         Rough duration on one core.
     advice : str
         How to make it smaller, for the message when it does not fit.
+    faster : str
+        How to make it shorter, for the message when it cannot finish.
     """
 
     what: str
     bytes: float
     seconds: float
     advice: str = ""
+    faster: str = "use a longer time.step or a shorter time.duration"
 
     @property
     def needs_confirmation(self):
@@ -340,7 +343,8 @@ def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=500
     fit = int(max(0.0, limit - (total - plan)) // MC_BLOCK_BYTES) * block
     advice = (f"at most about {fit} samples fit: use a smaller -n" if plan > limit - (total - plan) and fit > 0
               else base.advice)
-    return Estimate(f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice)
+    return Estimate(f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice,
+                    "use a smaller -n")
 
 
 def sweep_estimate(point, n_points, n_values):
@@ -365,7 +369,7 @@ def sweep_estimate(point, n_points, n_values):
     fit = int(max(0.0, limit - point.bytes) // per_point)
     return Estimate(f"a sweep of {n_points} points", point.bytes + n_points * per_point,
                     n_points * (point.seconds + SWEEP_POINT_SECONDS),
-                    f"at most about {fit} points fit: give fewer values to --set")
+                    f"at most about {fit} points fit: give fewer values to --set", "give fewer values to --set")
 
 
 def combined_estimate(what, estimates):
@@ -451,3 +455,119 @@ def format_duration(seconds):
         if seconds < limit:
             return f"{seconds / size:.3g} {unit}"
     return f"{seconds / 3.15576e7:.3g} years"
+
+
+# --- the direct simulation (micron-cov simulate) ---------------------------------------------
+#: Cost of one truth-loop step of a chunk of trials, whatever their number (the motion, C_M^I, the
+#: slow loop) [s], measured at 35 µs on one core and rounded up.
+SIMULATE_STEP_SECONDS = 4e-5
+#: Cost of one truth-loop step of each trial in a chunk (its rotors, readouts, Markov noise) [s],
+#: measured at 2 µs and rounded up.
+SIMULATE_TRIAL_STEP_SECONDS = 3e-6
+#: Memory of one local dask worker process before it holds any trial (interpreter, numpy, dask) [bytes],
+#: measured at about 130 MB.
+WORKER_PROCESS_BYTES = 160 * 2**20
+#: Local worker processes accepted per core (beyond one per core they only share the cores).
+WORKERS_PER_CORE = 4
+
+
+def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
+    """Work of ``simulate``: truth-loop steps of every chunk and of every trial (a per-step cost model).
+
+    Parameters
+    ----------
+    duration : float [s]
+        Flown time of one trial.
+    tlf : float [Hz]
+        Truth loop frequency.
+    trials : int
+        Trials in all.
+    chunk : int
+        Trials flown together.
+    n_bytes : float [bytes]
+        Peak memory (from :func:`micron_cov.mcsp.ensemble.ensemble_bytes` or
+        :func:`micron_cov.mcsp.ensemble.single_trial_bytes`).
+
+    Returns
+    -------
+    Estimate
+        Bytes and rough seconds on one core, with what would shorten it.
+    """
+    steps = duration * tlf
+    chunks = math.ceil(trials / max(1, chunk))
+    seconds = steps * (chunks * SIMULATE_STEP_SECONDS + trials * SIMULATE_TRIAL_STEP_SECONDS)
+    what = (f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration:g} s at TLF {tlf:g} Hz "
+            f"({steps:.3g} truth steps each)")
+    advice = "use fewer --trials, a lower simulation.tlf or a shorter time.duration"
+    advice = advice if trials > 1 else advice.replace("fewer --trials, ", "")
+    return Estimate(what, n_bytes, seconds, advice, advice)
+
+
+def check_local_workers(workers, available=None, cores=None):
+    """Refuse a local dask cluster of more worker processes than the cores (:data:`WORKERS_PER_CORE` each) or the memory hold.
+
+    Parameters
+    ----------
+    workers : int
+        ``--workers N``.
+    available : int, optional
+        Memory [bytes]; default :func:`available_memory`.
+    cores : int, optional
+        Cores this process may use; default its CPU affinity (else ``os.cpu_count()``).
+
+    Raises
+    ------
+    ResourceError
+        Naming ``--workers`` and the largest N that would fit.
+    """
+    if cores is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # pragma: no cover - not on Linux
+            cores = os.cpu_count() or 1
+    available = available_memory() if available is None else int(available)
+    fit = int(MEMORY_FRACTION * available // WORKER_PROCESS_BYTES)
+    if workers > WORKERS_PER_CORE * cores:
+        raise ResourceError(f"--workers: expected at most {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} per core of "
+                            f"the {cores} this process may use: more worker processes only share them), got {workers}")
+    if workers > fit:
+        raise ResourceError(f"--workers: {workers} worker processes need about "
+                            f"{format_bytes(workers * WORKER_PROCESS_BYTES)} of memory before any trial, more than "
+                            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; at most {fit} fit")
+
+
+#: Longest expected duration started at all, even with ``--yes`` [s]: a run expected to take longer
+#: than a year cannot be meant.
+LONGEST_SECONDS = 3.15576e7
+__all__ += ["simulate_estimate", "check_local_workers", "LONGEST_SECONDS"]
+
+
+# --- predict: the campaigns drawn from the predicted histories ---------------------------------
+#: Bytes per run of one campaign (its index, the figures drawn for it, their sorted copies).
+CAMPAIGN_RUN_BYTES = 160
+#: Rough cost per run of one campaign (the draw, the medians and percentiles) [s].
+CAMPAIGN_RUN_SECONDS = 1e-7
+
+
+def campaign_estimate(runs, campaigns):
+    """Memory and work of ``predict``'s campaign spread: ``campaigns`` campaigns of ``runs`` runs each.
+
+    Parameters
+    ----------
+    runs : int
+        Runs in a campaign (``--runs``).
+    campaigns : int
+        Campaigns drawn.
+
+    Returns
+    -------
+    Estimate
+        Bytes and rough seconds, with the largest ``--runs`` that fits.
+    """
+    fit = int(max(0.0, _limit() - BASE_BYTES) // (campaigns * CAMPAIGN_RUN_BYTES))
+    return Estimate(f"the spread of {campaigns} campaigns of {runs} runs", BASE_BYTES + campaigns * runs * CAMPAIGN_RUN_BYTES,
+                    campaigns * runs * CAMPAIGN_RUN_SECONDS, f"at most about {fit} runs fit: use a smaller --runs",
+                    "use a smaller --runs")
+
+
+__all__ += ["campaign_estimate"]

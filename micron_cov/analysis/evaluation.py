@@ -571,7 +571,16 @@ def campaign_spread(metrics, runs, campaigns=2000, seed=0, level=0.90):
         ``{"runs", "campaigns", "level", "ranges": {key: [lo, hi] SI}, "median_interval":
         {"cep_rate": [lo, hi] SI, "cep_rate_origin": [...]}}``; ranges are the
         ``(1 ∓ level)/2`` quantiles (numpy's ``linear``) over campaigns.
+
+    Raises
+    ------
+    ResourceError
+        Before anything is drawn, when the campaigns would not fit in memory
+        (:func:`micron_cov.resources.campaign_estimate`).
     """
+    from ..resources import campaign_estimate, require_fit
+
+    require_fit(campaign_estimate(int(runs), int(campaigns)))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
     idx = rng.integers(0, len(metrics), size=(campaigns, runs))
     q = [0.5 * (1 - level), 0.5 * (1 + level)]

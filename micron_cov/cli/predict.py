@@ -11,7 +11,7 @@ from ..errors import shorten
 from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
                      with_sample_progress)
 from .evaluate import EVALUATE_FILES, load_targets, targets_option, write_results
-from .preflight import check_run, yes_option
+from .preflight import check_predict, yes_option
 
 #: Campaigns drawn for the sampling spread.
 CAMPAIGNS = 2000
@@ -81,11 +81,10 @@ def predict(scenario_file, n_text, runs_text, seed_text, outdir, targets_file, m
       micron-cov predict scenarios/lab_anaheim.yaml -n 2000 --runs 90 --seed 1
     """
     from ..analysis.evaluation import campaign_spread, history_bytes
-    from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
+    from ..analysis.montecarlo import BLOCK
     from ..io.evaluation_files import evaluation_lines, summary_document
     from ..io.outdir import ResultWriter
     from ..io.scenario import load_scenario
-    from ..resources import montecarlo_estimate
 
     n_samples = parse_int("-n", n_text, 2, "an integer of at least 2")
     runs = parse_int("--runs", runs_text, 1, "an integer of at least 1")
@@ -93,7 +92,7 @@ def predict(scenario_file, n_text, runs_text, seed_text, outdir, targets_file, m
     selection = parse_only(only)
     targets = load_targets(targets_file)
     scenario = load_scenario(scenario_file)
-    check_run(montecarlo_estimate, scenario, model, yes, n_samples=n_samples, chunk=DEFAULT_CHUNK, block=BLOCK)
+    check_predict(scenario, model, yes, n_samples, runs, CAMPAIGNS)  # the histories and the campaigns, first
     outdir = outdir or default_outdir(scenario.name, "out/{name}/predict")
     with ResultWriter(outdir, family=EVALUATE_FILES, command="predict") as writer:
         metrics = _sample(scenario, n_samples, seed, model, selection, show=not quiet and sys.stderr.isatty())

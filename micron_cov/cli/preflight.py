@@ -14,7 +14,7 @@ import click
 
 from .common import fail
 
-__all__ = ["yes_option", "confirm_run", "check_run", "check_alignment", "check_compare", "check_sweep"]
+__all__ = ["yes_option", "confirm_run", "check_run", "check_alignment", "check_predict", "check_compare", "check_sweep"]
 
 
 #: The ``--yes`` flag of a command that may start a long run.
@@ -34,10 +34,14 @@ def confirm_run(estimate, yes):
     """
     from ..resources import require_fit
 
+    from ..resources import LONGEST_SECONDS, format_duration
+
     require_fit(estimate)
     if not estimate.needs_confirmation:
         return
     message = f"{estimate.what} is expected to take {estimate.describe()}"
+    if estimate.seconds > LONGEST_SECONDS:  # not started even with --yes
+        fail(f"{message}, more than {format_duration(LONGEST_SECONDS)}: it cannot finish; {estimate.faster}")
     if yes:
         click.echo(f"note: {message}", err=True)
         return
@@ -74,13 +78,46 @@ def check_run(estimate, scenario, model, yes, **options):
     **options
         Further arguments of ``estimate`` (``n_samples``, ``chunk``, ``block`` of a Monte Carlo run).
     """
+    confirm_run(_run_estimate(estimate, scenario, model, **options), yes)
+
+
+def _run_estimate(estimate, scenario, model, **options):
+    """``estimate`` of the scenario, and of its alignment before it for ``errors.initial: from_alignment``."""
     run = estimate(scenario, *_shape(scenario, model), **options)
     if getattr(scenario, "from_alignment", False) and scenario.alignment is not None:  # the alignment runs first
         from ..resources import combined_estimate, require_fit
 
         alignment = require_fit(_alignment_estimate(scenario, model))
         run = combined_estimate(f"{run.what} after {alignment.what}", [alignment, run])
-    confirm_run(run, yes)
+    return run
+
+
+def check_predict(scenario, model, yes, n_samples, runs, campaigns):
+    """Pre-flight of ``predict``: the sampled histories (a Monte Carlo run) and the campaigns drawn from them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    model : str or None
+        Model override.
+    yes : bool
+        ``--yes`` was given.
+    n_samples : int
+        ``-n``.
+    runs : int
+        ``--runs``: runs per campaign.
+    campaigns : int
+        Campaigns drawn.
+    """
+    from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
+    from ..resources import campaign_estimate, combined_estimate, montecarlo_estimate, require_fit
+
+    sampling = require_fit(_run_estimate(montecarlo_estimate, scenario, model, n_samples=n_samples,
+                                         chunk=DEFAULT_CHUNK, block=BLOCK))
+    spread = require_fit(campaign_estimate(runs, campaigns))
+    confirm_run(combined_estimate(f"a prediction from {n_samples} histories and {spread.what}", [sampling, spread]),
+                yes)
 
 
 def _alignment_estimate(scenario, model):

@@ -7,6 +7,7 @@ import click
 from . import main
 from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, output_option, quiet_option
+from .preflight import confirm_run, yes_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 SIMULATE_FILES = ("errors.csv", "errors_table.csv", "trajectory.csv", "rms.csv", "summary.json", "errors.png",
@@ -53,6 +54,9 @@ def _cluster_options(scheduler_text, workers_text, trials):
         workers = 0
     if workers < 1:
         fail(f"--workers: expected a positive integer, got {shorten(repr(workers_text))}")
+    from ..resources import check_local_workers
+
+    check_local_workers(workers)  # the cores and the memory of N worker processes, before dask starts
     return None, workers
 
 
@@ -71,7 +75,8 @@ def _cluster_options(scheduler_text, workers_text, trials):
               help="Also write DIR/errors.png (one trial's errors) or DIR/rms.png (an ensemble's RMS beside σ).")
 @output_option("errors.csv, errors_table.csv, trajectory.csv (or rms.csv) and summary.json", "out/NAME/simulate")
 @quiet_option
-def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text, plot, outdir, quiet):
+@yes_option
+def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text, plot, outdir, quiet, yes):
     """Fly FILE through the direct simulation of the MICRON mechanization.
 
     Draws every error of the scenario from its 1σ (seeded; or takes the signed
@@ -116,6 +121,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     from ..mcsp.simulate import output_nodes
     from ..states import nav_states
     from ..units import display_factor
+    from .progress import RunProgress
 
     seed = _seed(seed_text)
     trials = _trials(trials_text)
@@ -125,6 +131,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
         raise ScenarioError("measurements", "the direct simulation flies the unaided mechanization: it has no "
                             "measurement updates (remove the block, or run propagate for the aided covariance)")
     rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
+    _size(scenario, rates, trials, cluster, yes)  # memory and work, before the output grid is built
     times = scenario.output_times()
     try:
         output_nodes(times, 1.0 / rates.slf, motion_of(scenario)[0].duration)
@@ -142,7 +149,9 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     motion = motion_of(scenario)[0]
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed) if fixed is None else fixed  # simulation.errors: given signed values
-        trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0])
+        with RunProgress(scenario.duration, None, quiet) as progress:
+            trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0],
+                              progress=progress)
         written = write_simulation_outputs(writer, trial, scenario, states, seed, motion)
         if plot:
             from ..io.plots import plot_simulation
@@ -162,6 +171,34 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
         for line in report_error_lines(trial.times, trial.errors):
             click.echo(line)
         click.echo(f"wrote {outdir}/{', '.join(written)}")
+
+
+def _size(scenario, rates, trials, cluster, yes):
+    """Refuse what does not fit or cannot finish, ask (or ``--yes``) above the threshold: before anything is built."""
+    import math
+
+    from ..mcsp.ensemble import (check_client_fits, check_ensemble_fits, check_trial_fits, default_chunk,
+                                 ensemble_bytes, single_trial_bytes)
+    from ..resources import simulate_estimate
+
+    n_times = math.ceil(scenario.n_steps / scenario.output_stride) + 1  # scenario.output_times(), not built
+    if trials == 1:
+        check_trial_fits(n_times, rates)
+        chunk, n_bytes = 1, single_trial_bytes(n_times, rates)
+    else:
+        chunk = default_chunk(rates, n_times, trials)
+        if cluster is None:
+            check_ensemble_fits(n_times, trials, chunk, rates)
+            n_bytes = ensemble_bytes(n_times, trials, chunk, rates)
+        else:
+            check_client_fits(n_times, trials, chunk)
+            n_bytes = (min(chunk, trials) + 2) * n_times * 72
+    estimate = simulate_estimate(scenario.duration, rates.tlf, trials, chunk, n_bytes)
+    if cluster is not None and cluster[1] is not None:  # --workers N: N cores share the chunks
+        from dataclasses import replace
+
+        estimate = replace(estimate, seconds=estimate.seconds / cluster[1])
+    confirm_run(estimate, yes)
 
 
 def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False):

@@ -353,8 +353,9 @@ def _remote_client(address, timeout):
 
 @contextlib.contextmanager
 def _local_cluster(rates, n_times, trials, workers, available):
-    from ..resources import available_memory
+    from ..resources import available_memory, check_local_workers
 
+    check_local_workers(workers, available)  # the cores and each worker process's own memory
     memory = (available_memory() if available is None else int(available)) // workers
     worker_chunk(rates, n_times, trials, [(f"{i + 1} of {workers}", 1, memory) for i in range(workers)])
     from distributed import Client, LocalCluster

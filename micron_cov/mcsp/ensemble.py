@@ -16,6 +16,7 @@ trials; a chunk of T trials holds about ``T ×`` :func:`trial_bytes` bytes.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +30,7 @@ from .simulate import DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, gains_of, mark
 from .truth import earth_to_inertial, left_limits
 
 __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
-           "check_ensemble_fits", "check_client_fits", "default_chunk", "trial_chunks", "fly_chunk", "fly_serially",
+           "check_ensemble_fits", "check_client_fits", "check_trial_fits", "single_trial_bytes", "TrialChunks", "default_chunk", "trial_chunks", "fly_chunk", "fly_serially",
            "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
 
 #: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
@@ -177,6 +178,64 @@ def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=Non
         what = f"a chunk of at most {fit} trials would fit"
     raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} "
                         f"available; {what}")
+
+
+#: Bytes per output time of one trial flown alone (its errors, its entry in the map of output nodes,
+#: the true motion written beside them in trajectory.csv), rounded up.
+TRIAL_ROW_BYTES = 1024
+
+
+def single_trial_bytes(n_times, rates):
+    """Memory of one trial flown alone (``simulate`` without ``--trials``) [bytes].
+
+    Parameters
+    ----------
+    n_times : int
+        Output times.
+    rates : Rates
+        Loop frequencies.
+
+    Returns
+    -------
+    int
+        A truth block's working memory and :data:`TRIAL_ROW_BYTES` per output time.
+    """
+    return int(trial_bytes(rates) + n_times * TRIAL_ROW_BYTES)
+
+
+def check_trial_fits(n_times, rates, available=None):
+    """Refuse, before anything is allocated, one trial that would not fit in memory.
+
+    Parameters
+    ----------
+    n_times : int
+        Output times.
+    rates : Rates
+        Loop frequencies.
+    available : int, optional
+        Memory [bytes]; default :func:`micron_cov.resources.available_memory`.
+
+    Raises
+    ------
+    ResourceError
+        Naming the memory needed and the key that would make it fit.
+    """
+    from ..resources import MEMORY_FRACTION, available_memory, format_bytes
+
+    available = available_memory() if available is None else int(available)
+    limit = MEMORY_FRACTION * available
+    need = single_trial_bytes(n_times, rates)
+    if need <= limit:
+        return
+    if trial_bytes(rates) > limit:
+        what = (f"a truth block of {_block_steps(rates)} steps alone does not fit: lower simulation.tlf "
+                f"({rates.tlf:g} Hz) or raise simulation.slf")
+    else:
+        fit = int((limit - trial_bytes(rates)) // TRIAL_ROW_BYTES)
+        what = f"at most {fit} output times fit: use a longer time.output_step or a shorter time.duration"
+    raise ResourceError(f"a simulated trial with {n_times} output times at TLF {rates.tlf:g} Hz needs about "
+                        f"{format_bytes(need)} of memory, more than {MEMORY_FRACTION:.0%} of the "
+                        f"{format_bytes(available)} available; {what}")
 
 
 def check_client_fits(n_times, trials, chunk, keep=False, available=None):
@@ -544,10 +603,47 @@ def trial_chunks(trials, chunk):
 
     Returns
     -------
-    list of tuple of int
-        ``(start, stop)`` of each chunk: trials ``start … stop − 1``.
+    TrialChunks
+        A sequence of ``(start, stop)``, one per chunk: trials ``start … stop − 1``, made as it is
+        read (never a list of every chunk: an ensemble of 10¹² trials has 10¹¹ of them).
     """
-    return [(start, min(trials, start + chunk)) for start in range(0, trials, chunk)]
+    return TrialChunks(int(trials), int(chunk))
+
+
+class TrialChunks(Sequence):
+    """The chunks of :func:`trial_chunks` as a sequence computed on demand (length, index, iteration).
+
+    Parameters
+    ----------
+    trials : int
+        N.
+    chunk : int
+        Trials per chunk, at least 1.
+    """
+
+    def __init__(self, trials, chunk):
+        if chunk < 1:
+            raise ValueError(f"chunk: expected at least 1, got {chunk}")
+        self.trials, self.chunk = trials, chunk
+
+    def __len__(self):
+        return -(-self.trials // self.chunk)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError("chunk index out of range")
+        start = i * self.chunk
+        return start, min(self.trials, start + self.chunk)
+
+    def __eq__(self, other):
+        return list(self) == list(other) if isinstance(other, (list, tuple, TrialChunks)) else NotImplemented
+
+    def __repr__(self):
+        return f"TrialChunks(trials={self.trials}, chunk={self.chunk})"
 
 
 def fly_chunk(scenario, seed, start, stop, times, rates=DEFAULT_RATES,

@@ -286,7 +286,7 @@ def markov_parameters(scenario):
 
 
 def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
-             noise_seed=None):
+             noise_seed=None, progress=None):
     """One trial of the direct simulation of the MICRON mechanization.
 
     Parameters
@@ -305,6 +305,8 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     noise_seed : int or numpy.random.SeedSequence, optional
         Drives the random drift and accelerometer random error (exact discrete Markov noise at
         the TLF); None lets them decay from their initial values.
+    progress : callable, optional
+        Called with the time flown [s] after each block of slow-loop steps.
 
     Returns
     -------
@@ -315,7 +317,14 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     ------
     ValueError
         For output times off the SLF grid or beyond the motion.
+    ResourceError
+        Before anything of its size is allocated, when the trial would not fit in memory
+        (:func:`micron_cov.mcsp.ensemble.check_trial_fits`).
     """
+    from .ensemble import check_trial_fits
+
+    check_trial_fits(int(np.size(times)) if times is not None else
+                     int(np.ceil(scenario.n_steps / scenario.output_stride)) + 1, rates)
     motion, C_MB = motion_of(scenario)
     earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
@@ -349,6 +358,8 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
             nav.step(dv_slow[i], (heights[i], heights[i + 1]), targets[i + 1])
             _record(want, k + i + 1, out, earth, motion, truth, gammas[:, (i + 1) * f], nav)
         k += m
+        if progress is not None:
+            progress(min(k * H, motion.duration))
     return Trial(times, out, rates, errors)
 
 
