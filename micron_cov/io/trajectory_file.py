@@ -209,6 +209,39 @@ def _check_row(data, r, line, file, header, columns, max_gap):
                                       f"of {max_gap:g} s")
 
 
+#: How far a row's position may lie from the previous row's carried by their mean velocity [m]: this
+#: much, plus :data:`CONSISTENCY_SHARE` of the distance flown and |Δv| Δt / 4 (twice the trapezoid's
+#: error under an acceleration that changes within the interval).
+CONSISTENCY_METRES = 10.0
+CONSISTENCY_SHARE = 0.1
+
+
+def _check_consistent(data, velocity, earth, file):
+    """Refuse a file whose velocity contradicts its positions, naming the first row that does."""
+    from ..earth import sphere
+
+    earth = sphere() if earth is None else earth
+    lat, h, t = data["latitude"], data["altitude"], data["t"]
+    r_n, r_e = earth.radii(0.5 * (lat[1:] + lat[:-1]))
+    hm = 0.5 * (h[1:] + h[:-1])
+    dlon = np.angle(np.exp(1j * np.diff(data["longitude"])))  # across ±180 deg
+    moved = np.stack([np.diff(lat) * (r_n + hm), dlon * (r_e + hm) * np.cos(0.5 * (lat[1:] + lat[:-1])),
+                      -np.diff(h)], axis=-1)
+    dt = np.diff(t)[:, None]
+    carried = 0.5 * (velocity[1:] + velocity[:-1]) * dt
+    miss = np.linalg.norm(moved - carried, axis=-1)
+    tol = (CONSISTENCY_METRES + CONSISTENCY_SHARE * np.linalg.norm(carried, axis=-1)
+           + 0.25 * np.linalg.norm(np.diff(velocity, axis=0), axis=-1) * dt[:, 0])
+    bad = np.flatnonzero(~(miss <= tol))
+    if bad.size:
+        i = int(bad[0])
+        raise TrajectoryFileError(f"{_where(file)}, row {i + 2}", f"the position moves {np.linalg.norm(moved[i]):.4g} m "
+                                  f"from row {i + 1} in {dt[i, 0]:g} s, but the velocity carries it "
+                                  f"{np.linalg.norm(carried[i]):.4g} m ({miss[i]:.3g} m apart; at most "
+                                  f"{CONSISTENCY_METRES:g} m + {CONSISTENCY_SHARE:.0%} of the distance + "
+                                  f"|Δv| Δt / 4 accepted): velocity and positions contradict each other")
+
+
 def read_trajectory_file(file, earth=None, max_gap=DEFAULT_MAX_GAP):
     """Read a recorded trajectory from a CSV file.
 
@@ -232,7 +265,8 @@ def read_trajectory_file(file, earth=None, max_gap=DEFAULT_MAX_GAP):
         Naming the file, row and column: a missing, unknown or repeated column, a unit
         that does not parse or is of the wrong kind, a value that is not a finite number,
         an unsorted or duplicate time, a gap above ``max_gap``, |pitch| or |latitude|
-        reaching 90 deg, fewer than 2 rows, or an unreadable file.
+        reaching 90 deg, a velocity that contradicts the positions (:func:`_check_consistent`),
+        fewer than 2 rows, or an unreadable file.
     """
     try:
         data = _read_rows(file, max_gap)
@@ -241,6 +275,7 @@ def read_trajectory_file(file, earth=None, max_gap=DEFAULT_MAX_GAP):
     except UnicodeDecodeError:
         raise TrajectoryFileError(str(file), "not a text (UTF-8) file") from None
     velocity = np.stack([data["v_N"], data["v_E"], data["v_D"]], axis=-1)
+    _check_consistent(data, velocity, earth, file)
     euler = np.stack([data["roll"], data["pitch"], data["heading"]], axis=-1)
     return RecordedTrajectory(data["t"], data["latitude"], data["longitude"], data["altitude"], velocity, euler,
                               earth, source=str(file))

@@ -137,6 +137,20 @@ def magnus_generator(a1, a2, h):
     return 0.5 * h * (a1 + a2) - (np.sqrt(3.0) / 12.0) * h * h * (a1 @ a2 - a2 @ a1)
 
 
+#: Bytes per point of the spin-axis grid while it is built and kept (Γ, Γ̇, the motion at its nodes), rounded up.
+SPIN_POINT_BYTES = 1024
+
+
+def _check_spin_grid(duration, n_cuts):
+    """Refuse, before it is built, a spin-axis grid that would not fit in memory (a motion of years)."""
+    from ..resources import Estimate, require_fit
+
+    points = duration / SPIN_STEP + 2 * n_cuts
+    require_fit(Estimate(f"the spin-axis grid of a motion of {duration:g} s ({points:.3g} points at {SPIN_STEP:g} s)",
+                         points * SPIN_POINT_BYTES, 0.0,
+                         "use a shorter trajectory (its duration, or fewer segments)"))
+
+
 class SpinAxes:
     """Inertially fixed spin axes seen from the moving L frame: ``γ̇^L = −ω_IL × γ^L`` (docs/model.md §7).
 
@@ -160,6 +174,7 @@ class SpinAxes:
         self.gammas = np.column_stack([np.asarray(gamma1, float), np.asarray(gamma2, float)])
         cuts = np.unique(np.concatenate([[0.0, motion.duration], np.asarray(getattr(motion, "boundaries", ()), float)]))
         cuts = cuts[(cuts >= 0.0) & (cuts <= motion.duration)]
+        _check_spin_grid(motion.duration, cuts.size)
         grids = [np.linspace(a, b, max(1, int(np.ceil((b - a) / SPIN_STEP))) + 1) for a, b in zip(cuts[:-1], cuts[1:])]
         times, rot, rate = [], [], []
         g = np.eye(3)
