@@ -110,6 +110,8 @@ class Quantity(Spec):
         ``any``, ``nonneg`` or ``positive``.
     required : bool
         Whether the key must be given.
+    bound : Bound, optional
+        The largest magnitude accepted (docs/scenario.md, "Physical bounds").
     """
 
     kind: str
@@ -132,6 +134,8 @@ class AngularAcceleration(Spec):
     ----------
     required : bool
         Whether the key must be given.
+    bound : Bound, optional
+        The largest magnitude accepted (docs/scenario.md, "Physical bounds").
     """
 
     required: bool = False
@@ -159,6 +163,8 @@ class Triad(Spec):
         ``any``, ``nonneg`` or ``positive``.
     required : bool
         Whether the key must be given.
+    bound : Bound, optional
+        The largest magnitude accepted (docs/scenario.md, "Physical bounds").
     """
 
     kind: str
