@@ -503,7 +503,7 @@ def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
     return Estimate(what, n_bytes, seconds, advice, advice)
 
 
-def check_local_workers(workers, available=None, cores=None):
+def check_local_workers(workers, available=None, cores=None, memory=True):
     """Refuse a local dask cluster of more worker processes than the cores (:data:`WORKERS_PER_CORE` each) or the memory hold.
 
     Parameters
@@ -514,6 +514,8 @@ def check_local_workers(workers, available=None, cores=None):
         Memory [bytes]; default :func:`available_memory`.
     cores : int, optional
         Cores this process may use; default its CPU affinity (else ``os.cpu_count()``).
+    memory : bool
+        Also check the memory of the worker processes (False: the cores only, before anything is loaded).
 
     Raises
     ------
@@ -530,7 +532,7 @@ def check_local_workers(workers, available=None, cores=None):
     if workers > WORKERS_PER_CORE * cores:
         raise ResourceError(f"--workers: expected at most {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} per core of "
                             f"the {cores} this process may use: more worker processes only share them), got {workers}")
-    if workers > fit:
+    if memory and workers > fit:
         raise ResourceError(f"--workers: {workers} worker processes need about "
                             f"{format_bytes(workers * WORKER_PROCESS_BYTES)} of memory before any trial, more than "
                             f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; at most {fit} fit")

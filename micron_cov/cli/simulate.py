@@ -56,7 +56,7 @@ def _cluster_options(scheduler_text, workers_text, trials):
         fail(f"--workers: expected a positive integer, got {shorten(repr(workers_text))}")
     from ..resources import check_local_workers
 
-    check_local_workers(workers)  # the cores and the memory of N worker processes, before dask starts
+    check_local_workers(workers, memory=False)  # the cores, now; their memory where the cluster starts
     return None, workers
 
 

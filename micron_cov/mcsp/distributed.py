@@ -355,9 +355,9 @@ def _remote_client(address, timeout):
 def _local_cluster(rates, n_times, trials, workers, available):
     from ..resources import available_memory, check_local_workers
 
-    check_local_workers(workers, available)  # the cores and each worker process's own memory
     memory = (available_memory() if available is None else int(available)) // workers
     worker_chunk(rates, n_times, trials, [(f"{i + 1} of {workers}", 1, memory) for i in range(workers)])
+    check_local_workers(workers, available)  # the cores and each worker process's own memory
     from distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
