@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from .errors import ResourceError
 
 __all__ = ["Estimate", "available_memory", "propagate_estimate", "budget_estimate", "montecarlo_estimate",
-           "sweep_estimate", "combined_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
+           "sweep_estimate", "combined_estimate", "update_count", "alignment_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
            "CONFIRM_SECONDS"]
 
 FLOAT = 8  # bytes per float64
@@ -45,6 +45,13 @@ MC_SAMPLE_BYTES_PER_STATE = 8 * FLOAT
 MC_BLOCK_BYTES = 160
 #: Bytes per sweep point (its values, its outcome, its table row), before the values themselves.
 SWEEP_POINT_BYTES = 2000
+#: Bytes per measurement update of an aided run (its record: gain or the makings of it, H,
+#: innovation σ; its time, its stop and its row of updates.csv), measured at 5 to 9 kB, rounded up.
+UPDATE_BYTES = 10 * 2**10
+#: Bytes per update of an alignment (its stacked H and R by step), measured at 2.4 kB, rounded up.
+ALIGNMENT_UPDATE_BYTES = 4 * 2**10
+#: Rough cost of one measurement update (a dense step, the Joseph form, its record) [s].
+UPDATE_SECONDS = 2e-3
 #: Fixed overhead of a run (model, plan, interpreter objects) [bytes].
 BASE_BYTES = 64 * 2**20
 #: Rough rates of this implementation [states² × steps per second]: a time-invariant model
@@ -79,12 +86,15 @@ class Estimate:
         Rough duration on one core.
     advice : str
         How to make it smaller, for the message when it does not fit.
+    faster : str
+        How to make it shorter, for the message when it cannot finish.
     """
 
     what: str
     bytes: float
     seconds: float
     advice: str = ""
+    faster: str = "use a longer time.step or a shorter time.duration"
 
     @property
     def needs_confirmation(self):
@@ -157,6 +167,22 @@ def _env_cap():
 
 
 # --- estimates ------------------------------------------------------------------------
+def update_count(scenario):
+    """Measurement updates of a run (every time of every ``measurements`` entry), without building anything.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+
+    Returns
+    -------
+    int
+        The number of updates.
+    """
+    return int(sum(len(getattr(m, "times", ())) for m in getattr(scenario, "measurements", ()) or ()))
+
+
 def _rows_and_steps(scenario):
     """(output rows, propagation steps) of a scenario, without building its time grid."""
     steps = scenario.n_steps
@@ -167,7 +193,7 @@ def _rows_and_steps(scenario):
 def _propagation_seconds(scenario, n_states, time_invariant):
     """Rough duration of one propagation [s]: steps × states² at the model's rate."""
     rate = RATE_TIME_INVARIANT if time_invariant else RATE_TIME_VARYING
-    return scenario.n_steps * n_states**2 / rate
+    return scenario.n_steps * n_states**2 / rate + update_count(scenario) * UPDATE_SECONDS
 
 
 def _limit():
@@ -175,23 +201,43 @@ def _limit():
     return MEMORY_FRACTION * available_memory()
 
 
-def _recording_run(what, scenario, per_row, seconds):
+#: The keys an advice names: a run's (output step, step, duration) and an alignment's.
+RUN_KEYS = ("time.output_step", "time.step", "time.duration")
+ALIGNMENT_KEYS = ("alignment.output_step", "alignment.zero_velocity.every", "alignment.duration")
+
+
+def _recording_run(what, scenario, per_row, seconds, keys=RUN_KEYS, per_update=UPDATE_BYTES):
     """A run that keeps ``per_row`` bytes per output row besides the step grid, with the output step that fits."""
     rows, steps = _rows_and_steps(scenario)
     fixed = BASE_BYTES + steps * STEP_BYTES
-    return Estimate(f"{what} of {steps} steps recording {rows} output rows", fixed + rows * per_row, seconds,
-                    _output_advice(scenario, per_row, fixed, _limit()))
+    updates = update_count(scenario)
+    if not updates:
+        return Estimate(f"{what} of {steps} steps recording {rows} output rows", fixed + rows * per_row, seconds,
+                        _output_advice(scenario, per_row, fixed, _limit(), keys))
+    limit, kept = _limit(), updates * per_update
+    if fixed + rows * per_row <= limit < fixed + rows * per_row + kept:  # the updates are what does not fit
+        fit = int(max(0.0, limit - fixed - rows * per_row) // per_update)
+        busiest = max(scenario.measurements, key=lambda m: len(m.times))
+        where = getattr(busiest, "key", "measurements[i]")
+        every = keys[1] if keys is ALIGNMENT_KEYS else f"{where}.every"
+        advice = (f"at most about {fit} measurement updates fit: use a longer {every}, fewer updates "
+                  f"or a shorter {keys[2]}")
+    else:
+        advice = _output_advice(scenario, per_row, fixed + kept, limit, keys)
+    return Estimate(f"{what} of {steps} steps with {updates} measurement updates recording {rows} output rows",
+                    fixed + rows * per_row + kept, seconds, advice)
 
 
-def _output_advice(scenario, per_row, fixed, limit):
+def _output_advice(scenario, per_row, fixed, limit, keys=RUN_KEYS):
     """The output step that makes the recorded rows fit (or a shorter run if none does)."""
+    output_key, step_key, duration_key = keys
     rows_fit = int((limit - fixed) // per_row) if limit > fixed else 0
     if rows_fit < 2:
-        return "the propagation steps alone do not fit: use a longer time.step or a shorter time.duration"
+        return f"the propagation steps alone do not fit: use a longer {step_key} or a shorter {duration_key}"
     output_step = scenario.duration / (rows_fit - 1)
     multiple = max(1, math.ceil(output_step / scenario.step))
-    return (f"at most {rows_fit} output rows fit: use time.output_step of at least {multiple * scenario.step:g} s "
-            f"({multiple} steps of {scenario.step:g} s), or a longer time.step or a shorter time.duration")
+    return (f"at most {rows_fit} output rows fit: use {output_key} of at least {multiple * scenario.step:g} s "
+            f"({multiple} steps of {scenario.step:g} s), or a longer {step_key} or a shorter {duration_key}")
 
 
 def propagate_estimate(scenario, n_states, time_invariant):
@@ -213,6 +259,29 @@ def propagate_estimate(scenario, n_states, time_invariant):
     """
     return _recording_run("a propagation", scenario, ROW_COPIES * n_states * FLOAT,
                           _propagation_seconds(scenario, n_states, time_invariant))
+
+
+def alignment_estimate(scenario, n_states, time_invariant):
+    """Memory and work of a stationary alignment (its run as :func:`micron_cov.analysis.alignment.alignment_scenario`
+    makes it: the alignment's steps, zero-velocity and heading updates, output rows).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The alignment run.
+    n_states : int
+        States of its model.
+    time_invariant : bool
+        Whether the model is time-invariant.
+
+    Returns
+    -------
+    Estimate
+        Peak bytes, rough seconds, and what would fit, naming the ``alignment`` keys.
+    """
+    return _recording_run("an alignment", scenario, ROW_COPIES * n_states * FLOAT,
+                          _propagation_seconds(scenario, n_states, time_invariant), ALIGNMENT_KEYS,
+                          ALIGNMENT_UPDATE_BYTES)
 
 
 def budget_estimate(scenario, n_states, time_invariant, n_sources=35):
@@ -274,7 +343,8 @@ def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=500
     fit = int(max(0.0, limit - (total - plan)) // MC_BLOCK_BYTES) * block
     advice = (f"at most about {fit} samples fit: use a smaller -n" if plan > limit - (total - plan) and fit > 0
               else base.advice)
-    return Estimate(f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice)
+    return Estimate(f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice,
+                    "use a smaller -n")
 
 
 def sweep_estimate(point, n_points, n_values):
@@ -299,7 +369,7 @@ def sweep_estimate(point, n_points, n_values):
     fit = int(max(0.0, limit - point.bytes) // per_point)
     return Estimate(f"a sweep of {n_points} points", point.bytes + n_points * per_point,
                     n_points * (point.seconds + SWEEP_POINT_SECONDS),
-                    f"at most about {fit} points fit: give fewer values to --set")
+                    f"at most about {fit} points fit: give fewer values to --set", "give fewer values to --set")
 
 
 def combined_estimate(what, estimates):
@@ -385,3 +455,121 @@ def format_duration(seconds):
         if seconds < limit:
             return f"{seconds / size:.3g} {unit}"
     return f"{seconds / 3.15576e7:.3g} years"
+
+
+# --- the direct simulation (micron-cov simulate) ---------------------------------------------
+#: Cost of one truth-loop step of a chunk of trials, whatever their number (the motion, C_M^I, the
+#: slow loop) [s], measured at 35 µs on one core and rounded up.
+SIMULATE_STEP_SECONDS = 4e-5
+#: Cost of one truth-loop step of each trial in a chunk (its rotors, readouts, Markov noise) [s],
+#: measured at 2 µs and rounded up.
+SIMULATE_TRIAL_STEP_SECONDS = 3e-6
+#: Memory of one local dask worker process before it holds any trial (interpreter, numpy, dask) [bytes],
+#: measured at about 130 MB.
+WORKER_PROCESS_BYTES = 160 * 2**20
+#: Local worker processes accepted per core (beyond one per core they only share the cores).
+WORKERS_PER_CORE = 4
+
+
+def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
+    """Work of ``simulate``: truth-loop steps of every chunk and of every trial (a per-step cost model).
+
+    Parameters
+    ----------
+    duration : float [s]
+        Flown time of one trial.
+    tlf : float [Hz]
+        Truth loop frequency.
+    trials : int
+        Trials in all.
+    chunk : int
+        Trials flown together.
+    n_bytes : float [bytes]
+        Peak memory (from :func:`micron_cov.mcsp.ensemble.ensemble_bytes` or
+        :func:`micron_cov.mcsp.ensemble.single_trial_bytes`).
+
+    Returns
+    -------
+    Estimate
+        Bytes and rough seconds on one core, with what would shorten it.
+    """
+    steps = duration * tlf
+    chunks = math.ceil(trials / max(1, chunk))
+    seconds = steps * (chunks * SIMULATE_STEP_SECONDS + trials * SIMULATE_TRIAL_STEP_SECONDS)
+    what = (f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration:g} s at TLF {tlf:g} Hz "
+            f"({steps:.3g} truth steps each)")
+    advice = "use fewer --trials, a lower simulation.tlf or a shorter time.duration"
+    advice = advice if trials > 1 else advice.replace("fewer --trials, ", "")
+    return Estimate(what, n_bytes, seconds, advice, advice)
+
+
+def check_local_workers(workers, available=None, cores=None, memory=True):
+    """Refuse a local dask cluster of more worker processes than the cores (:data:`WORKERS_PER_CORE` each) or the memory hold.
+
+    Parameters
+    ----------
+    workers : int
+        ``--workers N``.
+    available : int, optional
+        Memory [bytes]; default :func:`available_memory`.
+    cores : int, optional
+        Cores this process may use; default its CPU affinity (else ``os.cpu_count()``).
+    memory : bool
+        Also check the memory of the worker processes (False: the cores only, before anything is loaded).
+
+    Raises
+    ------
+    ResourceError
+        Naming ``--workers`` and the largest N that would fit.
+    """
+    if cores is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):  # pragma: no cover - not on Linux
+            cores = os.cpu_count() or 1
+    available = available_memory() if available is None else int(available)
+    fit = int(MEMORY_FRACTION * available // WORKER_PROCESS_BYTES)
+    if workers > WORKERS_PER_CORE * cores:
+        raise ResourceError(f"--workers: expected at most {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} per core of "
+                            f"the {cores} this process may use: more worker processes only share them), got {workers}")
+    if memory and workers > fit:
+        raise ResourceError(f"--workers: {workers} worker processes need about "
+                            f"{format_bytes(workers * WORKER_PROCESS_BYTES)} of memory before any trial, more than "
+                            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; at most {fit} fit")
+
+
+#: Longest expected duration started at all, even with ``--yes`` [s]: a run expected to take longer
+#: than a year cannot be meant.
+LONGEST_SECONDS = 3.15576e7
+__all__ += ["simulate_estimate", "check_local_workers", "LONGEST_SECONDS"]
+
+
+# --- predict: the campaigns drawn from the predicted histories ---------------------------------
+#: Bytes per run of one campaign (its index, the figures drawn for it, their sorted copies).
+CAMPAIGN_RUN_BYTES = 160
+#: Rough cost per run of one campaign (the draw, the medians and percentiles) [s].
+CAMPAIGN_RUN_SECONDS = 1e-7
+
+
+def campaign_estimate(runs, campaigns):
+    """Memory and work of ``predict``'s campaign spread: ``campaigns`` campaigns of ``runs`` runs each.
+
+    Parameters
+    ----------
+    runs : int
+        Runs in a campaign (``--runs``).
+    campaigns : int
+        Campaigns drawn.
+
+    Returns
+    -------
+    Estimate
+        Bytes and rough seconds, with the largest ``--runs`` that fits.
+    """
+    fit = int(max(0.0, _limit() - BASE_BYTES) // (campaigns * CAMPAIGN_RUN_BYTES))
+    return Estimate(f"the spread of {campaigns} campaigns of {runs} runs", BASE_BYTES + campaigns * runs * CAMPAIGN_RUN_BYTES,
+                    campaigns * runs * CAMPAIGN_RUN_SECONDS, f"at most about {fit} runs fit: use a smaller --runs",
+                    "use a smaller --runs")
+
+
+__all__ += ["campaign_estimate"]

@@ -269,10 +269,11 @@ def align(scenario, model=None, only=None, p_raw=None):
     CovarianceError
         If P stops being finite, symmetric PSD.
     """
+    from ..resources import alignment_estimate
     from ..scenario.spec import require_scenario
 
     aligned = alignment_scenario(require_scenario(scenario, "align"))
-    run = Run(aligned, model, only, p_raw)
+    run = Run(aligned, model, only, p_raw, estimate=alignment_estimate)
     consumer = AlignmentConsumer(run)
     n_steps = walk(run, consumer)
     diagnostics = dict(consumer.checks.summary(), n_steps=n_steps, n_updates=consumer.n_updates)
