@@ -26,6 +26,8 @@ rest or turning at a constant rate, the laboratory of the study).
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import numpy as np
@@ -261,17 +263,13 @@ def scenario_vibration(scenario):
     Parameters
     ----------
     scenario : Scenario
-        A loaded scenario (its ``document`` holds the block as written).
+        A loaded scenario (its typed ``simulation`` block).
 
     Returns
     -------
     dict or None
-        As :func:`micron_cov.scenario.loader.vibration_settings` returns it.
+        ``frequency`` [Hz], ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``
+        (:class:`micron_cov.scenario.spec.VibrationSpec` as a mapping).
     """
-    from .scenario.loader import SIMULATION, SIMULATION_DEFAULTS, vibration_settings
-    from .scenario.schema import walk
-
-    block = walk((getattr(scenario, "document", None) or {}).get("simulation") or {}, SIMULATION, "simulation")
-    if "vibration" not in block:
-        return None
-    return vibration_settings(block["vibration"], block.get("tlf", SIMULATION_DEFAULTS["tlf"]))
+    spec = scenario.simulation.vibration
+    return None if spec is None else dataclasses.asdict(spec)

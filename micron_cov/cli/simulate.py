@@ -115,8 +115,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     from ..output.outdir import ResultWriter
     from ..output.results import write_simulation_outputs
     from ..output.tables import report_error_lines, simulation_lines
-    from ..scenario.loader import SIMULATION, load_scenario, simulation_rates
-    from ..scenario.schema import walk
+    from ..scenario.loader import load_scenario
     from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
     from ..mcsp.errors import fixed_errors
     from ..mcsp.simulate import check_simulable, output_nodes
@@ -128,7 +127,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     trials = _trials(trials_text)
     cluster = _cluster_options(scheduler_text, workers_text, trials)
     scenario = check_simulable(load_scenario(scenario_file))  # measurements, events, from_alignment: refused
-    rates = Rates(**simulation_rates(walk(scenario.document.get("simulation", {}), SIMULATION, "simulation")))
+    rates = Rates(**scenario.simulation.rates)
     _size(scenario, rates, trials, cluster, yes)  # memory and work, before the output grid is built
     times = scenario.output_times()
     try:

@@ -435,12 +435,10 @@ def _check_update_times(scenario, tol):
     Such a time is one time with t = 0 (:func:`time_tolerance`), where the run starts from
     ``errors.initial`` and no update is made; it is refused by key rather than dropped.
     """
-    document = (getattr(scenario, "document", None) or {}).get("measurements")
-    for i, spec in enumerate(getattr(scenario, "measurements", ())):
+    for spec in scenario.measurements:
         times = np.asarray(spec.times, float)
         if times.size and times[0] <= tol:
-            item = document[i] if isinstance(document, list) and i < len(document) else {}
-            key = f"{spec.key}.at" if isinstance(item, dict) and "at" in item else f"{spec.key}.every"
+            key = spec.times_key or f"{spec.key}.every"
             raise ScenarioError(key, f"expected update times at least {tol:.3g} s inside the run (0 s to "
                                      f"{scenario.duration:g} s; the state at 0 s is errors.initial), got "
                                      f"{float(times[0])!r} s")

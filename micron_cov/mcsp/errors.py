@@ -159,22 +159,19 @@ def fixed_errors(scenario):
     Parameters
     ----------
     scenario : Scenario
-        A loaded scenario (its ``document`` holds the block as written).
+        A loaded scenario (its typed ``simulation`` block).
 
     Returns
     -------
     TrialErrors or None
         The fixed values, SI.
     """
-    from ..scenario.loader import SIMULATION
-    from ..scenario.schema import walk
-
-    block = walk((getattr(scenario, "document", None) or {}).get("simulation") or {}, SIMULATION, "simulation")
-    if "errors" not in block:
+    fixed = scenario.simulation.errors
+    if fixed is None:
         return None
     values = {}
     for key, name in {**CONSTANT_FIELDS, **MARKOV_FIELDS}.items():
-        node = block["errors"]
+        node = fixed
         for part in key.split("."):
             node = node.get(part) if isinstance(node, dict) else None
         if node is not None:

@@ -264,6 +264,9 @@ class MeasurementSpec:
         Update times, sorted, strictly increasing, inside the run.
     key : str
         Scenario key path (``measurements[0]``), for messages.
+    times_key : str
+        The key its times came from (``measurements[0].at`` or ``.every``), for messages about
+        them; empty: ``key + ".every"``.
     """
 
     type: str
@@ -271,6 +274,7 @@ class MeasurementSpec:
     sigma: np.ndarray
     times: np.ndarray
     key: str = "measurements"
+    times_key: str = ""
 
     @property
     def size(self):

@@ -1090,7 +1090,7 @@ def simulation_block(scenario, rates, seed=None):
                "max_normal_acceleration_m_s2": float(vib["moment_arm"] * omega ** 2 * vib["max_angle"]),
                "moment_arm_m": vib["moment_arm"], "max_angle_rad": vib["max_angle"], "axis": vib["axis"],
                "arm": vib["arm"]}
-    fixed = "errors" in ((getattr(scenario, "document", None) or {}).get("simulation") or {})
+    fixed = scenario.simulation.errors is not None
     draw = ("fixed: the signed values of simulation.errors (blocks not given zero); " if fixed else
             "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); ")
     return {"rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf}, "vibration": vib, "seed": seed,

@@ -484,17 +484,15 @@ def simulation_lines(scenario):
         pendulum (f_p, a_n,max, LMA, β_max, pivot axis, arm); empty when the scenario has no
         ``simulation`` block.
     """
-    from ..scenario.loader import SIMULATION, simulation_rates
-    from ..scenario.schema import walk
     from ..vibration import scenario_vibration
 
-    document = getattr(scenario, "document", None) or {}
-    if "simulation" not in document:
+    spec = scenario.simulation
+    if not spec.given:
         return []
-    r = simulation_rates(walk(document["simulation"] or {}, SIMULATION, "simulation"))
+    r = spec.rates
     lines = [f"  simulation TLF {r['tlf']:g} Hz, FLF {r['flf']:g} Hz, SLF {r['slf']:g} Hz "
              f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); "
-             + ("errors fixed by simulation.errors" if "errors" in (document["simulation"] or {})
+             + ("errors fixed by simulation.errors" if spec.errors is not None
                 else "errors drawn from the 1σ (--seed)")]
     vib = scenario_vibration(scenario)
     if vib is None:

@@ -52,7 +52,7 @@ from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from .schema import NONNEG, POSITIVE, AngularAcceleration, Bound, Choice, Entries, ListOf, Names, Numbers, Paths, PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe, walk
 from .yaml_safe import check_path, read_yaml
-from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario
+from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
 
 __all__ = ["load_scenario", "scenario_from_dict", "SCHEMA", "ERRORS", "INSTRUMENT", "TRAJECTORY", "MOTION_KINDS",
            "Quantity", "Triad", "VIBRATION", "vibration_settings", "FIXED_ERRORS", "SIMULATION",
@@ -542,7 +542,7 @@ def _build(values, document, source, notes, base_dir=None):
     """The Scenario from walked ``values`` (checks that involve several values happen here)."""
     model = values.get("model", DEFAULTS["model"])
     constants = Constants(**values.get("constants", {}))
-    simulation_rates(values.get("simulation", {}))  # checked here so that every command refuses bad rates
+    simulation = _simulation(values)  # checked here so that every command refuses a bad block
     if "trajectory" in values:
         place = _moving(values, constants, document, base_dir, notes)
     else:
@@ -580,8 +580,19 @@ def _build(values, document, source, notes, base_dir=None):
         from_alignment=from_alignment,
         filter=_filter(values.get("filter"), model),
         vertical_damping=damping,
+        simulation=simulation,
         **place,
     )
+
+
+def _simulation(values):
+    """The typed ``simulation`` block: rates checked, the pendulum checked against the TLF."""
+    block = values.get("simulation", {})
+    rates = simulation_rates(block)
+    vibration = block.get("vibration")
+    if vibration is not None:
+        vibration = VibrationSpec(**vibration_settings(vibration, rates["tlf"]))
+    return SimulationSpec(**rates, vibration=vibration, errors=block.get("errors"), given="simulation" in values)
 
 
 def _missing(key, spec):
@@ -877,7 +888,8 @@ def _measurements(items, model, duration, motion):
         kind = item["type"]
         axes = _measurement_axes(item, kind, key)
         spec = MeasurementSpec(type=kind, axes=axes, sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
-                               times=_frozen(_measurement_times(item, duration, key, left)), key=key)
+                               times=_frozen(_measurement_times(item, duration, key, left)), key=key,
+                               times_key=f"{key}.at" if "at" in item else f"{key}.every")
         left -= len(spec.times)
         states = getattr(model_class(model), "states", None)
         if states is not None:  # the model has the states the measurement needs (or the key is named)

@@ -19,7 +19,8 @@ import numpy as np
 from ..errors import ArgumentTypeError
 from .fields import check_fields
 
-__all__ = ["Alignment", "Constants", "AttitudeEvent", "Scenario", "require_scenario", "FilterSpec"]
+__all__ = ["Alignment", "Constants", "AttitudeEvent", "Scenario", "require_scenario", "FilterSpec", "SimulationSpec",
+           "VibrationSpec"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,61 @@ class AttitudeEvent:
 
     time: float
     C_ML: np.ndarray
+
+
+@dataclass(frozen=True)
+class VibrationSpec:
+    """The vibro-pendulous motion of ``simulation.vibration`` (docs/mcsp.md, "Vibration"), checked.
+
+    Parameters
+    ----------
+    frequency : float [Hz]
+        f_p, below TLF/2.
+    moment_arm : float [m]
+        L, the pendulum's arm (given, or from a_n,max = L ω_p² β_max, Eq. 2.3-1).
+    max_angle : float [rad]
+        β_max, below 90 deg (default k/ω_p², Eq. 2.3-2).
+    axis : str
+        The pivot axis in B (``"x"``, ``"y"`` or ``"z"``).
+    arm : str
+        The axis the arm hangs along, perpendicular to ``axis``.
+    """
+
+    frequency: float
+    moment_arm: float
+    max_angle: float
+    axis: str
+    arm: str
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """The ``simulation`` block: how ``micron-cov simulate`` flies the mechanization, parsed once.
+
+    Parameters
+    ----------
+    tlf, flf, slf : float [Hz]
+        Truth, fast and slow loop frequencies (TLF ≥ FLF ≥ SLF, whole ratios; default 64, 64, 16).
+    vibration : VibrationSpec or None
+        The pendulum, or None for no vibration.
+    errors : mapping or None
+        ``simulation.errors``: the signed values of a single trial's errors as the file gives
+        them (nested by block key, SI), or None to draw them from the scenario's 1σ.
+    given : bool
+        Whether the file has a ``simulation`` block at all.
+    """
+
+    tlf: float = 64.0
+    flf: float = 64.0
+    slf: float = 16.0
+    vibration: VibrationSpec | None = None
+    errors: Mapping | None = None
+    given: bool = False
+
+    @property
+    def rates(self):
+        """``{"tlf", "flf", "slf"}`` [Hz]."""
+        return {"tlf": self.tlf, "flf": self.flf, "slf": self.slf}
 
 
 @dataclass(frozen=True)
@@ -176,6 +232,8 @@ class Scenario:
         On construction (and ``dataclasses.replace``), for fields the loader would refuse: a
         latitude at a pole, a C_ML that is not a rotation, parallel spin axes, a non-positive
         step … (:func:`micron_cov.scenario.fields.check_fields`), naming the file's key.
+    simulation : SimulationSpec
+        The ``simulation`` block of ``micron-cov simulate`` (loop rates, vibration, fixed errors).
     """
 
     name: str
@@ -207,6 +265,7 @@ class Scenario:
     from_alignment: bool = False
     filter: object | None = None
     vertical_damping: str = "altimeter"
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
 
     def __post_init__(self):
         check_fields(self)  # a Scenario made or replaced in Python meets the loader's limits
