@@ -197,8 +197,9 @@ class Result(StateHistories):
         pandas.DataFrame
             One column per state.
         """
-        import pandas as pd
+        from ..dataframes import pandas_module
 
+        pd = pandas_module("Result.to_dataframe()")
         if display:
             cols = [f"{s.name} [{s.unit}]" for s in self.states]
             data = self.rms_display()
