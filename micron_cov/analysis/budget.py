@@ -185,6 +185,76 @@ class Budget:
         """SI value of each navigation state's display unit, shape (9,)."""
         return np.array([display_factor(s.unit) for s in self.states])
 
+    def to_dataframe(self, at="end", display=True, grouped=False):
+        """RMS contributions as a pandas DataFrame: one row per source (or group), one column per state.
+
+        Parameters
+        ----------
+        at : {"end", "peak", "history"}
+            The terminal contributions (``budget.csv``), the peak ones (``budget_peak.csv``), or
+            every output time.
+        display : bool
+            Columns ``STATE [UNIT]`` in display units (True) or SI with bare names.
+        grouped : bool
+            Rows per group (``budget_groups.csv``) instead of per source.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``at="end"`` or ``"peak"``: indexed by ``source`` (or ``group``), the nine navigation
+            states as columns, with a ``group`` column first for sources. ``at="history"``: the
+            same columns over a MultiIndex ``(t [s], source)`` (or ``(t [s], group)``), every
+            source at every output time: ``frame.xs("mesg1.bias_drift.x", level="source")`` is
+            one source's history. RMS values: the variances (their squares) add up to the run's.
+        """
+        from ..dataframes import label, pandas_module, time_index, unit_factors
+
+        pd = pandas_module("Budget.to_dataframe()")
+        cols = [label(s.name, s.unit, display) for s in self.states]
+        f = unit_factors([s.unit for s in self.states], display)
+        rows = list(self.groups()) if grouped else list(self.names)
+        key = "group" if grouped else "source"
+        if at == "history":
+            var = self.group_variance() if grouped else self.variance
+            data = np.sqrt(np.maximum(var, 0.0)) / f
+            index = pd.MultiIndex.from_product([time_index(pd, self.times), pd.Index(rows, name=key)])
+            return pd.DataFrame(data.reshape(-1, f.size), index=index, columns=cols)
+        frame = pd.DataFrame(self.rms(at, grouped) / f, index=pd.Index(rows, name=key), columns=cols)
+        if not grouped:
+            frame.insert(0, "group", [s.group for s in self.sources])
+        return frame
+
+    def to_xarray(self, display=True, grouped=False):
+        """The RMS histories as an xarray DataArray of dimensions time × source × state.
+
+        Parameters
+        ----------
+        display : bool
+            Values in each state's display unit (True) or SI.
+        grouped : bool
+            A ``group`` dimension instead of ``source``.
+
+        Returns
+        -------
+        xarray.DataArray
+            Named ``rms``; dimensions ``t [s]``, ``source`` (or ``group``), ``state``; coordinate
+            ``unit`` along ``state`` (the display units, or ``"SI"``), ``group`` along ``source``.
+        """
+        from ..dataframes import TIME_INDEX, unit_factors, xarray_module
+
+        xr = xarray_module("Budget.to_xarray()")
+        f = unit_factors([s.unit for s in self.states], display)
+        var = self.group_variance() if grouped else self.variance
+        key = "group" if grouped else "source"
+        coords = {TIME_INDEX: np.asarray(self.times, float),
+                  key: list(self.groups()) if grouped else list(self.names),
+                  "state": list(self.state_names),
+                  "unit": ("state", [s.unit if display else "SI" for s in self.states])}
+        if not grouped:
+            coords["group"] = ("source", [s.group for s in self.sources])
+        return xr.DataArray(np.sqrt(np.maximum(var, 0.0)) / f, dims=(TIME_INDEX, key, "state"), coords=coords,
+                            name="rms", attrs={"model": self.model, "scenario": self.scenario.name})
+
 
 def error_budget(scenario, model=None, check=False, progress=None):
     """Contribution of every raw error source to the navigation errors, in one pass.

@@ -131,6 +131,34 @@ class Comparison:
             })
         return out
 
+    def to_dataframe(self, display=True):
+        """Both runs' RMS histories and their ratio, as a pandas DataFrame indexed by time [s].
+
+        Parameters
+        ----------
+        display : bool
+            Columns ``STATE MODEL [UNIT]`` in display units (True) or SI with bare names.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns of ``compare.csv``: per navigation state ``STATE A``, ``STATE B`` (A, B
+            the baseline and candidate: ``psi_N micron45 [arcsec]``, ``psi_N exact [arcsec]``)
+            and ``STATE ratio [-]`` (candidate / baseline, in both unit systems).
+        """
+        from ..dataframes import label, pandas_module, time_index
+
+        pd = pandas_module("Comparison.to_dataframe()")
+        (na, ra), (nb, rb) = self.runs.items()
+        ratio = self.ratio()
+        data = {}
+        for j, s in enumerate(self.nav_states):
+            f = display_factor(s.unit) if display else 1.0
+            data[label(f"{s.name} {na}", s.unit, display)] = ra.rms[:, j] / f
+            data[label(f"{s.name} {nb}", s.unit, display)] = rb.rms[:, j] / f
+            data[f"{s.name} ratio [-]"] = ratio[:, j]
+        return pd.DataFrame(data, index=time_index(pd, self.times))
+
 
 def compare_models(scenario, only=None, p_raw=None, models=None):
     """Run two models on one scenario.

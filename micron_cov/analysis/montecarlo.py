@@ -283,6 +283,40 @@ class MonteCarloResult:
         names = [s.name for s in self.states]
         return np.arange(len(names)) if states is None else np.array([names.index(s) for s in states])
 
+    def to_dataframe(self, display=True, level=0.99, states=None):
+        """Ensemble RMS beside √diag(P) and its sampling band, as a pandas DataFrame indexed by time [s].
+
+        Parameters
+        ----------
+        display : bool
+            Columns ``STATE QUANTITY [UNIT]`` in display units (True) or SI with bare names.
+        level : float
+            Level of the band (:meth:`band`; ``montecarlo.csv`` uses 0.99).
+        states : sequence of str, optional
+            States; default the nine navigation states.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Per state, in this order: ``STATE mc`` (ensemble RMS), ``STATE cov`` (√diag P),
+            ``STATE band_lo``, ``STATE band_hi`` (the columns of ``montecarlo.csv``) and
+            ``STATE mean`` (ensemble mean).
+        """
+        from ..dataframes import label, pandas_module, time_index
+        from ..units import display_factor
+
+        pd = pandas_module("MonteCarloResult.to_dataframe()")
+        cols = self._columns(self._nav(states))
+        lo, hi = self.band(level)
+        data = {}
+        for j in cols:
+            s = self.states[j]
+            f = display_factor(s.unit) if display else 1.0
+            for what, values in (("mc", self.rms), ("cov", self.cov_rms), ("band_lo", lo), ("band_hi", hi),
+                                 ("mean", self.mean)):
+                data[label(f"{s.name} {what}", s.unit, display)] = values[:, j] / f
+        return pd.DataFrame(data, index=time_index(pd, self.times))
+
 
 # --- the sampler -----------------------------------------------------------------
 

@@ -384,8 +384,9 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
 
     Returns
     -------
-    list of SweepPoint
-        One per point, in cartesian-product order.
+    SweepResult
+        A list of :class:`SweepPoint`, one per point, in cartesian-product order (with
+        :meth:`SweepResult.to_dataframe`).
     """
     from .propagate import propagate
 
@@ -417,4 +418,52 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
         points.append(point)
         if progress is not None:
             progress()
-    return points
+    return SweepResult(points)
+
+
+__all__ += ["SweepResult"]
+
+
+class SweepResult(list):
+    """The points of a sweep (a list of :class:`SweepPoint`, as :func:`run_sweep` returns it).
+
+    Parameters
+    ----------
+    points : iterable of SweepPoint
+        The points, in cartesian-product order.
+    """
+
+    def __init__(self, points=()):
+        super().__init__(points)
+
+    def to_dataframe(self, display=True):
+        """One row per point (as ``sweep.csv``): the swept values, the outputs and the error.
+
+        Parameters
+        ----------
+        display : bool
+            Output columns ``STATE [UNIT]`` in display units (True) or SI with bare names.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``point`` (0, 1 …); a column per swept key (``site.latitude``,
+            ``errors.mesg1.bias_drift[0]``) holding the document value as written
+            (``"30 deg"``), a column per output state (NaN where the point failed), and
+            ``error`` (None where the point ran, else its one-line message).
+        """
+        from ..dataframes import label, pandas_module
+        from ..units import display_factor
+
+        pd = pandas_module("SweepResult.to_dataframe()")
+        keys = list(dict.fromkeys(k for p in self for k in p.values))
+        units = {}
+        for p in self:
+            for name, unit in p.units.items():
+                units.setdefault(name, unit)
+        data = {k: [p.values.get(k) for p in self] for k in keys}
+        for name, unit in units.items():
+            f = display_factor(unit) if display else 1.0
+            data[label(name, unit, display)] = [p.outputs[name] / f if name in p.outputs else np.nan for p in self]
+        data["error"] = [p.error for p in self]
+        return pd.DataFrame(data, index=pd.RangeIndex(len(self), name="point"))
