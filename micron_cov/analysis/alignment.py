@@ -104,6 +104,28 @@ class AlignmentResult(StateHistories):
         n = len(self.states)
         return self.joint[:n, :n]
 
+    def to_dataframe(self, display=True):
+        """σ histories of the alignment as a pandas DataFrame indexed by time [s] from its start.
+
+        Parameters
+        ----------
+        display : bool
+            Columns ``STATE [UNIT]`` in display units (True) or SI with bare names.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per state of the model (as :meth:`Result.to_dataframe
+            <micron_cov.analysis.propagate.Result.to_dataframe>` and the alignment's ``rms.csv``);
+            the closed-form limits are in :attr:`limits`.
+        """
+        from ..dataframes import label, pandas_module, time_index
+
+        pd = pandas_module("AlignmentResult.to_dataframe()")
+        data = self.rms_display() if display else self.rms
+        return pd.DataFrame(data, index=time_index(pd, self.times),
+                            columns=[label(s.name, s.unit, display) for s in self.states])
+
 
 def alignment_scenario(scenario):
     """The alignment of a scenario as a scenario of its own.

@@ -228,6 +228,74 @@ class RunMetrics:
                             ("radial_rate", "radial_rate_origin", "velocity", "vertical_velocity", "tilt",
                              "initial_azimuth", "duration")))
 
+    def to_dataframe(self, display=True):
+        """One row per run, the columns of ``metrics.csv``, as a pandas DataFrame.
+
+        Parameters
+        ----------
+        display : bool
+            Columns ``NAME [UNIT]`` in the units of ``metrics.csv`` (True: nm/hr, ft/s, arcmin,
+            hr) or SI with bare names (m/s, rad, s).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``run``; ``radial_error_rate``, ``velocity_time_rms_N``,
+            ``velocity_time_rms_E``, ``radial_error_rate_origin``, ``vertical_velocity_time_rms``,
+            ``tilt_time_rms_N``, ``tilt_time_rms_E``, ``initial_azimuth_error`` (signed),
+            ``duration``, then ``type`` and ``group``; NaN where a run lacks the data.
+        """
+        from ..dataframes import label, pandas_module
+
+        pd = pandas_module("RunMetrics.to_dataframe()")
+        rate = NM / HR
+        columns = (("radial_error_rate", "nm/hr", rate, self.radial_rate),
+                   ("velocity_time_rms_N", "ft/s", FT, self.velocity[:, 0]),
+                   ("velocity_time_rms_E", "ft/s", FT, self.velocity[:, 1]),
+                   ("radial_error_rate_origin", "nm/hr", rate, self.radial_rate_origin),
+                   ("vertical_velocity_time_rms", "ft/s", FT, self.vertical_velocity),
+                   ("tilt_time_rms_N", "arcmin", ARCMIN, self.tilt[:, 0]),
+                   ("tilt_time_rms_E", "arcmin", ARCMIN, self.tilt[:, 1]),
+                   ("initial_azimuth_error", "arcmin", ARCMIN, self.initial_azimuth),
+                   ("duration", "hr", HR, self.duration))
+        data = {label(name, unit, display): np.asarray(values, float) / (factor if display else 1.0)
+                for name, unit, factor, values in columns}
+        data["type"], data["group"] = list(self.run_types), list(self.groups)
+        return pd.DataFrame(data, index=pd.Index(list(self.names), name="run"))
+
+    def summary_dataframe(self, targets=None, display=True):
+        """The figures over the runs beside their targets (what ``evaluate`` prints), as a pandas DataFrame.
+
+        Parameters
+        ----------
+        targets : sequence of Target, optional
+            The targets; default :data:`DEFAULT_TARGETS` (Table 4.1-1).
+        display : bool
+            Values in each figure's display unit (True, with a ``unit`` column) or SI.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``statistic`` (:data:`STATISTICS` keys, ``cep_rate`` …); columns
+            ``label``, ``unit`` (display only), ``value``, ``target`` (the bound, NaN where no
+            target bounds the figure) and ``pass`` (True, False, or None without a target or a
+            finite value).
+        """
+        from ..dataframes import pandas_module
+
+        pd = pandas_module("RunMetrics.summary_dataframe()")
+        summary = summarize(self)
+        bound = {r["statistic"]: r for r in check_targets(summary, DEFAULT_TARGETS if targets is None else targets)}
+        rows = []
+        for s in STATISTICS:
+            f = s.factor if display else 1.0
+            row = bound.get(s.key)
+            limit = math.nan if row is None else row["limit"] * s.factor / f
+            rows.append({"statistic": s.key, "label": s.label, "unit": s.unit, "value": summary[s.key] / f,
+                         "target": limit, "pass": None if row is None else row["pass"]})
+        frame = pd.DataFrame(rows).set_index("statistic")
+        return frame if display else frame.drop(columns="unit")
+
 
 def missing_states(record):
     """The states of :data:`REQUIRED_STATES` a run lacks.

@@ -724,6 +724,33 @@ class FilterResult:
                           self.believed_covariance[nav, nav], wall_time=self.wall_time)
         return true, believed
 
+    def to_dataframe(self, display=True):
+        """True and filter-believed σ of the navigation states, as a pandas DataFrame indexed by time [s].
+
+        Parameters
+        ----------
+        display : bool
+            Columns ``STATE true [UNIT]``, ``STATE believed [UNIT]`` in display units (True) or
+            SI with bare names.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Per navigation state ``STATE true`` (``rms.csv`` of ``micron-cov filter``) then
+            ``STATE believed`` (``filter_rms.csv``); rows at an update time hold the values after
+            it. The true error's budget is ``result.budget.to_dataframe()``.
+        """
+        from ..dataframes import label, pandas_module, time_index
+        from ..units import display_factor
+
+        pd = pandas_module("FilterResult.to_dataframe()")
+        data = {}
+        for j, s in enumerate(self.states):
+            f = display_factor(s.unit) if display else 1.0
+            data[label(f"{s.name} true", s.unit, display)] = self.true_rms[:, j] / f
+            data[label(f"{s.name} believed", s.unit, display)] = self.believed_rms[:, j] / f
+        return pd.DataFrame(data, index=time_index(pd, self.times))
+
 
 def _measurement_sources(measurements):
     return tuple(src.Source(f"{m.key}.{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)) if np.size(m.sigma) else 0.0,
@@ -845,6 +872,35 @@ class FilterSample:
     mean: np.ndarray
     n_samples: int
     seed: int
+
+    def to_dataframe(self, display=True, states=None):
+        """Ensemble RMS and mean of the estimate's navigation errors, as a pandas DataFrame indexed by time [s].
+
+        Parameters
+        ----------
+        display : bool
+            Columns ``STATE rms [UNIT]``, ``STATE mean [UNIT]`` in display units (True) or SI
+            with bare names.
+        states : sequence of StateInfo, optional
+            The nine navigation states with their display units; default
+            :func:`micron_cov.states.nav_states` (``FilterResult.states`` gives the scenario's).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Per navigation state ``STATE rms`` then ``STATE mean``.
+        """
+        from ..dataframes import label, pandas_module, time_index
+        from ..states import nav_states
+        from ..units import display_factor
+
+        pd = pandas_module("FilterSample.to_dataframe()")
+        data = {}
+        for j, s in enumerate(nav_states() if states is None else states):
+            f = display_factor(s.unit) if display else 1.0
+            data[label(f"{s.name} rms", s.unit, display)] = self.rms[:, j] / f
+            data[label(f"{s.name} mean", s.unit, display)] = self.mean[:, j] / f
+        return pd.DataFrame(data, index=time_index(pd, self.times))
 
 
 class FilterSampler(_FilterWalk):

@@ -774,6 +774,66 @@ class Identification:
             big = order[:SPREAD_TERMS - 1]
         return [(self.names[i], float(vec[i])) for i in [lead] + big]
 
+    def to_dataframe(self, display=True):
+        """The estimates table (``estimates.csv``) as a pandas DataFrame, one row per parameter.
+
+        Parameters
+        ----------
+        display : bool
+            Values in each parameter's display unit (True, with a ``unit`` column) or SI.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``parameter`` (:attr:`names`: the raw constant, ``source@run`` for a run's
+            own initial error when several runs are identified together), then the six Markov
+            sources (when smoothed). Columns ``source``, ``run`` (the run's name for its own
+            initial error, else empty), ``kind`` (``constant`` or ``markov``), ``unit`` (display
+            only), ``prior_sigma``, ``estimate``, ``posterior_sigma``, ``rms_given_runs``
+            (``√(estimate² + σ²)``) and ``observable``; a Markov source's estimate is the time-RMS of
+            its smoothed history, its σ the time-RMS of the smoothed σ, ``observable`` whether
+            the runs resolve it.
+        """
+        from ..dataframes import pandas_module
+        from ..units import display_factor
+
+        pd = pandas_module("Identification.to_dataframe()")
+        raw = tuple(s for b in src.CONSTANT_BLOCKS for s in b.names)
+        run_names = [r["name"] for r in self.runs]
+        rows = []
+        for i, unit in enumerate(self.units):
+            f = display_factor(unit) if display else 1.0
+            rows.append({"parameter": self.names[i], "source": raw[self.source[i]],
+                         "run": run_names[self.run[i]] if self.run[i] >= 0 else "", "kind": "constant",
+                         "unit": unit, "prior_sigma": self.prior[i] / f, "estimate": self.estimate[i] / f,
+                         "posterior_sigma": self.sigma[i] / f,
+                         "rms_given_runs": float(np.hypot(self.estimate[i], self.sigma[i])) / f,
+                         "observable": bool(self.observable[i])})
+        mk = self.markov
+        if mk is not None:
+            for i, (name, unit) in enumerate(zip(mk.names, mk.units)):
+                f = display_factor(unit) if display else 1.0
+                rows.append({"parameter": name, "source": name, "run": "", "kind": "markov", "unit": unit,
+                             "prior_sigma": mk.prior[i] / f, "estimate": mk.rms[i] / f,
+                             "posterior_sigma": mk.sigma[i] / f, "rms_given_runs": mk.level[i] / f,
+                             "observable": bool(mk.resolved[i])})
+        frame = pd.DataFrame(rows).set_index("parameter")
+        return frame if display else frame.drop(columns="unit")
+
+    def correlation_dataframe(self):
+        """The posterior correlations (``correlations.csv``) as a pandas DataFrame.
+
+        Returns
+        -------
+        pandas.DataFrame
+            :attr:`correlation` [-] with the parameter names as index and columns.
+        """
+        from ..dataframes import pandas_module
+
+        pd = pandas_module("Identification.correlation_dataframe()")
+        names = pd.Index(list(self.names), name="parameter")
+        return pd.DataFrame(self.correlation, index=names, columns=list(self.names))
+
 
 def parameter_layout(run_names):
     """Where each run's 29 constants sit in the vector the runs estimate together.
