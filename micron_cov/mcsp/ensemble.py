@@ -89,6 +89,68 @@ class Ensemble:
     chunk: int
     errors: object = None
 
+    def to_dataframe(self, states=None, display=True):
+        """The RMS over trials as a pandas DataFrame indexed by time [s] (the ensemble's ``rms.csv``).
+
+        Parameters
+        ----------
+        states : sequence of StateInfo, optional
+            The nine navigation states with their display units; default
+            :func:`micron_cov.states.nav_states` (``nav_states(scenario.output_units)`` gives a
+            scenario's).
+        display : bool
+            Columns ``STATE [UNIT]`` in display units (True) or SI with bare names.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per navigation state.
+        """
+        from ..dataframes import label, pandas_module, time_index, unit_factors
+        from ..states import nav_states
+
+        pd = pandas_module("Ensemble.to_dataframe()")
+        states = nav_states() if states is None else tuple(states)
+        return pd.DataFrame(self.rms / unit_factors([s.unit for s in states], display),
+                            index=time_index(pd, self.times), columns=[label(s.name, s.unit, display) for s in states])
+
+    def to_xarray(self, states=None, display=True):
+        """Every trial's signed errors (kept with ``keep=True``) as an xarray DataArray trial × time × state.
+
+        Parameters
+        ----------
+        states : sequence of StateInfo, optional
+            The nine navigation states with their display units; default
+            :func:`micron_cov.states.nav_states`.
+        display : bool
+            Values in each state's display unit (True) or SI.
+
+        Returns
+        -------
+        xarray.DataArray
+            Named ``errors``; dimensions ``trial`` (0 … N−1), ``t [s]``, ``state``; coordinate
+            ``unit`` along ``state`` (the display units, or ``"SI"``).
+
+        Raises
+        ------
+        ValueError
+            If the ensemble kept no errors (:func:`simulate_ensemble` without ``keep=True``).
+        """
+        from ..dataframes import TIME_INDEX, unit_factors, xarray_module
+        from ..states import nav_states
+
+        xr = xarray_module("Ensemble.to_xarray()")
+        if self.errors is None:
+            raise ValueError("this ensemble kept no trial errors: run simulate_ensemble(..., keep=True)")
+        states = nav_states() if states is None else tuple(states)
+        errors = np.asarray(self.errors, float)
+        coords = {"trial": np.arange(errors.shape[0]), TIME_INDEX: np.asarray(self.times, float),
+                  "state": [s.name for s in states],
+                  "unit": ("state", [s.unit if display else "SI" for s in states])}
+        return xr.DataArray(errors / unit_factors([s.unit for s in states], display),
+                            dims=("trial", TIME_INDEX, "state"), coords=coords, name="errors",
+                            attrs={"trials": self.trials, **({} if self.seed is None else {"seed": self.seed})})
+
 
 def _stack(errors):
     """TrialErrors → dict of arrays with a leading trial axis."""

@@ -118,6 +118,31 @@ class Trial:
     rates: Rates
     inputs: object
 
+    def to_dataframe(self, states=None, display=True):
+        """The signed navigation errors as a pandas DataFrame indexed by time [s] (``errors.csv``).
+
+        Parameters
+        ----------
+        states : sequence of StateInfo, optional
+            The nine navigation states with their display units; default
+            :func:`micron_cov.states.nav_states` (``nav_states(scenario.output_units)`` gives a
+            scenario's).
+        display : bool
+            Columns ``STATE [UNIT]`` in display units (True) or SI with bare names.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per navigation state (:data:`NAVIGATION_STATES` order).
+        """
+        from ..dataframes import label, pandas_module, time_index, unit_factors
+        from ..states import nav_states
+
+        pd = pandas_module("Trial.to_dataframe()")
+        states = nav_states() if states is None else tuple(states)
+        return pd.DataFrame(self.errors / unit_factors([s.unit for s in states], display),
+                            index=time_index(pd, self.times), columns=[label(s.name, s.unit, display) for s in states])
+
 
 def motion_of(scenario):
     """The true motion and mount of a scenario (a resting turntable for the laboratory).
