@@ -42,6 +42,10 @@ Python API
         (45, 45)
 
     Bad input raises :class:`ScenarioError` naming the key; see docs/api.md.
+    Every command has its function here, imported on first use: ``error_budget``,
+    ``monte_carlo``, ``run_sweep``, ``compare_models``, ``simulate``, ``simulate_ensemble``,
+    ``align``, ``filter_design``, ``run_metrics``, ``predict_metrics``, ``identify``; every
+    result they return has ``to_dataframe()`` (pandas, an optional extra).
 
 Layout (docs/architecture.md)
     shared            :mod:`errors`, :mod:`frames`, :mod:`units`, :mod:`states` (every state
@@ -67,6 +71,23 @@ _LAZY = {
     "propagate": "analysis.propagate", "propagate_direct": "validation.direct", "Result": "analysis.propagate",
     "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
 }
+
+
+# The Python function of every command (docs/api.md), imported on first use like the names above.
+__all__ += ["error_budget", "monte_carlo", "parse_set", "run_sweep", "compare_models", "simulate", "simulate_ensemble",
+            "draw_errors", "align", "filter_design", "read_runs", "run_metrics", "predict_metrics", "identify"]
+_LAZY.update({
+    "error_budget": "analysis.budget", "monte_carlo": "analysis.montecarlo", "parse_set": "analysis.sweep",
+    "run_sweep": "analysis.sweep", "compare_models": "analysis.compare", "simulate": "mcsp",
+    "simulate_ensemble": "mcsp", "draw_errors": "mcsp", "align": "analysis.alignment",
+    "filter_design": "analysis.filter_design", "read_runs": "io.run_file", "run_metrics": "analysis.evaluation",
+    "predict_metrics": "analysis.evaluation", "identify": "analysis.identify",
+})
+
+
+def __dir__():
+    """The public names, the lazily imported ones included (``dir(micron_cov)``, tab completion)."""
+    return sorted(set(__all__) | {n for n in globals() if not n.startswith("_")})
 
 
 def __getattr__(name):
