@@ -8,22 +8,42 @@ import io
 import re
 from pathlib import Path
 
+import pytest
+
 import micron_cov
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _blocks(kind):
-    return re.findall(rf"```{kind}\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), re.S)
+def _examples():
+    """``(code, printed or None)`` of every python block of docs/api.md: its output is the text block right after it."""
+    fences = re.findall(r"```(\w*)\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), re.S)
+    return [(code, fences[i + 1][1] if i + 1 < len(fences) and fences[i + 1][0] == "text" else None)
+            for i, (kind, code) in enumerate(fences) if kind == "python"]
 
 
-def test_api_md_example_prints_its_documented_output(monkeypatch):
+EXAMPLES = _examples()
+
+
+def test_api_md_has_an_example_for_every_command():
+    code = "\n".join(c for c, _ in EXAMPLES)
+    for function in ("propagate", "error_budget", "run_sweep", "compare_models", "monte_carlo", "simulate",
+                     "simulate_ensemble", "align", "filter_design", "run_metrics", "predict_metrics", "identify"):
+        assert f"micron_cov.{function}(" in code, function
+    assert len(EXAMPLES) >= 12 and all(printed is not None for _, printed in EXAMPLES)
+
+
+@pytest.mark.parametrize("k", range(len(EXAMPLES)))
+def test_api_md_example_prints_its_documented_output(monkeypatch, k):
+    code, printed = EXAMPLES[k]
     monkeypatch.chdir(ROOT)
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(_blocks("python")[0], "docs/api.md", "exec"), {"__name__": "api_example"})
+        exec(compile(code, f"docs/api.md, python block {k + 1}", "exec"), {"__name__": "api_example"})
+    if printed is None:
+        return
     got = [line.rstrip() for line in out.getvalue().splitlines()]
-    want = [line.rstrip() for line in _blocks("text")[0].splitlines()]
+    want = [line.rstrip() for line in printed.splitlines()]
     assert len(got) == len(want), out.getvalue()
     for g, w in zip(got, want):
         if w.startswith("min scaled eigenvalue"):  # round-off: only its size is documented
