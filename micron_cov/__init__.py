@@ -80,7 +80,7 @@ _LAZY.update({
     "error_budget": "analysis.budget", "monte_carlo": "analysis.montecarlo", "parse_set": "analysis.sweep",
     "run_sweep": "analysis.sweep", "compare_models": "analysis.compare", "simulate": "mcsp",
     "simulate_ensemble": "mcsp", "draw_errors": "mcsp", "align": "analysis.alignment",
-    "filter_design": "analysis.filter_design", "read_runs": "io.run_file", "run_metrics": "analysis.evaluation",
+    "filter_design": "analysis.filter_design", "read_runs": "scenario.run_file", "run_metrics": "analysis.evaluation",
     "predict_metrics": "analysis.evaluation", "identify": "analysis.identify",
 })
 

@@ -20,7 +20,7 @@ from micron_cov.analysis.evaluation import DEFAULT_TARGETS, STATISTICS, sample_h
 from micron_cov.analysis.filter_design import sample_filter
 from micron_cov.analysis.identify import measurement_variances, run_model, run_scenario, synthetic_values
 from micron_cov.dataframes import MissingExtraError
-from micron_cov.io.run_file import RunRecord
+from micron_cov.scenario.run_file import RunRecord
 from micron_cov.mcsp import Rates
 from micron_cov.sources import constant_sources
 from micron_cov.states import NAV_STATES, nav_states
@@ -276,7 +276,7 @@ def _metric(metrics, field):
 
 
 def test_evaluate_metrics_frame(tmp_path):
-    from micron_cov.io.run_file import write_run
+    from micron_cov.scenario.run_file import write_run
 
     times, histories = sample_histories(dataclasses.replace(short_lab(), output_step=600.0), 3, seed=5)
     paths = [write_run(tmp_path / f"r{i}.csv", RunRecord(f"r{i}", times, NAV[3:], h[:, 3:], {"type": "scorsby"}))
