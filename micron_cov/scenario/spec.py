@@ -225,6 +225,8 @@ class Scenario:
         ``initial.*`` entries of ``errors`` are zero.
     filter : FilterSpec or None
         The filter model of ``micron-cov filter`` (the ``filter`` block); None without one.
+    simulation : SimulationSpec
+        The ``simulation`` block of ``micron-cov simulate`` (loop rates, vibration, fixed errors).
 
     Raises
     ------
@@ -232,8 +234,6 @@ class Scenario:
         On construction (and ``dataclasses.replace``), for fields the loader would refuse: a
         latitude at a pole, a C_ML that is not a rotation, parallel spin axes, a non-positive
         step … (:func:`micron_cov.scenario.fields.check_fields`), naming the file's key.
-    simulation : SimulationSpec
-        The ``simulation`` block of ``micron-cov simulate`` (loop rates, vibration, fixed errors).
     """
 
     name: str
