@@ -29,7 +29,7 @@ import numpy as np
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.compare import rms_ratio  # noqa: E402
 from micron_cov.models.exact import Exact  # noqa: E402
-from micron_cov.output.results import write_csv
+from micron_cov.output.files import write_csv
 from micron_cov.output.plots import plot_rms, time_axis
 from micron_cov.analysis.propagate import propagate  # noqa: E402
 from micron_cov.states import N_NAV, NAV_STATES  # noqa: E402

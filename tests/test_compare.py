@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from micron_cov.cli import main
 from micron_cov.analysis.compare import compare_models, rms_ratio
-from micron_cov.output.results import compare_summary, compare_table
+from micron_cov.output.compare_files import compare_summary, compare_table
 from micron_cov.analysis.propagate import propagate
 from micron_cov.scenario.loader import load_scenario
 from micron_cov.units import NM

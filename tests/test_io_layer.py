@@ -308,7 +308,7 @@ def test_failed_sweep_keeps_the_previous_histories(tmp_path):
 
 
 def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, monkeypatch):
-    import micron_cov.output.results as results
+    import micron_cov.output.sweep_files as results
 
     scenario = short_lab(tmp_path / "lab.yaml")
     runner = CliRunner()

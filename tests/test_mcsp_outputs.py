@@ -23,7 +23,7 @@ from lab import lab_document
 
 from micron_cov import load_scenario
 from micron_cov.cli import main
-from micron_cov.output.results import REPORT_QUANTITIES, report_errors
+from micron_cov.output.simulation_files import REPORT_QUANTITIES, report_errors
 from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.scenario.trajectory_file import read_trajectory_file
 from micron_cov.mcsp import Rates, draw_errors, motion_of, simulate

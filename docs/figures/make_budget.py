@@ -15,7 +15,7 @@ import numpy as np
 from micron_cov import load_scenario
 from micron_cov.analysis.budget import error_budget
 from micron_cov.output.plots import plot_budget_histories, plot_budget_shares, plot_rms
-from micron_cov.output.results import budget_table
+from micron_cov.output.budget_files import budget_table
 from micron_cov.analysis.propagate import propagate
 from micron_cov.units import display_factor
 

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.montecarlo import monte_carlo  # noqa: E402
 from micron_cov.output.plots import plot_montecarlo
-from micron_cov.output.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
+from micron_cov.output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
 from micron_cov.output.tables import montecarlo_lines
 
 N_SAMPLES, SEED = 10_000, 1

@@ -142,7 +142,7 @@ def write_alignment_summary(path, result, run=None):
         The command line and start time (:func:`micron_cov.cli.progress.run_log`).
     """
     from .. import __version__
-    from ..output.results import inputs_hash, write_json
+    from ..output.files import inputs_hash, write_json
 
     final = {name: float(result.rms_of(name)[-1]) for name in ("psi_N", "psi_E", "psi_D")}
     doc = {

@@ -46,7 +46,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
     """
     from ..analysis.budget import error_budget
     from ..output.outdir import ResultWriter
-    from ..output.results import write_budget_csv, write_budget_histories
+    from ..output.budget_files import write_budget_csv, write_budget_histories
     from ..scenario.loader import load_scenario
     from ..resources import budget_estimate
 

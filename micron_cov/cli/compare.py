@@ -54,7 +54,7 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
     """
     from ..analysis.compare import compare_models
     from ..output.outdir import ResultWriter
-    from ..output.results import write_compare_csv, write_compare_summary
+    from ..output.compare_files import write_compare_csv, write_compare_summary
     from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)

@@ -42,7 +42,8 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
     """
     from ..analysis.filter_design import check_filter_scenario, filter_design
     from ..output.outdir import ResultWriter
-    from ..output.results import write_budget_csv, write_rms_csv
+    from ..output.budget_files import write_budget_csv
+    from ..output.results import write_rms_csv
     from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)
@@ -110,7 +111,7 @@ def write_filter_summary(path, result):
         From :func:`micron_cov.analysis.filter_design.filter_design`.
     """
     from .. import __version__
-    from ..output.results import inputs_hash, write_json
+    from ..output.files import inputs_hash, write_json
 
     names = [s.name for s in result.states]
     worst, state, at = result.largest_ratio()

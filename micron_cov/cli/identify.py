@@ -113,7 +113,7 @@ def identify(scenario_file, run_files, outdir, noise, threshold, model, quiet):
         result = run_identify(runs, noise=sigmas, model=model, threshold=threshold or SEPARATION_THRESHOLD)
         write_estimates_csv(writer.path("estimates.csv"), result)
         write_correlations_csv(writer.path("correlations.csv"), result)
-        from ..output.results import write_json
+        from ..output.files import write_json
 
         write_json(writer.path("summary.json"), identify_summary(result, scenario_file, run_files))
         write_identified_scenario(writer.path("identified.yaml"), scenario, result)

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from ..output.results import MONTECARLO_BAND_LEVEL as BAND_LEVEL
+from ..output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
 from . import main
 from ..errors import shorten
 from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
@@ -93,7 +93,7 @@ def _sample(scenario, n_samples, seed, model, selection, show):
 
 def _write(writer, result, plot):
     """All result files, into the writer's staging directory."""
-    from ..output.results import write_montecarlo_csv, write_montecarlo_summary
+    from ..output.montecarlo_files import write_montecarlo_csv, write_montecarlo_summary
 
     write_montecarlo_csv(writer.path("montecarlo.csv"), result, BAND_LEVEL)
     write_montecarlo_summary(writer.path("summary.json"), result)

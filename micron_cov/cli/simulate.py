@@ -113,7 +113,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     import numpy as np
 
     from ..output.outdir import ResultWriter
-    from ..output.results import write_simulation_outputs
+    from ..output.simulation_files import write_simulation_outputs
     from ..output.tables import report_error_lines, simulation_lines
     from ..scenario.loader import load_scenario
     from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
@@ -205,7 +205,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     import time
 
     from ..output.outdir import ResultWriter
-    from ..output.results import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
+    from ..output.simulation_files import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
     from ..output.tables import report_error_lines
     from ..scenario.trajectory_file import write_trajectory_file
     from ..mcsp import motion_of

@@ -75,7 +75,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
     """
     from ..analysis.sweep import parse_set, run_sweep, sweep_size
     from ..output.outdir import ResultWriter
-    from ..output.results import write_sweep_csv, write_sweep_histories
+    from ..output.sweep_files import write_sweep_csv, write_sweep_histories
     from ..scenario.loader import load_scenario
     from ..output.tables import sweep_lines
     from .preflight import check_sweep

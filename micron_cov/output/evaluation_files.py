@@ -170,7 +170,7 @@ def write_evaluation_summary(path, document):
     document : dict
         From :func:`summary_document`.
     """
-    from .results import write_json
+    from .files import write_json
 
     write_json(path, document)
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import ScenarioError, shorten
 from ..units import display_factor
-from .results import format_number
+from .files import format_number
 
 __all__ = ["IDENTIFY_FILES", "run_attitude", "run_output_step", "scenario_of_run", "estimate_rows",
            "write_estimates_csv", "write_correlations_csv", "identify_summary", "identified_document",

@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..units import display_factor
-from .results import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL, budget_table, sweep_table
+from .montecarlo_files import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL
+from .budget_files import budget_table
+from .sweep_files import sweep_table
 
 __all__ = ["budget_lines", "compare_lines", "montecarlo_lines", "familywise_pass", "sweep_lines",
            "source_lines", "sweep_key_lines", "trajectory_lines", "trajectory_summary", "segment_text",
@@ -91,7 +93,7 @@ def familywise_pass(result):
     Returns
     -------
     bool
-        The family-wise check at :data:`micron_cov.output.results.FAMILYWISE_FALSE_ALARM`.
+        The family-wise check at :data:`micron_cov.output.montecarlo_files.FAMILYWISE_FALSE_ALARM`.
     """
     nav = [s.name for s in result.states[:9]]
     return bool(result.inside(result.familywise_level(FAMILYWISE_FALSE_ALARM), nav).all())
@@ -457,9 +459,9 @@ def report_error_lines(times, errors, title="the report's table"):
     -------
     list of str
         A title, a header and one line per quantity of
-        :data:`micron_cov.output.results.REPORT_QUANTITIES` (ft, ft/s).
+        :data:`micron_cov.output.simulation_files.REPORT_QUANTITIES` (ft, ft/s).
     """
-    from .results import report_errors
+    from .simulation_files import report_errors
 
     lines = [f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
              f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}"]
