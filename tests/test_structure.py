@@ -10,7 +10,9 @@ by name, so that what is shared stays public and documented.
 from __future__ import annotations
 
 import ast
+import functools
 import pathlib
+import sys
 
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "micron_cov"
 
@@ -55,3 +57,134 @@ def test_the_check_finds_a_private_import(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text("from ..engine import plan as p\nfrom .plots import _pyplot\nx = p._Run\n")
     assert [text for _, text in private_uses(probe)] == ["from .plots import _pyplot", "p._Run"]
+
+
+# --- the floors of the house: imports go downwards only ------------------------------------------
+
+#: The package's floors, bottom first: a module may import from its own floor and those below,
+#: never from a floor above (docs/architecture.md draws them). The most specific prefix wins.
+FLOORS = (
+    ("numerics", ("micron_cov.errors", "micron_cov.units", "micron_cov.earth", "micron_cov.frames",
+                  "micron_cov.rotations", "micron_cov.states", "micron_cov.discretisation",
+                  "micron_cov.resources", "micron_cov.integrate", "micron_cov.dataframes")),
+    ("scenario", ("micron_cov.sources", "micron_cov.trajectory", "micron_cov.vibration",
+                  "micron_cov.scenario.spec", "micron_cov.scenario.schema", "micron_cov.scenario.yaml_safe",
+                  "micron_cov.scenario.inputs")),
+    ("models", ("micron_cov.models",)),
+    ("loader", ("micron_cov.scenario",)),
+    ("engine", ("micron_cov.engine",)),
+    ("analysis", ("micron_cov.analysis", "micron_cov.mcsp")),
+    ("validation", ("micron_cov.validation",)),
+    ("output", ("micron_cov.output",)),
+    ("cli", ("micron_cov.cli", "micron_cov.__main__")),
+)
+#: Third-party modules a function may import lazily (the standard library's may be too) (start-up of ``micron-cov --help`` and ``check``).
+HEAVY = ("matplotlib", "pandas", "xarray", "dask", "distributed", "pint", "scipy.stats", "filterpy",
+         "threadpoolctl", "numba", "scipy.optimize", "scipy.integrate", "scipy.special", "scipy.interpolate")
+
+
+def module_name(path):
+    """``micron_cov.x.y`` of a file of the package."""
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports_of(path):
+    """``(line, module imported, at function level)`` of every import of the package in a file.
+
+    ``from . import x`` names module ``x`` where ``x`` is one; relative imports are resolved.
+    """
+    name = module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = []
+
+    def visit(node, nested):
+        for child in ast.iter_child_nodes(node):
+            inner = nested or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+            if isinstance(child, ast.ImportFrom):
+                base = child.module or ""
+                if child.level:
+                    parts = package.split(".")
+                    parts = parts[:len(parts) - child.level + 1]
+                    base = ".".join(parts + ([child.module] if child.module else []))
+                for alias in child.names:
+                    target = f"{base}.{alias.name}"
+                    found.append((child.lineno, target if _is_module(target) else base, nested, base))
+            elif isinstance(child, ast.Import):
+                found.extend((child.lineno, a.name, nested, a.name) for a in child.names)
+            visit(child, inner)
+
+    visit(tree, False)
+    return found
+
+
+def _is_module(dotted):
+    relative = pathlib.Path(*dotted.split("."))
+    return (PACKAGE.parent / relative).with_suffix(".py").exists() or (PACKAGE.parent / relative / "__init__.py").exists()
+
+
+def floor_of(module):
+    """Index of a package module's floor in :data:`FLOORS` (the longest matching prefix)."""
+    best = None
+    for i, (_, prefixes) in enumerate(FLOORS):
+        for prefix in prefixes:
+            if (module == prefix or module.startswith(prefix + ".")) and (best is None or len(prefix) > best[1]):
+                best = (i, len(prefix))
+    return None if best is None else best[0]
+
+
+@functools.lru_cache(maxsize=1)
+def package_graph():
+    """``{module: {imported package module: first line}}`` over the whole package (read once)."""
+    graph = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        edges = graph.setdefault(module_name(path), {})
+        for line, target, _, _ in imports_of(path):
+            if target.split(".")[0] == "micron_cov" and target != "micron_cov":
+                edges.setdefault(target, line)
+    return graph
+
+
+def test_every_module_has_a_floor():
+    assert [m for m in package_graph() if m != "micron_cov" and floor_of(m) is None] == []
+
+
+def test_no_import_climbs_a_floor():
+    climbs = [f"{m}:{line} imports {t} ({FLOORS[floor_of(m)][0]} -> {FLOORS[floor_of(t)][0]})"
+              for m, edges in package_graph().items() if m != "micron_cov"
+              for t, line in edges.items() if floor_of(t) is not None and floor_of(t) > floor_of(m)]
+    assert not climbs, "imports that climb:\n" + "\n".join(climbs)
+
+
+def test_the_import_graph_has_no_cycle():
+    graph = {m: set(e) & set(package_graph()) for m, e in package_graph().items()}
+    state, cycles = {}, []
+
+    def visit(m, stack):
+        state[m] = "open"
+        for t in sorted(graph.get(m, ())):
+            if state.get(t) == "open":
+                cycles.append(" -> ".join(stack[stack.index(t):] + [t]))
+            elif t not in state:
+                visit(t, stack + [t])
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, "import cycles:\n" + "\n".join(cycles)
+
+
+def test_function_level_imports_are_for_heavy_modules_or_the_cli():
+    lazy = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        name = module_name(path)
+        if name.startswith("micron_cov.cli"):
+            continue
+        for line, target, nested, base in imports_of(path):
+            top = base.split(".")[0]
+            ours = top == "micron_cov" or not base  # a relative import resolved to the package
+            if nested and (ours or (top not in sys.stdlib_module_names and not base.startswith(HEAVY))):
+                lazy.append(f"{name}:{line}: {base}")
+    assert not lazy, "function-level imports (allowed: heavy third-party modules, and in cli/):\n" + "\n".join(lazy)

@@ -47,9 +47,9 @@ from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
 from ..models.measurements import measurement_noise, observation_matrix
-from .propagate import StateHistories
 from ..states import N_NAV
 from .budget import AidedBudgetConsumer, Budget, BudgetConsumer, measurement_sources
+from .propagate import StateHistories
 
 __all__ = ["AlignmentResult", "AlignmentConsumer", "align", "alignment_scenario", "closed_form_limits",
            "handoff_covariance", "handoff_state", "handoff_budget", "HandoffBudgetConsumer", "LIMIT_STATES",
@@ -439,7 +439,6 @@ def handoff_budget(scenario, model=None, check=False, progress=None):
 
     from .. import sources as src
     from ..resources import budget_estimate
-
     from .propagate import propagate
 
     aided = bool(getattr(scenario, "measurements", ()))

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dataframes import label, pandas_module, time_index
 from ..models.registry import model_entry, model_names
 from ..states import N_NAV
 from ..units import display_factor
+from .propagate import propagate
 
 __all__ = ["Comparison", "compare_models", "rms_ratio", "default_pair"]
 
@@ -146,8 +148,6 @@ class Comparison:
             the baseline and candidate: ``psi_N micron45 [arcsec]``, ``psi_N exact [arcsec]``)
             and ``STATE ratio [-]`` (candidate / baseline, in both unit systems).
         """
-        from ..dataframes import label, pandas_module, time_index
-
         pd = pandas_module("Comparison.to_dataframe()")
         (na, ra), (nb, rb) = self.runs.items()
         ratio = self.ratio()
@@ -187,8 +187,6 @@ def compare_models(scenario, only=None, p_raw=None, models=None):
     ValueError
         If ``models`` does not hold two distinct names.
     """
-    from .propagate import propagate
-
     models = tuple(default_pair() if models is None else models)
     if len(models) != 2 or models[0] == models[1]:
         raise ValueError(f"compare needs two distinct models, got {', '.join(map(str, models)) or 'none'}")

@@ -43,9 +43,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
-from ..states import NAV_STATES, N_NAV
+from ..dataframes import label, pandas_module
+from ..engine.plan import output_grid
+from ..engine.runner import Run
+from ..errors import ArgumentValueError, ScenarioError, shorten
+from ..resources import Estimate, campaign_estimate, propagate_estimate, require_fit
+from ..states import N_NAV, NAV_STATES
 from ..units import ARCMIN, FT, HR, NM
+from .montecarlo import (
+    BLOCK,
+    Sampler,
+    StepCache,
+    handoff_factors,
+    initial_factors,
+    noise_first_order,
+)
+from .propagate import propagate
 
 __all__ = ["radial_error", "line_fit", "origin_slope", "time_rms", "report_percentile", "PERCENTILE",
            "RunMetrics", "run_metrics", "history_metrics", "missing_states", "REQUIRED_STATES",
@@ -245,8 +258,6 @@ class RunMetrics:
             ``tilt_time_rms_N``, ``tilt_time_rms_E``, ``initial_azimuth_error`` (signed),
             ``duration``, then ``type`` and ``group``; NaN where a run lacks the data.
         """
-        from ..dataframes import label, pandas_module
-
         pd = pandas_module("RunMetrics.to_dataframe()")
         rate = NM / HR
         columns = (("radial_error_rate", "nm/hr", rate, self.radial_rate),
@@ -281,8 +292,6 @@ class RunMetrics:
             target bounds the figure) and ``pass`` (True, False, or None without a target or a
             finite value).
         """
-        from ..dataframes import pandas_module
-
         pd = pandas_module("RunMetrics.summary_dataframe()")
         summary = summarize(self)
         bound = {r["statistic"]: r for r in check_targets(summary, DEFAULT_TARGETS if targets is None else targets)}
@@ -647,8 +656,6 @@ def campaign_spread(metrics, runs, campaigns=2000, seed=0, level=0.90):
         Before anything is drawn, when the campaigns would not fit in memory
         (:func:`micron_cov.resources.campaign_estimate`).
     """
-    from ..resources import campaign_estimate, require_fit
-
     require_fit(campaign_estimate(int(runs), int(campaigns)))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
     idx = rng.integers(0, len(metrics), size=(campaigns, runs))
@@ -734,8 +741,6 @@ def history_bytes(scenario, n_samples):
     int [bytes]
         ``8 × 9 × outputs × n_samples``.
     """
-    from ..engine.plan import output_grid
-
     return 8 * N_NAV * output_grid(scenario).size * int(n_samples)
 
 
@@ -748,8 +753,6 @@ def _history_sampler(run, seed, updates=()):
     :func:`~micron_cov.analysis.montecarlo.noise_first_order`), and so are an aided run's
     corrections (the covariance run's ``updates``) and a start from an alignment.
     """
-    from .montecarlo import Sampler, StepCache, handoff_factors, initial_factors, noise_first_order
-
     class HistorySampler(Sampler):
         def add(self, row, x):
             self.histories[row] = x[0][self.nav_rows]
@@ -798,12 +801,6 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
     """
     from threadpoolctl import threadpool_limits
 
-    from ..engine.runner import Run
-    from ..resources import Estimate, propagate_estimate
-    from .montecarlo import BLOCK
-
-    from ..errors import ArgumentValueError, shorten
-
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
         raise ArgumentValueError(f"n_samples must be a positive integer, got {shorten(repr(n_samples))}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -819,7 +816,6 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
         run = Run(scenario, model, only, estimate=estimate)
         updates = ()
         if scenario.measurements:  # an aided run: each sample corrected with the filter's gains
-            from .propagate import propagate
 
             updates = propagate(scenario, model=model, only=only).updates
         sampler = _history_sampler(run, int(seed), updates)

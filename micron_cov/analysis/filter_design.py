@@ -51,12 +51,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sources as src
+from ..dataframes import label, pandas_module, time_index
 from ..discretisation import discrete_noise, sampling_factor
 from ..engine.factored import markov_noise
 from ..engine.runner import Consumer, Run, display_states, walk
+from ..engine.updates import joseph_update
 from ..errors import ScenarioError, nearest_name
-from ..states import N_NAV
+from ..models.measurements import measurement_noise, observation_matrix
+from ..states import N_NAV, nav_states
+from ..units import display_factor
 from .budget import Budget
+from .propagate import Result
 
 __all__ = ["FilterModel", "GainRecord", "FilterResult", "FilterSample", "filter_model", "filter_design",
            "check_filter_scenario", "FilterCovariance", "FilterSampler",
@@ -372,8 +377,6 @@ class _FilterWalk(Consumer):
 
     def observation(self, specs, t):
         """Stacked H on the truth states at time t [s], block-diagonal R and each measurement's rows."""
-        from ..models.measurements import measurement_noise, observation_matrix
-
         names = [s.name for s in self.run.model.states]
         latitude, radius = self._place(t)
         hs = [np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names, latitude, radius), float))
@@ -523,8 +526,6 @@ class FilterCovariance(_FilterWalk):
         specs : tuple of int
             Measurements applied together.
         """
-        from ..engine.updates import joseph_update
-
         h, r, rows = self.observation(specs, t)
         h_f = h[:, self.fm.index]
         up = joseph_update(self.p_f, h_f, r)
@@ -715,8 +716,6 @@ class FilterResult:
         true, believed : Result
             Navigation states only; ``covariance`` their final navigation block.
         """
-        from .propagate import Result
-
         nav = slice(0, N_NAV)
         true = Result(self.scenario, self.model, self.states, self.times, self.true_variance,
                       self.true_covariance[nav, nav], wall_time=self.wall_time)
@@ -740,9 +739,6 @@ class FilterResult:
             ``STATE believed`` (``filter_rms.csv``); rows at an update time hold the values after
             it. The true error's budget is ``result.budget.to_dataframe()``.
         """
-        from ..dataframes import label, pandas_module, time_index
-        from ..units import display_factor
-
         pd = pandas_module("FilterResult.to_dataframe()")
         data = {}
         for j, s in enumerate(self.states):
@@ -890,10 +886,6 @@ class FilterSample:
         pandas.DataFrame
             Per navigation state ``STATE rms`` then ``STATE mean``.
         """
-        from ..dataframes import label, pandas_module, time_index
-        from ..states import nav_states
-        from ..units import display_factor
-
         pd = pandas_module("FilterSample.to_dataframe()")
         data = {}
         for j, s in enumerate(nav_states() if states is None else states):

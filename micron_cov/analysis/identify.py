@@ -65,10 +65,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sources as src
+from ..dataframes import pandas_module
 from ..discretisation import sampling_factor
 from ..engine.runner import Consumer, Run, walk
 from ..errors import ScenarioError
+from ..scenario.loader import scenario_from_dict
 from ..states import N_NAV, NAV_STATES
+from ..units import display_factor
 
 #: The nine navigation state names, in state order.
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
@@ -252,8 +255,6 @@ def run_scenario(scenario, duration, output_step=None, latitude=None, C_ML=None)
     Scenario
         Rebuilt and validated from the scenario's document.
     """
-    from ..scenario.loader import scenario_from_dict
-
     doc = {k: v for k, v in scenario.document.items()}
     time = dict(doc.get("time", {}))
     time["duration"] = f"{float(duration)!r} s"
@@ -794,9 +795,6 @@ class Identification:
             its smoothed history, its σ the time-RMS of the smoothed σ, ``observable`` whether
             the runs resolve it.
         """
-        from ..dataframes import pandas_module
-        from ..units import display_factor
-
         pd = pandas_module("Identification.to_dataframe()")
         raw = tuple(s for b in src.CONSTANT_BLOCKS for s in b.names)
         run_names = [r["name"] for r in self.runs]
@@ -828,8 +826,6 @@ class Identification:
         pandas.DataFrame
             :attr:`correlation` [-] with the parameter names as index and columns.
         """
-        from ..dataframes import pandas_module
-
         pd = pandas_module("Identification.correlation_dataframe()")
         names = pd.Index(list(self.names), name="parameter")
         return pd.DataFrame(self.correlation, index=names, columns=list(self.names))

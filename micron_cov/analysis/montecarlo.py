@@ -48,12 +48,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dataframes import label, pandas_module, time_index
+from ..discretisation import psd_factor, sampling_factor
 from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
 from ..engine.runner import Consumer, Run, walk
+from ..errors import ArgumentValueError, shorten
+from ..models.measurements import measurement_noise
 from ..resources import montecarlo_estimate
-from ..discretisation import psd_factor, sampling_factor
 from ..states import N_NAV
+from ..units import display_factor
+from .propagate import propagate
 
 __all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "sampling_factor", "handoff_factors", "BLOCK", "DEFAULT_CHUNK",
            "Sampler", "SampleChunk", "StepCache", "initial_factors", "noise_first_order"]
@@ -302,9 +307,6 @@ class MonteCarloResult:
             ``STATE band_lo``, ``STATE band_hi`` (the columns of ``montecarlo.csv``) and
             ``STATE mean`` (ensemble mean).
         """
-        from ..dataframes import label, pandas_module, time_index
-        from ..units import display_factor
-
         pd = pandas_module("MonteCarloResult.to_dataframe()")
         cols = self._columns(self._nav(states))
         lo, hi = self.band(level)
@@ -656,7 +658,6 @@ def _corrections(sampler):
     """The covariance run's updates as ``(time, K, H, R^½)`` in the samples' state order."""
     if not sampler.updates:
         return ()
-    from ..models.measurements import measurement_noise
 
     perm = sampler.cache.perm
     specs = sampler.run.scenario.measurements
@@ -780,8 +781,6 @@ def _single_threaded_blas():
 
 
 def _check_arguments(n_samples, seed, chunk):
-    from ..errors import ArgumentValueError, shorten
-
     for name, value, low, what in (("n_samples", n_samples, 2, "an integer of at least 2"),
                                    ("seed", seed, 0, "a non-negative integer"),
                                    ("chunk", chunk, 1, "a positive integer")):
@@ -840,7 +839,6 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     steps, not the length of the run.
     """
     _check_arguments(n_samples, seed, chunk)
-    from .propagate import propagate
 
     chunk = DEFAULT_CHUNK if chunk is None else int(chunk)
     size = functools.partial(montecarlo_estimate, n_samples=int(n_samples), chunk=chunk, block=BLOCK)

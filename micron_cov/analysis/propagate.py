@@ -32,13 +32,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..dataframes import pandas_module
 from ..engine.checks import CovarianceChecks, check_rows
 from ..engine.factored import doubling_m, group_variances
+from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
+from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.two_stage import TwoStageFrame, holds_block_form
 from ..engine.updates import joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
-from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
-from ..engine.runner import Consumer, Run, display_states, walk
+from ..units import display_factor
 
 __all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord"]
 
@@ -180,8 +182,6 @@ class Result(StateHistories):
 
     def rms_display(self):
         """RMS histories in each state's display unit, shape (N, n)."""
-        from ..units import display_factor
-
         return self.rms / np.array([display_factor(s.unit) for s in self.states])
 
     def to_dataframe(self, display=True):
@@ -197,8 +197,6 @@ class Result(StateHistories):
         pandas.DataFrame
             One column per state.
         """
-        from ..dataframes import pandas_module
-
         pd = pandas_module("Result.to_dataframe()")
         if display:
             cols = [f"{s.name} [{s.unit}]" for s in self.states]

@@ -27,7 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from .. import sources as src
+from ..dataframes import label as frame_label, pandas_module
 from ..errors import MicronCovError, nearest_name, shorten
+from ..frames import nearest_rotation
+from ..scenario.yaml_safe import check_path, read_yaml
+from ..scenario.loader import scenario_from_dict
+from ..units import display_factor
+from .propagate import propagate
 
 __all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "sweep_size", "run_sweep",
            "SWEEP_KEYS"]
@@ -207,7 +213,6 @@ def _euler_section(attitude):
         return dict(attitude)
     if "C_ML" not in attitude:
         return {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}
-    from ..frames import nearest_rotation
 
     angles = np.degrees(_dcm_to_euler(nearest_rotation(attitude["C_ML"])))
     return {"euler": {k: f"{a:.12g} deg" for k, a in zip(("roll", "pitch", "heading"), angles)}}
@@ -215,8 +220,6 @@ def _euler_section(attitude):
 
 def _instrument_path(value, base_dir):
     """An instrument file path: as given if it exists, else relative to the scenario's directory."""
-    from ..scenario.yaml_safe import check_path
-
     path = Path(check_path(str(value), "--set instruments"))
     for candidate in (path, Path(base_dir or ".") / path):
         if candidate.exists():
@@ -234,8 +237,6 @@ def _leaf_keys(tree, prefix=()):
 
 def _apply_instrument(document, value, base_dir):
     """Point ``instruments`` at one file: its errors replace the scenario's for the keys it gives."""
-    from ..scenario.yaml_safe import read_yaml
-
     path = _instrument_path(value, base_dir)
     instrument = read_yaml(path, "instruments") or {}  # the scenario loader's limits, and no FIFOs
     errors = document.get("errors") or {}
@@ -388,12 +389,10 @@ def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=No
         A list of :class:`SweepPoint`, one per point, in cartesian-product order (with
         :meth:`SweepResult.to_dataframe`).
     """
-    from .propagate import propagate
-
     if at not in ("end", "peak"):
         raise SweepError(f"--at: expected 'end' or 'peak', got {at!r}")
     if loader is None:
-        from ..scenario.loader import scenario_from_dict as loader
+        loader = scenario_from_dict
     points = []
     for values in sweep_points(settings):
         point = SweepPoint({s.label: v for s, v in zip(settings, values)})
@@ -452,9 +451,6 @@ class SweepResult(list):
             (``"30 deg"``), a column per output state (NaN where the point failed), and
             ``error`` (None where the point ran, else its one-line message).
         """
-        from ..dataframes import label, pandas_module
-        from ..units import display_factor
-
         pd = pandas_module("SweepResult.to_dataframe()")
         keys = list(dict.fromkeys(k for p in self for k in p.values))
         units = {}
@@ -464,6 +460,6 @@ class SweepResult(list):
         data = {k: [p.values.get(k) for p in self] for k in keys}
         for name, unit in units.items():
             f = display_factor(unit) if display else 1.0
-            data[label(name, unit, display)] = [p.outputs[name] / f if name in p.outputs else np.nan for p in self]
+            data[frame_label(name, unit, display)] = [p.outputs[name] / f if name in p.outputs else np.nan for p in self]
         data["error"] = [p.error for p in self]
         return pd.DataFrame(data, index=pd.RangeIndex(len(self), name="point"))

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import ArgumentTypeError, ArgumentValueError, ScenarioError, shorten
 
 __all__ = ["CHUNK", "TIME_TOLERANCE", "StepRun", "Segment", "Stretch", "time_tolerance", "build_plan",
            "equal_runs", "snapshot_times", "matching_time", "stretches", "output_grid", "update_times"]
@@ -553,8 +553,6 @@ def snapshot_times(grid, snapshots):
     ArgumentValueError
         If a time lies outside the run (or is not a number).
     """
-    from ..errors import ArgumentTypeError, ArgumentValueError, shorten
-
     if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
         raise ArgumentTypeError(f"snapshots: expected a list of times in seconds, got {shorten(repr(snapshots))}")
     out = []

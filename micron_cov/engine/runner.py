@@ -41,7 +41,13 @@ import numpy as np
 from .. import sources as src
 from ..models import build_model
 from ..resources import propagate_estimate, require_fit
-from .factored import FactoredCovariance, markov_noise, markov_variances, noise_subspace, raw_covariance
+from .factored import (
+    FactoredCovariance,
+    markov_noise,
+    markov_variances,
+    noise_subspace,
+    raw_covariance,
+)
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
 

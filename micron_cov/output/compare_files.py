@@ -6,7 +6,6 @@ Each writer writes one file, at the path it is given (inside a
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from .. import __version__

@@ -21,7 +21,21 @@ from __future__ import annotations
 
 import math
 
+from ..analysis.evaluation import (
+    STATISTICS,
+    TARGET_KEYS,
+    RunMetrics,
+    Target,
+    check_targets,
+    distribution_tests,
+    histograms,
+    summarize,
+)
 from ..errors import ScenarioError, nearest_name, shorten
+from ..scenario.inputs import note_input
+from ..scenario.yaml_safe import read_yaml
+from ..units import ARCMIN, FT, HR, NM, parse_quantity
+from .files import write_json
 
 __all__ = ["METRICS_COLUMNS", "metrics_table", "write_metrics_csv", "summary_document", "write_evaluation_summary",
            "evaluation_lines", "read_targets", "summary_key", "PERCENTILE_DEFINITION", "read_metrics_csv",
@@ -73,8 +87,6 @@ def metrics_table(metrics):
     rows : list of list of str
         One per run; empty cells without data.
     """
-    from ..units import ARCMIN, FT, HR, NM
-
     rate = NM / HR
     rows = []
     for i, name in enumerate(metrics.names):
@@ -130,8 +142,6 @@ def summary_document(metrics, targets, prediction=None, campaign=None, bins=10):
     dict
         The document; NaN written as null.
     """
-    from ..analysis.evaluation import STATISTICS, check_targets, histograms, summarize
-
     summary = summarize(metrics)
     doc = {"runs": summary["runs"]}
     for s in STATISTICS:
@@ -149,8 +159,6 @@ def summary_document(metrics, targets, prediction=None, campaign=None, bins=10):
 
 
 def _campaign_display(campaign):
-    from ..analysis.evaluation import STATISTICS
-
     by_key = {s.key: s for s in STATISTICS}
     ranges = {summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
               for k, v in campaign["ranges"].items()}
@@ -170,8 +178,6 @@ def write_evaluation_summary(path, document):
     document : dict
         From :func:`summary_document`.
     """
-    from .files import write_json
-
     write_json(path, document)
 
 
@@ -190,8 +196,6 @@ def evaluation_lines(document, title):
     list of str
         Lines to print.
     """
-    from ..analysis.evaluation import STATISTICS
-
     by_type = ", ".join(f"{t} {n}" for t, n in document["runs_by_type"].items())
     lines = [title, f"  {document['runs']} runs: {by_type}"]
     targets = {row["statistic"]: row for row in document["targets"]}
@@ -256,10 +260,6 @@ def read_targets(path):
     ScenarioError
         Naming the key: an unknown key, a value without a unit of the right kind, no targets.
     """
-    from ..analysis.evaluation import TARGET_KEYS, Target
-    from ..units import parse_quantity
-    from ..scenario.yaml_safe import read_yaml
-
     doc = read_yaml(path, "--targets")
     if not isinstance(doc, dict):
         raise ScenarioError("--targets", f"{shorten(str(path), 120)}: expected a mapping with the key 'targets'")
@@ -313,10 +313,6 @@ def read_metrics_csv(path):
     from pathlib import Path
 
     import numpy as np
-
-    from ..analysis.evaluation import RunMetrics
-    from ..units import ARCMIN, FT, HR, NM
-    from ..scenario.inputs import note_input
 
     file = Path(path) / "metrics.csv" if os.path.isdir(path) else Path(path)
     shown = shorten(str(file), 120)
@@ -375,8 +371,6 @@ def against_document(measured, predicted, source):
         ``{"metrics", "runs", "figures": {KEY_UNIT: value}, "tests": {...}}``
         (:func:`~micron_cov.analysis.evaluation.distribution_tests`).
     """
-    from ..analysis.evaluation import STATISTICS, distribution_tests, summarize
-
     figures = summarize(predicted)
     return {"metrics": source, "runs": len(predicted),
             "figures": {summary_key(s): _finite_or_none(figures[s.key] / s.factor) for s in STATISTICS},

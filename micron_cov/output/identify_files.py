@@ -13,8 +13,11 @@ import re
 
 import numpy as np
 
+from ..analysis.identify import CHI2_FALSE_ALARM, identified_sigma, run_scenario
 from ..errors import ScenarioError, shorten
-from ..units import display_factor
+from ..frames import euler_to_dcm
+from ..sources import BLOCKS, CONSTANT_BLOCKS
+from ..units import display_factor, parse_quantity
 from .files import format_number
 
 __all__ = ["IDENTIFY_FILES", "run_attitude", "run_output_step", "scenario_of_run", "estimate_rows",
@@ -51,9 +54,6 @@ def run_attitude(text, where):
     ScenarioError
         If the text names no angle, an angle twice, or holds anything else.
     """
-    from ..frames import euler_to_dcm
-    from ..units import parse_quantity
-
     words = text.strip()
     if words.lower() == "level":
         return np.eye(3)
@@ -113,8 +113,6 @@ def scenario_of_run(scenario, record):
         If the run starts before t = 0, ends after its stated duration (the scenario's when it states
         none), or names an attitude that does not parse.
     """
-    from ..analysis.identify import run_scenario
-
     where = record.name
     if record.times[0] < 0:
         raise ScenarioError(f"{where}: row 1", f"expected times from the start of navigation (t >= 0), "
@@ -173,8 +171,6 @@ def estimate_rows(result):
 
 
 def _constant_blocks():
-    from ..sources import CONSTANT_BLOCKS
-
     return CONSTANT_BLOCKS
 
 
@@ -231,8 +227,6 @@ def identify_summary(result, scenario_source=None, runs=()):
         dimension, round-off tolerance and the next eigenvalue above it, per-run χ², estimates (SI),
         wall time.
     """
-    from ..analysis.identify import CHI2_FALSE_ALARM
-
     p = result.p_value()
     combos = result.combinations()
     above = result.eigenvalues[result.eigenvalues > result.round_off]
@@ -281,8 +275,6 @@ def identified_document(scenario, result):
     """
     import copy
 
-    from ..sources import BLOCKS
-
     units = {s: b.unit for b in BLOCKS for s in b.names}
     levels = {n: (v / display_factor(units[n]), units[n]) for n, v in zip(_raw_names(), identified_levels(result))}
     doc = copy.deepcopy(scenario.document)
@@ -304,8 +296,6 @@ def identified_document(scenario, result):
 
 
 def _raw_names():
-    from ..sources import BLOCKS
-
     return tuple(s for b in BLOCKS for s in b.names)
 
 
@@ -323,8 +313,6 @@ def identified_levels(result):
         The 29 constants' ``√E[r² | runs]`` (:func:`micron_cov.analysis.identify.identified_sigma`),
         then the Markov sources' levels (their prior σ when no smoother ran).
     """
-    from ..analysis.identify import identified_sigma
-
     markov = result.markov.level if result.markov is not None else np.zeros(6)
     return np.concatenate([identified_sigma(result), markov])
 

@@ -6,10 +6,10 @@ Each writer writes one file, at the path it is given (inside a
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from .. import __version__
+from ..states import N_NAV
 from ..units import display_factor
 from .files import inputs_hash, write_csv, write_json
 
@@ -42,8 +42,6 @@ def montecarlo_table(result, level=MONTECARLO_BAND_LEVEL):
     data : ndarray, shape (N_t, 1 + 4·9)
         Time [s] and the four columns per state in display units.
     """
-    from ..states import N_NAV
-
     lo, hi = result.band(level)
     header, cols = ["t [s]"], [result.times]
     for j, s in enumerate(result.states[:N_NAV]):

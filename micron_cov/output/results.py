@@ -85,8 +85,6 @@ def write_updates_csv(path, result):
     result : Result
         An aided propagation result (``result.updates``).
     """
-    from ..units import display_factor
-
     columns = updates_columns(result)
     where = {(kind, axis): i for i, (kind, axis, _) in enumerate(columns)}
     factors = [display_factor(unit) for _, _, unit in columns]

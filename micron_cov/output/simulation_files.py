@@ -11,7 +11,10 @@ import platform
 import numpy as np
 
 from .. import __version__
+from ..mcsp.simulate import NAVIGATION_STATES
+from ..scenario.trajectory_file import write_trajectory_file
 from ..units import display_factor
+from ..vibration import scenario_vibration
 from .files import display_columns, inputs_hash, write_csv, write_json
 
 __all__ = ["errors_table", "write_errors_csv", "simulation_summary", "write_simulation_summary", "ensemble_rms_table", "write_ensemble_rms_csv", "ensemble_summary", "write_ensemble_summary", "REPORT_QUANTITIES", "report_errors", "write_errors_table_csv", "simulation_block", "write_simulation_outputs"]
@@ -236,8 +239,6 @@ def report_errors(times, errors):
         One per :data:`REPORT_QUANTITIES` row: ``quantity``, ``unit``, ``terminal``, ``maximum``
         (display unit) and ``time_of_maximum_s`` [s].
     """
-    from ..mcsp.simulate import NAVIGATION_STATES
-
     errors = np.asarray(errors, float)
     rows = []
     for quantity, unit, parts in REPORT_QUANTITIES:
@@ -289,8 +290,6 @@ def simulation_block(scenario, rates, seed=None):
         ``numpy.random.default_rng(SeedSequence(seed))``) or ``fixed: …`` (the signed values
         of ``simulation.errors``).
     """
-    from ..vibration import scenario_vibration
-
     vib = scenario_vibration(scenario)
     if vib is not None:
         omega = 2.0 * np.pi * vib["frequency"]
@@ -328,8 +327,6 @@ def write_simulation_outputs(writer, trial, scenario, states, seed, motion):
     list of str
         The files written, in order.
     """
-    from ..scenario.trajectory_file import write_trajectory_file
-
     write_errors_csv(writer.path("errors.csv"), trial, states)
     write_errors_table_csv(writer.path("errors_table.csv"), trial.times, trial.errors)
     write_trajectory_file(writer.path("trajectory.csv"), motion, trial.times)

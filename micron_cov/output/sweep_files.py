@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 from ..units import display_factor
 from .files import format_number
 from .results import write_rms_csv

@@ -8,9 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import sources as src
+from ..earth import ecef_position
+from ..mcsp.errors import CONSTANT_FIELDS, MARKOV_FIELDS, fixed_errors
+from ..models.registry import model_class
+from ..trajectory import Scorsby, Trajectory, Turntable
 from ..units import display_factor
-from .montecarlo_files import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL
+from ..vibration import scenario_vibration
 from .budget_files import budget_table
+from .montecarlo_files import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL
+from .plots.layout import time_unit
+from .simulation_files import report_errors
 from .sweep_files import sweep_table
 
 __all__ = ["budget_lines", "compare_lines", "montecarlo_lines", "familywise_pass", "sweep_lines",
@@ -183,8 +191,6 @@ def source_lines(scenario):
     list of str
         Header and one line per source, in the order of ``propagate --only``'s names.
     """
-    from .. import sources as src
-
     block_of = {n: b for b in src.BLOCKS for n in b.names}
     lines = [f"  {'source':<30} {'group':<15} {'block key':<27} {'1σ':>12} {'unit':<9} {'kind':<8} non-zero"]
     for s in src.all_sources(scenario):
@@ -239,8 +245,6 @@ SUMMARY_INTERVALS = 4000
 
 
 def _time_text(t):
-    from .plots.layout import time_unit
-
     factor, name = time_unit(t)
     return f"{t / factor:.6g} {name}"
 
@@ -287,8 +291,6 @@ def trajectory_summary(motion, duration=None):
         ``body_rate_norm`` [rad/s], the largest |ω_IB^B|; ``start``, ``end``: the
         :class:`~micron_cov.trajectory.KinematicState` at both ends.
     """
-    from ..earth import ecef_position
-
     duration = float(motion.duration if duration is None else min(duration, motion.duration))
     t, w, before = _summary_times(motion, duration)
     s = motion.state(t)
@@ -359,8 +361,6 @@ def segment_text(segment, start, end):
 
 def _kind_lines(motion, duration):
     """The motion's kind and, for a segment trajectory, its start and segments."""
-    from ..trajectory import Scorsby, Trajectory, Turntable
-
     run = "" if duration >= motion.duration else f" (the run uses 0 to {_time_text(duration)})"
     if isinstance(motion, Trajectory):
         st = motion.start
@@ -461,8 +461,6 @@ def report_error_lines(times, errors, title="the report's table"):
         A title, a header and one line per quantity of
         :data:`micron_cov.output.simulation_files.REPORT_QUANTITIES` (ft, ft/s).
     """
-    from .simulation_files import report_errors
-
     lines = [f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
              f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}"]
     for row in report_errors(times, errors):
@@ -486,8 +484,6 @@ def simulation_lines(scenario):
         pendulum (f_p, a_n,max, LMA, β_max, pivot axis, arm); empty when the scenario has no
         ``simulation`` block.
     """
-    from ..vibration import scenario_vibration
-
     spec = scenario.simulation
     if not spec.given:
         return []
@@ -510,9 +506,6 @@ def simulation_lines(scenario):
 
 def _fixed_error_lines(scenario):
     """The non-zero values of ``simulation.errors``, one line per block, in display units."""
-    from .. import sources as src
-    from ..mcsp.errors import CONSTANT_FIELDS, MARKOV_FIELDS, fixed_errors
-
     fixed = fixed_errors(scenario)
     if fixed is None:
         return []
@@ -596,7 +589,6 @@ def _filter_lines(scenario):
     spec = getattr(scenario, "filter", None)
     if spec is None:
         return []
-    from ..models.registry import model_class
 
     units = {s.name: s.unit for s in getattr(model_class(scenario.model), "states", ())}
     lines = [f"  filter     {len(spec.states)} states: {', '.join(spec.states)}"]

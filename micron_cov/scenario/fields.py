@@ -4,7 +4,8 @@
 parallel spin axes, a non-positive step … by key; a :class:`~micron_cov.scenario.spec.Scenario`
 made directly (``Scenario(...)``, ``dataclasses.replace(lab, latitude=math.pi / 2)``) is held to
 the same limits by :func:`check_fields`, which ``Scenario.__post_init__`` runs. The messages name
-the scenario-file key the field comes from, as the loader's do. Fields the loader only
+the scenario-file key the field comes from, as the loader's do (the model name is checked where
+the model is built, :func:`micron_cov.models.registry.build_model`). Fields the loader only
 normalises (a C_ML a little off orthonormal, spin axes of other lengths) are left as given.
 """
 
@@ -15,6 +16,14 @@ import math
 import numpy as np
 
 from ..errors import ScenarioError, shorten
+from ..frames import rotation_defect
+
+#: The loader's limits, which a Scenario made in Python meets too.
+POLE_LIMIT = math.pi / 2 - 1e-12  # largest |latitude| accepted [rad]; the level frame is undefined at a pole
+ORTHONORMAL_TOL = 1e-12  # largest |CᵀC − I| accepted as a rotation unchanged [-]
+NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
+PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
+ZERO_LENGTH = 1e-9  # shortest RSA vector accepted before normalisation [-]
 
 __all__ = ["check_fields"]
 
@@ -33,12 +42,6 @@ def check_fields(scenario):
         Naming the key of the scenario file the field comes from (``site.latitude``,
         ``attitude.C_ML``, ``rsa.gamma2``, ``time.step``, ``errors.…``, ``events[i].at`` …).
     """
-    from ..models.registry import model_names
-    from .loader import PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
-
-    if scenario.model not in model_names():
-        raise ScenarioError("model", f"expected one of {', '.join(model_names())}, got "
-                                     f"{shorten(repr(scenario.model))}")
     duration, step = _positive(scenario.duration, "time.duration"), _positive(scenario.step, "time.step")
     if step > duration:
         raise ScenarioError("time.step", f"expected a step no longer than the duration ({duration:g} s), "
@@ -102,9 +105,6 @@ def _positive(value, key):
 
 def _rotation(matrix, key):
     """Refuse what the loader refuses as ``not a rotation`` (it orthonormalises anything closer)."""
-    from ..frames import rotation_defect
-    from .loader import NOT_A_ROTATION
-
     try:
         m = np.asarray(matrix, float)
     except (TypeError, ValueError):

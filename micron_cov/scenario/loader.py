@@ -43,16 +43,63 @@ from pathlib import Path
 import numpy as np
 
 from ..earth import EARTH_MODELS, earth_model
-from ..errors import ScenarioError, shorten
+from ..errors import ScenarioError, nearest_name, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
-from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind, observation_matrix
+from ..models.measurements import (
+    MEASUREMENT_REGISTRY,
+    MeasurementSpec,
+    measurement_kind,
+    observation_matrix,
+)
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
-from ..models.registry import model_names
+from ..models.registry import model_class, model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from .schema import NONNEG, POSITIVE, AngularAcceleration, Bound, Choice, Entries, ListOf, Names, Numbers, Paths, PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe, walk
+from ..trajectory import (
+    Scorsby,
+    ScorsbyAxis,
+    Segment,
+    StartState,
+    Trajectory,
+    TrajectoryError,
+    Turntable,
+)
+from ..units import parse_quantity
+from ..vibration import PENDULUM_K, max_angle_of
+from .schema import (
+    NONNEG,
+    POSITIVE,
+    AngularAcceleration,
+    Bound,
+    Choice,
+    Entries,
+    ListOf,
+    Names,
+    Numbers,
+    Paths,
+    PositiveNumber,
+    Quantity,
+    Section,
+    Sigmas,
+    Text,
+    Triad,
+    check_depth,
+    check_sigma,
+    describe,
+    walk,
+)
+from .fields import NOT_A_ROTATION, ORTHONORMAL_TOL, PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
+from .spec import (
+    Alignment,
+    AttitudeEvent,
+    Constants,
+    FilterSpec,
+    Scenario,
+    SimulationSpec,
+    VibrationSpec,
+)
+from .trajectory_file import read_trajectory_file
 from .yaml_safe import check_path, read_yaml
-from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
 
 __all__ = ["load_scenario", "scenario_from_dict", "SCHEMA", "ERRORS", "INSTRUMENT", "TRAJECTORY", "MOTION_KINDS",
            "Quantity", "Triad", "VIBRATION", "vibration_settings", "FIXED_ERRORS", "SIMULATION",
@@ -62,19 +109,14 @@ __all__ = ["load_scenario", "scenario_from_dict", "SCHEMA", "ERRORS", "INSTRUMEN
 # --- limits ------------------------------------------------------------------
 MAX_STEPS = 50_000_000  # output steps per run
 MAX_UPDATES = 10_000_000  # measurement updates per run, all measurements together (and per alignment)
-POLE_LIMIT = math.pi / 2 - 1e-12  # largest |latitude| accepted [rad]; the level frame is undefined at a pole
 
 
-ORTHONORMAL_TOL = 1e-12  # largest |CᵀC − I| accepted as a rotation unchanged [-]
 
 
-NOT_A_ROTATION = 0.05  # largest |CᵀC − I| that is orthonormalised [-]
 
 
-PARALLEL_RSA = 0.999  # largest |γ1·γ2| accepted [-]
 
 
-ZERO_LENGTH = 1e-9  # shortest RSA vector accepted before normalisation [-]
 
 
 MAX_TRAJECTORY_BYTES = 256 * 1024 * 1024  # largest trajectory file read [bytes] (4 h at 10 Hz is ~15 MB)
@@ -253,8 +295,6 @@ def vibration_settings(block, tlf):
         Naming ``simulation.vibration.frequency`` above TLF/2, ``…max_angle`` of 90 deg or
         more, ``…arm`` along the pivot axis.
     """
-    from ..vibration import PENDULUM_K, max_angle_of
-
     path = "simulation.vibration"
     f = block["frequency"]
     if f >= 0.5 * tlf:
@@ -631,8 +671,6 @@ def _moving(values, constants, document, base_dir, notes):
 
 def _motion(block, earth, document, base_dir):
     """The motion object a ``trajectory`` block describes (all values already SI)."""
-    from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, Turntable
-
     kind = next(key for key in MOTION_KINDS if key in block)
     for key, only in (("start", "segments"), ("max_gap", "file")):
         if key in block and kind != only:
@@ -686,9 +724,6 @@ def _scorsby_rate(axis, path):
 
 def _recorded(block, earth, document, base_dir):
     """A recorded trajectory file: checked like instrument files, its errors under ``trajectory.file``."""
-    from ..trajectory import TrajectoryError
-    from .trajectory_file import read_trajectory_file
-
     where = "trajectory.file"
     path = Path(check_path(block["file"], where))
     if not path.is_absolute():
@@ -880,8 +915,6 @@ REST_SPEED = 1e-6
 
 def _measurements(items, model, duration, motion):
     """MeasurementSpecs of the walked ``measurements`` list, every time inside the run."""
-    from ..models.registry import model_class
-
     specs, left = [], MAX_UPDATES
     for i, item in enumerate(items):
         key = f"measurements[{i}]"
@@ -911,8 +944,6 @@ def _measurement_axes(item, kind, key):
 
 def _measurement_sigma(value, kind, axes, key):
     """σ per axis [SI], each > 0, from one value or one per axis."""
-    from ..units import parse_quantity
-
     items = value if isinstance(value, list) else [value] * len(axes)
     if len(items) != len(axes):
         raise ScenarioError(f"{key}.sigma", f"expected one value per measured axis ({', '.join(axes)}) or one value "
@@ -1097,8 +1128,6 @@ def _filter(block, model):
     """FilterSpec of a walked ``filter`` block, its names checked against the model's states."""
     if block is None:
         return None
-    from ..errors import nearest_name
-    from ..models.registry import model_class
 
     infos = {s.name: s for s in model_class(model).states}
     options = list(infos) + [FILTER_STATES_SHORTHAND]
@@ -1128,8 +1157,6 @@ def _filter(block, model):
 
 def _state_kind(name, states, infos, key):
     """Quantity kind of a filter state named under ``filter.KEY``; a state the filter lacks is an error."""
-    from ..errors import nearest_name
-
     if name not in states:
         close = nearest_name(name, states)
         hint = f" (did you mean '{close}'?)" if close else "; name one of the states listed in filter.states"

@@ -39,6 +39,7 @@ import numpy as np
 from ..earth import sphere
 from ..errors import ScenarioError, nearest_name
 from ..trajectory import MIN_ALTITUDE, Motion, TrajectoryError, kinematic_state
+from ..units import parse_quantity
 from .inputs import note_input
 
 __all__ = ["TrajectoryFileError", "RecordedTrajectory", "read_trajectory_file", "write_trajectory_file",
@@ -131,8 +132,6 @@ class RecordedTrajectory(Motion):
 
 def _parse_header(fields, file):
     """Column name → (index, SI factor) from the header fields."""
-    from ..units import parse_quantity
-
     columns = {}
     for j, text in enumerate(fields):
         m = _HEADER_FIELD.match(text)
@@ -223,8 +222,6 @@ CONSISTENCY_SHARE = 0.1
 
 def _check_consistent(data, velocity, earth, file):
     """Refuse a file whose velocity contradicts its positions, naming the first row that does."""
-    from ..earth import sphere
-
     earth = sphere() if earth is None else earth
     lat, h, t = data["latitude"], data["altitude"], data["t"]
     r_n, r_e = earth.radii(0.5 * (lat[1:] + lat[:-1]))

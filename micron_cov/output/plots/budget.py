@@ -4,7 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .layout import AXIS_NAMES, NAV_ROWS, NAV_STATES, mark_events, nav_figure, nav_title, pyplot, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    AXIS_NAMES,
+    NAV_ROWS,
+    NAV_STATES,
+    mark_events,
+    nav_figure,
+    nav_title,
+    pyplot,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_budget_shares", "plot_budget_histories", "LABEL_SHARE"]
 

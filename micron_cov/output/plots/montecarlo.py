@@ -3,7 +3,16 @@
 from __future__ import annotations
 
 from ...units import display_factor
-from .layout import NAV_STATES, mark_events, nav_figure, nav_title, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    NAV_STATES,
+    mark_events,
+    nav_figure,
+    nav_title,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_montecarlo"]
 

@@ -11,7 +11,16 @@ from __future__ import annotations
 import numpy as np
 
 from ...units import display_factor
-from .layout import AXIS_NAMES, NAV_STATES, mark_boundaries, nav_figure, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    AXIS_NAMES,
+    NAV_STATES,
+    mark_boundaries,
+    nav_figure,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["simulation_figure", "plot_simulation", "ensemble_figure", "plot_ensemble"]
 

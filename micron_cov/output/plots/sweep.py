@@ -9,7 +9,18 @@ import numpy as np
 
 from ... import sources as src
 from ...units import display_factor
-from .layout import LEVEL_AXES, NAV_STATES, mark_events, nav_figure, nav_title, pyplot, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    LEVEL_AXES,
+    NAV_STATES,
+    mark_events,
+    nav_figure,
+    nav_title,
+    pyplot,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_sweep", "plot_sweep_histories", "quantity_name", "sweep_axis", "axis_value", "point_label"]
 

@@ -6,7 +6,16 @@ import math
 
 import numpy as np
 
-from .layout import BOUNDARY_LABEL, interior_boundaries, mark_boundaries, pyplot, readable_ticks, save, time_axis, time_unit
+from .layout import (
+    BOUNDARY_LABEL,
+    interior_boundaries,
+    mark_boundaries,
+    pyplot,
+    readable_ticks,
+    save,
+    time_axis,
+    time_unit,
+)
 
 __all__ = ["trajectory_figure", "plot_trajectory", "ground_track", "TRACK_SAMPLES", "LONG_FLIGHT", "MAX_WRAPS"]
 
