@@ -32,7 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import make_scenario  # noqa: E402
-from micron_cov.frames import skew, transport_matrix  # noqa: E402
+from micron_cov.frames import transport_matrix  # noqa: E402
+from micron_cov.rotations import skew  # noqa: E402
 from micron_cov.validation.mechanization import (  # noqa: E402
     DRIFT_CORRELATION_TIME, agreement, linear_errors, navigate, reference_cases,
 )

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .rotations import skew
+
 __all__ = [
     "earth_rate_vector",
     "transport_matrix",
@@ -19,25 +21,7 @@ __all__ = [
     "rotation_defect",
     "rsa_at",
     "earth_rotation",
-    "skew",
 ]
-
-
-def skew(v):
-    """Cross-product matrix.
-
-    Parameters
-    ----------
-    v : array_like, shape (3,)
-        Vector [any unit].
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        ``[v×]`` such that ``skew(v) @ w == np.cross(v, w)``.
-    """
-    x, y, z = np.asarray(v, dtype=float)
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def earth_rate_vector(latitude, earth_rate):

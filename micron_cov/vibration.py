@@ -32,6 +32,7 @@ import numpy as np
 
 from .earth import ecef_position, ecef_to_geodetic, ned_to_ecef
 from .errors import ScenarioError
+from .rotations import skew
 from .trajectory import Motion, kinematic_state
 
 __all__ = ["VibroPendulous", "PENDULUM_K", "AXES", "max_angle_of", "vibrated", "scenario_vibration", "euler_from_dcm",
@@ -58,12 +59,6 @@ def max_angle_of(frequency):
         ``k / ω_p²`` with ``k = 1 s⁻²``.
     """
     return PENDULUM_K / (2.0 * math.pi * float(frequency)) ** 2
-
-
-def _skew(v):
-    z = np.zeros(v.shape[:-1])
-    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1), np.stack([v[..., 2], z, -v[..., 0]], -1),
-                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
 
 
 def _apply(m, v):
@@ -180,7 +175,7 @@ class VibroPendulous(Motion):
         return b * np.sin(arg), b * self.omega * np.cos(arg), -b * self.omega ** 2 * np.sin(arg)
 
     def _rotation(self, beta):
-        k = _skew(self.axis)
+        k = skew(self.axis)
         s, c = np.sin(beta)[:, None, None], (1.0 - np.cos(beta))[:, None, None]
         return np.eye(3) + s * k + c * (k @ k)
 

@@ -15,7 +15,8 @@ import pytest
 from conftest import LAB_C_ML, LAB_LATITUDE, make_scenario
 from scipy.optimize import brentq
 
-from micron_cov.frames import skew, transport_matrix
+from micron_cov.frames import transport_matrix
+from micron_cov.rotations import skew
 from micron_cov.validation.mechanization import (
     DRIFT_CORRELATION_TIME,
     ErrorCase,

@@ -19,7 +19,8 @@ from micron_cov import sources as src
 from micron_cov.analysis.compare import compare_models, default_pair
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
-from micron_cov.frames import skew, transport_matrix
+from micron_cov.frames import transport_matrix
+from micron_cov.rotations import skew
 from micron_cov.io.scenario import SCHEMA, Constants
 from micron_cov.models import ErrorModel, build_model, model_class, model_names, registry
 from micron_cov.models.navigation import (

@@ -100,7 +100,7 @@ def test_spin_axes_stay_inertially_fixed_flying_east():
     """Due east at constant speed on a parallel ω_IL is constant, so γ^L(t) = expm(−[ω_IL×] t) γ^L(0)."""
     from scipy.linalg import expm
 
-    from micron_cov.frames import skew
+    from micron_cov.rotations import skew
 
     motion = Trajectory(StartState(latitude=D(50), altitude=1000.0, speed=250.0, heading=D(90)),
                         [Segment(3600.0)], EARTH)

@@ -37,7 +37,8 @@ from micron_cov.errors import ScenarioError
 from micron_cov.io.scenario import scenario_from_dict, vibration_settings
 from micron_cov.io.yaml_safe import read_yaml
 from micron_cov.mcsp import Rates, TrialErrors, motion_of, simulate
-from micron_cov.mcsp.truth import TruthLoop, earth_to_inertial, rotation_matrices
+from micron_cov.mcsp.truth import TruthLoop, earth_to_inertial
+from micron_cov.rotations import expm_skew
 from micron_cov.trajectory import Turntable
 from micron_cov.vibration import VibroPendulous, max_angle_of, scenario_vibration
 
@@ -320,7 +321,7 @@ def first_order_attitude(motion, step, n):
     for k in range(n):
         tau = k * step + 0.5 * step * (nodes + 1.0)
         dtheta = 0.5 * step * weights @ motion.state(tau).omega_ib_body
-        C = C @ rotation_matrices(dtheta)
+        C = C @ expm_skew(dtheta)
     s = motion.state(n * step)
     true = earth_to_inertial(np.array([motion.earth.rate * n * step]))[0] @ ned_to_ecef(s.latitude, s.longitude) @ s.C_BL
     return C, true

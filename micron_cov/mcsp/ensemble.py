@@ -22,7 +22,8 @@ import numpy as np
 
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
 from ..errors import ResourceError
-from .batch import cross, matmul, matvec, rotate_through, transpose
+from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vector
+from .batch import matmul, matvec, transpose
 from .errors import draw_errors
 from .navigator import SlowLoops
 from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulable, gains_of, markov_parameters,
@@ -409,15 +410,13 @@ def _ordered_sum(x):
 
 def _initial_batch(motion, errors, gammas_L, earth):
     """The computers' position matrices, heights, velocities and spin axes at t = 0 (T trials)."""
-    from ..validation.simulation import rotation_vector_matrix
-
     s0 = motion.state(0.0)
     C_LE = ned_to_ecef(s0.latitude, s0.longitude)
     r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + matvec(C_LE[None], errors["dr0"])
     llh = ecef_to_geodetic(earth, r)
     C_NE = ned_to_ecef(llh[:, 0], llh[:, 1])
     to_n = matmul(transpose(C_NE), C_LE[None])
-    tilt = np.array([rotation_vector_matrix(-p) for p in errors["psi0"]])
+    tilt = np.array([rotation_matrix_of(-p) for p in errors["psi0"]])
     units = np.array([g / np.linalg.norm(g) for g in gammas_L])
     S = np.stack([matvec(matmul(to_n, tilt), np.broadcast_to(u, (len(tilt), 3))) for u in units], axis=1)
     return C_NE, llh[:, 2], matvec(to_n, s0.velocity[None] + errors["dv0"]), S
@@ -435,14 +434,6 @@ def _norm(x):
     return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
 
 
-def _rotation_vectors(R):
-    """Rotation vectors of stacked rotations (angles below π)."""
-    v = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], -1)
-    sin_a = _norm(v)
-    a = np.arctan2(sin_a, 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0))
-    return np.where((sin_a < 1e-12)[:, None], v, v * (a / np.where(sin_a < 1e-12, 1.0, sin_a))[:, None])
-
-
 def _errors_now(earth, state, gamma_L, nav):
     """(T, 9) ψ, δv, δr of every computer against one true state."""
     C_LE = ned_to_ecef(state.latitude, state.longitude)
@@ -452,7 +443,7 @@ def _errors_now(earth, state, gamma_L, nav):
     lat, lon, _ = SlowLoops.position(nav.C_NE)
     r_hat = ecef_position(earth, lat, lon, nav.h)
     r = ecef_position(earth, state.latitude, state.longitude, state.altitude)
-    return np.concatenate([-_rotation_vectors(rot), matvec(to_l, nav.v) - state.velocity[None],
+    return np.concatenate([-rotation_vector(rot), matvec(to_l, nav.v) - state.velocity[None],
                            matvec(C_LE.T[None], r_hat - r[None])], axis=1)
 
 

@@ -24,33 +24,65 @@ import math
 
 import numpy as np
 
-from ..validation.simulation import redundant_axis_solve, redundant_axis_step
-from .batch import cross, matmul, matvec, rodrigues, rotate, transpose
+from ..rotations import cross, rotate, rotation_matrix, step_rotation
+from .batch import matmul, matvec, transpose
 
-__all__ = ["SlowLoop", "SlowLoops"]
+__all__ = ["SlowLoop", "SlowLoops", "redundant_axis_solve", "redundant_axis_step"]
 
 
 def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-def _rot(theta):
-    """expm([θ×]) of one rotation vector (Rodrigues, series below 1e-4 rad)."""
-    x, y, z = float(theta[0]), float(theta[1]), float(theta[2])
-    a2 = x * x + y * y + z * z
-    if a2 < 1e-8:
-        s, c = 1.0 - a2 / 6.0 + a2 * a2 / 120.0, 0.5 - a2 / 24.0 + a2 * a2 / 720.0
-    else:
-        a = math.sqrt(a2)
-        s, c = math.sin(a) / a, (1.0 - math.cos(a)) / a2
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + s * k + c * (k @ k)
-
-
 def _ned_to_ecef(lat, lon):
     """C_L^E of one point (columns north, east, down in E)."""
     sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
     return np.array([[-sl * co, -so, -cl * co], [-sl * so, co, -cl * so], [cl, 0.0, -sl]])
+
+
+def redundant_axis_solve(s1, s2, target):
+    """Exact fixed point of the RA control: S_N2 in the S_N1–S_N2 plane, unit, S_N1·S_N2 = target.
+
+    Parameters
+    ----------
+    s1, s2 : array_like, shape (3,)
+        Computer's unit RSA estimates (any frame).
+    target : float [-]
+        Measured dot product γc1·γc2.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The adjusted S_N2, on the same side of S_N1 as the input.
+    """
+    s1, s2 = np.asarray(s1, float), np.asarray(s2, float)
+    w = s2 - (s1 @ s2) * s1
+    w /= np.linalg.norm(w)
+    return target * s1 + np.sqrt(1.0 - target * target) * w
+
+
+def redundant_axis_step(s1, s2, target, k_c):
+    """One pass of the RA loop of Appendix C (Eqs. C-2, C-3), S_N2 re-normalised.
+
+    Parameters
+    ----------
+    s1, s2 : array_like, shape (3,)
+        Computer's unit RSA estimates.
+    target : float [-]
+        Measured dot product γc1·γc2.
+    k_c : float [-]
+        Loop gain constant; ``k = k_c / (1 − (S_N1·S_N2)²)``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``S_N2 + k/(1+k) (target − S_N1·S_N2) S_N1``, normalised.
+    """
+    s1, s2 = np.asarray(s1, float), np.asarray(s2, float)
+    d = s1 @ s2
+    k = k_c / (1.0 - d * d)
+    s2 = s2 + (k / (1.0 + k)) * (target - d) * s1
+    return s2 / np.linalg.norm(s2)
 
 
 class SlowLoop:
@@ -156,7 +188,7 @@ class SlowLoop:
 
     def _turn_spin_axes(self, rates, f_N, dt):
         w_ie, w_en, _ = rates
-        return self.S @ _rot(-(w_ie + w_en + self.P_g * f_N) * dt).T
+        return self.S @ step_rotation(-(w_ie + w_en + self.P_g * f_N) * dt).T
 
     def step(self, dv_S, altimeter, target):
         """One SLF step.
@@ -178,13 +210,13 @@ class SlowLoop:
         dv_f = self.resolve(S_mid, dv_S)
         v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
         h_mid = self.h + 0.5 * H * (-self.v[2] - self.k1 * e0)
-        C_mid = self.C_NE @ _rot(0.5 * H * r0[1])
+        C_mid = self.C_NE @ step_rotation(0.5 * H * r0[1])
         e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
         rm = self.rates(C_mid, h_mid, v_mid)
         self.S = self._turn_spin_axes(rm, dv_f / H, H)
         self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
         self.h = self.h + H * (-v_mid[2] - self.k1 * e_mid)
-        self.C_NE = self.C_NE @ _rot(H * rm[1])
+        self.C_NE = self.C_NE @ step_rotation(H * rm[1])
         self.redundant_axis(target)
 
     def redundant_axis(self, target):
@@ -355,13 +387,13 @@ class SlowLoops:
         dv_f = self.resolve(S_mid, dv_S)
         v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
         h_mid = self.h + 0.5 * H * (-self.v[:, 2] - self.k1 * e0)
-        C_mid = matmul(self.C_NE, rodrigues(0.5 * H * r0[1]))
+        C_mid = matmul(self.C_NE, rotation_matrix(0.5 * H * r0[1]))
         e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
         rm = self.rates(C_mid, h_mid, v_mid)
         self.S = self._turn_spin_axes(rm, dv_f / H, H)
         self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
         self.h = self.h + H * (-v_mid[:, 2] - self.k1 * e_mid)
-        self.C_NE = matmul(self.C_NE, rodrigues(H * rm[1]))
+        self.C_NE = matmul(self.C_NE, rotation_matrix(H * rm[1]))
         self.redundant_axis(target)
 
     def redundant_axis(self, target):

@@ -22,8 +22,8 @@ import numpy as np
 
 from ..earth import ecef_position, ecef_to_geodetic, earth_model, ned_to_ecef
 from ..models.navigation import loop_gains_of
+from ..rotations import rotation_matrix_of, rotation_vector
 from ..trajectory import Turntable
-from ..validation.simulation import rotation_matrix_vector, rotation_vector_matrix
 from ..vibration import scenario_vibration, vibrated
 from .navigator import SlowLoop
 from .truth import TruthLoop, earth_to_inertial
@@ -185,7 +185,7 @@ def _initial(motion, errors, gammas_L, earth):
     lat, lon, h = ecef_to_geodetic(earth, r)
     C_NE = ned_to_ecef(lat, lon)
     to_n = C_NE.T @ C_LE
-    tilt = rotation_vector_matrix(-errors.psi0)
+    tilt = rotation_matrix_of(-errors.psi0)
     S = np.array([to_n @ tilt @ (g / np.linalg.norm(g)) for g in gammas_L])
     return C_NE, float(h), to_n @ (s0.velocity + errors.dv0), S
 
@@ -220,7 +220,7 @@ def navigation_errors(earth, truth, gamma_L, C_NE, h, v, S):
     s = S @ to_l.T
     rot = _triad(s[0], s[1]) @ _triad(gamma_L[0], gamma_L[1]).T
     out = np.empty(9)
-    out[0:3] = -rotation_matrix_vector(rot)
+    out[0:3] = -rotation_vector(rot)
     out[3:6] = to_l @ v - truth.velocity
     lat = float(np.arcsin(np.clip(-C_NE[2, 2], -1.0, 1.0)))
     lon = float(np.arctan2(-C_NE[1, 2], -C_NE[0, 2]))

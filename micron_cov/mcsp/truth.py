@@ -26,38 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..earth import ned_to_ecef
+from ..rotations import expm_skew
 
-__all__ = ["TruthLoop", "SlowInputs", "rotation_matrices", "cumulative_rotate", "earth_to_inertial"]
-
-
-def _skew(v):
-    z = np.zeros(v.shape[:-1])
-    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1), np.stack([v[..., 2], z, -v[..., 0]], -1),
-                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
-
-
-def rotation_matrices(theta):
-    """expm([θ×]) by Rodrigues for rows of θ.
-
-    Parameters
-    ----------
-    theta : ndarray, shape (..., 3) [rad]
-        Rotation vectors.
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
-        Rotation matrices.
-    """
-    theta = np.asarray(theta, float)
-    a2 = np.sum(theta * theta, axis=-1)
-    a = np.sqrt(a2)
-    small = a < 1e-4
-    safe = np.where(small, 1.0, a)
-    s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
-    c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
-    k = _skew(theta)
-    return np.eye(3) + s[..., None, None] * k + c[..., None, None] * (k @ k)
+__all__ = ["TruthLoop", "SlowInputs", "cumulative_rotate", "earth_to_inertial"]
 
 
 def cumulative_rotate(rotations, vector):
@@ -253,7 +224,7 @@ class TruthLoop:
         w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:-1])
         w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[1:])
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])  # attitude is continuous: node values
-        gammas = np.array([cumulative_rotate(rotation_matrices(0.5 * self.h * (a + b)), g)
+        gammas = np.array([cumulative_rotate(expm_skew(0.5 * self.h * (a + b)), g)
                            for a, b, g in zip(w_r, w_l, self.gamma)])
         self.gamma = gammas[:, -1].copy()
         k = self.per_fast

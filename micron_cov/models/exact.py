@@ -47,8 +47,9 @@ import numpy as np
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability, sliced_expm, stacked_phi1
 from ..frames import earth_rotation
+from ..rotations import expm_skew, skew
 from .navigation import (
-    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, loop_gains_of,
+    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, loop_gains_of,
     vertical_loop,
 )
 from .sensing import (
@@ -171,7 +172,7 @@ class SpinAxes:
             k = h.size
             w_grid, w1, w2 = w[:k + 1], w[k + 1:2 * k + 1], w[2 * k + 1:]
             theta = 0.5 * h[:, None] * (w1 + w2) + (np.sqrt(3.0) / 12.0) * (h * h)[:, None] * np.cross(w1, w2)
-            steps = _rotations(-theta)
+            steps = expm_skew(-theta)
             piece = [g]
             for r in steps:
                 g = r @ g
@@ -179,7 +180,7 @@ class SpinAxes:
             piece = np.array(piece)
             times.append(grid)
             rot.append(piece)
-            rate.append(-skew_stack(w_grid) @ piece)
+            rate.append(-skew(w_grid) @ piece)
         self.times = np.concatenate(times)
         self.rot = np.concatenate(rot)
         self.rate = np.concatenate(rate)
@@ -239,17 +240,6 @@ class SpinAxes:
         """
         g = self.rotation(t) @ self.gammas
         return g[:, 0], g[:, 1]
-
-
-def _rotations(theta):
-    """``exp([θ×])`` of each row of θ (Rodrigues)."""
-    angle = np.linalg.norm(theta, axis=-1)
-    k = skew_stack(theta)
-    small = angle < 1e-8
-    safe = np.where(small, 1.0, angle)
-    a = np.where(small, 1.0 - angle**2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - angle**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    return np.eye(3) + a[:, None, None] * k + b[:, None, None] * (k @ k)
 
 
 class MovingStep:
@@ -929,12 +919,12 @@ class Exact:
         f_M = np.einsum("kij,kj->ki", c_t, f_L)
         gam = np.einsum("kij,kjn->kin", c_t, self.spin_axes.at(times))
         f = np.zeros((k, N_STATES, N_STATES))
-        f[:, PSI, PSI] = -skew_stack(st.omega_il)
-        f[:, VEL, VEL] = -skew_stack(2.0 * st.earth_rate + st.transport_rate)
-        f[:, VEL, PSI] = skew_stack(f_L)
+        f[:, PSI, PSI] = -skew(st.omega_il)
+        f[:, VEL, VEL] = -skew(2.0 * st.earth_rate + st.transport_rate)
+        f[:, VEL, PSI] = skew(f_L)
         f[:, VEL, POS] = gravity_gradients(self.earth, st.latitude, st.altitude)
         f[:, POS, VEL] = np.eye(3)
-        f[:, POS, POS] = -skew_stack(st.transport_rate)
+        f[:, POS, POS] = -skew(st.transport_rate)
         feedback, altimeter = vertical_loop(*self.loop_gains)
         f[:, :N_NAV, :N_NAV] += feedback
         f[:, :N_NAV, EX_ALT] = altimeter

@@ -33,7 +33,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..frames import earth_rate_vector, skew
+from ..frames import earth_rate_vector
+from ..rotations import skew
 from ..states import N_NAV, POS, PSI, VEL
 
 __all__ = [
@@ -50,7 +51,6 @@ __all__ = [
     "transport_rate",
     "gravity_gradient",
     "gravity_gradients",
-    "skew_stack",
 ]
 
 #: The settings of ``vertical_channel.damping``: the altimeter loop of Appendix A, or none.
@@ -477,25 +477,4 @@ def gravity_gradients(earth, latitude, height):
     dl, dh = 1e-5, 1.0
     out[..., 2, 0] = (earth.gravity(lat + dl, h) - earth.gravity(lat - dl, h)) / (2.0 * dl) / (r_n + h)
     out[..., 2, 2] = -(earth.gravity(lat, h + dh) - earth.gravity(lat, h - dh)) / (2.0 * dh)
-    return out
-
-
-def skew_stack(v):
-    """Cross-product matrices of many vectors.
-
-    Parameters
-    ----------
-    v : ndarray, shape (k, 3)
-        Vectors [any unit].
-
-    Returns
-    -------
-    ndarray, shape (k, 3, 3)
-        ``[v×]`` of each.
-    """
-    v = np.asarray(v, float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
     return out

@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models.navigation import NavigationInputs
+from ..rotations import rotation_matrix_of, rotation_vector
 
 __all__ = [
     "BLOCKS",
@@ -218,15 +219,6 @@ def _earth_to_fixed(angle, v):
     return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1)
 
 
-def _rotation_vectors(R):
-    """Rotation vectors of rotation matrices (..., 3, 3), angles below π."""
-    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    s = np.linalg.norm(v, axis=-1)
-    a = np.arctan2(s, 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
-    ratio = np.where(s > 1e-12, a / np.where(s > 1e-12, s, 1.0), 1.0)
-    return v * ratio[..., None]
-
-
 class _Navigator:
     """The computer's equations for a batch of error cases (all in E)."""
 
@@ -243,7 +235,7 @@ class _Navigator:
         self.sensed = np.array([f_M + c.acc_bias for c in cases])
         w_IM = self.C_ME.T @ np.array([0.0, 0.0, self.rate])
         self.rates = np.array([w_IM - scenario.C_ML.T @ c.drift for c in cases])  # ω_IM − ε, M
-        self.C0 = np.array([_expm_skew(-self.C_LE @ c.psi0) @ self.C_ME for c in cases])  # Ĉ_M^I(0)
+        self.C0 = np.array([rotation_matrix_of(-self.C_LE @ c.psi0) @ self.C_ME for c in cases])  # Ĉ_M^I(0)
 
     def attitude(self, t):
         """Ĉ_M^E(t) for every case, shape (n, 3, 3)."""
@@ -272,15 +264,6 @@ class _Navigator:
             grav = grav + centripetal
         grav = grav - centripetal
         return v - self.k1 * e * up, force + grav - coriolis - self.k2 * e * up
-
-
-def _expm_skew(phi):
-    """expm([φ×]) by Rodrigues."""
-    a = float(np.linalg.norm(phi))
-    k = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
-    if a < 1e-8:
-        return np.eye(3) + k + 0.5 * k @ k
-    return np.eye(3) + np.sin(a) / a * k + (1.0 - np.cos(a)) / a**2 * k @ k
 
 
 def navigate(scenario, cases, times, step=2.0, gravity="plumb"):
@@ -332,7 +315,7 @@ def navigate(scenario, cases, times, step=2.0, gravity="plumb"):
             out[:, j, 3:6] = v @ nav.C_LE
             out[:, j, 6:9] = d @ nav.C_LE
             err = nav.attitude(k * h) @ nav.C_ME.T
-            out[:, j, 0:3] = -_rotation_vectors(err) @ nav.C_LE
+            out[:, j, 0:3] = -rotation_vector(err) @ nav.C_LE
         if k == n_steps:
             break
         f0, fm, f1 = force[2 * k], force[2 * k + 1], force[2 * k + 2]

@@ -7,109 +7,19 @@ control (Appendix C) are propagated as vectors, so the first-order terms of
 
 Frames: L (NED), M (case); ``C_ML`` maps M to L and is a rotation. The computer
 resolves the S-frame projections through the non-orthogonal basis
-``[S_N1, S_N2, S_N1×S_N2]`` (rows of its ``Ĉ_L^S``).
+``[S_N1, S_N2, S_N1×S_N2]`` (rows of its ``Ĉ_L^S``), and its RA control is the MCSP's
+(:func:`micron_cov.mcsp.navigator.redundant_axis_step`, ``redundant_axis_solve``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from ..frames import nearest_rotation, skew
+from ..frames import nearest_rotation
+from ..mcsp.navigator import redundant_axis_solve, redundant_axis_step
 
-__all__ = [
-    "rotation_vector_matrix",
-    "rotation_matrix_vector",
-    "redundant_axis_solve",
-    "redundant_axis_step",
-    "projection_error",
-    "redundant_axis_drift",
-]
-
-
-def rotation_vector_matrix(phi):
-    """Rotation matrix of a rotation vector (Rodrigues).
-
-    Parameters
-    ----------
-    phi : array_like, shape (3,) [rad]
-        Rotation vector (axis × angle).
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        ``expm([φ×])``.
-    """
-    phi = np.asarray(phi, float)
-    a = float(np.linalg.norm(phi))
-    K = skew(phi)
-    if a < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + (np.sin(a) / a) * K + ((1.0 - np.cos(a)) / a**2) * K @ K
-
-
-def rotation_matrix_vector(R):
-    """Rotation vector of a rotation matrix (inverse of :func:`rotation_vector_matrix`).
-
-    Parameters
-    ----------
-    R : array_like, shape (3, 3)
-        Proper rotation, angle below π.
-
-    Returns
-    -------
-    ndarray, shape (3,) [rad]
-        φ with ``expm([φ×]) = R``.
-    """
-    R = np.asarray(R, float)
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    sin_a = float(np.linalg.norm(v))
-    a = np.arctan2(sin_a, 0.5 * (np.trace(R) - 1.0))
-    return v if sin_a < 1e-12 else v * (a / sin_a)
-
-
-def redundant_axis_solve(s1, s2, target):
-    """Exact fixed point of the RA control: S_N2 in the S_N1–S_N2 plane, unit, S_N1·S_N2 = target.
-
-    Parameters
-    ----------
-    s1, s2 : array_like, shape (3,)
-        Computer's unit RSA estimates (any frame).
-    target : float [-]
-        Measured dot product γc1·γc2.
-
-    Returns
-    -------
-    ndarray, shape (3,)
-        The adjusted S_N2, on the same side of S_N1 as the input.
-    """
-    s1, s2 = np.asarray(s1, float), np.asarray(s2, float)
-    w = s2 - (s1 @ s2) * s1
-    w /= np.linalg.norm(w)
-    return target * s1 + np.sqrt(1.0 - target * target) * w
-
-
-def redundant_axis_step(s1, s2, target, k_c):
-    """One pass of the RA loop of Appendix C (Eqs. C-2, C-3), S_N2 re-normalised.
-
-    Parameters
-    ----------
-    s1, s2 : array_like, shape (3,)
-        Computer's unit RSA estimates.
-    target : float [-]
-        Measured dot product γc1·γc2.
-    k_c : float [-]
-        Loop gain constant; ``k = k_c / (1 − (S_N1·S_N2)²)``.
-
-    Returns
-    -------
-    ndarray, shape (3,)
-        ``S_N2 + k/(1+k) (target − S_N1·S_N2) S_N1``, normalised.
-    """
-    s1, s2 = np.asarray(s1, float), np.asarray(s2, float)
-    d = s1 @ s2
-    k = k_c / (1.0 - d * d)
-    s2 = s2 + (k / (1.0 + k)) * (target - d) * s1
-    return s2 / np.linalg.norm(s2)
+__all__ = ["projection_error", "redundant_axis_drift"]
 
 
 def projection_error(C_ML, gamma1_L, gamma2_L, f_L, aro1, aro2, redundant_axis=True, loop_gain=None):
@@ -193,8 +103,8 @@ def redundant_axis_drift(C_ML, gamma1_L, gamma2_L, dP1_M, dP2_M, duration, dt, k
         ``C_ML ε^M``.
     """
     C = np.asarray(C_ML, float)
-    R1 = rotation_vector_matrix(C @ np.asarray(dP1_M, float) * dt)
-    R2 = rotation_vector_matrix(C @ np.asarray(dP2_M, float) * dt)
+    R1 = Rotation.from_rotvec(C @ np.asarray(dP1_M, float) * dt).as_matrix()
+    R2 = Rotation.from_rotvec(C @ np.asarray(dP2_M, float) * dt).as_matrix()
     g1, g2 = np.asarray(gamma1_L, float).copy(), np.asarray(gamma2_L, float).copy()
     s1, s2 = g1.copy(), g2.copy()
     for _ in range(int(round(duration / dt))):
@@ -202,4 +112,4 @@ def redundant_axis_drift(C_ML, gamma1_L, gamma2_L, dP1_M, dP2_M, duration, dt, k
         s2 = redundant_axis_step(s1, s2, g1 @ g2, k_c)
     true = np.column_stack([g1, g2, np.cross(g1, g2)])
     comp = np.column_stack([s1, s2, np.cross(s1, s2)])
-    return rotation_matrix_vector(nearest_rotation(true @ comp.T))
+    return Rotation.from_matrix(nearest_rotation(true @ comp.T)).as_rotvec()

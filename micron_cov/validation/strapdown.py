@@ -61,6 +61,7 @@ import numpy as np
 
 from ..models.micron45 import vertical_gains
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..rotations import cross, expm_skew, rotation_vector
 
 __all__ = ["StrapdownErrors", "navigate", "ecef_position", "ecef_to_geodetic", "ned_to_ecef",
            "NAVIGATION_STATES", "VELOCITY_ERRORS"]
@@ -129,36 +130,6 @@ class StrapdownErrors:
                                k * self.drift, k * self.alt_bias, k * self.gravity_bias)
 
 
-def _skew(v):
-    """[v×] for rows of v: (..., 3, 3)."""
-    k = np.zeros(v.shape + (3,))
-    k[..., 0, 1], k[..., 0, 2] = -v[..., 2], v[..., 1]
-    k[..., 1, 0], k[..., 1, 2] = v[..., 2], -v[..., 0]
-    k[..., 2, 0], k[..., 2, 1] = -v[..., 1], v[..., 0]
-    return k
-
-
-def _expm_skew(phi):
-    """expm([φ×]) by Rodrigues, rows of φ: (..., 3, 3)."""
-    a2 = np.sum(phi * phi, axis=-1)
-    a = np.sqrt(a2)
-    small = a < 1e-4
-    safe = np.where(small, 1.0, a)
-    s = np.where(small, 1.0 - a2 / 6.0, np.sin(safe) / safe)
-    c = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    k = _skew(phi)
-    return np.eye(3) + s[..., None, None] * k + c[..., None, None] * (k @ k)
-
-
-def _rotation_vectors(R):
-    """Rotation vectors of rotation matrices (..., 3, 3), angles below π."""
-    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    s = np.linalg.norm(v, axis=-1)
-    a = np.arctan2(s, 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
-    ratio = np.where(s > 1e-300, a / np.where(s > 1e-300, s, 1.0), 1.0)
-    return v * ratio[..., None]
-
-
 def _bortz(phi, w):
     """φ̇ of the rotation-vector equation for body rate w (rows)."""
     a2 = np.sum(phi * phi, axis=-1)
@@ -167,17 +138,8 @@ def _bortz(phi, w):
     safe = np.where(small, 1.0, a)
     exact = (1.0 - 0.5 * safe / np.tan(0.5 * safe)) / safe**2
     coef = np.where(small, 1.0 / 12.0 + a2 / 720.0 + a2**2 / 30240.0, exact)
-    pxw = _cross(phi, w)
-    return w + 0.5 * pxw + coef[..., None] * _cross(phi, pxw)
-
-
-def _cross(a, b):
-    """Row-wise a × b (faster than numpy.cross for short rows)."""
-    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    pxw = cross(phi, w)
+    return w + 0.5 * pxw + coef[..., None] * cross(phi, pxw)
 
 
 def _mv(m, v):
@@ -206,12 +168,12 @@ class _Computer:
         """(φ̇, v̂̇, position rate) of every case; ``phi`` None at the step's start (φ = 0: Ĉ = Ĉ_k, φ̇ = ω)."""
         earth = self.earth
         lat, h = pos[:, 0], pos[:, 2]
-        C = C_k if phi is None else C_k @ _expm_skew(phi)
+        C = C_k if phi is None else C_k @ expm_skew(phi)
         omega = earth.earth_rate(lat)
         rho = earth.transport_rate(lat, h, v)
         w_body = w_meas - _mv(np.swapaxes(C, -1, -2), omega + rho)
         e = h - (h_true + self.alt_bias)
-        acc = _mv(C, f_meas) - _cross(2.0 * omega + rho, v) + earth.gravity_vector(lat, h) + self.g_bias
+        acc = _mv(C, f_meas) - cross(2.0 * omega + rho, v) + earth.gravity_vector(lat, h) + self.g_bias
         acc[:, 2] += self.k2 * e
         rate = earth.position_rate(lat, h, v)
         rate[:, 2] -= self.k1 * e
@@ -226,7 +188,7 @@ def _initial(earth, truth, errors):
     C_NE = ned_to_ecef(pos[:, 0], pos[:, 1])
     to_n = np.swapaxes(C_NE, -1, -2) @ C_LE  # C_L^N̂
     v = _mv(to_n, np.array([truth.velocity + e.dv0 for e in errors]))
-    att = to_n @ np.array([_expm_skew(-e.psi0) for e in errors]) @ truth.C_BL
+    att = to_n @ np.array([expm_skew(-e.psi0) for e in errors]) @ truth.C_BL
     return att, v, pos
 
 
@@ -237,7 +199,7 @@ def _errors(earth, truth, att, v, pos):
     C_NE = ned_to_ecef(pos[:, 0], pos[:, 1])
     m = C_EL @ C_NE @ att @ truth.C_BL.T
     out = np.empty((len(v), 9))
-    out[:, 0:3] = -_rotation_vectors(m)
+    out[:, 0:3] = -rotation_vector(m)
     out[:, 3:6] = _mv(C_EL @ C_NE, v) - truth.velocity
     r_hat = ecef_position(earth, pos[:, 0], pos[:, 1], pos[:, 2])
     r_true = ecef_position(earth, truth.latitude, truth.longitude, truth.altitude)
@@ -344,5 +306,5 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
         phi = (h / 6.0) * (a[0] + 2.0 * (b[0] + c[0]) + d[0])
         v = v + (h / 6.0) * (a[1] + 2.0 * (b[1] + c[1]) + d[1])
         pos = pos + (h / 6.0) * (a[2] + 2.0 * (b[2] + c[2]) + d[2])
-        att = att @ _expm_skew(phi)
+        att = att @ expm_skew(phi)
     return out
