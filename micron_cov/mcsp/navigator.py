@@ -190,16 +190,23 @@ class SlowLoop:
         w_ie, w_en, _ = rates
         return self.S @ step_rotation(-(w_ie + w_en + self.P_g * f_N) * dt).T
 
+    @staticmethod
+    def _turn_position(C_NE, theta):
+        return C_NE @ step_rotation(theta)
+
     def step(self, dv_S, altimeter, target):
-        """One SLF step.
+        """One SLF step (of one trial, or of every trial of :class:`SlowLoops`).
+
+        The scheme is written once, here; the two classes differ only in the kernels it calls
+        (rates, resolution, rotations, redundant-axis control), scalar or element by element.
 
         Parameters
         ----------
-        dv_S : ndarray, shape (3,) [m/s]
+        dv_S : ndarray, shape (3,) or (T, 3) [m/s]
             The fast loop's S-frame sum over the step.
-        altimeter : tuple of float [m]
+        altimeter : tuple of float or of ndarray, shape (T,) [m]
             Altimeter readings (true height plus bias) at the step's start and end.
-        target : float [-]
+        target : float or ndarray, shape (T,) [-]
             Readout dot product γc1·γc2 at the step's end.
         """
         H = self.H
@@ -209,14 +216,14 @@ class SlowLoop:
         S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
         dv_f = self.resolve(S_mid, dv_S)
         v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
-        h_mid = self.h + 0.5 * H * (-self.v[2] - self.k1 * e0)
-        C_mid = self.C_NE @ step_rotation(0.5 * H * r0[1])
+        h_mid = self.h + 0.5 * H * (-self.v[..., 2] - self.k1 * e0)
+        C_mid = self._turn_position(self.C_NE, 0.5 * H * r0[1])
         e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
         rm = self.rates(C_mid, h_mid, v_mid)
         self.S = self._turn_spin_axes(rm, dv_f / H, H)
         self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
-        self.h = self.h + H * (-v_mid[2] - self.k1 * e_mid)
-        self.C_NE = self.C_NE @ step_rotation(H * rm[1])
+        self.h = self.h + H * (-v_mid[..., 2] - self.k1 * e_mid)
+        self.C_NE = self._turn_position(self.C_NE, H * rm[1])
         self.redundant_axis(target)
 
     def redundant_axis(self, target):
@@ -241,13 +248,12 @@ def _ned_to_ecef_batch(lat, lon):
                      np.stack([cl, z, -sl], -1)], -2)
 
 
-class SlowLoops:
+class SlowLoops(SlowLoop):
     """The navigation computers of T trials, stepped together (the trial axis first).
 
-    The same equations and order of operations as :class:`SlowLoop`, every array with a
-    leading trial axis, every product written element by element
-    (:mod:`micron_cov.mcsp.batch`): a trial's numbers do not depend on how many share
-    the step.
+    The step of :class:`SlowLoop` (inherited: one scheme), its kernels with a leading trial
+    axis and every product written element by element (:mod:`micron_cov.mcsp.batch`,
+    :mod:`micron_cov.rotations`): a trial's numbers do not depend on how many share the step.
 
     Parameters
     ----------
@@ -367,34 +373,9 @@ class SlowLoops:
         w_ie, w_en, _ = rates
         return rotate(-(w_ie + w_en + self.P_g * f_N) * dt, self.S)
 
-    def step(self, dv_S, altimeter, target):
-        """One SLF step of every trial.
-
-        Parameters
-        ----------
-        dv_S : ndarray, shape (T, 3) [m/s]
-            The fast loop's S-frame sums.
-        altimeter : tuple of ndarray, shape (T,) [m]
-            Altimeter readings at the step's start and end.
-        target : ndarray, shape (T,) [-]
-            Readout dot products γc1·γc2 at the step's end.
-        """
-        H = self.H
-        r0 = self.rates(self.C_NE, self.h, self.v)
-        e0 = self.h - altimeter[0]
-        f0 = self.resolve(self.S, dv_S) / H
-        S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
-        dv_f = self.resolve(S_mid, dv_S)
-        v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
-        h_mid = self.h + 0.5 * H * (-self.v[:, 2] - self.k1 * e0)
-        C_mid = matmul(self.C_NE, rotation_matrix(0.5 * H * r0[1]))
-        e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
-        rm = self.rates(C_mid, h_mid, v_mid)
-        self.S = self._turn_spin_axes(rm, dv_f / H, H)
-        self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
-        self.h = self.h + H * (-v_mid[:, 2] - self.k1 * e_mid)
-        self.C_NE = matmul(self.C_NE, rotation_matrix(H * rm[1]))
-        self.redundant_axis(target)
+    @staticmethod
+    def _turn_position(C_NE, theta):
+        return matmul(C_NE, rotation_matrix(theta))
 
     def redundant_axis(self, target):
         """Redundant-axis control of every trial (Appendix C; see :meth:`SlowLoop.redundant_axis`).
