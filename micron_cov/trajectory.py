@@ -36,7 +36,7 @@ from .errors import ScenarioError, nearest_name
 
 __all__ = ["TrajectoryError", "StartState", "Segment", "KinematicState", "Motion", "Trajectory",
            "Turntable", "Scorsby", "ScorsbyAxis", "parse_trajectory", "kinematic_state", "euler_dcm", "body_rate_from_euler",
-           "SEGMENT_KEYS", "START_KEYS", "POSITION_RTOL", "MIN_ALTITUDE"]
+           "SEGMENT_KEYS", "START_KEYS", "POSITION_RTOL", "MIN_ALTITUDE", "left_limits"]
 
 #: Relative tolerance of the position integration (DOP853).
 POSITION_RTOL = 1e-12
@@ -827,3 +827,31 @@ def _angular_acceleration(value, path):
                 rate = parse_quantity(f"{head}/{unit}", "rate", path)
                 return rate / parse_quantity(f"1 {unit}", "time", path)
     raise TrajectoryError(path, f"expected an angular acceleration such as '2 deg/s^2', got {value!r}")
+
+
+def left_limits(motion, t):
+    """The true states at step ends, the left limit where a segment boundary falls on one.
+
+    Rates and accelerations may jump at a segment boundary (``motion.boundaries``);
+    ``state(t)`` there gives the next segment's values, but the step that ends there
+    belongs to the previous one. Evaluating it 1e-9 s early changes smooth inputs by
+    ~1e-9 s times their rate, at those few steps only.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion.
+    t : array_like [s]
+        Step-end times (clipped to the motion's duration).
+
+    Returns
+    -------
+    KinematicState
+        The states (1e-9 s before a boundary that a time falls on).
+    """
+    t = np.minimum(np.asarray(t, float), motion.duration)
+    inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
+    if inner.size:
+        on = np.any(np.abs(t[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1)
+        t = np.where(on, t - 1e-9, t)
+    return motion.state(t)

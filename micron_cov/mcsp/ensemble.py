@@ -28,7 +28,8 @@ from .errors import draw_errors
 from .navigator import SlowLoops
 from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulable, gains_of, markov_parameters,
                        motion_of, output_nodes)
-from .truth import earth_to_inertial, left_limits
+from ..trajectory import left_limits
+from .truth import earth_to_inertial
 
 __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
            "check_ensemble_fits", "check_client_fits", "default_chunk", "trial_chunks", "fly_chunk", "fly_serially",

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..earth import ned_to_ecef
 from ..rotations import expm_skew
+from ..trajectory import left_limits
 
 __all__ = ["TruthLoop", "SlowInputs", "cumulative_rotate", "earth_to_inertial"]
 
@@ -88,16 +89,6 @@ def earth_to_inertial(angle):
     out = np.zeros(np.shape(angle) + (3, 3))
     out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
     return out
-
-
-def _left_limits(motion, t):
-    """The true state at step ends, the left limit where a segment boundary falls on one."""
-    t = np.minimum(np.asarray(t, float), motion.duration)
-    inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
-    if inner.size:
-        on = np.any(np.abs(t[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1)
-        t = np.where(on, t - 1e-9, t)
-    return motion.state(t)
 
 
 @dataclass
@@ -213,7 +204,7 @@ class TruthLoop:
         """
         t = self.h * np.arange(j0, j0 + n + 1)
         right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
-        left = _left_limits(self.motion, t[1:])
+        left = left_limits(self.motion, t[1:])
         acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
         drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
         self.acc_r, self.drift_r = acc_r[-1].copy(), drift_r[-1].copy()
@@ -237,23 +228,3 @@ class TruthLoop:
         dv_S = np.einsum("nij,nj->ni", 0.5 * (basis[:-1] + basis[1:]), dv_M)
         return dv_M, dv_S, readouts, gammas
 
-
-def left_limits(motion, t):
-    """The true states at step ends, the left limit where a segment boundary falls on one.
-
-    Parameters
-    ----------
-    motion : Motion
-        The true motion.
-    t : array_like [s]
-        Step-end times.
-
-    Returns
-    -------
-    KinematicState
-        The states (1e-9 s before a boundary that a time falls on).
-    """
-    return _left_limits(motion, t)
-
-
-__all__ += ["left_limits"]

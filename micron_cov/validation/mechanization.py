@@ -43,7 +43,7 @@ accelerometer bias (case frame), e the computed altitude above the sphere minus 
 altimeter's reading (the true altitude 0 plus its bias δh_R, positive up), k1 = 2/τ,
 k2 = 2ω_s² + 1/(τξ)². Since e = −(δr_D + δh_R) + O(δ²) and û = −D + O(δ), the down
 components linearise to Appendix A's ``δṙ_D = δv_D − k1(δr_D + δh_R)`` and
-``δv̇_D = … − k2(δr_D + δh_R)``. Fixed-step RK4.
+``δv̇_D = … − k2(δr_D + δh_R)``. Fixed-step RK4 (:func:`micron_cov.numerics.rk4_step`).
 
 Attitude. The MESG computer takes its attitude from rotors it believes inertially
 fixed; a drift ε is the rotors' (the platform's) rotation rate, constant in M
@@ -69,6 +69,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models.navigation import NavigationInputs
+from ..numerics import rk4_step
 from ..rotations import rotation_matrix_of, rotation_vector
 
 __all__ = [
@@ -318,13 +319,7 @@ def navigate(scenario, cases, times, step=2.0, gravity="plumb"):
             out[:, j, 0:3] = -rotation_vector(err) @ nav.C_LE
         if k == n_steps:
             break
-        f0, fm, f1 = force[2 * k], force[2 * k + 1], force[2 * k + 2]
-        a_d, a_v = nav.derivative(d, v, f0)
-        b_d, b_v = nav.derivative(d + 0.5 * h * a_d, v + 0.5 * h * a_v, fm)
-        c_d, c_v = nav.derivative(d + 0.5 * h * b_d, v + 0.5 * h * b_v, fm)
-        e_d, e_v = nav.derivative(d + h * c_d, v + h * c_v, f1)
-        d = d + (h / 6.0) * (a_d + 2.0 * (b_d + c_d) + e_d)
-        v = v + (h / 6.0) * (a_v + 2.0 * (b_v + c_v) + e_v)
+        d, v = rk4_step(lambda y, f: nav.derivative(*y, f), (d, v), h, force[2 * k:2 * k + 3])
     return out
 
 

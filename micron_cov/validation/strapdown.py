@@ -61,7 +61,9 @@ import numpy as np
 
 from ..models.micron45 import vertical_gains
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..numerics import rk4_step
 from ..rotations import cross, expm_skew, rotation_vector
+from ..trajectory import left_limits
 
 __all__ = ["StrapdownErrors", "navigate", "ecef_position", "ecef_to_geodetic", "ned_to_ecef",
            "NAVIGATION_STATES", "VELOCITY_ERRORS"]
@@ -207,22 +209,6 @@ def _errors(earth, truth, att, v, pos):
     return out
 
 
-def _left_limits(motion, t):
-    """The true state at step ends, taken as the left limit where a segment boundary falls on one.
-
-    Rates and accelerations may jump at a segment boundary (``motion.boundaries``);
-    ``state(t)`` there gives the next segment's values, but the step that ends there
-    belongs to the previous one. Evaluating it 1e-9 s early changes smooth inputs by
-    ~1e-9 s times their rate, at those few steps only.
-    """
-    t = np.minimum(np.asarray(t, float), motion.duration)
-    inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
-    if inner.size:
-        on = np.any(np.abs(t[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1)
-        t = np.where(on, t - 1e-9, t)
-    return motion.state(t)
-
-
 #: Definitions of the velocity error :func:`navigate` can output.
 VELOCITY_ERRORS = ("earth", "components")
 
@@ -277,7 +263,7 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
     earth = motion.earth
     errors = list(errors)
     truth = motion.state(np.minimum(0.5 * step * np.arange(2 * n_steps + 1), motion.duration))
-    ends = _left_limits(motion, step * np.arange(1, n_steps + 1))
+    ends = left_limits(motion, step * np.arange(1, n_steps + 1))
     h0 = float(truth.altitude[0])
     r_n, r_e = earth.radii(truth.latitude[0])
     ws = np.sqrt(float(earth.gravity(truth.latitude[0], h0)) / (np.sqrt(r_n * r_e) + h0))
@@ -299,12 +285,6 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
             break
         inputs = [comp.sensed(s.omega_ib_body[i], s.specific_force_body[i]) + (s.altitude[i],)
                   for s, i in ((truth, 2 * k), (truth, 2 * k + 1), (ends, k))]
-        a = comp.derivative(att, None, v, pos, *inputs[0])
-        b = comp.derivative(att, 0.5 * h * a[0], v + 0.5 * h * a[1], pos + 0.5 * h * a[2], *inputs[1])
-        c = comp.derivative(att, 0.5 * h * b[0], v + 0.5 * h * b[1], pos + 0.5 * h * b[2], *inputs[1])
-        d = comp.derivative(att, h * c[0], v + h * c[1], pos + h * c[2], *inputs[2])
-        phi = (h / 6.0) * (a[0] + 2.0 * (b[0] + c[0]) + d[0])
-        v = v + (h / 6.0) * (a[1] + 2.0 * (b[1] + c[1]) + d[1])
-        pos = pos + (h / 6.0) * (a[2] + 2.0 * (b[2] + c[2]) + d[2])
+        phi, v, pos = rk4_step(lambda y, u: comp.derivative(att, *y, *u), (None, v, pos), h, inputs)
         att = att @ expm_skew(phi)
     return out
