@@ -12,9 +12,10 @@ starts (:func:`clear_inputs`).
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass
 
-__all__ = ["InputFile", "note_input", "inputs_read", "clear_inputs", "MAX_INPUTS"]
+__all__ = ["InputFile", "note_input", "inputs_read", "clear_inputs", "MAX_INPUTS", "read_input", "decode_text"]
 
 #: Most files remembered; the oldest are forgotten first (a long Python session reads many).
 MAX_INPUTS = 10_000
@@ -84,3 +85,75 @@ def inputs_read():
 def clear_inputs():
     """Forget every file read (the CLI calls it when a command starts)."""
     _READ.clear()
+
+
+def read_input(path, limit, refuse):
+    """The bytes of a user's file, hardened: a regular file only, at most ``limit + 1`` bytes read.
+
+    The file is opened without blocking (a FIFO, device or directory is refused before any
+    read), noted as an input (:func:`note_input`), and read until ``limit + 1`` bytes: the
+    caller refuses a longer file with its own message. Every refusal's message is the
+    caller's: ``refuse(kind, detail)`` returns the exception to raise.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    limit : int [bytes]
+        The largest file the caller accepts.
+    refuse : callable
+        ``refuse(kind, detail)`` → exception; ``kind`` is ``"missing"``, ``"directory"`` (the
+        open found a directory), ``"unreadable"`` (``detail`` the OSError) or ``"irregular"``
+        (``detail`` the file's ``st_mode``: a directory, FIFO, device or socket).
+
+    Returns
+    -------
+    bytes
+        The file's first ``limit + 1`` bytes at most.
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # never blocks on a FIFO
+    except FileNotFoundError:
+        raise refuse("missing", None) from None
+    except IsADirectoryError:
+        raise refuse("directory", None) from None
+    except OSError as exc:
+        raise refuse("unreadable", exc) from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise refuse("irregular", st.st_mode)
+        note_input(path, st)  # an input: no output directory may overwrite it
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, limit + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        return b"".join(chunks)
+    except OSError as exc:
+        raise refuse("unreadable", exc) from None
+    finally:
+        os.close(fd)
+
+
+def decode_text(data, refuse):
+    """UTF-8 text (a byte-order mark dropped) of a file's bytes.
+
+    Parameters
+    ----------
+    data : bytes
+        What :func:`read_input` returned.
+    refuse : callable
+        ``refuse("encoding", (byte, offset))`` → the exception for the first byte that is not UTF-8.
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise refuse("encoding", (data[exc.start], exc.start)) from None

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..errors import ArgumentTypeError, ScenarioError, nearest_name, shorten
 from ..states import NAV_STATES
-from .inputs import note_input
+from .inputs import decode_text, read_input
 
 __all__ = ["RunFileError", "RunRecord", "read_run", "read_runs", "write_run", "META_KEYS", "RUN_TYPES",
            "RUN_GROUPS", "STATE_KINDS", "MIN_ROWS", "MAX_BYTES", "DEFAULT_UNITS"]
@@ -162,40 +162,22 @@ def _where(file, row=None, line=None, column=None):
 def _read_text(file):
     """The file's text: a regular file of at most MAX_BYTES, UTF-8; a FIFO or device is refused unopened."""
     shown = shorten(str(file), 120)
-    try:
-        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise RunFileError(shown, "run file not found") from None
-    except IsADirectoryError:
-        raise RunFileError(shown, "expected a run file (CSV), got a directory") from None
-    except OSError as exc:
-        raise RunFileError(shown, f"cannot read the run file: {exc.strerror or exc}") from None
-    try:
-        st = os.fstat(fd)
-        mode = st.st_mode
-        if stat.S_ISDIR(mode):
-            raise RunFileError(shown, "expected a run file (CSV), got a directory")
-        if not stat.S_ISREG(mode):
-            raise RunFileError(shown, "expected a run file (a regular file), got a FIFO, device or socket")
-        note_input(file, st)  # an input: no output directory may overwrite it
-        chunks, size = [], 0
-        while size <= MAX_BYTES:
-            chunk = os.read(fd, MAX_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-    except OSError as exc:
-        raise RunFileError(shown, f"cannot read the run file: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    if size > MAX_BYTES:
+
+    def refuse(kind, detail):
+        if kind == "missing":
+            return RunFileError(shown, "run file not found")
+        if kind == "directory" or (kind == "irregular" and stat.S_ISDIR(detail)):
+            return RunFileError(shown, "expected a run file (CSV), got a directory")
+        if kind == "irregular":
+            return RunFileError(shown, "expected a run file (a regular file), got a FIFO, device or socket")
+        if kind == "encoding":
+            return RunFileError(shown, f"expected UTF-8 text, got byte {detail[0]:#04x} at offset {detail[1]}")
+        return RunFileError(shown, f"cannot read the run file: {detail.strerror or detail}")
+
+    data = read_input(file, MAX_BYTES, refuse)
+    if len(data) > MAX_BYTES:
         raise RunFileError(shown, f"larger than {MAX_BYTES // 2**20} MB")
-    data = b"".join(chunks)
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise RunFileError(shown, f"expected UTF-8 text, got byte {data[exc.start]:#04x} at offset {exc.start}") from None
+    return decode_text(data, refuse)
 
 
 def _parse_meta(key, value, file, line):

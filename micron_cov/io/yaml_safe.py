@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ArgumentTypeError, ScenarioError, shorten
-from .inputs import note_input
+from .inputs import decode_text, read_input
 
 __all__ = ["read_yaml", "parse_yaml", "check_path", "MAX_BYTES", "MAX_LINES", "MAX_PARSED_NODES",
            "MAX_INT_DIGITS", "MAX_DEPTH", "MAX_ALIASES", "MAX_NODES"]
@@ -142,19 +142,15 @@ def read_yaml(path, where=""):
         too large or invalid file.
     """
     path = Path(check_path(path, where or "scenario file"))
-    data = _read_limited(path, where)
+    refuse = _refusal(path, where)
+    data = read_input(path, MAX_BYTES, refuse)
     if len(data) > MAX_BYTES:
         raise ScenarioError(where, f"{_shown(path)} is larger than {MAX_BYTES // 2**20} MB; a scenario is a few kB")
     lines = data.count(b"\n")
     if lines > MAX_LINES:
         raise ScenarioError(where, f"{_shown(path)} has {lines} lines, more than {MAX_LINES}; "
                                    f"a scenario is a few hundred")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(where, f"expected UTF-8 text in {_shown(path)}, got byte {data[exc.start]:#04x} "
-                                   f"at offset {exc.start}") from None
-    return parse_yaml(text, _shown(path), where)
+    return parse_yaml(decode_text(data, refuse), _shown(path), where)
 
 
 def check_path(path, where):
@@ -191,35 +187,23 @@ def check_path(path, where):
     return text
 
 
-def _read_limited(path, where):
-    """At most MAX_BYTES + 1 bytes of a regular file; a FIFO, device or directory is refused unopened."""
+def _refusal(path, where):
+    """The ScenarioError of each refusal of :func:`micron_cov.io.inputs.read_input` for a YAML file."""
     shown = _shown(path)
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))  # never blocks on a FIFO
-    except FileNotFoundError:
-        raise ScenarioError(where, f"file not found: {shown}") from None
-    except IsADirectoryError:
-        raise ScenarioError(where, f"expected a YAML file, got the directory {shown}") from None
-    except OSError as exc:
-        raise ScenarioError(where, f"cannot read {shown}: {exc.strerror or exc}") from None
-    try:
-        st = os.fstat(fd)
-        mode = st.st_mode
-        if not stat.S_ISREG(mode):
-            raise ScenarioError(where, f"expected a YAML file (a regular file), got {_file_kind(mode)} {shown}")
-        note_input(path, st)  # an input: no output directory may overwrite it
-        chunks, size = [], 0
-        while size <= MAX_BYTES:
-            chunk = os.read(fd, MAX_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-        return b"".join(chunks)
-    except OSError as exc:
-        raise ScenarioError(where, f"cannot read {shown}: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
+
+    def refuse(kind, detail):
+        if kind == "missing":
+            return ScenarioError(where, f"file not found: {shown}")
+        if kind == "directory":
+            return ScenarioError(where, f"expected a YAML file, got the directory {shown}")
+        if kind == "irregular":
+            return ScenarioError(where, f"expected a YAML file (a regular file), got {_file_kind(detail)} {shown}")
+        if kind == "encoding":
+            return ScenarioError(where, f"expected UTF-8 text in {shown}, got byte {detail[0]:#04x} "
+                                        f"at offset {detail[1]}")
+        return ScenarioError(where, f"cannot read {shown}: {detail.strerror or detail}")
+
+    return refuse
 
 
 def _file_kind(mode):
