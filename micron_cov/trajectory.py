@@ -33,6 +33,7 @@ import numpy as np
 
 from .earth import sphere
 from .errors import ScenarioError, nearest_name
+from .units import parse_quantity
 
 __all__ = ["TrajectoryError", "StartState", "Segment", "KinematicState", "Motion", "Trajectory",
            "Turntable", "Scorsby", "ScorsbyAxis", "parse_trajectory", "kinematic_state", "euler_dcm", "body_rate_from_euler",
@@ -773,8 +774,6 @@ def parse_trajectory(block, earth=None, path="trajectory"):
         Unknown or missing keys, values with a missing or wrong unit (naming the key),
         and every :class:`TrajectoryError` of :class:`Trajectory`.
     """
-    from .units import parse_quantity
-
     if not isinstance(block, dict):
         raise TrajectoryError(path, "expected a mapping with 'start' and 'segments'")
     for key in block:
@@ -796,7 +795,6 @@ def parse_trajectory(block, earth=None, path="trajectory"):
 
 
 def _parse_segment(seg, path):
-    from .units import parse_quantity
 
     if not isinstance(seg, dict):
         raise TrajectoryError(path, "expected a mapping such as {duration: \"2 s\", acceleration: \"1 m/s^2\"}")
@@ -815,8 +813,6 @@ def _parse_segment(seg, path):
 
 def _angular_acceleration(value, path):
     """An angular acceleration such as '2 deg/s^2' [rad/s²] (units has no such kind: parse value × 1 s)."""
-    from .units import parse_quantity
-
     if isinstance(value, str) and "/" in value:
         head, _, tail = value.rpartition("/")
         tail = tail.strip()

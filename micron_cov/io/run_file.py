@@ -42,6 +42,7 @@ import numpy as np
 from ..errors import ArgumentTypeError, ScenarioError, nearest_name, shorten
 from ..states import NAV_STATES
 from .inputs import decode_text, read_input
+from ..units import display_factor, parse_quantity
 
 __all__ = ["RunFileError", "RunRecord", "read_run", "read_runs", "write_run", "META_KEYS", "RUN_TYPES",
            "RUN_GROUPS", "STATE_KINDS", "MIN_ROWS", "MAX_BYTES", "DEFAULT_UNITS"]
@@ -182,8 +183,6 @@ def _read_text(file):
 
 def _parse_meta(key, value, file, line):
     """One metadata line's value: text, or a quantity in SI."""
-    from ..units import parse_quantity
-
     if key not in META_KEYS:
         close = nearest_name(key, META_KEYS)
         hint = f" (did you mean '{close}'?)" if close else ""
@@ -212,8 +211,6 @@ def _parse_meta(key, value, file, line):
 
 def _parse_header(fields, file, line):
     """The state names and the SI factor of every column (time first)."""
-    from ..units import parse_quantity
-
     names, factors = [], []
     for j, text in enumerate(fields):
         m = _HEADER_FIELD.match(text)
@@ -420,7 +417,6 @@ def _meta_text(key, value):
     kind = META_KEYS[key]
     if kind == "text":
         return str(value)
-    from ..units import display_factor
 
     unit = {"angle": "deg", "time": "hr"}[kind] if key != "initial_azimuth_error" else "arcmin"
     text = f"{float(value) / display_factor(unit):.12g}"
@@ -452,8 +448,6 @@ def write_run(path, record, units=None):
     ValueError
         If a metadata key, a state or a unit is unknown.
     """
-    from ..units import display_factor
-
     units = dict(units or {})
     unknown_meta = [k for k in record.meta if k not in META_KEYS]
     unknown_states = [s for s in record.states if s not in STATE_KINDS]

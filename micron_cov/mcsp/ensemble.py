@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
-from ..errors import ResourceError
+from ..errors import ArgumentTypeError, ResourceError, shorten
 from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vector
 from .batch import matmul, matvec, transpose
 from .errors import draw_errors
@@ -30,6 +30,7 @@ from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulab
                        motion_of, output_nodes)
 from ..trajectory import left_limits
 from .truth import earth_to_inertial
+from ..resources import available_memory, format_bytes
 
 __all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
            "check_ensemble_fits", "check_client_fits", "default_chunk", "trial_chunks", "fly_chunk", "fly_serially",
@@ -163,8 +164,6 @@ def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=Non
     ResourceError
         Naming the memory needed and the number of trials (or chunk) that would fit.
     """
-    from ..resources import available_memory, format_bytes
-
     available = available_memory() if available is None else int(available)
     need = ensemble_bytes(n_times, trials, chunk, rates, keep)
     if need <= available:
@@ -206,8 +205,6 @@ def check_client_fits(n_times, trials, chunk, keep=False, available=None):
     ResourceError
         Naming the memory needed and what would fit.
     """
-    from ..resources import available_memory, format_bytes
-
     available = available_memory() if available is None else int(available)
     per_trial = n_times * 72
     need = (min(chunk, trials) + 2) * per_trial + (trials * per_trial if keep else 0)
@@ -615,8 +612,6 @@ def fly_serially(scenario, seed, chunks, times, rates=DEFAULT_RATES,
 def _count(value, name):
     """``value`` as an int when it is a whole number (an int, or an integral numpy integer); else refused."""
     import numbers
-
-    from ..errors import ArgumentTypeError, shorten
 
     if isinstance(value, numbers.Integral) and not isinstance(value, bool):
         return int(value)

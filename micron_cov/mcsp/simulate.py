@@ -27,6 +27,8 @@ from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
 from .navigator import SlowLoop
 from .truth import TruthLoop, earth_to_inertial
+from ..errors import ScenarioError
+from ..io.scenario import require_scenario
 
 __all__ = ["Rates", "Trial", "simulate", "motion_of", "NAVIGATION_STATES", "DEFAULT_RATES",
            "DEFAULT_REDUNDANT_AXIS_GAIN", "output_nodes", "gains_of", "markov_parameters"]
@@ -312,9 +314,6 @@ def check_simulable(scenario, where="simulate"):
     ScenarioError
         Naming ``measurements``, ``events`` or ``errors.initial``.
     """
-    from ..errors import ScenarioError
-    from ..io.scenario import require_scenario
-
     require_scenario(scenario, where)
     if scenario.measurements:
         raise ScenarioError("measurements", "the direct simulation flies the unaided mechanization: it has no "

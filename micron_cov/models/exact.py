@@ -59,6 +59,7 @@ from ..states import (
     EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
     EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
 )
+from ..earth import earth_model
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
            "magnus_generator", "magnus_transitions", "magnus_blocks", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
@@ -727,8 +728,6 @@ class Exact:
 
     def _bind_motion(self, scenario):
         """Motion, earth, mount, spin axes and the computer's held vertical gains (docs/model.md §7)."""
-        from ..earth import earth_model
-
         self.motion = scenario.trajectory
         self.earth = scenario.earth if scenario.earth is not None else earth_model("sphere", scenario.constants)
         self.C_MB = np.eye(3) if scenario.C_MB is None else np.asarray(scenario.C_MB, float)

@@ -36,6 +36,7 @@ import numpy as np
 from ..frames import earth_rate_vector
 from ..rotations import skew
 from ..states import N_NAV, POS, PSI, VEL
+from ..earth import sphere
 
 __all__ = [
     "NavigationInputs",
@@ -405,8 +406,6 @@ def transport_rate(velocity, latitude, radius):
     ndarray, shape (3,) [rad/s]
         ``[v_E/r, −v_N/r, −v_E tan φ / r]`` (docs/model.md §7).
     """
-    from ..earth import sphere
-
     return sphere(radius=radius).transport_rate(latitude, 0.0, np.asarray(velocity, float))
 
 

@@ -71,6 +71,10 @@ import numpy as np
 from ..models.navigation import NavigationInputs
 from ..numerics import rk4_step
 from ..rotations import rotation_matrix_of, rotation_vector
+from .. import sources as src
+from ..discretisation import balanced_expm
+from ..models import build_model
+from ..units import ARCMIN, ARCSEC, DEG_PER_HR, UG
 
 __all__ = [
     "BLOCKS",
@@ -339,8 +343,6 @@ def raw_constants(case):
     drift : ndarray, shape (3,) [rad/s]
         The drift in L, for the random-drift Markov state (N, E, D).
     """
-    from .. import sources as src
-
     r = np.zeros(src.N_CONSTANTS)
     ix = src.CONSTANT_INDEX
     r[ix["initial.psi"]] = case.psi0
@@ -377,9 +379,6 @@ def linear_errors(scenario, cases, times, model="micron45"):
     ndarray, shape (len(cases), len(times), 9)
         ψ [rad], δv [m/s], δr [m] in L.
     """
-    from ..discretisation import balanced_expm
-    from ..models import build_model
-
     times = np.asarray(times, float)
     taus = dict(scenario.correlation_times)
     taus["random_drift"] = np.full(3, DRIFT_CORRELATION_TIME)
@@ -430,8 +429,6 @@ def reference_cases(C_ML):
         ``vel_D`` (0.1 m/s), ``pos_N`` (100 m), ``pos_D`` (300 m), ``alt`` (δh_R 300 m) and
         ``mixed`` (all of them at once, signs mixed).
     """
-    from ..units import ARCMIN, ARCSEC, DEG_PER_HR, UG
-
     c = np.asarray(C_ML, float)
     acc, drift, tilt = 100 * UG, 0.01 * DEG_PER_HR, 20 * ARCSEC
     cases = {
