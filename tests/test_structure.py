@@ -55,3 +55,44 @@ def test_the_check_finds_a_private_import(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text("from ..engine import plan as p\nfrom .plots import _pyplot\nx = p._Run\n")
     assert [text for _, text in private_uses(probe)] == ["from .plots import _pyplot", "p._Run"]
+
+
+def _imported_modules(path, text=None):
+    """``(line, module)`` of every import of a micron_cov module in a file, top or function level.
+
+    ``path`` places the file in the package (relative imports resolve from it); ``text``, when
+    given, is read instead of the file.
+    """
+    package = list(path.relative_to(PACKAGE.parent).parts[:-1])
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8") if text is None else text)):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names if alias.name.split(".")[0] == "micron_cov"]
+        elif isinstance(node, ast.ImportFrom) and _ours(node):
+            base = package[:len(package) - node.level + 1] if node.level else []
+            module = ".".join(base + ([node.module] if node.module else []))
+            found += [(node.lineno, f"{module}.{alias.name}") for alias in node.names]  # a name may be a module
+    return found
+
+
+def validation_imports(path, text=None):
+    """``(line, module)`` of every import of micron_cov.validation in a file."""
+    return [(line, m) for line, m in _imported_modules(path, text)
+            if m == "micron_cov.validation" or m.startswith("micron_cov.validation.")]
+
+
+def test_no_product_module_imports_the_validation_package():
+    """validation/ checks the product; nothing outside it imports it (the top-level API's lazy
+    ``propagate_direct`` names its module in a table, it does not import it)."""
+    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: imports {module}"
+                for path in sorted(PACKAGE.rglob("*.py")) if "validation" not in path.relative_to(PACKAGE).parts[:1]
+                for line, module in validation_imports(path)]
+    assert not offences, "product modules importing micron_cov.validation:\n" + "\n".join(offences)
+
+
+def test_the_check_finds_a_validation_import():
+    text = ("from ..validation.simulation import a\nfrom .. import validation\nimport micron_cov.validation.direct\n"
+            "def f():\n    from micron_cov.validation import strapdown\n    from ..earth import x\n")
+    found = [m for _, m in validation_imports(PACKAGE / "mcsp" / "probe.py", text)]
+    assert found == ["micron_cov.validation.simulation.a", "micron_cov.validation", "micron_cov.validation.direct",
+                     "micron_cov.validation.strapdown"], found
