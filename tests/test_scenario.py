@@ -807,8 +807,8 @@ def test_section_of_wrong_type(tmp_path):
 
 def test_split_modules_keep_the_public_names():
     from micron_cov.scenario import schema, yaml_safe
-    from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario, require_scenario
-    from micron_cov.scenario.loader import load_scenario, scenario_from_dict
+    from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario, require_scenario  # noqa: F401 (the names are there)
+    from micron_cov.scenario.loader import load_scenario, scenario_from_dict  # noqa: F401
     from micron_cov.scenario import loader as module
 
     assert module.Quantity is schema.Quantity and module.Triad is schema.Triad

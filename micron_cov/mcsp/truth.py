@@ -26,38 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..earth import ned_to_ecef
+from ..rotations import expm_skew
+from ..trajectory import left_limits
 
-__all__ = ["TruthLoop", "SlowInputs", "rotation_matrices", "cumulative_rotate", "earth_to_inertial"]
-
-
-def _skew(v):
-    z = np.zeros(v.shape[:-1])
-    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1), np.stack([v[..., 2], z, -v[..., 0]], -1),
-                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
-
-
-def rotation_matrices(theta):
-    """expm([θ×]) by Rodrigues for rows of θ.
-
-    Parameters
-    ----------
-    theta : ndarray, shape (..., 3) [rad]
-        Rotation vectors.
-
-    Returns
-    -------
-    ndarray, shape (..., 3, 3)
-        Rotation matrices.
-    """
-    theta = np.asarray(theta, float)
-    a2 = np.sum(theta * theta, axis=-1)
-    a = np.sqrt(a2)
-    small = a < 1e-4
-    safe = np.where(small, 1.0, a)
-    s = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, np.sin(safe) / safe)
-    c = np.where(small, 0.5 - a2 / 24.0 + a2 * a2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
-    k = _skew(theta)
-    return np.eye(3) + s[..., None, None] * k + c[..., None, None] * (k @ k)
+__all__ = ["TruthLoop", "SlowInputs", "cumulative_rotate", "earth_to_inertial"]
 
 
 def cumulative_rotate(rotations, vector):
@@ -117,16 +89,6 @@ def earth_to_inertial(angle):
     out = np.zeros(np.shape(angle) + (3, 3))
     out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
     return out
-
-
-def _left_limits(motion, t):
-    """The true state at step ends, the left limit where a segment boundary falls on one."""
-    t = np.minimum(np.asarray(t, float), motion.duration)
-    inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
-    if inner.size:
-        on = np.any(np.abs(t[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1)
-        t = np.where(on, t - 1e-9, t)
-    return motion.state(t)
 
 
 @dataclass
@@ -242,7 +204,7 @@ class TruthLoop:
         """
         t = self.h * np.arange(j0, j0 + n + 1)
         right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
-        left = _left_limits(self.motion, t[1:])
+        left = left_limits(self.motion, t[1:])
         acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
         drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
         self.acc_r, self.drift_r = acc_r[-1].copy(), drift_r[-1].copy()
@@ -253,7 +215,7 @@ class TruthLoop:
         w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:-1])
         w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[1:])
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])  # attitude is continuous: node values
-        gammas = np.array([cumulative_rotate(rotation_matrices(0.5 * self.h * (a + b)), g)
+        gammas = np.array([cumulative_rotate(expm_skew(0.5 * self.h * (a + b)), g)
                            for a, b, g in zip(w_r, w_l, self.gamma)])
         self.gamma = gammas[:, -1].copy()
         k = self.per_fast
@@ -266,23 +228,3 @@ class TruthLoop:
         dv_S = np.einsum("nij,nj->ni", 0.5 * (basis[:-1] + basis[1:]), dv_M)
         return dv_M, dv_S, readouts, gammas
 
-
-def left_limits(motion, t):
-    """The true states at step ends, the left limit where a segment boundary falls on one.
-
-    Parameters
-    ----------
-    motion : Motion
-        The true motion.
-    t : array_like [s]
-        Step-end times.
-
-    Returns
-    -------
-    KinematicState
-        The states (1e-9 s before a boundary that a time falls on).
-    """
-    return _left_limits(motion, t)
-
-
-__all__ += ["left_limits"]

@@ -21,16 +21,7 @@ from __future__ import annotations
 
 import math
 
-from ..analysis.evaluation import (
-    STATISTICS,
-    TARGET_KEYS,
-    RunMetrics,
-    Target,
-    check_targets,
-    distribution_tests,
-    histograms,
-    summarize,
-)
+from ..analysis.evaluation import STATISTICS, TARGET_KEYS, RunMetrics, Target, check_targets, distribution_tests, histograms, summarize
 from ..errors import ScenarioError, nearest_name, shorten
 from ..scenario.inputs import note_input
 from ..scenario.yaml_safe import read_yaml

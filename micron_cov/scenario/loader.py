@@ -45,59 +45,17 @@ import numpy as np
 from ..earth import EARTH_MODELS, earth_model
 from ..errors import ScenarioError, nearest_name, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
-from ..models.measurements import (
-    MEASUREMENT_REGISTRY,
-    MeasurementSpec,
-    measurement_kind,
-    observation_matrix,
-)
+from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind, observation_matrix
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_class, model_names
 from ..sources import BLOCKS
 from ..states import NAV_DEFAULT_UNITS
-from ..trajectory import (
-    Scorsby,
-    ScorsbyAxis,
-    Segment,
-    StartState,
-    Trajectory,
-    TrajectoryError,
-    Turntable,
-)
+from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, TrajectoryError, Turntable
 from ..units import parse_quantity
 from ..vibration import PENDULUM_K, max_angle_of
-from .schema import (
-    NONNEG,
-    POSITIVE,
-    AngularAcceleration,
-    Bound,
-    Choice,
-    Entries,
-    ListOf,
-    Names,
-    Numbers,
-    Paths,
-    PositiveNumber,
-    Quantity,
-    Section,
-    Sigmas,
-    Text,
-    Triad,
-    check_depth,
-    check_sigma,
-    describe,
-    walk,
-)
+from .schema import NONNEG, POSITIVE, AngularAcceleration, Bound, Choice, Entries, ListOf, Names, Numbers, Paths, PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe, walk
 from .fields import NOT_A_ROTATION, ORTHONORMAL_TOL, PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
-from .spec import (
-    Alignment,
-    AttitudeEvent,
-    Constants,
-    FilterSpec,
-    Scenario,
-    SimulationSpec,
-    VibrationSpec,
-)
+from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
 from .trajectory_file import read_trajectory_file
 from .yaml_safe import check_path, read_yaml
 

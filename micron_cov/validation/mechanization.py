@@ -43,7 +43,7 @@ accelerometer bias (case frame), e the computed altitude above the sphere minus 
 altimeter's reading (the true altitude 0 plus its bias δh_R, positive up), k1 = 2/τ,
 k2 = 2ω_s² + 1/(τξ)². Since e = −(δr_D + δh_R) + O(δ²) and û = −D + O(δ), the down
 components linearise to Appendix A's ``δṙ_D = δv_D − k1(δr_D + δh_R)`` and
-``δv̇_D = … − k2(δr_D + δh_R)``. Fixed-step RK4.
+``δv̇_D = … − k2(δr_D + δh_R)``. Fixed-step RK4 (:func:`micron_cov.numerics.rk4_step`).
 
 Attitude. The MESG computer takes its attitude from rotors it believes inertially
 fixed; a drift ε is the rotors' (the platform's) rotation rate, constant in M
@@ -69,6 +69,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..models.navigation import NavigationInputs
+from ..numerics import rk4_step
+from ..rotations import rotation_matrix_of, rotation_vector
+from .. import sources as src
+from ..discretisation import balanced_expm
+from ..models import build_model
+from ..units import ARCMIN, ARCSEC, DEG_PER_HR, UG
 
 __all__ = [
     "BLOCKS",
@@ -218,15 +224,6 @@ def _earth_to_fixed(angle, v):
     return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1)
 
 
-def _rotation_vectors(R):
-    """Rotation vectors of rotation matrices (..., 3, 3), angles below π."""
-    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    s = np.linalg.norm(v, axis=-1)
-    a = np.arctan2(s, 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
-    ratio = np.where(s > 1e-12, a / np.where(s > 1e-12, s, 1.0), 1.0)
-    return v * ratio[..., None]
-
-
 class _Navigator:
     """The computer's equations for a batch of error cases (all in E)."""
 
@@ -243,7 +240,7 @@ class _Navigator:
         self.sensed = np.array([f_M + c.acc_bias for c in cases])
         w_IM = self.C_ME.T @ np.array([0.0, 0.0, self.rate])
         self.rates = np.array([w_IM - scenario.C_ML.T @ c.drift for c in cases])  # ω_IM − ε, M
-        self.C0 = np.array([_expm_skew(-self.C_LE @ c.psi0) @ self.C_ME for c in cases])  # Ĉ_M^I(0)
+        self.C0 = np.array([rotation_matrix_of(-self.C_LE @ c.psi0) @ self.C_ME for c in cases])  # Ĉ_M^I(0)
 
     def attitude(self, t):
         """Ĉ_M^E(t) for every case, shape (n, 3, 3)."""
@@ -272,15 +269,6 @@ class _Navigator:
             grav = grav + centripetal
         grav = grav - centripetal
         return v - self.k1 * e * up, force + grav - coriolis - self.k2 * e * up
-
-
-def _expm_skew(phi):
-    """expm([φ×]) by Rodrigues."""
-    a = float(np.linalg.norm(phi))
-    k = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
-    if a < 1e-8:
-        return np.eye(3) + k + 0.5 * k @ k
-    return np.eye(3) + np.sin(a) / a * k + (1.0 - np.cos(a)) / a**2 * k @ k
 
 
 def navigate(scenario, cases, times, step=2.0, gravity="plumb"):
@@ -332,16 +320,10 @@ def navigate(scenario, cases, times, step=2.0, gravity="plumb"):
             out[:, j, 3:6] = v @ nav.C_LE
             out[:, j, 6:9] = d @ nav.C_LE
             err = nav.attitude(k * h) @ nav.C_ME.T
-            out[:, j, 0:3] = -_rotation_vectors(err) @ nav.C_LE
+            out[:, j, 0:3] = -rotation_vector(err) @ nav.C_LE
         if k == n_steps:
             break
-        f0, fm, f1 = force[2 * k], force[2 * k + 1], force[2 * k + 2]
-        a_d, a_v = nav.derivative(d, v, f0)
-        b_d, b_v = nav.derivative(d + 0.5 * h * a_d, v + 0.5 * h * a_v, fm)
-        c_d, c_v = nav.derivative(d + 0.5 * h * b_d, v + 0.5 * h * b_v, fm)
-        e_d, e_v = nav.derivative(d + h * c_d, v + h * c_v, f1)
-        d = d + (h / 6.0) * (a_d + 2.0 * (b_d + c_d) + e_d)
-        v = v + (h / 6.0) * (a_v + 2.0 * (b_v + c_v) + e_v)
+        d, v = rk4_step(lambda y, f: nav.derivative(*y, f), (d, v), h, force[2 * k:2 * k + 3])
     return out
 
 
@@ -361,8 +343,6 @@ def raw_constants(case):
     drift : ndarray, shape (3,) [rad/s]
         The drift in L, for the random-drift Markov state (N, E, D).
     """
-    from .. import sources as src
-
     r = np.zeros(src.N_CONSTANTS)
     ix = src.CONSTANT_INDEX
     r[ix["initial.psi"]] = case.psi0
@@ -399,9 +379,6 @@ def linear_errors(scenario, cases, times, model="micron45"):
     ndarray, shape (len(cases), len(times), 9)
         ψ [rad], δv [m/s], δr [m] in L.
     """
-    from ..discretisation import balanced_expm
-    from ..models import build_model
-
     times = np.asarray(times, float)
     taus = dict(scenario.correlation_times)
     taus["random_drift"] = np.full(3, DRIFT_CORRELATION_TIME)
@@ -452,8 +429,6 @@ def reference_cases(C_ML):
         ``vel_D`` (0.1 m/s), ``pos_N`` (100 m), ``pos_D`` (300 m), ``alt`` (δh_R 300 m) and
         ``mixed`` (all of them at once, signs mixed).
     """
-    from ..units import ARCMIN, ARCSEC, DEG_PER_HR, UG
-
     c = np.asarray(C_ML, float)
     acc, drift, tilt = 100 * UG, 0.01 * DEG_PER_HR, 20 * ARCSEC
     cases = {
