@@ -485,8 +485,8 @@ def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
     chunk : int
         Trials flown together.
     n_bytes : float [bytes]
-        Peak memory (from :func:`micron_cov.mcsp.ensemble.ensemble_bytes` or
-        :func:`micron_cov.mcsp.ensemble.single_trial_bytes`).
+        Peak memory (from :func:`micron_cov.mcsp.sizing.ensemble_bytes` or
+        :func:`micron_cov.mcsp.sizing.single_trial_bytes`).
 
     Returns
     -------

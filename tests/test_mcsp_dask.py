@@ -28,7 +28,7 @@ from micron_cov.mcsp import simulate_ensemble
 from micron_cov.mcsp.distributed import (LOCAL_SCHEDULER_OPTIONS, TIMEOUT_ENV, WORKER_MEMORY_FRACTION, ClusterError,
                                          DaskRunner, check_worker_versions, parse_scheduler_address, scheduler_timeout,
                                          software_versions, worker_chunk)
-from micron_cov.mcsp.ensemble import check_client_fits, trial_bytes
+from micron_cov.mcsp.sizing import check_client_fits, trial_bytes
 
 LOCAL = LOCAL_SCHEDULER_OPTIONS  # no scheduler on port 8787: another cluster on the machine may hold it
 NOISY = {"random_drift": [0.01 * DEG_PER_HR] * 3, "accelerometer.random": [1e-4] * 3}

@@ -24,7 +24,7 @@ from micron_cov.cli import main
 from micron_cov.errors import ResourceError
 from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble, simulate_trials, trial_seed
-from micron_cov.mcsp.ensemble import check_ensemble_fits
+from micron_cov.mcsp.sizing import check_ensemble_fits
 
 DEG_PER_HR = math.radians(1.0) / 3600.0
 #: Small constant errors (1σ, SI): the mechanization stays linear in them.

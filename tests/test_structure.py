@@ -69,7 +69,7 @@ FLOORS = (
                   "micron_cov.resources", "micron_cov.numerics", "micron_cov.dataframes")),
     ("scenario", ("micron_cov.sources", "micron_cov.trajectory", "micron_cov.vibration",
                   "micron_cov.scenario.spec", "micron_cov.scenario.schema", "micron_cov.scenario.yaml_safe",
-                  "micron_cov.scenario.inputs")),
+                  "micron_cov.scenario.inputs", "micron_cov.scenario.fields")),
     ("models", ("micron_cov.models",)),
     ("loader", ("micron_cov.scenario",)),
     ("engine", ("micron_cov.engine",)),
@@ -80,7 +80,7 @@ FLOORS = (
 )
 #: Third-party modules a function may import lazily (the standard library's may be too) (start-up of ``micron-cov --help`` and ``check``).
 HEAVY = ("matplotlib", "pandas", "xarray", "dask", "distributed", "pint", "scipy.stats", "filterpy",
-         "threadpoolctl", "numba", "scipy.optimize", "scipy.integrate", "scipy.special", "scipy.interpolate")
+         "threadpoolctl", "numba", "scipy.signal", "scipy.optimize", "scipy.integrate", "scipy.special", "scipy.interpolate")
 
 
 def module_name(path):

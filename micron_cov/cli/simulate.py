@@ -174,8 +174,7 @@ def _size(scenario, rates, trials, cluster, yes):
     """Refuse what does not fit or cannot finish, ask (or ``--yes``) above the threshold: before anything is built."""
     import math
 
-    from ..mcsp.ensemble import (check_client_fits, check_ensemble_fits, check_trial_fits, default_chunk,
-                                 ensemble_bytes, single_trial_bytes)
+    from ..mcsp.sizing import check_client_fits, check_ensemble_fits, check_trial_fits, default_chunk, ensemble_bytes, single_trial_bytes
     from ..resources import simulate_estimate
 
     n_times = math.ceil(scenario.n_steps / scenario.output_stride) + 1  # scenario.output_times(), not built
@@ -209,7 +208,8 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     from ..output.tables import report_error_lines
     from ..scenario.trajectory_file import write_trajectory_file
     from ..mcsp import motion_of
-    from ..mcsp.ensemble import check_client_fits, check_ensemble_fits, default_chunk, simulate_ensemble, trial_chunks
+    from ..mcsp.sizing import check_client_fits, check_ensemble_fits, default_chunk
+    from ..mcsp.ensemble import simulate_ensemble, trial_chunks
     from ..units import display_factor
 
     with contextlib.ExitStack() as stack:

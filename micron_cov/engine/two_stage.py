@@ -44,6 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from .factored import doubling_psi
+from scipy.linalg import lapack
 
 __all__ = ["TwoStageFrame", "FrameGains", "holds_block_form"]
 
@@ -553,8 +554,6 @@ def _diagonal_blocks(A, m):
 
 def _cholesky(S):
     """Lower Cholesky factor of the stacked innovation covariance (LAPACK dpotrf)."""
-    from scipy.linalg import lapack
-
     L, info = lapack.dpotrf(S, lower=1, clean=1)
     if info:
         raise np.linalg.LinAlgError(f"innovation covariance not positive definite ({S.shape[0]} rows)")
@@ -563,8 +562,6 @@ def _cholesky(S):
 
 def _lower_solve(L, B):
     """L⁻¹ B for a lower-triangular L (LAPACK dtrtrs)."""
-    from scipy.linalg import lapack
-
     X, info = lapack.dtrtrs(L, B, lower=1)
     if info:
         raise np.linalg.LinAlgError("singular Cholesky factor")

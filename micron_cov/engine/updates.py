@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 __all__ = ["Update", "joseph_update", "gain_update", "optimal_gain", "step_and_update"]
 
@@ -98,8 +99,6 @@ def _solved(S, B):
     """K = B S⁻¹ from a Cholesky solve of S Kᵀ = Bᵀ (S symmetric positive definite)."""
     global _DPOSV
     if _DPOSV is None:
-        from scipy.linalg import lapack
-
         _DPOSV = lapack.dposv
     _, kt, info = _DPOSV(S, B.T)
     if info != 0:

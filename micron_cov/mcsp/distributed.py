@@ -20,7 +20,15 @@ import re
 from dataclasses import dataclass
 
 from ..errors import MicronCovError, ResourceError, shorten
-from .ensemble import DEFAULT_CHUNK_BYTES, fly_chunk, trial_bytes
+from .sizing import DEFAULT_CHUNK_BYTES, trial_bytes
+from .ensemble import fly_chunk
+from . import ensemble # noqa: F401
+from .. import __version__
+from ..resources import available_memory, check_local_workers
+from ..resources import format_bytes
+import numpy
+import scipy
+import scipy.signal # noqa: F401 (the Markov processes' filter)
 
 __all__ = ["ClusterError", "ClusterPlan", "DaskRunner", "parse_scheduler_address", "scheduler_timeout",
            "software_versions", "prepare_worker", "check_worker_versions", "worker_chunk", "ensemble_cluster",
@@ -126,11 +134,6 @@ def software_versions():
     dict
         Versions of micron-cov, numpy and scipy.
     """
-    import numpy
-    import scipy
-
-    from .. import __version__
-
     return {"micron-cov": __version__, "numpy": numpy.__version__, "scipy": scipy.__version__}
 
 
@@ -160,8 +163,6 @@ def worker_chunk(rates, n_times, trials, workers):
     ResourceError
         Before anything is submitted, when not even one trial fits in a worker's thread.
     """
-    from ..resources import format_bytes
-
     per_trial = trial_bytes(rates) + 72 * int(n_times)
     threads = sum(max(1, int(n)) for _, n, _ in workers)
     fit = DEFAULT_CHUNK_BYTES // per_trial
@@ -442,8 +443,6 @@ def _remote_client(address, timeout):
 
 @contextlib.contextmanager
 def _local_cluster(rates, n_times, trials, workers, available):
-    from ..resources import available_memory, check_local_workers
-
     memory = (available_memory() if available is None else int(available)) // workers
     worker_chunk(rates, n_times, trials, [(f"{i + 1} of {workers}", 1, memory) for i in range(workers)])
     check_local_workers(workers, available)  # the cores and each worker process's own memory
@@ -489,10 +488,6 @@ def prepare_worker():
     dict
         :func:`software_versions` of the worker.
     """
-    import scipy.signal  # noqa: F401  (the Markov processes' filter)
-
-    from . import ensemble  # noqa: F401
-
     return software_versions()
 
 

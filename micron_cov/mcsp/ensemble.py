@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
-from ..errors import ArgumentTypeError, ResourceError, shorten
+from ..errors import ArgumentTypeError, shorten
 from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vector
 from .batch import matmul, matvec, transpose
 from .errors import draw_errors
@@ -31,16 +31,14 @@ from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulab
                        motion_of, output_nodes)
 from ..trajectory import left_limits
 from .truth import earth_to_inertial
-from ..resources import available_memory, format_bytes
+from .sizing import block_steps, check_client_fits, check_ensemble_fits, default_chunk
+from ..dataframes import TIME_INDEX, unit_factors, xarray_module
+from ..dataframes import label, pandas_module, time_index
+from ..states import nav_states
 
-__all__ = ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed", "trial_bytes", "ensemble_bytes",
-           "check_ensemble_fits", "check_client_fits", "check_trial_fits", "single_trial_bytes", "TrialChunks", "default_chunk", "trial_chunks", "fly_chunk", "fly_serially",
-           "TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES"]
+__all__ = ["trial_seed", "Ensemble", "TruthLoops", "simulate_trials", "trial_chunks", "TrialChunks", "fly_chunk", "fly_serially", "simulate_ensemble"]
 
-#: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
-TRUTH_BLOCK = 1024
-#: Memory a chunk of trials may take when no chunk size is given [bytes].
-DEFAULT_CHUNK_BYTES = 512 * 2**20
+
 _FIELDS = ("psi0", "dv0", "dr0", "bias_drift1", "bias_drift2", "aro1", "aro2", "mass_unbalance", "acc_bias",
            "acc_scale", "alt_bias", "random_drift", "acc_random")
 
@@ -110,9 +108,6 @@ class Ensemble:
         pandas.DataFrame
             One column per navigation state.
         """
-        from ..dataframes import label, pandas_module, time_index, unit_factors
-        from ..states import nav_states
-
         pd = pandas_module("Ensemble.to_dataframe()")
         states = nav_states() if states is None else tuple(states)
         return pd.DataFrame(self.rms / unit_factors([s.unit for s in states], display),
@@ -140,9 +135,6 @@ class Ensemble:
         ValueError
             If the ensemble kept no errors (:func:`simulate_ensemble` without ``keep=True``).
         """
-        from ..dataframes import TIME_INDEX, unit_factors, xarray_module
-        from ..states import nav_states
-
         xr = xarray_module("Ensemble.to_xarray()")
         if self.errors is None:
             raise ValueError("this ensemble kept no trial errors: run simulate_ensemble(..., keep=True)")
@@ -159,210 +151,6 @@ class Ensemble:
 def _stack(errors):
     """TrialErrors → dict of arrays with a leading trial axis."""
     return {f: np.array([getattr(e, f) for e in errors], float) for f in _FIELDS}
-
-
-def trial_bytes(rates):
-    """Working memory of one trial in a chunk [bytes] (estimate, a truth block dominates).
-
-    Parameters
-    ----------
-    rates : Rates
-        Loop frequencies.
-
-    Returns
-    -------
-    int
-        About 700 B per TLF step of a block (measured: 0.55 MB a trial at 64 Hz), plus the slow
-        loop's state.
-    """
-    return int(_block_steps(rates) * 700 + 65536)
-
-
-def ensemble_bytes(n_times, trials, chunk, rates, keep=False):
-    """Memory an ensemble run holds at once [bytes].
-
-    Parameters
-    ----------
-    n_times : int
-        Output times.
-    trials : int
-        N.
-    chunk : int
-        Trials per chunk.
-    rates : Rates
-        Loop frequencies.
-    keep : bool
-        Whether every trial's errors are kept.
-
-    Returns
-    -------
-    int
-        The chunk's working memory, the accumulators and the kept errors.
-    """
-    per_time = 9 * 8
-    kept = trials * n_times * per_time if keep else 0
-    return int(min(chunk, trials) * (trial_bytes(rates) + n_times * per_time) + 2 * n_times * per_time + kept)
-
-
-def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=None):
-    """Refuse, before anything is allocated, an ensemble that would not fit in memory.
-
-    Parameters
-    ----------
-    n_times : int
-        Output times.
-    trials : int
-        N.
-    chunk : int
-        Trials per chunk.
-    rates : Rates
-        Loop frequencies.
-    keep : bool
-        Whether every trial's errors are kept.
-    available : int, optional
-        Memory [bytes]; default :func:`micron_cov.resources.available_memory`.
-
-    Raises
-    ------
-    ResourceError
-        Naming the memory needed and the number of trials (or chunk) that would fit.
-    """
-    available = available_memory() if available is None else int(available)
-    need = ensemble_bytes(n_times, trials, chunk, rates, keep)
-    if need <= available:
-        return
-    base = ensemble_bytes(n_times, 1, 1, rates, False)
-    if keep:
-        fit = max(0, (available - ensemble_bytes(n_times, 1, chunk, rates, False)) // (n_times * 72))
-        what = f"at most {fit} trials would fit with every trial's errors kept"
-    elif base > available:
-        what = "not even one trial fits (shorten the output grid or lower the loop frequencies)"
-    else:
-        fit = max(1, (available - base) // (trial_bytes(rates) + n_times * 72))
-        what = f"a chunk of at most {fit} trials would fit"
-    raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} "
-                        f"available; {what}")
-
-
-#: Bytes per output time of one trial flown alone (its errors, its entry in the map of output nodes,
-#: the true motion written beside them in trajectory.csv), rounded up.
-TRIAL_ROW_BYTES = 1024
-
-
-def single_trial_bytes(n_times, rates):
-    """Memory of one trial flown alone (``simulate`` without ``--trials``) [bytes].
-
-    Parameters
-    ----------
-    n_times : int
-        Output times.
-    rates : Rates
-        Loop frequencies.
-
-    Returns
-    -------
-    int
-        A truth block's working memory and :data:`TRIAL_ROW_BYTES` per output time.
-    """
-    return int(trial_bytes(rates) + n_times * TRIAL_ROW_BYTES)
-
-
-def check_trial_fits(n_times, rates, available=None):
-    """Refuse, before anything is allocated, one trial that would not fit in memory.
-
-    Parameters
-    ----------
-    n_times : int
-        Output times.
-    rates : Rates
-        Loop frequencies.
-    available : int, optional
-        Memory [bytes]; default :func:`micron_cov.resources.available_memory`.
-
-    Raises
-    ------
-    ResourceError
-        Naming the memory needed and the key that would make it fit.
-    """
-    from ..resources import MEMORY_FRACTION, available_memory, format_bytes
-
-    available = available_memory() if available is None else int(available)
-    limit = MEMORY_FRACTION * available
-    need = single_trial_bytes(n_times, rates)
-    if need <= limit:
-        return
-    if trial_bytes(rates) > limit:
-        what = (f"a truth block of {_block_steps(rates)} steps alone does not fit: lower simulation.tlf "
-                f"({rates.tlf:g} Hz) or raise simulation.slf")
-    else:
-        fit = int((limit - trial_bytes(rates)) // TRIAL_ROW_BYTES)
-        what = f"at most {fit} output times fit: use a longer time.output_step or a shorter time.duration"
-    raise ResourceError(f"a simulated trial with {n_times} output times at TLF {rates.tlf:g} Hz needs about "
-                        f"{format_bytes(need)} of memory, more than {MEMORY_FRACTION:.0%} of the "
-                        f"{format_bytes(available)} available; {what}")
-
-
-def check_client_fits(n_times, trials, chunk, keep=False, available=None):
-    """Refuse an ensemble whose sums, one chunk's errors and kept errors would not fit here.
-
-    What the process that adds up an ensemble flown elsewhere (:func:`simulate_ensemble` with a
-    ``runner``) holds at once; the chunks' working memory is the workers' concern.
-
-    Parameters
-    ----------
-    n_times : int
-        Output times.
-    trials : int
-        N.
-    chunk : int
-        Trials per chunk.
-    keep : bool
-        Whether every trial's errors are kept.
-    available : int, optional
-        Memory [bytes]; default :func:`micron_cov.resources.available_memory`.
-
-    Raises
-    ------
-    ResourceError
-        Naming the memory needed and what would fit.
-    """
-    available = available_memory() if available is None else int(available)
-    per_trial = n_times * 72
-    need = (min(chunk, trials) + 2) * per_trial + (trials * per_trial if keep else 0)
-    if need <= available:
-        return
-    if keep:
-        fit = max(0, available // per_trial - min(chunk, trials) - 2)
-        what = f"at most {fit} trials would fit with every trial's errors kept"
-    else:
-        what = f"a chunk of at most {max(0, available // per_trial - 2)} trials would fit"
-    raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)} here to add up the chunks, "
-                        f"{format_bytes(available)} available; {what}")
-
-
-def default_chunk(rates, n_times, trials):
-    """Trials flown together when no chunk is given: as many as :data:`DEFAULT_CHUNK_BYTES` holds.
-
-    Parameters
-    ----------
-    rates : Rates
-        Loop frequencies.
-    n_times : int
-        Output times.
-    trials : int
-        N.
-
-    Returns
-    -------
-    int
-        The chunk, at least 1 and at most N.
-    """
-    return int(max(1, min(trials, DEFAULT_CHUNK_BYTES // (trial_bytes(rates) + 72 * n_times))))
-
-
-def _block_steps(rates):
-    per_slow = rates.truth_per_fast * rates.fast_per_slow
-    return per_slow * max(1, -(-TRUTH_BLOCK // per_slow))
 
 
 class TruthLoops:
@@ -622,7 +410,7 @@ def simulate_trials(scenario, errors, times=None, rates=DEFAULT_RATES,
     _record(want, 0, out, earth, motion, truth.gamma, nav)
     f = rates.fast_per_slow
     n_slow, k = int(idx.max()), 0
-    block = _block_steps(rates) // per_slow
+    block = block_steps(rates) // per_slow
     while k < n_slow:
         m = min(block, n_slow - k)
         dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)

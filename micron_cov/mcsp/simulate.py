@@ -26,9 +26,12 @@ from ..rotations import rotation_matrix_of, rotation_vector
 from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
 from .navigator import SlowLoop
+from .sizing import check_trial_fits
 from .truth import TruthLoop, earth_to_inertial
 from ..errors import ScenarioError
 from ..scenario.spec import require_scenario
+from ..dataframes import label, pandas_module, time_index, unit_factors
+from ..states import nav_states
 
 __all__ = ["Rates", "Trial", "simulate", "motion_of", "NAVIGATION_STATES", "DEFAULT_RATES",
            "DEFAULT_REDUNDANT_AXIS_GAIN", "output_nodes", "gains_of", "markov_parameters"]
@@ -137,9 +140,6 @@ class Trial:
         pandas.DataFrame
             One column per navigation state (:data:`NAVIGATION_STATES` order).
         """
-        from ..dataframes import label, pandas_module, time_index, unit_factors
-        from ..states import nav_states
-
         pd = pandas_module("Trial.to_dataframe()")
         states = nav_states() if states is None else tuple(states)
         return pd.DataFrame(self.errors / unit_factors([s.unit for s in states], display),
@@ -393,9 +393,8 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
         (:func:`check_simulable`).
     ResourceError
         Before anything of its size is allocated, when the trial would not fit in memory
-        (:func:`micron_cov.mcsp.ensemble.check_trial_fits`).
+        (:func:`micron_cov.mcsp.sizing.check_trial_fits`).
     """
-    from .ensemble import check_trial_fits
 
     check_simulable(scenario, "simulate")
     check_trial_fits(int(np.size(times)) if times is not None else

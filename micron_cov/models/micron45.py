@@ -23,6 +23,7 @@ from ..states import (
 )
 from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block
 from .navigation import vertical_gains  # noqa: F401  (re-exported: Appendix A gains)
+from ..discretisation import transition_matrix
 
 __all__ = ["Micron45", "dynamics_matrix", "initial_map", "markov_map", "event_map", "vertical_gains",
            "product_dynamics", "symmetric_product_dynamics"]
@@ -331,8 +332,6 @@ class Micron45:
         ndarray, shape (45, 45)
             Transition matrix.
         """
-        from ..discretisation import transition_matrix
-
         return transition_matrix(self.dynamics(C_ML, t), dt)
 
     def initial_map(self, C_ML, t):

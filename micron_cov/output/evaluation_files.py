@@ -27,6 +27,7 @@ from ..scenario.inputs import note_input
 from ..scenario.yaml_safe import read_yaml
 from ..units import ARCMIN, FT, HR, NM, parse_quantity
 from .files import write_json
+import numpy as np
 
 __all__ = ["METRICS_COLUMNS", "metrics_table", "write_metrics_csv", "summary_document", "write_evaluation_summary",
            "evaluation_lines", "read_targets", "summary_key", "PERCENTILE_DEFINITION", "read_metrics_csv",
@@ -302,8 +303,6 @@ def read_metrics_csv(path):
     import csv
     import os
     from pathlib import Path
-
-    import numpy as np
 
     file = Path(path) / "metrics.csv" if os.path.isdir(path) else Path(path)
     shown = shorten(str(file), 120)

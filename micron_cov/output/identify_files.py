@@ -19,6 +19,7 @@ from ..frames import euler_to_dcm
 from ..sources import BLOCKS, CONSTANT_BLOCKS
 from ..units import display_factor, parse_quantity
 from .files import format_number
+import yaml
 
 __all__ = ["IDENTIFY_FILES", "run_attitude", "run_output_step", "scenario_of_run", "estimate_rows",
            "write_estimates_csv", "write_correlations_csv", "identify_summary", "identified_document",
@@ -329,8 +330,6 @@ def write_identified_scenario(path, scenario, result):
     result : Identification
         The identification.
     """
-    import yaml
-
     doc = identified_document(scenario, result)
     head = (f"# {scenario.name} with the error levels identified by micron-cov identify:\n"
             f"# every sigma is sqrt(estimate^2 + posterior sigma^2) (a Markov source: of its smoothed history)\n")

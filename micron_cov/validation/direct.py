@@ -13,6 +13,7 @@ import numpy as np
 
 from ..engine.checks import CANCELLATION, CovarianceChecks, check_rows
 from ..engine.runner import Consumer, Run, display_states, walk
+from ..analysis.propagate import Result
 
 __all__ = ["propagate_direct", "DirectConsumer"]
 
@@ -121,8 +122,6 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     Result
         Same layout as :func:`~micron_cov.analysis.propagate.propagate`.
     """
-    from ..analysis.propagate import Result
-
     start = _time.perf_counter()
     run = Run(scenario, model, only, p_raw)
     consumer = DirectConsumer(run)

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import DOP853, solve_ivp
+from ..trajectory import Scorsby, ScorsbyAxis
+from ..trajectory import Segment, StartState, Trajectory
 
 __all__ = ["ode_transition", "ode_sensitivities", "ode_covariance", "turn_motion", "roll_motion",
            "scorsby_motion", "flight_motion", "REFERENCE_MOTIONS"]
@@ -231,8 +233,6 @@ def turn_motion(earth=None):
     Trajectory
         The motion.
     """
-    from ..trajectory import Segment, StartState, Trajectory
-
     d = np.radians
     return Trajectory(StartState(latitude=d(45), altitude=3000.0, speed=200.0, heading=d(20)),
                       [Segment(60.0), Segment(60.0, heading_rate=d(3)), Segment(90.0),
@@ -252,8 +252,6 @@ def roll_motion(earth=None):
     Trajectory
         The motion (31 s).
     """
-    from ..trajectory import Segment, StartState, Trajectory
-
     d = np.radians
     return Trajectory(StartState(latitude=d(35), altitude=6000.0, speed=250.0, heading=d(75)),
                       [Segment(1.0, roll_acceleration=d(200)), Segment(30.0, roll_rate=d(200))], earth)
@@ -274,8 +272,6 @@ def scorsby_motion(duration=300.0, earth=None):
     Scorsby
         The motion.
     """
-    from ..trajectory import Scorsby, ScorsbyAxis
-
     d = np.radians
     return Scorsby(d(45), 0.0, ScorsbyAxis(d(20), 8.0), ScorsbyAxis(d(15), 12.0, 0.5),
                    ScorsbyAxis(d(25), 10.0, 1.0, d(30)), duration, earth=earth)
@@ -294,8 +290,6 @@ def flight_motion(earth=None):
     Trajectory
         The motion (14 400 s).
     """
-    from ..trajectory import Segment, StartState, Trajectory
-
     d = np.radians
     legs = [Segment(1800.0),
             Segment(5.0, roll_rate=d(6)), Segment(30.0, heading_rate=d(3), roll_rate=0.0),

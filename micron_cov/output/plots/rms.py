@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ...units import display_factor
 from .layout import NAV_STATES, mark_boundaries, mark_events, nav_figure, nav_title, readable_ticks, save, time_unit, value_limits
+import numpy as np
 
 __all__ = ["plot_rms", "rms_figure", "mark_updates", "UPDATE_LABEL"]
 
@@ -81,8 +82,6 @@ def mark_updates(axes, updates, factor):
     int
         Number of distinct update times marked.
     """
-    import numpy as np
-
     times = np.unique([u.time for u in updates]) / factor if updates else np.zeros(0)
     if not times.size:
         return 0
