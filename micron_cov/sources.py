@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from .errors import ArgumentTypeError, SelectionError, nearest_name, shorten
+from .errors import CovarianceError
 
 __all__ = ["Block", "Source", "BLOCKS", "CONSTANT_BLOCKS", "MARKOV_BLOCKS", "constant_sources",
            "markov_sources", "all_sources", "select_sources", "require_raw_covariance", "N_CONSTANTS", "N_MARKOV"]
@@ -233,8 +235,6 @@ def select_sources(selection):
     ArgumentTypeError
         If ``selection`` or one of its items is not text.
     """
-    from .errors import ArgumentTypeError, SelectionError, nearest_name, shorten
-
     if isinstance(selection, str):
         selection = selection.split(",")
     elif isinstance(selection, (bytes, dict)) or not hasattr(selection, "__iter__"):
@@ -286,8 +286,6 @@ def require_raw_covariance(p_raw):
         If it is not numeric, not 29 × 29, or holds NaN or infinite entries
         (positive semi-definiteness is checked when it is factored).
     """
-    from .errors import CovarianceError
-
     try:
         p = np.asarray(p_raw, dtype=float)
     except (TypeError, ValueError):

@@ -6,7 +6,7 @@ import math
 
 import click
 
-from . import main
+from .group import main
 from .common import default_outdir, model_option, output_option, parse_only, psd_text, quiet_option
 from .preflight import check_alignment, yes_option
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import main
+from .group import main
 from .common import default_outdir, model_option, output_option, quiet_option
 from .preflight import check_run, yes_option
 

@@ -7,7 +7,7 @@ import math
 import click
 
 from ..models.registry import model_names
-from . import main
+from .group import main
 from .common import fail
 
 LABEL = 13  # width of the label column

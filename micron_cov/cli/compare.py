@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import main
+from .group import main
 from .common import default_outdir, output_option, parse_only, quiet_option
 from .preflight import check_compare, yes_option
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import main
+from .group import main
 from .common import output_option, quiet_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).

@@ -6,7 +6,7 @@ import math
 
 import click
 
-from . import main
+from .group import main
 from .common import default_outdir, model_option, output_option, quiet_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).

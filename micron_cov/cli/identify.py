@@ -6,7 +6,7 @@ import math
 
 import click
 
-from . import main
+from .group import main
 from .common import fail, model_option, output_option, quiet_option
 
 #: State kinds whose measurement noise ``--noise`` sets.

@@ -7,7 +7,7 @@ import sys
 import click
 
 from ..output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
-from . import main
+from .group import main
 from ..errors import shorten
 from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
                      with_sample_progress)

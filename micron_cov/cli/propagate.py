@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import main
+from .group import main
 from ..errors import shorten
 from .common import default_outdir, fail, model_option, output_option, parse_only, print_nav_table, psd_text, quiet_option
 from .preflight import check_run, yes_option

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import main
+from .group import main
 from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, output_option, quiet_option
 from .preflight import confirm_run, yes_option

@@ -6,7 +6,7 @@ import textwrap
 
 import click
 
-from . import main
+from .group import main
 
 
 @main.command()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..models.registry import model_names
-from . import main
+from .group import main
 
 
 @main.command()

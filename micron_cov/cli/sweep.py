@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from . import main
+from .group import main
 from ..errors import nearest_name, shorten
 from .common import default_outdir, fail, model_option, output_option, quiet_option
 from .preflight import yes_option

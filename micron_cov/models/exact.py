@@ -60,6 +60,8 @@ from ..states import (
     EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
 )
 from ..earth import earth_model
+from ..resources import Estimate, require_fit
+from scipy.linalg.lapack import dgebal
 
 __all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
            "magnus_generator", "magnus_transitions", "magnus_blocks", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
@@ -145,8 +147,6 @@ SPIN_POINT_BYTES = 1024
 
 def _check_spin_grid(duration, n_cuts):
     """Refuse, before it is built, a spin-axis grid that would not fit in memory (a motion of years)."""
-    from ..resources import Estimate, require_fit
-
     points = duration / SPIN_STEP + 2 * n_cuts
     require_fit(Estimate(f"the spin-axis grid of a motion of {duration:g} s ({points:.3g} points at {SPIN_STEP:g} s)",
                          points * SPIN_POINT_BYTES, 0.0,
@@ -528,8 +528,6 @@ def common_balanced_expm(stack):
     ndarray, shape (k, n, n)
         Their exponentials.
     """
-    from scipy.linalg.lapack import dgebal
-
     total = np.sum(np.abs(stack), axis=0)
     if not np.any(total):
         return np.broadcast_to(np.eye(stack.shape[-1]), stack.shape).copy()
