@@ -180,7 +180,7 @@ def update_count(scenario):
     int
         The number of updates.
     """
-    return int(sum(len(getattr(m, "times", ())) for m in getattr(scenario, "measurements", ()) or ()))
+    return int(sum(len(getattr(m, "times", ())) for m in scenario.measurements or ()))
 
 
 def _rows_and_steps(scenario):

@@ -368,7 +368,7 @@ class _FilterWalk(Consumer):
     def _place(self, t):
         """Latitude [rad] and radius of the parallel's curvature R_E + h [m] at t (the heading row)."""
         sc = self.run.scenario
-        if not getattr(sc, "moving", False):
+        if not sc.moving:
             return sc.latitude, sc.constants.earth_radius
         st = sc.trajectory.state(float(t))
         lat = float(st.latitude)
@@ -778,7 +778,7 @@ def check_filter_scenario(scenario):
     ScenarioError
         At ``filter`` when the block is missing.
     """
-    if getattr(scenario, "filter", None) is None:
+    if scenario.filter is None:
         raise ScenarioError("filter", "missing: expected a filter block naming the filter's states "
                                       "(e.g. filter: {states: navigation})")
 
@@ -811,7 +811,7 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     """
     start = _time.perf_counter()
     check_filter_scenario(scenario)
-    measurements = tuple(getattr(scenario, "measurements", ()) if measurements is None else measurements)
+    measurements = tuple(scenario.measurements if measurements is None else measurements)
     run = Run(scenario, model)
     fm = filter_model(scenario.filter, run.model)
     consumer = FilterCovariance(run, fm, measurements)
@@ -1016,7 +1016,7 @@ def sample_filter(result, n_samples, seed, measurements=None):
         Ensemble RMS and mean of the navigation errors of the estimate at the output times.
     """
     scenario = result.scenario
-    measurements = tuple(getattr(scenario, "measurements", ()) if measurements is None else measurements)
+    measurements = tuple(scenario.measurements if measurements is None else measurements)
     run = Run(scenario, result.model)
     rng = np.random.default_rng(int(seed))
     with _one_blas_thread():

@@ -750,7 +750,7 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     start = _time.perf_counter()
     run = Run(scenario, model, only, p_raw)
     snaps = snapshot_times(run.grid, snapshots)
-    if getattr(scenario, "measurements", ()):
+    if scenario.measurements:
         consumer = AidedConsumer(run, snaps, progress)
         stops = snaps if consumer.inline else np.union1d(np.asarray(snaps, float),
                                                          np.asarray(consumer.update_times, float))

@@ -73,7 +73,7 @@ def describe(scenario, model, n_states):
     from ..units import display_factor
 
     sc = scenario
-    where = _motion_lines(sc) if getattr(sc, "moving", False) else [
+    where = _motion_lines(sc) if sc.moving else [
         f"  site       latitude {math.degrees(sc.latitude):.6f} deg", *_constants(sc),
         *_attitude_lines("  attitude", sc.C_ML)]
     lines = [f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else ""),

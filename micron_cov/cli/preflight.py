@@ -84,7 +84,7 @@ def check_run(estimate, scenario, model, yes, **options):
 def _run_estimate(estimate, scenario, model, **options):
     """``estimate`` of the scenario, and of its alignment before it for ``errors.initial: from_alignment``."""
     run = estimate(scenario, *_shape(scenario, model), **options)
-    if getattr(scenario, "from_alignment", False) and scenario.alignment is not None:  # the alignment runs first
+    if scenario.from_alignment and scenario.alignment is not None:  # the alignment runs first
         from ..resources import combined_estimate, require_fit
 
         alignment = require_fit(_alignment_estimate(scenario, model))

@@ -417,7 +417,7 @@ def update_times(scenario):
     ndarray [s]
         Sorted, distinct update times (several measurements at one time count once).
     """
-    specs = getattr(scenario, "measurements", ())
+    specs = scenario.measurements
     if not specs:
         return np.zeros(0)
     tol = time_tolerance(scenario.step, scenario.duration)

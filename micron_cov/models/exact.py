@@ -734,7 +734,7 @@ class Exact:
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
         self._cache = {}
-        self.moving = bool(getattr(scenario, "moving", False))
+        self.moving = bool(scenario.moving)
         self.motion = self.earth = self.spin_axes = self.C_MB = self.loop_gains = None
         if self.moving:
             self._bind_motion(scenario)

@@ -166,7 +166,7 @@ class NavigationInputs:
         c = scenario.constants
         site = cls.at_rest(scenario.latitude, c.earth_radius, c.gravity, c.earth_rate,
                            scenario.tau_vertical, scenario.zeta)
-        if getattr(scenario, "vertical_damping", "altimeter") == "none":
+        if scenario.vertical_damping == "none":
             return replace(site, loop_gains=(0.0, 0.0))
         return site
 
@@ -257,7 +257,7 @@ def loop_gains_of(scenario, schuler_frequency):
         ``damping: none`` (the pure inertial vertical channel; the altimeter, if any, is
         read by ``altitude`` measurement updates instead).
     """
-    if getattr(scenario, "vertical_damping", "altimeter") == "none":
+    if scenario.vertical_damping == "none":
         return 0.0, 0.0
     return vertical_gains(scenario.tau_vertical, scenario.zeta, schuler_frequency)
 

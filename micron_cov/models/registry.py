@@ -161,7 +161,7 @@ def build_model(scenario, name=None):
     if hasattr(name, "dynamics"):
         return name
     entry = model_entry(name or scenario.model)
-    if getattr(scenario, "moving", False) and not entry.moving:
+    if scenario.moving and not entry.moving:
         movers = ", ".join(e.name for e in REGISTRY.values() if e.moving) or "none yet"
         raise ScenarioError("trajectory", f"model {entry.name} is for a stationary navigator only and cannot "
                                           f"follow a moving vehicle; use a model that can ({movers})")

@@ -422,7 +422,7 @@ def trajectory_lines(scenario):
         path and from start to end, the altitude range, the extreme specific force
         |f| [g] and body rates [deg/s] (:func:`trajectory_summary`), and the earth model.
     """
-    motion = getattr(scenario, "trajectory", None)
+    motion = scenario.trajectory
     if motion is None:
         return []
     duration = min(float(scenario.duration), motion.duration)
@@ -553,10 +553,10 @@ def measurement_lines(scenario):
         from it; with a ``filter`` block its states, process noise and initial σ overrides.
     """
     lines = []
-    damping = getattr(scenario, "vertical_damping", "altimeter")
+    damping = scenario.vertical_damping
     lines.append("  damping    " + ("altimeter loop (Appendix A)" if damping == "altimeter" else
                                     "none: the pure inertial vertical channel (gains zero; tau, zeta unused)"))
-    measurements = getattr(scenario, "measurements", ())
+    measurements = scenario.measurements
     lines.append(f"  measurements {len(measurements)}" if measurements else "  measurements none (unaided)")
     for spec in measurements:
         lines.append(f"    {spec.key:<24} {_measurement_text(spec)}")
@@ -566,14 +566,14 @@ def measurement_lines(scenario):
 
 
 def _alignment_lines(scenario):
-    block = getattr(scenario, "alignment", None)
+    block = scenario.alignment
     if block is None:
         return []
     start = block.initial
     lines = [f"  alignment  {_time_text(block.duration)} at the site and attitude, step {_time_text(block.step)}, "
              f"output every {_time_text(block.output_step)}; the run "
              + ("starts from its final covariance (errors.initial: from_alignment)"
-                if getattr(scenario, "from_alignment", False) else "does not use it (errors.initial is typed)")]
+                if scenario.from_alignment else "does not use it (errors.initial is typed)")]
     for spec in block.measurements:
         lines.append(f"    {spec.key:<24} {_measurement_text(spec)}")
     psi = np.asarray(start["initial.psi"], float) / display_factor("arcsec")
@@ -586,7 +586,7 @@ def _alignment_lines(scenario):
 
 
 def _filter_lines(scenario):
-    spec = getattr(scenario, "filter", None)
+    spec = scenario.filter
     if spec is None:
         return []
 

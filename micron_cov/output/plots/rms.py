@@ -49,7 +49,7 @@ def rms_figure(results, labels=None, title=None):
     ax0 = panels[0]
     scenario = results[0].scenario
     n_marks = mark_events(panels, scenario.events, factor)
-    n_marks += mark_boundaries(panels, getattr(scenario, "trajectory", None), factor, t_end)
+    n_marks += mark_boundaries(panels, scenario.trajectory, factor, t_end)
     n_marks += mark_updates(panels, getattr(results[0], "updates", ()), factor)
     ax0.set_xlim(0.0, t_end / factor)
     if labels or n_marks:
