@@ -5,6 +5,11 @@ it. This test reads every module of the package (as text, nothing is run)
 and fails on any ``from micron_cov.x import _name`` (relative or absolute)
 and on any ``module._name`` where ``module`` is a micron_cov module imported
 by name, so that what is shared stays public and documented.
+
+It also reads the package's import graph (:func:`imported_modules`: module → the
+micron_cov modules it imports, at top level and inside functions) and holds the
+floors of docs/architecture.md to it: the engine imports nothing above it, and
+only at the top of its modules.
 """
 
 from __future__ import annotations
@@ -55,3 +60,129 @@ def test_the_check_finds_a_private_import(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text("from ..engine import plan as p\nfrom .plots import _pyplot\nx = p._Run\n")
     assert [text for _, text in private_uses(probe)] == ["from .plots import _pyplot", "p._Run"]
+
+
+# --- the import graph -------------------------------------------------------------------------
+def module_name(path, package=PACKAGE):
+    """Dotted name of a module file of the package (``micron_cov/engine/runner.py`` → ``micron_cov.engine.runner``)."""
+    parts = list(path.relative_to(package.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _is_module(name, package=PACKAGE):
+    """Whether a dotted ``micron_cov`` name is a module or package of the package (not a name in one)."""
+    base = package.parent.joinpath(*name.split("."))
+    return base.with_suffix(".py").is_file() or (base / "__init__.py").is_file()
+
+
+def imported_modules(path, package=PACKAGE):
+    """The ``micron_cov`` modules a file imports, at top level and inside functions alike.
+
+    ``from ..engine.runner import Run`` gives ``micron_cov.engine.runner``; ``from .. import sources``
+    gives ``micron_cov.sources`` (a name that is a module is that module, any other name its
+    package); ``import micron_cov.io.scenario`` gives ``micron_cov.io.scenario``.
+    """
+    name = module_name(path, package)
+    here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.split(".")[0] == package.name)
+        elif isinstance(node, ast.ImportFrom) and _ours(node):
+            base = here[:len(here) - node.level + 1] if node.level else []
+            target = ".".join(base + ([node.module] if node.module else []))
+            for alias in node.names:
+                sub = f"{target}.{alias.name}"
+                found.add(sub if _is_module(sub, package) else target)
+    found.discard(name)
+    return found
+
+
+def import_graph(package=PACKAGE):
+    """``{module: set of micron_cov modules it imports}`` for every module of the package."""
+    return {module_name(p, package): imported_modules(p, package) for p in sorted(package.rglob("*.py"))}
+
+
+def import_cycles(graph, within):
+    """The strongly connected sets of more than one module of ``graph`` that hold a module ``within(name)``."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):  # Tarjan, recursive: the package's graph is shallow
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = set()
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                part.add(w)
+                if w == v:
+                    break
+            if len(part) > 1 and any(within(m) for m in part):
+                out.append(sorted(part))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(out)
+
+
+def _in(*layers):
+    return lambda name: any(name == f"micron_cov.{la}" or name.startswith(f"micron_cov.{la}.") for la in layers)
+
+
+#: What the engine stands above: it is handed its scenario, model and start, and imports none of these.
+ABOVE_THE_ENGINE = ("analysis", "io", "cli", "mcsp", "validation")
+
+
+def test_the_engine_imports_nothing_above_it():
+    above = _in(*ABOVE_THE_ENGINE)
+    offences = [f"{m} imports {t}" for m, targets in import_graph().items() if _in("engine")(m)
+                for t in sorted(targets) if above(t)]
+    assert not offences, "upward imports from the engine:\n" + "\n".join(offences)
+
+
+def function_level_imports(path):
+    """``(line, module)`` of every import of a ``micron_cov`` module inside a function or method of a file."""
+    found = []
+    for fn in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                if isinstance(node, ast.ImportFrom) and _ours(node):
+                    found.append((node.lineno, "." * node.level + (node.module or "")))
+                elif isinstance(node, ast.Import):
+                    found.extend((node.lineno, a.name) for a in node.names if a.name.split(".")[0] == "micron_cov")
+    return sorted(set(found))
+
+
+def test_the_engine_imports_its_own_modules_at_the_top():
+    engine = PACKAGE / "engine"
+    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
+                for path in sorted(engine.rglob("*.py")) for line, name in function_level_imports(path)]
+    assert not offences, "function-level imports in the engine:\n" + "\n".join(offences)
+
+
+def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
+    pkg = tmp_path / "micron_cov"
+    for rel in ("__init__.py", "sources.py", "engine/__init__.py", "engine/runner.py", "analysis/__init__.py",
+                "analysis/alignment.py", "io/__init__.py", "io/scenario.py"):
+        (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
+        (pkg / rel).write_text("")
+    (pkg / "engine/runner.py").write_text(
+        "from .. import sources as src\nimport micron_cov.io.scenario\n"
+        "def f():\n    from ..analysis.alignment import align\n")
+    (pkg / "analysis/alignment.py").write_text("from ..engine.runner import Run\n")
+    graph = import_graph(pkg)
+    assert graph["micron_cov.engine.runner"] == {"micron_cov.sources", "micron_cov.io.scenario",
+                                                 "micron_cov.analysis.alignment"}
+    assert import_cycles(graph, _in("engine")) == [["micron_cov.analysis.alignment", "micron_cov.engine.runner"]]
+    assert function_level_imports(pkg / "engine/runner.py") == [(4, "..analysis.alignment")]

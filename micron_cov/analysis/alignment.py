@@ -11,11 +11,13 @@ in Joseph form (:func:`micron_cov.engine.updates.joseph_update`) with
 sources (their correlation with ψ) for the run that follows.
 
 The hand-off (``errors.initial: from_alignment``): the run starts from the final
-``P_z``. In the factored form ``P = Ψ P_raw Ψᵀ + M`` of the engine it is carried
-as ``P_z = L Lᵀ``: ``Ψ₀ = L_x`` (the state rows of L), the raw constants ``r = L_r ξ``
-(so that an attitude change ``x ← T_x x + T_r r`` remaps with ``T_r L_r``), and
-``M₀ = 0``: the Markov states' covariance at the hand-off, and its correlation with
-ψ, are inside ``L_x``; M holds only the noise that drives them after it. The budget of such a
+``P_z``. :func:`run_start` computes it, and every analysis hands it to its
+:class:`~micron_cov.engine.runner.Run` (``joint0``); the engine never aligns. In the factored
+form ``P = Ψ P_raw Ψᵀ + M`` of the engine it is carried as ``P_z = L Lᵀ``
+(:func:`~micron_cov.engine.factored.handoff_state`): ``Ψ₀ = L_x`` (the state rows of L), the raw
+constants ``r = L_r ξ`` (so that an attitude change ``x ← T_x x + T_r r`` remaps with
+``T_r L_r``), and ``M₀ = 0``: the Markov states' covariance at the hand-off, and its correlation
+with ψ, are inside ``L_x``; M holds only the noise that drives them after it. The budget of such a
 run (:func:`handoff_budget`) is that residual as one row plus each Markov source's noise after
 the hand-off: the constant sources no longer split from the initial errors. An aided run from its
 alignment (``measurements`` beside ``from_alignment``) adds one row per measurement's noise, every
@@ -42,17 +44,18 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..engine.checks import CovarianceChecks
-from ..engine.factored import FactoredCovariance, raw_factor
+from ..engine.factored import raw_factor
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
+from ..io.scenario import require_scenario
 from ..models.measurements import measurement_noise, observation_matrix
-from .propagate import StateHistories
 from ..states import N_NAV
 from .budget import AidedBudgetConsumer, Budget, BudgetConsumer, measurement_sources
+from .histories import StateHistories
 
 __all__ = ["AlignmentResult", "AlignmentConsumer", "align", "alignment_scenario", "closed_form_limits",
-           "handoff_covariance", "handoff_state", "handoff_budget", "HandoffBudgetConsumer", "LIMIT_STATES",
+           "handoff_covariance", "run_start", "handoff_budget", "HandoffBudgetConsumer", "LIMIT_STATES",
            "RESIDUAL", "HandoffAidedBudgetConsumer"]
 
 #: The states whose closed-form limits :func:`closed_form_limits` gives: the two tilts and the azimuth.
@@ -354,27 +357,39 @@ def handoff_covariance(scenario, model=None, only=None, p_raw=None):
     return align(scenario, model, only, p_raw).joint
 
 
-def handoff_state(joint, n, idx):
-    """The factored covariance of a run that starts from a joint ``P_z`` (module docstring).
+def run_start(scenario, model=None, only=None, p_raw=None):
+    """What a run starts from beyond its sources: ``joint0`` of :class:`~micron_cov.engine.runner.Run`, or None.
+
+    Every analysis's entry point calls it before it builds its run: it checks that ``scenario``
+    is a Scenario and, for ``errors.initial: from_alignment``, runs the alignment
+    (:func:`handoff_covariance`, with the run's model, sources and ``p_raw``).
 
     Parameters
     ----------
-    joint : ndarray, shape (n + 29, n + 29) [SI²]
-        Covariance of ``[x; r]`` at the start.
-    n : int
-        Number of model states.
-    idx : ndarray of int, shape (s,)
-        The run's noise subspace.
+    scenario : Scenario
+        A loaded scenario.
+    model : str or model object, optional
+        The run's model (a model object's name for the alignment); default the scenario's.
+    only : str or iterable of str, optional
+        Sources kept in the run.
+    p_raw : ndarray, shape (29, 29), optional
+        Raw-constant covariance of the run.
 
     Returns
     -------
-    FactoredCovariance
-        ``Ψ = L_x``, raw factor ``L_r`` (for ``T_r``), ``P_raw = I``, ``M = 0``.
+    ndarray, shape (n + 29, n + 29) [SI²] or None
+        ``P_z`` at the end of the alignment, or None when the run starts from its sources.
+
+    Raises
+    ------
+    ArgumentTypeError
+        If ``scenario`` is not a Scenario.
     """
-    factor = raw_factor(joint)
-    state = FactoredCovariance(factor[:n].copy(), np.eye(factor.shape[1]), np.zeros((idx.size, idx.size)), idx)
-    state.factor = factor[n:].copy()
-    return state
+    require_scenario(scenario, "scenario")  # every propagation, budget and Monte Carlo run starts here
+    if not scenario.from_alignment:
+        return None
+    name = model.name if hasattr(model, "dynamics") else model  # the alignment builds its own, by name
+    return handoff_covariance(scenario, name, only, p_raw)
 
 
 # --- the budget of a run from an alignment ------------------------------------------------------
@@ -420,7 +435,7 @@ def handoff_budget(scenario, model=None, check=False, progress=None):
     aided = bool(getattr(scenario, "measurements", ()))
     full_run = propagate(scenario, model=model) if (check or aided) else None
     start = _time.perf_counter()
-    run = Run(scenario, model, None, None, estimate=budget_estimate)
+    run = Run(scenario, model, None, None, estimate=budget_estimate, joint0=run_start(scenario, model))
     if aided:  # the full run's gains, then the residual, each Markov source and each measurement's noise
         one = HandoffAidedBudgetConsumer(run, full_run.updates, progress)
         n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))

@@ -220,8 +220,10 @@ def error_budget(scenario, model=None, check=False, progress=None):
         return handoff_budget(scenario, model, check, progress)
     if getattr(scenario, "measurements", ()):
         return _aided_budget(scenario, model, check, progress)
+    from .alignment import run_start
+
     start = _time.perf_counter()
-    run = Run(scenario, model, None, None, estimate=budget_estimate)
+    run = Run(scenario, model, None, None, estimate=budget_estimate, joint0=run_start(scenario, model))
     one = BudgetConsumer(run, progress)
     n_steps = walk(run, one)
     wall = _time.perf_counter() - start
@@ -490,8 +492,10 @@ def _aided_budget(scenario, model, check, progress):
     from .propagate import propagate
 
     full_run = propagate(scenario, model=model)
+    from .alignment import run_start
+
     start = _time.perf_counter()
-    run = Run(scenario, model, None, None, estimate=budget_estimate)
+    run = Run(scenario, model, None, None, estimate=budget_estimate, joint0=run_start(scenario, model))
     one = AidedBudgetConsumer(run, full_run.updates, progress)
     n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))
     wall = _time.perf_counter() - start

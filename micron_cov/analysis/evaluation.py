@@ -722,6 +722,7 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
 
     from ..engine.runner import Run
     from ..resources import Estimate, propagate_estimate
+    from .alignment import run_start
     from .montecarlo import BLOCK
 
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
@@ -736,7 +737,7 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
                         + 8 * size * (n_states + 29) * 3, base.seconds, "ask for fewer samples or a coarser output step")
 
     with threadpool_limits(limits=1, user_api="blas"):
-        run = Run(scenario, model, only, estimate=estimate)
+        run = Run(scenario, model, only, estimate=estimate, joint0=run_start(scenario, model, only))
         updates = ()
         if scenario.measurements:  # an aided run: each sample corrected with the filter's gains
             from .propagate import propagate

@@ -56,6 +56,7 @@ from ..engine.factored import markov_noise
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..errors import ScenarioError, nearest_name
 from ..states import N_NAV
+from .alignment import run_start
 from .budget import Budget
 
 __all__ = ["FilterModel", "GainRecord", "FilterResult", "FilterSample", "filter_model", "filter_design",
@@ -789,7 +790,7 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     start = _time.perf_counter()
     check_filter_scenario(scenario)
     measurements = tuple(getattr(scenario, "measurements", ()) if measurements is None else measurements)
-    run = Run(scenario, model)
+    run = Run(scenario, model, joint0=run_start(scenario, model))
     fm = filter_model(scenario.filter, run.model)
     consumer = FilterCovariance(run, fm, measurements)
     if progress is not None:
@@ -969,7 +970,7 @@ def sample_filter(result, n_samples, seed, measurements=None):
     """
     scenario = result.scenario
     measurements = tuple(getattr(scenario, "measurements", ()) if measurements is None else measurements)
-    run = Run(scenario, result.model)
+    run = Run(scenario, result.model, joint0=run_start(scenario, result.model))
     rng = np.random.default_rng(int(seed))
     with _one_blas_thread():
         sampler = FilterSampler(run, result.filter, measurements, result.gains, int(n_samples), rng)

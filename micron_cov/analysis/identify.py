@@ -69,6 +69,7 @@ from ..discretisation import sampling_factor
 from ..engine.runner import Consumer, Run, walk
 from ..errors import ScenarioError
 from ..states import N_NAV, NAV_STATES
+from .alignment import run_start
 
 #: The nine navigation state names, in state order.
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
@@ -325,7 +326,7 @@ def run_model(scenario, times, states, name="run", model=None):
         if s not in NAV_NAMES:
             raise ScenarioError(f"{name}: column {j + 1}", f"expected a navigation state "
                                                            f"({', '.join(NAV_NAMES)}), got {s!r}")
-    run = Run(scenario, model)
+    run = Run(scenario, model, joint0=run_start(scenario, model))
     consumer = _SensitivityConsumer(run)
     walk(run, consumer)
     times = np.asarray(times, float)

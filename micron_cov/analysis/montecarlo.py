@@ -54,6 +54,7 @@ from ..engine.runner import Consumer, Run, walk
 from ..resources import montecarlo_estimate
 from ..discretisation import psd_factor, sampling_factor
 from ..states import N_NAV
+from .alignment import run_start
 
 __all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "sampling_factor", "handoff_factors", "BLOCK", "DEFAULT_CHUNK",
            "Sampler", "SampleChunk", "StepCache", "initial_factors", "noise_first_order"]
@@ -807,7 +808,8 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     size = functools.partial(montecarlo_estimate, n_samples=int(n_samples), chunk=chunk, block=BLOCK)
     start = _time.perf_counter()
     with _single_threaded_blas():
-        run = Run(scenario, model, only, p_raw, estimate=size)  # refuses what cannot fit, before the covariance
+        run = Run(scenario, model, only, p_raw, estimate=size,  # refuses what cannot fit, before the covariance
+                  joint0=run_start(scenario, model, only, p_raw))
     setup = _time.perf_counter() - start
     covariance = propagate(scenario, model=model, only=only, p_raw=p_raw)
     start = _time.perf_counter() - setup

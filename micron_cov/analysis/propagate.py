@@ -39,6 +39,8 @@ from ..engine.updates import joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
 from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
+from .alignment import run_start
+from .histories import StateHistories
 
 __all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord"]
 
@@ -79,53 +81,6 @@ class UpdateRecord(NamedTuple):
         """The gain K applied, shape (n, m), in the model's state order."""
         source = self.gain_source
         return source if isinstance(source, np.ndarray) else source[0].gain(source[1])
-
-
-class StateHistories:
-    """σ-history accessors of a result with ``states`` and ``variance`` (shape (N, n) [SI²]).
-
-    Shared by :class:`Result` and :class:`~micron_cov.analysis.alignment.AlignmentResult`.
-    """
-
-    @property
-    def rms(self):
-        """RMS histories [SI], shape (N, n)."""
-        return np.sqrt(np.maximum(self.variance, 0.0))
-
-    @property
-    def names(self):
-        """State names, in column order."""
-        return tuple(s.name for s in self.states)
-
-    def index(self, name):
-        """Column of a state.
-
-        Parameters
-        ----------
-        name : str
-            State name (``psi_N``, ``dr_E`` …).
-
-        Returns
-        -------
-        int
-            Its index.
-        """
-        return self.names.index(name)
-
-    def rms_of(self, name):
-        """RMS history of one state [SI].
-
-        Parameters
-        ----------
-        name : str
-            State name.
-
-        Returns
-        -------
-        ndarray, shape (N,)
-            Its RMS at each output time.
-        """
-        return self.rms[:, self.index(name)]
 
 
 @dataclass
@@ -749,7 +704,7 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
         before anything of its size is allocated.
     """
     start = _time.perf_counter()
-    run = Run(scenario, model, only, p_raw)
+    run = Run(scenario, model, only, p_raw, joint0=run_start(scenario, model, only, p_raw))
     snaps = snapshot_times(run.grid, snapshots)
     if getattr(scenario, "measurements", ()):
         consumer = AidedConsumer(run, snaps, progress)

@@ -31,7 +31,7 @@ from .checks import PSD_TOLERANCE, scaled_asymmetry
 
 __all__ = ["raw_covariance", "markov_variances", "markov_noise", "initial_covariance", "noise_subspace",
            "FactoredCovariance", "raw_factor", "doubling_psi", "doubling_m", "power_and_noise",
-           "column_groups", "group_variances"]
+           "column_groups", "group_variances", "handoff_state"]
 
 
 # --- building blocks ---------------------------------------------------------
@@ -401,3 +401,31 @@ def raw_factor(p_raw):
         return psd_factor(p_raw, 0.0, PSD_TOLERANCE)
     except ValueError as exc:
         raise CovarianceError(0.0, f"p_raw is not positive semi-definite ({exc})") from None
+
+
+def handoff_state(joint, n, idx):
+    """The factored covariance of a run that starts from a joint ``P_z`` of ``[x; r]`` (an alignment's final one).
+
+    ``P_z = L Lᵀ`` is carried as ``Ψ₀ = L_x`` (the state rows of L), the raw constants ``r = L_r ξ``
+    (so that an attitude change ``x ← T_x x + T_r r`` remaps with ``T_r L_r``) and ``M₀ = 0``: the
+    Markov states' covariance at the start, and its correlation with the others, are inside ``L_x``;
+    M holds only the noise that drives them after it.
+
+    Parameters
+    ----------
+    joint : ndarray, shape (n + 29, n + 29) [SI²]
+        Covariance of ``[x; r]`` at the start.
+    n : int
+        Number of model states.
+    idx : ndarray of int, shape (s,)
+        The run's noise subspace.
+
+    Returns
+    -------
+    FactoredCovariance
+        ``Ψ = L_x``, raw factor ``L_r`` (for ``T_r``), ``P_raw = I``, ``M = 0``.
+    """
+    factor = raw_factor(joint)
+    state = FactoredCovariance(factor[:n].copy(), np.eye(factor.shape[1]), np.zeros((idx.size, idx.size)), idx)
+    state.factor = factor[n:].copy()
+    return state

@@ -41,7 +41,9 @@ import numpy as np
 from .. import sources as src
 from ..models import build_model
 from ..resources import propagate_estimate, require_fit
-from .factored import FactoredCovariance, markov_noise, markov_variances, noise_subspace, raw_covariance
+from ..states import N_NAV, nav_states
+from .factored import (FactoredCovariance, handoff_state, markov_noise, markov_variances, noise_subspace,
+                       raw_covariance)
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
 
@@ -149,13 +151,17 @@ def display_states(model, scenario):
     tuple of StateInfo
         One per state.
     """
-    from ..states import N_NAV, nav_states
-
     return nav_states(scenario.output_units) + tuple(model.states[N_NAV:])
 
 
 class Run:
     """Everything a propagation of one scenario shares: model, sources, times, plan, noise subspace.
+
+    The run is handed how it starts: the scenario's sources (``P_raw``, the Markov steady
+    states) or, for ``errors.initial: from_alignment``, the joint covariance of ``[x; r]`` the
+    alignment ends with (``joint0``), which the analysis that aligns computes
+    (:func:`micron_cov.analysis.alignment.run_start`). The engine runs no analysis of its own;
+    the analyses' entry points also check that ``scenario`` is a Scenario.
 
     Parameters
     ----------
@@ -173,19 +179,21 @@ class Run:
         :func:`~micron_cov.resources.propagate_estimate`. Checked by
         :func:`~micron_cov.resources.require_fit` once the model is built and
         before anything of the size of the run is allocated.
+    joint0 : ndarray, shape (n + 29, n + 29) or None [SI²]
+        The covariance of ``[x; r]`` the run starts from, in place of the scenario's sources;
+        required when the scenario says ``errors.initial: from_alignment``. Its raw-constant
+        block becomes ``p_raw``.
 
     Raises
     ------
-    ArgumentTypeError
-        If ``scenario`` is not a Scenario.
     ResourceError
         If the run would not fit in memory.
+    ValueError
+        If ``joint0`` is missing for a scenario that starts from its alignment, or not of the
+        model's shape.
     """
 
-    def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None):
-        from ..io.scenario import require_scenario
-
-        require_scenario(scenario, "scenario")  # every propagation, budget and Monte Carlo run starts here
+    def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None, joint0=None):
         self.scenario = scenario
         self.model = build_model(scenario, model)
         require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),
@@ -199,13 +207,25 @@ class Run:
         self._dynamics = {}
         self._transitions = {}
         self.idx = self._subspace()
-        self.joint0 = None  # errors.initial: from_alignment: P of [x; r] at t0, the alignment's final one
-        if getattr(scenario, "from_alignment", False):
-            from ..analysis.alignment import handoff_covariance
-
-            self.joint0 = handoff_covariance(scenario, self.model.name, only, p_raw)
+        self.joint0 = self._joint_start(joint0)  # errors.initial: from_alignment: P of [x; r] at t0
+        if self.joint0 is not None:
             n = len(self.model.states)
             self.p_raw = 0.5 * (self.joint0[n:, n:] + self.joint0[n:, n:].T)
+
+    def _joint_start(self, joint0):
+        """``joint0``, checked against the scenario's ``errors.initial`` and the model's size."""
+        if joint0 is None:
+            if self.scenario.from_alignment:
+                raise ValueError(f"Run: {self.scenario.name} starts from its alignment (errors.initial: "
+                                 "from_alignment): pass the covariance it starts from as joint0 "
+                                 "(micron_cov.analysis.alignment.run_start)")
+            return None
+        joint0 = np.asarray(joint0, float)
+        size = len(self.model.states) + len(self.p_raw)
+        if joint0.shape != (size, size):
+            raise ValueError(f"Run: joint0 must be {size} × {size} ([x; r] of {self.model.name}), "
+                             f"got shape {joint0.shape}")
+        return joint0
 
     def _subspace(self):
         union = np.zeros(len(self.model.states), bool)
@@ -278,12 +298,10 @@ class Run:
         -------
         FactoredCovariance
             ``G P_raw Gᵀ + B Σ Bᵀ`` as ``Ψ = G``, ``M = B Σ Bᵀ`` on the noise subspace; with
-            ``errors.initial: from_alignment`` the alignment's final covariance of ``[x; r]``
-            (:func:`micron_cov.analysis.alignment.handoff_state`).
+            ``errors.initial: from_alignment`` the covariance of ``[x; r]`` the run was handed
+            (:func:`~micron_cov.engine.factored.handoff_state`).
         """
         if self.joint0 is not None:
-            from ..analysis.alignment import handoff_state
-
             return handoff_state(self.joint0, len(self.model.states), self.idx)
         c = self.scenario.C_ML
         psi = self.model.initial_map(c, 0.0)

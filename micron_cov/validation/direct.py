@@ -121,10 +121,11 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     Result
         Same layout as :func:`~micron_cov.analysis.propagate.propagate`.
     """
+    from ..analysis.alignment import run_start
     from ..analysis.propagate import Result
 
     start = _time.perf_counter()
-    run = Run(scenario, model, only, p_raw)
+    run = Run(scenario, model, only, p_raw, joint0=run_start(scenario, model, only, p_raw))
     consumer = DirectConsumer(run)
     walk(run, consumer)
     variance = np.array(consumer.rows)
