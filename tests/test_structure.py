@@ -9,7 +9,7 @@ by name, so that what is shared stays public and documented.
 It also reads the package's import graph (:func:`imported_modules`: module → the
 micron_cov modules it imports, at top level and inside functions) and holds the
 floors of docs/architecture.md to it: the engine imports nothing above it, and
-only at the top of its modules.
+only at the top of its modules; no cycle runs through the engine or the analyses.
 """
 
 from __future__ import annotations
@@ -138,6 +138,11 @@ def import_cycles(graph, within):
 
 def _in(*layers):
     return lambda name: any(name == f"micron_cov.{la}" or name.startswith(f"micron_cov.{la}.") for la in layers)
+
+
+def test_no_import_cycle_through_the_engine_or_the_analyses():
+    cycles = import_cycles(import_graph(), _in("engine", "analysis"))
+    assert not cycles, "import cycles:\n" + "\n".join(" ↔ ".join(c) for c in cycles)
 
 
 #: What the engine stands above: it is handed its scenario, model and start, and imports none of these.

@@ -18,10 +18,10 @@ form ``P = Ψ P_raw Ψᵀ + M`` of the engine it is carried as ``P_z = L Lᵀ``
 constants ``r = L_r ξ`` (so that an attitude change ``x ← T_x x + T_r r`` remaps with
 ``T_r L_r``), and ``M₀ = 0``: the Markov states' covariance at the hand-off, and its correlation
 with ψ, are inside ``L_x``; M holds only the noise that drives them after it. The budget of such a
-run (:func:`handoff_budget`) is that residual as one row plus each Markov source's noise after
-the hand-off: the constant sources no longer split from the initial errors. An aided run from its
-alignment (``measurements`` beside ``from_alignment``) adds one row per measurement's noise, every
-row pushed through the full run's gains (:class:`HandoffAidedBudgetConsumer`).
+run (:func:`micron_cov.analysis.budget.error_budget`) is that residual as one row plus each Markov
+source's noise after the hand-off: the constant sources no longer split from the initial errors. An
+aided run from its alignment (``measurements`` beside ``from_alignment``) adds one row per
+measurement's noise, every row pushed through the full run's gains.
 
 Closed forms (:func:`closed_form_limits`): with the navigator at rest and the
 velocity error held at zero, ψ, the accelerometer biases ∇ and the gyro drift ε
@@ -50,13 +50,10 @@ from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
 from ..io.scenario import require_scenario
 from ..models.measurements import measurement_noise, observation_matrix
-from ..states import N_NAV
-from .budget import AidedBudgetConsumer, Budget, BudgetConsumer, measurement_sources
 from .histories import StateHistories
 
 __all__ = ["AlignmentResult", "AlignmentConsumer", "align", "alignment_scenario", "closed_form_limits",
-           "handoff_covariance", "run_start", "handoff_budget", "HandoffBudgetConsumer", "LIMIT_STATES",
-           "RESIDUAL", "HandoffAidedBudgetConsumer"]
+           "handoff_covariance", "run_start", "LIMIT_STATES"]
 
 #: The states whose closed-form limits :func:`closed_form_limits` gives: the two tilts and the azimuth.
 LIMIT_STATES = ("psi_N", "psi_E", "psi_D")
@@ -390,155 +387,3 @@ def run_start(scenario, model=None, only=None, p_raw=None):
         return None
     name = model.name if hasattr(model, "dynamics") else model  # the alignment builds its own, by name
     return handoff_covariance(scenario, name, only, p_raw)
-
-
-# --- the budget of a run from an alignment ------------------------------------------------------
-#: Name of the budget row that holds the alignment's residual (the initial errors and every constant source).
-RESIDUAL = "alignment_residual"
-
-
-def handoff_budget(scenario, model=None, check=False, progress=None):
-    """The error budget of a run that starts from its alignment (``errors.initial: from_alignment``).
-
-    After an alignment the initial errors and the constant sources are correlated (a residual
-    tilt *is* the accelerometer bias, seen through the updates), so they no longer split by
-    source. What does split, exactly: one row :data:`RESIDUAL` (group ``initial``), the
-    alignment's final ``P_z`` propagated (the initial errors and every constant source together),
-    and one row per Markov source, the noise that drives it after the hand-off. Their sum is the
-    run's covariance (``check`` measures the closure). The 29 constant sources have no rows.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        A scenario with ``errors.initial: from_alignment``.
-    model : str, optional
-        ``"micron45"`` or ``"exact"``; default the scenario's.
-    check : bool
-        Also run :func:`~micron_cov.analysis.propagate.propagate` and keep its navigation
-        variances as ``Budget.full``.
-    progress : callable, optional
-        Called with the time reached [s] after each block of steps.
-
-    Returns
-    -------
-    Budget
-        Rows :data:`RESIDUAL`, the six Markov sources and, for an aided run, one row per
-        measurement's noise (``measurements[i].TYPE``).
-    """
-    import time as _time
-
-    from .. import sources as src
-    from ..resources import budget_estimate
-
-    from .propagate import propagate
-
-    aided = bool(getattr(scenario, "measurements", ()))
-    full_run = propagate(scenario, model=model) if (check or aided) else None
-    start = _time.perf_counter()
-    run = Run(scenario, model, None, None, estimate=budget_estimate, joint0=run_start(scenario, model))
-    if aided:  # the full run's gains, then the residual, each Markov source and each measurement's noise
-        one = HandoffAidedBudgetConsumer(run, full_run.updates, progress)
-        n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))
-    else:
-        one = HandoffBudgetConsumer(run, progress)
-        n_steps = walk(run, one)
-    wall = _time.perf_counter() - start
-    rows = np.concatenate(one.rows)
-    k = one.n_const
-    variance = np.concatenate([rows[:, :k].sum(axis=1, keepdims=True), rows[:, k:]], axis=1)
-    residual = src.Source(RESIDUAL, "initial", 1.0, "-", False, float("nan"), 0)  # unit weight: P_z = L Lᵀ
-    method = "aided budget from the alignment" if aided else "factored budget from the alignment"
-    full, diagnostics = None, {"n_steps": n_steps, "method": method}
-    if aided:
-        diagnostics["n_updates"] = len(full_run.updates)
-    if check:
-        full = full_run.variance[:, :N_NAV]
-        diagnostics["full_run_wall_time_s"] = full_run.wall_time
-    sources = (residual,) + src.markov_sources(scenario) + (measurement_sources(scenario) if aided else ())
-    budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
-                    sources, variance, full, wall, diagnostics)
-    if check:
-        budget.diagnostics["closure"] = budget.closure()
-    return budget
-
-
-class HandoffBudgetConsumer(BudgetConsumer):
-    """The budget's consumer started from the alignment: Ψ = L_x (unit weights), every M_j = 0.
-
-    Parameters
-    ----------
-    run : Run
-        A run whose scenario starts from its alignment (``run.joint0``).
-    progress : callable or None
-        Called with the time reached [s] at every stop.
-    """
-
-    def __init__(self, run, progress=None):
-        self.run, self.progress = run, progress
-        state = run.initial()
-        self.psi, self.factor = state.psi, state.factor
-        self.sig2 = np.ones(self.psi.shape[1])
-        self.n_const = self.sig2.size
-        self.markov = np.flatnonzero(run.mvar > 0)
-        self.nav_s = np.flatnonzero(run.idx < N_NAV)
-        self.nav_rows = run.idx[self.nav_s]
-        self.m = np.zeros((self.markov.size, run.idx.size, run.idx.size))
-        self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
-        self.b, self._noise = None, {}
-
-    def event(self, segment, t_x, t_r):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r L_r``, ``M_j ← T_s M_j T_sᵀ``.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment that ends.
-        t_x : ndarray, shape (n, n)
-            Map of the states.
-        t_r : ndarray, shape (n, 29)
-            Map of the raw constants.
-        """
-        super().event(segment, t_x, t_r @ self.factor)
-
-
-class HandoffAidedBudgetConsumer(AidedBudgetConsumer):
-    """The aided budget's consumer started from the alignment: Ψ = L_x (unit weights), every dense M = 0.
-
-    The full run's gains act on every part alike (``Ψ ← A Ψ``, ``M ← A M Aᵀ``, ``K R Kᵀ`` into its
-    measurement's part), so the residual row, the Markov rows and the measurement rows sum to the
-    aided run from the alignment.
-
-    Parameters
-    ----------
-    run : Run
-        A run whose scenario starts from its alignment (``run.joint0``) and has measurements.
-    updates : sequence of UpdateRecord
-        The full run's updates, in time order.
-    progress : callable or None
-        Called with the time reached [s] at every stop.
-    """
-
-    def __init__(self, run, updates, progress=None):
-        super().__init__(run, updates, progress)
-        state = run.initial()
-        self.psi, self.factor = state.psi, state.factor
-        self.sig2 = np.ones(self.psi.shape[1])
-        self.n_const = self.sig2.size
-        self.m = np.zeros_like(self.m)
-        self.dense = np.zeros_like(self.dense)
-        self.rows = [self._dense_variances(self.psi[:N_NAV, None, :],
-                                           np.diagonal(self.dense, axis1=1, axis2=2)[None])]
-
-    def event(self, segment, t_x, t_r):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r L_r``, every dense ``M ← T_x M T_xᵀ``.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment that ends.
-        t_x : ndarray, shape (n, n)
-            Map of the states.
-        t_r : ndarray, shape (n, 29)
-            Map of the raw constants.
-        """
-        super().event(segment, t_x, t_r @ self.factor)

@@ -26,7 +26,15 @@ own: a constant's column ``Ψ_j ← Φ Ψ_j``, ``Ψ_j ← (I − K H) Ψ_j`` at 
 source's (now dense) ``M_j ← Φ M_j Φᵀ + Q_k^j``, ``M_j ← (I − K H) M_j (I − K H)ᵀ``; and each
 measurement's noise is one more source, ``M_v ← Φ M_v Φᵀ``, ``M_v ← (I − K H) M_v (I − K H)ᵀ
 + K R Kᵀ`` at its own updates (the other updates apply only their (I − K H)). The sum is the
-full run's P (:class:`AidedBudgetConsumer`).
+full run's P.
+
+A run that starts from its alignment (``errors.initial: from_alignment``,
+:mod:`micron_cov.analysis.alignment`) starts from ``P_z = L Lᵀ``: Ψ = L_x with unit weights and
+every M_j = 0, its constant columns summed into one row :data:`RESIDUAL`.
+
+Both features compose in one consumer, :class:`BudgetConsumer`: how it starts is a
+:class:`BudgetStart` (the sources, or the hand-off), how its parts are pushed is
+:class:`SubspaceParts` (no updates) or :class:`GainedParts` (the full run's gains).
 :func:`error_budget` returns a :class:`Budget`; ``budget.total`` equals the
 diagonal of :func:`~micron_cov.analysis.propagate.propagate` to round-off, and each
 source's row equals ``propagate(scenario, only=[name])``.
@@ -43,17 +51,25 @@ from .. import sources as src
 from ..discretisation import discrete_noise, psd_factor
 from ..engine.factored import doubling_psi, markov_noise, power_and_noise
 from ..engine.runner import Consumer, Run, display_states, walk
+from ..io.scenario import require_scenario
+from ..models.measurements import MEASUREMENT_KINDS, measurement_noise
 from ..resources import budget_estimate
 from ..states import N_NAV
 from ..units import display_factor
+from .alignment import run_start
+from .propagate import propagate
 
-__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "markov_stack_diagonals", "AidedBudgetConsumer",
-           "MEASUREMENT_GROUP", "measurement_sources"]
+__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "BudgetStart", "budget_start", "SourceNoise",
+           "SubspaceParts", "GainedParts", "markov_stack_diagonals", "MEASUREMENT_GROUP", "RESIDUAL",
+           "measurement_sources"]
 
 #: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
 GROUPS = tuple(dict.fromkeys(b.group for b in src.BLOCKS))
 #: Group of the measurement-noise sources of an aided run (after :data:`GROUPS`).
 MEASUREMENT_GROUP = "measurement"
+#: Name of the budget row of a run from its alignment that holds the alignment's residual (the initial
+#: errors and every constant source, correlated by the alignment's updates).
+RESIDUAL = "alignment_residual"
 
 
 @dataclass
@@ -189,6 +205,15 @@ class Budget:
 def error_budget(scenario, model=None, check=False, progress=None):
     """Contribution of every raw error source to the navigation errors, in one pass.
 
+    With ``measurements`` every part goes through the full run's gains. With
+    ``errors.initial: from_alignment`` the initial errors and the constant sources are
+    correlated (a residual tilt *is* the accelerometer bias, seen through the updates), so they
+    no longer split by source. What does split, exactly: one row :data:`RESIDUAL` (group
+    ``initial``), the alignment's final ``P_z`` propagated (the initial errors and every constant
+    source together), and one row per Markov source, the noise that drives it after the
+    hand-off; the 29 constant sources have no rows. Either way the rows sum to the run's
+    covariance (``check`` measures the closure).
+
     Parameters
     ----------
     scenario : Scenario
@@ -204,39 +229,50 @@ def error_budget(scenario, model=None, check=False, progress=None):
     Returns
     -------
     Budget
-        Per-source variance histories of the nine navigation states.
+        Per-source variance histories of the nine navigation states: the 29 constants and the
+        6 Markov sources (from an alignment: the row :data:`RESIDUAL` and the Markov sources),
+        then, for an aided run, one row per measurement's noise (``measurements[i].TYPE``).
 
     Raises
     ------
+    ArgumentTypeError
+        If ``scenario`` is not a Scenario.
     CovarianceError
         From the check run, if its covariance stops being valid.
     ResourceError
         If the budget would not fit in memory (:func:`~micron_cov.resources.budget_estimate`),
         before anything is propagated.
     """
-    if getattr(scenario, "from_alignment", False):  # the alignment's residual, the Markov sources, the measurements
-        from .alignment import handoff_budget
-
-        return handoff_budget(scenario, model, check, progress)
-    if getattr(scenario, "measurements", ()):
-        return _aided_budget(scenario, model, check, progress)
-    from .alignment import run_start
-
+    require_scenario(scenario, "scenario")
+    aided, handoff = bool(scenario.measurements), bool(scenario.from_alignment)
+    full_run = propagate(scenario, model=model) if aided else None  # its gains: every part goes through them
     start = _time.perf_counter()
     run = Run(scenario, model, None, None, estimate=budget_estimate, joint0=run_start(scenario, model))
-    one = BudgetConsumer(run, progress)
-    n_steps = walk(run, one)
+    one = BudgetConsumer(run, progress, full_run.updates if aided else None)
+    stops = np.asarray(sorted({u.time for u in full_run.updates}), float) if aided else ()
+    n_steps = walk(run, one, stops)
     wall = _time.perf_counter() - start
+    rows = np.concatenate(one.rows)
+    if handoff:  # the initial errors and every constant source, together: one row
+        rows = np.concatenate([rows[:, :one.n_const].sum(axis=1, keepdims=True), rows[:, one.n_const:]], axis=1)
+        residual = src.Source(RESIDUAL, "initial", 1.0, "-", False, float("nan"), 0)  # unit weight: P_z = L Lᵀ
+        sources = (residual,) + src.markov_sources(scenario)
+    else:
+        sources = src.all_sources(scenario)
+    if aided:
+        sources += measurement_sources(scenario)
+    method = ("aided budget" if aided else "factored budget") + (" from the alignment" if handoff else "")
+    diagnostics = {"n_steps": n_steps, "method": method}
+    if aided:
+        diagnostics["n_updates"] = len(full_run.updates)
     full = None
-    diagnostics = {"n_steps": n_steps, "method": "factored budget"}
     if check:
-        from .propagate import propagate
-
-        result = propagate(scenario, model=model)
-        full = result.variance[:, :N_NAV]
-        diagnostics["full_run_wall_time_s"] = result.wall_time
+        if full_run is None:
+            full_run = propagate(scenario, model=model)
+        full = full_run.variance[:, :N_NAV]
+        diagnostics["full_run_wall_time_s"] = full_run.wall_time
     budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
-                    src.all_sources(scenario), np.concatenate(one.rows), full, wall, diagnostics)
+                    sources, rows, full, wall, diagnostics)
     if check:
         budget.diagnostics["closure"] = budget.closure()
     return budget
@@ -313,49 +349,116 @@ def markov_stack_diagonals(phi, q, m0, k):
     return diag, m_end
 
 
-class BudgetConsumer(Consumer):
-    """The walk's consumer of a budget: Ψ for the constants, one M per Markov source.
+@dataclass(frozen=True)
+class BudgetStart:
+    """How a budget starts: the columns of Ψ and their weights, the raw map of an event, each M_j.
+
+    Built by :func:`budget_start` from the run: from the scenario's sources, or from the joint
+    covariance of ``[x; r]`` the run was handed (``run.joint0``, an alignment's final one).
+
+    Parameters
+    ----------
+    psi : ndarray, shape (n, c)
+        Ψ at the start: G (c = 29, one column per constant) or ``L_x`` (the hand-off's factor).
+    weights : ndarray, shape (c,) [SI²]
+        Variance of each column: ``σ_j²``, or 1 for a factor's column.
+    markov : ndarray, shape (B, s, s) [SI²]
+        Each live Markov source's covariance at the start on the noise subspace: its steady
+        state ``σ_j² b_j b_jᵀ``, or 0 after a hand-off (its share is inside ``L_x``).
+    factor : ndarray, shape (29, c) or None
+        ``L_r`` of a hand-off: the raw constants are ``L_r ξ``, an event adds ``T_r L_r``.
+    """
+
+    psi: np.ndarray
+    weights: np.ndarray
+    markov: np.ndarray
+    factor: np.ndarray | None = None
+
+    def raw_map(self, t_r):
+        """What an event adds to Ψ: ``T_r`` (or ``T_r L_r`` after a hand-off).
+
+        Parameters
+        ----------
+        t_r : ndarray, shape (n, 29)
+            Map of the raw constants.
+
+        Returns
+        -------
+        ndarray, shape (n, c)
+            The event's term of Ψ.
+        """
+        return t_r if self.factor is None else t_r @ self.factor
+
+
+def budget_start(run):
+    """The :class:`BudgetStart` of a run: its sources, or the joint covariance it was handed.
 
     Parameters
     ----------
     run : Run
-        The run (the scenario's diagonal P_raw).
+        The run (the scenario's diagonal P_raw, or ``run.joint0``).
+
+    Returns
+    -------
+    BudgetStart
+        Ψ₀, its weights, each M_j at the start and, after a hand-off, ``L_r``.
+    """
+    markov, s = np.flatnonzero(run.mvar > 0), run.idx.size
+    if run.joint0 is not None:  # P_z = L Lᵀ: Ψ = L_x with unit weights, every M_j = 0
+        state = run.initial()
+        return BudgetStart(state.psi, np.ones(state.psi.shape[1]), np.zeros((markov.size, s, s)), state.factor)
+    c = run.scenario.C_ML
+    b = run.model.markov_map(c)[run.idx]
+    m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in markov]).reshape(-1, s, s)
+    return BudgetStart(run.model.initial_map(c, 0.0), np.diag(run.p_raw).copy(), m)
+
+
+class BudgetConsumer(Consumer):
+    """The walk's consumer of a budget: Ψ for the constants, one covariance per Markov source and measurement.
+
+    Composed of how it starts (a :class:`BudgetStart`: the sources, or an alignment's hand-off)
+    and how its parts are pushed: without ``updates`` Ψ by doubling and each M_j on the noise
+    subspace (:class:`SubspaceParts`); with the full run's updates Ψ and a dense M per Markov
+    source and per measurement's noise, step by step through its gains (:class:`GainedParts`).
+    Every combination is this one class.
+
+    Parameters
+    ----------
+    run : Run
+        The run.
     progress : callable or None
         Called with the time reached [s] at every stop.
+    updates : sequence of UpdateRecord or None
+        The full run's updates, in time order (an aided run), or None.
+    start : BudgetStart, optional
+        Default :func:`budget_start` of the run.
     """
 
-    coarse = True
-
-    def __init__(self, run, progress=None):
+    def __init__(self, run, progress=None, updates=None, start=None):
         self.run, self.progress = run, progress
-        self.sig2 = np.diag(run.p_raw).copy()
-        self.n_const = self.sig2.size
+        self.start = budget_start(run) if start is None else start
+        self.weights = self.start.weights
+        self.n_const = self.weights.size
         self.markov = np.flatnonzero(run.mvar > 0)
-        self.nav_s = np.flatnonzero(run.idx < N_NAV)  # positions in the subspace that are nav states
-        self.nav_rows = run.idx[self.nav_s]
-        c = run.scenario.C_ML
-        self.psi = run.model.initial_map(c, 0.0)
-        b = run.model.markov_map(c)[run.idx]
-        self.m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
-            -1, run.idx.size, run.idx.size)
-        self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
-        self.b, self._noise = None, {}
+        self.n_meas = 0 if updates is None else len(run.scenario.measurements)
+        self.parts = (SubspaceParts(run, self.start, self.markov) if updates is None
+                      else GainedParts(run, self.start, self.markov, updates))
+        self.coarse = self.parts.coarse
+        self.rows = [self._contributions(*self.parts.current())]
 
-    def _variances(self, psi_stack, m_diag):
-        """Contributions (L, n_sources, 9) from Ψ's nav rows (9, L, 29) and the M diagonals (L, B, s)."""
-        L = psi_stack.shape[1]
-        out = np.zeros((L, self.n_const + src.N_MARKOV, N_NAV))
-        out[:, :self.n_const, :] = np.transpose(psi_stack[:N_NAV] ** 2 * self.sig2, (1, 2, 0))
+    def _contributions(self, psi_nav, markov_nav, meas_nav):
+        """Contributions (L, c + 6 + measurements, 9) from Ψ's nav rows (9, L, c) and the parts' (L, ·, 9)."""
+        L = psi_nav.shape[1]
+        out = np.zeros((L, self.n_const + src.N_MARKOV + self.n_meas, N_NAV))
+        out[:, :self.n_const, :] = np.transpose(psi_nav ** 2 * self.weights, (1, 2, 0))
         if self.markov.size:
-            out[:, self.n_const + self.markov[:, None], self.nav_rows[None, :]] = m_diag[:, :, self.nav_s]
+            out[:, self.n_const + self.markov, :] = markov_nav
+        if self.n_meas:
+            out[:, self.n_const + src.N_MARKOV:, :] = meas_nav
         return out
 
-    def _current_m_diag(self):
-        """Diagonals of the current M stack, shaped (1, B, s) for :meth:`_variances`."""
-        return np.diagonal(self.m, axis1=1, axis2=2)[None]
-
     def begin_segment(self, segment, transitions):
-        """Keep the segment's transitions (:meth:`Consumer.begin_segment`) and its Markov directions.
+        """Keep the segment's transitions (:meth:`Consumer.begin_segment`); hand the parts its noise.
 
         Parameters
         ----------
@@ -365,79 +468,24 @@ class BudgetConsumer(Consumer):
             Its step matrices.
         """
         super().begin_segment(segment, transitions)
-        self.b, self._noise = self.run.model.markov_map(segment.C_ML), {}
-
-    def _source_densities(self):
-        """Spectral density of each Markov source alone on the noise subspace, shape (B, s, s) [SI²/s]."""
-        run, s = self.run, self.run.idx
-        qcs = [markov_noise(self.b[s][:, [j]], run.mvar[[j]], run.beta[[j]]) for j in self.markov]
-        return np.array(qcs).reshape(self.m.shape)
-
-    def _markov_moving(self, stretch):
-        """Diagonals (count, B, s) of every M_j after each coarse step, one Φ_s and Q_k^j per fine step."""
-        L = stretch.substeps
-        diag = np.empty((stretch.count, self.markov.size, self.run.idx.size))
-        noise = zip(self.transitions.each_noise(stretch), self.transitions.each_source_noise(
-            stretch, self._source_densities()))
-        m = self.m
-        for j, ((phi, _), q) in enumerate(noise):
-            m = phi @ m @ phi.T + q
-            if (j + 1) % L == 0:
-                diag[(j + 1) // L - 1] = np.diagonal(m, axis1=1, axis2=2)
-        self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
-        return diag
-
-    def _markov_noise(self, dt, substeps):
-        """Φ_s and one Q_k per Markov source on the subspace over ``substeps`` steps of ``dt``."""
-        key = (dt, substeps)
-        if key not in self._noise:
-            run, s = self.run, self.run.idx
-            f_s = self.transitions.f[np.ix_(s, s)]
-            qks, phi_s = [], None
-            for j in self.markov:
-                qc_j = markov_noise(self.b[s][:, [j]], run.mvar[[j]], run.beta[[j]])
-                phi_s, qk = discrete_noise(f_s, qc_j, dt)
-                qks.append(qk)
-            if phi_s is None:
-                phi_s = self.transitions.step(dt).phi_s
-            qks = np.array(qks).reshape(self.m.shape)
-            self._noise[key] = power_and_noise(phi_s, qks, substeps)
-        return self._noise[key]
+        self.parts.begin_segment(transitions, SourceNoise(self.run, transitions, segment.C_ML, self.markov))
 
     def advance(self, stretch):
-        """Push Ψ and the M stack through a stretch; append the contributions at the recorded steps.
+        """Push the parts through a stretch; append the contributions at the recorded steps.
 
         Parameters
         ----------
         stretch : Stretch
             The steps.
         """
-        rec = stretch.record
-        n_rec = int(np.count_nonzero(rec))
-        groups, self.psi = self.transitions.push(stretch, self.psi, self.sig2 > 0)
-        psi_rec = np.zeros((N_NAV, n_rec, self.psi.shape[1]))
-        if n_rec:
-            for rows, cols, stack in groups:
-                nav = rows < N_NAV
-                if np.count_nonzero(nav) == N_NAV and np.array_equal(rows[:N_NAV], np.arange(N_NAV)):
-                    psi_rec[:, :, cols] = stack[:N_NAV]
-                elif np.any(nav):
-                    psi_rec[np.ix_(rows[nav], np.arange(n_rec), cols)] = stack[nav]
-        m_rec = None
-        if self.markov.size:
-            if self.transitions.moving:  # Φ_s and Q_k differ at every step (engine/transitions.py)
-                diag = self._markov_moving(stretch)
-            else:
-                phi_s, qks = self._markov_noise(stretch.dt, stretch.substeps)
-                diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, stretch.count)
-            m_rec = diag[rec]
-        if n_rec:
-            self.rows.append(self._variances(psi_rec, m_rec))
+        recorded = self.parts.advance(stretch)
+        if recorded is not None:
+            self.rows.append(self._contributions(*recorded))
         if self.progress is not None:
             self.progress(stretch.t_end)
 
     def event(self, segment, t_x, t_r):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r``, ``M_j ← T_s M_j T_sᵀ``.
+        """Attitude change: ``Ψ ← T_x Ψ + T_r`` (``T_r L_r`` after a hand-off), every ``M ← T M Tᵀ``.
 
         Parameters
         ----------
@@ -448,11 +496,7 @@ class BudgetConsumer(Consumer):
         t_r : ndarray, shape (n, 29)
             Map of the raw constants.
         """
-        idx = self.run.idx
-        self.psi = t_x @ self.psi + t_r
-        t_s = t_x[np.ix_(idx, idx)]
-        m = t_s @ self.m @ t_s.T
-        self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
+        self.parts.event(t_x, self.start.raw_map(t_r))
 
     def record(self, t):
         """Record the contributions after an event at an output time.
@@ -462,93 +506,244 @@ class BudgetConsumer(Consumer):
         t : float [s]
             The event time.
         """
-        self.rows.append(self._variances(self.psi[:, None, :], self._current_m_diag()))
+        self.rows.append(self._contributions(*self.parts.current()))
 
 
-# --- aided runs ---------------------------------------------------------------------------
-def measurement_sources(scenario):
-    """One budget source per entry of ``scenario.measurements``: that measurement's noise.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        An aided scenario.
-
-    Returns
-    -------
-    tuple of Source
-        ``measurements[i].TYPE``, group :data:`MEASUREMENT_GROUP`, σ the largest of its axes [SI].
-    """
-    from ..models.measurements import MEASUREMENT_KINDS
-
-    units = {"length": "m", "velocity": "m/s", "angle": "rad"}
-    return tuple(src.Source(f"measurements[{i}].{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)),
-                            units[MEASUREMENT_KINDS[m.type]], False, float("nan"), i)
-                 for i, m in enumerate(scenario.measurements))
-
-
-def _aided_budget(scenario, model, check, progress):
-    """The budget of an aided run: the full run's gains, then every source on its own."""
-    from .propagate import propagate
-
-    full_run = propagate(scenario, model=model)
-    from .alignment import run_start
-
-    start = _time.perf_counter()
-    run = Run(scenario, model, None, None, estimate=budget_estimate, joint0=run_start(scenario, model))
-    one = AidedBudgetConsumer(run, full_run.updates, progress)
-    n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))
-    wall = _time.perf_counter() - start
-    diagnostics = {"n_steps": n_steps, "method": "aided budget", "n_updates": len(full_run.updates)}
-    full = None
-    if check:
-        full = full_run.variance[:, :N_NAV]
-        diagnostics["full_run_wall_time_s"] = full_run.wall_time
-    budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
-                    src.all_sources(scenario) + measurement_sources(scenario), np.concatenate(one.rows), full, wall,
-                    diagnostics)
-    if check:
-        budget.diagnostics["closure"] = budget.closure()
-    return budget
-
-
-class AidedBudgetConsumer(BudgetConsumer):
-    """The walk's consumer of an aided budget: Ψ, a dense M per Markov source and per measurement noise.
-
-    The gains are the full run's (:attr:`~micron_cov.analysis.propagate.Result.updates`), applied
-    at their times after the propagation to them.
+class SourceNoise:
+    """Each Markov source's noise alone on the noise subspace, for one segment (built once per segment).
 
     Parameters
     ----------
     run : Run
-        The run (the scenario's diagonal P_raw).
-    updates : sequence of UpdateRecord
-        The full run's updates, in time order.
-    progress : callable or None
-        Called with the time reached [s] at every stop.
+        The run.
+    transitions : Transitions
+        The segment's step matrices.
+    c_ml : ndarray, shape (3, 3)
+        The segment's attitude.
+    markov : ndarray of int
+        The live Markov sources.
     """
 
-    def __init__(self, run, updates, progress=None):
-        super().__init__(run, progress)
+    def __init__(self, run, transitions, c_ml, markov):
+        self.run, self.transitions, self.markov = run, transitions, markov
+        self.b = run.model.markov_map(c_ml)
+        self.shape = (markov.size, run.idx.size, run.idx.size)
+        self._cache = {}
+
+    def densities(self):
+        """Spectral density of each Markov source alone on the noise subspace, shape (B, s, s) [SI²/s]."""
+        run, s = self.run, self.run.idx
+        qcs = [markov_noise(self.b[s][:, [j]], run.mvar[[j]], run.beta[[j]]) for j in self.markov]
+        return np.array(qcs).reshape(self.shape)
+
+    def over(self, dt, substeps):
+        """Φ_s and one Q_k per Markov source on the subspace over ``substeps`` steps of ``dt``.
+
+        Parameters
+        ----------
+        dt : float [s]
+            Step.
+        substeps : int
+            Steps joined.
+
+        Returns
+        -------
+        phi_s : ndarray, shape (s, s)
+            ``Φ_s^substeps``.
+        q : ndarray, shape (B, s, s) [SI²]
+            Each source's noise over them.
+        """
+        key = (dt, substeps)
+        if key not in self._cache:
+            run, s = self.run, self.run.idx
+            f_s = self.transitions.f[np.ix_(s, s)]
+            qks, phi_s = [], None
+            for j in self.markov:
+                qc_j = markov_noise(self.b[s][:, [j]], run.mvar[[j]], run.beta[[j]])
+                phi_s, qk = discrete_noise(f_s, qc_j, dt)
+                qks.append(qk)
+            if phi_s is None:
+                phi_s = self.transitions.step(dt).phi_s
+            qks = np.array(qks).reshape(self.shape)
+            self._cache[key] = power_and_noise(phi_s, qks, substeps)
+        return self._cache[key]
+
+
+class SubspaceParts:
+    """A budget's parts without updates: Ψ pushed by doubling, each M_j on the noise subspace.
+
+    ``advance`` and ``current`` return ``(Ψ nav rows (9, L, c), Markov (L, B, 9), None)``.
+
+    Parameters
+    ----------
+    run : Run
+        The run.
+    start : BudgetStart
+        Ψ₀ and each M_j at the start.
+    markov : ndarray of int
+        The live Markov sources.
+    """
+
+    coarse = True
+
+    def __init__(self, run, start, markov):
+        self.run, self.markov = run, markov
+        self.live = start.weights > 0
+        self.psi, self.m = start.psi, start.markov
+        self.nav_s = np.flatnonzero(run.idx < N_NAV)  # positions in the subspace that are nav states
+        self.nav_rows = run.idx[self.nav_s]
+        self.transitions = self.noise = None
+
+    def begin_segment(self, transitions, noise):
+        """A segment starts.
+
+        Parameters
+        ----------
+        transitions : Transitions
+            Its step matrices.
+        noise : SourceNoise
+            Its sources' noise.
+        """
+        self.transitions, self.noise = transitions, noise
+
+    def _markov_nav(self, m_diag):
+        """The nav columns (L, B, 9) of the M diagonals (L, B, s)."""
+        out = np.zeros((m_diag.shape[0], self.markov.size, N_NAV))
+        out[:, :, self.nav_rows] = m_diag[:, :, self.nav_s]
+        return out
+
+    def current(self):
+        """The parts now (one row).
+
+        Returns
+        -------
+        tuple
+            Ψ's nav rows, the Markov nav diagonals, None.
+        """
+        return self.psi[:N_NAV, None, :], self._markov_nav(np.diagonal(self.m, axis1=1, axis2=2)[None]), None
+
+    def _markov_moving(self, stretch):
+        """Diagonals (count, B, s) of every M_j after each coarse step, one Φ_s and Q_k^j per fine step."""
+        L = stretch.substeps
+        diag = np.empty((stretch.count, self.markov.size, self.run.idx.size))
+        noise = zip(self.transitions.each_noise(stretch), self.transitions.each_source_noise(
+            stretch, self.noise.densities()))
+        m = self.m
+        for j, ((phi, _), q) in enumerate(noise):
+            m = phi @ m @ phi.T + q
+            if (j + 1) % L == 0:
+                diag[(j + 1) // L - 1] = np.diagonal(m, axis1=1, axis2=2)
+        self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
+        return diag
+
+    def advance(self, stretch):
+        """Push Ψ and the M stack through a stretch.
+
+        Parameters
+        ----------
+        stretch : Stretch
+            The steps.
+
+        Returns
+        -------
+        tuple or None
+            The parts at the recorded steps, or None if none is recorded.
+        """
+        rec = stretch.record
+        n_rec = int(np.count_nonzero(rec))
+        groups, self.psi = self.transitions.push(stretch, self.psi, self.live)
+        psi_rec = np.zeros((N_NAV, n_rec, self.psi.shape[1]))
+        if n_rec:
+            for rows, cols, stack in groups:
+                nav = rows < N_NAV
+                if np.count_nonzero(nav) == N_NAV and np.array_equal(rows[:N_NAV], np.arange(N_NAV)):
+                    psi_rec[:, :, cols] = stack[:N_NAV]
+                elif np.any(nav):
+                    psi_rec[np.ix_(rows[nav], np.arange(n_rec), cols)] = stack[nav]
+        m_rec = np.zeros((n_rec, 0, self.run.idx.size))
+        if self.markov.size:
+            if self.transitions.moving:  # Φ_s and Q_k differ at every step (engine/transitions.py)
+                diag = self._markov_moving(stretch)
+            else:
+                phi_s, qks = self.noise.over(stretch.dt, stretch.substeps)
+                diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, stretch.count)
+            m_rec = diag[rec]
+        return (psi_rec, self._markov_nav(m_rec), None) if n_rec else None
+
+    def event(self, t_x, raw):
+        """Attitude change: ``Ψ ← T_x Ψ + raw``, ``M_j ← T_s M_j T_sᵀ``.
+
+        Parameters
+        ----------
+        t_x : ndarray, shape (n, n)
+            Map of the states.
+        raw : ndarray, shape (n, c)
+            The raw constants' term (:meth:`BudgetStart.raw_map`).
+        """
+        idx = self.run.idx
+        self.psi = t_x @ self.psi + raw
+        t_s = t_x[np.ix_(idx, idx)]
+        m = t_s @ self.m @ t_s.T
+        self.m = 0.5 * (m + np.swapaxes(m, 1, 2))
+
+
+class GainedParts:
+    """A budget's parts through the full run's gains: Ψ, a dense M per Markov source and per measurement noise.
+
+    The gains are the full run's (:attr:`~micron_cov.analysis.propagate.Result.updates`), applied
+    at their times after the propagation to them: ``Ψ ← A Ψ``, ``M ← A M Aᵀ``, and ``K R Kᵀ``
+    into its measurement's M, with ``A = I − K H``. ``advance`` and ``current`` return
+    ``(Ψ nav rows (9, L, c), Markov (L, B, 9), measurements (L, V, 9))``.
+
+    Parameters
+    ----------
+    run : Run
+        The run (a scenario with measurements).
+    start : BudgetStart
+        Ψ₀ and each M_j at the start.
+    markov : ndarray of int
+        The live Markov sources.
+    updates : sequence of UpdateRecord
+        The full run's updates, in time order.
+    """
+
+    def __init__(self, run, start, markov, updates):
+        self.run, self.markov = run, markov
         self.coarse = bool(run.model.time_invariant)
         n, idx = len(run.model.states), run.idx
-        self.n_meas = len(run.scenario.measurements)
-        dense = np.zeros((self.markov.size + self.n_meas, n, n))
-        dense[:self.markov.size][:, idx[:, None], idx[None, :]] = self.m
-        self.dense = dense
+        self.noises = [measurement_noise(m) for m in run.scenario.measurements]
+        dense = np.zeros((markov.size + len(self.noises), n, n))
+        dense[:markov.size][:, idx[:, None], idx[None, :]] = start.markov
+        self.psi, self.dense = start.psi, dense
         self.updates, self.next_update = tuple(updates), 0
-        self.rows = [self._dense_variances(self.psi[:N_NAV, None, :], np.diagonal(dense, axis1=1, axis2=2)[None])]
+        self.transitions = self.noise = None
 
-    def _dense_variances(self, psi_nav, dense_diag):
-        """Contributions (L, 35 + measurements, 9) from Ψ's nav rows (9, L, 29) and the dense diagonals (L, B, n)."""
-        L = psi_nav.shape[1]
-        out = np.zeros((L, self.n_const + src.N_MARKOV + self.n_meas, N_NAV))
-        out[:, :self.n_const, :] = np.transpose(psi_nav ** 2 * self.sig2, (1, 2, 0))
+    def begin_segment(self, transitions, noise):
+        """A segment starts.
+
+        Parameters
+        ----------
+        transitions : Transitions
+            Its step matrices.
+        noise : SourceNoise
+            Its sources' noise.
+        """
+        self.transitions, self.noise = transitions, noise
+
+    def _parts(self, psi_nav, dense_diag):
+        """Ψ's nav rows and the Markov and measurement nav columns of the dense diagonals (L, B + V, n)."""
         nm = self.markov.size
-        if nm:
-            out[:, self.n_const + self.markov, :] = dense_diag[:, :nm, :N_NAV]
-        out[:, self.n_const + src.N_MARKOV:, :] = dense_diag[:, nm:, :N_NAV]
-        return out
+        return psi_nav, dense_diag[:, :nm, :N_NAV], dense_diag[:, nm:, :N_NAV]
+
+    def current(self):
+        """The parts now (one row).
+
+        Returns
+        -------
+        tuple
+            Ψ's nav rows, the Markov and the measurement nav diagonals.
+        """
+        return self._parts(self.psi[:N_NAV, None, :], np.diagonal(self.dense, axis1=1, axis2=2)[None])
 
     def _step_noise(self, stretch):
         """Φ and each Markov source's Q_k (dense, n × n) of every (coarse) step of the stretch, in order."""
@@ -562,7 +757,7 @@ class AidedBudgetConsumer(BudgetConsumer):
 
         if self.coarse:
             phi = self.transitions.coarse(stretch.dt, stretch.substeps).phi
-            q = dense(self._markov_noise(stretch.dt, stretch.substeps)[1]) if nm else None
+            q = dense(self.noise.over(stretch.dt, stretch.substeps)[1]) if nm else None
             for _ in range(stretch.count):
                 yield phi, q
             return
@@ -572,10 +767,10 @@ class AidedBudgetConsumer(BudgetConsumer):
                 yield phi, None
             return
         if self.transitions.moving:
-            for phi, q_s in zip(phis, self.transitions.each_source_noise(stretch, self._source_densities())):
+            for phi, q_s in zip(phis, self.transitions.each_source_noise(stretch, self.noise.densities())):
                 yield phi, dense(q_s)
             return
-        q = dense(self._markov_noise(stretch.dt, 1)[1])
+        q = dense(self.noise.over(stretch.dt, 1)[1])
         for phi in phis:
             yield phi, q
 
@@ -586,6 +781,11 @@ class AidedBudgetConsumer(BudgetConsumer):
         ----------
         stretch : Stretch
             The steps (fine for a time-varying model).
+
+        Returns
+        -------
+        tuple or None
+            The parts at the recorded steps, or None if none is recorded.
         """
         rec, L = stretch.record, (stretch.substeps if not self.coarse else 1)
         psi, dense, nm = self.psi, self.dense, self.markov.size
@@ -603,15 +803,10 @@ class AidedBudgetConsumer(BudgetConsumer):
                 psi_rows.append(psi[:N_NAV])
                 dense_rows.append(np.diagonal(dense, axis1=1, axis2=2).copy())
         self.psi, self.dense = psi, 0.5 * (dense + np.swapaxes(dense, 1, 2))
-        if psi_rows:
-            self.rows.append(self._dense_variances(np.stack(psi_rows, axis=1), np.array(dense_rows)))
-        if self.progress is not None:
-            self.progress(stretch.t_end)
+        return self._parts(np.stack(psi_rows, axis=1), np.array(dense_rows)) if psi_rows else None
 
     def _apply_gains(self, t, psi, dense):
         """Every update of the full run at t: Ψ ← A Ψ, M ← A M Aᵀ, and K R Kᵀ into its measurement's noise."""
-        from ..models.measurements import measurement_noise
-
         tol = self.run.tol
         while self.next_update < len(self.updates) and self.updates[self.next_update].time <= t + tol:
             u = self.updates[self.next_update]
@@ -621,32 +816,38 @@ class AidedBudgetConsumer(BudgetConsumer):
             psi = a @ psi
             dense = np.matmul(np.matmul(a, dense), a.T)
             k = u.gain
-            dense[self.markov.size + u.index] += k @ measurement_noise(self.run.scenario.measurements[u.index]) @ k.T
+            dense[self.markov.size + u.index] += k @ self.noises[u.index] @ k.T
         return psi, dense
 
-    def event(self, segment, t_x, t_r):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r``, every dense ``M ← T_x M T_xᵀ``.
+    def event(self, t_x, raw):
+        """Attitude change: ``Ψ ← T_x Ψ + raw``, every dense ``M ← T_x M T_xᵀ``.
 
         Parameters
         ----------
-        segment : Segment
-            The segment that ends.
         t_x : ndarray, shape (n, n)
             Map of the states.
-        t_r : ndarray, shape (n, 29)
-            Map of the raw constants.
+        raw : ndarray, shape (n, c)
+            The raw constants' term (:meth:`BudgetStart.raw_map`).
         """
-        self.psi = t_x @ self.psi + t_r
+        self.psi = t_x @ self.psi + raw
         m = np.matmul(np.matmul(t_x, self.dense), t_x.T)
         self.dense = 0.5 * (m + np.swapaxes(m, 1, 2))
 
-    def record(self, t):
-        """Record the contributions after an event at an output time.
 
-        Parameters
-        ----------
-        t : float [s]
-            The event time.
-        """
-        self.rows.append(self._dense_variances(self.psi[:N_NAV, None, :],
-                                               np.diagonal(self.dense, axis1=1, axis2=2)[None]))
+def measurement_sources(scenario):
+    """One budget source per entry of ``scenario.measurements``: that measurement's noise.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        An aided scenario.
+
+    Returns
+    -------
+    tuple of Source
+        ``measurements[i].TYPE``, group :data:`MEASUREMENT_GROUP`, σ the largest of its axes [SI].
+    """
+    units = {"length": "m", "velocity": "m/s", "angle": "rad"}
+    return tuple(src.Source(f"measurements[{i}].{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)),
+                            units[MEASUREMENT_KINDS[m.type]], False, float("nan"), i)
+                 for i, m in enumerate(scenario.measurements))
