@@ -18,7 +18,7 @@ import numpy as np
 from scipy.linalg import LinAlgError, cholesky, expm
 from scipy.linalg.lapack import dgebal
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "sliced_expm", "lyapunov_residual", "reachability",
+__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "lyapunov_residual", "reachability",
            "psd_factor", "sampling_factor", "PIVOT_TOLERANCE", "stiff_halvings"]
 
 #: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
@@ -92,70 +92,6 @@ def _balance(m):
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
     return balanced, scale
-
-
-def sliced_expm(stack):
-    """:func:`scipy.linalg.expm` of every matrix of a stack, bit for bit, without its per-slice dispatch.
-
-    scipy's expm loops over a stack's slices in Python, spending about a third of a small
-    (30 × 30) slice's time on its own dispatch (bandwidth test, array conversions) around
-    the two compiled kernels of Al-Mohy & Higham's algorithm (degree and scaling choice; Padé
-    approximant). For a stack of full (not triangular) matrices this calls the same two
-    kernels on each slice and squares as expm does, so the result is expm's to the bit:
-    checked against expm once per process, and expm itself serves any stack with a
-    triangular or diagonal slice, a scipy without those kernels, or a failed check.
-
-    Parameters
-    ----------
-    stack : ndarray, shape (k, n, n)
-        Matrices (float64).
-
-    Returns
-    -------
-    ndarray, shape (k, n, n)
-        ``scipy.linalg.expm(stack)``.
-    """
-    a = np.ascontiguousarray(stack, dtype=float)
-    full = np.any(np.tril(a, -1), axis=(-2, -1)) & np.any(np.triu(a, 1), axis=(-2, -1))
-    if a.ndim != 3 or a.shape[-1] < 2 or not np.all(full) or not _kernels_agree(a[:1]):
-        return expm(a)
-    return _sliced(a, _EXPM_KERNELS[0])
-
-
-#: scipy's compiled expm kernels (pick_pade_structure, pade_UV_calc) and whether they reproduce expm.
-_EXPM_KERNELS = [None, None]
-
-
-def _kernels_agree(probe):
-    """Whether the kernels exist and give expm's bits on a probe stack (decided once per process)."""
-    if _EXPM_KERNELS[1] is None:
-        try:
-            from scipy.linalg._matfuncs_expm import pade_UV_calc, pick_pade_structure
-
-            _EXPM_KERNELS[0] = (pick_pade_structure, pade_UV_calc)
-            _EXPM_KERNELS[1] = all(np.array_equal(_sliced(x, _EXPM_KERNELS[0]), expm(x))
-                                   for x in (probe, probe * 64.0))  # without and with squaring
-        except Exception:  # noqa: BLE001 - any difference of scipy's internals: use expm
-            _EXPM_KERNELS[1] = False
-    return _EXPM_KERNELS[1]
-
-
-def _sliced(a, kernels):
-    """The loop of scipy.linalg.expm over full slices: degree and scaling, Padé, s squarings."""
-    pick, pade = kernels
-    out = np.empty_like(a)
-    work = np.empty((5,) + a.shape[1:])
-    for i in range(a.shape[0]):
-        work[0] = a[i]
-        m, s = pick(work)
-        if m < 0 or pade(work, m) != 0:
-            out[i] = expm(a[i])  # expm raises its own error
-            continue
-        e = work[0]
-        for _ in range(s):
-            e = e @ e
-        out[i] = e
-    return out
 
 
 #: Taylor degree of :func:`stacked_phi1` and the largest balanced 1-norm it takes unscaled:

@@ -10,7 +10,7 @@ from scipy.linalg import expm, matrix_balance
 from conftest import make_scenario
 from micron_cov.discretisation import (
     psd_factor, sampling_factor,
-    PHI1_NORM, discrete_noise, lyapunov_residual, reachability, sliced_expm, stacked_phi1, transition_matrix,
+    PHI1_NORM, discrete_noise, lyapunov_residual, reachability, stacked_phi1, transition_matrix,
 )
 from micron_cov.models.micron45 import Micron45
 from micron_cov.engine.factored import markov_noise, markov_variances
@@ -151,16 +151,6 @@ def test_stacked_phi1_of_zero_is_the_identity():
     e, phi = stacked_phi1(np.zeros((2, 4, 4)))
     assert np.array_equal(e, np.broadcast_to(np.eye(4), (2, 4, 4)))
     assert np.array_equal(phi, e)
-
-
-@pytest.mark.parametrize("size", [1e-3, 0.5, 30.0])
-def test_sliced_expm_is_scipy_expm_to_the_bit(size):
-    """Full slices (every Padé degree, with and without squaring) and a stack with a triangular slice."""
-    rng = np.random.default_rng(5)
-    a = rng.standard_normal((7, 30, 30)) * size / 30
-    assert np.array_equal(sliced_expm(a), expm(a))
-    a[3] = np.triu(a[3])
-    assert np.array_equal(sliced_expm(a), expm(a))
 
 
 # --- the sampling factor: a Cholesky-type factor, continuous in M ----------------------------------

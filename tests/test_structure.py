@@ -9,7 +9,8 @@ by name, so that what is shared stays public and documented.
 It also reads the package's import graph (:func:`imported_modules`: module → the
 micron_cov modules it imports, at top level and inside functions) and holds the
 floors of docs/architecture.md to it: the engine imports nothing above it, and
-only at the top of its modules; no cycle runs through the engine or the analyses.
+only at the top of its modules; no cycle runs through the engine or the analyses;
+no private module of a dependency is imported.
 """
 
 from __future__ import annotations
@@ -174,6 +175,36 @@ def test_the_engine_imports_its_own_modules_at_the_top():
     offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
                 for path in sorted(engine.rglob("*.py")) for line, name in function_level_imports(path)]
     assert not offences, "function-level imports in the engine:\n" + "\n".join(offences)
+
+
+def private_library_imports(path):
+    """``(line, module)`` of every import of a dependency's private module (a dotted part starting with ``_``)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not _ours(node) and node.module != "__future__":
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names if a.name[:1] == "_"]
+        else:
+            continue
+        found.extend((node.lineno, n) for n in names
+                     if n.split(".")[0] != "micron_cov" and any(_private(part) for part in n.split(".")))
+    return found
+
+
+def test_no_private_module_of_a_dependency_is_imported():
+    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
+                for path in sorted(PACKAGE.rglob("*.py")) for line, name in private_library_imports(path)]
+    assert not offences, "private modules of dependencies imported:\n" + "\n".join(offences)
+
+
+def test_the_check_finds_a_private_library_import(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text("from __future__ import annotations\nimport numpy.linalg\nfrom scipy.linalg import expm\n"
+                     "def f():\n    from scipy.linalg._matfuncs_expm import pick_pade_structure\n"
+                     "    import numpy._core as c\n    from scipy import _lib\n")
+    assert private_library_imports(probe) == [(5, "scipy.linalg._matfuncs_expm"), (6, "numpy._core"),
+                                              (7, "scipy._lib")]
 
 
 def test_the_graph_sees_function_level_and_relative_imports(tmp_path):

@@ -43,9 +43,10 @@ Q_k from the same Magnus step of Van Loan's augmented system.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import expm
 
 from .. import sources as src
-from ..discretisation import balanced_expm, reachability, sliced_expm, stacked_phi1
+from ..discretisation import balanced_expm, reachability, stacked_phi1
 from ..frames import earth_rotation
 from .navigation import (
     NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, skew_stack, loop_gains_of,
@@ -510,7 +511,9 @@ def common_balanced_expm(stack):
 
     The balancing ``T`` (LAPACK gebal, no permutation) of ``Σ|Ω_j|`` is applied to every
     matrix: ``expm(Ω) = T expm(T⁻¹ Ω T) T⁻¹`` holds for any diagonal T, and one T serves a
-    step's substeps, whose matrices share their pattern of scales.
+    step's substeps, whose matrices share their pattern of scales. The stack goes to
+    :func:`scipy.linalg.expm` whole (benchmarks/expm.py: its cost beside the per-slice
+    kernel loop this module used to run).
 
     Parameters
     ----------
@@ -531,7 +534,7 @@ def common_balanced_expm(stack):
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
     ratio = scale[None, :] / scale[:, None]  # powers of two: T⁻¹ Ω T and T E T⁻¹ entry by entry, exactly
-    e = sliced_expm(stack * ratio)
+    e = expm(stack * ratio)  # scipy ≥ 1.9 takes the (k, n, n) stack
     e *= ratio.T
     return e
 
