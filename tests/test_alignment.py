@@ -17,7 +17,7 @@ import pytest
 from click.testing import CliRunner
 
 from micron_cov import sources as src
-from micron_cov.analysis.alignment import align, alignment_scenario
+from micron_cov.analysis.alignment import align, alignment_scenario, run_start
 from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.montecarlo import monte_carlo
 from micron_cov.analysis.propagate import propagate
@@ -161,6 +161,23 @@ def test_handoff_reproduces_a_run_started_from_the_full_p0(model, with_event):
     assert np.all(peak[:9] > 0)
     worst = np.abs(result.variance - expected).max(axis=0)
     assert np.all(worst <= 1e-9 * peak + 1e-30), result.names[int(np.argmax(worst / (peak + 1e-30)))]
+
+
+def test_the_analysis_aligns_and_the_engine_is_handed_the_start():
+    s = textbook()
+    with pytest.raises(ValueError, match="starts from its alignment.*joint0"):
+        Run(s)  # never silently from the scenario's sources
+    joint = run_start(s)
+    assert np.array_equal(joint, align(s).joint)
+    run = Run(s, joint0=joint)
+    n = len(run.model.states)
+    d = np.sqrt(np.diag(joint)[:n])  # P0 = L_x L_xᵀ (a rank-revealing factor): 1e-9 of √(P_ii P_jj)
+    assert np.all(np.abs(run.initial().covariance()[0] - joint[:n, :n]) <= 1e-9 * np.outer(d, d))
+    with pytest.raises(ValueError, match="joint0 must be"):
+        Run(s, joint0=joint[:-1, :-1])
+    assert run_start(dataclasses.replace(s, from_alignment=False)) is None
+    with pytest.raises(TypeError, match="expected a Scenario"):
+        run_start("scenarios/lab_alignment.yaml")
 
 
 def test_the_handoff_carries_the_correlations():
