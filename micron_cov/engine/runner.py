@@ -194,6 +194,9 @@ class Run:
     """
 
     def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None, joint0=None):
+        if joint0 is None and scenario.from_alignment:  # never silently from the sources instead
+            raise ValueError(f"Run: {scenario.name} starts from its alignment (errors.initial: from_alignment): "
+                             "pass the covariance it starts from as joint0 (micron_cov.analysis.alignment.run_start)")
         self.scenario = scenario
         self.model = build_model(scenario, model)
         require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),
@@ -207,19 +210,13 @@ class Run:
         self._dynamics = {}
         self._transitions = {}
         self.idx = self._subspace()
-        self.joint0 = self._joint_start(joint0)  # errors.initial: from_alignment: P of [x; r] at t0
+        self.joint0 = None if joint0 is None else self._joint_start(joint0)  # P of [x; r] at t0
         if self.joint0 is not None:
             n = len(self.model.states)
             self.p_raw = 0.5 * (self.joint0[n:, n:] + self.joint0[n:, n:].T)
 
     def _joint_start(self, joint0):
-        """``joint0``, checked against the scenario's ``errors.initial`` and the model's size."""
-        if joint0 is None:
-            if self.scenario.from_alignment:
-                raise ValueError(f"Run: {self.scenario.name} starts from its alignment (errors.initial: "
-                                 "from_alignment): pass the covariance it starts from as joint0 "
-                                 "(micron_cov.analysis.alignment.run_start)")
-            return None
+        """``joint0`` as a float array, checked against the model's size."""
         joint0 = np.asarray(joint0, float)
         size = len(self.model.states) + len(self.p_raw)
         if joint0.shape != (size, size):
