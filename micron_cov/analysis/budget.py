@@ -59,8 +59,8 @@ from ..units import display_factor
 from .alignment import run_start
 from .propagate import propagate
 
-__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "BudgetStart", "budget_start", "SourceNoise",
-           "SubspaceParts", "GainedParts", "markov_stack_diagonals", "MEASUREMENT_GROUP", "RESIDUAL",
+__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "BudgetStart", "budget_start", "BudgetRows",
+           "SourceNoise", "SubspaceParts", "GainedParts", "markov_stack_diagonals", "MEASUREMENT_GROUP", "RESIDUAL",
            "measurement_sources"]
 
 #: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
@@ -437,25 +437,14 @@ class BudgetConsumer(Consumer):
     def __init__(self, run, progress=None, updates=None, start=None):
         self.run, self.progress = run, progress
         self.start = budget_start(run) if start is None else start
-        self.weights = self.start.weights
-        self.n_const = self.weights.size
         self.markov = np.flatnonzero(run.mvar > 0)
-        self.n_meas = 0 if updates is None else len(run.scenario.measurements)
-        self.parts = (SubspaceParts(run, self.start, self.markov) if updates is None
-                      else GainedParts(run, self.start, self.markov, updates))
+        n_meas = 0 if updates is None else len(run.scenario.measurements)
+        layout = BudgetRows(self.start.weights, self.markov, n_meas)
+        self.n_const = layout.n_const
+        self.parts = (SubspaceParts(run, self.start, self.markov, layout) if updates is None
+                      else GainedParts(run, self.start, self.markov, updates, layout))
         self.coarse = self.parts.coarse
-        self.rows = [self._contributions(*self.parts.current())]
-
-    def _contributions(self, psi_nav, markov_nav, meas_nav):
-        """Contributions (L, c + 6 + measurements, 9) from Ψ's nav rows (9, L, c) and the parts' (L, ·, 9)."""
-        L = psi_nav.shape[1]
-        out = np.zeros((L, self.n_const + src.N_MARKOV + self.n_meas, N_NAV))
-        out[:, :self.n_const, :] = np.transpose(psi_nav ** 2 * self.weights, (1, 2, 0))
-        if self.markov.size:
-            out[:, self.n_const + self.markov, :] = markov_nav
-        if self.n_meas:
-            out[:, self.n_const + src.N_MARKOV:, :] = meas_nav
-        return out
+        self.rows = [self.parts.current()]
 
     def begin_segment(self, segment, transitions):
         """Keep the segment's transitions (:meth:`Consumer.begin_segment`); hand the parts its noise.
@@ -478,9 +467,9 @@ class BudgetConsumer(Consumer):
         stretch : Stretch
             The steps.
         """
-        recorded = self.parts.advance(stretch)
-        if recorded is not None:
-            self.rows.append(self._contributions(*recorded))
+        rows = self.parts.advance(stretch)
+        if rows is not None:
+            self.rows.append(rows)
         if self.progress is not None:
             self.progress(stretch.t_end)
 
@@ -506,7 +495,51 @@ class BudgetConsumer(Consumer):
         t : float [s]
             The event time.
         """
-        self.rows.append(self._contributions(*self.parts.current()))
+        self.rows.append(self.parts.current())
+
+
+class BudgetRows:
+    """The rows of a budget: each source's contribution to the nine navigation variances.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (c,) [SI²]
+        Variance of each column of Ψ (:class:`BudgetStart`).
+    markov : ndarray of int
+        The live Markov sources (their rows among the six).
+    n_meas : int
+        Measurements with a noise row (0 without updates).
+    """
+
+    def __init__(self, weights, markov, n_meas):
+        self.weights, self.markov, self.n_meas = weights, markov, n_meas
+        self.n_const = weights.size
+
+    def __call__(self, psi_nav, markov_nav, meas_nav=None):
+        """Contributions (L, c + 6 + measurements, 9) of the parts at L times.
+
+        Parameters
+        ----------
+        psi_nav : ndarray, shape (9, L, c)
+            Ψ's navigation rows.
+        markov_nav : ndarray, shape (L, B, 9) [SI²]
+            Each live Markov source's navigation variances.
+        meas_nav : ndarray, shape (L, V, 9) or None [SI²]
+            Each measurement noise's navigation variances.
+
+        Returns
+        -------
+        ndarray, shape (L, c + 6 + V, 9) [SI²]
+            The rows.
+        """
+        L = psi_nav.shape[1]
+        out = np.zeros((L, self.n_const + src.N_MARKOV + self.n_meas, N_NAV))
+        out[:, :self.n_const, :] = np.transpose(psi_nav ** 2 * self.weights, (1, 2, 0))
+        if self.markov.size:
+            out[:, self.n_const + self.markov, :] = markov_nav
+        if self.n_meas:
+            out[:, self.n_const + src.N_MARKOV:, :] = meas_nav
+        return out
 
 
 class SourceNoise:
@@ -572,7 +605,9 @@ class SourceNoise:
 class SubspaceParts:
     """A budget's parts without updates: Ψ pushed by doubling, each M_j on the noise subspace.
 
-    ``advance`` and ``current`` return ``(Ψ nav rows (9, L, c), Markov (L, B, 9), None)``.
+    ``advance`` and ``current`` return the budget's rows (:class:`BudgetRows`), formed while the
+    stretch's arrays are alive: formed after they were freed, the allocator's fresh pages cost the
+    laboratory budget a quarter more time in page faults.
 
     Parameters
     ----------
@@ -582,12 +617,14 @@ class SubspaceParts:
         Ψ₀ and each M_j at the start.
     markov : ndarray of int
         The live Markov sources.
+    rows : BudgetRows
+        The rows' layout.
     """
 
     coarse = True
 
-    def __init__(self, run, start, markov):
-        self.run, self.markov = run, markov
+    def __init__(self, run, start, markov, rows):
+        self.run, self.markov, self.rows = run, markov, rows
         self.live = start.weights > 0
         self.psi, self.m = start.psi, start.markov
         self.nav_s = np.flatnonzero(run.idx < N_NAV)  # positions in the subspace that are nav states
@@ -613,14 +650,14 @@ class SubspaceParts:
         return out
 
     def current(self):
-        """The parts now (one row).
+        """The rows now (one time).
 
         Returns
         -------
-        tuple
-            Ψ's nav rows, the Markov nav diagonals, None.
+        ndarray, shape (1, c + 6, 9) [SI²]
+            The contributions.
         """
-        return self.psi[:N_NAV, None, :], self._markov_nav(np.diagonal(self.m, axis1=1, axis2=2)[None]), None
+        return self.rows(self.psi[:N_NAV, None, :], self._markov_nav(np.diagonal(self.m, axis1=1, axis2=2)[None]))
 
     def _markov_moving(self, stretch):
         """Diagonals (count, B, s) of every M_j after each coarse step, one Φ_s and Q_k^j per fine step."""
@@ -646,8 +683,8 @@ class SubspaceParts:
 
         Returns
         -------
-        tuple or None
-            The parts at the recorded steps, or None if none is recorded.
+        ndarray, shape (L, c + 6, 9) or None [SI²]
+            The rows at the L recorded steps, or None if none is recorded.
         """
         rec = stretch.record
         n_rec = int(np.count_nonzero(rec))
@@ -668,7 +705,7 @@ class SubspaceParts:
                 phi_s, qks = self.noise.over(stretch.dt, stretch.substeps)
                 diag, self.m = markov_stack_diagonals(phi_s, qks, self.m, stretch.count)
             m_rec = diag[rec]
-        return (psi_rec, self._markov_nav(m_rec), None) if n_rec else None
+        return self.rows(psi_rec, self._markov_nav(m_rec)) if n_rec else None
 
     def event(self, t_x, raw):
         """Attitude change: ``Ψ ← T_x Ψ + raw``, ``M_j ← T_s M_j T_sᵀ``.
@@ -692,8 +729,8 @@ class GainedParts:
 
     The gains are the full run's (:attr:`~micron_cov.analysis.propagate.Result.updates`), applied
     at their times after the propagation to them: ``Ψ ← A Ψ``, ``M ← A M Aᵀ``, and ``K R Kᵀ``
-    into its measurement's M, with ``A = I − K H``. ``advance`` and ``current`` return
-    ``(Ψ nav rows (9, L, c), Markov (L, B, 9), measurements (L, V, 9))``.
+    into its measurement's M, with ``A = I − K H``. ``advance`` and ``current`` return the
+    budget's rows (:class:`BudgetRows`).
 
     Parameters
     ----------
@@ -705,10 +742,12 @@ class GainedParts:
         The live Markov sources.
     updates : sequence of UpdateRecord
         The full run's updates, in time order.
+    rows : BudgetRows
+        The rows' layout.
     """
 
-    def __init__(self, run, start, markov, updates):
-        self.run, self.markov = run, markov
+    def __init__(self, run, start, markov, updates, rows):
+        self.run, self.markov, self.rows = run, markov, rows
         self.coarse = bool(run.model.time_invariant)
         n, idx = len(run.model.states), run.idx
         self.noises = [measurement_noise(m) for m in run.scenario.measurements]
@@ -730,20 +769,20 @@ class GainedParts:
         """
         self.transitions, self.noise = transitions, noise
 
-    def _parts(self, psi_nav, dense_diag):
-        """Ψ's nav rows and the Markov and measurement nav columns of the dense diagonals (L, B + V, n)."""
+    def _rows(self, psi_nav, dense_diag):
+        """The rows from Ψ's nav rows and the dense diagonals (L, B + V, n)."""
         nm = self.markov.size
-        return psi_nav, dense_diag[:, :nm, :N_NAV], dense_diag[:, nm:, :N_NAV]
+        return self.rows(psi_nav, dense_diag[:, :nm, :N_NAV], dense_diag[:, nm:, :N_NAV])
 
     def current(self):
-        """The parts now (one row).
+        """The rows now (one time).
 
         Returns
         -------
-        tuple
-            Ψ's nav rows, the Markov and the measurement nav diagonals.
+        ndarray, shape (1, c + 6 + V, 9) [SI²]
+            The contributions.
         """
-        return self._parts(self.psi[:N_NAV, None, :], np.diagonal(self.dense, axis1=1, axis2=2)[None])
+        return self._rows(self.psi[:N_NAV, None, :], np.diagonal(self.dense, axis1=1, axis2=2)[None])
 
     def _step_noise(self, stretch):
         """Φ and each Markov source's Q_k (dense, n × n) of every (coarse) step of the stretch, in order."""
@@ -784,8 +823,8 @@ class GainedParts:
 
         Returns
         -------
-        tuple or None
-            The parts at the recorded steps, or None if none is recorded.
+        ndarray, shape (L, c + 6 + V, 9) or None [SI²]
+            The rows at the L recorded steps, or None if none is recorded.
         """
         rec, L = stretch.record, (stretch.substeps if not self.coarse else 1)
         psi, dense, nm = self.psi, self.dense, self.markov.size
@@ -803,7 +842,7 @@ class GainedParts:
                 psi_rows.append(psi[:N_NAV])
                 dense_rows.append(np.diagonal(dense, axis1=1, axis2=2).copy())
         self.psi, self.dense = psi, 0.5 * (dense + np.swapaxes(dense, 1, 2))
-        return self._parts(np.stack(psi_rows, axis=1), np.array(dense_rows)) if psi_rows else None
+        return self._rows(np.stack(psi_rows, axis=1), np.array(dense_rows)) if psi_rows else None
 
     def _apply_gains(self, t, psi, dense):
         """Every update of the full run at t: Ψ ← A Ψ, M ← A M Aᵀ, and K R Kᵀ into its measurement's noise."""
