@@ -11,15 +11,17 @@ in Joseph form (:func:`micron_cov.engine.updates.joseph_update`) with
 sources (their correlation with ψ) for the run that follows.
 
 The hand-off (``errors.initial: from_alignment``): the run starts from the final
-``P_z``. In the factored form ``P = Ψ P_raw Ψᵀ + M`` of the engine it is carried
-as ``P_z = L Lᵀ``: ``Ψ₀ = L_x`` (the state rows of L), the raw constants ``r = L_r ξ``
-(so that an attitude change ``x ← T_x x + T_r r`` remaps with ``T_r L_r``), and
-``M₀ = 0``: the Markov states' covariance at the hand-off, and its correlation with
-ψ, are inside ``L_x``; M holds only the noise that drives them after it. The budget of such a
-run (:func:`handoff_budget`) is that residual as one row plus each Markov source's noise after
-the hand-off: the constant sources no longer split from the initial errors. An aided run from its
-alignment (``measurements`` beside ``from_alignment``) adds one row per measurement's noise, every
-row pushed through the full run's gains (:class:`HandoffAidedBudgetConsumer`).
+``P_z``. :func:`run_start` computes it, and every analysis hands it to its
+:class:`~micron_cov.engine.runner.Run` (``joint0``); the engine never aligns. In the factored
+form ``P = Ψ P_raw Ψᵀ + M`` of the engine it is carried as ``P_z = L Lᵀ``
+(:func:`~micron_cov.engine.factored.handoff_state`): ``Ψ₀ = L_x`` (the state rows of L), the raw
+constants ``r = L_r ξ`` (so that an attitude change ``x ← T_x x + T_r r`` remaps with
+``T_r L_r``), and ``M₀ = 0``: the Markov states' covariance at the hand-off, and its correlation
+with ψ, are inside ``L_x``; M holds only the noise that drives them after it. The budget of such a
+run (:func:`micron_cov.analysis.budget.error_budget`) is that residual as one row plus each Markov
+source's noise after the hand-off: the constant sources no longer split from the initial errors. An
+aided run from its alignment (``measurements`` beside ``from_alignment``) adds one row per
+measurement's noise, every row pushed through the full run's gains.
 
 Closed forms (:func:`closed_form_limits`): with the navigator at rest and the
 velocity error held at zero, ψ, the accelerometer biases ∇ and the gyro drift ε
@@ -42,18 +44,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..engine.checks import CovarianceChecks
-from ..engine.factored import FactoredCovariance, raw_factor
+from ..engine.factored import raw_factor
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
+from ..scenario.spec import require_scenario
 from ..models.measurements import measurement_noise, observation_matrix
-from ..states import N_NAV
-from .budget import AidedBudgetConsumer, Budget, BudgetConsumer, measurement_sources
-from .propagate import StateHistories
+from .histories import StateHistories
+from ..dataframes import label, pandas_module, time_index
+from ..resources import alignment_estimate
+from ..units import display_factor
 
 __all__ = ["AlignmentResult", "AlignmentConsumer", "align", "alignment_scenario", "closed_form_limits",
-           "handoff_covariance", "handoff_state", "handoff_budget", "HandoffBudgetConsumer", "LIMIT_STATES",
-           "RESIDUAL", "HandoffAidedBudgetConsumer"]
+           "handoff_covariance", "run_start", "LIMIT_STATES"]
 
 #: The states whose closed-form limits :func:`closed_form_limits` gives: the two tilts and the azimuth.
 LIMIT_STATES = ("psi_N", "psi_E", "psi_D")
@@ -94,8 +97,6 @@ class AlignmentResult(StateHistories):
 
     def rms_display(self):
         """σ histories in each state's display unit, shape (N, n)."""
-        from ..units import display_factor
-
         return self.rms / np.array([display_factor(s.unit) for s in self.states])
 
     @property
@@ -119,8 +120,6 @@ class AlignmentResult(StateHistories):
             <micron_cov.analysis.propagate.Result.to_dataframe>` and the alignment's ``rms.csv``);
             the closed-form limits are in :attr:`limits`.
         """
-        from ..dataframes import label, pandas_module, time_index
-
         pd = pandas_module("AlignmentResult.to_dataframe()")
         data = self.rms_display() if display else self.rms
         return pd.DataFrame(data, index=time_index(pd, self.times),
@@ -291,9 +290,6 @@ def align(scenario, model=None, only=None, p_raw=None):
     CovarianceError
         If P stops being finite, symmetric PSD.
     """
-    from ..resources import alignment_estimate
-    from ..scenario.spec import require_scenario
-
     aligned = alignment_scenario(require_scenario(scenario, "align"))
     run = Run(aligned, model, only, p_raw, estimate=alignment_estimate)
     consumer = AlignmentConsumer(run)
@@ -379,175 +375,36 @@ def handoff_covariance(scenario, model=None, only=None, p_raw=None):
     return align(scenario, model, only, p_raw).joint
 
 
-def handoff_state(joint, n, idx):
-    """The factored covariance of a run that starts from a joint ``P_z`` (module docstring).
+def run_start(scenario, model=None, only=None, p_raw=None):
+    """What a run starts from beyond its sources: ``joint0`` of :class:`~micron_cov.engine.runner.Run`, or None.
 
-    Parameters
-    ----------
-    joint : ndarray, shape (n + 29, n + 29) [SI²]
-        Covariance of ``[x; r]`` at the start.
-    n : int
-        Number of model states.
-    idx : ndarray of int, shape (s,)
-        The run's noise subspace.
-
-    Returns
-    -------
-    FactoredCovariance
-        ``Ψ = L_x``, raw factor ``L_r`` (for ``T_r``), ``P_raw = I``, ``M = 0``.
-    """
-    factor = raw_factor(joint)
-    state = FactoredCovariance(factor[:n].copy(), np.eye(factor.shape[1]), np.zeros((idx.size, idx.size)), idx)
-    state.factor = factor[n:].copy()
-    return state
-
-
-# --- the budget of a run from an alignment ------------------------------------------------------
-#: Name of the budget row that holds the alignment's residual (the initial errors and every constant source).
-RESIDUAL = "alignment_residual"
-
-
-def handoff_budget(scenario, model=None, check=False, progress=None):
-    """The error budget of a run that starts from its alignment (``errors.initial: from_alignment``).
-
-    After an alignment the initial errors and the constant sources are correlated (a residual
-    tilt *is* the accelerometer bias, seen through the updates), so they no longer split by
-    source. What does split, exactly: one row :data:`RESIDUAL` (group ``initial``), the
-    alignment's final ``P_z`` propagated (the initial errors and every constant source together),
-    and one row per Markov source, the noise that drives it after the hand-off. Their sum is the
-    run's covariance (``check`` measures the closure). The 29 constant sources have no rows.
+    Every analysis's entry point calls it before it builds its run: it checks that ``scenario``
+    is a Scenario and, for ``errors.initial: from_alignment``, runs the alignment
+    (:func:`handoff_covariance`, with the run's model, sources and ``p_raw``).
 
     Parameters
     ----------
     scenario : Scenario
-        A scenario with ``errors.initial: from_alignment``.
-    model : str, optional
-        ``"micron45"`` or ``"exact"``; default the scenario's.
-    check : bool
-        Also run :func:`~micron_cov.analysis.propagate.propagate` and keep its navigation
-        variances as ``Budget.full``.
-    progress : callable, optional
-        Called with the time reached [s] after each block of steps.
+        A loaded scenario.
+    model : str or model object, optional
+        The run's model (a model object's name for the alignment); default the scenario's.
+    only : str or iterable of str, optional
+        Sources kept in the run.
+    p_raw : ndarray, shape (29, 29), optional
+        Raw-constant covariance of the run.
 
     Returns
     -------
-    Budget
-        Rows :data:`RESIDUAL`, the six Markov sources and, for an aided run, one row per
-        measurement's noise (``measurements[i].TYPE``).
+    ndarray, shape (n + 29, n + 29) [SI²] or None
+        ``P_z`` at the end of the alignment, or None when the run starts from its sources.
+
+    Raises
+    ------
+    ArgumentTypeError
+        If ``scenario`` is not a Scenario.
     """
-    import time as _time
-
-    from .. import sources as src
-    from ..resources import budget_estimate
-    from .propagate import propagate
-
-    aided = bool(getattr(scenario, "measurements", ()))
-    full_run = propagate(scenario, model=model) if (check or aided) else None
-    start = _time.perf_counter()
-    run = Run(scenario, model, None, None, estimate=budget_estimate)
-    if aided:  # the full run's gains, then the residual, each Markov source and each measurement's noise
-        one = HandoffAidedBudgetConsumer(run, full_run.updates, progress)
-        n_steps = walk(run, one, np.asarray(sorted({u.time for u in full_run.updates}), float))
-    else:
-        one = HandoffBudgetConsumer(run, progress)
-        n_steps = walk(run, one)
-    wall = _time.perf_counter() - start
-    rows = np.concatenate(one.rows)
-    k = one.n_const
-    variance = np.concatenate([rows[:, :k].sum(axis=1, keepdims=True), rows[:, k:]], axis=1)
-    residual = src.Source(RESIDUAL, "initial", 1.0, "-", False, float("nan"), 0)  # unit weight: P_z = L Lᵀ
-    method = "aided budget from the alignment" if aided else "factored budget from the alignment"
-    full, diagnostics = None, {"n_steps": n_steps, "method": method}
-    if aided:
-        diagnostics["n_updates"] = len(full_run.updates)
-    if check:
-        full = full_run.variance[:, :N_NAV]
-        diagnostics["full_run_wall_time_s"] = full_run.wall_time
-    sources = (residual,) + src.markov_sources(scenario) + (measurement_sources(scenario) if aided else ())
-    budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
-                    sources, variance, full, wall, diagnostics)
-    if check:
-        budget.diagnostics["closure"] = budget.closure()
-    return budget
-
-
-class HandoffBudgetConsumer(BudgetConsumer):
-    """The budget's consumer started from the alignment: Ψ = L_x (unit weights), every M_j = 0.
-
-    Parameters
-    ----------
-    run : Run
-        A run whose scenario starts from its alignment (``run.joint0``).
-    progress : callable or None
-        Called with the time reached [s] at every stop.
-    """
-
-    def __init__(self, run, progress=None):
-        self.run, self.progress = run, progress
-        state = run.initial()
-        self.psi, self.factor = state.psi, state.factor
-        self.sig2 = np.ones(self.psi.shape[1])
-        self.n_const = self.sig2.size
-        self.markov = np.flatnonzero(run.mvar > 0)
-        self.nav_s = np.flatnonzero(run.idx < N_NAV)
-        self.nav_rows = run.idx[self.nav_s]
-        self.m = np.zeros((self.markov.size, run.idx.size, run.idx.size))
-        self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
-        self.b, self._noise = None, {}
-
-    def event(self, segment, t_x, t_r):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r L_r``, ``M_j ← T_s M_j T_sᵀ``.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment that ends.
-        t_x : ndarray, shape (n, n)
-            Map of the states.
-        t_r : ndarray, shape (n, 29)
-            Map of the raw constants.
-        """
-        super().event(segment, t_x, t_r @ self.factor)
-
-
-class HandoffAidedBudgetConsumer(AidedBudgetConsumer):
-    """The aided budget's consumer started from the alignment: Ψ = L_x (unit weights), every dense M = 0.
-
-    The full run's gains act on every part alike (``Ψ ← A Ψ``, ``M ← A M Aᵀ``, ``K R Kᵀ`` into its
-    measurement's part), so the residual row, the Markov rows and the measurement rows sum to the
-    aided run from the alignment.
-
-    Parameters
-    ----------
-    run : Run
-        A run whose scenario starts from its alignment (``run.joint0``) and has measurements.
-    updates : sequence of UpdateRecord
-        The full run's updates, in time order.
-    progress : callable or None
-        Called with the time reached [s] at every stop.
-    """
-
-    def __init__(self, run, updates, progress=None):
-        super().__init__(run, updates, progress)
-        state = run.initial()
-        self.psi, self.factor = state.psi, state.factor
-        self.sig2 = np.ones(self.psi.shape[1])
-        self.n_const = self.sig2.size
-        self.m = np.zeros_like(self.m)
-        self.dense = np.zeros_like(self.dense)
-        self.rows = [self._dense_variances(self.psi[:N_NAV, None, :],
-                                           np.diagonal(self.dense, axis1=1, axis2=2)[None])]
-
-    def event(self, segment, t_x, t_r):
-        """Attitude change: ``Ψ ← T_x Ψ + T_r L_r``, every dense ``M ← T_x M T_xᵀ``.
-
-        Parameters
-        ----------
-        segment : Segment
-            The segment that ends.
-        t_x : ndarray, shape (n, n)
-            Map of the states.
-        t_r : ndarray, shape (n, 29)
-            Map of the raw constants.
-        """
-        super().event(segment, t_x, t_r @ self.factor)
+    require_scenario(scenario, "scenario")  # every propagation, budget and Monte Carlo run starts here
+    if not scenario.from_alignment:
+        return None
+    name = model.name if hasattr(model, "dynamics") else model  # the alignment builds its own, by name
+    return handoff_covariance(scenario, name, only, p_raw)

@@ -59,6 +59,7 @@ from .montecarlo import (
     noise_first_order,
 )
 from .propagate import propagate
+from .alignment import run_start
 
 __all__ = ["radial_error", "line_fit", "origin_slope", "time_rms", "report_percentile", "PERCENTILE",
            "RunMetrics", "run_metrics", "history_metrics", "missing_states", "REQUIRED_STATES",
@@ -813,7 +814,7 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
                         + 8 * size * (n_states + 29) * 3, base.seconds, "ask for fewer samples or a coarser output step")
 
     with threadpool_limits(limits=1, user_api="blas"):
-        run = Run(scenario, model, only, estimate=estimate)
+        run = Run(scenario, model, only, estimate=estimate, joint0=run_start(scenario, model, only))
         updates = ()
         if scenario.measurements:  # an aided run: each sample corrected with the filter's gains
 

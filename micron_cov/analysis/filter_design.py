@@ -60,6 +60,7 @@ from ..errors import ScenarioError, nearest_name
 from ..models.measurements import measurement_noise, observation_matrix
 from ..states import N_NAV, nav_states
 from ..units import display_factor
+from .alignment import run_start
 from .budget import Budget
 from .propagate import Result
 
@@ -812,7 +813,7 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     start = _time.perf_counter()
     check_filter_scenario(scenario)
     measurements = tuple(scenario.measurements if measurements is None else measurements)
-    run = Run(scenario, model)
+    run = Run(scenario, model, joint0=run_start(scenario, model))
     fm = filter_model(scenario.filter, run.model)
     consumer = FilterCovariance(run, fm, measurements)
     if progress is not None:
@@ -1017,7 +1018,7 @@ def sample_filter(result, n_samples, seed, measurements=None):
     """
     scenario = result.scenario
     measurements = tuple(scenario.measurements if measurements is None else measurements)
-    run = Run(scenario, result.model)
+    run = Run(scenario, result.model, joint0=run_start(scenario, result.model))
     rng = np.random.default_rng(int(seed))
     with _one_blas_thread():
         sampler = FilterSampler(run, result.filter, measurements, result.gains, int(n_samples), rng)

@@ -14,6 +14,7 @@ import numpy as np
 from ..engine.checks import CANCELLATION, CovarianceChecks, check_rows
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..analysis.propagate import Result
+from ..analysis.alignment import run_start
 
 __all__ = ["propagate_direct", "DirectConsumer"]
 
@@ -123,7 +124,7 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
         Same layout as :func:`~micron_cov.analysis.propagate.propagate`.
     """
     start = _time.perf_counter()
-    run = Run(scenario, model, only, p_raw)
+    run = Run(scenario, model, only, p_raw, joint0=run_start(scenario, model, only, p_raw))
     consumer = DirectConsumer(run)
     walk(run, consumer)
     variance = np.array(consumer.rows)
