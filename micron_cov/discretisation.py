@@ -15,8 +15,6 @@ powers of two, hence exact) and transformed back.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import LinAlgError, cholesky, expm
-from scipy.linalg.lapack import dgebal
 
 __all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "lyapunov_residual", "reachability",
            "psd_factor", "sampling_factor", "PIVOT_TOLERANCE", "stiff_halvings"]
@@ -77,6 +75,8 @@ def balanced_expm(m):
     if not np.any(m):
         return np.eye(m.shape[0])
     balanced, scale = _balance(m)
+    from scipy.linalg import expm  # scipy.linalg costs 0.2 s to import: only where an exponential is taken
+
     e = expm(balanced)
     return e * scale[:, None] / scale[None, :]
 
@@ -88,6 +88,8 @@ def _balance(m):
     its scale factors stay floats, whereas matrix_balance casts them to int and
     warns once one exceeds 2**63 (a correlation time of 1e300 s needs 2**535).
     """
+    from scipy.linalg.lapack import dgebal
+
     balanced, _, _, scale, info = dgebal(np.array(m, dtype=float, order="F"), scale=1, permute=0)
     if info != 0:  # pragma: no cover - LAPACK reports only an illegal argument
         raise ValueError(f"balancing failed (dgebal info {info})")
@@ -410,6 +412,8 @@ PIVOT_TOLERANCE = 1e-12
 
 def _full_rank_cholesky(c, tol):
     # LAPACK's Cholesky when every pivot clears tol; None when one does not (or C is singular).
+    from scipy.linalg import LinAlgError, cholesky
+
     try:
         low = cholesky(c, lower=True, check_finite=False)
     except LinAlgError:

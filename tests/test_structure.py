@@ -86,7 +86,7 @@ FLOORS = (
 )
 #: Third-party modules a function may import lazily (the standard library's may be too) (start-up of ``micron-cov --help`` and ``check``).
 HEAVY = ("matplotlib", "pandas", "xarray", "dask", "distributed", "pint", "scipy.stats", "filterpy",
-         "threadpoolctl", "numba", "scipy.signal", "scipy.optimize", "scipy.integrate", "scipy.special", "scipy.interpolate")
+         "threadpoolctl", "numba", "scipy.linalg", "scipy.signal", "scipy.optimize", "scipy.integrate", "scipy.special", "scipy.interpolate")
 
 
 def imports_of(path):
