@@ -1,13 +1,26 @@
 """The raw error sources: one independent random quantity per scenario σ.
 
 Every σ in a scenario's ``errors`` block is one raw source: a random constant
-(the 29 constants below) or a first-order Markov process (6). Their names are
+(the 29 constants below) or a noise source: a first-order Markov process (6, and
+the 6 of ``bias_instability``), a white noise (``angle_random_walk``,
+``velocity_random_walk``: 6) or a random walk (``rate_random_walk``: 3). Their names are
 the scenario key plus, for a triad, the axis (``mesg1.bias_drift.x``,
 ``random_drift.N``, ``altimeter.bias``); the contract is in docs/scenario.md.
 
 The raw constants form the vector ``r`` with diagonal covariance ``P_raw``
 (rule R5 of docs/model.md §3); each model maps ``r`` to its states with a matrix
 ``G``. The order of :data:`CONSTANT_BLOCKS` is the order of ``r``.
+
+The noise sources (:data:`MARKOV_BLOCKS`, the columns of a model's ``markov_map``) each
+drive the states along one direction ``b`` with a white noise of spectral density ``q``
+and start with the variance ``v0`` along it (:func:`noise_parameters`):
+
+* ``markov``: ``ẋ = −βx + w`` on a Markov state, ``q = 2σ²β``, ``v0 = σ²`` (steady state);
+* ``white``: white noise straight on ψ̇ or δv̇ (no state), ``q = N²``, ``v0 = 0``;
+* ``random_walk``: ``ẋ = w`` on a state with β = 0, ``q = K²``, ``v0 = 0``.
+
+The IMU-noise blocks (docs/scenario.md, "IMU noise") come after the report's blocks, so
+the order of every earlier source, and every number of a scenario without them, is unchanged.
 """
 
 from __future__ import annotations
@@ -17,7 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["Block", "Source", "BLOCKS", "CONSTANT_BLOCKS", "MARKOV_BLOCKS", "constant_sources",
-           "markov_sources", "all_sources", "select_sources", "require_raw_covariance", "N_CONSTANTS", "N_MARKOV"]
+           "markov_sources", "all_sources", "select_sources", "require_raw_covariance", "N_CONSTANTS", "N_MARKOV",
+           "N_REPORT_MARKOV", "MARKOV_PROCESSES", "noise_parameters", "BIAS_INSTABILITY_SIGMA"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +54,9 @@ class Block:
         True for a first-order Markov process, False for a random constant.
     unit : str
         Display unit of its σ.
+    noise : str
+        For a noise source (``markov`` True): ``"markov"``, ``"white"`` or ``"random_walk"``
+        (module docstring); ``""`` for a constant.
     """
 
     key: str
@@ -49,6 +66,14 @@ class Block:
     group: str
     markov: bool
     unit: str
+    noise: str = ""
+
+    @property
+    def process(self):
+        """``"constant"``, ``"markov"``, ``"white"`` or ``"random_walk"``."""
+        if not self.markov:
+            return "constant"
+        return self.noise or "markov"
 
     @property
     def names(self):
@@ -73,11 +98,26 @@ BLOCKS = (
     Block("altimeter.bias", 1, None, "length", "altimeter", False, "ft"),
     Block("random_drift", 3, "L", "rate", "random_drift", True, "deg/hr"),
     Block("accelerometer.random", 3, "M", "acceleration", "accelerometer", True, "ug"),
+    # IMU noise as datasheets give it (docs/scenario.md, "IMU noise"); after the report's blocks
+    Block("angle_random_walk", 3, "M", "angle_random_walk", "imu_noise", True, "deg/sqrt(hr)", "white"),
+    Block("velocity_random_walk", 3, "M", "velocity_random_walk", "imu_noise", True, "ug/sqrt(Hz)", "white"),
+    Block("rate_random_walk", 3, "L", "rate_random_walk", "imu_noise", True, "deg/hr/sqrt(hr)", "random_walk"),
+    Block("bias_instability.gyro", 3, "L", "rate", "imu_noise", True, "deg/hr", "markov"),
+    Block("bias_instability.accelerometer", 3, "M", "acceleration", "imu_noise", True, "ug", "markov"),
 )
 CONSTANT_BLOCKS = tuple(b for b in BLOCKS if not b.markov)
 MARKOV_BLOCKS = tuple(b for b in BLOCKS if b.markov)
 N_CONSTANTS = sum(b.size for b in CONSTANT_BLOCKS)  # 29
-N_MARKOV = sum(b.size for b in MARKOV_BLOCKS)  # 6
+N_MARKOV = sum(b.size for b in MARKOV_BLOCKS)  # 21: the report's 6, then 15 of IMU noise
+#: The report's Markov sources (random drift, random accelerometer error): the first columns.
+N_REPORT_MARKOV = 6
+#: Bias instability's first-order Markov approximation: the Markov σ is this times the
+#: coefficient B (IEEE Std 952), so that the process's Allan-deviation peak (0.61736 σ at
+#: τ = 1.8926 T_c) equals the flicker floor 0.66428 B (docs/scenario.md, "IMU noise").
+FLICKER_FLOOR = 0.6642825  # √(2 ln 2 / π)
+MARKOV_ADEV_PEAK = 0.6173643  # max over τ of σ_A(τ)/σ of a first-order Markov process
+MARKOV_ADEV_PEAK_TAU = 1.8926178  # τ/T_c at that maximum
+BIAS_INSTABILITY_SIGMA = FLICKER_FLOOR / MARKOV_ADEV_PEAK
 
 
 def block_offsets(blocks):
@@ -102,6 +142,8 @@ def block_offsets(blocks):
 
 CONSTANT_INDEX = block_offsets(CONSTANT_BLOCKS)
 MARKOV_INDEX = block_offsets(MARKOV_BLOCKS)
+#: The process of each noise column, in the order of :data:`MARKOV_BLOCKS`.
+MARKOV_PROCESSES = tuple(b.process for b in MARKOV_BLOCKS for _ in range(b.size))
 
 
 @dataclass(frozen=True)
@@ -163,7 +205,9 @@ def constant_sources(scenario):
 
 
 def markov_sources(scenario):
-    """The 6 Markov sources (random drift N, E, D; accelerometer random x, y, z).
+    """The noise sources: the report's 6 Markov sources (random drift N, E, D; accelerometer
+    random x, y, z), then the 15 of IMU noise (angle and velocity random walk, rate random
+    walk, bias instability of the gyros and of the accelerometers).
 
     Parameters
     ----------
@@ -176,6 +220,44 @@ def markov_sources(scenario):
         All Markov sources, zero σ included.
     """
     return _sources(scenario, MARKOV_BLOCKS, MARKOV_INDEX)
+
+
+def noise_parameters(sources):
+    """What the engine needs of each noise source: the Van Loan pair and the start.
+
+    The engine's noise density is ``Q_c = Σ 2 v_j β_j b_j b_jᵀ``
+    (:func:`micron_cov.engine.factored.markov_noise`) and its start ``Σ v0_j b_j b_jᵀ``.
+    A first-order Markov source has ``v = v0 = σ²`` and ``β = 1/T_c``; a white noise of
+    level N (``angle_random_walk``, ``velocity_random_walk``) and a random walk of level K
+    (``rate_random_walk``) have ``2 v β = N²`` (``v = N²/2``, ``β = 1 s⁻¹``) and ``v0 = 0``:
+    they start at zero and their density is the square of their level.
+
+    Parameters
+    ----------
+    sources : sequence of Source
+        Noise sources (:func:`markov_sources`).
+
+    Returns
+    -------
+    var : ndarray [SI²]
+        ``v`` of each source.
+    beta : ndarray [1/s]
+        ``β`` of each source (the noise formula's; a random walk's state does not decay).
+    start : ndarray [SI²]
+        ``v0`` of each source.
+    """
+    var, beta, start = [], [], []
+    for s in sources:
+        process = MARKOV_PROCESSES[s.index]
+        if process == "markov":
+            var.append(s.sigma**2)
+            beta.append(1.0 / s.correlation_time)
+            start.append(s.sigma**2)
+        else:
+            var.append(0.5 * s.sigma**2)
+            beta.append(1.0)
+            start.append(0.0)
+    return np.array(var), np.array(beta), np.array(start)
 
 
 def all_sources(scenario):

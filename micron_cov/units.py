@@ -61,6 +61,8 @@ _DISPLAY = {
     "ug": UG, "m/s^2": 1.0,
     "ppm": 1e-6, "-": 1.0,
     "deg/hr/g": DEG_PER_HR / G0, "rad s/m": 1.0,
+    # IMU noise levels (rad/√s, m/s/√s, rad/s/√s inside)
+    "deg/sqrt(hr)": DEG / 60.0, "ug/sqrt(Hz)": UG, "deg/hr/sqrt(hr)": DEG_PER_HR / 60.0,
 }
 
 #: What each kind of quantity must be, as a pint dimensionality, and whether an
@@ -75,6 +77,12 @@ KINDS = {
     "frequency": ("1/[time]", False, "a frequency such as '64 Hz'"),
     "dimensionless": ("[]", None, "a dimensionless ratio such as '100 ppm' or '0.1 mrad'"),
     "rate_per_g": ("[time]/[length]", True, "a drift per g such as '0.1 deg/hr/g'"),
+    # white-noise and random-walk levels as datasheets give them (docs/scenario.md, "IMU noise")
+    "angle_random_walk": ("1/[time]**0.5", True,
+                          "an angle random walk such as '0.002 deg/sqrt(hr)' or '0.12 deg/hr/sqrt(Hz)'"),
+    "velocity_random_walk": ("[length]/[time]**1.5", False,
+                             "a velocity random walk such as '10 ug/sqrt(Hz)' or '0.01 ft/s/sqrt(hr)'"),
+    "rate_random_walk": ("1/[time]**1.5", True, "a rate random walk such as '1e-4 deg/hr/sqrt(hr)'"),
 }
 
 _ANGLE_TOKENS = {"rad", "mrad", "urad", "µrad", "μrad", "deg", "degree", "degrees", "arcsec", "arcmin", "radian", "radians",
@@ -86,6 +94,18 @@ _KNOWN_TOKENS = sorted(
 )
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _TOKEN = re.compile(r"[A-Za-zµμ_]+")
+#: Square roots of a unit as datasheets spell them: ``sqrt(hr)``, ``√hr``, ``√(hr)``, ``rt-hr``, ``rtHz``
+#: (each becomes ``(…)**0.5`` before pint reads the expression; ``hr^0.5`` pint reads itself).
+_SQRT = re.compile(r"(?:sqrt\s*\(\s*([^()]+?)\s*\)|√\s*\(\s*([^()]+?)\s*\)|√\s*([A-Za-zµμ_]+)|\brt-?([A-Za-zµμ_]+))")
+
+
+def _roots(unit_text):
+    """``unit_text`` with every spelt square root written as a power pint reads."""
+    if "sqrt" not in unit_text and "√" not in unit_text and "rt" not in unit_text:
+        return unit_text
+    return _SQRT.sub(lambda m: f"({next(g for g in m.groups() if g)})**0.5", unit_text)
+
+
 _REWRITE = {"g": "gee", "ug": "ugee", "µg": "ugee", "μg": "ugee", "mg": "mgee", "ng": "ngee",
             "nm": "nmi", "kts": "knot", "kt": "knot", "µrad": "urad", "μrad": "urad"}
 
@@ -152,6 +172,8 @@ DIMENSIONALITY_TEXT = {
     "[]": "dimensionless", "1/[time]": "1 / [time]", "[length]/[time]": "[length] / [time]",
     "[length]": "[length]", "[length]/[time]**2": "[length] / [time] ** 2", "[time]": "[time]",
     "[time]/[length]": "[time] / [length]",
+    "1/[time]**0.5": "1 / [time] ** 0.5", "[length]/[time]**1.5": "[length] / [time] ** 1.5",
+    "1/[time]**1.5": "1 / [time] ** 1.5",
 }
 _MEMO_LIMIT = 4096  # expressions remembered per file (a scenario has a few dozen)
 
@@ -298,6 +320,7 @@ def parse_quantity(value, kind, path):
     if not unit_text:
         raise ScenarioError(path, f"missing unit: expected {example}, got {value!r}")
     number = float(number_text)
+    unit_text = _roots(unit_text)
     if "//" in unit_text:  # pint reads it as floor division, i.e. '/': a typo must not pass
         raise ScenarioError(path, f"cannot read the unit of {value!r}: '//' is not a unit operator (write '/')")
     tokens = _TOKEN.findall(unit_text)

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..engine.checks import CovarianceChecks
-from ..engine.factored import FactoredCovariance, raw_factor
+from ..engine.factored import FactoredCovariance, markov_start, raw_factor
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
@@ -157,7 +157,7 @@ class AlignmentConsumer(Consumer):
         n, b = self.n, model.markov_map(c)
         root = np.vstack([g, np.eye(nc)]) @ raw_factor(run.p_raw)  # [x; r] = [G; I] r, as a sum of squares
         big = root @ root.T
-        big[:n, :n] += (b * run.mvar) @ b.T
+        big[:n, :n] += markov_start(b, run.mstart)
         self.big = 0.5 * (big + big.T)
         self.rows = [np.diag(big)[:n].copy()]
         self.checks = CovarianceChecks()

@@ -52,6 +52,8 @@ __all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "markov_stack_d
 
 #: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
 GROUPS = tuple(dict.fromkeys(b.group for b in src.BLOCKS))
+#: The group of the IMU-noise sources (angle, velocity and rate random walk, bias instability).
+IMU_NOISE_GROUP = "imu_noise"
 #: Group of the measurement-noise sources of an aided run (after :data:`GROUPS`).
 MEASUREMENT_GROUP = "measurement"
 
@@ -91,6 +93,14 @@ class Budget:
     full: np.ndarray | None = None
     wall_time: float = 0.0
     diagnostics: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        # IMU-noise sources a scenario does not give are left out, so that a budget without them has
+        # the rows it had before they existed (docs/budget.md)
+        keep = [not (s.group == IMU_NOISE_GROUP and s.sigma == 0) for s in self.sources]
+        if not all(keep) and np.ndim(self.variance) == 3 and np.shape(self.variance)[1] == len(keep):
+            self.sources = tuple(s for s, k in zip(self.sources, keep) if k)
+            self.variance = self.variance[:, np.flatnonzero(keep)]
 
     @property
     def names(self):
@@ -334,7 +344,7 @@ class BudgetConsumer(Consumer):
         c = run.scenario.C_ML
         self.psi = run.model.initial_map(c, 0.0)
         b = run.model.markov_map(c)[run.idx]
-        self.m = np.array([run.mvar[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
+        self.m = np.array([run.mstart[j] * np.outer(b[:, j], b[:, j]) for j in self.markov]).reshape(
             -1, run.idx.size, run.idx.size)
         self.rows = [self._variances(self.psi[:, None, :], self._current_m_diag())]
         self.b, self._noise = None, {}

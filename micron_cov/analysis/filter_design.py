@@ -52,7 +52,7 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import discrete_noise, sampling_factor
-from ..engine.factored import markov_noise
+from ..engine.factored import markov_noise, markov_start
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..errors import ScenarioError, nearest_name
 from ..states import N_NAV
@@ -414,9 +414,9 @@ class FilterCovariance(_FilterWalk):
         self.psi[:n_t] = g
         self.z = np.zeros((self.markov.size, n_a, n_a))
         for k, j in enumerate(self.markov):
-            self.z[k, :n_t, :n_t] = run.mvar[j] * np.outer(b[:, j], b[:, j])
+            self.z[k, :n_t, :n_t] = run.mstart[j] * np.outer(b[:, j], b[:, j])
         self.w = np.zeros((len(self.measurements), n_a, n_a))
-        p0 = g @ run.p_raw @ g.T + (b * run.mvar) @ b.T
+        p0 = g @ run.p_raw @ g.T + markov_start(b, run.mstart)
         self.n_r = n_r = run.p_raw.shape[0] if run.scenario.events else 0  # the raw constants, for events
         self.total = np.zeros((n_a + n_r, n_a + n_r))
         self.total[:n_t, :n_t] = p0
@@ -871,9 +871,9 @@ class FilterSampler(_FilterWalk):
         self.gains, self.rng, self.n = list(gains), rng, int(n_samples)
         c = run.scenario.C_ML
         g, b = run.model.initial_map(c, 0.0), run.model.markov_map(c)
-        keep = run.mvar > 0
+        keep = run.mstart > 0  # white noise and random walks start at zero
         r_factor = sampling_factor(run.p_raw, 1e-12, 1e-9)
-        m_factor = b[:, keep] * np.sqrt(run.mvar[keep])
+        m_factor = b[:, keep] * np.sqrt(run.mstart[keep])
         r = r_factor @ rng.standard_normal((r_factor.shape[1], self.n))
         self.x = g @ r + m_factor @ rng.standard_normal((m_factor.shape[1], self.n))
         self.r = r if run.scenario.events else None

@@ -66,6 +66,7 @@ import numpy as np
 
 from .. import sources as src
 from ..discretisation import sampling_factor
+from ..engine.factored import markov_start
 from ..engine.runner import Consumer, Run, walk
 from ..errors import ScenarioError
 from ..states import N_NAV, NAV_STATES
@@ -466,7 +467,7 @@ def run_model(scenario, times, states, name="run", model=None):
         if hit.size:
             h[i, hit[0]] = 1.0
     b = consumer.maps[0]
-    return RunModel(name, times, states, d, h, (b * run.mvar) @ b.T, steps, np.array(consumer.maps)[pos],
+    return RunModel(name, times, states, d, h, markov_start(b, run.mstart), steps, np.array(consumer.maps)[pos],
                     np.sqrt(np.diag(run.p_raw)))
 
 

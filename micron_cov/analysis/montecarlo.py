@@ -725,8 +725,8 @@ def initial_factors(run):
     c = run.scenario.C_ML
     r_factor = sampling_factor(run.p_raw, RANK_TOLERANCE, PSD_TOLERANCE)
     b = run.model.markov_map(c)
-    keep = run.mvar > 0
-    return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mvar[keep])
+    keep = run.mstart > 0  # white noise and random walks start at zero
+    return run.model.initial_map(c, 0.0), r_factor, b[:, keep] * np.sqrt(run.mstart[keep])
 
 
 def _single_threaded_blas():

@@ -29,7 +29,8 @@ from ..discretisation import psd_factor, reachability
 from ..errors import CovarianceError
 from .checks import PSD_TOLERANCE, scaled_asymmetry
 
-__all__ = ["raw_covariance", "markov_variances", "markov_noise", "initial_covariance", "noise_subspace",
+__all__ = ["raw_covariance", "markov_variances", "markov_starts", "markov_noise", "markov_start", "initial_covariance",
+           "noise_subspace",
            "FactoredCovariance", "raw_factor", "doubling_psi", "doubling_m", "power_and_noise",
            "column_groups", "group_variances"]
 
@@ -57,7 +58,11 @@ def raw_covariance(scenario, only=None):
 
 
 def markov_variances(scenario, only=None):
-    """Steady-state variances and decay rates of the six Markov sources.
+    """Steady-state variances and decay rates of the noise sources (the Van Loan pair of each).
+
+    For the report's six Markov sources these are σ² and 1/T_c; for a white noise or a random
+    walk of level N they are N²/2 and 1 s⁻¹, so that ``2 v β = N²`` in :func:`markov_noise`
+    (:func:`micron_cov.sources.noise_parameters`); their start is :func:`markov_starts`.
 
     Parameters
     ----------
@@ -68,14 +73,64 @@ def markov_variances(scenario, only=None):
 
     Returns
     -------
-    var : ndarray, shape (6,) [SI²]
-        σ² of random drift N, E, D and random accelerometer x, y, z.
-    beta : ndarray, shape (6,) [1/s]
-        Inverse correlation times.
+    var : ndarray, shape (21,) [SI²]
+        σ² of random drift N, E, D and random accelerometer x, y, z, then ``v`` of the IMU noise.
+    beta : ndarray, shape (21,) [1/s]
+        Inverse correlation times (1 s⁻¹ for a white noise or a random walk).
     """
     ms = src.markov_sources(scenario)
-    var = np.array([s.sigma**2 if only is None or s.name in only else 0.0 for s in ms])
-    return var, np.array([1.0 / s.correlation_time for s in ms])
+    var, beta, _ = src.noise_parameters(ms)
+    return np.where([only is None or s.name in only for s in ms], var, 0.0), beta
+
+
+def markov_starts(scenario, only=None):
+    """Variances the noise sources start with along their directions: σ² of a Markov source
+    (its steady state), 0 for a white noise or a random walk.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+    only : frozenset of str, optional
+        Keep these sources, zero the others.
+
+    Returns
+    -------
+    ndarray, shape (21,) [SI²]
+        ``v0`` of each source (:func:`micron_cov.sources.noise_parameters`).
+    """
+    ms = src.markov_sources(scenario)
+    start = src.noise_parameters(ms)[2]
+    return np.where([only is None or s.name in only for s in ms], start, 0.0)
+
+
+def _used(b, w):
+    """The report's columns and the IMU-noise columns of non-zero weight (so that a scenario
+    without IMU noise sums exactly the products it summed before they existed)."""
+    k = src.N_REPORT_MARKOV
+    if b.shape[1] <= k or not np.any(w[k:]):
+        return b[:, :k], w[:k]
+    cols = np.r_[np.arange(k), k + np.flatnonzero(w[k:])]
+    return b[:, cols], w[cols]
+
+
+def markov_start(b, start):
+    """``Σ v0_j b_j b_jᵀ``: the noise sources' part of P0 (zero for white noise and random walks).
+
+    Parameters
+    ----------
+    b : ndarray, shape (n, k)
+        Noise directions (a model's ``markov_map``, or some of its columns).
+    start : ndarray, shape (k,) [SI²]
+        :func:`markov_starts`.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The start covariance.
+    """
+    b, w = _used(b, np.asarray(start, float))
+    return (b * w) @ b.T
 
 
 def markov_noise(b, var, beta):
@@ -83,19 +138,20 @@ def markov_noise(b, var, beta):
 
     Parameters
     ----------
-    b : ndarray, shape (n, 6)
-        Markov directions.
-    var : ndarray, shape (6,) [SI²]
-        Steady-state variances.
-    beta : ndarray, shape (6,) [1/s]
-        Decay rates.
+    b : ndarray, shape (n, k)
+        Noise directions (white noise straight on ψ or δv, the others on their states).
+    var : ndarray, shape (k,) [SI²]
+        Steady-state variances (N²/2 for a white noise or a random walk).
+    beta : ndarray, shape (k,) [1/s]
+        Decay rates (1 s⁻¹ for a white noise or a random walk).
 
     Returns
     -------
     ndarray, shape (n, n)
         ``Q_c``.
     """
-    return (b * (2.0 * var * beta)) @ b.T
+    b, w = _used(b, 2.0 * var * beta)
+    return (b * w) @ b.T
 
 
 def initial_covariance(model, scenario, p_raw, markov_var):
@@ -109,8 +165,9 @@ def initial_covariance(model, scenario, p_raw, markov_var):
         The scenario.
     p_raw : ndarray, shape (29, 29)
         Raw-constant covariance.
-    markov_var : ndarray, shape (6,)
-        Markov steady-state variances.
+    markov_var : ndarray, shape (k,)
+        Start variances of the noise sources (:func:`markov_starts`; for the report's six
+        Markov sources their steady-state variances).
 
     Returns
     -------
@@ -119,7 +176,10 @@ def initial_covariance(model, scenario, p_raw, markov_var):
     """
     g = model.initial_map(scenario.C_ML, 0.0)
     b = model.markov_map(scenario.C_ML)
-    return g @ p_raw @ g.T + (b * markov_var) @ b.T
+    markov_var = np.asarray(markov_var, float)
+    if markov_var.size < b.shape[1]:
+        markov_var = np.r_[markov_var, np.zeros(b.shape[1] - markov_var.size)]
+    return g @ p_raw @ g.T + markov_start(b, markov_var)
 
 
 def noise_subspace(F, Qc):

@@ -41,7 +41,8 @@ import numpy as np
 from .. import sources as src
 from ..models import build_model
 from ..resources import propagate_estimate, require_fit
-from .factored import FactoredCovariance, markov_noise, markov_variances, noise_subspace, raw_covariance
+from .factored import (FactoredCovariance, markov_noise, markov_start, markov_starts, markov_variances,
+                       noise_subspace, raw_covariance)
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
 
@@ -193,6 +194,7 @@ class Run:
         self.only = selected_sources(only)
         self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else src.require_raw_covariance(p_raw)
         self.mvar, self.beta = markov_variances(scenario, self.only)
+        self.mstart = markov_starts(scenario, self.only)  # 0 for white noise and random walks
         self.grid = output_grid(scenario)
         self.tol = time_tolerance(scenario.step, scenario.duration)
         self.plan = build_plan(scenario)
@@ -288,7 +290,7 @@ class Run:
         c = self.scenario.C_ML
         psi = self.model.initial_map(c, 0.0)
         b = self.model.markov_map(c)[self.idx]
-        return FactoredCovariance(psi, self.p_raw, (b * self.mvar) @ b.T, self.idx)
+        return FactoredCovariance(psi, self.p_raw, markov_start(b, self.mstart), self.idx)
 
 
 def walk(run, consumer, snapshots=()):

@@ -116,6 +116,16 @@ ERRORS = Section(
              )}
         ),
         "altimeter": Section({"bias": Quantity("length", NONNEG)}),
+        # IMU noise as datasheets give it (docs/scenario.md, "IMU noise"); one value or three
+        "angle_random_walk": Triad("angle_random_walk", NONNEG),  # M, white rate noise
+        "velocity_random_walk": Triad("velocity_random_walk", NONNEG),  # M, white specific-force noise
+        "rate_random_walk": Triad("rate_random_walk", NONNEG),  # L, random walk of the drift rate
+        "bias_instability": Section(  # B of IEEE Std 952, as a first-order Markov process
+            {"gyro": Triad("rate", NONNEG),  # L, on the random-drift states
+             "accelerometer": Triad("acceleration", NONNEG),  # M, on the random accelerometer states
+             "correlation_time": Section({"gyro": Quantity("time", POSITIVE),
+                                          "accelerometer": Quantity("time", POSITIVE)})}
+        ),
     }
 )
 
@@ -720,6 +730,12 @@ def _build(values, document, source, notes, base_dir=None):
     measurements = _measurements(values.get("measurements", []), model, duration, place.get("trajectory"))
     gamma1, gamma2 = _rsa(values["rsa"], model, notes)
     errors, taus = _errors(values.get("errors", {}), model)
+    if "trajectory" in values:
+        for key in ("angle_random_walk", "velocity_random_walk"):
+            if np.ptp(errors[key]) > 0:
+                raise ScenarioError(f"errors.{key}", "a moving vehicle needs one value for the three axes (the case "
+                                                     "turns, so per-axis white noise would change with time in L; "
+                                                     "docs/scenario.md, \"IMU noise\")")
     vertical = values.get("vertical_channel", {})
     units = dict(NAV_DEFAULT_UNITS, **values.get("output", {}).get("units", {}))
     alignment = _alignment(values.get("alignment"), place, notes)
@@ -948,6 +964,8 @@ def _errors(section, model):
     errors, taus = {}, {}
     for block in BLOCKS:
         node = _get(section, block.key)
+        if block.key in IMU_NOISE_TAUS:
+            continue  # the IMU-noise blocks: _imu_noise
         if block.markov:
             node = node or {}
             taus[block.key] = _correlation_times(node, block, model)
@@ -955,10 +973,54 @@ def _errors(section, model):
         sigma = np.zeros(block.size) if node is None else np.reshape(node, block.size)
         errors[block.key] = _frozen(sigma)
     for block in BLOCKS:
+        if block.key in IMU_NOISE_TAUS:
+            continue
         if block.markov and np.any(errors[block.key] != 0) and not np.all(np.isfinite(taus[block.key])):
             raise ScenarioError(f"errors.{block.key}.correlation_time",
                                 "missing: a nonzero sigma needs a correlation time such as '10 min' or '1 hr'")
+    _imu_noise(section, errors, taus)
     return errors, taus
+
+
+#: The IMU-noise blocks: the key of a Markov block's correlation time and its default [s]
+#: (None: a white noise or a random walk). docs/scenario.md, "IMU noise".
+IMU_NOISE_TAUS = {"angle_random_walk": None, "velocity_random_walk": None, "rate_random_walk": None,
+                  "bias_instability.gyro": ("bias_instability.correlation_time.gyro", 3600.0),
+                  "bias_instability.accelerometer": ("bias_instability.correlation_time.accelerometer", 3600.0)}
+#: The report's Markov states each IMU-noise process lives on (white noise needs none).
+IMU_NOISE_STATES = {"random_drift": ("random_drift", "rate_random_walk", "bias_instability.gyro"),
+                    "accelerometer.random": ("accelerometer.random", "bias_instability.accelerometer")}
+
+
+def _imu_noise(section, errors, taus):
+    """σ of the IMU-noise blocks [SI] and the correlation times of the states they share.
+
+    White noise has no state; the rate random walk and the bias instabilities live on the
+    report's Markov states (ε_r, ∇_r), which hold one process each: a second process on the
+    same states is refused by key, and the states take the decay of the one they hold
+    (β = 0 for the random walk). Bias instability B becomes the Markov σ = 1.076 B
+    (:data:`micron_cov.sources.BIAS_INSTABILITY_SIGMA`) with the stated correlation time.
+    """
+    from ..sources import BIAS_INSTABILITY_SIGMA
+
+    for key, tau_spec in IMU_NOISE_TAUS.items():
+        node = _get(section, key)
+        sigma = np.zeros(3) if node is None else np.reshape(np.asarray(node, float), -1) * np.ones(3)
+        if tau_spec is None:
+            taus[key] = _frozen(np.full(3, np.inf))  # no correlation time: white or a random walk
+        else:
+            tau = _get(section, tau_spec[0])
+            taus[key] = _frozen(np.full(3, tau_spec[1] if tau is None else float(tau)))
+            sigma = BIAS_INSTABILITY_SIGMA * sigma
+        errors[key] = _frozen(sigma)
+    for states, keys in IMU_NOISE_STATES.items():
+        held = [k for k in keys if np.any(errors[k] != 0)]
+        if len(held) > 1:
+            raise ScenarioError(f"errors.{held[1]}",
+                                f"{held[0]} and {held[1]} would share the {states} Markov states, which hold one "
+                                f"process (docs/scenario.md, \"IMU noise\"): give one of them")
+        if held and held[0] != states:
+            taus[states] = taus[held[0]]
 
 
 def _correlation_times(node, block, model):

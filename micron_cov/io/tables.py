@@ -187,7 +187,7 @@ def source_lines(scenario):
     lines = [f"  {'source':<30} {'group':<15} {'block key':<27} {'1σ':>12} {'unit':<9} {'kind':<8} non-zero"]
     for s in src.all_sources(scenario):
         b = block_of[s.name]
-        kind = "Markov" if s.markov else "constant"
+        kind = {"markov": "Markov", "white": "white", "random_walk": "walk"}.get(b.process, "constant")
         lines.append(f"  {s.name:<30} {s.group:<15} {b.key:<27} {s.sigma / display_factor(s.unit):12.6g} "
                      f"{s.unit:<9} {kind:<8} {'yes' if s.sigma != 0 else 'no'}")
     return lines

@@ -1046,22 +1046,28 @@ class Exact:
         return g
 
     def markov_map(self, C_ML):
-        """Directions of the six Markov sources.
+        """Directions of the noise sources.
 
         Parameters
         ----------
-        C_ML : ndarray, shape (3, 3)
-            Case-to-level DCM (unused: ∇_r is a state in M, ε_r in L).
+        C_ML : ndarray, shape (3, 3) or None
+            Case-to-level DCM (unused by the Markov states: ∇_r is a state in M, ε_r in L;
+            the white noise of the IMU enters ψ̇ and δv̇ through it). None on a moving vehicle,
+            where the loader has required one white-noise level for the three axes.
 
         Returns
         -------
-        ndarray, shape (35, 6)
-            ``B``: random drift N, E, D on ε_r^L; accelerometer random x, y, z on ∇_r^M.
+        ndarray, shape (35, 21)
+            ``B``: random drift N, E, D on ε_r^L; accelerometer random x, y, z on ∇_r^M; then
+            the IMU noise (:func:`micron_cov.models.imu_noise.add_imu_noise_columns`).
         """
+        from .imu_noise import add_imu_noise_columns
+
         b = np.zeros((N_STATES, src.N_MARKOV))
         b[EX_DRIFT_RANDOM, 0:3] = np.eye(3)
         b[EX_ACC_RANDOM, 3:6] = np.eye(3)
-        return b
+        return add_imu_noise_columns(b, C_ML, self.scenario.mass_unbalance_coefficient, EX_DRIFT_RANDOM,
+                                     EX_ACC_RANDOM, False)
 
     def event_map(self, C_old, C_new, t):
         """Remap at an attitude change: nothing to remap.

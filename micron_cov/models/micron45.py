@@ -168,24 +168,30 @@ def initial_map(C_ML, gamma1, gamma2):
     return g
 
 
-def markov_map(C_ML):
-    """Directions of the six Markov sources in the 45-state space.
+def markov_map(C_ML, mass_unbalance_coefficient=0.0):
+    """Directions of the noise sources in the 45-state space.
 
     Parameters
     ----------
     C_ML : ndarray, shape (3, 3)
         Case-to-level DCM.
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g: the velocity random walk reaches ψ through it, as every accelerometer error does.
 
     Returns
     -------
-    ndarray, shape (45, 6)
+    ndarray, shape (45, 21)
         Columns: random drift N, E, D (unit vectors on ε_r), then random
-        accelerometer x, y, z (the columns of C_ML on ∇_r, rule R1).
+        accelerometer x, y, z (the columns of C_ML on ∇_r, rule R1), then the IMU noise
+        (:func:`micron_cov.models.imu_noise.add_imu_noise_columns`: white noise on ψ and δv,
+        rate random walk and gyro bias instability on ε_r, accelerometer bias instability on ∇_r).
     """
+    from .imu_noise import add_imu_noise_columns
+
     b = np.zeros((N_STATES, src.N_MARKOV))
     b[M45_DRIFT_RANDOM, 0:3] = np.eye(3)
     b[M45_ACC_RANDOM, 3:6] = np.asarray(C_ML, float)
-    return b
+    return add_imu_noise_columns(b, C_ML, mass_unbalance_coefficient, M45_DRIFT_RANDOM, M45_ACC_RANDOM, True)
 
 
 def event_map(C_old, C_new, gamma1, gamma2):
@@ -362,10 +368,10 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 6)
-            One column per Markov source.
+        ndarray, shape (45, 21)
+            One column per noise source.
         """
-        return markov_map(C_ML)
+        return markov_map(C_ML, self.scenario.mass_unbalance_coefficient)
 
     def event_map(self, C_old, C_new, t):
         """Remap at an attitude change (see :func:`event_map`).

@@ -12,6 +12,7 @@ import time as _time
 import numpy as np
 
 from ..engine.checks import CANCELLATION, CovarianceChecks, check_rows
+from ..engine.factored import markov_start
 from ..engine.runner import Consumer, Run, display_states, walk
 
 __all__ = ["propagate_direct", "DirectConsumer"]
@@ -36,7 +37,7 @@ class DirectConsumer(Consumer):
         n = self.n
         b = run.model.markov_map(c)
         big = np.zeros((n + nc, n + nc))
-        big[:n, :n] = g @ run.p_raw @ g.T + (b * run.mvar) @ b.T
+        big[:n, :n] = g @ run.p_raw @ g.T + markov_start(b, run.mstart)
         big[:n, n:] = g @ run.p_raw
         big[n:, :n] = big[:n, n:].T
         big[n:, n:] = run.p_raw

@@ -1,0 +1,450 @@
+"""Allan deviation: of a record, of the noise models, and a fit of the models to it (docs/scenario.md, "IMU noise").
+
+An instrument's noise is read off its Allan deviation σ_A(τ). The models micron-cov runs
+have these Allan variances (IEEE Std 952-1997, Annex C; SI inside):
+
+* white rate noise (angle random walk N [rad/√s], or velocity random walk [m/s/√s] for an
+  accelerometer): ``σ_A² = N²/τ``;
+* a random walk of the rate (rate random walk K [rad/s/√s]): ``σ_A² = K² τ/3``;
+* bias instability B as the first-order Markov process the models run (σ_M = 1.076 B,
+  correlation time T_c; :data:`micron_cov.sources.BIAS_INSTABILITY_SIGMA`):
+  ``σ_A² = (2σ_M² T_c/τ) [1 − (T_c/2τ)(3 − 4e^{−τ/T_c} + e^{−2τ/T_c})]``, which peaks at
+  0.6174 σ_M = 0.6643 B (the flicker floor of B) at τ = 1.893 T_c.
+
+:func:`allan_deviation` computes the overlapping Allan deviation of a rate record with numpy;
+:func:`fit_allan` fits N, B (with T_c) and K to a deviation curve (from a record or from a
+CSV of τ and σ, :func:`read_allan_csv`) and states the uncertainty of each;
+:func:`scenario_fragment` writes the fitted levels as the scenario's keys; :func:`plot_allan`
+draws the fitted model over the data; :func:`synthetic_record` makes a record of known levels
+(the tests recover them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..sources import BIAS_INSTABILITY_SIGMA, MARKOV_ADEV_PEAK_TAU
+
+__all__ = ["allan_deviation", "allan_variance_model", "markov_allan_variance", "AllanFit", "fit_allan",
+           "fit_record", "read_allan_csv", "scenario_fragment", "plot_allan", "synthetic_record"]
+
+_DEG, _HR, _G = math.pi / 180.0, 3600.0, 9.80665
+
+
+def allan_deviation(rate, dt, taus=None, per_decade=10):
+    """Overlapping Allan deviation of a rate (or specific-force) record.
+
+    Parameters
+    ----------
+    rate : array_like, shape (n,) or (n, k)
+        Samples, each the mean over one interval dt [SI: rad/s or m/s²]; k channels at once.
+    dt : float [s]
+        Sample interval.
+    taus : array_like, optional
+        Averaging times [s] (rounded to whole multiples m of dt, 1 ≤ m ≤ (n − 1)/2); default
+        ``per_decade`` log-spaced values over that range.
+    per_decade : int
+        Points per decade of the default τ.
+
+    Returns
+    -------
+    tau : ndarray, shape (p,) [s]
+        Averaging times m dt.
+    adev : ndarray, shape (p,) or (p, k) [SI]
+        σ_A(τ): ``σ_A² = Σ_k (θ_{k+2m} − 2θ_{k+m} + θ_k)² / (2τ²(n − 2m + 1))`` with θ the
+        running integral of the record (θ_0 = 0).
+    count : ndarray of int, shape (p,)
+        Number of terms of each sum, n − 2m + 1.
+    """
+    x = np.asarray(rate, float)
+    one = x.ndim == 1
+    x = x.reshape(x.shape[0], -1)
+    n = x.shape[0]
+    if n < 3 or not dt > 0:
+        raise ValueError(f"allan_deviation: expected at least 3 samples and dt > 0, got {n} and {dt!r}")
+    theta = np.vstack([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0) * dt])
+    top = (n - 1) // 2
+    if taus is None:
+        m = np.unique(np.round(np.logspace(0, np.log10(top), max(2, int(per_decade * np.log10(top)) + 1))).astype(int))
+    else:
+        m = np.unique(np.clip(np.round(np.asarray(taus, float) / dt).astype(int), 1, top))
+    out = np.empty((m.size, x.shape[1]))
+    for i, k in enumerate(m):
+        d = theta[2 * k:] - 2.0 * theta[k:-k] + theta[:-2 * k]
+        out[i] = np.sqrt(np.mean(d * d, axis=0) / 2.0) / (k * dt)
+    return m * dt, (out[:, 0] if one else out), n - 2 * m + 1
+
+
+def markov_allan_variance(tau, sigma, correlation_time):
+    """Allan variance of a first-order Markov process of steady-state σ and correlation time T_c.
+
+    Parameters
+    ----------
+    tau : array_like [s]
+        Averaging times.
+    sigma : float [SI]
+        Steady-state σ.
+    correlation_time : float [s]
+        T_c.
+
+    Returns
+    -------
+    ndarray [SI²]
+        ``(2σ² T_c/τ) [1 − (T_c/2τ)(3 − 4e^{−τ/T_c} + e^{−2τ/T_c})]``.
+    """
+    x = np.asarray(tau, float) / float(correlation_time)
+    small = x < 1e-4  # the series 2σ²x/3 … avoids the cancellation
+    xs = np.where(small, 1.0, x)
+    big = (2.0 / xs) * (1.0 - (3.0 - 4.0 * np.exp(-xs) + np.exp(-2.0 * xs)) / (2.0 * xs))
+    return sigma**2 * np.where(small, 2.0 * x / 3.0 - x * x / 4.0, big)
+
+
+def allan_variance_model(tau, white=0.0, bias_instability=0.0, correlation_time=3600.0, random_walk=0.0):
+    """Allan variance of the models micron-cov runs (module docstring).
+
+    Parameters
+    ----------
+    tau : array_like [s]
+        Averaging times.
+    white : float [SI/√s]
+        N (angle or velocity random walk).
+    bias_instability : float [SI]
+        B; run as the Markov σ_M = 1.076 B with ``correlation_time``.
+    correlation_time : float [s]
+        T_c of the bias-instability process.
+    random_walk : float [SI/s/√s]
+        K (rate random walk).
+
+    Returns
+    -------
+    ndarray [SI²]
+        σ_A²(τ).
+    """
+    tau = np.asarray(tau, float)
+    out = white**2 / tau + random_walk**2 * tau / 3.0
+    if bias_instability:
+        out = out + markov_allan_variance(tau, BIAS_INSTABILITY_SIGMA * bias_instability, correlation_time)
+    return out
+
+
+@dataclass(frozen=True)
+class AllanFit:
+    """Levels fitted to an Allan deviation (SI) and their 1σ uncertainties.
+
+    Attributes
+    ----------
+    kind : str
+        ``"gyro"`` (rad/s) or ``"accelerometer"`` (m/s²).
+    white, bias_instability, random_walk : float
+        N [SI/√s] (ARW or VRW), B [SI], K [SI/s/√s].
+    correlation_time : float [s]
+        T_c of the bias instability's Markov process.
+    sigma : dict
+        1σ of ``white``, ``bias_instability``, ``random_walk`` (and ``correlation_time``).
+    tau, adev : ndarray
+        The data fitted.
+    """
+
+    kind: str
+    white: float
+    bias_instability: float
+    correlation_time: float
+    random_walk: float
+    sigma: dict = field(default_factory=dict)
+    tau: np.ndarray = field(default=None, repr=False)
+    adev: np.ndarray = field(default=None, repr=False)
+
+    def model(self, tau):
+        """σ_A(τ) of the fitted model [SI]."""
+        return np.sqrt(allan_variance_model(tau, self.white, self.bias_instability, self.correlation_time,
+                                            self.random_walk))
+
+    def to_dataframe(self):
+        """The levels and their 1σ as a pandas DataFrame (one row per level, SI)."""
+        import pandas as pd
+
+        rows = [(k, getattr(self, k), self.sigma.get(k, math.nan))
+                for k in ("white", "bias_instability", "correlation_time", "random_walk")]
+        return pd.DataFrame(rows, columns=["level", "value_si", "sigma_si"]).set_index("level")
+
+
+def _nnls_fit(basis, y, w):
+    """Non-negative least squares of ``basis c ≈ y`` with row weights w; the active set's covariance."""
+    from scipy.optimize import nnls
+
+    a = basis * w[:, None]
+    c, _ = nnls(a, y * w)
+    active = c > 0
+    cov = np.zeros((c.size, c.size))
+    if np.any(active):
+        sub = a[:, active]
+        cov[np.ix_(active, active)] = np.linalg.pinv(sub.T @ sub)
+    return c, cov, float(np.sum((a @ c - y * w) ** 2))
+
+
+def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
+    """Fit N, B (with T_c) and K to an Allan deviation.
+
+    The model's Allan variance is linear in N², σ_M² and K² for a given T_c: for each T_c of
+    a log grid (``correlation_times``, default 40 values from the shortest to the longest τ)
+    the three are a non-negative least-squares fit of σ_A² with each point weighted by its
+    relative error; the T_c of the least residual is kept. Uncertainties: each point's σ_A² has
+    the relative error 2/√(2K) (K = the terms of its sum, ``count``; 20 % where not given), the
+    least-squares covariance of the squares is scaled by the points per octave of τ (overlapping
+    estimates of neighbouring τ share most of their data, so they count as one) and carried to
+    the levels (σ_N = σ_{N²}/2N).
+
+    Parameters
+    ----------
+    tau : array_like, shape (p,) [s]
+        Averaging times.
+    adev : array_like, shape (p,) [SI]
+        σ_A(τ).
+    kind : str
+        ``"gyro"`` or ``"accelerometer"`` (names the units of :func:`scenario_fragment`).
+    count : array_like of int, optional
+        Terms of each point's sum (:func:`allan_deviation`'s third output).
+    correlation_times : array_like [s], optional
+        Grid of T_c to try.
+
+    Returns
+    -------
+    AllanFit
+        The levels (SI) and their 1σ.
+    """
+    tau = np.asarray(tau, float)
+    adev = np.asarray(adev, float)
+    ok = np.isfinite(tau) & np.isfinite(adev) & (tau > 0) & (adev > 0)
+    tau, adev = tau[ok], adev[ok]
+    if tau.size < 3:
+        raise ValueError(f"fit_allan: expected at least 3 points of τ > 0 and σ > 0, got {tau.size}")
+    rel = np.full(tau.size, 0.2) if count is None else np.sqrt(2.0 / np.maximum(np.asarray(count, float)[ok], 1.0))
+    y = adev**2
+    w = 1.0 / (y * rel)  # 1/σ of each σ_A²
+    grid = (np.logspace(np.log10(tau.min()), np.log10(tau.max()), 40) if correlation_times is None
+            else np.asarray(correlation_times, float))
+    best = None
+    for t_c in grid:
+        basis = np.column_stack([1.0 / tau, markov_allan_variance(tau, 1.0, t_c), tau / 3.0])
+        c, cov, res = _nnls_fit(basis, y, w)
+        if best is None or res < best[3]:
+            best = (t_c, c, cov, res)
+    t_c, c, cov, res = best
+    per_octave = max(1.0, (tau.size - 1) / max(np.log2(tau.max() / tau.min()), 1e-12))
+    dof = max(tau.size - 4, 1)
+    cov = cov * per_octave * max(1.0, res / dof)
+    levels = np.sqrt(c)
+    sig = np.sqrt(np.diag(cov))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sig_levels = np.where(levels > 0, sig / (2.0 * levels), np.sqrt(sig))
+    b = levels[1] / BIAS_INSTABILITY_SIGMA
+    names = ("white", "bias_instability", "random_walk")
+    sigma = {names[0]: float(sig_levels[0]), names[1]: float(sig_levels[1] / BIAS_INSTABILITY_SIGMA),
+             names[2]: float(sig_levels[2])}
+    ratio = grid[1] / grid[0] if grid.size > 1 else 1.0
+    sigma["correlation_time"] = float(t_c * (ratio - 1.0))  # the grid's resolution
+    return AllanFit(kind, float(levels[0]), float(b), float(t_c), float(levels[2]), sigma, tau, adev)
+
+
+def fit_record(rate, dt, kind="gyro", per_decade=10):
+    """:func:`fit_allan` of the overlapping Allan deviation of a record.
+
+    Parameters
+    ----------
+    rate : array_like, shape (n,) [SI]
+        Rate (rad/s) or specific-force (m/s²) samples.
+    dt : float [s]
+        Sample interval.
+    kind : str
+        ``"gyro"`` or ``"accelerometer"``.
+    per_decade : int
+        τ points per decade.
+
+    Returns
+    -------
+    AllanFit
+        With the record's deviation as its data.
+    """
+    tau, adev, count = allan_deviation(rate, dt, per_decade=per_decade)
+    return fit_allan(tau, adev, kind, count)
+
+
+def read_allan_csv(path):
+    """τ and σ_A of a CSV file: two columns, τ then σ, an optional header naming their units.
+
+    A header such as ``tau [s],adev [deg/hr]`` gives the units (τ in ``s``, ``min`` or ``hr``;
+    σ in any rate or acceleration unit of the scenario files); without one τ is in s and σ in SI.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    tau : ndarray [s]
+    adev : ndarray [SI]
+    kind : str or None
+        ``"gyro"`` or ``"accelerometer"`` from the σ unit, None without a header.
+    """
+    import csv
+    import re
+
+    from ..units import parse_quantity
+
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    head, kind, f_tau, f_sig = rows[0], None, 1.0, 1.0
+    try:
+        float(head[0])
+    except ValueError:
+        units = [re.search(r"\[(.+)\]", h) for h in head[:2]]
+        if units[0]:
+            f_tau = parse_quantity(f"1 {units[0].group(1)}", "time", f"{path}: τ column")
+        if units[1]:
+            text = f"1 {units[1].group(1)}"
+            try:
+                f_sig, kind = parse_quantity(text, "rate", f"{path}: σ column"), "gyro"
+            except Exception:
+                f_sig, kind = parse_quantity(text, "acceleration", f"{path}: σ column"), "accelerometer"
+        rows = rows[1:]
+    data = np.array([[float(r[0]), float(r[1])] for r in rows])
+    return data[:, 0] * f_tau, data[:, 1] * f_sig, kind
+
+
+def scenario_fragment(gyro=None, accelerometer=None):
+    """The fitted levels as the scenario's ``errors`` keys, in datasheet units (YAML text).
+
+    Parameters
+    ----------
+    gyro, accelerometer : AllanFit, optional
+        Fits of a gyro and of an accelerometer record.
+
+    Returns
+    -------
+    str
+        An ``errors:`` block with ``angle_random_walk``, ``rate_random_walk``,
+        ``velocity_random_walk`` and ``bias_instability`` (with its correlation times);
+        an accelerometer's random walk has no scenario key and is given as a comment.
+    """
+    lines, bi, taus = ["errors:"], [], []
+    if gyro is not None:
+        lines.append(f'  angle_random_walk: "{gyro.white / (_DEG / 60.0):.4g} deg/sqrt(hr)"'
+                     f'  # ± {gyro.sigma["white"] / (_DEG / 60.0):.2g}')
+        lines.append(f'  rate_random_walk: "{gyro.random_walk / (_DEG / _HR / 60.0):.4g} deg/hr/sqrt(hr)"'
+                     f'  # ± {gyro.sigma["random_walk"] / (_DEG / _HR / 60.0):.2g}')
+        bi.append(f'    gyro: "{gyro.bias_instability / (_DEG / _HR):.4g} deg/hr"'
+                  f'  # ± {gyro.sigma["bias_instability"] / (_DEG / _HR):.2g}')
+        taus.append(f'      gyro: "{gyro.correlation_time:.4g} s"')
+    if accelerometer is not None:
+        a = accelerometer
+        lines.append(f'  velocity_random_walk: "{a.white / (1e-6 * _G):.4g} ug/sqrt(Hz)"'
+                     f'  # ± {a.sigma["white"] / (1e-6 * _G):.2g}')
+        lines.append(f"  # acceleration random walk {a.random_walk:.3g} m/s^2/sqrt(s) (no scenario key)")
+        bi.append(f'    accelerometer: "{a.bias_instability / (1e-6 * _G):.4g} ug"'
+                  f'  # ± {a.sigma["bias_instability"] / (1e-6 * _G):.2g}')
+        taus.append(f'      accelerometer: "{a.correlation_time:.4g} s"')
+    if bi:
+        lines += ["  bias_instability:", *bi, "    correlation_time:", *taus]
+    return "\n".join(lines) + "\n"
+
+
+def plot_allan(fit, path, title=None):
+    """Draw the data and the fitted model's Allan deviation (and each term) on log axes.
+
+    Parameters
+    ----------
+    fit : AllanFit
+        The fit (its ``tau``, ``adev`` are the data).
+    path : str or Path
+        The figure file (PNG, by its suffix).
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    unit, scale = (("deg/hr", _DEG / _HR) if fit.kind == "gyro" else ("ug", 1e-6 * _G))
+    t = np.logspace(np.log10(fit.tau.min()), np.log10(fit.tau.max()), 200)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.loglog(fit.tau, fit.adev / scale, "o", ms=3, label="data")
+    ax.loglog(t, fit.model(t) / scale, "-", lw=2, label="fitted model")
+    parts = (("white", np.sqrt(allan_variance_model(t, white=fit.white))),
+             ("bias instability (Markov)", np.sqrt(allan_variance_model(t, bias_instability=fit.bias_instability,
+                                                                        correlation_time=fit.correlation_time))),
+             ("rate random walk", np.sqrt(allan_variance_model(t, random_walk=fit.random_walk))))
+    for label, curve in parts:
+        if np.any(curve > 0):
+            ax.loglog(t, curve / scale, "--", lw=1, label=label)
+    ax.set_xlabel("τ [s]")
+    ax.set_ylabel(f"Allan deviation [{unit}]")
+    ax.set_title(title or f"{fit.kind}: Allan deviation and the fitted model")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def synthetic_record(n, dt, white=0.0, bias_instability=0.0, correlation_time=3600.0, random_walk=0.0, seed=0,
+                     channels=1):
+    """A rate record of the models' noise with known levels, sampled exactly.
+
+    Each sample is the mean over its interval of: white noise of level N (σ N/√dt), the Markov
+    process of bias instability B (σ_M = 1.076 B, exact AR(1) at dt), and a random walk of
+    level K (increments σ K√dt). (The Markov and random-walk values are taken at the samples,
+    not averaged over them; the difference is below the white term's at every τ ≥ dt.)
+
+    Parameters
+    ----------
+    n : int
+        Samples.
+    dt : float [s]
+        Interval.
+    white, bias_instability, correlation_time, random_walk : float [SI]
+        N, B, T_c, K.
+    seed : int
+        For ``numpy.random.default_rng``.
+    channels : int
+        Independent channels (columns).
+
+    Returns
+    -------
+    ndarray, shape (n,) or (n, channels) [SI]
+        The record.
+    """
+    rng = np.random.default_rng(seed)
+    out = white / np.sqrt(dt) * rng.standard_normal((n, channels))
+    if bias_instability:
+        s = BIAS_INSTABILITY_SIGMA * bias_instability
+        a = math.exp(-dt / correlation_time)
+        from scipy.signal import lfilter
+
+        drive = s * math.sqrt(1.0 - a * a) * rng.standard_normal((n, channels))
+        drive[0] = s * rng.standard_normal(channels)
+        out += lfilter([1.0], [1.0, -a], drive, axis=0)
+    if random_walk:
+        out += np.cumsum(random_walk * np.sqrt(dt) * rng.standard_normal((n, channels)), axis=0)
+    return out[:, 0] if channels == 1 else out
+
+
+def correlation_time_of_floor(tau_min):
+    """T_c of the Markov process whose Allan deviation peaks at ``tau_min``: τ_min / 1.893."""
+    return float(tau_min) / MARKOV_ADEV_PEAK_TAU
+
+
+__all__ += ["correlation_time_of_floor"]
