@@ -26,6 +26,7 @@ from .batch import cross, matmul, matvec, rotate_through, transpose
 from .errors import draw_errors
 from .navigator import SlowLoops
 from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulable, gains_of, markov_parameters,
+                       white_noise,
                        motion_of, output_nodes)
 from .truth import earth_to_inertial, left_limits
 
@@ -300,7 +301,8 @@ class TruthLoops:
             for j in range(n):
                 np.multiply(a, out[j], out=out[j + 1])
             return np.swapaxes(out, 0, 1)
-        scale = np.asarray(sigma, float) * np.sqrt(1.0 - a * a)
+        # β = 0: a random walk whose σ is its level K (increments K√h)
+        scale = np.asarray(sigma, float) * np.where(np.asarray(beta, float) > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
         noise = np.empty((n, T, 3))
         for i, r in enumerate(self.rngs):
             noise[:, i] = r.standard_normal((n, 3))
@@ -375,6 +377,16 @@ class TruthLoops:
         f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
         f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
         theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r)
+        arw, vrw = getattr(self, "white", None) or (np.zeros(3), np.zeros(3))
+        T0 = len(theta) // 2
+        if self.rngs is not None and np.any(arw):  # white rate noise, constant over each truth step, common to both rotors
+            w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(self.h))
+            rot = 0.5 * self.h * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
+            theta[:T0] += rot
+            theta[T0:] += rot
+        dv_white = None
+        if self.rngs is not None and np.any(vrw):  # white specific-force noise: Δv of σ VRW√h per step
+            dv_white = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (vrw * np.sqrt(self.h))
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])
         T = len(self.gamma)  # both rotors in one scan: (2T, n) rotations
         start = np.concatenate([self.gamma[:, 0], self.gamma[:, 1]])
@@ -383,7 +395,10 @@ class TruthLoops:
         k = self.per_fast
         gammas = gammas[:, :, ::k]
         C_IM = transpose(C_MI[::k])
-        dv_M = _ordered_sum(self._increments(f_r, f_l, acc_r).reshape(T, -1, k, 3))
+        inc = self._increments(f_r, f_l, acc_r)
+        if dv_white is not None:
+            inc = inc + dv_white
+        dv_M = _ordered_sum(inc.reshape(T, -1, k, 3))
         readouts = matvec(C_IM[None, None], gammas) * (1.0 + np.stack([e["aro1"], e["aro2"]], 1))[:, :, None, :]
         return _project(readouts, dv_M), readouts, gammas
 
@@ -499,6 +514,7 @@ def simulate_trials(scenario, errors, times=None, rates=DEFAULT_RATES,
     gammas_L = (scenario.gamma1, scenario.gamma2)
     truth = TruthLoops(motion, C_MB, gammas_L, E, scenario.mass_unbalance_coefficient,
                        markov_parameters(scenario), rngs, 1.0 / rates.tlf, rates.truth_per_fast)
+    truth.white = white_noise(scenario)
     nav = SlowLoops(earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H,
                     redundant_axis_gain, *_initial_batch(motion, E, gammas_L, earth))
     want = {}

@@ -143,9 +143,17 @@ def draw_errors(scenario, seed):
     values = {}
     for blocks, fields in ((src.CONSTANT_BLOCKS, CONSTANT_FIELDS), (src.MARKOV_BLOCKS, MARKOV_FIELDS)):
         for b in blocks:
+            if b.key not in fields:
+                continue
             sigma = np.asarray(scenario.errors[b.key], float).reshape(-1)
             x = sigma * rng.standard_normal(b.size)
             values[fields[b.key]] = float(x[0]) if b.size == 1 else x
+    # bias instability starts in its steady state on the states it shares (drawn after the report's
+    # sources, so that their draws do not move); white noise and the rate random walk start at zero
+    for key, name in (("bias_instability.gyro", "random_drift"), ("bias_instability.accelerometer", "acc_random")):
+        sigma = np.asarray(scenario.errors.get(key, np.zeros(3)), float)
+        if np.any(sigma):
+            values[name] = values[name] + sigma * rng.standard_normal(3)
     return TrialErrors(**values)
 
 

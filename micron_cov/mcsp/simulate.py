@@ -282,7 +282,36 @@ def markov_parameters(scenario):
         tau = np.asarray(scenario.correlation_times.get(key, np.full(3, np.inf)), float)
         betas.append(np.where(np.isfinite(tau) & (tau > 0), 1.0 / np.where(tau > 0, tau, 1.0), 0.0))
     sig = [np.asarray(scenario.errors.get(k, np.zeros(3)), float) for k in ("random_drift", "accelerometer.random")]
+    # the IMU noise on the same states (the loader lets one process hold them and gave them its
+    # correlation time): bias instability as its Markov process, the rate random walk with β = 0,
+    # whose σ is then the walk's level K (increments K√h per truth step)
+    for i, keys in enumerate((("bias_instability.gyro", "rate_random_walk"), ("bias_instability.accelerometer",))):
+        for key in keys:
+            level = np.asarray(scenario.errors.get(key, np.zeros(3)), float)
+            if np.any(level):
+                sig[i] = sig[i] + level
     return betas[0], sig[0], betas[1], sig[1]
+
+
+def white_noise(scenario):
+    """(ARW, VRW): the white-noise levels of the gyros and the accelerometers per case axis.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies ``errors.angle_random_walk`` [rad/√s] and ``errors.velocity_random_walk`` [m/s/√s].
+
+    Returns
+    -------
+    tuple of ndarray, shape (3,)
+        The truth loop adds, per truth step h and per axis of M, a rotation of σ N√h to both
+        rotors (common, like the random drift) and a Δv of σ VRW√h to each accelerometer.
+    """
+    return tuple(np.asarray(scenario.errors.get(k, np.zeros(3)), float)
+                 for k in ("angle_random_walk", "velocity_random_walk"))
+
+
+__all__ += ["white_noise"]
 
 
 def check_simulable(scenario, where="simulate"):
@@ -376,6 +405,7 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
     truth = TruthLoop(motion, C_MB, (scenario.gamma1, scenario.gamma2), errors, scenario.mass_unbalance_coefficient,
                       (*markov_parameters(scenario), rng), 1.0 / rates.tlf, rates.truth_per_fast)
+    truth.white = white_noise(scenario)
     C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
     nav = SlowLoop(earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
                    C_NE, h, v, S)

@@ -195,8 +195,9 @@ class TruthLoop:
         out = np.empty((n + 1, 3))
         out[0] = x
         noise = np.zeros((n, 3))
-        if self.rng is not None:
-            noise = self.rng.standard_normal((n, 3)) * np.asarray(sigma, float) * np.sqrt(1.0 - a * a)
+        if self.rng is not None:  # β = 0: a random walk whose σ is its level K (increments K√h)
+            noise = self.rng.standard_normal((n, 3)) * np.asarray(sigma, float) * np.where(
+                np.asarray(beta, float) > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
         for j in range(n):
             out[j + 1] = a * out[j] + noise[j]
         return out
@@ -252,6 +253,14 @@ class TruthLoop:
         f_l, fs_l = self._sensed(left, acc_r[1:])
         w_r = self._drift_rates(C_MI_r, C_LI_r, f_r, drift_r[:-1])
         w_l = self._drift_rates(C_MI_l, C_LI_l, f_l, drift_r[1:])
+        arw, vrw = getattr(self, "white", None) or (np.zeros(3), np.zeros(3))
+        if self.rng is not None and np.any(arw):  # white rate noise in M, constant over each truth step, both rotors
+            w = self.rng.standard_normal((n, 3)) * (arw / np.sqrt(self.h))
+            w_r = [x + np.einsum("nij,nj->ni", C_MI_r, w) for x in w_r]
+            w_l = [x + np.einsum("nij,nj->ni", C_MI_l, w) for x in w_l]
+        if self.rng is not None and np.any(vrw):  # white specific-force noise: Δv of σ VRW√h per step
+            a_w = self.rng.standard_normal((n, 3)) * (vrw / np.sqrt(self.h))
+            fs_r, fs_l = fs_r + a_w, fs_l + a_w
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])  # attitude is continuous: node values
         gammas = np.array([cumulative_rotate(rotation_matrices(0.5 * self.h * (a + b)), g)
                            for a, b, g in zip(w_r, w_l, self.gamma)])

@@ -1,0 +1,237 @@
+"""IMU noise as datasheets give it: angle, velocity and rate random walk, bias instability.
+
+Closed forms of the covariance (Van Loan's Q_k is exact for white noise, so they hold to
+round-off), the Allan deviation of each model against its textbook curve, Monte Carlo and the
+MCSP against the covariance, and the Allan helper recovering the levels of a record it made.
+``python tests/test_imu_noise.py`` prints the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from micron_cov import load_scenario, propagate
+from micron_cov.analysis import allan
+from micron_cov.analysis.budget import error_budget
+from micron_cov.analysis.montecarlo import monte_carlo, rms_band
+from micron_cov.errors import ScenarioError
+from micron_cov.io.scenario import scenario_from_dict
+from micron_cov.sources import BIAS_INSTABILITY_SIGMA, FLICKER_FLOOR, MARKOV_ADEV_PEAK
+from micron_cov.units import parse_quantity
+
+HERE = pathlib.Path(__file__).resolve().parent
+SHIPPED = HERE.parent / "scenarios" / "lab_anaheim_imu_noise.yaml"
+DEG, HR = math.pi / 180.0, 3600.0
+R, G = 6378137.0, 9.80665
+WS = math.sqrt(G / R)
+NO_EARTH_RATE = "1e-13 rad/s"  # Ω must be positive; (Ωt)² ~ 1e-18 of every closed form
+C_ML = [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]
+
+
+def lab(errors, duration="3 hr", step="60 s", model="micron45", earth_rate=None):
+    doc = {"name": "imu_noise", "model": model, "site": {"latitude": "33.835 deg"},
+           "attitude": {"C_ML": C_ML}, "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
+           "time": {"duration": duration, "step": step}, "errors": errors}
+    if earth_rate is not None:
+        doc["constants"] = {"earth_rate": earth_rate}
+    return scenario_from_dict(doc)
+
+
+@pytest.mark.parametrize("text, kind, si", [
+    ("0.002 deg/sqrt(hr)", "angle_random_walk", 0.002 * DEG / 60.0),
+    ("0.002 deg/√hr", "angle_random_walk", 0.002 * DEG / 60.0),
+    ("0.002 deg/hr^0.5", "angle_random_walk", 0.002 * DEG / 60.0),
+    ("0.002 deg/rt-hr", "angle_random_walk", 0.002 * DEG / 60.0),
+    ("0.12 deg/hr/sqrt(Hz)", "angle_random_walk", 0.002 * DEG / 60.0),
+    ("10 ug/sqrt(Hz)", "velocity_random_walk", 10e-6 * G),
+    ("10 µg/√Hz", "velocity_random_walk", 10e-6 * G),
+    ("0.01 m/s/√hr", "velocity_random_walk", 0.01 / 60.0),
+    ("0.01 ft/s/sqrt(hr)", "velocity_random_walk", 0.01 * 0.3048 / 60.0),
+    ("1e-4 deg/hr/sqrt(hr)", "rate_random_walk", 1e-4 * DEG / HR / 60.0),
+    ("1e-4 deg/hr/√hr", "rate_random_walk", 1e-4 * DEG / HR / 60.0),
+])
+def test_datasheet_units_are_converted_by_the_units_layer(text, kind, si):
+    assert parse_quantity(text, kind, "k") == pytest.approx(si, rel=1e-14)
+
+
+def test_a_wrong_unit_names_the_key():
+    with pytest.raises(ScenarioError, match="errors.angle_random_walk.*wrong unit"):
+        lab({"angle_random_walk": "0.002 deg/hr"})
+
+
+# --- closed forms (Ω = 0: one Schuler loop per horizontal channel) -----------------------------
+
+def _schuler(t):
+    return np.sin(2 * WS * t) / (4 * WS)
+
+
+def test_velocity_random_walk_grows_as_vrw_sqrt_t_then_schuler():
+    n = 10e-6 * G  # 10 µg/√Hz
+    res = propagate(lab({"velocity_random_walk": "10 ug/sqrt(Hz)"}, earth_rate=NO_EARTH_RATE, step="30 s"))
+    t = res.times[1:]
+    v = res.rms_of("dv_N")[1:] ** 2
+    r = res.rms_of("dr_N")[1:] ** 2
+    np.testing.assert_allclose(v, n**2 * (t / 2 + _schuler(t)), rtol=1e-9)
+    np.testing.assert_allclose(r, n**2 / WS**2 * (t / 2 - _schuler(t)), rtol=1e-8)
+    assert res.rms_of("dv_N")[1] / (n * math.sqrt(30.0)) == pytest.approx(1.0, abs=3e-4)  # VRW·√t
+    assert np.all(res.rms_of("psi_N") == 0.0)
+
+
+def test_angle_random_walk_tilts_as_arw_sqrt_t_and_drives_the_schuler_loop_through_g_psi():
+    n = 0.002 * DEG / 60.0
+    res = propagate(lab({"angle_random_walk": "0.002 deg/sqrt(hr)"}, earth_rate=NO_EARTH_RATE, step="30 s"))
+    t = res.times[1:]
+    np.testing.assert_allclose(res.rms_of("psi_N")[1:], n * np.sqrt(t), rtol=1e-10)  # ARW·√t
+    np.testing.assert_allclose(res.rms_of("psi_D")[1:], n * np.sqrt(t), rtol=1e-10)
+    v = res.rms_of("dv_N")[1:] ** 2  # δv̇_N = g ψ_E − ω_s² δr_N
+    np.testing.assert_allclose(v, n**2 * G**2 / WS**2 * (t / 2 - _schuler(t)), rtol=1e-8)
+    r = res.rms_of("dr_N")[1:] ** 2
+    np.testing.assert_allclose(r, n**2 * R**2 * (1.5 * t - 2 * np.sin(WS * t) / WS + _schuler(t)), rtol=1e-7)
+
+
+def test_rate_random_walk_tilts_as_k_t_to_the_three_halves():
+    k = 1e-4 * DEG / HR / 60.0
+    res = propagate(lab({"rate_random_walk": "1e-4 deg/hr/sqrt(hr)"}, earth_rate=NO_EARTH_RATE))
+    t = res.times[1:]
+    np.testing.assert_allclose(res.rms_of("psi_E")[1:], k * np.sqrt(t**3 / 3), rtol=1e-9)
+
+
+def test_gyro_bias_instability_tilts_as_the_integrated_markov_process():
+    b, tc = 0.003 * DEG / HR, 1800.0
+    sm = BIAS_INSTABILITY_SIGMA * b
+    res = propagate(lab({"bias_instability": {"gyro": "0.003 deg/hr", "correlation_time": {"gyro": "30 min"}}},
+                        earth_rate=NO_EARTH_RATE))
+    t = res.times[1:]
+    np.testing.assert_allclose(res.rms_of("psi_N")[1:] ** 2, 2 * sm**2 * tc**2 * (t / tc - 1 + np.exp(-t / tc)),
+                               rtol=1e-9)
+
+
+def test_the_two_models_agree_with_earth_rate_and_the_vertical_channel():
+    errors = {"angle_random_walk": ["0.001 deg/sqrt(hr)", "0.002 deg/sqrt(hr)", "0.003 deg/sqrt(hr)"],
+              "velocity_random_walk": "10 ug/sqrt(Hz)", "mass_unbalance": {"coefficient": "0.1 deg/hr/g"},
+              "bias_instability": {"gyro": "0.002 deg/hr", "accelerometer": "5 ug"}}
+    a = propagate(lab(errors, model="micron45")).rms[:, :9]
+    b = propagate(lab(errors, model="exact")).rms[:, :9]
+    assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
+
+
+def test_a_scenario_with_a_walk_and_a_markov_process_on_the_same_states_is_refused():
+    with pytest.raises(ScenarioError, match="errors.bias_instability.gyro"):
+        lab({"rate_random_walk": "1e-4 deg/hr/sqrt(hr)", "bias_instability": {"gyro": "0.002 deg/hr"}})
+    with pytest.raises(ScenarioError, match="errors.bias_instability.accelerometer"):
+        lab({"accelerometer": {"random": {"sigma": "10 ug", "correlation_time": "10 min"}},
+             "bias_instability": {"accelerometer": "5 ug"}})
+
+
+# --- every analysis -------------------------------------------------------------------------------
+
+def test_each_noise_source_is_a_budget_row_and_the_budget_closes():
+    sc = load_scenario(SHIPPED)
+    budget = error_budget(sc, check=True)
+    for name in ("angle_random_walk.x", "velocity_random_walk.z", "bias_instability.gyro.N",
+                 "bias_instability.accelerometer.y"):
+        assert name in budget.names
+    assert not any(n.startswith("rate_random_walk") for n in budget.names)  # not given: no row
+    assert budget.diagnostics["closure"] < 1e-12
+
+
+def test_a_scenario_without_imu_noise_keeps_its_budget_rows():
+    sc = load_scenario(HERE.parent / "scenarios" / "fig_3_3_2.yaml")
+    assert len(error_budget(sc).names) == 35
+
+
+def test_monte_carlo_sits_in_the_chi2_band_of_the_covariance():
+    errors = {"angle_random_walk": "0.01 deg/sqrt(hr)", "velocity_random_walk": "30 ug/sqrt(Hz)",
+              "bias_instability": {"gyro": "0.01 deg/hr", "accelerometer": "20 ug",
+                                   "correlation_time": {"gyro": "20 min", "accelerometer": "5 min"}}}
+    sc = lab(errors, duration="2 hr", step="5 min")
+    mc = monte_carlo(sc, 2000, seed=7)
+    sigma = mc.covariance_rms[:, :9] if hasattr(mc, "covariance_rms") else propagate(sc).rms[:, :9]
+    level = 1.0 - 1e-3 / sigma[1:].size
+    lo, hi = rms_band(sigma[1:], mc.n_samples, level)
+    rms = mc.rms[1:, :9]
+    assert np.all((rms >= lo) & (rms <= hi))
+
+
+# --- Allan deviation ----------------------------------------------------------------------------
+
+def test_allan_deviation_of_each_model_follows_its_textbook_curve():
+    dt, n = 0.1, 400_000
+    N, K, B, tc = 1e-5, 1e-8, 3e-6, 60.0
+    cases = (("white", dict(white=N), lambda t: N / np.sqrt(t)),
+             ("random walk", dict(random_walk=K), lambda t: K * np.sqrt(t / 3)),
+             ("markov", dict(bias_instability=B, correlation_time=tc),
+              lambda t: np.sqrt(allan.markov_allan_variance(t, BIAS_INSTABILITY_SIGMA * B, tc))))
+    for name, levels, curve in cases:
+        x = allan.synthetic_record(n, dt, seed=11, channels=4, **levels)
+        tau, adev, count = allan.allan_deviation(x, dt, taus=[1.0, 10.0, 100.0, 1000.0])
+        ratio = adev / curve(tau)[:, None]
+        tol = 4 * np.sqrt(2.0 * tau / (n * dt))[:, None] + 0.02  # the estimate's spread, 4σ
+        assert np.all(np.abs(ratio - 1) < tol), (name, ratio)
+
+
+def test_the_markov_peak_is_the_flicker_floor_of_b():
+    t = np.logspace(0, 4, 4001)
+    sig = np.sqrt(allan.markov_allan_variance(t, 1.0, 100.0))
+    assert sig.max() == pytest.approx(MARKOV_ADEV_PEAK, rel=1e-6)
+    assert t[np.argmax(sig)] / 100.0 == pytest.approx(1.8926, rel=2e-3)
+    b = 2.0
+    model = np.sqrt(allan.allan_variance_model(t, bias_instability=b, correlation_time=100.0))
+    assert model.max() == pytest.approx(FLICKER_FLOOR * b, rel=1e-6)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_helper_recovers_the_levels_of_a_record_it_made(seed):
+    dt = 0.1
+    N, B, K, tc = 0.002 * DEG / 60.0, 0.01 * DEG / HR, 2e-4 * DEG / HR / 60.0, 300.0
+    fit = allan.fit_record(allan.synthetic_record(2_000_000, dt, N, B, tc, K, seed=seed), dt)
+    for key, truth in (("white", N), ("bias_instability", B)):
+        assert abs(getattr(fit, key) - truth) < 3 * fit.sigma[key], (key, getattr(fit, key) / truth, fit.sigma[key] / truth)
+
+
+def test_the_fragment_is_a_scenario_block_and_the_plot_is_written(tmp_path):
+    dt = 0.1
+    g = allan.fit_record(allan.synthetic_record(200_000, dt, 1e-5, 3e-6, 60.0, seed=4), dt)
+    a = allan.fit_record(allan.synthetic_record(200_000, dt, 1e-4, 5e-5, 60.0, seed=5), dt, kind="accelerometer")
+    import yaml
+
+    fragment = yaml.safe_load(allan.scenario_fragment(g, a))
+    sc = lab(fragment["errors"])
+    assert sc.errors["angle_random_walk"][0] == pytest.approx(g.white, rel=1e-3)
+    allan.plot_allan(g, tmp_path / "allan.png")
+    assert (tmp_path / "allan.png").stat().st_size > 1000
+    csv = tmp_path / "adev.csv"
+    csv.write_text("tau [s],adev [deg/hr]\n" + "\n".join(f"{t},{s / (DEG / HR)}" for t, s in zip(g.tau, g.adev)))
+    tau, adev, kind = allan.read_allan_csv(csv)
+    assert kind == "gyro" and np.allclose(adev, g.adev) and np.allclose(tau, g.tau)
+
+
+# --- the MCSP ---------------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_the_direct_simulation_samples_the_white_noise_and_the_walk_at_its_truth_step():
+    """200 trials of the nonlinear mechanization, 10 min at rest at 4 Hz, against the covariance."""
+    import dataclasses
+
+    from micron_cov.mcsp import Rates, simulate_ensemble
+
+    errors = {"angle_random_walk": "0.05 deg/sqrt(hr)", "velocity_random_walk": "100 ug/sqrt(Hz)",
+              "bias_instability": {"accelerometer": "50 ug", "correlation_time": {"accelerometer": "2 min"}},
+              "rate_random_walk": "0.5 deg/hr/sqrt(hr)"}
+    sc = lab(errors, duration="10 min", step="30 s", model="exact")
+    times = sc.output_times()
+    ens = simulate_ensemble(sc, 2027, 200, times, rates=Rates(4.0, 4.0, 4.0), redundant_axis_gain=None)
+    sigma = propagate(sc).rms[:, :9]
+    level = 1.0 - 1e-3 / sigma[1:].size
+    lo, hi = rms_band(sigma[1:], 200, level)
+    tol = 1e-6 * sigma.max(axis=0)
+    assert np.all((ens.rms[1:] >= lo - tol) & (ens.rms[1:] <= hi + tol)), ens.rms[1:] / sigma[1:]
+
+
+if __name__ == "__main__":
+    for f in (test_velocity_random_walk_grows_as_vrw_sqrt_t_then_schuler,):
+        f()
