@@ -183,7 +183,7 @@ def _sources(scenario, blocks, index):
         sig = np.asarray(scenario.errors[b.key], float).reshape(-1)
         taus = scenario.correlation_times.get(b.key) if b.markov else None
         for i, name in enumerate(b.names):
-            tau = float(taus[i]) if taus is not None else float("nan")
+            tau = float(taus[i]) if taus is not None else float("inf" if b.noise else "nan")
             out.append(Source(name, b.group, float(sig[i]), b.unit, b.markov, tau, index[b.key].start + i))
     return tuple(out)
 

@@ -250,7 +250,7 @@ def test_budget_from_the_alignment_is_the_residual_and_the_markov_sources(with_e
     s = scenario_from_dict(doc)
     budget = error_budget(s, check=True)
     assert budget.names[0] == "alignment_residual" and budget.sources[0].group == "initial"
-    assert budget.names[1:] == tuple(m.name for m in src.markov_sources(s))
+    assert budget.names[1:] == tuple(m.name for m in src.markov_sources(s)[:src.N_REPORT_MARKOV])  # no IMU noise
     assert budget.closure() < 1e-9  # the rows sum to the run from the alignment
     at_start = budget.variance[0]
     assert np.all(at_start[1:] == 0)  # the Markov rows hold only the noise after the hand-off
@@ -361,7 +361,7 @@ def test_budget_of_an_aided_run_from_the_alignment_closes(with_event):
     s = aided_from_alignment("micron45", with_event)
     budget = error_budget(s, check=True)
     assert budget.names[0] == "alignment_residual"
-    assert budget.names[1:7] == tuple(m.name for m in src.markov_sources(s))
+    assert budget.names[1:7] == tuple(m.name for m in src.markov_sources(s)[:src.N_REPORT_MARKOV])
     assert budget.names[7:] == ("measurements[0].position", "measurements[1].heading")
     assert budget.closure() < 1e-9
     np.testing.assert_allclose(budget.variance[0, 0], np.diag(align(s).covariance)[:9], rtol=1e-12)

@@ -138,7 +138,8 @@ def test_budget_command_writes_the_contract(lab_file, tmp_path):
     assert rows[0][2:] == [f"{n} [{u}]" for n, u in zip(
         ["psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D"],
         ["arcsec"] * 3 + ["kts"] * 3 + ["nm"] * 3)]
-    assert [r[0] for r in rows[1:-1]] == [s.name for s in src.all_sources(scenario)]
+    assert [r[0] for r in rows[1:-1]] == [s.name for s in src.all_sources(scenario)
+                                         if s.group != "imu_noise" or s.sigma != 0]  # IMU noise: only when given
     assert rows[-1][:2] == ["total", ""]
     values = np.array([[float(x) for x in r[2:]] for r in rows[1:-1]])
     total = np.array([float(x) for x in rows[-1][2:]])
@@ -150,7 +151,7 @@ def test_budget_command_writes_the_contract(lab_file, tmp_path):
     peak = _read_csv(out / "budget_peak.csv")
     assert np.all(np.array([[float(x) for x in r[2:]] for r in peak[1:-1]]) >= values * (1 - 1e-12))
     groups = _read_csv(out / "budget_groups.csv")
-    assert {r[0] for r in groups[1:-1]} == {b.group for b in src.BLOCKS}
+    assert {r[0] for r in groups[1:-1]} == {b.group for b in src.BLOCKS} - {"imu_noise"}  # no IMU noise given
     with np.load(out / "budget_histories.npz") as h:
         assert h["rms"].shape == (scenario.output_times().size, 35, 9)
     assert "sum of the contributions' variances vs the full run" in res.output

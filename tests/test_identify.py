@@ -23,7 +23,7 @@ from micron_cov.cli import main
 from micron_cov.frames import euler_to_dcm
 from micron_cov.io.identify_files import run_attitude, scenario_of_run
 from micron_cov.io.run_file import RunRecord, read_run, write_run
-from micron_cov.sources import markov_sources
+from micron_cov.sources import N_REPORT_MARKOV, markov_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
@@ -344,7 +344,7 @@ def test_smoother_follows_the_markov_sources(lab):
     one, one_sigma = idn.smooth_markov(rm, y[:, :, 0], r_var, r[:, 0])
     assert np.allclose(one, mean[:, :, 0], rtol=1e-9, atol=1e-12 * np.abs(mean).max())
     assert np.allclose(one_sigma, sigma)
-    prior = np.array([s.sigma for s in markov_sources(lab)])
+    prior = np.array([s.sigma for s in markov_sources(lab)[:N_REPORT_MARKOV]])  # the report's Markov sources
     assert np.all(sigma[-1] < prior)  # the runs resolve every Markov source somewhat
 
 

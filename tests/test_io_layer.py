@@ -178,7 +178,12 @@ if __name__ == "__main__":  # writes the reference files (run once, with the wri
 UNSET_VALUES = {"constants.earth_radius": "6378000 m", "constants.gravity": "9.8 m/s^2",
                 "constants.earth_rate": "7.3e-5 rad/s", "attitude.euler.roll": "10 deg",
                 "attitude.euler.pitch": "10 deg", "attitude.euler.heading": "10 deg",
-                "instruments": str(ROOT / "models" / "mesg_perfect.yaml")}
+                "instruments": str(ROOT / "models" / "mesg_perfect.yaml"),
+                # IMU noise (docs/scenario.md): the lab's random drift and random accelerometer error hold
+                # the states a walk or a bias instability would, so those are set to zero here
+                "errors.angle_random_walk": "0.001 deg/sqrt(hr)", "errors.velocity_random_walk": "10 ug/sqrt(Hz)",
+                "errors.rate_random_walk": "0 deg/hr/sqrt(hr)", "errors.bias_instability.gyro": "0 deg/hr",
+                "errors.bias_instability.accelerometer": "0 ug"}
 
 
 def _sources_listing(scenario):

@@ -29,7 +29,8 @@ def test_the_file_is_the_section_3_3_3_case():
                        rtol=0, atol=2e-3)  # Eq. (3.3-8) as printed, orthonormalised
     assert (lab.duration, lab.step) == (12 * 3600.0, 60.0)
     assert set(lab.errors) == {b.key for b in src.BLOCKS}
-    assert all(np.all(v > 0) for v in lab.errors.values()), "the lab case has every source on every axis"
+    report = {b.key for b in src.BLOCKS if b.group != "imu_noise"}  # the IMU noise: lab_anaheim_imu_noise.yaml
+    assert all(np.all(v > 0) for k, v in lab.errors.items() if k in report), "the lab case has every source on every axis"
 
 
 def test_the_document_loads_to_the_same_scenario():

@@ -72,7 +72,7 @@ def test_source_noise_sums_to_the_step_noise(turn):
     s = run.idx
     b = run.model.markov_map(seg.C_ML)[s]
     markov = np.flatnonzero(run.mvar > 0)
-    assert markov.size == src.N_MARKOV
+    assert markov.size == src.N_REPORT_MARKOV  # the report's Markov sources (no IMU noise here)
     qcs = np.array([markov_noise(b[:, [j]], run.mvar[[j]], run.beta[[j]]) for j in markov])
     n = 0
     for (_, q), q_j in zip(tr.each_noise(stretch), tr.each_source_noise(stretch, qcs)):
@@ -88,7 +88,7 @@ def test_budget_closes_along_a_turn(turn_budget):
     """Σ of all 35 sources' contributions = propagate's diagonal, Markov sources included."""
     assert turn_budget.closure() <= CLOSURE, turn_budget.closure()
     markov = [i for i, s in enumerate(turn_budget.sources) if s.name.startswith(("random_drift", "accelerometer.random"))]
-    assert len(markov) == src.N_MARKOV
+    assert len(markov) == src.N_REPORT_MARKOV
     assert np.all(turn_budget.variance[-1, markov].max(axis=1) > 0)  # every Markov source reaches the navigation errors
 
 
@@ -160,7 +160,7 @@ def test_cli_budget_and_montecarlo_run_on_every_moving_scenario(name, tmp_path):
     rows = (tmp_path / "b" / "budget.csv").read_text().splitlines()
     assert len(rows) >= 1 + 35
     markov = [r for r in rows if r.startswith(("random_drift.", "accelerometer.random."))]
-    assert len(markov) == src.N_MARKOV  # the Markov sources have their rows along the motion
+    assert len(markov) == src.N_REPORT_MARKOV  # the Markov sources have their rows along the motion
     res = CliRunner().invoke(main, ["montecarlo", str(path), "-n", "50", "--seed", "3", "-o", str(tmp_path / "m"), "-q"])
     assert res.exit_code == 0, res.output
     summary = json.loads((tmp_path / "m" / "summary.json").read_text())

@@ -116,7 +116,7 @@ def test_errors_table_matches_sources_blocks():
         spec = ERRORS
         for key in b.key.split("."):
             spec = spec.fields[key]
-        if b.markov:
+        if b.markov and not b.noise:  # the IMU-noise keys hold their level directly
             spec = spec.fields["sigma"]
         assert isinstance(spec, Triad if b.size == 3 else Quantity), b.key
         assert (spec.kind, spec.sign) == (b.kind, "nonneg"), b.key

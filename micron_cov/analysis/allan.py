@@ -134,7 +134,7 @@ def allan_variance_model(tau, white=0.0, bias_instability=0.0, correlation_time=
 class AllanFit:
     """Levels fitted to an Allan deviation (SI) and their 1σ uncertainties.
 
-    Attributes
+    Parameters
     ----------
     kind : str
         ``"gyro"`` (rad/s) or ``"accelerometer"`` (m/s²).
@@ -144,8 +144,10 @@ class AllanFit:
         T_c of the bias instability's Markov process.
     sigma : dict
         1σ of ``white``, ``bias_instability``, ``random_walk`` (and ``correlation_time``).
-    tau, adev : ndarray
-        The data fitted.
+    tau : ndarray [s]
+        Averaging times of the data fitted.
+    adev : ndarray [SI]
+        The Allan deviation fitted.
     """
 
     kind: str
@@ -158,7 +160,18 @@ class AllanFit:
     adev: np.ndarray = field(default=None, repr=False)
 
     def model(self, tau):
-        """σ_A(τ) of the fitted model [SI]."""
+        """σ_A(τ) of the fitted model.
+
+        Parameters
+        ----------
+        tau : array_like [s]
+            Averaging times.
+
+        Returns
+        -------
+        ndarray [SI]
+            σ_A(τ).
+        """
         return np.sqrt(allan_variance_model(tau, self.white, self.bias_instability, self.correlation_time,
                                             self.random_walk))
 
@@ -446,7 +459,18 @@ def synthetic_record(n, dt, white=0.0, bias_instability=0.0, correlation_time=36
 
 
 def correlation_time_of_floor(tau_min):
-    """T_c of the Markov process whose Allan deviation peaks at ``tau_min``: τ_min / 1.893."""
+    """T_c of the Markov process whose Allan deviation peaks at ``tau_min``.
+
+    Parameters
+    ----------
+    tau_min : float [s]
+        τ of the Allan-deviation floor.
+
+    Returns
+    -------
+    float [s]
+        τ_min / 1.8926.
+    """
     return float(tau_min) / MARKOV_ADEV_PEAK_TAU
 
 

@@ -323,7 +323,7 @@ class _SensitivityConsumer(Consumer):
         c = run.scenario.C_ML
         self.psi = run.model.initial_map(c, 0.0)
         self.active = np.diag(run.p_raw) > 0  # a constant of zero σ is held at zero: its column stays zero
-        self.b = run.model.markov_map(c)[run.idx]
+        self.b = run.model.markov_map(c)[run.idx][:, :src.N_REPORT_MARKOV]  # the report's Markov sources
         self.rows, self.maps = [self.psi[:N_NAV].copy()], [self.b]
         self.steps = [("measure", 0)]
         self.cache = {}
@@ -387,7 +387,7 @@ class _SensitivityConsumer(Consumer):
         """
         self.psi = t_x @ self.psi + t_r
         self.steps.append(("event", t_x[np.ix_(self.run.idx, self.run.idx)]))
-        self.b = self.run.model.markov_map(segment.next_C_ML)[self.run.idx]
+        self.b = self.run.model.markov_map(segment.next_C_ML)[self.run.idx][:, :src.N_REPORT_MARKOV]
 
     def record(self, t):
         """A measurement time right after an event.
@@ -437,8 +437,15 @@ def run_model(scenario, times, states, name="run", model=None):
     Raises
     ------
     ScenarioError
-        If a state is not a navigation state or a time is off the scenario's output grid.
+        If a state is not a navigation state or a time is off the scenario's output grid, or the
+        scenario has IMU noise (angle, velocity or rate random walk, bias instability), which the
+        identification does not estimate (yet).
     """
+    imu = [b.key for b in src.MARKOV_BLOCKS[2:] if np.any(np.asarray(scenario.errors.get(b.key, 0.0)) != 0)]
+    if imu:
+        raise ScenarioError(f"errors.{imu[0]}", "identify does not estimate IMU noise (angle, velocity or rate "
+                                                "random walk, bias instability) yet: give its levels as the report's "
+                                                "random_drift / accelerometer.random, or leave them out")
     states = tuple(states)
     for j, s in enumerate(states):
         if s not in NAV_NAMES:
@@ -956,7 +963,7 @@ def markov_levels(models, estimate, scenario):
     MarkovLevels
         Pooled over all runs' measurement times.
     """
-    sources = src.markov_sources(scenario)
+    sources = src.markov_sources(scenario)[:src.N_REPORT_MARKOV]
     prior = np.array([s.sigma for s in sources])
     sq, var, n = np.zeros(prior.size), np.zeros(prior.size), 0
     for (rm, hist), r_hat in zip(models, estimate):

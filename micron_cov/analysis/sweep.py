@@ -40,7 +40,9 @@ class SweepError(MicronCovError, ValueError):
 def _error_keys():
     keys = {}
     for b in src.BLOCKS:
-        if b.markov:
+        if b.noise:  # the IMU-noise keys hold their level directly
+            keys[f"errors.{b.key}"] = b.size
+        elif b.markov:
             keys[f"errors.{b.key}.sigma"] = b.size
             keys[f"errors.{b.key}.correlation_time"] = b.size if b.key == "random_drift" else 1
         else:

@@ -289,6 +289,8 @@ def identified_document(scenario, result):
     doc["name"] = f"{scenario.name}_identified"
     errors = doc.setdefault("errors", {})
     for block in BLOCKS:
+        if block.noise:
+            continue  # IMU noise: identify refuses a scenario with it, so it has none to write
         texts = [f"{format_number(levels[n][0])} {levels[n][1]}" for n in block.names]
         parts = block.key.split(".")
         node = errors
