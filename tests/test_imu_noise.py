@@ -189,7 +189,7 @@ def test_the_helper_recovers_the_levels_of_a_record_it_made(seed):
     dt = 0.1
     N, B, K, tc = 0.002 * DEG / 60.0, 0.01 * DEG / HR, 2e-4 * DEG / HR / 60.0, 300.0
     fit = allan.fit_record(allan.synthetic_record(2_000_000, dt, N, B, tc, K, seed=seed), dt)
-    for key, truth in (("white", N), ("bias_instability", B)):
+    for key, truth in (("white", N), ("bias_instability", B), ("random_walk", K)):
         assert abs(getattr(fit, key) - truth) < 3 * fit.sigma[key], (key, getattr(fit, key) / truth, fit.sigma[key] / truth)
 
 

@@ -191,7 +191,7 @@ def _nnls_fit(basis, y, w):
     a = basis * w[:, None]
     c, _ = nnls(a, y * w)
     active = c > 0
-    cov = np.zeros((c.size, c.size))
+    cov = np.linalg.pinv(a.T @ a)  # a term held at zero keeps the spread of the unconstrained fit
     if np.any(active):
         sub = a[:, active]
         cov[np.ix_(active, active)] = np.linalg.pinv(sub.T @ sub)
@@ -252,7 +252,7 @@ def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
     levels = np.sqrt(c)
     sig = np.sqrt(np.diag(cov))
     with np.errstate(divide="ignore", invalid="ignore"):
-        sig_levels = np.where(levels > 0, sig / (2.0 * levels), np.sqrt(sig))
+        sig_levels = np.where(levels > 0, sig / (2.0 * levels), np.sqrt(sig))  # at zero: √σ(N²), a bound
     b = levels[1] / BIAS_INSTABILITY_SIGMA
     names = ("white", "bias_instability", "random_walk")
     sigma = {names[0]: float(sig_levels[0]), names[1]: float(sig_levels[1] / BIAS_INSTABILITY_SIGMA),
