@@ -45,6 +45,7 @@ import numpy as np
 
 from ..engine.checks import CovarianceChecks
 from ..engine.factored import raw_factor
+from ..engine.factored import markov_start
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
@@ -178,7 +179,7 @@ class AlignmentConsumer(Consumer):
         n, b = self.n, model.markov_map(c)
         root = np.vstack([g, np.eye(nc)]) @ raw_factor(run.p_raw)  # [x; r] = [G; I] r, as a sum of squares
         big = root @ root.T
-        big[:n, :n] += (b * run.mvar) @ b.T
+        big[:n, :n] += markov_start(b, run.mstart)
         self.big = 0.5 * (big + big.T)
         self.rows = [np.diag(big)[:n].copy()]
         self.checks = CovarianceChecks()
