@@ -23,13 +23,13 @@ without a fix cost beside the dense ``engine.updates.step_and_update`` and one 4
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import copy
 import time
 from dataclasses import replace
 from pathlib import Path
+
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 from micron_cov import load_scenario
 from micron_cov.analysis.propagate import propagate
@@ -70,13 +70,14 @@ def main():
         (t_u, t_a), (r_u, r_a) = side_by_side(lab, aided, args.repeats)
         ratios.append(report(f"run {run}: unaided at 60 s", t_u, t_a, r_u, r_a))
     verdict = "met" if max(ratios) <= GOAL else "not met"
-    print(f"goal: aided cost per step <= {GOAL:g} x unaided; ratios {', '.join(f'{r:.2f}' for r in ratios)}: "
-          f"{verdict}")
+    print(f"goal: aided cost per step <= {GOAL:g} x unaided; ratios {', '.join(f'{r:.2f}' for r in ratios)}: {verdict}")
     (t_u, t_a), (r_u, r_a) = side_by_side(replace(lab, step=10.0), aided, args.repeats)
     report("unaided at 10 s", t_u, t_a, r_u, r_a)
     d = r_a.diagnostics
-    print(f"aided run checks: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
-          f"symmetry error {d['symmetry_error']:.1e}, {d['psd_checks']} PSD checks, psd {d['psd']}")
+    print(
+        f"aided run checks: min scaled eigenvalue {d['min_scaled_eigenvalue']:.2e}, "
+        f"symmetry error {d['symmetry_error']:.1e}, {d['psd_checks']} PSD checks, psd {d['psd']}"
+    )
     kernel(aided, r_a)
 
 
@@ -88,9 +89,11 @@ def report(label, t_u, t_a, r_u, r_a):
     """Print one side-by-side line and return the ratio of the costs per step."""
     n_u, n_a = r_u.diagnostics["n_steps"], r_a.diagnostics["n_steps"]
     per_u, per_a = t_u / n_u, t_a / n_a
-    print(f"{label}: {n_u} steps {t_u * 1e3:.1f} ms ({per_u * 1e6:.1f} us/step) | aided: {n_a} steps, "
-          f"{len(r_a.updates)} updates, {t_a * 1e3:.1f} ms ({per_a * 1e6:.1f} us/step) | "
-          f"cost per step aided/unaided {per_a / per_u:.2f}, whole call {t_a / t_u:.2f}")
+    print(
+        f"{label}: {n_u} steps {t_u * 1e3:.1f} ms ({per_u * 1e6:.1f} us/step) | aided: {n_a} steps, "
+        f"{len(r_a.updates)} updates, {t_a * 1e3:.1f} ms ({per_a * 1e6:.1f} us/step) | "
+        f"cost per step aided/unaided {per_a / per_u:.2f}, whole call {t_a / t_u:.2f}"
+    )
     return per_a / per_u
 
 
@@ -109,7 +112,7 @@ def kernel(scenario, result, number=64):
     H, R, P = observation_matrix(spec, result.names), measurement_noise(spec), result.covariance
     frame = TwoStageFrame(P, None, mats.phi, mats.q_s, run.idx, lambda records: None)
     steps = [(10.0 * (k + 1), (0,), False) for k in range(TwoStageFrame.BATCH)]
-    fixed = (lambda i, t: (H, R, spec.type, tuple(spec.axes)))
+    fixed = lambda i, t: (H, R, spec.type, tuple(spec.axes))
 
     def best(f, n):
         return min(timeit.repeat(f, number=n, repeat=3)) / n
@@ -119,9 +122,11 @@ def kernel(scenario, result, number=64):
     stepped = best(lambda: frame.run(bare, fixed), number) / len(steps)
     joined = best(lambda: step_and_update(P, mats.phi, mats.q_s, H, R, run.idx), 2000)
     product = best(lambda: mats.phi @ P, 2000)
-    print(f"one step and fix: in the two-stage frame {framed * 1e6:.1f} us (a step without a fix there "
-          f"{stepped * 1e6:.1f} us), dense (step_and_update) {joined * 1e6:.1f} us; "
-          f"one {P.shape[0]} x {P.shape[0]} product: {product * 1e6:.1f} us")
+    print(
+        f"one step and fix: in the two-stage frame {framed * 1e6:.1f} us (a step without a fix there "
+        f"{stepped * 1e6:.1f} us), dense (step_and_update) {joined * 1e6:.1f} us; "
+        f"one {P.shape[0]} x {P.shape[0]} product: {product * 1e6:.1f} us"
+    )
 
 
 if __name__ == "__main__":

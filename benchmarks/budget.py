@@ -10,11 +10,11 @@ one propagation.
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import time
 from pathlib import Path
+
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 from micron_cov import load_scenario
 from micron_cov import sources as src
@@ -47,8 +47,10 @@ def main():
     t_only = best(lambda: [propagate(scenario, only=[n]) for n in names], max(1, args.repeat // 3))
     print(f"lab scenario ({LAB.relative_to(ROOT)}): {scenario.n_steps} steps, {len(names)} sources")
     print(f"  one propagation            {1e3 * t_prop:9.2f} ms")
-    print(f"  budget, all sources        {1e3 * t_budget:9.2f} ms   = {t_budget / t_prop:5.2f} x one propagation "
-          f"(goal <= 3)")
+    print(
+        f"  budget, all sources        {1e3 * t_budget:9.2f} ms   = {t_budget / t_prop:5.2f} x one propagation "
+        f"(goal <= 3)"
+    )
     print(f"  one only= run per source   {1e3 * t_only:9.2f} ms   = {t_only / t_budget:5.1f} x the budget")
 
 

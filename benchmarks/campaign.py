@@ -48,21 +48,20 @@ command line takes one scenario for all its runs, the API one per run), and comp
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.evaluation import sample_histories  # noqa: E402
-from micron_cov.scenario.run_file import RunRecord, write_run
+from micron_cov.scenario.run_file import RunRecord, write_run  # noqa: E402
 from micron_cov.states import NAV_STATES  # noqa: E402
 
 #: Table 4.2-1: test type, number of tests, scenario, attitude as the run file states it.
@@ -100,11 +99,18 @@ def write_scenarios(folder):
     lab = (ROOT / "scenarios" / "lab_anaheim.yaml").read_text()
     change = (ROOT / "scenarios" / "lab_anaheim_heading_change.yaml").read_text()
     files = {
-        "lab_4h": _derived(lab, models + [("name: lab_anaheim", "name: lab_4h"), ('duration: "12 hr"', 'duration: "4 hr"')]),
-        "lab_4h_heading_change": _derived(change, models + [("name: lab_anaheim_heading_change",
-                                                              "name: lab_4h_heading_change"),
-                                                             ('duration: "12 hr"', 'duration: "4 hr"'),
-                                                             ('- at: "4 hr"', '- at: "2 hr"')]),
+        "lab_4h": _derived(
+            lab, models + [("name: lab_anaheim", "name: lab_4h"), ('duration: "12 hr"', 'duration: "4 hr"')]
+        ),
+        "lab_4h_heading_change": _derived(
+            change,
+            models
+            + [
+                ("name: lab_anaheim_heading_change", "name: lab_4h_heading_change"),
+                ('duration: "12 hr"', 'duration: "4 hr"'),
+                ('- at: "4 hr"', '- at: "2 hr"'),
+            ],
+        ),
     }
     paths = {}
     for name, text in files.items():
@@ -128,8 +134,12 @@ def write_navigator(out, scenarios, seed, random_drift=None):
     if random_drift is not None:
         for name in ("lab_4h", "lab_4h_heading_change"):
             truth[name] = scenarios[name].with_name(f"truth_{name}.yaml")
-            truth[name].write_text(_derived(scenarios[name].read_text(),
-                                            [(RANDOM_DRIFT, f'sigma: "{random_drift}"'), (f"name: {name}", f"name: truth_{name}")]))
+            truth[name].write_text(
+                _derived(
+                    scenarios[name].read_text(),
+                    [(RANDOM_DRIFT, f'sigma: "{random_drift}"'), (f"name: {name}", f"name: truth_{name}")],
+                )
+            )
     runs = out / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     for old in runs.glob("*.csv"):
@@ -157,18 +167,24 @@ def write_navigator(out, scenarios, seed, random_drift=None):
         for i in range(count):
             test += 1
             name = f"{test:02d}_{run_type}"
-            meta = {"type": run_type, "latitude": float(scenario.latitude), "duration": float(times[-1]),
-                    "test": str(test)}
+            meta = {
+                "type": run_type,
+                "latitude": float(scenario.latitude),
+                "duration": float(times[-1]),
+                "test": str(test),
+            }
             if test % 3 == 0:
                 meta["initial_azimuth_error"] = float(r[psi_d, i])
             write_run(runs / f"{name}.csv", RunRecord(name, times, COLUMNS, y[:, :, i], meta), UNITS)
             injected.append((name, r[:, i]))
-        print(f"{run_type:<22} {count:3d} runs of one navigator, {truth[scenario_name].name:<30} "
-              f"({time.perf_counter() - start:5.1f} s)")
+        print(
+            f"{run_type:<22} {count:3d} runs of one navigator, {truth[scenario_name].name:<30} "
+            f"({time.perf_counter() - start:5.1f} s)"
+        )
     with open(out / "injected.csv", "w") as fh:
         fh.write("source,run,unit,injected\n")
         for j, s in enumerate(sources):
-            for name, r in (injected if j in PER_RUN else injected[:1]):
+            for name, r in injected if j in PER_RUN else injected[:1]:
                 fh.write(f"{s.name},{name if j in PER_RUN else ''},{s.unit},{r[j] / display_factor(s.unit):.6g}\n")
     return len(injected)
 
@@ -181,7 +197,9 @@ def compare(injected_csv, estimates_csv):
         truth = {row["source"]: float(row["injected"]) for row in csv.DictReader(fh) if not row["run"]}
     with open(estimates_csv) as fh:
         rows = [row for row in csv.DictReader(fh) if row["kind"] == "constant" and row["source"] in truth]
-    print(f"  {'source':<30} {'unit':<9} {'prior σ':>8} {'injected':>10} {'estimate':>10} {'post. σ':>9} {'|err|/σ':>7}")
+    print(
+        f"  {'source':<30} {'unit':<9} {'prior σ':>8} {'injected':>10} {'estimate':>10} {'post. σ':>9} {'|err|/σ':>7}"
+    )
     inside = shown = 0
     for row in rows:
         if row["observable"] != "true":
@@ -190,8 +208,10 @@ def compare(injected_csv, estimates_csv):
         z = abs(est - truth[row["source"]]) / sig
         shown += 1
         inside += z <= 1
-        print(f"  {row['source']:<30} {row['unit']:<9} {float(row['prior_sigma']):8.4g} {truth[row['source']]:10.4g} "
-              f"{est:10.4g} {sig:9.4g} {z:7.2f}")
+        print(
+            f"  {row['source']:<30} {row['unit']:<9} {float(row['prior_sigma']):8.4g} {truth[row['source']]:10.4g} "
+            f"{est:10.4g} {sig:9.4g} {z:7.2f}"
+        )
     print(f"  {inside} of {shown} observable shared constants within 1 posterior σ of the injected value")
 
 
@@ -211,11 +231,15 @@ def identify_all(out):
     folder = out / "id69"
     folder.mkdir(parents=True, exist_ok=True)
     write_estimates_csv(folder / "estimates.csv", result)
-    print(f"identify: {len(records)} runs together ({sum(made_from[r.run_type] == 'lab_4h_heading_change' for r in records)} "
-          f"with the attitude change), {result.dof} measurements, {int(result.estimated.sum())} parameters, "
-          f"{result.wall_time:.2f} s")
-    print(f"  chi-square {result.chi2:.1f} on {result.dof} dof, p = {result.p_value():.3g}; "
-          f"{len(result.combinations())} combinations unresolved; wrote {folder / 'estimates.csv'}")
+    print(
+        f"identify: {len(records)} runs together ({sum(made_from[r.run_type] == 'lab_4h_heading_change' for r in records)} "
+        f"with the attitude change), {result.dof} measurements, {int(result.estimated.sum())} parameters, "
+        f"{result.wall_time:.2f} s"
+    )
+    print(
+        f"  chi-square {result.chi2:.1f} on {result.dof} dof, p = {result.p_value():.3g}; "
+        f"{len(result.combinations())} combinations unresolved; wrote {folder / 'estimates.csv'}"
+    )
     compare(out / "injected.csv", folder / "estimates.csv")
 
 
@@ -223,14 +247,28 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/campaign")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--navigator", action="store_true",
-                        help="one navigator's laboratory runs with shared constants and injected.csv (for identify)")
-    parser.add_argument("--random-drift", default=None, metavar="QTY",
-                        help="with --navigator: the runs' random drift sigma, e.g. '0.006 deg/hr'")
-    parser.add_argument("--compare", metavar="ESTIMATES_CSV", default=None,
-                        help="print identify's estimates.csv beside OUT/injected.csv and stop")
-    parser.add_argument("--identify-all", action="store_true",
-                        help="identify OUT's runs of one navigator together, each with the scenario it was made from")
+    parser.add_argument(
+        "--navigator",
+        action="store_true",
+        help="one navigator's laboratory runs with shared constants and injected.csv (for identify)",
+    )
+    parser.add_argument(
+        "--random-drift",
+        default=None,
+        metavar="QTY",
+        help="with --navigator: the runs' random drift sigma, e.g. '0.006 deg/hr'",
+    )
+    parser.add_argument(
+        "--compare",
+        metavar="ESTIMATES_CSV",
+        default=None,
+        help="print identify's estimates.csv beside OUT/injected.csv and stop",
+    )
+    parser.add_argument(
+        "--identify-all",
+        action="store_true",
+        help="identify OUT's runs of one navigator together, each with the scenario it was made from",
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     if args.identify_all:
@@ -259,14 +297,21 @@ def main(argv=None):
         times, h = sample_histories(scenario, count, 100 * args.seed + k)
         for i in range(count):
             test += 1
-            meta = {"type": run_type, "latitude": float(scenario.latitude), "attitude": attitude,
-                    "duration": float(times[-1]), "test": str(test)}
+            meta = {
+                "type": run_type,
+                "latitude": float(scenario.latitude),
+                "attitude": attitude,
+                "duration": float(times[-1]),
+                "test": str(test),
+            }
             if test % 3 == 0:
                 meta["initial_azimuth_error"] = float(h[i, 0, nav.index("psi_D")])
             name = f"{test:02d}_{run_type}"
             write_run(runs / f"{name}.csv", RunRecord(name, times, COLUMNS, h[i][:, cols], meta), UNITS)
-        print(f"{run_type:<22} {count:3d} runs from {scenario_name:<22} seed {100 * args.seed + k:4d} "
-              f"({time.perf_counter() - start:5.1f} s)")
+        print(
+            f"{run_type:<22} {count:3d} runs from {scenario_name:<22} seed {100 * args.seed + k:4d} "
+            f"({time.perf_counter() - start:5.1f} s)"
+        )
     print(f"wrote {test} run files to {runs} and the scenarios to {out / 'scenarios'}")
 
 

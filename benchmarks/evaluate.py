@@ -13,8 +13,6 @@ alone. The ratio of the command's time to the goal is below 1 when the goal is m
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import dataclasses
 import subprocess
@@ -23,16 +21,21 @@ import tempfile
 import time
 from pathlib import Path
 
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
 from micron_cov import load_scenario  # noqa: E402
-from micron_cov.analysis.evaluation import run_metrics, sample_histories  # noqa: E402
-from micron_cov.output.evaluation_files import summary_document
-from micron_cov.analysis.evaluation import DEFAULT_TARGETS  # noqa: E402
-from micron_cov.scenario.run_file import RunRecord, read_runs, write_run
+from micron_cov.analysis.evaluation import (  # noqa: E402
+    DEFAULT_TARGETS,  # noqa: E402
+    run_metrics,
+    sample_histories,
+)
+from micron_cov.output.evaluation_files import summary_document  # noqa: E402
+from micron_cov.scenario.run_file import RunRecord, read_runs, write_run  # noqa: E402
 from micron_cov.states import NAV_STATES  # noqa: E402
 
 GOAL_S = 5.0
@@ -57,20 +60,32 @@ def main(argv=None):
         folder = Path(tmp) / "runs"
         folder.mkdir()
         times, h = sample_histories(scenario, args.runs, 1)
-        paths = [str(write_run(folder / f"run_{i:04d}.csv", RunRecord(f"run_{i:04d}", times, names, h[i],
-                                                                       {"type": "lab_stationary"}),
-                               {"t": "hr", "dv": "ft/s"})) for i in range(args.runs)]
+        paths = [
+            str(
+                write_run(
+                    folder / f"run_{i:04d}.csv",
+                    RunRecord(f"run_{i:04d}", times, names, h[i], {"type": "lab_stationary"}),
+                    {"t": "hr", "dv": "ft/s"},
+                )
+            )
+            for i in range(args.runs)
+        ]
         size = sum(Path(p).stat().st_size for p in paths)
         print(f"evaluate: {args.runs} runs of {times.size} rows x {len(names)} states, {size / 1e6:.1f} MB")
-        _, floor = timed("numpy.loadtxt of every file (floor)",
-                         lambda: [np.loadtxt(p, delimiter=",", skiprows=2) for p in paths])
+        _, floor = timed(
+            "numpy.loadtxt of every file (floor)", lambda: [np.loadtxt(p, delimiter=",", skiprows=2) for p in paths]
+        )
         records, read = timed("read_runs", read_runs, paths)
         metrics, compute = timed("run_metrics", run_metrics, records)
         timed("summary (figures, targets, histograms)", summary_document, metrics, DEFAULT_TARGETS)
         command = [sys.executable, "-m", "micron_cov", "evaluate", *paths, "-o", str(Path(tmp) / "out"), "-q"]
-        _, cli = timed("micron-cov evaluate (subprocess, start-up included)", lambda: subprocess.run(command, check=True))
-        print(f"  read_runs / loadtxt floor: {read / floor:.2f}; command / goal {GOAL_S:g} s: {cli / GOAL_S:.2f}"
-              f" ({'meets' if cli <= GOAL_S else 'misses'} the goal)")
+        _, cli = timed(
+            "micron-cov evaluate (subprocess, start-up included)", lambda: subprocess.run(command, check=True)
+        )
+        print(
+            f"  read_runs / loadtxt floor: {read / floor:.2f}; command / goal {GOAL_S:g} s: {cli / GOAL_S:.2f}"
+            f" ({'meets' if cli <= GOAL_S else 'misses'} the goal)"
+        )
 
 
 if __name__ == "__main__":

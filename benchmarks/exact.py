@@ -19,9 +19,7 @@ Prints
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
 import os
-
 import shutil
 import subprocess
 import sys
@@ -30,14 +28,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.propagate import propagate  # noqa: E402
 from micron_cov.engine.factored import initial_covariance, markov_noise  # noqa: E402
 from micron_cov.engine.runner import Run  # noqa: E402
 from micron_cov.models.exact import Exact  # noqa: E402
+from micron_cov.states import N_NAV, NAV_STATES  # noqa: E402
 from micron_cov.validation.reference import ode_covariance  # noqa: E402
-from micron_cov.states import NAV_STATES, N_NAV  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
@@ -62,8 +61,11 @@ def cli_wall_time(path, repeats=3):
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):
             t0 = time.perf_counter()
-            subprocess.run(cmd + ["propagate", str(path), "--model", "exact", "-q", "-o", tmp], check=True,
-                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
+            subprocess.run(
+                cmd + ["propagate", str(path), "--model", "exact", "-q", "-o", tmp],
+                check=True,
+                env=dict(os.environ, PYTHONPATH=str(ROOT)),
+            )
             best = min(best, time.perf_counter() - t0)
     return best
 

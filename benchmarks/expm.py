@@ -27,18 +27,17 @@ Times are the process's CPU time (one BLAS thread): read the ratios.
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
-
 import sys
 import time
 
 import numpy as np
+import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
+from moving import CASES, ROOT, scenario  # noqa: E402  (benchmarks/moving.py)
 from scipy.linalg import expm
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.propagate import propagate  # noqa: E402
 from micron_cov.models import exact  # noqa: E402
-from moving import CASES, ROOT, scenario  # noqa: E402  (benchmarks/moving.py)
 
 #: Shipped moving scenarios of the exact model (Trajectory 4a's rolls; the 4-h flight, the slowest golden run).
 SHIPPED = ("trajectory_4a", "flight_4h")
@@ -122,15 +121,19 @@ def main(quick=False):
     for label, sc in cases():
         stacks = recorded_stacks(sc)
         shapes = sorted({s.shape[1:] for s in stacks})
-        print(f"{label}: {len(stacks)} stacks, {sum(len(s) for s in stacks)} matrices of "
-              + ", ".join(f"{a} × {b}" for a, b in shapes))
+        print(
+            f"{label}: {len(stacks)} stacks, {sum(len(s) for s in stacks)} matrices of "
+            + ", ".join(f"{a} × {b}" for a, b in shapes)
+        )
         t_pub = cpu(lambda: [expm(s) for s in stacks], repeat)
         line = f"  expm of the stacks   public {t_pub:7.3f} s"
         if kernels is not None:
             t_priv = cpu(lambda: [private_expm(s, kernels) for s in stacks], repeat)
             same = all(np.array_equal(expm(s), private_expm(s, kernels)) for s in stacks)
-            line += (f"   private loop {t_priv:7.3f} s   public/private {t_pub / t_priv:5.2f}"
-                     f"   {'bit-identical' if same else 'DIFFERENT BITS'}")
+            line += (
+                f"   private loop {t_priv:7.3f} s   public/private {t_pub / t_priv:5.2f}"
+                f"   {'bit-identical' if same else 'DIFFERENT BITS'}"
+            )
         print(line)
         best_pub = best_priv = np.inf
         for _ in range(repeat):  # alternate the two, so that the machine's load falls on both alike
@@ -143,8 +146,10 @@ def main(quick=False):
                 best_priv = min(best_priv, time.process_time() - t0)
         line = f"  propagate            public {best_pub:7.3f} s"
         if kernels is not None:
-            line += (f"   private loop {best_priv:7.3f} s   public/private {best_pub / best_priv:5.2f}"
-                     f"   {'bit-identical' if np.array_equal(v_pub, v_priv) else 'DIFFERENT BITS'}")
+            line += (
+                f"   private loop {best_priv:7.3f} s   public/private {best_pub / best_priv:5.2f}"
+                f"   {'bit-identical' if np.array_equal(v_pub, v_priv) else 'DIFFERENT BITS'}"
+            )
         print(line)
 
 

@@ -20,18 +20,17 @@ Prints (as Markdown) and writes to ``docs/figures/``:
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.compare import rms_ratio  # noqa: E402
+from micron_cov.analysis.propagate import propagate  # noqa: E402
 from micron_cov.models.exact import Exact  # noqa: E402
 from micron_cov.output.files import write_csv
 from micron_cov.output.plots import plot_rms, time_axis
-from micron_cov.analysis.propagate import propagate  # noqa: E402
 from micron_cov.states import N_NAV, NAV_STATES  # noqa: E402
 from micron_cov.units import ARCSEC, DEG_PER_HR, display_factor  # noqa: E402
 
@@ -92,17 +91,46 @@ def source_classes(sc):
         peak_rows.append((label, peak))
         for j, name in enumerate(NAMES):
             f = display_factor(ex.states[j].unit)
-            csv_rows.append([i, j, m45.rms[-1, j] / f, ex.rms[-1, j] / f, term[j],
-                             m45.rms[:, j].max() / f, ex.rms[:, j].max() / f, peak[j]])
+            csv_rows.append(
+                [
+                    i,
+                    j,
+                    m45.rms[-1, j] / f,
+                    ex.rms[-1, j] / f,
+                    term[j],
+                    m45.rms[:, j].max() / f,
+                    ex.rms[:, j].max() / f,
+                    peak[j],
+                ]
+            )
         if only is None:
-            plot_rms(FIGURES / "fidelity_lab.png", [m45, ex], labels=["micron45", "exact"],
-                     title="Laboratory run, all sources: micron45 vs exact")
+            plot_rms(
+                FIGURES / "fidelity_lab.png",
+                [m45, ex],
+                labels=["micron45", "exact"],
+                title="Laboratory run, all sources: micron45 vs exact",
+            )
         if only == "mesg1.bias_drift,mesg2.bias_drift":
-            plot_rms(FIGURES / "fidelity_bias_drift.png", [m45, ex], labels=["micron45", "exact"],
-                     title="Laboratory run, independent bias drifts of both MESGs")
-    write_csv(FIGURES / "fidelity.csv",
-              ["class", "state", "terminal micron45", "terminal exact", "terminal ratio", "peak micron45",
-               "peak exact", "peak ratio"], np.array(csv_rows, float))
+            plot_rms(
+                FIGURES / "fidelity_bias_drift.png",
+                [m45, ex],
+                labels=["micron45", "exact"],
+                title="Laboratory run, independent bias drifts of both MESGs",
+            )
+    write_csv(
+        FIGURES / "fidelity.csv",
+        [
+            "class",
+            "state",
+            "terminal micron45",
+            "terminal exact",
+            "terminal ratio",
+            "peak micron45",
+            "peak exact",
+            "peak ratio",
+        ],
+        np.array(csv_rows, float),
+    )
     header = ["error source class"] + NAMES
     print("### Terminal RMS ratio exact / micron45 (12-h laboratory run)\n")
     print(markdown_table(term_rows, header))
@@ -139,14 +167,47 @@ def aro_split(sc):
     rows = []
     for label, r in runs:
         term, peak = nav_ratios(r, base)
-        rows.append((label, [r.rms[-1, 6] / display_factor("nm"), term[6], peak[6],
-                             r.rms[-1, 7] / display_factor("nm"), term[7], peak[7],
-                             r.rms[:, 3].max() / display_factor("kts"), peak[3],
-                             r.rms[:, 5].max() / display_factor("kts"), peak[5]]))
-    print(markdown_table(rows, ["ARO model", "dr_N end [nm]", "ratio", "peak ratio", "dr_E end [nm]", "ratio",
-                                "peak ratio", "dv_N peak [kts]", "ratio", "dv_D peak [kts]", "ratio"]))
-    plot_rms(FIGURES / "fidelity_aro_split.png", [r for _, r in runs], labels=[lbl for lbl, _ in runs],
-             title="ARO scale factors (both MESGs, 0.1 mrad per axis): the parts of the exact term")
+        rows.append(
+            (
+                label,
+                [
+                    r.rms[-1, 6] / display_factor("nm"),
+                    term[6],
+                    peak[6],
+                    r.rms[-1, 7] / display_factor("nm"),
+                    term[7],
+                    peak[7],
+                    r.rms[:, 3].max() / display_factor("kts"),
+                    peak[3],
+                    r.rms[:, 5].max() / display_factor("kts"),
+                    peak[5],
+                ],
+            )
+        )
+    print(
+        markdown_table(
+            rows,
+            [
+                "ARO model",
+                "dr_N end [nm]",
+                "ratio",
+                "peak ratio",
+                "dr_E end [nm]",
+                "ratio",
+                "peak ratio",
+                "dv_N peak [kts]",
+                "ratio",
+                "dv_D peak [kts]",
+                "ratio",
+            ],
+        )
+    )
+    plot_rms(
+        FIGURES / "fidelity_aro_split.png",
+        [r for _, r in runs],
+        labels=[lbl for lbl, _ in runs],
+        title="ARO scale factors (both MESGs, 0.1 mrad per axis): the parts of the exact term",
+    )
 
 
 def ripple_period(times, y):
@@ -191,28 +252,51 @@ def report_figure(path, results, labels, title, axis_tops=None):
 
 def report_figures():
     """Fig. 3.3-2 and Fig. 3.3-3 with both models; ramp rates, ripple, peaks against the axes."""
-    for fig, what, tops in (("fig_3_3_2", "0.005 deg/hr case-x drift of MESG 1", FIG_332_AXES),
-                            ("fig_3_3_3", "0.1 mrad x-scale-factor ARO error of MESG 1", None)):
+    for fig, what, tops in (
+        ("fig_3_3_2", "0.005 deg/hr case-x drift of MESG 1", FIG_332_AXES),
+        ("fig_3_3_3", "0.1 mrad x-scale-factor ARO error of MESG 1", None),
+    ):
         origin = f"scenarios/{fig}.yaml"
         sc = load_scenario(ROOT / origin)
         ex, m45 = propagate(sc, "exact"), propagate(sc, "micron45")
-        report_figure(FIGURES / f"{fig}.png", [m45, ex], ["micron45", "exact"],
-                      f"Fig. {fig[4:].replace('_', '.')}: {what} — micron45 vs exact", tops)
+        report_figure(
+            FIGURES / f"{fig}.png",
+            [m45, ex],
+            ["micron45", "exact"],
+            f"Fig. {fig[4:].replace('_', '.')}: {what} — micron45 vs exact",
+            tops,
+        )
         print(f"\n### {fig} ({origin}, {sc.duration / 60:g} min)\n")
-        hdr = ["model", "ψ_N rate 1st h [deg/hr]", "ψ_D rate 1st h [deg/hr]", "dv_N peak [kts]", "dv_E peak [kts]",
-               "dr_N peak [nm]", "dr_E peak [nm]", "dr_E at 12 h [nm]", "dv_N ripple [min]", "dr_N ripple [min]"]
+        hdr = [
+            "model",
+            "ψ_N rate 1st h [deg/hr]",
+            "ψ_D rate 1st h [deg/hr]",
+            "dv_N peak [kts]",
+            "dv_E peak [kts]",
+            "dr_N peak [nm]",
+            "dr_E peak [nm]",
+            "dr_E at 12 h [nm]",
+            "dv_N ripple [min]",
+            "dr_N ripple [min]",
+        ]
         rows = []
         k = int(np.searchsorted(sc.output_times(), 3600.0))
         for label, r in (("micron45", m45), ("exact", ex)):
             rate = [r.rms_of(n)[k] / 3600.0 / DEG_PER_HR for n in ("psi_N", "psi_D")]
-            peaks = [r.rms_of(n).max() / display_factor(u) for n, u in
-                     (("dv_N", "kts"), ("dv_E", "kts"), ("dr_N", "nm"), ("dr_E", "nm"))]
+            peaks = [
+                r.rms_of(n).max() / display_factor(u)
+                for n, u in (("dv_N", "kts"), ("dv_E", "kts"), ("dr_N", "nm"), ("dr_E", "nm"))
+            ]
             at12 = [r.rms_of("dr_E")[int(np.searchsorted(r.times, 12 * 3600.0))] / display_factor("nm")]
             rip = [ripple_period(r.times, r.rms_of(n)) for n in ("dv_N", "dr_N")]
             rows.append((label, rate + peaks + at12 + rip))
         if tops:
-            rows.append(("report's axis top", [np.nan, np.nan] + [tops[n] for n in ("dv_N", "dv_E", "dr_N", "dr_E")]
-                         + [np.nan, 42.0, np.nan]))
+            rows.append(
+                (
+                    "report's axis top",
+                    [np.nan, np.nan] + [tops[n] for n in ("dv_N", "dv_E", "dr_N", "dr_E")] + [np.nan, 42.0, np.nan],
+                )
+            )
         print(markdown_table(rows, hdr))
         psi_peak = max(r.rms[:, 0:3].max() for r in (ex, m45)) / ARCSEC
         print(f"\nlargest ψ RMS of either model: {psi_peak:.3g} arcsec")

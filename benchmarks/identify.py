@@ -13,13 +13,13 @@ the ratio (timings on a loaded machine are noisy; the ratio much less).
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "figures"))
@@ -29,8 +29,8 @@ from make_identify_runs import make_runs  # noqa: E402
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.identify import identify  # noqa: E402
 from micron_cov.analysis.propagate import propagate  # noqa: E402
-from micron_cov.output.identify_files import scenario_of_run
-from micron_cov.scenario.run_file import read_runs
+from micron_cov.output.identify_files import scenario_of_run  # noqa: E402
+from micron_cov.scenario.run_file import read_runs  # noqa: E402
 
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 HEADINGS = tuple(range(0, 360, 36))
@@ -62,13 +62,17 @@ def main():
         t_ident, result = best(run, args.repeat)
         t_prop, _ = best(lambda: propagate(scenario), args.repeat)
     n_est = int(result.estimated.sum())
-    print(f"identify: {len(paths)} runs of {scenario.duration / 3600:g} hr at {scenario.step:g} s "
-          f"({LAB.relative_to(ROOT)}, headings {HEADINGS[0]}..{HEADINGS[-1]} deg), {result.dof} measurements, "
-          f"{n_est} parameters (20 shared constants + 9 initial errors per run)")
+    print(
+        f"identify: {len(paths)} runs of {scenario.duration / 3600:g} hr at {scenario.step:g} s "
+        f"({LAB.relative_to(ROOT)}, headings {HEADINGS[0]}..{HEADINGS[-1]} deg), {result.dof} measurements, "
+        f"{n_est} parameters (20 shared constants + 9 initial errors per run)"
+    )
     print(f"  read + identify            {t_ident:8.3f} s   (goal < 5 s)")
     print(f"  one propagation            {t_prop:8.3f} s   identify = {t_ident / t_prop:5.1f} x one propagation")
-    print(f"  chi-square {result.chi2:.1f} on {result.dof} dof, p = {result.p_value():.3g}; "
-          f"{len(result.combinations())} combinations unresolved")
+    print(
+        f"  chi-square {result.chi2:.1f} on {result.dof} dof, p = {result.p_value():.3g}; "
+        f"{len(result.combinations())} combinations unresolved"
+    )
 
 
 if __name__ == "__main__":

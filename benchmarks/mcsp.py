@@ -13,17 +13,17 @@ also times the ensemble at each chunk size (the table the default chunk was chos
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import os
 import time
 from pathlib import Path
 
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
+
 from micron_cov import load_scenario
+from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble
 from micron_cov.scenario.loader import SIMULATION, simulation_rates
 from micron_cov.scenario.schema import walk
-from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble
 
 ROOT = Path(__file__).resolve().parents[1]
 TURN = ROOT / "scenarios" / "turn_5min.yaml"
@@ -42,8 +42,10 @@ def main():
     sc = load_scenario(TURN)
     times = sc.output_times()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"scenario {sc.name}: {times[-1]:g} s, TLF {RATES.tlf:g} Hz, FLF {RATES.flf:g} Hz, SLF {RATES.slf:g} Hz; "
-          f"load average {load:.1f} on {os.cpu_count()} cores (timings on a loaded machine are pessimistic)")
+    print(
+        f"scenario {sc.name}: {times[-1]:g} s, TLF {RATES.tlf:g} Hz, FLF {RATES.flf:g} Hz, SLF {RATES.slf:g} Hz; "
+        f"load average {load:.1f} on {os.cpu_count()} cores (timings on a loaded machine are pessimistic)"
+    )
     start = time.perf_counter()
     simulate(sc, draw_errors(sc, 1), times, rates=RATES)
     one = time.perf_counter() - start
@@ -53,23 +55,31 @@ def main():
     start = time.perf_counter()
     simulate(vib, draw_errors(vib, 1), vib.output_times(), rates=vib_rates)
     one_vib = time.perf_counter() - start
-    print(f"vibration case 1 ({vib.output_times()[-1]:g} s at TLF {vib_rates.tlf:g} Hz), one trial: {one_vib:7.2f} s   "
-          f"goal < {ONE_TRIAL_GOAL:g} s: {'met' if one_vib < ONE_TRIAL_GOAL else 'NOT met'}")
+    print(
+        f"vibration case 1 ({vib.output_times()[-1]:g} s at TLF {vib_rates.tlf:g} Hz), one trial: {one_vib:7.2f} s   "
+        f"goal < {ONE_TRIAL_GOAL:g} s: {'met' if one_vib < ONE_TRIAL_GOAL else 'NOT met'}"
+    )
     start = time.perf_counter()
     ens = simulate_ensemble(sc, 1, args.trials, times, rates=RATES, chunk=args.chunk)
     many = time.perf_counter() - start
     rate = args.trials / many
     thousand = 1000.0 / rate
-    print(f"{args.trials} trials:    {many:7.2f} s   ({ens.chunk} per chunk) = {rate:.3g} trials/s, "
-          f"{many / args.trials * 1e3:.1f} ms per trial ({one / (many / args.trials):.1f}x one trial alone)")
-    print(f"1000 trials:    {thousand:7.1f} s (extrapolated)   goal < {THOUSAND_GOAL:g} s: "
-          f"{'met' if thousand < THOUSAND_GOAL else 'NOT met'}")
+    print(
+        f"{args.trials} trials:    {many:7.2f} s   ({ens.chunk} per chunk) = {rate:.3g} trials/s, "
+        f"{many / args.trials * 1e3:.1f} ms per trial ({one / (many / args.trials):.1f}x one trial alone)"
+    )
+    print(
+        f"1000 trials:    {thousand:7.1f} s (extrapolated)   goal < {THOUSAND_GOAL:g} s: "
+        f"{'met' if thousand < THOUSAND_GOAL else 'NOT met'}"
+    )
     for chunk in [int(c) for c in args.table.split(",")] if args.table else []:
         start = time.perf_counter()
         simulate_ensemble(sc, 1, args.trials, times, rates=RATES, chunk=chunk)
         many = time.perf_counter() - start
-        print(f"chunk {chunk:5d}:    {many:7.2f} s = {many / args.trials * 1e3:.1f} ms per trial, "
-              f"1000 trials {1000.0 * many / args.trials:.1f} s (load average {os.getloadavg()[0]:.1f})")
+        print(
+            f"chunk {chunk:5d}:    {many:7.2f} s = {many / args.trials * 1e3:.1f} ms per trial, "
+            f"1000 trials {1000.0 * many / args.trials:.1f} s (load average {os.getloadavg()[0]:.1f})"
+        )
 
 
 if __name__ == "__main__":

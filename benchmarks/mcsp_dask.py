@@ -15,8 +15,6 @@ the result, and it cannot exceed the number of cores the workers really get.
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import os
 import statistics
@@ -24,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 from micron_cov import load_scenario
 from micron_cov.mcsp import Rates, simulate_ensemble
@@ -62,19 +61,25 @@ def main():
     sc = load_scenario(TURN)
     times = sc.output_times()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"scenario {sc.name}: {times[-1]:g} s, TLF {RATES.tlf:g} Hz, FLF {RATES.flf:g} Hz, SLF {RATES.slf:g} Hz; "
-          f"{args.trials} trials; load average {load:.1f} on {os.cpu_count()} cores "
-          f"(timings on a loaded machine are pessimistic)")
+    print(
+        f"scenario {sc.name}: {times[-1]:g} s, TLF {RATES.tlf:g} Hz, FLF {RATES.flf:g} Hz, SLF {RATES.slf:g} Hz; "
+        f"{args.trials} trials; load average {load:.1f} on {os.cpu_count()} cores "
+        f"(timings on a loaded machine are pessimistic)"
+    )
     rounds = [one_round(sc, times, args.trials, args.workers) for _ in range(args.rounds)]
     serial, small, start, cluster = (statistics.median(r[i] for r in rounds) for i in range(4))
     same = all(r[4] for r in rounds)
     print(f"one process:            {serial:7.2f} s  ({rounds[0][5]} trials a chunk)")
     print(f"one process:            {small:7.2f} s  ({rounds[0][6]} trials a chunk, the cluster's)")
-    print(f"{args.workers} workers (local):      {cluster:7.2f} s  ({rounds[0][6]} trials a chunk; "
-          f"cluster start-up {start:.2f} s more)")
-    print(f"ratio one process / {args.workers} workers: {serial / cluster:.2f} (with start-up "
-          f"{serial / (cluster + start):.2f}; in the same chunks {small / cluster:.2f}); "
-          f"RMS bit-identical (all three): {'yes' if same else 'NO'}")
+    print(
+        f"{args.workers} workers (local):      {cluster:7.2f} s  ({rounds[0][6]} trials a chunk; "
+        f"cluster start-up {start:.2f} s more)"
+    )
+    print(
+        f"ratio one process / {args.workers} workers: {serial / cluster:.2f} (with start-up "
+        f"{serial / (cluster + start):.2f}; in the same chunks {small / cluster:.2f}); "
+        f"RMS bit-identical (all three): {'yes' if same else 'NO'}"
+    )
     print(f"load average after: {os.getloadavg()[0] if hasattr(os, 'getloadavg') else float('nan'):.1f}")
 
 

@@ -19,27 +19,31 @@ orthonormalised, τ = 100 s, ξ = 0.7) and the error cases of
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import dataclasses
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import make_scenario  # noqa: E402
+
 from micron_cov.frames import transport_matrix  # noqa: E402
-from micron_cov.rotations import skew  # noqa: E402
-from micron_cov.validation.mechanization import (  # noqa: E402
-    DRIFT_CORRELATION_TIME, agreement, linear_errors, navigate, reference_cases,
-)
 from micron_cov.models.micron45 import Micron45  # noqa: E402
-from micron_cov.scenario.spec import Constants
+from micron_cov.rotations import skew  # noqa: E402
+from micron_cov.scenario.spec import Constants  # noqa: E402
 from micron_cov.units import ARCSEC  # noqa: E402
+from micron_cov.validation.mechanization import (  # noqa: E402
+    DRIFT_CORRELATION_TIME,
+    agreement,
+    linear_errors,
+    navigate,
+    reference_cases,
+)
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)
 UNITS = (("ψ", ARCSEC, "arcsec"), ("δv", 1.0, "m/s"), ("δr", 1.0, "m"))
@@ -53,8 +57,12 @@ def fmt(x):
 def table(a, title):
     """Markdown table of an Agreement."""
     print(f"\n### {title}\n")
-    head = ["case"] + [f"{b} peak / residual [{u}]" for b, _, u in UNITS] + [f"{b} rel" for b, _, _ in UNITS] \
+    head = (
+        ["case"]
+        + [f"{b} peak / residual [{u}]" for b, _, u in UNITS]
+        + [f"{b} rel" for b, _, _ in UNITS]
         + [f"{b} ratio" for b, _, _ in UNITS]
+    )
     print("| " + " | ".join(head) + " |\n|" + "---|" * len(head))
     for i, name in enumerate(a.names):
         cells = [name]
@@ -63,16 +71,19 @@ def table(a, title):
         cells += [f"{a.ratio[i, j]:.3f}" if a.relative[i, j] > FLOOR else "(floor)" for j in range(3)]
         print("| " + " | ".join(cells) + " |")
     sig = a.relative > FLOOR
-    print(f"\nhalving ratio over the {sig.sum()} case-blocks above {FLOOR:g} of their peak: "
-          f"{a.ratio[sig].min():.3f} … {a.ratio[sig].max():.3f}")
-
+    print(
+        f"\nhalving ratio over the {sig.sum()} case-blocks above {FLOOR:g} of their peak: "
+        f"{a.ratio[sig].min():.3f} … {a.ratio[sig].max():.3f}"
+    )
 
 
 def size_line(a, sc):
     """Largest residual in units of peak × s, s = max(ψ, δr/R) the errors' dimensionless size."""
     size = np.maximum(a.peak[:, 0], a.peak[:, 2] / sc.constants.earth_radius)
     with np.errstate(invalid="ignore"):
-        print(f"largest residual / (peak × s), s = max(ψ peak, δr peak / R): {np.nanmax(a.relative / size[:, None]):.2f}")
+        print(
+            f"largest residual / (peak × s), s = max(ψ peak, δr peak / R): {np.nanmax(a.relative / size[:, None]):.2f}"
+        )
 
 
 def slip_line(a, sc):
@@ -81,9 +92,11 @@ def slip_line(a, sc):
     eps = c.earth_rate**2 * c.earth_radius / c.gravity
     slip = (1 + np.sin(sc.latitude) ** 2) * eps * c.schuler_frequency * TIMES[-1] / 4
     rows = [a.names.index(k) for k in ("acc_N", "acc_E", "tilt_N", "tilt_E", "vel_E", "pos_N")]
-    print(f"ε = Ω²R/g = {eps:.3e}; predicted Schuler phase slip (1 + sin²φ) ε ω_s t / 4 at 12 h = {slip:.4f}; "
-          f"measured δv residual / peak for acc_N, acc_E, tilt_N, tilt_E, vel_E, pos_N: "
-          + ", ".join(f"{a.relative[i, 1]:.4f}" for i in rows))
+    print(
+        f"ε = Ω²R/g = {eps:.3e}; predicted Schuler phase slip (1 + sin²φ) ε ω_s t / 4 at 12 h = {slip:.4f}; "
+        f"measured δv residual / peak for acc_N, acc_E, tilt_N, tilt_E, vel_E, pos_N: "
+        + ", ".join(f"{a.relative[i, 1]:.4f}" for i in rows)
+    )
 
 
 class Altered:
@@ -124,9 +137,11 @@ def mirrors(sc, a):
     print("\n### Deliberately wrong linear models (Ω on): largest δr miss [m]\n")
     print("| wrong model | case | δr peak | residual, right model | miss, wrong model |\n|---|---|---|---|---|")
     cases = reference_cases(sc.C_ML)
-    for label, edit, case in (("Ω_D sign flipped (A and 2A)", flip_omega_d, "pos_N"),
-                              ("+ψ×f instead of −ψ×f", flip_psi_cross_f, "tilt_E"),
-                              ("δg_D = 0 instead of 2ω_s² δr_D", drop_vertical_gradient, "alt")):
+    for label, edit, case in (
+        ("Ω_D sign flipped (A and 2A)", flip_omega_d, "pos_N"),
+        ("+ψ×f instead of −ψ×f", flip_psi_cross_f, "tilt_E"),
+        ("δg_D = 0 instead of 2ω_s² δr_D", drop_vertical_gradient, "alt"),
+    ):
         i = a.names.index(case)
         wrong = linear_errors(sc, [cases[case]], TIMES, model=Altered(sc, edit))[0]
         miss = np.max(np.abs(a.nonlinear[i][:, 6:9] - wrong[:, 6:9]))
@@ -148,9 +163,11 @@ def step_floor():
 def main():
     timings = {}
     runs = {}
-    for label, kw in (("Ω = 0, plumb-line earth (exact comparison)", {"constants": Constants(earth_rate=0.0)}),
-                      ("Ω on, plumb-line earth (exact comparison)", {}),
-                      ("Ω on, point-mass earth (centripetal terms the linear model neglects)", {})):
+    for label, kw in (
+        ("Ω = 0, plumb-line earth (exact comparison)", {"constants": Constants(earth_rate=0.0)}),
+        ("Ω on, plumb-line earth (exact comparison)", {}),
+        ("Ω on, point-mass earth (centripetal terms the linear model neglects)", {}),
+    ):
         sc = make_scenario(**kw)
         t0 = time.perf_counter()
         grav = "point_mass" if "point-mass" in label else "plumb"
@@ -163,9 +180,11 @@ def main():
     t0 = time.perf_counter()
     ex = linear_errors(sc, [reference_cases(sc.C_ML)["mixed"]], TIMES, model="exact")[0]
     i = a.names.index("mixed")
-    print(f"\nexact model (harmonic Φ) vs micron45, mixed case: largest |difference| / peak "
-          f"{np.max(np.abs(ex - a.linear[i]) / np.repeat(a.peak[i], 3)):.1e} "
-          f"({time.perf_counter() - t0:.2f} s)")
+    print(
+        f"\nexact model (harmonic Φ) vs micron45, mixed case: largest |difference| / peak "
+        f"{np.max(np.abs(ex - a.linear[i]) / np.repeat(a.peak[i], 3)):.1e} "
+        f"({time.perf_counter() - t0:.2f} s)"
+    )
     mirrors(sc, a)
     step_floor()
     print("\n### Run times (nonlinear batch of 28 runs, 21 600 RK4 steps, plus the linear response)\n")

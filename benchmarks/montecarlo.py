@@ -12,14 +12,14 @@ covariance run of the same scenario measured in the same process.
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import argparse
 import dataclasses
 import importlib.util
 import sys
 import time
 from pathlib import Path
+
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -53,10 +53,13 @@ def main(argv=None):
         models.append("exact")
     else:
         print("exact     skipped: micron_cov.models.exact is not there yet")
-    print(f"lab case, 12 h at 60 s, N = {args.samples}, chunk {args.chunk}; "
-          f"goal {GOAL_SAMPLES} samples in {GOAL_S:g} s")
-    print(f"{'model':9s} {'MC wall [s]':>11} {'samples*steps/s':>16} {'goal-scaled [s]':>15} {'ratio to goal':>13} "
-          f"{'cov [s]':>8} {'MC/cov':>7}")
+    print(
+        f"lab case, 12 h at 60 s, N = {args.samples}, chunk {args.chunk}; goal {GOAL_SAMPLES} samples in {GOAL_S:g} s"
+    )
+    print(
+        f"{'model':9s} {'MC wall [s]':>11} {'samples*steps/s':>16} {'goal-scaled [s]':>15} {'ratio to goal':>13} "
+        f"{'cov [s]':>8} {'MC/cov':>7}"
+    )
     for model in models:
         start = time.perf_counter()
         res = bench(model, args.samples, args.chunk)
@@ -65,9 +68,11 @@ def main(argv=None):
         total = time.perf_counter() - start
         scaled = res.wall_time * GOAL_SAMPLES / args.samples
         cov = res.covariance.wall_time
-        print(f"{model:9s} {res.wall_time:11.2f} {res.samples_steps_per_second:16.3e} {scaled:15.2f} "
-              f"{scaled / GOAL_S:13.3f} {cov:8.3f} {res.wall_time / max(cov, 1e-9):7.0f}"
-              f"   (total with setup {total:.2f} s; noise rank {res.diagnostics['noise_rank']})")
+        print(
+            f"{model:9s} {res.wall_time:11.2f} {res.samples_steps_per_second:16.3e} {scaled:15.2f} "
+            f"{scaled / GOAL_S:13.3f} {cov:8.3f} {res.wall_time / max(cov, 1e-9):7.0f}"
+            f"   (total with setup {total:.2f} s; noise rank {res.diagnostics['noise_rank']})"
+        )
 
 
 if __name__ == "__main__":

@@ -26,14 +26,13 @@ the ratios, which were measured side by side in one run, rather than the seconds
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
-
 import dataclasses
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401,I001  (one BLAS thread; before numpy)
 from scipy.linalg import expm
 
 from micron_cov import load_scenario  # noqa: E402
@@ -53,8 +52,16 @@ def scenario(name, step):
     """The laboratory's instruments on a reference motion, case frame = body frame."""
     lab = load_scenario(LAB)
     motion = REFERENCE_MOTIONS[name]()
-    return dataclasses.replace(lab, model="exact", trajectory=motion, earth=motion.earth, C_MB=np.eye(3),
-                               moving=True, duration=motion.duration, step=step)
+    return dataclasses.replace(
+        lab,
+        model="exact",
+        trajectory=motion,
+        earth=motion.earth,
+        C_MB=np.eye(3),
+        moving=True,
+        duration=motion.duration,
+        step=step,
+    )
 
 
 def best_of(fn, repeats=3):
@@ -99,8 +106,15 @@ def reference(sc, times, rms_scale):
     run = Run(sc)
     p0 = run.initial().covariance()[0]
     qc = markov_noise(run.model.markov_map(None), run.mvar, run.beta)
-    p = ode_covariance(lambda t: run.model.dynamics(None, t), p0, qc, times, rms_scale, rtol=1e-11,
-                       breaks=getattr(sc.trajectory, "boundaries", ()))
+    p = ode_covariance(
+        lambda t: run.model.dynamics(None, t),
+        p0,
+        qc,
+        times,
+        rms_scale,
+        rtol=1e-11,
+        breaks=getattr(sc.trajectory, "boundaries", ()),
+    )
     return np.sqrt(np.maximum(np.einsum("kii->ki", p), 0.0))
 
 
@@ -125,8 +139,10 @@ def main(quick=False):
         print(f"  propagate vs plain loop: {relative_error(res.rms, plain):.1e} of peak")
         if not quick:
             ref = reference(sc, res.times, np.max(res.rms, axis=0) + 1e-30)
-            print(f"  vs DOP853: propagate {relative_error(res.rms, ref):.1e}, plain loop "
-                  f"{relative_error(plain, ref):.1e} of peak")
+            print(
+                f"  vs DOP853: propagate {relative_error(res.rms, ref):.1e}, plain loop "
+                f"{relative_error(plain, ref):.1e} of peak"
+            )
 
 
 if __name__ == "__main__":

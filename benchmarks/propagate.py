@@ -21,8 +21,6 @@ Prints
 
 from __future__ import annotations
 
-import single_thread  # noqa: F401  (one BLAS thread; before numpy)
-
 import shutil
 import subprocess
 import sys
@@ -32,11 +30,12 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import single_thread  # noqa: F401  (one BLAS thread; before numpy)
 from filterpy.kalman import KalmanFilter
 
 from micron_cov import load_scenario
-from micron_cov.discretisation import discrete_noise
 from micron_cov.analysis.propagate import propagate
+from micron_cov.discretisation import discrete_noise
 from micron_cov.engine.factored import initial_covariance
 from micron_cov.engine.runner import Run
 
@@ -122,17 +121,25 @@ def compare(label, scenario, repeats, reference=False):
     rel = relative_difference(ours.variance, theirs)
     steps = scenario.n_steps
     print(f"{label}: {steps} steps")
-    print(f"  micron-cov propagate   {t_total * 1e3:9.2f} ms  the whole call; a one-step call (set-up, Φ, Q_k, "
-          f"checks) takes {t_fixed * 1e3:.2f} ms")
-    print(f"  micron-cov loop        {t_ours * 1e3:9.2f} ms  ({t_ours / steps * 1e6:6.2f} µs/step: whole call minus one-step call)")
+    print(
+        f"  micron-cov propagate   {t_total * 1e3:9.2f} ms  the whole call; a one-step call (set-up, Φ, Q_k, "
+        f"checks) takes {t_fixed * 1e3:.2f} ms"
+    )
+    print(
+        f"  micron-cov loop        {t_ours * 1e3:9.2f} ms  ({t_ours / steps * 1e6:6.2f} µs/step: whole call minus one-step call)"
+    )
     print(f"  filterpy predict loop  {t_theirs * 1e3:9.2f} ms  ({t_theirs / steps * 1e6:6.2f} µs/step, loop only)")
-    print(f"  loop speed-up {t_theirs / t_ours:5.1f}x (goal >= 3x); whole call against filterpy's loop alone "
-          f"{t_theirs / t_total:4.1f}x")
+    print(
+        f"  loop speed-up {t_theirs / t_ours:5.1f}x (goal >= 3x); whole call against filterpy's loop alone "
+        f"{t_theirs / t_total:4.1f}x"
+    )
     print(f"  largest variance difference {rel:.1e} of each state's peak")
     if reference:
         ref = extended_precision_reference(scenario)
-        print(f"  against the long-double loop: micron-cov {relative_difference(ours.variance, ref):.1e}, "
-              f"filterpy {relative_difference(theirs, ref):.1e}")
+        print(
+            f"  against the long-double loop: micron-cov {relative_difference(ours.variance, ref):.1e}, "
+            f"filterpy {relative_difference(theirs, ref):.1e}"
+        )
     return t_theirs / t_ours, rel
 
 

@@ -74,7 +74,9 @@ def measure(repeats):
     env["MICRON_COV_CACHE_DIR"] = memo_dir
     no_memo = dict(env, MICRON_COV_CACHE_DIR="")
     cases = {
-        "(a) bare imports": lambda i, tmp: timed([sys.executable, "-c", "import numpy, scipy.linalg, yaml, click"], env),
+        "(a) bare imports": lambda i, tmp: timed(
+            [sys.executable, "-c", "import numpy, scipy.linalg, yaml, click"], env
+        ),
         "(b) micron-cov --help": lambda i, tmp: timed(cli + ["--help"], env),
         "(c) micron-cov check": lambda i, tmp: timed(cli + ["check", str(LAB)], env),
         "(d) propagate - compute": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"run{i}", env),

@@ -63,26 +63,67 @@ Layout (docs/architecture.md)
 
 __version__ = "0.1.0"
 
-__all__ = ["load_scenario", "scenario_from_dict", "propagate", "propagate_direct", "Result", "Scenario",
-           "MicronCovError", "ScenarioError", "CovarianceError", "__version__"]
+__all__ = [
+    "load_scenario",
+    "scenario_from_dict",
+    "propagate",
+    "propagate_direct",
+    "Result",
+    "Scenario",
+    "MicronCovError",
+    "ScenarioError",
+    "CovarianceError",
+    "__version__",
+]
 
 _LAZY = {
-    "load_scenario": "scenario.loader", "scenario_from_dict": "scenario.loader", "Scenario": "scenario.spec",
-    "propagate": "analysis.propagate", "propagate_direct": "validation.direct", "Result": "analysis.propagate",
-    "MicronCovError": "errors", "ScenarioError": "errors", "CovarianceError": "errors",
+    "load_scenario": "scenario.loader",
+    "scenario_from_dict": "scenario.loader",
+    "Scenario": "scenario.spec",
+    "propagate": "analysis.propagate",
+    "propagate_direct": "validation.direct",
+    "Result": "analysis.propagate",
+    "MicronCovError": "errors",
+    "ScenarioError": "errors",
+    "CovarianceError": "errors",
 }
 
 
 # The Python function of every command (docs/api.md), imported on first use like the names above.
-__all__ += ["error_budget", "monte_carlo", "parse_set", "run_sweep", "compare_models", "simulate", "simulate_ensemble",
-            "draw_errors", "align", "filter_design", "read_runs", "run_metrics", "predict_metrics", "identify"]
-_LAZY.update({
-    "error_budget": "analysis.budget", "monte_carlo": "analysis.montecarlo", "parse_set": "analysis.sweep",
-    "run_sweep": "analysis.sweep", "compare_models": "analysis.compare", "simulate": "mcsp",
-    "simulate_ensemble": "mcsp", "draw_errors": "mcsp", "align": "analysis.alignment",
-    "filter_design": "analysis.filter_design", "read_runs": "scenario.run_file", "run_metrics": "analysis.evaluation",
-    "predict_metrics": "analysis.evaluation", "identify": "analysis.identify",
-})
+__all__ += [
+    "error_budget",
+    "monte_carlo",
+    "parse_set",
+    "run_sweep",
+    "compare_models",
+    "simulate",
+    "simulate_ensemble",
+    "draw_errors",
+    "align",
+    "filter_design",
+    "read_runs",
+    "run_metrics",
+    "predict_metrics",
+    "identify",
+]
+_LAZY.update(
+    {
+        "error_budget": "analysis.budget",
+        "monte_carlo": "analysis.montecarlo",
+        "parse_set": "analysis.sweep",
+        "run_sweep": "analysis.sweep",
+        "compare_models": "analysis.compare",
+        "simulate": "mcsp",
+        "simulate_ensemble": "mcsp",
+        "draw_errors": "mcsp",
+        "align": "analysis.alignment",
+        "filter_design": "analysis.filter_design",
+        "read_runs": "scenario.run_file",
+        "run_metrics": "analysis.evaluation",
+        "predict_metrics": "analysis.evaluation",
+        "identify": "analysis.identify",
+    }
+)
 
 
 def __dir__():

@@ -23,8 +23,7 @@ import numpy as np
 from .errors import MicronCovError
 from .units import display_factor
 
-__all__ = ["MissingExtraError", "pandas_module", "xarray_module", "label", "unit_factors", "time_index",
-           "TIME_INDEX"]
+__all__ = ["MissingExtraError", "pandas_module", "xarray_module", "label", "unit_factors", "time_index", "TIME_INDEX"]
 
 #: Name of the time index (and the time dimension of xarray objects).
 TIME_INDEX = "t [s]"
@@ -38,8 +37,9 @@ def _module(name, extra, what):
     try:
         return importlib.import_module(name)
     except ImportError as exc:
-        raise MissingExtraError(f"{what} needs {name}, an optional extra of micron-cov: "
-                                f"pip install 'micron-cov[{extra}]'") from exc
+        raise MissingExtraError(
+            f"{what} needs {name}, an optional extra of micron-cov: pip install 'micron-cov[{extra}]'"
+        ) from exc
 
 
 def pandas_module(what="to_dataframe()"):

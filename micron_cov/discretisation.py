@@ -16,8 +16,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["transition_matrix", "discrete_noise", "balanced_expm", "stacked_phi1", "lyapunov_residual", "reachability",
-           "psd_factor", "sampling_factor", "PIVOT_TOLERANCE", "stiff_halvings"]
+__all__ = [
+    "transition_matrix",
+    "discrete_noise",
+    "balanced_expm",
+    "stacked_phi1",
+    "lyapunov_residual",
+    "reachability",
+    "psd_factor",
+    "sampling_factor",
+    "PIVOT_TOLERANCE",
+    "stiff_halvings",
+]
 
 #: Largest |λ(F)| Δt for which Van Loan's block exponential is taken in one piece.
 #: Its ``expm(−F Δt)`` block grows as e^{|λ| Δt}, and ``Q_k = Φ E₁₂`` cancels that
@@ -134,7 +144,7 @@ def stacked_phi1(stack):
     b = a * ratio
     norm = float(np.max(np.sum(np.abs(b), axis=-2)))
     s = 0 if norm <= PHI1_NORM else int(np.ceil(np.log2(norm / PHI1_NORM)))
-    b *= 2.0 ** -s
+    b *= 2.0**-s
     factorial = np.cumprod(np.arange(1.0, PHI1_DEGREE + 2.0))
     phi = _polynomial(b, 1.0 / factorial)  # coefficients 1/(k+1)!
     e = eye + b @ phi

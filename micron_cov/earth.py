@@ -27,9 +27,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EarthModel", "sphere", "wgs84", "earth_model", "EARTH_MODELS",
-           "WGS84_SEMI_MAJOR_AXIS", "WGS84_FLATTENING", "WGS84_EARTH_RATE", "WGS84_GM",
-           "WGS84_GRAVITY_EQUATOR", "WGS84_GRAVITY_POLE"]
+__all__ = [
+    "EarthModel",
+    "sphere",
+    "wgs84",
+    "earth_model",
+    "EARTH_MODELS",
+    "WGS84_SEMI_MAJOR_AXIS",
+    "WGS84_FLATTENING",
+    "WGS84_EARTH_RATE",
+    "WGS84_GM",
+    "WGS84_GRAVITY_EQUATOR",
+    "WGS84_GRAVITY_POLE",
+]
 
 WGS84_SEMI_MAJOR_AXIS = 6378137.0  # [m] a
 WGS84_FLATTENING = 1.0 / 298.257223563  # [-] f
@@ -131,7 +141,7 @@ class EarthModel:
         s2 = np.sin(lat) ** 2
         k = b * self.polar_gravity / (a * self.surface_gravity) - 1.0
         on_surface = self.surface_gravity * (1.0 + k * s2) / np.sqrt(1.0 - e2 * s2)
-        m = self.rate ** 2 * a ** 2 * b / self.gm
+        m = self.rate**2 * a**2 * b / self.gm
         return on_surface * (1.0 - 2.0 * (1.0 + f + m - 2.0 * f * s2) * h / a + 3.0 * (h / a) ** 2)
 
     def gravity_vector(self, latitude, height):
@@ -266,8 +276,15 @@ def wgs84():
         a = 6378137 m, f = 1/298.257223563, Ω = 7.292115e-5 rad/s,
         γ_e = 9.7803253359 m/s², γ_p = 9.8321849378 m/s², GM = 3.986004418e14 m³/s².
     """
-    return EarthModel("wgs84", WGS84_SEMI_MAJOR_AXIS, WGS84_FLATTENING, WGS84_EARTH_RATE,
-                      WGS84_GRAVITY_EQUATOR, WGS84_GRAVITY_POLE, WGS84_GM)
+    return EarthModel(
+        "wgs84",
+        WGS84_SEMI_MAJOR_AXIS,
+        WGS84_FLATTENING,
+        WGS84_EARTH_RATE,
+        WGS84_GRAVITY_EQUATOR,
+        WGS84_GRAVITY_POLE,
+        WGS84_GM,
+    )
 
 
 def earth_model(name, constants=None):
@@ -344,8 +361,14 @@ def ecef_position(earth, latitude, longitude, height):
     lat, lon, h = np.broadcast_arrays(*(np.asarray(x, float) for x in (latitude, longitude, height)))
     _, r_e = earth.radii(lat)
     e2 = earth.eccentricity_squared
-    return np.stack([(r_e + h) * np.cos(lat) * np.cos(lon), (r_e + h) * np.cos(lat) * np.sin(lon),
-                     (r_e * (1.0 - e2) + h) * np.sin(lat)], -1)
+    return np.stack(
+        [
+            (r_e + h) * np.cos(lat) * np.cos(lon),
+            (r_e + h) * np.cos(lat) * np.sin(lon),
+            (r_e * (1.0 - e2) + h) * np.sin(lat),
+        ],
+        -1,
+    )
 
 
 def ecef_to_geodetic(earth, position, iterations=8):
@@ -383,5 +406,8 @@ def _height(earth, lat, p, z):
     _, r_e = earth.radii(lat)
     c, s = np.cos(lat), np.sin(lat)
     equatorial = np.abs(c) > 0.5
-    return np.where(equatorial, p / np.where(equatorial, c, 1.0) - r_e,
-                    z / np.where(equatorial, 1.0, s) - r_e * (1.0 - earth.eccentricity_squared))
+    return np.where(
+        equatorial,
+        p / np.where(equatorial, c, 1.0) - r_e,
+        z / np.where(equatorial, 1.0, s) - r_e * (1.0 - earth.eccentricity_squared),
+    )

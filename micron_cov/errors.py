@@ -7,7 +7,6 @@ one-line message and exit code 2.
 
 from __future__ import annotations
 
-
 #: Longest text echoed in a message [characters]; longer text is shortened with an ellipsis.
 MAX_ECHO = 60
 #: Longest message of a ScenarioError [characters], whatever it quotes.
@@ -125,8 +124,11 @@ def nearest_name(word, options, max_distance=None):
     if not options or not isinstance(word, str) or len(word) > MAX_SUGGEST_LENGTH:
         return None
     limit = max(2, len(word) // 3) if max_distance is None else max_distance
-    scored = [(_osa_distance(word.lower(), o.lower()), -difflib.SequenceMatcher(None, word, o).ratio(), o)
-              for o in options if isinstance(o, str) and abs(len(o) - len(word)) <= limit]
+    scored = [
+        (_osa_distance(word.lower(), o.lower()), -difflib.SequenceMatcher(None, word, o).ratio(), o)
+        for o in options
+        if isinstance(o, str) and abs(len(o) - len(word)) <= limit
+    ]
     if not scored:
         return None
     best = min(scored)

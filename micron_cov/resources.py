@@ -28,9 +28,23 @@ from dataclasses import dataclass
 
 from .errors import ResourceError
 
-__all__ = ["Estimate", "available_memory", "propagate_estimate", "budget_estimate", "montecarlo_estimate",
-           "sweep_estimate", "combined_estimate", "update_count", "alignment_estimate", "require_fit", "format_bytes", "format_duration", "MEMORY_ENV", "MEMORY_FRACTION",
-           "CONFIRM_SECONDS"]
+__all__ = [
+    "Estimate",
+    "available_memory",
+    "propagate_estimate",
+    "budget_estimate",
+    "montecarlo_estimate",
+    "sweep_estimate",
+    "combined_estimate",
+    "update_count",
+    "alignment_estimate",
+    "require_fit",
+    "format_bytes",
+    "format_duration",
+    "MEMORY_ENV",
+    "MEMORY_FRACTION",
+    "CONFIRM_SECONDS",
+]
 
 FLOAT = 8  # bytes per float64
 #: Copies of one recorded row of variances a propagation holds at its peak (rows, concatenation, RMS, files).
@@ -212,20 +226,29 @@ def _recording_run(what, scenario, per_row, seconds, keys=RUN_KEYS, per_update=U
     fixed = BASE_BYTES + steps * STEP_BYTES
     updates = update_count(scenario)
     if not updates:
-        return Estimate(f"{what} of {steps} steps recording {rows} output rows", fixed + rows * per_row, seconds,
-                        _output_advice(scenario, per_row, fixed, _limit(), keys))
+        return Estimate(
+            f"{what} of {steps} steps recording {rows} output rows",
+            fixed + rows * per_row,
+            seconds,
+            _output_advice(scenario, per_row, fixed, _limit(), keys),
+        )
     limit, kept = _limit(), updates * per_update
     if fixed + rows * per_row <= limit < fixed + rows * per_row + kept:  # the updates are what does not fit
         fit = int(max(0.0, limit - fixed - rows * per_row) // per_update)
         busiest = max(scenario.measurements, key=lambda m: len(m.times))
         where = getattr(busiest, "key", "measurements[i]")
         every = keys[1] if keys is ALIGNMENT_KEYS else f"{where}.every"
-        advice = (f"at most about {fit} measurement updates fit: use a longer {every}, fewer updates "
-                  f"or a shorter {keys[2]}")
+        advice = (
+            f"at most about {fit} measurement updates fit: use a longer {every}, fewer updates or a shorter {keys[2]}"
+        )
     else:
         advice = _output_advice(scenario, per_row, fixed + kept, limit, keys)
-    return Estimate(f"{what} of {steps} steps with {updates} measurement updates recording {rows} output rows",
-                    fixed + rows * per_row + kept, seconds, advice)
+    return Estimate(
+        f"{what} of {steps} steps with {updates} measurement updates recording {rows} output rows",
+        fixed + rows * per_row + kept,
+        seconds,
+        advice,
+    )
 
 
 def _output_advice(scenario, per_row, fixed, limit, keys=RUN_KEYS):
@@ -236,8 +259,10 @@ def _output_advice(scenario, per_row, fixed, limit, keys=RUN_KEYS):
         return f"the propagation steps alone do not fit: use a longer {step_key} or a shorter {duration_key}"
     output_step = scenario.duration / (rows_fit - 1)
     multiple = max(1, math.ceil(output_step / scenario.step))
-    return (f"at most {rows_fit} output rows fit: use {output_key} of at least {multiple * scenario.step:g} s "
-            f"({multiple} steps of {scenario.step:g} s), or a longer {step_key} or a shorter {duration_key}")
+    return (
+        f"at most {rows_fit} output rows fit: use {output_key} of at least {multiple * scenario.step:g} s "
+        f"({multiple} steps of {scenario.step:g} s), or a longer {step_key} or a shorter {duration_key}"
+    )
 
 
 def propagate_estimate(scenario, n_states, time_invariant):
@@ -257,8 +282,12 @@ def propagate_estimate(scenario, n_states, time_invariant):
     Estimate
         Peak bytes, rough seconds, and the output step that would fit.
     """
-    return _recording_run("a propagation", scenario, ROW_COPIES * n_states * FLOAT,
-                          _propagation_seconds(scenario, n_states, time_invariant))
+    return _recording_run(
+        "a propagation",
+        scenario,
+        ROW_COPIES * n_states * FLOAT,
+        _propagation_seconds(scenario, n_states, time_invariant),
+    )
 
 
 def alignment_estimate(scenario, n_states, time_invariant):
@@ -279,9 +308,14 @@ def alignment_estimate(scenario, n_states, time_invariant):
     Estimate
         Peak bytes, rough seconds, and what would fit, naming the ``alignment`` keys.
     """
-    return _recording_run("an alignment", scenario, ROW_COPIES * n_states * FLOAT,
-                          _propagation_seconds(scenario, n_states, time_invariant), ALIGNMENT_KEYS,
-                          ALIGNMENT_UPDATE_BYTES)
+    return _recording_run(
+        "an alignment",
+        scenario,
+        ROW_COPIES * n_states * FLOAT,
+        _propagation_seconds(scenario, n_states, time_invariant),
+        ALIGNMENT_KEYS,
+        ALIGNMENT_UPDATE_BYTES,
+    )
 
 
 def budget_estimate(scenario, n_states, time_invariant, n_sources=35):
@@ -304,8 +338,12 @@ def budget_estimate(scenario, n_states, time_invariant, n_sources=35):
         Peak bytes, rough seconds, and the output step that would fit.
     """
     per_row = ROW_COPIES * n_states * FLOAT + n_sources * BUDGET_ROW_BYTES_PER_SOURCE
-    return _recording_run("an error budget", scenario, per_row,
-                          _propagation_seconds(scenario, n_states, time_invariant) * (BUDGET_FACTOR + 1))
+    return _recording_run(
+        "an error budget",
+        scenario,
+        per_row,
+        _propagation_seconds(scenario, n_states, time_invariant) * (BUDGET_FACTOR + 1),
+    )
 
 
 def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=5000, block=1000):
@@ -341,10 +379,14 @@ def montecarlo_estimate(scenario, n_states, time_invariant, n_samples, chunk=500
     seconds = base.seconds + n_samples * steps * n_states**2 / RATE_MONTECARLO
     limit = _limit()
     fit = int(max(0.0, limit - (total - plan)) // MC_BLOCK_BYTES) * block
-    advice = (f"at most about {fit} samples fit: use a smaller -n" if plan > limit - (total - plan) and fit > 0
-              else base.advice)
-    return Estimate(f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice,
-                    "use a smaller -n")
+    advice = (
+        f"at most about {fit} samples fit: use a smaller -n"
+        if plan > limit - (total - plan) and fit > 0
+        else base.advice
+    )
+    return Estimate(
+        f"a Monte Carlo check of {n_samples} samples over {steps} steps", total, seconds, advice, "use a smaller -n"
+    )
 
 
 def sweep_estimate(point, n_points, n_values):
@@ -367,9 +409,13 @@ def sweep_estimate(point, n_points, n_values):
     per_point = SWEEP_POINT_BYTES + 2 * FLOAT * n_values
     limit = _limit()
     fit = int(max(0.0, limit - point.bytes) // per_point)
-    return Estimate(f"a sweep of {n_points} points", point.bytes + n_points * per_point,
-                    n_points * (point.seconds + SWEEP_POINT_SECONDS),
-                    f"at most about {fit} points fit: give fewer values to --set", "give fewer values to --set")
+    return Estimate(
+        f"a sweep of {n_points} points",
+        point.bytes + n_points * per_point,
+        n_points * (point.seconds + SWEEP_POINT_SECONDS),
+        f"at most about {fit} points fit: give fewer values to --set",
+        "give fewer values to --set",
+    )
 
 
 def combined_estimate(what, estimates):
@@ -413,8 +459,10 @@ def require_fit(estimate):
     """
     available = available_memory()
     if estimate.bytes > MEMORY_FRACTION * available:
-        raise ResourceError(f"{estimate.what} needs about {format_bytes(estimate.bytes)} of memory, more than "
-                            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; {estimate.advice}")
+        raise ResourceError(
+            f"{estimate.what} needs about {format_bytes(estimate.bytes)} of memory, more than "
+            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; {estimate.advice}"
+        )
     return estimate
 
 
@@ -496,8 +544,10 @@ def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
     steps = duration * tlf
     chunks = math.ceil(trials / max(1, chunk))
     seconds = steps * (chunks * SIMULATE_STEP_SECONDS + trials * SIMULATE_TRIAL_STEP_SECONDS)
-    what = (f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration:g} s at TLF {tlf:g} Hz "
-            f"({steps:.3g} truth steps each)")
+    what = (
+        f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration:g} s at TLF {tlf:g} Hz "
+        f"({steps:.3g} truth steps each)"
+    )
     advice = "use fewer --trials, a lower simulation.tlf or a shorter time.duration"
     advice = advice if trials > 1 else advice.replace("fewer --trials, ", "")
     return Estimate(what, n_bytes, seconds, advice, advice)
@@ -530,12 +580,16 @@ def check_local_workers(workers, available=None, cores=None, memory=True):
     available = available_memory() if available is None else int(available)
     fit = int(MEMORY_FRACTION * available // WORKER_PROCESS_BYTES)
     if workers > WORKERS_PER_CORE * cores:
-        raise ResourceError(f"--workers: expected at most {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} per core of "
-                            f"the {cores} this process may use: more worker processes only share them), got {workers}")
+        raise ResourceError(
+            f"--workers: expected at most {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} per core of "
+            f"the {cores} this process may use: more worker processes only share them), got {workers}"
+        )
     if memory and workers > fit:
-        raise ResourceError(f"--workers: {workers} worker processes need about "
-                            f"{format_bytes(workers * WORKER_PROCESS_BYTES)} of memory before any trial, more than "
-                            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; at most {fit} fit")
+        raise ResourceError(
+            f"--workers: {workers} worker processes need about "
+            f"{format_bytes(workers * WORKER_PROCESS_BYTES)} of memory before any trial, more than "
+            f"{MEMORY_FRACTION:.0%} of the {format_bytes(available)} available; at most {fit} fit"
+        )
 
 
 #: Longest expected duration started at all, even with ``--yes`` [s]: a run expected to take longer
@@ -567,9 +621,13 @@ def campaign_estimate(runs, campaigns):
         Bytes and rough seconds, with the largest ``--runs`` that fits.
     """
     fit = int(max(0.0, _limit() - BASE_BYTES) // (campaigns * CAMPAIGN_RUN_BYTES))
-    return Estimate(f"the spread of {campaigns} campaigns of {runs} runs", BASE_BYTES + campaigns * runs * CAMPAIGN_RUN_BYTES,
-                    campaigns * runs * CAMPAIGN_RUN_SECONDS, f"at most about {fit} runs fit: use a smaller --runs",
-                    "use a smaller --runs")
+    return Estimate(
+        f"the spread of {campaigns} campaigns of {runs} runs",
+        BASE_BYTES + campaigns * runs * CAMPAIGN_RUN_BYTES,
+        campaigns * runs * CAMPAIGN_RUN_SECONDS,
+        f"at most about {fit} runs fit: use a smaller --runs",
+        "use a smaller --runs",
+    )
 
 
 __all__ += ["campaign_estimate"]

@@ -25,8 +25,18 @@ import math
 
 import numpy as np
 
-__all__ = ["skew", "cross", "rodrigues_coefficients", "rotation_matrix", "rotation_vector", "rotate",
-           "rotate_through", "expm_skew", "step_rotation", "rotation_matrix_of"]
+__all__ = [
+    "skew",
+    "cross",
+    "rodrigues_coefficients",
+    "rotation_matrix",
+    "rotation_vector",
+    "rotate",
+    "rotate_through",
+    "expm_skew",
+    "step_rotation",
+    "rotation_matrix_of",
+]
 
 
 def skew(v):

@@ -28,12 +28,27 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from .errors import ArgumentTypeError, SelectionError, nearest_name, shorten
-from .errors import CovarianceError
 
-__all__ = ["Block", "Source", "BLOCKS", "CONSTANT_BLOCKS", "MARKOV_BLOCKS", "constant_sources",
-           "markov_sources", "all_sources", "select_sources", "require_raw_covariance", "N_CONSTANTS", "N_MARKOV",
-           "N_REPORT_MARKOV", "MARKOV_PROCESSES", "noise_parameters", "BIAS_INSTABILITY_SIGMA"]
+from .errors import ArgumentTypeError, CovarianceError, SelectionError, nearest_name, shorten
+
+__all__ = [
+    "Block",
+    "Source",
+    "BLOCKS",
+    "CONSTANT_BLOCKS",
+    "MARKOV_BLOCKS",
+    "constant_sources",
+    "markov_sources",
+    "all_sources",
+    "select_sources",
+    "require_raw_covariance",
+    "N_CONSTANTS",
+    "N_MARKOV",
+    "N_REPORT_MARKOV",
+    "MARKOV_PROCESSES",
+    "noise_parameters",
+    "BIAS_INSTABILITY_SIGMA",
+]
 
 
 @dataclass(frozen=True)
@@ -320,8 +335,7 @@ def select_sources(selection):
     if isinstance(selection, str):
         selection = selection.split(",")
     elif isinstance(selection, (bytes, dict)) or not hasattr(selection, "__iter__"):
-        raise ArgumentTypeError(f"only: expected source names (a str or a list of str), "
-                                f"got {type(selection).__name__}")
+        raise ArgumentTypeError(f"only: expected source names (a str or a list of str), got {type(selection).__name__}")
     items = list(selection)
     if not items or all(isinstance(s, str) and not s.strip() for s in items):
         raise SelectionError("expected at least one error source name (e.g. mesg1.bias_drift.x, aro), got none")
@@ -329,8 +343,9 @@ def select_sources(selection):
     chosen = set()
     for position, item in enumerate(items):
         if not isinstance(item, str):
-            raise ArgumentTypeError(f"only: expected source names (str), got {type(item).__name__} "
-                                    f"at position {position}")
+            raise ArgumentTypeError(
+                f"only: expected source names (str), got {type(item).__name__} at position {position}"
+            )
         item = item.strip()
         if not item:
             raise SelectionError(f"empty source name at position {position + 1} of the list")
@@ -371,8 +386,9 @@ def require_raw_covariance(p_raw):
     try:
         p = np.asarray(p_raw, dtype=float)
     except (TypeError, ValueError):
-        raise CovarianceError(0.0, f"p_raw: expected a {N_CONSTANTS} x {N_CONSTANTS} matrix of numbers, "
-                                   f"got {type(p_raw).__name__}") from None
+        raise CovarianceError(
+            0.0, f"p_raw: expected a {N_CONSTANTS} x {N_CONSTANTS} matrix of numbers, got {type(p_raw).__name__}"
+        ) from None
     if p.shape != (N_CONSTANTS, N_CONSTANTS):
         raise CovarianceError(0.0, f"p_raw: expected shape ({N_CONSTANTS}, {N_CONSTANTS}), got {p.shape}")
     bad = int(np.count_nonzero(~np.isfinite(p)))

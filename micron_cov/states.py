@@ -23,12 +23,38 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
-    "StateInfo", "NAV_STATES", "MICRON45_STATES", "EXACT_STATES",
-    "PSI", "VEL", "POS", "NAV", "N_NAV", "NAV_DEFAULT_UNITS",
-    "M45_ARO1", "M45_ARO2", "M45_ARO_CROSS", "M45_DPC", "M45_ACC_RANDOM", "M45_DRIFT_RANDOM",
-    "M45_ALT", "M45_DRIFT_B1", "M45_DPG", "M45_ACC_BIAS", "M45_DCV", "SYM_PAIRS",
-    "EX_DRIFT_B1", "EX_DRIFT_B2", "EX_ARO1", "EX_ARO2", "EX_DPG", "EX_ACC_BIAS", "EX_ACC_SF",
-    "EX_ALT", "EX_ACC_RANDOM", "EX_DRIFT_RANDOM",
+    "StateInfo",
+    "NAV_STATES",
+    "MICRON45_STATES",
+    "EXACT_STATES",
+    "PSI",
+    "VEL",
+    "POS",
+    "NAV",
+    "N_NAV",
+    "NAV_DEFAULT_UNITS",
+    "M45_ARO1",
+    "M45_ARO2",
+    "M45_ARO_CROSS",
+    "M45_DPC",
+    "M45_ACC_RANDOM",
+    "M45_DRIFT_RANDOM",
+    "M45_ALT",
+    "M45_DRIFT_B1",
+    "M45_DPG",
+    "M45_ACC_BIAS",
+    "M45_DCV",
+    "SYM_PAIRS",
+    "EX_DRIFT_B1",
+    "EX_DRIFT_B2",
+    "EX_ARO1",
+    "EX_ARO2",
+    "EX_DPG",
+    "EX_ACC_BIAS",
+    "EX_ACC_SF",
+    "EX_ALT",
+    "EX_ACC_RANDOM",
+    "EX_DRIFT_RANDOM",
 ]
 
 LEVEL_AXES = ("N", "E", "D")
@@ -92,7 +118,8 @@ MICRON45_STATES = (
     + tuple(StateInfo(f"dC2D_g2{a}", f"ARO: δC_2D γ2{a}", "mrad") for a in LEVEL_AXES)
     + tuple(
         StateInfo(f"dCNE_g1{a}_g2{b}", f"ARO cross term: δC_NE γ1{a} γ2{b}", "mrad")
-        for a in LEVEL_AXES for b in LEVEL_AXES
+        for a in LEVEL_AXES
+        for b in LEVEL_AXES
     )
     + tuple(
         StateInfo(

@@ -35,9 +35,26 @@ from .earth import sphere
 from .errors import ScenarioError, nearest_name
 from .units import parse_quantity
 
-__all__ = ["TrajectoryError", "StartState", "Segment", "KinematicState", "Motion", "Trajectory",
-           "Turntable", "Scorsby", "ScorsbyAxis", "parse_trajectory", "kinematic_state", "euler_dcm", "body_rate_from_euler",
-           "SEGMENT_KEYS", "START_KEYS", "POSITION_RTOL", "MIN_ALTITUDE", "left_limits"]
+__all__ = [
+    "TrajectoryError",
+    "StartState",
+    "Segment",
+    "KinematicState",
+    "Motion",
+    "Trajectory",
+    "Turntable",
+    "Scorsby",
+    "ScorsbyAxis",
+    "parse_trajectory",
+    "kinematic_state",
+    "euler_dcm",
+    "body_rate_from_euler",
+    "SEGMENT_KEYS",
+    "START_KEYS",
+    "POSITION_RTOL",
+    "MIN_ALTITUDE",
+    "left_limits",
+]
 
 #: Relative tolerance of the position integration (DOP853).
 POSITION_RTOL = 1e-12
@@ -47,11 +64,24 @@ _POLE_MARGIN = 1e-6  # [rad] of colatitude (6.4 m): closer than this is "at the 
 MIN_ALTITUDE = -100e3
 
 #: Keys of a segment and the kind of quantity each is (docs/scenario.md).
-SEGMENT_KEYS = {"duration": "time", "acceleration": "acceleration", "heading_rate": "rate",
-                "pitch_rate": "rate", "roll_acceleration": "angular_acceleration", "roll_rate": "rate"}
+SEGMENT_KEYS = {
+    "duration": "time",
+    "acceleration": "acceleration",
+    "heading_rate": "rate",
+    "pitch_rate": "rate",
+    "roll_acceleration": "angular_acceleration",
+    "roll_rate": "rate",
+}
 #: Keys of the start state and their kinds.
-START_KEYS = {"latitude": "angle", "longitude": "angle", "altitude": "length", "speed": "velocity",
-              "heading": "angle", "pitch": "angle", "roll": "angle"}
+START_KEYS = {
+    "latitude": "angle",
+    "longitude": "angle",
+    "altitude": "length",
+    "speed": "velocity",
+    "heading": "angle",
+    "pitch": "angle",
+    "roll": "angle",
+}
 
 
 class TrajectoryError(ScenarioError):
@@ -247,9 +277,10 @@ def body_rate_from_euler(euler, euler_rates):
     e = np.asarray(euler, float)
     d = np.asarray(euler_rates, float)
     cr, sr, cp, sp = np.cos(e[..., 0]), np.sin(e[..., 0]), np.cos(e[..., 1]), np.sin(e[..., 1])
-    return np.stack([d[..., 0] - d[..., 2] * sp,
-                     d[..., 1] * cr + d[..., 2] * cp * sr,
-                     -d[..., 1] * sr + d[..., 2] * cp * cr], axis=-1)
+    return np.stack(
+        [d[..., 0] - d[..., 2] * sp, d[..., 1] * cr + d[..., 2] * cp * sr, -d[..., 1] * sr + d[..., 2] * cp * cr],
+        axis=-1,
+    )
 
 
 def kinematic_state(earth, time, latitude, longitude, altitude, velocity, acceleration, euler, euler_rates):
@@ -293,10 +324,23 @@ def kinematic_state(earth, time, latitude, longitude, altitude, velocity, accele
     omega_il = omega + rho
     w_ib = body_rate_from_euler(e, euler_rates) + np.einsum("...ij,...j->...i", to_body, omega_il)
     return KinematicState(
-        time=np.asarray(time, float), latitude=lat, longitude=np.asarray(longitude, float), altitude=h,
-        velocity=v, acceleration=a, euler=e, euler_rates=np.asarray(euler_rates, float), C_BL=c,
-        gravity=g, specific_force=f_l, specific_force_body=np.einsum("...ij,...j->...i", to_body, f_l),
-        earth_rate=omega, transport_rate=rho, omega_il=omega_il, omega_ib_body=w_ib)
+        time=np.asarray(time, float),
+        latitude=lat,
+        longitude=np.asarray(longitude, float),
+        altitude=h,
+        velocity=v,
+        acceleration=a,
+        euler=e,
+        euler_rates=np.asarray(euler_rates, float),
+        C_BL=c,
+        gravity=g,
+        specific_force=f_l,
+        specific_force_body=np.einsum("...ij,...j->...i", to_body, f_l),
+        earth_rate=omega,
+        transport_rate=rho,
+        omega_il=omega_il,
+        omega_ib_body=w_ib,
+    )
 
 
 class Motion:
@@ -420,8 +464,11 @@ def _check(value, path, what):
 def _check_altitude(value, path):
     """Refuse an altitude below :data:`MIN_ALTITUDE` (toward or past the earth's centre)."""
     if value < MIN_ALTITUDE:
-        raise TrajectoryError(path, f"expected an altitude of at least {MIN_ALTITUDE / 1e3:g} km, got {value / 1e3:g} km "
-                              "(the earth's centre is about 6371 km down)")
+        raise TrajectoryError(
+            path,
+            f"expected an altitude of at least {MIN_ALTITUDE / 1e3:g} km, got {value / 1e3:g} km "
+            "(the earth's centre is about 6371 km down)",
+        )
 
 
 class Trajectory(Motion):
@@ -489,14 +536,31 @@ class Trajectory(Motion):
             T = seg.duration
             end_speed = speed + seg.acceleration * T
             if end_speed < 0:
-                raise TrajectoryError(f"{p}.acceleration", f"the speed goes negative ({end_speed:g} m/s at the "
-                                      f"segment's end, t = {t + T:g} s)")
+                raise TrajectoryError(
+                    f"{p}.acceleration",
+                    f"the speed goes negative ({end_speed:g} m/s at the segment's end, t = {t + T:g} s)",
+                )
             end_pitch = pitch + seg.pitch_rate * T
             if abs(end_pitch) >= math.pi / 2:
-                raise TrajectoryError(f"{p}.pitch_rate", f"the pitch reaches ±90 deg ({math.degrees(end_pitch):g} "
-                                      "deg at the segment's end); the Euler set is singular there")
-            starts.append(_SegmentStart(t, speed, seg.acceleration, heading, seg.heading_rate, pitch,
-                                        seg.pitch_rate, roll, roll_rate, seg.roll_acceleration))
+                raise TrajectoryError(
+                    f"{p}.pitch_rate",
+                    f"the pitch reaches ±90 deg ({math.degrees(end_pitch):g} "
+                    "deg at the segment's end); the Euler set is singular there",
+                )
+            starts.append(
+                _SegmentStart(
+                    t,
+                    speed,
+                    seg.acceleration,
+                    heading,
+                    seg.heading_rate,
+                    pitch,
+                    seg.pitch_rate,
+                    roll,
+                    roll_rate,
+                    seg.roll_acceleration,
+                )
+            )
             t += T
             speed, heading, pitch = end_speed, heading + seg.heading_rate * T, end_pitch
             roll += roll_rate * T + 0.5 * seg.roll_acceleration * T * T
@@ -521,22 +585,38 @@ class Trajectory(Motion):
 
             def pole(tau, pos, origin=origin):
                 return math.pi / 2 - _POLE_MARGIN - abs(origin[0] + pos[0])
+
             pole.terminal = True
 
             def floor(tau, pos):
                 return pos[2] - MIN_ALTITUDE
+
             floor.terminal = True
 
-            sol = solve_ivp(rhs, (0.0, seg.duration), y - origin, method="DOP853", rtol=POSITION_RTOL,
-                            atol=_POSITION_ATOL, dense_output=True, events=(pole, floor))
+            sol = solve_ivp(
+                rhs,
+                (0.0, seg.duration),
+                y - origin,
+                method="DOP853",
+                rtol=POSITION_RTOL,
+                atol=_POSITION_ATOL,
+                dense_output=True,
+                events=(pole, floor),
+            )
             if sol.status == 1 and len(sol.t_events[1]):
-                raise TrajectoryError(f"{self.path}.segments[{i}]", f"the altitude falls below {MIN_ALTITUDE / 1e3:g} "
-                                      f"km at t = {k.t0 + sol.t_events[1][0]:.6g} s (the earth's centre is about "
-                                      "6371 km down)")
+                raise TrajectoryError(
+                    f"{self.path}.segments[{i}]",
+                    f"the altitude falls below {MIN_ALTITUDE / 1e3:g} "
+                    f"km at t = {k.t0 + sol.t_events[1][0]:.6g} s (the earth's centre is about "
+                    "6371 km down)",
+                )
             if sol.status == 1:
-                raise TrajectoryError(f"{self.path}.segments[{i}]", "the latitude reaches ±90 deg (a pole: within "
-                                      f"{_POLE_MARGIN:g} rad) at t = {k.t0 + sol.t_events[0][0]:.6g} s; the NED "
-                                      "frame is undefined there")
+                raise TrajectoryError(
+                    f"{self.path}.segments[{i}]",
+                    "the latitude reaches ±90 deg (a pole: within "
+                    f"{_POLE_MARGIN:g} rad) at t = {k.t0 + sol.t_events[0][0]:.6g} s; the NED "
+                    "frame is undefined there",
+                )
             if sol.status != 0:  # pragma: no cover - DOP853 on a smooth field
                 raise TrajectoryError(f"{self.path}.segments[{i}]", f"position integration failed: {sol.message}")
             solutions.append(_FlyingSegment(sol.sol, origin))
@@ -567,10 +647,22 @@ class Trajectory(Motion):
             pos[sel] = sol(tau)
             speed[sel] = k.speed + k.acceleration * tau
             accel[sel] = k.acceleration
-            euler[sel] = np.stack([k.roll + k.roll_rate * tau + 0.5 * k.roll_acceleration * tau ** 2,
-                                   k.pitch + k.pitch_rate * tau, k.heading + k.heading_rate * tau], axis=-1)
-            rates[sel] = np.stack([k.roll_rate + k.roll_acceleration * tau,
-                                   np.full(tau.shape, k.pitch_rate), np.full(tau.shape, k.heading_rate)], axis=-1)
+            euler[sel] = np.stack(
+                [
+                    k.roll + k.roll_rate * tau + 0.5 * k.roll_acceleration * tau**2,
+                    k.pitch + k.pitch_rate * tau,
+                    k.heading + k.heading_rate * tau,
+                ],
+                axis=-1,
+            )
+            rates[sel] = np.stack(
+                [
+                    k.roll_rate + k.roll_acceleration * tau,
+                    np.full(tau.shape, k.pitch_rate),
+                    np.full(tau.shape, k.heading_rate),
+                ],
+                axis=-1,
+            )
         v, a = _flight_velocity(speed, accel, euler[:, 1], rates[:, 1], euler[:, 2], rates[:, 2])
         return kinematic_state(self.earth, t, pos[:, 0], pos[:, 1], pos[:, 2], v, a, euler, rates)
 
@@ -612,8 +704,14 @@ def _flight_velocity(speed, accel, pitch, pitch_rate, heading, heading_rate):
 def _velocity(k, tau):
     """v_L of a segment at offsets tau from its start."""
     zeros = np.zeros_like(tau)
-    v, _ = _flight_velocity(k.speed + k.acceleration * tau, zeros, k.pitch + k.pitch_rate * tau, zeros,
-                            k.heading + k.heading_rate * tau, zeros)
+    v, _ = _flight_velocity(
+        k.speed + k.acceleration * tau,
+        zeros,
+        k.pitch + k.pitch_rate * tau,
+        zeros,
+        k.heading + k.heading_rate * tau,
+        zeros,
+    )
     return v
 
 
@@ -667,8 +765,19 @@ class Turntable(_FixedSite):
         Key path used in error messages.
     """
 
-    def __init__(self, latitude, longitude, heading_rate, duration, heading=0.0, pitch=0.0, roll=0.0,
-                 altitude=0.0, earth=None, path="turntable"):
+    def __init__(
+        self,
+        latitude,
+        longitude,
+        heading_rate,
+        duration,
+        heading=0.0,
+        pitch=0.0,
+        roll=0.0,
+        altitude=0.0,
+        earth=None,
+        path="turntable",
+    ):
         super().__init__(earth, duration, latitude, longitude, altitude, path)
         for key, value in (("heading_rate", heading_rate), ("heading", heading), ("pitch", pitch), ("roll", roll)):
             _check(value, f"{path}.{key}", key)
@@ -724,8 +833,7 @@ class Scorsby(_FixedSite):
         Key path used in error messages.
     """
 
-    def __init__(self, latitude, longitude, roll, pitch, heading, duration, altitude=0.0, earth=None,
-                 path="scorsby"):
+    def __init__(self, latitude, longitude, roll, pitch, heading, duration, altitude=0.0, earth=None, path="scorsby"):
         super().__init__(earth, duration, latitude, longitude, altitude, path)
         self.axes = (roll, pitch, heading)
         for name, axis in zip(("roll", "pitch", "heading"), self.axes):
@@ -790,13 +898,14 @@ def parse_trajectory(block, earth=None, path="trajectory"):
     segments = block.get("segments")
     if not isinstance(segments, list) or not segments:
         raise TrajectoryError(f"{path}.segments", "expected a non-empty list of segments")
-    return Trajectory(StartState(**values), [_parse_segment(s, f"{path}.segments[{i}]") for i, s in enumerate(segments)],
-                      earth, path)
+    return Trajectory(
+        StartState(**values), [_parse_segment(s, f"{path}.segments[{i}]") for i, s in enumerate(segments)], earth, path
+    )
 
 
 def _parse_segment(seg, path):
     if not isinstance(seg, dict):
-        raise TrajectoryError(path, "expected a mapping such as {duration: \"2 s\", acceleration: \"1 m/s^2\"}")
+        raise TrajectoryError(path, 'expected a mapping such as {duration: "2 s", acceleration: "1 m/s^2"}')
     if "duration" not in seg:
         raise TrajectoryError(f"{path}.duration", "missing: every segment needs a duration")
     values = {}

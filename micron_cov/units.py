@@ -37,7 +37,22 @@ import numpy as np
 
 from .errors import ScenarioError, nearest_name
 
-__all__ = ["parse_quantity", "unit_registry", "unit_memo_path", "DEFINITIONS", "DIMENSIONALITY_TEXT", "to_display", "display_factor", "KINDS", "ARCSEC", "DEG_PER_HR", "UG", "FT", "NM", "KTS"]
+__all__ = [
+    "parse_quantity",
+    "unit_registry",
+    "unit_memo_path",
+    "DEFINITIONS",
+    "DIMENSIONALITY_TEXT",
+    "to_display",
+    "display_factor",
+    "KINDS",
+    "ARCSEC",
+    "DEG_PER_HR",
+    "UG",
+    "FT",
+    "NM",
+    "KTS",
+]
 
 # SI value of one display unit -- written out so that writing results needs no
 # unit library, and so that tests can state tolerances in physical units.
@@ -53,16 +68,34 @@ KTS = NM / 3600.0  # [m/s]
 HR = 3600.0  # [s]
 
 _DISPLAY = {
-    "rad": 1.0, "mrad": 1e-3, "urad": 1e-6, "deg": DEG, "arcmin": ARCMIN, "arcsec": ARCSEC,
-    "m/s": 1.0, "ft/s": FT, "kts": KTS,
-    "m": 1.0, "km": 1e3, "ft": FT, "nm": NM,
-    "s": 1.0, "min": 60.0, "hr": HR,
-    "deg/hr": DEG_PER_HR, "rad/s": 1.0,
-    "ug": UG, "m/s^2": 1.0,
-    "ppm": 1e-6, "-": 1.0,
-    "deg/hr/g": DEG_PER_HR / G0, "rad s/m": 1.0,
+    "rad": 1.0,
+    "mrad": 1e-3,
+    "urad": 1e-6,
+    "deg": DEG,
+    "arcmin": ARCMIN,
+    "arcsec": ARCSEC,
+    "m/s": 1.0,
+    "ft/s": FT,
+    "kts": KTS,
+    "m": 1.0,
+    "km": 1e3,
+    "ft": FT,
+    "nm": NM,
+    "s": 1.0,
+    "min": 60.0,
+    "hr": HR,
+    "deg/hr": DEG_PER_HR,
+    "rad/s": 1.0,
+    "ug": UG,
+    "m/s^2": 1.0,
+    "ppm": 1e-6,
+    "-": 1.0,
+    "deg/hr/g": DEG_PER_HR / G0,
+    "rad s/m": 1.0,
     # IMU noise levels (rad/√s, m/s/√s, rad/s/√s inside)
-    "deg/sqrt(hr)": DEG / 60.0, "ug/sqrt(Hz)": UG, "deg/hr/sqrt(hr)": DEG_PER_HR / 60.0,
+    "deg/sqrt(hr)": DEG / 60.0,
+    "ug/sqrt(Hz)": UG,
+    "deg/hr/sqrt(hr)": DEG_PER_HR / 60.0,
 }
 
 #: What each kind of quantity must be, as a pint dimensionality, and whether an
@@ -78,19 +111,75 @@ KINDS = {
     "dimensionless": ("[]", None, "a dimensionless ratio such as '100 ppm' or '0.1 mrad'"),
     "rate_per_g": ("[time]/[length]", True, "a drift per g such as '0.1 deg/hr/g'"),
     # white-noise and random-walk levels as datasheets give them (docs/scenario.md, "IMU noise")
-    "angle_random_walk": ("1/[time]**0.5", True,
-                          "an angle random walk such as '0.002 deg/sqrt(hr)' or '0.12 deg/hr/sqrt(Hz)'"),
-    "velocity_random_walk": ("[length]/[time]**1.5", False,
-                             "a velocity random walk such as '10 ug/sqrt(Hz)' or '0.01 ft/s/sqrt(hr)'"),
+    "angle_random_walk": (
+        "1/[time]**0.5",
+        True,
+        "an angle random walk such as '0.002 deg/sqrt(hr)' or '0.12 deg/hr/sqrt(Hz)'",
+    ),
+    "velocity_random_walk": (
+        "[length]/[time]**1.5",
+        False,
+        "a velocity random walk such as '10 ug/sqrt(Hz)' or '0.01 ft/s/sqrt(hr)'",
+    ),
     "rate_random_walk": ("1/[time]**1.5", True, "a rate random walk such as '1e-4 deg/hr/sqrt(hr)'"),
 }
 
-_ANGLE_TOKENS = {"rad", "mrad", "urad", "µrad", "μrad", "deg", "degree", "degrees", "arcsec", "arcmin", "radian", "radians",
-                 "arcsecond", "arcminute", "arc_second", "arc_minute", "angular_second", "angular_minute",
-                 "turn", "revolution", "cycle", "circle", "arcdeg", "arcdegree", "angular_degree"}
+_ANGLE_TOKENS = {
+    "rad",
+    "mrad",
+    "urad",
+    "µrad",
+    "μrad",
+    "deg",
+    "degree",
+    "degrees",
+    "arcsec",
+    "arcmin",
+    "radian",
+    "radians",
+    "arcsecond",
+    "arcminute",
+    "arc_second",
+    "arc_minute",
+    "angular_second",
+    "angular_minute",
+    "turn",
+    "revolution",
+    "cycle",
+    "circle",
+    "arcdeg",
+    "arcdegree",
+    "angular_degree",
+}
 _KNOWN_TOKENS = sorted(
-    {"rad", "mrad", "urad", "deg", "arcsec", "arcmin", "hr", "h", "min", "s", "ms", "day",
-     "m", "km", "ft", "nm", "nmi", "kts", "knot", "g", "ug", "mg", "ppm", "ppb", "percent", "Hz"}
+    {
+        "rad",
+        "mrad",
+        "urad",
+        "deg",
+        "arcsec",
+        "arcmin",
+        "hr",
+        "h",
+        "min",
+        "s",
+        "ms",
+        "day",
+        "m",
+        "km",
+        "ft",
+        "nm",
+        "nmi",
+        "kts",
+        "knot",
+        "g",
+        "ug",
+        "mg",
+        "ppm",
+        "ppb",
+        "percent",
+        "Hz",
+    }
 )
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _TOKEN = re.compile(r"[A-Za-zµμ_]+")
@@ -106,8 +195,19 @@ def _roots(unit_text):
     return _SQRT.sub(lambda m: f"({next(g for g in m.groups() if g)})**0.5", unit_text)
 
 
-_REWRITE = {"g": "gee", "ug": "ugee", "µg": "ugee", "μg": "ugee", "mg": "mgee", "ng": "ngee",
-            "nm": "nmi", "kts": "knot", "kt": "knot", "µrad": "urad", "μrad": "urad"}
+_REWRITE = {
+    "g": "gee",
+    "ug": "ugee",
+    "µg": "ugee",
+    "μg": "ugee",
+    "mg": "mgee",
+    "ng": "ngee",
+    "nm": "nmi",
+    "kts": "knot",
+    "kt": "knot",
+    "µrad": "urad",
+    "μrad": "urad",
+}
 
 
 #: The units a scenario may spell, as pint definitions. Each line but ``ppb``
@@ -169,10 +269,15 @@ def unit_registry():
 
 #: pint's spelling of each dimensionality in :data:`KINDS` (tests/test_units.py checks it).
 DIMENSIONALITY_TEXT = {
-    "[]": "dimensionless", "1/[time]": "1 / [time]", "[length]/[time]": "[length] / [time]",
-    "[length]": "[length]", "[length]/[time]**2": "[length] / [time] ** 2", "[time]": "[time]",
+    "[]": "dimensionless",
+    "1/[time]": "1 / [time]",
+    "[length]/[time]": "[length] / [time]",
+    "[length]": "[length]",
+    "[length]/[time]**2": "[length] / [time] ** 2",
+    "[time]": "[time]",
     "[time]/[length]": "[time] / [length]",
-    "1/[time]**0.5": "1 / [time] ** 0.5", "[length]/[time]**1.5": "[length] / [time] ** 1.5",
+    "1/[time]**0.5": "1 / [time] ** 0.5",
+    "[length]/[time]**1.5": "[length] / [time] ** 1.5",
     "1/[time]**1.5": "1 / [time] ** 1.5",
 }
 _MEMO_LIMIT = 4096  # expressions remembered per file (a scenario has a few dozen)
@@ -225,7 +330,8 @@ class _Memo:
             return {}
         ok = isinstance(data, dict) and all(
             isinstance(v, list) and len(v) == 2 and isinstance(v[0], float) and isinstance(v[1], str)
-            for v in data.values())
+            for v in data.values()
+        )
         return data if ok else {}
 
     def get(self, unit_text):

@@ -27,7 +27,6 @@ rest or turning at a constant rate, the laboratory of the study).
 from __future__ import annotations
 
 import dataclasses
-
 import math
 
 import numpy as np
@@ -37,8 +36,16 @@ from .errors import ScenarioError
 from .rotations import skew
 from .trajectory import Motion, kinematic_state
 
-__all__ = ["VibroPendulous", "PENDULUM_K", "AXES", "max_angle_of", "vibrated", "scenario_vibration", "euler_from_dcm",
-           "euler_rates_from_body_rate"]
+__all__ = [
+    "VibroPendulous",
+    "PENDULUM_K",
+    "AXES",
+    "max_angle_of",
+    "vibrated",
+    "scenario_vibration",
+    "euler_from_dcm",
+    "euler_rates_from_body_rate",
+]
 
 #: k of Eq. (2.3-2): β_max = k / ω_p² [1/s²].
 PENDULUM_K = 1.0
@@ -137,8 +144,11 @@ class VibroPendulous(Motion):
         self.base = base
         self.frequency, self.moment_arm = float(frequency), float(moment_arm)
         self.max_angle = max_angle_of(frequency) if max_angle is None else float(max_angle)
-        for name, value in (("frequency", self.frequency), ("moment_arm", self.moment_arm),
-                            ("max_angle", self.max_angle)):
+        for name, value in (
+            ("frequency", self.frequency),
+            ("moment_arm", self.moment_arm),
+            ("max_angle", self.max_angle),
+        ):
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name}: expected a positive value, got {value!r}")
         self.axis, arm_unit = (self._unit(AXES.get(v, v) if isinstance(v, str) else v) for v in (axis, arm))
@@ -157,7 +167,7 @@ class VibroPendulous(Motion):
     @property
     def max_normal_acceleration(self):
         """a_n,max = LMA ω_p² β_max (Eq. 2.3-1) [m/s²]."""
-        return self.moment_arm * self.omega ** 2 * self.max_angle
+        return self.moment_arm * self.omega**2 * self.max_angle
 
     def angle(self, t):
         """β, β̇, β̈ at times t.
@@ -174,7 +184,7 @@ class VibroPendulous(Motion):
         """
         arg = self.omega * np.asarray(t, float)
         b = self.max_angle
-        return b * np.sin(arg), b * self.omega * np.cos(arg), -b * self.omega ** 2 * np.sin(arg)
+        return b * np.sin(arg), b * self.omega * np.cos(arg), -b * self.omega**2 * np.sin(arg)
 
     def _rotation(self, beta):
         k = skew(self.axis)
@@ -199,15 +209,16 @@ class VibroPendulous(Motion):
         Ra = _apply(R, self.arm)
         nRa = np.cross(self.axis, Ra)
         d, d_dot = Ra - self.arm, beta_dot[:, None] * nRa
-        d_ddot = beta_ddot[:, None] * nRa + (beta_dot ** 2)[:, None] * np.cross(self.axis, nRa)
+        d_ddot = beta_ddot[:, None] * nRa + (beta_dot**2)[:, None] * np.cross(self.axis, nRa)
         w = self._base_rate_in_earth(t)
         alpha = self._base_angular_acceleration(t)
         C_LE = ned_to_ecef(s.latitude, s.longitude)
         C_BE = C_LE @ s.C_BL
         P = ecef_position(self.earth, s.latitude, s.longitude, s.altitude) + _apply(C_BE, d)
         V = _apply(C_LE, s.velocity) + _apply(C_BE, d_dot + np.cross(w, d))
-        A = (_apply(C_LE, s.acceleration + np.cross(s.transport_rate, s.velocity))
-             + _apply(C_BE, d_ddot + 2.0 * np.cross(w, d_dot) + np.cross(alpha, d) + np.cross(w, np.cross(w, d))))
+        A = _apply(C_LE, s.acceleration + np.cross(s.transport_rate, s.velocity)) + _apply(
+            C_BE, d_ddot + 2.0 * np.cross(w, d_dot) + np.cross(alpha, d) + np.cross(w, np.cross(w, d))
+        )
         lat, lon, h = np.moveaxis(ecef_to_geodetic(self.earth, P), -1, 0)
         C_EL = np.swapaxes(ned_to_ecef(lat, lon), -1, -2)
         v = _apply(C_EL, V)
@@ -246,8 +257,14 @@ def vibrated(motion, vibration):
     if not vibration:
         return motion
     try:
-        return VibroPendulous(motion, vibration["frequency"], vibration["moment_arm"], vibration["max_angle"],
-                              vibration["axis"], vibration["arm"])
+        return VibroPendulous(
+            motion,
+            vibration["frequency"],
+            vibration["moment_arm"],
+            vibration["max_angle"],
+            vibration["axis"],
+            vibration["arm"],
+        )
     except ValueError as exc:
         raise ScenarioError("simulation.vibration", str(exc)) from None
 

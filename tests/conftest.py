@@ -29,8 +29,11 @@ import signal  # noqa: E402
 # ignored, and the CLI rightly keeps an ignored signal ignored: the signal tests would then see
 # exit 0. They test the CLI's handling of signals a user sends, so the suite runs with the
 # default dispositions whatever started it (child processes inherit them).
-for _sig, _default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGHUP, signal.SIG_DFL),
-                       (signal.SIGTERM, signal.SIG_DFL)):
+for _sig, _default in (
+    (signal.SIGINT, signal.default_int_handler),
+    (signal.SIGHUP, signal.SIG_DFL),
+    (signal.SIGTERM, signal.SIG_DFL),
+):
     if signal.getsignal(_sig) == signal.SIG_IGN:
         signal.signal(_sig, _default)
 
@@ -40,29 +43,53 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(limits=1, user_api="blas")
 
-from micron_cov import sources as src  # noqa: E402
-from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario
-
 from lab import lab_loaded  # noqa: E402
+
+from micron_cov import sources as src  # noqa: E402
+from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario  # noqa: E402
 
 #: The lab case's C_ML (Eq. 3.3-8, orthonormalised) and latitude [rad], as the shipped file gives them.
 LAB_C_ML = np.array(lab_loaded().C_ML)
 LAB_LATITUDE = lab_loaded().latitude
 
 
-def make_scenario(errors=None, *, latitude=LAB_LATITUDE, C_ML=LAB_C_ML, gamma1=(0, 0, -1), gamma2=(1, 0, 0),
-                  duration=12 * 3600.0, step=60.0, constants=None, events=(), model="micron45",
-                  tau_drift=3600.0, tau_acc=600.0, mass_unbalance_coefficient=0.0, tau_vertical=100.0,
-                  zeta=0.7):
+def make_scenario(
+    errors=None,
+    *,
+    latitude=LAB_LATITUDE,
+    C_ML=LAB_C_ML,
+    gamma1=(0, 0, -1),
+    gamma2=(1, 0, 0),
+    duration=12 * 3600.0,
+    step=60.0,
+    constants=None,
+    events=(),
+    model="micron45",
+    tau_drift=3600.0,
+    tau_acc=600.0,
+    mass_unbalance_coefficient=0.0,
+    tau_vertical=100.0,
+    zeta=0.7,
+):
     """A Scenario object: ``errors`` maps block keys to σ (SI), all others zero."""
     errs = {b.key: np.zeros(b.size) for b in src.BLOCKS}
     for key, value in (errors or {}).items():
-        errs[key] = np.broadcast_to(np.asarray(value, float), (src.BLOCKS[[b.key for b in src.BLOCKS].index(key)].size,)).copy()
+        errs[key] = np.broadcast_to(
+            np.asarray(value, float), (src.BLOCKS[[b.key for b in src.BLOCKS].index(key)].size,)
+        ).copy()
     return Scenario(
-        name="test", model=model, latitude=latitude, constants=constants or Constants(),
-        C_ML=np.asarray(C_ML, float), gamma1=np.asarray(gamma1, float) / np.linalg.norm(gamma1),
-        gamma2=np.asarray(gamma2, float) / np.linalg.norm(gamma2), duration=duration, step=step,
-        tau_vertical=tau_vertical, zeta=zeta, errors=errs,
+        name="test",
+        model=model,
+        latitude=latitude,
+        constants=constants or Constants(),
+        C_ML=np.asarray(C_ML, float),
+        gamma1=np.asarray(gamma1, float) / np.linalg.norm(gamma1),
+        gamma2=np.asarray(gamma2, float) / np.linalg.norm(gamma2),
+        duration=duration,
+        step=step,
+        tau_vertical=tau_vertical,
+        zeta=zeta,
+        errors=errs,
         correlation_times={"random_drift": np.full(3, tau_drift), "accelerometer.random": np.full(3, tau_acc)},
         mass_unbalance_coefficient=mass_unbalance_coefficient,
         events=tuple(AttitudeEvent(t, np.asarray(c, float)) for t, c in events),

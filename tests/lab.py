@@ -15,6 +15,7 @@ import functools
 from pathlib import Path
 
 import numpy as np
+
 from micron_cov import load_scenario
 from micron_cov.scenario.spec import AttitudeEvent
 

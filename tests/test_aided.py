@@ -16,19 +16,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from lab import lab_document
 
-from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis import propagate as propagate_module
+from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.engine.checks import ROUND_OFF_VARIANCE
 from micron_cov.engine.runner import Run
 from micron_cov.engine.two_stage import TwoStageFrame
 from micron_cov.engine.updates import joseph_update, step_and_update
-from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.models.measurements import measurement_noise, observation_matrix
-
-from lab import lab_document
+from micron_cov.scenario.loader import scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXES = ROOT / "scenarios" / "lab_position_fixes.yaml"
@@ -148,7 +147,9 @@ def _dense(scenario, monkeypatch, **options):
 def _same_run(fast, dense, tol=1e-12):
     assert _worst(fast.variance, dense.variance) < tol
     assert [(u.time, u.index) for u in fast.updates] == [(u.time, u.index) for u in dense.updates]
-    worst_gain = max(np.max(np.abs(f.gain - d.gain)) / np.max(np.abs(d.gain)) for f, d in zip(fast.updates, dense.updates))
+    worst_gain = max(
+        np.max(np.abs(f.gain - d.gain)) / np.max(np.abs(d.gain)) for f, d in zip(fast.updates, dense.updates)
+    )
     assert worst_gain < 1e-10
     sig = max(np.max(np.abs(f.innovation_sigma / d.innovation_sigma - 1)) for f, d in zip(fast.updates, dense.updates))
     assert sig < 1e-12
@@ -158,12 +159,21 @@ def _same_run(fast, dense, tol=1e-12):
 
 def test_updates_after_every_step_in_the_constant_frame_equal_the_dense_run(monkeypatch):
     calls = []
-    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"},
-                     {"type": "heading", "sigma": "20 arcsec", "every": "20 s"},
-                     {"type": "altitude", "sigma": "10 m", "every": "30 s"}], duration="1 hr")
+    scenario = _lab(
+        [
+            {"type": "position", "sigma": "30 m", "every": "10 s"},
+            {"type": "heading", "sigma": "20 arcsec", "every": "20 s"},
+            {"type": "altitude", "sigma": "10 m", "every": "30 s"},
+        ],
+        duration="1 hr",
+    )
     with monkeypatch.context() as m:
         frame_run = TwoStageFrame.run
-        m.setattr(TwoStageFrame, "run", lambda self, steps, fixed: (calls.append(len(steps)), frame_run(self, steps, fixed))[1])
+        m.setattr(
+            TwoStageFrame,
+            "run",
+            lambda self, steps, fixed: (calls.append(len(steps)), frame_run(self, steps, fixed))[1],
+        )
         fast = propagate(scenario, snapshots=[1800.0])
     assert sum(calls) == 360  # every step, since each ends at an update
     dense = _dense(scenario, monkeypatch, snapshots=[1800.0])
@@ -177,14 +187,24 @@ def test_sparser_fixes_in_and_out_of_the_frame_equal_the_dense_run(monkeypatch):
     # fixes every 30 s at a 10-s grid: steps without a fix inside the frame's runs; then fixes every
     # 2 min (a gap of 12 steps, pushed by doubling on the dense P) and every 10 s again (the frame re-entered)
     calls = []
-    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "30 s", "until": "20 min"},
-                     {"type": "velocity", "sigma": "0.05 m/s", "every": "2 min", "from": "20 min", "until": "40 min"},
-                     {"type": "position", "sigma": "30 m", "every": "10 s", "from": "40 min"}],
-                    duration="1 hr", step="10 s")
+    scenario = _lab(
+        [
+            {"type": "position", "sigma": "30 m", "every": "30 s", "until": "20 min"},
+            {"type": "velocity", "sigma": "0.05 m/s", "every": "2 min", "from": "20 min", "until": "40 min"},
+            {"type": "position", "sigma": "30 m", "every": "10 s", "from": "40 min"},
+        ],
+        duration="1 hr",
+        step="10 s",
+    )
     with monkeypatch.context() as m:
         frame_run = TwoStageFrame.run
-        m.setattr(TwoStageFrame, "run", lambda self, steps, fixed: (calls.append(sum(bool(d) for _, d, _ in steps)),
-                                                                     frame_run(self, steps, fixed))[1])
+        m.setattr(
+            TwoStageFrame,
+            "run",
+            lambda self, steps, fixed: (calls.append(sum(bool(d) for _, d, _ in steps)), frame_run(self, steps, fixed))[
+                1
+            ],
+        )
         fast = propagate(scenario)
     assert len(fast.updates) == 40 + 10 + 120 and sum(calls) == 40 + 120  # the 2-min fixes on the dense P
     _same_run(fast, _dense(scenario, monkeypatch))
@@ -193,8 +213,9 @@ def test_sparser_fixes_in_and_out_of_the_frame_equal_the_dense_run(monkeypatch):
 
 def test_more_updates_at_one_step_than_a_batch_holds_equal_the_dense_run(monkeypatch):
     # 33 position fixes at every step: the frame conditions them in a batch large enough for one step
-    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "60 s"}] * (TwoStageFrame.BATCH + 1),
-                    duration="10 min")
+    scenario = _lab(
+        [{"type": "position", "sigma": "30 m", "every": "60 s"}] * (TwoStageFrame.BATCH + 1), duration="10 min"
+    )
     _same_run(propagate(scenario), _dense(scenario, monkeypatch))
 
 
@@ -210,16 +231,25 @@ def test_the_walk_hands_an_aided_lab_run_its_stretches_not_one_per_update(monkey
     scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="2 hr")
     seen = []
     advance = propagate_module.AidedConsumer.advance
-    monkeypatch.setattr(propagate_module.AidedConsumer, "advance",
-                        lambda self, stretch: (seen.append(stretch.count), advance(self, stretch))[1])
+    monkeypatch.setattr(
+        propagate_module.AidedConsumer,
+        "advance",
+        lambda self, stretch: (seen.append(stretch.count), advance(self, stretch))[1],
+    )
     result = propagate(scenario)
     assert len(result.updates) == 720 and sum(seen) == 720
     assert len(seen) <= 2  # the updates are applied inside the stretches (engine/plan.py CHUNK steps at most)
 
 
 def test_the_budget_of_a_fix_after_every_step_closes_with_the_frames_gains():
-    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"},
-                     {"type": "heading", "sigma": "20 arcsec", "every": "20 s"}], duration="1 hr", output_step="5 min")
+    scenario = _lab(
+        [
+            {"type": "position", "sigma": "30 m", "every": "10 s"},
+            {"type": "heading", "sigma": "20 arcsec", "every": "20 s"},
+        ],
+        duration="1 hr",
+        output_step="5 min",
+    )
     budget = error_budget(scenario, check=True)
     assert budget.diagnostics["n_updates"] == 540 and budget.times.size == 13
     assert budget.diagnostics["closure"] < 1e-9
@@ -243,8 +273,10 @@ def test_a_fix_on_an_uncorrelated_state_gives_the_textbook_posterior():
     doc["errors"] = {"initial": {"position": ["0 ft", "0 ft", "50 ft"], "psi": ["0 arcsec", "0 arcsec", "3 arcmin"]}}
     doc["constants"] = {"earth_rate": "1e-12 rad/s"}
     doc["time"]["duration"] = "1 hr"
-    doc["measurements"] = [{"type": "position", "sigma": f"{sigma_p} m", "at": ["10 min"]},
-                           {"type": "heading", "sigma": "1 arcmin", "at": ["20 min"]}]
+    doc["measurements"] = [
+        {"type": "position", "sigma": f"{sigma_p} m", "at": ["10 min"]},
+        {"type": "heading", "sigma": "1 arcmin", "at": ["20 min"]},
+    ]
     aided = scenario_from_dict(doc)
     prior = propagate(_unaided(aided), snapshots=(600.0,))
     post = propagate(aided, snapshots=(600.0,))
@@ -252,16 +284,17 @@ def test_a_fix_on_an_uncorrelated_state_gives_the_textbook_posterior():
     for name, row, sigma in (("dr_D", k, sigma_p), ("psi_D", j, sigma_h)):
         var = prior.variance[row, prior.index(name)]
         assert var > 0
-        assert post.variance[row, post.index(name)] == pytest.approx(1.0 / (1.0 / var + sigma ** -2), rel=1e-12), name
-        assert post.variance[row - 1, post.index(name)] == pytest.approx(prior.variance[row - 1, prior.index(name)],
-                                                                         rel=1e-12)  # the row before: prior
+        assert post.variance[row, post.index(name)] == pytest.approx(1.0 / (1.0 / var + sigma**-2), rel=1e-12), name
+        assert post.variance[row - 1, post.index(name)] == pytest.approx(
+            prior.variance[row - 1, prior.index(name)], rel=1e-12
+        )  # the row before: prior
     spec = aided.measurements[0]
     expected = joseph_update(prior.snapshots[600.0], observation_matrix(spec, post.names), measurement_noise(spec)).P
     scale = np.sqrt(np.maximum(np.outer(np.diag(expected), np.diag(expected)), 1e-300))
     assert np.max(np.abs(post.snapshots[600.0] - expected) / scale) < 1e-12
     assert [u.type for u in post.updates] == ["position", "heading"]
     var = prior.variance[k, prior.index("dr_D")]
-    assert post.updates[0].innovation_sigma[2] == pytest.approx(math.sqrt(var + sigma_p ** 2), rel=1e-12)
+    assert post.updates[0].innovation_sigma[2] == pytest.approx(math.sqrt(var + sigma_p**2), rel=1e-12)
 
 
 def _reference(scenario, model=None):
@@ -287,11 +320,15 @@ def _reference(scenario, model=None):
     return np.array([out[round(float(t), 6)] for t in scenario.output_times()])
 
 
-@pytest.mark.parametrize("times, kinds", [
-    ({"every": "25 s"}, (("position", "30 m"), ("heading", "20 arcsec"))),
-    ({"at": ["90 s", "137 s", "1 hr", "3599.5 s"]}, (("position", "30 m"), ("heading", "20 arcsec"))),
-    ({"every": "150 s"}, (("zero_velocity", "0.01 ft/s"), ("altitude", "10 ft"))),
-], ids=["regular-off-grid", "irregular", "zero-velocity-and-altitude"])
+@pytest.mark.parametrize(
+    "times, kinds",
+    [
+        ({"every": "25 s"}, (("position", "30 m"), ("heading", "20 arcsec"))),
+        ({"at": ["90 s", "137 s", "1 hr", "3599.5 s"]}, (("position", "30 m"), ("heading", "20 arcsec"))),
+        ({"every": "150 s"}, (("zero_velocity", "0.01 ft/s"), ("altitude", "10 ft"))),
+    ],
+    ids=["regular-off-grid", "irregular", "zero-velocity-and-altitude"],
+)
 def test_updates_off_the_step_grid_split_the_steps_and_rows_are_posterior(times, kinds):
     scenario = _lab([dict({"type": kind, "sigma": sigma}, **times) for kind, sigma in kinds], duration="2 hr")
     result = propagate(scenario)
@@ -320,10 +357,14 @@ def _reset_closed_form(times, q, ws, every):
     Between fixes, from (x, v) = (0, v) with Var v = V: P_rr = V sin²/ω² + (q/ω²)(τ/2 − sin 2ωτ/(4ω)),
     P_rv = V sin cos/ω + q sin²/(2ω²), P_vv = V cos² + q (τ/2 + sin 2ωτ/(4ω)); a perfect fix leaves
     V = P_vv − P_rv²/P_rr (docs/aided.md)."""
+
     def grown(V, tau):
         s, c, s2 = math.sin(ws * tau), math.cos(ws * tau), math.sin(2 * ws * tau) / (4 * ws)
-        return (V * s * s / ws ** 2 + q / ws ** 2 * (tau / 2 - s2), V * s * c / ws + q * s * s / (2 * ws ** 2),
-                V * c * c + q * (tau / 2 + s2))
+        return (
+            V * s * s / ws**2 + q / ws**2 * (tau / 2 - s2),
+            V * s * c / ws + q * s * s / (2 * ws**2),
+            V * c * c + q * (tau / 2 + s2),
+        )
 
     after = [0.0]  # Var v after each fix
     out = np.empty(len(times))
@@ -331,7 +372,7 @@ def _reset_closed_form(times, q, ws, every):
         n = int(np.floor(t / every + 1e-9))
         while len(after) <= n:
             prr, prv, pvv = grown(after[-1], every)
-            after.append(pvv - prv ** 2 / prr)
+            after.append(pvv - prv**2 / prr)
         out[k] = grown(after[n], t - n * every)[0]
     return out
 
@@ -351,21 +392,25 @@ def test_hourly_perfect_fixes_bound_the_schuler_growth_as_the_reset_closed_form(
     result = propagate(aided)
     unaided = propagate(_unaided(aided))
     ws = aided.constants.schuler_frequency
-    expected = _reset_closed_form(result.times, 2 * sigma ** 2 * tau_c, ws, every)
+    expected = _reset_closed_form(result.times, 2 * sigma**2 * tau_c, ws, every)
     peak = expected.max()
     for name in ("dr_N", "dr_E"):
         got = result.variance[:, result.index(name)]
         assert np.max(np.abs(got - expected)) < 2e-3 * peak, name
         assert unaided.variance[-2, unaided.index(name)] > 2 * got.max()  # it keeps growing without the fixes
-    first = _reset_closed_form(np.array([every - 60.0]), 2 * sigma ** 2 * tau_c, ws, every)[0]
+    first = _reset_closed_form(np.array([every - 60.0]), 2 * sigma**2 * tau_c, ws, every)[0]
     assert result.variance[:60, result.index("dr_N")].max() <= first * (1 + 2e-3)
 
 
 # --- long runs: symmetric and PSD to round-off -----------------------------------------------------
 def test_frequent_updates_keep_p_symmetric_psd_over_12_hours():
-    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "60 s"},
-                     {"type": "heading", "sigma": "10 arcsec", "every": "60 s"},
-                     {"type": "velocity", "axes": "horizontal", "sigma": "0.01 m/s", "every": "2 min"}])
+    scenario = _lab(
+        [
+            {"type": "position", "sigma": "30 m", "every": "60 s"},
+            {"type": "heading", "sigma": "10 arcsec", "every": "60 s"},
+            {"type": "velocity", "axes": "horizontal", "sigma": "0.01 m/s", "every": "2 min"},
+        ]
+    )
     result = propagate(scenario)
     d = result.diagnostics
     assert d["method"] == "aided" and d["n_updates"] == 720 + 720 + 360
@@ -429,8 +474,10 @@ def test_monte_carlo_of_the_optimal_filter_matches_the_covariance(model):
 
     doc = copy.deepcopy(load_scenario(FIXES).document)
     doc["time"]["duration"] = "3 hr"
-    doc["measurements"] = [{"type": "position", "sigma": ["100 ft", "100 ft", "50 ft"], "every": "30 min"},
-                           {"type": "velocity", "sigma": "0.05 ft/s", "every": "45 min"}]
+    doc["measurements"] = [
+        {"type": "position", "sigma": ["100 ft", "100 ft", "50 ft"], "every": "30 min"},
+        {"type": "velocity", "sigma": "0.05 ft/s", "every": "45 min"},
+    ]
     scenario = scenario_from_dict(doc, base_dir=FIXES.parent)
     mc = monte_carlo(scenario, 2000, seed=21, model=model)
     names = [s.name for s in mc.states][:9]

@@ -24,10 +24,10 @@ from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.engine.factored import raw_covariance
 from micron_cov.engine.runner import Run, walk
-from micron_cov.errors import ScenarioError
-from micron_cov.scenario.loader import load_scenario, scenario_from_dict
 from micron_cov.engine.updates import joseph_update
+from micron_cov.errors import ScenarioError
 from micron_cov.models.measurements import measurement_noise, observation_matrix
+from micron_cov.scenario.loader import load_scenario, scenario_from_dict
 from micron_cov.validation.direct import DirectConsumer
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -39,18 +39,28 @@ FT = 0.3048
 #: A navigator whose gyro drift is constant in L: case axes on N, E, D, MESG 1 spin axis down, and
 #: MESG 1 and 2 drifts of one realisation (p_raw below), so the polar term δP_C (rule R4) is zero.
 TEXTBOOK = {
-    "name": "textbook", "model": "micron45",
+    "name": "textbook",
+    "model": "micron45",
     "site": {"latitude": "45 deg"},
     "attitude": {"C_ML": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]},
     "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
     "time": {"duration": "2 hr", "step": "60 s"},
-    "errors": {"initial": "from_alignment",
-               "mesg1": {"bias_drift": "0.01 deg/hr"}, "mesg2": {"bias_drift": "0.01 deg/hr"},
-               "accelerometer": {"bias": "50 ug"}},
-    "alignment": {"duration": "1 hr", "zero_velocity": {"sigma": "1 mm/s", "every": "10 s"},
-                  "initial": {"psi": ["1 deg", "1 deg", "10 deg"], "velocity": "0.1 ft/s",
-                              "position": ["100 ft", "100 ft", "50 ft"]},
-                  "output_step": "60 s"},
+    "errors": {
+        "initial": "from_alignment",
+        "mesg1": {"bias_drift": "0.01 deg/hr"},
+        "mesg2": {"bias_drift": "0.01 deg/hr"},
+        "accelerometer": {"bias": "50 ug"},
+    },
+    "alignment": {
+        "duration": "1 hr",
+        "zero_velocity": {"sigma": "1 mm/s", "every": "10 s"},
+        "initial": {
+            "psi": ["1 deg", "1 deg", "10 deg"],
+            "velocity": "0.1 ft/s",
+            "position": ["100 ft", "100 ft", "50 ft"],
+        },
+        "output_step": "60 s",
+    },
 }
 
 
@@ -86,7 +96,7 @@ def test_limits_are_the_textbook_closed_forms(aligned):
     assert a.limits["gyrocompass"] == pytest.approx(gyro, rel=1e-9)
     assert a.limits["gyrocompass"] / ARCSEC == pytest.approx(194.2139, abs=1e-4)
     # the starting σ is information too: combined harmonically
-    assert a.limits["psi_D"] == pytest.approx((gyro ** -2 + math.radians(10) ** -2) ** -0.5, rel=1e-9)
+    assert a.limits["psi_D"] == pytest.approx((gyro**-2 + math.radians(10) ** -2) ** -0.5, rel=1e-9)
 
 
 def test_tilt_reaches_sigma_a_over_g(aligned):
@@ -138,7 +148,7 @@ def direct_from(scenario, joint):
     run = Run(dataclasses.replace(scenario, from_alignment=False))
     consumer = DirectConsumer(run)
     consumer.big = joint.copy()
-    consumer.rows = [np.diag(joint)[:consumer.n].copy()]
+    consumer.rows = [np.diag(joint)[: consumer.n].copy()]
     walk(run, consumer)
     return np.array(consumer.rows)
 
@@ -146,13 +156,17 @@ def direct_from(scenario, joint):
 @pytest.mark.parametrize("model, with_event", [("micron45", False), ("micron45", True), ("exact", True)])
 def test_handoff_reproduces_a_run_started_from_the_full_p0(model, with_event):
     doc = copy.deepcopy(TEXTBOOK)
-    doc["errors"].update({"mesg1": {"bias_drift": "0.01 deg/hr", "aro_scale_factor": "0.1 mrad"},
-                          "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
-                          "accelerometer": {"bias": "50 ug", "random": {"sigma": "10 ug",
-                                                                        "correlation_time": "10 min"}}})
+    doc["errors"].update(
+        {
+            "mesg1": {"bias_drift": "0.01 deg/hr", "aro_scale_factor": "0.1 mrad"},
+            "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
+            "accelerometer": {"bias": "50 ug", "random": {"sigma": "10 ug", "correlation_time": "10 min"}},
+        }
+    )
     if with_event:  # an attitude change remaps the constant sources through T_r
-        doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg",
-                                                                "heading": "90 deg"}}}]
+        doc["events"] = [
+            {"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}
+        ]
     doc["model"] = model
     s = scenario_from_dict(doc)
     result = propagate(s)
@@ -262,12 +276,13 @@ def test_budget_from_the_alignment_is_the_residual_and_the_markov_sources(with_e
     doc = copy.deepcopy(s.document)
     doc["time"]["duration"] = "2 hr"
     if with_event:
-        doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg",
-                                                                "heading": "90 deg"}}}]
+        doc["events"] = [
+            {"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}
+        ]
     s = scenario_from_dict(doc)
     budget = error_budget(s, check=True)
     assert budget.names[0] == "alignment_residual" and budget.sources[0].group == "initial"
-    assert budget.names[1:] == tuple(m.name for m in src.markov_sources(s)[:src.N_REPORT_MARKOV])  # no IMU noise
+    assert budget.names[1:] == tuple(m.name for m in src.markov_sources(s)[: src.N_REPORT_MARKOV])  # no IMU noise
     assert budget.closure() < 1e-9  # the rows sum to the run from the alignment
     at_start = budget.variance[0]
     assert np.all(at_start[1:] == 0)  # the Markov rows hold only the noise after the hand-off
@@ -317,11 +332,13 @@ class AidedDirect(DirectConsumer):
     def __init__(self, run, joint):
         super().__init__(run)
         self.big = joint.copy()
-        self.rows = [np.diag(joint)[:self.n].copy()]
+        self.rows = [np.diag(joint)[: self.n].copy()]
         names = [s.name for s in run.model.states]
         self.pending = sorted((float(t), i) for i, m in enumerate(run.scenario.measurements) for t in m.times)
-        self.h = [np.hstack([observation_matrix(m, names, run.scenario.latitude), np.zeros((m.size, 29))])
-                  for m in run.scenario.measurements]
+        self.h = [
+            np.hstack([observation_matrix(m, names, run.scenario.latitude), np.zeros((m.size, 29))])
+            for m in run.scenario.measurements
+        ]
 
     def advance(self, stretch):
         n = self.n
@@ -345,14 +362,25 @@ class AidedDirect(DirectConsumer):
 
 def aided_from_alignment(model="micron45", with_event=False):
     doc = copy.deepcopy(TEXTBOOK)
-    doc["errors"].update({"random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
-                          "accelerometer": {"bias": "50 ug", "scale_factor": "100 ppm",
-                                            "random": {"sigma": "10 ug", "correlation_time": "10 min"}},
-                          "altimeter": {"bias": "50 ft"}})
-    doc["measurements"] = [{"type": "position", "axes": "horizontal", "sigma": "30 m", "every": "20 min"},
-                           {"type": "heading", "sigma": "20 arcsec", "every": "30 min"}]
+    doc["errors"].update(
+        {
+            "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
+            "accelerometer": {
+                "bias": "50 ug",
+                "scale_factor": "100 ppm",
+                "random": {"sigma": "10 ug", "correlation_time": "10 min"},
+            },
+            "altimeter": {"bias": "50 ft"},
+        }
+    )
+    doc["measurements"] = [
+        {"type": "position", "axes": "horizontal", "sigma": "30 m", "every": "20 min"},
+        {"type": "heading", "sigma": "20 arcsec", "every": "30 min"},
+    ]
     if with_event:
-        doc["events"] = [{"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}]
+        doc["events"] = [
+            {"at": "1 hr", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}
+        ]
     doc["model"] = model
     return scenario_from_dict(doc)
 
@@ -378,7 +406,7 @@ def test_budget_of_an_aided_run_from_the_alignment_closes(with_event):
     s = aided_from_alignment("micron45", with_event)
     budget = error_budget(s, check=True)
     assert budget.names[0] == "alignment_residual"
-    assert budget.names[1:7] == tuple(m.name for m in src.markov_sources(s)[:src.N_REPORT_MARKOV])
+    assert budget.names[1:7] == tuple(m.name for m in src.markov_sources(s)[: src.N_REPORT_MARKOV])
     assert budget.names[7:] == ("measurements[0].position", "measurements[1].heading")
     assert budget.closure() < 1e-9
     np.testing.assert_allclose(budget.variance[0, 0], np.diag(align(s).covariance)[:9], rtol=1e-12)

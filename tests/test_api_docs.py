@@ -18,8 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def _examples():
     """``(code, printed or None)`` of every python block of docs/api.md: its output is the text block right after it."""
     fences = re.findall(r"```(\w*)\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), re.S)
-    return [(code, fences[i + 1][1] if i + 1 < len(fences) and fences[i + 1][0] == "text" else None)
-            for i, (kind, code) in enumerate(fences) if kind == "python"]
+    return [
+        (code, fences[i + 1][1] if i + 1 < len(fences) and fences[i + 1][0] == "text" else None)
+        for i, (kind, code) in enumerate(fences)
+        if kind == "python"
+    ]
 
 
 EXAMPLES = _examples()
@@ -27,8 +30,20 @@ EXAMPLES = _examples()
 
 def test_api_md_has_an_example_for_every_command():
     code = "\n".join(c for c, _ in EXAMPLES)
-    for function in ("propagate", "error_budget", "run_sweep", "compare_models", "monte_carlo", "simulate",
-                     "simulate_ensemble", "align", "filter_design", "run_metrics", "predict_metrics", "identify"):
+    for function in (
+        "propagate",
+        "error_budget",
+        "run_sweep",
+        "compare_models",
+        "monte_carlo",
+        "simulate",
+        "simulate_ensemble",
+        "align",
+        "filter_design",
+        "run_metrics",
+        "predict_metrics",
+        "identify",
+    ):
         assert f"micron_cov.{function}(" in code, function
     assert len(EXAMPLES) >= 12 and all(printed is not None for _, printed in EXAMPLES)
 

@@ -8,14 +8,14 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import make_scenario
 from lab import lab_scenario
+
 from micron_cov import sources as src
 from micron_cov.analysis.budget import error_budget, markov_stack_diagonals
-from micron_cov.frames import euler_to_dcm
 from micron_cov.analysis.propagate import propagate
 from micron_cov.engine.factored import doubling_m
+from micron_cov.frames import euler_to_dcm
 from micron_cov.units import ARCSEC, DEG_PER_HR
 
 #: Round-off floor of a contribution, relative to the state's total peak variance:
@@ -109,6 +109,7 @@ def test_stacked_markov_diagonals_are_the_per_source_recursion():
 
 # --- command line -------------------------------------------------------------------
 
+
 @pytest.fixture
 def lab_file(monkeypatch, tmp_path):
     """A scenario path whose loading returns the lab object with HEADING_EVENTS (no shipped file has them)."""
@@ -135,11 +136,16 @@ def test_budget_command_writes_the_contract(lab_file, tmp_path):
     assert res.exit_code == 0, res.output
     rows = _read_csv(out / "budget.csv")
     assert rows[0][:2] == ["source", "group"]
-    assert rows[0][2:] == [f"{n} [{u}]" for n, u in zip(
-        ["psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D"],
-        ["arcsec"] * 3 + ["kts"] * 3 + ["nm"] * 3)]
-    assert [r[0] for r in rows[1:-1]] == [s.name for s in src.all_sources(scenario)
-                                         if s.group != "imu_noise" or s.sigma != 0]  # IMU noise: only when given
+    assert rows[0][2:] == [
+        f"{n} [{u}]"
+        for n, u in zip(
+            ["psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D"],
+            ["arcsec"] * 3 + ["kts"] * 3 + ["nm"] * 3,
+        )
+    ]
+    assert [r[0] for r in rows[1:-1]] == [
+        s.name for s in src.all_sources(scenario) if s.group != "imu_noise" or s.sigma != 0
+    ]  # IMU noise: only when given
     assert rows[-1][:2] == ["total", ""]
     values = np.array([[float(x) for x in r[2:]] for r in rows[1:-1]])
     total = np.array([float(x) for x in rows[-1][2:]])

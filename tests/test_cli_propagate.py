@@ -40,8 +40,7 @@ def test_lab_run_writes_the_contract(tmp_path):
     assert len(rows) == 1 + 721
     assert float(rows[-1][0]) == 43200.0
     # at least 10 significant digits
-    assert all(len(v.replace(".", "").replace("-", "").split("e")[0].lstrip("0")) >= 10
-               for v in rows[-1][1:10])
+    assert all(len(v.replace(".", "").replace("-", "").split("e")[0].lstrip("0")) >= 10 for v in rows[-1][1:10])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["model"] == "micron45" and summary["n_states"] == 45
     assert summary["t_final_s"] == 43200.0
@@ -95,8 +94,11 @@ BAD_INPUTS = {
     "not a rotation": (replaced("[0, -0.707, 0.707]", "[0, -0.707, 0.3]"), "attitude.C_ML"),
     "zero RSA": (replaced("gamma2: [1, 0, 0]", "gamma2: [0, 0, 0]"), "rsa.gamma2"),
     "non-positive step": (replaced('step: "60 s"', 'step: "0 s"'), "time.step"),
-    "event outside the run": (LAB_TEXT + 'events:\n  - at: "13 hr"\n    attitude:\n'
-                              '      euler: {roll: "0 deg", pitch: "0 deg", heading: "90 deg"}\n', "events[0].at"),
+    "event outside the run": (
+        LAB_TEXT + 'events:\n  - at: "13 hr"\n    attitude:\n'
+        '      euler: {roll: "0 deg", pitch: "0 deg", heading: "90 deg"}\n',
+        "events[0].at",
+    ),
 }
 
 
@@ -150,15 +152,19 @@ def test_a_rerun_removes_its_own_stale_files_and_keeps_others(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "my_notes.txt", "rms.csv", "summary.json"]
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["propagate"], "Missing argument 'FILE'"),
-    (["propagate", str(LAB), "--model", "exakt"], "'exakt' is not one of"),
-    (["propagate", str(LAB), "--bogus"], "No such option '--bogus'"),
-    (["nosuch"], "No such command 'nosuch'"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["propagate"], "Missing argument 'FILE'"),
+        (["propagate", str(LAB), "--model", "exakt"], "'exakt' is not one of"),
+        (["propagate", str(LAB), "--bogus"], "No such option '--bogus'"),
+        (["nosuch"], "No such command 'nosuch'"),
+    ],
+)
 def test_command_line_mistakes_are_one_line_exit_2(args, fragment, tmp_path):
-    res = CliRunner().invoke(main, args + ["-o", str(tmp_path / "o")] if args[0] == "propagate" and len(args) > 1
-                             else args)
+    res = CliRunner().invoke(
+        main, args + ["-o", str(tmp_path / "o")] if args[0] == "propagate" and len(args) > 1 else args
+    )
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("micron-cov: error:") and fragment in lines[0], res.output
@@ -174,5 +180,7 @@ def test_the_psd_line_says_round_off_instead_of_printing_its_digits():
     assert line == "  P symmetric PSD: min scaled eigenvalue and asymmetry at round-off (|x| < 1e-12)"
     line = psd_text({"min_scaled_eigenvalue": 1.01e-05, "symmetry_error": 2.2e-16})
     assert line == "  P symmetric PSD: min scaled eigenvalue 1.01e-05, asymmetry at round-off (|x| < 1e-12)"
-    assert psd_text({"min_scaled_eigenvalue": -2e-9, "symmetry_error": 0.0}, asymmetry=False) == \
-        "  P symmetric PSD: min scaled eigenvalue -2.00e-09"
+    assert (
+        psd_text({"min_scaled_eigenvalue": -2e-9, "symmetry_error": 0.0}, asymmetry=False)
+        == "  P symmetric PSD: min scaled eigenvalue -2.00e-09"
+    )

@@ -70,17 +70,24 @@ def test_check_reads_the_lab_scenario_back(tmp_path, monkeypatch):
     result = run("check", ROOT / "scenarios" / "lab_anaheim_heading_change.yaml")
     assert result.exit_code == 0, result.output
     out = result.stdout
-    for fragment in ["model      micron45, 45 states", "latitude 33.835000 deg",
-                     "3-2-1 roll -135 deg, pitch 35.2644 deg, heading 0 deg",
-                     "gamma1 = [0, 0, -1] (L), gamma2 = [1, 0, 0] (L), angle 90 deg",
-                     "0 to 12 hr, step 1 min (720 steps), output every 1 min (721 rows)",
-                     "tau 100 s, zeta 0.7", "35 non-zero",
-                     "mesg1.bias_drift.x             0.01 deg/hr",  # from the instrument file
-                     "initial.psi.D                  180 arcsec",  # "3 arcmin" read back in arcsec
-                     "random_drift.N                 0.002 deg/hr, correlation time 1 hr",
-                     "accelerometer.random.z         10 ug, correlation time 10 min",
-                     "mass_unbalance.coefficient     0.1 deg/hr/g (deterministic P_g)",
-                     "[0] at 4 hr", "heading 90 deg", "note: attitude.C_ML orthonormalised", "valid"]:
+    for fragment in [
+        "model      micron45, 45 states",
+        "latitude 33.835000 deg",
+        "3-2-1 roll -135 deg, pitch 35.2644 deg, heading 0 deg",
+        "gamma1 = [0, 0, -1] (L), gamma2 = [1, 0, 0] (L), angle 90 deg",
+        "0 to 12 hr, step 1 min (720 steps), output every 1 min (721 rows)",
+        "tau 100 s, zeta 0.7",
+        "35 non-zero",
+        "mesg1.bias_drift.x             0.01 deg/hr",  # from the instrument file
+        "initial.psi.D                  180 arcsec",  # "3 arcmin" read back in arcsec
+        "random_drift.N                 0.002 deg/hr, correlation time 1 hr",
+        "accelerometer.random.z         10 ug, correlation time 10 min",
+        "mass_unbalance.coefficient     0.1 deg/hr/g (deterministic P_g)",
+        "[0] at 4 hr",
+        "heading 90 deg",
+        "note: attitude.C_ML orthonormalised",
+        "valid",
+    ]:
         assert fragment in out, fragment
     assert list(tmp_path.iterdir()) == []  # check writes nothing
 
@@ -105,9 +112,17 @@ HOSTILE = {
     "many_short_lines": (lambda: "#\n" * 400_000, "more than 50000"),
     "dense_megabyte": (lambda: "".join(f"k{i}: [1, 2, 3]\n" for i in range(40_000)), "more than 20000 YAML values"),
     "deep_nesting": (lambda: "a: " + "[" * 10_000 + "]" * 10_000 + "\n", "nested deeper than 20"),
-    "billion_laughs": (lambda: "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
-        f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi")), "aliases expanded"),
-    "python_object": (lambda: "name: !!python/object/apply:os.system ['echo owned']\n", "could not determine a constructor"),
+    "billion_laughs": (
+        lambda: (
+            "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+            + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+        ),
+        "aliases expanded",
+    ),
+    "python_object": (
+        lambda: "name: !!python/object/apply:os.system ['echo owned']\n",
+        "could not determine a constructor",
+    ),
     "binary_junk": (lambda: "\x00\x01\x02\xff", "invalid YAML"),
     "top_level_list": (lambda: "- 1\n- 2\n", "expected a mapping at the top level"),
     "empty": (lambda: "", "expected a mapping at the top level"),
@@ -147,14 +162,17 @@ NUMERIC = {
     "giant_float_number": (("rsa", "gamma1"), [1e999, 0, 0], "rsa.gamma1[0]", "finite number"),
     "five_thousand_digits": (("rsa", "gamma1"), "BIG", "rsa.gamma1[0]", "5000 digits"),
     "nan_number": (("vertical_channel", "zeta"), float("nan"), "vertical_channel.zeta", "finite number"),
-    "inf_number": (("attitude", "C_ML"), [[float("inf"), 0, 0], [0, 1, 0], [0, 0, 1]], "attitude.C_ML[0][0]",
-                   "finite number"),
+    "inf_number": (
+        ("attitude", "C_ML"),
+        [[float("inf"), 0, 0], [0, 1, 0], [0, 0, 1]],
+        "attitude.C_ML[0][0]",
+        "finite number",
+    ),
     "nan_deg_string": (("site", "latitude"), "nan deg", "site.latitude", "expected an angle"),
     "inf_string": (("time", "step"), "inf s", "time.step", "expected a time"),
     "huge_rsa": (("rsa", "gamma1"), [0, 0, -1e300], None, None),  # valid: normalised without overflow
     "negative_sigma": (("errors", "altimeter", "bias"), "-50 ft", "errors.altimeter.bias", ">= 0"),
-    "misspelt_unit": (("errors", "accelerometer", "bias"), "50 ugg", "errors.accelerometer.bias",
-                      "did you mean"),
+    "misspelt_unit": (("errors", "accelerometer", "bias"), "50 ugg", "errors.accelerometer.bias", "did you mean"),
 }
 
 
@@ -178,8 +196,11 @@ def test_bad_numbers_name_their_key(tmp_path, case, work):
 
 
 def test_yaml_special_floats_refused_by_key(tmp_path):
-    text = LAB.read_text().replace("zeta: 0.7", "zeta: .nan").replace(
-        "../models/mesg_nominal.yaml", str(ROOT / "models" / "mesg_nominal.yaml"))
+    text = (
+        LAB.read_text()
+        .replace("zeta: 0.7", "zeta: .nan")
+        .replace("../models/mesg_nominal.yaml", str(ROOT / "models" / "mesg_nominal.yaml"))
+    )
     path = tmp_path / "s.yaml"
     path.write_text(text)
     assert_refused(run("propagate", path, "-o", tmp_path / "out"), tmp_path, "vertical_channel.zeta", "finite")
@@ -188,13 +209,16 @@ def test_yaml_special_floats_refused_by_key(tmp_path):
 
 
 # --- options ------------------------------------------------------------------------------------
-@pytest.mark.parametrize("args, fragment", [
-    (("--snapshots", "13 hr"), "--snapshots[0]: expected a time inside the run"),
-    (("--snapshots", "1 hr,2 parsec"), "--snapshots[1]"),
-    (("--snapshots", "3600"), "--snapshots[0]: missing unit"),
-    (("--format", "npy"), "--format: expected csv, json or npz, got 'npy' (did you mean 'npz'?)"),
-    (("--only", "mesg3"), "--only"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (("--snapshots", "13 hr"), "--snapshots[0]: expected a time inside the run"),
+        (("--snapshots", "1 hr,2 parsec"), "--snapshots[1]"),
+        (("--snapshots", "3600"), "--snapshots[0]: missing unit"),
+        (("--format", "npy"), "--format: expected csv, json or npz, got 'npy' (did you mean 'npz'?)"),
+        (("--only", "mesg3"), "--only"),
+    ],
+)
 def test_bad_options_refused(tmp_path, args, fragment):
     path = short_lab(tmp_path, duration="12 hr", step="10 min")
     assert_refused(run("propagate", path, "-o", tmp_path / "out", *args), tmp_path, fragment)
@@ -243,8 +267,17 @@ def test_summary_run_log(tmp_path):
     assert result.exit_code == 0
     summary = json.loads((tmp_path / "res" / "summary.json").read_text())
     log = summary["run"]
-    assert set(log) >= {"version", "model", "scenario", "inputs_sha256", "wall_time_s", "command", "started_utc",
-                        "python", "numpy"}
+    assert set(log) >= {
+        "version",
+        "model",
+        "scenario",
+        "inputs_sha256",
+        "wall_time_s",
+        "command",
+        "started_utc",
+        "python",
+        "numpy",
+    }
     assert log["command"].startswith("micron-cov ") and log["started_utc"].endswith("+00:00")
     assert summary["checks"]["psd"] and abs(summary["checks"]["min_scaled_eigenvalue"]) < 1e-12
     assert 0 <= summary["checks"]["symmetry_error"] < 1e-12
@@ -261,8 +294,12 @@ def test_two_runs_give_byte_identical_results(tmp_path):
 def test_output_step_records_fewer_rows_of_the_same_run(tmp_path):
     fine, coarse = tmp_path / "fine", tmp_path / "coarse"
     assert run("propagate", short_lab(tmp_path, duration="2 hr", step="60 s"), "-o", fine, "-q").exit_code == 0
-    assert run("propagate", short_lab(tmp_path, duration="2 hr", step="60 s", output_step="15 min"),
-               "-o", coarse, "-q").exit_code == 0
+    assert (
+        run(
+            "propagate", short_lab(tmp_path, duration="2 hr", step="60 s", output_step="15 min"), "-o", coarse, "-q"
+        ).exit_code
+        == 0
+    )
     a = np.loadtxt(fine / "rms.csv", delimiter=",", skiprows=1)
     b = np.loadtxt(coarse / "rms.csv", delimiter=",", skiprows=1)
     np.testing.assert_array_equal(b[:, 0], np.arange(9) * 900.0)
@@ -272,8 +309,11 @@ def test_output_step_records_fewer_rows_of_the_same_run(tmp_path):
 
 def test_output_step_must_be_a_multiple_of_step(tmp_path):
     path = short_lab(tmp_path, duration="2 hr", step="60 s", output_step="90 s")
-    assert_refused(run("propagate", path, "-o", tmp_path / "out"), tmp_path,
-                   "time.output_step: expected a whole multiple of time.step (60 s)")
+    assert_refused(
+        run("propagate", path, "-o", tmp_path / "out"),
+        tmp_path,
+        "time.output_step: expected a whole multiple of time.step (60 s)",
+    )
 
 
 # --- interrupts inside the process ---------------------------------------------------------------
@@ -340,7 +380,11 @@ def test_progress_bar_only_on_a_terminal_and_only_after_a_second(monkeypatch):
 
     clock = [0.0]
     monkeypatch.setattr(progress_module.time, "perf_counter", lambda: clock[0])
-    for stream, quiet, expect_bar in [(Terminal(), False, True), (io.StringIO(), False, False), (Terminal(), True, False)]:
+    for stream, quiet, expect_bar in [
+        (Terminal(), False, True),
+        (io.StringIO(), False, False),
+        (Terminal(), True, False),
+    ]:
         monkeypatch.setattr(sys, "stdout", stream)
         clock[0] = 0.0
         with progress_module.RunProgress(3600.0, None, quiet) as progress:

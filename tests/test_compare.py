@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from micron_cov.cli import main
 from micron_cov.analysis.compare import compare_models, rms_ratio
-from micron_cov.output.compare_files import compare_summary, compare_table
 from micron_cov.analysis.propagate import propagate
+from micron_cov.cli import main
+from micron_cov.output.compare_files import compare_summary, compare_table
 from micron_cov.scenario.loader import load_scenario
 from micron_cov.units import NM
 
@@ -42,7 +42,8 @@ def test_table_holds_both_runs_and_their_ratio(lab):
     assert np.all(data[:, header.index("psi_N ratio [-]")] == 1.0)
     summary = compare_summary(comp)
     assert summary["terminal_ratio"]["dr_N"] == pytest.approx(
-        summary["terminal_rms_si"]["exact"]["dr_N"] / summary["terminal_rms_si"]["micron45"]["dr_N"], rel=1e-12)
+        summary["terminal_rms_si"]["exact"]["dr_N"] / summary["terminal_rms_si"]["micron45"]["dr_N"], rel=1e-12
+    )
     assert summary["terminal_ratio"]["dr_N"] != pytest.approx(1.0, abs=0.05)  # the ARO finding
 
 
@@ -77,8 +78,9 @@ def test_cli_bad_only_writes_nothing(tmp_path):
 def test_cli_scenario_micron45_cannot_run(tmp_path):
     """Unequal accelerometer correlation times suit only the exact model: exit 2, no files."""
     text = (SCENARIOS / "fig_3_3_3.yaml").read_text().replace("model: micron45", "model: exact")
-    text += ('  accelerometer:\n    random:\n      sigma: "10 ug"\n'
-             '      correlation_time: ["1 min", "10 min", "100 min"]\n')
+    text += (
+        '  accelerometer:\n    random:\n      sigma: "10 ug"\n      correlation_time: ["1 min", "10 min", "100 min"]\n'
+    )
     path = tmp_path / "unequal.yaml"
     path.write_text(text)
     out = tmp_path / "cmp"

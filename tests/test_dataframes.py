@@ -14,19 +14,18 @@ import sys
 
 import numpy as np
 import pytest
+from lab import ROOT, lab_document, lab_scenario
 
 import micron_cov
 from micron_cov.analysis.evaluation import DEFAULT_TARGETS, STATISTICS, sample_histories
 from micron_cov.analysis.filter_design import sample_filter
 from micron_cov.analysis.identify import measurement_variances, run_model, run_scenario, synthetic_values
 from micron_cov.dataframes import MissingExtraError
-from micron_cov.scenario.run_file import RunRecord
 from micron_cov.mcsp import Rates
+from micron_cov.scenario.run_file import RunRecord
 from micron_cov.sources import constant_sources
 from micron_cov.states import NAV_STATES, nav_states
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, HR, KTS, NM
-
-from lab import ROOT, lab_document, lab_scenario
 
 NAV = tuple(s.name for s in NAV_STATES)
 #: SI value of the display unit of each navigation state at the lab scenario's defaults.
@@ -52,6 +51,7 @@ def _assert_state_columns(display, si, names, arrays, fmt="{name}", times=None):
 
 
 # --- small runs, each made once -------------------------------------------------------
+
 
 @functools.lru_cache(maxsize=1)
 def short_lab():
@@ -94,11 +94,27 @@ def identification():
 
 # --- the package ------------------------------------------------------------------------
 
+
 def test_dir_lists_the_public_names_imported_on_first_use():
     names = dir(micron_cov)
-    for name in ("load_scenario", "propagate", "error_budget", "monte_carlo", "run_sweep", "compare_models",
-                 "simulate", "simulate_ensemble", "align", "filter_design", "run_metrics", "predict_metrics",
-                 "identify", "Result", "ScenarioError", "__version__"):
+    for name in (
+        "load_scenario",
+        "propagate",
+        "error_budget",
+        "monte_carlo",
+        "run_sweep",
+        "compare_models",
+        "simulate",
+        "simulate_ensemble",
+        "align",
+        "filter_design",
+        "run_metrics",
+        "predict_metrics",
+        "identify",
+        "Result",
+        "ScenarioError",
+        "__version__",
+    ):
         assert name in names and name in micron_cov.__all__, name
     assert "_LAZY" not in names
     for name in micron_cov.__all__:
@@ -108,9 +124,11 @@ def test_dir_lists_the_public_names_imported_on_first_use():
 
 
 def test_import_and_dir_load_nothing_heavy():
-    code = ("import sys, micron_cov; names = dir(micron_cov); "
-            "print(sorted(m for m in ('numpy', 'pandas', 'xarray', 'micron_cov.analysis', 'micron_cov.mcsp') "
-            "if m in sys.modules))")
+    code = (
+        "import sys, micron_cov; names = dir(micron_cov); "
+        "print(sorted(m for m in ('numpy', 'pandas', 'xarray', 'micron_cov.analysis', 'micron_cov.mcsp') "
+        "if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 
@@ -119,8 +137,11 @@ def test_import_and_dir_load_nothing_heavy():
 def test_a_missing_extra_is_named(monkeypatch, module, extra):
     monkeypatch.setitem(sys.modules, module, None)  # import pandas / xarray now raises ImportError
     method = budget().to_dataframe if module == "pandas" else budget().to_xarray
-    with pytest.raises(ImportError, match=rf"needs {module}, an optional extra of micron-cov: "
-                                          rf"pip install 'micron-cov\[{extra}\]'") as info:
+    with pytest.raises(
+        ImportError,
+        match=rf"needs {module}, an optional extra of micron-cov: "
+        rf"pip install 'micron-cov\[{extra}\]'",
+    ) as info:
         method()
     assert isinstance(info.value, MissingExtraError) and isinstance(info.value, micron_cov.MicronCovError)
 
@@ -133,6 +154,7 @@ def test_result_frame_without_pandas_names_the_extra(monkeypatch):
 
 
 # --- covariance results ----------------------------------------------------------------------
+
 
 def test_result_frame():
     result = micron_cov.propagate(short_lab())
@@ -155,8 +177,9 @@ def test_budget_frames_at_the_end_and_the_peak():
     np.testing.assert_array_equal(peak[list(NAV)].to_numpy(), b.rms("peak"))
     grouped = b.to_dataframe(grouped=True)
     assert grouped.index.name == "group" and tuple(grouped.index) == b.groups() and "group" not in grouped.columns
-    np.testing.assert_allclose(grouped["psi_D [arcsec]"].to_numpy() * ARCSEC, b.rms("end", grouped=True)[:, 2],
-                               rtol=1e-13)
+    np.testing.assert_allclose(
+        grouped["psi_D [arcsec]"].to_numpy() * ARCSEC, b.rms("end", grouped=True)[:, 2], rtol=1e-13
+    )
     # the squares of the rows add up to the run's variance
     np.testing.assert_allclose((si[list(NAV)].to_numpy() ** 2).sum(axis=0), b.total[-1], rtol=1e-12)
 
@@ -198,14 +221,21 @@ def test_montecarlo_frame():
 def test_sweep_frame_with_a_failed_point():
     document = lab_document()
     document["time"] = {"duration": "1 hr", "step": "60 s"}
-    settings = [micron_cov.parse_set("site.latitude=0 deg,95 deg"),
-                micron_cov.parse_set("errors.mesg1.bias_drift[0]=0.01 deg/hr,0.02 deg/hr")]
+    settings = [
+        micron_cov.parse_set("site.latitude=0 deg,95 deg"),
+        micron_cov.parse_set("errors.mesg1.bias_drift[0]=0.01 deg/hr,0.02 deg/hr"),
+    ]
     points = micron_cov.run_sweep(document, settings, ["psi_D", "dr_E"], base_dir=ROOT / "scenarios")
     assert isinstance(points, list) and len(points) == 4
     display, si = points.to_dataframe(), points.to_dataframe(display=False)
     assert display.index.name == "point" and list(display.index) == [0, 1, 2, 3]
-    assert list(display.columns) == ["site.latitude", "errors.mesg1.bias_drift[0]", "psi_D [arcsec]", "dr_E [nm]",
-                                     "error"]
+    assert list(display.columns) == [
+        "site.latitude",
+        "errors.mesg1.bias_drift[0]",
+        "psi_D [arcsec]",
+        "dr_E [nm]",
+        "error",
+    ]
     assert list(si.columns) == ["site.latitude", "errors.mesg1.bias_drift[0]", "psi_D", "dr_E", "error"]
     assert list(display["site.latitude"]) == ["0 deg", "0 deg", "95 deg", "95 deg"]
     assert list(display["errors.mesg1.bias_drift[0]"]) == ["0.01 deg/hr", "0.02 deg/hr"] * 2
@@ -224,8 +254,9 @@ def test_compare_frame():
     display, si = comparison.to_dataframe(), comparison.to_dataframe(display=False)
     assert display.shape == (5, 27)
     assert list(si.columns)[:3] == ["psi_N micron45", "psi_N exact", "psi_N ratio [-]"]
-    _assert_state_columns(display, si, NAV, comparison.baseline.rms[:, :9], fmt="{name} micron45",
-                          times=comparison.times)
+    _assert_state_columns(
+        display, si, NAV, comparison.baseline.rms[:, :9], fmt="{name} micron45", times=comparison.times
+    )
     _assert_state_columns(display, si, NAV, comparison.candidate.rms[:, :9], fmt="{name} exact")
     np.testing.assert_array_equal(si[[f"{n} ratio [-]" for n in NAV]].to_numpy(), comparison.ratio())
     np.testing.assert_array_equal(display[[f"{n} ratio [-]" for n in NAV]].to_numpy(), comparison.ratio())
@@ -258,15 +289,17 @@ def test_filter_frames():
 
 # --- evaluate, predict, identify ------------------------------------------------------------
 
-METRIC_COLUMNS = (("radial_error_rate", "nm/hr", NM / HR, "radial_rate"),
-                  ("velocity_time_rms_N", "ft/s", FT, ("velocity", 0)),
-                  ("velocity_time_rms_E", "ft/s", FT, ("velocity", 1)),
-                  ("radial_error_rate_origin", "nm/hr", NM / HR, "radial_rate_origin"),
-                  ("vertical_velocity_time_rms", "ft/s", FT, "vertical_velocity"),
-                  ("tilt_time_rms_N", "arcmin", ARCMIN, ("tilt", 0)),
-                  ("tilt_time_rms_E", "arcmin", ARCMIN, ("tilt", 1)),
-                  ("initial_azimuth_error", "arcmin", ARCMIN, "initial_azimuth"),
-                  ("duration", "hr", HR, "duration"))
+METRIC_COLUMNS = (
+    ("radial_error_rate", "nm/hr", NM / HR, "radial_rate"),
+    ("velocity_time_rms_N", "ft/s", FT, ("velocity", 0)),
+    ("velocity_time_rms_E", "ft/s", FT, ("velocity", 1)),
+    ("radial_error_rate_origin", "nm/hr", NM / HR, "radial_rate_origin"),
+    ("vertical_velocity_time_rms", "ft/s", FT, "vertical_velocity"),
+    ("tilt_time_rms_N", "arcmin", ARCMIN, ("tilt", 0)),
+    ("tilt_time_rms_E", "arcmin", ARCMIN, ("tilt", 1)),
+    ("initial_azimuth_error", "arcmin", ARCMIN, "initial_azimuth"),
+    ("duration", "hr", HR, "duration"),
+)
 
 
 def _metric(metrics, field):
@@ -279,8 +312,10 @@ def test_evaluate_metrics_frame(tmp_path):
     from micron_cov.scenario.run_file import write_run
 
     times, histories = sample_histories(dataclasses.replace(short_lab(), output_step=600.0), 3, seed=5)
-    paths = [write_run(tmp_path / f"r{i}.csv", RunRecord(f"r{i}", times, NAV[3:], h[:, 3:], {"type": "scorsby"}))
-             for i, h in enumerate(histories)]  # no ψ: the tilts and the azimuth are NaN
+    paths = [
+        write_run(tmp_path / f"r{i}.csv", RunRecord(f"r{i}", times, NAV[3:], h[:, 3:], {"type": "scorsby"}))
+        for i, h in enumerate(histories)
+    ]  # no ψ: the tilts and the azimuth are NaN
     metrics = micron_cov.run_metrics(micron_cov.read_runs(paths))
     display, si = metrics.to_dataframe(), metrics.to_dataframe(display=False)
     assert display.index.name == "run" and list(display.index) == ["r0", "r1", "r2"]
@@ -288,8 +323,7 @@ def test_evaluate_metrics_frame(tmp_path):
     assert list(si.columns) == [n for n, _, _, _ in METRIC_COLUMNS] + ["type", "group"]
     for name, unit, factor, field in METRIC_COLUMNS:
         np.testing.assert_array_equal(si[name].to_numpy(), _metric(metrics, field))
-        np.testing.assert_allclose(display[f"{name} [{unit}]"].to_numpy() * factor, _metric(metrics, field),
-                                   rtol=1e-13)
+        np.testing.assert_allclose(display[f"{name} [{unit}]"].to_numpy() * factor, _metric(metrics, field), rtol=1e-13)
     assert np.isnan(si["tilt_time_rms_N"]).all() and list(si["type"]) == ["scorsby"] * 3
     assert list(si["group"]) == list(metrics.groups)
 
@@ -321,8 +355,17 @@ def test_identification_frames():
     n_markov = len(ident.markov.names)
     assert display.shape == (29 + n_markov, 9) and display.index.name == "parameter"
     assert list(display.index[:29]) == list(ident.names)
-    assert list(display.columns) == ["source", "run", "kind", "unit", "prior_sigma", "estimate", "posterior_sigma",
-                                     "rms_given_runs", "observable"]
+    assert list(display.columns) == [
+        "source",
+        "run",
+        "kind",
+        "unit",
+        "prior_sigma",
+        "estimate",
+        "posterior_sigma",
+        "rms_given_runs",
+        "observable",
+    ]
     assert "unit" not in si.columns
     constants = si.iloc[:29]
     np.testing.assert_array_equal(constants["prior_sigma"].to_numpy(), ident.prior)
@@ -330,10 +373,12 @@ def test_identification_frames():
     np.testing.assert_array_equal(constants["posterior_sigma"].to_numpy(), ident.sigma)
     np.testing.assert_array_equal(constants["observable"].to_numpy(), ident.observable)
     assert display.loc["initial.psi.D", "unit"] == "arcsec" and display.loc["mesg1.bias_drift.x", "unit"] == "deg/hr"
-    assert display.loc["initial.psi.D", "estimate"] * ARCSEC == pytest.approx(si.loc["initial.psi.D", "estimate"],
-                                                                             rel=1e-13)
+    assert display.loc["initial.psi.D", "estimate"] * ARCSEC == pytest.approx(
+        si.loc["initial.psi.D", "estimate"], rel=1e-13
+    )
     assert display.loc["mesg1.bias_drift.x", "posterior_sigma"] * DEG_PER_HR == pytest.approx(
-        si.loc["mesg1.bias_drift.x", "posterior_sigma"], rel=1e-13)
+        si.loc["mesg1.bias_drift.x", "posterior_sigma"], rel=1e-13
+    )
     markov = si.iloc[29:]
     assert set(markov["kind"]) == {"markov"} and set(constants["kind"]) == {"constant"}
     np.testing.assert_array_equal(markov["estimate"].to_numpy(), ident.markov.rms)
@@ -343,6 +388,7 @@ def test_identification_frames():
 
 
 # --- the MCSP ---------------------------------------------------------------------------------
+
 
 def test_trial_frame():
     short = lab_scenario(duration=60.0, step=30.0)
@@ -366,7 +412,6 @@ def test_ensemble_frame_and_xarray():
     np.testing.assert_allclose(xa.sel(state="dv_N").values * KTS, ens.errors[:, :, 3], rtol=1e-13)
     np.testing.assert_array_equal(ens.to_xarray(display=False).values, ens.errors)
     # the RMS over the kept trials is the ensemble's RMS
-    np.testing.assert_allclose(np.sqrt((ens.to_xarray(display=False) ** 2).mean("trial")).values, ens.rms,
-                               rtol=1e-12)
+    np.testing.assert_allclose(np.sqrt((ens.to_xarray(display=False) ** 2).mean("trial")).values, ens.rms, rtol=1e-12)
     with pytest.raises(ValueError, match="keep=True"):
         dataclasses.replace(ens, errors=None).to_xarray()

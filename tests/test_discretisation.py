@@ -4,16 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import make_scenario
 from filterpy.common import van_loan_discretization
 from scipy.linalg import expm, matrix_balance
 
-from conftest import make_scenario
 from micron_cov.discretisation import (
-    psd_factor, sampling_factor,
-    PHI1_NORM, discrete_noise, lyapunov_residual, reachability, stacked_phi1, transition_matrix,
+    PHI1_NORM,
+    discrete_noise,
+    lyapunov_residual,
+    psd_factor,
+    reachability,
+    sampling_factor,
+    stacked_phi1,
+    transition_matrix,
 )
-from micron_cov.models.micron45 import Micron45
 from micron_cov.engine.factored import markov_noise, markov_variances
+from micron_cov.models.micron45 import Micron45
 from micron_cov.scenario.spec import Constants
 from micron_cov.units import DEG_PER_HR, UG
 
@@ -24,7 +30,7 @@ WS = np.sqrt(G / R)
 
 def schuler_channel():
     """[δv, δr] of one level axis, Ω = 0."""
-    return np.array([[0.0, -WS**2], [1.0, 0.0]])
+    return np.array([[0.0, -(WS**2)], [1.0, 0.0]])
 
 
 @pytest.mark.parametrize("t", [60.0, 600.0, 2532.0, 5067.0, 3 * 3600.0])
@@ -40,7 +46,7 @@ def test_white_accelerometer_noise_on_a_schuler_channel(t):
 @pytest.mark.parametrize("t", [600.0, 5067.0, 4 * 3600.0])
 def test_white_gyro_noise_on_a_schuler_channel(t):
     n = (0.001 * DEG_PER_HR) ** 2 * 3600.0  # PSD [rad²/s]
-    f = np.array([[0.0, 0.0, 0.0], [G, 0.0, -WS**2], [0.0, 1.0, 0.0]])  # [ψ, δv, δr]
+    f = np.array([[0.0, 0.0, 0.0], [G, 0.0, -(WS**2)], [0.0, 1.0, 0.0]])  # [ψ, δv, δr]
     _, qk = discrete_noise(f, np.diag([n, 0.0, 0.0]), t)
     var_r = R**2 * n * (3 * t / 2 - 2 * np.sin(WS * t) / WS + np.sin(2 * WS * t) / (4 * WS))
     assert qk[2, 2] == pytest.approx(var_r, rel=1e-10)
@@ -122,8 +128,12 @@ def test_zero_noise_gives_zero_qk_and_exact_phi():
     f = schuler_channel()
     phi, qk = discrete_noise(f, np.zeros((2, 2)), 100.0)
     assert not np.any(qk)
-    np.testing.assert_allclose(phi, [[np.cos(WS * 100), -WS * np.sin(WS * 100)],
-                                     [np.sin(WS * 100) / WS, np.cos(WS * 100)]], rtol=1e-13, atol=1e-16)
+    np.testing.assert_allclose(
+        phi,
+        [[np.cos(WS * 100), -WS * np.sin(WS * 100)], [np.sin(WS * 100) / WS, np.cos(WS * 100)]],
+        rtol=1e-13,
+        atol=1e-16,
+    )
 
 
 @pytest.mark.parametrize("size", [1e-3, 0.4, 3.0, 40.0])
@@ -155,6 +165,7 @@ def test_stacked_phi1_of_zero_is_the_identity():
 
 # --- the sampling factor: a Cholesky-type factor, continuous in M ----------------------------------
 
+
 def _three_alike_axes():
     """Drift and tilt of three alike axes: a correlation matrix with two triple eigenvalues (1 ± ρ)."""
     c = np.kron(np.array([[1.0, 0.8], [0.8, 1.0]]), np.eye(3))
@@ -182,7 +193,9 @@ def test_sampling_factor_is_continuous_where_the_eigen_factor_turns():
     a, b = sampling_factor(m1), sampling_factor(m2)
     assert np.max(np.abs(a - b) / np.sqrt(np.diag(m))[:, None]) < 1e-12
     ea, eb = psd_factor(m1), psd_factor(m2)
-    assert np.max(np.abs(ea - eb) / np.sqrt(np.diag(m))[:, None]) > 1e-3  # the eigen-factor's basis turned (its L Lᵀ did not)
+    assert (
+        np.max(np.abs(ea - eb) / np.sqrt(np.diag(m))[:, None]) > 1e-3
+    )  # the eigen-factor's basis turned (its L Lᵀ did not)
     assert np.max(np.abs(ea @ ea.T - eb @ eb.T) / scale) < 1e-12
 
 
@@ -206,9 +219,14 @@ def test_sampling_factor_keeps_states_of_zero_variance_as_zero_rows():
     np.testing.assert_array_equal(f, [[2.0, 0.0], [0.0, 0.0], [0.0, 3.0]])
 
 
-@pytest.mark.parametrize("m", [np.array([[1.0, 2.0], [2.0, 1.0]]),
-                               np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]),
-                               np.diag([1.0, -1e-3])])
+@pytest.mark.parametrize(
+    "m",
+    [
+        np.array([[1.0, 2.0], [2.0, 1.0]]),
+        np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]]),
+        np.diag([1.0, -1e-3]),
+    ],
+)
 def test_sampling_factor_refuses_what_is_not_psd(m):
     with pytest.raises(ValueError, match="negative variance|positive semidefinite"):
         sampling_factor(m)

@@ -44,8 +44,14 @@ def tracked_files():
         paths = [Path(p) for p in out.decode().split("\0") if p]
     except (OSError, subprocess.CalledProcessError):
         paths = [p.relative_to(ROOT) for p in ROOT.rglob("*") if p.is_file()]
-    return sorted(p for p in paths if p.suffix in TEXT_SUFFIXES and not SKIP_DIRS & set(p.parts)
-                  and not any(part.endswith(".egg-info") for part in p.parts) and (ROOT / p).is_file())
+    return sorted(
+        p
+        for p in paths
+        if p.suffix in TEXT_SUFFIXES
+        and not SKIP_DIRS & set(p.parts)
+        and not any(part.endswith(".egg-info") for part in p.parts)
+        and (ROOT / p).is_file()
+    )
 
 
 FILES = tracked_files()
@@ -83,16 +89,21 @@ def test_the_scan_sees_the_documents():
     names = {p.as_posix() for p in FILES}
     assert {"README.md", "docs/model.md", "docs/scenario.md", "micron_cov/scenario/loader.py"} <= names
     assert md_mentions("see docs/model.md §2 and fidelity.md, not https://x.org/a.md") == {
-        "docs/model.md", "fidelity.md"}
+        "docs/model.md",
+        "fidelity.md",
+    }
     assert local_links("[a](model.md#1-frames) ![b](figures/x.png) [c](https://x.org) [d](#top)") == {
-        "model.md", "figures/x.png"}
+        "model.md",
+        "figures/x.png",
+    }
 
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.as_posix())
 def test_mentioned_documents_exist(path):
     here = (ROOT / path).parent
-    missing = sorted(m for m in md_mentions(text_of(path))
-                     if not any(exists_inside(base, m) for base in (here, ROOT, ROOT / "docs")))
+    missing = sorted(
+        m for m in md_mentions(text_of(path)) if not any(exists_inside(base, m) for base in (here, ROOT, ROOT / "docs"))
+    )
     assert not missing, f"{path} mentions documents the repository does not contain: {missing}"
 
 

@@ -11,8 +11,7 @@ import pytest
 
 import micron_cov
 
-MODULES = sorted(m.name for m in pkgutil.walk_packages(micron_cov.__path__, "micron_cov.")
-                 if ".cli" not in m.name)
+MODULES = sorted(m.name for m in pkgutil.walk_packages(micron_cov.__path__, "micron_cov.") if ".cli" not in m.name)
 
 
 def public_callables(module):
@@ -48,8 +47,11 @@ def documented(doc):
 def missing(obj):
     target = obj.__init__ if inspect.isclass(obj) else obj
     try:
-        params = [p for p in inspect.signature(target).parameters.values()
-                  if p.name not in ("self", "cls") and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+        params = [
+            p
+            for p in inspect.signature(target).parameters.values()
+            if p.name not in ("self", "cls") and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        ]
     except (TypeError, ValueError):
         return []
     if inspect.isclass(obj) and target is object.__init__:

@@ -21,13 +21,13 @@ def test_wgs84_radii_of_curvature():
     """R_N = a²b²/(a²cos² + b²sin²)^{3/2}, R_E = a²/(a²cos² + b²sin²)^{1/2}: equator b²/a, pole a²/b, 45° by hand."""
     e = wgs84()
     r_n, r_e = e.radii(np.radians([0.0, 45.0, 90.0]))
-    assert r_n[0] == pytest.approx(B ** 2 / A, abs=1e-4)
+    assert r_n[0] == pytest.approx(B**2 / A, abs=1e-4)
     assert r_e[0] == pytest.approx(A, abs=1e-6)
-    assert r_n[2] == pytest.approx(A ** 2 / B, abs=1e-4)
-    assert r_e[2] == pytest.approx(A ** 2 / B, abs=1e-4)
-    d = np.sqrt((A ** 2 + B ** 2) / 2.0)  # a²cos²45 + b²sin²45 = (a² + b²)/2
-    assert r_n[1] == pytest.approx(A ** 2 * B ** 2 / d ** 3, abs=1e-4)
-    assert r_e[1] == pytest.approx(A ** 2 / d, abs=1e-4)
+    assert r_n[2] == pytest.approx(A**2 / B, abs=1e-4)
+    assert r_e[2] == pytest.approx(A**2 / B, abs=1e-4)
+    d = np.sqrt((A**2 + B**2) / 2.0)  # a²cos²45 + b²sin²45 = (a² + b²)/2
+    assert r_n[1] == pytest.approx(A**2 * B**2 / d**3, abs=1e-4)
+    assert r_e[1] == pytest.approx(A**2 / d, abs=1e-4)
     assert r_n[1] == pytest.approx(6367381.816, abs=1e-3)  # published 45° values
     assert r_e[1] == pytest.approx(6388838.290, abs=1e-3)
 
@@ -40,7 +40,7 @@ def test_wgs84_free_air_gradient():
     assert gradient == pytest.approx(3.086e-6, rel=2e-3)
     # the second-order term: 3 γ h²/a² at 10 km
     g0 = e.gravity(lat, 0.0)
-    linear = 2 * (1 + e.flattening + e.rate ** 2 * A ** 2 * B / e.gm - e.flattening) * 1e4 / A
+    linear = 2 * (1 + e.flattening + e.rate**2 * A**2 * B / e.gm - e.flattening) * 1e4 / A
     assert e.gravity(lat, 1e4) == pytest.approx(g0 * (1 - linear + 3 * (1e4 / A) ** 2), rel=1e-14)
 
 

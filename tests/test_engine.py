@@ -6,11 +6,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from lab import lab_scenario
+
 from micron_cov import ScenarioError
-from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis import montecarlo as mcm
+from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.montecarlo import StepCache, monte_carlo
 from micron_cov.analysis.propagate import FactoredConsumer, propagate
 from micron_cov.engine.factored import doubling_m, power_and_noise
@@ -31,8 +31,12 @@ def lab(output_step=None, **kw):
 
 def with_events(sc, *times):
     """The scenario with attitude events at ``times`` [s] (alternating attitudes)."""
-    return lab(sc.output_step, duration=sc.duration, step=sc.step,
-               events=[(t, TURN if i % 2 == 0 else BACK) for i, t in enumerate(times)])
+    return lab(
+        sc.output_step,
+        duration=sc.duration,
+        step=sc.step,
+        events=[(t, TURN if i % 2 == 0 else BACK) for i, t in enumerate(times)],
+    )
 
 
 def rel_to_peak(a, b):
@@ -64,6 +68,7 @@ class Recorder:
 
 # --- the plan -----------------------------------------------------------------------------
 
+
 def test_plan_segments_runs_and_records_at_events():
     sc = with_events(lab(600.0, duration=6 * 3600.0), 3600.0, 2 * 3600.0 + 30.0)
     plan = build_plan(sc)
@@ -85,8 +90,12 @@ def test_plan_segments_runs_and_records_at_events():
 
 
 def test_output_grid_is_the_scenarios_output_times():
-    for kw in ({}, {"output_step": 600.0}, {"duration": 12 * 3600.0 + 17.0, "output_step": 3600.0},
-               {"duration": 7.3, "step": 0.1, "output_step": 0.3}):
+    for kw in (
+        {},
+        {"output_step": 600.0},
+        {"duration": 12 * 3600.0 + 17.0, "output_step": 3600.0},
+        {"duration": 7.3, "step": 0.1, "output_step": 0.3},
+    ):
         sc = lab(**kw)
         np.testing.assert_array_equal(output_grid(sc), sc.output_times())
 
@@ -114,6 +123,7 @@ def test_coarse_stretches_join_the_steps_between_output_times():
 
 # --- the walk -------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("coarse", [False, True])
 def test_a_consumer_sees_every_output_time_exactly_once(coarse):
     sc = with_events(lab(600.0, duration=4 * 3600.0), 3600.0, 5430.0, 7200.0 + 1e-9)
@@ -131,12 +141,12 @@ def test_factored_consumer_snapshots_match_the_run():
     res = propagate(sc, snapshots=[0.0, 3600.0, 6000.0, 3 * 3600.0])
     assert sorted(res.snapshots) == [0.0, 3600.0, 6000.0, 10800.0]
     for t, p in res.snapshots.items():
-        np.testing.assert_allclose(np.diag(p), res.variance[int(np.searchsorted(res.times, t))], rtol=1e-12,
-                                   atol=0.0)
+        np.testing.assert_allclose(np.diag(p), res.variance[int(np.searchsorted(res.times, t))], rtol=1e-12, atol=0.0)
     assert isinstance(FactoredConsumer(Run(sc)).coarse, bool)
 
 
 # --- transitions ----------------------------------------------------------------------------
+
 
 def test_a_stretch_pushed_by_doubling_equals_step_by_step():
     sc = lab(1800.0, duration=6 * 3600.0)
@@ -193,6 +203,7 @@ def test_budget_and_direct_walk_coarse_and_fine_alike():
 
 # --- long runs ------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_thirty_days_at_one_second_agrees_with_sixty_second_steps():
     day = 86400.0
@@ -238,6 +249,7 @@ def test_monte_carlo_is_bit_identical_when_transitions_are_formed_again(monkeypa
 
 
 # --- time tolerances ------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("step", [1e-9, 1e-10, 3e-13])
 def test_steps_of_a_nanosecond_and_less_work(step):

@@ -11,8 +11,8 @@ import re
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from lab import LAB_ERRORS, ROOT, lab_scenario
+
 from micron_cov.analysis import evaluation as ev
 from micron_cov.analysis.montecarlo import monte_carlo
 from micron_cov.cli import main
@@ -29,6 +29,7 @@ FALSE_ALARM = 0.01
 
 
 # --- definitions against hand computations ------------------------------------------------
+
 
 def test_line_fit_with_intercept_by_hand():
     """t = 0..3, y = 1, 3, 2, 5: t̄ = 1.5, ȳ = 2.75, Σ dt dy = 5.5, Σ dt² = 5 → slope 1.1, intercept 1.1."""
@@ -84,9 +85,19 @@ def _record(name, t, columns, meta=None):
 
 def test_run_metrics_and_the_cep_median_by_hand():
     t = np.array([0.0, 1.0, 2.0]) * HR
-    runs = [_record(f"r{i}", t, {"dr_N": np.array([0, 1, 2]) * rate * NM, "dr_E": np.zeros(3),
-                                 "dv_N": np.full(3, 2 * FT), "dv_E": np.array([0, 1, 2]) * FT})
-            for i, rate in enumerate((1.0, 2.0, 3.0, 10.0))]
+    runs = [
+        _record(
+            f"r{i}",
+            t,
+            {
+                "dr_N": np.array([0, 1, 2]) * rate * NM,
+                "dr_E": np.zeros(3),
+                "dv_N": np.full(3, 2 * FT),
+                "dv_E": np.array([0, 1, 2]) * FT,
+            },
+        )
+        for i, rate in enumerate((1.0, 2.0, 3.0, 10.0))
+    ]
     runs[0] = _record("r0", t, {"dr_N": np.array([0, 1, 2]) * NM, "dr_E": np.zeros(3), "psi_D": [5 * ARCMIN, 0, 0]})
     m = ev.run_metrics(runs)
     np.testing.assert_allclose(m.radial_rate / RATE, [1, 2, 3, 10], rtol=1e-13)
@@ -101,8 +112,9 @@ def test_run_metrics_and_the_cep_median_by_hand():
 
 def test_metadata_azimuth_wins_over_psi_d():
     t = [0.0, 60.0, 120.0]
-    rec = _record("a", t, {"dr_N": [0, 1, 2], "dr_E": [0, 0, 0], "psi_D": [1e-3, 0, 0]},
-                  {"initial_azimuth_error": -2e-3})
+    rec = _record(
+        "a", t, {"dr_N": [0, 1, 2], "dr_E": [0, 0, 0], "psi_D": [1e-3, 0, 0]}, {"initial_azimuth_error": -2e-3}
+    )
     assert ev.run_metrics([rec]).initial_azimuth[0] == -2e-3
 
 
@@ -115,8 +127,11 @@ def test_a_run_without_east_position_is_refused():
 
 def test_targets_pass_fail_and_no_data():
     t = np.array([0.0, 1.0, 2.0]) * HR
-    rec = _record("r", t, {"dr_N": np.array([0, 1.5, 3]) * NM, "dr_E": np.zeros(3), "dv_N": np.full(3, FT),
-                           "dv_E": np.full(3, FT)})
+    rec = _record(
+        "r",
+        t,
+        {"dr_N": np.array([0, 1.5, 3]) * NM, "dr_E": np.zeros(3), "dv_N": np.full(3, FT), "dv_E": np.full(3, FT)},
+    )
     rows = {r["target"]: r for r in ev.check_targets(ev.summarize(ev.run_metrics([rec])))}
     assert rows["cep_rate"]["pass"] is False and rows["cep_rate"]["value"] == pytest.approx(1.5)
     assert rows["velocity_time_rms"]["pass"] is True and rows["velocity_time_rms"]["limit"] == pytest.approx(5)
@@ -133,14 +148,17 @@ def test_the_shipped_targets_file_is_table_4_1_1(tmp_path):
     assert len(only) == 1 and only[0].value == pytest.approx(0.5 * RATE)
 
 
-@pytest.mark.parametrize("text, expected", [
-    ('targets:\n  cep_rat: "1 nm/hr"\n', "targets.cep_rat: unknown target (did you mean 'cep_rate'?)"),
-    ('targets:\n  cep_rate: "1 arcmin"\n', "targets.cep_rate: wrong unit"),
-    ('targets:\n  cep_rate: 1\n', "targets.cep_rate: missing unit"),
-    ('targets:\n  cep_rate: "-1 nm/hr"\n', "expected a positive value"),
-    ('goals: {}\n', "unknown key"),
-    ('targets: {}\n', "expected a mapping"),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ('targets:\n  cep_rat: "1 nm/hr"\n', "targets.cep_rat: unknown target (did you mean 'cep_rate'?)"),
+        ('targets:\n  cep_rate: "1 arcmin"\n', "targets.cep_rate: wrong unit"),
+        ("targets:\n  cep_rate: 1\n", "targets.cep_rate: missing unit"),
+        ('targets:\n  cep_rate: "-1 nm/hr"\n', "expected a positive value"),
+        ("goals: {}\n", "unknown key"),
+        ("targets: {}\n", "expected a mapping"),
+    ],
+)
 def test_bad_targets_files(tmp_path, text, expected):
     (tmp_path / "t.yaml").write_text(text)
     with pytest.raises(ScenarioError, match=re.escape(expected)):
@@ -148,10 +166,18 @@ def test_bad_targets_files(tmp_path, text, expected):
 
 
 def test_histograms_count_every_run_by_group():
-    m = ev.RunMetrics(("a", "b", "c"), ("lab_stationary", "van_moving", "shock"),
-                      ("lab, stationary", "van, moving", "lab, environmental"), np.array([1, 2, 3.0]) * RATE,
-                      np.zeros(3), np.array([[1, 2], [3, 4], [5, np.nan]]) * FT, np.full(3, np.nan),
-                      np.full((3, 2), np.nan), np.full(3, np.nan), np.full(3, HR))
+    m = ev.RunMetrics(
+        ("a", "b", "c"),
+        ("lab_stationary", "van_moving", "shock"),
+        ("lab, stationary", "van, moving", "lab, environmental"),
+        np.array([1, 2, 3.0]) * RATE,
+        np.zeros(3),
+        np.array([[1, 2], [3, 4], [5, np.nan]]) * FT,
+        np.full(3, np.nan),
+        np.full((3, 2), np.nan),
+        np.full(3, np.nan),
+        np.full(3, HR),
+    )
     h = ev.histograms(m, bins=4)
     assert set(h) == {"radial_error_rate", "velocity_time_rms"}  # no azimuth data: no histogram
     assert sum(sum(c) for c in h["radial_error_rate"]["counts"].values()) == 3
@@ -181,22 +207,24 @@ def _scenario(kind):
     from micron_cov import load_scenario
 
     if kind == "aided":  # the samples corrected with the filter's gains
-        return lab_scenario(measurements=load_scenario(ROOT / "scenarios" / "lab_position_fixes.yaml").measurements,
-                            **SHORT)
+        return lab_scenario(
+            measurements=load_scenario(ROOT / "scenarios" / "lab_position_fixes.yaml").measurements, **SHORT
+        )
     if kind == "from an alignment":  # the samples start from the alignment's covariance of [x; r]
         return load_scenario(ROOT / "scenarios" / "lab_alignment.yaml")
     return load_scenario(ROOT / "scenarios" / "turn_5min.yaml")  # moving: the exact model, per-step Φ and Q
 
 
-@pytest.mark.parametrize("kind", ["lab", "attitude change", "aided", "from an alignment",
-                                  pytest.param("moving", marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "kind", ["lab", "attitude change", "aided", "from an alignment", pytest.param("moving", marks=pytest.mark.slow)]
+)
 def test_sampled_histories_are_the_montecarlo_samples(kind):
     """Same seed, same streams: the RMS of the histories is monte_carlo's ensemble RMS."""
     scenario = _scenario(kind)
     times, h = ev.sample_histories(scenario, 300, 5)
     mc = monte_carlo(scenario, 300, 5)
     np.testing.assert_allclose(times, mc.times, rtol=0, atol=0)
-    rms = np.sqrt(np.mean(h ** 2, axis=0))
+    rms = np.sqrt(np.mean(h**2, axis=0))
     np.testing.assert_allclose(rms, mc.rms[:, :9], rtol=1e-12, atol=1e-12 * mc.rms[:, :9].max())
 
 
@@ -218,9 +246,14 @@ def predicted():
 def _measured(scenario, tmp_path, n=200, seed=2):
     times, h = ev.sample_histories(scenario, n, seed)
     types = [["lab_stationary", "van_stationary", "van_moving"][i % 3] for i in range(n)]
-    paths = [write_run(tmp_path / f"run_{i:03d}.csv", RunRecord(f"run_{i:03d}", times, NAV, h[i],
-                                                                 {"type": types[i]}),
-                       {"t": "hr", "dv": "ft/s"}) for i in range(n)]
+    paths = [
+        write_run(
+            tmp_path / f"run_{i:03d}.csv",
+            RunRecord(f"run_{i:03d}", times, NAV, h[i], {"type": types[i]}),
+            {"t": "hr", "dv": "ft/s"},
+        )
+        for i in range(n)
+    ]
     return ev.run_metrics(read_runs(paths))
 
 
@@ -258,10 +291,17 @@ def test_the_campaign_spread_brackets_the_median_and_matches_the_order_statistic
 
 # --- the commands -------------------------------------------------------------------------
 
+
 def _write_campaign(tmp_path, n=6):
     times, h = ev.sample_histories(lab_scenario(duration=HR), n, 4)
-    return [str(write_run(tmp_path / f"r{i}.csv", RunRecord(f"r{i}", times, NAV[3:], h[i, :, 3:],
-                                                            {"type": "lab_stationary"}))) for i in range(n)]
+    return [
+        str(
+            write_run(
+                tmp_path / f"r{i}.csv", RunRecord(f"r{i}", times, NAV[3:], h[i, :, 3:], {"type": "lab_stationary"})
+            )
+        )
+        for i in range(n)
+    ]
 
 
 def test_evaluate_writes_the_contract_files(tmp_path):
@@ -273,7 +313,11 @@ def test_evaluate_writes_the_contract_files(tmp_path):
     with open(out / "metrics.csv") as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == METRICS_COLUMNS and tuple(rows[0][:4]) == (
-        "run", "radial_error_rate [nm/hr]", "velocity_time_rms_N [ft/s]", "velocity_time_rms_E [ft/s]")
+        "run",
+        "radial_error_rate [nm/hr]",
+        "velocity_time_rms_N [ft/s]",
+        "velocity_time_rms_E [ft/s]",
+    )
     assert [r[0] for r in rows[1:]] == [f"r{i}" for i in range(6)]
     assert all(r[6] == "" for r in rows[1:])  # no psi columns: no tilt
     doc = json.loads((out / "summary.json").read_text())
@@ -285,13 +329,20 @@ def test_evaluate_writes_the_contract_files(tmp_path):
     assert (out / "evaluation.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize("break_it, expected", [
-    (lambda p: p.write_text(p.read_text().replace("dr_E [nm]", "dr_X [nm]")), "column 'dr_X [nm]'"),
-    (lambda p: p.write_text(p.read_text().replace("dr_E [nm]", "dv_D [ft/s]", 1).replace(",dv_D [kts]", ",dr_U [m]")),
-     "unknown column"),
-    (lambda p: p.write_text("\n".join(p.read_text().splitlines()[:3]) + "\n"), "too few rows"),
-    (lambda p: p.write_text(p.read_text().replace("t [s]", "t [parsec]")), "cannot use the unit [parsec]"),
-])
+@pytest.mark.parametrize(
+    "break_it, expected",
+    [
+        (lambda p: p.write_text(p.read_text().replace("dr_E [nm]", "dr_X [nm]")), "column 'dr_X [nm]'"),
+        (
+            lambda p: p.write_text(
+                p.read_text().replace("dr_E [nm]", "dv_D [ft/s]", 1).replace(",dv_D [kts]", ",dr_U [m]")
+            ),
+            "unknown column",
+        ),
+        (lambda p: p.write_text("\n".join(p.read_text().splitlines()[:3]) + "\n"), "too few rows"),
+        (lambda p: p.write_text(p.read_text().replace("t [s]", "t [parsec]")), "cannot use the unit [parsec]"),
+    ],
+)
 def test_evaluate_bad_run_file_is_one_line_exit_2_nothing_written(tmp_path, break_it, expected):
     runs = _write_campaign(tmp_path, 3)
     from pathlib import Path
@@ -320,8 +371,9 @@ def test_predict_writes_the_same_files_deterministically(tmp_path):
     outs = []
     for k in range(2):
         out = tmp_path / f"p{k}"
-        result = CliRunner().invoke(main, ["predict", str(scenario), "-n", "40", "--runs", "9", "--seed", "3",
-                                           "-o", str(out)])
+        result = CliRunner().invoke(
+            main, ["predict", str(scenario), "-n", "40", "--runs", "9", "--seed", "3", "-o", str(out)]
+        )
         assert result.exit_code == 0, result.output
         assert "9-run campaigns" in result.output and "order-statistic interval" in result.output
         outs.append(out)
@@ -333,21 +385,35 @@ def test_predict_writes_the_same_files_deterministically(tmp_path):
         assert tuple(next(csv.reader(fh))) == METRICS_COLUMNS
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["-n", "1"], "-n: expected an integer of at least 2"),
-    (["--runs", "0"], "--runs: expected an integer of at least 1"),
-    (["--seed", "-1"], "--seed: expected a non-negative integer"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["-n", "1"], "-n: expected an integer of at least 2"),
+        (["--runs", "0"], "--runs: expected an integer of at least 1"),
+        (["--seed", "-1"], "--seed: expected a non-negative integer"),
+    ],
+)
 def test_predict_bad_options(tmp_path, args, expected):
-    result = CliRunner().invoke(main, ["predict", str(ROOT / "scenarios" / "lab_anaheim.yaml"), *args,
-                                       "-o", str(tmp_path / "out")])
+    result = CliRunner().invoke(
+        main, ["predict", str(ROOT / "scenarios" / "lab_anaheim.yaml"), *args, "-o", str(tmp_path / "out")]
+    )
     assert result.exit_code == 2 and expected in result.output
     assert not (tmp_path / "out").exists()
 
 
 def test_summary_document_nan_is_null():
-    m = ev.RunMetrics(("a",), ("x",), ("x",), np.array([RATE]), np.array([RATE]), np.full((1, 2), np.nan),
-                      np.full(1, np.nan), np.full((1, 2), np.nan), np.full(1, np.nan), np.full(1, HR))
+    m = ev.RunMetrics(
+        ("a",),
+        ("x",),
+        ("x",),
+        np.array([RATE]),
+        np.array([RATE]),
+        np.full((1, 2), np.nan),
+        np.full(1, np.nan),
+        np.full((1, 2), np.nan),
+        np.full(1, np.nan),
+        np.full(1, HR),
+    )
     doc = summary_document(m, ev.DEFAULT_TARGETS)
     json.dumps(doc, allow_nan=False)
     assert doc["velocity_time_rms_68_ft_per_s"] is None and doc["cep_rate_nm_per_hr"] == pytest.approx(1.0)
@@ -374,8 +440,15 @@ def test_metrics_csv_reads_back_and_evaluate_against_a_prediction(tmp_path):
     predicted = ev.predict_metrics(lab_scenario(duration=HR), 300, 8)
     write_metrics_csv(tmp_path / "metrics.csv", predicted)
     back = read_metrics_csv(tmp_path)
-    for name in ("radial_rate", "radial_rate_origin", "velocity", "vertical_velocity", "tilt", "initial_azimuth",
-                 "duration"):
+    for name in (
+        "radial_rate",
+        "radial_rate_origin",
+        "velocity",
+        "vertical_velocity",
+        "tilt",
+        "initial_azimuth",
+        "duration",
+    ):
         np.testing.assert_allclose(getattr(back, name), getattr(predicted, name), rtol=1e-11)
     runs = _write_campaign(tmp_path, 30)
     out = tmp_path / "out"
@@ -385,7 +458,8 @@ def test_metrics_csv_reads_back_and_evaluate_against_a_prediction(tmp_path):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["against"]["runs"] == 300 and doc["against"]["tests"]["radial_rate_ks"]["p"] > FALSE_ALARM
     assert doc["against"]["figures"]["cep_rate_nm_per_hr"] == pytest.approx(
-        np.median(predicted.radial_rate) / RATE, rel=1e-11)
+        np.median(predicted.radial_rate) / RATE, rel=1e-11
+    )
 
 
 def test_a_bad_metrics_file_for_against(tmp_path):

@@ -5,22 +5,22 @@ two models legitimately differ."""
 from dataclasses import replace
 
 import numpy as np
-from scipy.linalg import expm
 import pytest
-
 from conftest import LAB_C_ML, make_scenario
 from lab import lab_scenario
+from scipy.linalg import expm
+
+from micron_cov import sources as src
 from micron_cov.analysis.propagate import propagate
 from micron_cov.engine.factored import initial_covariance, markov_noise
 from micron_cov.engine.runner import Run
-from micron_cov.validation.direct import propagate_direct
-from micron_cov import sources as src
-from micron_cov.models.exact import Exact, magnus_transition
 from micron_cov.frames import earth_rotation, euler_to_dcm, rsa_at, transport_matrix
+from micron_cov.models.exact import Exact, magnus_transition
 from micron_cov.models.micron45 import Micron45
-from micron_cov.validation.reference import ode_covariance, ode_transition
 from micron_cov.states import EX_ACC_RANDOM, EX_ARO1, EX_DRIFT_B1, EX_DRIFT_B2, N_NAV, NAV, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, KTS, NM, UG
+from micron_cov.validation.direct import propagate_direct
+from micron_cov.validation.reference import ode_covariance, ode_transition
 
 G = 9.80665
 LEVEL_NORTH = np.eye(3)  # case x north, y east, z down
@@ -53,6 +53,7 @@ def correlated_p_raw(scenario, pairs):
 
 # --- structure of F --------------------------------------------------------------------
 
+
 def test_noise_block_is_time_invariant():
     m = Exact(lab())
     nm = np.r_[NAV, EX_ACC_RANDOM, 32:35]
@@ -82,7 +83,9 @@ def test_rsa_at_is_an_inertially_fixed_vector_seen_from_the_earth():
             assert abs(np.linalg.norm(g) - 1.0) < 1e-15
             assert abs(g @ omega - gam @ omega) < 1e-15 * rate
             rate_of_change = (rsa_at(gam, lat, rate, t + h) - rsa_at(gam, lat, rate, t - h)) / (2 * h)
-            assert np.allclose(rate_of_change, -np.cross(omega, g), rtol=0, atol=1e-8 * rate)  # finite-difference error ~1e-13
+            assert np.allclose(
+                rate_of_change, -np.cross(omega, g), rtol=0, atol=1e-8 * rate
+            )  # finite-difference error ~1e-13
             assert not np.allclose(g, gam, rtol=0, atol=1e-3)  # it moves
         assert np.allclose(rsa_at(gam, lat, rate, day), gam, rtol=0, atol=1e-12)
 
@@ -100,9 +103,11 @@ def test_common_drift_passes_whole(angle):
 
 # --- agreement with micron45 where the simplifications hold (docs/model.md §4) ------------
 
+
 @pytest.mark.parametrize("attitude", ATTITUDES)
-@pytest.mark.parametrize("only", ["initial", "accelerometer.bias", "accelerometer.random", "random_drift",
-                                  "altimeter", "mass_unbalance"])
+@pytest.mark.parametrize(
+    "only", ["initial", "accelerometer.bias", "accelerometer.random", "random_drift", "altimeter", "mass_unbalance"]
+)
 def test_models_agree_where_simplifications_hold(attitude, only):
     sc = lab(ATTITUDES[attitude])
     ex, m45 = propagate(sc, "exact", only=only), propagate(sc, "micron45", only=only)
@@ -147,10 +152,22 @@ def _mask(scenario, only):
 
 # --- the transition matrix -------------------------------------------------------------
 
+
 def _scales(m):
     """Typical size of each exact state [SI], for the ODE reference."""
-    return np.r_[[ARCSEC] * 3, [0.1 * FT] * 3, [100 * FT] * 3, [0.01 * DEG_PER_HR] * 6, [1e-4] * 6,
-                 1e-3 * DEG_PER_HR / G, [50 * UG] * 3, [1e-4] * 3, 50 * FT, [10 * UG] * 3, [0.002 * DEG_PER_HR] * 3]
+    return np.r_[
+        [ARCSEC] * 3,
+        [0.1 * FT] * 3,
+        [100 * FT] * 3,
+        [0.01 * DEG_PER_HR] * 6,
+        [1e-4] * 6,
+        1e-3 * DEG_PER_HR / G,
+        [50 * UG] * 3,
+        [1e-4] * 3,
+        50 * FT,
+        [10 * UG] * 3,
+        [0.002 * DEG_PER_HR] * 3,
+    ]
 
 
 def _rel(a, b, scale):
@@ -198,6 +215,7 @@ def test_propagate_matches_direct():
 
 # --- events --------------------------------------------------------------------------------
 
+
 def test_event_of_zero_rotation_changes_nothing():
     base = lab(duration=6 * 3600.0)
     same = lab(duration=6 * 3600.0, events=[(2 * 3600.0, LAB_C_ML)])
@@ -216,8 +234,9 @@ def test_event_equals_remainder_at_new_attitude():
     run = Run(sc, "exact", None, None)
     qc = markov_noise(m.markov_map(c_new), run.mvar, run.beta)
     k = with_event.times >= t_e - 1e-9
-    p = ode_covariance(lambda u: m.dynamics(c_new, u), before.snapshots[t_e], qc, with_event.times[k],
-                       with_event.rms.max(axis=0))
+    p = ode_covariance(
+        lambda u: m.dynamics(c_new, u), before.snapshots[t_e], qc, with_event.times[k], with_event.rms.max(axis=0)
+    )
     rms = np.sqrt(np.maximum(np.einsum("kii->ki", p), 0.0))
     peak = with_event.rms.max(axis=0)[:N_NAV]
     assert np.max(np.abs(rms[:, :N_NAV] - with_event.rms[k, :N_NAV]) / peak) < 1e-9
@@ -227,22 +246,27 @@ def test_event_equals_remainder_at_new_attitude():
 
 # --- Markov states with their own correlation times -------------------------------------
 
+
 def test_unequal_accelerometer_correlation_times():
     """Each accelerometer axis keeps its own correlation time: axis by axis it is micron45 with that τ."""
     taus = np.array([60.0, 600.0, 6000.0])
-    sc = replace(lab(duration=4 * 3600.0), correlation_times={"random_drift": np.full(3, 3600.0),
-                                                               "accelerometer.random": taus})
+    sc = replace(
+        lab(duration=4 * 3600.0), correlation_times={"random_drift": np.full(3, 3600.0), "accelerometer.random": taus}
+    )
     with pytest.raises(ValueError):
         Micron45(sc)
     res = propagate(sc, "exact", only="accelerometer.random")
     assert np.allclose(res.rms[:, EX_ACC_RANDOM], 10 * UG, rtol=1e-9, atol=0.0)  # stationary: σ throughout
     for axis, tau in zip("xyz", taus):
-        one = replace(sc, correlation_times={"random_drift": np.full(3, 3600.0), "accelerometer.random": np.full(3, tau)})
+        one = replace(
+            sc, correlation_times={"random_drift": np.full(3, 3600.0), "accelerometer.random": np.full(3, tau)}
+        )
         name = f"accelerometer.random.{axis}"
         assert_nav_close(propagate(sc, "exact", only=name), propagate(one, "micron45", only=name), 1e-9)
 
 
 # --- where the models legitimately differ: ARO (docs/model.md §2) ------------------------------
+
 
 def _aro_df(model, C_ML=LAB_C_ML):
     """δf^L [g] at t = 0 from a 0.1 mrad x-scale-factor error on MESG 1."""
@@ -259,7 +283,9 @@ def test_aro_specific_force_lab():
     # split: the report's resolution alone is micron45 at t = 0; the projection alone is vertical
     assert np.allclose(_aro_df(Exact(sc, aro_terms=("report",))), _aro_df(Micron45(sc)), rtol=0, atol=1e-15)
     assert np.allclose(_aro_df(Exact(sc, aro_terms=("projection",))), [0.0, 0.0, -1e-4 / 3], rtol=0, atol=1e-12)
-    assert np.allclose(_aro_df(Exact(sc, aro_terms=("redundant_axis",))), [-np.sqrt(2) / 3 * 1e-4, 0, 0], rtol=0, atol=1e-12)
+    assert np.allclose(
+        _aro_df(Exact(sc, aro_terms=("redundant_axis",))), [-np.sqrt(2) / 3 * 1e-4, 0, 0], rtol=0, atol=1e-12
+    )
 
 
 def test_aro_response_fig_3_3_3():
@@ -289,8 +315,9 @@ def test_aro_terms_validated():
 def test_correlated_p_raw_factored_matches_direct(model):
     """Correlated raw constants through an attitude change: Ψ L form (L Lᵀ = P_raw) vs P_z ← T P_z Tᵀ."""
     sc = lab(duration=3 * 3600.0, events=[(3600.0, euler_to_dcm(0.0, 0.3, np.radians(45.0)))])
-    p_raw = correlated_p_raw(sc, [("mesg1.bias_drift", "mesg2.bias_drift"),
-                                  ("mesg1.aro_scale_factor", "mesg2.aro_scale_factor")])
+    p_raw = correlated_p_raw(
+        sc, [("mesg1.bias_drift", "mesg2.bias_drift"), ("mesg1.aro_scale_factor", "mesg2.aro_scale_factor")]
+    )
     i, j = src.CONSTANT_INDEX["mesg1.bias_drift"], src.CONSTANT_INDEX["mesg2.bias_drift"]
     p_raw[i, j] *= 0.5  # partly shared: no state cancels to zero, so the direct form stays PSD too
     p_raw[j, i] *= 0.5

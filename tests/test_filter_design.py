@@ -15,8 +15,8 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from lab import ROOT, lab_document
+
 from micron_cov.analysis.filter_design import filter_design, sample_filter
 from micron_cov.analysis.montecarlo import rms_band
 from micron_cov.analysis.propagate import propagate
@@ -27,10 +27,18 @@ from micron_cov.states import EXACT_STATES, MICRON45_STATES
 
 SHIPPED = ROOT / "scenarios" / "lab_filter_design.yaml"
 ALL_STATES = {"micron45": [s.name for s in MICRON45_STATES], "exact": [s.name for s in EXACT_STATES]}
-GYRO_BIAS = {"micron45": ["drift_B1_N", "drift_B1_E", "drift_B1_D"], "exact": ["drift_B1_x", "drift_B1_y", "drift_B1_z"]}
+GYRO_BIAS = {
+    "micron45": ["drift_B1_N", "drift_B1_E", "drift_B1_D"],
+    "exact": ["drift_B1_x", "drift_B1_y", "drift_B1_z"],
+}
 #: Process noise of the shipped filter: σ growth per hour on ψ and the level velocities.
-TUNING = {"psi_N": {"sigma": "3 arcsec"}, "psi_E": {"sigma": "3 arcsec"}, "psi_D": {"sigma": "30 arcsec"},
-          "dv_N": {"sigma": "0.3 ft/s"}, "dv_E": {"sigma": "0.3 ft/s"}}
+TUNING = {
+    "psi_N": {"sigma": "3 arcsec"},
+    "psi_E": {"sigma": "3 arcsec"},
+    "psi_D": {"sigma": "30 arcsec"},
+    "dv_N": {"sigma": "0.3 ft/s"},
+    "dv_E": {"sigma": "0.3 ft/s"},
+}
 FIXES = [{"type": "position", "sigma": ["30 m", "30 m", "50 m"], "every": "1 hr"}]
 
 
@@ -96,8 +104,17 @@ def test_the_sources_shares_of_the_true_error_add_up_to_it(model):
 
 
 #: The lab's initial σ, given to the filter itself so that its gains do not depend on the truth's sources.
-NAV_SIGMA = {"psi_N": "20 arcsec", "psi_E": "20 arcsec", "psi_D": "3 arcmin", "dv_N": "0.1 ft/s",
-             "dv_E": "0.1 ft/s", "dv_D": "0.1 ft/s", "dr_N": "100 ft", "dr_E": "100 ft", "dr_D": "50 ft"}
+NAV_SIGMA = {
+    "psi_N": "20 arcsec",
+    "psi_E": "20 arcsec",
+    "psi_D": "3 arcmin",
+    "dv_N": "0.1 ft/s",
+    "dv_E": "0.1 ft/s",
+    "dv_D": "0.1 ft/s",
+    "dr_N": "100 ft",
+    "dr_E": "100 ft",
+    "dr_D": "50 ft",
+}
 
 
 @pytest.mark.parametrize("model", ["micron45", "exact"])
@@ -111,8 +128,10 @@ def test_a_sources_share_is_the_true_error_of_that_source_alone(model, block):
     doc = lab_document()
     doc.update(model=model, measurements=FIXES, filter=tuning)
     doc["time"]["duration"] = "4 hr"
-    doc["errors"] = {block: doc["errors"][block],
-                     "mass_unbalance": {"coefficient": doc["errors"]["mass_unbalance"]["coefficient"]}}
+    doc["errors"] = {
+        block: doc["errors"][block],
+        "mass_unbalance": {"coefficient": doc["errors"]["mass_unbalance"]["coefficient"]},
+    }
     alone = filter_design(scenario_from_dict(doc))
     for a, b in zip(full.gains, alone.gains):
         assert np.array_equal(a.K, b.K)
@@ -125,8 +144,9 @@ def test_a_sources_share_is_the_true_error_of_that_source_alone(model, block):
 
 def test_ignoring_sources_is_optimistic_and_process_noise_brings_the_filter_closer():
     bare = filter_design(aided_lab(filter_block={"states": ["navigation"] + GYRO_BIAS["micron45"]}, hours=12))
-    tuned = filter_design(aided_lab(filter_block={"states": ["navigation"] + GYRO_BIAS["micron45"],
-                                                  "process_noise": TUNING}, hours=12))
+    tuned = filter_design(
+        aided_lab(filter_block={"states": ["navigation"] + GYRO_BIAS["micron45"], "process_noise": TUNING}, hours=12)
+    )
     level = slice(0, 2)  # psi_N, psi_E
     horizontal = slice(6, 8)  # dr_N, dr_E
     for part in (level, horizontal):
@@ -143,8 +163,9 @@ MC_MODELS = ["micron45", pytest.param("exact", marks=pytest.mark.slow)]
 @pytest.mark.parametrize("model", MC_MODELS)
 @pytest.mark.slow
 def test_monte_carlo_of_the_suboptimal_filter_is_inside_the_band_of_the_true_sigma(model):
-    scenario = aided_lab(model, {"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING},
-                         output_step="10 min")
+    scenario = aided_lab(
+        model, {"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING}, output_step="10 min"
+    )
     result = filter_design(scenario)
     sample = _inside_the_true_band(result)
     # the band has power: the filter's belief is far outside it
@@ -176,8 +197,10 @@ def moving_turn(filter_block):
 
     doc = yaml.safe_load((ROOT / "scenarios" / "turn_5min.yaml").read_text())
     doc["instruments"] = str(ROOT / "models" / "mesg_nominal.yaml")
-    doc["measurements"] = [{"type": "position", "sigma": "30 m", "every": "60 s"},
-                           {"type": "velocity", "sigma": "0.1 m/s", "every": "30 s"}]
+    doc["measurements"] = [
+        {"type": "position", "sigma": "30 m", "every": "60 s"},
+        {"type": "velocity", "sigma": "0.1 m/s", "every": "30 s"},
+    ]
     doc["filter"] = filter_block
     return scenario_from_dict(doc)
 
@@ -185,8 +208,11 @@ def moving_turn(filter_block):
 @pytest.mark.slow
 @pytest.mark.parametrize("optimal", [True, False])
 def test_on_a_moving_vehicle_the_filter_design_holds(optimal):
-    block = {"states": ALL_STATES["exact"]} if optimal else {"states": ["navigation"] + GYRO_BIAS["exact"],
-                                                             "process_noise": TUNING}
+    block = (
+        {"states": ALL_STATES["exact"]}
+        if optimal
+        else {"states": ["navigation"] + GYRO_BIAS["exact"], "process_noise": TUNING}
+    )
     result = filter_design(moving_turn(block))
     assert len(result.gains) == 10  # the 60-s and 30-s updates coincide every minute: one joint update there
     assert result.budget.closure() < 1e-9
@@ -205,9 +231,12 @@ def test_through_an_attitude_change_the_truth_follows_the_event_and_the_band_hol
     import yaml
 
     doc = yaml.safe_load((ROOT / "scenarios" / "lab_anaheim_heading_change.yaml").read_text())
-    doc.update(instruments=str(ROOT / "models" / "mesg_nominal.yaml"), model=model,
-               measurements=[{"type": "position", "sigma": "30 m", "at": ["5 hr", "6 hr", "7 hr"]}],
-               filter={"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING})
+    doc.update(
+        instruments=str(ROOT / "models" / "mesg_nominal.yaml"),
+        model=model,
+        measurements=[{"type": "position", "sigma": "30 m", "at": ["5 hr", "6 hr", "7 hr"]}],
+        filter={"states": ["navigation"] + GYRO_BIAS[model], "process_noise": TUNING},
+    )
     doc["time"].update(duration="8 hr", output_step="10 min")
     scenario = scenario_from_dict(doc)
     result = filter_design(scenario)
@@ -225,8 +254,11 @@ def test_monte_carlo_sampler_reproduces_a_seed():
 
 
 def test_initial_sigma_override_changes_the_belief_not_the_truth_before_updates():
-    scenario = aided_lab(filter_block={"states": "navigation", "initial_sigma": {"psi_D": "10 arcmin"}},
-                         hours=2, measurements=[{"type": "position", "sigma": "30 m", "at": ["1 hr"]}])
+    scenario = aided_lab(
+        filter_block={"states": "navigation", "initial_sigma": {"psi_D": "10 arcmin"}},
+        hours=2,
+        measurements=[{"type": "position", "sigma": "30 m", "at": ["1 hr"]}],
+    )
     result = filter_design(scenario)
     assert result.believed_rms[0, 2] == pytest.approx(10 * np.pi / 180 / 60, rel=1e-12)
     assert result.true_rms[0, 2] == pytest.approx(3 * np.pi / 180 / 60, rel=1e-12)
@@ -234,20 +266,33 @@ def test_initial_sigma_override_changes_the_belief_not_the_truth_before_updates(
 
 # --- bad input ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("block, key, words", [
-    ({"states": ["navigation", "drfit_B1_N"]}, "filter.states[1]", "did you mean 'drift_B1_N'"),
-    ({"states": "navigaton"}, "filter.states", "did you mean 'navigation'"),
-    ({"states": ["psi_N", "psi_E"]}, "filter.states", "navigation states"),
-    ({"states": 3}, "filter.states", "a name or a list of names"),
-    ({"states": "navigation", "process_noise": {"drift_B1_N": {"sigma": "0.001 deg/hr"}}},
-     "filter.process_noise.drift_B1_N", "not a state of the filter"),
-    ({"states": "navigation", "process_noise": {"dv_N": {"sigma": "3 arcsec"}}}, "filter.process_noise.dv_N.sigma",
-     "velocity"),
-    ({"states": "navigation", "process_noise": {"dv_N": {"sigm": "0.1 ft/s"}}}, "filter.process_noise.dv_N.sigm",
-     "did you mean 'sigma'"),
-    ({"states": "navigation", "initial_sigma": {"dr_N": "-3 m"}}, "filter.initial_sigma.dr_N", ">= 0"),
-    ({"state": "navigation"}, "filter.state", "did you mean 'states'"),
-])
+
+@pytest.mark.parametrize(
+    "block, key, words",
+    [
+        ({"states": ["navigation", "drfit_B1_N"]}, "filter.states[1]", "did you mean 'drift_B1_N'"),
+        ({"states": "navigaton"}, "filter.states", "did you mean 'navigation'"),
+        ({"states": ["psi_N", "psi_E"]}, "filter.states", "navigation states"),
+        ({"states": 3}, "filter.states", "a name or a list of names"),
+        (
+            {"states": "navigation", "process_noise": {"drift_B1_N": {"sigma": "0.001 deg/hr"}}},
+            "filter.process_noise.drift_B1_N",
+            "not a state of the filter",
+        ),
+        (
+            {"states": "navigation", "process_noise": {"dv_N": {"sigma": "3 arcsec"}}},
+            "filter.process_noise.dv_N.sigma",
+            "velocity",
+        ),
+        (
+            {"states": "navigation", "process_noise": {"dv_N": {"sigm": "0.1 ft/s"}}},
+            "filter.process_noise.dv_N.sigm",
+            "did you mean 'sigma'",
+        ),
+        ({"states": "navigation", "initial_sigma": {"dr_N": "-3 m"}}, "filter.initial_sigma.dr_N", ">= 0"),
+        ({"state": "navigation"}, "filter.state", "did you mean 'states'"),
+    ],
+)
 def test_a_bad_filter_block_names_its_key(block, key, words):
     doc = lab_document()
     doc["filter"] = block
@@ -266,18 +311,25 @@ def test_filter_states_are_checked_against_the_truth_model_run():
 @pytest.mark.parametrize("model", ["micron45", "exact"])
 def test_update_times_off_the_steps_split_them_as_propagate_does(model):
     """An update at 90 s with 60-s steps: the plan splits the step, and the optimal filter is propagate's aided run."""
-    scenario = aided_lab(model, {"states": ALL_STATES[model]}, hours=1,
-                         measurements=[{"type": "position", "sigma": "30 m", "at": ["90 s", "1530 s"]}])
+    scenario = aided_lab(
+        model,
+        {"states": ALL_STATES[model]},
+        hours=1,
+        measurements=[{"type": "position", "sigma": "30 m", "at": ["90 s", "1530 s"]}],
+    )
     result = filter_design(scenario)
     assert len(result.gains) == 2
     assert _relative(result.true_variance, propagate(scenario).variance[:, :9]) < 1e-9
     assert np.all(result.true_variance[-1, 6:8] < _unaided(scenario).variance[-1, 6:8])
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda doc: doc.pop("filter"), "filter: missing"),
-    (lambda doc: doc["filter"].update(states=["navigation", "drift_B1_X"]), "filter.states[1]: unknown state"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda doc: doc.pop("filter"), "filter: missing"),
+        (lambda doc: doc["filter"].update(states=["navigation", "drift_B1_X"]), "filter.states[1]: unknown state"),
+    ],
+)
 def test_the_command_refuses_in_one_line_and_writes_nothing(tmp_path, edit, words):
     import yaml
 
@@ -296,13 +348,13 @@ def test_the_command_refuses_in_one_line_and_writes_nothing(tmp_path, edit, word
 
 # --- the command --------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_the_command_writes_true_and_believed_sigma_and_the_budget(tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["filter", str(SHIPPED), "-o", str(out), "--plot"])
     assert res.exit_code == 0, res.output
-    assert {p.name for p in out.iterdir()} >= {"rms.csv", "filter_rms.csv", "budget.csv", "summary.json",
-                                               "filter.png"}
+    assert {p.name for p in out.iterdir()} >= {"rms.csv", "filter_rms.csv", "budget.csv", "summary.json", "filter.png"}
     true = np.loadtxt(out / "rms.csv", delimiter=",", skiprows=1)
     believed = np.loadtxt(out / "filter_rms.csv", delimiter=",", skiprows=1)
     header = (out / "rms.csv").read_text().splitlines()[0]

@@ -24,19 +24,27 @@ import pytest
 HERE = pathlib.Path(__file__).resolve().parent
 GOLDEN = HERE / "data" / "golden"
 #: Shipped scenarios without golden files, each with the reason (golden files hold covariance runs).
-DIRECT_SIMULATION = {name: "direct-simulation scenarios: checked in tests/test_vibration.py"
-                     for name in ["vibration_baseline"] + [f"vibration_case_{i}" for i in range(1, 9)]}
-DIRECT_SIMULATION.update({name: "direct-simulation scenarios of §2.2 and §2.4: checked in tests/test_mcsp_outputs.py"
-                          for name in [f"mesg_study_{k}" for k in ("perfect", "nominal", "calibration_only",
-                                                                   "reduced_preload")]
-                          + [f"high_roll_{t}_{k}" for t in ("4", "4a") for k in ("perfect", "nominal")]})
+DIRECT_SIMULATION = {
+    name: "direct-simulation scenarios: checked in tests/test_vibration.py"
+    for name in ["vibration_baseline"] + [f"vibration_case_{i}" for i in range(1, 9)]
+}
+DIRECT_SIMULATION.update(
+    {
+        name: "direct-simulation scenarios of §2.2 and §2.4: checked in tests/test_mcsp_outputs.py"
+        for name in [f"mesg_study_{k}" for k in ("perfect", "nominal", "calibration_only", "reduced_preload")]
+        + [f"high_roll_{t}_{k}" for t in ("4", "4a") for k in ("perfect", "nominal")]
+    }
+)
 #: Shipped scenarios that start from their alignment (errors.initial: from_alignment), which Monte Carlo
 #: refuses: their alignment and propagate are checked in tests/test_alignment.py.
 ALIGNMENT_HANDOFF = {"lab_alignment": "starts from its alignment: checked in tests/test_alignment.py"}
 #: Shipped filter-design scenarios (micron-cov filter): checked in tests/test_filter_design.py.
 FILTER_DESIGN = {"lab_filter_design": "a filter-design scenario: checked in tests/test_filter_design.py"}
-SHIPPED = sorted(p.stem for p in (HERE.parent / "scenarios").glob("*.yaml")
-                 if p.stem not in {**DIRECT_SIMULATION, **ALIGNMENT_HANDOFF, **FILTER_DESIGN})
+SHIPPED = sorted(
+    p.stem
+    for p in (HERE.parent / "scenarios").glob("*.yaml")
+    if p.stem not in {**DIRECT_SIMULATION, **ALIGNMENT_HANDOFF, **FILTER_DESIGN}
+)
 #: Shipped moving-vehicle scenarios without golden files yet, each with the reason (none now: the
 #: exact model's propagate, budget and Monte Carlo along every shipped motion are held, over the
 #: span ``make_golden.MOVING_SPANS`` gives).
@@ -80,10 +88,14 @@ def _verdict(key, worst, where):
     if worst <= 10 * KERNEL_SPREAD:
         meaning = "within what other BLAS kernels and thread counts produce"
     else:
-        meaning = (f"{worst / KERNEL_SPREAD:.0f}× the {KERNEL_SPREAD:.1e} that other BLAS kernels and thread counts "
-                   "produce: a change of numbers, not round-off (regenerate with make_golden.py only when it is "
-                   "intended and explained)")
-    return f"{key} at index {tuple(int(i) for i in where)}: {worst:.2e} of the state's peak > {TOLERANCE:.0e}; {meaning}"
+        meaning = (
+            f"{worst / KERNEL_SPREAD:.0f}× the {KERNEL_SPREAD:.1e} that other BLAS kernels and thread counts "
+            "produce: a change of numbers, not round-off (regenerate with make_golden.py only when it is "
+            "intended and explained)"
+        )
+    return (
+        f"{key} at index {tuple(int(i) for i in where)}: {worst:.2e} of the state's peak > {TOLERANCE:.0e}; {meaning}"
+    )
 
 
 def test_every_shipped_scenario_has_a_golden_file():
@@ -127,7 +139,11 @@ def test_results_unchanged(name):
             np.testing.assert_array_equal(new[key], old[key])
             continue
         assert new[key].shape == old[key].shape, key
-        peak = np.max(old[key.replace("final_covariance", "variance")], axis=0) if key.endswith("/final_covariance") else None
+        peak = (
+            np.max(old[key.replace("final_covariance", "variance")], axis=0)
+            if key.endswith("/final_covariance")
+            else None
+        )
         worst, where = _worst(new[key], old[key], peak)
         assert worst <= TOLERANCE, _verdict(key, worst, where)
 

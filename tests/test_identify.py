@@ -23,8 +23,7 @@ from micron_cov.cli import main
 from micron_cov.frames import euler_to_dcm
 from micron_cov.output.identify_files import run_attitude, scenario_of_run
 from micron_cov.scenario.run_file import RunRecord, read_run, write_run
-from micron_cov.sources import markov_sources
-from micron_cov.sources import N_REPORT_MARKOV
+from micron_cov.sources import N_REPORT_MARKOV, markov_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
@@ -62,6 +61,7 @@ def binomial_band(n, p, false_alarm):
 
 # --- recovery within the reported σ ---------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_observable_sources_recovered_within_their_sigma_68_percent_of_the_time(lab):
     """Over 300 seeds each observable source lies within its posterior 1σ about 68.27 % of the time.
@@ -98,7 +98,7 @@ def test_observable_sources_recovered_within_their_sigma_68_percent_of_the_time(
     assert np.all((hits >= lo) & (hits <= hi)), (hits, lo, hi)
     # pooled: the mean square of the normalised errors is 1 (sources correlated: a loose 4-sigma band)
     z_all = np.array(z_all)
-    assert abs((z_all ** 2).mean() - 1.0) < 4.0 * np.sqrt(2.0 / seeds), (z_all ** 2).mean()
+    assert abs((z_all**2).mean() - 1.0) < 4.0 * np.sqrt(2.0 / seeds), (z_all**2).mean()
     # the chi-square of runs that follow the model: mean = dof within 4 standard errors (false alarm 6e-5)
     dof = res.dof
     assert abs(np.mean(chi2) - dof) < 4.0 * np.sqrt(2.0 * dof / seeds), (np.mean(chi2), dof)
@@ -119,6 +119,7 @@ def test_estimates_recover_injected_constants_of_one_draw(lab):
 
 
 # --- what the runs cannot separate ----------------------------------------------------------
+
 
 def test_at_rest_north_bias_and_east_tilt_are_the_unseparated_pair(lab):
     """At rest ``δv̇_N = g ψ_E + ∇_N``: the combination ∇_N = −g ψ_E is what the Gramian leaves unresolved.
@@ -298,6 +299,7 @@ def test_attitude_event_in_one_run_separates_more(lab):
 
 # --- the chi-square test and the smoother ---------------------------------------------------
 
+
 def test_chi_square_reports_a_run_the_model_cannot_explain(lab):
     """A velocity error the model has no source for (a 0.05 ft/s sinusoid of 3 hr period) fails the test."""
     rm = level_run(lab, 0.0)
@@ -341,7 +343,7 @@ def test_smoother_follows_the_markov_sources(lab):
     _, _, hist = idn.whiten(rm, y, r_var, keep=True)
     mean, sigma = idn.smooth_history(rm, hist, np.vstack([-r, np.eye(seeds)]))
     z = (mean - truth) / sigma[:, :, None]
-    assert np.all(np.abs(np.sqrt((z ** 2).mean(axis=(0, 2))) - 1.0) < 0.2)
+    assert np.all(np.abs(np.sqrt((z**2).mean(axis=(0, 2))) - 1.0) < 0.2)
     one, one_sigma = idn.smooth_markov(rm, y[:, :, 0], r_var, r[:, 0])
     assert np.allclose(one, mean[:, :, 0], rtol=1e-9, atol=1e-12 * np.abs(mean).max())
     assert np.allclose(one_sigma, sigma)
@@ -368,11 +370,13 @@ def test_run_off_the_grid_is_named(lab):
 
 # --- run-file metadata ------------------------------------------------------------------------
 
+
 def test_run_attitude_text():
     assert np.allclose(run_attitude("level", "f"), np.eye(3))
     assert np.allclose(run_attitude("heading 90 deg", "f"), euler_to_dcm(0, 0, np.pi / 2))
-    assert np.allclose(run_attitude("roll 1 deg pitch 2 deg heading 30 deg", "f"),
-                       euler_to_dcm(*np.radians([1, 2, 30])))
+    assert np.allclose(
+        run_attitude("roll 1 deg pitch 2 deg heading 30 deg", "f"), euler_to_dcm(*np.radians([1, 2, 30]))
+    )
     for bad in ("north up", "heading 90", "heading 90 deg heading 10 deg", "heading 90 deg and more"):
         with pytest.raises(idn.ScenarioError, match="attitude"):
             run_attitude(bad, "f")
@@ -380,8 +384,13 @@ def test_run_attitude_text():
 
 def test_scenario_of_run_takes_site_attitude_and_duration(lab):
     times = np.arange(0.0, 7201.0, 120.0)
-    rec = RunRecord("r", times, ("dr_N",), np.zeros((times.size, 1)),
-                    {"latitude": np.radians(45.0), "attitude": "heading 90 deg", "duration": 7200.0})
+    rec = RunRecord(
+        "r",
+        times,
+        ("dr_N",),
+        np.zeros((times.size, 1)),
+        {"latitude": np.radians(45.0), "attitude": "heading 90 deg", "duration": 7200.0},
+    )
     sc = scenario_of_run(lab, rec)
     assert sc.duration == 7200.0 and sc.output_step == 120.0
     assert np.isclose(sc.latitude, np.radians(45.0))
@@ -390,6 +399,7 @@ def test_scenario_of_run_takes_site_attitude_and_duration(lab):
 
 
 # --- the command ------------------------------------------------------------------------------
+
 
 def write_runs(directory, scenario, headings, seed=5, hours=2.0):
     rng = np.random.default_rng(seed)
@@ -425,8 +435,8 @@ def test_cli_writes_estimates_and_an_identified_scenario_propagate_runs(lab, tmp
     # the null space printed as such, its dimension, tolerance and gap in summary.json, no negative λ
     unresolved, null = summary["unresolved"], summary["null_space"]
     assert null["dimension"] == sum(u["below_round_off"] for u in unresolved) > 0
-    assert all(u["eigenvalue"] == 0.0 for u in unresolved[:null["dimension"]])
-    assert all(u["eigenvalue"] > null["round_off"] for u in unresolved[null["dimension"]:])
+    assert all(u["eigenvalue"] == 0.0 for u in unresolved[: null["dimension"]])
+    assert all(u["eigenvalue"] > null["round_off"] for u in unresolved[null["dimension"] :])
     assert null["dimension"] == 9 and null["next_eigenvalue"] > 5 * null["round_off"] > 0  # 2.9e-6 against 4.1e-7
     assert "λ = -" not in res.output and "  λ ≈ 0  " in res.output
     ident = load_scenario(out / "identified.yaml")
@@ -471,7 +481,9 @@ def test_cli_refuses_a_moving_scenario_and_a_run_off_the_grid(lab, tmp_path):
     res = CliRunner().invoke(main, ["identify", str(ROOT / "scenarios" / "flight_4h.yaml"), runs[0], "-o", str(out)])
     assert res.exit_code == 2 and "trajectory" in res.output and not out.exists()
     rec = read_run(runs[0])
-    shifted = RunRecord("shifted", rec.times + 30.0, rec.states, rec.values, dict(rec.meta, duration=rec.times[-1] + 30.0))
+    shifted = RunRecord(
+        "shifted", rec.times + 30.0, rec.states, rec.values, dict(rec.meta, duration=rec.times[-1] + 30.0)
+    )
     write_run(tmp_path / "shifted.csv", shifted)
     res = CliRunner().invoke(main, ["identify", str(LAB), str(tmp_path / "shifted.csv"), "-o", str(out)])
     assert res.exit_code == 2 and "shifted: row" in res.output and "grid" in res.output
@@ -509,12 +521,12 @@ def test_filter_whitening_is_exact_generalised_least_squares(lab):
             if j > i:
                 phi = trans[j] @ phi
             block = rm.c @ phi @ cov_at[i] @ rm.c.T
-            sigma[j * m:(j + 1) * m, i * m:(i + 1) * m] = block
-            sigma[i * m:(i + 1) * m, j * m:(j + 1) * m] = block.T
+            sigma[j * m : (j + 1) * m, i * m : (i + 1) * m] = block
+            sigma[i * m : (i + 1) * m, j * m : (j + 1) * m] = block.T
     sigma += np.diag(np.tile(r_var, n_t))
     d = rm.d.reshape(n_t * m, 29)
     yv = y.reshape(-1)
-    p_raw = np.diag(rm.prior ** 2)
+    p_raw = np.diag(rm.prior**2)
     info = np.linalg.inv(p_raw) + d.T @ np.linalg.solve(sigma, d)
     r_dense = np.linalg.solve(info, d.T @ np.linalg.solve(sigma, yv))
     chi2_dense = yv @ np.linalg.solve(sigma + d @ p_raw @ d.T, yv)
@@ -522,8 +534,9 @@ def test_filter_whitening_is_exact_generalised_least_squares(lab):
     res = idn.solve([(a, w, "run")], rm.prior)
     assert np.allclose(res.estimate / rm.prior, r_dense / rm.prior, rtol=0, atol=1e-7)
     cov_dense = np.linalg.inv(info)
-    assert np.allclose(res.covariance / np.outer(rm.prior, rm.prior), cov_dense / np.outer(rm.prior, rm.prior),
-                       rtol=0, atol=1e-7)
+    assert np.allclose(
+        res.covariance / np.outer(rm.prior, rm.prior), cov_dense / np.outer(rm.prior, rm.prior), rtol=0, atol=1e-7
+    )
     assert np.isclose(res.chi2, chi2_dense, rtol=1e-8)
 
 
@@ -547,18 +560,26 @@ def test_a_combination_spread_thinly_names_its_largest_terms(lab):
     terms = combos[0]["terms"]
     assert len(terms) == idn.SPREAD_TERMS
     assert [n for n, _ in terms[:2]] == [res.names[est[1]], res.names[est[2]]]
-    assert terms[0][1] == pytest.approx(1.08 / np.linalg.norm(np.r_[np.ones(est.size - 2), 1.08, 1.06]))  # the sign of the largest weight made positive
+    assert terms[0][1] == pytest.approx(
+        1.08 / np.linalg.norm(np.r_[np.ones(est.size - 2), 1.08, 1.06])
+    )  # the sign of the largest weight made positive
     assert all(abs(w_) < idn.COMBINATION_WEIGHT for _, w_ in terms)
 
 
-@pytest.mark.parametrize("break_it, expected", [
-    (lambda t: t.replace("dr_N [ft]", "dr_N [furlong/fortnight]"), "column 'dr_N [furlong/fortnight]'"),
-    (lambda t: t.replace("dv_E [ft/s]", "dv_E [ft]"), "column 'dv_E [ft]': cannot use the unit [ft]"),
-    (lambda t: "\n".join(t.splitlines()[:5]) + "\n", "too few rows"),
-    (lambda t: t.replace("# duration: 2 hr", "# duration: 1 hr"), "expected the last time (7200 s) inside the duration"),
-    (lambda t: t.replace("\n0,", "\n-0.5,", 1), "expected times from the start of navigation"),
-    (lambda t: t.replace("# duration: 2 hr", "# duration: 2 parsec"), "metadata duration"),
-])
+@pytest.mark.parametrize(
+    "break_it, expected",
+    [
+        (lambda t: t.replace("dr_N [ft]", "dr_N [furlong/fortnight]"), "column 'dr_N [furlong/fortnight]'"),
+        (lambda t: t.replace("dv_E [ft/s]", "dv_E [ft]"), "column 'dv_E [ft]': cannot use the unit [ft]"),
+        (lambda t: "\n".join(t.splitlines()[:5]) + "\n", "too few rows"),
+        (
+            lambda t: t.replace("# duration: 2 hr", "# duration: 1 hr"),
+            "expected the last time (7200 s) inside the duration",
+        ),
+        (lambda t: t.replace("\n0,", "\n-0.5,", 1), "expected times from the start of navigation"),
+        (lambda t: t.replace("# duration: 2 hr", "# duration: 2 parsec"), "metadata duration"),
+    ],
+)
 def test_cli_bad_run_file_names_the_problem_exit_2_nothing_written(lab, tmp_path, break_it, expected):
     runs = write_runs(tmp_path, lab, (0.0, 90.0))
     bad = Path(runs[1])
@@ -571,9 +592,15 @@ def test_cli_bad_run_file_names_the_problem_exit_2_nothing_written(lab, tmp_path
     assert not out.exists()
 
 
-@pytest.mark.parametrize("noise, expected", [
-    ("dr=1 parsec", "--noise dr"), ("dr=1 ft/s", "--noise dr"), ("dr_X=1 ft", "dr_X"), ("dr", "--noise"),
-])
+@pytest.mark.parametrize(
+    "noise, expected",
+    [
+        ("dr=1 parsec", "--noise dr"),
+        ("dr=1 ft/s", "--noise dr"),
+        ("dr_X=1 ft", "dr_X"),
+        ("dr", "--noise"),
+    ],
+)
 def test_cli_bad_noise_is_one_line(lab, tmp_path, noise, expected):
     runs = write_runs(tmp_path, lab, (0.0,))
     out = tmp_path / "out"
@@ -589,8 +616,11 @@ def test_cli_a_run_the_model_cannot_explain_is_reported_not_raised(lab, tmp_path
     rec = read_run(runs[1])
     values = rec.values.copy()
     values[:, rec.states.index("dv_N")] += 0.05 * 0.3048 * np.sin(2 * np.pi * rec.times / 3600.0)
-    write_run(runs[1], RunRecord(rec.name, rec.times, rec.states, values, rec.meta),
-              units={"t": "hr", "dr": "ft", "dv": "ft/s"})
+    write_run(
+        runs[1],
+        RunRecord(rec.name, rec.times, rec.states, values, rec.meta),
+        units={"t": "hr", "dr": "ft", "dv": "ft/s"},
+    )
     out = tmp_path / "out"
     res = CliRunner().invoke(main, ["identify", str(LAB), *runs, "-o", str(out)])
     assert res.exit_code == 0, res.output

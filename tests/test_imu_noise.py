@@ -33,27 +33,36 @@ C_ML = [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]
 
 
 def lab(errors, duration="3 hr", step="60 s", model="micron45", earth_rate=None):
-    doc = {"name": "imu_noise", "model": model, "site": {"latitude": "33.835 deg"},
-           "attitude": {"C_ML": C_ML}, "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
-           "time": {"duration": duration, "step": step}, "errors": errors}
+    doc = {
+        "name": "imu_noise",
+        "model": model,
+        "site": {"latitude": "33.835 deg"},
+        "attitude": {"C_ML": C_ML},
+        "rsa": {"gamma1": [0, 0, -1], "gamma2": [1, 0, 0]},
+        "time": {"duration": duration, "step": step},
+        "errors": errors,
+    }
     if earth_rate is not None:
         doc["constants"] = {"earth_rate": earth_rate}
     return scenario_from_dict(doc)
 
 
-@pytest.mark.parametrize("text, kind, si", [
-    ("0.002 deg/sqrt(hr)", "angle_random_walk", 0.002 * DEG / 60.0),
-    ("0.002 deg/√hr", "angle_random_walk", 0.002 * DEG / 60.0),
-    ("0.002 deg/hr^0.5", "angle_random_walk", 0.002 * DEG / 60.0),
-    ("0.002 deg/rt-hr", "angle_random_walk", 0.002 * DEG / 60.0),
-    ("0.12 deg/hr/sqrt(Hz)", "angle_random_walk", 0.002 * DEG / 60.0),
-    ("10 ug/sqrt(Hz)", "velocity_random_walk", 10e-6 * G),
-    ("10 µg/√Hz", "velocity_random_walk", 10e-6 * G),
-    ("0.01 m/s/√hr", "velocity_random_walk", 0.01 / 60.0),
-    ("0.01 ft/s/sqrt(hr)", "velocity_random_walk", 0.01 * 0.3048 / 60.0),
-    ("1e-4 deg/hr/sqrt(hr)", "rate_random_walk", 1e-4 * DEG / HR / 60.0),
-    ("1e-4 deg/hr/√hr", "rate_random_walk", 1e-4 * DEG / HR / 60.0),
-])
+@pytest.mark.parametrize(
+    "text, kind, si",
+    [
+        ("0.002 deg/sqrt(hr)", "angle_random_walk", 0.002 * DEG / 60.0),
+        ("0.002 deg/√hr", "angle_random_walk", 0.002 * DEG / 60.0),
+        ("0.002 deg/hr^0.5", "angle_random_walk", 0.002 * DEG / 60.0),
+        ("0.002 deg/rt-hr", "angle_random_walk", 0.002 * DEG / 60.0),
+        ("0.12 deg/hr/sqrt(Hz)", "angle_random_walk", 0.002 * DEG / 60.0),
+        ("10 ug/sqrt(Hz)", "velocity_random_walk", 10e-6 * G),
+        ("10 µg/√Hz", "velocity_random_walk", 10e-6 * G),
+        ("0.01 m/s/√hr", "velocity_random_walk", 0.01 / 60.0),
+        ("0.01 ft/s/sqrt(hr)", "velocity_random_walk", 0.01 * 0.3048 / 60.0),
+        ("1e-4 deg/hr/sqrt(hr)", "rate_random_walk", 1e-4 * DEG / HR / 60.0),
+        ("1e-4 deg/hr/√hr", "rate_random_walk", 1e-4 * DEG / HR / 60.0),
+    ],
+)
 def test_datasheet_units_are_converted_by_the_units_layer(text, kind, si):
     assert parse_quantity(text, kind, "k") == pytest.approx(si, rel=1e-14)
 
@@ -64,6 +73,7 @@ def test_a_wrong_unit_names_the_key():
 
 
 # --- closed forms (Ω = 0: one Schuler loop per horizontal channel) -----------------------------
+
 
 def _schuler(t):
     return np.sin(2 * WS * t) / (4 * WS)
@@ -103,17 +113,25 @@ def test_rate_random_walk_tilts_as_k_t_to_the_three_halves():
 def test_gyro_bias_instability_tilts_as_the_integrated_markov_process():
     b, tc = 0.003 * DEG / HR, 1800.0
     sm = BIAS_INSTABILITY_SIGMA * b
-    res = propagate(lab({"bias_instability": {"gyro": "0.003 deg/hr", "correlation_time": {"gyro": "30 min"}}},
-                        earth_rate=NO_EARTH_RATE))
+    res = propagate(
+        lab(
+            {"bias_instability": {"gyro": "0.003 deg/hr", "correlation_time": {"gyro": "30 min"}}},
+            earth_rate=NO_EARTH_RATE,
+        )
+    )
     t = res.times[1:]
-    np.testing.assert_allclose(res.rms_of("psi_N")[1:] ** 2, 2 * sm**2 * tc**2 * (t / tc - 1 + np.exp(-t / tc)),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        res.rms_of("psi_N")[1:] ** 2, 2 * sm**2 * tc**2 * (t / tc - 1 + np.exp(-t / tc)), rtol=1e-9
+    )
 
 
 def test_the_two_models_agree_with_earth_rate_and_the_vertical_channel():
-    errors = {"angle_random_walk": ["0.001 deg/sqrt(hr)", "0.002 deg/sqrt(hr)", "0.003 deg/sqrt(hr)"],
-              "velocity_random_walk": "10 ug/sqrt(Hz)", "mass_unbalance": {"coefficient": "0.1 deg/hr/g"},
-              "bias_instability": {"gyro": "0.002 deg/hr", "accelerometer": "5 ug"}}
+    errors = {
+        "angle_random_walk": ["0.001 deg/sqrt(hr)", "0.002 deg/sqrt(hr)", "0.003 deg/sqrt(hr)"],
+        "velocity_random_walk": "10 ug/sqrt(Hz)",
+        "mass_unbalance": {"coefficient": "0.1 deg/hr/g"},
+        "bias_instability": {"gyro": "0.002 deg/hr", "accelerometer": "5 ug"},
+    }
     a = propagate(lab(errors, model="micron45")).rms[:, :9]
     b = propagate(lab(errors, model="exact")).rms[:, :9]
     assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
@@ -123,17 +141,26 @@ def test_a_scenario_with_a_walk_and_a_markov_process_on_the_same_states_is_refus
     with pytest.raises(ScenarioError, match="errors.bias_instability.gyro"):
         lab({"rate_random_walk": "1e-4 deg/hr/sqrt(hr)", "bias_instability": {"gyro": "0.002 deg/hr"}})
     with pytest.raises(ScenarioError, match="errors.bias_instability.accelerometer"):
-        lab({"accelerometer": {"random": {"sigma": "10 ug", "correlation_time": "10 min"}},
-             "bias_instability": {"accelerometer": "5 ug"}})
+        lab(
+            {
+                "accelerometer": {"random": {"sigma": "10 ug", "correlation_time": "10 min"}},
+                "bias_instability": {"accelerometer": "5 ug"},
+            }
+        )
 
 
 # --- every analysis -------------------------------------------------------------------------------
 
+
 def test_each_noise_source_is_a_budget_row_and_the_budget_closes():
     sc = load_scenario(SHIPPED)
     budget = error_budget(sc, check=True)
-    for name in ("angle_random_walk.x", "velocity_random_walk.z", "bias_instability.gyro.N",
-                 "bias_instability.accelerometer.y"):
+    for name in (
+        "angle_random_walk.x",
+        "velocity_random_walk.z",
+        "bias_instability.gyro.N",
+        "bias_instability.accelerometer.y",
+    ):
         assert name in budget.names
     assert not any(n.startswith("rate_random_walk") for n in budget.names)  # not given: no row
     assert budget.diagnostics["closure"] < 1e-12
@@ -145,9 +172,15 @@ def test_a_scenario_without_imu_noise_keeps_its_budget_rows():
 
 
 def test_monte_carlo_sits_in_the_chi2_band_of_the_covariance():
-    errors = {"angle_random_walk": "0.01 deg/sqrt(hr)", "velocity_random_walk": "30 ug/sqrt(Hz)",
-              "bias_instability": {"gyro": "0.01 deg/hr", "accelerometer": "20 ug",
-                                   "correlation_time": {"gyro": "20 min", "accelerometer": "5 min"}}}
+    errors = {
+        "angle_random_walk": "0.01 deg/sqrt(hr)",
+        "velocity_random_walk": "30 ug/sqrt(Hz)",
+        "bias_instability": {
+            "gyro": "0.01 deg/hr",
+            "accelerometer": "20 ug",
+            "correlation_time": {"gyro": "20 min", "accelerometer": "5 min"},
+        },
+    }
     sc = lab(errors, duration="2 hr", step="5 min")
     mc = monte_carlo(sc, 2000, seed=7)
     sigma = mc.covariance_rms[:, :9] if hasattr(mc, "covariance_rms") else propagate(sc).rms[:, :9]
@@ -159,13 +192,19 @@ def test_monte_carlo_sits_in_the_chi2_band_of_the_covariance():
 
 # --- Allan deviation ----------------------------------------------------------------------------
 
+
 def test_allan_deviation_of_each_model_follows_its_textbook_curve():
     dt, n = 0.1, 400_000
     N, K, B, tc = 1e-5, 1e-8, 3e-6, 60.0
-    cases = (("white", dict(white=N), lambda t: N / np.sqrt(t)),
-             ("random walk", dict(random_walk=K), lambda t: K * np.sqrt(t / 3)),
-             ("markov", dict(bias_instability=B, correlation_time=tc),
-              lambda t: np.sqrt(allan.markov_allan_variance(t, BIAS_INSTABILITY_SIGMA * B, tc))))
+    cases = (
+        ("white", dict(white=N), lambda t: N / np.sqrt(t)),
+        ("random walk", dict(random_walk=K), lambda t: K * np.sqrt(t / 3)),
+        (
+            "markov",
+            dict(bias_instability=B, correlation_time=tc),
+            lambda t: np.sqrt(allan.markov_allan_variance(t, BIAS_INSTABILITY_SIGMA * B, tc)),
+        ),
+    )
     for name, levels, curve in cases:
         x = allan.synthetic_record(n, dt, seed=11, channels=4, **levels)
         tau, adev, count = allan.allan_deviation(x, dt, taus=[1.0, 10.0, 100.0, 1000.0])
@@ -190,7 +229,11 @@ def test_the_helper_recovers_the_levels_of_a_record_it_made(seed):
     N, B, K, tc = 0.002 * DEG / 60.0, 0.01 * DEG / HR, 2e-4 * DEG / HR / 60.0, 300.0
     fit = allan.fit_record(allan.synthetic_record(2_000_000, dt, N, B, tc, K, seed=seed), dt)
     for key, truth in (("white", N), ("bias_instability", B), ("random_walk", K)):
-        assert abs(getattr(fit, key) - truth) < 3 * fit.sigma[key], (key, getattr(fit, key) / truth, fit.sigma[key] / truth)
+        assert abs(getattr(fit, key) - truth) < 3 * fit.sigma[key], (
+            key,
+            getattr(fit, key) / truth,
+            fit.sigma[key] / truth,
+        )
 
 
 def test_the_fragment_is_a_scenario_block_and_the_plot_is_written(tmp_path):
@@ -212,15 +255,19 @@ def test_the_fragment_is_a_scenario_block_and_the_plot_is_written(tmp_path):
 
 # --- the MCSP ---------------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_the_direct_simulation_samples_the_white_noise_and_the_walk_at_its_truth_step():
     """200 trials of the nonlinear mechanization, 10 min at rest at 4 Hz, against the covariance."""
 
     from micron_cov.mcsp import Rates, simulate_ensemble
 
-    errors = {"angle_random_walk": "0.05 deg/sqrt(hr)", "velocity_random_walk": "100 ug/sqrt(Hz)",
-              "bias_instability": {"accelerometer": "50 ug", "correlation_time": {"accelerometer": "2 min"}},
-              "rate_random_walk": "0.5 deg/hr/sqrt(hr)"}
+    errors = {
+        "angle_random_walk": "0.05 deg/sqrt(hr)",
+        "velocity_random_walk": "100 ug/sqrt(Hz)",
+        "bias_instability": {"accelerometer": "50 ug", "correlation_time": {"accelerometer": "2 min"}},
+        "rate_random_walk": "0.5 deg/hr/sqrt(hr)",
+    }
     sc = lab(errors, duration="10 min", step="30 s", model="exact")
     times = sc.output_times()
     ens = simulate_ensemble(sc, 2027, 200, times, rates=Rates(4.0, 4.0, 4.0), redundant_axis_gain=None)

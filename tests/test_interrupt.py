@@ -32,8 +32,14 @@ def long_scenario(tmp_path, time_keys):
 
 def start(args, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "micron_cov", *map(str, args)], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "micron_cov", *map(str, args)],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def finish(proc):
@@ -96,21 +102,29 @@ def short_lab(tmp_path):
 ENDING = {"simulate": ["--trials", "2"], "predict": ["--runs", "3"], "propagate": []}
 
 
-@pytest.mark.parametrize("command, signum", [("simulate", signal.SIGTERM), ("predict", signal.SIGHUP),
-                                             ("propagate", signal.SIGINT)])
+@pytest.mark.parametrize(
+    "command, signum", [("simulate", signal.SIGTERM), ("predict", signal.SIGHUP), ("propagate", signal.SIGINT)]
+)
 def test_a_signal_while_the_process_shuts_down_gives_the_line_and_the_code(tmp_path, command, signum):
     """After the command has published its results, the interpreter still shuts down (atexit handlers,
     a dask cluster closing, modules torn down): a signal then is the documented line and 128 + signum,
     never the raw signal's kill (exit -15, no line) nor a traceback. The shutdown is held open here by
     an atexit handler that marks its start and then sleeps."""
     marker, out = tmp_path / "shutting-down", tmp_path / "out"
-    probe = (f"import atexit, pathlib, time\natexit.register(time.sleep, {TIMEOUT})\n"
-             f"atexit.register(pathlib.Path({str(marker)!r}).touch)\n"
-             "from micron_cov.cli import main\nmain(prog_name='micron-cov')\n")
+    probe = (
+        f"import atexit, pathlib, time\natexit.register(time.sleep, {TIMEOUT})\n"
+        f"atexit.register(pathlib.Path({str(marker)!r}).touch)\n"
+        "from micron_cov.cli import main\nmain(prog_name='micron-cov')\n"
+    )
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen([sys.executable, "-c", probe, command, str(short_lab(tmp_path)), "-o", str(out), "-q",
-                             *ENDING[command]], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", probe, command, str(short_lab(tmp_path)), "-o", str(out), "-q", *ENDING[command]],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + TIMEOUT
     while not marker.exists():
         if proc.poll() is not None or time.monotonic() > deadline:

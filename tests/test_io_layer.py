@@ -27,8 +27,13 @@ REFERENCE = ROOT / "tests" / "data" / "io_layer"
 #: The commands of the before/after check: directory name and arguments after FILE.
 COMMANDS = {
     "budget": ["budget"],
-    "sweep": ["sweep", "--set", "errors.mesg1.bias_drift=0.005 deg/hr,0.0075 deg/hr,0.01 deg/hr",
-              "--set", "site.latitude=0 deg,45 deg"],
+    "sweep": [
+        "sweep",
+        "--set",
+        "errors.mesg1.bias_drift=0.005 deg/hr,0.0075 deg/hr,0.01 deg/hr",
+        "--set",
+        "site.latitude=0 deg,45 deg",
+    ],
     "compare": ["compare"],
     "montecarlo": ["montecarlo", "-n", "200", "--seed", "3"],
 }
@@ -79,8 +84,10 @@ def _compare_csv(got, want, where):
     assert rows_got[0] == rows_want[0], f"{where}: header"
     assert len(rows_got) == len(rows_want), f"{where}: number of rows"
     body = [r for r in rows_want[1:]]
-    scale = [max((abs(float(r[c])) for r in body if c < len(r) and _is_number(r[c])), default=0.0)
-             for c in range(len(rows_want[0]))]
+    scale = [
+        max((abs(float(r[c])) for r in body if c < len(r) and _is_number(r[c])), default=0.0)
+        for c in range(len(rows_want[0]))
+    ]
     for i, (g, w) in enumerate(zip(rows_got[1:], rows_want[1:])):
         assert len(g) == len(w), f"{where}: row {i + 1} length"
         for c, (a, b) in enumerate(zip(g, w)):
@@ -127,8 +134,9 @@ def _close(a, b, where):
         for i, (x, y) in enumerate(zip(a, b)):
             _close(x, y, f"{where}[{i}]")
     elif isinstance(b, float) and not isinstance(b, bool):
-        assert isinstance(a, (int, float)) and math.isclose(a, b, rel_tol=ROUND_OFF, abs_tol=1e-300), \
+        assert isinstance(a, (int, float)) and math.isclose(a, b, rel_tol=ROUND_OFF, abs_tol=1e-300), (
             f"{where}: {a} != {b}"
+        )
     else:
         assert a == b, f"{where}: {a!r} != {b!r}"
 
@@ -175,15 +183,22 @@ if __name__ == "__main__":  # writes the reference files (run once, with the wri
 # --- micron-cov sources ------------------------------------------------------------------
 
 #: Values for the --set keys that the lab file leaves unset ("—" in the listing).
-UNSET_VALUES = {"constants.earth_radius": "6378000 m", "constants.gravity": "9.8 m/s^2",
-                "constants.earth_rate": "7.3e-5 rad/s", "attitude.euler.roll": "10 deg",
-                "attitude.euler.pitch": "10 deg", "attitude.euler.heading": "10 deg",
-                "instruments": str(ROOT / "models" / "mesg_perfect.yaml"),
-                # IMU noise (docs/scenario.md): the lab's random drift and random accelerometer error hold
-                # the states a walk or a bias instability would, so those are set to zero here
-                "errors.angle_random_walk": "0.001 deg/sqrt(hr)", "errors.velocity_random_walk": "10 ug/sqrt(Hz)",
-                "errors.rate_random_walk": "0 deg/hr/sqrt(hr)", "errors.bias_instability.gyro": "0 deg/hr",
-                "errors.bias_instability.accelerometer": "0 ug"}
+UNSET_VALUES = {
+    "constants.earth_radius": "6378000 m",
+    "constants.gravity": "9.8 m/s^2",
+    "constants.earth_rate": "7.3e-5 rad/s",
+    "attitude.euler.roll": "10 deg",
+    "attitude.euler.pitch": "10 deg",
+    "attitude.euler.heading": "10 deg",
+    "instruments": str(ROOT / "models" / "mesg_perfect.yaml"),
+    # IMU noise (docs/scenario.md): the lab's random drift and random accelerometer error hold
+    # the states a walk or a bias instability would, so those are set to zero here
+    "errors.angle_random_walk": "0.001 deg/sqrt(hr)",
+    "errors.velocity_random_walk": "10 ug/sqrt(Hz)",
+    "errors.rate_random_walk": "0 deg/hr/sqrt(hr)",
+    "errors.bias_instability.gyro": "0 deg/hr",
+    "errors.bias_instability.accelerometer": "0 ug",
+}
 
 
 def _sources_listing(scenario):
@@ -197,8 +212,9 @@ def _sources_listing(scenario):
     text = " ".join(ln.strip() for ln in lines[end:blank])
     selections = [w.strip() for part in text.split(";") for w in part.split(":", 1)[1].split(",")]
     k = next(i for i, ln in enumerate(lines) if ln.strip().startswith("key ")) + 1
-    keys = {ln.split()[0]: (int(ln.split()[1]), ln.split(None, 2)[2]) for ln in lines[k:]
-            if not ln.strip().startswith("—")}
+    keys = {
+        ln.split()[0]: (int(ln.split()[1]), ln.split(None, 2)[2]) for ln in lines[k:] if not ln.strip().startswith("—")
+    }
     return names, selections, keys
 
 
@@ -266,8 +282,21 @@ def test_every_listed_key_is_accepted_by_sweep_set(tmp_path):
         if key.startswith("alignment.") and "every" in key:
             value = "60 s"  # a multiple of the alignment's own step
         out = tmp_path / "s"
-        res = runner.invoke(main, ["sweep", str(target), "--set", f"{key}={value}", "--output-state", "dr_N",
-                                   "-o", str(out), "-q", "--no-histories"])
+        res = runner.invoke(
+            main,
+            [
+                "sweep",
+                str(target),
+                "--set",
+                f"{key}={value}",
+                "--output-state",
+                "dr_N",
+                "-o",
+                str(out),
+                "-q",
+                "--no-histories",
+            ],
+        )
         assert res.exit_code == 0, (key, value, res.output)
         rows = list(csv.DictReader(io.StringIO((out / "sweep.csv").read_text())))
         assert len(rows) == 1 and rows[0]["error"] == "", (key, value, rows)
@@ -275,12 +304,14 @@ def test_every_listed_key_is_accepted_by_sweep_set(tmp_path):
 
 # --- sweep histories -------------------------------------------------------------------
 
+
 def test_sweep_writes_each_points_history_as_propagate_does(tmp_path):
     scenario = short_lab(tmp_path / "lab.yaml")
     runner = CliRunner()
     out = tmp_path / "sweep"
-    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=33.835 deg,60 deg,80 deg",
-                               "-o", str(out), "-q"])
+    res = runner.invoke(
+        main, ["sweep", str(scenario), "--set", "site.latitude=33.835 deg,60 deg,80 deg", "-o", str(out), "-q"]
+    )
     assert res.exit_code == 0, res.output
     points = sorted(p.name for p in (out / "points").iterdir())
     assert points == ["001_latitude-33.835_deg", "002_latitude-60_deg", "003_latitude-80_deg"]
@@ -292,8 +323,9 @@ def test_sweep_writes_each_points_history_as_propagate_does(tmp_path):
     # a smaller re-run replaces the whole set; --no-histories removes it
     res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"])
     assert res.exit_code == 0 and sorted(p.name for p in (out / "points").iterdir()) == ["001_latitude-0_deg"]
-    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q",
-                               "--no-histories"])
+    res = runner.invoke(
+        main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q", "--no-histories"]
+    )
     assert res.exit_code == 0 and not (out / "points").exists()
     assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "sweep.csv"]  # nothing set aside is left
 
@@ -302,12 +334,16 @@ def test_failed_sweep_keeps_the_previous_histories(tmp_path):
     scenario = short_lab(tmp_path / "lab.yaml")
     runner = CliRunner()
     out = tmp_path / "sweep"
-    assert runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"]).exit_code == 0
+    assert (
+        runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"]).exit_code
+        == 0
+    )
     res = runner.invoke(main, ["sweep", str(scenario), "--set", "time.step=-1 s", "-o", str(out), "-q"])
     assert res.exit_code == 2
     assert sorted(p.name for p in (out / "points").iterdir()) == ["001_latitude-0_deg"]
-    res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "--plot-states", "dr_X",
-                               "-o", str(out), "-q"])
+    res = runner.invoke(
+        main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "--plot-states", "dr_X", "-o", str(out), "-q"]
+    )
     assert res.exit_code == 2 and "--plot-states: unknown state 'dr_X'" in res.output
     assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "points", "sweep.csv"]
 
@@ -318,7 +354,10 @@ def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, m
     scenario = short_lab(tmp_path / "lab.yaml")
     runner = CliRunner()
     out = tmp_path / "sweep"
-    assert runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"]).exit_code == 0
+    assert (
+        runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=0 deg", "-o", str(out), "-q"]).exit_code
+        == 0
+    )
     before = (out / "points" / "001_latitude-0_deg" / "rms.csv").read_bytes()
 
     def disk_full(*args, **kwargs):
@@ -327,7 +366,11 @@ def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, m
     monkeypatch.setattr(results, "write_sweep_histories", disk_full)
     res = runner.invoke(main, ["sweep", str(scenario), "--set", "site.latitude=10 deg,20 deg", "-o", str(out), "-q"])
     assert res.exit_code != 0
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "points", "sweep.csv"]  # nothing set aside is left
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".micron-cov.json",
+        "points",
+        "sweep.csv",
+    ]  # nothing set aside is left
     assert (out / "points" / "001_latitude-0_deg" / "rms.csv").read_bytes() == before
     assert "0 deg" in (out / "sweep.csv").read_text()
 
@@ -336,14 +379,28 @@ def test_sweep_failing_while_writing_restores_the_previous_histories(tmp_path, m
 def test_sweep_plot_writes_the_overlay_of_the_chosen_states(tmp_path):
     scenario = short_lab(tmp_path / "lab.yaml")
     out = tmp_path / "sweep"
-    res = CliRunner().invoke(main, ["sweep", str(scenario), "--set", "errors.mesg1.bias_drift[0]=0 deg/hr:0.01 deg/hr:3",
-                                    "--plot", "--plot-states", "psi_D,dr_E", "-o", str(out), "-q"])
+    res = CliRunner().invoke(
+        main,
+        [
+            "sweep",
+            str(scenario),
+            "--set",
+            "errors.mesg1.bias_drift[0]=0 deg/hr:0.01 deg/hr:3",
+            "--plot",
+            "--plot-states",
+            "psi_D,dr_E",
+            "-o",
+            str(out),
+            "-q",
+        ],
+    )
     assert res.exit_code == 0, res.output
     for name in ("sweep.png", "sweep_histories.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 # --- figures ----------------------------------------------------------------------------
+
 
 def test_time_unit_follows_the_run_length():
     from micron_cov.output.plots import time_axis, time_unit

@@ -12,11 +12,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from lab import LAB_ERRORS, lab_document, lab_loaded, lab_scenario
+
 from micron_cov import sources as src
-from micron_cov.scenario.spec import Scenario
 from micron_cov.scenario.loader import scenario_from_dict
+from micron_cov.scenario.spec import Scenario
 from micron_cov.units import DEG_PER_HR, FT
 
 
@@ -26,12 +26,15 @@ def test_the_file_is_the_section_3_3_3_case():
     assert lab.latitude == pytest.approx(np.radians(33.835), rel=1e-15)
     assert np.array_equal(lab.gamma1, [0, 0, -1]) and np.array_equal(lab.gamma2, [1, 0, 0])  # up, north
     assert np.allclose(lab.C_ML.T @ lab.C_ML, np.eye(3), rtol=0, atol=1e-15)
-    assert np.allclose(lab.C_ML, [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]],
-                       rtol=0, atol=2e-3)  # Eq. (3.3-8) as printed, orthonormalised
+    assert np.allclose(
+        lab.C_ML, [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]], rtol=0, atol=2e-3
+    )  # Eq. (3.3-8) as printed, orthonormalised
     assert (lab.duration, lab.step) == (12 * 3600.0, 60.0)
     assert set(lab.errors) == {b.key for b in src.BLOCKS}
     report = {b.key for b in src.BLOCKS if b.group != "imu_noise"}  # the IMU noise: lab_anaheim_imu_noise.yaml
-    assert all(np.all(v > 0) for k, v in lab.errors.items() if k in report), "the lab case has every source on every axis"
+    assert all(np.all(v > 0) for k, v in lab.errors.items() if k in report), (
+        "the lab case has every source on every axis"
+    )
 
 
 def test_the_document_loads_to_the_same_scenario():

@@ -25,10 +25,10 @@ from test_strapdown import C_MB, turn
 
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
-from micron_cov.scenario.loader import scenario_from_dict, simulation_rates
 from micron_cov.mcsp import Rates, TrialErrors, draw_errors, raw_constants, simulate, simulate_trials
 from micron_cov.mcsp.simulate import DEFAULT_REDUNDANT_AXIS_GAIN
 from micron_cov.models.exact import Exact
+from micron_cov.scenario.loader import scenario_from_dict, simulation_rates
 from micron_cov.validation import mechanization as mech
 
 DEG_PER_HR = math.radians(1.0) / 3600.0
@@ -41,8 +41,10 @@ CLASSES = {
     "dr": TrialErrors(dr0=[500.0, -500.0, 200.0]),
     "acc_bias": TrialErrors(acc_bias=[1e-2, -1e-2, 5e-3]),
     "scale": TrialErrors(acc_scale=[1e-3, -1e-3, 5e-4]),
-    "drift": TrialErrors(bias_drift1=[5 * DEG_PER_HR, -5 * DEG_PER_HR, 10 * DEG_PER_HR],
-                         bias_drift2=[-4 * DEG_PER_HR, 6 * DEG_PER_HR, 3 * DEG_PER_HR]),
+    "drift": TrialErrors(
+        bias_drift1=[5 * DEG_PER_HR, -5 * DEG_PER_HR, 10 * DEG_PER_HR],
+        bias_drift2=[-4 * DEG_PER_HR, 6 * DEG_PER_HR, 3 * DEG_PER_HR],
+    ),
     "aro": TrialErrors(aro1=[1e-3, -2e-3, 1e-3], aro2=[-1e-3, 1e-3, 2e-3]),
     "mass_unbalance": TrialErrors(mass_unbalance=5 * DEG_PER_HR / 9.8),
     "altimeter": TrialErrors(alt_bias=300.0),
@@ -57,8 +59,9 @@ def on_turn(**overrides):
     """The laboratory's instruments along the 300-s turn of tests/test_strapdown.py."""
     motion = turn()
     lab = lab_scenario(model="exact", **overrides)
-    return dataclasses.replace(lab, trajectory=motion, earth=motion.earth, C_MB=np.asarray(C_MB, float),
-                               moving=True, duration=motion.duration)
+    return dataclasses.replace(
+        lab, trajectory=motion, earth=motion.earth, C_MB=np.asarray(C_MB, float), moving=True, duration=motion.duration
+    )
 
 
 def at_rest(duration, **overrides):
@@ -113,7 +116,7 @@ def halving(scenario, times, rates, classes=CLASSES):
     return residuals(*responses(scenario, times, rates, classes))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def laboratory_at_rest():
     """:func:`responses` of every class on the laboratory (P_g as shipped), 10 min at 16 Hz, every 30 s.
 
@@ -142,6 +145,7 @@ def assert_second_order(full, half, peak, classes=CLASSES, tol=0.15):
 # Loop frequencies
 # --------------------------------------------------------------------------------------------
 
+
 def test_rates_must_be_whole_multiples_and_ordered():
     assert Rates().truth_per_fast == 1 and Rates().fast_per_slow == 4
     with pytest.raises(ValueError, match="^tlf"):
@@ -160,6 +164,7 @@ def test_rates_must_be_whole_multiples_and_ordered():
 # --------------------------------------------------------------------------------------------
 # No errors: the mechanization's own error and its order
 # --------------------------------------------------------------------------------------------
+
 
 def test_error_free_at_rest_stays_at_round_off():
     """At rest the S-frame integration is exact up to the step: 2 min at the default rates, |δv| < 1e-7 m/s."""
@@ -188,6 +193,7 @@ def test_error_free_turn_falls_as_the_square_of_the_step():
 # Small errors: the linear exact model's response, to second order
 # --------------------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_second_order_agreement_with_the_exact_model_at_rest():
     """The laboratory (P_g as shipped, so δP_g and the P_g ∇ coupling are in), 10 min at 16 Hz: ratios 3.996-4.015.
@@ -199,8 +205,9 @@ def test_second_order_agreement_with_the_exact_model_at_rest():
     rows = [list(CLASSES).index(k) for k in classes]
     assert_second_order(*(x[rows] for x in residuals(*laboratory_at_rest())), classes)
     aro = {"aro": CLASSES["aro"]}
-    assert_second_order(*halving(at_rest(600.0, mass_unbalance_coefficient=0.0), times, Rates(16.0, 16.0, 16.0), aro),
-                        aro)
+    assert_second_order(
+        *halving(at_rest(600.0, mass_unbalance_coefficient=0.0), times, Rates(16.0, 16.0, 16.0), aro), aro
+    )
 
 
 @pytest.mark.slow
@@ -245,6 +252,7 @@ def test_redundant_axis_loop_lags_its_fixed_point_by_one_step_order():
 # At rest against the nonlinear ECEF navigator
 # --------------------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_stationary_run_agrees_with_the_ecef_navigator():
     """Same injected errors, 30 min: the two nonlinear navigators differ by the MCSP's O(h²) only.
@@ -252,14 +260,26 @@ def test_stationary_run_agrees_with_the_ecef_navigator():
     Measured relative to each block's peak: δv 5.5e-7, δr 1.6e-7 at 4 Hz, ×1/4 at 8 Hz; ψ 1.1e-12 rad (1.9e-9).
     """
     sc = at_rest(1800.0, mass_unbalance_coefficient=0.0)
-    case = mech.ErrorCase(psi0=[2e-4, -1e-4, 5e-4], dv0=[0.3, -0.2, 0.1], dr0=[100.0, -50.0, 20.0],
-                          drift=[0.01 * DEG_PER_HR, -0.02 * DEG_PER_HR, 0.01 * DEG_PER_HR],
-                          acc_bias=[1e-4, -2e-4, 5e-5], alt_bias=30.0)
+    case = mech.ErrorCase(
+        psi0=[2e-4, -1e-4, 5e-4],
+        dv0=[0.3, -0.2, 0.1],
+        dr0=[100.0, -50.0, 20.0],
+        drift=[0.01 * DEG_PER_HR, -0.02 * DEG_PER_HR, 0.01 * DEG_PER_HR],
+        acc_bias=[1e-4, -2e-4, 5e-5],
+        alt_bias=30.0,
+    )
     times = np.arange(0.0, 1801.0, 60.0)
     ref = mech.navigate(sc, [case], times, step=2.0)[0]
     d = sc.C_ML.T @ case.drift  # common drift of both rotors, case frame
-    te = TrialErrors(psi0=case.psi0, dv0=case.dv0, dr0=case.dr0, bias_drift1=d, bias_drift2=d,
-                     acc_bias=case.acc_bias, alt_bias=case.alt_bias)
+    te = TrialErrors(
+        psi0=case.psi0,
+        dv0=case.dv0,
+        dr0=case.dr0,
+        bias_drift1=d,
+        bias_drift2=d,
+        acc_bias=case.acc_bias,
+        alt_bias=case.alt_bias,
+    )
     diffs = [block_max(simulate(sc, te, times, rates=Rates(f, f, f)).errors - ref) for f in (4.0, 8.0)]
     peak = block_max(ref)
     assert np.all(diffs[0][1:] < 1e-6 * peak[1:]) and diffs[0][0] < 1e-8 * peak[0]
@@ -269,6 +289,7 @@ def test_stationary_run_agrees_with_the_ecef_navigator():
 # --------------------------------------------------------------------------------------------
 # Draws and determinism
 # --------------------------------------------------------------------------------------------
+
 
 def test_draws_are_seeded_and_scaled_by_sigma():
     sc = at_rest(60.0)
@@ -301,6 +322,7 @@ def test_output_times_off_the_slow_grid_are_refused():
 # The command
 # --------------------------------------------------------------------------------------------
 
+
 def short_lab(tmp_path, minutes=2, simulation=None):
     doc = lab_document()
     doc["time"] = {"duration": f"{minutes} min", "step": "30 s"}
@@ -321,11 +343,26 @@ def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
     out = tmp_path / "out"
     res = run("simulate", path, "-o", out, "--seed", "3")
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "errors.csv", "errors_table.csv", "summary.json",
-                                                     "trajectory.csv"]  # the last two: tests/test_mcsp_outputs.py
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".micron-cov.json",
+        "errors.csv",
+        "errors_table.csv",
+        "summary.json",
+        "trajectory.csv",
+    ]  # the last two: tests/test_mcsp_outputs.py
     rows = list(csv.reader((out / "errors.csv").read_text().splitlines()))
-    assert rows[0] == ["t [s]", "psi_N [arcsec]", "psi_E [arcsec]", "psi_D [arcsec]", "dv_N [kts]", "dv_E [kts]",
-                       "dv_D [kts]", "dr_N [nm]", "dr_E [nm]", "dr_D [nm]"]
+    assert rows[0] == [
+        "t [s]",
+        "psi_N [arcsec]",
+        "psi_E [arcsec]",
+        "psi_D [arcsec]",
+        "dv_N [kts]",
+        "dv_E [kts]",
+        "dv_D [kts]",
+        "dr_N [nm]",
+        "dr_E [nm]",
+        "dr_D [nm]",
+    ]
     data = np.array(rows[1:], float)
     assert np.array_equal(data[:, 0], [0.0, 30.0, 60.0, 90.0, 120.0])
     assert np.any(data[:, 1:] < 0) and np.any(data[:, 1:] > 0)  # signed, not RMS
@@ -337,13 +374,18 @@ def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
     assert (again / "errors.csv").read_bytes() == (out / "errors.csv").read_bytes()
 
 
-@pytest.mark.parametrize("block, key", [({"tlf": "48 Hz", "flf": "32 Hz", "slf": "16 Hz"}, "simulation.tlf"),
-                                        ({"tlf": "32 Hz", "flf": "64 Hz", "slf": "16 Hz"}, "simulation.tlf"),
-                                        ({"tlf": "120 Hz", "flf": "40 Hz"}, "simulation.flf"),
-                                        ({"slf": "0 Hz"}, "simulation.slf"),
-                                        ({"slf": 16}, "simulation.slf"),  # a frequency has a unit
-                                        ({"tlf": "64 s"}, "simulation.tlf"),
-                                        ({"slow": "16 Hz"}, "simulation.slow")])
+@pytest.mark.parametrize(
+    "block, key",
+    [
+        ({"tlf": "48 Hz", "flf": "32 Hz", "slf": "16 Hz"}, "simulation.tlf"),
+        ({"tlf": "32 Hz", "flf": "64 Hz", "slf": "16 Hz"}, "simulation.tlf"),
+        ({"tlf": "120 Hz", "flf": "40 Hz"}, "simulation.flf"),
+        ({"slf": "0 Hz"}, "simulation.slf"),
+        ({"slf": 16}, "simulation.slf"),  # a frequency has a unit
+        ({"tlf": "64 s"}, "simulation.tlf"),
+        ({"slow": "16 Hz"}, "simulation.slow"),
+    ],
+)
 def test_bad_simulation_block_is_one_line_and_writes_nothing(tmp_path, block, key):
     doc = lab_document()
     doc["simulation"] = block

@@ -25,9 +25,18 @@ from test_mcsp_ensemble import DEG_PER_HR, FAST, short_lab, short_turn
 from micron_cov.cli import main
 from micron_cov.errors import ResourceError
 from micron_cov.mcsp import simulate_ensemble
-from micron_cov.mcsp.distributed import (LOCAL_SCHEDULER_OPTIONS, TIMEOUT_ENV, WORKER_MEMORY_FRACTION, ClusterError,
-                                         DaskRunner, check_worker_versions, parse_scheduler_address, scheduler_timeout,
-                                         software_versions, worker_chunk)
+from micron_cov.mcsp.distributed import (
+    LOCAL_SCHEDULER_OPTIONS,
+    TIMEOUT_ENV,
+    WORKER_MEMORY_FRACTION,
+    ClusterError,
+    DaskRunner,
+    check_worker_versions,
+    parse_scheduler_address,
+    scheduler_timeout,
+    software_versions,
+    worker_chunk,
+)
 from micron_cov.mcsp.sizing import check_client_fits, trial_bytes
 
 LOCAL = LOCAL_SCHEDULER_OPTIONS  # no scheduler on port 8787: another cluster on the machine may hold it
@@ -37,8 +46,14 @@ NOISY = {"random_drift": [0.01 * DEG_PER_HR] * 3, "accelerometer.random": [1e-4]
 @pytest.fixture(scope="module")
 def cluster():
     """Two single-threaded in-process workers on tcp; closed (client first) when the module is done."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp",
-                                  dashboard_address=None, scheduler_kwargs=LOCAL) as local:
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp",
+        dashboard_address=None,
+        scheduler_kwargs=LOCAL,
+    ) as local:
         with distributed.Client(local, set_as_default=False) as client:
             client.wait_for_workers(2)
             yield client
@@ -66,6 +81,7 @@ def one_line_refusal(res, option, out):
 # Bit-identity
 # --------------------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_an_ensemble_on_the_cluster_is_bit_identical_to_one_process_whatever_the_chunk(cluster):
     sc, times = short_turn(**NOISY)
@@ -73,8 +89,17 @@ def test_an_ensemble_on_the_cluster_is_bit_identical_to_one_process_whatever_the
     assert serial.chunk == 5  # one chunk here; the cluster runs 5, 3 and 2 chunks
     for chunk in (1, 2, 3):
         done = []
-        ens = simulate_ensemble(sc, 11, 5, times, rates=FAST, chunk=chunk, keep=True, runner=DaskRunner(cluster),
-                                progress=lambda: done.append(1))
+        ens = simulate_ensemble(
+            sc,
+            11,
+            5,
+            times,
+            rates=FAST,
+            chunk=chunk,
+            keep=True,
+            runner=DaskRunner(cluster),
+            progress=lambda: done.append(1),
+        )
         assert np.array_equal(ens.errors, serial.errors) and np.array_equal(ens.rms, serial.rms)
         assert ens.chunk == chunk and len(done) == -(-5 // chunk)
     assert np.all(serial.rms[1:] > 0) and not np.array_equal(serial.errors[0], serial.errors[1])
@@ -111,6 +136,7 @@ def test_workers_start_a_local_cluster_with_the_same_bytes(tmp_path):
 # Chunks and memory on the workers
 # --------------------------------------------------------------------------------------------
 
+
 def test_the_chunk_fits_the_smallest_worker_and_balances_the_threads():
     per_trial = trial_bytes(FAST) + 72 * 101
     big = 10**12
@@ -139,17 +165,35 @@ def test_what_this_process_holds_of_an_ensemble_flown_elsewhere_is_checked():
 
 def test_workers_without_the_memory_for_one_trial_are_refused_before_the_cluster_starts(tmp_path):
     out = tmp_path / "out"
-    res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "50", "--workers", "2",
-              env={"MICRON_COV_MEMORY": "100000"})
+    res = run(
+        "simulate",
+        short_lab(tmp_path),
+        "-o",
+        out,
+        "--trials",
+        "50",
+        "--workers",
+        "2",
+        env={"MICRON_COV_MEMORY": "100000"},
+    )
     line = one_line_refusal(res, "--trials", out)
     assert "not even one trial fits" in line and "worker 1 of 2" in line
 
 
 def test_a_scheduler_whose_workers_lack_the_memory_is_refused_before_a_chunk_is_sent(tmp_path):
     quiet = {f"distributed.worker.memory.{k}": False for k in ("target", "spill", "pause", "terminate")}
-    with dask.config.set(quiet), distributed.LocalCluster(  # a 64-kiB worker, not paused for exceeding it
-            n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None,
-            scheduler_kwargs=LOCAL, memory_limit="64 kiB") as small:
+    with (
+        dask.config.set(quiet),
+        distributed.LocalCluster(  # a 64-kiB worker, not paused for exceeding it
+            n_workers=1,
+            threads_per_worker=1,
+            processes=False,
+            protocol="tcp",
+            dashboard_address=None,
+            scheduler_kwargs=LOCAL,
+            memory_limit="64 kiB",
+        ) as small,
+    ):
         out = tmp_path / "out"
         res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "5", "--scheduler", small.scheduler_address)
         assert "not even one trial fits" in one_line_refusal(res, "--trials", out)
@@ -159,11 +203,13 @@ def test_a_scheduler_whose_workers_lack_the_memory_is_refused_before_a_chunk_is_
 # Bad input: one line naming the option, exit 2, nothing written
 # --------------------------------------------------------------------------------------------
 
+
 def test_an_unreachable_scheduler_is_one_line_after_the_timeout(tmp_path):
     out = tmp_path / "out"
     address = f"tcp://127.0.0.1:{unused_port()}"
-    res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--scheduler", address,
-              env={TIMEOUT_ENV: "0.5"})
+    res = run(
+        "simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--scheduler", address, env={TIMEOUT_ENV: "0.5"}
+    )
     line = one_line_refusal(res, "--scheduler", out)
     assert f"no scheduler answered at {address} within 0.5 s" in line and TIMEOUT_ENV in line
 
@@ -184,6 +230,7 @@ class NotAScheduler:
 
         self.kind, self.conns = kind, []
         if kind == "http":
+
             class Quiet(http.server.BaseHTTPRequestHandler):
                 def log_message(self, *args):
                     pass
@@ -231,19 +278,40 @@ class NotAScheduler:
             self.sock.close()
 
 
-@pytest.mark.parametrize("kind, says", [("http", "sent no dask handshake within 1 s"),
-                                        ("silent", "sent no dask handshake within 1 s"),
-                                        ("garbage", "does not speak the dask protocol"),
-                                        ("framed", "does not speak the dask protocol")])
+@pytest.mark.parametrize(
+    "kind, says",
+    [
+        ("http", "sent no dask handshake within 1 s"),
+        ("silent", "sent no dask handshake within 1 s"),
+        ("garbage", "does not speak the dask protocol"),
+        ("framed", "does not speak the dask protocol"),
+    ],
+)
 def test_a_server_that_is_not_a_scheduler_is_one_line_within_the_wait(tmp_path, kind, says):
     """Whatever answers at the address, the command ends in one line within the stated wait (here 1 s)."""
     out = tmp_path / "out"
     path = short_lab(tmp_path)
     with NotAScheduler(kind) as address:
         try:
-            done = subprocess.run([sys.executable, "-m", "micron_cov", "simulate", str(path), "-o", str(out),
-                                   "--trials", "3", "--scheduler", address], capture_output=True, text=True,
-                                  timeout=30, env={**os.environ, TIMEOUT_ENV: "1"})
+            done = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "micron_cov",
+                    "simulate",
+                    str(path),
+                    "-o",
+                    str(out),
+                    "--trials",
+                    "3",
+                    "--scheduler",
+                    address,
+                ],
+                capture_output=True,
+                text=True,
+                timeout=30,
+                env={**os.environ, TIMEOUT_ENV: "1"},
+            )
         except subprocess.TimeoutExpired:
             pytest.fail(f"still running 30 s after a 1-s wait for {kind} at {address}")
     lines = done.stderr.strip().splitlines()
@@ -254,16 +322,39 @@ def test_a_server_that_is_not_a_scheduler_is_one_line_within_the_wait(tmp_path, 
 
 @pytest.mark.slow
 def test_a_scheduler_without_workers_is_one_line(tmp_path):
-    with distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp", dashboard_address=None,
-                                  scheduler_kwargs=LOCAL) as empty:
+    with distributed.LocalCluster(
+        n_workers=0, processes=False, protocol="tcp", dashboard_address=None, scheduler_kwargs=LOCAL
+    ) as empty:
         out = tmp_path / "out"
-        res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--scheduler",
-                  empty.scheduler_address, env={TIMEOUT_ENV: "0.5"})
+        res = run(
+            "simulate",
+            short_lab(tmp_path),
+            "-o",
+            out,
+            "--trials",
+            "3",
+            "--scheduler",
+            empty.scheduler_address,
+            env={TIMEOUT_ENV: "0.5"},
+        )
         assert "has no worker" in one_line_refusal(res, "--scheduler", out)
 
 
-@pytest.mark.parametrize("address", ["", "tcp://", "http://host:8786", "host:port", "host:0", "host:70000",
-                                     "tcp://host:8786/path", "-host", "inproc://x", "two words"])
+@pytest.mark.parametrize(
+    "address",
+    [
+        "",
+        "tcp://",
+        "http://host:8786",
+        "host:port",
+        "host:0",
+        "host:70000",
+        "tcp://host:8786/path",
+        "-host",
+        "inproc://x",
+        "two words",
+    ],
+)
 def test_a_malformed_address_is_one_line(tmp_path, address):
     out = tmp_path / "out"
     res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--scheduler", address)
@@ -289,10 +380,12 @@ def test_workers_must_be_a_positive_integer(tmp_path, workers):
 def test_the_api_refuses_what_the_command_refuses():
     from micron_cov.mcsp.distributed import ensemble_cluster
 
-    for kwargs, option in (({"workers": 0}, "--workers: expected a positive integer"),
-                           ({"workers": 2, "scheduler": "node7"}, "--workers: not with --scheduler"),
-                           ({}, "--scheduler: give --scheduler ADDRESS or --workers N"),
-                           ({"scheduler": "http://node7"}, "--scheduler: expected one of the schemes")):
+    for kwargs, option in (
+        ({"workers": 0}, "--workers: expected a positive integer"),
+        ({"workers": 2, "scheduler": "node7"}, "--workers: not with --scheduler"),
+        ({}, "--scheduler: give --scheduler ADDRESS or --workers N"),
+        ({"scheduler": "http://node7"}, "--scheduler: expected one of the schemes"),
+    ):
         with pytest.raises(ClusterError, match=option):
             with ensemble_cluster(FAST, 11, 10, **kwargs):
                 pytest.fail("a cluster was made")
@@ -300,8 +393,18 @@ def test_the_api_refuses_what_the_command_refuses():
 
 def test_workers_and_scheduler_together_are_one_line(tmp_path):
     out = tmp_path / "out"
-    res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--workers", "2",
-              "--scheduler", "tcp://127.0.0.1:8786")
+    res = run(
+        "simulate",
+        short_lab(tmp_path),
+        "-o",
+        out,
+        "--trials",
+        "3",
+        "--workers",
+        "2",
+        "--scheduler",
+        "tcp://127.0.0.1:8786",
+    )
     assert "not with --scheduler" in one_line_refusal(res, "--workers", out)
 
 
@@ -314,8 +417,17 @@ def test_a_cluster_for_one_trial_is_one_line(tmp_path):
 @pytest.mark.parametrize("text", ["0", "-3", "soon", "nan", "inf"])
 def test_a_bad_timeout_is_one_line(tmp_path, text):
     out = tmp_path / "out"
-    res = run("simulate", short_lab(tmp_path), "-o", out, "--trials", "3", "--scheduler", "tcp://127.0.0.1:8786",
-              env={TIMEOUT_ENV: text})
+    res = run(
+        "simulate",
+        short_lab(tmp_path),
+        "-o",
+        out,
+        "--trials",
+        "3",
+        "--scheduler",
+        "tcp://127.0.0.1:8786",
+        env={TIMEOUT_ENV: text},
+    )
     one_line_refusal(res, TIMEOUT_ENV, out)
     assert scheduler_timeout({TIMEOUT_ENV: " 2.5 "}) == 2.5 and scheduler_timeout({}) == 10.0
 
@@ -335,12 +447,15 @@ def test_workers_with_other_versions_are_refused(cluster):
 # Start-up
 # --------------------------------------------------------------------------------------------
 
+
 def test_the_command_line_does_not_import_dask_unless_asked():
-    probe = ("import sys\nfrom micron_cov.cli import main\n"
-             "try:\n    main(['simulate', '--help'])\nexcept SystemExit:\n    pass\n"
-             "try:\n    main(['simulate', 'missing.yaml', '--trials', '3', '--scheduler', 'http://x'])\n"
-             "except SystemExit:\n    pass\n"
-             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))")
+    probe = (
+        "import sys\nfrom micron_cov.cli import main\n"
+        "try:\n    main(['simulate', '--help'])\nexcept SystemExit:\n    pass\n"
+        "try:\n    main(['simulate', 'missing.yaml', '--trials', '3', '--scheduler', 'http://x'])\n"
+        "except SystemExit:\n    pass\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))"
+    )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
     assert "--scheduler: expected" in done.stderr

@@ -22,17 +22,25 @@ from micron_cov.analysis.montecarlo import rms_band
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.errors import ResourceError
-from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.mcsp import Rates, draw_errors, simulate, simulate_ensemble, simulate_trials, trial_seed
 from micron_cov.mcsp.sizing import check_ensemble_fits
+from micron_cov.scenario.loader import scenario_from_dict
 
 DEG_PER_HR = math.radians(1.0) / 3600.0
 #: Small constant errors (1σ, SI): the mechanization stays linear in them.
-SMALL = {"initial.psi": [2e-4, 2e-4, 5e-4], "initial.velocity": [0.1, 0.1, 0.05], "initial.position": [30.0, 30.0, 10.0],
-         "mesg1.bias_drift": [0.01 * DEG_PER_HR] * 3, "mesg2.bias_drift": [0.01 * DEG_PER_HR] * 3,
-         "mesg1.aro_scale_factor": [1e-5] * 3, "mesg2.aro_scale_factor": [1e-5] * 3,
-         "mass_unbalance.error": [0.01 * DEG_PER_HR / 9.80665], "accelerometer.bias": [1e-4] * 3,
-         "accelerometer.scale_factor": [1e-4] * 3, "altimeter.bias": [10.0]}
+SMALL = {
+    "initial.psi": [2e-4, 2e-4, 5e-4],
+    "initial.velocity": [0.1, 0.1, 0.05],
+    "initial.position": [30.0, 30.0, 10.0],
+    "mesg1.bias_drift": [0.01 * DEG_PER_HR] * 3,
+    "mesg2.bias_drift": [0.01 * DEG_PER_HR] * 3,
+    "mesg1.aro_scale_factor": [1e-5] * 3,
+    "mesg2.aro_scale_factor": [1e-5] * 3,
+    "mass_unbalance.error": [0.01 * DEG_PER_HR / 9.80665],
+    "accelerometer.bias": [1e-4] * 3,
+    "accelerometer.scale_factor": [1e-4] * 3,
+    "altimeter.bias": [10.0],
+}
 FAST = Rates(8.0, 8.0, 4.0)
 
 
@@ -93,6 +101,7 @@ def test_an_ensemble_that_would_not_fit_is_refused_before_it_runs():
 # The command
 # --------------------------------------------------------------------------------------------
 
+
 def short_lab(tmp_path):
     doc = lab_document()
     doc["time"] = {"duration": "1 min", "step": "30 s"}
@@ -111,8 +120,13 @@ def test_trials_write_the_rms_over_trials_and_a_summary(tmp_path):
     path, out = short_lab(tmp_path), tmp_path / "out"
     res = run("simulate", path, "-o", out, "--seed", "2", "--trials", "3")
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "errors_table.csv", "rms.csv", "summary.json",
-                                                    "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".micron-cov.json",
+        "errors_table.csv",
+        "rms.csv",
+        "summary.json",
+        "trajectory.csv",
+    ]
     prop = tmp_path / "prop"
     assert run("propagate", path, "-o", prop).exit_code == 0
     header = next(csv.reader((prop / "rms.csv").read_text().splitlines()))
@@ -184,7 +198,6 @@ def test_ensemble_rms_sits_in_the_chi2_band_of_the_covariance_on_a_turn():
     sc = on_turn(errors=SMALL, step=10.0)  # the 300-s turn: straight, 180° right, straight, 90° left
     inside, ratio, level = chi2_check(sc, Rates(16.0, 16.0, 16.0))
     assert inside.all(), (np.argwhere(~inside), ratio)
-
 
 
 #: The two Markov sources alone (1σ, SI; every constant zero), so that they set the covariance the

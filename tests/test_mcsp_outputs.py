@@ -23,11 +23,11 @@ from lab import lab_document
 
 from micron_cov import load_scenario
 from micron_cov.cli import main
+from micron_cov.mcsp import Rates, draw_errors, motion_of, simulate
+from micron_cov.mcsp.simulate import NAVIGATION_STATES
 from micron_cov.output.simulation_files import REPORT_QUANTITIES, report_errors
 from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.scenario.trajectory_file import read_trajectory_file
-from micron_cov.mcsp import Rates, draw_errors, motion_of, simulate
-from micron_cov.mcsp.simulate import NAVIGATION_STATES
 from micron_cov.units import display_factor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,8 +35,12 @@ SCENARIOS = ROOT / "scenarios"
 FT = 0.3048
 DEG_PER_HR = math.radians(1.0) / 3600.0
 #: Table 2.2-1: residual drift [deg/hr] and ARO [mrad] of each MESG level, and its instrument file.
-MESG_LEVELS = {"perfect": (0.0, 0.0), "nominal": (0.0100, 0.100), "calibration_only": (0.0092, 0.078),
-               "reduced_preload": (0.0070, 0.110)}
+MESG_LEVELS = {
+    "perfect": (0.0, 0.0),
+    "nominal": (0.0100, 0.100),
+    "calibration_only": (0.0092, 0.078),
+    "reduced_preload": (0.0070, 0.110),
+}
 MESG_STUDY = [f"mesg_study_{k}" for k in MESG_LEVELS]
 HIGH_ROLL = [f"high_roll_{t}_{k}" for t in ("4", "4a") for k in ("perfect", "nominal")]
 
@@ -76,9 +80,12 @@ def test_report_errors_take_the_terminal_and_the_signed_maximum():
 
 def test_radial_is_the_horizontal_magnitude_as_table_2_2_2_gives_it():
     """Table 2.2-2's radial column is √(N² + E²) of its north and east columns (to its rounding)."""
-    table = {"nominal": (20.8, -60.3, 63.8, -0.226, -0.525, 0.571),
-             "calibration_only": (14.4, -54.1, 56.0, -0.228, -0.412, 0.471),
-             "reduced_preload": (27.7, -48.7, 56.0, -0.105, -0.477, 0.488), "perfect": (-2.1, -3.8, 4.3)}
+    table = {
+        "nominal": (20.8, -60.3, 63.8, -0.226, -0.525, 0.571),
+        "calibration_only": (14.4, -54.1, 56.0, -0.228, -0.412, 0.471),
+        "reduced_preload": (27.7, -48.7, 56.0, -0.105, -0.477, 0.488),
+        "perfect": (-2.1, -3.8, 4.3),
+    }
     for name, row in table.items():
         assert math.hypot(row[0], row[1]) == pytest.approx(row[2], abs=0.06), name
         if len(row) > 3:
@@ -92,7 +99,11 @@ def test_one_trial_writes_the_table_the_trajectory_and_the_simulation_block(tmp_
     res = run("simulate", path, "-o", out, "--seed", "5")
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
-        "errors.csv", "errors_table.csv", "summary.json", "trajectory.csv"]
+        "errors.csv",
+        "errors_table.csv",
+        "summary.json",
+        "trajectory.csv",
+    ]
     with open(out / "errors.csv") as fh:
         header = next(csv.reader(fh))
     data = np.loadtxt(out / "errors.csv", delimiter=",", skiprows=1)
@@ -209,10 +220,16 @@ def test_check_reports_the_simulation_block(tmp_path):
 
 
 # --- bad input -----------------------------------------------------------------------------------
-@pytest.mark.parametrize("block, key", [({"tlf": "64 Hz", "flf": "8 Hz", "slf": "16 Hz"}, "simulation.flf"),
-                                        ({"tlf": "16 Hz", "flf": "16 Hz", "slf": "16 Hz",
-                                          "vibration": {"frequency": "10 Hz", "moment_arm": "1 m"}},
-                                         "simulation.vibration.frequency")])
+@pytest.mark.parametrize(
+    "block, key",
+    [
+        ({"tlf": "64 Hz", "flf": "8 Hz", "slf": "16 Hz"}, "simulation.flf"),
+        (
+            {"tlf": "16 Hz", "flf": "16 Hz", "slf": "16 Hz", "vibration": {"frequency": "10 Hz", "moment_arm": "1 m"}},
+            "simulation.vibration.frequency",
+        ),
+    ],
+)
 def test_flf_below_slf_and_vibration_above_half_a_lowered_tlf_are_one_line(tmp_path, block, key):
     doc = lab_document()
     doc["simulation"] = block
@@ -233,15 +250,16 @@ def test_study_scenario_carries_what_the_reports_runs_assume(name):
     assert "AFAL-TR-75-66" in text and ("Table 2.2-1" in text or "Table 2.4-3" in text or "§2.4" in text)
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
     assert sc.moving and sc.document["simulation"]["flf"] == "64 Hz" and sc.document["simulation"]["slf"] == "16 Hz"
-    level = name.rsplit("_", 1)[-1] if name.startswith("high_roll") else name[len("mesg_study_"):]
+    level = name.rsplit("_", 1)[-1] if name.startswith("high_roll") else name[len("mesg_study_") :]
     drift, aro = MESG_LEVELS[level]
     for k in ("mesg1", "mesg2"):
         np.testing.assert_allclose(sc.errors[f"{k}.bias_drift"], drift * DEG_PER_HR, rtol=1e-12)
         np.testing.assert_allclose(sc.errors[f"{k}.aro_scale_factor"], aro * 1e-3, rtol=1e-12)
     others = {key: s for key, s in sc.errors.items() if not key.startswith("mesg")}
     assert all(np.all(np.asarray(s) == 0) for s in others.values()), others  # perfect alignment, ideal instruments
-    base = load_scenario(SCENARIOS / ("turn_5min.yaml" if name.startswith("mesg") else
-                                      f"trajectory_{name.split('_')[2]}.yaml"))
+    base = load_scenario(
+        SCENARIOS / ("turn_5min.yaml" if name.startswith("mesg") else f"trajectory_{name.split('_')[2]}.yaml")
+    )
     t = np.linspace(0.0, base.duration, 61)
     np.testing.assert_array_equal(sc.trajectory.state(t).velocity, base.trajectory.state(t).velocity)
     assert sc.output_units == {"psi": "arcsec", "dv": "ft/s", "dr": "ft"}
@@ -282,10 +300,15 @@ def test_study_scenarios_run_with_mechanization_errors_below_the_mesg_errors():
 
 
 # --- fixed signed error values: simulation.errors ----------------------------------------------------
-FIXED = {"initial": {"psi": ["1 arcsec", "-2 arcsec", "3 arcmin"]}, "mesg1": {"bias_drift": "-0.01 deg/hr"},
-         "mesg2": {"aro_scale_factor": ["0.1 mrad", "-0.1 mrad", "0 mrad"]},
-         "accelerometer": {"bias": ["-50 ug", "20 ug", "0 ug"], "random": ["10 ug", "-10 ug", "0 ug"]},
-         "mass_unbalance": {"error": "-0.001 deg/hr/g"}, "random_drift": "-0.002 deg/hr", "altimeter": {"bias": "-50 ft"}}
+FIXED = {
+    "initial": {"psi": ["1 arcsec", "-2 arcsec", "3 arcmin"]},
+    "mesg1": {"bias_drift": "-0.01 deg/hr"},
+    "mesg2": {"aro_scale_factor": ["0.1 mrad", "-0.1 mrad", "0 mrad"]},
+    "accelerometer": {"bias": ["-50 ug", "20 ug", "0 ug"], "random": ["10 ug", "-10 ug", "0 ug"]},
+    "mass_unbalance": {"error": "-0.001 deg/hr/g"},
+    "random_drift": "-0.002 deg/hr",
+    "altimeter": {"bias": "-50 ft"},
+}
 
 
 def test_fixed_error_values_are_the_trials_signed_values(tmp_path):
@@ -296,10 +319,16 @@ def test_fixed_error_values_are_the_trials_signed_values(tmp_path):
     res = run("simulate", path, "-o", out, "--seed", "2")
     assert res.exit_code == 0, res.output
     ug, arcsec = 9.80665e-6, math.radians(1.0) / 3600.0
-    want = TrialErrors(psi0=[arcsec, -2 * arcsec, 180 * arcsec], bias_drift1=[-0.01 * DEG_PER_HR] * 3,
-                       aro2=[1e-4, -1e-4, 0.0], acc_bias=[-50 * ug, 20 * ug, 0.0], acc_random=[10 * ug, -10 * ug, 0.0],
-                       mass_unbalance=-0.001 * DEG_PER_HR / 9.80665, random_drift=[-0.002 * DEG_PER_HR] * 3,
-                       alt_bias=-50 * FT)
+    want = TrialErrors(
+        psi0=[arcsec, -2 * arcsec, 180 * arcsec],
+        bias_drift1=[-0.01 * DEG_PER_HR] * 3,
+        aro2=[1e-4, -1e-4, 0.0],
+        acc_bias=[-50 * ug, 20 * ug, 0.0],
+        acc_random=[10 * ug, -10 * ug, 0.0],
+        mass_unbalance=-0.001 * DEG_PER_HR / 9.80665,
+        random_drift=[-0.002 * DEG_PER_HR] * 3,
+        alt_bias=-50 * FT,
+    )
     sc = load_scenario(path)
     trial = simulate(sc, want, rates=Rates(8.0, 8.0, 4.0), noise_seed=np.random.SeedSequence(2).spawn(1)[0])
     data = np.loadtxt(out / "errors.csv", delimiter=",", skiprows=1)
@@ -328,9 +357,14 @@ def test_fixed_error_values_refuse_an_ensemble(tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("errors, key", [({"mesg1": {"bias_drift": "1 m"}}, "simulation.errors.mesg1.bias_drift"),
-                                         ({"mesg3": {"bias_drift": "1 deg/hr"}}, "simulation.errors.mesg3"),
-                                         ({"random_drift": {"sigma": "1 deg/hr"}}, "simulation.errors.random_drift")])
+@pytest.mark.parametrize(
+    "errors, key",
+    [
+        ({"mesg1": {"bias_drift": "1 m"}}, "simulation.errors.mesg1.bias_drift"),
+        ({"mesg3": {"bias_drift": "1 deg/hr"}}, "simulation.errors.mesg3"),
+        ({"random_drift": {"sigma": "1 deg/hr"}}, "simulation.errors.random_drift"),
+    ],
+)
 def test_bad_fixed_error_values_are_one_line(tmp_path, errors, key):
     doc = lab_document()
     doc["simulation"] = {"errors": errors}

@@ -13,16 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from lab import lab_document
 
 from micron_cov.cli import main
 from micron_cov.engine.updates import Update, gain_update, joseph_update
 from micron_cov.errors import ScenarioError
+from micron_cov.models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_noise, observation_matrix
 from micron_cov.scenario.loader import scenario_from_dict
-from micron_cov.models.measurements import (MEASUREMENT_REGISTRY, MeasurementSpec, measurement_noise,
-                                            observation_matrix)
 from micron_cov.states import EXACT_STATES, MICRON45_STATES
-
-from lab import lab_document
 
 ROOT = Path(__file__).resolve().parents[1]
 M45 = [s.name for s in MICRON45_STATES]
@@ -71,9 +69,9 @@ def test_gain_update_with_the_optimal_gain_is_the_optimal_update_and_suboptimal_
 
 def test_fix_on_an_uncorrelated_state_gives_the_textbook_posterior():
     sigma, sigma_p = 300.0, 40.0
-    P = np.diag([sigma ** 2, 5.0, 7.0])
-    post = joseph_update(P, [[1.0, 0, 0]], [[sigma_p ** 2]]).P
-    assert post[0, 0] == pytest.approx(1.0 / (sigma ** -2 + sigma_p ** -2), rel=1e-14)
+    P = np.diag([sigma**2, 5.0, 7.0])
+    post = joseph_update(P, [[1.0, 0, 0]], [[sigma_p**2]]).P
+    assert post[0, 0] == pytest.approx(1.0 / (sigma**-2 + sigma_p**-2), rel=1e-14)
     assert post[1, 1] == 5.0 and post[2, 2] == 7.0
 
 
@@ -123,9 +121,10 @@ def test_altitude_sign_from_its_definition():
 
 def test_heading_sign_from_the_navigators_attitude():
     """The heading of a horizontal body line, from Ĉ_B^N̂ of the nonlinear navigator's definitions."""
+    from scipy.linalg import expm
+
     from micron_cov.earth import ned_to_ecef
     from micron_cov.frames import euler_to_dcm
-    from scipy.linalg import expm
 
     lat, lon, radius = math.radians(50.0), 0.3, 6378137.0
     psi = np.array([2e-5, -3e-5, 4e-5])
@@ -169,13 +168,14 @@ def test_block_absent_is_an_empty_tuple():
 
 
 def test_every_from_until_and_at_give_the_times_in_si():
-    s = _with({"type": "position", "sigma": ["30 m", "30 m", "50 m"], "every": "1 hr", "from": "1 hr",
-               "until": "5 hr"},
-              {"type": "position", "axes": "horizontal", "sigma": "10 m", "at": ["5 hr", "2 hr"]},
-              {"type": "altitude", "sigma": "10 ft", "every": "10 s"},
-              {"type": "heading", "sigma": "1 arcmin", "at": ["30 min"]},
-              {"type": "zero_velocity", "sigma": "0.01 ft/s", "every": "10 min"},
-              {"type": "velocity", "sigma": ["0.1 m/s", "0.2 m/s", "0.3 m/s"], "every": "6 hr"})
+    s = _with(
+        {"type": "position", "sigma": ["30 m", "30 m", "50 m"], "every": "1 hr", "from": "1 hr", "until": "5 hr"},
+        {"type": "position", "axes": "horizontal", "sigma": "10 m", "at": ["5 hr", "2 hr"]},
+        {"type": "altitude", "sigma": "10 ft", "every": "10 s"},
+        {"type": "heading", "sigma": "1 arcmin", "at": ["30 min"]},
+        {"type": "zero_velocity", "sigma": "0.01 ft/s", "every": "10 min"},
+        {"type": "velocity", "sigma": ["0.1 m/s", "0.2 m/s", "0.3 m/s"], "every": "6 hr"},
+    )
     fix, horizontal, alt, heading, zupt, vel = s.measurements
     assert fix.axes == ("N", "E", "D") and np.array_equal(fix.sigma, [30.0, 30.0, 50.0])
     assert np.array_equal(fix.times, [7200.0, 10800.0, 14400.0, 18000.0])
@@ -196,38 +196,57 @@ def test_a_rebuilt_document_gives_the_same_measurements():
 
 
 BAD = {
-    "unknown key": ({"type": "position", "sigma": "30 m", "every": "1 hr", "evry": "2 hr"},
-                    "measurements[0].evry: unknown key"),
+    "unknown key": (
+        {"type": "position", "sigma": "30 m", "every": "1 hr", "evry": "2 hr"},
+        "measurements[0].evry: unknown key",
+    ),
     "unknown type": ({"type": "gps", "sigma": "30 m", "every": "1 hr"}, "measurements[0].type"),
     "no type": ({"sigma": "30 m", "every": "1 hr"}, "measurements[0].type: missing"),
     "no sigma": ({"type": "position", "every": "1 hr"}, "measurements[0].sigma: missing"),
     "zero sigma": ({"type": "position", "sigma": "0 m", "every": "1 hr"}, "measurements[0].sigma: expected a positive"),
-    "negative sigma": ({"type": "position", "sigma": ["30 m", "-1 m", "5 m"], "every": "1 hr"},
-                       "measurements[0].sigma[1]: expected a positive"),
+    "negative sigma": (
+        {"type": "position", "sigma": ["30 m", "-1 m", "5 m"], "every": "1 hr"},
+        "measurements[0].sigma[1]: expected a positive",
+    ),
     "wrong unit": ({"type": "velocity", "sigma": "30 m", "every": "1 hr"}, "measurements[0].sigma"),
-    "two sigmas for three axes": ({"type": "position", "sigma": ["30 m", "30 m"], "every": "1 hr"},
-                                  "measurements[0].sigma: expected one value per measured axis"),
+    "two sigmas for three axes": (
+        {"type": "position", "sigma": ["30 m", "30 m"], "every": "1 hr"},
+        "measurements[0].sigma: expected one value per measured axis",
+    ),
     "neither every nor at": ({"type": "position", "sigma": "30 m"}, "measurements[0]: expected exactly one of"),
-    "both every and at": ({"type": "position", "sigma": "30 m", "every": "1 hr", "at": ["1 hr"]},
-                          "measurements[0]: expected exactly one of"),
-    "interval longer than the run": ({"type": "position", "sigma": "30 m", "every": "13 hr"},
-                                     "measurements[0].every: expected an interval no longer than the run"),
-    "time after the run": ({"type": "position", "sigma": "30 m", "at": ["1 hr", "13 hr"]},
-                           "measurements[0].at[1]: expected a time inside the run"),
+    "both every and at": (
+        {"type": "position", "sigma": "30 m", "every": "1 hr", "at": ["1 hr"]},
+        "measurements[0]: expected exactly one of",
+    ),
+    "interval longer than the run": (
+        {"type": "position", "sigma": "30 m", "every": "13 hr"},
+        "measurements[0].every: expected an interval no longer than the run",
+    ),
+    "time after the run": (
+        {"type": "position", "sigma": "30 m", "at": ["1 hr", "13 hr"]},
+        "measurements[0].at[1]: expected a time inside the run",
+    ),
     "negative time": ({"type": "position", "sigma": "30 m", "at": ["-1 hr"]}, "measurements[0].at[0]"),
     "time zero": ({"type": "position", "sigma": "30 m", "at": ["0 s"]}, "measurements[0].at[0]"),
-    "until after the run": ({"type": "position", "sigma": "30 m", "every": "1 hr", "until": "20 hr"},
-                            "measurements[0].until"),
-    "from after until": ({"type": "position", "sigma": "30 m", "every": "1 hr", "from": "5 hr", "until": "4 hr"},
-                         "measurements[0].until"),
-    "from outside the run": ({"type": "position", "sigma": "30 m", "every": "1 hr", "from": "-1 hr"},
-                             "measurements[0].from"),
+    "until after the run": (
+        {"type": "position", "sigma": "30 m", "every": "1 hr", "until": "20 hr"},
+        "measurements[0].until",
+    ),
+    "from after until": (
+        {"type": "position", "sigma": "30 m", "every": "1 hr", "from": "5 hr", "until": "4 hr"},
+        "measurements[0].until",
+    ),
+    "from outside the run": (
+        {"type": "position", "sigma": "30 m", "every": "1 hr", "from": "-1 hr"},
+        "measurements[0].from",
+    ),
     "from with at": ({"type": "position", "sigma": "30 m", "at": ["1 hr"], "from": "1 hr"}, "measurements[0].from"),
     "duplicate times": ({"type": "position", "sigma": "30 m", "at": ["1 hr", "60 min"]}, "measurements[0].at"),
-    "axes on altitude": ({"type": "altitude", "sigma": "3 m", "every": "1 hr", "axes": "horizontal"},
-                         "measurements[0].axes"),
-    "unknown axes": ({"type": "position", "sigma": "3 m", "every": "1 hr", "axes": "vertical"},
-                     "measurements[0].axes"),
+    "axes on altitude": (
+        {"type": "altitude", "sigma": "3 m", "every": "1 hr", "axes": "horizontal"},
+        "measurements[0].axes",
+    ),
+    "unknown axes": ({"type": "position", "sigma": "3 m", "every": "1 hr", "axes": "vertical"}, "measurements[0].axes"),
     "not a mapping": ("position", "measurements[0]: expected a mapping"),
 }
 
@@ -287,7 +306,7 @@ def test_a_kind_registered_in_the_registry_alone_runs_an_aided_propagate(monkeyp
     aided = propagate(scenario_from_dict(doc))
 
     k, n = int(np.flatnonzero(aided.times == 300.0)[0]), aided.names.index("dv_N")
-    prior, r = free.variance[k, n], 0.05 ** 2
+    prior, r = free.variance[k, n], 0.05**2
     assert aided.variance[k, n] == pytest.approx(prior * r / (prior + r), rel=1e-9)
     np.testing.assert_allclose(aided.variance[:k], free.variance[:k], rtol=1e-9, atol=0)  # no update before
     (update,) = aided.updates
@@ -311,8 +330,11 @@ def test_a_kind_registered_in_the_registry_alone_runs_an_aided_propagate(monkeyp
 
 def test_an_unregistered_kind_is_refused_and_the_toy_kind_is_gone():
     assert "north_velocity" not in MEASUREMENT_REGISTRY
-    with pytest.raises(ScenarioError, match=r"measurements\[0\].type: expected one of position, velocity, "
-                                            r"zero_velocity, altitude, heading, got the text 'north_velocity'"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"measurements\[0\].type: expected one of position, velocity, "
+        r"zero_velocity, altitude, heading, got the text 'north_velocity'",
+    ):
         _with({"type": "north_velocity", "sigma": "0.05 m/s", "at": ["5 min"]})
 
 
@@ -335,8 +357,7 @@ def _kind_cases(path, kinds):
             typed = any(isinstance(s, ast.Attribute) and s.attr in ("type", "kind") for s in sides)
             if typed and any(names(s) for s in sides):
                 found.append((node.lineno, ast.unparse(node)))
-        elif (isinstance(node, ast.Dict) and len(node.keys) >= 2
-              and all(k is not None and names(k) for k in node.keys)):
+        elif isinstance(node, ast.Dict) and len(node.keys) >= 2 and all(k is not None and names(k) for k in node.keys):
             found.append((node.lineno, ast.unparse(node)[:60]))
     return found
 
@@ -345,10 +366,15 @@ def test_no_module_but_the_registry_tells_measurement_kinds_apart_by_name(tmp_pa
     package = ROOT / "micron_cov"
     home = package / "models" / "measurements.py"
     kinds = set(MEASUREMENT_REGISTRY)
-    found = [f"{path.relative_to(ROOT)}:{line}: {text}" for path in sorted(package.rglob("*.py")) if path != home
-             for line, text in _kind_cases(path, kinds)]
+    found = [
+        f"{path.relative_to(ROOT)}:{line}: {text}"
+        for path in sorted(package.rglob("*.py"))
+        if path != home
+        for line, text in _kind_cases(path, kinds)
+    ]
     assert not found, "special cases of a measurement kind outside its record:\n" + "\n".join(found)
     probe = tmp_path / "probe.py"  # the check can fail
-    probe.write_text('if spec.type == "heading": pass\nU = {"position": "m", "altitude": "m"}\n'
-                     'x = u.type in ("a", "altitude")\n')
+    probe.write_text(
+        'if spec.type == "heading": pass\nU = {"position": "m", "altitude": "m"}\nx = u.type in ("a", "altitude")\n'
+    )
     assert [line for line, _ in _kind_cases(probe, kinds)] == [1, 2, 3]

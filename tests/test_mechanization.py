@@ -16,7 +16,10 @@ from conftest import LAB_C_ML, LAB_LATITUDE, make_scenario
 from scipy.optimize import brentq
 
 from micron_cov.frames import transport_matrix
+from micron_cov.models.micron45 import Micron45, vertical_gains
 from micron_cov.rotations import skew
+from micron_cov.scenario.spec import Constants
+from micron_cov.states import POS, PSI, VEL
 from micron_cov.validation.mechanization import (
     DRIFT_CORRELATION_TIME,
     ErrorCase,
@@ -25,9 +28,6 @@ from micron_cov.validation.mechanization import (
     navigate,
     reference_cases,
 )
-from micron_cov.models.micron45 import Micron45, vertical_gains
-from micron_cov.scenario.spec import Constants
-from micron_cov.states import POS, PSI, VEL
 
 TIMES = np.arange(0.0, 12 * 3600.0 + 1.0, 60.0)  # 12 h, the laboratory run
 #: Relative residual below which the halving ratio is not measured: the RK4 floor at a
@@ -145,8 +145,10 @@ class _Altered:
     time_invariant = True
 
     def __init__(self, scenario, edit):
-        sc = dataclasses.replace(scenario, correlation_times={**scenario.correlation_times,
-                                                              "random_drift": np.full(3, DRIFT_CORRELATION_TIME)})
+        sc = dataclasses.replace(
+            scenario,
+            correlation_times={**scenario.correlation_times, "random_drift": np.full(3, DRIFT_CORRELATION_TIME)},
+        )
         self.base, self.edit, self.lat = Micron45(sc), edit, scenario.latitude
 
     def dynamics(self, C_ML, t=0.0):
@@ -174,8 +176,10 @@ def _drop_vertical_gradient(f, lat):
     f[5, 8] -= 2 * WS**2  # δg_D = 0 instead of 2ω_s² δr_D
 
 
-@pytest.mark.parametrize("edit, case, block", [(_flip_omega_d, "pos_N", POS), (_flip_psi_cross_f, "tilt_E", POS),
-                                               (_drop_vertical_gradient, "alt", POS)])
+@pytest.mark.parametrize(
+    "edit, case, block",
+    [(_flip_omega_d, "pos_N", POS), (_flip_psi_cross_f, "tilt_E", POS), (_drop_vertical_gradient, "alt", POS)],
+)
 def test_wrong_signs_are_caught(earth_rate, edit, case, block):
     """The comparison can fail: a linear model with a wrong sign misses by far more than the bound."""
     sc, a = earth_rate

@@ -8,18 +8,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import LAB_C_ML, make_scenario
 from lab import lab_scenario
-from micron_cov.models import micron45
+
 from micron_cov import sources as src
+from micron_cov.analysis.propagate import propagate
 from micron_cov.discretisation import transition_matrix
 from micron_cov.frames import euler_to_dcm, rsa_at
-from micron_cov.analysis.propagate import propagate
-from micron_cov.validation.direct import propagate_direct
+from micron_cov.models import micron45
 from micron_cov.scenario.spec import Constants
 from micron_cov.states import M45_ACC_RANDOM, MICRON45_STATES
 from micron_cov.units import ARCSEC, DEG_PER_HR, UG
+from micron_cov.validation.direct import propagate_direct
 
 NO_EARTH_RATE = Constants(earth_rate=0.0)
 R = Constants().earth_radius
@@ -170,9 +170,14 @@ def assert_same_histories(a, b, rtol):
     assert np.max(np.abs(a.variance - b.variance) / scale) < rtol
 
 
-@pytest.mark.parametrize("events", [(), ((4 * 3600.0, euler_to_dcm(0, 0, np.pi / 2)),),
-                                    ((4 * 3600.0 + 30.0, euler_to_dcm(0.2, 0.1, 2.0)),
-                                     (9 * 3600.0, LAB_C_ML))])
+@pytest.mark.parametrize(
+    "events",
+    [
+        (),
+        ((4 * 3600.0, euler_to_dcm(0, 0, np.pi / 2)),),
+        ((4 * 3600.0 + 30.0, euler_to_dcm(0.2, 0.1, 2.0)), (9 * 3600.0, LAB_C_ML)),
+    ],
+)
 def test_factored_propagation_equals_the_textbook_loop(events):
     """P = Ψ P_raw Ψᵀ + M by doubling against P ← Φ P Φᵀ + Q_k step by step, events included."""
     s = lab_scenario(events=events)
@@ -192,12 +197,11 @@ def test_an_event_changes_the_error_sources_not_the_navigation_state():
     plain = propagate(lab_scenario())
     # navigation variances continuous through the event, sources rebuilt
     np.testing.assert_allclose(r.variance[k, :9], plain.variance[k, :9], rtol=1e-12)
-    assert not np.allclose(r.variance[k + 1:, 6:8], plain.variance[k + 1:, 6:8], rtol=1e-3)
+    assert not np.allclose(r.variance[k + 1 :, 6:8], plain.variance[k + 1 :, 6:8], rtol=1e-3)
 
 
 def test_thirty_days_keep_p_symmetric_and_psd():
-    s = lab_scenario(duration=30 * 86400.0, step=600.0,
-                     events=((10 * 86400.0, euler_to_dcm(0.3, 0.0, 1.0)),))
+    s = lab_scenario(duration=30 * 86400.0, step=600.0, events=((10 * 86400.0, euler_to_dcm(0.3, 0.0, 1.0)),))
     r = propagate(s)
     d = r.diagnostics
     assert d["psd"] and d["min_scaled_eigenvalue"] > -1e-12 and d["symmetry_error"] < 1e-12
@@ -211,8 +215,11 @@ def test_thirty_days_keep_p_symmetric_and_psd():
 def test_only_keeps_one_source():
     s = lab_scenario()
     one = propagate(s, only="mesg1.bias_drift.x")
-    alone = propagate(make_scenario({"mesg1.bias_drift": [0.01 * DEG_PER_HR, 0, 0]},
-                                    mass_unbalance_coefficient=s.mass_unbalance_coefficient))
+    alone = propagate(
+        make_scenario(
+            {"mesg1.bias_drift": [0.01 * DEG_PER_HR, 0, 0]}, mass_unbalance_coefficient=s.mass_unbalance_coefficient
+        )
+    )
     assert_same_histories(one, alone, 1e-13)
 
 

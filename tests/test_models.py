@@ -10,27 +10,43 @@ import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import make_scenario
+from lab import lab_scenario
 from scipy.linalg import expm
 
 import micron_cov
-from conftest import make_scenario
-from lab import lab_scenario
 from micron_cov import sources as src
 from micron_cov.analysis.compare import compare_models, default_pair
 from micron_cov.cli import main
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import transport_matrix
+from micron_cov.models import ErrorModel, build_model, model_class, model_names, registry
+from micron_cov.models.navigation import (
+    NavigationInputs,
+    inertial_block,
+    markov_decay,
+    markov_rates,
+    navigation_block,
+    transport_rate,
+    vertical_gains,
+)
 from micron_cov.rotations import skew
 from micron_cov.scenario.loader import SCHEMA
 from micron_cov.scenario.spec import Constants
-from micron_cov.models import ErrorModel, build_model, model_class, model_names, registry
-from micron_cov.models.navigation import (
-    NavigationInputs, inertial_block, markov_decay, markov_rates, navigation_block, transport_rate,
-    vertical_gains,
-)
 from micron_cov.states import (
-    EX_ACC_RANDOM, EX_ALT, EX_DRIFT_RANDOM, M45_ACC_RANDOM, M45_ALT, M45_DRIFT_RANDOM, NAV, NAV_STATES, N_NAV,
-    POS, PSI, VEL, StateInfo,
+    EX_ACC_RANDOM,
+    EX_ALT,
+    EX_DRIFT_RANDOM,
+    M45_ACC_RANDOM,
+    M45_ALT,
+    M45_DRIFT_RANDOM,
+    N_NAV,
+    NAV,
+    NAV_STATES,
+    POS,
+    PSI,
+    VEL,
+    StateInfo,
 )
 from micron_cov.units import FT, UG
 from micron_cov.validation.reference import ode_transition
@@ -45,6 +61,7 @@ def short_lab(**kw):
 
 
 # --- the interface ---------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name", model_names())
 def test_every_registered_model_satisfies_the_protocol(name):
@@ -91,6 +108,7 @@ def test_an_object_without_transition_is_not_a_model():
 
 
 # --- one list of names -------------------------------------------------------------------
+
 
 def _model_choices(command):
     return [p.type.choices for p in command.params if p.name == "model" and isinstance(p.type, click.Choice)]
@@ -152,6 +170,7 @@ def test_compare_takes_registry_names():
 
 # --- the navigation block ------------------------------------------------------------------
 
+
 def test_navigation_block_at_rest_is_section_2_and_both_models_use_it():
     sc = lab_scenario()
     nav = NavigationInputs.from_scenario(sc)
@@ -187,8 +206,9 @@ def test_models_take_the_site_and_specific_force_from_their_inputs(name):
     sc = lab_scenario()
     m = build_model(sc, name)
     before = m.dynamics(sc.C_ML, 0.0)
-    moved = dataclasses.replace(m.navigation_inputs(0.0), specific_force=[0.5, -0.3, -9.0],
-                                transport_rate=[1e-5, -2e-5, 3e-6], radius=7e6)
+    moved = dataclasses.replace(
+        m.navigation_inputs(0.0), specific_force=[0.5, -0.3, -9.0], transport_rate=[1e-5, -2e-5, 3e-6], radius=7e6
+    )
     m.navigation_inputs = lambda t: moved
     after = m.dynamics(sc.C_ML, 0.0)
     np.testing.assert_array_equal(after[NAV, NAV], navigation_block(moved)[0])
@@ -301,13 +321,18 @@ def test_transport_rate_formula():
 
 # --- a third model is one class and one registry line ---------------------------------------------
 
+
 class Toy:
     """Navigation errors, accelerometer bias and random error in L, random drift and altimeter: 19 states."""
 
     name = "toy"
-    states = NAV_STATES + tuple(StateInfo(f"{k}_{a}", k, "ug" if k != "eps" else "deg/hr")
-                                for k in ("bias", "eps", "rand") for a in "NED") + (
-        StateInfo("dh_R", "altimeter bias", "ft"),)
+    states = (
+        NAV_STATES
+        + tuple(
+            StateInfo(f"{k}_{a}", k, "ug" if k != "eps" else "deg/hr") for k in ("bias", "eps", "rand") for a in "NED"
+        )
+        + (StateInfo("dh_R", "altimeter bias", "ft"),)
+    )
     time_invariant = True
     BIAS, EPS, RAND, ALT = slice(9, 12), slice(12, 15), slice(15, 18), 18
 
@@ -350,10 +375,15 @@ class Toy:
 def test_a_registered_third_model_runs_through_propagate(monkeypatch):
     monkeypatch.setitem(registry.REGISTRY, "toy", registry.ModelEntry("toy", Toy, "a test model"))
     assert model_names()[-1] == "toy"
-    errors = {"initial.psi": 20e-6, "initial.position": 30.0, "accelerometer.bias": 50 * UG,
-              "accelerometer.random": 10 * UG, "random_drift": 1e-8, "altimeter.bias": 15.0}
-    sc = make_scenario(errors, duration=4 * 3600.0, constants=Constants(),
-                       events=[(2 * 3600.0, np.eye(3))])
+    errors = {
+        "initial.psi": 20e-6,
+        "initial.position": 30.0,
+        "accelerometer.bias": 50 * UG,
+        "accelerometer.random": 10 * UG,
+        "random_drift": 1e-8,
+        "altimeter.bias": 15.0,
+    }
+    sc = make_scenario(errors, duration=4 * 3600.0, constants=Constants(), events=[(2 * 3600.0, np.eye(3))])
     toy = micron_cov.propagate(dataclasses.replace(sc, model="toy"))
     assert isinstance(build_model(sc, "toy"), ErrorModel) and toy.model == "toy"
     ref = micron_cov.propagate(sc, model="micron45")

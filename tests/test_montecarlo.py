@@ -22,19 +22,18 @@ import dataclasses
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import make_scenario
 from lab import LAB_ERRORS, lab_scenario
+
 from micron_cov.analysis import montecarlo as mcm
+from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band, sampling_factor
 from micron_cov.analysis.propagate import propagate
+from micron_cov.discretisation import PIVOT_TOLERANCE, discrete_noise, transition_matrix
+from micron_cov.engine import runner
 from micron_cov.engine.factored import raw_covariance
 from micron_cov.engine.runner import Run
-from micron_cov.engine import runner
-from micron_cov.discretisation import discrete_noise, transition_matrix
 from micron_cov.frames import euler_to_dcm
 from micron_cov.models.micron45 import Micron45
-from micron_cov.discretisation import PIVOT_TOLERANCE
-from micron_cov.analysis.montecarlo import monte_carlo, psd_factor, rms_band, sampling_factor
 from micron_cov.scenario.spec import Constants
 from micron_cov.states import M45_ACC_BIAS, VEL
 from micron_cov.units import ARCSEC, DEG_PER_HR, FT, UG
@@ -56,8 +55,10 @@ def assert_matches_covariance(mc, states=None, false_alarm=FALSE_ALARM):
         col = names.index(names[j])
         cov = mc.cov_rms[k, [s.name for s in mc.states].index(names[col])]
         got = mc.rms[k, [s.name for s in mc.states].index(names[col])]
-        pytest.fail(f"{np.count_nonzero(~inside)} of {inside.size} points outside the {level:.9f} band; "
-                    f"first: {names[j]} at t = {mc.times[k]:g} s, MC/cov = {got / cov if cov else np.inf:.4f}")
+        pytest.fail(
+            f"{np.count_nonzero(~inside)} of {inside.size} points outside the {level:.9f} band; "
+            f"first: {names[j]} at t = {mc.times[k]:g} s, MC/cov = {got / cov if cov else np.inf:.4f}"
+        )
 
 
 def assert_rms_is(mc, name, sigma, false_alarm=FALSE_ALARM):
@@ -76,6 +77,7 @@ def classical(errors, **kw):
 
 
 # --- the sampling band itself ----------------------------------------------------
+
 
 def test_band_covers_its_level_for_direct_gaussian_ensembles():
     """10⁴ ensembles of N = 50 unit Gaussians: the 90 % band misses 10 % of them (binomial 5σ: ±1.5 %)."""
@@ -134,6 +136,7 @@ def test_the_lab_noise_pivots_stand_clear_of_the_tolerance(dt):
 
 # --- single classical sources: covariance and closed form ------------------------
 
+
 def test_north_accelerometer_bias():
     """δr_N = ∇/ω_s² (1 − cos ω_s t), δv_N = ∇/ω_s sin ω_s t; ψ untouched."""
     sig = 50 * UG
@@ -165,6 +168,7 @@ def test_initial_tilt():
 
 
 # --- noise, mixed scenario, events -------------------------------------------------
+
 
 @pytest.mark.slow
 def test_markov_drift_and_accelerometer_noise():
@@ -210,8 +214,15 @@ def test_full_raw_covariance():
     from micron_cov.sources import CONSTANT_INDEX as IX
 
     drift, tilt, bias = 0.01 * DEG_PER_HR, 20 * ARCSEC, 50 * UG
-    sc = make_scenario({"mesg1.bias_drift": drift, "mesg2.bias_drift": drift, "initial.psi": [0, tilt, 0],
-                        "accelerometer.bias": [bias, 0, 0]}, duration=4 * 3600.0)
+    sc = make_scenario(
+        {
+            "mesg1.bias_drift": drift,
+            "mesg2.bias_drift": drift,
+            "initial.psi": [0, tilt, 0],
+            "accelerometer.bias": [bias, 0, 0],
+        },
+        duration=4 * 3600.0,
+    )
     p_raw = raw_covariance(sc)
     d1, d2 = IX["mesg1.bias_drift"], IX["mesg2.bias_drift"]
     p_raw[d1, d2] = p_raw[d2, d1] = 0.8 * drift**2 * np.eye(3)
@@ -254,6 +265,7 @@ def test_exact_model():
 
 
 # --- the check can fail ---------------------------------------------------------------
+
 
 def _with_covariance(mc, scenario, **kw):
     return dataclasses.replace(mc, covariance=propagate(scenario, **kw))
@@ -308,6 +320,7 @@ def test_check_fails_without_the_raw_constants_at_an_attitude_change(monkeypatch
 
 # --- determinism ------------------------------------------------------------------------
 
+
 def _short():
     return lab_scenario(duration=3600.0, events=[(1800.0, euler_to_dcm(0.0, 0.0, np.radians(45.0)))])
 
@@ -330,8 +343,10 @@ def test_progress_reports_every_chunk():
     assert seen == [1000, 2000, 2500]
 
 
-@pytest.mark.parametrize("kw, match", [({"n_samples": 1}, "n_samples"), ({"seed": -1}, "seed"),
-                                        ({"seed": 1.5}, "seed"), ({"chunk": 0}, "chunk")])
+@pytest.mark.parametrize(
+    "kw, match",
+    [({"n_samples": 1}, "n_samples"), ({"seed": -1}, "seed"), ({"seed": 1.5}, "seed"), ({"chunk": 0}, "chunk")],
+)
 def test_bad_arguments(kw, match):
     args = dict(n_samples=10, seed=0) | kw
     with pytest.raises(ValueError, match=match):
@@ -339,6 +354,7 @@ def test_bad_arguments(kw, match):
 
 
 # --- command line -------------------------------------------------------------------------
+
 
 @pytest.fixture
 def cli(monkeypatch):
@@ -362,8 +378,13 @@ def test_cli_writes_the_table_summary_and_figure(cli, tmp_path):
     res = cli("-n", "500", "--seed", "3", "-o", str(out), "--plot")
     assert res.exit_code == 0, res.output
     header = (out / "montecarlo.csv").read_text().splitlines()[0].split(",")
-    assert header[:5] == ["t [s]", "psi_N mc [arcsec]", "psi_N cov [arcsec]", "psi_N band_lo [arcsec]",
-                          "psi_N band_hi [arcsec]"]
+    assert header[:5] == [
+        "t [s]",
+        "psi_N mc [arcsec]",
+        "psi_N cov [arcsec]",
+        "psi_N band_lo [arcsec]",
+        "psi_N band_hi [arcsec]",
+    ]
     assert len(header) == 1 + 4 * 9 and header[-1] == "dr_D band_hi [nm]"
     data = np.loadtxt(out / "montecarlo.csv", delimiter=",", skiprows=1)
     assert data.shape == (121, 37)
@@ -378,8 +399,16 @@ def test_cli_writes_the_table_summary_and_figure(cli, tmp_path):
     assert (again / "montecarlo.csv").read_bytes() == (out / "montecarlo.csv").read_bytes()
 
 
-@pytest.mark.parametrize("args, option", [(["-n", "1"], "-n"), (["-n", "many"], "-n"), (["--seed", "-3"], "--seed"),
-                                          (["--seed", "x"], "--seed"), (["--only", "mesg9"], "--only")])
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["-n", "1"], "-n"),
+        (["-n", "many"], "-n"),
+        (["--seed", "-3"], "--seed"),
+        (["--seed", "x"], "--seed"),
+        (["--only", "mesg9"], "--only"),
+    ],
+)
 def test_cli_rejects_bad_options_in_one_line(cli, tmp_path, args, option):
     out = tmp_path / "bad"
     res = cli(*args, "-o", str(out))

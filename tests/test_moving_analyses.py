@@ -30,8 +30,16 @@ from micron_cov.engine.plan import stretches
 from micron_cov.engine.runner import Run
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
-MOVING = ("turn_5min", "trajectory_4", "trajectory_4a", "scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h",
-          "van_triangle_aided")
+MOVING = (
+    "turn_5min",
+    "trajectory_4",
+    "trajectory_4a",
+    "scorsby_lab",
+    "yaw_rate_lab",
+    "van_triangle",
+    "flight_4h",
+    "van_triangle_aided",
+)
 #: Closure of the budget on propagate, relative to each state's peak variance [-].
 CLOSURE = 1e-9
 FALSE_ALARM = 1e-3
@@ -87,7 +95,9 @@ def test_source_noise_sums_to_the_step_noise(turn):
 def test_budget_closes_along_a_turn(turn_budget):
     """Σ of all 35 sources' contributions = propagate's diagonal, Markov sources included."""
     assert turn_budget.closure() <= CLOSURE, turn_budget.closure()
-    markov = [i for i, s in enumerate(turn_budget.sources) if s.name.startswith(("random_drift", "accelerometer.random"))]
+    markov = [
+        i for i, s in enumerate(turn_budget.sources) if s.name.startswith(("random_drift", "accelerometer.random"))
+    ]
     assert len(markov) == src.N_REPORT_MARKOV
     assert np.all(turn_budget.variance[-1, markov].max(axis=1) > 0)  # every Markov source reaches the navigation errors
 
@@ -161,7 +171,9 @@ def test_cli_budget_and_montecarlo_run_on_every_moving_scenario(name, tmp_path):
     assert len(rows) >= 1 + 35
     markov = [r for r in rows if r.startswith(("random_drift.", "accelerometer.random."))]
     assert len(markov) == src.N_REPORT_MARKOV  # the Markov sources have their rows along the motion
-    res = CliRunner().invoke(main, ["montecarlo", str(path), "-n", "50", "--seed", "3", "-o", str(tmp_path / "m"), "-q"])
+    res = CliRunner().invoke(
+        main, ["montecarlo", str(path), "-n", "50", "--seed", "3", "-o", str(tmp_path / "m"), "-q"]
+    )
     assert res.exit_code == 0, res.output
     summary = json.loads((tmp_path / "m" / "summary.json").read_text())
     assert summary["n_samples"] == 50 and summary["model"] == "exact"

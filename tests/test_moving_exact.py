@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 from lab import lab_scenario
-from test_strapdown import CLASSES, C_MB, EARTHS, MOTIONS, block_max, climb, navigated, scorsby, turn
+from test_strapdown import C_MB, CLASSES, EARTHS, MOTIONS, block_max, climb, navigated, scorsby, turn
 
 import micron_cov
 from micron_cov import sources as src
@@ -24,7 +24,13 @@ from micron_cov.earth import earth_model, sphere, wgs84
 from micron_cov.engine.factored import markov_noise
 from micron_cov.engine.runner import Run
 from micron_cov.models.exact import (
-    DRIVEN, TV_COLS, Exact, MovingStep, common_balanced_expm, magnus_generator, magnus_transitions,
+    DRIVEN,
+    TV_COLS,
+    Exact,
+    MovingStep,
+    common_balanced_expm,
+    magnus_generator,
+    magnus_transitions,
 )
 from micron_cov.models.navigation import gravity_gradient
 from micron_cov.trajectory import Segment, StartState, Trajectory, Turntable
@@ -42,8 +48,15 @@ def moving(motion, mount=C_MB, **overrides):
     """The laboratory's instruments on a moving vehicle (no loader needed)."""
     lab = lab_scenario(model="exact", **overrides)
     step = min(lab.step, motion.duration)  # one step over a motion shorter than the lab's 60 s
-    return dataclasses.replace(lab, trajectory=motion, earth=motion.earth, C_MB=np.asarray(mount, float),
-                               moving=True, duration=motion.duration, step=step)
+    return dataclasses.replace(
+        lab,
+        trajectory=motion,
+        earth=motion.earth,
+        C_MB=np.asarray(mount, float),
+        moving=True,
+        duration=motion.duration,
+        step=step,
+    )
 
 
 def raw_vector(e):
@@ -69,6 +82,7 @@ def response(model, errors, times):
 # --------------------------------------------------------------------------------------------
 # The laboratory is the special case
 # --------------------------------------------------------------------------------------------
+
 
 def test_stationary_trajectory_reproduces_the_laboratory():
     """A trajectory that never moves (B = L, the mount = the lab attitude) gives the lab's RMS to 1e-9 of each peak.
@@ -103,8 +117,9 @@ def test_spin_axes_stay_inertially_fixed_flying_east():
 
     from micron_cov.rotations import skew
 
-    motion = Trajectory(StartState(latitude=D(50), altitude=1000.0, speed=250.0, heading=D(90)),
-                        [Segment(3600.0)], EARTH)
+    motion = Trajectory(
+        StartState(latitude=D(50), altitude=1000.0, speed=250.0, heading=D(90)), [Segment(3600.0)], EARTH
+    )
     model = Exact(moving(motion))
     w = motion.state(0.0).omega_il
     for t in (600.0, 3600.0):
@@ -137,6 +152,7 @@ def test_gravity_gradient_rows():
 # Propagation accuracy against DOP853 of the Riccati equation
 # --------------------------------------------------------------------------------------------
 
+
 def riccati_error(name, motion=None):
     """max over time of |RMS(propagate) − RMS(DOP853 of Ṗ = FP + PFᵀ + Q)| / peak, per state, every source on."""
     motion = REFERENCE_MOTIONS[name]() if motion is None else motion
@@ -146,8 +162,16 @@ def riccati_error(name, motion=None):
     p0 = run.initial().covariance()[0]
     qc = markov_noise(run.model.markov_map(None), run.mvar, run.beta)
     scale = np.sqrt(np.maximum(np.diag(p0), 1e-30)) + np.max(res.rms, axis=0)
-    ref = ode_covariance(lambda t: run.model.dynamics(None, t), p0, qc, res.times, scale, rtol=1e-11,
-                         breaks=getattr(motion, "boundaries", ()), dynamics_at=run.model.dynamics_at)
+    ref = ode_covariance(
+        lambda t: run.model.dynamics(None, t),
+        p0,
+        qc,
+        res.times,
+        scale,
+        rtol=1e-11,
+        breaks=getattr(motion, "boundaries", ()),
+        dynamics_at=run.model.dynamics_at,
+    )
     rms = np.sqrt(np.maximum(np.einsum("kii->ki", ref), 0.0))
     peak = np.max(rms, axis=0)
     return np.max(np.abs(rms - res.rms), axis=0) / np.where(peak > 0, peak, 1.0), res
@@ -221,7 +245,9 @@ def test_structured_transitions_are_the_exponential_of_the_magnus_exponent(name)
     others = np.setdiff1d(np.arange(35), DRIVEN)
     markov = DRIVEN[9:]
     assert not np.any(a1[:, others]) and not np.any(a2[:, others])
-    assert np.array_equal(a1[:, markov][:, :, markov], np.broadcast_to(np.diag(np.diagonal(a1[0][np.ix_(markov, markov)])), (6, 6, 6)))
+    assert np.array_equal(
+        a1[:, markov][:, :, markov], np.broadcast_to(np.diag(np.diagonal(a1[0][np.ix_(markov, markov)])), (6, 6, 6))
+    )
     assert not np.any(a1[:, markov][:, :, np.setdiff1d(np.arange(35), markov)])
     hs = h[:, None, None]
     omega = magnus_generator(a1, a2, hs)
@@ -341,6 +367,7 @@ def test_the_findings_are_seen(monkeypatch):
 # Closed forms
 # --------------------------------------------------------------------------------------------
 
+
 def test_azimuth_error_under_horizontal_acceleration():
     """ψ_D under a constant north acceleration a at the equator: cross-track δv_E = −ψ_D a t (to 1e-3)."""
     a, psi_d = 4.0, 1e-3
@@ -354,10 +381,14 @@ def test_azimuth_error_under_horizontal_acceleration():
 def test_half_turn_reverses_a_case_fixed_bias():
     """A bias along body x: 20 s north build δv_N = 20 b; a 180° turn adds δv_E = 20 b/π; 20 s south undo δv_N."""
     b = 1e-2
-    motion = Trajectory(StartState(latitude=0.0, speed=100.0),
-                        [Segment(20.0), Segment(10.0, heading_rate=math.pi / 10.0), Segment(20.0)], EARTH)
-    out = response(Exact(moving(motion)), [StrapdownErrors(acc_bias=C_MB.T @ [b, 0.0, 0.0])],
-                   np.array([0.0, 20.0, 30.0, 50.0]))[0]
+    motion = Trajectory(
+        StartState(latitude=0.0, speed=100.0),
+        [Segment(20.0), Segment(10.0, heading_rate=math.pi / 10.0), Segment(20.0)],
+        EARTH,
+    )
+    out = response(
+        Exact(moving(motion)), [StrapdownErrors(acc_bias=C_MB.T @ [b, 0.0, 0.0])], np.array([0.0, 20.0, 30.0, 50.0])
+    )[0]
     built = 20.0 * b
     assert out[1, 3] == pytest.approx(built, rel=2e-3)
     assert out[2, 3] == pytest.approx(built, rel=2e-3)
@@ -392,6 +423,7 @@ def test_schuler_modulated_at_the_transport_rate_flying_east():
 # Monte Carlo of the linear model along a trajectory
 # --------------------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_monte_carlo_along_a_turn_stays_in_its_band():
     """2000 samples of every constant source along the turn: the ensemble RMS inside its χ² band (family-wise 1e-3)."""
@@ -418,20 +450,28 @@ def _print_measurements():  # pragma: no cover - the numbers of docs/model.md §
     for name in MOTIONS:
         full, half, peak = halving(name)
         for i, cls in enumerate(SD_CLASSES):
-            print(f"  {name:8s} {cls:9s} " + "  ".join(f"{peak[i, j]:9.3e} {full[i, j]:9.2e} {full[i, j] / half[i, j]:5.2f}"
-                                                     for j in range(3)))
-
+            print(
+                f"  {name:8s} {cls:9s} "
+                + "  ".join(f"{peak[i, j]:9.3e} {full[i, j]:9.2e} {full[i, j] / half[i, j]:5.2f}" for j in range(3))
+            )
 
     classes = {k: SD_CLASSES[k] for k in ("dv", "dr", "acc_bias")}
     for label, patch in (("wgs84 climb, normal gradient", None), ("wgs84 climb, 2g/r", True)):
         with mock.patch.object(exact, "gravity_gradients", _section_7_gradient) if patch else _nothing():
             full, half, peak = halving("climb", classes, earth="wgs84")
-        print(f"  {label}: dv residual/peak {np.max(full[:, 1] / peak[:, 1]):.1e}, ratios "
-              + " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1]))
-    full, half, peak = halving("turn", {k: SD_CLASSES[k] for k in ("dr", "acc_bias")}, every=30.0,
-                               velocity_error="components")
-    print("  turn, dv = v^N - v^L: dv residual/peak", " ".join(f"{x:.1e}" for x in full[:, 1] / peak[:, 1]),
-          "ratios", " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1]))
+        print(
+            f"  {label}: dv residual/peak {np.max(full[:, 1] / peak[:, 1]):.1e}, ratios "
+            + " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1])
+        )
+    full, half, peak = halving(
+        "turn", {k: SD_CLASSES[k] for k in ("dr", "acc_bias")}, every=30.0, velocity_error="components"
+    )
+    print(
+        "  turn, dv = v^N - v^L: dv residual/peak",
+        " ".join(f"{x:.1e}" for x in full[:, 1] / peak[:, 1]),
+        "ratios",
+        " ".join(f"{r:.2f}" for r in full[:, 1] / half[:, 1]),
+    )
 
 
 def _section_7_gradient(earth, latitude, height):  # pragma: no cover - for _print_measurements

@@ -39,8 +39,10 @@ def cli(*args):
 
 def snapshot(directory):
     """Every entry under ``directory`` (hidden ones too) with its bytes."""
-    return {str(p.relative_to(directory)): (p.read_bytes() if p.is_file() and not p.is_symlink() else None)
-            for p in sorted(Path(directory).rglob("*"))}
+    return {
+        str(p.relative_to(directory)): (p.read_bytes() if p.is_file() and not p.is_symlink() else None)
+        for p in sorted(Path(directory).rglob("*"))
+    }
 
 
 def scenario_doc(name="lab_anaheim", **time_keys):
@@ -64,10 +66,21 @@ def lab(tmp_path, file="lab.yaml", **time_keys):
 def fake_set(directory, command, files, directories=()):
     """A result set's manifest in ``directory``: as the command would have left it."""
     directory.mkdir(parents=True, exist_ok=True)
-    (directory / MANIFEST).write_text(json.dumps(
-        {"tool": "micron-cov", "format": 1, "version": "0.1.0", "command": command, "run_id": "0" * 32,
-         "written_utc": "2026-01-01T00:00:00+00:00", "complete": True, "files": sorted(files),
-         "directories": sorted(directories)}))
+    (directory / MANIFEST).write_text(
+        json.dumps(
+            {
+                "tool": "micron-cov",
+                "format": 1,
+                "version": "0.1.0",
+                "command": command,
+                "run_id": "0" * 32,
+                "written_utc": "2026-01-01T00:00:00+00:00",
+                "complete": True,
+                "files": sorted(files),
+                "directories": sorted(directories),
+            }
+        )
+    )
 
 
 def simulated(tmp_path, out="sim"):
@@ -195,6 +208,7 @@ def _from_identified(command, *args, shipped="lab_anaheim"):
     def case(tmp_path):
         out = identified(tmp_path, shipped)
         return [command, out / "identified.yaml", *args, "-o", out], out / "identified.yaml"
+
     case.__name__ = f"{command}_removes_the_identified_scenario_it_runs"
     return own_input(case)
 
@@ -221,12 +235,17 @@ def propagate_removes_the_sweep_points_holding_its_scenario(tmp_path):
 
 #: The cases of the fast lane, one of each kind (an input overwritten, one removed with the previous set);
 #: the others, alike, run in the full suite.
-FAST_OWN_INPUT_CASES = {"propagate_over_its_trajectory_file", "evaluate_removes_the_run_it_evaluates",
-                        "budget_removes_the_identified_scenario_it_runs"}
+FAST_OWN_INPUT_CASES = {
+    "propagate_over_its_trajectory_file",
+    "evaluate_removes_the_run_it_evaluates",
+    "budget_removes_the_identified_scenario_it_runs",
+}
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=[] if c in FAST_OWN_INPUT_CASES else [pytest.mark.slow])
-                                  for c in sorted(OWN_INPUT_CASES)])
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, marks=[] if c in FAST_OWN_INPUT_CASES else [pytest.mark.slow]) for c in sorted(OWN_INPUT_CASES)],
+)
 def test_a_command_never_overwrites_or_removes_its_own_input(case, tmp_path, work):
     """Refused up front: exit 2, one line naming the input, not a byte changed, no run started."""
     args, named = OWN_INPUT_CASES[case](tmp_path)
@@ -266,15 +285,17 @@ def _into_a_closed_pipe(args, cwd):
     read_end, write_end = os.pipe()
     os.close(read_end)
     try:
-        proc = subprocess.run([str(EXE), *map(str, args)], stdout=write_end, stderr=subprocess.PIPE, text=True,
-                              cwd=cwd, timeout=TIMEOUT)
+        proc = subprocess.run(
+            [str(EXE), *map(str, args)], stdout=write_end, stderr=subprocess.PIPE, text=True, cwd=cwd, timeout=TIMEOUT
+        )
     finally:
         os.close(write_end)
     return proc.returncode, proc.stderr
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=[] if c == "states" else [pytest.mark.slow])
-                                  for c in sorted(PIPE_CASES)])
+@pytest.mark.parametrize(
+    "case", [pytest.param(c, marks=[] if c == "states" else [pytest.mark.slow]) for c in sorted(PIPE_CASES)]
+)
 def test_output_into_a_closed_pipe_ends_quietly(case, tmp_path):
     """`micron-cov states | head -1`: exit 0 or the shell's 141, nothing on stderr."""
     code, err = _into_a_closed_pipe(PIPE_CASES[case], tmp_path)

@@ -26,9 +26,9 @@ import subprocess
 import sys
 import tracemalloc
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -76,8 +76,10 @@ def fifo(tmp, name="pipe.yaml"):
 
 def alias_bomb(tmp):
     path = tmp / "bomb.yaml"
-    path.write_text("a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
-        f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi")))
+    path.write_text(
+        "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+        + "".join(f"{c}: &{c} [{', '.join(['*' + p] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi"))
+    )
     return path
 
 
@@ -95,15 +97,19 @@ def large_file(tmp, megabytes=2):
 
 def nul_name(tmp):
     path = tmp / "nul_name.yaml"
-    path.write_text(LAB.read_text().replace("name: lab_anaheim", 'name: "lab\\0anaheim"')
-                    .replace("../models/", f"{ROOT}/models/"))
+    path.write_text(
+        LAB.read_text().replace("name: lab_anaheim", 'name: "lab\\0anaheim"').replace("../models/", f"{ROOT}/models/")
+    )
     return path
 
 
 def nul_instruments(tmp):
     path = tmp / "nul_instruments.yaml"
-    path.write_text(LAB.read_text().replace("instruments: ../models/mesg_nominal.yaml",
-                                            'instruments: "../models/mesg\\0nominal.yaml"'))
+    path.write_text(
+        LAB.read_text().replace(
+            "instruments: ../models/mesg_nominal.yaml", 'instruments: "../models/mesg\\0nominal.yaml"'
+        )
+    )
     return path
 
 
@@ -132,8 +138,10 @@ def trajectory_file(tmp, altitude_of_row_3="38"):
     """A vehicle standing still for 2 hr at 1 s, one row's altitude replaced."""
     rows = [f"{t},33.9,-118.0,{altitude_of_row_3 if t == 2 else '38'},0,0,0,0,0,0" for t in range(7201)]
     path = tmp / "trajectory.csv"
-    path.write_text("t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
-                    "roll [deg],pitch [deg],heading [deg]\n" + "\n".join(rows) + "\n")
+    path.write_text(
+        "t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
+        "roll [deg],pitch [deg],heading [deg]\n" + "\n".join(rows) + "\n"
+    )
     return path
 
 
@@ -166,88 +174,144 @@ CLI_CASES = {
     "only_huge": CliCase(lambda t: ["propagate", short_lab(t), "--only", "x" * 5000], ("--only", "unknown")),
     "format_huge": CliCase(lambda t: ["propagate", short_lab(t), "--format", "y" * 100_000], ("--format",)),
     "samples_huge": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", "9" * 100_000], ("-n",)),
-    "output_state_huge": CliCase(lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg,10 deg",
-                                            "--output-state", "z" * 100_000], ("--output-state",)),
+    "output_state_huge": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg,10 deg", "--output-state", "z" * 100_000],
+        ("--output-state",),
+    ),
     "huge_key": CliCase(lambda t: ["propagate", scenario_file(t, **{"k" * 20_000: 1})], ("unknown key",)),
     "nul_in_name": CliCase(lambda t: ["propagate", nul_name(t)], ("name", "NUL")),
     "nul_in_instruments": CliCase(lambda t: ["propagate", nul_instruments(t)], ("instruments", "NUL")),
     "sweep_instruments_alias_bomb": CliCase(
-        lambda t: ["sweep", short_lab(t), "--set", f"instruments={alias_bomb(t)}"], ("instruments", "aliases")),
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={alias_bomb(t)}"], ("instruments", "aliases")
+    ),
     "sweep_instruments_large": CliCase(
-        lambda t: ["sweep", short_lab(t), "--set", f"instruments={large_file(t)}"], ("instruments", "larger than 1 MB")),
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={large_file(t)}"], ("instruments", "larger than 1 MB")
+    ),
     "sweep_instruments_deep": CliCase(
-        lambda t: ["sweep", short_lab(t), "--set", f"instruments={deep_list(t)}"], ("instruments", "nested deeper")),
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={deep_list(t)}"], ("instruments", "nested deeper")
+    ),
     "sweep_instruments_nul": CliCase(
-        lambda t: ["sweep", short_lab(t), "--set", "instruments=mesg\0nominal.yaml"], ("instruments", "NUL")),
+        lambda t: ["sweep", short_lab(t), "--set", "instruments=mesg\0nominal.yaml"], ("instruments", "NUL")
+    ),
     "sweep_range_1e20": CliCase(
         lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:100000000000000000000"],
-        ("--set site.latitude", "at most 100000 points")),
+        ("--set site.latitude", "at most 100000 points"),
+    ),
     "sweep_two_million_points": CliCase(
-        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:2000",
-                   "--set", "vertical_channel.zeta=0.1:1:1000"], ("sweep of 2000000 points", "--set"),
-        env={"MICRON_COV_MEMORY": "2GB"}),
+        lambda t: [
+            "sweep",
+            short_lab(t),
+            "--set",
+            "site.latitude=0 deg:80 deg:2000",
+            "--set",
+            "vertical_channel.zeta=0.1:1:1000",
+        ],
+        ("sweep of 2000000 points", "--set"),
+        env={"MICRON_COV_MEMORY": "2GB"},
+    ),
     "sweep_long_without_yes": CliCase(
-        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:100000"], ("--yes",)),
+        lambda t: ["sweep", short_lab(t), "--set", "site.latitude=0 deg:80 deg:100000"], ("--yes",)
+    ),
     "sweep_of_578_day_runs": CliCase(
         lambda t: ["sweep", short_lab(t), "--set", "time.duration=1 hr,578 day", "--set", "time.step=1 s"],
-        ("time.output_step", "output rows fit")),
+        ("time.output_step", "output rows fit"),
+    ),
     "propagate_578_days": CliCase(lambda t: ["propagate", long_run(t)], ("time.output_step", "output rows fit")),
     "budget_578_days": CliCase(lambda t: ["budget", long_run(t)], ("time.output_step", "output rows fit")),
-    "compare_578_days": CliCase(lambda t: ["compare", long_run(t)], ("comparison", "time.output_step", "output rows fit")),
-    "montecarlo_1e12_samples": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**12)],
-                                       ("-n", "samples fit")),
-    "montecarlo_1e9_samples_without_yes": CliCase(lambda t: ["montecarlo", short_lab(t), "-n", str(10**9)],
-                                                  ("--yes", "days")),
+    "compare_578_days": CliCase(
+        lambda t: ["compare", long_run(t)], ("comparison", "time.output_step", "output rows fit")
+    ),
+    "montecarlo_1e12_samples": CliCase(
+        lambda t: ["montecarlo", short_lab(t), "-n", str(10**12)], ("-n", "samples fit")
+    ),
+    "montecarlo_1e9_samples_without_yes": CliCase(
+        lambda t: ["montecarlo", short_lab(t), "-n", str(10**9)], ("--yes", "days")
+    ),
     # positions toward the earth's centre, by key (once: "balancing failed" tracebacks, or silent runs)
     "start_altitude_minus_7000_km": CliCase(
-        lambda t: ["propagate", moving_file(t, start=dict(START, altitude="-7000 km"), segments=[{"duration": "2 hr"}])],
-        ("trajectory.start.altitude", "at least -100 km")),
+        lambda t: [
+            "propagate",
+            moving_file(t, start=dict(START, altitude="-7000 km"), segments=[{"duration": "2 hr"}]),
+        ],
+        ("trajectory.start.altitude", "at least -100 km"),
+    ),
     "segment_dives_below_100_km": CliCase(
-        lambda t: ["propagate", moving_file(t, start=dict(START, speed="3000 m/s"), segments=[
-            {"duration": "100 s", "pitch_rate": "-0.85 deg/s"}, {"duration": "7100 s"}])],
-        ("trajectory.segments[0]", "altitude falls below -100 km")),
+        lambda t: [
+            "propagate",
+            moving_file(
+                t,
+                start=dict(START, speed="3000 m/s"),
+                segments=[{"duration": "100 s", "pitch_rate": "-0.85 deg/s"}, {"duration": "7100 s"}],
+            ),
+        ],
+        ("trajectory.segments[0]", "altitude falls below -100 km"),
+    ),
     "table_altitude_minus_7000_km": CliCase(
-        lambda t: ["propagate", moving_file(t, table={"latitude": "33.9 deg", "yaw_rate": "1 deg/s",
-                                                      "duration": "2 hr", "altitude": "-7000 km"})],
-        ("trajectory.table.altitude", "at least -100 km")),
+        lambda t: [
+            "propagate",
+            moving_file(
+                t, table={"latitude": "33.9 deg", "yaw_rate": "1 deg/s", "duration": "2 hr", "altitude": "-7000 km"}
+            ),
+        ],
+        ("trajectory.table.altitude", "at least -100 km"),
+    ),
     "trajectory_file_row_at_the_centre": CliCase(
         lambda t: ["propagate", moving_file(t, file=str(trajectory_file(t, "-6371000")))],
-        ("trajectory.csv", "row 3", "altitude [m]", "at least -100 km")),
+        ("trajectory.csv", "row 3", "altitude [m]", "at least -100 km"),
+    ),
     # a 1σ whose square the covariance cannot hold, by key (once: overflow warnings, "covariance invalid")
     "measurement_sigma_1e300_m": CliCase(
-        lambda t: ["propagate", scenario_file(t, measurements=[{"type": "position", "sigma": "1e300 m",
-                                                                "every": "10 min"}])],
-        ("measurements[0].sigma", "at most 1e+50 m")),
+        lambda t: [
+            "propagate",
+            scenario_file(t, measurements=[{"type": "position", "sigma": "1e300 m", "every": "10 min"}]),
+        ],
+        ("measurements[0].sigma", "at most 1e+50 m"),
+    ),
     "initial_position_sigma_1e300_m": CliCase(
-        lambda t: ["propagate", scenario_file(t, errors=dict(lab_doc()["errors"], initial={
-            "psi": "20 arcsec", "velocity": "0.1 ft/s", "position": ["1e300 m", "100 ft", "50 ft"]}))],
-        ("errors.initial.position[0]", "at most 1e+50 m")),
+        lambda t: [
+            "propagate",
+            scenario_file(
+                t,
+                errors=dict(
+                    lab_doc()["errors"],
+                    initial={"psi": "20 arcsec", "velocity": "0.1 ft/s", "position": ["1e300 m", "100 ft", "50 ft"]},
+                ),
+            ),
+        ],
+        ("errors.initial.position[0]", "at most 1e+50 m"),
+    ),
     # identify's options and runs (once: LinAlgError and OverflowError tracebacks, nan accepted)
-    "identify_noise_1e-300": CliCase(lambda t: identify_args(t, "--noise", "dr=1e-300 ft", "--noise", "dv=1e-300 ft/s"),
-                                     ("--noise dr", "between 1e-09 m and 1e+09 m", "1e-300 ft")),
-    "identify_noise_1e160": CliCase(lambda t: identify_args(t, "--noise", "dv=1e160 ft/s"),
-                                    ("--noise dv", "between")),
+    "identify_noise_1e-300": CliCase(
+        lambda t: identify_args(t, "--noise", "dr=1e-300 ft", "--noise", "dv=1e-300 ft/s"),
+        ("--noise dr", "between 1e-09 m and 1e+09 m", "1e-300 ft"),
+    ),
+    "identify_noise_1e160": CliCase(lambda t: identify_args(t, "--noise", "dv=1e160 ft/s"), ("--noise dv", "between")),
     "identify_threshold_nan": CliCase(lambda t: identify_args(t, "--threshold", "nan"), ("--threshold", "finite")),
     "identify_threshold_inf": CliCase(lambda t: identify_args(t, "--threshold", "inf"), ("--threshold",)),
     "identify_run_longer_than_the_scenario": CliCase(
         lambda t: identify_args(t, run=run_file(t, last_time=3 * 3600)),
-        ("run: row 4", "10800 s", "time.duration (7200 s")),
+        ("run: row 4", "10800 s", "time.duration (7200 s"),
+    ),
     "identify_run_at_the_pole": CliCase(
         lambda t: identify_args(t, run=run_file(t, "pole.csv", meta=["latitude: 90 deg"])),
-        ("pole: latitude", "strictly between -90 deg and 90 deg")),
+        ("pole: latitude", "strictly between -90 deg and 90 deg"),
+    ),
     # run files (once: overflow warnings and a passing -inf; a misleading field count)
     "evaluate_value_overflowing_in_si": CliCase(
         lambda t: ["evaluate", run_file(t, value_of_row_2="1e308"), "-o", t / "out"],
-        ("run.csv", "row 2", "dr_N [nm]", "too large")),
+        ("run.csv", "row 2", "dr_N [nm]", "too large"),
+    ),
     "evaluate_metadata_after_the_header": CliCase(
         lambda t: ["evaluate", run_file(t, after_header=["# latitude: 30 deg"]), "-o", t / "out"],
-        ("run.csv", "line 2", "metadata 'latitude' after the header")),
+        ("run.csv", "line 2", "metadata 'latitude' after the header"),
+    ),
 }
 
 
 def _refuse_work(name):
     def refused(*args, **kwargs):
         raise AssertionError(f"{name} started on an input that must be refused before it")
+
     return refused
 
 
@@ -256,6 +320,7 @@ def _bounded(alloc):
         if math.prod(np.atleast_1d(np.asarray(shape, dtype=object)).tolist()) > BIG:
             raise AssertionError(f"allocated an array of shape {shape} before refusing the run")
         return alloc(shape, *args, **kwargs)
+
     return guarded
 
 
@@ -312,11 +377,13 @@ def test_cli_refuses(tmp_path, guarded, monkeypatch, case):
 SUBPROCESS_CASES = {
     "fifo_scenario": CliCase(lambda t: ["propagate", fifo(t)], ("FIFO", "pipe.yaml")),
     "fifo_instruments": CliCase(lambda t: ["propagate", fifo_instruments(t)], ("instruments", "FIFO")),
-    "fifo_sweep_instruments": CliCase(lambda t: ["sweep", short_lab(t), "--set", f"instruments={fifo(t)}"],
-                                      ("instruments", "FIFO")),
+    "fifo_sweep_instruments": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={fifo(t)}"], ("instruments", "FIFO")
+    ),
     "device_scenario": CliCase(lambda t: ["propagate", "/dev/zero"], ("character device", "/dev/zero")),
-    "deep_sweep_instruments": CliCase(lambda t: ["sweep", short_lab(t), "--set", f"instruments={deep_list(t)}"],
-                                      ("instruments", "nested deeper")),
+    "deep_sweep_instruments": CliCase(
+        lambda t: ["sweep", short_lab(t), "--set", f"instruments={deep_list(t)}"], ("instruments", "nested deeper")
+    ),
 }
 
 
@@ -325,8 +392,9 @@ def test_installed_cli_refuses(tmp_path, case):
     spec = SUBPROCESS_CASES[case]
     args = [str(a) for a in spec.args(tmp_path)] + ["-o", str(tmp_path / "out")]
     env = dict(os.environ, MICRON_COV_MEMORY=MEMORY_CAP, **spec.env)
-    done = subprocess.run([str(CLI), *args], capture_output=True, text=True, timeout=60, env=env,
-                          stdin=subprocess.DEVNULL)
+    done = subprocess.run(
+        [str(CLI), *args], capture_output=True, text=True, timeout=60, env=env, stdin=subprocess.DEVNULL
+    )
     assert_one_line_refusal(done.returncode, done.stderr, spec.fragments, tmp_path)
 
 
@@ -339,12 +407,14 @@ API_CASES = {
     "only_typo": (lambda: micron_cov.propagate(_lab(), only=["mesg9"]), ValueError, "did you mean 'mesg1'"),
     "only_empty_list": (lambda: micron_cov.propagate(_lab(), only=[]), ValueError, "at least one"),
     "only_not_text": (lambda: micron_cov.propagate(_lab(), only=[3]), TypeError, "only"),
-    "p_raw_nan": (lambda: micron_cov.propagate(_lab(), p_raw=np.full((29, 29), np.nan)), ArithmeticError,
-                  "p_raw"),
+    "p_raw_nan": (lambda: micron_cov.propagate(_lab(), p_raw=np.full((29, 29), np.nan)), ArithmeticError, "p_raw"),
     "propagate_text": (lambda: micron_cov.propagate("garbage"), TypeError, "expected a Scenario"),
     "load_none": (lambda: micron_cov.load_scenario(None), TypeError, "load_scenario"),
-    "latitude_near_pole": (lambda: micron_cov.scenario_from_dict(lab_doc(site={"latitude": "-89.99999999999 deg"})),
-                           ValueError, "got -89.99999999999"),
+    "latitude_near_pole": (
+        lambda: micron_cov.scenario_from_dict(lab_doc(site={"latitude": "-89.99999999999 deg"})),
+        ValueError,
+        "got -89.99999999999",
+    ),
     "snapshots_text": (lambda: micron_cov.propagate(_lab(), snapshots=["1h"]), ValueError, "snapshots"),
     "snapshots_one_number": (lambda: micron_cov.propagate(_lab(), snapshots=3600), TypeError, "snapshots"),
     "align_text": (lambda: _align("x"), TypeError, "expected a Scenario"),
@@ -370,19 +440,36 @@ def _predict(scenario, n_samples, seed):
 def _start(**start):
     from micron_cov.trajectory import Segment, StartState, Trajectory
 
-    return Trajectory(StartState(**dict(dict(latitude=0.6, longitude=0.0, altitude=0.0, speed=0.0, heading=0.0,
-                                             pitch=0.0, roll=0.0), **start)), [Segment(duration=10.0)])
+    return Trajectory(
+        StartState(
+            **dict(
+                dict(latitude=0.6, longitude=0.0, altitude=0.0, speed=0.0, heading=0.0, pitch=0.0, roll=0.0), **start
+            )
+        ),
+        [Segment(duration=10.0)],
+    )
 
 
 def test_a_figure_that_cannot_be_computed_never_passes():
     """A summary figure of ±inf or nan has no verdict (None), never a pass."""
     from micron_cov.analysis.evaluation import DEFAULT_TARGETS, check_targets
 
-    figures = {"cep_rate": -math.inf, "cep_rate_origin": math.inf, "velocity_time_rms_68": math.nan,
-               "vertical_velocity_time_rms_68": 0.0, "tilt_time_rms_68": -math.inf, "initial_azimuth_68": math.inf}
+    figures = {
+        "cep_rate": -math.inf,
+        "cep_rate_origin": math.inf,
+        "velocity_time_rms_68": math.nan,
+        "vertical_velocity_time_rms_68": 0.0,
+        "tilt_time_rms_68": -math.inf,
+        "initial_azimuth_68": math.inf,
+    }
     verdicts = {row["target"]: row["pass"] for row in check_targets(figures, DEFAULT_TARGETS)}
-    assert verdicts == {"cep_rate": None, "velocity_time_rms": None, "vertical_velocity": True,
-                        "tilt_time_rms": None, "initial_azimuth": None}
+    assert verdicts == {
+        "cep_rate": None,
+        "velocity_time_rms": None,
+        "vertical_velocity": True,
+        "tilt_time_rms": None,
+        "initial_azimuth": None,
+    }
 
 
 def test_a_comment_among_a_run_files_rows_is_skipped(tmp_path):
@@ -452,8 +539,9 @@ def test_long_compare_needs_yes_and_starts_with_it(tmp_path, monkeypatch):
     monkeypatch.setattr(resources, "CONFIRM_SECONDS", 0.0)
     path = short_lab(tmp_path)
     refused = CliRunner().invoke(main, ["compare", str(path), "-o", str(tmp_path / "out"), "-q"])
-    assert_one_line_refusal(refused.exit_code, refused.stderr, ("a comparison of micron45 and exact", "--yes"),
-                            tmp_path)
+    assert_one_line_refusal(
+        refused.exit_code, refused.stderr, ("a comparison of micron45 and exact", "--yes"), tmp_path
+    )
     started = CliRunner().invoke(main, ["compare", str(path), "-o", str(tmp_path / "out"), "-q", "--yes"])
     assert started.exit_code == 0, started.stderr
     assert (tmp_path / "out" / "compare.csv").exists()
@@ -508,6 +596,7 @@ def test_api_refuses_what_cannot_fit(case, monkeypatch):
 
 def _bounded_any(alloc):
     """``alloc`` refusing any array of more than :data:`BIG` elements (shape or arange length)."""
+
     def guarded(*args, **kwargs):
         if alloc is np.arange:
             size = len(range(*(int(a) for a in args))) if args and all(isinstance(a, int) for a in args) else 0
@@ -516,6 +605,7 @@ def _bounded_any(alloc):
         if size > BIG:
             raise AssertionError(f"allocated an array of {size} elements before refusing the run")
         return alloc(*args, **kwargs)
+
     return guarded
 
 

@@ -45,10 +45,12 @@ CASES = {}
 
 def hostile(item):
     """Register a case of the table under its function name; ``item`` is the guarantee it attacks."""
+
     def register(case):
         case.item = item
         CASES[case.__name__] = case
         return case
+
     return register
 
 
@@ -83,8 +85,10 @@ def assert_one_line_error(result, *fragments):
 
 def snapshot(directory):
     """Every entry under ``directory`` (hidden ones too) with its bytes."""
-    return {str(p.relative_to(directory)): (p.read_bytes() if p.is_file() else None)
-            for p in sorted(Path(directory).rglob("*"))}
+    return {
+        str(p.relative_to(directory)): (p.read_bytes() if p.is_file() else None)
+        for p in sorted(Path(directory).rglob("*"))
+    }
 
 
 def visible(directory):
@@ -100,8 +104,14 @@ def assert_one_complete_set(directory, command):
 
 def start(args, cwd, env=None):
     """The real ``micron-cov`` executable as a child process."""
-    return subprocess.Popen([str(EXE), *map(str, args)], cwd=cwd, env=dict(os.environ, **(env or {})),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [str(EXE), *map(str, args)],
+        cwd=cwd,
+        env=dict(os.environ, **(env or {})),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def finish(proc):
@@ -116,8 +126,9 @@ def finish(proc):
 def wait_until_writing(proc, tmp_path):
     """Block until the run has begun writing rms.csv (wherever it stages it)."""
     deadline = time.monotonic() + TIMEOUT
-    while not any(p.stat().st_size > 0 for p in tmp_path.rglob("rms.csv") if p.is_file()
-                  and p.parent != tmp_path / "res"):
+    while not any(
+        p.stat().st_size > 0 for p in tmp_path.rglob("rms.csv") if p.is_file() and p.parent != tmp_path / "res"
+    ):
         if proc.poll() is not None or time.monotonic() > deadline:
             pytest.fail(f"the run ended (or hung) before it began writing: {proc.communicate()}")
         time.sleep(0.002)
@@ -137,10 +148,18 @@ def in_mount_namespace(tmp_path, setup, args):
     if subprocess.run(["unshare", "-m", "--propagation", "private", "true"], capture_output=True).returncode:
         pytest.skip("needs a private mount namespace (root and unshare)")
     listing = tmp_path / "listing.txt"
-    script = (f"set -e; {setup}; set +e; {shlex.join([str(EXE), *map(str, args)])}; code=$?; "
-              f"{{ {SHOW}; }} > {shlex.quote(str(listing))}; exit $code")
-    proc = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c", script], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=TIMEOUT, env=dict(os.environ, MNT=str(tmp_path / "mnt")))
+    script = (
+        f"set -e; {setup}; set +e; {shlex.join([str(EXE), *map(str, args)])}; code=$?; "
+        f"{{ {SHOW}; }} > {shlex.quote(str(listing))}; exit $code"
+    )
+    proc = subprocess.run(
+        ["unshare", "-m", "--propagation", "private", "sh", "-c", script],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        env=dict(os.environ, MNT=str(tmp_path / "mnt")),
+    )
     return proc.returncode, proc.stderr, listing.read_text().split() if listing.exists() else None
 
 
@@ -254,8 +273,10 @@ def a_failure_part_way_through_the_move(tmp_path, monkeypatch):
 def output_directory_is_a_mount_point(tmp_path, monkeypatch):
     """-o a mount point (a tmpfs): staging elsewhere failed with 'Invalid cross-device link'."""
     code, err, listing = in_mount_namespace(
-        tmp_path, 'mkdir -p "$MNT" && mount -t tmpfs tmpfs "$MNT"', ["propagate", scenario(tmp_path), "-o",
-                                                                    tmp_path / "mnt", "-q"])
+        tmp_path,
+        'mkdir -p "$MNT" && mount -t tmpfs tmpfs "$MNT"',
+        ["propagate", scenario(tmp_path), "-o", tmp_path / "mnt", "-q"],
+    )
     assert code == 0, err
     assert sorted(listing) == [MANIFEST, "rms.csv", "summary.json"]
 
@@ -333,8 +354,10 @@ def disk_full_while_writing(tmp_path, monkeypatch):
 def disk_full_for_real(tmp_path, monkeypatch):
     """A 64 kB tmpfs cannot hold rms.csv (400 kB): one line, nothing left on it."""
     code, err, listing = in_mount_namespace(
-        tmp_path, 'mkdir -p "$MNT" && mount -t tmpfs -o size=64k tmpfs "$MNT"',
-        ["propagate", scenario(tmp_path), "-o", tmp_path / "mnt" / "res"])
+        tmp_path,
+        'mkdir -p "$MNT" && mount -t tmpfs -o size=64k tmpfs "$MNT"',
+        ["propagate", scenario(tmp_path), "-o", tmp_path / "mnt" / "res"],
+    )
     assert_one_line_error((code, err), "No space left on device", "res")
     assert listing == []
 
@@ -345,8 +368,10 @@ def read_only_output_directory(tmp_path, monkeypatch):
     (tmp_path / "mnt").mkdir()
     (tmp_path / "mnt" / "old.txt").write_text("old")
     code, err, listing = in_mount_namespace(
-        tmp_path, 'mount --bind "$MNT" "$MNT" && mount -o remount,bind,ro "$MNT"',
-        ["propagate", scenario(tmp_path), "-o", tmp_path / "mnt"])
+        tmp_path,
+        'mount --bind "$MNT" "$MNT" && mount -o remount,bind,ro "$MNT"',
+        ["propagate", scenario(tmp_path), "-o", tmp_path / "mnt"],
+    )
     assert_one_line_error((code, err), str(tmp_path / "mnt"), "Read-only file system")
     assert listing == ["old.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["listing.txt", "mnt", "s.yaml"]
@@ -420,8 +445,7 @@ def test_the_output_directory_is_locked_for_the_whole_run(command, tmp_path, mon
         real_init(self, *args, **kwargs)
 
     monkeypatch.setattr(runner.Run, "__init__", probing_init)
-    result = cli(command, scenario(tmp_path, duration="2 hr", step="60 s"), *WRITING_COMMANDS[command], "-o", out,
-                 "-q")
+    result = cli(command, scenario(tmp_path, duration="2 hr", step="60 s"), *WRITING_COMMANDS[command], "-o", out, "-q")
     assert result.exit_code == 0, result.output
     assert seen and set(seen) == {"locked"}, seen
     assert_one_complete_set(out, command)
@@ -436,8 +460,10 @@ def read_only_output_directory_before_a_long_run(tmp_path, monkeypatch):
     path = big_scenario(tmp_path)
     for command, extra in WRITING_COMMANDS.items():
         code, err, listing = in_mount_namespace(
-            tmp_path, 'mount --bind "$MNT" "$MNT" && mount -o remount,bind,ro "$MNT"',
-            [command, path, *extra, "-o", tmp_path / "mnt", "--yes"])
+            tmp_path,
+            'mount --bind "$MNT" "$MNT" && mount -o remount,bind,ro "$MNT"',
+            [command, path, *extra, "-o", tmp_path / "mnt", "--yes"],
+        )
         assert_one_line_error((code, err), str(tmp_path / "mnt"), "Read-only file system")
         assert listing == ["old.txt"], command
 
@@ -446,8 +472,9 @@ def read_only_output_directory_before_a_long_run(tmp_path, monkeypatch):
 def output_path_through_a_regular_file(tmp_path, monkeypatch):
     """-o afile/out: one line naming the path and 'Not a directory'."""
     (tmp_path / "afile").write_text("mine")
-    assert_one_line_error(cli("propagate", scenario(tmp_path), "-o", tmp_path / "afile" / "out"),
-                          "afile/out", "Not a directory")
+    assert_one_line_error(
+        cli("propagate", scenario(tmp_path), "-o", tmp_path / "afile" / "out"), "afile/out", "Not a directory"
+    )
     assert (tmp_path / "afile").read_text() == "mine"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "s.yaml"]
 
@@ -456,8 +483,9 @@ def output_path_through_a_regular_file(tmp_path, monkeypatch):
 def output_is_a_dangling_symlink(tmp_path, monkeypatch):
     """-o link, link -> a directory that does not exist: one line naming link, nothing created."""
     (tmp_path / "link").symlink_to(tmp_path / "gone" / "x")
-    assert_one_line_error(cli("propagate", scenario(tmp_path), "-o", tmp_path / "link"),
-                          str(tmp_path / "link"), "does not exist")
+    assert_one_line_error(
+        cli("propagate", scenario(tmp_path), "-o", tmp_path / "link"), str(tmp_path / "link"), "does not exist"
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "s.yaml"]
 
 
@@ -477,8 +505,9 @@ def output_name_too_long(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
 
 
-@pytest.mark.parametrize("case", [pytest.param(name, marks=getattr(CASES[name], "pytestmark", []))
-                                  for name in sorted(CASES)])  # a case's own marks (slow) apply to its test
+@pytest.mark.parametrize(
+    "case", [pytest.param(name, marks=getattr(CASES[name], "pytestmark", [])) for name in sorted(CASES)]
+)  # a case's own marks (slow) apply to its test
 def test_hostile(case, tmp_path, monkeypatch):
     CASES[case](tmp_path, monkeypatch)
 
@@ -490,8 +519,11 @@ def test_two_runs_at_once_leave_one_complete_set(tmp_path):
     out = tmp_path / "res"
     first = start(["propagate", big_scenario(tmp_path), "-o", out, "--format", "csv,json", "-q"], tmp_path)
     wait_until_writing(first, tmp_path)
-    second = start(["propagate", scenario(tmp_path, duration="6 hr", step="60 s"), "-o", out, "-q"], tmp_path,
-                   env={"MICRON_COV_LOCK_WAIT": str(TIMEOUT)})
+    second = start(
+        ["propagate", scenario(tmp_path, duration="6 hr", step="60 s"), "-o", out, "-q"],
+        tmp_path,
+        env={"MICRON_COV_LOCK_WAIT": str(TIMEOUT)},
+    )
     assert finish(first)[0] == 0 and finish(second)[0] == 0
     manifest = assert_one_complete_set(out, "propagate")
     assert visible(out) == manifest["files"] == ["rms.csv", "summary.json"]  # the 6-h set, alone
@@ -507,9 +539,18 @@ def test_a_run_cut_short_by_sigkill_is_cleaned_up_by_the_next(tmp_path):
     (out / ".micron-cov.stage-dead" / "rms.csv").write_text("partial")
     for name in ("rms.json", "covariance.npz", "mine.txt"):
         (out / name).write_text("old")
-    (out / MANIFEST).write_text(json.dumps({"tool": "micron-cov", "format": 1, "command": "propagate",
-                                            "complete": False, "files": ["rms.json"],
-                                            "replaces": ["covariance.npz"]}))
+    (out / MANIFEST).write_text(
+        json.dumps(
+            {
+                "tool": "micron-cov",
+                "format": 1,
+                "command": "propagate",
+                "complete": False,
+                "files": ["rms.json"],
+                "replaces": ["covariance.npz"],
+            }
+        )
+    )
     assert cli("propagate", scenario(tmp_path), "-o", out, "-q").exit_code == 0
     assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "mine.txt", "rms.csv", "summary.json"]
     assert assert_one_complete_set(out, "propagate")["files"] == ["rms.csv", "summary.json"]
@@ -521,9 +562,17 @@ def test_a_manifest_never_removes_anything_outside_its_directory(tmp_path):
     (out / "sub").mkdir(parents=True)
     (tmp_path / "x").write_text("mine")
     (out / ".hidden").write_text("mine")
-    (out / MANIFEST).write_text(json.dumps({"tool": "micron-cov", "format": 1, "command": "propagate",
-                                            "complete": True,
-                                            "files": ["../x", str(tmp_path / "x"), ".hidden", "sub", ".."]}))
+    (out / MANIFEST).write_text(
+        json.dumps(
+            {
+                "tool": "micron-cov",
+                "format": 1,
+                "command": "propagate",
+                "complete": True,
+                "files": ["../x", str(tmp_path / "x"), ".hidden", "sub", ".."],
+            }
+        )
+    )
     assert cli("propagate", scenario(tmp_path), "-o", out, "-q").exit_code == 0
     assert (tmp_path / "x").read_text() == "mine" and (out / ".hidden").read_text() == "mine"
     assert (out / "sub").is_dir()

@@ -26,8 +26,11 @@ from micron_cov.mcsp import Rates, TrialErrors, simulate, simulate_ensemble, sim
 
 FAST = Rates(8.0, 8.0, 4.0)
 HEADING_180 = {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "180 deg"}}
-ALIGNMENT = {"duration": "1 min", "zero_velocity": {"sigma": "1 mm/s", "every": "10 s"},
-             "initial": {"psi": "1 deg", "velocity": "0.1 ft/s", "position": "100 ft"}}
+ALIGNMENT = {
+    "duration": "1 min",
+    "zero_velocity": {"sigma": "1 mm/s", "every": "10 s"},
+    "initial": {"psi": "1 deg", "velocity": "0.1 ft/s", "position": "100 ft"},
+}
 
 
 def short(**changes):
@@ -45,20 +48,30 @@ def short(**changes):
 
 #: name → (document, the key the refusal names, a fragment of its message)
 SIMULATE_CASES = {
-    "a 180-deg heading change at 10 s": (short(events=[{"at": "10 s", "attitude": HEADING_180}]), "events",
-                                         "does not fly attitude events"),
-    "errors.initial: from_alignment": (short(alignment=ALIGNMENT, initial="from_alignment"), "errors.initial",
-                                       "does not start from an alignment's covariance"),
-    "position fixes": (short(measurements=[{"type": "position", "sigma": "10 m", "every": "30 s"}]), "measurements",
-                       "no measurement updates"),
+    "a 180-deg heading change at 10 s": (
+        short(events=[{"at": "10 s", "attitude": HEADING_180}]),
+        "events",
+        "does not fly attitude events",
+    ),
+    "errors.initial: from_alignment": (
+        short(alignment=ALIGNMENT, initial="from_alignment"),
+        "errors.initial",
+        "does not start from an alignment's covariance",
+    ),
+    "position fixes": (
+        short(measurements=[{"type": "position", "sigma": "10 m", "every": "30 s"}]),
+        "measurements",
+        "no measurement updates",
+    ),
 }
 
 
 def one_line(res, key, out):
     assert res.exit_code == 2, res.output
     lines = res.output.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"micron-cov: error: {key}") and "Traceback" not in res.output, \
+    assert len(lines) == 1 and lines[0].startswith(f"micron-cov: error: {key}") and "Traceback" not in res.output, (
         res.output
+    )
     assert not out.exists()
     return lines[0]
 
@@ -78,9 +91,11 @@ def test_the_api_refuses_what_simulate_refuses(name):
     doc, key, says = SIMULATE_CASES[name]
     sc = scenario_from_dict(copy.deepcopy(doc))
     times = np.array([0.0, 30.0, 60.0])
-    calls = (lambda: simulate(sc, TrialErrors(), times, rates=FAST),
-             lambda: simulate_trials(sc, [TrialErrors()], times, rates=FAST),
-             lambda: simulate_ensemble(sc, 0, 2, times, rates=FAST))
+    calls = (
+        lambda: simulate(sc, TrialErrors(), times, rates=FAST),
+        lambda: simulate_trials(sc, [TrialErrors()], times, rates=FAST),
+        lambda: simulate_ensemble(sc, 0, 2, times, rates=FAST),
+    )
     for call in calls:
         with pytest.raises(ScenarioError, match=says) as caught:
             call()
@@ -88,8 +103,11 @@ def test_the_api_refuses_what_simulate_refuses(name):
 
 
 #: name → the measurement's times that would fall on t = 0 (the state at 0 s, where no update is made)
-EARLY = {"at 1e-9 s": {"at": ["1e-9 s"]}, "at 1e-12 s": {"at": ["1e-12 s", "30 s"]},
-         "every 1e-9 s until 1e-9 s": {"every": "1e-9 s", "until": "1e-9 s"}}
+EARLY = {
+    "at 1e-9 s": {"at": ["1e-9 s"]},
+    "at 1e-12 s": {"at": ["1e-12 s", "30 s"]},
+    "every 1e-9 s until 1e-9 s": {"every": "1e-9 s", "until": "1e-9 s"},
+}
 
 
 @pytest.mark.parametrize("name", EARLY)

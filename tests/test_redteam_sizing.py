@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -60,6 +60,7 @@ def edited(name, edit, **changes):
         doc = shipped(name, **changes) if name != "lab" else lab(**changes)
         edit(doc)
         return write(tmp, doc)
+
     return build
 
 
@@ -70,13 +71,15 @@ def _set(path, value):
         for key in keys[:-1]:
             node = node[int(key)] if isinstance(node, list) else node.setdefault(key, {})
         node[keys[-1]] = value
+
     return edit
 
 
 def aided(every, duration="2 hr", step="60 s", output_step=None):
     time = {"duration": duration, "step": step, **({"output_step": output_step} if output_step else {})}
-    return lambda tmp: write(tmp, lab(time=time, measurements=[
-        {"type": "position", "sigma": "100 ft", "every": every}]))
+    return lambda tmp: write(
+        tmp, lab(time=time, measurements=[{"type": "position", "sigma": "100 ft", "every": every}])
+    )
 
 
 def alignment(duration, every):
@@ -86,13 +89,16 @@ def alignment(duration, every):
         doc["alignment"]["zero_velocity"]["every"] = every
         doc["alignment"]["output_step"] = duration
         return write(tmp, doc)
+
     return build
 
 
 def contradicting_file(tmp):
     """A 1-Hz recording standing still by its velocity while its positions move 100 m a second."""
-    rows = ["t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
-            "roll [deg],pitch [deg],heading [deg]"]
+    rows = [
+        "t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
+        "roll [deg],pitch [deg],heading [deg]"
+    ]
     for k in range(20):
         rows.append(f"{k},{30 + k * 100 / 111_000:.9f},-72,0,0,0,0,0,0,0")
     (tmp / "flight.csv").write_text("\n".join(rows) + "\n")
@@ -121,66 +127,104 @@ def cmd(command, build, *extra):
 
 REFUSED = {
     # aided runs: the update records are sized (MICRON_COV_MEMORY honoured)
-    "aided_30_days_of_1s_fixes": Case(cmd("propagate", aided("1 s", "30 day", "1 s", "1 hr")),
-                                      ("2592000 measurement updates", "needs about"),
-                                      env={"MICRON_COV_MEMORY": "200MB"}),
-    "aided_fixes_every_ms": Case(cmd("propagate", aided("1e-3 s")),
-                                 ("7200000 measurement updates", "measurements[0].every")),
+    "aided_30_days_of_1s_fixes": Case(
+        cmd("propagate", aided("1 s", "30 day", "1 s", "1 hr")),
+        ("2592000 measurement updates", "needs about"),
+        env={"MICRON_COV_MEMORY": "200MB"},
+    ),
+    "aided_fixes_every_ms": Case(
+        cmd("propagate", aided("1e-3 s")), ("7200000 measurement updates", "measurements[0].every")
+    ),
     "aided_budget_fixes_every_ms": Case(cmd("budget", aided("1e-3 s")), ("7200000 measurement updates",)),
-    "aided_montecarlo_fixes_every_ms": Case(cmd("montecarlo", aided("1e-3 s"), "-n", "10"),
-                                            ("measurement updates fit",)),
+    "aided_montecarlo_fixes_every_ms": Case(
+        cmd("montecarlo", aided("1e-3 s"), "-n", "10"), ("measurement updates fit",)
+    ),
     "aided_updates_beyond_the_cap": Case(cmd("check", aided("1e-4 s")), ("measurements[0].every", "1e+07 updates")),
     # alignments: refused by key at load, or sized before they run
-    "alignment_every_microsecond_check": Case(cmd("check", alignment("1 hr", "1e-6 s")),
-                                              ("alignment.zero_velocity.every", "1e+07 updates")),
-    "alignment_365_days_check": Case(cmd("check", alignment("365 day", "1 s")),
-                                     ("alignment.zero_velocity.every", "1e+07 updates")),
-    "alignment_365_days_at_10s_align": Case(cmd("align", alignment("365 day", "10 s")),
-                                            ("an alignment of 3153600 steps", "alignment.zero_velocity.every"),
-                                            env={"MICRON_COV_MEMORY": "2GB"}),
-    "alignment_365_days_at_10s_propagate": Case(cmd("propagate", alignment("365 day", "10 s")),
-                                                ("an alignment of 3153600 steps",), env={"MICRON_COV_MEMORY": "2GB"}),
+    "alignment_every_microsecond_check": Case(
+        cmd("check", alignment("1 hr", "1e-6 s")), ("alignment.zero_velocity.every", "1e+07 updates")
+    ),
+    "alignment_365_days_check": Case(
+        cmd("check", alignment("365 day", "1 s")), ("alignment.zero_velocity.every", "1e+07 updates")
+    ),
+    "alignment_365_days_at_10s_align": Case(
+        cmd("align", alignment("365 day", "10 s")),
+        ("an alignment of 3153600 steps", "alignment.zero_velocity.every"),
+        env={"MICRON_COV_MEMORY": "2GB"},
+    ),
+    "alignment_365_days_at_10s_propagate": Case(
+        cmd("propagate", alignment("365 day", "10 s")),
+        ("an alignment of 3153600 steps",),
+        env={"MICRON_COV_MEMORY": "2GB"},
+    ),
     # trajectories
-    "table_of_1e9_s": Case(cmd("check", edited("yaw_rate_lab.yaml", _set("trajectory.table.duration", "1e9 s"),
-                                               time={"step": "100 s"})), ("spin-axis grid", "needs about")),
-    "scorsby_period_1e-9_s": Case(cmd("check", edited("scorsby_lab.yaml",
-                                                      _set("trajectory.scorsby.roll.period", "1e-9 s"))),
-                                  ("trajectory.scorsby.roll.period", "2000 deg/s")),
-    "roll_rate_1e6": Case(cmd("check", edited("trajectory_4a.yaml", _set("trajectory.segments.5.roll_rate", "1e6 deg/s"))),
-                          ("trajectory.segments[5].roll_rate", "2000 deg/s")),
-    "heading_rate_1e9": Case(cmd("check", edited("trajectory_4a.yaml",
-                                                 _set("trajectory.segments.3.heading_rate", "1e9 deg/s"))),
-                             ("trajectory.segments[3].heading_rate", "2000 deg/s")),
+    "table_of_1e9_s": Case(
+        cmd("check", edited("yaw_rate_lab.yaml", _set("trajectory.table.duration", "1e9 s"), time={"step": "100 s"})),
+        ("spin-axis grid", "needs about"),
+    ),
+    "scorsby_period_1e-9_s": Case(
+        cmd("check", edited("scorsby_lab.yaml", _set("trajectory.scorsby.roll.period", "1e-9 s"))),
+        ("trajectory.scorsby.roll.period", "2000 deg/s"),
+    ),
+    "roll_rate_1e6": Case(
+        cmd("check", edited("trajectory_4a.yaml", _set("trajectory.segments.5.roll_rate", "1e6 deg/s"))),
+        ("trajectory.segments[5].roll_rate", "2000 deg/s"),
+    ),
+    "heading_rate_1e9": Case(
+        cmd("check", edited("trajectory_4a.yaml", _set("trajectory.segments.3.heading_rate", "1e9 deg/s"))),
+        ("trajectory.segments[3].heading_rate", "2000 deg/s"),
+    ),
     "roll_rate_built_up_by_roll_acceleration": Case(
         cmd("check", edited("trajectory_4a.yaml", _set("trajectory.segments.7.duration", "100 s"))),
-        ("trajectory.segments[7].roll_acceleration", "roll rate reaches")),
-    "table_yaw_rate_1e6": Case(cmd("simulate", edited("yaw_rate_lab.yaml", _set("trajectory.table.yaw_rate", "1e6 deg/s"))),
-                               ("trajectory.table.yaw_rate", "2000 deg/s")),
-    "acceleration_1000_g": Case(cmd("check", edited("trajectory_4a.yaml",
-                                                   _set("trajectory.segments.1.acceleration", "1000 g"))),
-                               ("trajectory.segments[1].acceleration", "100 g")),
-    "velocity_contradicts_positions": Case(cmd("check", contradicting_file),
-                                           ("trajectory.file", "row 2", "contradict")),
+        ("trajectory.segments[7].roll_acceleration", "roll rate reaches"),
+    ),
+    "table_yaw_rate_1e6": Case(
+        cmd("simulate", edited("yaw_rate_lab.yaml", _set("trajectory.table.yaw_rate", "1e6 deg/s"))),
+        ("trajectory.table.yaw_rate", "2000 deg/s"),
+    ),
+    "acceleration_1000_g": Case(
+        cmd("check", edited("trajectory_4a.yaml", _set("trajectory.segments.1.acceleration", "1000 g"))),
+        ("trajectory.segments[1].acceleration", "100 g"),
+    ),
+    "velocity_contradicts_positions": Case(
+        cmd("check", contradicting_file), ("trajectory.file", "row 2", "contradict")
+    ),
     # absurd instruments and vibration
-    "vibration_1e9_g": Case(cmd("simulate", edited("lab", _set("simulation.vibration",
-                                                                {"frequency": "5 Hz", "max_normal_acceleration": "1e9 g"}))),
-                            ("simulation.vibration.max_normal_acceleration", "100 g")),
-    "vibration_arm_1e9_m": Case(cmd("check", edited("lab", _set("simulation.vibration",
-                                                                 {"frequency": "5 Hz", "moment_arm": "1e9 m"}))),
-                                ("simulation.vibration.moment_arm", "100 m")),
-    "vibration_arm_swinging_at_5e3_g": Case(cmd("check", edited("lab", _set("simulation.vibration",
-                                                                             {"frequency": "30 Hz", "moment_arm": "90 m",
-                                                                              "max_angle": "1 deg"}))),
-                                            ("simulation.vibration.moment_arm", "100 g")),
-    "drift_1e30": Case(cmd("propagate", edited("lab", _set("errors.random_drift.sigma", "1e30 deg/hr"))),
-                       ("errors.random_drift.sigma", "3600 deg/hr")),
-    "bias_drift_1e30": Case(cmd("check", edited("lab", _set("errors.mesg2.bias_drift", ["0 deg/hr", "1e30 deg/hr", "0 deg/hr"]))),
-                            ("errors.mesg2.bias_drift[1]", "3600 deg/hr")),
-    "accelerometer_bias_1e9_g": Case(cmd("check", edited("lab", _set("errors.accelerometer.bias", "1e9 g"))),
-                                     ("errors.accelerometer.bias", "1 g")),
-    "fixed_drift_1e30": Case(cmd("simulate", edited("lab", _set("simulation.errors",
-                                                                 {"random_drift": "-1e30 deg/hr"}))),
-                             ("simulation.errors.random_drift", "3600 deg/hr")),
+    "vibration_1e9_g": Case(
+        cmd(
+            "simulate",
+            edited("lab", _set("simulation.vibration", {"frequency": "5 Hz", "max_normal_acceleration": "1e9 g"})),
+        ),
+        ("simulation.vibration.max_normal_acceleration", "100 g"),
+    ),
+    "vibration_arm_1e9_m": Case(
+        cmd("check", edited("lab", _set("simulation.vibration", {"frequency": "5 Hz", "moment_arm": "1e9 m"}))),
+        ("simulation.vibration.moment_arm", "100 m"),
+    ),
+    "vibration_arm_swinging_at_5e3_g": Case(
+        cmd(
+            "check",
+            edited(
+                "lab", _set("simulation.vibration", {"frequency": "30 Hz", "moment_arm": "90 m", "max_angle": "1 deg"})
+            ),
+        ),
+        ("simulation.vibration.moment_arm", "100 g"),
+    ),
+    "drift_1e30": Case(
+        cmd("propagate", edited("lab", _set("errors.random_drift.sigma", "1e30 deg/hr"))),
+        ("errors.random_drift.sigma", "3600 deg/hr"),
+    ),
+    "bias_drift_1e30": Case(
+        cmd("check", edited("lab", _set("errors.mesg2.bias_drift", ["0 deg/hr", "1e30 deg/hr", "0 deg/hr"]))),
+        ("errors.mesg2.bias_drift[1]", "3600 deg/hr"),
+    ),
+    "accelerometer_bias_1e9_g": Case(
+        cmd("check", edited("lab", _set("errors.accelerometer.bias", "1e9 g"))), ("errors.accelerometer.bias", "1 g")
+    ),
+    "fixed_drift_1e30": Case(
+        cmd("simulate", edited("lab", _set("simulation.errors", {"random_drift": "-1e30 deg/hr"}))),
+        ("simulation.errors.random_drift", "3600 deg/hr"),
+    ),
     # predict: the campaigns before the Monte Carlo
     "predict_runs_1e9": Case(cmd("predict", SHORT, "-n", "100", "--runs", str(10**9)), ("--runs", "runs fit")),
     # simulate: memory and work before the run
@@ -189,20 +233,30 @@ REFUSED = {
     "simulate_1e5_trials_without_yes": Case(cmd("simulate", SHORT, "--trials", str(10**5)), ("--yes", "h")),
     "simulate_one_trial_578_days_at_1s": Case(cmd("simulate", LONG_OUTPUT), ("simulated trial", "time.output_step")),
     "simulate_one_trial_578_days_without_yes": Case(
-        cmd("simulate", edited("lab", lambda d: None, time={"duration": "578 day", "step": "1 s", "output_step": "1 day"})),
-        ("3.2e+09 truth steps", "--yes")),
-    "simulate_tlf_1e9": Case(cmd("simulate", edited("lab", _set("simulation.tlf", "1e9 Hz"))),
-                             ("simulation.tlf", "does not fit")),
-    "simulate_tlf_1e6_without_yes": Case(cmd("simulate", edited("lab", _set("simulation.tlf", "1e6 Hz"))),
-                                         ("TLF 1e+06 Hz", "--yes")),
-    "simulate_workers_10000": Case(cmd("simulate", SHORT, "--trials", "4", "--workers", "10000"), ("--workers",),
-                                   env={"MICRON_COV_MEMORY": "1000GB"}),  # a large machine: 100 MB a worker
+        cmd(
+            "simulate",
+            edited("lab", lambda d: None, time={"duration": "578 day", "step": "1 s", "output_step": "1 day"}),
+        ),
+        ("3.2e+09 truth steps", "--yes"),
+    ),
+    "simulate_tlf_1e9": Case(
+        cmd("simulate", edited("lab", _set("simulation.tlf", "1e9 Hz"))), ("simulation.tlf", "does not fit")
+    ),
+    "simulate_tlf_1e6_without_yes": Case(
+        cmd("simulate", edited("lab", _set("simulation.tlf", "1e6 Hz"))), ("TLF 1e+06 Hz", "--yes")
+    ),
+    "simulate_workers_10000": Case(
+        cmd("simulate", SHORT, "--trials", "4", "--workers", "10000"),
+        ("--workers",),
+        env={"MICRON_COV_MEMORY": "1000GB"},
+    ),  # a large machine: 100 MB a worker
 }
 
 
 def _forbid(name):
     def refused(*args, **kwargs):
         raise AssertionError(f"{name} started on an input that must be refused before it")
+
     return refused
 
 
@@ -212,6 +266,7 @@ def _bounded(alloc):
         if math.prod(np.atleast_1d(np.asarray(shape, dtype=object)).tolist()) > BIG:
             raise AssertionError(f"allocated an array of shape {shape} before refusing the run")
         return alloc(*args, **kwargs)
+
     return guarded
 
 
@@ -239,16 +294,20 @@ def guarded(monkeypatch):
     for name in ("empty", "zeros", "ones", "full", "arange", "linspace"):
         alloc = getattr(np, name)
         if name == "arange":
+
             def arange(*args, _alloc=alloc, **kwargs):
                 if args and all(isinstance(a, (int, float)) for a in args) and len(range(*map(int, args))) > BIG:
                     raise AssertionError(f"np.arange{args} before refusing the run")
                 return _alloc(*args, **kwargs)
+
             monkeypatch.setattr(np, "arange", arange)
         elif name == "linspace":
+
             def linspace(start, stop, num=50, *args, _alloc=alloc, **kwargs):
                 if num > BIG:
                     raise AssertionError(f"np.linspace of {num} points before refusing the run")
                 return _alloc(start, stop, num, *args, **kwargs)
+
             monkeypatch.setattr(np, "linspace", linspace)
         else:
             monkeypatch.setattr(np, name, _bounded(alloc))
@@ -323,18 +382,36 @@ def _campaigns():
 
 API_REFUSED = {
     "propagate_fixes_every_ms": (lambda: micron_cov.propagate(_aided_ms()), ResourceError, "measurement updates fit"),
-    "align_365_days": (lambda: __import__("micron_cov.analysis.alignment", fromlist=["align"]).align(_long_alignment()),
-                       ResourceError, "an alignment of"),
-    "propagate_after_365_day_alignment": (lambda: micron_cov.propagate(_long_alignment()), ResourceError,
-                                          "an alignment of"),
-    "one_trial_578_days_at_1s": (lambda: _one_trial(micron_cov.scenario_from_dict(
-        lab(time={"duration": "578 day", "step": "1 s"}))), ResourceError, "output times fit"),
-    "one_trial_tlf_1e9": (lambda: _one_trial(micron_cov.scenario_from_dict(lab()),
-                                             __import__("micron_cov.mcsp", fromlist=["Rates"]).Rates(tlf=1e9)),
-                          ResourceError, "truth block"),
+    "align_365_days": (
+        lambda: __import__("micron_cov.analysis.alignment", fromlist=["align"]).align(_long_alignment()),
+        ResourceError,
+        "an alignment of",
+    ),
+    "propagate_after_365_day_alignment": (
+        lambda: micron_cov.propagate(_long_alignment()),
+        ResourceError,
+        "an alignment of",
+    ),
+    "one_trial_578_days_at_1s": (
+        lambda: _one_trial(micron_cov.scenario_from_dict(lab(time={"duration": "578 day", "step": "1 s"}))),
+        ResourceError,
+        "output times fit",
+    ),
+    "one_trial_tlf_1e9": (
+        lambda: _one_trial(
+            micron_cov.scenario_from_dict(lab()), __import__("micron_cov.mcsp", fromlist=["Rates"]).Rates(tlf=1e9)
+        ),
+        ResourceError,
+        "truth block",
+    ),
     "campaigns_of_1e9_runs": (_campaigns, ResourceError, "--runs"),
-    "drift_1e30": (lambda: micron_cov.scenario_from_dict(lab(errors={"random_drift": {
-        "sigma": "1e30 deg/hr", "correlation_time": "1 hr"}})), ScenarioError, "errors.random_drift.sigma"),
+    "drift_1e30": (
+        lambda: micron_cov.scenario_from_dict(
+            lab(errors={"random_drift": {"sigma": "1e30 deg/hr", "correlation_time": "1 hr"}})
+        ),
+        ScenarioError,
+        "errors.random_drift.sigma",
+    ),
 }
 
 
@@ -405,6 +482,6 @@ def test_trial_chunks_are_lazy():
     from micron_cov.mcsp.ensemble import trial_chunks
 
     chunks = trial_chunks(10**12, 7)
-    assert len(chunks) == -(-10**12 // 7)
+    assert len(chunks) == -(-(10**12) // 7)
     assert chunks[-1] == ((len(chunks) - 1) * 7, 10**12)
     assert list(trial_chunks(10, 4)) == [(0, 4), (4, 8), (8, 10)]

@@ -66,8 +66,14 @@ def test_round_trip_in_other_units(tmp_path):
     times = np.arange(0.0, 4 * 3600.0 + 1, 60.0)
     states = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
     values = rng.standard_normal((times.size, 9)) * np.array([1e-5] * 3 + [0.5] * 3 + [1e3] * 3)
-    meta = {"type": "van_moving", "latitude": 0.59, "duration": 14400.0, "test": "47K", "note": "a note: with colon",
-            "initial_azimuth_error": 1.2e-3}
+    meta = {
+        "type": "van_moving",
+        "latitude": 0.59,
+        "duration": 14400.0,
+        "test": "47K",
+        "note": "a note: with colon",
+        "initial_azimuth_error": 1.2e-3,
+    }
     record = RunRecord("van_01", times, states, values, meta)
     for units in (None, {"t": "hr", "dr": "ft", "dv": "ft/s", "psi": "arcmin"}):
         back = read_run(write_run(tmp_path / "van_01.csv", record, units))
@@ -99,49 +105,56 @@ def test_read_runs_keeps_order_and_refuses_duplicate_names(tmp_path):
 
 # --- bad input: file, row and column named ----------------------------------------------
 
-@pytest.mark.parametrize("text, expected", [
-    # columns
-    ("t [s],dr_N [nm],dr_X [nm]\n0,0,0\n1,1,1\n2,2,2\n", "line 1, column 'dr_X [nm]': unknown column 'dr_X'"),
-    ("t [s],dr_N [nm],dr_N [ft]\n0,0,0\n1,1,1\n2,2,2\n", "column 'dr_N [ft]': column 'dr_N' appears twice"),
-    ("t [s]\n0\n1\n2\n", "missing columns"),
-    ("dr_N [nm],t [s]\n0,0\n1,1\n2,2\n", "column 'dr_N [nm]': the first column must be the time"),
-    ("t [s],dr_N\n0,0\n1,1\n2,2\n", "column 'dr_N': expected a column such as"),
-    ("t [s],dr_N [nm],dr_E [nm]\n0,0,0\n1,1\n2,2,2\n", "row 2 (line 3): expected 3 values, found 2"),
-    # units
-    ("t [s],dr_N [parsec]\n0,0\n1,1\n2,2\n", "column 'dr_N [parsec]': cannot use the unit [parsec]"),
-    ("t [s],dr_N [ft/s]\n0,0\n1,1\n2,2\n", "column 'dr_N [ft/s]': cannot use the unit [ft/s]: wrong unit"),
-    ("t [m],dr_N [nm]\n0,0\n1,1\n2,2\n", "column 't [m]': cannot use the unit [m]"),
-    ("t [s],psi_N [m]\n0,0\n1,1\n2,2\n", "column 'psi_N [m]'"),
-    ("t [s],dv_N [ft/]\n0,0\n1,1\n2,2\n", "column 'dv_N [ft/]': cannot use the unit [ft/]: cannot read the unit of '1 ft/'"),
-    ("t [s],dv_N [3 ft/s]\n0,0\n1,1\n2,2\n", "column 'dv_N [3 ft/s]': cannot use the unit [3 ft/s]"),
-    ("t [s],dv_N [ft/s; x]\n0,0\n1,1\n2,2\n", "cannot use the unit [ft/s; x]: unknown unit 'x' in '1 ft/s; x'"),
-    ("t [s],dv_N [m/s/s]\n0,0\n1,1\n2,2\n", "cannot use the unit [m/s/s]: wrong unit: expected a velocity"),
-    ("t [s],dv_N []\n0,0\n1,1\n2,2\n", "column 'dv_N []': expected a column such as 'dr_N [nm]'"),
-    # values
-    ("t [s],dr_N [nm]\n0,0\n1,x\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number, got 'x'"),
-    ("t [s],dr_N [nm]\n0,0\n1,nan\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': value is not finite"),
-    ("t [s],dr_N [nm]\n0,0\n1,1\ninf,2\n", "row 3 (line 4), column 't [s]': value is not finite"),
-    ("t [s],dr_N [nm]\n0,0\n1,\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number, got ''"),
-    ("t [s],dr_N [nm]\n0,0\n1,1 # late comment\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number"),
-    # times
-    ("t [s],dr_N [nm]\n0,0\n2,1\n1,2\n", "row 3 (line 4), column 't [s]': times not sorted (earlier than row 2)"),
-    ("t [s],dr_N [nm]\n0,0\n1,1\n1,2\n", "row 3 (line 4), column 't [s]': duplicate time (the same as row 2)"),
-    # rows
-    ("t [s],dr_N [nm]\n0,0\n1,1\n", f"too few rows: expected at least {MIN_ROWS}"),
-    ("t [s],dr_N [nm]\n", "too few rows"),
-    ("# type: lab_stationary\n", "expected a header line"),
-    ("", "expected a header line"),
-    # metadata
-    ("# colour: red\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: unknown metadata key 'colour'"),
-    ("# latitdue: 30 deg\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "did you mean 'latitude'?"),
-    ("# latitude: 30\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: metadata latitude: missing unit"),
-    ("# duration: 4 furlongs\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: metadata duration: unknown unit"),
-    ("# latitude: 100 deg\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "beyond ±90 deg"),
-    ("# type: lab stationary\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "metadata 'type' must be one word"),
-    ("# type:\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "metadata 'type' has no value"),
-    ("# type: a\n# type: b\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 2: metadata 'type' given twice"),
-    ("# just a remark\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: expected a metadata line '# key: value'"),
-])
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        # columns
+        ("t [s],dr_N [nm],dr_X [nm]\n0,0,0\n1,1,1\n2,2,2\n", "line 1, column 'dr_X [nm]': unknown column 'dr_X'"),
+        ("t [s],dr_N [nm],dr_N [ft]\n0,0,0\n1,1,1\n2,2,2\n", "column 'dr_N [ft]': column 'dr_N' appears twice"),
+        ("t [s]\n0\n1\n2\n", "missing columns"),
+        ("dr_N [nm],t [s]\n0,0\n1,1\n2,2\n", "column 'dr_N [nm]': the first column must be the time"),
+        ("t [s],dr_N\n0,0\n1,1\n2,2\n", "column 'dr_N': expected a column such as"),
+        ("t [s],dr_N [nm],dr_E [nm]\n0,0,0\n1,1\n2,2,2\n", "row 2 (line 3): expected 3 values, found 2"),
+        # units
+        ("t [s],dr_N [parsec]\n0,0\n1,1\n2,2\n", "column 'dr_N [parsec]': cannot use the unit [parsec]"),
+        ("t [s],dr_N [ft/s]\n0,0\n1,1\n2,2\n", "column 'dr_N [ft/s]': cannot use the unit [ft/s]: wrong unit"),
+        ("t [m],dr_N [nm]\n0,0\n1,1\n2,2\n", "column 't [m]': cannot use the unit [m]"),
+        ("t [s],psi_N [m]\n0,0\n1,1\n2,2\n", "column 'psi_N [m]'"),
+        (
+            "t [s],dv_N [ft/]\n0,0\n1,1\n2,2\n",
+            "column 'dv_N [ft/]': cannot use the unit [ft/]: cannot read the unit of '1 ft/'",
+        ),
+        ("t [s],dv_N [3 ft/s]\n0,0\n1,1\n2,2\n", "column 'dv_N [3 ft/s]': cannot use the unit [3 ft/s]"),
+        ("t [s],dv_N [ft/s; x]\n0,0\n1,1\n2,2\n", "cannot use the unit [ft/s; x]: unknown unit 'x' in '1 ft/s; x'"),
+        ("t [s],dv_N [m/s/s]\n0,0\n1,1\n2,2\n", "cannot use the unit [m/s/s]: wrong unit: expected a velocity"),
+        ("t [s],dv_N []\n0,0\n1,1\n2,2\n", "column 'dv_N []': expected a column such as 'dr_N [nm]'"),
+        # values
+        ("t [s],dr_N [nm]\n0,0\n1,x\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number, got 'x'"),
+        ("t [s],dr_N [nm]\n0,0\n1,nan\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': value is not finite"),
+        ("t [s],dr_N [nm]\n0,0\n1,1\ninf,2\n", "row 3 (line 4), column 't [s]': value is not finite"),
+        ("t [s],dr_N [nm]\n0,0\n1,\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number, got ''"),
+        ("t [s],dr_N [nm]\n0,0\n1,1 # late comment\n2,2\n", "row 2 (line 3), column 'dr_N [nm]': expected a number"),
+        # times
+        ("t [s],dr_N [nm]\n0,0\n2,1\n1,2\n", "row 3 (line 4), column 't [s]': times not sorted (earlier than row 2)"),
+        ("t [s],dr_N [nm]\n0,0\n1,1\n1,2\n", "row 3 (line 4), column 't [s]': duplicate time (the same as row 2)"),
+        # rows
+        ("t [s],dr_N [nm]\n0,0\n1,1\n", f"too few rows: expected at least {MIN_ROWS}"),
+        ("t [s],dr_N [nm]\n", "too few rows"),
+        ("# type: lab_stationary\n", "expected a header line"),
+        ("", "expected a header line"),
+        # metadata
+        ("# colour: red\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: unknown metadata key 'colour'"),
+        ("# latitdue: 30 deg\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "did you mean 'latitude'?"),
+        ("# latitude: 30\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: metadata latitude: missing unit"),
+        ("# duration: 4 furlongs\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: metadata duration: unknown unit"),
+        ("# latitude: 100 deg\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "beyond ±90 deg"),
+        ("# type: lab stationary\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "metadata 'type' must be one word"),
+        ("# type:\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "metadata 'type' has no value"),
+        ("# type: a\n# type: b\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 2: metadata 'type' given twice"),
+        ("# just a remark\nt [s],dr_N [nm]\n0,0\n1,1\n2,2\n", "line 1: expected a metadata line '# key: value'"),
+    ],
+)
 def test_bad_input_names_file_row_and_column(tmp_path, text, expected):
     message = _error(tmp_path, text)
     assert message.startswith(str(tmp_path / "run.csv"))

@@ -74,9 +74,16 @@ def test_every_scenario_file_loads(path):
 
 def test_scenario_files_exist():
     names = {p.name for p in SCENARIOS}
-    assert {"lab_anaheim.yaml", "fig_3_3_2.yaml", "fig_3_3_3.yaml", "lab_anaheim_heading_change.yaml",
-            "mesg_perfect.yaml", "mesg_nominal.yaml", "mesg_calibration_only.yaml",
-            "mesg_reduced_preload.yaml"} <= names
+    assert {
+        "lab_anaheim.yaml",
+        "fig_3_3_2.yaml",
+        "fig_3_3_3.yaml",
+        "lab_anaheim_heading_change.yaml",
+        "mesg_perfect.yaml",
+        "mesg_nominal.yaml",
+        "mesg_calibration_only.yaml",
+        "mesg_reduced_preload.yaml",
+    } <= names
 
 
 def test_lab_anaheim_si_values():
@@ -148,10 +155,15 @@ def test_heading_change_event():
     np.testing.assert_allclose(s.events[0].C_ML, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
 
 
-@pytest.mark.parametrize("level, drift, aro", [
-    ("perfect", 0.0, 0.0), ("nominal", 0.0100, 0.100),
-    ("calibration_only", 0.0092, 0.078), ("reduced_preload", 0.0070, 0.110),
-])
+@pytest.mark.parametrize(
+    "level, drift, aro",
+    [
+        ("perfect", 0.0, 0.0),
+        ("nominal", 0.0100, 0.100),
+        ("calibration_only", 0.0092, 0.078),
+        ("reduced_preload", 0.0070, 0.110),
+    ],
+)
 def test_mesg_variation_scenarios_use_table_2_2_1(level, drift, aro):
     s = load_scenario(ROOT / "scenarios" / f"mesg_{level}.yaml")
     for gyro in ("mesg1", "mesg2"):
@@ -170,8 +182,9 @@ def load_yaml(path):
 
 
 def test_eq_3_3_8_orthonormalised_with_note(tmp_path):
-    s = load(tmp_path, attitude="attitude:\n  C_ML: [[0.816, -0.408, -0.408], [0, -0.707, 0.707], "
-                                "[-0.577, -0.577, -0.577]]")
+    s = load(
+        tmp_path, attitude="attitude:\n  C_ML: [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]"
+    )
     assert rotation_defect(s.C_ML) < 1e-12
     assert np.linalg.det(s.C_ML) == pytest.approx(1.0, abs=1e-12)
     assert np.max(np.abs(s.C_ML - EQ_3_3_8)) < 1e-3
@@ -213,8 +226,9 @@ def test_non_orthogonal_rsas_noted_for_micron45(tmp_path):
 
 
 def test_yaml_1_2_exponent_numbers(tmp_path):
-    s = load(tmp_path, rsa="rsa:\n  gamma1: [1e-3, 0, -1]\n  gamma2: [1, 0, 1e-3]",
-             extra="vertical_channel: {zeta: 7e-1}\n")
+    s = load(
+        tmp_path, rsa="rsa:\n  gamma1: [1e-3, 0, -1]\n  gamma2: [1, 0, 1e-3]", extra="vertical_channel: {zeta: 7e-1}\n"
+    )
     assert s.zeta == 0.7
     assert s.gamma1[0] == pytest.approx(1e-3, rel=1e-6)
 
@@ -234,25 +248,31 @@ def test_defaults(tmp_path):
 
 
 def test_constants_override(tmp_path):
-    s = load(tmp_path, extra="""\
+    s = load(
+        tmp_path,
+        extra="""\
         constants:
           earth_radius: "6371 km"
           gravity: "9.81 m/s^2"
           earth_rate: "15 deg/hr"
-        """)
+        """,
+    )
     assert s.constants.earth_radius == 6.371e6
     assert s.constants.gravity == 9.81
     assert s.constants.earth_rate == pytest.approx(15 * DEG_PER_HR, rel=1e-15)
 
 
 def test_single_string_triad_means_all_axes(tmp_path):
-    s = load(tmp_path, extra="""\
+    s = load(
+        tmp_path,
+        extra="""\
         errors:
           accelerometer:
             bias: "50 ug"
             scale_factor: ["100 ppm", "100 ppm", "100 ppm"]
           random_drift: {sigma: "0.002 deg/hr", correlation_time: "1 hr"}
-        """)
+        """,
+    )
     np.testing.assert_array_equal(s.errors["accelerometer.bias"], [50 * UG] * 3)
     np.testing.assert_array_equal(s.correlation_times["random_drift"], [HR] * 3)
 
@@ -301,13 +321,16 @@ def test_output_units(tmp_path):
 
 
 def test_events_sorted_with_note(tmp_path):
-    s = load(tmp_path, extra="""\
+    s = load(
+        tmp_path,
+        extra="""\
         events:
           - at: "6 hr"
             attitude: {euler: {roll: "0 deg", pitch: "0 deg", heading: "180 deg"}}
           - at: "2 hr"
             attitude: {C_ML: [[0, -1, 0], [1, 0, 0], [0, 0, 1]]}
-        """)
+        """,
+    )
     assert [e.time for e in s.events] == [2 * HR, 6 * HR]
     np.testing.assert_array_equal(s.events[0].C_ML, [[0, -1, 0], [1, 0, 0], [0, 0, 1]])
     np.testing.assert_allclose(s.events[1].C_ML, np.diag([-1.0, -1.0, 1.0]), atol=1e-15)
@@ -338,13 +361,17 @@ errors:
 def test_instruments_merge_and_override(tmp_path, monkeypatch):
     write(tmp_path, INSTRUMENT_A, "models/a.yaml")
     write(tmp_path, INSTRUMENT_B, "models/b.yaml")
-    path = write(tmp_path, scenario_text("""\
+    path = write(
+        tmp_path,
+        scenario_text("""\
         instruments: [../models/a.yaml, ../models/b.yaml]
         errors:
           mesg1:
             bias_drift: ["0.02 deg/hr", "0.01 deg/hr", "0.01 deg/hr"]
           random_drift: {correlation_time: "1 hr"}
-        """), "scenarios/s.yaml")
+        """),
+        "scenarios/s.yaml",
+    )
     monkeypatch.chdir(tmp_path / "models")  # relative to the scenario's directory, not the cwd
     s = load_scenario(path)
     np.testing.assert_allclose(s.errors["mesg1.bias_drift"], np.array([0.02, 0.01, 0.01]) * DEG_PER_HR, rtol=1e-15)
@@ -376,8 +403,12 @@ def test_scenario_from_dict_does_not_modify_input():
 def test_models_files_match_table_2_2_1():
     import yaml
 
-    expected = {"perfect": ("0", "0"), "nominal": ("0.0100", "0.100"),
-                "calibration_only": ("0.0092", "0.078"), "reduced_preload": ("0.0070", "0.110")}
+    expected = {
+        "perfect": ("0", "0"),
+        "nominal": ("0.0100", "0.100"),
+        "calibration_only": ("0.0092", "0.078"),
+        "reduced_preload": ("0.0070", "0.110"),
+    }
     for level, (drift, aro) in expected.items():
         doc = yaml.safe_load((ROOT / "models" / f"mesg_{level}.yaml").read_text())
         assert set(doc) == {"name", "description", "errors"}
@@ -423,7 +454,7 @@ def test_directory_instead_of_file(tmp_path):
 
 
 def test_invalid_yaml_reports_line(tmp_path):
-    path = write(tmp_path, "name: x\nsite:\n  latitude: [\"33 deg\"\ntime: 1\n")
+    path = write(tmp_path, 'name: x\nsite:\n  latitude: ["33 deg"\ntime: 1\n')
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     assert_error(info.value, "", "invalid YAML", "line 4")
@@ -437,8 +468,9 @@ def test_not_utf8(tmp_path):
     assert_error(info.value, "", "UTF-8")
 
 
-@pytest.mark.parametrize("text, found", [("- a\n- b\n", "a list of 2 items"), ("", "nothing"),
-                                         ("just text\n", "the text 'just text'")])
+@pytest.mark.parametrize(
+    "text, found", [("- a\n- b\n", "a list of 2 items"), ("", "nothing"), ("just text\n", "the text 'just text'")]
+)
 def test_document_not_a_mapping(tmp_path, text, found):
     with pytest.raises(ScenarioError) as info:
         load_scenario(write(tmp_path, text))
@@ -512,11 +544,14 @@ def test_recursive_alias_refused(tmp_path):
 
 
 def test_a_few_aliases_are_fine(tmp_path):
-    s = load(tmp_path, extra="""\
+    s = load(
+        tmp_path,
+        extra="""\
         errors:
           mesg1: {bias_drift: &drift "0.01 deg/hr"}
           mesg2: {bias_drift: *drift}
-        """)
+        """,
+    )
     np.testing.assert_array_equal(s.errors["mesg2.bias_drift"], s.errors["mesg1.bias_drift"])
 
 
@@ -550,8 +585,11 @@ def test_unknown_key_without_close_match_lists_keys(tmp_path):
 
 
 def test_unknown_key_in_event(tmp_path):
-    err = error_of(tmp_path, 'events:\n  - {at: "1 hr", attitude: {euler: {roll: "0 deg", pitch: "0 deg", '
-                             'heading: "0 deg"}}, when: "2 hr"}\n')
+    err = error_of(
+        tmp_path,
+        'events:\n  - {at: "1 hr", attitude: {euler: {roll: "0 deg", pitch: "0 deg", '
+        'heading: "0 deg"}}, when: "2 hr"}\n',
+    )
     assert_error(err, "events[0].when", "unknown key")
 
 
@@ -571,7 +609,7 @@ def test_missing_event_attitude(tmp_path):
 
 # --- value errors ---------------------------------------------------------------------------
 def test_missing_unit(tmp_path):
-    err = error_of(tmp_path, time="time:\n  duration: 12\n  step: \"60 s\"")
+    err = error_of(tmp_path, time='time:\n  duration: 12\n  step: "60 s"')
     assert_error(err, "time.duration", "missing unit", "a time such as")
 
 
@@ -600,11 +638,14 @@ def test_negative_scalar_sigma(tmp_path):
     assert_error(err, "errors.altimeter.bias", ">= 0")
 
 
-@pytest.mark.parametrize("matrix, found", [
-    ("[[1, 0, 0], [0, 1, 0], [0, 0, -1]]", "determinant -1"),  # a reflection
-    ("[[1, 0.2, 0], [0, 1, 0], [0, 0, 1]]", "largest |CᵀC−I| 0.2"),
-    ("[[0, 0, 0], [0, 0, 0], [0, 0, 0]]", "determinant 0"),
-])
+@pytest.mark.parametrize(
+    "matrix, found",
+    [
+        ("[[1, 0, 0], [0, 1, 0], [0, 0, -1]]", "determinant -1"),  # a reflection
+        ("[[1, 0.2, 0], [0, 1, 0], [0, 0, 1]]", "largest |CᵀC−I| 0.2"),
+        ("[[0, 0, 0], [0, 0, 0], [0, 0, 0]]", "determinant 0"),
+    ],
+)
 def test_non_rotation_attitude(tmp_path, matrix, found):
     err = error_of(tmp_path, attitude=f"attitude:\n  C_ML: {matrix}")
     assert_error(err, "attitude.C_ML", "not a rotation", found)
@@ -616,8 +657,11 @@ def test_event_non_rotation(tmp_path):
 
 
 def test_both_c_ml_and_euler(tmp_path):
-    err = error_of(tmp_path, attitude='attitude:\n  C_ML: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n'
-                                      '  euler: {roll: "0 deg", pitch: "0 deg", heading: "0 deg"}')
+    err = error_of(
+        tmp_path,
+        attitude="attitude:\n  C_ML: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+        '  euler: {roll: "0 deg", pitch: "0 deg", heading: "0 deg"}',
+    )
     assert_error(err, "attitude", "exactly one of C_ML or euler", "both")
 
 
@@ -658,51 +702,66 @@ def test_too_many_steps(tmp_path):
 
 @pytest.mark.parametrize("at", ['"13 hr"', '"0 s"', '"12 hr"', '"-1 hr"'])
 def test_event_outside_the_run(tmp_path, at):
-    err = error_of(tmp_path, f'events:\n  - at: {at}\n    attitude: {{C_ML: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}}\n')
+    err = error_of(tmp_path, f"events:\n  - at: {at}\n    attitude: {{C_ML: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}}\n")
     assert_error(err, "events[0].at", "inside the run (0 s < at < 43200 s)")
 
 
 def test_duplicate_event_times(tmp_path):
-    err = error_of(tmp_path, """\
+    err = error_of(
+        tmp_path,
+        """\
         events:
           - {at: "2 hr", attitude: {C_ML: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}}
           - {at: "120 min", attitude: {C_ML: [[0, -1, 0], [1, 0, 0], [0, 0, 1]]}}
-        """)
+        """,
+    )
     assert_error(err, "events[1].at", "one event per time", "7200 s")
 
 
 def test_unequal_accelerometer_correlation_times_for_micron45(tmp_path):
-    err = error_of(tmp_path, """\
+    err = error_of(
+        tmp_path,
+        """\
         errors:
           accelerometer:
             random: {sigma: "10 ug", correlation_time: ["10 min", "20 min", "10 min"]}
-        """)
+        """,
+    )
     assert_error(err, "errors.accelerometer.random.correlation_time", "micron45", "R6", "1200 s")
 
 
 @pytest.mark.parametrize("block", ["random_drift", "accelerometer.random"])
 def test_sigma_without_correlation_time(tmp_path, block):
     sigma = '"0.002 deg/hr"' if block == "random_drift" else '["0 ug", "10 ug", "0 ug"]'
-    body = f"  random_drift:\n    sigma: {sigma}\n" if block == "random_drift" else \
-        f"  accelerometer:\n    random:\n      sigma: {sigma}\n"
+    body = (
+        f"  random_drift:\n    sigma: {sigma}\n"
+        if block == "random_drift"
+        else f"  accelerometer:\n    random:\n      sigma: {sigma}\n"
+    )
     err = error_of(tmp_path, "errors:\n" + body)
     assert_error(err, f"errors.{block}.correlation_time", "nonzero sigma needs a correlation time")
 
 
 def test_non_positive_correlation_time(tmp_path):
-    err = error_of(tmp_path, 'errors:\n  random_drift: {sigma: "0.002 deg/hr", correlation_time: ["1 hr", "0 hr", "1 hr"]}\n')
+    err = error_of(
+        tmp_path, 'errors:\n  random_drift: {sigma: "0.002 deg/hr", correlation_time: ["1 hr", "0 hr", "1 hr"]}\n'
+    )
     assert_error(err, "errors.random_drift.correlation_time[1]", "positive time")
 
 
 def test_bool_where_number(tmp_path):
-    assert_error(error_of(tmp_path, "vertical_channel: {zeta: true}\n"), "vertical_channel.zeta",
-                 "expected a number", "the boolean true")
+    assert_error(
+        error_of(tmp_path, "vertical_channel: {zeta: true}\n"),
+        "vertical_channel.zeta",
+        "expected a number",
+        "the boolean true",
+    )
     err = error_of(tmp_path, rsa="rsa:\n  gamma1: [0, 0, yes]\n  gamma2: [1, 0, 0]")
     assert_error(err, "rsa.gamma1[2]", "expected a number", "boolean")
 
 
 def test_bool_where_quantity(tmp_path):
-    err = error_of(tmp_path, 'errors:\n  altimeter: {bias: true}\n')
+    err = error_of(tmp_path, "errors:\n  altimeter: {bias: true}\n")
     assert_error(err, "errors.altimeter.bias", "a length such as", "bool")
 
 
@@ -745,10 +804,13 @@ def test_giant_integers_do_not_crash(tmp_path):
     assert info.value.path == "time.duration"
 
 
-@pytest.mark.parametrize("extra, path", [
-    ('errors:\n  accelerometer:\n    bias: ["50 ug", "50 ug"]\n', "errors.accelerometer.bias"),
-    ('errors:\n  initial:\n    psi: ["1 arcsec", "1 arcsec", "1 arcsec", "1 arcsec"]\n', "errors.initial.psi"),
-])
+@pytest.mark.parametrize(
+    "extra, path",
+    [
+        ('errors:\n  accelerometer:\n    bias: ["50 ug", "50 ug"]\n', "errors.accelerometer.bias"),
+        ('errors:\n  initial:\n    psi: ["1 arcsec", "1 arcsec", "1 arcsec", "1 arcsec"]\n', "errors.initial.psi"),
+    ],
+)
 def test_triad_of_wrong_length(tmp_path, extra, path):
     assert_error(error_of(tmp_path, extra), path, "expected a list of 3 values", "a list of")
 
@@ -806,10 +868,10 @@ def test_section_of_wrong_type(tmp_path):
 
 
 def test_split_modules_keep_the_public_names():
-    from micron_cov.scenario import schema, yaml_safe
-    from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario, require_scenario  # noqa: F401 (the names are there)
-    from micron_cov.scenario.loader import load_scenario, scenario_from_dict  # noqa: F401
     from micron_cov.scenario import loader as module
+    from micron_cov.scenario import schema, yaml_safe
+    from micron_cov.scenario.loader import load_scenario, scenario_from_dict  # noqa: F401
+    from micron_cov.scenario.spec import AttitudeEvent, Constants, Scenario, require_scenario  # noqa: F401 (the names are there)
 
     assert module.Quantity is schema.Quantity and module.Triad is schema.Triad
     assert yaml_safe.parse_yaml("a: 1e-5\n") == {"a": 1e-5}  # YAML 1.2 floats

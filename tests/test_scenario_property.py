@@ -64,13 +64,56 @@ def get_parent(doc, path):
 
 
 BAD_VALUES = st.one_of(
-    st.sampled_from(["5 parsec", "10 kg", "3 deg", "1 hr", "50 ug", "0.01 deg/hr", "100 ppm", "-1 hr",
-                     "-20 arcsec", "nan deg", "inf s", "1e999 s", "1e400 ft", "12", "", "  ", "0 s",
-                     "1 dgr", "10 ugg", "3 arcmn", BIG_INT]),
-    st.sampled_from([float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 1e-320, 0, -1, 10**30, True, None,
-                     [], {}, [1, 2], [1, 2, 3, 4], [[1, 0], [0, 1]], {"a": 1}, ["1 hr"] * 3, [0, 0, 0]]),
+    st.sampled_from(
+        [
+            "5 parsec",
+            "10 kg",
+            "3 deg",
+            "1 hr",
+            "50 ug",
+            "0.01 deg/hr",
+            "100 ppm",
+            "-1 hr",
+            "-20 arcsec",
+            "nan deg",
+            "inf s",
+            "1e999 s",
+            "1e400 ft",
+            "12",
+            "",
+            "  ",
+            "0 s",
+            "1 dgr",
+            "10 ugg",
+            "3 arcmn",
+            BIG_INT,
+        ]
+    ),
+    st.sampled_from(
+        [
+            float("nan"),
+            float("inf"),
+            -float("inf"),
+            1e308,
+            -1e308,
+            1e-320,
+            0,
+            -1,
+            10**30,
+            True,
+            None,
+            [],
+            {},
+            [1, 2],
+            [1, 2, 3, 4],
+            [[1, 0], [0, 1]],
+            {"a": 1},
+            ["1 hr"] * 3,
+            [0, 0, 0],
+        ]
+    ),
     st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(min_value=-10**20, max_value=10**20),
+    st.integers(min_value=-(10**20), max_value=10**20),
     st.text(max_size=12),
 )
 
@@ -81,11 +124,11 @@ def misspell(key, data):
     i = data.draw(st.integers(0, len(key) - 1))
     how = data.draw(st.sampled_from(["drop", "double", "swap", "case"]))
     if how == "drop":
-        return key[:i] + key[i + 1:] or "x"
+        return key[:i] + key[i + 1 :] or "x"
     if how == "double":
         return key[:i] + key[i] + key[i:]
     if how == "swap" and i + 1 < len(key):
-        return key[:i] + key[i + 1] + key[i] + key[i + 2:]
+        return key[:i] + key[i + 1] + key[i] + key[i + 2 :]
     return key.upper()
 
 
@@ -93,15 +136,37 @@ def misspell(key, data):
 def documents(draw):
     """(text of a scenario file, top-level key the mutation touched or None)."""
     data = draw(st.data())
-    doc = short_base(draw(st.integers(60, 120)), draw(st.sampled_from([60, 120, 300, 600])),
-                     draw(st.floats(-89.9, 89.9).map(lambda x: round(x, 3))))
-    kind = draw(st.sampled_from(["valid", "drop", "misspell", "replace", "replace", "length", "event",
-                                 "output_step", "junk"]))
+    doc = short_base(
+        draw(st.integers(60, 120)),
+        draw(st.sampled_from([60, 120, 300, 600])),
+        draw(st.floats(-89.9, 89.9).map(lambda x: round(x, 3))),
+    )
+    kind = draw(
+        st.sampled_from(["valid", "drop", "misspell", "replace", "replace", "length", "event", "output_step", "junk"])
+    )
     touched = None
     if kind == "junk":
-        return draw(st.one_of(st.text(max_size=200), st.sampled_from(
-            ["{", "[", "a: [1, 2", "- - -", ": :", "a: &x *x", "? [a]\n: b", "\t\tx", "%YAML 9.9\n---\na: 1",
-             "a: 1\na: 2", "!!binary AAAA", "--- |\n  text"]))), None
+        return draw(
+            st.one_of(
+                st.text(max_size=200),
+                st.sampled_from(
+                    [
+                        "{",
+                        "[",
+                        "a: [1, 2",
+                        "- - -",
+                        ": :",
+                        "a: &x *x",
+                        "? [a]\n: b",
+                        "\t\tx",
+                        "%YAML 9.9\n---\na: 1",
+                        "a: 1\na: 2",
+                        "!!binary AAAA",
+                        "--- |\n  text",
+                    ]
+                ),
+            )
+        ), None
     candidates = paths(doc)
     path = candidates[draw(st.integers(0, len(candidates) - 1))]
     parent, last = get_parent(doc, path), path[-1]
@@ -125,8 +190,14 @@ def documents(draw):
         parent[last] = items[:-1] if draw(st.booleans()) and items else items + items[:1]
     elif kind == "event":
         at = draw(st.sampled_from(["-1 min", "0 s", "500 min", "1 day", doc["events"][0]["at"], "30 s"]))
-        doc["events"].append({"at": at, "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg",
-                                                                 "heading": draw(st.sampled_from(["10 deg", "x"]))}}})
+        doc["events"].append(
+            {
+                "at": at,
+                "attitude": {
+                    "euler": {"roll": "0 deg", "pitch": "0 deg", "heading": draw(st.sampled_from(["10 deg", "x"]))}
+                },
+            }
+        )
         touched = "events"
     elif kind == "output_step":
         doc["time"]["output_step"] = draw(st.sampled_from(["60 s", "10 min", "90 s", "1 hr", "5 hr", "-1 min", 600]))
@@ -142,7 +213,8 @@ def check_outcome(text, touched):
         path.write_text(text, encoding="utf-8")
         result = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp / "out"), "-q"])
         assert not isinstance(result.exception, Exception) or isinstance(result.exception, SystemExit), (
-            f"uncaught {result.exception!r}")
+            f"uncaught {result.exception!r}"
+        )
         assert "Traceback" not in result.output
         left = sorted(p.name for p in tmp.iterdir())
         if result.exit_code == 0:
@@ -156,7 +228,7 @@ def check_outcome(text, touched):
         assert left == ["scenario.yaml"], left
         lines = result.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("micron-cov: error: "), result.stderr
-        message = lines[0][len("micron-cov: error: "):]
+        message = lines[0][len("micron-cov: error: ") :]
         assert KEY_PATH.match(message) or message.startswith(WHOLE_FILE), message
         if isinstance(touched, str) and KEY_PATH.match(message):
             top = re.split(r"[.\[:]", message, maxsplit=1)[0]
@@ -165,8 +237,13 @@ def check_outcome(text, touched):
 
 
 @pytest.mark.slow
-@settings(max_examples=200, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(
+    max_examples=200,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(documents())
 def test_every_document_runs_or_fails_cleanly(case):
     event(check_outcome(*case))

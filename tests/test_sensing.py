@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from micron_cov.models import sensing as S
-from micron_cov.validation import simulation as sim
 from micron_cov.frames import euler_to_dcm, nearest_rotation
+from micron_cov.models import sensing as S
 from micron_cov.units import DEG_PER_HR, UG
+from micron_cov.validation import simulation as sim
 
 G = 9.80665
 C_LAB = nearest_rotation([[0.816, -0.408, -0.408], [0.0, -0.707, 0.707], [-0.577, -0.577, -0.577]])
@@ -37,6 +37,7 @@ def _attitude(rng):
 
 # --- structure -------------------------------------------------------------------------
 
+
 def test_spin_to_level_inverts_projection():
     rng = np.random.default_rng(0)
     g1L, g2L = _rsa_pair(rng, 70.0)
@@ -55,6 +56,7 @@ def test_spin_to_level_is_rotation_for_orthogonal_rsas():
 
 
 # --- laboratory numbers (docs/model.md §2) --------------------------------------------------
+
 
 def test_lab_projection_alone_is_vertical():
     g1, g2, f = _lab_m()
@@ -116,6 +118,7 @@ def test_lab_first_order_error_is_second_order():
 
 # --- random geometries -----------------------------------------------------------------
 
+
 @pytest.mark.parametrize("orthogonal", [True, False])
 def test_aro_first_order_matches_nonlinear(orthogonal):
     rng = np.random.default_rng(11 if orthogonal else 12)
@@ -146,7 +149,8 @@ def test_aro_redundant_axis_nonorthogonal_is_not_orthogonal_formula():
     CSL = S.spin_to_level(C, g1, g2)
     naive = -((a1 * g1) @ g2) * (g1 @ (C.T @ f_L)) * CSL[:, 1]
     ra_nl = sim.projection_error(C, g1L, g2L, f_L, a1, ZERO) - sim.projection_error(
-        C, g1L, g2L, f_L, a1, ZERO, redundant_axis=False)
+        C, g1L, g2L, f_L, a1, ZERO, redundant_axis=False
+    )
     R1, _ = S.aro_redundant_axis_jacobians(C, g1, g2, C.T @ f_L)
     assert np.linalg.norm(R1 @ a1 - ra_nl) <= 1e-4 * np.linalg.norm(ra_nl)
     assert np.linalg.norm(naive - ra_nl) > 0.1 * np.linalg.norm(ra_nl)

@@ -82,8 +82,16 @@ def riccati_error(name, whole=False):
     p0 = run.initial().covariance()[0]
     qc = markov_noise(run.model.markov_map(None), run.mvar, run.beta)
     scale = np.sqrt(np.maximum(np.diag(p0), 1e-30)) + np.max(res.rms, axis=0)
-    ref = ode_covariance(lambda t: run.model.dynamics(None, t), p0, qc, res.times, scale, rtol=1e-11,
-                         breaks=getattr(sc.trajectory, "boundaries", ()), dynamics_at=run.model.dynamics_at)
+    ref = ode_covariance(
+        lambda t: run.model.dynamics(None, t),
+        p0,
+        qc,
+        res.times,
+        scale,
+        rtol=1e-11,
+        breaks=getattr(sc.trajectory, "boundaries", ()),
+        dynamics_at=run.model.dynamics_at,
+    )
     rms = np.sqrt(np.maximum(np.einsum("kii->ki", ref), 0.0))
     peak = np.max(rms, axis=0)
     return np.max(np.abs(rms - res.rms), axis=0) / np.where(peak > 0, peak, 1.0), res
@@ -95,7 +103,7 @@ def classes(name):
     return [c.scaled(size if k in ACCELEROMETER else 1.0) for k, c in SD_CLASSES.items()]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def navigated(name):
     """The nonlinear navigator's errors less its error-free run: the classes at full, then at half size.
 
@@ -106,9 +114,15 @@ def navigated(name):
     sc = shipped(name)
     times = np.arange(0.0, span + 1e-9, every)
     full = classes(name)
-    nl = navigate(sc.trajectory, [StrapdownErrors()] + full
-                  + [c.scaled(0.5) for c in full], times, step, C_MB=sc.C_MB, tau_vertical=sc.tau_vertical,
-                  zeta=sc.zeta)
+    nl = navigate(
+        sc.trajectory,
+        [StrapdownErrors()] + full + [c.scaled(0.5) for c in full],
+        times,
+        step,
+        C_MB=sc.C_MB,
+        tau_vertical=sc.tau_vertical,
+        zeta=sc.zeta,
+    )
     nl = nl[1:] - nl[:1]
     nl.flags.writeable = False
     return nl
@@ -160,8 +174,10 @@ def _print_measurements(whole=False):  # pragma: no cover - the numbers of docs/
     for name in HALVING:
         full, half, peak = halving(name)
         for i, cls in enumerate(SD_CLASSES):
-            print(f"  {name:14s} {cls:9s} " + "  ".join(_ratio(full[i, j], half[i, j], peak[i, j]) for j in range(3)),
-                  flush=True)
+            print(
+                f"  {name:14s} {cls:9s} " + "  ".join(_ratio(full[i, j], half[i, j], peak[i, j]) for j in range(3)),
+                flush=True,
+            )
 
 
 def _ratio(full, half, peak):  # pragma: no cover - for _print_measurements

@@ -13,14 +13,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_scenario
+from lab import lab_scenario
 
 from micron_cov import CovarianceError, propagate
 from micron_cov.discretisation import discrete_noise, stiff_halvings
-from micron_cov.validation.direct import propagate_direct
 from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, NM, UG
-
-from conftest import make_scenario
-from lab import lab_scenario
+from micron_cov.validation.direct import propagate_direct
 
 DAY = 86400.0
 NAV = slice(0, 9)
@@ -50,8 +49,12 @@ def test_integrated_markov_discrete_noise_closed_form(beta_dt):
     dt = beta_dt / beta
     phi, qk = discrete_noise(np.array([[0.0, 1.0], [0.0, -beta]]), np.array([[0.0, 0.0], [0.0, q]]), dt)
     e1, e2 = -math.expm1(-beta_dt), -math.expm1(-2 * beta_dt)
-    want = np.array([[q / beta**2 * (dt - 2 * e1 / beta + e2 / (2 * beta)), q / beta * (e1 / beta - e2 / (2 * beta))],
-                     [q / beta * (e1 / beta - e2 / (2 * beta)), q * e2 / (2 * beta)]])
+    want = np.array(
+        [
+            [q / beta**2 * (dt - 2 * e1 / beta + e2 / (2 * beta)), q / beta * (e1 / beta - e2 / (2 * beta))],
+            [q / beta * (e1 / beta - e2 / (2 * beta)), q * e2 / (2 * beta)],
+        ]
+    )
     np.testing.assert_allclose(qk, want, rtol=1e-9)
     np.testing.assert_allclose(phi, [[1.0, e1 / beta], [0.0, math.exp(-beta_dt)]], rtol=1e-12, atol=1e-300)
 
@@ -133,8 +136,12 @@ def test_thirty_days_at_one_second_steps():
 
     A few sources keep the test fast; benchmarks/long_run.py times the full laboratory case.
     """
-    errors = {"initial.psi": 20 * ARCSEC, "mesg1.bias_drift": 0.01 * DEG_PER_HR,
-              "random_drift": 0.002 * DEG_PER_HR, "accelerometer.random": 10 * UG}
+    errors = {
+        "initial.psi": 20 * ARCSEC,
+        "mesg1.bias_drift": 0.01 * DEG_PER_HR,
+        "random_drift": 0.002 * DEG_PER_HR,
+        "accelerometer.random": 10 * UG,
+    }
     fine = dataclasses.replace(make_scenario(errors, duration=30 * DAY, step=1.0), output_step=3600.0)
     coarse = dataclasses.replace(fine, step=60.0)
     a = propagate(fine)

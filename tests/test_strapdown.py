@@ -41,24 +41,48 @@ EARTHS = {"sphere": EARTH, "wgs84": wgs84()}
 # The motions
 # --------------------------------------------------------------------------------------------
 
+
 def turn(earth=EARTH):
     """Level flight at 200 m/s, 45° N: straight, a 180° turn right, straight, a 90° turn left, straight."""
-    return Trajectory(StartState(latitude=D(45), altitude=3000.0, speed=200.0, heading=D(20)),
-                      [Segment(60.0), Segment(60.0, heading_rate=D(3)), Segment(90.0),
-                       Segment(30.0, heading_rate=D(-3)), Segment(60.0)], earth)
+    return Trajectory(
+        StartState(latitude=D(45), altitude=3000.0, speed=200.0, heading=D(20)),
+        [
+            Segment(60.0),
+            Segment(60.0, heading_rate=D(3)),
+            Segment(90.0),
+            Segment(30.0, heading_rate=D(-3)),
+            Segment(60.0),
+        ],
+        earth,
+    )
 
 
 def climb(earth=EARTH):
     """Pull up to 10°, climb while accelerating at 2 m/s², level off, fly on."""
-    return Trajectory(StartState(latitude=D(30), altitude=500.0, speed=120.0, heading=D(60)),
-                      [Segment(30.0), Segment(20.0, pitch_rate=D(0.5)), Segment(120.0, acceleration=2.0),
-                       Segment(20.0, pitch_rate=D(-0.5)), Segment(110.0)], earth)
+    return Trajectory(
+        StartState(latitude=D(30), altitude=500.0, speed=120.0, heading=D(60)),
+        [
+            Segment(30.0),
+            Segment(20.0, pitch_rate=D(0.5)),
+            Segment(120.0, acceleration=2.0),
+            Segment(20.0, pitch_rate=D(-0.5)),
+            Segment(110.0),
+        ],
+        earth,
+    )
 
 
 def scorsby(duration=300.0, earth=EARTH):
     """Scorsby table at 45° N: roll ±20°/8 s, pitch ±15°/12 s, heading ±25°/10 s."""
-    return Scorsby(D(45), 0.0, ScorsbyAxis(D(20), 8.0), ScorsbyAxis(D(15), 12.0, 0.5),
-                   ScorsbyAxis(D(25), 10.0, 1.0, D(30)), duration, earth=earth)
+    return Scorsby(
+        D(45),
+        0.0,
+        ScorsbyAxis(D(20), 8.0),
+        ScorsbyAxis(D(15), 12.0, 0.5),
+        ScorsbyAxis(D(25), 10.0, 1.0, D(30)),
+        duration,
+        earth=earth,
+    )
 
 
 MOTIONS = {"turn": (turn, 0.2), "climb": (climb, 0.2), "scorsby": (scorsby, 0.1)}  # motion, RK4 step [s]
@@ -80,6 +104,7 @@ CLASSES = {
 # --------------------------------------------------------------------------------------------
 # The linear ψ-angle model of docs/model.md §7, written independently of the package
 # --------------------------------------------------------------------------------------------
+
 
 def _cross(a, b):
     """a × b along axis 0 (3, ...), written out: numpy.cross's axis handling costs more than the products."""
@@ -130,16 +155,21 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7, gr
             dg[2] = normal_gravity_gradient(motion.earth, float(s.latitude), float(h)) @ dr + g_bias[2]
         d_psi = -_cross(s.omega_il[:, None], psi) + C_ML @ eps_m
         rho_c = 0.0 if "rho_coriolis" in omit else s.transport_rate
-        d_dv = (-_cross((2 * s.earth_rate + rho_c)[:, None], dv) - _cross(psi, s.specific_force[:, None])
-                + dg + C_ML @ (bias_m + scale_m * f_m[:, None]))
+        d_dv = (
+            -_cross((2 * s.earth_rate + rho_c)[:, None], dv)
+            - _cross(psi, s.specific_force[:, None])
+            + dg
+            + C_ML @ (bias_m + scale_m * f_m[:, None])
+        )
         d_dr = dv - (0.0 if "rho_position" in omit else _cross(s.transport_rate[:, None], dr))
         loop = dr[2] + alt
         d_dr[2] -= k1 * loop
         d_dv[2] -= k2 * loop
         return np.concatenate([d_psi, d_dv, d_dr]).ravel()
 
-    x = np.concatenate([np.array([e.psi0 for e in errors]).T, np.array([e.dv0 for e in errors]).T,
-                        np.array([e.dr0 for e in errors]).T]).ravel()
+    x = np.concatenate(
+        [np.array([e.psi0 for e in errors]).T, np.array([e.dv0 for e in errors]).T, np.array([e.dr0 for e in errors]).T]
+    ).ravel()
     times = np.asarray(times, float)
     breaks = np.unique(np.concatenate([[0.0, times[-1]], getattr(motion, "boundaries", [])]))
     breaks = breaks[breaks <= times[-1]]
@@ -149,10 +179,18 @@ def linear_errors(motion, errors, times, C_MB=np.eye(3), tau=100.0, zeta=0.7, gr
     for a, b in zip(breaks[:-1], breaks[1:]):
         inside = (times > a) & (times <= b)
         last[0] = np.nextafter(b, -np.inf)
-        sol = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-11, atol=atol,
-                        t_eval=np.unique(np.append(times[inside], b)), max_step=1.0)
+        sol = solve_ivp(
+            rhs,
+            (a, b),
+            x,
+            method="DOP853",
+            rtol=1e-11,
+            atol=atol,
+            t_eval=np.unique(np.append(times[inside], b)),
+            max_step=1.0,
+        )
         assert sol.status == 0
-        out[:, inside, :] = sol.y[:, :inside.sum()].reshape(9, n, -1).transpose(1, 2, 0)
+        out[:, inside, :] = sol.y[:, : inside.sum()].reshape(9, n, -1).transpose(1, 2, 0)
         x = sol.y[:, -1]
     return out
 
@@ -169,6 +207,7 @@ def normal_gravity_gradient(earth, latitude, height):
 # --------------------------------------------------------------------------------------------
 # Second-order agreement with §7
 # --------------------------------------------------------------------------------------------
+
 
 def block_max(x):
     """Largest |component| per block (ψ, δv, δr) over the run: (n, 3)."""
@@ -201,7 +240,7 @@ def _frozen(x):
     return x
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _navigated(name, earth, velocity_error):
     make, step = MOTIONS[name]
     motion = make(earth=EARTHS[earth])
@@ -218,11 +257,11 @@ def navigated(name, classes, every=10.0, earth="sphere", velocity_error="earth")
     arrays (n, nt, 9). The run is shared by every check of the same motion, earth and δv.
     """
     full, half = _rows(classes)
-    nl = _navigated(name, earth, velocity_error)[:, ::_thinning(every)]
+    nl = _navigated(name, earth, velocity_error)[:, :: _thinning(every)]
     return nl[full], nl[half]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _linear(name, earth, gradient, omit):
     make, _ = MOTIONS[name]
     motion = make(earth=EARTHS[earth])
@@ -238,7 +277,7 @@ def halving(name, classes=CLASSES, every=10.0, earth="sphere", gradient="section
     """
     nl_full, nl_half = navigated(name, classes, every, earth, velocity_error)
     full, half = _rows(classes)
-    li = _linear(name, earth, gradient, tuple(omit))[:, ::_thinning(every)]
+    li = _linear(name, earth, gradient, tuple(omit))[:, :: _thinning(every)]
     return block_max(nl_full - li[full]), block_max(nl_half - li[half]), block_max(li[full])
 
 
@@ -314,12 +353,19 @@ def test_velocity_error_is_the_earth_frame_difference():
 
 def test_fourth_order_convergence():
     """With no injected error the navigator's own error falls 16x per halved step (Scorsby and a manoeuvre)."""
-    short = Trajectory(StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
-                       [Segment(5.0), Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
-                        Segment(5.0, acceleration=3.0, pitch_rate=D(2))], EARTH)
+    short = Trajectory(
+        StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
+        [
+            Segment(5.0),
+            Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
+            Segment(5.0, acceleration=3.0, pitch_rate=D(2)),
+        ],
+        EARTH,
+    )
     for motion, steps in ((scorsby(20.0), (0.4, 0.2, 0.1)), (short, (1.0, 0.5, 0.25))):
-        err = np.array([block_max(navigate(motion, [StrapdownErrors()], [motion.duration], h, C_MB=C_MB))[0]
-                        for h in steps])
+        err = np.array(
+            [block_max(navigate(motion, [StrapdownErrors()], [motion.duration], h, C_MB=C_MB))[0] for h in steps]
+        )
         ratio = err[:-1] / err[1:]
         assert np.all(np.abs(ratio - 16.0) < 2.0), (type(motion).__name__, err, ratio)
 
@@ -343,9 +389,20 @@ def test_at_rest_agrees_with_the_ecef_navigator():
     cases = mech.reference_cases(C)
     times = np.arange(0.0, 1201.0, 300.0)
     ref = mech.navigate(sc, list(cases.values()), times, step=2.0)
-    ours = navigate(table, [StrapdownErrors(psi0=c.psi0, dv0=c.dv0, dr0=c.dr0, acc_bias=c.acc_bias,
-                                            drift=C.T @ c.drift, alt_bias=c.alt_bias) for c in cases.values()],
-                    times, 2.0, C_MB=C, tau_vertical=sc.tau_vertical, zeta=sc.zeta)
+    ours = navigate(
+        table,
+        [
+            StrapdownErrors(
+                psi0=c.psi0, dv0=c.dv0, dr0=c.dr0, acc_bias=c.acc_bias, drift=C.T @ c.drift, alt_bias=c.alt_bias
+            )
+            for c in cases.values()
+        ],
+        times,
+        2.0,
+        C_MB=C,
+        tau_vertical=sc.tau_vertical,
+        zeta=sc.zeta,
+    )
     diff, peak = block_max(ours - ref), block_max(ref)
     radius, schuler = const.earth_radius, np.sqrt(const.gravity / const.earth_radius)
     floor = 600 * 2.0**-53 * np.array([1.0, schuler * radius, radius])  # ψ [rad], δv [m/s], δr [m]
@@ -377,10 +434,12 @@ def test_half_turn_reverses_a_case_fixed_bias():
     terms (ω_s t)² ≈ 4e-3 neglected: measured to 1.2e-3 of 20 b.
     """
     b = 1e-2
-    motion = Trajectory(StartState(latitude=0.0, speed=100.0),
-                        [Segment(20.0), Segment(10.0, heading_rate=math.pi / 10.0), Segment(20.0)], EARTH)
-    out = navigate(motion, [StrapdownErrors(acc_bias=C_MB.T @ [b, 0.0, 0.0])], [20.0, 30.0, 50.0], 0.05,
-                   C_MB=C_MB)[0]
+    motion = Trajectory(
+        StartState(latitude=0.0, speed=100.0),
+        [Segment(20.0), Segment(10.0, heading_rate=math.pi / 10.0), Segment(20.0)],
+        EARTH,
+    )
+    out = navigate(motion, [StrapdownErrors(acc_bias=C_MB.T @ [b, 0.0, 0.0])], [20.0, 30.0, 50.0], 0.05, C_MB=C_MB)[0]
     built = 20.0 * b
     assert out[0, 3] == pytest.approx(built, rel=2e-3)
     assert out[1, 3] == pytest.approx(built, rel=2e-3)  # ∫cos ψ over the half turn is zero
@@ -449,32 +508,46 @@ def test_ecef_round_trip():
 
 def _print_measurements():  # pragma: no cover - the numbers of docs/trajectories.md
     print("convergence (no injected error): max |error| per block psi [rad], dv [m/s], dr [m] at the end")
-    short = Trajectory(StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
-                       [Segment(5.0), Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
-                        Segment(5.0, acceleration=3.0, pitch_rate=D(2))], EARTH)
+    short = Trajectory(
+        StartState(latitude=D(40), altitude=1000.0, speed=200.0, heading=D(10)),
+        [
+            Segment(5.0),
+            Segment(10.0, heading_rate=D(6), roll_rate=D(3)),
+            Segment(5.0, acceleration=3.0, pitch_rate=D(2)),
+        ],
+        EARTH,
+    )
     for motion, steps in ((scorsby(20.0), (0.4, 0.2, 0.1)), (short, (1.0, 0.5, 0.25)), (turn(), (0.4, 0.2, 0.1))):
         for h in steps:
             e = block_max(navigate(motion, [StrapdownErrors()], [motion.duration], h, C_MB=C_MB))[0]
-            print(f"  {type(motion).__name__:10s} {motion.duration:5.0f} s  h = {h:5.2f} s  " +
-                  "  ".join(f"{x:9.2e}" for x in e))
+            print(
+                f"  {type(motion).__name__:10s} {motion.duration:5.0f} s  h = {h:5.2f} s  "
+                + "  ".join(f"{x:9.2e}" for x in e)
+            )
     print("halving: per block psi, dv, dr: linear peak, |nonlinear - linear|, ratio full/half")
     for m in MOTIONS:
         f, h, p = halving(m)
         for i, cls in enumerate(CLASSES):
-            print(f"  {m:8s} {cls:11s} " + "  ".join(f"{p[i, j]:9.3e} {f[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}"
-                                                   for j in range(3)))
+            print(
+                f"  {m:8s} {cls:11s} "
+                + "  ".join(f"{p[i, j]:9.3e} {f[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}" for j in range(3))
+            )
 
     print("variants on the turn / climb: residual / peak (dv, dr) and ratio full/half")
-    variants = (("turn", ("dr", "acc_bias"), {"velocity_error": "components"}, "dv = v^N - v^L"),
-                ("turn", ("dr",), {"omit": ("rho_position",)}, "without -rho x dr"),
-                ("turn", ("dv",), {"omit": ("rho_coriolis",)}, "without rho in Coriolis"),
-                ("climb", ("dv", "dr", "acc_bias"), {"earth": "wgs84"}, "wgs84, section 7 dg"),
-                ("climb", ("dv", "dr", "acc_bias"), {"earth": "wgs84", "gradient": "normal"}, "wgs84, normal dg"))
+    variants = (
+        ("turn", ("dr", "acc_bias"), {"velocity_error": "components"}, "dv = v^N - v^L"),
+        ("turn", ("dr",), {"omit": ("rho_position",)}, "without -rho x dr"),
+        ("turn", ("dv",), {"omit": ("rho_coriolis",)}, "without rho in Coriolis"),
+        ("climb", ("dv", "dr", "acc_bias"), {"earth": "wgs84"}, "wgs84, section 7 dg"),
+        ("climb", ("dv", "dr", "acc_bias"), {"earth": "wgs84", "gradient": "normal"}, "wgs84, normal dg"),
+    )
     for m, names, kw, label in variants:
         f, h, p = halving(m, {k: CLASSES[k] for k in names}, every=30.0, **kw)
         for i, cls in enumerate(names):
-            print(f"  {label:24s} {cls:9s} " + "  ".join(f"{f[i, j] / p[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}"
-                                                      for j in (1, 2)))
+            print(
+                f"  {label:24s} {cls:9s} "
+                + "  ".join(f"{f[i, j] / p[i, j]:9.2e} {f[i, j] / h[i, j]:5.2f}" for j in (1, 2))
+            )
 
 
 if __name__ == "__main__":  # pragma: no cover

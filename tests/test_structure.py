@@ -47,15 +47,22 @@ def private_uses(path):
                 if alias.name.split(".")[0] == "micron_cov":
                     modules.add(alias.asname or alias.name)
     for node in ast.walk(tree):
-        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-                and node.value.id in modules and _private(node.attr)):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+            and _private(node.attr)
+        ):
             found.append((node.lineno, f"{node.value.id}.{node.attr}"))
     return found
 
 
 def test_no_private_name_is_used_across_modules():
-    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: {text}"
-                for path in sorted(PACKAGE.rglob("*.py")) for line, text in private_uses(path)]
+    offences = [
+        f"{path.relative_to(PACKAGE.parent)}:{line}: {text}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        for line, text in private_uses(path)
+    ]
     assert not offences, "private names used across modules:\n" + "\n".join(offences)
 
 
@@ -70,12 +77,34 @@ def test_the_check_finds_a_private_import(tmp_path):
 #: The package's floors, bottom first: a module may import from its own floor and those below,
 #: never from a floor above (docs/architecture.md draws them). The most specific prefix wins.
 FLOORS = (
-    ("numerics", ("micron_cov.errors", "micron_cov.units", "micron_cov.earth", "micron_cov.frames",
-                  "micron_cov.rotations", "micron_cov.states", "micron_cov.discretisation",
-                  "micron_cov.resources", "micron_cov.numerics", "micron_cov.dataframes")),
-    ("scenario", ("micron_cov.sources", "micron_cov.trajectory", "micron_cov.vibration",
-                  "micron_cov.scenario.spec", "micron_cov.scenario.schema", "micron_cov.scenario.yaml_safe",
-                  "micron_cov.scenario.inputs", "micron_cov.scenario.fields")),
+    (
+        "numerics",
+        (
+            "micron_cov.errors",
+            "micron_cov.units",
+            "micron_cov.earth",
+            "micron_cov.frames",
+            "micron_cov.rotations",
+            "micron_cov.states",
+            "micron_cov.discretisation",
+            "micron_cov.resources",
+            "micron_cov.numerics",
+            "micron_cov.dataframes",
+        ),
+    ),
+    (
+        "scenario",
+        (
+            "micron_cov.sources",
+            "micron_cov.trajectory",
+            "micron_cov.vibration",
+            "micron_cov.scenario.spec",
+            "micron_cov.scenario.schema",
+            "micron_cov.scenario.yaml_safe",
+            "micron_cov.scenario.inputs",
+            "micron_cov.scenario.fields",
+        ),
+    ),
     ("models", ("micron_cov.models",)),
     ("loader", ("micron_cov.scenario",)),
     ("engine", ("micron_cov.engine",)),
@@ -85,8 +114,24 @@ FLOORS = (
     ("cli", ("micron_cov.cli", "micron_cov.__main__")),
 )
 #: Third-party modules a function may import lazily (the standard library's may be too) (start-up of ``micron-cov --help`` and ``check``).
-HEAVY = ("matplotlib", "pandas", "xarray", "dask", "distributed", "pint", "scipy.stats", "filterpy",
-         "threadpoolctl", "numba", "scipy.linalg", "scipy.signal", "scipy.optimize", "scipy.integrate", "scipy.special", "scipy.interpolate")
+HEAVY = (
+    "matplotlib",
+    "pandas",
+    "xarray",
+    "dask",
+    "distributed",
+    "pint",
+    "scipy.stats",
+    "filterpy",
+    "threadpoolctl",
+    "numba",
+    "scipy.linalg",
+    "scipy.signal",
+    "scipy.optimize",
+    "scipy.integrate",
+    "scipy.special",
+    "scipy.interpolate",
+)
 
 
 def imports_of(path):
@@ -106,7 +151,7 @@ def imports_of(path):
                 base = child.module or ""
                 if child.level:
                     parts = package.split(".")
-                    parts = parts[:len(parts) - child.level + 1]
+                    parts = parts[: len(parts) - child.level + 1]
                     base = ".".join(parts + ([child.module] if child.module else []))
                 for alias in child.names:
                     target = f"{base}.{alias.name}"
@@ -146,9 +191,13 @@ def test_every_module_has_a_floor():
 
 
 def test_no_import_climbs_a_floor():
-    climbs = [f"{m}:{line} imports {t} ({FLOORS[floor_of(m)][0]} -> {FLOORS[floor_of(t)][0]})"
-              for m, edges in package_graph().items() if m != "micron_cov"
-              for t, line in edges.items() if floor_of(t) is not None and floor_of(t) > floor_of(m)]
+    climbs = [
+        f"{m}:{line} imports {t} ({FLOORS[floor_of(m)][0]} -> {FLOORS[floor_of(t)][0]})"
+        for m, edges in package_graph().items()
+        if m != "micron_cov"
+        for t, line in edges.items()
+        if floor_of(t) is not None and floor_of(t) > floor_of(m)
+    ]
     assert not climbs, "imports that climb:\n" + "\n".join(climbs)
 
 
@@ -160,7 +209,7 @@ def test_the_import_graph_has_no_cycle():
         state[m] = "open"
         for t in sorted(graph.get(m, ())):
             if state.get(t) == "open":
-                cycles.append(" -> ".join(stack[stack.index(t):] + [t]))
+                cycles.append(" -> ".join(stack[stack.index(t) :] + [t]))
             elif t not in state:
                 visit(t, stack + [t])
         state[m] = "done"
@@ -183,6 +232,8 @@ def test_function_level_imports_are_for_heavy_modules_or_the_cli():
             if nested and (ours or (top not in sys.stdlib_module_names and not base.startswith(HEAVY))):
                 lazy.append(f"{name}:{line}: {base}")
     assert not lazy, "function-level imports (allowed: heavy third-party modules, and in cli/):\n" + "\n".join(lazy)
+
+
 def _imported_modules(path, text=None):
     """``(line, module)`` of every import of a micron_cov module in a file, top or function level.
 
@@ -195,7 +246,7 @@ def _imported_modules(path, text=None):
         if isinstance(node, ast.Import):
             found += [(node.lineno, alias.name) for alias in node.names if alias.name.split(".")[0] == "micron_cov"]
         elif isinstance(node, ast.ImportFrom) and _ours(node):
-            base = package[:len(package) - node.level + 1] if node.level else []
+            base = package[: len(package) - node.level + 1] if node.level else []
             module = ".".join(base + ([node.module] if node.module else []))
             found += [(node.lineno, f"{module}.{alias.name}") for alias in node.names]  # a name may be a module
     return found
@@ -203,25 +254,39 @@ def _imported_modules(path, text=None):
 
 def validation_imports(path, text=None):
     """``(line, module)`` of every import of micron_cov.validation in a file."""
-    return [(line, m) for line, m in _imported_modules(path, text)
-            if m == "micron_cov.validation" or m.startswith("micron_cov.validation.")]
+    return [
+        (line, m)
+        for line, m in _imported_modules(path, text)
+        if m == "micron_cov.validation" or m.startswith("micron_cov.validation.")
+    ]
 
 
 def test_no_product_module_imports_the_validation_package():
     """validation/ checks the product; nothing outside it imports it (the top-level API's lazy
     ``propagate_direct`` names its module in a table, it does not import it)."""
-    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: imports {module}"
-                for path in sorted(PACKAGE.rglob("*.py")) if "validation" not in path.relative_to(PACKAGE).parts[:1]
-                for line, module in validation_imports(path)]
+    offences = [
+        f"{path.relative_to(PACKAGE.parent)}:{line}: imports {module}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if "validation" not in path.relative_to(PACKAGE).parts[:1]
+        for line, module in validation_imports(path)
+    ]
     assert not offences, "product modules importing micron_cov.validation:\n" + "\n".join(offences)
 
 
 def test_the_check_finds_a_validation_import():
-    text = ("from ..validation.simulation import a\nfrom .. import validation\nimport micron_cov.validation.direct\n"
-            "def f():\n    from micron_cov.validation import strapdown\n    from ..earth import x\n")
+    text = (
+        "from ..validation.simulation import a\nfrom .. import validation\nimport micron_cov.validation.direct\n"
+        "def f():\n    from micron_cov.validation import strapdown\n    from ..earth import x\n"
+    )
     found = [m for _, m in validation_imports(PACKAGE / "mcsp" / "probe.py", text)]
-    assert found == ["micron_cov.validation.simulation.a", "micron_cov.validation", "micron_cov.validation.direct",
-                     "micron_cov.validation.strapdown"], found
+    assert found == [
+        "micron_cov.validation.simulation.a",
+        "micron_cov.validation",
+        "micron_cov.validation.direct",
+        "micron_cov.validation.strapdown",
+    ], found
+
+
 # --- the import graph -------------------------------------------------------------------------
 def module_name(path, package=PACKAGE):
     """Dotted name of a module file of the package (``micron_cov/engine/runner.py`` → ``micron_cov.engine.runner``)."""
@@ -251,7 +316,7 @@ def imported_modules(path, package=PACKAGE):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.split(".")[0] == package.name)
         elif isinstance(node, ast.ImportFrom) and _ours(node):
-            base = here[:len(here) - node.level + 1] if node.level else []
+            base = here[: len(here) - node.level + 1] if node.level else []
             target = ".".join(base + ([node.module] if node.module else []))
             for alias in node.names:
                 sub = f"{target}.{alias.name}"
@@ -311,8 +376,13 @@ ABOVE_THE_ENGINE = ("analysis", "io", "cli", "mcsp", "validation")
 
 def test_the_engine_imports_nothing_above_it():
     above = _in(*ABOVE_THE_ENGINE)
-    offences = [f"{m} imports {t}" for m, targets in import_graph().items() if _in("engine")(m)
-                for t in sorted(targets) if above(t)]
+    offences = [
+        f"{m} imports {t}"
+        for m, targets in import_graph().items()
+        if _in("engine")(m)
+        for t in sorted(targets)
+        if above(t)
+    ]
     assert not offences, "upward imports from the engine:\n" + "\n".join(offences)
 
 
@@ -331,8 +401,11 @@ def function_level_imports(path):
 
 def test_the_engine_imports_its_own_modules_at_the_top():
     engine = PACKAGE / "engine"
-    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
-                for path in sorted(engine.rglob("*.py")) for line, name in function_level_imports(path)]
+    offences = [
+        f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
+        for path in sorted(engine.rglob("*.py"))
+        for line, name in function_level_imports(path)
+    ]
     assert not offences, "function-level imports in the engine:\n" + "\n".join(offences)
 
 
@@ -346,38 +419,57 @@ def private_library_imports(path):
             names = [node.module] + [f"{node.module}.{a.name}" for a in node.names if a.name[:1] == "_"]
         else:
             continue
-        found.extend((node.lineno, n) for n in names
-                     if n.split(".")[0] != "micron_cov" and any(_private(part) for part in n.split(".")))
+        found.extend(
+            (node.lineno, n)
+            for n in names
+            if n.split(".")[0] != "micron_cov" and any(_private(part) for part in n.split("."))
+        )
     return found
 
 
 def test_no_private_module_of_a_dependency_is_imported():
-    offences = [f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
-                for path in sorted(PACKAGE.rglob("*.py")) for line, name in private_library_imports(path)]
+    offences = [
+        f"{path.relative_to(PACKAGE.parent)}:{line}: {name}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        for line, name in private_library_imports(path)
+    ]
     assert not offences, "private modules of dependencies imported:\n" + "\n".join(offences)
 
 
 def test_the_check_finds_a_private_library_import(tmp_path):
     probe = tmp_path / "probe.py"
-    probe.write_text("from __future__ import annotations\nimport numpy.linalg\nfrom scipy.linalg import expm\n"
-                     "def f():\n    from scipy.linalg._matfuncs_expm import pick_pade_structure\n"
-                     "    import numpy._core as c\n    from scipy import _lib\n")
-    assert private_library_imports(probe) == [(5, "scipy.linalg._matfuncs_expm"), (6, "numpy._core"),
-                                              (7, "scipy._lib")]
+    probe.write_text(
+        "from __future__ import annotations\nimport numpy.linalg\nfrom scipy.linalg import expm\n"
+        "def f():\n    from scipy.linalg._matfuncs_expm import pick_pade_structure\n"
+        "    import numpy._core as c\n    from scipy import _lib\n"
+    )
+    assert private_library_imports(probe) == [(5, "scipy.linalg._matfuncs_expm"), (6, "numpy._core"), (7, "scipy._lib")]
 
 
 def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
     pkg = tmp_path / "micron_cov"
-    for rel in ("__init__.py", "sources.py", "engine/__init__.py", "engine/runner.py", "analysis/__init__.py",
-                "analysis/alignment.py", "scenario/__init__.py", "scenario/loader.py"):
+    for rel in (
+        "__init__.py",
+        "sources.py",
+        "engine/__init__.py",
+        "engine/runner.py",
+        "analysis/__init__.py",
+        "analysis/alignment.py",
+        "scenario/__init__.py",
+        "scenario/loader.py",
+    ):
         (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
         (pkg / rel).write_text("")
     (pkg / "engine/runner.py").write_text(
         "from .. import sources as src\nimport micron_cov.scenario.loader\n"
-        "def f():\n    from ..analysis.alignment import align\n")
+        "def f():\n    from ..analysis.alignment import align\n"
+    )
     (pkg / "analysis/alignment.py").write_text("from ..engine.runner import Run\n")
     graph = import_graph(pkg)
-    assert graph["micron_cov.engine.runner"] == {"micron_cov.sources", "micron_cov.scenario.loader",
-                                                 "micron_cov.analysis.alignment"}
+    assert graph["micron_cov.engine.runner"] == {
+        "micron_cov.sources",
+        "micron_cov.scenario.loader",
+        "micron_cov.analysis.alignment",
+    }
     assert import_cycles(graph, _in("engine")) == [["micron_cov.analysis.alignment", "micron_cov.engine.runner"]]
     assert function_level_imports(pkg / "engine/runner.py") == [(4, "..analysis.alignment")]

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
-
 from lab import lab_document, lab_scenario
-from micron_cov.errors import ScenarioError
-from micron_cov.frames import euler_to_dcm
+
 from micron_cov.analysis.propagate import propagate
 from micron_cov.analysis.sweep import SweepError, apply_setting, parse_set, run_sweep, sweep_points
+from micron_cov.errors import ScenarioError
+from micron_cov.frames import euler_to_dcm
 from micron_cov.scenario.loader import scenario_from_dict
 
 
@@ -26,8 +26,9 @@ def _short(duration="2 hr"):
 
 # --- syntax -------------------------------------------------------------------------
 
+
 def test_list_and_range_syntax():
-    s = parse_set('site.latitude=0 deg,30 deg, 60 deg')
+    s = parse_set("site.latitude=0 deg,30 deg, 60 deg")
     assert s.key == "site.latitude" and s.index is None and s.values == ("0 deg", "30 deg", "60 deg")
     r = parse_set("site.latitude=0 deg:80 deg:9")
     assert r.values == tuple(f"{x:g} deg" for x in np.linspace(0, 80, 9))
@@ -37,23 +38,27 @@ def test_list_and_range_syntax():
     assert len(sweep_points([a, r])) == 27
 
 
-@pytest.mark.parametrize("text, words", [
-    ("site.latitude", "KEY=VALUES"),
-    ("site.latitude=", "no values"),
-    ("site.lattitude=3 deg", "did you mean 'site.latitude'"),
-    ("errors.mesg1.bias_drift[3]=1 deg/hr", "out of range"),
-    ("site.latitude[0]=1 deg", "out of range"),
-    ("site.latitude=0 deg:80 rad:9", "same unit"),
-    ("site.latitude=0 deg:80 deg:many", "positive integer"),
-    ("site.latitude=0 deg:80 deg", "START:STOP:N"),
-    ("site.latitude=1 deg,,2 deg", "empty value"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("site.latitude", "KEY=VALUES"),
+        ("site.latitude=", "no values"),
+        ("site.lattitude=3 deg", "did you mean 'site.latitude'"),
+        ("errors.mesg1.bias_drift[3]=1 deg/hr", "out of range"),
+        ("site.latitude[0]=1 deg", "out of range"),
+        ("site.latitude=0 deg:80 rad:9", "same unit"),
+        ("site.latitude=0 deg:80 deg:many", "positive integer"),
+        ("site.latitude=0 deg:80 deg", "START:STOP:N"),
+        ("site.latitude=1 deg,,2 deg", "empty value"),
+    ],
+)
 def test_bad_set_syntax_names_the_option(text, words):
     with pytest.raises(SweepError, match=words.replace("[", r"\[").replace("(", r"\(")):
         parse_set(text)
 
 
 # --- document edits -----------------------------------------------------------------
+
 
 def test_triad_axis_and_all_axes():
     doc, lab = lab_document(), lab_document()
@@ -83,8 +88,9 @@ def test_heading_on_a_C_ML_scenario_keeps_roll_and_pitch():
 
 
 def test_instrument_file_replaces_the_scenario_values(tmp_path):
-    (tmp_path / "m.yaml").write_text('name: test\nerrors:\n  mesg1:\n    bias_drift: ["0.007 deg/hr", '
-                                     '"0.007 deg/hr", "0.007 deg/hr"]\n')
+    (tmp_path / "m.yaml").write_text(
+        'name: test\nerrors:\n  mesg1:\n    bias_drift: ["0.007 deg/hr", "0.007 deg/hr", "0.007 deg/hr"]\n'
+    )
     doc = lab_document()
     apply_setting(doc, parse_set("instruments=m.yaml"), "m.yaml", base_dir=tmp_path)
     assert "bias_drift" not in doc["errors"]["mesg1"] and doc["errors"]["mesg1"]["aro_scale_factor"]
@@ -94,6 +100,7 @@ def test_instrument_file_replaces_the_scenario_values(tmp_path):
 
 
 # --- running points ------------------------------------------------------------------
+
 
 def test_swept_sigma_reaches_the_model_linearly():
     settings = [parse_set("errors.mesg1.bias_drift=0.01 deg/hr,0.02 deg/hr")]
@@ -114,8 +121,7 @@ def test_latitude_sweep_moves_the_foucault_period():
     doc = {**lab_document(), "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}}
     doc["errors"] = {"accelerometer": {"bias": ["50 ug", "0 ug", "0 ug"]}}
     doc["time"]["duration"] = "16 hr"
-    pts = run_sweep(doc, [parse_set("site.latitude=30 deg,60 deg")], ["dv_N"],
-                    keep_results=True)
+    pts = run_sweep(doc, [parse_set("site.latitude=30 deg,60 deg")], ["dv_N"], keep_results=True)
     measured = [_foucault_period(p.result) for p in pts]
     omega = 7.292115e-5
     for lat, period in zip((30.0, 60.0), measured):
@@ -167,6 +173,7 @@ def test_a_swept_point_is_the_scenario_with_that_value():
 
 # --- command line -------------------------------------------------------------------
 
+
 @pytest.fixture
 def lab_file(tmp_path):
     """The lab case, one hour long, as a scenario file."""
@@ -185,9 +192,20 @@ def _invoke(*args):
 @pytest.mark.slow
 def test_sweep_command_table_csv_and_plot(lab_file, tmp_path):
     out = tmp_path / "s"
-    res = _invoke(lab_file, "--set", "site.latitude=0 deg:60 deg:3", "--set",
-                  "errors.mesg1.bias_drift[0]=0.01 deg/hr,0.02 deg/hr", "-o", out, "--plot",
-                  "--output-state", "dr_N,dr_E", "--at", "peak")
+    res = _invoke(
+        lab_file,
+        "--set",
+        "site.latitude=0 deg:60 deg:3",
+        "--set",
+        "errors.mesg1.bias_drift[0]=0.01 deg/hr,0.02 deg/hr",
+        "-o",
+        out,
+        "--plot",
+        "--output-state",
+        "dr_N,dr_E",
+        "--at",
+        "peak",
+    )
     assert res.exit_code == 0, res.output
     rows = list(csv.reader((out / "sweep.csv").read_text().splitlines()))
     assert rows[0] == ["site.latitude", "errors.mesg1.bias_drift[0]", "dr_N [nm]", "dr_E [nm]", "error"]
@@ -203,14 +221,17 @@ def test_sweep_command_reports_failed_points_and_exits_0(lab_file, tmp_path):
     assert rows[1][-1] == "" and "parsecs" in rows[2][-1]
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--set", "site.latitude"], "--set site.latitude: expected KEY=VALUES"),
-    (["--set", "site.latitud=1 deg"], "unknown scenario key 'site.latitud'"),
-    (["--set", "site.latitude=1 deg:2 deg:x"], "positive integer"),
-    (["--set", "site.latitude=1 furlong"], "no sweep point ran; first error: site.latitude"),
-    (["--set", "site.latitude=1 deg", "--output-state", "dr_X"], "unknown state 'dr_X'"),
-    (["--set", "site.latitude=1 deg", "--set", "site.latitude=2 deg"], "more than once"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--set", "site.latitude"], "--set site.latitude: expected KEY=VALUES"),
+        (["--set", "site.latitud=1 deg"], "unknown scenario key 'site.latitud'"),
+        (["--set", "site.latitude=1 deg:2 deg:x"], "positive integer"),
+        (["--set", "site.latitude=1 furlong"], "no sweep point ran; first error: site.latitude"),
+        (["--set", "site.latitude=1 deg", "--output-state", "dr_X"], "unknown state 'dr_X'"),
+        (["--set", "site.latitude=1 deg", "--set", "site.latitude=2 deg"], "more than once"),
+    ],
+)
 def test_cli_errors_are_one_line_and_exit_2(lab_file, tmp_path, args, words):
     out = tmp_path / "never"
     res = _invoke(lab_file, *args, "-o", out)

@@ -8,7 +8,14 @@ import pytest
 from micron_cov.earth import sphere, wgs84
 from micron_cov.errors import ScenarioError
 from micron_cov.trajectory import (
-    Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, TrajectoryError, Turntable, euler_dcm,
+    Scorsby,
+    ScorsbyAxis,
+    Segment,
+    StartState,
+    Trajectory,
+    TrajectoryError,
+    Turntable,
+    euler_dcm,
     parse_trajectory,
 )
 
@@ -20,12 +27,20 @@ OMEGA = 7.292115e-5
 
 def manoeuvring(earth=None):
     """Every kind of segment: accelerate, climb, turn, roll with an acceleration and a held rate."""
-    start = StartState(latitude=40 * DEG, longitude=-72 * DEG, altitude=300.0, speed=150.0,
-                       heading=30 * DEG, pitch=2 * DEG, roll=1 * DEG)
-    segments = [Segment(20.0, acceleration=3.0, pitch_rate=0.5 * DEG, roll_acceleration=0.2 * DEG),
-                Segment(30.0, heading_rate=3 * DEG, roll_rate=-1 * DEG),
-                Segment(25.0, acceleration=-2.0, pitch_rate=-0.4 * DEG, heading_rate=-2 * DEG,
-                        roll_acceleration=0.1 * DEG)]
+    start = StartState(
+        latitude=40 * DEG,
+        longitude=-72 * DEG,
+        altitude=300.0,
+        speed=150.0,
+        heading=30 * DEG,
+        pitch=2 * DEG,
+        roll=1 * DEG,
+    )
+    segments = [
+        Segment(20.0, acceleration=3.0, pitch_rate=0.5 * DEG, roll_acceleration=0.2 * DEG),
+        Segment(30.0, heading_rate=3 * DEG, roll_rate=-1 * DEG),
+        Segment(25.0, acceleration=-2.0, pitch_rate=-0.4 * DEG, heading_rate=-2 * DEG, roll_acceleration=0.1 * DEG),
+    ]
     return Trajectory(start, segments, earth)
 
 
@@ -69,8 +84,9 @@ def test_coordinated_level_turn_has_no_side_force():
     V, rate = 200.0, 3 * DEG
     g = 9.80665
     for roll in (0.0, 10 * DEG, np.arctan(V * rate / g)):
-        traj = Trajectory(StartState(latitude=45 * DEG, speed=V, heading=10 * DEG, roll=roll),
-                          [Segment(120.0, heading_rate=rate)])
+        traj = Trajectory(
+            StartState(latitude=45 * DEG, speed=V, heading=10 * DEG, roll=roll), [Segment(120.0, heading_rate=rate)]
+        )
         s = traj.state(np.linspace(0.0, 120.0, 13))
         earth_part = np.einsum("nji,nj->ni", s.C_BL, np.cross(2 * s.earth_rate + s.transport_rate, s.velocity))
         expected = [0.0, V * rate * np.cos(roll) - g * np.sin(roll), -V * rate * np.sin(roll) - g * np.cos(roll)]
@@ -84,8 +100,7 @@ def test_flight_due_east_on_the_sphere():
     traj = Trajectory(StartState(latitude=lat, altitude=h, speed=V, heading=90 * DEG), [Segment(1800.0)])
     s = traj.state(np.linspace(0.0, 1800.0, 7))
     assert s.latitude == pytest.approx(lat, abs=1e-14)  # v_N = V cos 90° ~ 1e-14 m/s
-    assert s.transport_rate == pytest.approx(np.tile([V / (R + h), 0.0, -V * np.tan(lat) / (R + h)], (7, 1)),
-                                             abs=1e-18)
+    assert s.transport_rate == pytest.approx(np.tile([V / (R + h), 0.0, -V * np.tan(lat) / (R + h)], (7, 1)), abs=1e-18)
     assert s.longitude[-1] == pytest.approx(V * 1800.0 / ((R + h) * np.cos(lat)), rel=1e-12)
 
 
@@ -205,16 +220,21 @@ def test_scorsby_rates_match_a_finite_difference_and_specific_force_is_minus_gra
 # ---------------------------------------------------------------- errors
 
 
-@pytest.mark.parametrize("segments, key", [
-    ([Segment(0.0)], "segments[0].duration"),
-    ([Segment(10.0), Segment(-1.0)], "segments[1].duration"),
-    ([Segment(10.0), Segment(10.0, acceleration=-2.0), Segment(10.0, acceleration=-20.0)],
-     "segments[2].acceleration"),
-    ([Segment(10.0, pitch_rate=5 * DEG), Segment(20.0, pitch_rate=4 * DEG)], "segments[1].pitch_rate"),
-    ([Segment(10.0, roll_rate=1 * DEG, roll_acceleration=1 * DEG)], "segments[0].roll_rate"),
-    ([Segment(float("nan"))], "segments[0].duration"),
-    ([], "segments"),
-])
+@pytest.mark.parametrize(
+    "segments, key",
+    [
+        ([Segment(0.0)], "segments[0].duration"),
+        ([Segment(10.0), Segment(-1.0)], "segments[1].duration"),
+        (
+            [Segment(10.0), Segment(10.0, acceleration=-2.0), Segment(10.0, acceleration=-20.0)],
+            "segments[2].acceleration",
+        ),
+        ([Segment(10.0, pitch_rate=5 * DEG), Segment(20.0, pitch_rate=4 * DEG)], "segments[1].pitch_rate"),
+        ([Segment(10.0, roll_rate=1 * DEG, roll_acceleration=1 * DEG)], "segments[0].roll_rate"),
+        ([Segment(float("nan"))], "segments[0].duration"),
+        ([], "segments"),
+    ],
+)
 def test_segment_errors_name_the_segment_and_key(segments, key):
     with pytest.raises(TrajectoryError) as info:
         Trajectory(StartState(speed=100.0), segments)
@@ -222,11 +242,14 @@ def test_segment_errors_name_the_segment_and_key(segments, key):
     assert isinstance(info.value, ScenarioError)
 
 
-@pytest.mark.parametrize("start, key", [
-    (StartState(latitude=90 * DEG), "start.latitude"),
-    (StartState(speed=-1.0), "start.speed"),
-    (StartState(pitch=-90 * DEG), "start.pitch"),
-])
+@pytest.mark.parametrize(
+    "start, key",
+    [
+        (StartState(latitude=90 * DEG), "start.latitude"),
+        (StartState(speed=-1.0), "start.speed"),
+        (StartState(pitch=-90 * DEG), "start.pitch"),
+    ],
+)
 def test_start_errors_name_the_key(start, key):
     with pytest.raises(TrajectoryError) as info:
         Trajectory(start, [Segment(1.0)])
@@ -256,10 +279,21 @@ def test_table_errors():
 
 
 CONTRACT_EXAMPLE = {
-    "start": {"latitude": "30 deg", "longitude": "-72 deg", "altitude": "0 ft", "speed": "0 ft/s",
-              "heading": "45 deg", "pitch": "0 deg", "roll": "0 deg"},
-    "segments": [{"duration": "2 s"}, {"duration": "5.5 s", "acceleration": "120 ft/s^2"},
-                 {"duration": "3.5 s"}, {"duration": "4 s", "pitch_rate": "11.25 deg/s"}],
+    "start": {
+        "latitude": "30 deg",
+        "longitude": "-72 deg",
+        "altitude": "0 ft",
+        "speed": "0 ft/s",
+        "heading": "45 deg",
+        "pitch": "0 deg",
+        "roll": "0 deg",
+    },
+    "segments": [
+        {"duration": "2 s"},
+        {"duration": "5.5 s", "acceleration": "120 ft/s^2"},
+        {"duration": "3.5 s"},
+        {"duration": "4 s", "pitch_rate": "11.25 deg/s"},
+    ],
 }
 
 
@@ -275,17 +309,23 @@ def test_the_contract_example_parses_and_flies():
     assert s.altitude[-1] == pytest.approx(660 * FT * (1 - np.cos(45 * DEG)) / (11.25 * DEG), rel=1e-9)
 
 
-@pytest.mark.parametrize("change, key, match", [
-    ({"segments": [{"duration": "2 s", "acceleraton": "1 m/s^2"}]}, "segments[0].acceleraton", "acceleration"),
-    ({"segments": [{"duration": "2 m"}]}, "segments[0].duration", "wrong unit"),
-    ({"segments": [{"acceleration": "2 m/s^2"}]}, "segments[0].duration", "missing"),
-    ({"segments": [{"duration": "2 s", "roll_acceleration": "2 deg/s"}]}, "segments[0].roll_acceleration",
-     "angular acceleration"),
-    ({"start": {"latitude": "30"}}, "start.latitude", "missing unit"),
-    ({"start": {"heading": "30 deg", "yaw": "1 deg"}}, "start.yaw", "unknown key"),
-    ({"segments": []}, "segments", "non-empty"),
-    ({"site": {}}, "site", "unknown key"),
-])
+@pytest.mark.parametrize(
+    "change, key, match",
+    [
+        ({"segments": [{"duration": "2 s", "acceleraton": "1 m/s^2"}]}, "segments[0].acceleraton", "acceleration"),
+        ({"segments": [{"duration": "2 m"}]}, "segments[0].duration", "wrong unit"),
+        ({"segments": [{"acceleration": "2 m/s^2"}]}, "segments[0].duration", "missing"),
+        (
+            {"segments": [{"duration": "2 s", "roll_acceleration": "2 deg/s"}]},
+            "segments[0].roll_acceleration",
+            "angular acceleration",
+        ),
+        ({"start": {"latitude": "30"}}, "start.latitude", "missing unit"),
+        ({"start": {"heading": "30 deg", "yaw": "1 deg"}}, "start.yaw", "unknown key"),
+        ({"segments": []}, "segments", "non-empty"),
+        ({"site": {}}, "site", "unknown key"),
+    ],
+)
 def test_parse_errors_name_the_key(change, key, match):
     block = {**CONTRACT_EXAMPLE, **change}
     with pytest.raises(ScenarioError, match=match) as info:
@@ -300,7 +340,7 @@ def test_roll_acceleration_units():
 
 # ---------------------------------------------------------------- recorded trajectory files
 
-from micron_cov.scenario.trajectory_file import TrajectoryFileError, read_trajectory_file, write_trajectory_file
+from micron_cov.scenario.trajectory_file import TrajectoryFileError, read_trajectory_file, write_trajectory_file  # noqa: E402
 
 HEADER = "t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],roll [deg],pitch [deg],heading [deg]"
 
@@ -312,9 +352,10 @@ def round_trip(traj, tmp_path, rate=10.0, earth=None):
 
 def test_recorded_smooth_segment_at_10_hz(tmp_path):
     """One segment (no jumps): the splines reproduce f^L to 1e-6 m/s² (0.1 µg) and ω_IB^B to 1e-12 rad/s."""
-    traj = Trajectory(StartState(latitude=0.7, speed=150.0, heading=0.5, pitch=0.05, roll=0.1),
-                      [Segment(60.0, acceleration=2.0, heading_rate=3 * DEG, pitch_rate=0.2 * DEG,
-                               roll_acceleration=0.5 * DEG)])
+    traj = Trajectory(
+        StartState(latitude=0.7, speed=150.0, heading=0.5, pitch=0.05, roll=0.1),
+        [Segment(60.0, acceleration=2.0, heading_rate=3 * DEG, pitch_rate=0.2 * DEG, roll_acceleration=0.5 * DEG)],
+    )
     rec = round_trip(traj, tmp_path)
     t = np.linspace(0.0, 60.0, 3001)
     a, b = traj.state(t), rec.state(t)
@@ -352,9 +393,11 @@ def test_recorded_turntable_is_at_rest_exactly(tmp_path):
 
 def test_recorded_units_and_time_origin(tmp_path):
     file = tmp_path / "units.csv"
-    file.write_text("t [min],heading [rad],latitude [deg],longitude [deg],altitude [ft],v_N [kts],v_E [m/s],"
-                    "v_D [ft/s],roll [deg],pitch [arcmin]\n"
-                    "1,0,10,20,1000,0,0,0,0,60\n2,0,10,20,1000,0,0,0,0,60\n\n")
+    file.write_text(
+        "t [min],heading [rad],latitude [deg],longitude [deg],altitude [ft],v_N [kts],v_E [m/s],"
+        "v_D [ft/s],roll [deg],pitch [arcmin]\n"
+        "1,0,10,20,1000,0,0,0,0,60\n2,0,10,20,1000,0,0,0,0,60\n\n"
+    )
     rec = read_trajectory_file(file, max_gap=60.0)
     assert rec.duration == pytest.approx(60.0)
     s = rec.state(0.0)
@@ -370,29 +413,56 @@ def write_rows(tmp_path, rows, header=HEADER):
 GOOD = ["0,30,-72,0,0,0,0,0,0,45", "0.1,30,-72,0,0,0,0,0,0,45", "0.2,30,-72,0,0,0,0,0,0,45"]
 
 
-@pytest.mark.parametrize("rows, header, where, match", [
-    (GOOD[:1] + GOOD[2:] + GOOD[1:2], HEADER, "row 3 (line 4), column 't [s]'", "not sorted"),
-    (GOOD[:2] + GOOD[1:2], HEADER, "row 3 (line 4), column 't [s]'", "duplicate time"),
-    (GOOD[:2] + ["5,30,-72,0,0,0,0,0,0,45"], HEADER, "row 3 (line 4), column 't [s]'", "gap of 4.9 s"),
-    (GOOD[:1] + ["0.1,30,-72,0,nan,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'v_N [m/s]'",
-     "not finite"),
-    (GOOD[:1] + ["0.1,30,-72,0,fast,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'v_N [m/s]'",
-     "expected a number"),
-    (GOOD[:1] + ["0.1,30,-72,0,0,0,0,0,90,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'pitch [deg]'",
-     "pitch reaches"),
-    (GOOD[:1] + ["0.1,-90,-72,0,0,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3), column 'latitude [deg]'",
-     "pole"),
-    (GOOD[:1] + ["0.1,30,-72,0,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3)", "expected 10 values"),
-    (GOOD, HEADER.replace(",heading [deg]", ""), "line 1", "missing column.*heading"),
-    (GOOD, HEADER.replace("heading [deg]", "heding [deg]"), "line 1, column 'heding [deg]'",
-     "unknown column 'heding' \\(did you mean 'heading'"),
-    (GOOD, HEADER.replace("altitude [m]", "altitude [mtrs]"), "line 1, column 'altitude [mtrs]'",
-     "cannot use the unit"),
-    (GOOD, HEADER.replace("altitude [m]", "altitude [s]"), "line 1, column 'altitude [s]'", "wrong unit"),
-    (GOOD, HEADER.replace("altitude [m]", "altitude"), "line 1, column 'altitude'", "in brackets"),
-    (GOOD, HEADER.replace("roll [deg]", "pitch [deg]"), "line 1, column 'pitch [deg]'", "twice"),
-    (GOOD[:1], HEADER, "", "at least 2 rows"),
-])
+@pytest.mark.parametrize(
+    "rows, header, where, match",
+    [
+        (GOOD[:1] + GOOD[2:] + GOOD[1:2], HEADER, "row 3 (line 4), column 't [s]'", "not sorted"),
+        (GOOD[:2] + GOOD[1:2], HEADER, "row 3 (line 4), column 't [s]'", "duplicate time"),
+        (GOOD[:2] + ["5,30,-72,0,0,0,0,0,0,45"], HEADER, "row 3 (line 4), column 't [s]'", "gap of 4.9 s"),
+        (
+            GOOD[:1] + ["0.1,30,-72,0,nan,0,0,0,0,45"] + GOOD[2:],
+            HEADER,
+            "row 2 (line 3), column 'v_N [m/s]'",
+            "not finite",
+        ),
+        (
+            GOOD[:1] + ["0.1,30,-72,0,fast,0,0,0,0,45"] + GOOD[2:],
+            HEADER,
+            "row 2 (line 3), column 'v_N [m/s]'",
+            "expected a number",
+        ),
+        (
+            GOOD[:1] + ["0.1,30,-72,0,0,0,0,0,90,45"] + GOOD[2:],
+            HEADER,
+            "row 2 (line 3), column 'pitch [deg]'",
+            "pitch reaches",
+        ),
+        (
+            GOOD[:1] + ["0.1,-90,-72,0,0,0,0,0,0,45"] + GOOD[2:],
+            HEADER,
+            "row 2 (line 3), column 'latitude [deg]'",
+            "pole",
+        ),
+        (GOOD[:1] + ["0.1,30,-72,0,0,0,0,0,45"] + GOOD[2:], HEADER, "row 2 (line 3)", "expected 10 values"),
+        (GOOD, HEADER.replace(",heading [deg]", ""), "line 1", "missing column.*heading"),
+        (
+            GOOD,
+            HEADER.replace("heading [deg]", "heding [deg]"),
+            "line 1, column 'heding [deg]'",
+            "unknown column 'heding' \\(did you mean 'heading'",
+        ),
+        (
+            GOOD,
+            HEADER.replace("altitude [m]", "altitude [mtrs]"),
+            "line 1, column 'altitude [mtrs]'",
+            "cannot use the unit",
+        ),
+        (GOOD, HEADER.replace("altitude [m]", "altitude [s]"), "line 1, column 'altitude [s]'", "wrong unit"),
+        (GOOD, HEADER.replace("altitude [m]", "altitude"), "line 1, column 'altitude'", "in brackets"),
+        (GOOD, HEADER.replace("roll [deg]", "pitch [deg]"), "line 1, column 'pitch [deg]'", "twice"),
+        (GOOD[:1], HEADER, "", "at least 2 rows"),
+    ],
+)
 def test_bad_trajectory_files_name_file_row_and_column(tmp_path, rows, header, where, match):
     file = write_rows(tmp_path, rows, header)
     with pytest.raises(TrajectoryFileError, match=match) as info:

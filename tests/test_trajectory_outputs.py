@@ -10,36 +10,46 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from lab import lab_scenario
+
 from micron_cov.output import tables
 from micron_cov.output.plots import BOUNDARY_LABEL, plot_rms, plot_trajectory, rms_figure, trajectory_figure
 from micron_cov.scenario.trajectory_file import read_trajectory_file, write_trajectory_file
 from micron_cov.trajectory import Segment, StartState, Trajectory, Turntable
 
-HEADER = ("t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
-          "roll [deg],pitch [deg],heading [deg]")
-V = 200.0                      # [m/s]
+HEADER = (
+    "t [s],latitude [deg],longitude [deg],altitude [m],v_N [m/s],v_E [m/s],v_D [m/s],"
+    "roll [deg],pitch [deg],heading [deg]"
+)
+V = 200.0  # [m/s]
 TURN_RATE = math.radians(3.0)  # [rad/s]
-G0 = 9.80665                   # [m/s²] the sphere's surface gravity
+G0 = 9.80665  # [m/s²] the sphere's surface gravity
 
 
 def flight():
     """Straight, roll in, a level turn of 180 deg, roll out, pull up, climb while accelerating, level off."""
     bank = math.atan(V * TURN_RATE / G0)
     start = StartState(latitude=lab_scenario().latitude, longitude=math.radians(-117.9), altitude=1000.0, speed=V)
-    return Trajectory(start, [Segment(60.0), Segment(5.0, roll_rate=bank / 5), Segment(60.0, heading_rate=TURN_RATE,
-                                                                                        roll_rate=0.0),
-                              Segment(5.0, roll_rate=-bank / 5), Segment(5.0, roll_rate=0.0,
-                                                                         pitch_rate=math.radians(1.0)),
-                              Segment(120.0, acceleration=0.5), Segment(5.0, pitch_rate=math.radians(-1.0))])
+    return Trajectory(
+        start,
+        [
+            Segment(60.0),
+            Segment(5.0, roll_rate=bank / 5),
+            Segment(60.0, heading_rate=TURN_RATE, roll_rate=0.0),
+            Segment(5.0, roll_rate=-bank / 5),
+            Segment(5.0, roll_rate=0.0, pitch_rate=math.radians(1.0)),
+            Segment(120.0, acceleration=0.5),
+            Segment(5.0, pitch_rate=math.radians(-1.0)),
+        ],
+    )
 
 
 def moving_scenario(motion, step=10.0):
     """The laboratory scenario flown along ``motion`` (as the loader of a moving scenario would set it)."""
     lab = lab_scenario(step=step)
-    return dataclasses.replace(lab, model="exact", trajectory=motion, C_MB=lab.C_ML, moving=True,
-                               duration=motion.duration)
+    return dataclasses.replace(
+        lab, model="exact", trajectory=motion, C_MB=lab.C_ML, moving=True, duration=motion.duration
+    )
 
 
 def stationary_result(scenario):
@@ -62,14 +72,17 @@ def read_csv(path):
 
 def expected_columns(motion, times):
     s = motion.state(times)
-    return np.column_stack([s.time, np.degrees(s.latitude), np.degrees(s.longitude), s.altitude, s.velocity,
-                            np.degrees(s.euler)])
+    return np.column_stack(
+        [s.time, np.degrees(s.latitude), np.degrees(s.longitude), s.altitude, s.velocity, np.degrees(s.euler)]
+    )
 
 
 # --- trajectory.csv -------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("motion", [flight(), Turntable(0.59, 0.1, math.radians(12.0), 300.0)],
-                         ids=["segments", "turntable"])
+
+@pytest.mark.parametrize(
+    "motion", [flight(), Turntable(0.59, 0.1, math.radians(12.0), 300.0)], ids=["segments", "turntable"]
+)
 def test_trajectory_csv_holds_the_motion_at_the_times_and_reads_back(tmp_path, motion):
     times = np.linspace(0.0, motion.duration, 53)
     path = write_trajectory_file(tmp_path / "trajectory.csv", motion, times)
@@ -83,6 +96,7 @@ def test_trajectory_csv_holds_the_motion_at_the_times_and_reads_back(tmp_path, m
 
 
 # --- the CLI ---------------------------------------------------------------------------------------
+
 
 def run_cli(monkeypatch, tmp_path, scenario, *args):
     """``micron-cov propagate`` of ``scenario``: the loader and the propagation are replaced.
@@ -100,8 +114,9 @@ def run_cli(monkeypatch, tmp_path, scenario, *args):
     if result is not None:
         monkeypatch.setattr(micron_cov.analysis.propagate, "propagate", lambda *a, **k: result)
     out = tmp_path / "out"
-    res = CliRunner().invoke(main, ["propagate", str(tmp_path / "any.yaml"), "-o", str(out), *args],
-                             catch_exceptions=False)
+    res = CliRunner().invoke(
+        main, ["propagate", str(tmp_path / "any.yaml"), "-o", str(out), *args], catch_exceptions=False
+    )
     assert res.exit_code == 0, res.output
     return out, result, res.output
 
@@ -111,14 +126,19 @@ def test_propagate_of_a_moving_scenario_writes_trajectory_csv_and_png(monkeypatc
     motion = flight()
     scenario = moving_scenario(motion)
     out, result, output = run_cli(monkeypatch, tmp_path, scenario, "--plot")
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "rms.csv", "rms.png", "summary.json",
-                                                     "trajectory.csv", "trajectory.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".micron-cov.json",
+        "rms.csv",
+        "rms.png",
+        "summary.json",
+        "trajectory.csv",
+        "trajectory.png",
+    ]
     assert set(json.loads((out / ".micron-cov.json").read_text())["files"]) >= {"trajectory.csv", "trajectory.png"}
     header, data = read_csv(out / "trajectory.csv")
     assert header == HEADER
     np.testing.assert_array_equal(data[:, 0], result.times)
-    assert data[-1, 0] == motion.duration and len(data) == len(np.loadtxt(out / "rms.csv", delimiter=",",
-                                                                           skiprows=1))
+    assert data[-1, 0] == motion.duration and len(data) == len(np.loadtxt(out / "rms.csv", delimiter=",", skiprows=1))
     np.testing.assert_allclose(data, expected_columns(motion, result.times), rtol=1e-14, atol=1e-12)
     assert (out / "trajectory.png").stat().st_size > 20_000
     assert "trajectory.csv" in output and "trajectory.png" in output
@@ -126,8 +146,7 @@ def test_propagate_of_a_moving_scenario_writes_trajectory_csv_and_png(monkeypatc
 
 def test_propagate_without_plot_writes_no_trajectory_png(monkeypatch, tmp_path):
     out, _, _ = run_cli(monkeypatch, tmp_path, moving_scenario(flight()), "-q")
-    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "rms.csv", "summary.json",
-                                                     "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [".micron-cov.json", "rms.csv", "summary.json", "trajectory.csv"]
 
 
 def test_a_stationary_scenario_writes_no_trajectory_files(monkeypatch, tmp_path):
@@ -137,6 +156,7 @@ def test_a_stationary_scenario_writes_no_trajectory_files(monkeypatch, tmp_path)
 
 
 # --- the summary and the check lines ---------------------------------------------------------------
+
 
 def transport_bound(latitude, speed):
     """Largest size of the Coriolis and transport-rate terms ((2Ω + ρ) × v) [m/s²] and of ω + ρ [rad/s]."""
@@ -161,8 +181,9 @@ def test_level_coordinated_turn_specific_force_and_body_rate():
     lat, h = 0.6, 0.0
     g = G0  # at h = 0 on the sphere
     bank = math.atan(V * TURN_RATE / g)
-    motion = Trajectory(StartState(latitude=lat, altitude=h, speed=V, roll=bank), [Segment(90.0,
-                                                                                           heading_rate=TURN_RATE)])
+    motion = Trajectory(
+        StartState(latitude=lat, altitude=h, speed=V, roll=bank), [Segment(90.0, heading_rate=TURN_RATE)]
+    )
     s = tables.trajectory_summary(motion)
     f_bound, w_bound = transport_bound(lat, V)
     want = g * math.sqrt(1 + (V * TURN_RATE / g) ** 2)
@@ -171,8 +192,9 @@ def test_level_coordinated_turn_specific_force_and_body_rate():
     assert s["specific_force"][1] == pytest.approx(want, abs=f_bound)
     assert s["body_rate_norm"] == pytest.approx(TURN_RATE, abs=w_bound)
     # coordinated: the yaw and pitch rates are ψ̇ cos φ and ψ̇ sin φ, no roll rate
-    np.testing.assert_allclose(s["body_rate"], [0.0, TURN_RATE * math.sin(bank), TURN_RATE * math.cos(bank)],
-                               atol=w_bound)
+    np.testing.assert_allclose(
+        s["body_rate"], [0.0, TURN_RATE * math.sin(bank), TURN_RATE * math.cos(bank)], atol=w_bound
+    )
     assert s["distance_along"] == pytest.approx(V * 90.0, rel=1e-12)
     radius = V / TURN_RATE  # 90 s at 3 deg/s: an arc of 270 deg, whose chord is 2 r sin(135 deg)
     assert s["distance_straight"] == pytest.approx(2 * radius * math.sin(math.radians(135.0)), rel=2e-3)
@@ -221,10 +243,14 @@ def test_check_lines_of_a_turntable_and_of_the_laboratory():
 
 # --- figures ---------------------------------------------------------------------------------------
 
+
 def boundary_marks(ax):
     """x of the dashed boundary lines of a panel."""
-    return sorted(float(line.get_xdata()[0]) for line in ax.get_lines()
-                  if line.get_linestyle() == "--" and line.get_color() == "tab:purple")
+    return sorted(
+        float(line.get_xdata()[0])
+        for line in ax.get_lines()
+        if line.get_linestyle() == "--" and line.get_color() == "tab:purple"
+    )
 
 
 def legend_labels(fig):
@@ -247,6 +273,7 @@ def test_trajectory_figure_marks_the_boundaries(tmp_path):
         assert track.get_xlabel() == "east of the start [km]"
     finally:
         from micron_cov.output.plots import pyplot
+
         pyplot().close(fig)
     path = plot_trajectory(tmp_path / "trajectory.png", motion, title="flight")
     assert path.stat().st_size > 20_000

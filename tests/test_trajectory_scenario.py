@@ -25,21 +25,32 @@ from micron_cov.cli import main
 from micron_cov.earth import earth_model, sphere, wgs84
 from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
+from micron_cov.models.registry import REGISTRY, ModelEntry, build_model
 from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.scenario.trajectory_file import read_trajectory_file, write_trajectory_file
-from micron_cov.models.registry import REGISTRY, ModelEntry, build_model
-from micron_cov.trajectory import (Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, Turntable,
-                                   parse_trajectory)
+from micron_cov.trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, Turntable, parse_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 DEG = math.pi / 180
 FT = 0.3048
 
-START = {"latitude": "30 deg", "longitude": "-72 deg", "altitude": "1000 ft", "speed": "600 ft/s",
-         "heading": "45 deg", "pitch": "2 deg", "roll": "3 deg"}
+START = {
+    "latitude": "30 deg",
+    "longitude": "-72 deg",
+    "altitude": "1000 ft",
+    "speed": "600 ft/s",
+    "heading": "45 deg",
+    "pitch": "2 deg",
+    "roll": "3 deg",
+}
 SEGMENTS = [
-    {"duration": "2 s", "acceleration": "10 ft/s^2", "heading_rate": "0.75 deg/s", "pitch_rate": "-0.5 deg/s",
-     "roll_acceleration": "2 deg/s^2"},
+    {
+        "duration": "2 s",
+        "acceleration": "10 ft/s^2",
+        "heading_rate": "0.75 deg/s",
+        "pitch_rate": "-0.5 deg/s",
+        "roll_acceleration": "2 deg/s^2",
+    },
     {"duration": "1 min", "roll_rate": "1 deg/s"},
     {"duration": "30 s"},
 ]
@@ -83,7 +94,8 @@ def test_every_key_is_parsed_to_si():
     assert isinstance(m, Trajectory)
     s = m.start  # hand-computed: 1 ft = 0.3048 m, 1 deg = π/180 rad
     assert (s.latitude, s.longitude, s.heading, s.pitch, s.roll) == pytest.approx(
-        (30 * DEG, -72 * DEG, 45 * DEG, 2 * DEG, 3 * DEG), rel=1e-15)
+        (30 * DEG, -72 * DEG, 45 * DEG, 2 * DEG, 3 * DEG), rel=1e-15
+    )
     assert s.altitude == pytest.approx(304.8, rel=1e-15)
     assert s.speed == pytest.approx(182.88, rel=1e-15)
     a, b, c = m.segments
@@ -108,32 +120,67 @@ def test_roll_acceleration_units():
 def test_motion_matches_the_trajectory_module_built_directly():
     sc = scenario_from_dict(moving_document())
     start = StartState(30 * DEG, -72 * DEG, 1000 * FT, 600 * FT, 45 * DEG, 2 * DEG, 3 * DEG)
-    direct = Trajectory(start, [Segment(2.0, 10 * FT, 0.75 * DEG, -0.5 * DEG, 2 * DEG), Segment(60.0, roll_rate=DEG),
-                                Segment(30.0)], sphere())
+    direct = Trajectory(
+        start,
+        [Segment(2.0, 10 * FT, 0.75 * DEG, -0.5 * DEG, 2 * DEG), Segment(60.0, roll_rate=DEG), Segment(30.0)],
+        sphere(),
+    )
     parsed = parse_trajectory({"start": START, "segments": SEGMENTS}, sphere())
     t = np.linspace(0.0, 92.0, 47)
     ours = sc.trajectory.state(t)
     for other in (direct, parsed):
         theirs = other.state(t)
-        for name in ("latitude", "longitude", "altitude", "velocity", "euler", "specific_force_body",
-                     "omega_ib_body", "C_BL"):
-            np.testing.assert_allclose(getattr(ours, name), getattr(theirs, name), rtol=1e-13, atol=1e-13,
-                                       err_msg=name)
+        for name in (
+            "latitude",
+            "longitude",
+            "altitude",
+            "velocity",
+            "euler",
+            "specific_force_body",
+            "omega_ib_body",
+            "C_BL",
+        ):
+            np.testing.assert_allclose(getattr(ours, name), getattr(theirs, name), rtol=1e-13, atol=1e-13, err_msg=name)
     np.testing.assert_array_equal(sc.trajectory.boundaries, [0.0, 2.0, 62.0, 92.0])
 
 
 def test_table_motions_match_the_classes():
-    table = scenario_from_dict(moving_document(table={
-        "latitude": "33.835 deg", "longitude": "-117.9 deg", "altitude": "50 m", "heading": "30 deg",
-        "pitch": "1 deg", "roll": "-2 deg", "yaw_rate": "12 deg/s", "duration": "3 hr"}))
-    direct = Turntable(33.835 * DEG, -117.9 * DEG, 12 * DEG, 3 * 3600.0, heading=30 * DEG, pitch=DEG, roll=-2 * DEG,
-                       altitude=50.0)
-    scorsby = scenario_from_dict(moving_document(scorsby={
-        "latitude": "33.835 deg", "roll": {"amplitude": "10 deg", "period": "10 s"},
-        "pitch": {"amplitude": "5 deg", "period": "8 s", "phase": "90 deg", "mean": "1 deg"},
-        "yaw": {"amplitude": "3 deg", "period": "20 s"}, "duration": "4 hr"}))
-    direct_s = Scorsby(33.835 * DEG, 0.0, ScorsbyAxis(10 * DEG, 10.0), ScorsbyAxis(5 * DEG, 8.0, 90 * DEG, DEG),
-                       ScorsbyAxis(3 * DEG, 20.0), 4 * 3600.0)
+    table = scenario_from_dict(
+        moving_document(
+            table={
+                "latitude": "33.835 deg",
+                "longitude": "-117.9 deg",
+                "altitude": "50 m",
+                "heading": "30 deg",
+                "pitch": "1 deg",
+                "roll": "-2 deg",
+                "yaw_rate": "12 deg/s",
+                "duration": "3 hr",
+            }
+        )
+    )
+    direct = Turntable(
+        33.835 * DEG, -117.9 * DEG, 12 * DEG, 3 * 3600.0, heading=30 * DEG, pitch=DEG, roll=-2 * DEG, altitude=50.0
+    )
+    scorsby = scenario_from_dict(
+        moving_document(
+            scorsby={
+                "latitude": "33.835 deg",
+                "roll": {"amplitude": "10 deg", "period": "10 s"},
+                "pitch": {"amplitude": "5 deg", "period": "8 s", "phase": "90 deg", "mean": "1 deg"},
+                "yaw": {"amplitude": "3 deg", "period": "20 s"},
+                "duration": "4 hr",
+            }
+        )
+    )
+    direct_s = Scorsby(
+        33.835 * DEG,
+        0.0,
+        ScorsbyAxis(10 * DEG, 10.0),
+        ScorsbyAxis(5 * DEG, 8.0, 90 * DEG, DEG),
+        ScorsbyAxis(3 * DEG, 20.0),
+        4 * 3600.0,
+    )
     t = np.linspace(0.0, 3 * 3600.0, 101)
     for sc, other in ((table, direct), (scorsby, direct_s)):
         assert type(sc.trajectory) is type(other)
@@ -154,8 +201,9 @@ def test_interface_fields():
     assert sc.moving is True and sc.events == ()
     assert sc.latitude == s0.latitude == pytest.approx(30 * DEG, rel=1e-15)
     np.testing.assert_allclose(sc.C_ML, s0.C_BL @ sc.C_MB, atol=1e-15)
-    np.testing.assert_allclose(sc.C_ML, euler_to_dcm(3 * DEG, 2 * DEG, 45 * DEG) @ euler_to_dcm(0.1, 0.2, 0.3),
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        sc.C_ML, euler_to_dcm(3 * DEG, 2 * DEG, 45 * DEG) @ euler_to_dcm(0.1, 0.2, 0.3), atol=1e-15
+    )
     assert sc.duration == sc.trajectory.duration == 92.0
     assert sc.earth.name == "sphere"
     assert sc.earth == earth_model("sphere", sc.constants)
@@ -230,31 +278,62 @@ _DELETE = object()
 #: (id, edits of the moving document, key path the one-line error must name, a fragment of it)
 BAD = [
     ("site", {"site": {"latitude": "30 deg"}}, "site:", "not allowed beside trajectory"),
-    ("attitude", {"attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}},
-     "attitude:", "not allowed beside trajectory"),
+    (
+        "attitude",
+        {"attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "0 deg"}}},
+        "attitude:",
+        "not allowed beside trajectory",
+    ),
     ("events", {"events": [{"at": "10 s", "attitude": {"C_ML": np.eye(3).tolist()}}]}, "events:", "not allowed"),
     ("longer", {"time.duration": "2 min"}, "time.duration:", "at most the trajectory's duration"),
     ("rsa", {"rsa": _DELETE}, "rsa:", "missing"),
     ("zero duration", {"trajectory.segments.1.duration": "0 s"}, "trajectory.segments[1].duration:", "positive"),
-    ("negative duration", {"trajectory.segments.0.duration": "-2 s"}, "trajectory.segments[0].duration:",
-     "positive"),
-    ("negative speed", {"trajectory.segments.1.acceleration": "-20 ft/s^2"}, "trajectory.segments[1].acceleration:",
-     "speed goes negative"),
+    ("negative duration", {"trajectory.segments.0.duration": "-2 s"}, "trajectory.segments[0].duration:", "positive"),
+    (
+        "negative speed",
+        {"trajectory.segments.1.acceleration": "-20 ft/s^2"},
+        "trajectory.segments[1].acceleration:",
+        "speed goes negative",
+    ),
     ("negative start speed", {"trajectory.start.speed": "-1 ft/s"}, "trajectory.start.speed:", ">= 0"),
     ("pitch 90", {"trajectory.segments.1.pitch_rate": "2 deg/s"}, "trajectory.segments[1].pitch_rate:", "90 deg"),
     ("start pitch 90", {"trajectory.start.pitch": "90 deg"}, "trajectory.start.pitch:", "90 deg"),
-    ("pole", {"trajectory.start.latitude": "89.99 deg", "trajectory.start.heading": "0 deg",
-              "trajectory.start.pitch": "0 deg"}, "trajectory.segments[", "pole"),
+    (
+        "pole",
+        {
+            "trajectory.start.latitude": "89.99 deg",
+            "trajectory.start.heading": "0 deg",
+            "trajectory.start.pitch": "0 deg",
+        },
+        "trajectory.segments[",
+        "pole",
+    ),
     ("start at pole", {"trajectory.start.latitude": "90 deg"}, "trajectory.start.latitude:", "pole"),
-    ("roll rate and acceleration", {"trajectory.segments.0.roll_rate": "1 deg/s"},
-     "trajectory.segments[0].roll_rate:", "not both"),
-    ("unknown segment key", {"trajectory.segments.2.rol_rate": "1 deg/s"}, "trajectory.segments[2].rol_rate:",
-     "did you mean 'roll_rate'"),
-    ("bad angular acceleration", {"trajectory.segments.0.roll_acceleration": "2 deg/s"},
-     "trajectory.segments[0].roll_acceleration:", "angular acceleration"),
+    (
+        "roll rate and acceleration",
+        {"trajectory.segments.0.roll_rate": "1 deg/s"},
+        "trajectory.segments[0].roll_rate:",
+        "not both",
+    ),
+    (
+        "unknown segment key",
+        {"trajectory.segments.2.rol_rate": "1 deg/s"},
+        "trajectory.segments[2].rol_rate:",
+        "did you mean 'roll_rate'",
+    ),
+    (
+        "bad angular acceleration",
+        {"trajectory.segments.0.roll_acceleration": "2 deg/s"},
+        "trajectory.segments[0].roll_acceleration:",
+        "angular acceleration",
+    ),
     ("missing unit", {"trajectory.start.altitude": 1000}, "trajectory.start.altitude:", "missing unit"),
-    ("two kinds", {"trajectory.table": {"latitude": "30 deg", "yaw_rate": "1 deg/s", "duration": "1 s"}},
-     "trajectory:", "exactly one of"),
+    (
+        "two kinds",
+        {"trajectory.table": {"latitude": "30 deg", "yaw_rate": "1 deg/s", "duration": "1 s"}},
+        "trajectory:",
+        "exactly one of",
+    ),
     ("no start", {"trajectory.start": _DELETE}, "trajectory.start:", "missing"),
     ("max_gap with segments", {"trajectory.max_gap": "2 s"}, "trajectory.max_gap:", "trajectory.file"),
     ("earth", {"earth": "flat"}, "earth:", "sphere"),
@@ -277,6 +356,7 @@ def refused(tmp_path):
             assert path in lines[0] and fragment in lines[0], lines[0]
             assert "Traceback" not in result.output
             assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
     return check
 
 
@@ -311,21 +391,27 @@ def test_stationary_still_needs_site_attitude_and_duration(refused, key, message
     refused(doc, f"{key}:", message)
 
 
-@pytest.mark.parametrize("block, path", [
-    ({"latitude": "30 deg", "duration": "1 hr"}, "trajectory.table.yaw_rate:"),
-    ({"latitude": "95 deg", "yaw_rate": "1 deg/s", "duration": "1 hr"}, "trajectory.table.latitude:"),
-    ({"latitude": "30 deg", "yaw_rate": "1 deg/s", "duration": "0 s"}, "trajectory.table.duration:"),
-])
+@pytest.mark.parametrize(
+    "block, path",
+    [
+        ({"latitude": "30 deg", "duration": "1 hr"}, "trajectory.table.yaw_rate:"),
+        ({"latitude": "95 deg", "yaw_rate": "1 deg/s", "duration": "1 hr"}, "trajectory.table.latitude:"),
+        ({"latitude": "30 deg", "yaw_rate": "1 deg/s", "duration": "0 s"}, "trajectory.table.duration:"),
+    ],
+)
 def test_bad_table_is_refused(refused, block, path):
     refused(moving_document(table=block), path, "")
 
 
-@pytest.mark.parametrize("edit, path", [
-    ({"roll": {"amplitude": "10 deg", "period": "0 s"}}, "trajectory.scorsby.roll.period:"),
-    ({"pitch": {"amplitude": "90 deg", "period": "10 s"}}, "trajectory.scorsby.pitch.amplitude:"),
-    ({"yaw": {"period": "10 s"}}, "trajectory.scorsby.yaw.amplitude:"),
-    ({"heading": {"amplitude": "1 deg", "period": "10 s"}}, "trajectory.scorsby.heading:"),
-])
+@pytest.mark.parametrize(
+    "edit, path",
+    [
+        ({"roll": {"amplitude": "10 deg", "period": "0 s"}}, "trajectory.scorsby.roll.period:"),
+        ({"pitch": {"amplitude": "90 deg", "period": "10 s"}}, "trajectory.scorsby.pitch.amplitude:"),
+        ({"yaw": {"period": "10 s"}}, "trajectory.scorsby.yaw.amplitude:"),
+        ({"heading": {"amplitude": "1 deg", "period": "10 s"}}, "trajectory.scorsby.heading:"),
+    ],
+)
 def test_bad_scorsby_is_refused(refused, edit, path):
     refused(moving_document(scorsby={"latitude": "30 deg", "duration": "1 hr", **edit}), path, "")
 
@@ -337,14 +423,23 @@ def _row(t, lat=30.0):
     return f"{t},{lat},-72,0,0,0,0,0,0,0"
 
 
-@pytest.mark.parametrize("text, fragments", [
-    (HEADER + "\n" + "\n".join(_row(t) for t in (0, 1, 0.5, 2)), ["row 3", "column 't [s]'", "not sorted"]),
-    (HEADER + "\n" + "\n".join(_row(t) for t in (0, 1, 5)), ["row 3", "column 't [s]'", "gap"]),
-    (HEADER.replace(",heading [deg]", "") + "\n0,30,-72,0,0,0,0,0,0\n1,30,-72,0,0,0,0,0,0", ["missing column", "heading"]),
-    (HEADER.replace("roll [deg]", "rol [deg]") + "\n" + _row(0) + "\n" + _row(1), ["unknown column 'rol'", "roll"]),
-    (HEADER + "\n" + _row(0) + "\n" + "1,nan,-72,0,0,0,0,0,0,0", ["row 2", "column 'latitude [deg]'", "not finite"]),
-    (HEADER + "\n" + _row(0) + "\n" + _row(1, lat=90), ["row 2", "column 'latitude [deg]'", "pole"]),
-])
+@pytest.mark.parametrize(
+    "text, fragments",
+    [
+        (HEADER + "\n" + "\n".join(_row(t) for t in (0, 1, 0.5, 2)), ["row 3", "column 't [s]'", "not sorted"]),
+        (HEADER + "\n" + "\n".join(_row(t) for t in (0, 1, 5)), ["row 3", "column 't [s]'", "gap"]),
+        (
+            HEADER.replace(",heading [deg]", "") + "\n0,30,-72,0,0,0,0,0,0\n1,30,-72,0,0,0,0,0,0",
+            ["missing column", "heading"],
+        ),
+        (HEADER.replace("roll [deg]", "rol [deg]") + "\n" + _row(0) + "\n" + _row(1), ["unknown column 'rol'", "roll"]),
+        (
+            HEADER + "\n" + _row(0) + "\n" + "1,nan,-72,0,0,0,0,0,0,0",
+            ["row 2", "column 'latitude [deg]'", "not finite"],
+        ),
+        (HEADER + "\n" + _row(0) + "\n" + _row(1, lat=90), ["row 2", "column 'latitude [deg]'", "pole"]),
+    ],
+)
 def test_bad_trajectory_file_is_refused(tmp_path, refused, text, fragments):
     (tmp_path / "flight.csv").write_text(text + "\n")
     file = write(tmp_path / "bad.yaml", moving_document(file="flight.csv"))
@@ -419,8 +514,16 @@ def test_shipped_moving_scenario_loads_and_checks(name):
         np.testing.assert_array_equal(sc.errors[key], sigma, err_msg=key)
     result = run("check", path)
     assert result.exit_code == 0, result.output
-    for fragment in ("earth", "mount      C_MB", "trajectory ", "case at t0", "distance", "force", "body rate",
-                     f"{path}: valid"):
+    for fragment in (
+        "earth",
+        "mount      C_MB",
+        "trajectory ",
+        "case at t0",
+        "distance",
+        "force",
+        "body rate",
+        f"{path}: valid",
+    ):
         assert fragment in result.output
 
 

@@ -15,17 +15,16 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from lab import lab_document
 from scipy.linalg import expm
 
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.engine.updates import joseph_update
 from micron_cov.errors import ScenarioError
-from micron_cov.scenario.loader import VERTICAL_GROWTH_LIMIT, scenario_from_dict
 from micron_cov.models import build_model
 from micron_cov.models.navigation import loop_gains_of, unstable_time_constant
-
-from lab import lab_document
+from micron_cov.scenario.loader import VERTICAL_GROWTH_LIMIT, scenario_from_dict
 
 FT = 0.3048
 SIGMA_R, SIGMA_V, SIGMA_ALT = 50 * FT, 0.1 * FT, 10 * FT
@@ -49,7 +48,7 @@ def _tau_s(scenario):
 def test_the_damping_default_follows_the_altitude_measurement():
     plain = scenario_from_dict(lab_document())
     assert plain.vertical_damping == "altimeter"
-    assert loop_gains_of(plain, 1.2e-3) == pytest.approx((2.0 / 100.0, 2 * 1.2e-3 ** 2 + 1.0 / (100.0 * 0.7) ** 2))
+    assert loop_gains_of(plain, 1.2e-3) == pytest.approx((2.0 / 100.0, 2 * 1.2e-3**2 + 1.0 / (100.0 * 0.7) ** 2))
     doc = lab_document()
     doc["measurements"] = [{"type": "altitude", "sigma": "10 ft", "every": "10 s"}]
     aided = scenario_from_dict(doc)
@@ -117,20 +116,20 @@ def test_undamped_vertical_error_grows_as_the_closed_form(model):
     t, tau_s = result.times, _tau_s(scenario)
     assert tau_s == pytest.approx(570.3, abs=0.05)
     c, s = np.cosh(t / tau_s), np.sinh(t / tau_s)
-    var_r = SIGMA_R ** 2 * c ** 2 + (SIGMA_V * tau_s) ** 2 * s ** 2
-    var_v = (SIGMA_R / tau_s) ** 2 * s ** 2 + SIGMA_V ** 2 * c ** 2
+    var_r = SIGMA_R**2 * c**2 + (SIGMA_V * tau_s) ** 2 * s**2
+    var_v = (SIGMA_R / tau_s) ** 2 * s**2 + SIGMA_V**2 * c**2
     np.testing.assert_allclose(result.variance[:, result.index("dr_D")], var_r, rtol=1e-9)
     np.testing.assert_allclose(result.variance[:, result.index("dv_D")], var_v, rtol=1e-9)
     assert math.sqrt(var_r[-1]) > 250 * SIGMA_R  # it does blow up: cosh(3600/570) = 277
     damped = propagate(scenario_from_dict(_vertical_only("1 hr")), model=model)
-    assert np.max(damped.variance[:, damped.index("dr_D")]) < 2 * SIGMA_R ** 2  # the loop holds it
+    assert np.max(damped.variance[:, damped.index("dr_D")]) < 2 * SIGMA_R**2  # the loop holds it
 
 
 def _two_state_loop(scenario, step, times):
     """The textbook loop of the undamped channel alone, x = (δr_D, δv_D), z = −δr_D + v."""
     g, r = scenario.constants.gravity, scenario.constants.earth_radius
     phi = expm(np.array([[0.0, 1.0], [2 * g / r, 0.0]]) * step)
-    P, H, R = np.diag([SIGMA_R ** 2, SIGMA_V ** 2]), np.array([[-1.0, 0.0]]), np.array([[SIGMA_ALT ** 2]])
+    P, H, R = np.diag([SIGMA_R**2, SIGMA_V**2]), np.array([[-1.0, 0.0]]), np.array([[SIGMA_ALT**2]])
     out, t = [P[0, 0]], 0.0
     for t_next in times[1:]:
         while t < t_next - 1e-9:
@@ -190,8 +189,11 @@ def test_check_lists_measurements_with_their_updates():
     lines = _check("van_triangle_aided")
     assert "  damping    none: the pure inertial vertical channel (gains zero; tau, zeta unused)" in lines
     assert "  measurements 2" in lines
-    assert any(line.split() == ["measurements[0]", "altitude", "D,", "sigma", "3.048", "m,", "1440", "updates,",
-                                "10", "s", "to", "4", "hr"] for line in lines)
+    assert any(
+        line.split()
+        == ["measurements[0]", "altitude", "D,", "sigma", "3.048", "m,", "1440", "updates,", "10", "s", "to", "4", "hr"]
+        for line in lines
+    )
     assert any(line.split()[:5] == ["measurements[1]", "velocity", "N,E,", "sigma", "0.03048"] for line in lines)
     assert "  measurements none (unaided)" in _check("lab_anaheim")
     assert "  damping    altimeter loop (Appendix A)" in _check("lab_anaheim")
@@ -201,11 +203,18 @@ def test_check_lists_the_alignment_and_the_filter():
     lines = _check("lab_alignment")
     head = next(line for line in lines if line.startswith("  alignment"))
     assert "60 min" in head and "step 10 s" in head and "errors.initial: from_alignment" in head
-    assert any(line.split()[:6] == ["alignment.zero_velocity", "zero_velocity", "N,E,D,", "sigma", "0.001", "m/s,"]
-               and "360 updates" in line for line in lines)
+    assert any(
+        line.split()[:6] == ["alignment.zero_velocity", "zero_velocity", "N,E,D,", "sigma", "0.001", "m/s,"]
+        and "360 updates" in line
+        for line in lines
+    )
     assert any(line.strip().startswith("starts from") and "psi [3600, 3600, 3600] arcsec" in line for line in lines)
     lines = _check("lab_filter_design")
     assert any(line.startswith("  filter     12 states: psi_N") and "drift_B1_D" in line for line in lines)
     assert any("psi_D: σ grows 30 arcsec per hr" in line for line in lines)
-    assert any(line.split()[:4] == ["measurements[0]", "position", "N,E,D,", "sigma"] and "[30, 30, 50] m" in line
-               and "12 updates, 60 min to 12 hr" in line for line in lines)
+    assert any(
+        line.split()[:4] == ["measurements[0]", "position", "N,E,D,", "sigma"]
+        and "[30, 30, 50] m" in line
+        and "12 updates, 60 min to 12 hr" in line
+        for line in lines
+    )

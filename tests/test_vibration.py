@@ -34,11 +34,11 @@ from micron_cov import load_scenario
 from micron_cov.cli import main
 from micron_cov.earth import ecef_position, ned_to_ecef
 from micron_cov.errors import ScenarioError
-from micron_cov.scenario.loader import scenario_from_dict, vibration_settings
-from micron_cov.scenario.yaml_safe import read_yaml
 from micron_cov.mcsp import Rates, TrialErrors, motion_of, simulate
 from micron_cov.mcsp.truth import TruthLoop, earth_to_inertial
 from micron_cov.rotations import expm_skew
+from micron_cov.scenario.loader import scenario_from_dict, vibration_settings
+from micron_cov.scenario.yaml_safe import read_yaml
 from micron_cov.trajectory import Turntable
 from micron_cov.vibration import VibroPendulous, max_angle_of, scenario_vibration
 
@@ -48,14 +48,28 @@ G0 = 9.80665
 FT = 0.3048
 LAT = math.radians(33.835)
 #: Table 2.3-1: case, vibration frequency [Hz], max a_n [g], TLF [Hz].
-TABLE_2_3_1 = [(1, 120, 0.10, 256), (2, 120, 0.03, 256), (3, 90, 0.10, 256), (4, 90, 0.03, 256),
-               (5, 60, 0.10, 128), (6, 60, 0.03, 128), (7, 20, 3.00, 64), (8, 5, 2.00, 64)]
+TABLE_2_3_1 = [
+    (1, 120, 0.10, 256),
+    (2, 120, 0.03, 256),
+    (3, 90, 0.10, 256),
+    (4, 90, 0.03, 256),
+    (5, 60, 0.10, 128),
+    (6, 60, 0.03, 128),
+    (7, 20, 3.00, 64),
+    (8, 5, 2.00, 64),
+]
 #: Table 2.3-2 as printed: max north, east position error [ft], max north, east velocity error [ft/s].
-TABLE_2_3_2 = {"baseline": (-0.038, 0.460, 0.012, 0.054), 1: (-0.100, 0.423, 0.008, 0.036),
-               2: (-0.060, 0.368, 0.008, 0.032), 3: (-0.463, 0.790, -0.039, 0.068),
-               4: (-0.161, 0.491, -0.012, 0.042), 5: (-0.171, 0.545, -0.033, 0.078),
-               6: (-0.062, 0.435, 0.014, 0.049), 7: (-78.195, 78.008, -5.249, 5.875),
-               8: (-95.657, 95.514, -10.000, 11.500)}
+TABLE_2_3_2 = {
+    "baseline": (-0.038, 0.460, 0.012, 0.054),
+    1: (-0.100, 0.423, 0.008, 0.036),
+    2: (-0.060, 0.368, 0.008, 0.032),
+    3: (-0.463, 0.790, -0.039, 0.068),
+    4: (-0.161, 0.491, -0.012, 0.042),
+    5: (-0.171, 0.545, -0.033, 0.078),
+    6: (-0.062, 0.435, 0.014, 0.049),
+    7: (-78.195, 78.008, -5.249, 5.875),
+    8: (-95.657, 95.514, -10.000, 11.500),
+}
 
 
 def _skew(v):
@@ -127,8 +141,9 @@ def test_case_starts_on_the_base_and_swings_about_the_pivot():
     assert np.hypot(s.latitude[0] - b.latitude[0], s.longitude[0] - b.longitude[0]) < 1e-15
     # distance of the case from the pivot (fixed in B0 at −arm from the base point) stays LMA
     for j in range(2):
-        pivot = (ecef_position(base.earth, b.latitude[j], b.longitude[j], b.altitude[j])
-                 - ned_to_ecef(b.latitude[j], b.longitude[j]) @ b.C_BL[j] @ np.array([0.0, 0.0, 19.6]))
+        pivot = ecef_position(base.earth, b.latitude[j], b.longitude[j], b.altitude[j]) - ned_to_ecef(
+            b.latitude[j], b.longitude[j]
+        ) @ b.C_BL[j] @ np.array([0.0, 0.0, 19.6])
         case = ecef_position(m.earth, s.latitude[j], s.longitude[j], s.altitude[j])
         assert np.linalg.norm(case - pivot) == pytest.approx(19.6, abs=1e-8)
 
@@ -142,10 +157,14 @@ def test_keys_give_the_pendulum():
     assert v["moment_arm"] == pytest.approx(3 * G0, rel=1e-14)
     motion, _ = motion_of(sc)
     assert isinstance(motion, VibroPendulous) and motion.max_normal_acceleration == pytest.approx(3 * G0, rel=1e-14)
-    by_arm = scenario_vibration(lab({"frequency": "20 Hz", "moment_arm": "2 m", "max_angle": "0.01 deg",
-                                     "axis": "z"}))
-    assert by_arm == {"frequency": 20.0, "moment_arm": 2.0, "max_angle": pytest.approx(math.radians(0.01)),
-                      "axis": "z", "arm": "x"}
+    by_arm = scenario_vibration(lab({"frequency": "20 Hz", "moment_arm": "2 m", "max_angle": "0.01 deg", "axis": "z"}))
+    assert by_arm == {
+        "frequency": 20.0,
+        "moment_arm": 2.0,
+        "max_angle": pytest.approx(math.radians(0.01)),
+        "axis": "z",
+        "arm": "x",
+    }
     assert not isinstance(motion_of(lab())[0], VibroPendulous)
 
 
@@ -159,24 +178,27 @@ def test_vibration_applies_to_a_trajectory_too():
     np.testing.assert_array_equal(motion.boundaries, sc.trajectory.boundaries)
 
 
-@pytest.mark.parametrize("vibration,tlf,key", [
-    ({"frequency": "40 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # above TLF/2
-    ({"frequency": "32 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # at TLF/2
-    ({"frequency": "0 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),
-    ({"frequency": "-5 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),
-    ({"frequency": "5 Hz", "moment_arm": "0 m"}, 64, "simulation.vibration.moment_arm"),
-    ({"frequency": "5 Hz", "max_normal_acceleration": "-1 g"}, 64, "simulation.vibration.max_normal_acceleration"),
-    ({"frequency": "5 Hz", "moment_arm": "1 m", "max_angle": "0 deg"}, 64, "simulation.vibration.max_angle"),
-    ({"frequency": "5 Hz", "moment_arm": "1 m", "max_angle": "95 deg"}, 64, "simulation.vibration.max_angle"),
-    ({"frequency": "0.01 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # β_max > 90 deg
-    ({"frequency": "5 Hz"}, 64, "simulation.vibration"),  # neither a_n nor LMA
-    ({"frequency": "5 Hz", "moment_arm": "1 m", "max_normal_acceleration": "1 g"}, 64, "simulation.vibration"),
-    ({"moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),
-    ({"frequency": "5 Hz", "moment_arm": "1 m", "freq": 3}, 64, "simulation.vibration.freq"),
-    ({"frequency": "5 Hz", "moment_arm": "1 m", "axis": "q"}, 64, "simulation.vibration.axis"),
-    ({"frequency": "5 Hz", "moment_arm": "1 m", "axis": "y", "arm": "y"}, 64, "simulation.vibration.arm"),
-    ({"frequency": "5 Hz", "moment_arm": "1 ft/s"}, 64, "simulation.vibration.moment_arm"),
-])
+@pytest.mark.parametrize(
+    "vibration,tlf,key",
+    [
+        ({"frequency": "40 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # above TLF/2
+        ({"frequency": "32 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # at TLF/2
+        ({"frequency": "0 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),
+        ({"frequency": "-5 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),
+        ({"frequency": "5 Hz", "moment_arm": "0 m"}, 64, "simulation.vibration.moment_arm"),
+        ({"frequency": "5 Hz", "max_normal_acceleration": "-1 g"}, 64, "simulation.vibration.max_normal_acceleration"),
+        ({"frequency": "5 Hz", "moment_arm": "1 m", "max_angle": "0 deg"}, 64, "simulation.vibration.max_angle"),
+        ({"frequency": "5 Hz", "moment_arm": "1 m", "max_angle": "95 deg"}, 64, "simulation.vibration.max_angle"),
+        ({"frequency": "0.01 Hz", "moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),  # β_max > 90 deg
+        ({"frequency": "5 Hz"}, 64, "simulation.vibration"),  # neither a_n nor LMA
+        ({"frequency": "5 Hz", "moment_arm": "1 m", "max_normal_acceleration": "1 g"}, 64, "simulation.vibration"),
+        ({"moment_arm": "1 m"}, 64, "simulation.vibration.frequency"),
+        ({"frequency": "5 Hz", "moment_arm": "1 m", "freq": 3}, 64, "simulation.vibration.freq"),
+        ({"frequency": "5 Hz", "moment_arm": "1 m", "axis": "q"}, 64, "simulation.vibration.axis"),
+        ({"frequency": "5 Hz", "moment_arm": "1 m", "axis": "y", "arm": "y"}, 64, "simulation.vibration.arm"),
+        ({"frequency": "5 Hz", "moment_arm": "1 ft/s"}, 64, "simulation.vibration.moment_arm"),
+    ],
+)
 def test_bad_vibration_is_refused_naming_the_key(vibration, tlf, key):
     with pytest.raises(ScenarioError) as err:
         lab(vibration, tlf=tlf)
@@ -220,21 +242,22 @@ def test_shipped_scenarios_follow_table_2_3_1():
         assert v["frequency"] == hz
         assert motion.max_normal_acceleration == pytest.approx(g * G0, rel=1e-12)
         assert v["max_angle"] == pytest.approx(1.0 / (2 * math.pi * hz) ** 2, rel=1e-15)
-        assert sc.document["simulation"] == dict(sc.document["simulation"], tlf=f"{tlf} Hz", flf="64 Hz",
-                                                 slf="16 Hz")
+        assert sc.document["simulation"] == dict(sc.document["simulation"], tlf=f"{tlf} Hz", flf="64 Hz", slf="16 Hz")
         # the nominal MESG residuals and the baseline's every other error level
         for key, sigma in base.errors.items():
             np.testing.assert_array_equal(sc.errors[key], sigma, err_msg=key)
     assert sorted(p.stem for p in SCENARIOS.glob("vibration_*.yaml")) == sorted(
-        ["vibration_baseline"] + [f"vibration_case_{c}" for c, *_ in TABLE_2_3_1])
+        ["vibration_baseline"] + [f"vibration_case_{c}" for c, *_ in TABLE_2_3_1]
+    )
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["vibration_baseline", "vibration_case_1", "vibration_case_7"])
 def test_shipped_scenarios_run_with_simulate(tmp_path, name):
     out = tmp_path / name
-    res = CliRunner().invoke(main, ["simulate", str(SCENARIOS / f"{name}.yaml"), "-o", str(out), "--seed", "1",
-                                    "--quiet"])
+    res = CliRunner().invoke(
+        main, ["simulate", str(SCENARIOS / f"{name}.yaml"), "-o", str(out), "--seed", "1", "--quiet"]
+    )
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary and (out / "errors.csv").exists()
@@ -300,8 +323,16 @@ def test_sculling_rectifies_into_the_closed_form_velocity_drift(tlf):
 def test_vibration_above_half_the_flf_aliases_in_the_fast_loop():
     """120 Hz at TLF 256, FLF 64 Hz: the increments Δv^M oscillate at |120 − 128| = 8 Hz."""
     motion = VibroPendulous(Turntable(LAT, 0.0, 0.0, 2.0), 120.0, 0.1 * G0, axis="z", arm="x")
-    loop = TruthLoop(motion, np.eye(3), (np.array([0, 0, -1.0]), np.array([1.0, 0, 0])), TrialErrors(), 0.0,
-                     (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), None), 1 / 256, 4)
+    loop = TruthLoop(
+        motion,
+        np.eye(3),
+        (np.array([0, 0, -1.0]), np.array([1.0, 0, 0])),
+        TrialErrors(),
+        0.0,
+        (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), None),
+        1 / 256,
+        4,
+    )
     dv_M = loop.run(0, 512)[0]
     t = np.arange(128) / 64.0
     omega, h_T, r = motion.omega, 1 / 256, 4
@@ -323,7 +354,9 @@ def first_order_attitude(motion, step, n):
         dtheta = 0.5 * step * weights @ motion.state(tau).omega_ib_body
         C = C @ expm_skew(dtheta)
     s = motion.state(n * step)
-    true = earth_to_inertial(np.array([motion.earth.rate * n * step]))[0] @ ned_to_ecef(s.latitude, s.longitude) @ s.C_BL
+    true = (
+        earth_to_inertial(np.array([motion.earth.rate * n * step]))[0] @ ned_to_ecef(s.latitude, s.longitude) @ s.C_BL
+    )
     return C, true
 
 
@@ -335,9 +368,20 @@ def test_coning_leaves_the_read_out_attitude_exact():
     doc = lab_document(duration=f"{duration} s")
     for key in ("site", "attitude", "simulation"):
         doc.pop(key, None)
-    doc.update({"model": "exact", "mount": {"C_MB": np.eye(3).tolist()}, "trajectory": {"scorsby": {
-        "latitude": "33.835 deg", "roll": {"amplitude": "1 deg", "period": f"{period} s", "phase": "0 deg"},
-        "pitch": {"amplitude": "1 deg", "period": f"{period} s", "phase": "90 deg"}, "duration": f"{duration} s"}}})
+    doc.update(
+        {
+            "model": "exact",
+            "mount": {"C_MB": np.eye(3).tolist()},
+            "trajectory": {
+                "scorsby": {
+                    "latitude": "33.835 deg",
+                    "roll": {"amplitude": "1 deg", "period": f"{period} s", "phase": "0 deg"},
+                    "pitch": {"amplitude": "1 deg", "period": f"{period} s", "phase": "90 deg"},
+                    "duration": f"{duration} s",
+                }
+            },
+        }
+    )
     doc["time"].pop("duration")
     # P_g off: its compensation uses the fast loop's f̂, which the coning perturbs (ψ_D 1.4e-11 rad in 10 s)
     doc["errors"]["mass_unbalance"]["coefficient"] = "0 deg/hr/g"
@@ -346,7 +390,7 @@ def test_coning_leaves_the_read_out_attitude_exact():
     C, true = first_order_attitude(sc.trajectory, H, int(duration / H))
     err = C.T @ true  # body-frame error rotation
     drift = np.array([err[2, 1] - err[1, 2], err[0, 2] - err[2, 0], err[1, 0] - err[0, 1]]) / 2 / duration
-    classical = 0.5 * alpha ** 2 * Omega * (1 - math.sin(Omega * H) / (Omega * H))
+    classical = 0.5 * alpha**2 * Omega * (1 - math.sin(Omega * H) / (Omega * H))
     assert abs(drift[2]) == pytest.approx(classical, rel=2e-3)
     t, e = error_free(sc, Rates(64, 64, 16))
     assert np.max(np.abs(e[:, 0:3])) < 1e-13  # round-off; the first-order integration: 1.9e-3 rad

@@ -14,9 +14,9 @@ import numpy as np
 
 from micron_cov import load_scenario
 from micron_cov.analysis.budget import error_budget
-from micron_cov.output.plots import plot_budget_histories, plot_budget_shares, plot_rms
-from micron_cov.output.budget_files import budget_table
 from micron_cov.analysis.propagate import propagate
+from micron_cov.output.budget_files import budget_table
+from micron_cov.output.plots import plot_budget_histories, plot_budget_shares, plot_rms
 from micron_cov.units import display_factor
 
 HERE = Path(__file__).resolve().parent
@@ -48,9 +48,14 @@ def budget_markdown(budget, top=12):
 def mesg_markdown(levels, results, budgets):
     """Terminal RMS of the nine nav errors and the MESG share at each level of Table 2.2-1."""
     states = results["nominal"].states[:9]
-    lines = [_md_row(["MESG level", "drift [deg/hr]", "ARO [mrad]"] + [f"{s.name} [{s.unit}]" for s in states]
-                     + ["MESG share of dr_E var."]),
-             _md_row(["---"] * (4 + len(states)))]
+    lines = [
+        _md_row(
+            ["MESG level", "drift [deg/hr]", "ARO [mrad]"]
+            + [f"{s.name} [{s.unit}]" for s in states]
+            + ["MESG share of dr_E var."]
+        ),
+        _md_row(["---"] * (4 + len(states))),
+    ]
     for level, r in results.items():
         b = budgets[level]
         gs = b.groups()
@@ -59,9 +64,13 @@ def mesg_markdown(levels, results, budgets):
         j = b.state_names.index("dr_E")
         drift = levels[level].errors["mesg1.bias_drift"][0] / display_factor("deg/hr")
         aro = levels[level].errors["mesg1.aro_scale_factor"][0] / display_factor("mrad")
-        lines.append(_md_row([level.replace("_", " "), f"{drift:.4f}", f"{aro:.3f}"]
-                             + [f"{r.rms[-1, k] / display_factor(s.unit):.3g}" for k, s in enumerate(states)]
-                             + [f"{100 * mesg[j] / b.total[-1, j]:.1f} %"]))
+        lines.append(
+            _md_row(
+                [level.replace("_", " "), f"{drift:.4f}", f"{aro:.3f}"]
+                + [f"{r.rms[-1, k] / display_factor(s.unit):.3g}" for k, s in enumerate(states)]
+                + [f"{100 * mesg[j] / b.total[-1, j]:.1f} %"]
+            )
+        )
     return "\n".join(lines)
 
 
@@ -76,11 +85,21 @@ def main():
     level_origin = "scenarios/mesg_*.yaml"
     results = {k: propagate(s) for k, s in levels.items()}
     budgets = {k: error_budget(s) for k, s in levels.items()}
-    plot_rms(HERE / "mesg_levels.png", list(results.values()), labels=[k.replace("_", " ") for k in results],
-             title="Laboratory case over the MESG levels of Table 2.2-1")
-    text = "\n\n".join([
-        f"Laboratory budget (scenario: {origin}); closure {budget.closure():.1e}",
-        src_table, group_table, f"MESG levels (scenarios: {level_origin})", mesg_markdown(levels, results, budgets)])
+    plot_rms(
+        HERE / "mesg_levels.png",
+        list(results.values()),
+        labels=[k.replace("_", " ") for k in results],
+        title="Laboratory case over the MESG levels of Table 2.2-1",
+    )
+    text = "\n\n".join(
+        [
+            f"Laboratory budget (scenario: {origin}); closure {budget.closure():.1e}",
+            src_table,
+            group_table,
+            f"MESG levels (scenarios: {level_origin})",
+            mesg_markdown(levels, results, budgets),
+        ]
+    )
     (HERE / "budget_tables.md").write_text(text + "\n")
     print(text)
 

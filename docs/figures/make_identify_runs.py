@@ -54,17 +54,23 @@ def make_runs(scenario, directory, headings_deg, seed, states=STATES, noise=None
         rm = run_model(sc, times, states)
         y = synthetic_values(rm, r, measurement_variances(states, noise), rng)
         name = "run" if h is None else f"run_{h:03.0f}"
-        meta = {"type": "lab_attitude_changes" if sc.events else "lab_stationary",
-                "latitude": scenario.latitude, "duration": float(scenario.duration)}
+        meta = {
+            "type": "lab_attitude_changes" if sc.events else "lab_stationary",
+            "latitude": scenario.latitude,
+            "duration": float(scenario.duration),
+        }
         if h is not None:
             meta["attitude"] = f"heading {h:g} deg"
-        write_run(directory / f"{name}.csv", RunRecord(name, times, states, y, meta),
-                  units={"t": "hr", "dv": "ft/s", "dr": "ft"})
+        write_run(
+            directory / f"{name}.csv",
+            RunRecord(name, times, states, y, meta),
+            units={"t": "hr", "dv": "ft/s", "dr": "ft"},
+        )
         injected.append((name, r))
     with open(directory / "injected.csv", "w") as fh:
         fh.write("source,run,unit,injected\n")
         for i, s in enumerate(sources):
-            for name, r in (injected if i in PER_RUN else injected[:1]):
+            for name, r in injected if i in PER_RUN else injected[:1]:
                 run = name if i in PER_RUN else ""
                 fh.write(f"{s.name},{run},{s.unit},{r[i] / display_factor(s.unit):.6g}\n")
     return np.array([r for _, r in injected])

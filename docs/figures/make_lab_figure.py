@@ -13,6 +13,7 @@ HERE = Path(__file__).resolve().parent
 
 for name in ("lab_anaheim", "fig_3_3_2", "fig_3_3_3"):
     scenario = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
-    plot_rms(HERE / f"{name}_rms.png", propagate(scenario),
-             title=f"{name}: micron45, RMS errors (scenarios/{name}.yaml)")
+    plot_rms(
+        HERE / f"{name}_rms.png", propagate(scenario), title=f"{name}: micron45, RMS errors (scenarios/{name}.yaml)"
+    )
     print("wrote", HERE / f"{name}_rms.png")

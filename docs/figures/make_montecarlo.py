@@ -18,17 +18,21 @@ sys.path.insert(0, str(ROOT))
 
 from micron_cov import load_scenario  # noqa: E402
 from micron_cov.analysis.montecarlo import monte_carlo  # noqa: E402
-from micron_cov.output.plots import plot_montecarlo
-from micron_cov.output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
-from micron_cov.output.tables import montecarlo_lines
+from micron_cov.output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL  # noqa: E402
+from micron_cov.output.plots import plot_montecarlo  # noqa: E402
+from micron_cov.output.tables import montecarlo_lines  # noqa: E402
 
 N_SAMPLES, SEED = 10_000, 1
 
 
 def main():
     result = monte_carlo(load_scenario(ROOT / "scenarios" / "lab_anaheim.yaml"), N_SAMPLES, SEED)
-    plot_montecarlo(HERE / "montecarlo_lab.png", result, level=BAND_LEVEL,
-                    title=f"lab case, micron45: ensemble RMS of {N_SAMPLES} sampled histories against √diag(P)")
+    plot_montecarlo(
+        HERE / "montecarlo_lab.png",
+        result,
+        level=BAND_LEVEL,
+        title=f"lab case, micron45: ensemble RMS of {N_SAMPLES} sampled histories against √diag(P)",
+    )
     text = "\n".join(montecarlo_lines(result, BAND_LEVEL)) + "\n"
     (HERE / "montecarlo_lab.txt").write_text(text)
     print(text, end="")

@@ -40,8 +40,15 @@ from micron_cov.scenario.loader import scenario_from_dict
 
 HERE = Path(__file__).resolve().parent
 SCENARIOS = HERE.parents[1] / "scenarios"
-TRAJECTORIES = ("turn_5min", "trajectory_4", "trajectory_4a", "scorsby_lab", "yaw_rate_lab",
-                "van_triangle", "flight_4h")
+TRAJECTORIES = (
+    "turn_5min",
+    "trajectory_4",
+    "trajectory_4a",
+    "scorsby_lab",
+    "yaw_rate_lab",
+    "van_triangle",
+    "flight_4h",
+)
 #: Source groups of the tables: label -> ``only`` selection (sources.py groups and block keys).
 GROUPS = {
     "initial errors": ["initial"],
@@ -165,8 +172,11 @@ def constant_groups(scenario, cache):
     budget = error_budget(dataclasses.replace(scenario, errors=errors))
     out = {}
     for g in labels:
-        rows = [i for i, s in enumerate(budget.sources)
-                if any(s.group == o or s.name.startswith(o + ".") for o in GROUPS[g])]
+        rows = [
+            i
+            for i, s in enumerate(budget.sources)
+            if any(s.group == o or s.name.startswith(o + ".") for o in GROUPS[g])
+        ]
         var = budget.variance[:, rows, :].sum(axis=1)
         out[g] = Run(budget.times, {n: var[:, j] for j, n in enumerate(budget.state_names)})
     if path is not None:
@@ -206,8 +216,12 @@ def table(name, moving, lab, rest, which):
         head += [f"{b} moving [{unit}]", "lab", "×"]
     if which == "terminal":
         head += ["× rest at C_ML(0) (ψ / v / r)"]
-    lines = [f"**{name}**, {which} RMS (RSS of the three components):", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [
+        f"**{name}**, {which} RMS (RSS of the three components):",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     rows = list(GROUPS) + ["all sources"]
     for g in rows:
         m = moving[1][g] if g in GROUPS else moving[0]
@@ -258,12 +272,19 @@ def plot_groups(path, name, moving, lab):
         ax.barh(y + 0.2, np.maximum(vs, floor), height=0.4, label="stationary lab", color="C0")
         for offset, values in ((-0.2, vm), (0.2, vs)):
             for k in np.flatnonzero(values < floor):
-                ax.text(floor * 1.5, y[k] + offset, "0" if values[k] == 0 else "< 1e-7 of the largest",
-                        va="center", fontsize=6.5, color="0.3")
+                ax.text(
+                    floor * 1.5,
+                    y[k] + offset,
+                    "0" if values[k] == 0 else "< 1e-7 of the largest",
+                    va="center",
+                    fontsize=6.5,
+                    color="0.3",
+                )
         ax.set_xscale("log")
         ax.set_xlim(left=floor)
-        ax.set_title({"psi": "attitude ψ", "dv": "velocity δv", "dr": "position δr"}[b] + f" [{DISPLAY[b][0]}]",
-                     fontsize=10)
+        ax.set_title(
+            {"psi": "attitude ψ", "dv": "velocity δv", "dr": "position δr"}[b] + f" [{DISPLAY[b][0]}]", fontsize=10
+        )
         ax.grid(True, axis="x", alpha=0.3)
     axes[0].set_yticks(y, labels)
     axes[0].invert_yaxis()
@@ -278,14 +299,18 @@ def schuler_at_anaheim(latitude_deg=33.835):
 
     ball, ellipsoid, lat = sphere(), wgs84(), np.radians(latitude_deg)
     w_sphere = np.sqrt(ball.surface_gravity / ball.semi_major_axis)
-    print(f"Schuler at {latitude_deg} deg, h = 0: sphere g {ball.surface_gravity:.6f} m/s^2, r {ball.semi_major_axis:.1f} m, "
-          f"omega_s {w_sphere:.6e} rad/s, period {2 * np.pi / w_sphere / 60:.3f} min")
+    print(
+        f"Schuler at {latitude_deg} deg, h = 0: sphere g {ball.surface_gravity:.6f} m/s^2, r {ball.semi_major_axis:.1f} m, "
+        f"omega_s {w_sphere:.6e} rad/s, period {2 * np.pi / w_sphere / 60:.3f} min"
+    )
     r_n, r_e = (float(r) for r in ellipsoid.radii(lat))
     g = float(ellipsoid.gravity(lat, 0.0))
     for label, r in (("R_N", r_n), ("R_E", r_e), ("sqrt(R_N R_E)", np.sqrt(r_n * r_e))):
         w = np.sqrt(g / r)
-        print(f"  wgs84 g {g:.6f} m/s^2, r = {label} {r:.1f} m: omega_s {w:.6e} rad/s, period {2 * np.pi / w / 60:.3f} "
-              f"min, {100 * (w / w_sphere - 1):+.3f} % against the sphere")
+        print(
+            f"  wgs84 g {g:.6f} m/s^2, r = {label} {r:.1f} m: omega_s {w:.6e} rad/s, period {2 * np.pi / w / 60:.3f} "
+            f"min, {100 * (w / w_sphere - 1):+.3f} % against the sphere"
+        )
 
 
 def against_pyins(checkout):
@@ -304,9 +329,11 @@ def against_pyins(checkout):
     grid = np.linspace(-89.9, 89.9, 3597)
     r_n, r_e = ellipsoid.radii(np.radians(grid))
     p_n, p_e, _ = pe.principal_radii(grid, 0.0)
-    print(f"latitude grid of {grid.size}, h = 0: largest relative radius difference R_N "
-          f"{np.max(np.abs(r_n / p_n - 1)):.1e}, R_E {np.max(np.abs(r_e / p_e - 1)):.1e}; largest gravity difference "
-          f"{np.max(np.abs(ellipsoid.gravity(np.radians(grid), 0.0) - pe.gravity(grid, 0.0))):.1e} m/s^2")
+    print(
+        f"latitude grid of {grid.size}, h = 0: largest relative radius difference R_N "
+        f"{np.max(np.abs(r_n / p_n - 1)):.1e}, R_E {np.max(np.abs(r_e / p_e - 1)):.1e}; largest gravity difference "
+        f"{np.max(np.abs(ellipsoid.gravity(np.radians(grid), 0.0) - pe.gravity(grid, 0.0))):.1e} m/s^2"
+    )
     print("| latitude | h = 1 km | h = 10 km |  (micron-cov − pyins normal gravity, mGal)")
     for lat in (0.0, 33.835, 45.0, 60.0, 89.9):
         d = [(float(ellipsoid.gravity(np.radians(lat), h)) - float(pe.gravity(lat, h))) * 1e5 for h in (1e3, 1e4)]
@@ -314,8 +341,10 @@ def against_pyins(checkout):
     lat = np.radians(33.835)
     ours = float(ellipsoid.gravity(lat, -0.5) - ellipsoid.gravity(lat, 0.5)) * 1e5
     theirs = float(pe.gravity(33.835, -0.5) - pe.gravity(33.835, 0.5)) * 1e5
-    print(f"free-air gradient at 33.835 deg: micron-cov {ours:.5f} mGal/m, pyins {theirs:.5f} mGal/m; "
-          f"pyins g there {float(pe.gravity(33.835, 0.0)):.6f} m/s^2")
+    print(
+        f"free-air gradient at 33.835 deg: micron-cov {ours:.5f} mGal/m, pyins {theirs:.5f} mGal/m; "
+        f"pyins g there {float(pe.gravity(33.835, 0.0)):.6f} m/s^2"
+    )
 
 
 def main(argv=None):
@@ -325,10 +354,15 @@ def main(argv=None):
     parser.add_argument("--cache", default=None)
     parser.add_argument("--step", nargs="*", default=[], help="NAME=SECONDS")
     parser.add_argument("--no-figures", action="store_true")
-    parser.add_argument("--by-budget", nargs="*", default=[], help="trajectories whose constant groups come "
-                        "from one error-budget pass")
-    parser.add_argument("--check-budget", nargs="*", default=[], help="trajectories on which to compare "
-                        "the budget way with one run per group")
+    parser.add_argument(
+        "--by-budget", nargs="*", default=[], help="trajectories whose constant groups come from one error-budget pass"
+    )
+    parser.add_argument(
+        "--check-budget",
+        nargs="*",
+        default=[],
+        help="trajectories on which to compare the budget way with one run per group",
+    )
     parser.add_argument("--pyins", default=None, help="a pyins checkout to compare the earth model with")
     args = parser.parse_args(argv)
     schuler_at_anaheim()
@@ -349,37 +383,55 @@ def main(argv=None):
         s_full, s_result, s_groups = runs_of(lab_sc, args.cache)
         r_full, _, r_groups = runs_of(rest_sc, args.cache)
         out = moving_sc.output_step or moving_sc.step
-        print(f"## {name}: {moving_sc.duration:g} s, step {moving_sc.step:g} s, output every {out:g} s, "
-              f"earth {moving_sc.earth.name if moving_sc.earth else 'sphere'}, start latitude "
-              f"{np.degrees(moving_sc.latitude):.4f} deg; moving runs {t_moving:.0f} s wall "
-              f"(full run {m_full.seconds:.0f} s)")
-        print(f"sum of group variances vs full run, largest gap / peak: moving {additivity(m_full, m_groups):.1e}, "
-              f"lab {additivity(s_full, s_groups):.1e}")
+        print(
+            f"## {name}: {moving_sc.duration:g} s, step {moving_sc.step:g} s, output every {out:g} s, "
+            f"earth {moving_sc.earth.name if moving_sc.earth else 'sphere'}, start latitude "
+            f"{np.degrees(moving_sc.latitude):.4f} deg; moving runs {t_moving:.0f} s wall "
+            f"(full run {m_full.seconds:.0f} s)"
+        )
+        print(
+            f"sum of group variances vs full run, largest gap / peak: moving {additivity(m_full, m_groups):.1e}, "
+            f"lab {additivity(s_full, s_groups):.1e}"
+        )
         if name in steps:
-            print(f"time.step {moving_sc.step:g} s against the shipped {shipped.step:g} s, all sources: largest RMS "
-                  f"difference / state peak {step_change(run(shipped, None, args.cache)[0], m_full):.1e}")
+            print(
+                f"time.step {moving_sc.step:g} s against the shipped {shipped.step:g} s, all sources: largest RMS "
+                f"difference / state peak {step_change(run(shipped, None, args.cache)[0], m_full):.1e}"
+            )
         if name in args.check_budget:
             other = runs_of(moving_sc, args.cache, by_budget=name not in args.by_budget)[2]
-            gap = max(float(np.max(np.abs(np.sqrt(m_groups[g].variance[n]) - np.sqrt(other[g].variance[n]))))
-                      / float(np.sqrt(m_full.variance[n]).max()) for g in GROUPS for n in m_full.variance)
-            print(f"groups from one error-budget pass against one run per group: largest RMS difference / "
-                  f"the full run's state peak {gap:.1e}")
+            gap = max(
+                float(np.max(np.abs(np.sqrt(m_groups[g].variance[n]) - np.sqrt(other[g].variance[n]))))
+                / float(np.sqrt(m_full.variance[n]).max())
+                for g in GROUPS
+                for n in m_full.variance
+            )
+            print(
+                f"groups from one error-budget pass against one run per group: largest RMS difference / "
+                f"the full run's state peak {gap:.1e}"
+            )
         if name in args.by_budget:
-            print("constant sources' groups from one error-budget pass, random drift from its own run, random "
-                  "accelerometer noise the full run's remainder")
+            print(
+                "constant sources' groups from one error-budget pass, random drift from its own run, random "
+                "accelerometer noise the full run's remainder"
+            )
         for which in ("terminal", "peak"):
             print()
             print(table(name, (m_full, m_groups), (s_full, s_groups), (r_full, r_groups), which))
         states = [n for b in BLOCKS.values() for n in b]
         print()
-        print("per state, terminal RMS moving / lab (all sources): " + ", ".join(
-            f"{n} {np.sqrt(m_full.variance[n][-1]) / np.sqrt(s_full.variance[n][-1]):.3g}" for n in states))
+        print(
+            "per state, terminal RMS moving / lab (all sources): "
+            + ", ".join(f"{n} {np.sqrt(m_full.variance[n][-1]) / np.sqrt(s_full.variance[n][-1]):.3g}" for n in states)
+        )
         print(flush=True)
         if not args.no_figures:
             plot_groups(HERE / f"traj_{name}_groups.png", name, m_groups, s_groups)
-            fig = rms_figure([figure_result(moving_sc, m_result), figure_result(lab_sc, s_result)],
-                             labels=[f"{name} (moving)", "stationary lab, same latitude and duration"],
-                             title=f"{name}: RMS errors, moving against the stationary laboratory case")
+            fig = rms_figure(
+                [figure_result(moving_sc, m_result), figure_result(lab_sc, s_result)],
+                labels=[f"{name} (moving)", "stationary lab, same latitude and duration"],
+                title=f"{name}: RMS errors, moving against the stationary laboratory case",
+            )
             save(fig, HERE / f"traj_{name}_rms.png")
 
 

@@ -43,21 +43,28 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..dataframes import label, pandas_module, time_index
 from ..engine.checks import CovarianceChecks
-from ..engine.factored import raw_factor
-from ..engine.factored import markov_start
+from ..engine.factored import markov_start, raw_factor
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.updates import joseph_update
 from ..errors import CovarianceError, ScenarioError
-from ..scenario.spec import require_scenario
 from ..models.measurements import measurement_noise, observation_matrix
-from .histories import StateHistories
-from ..dataframes import label, pandas_module, time_index
 from ..resources import alignment_estimate
+from ..scenario.spec import require_scenario
 from ..units import display_factor
+from .histories import StateHistories
 
-__all__ = ["AlignmentResult", "AlignmentConsumer", "align", "alignment_scenario", "closed_form_limits",
-           "handoff_covariance", "run_start", "LIMIT_STATES"]
+__all__ = [
+    "AlignmentResult",
+    "AlignmentConsumer",
+    "align",
+    "alignment_scenario",
+    "closed_form_limits",
+    "handoff_covariance",
+    "run_start",
+    "LIMIT_STATES",
+]
 
 #: The states whose closed-form limits :func:`closed_form_limits` gives: the two tilts and the azimuth.
 LIMIT_STATES = ("psi_N", "psi_E", "psi_D")
@@ -123,8 +130,9 @@ class AlignmentResult(StateHistories):
         """
         pd = pandas_module("AlignmentResult.to_dataframe()")
         data = self.rms_display() if display else self.rms
-        return pd.DataFrame(data, index=time_index(pd, self.times),
-                            columns=[label(s.name, s.unit, display) for s in self.states])
+        return pd.DataFrame(
+            data, index=time_index(pd, self.times), columns=[label(s.name, s.unit, display) for s in self.states]
+        )
 
 
 def alignment_scenario(scenario):
@@ -154,9 +162,18 @@ def alignment_scenario(scenario):
         raise ScenarioError("alignment", "missing: the scenario has no alignment block (docs/alignment.md)")
     errors = dict(scenario.errors, **block.initial)
     output_step = None if block.output_step == block.step else block.output_step
-    return replace(scenario, name=f"{scenario.name} alignment", duration=block.duration, step=block.step,
-                   output_step=output_step, errors=errors, events=(), measurements=block.measurements,
-                   alignment=None, from_alignment=False)
+    return replace(
+        scenario,
+        name=f"{scenario.name} alignment",
+        duration=block.duration,
+        step=block.step,
+        output_step=output_step,
+        errors=errors,
+        events=(),
+        measurements=block.measurements,
+        alignment=None,
+        from_alignment=False,
+    )
 
 
 class AlignmentConsumer(Consumer):
@@ -201,8 +218,10 @@ class AlignmentConsumer(Consumer):
         out = {}
         for k, parts in by_step.items():
             h = np.vstack([p[0] for p in parts])
-            out[k] = (np.hstack([h, np.zeros((h.shape[0], n_raw))]),
-                      np.diag(np.concatenate([np.diag(p[1]) for p in parts])))
+            out[k] = (
+                np.hstack([h, np.zeros((h.shape[0], n_raw))]),
+                np.diag(np.concatenate([np.diag(p[1]) for p in parts])),
+            )
         return out
 
     def advance(self, stretch):
@@ -234,8 +253,11 @@ class AlignmentConsumer(Consumer):
         try:
             big = joseph_update(big, *update).P
         except np.linalg.LinAlgError:
-            raise CovarianceError(t, "innovation covariance H P Hᵀ + R not positive definite: the update "
-                                     "σ is below what round-off resolves; give a larger σ") from None
+            raise CovarianceError(
+                t,
+                "innovation covariance H P Hᵀ + R not positive definite: the update "
+                "σ is below what round-off resolves; give a larger σ",
+            ) from None
         self.n_updates += 1
         return big
 
@@ -296,8 +318,16 @@ def align(scenario, model=None, only=None, p_raw=None):
     consumer = AlignmentConsumer(run)
     n_steps = walk(run, consumer)
     diagnostics = dict(consumer.checks.summary(), n_steps=n_steps, n_updates=consumer.n_updates)
-    return AlignmentResult(aligned, run.model.name, display_states(run.model, aligned), run.grid,
-                           np.array(consumer.rows), consumer.big, closed_form_limits(run), diagnostics)
+    return AlignmentResult(
+        aligned,
+        run.model.name,
+        display_states(run.model, aligned),
+        run.grid,
+        np.array(consumer.rows),
+        consumer.big,
+        closed_form_limits(run),
+        diagnostics,
+    )
 
 
 def closed_form_limits(run):
@@ -351,7 +381,7 @@ def _harmonic(a, b):
     """(a⁻² + b⁻²)^(−1/2), with 0 where either is 0."""
     if a == 0.0 or b == 0.0:
         return 0.0
-    return 1.0 / math.sqrt(a ** -2 + b ** -2)
+    return 1.0 / math.sqrt(a**-2 + b**-2)
 
 
 def handoff_covariance(scenario, model=None, only=None, p_raw=None):

@@ -29,8 +29,18 @@ import numpy as np
 from ..sources import BIAS_INSTABILITY_SIGMA, MARKOV_ADEV_PEAK_TAU
 from ..units import parse_quantity
 
-__all__ = ["allan_deviation", "allan_variance_model", "markov_allan_variance", "AllanFit", "fit_allan",
-           "fit_record", "read_allan_csv", "scenario_fragment", "plot_allan", "synthetic_record"]
+__all__ = [
+    "allan_deviation",
+    "allan_variance_model",
+    "markov_allan_variance",
+    "AllanFit",
+    "fit_allan",
+    "fit_record",
+    "read_allan_csv",
+    "scenario_fragment",
+    "plot_allan",
+    "synthetic_record",
+]
 
 _DEG, _HR, _G = math.pi / 180.0, 3600.0, 9.80665
 
@@ -74,7 +84,7 @@ def allan_deviation(rate, dt, taus=None, per_decade=10):
         m = np.unique(np.clip(np.round(np.asarray(taus, float) / dt).astype(int), 1, top))
     out = np.empty((m.size, x.shape[1]))
     for i, k in enumerate(m):
-        d = theta[2 * k:] - 2.0 * theta[k:-k] + theta[:-2 * k]
+        d = theta[2 * k :] - 2.0 * theta[k:-k] + theta[: -2 * k]
         out[i] = np.sqrt(np.mean(d * d, axis=0) / 2.0) / (k * dt)
     return m * dt, (out[:, 0] if one else out), n - 2 * m + 1
 
@@ -173,15 +183,18 @@ class AllanFit:
         ndarray [SI]
             σ_A(τ).
         """
-        return np.sqrt(allan_variance_model(tau, self.white, self.bias_instability, self.correlation_time,
-                                            self.random_walk))
+        return np.sqrt(
+            allan_variance_model(tau, self.white, self.bias_instability, self.correlation_time, self.random_walk)
+        )
 
     def to_dataframe(self):
         """The levels and their 1σ as a pandas DataFrame (one row per level, SI)."""
         import pandas as pd
 
-        rows = [(k, getattr(self, k), self.sigma.get(k, math.nan))
-                for k in ("white", "bias_instability", "correlation_time", "random_walk")]
+        rows = [
+            (k, getattr(self, k), self.sigma.get(k, math.nan))
+            for k in ("white", "bias_instability", "correlation_time", "random_walk")
+        ]
         return pd.DataFrame(rows, columns=["level", "value_si", "sigma_si"]).set_index("level")
 
 
@@ -238,8 +251,11 @@ def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
     rel = np.full(tau.size, 0.2) if count is None else np.sqrt(2.0 / np.maximum(np.asarray(count, float)[ok], 1.0))
     y = adev**2
     w = 1.0 / (y * rel)  # 1/σ of each σ_A²
-    grid = (np.logspace(np.log10(tau.min()), np.log10(tau.max()), 40) if correlation_times is None
-            else np.asarray(correlation_times, float))
+    grid = (
+        np.logspace(np.log10(tau.min()), np.log10(tau.max()), 40)
+        if correlation_times is None
+        else np.asarray(correlation_times, float)
+    )
     best = None
     for t_c in grid:
         basis = np.column_stack([1.0 / tau, markov_allan_variance(tau, 1.0, t_c), tau / 3.0])
@@ -256,8 +272,11 @@ def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
         sig_levels = np.where(levels > 0, sig / (2.0 * levels), np.sqrt(sig))  # at zero: √σ(N²), a bound
     b = levels[1] / BIAS_INSTABILITY_SIGMA
     names = ("white", "bias_instability", "random_walk")
-    sigma = {names[0]: float(sig_levels[0]), names[1]: float(sig_levels[1] / BIAS_INSTABILITY_SIGMA),
-             names[2]: float(sig_levels[2])}
+    sigma = {
+        names[0]: float(sig_levels[0]),
+        names[1]: float(sig_levels[1] / BIAS_INSTABILITY_SIGMA),
+        names[2]: float(sig_levels[2]),
+    }
     ratio = grid[1] / grid[0] if grid.size > 1 else 1.0
     sigma["correlation_time"] = float(t_c * (ratio - 1.0))  # the grid's resolution
     return AllanFit(kind, float(levels[0]), float(b), float(t_c), float(levels[2]), sigma, tau, adev)
@@ -344,23 +363,33 @@ def scenario_fragment(gyro=None, accelerometer=None):
     """
     lines, bi, taus = ["errors:"], [], []
     if gyro is not None:
-        lines.append(f'  angle_random_walk: "{gyro.white / (_DEG / 60.0):.4g} deg/sqrt(hr)"'
-                     f'  # ± {gyro.sigma["white"] / (_DEG / 60.0):.2g}')
-        rrw = (f'rate_random_walk: "{gyro.random_walk / (_DEG / _HR / 60.0):.4g} deg/hr/sqrt(hr)"'
-               f'  # ± {gyro.sigma["random_walk"] / (_DEG / _HR / 60.0):.2g}')
+        lines.append(
+            f'  angle_random_walk: "{gyro.white / (_DEG / 60.0):.4g} deg/sqrt(hr)"'
+            f"  # ± {gyro.sigma['white'] / (_DEG / 60.0):.2g}"
+        )
+        rrw = (
+            f'rate_random_walk: "{gyro.random_walk / (_DEG / _HR / 60.0):.4g} deg/hr/sqrt(hr)"'
+            f"  # ± {gyro.sigma['random_walk'] / (_DEG / _HR / 60.0):.2g}"
+        )
         if gyro.random_walk > 0 and gyro.bias_instability > 0:  # both would hold the random-drift states
             rrw = "# " + rrw + " (shares the random-drift states with the bias instability: give one)"
         lines.append("  " + rrw)
-        bi.append(f'    gyro: "{gyro.bias_instability / (_DEG / _HR):.4g} deg/hr"'
-                  f'  # ± {gyro.sigma["bias_instability"] / (_DEG / _HR):.2g}')
+        bi.append(
+            f'    gyro: "{gyro.bias_instability / (_DEG / _HR):.4g} deg/hr"'
+            f"  # ± {gyro.sigma['bias_instability'] / (_DEG / _HR):.2g}"
+        )
         taus.append(f'      gyro: "{gyro.correlation_time:.4g} s"')
     if accelerometer is not None:
         a = accelerometer
-        lines.append(f'  velocity_random_walk: "{a.white / (1e-6 * _G):.4g} ug/sqrt(Hz)"'
-                     f'  # ± {a.sigma["white"] / (1e-6 * _G):.2g}')
+        lines.append(
+            f'  velocity_random_walk: "{a.white / (1e-6 * _G):.4g} ug/sqrt(Hz)"'
+            f"  # ± {a.sigma['white'] / (1e-6 * _G):.2g}"
+        )
         lines.append(f"  # acceleration random walk {a.random_walk:.3g} m/s^2/sqrt(s) (no scenario key)")
-        bi.append(f'    accelerometer: "{a.bias_instability / (1e-6 * _G):.4g} ug"'
-                  f'  # ± {a.sigma["bias_instability"] / (1e-6 * _G):.2g}')
+        bi.append(
+            f'    accelerometer: "{a.bias_instability / (1e-6 * _G):.4g} ug"'
+            f"  # ± {a.sigma['bias_instability'] / (1e-6 * _G):.2g}"
+        )
         taus.append(f'      accelerometer: "{a.correlation_time:.4g} s"')
     if bi:
         lines += ["  bias_instability:", *bi, "    correlation_time:", *taus]
@@ -391,15 +420,21 @@ def plot_allan(fit, path, title=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    unit, scale = (("deg/hr", _DEG / _HR) if fit.kind == "gyro" else ("ug", 1e-6 * _G))
+    unit, scale = ("deg/hr", _DEG / _HR) if fit.kind == "gyro" else ("ug", 1e-6 * _G)
     t = np.logspace(np.log10(fit.tau.min()), np.log10(fit.tau.max()), 200)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.loglog(fit.tau, fit.adev / scale, "o", ms=3, label="data")
     ax.loglog(t, fit.model(t) / scale, "-", lw=2, label="fitted model")
-    parts = (("white", np.sqrt(allan_variance_model(t, white=fit.white))),
-             ("bias instability (Markov)", np.sqrt(allan_variance_model(t, bias_instability=fit.bias_instability,
-                                                                        correlation_time=fit.correlation_time))),
-             ("rate random walk", np.sqrt(allan_variance_model(t, random_walk=fit.random_walk))))
+    parts = (
+        ("white", np.sqrt(allan_variance_model(t, white=fit.white))),
+        (
+            "bias instability (Markov)",
+            np.sqrt(
+                allan_variance_model(t, bias_instability=fit.bias_instability, correlation_time=fit.correlation_time)
+            ),
+        ),
+        ("rate random walk", np.sqrt(allan_variance_model(t, random_walk=fit.random_walk))),
+    )
     for label, curve in parts:
         if np.any(curve > 0):
             ax.loglog(t, curve / scale, "--", lw=1, label=label)
@@ -415,8 +450,9 @@ def plot_allan(fit, path, title=None):
     return path
 
 
-def synthetic_record(n, dt, white=0.0, bias_instability=0.0, correlation_time=3600.0, random_walk=0.0, seed=0,
-                     channels=1):
+def synthetic_record(
+    n, dt, white=0.0, bias_instability=0.0, correlation_time=3600.0, random_walk=0.0, seed=0, channels=1
+):
     """A rate record of the models' noise with known levels, sampled exactly.
 
     Each sample is the mean over its interval of: white noise of level N (σ N/√dt), the Markov

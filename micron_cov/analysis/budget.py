@@ -48,22 +48,34 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sources as src
+from ..dataframes import TIME_INDEX, label, pandas_module, time_index, unit_factors, xarray_module
 from ..discretisation import discrete_noise, psd_factor
 from ..engine.factored import doubling_psi, markov_noise, power_and_noise
 from ..engine.runner import Consumer, Run, display_states, walk
-from ..scenario.spec import require_scenario
 from ..models.measurements import measurement_noise
 from ..resources import budget_estimate
+from ..scenario.spec import require_scenario
 from ..states import N_NAV
 from ..units import display_factor
 from .alignment import run_start
 from .propagate import propagate
-from ..dataframes import TIME_INDEX, unit_factors, xarray_module
-from ..dataframes import label, pandas_module, time_index
 
-__all__ = ["Budget", "error_budget", "GROUPS", "BudgetConsumer", "BudgetStart", "budget_start", "BudgetRows",
-           "SourceNoise", "SubspaceParts", "GainedParts", "markov_stack_diagonals", "MEASUREMENT_GROUP", "RESIDUAL",
-           "measurement_sources"]
+__all__ = [
+    "Budget",
+    "error_budget",
+    "GROUPS",
+    "BudgetConsumer",
+    "BudgetStart",
+    "budget_start",
+    "BudgetRows",
+    "SourceNoise",
+    "SubspaceParts",
+    "GainedParts",
+    "markov_stack_diagonals",
+    "MEASUREMENT_GROUP",
+    "RESIDUAL",
+    "measurement_sources",
+]
 
 #: Budget groups in the order of :data:`micron_cov.sources.BLOCKS`.
 GROUPS = tuple(dict.fromkeys(b.group for b in src.BLOCKS))
@@ -270,14 +282,21 @@ class Budget:
         f = unit_factors([s.unit for s in self.states], display)
         var = self.group_variance() if grouped else self.variance
         key = "group" if grouped else "source"
-        coords = {TIME_INDEX: np.asarray(self.times, float),
-                  key: list(self.groups()) if grouped else list(self.names),
-                  "state": list(self.state_names),
-                  "unit": ("state", [s.unit if display else "SI" for s in self.states])}
+        coords = {
+            TIME_INDEX: np.asarray(self.times, float),
+            key: list(self.groups()) if grouped else list(self.names),
+            "state": list(self.state_names),
+            "unit": ("state", [s.unit if display else "SI" for s in self.states]),
+        }
         if not grouped:
             coords["group"] = ("source", [s.group for s in self.sources])
-        return xr.DataArray(np.sqrt(np.maximum(var, 0.0)) / f, dims=(TIME_INDEX, key, "state"), coords=coords,
-                            name="rms", attrs={"model": self.model, "scenario": self.scenario.name})
+        return xr.DataArray(
+            np.sqrt(np.maximum(var, 0.0)) / f,
+            dims=(TIME_INDEX, key, "state"),
+            coords=coords,
+            name="rms",
+            attrs={"model": self.model, "scenario": self.scenario.name},
+        )
 
 
 def error_budget(scenario, model=None, check=False, progress=None):
@@ -332,7 +351,7 @@ def error_budget(scenario, model=None, check=False, progress=None):
     wall = _time.perf_counter() - start
     rows = np.concatenate(one.rows)
     if handoff:  # the initial errors and every constant source, together: one row
-        rows = np.concatenate([rows[:, :one.n_const].sum(axis=1, keepdims=True), rows[:, one.n_const:]], axis=1)
+        rows = np.concatenate([rows[:, : one.n_const].sum(axis=1, keepdims=True), rows[:, one.n_const :]], axis=1)
         residual = src.Source(RESIDUAL, "initial", 1.0, "-", False, float("nan"), 0)  # unit weight: P_z = L Lᵀ
         sources = (residual,) + src.markov_sources(scenario)
     else:
@@ -349,8 +368,17 @@ def error_budget(scenario, model=None, check=False, progress=None):
             full_run = propagate(scenario, model=model)
         full = full_run.variance[:, :N_NAV]
         diagnostics["full_run_wall_time_s"] = full_run.wall_time
-    budget = Budget(scenario, run.model.name, display_states(run.model, scenario)[:N_NAV], run.grid,
-                    sources, rows, full, wall, diagnostics)
+    budget = Budget(
+        scenario,
+        run.model.name,
+        display_states(run.model, scenario)[:N_NAV],
+        run.grid,
+        sources,
+        rows,
+        full,
+        wall,
+        diagnostics,
+    )
     if check:
         budget.diagnostics["closure"] = budget.closure()
     return budget
@@ -371,7 +399,7 @@ def _pushed_squares(flat, factors, s, k1):
     start = 0
     for j, w in enumerate(widths):
         if w:
-            sums[:, :, j] = sq[:, :, start:start + w].sum(axis=2)
+            sums[:, :, j] = sq[:, :, start : start + w].sum(axis=2)
         start += w
     return y, sums
 
@@ -419,8 +447,8 @@ def markov_stack_diagonals(phi, q, m0, k):
     c0 = cq = 0
     for j in range(b):
         w0, wq = start_f[j].shape[1], noise_f[j].shape[1]
-        a = y0[:, k, c0:c0 + w0]
-        tail = np.ascontiguousarray(yq[:, :k, cq:cq + wq]).reshape(s, -1)
+        a = y0[:, k, c0 : c0 + w0]
+        tail = np.ascontiguousarray(yq[:, :k, cq : cq + wq]).reshape(s, -1)
         m = a @ a.T + tail @ tail.T
         m_end[j] = 0.5 * (m + m.T)
         c0, cq = c0 + w0, cq + wq
@@ -519,8 +547,11 @@ class BudgetConsumer(Consumer):
         n_meas = 0 if updates is None else len(run.scenario.measurements)
         layout = BudgetRows(self.start.weights, self.markov, n_meas)
         self.n_const = layout.n_const
-        self.parts = (SubspaceParts(run, self.start, self.markov, layout) if updates is None
-                      else GainedParts(run, self.start, self.markov, updates, layout))
+        self.parts = (
+            SubspaceParts(run, self.start, self.markov, layout)
+            if updates is None
+            else GainedParts(run, self.start, self.markov, updates, layout)
+        )
         self.coarse = self.parts.coarse
         self.rows = [self.parts.current()]
 
@@ -612,11 +643,11 @@ class BudgetRows:
         """
         L = psi_nav.shape[1]
         out = np.zeros((L, self.n_const + src.N_MARKOV + self.n_meas, N_NAV))
-        out[:, :self.n_const, :] = np.transpose(psi_nav ** 2 * self.weights, (1, 2, 0))
+        out[:, : self.n_const, :] = np.transpose(psi_nav**2 * self.weights, (1, 2, 0))
         if self.markov.size:
             out[:, self.n_const + self.markov, :] = markov_nav
         if self.n_meas:
-            out[:, self.n_const + src.N_MARKOV:, :] = meas_nav
+            out[:, self.n_const + src.N_MARKOV :, :] = meas_nav
         return out
 
 
@@ -741,8 +772,9 @@ class SubspaceParts:
         """Diagonals (count, B, s) of every M_j after each coarse step, one Φ_s and Q_k^j per fine step."""
         L = stretch.substeps
         diag = np.empty((stretch.count, self.markov.size, self.run.idx.size))
-        noise = zip(self.transitions.each_noise(stretch), self.transitions.each_source_noise(
-            stretch, self.noise.densities()))
+        noise = zip(
+            self.transitions.each_noise(stretch), self.transitions.each_source_noise(stretch, self.noise.densities())
+        )
         m = self.m
         for j, ((phi, _), q) in enumerate(noise):
             m = phi @ m @ phi.T + q
@@ -830,7 +862,7 @@ class GainedParts:
         n, idx = len(run.model.states), run.idx
         self.noises = [measurement_noise(m) for m in run.scenario.measurements]
         dense = np.zeros((markov.size + len(self.noises), n, n))
-        dense[:markov.size][:, idx[:, None], idx[None, :]] = start.markov
+        dense[: markov.size][:, idx[:, None], idx[None, :]] = start.markov
         self.psi, self.dense = start.psi, dense
         self.updates, self.next_update = tuple(updates), 0
         self.transitions = self.noise = None
@@ -929,7 +961,7 @@ class GainedParts:
             u = self.updates[self.next_update]
             self.next_update += 1
             a = -(u.gain @ u.H)
-            a.flat[::a.shape[0] + 1] += 1.0
+            a.flat[:: a.shape[0] + 1] += 1.0
             psi = a @ psi
             dense = np.matmul(np.matmul(a, dense), a.T)
             k = u.gain
@@ -964,6 +996,15 @@ def measurement_sources(scenario):
     tuple of Source
         ``measurements[i].TYPE``, group :data:`MEASUREMENT_GROUP`, σ the largest of its axes [SI].
     """
-    return tuple(src.Source(f"measurements[{i}].{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)),
-                            m.kind.si_unit, False, float("nan"), i)
-                 for i, m in enumerate(scenario.measurements))
+    return tuple(
+        src.Source(
+            f"measurements[{i}].{m.type}",
+            MEASUREMENT_GROUP,
+            float(np.max(m.sigma)),
+            m.kind.si_unit,
+            False,
+            float("nan"),
+            i,
+        )
+        for i, m in enumerate(scenario.measurements)
+    )

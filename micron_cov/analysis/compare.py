@@ -124,13 +124,18 @@ class Comparison:
         for j, s in enumerate(self.nav_states):
             f = display_factor(s.unit)
             a, b = ra.rms[:, j], rb.rms[:, j]
-            out.append({
-                "state": s.name, "unit": s.unit,
-                f"terminal_{na}": a[-1] / f, f"terminal_{nb}": b[-1] / f,
-                "terminal_ratio": float(rms_ratio(b[-1], a[-1])),
-                f"peak_{na}": a.max() / f, f"peak_{nb}": b.max() / f,
-                "peak_ratio": float(rms_ratio(b.max(), a.max())),
-            })
+            out.append(
+                {
+                    "state": s.name,
+                    "unit": s.unit,
+                    f"terminal_{na}": a[-1] / f,
+                    f"terminal_{nb}": b[-1] / f,
+                    "terminal_ratio": float(rms_ratio(b[-1], a[-1])),
+                    f"peak_{na}": a.max() / f,
+                    f"peak_{nb}": b.max() / f,
+                    "peak_ratio": float(rms_ratio(b.max(), a.max())),
+                }
+            )
         return out
 
     def to_dataframe(self, display=True):

@@ -50,6 +50,7 @@ from ..errors import ArgumentValueError, ScenarioError, shorten
 from ..resources import Estimate, campaign_estimate, propagate_estimate, require_fit
 from ..states import N_NAV, NAV_STATES
 from ..units import ARCMIN, FT, HR, NM
+from .alignment import run_start
 from .montecarlo import (
     BLOCK,
     Sampler,
@@ -59,13 +60,35 @@ from .montecarlo import (
     noise_first_order,
 )
 from .propagate import propagate
-from .alignment import run_start
 
-__all__ = ["radial_error", "line_fit", "origin_slope", "time_rms", "report_percentile", "PERCENTILE",
-           "RunMetrics", "run_metrics", "history_metrics", "missing_states", "REQUIRED_STATES",
-           "STATISTICS", "Statistic", "summarize", "Target", "DEFAULT_TARGETS", "TARGET_KEYS", "check_targets",
-           "histograms", "campaign_spread", "median_interval", "distribution_tests",
-           "history_chunks", "sample_histories", "predict_metrics", "history_bytes"]
+__all__ = [
+    "radial_error",
+    "line_fit",
+    "origin_slope",
+    "time_rms",
+    "report_percentile",
+    "PERCENTILE",
+    "RunMetrics",
+    "run_metrics",
+    "history_metrics",
+    "missing_states",
+    "REQUIRED_STATES",
+    "STATISTICS",
+    "Statistic",
+    "summarize",
+    "Target",
+    "DEFAULT_TARGETS",
+    "TARGET_KEYS",
+    "check_targets",
+    "histograms",
+    "campaign_spread",
+    "median_interval",
+    "distribution_tests",
+    "history_chunks",
+    "sample_histories",
+    "predict_metrics",
+    "history_bytes",
+]
 
 #: The percentile of the "1σ" figures [-].
 PERCENTILE = 0.68
@@ -75,6 +98,7 @@ _NAV_NAMES = tuple(s.name for s in NAV_STATES)
 
 
 # --- per run -------------------------------------------------------------------------
+
 
 def radial_error(dr_n, dr_e):
     """Radial (horizontal) position error.
@@ -237,10 +261,21 @@ class RunMetrics:
         RunMetrics
             All runs.
         """
-        return RunMetrics(*(sum((getattr(p, f) for p in parts), ()) for f in ("names", "run_types", "groups")),
-                          *(np.concatenate([getattr(p, f) for p in parts]) for f in
-                            ("radial_rate", "radial_rate_origin", "velocity", "vertical_velocity", "tilt",
-                             "initial_azimuth", "duration")))
+        return RunMetrics(
+            *(sum((getattr(p, f) for p in parts), ()) for f in ("names", "run_types", "groups")),
+            *(
+                np.concatenate([getattr(p, f) for p in parts])
+                for f in (
+                    "radial_rate",
+                    "radial_rate_origin",
+                    "velocity",
+                    "vertical_velocity",
+                    "tilt",
+                    "initial_azimuth",
+                    "duration",
+                )
+            ),
+        )
 
     def to_dataframe(self, display=True):
         """One row per run, the columns of ``metrics.csv``, as a pandas DataFrame.
@@ -261,17 +296,21 @@ class RunMetrics:
         """
         pd = pandas_module("RunMetrics.to_dataframe()")
         rate = NM / HR
-        columns = (("radial_error_rate", "nm/hr", rate, self.radial_rate),
-                   ("velocity_time_rms_N", "ft/s", FT, self.velocity[:, 0]),
-                   ("velocity_time_rms_E", "ft/s", FT, self.velocity[:, 1]),
-                   ("radial_error_rate_origin", "nm/hr", rate, self.radial_rate_origin),
-                   ("vertical_velocity_time_rms", "ft/s", FT, self.vertical_velocity),
-                   ("tilt_time_rms_N", "arcmin", ARCMIN, self.tilt[:, 0]),
-                   ("tilt_time_rms_E", "arcmin", ARCMIN, self.tilt[:, 1]),
-                   ("initial_azimuth_error", "arcmin", ARCMIN, self.initial_azimuth),
-                   ("duration", "hr", HR, self.duration))
-        data = {label(name, unit, display): np.asarray(values, float) / (factor if display else 1.0)
-                for name, unit, factor, values in columns}
+        columns = (
+            ("radial_error_rate", "nm/hr", rate, self.radial_rate),
+            ("velocity_time_rms_N", "ft/s", FT, self.velocity[:, 0]),
+            ("velocity_time_rms_E", "ft/s", FT, self.velocity[:, 1]),
+            ("radial_error_rate_origin", "nm/hr", rate, self.radial_rate_origin),
+            ("vertical_velocity_time_rms", "ft/s", FT, self.vertical_velocity),
+            ("tilt_time_rms_N", "arcmin", ARCMIN, self.tilt[:, 0]),
+            ("tilt_time_rms_E", "arcmin", ARCMIN, self.tilt[:, 1]),
+            ("initial_azimuth_error", "arcmin", ARCMIN, self.initial_azimuth),
+            ("duration", "hr", HR, self.duration),
+        )
+        data = {
+            label(name, unit, display): np.asarray(values, float) / (factor if display else 1.0)
+            for name, unit, factor, values in columns
+        }
         data["type"], data["group"] = list(self.run_types), list(self.groups)
         return pd.DataFrame(data, index=pd.Index(list(self.names), name="run"))
 
@@ -301,8 +340,16 @@ class RunMetrics:
             f = s.factor if display else 1.0
             row = bound.get(s.key)
             limit = math.nan if row is None else row["limit"] * s.factor / f
-            rows.append({"statistic": s.key, "label": s.label, "unit": s.unit, "value": summary[s.key] / f,
-                         "target": limit, "pass": None if row is None else row["pass"]})
+            rows.append(
+                {
+                    "statistic": s.key,
+                    "label": s.label,
+                    "unit": s.unit,
+                    "value": summary[s.key] / f,
+                    "target": limit,
+                    "pass": None if row is None else row["pass"],
+                }
+            )
         frame = pd.DataFrame(rows).set_index("statistic")
         return frame if display else frame.drop(columns="unit")
 
@@ -350,8 +397,10 @@ def run_metrics(records):
     for rec in records:
         absent = missing_states(rec)
         if absent:
-            raise ScenarioError(rec.name, f"missing column {', '.join(absent)}: the radial error rate needs "
-                                          f"{' and '.join(REQUIRED_STATES)}")
+            raise ScenarioError(
+                rec.name,
+                f"missing column {', '.join(absent)}: the radial error rate needs {' and '.join(REQUIRED_STATES)}",
+            )
         t = rec.times
         r = radial_error(rec.column("dr_N"), rec.column("dr_E"))
         other = np.stack([_column_or_nan(rec, s) for s in ("dv_N", "dv_E", "dv_D", "psi_N", "psi_E")])
@@ -360,12 +409,18 @@ def run_metrics(records):
         if azimuth is None:
             azimuth = rec.column("psi_D")[0] if "psi_D" in rec.states else math.nan
         rows.append((line_fit(t, r)[0], origin_slope(t, r), rms, azimuth, t[-1] - t[0]))
-    return RunMetrics(tuple(r.name for r in records), tuple(r.run_type for r in records),
-                      tuple(r.group for r in records),
-                      np.array([x[0] for x in rows], float), np.array([x[1] for x in rows], float),
-                      np.array([x[2][0:2] for x in rows], float).reshape(-1, 2),
-                      np.array([x[2][2] for x in rows], float), np.array([x[2][3:5] for x in rows], float).reshape(-1, 2),
-                      np.array([x[3] for x in rows], float), np.array([x[4] for x in rows], float))
+    return RunMetrics(
+        tuple(r.name for r in records),
+        tuple(r.run_type for r in records),
+        tuple(r.group for r in records),
+        np.array([x[0] for x in rows], float),
+        np.array([x[1] for x in rows], float),
+        np.array([x[2][0:2] for x in rows], float).reshape(-1, 2),
+        np.array([x[2][2] for x in rows], float),
+        np.array([x[2][3:5] for x in rows], float).reshape(-1, 2),
+        np.array([x[3] for x in rows], float),
+        np.array([x[4] for x in rows], float),
+    )
 
 
 def history_metrics(times, histories, names, run_type="predicted", group=None):
@@ -396,12 +451,22 @@ def history_metrics(times, histories, names, run_type="predicted", group=None):
     r = radial_error(h[ix["dr_N"]], h[ix["dr_E"]])
     rms = time_rms(t, h[[ix[s] for s in ("dv_N", "dv_E", "dv_D", "psi_N", "psi_E")]])  # (5, m)
     m = h.shape[1]
-    return RunMetrics(tuple(names), (run_type,) * m, (group or run_type,) * m, line_fit(t, r)[0],
-                      origin_slope(t, r), rms[0:2].T.copy(), rms[2].copy(), rms[3:5].T.copy(),
-                      h[ix["psi_D"], :, 0].copy(), np.full(m, t[-1] - t[0]))
+    return RunMetrics(
+        tuple(names),
+        (run_type,) * m,
+        (group or run_type,) * m,
+        line_fit(t, r)[0],
+        origin_slope(t, r),
+        rms[0:2].T.copy(),
+        rms[2].copy(),
+        rms[3:5].T.copy(),
+        h[ix["psi_D"], :, 0].copy(),
+        np.full(m, t[-1] - t[0]),
+    )
 
 
 # --- over runs -------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Statistic:
@@ -483,11 +548,14 @@ def summarize(metrics):
     for t in metrics.run_types:
         types[t] = types.get(t, 0) + 1
     out["runs_by_type"] = types
-    out["data"] = {"cep_rate": len(metrics), "cep_rate_origin": len(metrics),
-                   "velocity_time_rms_68": int(np.count_nonzero(~np.isnan(metrics.velocity))),
-                   "vertical_velocity_time_rms_68": int(np.count_nonzero(~np.isnan(metrics.vertical_velocity))),
-                   "tilt_time_rms_68": int(np.count_nonzero(~np.isnan(metrics.tilt))),
-                   "initial_azimuth_68": int(np.count_nonzero(~np.isnan(metrics.initial_azimuth)))}
+    out["data"] = {
+        "cep_rate": len(metrics),
+        "cep_rate_origin": len(metrics),
+        "velocity_time_rms_68": int(np.count_nonzero(~np.isnan(metrics.velocity))),
+        "vertical_velocity_time_rms_68": int(np.count_nonzero(~np.isnan(metrics.vertical_velocity))),
+        "tilt_time_rms_68": int(np.count_nonzero(~np.isnan(metrics.tilt))),
+        "initial_azimuth_68": int(np.count_nonzero(~np.isnan(metrics.initial_azimuth))),
+    }
     return out
 
 
@@ -554,9 +622,18 @@ def check_targets(summary, targets=DEFAULT_TARGETS):
         s = _BY_KEY[target.statistic]
         value = summary[s.key]
         verdict = None if not math.isfinite(value) else bool(value <= target.value)  # not computed: no verdict
-        rows.append({"target": target.key, "statistic": s.key, "label": s.label, "unit": s.unit,
-                     "value": value / s.factor, "limit": target.value / s.factor, "limit_text": target.text,
-                     "pass": verdict})
+        rows.append(
+            {
+                "target": target.key,
+                "statistic": s.key,
+                "label": s.label,
+                "unit": s.unit,
+                "value": value / s.factor,
+                "limit": target.value / s.factor,
+                "limit_text": target.text,
+                "pass": verdict,
+            }
+        )
     return rows
 
 
@@ -577,9 +654,11 @@ def histograms(metrics, bins=10):
         ``{"unit", "edges" (display unit), "counts": {group: [count per bin]}}``; the velocity
         counts both axes of every run, the azimuth its magnitude. A histogram without data is left out.
     """
-    values = {"radial_error_rate": (metrics.radial_rate[:, None], _NM_PER_HR, "nm/hr"),
-              "velocity_time_rms": (metrics.velocity, FT, "ft/s"),
-              "initial_azimuth": (np.abs(metrics.initial_azimuth)[:, None], ARCMIN, "arcmin")}
+    values = {
+        "radial_error_rate": (metrics.radial_rate[:, None], _NM_PER_HR, "nm/hr"),
+        "velocity_time_rms": (metrics.velocity, FT, "ft/s"),
+        "initial_azimuth": (np.abs(metrics.initial_azimuth)[:, None], ARCMIN, "arcmin"),
+    }
     groups = list(dict.fromkeys(metrics.groups))
     out = {}
     for key, (v, factor, unit) in values.items():
@@ -599,6 +678,7 @@ def histograms(metrics, bins=10):
 
 
 # --- the sampling spread of a campaign -----------------------------------------------------
+
 
 def median_interval(values, runs, level=0.90):
     """Where the median of ``runs`` independent draws from the distribution of ``values`` lands.
@@ -669,11 +749,20 @@ def campaign_spread(metrics, runs, campaigns=2000, seed=0, level=0.90):
         "tilt_time_rms_68": _percentile_rows(metrics.tilt[idx].reshape(campaigns, -1)),
         "initial_azimuth_68": _percentile_rows(np.abs(metrics.initial_azimuth[idx])),
     }
-    ranges = {k: [float(x) for x in np.quantile(v, q)] if np.isfinite(v).all() else [math.nan, math.nan]
-              for k, v in per_campaign.items()}
-    return {"runs": int(runs), "campaigns": int(campaigns), "level": level, "ranges": ranges,
-            "median_interval": {"cep_rate": list(median_interval(metrics.radial_rate, runs, level)),
-                                "cep_rate_origin": list(median_interval(metrics.radial_rate_origin, runs, level))}}
+    ranges = {
+        k: [float(x) for x in np.quantile(v, q)] if np.isfinite(v).all() else [math.nan, math.nan]
+        for k, v in per_campaign.items()
+    }
+    return {
+        "runs": int(runs),
+        "campaigns": int(campaigns),
+        "level": level,
+        "ranges": ranges,
+        "median_interval": {
+            "cep_rate": list(median_interval(metrics.radial_rate, runs, level)),
+            "cep_rate_origin": list(median_interval(metrics.radial_rate_origin, runs, level)),
+        },
+    }
 
 
 def _percentile_rows(values):
@@ -727,6 +816,7 @@ def distribution_tests(measured, predicted, bins=10):
 
 # --- sampled error histories of the model --------------------------------------------------
 
+
 def history_bytes(scenario, n_samples):
     """Memory the histories of one block of samples take.
 
@@ -754,6 +844,7 @@ def _history_sampler(run, seed, updates=()):
     :func:`~micron_cov.analysis.montecarlo.noise_first_order`), and so are an aided run's
     corrections (the covariance run's ``updates``) and a start from an alignment.
     """
+
     class HistorySampler(Sampler):
         def add(self, row, x):
             self.histories[row] = x[0][self.nav_rows]
@@ -761,8 +852,18 @@ def _history_sampler(run, seed, updates=()):
     g, r_factor, m_factor = initial_factors(run)
     perm = noise_first_order(run.idx, g.shape[0])
     empty = np.zeros((0, 0))
-    sampler = HistorySampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed,
-                             bool(run.scenario.events), empty, empty)
+    sampler = HistorySampler(
+        run,
+        StepCache(perm),
+        run.idx.size,
+        g[perm],
+        r_factor,
+        m_factor[perm],
+        seed,
+        bool(run.scenario.events),
+        empty,
+        empty,
+    )
     sampler.nav_rows = np.argsort(perm)[:N_NAV]
     sampler.updates = tuple(updates)
     if run.joint0 is not None:  # errors.initial: from_alignment
@@ -810,14 +911,17 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
     def estimate(sc, n_states, time_invariant):
         base = propagate_estimate(sc, n_states, time_invariant)
         size = min(int(n_samples), BLOCK)
-        return Estimate(f"sampling {n_samples} error histories", base.bytes + history_bytes(sc, size)
-                        + 8 * size * (n_states + 29) * 3, base.seconds, "ask for fewer samples or a coarser output step")
+        return Estimate(
+            f"sampling {n_samples} error histories",
+            base.bytes + history_bytes(sc, size) + 8 * size * (n_states + 29) * 3,
+            base.seconds,
+            "ask for fewer samples or a coarser output step",
+        )
 
     with threadpool_limits(limits=1, user_api="blas"):
         run = Run(scenario, model, only, estimate=estimate, joint0=run_start(scenario, model, only))
         updates = ()
         if scenario.measurements:  # an aided run: each sample corrected with the filter's gains
-
             updates = propagate(scenario, model=model, only=only).updates
         sampler = _history_sampler(run, int(seed), updates)
         for b, start in enumerate(range(0, int(n_samples), BLOCK)):

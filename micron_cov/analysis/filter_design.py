@@ -64,9 +64,20 @@ from .alignment import run_start
 from .budget import Budget
 from .propagate import Result
 
-__all__ = ["FilterModel", "GainRecord", "FilterResult", "FilterSample", "filter_model", "filter_design",
-           "check_filter_scenario", "FilterCovariance", "FilterSampler",
-           "sample_filter", "update_schedule", "MEASUREMENT_GROUP"]
+__all__ = [
+    "FilterModel",
+    "GainRecord",
+    "FilterResult",
+    "FilterSample",
+    "filter_model",
+    "filter_design",
+    "check_filter_scenario",
+    "FilterCovariance",
+    "FilterSampler",
+    "sample_filter",
+    "update_schedule",
+    "MEASUREMENT_GROUP",
+]
 
 #: Budget group of the measurement-noise sources of an aided run.
 MEASUREMENT_GROUP = "measurements"
@@ -136,8 +147,11 @@ def filter_model(spec, model):
     index = np.array(sorted({names.index(n) for n in spec.states}), dtype=int)
     missing = [names[k] for k in range(N_NAV) if k not in set(index.tolist())]
     if missing:
-        raise ScenarioError("filter.states", f"expected the nine navigation states among the filter's states "
-                                             f"(add 'navigation'); missing {', '.join(missing)}")
+        raise ScenarioError(
+            "filter.states",
+            f"expected the nine navigation states among the filter's states "
+            f"(add 'navigation'); missing {', '.join(missing)}",
+        )
     kept = tuple(names[k] for k in index)
     for key, table in (("process_noise", spec.process_noise), ("initial_sigma", spec.initial_sigma)):
         for name in table:
@@ -203,8 +217,11 @@ def update_schedule(measurements, run):
     for i, spec in enumerate(measurements):
         for t in np.asarray(spec.times, float):
             if not _on_a_step(run, t):
-                raise ScenarioError(spec.key, f"expected update times at the end of a propagation step "
-                                              f"(multiples of time.step = {run.scenario.step:g} s), got {t:g} s")
+                raise ScenarioError(
+                    spec.key,
+                    f"expected update times at the end of a propagation step "
+                    f"(multiples of time.step = {run.scenario.step:g} s), got {t:g} s",
+                )
             merged.append((float(t), i))
     merged.sort()
     out = []
@@ -249,8 +266,10 @@ class _FilterSteps:
         if not transitions.time_invariant:
             dropped = np.setdiff1d(np.arange(transitions.f.shape[0]), s)
             if np.any(transitions.f[np.ix_(dropped, s)]):
-                raise ScenarioError("filter.states", "a kept state drives a dropped one in this time-varying "
-                                                     "model; keep the states it drives too")
+                raise ScenarioError(
+                    "filter.states",
+                    "a kept state drives a dropped one in this time-varying model; keep the states it drives too",
+                )
 
     def matrices(self, phi_t, q_s, t0, dt):
         """(Φ_f, Q_f) of the step from t0 of ``dt`` [s]; q_s is the truth's Q_k on its noise subspace."""
@@ -380,14 +399,16 @@ class _FilterWalk(Consumer):
         """Stacked H on the truth states at time t [s], block-diagonal R and each measurement's rows."""
         names = [s.name for s in self.run.model.states]
         latitude, radius = self._place(t)
-        hs = [np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names, latitude, radius), float))
-              for i in specs]
+        hs = [
+            np.atleast_2d(np.asarray(observation_matrix(self.measurements[i], names, latitude, radius), float))
+            for i in specs
+        ]
         rs = [np.atleast_2d(np.asarray(measurement_noise(self.measurements[i]), float)) for i in specs]
         m = sum(h.shape[0] for h in hs)
         R = np.zeros((m, m))
         rows, lo = [], 0
         for r in rs:
-            R[lo:lo + r.shape[0], lo:lo + r.shape[0]] = r
+            R[lo : lo + r.shape[0], lo : lo + r.shape[0]] = r
             rows.append(np.arange(lo, lo + r.shape[0]))
             lo += r.shape[0]
         return np.vstack(hs), R, rows
@@ -431,7 +452,7 @@ class FilterCovariance(_FilterWalk):
         self.p_f = _initial_filter_covariance(p0[np.ix_(s, s)], fm)
         self.d = np.zeros((N_NAV, n_a))
         self.d[:, :N_NAV] = -np.eye(N_NAV)
-        self.d[:, n_t:n_t + N_NAV] = np.eye(N_NAV)  # the filter's navigation states lead its order
+        self.d[:, n_t : n_t + N_NAV] = np.eye(N_NAV)  # the filter's navigation states lead its order
         self.d_total = np.hstack([self.d, np.zeros((N_NAV, n_r))])
         self.gains, self.true_rows, self.believed_rows, self.share_rows = [], [], [], []
         self._a, self._a_total = None, (None, None)
@@ -442,7 +463,7 @@ class FilterCovariance(_FilterWalk):
         if not self.n_r:
             return m
         out = np.eye(m.shape[0] + self.n_r)
-        out[:m.shape[0], :m.shape[1]] = m
+        out[: m.shape[0], : m.shape[1]] = m
         return out
 
     def begin_segment(self, segment, transitions):
@@ -458,8 +479,9 @@ class FilterCovariance(_FilterWalk):
         super().begin_segment(segment, transitions)
         run, idx = self.run, self.run.idx
         b = run.model.markov_map(segment.C_ML)[idx]
-        self.qcs = np.array([markov_noise(b[:, [j]], run.mvar[[j]], run.beta[[j]]) for j in self.markov]
-                            ).reshape(self.markov.size, idx.size, idx.size)
+        self.qcs = np.array([markov_noise(b[:, [j]], run.mvar[[j]], run.beta[[j]]) for j in self.markov]).reshape(
+            self.markov.size, idx.size, idx.size
+        )
 
     def source_noise(self, stretch):
         """Each Markov source's Q_k per fine step (:meth:`~micron_cov.engine.transitions.Transitions.each_source_noise`).
@@ -484,8 +506,8 @@ class FilterCovariance(_FilterWalk):
         if kept is not None and kept[0] is phi_t and kept[1] is phi_f:
             return kept[2]
         a = np.zeros((self.n_a, self.n_a))
-        a[:self.n_t, :self.n_t] = phi_t
-        a[self.n_t:, self.n_t:] = phi_f
+        a[: self.n_t, : self.n_t] = phi_t
+        a[self.n_t :, self.n_t :] = phi_f
         self._a = (phi_t, phi_f, a) if self.transitions.time_invariant else None
         return a
 
@@ -588,11 +610,11 @@ class FilterCovariance(_FilterWalk):
         self.believed_rows.append(np.diag(self.p_f)[:N_NAV].copy())
         dpsi = d @ self.psi
         shares = np.zeros((self.sig2.size + src.N_MARKOV + len(self.measurements), N_NAV))
-        shares[:self.sig2.size] = (dpsi ** 2 * self.sig2).T
+        shares[: self.sig2.size] = (dpsi**2 * self.sig2).T
         if self.markov.size:
             shares[self.sig2.size + self.markov] = _quadratic_diagonal(d, self.z)
         if self.w.size:
-            shares[self.sig2.size + src.N_MARKOV:] = _quadratic_diagonal(d, self.w)
+            shares[self.sig2.size + src.N_MARKOV :] = _quadratic_diagonal(d, self.w)
         self.share_rows.append(shares)
 
 
@@ -617,7 +639,7 @@ def _initial_filter_covariance(p0, fm):
             p = p * np.outer(scale, scale)
         else:
             p[k, :] = p[:, k] = 0.0
-            p[k, k] = sigma ** 2
+            p[k, k] = sigma**2
     return p
 
 
@@ -718,10 +740,24 @@ class FilterResult:
             Navigation states only; ``covariance`` their final navigation block.
         """
         nav = slice(0, N_NAV)
-        true = Result(self.scenario, self.model, self.states, self.times, self.true_variance,
-                      self.true_covariance[nav, nav], wall_time=self.wall_time)
-        believed = Result(self.scenario, self.model, self.states, self.times, self.believed_variance,
-                          self.believed_covariance[nav, nav], wall_time=self.wall_time)
+        true = Result(
+            self.scenario,
+            self.model,
+            self.states,
+            self.times,
+            self.true_variance,
+            self.true_covariance[nav, nav],
+            wall_time=self.wall_time,
+        )
+        believed = Result(
+            self.scenario,
+            self.model,
+            self.states,
+            self.times,
+            self.believed_variance,
+            self.believed_covariance[nav, nav],
+            wall_time=self.wall_time,
+        )
         return true, believed
 
     def to_dataframe(self, display=True):
@@ -750,8 +786,18 @@ class FilterResult:
 
 
 def _measurement_sources(measurements):
-    return tuple(src.Source(f"{m.key}.{m.type}", MEASUREMENT_GROUP, float(np.max(m.sigma)) if np.size(m.sigma) else 0.0,
-                            "-", False, float("nan"), i) for i, m in enumerate(measurements))
+    return tuple(
+        src.Source(
+            f"{m.key}.{m.type}",
+            MEASUREMENT_GROUP,
+            float(np.max(m.sigma)) if np.size(m.sigma) else 0.0,
+            "-",
+            False,
+            float("nan"),
+            i,
+        )
+        for i, m in enumerate(measurements)
+    )
 
 
 def _one_blas_thread():
@@ -780,8 +826,9 @@ def check_filter_scenario(scenario):
         At ``filter`` when the block is missing.
     """
     if scenario.filter is None:
-        raise ScenarioError("filter", "missing: expected a filter block naming the filter's states "
-                                      "(e.g. filter: {states: navigation})")
+        raise ScenarioError(
+            "filter", "missing: expected a filter block naming the filter's states (e.g. filter: {states: navigation})"
+        )
 
 
 def filter_design(scenario, model=None, measurements=None, progress=None):
@@ -828,23 +875,51 @@ def filter_design(scenario, model=None, measurements=None, progress=None):
     states = display_states(run.model, scenario)[:N_NAV]
     sources = src.all_sources(scenario) + _measurement_sources(measurements)
     wall = _time.perf_counter() - start
-    budget = Budget(scenario, run.model.name, states, run.grid, sources, np.array(consumer.share_rows),
-                    true_var, wall, {"n_steps": n_steps, "method": "filter design"})
+    budget = Budget(
+        scenario,
+        run.model.name,
+        states,
+        run.grid,
+        sources,
+        np.array(consumer.share_rows),
+        true_var,
+        wall,
+        {"n_steps": n_steps, "method": "filter design"},
+    )
     dz = np.zeros((fm.size, consumer.total.shape[0]))
     dz[:, fm.index] = -np.eye(fm.size)
-    dz[:, consumer.n_t:consumer.n_a] = np.eye(fm.size)
+    dz[:, consumer.n_t : consumer.n_a] = np.eye(fm.size)
     true_cov = _symmetric(dz @ consumer.total @ dz.T)
     eig = np.linalg.eigvalsh(consumer.total)
-    diagnostics = {"n_steps": n_steps, "n_updates": len(consumer.gains), "n_filter_states": fm.size,
-                   "n_truth_states": consumer.n_t, "closure": budget.closure(),
-                   "min_eigenvalue_ratio": float(eig[0] / max(eig[-1], np.finfo(float).tiny)),
-                   "method": "augmented truth and filter covariance"}
+    diagnostics = {
+        "n_steps": n_steps,
+        "n_updates": len(consumer.gains),
+        "n_filter_states": fm.size,
+        "n_truth_states": consumer.n_t,
+        "closure": budget.closure(),
+        "min_eigenvalue_ratio": float(eig[0] / max(eig[-1], np.finfo(float).tiny)),
+        "method": "augmented truth and filter covariance",
+    }
     budget.diagnostics["closure"] = diagnostics["closure"]
-    return FilterResult(scenario, run.model.name, fm, states, run.grid, true_var, believed, budget,
-                        tuple(consumer.gains), true_cov, _symmetric(consumer.p_f), wall, diagnostics)
+    return FilterResult(
+        scenario,
+        run.model.name,
+        fm,
+        states,
+        run.grid,
+        true_var,
+        believed,
+        budget,
+        tuple(consumer.gains),
+        true_cov,
+        _symmetric(consumer.p_f),
+        wall,
+        diagnostics,
+    )
 
 
 # --- Monte Carlo of the filter ------------------------------------------------------------
+
 
 @dataclass
 class FilterSample:
@@ -1024,5 +1099,6 @@ def sample_filter(result, n_samples, seed, measurements=None):
         sampler = FilterSampler(run, result.filter, measurements, result.gains, int(n_samples), rng)
         walk(run, sampler)
     n = float(n_samples)
-    return FilterSample(run.grid, np.sqrt(np.array(sampler.sum_sq) / n), np.array(sampler.total) / n,
-                        int(n_samples), int(seed))
+    return FilterSample(
+        run.grid, np.sqrt(np.array(sampler.sum_sq) / n), np.array(sampler.total) / n, int(n_samples), int(seed)
+    )

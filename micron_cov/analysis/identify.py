@@ -78,10 +78,34 @@ from .alignment import run_start
 #: The nine navigation state names, in state order.
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
 
-__all__ = ["RunModel", "Identification", "SEPARATION_THRESHOLD", "ROUND_OFF", "PIVOT_TIE", "round_off_tolerance",
-           "canonical_basis", "unresolved_groups", "CHI2_FALSE_ALARM", "DEFAULT_NOISE",
-           "run_model", "run_scenario", "whiten", "solve", "parameter_layout", "PER_RUN_BLOCKS", "PER_RUN", "identify", "synthetic_values",
-           "identified_sigma", "smooth_markov", "measurement_variances", "MarkovLevels", "markov_levels", "FilterHistory", "smooth_history"]
+__all__ = [
+    "RunModel",
+    "Identification",
+    "SEPARATION_THRESHOLD",
+    "ROUND_OFF",
+    "PIVOT_TIE",
+    "round_off_tolerance",
+    "canonical_basis",
+    "unresolved_groups",
+    "CHI2_FALSE_ALARM",
+    "DEFAULT_NOISE",
+    "run_model",
+    "run_scenario",
+    "whiten",
+    "solve",
+    "parameter_layout",
+    "PER_RUN_BLOCKS",
+    "PER_RUN",
+    "identify",
+    "synthetic_values",
+    "identified_sigma",
+    "smooth_markov",
+    "measurement_variances",
+    "MarkovLevels",
+    "markov_levels",
+    "FilterHistory",
+    "smooth_history",
+]
 
 #: The constants each run has its own value of: the initial errors of its alignment.
 PER_RUN_BLOCKS = ("initial.psi", "initial.velocity", "initial.position")
@@ -325,7 +349,7 @@ class _SensitivityConsumer(Consumer):
         c = run.scenario.C_ML
         self.psi = run.model.initial_map(c, 0.0)
         self.active = np.diag(run.p_raw) > 0  # a constant of zero σ is held at zero: its column stays zero
-        self.b = run.model.markov_map(c)[run.idx][:, :src.N_REPORT_MARKOV]  # the report's Markov sources
+        self.b = run.model.markov_map(c)[run.idx][:, : src.N_REPORT_MARKOV]  # the report's Markov sources
         self.rows, self.maps = [self.psi[:N_NAV].copy()], [self.b]
         self.steps = [("measure", 0)]
         self.cache = {}
@@ -389,7 +413,7 @@ class _SensitivityConsumer(Consumer):
         """
         self.psi = t_x @ self.psi + t_r
         self.steps.append(("event", t_x[np.ix_(self.run.idx, self.run.idx)]))
-        self.b = self.run.model.markov_map(segment.next_C_ML)[self.run.idx][:, :src.N_REPORT_MARKOV]
+        self.b = self.run.model.markov_map(segment.next_C_ML)[self.run.idx][:, : src.N_REPORT_MARKOV]
 
     def record(self, t):
         """A measurement time right after an event.
@@ -410,8 +434,9 @@ def _grid_positions(grid, times, tol, name):
     off = np.abs(grid[pos] - times) > tol
     if np.any(off):
         k = int(np.flatnonzero(off)[0])
-        raise ScenarioError(f"{name}: row {k + 1}", f"expected a time on the run's {grid[1] - grid[0]:g} s "
-                                                    f"grid, got {times[k]:g} s")
+        raise ScenarioError(
+            f"{name}: row {k + 1}", f"expected a time on the run's {grid[1] - grid[0]:g} s grid, got {times[k]:g} s"
+        )
     return pos
 
 
@@ -445,14 +470,18 @@ def run_model(scenario, times, states, name="run", model=None):
     """
     imu = [b.key for b in src.MARKOV_BLOCKS[2:] if np.any(np.asarray(scenario.errors.get(b.key, 0.0)) != 0)]
     if imu:
-        raise ScenarioError(f"errors.{imu[0]}", "identify does not estimate IMU noise (angle, velocity or rate "
-                                                "random walk, bias instability) yet: give its levels as the report's "
-                                                "random_drift / accelerometer.random, or leave them out")
+        raise ScenarioError(
+            f"errors.{imu[0]}",
+            "identify does not estimate IMU noise (angle, velocity or rate "
+            "random walk, bias instability) yet: give its levels as the report's "
+            "random_drift / accelerometer.random, or leave them out",
+        )
     states = tuple(states)
     for j, s in enumerate(states):
         if s not in NAV_NAMES:
-            raise ScenarioError(f"{name}: column {j + 1}", f"expected a navigation state "
-                                                           f"({', '.join(NAV_NAMES)}), got {s!r}")
+            raise ScenarioError(
+                f"{name}: column {j + 1}", f"expected a navigation state ({', '.join(NAV_NAMES)}), got {s!r}"
+            )
     run = Run(scenario, model, joint0=run_start(scenario, model))
     consumer = _SensitivityConsumer(run)
     walk(run, consumer)
@@ -476,8 +505,17 @@ def run_model(scenario, times, states, name="run", model=None):
         if hit.size:
             h[i, hit[0]] = 1.0
     b = consumer.maps[0]
-    return RunModel(name, times, states, d, h, markov_start(b, run.mstart), steps, np.array(consumer.maps)[pos],
-                    np.sqrt(np.diag(run.p_raw)))
+    return RunModel(
+        name,
+        times,
+        states,
+        d,
+        h,
+        markov_start(b, run.mstart),
+        steps,
+        np.array(consumer.maps)[pos],
+        np.sqrt(np.diag(run.p_raw)),
+    )
 
 
 @dataclass
@@ -511,8 +549,13 @@ def _filter(rm, cols, r_var):
     x = np.zeros((s, c))
     out = np.empty_like(cols)
     rmat = np.diag(r_var)
-    hist = FilterHistory(np.empty((n_t, s, c)), np.empty((n_t, s, c)), np.empty((n_t, s, s)),
-                         np.empty((n_t, s, s)), np.empty((n_t, s, s)))
+    hist = FilterHistory(
+        np.empty((n_t, s, c)),
+        np.empty((n_t, s, c)),
+        np.empty((n_t, s, s)),
+        np.empty((n_t, s, s)),
+        np.empty((n_t, s, s)),
+    )
     acc, eye, h = np.eye(s), np.eye(s), rm.c
     for item in rm.steps:
         kind = item[0]
@@ -569,7 +612,7 @@ def whiten(rm, values, r_var, keep=False):
     out, hist = _filter(rm, cols, np.asarray(r_var, float))
     n = out.shape[0] * out.shape[1]
     flat = out.reshape(n, -1)
-    a, w = flat[:, :src.N_CONSTANTS], flat[:, src.N_CONSTANTS:]
+    a, w = flat[:, : src.N_CONSTANTS], flat[:, src.N_CONSTANTS :]
     return (a, (w[:, 0] if single else w), hist) if keep else (a, (w[:, 0] if single else w))
 
 
@@ -763,7 +806,7 @@ class Identification:
             lam = lam_all[group]
             basis, pivots = canonical_basis(self.eigenvectors[:, group])
             coeff = self.eigenvectors[:, group].T @ basis  # (group, k): each vector on the group's eigenvectors
-            coeff = coeff ** 2 / np.maximum((coeff ** 2).sum(axis=0), np.finfo(float).tiny)
+            coeff = coeff**2 / np.maximum((coeff**2).sum(axis=0), np.finfo(float).tiny)
             for j, p in enumerate(pivots):
                 vec = basis[:, j]
                 if null:  # no information: the prior's σ, exactly
@@ -771,8 +814,16 @@ class Identification:
                 else:
                     info = float(coeff[:, j] @ lam)
                     ratio = float(np.sqrt(coeff[:, j] @ (1.0 / (1.0 + np.maximum(lam, 0.0)))))
-                out.append({"eigenvalue": info, "below_round_off": bool(null), "posterior_ratio": ratio,
-                            "leading": self.names[p], "vector": vec, "terms": self._terms(vec, int(p))})
+                out.append(
+                    {
+                        "eigenvalue": info,
+                        "below_round_off": bool(null),
+                        "posterior_ratio": ratio,
+                        "leading": self.names[p],
+                        "vector": vec,
+                        "terms": self._terms(vec, int(p)),
+                    }
+                )
         return out
 
     def _terms(self, vec, lead):
@@ -781,7 +832,7 @@ class Identification:
         order = [i for i in np.lexsort((np.arange(vec.size), -shown)) if i != lead]
         big = [i for i in order if abs(vec[i]) >= COMBINATION_WEIGHT]
         if abs(vec[lead]) < COMBINATION_WEIGHT and not big:  # spread thinly over many runs' initial errors
-            big = order[:SPREAD_TERMS - 1]
+            big = order[: SPREAD_TERMS - 1]
         return [(self.names[i], float(vec[i])) for i in [lead] + big]
 
     def to_dataframe(self, display=True):
@@ -810,20 +861,38 @@ class Identification:
         rows = []
         for i, unit in enumerate(self.units):
             f = display_factor(unit) if display else 1.0
-            rows.append({"parameter": self.names[i], "source": raw[self.source[i]],
-                         "run": run_names[self.run[i]] if self.run[i] >= 0 else "", "kind": "constant",
-                         "unit": unit, "prior_sigma": self.prior[i] / f, "estimate": self.estimate[i] / f,
-                         "posterior_sigma": self.sigma[i] / f,
-                         "rms_given_runs": float(np.hypot(self.estimate[i], self.sigma[i])) / f,
-                         "observable": bool(self.observable[i])})
+            rows.append(
+                {
+                    "parameter": self.names[i],
+                    "source": raw[self.source[i]],
+                    "run": run_names[self.run[i]] if self.run[i] >= 0 else "",
+                    "kind": "constant",
+                    "unit": unit,
+                    "prior_sigma": self.prior[i] / f,
+                    "estimate": self.estimate[i] / f,
+                    "posterior_sigma": self.sigma[i] / f,
+                    "rms_given_runs": float(np.hypot(self.estimate[i], self.sigma[i])) / f,
+                    "observable": bool(self.observable[i]),
+                }
+            )
         mk = self.markov
         if mk is not None:
             for i, (name, unit) in enumerate(zip(mk.names, mk.units)):
                 f = display_factor(unit) if display else 1.0
-                rows.append({"parameter": name, "source": name, "run": "", "kind": "markov", "unit": unit,
-                             "prior_sigma": mk.prior[i] / f, "estimate": mk.rms[i] / f,
-                             "posterior_sigma": mk.sigma[i] / f, "rms_given_runs": mk.level[i] / f,
-                             "observable": bool(mk.resolved[i])})
+                rows.append(
+                    {
+                        "parameter": name,
+                        "source": name,
+                        "run": "",
+                        "kind": "markov",
+                        "unit": unit,
+                        "prior_sigma": mk.prior[i] / f,
+                        "estimate": mk.rms[i] / f,
+                        "posterior_sigma": mk.sigma[i] / f,
+                        "rms_given_runs": mk.level[i] / f,
+                        "observable": bool(mk.resolved[i]),
+                    }
+                )
         frame = pd.DataFrame(rows).set_index("parameter")
         return frame if display else frame.drop(columns="unit")
 
@@ -930,9 +999,23 @@ def solve(rows, prior, threshold=SEPARATION_THRESHOLD):
     vectors = np.zeros((n, est.size))
     vectors[est] = vec
     units = tuple(b_.unit for b_ in src.CONSTANT_BLOCKS for _ in b_.names)
-    return Identification(names, tuple(units[i] for i in source), prior, estimate, 0.5 * (cov + cov.T), j_full,
-                          lam, vectors, chi2_res + float(u @ u), dof, chi2_res, runs, threshold, source=source,
-                          run=run)
+    return Identification(
+        names,
+        tuple(units[i] for i in source),
+        prior,
+        estimate,
+        0.5 * (cov + cov.T),
+        j_full,
+        lam,
+        vectors,
+        chi2_res + float(u @ u),
+        dof,
+        chi2_res,
+        runs,
+        threshold,
+        source=source,
+        run=run,
+    )
 
 
 def identify(runs, noise=None, model=None, threshold=SEPARATION_THRESHOLD):
@@ -1020,19 +1103,20 @@ def markov_levels(models, estimate, scenario):
     MarkovLevels
         Pooled over all runs' measurement times.
     """
-    sources = src.markov_sources(scenario)[:src.N_REPORT_MARKOV]
+    sources = src.markov_sources(scenario)[: src.N_REPORT_MARKOV]
     prior = np.array([s.sigma for s in sources])
     sq, var, n = np.zeros(prior.size), np.zeros(prior.size), 0
     for (rm, hist), r_hat in zip(models, estimate):
         mean, sigma = smooth_history(rm, hist, np.append(-np.asarray(r_hat, float), 1.0))
-        sq += (mean ** 2).sum(axis=0)
-        var += (sigma ** 2).sum(axis=0)
+        sq += (mean**2).sum(axis=0)
+        var += (sigma**2).sum(axis=0)
         n += mean.shape[0]
     live = prior > 0
     rms = np.where(live, np.sqrt(sq / n), 0.0)
     sig = np.where(live, np.sqrt(var / n), 0.0)
-    return MarkovLevels(tuple(s.name for s in sources), tuple(s.unit for s in sources), prior, rms, sig,
-                        np.hypot(rms, sig))
+    return MarkovLevels(
+        tuple(s.name for s in sources), tuple(s.unit for s in sources), prior, rms, sig, np.hypot(rms, sig)
+    )
 
 
 def synthetic_values(rm, r, r_var, rng, count=None, with_markov=False):
@@ -1182,7 +1266,7 @@ def identified_sigma(result):
     ndarray, shape (29,) [SI]
         The levels (zero where the prior σ was zero).
     """
-    second = result.estimate ** 2 + result.sigma ** 2
+    second = result.estimate**2 + result.sigma**2
     total = np.bincount(result.source, weights=second, minlength=src.N_CONSTANTS)
     count = np.bincount(result.source, minlength=src.N_CONSTANTS)
     return np.sqrt(total / np.maximum(count, 1))

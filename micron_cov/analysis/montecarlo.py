@@ -58,11 +58,25 @@ from ..models.measurements import measurement_noise
 from ..resources import montecarlo_estimate
 from ..states import N_NAV
 from ..units import display_factor
-from .propagate import propagate
 from .alignment import run_start
+from .propagate import propagate
 
-__all__ = ["MonteCarloResult", "monte_carlo", "rms_band", "mean_band", "psd_factor", "sampling_factor", "handoff_factors", "BLOCK", "DEFAULT_CHUNK",
-           "Sampler", "SampleChunk", "StepCache", "initial_factors", "noise_first_order"]
+__all__ = [
+    "MonteCarloResult",
+    "monte_carlo",
+    "rms_band",
+    "mean_band",
+    "psd_factor",
+    "sampling_factor",
+    "handoff_factors",
+    "BLOCK",
+    "DEFAULT_CHUNK",
+    "Sampler",
+    "SampleChunk",
+    "StepCache",
+    "initial_factors",
+    "noise_first_order",
+]
 
 #: Samples per random stream (and per matrix product within a chunk).
 BLOCK = 1000
@@ -73,6 +87,7 @@ RANK_TOLERANCE = 1e-12
 
 
 # --- statistics ----------------------------------------------------------------
+
 
 def rms_band(sigma, n_samples, level=0.99):
     """Two-sided sampling band of the ensemble RMS of zero-mean Gaussian samples.
@@ -123,6 +138,7 @@ def mean_band(sigma, n_samples, level=0.99):
 
 
 # --- result --------------------------------------------------------------------
+
 
 @dataclass
 class MonteCarloResult:
@@ -315,13 +331,19 @@ class MonteCarloResult:
         for j in cols:
             s = self.states[j]
             f = display_factor(s.unit) if display else 1.0
-            for what, values in (("mc", self.rms), ("cov", self.cov_rms), ("band_lo", lo), ("band_hi", hi),
-                                 ("mean", self.mean)):
+            for what, values in (
+                ("mc", self.rms),
+                ("cov", self.cov_rms),
+                ("band_lo", lo),
+                ("band_hi", hi),
+                ("mean", self.mean),
+            ):
                 data[label(f"{s.name} {what}", s.unit, display)] = values[:, j] / f
         return pd.DataFrame(data, index=time_index(pd, self.times))
 
 
 # --- the sampler -----------------------------------------------------------------
+
 
 class StepCache:
     """Permuted transitions and noise factors of a run, shared by every chunk of samples.
@@ -372,8 +394,7 @@ class StepCache:
 
     def noise_rank(self):
         """Largest rank of the noise factors used."""
-        return max(max((f.shape[1] for _, f in self._factors.values() if f is not None), default=0),
-                   self.moving_rank)
+        return max(max((f.shape[1] for _, f in self._factors.values() if f is not None), default=0), self.moving_rank)
 
     def steps(self, transitions, stretch):
         """Φ of every step of a stretch in the samples' state order.
@@ -422,8 +443,10 @@ class StepCache:
         key = (id(transitions), stretch.t, stretch.dt, stretch.count, "moving")
         if key in self._stretches:
             return self._stretches[key][1]
-        pairs = ((self._permuted(phi), self._step_factor(q))
-                 for phi, (_, q) in zip(transitions.each_step(stretch), transitions.each_noise(stretch)))
+        pairs = (
+            (self._permuted(phi), self._step_factor(q))
+            for phi, (_, q) in zip(transitions.each_step(stretch), transitions.each_noise(stretch))
+        )
         if self.kept_steps + stretch.count <= CHUNK:
             pairs = list(pairs)
             self._stretches[key] = (transitions, pairs)
@@ -662,8 +685,9 @@ def _corrections(sampler):
 
     perm = sampler.cache.perm
     specs = sampler.run.scenario.measurements
-    return tuple((u.time, u.gain[perm], u.H[:, perm], np.sqrt(measurement_noise(specs[u.index])))
-                 for u in sampler.updates)
+    return tuple(
+        (u.time, u.gain[perm], u.H[:, perm], np.sqrt(measurement_noise(specs[u.index]))) for u in sampler.updates
+    )
 
 
 def _sampler(run, seed, carry_r):
@@ -672,8 +696,9 @@ def _sampler(run, seed, carry_r):
     n = g.shape[0]
     perm = noise_first_order(run.idx, n)
     zeros = np.zeros((run.grid.size, n))
-    sampler = Sampler(run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r,
-                      zeros, zeros.copy())
+    sampler = Sampler(
+        run, StepCache(perm), run.idx.size, g[perm], r_factor, m_factor[perm], seed, carry_r, zeros, zeros.copy()
+    )
     if run.joint0 is not None:  # errors.initial: from_alignment
         sampler.handoff = handoff_factors(run, perm)
     return sampler, np.argsort(perm)
@@ -710,7 +735,7 @@ def _blocks(n_samples, chunk):
     sizes = [BLOCK] * (n_samples // BLOCK) + ([n_samples % BLOCK] if n_samples % BLOCK else [])
     per = max(1, int(chunk) // BLOCK)
     full = [(b, s) for b, s in enumerate(sizes) if s == BLOCK]
-    out = [full[i:i + per] for i in range(0, len(full), per)]
+    out = [full[i : i + per] for i in range(0, len(full), per)]
     if sizes and sizes[-1] != BLOCK:
         out.append([(len(sizes) - 1, sizes[-1])])
     return out
@@ -782,9 +807,11 @@ def _single_threaded_blas():
 
 
 def _check_arguments(n_samples, seed, chunk):
-    for name, value, low, what in (("n_samples", n_samples, 2, "an integer of at least 2"),
-                                   ("seed", seed, 0, "a non-negative integer"),
-                                   ("chunk", chunk, 1, "a positive integer")):
+    for name, value, low, what in (
+        ("n_samples", n_samples, 2, "an integer of at least 2"),
+        ("seed", seed, 0, "a non-negative integer"),
+        ("chunk", chunk, 1, "a positive integer"),
+    ):
         if name == "chunk" and value is None:
             continue
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
@@ -845,8 +872,14 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
     size = functools.partial(montecarlo_estimate, n_samples=int(n_samples), chunk=chunk, block=BLOCK)
     start = _time.perf_counter()
     with _single_threaded_blas():
-        run = Run(scenario, model, only, p_raw, estimate=size,  # refuses what cannot fit, before the covariance
-                  joint0=run_start(scenario, model, only, p_raw))
+        run = Run(
+            scenario,
+            model,
+            only,
+            p_raw,
+            estimate=size,  # refuses what cannot fit, before the covariance
+            joint0=run_start(scenario, model, only, p_raw),
+        )
     setup = _time.perf_counter() - start
     covariance = propagate(scenario, model=model, only=only, p_raw=p_raw)
     start = _time.perf_counter() - setup
@@ -860,8 +893,15 @@ def monte_carlo(scenario, n_samples, seed, model=None, only=None, chunk=None, pr
             if progress is not None:
                 progress(done)
     wall = _time.perf_counter() - start
-    diagnostics = {"noise_rank": sampler.cache.noise_rank(), "raw_rank": int(sampler.r_factor.shape[1]),
-                   "block": BLOCK}
-    return MonteCarloResult(covariance, int(n_samples), int(seed), np.sqrt(sampler.sum_sq[:, back] / n_samples),
-                            sampler.total[:, back] / n_samples, wall, sampler.n_steps,
-                            min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)), diagnostics)
+    diagnostics = {"noise_rank": sampler.cache.noise_rank(), "raw_rank": int(sampler.r_factor.shape[1]), "block": BLOCK}
+    return MonteCarloResult(
+        covariance,
+        int(n_samples),
+        int(seed),
+        np.sqrt(sampler.sum_sq[:, back] / n_samples),
+        sampler.total[:, back] / n_samples,
+        wall,
+        sampler.n_steps,
+        min(int(n_samples), max(BLOCK, chunk // BLOCK * BLOCK)),
+        diagnostics,
+    )

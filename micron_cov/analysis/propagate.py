@@ -316,9 +316,16 @@ class AidedConsumer(Consumer):
         state = run.initial()
         self.p, self.asym = state.covariance()
         # an attitude event maps x ← T_x x + T_r r: keep the cross-covariance E[x rᵀ] for it
-        self.c = None if len(run.plan) == 1 else (  # from an alignment r = L_r ξ: E[x rᵀ] = L_x L_rᵀ
-            state.psi @ state.factor.T if run.joint0 is not None else
-            run.model.initial_map(run.scenario.C_ML, 0.0) @ run.p_raw)
+        self.c = (
+            None
+            if len(run.plan) == 1
+            # from an alignment r = L_r ξ: E[x rᵀ] = L_x L_rᵀ
+            else (
+                state.psi @ state.factor.T
+                if run.joint0 is not None
+                else run.model.initial_map(run.scenario.C_ML, 0.0) @ run.p_raw
+            )
+        )
         self.checks = CovarianceChecks()
         self.checks.check(self.p, self.asym, 0.0)
         self.rows = [np.diag(self.p)[None].copy()]
@@ -350,7 +357,9 @@ class AidedConsumer(Consumer):
     def _nearest(self, t):
         """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
         j = np.clip(np.searchsorted(self._times, t), 1, max(1, self._times.size - 1))
-        left = np.abs(self._times[np.maximum(j - 1, 0)] - t) <= np.abs(self._times[np.minimum(j, self._times.size - 1)] - t)
+        left = np.abs(self._times[np.maximum(j - 1, 0)] - t) <= np.abs(
+            self._times[np.minimum(j, self._times.size - 1)] - t
+        )
         return np.where(left, j - 1, j).astype(int) if self._times.size > 1 else np.zeros(np.size(t), int)
 
     def advance(self, stretch):
@@ -473,8 +482,15 @@ class AidedConsumer(Consumer):
         self._leave_frame()
         if not holds_block_form(mats.phi, self.run.idx):
             return False
-        self._frame = TwoStageFrame(self.p, self.c, mats.phi, mats.q_s, self.run.idx, self._sink,
-                                    batch=max(TwoStageFrame.BATCH, len(self.run.scenario.measurements)))
+        self._frame = TwoStageFrame(
+            self.p,
+            self.c,
+            mats.phi,
+            mats.q_s,
+            self.run.idx,
+            self._sink,
+            batch=max(TwoStageFrame.BATCH, len(self.run.scenario.measurements)),
+        )
         self._frame_mats = mats
         return True
 
@@ -595,8 +611,11 @@ class AidedConsumer(Consumer):
             state = scenario.trajectory.state(t)
             latitude = float(state.latitude)
             earth = scenario.earth
-            radius = float(earth.radii(latitude)[1]) + float(state.altitude) if earth is not None else \
-                scenario.constants.earth_radius
+            radius = (
+                float(earth.radii(latitude)[1]) + float(state.altitude)
+                if earth is not None
+                else scenario.constants.earth_radius
+            )
         H = observation_matrix(spec, self.names, latitude, radius)
         if not moving:
             self._h[i] = H
@@ -707,8 +726,9 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     snaps = snapshot_times(run.grid, snapshots)
     if scenario.measurements:
         consumer = AidedConsumer(run, snaps, progress)
-        stops = snaps if consumer.inline else np.union1d(np.asarray(snaps, float),
-                                                         np.asarray(consumer.update_times, float))
+        stops = (
+            snaps if consumer.inline else np.union1d(np.asarray(snaps, float), np.asarray(consumer.update_times, float))
+        )
         method = "aided"
     else:
         consumer, stops, method = FactoredConsumer(run, snaps, progress), snaps, "factored"
@@ -722,6 +742,16 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
     diagnostics = dict(checks.summary(), n_steps=n_steps, method=method)
     if method == "aided":
         diagnostics["n_updates"] = len(consumer.updates)
-    return Result(scenario, run.model.name, display_states(run.model, scenario), run.grid, variance,
-                  p_final, consumer.kept, diagnostics, run.only, _time.perf_counter() - start,
-                  tuple(getattr(consumer, "updates", ())))
+    return Result(
+        scenario,
+        run.model.name,
+        display_states(run.model, scenario),
+        run.grid,
+        variance,
+        p_final,
+        consumer.kept,
+        diagnostics,
+        run.only,
+        _time.perf_counter() - start,
+        tuple(getattr(consumer, "updates", ())),
+    )

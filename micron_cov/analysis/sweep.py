@@ -27,16 +27,26 @@ from pathlib import Path
 import numpy as np
 
 from .. import sources as src
-from ..dataframes import label as frame_label, pandas_module
+from ..dataframes import label as frame_label
+from ..dataframes import pandas_module
 from ..errors import MicronCovError, nearest_name, shorten
 from ..frames import nearest_rotation
-from ..scenario.yaml_safe import check_path, read_yaml
 from ..scenario.loader import scenario_from_dict
+from ..scenario.yaml_safe import check_path, read_yaml
 from ..units import display_factor
 from .propagate import propagate
 
-__all__ = ["SweepError", "Setting", "SweepPoint", "parse_set", "apply_setting", "sweep_points", "sweep_size", "run_sweep",
-           "SWEEP_KEYS"]
+__all__ = [
+    "SweepError",
+    "Setting",
+    "SweepPoint",
+    "parse_set",
+    "apply_setting",
+    "sweep_points",
+    "sweep_size",
+    "run_sweep",
+    "SWEEP_KEYS",
+]
 
 
 class SweepError(MicronCovError, ValueError):
@@ -58,16 +68,33 @@ def _error_keys():
 
 
 #: Keys a sweep may set, and how many entries each holds (3: a triad or vector).
-SWEEP_KEYS = dict({
-    "name": 1, "model": 1, "instruments": 1, "site.latitude": 1,
-    "constants.earth_radius": 1, "constants.gravity": 1, "constants.earth_rate": 1,
-    "attitude.euler.roll": 1, "attitude.euler.pitch": 1, "attitude.euler.heading": 1,
-    "rsa.gamma1": 3, "rsa.gamma2": 3, "time.duration": 1, "time.step": 1,
-    "vertical_channel.tau": 1, "vertical_channel.zeta": 1,
-    # the alignment a run starts from (errors.initial: from_alignment, docs/alignment.md)
-    "alignment.duration": 1, "alignment.zero_velocity.sigma": 3, "alignment.zero_velocity.every": 1,
-    "alignment.heading.sigma": 1, "alignment.heading.every": 1,
-}, **_error_keys())
+SWEEP_KEYS = dict(
+    {
+        "name": 1,
+        "model": 1,
+        "instruments": 1,
+        "site.latitude": 1,
+        "constants.earth_radius": 1,
+        "constants.gravity": 1,
+        "constants.earth_rate": 1,
+        "attitude.euler.roll": 1,
+        "attitude.euler.pitch": 1,
+        "attitude.euler.heading": 1,
+        "rsa.gamma1": 3,
+        "rsa.gamma2": 3,
+        "time.duration": 1,
+        "time.step": 1,
+        "vertical_channel.tau": 1,
+        "vertical_channel.zeta": 1,
+        # the alignment a run starts from (errors.initial: from_alignment, docs/alignment.md)
+        "alignment.duration": 1,
+        "alignment.zero_velocity.sigma": 3,
+        "alignment.zero_velocity.every": 1,
+        "alignment.heading.sigma": 1,
+        "alignment.heading.every": 1,
+    },
+    **_error_keys(),
+)
 
 #: Most points one ``START:STOP:N`` range may hold (a product of ranges is bounded by the pre-flight check).
 MAX_RANGE_POINTS = 100_000
@@ -178,7 +205,7 @@ def parse_set(text):
     """
     option = f"--set {shorten(text)}"
     if "=" not in text:
-        raise SweepError(f"{option}: expected KEY=VALUES (e.g. site.latitude=\"0 deg,30 deg\")")
+        raise SweepError(f'{option}: expected KEY=VALUES (e.g. site.latitude="0 deg,30 deg")')
     key_text, value_text = (s.strip() for s in text.split("=", 1))
     match = _KEY.match(key_text)
     if not match:
@@ -189,8 +216,10 @@ def parse_set(text):
         hint = f" (did you mean '{close}'?)" if close else ""
         raise SweepError(f"--set: unknown scenario key '{shorten(key)}'{hint}")
     if index is not None and not 0 <= int(index) < SWEEP_KEYS[key] or (index is not None and SWEEP_KEYS[key] == 1):
-        raise SweepError(f"--set: {key} has {SWEEP_KEYS[key]} entr{'y' if SWEEP_KEYS[key] == 1 else 'ies'}; "
-                         f"index [{index}] is out of range")
+        raise SweepError(
+            f"--set: {key} has {SWEEP_KEYS[key]} entr{'y' if SWEEP_KEYS[key] == 1 else 'ies'}; "
+            f"index [{index}] is out of range"
+        )
     if not value_text:
         raise SweepError(f"{option}: no values after '='")
     if ":" in value_text and key != "instruments":
@@ -205,8 +234,11 @@ def parse_set(text):
 def _dcm_to_euler(c):
     """3-2-1 angles [rad] of a case-to-level DCM (inverse of :func:`micron_cov.frames.euler_to_dcm`)."""
     c = np.asarray(c, float)
-    return (float(np.arctan2(c[2, 1], c[2, 2])), float(-np.arcsin(np.clip(c[2, 0], -1.0, 1.0))),
-            float(np.arctan2(c[1, 0], c[0, 0])))
+    return (
+        float(np.arctan2(c[2, 1], c[2, 2])),
+        float(-np.arcsin(np.clip(c[2, 0], -1.0, 1.0))),
+        float(np.arctan2(c[1, 0], c[0, 0])),
+    )
 
 
 def _euler_section(attitude):
@@ -357,8 +389,19 @@ def sweep_size(settings):
     return math.prod(len(s.values) for s in settings)
 
 
-def run_sweep(document, settings, outputs, *, at="end", base_dir=None, source=None, loader=None, model=None,
-              keep_results=False, progress=None):
+def run_sweep(
+    document,
+    settings,
+    outputs,
+    *,
+    at="end",
+    base_dir=None,
+    source=None,
+    loader=None,
+    model=None,
+    keep_results=False,
+    progress=None,
+):
     """Run every point of a sweep; a failing point is reported and the others go on.
 
     Parameters
@@ -462,6 +505,8 @@ class SweepResult(list):
         data = {k: [p.values.get(k) for p in self] for k in keys}
         for name, unit in units.items():
             f = display_factor(unit) if display else 1.0
-            data[frame_label(name, unit, display)] = [p.outputs[name] / f if name in p.outputs else np.nan for p in self]
+            data[frame_label(name, unit, display)] = [
+                p.outputs[name] / f if name in p.outputs else np.nan for p in self
+            ]
         data["error"] = [p.error for p in self]
         return pd.DataFrame(data, index=pd.RangeIndex(len(self), name="point"))

@@ -11,17 +11,17 @@ from .group import main
 
 __all__ = ["main"]
 
-from . import propagate as _propagate  # noqa: F401  (registers the command)
-from . import states as _states  # noqa: F401
-from . import budget as _budget  # noqa: F401
-from . import sweep as _sweep  # noqa: F401
-from . import montecarlo as _montecarlo  # noqa: F401
-from . import compare as _compare  # noqa: F401
-from . import check as _check  # noqa: F401
-from . import sources as _sources  # noqa: F401
-from . import simulate as _simulate  # noqa: F401
 from . import align as _align  # noqa: F401
+from . import budget as _budget  # noqa: F401
+from . import check as _check  # noqa: F401
+from . import compare as _compare  # noqa: F401
 from . import evaluate as _evaluate  # noqa: F401
-from . import predict as _predict  # noqa: F401
 from . import filter as _filter  # noqa: F401
 from . import identify as _identify  # noqa: F401
+from . import montecarlo as _montecarlo  # noqa: F401
+from . import predict as _predict  # noqa: F401
+from . import propagate as _propagate  # noqa: F401  (registers the command)
+from . import simulate as _simulate  # noqa: F401
+from . import sources as _sources  # noqa: F401
+from . import states as _states  # noqa: F401
+from . import sweep as _sweep  # noqa: F401

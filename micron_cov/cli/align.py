@@ -6,8 +6,8 @@ import math
 
 import click
 
-from .group import main
 from .common import default_outdir, model_option, output_option, parse_only, psd_text, quiet_option
+from .group import main
 from .preflight import check_alignment, yes_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
@@ -24,8 +24,12 @@ ARCSEC = math.pi / (180.0 * 3600.0)  # [rad]
 @output_option("alignment.csv and summary.json", "out/NAME-alignment")
 @click.option("--plot", is_flag=True, help="Also write alignment.png (tilt and azimuth σ with their limits).")
 @model_option
-@click.option("--only", metavar="NAME[,NAME…]", default=None,
-              help="Keep only these error sources (e.g. accelerometer.bias, mesg1).")
+@click.option(
+    "--only",
+    metavar="NAME[,NAME…]",
+    default=None,
+    help="Keep only these error sources (e.g. accelerometer.bias, mesg1).",
+)
 @quiet_option
 @yes_option
 def align(scenario_file, outdir, plot, model, only, quiet, yes):
@@ -48,7 +52,6 @@ def align(scenario_file, outdir, plot, model, only, quiet, yes):
     from ..output.outdir import ResultWriter
     from ..output.results import write_rms_csv
     from ..scenario.loader import load_scenario
-
     from .progress import run_log
 
     log = run_log()
@@ -112,19 +115,26 @@ def alignment_lines(result):
         The lines.
     """
     scenario, d = result.scenario, result.diagnostics
-    lines = [f"{scenario.name}: model {result.model}, {result.times[-1] / 60:g} min, "
-             f"{d['n_updates']} updates, latitude {math.degrees(scenario.latitude):g} deg",
-             f"  {'t [min]':>8} {'psi_N [arcsec]':>15} {'psi_E [arcsec]':>15} {'psi_D [arcmin]':>15}"]
+    lines = [
+        f"{scenario.name}: model {result.model}, {result.times[-1] / 60:g} min, "
+        f"{d['n_updates']} updates, latitude {math.degrees(scenario.latitude):g} deg",
+        f"  {'t [min]':>8} {'psi_N [arcsec]':>15} {'psi_E [arcsec]':>15} {'psi_D [arcmin]':>15}",
+    ]
     n, e, dn = (result.rms_of(k) for k in ("psi_N", "psi_E", "psi_D"))
     for i in table_rows(result):
-        lines.append(f"  {result.times[i] / 60:8.2f} {n[i] / ARCSEC:15.4f} {e[i] / ARCSEC:15.4f} "
-                     f"{dn[i] / ARCSEC / 60:15.4f}")
+        lines.append(
+            f"  {result.times[i] / 60:8.2f} {n[i] / ARCSEC:15.4f} {e[i] / ARCSEC:15.4f} {dn[i] / ARCSEC / 60:15.4f}"
+        )
     lim = result.limits
-    lines.append(f"  {'limit':>8} {lim['psi_N'] / ARCSEC:15.4f} {lim['psi_E'] / ARCSEC:15.4f} "
-                 f"{lim['psi_D'] / ARCSEC / 60:15.4f}   (closed form, constant sources; docs/alignment.md)")
-    lines.append(f"  final - limit: psi_N {(n[-1] - lim['psi_N']) / ARCSEC:+.4f} arcsec, "
-                 f"psi_E {(e[-1] - lim['psi_E']) / ARCSEC:+.4f} arcsec, "
-                 f"psi_D {(dn[-1] - lim['psi_D']) / ARCSEC:+.4f} arcsec")
+    lines.append(
+        f"  {'limit':>8} {lim['psi_N'] / ARCSEC:15.4f} {lim['psi_E'] / ARCSEC:15.4f} "
+        f"{lim['psi_D'] / ARCSEC / 60:15.4f}   (closed form, constant sources; docs/alignment.md)"
+    )
+    lines.append(
+        f"  final - limit: psi_N {(n[-1] - lim['psi_N']) / ARCSEC:+.4f} arcsec, "
+        f"psi_E {(e[-1] - lim['psi_E']) / ARCSEC:+.4f} arcsec, "
+        f"psi_D {(dn[-1] - lim['psi_D']) / ARCSEC:+.4f} arcsec"
+    )
     lines.append(psd_text(d, asymmetry=False))
     return lines
 

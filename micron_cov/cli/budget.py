@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import click
 
-from .group import main
 from .common import default_outdir, model_option, output_option, quiet_option
+from .group import main
 from .preflight import check_run, yes_option
 
-
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_histories.csv",
-                "budget_histories.npz", "budget.png", "budget_histories.png")
+BUDGET_FILES = (
+    "budget.csv",
+    "budget_peak.csv",
+    "budget_groups.csv",
+    "budget_histories.csv",
+    "budget_histories.npz",
+    "budget.png",
+    "budget_histories.png",
+)
 
 
 @main.command()
@@ -19,8 +25,13 @@ BUDGET_FILES = ("budget.csv", "budget_peak.csv", "budget_groups.csv", "budget_hi
 @output_option("budget.csv and the other files", "out/NAME/budget")
 @click.option("--plot", is_flag=True, help="Also write budget.png (variance shares) and budget_histories.png.")
 @model_option
-@click.option("--top", type=click.IntRange(min=1), default=15, show_default=True,
-              help="Sources listed on the terminal (all are in the files).")
+@click.option(
+    "--top",
+    type=click.IntRange(min=1),
+    default=15,
+    show_default=True,
+    help="Sources listed on the terminal (all are in the files).",
+)
 @quiet_option
 @yes_option
 def budget(scenario_file, outdir, plot, model, top, quiet, yes):
@@ -45,10 +56,10 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
       micron-cov budget scenarios/lab_anaheim.yaml -o out/lab_budget --plot
     """
     from ..analysis.budget import error_budget
-    from ..output.outdir import ResultWriter
     from ..output.budget_files import write_budget_csv, write_budget_histories
-    from ..scenario.loader import load_scenario
+    from ..output.outdir import ResultWriter
     from ..resources import budget_estimate
+    from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)
     check_run(budget_estimate, scenario, model, yes)
@@ -68,13 +79,19 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
         return
     for note in scenario.notes:
         click.echo(f"note: {note}")
-    click.echo(f"{scenario.name}: model {result.model}, terminal RMS contributions at "
-               f"t = {result.times[-1] / 3600:g} hr ({result.wall_time:.3f} s for all sources)")
+    click.echo(
+        f"{scenario.name}: model {result.model}, terminal RMS contributions at "
+        f"t = {result.times[-1] / 3600:g} hr ({result.wall_time:.3f} s for all sources)"
+    )
     print_budget_table(result, top)
-    click.echo(f"sum of the contributions' variances vs the full run: largest difference "
-               f"{result.diagnostics['closure']:.1e} of each state's peak variance")
-    click.echo(f"wrote {outdir}/budget.csv, budget_peak.csv, budget_groups.csv, budget_histories.csv/.npz"
-               + (", budget.png, budget_histories.png" if plot else ""))
+    click.echo(
+        f"sum of the contributions' variances vs the full run: largest difference "
+        f"{result.diagnostics['closure']:.1e} of each state's peak variance"
+    )
+    click.echo(
+        f"wrote {outdir}/budget.csv, budget_peak.csv, budget_groups.csv, budget_histories.csv/.npz"
+        + (", budget.png, budget_histories.png" if plot else "")
+    )
 
 
 def print_budget_table(result, top):

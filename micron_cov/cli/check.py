@@ -7,16 +7,20 @@ import math
 import click
 
 from ..models.registry import model_names
-from .group import main
 from .common import fail
+from .group import main
 
 LABEL = 13  # width of the label column
 
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("--model", type=click.Choice(model_names()), default=None,
-              help="Check against this model instead of the scenario's.")
+@click.option(
+    "--model",
+    type=click.Choice(model_names()),
+    default=None,
+    help="Check against this model instead of the scenario's.",
+)
 def check(scenario_file, model):
     """Validate the scenario in FILE and print what it means.
 
@@ -34,10 +38,9 @@ def check(scenario_file, model):
     Example:
       micron-cov check scenarios/lab_anaheim.yaml
     """
+    from ..engine.plan import build_plan
     from ..models import build_model
     from ..scenario.loader import load_scenario
-
-    from ..engine.plan import build_plan
 
     scenario = load_scenario(scenario_file)
     build_plan(scenario)  # what every run refuses (an event or an update at the start) is refused here too
@@ -73,33 +76,44 @@ def describe(scenario, model, n_states):
     from ..units import display_factor
 
     sc = scenario
-    where = _motion_lines(sc) if sc.moving else [
-        f"  site       latitude {math.degrees(sc.latitude):.6f} deg", *_constants(sc),
-        *_attitude_lines("  attitude", sc.C_ML)]
-    lines = [f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else ""),
-             f"  model      {model}, {n_states} states",
-             *where,
-             f"  rsa        gamma1 = {_vector(sc.gamma1)} (L), gamma2 = {_vector(sc.gamma2)} (L), "
-             f"angle {math.degrees(math.acos(max(-1.0, min(1.0, float(sc.gamma1 @ sc.gamma2))))):.6g} deg",
-             f"  time       0 to {_time(sc.duration)}, step {_time(sc.step)} ({sc.n_steps} steps), "
-             f"output every {_time(sc.output_step or sc.step)} ({len(sc.output_times())} rows)",
-             f"  vertical   tau {_time(sc.tau_vertical)}, zeta {sc.zeta:g}",
-             *tables.measurement_lines(sc),  # damping, measurements, alignment, filter
-             *tables.simulation_lines(sc)]  # micron-cov simulate's loops and vibration, when given
+    where = (
+        _motion_lines(sc)
+        if sc.moving
+        else [
+            f"  site       latitude {math.degrees(sc.latitude):.6f} deg",
+            *_constants(sc),
+            *_attitude_lines("  attitude", sc.C_ML),
+        ]
+    )
+    lines = [
+        f"scenario {sc.name}" + (f" ({sc.source})" if sc.source else ""),
+        f"  model      {model}, {n_states} states",
+        *where,
+        f"  rsa        gamma1 = {_vector(sc.gamma1)} (L), gamma2 = {_vector(sc.gamma2)} (L), "
+        f"angle {math.degrees(math.acos(max(-1.0, min(1.0, float(sc.gamma1 @ sc.gamma2))))):.6g} deg",
+        f"  time       0 to {_time(sc.duration)}, step {_time(sc.step)} ({sc.n_steps} steps), "
+        f"output every {_time(sc.output_step or sc.step)} ({len(sc.output_times())} rows)",
+        f"  vertical   tau {_time(sc.tau_vertical)}, zeta {sc.zeta:g}",
+        *tables.measurement_lines(sc),  # damping, measurements, alignment, filter
+        *tables.simulation_lines(sc),
+    ]  # micron-cov simulate's loops and vibration, when given
     sources = [s for s in src.all_sources(sc) if s.sigma != 0]
     lines.append(f"  sources    {len(sources)} non-zero (1σ)" if sources else "  sources    none (every σ is zero)")
     for s in sources:
         tau = f", correlation time {_time(s.correlation_time)}" if s.markov else ""
         lines.append(f"    {s.name:<30} {s.sigma / display_factor(s.unit):.6g} {s.unit}{tau}")
     if sc.mass_unbalance_coefficient:
-        lines.append(f"    {'mass_unbalance.coefficient':<30} "
-                     f"{sc.mass_unbalance_coefficient / display_factor('deg/hr/g'):.6g} deg/hr/g (deterministic P_g)")
+        lines.append(
+            f"    {'mass_unbalance.coefficient':<30} "
+            f"{sc.mass_unbalance_coefficient / display_factor('deg/hr/g'):.6g} deg/hr/g (deterministic P_g)"
+        )
     lines.append(f"  events     {len(sc.events)}" if sc.events else "  events     none")
     for i, event in enumerate(sc.events):
         lines.append(f"    [{i}] at {_time(event.time)}, the case turns to")
         lines += _attitude_lines("", event.C_ML)
-    lines.append(f"  output     psi in {sc.output_units['psi']}, dv in {sc.output_units['dv']}, "
-                 f"dr in {sc.output_units['dr']}")
+    lines.append(
+        f"  output     psi in {sc.output_units['psi']}, dv in {sc.output_units['dv']}, dr in {sc.output_units['dr']}"
+    )
     lines += [f"note: {note}" for note in sc.notes]
     return lines
 
@@ -113,11 +127,20 @@ def _motion_lines(sc):
     motion = sc.trajectory
     earth = sc.earth
     if earth is None or earth.name == "sphere":
-        lines = ["  earth      sphere" + ("" if earth is None else f", R = {earth.semi_major_axis:.10g} m, "
-                 f"g = {earth.surface_gravity:.10g} m/s^2 at the surface, Ω = {earth.rate:.10g} rad/s")]
+        lines = [
+            "  earth      sphere"
+            + (
+                ""
+                if earth is None
+                else f", R = {earth.semi_major_axis:.10g} m, "
+                f"g = {earth.surface_gravity:.10g} m/s^2 at the surface, Ω = {earth.rate:.10g} rad/s"
+            )
+        ]
     else:
-        lines = [f"  earth      {earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "
-                 f"Ω = {earth.rate:.10g} rad/s"]
+        lines = [
+            f"  earth      {earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "
+            f"Ω = {earth.rate:.10g} rad/s"
+        ]
     c_mb = sc.C_MB if sc.C_MB is not None else np.eye(3)
     lines += _attitude_lines("  mount", c_mb, "C_MB")
     if sc.duration < motion.duration:
@@ -130,8 +153,7 @@ def _motion_lines(sc):
 
 def _constants(sc):
     c = sc.constants
-    return [f"  constants  R = {c.earth_radius:.10g} m, g = {c.gravity:.10g} m/s^2, "
-            f"Ω = {c.earth_rate:.10g} rad/s"]
+    return [f"  constants  R = {c.earth_radius:.10g} m, g = {c.gravity:.10g} m/s^2, Ω = {c.earth_rate:.10g} rad/s"]
 
 
 def euler_angles(c_ml):
@@ -159,8 +181,12 @@ def _attitude_lines(head, c_ml, name="C_ML"):
     rows = [" ".join(f"{v + 0.0:+.6f}" for v in row) for row in c_ml]
     pad = " " * LABEL
     gap = " " * (len(name) + 1)
-    return [f"{head:<{LABEL}}{name} [{rows[0]}]", f"{pad}{gap}[{rows[1]}]", f"{pad}{gap}[{rows[2]}]",
-            f"{pad}3-2-1 roll {roll:.6g} deg, pitch {pitch:.6g} deg, heading {heading:.6g} deg"]
+    return [
+        f"{head:<{LABEL}}{name} [{rows[0]}]",
+        f"{pad}{gap}[{rows[1]}]",
+        f"{pad}{gap}[{rows[2]}]",
+        f"{pad}3-2-1 roll {roll:.6g} deg, pitch {pitch:.6g} deg, heading {heading:.6g} deg",
+    ]
 
 
 def _vector(v):

@@ -10,8 +10,17 @@ import click
 from ..errors import MicronCovError
 from ..models.registry import model_names
 
-__all__ = ["MicronGroup", "fail", "print_nav_table", "default_outdir", "output_option", "model_option",
-           "quiet_option", "parse_only", "EXIT_USAGE"]
+__all__ = [
+    "MicronGroup",
+    "fail",
+    "print_nav_table",
+    "default_outdir",
+    "output_option",
+    "model_option",
+    "quiet_option",
+    "parse_only",
+    "EXIT_USAGE",
+]
 
 EXIT_USAGE = 2
 #: Exit code when the reader of stdout has gone (``micron-cov states | head -1``): the shell's 128 + SIGPIPE.
@@ -37,8 +46,8 @@ class MicronGroup(click.Group):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """Run the CLI; a bad option or argument is one line and exit code 2, like a bad scenario."""
-        from ..scenario.inputs import clear_inputs
         from ..output.outdir import PUBLISHED, terminating_signals
+        from ..scenario.inputs import clear_inputs
 
         PUBLISHED.clear()
         clear_inputs()  # the files this command reads: never overwritten by its results
@@ -130,6 +139,7 @@ def _flush_stdout():
         stdout_closed()
     except (AttributeError, OSError, ValueError):
         pass
+
 
 def _hold_until_exit():
     """From here to the end of the process, a signal gives the documented line and its exit code at once.
@@ -230,13 +240,20 @@ def output_option(contents, default):
     callable
         The click decorator.
     """
-    return click.option("-o", "--output", "outdir", type=click.Path(file_okay=False), default=None,
-                        help=f"Directory for {contents} [default: {default}].")
+    return click.option(
+        "-o",
+        "--output",
+        "outdir",
+        type=click.Path(file_okay=False),
+        default=None,
+        help=f"Directory for {contents} [default: {default}].",
+    )
 
 
 #: The ``--model`` option that overrides the scenario's model.
-model_option = click.option("--model", type=click.Choice(model_names()), default=None,
-                            help="Override the scenario's model.")
+model_option = click.option(
+    "--model", type=click.Choice(model_names()), default=None, help="Override the scenario's model."
+)
 
 #: The ``-q/--quiet`` flag.
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")

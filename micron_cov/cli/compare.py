@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .group import main
 from .common import default_outdir, output_option, parse_only, quiet_option
+from .group import main
 from .preflight import check_compare, yes_option
 
 
@@ -33,8 +33,12 @@ COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @output_option("compare.csv and summary.json", "out/NAME-compare")
 @click.option("--plot", is_flag=True, help="Also write compare.png (both models overlaid, the report's layout).")
-@click.option("--only", metavar="NAME[,NAME…]", default=None,
-              help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).")
+@click.option(
+    "--only",
+    metavar="NAME[,NAME…]",
+    default=None,
+    help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).",
+)
 @quiet_option
 @yes_option
 def compare(scenario_file, outdir, plot, only, quiet, yes):
@@ -53,8 +57,8 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
       micron-cov compare scenarios/lab_anaheim.yaml --only aro
     """
     from ..analysis.compare import compare_models
-    from ..output.outdir import ResultWriter
     from ..output.compare_files import write_compare_csv, write_compare_summary
+    from ..output.outdir import ResultWriter
     from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)
@@ -68,12 +72,19 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
         if plot:
             from ..output.plots import plot_rms
 
-            plot_rms(writer.path("compare.png"), list(comparison.runs.values()),
-                     labels=list(comparison.models), title=f"{scenario.name}: {' vs '.join(comparison.models)}")
+            plot_rms(
+                writer.path("compare.png"),
+                list(comparison.runs.values()),
+                labels=list(comparison.models),
+                title=f"{scenario.name}: {' vs '.join(comparison.models)}",
+            )
     if not quiet:
         for note in scenario.notes:
             click.echo(f"note: {note}")
         w45, wex = comparison.micron45.wall_time, comparison.exact.wall_time
-        print_compare_table(comparison, f"{scenario.name}: micron45 (45 states, {w45:.3f} s) vs exact "
-                                        f"(35 states, {wex:.3f} s), {comparison.times[-1] / 3600:g} hr")
+        print_compare_table(
+            comparison,
+            f"{scenario.name}: micron45 (45 states, {w45:.3f} s) vs exact "
+            f"(35 states, {wex:.3f} s), {comparison.times[-1] / 3600:g} hr",
+        )
         click.echo(f"wrote {outdir}/compare.csv, summary.json" + (", compare.png" if plot else ""))

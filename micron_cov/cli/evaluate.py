@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import click
 
-from .group import main
 from .common import output_option, quiet_option
+from .group import main
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 EVALUATE_FILES = ("metrics.csv", "summary.json", "evaluation.png")
@@ -24,8 +24,14 @@ def targets_option(command):
     callable
         The decorated command.
     """
-    return click.option("--targets", "targets_file", type=click.Path(dir_okay=False), default=None, metavar="FILE",
-                        help="Targets file (YAML; default Table 4.1-1's, as models/n57a_targets.yaml).")(command)
+    return click.option(
+        "--targets",
+        "targets_file",
+        type=click.Path(dir_okay=False),
+        default=None,
+        metavar="FILE",
+        help="Targets file (YAML; default Table 4.1-1's, as models/n57a_targets.yaml).",
+    )(command)
 
 
 def load_targets(targets_file):
@@ -77,9 +83,15 @@ def write_results(writer, document, metrics, plot, title):
 @click.argument("run_files", metavar="RUN...", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @output_option("metrics.csv and summary.json", "out/evaluate")
 @targets_option
-@click.option("--against", "against", type=click.Path(), default=None, metavar="DIR",
-              help="A predict output directory (or its metrics.csv): print its figures beside the measured ones "
-                   "and test the runs against its distribution (KS, chi-square).")
+@click.option(
+    "--against",
+    "against",
+    type=click.Path(),
+    default=None,
+    metavar="DIR",
+    help="A predict output directory (or its metrics.csv): print its figures beside the measured ones "
+    "and test the runs against its distribution (KS, chi-square).",
+)
 @click.option("--plot", is_flag=True, help="Also write evaluation.png (histograms by test type, Figs. 4.2-1 to 4.2-3).")
 @quiet_option
 def evaluate(run_files, outdir, targets_file, against, plot, quiet):

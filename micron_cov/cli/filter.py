@@ -6,8 +6,8 @@ import math
 
 import click
 
-from .group import main
 from .common import default_outdir, model_option, output_option, quiet_option
+from .group import main
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 FILTER_FILES = ("rms.csv", "filter_rms.csv", "budget.csv", "summary.json", "filter.png")
@@ -41,8 +41,8 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
       micron-cov filter scenarios/lab_filter_design.yaml -o out/lab_filter --plot
     """
     from ..analysis.filter_design import check_filter_scenario, filter_design
-    from ..output.outdir import ResultWriter
     from ..output.budget_files import write_budget_csv
+    from ..output.outdir import ResultWriter
     from ..output.results import write_rms_csv
     from ..scenario.loader import load_scenario
 
@@ -85,18 +85,24 @@ def filter_lines(result):
     from ..units import display_factor
 
     d = result.diagnostics
-    lines = [f"{result.scenario.name}: {result.filter.size}-state filter against the {d['n_truth_states']}-state "
-             f"{result.model} truth, {d['n_updates']} updates, at t = {result.times[-1] / 3600:g} hr",
-             f"  {'state':<7} {'unit':<7} {'believed':>12} {'true':>12} {'true/bel.':>10}"]
+    lines = [
+        f"{result.scenario.name}: {result.filter.size}-state filter against the {d['n_truth_states']}-state "
+        f"{result.model} truth, {d['n_updates']} updates, at t = {result.times[-1] / 3600:g} hr",
+        f"  {'state':<7} {'unit':<7} {'believed':>12} {'true':>12} {'true/bel.':>10}",
+    ]
     ratio = result.ratio()
     for j, s in enumerate(result.states):
         f = display_factor(s.unit)
-        lines.append(f"  {s.name:<7} {s.unit:<7} {result.believed_rms[-1, j] / f:12.5g} "
-                     f"{result.true_rms[-1, j] / f:12.5g} {ratio[j]:10.3g}")
+        lines.append(
+            f"  {s.name:<7} {s.unit:<7} {result.believed_rms[-1, j] / f:12.5g} "
+            f"{result.true_rms[-1, j] / f:12.5g} {ratio[j]:10.3g}"
+        )
     worst, state, at = result.largest_ratio()
     lines.append(f"largest true/believed σ over the run: {worst:.3g} ({state} at {at / 3600:g} hr)")
-    lines.append(f"sum of the sources' true variances vs the true run: largest difference {d['closure']:.1e} "
-                 f"of each state's peak variance")
+    lines.append(
+        f"sum of the sources' true variances vs the true run: largest difference {d['closure']:.1e} "
+        f"of each state's peak variance"
+    )
     return lines
 
 
@@ -115,23 +121,30 @@ def write_filter_summary(path, result):
 
     names = [s.name for s in result.states]
     worst, state, at = result.largest_ratio()
-    write_json(path, {
-        "name": result.scenario.name,
-        "model": result.model,
-        "filter_states": list(result.filter.names),
-        "n_filter_states": result.filter.size,
-        "n_truth_states": result.diagnostics["n_truth_states"],
-        "t_final_s": float(result.times[-1]),
-        "update_times_s": result.update_times,
-        "terminal_true_rms_si": dict(zip(names, result.true_rms[-1].tolist())),
-        "terminal_believed_rms_si": dict(zip(names, result.believed_rms[-1].tolist())),
-        "terminal_ratio": dict(zip(names, [_finite(r) for r in result.ratio()])),
-        "largest_ratio": {"ratio": _finite(worst), "state": state, "t_s": at},
-        "display_units": {s.name: s.unit for s in result.states},
-        "checks": result.diagnostics,
-        "run": {"version": __version__, "scenario": result.scenario.source,
-                "inputs_sha256": inputs_hash(result.scenario), "wall_time_s": round(float(result.wall_time), 6)},
-    })
+    write_json(
+        path,
+        {
+            "name": result.scenario.name,
+            "model": result.model,
+            "filter_states": list(result.filter.names),
+            "n_filter_states": result.filter.size,
+            "n_truth_states": result.diagnostics["n_truth_states"],
+            "t_final_s": float(result.times[-1]),
+            "update_times_s": result.update_times,
+            "terminal_true_rms_si": dict(zip(names, result.true_rms[-1].tolist())),
+            "terminal_believed_rms_si": dict(zip(names, result.believed_rms[-1].tolist())),
+            "terminal_ratio": dict(zip(names, [_finite(r) for r in result.ratio()])),
+            "largest_ratio": {"ratio": _finite(worst), "state": state, "t_s": at},
+            "display_units": {s.name: s.unit for s in result.states},
+            "checks": result.diagnostics,
+            "run": {
+                "version": __version__,
+                "scenario": result.scenario.source,
+                "inputs_sha256": inputs_hash(result.scenario),
+                "wall_time_s": round(float(result.wall_time), 6),
+            },
+        },
+    )
 
 
 def _finite(x):

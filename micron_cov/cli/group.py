@@ -12,8 +12,8 @@ import click
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from .. import __version__
-from .common import MicronGroup
+from .. import __version__  # noqa: E402
+from .common import MicronGroup  # noqa: E402
 
 __all__ = ["main"]
 

@@ -6,8 +6,8 @@ import math
 
 import click
 
-from .group import main
 from .common import fail, model_option, output_option, quiet_option
+from .group import main
 
 #: State kinds whose measurement noise ``--noise`` sets.
 NOISE_KINDS = {"psi": "angle", "dv": "velocity", "dr": "length"}
@@ -46,7 +46,9 @@ def parse_noise(items):
             fail(f"--noise {key}: expected a positive 1σ, got {shorten(value.strip())}")
         low, high, unit = NOISE_RANGE[kind]
         if not low <= sigma <= high:
-            fail(f"--noise {key}: expected a 1σ between {low:g} {unit} and {high:g} {unit}, got {shorten(value.strip())}")
+            fail(
+                f"--noise {key}: expected a 1σ between {low:g} {unit} and {high:g} {unit}, got {shorten(value.strip())}"
+            )
         out[key] = sigma
     return out
 
@@ -62,12 +64,21 @@ def _finite_threshold(value):
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @click.argument("run_files", metavar="RUN...", nargs=-1, required=True, type=click.Path(dir_okay=False))
 @output_option("estimates.csv, correlations.csv, summary.json and identified.yaml", "out/NAME/identify")
-@click.option("--noise", "noise", metavar="KIND=QTY", multiple=True,
-              help="Measurement noise 1σ of the recorded errors, by kind (psi, dv, dr) or state (dr_N); "
-                   "repeatable [default: psi=1 arcsec, dv=0.01 ft/s, dr=1 ft].")
-@click.option("--threshold", type=click.FloatRange(min=0.0, max=1e12, min_open=True), default=None,
-              callback=lambda ctx, param, value: _finite_threshold(value),
-              help="Information in prior units below which a combination counts as not separated [default: 1].")
+@click.option(
+    "--noise",
+    "noise",
+    metavar="KIND=QTY",
+    multiple=True,
+    help="Measurement noise 1σ of the recorded errors, by kind (psi, dv, dr) or state (dr_N); "
+    "repeatable [default: psi=1 arcsec, dv=0.01 ft/s, dr=1 ft].",
+)
+@click.option(
+    "--threshold",
+    type=click.FloatRange(min=0.0, max=1e12, min_open=True),
+    default=None,
+    callback=lambda ctx, param, value: _finite_threshold(value),
+    help="Information in prior units below which a combination counts as not separated [default: 1].",
+)
 @model_option
 @quiet_option
 def identify(scenario_file, run_files, outdir, noise, threshold, model, quiet):
@@ -94,18 +105,28 @@ def identify(scenario_file, run_files, outdir, noise, threshold, model, quiet):
       micron-cov identify scenarios/lab_anaheim.yaml runs/*.csv -o out/identify
       micron-cov propagate out/identify/identified.yaml -o out/identified
     """
-    from ..analysis.identify import SEPARATION_THRESHOLD, identify as run_identify
-    from ..output.identify_files import IDENTIFY_FILES, identify_summary, scenario_of_run, write_correlations_csv, write_estimates_csv, write_identified_scenario
+    from ..analysis.identify import SEPARATION_THRESHOLD
+    from ..analysis.identify import identify as run_identify
+    from ..output.identify_files import (
+        IDENTIFY_FILES,
+        identify_summary,
+        scenario_of_run,
+        write_correlations_csv,
+        write_estimates_csv,
+        write_identified_scenario,
+    )
     from ..output.outdir import ResultWriter
-    from ..scenario.run_file import read_runs
     from ..scenario.loader import load_scenario
+    from ..scenario.run_file import read_runs
     from .common import default_outdir
 
     sigmas = parse_noise(noise)
     scenario = load_scenario(scenario_file)
     if scenario.moving:
-        fail(f"{scenario_file}: identify takes laboratory scenarios (runs at rest, with attitude events); "
-             f"this one has a trajectory")
+        fail(
+            f"{scenario_file}: identify takes laboratory scenarios (runs at rest, with attitude events); "
+            f"this one has a trajectory"
+        )
     records = read_runs(run_files)
     runs = [(scenario_of_run(scenario, r), r) for r in records]
     outdir = outdir or default_outdir(scenario.name, "out/{name}/identify")
@@ -138,25 +159,33 @@ def print_identification(scenario, result, n_runs, outdir):
     from ..analysis.identify import CHI2_FALSE_ALARM
     from ..output.identify_files import combination_lines, estimate_lines
 
-    click.echo(f"{scenario.name}: {n_runs} run(s), {result.dof} measurements, "
-               f"{int(result.estimated.sum())} constants estimated ({result.wall_time:.2f} s)")
+    click.echo(
+        f"{scenario.name}: {n_runs} run(s), {result.dof} measurements, "
+        f"{int(result.estimated.sum())} constants estimated ({result.wall_time:.2f} s)"
+    )
     for line in estimate_lines(result):
         click.echo(line)
     combos = result.combinations()
-    click.echo(f"combinations the runs cannot separate (information below {result.threshold:g} in prior units): "
-               f"{len(combos)}")
+    click.echo(
+        f"combinations the runs cannot separate (information below {result.threshold:g} in prior units): {len(combos)}"
+    )
     for line in combination_lines(result):
         click.echo(line)
     p = result.p_value()
-    verdict = {"explained": "the model explains the runs",
-               "understated": "the model does NOT explain the runs (they miss it by more than its sigma)",
-               "overstated": "the runs fit better than the model's sigma allow: the model overstates the errors",
-               }[result.verdict()]
-    click.echo(f"chi-square: {result.chi2:.1f} on {result.dof} degrees of freedom, p = {p:.3g} "
-               f"(lower tail {result.p_value_low():.3g}; false-alarm rate {CHI2_FALSE_ALARM:g}, "
-               f"two-sided): {verdict}")
+    verdict = {
+        "explained": "the model explains the runs",
+        "understated": "the model does NOT explain the runs (they miss it by more than its sigma)",
+        "overstated": "the runs fit better than the model's sigma allow: the model overstates the errors",
+    }[result.verdict()]
+    click.echo(
+        f"chi-square: {result.chi2:.1f} on {result.dof} degrees of freedom, p = {p:.3g} "
+        f"(lower tail {result.p_value_low():.3g}; false-alarm rate {CHI2_FALSE_ALARM:g}, "
+        f"two-sided): {verdict}"
+    )
     worst = max(result.runs, key=lambda r: r["chi2"] / max(r["measurements"], 1))
     if result.verdict() == "understated":
-        click.echo(f"  largest misfit: run {worst['name']}, chi-square per measurement "
-                   f"{worst['chi2'] / max(worst['measurements'], 1):.2f}")
+        click.echo(
+            f"  largest misfit: run {worst['name']}, chi-square per measurement "
+            f"{worst['chi2'] / max(worst['measurements'], 1):.2f}"
+        )
     click.echo(f"wrote {outdir}/estimates.csv, correlations.csv, summary.json, identified.yaml")

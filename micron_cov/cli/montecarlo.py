@@ -6,11 +6,10 @@ import sys
 
 import click
 
-from ..output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
-from .group import main
 from ..errors import shorten
-from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
-                     with_sample_progress)
+from ..output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
+from .common import default_outdir, fail, model_option, output_option, parse_only, quiet_option, with_sample_progress
+from .group import main
 from .preflight import check_run, yes_option
 
 
@@ -31,14 +30,31 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("-n", "--samples", "n_text", default="1000", show_default=True, metavar="N",
-              help="Number of sampled error histories (at least 2).")
-@click.option("--seed", "seed_text", default="0", show_default=True, metavar="S",
-              help="Seed (non-negative integer); equal seeds give identical files.")
+@click.option(
+    "-n",
+    "--samples",
+    "n_text",
+    default="1000",
+    show_default=True,
+    metavar="N",
+    help="Number of sampled error histories (at least 2).",
+)
+@click.option(
+    "--seed",
+    "seed_text",
+    default="0",
+    show_default=True,
+    metavar="S",
+    help="Seed (non-negative integer); equal seeds give identical files.",
+)
 @output_option("montecarlo.csv and summary.json", "out/NAME/montecarlo")
 @model_option
-@click.option("--only", metavar="NAME[,NAME…]", default=None,
-              help="Keep only these error sources (as propagate --only; `micron-cov sources FILE` lists them).")
+@click.option(
+    "--only",
+    metavar="NAME[,NAME…]",
+    default=None,
+    help="Keep only these error sources (as propagate --only; `micron-cov sources FILE` lists them).",
+)
 @click.option("--plot", is_flag=True, help="Also write montecarlo.png (ensemble RMS, covariance RMS, band).")
 @quiet_option
 @yes_option
@@ -63,8 +79,8 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
     """
     from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
     from ..output.outdir import ResultWriter
-    from ..scenario.loader import load_scenario
     from ..resources import montecarlo_estimate
+    from ..scenario.loader import load_scenario
 
     n_samples = _parse_int("-n", n_text, 2, "an integer of at least 2")
     seed = _parse_int("--seed", seed_text, 0, "a non-negative integer")
@@ -87,8 +103,11 @@ def _sample(scenario, n_samples, seed, model, selection, show):
     """The Monte Carlo run, with a progress bar on stderr when ``show``."""
     from ..analysis.montecarlo import monte_carlo
 
-    return with_sample_progress(lambda progress: monte_carlo(scenario, n_samples, seed, model=model, only=selection,
-                                                      progress=progress), n_samples, show)
+    return with_sample_progress(
+        lambda progress: monte_carlo(scenario, n_samples, seed, model=model, only=selection, progress=progress),
+        n_samples,
+        show,
+    )
 
 
 def _write(writer, result, plot):

@@ -6,11 +6,10 @@ import sys
 
 import click
 
-from .group import main
 from ..errors import shorten
-from .common import (default_outdir, fail, model_option, output_option, parse_only, quiet_option,
-                     with_sample_progress)
+from .common import default_outdir, fail, model_option, output_option, parse_only, quiet_option, with_sample_progress
 from .evaluate import EVALUATE_FILES, load_targets, targets_option, write_results
+from .group import main
 from .preflight import check_predict, yes_option
 
 #: Campaigns drawn for the sampling spread.
@@ -47,17 +46,37 @@ def parse_int(option, text, minimum, what):
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("-n", "--samples", "n_text", default="1000", show_default=True, metavar="N",
-              help="Number of sampled error histories (at least 2).")
-@click.option("--runs", "runs_text", default="90", show_default=True, metavar="M",
-              help="Runs in a test campaign, for the sampling spread (Chapter 4 had 90).")
-@click.option("--seed", "seed_text", default="0", show_default=True, metavar="S",
-              help="Seed (non-negative integer); equal seeds give identical files.")
+@click.option(
+    "-n",
+    "--samples",
+    "n_text",
+    default="1000",
+    show_default=True,
+    metavar="N",
+    help="Number of sampled error histories (at least 2).",
+)
+@click.option(
+    "--runs",
+    "runs_text",
+    default="90",
+    show_default=True,
+    metavar="M",
+    help="Runs in a test campaign, for the sampling spread (Chapter 4 had 90).",
+)
+@click.option(
+    "--seed",
+    "seed_text",
+    default="0",
+    show_default=True,
+    metavar="S",
+    help="Seed (non-negative integer); equal seeds give identical files.",
+)
 @output_option("metrics.csv and summary.json", "out/NAME/predict")
 @targets_option
 @model_option
-@click.option("--only", metavar="NAME[,NAME…]", default=None,
-              help="Keep only these error sources (as propagate --only).")
+@click.option(
+    "--only", metavar="NAME[,NAME…]", default=None, help="Keep only these error sources (as propagate --only)."
+)
 @click.option("--plot", is_flag=True, help="Also write evaluation.png (histograms of the predicted figures).")
 @quiet_option
 @yes_option
@@ -97,9 +116,15 @@ def predict(scenario_file, n_text, runs_text, seed_text, outdir, targets_file, m
     with ResultWriter(outdir, family=EVALUATE_FILES, command="predict") as writer:
         metrics = _sample(scenario, n_samples, seed, model, selection, show=not quiet and sys.stderr.isatty())
         campaign = campaign_spread(metrics, runs, CAMPAIGNS, seed)
-        prediction = {"scenario": str(scenario_file), "name": scenario.name, "model": model or scenario.model,
-                      "samples": n_samples, "seed": seed, "only": sorted(selection) if selection else None,
-                      "history_bytes_per_block": history_bytes(scenario, min(n_samples, BLOCK))}
+        prediction = {
+            "scenario": str(scenario_file),
+            "name": scenario.name,
+            "model": model or scenario.model,
+            "samples": n_samples,
+            "seed": seed,
+            "only": sorted(selection) if selection else None,
+            "history_bytes_per_block": history_bytes(scenario, min(n_samples, BLOCK)),
+        }
         document = summary_document(metrics, targets, prediction, campaign)
         write_results(writer, document, metrics, plot, f"{scenario.name}: {n_samples} predicted histories")
     if not quiet:
@@ -113,5 +138,8 @@ def _sample(scenario, n_samples, seed, model, selection, show):
     """The predicted metrics, with a progress bar on stderr when ``show``."""
     from ..analysis.evaluation import predict_metrics
 
-    return with_sample_progress(lambda progress: predict_metrics(scenario, n_samples, seed, model=model, only=selection,
-                                                      progress=progress), n_samples, show)
+    return with_sample_progress(
+        lambda progress: predict_metrics(scenario, n_samples, seed, model=model, only=selection, progress=progress),
+        n_samples,
+        show,
+    )

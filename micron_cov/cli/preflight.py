@@ -18,8 +18,9 @@ __all__ = ["yes_option", "confirm_run", "check_run", "check_alignment", "check_p
 
 
 #: The ``--yes`` flag of a command that may start a long run.
-yes_option = click.option("--yes", "yes", is_flag=True,
-                          help="Start a run expected to take long without asking for confirmation.")
+yes_option = click.option(
+    "--yes", "yes", is_flag=True, help="Start a run expected to take long without asking for confirmation."
+)
 
 
 def confirm_run(estimate, yes):
@@ -32,9 +33,7 @@ def confirm_run(estimate, yes):
     yes : bool
         ``--yes`` was given.
     """
-    from ..resources import require_fit
-
-    from ..resources import LONGEST_SECONDS, format_duration
+    from ..resources import LONGEST_SECONDS, format_duration, require_fit
 
     require_fit(estimate)
     if not estimate.needs_confirmation:
@@ -113,11 +112,13 @@ def check_predict(scenario, model, yes, n_samples, runs, campaigns):
     from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
     from ..resources import campaign_estimate, combined_estimate, montecarlo_estimate, require_fit
 
-    sampling = require_fit(_run_estimate(montecarlo_estimate, scenario, model, n_samples=n_samples,
-                                         chunk=DEFAULT_CHUNK, block=BLOCK))
+    sampling = require_fit(
+        _run_estimate(montecarlo_estimate, scenario, model, n_samples=n_samples, chunk=DEFAULT_CHUNK, block=BLOCK)
+    )
     spread = require_fit(campaign_estimate(runs, campaigns))
-    confirm_run(combined_estimate(f"a prediction from {n_samples} histories and {spread.what}", [sampling, spread]),
-                yes)
+    confirm_run(
+        combined_estimate(f"a prediction from {n_samples} histories and {spread.what}", [sampling, spread]), yes
+    )
 
 
 def _alignment_estimate(scenario, model):

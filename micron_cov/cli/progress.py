@@ -39,8 +39,10 @@ def run_log():
     argv = ctx.meta.get("argv") if ctx is not None else None
     if argv is None:
         argv = sys.argv[1:]
-    return {"command": shlex.join(["micron-cov", *argv]),
-            "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    return {
+        "command": shlex.join(["micron-cov", *argv]),
+        "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
 
 
 class RunProgress(contextlib.AbstractContextManager):
@@ -75,8 +77,11 @@ class RunProgress(contextlib.AbstractContextManager):
         if not self.tty:
             if self.last_line is None or now - self.last_line >= LINE_INTERVAL:
                 self.last_line = now
-                click.echo(f"progress: {100 * t / self.duration:5.1f}% (t = {t / 3600:.6g} hr of "
-                           f"{self.duration / 3600:.6g} hr)", err=True)
+                click.echo(
+                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / 3600:.6g} hr of "
+                    f"{self.duration / 3600:.6g} hr)",
+                    err=True,
+                )
             return
         if self.bar is None:
             if now - self.start < self.delay:

@@ -4,9 +4,18 @@ from __future__ import annotations
 
 import click
 
-from .group import main
 from ..errors import shorten
-from .common import default_outdir, fail, model_option, output_option, parse_only, print_nav_table, psd_text, quiet_option
+from .common import (
+    default_outdir,
+    fail,
+    model_option,
+    output_option,
+    parse_only,
+    print_nav_table,
+    psd_text,
+    quiet_option,
+)
+from .group import main
 from .preflight import check_run, yes_option
 from .progress import RunProgress, run_log
 
@@ -14,26 +23,55 @@ FORMATS = ("csv", "json", "npz")
 
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-PROPAGATE_FILES = ("rms.csv", "rms.json", "covariance.npz", "summary.json", "rms.png", "trajectory.csv",
-                   "trajectory.png", "updates.csv")
+PROPAGATE_FILES = (
+    "rms.csv",
+    "rms.json",
+    "covariance.npz",
+    "summary.json",
+    "rms.png",
+    "trajectory.csv",
+    "trajectory.png",
+    "updates.csv",
+)
 
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
 @output_option("rms.csv and summary.json", "out/NAME")
-@click.option("--plot", is_flag=True,
-              help="Also write rms.png (ψ, velocity, position histories) and, for a moving scenario, trajectory.png.")
+@click.option(
+    "--plot",
+    is_flag=True,
+    help="Also write rms.png (ψ, velocity, position histories) and, for a moving scenario, trajectory.png.",
+)
 @model_option
-@click.option("--only", metavar="NAME[,NAME…]", default=None,
-              help="Keep only these error sources (e.g. mesg1.bias_drift.x, accelerometer.bias, mesg1, aro).")
-@click.option("--format", "formats", metavar="FMT[,FMT…]", default="csv", show_default=True,
-              help="Result files besides summary.json: csv (rms.csv), json (rms.json), "
-                   "npz (covariance.npz, full covariance snapshots).")
-@click.option("--snapshots", metavar="TIME[,TIME…]", default=None,
-              help="Times of the full covariance snapshots in covariance.npz, e.g. '1h,6h,12h' "
-                   "(implies --format npz; default: the final time).")
-@click.option("--progress/--no-progress", "show_progress", default=None,
-              help="Show progress [default: a bar on a terminal for runs longer than about a second].")
+@click.option(
+    "--only",
+    metavar="NAME[,NAME…]",
+    default=None,
+    help="Keep only these error sources (e.g. mesg1.bias_drift.x, accelerometer.bias, mesg1, aro).",
+)
+@click.option(
+    "--format",
+    "formats",
+    metavar="FMT[,FMT…]",
+    default="csv",
+    show_default=True,
+    help="Result files besides summary.json: csv (rms.csv), json (rms.json), "
+    "npz (covariance.npz, full covariance snapshots).",
+)
+@click.option(
+    "--snapshots",
+    metavar="TIME[,TIME…]",
+    default=None,
+    help="Times of the full covariance snapshots in covariance.npz, e.g. '1h,6h,12h' "
+    "(implies --format npz; default: the final time).",
+)
+@click.option(
+    "--progress/--no-progress",
+    "show_progress",
+    default=None,
+    help="Show progress [default: a bar on a terminal for runs longer than about a second].",
+)
 @quiet_option
 @yes_option
 def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet, yes):
@@ -55,12 +93,12 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
       micron-cov propagate scenarios/lab_anaheim.yaml --only mesg1.bias_drift.x
       micron-cov propagate scenarios/lab_anaheim.yaml --snapshots 1h,6h,12h
     """
+    from ..analysis.propagate import propagate as run_propagation
     from ..output.outdir import ResultWriter
     from ..output.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary, write_updates_csv
-    from ..analysis.propagate import propagate as run_propagation
+    from ..resources import propagate_estimate
     from ..scenario.loader import load_scenario
     from ..scenario.trajectory_file import write_trajectory_file
-    from ..resources import propagate_estimate
 
     log = run_log()
     chosen = parse_formats(formats, snapshots is not None)
@@ -114,8 +152,11 @@ def report(scenario, result, snap_times, snapshots_text):
             if abs(nearest - t) > 1e-6:
                 click.echo(f"note: snapshot {text} taken at the nearest output time, {nearest:g} s")
     d = result.diagnostics
-    print_nav_table(result, f"{scenario.name}: model {result.model}, {len(result.states)} states, "
-                            f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s")
+    print_nav_table(
+        result,
+        f"{scenario.name}: model {result.model}, {len(result.states)} states, "
+        f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s",
+    )
     click.echo(psd_text(d))
     if result.updates:
         click.echo(f"  {len(result.updates)} measurement updates (Joseph form), posterior rows at the update times")

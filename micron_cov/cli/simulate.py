@@ -4,14 +4,21 @@ from __future__ import annotations
 
 import click
 
-from .group import main
 from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, output_option, quiet_option
+from .group import main
 from .preflight import confirm_run, yes_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
-SIMULATE_FILES = ("errors.csv", "errors_table.csv", "trajectory.csv", "rms.csv", "summary.json", "errors.png",
-                  "rms.png")
+SIMULATE_FILES = (
+    "errors.csv",
+    "errors_table.csv",
+    "trajectory.csv",
+    "rms.csv",
+    "summary.json",
+    "errors.png",
+    "rms.png",
+)
 
 
 def _trials(text):
@@ -62,17 +69,42 @@ def _cluster_options(scheduler_text, workers_text, trials):
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("--seed", "seed_text", default="0", show_default=True, metavar="S",
-              help="Seed of the error draw (non-negative integer); equal seeds give identical files.")
-@click.option("--trials", "trials_text", default="1", show_default=True, metavar="N",
-              help="Number of trials; above 1 writes the RMS over trials (rms.csv) instead of errors.csv.")
-@click.option("--scheduler", "scheduler_text", default=None, metavar="ADDRESS",
-              help="With --trials: fly the chunks of trials on the dask.distributed cluster of this scheduler "
-                   "(tcp://host:8786); same files as in one process.")
-@click.option("--workers", "workers_text", default=None, metavar="N",
-              help="With --trials: fly the chunks of trials on a local dask cluster of N worker processes.")
-@click.option("--plot", is_flag=True,
-              help="Also write DIR/errors.png (one trial's errors) or DIR/rms.png (an ensemble's RMS beside σ).")
+@click.option(
+    "--seed",
+    "seed_text",
+    default="0",
+    show_default=True,
+    metavar="S",
+    help="Seed of the error draw (non-negative integer); equal seeds give identical files.",
+)
+@click.option(
+    "--trials",
+    "trials_text",
+    default="1",
+    show_default=True,
+    metavar="N",
+    help="Number of trials; above 1 writes the RMS over trials (rms.csv) instead of errors.csv.",
+)
+@click.option(
+    "--scheduler",
+    "scheduler_text",
+    default=None,
+    metavar="ADDRESS",
+    help="With --trials: fly the chunks of trials on the dask.distributed cluster of this scheduler "
+    "(tcp://host:8786); same files as in one process.",
+)
+@click.option(
+    "--workers",
+    "workers_text",
+    default=None,
+    metavar="N",
+    help="With --trials: fly the chunks of trials on a local dask cluster of N worker processes.",
+)
+@click.option(
+    "--plot",
+    is_flag=True,
+    help="Also write DIR/errors.png (one trial's errors) or DIR/rms.png (an ensemble's RMS beside σ).",
+)
 @output_option("errors.csv, errors_table.csv, trajectory.csv (or rms.csv) and summary.json", "out/NAME/simulate")
 @quiet_option
 @yes_option
@@ -112,13 +144,14 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     """
     import numpy as np
 
+    from ..mcsp import Rates, draw_errors, motion_of
+    from ..mcsp import simulate as run_trial
+    from ..mcsp.errors import fixed_errors
+    from ..mcsp.simulate import check_simulable, output_nodes
     from ..output.outdir import ResultWriter
     from ..output.simulation_files import write_simulation_outputs
     from ..output.tables import report_error_lines, simulation_lines
     from ..scenario.loader import load_scenario
-    from ..mcsp import Rates, draw_errors, motion_of, simulate as run_trial
-    from ..mcsp.errors import fixed_errors
-    from ..mcsp.simulate import check_simulable, output_nodes
     from ..states import nav_states
     from ..units import display_factor
     from .progress import RunProgress
@@ -138,8 +171,10 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     outdir = outdir or default_outdir(scenario.name, "out/{name}/simulate")
     fixed = fixed_errors(scenario)
     if fixed is not None and trials > 1:
-        fail("--trials: simulation.errors fixes the error values of one trial; an ensemble draws them "
-             "(remove simulation.errors or give --trials 1)")
+        fail(
+            "--trials: simulation.errors fixes the error values of one trial; an ensemble draws them "
+            "(remove simulation.errors or give --trials 1)"
+        )
     if trials > 1:
         _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster, plot)
         return
@@ -147,18 +182,32 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed) if fixed is None else fixed  # simulation.errors: given signed values
         with RunProgress(scenario.duration, None, quiet) as progress:
-            trial = run_trial(scenario, errors, times, rates=rates, noise_seed=np.random.SeedSequence(seed).spawn(1)[0],
-                              progress=progress)
+            trial = run_trial(
+                scenario,
+                errors,
+                times,
+                rates=rates,
+                noise_seed=np.random.SeedSequence(seed).spawn(1)[0],
+                progress=progress,
+            )
         written = write_simulation_outputs(writer, trial, scenario, states, seed, motion)
         if plot:
             from ..output.plots import plot_simulation
 
-            plot_simulation(writer.path("errors.png"), trial.times, trial.errors, states,
-                            f"{scenario.name}: one trial, seed {seed}", motion)
+            plot_simulation(
+                writer.path("errors.png"),
+                trial.times,
+                trial.errors,
+                states,
+                f"{scenario.name}: one trial, seed {seed}",
+                motion,
+            )
             written.append("errors.png")
     if not quiet:
-        click.echo(f"simulated {scenario.name}: {trial.times[-1]:g} s at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
-                   f"SLF {rates.slf:g} Hz, seed {seed}")
+        click.echo(
+            f"simulated {scenario.name}: {trial.times[-1]:g} s at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
+            f"SLF {rates.slf:g} Hz, seed {seed}"
+        )
         for line in simulation_lines(scenario)[1:]:  # the vibration, when there is one
             if "no vibration" not in line:
                 click.echo("  " + line.strip())
@@ -174,7 +223,14 @@ def _size(scenario, rates, trials, cluster, yes):
     """Refuse what does not fit or cannot finish, ask (or ``--yes``) above the threshold: before anything is built."""
     import math
 
-    from ..mcsp.sizing import check_client_fits, check_ensemble_fits, check_trial_fits, default_chunk, ensemble_bytes, single_trial_bytes
+    from ..mcsp.sizing import (
+        check_client_fits,
+        check_ensemble_fits,
+        check_trial_fits,
+        default_chunk,
+        ensemble_bytes,
+        single_trial_bytes,
+    )
     from ..resources import simulate_estimate
 
     n_times = math.ceil(scenario.n_steps / scenario.output_stride) + 1  # scenario.output_times(), not built
@@ -203,13 +259,13 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     import sys
     import time
 
+    from ..mcsp import motion_of
+    from ..mcsp.ensemble import simulate_ensemble, trial_chunks
+    from ..mcsp.sizing import check_client_fits, check_ensemble_fits, default_chunk
     from ..output.outdir import ResultWriter
     from ..output.simulation_files import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
     from ..output.tables import report_error_lines
     from ..scenario.trajectory_file import write_trajectory_file
-    from ..mcsp import motion_of
-    from ..mcsp.sizing import check_client_fits, check_ensemble_fits, default_chunk
-    from ..mcsp.ensemble import simulate_ensemble, trial_chunks
     from ..units import display_factor
 
     with contextlib.ExitStack() as stack:
@@ -227,10 +283,19 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
             if quiet or not sys.stderr.isatty():
                 ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk, runner=runner)
             else:
-                with click.progressbar(length=n_chunks, label=f"{trials} trials in {n_chunks} chunks",
-                                       file=sys.stderr) as bar:
-                    ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk,
-                                                 runner=runner, progress=lambda: bar.update(1))
+                with click.progressbar(
+                    length=n_chunks, label=f"{trials} trials in {n_chunks} chunks", file=sys.stderr
+                ) as bar:
+                    ensemble = simulate_ensemble(
+                        scenario,
+                        seed,
+                        trials,
+                        times,
+                        rates=rates,
+                        chunk=chunk,
+                        runner=runner,
+                        progress=lambda: bar.update(1),
+                    )
             wall = time.perf_counter() - start
             write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)
             write_ensemble_summary(writer.path("summary.json"), ensemble, scenario, states, wall)
@@ -240,15 +305,18 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
             if plot:
                 plot_ensemble_rms(writer.path("rms.png"), ensemble, scenario, states)
     if not quiet:
-        click.echo(f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
-                   f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)")
+        click.echo(
+            f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
+            f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)"
+        )
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
         title = f"the report's table, RMS of {trials} trials"
         for line in report_error_lines(ensemble.times, ensemble.rms, title=title):
             click.echo(line)
-        click.echo(f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv"
-                   + (", rms.png" if plot else ""))
+        click.echo(
+            f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv" + (", rms.png" if plot else "")
+        )
 
 
 def plot_ensemble_rms(path, ensemble, scenario, states):
@@ -268,13 +336,21 @@ def plot_ensemble_rms(path, ensemble, scenario, states):
     import numpy as np
 
     from ..analysis.propagate import propagate
-    from ..output.plots import plot_ensemble
     from ..mcsp import motion_of
+    from ..output.plots import plot_ensemble
 
     cov = propagate(scenario)
     sigma = cov.rms[:, [cov.index(s.name) for s in states]] if np.allclose(cov.times, ensemble.times) else None
-    plot_ensemble(path, ensemble.times, ensemble.rms, states, f"{scenario.name}: {ensemble.trials} trials, "
-                  f"seed {ensemble.seed}", sigma, ensemble.trials, motion_of(scenario)[0])
+    plot_ensemble(
+        path,
+        ensemble.times,
+        ensemble.rms,
+        states,
+        f"{scenario.name}: {ensemble.trials} trials, seed {ensemble.seed}",
+        sigma,
+        ensemble.trials,
+        motion_of(scenario)[0],
+    )
 
 
 def _cluster(rates, n_times, trials, scheduler, workers):

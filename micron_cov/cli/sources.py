@@ -31,8 +31,8 @@ def sources(scenario_file):
     """
     from .. import sources as src
     from ..analysis.sweep import SWEEP_KEYS
-    from ..scenario.loader import load_scenario
     from ..output.tables import source_lines, sweep_key_lines
+    from ..scenario.loader import load_scenario
 
     scenario = load_scenario(scenario_file)
     every = src.all_sources(scenario)
@@ -45,8 +45,12 @@ def sources(scenario_file):
     for line in source_lines(scenario):
         click.echo(line)
     others = [p for p in prefixes if p not in groups and p not in names]
-    for line in textwrap.wrap(f"--only also takes a group: {', '.join(groups)}; or a block key or prefix: "
-                              f"{', '.join(others)}", width=100, initial_indent="  ", subsequent_indent="    "):
+    for line in textwrap.wrap(
+        f"--only also takes a group: {', '.join(groups)}; or a block key or prefix: {', '.join(others)}",
+        width=100,
+        initial_indent="  ",
+        subsequent_indent="    ",
+    ):
         click.echo(line)
     click.echo("")
     click.echo("keys (sweep --set KEY=V1,V2,… or KEY=START:STOP:N, values with units as in the file):")

@@ -9,8 +9,13 @@ from .group import main
 
 
 @main.command()
-@click.option("--model", type=click.Choice(model_names()), default="micron45", show_default=True,
-              help="Which model's states to list.")
+@click.option(
+    "--model",
+    type=click.Choice(model_names()),
+    default="micron45",
+    show_default=True,
+    help="Which model's states to list.",
+)
 def states(model):
     """Print the state table: index (Table B-1 numbering), name, display unit, meaning."""
     from ..models.registry import model_class

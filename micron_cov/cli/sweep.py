@@ -7,9 +7,9 @@ from pathlib import Path
 
 import click
 
-from .group import main
 from ..errors import nearest_name, shorten
 from .common import default_outdir, fail, model_option, output_option, quiet_option
+from .group import main
 from .preflight import yes_option
 
 DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
@@ -23,19 +23,47 @@ SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
 
 @main.command()
 @click.argument("scenario_file", metavar="FILE", type=click.Path(dir_okay=False))
-@click.option("--set", "sets", metavar="KEY=VALUES", multiple=True, required=True,
-              help="A key and its values: a list V1,V2,… or a range START:STOP:N. Repeat for a product.")
+@click.option(
+    "--set",
+    "sets",
+    metavar="KEY=VALUES",
+    multiple=True,
+    required=True,
+    help="A key and its values: a list V1,V2,… or a range START:STOP:N. Repeat for a product.",
+)
 @output_option("sweep.csv", "out/NAME/sweep")
-@click.option("--plot", is_flag=True,
-              help="Also write sweep.png (outputs against the first key) and sweep_histories.png.")
-@click.option("--output-state", "output_states", default=DEFAULT_OUTPUTS, show_default=True,
-              metavar="STATE[,STATE…]", help="States to tabulate.")
-@click.option("--plot-states", "plot_states", default=DEFAULT_OUTPUTS, show_default=True,
-              metavar="STATE[,STATE…]", help="States of sweep_histories.png, every point overlaid.")
-@click.option("--histories/--no-histories", default=True, show_default=True,
-              help="Write DIR/points/NNN_LABEL/rms.csv, the RMS history of every point.")
-@click.option("--at", type=click.Choice(["end", "peak"]), default="end", show_default=True,
-              help="Terminal RMS, or the peak RMS over the run.")
+@click.option(
+    "--plot", is_flag=True, help="Also write sweep.png (outputs against the first key) and sweep_histories.png."
+)
+@click.option(
+    "--output-state",
+    "output_states",
+    default=DEFAULT_OUTPUTS,
+    show_default=True,
+    metavar="STATE[,STATE…]",
+    help="States to tabulate.",
+)
+@click.option(
+    "--plot-states",
+    "plot_states",
+    default=DEFAULT_OUTPUTS,
+    show_default=True,
+    metavar="STATE[,STATE…]",
+    help="States of sweep_histories.png, every point overlaid.",
+)
+@click.option(
+    "--histories/--no-histories",
+    default=True,
+    show_default=True,
+    help="Write DIR/points/NNN_LABEL/rms.csv, the RMS history of every point.",
+)
+@click.option(
+    "--at",
+    type=click.Choice(["end", "peak"]),
+    default="end",
+    show_default=True,
+    help="Terminal RMS, or the peak RMS over the run.",
+)
 @model_option
 @quiet_option
 @yes_option
@@ -76,8 +104,8 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
     from ..analysis.sweep import parse_set, run_sweep, sweep_size
     from ..output.outdir import ResultWriter
     from ..output.sweep_files import write_sweep_csv, write_sweep_histories
-    from ..scenario.loader import load_scenario
     from ..output.tables import sweep_lines
+    from ..scenario.loader import load_scenario
     from .preflight import check_sweep
 
     settings = [parse_set(s) for s in sets]
@@ -107,16 +135,24 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
 
             what = f"RMS at the {'end' if at == 'end' else 'peak'}"
             plot_sweep(writer.path("sweep.png"), points, settings, outputs, title=f"{scenario.name}: {what}")
-            plot_sweep_histories(writer.path("sweep_histories.png"), points, settings, shown,
-                                 title=f"{scenario.name}: RMS histories of {len(ran)} sweep points")
+            plot_sweep_histories(
+                writer.path("sweep_histories.png"),
+                points,
+                settings,
+                shown,
+                title=f"{scenario.name}: RMS histories of {len(ran)} sweep points",
+            )
     for point in points:
         point.result = None  # the histories are written; free them
     if quiet:
         return
     for line in sweep_lines(points, settings, outputs, at, scenario.name):
         click.echo(line)
-    written = ["sweep.csv"] + ([f"{POINTS_DIR}/*/rms.csv"] if histories else []) + \
-        (["sweep.png", "sweep_histories.png"] if plot else [])
+    written = (
+        ["sweep.csv"]
+        + ([f"{POINTS_DIR}/*/rms.csv"] if histories else [])
+        + (["sweep.png", "sweep_histories.png"] if plot else [])
+    )
     click.echo(f"wrote {outdir}/" + ", ".join(written))
 
 

@@ -12,8 +12,7 @@ import numpy as np
 
 from ..errors import CovarianceError
 
-__all__ = ["PSD_TOLERANCE", "CANCELLATION", "ROUND_OFF_VARIANCE", "CovarianceChecks", "scaled_asymmetry",
-           "check_rows"]
+__all__ = ["PSD_TOLERANCE", "CANCELLATION", "ROUND_OFF_VARIANCE", "CovarianceChecks", "scaled_asymmetry", "check_rows"]
 
 #: Smallest eigenvalue of the correlation matrix accepted as PSD round-off [-].
 PSD_TOLERANCE = 1e-9

@@ -29,13 +29,27 @@ from ..discretisation import psd_factor, reachability
 from ..errors import CovarianceError
 from .checks import PSD_TOLERANCE, scaled_asymmetry
 
-__all__ = ["raw_covariance", "markov_variances", "markov_starts", "markov_noise", "markov_start", "initial_covariance",
-           "noise_subspace",
-           "FactoredCovariance", "raw_factor", "doubling_psi", "doubling_m", "power_and_noise",
-           "column_groups", "group_variances", "handoff_state"]
+__all__ = [
+    "raw_covariance",
+    "markov_variances",
+    "markov_starts",
+    "markov_noise",
+    "markov_start",
+    "initial_covariance",
+    "noise_subspace",
+    "FactoredCovariance",
+    "raw_factor",
+    "doubling_psi",
+    "doubling_m",
+    "power_and_noise",
+    "column_groups",
+    "group_variances",
+    "handoff_state",
+]
 
 
 # --- building blocks ---------------------------------------------------------
+
 
 def raw_covariance(scenario, only=None):
     """Covariance of the raw constants (R5): diagonal of their σ².
@@ -52,8 +66,7 @@ def raw_covariance(scenario, only=None):
     ndarray, shape (29, 29) [SI²]
         ``P_raw``.
     """
-    sig = np.array([s.sigma if only is None or s.name in only else 0.0
-                    for s in src.constant_sources(scenario)])
+    sig = np.array([s.sigma if only is None or s.name in only else 0.0 for s in src.constant_sources(scenario)])
     return np.diag(sig**2)
 
 
@@ -233,7 +246,7 @@ def doubling_psi(phi, psi0, k):
     filled, power = 1, phi
     while filled < k:
         take = min(filled, k - filled)
-        stack[:, filled * c:(filled + take) * c] = power @ stack[:, :take * c]
+        stack[:, filled * c : (filled + take) * c] = power @ stack[:, : take * c]
         filled += take
         if filled < k:
             power = power @ power
@@ -313,7 +326,7 @@ def doubling_m(phi, q, m0, k):
         take = min(filled, k - filled)
         left = (power @ stack[:take].transpose(1, 0, 2).reshape(s, take * s)).reshape(s, take, s)
         right = np.ascontiguousarray(left.transpose(1, 0, 2)).reshape(take * s, s) @ power.T
-        stack[filled:filled + take] = right.reshape(take, s, s) + qpow
+        stack[filled : filled + take] = right.reshape(take, s, s) + qpow
         filled += take
         if filled < k:
             qpow = power @ qpow @ power.T + qpow

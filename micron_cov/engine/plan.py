@@ -31,8 +31,21 @@ import numpy as np
 
 from ..errors import ArgumentTypeError, ArgumentValueError, ScenarioError, shorten
 
-__all__ = ["CHUNK", "TIME_TOLERANCE", "StepRun", "Segment", "Stretch", "time_tolerance", "build_plan",
-           "equal_runs", "snapshot_times", "matching_time", "stretches", "output_grid", "update_times"]
+__all__ = [
+    "CHUNK",
+    "TIME_TOLERANCE",
+    "StepRun",
+    "Segment",
+    "Stretch",
+    "time_tolerance",
+    "build_plan",
+    "equal_runs",
+    "snapshot_times",
+    "matching_time",
+    "stretches",
+    "output_grid",
+    "update_times",
+]
 
 #: Steps (coarse steps for a coarse stretch) in one stretch at most: bounds memory (~CHUNK × n × 29 floats).
 CHUNK = 2048
@@ -375,11 +388,16 @@ def _event_times(scenario, times, tol):
         near = times(times.nearest(t))
         t = near if abs(near - t) <= tol else t
         if t <= tol or t >= scenario.duration - tol:
-            raise ScenarioError(f"events[{i}].at", f"expected a time at least {tol:.3g} s inside the run "
-                                                   f"(0 s to {scenario.duration:g} s), got {event.time!r} s")
+            raise ScenarioError(
+                f"events[{i}].at",
+                f"expected a time at least {tol:.3g} s inside the run "
+                f"(0 s to {scenario.duration:g} s), got {event.time!r} s",
+            )
         if out and t - out[-1] <= tol:
-            raise ScenarioError(f"events[{i}].at", f"expected events at least {tol:.3g} s apart, got "
-                                                   f"{event.time!r} s after one at {out[-1]!r} s")
+            raise ScenarioError(
+                f"events[{i}].at",
+                f"expected events at least {tol:.3g} s apart, got {event.time!r} s after one at {out[-1]!r} s",
+            )
         out.append(t)
     return out
 
@@ -439,9 +457,12 @@ def _check_update_times(scenario, tol):
         times = np.asarray(spec.times, float)
         if times.size and times[0] <= tol:
             key = spec.times_key or f"{spec.key}.every"
-            raise ScenarioError(key, f"expected update times at least {tol:.3g} s inside the run (0 s to "
-                                     f"{scenario.duration:g} s; the state at 0 s is errors.initial), got "
-                                     f"{float(times[0])!r} s")
+            raise ScenarioError(
+                key,
+                f"expected update times at least {tol:.3g} s inside the run (0 s to "
+                f"{scenario.duration:g} s; the state at 0 s is errors.initial), got "
+                f"{float(times[0])!r} s",
+            )
 
 
 def _nearest_step_times(scenario, t):
@@ -526,8 +547,11 @@ def build_plan(scenario):
         if event_after:
             k = times.nearest(t1)
             on_grid = abs(times(k) - t1) <= tol and k % stride == 0
-        plan.append(Segment(si, t0, t1, c, tuple(r for r in runs if r.count), attitudes[si + 1] if event_after
-                            else None, on_grid))
+        plan.append(
+            Segment(
+                si, t0, t1, c, tuple(r for r in runs if r.count), attitudes[si + 1] if event_after else None, on_grid
+            )
+        )
     return plan
 
 
@@ -600,7 +624,7 @@ def _within(times, t0, t1, tol):
     arr = np.asarray(times, dtype=float)
     if arr.size > 1 and np.any(arr[1:] < arr[:-1]):
         arr = np.sort(arr)
-    return arr[np.searchsorted(arr, t0 - tol, "left"):np.searchsorted(arr, t1 + tol, "right")]
+    return arr[np.searchsorted(arr, t0 - tol, "left") : np.searchsorted(arr, t1 + tol, "right")]
 
 
 def stretches(step_run, snaps, tol, coarse=False, chunk=CHUNK):
@@ -641,17 +665,25 @@ def stretches(step_run, snaps, tol, coarse=False, chunk=CHUNK):
         if marks is None:
             stops.update(h + 1 for h in hits)
         else:
-            local = marks[done:done + m] - 1
+            local = marks[done : done + m] - 1
             for h in hits:
                 pos = int(np.searchsorted(local, h))
                 if pos < m and local[pos] == h:
                     stops.add(pos + 1)
         lo = 0
         for stop in sorted(stops):
-            idx = np.arange(lo, stop) if marks is None else marks[done + lo:done + stop] - 1
+            idx = np.arange(lo, stop) if marks is None else marks[done + lo : done + stop] - 1
             first = int(idx[0]) - gap + 1
             ends = step_run.end_at(idx)
-            yield Stretch(step_run.t + first * step_run.dt, step_run.dt, gap, ends, step_run.record_at(idx),
-                          _member(float(ends[-1]), snaps, tol), step_run.t, first)
+            yield Stretch(
+                step_run.t + first * step_run.dt,
+                step_run.dt,
+                gap,
+                ends,
+                step_run.record_at(idx),
+                _member(float(ends[-1]), snaps, tol),
+                step_run.t,
+                first,
+            )
             lo = stop
         done += m

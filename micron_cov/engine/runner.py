@@ -41,17 +41,18 @@ import numpy as np
 from .. import sources as src
 from ..models import build_model
 from ..resources import propagate_estimate, require_fit
+from ..scenario.spec import require_scenario
+from ..states import N_NAV, nav_states
 from .factored import (
     FactoredCovariance,
+    handoff_state,
     markov_noise,
+    markov_start,
+    markov_starts,
     markov_variances,
     noise_subspace,
     raw_covariance,
 )
-from ..scenario.spec import require_scenario
-from ..states import N_NAV, nav_states
-from .factored import (handoff_state)
-from .factored import (markov_start, markov_starts)
 from .plan import build_plan, output_grid, stretches, time_tolerance
 from .transitions import Transitions
 
@@ -204,12 +205,13 @@ class Run:
     def __init__(self, scenario, model=None, only=None, p_raw=None, estimate=None, joint0=None):
         require_scenario(scenario, "scenario")  # every propagation, budget and Monte Carlo run starts here
         if joint0 is None and scenario.from_alignment:  # never silently from the sources instead
-            raise ValueError(f"Run: {scenario.name} starts from its alignment (errors.initial: from_alignment): "
-                             "pass the covariance it starts from as joint0 (micron_cov.analysis.alignment.run_start)")
+            raise ValueError(
+                f"Run: {scenario.name} starts from its alignment (errors.initial: from_alignment): "
+                "pass the covariance it starts from as joint0 (micron_cov.analysis.alignment.run_start)"
+            )
         self.scenario = scenario
         self.model = build_model(scenario, model)
-        require_fit((estimate or propagate_estimate)(scenario, len(self.model.states),
-                                                     bool(self.model.time_invariant)))
+        require_fit((estimate or propagate_estimate)(scenario, len(self.model.states), bool(self.model.time_invariant)))
         self.only = selected_sources(only)
         self.p_raw = raw_covariance(scenario, self.only) if p_raw is None else src.require_raw_covariance(p_raw)
         self.mvar, self.beta = markov_variances(scenario, self.only)
@@ -230,8 +232,9 @@ class Run:
         joint0 = np.asarray(joint0, float)
         size = len(self.model.states) + len(self.p_raw)
         if joint0.shape != (size, size):
-            raise ValueError(f"Run: joint0 must be {size} × {size} ([x; r] of {self.model.name}), "
-                             f"got shape {joint0.shape}")
+            raise ValueError(
+                f"Run: joint0 must be {size} × {size} ([x; r] of {self.model.name}), got shape {joint0.shape}"
+            )
         return joint0
 
     def _subspace(self):

@@ -127,8 +127,9 @@ class Transitions:
         """A moving vehicle has no one Q_k per step size: zero if there is no noise, else refused."""
         s = np.ix_(self.idx, self.idx)
         if np.any(self.qc[s]):
-            raise NotImplementedError("on a moving vehicle Q_k differs at every step: use Transitions.push_noise "
-                                      "or Transitions.each_noise")
+            raise NotImplementedError(
+                "on a moving vehicle Q_k differs at every step: use Transitions.push_noise or Transitions.each_noise"
+            )
         zero = np.zeros((self.idx.size, self.idx.size))
         return StepMatrices(None, np.zeros_like(self.f), None, zero)
 

@@ -42,9 +42,9 @@ Control AC-14 (4), 359–367, 1969 (the separate-bias filter).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .factored import doubling_psi
-from scipy.linalg import lapack
 
 __all__ = ["TwoStageFrame", "FrameGains", "holds_block_form"]
 
@@ -76,7 +76,7 @@ def _small_inverse(s):
     Raises numpy.linalg.LinAlgError when a leading principal minor is not positive.
     """
     if len(s) == 1:
-        (a,), = s
+        ((a,),) = s
         if not a > 0.0:
             raise np.linalg.LinAlgError("innovation covariance not positive definite (1 x 1)")
         return [[1.0 / a]]
@@ -92,9 +92,11 @@ def _small_inverse(s):
     if not (a > 0.0 and a * e - b * d > 0.0 and det > 0.0):
         raise np.linalg.LinAlgError("innovation covariance not positive definite (3 x 3)")
     r = 1.0 / det
-    return [[c00 * r, (c * h - b * i) * r, (b * f - c * e) * r],
-            [c10 * r, (a * i - c * g) * r, (c * d - a * f) * r],
-            [c20 * r, (b * g - a * h) * r, (a * e - b * d) * r]]
+    return [
+        [c00 * r, (c * h - b * i) * r, (b * f - c * e) * r],
+        [c10 * r, (a * i - c * g) * r, (c * d - a * f) * r],
+        [c20 * r, (b * g - a * h) * r, (a * e - b * d) * r],
+    ]
 
 
 def _inverse(s):
@@ -162,7 +164,7 @@ class FrameGains:
             powers[0] = np.linalg.matrix_power(self._phi, first)
             if len(powers) > 1:
                 powers[1:] = doubling_psi(self._phi, powers[0], len(powers) - 1).transpose(1, 0, 2)
-            ks[:, ns:] = np.matmul(powers[np.asarray(self._steps) - first], k_theta[:, self._off:])
+            ks[:, ns:] = np.matmul(powers[np.asarray(self._steps) - first], k_theta[:, self._off :])
             self._x, self._makings = ks[:, self._inv], None
         return self._x[i]
 
@@ -184,10 +186,14 @@ class _Observation:
         self.h_c = hp[:, s:].copy() if np.any(hp[:, s:]) else None  # turns with the constants: H_c Φ_cc^k
         cols = np.flatnonzero(np.any(self.h_s != 0, axis=0))
         m = self.m
-        self.select = bool(self.h_c is None and m <= 3 and cols.size == m
-                           and np.array_equal(cols, np.arange(cols[0], cols[0] + m))
-                           and np.array_equal(self.h_s[:, cols], np.eye(m))
-                           and np.array_equal(self.R, np.diag(np.diag(self.R))))
+        self.select = bool(
+            self.h_c is None
+            and m <= 3
+            and cols.size == m
+            and np.array_equal(cols, np.arange(cols[0], cols[0] + m))
+            and np.array_equal(self.h_s[:, cols], np.eye(m))
+            and np.array_equal(self.R, np.diag(np.diag(self.R)))
+        )
         self.xt = np.zeros((s + m, s))  # [Aᵀ; K̄ᵀ], Aᵀ = I − H_sᵀ K̄ᵀ
         self.xt[:s] = np.eye(s)
         self.a, self.kt, self.xt_top = self.xt[:s].T, self.xt[s:], self.xt[:s]
@@ -207,8 +213,12 @@ class _Observation:
     def inverse(self, block):
         """S̄⁻¹ = (block + R)⁻¹ into :attr:`s_inv`, by cofactors; block the symmetric H P̄⁻ Hᵀ as nested lists."""
         if self.m != 3:
-            self.s_inv[:] = _small_inverse([[x + (r if j == k else 0.0) for k, x in enumerate(row)]
-                                            for j, (row, r) in enumerate(zip(block, self.noise))])
+            self.s_inv[:] = _small_inverse(
+                [
+                    [x + (r if j == k else 0.0) for k, x in enumerate(row)]
+                    for j, (row, r) in enumerate(zip(block, self.noise))
+                ]
+            )
             return
         (a, b, c), (_, e, f), (_, _, i) = block
         r0, r1, r2 = self.noise
@@ -242,12 +252,14 @@ class _Observation:
         """``(S̄, Z, P̄⁻ H_sᵀ)`` of the updates in slots ``bs`` (a slice or a list), stacked."""
         if self.select:
             lo, hi = self.lo, self.hi
-            return (self.pm[bs, lo:hi, lo:hi] + self.R, self.vm[bs, lo:hi].reshape(-1, self.vm.shape[2]),
-                    self.pm[bs, :, lo:hi])
+            return (
+                self.pm[bs, lo:hi, lo:hi] + self.R,
+                self.vm[bs, lo:hi].reshape(-1, self.vm.shape[2]),
+                self.pm[bs, :, lo:hi],
+            )
         bs = range(self.pm.shape[0])[bs] if isinstance(bs, slice) else bs
         parts = [self.extra.pop(b) for b in bs]
-        return (np.array([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
-                np.array([p[2] for p in parts]))
+        return (np.array([p[0] for p in parts]), np.concatenate([p[1] for p in parts]), np.array([p[2] for p in parts]))
 
 
 class TwoStageFrame:
@@ -319,13 +331,13 @@ class TwoStageFrame:
         off, q, s = self.off, self.q, self.ns
         ws = doubling_psi(self.pcc.T, self._w.T, self.CHUNK)  # (Φ_sc Φ_cc^(k+j))ᵀ, j = 1 … CHUNK
         self.vw[0, s:, off:q] = self._w
-        self.vw[1:self.CHUNK, s:, off:q] = ws[:, :-1].transpose(1, 2, 0)
+        self.vw[1 : self.CHUNK, s:, off:q] = ws[:, :-1].transpose(1, 2, 0)
         self._w = ws[:, -1].T.copy()
         self.j = 0
 
     def _next_chunk(self):
         self._condition()  # the recorded rows read V from the slabs
-        self.vw[0, :self.ns] = self.vw[self.CHUNK, :self.ns]
+        self.vw[0, : self.ns] = self.vw[self.CHUNK, : self.ns]
         self._fill_chunk()
 
     def power(self, k):
@@ -373,7 +385,16 @@ class TwoStageFrame:
         """
         dot, add, copyto = np.dot, np.add, np.copyto
         pss, phi_half_t, q_half, phi_i = self.pss, self._phi_half_t, self._q_half, self._phi_i
-        t1, blk, blk_t, pb, vw, vtop, pm, vm = self._t1, self._blk, self._blk_t, self.pb, self._vw, self.vtop, self._pm, self._vm
+        t1, blk, blk_t, pb, vw, vtop, pm, vm = (
+            self._t1,
+            self._blk,
+            self._blk_t,
+            self.pb,
+            self._vw,
+            self.vtop,
+            self._pm,
+            self._vm,
+        )
         slots, recs, obs_of, q, batch, chunk = self._slots, self._recs, self._obs, self.q, self.BATCH, self.CHUNK
         j, k, nrows = self.j, self.k, self._nrows
         for t, due, recorded in steps:
@@ -439,11 +460,13 @@ class TwoStageFrame:
         cursor = {obs: 0 for obs in groups}
         for sl in slots:  # Z in update order
             obs = sl[0]
-            rows.append(parts[obs][1][cursor[obs] * obs.m:(cursor[obs] + 1) * obs.m])
+            rows.append(parts[obs][1][cursor[obs] * obs.m : (cursor[obs] + 1) * obs.m])
             cursor[obs] += 1
         starts = np.cumsum([0] + [sl[0].m for sl in slots])
-        return [(obs.m, np.array(bs), starts[bs][:, None] + np.arange(obs.m), parts[obs][0], parts[obs][2])
-                for obs, bs in groups.items()], np.concatenate(rows)
+        return [
+            (obs.m, np.array(bs), starts[bs][:, None] + np.arange(obs.m), parts[obs][0], parts[obs][2])
+            for obs, bs in groups.items()
+        ], np.concatenate(rows)
 
     def _condition(self):
         """Condition θ on the pending updates' rows; form their records and the pending recorded rows."""
@@ -509,13 +532,20 @@ class TwoStageFrame:
                 block, theta = np.array(_diagonal_blocks(L, m)), yt.reshape(bs.size, m, q)
             else:
                 block, theta = L[ri[:, :, None], ri[:, None, :]], yt[ri]
-            sigma = np.sqrt((block ** 2).sum(axis=2))  # L_jj: S_j = L_jj L_jjᵀ
-            gains = FrameGains((block, theta, np.array(pht), self.vm[bs, :, :q]),
-                               [slots[b][3] for b in bs], self.pcc, self.ns, self.inv, self.off)
+            sigma = np.sqrt((block**2).sum(axis=2))  # L_jj: S_j = L_jj L_jjᵀ
+            gains = FrameGains(
+                (block, theta, np.array(pht), self.vm[bs, :, :q]),
+                [slots[b][3] for b in bs],
+                self.pcc,
+                self.ns,
+                self.inv,
+                self.off,
+            )
             for r, (b, sg) in enumerate(zip(bs.tolist(), sigma)):
                 out[b] = (sg, (gains, r))
-        self.sink([(t, i, obs.kind, obs.axes, sigma, source, obs.H)
-                   for (obs, t, i, _), (sigma, source) in zip(slots, out)])
+        self.sink(
+            [(t, i, obs.kind, obs.axes, sigma, source, obs.H) for (obs, t, i, _), (sigma, source) in zip(slots, out)]
+        )
 
     def covariance(self):
         """P and ``E[x rᵀ]`` in x (the model's order): P symmetrised, P before symmetrising, E[x rᵀ].

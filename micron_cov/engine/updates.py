@@ -134,7 +134,7 @@ def gain_update(P, H, R, K):
 
 def _joseph(P, H, R, K):
     A = -(K @ H)
-    A.flat[::A.shape[0] + 1] += 1.0  # I − K H
+    A.flat[:: A.shape[0] + 1] += 1.0  # I − K H
     out = A @ P @ A.T + K @ R @ K.T
     return 0.5 * (out + out.T)
 

@@ -12,8 +12,18 @@ signed errors (:class:`TrialErrors`, or :func:`draw_errors` from the scenario's 
 from .errors import TrialErrors, draw_errors, raw_constants
 from .simulate import DEFAULT_RATES, NAVIGATION_STATES, Rates, Trial, motion_of, simulate, with_rates
 
-__all__ = ["TrialErrors", "draw_errors", "raw_constants", "Rates", "DEFAULT_RATES", "NAVIGATION_STATES",
-           "Trial", "simulate", "motion_of", "with_rates"]
+__all__ = [
+    "TrialErrors",
+    "draw_errors",
+    "raw_constants",
+    "Rates",
+    "DEFAULT_RATES",
+    "NAVIGATION_STATES",
+    "Trial",
+    "simulate",
+    "motion_of",
+    "with_rates",
+]
 from .ensemble import Ensemble, simulate_ensemble, simulate_trials, trial_seed
 
 __all__ += ["Ensemble", "simulate_ensemble", "simulate_trials", "trial_seed"]

@@ -19,21 +19,37 @@ import os
 import re
 from dataclasses import dataclass
 
-from ..errors import MicronCovError, ResourceError, shorten
-from .sizing import DEFAULT_CHUNK_BYTES, trial_bytes
-from .ensemble import fly_chunk
-from . import ensemble # noqa: F401
-from .. import __version__
-from ..resources import available_memory, check_local_workers
-from ..resources import format_bytes
 import numpy
 import scipy
-import scipy.signal # noqa: F401 (the Markov processes' filter)
+import scipy.signal  # noqa: F401 (the Markov processes' filter)
 
-__all__ = ["ClusterError", "ClusterPlan", "DaskRunner", "parse_scheduler_address", "scheduler_timeout",
-           "software_versions", "prepare_worker", "check_worker_versions", "worker_chunk", "ensemble_cluster",
-           "TIMEOUT_ENV", "DEFAULT_TIMEOUT", "DEFAULT_PORT", "WORKER_MEMORY_FRACTION", "CHUNKS_PER_THREAD",
-           "LOCAL_SCHEDULER_OPTIONS", "check_speaks_dask", "MAX_HANDSHAKE_BYTES"]
+from .. import __version__
+from ..errors import MicronCovError, ResourceError, shorten
+from ..resources import available_memory, check_local_workers, format_bytes
+from . import ensemble  # noqa: F401
+from .ensemble import fly_chunk
+from .sizing import DEFAULT_CHUNK_BYTES, trial_bytes
+
+__all__ = [
+    "ClusterError",
+    "ClusterPlan",
+    "DaskRunner",
+    "parse_scheduler_address",
+    "scheduler_timeout",
+    "software_versions",
+    "prepare_worker",
+    "check_worker_versions",
+    "worker_chunk",
+    "ensemble_cluster",
+    "TIMEOUT_ENV",
+    "DEFAULT_TIMEOUT",
+    "DEFAULT_PORT",
+    "WORKER_MEMORY_FRACTION",
+    "CHUNKS_PER_THREAD",
+    "LOCAL_SCHEDULER_OPTIONS",
+    "check_speaks_dask",
+    "MAX_HANDSHAKE_BYTES",
+]
 
 #: Environment variable: seconds to wait for the scheduler (and for its first worker).
 TIMEOUT_ENV = "MICRON_COV_SCHEDULER_TIMEOUT"
@@ -53,9 +69,11 @@ CHUNKS_PER_THREAD = 1
 LOCAL_SCHEDULER_OPTIONS = {"dashboard": False, "dashboard_address": "127.0.0.1:0"}
 
 _SCHEMES = ("tcp", "tls", "ws", "wss")
-_ADDRESS = re.compile(r"^(?:(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://)?"
-                      r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?)"
-                      r"(?::(?P<port>[0-9]{1,5}))?$")
+_ADDRESS = re.compile(
+    r"^(?:(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://)?"
+    r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?)"
+    r"(?::(?P<port>[0-9]{1,5}))?$"
+)
 _EXAMPLE = "an address such as tcp://host:8786 or host:8786"
 
 
@@ -87,8 +105,10 @@ def parse_scheduler_address(text):
         raise ClusterError(f"--scheduler: expected {_EXAMPLE}, got {shorten(repr(str(text)))}")
     scheme = (match["scheme"] or "tcp").lower()
     if scheme not in _SCHEMES:
-        raise ClusterError(f"--scheduler: expected one of the schemes {', '.join(s + '://' for s in _SCHEMES)}, "
-                           f"got {shorten(repr(scheme + '://'))} in {shorten(repr(raw))}")
+        raise ClusterError(
+            f"--scheduler: expected one of the schemes {', '.join(s + '://' for s in _SCHEMES)}, "
+            f"got {shorten(repr(scheme + '://'))} in {shorten(repr(raw))}"
+        )
     port = DEFAULT_PORT if match["port"] is None else int(match["port"])
     if not 1 <= port <= 65535:
         raise ClusterError(f"--scheduler: expected a port from 1 to 65535, got {port} in {shorten(repr(raw))}")
@@ -175,7 +195,8 @@ def worker_chunk(rates, n_times, trials, workers):
                 f"--trials: one trial needs {format_bytes(per_trial)} in a worker, and worker {shorten(str(name))} "
                 f"offers {format_bytes(share)} a thread ({WORKER_MEMORY_FRACTION:.0%} of its memory limit "
                 f"{format_bytes(limit)} over {nthreads} threads): not even one trial fits; give the workers more "
-                f"memory, or shorten the output grid, or lower the loop frequencies")
+                f"memory, or shorten the output grid, or lower the loop frequencies"
+            )
         fit = min(fit, int(share // per_trial))
     balance = -(-int(trials) // (CHUNKS_PER_THREAD * max(1, threads)))
     return int(max(1, min(fit, balance, trials)))
@@ -226,18 +247,23 @@ class DaskRunner:
         from distributed import CancelledError, KilledWorker
 
         shared = self.client.scatter(scenario, broadcast=True, hash=False)
-        futures = [self.client.submit(fly_chunk, shared, seed, start, stop, times, rates, redundant_axis_gain, noise,
-                                      pure=False)
-                   for start, stop in chunks]
+        futures = [
+            self.client.submit(
+                fly_chunk, shared, seed, start, stop, times, rates, redundant_axis_gain, noise, pure=False
+            )
+            for start, stop in chunks
+        ]
         try:
             for i, (start, stop) in enumerate(chunks):
                 future, futures[i] = futures[i], None
                 try:
                     result = future.result()
                 except (KilledWorker, CancelledError) as exc:
-                    raise ClusterError(f"--trials: the chunk of trials {start}-{stop - 1} was lost on the cluster "
-                                       f"({shorten(type(exc).__name__ + ': ' + str(exc))}); a worker may have "
-                                       f"run out of memory (see its log)") from None
+                    raise ClusterError(
+                        f"--trials: the chunk of trials {start}-{stop - 1} was lost on the cluster "
+                        f"({shorten(type(exc).__name__ + ': ' + str(exc))}); a worker may have "
+                        f"run out of memory (see its log)"
+                    ) from None
                 del future
                 yield result
         finally:
@@ -328,8 +354,13 @@ def ensemble_cluster(rates, n_times, trials, scheduler=None, workers=None, timeo
         info = _worker_info(client)
         chunk = worker_chunk(rates, n_times, trials, info)
         check_worker_versions(client)
-        yield ClusterPlan(DaskRunner(client), chunk, client.scheduler_info(n_workers=0)["address"], len(info),
-                          sum(n for _, n, _ in info))
+        yield ClusterPlan(
+            DaskRunner(client),
+            chunk,
+            client.scheduler_info(n_workers=0)["address"],
+            len(info),
+            sum(n for _, n, _ in info),
+        )
 
 
 #: Largest first message accepted from a peer as a dask handshake [bytes] (a scheduler's is about 60).
@@ -374,6 +405,7 @@ def check_speaks_dask(address, timeout):
     except OSError:
         raise ClusterError(f"--scheduler: no scheduler answered at {address} {wait}") from None
     with sock:
+
         def read(n):
             data = b""
             while len(data) < n:
@@ -395,18 +427,25 @@ def check_speaks_dask(address, timeout):
                 raise ValueError
             body = read(size)
             message = _handshake(body)
-        except (TimeoutError, socket.timeout):
-            raise ClusterError(f"--scheduler: {address} accepted the connection but sent no dask handshake "
-                               f"{wait}: not a dask scheduler") from None
+        except TimeoutError:
+            raise ClusterError(
+                f"--scheduler: {address} accepted the connection but sent no dask handshake "
+                f"{wait}: not a dask scheduler"
+            ) from None
         except OSError:  # closed or reset
-            raise ClusterError(f"--scheduler: {address} closed the connection without a dask handshake: "
-                               f"not a dask scheduler") from None
+            raise ClusterError(
+                f"--scheduler: {address} closed the connection without a dask handshake: not a dask scheduler"
+            ) from None
         except ValueError:
-            raise ClusterError(f"--scheduler: {address} does not speak the dask protocol (it sent "
-                               f"{shorten(repr(head), 40)}…): not a dask scheduler") from None
+            raise ClusterError(
+                f"--scheduler: {address} does not speak the dask protocol (it sent "
+                f"{shorten(repr(head), 40)}…): not a dask scheduler"
+            ) from None
     if not (isinstance(message, dict) and "python" in message and "compression" in message):
-        raise ClusterError(f"--scheduler: {address} does not speak the dask protocol (its first message is not "
-                           f"a dask handshake): not a dask scheduler")
+        raise ClusterError(
+            f"--scheduler: {address} does not speak the dask protocol (its first message is not "
+            f"a dask handshake): not a dask scheduler"
+        )
 
 
 def _handshake(body):
@@ -428,14 +467,17 @@ def _remote_client(address, timeout):
     try:
         client = Client(address, timeout=timeout, set_as_default=False)
     except Exception:  # noqa: BLE001 (whatever a peer that passed the handshake still makes the client raise)
-        raise ClusterError(f"--scheduler: no scheduler answered at {address} within {timeout:g} s "
-                           f"({TIMEOUT_ENV} sets the wait)") from None
+        raise ClusterError(
+            f"--scheduler: no scheduler answered at {address} within {timeout:g} s ({TIMEOUT_ENV} sets the wait)"
+        ) from None
     try:
         try:
             client.wait_for_workers(1, timeout=timeout)
         except (OSError, TimeoutError):
-            raise ClusterError(f"--scheduler: the scheduler at {address} has no worker after {timeout:g} s "
-                               f"(start some: dask worker {address})") from None
+            raise ClusterError(
+                f"--scheduler: the scheduler at {address} has no worker after {timeout:g} s "
+                f"(start some: dask worker {address})"
+            ) from None
         yield client
     finally:
         client.close()
@@ -446,16 +488,22 @@ def _local_cluster(rates, n_times, trials, workers, available):
     memory = (available_memory() if available is None else int(available)) // workers
     worker_chunk(rates, n_times, trials, [(f"{i + 1} of {workers}", 1, memory) for i in range(workers)])
     check_local_workers(workers, available)  # the cores and each worker process's own memory
-    import signal
     import logging
+    import signal
 
     from distributed import Client, LocalCluster
 
     # dask's own warnings (a cancelled chunk, a nanny killing a busy worker) are not the user's business:
     # what fails is reported by this command in one line; errors still print
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           scheduler_kwargs=dict(LOCAL_SCHEDULER_OPTIONS), memory_limit=memory,
-                           silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs=dict(LOCAL_SCHEDULER_OPTIONS),
+        memory_limit=memory,
+        silence_logs=logging.ERROR,
+    )
     pids = {}
     try:
         client = Client(cluster, set_as_default=False)
@@ -510,10 +558,14 @@ def check_worker_versions(client):
     try:
         there = client.run(prepare_worker)
     except Exception as exc:  # noqa: BLE001 (a worker that cannot import micron-cov, whatever it raises)
-        raise ClusterError(f"--scheduler: the workers cannot run micron-cov {here['micron-cov']} "
-                           f"({shorten(type(exc).__name__ + ': ' + str(exc))}); install it on every worker") from None
+        raise ClusterError(
+            f"--scheduler: the workers cannot run micron-cov {here['micron-cov']} "
+            f"({shorten(type(exc).__name__ + ': ' + str(exc))}); install it on every worker"
+        ) from None
     for name, versions in sorted(there.items()):
         differ = [f"{k} {versions.get(k)} (here {v})" for k, v in here.items() if versions.get(k) != v]
         if differ:
-            raise ClusterError(f"--scheduler: worker {shorten(name)} runs {', '.join(differ)}: results would not be "
-                               f"bit-identical to a run here; install the same versions on every worker")
+            raise ClusterError(
+                f"--scheduler: worker {shorten(name)} runs {', '.join(differ)}: results would not be "
+                f"bit-identical to a run here; install the same versions on every worker"
+            )

@@ -21,27 +21,56 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dataframes import TIME_INDEX, label, pandas_module, time_index, unit_factors, xarray_module
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
 from ..errors import ArgumentTypeError, shorten
 from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vector
+from ..states import nav_states
+from ..trajectory import left_limits
 from .batch import matmul, matvec, transpose
 from .errors import draw_errors
 from .navigator import SlowLoops
-from .simulate import (DEFAULT_RATES, DEFAULT_REDUNDANT_AXIS_GAIN, check_simulable, gains_of, markov_parameters,
-                       white_noise,
-                       motion_of, output_nodes)
-from ..trajectory import left_limits
-from .truth import earth_to_inertial
+from .simulate import (
+    DEFAULT_RATES,
+    DEFAULT_REDUNDANT_AXIS_GAIN,
+    check_simulable,
+    gains_of,
+    markov_parameters,
+    motion_of,
+    output_nodes,
+    white_noise,
+)
 from .sizing import block_steps, check_client_fits, check_ensemble_fits, default_chunk
-from ..dataframes import TIME_INDEX, unit_factors, xarray_module
-from ..dataframes import label, pandas_module, time_index
-from ..states import nav_states
+from .truth import earth_to_inertial
 
-__all__ = ["trial_seed", "Ensemble", "TruthLoops", "simulate_trials", "trial_chunks", "TrialChunks", "fly_chunk", "fly_serially", "simulate_ensemble"]
+__all__ = [
+    "trial_seed",
+    "Ensemble",
+    "TruthLoops",
+    "simulate_trials",
+    "trial_chunks",
+    "TrialChunks",
+    "fly_chunk",
+    "fly_serially",
+    "simulate_ensemble",
+]
 
 
-_FIELDS = ("psi0", "dv0", "dr0", "bias_drift1", "bias_drift2", "aro1", "aro2", "mass_unbalance", "acc_bias",
-           "acc_scale", "alt_bias", "random_drift", "acc_random")
+_FIELDS = (
+    "psi0",
+    "dv0",
+    "dr0",
+    "bias_drift1",
+    "bias_drift2",
+    "aro1",
+    "aro2",
+    "mass_unbalance",
+    "acc_bias",
+    "acc_scale",
+    "alt_bias",
+    "random_drift",
+    "acc_random",
+)
 
 
 def trial_seed(seed, trial):
@@ -111,8 +140,11 @@ class Ensemble:
         """
         pd = pandas_module("Ensemble.to_dataframe()")
         states = nav_states() if states is None else tuple(states)
-        return pd.DataFrame(self.rms / unit_factors([s.unit for s in states], display),
-                            index=time_index(pd, self.times), columns=[label(s.name, s.unit, display) for s in states])
+        return pd.DataFrame(
+            self.rms / unit_factors([s.unit for s in states], display),
+            index=time_index(pd, self.times),
+            columns=[label(s.name, s.unit, display) for s in states],
+        )
 
     def to_xarray(self, states=None, display=True):
         """Every trial's signed errors (kept with ``keep=True``) as an xarray DataArray trial × time × state.
@@ -141,12 +173,19 @@ class Ensemble:
             raise ValueError("this ensemble kept no trial errors: run simulate_ensemble(..., keep=True)")
         states = nav_states() if states is None else tuple(states)
         errors = np.asarray(self.errors, float)
-        coords = {"trial": np.arange(errors.shape[0]), TIME_INDEX: np.asarray(self.times, float),
-                  "state": [s.name for s in states],
-                  "unit": ("state", [s.unit if display else "SI" for s in states])}
-        return xr.DataArray(errors / unit_factors([s.unit for s in states], display),
-                            dims=("trial", TIME_INDEX, "state"), coords=coords, name="errors",
-                            attrs={"trials": self.trials, **({} if self.seed is None else {"seed": self.seed})})
+        coords = {
+            "trial": np.arange(errors.shape[0]),
+            TIME_INDEX: np.asarray(self.times, float),
+            "state": [s.name for s in states],
+            "unit": ("state", [s.unit if display else "SI" for s in states]),
+        }
+        return xr.DataArray(
+            errors / unit_factors([s.unit for s in states], display),
+            dims=("trial", TIME_INDEX, "state"),
+            coords=coords,
+            name="errors",
+            attrs={"trials": self.trials, **({} if self.seed is None else {"seed": self.seed})},
+        )
 
 
 def _stack(errors):
@@ -182,8 +221,7 @@ class TruthLoops:
         TLF steps per FLF step.
     """
 
-    def __init__(self, motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, rngs, truth_step,
-                 per_fast):
+    def __init__(self, motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, rngs, truth_step, per_fast):
         self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
         self.h, self.per_fast, self.P_g = float(truth_step), int(per_fast), float(mass_unbalance_coefficient)
         self.rate = motion.earth.rate
@@ -287,7 +325,9 @@ class TruthLoops:
         theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r)
         arw, vrw = getattr(self, "white", None) or (np.zeros(3), np.zeros(3))
         T0 = len(theta) // 2
-        if self.rngs is not None and np.any(arw):  # white rate noise, constant over each truth step, common to both rotors
+        if self.rngs is not None and np.any(
+            arw
+        ):  # white rate noise, constant over each truth step, common to both rotors
             w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(self.h))
             rot = 0.5 * self.h * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
             theta[:T0] += rot
@@ -365,12 +405,15 @@ def _errors_now(earth, state, gamma_L, nav):
     lat, lon, _ = SlowLoops.position(nav.C_NE)
     r_hat = ecef_position(earth, lat, lon, nav.h)
     r = ecef_position(earth, state.latitude, state.longitude, state.altitude)
-    return np.concatenate([-rotation_vector(rot), matvec(to_l, nav.v) - state.velocity[None],
-                           matvec(C_LE.T[None], r_hat - r[None])], axis=1)
+    return np.concatenate(
+        [-rotation_vector(rot), matvec(to_l, nav.v) - state.velocity[None], matvec(C_LE.T[None], r_hat - r[None])],
+        axis=1,
+    )
 
 
-def simulate_trials(scenario, errors, times=None, rates=DEFAULT_RATES,
-                    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise_seeds=None):
+def simulate_trials(
+    scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise_seeds=None
+):
     """Trials with given errors flown together (one chunk; the trial axis first).
 
     Parameters
@@ -410,11 +453,26 @@ def simulate_trials(scenario, errors, times=None, rates=DEFAULT_RATES,
     T = len(errors)
     rngs = None if noise_seeds is None else [np.random.default_rng(s) for s in noise_seeds]
     gammas_L = (scenario.gamma1, scenario.gamma2)
-    truth = TruthLoops(motion, C_MB, gammas_L, E, scenario.mass_unbalance_coefficient,
-                       markov_parameters(scenario), rngs, 1.0 / rates.tlf, rates.truth_per_fast)
+    truth = TruthLoops(
+        motion,
+        C_MB,
+        gammas_L,
+        E,
+        scenario.mass_unbalance_coefficient,
+        markov_parameters(scenario),
+        rngs,
+        1.0 / rates.tlf,
+        rates.truth_per_fast,
+    )
     truth.white = white_noise(scenario)
-    nav = SlowLoops(earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H,
-                    redundant_axis_gain, *_initial_batch(motion, E, gammas_L, earth))
+    nav = SlowLoops(
+        earth,
+        gains_of(scenario, motion),
+        scenario.mass_unbalance_coefficient,
+        H,
+        redundant_axis_gain,
+        *_initial_batch(motion, E, gammas_L, earth),
+    )
     want = {}
     for j, k in enumerate(idx):
         want.setdefault(int(k), []).append(j)
@@ -509,8 +567,9 @@ class TrialChunks(Sequence):
         return f"TrialChunks(trials={self.trials}, chunk={self.chunk})"
 
 
-def fly_chunk(scenario, seed, start, stop, times, rates=DEFAULT_RATES,
-              redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True):
+def fly_chunk(
+    scenario, seed, start, stop, times, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True
+):
     """The signed errors of one chunk of an ensemble's trials (what a cluster's worker computes).
 
     Parameters
@@ -541,8 +600,9 @@ def fly_chunk(scenario, seed, start, stop, times, rates=DEFAULT_RATES,
     return simulate_trials(scenario, errs, times, rates, redundant_axis_gain, seeds)
 
 
-def fly_serially(scenario, seed, chunks, times, rates=DEFAULT_RATES,
-                 redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True):
+def fly_serially(
+    scenario, seed, chunks, times, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True
+):
     """Fly the chunks one after the other in this process (the default runner of :func:`simulate_ensemble`).
 
     Parameters
@@ -580,9 +640,20 @@ def _count(value, name):
     raise ArgumentTypeError(f"{name}: expected a whole number (an int), got {shorten(repr(value))}")
 
 
-def simulate_ensemble(scenario, seed, trials, times=None, rates=DEFAULT_RATES,
-                      redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, chunk=None, keep=False, noise=True,
-                      available=None, runner=None, progress=None):
+def simulate_ensemble(
+    scenario,
+    seed,
+    trials,
+    times=None,
+    rates=DEFAULT_RATES,
+    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
+    chunk=None,
+    keep=False,
+    noise=True,
+    available=None,
+    runner=None,
+    progress=None,
+):
     """N seeded trials in chunks, vectorised over the trials of a chunk; the RMS over trials.
 
     Parameters

@@ -90,11 +90,17 @@ class TrialErrors:
 
 #: TrialErrors field of each constant block of :data:`micron_cov.sources.CONSTANT_BLOCKS`.
 CONSTANT_FIELDS = {
-    "initial.psi": "psi0", "initial.velocity": "dv0", "initial.position": "dr0",
-    "mesg1.bias_drift": "bias_drift1", "mesg1.aro_scale_factor": "aro1",
-    "mesg2.bias_drift": "bias_drift2", "mesg2.aro_scale_factor": "aro2",
-    "mass_unbalance.error": "mass_unbalance", "accelerometer.bias": "acc_bias",
-    "accelerometer.scale_factor": "acc_scale", "altimeter.bias": "alt_bias",
+    "initial.psi": "psi0",
+    "initial.velocity": "dv0",
+    "initial.position": "dr0",
+    "mesg1.bias_drift": "bias_drift1",
+    "mesg1.aro_scale_factor": "aro1",
+    "mesg2.bias_drift": "bias_drift2",
+    "mesg2.aro_scale_factor": "aro2",
+    "mass_unbalance.error": "mass_unbalance",
+    "accelerometer.bias": "acc_bias",
+    "accelerometer.scale_factor": "acc_scale",
+    "altimeter.bias": "alt_bias",
 }
 #: TrialErrors field of each Markov block (its initial value).
 MARKOV_FIELDS = {"random_drift": "random_drift", "accelerometer.random": "acc_random"}

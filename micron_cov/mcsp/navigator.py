@@ -110,8 +110,7 @@ class SlowLoop:
         Initial spin-axis estimates S_N1, S_N2 in N.
     """
 
-    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height,
-                 velocity, S):
+    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height, velocity, S):
         self.earth, (self.k1, self.k2) = earth, gains
         self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
         self.C_NE, self.h = np.array(C_NE, float), float(height)
@@ -244,8 +243,10 @@ def _ned_to_ecef_batch(lat, lon):
     """C_L^E of stacked points (T, 3, 3)."""
     sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
     z = np.zeros_like(lat)
-    return np.stack([np.stack([-sl * co, -so, -cl * co], -1), np.stack([-sl * so, co, -cl * so], -1),
-                     np.stack([cl, z, -sl], -1)], -2)
+    return np.stack(
+        [np.stack([-sl * co, -so, -cl * co], -1), np.stack([-sl * so, co, -cl * so], -1), np.stack([cl, z, -sl], -1)],
+        -2,
+    )
 
 
 class SlowLoops(SlowLoop):
@@ -277,8 +278,7 @@ class SlowLoops(SlowLoop):
         Initial spin-axis estimates.
     """
 
-    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height,
-                 velocity, S):
+    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height, velocity, S):
         self.earth, (self.k1, self.k2) = earth, gains
         self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
         self.C_NE, self.h = np.array(C_NE, float), np.array(height, float)

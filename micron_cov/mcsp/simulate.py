@@ -20,21 +20,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..earth import ecef_position, ecef_to_geodetic, earth_model, ned_to_ecef
+from ..dataframes import label, pandas_module, time_index, unit_factors
+from ..earth import earth_model, ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..errors import ScenarioError
 from ..models.navigation import loop_gains_of
 from ..rotations import rotation_matrix_of, rotation_vector
+from ..scenario.spec import require_scenario
+from ..states import nav_states
 from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
 from .navigator import SlowLoop
 from .sizing import check_trial_fits
 from .truth import TruthLoop, earth_to_inertial
-from ..errors import ScenarioError
-from ..scenario.spec import require_scenario
-from ..dataframes import label, pandas_module, time_index, unit_factors
-from ..states import nav_states
 
-__all__ = ["Rates", "Trial", "simulate", "motion_of", "NAVIGATION_STATES", "DEFAULT_RATES",
-           "DEFAULT_REDUNDANT_AXIS_GAIN", "output_nodes", "gains_of", "markov_parameters"]
+__all__ = [
+    "Rates",
+    "Trial",
+    "simulate",
+    "motion_of",
+    "NAVIGATION_STATES",
+    "DEFAULT_RATES",
+    "DEFAULT_REDUNDANT_AXIS_GAIN",
+    "output_nodes",
+    "gains_of",
+    "markov_parameters",
+]
 
 #: The nine outputs, in order (the navigation states of rms.csv).
 NAVIGATION_STATES = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
@@ -70,8 +80,10 @@ class Rates:
         for high, low in (("tlf", "flf"), ("flf", "slf")):
             ratio = getattr(self, high) / getattr(self, low)
             if ratio < 1 - 1e-12 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-                raise ValueError(f"{high}: expected a whole multiple of {low} ({getattr(self, low):g} Hz), "
-                                 f"got {getattr(self, high):g} Hz")
+                raise ValueError(
+                    f"{high}: expected a whole multiple of {low} ({getattr(self, low):g} Hz), "
+                    f"got {getattr(self, high):g} Hz"
+                )
 
     @property
     def truth_per_fast(self):
@@ -142,8 +154,11 @@ class Trial:
         """
         pd = pandas_module("Trial.to_dataframe()")
         states = nav_states() if states is None else tuple(states)
-        return pd.DataFrame(self.errors / unit_factors([s.unit for s in states], display),
-                            index=time_index(pd, self.times), columns=[label(s.name, s.unit, display) for s in states])
+        return pd.DataFrame(
+            self.errors / unit_factors([s.unit for s in states], display),
+            index=time_index(pd, self.times),
+            columns=[label(s.name, s.unit, display) for s in states],
+        )
 
 
 def motion_of(scenario):
@@ -283,8 +298,11 @@ def output_nodes(times, slow_step, duration):
     """
     times = np.asarray(times, float)
     idx = np.rint(times / slow_step).astype(int)
-    if (np.any(np.abs(idx * slow_step - times) > 1e-9 * max(1.0, float(np.max(times)))) or np.any(np.diff(idx) < 0)
-            or np.any(idx < 0)):
+    if (
+        np.any(np.abs(idx * slow_step - times) > 1e-9 * max(1.0, float(np.max(times))))
+        or np.any(np.diff(idx) < 0)
+        or np.any(idx < 0)
+    ):
         raise ValueError(f"output times must be increasing whole multiples of the slow-loop step {slow_step:g} s")
     if idx.max() * slow_step > duration * (1 + 1e-12):
         raise ValueError(f"output times must lie within the motion's {duration:g} s")
@@ -334,8 +352,9 @@ def white_noise(scenario):
         The truth loop adds, per truth step h and per axis of M, a rotation of σ N√h to both
         rotors (common, like the random drift) and a Δv of σ VRW√h to each accelerometer.
     """
-    return tuple(np.asarray(scenario.errors.get(k, np.zeros(3)), float)
-                 for k in ("angle_random_walk", "velocity_random_walk"))
+    return tuple(
+        np.asarray(scenario.errors.get(k, np.zeros(3)), float) for k in ("angle_random_walk", "velocity_random_walk")
+    )
 
 
 __all__ += ["white_noise"]
@@ -370,23 +389,39 @@ def check_simulable(scenario, where="simulate"):
     """
     require_scenario(scenario, where)
     if scenario.measurements:
-        raise ScenarioError("measurements", "the direct simulation flies the unaided mechanization: it has no "
-                            "measurement updates (remove the block, or run propagate for the aided covariance)")
+        raise ScenarioError(
+            "measurements",
+            "the direct simulation flies the unaided mechanization: it has no "
+            "measurement updates (remove the block, or run propagate for the aided covariance)",
+        )
     if scenario.events:
-        raise ScenarioError("events", "the direct simulation does not fly attitude events: the case stays at "
-                            "attitude.C_ML (remove the block, or run propagate for the covariance through them)")
+        raise ScenarioError(
+            "events",
+            "the direct simulation does not fly attitude events: the case stays at "
+            "attitude.C_ML (remove the block, or run propagate for the covariance through them)",
+        )
     if scenario.from_alignment:
-        raise ScenarioError("errors.initial", "from_alignment: the direct simulation does not start from an "
-                            "alignment's covariance (give the initial errors' 1σ, or run propagate or montecarlo "
-                            "for the hand-off)")
+        raise ScenarioError(
+            "errors.initial",
+            "from_alignment: the direct simulation does not start from an "
+            "alignment's covariance (give the initial errors' 1σ, or run propagate or montecarlo "
+            "for the hand-off)",
+        )
     return scenario
 
 
 __all__ += ["check_simulable"]
 
 
-def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
-             noise_seed=None, progress=None):
+def simulate(
+    scenario,
+    errors,
+    times=None,
+    rates=DEFAULT_RATES,
+    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
+    noise_seed=None,
+    progress=None,
+):
     """One trial of the direct simulation of the MICRON mechanization.
 
     Parameters
@@ -426,8 +461,9 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     """
 
     check_simulable(scenario, "simulate")
-    check_trial_fits(int(np.size(times)) if times is not None else
-                     int(np.ceil(scenario.n_steps / scenario.output_stride)) + 1, rates)
+    check_trial_fits(
+        int(np.size(times)) if times is not None else int(np.ceil(scenario.n_steps / scenario.output_stride)) + 1, rates
+    )
     motion, C_MB = motion_of(scenario)
     earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
@@ -435,12 +471,21 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
     idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
-    truth = TruthLoop(motion, C_MB, (scenario.gamma1, scenario.gamma2), errors, scenario.mass_unbalance_coefficient,
-                      (*markov_parameters(scenario), rng), 1.0 / rates.tlf, rates.truth_per_fast)
+    truth = TruthLoop(
+        motion,
+        C_MB,
+        (scenario.gamma1, scenario.gamma2),
+        errors,
+        scenario.mass_unbalance_coefficient,
+        (*markov_parameters(scenario), rng),
+        1.0 / rates.tlf,
+        rates.truth_per_fast,
+    )
     truth.white = white_noise(scenario)
     C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
-    nav = SlowLoop(earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
-                   C_NE, h, v, S)
+    nav = SlowLoop(
+        earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain, C_NE, h, v, S
+    )
     want = {}
     for j, k in enumerate(idx):
         want.setdefault(int(k), []).append(j)
@@ -470,7 +515,7 @@ def simulate(scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_g
 def _start_readouts(truth, errors):
     """Readout dot product, altitude and true spin axes (I) at t = 0."""
     s0 = truth.motion.state(0.0)
-    C_MI = (ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ truth.C_MB)
+    C_MI = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ truth.C_MB
     g = [(1.0 + a) * (C_MI.T @ x) for a, x in zip((errors.aro1, errors.aro2), truth.gamma)]
     return float(g[0] @ g[1]), float(s0.altitude), truth.gamma.copy()
 

@@ -7,12 +7,21 @@ the cluster's workers) refuse what cannot fit before anything of its size is all
 
 from __future__ import annotations
 
-
-
 from ..errors import ResourceError
 from ..resources import MEMORY_FRACTION, available_memory, format_bytes
 
-__all__ = ["TRUTH_BLOCK", "DEFAULT_CHUNK_BYTES", "trial_bytes", "ensemble_bytes", "check_ensemble_fits", "TRIAL_ROW_BYTES", "single_trial_bytes", "check_trial_fits", "check_client_fits", "default_chunk"]
+__all__ = [
+    "TRUTH_BLOCK",
+    "DEFAULT_CHUNK_BYTES",
+    "trial_bytes",
+    "ensemble_bytes",
+    "check_ensemble_fits",
+    "TRIAL_ROW_BYTES",
+    "single_trial_bytes",
+    "check_trial_fits",
+    "check_client_fits",
+    "default_chunk",
+]
 
 
 #: TLF steps of one truth-loop block (rounded up to whole SLF steps); independent of the chunk of trials.
@@ -102,8 +111,9 @@ def check_ensemble_fits(n_times, trials, chunk, rates, keep=False, available=Non
     else:
         fit = max(1, (available - base) // (trial_bytes(rates) + n_times * 72))
         what = f"a chunk of at most {fit} trials would fit"
-    raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} "
-                        f"available; {what}")
+    raise ResourceError(
+        f"--trials: {trials} trials need {format_bytes(need)}, {format_bytes(available)} available; {what}"
+    )
 
 
 #: Bytes per output time of one trial flown alone (its errors, its entry in the map of output nodes,
@@ -153,14 +163,18 @@ def check_trial_fits(n_times, rates, available=None):
     if need <= limit:
         return
     if trial_bytes(rates) > limit:
-        what = (f"a truth block of {block_steps(rates)} steps alone does not fit: lower simulation.tlf "
-                f"({rates.tlf:g} Hz) or raise simulation.slf")
+        what = (
+            f"a truth block of {block_steps(rates)} steps alone does not fit: lower simulation.tlf "
+            f"({rates.tlf:g} Hz) or raise simulation.slf"
+        )
     else:
         fit = int((limit - trial_bytes(rates)) // TRIAL_ROW_BYTES)
         what = f"at most {fit} output times fit: use a longer time.output_step or a shorter time.duration"
-    raise ResourceError(f"a simulated trial with {n_times} output times at TLF {rates.tlf:g} Hz needs about "
-                        f"{format_bytes(need)} of memory, more than {MEMORY_FRACTION:.0%} of the "
-                        f"{format_bytes(available)} available; {what}")
+    raise ResourceError(
+        f"a simulated trial with {n_times} output times at TLF {rates.tlf:g} Hz needs about "
+        f"{format_bytes(need)} of memory, more than {MEMORY_FRACTION:.0%} of the "
+        f"{format_bytes(available)} available; {what}"
+    )
 
 
 def check_client_fits(n_times, trials, chunk, keep=False, available=None):
@@ -197,8 +211,10 @@ def check_client_fits(n_times, trials, chunk, keep=False, available=None):
         what = f"at most {fit} trials would fit with every trial's errors kept"
     else:
         what = f"a chunk of at most {max(0, available // per_trial - 2)} trials would fit"
-    raise ResourceError(f"--trials: {trials} trials need {format_bytes(need)} here to add up the chunks, "
-                        f"{format_bytes(available)} available; {what}")
+    raise ResourceError(
+        f"--trials: {trials} trials need {format_bytes(need)} here to add up the chunks, "
+        f"{format_bytes(available)} available; {what}"
+    )
 
 
 def default_chunk(rates, n_times, trials):

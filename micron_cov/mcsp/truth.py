@@ -158,8 +158,11 @@ class TruthLoop:
         out[0] = x
         noise = np.zeros((n, 3))
         if self.rng is not None:  # β = 0: a random walk whose σ is its level K (increments K√h)
-            noise = self.rng.standard_normal((n, 3)) * np.asarray(sigma, float) * np.where(
-                np.asarray(beta, float) > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
+            noise = (
+                self.rng.standard_normal((n, 3))
+                * np.asarray(sigma, float)
+                * np.where(np.asarray(beta, float) > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
+            )
         for j in range(n):
             out[j + 1] = a * out[j] + noise[j]
         return out
@@ -224,8 +227,9 @@ class TruthLoop:
             a_w = self.rng.standard_normal((n, 3)) * (vrw / np.sqrt(self.h))
             fs_r, fs_l = fs_r + a_w, fs_l + a_w
         C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])  # attitude is continuous: node values
-        gammas = np.array([cumulative_rotate(expm_skew(0.5 * self.h * (a + b)), g)
-                           for a, b, g in zip(w_r, w_l, self.gamma)])
+        gammas = np.array(
+            [cumulative_rotate(expm_skew(0.5 * self.h * (a + b)), g) for a, b, g in zip(w_r, w_l, self.gamma)]
+        )
         self.gamma = gammas[:, -1].copy()
         k = self.per_fast
         gammas = gammas[:, ::k]
@@ -236,4 +240,3 @@ class TruthLoop:
         basis = np.stack([readouts[0], readouts[1], np.cross(readouts[0], readouts[1])], axis=1)  # (m+1, 3, 3)
         dv_S = np.einsum("nij,nj->ni", 0.5 * (basis[:-1] + basis[1:]), dv_M)
         return dv_M, dv_S, readouts, gammas
-

@@ -16,8 +16,7 @@ from __future__ import annotations
 from .base import ErrorModel
 from .registry import REGISTRY, ModelEntry, build_model, model_class, model_entry, model_names
 
-__all__ = ["ErrorModel", "ModelEntry", "REGISTRY", "MODELS", "build_model", "model_class", "model_entry",
-           "model_names"]
+__all__ = ["ErrorModel", "ModelEntry", "REGISTRY", "MODELS", "build_model", "model_class", "model_entry", "model_names"]
 
 #: Names of the registered models at import (use :func:`model_names` for the live registry).
 MODELS = model_names()

@@ -44,30 +44,65 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.linalg import expm
+from scipy.linalg.lapack import dgebal
 
 from .. import sources as src
 from ..discretisation import balanced_expm, reachability, stacked_phi1
+from ..earth import earth_model
 from ..frames import earth_rotation
+from ..resources import Estimate, require_fit
 from ..rotations import expm_skew, skew
+from ..states import (
+    EX_ACC_BIAS,
+    EX_ACC_RANDOM,
+    EX_ACC_SF,
+    EX_ALT,
+    EX_ARO1,
+    EX_ARO2,
+    EX_DPG,
+    EX_DRIFT_B1,
+    EX_DRIFT_B2,
+    EX_DRIFT_RANDOM,
+    EXACT_STATES,
+    N_NAV,
+    POS,
+    PSI,
+    VEL,
+)
+from .imu_noise import add_imu_noise_columns
 from .navigation import (
-    NavigationInputs, gravity_gradients, markov_decay, markov_rates, navigation_block, loop_gains_of,
+    NavigationInputs,
+    gravity_gradients,
+    loop_gains_of,
+    markov_decay,
+    markov_rates,
+    navigation_block,
     vertical_loop,
 )
 from .sensing import (
-    aro_redundant_axis_jacobians, aro_projection_jacobians, aro_report_jacobians, drift_maps, moving_couplings,
+    aro_projection_jacobians,
+    aro_redundant_axis_jacobians,
+    aro_report_jacobians,
+    drift_maps,
+    moving_couplings,
 )
-from ..states import (
-    EX_ACC_BIAS, EX_ACC_RANDOM, EX_ACC_SF, EX_ALT, EX_ARO1, EX_ARO2, EX_DPG, EX_DRIFT_B1, EX_DRIFT_B2,
-    EX_DRIFT_RANDOM, EXACT_STATES, N_NAV, POS, PSI, VEL,
-)
-from ..earth import earth_model
-from ..resources import Estimate, require_fit
-from scipy.linalg.lapack import dgebal
-from .imu_noise import add_imu_noise_columns
 
-__all__ = ["Exact", "ARO_TERMS", "magnus_transition", "HarmonicTransition", "SpinAxes", "MovingStep",
-           "magnus_generator", "magnus_transitions", "magnus_blocks", "common_balanced_expm", "DRIVEN", "MAGNUS_ANGLE", "MAGNUS_MAX_STEP",
-           "SPIN_STEP"]
+__all__ = [
+    "Exact",
+    "ARO_TERMS",
+    "magnus_transition",
+    "HarmonicTransition",
+    "SpinAxes",
+    "MovingStep",
+    "magnus_generator",
+    "magnus_transitions",
+    "magnus_blocks",
+    "common_balanced_expm",
+    "DRIVEN",
+    "MAGNUS_ANGLE",
+    "MAGNUS_MAX_STEP",
+    "SPIN_STEP",
+]
 
 N_STATES = 35
 #: Columns of F that depend on t (bias drifts and ARO scale factors of both MESGs).
@@ -150,9 +185,14 @@ SPIN_POINT_BYTES = 1024
 def _check_spin_grid(duration, n_cuts):
     """Refuse, before it is built, a spin-axis grid that would not fit in memory (a motion of years)."""
     points = duration / SPIN_STEP + 2 * n_cuts
-    require_fit(Estimate(f"the spin-axis grid of a motion of {duration:g} s ({points:.3g} points at {SPIN_STEP:g} s)",
-                         points * SPIN_POINT_BYTES, 0.0,
-                         "use a shorter trajectory (its duration, or fewer segments)"))
+    require_fit(
+        Estimate(
+            f"the spin-axis grid of a motion of {duration:g} s ({points:.3g} points at {SPIN_STEP:g} s)",
+            points * SPIN_POINT_BYTES,
+            0.0,
+            "use a shorter trajectory (its duration, or fewer segments)",
+        )
+    )
 
 
 class SpinAxes:
@@ -182,13 +222,14 @@ class SpinAxes:
         grids = [np.linspace(a, b, max(1, int(np.ceil((b - a) / SPIN_STEP))) + 1) for a, b in zip(cuts[:-1], cuts[1:])]
         times, rot, rate = [], [], []
         g = np.eye(3)
-        nodes = [np.concatenate([grid, grid[:-1] + _C1 * np.diff(grid), grid[:-1] + _C2 * np.diff(grid)])
-                 for grid in grids]
+        nodes = [
+            np.concatenate([grid, grid[:-1] + _C1 * np.diff(grid), grid[:-1] + _C2 * np.diff(grid)]) for grid in grids
+        ]
         rates = np.split(motion.state(np.concatenate(nodes)).omega_il, np.cumsum([x.size for x in nodes])[:-1])
         for grid, w in zip(grids, rates):  # the motion evaluated once at every grid's nodes
             h = np.diff(grid)
             k = h.size
-            w_grid, w1, w2 = w[:k + 1], w[k + 1:2 * k + 1], w[2 * k + 1:]
+            w_grid, w1, w2 = w[: k + 1], w[k + 1 : 2 * k + 1], w[2 * k + 1 :]
             theta = 0.5 * h[:, None] * (w1 + w2) + (np.sqrt(3.0) / 12.0) * (h * h)[:, None] * np.cross(w1, w2)
             steps = expm_skew(-theta)
             piece = [g]
@@ -309,7 +350,9 @@ class MovingStep:
         probe = pieces[:, :1] + span[:, None] * np.linspace(0.0, 1.0, 9)[None, :]
         rate = np.linalg.norm(self.model.motion.state(probe.ravel()).omega_ib_body, axis=-1)
         w = np.max(rate.reshape(-1, 9), axis=1)
-        h = np.minimum(np.minimum(span, MAGNUS_MAX_STEP), np.where(w > 0, MAGNUS_ANGLE / np.where(w > 0, w, 1.0), np.inf))
+        h = np.minimum(
+            np.minimum(span, MAGNUS_MAX_STEP), np.where(w > 0, MAGNUS_ANGLE / np.where(w > 0, w, 1.0), np.inf)
+        )
         return np.maximum(1, np.ceil(span / h - 1e-9).astype(int))
 
     def pieces(self, t, dt):
@@ -391,7 +434,7 @@ class MovingStep:
         start = pieces[piece, 0] + h[piece] * j
         hs = h[piece][:, None, None]
         fs = self.model.dynamics_at(np.concatenate([start + _C1 * h[piece], start + _C2 * h[piece]]))
-        a1, a2 = fs[:piece.size], fs[piece.size:]
+        a1, a2 = fs[: piece.size], fs[piece.size :]
         noise = None if self.qc is None else self._noise(a1, a2, hs)
         # Van Loan's exponential holds Φ on the noise subspace; when that is every driven state, it is Φ_d
         shared = noise is not None and np.array_equal(self.idx, DRIVEN)
@@ -495,8 +538,14 @@ def magnus_blocks(a1, a2, h, driven=None):
     omega *= 0.5 * h
     omega -= (np.sqrt(3.0) / 12.0) * h * h * comm
     if driven is None:
-        lam = 0.5 * h[:, :, 0] * (np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
-                                  + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2))
+        lam = (
+            0.5
+            * h[:, :, 0]
+            * (
+                np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
+                + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
+            )
+        )
         z = np.zeros((a1.shape[0], DRIVEN.size, DRIVEN.size))
         z[:, :n, :n] = omega[:, :, :n]
         z[:, :n, n:] = omega[:, :, _MARKOV]
@@ -554,13 +603,13 @@ def _trig_integrals(f, nu, dt):
     eye = np.eye(n)
     m = np.zeros((4 * n, 4 * n))
     m[:n, :n] = f
-    m[n:2 * n, n:2 * n] = f
-    m[:n, 2 * n:3 * n] = eye
-    m[n:2 * n, 3 * n:] = eye
-    m[2 * n:3 * n, 3 * n:] = -nu * eye
-    m[3 * n:, 2 * n:3 * n] = nu * eye
+    m[n : 2 * n, n : 2 * n] = f
+    m[:n, 2 * n : 3 * n] = eye
+    m[n : 2 * n, 3 * n :] = eye
+    m[2 * n : 3 * n, 3 * n :] = -nu * eye
+    m[3 * n :, 2 * n : 3 * n] = nu * eye
     e = balanced_expm(m * dt)
-    return e[:n, 2 * n:3 * n], e[n:2 * n, 2 * n:3 * n]
+    return e[:n, 2 * n : 3 * n], e[n : 2 * n, 2 * n : 3 * n]
 
 
 def _dc_integral(f, dt):
@@ -622,8 +671,8 @@ class HarmonicTransition:
         samples = np.array([coupling(k * period / _N_SAMPLES) for k in range(_N_SAMPLES)])
         spec = np.fft.rfft(samples, axis=0) / _N_SAMPLES
         kmax = _N_SAMPLES // 2 - 1
-        a = 2.0 * spec[:kmax + 1].real
-        b = -2.0 * spec[:kmax + 1].imag
+        a = 2.0 * spec[: kmax + 1].real
+        b = -2.0 * spec[: kmax + 1].imag
         a[0] *= 0.5
         b[0] = 0.0
         scale = max(float(np.max(np.abs(samples))), np.finfo(float).tiny)
@@ -879,8 +928,11 @@ class Exact:
         out[PSI, 0:3] = c @ d1
         out[PSI, 3:6] = c @ d2
         j1, j2 = np.zeros((3, 3)), np.zeros((3, 3))
-        for term, fn in (("projection", aro_projection_jacobians), ("report", aro_report_jacobians),
-                         ("redundant_axis", aro_redundant_axis_jacobians)):
+        for term, fn in (
+            ("projection", aro_projection_jacobians),
+            ("report", aro_report_jacobians),
+            ("redundant_axis", aro_redundant_axis_jacobians),
+        ):
             if term in self.aro_terms:
                 a1, a2 = fn(c, g1, g2, f_M)
                 j1, j2 = j1 + a1, j2 + a2
@@ -995,8 +1047,9 @@ class Exact:
         """
         key = (np.asarray(C_ML, float).tobytes(), float(dt))
         if key not in self._cache:
-            self._cache[key] = HarmonicTransition(self.constant_dynamics(C_ML), lambda t: self.coupling(C_ML, t),
-                                                  self.scenario.constants.earth_rate, dt)
+            self._cache[key] = HarmonicTransition(
+                self.constant_dynamics(C_ML), lambda t: self.coupling(C_ML, t), self.scenario.constants.earth_rate, dt
+            )
         return self._cache[key]
 
     def transition(self, C_ML, t, dt):
@@ -1042,9 +1095,14 @@ class Exact:
         """
         g = np.zeros((N_STATES, src.N_CONSTANTS))
         g[:N_NAV, :N_NAV] = np.eye(N_NAV)
-        pairs = ((EX_DRIFT_B1, "mesg1.bias_drift"), (EX_DRIFT_B2, "mesg2.bias_drift"),
-                 (EX_ARO1, "mesg1.aro_scale_factor"), (EX_ARO2, "mesg2.aro_scale_factor"),
-                 (EX_ACC_BIAS, "accelerometer.bias"), (EX_ACC_SF, "accelerometer.scale_factor"))
+        pairs = (
+            (EX_DRIFT_B1, "mesg1.bias_drift"),
+            (EX_DRIFT_B2, "mesg2.bias_drift"),
+            (EX_ARO1, "mesg1.aro_scale_factor"),
+            (EX_ARO2, "mesg2.aro_scale_factor"),
+            (EX_ACC_BIAS, "accelerometer.bias"),
+            (EX_ACC_SF, "accelerometer.scale_factor"),
+        )
         for rows, key in pairs:
             g[rows, _R[key]] = np.eye(3)
         g[EX_DPG, _R["mass_unbalance.error"]] = 1.0
@@ -1070,8 +1128,9 @@ class Exact:
         b = np.zeros((N_STATES, src.N_MARKOV))
         b[EX_DRIFT_RANDOM, 0:3] = np.eye(3)
         b[EX_ACC_RANDOM, 3:6] = np.eye(3)
-        return add_imu_noise_columns(b, C_ML, self.scenario.mass_unbalance_coefficient, EX_DRIFT_RANDOM,
-                                     EX_ACC_RANDOM, False)
+        return add_imu_noise_columns(
+            b, C_ML, self.scenario.mass_unbalance_coefficient, EX_DRIFT_RANDOM, EX_ACC_RANDOM, False
+        )
 
     def event_map(self, C_old, C_new, t):
         """Remap at an attitude change: nothing to remap.
@@ -1092,4 +1151,3 @@ class Exact:
             Zero.
         """
         return np.eye(N_STATES), np.zeros((N_STATES, src.N_CONSTANTS))
-

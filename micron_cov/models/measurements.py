@@ -44,15 +44,32 @@ import numpy as np
 
 from ..errors import ScenarioError
 
-__all__ = ["MeasurementKind", "Term", "MEASUREMENT_REGISTRY", "measurement_kind", "MeasurementSpec",
-           "observation_matrix", "measurement_noise", "DEFAULT_RADIUS"]
+__all__ = [
+    "MeasurementKind",
+    "Term",
+    "MEASUREMENT_REGISTRY",
+    "measurement_kind",
+    "MeasurementSpec",
+    "observation_matrix",
+    "measurement_noise",
+    "DEFAULT_RADIUS",
+]
 
 #: Radius used for the heading row's meridian convergence when none is given [m] (docs/model.md §1).
 DEFAULT_RADIUS = 6378137.0
 
 #: SI unit of each quantity kind of :data:`micron_cov.units.KINDS`.
-_SI_UNITS = {"angle": "rad", "rate": "rad/s", "velocity": "m/s", "length": "m", "acceleration": "m/s^2",
-             "time": "s", "frequency": "Hz", "dimensionless": "-", "rate_per_g": "rad s/m"}
+_SI_UNITS = {
+    "angle": "rad",
+    "rate": "rad/s",
+    "velocity": "m/s",
+    "length": "m",
+    "acceleration": "m/s^2",
+    "time": "s",
+    "frequency": "Hz",
+    "dimensionless": "-",
+    "rate_per_g": "rad s/m",
+}
 
 
 @dataclass(frozen=True)
@@ -208,16 +225,35 @@ def _convergence(latitude, radius):
 _THREE, _TWO = ("N", "E", "D"), ("N", "E")
 
 #: name → kind, in the order ``expected one of …`` lists them. One record per kind.
-MEASUREMENT_REGISTRY = {k.name: k for k in (
-    MeasurementKind("position", _THREE, (Term("dr_{axis}"),), "length", "m", "dr", horizontal=_TWO),
-    MeasurementKind("velocity", _THREE, (Term("dv_{axis}"),), "velocity", "m/s", "dv", horizontal=_TWO),
-    MeasurementKind("zero_velocity", _THREE, (Term("dv_{axis}"),), "velocity", "m/s", "dv", horizontal=_TWO,
-                    at_rest=True),
-    MeasurementKind("altitude", ("D",), (Term("dr_D", -1.0), Term("alt_bias", -1.0, optional=True)), "length",
-                    "m", "dr", column="{name}", altimeter=True),
-    MeasurementKind("heading", ("heading",), (Term("psi_D", -1.0), Term("dr_E", _convergence)), "angle",
-                    "arcsec", "psi", column="{name}"),
-)}
+MEASUREMENT_REGISTRY = {
+    k.name: k
+    for k in (
+        MeasurementKind("position", _THREE, (Term("dr_{axis}"),), "length", "m", "dr", horizontal=_TWO),
+        MeasurementKind("velocity", _THREE, (Term("dv_{axis}"),), "velocity", "m/s", "dv", horizontal=_TWO),
+        MeasurementKind(
+            "zero_velocity", _THREE, (Term("dv_{axis}"),), "velocity", "m/s", "dv", horizontal=_TWO, at_rest=True
+        ),
+        MeasurementKind(
+            "altitude",
+            ("D",),
+            (Term("dr_D", -1.0), Term("alt_bias", -1.0, optional=True)),
+            "length",
+            "m",
+            "dr",
+            column="{name}",
+            altimeter=True,
+        ),
+        MeasurementKind(
+            "heading",
+            ("heading",),
+            (Term("psi_D", -1.0), Term("dr_E", _convergence)),
+            "angle",
+            "arcsec",
+            "psi",
+            column="{name}",
+        ),
+    )
+}
 
 
 def measurement_kind(name, key="measurements"):
@@ -243,8 +279,7 @@ def measurement_kind(name, key="measurements"):
     try:
         return MEASUREMENT_REGISTRY[name]
     except (KeyError, TypeError):
-        raise ScenarioError(f"{key}.type", f"expected one of {', '.join(MEASUREMENT_REGISTRY)}, "
-                                           f"got {name!r}") from None
+        raise ScenarioError(f"{key}.type", f"expected one of {', '.join(MEASUREMENT_REGISTRY)}, got {name!r}") from None
 
 
 @dataclass(frozen=True)
@@ -291,8 +326,11 @@ def _column(names, state, spec):
     try:
         return names.index(state)
     except ValueError:
-        raise ScenarioError(spec.key, f"a {spec.type} measurement needs the state '{state}', which the model "
-                                      f"lacks (it has {len(names)} states: {', '.join(names[:9])}, …)") from None
+        raise ScenarioError(
+            spec.key,
+            f"a {spec.type} measurement needs the state '{state}', which the model "
+            f"lacks (it has {len(names)} states: {', '.join(names[:9])}, …)",
+        ) from None
 
 
 def observation_matrix(spec, state_names, latitude=0.0, radius=DEFAULT_RADIUS):

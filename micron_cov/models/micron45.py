@@ -15,19 +15,46 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
+from ..discretisation import transition_matrix
 from ..errors import ScenarioError
 from ..frames import rsa_at, transport_matrix
 from ..states import (
-    M45_ACC_BIAS, M45_ACC_RANDOM, M45_ALT, M45_ARO1, M45_ARO2, M45_ARO_CROSS, M45_DCV, M45_DPC,
-    M45_DPG, M45_DRIFT_B1, M45_DRIFT_RANDOM, MICRON45_STATES, N_NAV, PSI, SYM_PAIRS, VEL,
+    M45_ACC_BIAS,
+    M45_ACC_RANDOM,
+    M45_ALT,
+    M45_ARO1,
+    M45_ARO2,
+    M45_ARO_CROSS,
+    M45_DCV,
+    M45_DPC,
+    M45_DPG,
+    M45_DRIFT_B1,
+    M45_DRIFT_RANDOM,
+    MICRON45_STATES,
+    N_NAV,
+    PSI,
+    SYM_PAIRS,
+    VEL,
 )
-from .navigation import NavigationInputs, markov_decay, markov_rates, navigation_block
-from .navigation import vertical_gains  # noqa: F401  (re-exported: Appendix A gains)
-from ..discretisation import transition_matrix
 from .imu_noise import add_imu_noise_columns
+from .navigation import (
+    NavigationInputs,
+    markov_decay,
+    markov_rates,
+    navigation_block,
+    vertical_gains,  # noqa: F401  (re-exported: Appendix A gains)
+)
 
-__all__ = ["Micron45", "dynamics_matrix", "initial_map", "markov_map", "event_map", "vertical_gains",
-           "product_dynamics", "symmetric_product_dynamics"]
+__all__ = [
+    "Micron45",
+    "dynamics_matrix",
+    "initial_map",
+    "markov_map",
+    "event_map",
+    "vertical_gains",
+    "product_dynamics",
+    "symmetric_product_dynamics",
+]
 
 N_STATES = 45
 R = src.CONSTANT_INDEX  # offsets of the raw constants in r
@@ -317,8 +344,7 @@ class Micron45:
         ndarray, shape (45, 45)
             F [SI].
         """
-        return dynamics_matrix(self.navigation_inputs(t), self.scenario.mass_unbalance_coefficient, C_ML,
-                               self.betas)
+        return dynamics_matrix(self.navigation_inputs(t), self.scenario.mass_unbalance_coefficient, C_ML, self.betas)
 
     def transition(self, C_ML, t, dt):
         """Φ(t + Δt, t) = expm(F Δt) (the model is time-invariant; balanced, structural zeros kept).
@@ -387,4 +413,3 @@ class Micron45:
             ``x ← T_x x + T_r r``.
         """
         return event_map(C_old, C_new, *self.rsa(t))
-

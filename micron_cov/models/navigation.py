@@ -33,10 +33,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..earth import sphere
 from ..frames import earth_rate_vector
 from ..rotations import skew
 from ..states import N_NAV, POS, PSI, VEL
-from ..earth import sphere
 
 __all__ = [
     "NavigationInputs",
@@ -164,8 +164,9 @@ class NavigationInputs:
             loop gains held at zero (the undamped channel, :func:`loop_gains_of`).
         """
         c = scenario.constants
-        site = cls.at_rest(scenario.latitude, c.earth_radius, c.gravity, c.earth_rate,
-                           scenario.tau_vertical, scenario.zeta)
+        site = cls.at_rest(
+            scenario.latitude, c.earth_radius, c.gravity, c.earth_rate, scenario.tau_vertical, scenario.zeta
+        )
         if scenario.vertical_damping == "none":
             return replace(site, loop_gains=(0.0, 0.0))
         return site
@@ -196,8 +197,18 @@ class NavigationInputs:
         lat, h = float(state.latitude), float(state.altitude)
         r_n, r_e = (float(x) for x in earth.radii(lat))
         g = float(earth.gravity(lat, h))
-        return cls(lat, np.sqrt(r_n * r_e) + h, g, earth.rate, state.specific_force, tau_vertical, zeta,
-                   state.transport_rate, gravity_gradient(earth, lat, h), loop_gains)
+        return cls(
+            lat,
+            np.sqrt(r_n * r_e) + h,
+            g,
+            earth.rate,
+            state.specific_force,
+            tau_vertical,
+            zeta,
+            state.transport_rate,
+            gravity_gradient(earth, lat, h),
+            loop_gains,
+        )
 
     @property
     def earth_rate_vector(self):
@@ -369,8 +380,12 @@ def markov_rates(correlation_times):
     ndarray, shape (6,) [1/s]
         Random drift N, E, D, then random accelerometer x, y, z.
     """
-    return np.concatenate([1.0 / np.asarray(correlation_times["random_drift"], float),
-                           1.0 / np.asarray(correlation_times["accelerometer.random"], float)])
+    return np.concatenate(
+        [
+            1.0 / np.asarray(correlation_times["random_drift"], float),
+            1.0 / np.asarray(correlation_times["accelerometer.random"], float),
+        ]
+    )
 
 
 def markov_decay(rates):

@@ -74,13 +74,22 @@ class ModelEntry:
 
 
 #: name → entry. One line per model.
-REGISTRY = {e.name: e for e in (
-    ModelEntry("micron45", "micron_cov.models.micron45:Micron45",
-               "the report's 45-state model, linear time-invariant (Table B-1, Fig. B-1)"),
-    ModelEntry("exact", "micron_cov.models.exact:Exact",
-               "35 states: raw constants in their own frames, F(t) without the report's simplifications",
-               moving=True),
-)}
+REGISTRY = {
+    e.name: e
+    for e in (
+        ModelEntry(
+            "micron45",
+            "micron_cov.models.micron45:Micron45",
+            "the report's 45-state model, linear time-invariant (Table B-1, Fig. B-1)",
+        ),
+        ModelEntry(
+            "exact",
+            "micron_cov.models.exact:Exact",
+            "35 states: raw constants in their own frames, F(t) without the report's simplifications",
+            moving=True,
+        ),
+    )
+}
 
 
 def model_names():
@@ -163,6 +172,9 @@ def build_model(scenario, name=None):
     entry = model_entry(name or scenario.model)
     if scenario.moving and not entry.moving:
         movers = ", ".join(e.name for e in REGISTRY.values() if e.moving) or "none yet"
-        raise ScenarioError("trajectory", f"model {entry.name} is for a stationary navigator only and cannot "
-                                          f"follow a moving vehicle; use a model that can ({movers})")
+        raise ScenarioError(
+            "trajectory",
+            f"model {entry.name} is for a stationary navigator only and cannot "
+            f"follow a moving vehicle; use a model that can ({movers})",
+        )
     return entry.build(scenario)

@@ -290,8 +290,13 @@ def moving_couplings(C_ML, g1, g2, f_M, terms=("projection", "redundant_axis")):
         j1 = j1 + (c @ rows1) * g1[:, None, :]
         j2 = j2 + (c @ rows2) * g2[:, None, :]
     if "redundant_axis" in terms:
-        row = np.stack([np.zeros_like(dot), np.sum(f * (g1 - dot[:, None] * g2), axis=-1),
-                        -dot * np.sum(f * g12, axis=-1)], axis=-1) / s2[:, None]
+        row = (
+            np.stack(
+                [np.zeros_like(dot), np.sum(f * (g1 - dot[:, None] * g2), axis=-1), -dot * np.sum(f * g12, axis=-1)],
+                axis=-1,
+            )
+            / s2[:, None]
+        )
         u = -_bmv(csl, row)
         j = u[:, :, None] * (g1 * g2)[:, None, :]
         j1, j2 = j1 + j, j2 + j

@@ -37,7 +37,7 @@ def budget_table(budget, at="end", grouped=False):
     factors = budget.display_factors()
     header = ["source", "group"] + [f"{s.name} [{s.unit}]" for s in budget.states]
     values = budget.rms(at, grouped) / factors
-    labels = ([(g, g) for g in budget.groups()] if grouped else [(s.name, s.group) for s in budget.sources])
+    labels = [(g, g) for g in budget.groups()] if grouped else [(s.name, s.group) for s in budget.sources]
     rows = [[name, group] + list(v) for (name, group), v in zip(labels, values)]
     total_var = budget.full if budget.full is not None else budget.total
     total = total_var[-1] if at == "end" else total_var.max(axis=0)
@@ -90,7 +90,13 @@ def write_budget_histories(csv_path, npz_path, budget):
             for t, v in zip(budget.times, rms[:, i] / factors):
                 fh.write(",".join([format_number(t), s.name] + [format_number(x) for x in v]) + "\n")
     full = budget.full if budget.full is not None else budget.total
-    np.savez_compressed(npz_path, times=budget.times, sources=np.array(budget.names),
-                        groups=np.array([s.group for s in budget.sources]),
-                        states=np.array(budget.state_names), units=np.array([s.unit for s in budget.states]),
-                        rms=rms, full_rms=np.sqrt(np.maximum(full, 0.0)))
+    np.savez_compressed(
+        npz_path,
+        times=budget.times,
+        sources=np.array(budget.names),
+        groups=np.array([s.group for s in budget.sources]),
+        states=np.array(budget.state_names),
+        units=np.array([s.unit for s in budget.states]),
+        rms=rms,
+        full_rms=np.sqrt(np.maximum(full, 0.0)),
+    )

@@ -21,26 +21,58 @@ from __future__ import annotations
 
 import math
 
-from ..analysis.evaluation import STATISTICS, TARGET_KEYS, RunMetrics, Target, check_targets, distribution_tests, histograms, summarize
+import numpy as np
+
+from ..analysis.evaluation import (
+    STATISTICS,
+    TARGET_KEYS,
+    RunMetrics,
+    Target,
+    check_targets,
+    distribution_tests,
+    histograms,
+    summarize,
+)
 from ..errors import ScenarioError, nearest_name, shorten
 from ..scenario.inputs import note_input
 from ..scenario.yaml_safe import read_yaml
 from ..units import ARCMIN, FT, HR, NM, parse_quantity
 from .files import write_json
-import numpy as np
 
-__all__ = ["METRICS_COLUMNS", "metrics_table", "write_metrics_csv", "summary_document", "write_evaluation_summary",
-           "evaluation_lines", "read_targets", "summary_key", "PERCENTILE_DEFINITION", "read_metrics_csv",
-           "against_document"]
+__all__ = [
+    "METRICS_COLUMNS",
+    "metrics_table",
+    "write_metrics_csv",
+    "summary_document",
+    "write_evaluation_summary",
+    "evaluation_lines",
+    "read_targets",
+    "summary_key",
+    "PERCENTILE_DEFINITION",
+    "read_metrics_csv",
+    "against_document",
+]
 
 #: Header of metrics.csv.
-METRICS_COLUMNS = ("run", "radial_error_rate [nm/hr]", "velocity_time_rms_N [ft/s]", "velocity_time_rms_E [ft/s]",
-                   "radial_error_rate_origin [nm/hr]", "vertical_velocity_time_rms [ft/s]",
-                   "tilt_time_rms_N [arcmin]", "tilt_time_rms_E [arcmin]", "initial_azimuth_error [arcmin]",
-                   "duration [hr]", "type", "group")
+METRICS_COLUMNS = (
+    "run",
+    "radial_error_rate [nm/hr]",
+    "velocity_time_rms_N [ft/s]",
+    "velocity_time_rms_E [ft/s]",
+    "radial_error_rate_origin [nm/hr]",
+    "vertical_velocity_time_rms [ft/s]",
+    "tilt_time_rms_N [arcmin]",
+    "tilt_time_rms_E [arcmin]",
+    "initial_azimuth_error [arcmin]",
+    "duration [hr]",
+    "type",
+    "group",
+)
 #: How the 68th percentiles are computed, in words (summary.json).
-PERCENTILE_DEFINITION = ("the smallest value that at least 68 % of the values do not exceed: the k-th smallest, "
-                         "k = ceil(0.68 n) (numpy method 'inverted_cdf'); CEP rate: numpy.median")
+PERCENTILE_DEFINITION = (
+    "the smallest value that at least 68 % of the values do not exceed: the k-th smallest, "
+    "k = ceil(0.68 n) (numpy method 'inverted_cdf'); CEP rate: numpy.median"
+)
 _UNIT_SUFFIX = {"nm/hr": "nm_per_hr", "ft/s": "ft_per_s", "arcmin": "arcmin"}
 
 
@@ -82,10 +114,17 @@ def metrics_table(metrics):
     rate = NM / HR
     rows = []
     for i, name in enumerate(metrics.names):
-        values = (metrics.radial_rate[i] / rate, metrics.velocity[i, 0] / FT, metrics.velocity[i, 1] / FT,
-                  metrics.radial_rate_origin[i] / rate, metrics.vertical_velocity[i] / FT,
-                  metrics.tilt[i, 0] / ARCMIN, metrics.tilt[i, 1] / ARCMIN, metrics.initial_azimuth[i] / ARCMIN,
-                  metrics.duration[i] / HR)
+        values = (
+            metrics.radial_rate[i] / rate,
+            metrics.velocity[i, 0] / FT,
+            metrics.velocity[i, 1] / FT,
+            metrics.radial_rate_origin[i] / rate,
+            metrics.vertical_velocity[i] / FT,
+            metrics.tilt[i, 0] / ARCMIN,
+            metrics.tilt[i, 1] / ARCMIN,
+            metrics.initial_azimuth[i] / ARCMIN,
+            metrics.duration[i] / HR,
+        )
         rows.append([name] + [_cell(float(v)) for v in values] + [metrics.run_types[i], metrics.groups[i]])
     return METRICS_COLUMNS, rows
 
@@ -152,12 +191,21 @@ def summary_document(metrics, targets, prediction=None, campaign=None, bins=10):
 
 def _campaign_display(campaign):
     by_key = {s.key: s for s in STATISTICS}
-    ranges = {summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
-              for k, v in campaign["ranges"].items()}
-    interval = {summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
-                for k, v in campaign["median_interval"].items()}
-    return {"runs": campaign["runs"], "campaigns": campaign["campaigns"], "level": campaign["level"],
-            "ranges": ranges, "median_order_statistic_interval": interval}
+    ranges = {
+        summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
+        for k, v in campaign["ranges"].items()
+    }
+    interval = {
+        summary_key(by_key[k]): [_finite_or_none(x / by_key[k].factor) for x in v]
+        for k, v in campaign["median_interval"].items()
+    }
+    return {
+        "runs": campaign["runs"],
+        "campaigns": campaign["campaigns"],
+        "level": campaign["level"],
+        "ranges": ranges,
+        "median_order_statistic_interval": interval,
+    }
 
 
 def write_evaluation_summary(path, document):
@@ -213,19 +261,26 @@ def evaluation_lines(document, title):
             text += f"  {_show(lo).strip()} – {_show(hi).strip()}"
         lines.append(text)
     if against:
-        lines.append(f"  against {against['runs']} predicted histories ({against['metrics']}): "
-                     + ", ".join(_test_text(name, t) for name, t in against["tests"].items()))
+        lines.append(
+            f"  against {against['runs']} predicted histories ({against['metrics']}): "
+            + ", ".join(_test_text(name, t) for name, t in against["tests"].items())
+        )
     if campaign:
         interval = campaign["median_order_statistic_interval"]
         for key, (lo, hi) in interval.items():
-            lines.append(f"  order-statistic interval of the median, {campaign['runs']} runs, {key}: "
-                         f"{_show(lo).strip()} – {_show(hi).strip()}")
+            lines.append(
+                f"  order-statistic interval of the median, {campaign['runs']} runs, {key}: "
+                f"{_show(lo).strip()} – {_show(hi).strip()}"
+            )
     return lines
 
 
 def _test_text(name, test):
-    words = {"radial_rate_ks": "KS radial error rate", "velocity_N_chi2": "chi2 velocity N",
-             "velocity_E_chi2": "chi2 velocity E"}[name]
+    words = {
+        "radial_rate_ks": "KS radial error rate",
+        "velocity_N_chi2": "chi2 velocity N",
+        "velocity_E_chi2": "chi2 velocity E",
+    }[name]
     return f"{words} p = -" if test is None else f"{words} p = {test['p']:.3g}"
 
 
@@ -260,15 +315,17 @@ def read_targets(path):
             raise ScenarioError(f"--targets: {shorten(str(key))}", "unknown key; expected name, targets")
     block = doc.get("targets")
     if not isinstance(block, dict) or not block:
-        raise ScenarioError("--targets: targets", f"expected a mapping of {', '.join(TARGET_KEYS)} to values "
-                                                  "with units")
+        raise ScenarioError(
+            "--targets: targets", f"expected a mapping of {', '.join(TARGET_KEYS)} to values with units"
+        )
     out = []
     for key, value in block.items():
         if key not in TARGET_KEYS:
             close = nearest_name(str(key), TARGET_KEYS)
             hint = f" (did you mean '{close}'?)" if close else ""
-            raise ScenarioError(f"--targets: targets.{shorten(str(key))}", f"unknown target{hint}; expected "
-                                                                           f"{', '.join(TARGET_KEYS)}")
+            raise ScenarioError(
+                f"--targets: targets.{shorten(str(key))}", f"unknown target{hint}; expected {', '.join(TARGET_KEYS)}"
+            )
         statistic, kind = TARGET_KEYS[key]
         si = parse_quantity(value, kind, f"--targets: targets.{key}")
         if si <= 0:
@@ -331,16 +388,29 @@ def read_metrics_csv(path):
             except ValueError:
                 value = math.nan
             if not math.isfinite(value):
-                raise ScenarioError(f"{shown}, row {r} (line {r + 1}), column '{column}'",
-                                    f"expected a finite number, got {shorten(repr(row[j]))}")
+                raise ScenarioError(
+                    f"{shown}, row {r} (line {r + 1}), column '{column}'",
+                    f"expected a finite number, got {shorten(repr(row[j]))}",
+                )
             data[column][r - 1] = value * factors[column]
-    text_col = {c: [row[header.index(c)] if c in header else "predicted" for row in rows[1:]] for c in ("type", "group")}
+    text_col = {
+        c: [row[header.index(c)] if c in header else "predicted" for row in rows[1:]] for c in ("type", "group")
+    }
     c = METRICS_COLUMNS
     if np.isnan(data[c[1]]).any():
         raise ScenarioError(f"{shown}, column '{c[1]}'", "every run needs its radial error rate")
-    return RunMetrics(tuple(row[0] for row in rows[1:]), tuple(text_col["type"]), tuple(text_col["group"]),
-                      data[c[1]], data[c[4]], np.column_stack([data[c[2]], data[c[3]]]), data[c[5]],
-                      np.column_stack([data[c[6]], data[c[7]]]), data[c[8]], data[c[9]])
+    return RunMetrics(
+        tuple(row[0] for row in rows[1:]),
+        tuple(text_col["type"]),
+        tuple(text_col["group"]),
+        data[c[1]],
+        data[c[4]],
+        np.column_stack([data[c[2]], data[c[3]]]),
+        data[c[5]],
+        np.column_stack([data[c[6]], data[c[7]]]),
+        data[c[8]],
+        data[c[9]],
+    )
 
 
 def against_document(measured, predicted, source):
@@ -362,6 +432,9 @@ def against_document(measured, predicted, source):
         (:func:`~micron_cov.analysis.evaluation.distribution_tests`).
     """
     figures = summarize(predicted)
-    return {"metrics": source, "runs": len(predicted),
-            "figures": {summary_key(s): _finite_or_none(figures[s.key] / s.factor) for s in STATISTICS},
-            "tests": distribution_tests(measured, predicted)}
+    return {
+        "metrics": source,
+        "runs": len(predicted),
+        "figures": {summary_key(s): _finite_or_none(figures[s.key] / s.factor) for s in STATISTICS},
+        "tests": distribution_tests(measured, predicted),
+    }

@@ -50,10 +50,30 @@ def write_csv(path, header, data):
 
 
 _SI_UNITS = {
-    "rad": "rad", "mrad": "rad", "urad": "rad", "deg": "rad", "arcmin": "rad", "arcsec": "rad",
-    "m/s": "m/s", "ft/s": "m/s", "kts": "m/s", "m": "m", "km": "m", "ft": "m", "nm": "m",
-    "s": "s", "min": "s", "hr": "s", "deg/hr": "rad/s", "rad/s": "rad/s", "ug": "m/s^2", "m/s^2": "m/s^2",
-    "ppm": "-", "-": "-", "deg/hr/g": "rad s/m", "rad s/m": "rad s/m",
+    "rad": "rad",
+    "mrad": "rad",
+    "urad": "rad",
+    "deg": "rad",
+    "arcmin": "rad",
+    "arcsec": "rad",
+    "m/s": "m/s",
+    "ft/s": "m/s",
+    "kts": "m/s",
+    "m": "m",
+    "km": "m",
+    "ft": "m",
+    "nm": "m",
+    "s": "s",
+    "min": "s",
+    "hr": "s",
+    "deg/hr": "rad/s",
+    "rad/s": "rad/s",
+    "ug": "m/s^2",
+    "m/s^2": "m/s^2",
+    "ppm": "-",
+    "-": "-",
+    "deg/hr/g": "rad s/m",
+    "rad s/m": "rad s/m",
 }
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import yaml
 
 from ..analysis.identify import CHI2_FALSE_ALARM, identified_sigma, run_scenario
 from ..errors import ScenarioError, shorten
@@ -19,11 +20,22 @@ from ..frames import euler_to_dcm
 from ..sources import BLOCKS, CONSTANT_BLOCKS
 from ..units import display_factor, parse_quantity
 from .files import format_number
-import yaml
 
-__all__ = ["IDENTIFY_FILES", "run_attitude", "run_output_step", "scenario_of_run", "estimate_rows",
-           "write_estimates_csv", "write_correlations_csv", "identify_summary", "identified_document",
-           "write_identified_scenario", "estimate_lines", "combination_lines", "identified_levels"]
+__all__ = [
+    "IDENTIFY_FILES",
+    "run_attitude",
+    "run_output_step",
+    "scenario_of_run",
+    "estimate_rows",
+    "write_estimates_csv",
+    "write_correlations_csv",
+    "identify_summary",
+    "identified_document",
+    "write_identified_scenario",
+    "estimate_lines",
+    "combination_lines",
+    "identified_levels",
+]
 
 #: Every file ``identify`` writes.
 IDENTIFY_FILES = ("estimates.csv", "correlations.csv", "summary.json", "identified.yaml")
@@ -64,9 +76,12 @@ def run_attitude(text, where):
             raise ScenarioError(f"{where}: attitude", f"'{name}' given twice")
         angles[name] = parse_quantity(value, "angle", f"{where}: attitude {name}")
     if not angles or rest:
-        raise ScenarioError(f"{where}: attitude", f"expected 3-2-1 Euler angles such as 'heading 45 deg' or "
-                                                  f"'roll 0 deg pitch 0 deg heading 90 deg', or 'level', "
-                                                  f"got '{shorten(words)}'")
+        raise ScenarioError(
+            f"{where}: attitude",
+            f"expected 3-2-1 Euler angles such as 'heading 45 deg' or "
+            f"'roll 0 deg pitch 0 deg heading 90 deg', or 'level', "
+            f"got '{shorten(words)}'",
+        )
     return euler_to_dcm(angles.get("roll", 0.0), angles.get("pitch", 0.0), angles.get("heading", 0.0))
 
 
@@ -116,16 +131,21 @@ def scenario_of_run(scenario, record):
     """
     where = record.name
     if record.times[0] < 0:
-        raise ScenarioError(f"{where}: row 1", f"expected times from the start of navigation (t >= 0), "
-                                               f"got {record.times[0]:g} s")
+        raise ScenarioError(
+            f"{where}: row 1", f"expected times from the start of navigation (t >= 0), got {record.times[0]:g} s"
+        )
     end = float(record.times[-1])
     if "duration" not in record.meta and end > scenario.duration * (1 + 1e-12):  # the scenario's, as documented
-        raise ScenarioError(f"{where}: row {len(record.times)}", f"expected the last time ({end:g} s) inside the "
-                            f"scenario's time.duration ({scenario.duration:g} s; the run states no duration)")
+        raise ScenarioError(
+            f"{where}: row {len(record.times)}",
+            f"expected the last time ({end:g} s) inside the "
+            f"scenario's time.duration ({scenario.duration:g} s; the run states no duration)",
+        )
     duration = float(record.meta.get("duration", end))
     if end > duration * (1 + 1e-12):
-        raise ScenarioError(f"{where}: duration", f"expected the last time ({end:g} s) inside the duration "
-                                                  f"({duration:g} s)")
+        raise ScenarioError(
+            f"{where}: duration", f"expected the last time ({end:g} s) inside the duration ({duration:g} s)"
+        )
     attitude = record.meta.get("attitude")
     c_ml = run_attitude(attitude, where) if attitude is not None else None
     try:
@@ -134,7 +154,9 @@ def scenario_of_run(scenario, record):
         key = {"site": "latitude", "time": "column t", "attitude": "attitude"}.get(re.split(r"[.\[]", exc.path)[0])
         if key == "latitude" and "latitude" not in record.meta or key == "attitude" and attitude is None:
             raise
-        raise ScenarioError(f"{where}: {key or 'metadata'}", f"{exc.message} (the run's scenario, key {exc.path})") from None
+        raise ScenarioError(
+            f"{where}: {key or 'metadata'}", f"{exc.message} (the run's scenario, key {exc.path})"
+        ) from None
 
 
 def estimate_rows(result):
@@ -159,15 +181,36 @@ def estimate_rows(result):
     for i, unit in enumerate(result.units):
         f = display_factor(unit)
         run = names[result.run[i]] if result.run[i] >= 0 else ""
-        rows.append((raw[result.source[i]], run, "constant", unit, result.prior[i] / f, result.estimate[i] / f,
-                     result.sigma[i] / f, float(np.hypot(result.estimate[i], result.sigma[i])) / f,
-                     bool(result.observable[i])))
+        rows.append(
+            (
+                raw[result.source[i]],
+                run,
+                "constant",
+                unit,
+                result.prior[i] / f,
+                result.estimate[i] / f,
+                result.sigma[i] / f,
+                float(np.hypot(result.estimate[i], result.sigma[i])) / f,
+                bool(result.observable[i]),
+            )
+        )
     mk = result.markov
     if mk is not None:
         for i, (name, unit) in enumerate(zip(mk.names, mk.units)):
             f = display_factor(unit)
-            rows.append((name, "", "markov", unit, mk.prior[i] / f, mk.rms[i] / f, mk.sigma[i] / f, mk.level[i] / f,
-                         bool(mk.resolved[i])))
+            rows.append(
+                (
+                    name,
+                    "",
+                    "markov",
+                    unit,
+                    mk.prior[i] / f,
+                    mk.rms[i] / f,
+                    mk.sigma[i] / f,
+                    mk.level[i] / f,
+                    bool(mk.resolved[i]),
+                )
+            )
     return rows
 
 
@@ -188,8 +231,7 @@ def write_estimates_csv(path, result):
     with open(path, "w", newline="") as fh:
         fh.write("source,run,kind,unit,prior_sigma,estimate,posterior_sigma,rms_given_runs,observable\n")
         for name, run, kind, unit, *values, obs in estimate_rows(result):
-            fh.write(",".join([name, run, kind, unit] + [format_number(v) for v in values] + [str(obs).lower()])
-                     + "\n")
+            fh.write(",".join([name, run, kind, unit] + [format_number(v) for v in values] + [str(obs).lower()]) + "\n")
 
 
 def write_correlations_csv(path, result):
@@ -235,26 +277,53 @@ def identify_summary(result, scenario_source=None, runs=()):
         "command": "identify",
         "scenario": scenario_source,
         "run_files": list(runs),
-        "chi2": {"value": result.chi2, "dof": result.dof, "residual_part": result.chi2_residual,
-                 "prior_part": result.chi2 - result.chi2_residual, "p_value": p,
-                 "p_value_low": result.p_value_low(), "false_alarm": CHI2_FALSE_ALARM, "two_sided": True,
-                 "verdict": result.verdict(), "explained": result.explained()},
+        "chi2": {
+            "value": result.chi2,
+            "dof": result.dof,
+            "residual_part": result.chi2_residual,
+            "prior_part": result.chi2 - result.chi2_residual,
+            "p_value": p,
+            "p_value_low": result.p_value_low(),
+            "false_alarm": CHI2_FALSE_ALARM,
+            "two_sided": True,
+            "verdict": result.verdict(),
+            "explained": result.explained(),
+        },
         "runs": [dict(r, chi2_per_measurement=r["chi2"] / max(r["measurements"], 1)) for r in result.runs],
         "separation_threshold": result.threshold,
-        "unresolved": [{"eigenvalue": c["eigenvalue"], "below_round_off": c["below_round_off"],
-                        "posterior_ratio": c["posterior_ratio"], "leading": c["leading"],
-                        "terms": [{"source": n, "weight": w} for n, w in c["terms"]]} for c in combos],
-        "null_space": {"dimension": int(sum(c["below_round_off"] for c in combos)), "round_off": result.round_off,
-                       "next_eigenvalue": float(above[0]) if above.size else None,
-                       "form": "reduced over the sources: each combination led by its own source, zero weight on "
-                               "the others' leading sources, unit length, leading weight positive"},
-        "estimates_si": [{"source": r[0], "run": r[1], "kind": r[2], "prior_sigma": r[4] * display_factor(r[3]),
-                          "estimate": r[5] * display_factor(r[3]), "posterior_sigma": r[6] * display_factor(r[3]),
-                          "rms_given_runs": r[7] * display_factor(r[3]), "observable": r[8]}
-                         for r in estimate_rows(result)],
+        "unresolved": [
+            {
+                "eigenvalue": c["eigenvalue"],
+                "below_round_off": c["below_round_off"],
+                "posterior_ratio": c["posterior_ratio"],
+                "leading": c["leading"],
+                "terms": [{"source": n, "weight": w} for n, w in c["terms"]],
+            }
+            for c in combos
+        ],
+        "null_space": {
+            "dimension": int(sum(c["below_round_off"] for c in combos)),
+            "round_off": result.round_off,
+            "next_eigenvalue": float(above[0]) if above.size else None,
+            "form": "reduced over the sources: each combination led by its own source, zero weight on "
+            "the others' leading sources, unit length, leading weight positive",
+        },
+        "estimates_si": [
+            {
+                "source": r[0],
+                "run": r[1],
+                "kind": r[2],
+                "prior_sigma": r[4] * display_factor(r[3]),
+                "estimate": r[5] * display_factor(r[3]),
+                "posterior_sigma": r[6] * display_factor(r[3]),
+                "rms_given_runs": r[7] * display_factor(r[3]),
+                "observable": r[8],
+            }
+            for r in estimate_rows(result)
+        ],
         "identified_si": dict(zip(_raw_names(), identified_levels(result))),
         "identified_level": "sqrt(E[x^2 | runs]): sqrt(estimate^2 + posterior_sigma^2), averaged over the runs "
-                            "for an initial error; a Markov source: sqrt(mean(smoothed^2 + smoothed sigma^2))",
+        "for an initial error; a Markov source: sqrt(mean(smoothed^2 + smoothed sigma^2))",
         "wall_time_s": result.wall_time,
     }
 
@@ -333,8 +402,10 @@ def write_identified_scenario(path, scenario, result):
         The identification.
     """
     doc = identified_document(scenario, result)
-    head = (f"# {scenario.name} with the error levels identified by micron-cov identify:\n"
-            f"# every sigma is sqrt(estimate^2 + posterior sigma^2) (a Markov source: of its smoothed history)\n")
+    head = (
+        f"# {scenario.name} with the error levels identified by micron-cov identify:\n"
+        f"# every sigma is sqrt(estimate^2 + posterior sigma^2) (a Markov source: of its smoothed history)\n"
+    )
     with open(path, "w") as fh:
         fh.write(head)
         yaml.safe_dump(doc, fh, sort_keys=False, default_flow_style=None, allow_unicode=True, width=1000)
@@ -371,7 +442,7 @@ def estimate_lines(result, per_run_limit=2):
         lines.append(f"  {label:<36} {unit:<9} {prior:10.4g} {est:11.4g} {sig:11.4g} {tag:>10}")
     for (name, unit, prior), vals in pooled.items():
         v = np.array([(e, s) for e, s, _ in vals])
-        rms_e, rms_s = np.sqrt((v ** 2).mean(axis=0))
+        rms_e, rms_s = np.sqrt((v**2).mean(axis=0))
         n_obs = sum(o for _, _, o in vals)
         label = f"{name} (rms of {len(vals)} runs)"
         lines.append(f"  {label:<36} {unit:<9} {prior:10.4g} {rms_e:11.4g} {rms_s:11.4g} {f'{n_obs}/{len(vals)}':>10}")
@@ -407,7 +478,9 @@ def combination_lines(result, top=6):
     if null:
         above = result.eigenvalues[result.eigenvalues > result.round_off]
         gap = f"; the next λ is {above[0]:.2g}" if above.size else ""
-        lines.append(f"  λ ≈ 0: below the round-off tolerance {result.round_off:.2g}{gap}; these {null} are a basis "
-                     f"reduced over the sources, each led by its own source, with no weight on the others' leading "
-                     f"sources")
+        lines.append(
+            f"  λ ≈ 0: below the round-off tolerance {result.round_off:.2g}{gap}; these {null} are a basis "
+            f"reduced over the sources, each led by its own source, with no weight on the others' leading "
+            f"sources"
+        )
     return lines

@@ -13,7 +13,14 @@ from ..states import N_NAV
 from ..units import display_factor
 from .files import inputs_hash, write_csv, write_json
 
-__all__ = ["MONTECARLO_BAND_LEVEL", "FAMILYWISE_FALSE_ALARM", "montecarlo_table", "write_montecarlo_csv", "montecarlo_summary", "write_montecarlo_summary"]
+__all__ = [
+    "MONTECARLO_BAND_LEVEL",
+    "FAMILYWISE_FALSE_ALARM",
+    "montecarlo_table",
+    "write_montecarlo_csv",
+    "montecarlo_summary",
+    "write_montecarlo_summary",
+]
 
 
 #: Level of the sampling band written to ``montecarlo.csv`` and plotted.
@@ -108,8 +115,12 @@ def montecarlo_summary(result):
         "wall_time_s": round(result.wall_time, 6),
         "samples_steps_per_second": float(result.samples_steps_per_second),
         "chunk": result.chunk,
-        "run": {"version": __version__, "scenario": sc.source, "inputs_sha256": inputs_hash(sc),
-                "covariance_wall_time_s": round(float(result.covariance.wall_time), 6)},
+        "run": {
+            "version": __version__,
+            "scenario": sc.source,
+            "inputs_sha256": inputs_hash(sc),
+            "covariance_wall_time_s": round(float(result.covariance.wall_time), 6),
+        },
     }
 
 

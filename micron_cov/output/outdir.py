@@ -62,9 +62,22 @@ try:  # POSIX; elsewhere runs are not locked against each other
 except ImportError:  # pragma: no cover
     fcntl = None
 
-__all__ = ["ResultWriter", "OutputError", "Interrupted", "InterruptedAfterWrite", "signals_deferred",
-           "terminating_signals", "safe_component", "read_manifest", "MANIFEST",
-           "STAGE_PREFIX", "DEFAULT_LOCK_WAIT", "LOCK_WAIT_ENV", "HELD_SIGNALS", "PUBLISHED"]
+__all__ = [
+    "ResultWriter",
+    "OutputError",
+    "Interrupted",
+    "InterruptedAfterWrite",
+    "signals_deferred",
+    "terminating_signals",
+    "safe_component",
+    "read_manifest",
+    "MANIFEST",
+    "STAGE_PREFIX",
+    "DEFAULT_LOCK_WAIT",
+    "LOCK_WAIT_ENV",
+    "HELD_SIGNALS",
+    "PUBLISHED",
+]
 
 #: Name of the manifest beside the results: which command and run wrote which files.
 MANIFEST = ".micron-cov.json"
@@ -246,8 +259,14 @@ def safe_component(name, fallback="unnamed", max_length=200):
 
 
 def _plain_name(name):
-    return (isinstance(name, str) and name not in ("", ".", "..") and not name.startswith(".")
-            and "/" not in name and "\\" not in name and "\0" not in name)
+    return (
+        isinstance(name, str)
+        and name not in ("", ".", "..")
+        and not name.startswith(".")
+        and "/" not in name
+        and "\\" not in name
+        and "\0" not in name
+    )
 
 
 def _real_directory(path):
@@ -360,8 +379,9 @@ class ResultWriter(contextlib.AbstractContextManager):
 
     def _open(self):
         if self.outdir.is_symlink() and not self.outdir.exists():
-            raise OutputError(f"output directory {self.outdir}: a symbolic link to {os.readlink(self.outdir)}, "
-                              f"which does not exist")
+            raise OutputError(
+                f"output directory {self.outdir}: a symbolic link to {os.readlink(self.outdir)}, which does not exist"
+            )
         deadline = time.monotonic() + _lock_wait()
         while True:
             with signals_deferred():
@@ -370,9 +390,11 @@ class ResultWriter(contextlib.AbstractContextManager):
                 break
         old = read_manifest(self._dir) or {}
         leftovers = [p.name for p in self._dir.glob(STAGE_PREFIX + "*")]
-        self._refuse_inputs(written=[*sorted(self.family), MANIFEST],
-                            removed=[*_names(old.get("files", [])), *_names(old.get("replaces", [])), *leftovers],
-                            previous=old.get("command"))
+        self._refuse_inputs(
+            written=[*sorted(self.family), MANIFEST],
+            removed=[*_names(old.get("files", [])), *_names(old.get("replaces", [])), *leftovers],
+            previous=old.get("command"),
+        )
         with signals_deferred():
             for leftover in self._dir.glob(STAGE_PREFIX + "*"):  # of a run killed by SIGKILL: we hold the lock
                 shutil.rmtree(leftover, ignore_errors=True)
@@ -400,8 +422,10 @@ class ResultWriter(contextlib.AbstractContextManager):
                 break
             except BlockingIOError:
                 if time.monotonic() >= deadline:
-                    raise OutputError(f"output directory {self.outdir}: another micron-cov run is computing or "
-                                      f"writing its results there (waited {_lock_wait():g} s; {LOCK_WAIT_ENV} sets the wait)")
+                    raise OutputError(
+                        f"output directory {self.outdir}: another micron-cov run is computing or "
+                        f"writing its results there (waited {_lock_wait():g} s; {LOCK_WAIT_ENV} sets the wait)"
+                    )
                 time.sleep(0.05)
         held, now = os.fstat(self._fd), None
         with contextlib.suppress(OSError):
@@ -432,14 +456,23 @@ class ResultWriter(contextlib.AbstractContextManager):
     def _input_message(self, name, how, f, inside, previous):
         shown = self.outdir / name
         same = os.path.abspath(f.shown) == os.path.abspath(shown)
-        what = (f"{shorten(shown, 120)}/, which holds the input {shorten(f.shown, 120)}" if inside
-                else f"{shorten(shown, 120)}, an input of this run" if same
-                else f"{shorten(shown, 120)}, the same file as the input {shorten(f.shown, 120)}")
-        why = (f"{self.command} writes {name} there" if how == "overwrite"
-               else f"it belongs to the result set{f' of {previous}' if isinstance(previous, str) else ''} there, "
-                    f"which a new set replaces")
-        return (f"output directory {shorten(self.outdir, 120)}: refused, the run would {how} {what} ({why}); "
-                f"nothing written, choose another output directory")
+        what = (
+            f"{shorten(shown, 120)}/, which holds the input {shorten(f.shown, 120)}"
+            if inside
+            else f"{shorten(shown, 120)}, an input of this run"
+            if same
+            else f"{shorten(shown, 120)}, the same file as the input {shorten(f.shown, 120)}"
+        )
+        why = (
+            f"{self.command} writes {name} there"
+            if how == "overwrite"
+            else f"it belongs to the result set{f' of {previous}' if isinstance(previous, str) else ''} there, "
+            f"which a new set replaces"
+        )
+        return (
+            f"output directory {shorten(self.outdir, 120)}: refused, the run would {how} {what} ({why}); "
+            f"nothing written, choose another output directory"
+        )
 
     def path(self, name):
         """Where to write a file, or make a directory, while the set is being staged.
@@ -502,9 +535,17 @@ class ResultWriter(contextlib.AbstractContextManager):
             self._fd = None
 
     def _manifest(self, files, directories, replaces=None):
-        doc = {"tool": "micron-cov", "format": _MANIFEST_FORMAT, "version": __version__, "command": self.command,
-               "run_id": self.run_id, "written_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-               "complete": replaces is None, "files": sorted(files), "directories": sorted(directories)}
+        doc = {
+            "tool": "micron-cov",
+            "format": _MANIFEST_FORMAT,
+            "version": __version__,
+            "command": self.command,
+            "run_id": self.run_id,
+            "written_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "complete": replaces is None,
+            "files": sorted(files),
+            "directories": sorted(directories),
+        }
         if replaces is not None:
             doc["replaces"] = sorted(replaces)
         path = self._stage / (MANIFEST + (".journal" if replaces is not None else ".final"))
@@ -521,8 +562,9 @@ class ResultWriter(contextlib.AbstractContextManager):
         old = read_manifest(self._dir) or {}
         previous = {n for n in [*old.get("files", []), *old.get("replaces", [])] if _plain_name(n)}
         old_dirs = previous & set(_names(old.get("directories")))
-        self._refuse_inputs(written=[*new, MANIFEST], removed=sorted(previous - set(new)),
-                            previous=old.get("command"))  # files read during the run, too
+        self._refuse_inputs(
+            written=[*new, MANIFEST], removed=sorted(previous - set(new)), previous=old.get("command")
+        )  # files read during the run, too
         backup = self._stage / _BACKUP
         backup.mkdir()
         moved_out, moved_in, journal = [], [], False

@@ -18,7 +18,17 @@ from ..models.measurements import measurement_kind
 from ..units import display_factor
 from .files import format_number, inputs_hash, si_unit, write_csv, write_json
 
-__all__ = ["rms_table", "updates_columns", "write_updates_csv", "write_rms_csv", "write_rms_json", "write_covariance_npz", "summary_dict", "write_summary", "nav_summary_rows"]
+__all__ = [
+    "rms_table",
+    "updates_columns",
+    "write_updates_csv",
+    "write_rms_csv",
+    "write_rms_json",
+    "write_covariance_npz",
+    "summary_dict",
+    "write_summary",
+    "nav_summary_rows",
+]
 
 
 def rms_table(result):
@@ -127,9 +137,13 @@ def write_rms_json(path, result):
     the RMS in the display unit ``UNIT``.
     """
     rms = result.rms_display()
-    doc = {"t_s": [float(format_number(t)) for t in result.times],
-           "states": {s.name: {"unit": s.unit, "rms": [float(format_number(v)) for v in rms[:, j]]}
-                      for j, s in enumerate(result.states)}}
+    doc = {
+        "t_s": [float(format_number(t)) for t in result.times],
+        "states": {
+            s.name: {"unit": s.unit, "rms": [float(format_number(v)) for v in rms[:, j]]}
+            for j, s in enumerate(result.states)
+        },
+    }
     with open(path, "w") as fh:
         json.dump(doc, fh, separators=(",", ":"))
         fh.write("\n")
@@ -159,9 +173,13 @@ def write_covariance_npz(path, result):
         times = np.array([result.times[-1]], dtype=float)
         cov = result.covariance[None]
     np.savez_compressed(
-        path, times=times, covariance=cov, states=np.array(result.names),
+        path,
+        times=times,
+        covariance=cov,
+        states=np.array(result.names),
         units=np.array([si_unit(s.unit) for s in result.states]),
-        display_units=np.array([s.unit for s in result.states]))
+        display_units=np.array([s.unit for s in result.states]),
+    )
 
 
 def summary_dict(result, run=None):

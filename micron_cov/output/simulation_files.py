@@ -17,7 +17,21 @@ from ..units import display_factor
 from ..vibration import scenario_vibration
 from .files import display_columns, inputs_hash, write_csv, write_json
 
-__all__ = ["errors_table", "write_errors_csv", "simulation_summary", "write_simulation_summary", "ensemble_rms_table", "write_ensemble_rms_csv", "ensemble_summary", "write_ensemble_summary", "REPORT_QUANTITIES", "report_errors", "write_errors_table_csv", "simulation_block", "write_simulation_outputs"]
+__all__ = [
+    "errors_table",
+    "write_errors_csv",
+    "simulation_summary",
+    "write_simulation_summary",
+    "ensemble_rms_table",
+    "write_ensemble_rms_csv",
+    "ensemble_summary",
+    "write_ensemble_summary",
+    "REPORT_QUANTITIES",
+    "report_errors",
+    "write_errors_table_csv",
+    "simulation_block",
+    "write_simulation_outputs",
+]
 
 
 def errors_table(trial, states):
@@ -90,11 +104,18 @@ def simulation_summary(trial, scenario, states, seed=None):
         "terminal_error_si": {n: float(err[-1, j]) for j, n in enumerate(names)},
         "max_abs_error_si": {n: float(abs(err[peak[j], j])) for j, n in enumerate(names)},
         "max_abs_error_time_s": {n: float(trial.times[peak[j]]) for j, n in enumerate(names)},
-        "report_errors": {row["quantity"]: {k: row[k] for k in ("unit", "terminal", "maximum", "time_of_maximum_s")}
-                          for row in report_errors(trial.times, err)},
+        "report_errors": {
+            row["quantity"]: {k: row[k] for k in ("unit", "terminal", "maximum", "time_of_maximum_s")}
+            for row in report_errors(trial.times, err)
+        },
         "display_units": {s.name: s.unit for s in states},
-        "run": {"version": __version__, "scenario": scenario.source, "inputs_sha256": inputs_hash(scenario),
-                "python": platform.python_version(), "numpy": np.__version__},
+        "run": {
+            "version": __version__,
+            "scenario": scenario.source,
+            "inputs_sha256": inputs_hash(scenario),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },
     }
 
 
@@ -186,9 +207,14 @@ def ensemble_summary(ensemble, scenario, states, wall_time=None):
         "terminal_rms_si": {n: float(rms[-1, j]) for j, n in enumerate(names)},
         "peak_rms_si": {n: float(rms[:, j].max()) for j, n in enumerate(names)},
         "display_units": {s.name: s.unit for s in states},
-        "run": {"version": __version__, "scenario": scenario.source, "inputs_sha256": inputs_hash(scenario),
-                "wall_time_s": None if wall_time is None else round(float(wall_time), 6),
-                "python": platform.python_version(), "numpy": np.__version__},
+        "run": {
+            "version": __version__,
+            "scenario": scenario.source,
+            "inputs_sha256": inputs_hash(scenario),
+            "wall_time_s": None if wall_time is None else round(float(wall_time), 6),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },
     }
 
 
@@ -213,10 +239,14 @@ def write_ensemble_summary(path, ensemble, scenario, states, wall_time=None):
 
 #: The quantities of the report's MCSP tables: name, unit, how each is formed from the nine errors.
 #: "radial" is Table 2.2-2's: the horizontal magnitude √(N² + E²) (its rows give exactly that).
-REPORT_QUANTITIES = (("north position error", "ft", ("dr_N",)), ("east position error", "ft", ("dr_E",)),
-                     ("radial position error", "ft", ("dr_N", "dr_E")),
-                     ("north velocity error", "ft/s", ("dv_N",)), ("east velocity error", "ft/s", ("dv_E",)),
-                     ("radial velocity error", "ft/s", ("dv_N", "dv_E")))
+REPORT_QUANTITIES = (
+    ("north position error", "ft", ("dr_N",)),
+    ("east position error", "ft", ("dr_E",)),
+    ("radial position error", "ft", ("dr_N", "dr_E")),
+    ("north velocity error", "ft/s", ("dv_N",)),
+    ("east velocity error", "ft/s", ("dv_E",)),
+    ("radial velocity error", "ft/s", ("dv_N", "dv_E")),
+)
 
 
 def report_errors(times, errors):
@@ -245,8 +275,15 @@ def report_errors(times, errors):
         cols = errors[:, [NAVIGATION_STATES.index(p) for p in parts]] / display_factor(unit)
         value = cols[:, 0] if len(parts) == 1 else np.hypot(cols[:, 0], cols[:, 1])
         k = int(np.argmax(np.abs(value)))
-        rows.append({"quantity": quantity, "unit": unit, "terminal": float(value[-1]), "maximum": float(value[k]),
-                     "time_of_maximum_s": float(times[k])})
+        rows.append(
+            {
+                "quantity": quantity,
+                "unit": unit,
+                "terminal": float(value[-1]),
+                "maximum": float(value[k]),
+                "time_of_maximum_s": float(times[k]),
+            }
+        )
     return rows
 
 
@@ -265,8 +302,10 @@ def write_errors_table_csv(path, times, errors):
     with open(path, "w", newline="") as fh:
         fh.write("quantity,unit,terminal,maximum,time of maximum [s]\n")
         for row in report_errors(times, errors):
-            fh.write(f"{row['quantity']},{row['unit']},{row['terminal']:.6g},{row['maximum']:.6g},"
-                     f"{row['time_of_maximum_s']:.6g}\n")
+            fh.write(
+                f"{row['quantity']},{row['unit']},{row['terminal']:.6g},{row['maximum']:.6g},"
+                f"{row['time_of_maximum_s']:.6g}\n"
+            )
 
 
 def simulation_block(scenario, rates, seed=None):
@@ -293,15 +332,26 @@ def simulation_block(scenario, rates, seed=None):
     vib = scenario_vibration(scenario)
     if vib is not None:
         omega = 2.0 * np.pi * vib["frequency"]
-        vib = {"frequency_hz": vib["frequency"],
-               "max_normal_acceleration_m_s2": float(vib["moment_arm"] * omega ** 2 * vib["max_angle"]),
-               "moment_arm_m": vib["moment_arm"], "max_angle_rad": vib["max_angle"], "axis": vib["axis"],
-               "arm": vib["arm"]}
+        vib = {
+            "frequency_hz": vib["frequency"],
+            "max_normal_acceleration_m_s2": float(vib["moment_arm"] * omega**2 * vib["max_angle"]),
+            "moment_arm_m": vib["moment_arm"],
+            "max_angle_rad": vib["max_angle"],
+            "axis": vib["axis"],
+            "arm": vib["arm"],
+        }
     fixed = scenario.simulation.errors is not None
-    draw = ("fixed: the signed values of simulation.errors (blocks not given zero); " if fixed else
-            "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); ")
-    return {"rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf}, "vibration": vib, "seed": seed,
-            "error_draw": draw + "Markov noise from SeedSequence(seed).spawn(1)[0]"}
+    draw = (
+        "fixed: the signed values of simulation.errors (blocks not given zero); "
+        if fixed
+        else "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); "
+    )
+    return {
+        "rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf},
+        "vibration": vib,
+        "seed": seed,
+        "error_draw": draw + "Markov noise from SeedSequence(seed).spawn(1)[0]",
+    }
 
 
 def write_simulation_outputs(writer, trial, scenario, states, seed, motion):

@@ -21,9 +21,21 @@ from .plots.layout import time_unit
 from .simulation_files import report_errors
 from .sweep_files import sweep_table
 
-__all__ = ["budget_lines", "compare_lines", "montecarlo_lines", "familywise_pass", "sweep_lines",
-           "source_lines", "sweep_key_lines", "trajectory_lines", "trajectory_summary", "segment_text",
-           "STANDARD_GRAVITY", "SUMMARY_INTERVALS", "measurement_lines"]
+__all__ = [
+    "budget_lines",
+    "compare_lines",
+    "montecarlo_lines",
+    "familywise_pass",
+    "sweep_lines",
+    "source_lines",
+    "sweep_key_lines",
+    "trajectory_lines",
+    "trajectory_summary",
+    "segment_text",
+    "STANDARD_GRAVITY",
+    "SUMMARY_INTERVALS",
+    "measurement_lines",
+]
 
 
 def budget_lines(budget, top):
@@ -43,8 +55,10 @@ def budget_lines(budget, top):
     """
     header, rows = budget_table(budget)
     share = budget.shares().mean(axis=1)
-    lines = [f"  {'source':<28} {'share':>6} " + " ".join(f"{h.split(' ')[0]:>9}" for h in header[2:]),
-             f"  {'':<28} {'[%]':>6} " + " ".join(f"{h.split(' ')[1]:>9}" for h in header[2:])]
+    lines = [
+        f"  {'source':<28} {'share':>6} " + " ".join(f"{h.split(' ')[0]:>9}" for h in header[2:]),
+        f"  {'':<28} {'[%]':>6} " + " ".join(f"{h.split(' ')[1]:>9}" for h in header[2:]),
+    ]
     order = [i for i in budget.order() if budget.sources[i].sigma > 0]
     for i in order[:top]:
         lines.append(f"  {rows[i][0]:<28} {100 * share[i]:6.2f} " + " ".join(f"{v:9.3g}" for v in rows[i][2:]))
@@ -81,12 +95,16 @@ def compare_lines(comparison, title=None):
     """
     lines = [title] if title else []
     lines.append(f"  {'':<7} {'':<7} {'terminal RMS':^33}  {'peak RMS':^33}")
-    lines.append(f"  {'state':<7} {'unit':<7} {'micron45':>12} {'exact':>12} {'ratio':>7}  "
-                 f"{'micron45':>12} {'exact':>12} {'ratio':>7}")
+    lines.append(
+        f"  {'state':<7} {'unit':<7} {'micron45':>12} {'exact':>12} {'ratio':>7}  "
+        f"{'micron45':>12} {'exact':>12} {'ratio':>7}"
+    )
     for r in comparison.rows():
-        lines.append(f"  {r['state']:<7} {r['unit']:<7} {r['terminal_micron45']:12.5g} {r['terminal_exact']:12.5g} "
-                     f"{_ratio_text(r['terminal_ratio'])}  {r['peak_micron45']:12.5g} {r['peak_exact']:12.5g} "
-                     f"{_ratio_text(r['peak_ratio'])}")
+        lines.append(
+            f"  {r['state']:<7} {r['unit']:<7} {r['terminal_micron45']:12.5g} {r['terminal_exact']:12.5g} "
+            f"{_ratio_text(r['terminal_ratio'])}  {r['peak_micron45']:12.5g} {r['peak_exact']:12.5g} "
+            f"{_ratio_text(r['peak_ratio'])}"
+        )
     return lines
 
 
@@ -126,21 +144,27 @@ def montecarlo_lines(result, level=MONTECARLO_BAND_LEVEL):
     lo, hi = result.band(level)
     inside = result.inside(level, [s.name for s in result.states[:9]])
     pct = f"{100 * level:g}%"
-    lines = [f"{sc.name}: model {result.model}, N = {result.n_samples}, seed {result.seed}, "
-             f"{result.n_steps} steps in {result.wall_time:.2f} s "
-             f"({result.samples_steps_per_second:.3g} samples·steps/s)",
-             f"  {'state':<7} {'unit':<7} {'MC rms':>11} {'cov rms':>11} {'MC/cov':>7} "
-             f"{pct + ' band of MC/cov':>19} {'inside':>7}"]
+    lines = [
+        f"{sc.name}: model {result.model}, N = {result.n_samples}, seed {result.seed}, "
+        f"{result.n_steps} steps in {result.wall_time:.2f} s "
+        f"({result.samples_steps_per_second:.3g} samples·steps/s)",
+        f"  {'state':<7} {'unit':<7} {'MC rms':>11} {'cov rms':>11} {'MC/cov':>7} "
+        f"{pct + ' band of MC/cov':>19} {'inside':>7}",
+    ]
     for j, s in enumerate(result.states[:9]):
         f = display_factor(s.unit)
         mc, cov = result.rms[-1, j], result.cov_rms[-1, j]
         ratio = mc / cov if cov > 0 else float("nan")
         b_lo, b_hi = (lo[-1, j] / cov, hi[-1, j] / cov) if cov > 0 else (np.nan, np.nan)
-        lines.append(f"  {s.name:<7} {s.unit:<7} {mc / f:11.5g} {cov / f:11.5g} {ratio:7.4f} "
-                     f"{b_lo:9.4f} – {b_hi:<7.4f} {100 * inside[:, j].mean():6.1f}%")
-    lines.append(f"  all {inside.size} (time, state) points: {100 * inside.mean():.2f}% inside the {pct} band; "
-                 f"family-wise check (false alarm {FAMILYWISE_FALSE_ALARM:g}): "
-                 f"{'pass' if familywise_pass(result) else 'FAIL'}")
+        lines.append(
+            f"  {s.name:<7} {s.unit:<7} {mc / f:11.5g} {cov / f:11.5g} {ratio:7.4f} "
+            f"{b_lo:9.4f} – {b_hi:<7.4f} {100 * inside[:, j].mean():6.1f}%"
+        )
+    lines.append(
+        f"  all {inside.size} (time, state) points: {100 * inside.mean():.2f}% inside the {pct} band; "
+        f"family-wise check (false alarm {FAMILYWISE_FALSE_ALARM:g}): "
+        f"{'pass' if familywise_pass(result) else 'FAIL'}"
+    )
     return lines
 
 
@@ -169,11 +193,17 @@ def sweep_lines(points, settings, outputs, at, name):
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
     widths = [min(w, 24) if i < len(settings) else w for i, w in enumerate(widths)]
     ran = sum(p.error is None for p in points)
-    lines = [f"{name}: {ran} of {len(points)} points ran, RMS at the {at}",
-             "  " + " ".join(h.rjust(w) for h, w in zip(header[:-1], widths)) + "  error"]
+    lines = [
+        f"{name}: {ran} of {len(points)} points ran, RMS at the {at}",
+        "  " + " ".join(h.rjust(w) for h, w in zip(header[:-1], widths)) + "  error",
+    ]
     for row in rows:
-        vals = [row[i][:widths[i]].rjust(widths[i]) if i < len(settings) else
-                (f"{float(row[i]):.5g}" if row[i] else "-").rjust(widths[i]) for i in range(len(header) - 1)]
+        vals = [
+            row[i][: widths[i]].rjust(widths[i])
+            if i < len(settings)
+            else (f"{float(row[i]):.5g}" if row[i] else "-").rjust(widths[i])
+            for i in range(len(header) - 1)
+        ]
         lines.append("  " + " ".join(vals) + ("  " + row[-1] if row[-1] else ""))
     return lines
 
@@ -196,8 +226,10 @@ def source_lines(scenario):
     for s in src.all_sources(scenario):
         b = block_of[s.name]
         kind = {"markov": "Markov", "white": "white", "random_walk": "walk"}.get(b.process, "constant")
-        lines.append(f"  {s.name:<30} {s.group:<15} {b.key:<27} {s.sigma / display_factor(s.unit):12.6g} "
-                     f"{s.unit:<9} {kind:<8} {'yes' if s.sigma != 0 else 'no'}")
+        lines.append(
+            f"  {s.name:<30} {s.group:<15} {b.key:<27} {s.sigma / display_factor(s.unit):12.6g} "
+            f"{s.unit:<9} {kind:<8} {'yes' if s.sigma != 0 else 'no'}"
+        )
     return lines
 
 
@@ -234,7 +266,9 @@ def sweep_key_lines(keys, document=None):
     for key, size in keys.items():
         value = "merged into errors" if key == "instruments" else _document_value(document or {}, key)
         lines.append(f"  {key:<{width}} {size:>7}  {value}")
-    lines.append("  —: not in the file, the default applies (attitude.euler.*: a C_ML is converted to its 3-2-1 angles)")
+    lines.append(
+        "  —: not in the file, the default applies (attitude.euler.*: a C_ML is converted to its 3-2-1 angles)"
+    )
     return lines
 
 
@@ -299,14 +333,17 @@ def trajectory_summary(motion, duration=None):
     rate = np.abs(both.omega_ib_body)
     ends = motion.state(np.array([0.0, duration]))
     ecef = ecef_position(motion.earth, ends.latitude, ends.longitude, ends.altitude)
-    return {"duration": duration,
-            "distance_along": float(w @ np.linalg.norm(s.velocity, axis=-1)),
-            "distance_straight": float(np.linalg.norm(ecef[1] - ecef[0])),
-            "altitude": (float(both.altitude.min()), float(both.altitude.max())),
-            "specific_force": (float(f.min()), float(f.max())),
-            "body_rate": rate.max(axis=0),
-            "body_rate_norm": float(np.linalg.norm(both.omega_ib_body, axis=-1).max()),
-            "start": ends.at_index(0), "end": ends.at_index(1)}
+    return {
+        "duration": duration,
+        "distance_along": float(w @ np.linalg.norm(s.velocity, axis=-1)),
+        "distance_straight": float(np.linalg.norm(ecef[1] - ecef[0])),
+        "altitude": (float(both.altitude.min()), float(both.altitude.max())),
+        "specific_force": (float(f.min()), float(f.max())),
+        "body_rate": rate.max(axis=0),
+        "body_rate_norm": float(np.linalg.norm(both.omega_ib_body, axis=-1).max()),
+        "start": ends.at_index(0),
+        "end": ends.at_index(1),
+    }
 
 
 def _deg(x):
@@ -339,11 +376,14 @@ def segment_text(segment, start, end):
     if segment.acceleration:
         parts.append(f"speed {v0:.4g} → {v1:.4g} m/s ({segment.acceleration:+.4g} m/s^2)")
     if segment.heading_rate:
-        parts.append(f"turn {_deg(segment.heading_rate):+.4g} deg/s, heading {_heading_text(start.euler[2])} → "
-                     f"{_heading_text(end.euler[2])} deg")
+        parts.append(
+            f"turn {_deg(segment.heading_rate):+.4g} deg/s, heading {_heading_text(start.euler[2])} → "
+            f"{_heading_text(end.euler[2])} deg"
+        )
     if segment.pitch_rate:
-        parts.append(f"pitch {_deg(segment.pitch_rate):+.4g} deg/s, {_deg(start.euler[1]):.4g} → "
-                     f"{_deg(end.euler[1]):.4g} deg")
+        parts.append(
+            f"pitch {_deg(segment.pitch_rate):+.4g} deg/s, {_deg(start.euler[1]):.4g} → {_deg(end.euler[1]):.4g} deg"
+        )
     roll0, roll1 = _deg(start.euler[0]), _deg(end.euler[0])
     if segment.roll_acceleration:
         parts.append(f"roll {roll0:.4g} → {roll1:.4g} deg ({_deg(segment.roll_acceleration):+.4g} deg/s^2)")
@@ -365,34 +405,47 @@ def _kind_lines(motion, duration):
     if isinstance(motion, Trajectory):
         st = motion.start
         count = len(motion.segments)
-        lines = [f"  trajectory {count} segment{'s' if count != 1 else ''}, "
-                 f"{_time_text(motion.duration)}{run}",
-                 f"  start      latitude {_deg(st.latitude):.6g} deg, longitude {_deg(st.longitude):.6g} deg, "
-                 f"altitude {st.altitude:.6g} m, speed {st.speed:.6g} m/s, heading {_deg(st.heading):.6g} deg, "
-                 f"pitch {_deg(st.pitch):.6g} deg, roll {_deg(st.roll):.6g} deg",
-                 f"  segments   {'#':>3}  {'start':>10}  {'duration':>10}  what it does"]
+        lines = [
+            f"  trajectory {count} segment{'s' if count != 1 else ''}, {_time_text(motion.duration)}{run}",
+            f"  start      latitude {_deg(st.latitude):.6g} deg, longitude {_deg(st.longitude):.6g} deg, "
+            f"altitude {st.altitude:.6g} m, speed {st.speed:.6g} m/s, heading {_deg(st.heading):.6g} deg, "
+            f"pitch {_deg(st.pitch):.6g} deg, roll {_deg(st.roll):.6g} deg",
+            f"  segments   {'#':>3}  {'start':>10}  {'duration':>10}  what it does",
+        ]
         b = np.asarray(motion.boundaries, float)
         starts = motion.state(b[:-1])
         ends = motion.state(b[1:])  # speed, angles and altitude are continuous across a boundary
         for i, seg in enumerate(motion.segments):
-            lines.append(f"             {i:>3}  {_time_text(b[i]):>10}  {_time_text(seg.duration):>10}  "
-                         f"{segment_text(seg, starts.at_index(i), ends.at_index(i))}")
+            lines.append(
+                f"             {i:>3}  {_time_text(b[i]):>10}  {_time_text(seg.duration):>10}  "
+                f"{segment_text(seg, starts.at_index(i), ends.at_index(i))}"
+            )
         return lines
-    lat, lon, h = (getattr(motion, "site", None) or (None,) * 3)
-    site = (f" at latitude {_deg(lat):.6g} deg, longitude {_deg(lon):.6g} deg, altitude {h:.6g} m"
-            if lat is not None else "")
+    lat, lon, h = getattr(motion, "site", None) or (None,) * 3
+    site = (
+        f" at latitude {_deg(lat):.6g} deg, longitude {_deg(lon):.6g} deg, altitude {h:.6g} m"
+        if lat is not None
+        else ""
+    )
     if isinstance(motion, Turntable):
-        what = (f"turntable{site}: heading rate {_deg(motion.heading_rate):+.6g} deg/s from heading "
-                f"{_deg(motion.heading0):.6g} deg, table top pitch {_deg(motion.pitch):.6g} deg, "
-                f"roll {_deg(motion.roll):.6g} deg")
+        what = (
+            f"turntable{site}: heading rate {_deg(motion.heading_rate):+.6g} deg/s from heading "
+            f"{_deg(motion.heading0):.6g} deg, table top pitch {_deg(motion.pitch):.6g} deg, "
+            f"roll {_deg(motion.roll):.6g} deg"
+        )
     elif isinstance(motion, Scorsby):
-        axes = ", ".join(f"{name} {_deg(a.amplitude):.4g} deg every {a.period:.4g} s"
-                         for name, a in zip(("roll", "pitch", "heading"), motion.axes) if a.amplitude)
+        axes = ", ".join(
+            f"{name} {_deg(a.amplitude):.4g} deg every {a.period:.4g} s"
+            for name, a in zip(("roll", "pitch", "heading"), motion.axes)
+            if a.amplitude
+        )
         what = f"Scorsby motion{site}: {axes or 'no oscillation'}"
     elif hasattr(motion, "sample_times"):
         n = len(motion.sample_times)
-        what = (f"recorded trajectory {motion.source or ''}".rstrip() +
-                f": {n} samples, largest step {float(np.diff(motion.sample_times).max()):.4g} s")
+        what = (
+            f"recorded trajectory {motion.source or ''}".rstrip()
+            + f": {n} samples, largest step {float(np.diff(motion.sample_times).max()):.4g} s"
+        )
     else:
         what = type(motion).__name__
     return [f"  trajectory {what}, {_time_text(motion.duration)}{run}"]
@@ -400,10 +453,14 @@ def _kind_lines(motion, duration):
 
 def _earth_text(earth):
     if earth.flattening == 0.0:
-        return (f"{earth.name}, R = {earth.semi_major_axis:.10g} m, g = {earth.surface_gravity:.10g} m/s^2, "
-                f"Ω = {earth.rate:.10g} rad/s")
-    return (f"{earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "
-            f"Ω = {earth.rate:.10g} rad/s")
+        return (
+            f"{earth.name}, R = {earth.semi_major_axis:.10g} m, g = {earth.surface_gravity:.10g} m/s^2, "
+            f"Ω = {earth.rate:.10g} rad/s"
+        )
+    return (
+        f"{earth.name}, a = {earth.semi_major_axis:.10g} m, f = 1/{1 / earth.flattening:.12g}, "
+        f"Ω = {earth.rate:.10g} rad/s"
+    )
 
 
 def trajectory_lines(scenario):
@@ -429,14 +486,16 @@ def trajectory_lines(scenario):
     s = trajectory_summary(motion, duration)
     (h_lo, h_hi), (f_lo, f_hi), w = s["altitude"], s["specific_force"], np.degrees(s["body_rate"])
     g = STANDARD_GRAVITY
-    return [*_kind_lines(motion, duration),
-            f"  distance   {s['distance_along'] / 1000:.6g} km along the path, {s['distance_straight'] / 1000:.6g} km "
-            f"from start to end (straight line), over {_time_text(duration)}",
-            f"  altitude   {h_lo:.6g} to {h_hi:.6g} m",
-            f"  force      |f| {f_lo / g:.5g} to {f_hi / g:.5g} g ({f_lo:.6g} to {f_hi:.6g} m/s^2; g = {g} m/s^2)",
-            f"  body rate  largest |ω_IB| about x {w[0]:.4g}, y {w[1]:.4g}, z {w[2]:.4g} deg/s; "
-            f"|ω_IB| up to {np.degrees(s['body_rate_norm']):.4g} deg/s",
-            f"  earth      {_earth_text(motion.earth)}"]
+    return [
+        *_kind_lines(motion, duration),
+        f"  distance   {s['distance_along'] / 1000:.6g} km along the path, {s['distance_straight'] / 1000:.6g} km "
+        f"from start to end (straight line), over {_time_text(duration)}",
+        f"  altitude   {h_lo:.6g} to {h_hi:.6g} m",
+        f"  force      |f| {f_lo / g:.5g} to {f_hi / g:.5g} g ({f_lo:.6g} to {f_hi:.6g} m/s^2; g = {g} m/s^2)",
+        f"  body rate  largest |ω_IB| about x {w[0]:.4g}, y {w[1]:.4g}, z {w[2]:.4g} deg/s; "
+        f"|ω_IB| up to {np.degrees(s['body_rate_norm']):.4g} deg/s",
+        f"  earth      {_earth_text(motion.earth)}",
+    ]
 
 
 # --- the direct simulation (micron-cov simulate, micron-cov check) -----------------------------------
@@ -461,11 +520,15 @@ def report_error_lines(times, errors, title="the report's table"):
         A title, a header and one line per quantity of
         :data:`micron_cov.output.simulation_files.REPORT_QUANTITIES` (ft, ft/s).
     """
-    lines = [f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
-             f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}"]
+    lines = [
+        f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
+        f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}",
+    ]
     for row in report_errors(times, errors):
-        lines.append(f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>+12.4g}{row['maximum']:>+12.4g}"
-                     f"{row['time_of_maximum_s']:>10.6g}")
+        lines.append(
+            f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>+12.4g}{row['maximum']:>+12.4g}"
+            f"{row['time_of_maximum_s']:>10.6g}"
+        )
     return lines
 
 
@@ -488,18 +551,21 @@ def simulation_lines(scenario):
     if not spec.given:
         return []
     r = spec.rates
-    lines = [f"  simulation TLF {r['tlf']:g} Hz, FLF {r['flf']:g} Hz, SLF {r['slf']:g} Hz "
-             f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); "
-             + ("errors fixed by simulation.errors" if spec.errors is not None
-                else "errors drawn from the 1σ (--seed)")]
+    lines = [
+        f"  simulation TLF {r['tlf']:g} Hz, FLF {r['flf']:g} Hz, SLF {r['slf']:g} Hz "
+        f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); "
+        + ("errors fixed by simulation.errors" if spec.errors is not None else "errors drawn from the 1σ (--seed)")
+    ]
     vib = scenario_vibration(scenario)
     if vib is None:
         lines.append("             no vibration")
     else:
         a_n = vib["moment_arm"] * (2.0 * np.pi * vib["frequency"]) ** 2 * vib["max_angle"]
-        lines.append(f"             vibration {vib['frequency']:g} Hz, a_n,max {a_n / STANDARD_GRAVITY:.6g} g, "
-                     f"LMA {vib['moment_arm']:.6g} m, beta_max {vib['max_angle']:.4g} rad, "
-                     f"pivot axis {vib['axis']}, arm {vib['arm']}")
+        lines.append(
+            f"             vibration {vib['frequency']:g} Hz, a_n,max {a_n / STANDARD_GRAVITY:.6g} g, "
+            f"LMA {vib['moment_arm']:.6g} m, beta_max {vib['max_angle']:.4g} rad, "
+            f"pivot axis {vib['axis']}, arm {vib['arm']}"
+        )
     lines += _fixed_error_lines(scenario)
     return lines
 
@@ -524,8 +590,11 @@ def _times_text(times):
     times = np.asarray(times, float)
     if times.size == 0:
         return "no updates"
-    span = f"at {_time_text(float(times[0]))}" if times.size == 1 else \
-        f"{_time_text(float(times[0]))} to {_time_text(float(times[-1]))}"
+    span = (
+        f"at {_time_text(float(times[0]))}"
+        if times.size == 1
+        else f"{_time_text(float(times[0]))} to {_time_text(float(times[-1]))}"
+    )
     return f"{times.size} update{'s' if times.size != 1 else ''}, {span}"
 
 
@@ -554,8 +623,14 @@ def measurement_lines(scenario):
     """
     lines = []
     damping = scenario.vertical_damping
-    lines.append("  damping    " + ("altimeter loop (Appendix A)" if damping == "altimeter" else
-                                    "none: the pure inertial vertical channel (gains zero; tau, zeta unused)"))
+    lines.append(
+        "  damping    "
+        + (
+            "altimeter loop (Appendix A)"
+            if damping == "altimeter"
+            else "none: the pure inertial vertical channel (gains zero; tau, zeta unused)"
+        )
+    )
     measurements = scenario.measurements
     lines.append(f"  measurements {len(measurements)}" if measurements else "  measurements none (unaided)")
     for spec in measurements:
@@ -570,18 +645,22 @@ def _alignment_lines(scenario):
     if block is None:
         return []
     start = block.initial
-    lines = [f"  alignment  {_time_text(block.duration)} at the site and attitude, step {_time_text(block.step)}, "
-             f"output every {_time_text(block.output_step)}; the run "
-             + ("starts from its final covariance (errors.initial: from_alignment)"
-                if scenario.from_alignment else "does not use it (errors.initial is typed)")]
+    lines = [
+        f"  alignment  {_time_text(block.duration)} at the site and attitude, step {_time_text(block.step)}, "
+        f"output every {_time_text(block.output_step)}; the run "
+        + (
+            "starts from its final covariance (errors.initial: from_alignment)"
+            if scenario.from_alignment
+            else "does not use it (errors.initial is typed)"
+        )
+    ]
     for spec in block.measurements:
         lines.append(f"    {spec.key:<24} {_measurement_text(spec)}")
     psi = np.asarray(start["initial.psi"], float) / display_factor("arcsec")
     vel = np.asarray(start["initial.velocity"], float)
     pos = np.asarray(start["initial.position"], float)
     fmt = lambda v: ", ".join(f"{x:.6g}" for x in v)  # noqa: E731
-    lines.append(f"    {'starts from':<24} psi [{fmt(psi)}] arcsec, velocity [{fmt(vel)}] m/s, "
-                 f"position [{fmt(pos)}] m")
+    lines.append(f"    {'starts from':<24} psi [{fmt(psi)}] arcsec, velocity [{fmt(vel)}] m/s, position [{fmt(pos)}] m")
     return lines
 
 
@@ -598,8 +677,10 @@ def _filter_lines(scenario):
         return f"{value:.6g} SI" if unit is None else f"{value / display_factor(unit):.6g} {unit}"
 
     for name, q in spec.process_noise.items():
-        lines.append(f"    {'process noise':<24} {name}: σ grows {shown(name, float(np.sqrt(q * 3600.0)))} "
-                     f"per hr (density {q:.6g} SI²/s)")
+        lines.append(
+            f"    {'process noise':<24} {name}: σ grows {shown(name, float(np.sqrt(q * 3600.0)))} "
+            f"per hr (density {q:.6g} SI²/s)"
+        )
     for name, sigma in spec.initial_sigma.items():
         lines.append(f"    {'initial sigma':<24} {name}: {shown(name, float(sigma))}")
     return lines

@@ -44,15 +44,19 @@ def check_fields(scenario):
     """
     duration, step = _positive(scenario.duration, "time.duration"), _positive(scenario.step, "time.step")
     if step > duration:
-        raise ScenarioError("time.step", f"expected a step no longer than the duration ({duration:g} s), "
-                                         f"got {step:g} s")
+        raise ScenarioError(
+            "time.step", f"expected a step no longer than the duration ({duration:g} s), got {step:g} s"
+        )
     if scenario.output_step is not None:
         _positive(scenario.output_step, "time.output_step")
     latitude = _finite(scenario.latitude, "site.latitude")
     if not scenario.moving and not abs(latitude) < POLE_LIMIT:
-        raise ScenarioError("site.latitude", f"expected a latitude strictly between -90 deg and 90 deg (the "
-                                             f"north-slaved level frame is undefined at the poles), got "
-                                             f"{math.degrees(latitude)!r} deg")
+        raise ScenarioError(
+            "site.latitude",
+            f"expected a latitude strictly between -90 deg and 90 deg (the "
+            f"north-slaved level frame is undefined at the poles), got "
+            f"{math.degrees(latitude)!r} deg",
+        )
     _rotation(scenario.C_ML, "mount.C_MB" if scenario.moving and scenario.C_MB is not None else "attitude.C_ML")
     if scenario.C_MB is not None:
         _rotation(scenario.C_MB, "mount.C_MB")
@@ -60,13 +64,18 @@ def check_fields(scenario):
     for name in ("gamma1", "gamma2"):
         vector = np.asarray(getattr(scenario, name), float)
         if vector.shape != (3,) or not np.all(np.isfinite(vector)) or not np.linalg.norm(vector) > ZERO_LENGTH:
-            raise ScenarioError(f"rsa.{name}", f"expected a spin-axis direction (a finite non-zero 3-vector), "
-                                               f"got {shorten(repr(getattr(scenario, name)))}")
+            raise ScenarioError(
+                f"rsa.{name}",
+                f"expected a spin-axis direction (a finite non-zero 3-vector), "
+                f"got {shorten(repr(getattr(scenario, name)))}",
+            )
         axes.append(vector / np.linalg.norm(vector))
     cosine = float(axes[0] @ axes[1])
     if abs(cosine) > PARALLEL_RSA:
-        raise ScenarioError("rsa.gamma2", f"expected a spin axis not parallel to gamma1 (|γ1·γ2| <= {PARALLEL_RSA}), "
-                                          f"got γ1·γ2 = {cosine:.6f}")
+        raise ScenarioError(
+            "rsa.gamma2",
+            f"expected a spin axis not parallel to gamma1 (|γ1·γ2| <= {PARALLEL_RSA}), got γ1·γ2 = {cosine:.6f}",
+        )
     _positive(scenario.tau_vertical, "vertical_channel.tau")
     _positive(scenario.zeta, "vertical_channel.zeta")
     for key, sigma in dict(scenario.errors).items():
@@ -76,13 +85,15 @@ def check_fields(scenario):
     for key, taus in dict(scenario.correlation_times).items():
         values = np.asarray(taus, float)
         if np.any(np.isnan(values)) or np.any(values < 0):
-            raise ScenarioError(f"errors.{key}.correlation_time", f"expected times of 0 s or more, got "
-                                                                  f"{shorten(repr(taus))}")
+            raise ScenarioError(
+                f"errors.{key}.correlation_time", f"expected times of 0 s or more, got {shorten(repr(taus))}"
+            )
     for i, event in enumerate(scenario.events):
         at = _finite(getattr(event, "time", math.nan), f"events[{i}].at")
         if not 0 < at < duration:
-            raise ScenarioError(f"events[{i}].at", f"expected a time inside the run (0 s < at < {duration:g} s), "
-                                                   f"got {at:g} s")
+            raise ScenarioError(
+                f"events[{i}].at", f"expected a time inside the run (0 s < at < {duration:g} s), got {at:g} s"
+            )
         _rotation(event.C_ML, f"events[{i}].attitude.C_ML")
 
 
@@ -113,6 +124,9 @@ def _rotation(matrix, key):
         raise ScenarioError(key, f"not a rotation: expected a finite 3 × 3 matrix, got {shorten(repr(matrix))}")
     defect, det = rotation_defect(m), float(np.linalg.det(m))
     if not (det > 0 and defect < NOT_A_ROTATION):
-        raise ScenarioError(key, f"not a rotation: expected an orthonormal matrix with determinant +1 "
-                                 f"(largest |CᵀC−I| below {NOT_A_ROTATION}), got largest |CᵀC−I| "
-                                 f"{defect:.3g} and determinant {det:.6g}")
+        raise ScenarioError(
+            key,
+            f"not a rotation: expected an orthonormal matrix with determinant +1 "
+            f"(largest |CᵀC−I| below {NOT_A_ROTATION}), got largest |CᵀC−I| "
+            f"{defect:.3g} and determinant {det:.6g}",
+        )

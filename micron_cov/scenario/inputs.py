@@ -61,8 +61,13 @@ def note_input(path, stat_result=None):
         st = stat_result if stat_result is not None else os.stat(path)
         text = os.fspath(path)
         absolute = os.path.abspath(text)
-        entry = InputFile(text, os.path.join(os.path.realpath(os.path.dirname(absolute)), os.path.basename(absolute)),
-                          os.path.realpath(absolute), st.st_dev, st.st_ino)
+        entry = InputFile(
+            text,
+            os.path.join(os.path.realpath(os.path.dirname(absolute)), os.path.basename(absolute)),
+            os.path.realpath(absolute),
+            st.st_dev,
+            st.st_ino,
+        )
     except (OSError, TypeError, ValueError):
         return
     _READ.pop(entry.path, None)

@@ -48,34 +48,63 @@ from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind, observation_matrix
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_class, model_names
-from ..sources import BLOCKS
+from ..sources import BIAS_INSTABILITY_SIGMA, BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, TrajectoryError, Turntable
 from ..units import parse_quantity
 from ..vibration import PENDULUM_K, max_angle_of
-from .schema import NONNEG, POSITIVE, AngularAcceleration, Bound, Choice, Entries, ListOf, Names, Numbers, Paths, PositiveNumber, Quantity, Section, Sigmas, Text, Triad, check_depth, check_sigma, describe, walk
 from .fields import NOT_A_ROTATION, ORTHONORMAL_TOL, PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
+from .schema import (
+    NONNEG,
+    POSITIVE,
+    AngularAcceleration,
+    Bound,
+    Choice,
+    Entries,
+    ListOf,
+    Names,
+    Numbers,
+    Paths,
+    PositiveNumber,
+    Quantity,
+    Section,
+    Sigmas,
+    Text,
+    Triad,
+    check_depth,
+    check_sigma,
+    describe,
+    walk,
+)
 from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
 from .trajectory_file import read_trajectory_file
 from .yaml_safe import check_path, read_yaml
-from ..sources import BIAS_INSTABILITY_SIGMA
 
-__all__ = ["load_scenario", "scenario_from_dict", "SCHEMA", "ERRORS", "INSTRUMENT", "TRAJECTORY", "MOTION_KINDS",
-           "Quantity", "Triad", "VIBRATION", "vibration_settings", "FIXED_ERRORS", "SIMULATION",
-           "SIMULATION_DEFAULTS", "simulation_rates", "MEASUREMENT", "ALIGNMENT", "FILTER_STATES_SHORTHAND"]
+__all__ = [
+    "load_scenario",
+    "scenario_from_dict",
+    "SCHEMA",
+    "ERRORS",
+    "INSTRUMENT",
+    "TRAJECTORY",
+    "MOTION_KINDS",
+    "Quantity",
+    "Triad",
+    "VIBRATION",
+    "vibration_settings",
+    "FIXED_ERRORS",
+    "SIMULATION",
+    "SIMULATION_DEFAULTS",
+    "simulation_rates",
+    "MEASUREMENT",
+    "ALIGNMENT",
+    "FILTER_STATES_SHORTHAND",
+]
 
 
 # --- limits ------------------------------------------------------------------
 MAX_STEPS = 50_000_000  # output steps per run
 MAX_UPDATES = 10_000_000  # measurement updates per run, all measurements together (and per alignment)
-
-
-
-
-
-
-
-
 
 
 MAX_TRAJECTORY_BYTES = 256 * 1024 * 1024  # largest trajectory file read [bytes] (4 h at 10 Hz is ~15 MB)
@@ -120,8 +149,11 @@ ATTITUDE = Section(
     {
         "C_ML": Numbers((3, 3)),  # case-to-level DCM, rows N, E, D
         "euler": Section(
-            {"roll": Quantity("angle", required=True), "pitch": Quantity("angle", required=True),
-             "heading": Quantity("angle", required=True)}
+            {
+                "roll": Quantity("angle", required=True),
+                "pitch": Quantity("angle", required=True),
+                "heading": Quantity("angle", required=True),
+            }
         ),  # 3-2-1, NED
     },
     required=True,
@@ -130,31 +162,47 @@ ATTITUDE = Section(
 
 
 ERRORS = Section(
-    {   # every block of sources.BLOCKS (1σ, >= 0), and the deterministic P_g
+    {  # every block of sources.BLOCKS (1σ, >= 0), and the deterministic P_g
         "initial": Section(
-            {"psi": Triad("angle", NONNEG, bound=PSI_BOUND),  # L
-             "velocity": Triad("velocity", NONNEG, bound=VELOCITY_ERROR_BOUND),  # L
-             "position": Triad("length", NONNEG, bound=POSITION_ERROR_BOUND)},  # L
+            {
+                "psi": Triad("angle", NONNEG, bound=PSI_BOUND),  # L
+                "velocity": Triad("velocity", NONNEG, bound=VELOCITY_ERROR_BOUND),  # L
+                "position": Triad("length", NONNEG, bound=POSITION_ERROR_BOUND),
+            },  # L
             word="from_alignment",  # P0 from the alignment block's final covariance
         ),
-        "mesg1": Section({"bias_drift": Triad("rate", NONNEG, bound=DRIFT_BOUND),
-                          "aro_scale_factor": Triad("dimensionless", NONNEG, bound=ARO_BOUND)}),
-        "mesg2": Section({"bias_drift": Triad("rate", NONNEG, bound=DRIFT_BOUND),
-                          "aro_scale_factor": Triad("dimensionless", NONNEG, bound=ARO_BOUND)}),
+        "mesg1": Section(
+            {
+                "bias_drift": Triad("rate", NONNEG, bound=DRIFT_BOUND),
+                "aro_scale_factor": Triad("dimensionless", NONNEG, bound=ARO_BOUND),
+            }
+        ),
+        "mesg2": Section(
+            {
+                "bias_drift": Triad("rate", NONNEG, bound=DRIFT_BOUND),
+                "aro_scale_factor": Triad("dimensionless", NONNEG, bound=ARO_BOUND),
+            }
+        ),
         "mass_unbalance": Section(
-            {"coefficient": Quantity("rate_per_g", bound=PER_G_BOUND),  # P_g, deterministic, any sign
-             "error": Quantity("rate_per_g", NONNEG, bound=PER_G_BOUND)}  # δP_g
+            {
+                "coefficient": Quantity("rate_per_g", bound=PER_G_BOUND),  # P_g, deterministic, any sign
+                "error": Quantity("rate_per_g", NONNEG, bound=PER_G_BOUND),
+            }  # δP_g
         ),
         "random_drift": Section(  # L, first-order Markov
             {"sigma": Triad("rate", NONNEG, bound=DRIFT_BOUND), "correlation_time": Triad("time", POSITIVE)}
         ),
         "accelerometer": Section(
-            {"bias": Triad("acceleration", NONNEG, bound=ACCELEROMETER_BOUND),  # M
-             "scale_factor": Triad("dimensionless", NONNEG, bound=SCALE_FACTOR_BOUND),  # M
-             "random": Section(  # M, first-order Markov, one correlation time for micron45 (R6)
-                 {"sigma": Triad("acceleration", NONNEG, bound=ACCELEROMETER_BOUND),
-                  "correlation_time": Triad("time", POSITIVE)}
-             )}
+            {
+                "bias": Triad("acceleration", NONNEG, bound=ACCELEROMETER_BOUND),  # M
+                "scale_factor": Triad("dimensionless", NONNEG, bound=SCALE_FACTOR_BOUND),  # M
+                "random": Section(  # M, first-order Markov, one correlation time for micron45 (R6)
+                    {
+                        "sigma": Triad("acceleration", NONNEG, bound=ACCELEROMETER_BOUND),
+                        "correlation_time": Triad("time", POSITIVE),
+                    }
+                ),
+            }
         ),
         "altimeter": Section({"bias": Quantity("length", NONNEG, bound=ALTIMETER_BOUND)}),
         # IMU noise as datasheets give it (docs/scenario.md, "IMU noise"); one value or three
@@ -162,10 +210,13 @@ ERRORS = Section(
         "velocity_random_walk": Triad("velocity_random_walk", NONNEG),  # M, white specific-force noise
         "rate_random_walk": Triad("rate_random_walk", NONNEG),  # L, random walk of the drift rate
         "bias_instability": Section(  # B of IEEE Std 952, as a first-order Markov process
-            {"gyro": Triad("rate", NONNEG),  # L, on the random-drift states
-             "accelerometer": Triad("acceleration", NONNEG),  # M, on the random accelerometer states
-             "correlation_time": Section({"gyro": Quantity("time", POSITIVE),
-                                          "accelerometer": Quantity("time", POSITIVE)})}
+            {
+                "gyro": Triad("rate", NONNEG),  # L, on the random-drift states
+                "accelerometer": Triad("acceleration", NONNEG),  # M, on the random accelerometer states
+                "correlation_time": Section(
+                    {"gyro": Quantity("time", POSITIVE), "accelerometer": Quantity("time", POSITIVE)}
+                ),
+            }
         ),
     }
 )
@@ -176,45 +227,75 @@ SITE = Section({"latitude": Quantity("angle", required=True)}, required=True)
 
 def _euler():
     """3-2-1 Euler angles, all three required."""
-    return Section({"roll": Quantity("angle", required=True), "pitch": Quantity("angle", required=True),
-                    "heading": Quantity("angle", required=True)})
+    return Section(
+        {
+            "roll": Quantity("angle", required=True),
+            "pitch": Quantity("angle", required=True),
+            "heading": Quantity("angle", required=True),
+        }
+    )
 
 
 SCORSBY_AXIS = Section(
-    {"amplitude": Quantity("angle", required=True),  # peak excursion
-     "period": Quantity("time", POSITIVE, required=True),
-     "phase": Quantity("angle"),  # at t = 0, default 0
-     "mean": Quantity("angle")}  # centre of the oscillation, default 0
+    {
+        "amplitude": Quantity("angle", required=True),  # peak excursion
+        "period": Quantity("time", POSITIVE, required=True),
+        "phase": Quantity("angle"),  # at t = 0, default 0
+        "mean": Quantity("angle"),
+    }  # centre of the oscillation, default 0
 )
 
 
 TRAJECTORY = Section(
     {
         "start": Section(  # the vehicle at t = 0; every key but latitude defaults to 0
-            {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
-             "altitude": Quantity("length"), "speed": Quantity("velocity", bound=SPEED_BOUND),
-             "heading": Quantity("angle"),
-             "pitch": Quantity("angle"), "roll": Quantity("angle")}
+            {
+                "latitude": Quantity("angle", required=True),
+                "longitude": Quantity("angle"),
+                "altitude": Quantity("length"),
+                "speed": Quantity("velocity", bound=SPEED_BOUND),
+                "heading": Quantity("angle"),
+                "pitch": Quantity("angle"),
+                "roll": Quantity("angle"),
+            }
         ),
-        "segments": ListOf(Section(
-            {"duration": Quantity("time", POSITIVE, required=True),
-             "acceleration": Quantity("acceleration", bound=VEHICLE_ACCELERATION_BOUND),
-             "heading_rate": Quantity("rate", bound=BODY_RATE_BOUND), "pitch_rate": Quantity("rate", bound=BODY_RATE_BOUND),
-             "roll_acceleration": AngularAcceleration(bound=ANGULAR_ACCELERATION_BOUND),
-             "roll_rate": Quantity("rate", bound=BODY_RATE_BOUND)},
-            required=True)),
+        "segments": ListOf(
+            Section(
+                {
+                    "duration": Quantity("time", POSITIVE, required=True),
+                    "acceleration": Quantity("acceleration", bound=VEHICLE_ACCELERATION_BOUND),
+                    "heading_rate": Quantity("rate", bound=BODY_RATE_BOUND),
+                    "pitch_rate": Quantity("rate", bound=BODY_RATE_BOUND),
+                    "roll_acceleration": AngularAcceleration(bound=ANGULAR_ACCELERATION_BOUND),
+                    "roll_rate": Quantity("rate", bound=BODY_RATE_BOUND),
+                },
+                required=True,
+            )
+        ),
         "file": Text(),  # a recorded trajectory (CSV), relative to the scenario's directory
         "max_gap": Quantity("time", POSITIVE),  # with file: largest time between two rows
         "table": Section(  # a turntable: constant yaw rate about the local vertical at a fixed site
-            {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
-             "altitude": Quantity("length"), "heading": Quantity("angle"), "pitch": Quantity("angle"),
-             "roll": Quantity("angle"), "yaw_rate": Quantity("rate", required=True, bound=BODY_RATE_BOUND),
-             "duration": Quantity("time", POSITIVE, required=True)}
+            {
+                "latitude": Quantity("angle", required=True),
+                "longitude": Quantity("angle"),
+                "altitude": Quantity("length"),
+                "heading": Quantity("angle"),
+                "pitch": Quantity("angle"),
+                "roll": Quantity("angle"),
+                "yaw_rate": Quantity("rate", required=True, bound=BODY_RATE_BOUND),
+                "duration": Quantity("time", POSITIVE, required=True),
+            }
         ),
         "scorsby": Section(  # sinusoidal roll, pitch and yaw at a fixed site
-            {"latitude": Quantity("angle", required=True), "longitude": Quantity("angle"),
-             "altitude": Quantity("length"), "roll": SCORSBY_AXIS, "pitch": SCORSBY_AXIS, "yaw": SCORSBY_AXIS,
-             "duration": Quantity("time", POSITIVE, required=True)}
+            {
+                "latitude": Quantity("angle", required=True),
+                "longitude": Quantity("angle"),
+                "altitude": Quantity("length"),
+                "roll": SCORSBY_AXIS,
+                "pitch": SCORSBY_AXIS,
+                "yaw": SCORSBY_AXIS,
+                "duration": Quantity("time", POSITIVE, required=True),
+            }
         ),
     },
     one_of=("segments", "file", "table", "scorsby"),
@@ -230,12 +311,17 @@ MOTION_KINDS = {"segments": "segments", "file": "recorded", "table": "turntable"
 
 # --- the simulation block: loop frequencies of the direct simulation (micron_cov.mcsp) --------------
 # --- simulation.vibration: the vibro-pendulous motion of the vibration studies (micron_cov.vibration) --
-VIBRATION = Section({"frequency": Quantity("frequency", POSITIVE, required=True),
-                     "max_normal_acceleration": Quantity("acceleration", POSITIVE, bound=VIBRATION_BOUND),
-                     "moment_arm": Quantity("length", POSITIVE, bound=ARM_BOUND),
-                     "max_angle": Quantity("angle", POSITIVE),
-                     "axis": Choice(("x", "y", "z")), "arm": Choice(("x", "y", "z"))},
-                    one_of=("max_normal_acceleration", "moment_arm"))
+VIBRATION = Section(
+    {
+        "frequency": Quantity("frequency", POSITIVE, required=True),
+        "max_normal_acceleration": Quantity("acceleration", POSITIVE, bound=VIBRATION_BOUND),
+        "moment_arm": Quantity("length", POSITIVE, bound=ARM_BOUND),
+        "max_angle": Quantity("angle", POSITIVE),
+        "axis": Choice(("x", "y", "z")),
+        "arm": Choice(("x", "y", "z")),
+    },
+    one_of=("max_normal_acceleration", "moment_arm"),
+)
 
 
 """``simulation.vibration``: f_p, a_n,max or LMA, β_max (default k/ω_p², Eq. 2.3-2), pivot axis and arm in B."""
@@ -267,13 +353,18 @@ def vibration_settings(block, tlf):
     path = "simulation.vibration"
     f = block["frequency"]
     if f >= 0.5 * tlf:
-        raise ScenarioError(f"{path}.frequency", f"expected a vibration below TLF/2 ({0.5 * tlf:g} Hz: "
-                                                 f"simulation.tlf {tlf:g} Hz), got {f:g} Hz")
+        raise ScenarioError(
+            f"{path}.frequency",
+            f"expected a vibration below TLF/2 ({0.5 * tlf:g} Hz: simulation.tlf {tlf:g} Hz), got {f:g} Hz",
+        )
     beta = block.get("max_angle", max_angle_of(f))
     if beta >= math.pi / 2:
         key = "max_angle" if "max_angle" in block else "frequency"
-        raise ScenarioError(f"{path}.{key}", f"expected β_max below 90 deg, got {math.degrees(beta):g} deg "
-                                             f"(β_max = {PENDULUM_K:g} s^-2 / ω_p² unless max_angle is given)")
+        raise ScenarioError(
+            f"{path}.{key}",
+            f"expected β_max below 90 deg, got {math.degrees(beta):g} deg "
+            f"(β_max = {PENDULUM_K:g} s^-2 / ω_p² unless max_angle is given)",
+        )
     axis = block.get("axis", "x")
     arm = block.get("arm", "x" if axis == "z" else "z")
     if arm == axis:
@@ -281,34 +372,56 @@ def vibration_settings(block, tlf):
     omega = 2.0 * math.pi * f
     arm_length = block.get("moment_arm")
     if arm_length is None:
-        arm_length = block["max_normal_acceleration"] / (omega ** 2 * beta)  # Eq. (2.3-1)
-    elif arm_length * omega ** 2 * beta > VIBRATION_BOUND.si:  # Eq. (2.3-1): a_n,max of the arm given
-        raise ScenarioError(f"{path}.moment_arm", f"expected at most {VIBRATION_BOUND.si / (omega ** 2 * beta):.3g} m "
-                            f"at {f:g} Hz: this arm swings at {arm_length * omega ** 2 * beta / _G:.3g} g, more than "
-                            f"{VIBRATION_BOUND.text} ({VIBRATION_BOUND.why})")
+        arm_length = block["max_normal_acceleration"] / (omega**2 * beta)  # Eq. (2.3-1)
+    elif arm_length * omega**2 * beta > VIBRATION_BOUND.si:  # Eq. (2.3-1): a_n,max of the arm given
+        raise ScenarioError(
+            f"{path}.moment_arm",
+            f"expected at most {VIBRATION_BOUND.si / (omega**2 * beta):.3g} m "
+            f"at {f:g} Hz: this arm swings at {arm_length * omega**2 * beta / _G:.3g} g, more than "
+            f"{VIBRATION_BOUND.text} ({VIBRATION_BOUND.why})",
+        )
     if beta * omega > BODY_RATE_BOUND.si:
         key = "max_angle" if "max_angle" in block else "frequency"
-        raise ScenarioError(f"{path}.{key}", f"expected a swing below {BODY_RATE_BOUND.text} at its peak "
-                                             f"(β_max ω_p), got {math.degrees(beta * omega):.3g} deg/s "
-                                             f"({BODY_RATE_BOUND.why})")
+        raise ScenarioError(
+            f"{path}.{key}",
+            f"expected a swing below {BODY_RATE_BOUND.text} at its peak "
+            f"(β_max ω_p), got {math.degrees(beta * omega):.3g} deg/s "
+            f"({BODY_RATE_BOUND.why})",
+        )
     return {"frequency": f, "moment_arm": arm_length, "max_angle": beta, "axis": axis, "arm": arm}
-
 
 
 # --- simulation.errors: fixed signed error values of one trial instead of a draw (micron_cov.mcsp) ------
 FIXED_ERRORS = Section(
-    {   # the blocks of sources.BLOCKS, signed values (not 1σ); a Markov block's value is its initial value
-        "initial": Section({"psi": Triad("angle", bound=PSI_BOUND), "velocity": Triad("velocity", bound=VELOCITY_ERROR_BOUND),
-                            "position": Triad("length", bound=POSITION_ERROR_BOUND)}),
-        "mesg1": Section({"bias_drift": Triad("rate", bound=DRIFT_BOUND),
-                          "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND)}),
-        "mesg2": Section({"bias_drift": Triad("rate", bound=DRIFT_BOUND),
-                          "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND)}),
+    {  # the blocks of sources.BLOCKS, signed values (not 1σ); a Markov block's value is its initial value
+        "initial": Section(
+            {
+                "psi": Triad("angle", bound=PSI_BOUND),
+                "velocity": Triad("velocity", bound=VELOCITY_ERROR_BOUND),
+                "position": Triad("length", bound=POSITION_ERROR_BOUND),
+            }
+        ),
+        "mesg1": Section(
+            {
+                "bias_drift": Triad("rate", bound=DRIFT_BOUND),
+                "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND),
+            }
+        ),
+        "mesg2": Section(
+            {
+                "bias_drift": Triad("rate", bound=DRIFT_BOUND),
+                "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND),
+            }
+        ),
         "mass_unbalance": Section({"error": Quantity("rate_per_g", bound=PER_G_BOUND)}),
         "random_drift": Triad("rate", bound=DRIFT_BOUND),
-        "accelerometer": Section({"bias": Triad("acceleration", bound=ACCELEROMETER_BOUND),
-                                  "scale_factor": Triad("dimensionless", bound=SCALE_FACTOR_BOUND),
-                                  "random": Triad("acceleration", bound=ACCELEROMETER_BOUND)}),
+        "accelerometer": Section(
+            {
+                "bias": Triad("acceleration", bound=ACCELEROMETER_BOUND),
+                "scale_factor": Triad("dimensionless", bound=SCALE_FACTOR_BOUND),
+                "random": Triad("acceleration", bound=ACCELEROMETER_BOUND),
+            }
+        ),
         "altimeter": Section({"bias": Quantity("length", bound=ALTIMETER_BOUND)}),
     }
 )
@@ -317,9 +430,15 @@ FIXED_ERRORS = Section(
 """``simulation.errors``: the signed values of a single trial's errors (docs/mcsp.md); blocks not given are zero."""
 
 
-
-SIMULATION = Section({"tlf": Quantity("frequency", POSITIVE), "flf": Quantity("frequency", POSITIVE),
-                      "slf": Quantity("frequency", POSITIVE), "vibration": VIBRATION, "errors": FIXED_ERRORS})
+SIMULATION = Section(
+    {
+        "tlf": Quantity("frequency", POSITIVE),
+        "flf": Quantity("frequency", POSITIVE),
+        "slf": Quantity("frequency", POSITIVE),
+        "vibration": VIBRATION,
+        "errors": FIXED_ERRORS,
+    }
+)
 
 
 """The ``simulation`` block: truth, fast and slow loop frequencies [Hz] of ``micron-cov simulate``."""
@@ -355,45 +474,53 @@ def simulation_rates(block):
     for high, low in (("tlf", "flf"), ("flf", "slf")):
         ratio = rates[high] / rates[low]
         if ratio < 1.0 - 1e-12:
-            raise ScenarioError(f"simulation.{high}", f"expected at least simulation.{low} ({rates[low]:g} Hz), "
-                                                      f"got {rates[high]:g} Hz")
+            raise ScenarioError(
+                f"simulation.{high}", f"expected at least simulation.{low} ({rates[low]:g} Hz), got {rates[high]:g} Hz"
+            )
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ScenarioError(f"simulation.{high}", f"expected a whole multiple of simulation.{low} "
-                                                      f"({rates[low]:g} Hz), got {rates[high]:g} Hz")
+            raise ScenarioError(
+                f"simulation.{high}",
+                f"expected a whole multiple of simulation.{low} ({rates[low]:g} Hz), got {rates[high]:g} Hz",
+            )
     return rates
-
 
 
 # --- the measurements block: updates of an aided covariance run (docs/scenario.md, docs/aided.md) --------
 MEASUREMENT = Section(
-    {"type": Choice(MEASUREMENT_REGISTRY, required=True),  # the registry itself: a kind registered later counts
-     "sigma": Sigmas(required=True),  # per axis, or one value for every axis; units of the type
-     "axes": Choice(("all", "horizontal")),  # position, velocity, zero_velocity: N, E, D (all) or N, E
-     "every": Quantity("time", POSITIVE),  # updates at from + every, from + 2 every, … up to until
-     "at": ListOf(Quantity("time", required=True)),  # or a list of times
-     "from": Quantity("time"),  # with every; default the start
-     "until": Quantity("time")},  # with every; default the end
-    required=True, one_of=("every", "at"))
+    {
+        "type": Choice(MEASUREMENT_REGISTRY, required=True),  # the registry itself: a kind registered later counts
+        "sigma": Sigmas(required=True),  # per axis, or one value for every axis; units of the type
+        "axes": Choice(("all", "horizontal")),  # position, velocity, zero_velocity: N, E, D (all) or N, E
+        "every": Quantity("time", POSITIVE),  # updates at from + every, from + 2 every, … up to until
+        "at": ListOf(Quantity("time", required=True)),  # or a list of times
+        "from": Quantity("time"),  # with every; default the start
+        "until": Quantity("time"),
+    },  # with every; default the end
+    required=True,
+    one_of=("every", "at"),
+)
 
 
 """One entry of the ``measurements`` list."""
 
 
-
 # --- the alignment block: a stationary alignment before the run (docs/alignment.md) ------------
 ALIGNMENT = Section(
-    {"duration": Quantity("time", POSITIVE, required=True),
-     "zero_velocity": Section({"sigma": Sigmas(required=True), "every": Quantity("time", POSITIVE, required=True)},
-                              required=True),  # N, E, D zero-velocity updates; every is the alignment's step
-     "heading": Section({"sigma": Quantity("angle", POSITIVE, required=True),
-                         "every": Quantity("time", POSITIVE, required=True)}),  # optional heading aid
-     "initial": replace(ERRORS.fields["initial"], required=True, word=None),  # σ the alignment starts from
-     "output_step": Quantity("time", POSITIVE)},  # rows of alignment.csv, a multiple of zero_velocity.every
+    {
+        "duration": Quantity("time", POSITIVE, required=True),
+        "zero_velocity": Section(
+            {"sigma": Sigmas(required=True), "every": Quantity("time", POSITIVE, required=True)}, required=True
+        ),  # N, E, D zero-velocity updates; every is the alignment's step
+        "heading": Section(
+            {"sigma": Quantity("angle", POSITIVE, required=True), "every": Quantity("time", POSITIVE, required=True)}
+        ),  # optional heading aid
+        "initial": replace(ERRORS.fields["initial"], required=True, word=None),  # σ the alignment starts from
+        "output_step": Quantity("time", POSITIVE),
+    },  # rows of alignment.csv, a multiple of zero_velocity.every
 )
 
 
 """The ``alignment`` block: duration, zero-velocity updates, an optional heading aid, the starting σ."""
-
 
 
 SCHEMA = Section(
@@ -403,28 +530,41 @@ SCHEMA = Section(
         "instruments": Paths(),
         "site": replace(SITE, required=False),  # required unless trajectory is given
         "constants": Section(
-            {"earth_radius": Quantity("length", POSITIVE), "gravity": Quantity("acceleration", POSITIVE),
-             "earth_rate": Quantity("rate", POSITIVE)}
+            {
+                "earth_radius": Quantity("length", POSITIVE),
+                "gravity": Quantity("acceleration", POSITIVE),
+                "earth_rate": Quantity("rate", POSITIVE),
+            }
         ),
         "attitude": replace(ATTITUDE, required=False),  # required unless trajectory is given
         "trajectory": TRAJECTORY,  # a moving vehicle, instead of site and attitude
         "earth": Choice(EARTH_MODELS),  # with a trajectory: sphere (default) or wgs84
         "mount": Section({"C_MB": Numbers((3, 3)), "euler": _euler()}, one_of=("C_MB", "euler")),  # M in B
-        "rsa": Section({"gamma1": Numbers((3,), required=True), "gamma2": Numbers((3,), required=True)},
-                       required=True),
-        "time": Section({"duration": Quantity("time", POSITIVE),  # required unless trajectory is given
-                         "step": Quantity("time", POSITIVE, required=True),
-                         "output_step": Quantity("time", POSITIVE)}, required=True),  # a multiple of step
-        "vertical_channel": Section({"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber(),
-                                     "damping": Choice(VERTICAL_DAMPING)}),  # default: none with altitude updates
+        "rsa": Section({"gamma1": Numbers((3,), required=True), "gamma2": Numbers((3,), required=True)}, required=True),
+        "time": Section(
+            {
+                "duration": Quantity("time", POSITIVE),  # required unless trajectory is given
+                "step": Quantity("time", POSITIVE, required=True),
+                "output_step": Quantity("time", POSITIVE),
+            },
+            required=True,
+        ),  # a multiple of step
+        "vertical_channel": Section(
+            {"tau": Quantity("time", POSITIVE), "zeta": PositiveNumber(), "damping": Choice(VERTICAL_DAMPING)}
+        ),  # default: none with altitude updates
         "errors": ERRORS,
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
         "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
         "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
         "measurements": ListOf(MEASUREMENT),  # measurement updates (an aided run)
         "alignment": ALIGNMENT,  # a stationary alignment before the run (micron-cov align, from_alignment)
-        "filter": Section({"states": Names(required=True),  # the filter model of micron-cov filter
-                           "process_noise": Entries(), "initial_sigma": Entries()}),
+        "filter": Section(
+            {
+                "states": Names(required=True),  # the filter model of micron-cov filter
+                "process_noise": Entries(),
+                "initial_sigma": Entries(),
+            }
+        ),
     }
 )
 
@@ -490,8 +630,9 @@ def scenario_from_dict(document, base_dir=None, source=None):
         With the key path and what was expected.
     """
     if not isinstance(document, dict):
-        raise ScenarioError("", f"expected a mapping at the top level (keys {', '.join(SCHEMA.fields)}), "
-                                f"got {describe(document)}")
+        raise ScenarioError(
+            "", f"expected a mapping at the top level (keys {', '.join(SCHEMA.fields)}), got {describe(document)}"
+        )
     check_depth(document, "", 1)
     own = walk(document, SCHEMA, "")
     notes = []
@@ -510,8 +651,9 @@ def _merge_instruments(document, paths, base_dir, notes):
     for where, file in paths:
         instrument = _load_instrument(file, where, base_dir)
         errors = _deep_merge(errors, instrument.get("errors") or {})
-        notes.append(f"errors from instrument model {file}" +
-                     (f" ({instrument['name']})" if instrument.get("name") else ""))
+        notes.append(
+            f"errors from instrument model {file}" + (f" ({instrument['name']})" if instrument.get("name") else "")
+        )
     merged["errors"] = _deep_merge(errors, document.get("errors") or {})
     del merged["instruments"]
     return merged
@@ -563,9 +705,12 @@ def _build(values, document, source, notes, base_dir=None):
     if "trajectory" in values:
         for key in ("angle_random_walk", "velocity_random_walk"):
             if np.ptp(errors[key]) > 0:
-                raise ScenarioError(f"errors.{key}", "a moving vehicle needs one value for the three axes (the case "
-                                                     "turns, so per-axis white noise would change with time in L; "
-                                                     "docs/scenario.md, \"IMU noise\")")
+                raise ScenarioError(
+                    f"errors.{key}",
+                    "a moving vehicle needs one value for the three axes (the case "
+                    "turns, so per-axis white noise would change with time in L; "
+                    'docs/scenario.md, "IMU noise")',
+                )
     vertical = values.get("vertical_channel", {})
     units = dict(NAV_DEFAULT_UNITS, **values.get("output", {}).get("units", {}))
     alignment = _alignment(values.get("alignment"), place, notes)
@@ -621,27 +766,46 @@ def _stationary(values, notes):
             raise _missing(key, SCHEMA.fields[key])
     for key in ("earth", "mount"):
         if key in values:
-            raise ScenarioError(key, "applies only to a moving vehicle: give a trajectory block, or remove "
-                                     f"'{key}' (the laboratory uses site, attitude and constants)")
-    return {"latitude": _latitude(values["site"]["latitude"]), "C_ML": _attitude(values["attitude"], "attitude", notes),
-            "motion_duration": None}
+            raise ScenarioError(
+                key,
+                "applies only to a moving vehicle: give a trajectory block, or remove "
+                f"'{key}' (the laboratory uses site, attitude and constants)",
+            )
+    return {
+        "latitude": _latitude(values["site"]["latitude"]),
+        "C_ML": _attitude(values["attitude"], "attitude", notes),
+        "motion_duration": None,
+    }
 
 
 def _moving(values, constants, document, base_dir, notes):
     """The motion, its earth and mount, and what the stationary fields become at t0 (TRAJ interface)."""
     for key in ("site", "attitude"):
         if key in values:
-            raise ScenarioError(key, f"not allowed beside trajectory: the trajectory gives the position and "
-                                     f"the body attitude (the mount gives the case in the body); remove '{key}'")
+            raise ScenarioError(
+                key,
+                f"not allowed beside trajectory: the trajectory gives the position and "
+                f"the body attitude (the mount gives the case in the body); remove '{key}'",
+            )
     if values.get("events"):
-        raise ScenarioError("events", "not allowed beside trajectory: the trajectory moves the body and the "
-                                      "mount fixes the case in it; remove the attitude events")
+        raise ScenarioError(
+            "events",
+            "not allowed beside trajectory: the trajectory moves the body and the "
+            "mount fixes the case in it; remove the attitude events",
+        )
     earth = earth_model(values.get("earth", "sphere"), constants)
     c_mb = _attitude(values["mount"], "mount", notes, key="C_MB") if "mount" in values else _frozen(np.eye(3))
     motion = _motion(values["trajectory"], earth, document, base_dir)
     state = motion.state(0.0)
-    return {"latitude": float(state.latitude), "C_ML": _frozen(state.C_BL @ c_mb),
-            "trajectory": motion, "earth": earth, "C_MB": c_mb, "moving": True, "motion_duration": motion.duration}
+    return {
+        "latitude": float(state.latitude),
+        "C_ML": _frozen(state.C_BL @ c_mb),
+        "trajectory": motion,
+        "earth": earth,
+        "C_MB": c_mb,
+        "moving": True,
+        "motion_duration": motion.duration,
+    }
 
 
 def _motion(block, earth, document, base_dir):
@@ -654,36 +818,63 @@ def _motion(block, earth, document, base_dir):
         if "start" not in block:
             raise _missing("trajectory.start", TRAJECTORY.fields["start"])
         _segment_bounds(block["start"], block["segments"])
-        return Trajectory(StartState(**block["start"]), [Segment(**seg) for seg in block["segments"]], earth,
-                          path="trajectory")
+        return Trajectory(
+            StartState(**block["start"]), [Segment(**seg) for seg in block["segments"]], earth, path="trajectory"
+        )
     if kind == "file":
         return _recorded(block, earth, document, base_dir)
     if kind == "table":
         t = block[kind]
-        return Turntable(t["latitude"], t.get("longitude", 0.0), t["yaw_rate"], t["duration"],
-                         heading=t.get("heading", 0.0), pitch=t.get("pitch", 0.0), roll=t.get("roll", 0.0),
-                         altitude=t.get("altitude", 0.0), earth=earth, path="trajectory.table")
+        return Turntable(
+            t["latitude"],
+            t.get("longitude", 0.0),
+            t["yaw_rate"],
+            t["duration"],
+            heading=t.get("heading", 0.0),
+            pitch=t.get("pitch", 0.0),
+            roll=t.get("roll", 0.0),
+            altitude=t.get("altitude", 0.0),
+            earth=earth,
+            path="trajectory.table",
+        )
     t = block[kind]
     for axis in ("roll", "pitch", "yaw"):
         if axis in t:
             _scorsby_rate(t[axis], f"trajectory.scorsby.{axis}")
     axes = [ScorsbyAxis(**t[axis]) if axis in t else ScorsbyAxis() for axis in ("roll", "pitch", "yaw")]
-    return Scorsby(t["latitude"], t.get("longitude", 0.0), *axes, t["duration"], altitude=t.get("altitude", 0.0),
-                   earth=earth, path="trajectory.scorsby")
+    return Scorsby(
+        t["latitude"],
+        t.get("longitude", 0.0),
+        *axes,
+        t["duration"],
+        altitude=t.get("altitude", 0.0),
+        earth=earth,
+        path="trajectory.scorsby",
+    )
 
 
 def _segment_bounds(start, segments):
     """Refuse segments whose roll rate or speed, carried over from segment to segment, leaves its bound."""
     roll_rate, speed = 0.0, start.get("speed", 0.0)
     for i, seg in enumerate(segments):
-        roll_rate = seg["roll_rate"] if "roll_rate" in seg else roll_rate + seg.get("roll_acceleration", 0.0) * seg["duration"]
+        roll_rate = (
+            seg["roll_rate"] if "roll_rate" in seg else roll_rate + seg.get("roll_acceleration", 0.0) * seg["duration"]
+        )
         speed += seg.get("acceleration", 0.0) * seg["duration"]
-        for value, bound, key, shown in ((roll_rate, BODY_RATE_BOUND, "roll_acceleration",
-                                          f"the roll rate reaches {math.degrees(roll_rate):.3g} deg/s"),
-                                         (speed, SPEED_BOUND, "acceleration", f"the speed reaches {speed:.3g} m/s")):
+        for value, bound, key, shown in (
+            (
+                roll_rate,
+                BODY_RATE_BOUND,
+                "roll_acceleration",
+                f"the roll rate reaches {math.degrees(roll_rate):.3g} deg/s",
+            ),
+            (speed, SPEED_BOUND, "acceleration", f"the speed reaches {speed:.3g} m/s"),
+        ):
             if abs(value) > bound.si:
-                raise ScenarioError(f"trajectory.segments[{i}].{key}", f"{shown} by the end of the segment, more "
-                                                                       f"than {bound.text} ({bound.why})")
+                raise ScenarioError(
+                    f"trajectory.segments[{i}].{key}",
+                    f"{shown} by the end of the segment, more than {bound.text} ({bound.why})",
+                )
 
 
 def _scorsby_rate(axis, path):
@@ -691,10 +882,13 @@ def _scorsby_rate(axis, path):
     rate = 2.0 * math.pi * abs(axis["amplitude"]) / axis["period"]
     if rate > BODY_RATE_BOUND.si:
         shortest = 2.0 * math.pi * abs(axis["amplitude"]) / BODY_RATE_BOUND.si
-        raise ScenarioError(f"{path}.period", f"expected a period of at least {shortest:.3g} s: an amplitude of "
-                                              f"{math.degrees(abs(axis['amplitude'])):g} deg turns at "
-                                              f"{math.degrees(rate):.3g} deg/s at its peak, more than "
-                                              f"{BODY_RATE_BOUND.text} ({BODY_RATE_BOUND.why})")
+        raise ScenarioError(
+            f"{path}.period",
+            f"expected a period of at least {shortest:.3g} s: an amplitude of "
+            f"{math.degrees(abs(axis['amplitude'])):g} deg turns at "
+            f"{math.degrees(rate):.3g} deg/s at its peak, more than "
+            f"{BODY_RATE_BOUND.text} ({BODY_RATE_BOUND.why})",
+        )
 
 
 def _recorded(block, earth, document, base_dir):
@@ -724,8 +918,9 @@ def _check_regular_file(path, where):
         kind = "a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file (a FIFO, socket or device)"
         raise ScenarioError(where, f"expected a trajectory file (CSV), got {kind}: {shorten(str(path))}")
     if info.st_size > MAX_TRAJECTORY_BYTES:
-        raise ScenarioError(where, f"file too large: {info.st_size} bytes (at most {MAX_TRAJECTORY_BYTES}): "
-                                   f"{shorten(str(path))}")
+        raise ScenarioError(
+            where, f"file too large: {info.st_size} bytes (at most {MAX_TRAJECTORY_BYTES}): {shorten(str(path))}"
+        )
 
 
 def _frozen(array):
@@ -737,10 +932,13 @@ def _frozen(array):
 def _latitude(latitude):
     """Latitude [rad], strictly inside (−90°, 90°): the north-slaved frame is undefined at a pole."""
     if not abs(latitude) < POLE_LIMIT:
-        raise ScenarioError("site.latitude", f"expected a latitude strictly between -90 deg and 90 deg, at most "
-                                             f"{math.degrees(POLE_LIMIT)!r} deg from the equator (the north-slaved "
-                                             f"level frame is undefined at the poles), got "
-                                             f"{math.degrees(latitude)!r} deg")
+        raise ScenarioError(
+            "site.latitude",
+            f"expected a latitude strictly between -90 deg and 90 deg, at most "
+            f"{math.degrees(POLE_LIMIT)!r} deg from the equator (the north-slaved "
+            f"level frame is undefined at the poles), got "
+            f"{math.degrees(latitude)!r} deg",
+        )
     return latitude
 
 
@@ -756,15 +954,20 @@ def _time(section, motion_duration=None):
         raise _missing("time.duration", SCHEMA.fields["time"].fields["duration"])
     if motion_duration is not None:
         if duration is not None and duration > motion_duration * (1 + 1e-12):
-            raise ScenarioError("time.duration", f"expected at most the trajectory's duration "
-                                                 f"({motion_duration:g} s), got {duration:g} s")
+            raise ScenarioError(
+                "time.duration",
+                f"expected at most the trajectory's duration ({motion_duration:g} s), got {duration:g} s",
+            )
         duration = motion_duration if duration is None else duration
     if step > duration:
-        raise ScenarioError("time.step", f"expected a step no longer than the duration ({duration:g} s), "
-                                         f"got {step:g} s")
+        raise ScenarioError(
+            "time.step", f"expected a step no longer than the duration ({duration:g} s), got {step:g} s"
+        )
     if duration / step > MAX_STEPS:
-        raise ScenarioError("time.step", f"expected at most {MAX_STEPS:.0e} steps, got {duration / step:.3g} "
-                                         f"({duration:g} s / {step:g} s)")
+        raise ScenarioError(
+            "time.step",
+            f"expected at most {MAX_STEPS:.0e} steps, got {duration / step:.3g} ({duration:g} s / {step:g} s)",
+        )
     return duration, step, _output_step(section.get("output_step"), duration, step)
 
 
@@ -774,11 +977,15 @@ def _output_step(output_step, duration, step):
         return None
     ratio = output_step / step
     if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * max(ratio, 1.0)):
-        raise ScenarioError("time.output_step", f"expected a whole multiple of time.step ({step:g} s), "
-                                                f"got {output_step:g} s ({ratio:.6g} steps)")
+        raise ScenarioError(
+            "time.output_step",
+            f"expected a whole multiple of time.step ({step:g} s), got {output_step:g} s ({ratio:.6g} steps)",
+        )
     if output_step > duration * (1 + 1e-12):
-        raise ScenarioError("time.output_step", f"expected an output step no longer than the duration "
-                                                f"({duration:g} s), got {output_step:g} s")
+        raise ScenarioError(
+            "time.output_step",
+            f"expected an output step no longer than the duration ({duration:g} s), got {output_step:g} s",
+        )
     return float(round(ratio) * step)
 
 
@@ -790,13 +997,19 @@ def _attitude(section, path, notes, key="C_ML"):
     matrix, path = section[key], f"{path}.{key}"
     worst = np.unravel_index(int(np.argmax(np.abs(matrix))), matrix.shape)
     if abs(matrix[worst]) > 1 + NOT_A_ROTATION:
-        raise ScenarioError(path, f"not a rotation: expected direction cosines between -1 and 1, "
-                                  f"got {matrix[worst]:.6g} at [{worst[0]}][{worst[1]}]")
+        raise ScenarioError(
+            path,
+            f"not a rotation: expected direction cosines between -1 and 1, "
+            f"got {matrix[worst]:.6g} at [{worst[0]}][{worst[1]}]",
+        )
     defect, det = rotation_defect(matrix), float(np.linalg.det(matrix))
     if not (det > 0 and defect < NOT_A_ROTATION):
-        raise ScenarioError(path, f"not a rotation: expected an orthonormal matrix with determinant +1 "
-                                  f"(largest |CᵀC−I| below {NOT_A_ROTATION}), got largest |CᵀC−I| "
-                                  f"{defect:.3g} and determinant {det:.6g}")
+        raise ScenarioError(
+            path,
+            f"not a rotation: expected an orthonormal matrix with determinant +1 "
+            f"(largest |CᵀC−I| below {NOT_A_ROTATION}), got largest |CᵀC−I| "
+            f"{defect:.3g} and determinant {det:.6g}",
+        )
     if defect > ORTHONORMAL_TOL:
         matrix = nearest_rotation(matrix)
         notes.append(f"{path} orthonormalised (largest |CᵀC−I| was {defect:.1e})")
@@ -817,8 +1030,10 @@ def _rsa(section, model, notes):
         unit[key] = _frozen((vector / largest) / (norm / largest))
     cosine = float(unit["gamma1"] @ unit["gamma2"])
     if abs(cosine) > PARALLEL_RSA:
-        raise ScenarioError("rsa.gamma2", f"expected a spin axis not parallel to gamma1 (|γ1·γ2| <= {PARALLEL_RSA}), "
-                                          f"got γ1·γ2 = {cosine:.6f}")
+        raise ScenarioError(
+            "rsa.gamma2",
+            f"expected a spin axis not parallel to gamma1 (|γ1·γ2| <= {PARALLEL_RSA}), got γ1·γ2 = {cosine:.6f}",
+        )
     if model == "micron45" and abs(cosine) > 1e-9:
         notes.append(f"rsa: γ1·γ2 = {cosine:.3g}; model micron45 assumes orthogonal spin axes (Eq. 3.2-14)")
     return unit["gamma1"], unit["gamma2"]
@@ -841,20 +1056,28 @@ def _errors(section, model):
         if block.key in IMU_NOISE_TAUS:
             continue
         if block.markov and np.any(errors[block.key] != 0) and not np.all(np.isfinite(taus[block.key])):
-            raise ScenarioError(f"errors.{block.key}.correlation_time",
-                                "missing: a nonzero sigma needs a correlation time such as '10 min' or '1 hr'")
+            raise ScenarioError(
+                f"errors.{block.key}.correlation_time",
+                "missing: a nonzero sigma needs a correlation time such as '10 min' or '1 hr'",
+            )
     _imu_noise(section, errors, taus)
     return errors, taus
 
 
 #: The IMU-noise blocks: the key of a Markov block's correlation time and its default [s]
 #: (None: a white noise or a random walk). docs/scenario.md, "IMU noise".
-IMU_NOISE_TAUS = {"angle_random_walk": None, "velocity_random_walk": None, "rate_random_walk": None,
-                  "bias_instability.gyro": ("bias_instability.correlation_time.gyro", 3600.0),
-                  "bias_instability.accelerometer": ("bias_instability.correlation_time.accelerometer", 3600.0)}
+IMU_NOISE_TAUS = {
+    "angle_random_walk": None,
+    "velocity_random_walk": None,
+    "rate_random_walk": None,
+    "bias_instability.gyro": ("bias_instability.correlation_time.gyro", 3600.0),
+    "bias_instability.accelerometer": ("bias_instability.correlation_time.accelerometer", 3600.0),
+}
 #: The report's Markov states each IMU-noise process lives on (white noise needs none).
-IMU_NOISE_STATES = {"random_drift": ("random_drift", "rate_random_walk", "bias_instability.gyro"),
-                    "accelerometer.random": ("accelerometer.random", "bias_instability.accelerometer")}
+IMU_NOISE_STATES = {
+    "random_drift": ("random_drift", "rate_random_walk", "bias_instability.gyro"),
+    "accelerometer.random": ("accelerometer.random", "bias_instability.accelerometer"),
+}
 
 
 def _imu_noise(section, errors, taus):
@@ -879,9 +1102,11 @@ def _imu_noise(section, errors, taus):
     for states, keys in IMU_NOISE_STATES.items():
         held = [k for k in keys if np.any(errors[k] != 0)]
         if len(held) > 1:
-            raise ScenarioError(f"errors.{held[1]}",
-                                f"{held[0]} and {held[1]} would share the {states} Markov states, which hold one "
-                                f"process (docs/scenario.md, \"IMU noise\"): give one of them")
+            raise ScenarioError(
+                f"errors.{held[1]}",
+                f"{held[0]} and {held[1]} would share the {states} Markov states, which hold one "
+                f'process (docs/scenario.md, "IMU noise"): give one of them',
+            )
         if held and held[0] != states:
             taus[states] = taus[held[0]]
 
@@ -893,9 +1118,11 @@ def _correlation_times(node, block, model):
         return _frozen(np.full(3, np.inf))
     equal = np.allclose(taus, taus[0], rtol=1e-12, atol=0.0)
     if model == "micron45" and block.key == "accelerometer.random" and not equal:
-        raise ScenarioError(f"errors.{block.key}.correlation_time",
-                            f"model micron45 needs one correlation time for all three axes (docs/model.md rule R6), "
-                            f"got {', '.join(f'{t:g} s' for t in taus)}; give one value or use model: exact")
+        raise ScenarioError(
+            f"errors.{block.key}.correlation_time",
+            f"model micron45 needs one correlation time for all three axes (docs/model.md rule R6), "
+            f"got {', '.join(f'{t:g} s' for t in taus)}; give one value or use model: exact",
+        )
     return _frozen(taus)
 
 
@@ -914,14 +1141,17 @@ def _events(items, duration, notes):
     for i, item in enumerate(items):
         at = item["at"]
         if not 0 < at < duration:
-            raise ScenarioError(f"events[{i}].at", f"expected a time inside the run (0 s < at < {duration:g} s), "
-                                                   f"got {at:g} s")
+            raise ScenarioError(
+                f"events[{i}].at", f"expected a time inside the run (0 s < at < {duration:g} s), got {at:g} s"
+            )
         events.append((at, i, _attitude(item["attitude"], f"events[{i}].attitude", notes)))
     ordered = sorted(events, key=lambda e: e[0])
     for (t0, i0, _), (t1, i1, _) in zip(ordered, ordered[1:]):
         if t0 == t1:
-            raise ScenarioError(f"events[{max(i0, i1)}].at", f"expected one event per time, got two at {t1:g} s "
-                                                             f"(events[{min(i0, i1)}] and events[{max(i0, i1)}])")
+            raise ScenarioError(
+                f"events[{max(i0, i1)}].at",
+                f"expected one event per time, got two at {t1:g} s (events[{min(i0, i1)}] and events[{max(i0, i1)}])",
+            )
     if [e[1] for e in ordered] != list(range(len(events))):
         notes.append("events sorted by time (the file lists them out of order)")
     return tuple(AttitudeEvent(at, matrix) for at, _, matrix in ordered)
@@ -939,9 +1169,14 @@ def _measurements(items, model, duration, motion):
         key = f"measurements[{i}]"
         kind = item["type"]
         axes = _measurement_axes(item, kind, key)
-        spec = MeasurementSpec(type=kind, axes=axes, sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
-                               times=_frozen(_measurement_times(item, duration, key, left)), key=key,
-                               times_key=f"{key}.at" if "at" in item else f"{key}.every")
+        spec = MeasurementSpec(
+            type=kind,
+            axes=axes,
+            sigma=_frozen(_measurement_sigma(item["sigma"], kind, axes, key)),
+            times=_frozen(_measurement_times(item, duration, key, left)),
+            key=key,
+            times_key=f"{key}.at" if "at" in item else f"{key}.every",
+        )
         left -= len(spec.times)
         states = getattr(model_class(model), "states", None)
         if states is not None:  # the model has the states the measurement needs (or the key is named)
@@ -965,15 +1200,20 @@ def _measurement_sigma(value, kind, axes, key):
     """σ per axis [SI], each > 0, from one value or one per axis."""
     items = value if isinstance(value, list) else [value] * len(axes)
     if len(items) != len(axes):
-        raise ScenarioError(f"{key}.sigma", f"expected one value per measured axis ({', '.join(axes)}) or one value "
-                                            f"for all, got {describe(value)}")
+        raise ScenarioError(
+            f"{key}.sigma",
+            f"expected one value per measured axis ({', '.join(axes)}) or one value for all, got {describe(value)}",
+        )
     sigma = []
     for j, item in enumerate(items):
         where = f"{key}.sigma[{j}]" if isinstance(value, list) else f"{key}.sigma"
         si = parse_quantity(item, measurement_kind(kind, key).quantity, where)
         if not (si > 0 and math.isfinite(si)):
-            raise ScenarioError(where, f"expected a positive finite 1σ (a reference with no error is a limit, "
-                                       f"not a value: give a small σ), got {shorten(repr(item))}")
+            raise ScenarioError(
+                where,
+                f"expected a positive finite 1σ (a reference with no error is a limit, "
+                f"not a value: give a small σ), got {shorten(repr(item))}",
+            )
         sigma.append(check_sigma(si, measurement_kind(kind, key).quantity, where, item))
     return np.array(sigma)
 
@@ -994,8 +1234,11 @@ def _measurement_times(item, duration, key, left=MAX_UPDATES):
         times = np.array(item["at"], dtype=float)
         for j, t in enumerate(times):
             if not 0 < t <= duration * (1 + 1e-12):
-                raise ScenarioError(f"{key}.at[{j}]", f"expected a time inside the run (0 s < t <= {duration:g} s; "
-                                                      f"the state at 0 s is errors.initial), got {t:g} s")
+                raise ScenarioError(
+                    f"{key}.at[{j}]",
+                    f"expected a time inside the run (0 s < t <= {duration:g} s; "
+                    f"the state at 0 s is errors.initial), got {t:g} s",
+                )
         order = np.sort(times)
         same = np.flatnonzero(np.diff(order) == 0)
         if same.size:
@@ -1004,15 +1247,21 @@ def _measurement_times(item, duration, key, left=MAX_UPDATES):
     every = item["every"]
     start, end = item.get("from", 0.0), item.get("until", duration)
     if not 0 <= start < duration:
-        raise ScenarioError(f"{key}.from", f"expected a time inside the run (0 s <= from < {duration:g} s), "
-                                           f"got {start:g} s")
+        raise ScenarioError(
+            f"{key}.from", f"expected a time inside the run (0 s <= from < {duration:g} s), got {start:g} s"
+        )
     if not start < end <= duration * (1 + 1e-12):
-        raise ScenarioError(f"{key}.until", f"expected a time after from ({start:g} s) and not after the end of the "
-                                            f"run ({duration:g} s), got {end:g} s")
+        raise ScenarioError(
+            f"{key}.until",
+            f"expected a time after from ({start:g} s) and not after the end of the "
+            f"run ({duration:g} s), got {end:g} s",
+        )
     if every > (end - start) * (1 + 1e-12):
         span = "the run" if end - start == duration else f"from-until ({end - start:g} s)"
-        raise ScenarioError(f"{key}.every", f"expected an interval no longer than {span} ({end - start:g} s), "
-                                            f"got {every:g} s: it gives no update")
+        raise ScenarioError(
+            f"{key}.every",
+            f"expected an interval no longer than {span} ({end - start:g} s), got {every:g} s: it gives no update",
+        )
     count = (end - start) / every * (1 + 1e-12)
     _update_limit(count, left, f"{key}.every")
     count = int(math.floor(count))
@@ -1025,9 +1274,12 @@ def _check_at_rest(spec, motion):
     moving = np.flatnonzero(speed > REST_SPEED)
     if moving.size:
         j = int(moving[0])
-        raise ScenarioError(spec.key, f"zero-velocity updates need the vehicle at rest; at t = {spec.times[j]:g} s "
-                                      f"it moves at {speed[j]:.3g} m/s (use type: velocity with a reference, "
-                                      f"or times when it stands still)")
+        raise ScenarioError(
+            spec.key,
+            f"zero-velocity updates need the vehicle at rest; at t = {spec.times[j]:g} s "
+            f"it moves at {speed[j]:.3g} m/s (use type: velocity with a reference, "
+            f"or times when it stands still)",
+        )
 
 
 # --- alignment ------------------------------------------------------------------------------
@@ -1046,9 +1298,11 @@ def _vertical_damping(block, measurements, duration, constants, notes):
     damping = block.get("damping", "none" if altitude else "altimeter")
     if damping == "altimeter":
         if altitude:
-            notes.append("vertical_channel.damping: altimeter with altitude measurements: the loop of Appendix A "
-                         "stays on and the updates read the same altimeter as well (omit 'damping' to let the "
-                         "updates replace the loop)")
+            notes.append(
+                "vertical_channel.damping: altimeter with altitude measurements: the loop of Appendix A "
+                "stays on and the updates read the same altimeter as well (omit 'damping' to let the "
+                "updates replace the loop)"
+            )
         return damping
     tau_s = unstable_time_constant(constants.earth_radius, constants.gravity)
     stops = np.unique(np.concatenate([[0.0, duration]] + [m.times for m in altitude]))
@@ -1057,15 +1311,22 @@ def _vertical_damping(block, measurements, duration, constants, notes):
     where = "vertical_channel.damping" if "damping" in block else "measurements"
     if growth > VERTICAL_GROWTH_LIMIT:
         what = "the run" if not altitude else "the longest stretch without an altitude update"
-        raise ScenarioError(where, f"the undamped vertical channel grows as cosh(t/{tau_s:.0f} s): over {what} "
-                                   f"({gap:g} s) its σ would grow {growth:.3g}-fold (limit "
-                                   f"{VERTICAL_GROWTH_LIMIT:g}); add altitude updates or use damping: altimeter")
+        raise ScenarioError(
+            where,
+            f"the undamped vertical channel grows as cosh(t/{tau_s:.0f} s): over {what} "
+            f"({gap:g} s) its σ would grow {growth:.3g}-fold (limit "
+            f"{VERTICAL_GROWTH_LIMIT:g}); add altitude updates or use damping: altimeter",
+        )
     if not altitude:
-        notes.append(f"vertical_channel.damping: none without altitude updates: the vertical channel is undamped "
-                     f"(σ grows as cosh(t/{tau_s:.0f} s), {growth:.3g}-fold by the end)")
+        notes.append(
+            f"vertical_channel.damping: none without altitude updates: the vertical channel is undamped "
+            f"(σ grows as cosh(t/{tau_s:.0f} s), {growth:.3g}-fold by the end)"
+        )
     elif "damping" not in block:
-        notes.append("vertical channel undamped: the altitude measurements read the altimeter in place of the "
-                     "damping loop (vertical_channel.damping: none; docs/aided.md)")
+        notes.append(
+            "vertical channel undamped: the altitude measurements read the altimeter in place of the "
+            "damping loop (vertical_channel.damping: none; docs/aided.md)"
+        )
     return damping
 
 
@@ -1074,45 +1335,67 @@ def _alignment(block, place, notes):
     if block is None:
         return None
     if place.get("moving"):
-        raise ScenarioError("alignment", "a stationary alignment needs the navigator at rest at site and attitude: "
-                                         "remove 'alignment' or the trajectory")
+        raise ScenarioError(
+            "alignment",
+            "a stationary alignment needs the navigator at rest at site and attitude: "
+            "remove 'alignment' or the trajectory",
+        )
     duration = block["duration"]
     zv = block["zero_velocity"]
     step = zv["every"]
     if step > duration * (1 + 1e-12):
-        raise ScenarioError("alignment.zero_velocity.every", f"expected an interval no longer than "
-                                                             f"alignment.duration ({duration:g} s), got {step:g} s")
+        raise ScenarioError(
+            "alignment.zero_velocity.every",
+            f"expected an interval no longer than alignment.duration ({duration:g} s), got {step:g} s",
+        )
     n = duration / step
     if abs(n - round(n)) > 1e-9 * n:
-        raise ScenarioError("alignment.duration", f"expected a whole multiple of alignment.zero_velocity.every "
-                                                  f"({step:g} s), got {duration:g} s ({n:.6g} intervals)")
+        raise ScenarioError(
+            "alignment.duration",
+            f"expected a whole multiple of alignment.zero_velocity.every "
+            f"({step:g} s), got {duration:g} s ({n:.6g} intervals)",
+        )
     _update_limit(n, MAX_UPDATES, "alignment.zero_velocity.every", "an alignment")
     axes = measurement_kind("zero_velocity").axes
-    specs = [MeasurementSpec("zero_velocity", axes, _frozen(_measurement_sigma(zv["sigma"], "zero_velocity", axes,
-                                                                              "alignment.zero_velocity")),
-                             _frozen(step * np.arange(1, round(n) + 1)), "alignment.zero_velocity")]
+    specs = [
+        MeasurementSpec(
+            "zero_velocity",
+            axes,
+            _frozen(_measurement_sigma(zv["sigma"], "zero_velocity", axes, "alignment.zero_velocity")),
+            _frozen(step * np.arange(1, round(n) + 1)),
+            "alignment.zero_velocity",
+        )
+    ]
     if "heading" in block:
         every = block["heading"]["every"]
         ratio = every / step
         if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio) or every > duration * (1 + 1e-12):
-            raise ScenarioError("alignment.heading.every", f"expected a whole multiple of "
-                                                           f"alignment.zero_velocity.every ({step:g} s) within "
-                                                           f"alignment.duration ({duration:g} s), got {every:g} s")
+            raise ScenarioError(
+                "alignment.heading.every",
+                f"expected a whole multiple of "
+                f"alignment.zero_velocity.every ({step:g} s) within "
+                f"alignment.duration ({duration:g} s), got {every:g} s",
+            )
         times = every * np.arange(1, int(round(n) // round(ratio)) + 1)
         sigma = check_sigma(block["heading"]["sigma"], "angle", "alignment.heading.sigma", block["heading"]["sigma"])
-        specs.append(MeasurementSpec("heading", ("heading",), _frozen([sigma]), _frozen(times),
-                                     "alignment.heading"))
+        specs.append(MeasurementSpec("heading", ("heading",), _frozen([sigma]), _frozen(times), "alignment.heading"))
     output_step = block.get("output_step", step)
     ratio = output_step / step
     if not (ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio) or output_step > duration * (1 + 1e-12):
-        raise ScenarioError("alignment.output_step", f"expected a whole multiple of alignment.zero_velocity.every "
-                                                     f"({step:g} s) within alignment.duration ({duration:g} s), "
-                                                     f"got {output_step:g} s")
-    initial = {f"initial.{key}": _frozen(np.reshape(block["initial"].get(key, np.zeros(3)), 3))
-               for key in ("psi", "velocity", "position")}
+        raise ScenarioError(
+            "alignment.output_step",
+            f"expected a whole multiple of alignment.zero_velocity.every "
+            f"({step:g} s) within alignment.duration ({duration:g} s), "
+            f"got {output_step:g} s",
+        )
+    initial = {
+        f"initial.{key}": _frozen(np.reshape(block["initial"].get(key, np.zeros(3)), 3))
+        for key in ("psi", "velocity", "position")
+    }
     if np.max(initial["initial.psi"]) > math.radians(5.0):
-        notes.append("alignment.initial.psi above 5 deg: the linear error model holds for small angles only "
-                     "(docs/alignment.md)")
+        notes.append(
+            "alignment.initial.psi above 5 deg: the linear error model holds for small angles only (docs/alignment.md)"
+        )
     return Alignment(duration, step, float(round(ratio) * step), tuple(specs), initial)
 
 
@@ -1121,10 +1404,15 @@ def _from_alignment(values, notes):
     if values.get("errors", {}).get("initial") != "from_alignment":
         return False
     if "alignment" not in values:
-        raise ScenarioError("errors.initial", "from_alignment needs an alignment block (docs/alignment.md), "
-                                              "or give the initial sigmas psi, velocity, position")
-    notes.append(f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
-                 f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)")
+        raise ScenarioError(
+            "errors.initial",
+            "from_alignment needs an alignment block (docs/alignment.md), "
+            "or give the initial sigmas psi, velocity, position",
+        )
+    notes.append(
+        f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
+        f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)"
+    )
     return True
 
 
@@ -1135,9 +1423,17 @@ FILTER_STATES_SHORTHAND = "navigation"
 
 
 #: Quantity kind of a state's value, by its display unit (micron_cov.states).
-_STATE_KINDS = {"arcsec": "angle", "kts": "velocity", "nm": "length", "mrad": "dimensionless",
-                "deg/hr": "rate", "ug": "acceleration", "ft": "length", "deg/hr/g": "rate_per_g",
-                "ppm": "dimensionless"}
+_STATE_KINDS = {
+    "arcsec": "angle",
+    "kts": "velocity",
+    "nm": "length",
+    "mrad": "dimensionless",
+    "deg/hr": "rate",
+    "ug": "acceleration",
+    "ft": "length",
+    "deg/hr/g": "rate_per_g",
+    "ppm": "dimensionless",
+}
 
 
 DEFAULT_NOISE_INTERVAL = 3600.0  # [s] ``per`` of a process_noise entry when not given
@@ -1163,10 +1459,15 @@ def _filter(block, model):
             states.append(name)
     missing = [n for n in list(infos)[:9] if n not in states]
     if missing:
-        raise ScenarioError("filter.states", f"expected the nine navigation states among the filter's states "
-                                             f"(add '{FILTER_STATES_SHORTHAND}'); missing {', '.join(missing)}")
-    noise = {name: _noise_density(value, f"filter.process_noise.{name}", _state_kind(name, states, infos, "process_noise"))
-             for name, value in block.get("process_noise", {}).items()}
+        raise ScenarioError(
+            "filter.states",
+            f"expected the nine navigation states among the filter's states "
+            f"(add '{FILTER_STATES_SHORTHAND}'); missing {', '.join(missing)}",
+        )
+    noise = {
+        name: _noise_density(value, f"filter.process_noise.{name}", _state_kind(name, states, infos, "process_noise"))
+        for name, value in block.get("process_noise", {}).items()
+    }
     sigma = {}
     for name, value in block.get("initial_sigma", {}).items():
         kind = _state_kind(name, states, infos, "initial_sigma")

@@ -44,35 +44,60 @@ from ..states import NAV_STATES
 from ..units import display_factor, parse_quantity
 from .inputs import decode_text, read_input
 
-__all__ = ["RunFileError", "RunRecord", "read_run", "read_runs", "write_run", "META_KEYS", "RUN_TYPES",
-           "RUN_GROUPS", "STATE_KINDS", "MIN_ROWS", "MAX_BYTES", "DEFAULT_UNITS"]
+__all__ = [
+    "RunFileError",
+    "RunRecord",
+    "read_run",
+    "read_runs",
+    "write_run",
+    "META_KEYS",
+    "RUN_TYPES",
+    "RUN_GROUPS",
+    "STATE_KINDS",
+    "MIN_ROWS",
+    "MAX_BYTES",
+    "DEFAULT_UNITS",
+]
 
 #: Largest magnitude of a value in a run file [SI]: its square, summed over any run, stays far from overflow.
 MAX_VALUE = 1e100
 
 #: Kind of quantity of each navigation state (for :func:`micron_cov.units.parse_quantity`).
-STATE_KINDS = {s.name: {"psi": "angle", "dv": "velocity", "dr": "length"}[s.name.split("_")[0]]
-               for s in NAV_STATES}
+STATE_KINDS = {s.name: {"psi": "angle", "dv": "velocity", "dr": "length"}[s.name.split("_")[0]] for s in NAV_STATES}
 #: Units :func:`write_run` uses when none are given (those of ``rms.csv``'s defaults; time in s).
 DEFAULT_UNITS = {"t": "s", **{s.name: s.unit for s in NAV_STATES}}
 
 #: Metadata keys: name -> kind of value ("text" or a quantity kind parsed with its unit).
 META_KEYS = {
-    "type": "text",            # the kind of test (RUN_TYPES, or any other word)
-    "latitude": "angle",       # site latitude
-    "attitude": "text",        # the case attitude, as the tester describes it
-    "duration": "time",        # length of the navigation run
-    "test": "text",            # the test's number or name
+    "type": "text",  # the kind of test (RUN_TYPES, or any other word)
+    "latitude": "angle",  # site latitude
+    "attitude": "text",  # the case attitude, as the tester describes it
+    "duration": "time",  # length of the navigation run
+    "test": "text",  # the test's number or name
     "initial_azimuth_error": "angle",  # measured at the end of alignment (Fig. 4.2-3)
-    "note": "text",            # anything else
+    "note": "text",  # anything else
 }
 #: The test types of Table 4.2-1 (a run may name another type; it is then its own group).
-RUN_TYPES = ("lab_stationary", "lab_attitude_changes", "scorsby", "linear_vibration", "correlated_vibration",
-             "angular_rates", "shock", "low_temperature", "van_stationary", "van_moving")
+RUN_TYPES = (
+    "lab_stationary",
+    "lab_attitude_changes",
+    "scorsby",
+    "linear_vibration",
+    "correlated_vibration",
+    "angular_rates",
+    "shock",
+    "low_temperature",
+    "van_stationary",
+    "van_moving",
+)
 #: The four symbol classes of Figs. 4.2-1 and 4.2-2, by test type.
-RUN_GROUPS = {"lab_stationary": "lab, stationary", "lab_attitude_changes": "lab, stationary",
-              **{t: "lab, environmental" for t in RUN_TYPES[2:8]},
-              "van_stationary": "van, stationary", "van_moving": "van, moving"}
+RUN_GROUPS = {
+    "lab_stationary": "lab, stationary",
+    "lab_attitude_changes": "lab, stationary",
+    **{t: "lab, environmental" for t in RUN_TYPES[2:8]},
+    "van_stationary": "van, stationary",
+    "van_moving": "van, moving",
+}
 #: Fewest rows of a run: a straight line with intercept through 3 points leaves one residual.
 MIN_ROWS = 3
 #: Largest run file read [bytes] (12 hr at 1 s in nine columns is about 6 MB).
@@ -186,8 +211,9 @@ def _parse_meta(key, value, file, line):
     if key not in META_KEYS:
         close = nearest_name(key, META_KEYS)
         hint = f" (did you mean '{close}'?)" if close else ""
-        raise RunFileError(_where(file, line=line), f"unknown metadata key '{shorten(key)}'{hint}; "
-                           f"expected {', '.join(META_KEYS)}")
+        raise RunFileError(
+            _where(file, line=line), f"unknown metadata key '{shorten(key)}'{hint}; expected {', '.join(META_KEYS)}"
+        )
     if not value:
         raise RunFileError(_where(file, line=line), f"metadata '{key}' has no value")
     if len(value) > MAX_META_TEXT:
@@ -195,8 +221,10 @@ def _parse_meta(key, value, file, line):
     kind = META_KEYS[key]
     if kind == "text":
         if key == "type" and not _TYPE_WORD.match(value):
-            raise RunFileError(_where(file, line=line), f"metadata 'type' must be one word such as "
-                               f"'{RUN_TYPES[0]}', got {shorten(repr(value))}")
+            raise RunFileError(
+                _where(file, line=line),
+                f"metadata 'type' must be one word such as '{RUN_TYPES[0]}', got {shorten(repr(value))}",
+            )
         return value
     try:
         si = parse_quantity(value, kind, key)
@@ -215,20 +243,25 @@ def _parse_header(fields, file, line):
     for j, text in enumerate(fields):
         m = _HEADER_FIELD.match(text)
         if not m:
-            raise RunFileError(_where(file, line=line, column=text.strip()),
-                               "expected a column such as 'dr_N [nm]': a name and its unit in brackets")
+            raise RunFileError(
+                _where(file, line=line, column=text.strip()),
+                "expected a column such as 'dr_N [nm]': a name and its unit in brackets",
+            )
         name, unit = m.groups()
         if j == 0:
             if name != "t":
-                raise RunFileError(_where(file, line=line, column=text.strip()),
-                                   "the first column must be the time, 't [s]' or 't [hr]'")
+                raise RunFileError(
+                    _where(file, line=line, column=text.strip()),
+                    "the first column must be the time, 't [s]' or 't [hr]'",
+                )
             kind = "time"
         elif name not in STATE_KINDS:
             close = nearest_name(name, STATE_KINDS)
             hint = f" (did you mean '{close}'?)" if close else ""
-            raise RunFileError(_where(file, line=line, column=text.strip()),
-                               f"unknown column '{shorten(name)}'{hint}; expected navigation states "
-                               f"{', '.join(STATE_KINDS)}")
+            raise RunFileError(
+                _where(file, line=line, column=text.strip()),
+                f"unknown column '{shorten(name)}'{hint}; expected navigation states {', '.join(STATE_KINDS)}",
+            )
         else:
             kind = STATE_KINDS[name]
         if name in names:
@@ -237,13 +270,16 @@ def _parse_header(fields, file, line):
             factor = parse_quantity(f"1 {unit}", kind, "unit")
         except ScenarioError as exc:
             detail = exc.message.rstrip(": ")  # a parser error without text leaves a bare colon
-            raise RunFileError(_where(file, line=line, column=text.strip()),
-                               f"cannot use the unit [{shorten(unit)}]: {detail}") from None
+            raise RunFileError(
+                _where(file, line=line, column=text.strip()), f"cannot use the unit [{shorten(unit)}]: {detail}"
+            ) from None
         names.append(name)
         factors.append(factor)
     if len(names) < 2:
-        raise RunFileError(_where(file, line=line), "missing columns: expected the time and at least one "
-                           f"navigation state ({', '.join(STATE_KINDS)})")
+        raise RunFileError(
+            _where(file, line=line),
+            f"missing columns: expected the time and at least one navigation state ({', '.join(STATE_KINDS)})",
+        )
     return tuple(names[1:]), np.array(factors)
 
 
@@ -263,8 +299,10 @@ def _split(text, file):
         elif stripped.startswith("#"):  # a comment among the rows: skipped, as CSV readers that skip '#' do
             m = _META_LINE.match(stripped)
             if m and m.group(1) in META_KEYS:
-                raise RunFileError(_where(file, line=number), f"metadata '{m.group(1)}' after the header line: "
-                                   "metadata lines come before it")
+                raise RunFileError(
+                    _where(file, line=number),
+                    f"metadata '{m.group(1)}' after the header line: metadata lines come before it",
+                )
         else:
             rows.append((number, raw))
     if header is None:
@@ -298,11 +336,14 @@ def _values_slowly(rows, width, file, header_fields):
             try:
                 value = float(text)
             except ValueError:
-                raise RunFileError(_where(file, r, number, header_fields[j].strip()),
-                                   f"expected a number, got {shorten(repr(text.strip()))}") from None
+                raise RunFileError(
+                    _where(file, r, number, header_fields[j].strip()),
+                    f"expected a number, got {shorten(repr(text.strip()))}",
+                ) from None
             if not math.isfinite(value):
-                raise RunFileError(_where(file, r, number, header_fields[j].strip()),
-                                   f"value is not finite: {text.strip()!r}")
+                raise RunFileError(
+                    _where(file, r, number, header_fields[j].strip()), f"value is not finite: {text.strip()!r}"
+                )
             data[r - 1, j] = value
     return data
 
@@ -312,9 +353,11 @@ def _check_magnitudes(data, raw, rows, file, header_fields):
     bad = np.argwhere(~(np.abs(data) <= MAX_VALUE))
     if bad.size:
         r, j = (int(k) for k in bad[0])
-        raise RunFileError(_where(file, r + 1, rows[r][0], header_fields[j].strip()),
-                           f"value too large: {raw[r, j]:g} is beyond {MAX_VALUE:g} in SI units (m, m/s, rad, s), "
-                           "and the figures square and sum the values")
+        raise RunFileError(
+            _where(file, r + 1, rows[r][0], header_fields[j].strip()),
+            f"value too large: {raw[r, j]:g} is beyond {MAX_VALUE:g} in SI units (m, m/s, rad, s), "
+            "and the figures square and sum the values",
+        )
 
 
 def _check_times(times, rows, file, column):
@@ -361,8 +404,10 @@ def read_run(path):
     for number, line in meta_lines:
         m = _META_LINE.match(line)
         if not m:
-            raise RunFileError(_where(file, line=number), "expected a metadata line '# key: value' "
-                               f"({', '.join(META_KEYS)}), got {shorten(repr(line))}")
+            raise RunFileError(
+                _where(file, line=number),
+                f"expected a metadata line '# key: value' ({', '.join(META_KEYS)}), got {shorten(repr(line))}",
+            )
         key, value = m.groups()
         if key in meta:
             raise RunFileError(_where(file, line=number), f"metadata '{key}' given twice")
@@ -370,8 +415,10 @@ def read_run(path):
     header_fields = next(csv.reader([header_text]))
     states, factors = _parse_header(header_fields, file, header_line)
     if len(rows) < MIN_ROWS:
-        raise RunFileError(_where(file), f"too few rows: expected at least {MIN_ROWS} (a straight-line fit "
-                           f"needs them), found {len(rows)}")
+        raise RunFileError(
+            _where(file),
+            f"too few rows: expected at least {MIN_ROWS} (a straight-line fit needs them), found {len(rows)}",
+        )
     raw = _values(rows, len(header_fields), file, header_fields)
     with np.errstate(over="ignore"):  # a value that overflows in SI is refused below, by row and column
         data = raw * factors
@@ -403,8 +450,11 @@ def read_runs(paths):
     for path in paths:
         record = read_run(path)
         if record.name in seen:
-            raise RunFileError(_where(os.fspath(path)), f"a second run named '{record.name}' (the first is "
-                               f"{shorten(str(seen[record.name]), 120)}); run names are file stems and must differ")
+            raise RunFileError(
+                _where(os.fspath(path)),
+                f"a second run named '{record.name}' (the first is "
+                f"{shorten(str(seen[record.name]), 120)}); run names are file stems and must differ",
+            )
         seen[record.name] = os.fspath(path)
         records.append(record)
     if not records:
@@ -452,7 +502,9 @@ def write_run(path, record, units=None):
     unknown_meta = [k for k in record.meta if k not in META_KEYS]
     unknown_states = [s for s in record.states if s not in STATE_KINDS]
     if unknown_meta or unknown_states:
-        raise ValueError(f"cannot write run {record.name!r}: unknown metadata {unknown_meta} or states {unknown_states}")
+        raise ValueError(
+            f"cannot write run {record.name!r}: unknown metadata {unknown_meta} or states {unknown_states}"
+        )
     columns = ("t",) + tuple(record.states)
     chosen = [units.get(c, units.get(c.split("_")[0], DEFAULT_UNITS[c])) for c in columns]
     factors = np.array([display_factor(u) for u in chosen])

@@ -20,17 +20,49 @@ from ..errors import ScenarioError, nearest_name, shorten
 from ..units import KINDS, parse_quantity
 from .yaml_safe import MAX_DEPTH
 
-__all__ = ["Spec", "Quantity", "AngularAcceleration", "Triad", "Numbers", "PositiveNumber", "Text", "Choice", "Paths",
-           "Section", "ListOf", "Sigmas", "Names", "Entries", "ANY", "NONNEG", "POSITIVE", "Bound", "walk", "describe",
-           "join_path", "check_depth", "check_sigma", "MAX_SIGMA"]
+__all__ = [
+    "Spec",
+    "Quantity",
+    "AngularAcceleration",
+    "Triad",
+    "Numbers",
+    "PositiveNumber",
+    "Text",
+    "Choice",
+    "Paths",
+    "Section",
+    "ListOf",
+    "Sigmas",
+    "Names",
+    "Entries",
+    "ANY",
+    "NONNEG",
+    "POSITIVE",
+    "Bound",
+    "walk",
+    "describe",
+    "join_path",
+    "check_depth",
+    "check_sigma",
+    "MAX_SIGMA",
+]
 
 ANY, NONNEG, POSITIVE = "any", "nonneg", "positive"
 
 #: Largest 1σ accepted [SI units of its kind]: the covariance holds σ², grown by the run; 1e50 leaves
 #: some 200 decades below the float's overflow, and is beyond anything physical in every kind.
 MAX_SIGMA = 1e50
-_SI_UNITS = {"angle": "rad", "rate": "rad/s", "velocity": "m/s", "length": "m", "acceleration": "m/s^2", "time": "s",
-             "frequency": "Hz", "dimensionless": "", "rate_per_g": "rad/s per m/s^2"}
+_SI_UNITS = {
+    "angle": "rad",
+    "rate": "rad/s",
+    "velocity": "m/s",
+    "length": "m",
+    "acceleration": "m/s^2",
+    "time": "s",
+    "frequency": "Hz",
+    "dimensionless": "",
+    "rate_per_g": "rad/s per m/s^2",
+}
 
 
 def check_sigma(si, kind, path, value):
@@ -54,9 +86,12 @@ def check_sigma(si, kind, path, value):
     """
     if abs(si) > MAX_SIGMA:
         unit = _SI_UNITS.get(kind, "")
-        raise ScenarioError(path, f"expected a 1σ of at most {MAX_SIGMA:g}{' ' + unit if unit else ''}, got "
-                                  f"{shorten(repr(value))} (the covariance holds its square: far beyond any instrument "
-                                  f"or reference)")
+        raise ScenarioError(
+            path,
+            f"expected a 1σ of at most {MAX_SIGMA:g}{' ' + unit if unit else ''}, got "
+            f"{shorten(repr(value))} (the covariance holds its square: far beyond any instrument "
+            f"or reference)",
+        )
     return si
 
 
@@ -91,8 +126,9 @@ class Bound:
             Its key path.
         """
         if abs(si) > self.si:
-            raise ScenarioError(path, f"expected at most {self.text} in magnitude ({self.why}), "
-                                      f"got {shorten(repr(value))}")
+            raise ScenarioError(
+                path, f"expected at most {self.text} in magnitude ({self.why}), got {shorten(repr(value))}"
+            )
 
 
 # --- value specifications -------------------------------------------------------
@@ -363,8 +399,11 @@ class Names(Spec):
         return "a name or a list of names"
 
     def convert(self, value, path):
-        items = [(path, value)] if isinstance(value, str) else (
-            [(f"{path}[{i}]", v) for i, v in enumerate(value)] if isinstance(value, list) else None)
+        items = (
+            [(path, value)]
+            if isinstance(value, str)
+            else ([(f"{path}[{i}]", v) for i, v in enumerate(value)] if isinstance(value, list) else None)
+        )
         if not items:
             raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
         for key, word in items:
@@ -597,8 +636,9 @@ def _triad(value, kind, sign, path, bound=None):
     if not isinstance(value, list):
         return np.full(3, _quantity(value, kind, sign, path, bound))
     if len(value) != 3:
-        raise ScenarioError(path, f"expected a list of 3 values (one per axis) or one value for all three, "
-                                  f"got {describe(value)}")
+        raise ScenarioError(
+            path, f"expected a list of 3 values (one per axis) or one value for all three, got {describe(value)}"
+        )
     return np.array([_quantity(item, kind, sign, f"{path}[{i}]", bound) for i, item in enumerate(value)])
 
 
@@ -693,5 +733,3 @@ def check_depth(value, path, depth=1):
     elif isinstance(value, list):
         for i, sub in enumerate(value):
             check_depth(sub, f"{path}[{i}]", depth + 1)
-
-

@@ -11,16 +11,24 @@ a Scenario made in Python (``dataclasses.replace`` of a loaded one) meets the sa
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 
 from ..errors import ArgumentTypeError
 from .fields import check_fields
 
-__all__ = ["Alignment", "Constants", "AttitudeEvent", "Scenario", "require_scenario", "FilterSpec", "SimulationSpec",
-           "VibrationSpec"]
+__all__ = [
+    "Alignment",
+    "Constants",
+    "AttitudeEvent",
+    "Scenario",
+    "require_scenario",
+    "FilterSpec",
+    "SimulationSpec",
+    "VibrationSpec",
+]
 
 
 @dataclass(frozen=True)

@@ -42,16 +42,42 @@ from ..trajectory import MIN_ALTITUDE, Motion, TrajectoryError, kinematic_state
 from ..units import parse_quantity
 from .inputs import note_input
 
-__all__ = ["TrajectoryFileError", "RecordedTrajectory", "read_trajectory_file", "write_trajectory_file",
-           "COLUMNS", "DEFAULT_UNITS", "DEFAULT_MAX_GAP"]
+__all__ = [
+    "TrajectoryFileError",
+    "RecordedTrajectory",
+    "read_trajectory_file",
+    "write_trajectory_file",
+    "COLUMNS",
+    "DEFAULT_UNITS",
+    "DEFAULT_MAX_GAP",
+]
 
 #: Column names and the kind of quantity each holds.
-COLUMNS = {"t": "time", "latitude": "angle", "longitude": "angle", "altitude": "length",
-           "v_N": "velocity", "v_E": "velocity", "v_D": "velocity",
-           "roll": "angle", "pitch": "angle", "heading": "angle"}
+COLUMNS = {
+    "t": "time",
+    "latitude": "angle",
+    "longitude": "angle",
+    "altitude": "length",
+    "v_N": "velocity",
+    "v_E": "velocity",
+    "v_D": "velocity",
+    "roll": "angle",
+    "pitch": "angle",
+    "heading": "angle",
+}
 #: Units written by :func:`write_trajectory_file` (the contract's header).
-DEFAULT_UNITS = {"t": "s", "latitude": "deg", "longitude": "deg", "altitude": "m", "v_N": "m/s", "v_E": "m/s",
-                 "v_D": "m/s", "roll": "deg", "pitch": "deg", "heading": "deg"}
+DEFAULT_UNITS = {
+    "t": "s",
+    "latitude": "deg",
+    "longitude": "deg",
+    "altitude": "m",
+    "v_N": "m/s",
+    "v_E": "m/s",
+    "v_D": "m/s",
+    "roll": "deg",
+    "pitch": "deg",
+    "heading": "deg",
+}
 #: Largest time between two rows accepted by default [s].
 DEFAULT_MAX_GAP = 1.0
 
@@ -126,8 +152,17 @@ class RecordedTrajectory(Motion):
     def _state(self, t):
         pos = self._position(t)
         lon = (pos[:, 1] + math.pi) % (2 * math.pi) - math.pi
-        return kinematic_state(self.earth, t, pos[:, 0], lon, pos[:, 2], self._velocity(t), self._acceleration(t),
-                               self._euler(t), self._euler_rates(t))
+        return kinematic_state(
+            self.earth,
+            t,
+            pos[:, 0],
+            lon,
+            pos[:, 2],
+            self._velocity(t),
+            self._acceleration(t),
+            self._euler(t),
+            self._euler_rates(t),
+        )
 
 
 def _parse_header(fields, file):
@@ -136,21 +171,26 @@ def _parse_header(fields, file):
     for j, text in enumerate(fields):
         m = _HEADER_FIELD.match(text)
         if not m:
-            raise TrajectoryFileError(_where(file, line=1, column=text.strip()),
-                                      "expected a column such as 'latitude [deg]': a name and its unit in brackets")
+            raise TrajectoryFileError(
+                _where(file, line=1, column=text.strip()),
+                "expected a column such as 'latitude [deg]': a name and its unit in brackets",
+            )
         name, unit = m.groups()
         if name not in COLUMNS:
             close = nearest_name(name, COLUMNS)
             hint = f" (did you mean '{close}'?)" if close else ""
-            raise TrajectoryFileError(_where(file, line=1, column=text.strip()),
-                                      f"unknown column '{name}'{hint}; expected {', '.join(COLUMNS)}")
+            raise TrajectoryFileError(
+                _where(file, line=1, column=text.strip()),
+                f"unknown column '{name}'{hint}; expected {', '.join(COLUMNS)}",
+            )
         if name in columns:
             raise TrajectoryFileError(_where(file, line=1, column=text.strip()), f"column '{name}' appears twice")
         try:
             factor = parse_quantity(f"1 {unit}", COLUMNS[name], "unit")
         except ScenarioError as exc:
-            raise TrajectoryFileError(_where(file, line=1, column=text.strip()),
-                                      f"cannot use the unit [{unit}]: {exc.message}") from None
+            raise TrajectoryFileError(
+                _where(file, line=1, column=text.strip()), f"cannot use the unit [{unit}]: {exc.message}"
+            ) from None
         columns[name] = (j, factor)
     absent = [c for c in COLUMNS if c not in columns]
     if absent:
@@ -178,11 +218,13 @@ def _read_rows(file, max_gap):
             try:
                 value = float(fields[j])
             except ValueError:
-                raise TrajectoryFileError(_where(file, r, line, header[j].strip()),
-                                          f"expected a number, got {fields[j].strip()!r}") from None
+                raise TrajectoryFileError(
+                    _where(file, r, line, header[j].strip()), f"expected a number, got {fields[j].strip()!r}"
+                ) from None
             if not math.isfinite(value):
-                raise TrajectoryFileError(_where(file, r, line, header[j].strip()),
-                                          f"value is not finite: {fields[j].strip()!r}")
+                raise TrajectoryFileError(
+                    _where(file, r, line, header[j].strip()), f"value is not finite: {fields[j].strip()!r}"
+                )
             data[name][r - 1] = value * factor
         _check_row(data, r, line, file, header, columns, max_gap)
     return data
@@ -195,13 +237,17 @@ def _check_row(data, r, line, file, header, columns, max_gap):
         return _where(file, r, line, header[columns[name][0]].strip())
 
     if abs(data["latitude"][i]) >= math.pi / 2:
-        raise TrajectoryFileError(where("latitude"), "the latitude reaches ±90 deg (a pole); the NED frame is "
-                                  "undefined there")
+        raise TrajectoryFileError(
+            where("latitude"), "the latitude reaches ±90 deg (a pole); the NED frame is undefined there"
+        )
     if abs(data["pitch"][i]) >= math.pi / 2:
         raise TrajectoryFileError(where("pitch"), "the pitch reaches ±90 deg; the Euler set is singular there")
     if data["altitude"][i] < MIN_ALTITUDE:
-        raise TrajectoryFileError(where("altitude"), f"expected an altitude of at least {MIN_ALTITUDE / 1e3:g} km, "
-                                  f"got {data['altitude'][i] / 1e3:g} km (the earth's centre is about 6371 km down)")
+        raise TrajectoryFileError(
+            where("altitude"),
+            f"expected an altitude of at least {MIN_ALTITUDE / 1e3:g} km, "
+            f"got {data['altitude'][i] / 1e3:g} km (the earth's centre is about 6371 km down)",
+        )
     if i > 0:
         step = data["t"][i] - data["t"][i - 1]
         if step == 0:
@@ -209,8 +255,9 @@ def _check_row(data, r, line, file, header, columns, max_gap):
         if step < 0:
             raise TrajectoryFileError(where("t"), f"times not sorted: earlier than row {r - 1}")
         if step > max_gap:
-            raise TrajectoryFileError(where("t"), f"gap of {step:g} s after row {r - 1} exceeds the limit "
-                                      f"of {max_gap:g} s")
+            raise TrajectoryFileError(
+                where("t"), f"gap of {step:g} s after row {r - 1} exceeds the limit of {max_gap:g} s"
+            )
 
 
 #: How far a row's position may lie from the previous row's carried by their mean velocity [m]: this
@@ -227,21 +274,28 @@ def _check_consistent(data, velocity, earth, file):
     r_n, r_e = earth.radii(0.5 * (lat[1:] + lat[:-1]))
     hm = 0.5 * (h[1:] + h[:-1])
     dlon = np.angle(np.exp(1j * np.diff(data["longitude"])))  # across ±180 deg
-    moved = np.stack([np.diff(lat) * (r_n + hm), dlon * (r_e + hm) * np.cos(0.5 * (lat[1:] + lat[:-1])),
-                      -np.diff(h)], axis=-1)
+    moved = np.stack(
+        [np.diff(lat) * (r_n + hm), dlon * (r_e + hm) * np.cos(0.5 * (lat[1:] + lat[:-1])), -np.diff(h)], axis=-1
+    )
     dt = np.diff(t)[:, None]
     carried = 0.5 * (velocity[1:] + velocity[:-1]) * dt
     miss = np.linalg.norm(moved - carried, axis=-1)
-    tol = (CONSISTENCY_METRES + CONSISTENCY_SHARE * np.linalg.norm(carried, axis=-1)
-           + 0.25 * np.linalg.norm(np.diff(velocity, axis=0), axis=-1) * dt[:, 0])
+    tol = (
+        CONSISTENCY_METRES
+        + CONSISTENCY_SHARE * np.linalg.norm(carried, axis=-1)
+        + 0.25 * np.linalg.norm(np.diff(velocity, axis=0), axis=-1) * dt[:, 0]
+    )
     bad = np.flatnonzero(~(miss <= tol))
     if bad.size:
         i = int(bad[0])
-        raise TrajectoryFileError(f"{_where(file)}, row {i + 2}", f"the position moves {np.linalg.norm(moved[i]):.4g} m "
-                                  f"from row {i + 1} in {dt[i, 0]:g} s, but the velocity carries it "
-                                  f"{np.linalg.norm(carried[i]):.4g} m ({miss[i]:.3g} m apart; at most "
-                                  f"{CONSISTENCY_METRES:g} m + {CONSISTENCY_SHARE:.0%} of the distance + "
-                                  f"|Δv| Δt / 4 accepted): velocity and positions contradict each other")
+        raise TrajectoryFileError(
+            f"{_where(file)}, row {i + 2}",
+            f"the position moves {np.linalg.norm(moved[i]):.4g} m "
+            f"from row {i + 1} in {dt[i, 0]:g} s, but the velocity carries it "
+            f"{np.linalg.norm(carried[i]):.4g} m ({miss[i]:.3g} m apart; at most "
+            f"{CONSISTENCY_METRES:g} m + {CONSISTENCY_SHARE:.0%} of the distance + "
+            f"|Δv| Δt / 4 accepted): velocity and positions contradict each other",
+        )
 
 
 def read_trajectory_file(file, earth=None, max_gap=DEFAULT_MAX_GAP):
@@ -279,8 +333,9 @@ def read_trajectory_file(file, earth=None, max_gap=DEFAULT_MAX_GAP):
     velocity = np.stack([data["v_N"], data["v_E"], data["v_D"]], axis=-1)
     _check_consistent(data, velocity, earth, file)
     euler = np.stack([data["roll"], data["pitch"], data["heading"]], axis=-1)
-    return RecordedTrajectory(data["t"], data["latitude"], data["longitude"], data["altitude"], velocity, euler,
-                              earth, source=str(file))
+    return RecordedTrajectory(
+        data["t"], data["latitude"], data["longitude"], data["altitude"], velocity, euler, earth, source=str(file)
+    )
 
 
 def write_trajectory_file(file, motion, times):
@@ -302,8 +357,18 @@ def write_trajectory_file(file, motion, times):
     """
     s = motion.state(np.atleast_1d(np.asarray(times, float)))
     deg = 180.0 / math.pi
-    columns = [s.time, s.latitude * deg, s.longitude * deg, s.altitude, s.velocity[:, 0], s.velocity[:, 1],
-               s.velocity[:, 2], s.euler[:, 0] * deg, s.euler[:, 1] * deg, s.euler[:, 2] * deg]
+    columns = [
+        s.time,
+        s.latitude * deg,
+        s.longitude * deg,
+        s.altitude,
+        s.velocity[:, 0],
+        s.velocity[:, 1],
+        s.velocity[:, 2],
+        s.euler[:, 0] * deg,
+        s.euler[:, 1] * deg,
+        s.euler[:, 2] * deg,
+    ]
     header = ",".join(f"{name} [{unit}]" for name, unit in DEFAULT_UNITS.items())
     body = "\n".join(",".join(repr(float(x)) for x in row) for row in zip(*columns))
     path = Path(file)

@@ -22,8 +22,18 @@ import yaml
 from ..errors import ArgumentTypeError, ScenarioError, shorten
 from .inputs import decode_text, read_input
 
-__all__ = ["read_yaml", "parse_yaml", "check_path", "MAX_BYTES", "MAX_LINES", "MAX_PARSED_NODES",
-           "MAX_INT_DIGITS", "MAX_DEPTH", "MAX_ALIASES", "MAX_NODES"]
+__all__ = [
+    "read_yaml",
+    "parse_yaml",
+    "check_path",
+    "MAX_BYTES",
+    "MAX_LINES",
+    "MAX_PARSED_NODES",
+    "MAX_INT_DIGITS",
+    "MAX_DEPTH",
+    "MAX_ALIASES",
+    "MAX_NODES",
+]
 
 MAX_BYTES = 1024 * 1024  # largest scenario or instrument file [bytes] (a scenario is a few kB)
 MAX_LINES = 50_000  # lines per file, counted before parsing
@@ -56,8 +66,9 @@ class _Loader(yaml.SafeLoader):
         mark = self.peek_event().start_mark
         self._nodes += 1
         if self._nodes > MAX_PARSED_NODES:
-            raise _LimitError(None, None, f"more than {MAX_PARSED_NODES} YAML values; a scenario has a few hundred",
-                              mark)
+            raise _LimitError(
+                None, None, f"more than {MAX_PARSED_NODES} YAML values; a scenario has a few hundred", mark
+            )
         if self.check_event(yaml.AliasEvent):
             self._aliases += 1
             if self._aliases > MAX_ALIASES:
@@ -77,10 +88,10 @@ class _Loader(yaml.SafeLoader):
                 continue
             if key_node.value in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key '{key_node.value}'", key_node.start_mark)
+                    None, None, f"duplicate key '{key_node.value}'", key_node.start_mark
+                )
             seen.add(key_node.value)
         return super().construct_mapping(node, deep=deep)
-
 
     def construct_yaml_int(self, node):
         """An integer; one too long to be a finite float becomes a :class:`_HugeInt` marker, never converted."""
@@ -110,11 +121,14 @@ class _HugeInt(int):
 _Loader.add_constructor("tag:yaml.org,2002:int", _Loader.construct_yaml_int)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
                     |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
                     |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
                     |[-+]?\.(?:inf|Inf|INF)
-                    |\.(?:nan|NaN|NAN))$""", re.X),
+                    |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
     list("-+0123456789."),
 )
 
@@ -148,8 +162,9 @@ def read_yaml(path, where=""):
         raise ScenarioError(where, f"{_shown(path)} is larger than {MAX_BYTES // 2**20} MB; a scenario is a few kB")
     lines = data.count(b"\n")
     if lines > MAX_LINES:
-        raise ScenarioError(where, f"{_shown(path)} has {lines} lines, more than {MAX_LINES}; "
-                                   f"a scenario is a few hundred")
+        raise ScenarioError(
+            where, f"{_shown(path)} has {lines} lines, more than {MAX_LINES}; a scenario is a few hundred"
+        )
     return parse_yaml(decode_text(data, refuse), _shown(path), where)
 
 
@@ -199,17 +214,22 @@ def _refusal(path, where):
         if kind == "irregular":
             return ScenarioError(where, f"expected a YAML file (a regular file), got {_file_kind(detail)} {shown}")
         if kind == "encoding":
-            return ScenarioError(where, f"expected UTF-8 text in {shown}, got byte {detail[0]:#04x} "
-                                        f"at offset {detail[1]}")
+            return ScenarioError(
+                where, f"expected UTF-8 text in {shown}, got byte {detail[0]:#04x} at offset {detail[1]}"
+            )
         return ScenarioError(where, f"cannot read {shown}: {detail.strerror or detail}")
 
     return refuse
 
 
 def _file_kind(mode):
-    kinds = ((stat.S_ISDIR, "the directory"), (stat.S_ISFIFO, "the FIFO (named pipe)"),
-             (stat.S_ISCHR, "the character device"), (stat.S_ISBLK, "the block device"),
-             (stat.S_ISSOCK, "the socket"))
+    kinds = (
+        (stat.S_ISDIR, "the directory"),
+        (stat.S_ISFIFO, "the FIFO (named pipe)"),
+        (stat.S_ISCHR, "the character device"),
+        (stat.S_ISBLK, "the block device"),
+        (stat.S_ISSOCK, "the socket"),
+    )
     return next((name for test, name in kinds if test(mode)), "the non-regular file")
 
 
@@ -242,8 +262,11 @@ def parse_yaml(text, path="<text>", where=""):
     try:
         loader = _Loader(text)  # the reader already refuses control characters here
     except yaml.reader.ReaderError as exc:
-        raise ScenarioError(where, f"invalid YAML in {path} at character {exc.position}: "
-                                   f"control character #x{exc.character:04x} is not allowed") from None
+        raise ScenarioError(
+            where,
+            f"invalid YAML in {path} at character {exc.position}: "
+            f"control character #x{exc.character:04x} is not allowed",
+        ) from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -277,8 +300,11 @@ def _measure(node, depth, memo):
         raise _LimitError(None, None, "a YAML alias refers to its own ancestor", node.start_mark)
     if key not in memo:
         memo[key] = None
-        children = node.value if isinstance(node, yaml.SequenceNode) else (
-            [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else [])
+        children = (
+            node.value
+            if isinstance(node, yaml.SequenceNode)
+            else ([n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else [])
+        )
         size, height = 1, 0
         for child in children:
             child_size, child_height = _measure(child, depth + 1, memo)

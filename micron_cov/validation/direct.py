@@ -11,11 +11,11 @@ import time as _time
 
 import numpy as np
 
+from ..analysis.alignment import run_start
+from ..analysis.propagate import Result
 from ..engine.checks import CANCELLATION, CovarianceChecks, check_rows
 from ..engine.factored import markov_start
 from ..engine.runner import Consumer, Run, display_states, walk
-from ..analysis.propagate import Result
-from ..analysis.alignment import run_start
 
 __all__ = ["propagate_direct", "DirectConsumer"]
 
@@ -98,7 +98,7 @@ class DirectConsumer(Consumer):
         t : float [s]
             The event time.
         """
-        self.rows.append(np.diag(self.big)[:self.n].copy())
+        self.rows.append(np.diag(self.big)[: self.n].copy())
 
 
 def propagate_direct(scenario, model=None, only=None, p_raw=None):
@@ -132,6 +132,15 @@ def propagate_direct(scenario, model=None, only=None, p_raw=None):
     n = consumer.n
     check_rows(variance, run.grid, consumer.floor)
     consumer.checks.check(consumer.big[:n, :n], 0.0, float(run.grid[-1]), consumer.floor)
-    return Result(scenario, run.model.name, display_states(run.model, scenario), run.grid, variance,
-                  consumer.big[:n, :n], {}, dict(consumer.checks.summary(), method="direct"), run.only,
-                  _time.perf_counter() - start)
+    return Result(
+        scenario,
+        run.model.name,
+        display_states(run.model, scenario),
+        run.grid,
+        variance,
+        consumer.big[:n, :n],
+        {},
+        dict(consumer.checks.summary(), method="direct"),
+        run.only,
+        _time.perf_counter() - start,
+    )

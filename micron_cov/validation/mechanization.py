@@ -68,12 +68,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..models.navigation import NavigationInputs
-from ..numerics import rk4_step
-from ..rotations import rotation_matrix_of, rotation_vector
 from .. import sources as src
 from ..discretisation import balanced_expm
 from ..models import build_model
+from ..models.navigation import NavigationInputs
+from ..numerics import rk4_step
+from ..rotations import rotation_matrix_of, rotation_vector
 from ..units import ARCMIN, ARCSEC, DEG_PER_HR, UG
 
 __all__ = [
@@ -147,8 +147,9 @@ class ErrorCase:
         ErrorCase
             Every source times ``k``.
         """
-        return ErrorCase(k * self.psi0, k * self.dv0, k * self.dr0, k * self.drift, k * self.acc_bias,
-                         k * self.alt_bias)
+        return ErrorCase(
+            k * self.psi0, k * self.dv0, k * self.dr0, k * self.drift, k * self.acc_bias, k * self.alt_bias
+        )
 
 
 def site_frame(latitude, radius):
@@ -175,7 +176,7 @@ def site_frame(latitude, radius):
 
 def _centripetal(r, earth_rate):
     """Ω×(Ω×r) for Ω = Ω e_z: ``−Ω² (x, y, 0)`` [m/s²], rows of r."""
-    out = -earth_rate**2 * r
+    out = -(earth_rate**2) * r
     out[..., 2] = 0.0
     return out
 
@@ -244,8 +245,9 @@ class _Navigator:
 
     def attitude(self, t):
         """Ĉ_M^E(t) for every case, shape (n, 3, 3)."""
-        cols = np.stack([_rotate(self.rates, np.array([t]), np.broadcast_to(e, self.rates.shape))[0]
-                         for e in np.eye(3)], axis=-1)  # expm([w×]t), columns
+        cols = np.stack(
+            [_rotate(self.rates, np.array([t]), np.broadcast_to(e, self.rates.shape))[0] for e in np.eye(3)], axis=-1
+        )  # expm([w×]t), columns
         return _earth_to_fixed(self.rate * t, np.swapaxes(self.C0 @ cols, -1, -2)).swapaxes(-1, -2)
 
     def forcing(self, t):
@@ -323,7 +325,7 @@ def navigate(scenario, cases, times, step=2.0, gravity="plumb"):
             out[:, j, 0:3] = -rotation_vector(err) @ nav.C_LE
         if k == n_steps:
             break
-        d, v = rk4_step(lambda y, f: nav.derivative(*y, f), (d, v), h, force[2 * k:2 * k + 3])
+        d, v = rk4_step(lambda y, f: nav.derivative(*y, f), (d, v), h, force[2 * k : 2 * k + 3])
     return out
 
 
@@ -446,8 +448,14 @@ def reference_cases(C_ML):
         "pos_D": ErrorCase(dr0=[0.0, 0.0, 300.0]),
         "alt": ErrorCase(alt_bias=300.0),
     }
-    cases["mixed"] = ErrorCase(psi0=[tilt, -tilt, 3 * ARCMIN], dv0=[0.1, -0.1, 0.1], dr0=[100.0, -100.0, 300.0],
-                               drift=[drift, -drift, drift], acc_bias=c.T @ [-acc, acc, 0.0], alt_bias=-300.0)
+    cases["mixed"] = ErrorCase(
+        psi0=[tilt, -tilt, 3 * ARCMIN],
+        dv0=[0.1, -0.1, 0.1],
+        dr0=[100.0, -100.0, 300.0],
+        drift=[drift, -drift, drift],
+        acc_bias=c.T @ [-acc, acc, 0.0],
+        alt_bias=-300.0,
+    )
     return cases
 
 

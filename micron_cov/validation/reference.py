@@ -15,11 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import DOP853, solve_ivp
-from ..trajectory import Scorsby, ScorsbyAxis
-from ..trajectory import Segment, StartState, Trajectory
 
-__all__ = ["ode_transition", "ode_sensitivities", "ode_covariance", "turn_motion", "roll_motion",
-           "scorsby_motion", "flight_motion", "REFERENCE_MOTIONS"]
+from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory
+
+__all__ = [
+    "ode_transition",
+    "ode_sensitivities",
+    "ode_covariance",
+    "turn_motion",
+    "roll_motion",
+    "scorsby_motion",
+    "flight_motion",
+    "REFERENCE_MOTIONS",
+]
 
 
 class _Dynamics:
@@ -92,11 +100,18 @@ def _solve(rhs, y0, t0, times, rtol, atol, dynamics, breaks=()):
     y = np.asarray(y0, float)
     for a, b in zip(cuts[:-1], cuts[1:]):
         inside = (times > a) & (times <= b)
-        sol = solve_ivp(rhs, (a, b), y, method=dynamics.piece(b), t_eval=np.unique(np.append(times[inside], b)),
-                        rtol=rtol, atol=atol)
+        sol = solve_ivp(
+            rhs,
+            (a, b),
+            y,
+            method=dynamics.piece(b),
+            t_eval=np.unique(np.append(times[inside], b)),
+            rtol=rtol,
+            atol=atol,
+        )
         if not sol.success:
             raise RuntimeError(f"ODE reference failed: {sol.message}")
-        out[:, inside] = sol.y[:, :int(inside.sum())]
+        out[:, inside] = sol.y[:, : int(inside.sum())]
         y = sol.y[:, -1]
     return out
 
@@ -220,6 +235,7 @@ def ode_covariance(dynamics, p0, qc, times, absolute, rtol=1e-12, breaks=(), dyn
 
 # --- the motions the moving exact model is checked on (docs/model.md §7) -------------------
 
+
 def turn_motion(earth=None):
     """Level flight at 200 m/s, 45° N, 3 km: straight, a 180° turn right at 3°/s, straight, 90° left, straight (300 s).
 
@@ -234,9 +250,17 @@ def turn_motion(earth=None):
         The motion.
     """
     d = np.radians
-    return Trajectory(StartState(latitude=d(45), altitude=3000.0, speed=200.0, heading=d(20)),
-                      [Segment(60.0), Segment(60.0, heading_rate=d(3)), Segment(90.0),
-                       Segment(30.0, heading_rate=d(-3)), Segment(60.0)], earth)
+    return Trajectory(
+        StartState(latitude=d(45), altitude=3000.0, speed=200.0, heading=d(20)),
+        [
+            Segment(60.0),
+            Segment(60.0, heading_rate=d(3)),
+            Segment(90.0),
+            Segment(30.0, heading_rate=d(-3)),
+            Segment(60.0),
+        ],
+        earth,
+    )
 
 
 def roll_motion(earth=None):
@@ -253,8 +277,11 @@ def roll_motion(earth=None):
         The motion (31 s).
     """
     d = np.radians
-    return Trajectory(StartState(latitude=d(35), altitude=6000.0, speed=250.0, heading=d(75)),
-                      [Segment(1.0, roll_acceleration=d(200)), Segment(30.0, roll_rate=d(200))], earth)
+    return Trajectory(
+        StartState(latitude=d(35), altitude=6000.0, speed=250.0, heading=d(75)),
+        [Segment(1.0, roll_acceleration=d(200)), Segment(30.0, roll_rate=d(200))],
+        earth,
+    )
 
 
 def scorsby_motion(duration=300.0, earth=None):
@@ -273,8 +300,15 @@ def scorsby_motion(duration=300.0, earth=None):
         The motion.
     """
     d = np.radians
-    return Scorsby(d(45), 0.0, ScorsbyAxis(d(20), 8.0), ScorsbyAxis(d(15), 12.0, 0.5),
-                   ScorsbyAxis(d(25), 10.0, 1.0, d(30)), duration, earth=earth)
+    return Scorsby(
+        d(45),
+        0.0,
+        ScorsbyAxis(d(20), 8.0),
+        ScorsbyAxis(d(15), 12.0, 0.5),
+        ScorsbyAxis(d(25), 10.0, 1.0, d(30)),
+        duration,
+        earth=earth,
+    )
 
 
 def flight_motion(earth=None):
@@ -291,17 +325,29 @@ def flight_motion(earth=None):
         The motion (14 400 s).
     """
     d = np.radians
-    legs = [Segment(1800.0),
-            Segment(5.0, roll_rate=d(6)), Segment(30.0, heading_rate=d(3), roll_rate=0.0),
-            Segment(5.0, roll_rate=d(-6)), Segment(1500.0, roll_rate=0.0),
-            Segment(20.0, pitch_rate=d(0.5)), Segment(400.0, acceleration=0.2), Segment(20.0, pitch_rate=d(-0.5)),
-            Segment(2400.0),
-            Segment(5.0, roll_rate=d(-6)), Segment(60.0, heading_rate=d(-3), roll_rate=0.0),
-            Segment(5.0, roll_rate=d(6)), Segment(3000.0, roll_rate=0.0),
-            Segment(60.0, acceleration=-0.5), Segment(20.0, pitch_rate=d(-0.5)), Segment(300.0),
-            Segment(20.0, pitch_rate=d(0.5)), Segment(2000.0),
-            Segment(5.0, roll_rate=d(6)), Segment(40.0, heading_rate=d(3), roll_rate=0.0),
-            Segment(5.0, roll_rate=d(-6))]
+    legs = [
+        Segment(1800.0),
+        Segment(5.0, roll_rate=d(6)),
+        Segment(30.0, heading_rate=d(3), roll_rate=0.0),
+        Segment(5.0, roll_rate=d(-6)),
+        Segment(1500.0, roll_rate=0.0),
+        Segment(20.0, pitch_rate=d(0.5)),
+        Segment(400.0, acceleration=0.2),
+        Segment(20.0, pitch_rate=d(-0.5)),
+        Segment(2400.0),
+        Segment(5.0, roll_rate=d(-6)),
+        Segment(60.0, heading_rate=d(-3), roll_rate=0.0),
+        Segment(5.0, roll_rate=d(6)),
+        Segment(3000.0, roll_rate=0.0),
+        Segment(60.0, acceleration=-0.5),
+        Segment(20.0, pitch_rate=d(-0.5)),
+        Segment(300.0),
+        Segment(20.0, pitch_rate=d(0.5)),
+        Segment(2000.0),
+        Segment(5.0, roll_rate=d(6)),
+        Segment(40.0, heading_rate=d(3), roll_rate=0.0),
+        Segment(5.0, roll_rate=d(-6)),
+    ]
     used = sum(s.duration for s in legs)
     legs.append(Segment(14400.0 - used, roll_rate=0.0))
     return Trajectory(StartState(latitude=d(40), altitude=9000.0, speed=220.0, heading=d(45)), legs, earth)

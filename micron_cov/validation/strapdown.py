@@ -59,14 +59,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..models.micron45 import vertical_gains
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..models.micron45 import vertical_gains
 from ..numerics import rk4_step
 from ..rotations import cross, expm_skew, rotation_vector
 from ..trajectory import left_limits
 
-__all__ = ["StrapdownErrors", "navigate", "ecef_position", "ecef_to_geodetic", "ned_to_ecef",
-           "NAVIGATION_STATES", "VELOCITY_ERRORS"]
+__all__ = [
+    "StrapdownErrors",
+    "navigate",
+    "ecef_position",
+    "ecef_to_geodetic",
+    "ned_to_ecef",
+    "NAVIGATION_STATES",
+    "VELOCITY_ERRORS",
+]
 
 #: The nine outputs, in order.
 NAVIGATION_STATES = ("psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D")
@@ -128,8 +135,16 @@ class StrapdownErrors:
         StrapdownErrors
             Every error times ``k``.
         """
-        return StrapdownErrors(k * self.psi0, k * self.dv0, k * self.dr0, k * self.acc_bias, k * self.acc_scale,
-                               k * self.drift, k * self.alt_bias, k * self.gravity_bias)
+        return StrapdownErrors(
+            k * self.psi0,
+            k * self.dv0,
+            k * self.dr0,
+            k * self.acc_bias,
+            k * self.acc_scale,
+            k * self.drift,
+            k * self.alt_bias,
+            k * self.gravity_bias,
+        )
 
 
 def _bortz(phi, w):
@@ -254,8 +269,11 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
         raise ValueError(f"unknown velocity_error {velocity_error!r}; expected one of {', '.join(VELOCITY_ERRORS)}")
     times = np.asarray(times, float)
     idx = np.rint(times / step).astype(int)
-    if (np.any(np.abs(idx * step - times) > 1e-9 * max(1.0, float(np.max(times)))) or np.any(np.diff(idx) < 0)
-            or np.any(idx < 0)):
+    if (
+        np.any(np.abs(idx * step - times) > 1e-9 * max(1.0, float(np.max(times))))
+        or np.any(np.diff(idx) < 0)
+        or np.any(idx < 0)
+    ):
         raise ValueError("output times must be increasing whole multiples of the step")
     n_steps = int(idx.max())
     if n_steps * step > motion.duration * (1 + 1e-12):
@@ -283,8 +301,10 @@ def navigate(motion, errors, times, step, C_MB=None, tau_vertical=100.0, zeta=0.
                 out[:, j, 3:6] = v - state.velocity
         if k == n_steps:
             break
-        inputs = [comp.sensed(s.omega_ib_body[i], s.specific_force_body[i]) + (s.altitude[i],)
-                  for s, i in ((truth, 2 * k), (truth, 2 * k + 1), (ends, k))]
+        inputs = [
+            comp.sensed(s.omega_ib_body[i], s.specific_force_body[i]) + (s.altitude[i],)
+            for s, i in ((truth, 2 * k), (truth, 2 * k + 1), (ends, k))
+        ]
         phi, v, pos = rk4_step(lambda y, u: comp.derivative(att, *y, *u), (None, v, pos), h, inputs)
         att = att @ expm_skew(phi)
     return out

@@ -15,17 +15,68 @@ attitude-change and segment-boundary marks) is :mod:`micron_cov.output.plots.lay
 from __future__ import annotations
 
 from .budget import LABEL_SHARE, plot_budget_histories, plot_budget_shares
-from .layout import AXIS_NAMES, BOUNDARY_LABEL, LEVEL_AXES, NAV_ROWS, NAV_STATES, interior_boundaries, mark_boundaries, mark_events, mark_times, nav_figure, nav_title, pyplot, readable_ticks, save, time_axis, time_unit, value_limits
+from .layout import (
+    AXIS_NAMES,
+    BOUNDARY_LABEL,
+    LEVEL_AXES,
+    NAV_ROWS,
+    NAV_STATES,
+    interior_boundaries,
+    mark_boundaries,
+    mark_events,
+    mark_times,
+    nav_figure,
+    nav_title,
+    pyplot,
+    readable_ticks,
+    save,
+    time_axis,
+    time_unit,
+    value_limits,
+)
 from .montecarlo import plot_montecarlo
 from .rms import plot_rms, rms_figure
 from .simulation import ensemble_figure, plot_ensemble, plot_simulation, simulation_figure
 from .sweep import axis_value, plot_sweep, plot_sweep_histories, point_label, quantity_name, sweep_axis
 from .trajectory import LONG_FLIGHT, TRACK_SAMPLES, ground_track, plot_trajectory, trajectory_figure
 
-__all__ = ["plot_rms", "plot_budget_shares", "plot_budget_histories", "plot_sweep", "plot_sweep_histories",
-           "plot_montecarlo", "LABEL_SHARE", "AXIS_NAMES", "LEVEL_AXES", "NAV_ROWS", "NAV_STATES", "mark_events",
-           "nav_figure", "nav_title", "pyplot", "readable_ticks", "save", "time_axis", "time_unit", "value_limits",
-           "axis_value", "point_label", "quantity_name", "sweep_axis", "rms_figure", "BOUNDARY_LABEL",
-           "interior_boundaries", "mark_boundaries", "mark_times", "plot_trajectory", "trajectory_figure",
-           "ground_track", "TRACK_SAMPLES", "LONG_FLIGHT", "plot_simulation", "simulation_figure", "plot_ensemble",
-           "ensemble_figure"]
+__all__ = [
+    "plot_rms",
+    "plot_budget_shares",
+    "plot_budget_histories",
+    "plot_sweep",
+    "plot_sweep_histories",
+    "plot_montecarlo",
+    "LABEL_SHARE",
+    "AXIS_NAMES",
+    "LEVEL_AXES",
+    "NAV_ROWS",
+    "NAV_STATES",
+    "mark_events",
+    "nav_figure",
+    "nav_title",
+    "pyplot",
+    "readable_ticks",
+    "save",
+    "time_axis",
+    "time_unit",
+    "value_limits",
+    "axis_value",
+    "point_label",
+    "quantity_name",
+    "sweep_axis",
+    "rms_figure",
+    "BOUNDARY_LABEL",
+    "interior_boundaries",
+    "mark_boundaries",
+    "mark_times",
+    "plot_trajectory",
+    "trajectory_figure",
+    "ground_track",
+    "TRACK_SAMPLES",
+    "LONG_FLIGHT",
+    "plot_simulation",
+    "simulation_figure",
+    "plot_ensemble",
+    "ensemble_figure",
+]

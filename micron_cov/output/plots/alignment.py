@@ -35,11 +35,21 @@ def plot_alignment(path, result):
     fig, (tilt, azimuth) = plt.subplots(1, 2, figsize=(10.0, 4.0), constrained_layout=True)
     for name, colour in (("psi_N", "C0"), ("psi_E", "C1")):
         tilt.semilogy(t, result.rms_of(name) / ARCSEC, color=colour, label=f"σ {name}")
-        tilt.axhline(result.limits[name] / ARCSEC, color=colour, ls="--", lw=0.9,
-                     label=f"limit {result.limits[name] / ARCSEC:.3g} arcsec")
+        tilt.axhline(
+            result.limits[name] / ARCSEC,
+            color=colour,
+            ls="--",
+            lw=0.9,
+            label=f"limit {result.limits[name] / ARCSEC:.3g} arcsec",
+        )
     azimuth.semilogy(t, result.rms_of("psi_D") / ARCMIN, color="C2", label="σ psi_D")
-    azimuth.axhline(result.limits["psi_D"] / ARCMIN, color="C2", ls="--", lw=0.9,
-                    label=f"limit {result.limits['psi_D'] / ARCMIN:.3g} arcmin")
+    azimuth.axhline(
+        result.limits["psi_D"] / ARCMIN,
+        color="C2",
+        ls="--",
+        lw=0.9,
+        label=f"limit {result.limits['psi_D'] / ARCMIN:.3g} arcmin",
+    )
     for ax, title, unit in ((tilt, "tilt (levelling)", "arcsec"), (azimuth, "azimuth (gyrocompassing)", "arcmin")):
         ax.set_title(title)
         ax.set_xlabel(label)

@@ -4,7 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .layout import AXIS_NAMES, NAV_ROWS, NAV_STATES, mark_events, nav_figure, nav_title, pyplot, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    AXIS_NAMES,
+    NAV_ROWS,
+    NAV_STATES,
+    mark_events,
+    nav_figure,
+    nav_title,
+    pyplot,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_budget_shares", "plot_budget_histories", "LABEL_SHARE"]
 
@@ -84,19 +96,33 @@ def plot_budget_shares(path, budget, title=None):
         members = [i for i, s in enumerate(budget.sources) if s.group == g]
         for j in np.flatnonzero(g_share[gi] >= LABEL_SHARE):
             top = members[int(np.argmax(s_share[members, j]))]
-            texts.append(ax.text(x[j], bottom[j] + h[j] / 2,
-                                 f"{budget.sources[top].name}\n{100 * s_share[top, j]:.0f} %",
-                                 ha="center", va="center", fontsize=7.5, linespacing=1.1))
+            texts.append(
+                ax.text(
+                    x[j],
+                    bottom[j] + h[j] / 2,
+                    f"{budget.sources[top].name}\n{100 * s_share[top, j]:.0f} %",
+                    ha="center",
+                    va="center",
+                    fontsize=7.5,
+                    linespacing=1.1,
+                )
+            )
         bottom += h
     ax.set_xticks(x, [_state_label(s.name) for s in budget.states])
     ax.set_xlim(-0.6, x[-1] + 0.6)
     ax.set_ylabel("share of the state's variance at the end of the run [%]")
     ax.set_ylim(0, 100)
     ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, title="source group", title_fontsize=9)
-    ax.set_title(f"in a segment: the group's largest source and that source's share of the state's variance "
-                 f"(segments of at least {100 * LABEL_SHARE:.0f} %)", fontsize=9)
-    fig.suptitle(title or f"{budget.scenario.name}: share of the terminal variance by source group, "
-                          f"t = {budget.times[-1] / 3600:g} hr ({budget.model})")
+    ax.set_title(
+        f"in a segment: the group's largest source and that source's share of the state's variance "
+        f"(segments of at least {100 * LABEL_SHARE:.0f} %)",
+        fontsize=9,
+    )
+    fig.suptitle(
+        title
+        or f"{budget.scenario.name}: share of the terminal variance by source group, "
+        f"t = {budget.times[-1] / 3600:g} hr ({budget.model})"
+    )
     _fit_labels(fig, ax, texts, width)
     return save(fig, path)
 

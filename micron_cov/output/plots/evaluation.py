@@ -7,13 +7,21 @@ from .layout import pyplot, readable_ticks, save
 __all__ = ["plot_evaluation", "HISTOGRAM_TITLES"]
 
 #: Panel titles, by histogram key of the summary document.
-HISTOGRAM_TITLES = {"radial_error_rate": "radial error rate (Fig. 4.2-1)",
-                    "velocity_time_rms": "time RMS velocity error, per axis (Fig. 4.2-2)",
-                    "initial_azimuth": "initial azimuth error (Fig. 4.2-3)"}
-_FIGURE_OF = {"radial_error_rate": "cep_rate_nm_per_hr", "velocity_time_rms": "velocity_time_rms_68_ft_per_s",
-              "initial_azimuth": "initial_azimuth_68_arcmin"}
-_TARGET_OF = {"radial_error_rate": "cep_rate", "velocity_time_rms": "velocity_time_rms_68",
-              "initial_azimuth": "initial_azimuth_68"}
+HISTOGRAM_TITLES = {
+    "radial_error_rate": "radial error rate (Fig. 4.2-1)",
+    "velocity_time_rms": "time RMS velocity error, per axis (Fig. 4.2-2)",
+    "initial_azimuth": "initial azimuth error (Fig. 4.2-3)",
+}
+_FIGURE_OF = {
+    "radial_error_rate": "cep_rate_nm_per_hr",
+    "velocity_time_rms": "velocity_time_rms_68_ft_per_s",
+    "initial_azimuth": "initial_azimuth_68_arcmin",
+}
+_TARGET_OF = {
+    "radial_error_rate": "cep_rate",
+    "velocity_time_rms": "velocity_time_rms_68",
+    "initial_azimuth": "initial_azimuth_68",
+}
 
 
 def plot_evaluation(path, document, title=None):
@@ -46,8 +54,17 @@ def plot_evaluation(path, document, title=None):
         widths = [b - a for a, b in zip(edges[:-1], edges[1:])]
         bottom = [0] * len(widths)
         for k, (group, counts) in enumerate(hist["counts"].items()):
-            ax.bar(edges[:-1], counts, widths, bottom=bottom, align="edge", color=f"C{k}", edgecolor="white",
-                   lw=0.5, label=group)
+            ax.bar(
+                edges[:-1],
+                counts,
+                widths,
+                bottom=bottom,
+                align="edge",
+                color=f"C{k}",
+                edgecolor="white",
+                lw=0.5,
+                label=group,
+            )
             bottom = [b + c for b, c in zip(bottom, counts)]
         figure = document.get(_FIGURE_OF[key])
         if figure is not None:

@@ -47,8 +47,11 @@ def filter_design_figure(result, title=None):
     mark_times(panels, result.update_times, factor, UPDATE_LABEL)
     panels[0].set_xlim(0.0, float(t[-1]))
     panels[0].legend(fontsize=8)
-    fig.suptitle(title or f"{result.scenario.name}: {result.filter.size}-state filter, "
-                          f"{result.diagnostics['n_truth_states']}-state truth ({result.model})")
+    fig.suptitle(
+        title
+        or f"{result.scenario.name}: {result.filter.size}-state filter, "
+        f"{result.diagnostics['n_truth_states']}-state truth ({result.model})"
+    )
     return fig
 
 

@@ -14,9 +14,25 @@ import numpy as np
 
 from ...states import LEVEL_AXES as _STATE_AXES
 
-__all__ = ["pyplot", "NAV_ROWS", "LEVEL_AXES", "AXIS_NAMES", "NAV_STATES", "nav_title", "time_unit", "time_axis",
-           "readable_ticks", "value_limits", "mark_times", "mark_events", "BOUNDARY_LABEL", "interior_boundaries",
-           "mark_boundaries", "nav_figure", "save"]
+__all__ = [
+    "pyplot",
+    "NAV_ROWS",
+    "LEVEL_AXES",
+    "AXIS_NAMES",
+    "NAV_STATES",
+    "nav_title",
+    "time_unit",
+    "time_axis",
+    "readable_ticks",
+    "value_limits",
+    "mark_times",
+    "mark_events",
+    "BOUNDARY_LABEL",
+    "interior_boundaries",
+    "mark_boundaries",
+    "nav_figure",
+    "save",
+]
 
 #: Rows of the navigation figures: state prefix and what it is.
 NAV_ROWS = (("psi", "ψ"), ("dv", "velocity error"), ("dr", "position error"))
@@ -269,8 +285,14 @@ def nav_figure(states=NAV_STATES, width=4.1, height=2.8):
     n = len(states)
     cols = min(n, 3)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(width * cols + 0.5, height * rows + 0.6), sharex=True,
-                             squeeze=False, constrained_layout=True)
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(width * cols + 0.5, height * rows + 0.6),
+        sharex=True,
+        squeeze=False,
+        constrained_layout=True,
+    )
     flat = list(axes.flat)
     for ax in flat[n:]:
         ax.set_visible(False)

@@ -36,8 +36,9 @@ def plot_montecarlo(path, result, level=0.99, title=None):
         j = names.index(name)
         unit = result.states[j].unit
         f = display_factor(unit)
-        ax.fill_between(t, lo[:, j] / f, hi[:, j] / f, color="C0", alpha=0.25, lw=0,
-                        label=f"{100 * level:g}% sampling band")
+        ax.fill_between(
+            t, lo[:, j] / f, hi[:, j] / f, color="C0", alpha=0.25, lw=0, label=f"{100 * level:g}% sampling band"
+        )
         ax.plot(t, result.cov_rms[:, j] / f, color="C0", lw=1.0, label="covariance √P")
         ax.plot(t, result.rms[:, j] / f, color="C3", lw=0.9, ls="--", label=f"Monte Carlo, N = {result.n_samples}")
         ax.set_title(nav_title(name), fontsize=10)

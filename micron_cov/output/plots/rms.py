@@ -2,9 +2,20 @@
 
 from __future__ import annotations
 
-from ...units import display_factor
-from .layout import NAV_STATES, mark_boundaries, mark_events, nav_figure, nav_title, readable_ticks, save, time_unit, value_limits
 import numpy as np
+
+from ...units import display_factor
+from .layout import (
+    NAV_STATES,
+    mark_boundaries,
+    mark_events,
+    nav_figure,
+    nav_title,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_rms", "rms_figure", "mark_updates", "UPDATE_LABEL"]
 
@@ -87,9 +98,16 @@ def mark_updates(axes, updates, factor):
         return 0
     dense = times.size >= 200  # thousands of ticks merge into a light band
     for k, ax in enumerate(axes):
-        ax.vlines(times, 0.0, 0.03, transform=ax.get_xaxis_transform(), colors="tab:green",
-                  alpha=0.25 if dense else 0.6, linewidth=0.4 if dense else 0.8,
-                  label=UPDATE_LABEL if k == 0 else None)
+        ax.vlines(
+            times,
+            0.0,
+            0.03,
+            transform=ax.get_xaxis_transform(),
+            colors="tab:green",
+            alpha=0.25 if dense else 0.6,
+            linewidth=0.4 if dense else 0.8,
+            label=UPDATE_LABEL if k == 0 else None,
+        )
     return int(times.size)
 
 

@@ -9,7 +9,18 @@ import numpy as np
 
 from ... import sources as src
 from ...units import display_factor
-from .layout import LEVEL_AXES, NAV_STATES, mark_events, nav_figure, nav_title, pyplot, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    LEVEL_AXES,
+    NAV_STATES,
+    mark_events,
+    nav_figure,
+    nav_title,
+    pyplot,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_sweep", "plot_sweep_histories", "quantity_name", "sweep_axis", "axis_value", "point_label"]
 
@@ -17,15 +28,32 @@ _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s
 
 #: Readable names of scenario keys (and of the words of error keys).
 _KEY_NAMES = {
-    "name": "scenario name", "model": "model", "instruments": "instrument model", "site.latitude": "latitude",
-    "constants.earth_radius": "earth radius", "constants.gravity": "gravity", "constants.earth_rate": "earth rate",
-    "attitude.euler.roll": "roll", "attitude.euler.pitch": "pitch", "attitude.euler.heading": "heading",
-    "rsa.gamma1": "spin axis γ1", "rsa.gamma2": "spin axis γ2", "time.duration": "run length",
-    "time.step": "time step", "vertical_channel.tau": "vertical channel τ", "vertical_channel.zeta": "vertical channel ζ",
+    "name": "scenario name",
+    "model": "model",
+    "instruments": "instrument model",
+    "site.latitude": "latitude",
+    "constants.earth_radius": "earth radius",
+    "constants.gravity": "gravity",
+    "constants.earth_rate": "earth rate",
+    "attitude.euler.roll": "roll",
+    "attitude.euler.pitch": "pitch",
+    "attitude.euler.heading": "heading",
+    "rsa.gamma1": "spin axis γ1",
+    "rsa.gamma2": "spin axis γ2",
+    "time.duration": "run length",
+    "time.step": "time step",
+    "vertical_channel.tau": "vertical channel τ",
+    "vertical_channel.zeta": "vertical channel ζ",
     "errors.mass_unbalance.coefficient": "mass-unbalance coefficient P_g",
 }
-_WORDS = {"mesg1": "MESG 1", "mesg2": "MESG 2", "aro_scale_factor": "ARO scale factor", "psi": "ψ",
-          "error": "error δP_g", "mass_unbalance": "mass-unbalance"}
+_WORDS = {
+    "mesg1": "MESG 1",
+    "mesg2": "MESG 2",
+    "aro_scale_factor": "ARO scale factor",
+    "psi": "ψ",
+    "error": "error δP_g",
+    "mass_unbalance": "mass-unbalance",
+}
 
 
 def axis_value(value):
@@ -70,7 +98,7 @@ def quantity_name(setting):
     if key in _KEY_NAMES:
         name = _KEY_NAMES[key]
     elif key.startswith("errors."):
-        rest = key[len("errors."):]
+        rest = key[len("errors.") :]
         tail = next((t for t in (".sigma", ".correlation_time") if rest.endswith(t)), "")
         block_key = rest[: len(rest) - len(tail)]
         block = next((b for b in src.BLOCKS if b.key == block_key), None)
@@ -274,8 +302,14 @@ def plot_sweep_histories(path, points, settings, states=NAV_STATES, title=None):
     mark_events(panels, [events[t] for t in sorted(events)], factor)
     panels[0].set_xlim(0.0, max(float(p.result.times[-1]) for p in ok) / factor)
     handles, labels = panels[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right upper", fontsize=7, title_fontsize=8,
-               title="\n".join(quantity_name(s) for s in settings))
+    fig.legend(
+        handles,
+        labels,
+        loc="outside right upper",
+        fontsize=7,
+        title_fontsize=8,
+        title="\n".join(quantity_name(s) for s in settings),
+    )
     if title:
         fig.suptitle(title)
     return save(fig, path)

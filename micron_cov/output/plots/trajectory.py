@@ -6,7 +6,16 @@ import math
 
 import numpy as np
 
-from .layout import BOUNDARY_LABEL, interior_boundaries, mark_boundaries, pyplot, readable_ticks, save, time_axis, time_unit
+from .layout import (
+    BOUNDARY_LABEL,
+    interior_boundaries,
+    mark_boundaries,
+    pyplot,
+    readable_ticks,
+    save,
+    time_axis,
+    time_unit,
+)
 
 __all__ = ["trajectory_figure", "plot_trajectory", "ground_track", "TRACK_SAMPLES", "LONG_FLIGHT", "MAX_WRAPS"]
 
@@ -119,11 +128,13 @@ def trajectory_figure(motion, duration=None, title=None):
     wrapped = jumps.size <= MAX_WRAPS
     if not wrapped:  # many turns (a rate table): the unwrapped heading reads better than a solid band
         heading_deg, t_heading = np.degrees(np.unwrap(s.euler[:, 2])), t
-    curves = ((alt, t, s.altitude, "altitude", "m"),
-              (speed, t, np.linalg.norm(s.velocity, axis=-1), "speed |v|", "m/s"),
-              (roll, t, np.degrees(s.euler[:, 0]), "roll", "deg"),
-              (pitch, t, np.degrees(s.euler[:, 1]), "pitch", "deg"),
-              (heading, t_heading, heading_deg, "heading" if wrapped else "heading (unwrapped)", "deg"))
+    curves = (
+        (alt, t, s.altitude, "altitude", "m"),
+        (speed, t, np.linalg.norm(s.velocity, axis=-1), "speed |v|", "m/s"),
+        (roll, t, np.degrees(s.euler[:, 0]), "roll", "deg"),
+        (pitch, t, np.degrees(s.euler[:, 1]), "pitch", "deg"),
+        (heading, t_heading, heading_deg, "heading" if wrapped else "heading (unwrapped)", "deg"),
+    )
     for ax, x, y, name, unit in curves:
         ax.plot(x, y, lw=1.2)
         if np.nanmax(y) == np.nanmin(y):  # a constant: a window of ±1 unit around it

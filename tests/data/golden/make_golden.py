@@ -34,9 +34,16 @@ ROOT = HERE.parents[2]
 MODELS = ("micron45", "exact")
 MC_SAMPLES, MC_SEED = 200, 7
 #: Span of each moving-vehicle scenario held (``time.duration``); None: the whole motion.
-MOVING_SPANS = {"turn_5min": None, "trajectory_4": None, "trajectory_4a": None, "scorsby_lab": "5 min",
-                "yaw_rate_lab": "5 min", "van_triangle": "10 min", "flight_4h": "10 min",
-                "van_triangle_aided": "10 min"}
+MOVING_SPANS = {
+    "turn_5min": None,
+    "trajectory_4": None,
+    "trajectory_4a": None,
+    "scorsby_lab": "5 min",
+    "yaw_rate_lab": "5 min",
+    "van_triangle": "10 min",
+    "flight_4h": "10 min",
+    "van_triangle_aided": "10 min",
+}
 
 
 def rows(n):
