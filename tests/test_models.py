@@ -390,3 +390,64 @@ def test_a_registered_third_model_runs_through_propagate(monkeypatch):
     peak = ref.rms[:, :N_NAV].max(axis=0)
     assert np.all(peak > 0)
     assert np.all(np.abs(toy.rms[:, :N_NAV] - ref.rms[:, :N_NAV]) <= 1e-9 * peak)
+
+
+# --- the recipe of a new model: its module and one registry line, nothing else -------------------
+
+
+class _ToyModel:
+    """A toy error model: the report's model under another name, built only through the registry."""
+
+    name = "toy45"
+
+    def __init__(self, scenario):
+        self._inner = build_model(dataclasses.replace(scenario, model="micron45"), "micron45")
+        self.states = self._inner.states
+
+    def dynamics(self, C_ML, t):
+        return self._inner.dynamics(C_ML, t)
+
+    def transition(self, C_ML, t, dt):
+        return self._inner.transition(C_ML, t, dt)
+
+    def initial_map(self, C_ML, t):
+        return self._inner.initial_map(C_ML, t)
+
+    def markov_map(self, C_ML):
+        return self._inner.markov_map(C_ML)
+
+    def event_map(self, C_old, C_new, t):
+        return self._inner.event_map(C_old, C_new, t)
+
+    def __getattr__(self, name):  # whatever else the engine reads of a model (its noise columns …)
+        return getattr(self._inner, name)
+
+
+def test_a_model_registered_in_one_line_runs_through_the_loader_and_propagate(monkeypatch):
+    """docs/architecture.md's recipe: a class and one ModelEntry; the loader, build_model and
+    propagate take it with no other file touched, and it gives what the model it wraps gives."""
+    from lab import lab_document
+
+    from micron_cov.scenario.loader import scenario_from_dict
+
+    monkeypatch.setitem(registry.REGISTRY, "toy45", registry.ModelEntry("toy45", _ToyModel, "a toy model"))
+    assert "toy45" in model_names()
+    document = lab_document()
+    document["model"] = "toy45"
+    document["time"] = {"duration": "1 hr", "step": "60 s"}
+    toy = micron_cov.propagate(scenario_from_dict(document, base_dir=Path(__file__).resolve().parents[1] / "scenarios"))
+    document["model"] = "micron45"
+    ref = micron_cov.propagate(scenario_from_dict(document, base_dir=Path(__file__).resolve().parents[1] / "scenarios"))
+    assert toy.model == "toy45"
+    np.testing.assert_array_equal(toy.variance, ref.variance)
+
+
+def test_an_unregistered_model_is_refused_by_the_loader():
+    from lab import lab_document
+
+    from micron_cov.scenario.loader import scenario_from_dict
+
+    document = lab_document()
+    document["model"] = "toy45"
+    with pytest.raises(ScenarioError, match="model"):
+        scenario_from_dict(document, base_dir=Path(__file__).resolve().parents[1] / "scenarios")

@@ -47,7 +47,7 @@ from ..errors import ScenarioError, nearest_name, shorten
 from ..frames import euler_to_dcm, nearest_rotation, rotation_defect
 from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measurement_kind, observation_matrix
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
-from ..models.registry import model_class, model_names
+from ..models.registry import REGISTRY, model_class, model_names
 from ..sources import BIAS_INSTABILITY_SIGMA, BLOCKS
 from ..states import NAV_DEFAULT_UNITS
 from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, TrajectoryError, Turntable
@@ -526,7 +526,7 @@ ALIGNMENT = Section(
 SCHEMA = Section(
     {
         "name": Text(),
-        "model": Choice(MODELS),
+        "model": Choice(REGISTRY),  # the registry itself: a model registered later counts
         "instruments": Paths(),
         "site": replace(SITE, required=False),  # required unless trajectory is given
         "constants": Section(
