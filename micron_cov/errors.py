@@ -7,6 +7,8 @@ one-line message and exit code 2.
 
 from __future__ import annotations
 
+import numbers
+
 #: Longest text echoed in a message [characters]; longer text is shortened with an ellipsis.
 MAX_ECHO = 60
 #: Longest message of a ScenarioError [characters], whatever it quotes.
@@ -149,3 +151,29 @@ def _osa_distance(a, b):
             if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
                 d[i][j] = min(d[i][j], d[i - 2][j - 2] + 1)
     return d[len(a)][len(b)]
+
+
+def require_seed(seed, where="seed"):
+    """Refuse a seed that is not a non-negative integer, with the library's own error.
+
+    Parameters
+    ----------
+    seed : object
+        What the caller gave as a seed.
+    where : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    int
+        ``seed``, unchanged.
+
+    Raises
+    ------
+    ArgumentValueError
+        If ``seed`` is not an int (a bool is not) or is negative.
+    """
+
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ArgumentValueError(f"{where} must be a non-negative integer, got {shorten(repr(seed))}")
+    return int(seed)

@@ -422,7 +422,40 @@ API_CASES = {
     "montecarlo_seed_text": (lambda: _monte_carlo(_lab(), 10, seed="abc"), ValueError, "seed"),
     "predict_seed_negative": (lambda: _predict(_lab(), 10, seed=-1), ValueError, "seed"),
     "start_below_the_centre": (lambda: _start(altitude=-7e6), ValueError, "start.altitude"),
+    "draw_errors_seed_negative": (lambda: _draw(_lab(), -1), ValueError, "seed must be a non-negative integer"),
+    "draw_errors_seed_text": (lambda: _draw(_lab(), "abc"), ValueError, "seed must be a non-negative integer"),
+    "ensemble_seed_negative": (lambda: _ensemble(_lab(), -1), ValueError, "seed must be a non-negative integer"),
+    "identify_threshold_nan": (lambda: _identify(math.nan), ValueError, "threshold must be a finite number"),
+    "scheduler_host_too_long": (
+        lambda: _scheduler("tcp://" + "a" * 100_000 + ":8786"),
+        RuntimeError,
+        "expected a host name of at most 253 characters",
+    ),
 }
+
+
+def _draw(scenario, seed):
+    from micron_cov.mcsp import draw_errors
+
+    return draw_errors(scenario, seed)
+
+
+def _ensemble(scenario, seed):
+    from micron_cov.mcsp import simulate_ensemble
+
+    return simulate_ensemble(scenario, seed, 2)
+
+
+def _identify(threshold):
+    from micron_cov.analysis.identify import identify
+
+    return identify([], threshold=threshold)
+
+
+def _scheduler(address):
+    from micron_cov.mcsp.distributed import parse_scheduler_address
+
+    return parse_scheduler_address(address)
 
 
 def _align(scenario):

@@ -59,6 +59,7 @@ Model check
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -69,7 +70,7 @@ from ..dataframes import pandas_module
 from ..discretisation import sampling_factor
 from ..engine.factored import markov_start
 from ..engine.runner import Consumer, Run, walk
-from ..errors import ScenarioError
+from ..errors import ArgumentValueError, ScenarioError, shorten
 from ..scenario.loader import scenario_from_dict
 from ..states import N_NAV, NAV_STATES
 from ..units import display_factor
@@ -1038,6 +1039,8 @@ def identify(runs, noise=None, model=None, threshold=SEPARATION_THRESHOLD):
     Identification
         The estimates of all runs together.
     """
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not 0 < threshold < math.inf:
+        raise ArgumentValueError(f"threshold must be a finite number above 0, got {shorten(repr(threshold))}")
     start = _time.perf_counter()
     rows, models, prior = [], [], None
     for scenario, record in runs:

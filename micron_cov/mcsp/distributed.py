@@ -81,6 +81,10 @@ class ClusterError(MicronCovError, RuntimeError):
     """The cluster named by ``--scheduler`` (or started by ``--workers``) cannot fly the ensemble."""
 
 
+#: Longest host name and label a resolver takes (RFC 1035) [characters].
+MAX_HOST, MAX_LABEL = 253, 63
+
+
 def parse_scheduler_address(text):
     """The scheduler address of ``--scheduler``, checked and completed.
 
@@ -112,6 +116,12 @@ def parse_scheduler_address(text):
     port = DEFAULT_PORT if match["port"] is None else int(match["port"])
     if not 1 <= port <= 65535:
         raise ClusterError(f"--scheduler: expected a port from 1 to 65535, got {port} in {shorten(repr(raw))}")
+    host = match["host"].strip("[]")
+    if len(host) > MAX_HOST or any(len(label) > MAX_LABEL for label in host.split(".")):
+        raise ClusterError(
+            f"--scheduler: expected a host name of at most {MAX_HOST} characters, each label at most "
+            f"{MAX_LABEL} (RFC 1035), got {shorten(repr(match['host']))}"
+        )
     return f"{scheme}://{match['host']}:{port}"
 
 
@@ -402,8 +412,8 @@ def check_speaks_dask(address, timeout):
     wait = f"within {timeout:g} s ({TIMEOUT_ENV} sets the wait)"
     try:
         sock = socket.create_connection((host, int(port)), timeout=timeout)
-    except OSError:
-        raise ClusterError(f"--scheduler: no scheduler answered at {address} {wait}") from None
+    except (OSError, UnicodeError):  # refused, unreachable, unresolvable (a name IDNA cannot encode)
+        raise ClusterError(f"--scheduler: no scheduler answered at {shorten(address)} {wait}") from None
     with sock:
 
         def read(n):

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..dataframes import TIME_INDEX, label, pandas_module, time_index, unit_factors, xarray_module
 from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
-from ..errors import ArgumentTypeError, shorten
+from ..errors import ArgumentTypeError, require_seed, shorten
 from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vector
 from ..states import nav_states
 from ..trajectory import left_limits
@@ -707,6 +707,7 @@ def simulate_ensemble(
     """
     check_simulable(scenario, "simulate_ensemble")
     trials = _count(trials, "trials")
+    seed = require_seed(seed)
     if trials < 1:
         raise ValueError(f"trials: expected at least 1, got {trials}")
     times = scenario.output_times() if times is None else np.asarray(times, float)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import sources as src
+from ..errors import require_seed
 
 __all__ = ["TrialErrors", "draw_errors", "raw_constants"]
 
@@ -145,7 +146,9 @@ def draw_errors(scenario, seed):
     TrialErrors
         One draw.
     """
-    rng = np.random.default_rng(seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed))
+    if not isinstance(seed, np.random.SeedSequence):
+        seed = np.random.SeedSequence(require_seed(seed))
+    rng = np.random.default_rng(seed)
     values = {}
     for blocks, fields in ((src.CONSTANT_BLOCKS, CONSTANT_FIELDS), (src.MARKOV_BLOCKS, MARKOV_FIELDS)):
         for b in blocks:
