@@ -133,7 +133,12 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
             plot_rms(writer.path("rms.png"), result)
             written.append("rms.png")
             if scenario.moving:
-                plot_trajectory(writer.path("trajectory.png"), scenario.trajectory, scenario.duration, scenario.name)
+                plot_trajectory(
+                    writer.path("trajectory.png"),
+                    scenario.trajectory,
+                    scenario.duration,
+                    f"{scenario.name} ({result.model}): the true motion",
+                )
                 written.append("trajectory.png")
     if not quiet:
         report(scenario, result, snap_times, snapshots)

@@ -199,7 +199,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
                 trial.times,
                 trial.errors,
                 states,
-                f"{scenario.name}: one trial, seed {seed}",
+                f"{scenario.name}: one trial of the direct simulation (MCSP), seed {seed}",
                 motion,
             )
             written.append("errors.png")
@@ -320,7 +320,12 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
 
 
 def plot_ensemble_rms(path, ensemble, scenario, states):
-    """Write DIR/rms.png: the ensemble's RMS beside propagate's σ (the scenario's model, its output times).
+    """Write DIR/rms.png: the ensemble's RMS beside propagate's σ and the σ's sampling band.
+
+    The band is the 99 % χ² band of the RMS of that many trials around σ (that of
+    ``montecarlo``, :func:`micron_cov.analysis.montecarlo.rms_band`); when the covariance run's
+    times differ from the ensemble's, the band is the 99 % interval of the true σ given the
+    RMS instead (the same χ² quantiles, inverted).
 
     Parameters
     ----------
@@ -335,21 +340,29 @@ def plot_ensemble_rms(path, ensemble, scenario, states):
     """
     import numpy as np
 
+    from ..analysis.montecarlo import rms_band
     from ..analysis.propagate import propagate
     from ..mcsp import motion_of
+    from ..output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
     from ..output.plots import plot_ensemble
 
     cov = propagate(scenario)
     sigma = cov.rms[:, [cov.index(s.name) for s in states]] if np.allclose(cov.times, ensemble.times) else None
+    if sigma is not None:
+        lo, hi = rms_band(sigma, ensemble.trials, BAND_LEVEL)
+    else:  # σ such that the RMS lies in the band: RMS / (the band's factors)
+        f_lo, f_hi = rms_band(1.0, ensemble.trials, BAND_LEVEL)
+        lo, hi = ensemble.rms / f_hi, ensemble.rms / f_lo
     plot_ensemble(
         path,
         ensemble.times,
         ensemble.rms,
         states,
-        f"{scenario.name}: {ensemble.trials} trials, seed {ensemble.seed}",
+        f"{scenario.name}: {ensemble.trials} trials of the direct simulation, seed {ensemble.seed}, σ of {cov.model}",
         sigma,
         ensemble.trials,
         motion_of(scenario)[0],
+        band=(lo, hi, BAND_LEVEL),
     )
 
 

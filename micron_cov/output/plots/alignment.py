@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .layout import pyplot, readable_ticks, save, time_axis
+from .layout import pyplot, readable_log_ticks, readable_ticks, save, time_axis
 
 __all__ = ["plot_alignment", "ARCSEC", "ARCMIN"]
 
@@ -15,7 +15,8 @@ ARCMIN = 60.0 * ARCSEC  # [rad]
 def plot_alignment(path, result):
     """Write the tilt (ψ_N, ψ_E, arcsec) and azimuth (ψ_D, arcmin) σ histories of an alignment.
 
-    Each panel is logarithmic in σ and carries the closed-form limits
+    Each panel is logarithmic in σ, its ticks plain numbers (``3``, ``5``, ``10``, ``20``), and carries
+    the closed-form limits
     (:func:`micron_cov.analysis.alignment.closed_form_limits`) as horizontal lines.
 
     Parameters
@@ -57,5 +58,6 @@ def plot_alignment(path, result):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
         readable_ticks(ax.xaxis)
+        readable_log_ticks(ax.yaxis)
     fig.suptitle(f"{result.scenario.name}: model {result.model}, zero-velocity updates")
     return save(fig, path)

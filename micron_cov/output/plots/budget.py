@@ -8,6 +8,7 @@ from .layout import (
     AXIS_NAMES,
     NAV_ROWS,
     NAV_STATES,
+    figure_legend,
     mark_events,
     nav_figure,
     nav_title,
@@ -18,7 +19,7 @@ from .layout import (
     value_limits,
 )
 
-__all__ = ["plot_budget_shares", "plot_budget_histories", "LABEL_SHARE"]
+__all__ = ["plot_budget_shares", "plot_budget_histories", "budget_histories_figure", "LABEL_SHARE"]
 
 #: Share [-] of a state's variance above which a group's bar segment names its largest source.
 LABEL_SHARE = 0.08
@@ -127,8 +128,64 @@ def plot_budget_shares(path, budget, title=None):
     return save(fig, path)
 
 
+def budget_histories_figure(budget, top=5, title=None):
+    """The figure of :func:`plot_budget_histories`, not yet written (to inspect or write elsewhere).
+
+    A source has one colour in every panel it is drawn in, and the one legend (every source
+    drawn, in order of first appearance) sits right of the panels, off the curves.
+
+    Parameters
+    ----------
+    budget : Budget
+        From :func:`micron_cov.analysis.budget.error_budget`.
+    top : int
+        Sources drawn per panel (the largest at the end of the run).
+    title : str, optional
+        Figure title; default the scenario name and the model.
+
+    Returns
+    -------
+    matplotlib Figure
+        Nine panels and a figure legend.
+    """
+    plt = pyplot()
+    factor, t_name = time_unit(float(budget.times[-1]))
+    t = budget.times / factor
+    rms = np.sqrt(np.maximum(budget.variance, 0.0))
+    full = np.sqrt(np.maximum(budget.full if budget.full is not None else budget.total, 0.0))
+    factors = budget.display_factors()
+    fig, panels = nav_figure(width=4.0, height=3.0)
+    drawn = {}  # source index → colour, in order of first appearance
+    picks = []
+    for name in NAV_STATES:
+        j = budget.state_names.index(name)
+        picks.append([i for i in np.argsort(-rms[-1, :, j], kind="stable")[:top] if rms[-1, i, j] > 0])
+        for i in picks[-1]:
+            drawn.setdefault(int(i), None)
+    cmap = plt.get_cmap("tab20" if len(drawn) > 10 else "tab10")
+    colours = {i: cmap(k % cmap.N) for k, i in enumerate(drawn)}
+    for k, (name, ax, chosen) in enumerate(zip(NAV_STATES, panels, picks)):
+        j = budget.state_names.index(name)
+        ax.plot(t, full[:, j] / factors[j], color="black", lw=1.6, label="all sources")
+        for i in chosen:
+            ax.plot(t, rms[:, i, j] / factors[j], lw=1.0, color=colours[int(i)], label=budget.sources[i].name)
+        ax.set_title(nav_title(name), fontsize=10)
+        ax.set_ylabel(budget.states[j].unit)
+        ax.grid(True, alpha=0.3)
+        readable_ticks(ax.yaxis)
+        value_limits(ax, float(full[:, j].max() / factors[j]))
+        if k >= 3 * (len(NAV_ROWS) - 1):
+            ax.set_xlabel(f"time [{t_name}]")
+    mark_events(panels, budget.scenario.events, factor)
+    figure_legend(fig, panels, ncols=1, loc="outside right upper")
+    fig.legends[0].set_title(f"the {top} largest sources of each panel", prop={"size": 8})
+    panels[0].set_xlim(0.0, t[-1])
+    fig.suptitle(title or f"{budget.scenario.name}: largest error sources ({budget.model})")
+    return fig
+
+
 def plot_budget_histories(path, budget, top=5, title=None):
-    """RMS histories of the full run and of the largest sources, 3 × 3 panels.
+    """RMS histories of the full run and of the largest sources, 3 × 3 panels, one legend beside them.
 
     Parameters
     ----------
@@ -139,35 +196,11 @@ def plot_budget_histories(path, budget, top=5, title=None):
     top : int
         Sources drawn per panel (the largest at the end of the run).
     title : str, optional
-        Figure title.
+        Figure title; default the scenario name and the model.
 
     Returns
     -------
     path-like
         ``path``.
     """
-    factor, t_name = time_unit(float(budget.times[-1]))
-    t = budget.times / factor
-    rms = np.sqrt(np.maximum(budget.variance, 0.0))
-    full = np.sqrt(np.maximum(budget.full if budget.full is not None else budget.total, 0.0))
-    factors = budget.display_factors()
-    fig, panels = nav_figure(width=4.3, height=3.0)
-    for k, (name, ax) in enumerate(zip(NAV_STATES, panels)):
-        j = budget.state_names.index(name)
-        ax.plot(t, full[:, j] / factors[j], color="black", lw=1.6, label="all sources")
-        for i in np.argsort(-rms[-1, :, j], kind="stable")[:top]:
-            if rms[-1, i, j] > 0:
-                ax.plot(t, rms[:, i, j] / factors[j], lw=1.0, label=budget.sources[i].name)
-        ax.set_title(nav_title(name), fontsize=10)
-        ax.set_ylabel(budget.states[j].unit)
-        ax.grid(True, alpha=0.3)
-        readable_ticks(ax.yaxis)
-        value_limits(ax, float(full[:, j].max() / factors[j]))
-        if k >= 3 * (len(NAV_ROWS) - 1):
-            ax.set_xlabel(f"time [{t_name}]")
-    mark_events(panels, budget.scenario.events, factor)
-    for ax in panels:
-        ax.legend(fontsize=6)
-    panels[0].set_xlim(0.0, t[-1])
-    fig.suptitle(title or f"{budget.scenario.name}: largest error sources ({budget.model})")
-    return save(fig, path)
+    return save(budget_histories_figure(budget, top, title), path)

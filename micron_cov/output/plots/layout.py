@@ -24,6 +24,8 @@ __all__ = [
     "time_unit",
     "time_axis",
     "readable_ticks",
+    "readable_log_ticks",
+    "figure_legend",
     "value_limits",
     "mark_times",
     "mark_events",
@@ -123,13 +125,90 @@ def time_axis(times):
     return np.asarray(times, float) / factor, f"time [{name}]"
 
 
-def readable_ticks(axis, nbins=5, powerlimits=(-2, 5)):
-    """Ticks that read well at any magnitude on one axis of a plot.
+#: Superscript digits of the display multipliers (``10⁻³``).
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
-    At most ``nbins`` + 1 ticks at 1-2-2.5-5 steps, one number of decimals, no
-    offset, and a common power of ten (``×10⁻³`` at the axis end) for values
-    below 0.01 or from 10⁵ (``powerlimits``): ``0``, ``5``, ``10`` ``×10⁻⁴`` instead of
-    ``0.0000``, ``0.0005``, ``0.0010``.
+
+def _multiplied(label, exponent):
+    """An axis label with a display multiplier: ``nm`` → ``10⁻⁶ nm``, ``1σ [arcsec]`` → ``1σ [10⁻⁶ arcsec]``."""
+    if not exponent:
+        return label
+    power = "10" + str(int(exponent)).translate(_SUPERSCRIPT)
+    if label.endswith("]") and "[" in label:
+        head, _, unit = label[:-1].rpartition("[")
+        return f"{head}[{power} {unit}]"
+    return f"{power} {label}" if label else power
+
+
+def _tick_scale(locs, view, powerlimits):
+    """The exponent of the display multiplier and the decimals of ticks at ``locs`` (within ``view``)."""
+    lo, hi = sorted(view)
+    inside = [x for x in locs if lo - 1e-9 * abs(hi - lo) <= x <= hi + 1e-9 * abs(hi - lo)] or list(locs)
+    big = max((abs(x) for x in inside), default=0.0)
+    exponent = 0
+    if big > 0:
+        magnitude = int(np.floor(np.log10(big)))
+        if magnitude < powerlimits[0] or magnitude >= powerlimits[1]:
+            exponent = magnitude
+    steps = np.diff(sorted(inside)) / 10.0**exponent
+    step = float(steps.min()) if steps.size else 1.0
+    decimals = max(0, -int(np.floor(np.log10(step) + 1e-9))) if step > 0 else 0
+    if steps.size and step > 0 and abs(round(step * 10**decimals) - step * 10**decimals) > 1e-6:
+        decimals += 1  # 2.5 steps
+    return exponent, decimals
+
+
+class _LabelScaleFormatter:
+    """A formatter whose common power of ten goes into the axis label, never into offset text.
+
+    Made by :func:`readable_ticks`; the class is built on first use (matplotlib is imported lazily).
+    """
+
+    cls = None
+
+    @classmethod
+    def make(cls, powerlimits):
+        if cls.cls is None:
+            from matplotlib import ticker
+
+            class LabelScale(ticker.Formatter):
+                def __init__(self, powerlimits):
+                    self.powerlimits = powerlimits
+                    self.exponent, self.decimals = 0, 1
+                    self._base_label = None
+                    self._shown_label = None
+
+                def set_locs(self, locs):
+                    self.exponent, self.decimals = _tick_scale(locs, self.axis.get_view_interval(), self.powerlimits)
+                    label = self.axis.get_label()
+                    text = label.get_text()
+                    if self._base_label is None or text != self._shown_label:
+                        self._base_label = text  # set (or reset) by the figure since the last draw
+                    self._shown_label = _multiplied(self._base_label, self.exponent)
+                    label.set_text(self._shown_label)
+
+                def __call__(self, x, pos=None):
+                    value = x / 10.0**self.exponent
+                    if abs(value) < 0.5 * 10.0**-self.decimals:
+                        value = 0.0
+                    return f"{value:.{self.decimals}f}".replace("-", "\N{MINUS SIGN}")
+
+                def get_offset(self):
+                    return ""
+
+            cls.cls = LabelScale
+        return cls.cls(powerlimits)
+
+
+def readable_ticks(axis, nbins=5, powerlimits=(-2, 5)):
+    """Ticks that read well at any magnitude on one axis of a plot, and no offset text.
+
+    At most ``nbins`` + 1 ticks at 1-2-2.5-5 steps, one number of decimals, plain
+    numbers from 0.01 to below 10⁵ (``0.01``, ``0.02``, ``0.03``); outside those
+    (``powerlimits``) a common power of ten that the axis label carries as a display
+    multiplier (``10⁻⁴ nm`` beside ticks ``0``, ``5``, ``10`` instead of ``0.0000``, ``0.0005``,
+    ``0.0010``), never as offset text at the axis end, where it would collide with the panel's
+    title.
 
     Parameters
     ----------
@@ -138,15 +217,71 @@ def readable_ticks(axis, nbins=5, powerlimits=(-2, 5)):
     nbins : int
         Largest number of intervals.
     powerlimits : tuple of int
-        Decimal exponents outside which the common power of ten is used
-        (``(-4, 6)`` keeps 0.005 … 0.01 as decimals, for a swept value).
+        Decimal exponents outside which the common power of ten is used.
     """
     from matplotlib import ticker
 
     axis.set_major_locator(ticker.MaxNLocator(nbins=nbins, steps=[1, 2, 2.5, 5, 10]))
-    fmt = ticker.ScalarFormatter(useOffset=False, useMathText=True)
-    fmt.set_powerlimits(powerlimits)
-    axis.set_major_formatter(fmt)
+    axis.set_major_formatter(_LabelScaleFormatter.make(powerlimits))
+
+
+def readable_log_ticks(axis):
+    """Plain numbers on a logarithmic axis: ``10``, ``20``, ``50``, ``100``, not ``2×10¹``.
+
+    The decades are labelled, and so are the 2 and 5 between them while the axis spans
+    fewer than three decades (more would crowd it).
+
+    Parameters
+    ----------
+    axis : matplotlib Axis
+        ``ax.xaxis`` or ``ax.yaxis`` of a log-scaled axes.
+    """
+    from matplotlib import ticker
+
+    def plain(value, _pos=None):
+        return f"{value:.10g}"
+
+    lo, hi = sorted(axis.get_view_interval())
+    decades = np.log10(hi / lo) if lo > 0 and hi > lo else 1.0
+    axis.set_major_locator(ticker.LogLocator(base=10.0))
+    axis.set_major_formatter(ticker.FuncFormatter(plain))
+    axis.set_minor_locator(ticker.LogLocator(base=10.0, subs=np.arange(2, 10)))
+    labelled = {2.0, 5.0} if decades < 3 else set()
+
+    def minor(value, _pos=None):
+        lead = value / 10.0 ** np.floor(np.log10(value) + 1e-9)
+        return plain(value) if round(lead, 6) in labelled else ""
+
+    axis.set_minor_formatter(ticker.FuncFormatter(minor))
+
+
+def figure_legend(fig, axes, ncols=None, loc="outside lower center"):
+    """One legend for a figure, outside its panels: every labelled artist of ``axes``, each label once.
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+        A figure with constrained layout (the legend gets room of its own).
+    axes : iterable of matplotlib Axes
+        The panels whose labelled artists the legend lists.
+    ncols : int, optional
+        Columns of the legend; default up to four, by the number of entries.
+    loc : str
+        Where, outside the panels (matplotlib's ``"outside …"`` locations).
+
+    Returns
+    -------
+    matplotlib Legend or None
+        None when nothing is labelled.
+    """
+    seen = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(label, handle)
+    if not seen:
+        return None
+    n = len(seen)
+    return fig.legend(list(seen.values()), list(seen), loc=loc, ncols=ncols or min(n, 4), fontsize=8, frameon=False)
 
 
 def value_limits(ax, top, bottom_zero=True):

@@ -3,7 +3,17 @@
 from __future__ import annotations
 
 from ...units import display_factor
-from .layout import NAV_STATES, mark_events, nav_figure, nav_title, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    NAV_STATES,
+    figure_legend,
+    mark_events,
+    nav_figure,
+    nav_title,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["plot_montecarlo"]
 
@@ -50,6 +60,6 @@ def plot_montecarlo(path, result, level=0.99, title=None):
             ax.set_xlabel(f"time [{t_name}]")
     mark_events(panels, result.scenario.events, factor)
     panels[0].set_xlim(0.0, t[-1])
-    panels[0].legend(fontsize=8)
+    figure_legend(fig, panels)
     fig.suptitle(title or f"{result.scenario.name}: {result.model}, Monte Carlo against covariance")
     return save(fig, path)

@@ -7,6 +7,7 @@ import numpy as np
 from ...units import display_factor
 from .layout import (
     NAV_STATES,
+    figure_legend,
     mark_boundaries,
     mark_events,
     nav_figure,
@@ -17,7 +18,7 @@ from .layout import (
     value_limits,
 )
 
-__all__ = ["plot_rms", "rms_figure", "mark_updates", "UPDATE_LABEL"]
+__all__ = ["plot_rms", "rms_figure", "mark_updates", "UPDATE_LABEL", "DENSE_UPDATES", "STRIP_BINS"]
 
 
 def rms_figure(results, labels=None, title=None):
@@ -30,7 +31,7 @@ def rms_figure(results, labels=None, title=None):
     labels : sequence of str, optional
         Legend entries, one per result.
     title : str, optional
-        Figure title; default the scenario name.
+        Figure title; default the scenario name and the model(s).
 
     Returns
     -------
@@ -64,8 +65,9 @@ def rms_figure(results, labels=None, title=None):
     n_marks += mark_updates(panels, getattr(results[0], "updates", ()), factor)
     ax0.set_xlim(0.0, t_end / factor)
     if labels or n_marks:
-        ax0.legend(fontsize=8)
-    fig.suptitle(title or scenario.name)
+        figure_legend(fig, panels)
+    models = list(dict.fromkeys(r.model for r in results))
+    fig.suptitle(title or f"{scenario.name} ({', '.join(models)})")
     return fig
 
 
@@ -73,11 +75,28 @@ def rms_figure(results, labels=None, title=None):
 UPDATE_LABEL = "measurement update"
 
 
-def mark_updates(axes, updates, factor):
-    """Mark the measurement-update times with a rug of short ticks along the foot of every panel.
+#: Update times from which the marks are a density strip instead of one tick per update.
+DENSE_UPDATES = 200
+#: Bins of the density strip across the time axis.
+STRIP_BINS = 240
 
-    A tick per update time, in axes coordinates (the bottom 3 % of the panel), thin and light,
-    so that thousands of updates (one every 10 s for 12 h) read as a band without hiding the curves.
+
+def _interval_text(seconds):
+    """``10 s``, ``5 min``, ``1 hr``: the spacing of the updates in the unit that reads best."""
+    for factor, name in ((3600.0, "hr"), (60.0, "min")):
+        if seconds >= factor:
+            return f"{seconds / factor:.3g} {name}"
+    return f"{seconds:.3g} s"
+
+
+def mark_updates(axes, updates, factor):
+    """Mark the measurement-update times along the foot of every panel: a rug, or a density strip.
+
+    Up to :data:`DENSE_UPDATES` distinct times: a rug of short ticks in the bottom 3 % of the
+    panel, one collection per panel. From there on ticks would merge into a solid band, so the
+    times are a density strip instead: the bottom 3 % of the panel cut into :data:`STRIP_BINS`
+    bins of time, each shaded by the number of updates in it (darkest: the busiest bin), one
+    collection per panel; its legend entry gives the number of updates and their median spacing.
 
     Parameters
     ----------
@@ -93,21 +112,41 @@ def mark_updates(axes, updates, factor):
     int
         Number of distinct update times marked.
     """
-    times = np.unique([u.time for u in updates]) / factor if updates else np.zeros(0)
+    seconds = np.unique([u.time for u in updates]) if updates else np.zeros(0)
+    times = seconds / factor
     if not times.size:
         return 0
-    dense = times.size >= 200  # thousands of ticks merge into a light band
+    if times.size < DENSE_UPDATES:
+        for k, ax in enumerate(axes):
+            ax.vlines(
+                times,
+                0.0,
+                0.03,
+                transform=ax.get_xaxis_transform(),
+                colors="tab:green",
+                alpha=0.6,
+                linewidth=0.8,
+                label=UPDATE_LABEL if k == 0 else None,
+            )
+        return int(times.size)
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import to_rgba
+
+    counts, edges = np.histogram(times, STRIP_BINS, range=(0.0, float(times[-1])))
+    shade = counts / counts.max()
+    keep = counts > 0
+    boxes = [[(a, 0.0), (b, 0.0), (b, 0.03), (a, 0.03)] for a, b in zip(edges[:-1][keep], edges[1:][keep])]
+    colours = [to_rgba("tab:green", 0.15 + 0.6 * x) for x in shade[keep]]
+    label = f"{UPDATE_LABEL}s: {times.size}, every {_interval_text(float(np.median(np.diff(seconds))))}"
     for k, ax in enumerate(axes):
-        ax.vlines(
-            times,
-            0.0,
-            0.03,
+        strip = PolyCollection(
+            boxes,
+            facecolors=colours,
+            edgecolors="none",
             transform=ax.get_xaxis_transform(),
-            colors="tab:green",
-            alpha=0.25 if dense else 0.6,
-            linewidth=0.4 if dense else 0.8,
-            label=UPDATE_LABEL if k == 0 else None,
+            label=label if k == 0 else None,
         )
+        ax.add_collection(strip, autolim=False)
     return int(times.size)
 
 
@@ -117,7 +156,8 @@ def plot_rms(path, results, labels=None, title=None):
     Times are in s, min or hr after the run's length (:func:`~.layout.time_unit`);
     attitude changes and the segment boundaries of a trajectory of the (first)
     scenario are marked on every panel, and the measurement updates of an aided
-    (first) run as a rug of ticks along the foot of each panel.
+    (first) run as a rug of ticks or, when there are many, a density strip along the foot of each
+    panel (:func:`mark_updates`). The legend sits below the panels, the model is in the title.
 
     Parameters
     ----------
@@ -128,7 +168,7 @@ def plot_rms(path, results, labels=None, title=None):
     labels : sequence of str, optional
         Legend entries, one per result.
     title : str, optional
-        Figure title; default the scenario name.
+        Figure title; default the scenario name and the model(s).
 
     Returns
     -------

@@ -11,7 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from ...units import display_factor
-from .layout import AXIS_NAMES, NAV_STATES, mark_boundaries, nav_figure, readable_ticks, save, time_unit, value_limits
+from .layout import (
+    AXIS_NAMES,
+    NAV_STATES,
+    figure_legend,
+    mark_boundaries,
+    nav_figure,
+    readable_ticks,
+    save,
+    time_unit,
+    value_limits,
+)
 
 __all__ = ["simulation_figure", "plot_simulation", "ensemble_figure", "plot_ensemble"]
 
@@ -37,7 +47,7 @@ def _finish(fig, panels, times, motion, title):
     panels[0].set_xlim(0.0, t_end / factor)
     handles, _ = panels[0].get_legend_handles_labels()
     if handles or n_marks:
-        panels[0].legend(fontsize=8)
+        figure_legend(fig, panels)
     fig.suptitle(title)
     return factor
 
@@ -102,8 +112,12 @@ def plot_simulation(path, times, errors, states, title, motion=None):
     return save(simulation_figure(times, errors, states, title, motion), path)
 
 
-def ensemble_figure(times, rms, states, title, sigma=None, trials=None, motion=None):
-    """An ensemble's RMS over trials against time, with the covariance's σ beside it when given.
+def ensemble_figure(times, rms, states, title, sigma=None, trials=None, motion=None, band=None):
+    """An ensemble's RMS over trials against time, with the covariance's σ and its sampling band.
+
+    The band is where the RMS of that many trials falls with the band's probability if the
+    errors are zero-mean Gaussian with the covariance's σ (the χ² band of ``montecarlo.csv``,
+    :func:`micron_cov.analysis.montecarlo.rms_band`): an RMS inside it agrees with σ.
 
     Parameters
     ----------
@@ -121,6 +135,9 @@ def ensemble_figure(times, rms, states, title, sigma=None, trials=None, motion=N
         Number of trials (legend).
     motion : Motion, optional
         The true motion (segment boundaries marked).
+    band : tuple, optional
+        ``(lo, hi, level)``: the sampling band's limits, shape (n, 9) [rad, m/s, m], and its
+        two-sided probability [-], shaded behind the curves.
 
     Returns
     -------
@@ -136,6 +153,19 @@ def ensemble_figure(times, rms, states, title, sigma=None, trials=None, motion=N
         scale = display_factor(units[name])
         y = np.asarray(rms)[:, j] / scale
         top = float(y.max())
+        if band is not None:
+            lo, hi, level = band
+            hi_j = np.asarray(hi)[:, j] / scale
+            ax.fill_between(
+                t,
+                np.asarray(lo)[:, j] / scale,
+                hi_j,
+                color="tab:orange",
+                alpha=0.2,
+                lw=0,
+                label=f"{100 * level:g}% sampling band of {trials or 'N'} trials",
+            )
+            top = max(top, float(hi_j.max()))
         ax.plot(t, y, lw=1.2, color="tab:blue", label=label)
         if sigma is not None:
             s = np.asarray(sigma)[:, j] / scale
@@ -148,7 +178,7 @@ def ensemble_figure(times, rms, states, title, sigma=None, trials=None, motion=N
     return fig
 
 
-def plot_ensemble(path, times, rms, states, title, sigma=None, trials=None, motion=None):
+def plot_ensemble(path, times, rms, states, title, sigma=None, trials=None, motion=None, band=None):
     """Write :func:`ensemble_figure` as PNG.
 
     Parameters
@@ -169,10 +199,12 @@ def plot_ensemble(path, times, rms, states, title, sigma=None, trials=None, moti
         Number of trials.
     motion : Motion, optional
         The true motion.
+    band : tuple, optional
+        ``(lo, hi, level)``: the sampling band (:func:`ensemble_figure`).
 
     Returns
     -------
     path-like
         ``path``.
     """
-    return save(ensemble_figure(times, rms, states, title, sigma, trials, motion), path)
+    return save(ensemble_figure(times, rms, states, title, sigma, trials, motion, band), path)

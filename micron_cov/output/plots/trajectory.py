@@ -8,6 +8,7 @@ import numpy as np
 
 from .layout import (
     BOUNDARY_LABEL,
+    figure_legend,
     interior_boundaries,
     mark_boundaries,
     pyplot,
@@ -17,7 +18,15 @@ from .layout import (
     time_unit,
 )
 
-__all__ = ["trajectory_figure", "plot_trajectory", "ground_track", "TRACK_SAMPLES", "LONG_FLIGHT", "MAX_WRAPS"]
+__all__ = [
+    "altitude_unit",
+    "trajectory_figure",
+    "plot_trajectory",
+    "ground_track",
+    "TRACK_SAMPLES",
+    "LONG_FLIGHT",
+    "MAX_WRAPS",
+]
 
 #: Sample intervals of the motion in the figure (the boundaries are added).
 TRACK_SAMPLES = 4000
@@ -74,6 +83,7 @@ def _wrapped_heading(heading):
 
 
 def _track_panel(ax, motion, state, times):
+    """The ground track; returns its length unit (``m``, ``km`` or ``deg``)."""
     east, north, unit = ground_track(motion, state)
     ax.plot(east, north, lw=1.2, color="tab:blue")
     ax.plot(east[:1], north[:1], "o", color="tab:green", label="start")
@@ -94,6 +104,29 @@ def _track_panel(ax, motion, state, times):
         ax.set_aspect("equal", adjustable="datalim")
     ax.set_title("ground track", fontsize=10)
     ax.legend(fontsize=7)
+    return unit
+
+
+def altitude_unit(track_unit, altitude):
+    """The altitude's unit: the ground track's length unit, so that both read in one unit.
+
+    Parameters
+    ----------
+    track_unit : str
+        The track's unit (:func:`ground_track`): ``m``, ``km`` or ``deg``.
+    altitude : ndarray [m]
+        The altitudes drawn.
+
+    Returns
+    -------
+    factor : float [m]
+        Metres per unit.
+    name : str
+        ``m`` or ``km`` (``km`` beside a track in degrees when the altitude reaches 1 km).
+    """
+    if track_unit == "km" or (track_unit == "deg" and float(np.max(np.abs(altitude))) >= 1000.0):
+        return 1000.0, "km"
+    return 1.0, "m"
 
 
 def trajectory_figure(motion, duration=None, title=None):
@@ -122,25 +155,26 @@ def trajectory_figure(motion, duration=None, title=None):
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(13.0, 6.6), constrained_layout=True)
     track, alt, speed, roll, pitch, heading = axes.flat
-    _track_panel(track, motion, s, times)
+    track_unit = _track_panel(track, motion, s, times)
+    alt_factor, alt_unit = altitude_unit(track_unit, s.altitude)
     heading_deg, jumps = _wrapped_heading(s.euler[:, 2])
     t_heading = np.insert(t, jumps, np.nan)
     wrapped = jumps.size <= MAX_WRAPS
     if not wrapped:  # many turns (a rate table): the unwrapped heading reads better than a solid band
         heading_deg, t_heading = np.degrees(np.unwrap(s.euler[:, 2])), t
     curves = (
-        (alt, t, s.altitude, "altitude", "m"),
-        (speed, t, np.linalg.norm(s.velocity, axis=-1), "speed |v|", "m/s"),
-        (roll, t, np.degrees(s.euler[:, 0]), "roll", "deg"),
-        (pitch, t, np.degrees(s.euler[:, 1]), "pitch", "deg"),
-        (heading, t_heading, heading_deg, "heading" if wrapped else "heading (unwrapped)", "deg"),
+        (alt, t, s.altitude / alt_factor, "altitude", "altitude", alt_unit),
+        (speed, t, np.linalg.norm(s.velocity, axis=-1), "speed |v|", "speed", "m/s"),
+        (roll, t, np.degrees(s.euler[:, 0]), "roll", "roll", "deg"),
+        (pitch, t, np.degrees(s.euler[:, 1]), "pitch", "pitch", "deg"),
+        (heading, t_heading, heading_deg, "heading" if wrapped else "heading (unwrapped)", "heading", "deg"),
     )
-    for ax, x, y, name, unit in curves:
+    for ax, x, y, name, quantity, unit in curves:
         ax.plot(x, y, lw=1.2)
         if np.nanmax(y) == np.nanmin(y):  # a constant: a window of ±1 unit around it
             ax.set_ylim(float(np.nanmin(y)) - 1.0, float(np.nanmin(y)) + 1.0)
         ax.set_title(name, fontsize=10)
-        ax.set_ylabel(unit)
+        ax.set_ylabel(f"{quantity} [{unit}]")
         ax.set_xlabel(t_label)
         ax.set_xlim(0.0, t[-1])
         ax.grid(True, alpha=0.3)
@@ -151,7 +185,7 @@ def trajectory_figure(motion, duration=None, title=None):
         heading.set_yticks([0, 90, 180, 270, 360])
     time_panels = [alt, speed, roll, pitch, heading]
     if mark_boundaries(time_panels, motion, factor, duration):
-        alt.legend(fontsize=7)
+        figure_legend(fig, time_panels, loc="outside lower center")
     if title:
         fig.suptitle(title)
     return fig
@@ -161,7 +195,8 @@ def plot_trajectory(path, motion, duration=None, title=None):
     """Ground track, altitude, speed and attitude of a motion against time, as a PNG.
 
     The ground track is north/east distance from the start (latitude/longitude
-    beyond :data:`LONG_FLIGHT`); the segment boundaries are marked on every
+    beyond :data:`LONG_FLIGHT`), the altitude in the track's length unit (:func:`altitude_unit`),
+    every axis labelled with its quantity and unit; the segment boundaries are marked on every
     panel (points on the track, dashed lines against time).
 
     Parameters
