@@ -90,6 +90,17 @@ def test_dense_updates_are_one_density_strip_per_panel(close_all):
     assert labels == [f"{UPDATE_LABEL}s: 1440, every 10 s"]
 
 
+def test_histogram_bins_follow_the_stated_rule():
+    from micron_cov.analysis import evaluation as ev
+
+    rng = np.random.default_rng(1)
+    values = np.abs(rng.normal(size=2000))
+    edges = ev.histogram_edges(values)
+    expected = np.histogram_bin_edges(values, bins="auto", range=(0.0, values.max()))
+    assert len(edges) == len(expected) and len(edges) - 1 > 20
+    assert len(ev.histogram_edges(np.abs(rng.normal(size=10**6)))) - 1 == ev.MAX_BINS
+
+
 def test_the_budget_histories_legend_is_outside_the_panels(close_all):
     from micron_cov.analysis.budget import error_budget
     from micron_cov.output.plots.budget import budget_histories_figure
@@ -125,3 +136,39 @@ def test_trajectory_axes_state_their_units(close_all):
     assert track.get_ylabel() == "north of the start [km]"
     assert alt.get_ylabel() == "altitude [km]"  # the track's length unit
     assert speed.get_ylabel() == "speed [m/s]"
+
+
+def _metrics(n, rng, group="lab, stationary"):
+    from micron_cov.analysis import evaluation as ev
+    from micron_cov.units import HR
+
+    nm_hr, ft = 1852.0 / 3600.0, 0.3048
+    return ev.RunMetrics(
+        tuple(f"r{k}" for k in range(n)),
+        ("lab_stationary",) * n,
+        (group,) * n,
+        np.abs(rng.normal(0.6, 0.3, n)) * nm_hr,
+        np.zeros(n),
+        np.abs(rng.normal(2.5, 1.0, (n, 2))) * ft,
+        np.full(n, np.nan),
+        np.full((n, 2), np.nan),
+        np.full(n, np.nan),
+        np.full(n, HR),
+    )
+
+
+def test_evaluate_against_draws_the_prediction_beside_the_runs(close_all):
+    from micron_cov.analysis import evaluation as ev
+    from micron_cov.output.evaluation_files import against_document, summary_document
+    from micron_cov.output.plots.evaluation import evaluation_figure
+
+    rng = np.random.default_rng(2)
+    measured, predicted = _metrics(90, rng), _metrics(2000, rng, "predicted")
+    document = summary_document(measured, ev.DEFAULT_TARGETS)
+    document["against"] = against_document(measured, predicted, "out/predict")
+    fig = evaluation_figure(document, predicted=ev.histogram_values(predicted), model="micron45")
+    for ax in fig.axes:
+        labels = [line.get_label() for line in ax.get_lines()]
+        assert any(label.startswith("predicted, scaled to ") for label in labels)
+        assert any(label.startswith("predicted median") or label.startswith("predicted 68 %") for label in labels)
+    assert "micron45" in fig.get_suptitle()

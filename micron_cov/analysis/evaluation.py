@@ -81,6 +81,10 @@ __all__ = [
     "TARGET_KEYS",
     "check_targets",
     "histograms",
+    "histogram_edges",
+    "histogram_values",
+    "MAX_BINS",
+    "BIN_RULE",
     "campaign_spread",
     "median_interval",
     "distribution_tests",
@@ -637,15 +641,72 @@ def check_targets(summary, targets=DEFAULT_TARGETS):
     return rows
 
 
-def histograms(metrics, bins=10):
+#: Most bins of a histogram (a long tail must not make the bins too thin to read).
+MAX_BINS = 60
+#: The rule of the histogram bins, as the docs and figure captions state it.
+BIN_RULE = "numpy's 'auto' rule (the more bins of Freedman–Diaconis and Sturges), at most 60"
+
+
+def histogram_edges(values, lo=None):
+    """Bin edges by :data:`BIN_RULE` over ``[min(lo, min values), max values]``.
+
+    numpy's ``auto`` takes the smaller bin width of Freedman–Diaconis (``2 IQR / n^(1/3)``) and
+    Sturges (range over ``log2 n + 1`` bins): Sturges for small samples, Freedman–Diaconis for
+    large ones (2000 predicted histories get some 30 bins, not 10). At most :data:`MAX_BINS` bins.
+
+    Parameters
+    ----------
+    values : array_like
+        Finite values (display units).
+    lo : float, optional
+        Lowest edge at most this (0 for the histograms of evaluate, so that the axis starts at 0).
+
+    Returns
+    -------
+    ndarray
+        The edges, equally spaced.
+    """
+    values = np.asarray(values, float).ravel()
+    start = float(values.min()) if lo is None else min(float(lo), float(values.min()))
+    stop = float(values.max())
+    if stop <= start:
+        stop = start + 1.0
+    edges = np.histogram_bin_edges(values, bins="auto", range=(start, stop))
+    if edges.size - 1 > MAX_BINS:
+        edges = np.linspace(start, stop, MAX_BINS + 1)
+    return edges
+
+
+def histogram_values(metrics):
+    """The values of each histogram, in display units.
+
+    Parameters
+    ----------
+    metrics : RunMetrics
+        The runs (or predicted histories).
+
+    Returns
+    -------
+    dict
+        ``{key: (values, unit)}``, values of shape (runs, 1) or (runs, 2) with NaN where not
+        computed; keys as :func:`histograms`.
+    """
+    return {
+        "radial_error_rate": (metrics.radial_rate[:, None] / _NM_PER_HR, "nm/hr"),
+        "velocity_time_rms": (metrics.velocity / FT, "ft/s"),
+        "initial_azimuth": (np.abs(metrics.initial_azimuth)[:, None] / ARCMIN, "arcmin"),
+    }
+
+
+def histograms(metrics, bins=None):
     """Counts by symbol class, as Figs. 4.2-1 (radial error rate) and 4.2-2 (velocity time RMS).
 
     Parameters
     ----------
     metrics : RunMetrics
         The runs.
-    bins : int
-        Bins over the range of the values.
+    bins : int, optional
+        Bins over the range of the values; default :data:`BIN_RULE` (:func:`histogram_edges`).
 
     Returns
     -------
@@ -654,20 +715,17 @@ def histograms(metrics, bins=10):
         ``{"unit", "edges" (display unit), "counts": {group: [count per bin]}}``; the velocity
         counts both axes of every run, the azimuth its magnitude. A histogram without data is left out.
     """
-    values = {
-        "radial_error_rate": (metrics.radial_rate[:, None], _NM_PER_HR, "nm/hr"),
-        "velocity_time_rms": (metrics.velocity, FT, "ft/s"),
-        "initial_azimuth": (np.abs(metrics.initial_azimuth)[:, None], ARCMIN, "arcmin"),
-    }
     groups = list(dict.fromkeys(metrics.groups))
     out = {}
-    for key, (v, factor, unit) in values.items():
-        v = v / factor
+    for key, (v, unit) in histogram_values(metrics).items():
         finite = v[~np.isnan(v)]
         if finite.size == 0:
             continue
-        lo, hi = float(finite.min()), float(finite.max())
-        edges = np.linspace(min(lo, 0.0), hi if hi > lo else lo + 1.0, bins + 1)
+        if bins is None:
+            edges = histogram_edges(finite, 0.0)
+        else:
+            lo, hi = float(finite.min()), float(finite.max())
+            edges = np.linspace(min(lo, 0.0), hi if hi > lo else lo + 1.0, bins + 1)
         counts = {}
         for g in groups:
             rows = np.array([x == g for x in metrics.groups])

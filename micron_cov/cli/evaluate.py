@@ -53,7 +53,7 @@ def load_targets(targets_file):
     return DEFAULT_TARGETS if targets_file is None else read_targets(targets_file)
 
 
-def write_results(writer, document, metrics, plot, title):
+def write_results(writer, document, metrics, plot, title, predicted=None, model=None):
     """metrics.csv, summary.json and, with ``plot``, evaluation.png into the writer's staging directory.
 
     Parameters
@@ -68,15 +68,45 @@ def write_results(writer, document, metrics, plot, title):
         Also draw the histograms.
     title : str
         Figure title.
+    predicted : RunMetrics, optional
+        ``--against``: the predicted metrics, drawn beside the runs.
+    model : str, optional
+        The prediction's error model, for the title.
     """
     from ..output.evaluation_files import write_evaluation_summary, write_metrics_csv
 
     write_metrics_csv(writer.path("metrics.csv"), metrics)
     write_evaluation_summary(writer.path("summary.json"), document)
     if plot:
+        from ..analysis.evaluation import histogram_values
         from ..output.plots.evaluation import plot_evaluation
 
-        plot_evaluation(writer.path("evaluation.png"), document, title)
+        shown = histogram_values(predicted) if predicted is not None else None
+        plot_evaluation(writer.path("evaluation.png"), document, title, shown, model)
+
+
+def prediction_model(against):
+    """The error model of a predict directory (its summary.json), or None when it does not say.
+
+    Parameters
+    ----------
+    against : str
+        ``--against``: the directory or its metrics.csv.
+
+    Returns
+    -------
+    str or None
+        ``micron45``, ``exact`` …
+    """
+    import json
+    from pathlib import Path
+
+    path = Path(against)
+    summary = (path if path.is_dir() else path.parent) / "summary.json"
+    try:
+        return json.loads(summary.read_text(encoding="utf-8"))["prediction"]["model"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 @main.command()
@@ -138,7 +168,12 @@ def evaluate(run_files, outdir, targets_file, against, plot, quiet):
         document["against"] = against_document(metrics, predicted, str(against))
     outdir = outdir or "out/evaluate"
     with ResultWriter(outdir, family=EVALUATE_FILES, command="evaluate") as writer:
-        write_results(writer, document, metrics, plot, f"{len(records)} runs evaluated")
+        title = f"{len(records)} runs evaluated"
+        model = None
+        if predicted is not None:
+            model = prediction_model(against)
+            title += f" against the prediction of {against}" + (f" ({model})" if model else "")
+        write_results(writer, document, metrics, plot, title, predicted, model)
     if not quiet:
         for line in evaluation_lines(document, f"evaluate: {len(records)} runs"):
             click.echo(line)

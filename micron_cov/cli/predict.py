@@ -126,7 +126,8 @@ def predict(scenario_file, n_text, runs_text, seed_text, outdir, targets_file, m
             "history_bytes_per_block": history_bytes(scenario, min(n_samples, BLOCK)),
         }
         document = summary_document(metrics, targets, prediction, campaign)
-        write_results(writer, document, metrics, plot, f"{scenario.name}: {n_samples} predicted histories")
+        title = f"{scenario.name} ({prediction['model']}): {n_samples} predicted histories"
+        write_results(writer, document, metrics, plot, title)
     if not quiet:
         title = f"predict: {scenario.name}, model {prediction['model']}, N = {n_samples}, seed {seed}"
         for line in evaluation_lines(document, title):

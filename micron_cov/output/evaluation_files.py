@@ -152,7 +152,7 @@ def _finite_or_none(x):
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else x
 
 
-def summary_document(metrics, targets, prediction=None, campaign=None, bins=10):
+def summary_document(metrics, targets, prediction=None, campaign=None, bins=None):
     """Contents of summary.json.
 
     Parameters
@@ -165,8 +165,9 @@ def summary_document(metrics, targets, prediction=None, campaign=None, bins=10):
         ``predict``'s inputs (scenario, model, samples, seed).
     campaign : dict, optional
         :func:`~micron_cov.analysis.evaluation.campaign_spread` (SI), written in display units.
-    bins : int
-        Histogram bins.
+    bins : int, optional
+        Histogram bins; default the stated rule
+        (:data:`~micron_cov.analysis.evaluation.BIN_RULE`).
 
     Returns
     -------
