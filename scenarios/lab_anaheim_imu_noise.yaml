@@ -2,8 +2,8 @@
 # (docs/scenario.md, "IMU noise"): angle and velocity random walk, and the bias instability of
 # the gyros and the accelerometers in place of lab_anaheim's random drift and random
 # accelerometer error (each bias instability is the first-order Markov process on those
-# states). A rate random walk ("rate_random_walk: 1e-4 deg/hr/sqrt(hr)") would hold the
-# random-drift states too, so it replaces the gyro bias instability rather than joins it.
+# states). A rate random walk ("rate_random_walk: 1e-4 deg/hr/sqrt(hr)") may join them: it has
+# states of its own (ε_w, after the 45), so this file without one keeps its 45 states.
 name: lab_anaheim_imu_noise
 model: micron45
 instruments: ../models/mesg_nominal.yaml     # MESG 1 and 2: 0.0100 deg/hr, 0.100 mrad

@@ -19,6 +19,7 @@ from micron_cov.analysis import allan
 from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.montecarlo import monte_carlo, rms_band
 from micron_cov.errors import ScenarioError
+from micron_cov.models import build_model
 from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.sources import BIAS_INSTABILITY_SIGMA, FLICKER_FLOOR, MARKOV_ADEV_PEAK
 from micron_cov.units import parse_quantity
@@ -137,9 +138,14 @@ def test_the_two_models_agree_with_earth_rate_and_the_vertical_channel():
     assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
 
 
-def test_a_scenario_with_a_walk_and_a_markov_process_on_the_same_states_is_refused():
+def test_two_markov_processes_on_the_same_states_are_refused():
     with pytest.raises(ScenarioError, match="errors.bias_instability.gyro"):
-        lab({"rate_random_walk": "1e-4 deg/hr/sqrt(hr)", "bias_instability": {"gyro": "0.002 deg/hr"}})
+        lab(
+            {
+                "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
+                "bias_instability": {"gyro": "0.002 deg/hr"},
+            }
+        )
     with pytest.raises(ScenarioError, match="errors.bias_instability.accelerometer"):
         lab(
             {
@@ -147,6 +153,102 @@ def test_a_scenario_with_a_walk_and_a_markov_process_on_the_same_states_is_refus
                 "bias_instability": {"accelerometer": "5 ug"},
             }
         )
+
+
+# --- the rate random walk's own states ε_w ----------------------------------------------------------
+
+
+@pytest.mark.parametrize("model, n", [("micron45", 45), ("exact", 35)])
+def test_the_walk_has_states_of_its_own_after_the_models_states_only_when_given(model, n):
+    plain = build_model(lab({"bias_instability": {"gyro": "0.002 deg/hr"}}, model=model), model)
+    walk = build_model(lab({"rate_random_walk": "1e-4 deg/hr/sqrt(hr)"}, model=model), model)
+    assert len(plain.states) == n and len(walk.states) == n + 3
+    assert walk.states[:n] == plain.states  # the report's (the exact model's) states keep order and meaning
+    assert [s.name for s in walk.states[n:]] == ["drift_walk_N", "drift_walk_E", "drift_walk_D"]
+
+
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+def test_a_walk_and_a_gyro_bias_instability_add_their_tilt_variances(model):
+    """ψ variance of RRW alone K²t³/3; with BI on ε_r beside it, the sum of the two closed forms."""
+    k = 1e-4 * DEG / HR / 60.0
+    b, tc = 0.003 * DEG / HR, 1800.0
+    sm = BIAS_INSTABILITY_SIGMA * b
+    walk = {"rate_random_walk": "1e-4 deg/hr/sqrt(hr)"}
+    both = {**walk, "bias_instability": {"gyro": "0.003 deg/hr", "correlation_time": {"gyro": "30 min"}}}
+    alone = propagate(lab(walk, earth_rate=NO_EARTH_RATE, model=model))
+    t = alone.times[1:]
+    np.testing.assert_allclose(alone.rms_of("psi_E")[1:] ** 2, k**2 * t**3 / 3, rtol=1e-9)
+    res = propagate(lab(both, earth_rate=NO_EARTH_RATE, model=model))
+    markov = 2 * sm**2 * tc**2 * (t / tc - 1 + np.exp(-t / tc))
+    for state in ("psi_N", "psi_E"):
+        np.testing.assert_allclose(res.rms_of(state)[1:] ** 2, k**2 * t**3 / 3 + markov, rtol=1e-9)
+    np.testing.assert_allclose(res.rms_of("drift_walk_N")[1:] ** 2, k**2 * t, rtol=1e-9)  # ε_w: K²t
+
+
+def test_the_two_models_agree_with_the_walk_beside_the_bias_instability():
+    errors = {
+        "rate_random_walk": ["1e-4 deg/hr/sqrt(hr)", "2e-4 deg/hr/sqrt(hr)", "3e-4 deg/hr/sqrt(hr)"],
+        "bias_instability": {"gyro": "0.002 deg/hr", "accelerometer": "5 ug"},
+        "mass_unbalance": {"coefficient": "0.1 deg/hr/g"},
+    }
+    a = propagate(lab(errors, model="micron45")).rms[:, :9]
+    b = propagate(lab(errors, model="exact")).rms[:, :9]
+    assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
+
+
+#: The contract's example, exactly as ../shared/SCENARIO.md ("IMU noise as datasheets give it")
+#: writes it; the test below checks the copy against the contract when it is at hand.
+CONTRACT_EXAMPLE = """\
+errors:
+  angle_random_walk: "0.001 deg/sqrt(hr)"      # white rate noise of the attitude reference
+  velocity_random_walk: "10 ug/sqrt(Hz)"       # white specific-force noise of each accelerometer
+  rate_random_walk: "1e-4 deg/hr/sqrt(hr)"     # random walk of the drift rate
+  bias_instability:                            # the flicker floor, as its stated approximation
+    gyro: "0.002 deg/hr"
+    accelerometer: "5 ug"
+"""
+CONTRACT = HERE.parent.parent / "shared" / "SCENARIO.md"
+LAB_HEAD = """\
+name: contract_imu_noise
+model: {model}
+site:
+  latitude: "33.835 deg"
+attitude:
+  C_ML: [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]
+rsa:
+  gamma1: [0, 0, -1]
+  gamma2: [1, 0, 0]
+time:
+  duration: "2 hr"
+  step: "5 min"
+"""
+
+
+def test_the_copy_of_the_contracts_example_is_the_contracts():
+    if not CONTRACT.is_file():
+        pytest.skip("the scenario contract is not beside this checkout")
+    text = CONTRACT.read_text(encoding="utf-8")
+    section = text[text.index("## IMU noise as datasheets give it") :]
+    block = section[section.index("```yaml\n") + 8 :]
+    assert block[: block.index("```")] == CONTRACT_EXAMPLE
+
+
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+def test_the_contracts_example_runs_propagate_budget_and_monte_carlo(tmp_path, model):
+    path = tmp_path / "contract.yaml"
+    path.write_text(LAB_HEAD.format(model=model) + CONTRACT_EXAMPLE, encoding="utf-8")
+    sc = load_scenario(path)
+    res = propagate(sc)
+    assert len(res.states) == {"micron45": 48, "exact": 38}[model]
+    budget = error_budget(sc, check=True)
+    for name in ("rate_random_walk.N", "bias_instability.gyro.E", "angle_random_walk.x", "velocity_random_walk.z"):
+        assert name in budget.names
+    assert budget.diagnostics["closure"] < 1e-12
+    mc = monte_carlo(sc, 1000, seed=3)
+    sigma = res.rms[:, :9]
+    level = 1.0 - 1e-3 / sigma[1:].size
+    lo, hi = rms_band(sigma[1:], mc.n_samples, level)
+    assert np.all((mc.rms[1:, :9] >= lo) & (mc.rms[1:, :9] <= hi))
 
 
 # --- every analysis -------------------------------------------------------------------------------
@@ -175,6 +277,7 @@ def test_monte_carlo_sits_in_the_chi2_band_of_the_covariance():
     errors = {
         "angle_random_walk": "0.01 deg/sqrt(hr)",
         "velocity_random_walk": "30 ug/sqrt(Hz)",
+        "rate_random_walk": "0.01 deg/hr/sqrt(hr)",
         "bias_instability": {
             "gyro": "0.01 deg/hr",
             "accelerometer": "20 ug",
@@ -265,7 +368,11 @@ def test_the_direct_simulation_samples_the_white_noise_and_the_walk_at_its_truth
     errors = {
         "angle_random_walk": "0.05 deg/sqrt(hr)",
         "velocity_random_walk": "100 ug/sqrt(Hz)",
-        "bias_instability": {"accelerometer": "50 ug", "correlation_time": {"accelerometer": "2 min"}},
+        "bias_instability": {
+            "gyro": "0.5 deg/hr",
+            "accelerometer": "50 ug",
+            "correlation_time": {"gyro": "5 min", "accelerometer": "2 min"},
+        },
         "rate_random_walk": "0.5 deg/hr/sqrt(hr)",
     }
     sc = lab(errors, duration="10 min", step="30 s", model="exact")

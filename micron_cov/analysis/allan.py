@@ -367,13 +367,10 @@ def scenario_fragment(gyro=None, accelerometer=None):
             f'  angle_random_walk: "{gyro.white / (_DEG / 60.0):.4g} deg/sqrt(hr)"'
             f"  # ± {gyro.sigma['white'] / (_DEG / 60.0):.2g}"
         )
-        rrw = (
-            f'rate_random_walk: "{gyro.random_walk / (_DEG / _HR / 60.0):.4g} deg/hr/sqrt(hr)"'
+        lines.append(
+            f'  rate_random_walk: "{gyro.random_walk / (_DEG / _HR / 60.0):.4g} deg/hr/sqrt(hr)"'
             f"  # ± {gyro.sigma['random_walk'] / (_DEG / _HR / 60.0):.2g}"
         )
-        if gyro.random_walk > 0 and gyro.bias_instability > 0:  # both would hold the random-drift states
-            rrw = "# " + rrw + " (shares the random-drift states with the bias instability: give one)"
-        lines.append("  " + rrw)
         bi.append(
             f'    gyro: "{gyro.bias_instability / (_DEG / _HR):.4g} deg/hr"'
             f"  # ± {gyro.sigma['bias_instability'] / (_DEG / _HR):.2g}"

@@ -327,15 +327,37 @@ def markov_parameters(scenario):
         tau = np.asarray(scenario.correlation_times.get(key, np.full(3, np.inf)), float)
         betas.append(np.where(np.isfinite(tau) & (tau > 0), 1.0 / np.where(tau > 0, tau, 1.0), 0.0))
     sig = [np.asarray(scenario.errors.get(k, np.zeros(3)), float) for k in ("random_drift", "accelerometer.random")]
-    # the IMU noise on the same states (the loader lets one process hold them and gave them its
-    # correlation time): bias instability as its Markov process, the rate random walk with β = 0,
-    # whose σ is then the walk's level K (increments K√h per truth step)
-    for i, keys in enumerate((("bias_instability.gyro", "rate_random_walk"), ("bias_instability.accelerometer",))):
-        for key in keys:
-            level = np.asarray(scenario.errors.get(key, np.zeros(3)), float)
-            if np.any(level):
-                sig[i] = sig[i] + level
+    # the bias instabilities on the same states (the loader lets one process hold them and gave
+    # them its correlation time), as their Markov processes; the rate random walk is apart
+    # (:func:`rate_walk`)
+    for i, key in enumerate(("bias_instability.gyro", "bias_instability.accelerometer")):
+        level = np.asarray(scenario.errors.get(key, np.zeros(3)), float)
+        if np.any(level):
+            sig[i] = sig[i] + level
     return betas[0], sig[0], betas[1], sig[1]
+
+
+def rate_walk(scenario):
+    """The rate random walk's level K per axis of L [rad/s/√s] (zero when not given).
+
+    The truth loop runs it beside the random drift, as the covariance models run ε_w beside ε_r:
+    a walk from zero with increments K√h per truth step h, added to the drift rate in L
+    (docs/mcsp.md, "IMU noise").
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies ``errors.rate_random_walk``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        K of each axis.
+    """
+    return np.asarray(scenario.errors.get("rate_random_walk", np.zeros(3)), float)
+
+
+__all__ += ["rate_walk"]
 
 
 def white_noise(scenario):
@@ -482,6 +504,7 @@ def simulate(
         rates.truth_per_fast,
     )
     truth.white = white_noise(scenario)
+    truth.walk = rate_walk(scenario)
     C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
     nav = SlowLoop(
         earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain, C_NE, h, v, S

@@ -212,6 +212,12 @@ class TruthLoop:
         acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
         drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
         self.acc_r, self.drift_r = acc_r[-1].copy(), drift_r[-1].copy()
+        walk = getattr(self, "walk", None)
+        if walk is not None and np.any(walk):  # the rate random walk beside the random drift (β = 0)
+            start = getattr(self, "drift_w", None)
+            w = self._markov(n, np.zeros(3) if start is None else start, np.zeros(3), walk)
+            self.drift_w = w[-1].copy()
+            drift_r = drift_r + w
         C_MI_r, C_LI_r = self._frames(right, t[:-1])
         C_MI_l, C_LI_l = self._frames(left, t[1:])
         f_r, fs_r = self._sensed(right, acc_r[:-1])

@@ -69,7 +69,7 @@ from ..states import (
     PSI,
     VEL,
 )
-from .imu_noise import add_imu_noise_columns
+from .imu_noise import add_imu_noise_columns, pad_dynamics, pad_rows, with_rate_walk
 from .navigation import (
     NavigationInputs,
     gravity_gradients,
@@ -127,6 +127,19 @@ _CONSTANT = slice(N_NAV, EX_ACC_RANDOM.start)
 _UNIT_CONSTANTS = np.diag(np.isin(np.arange(N_STATES), np.arange(_CONSTANT.start, _CONSTANT.stop)).astype(float))
 #: The states whose rows of F are not zero: navigation errors and Markov states (the noise reaches no others).
 DRIVEN = np.r_[np.arange(N_NAV), np.arange(_MARKOV.start, _MARKOV.stop)]
+
+
+def _layout(n):
+    """(Markov slice, DRIVEN, unit rows of the constants) of an n-state exact model: 35, or 38
+    with the rate random walk's ε_w after ε_r (diagonal rows of F, decay 0: Markov-like)."""
+    if n == N_STATES:
+        return _MARKOV, DRIVEN, _UNIT_CONSTANTS
+    markov = slice(_MARKOV.start, n)
+    return (
+        markov,
+        np.r_[np.arange(N_NAV), np.arange(markov.start, n)],
+        np.diag(np.r_[np.zeros(N_NAV), np.ones(_CONSTANT.stop - N_NAV), np.zeros(n - _CONSTANT.stop)]),
+    )
 
 
 def magnus_transition(dynamics, t, dt, substeps=1):
@@ -437,7 +450,7 @@ class MovingStep:
         a1, a2 = fs[: piece.size], fs[piece.size :]
         noise = None if self.qc is None else self._noise(a1, a2, hs)
         # Van Loan's exponential holds Φ on the noise subspace; when that is every driven state, it is Φ_d
-        shared = noise is not None and np.array_equal(self.idx, DRIVEN)
+        shared = noise is not None and np.array_equal(self.idx, _layout(a1.shape[-1])[1])
         driven, coupling = magnus_blocks(a1, a2, hs, noise[0] if shared else None)
         n = N_NAV
         for i, p in enumerate(piece):  # [[D, C], [0, I]] products: D ← D_j D, C ← D_j[nav, nav] C + C_j
@@ -529,11 +542,12 @@ def magnus_blocks(a1, a2, h, driven=None):
         Φ[navigation, raw constants].
     """
     n = N_NAV
+    markov, rows, _ = _layout(a1.shape[-1])  # the Markov states (and ε_w), the driven rows
     nav1, nav2 = a1[:, :n], a2[:, :n]
     comm = nav1[:, :, :n] @ a2[:, :n]  # (A1 A2)[nav]: A2's zero rows add nothing, its Markov rows are diagonal
-    comm[:, :, _MARKOV] += nav1[:, :, _MARKOV] * np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2)[:, None, :]
+    comm[:, :, markov] += nav1[:, :, markov] * np.diagonal(a2[:, markov, markov], axis1=1, axis2=2)[:, None, :]
     comm -= nav2[:, :, :n] @ a1[:, :n]
-    comm[:, :, _MARKOV] -= nav2[:, :, _MARKOV] * np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)[:, None, :]
+    comm[:, :, markov] -= nav2[:, :, markov] * np.diagonal(a1[:, markov, markov], axis1=1, axis2=2)[:, None, :]
     omega = nav1 + nav2
     omega *= 0.5 * h
     omega -= (np.sqrt(3.0) / 12.0) * h * h * comm
@@ -542,22 +556,23 @@ def magnus_blocks(a1, a2, h, driven=None):
             0.5
             * h[:, :, 0]
             * (
-                np.diagonal(a1[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
-                + np.diagonal(a2[:, _MARKOV, _MARKOV], axis1=1, axis2=2)
+                np.diagonal(a1[:, markov, markov], axis1=1, axis2=2)
+                + np.diagonal(a2[:, markov, markov], axis1=1, axis2=2)
             )
         )
-        z = np.zeros((a1.shape[0], DRIVEN.size, DRIVEN.size))
+        z = np.zeros((a1.shape[0], rows.size, rows.size))
         z[:, :n, :n] = omega[:, :, :n]
-        z[:, :n, n:] = omega[:, :, _MARKOV]
-        z[:, np.arange(n, DRIVEN.size), np.arange(n, DRIVEN.size)] = lam
+        z[:, :n, n:] = omega[:, :, markov]
+        z[:, np.arange(n, rows.size), np.arange(n, rows.size)] = lam
         driven = common_balanced_expm(z)
     return driven, stacked_phi1(omega[:, :, :n])[1] @ omega[:, :, _CONSTANT]
 
 
 def _assemble(driven, coupling):
     """The 35 × 35 Φ of :func:`magnus_transitions` from its two blocks."""
-    phi = _UNIT_CONSTANTS.copy()
-    phi[np.ix_(DRIVEN, DRIVEN)] = driven
+    _, rows, unit = _layout(driven.shape[-1] + _CONSTANT.stop - N_NAV)
+    phi = unit.copy()
+    phi[np.ix_(rows, rows)] = driven
     phi[:N_NAV, _CONSTANT] = coupling
     return phi
 
@@ -786,6 +801,8 @@ class Exact:
         self.substeps = int(substeps)
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
+        self.states = with_rate_walk(EXACT_STATES, scenario)
+        self.rate_walk = len(self.states) > N_STATES
         self._cache = {}
         self.moving = bool(scenario.moving)
         self.motion = self.earth = self.spin_axes = self.C_MB = self.loop_gains = None
@@ -898,7 +915,7 @@ class Exact:
         f[PSI, EX_DRIFT_RANDOM] = np.eye(3)
         f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
         f[EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
-        return f
+        return pad_dynamics(f) if self.rate_walk else f
 
     def coupling(self, C_ML, t, gammas=None, f_L=None):
         """F_v(t) on its non-zero block: rows ψ, δv; columns ε_B1, ε_B2, δC_1, δC_2.
@@ -1010,7 +1027,7 @@ class Exact:
         f[:, PSI, EX_DRIFT_B2] = c @ d2
         f[:, VEL, EX_ARO1] = j1
         f[:, VEL, EX_ARO2] = j2
-        return f
+        return pad_dynamics(f) if self.rate_walk else f
 
     def moving_step(self, qc=None, idx=None):
         """The step builder along the motion (:class:`MovingStep`).
@@ -1107,7 +1124,7 @@ class Exact:
             g[rows, _R[key]] = np.eye(3)
         g[EX_DPG, _R["mass_unbalance.error"]] = 1.0
         g[EX_ALT, _R["altimeter.bias"]] = 1.0
-        return g
+        return pad_rows(g) if self.rate_walk else g
 
     def markov_map(self, C_ML):
         """Directions of the noise sources.
@@ -1128,8 +1145,11 @@ class Exact:
         b = np.zeros((N_STATES, src.N_MARKOV))
         b[EX_DRIFT_RANDOM, 0:3] = np.eye(3)
         b[EX_ACC_RANDOM, 3:6] = np.eye(3)
+        walk = None
+        if self.rate_walk:
+            b, walk = pad_rows(b), slice(N_STATES, N_STATES + 3)
         return add_imu_noise_columns(
-            b, C_ML, self.scenario.mass_unbalance_coefficient, EX_DRIFT_RANDOM, EX_ACC_RANDOM, False
+            b, C_ML, self.scenario.mass_unbalance_coefficient, EX_DRIFT_RANDOM, EX_ACC_RANDOM, False, walk
         )
 
     def event_map(self, C_old, C_new, t):
@@ -1150,4 +1170,5 @@ class Exact:
         T_r : ndarray, shape (35, 29)
             Zero.
         """
-        return np.eye(N_STATES), np.zeros((N_STATES, src.N_CONSTANTS))
+        n = len(self.states)
+        return np.eye(n), np.zeros((n, src.N_CONSTANTS))

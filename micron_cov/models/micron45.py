@@ -36,7 +36,7 @@ from ..states import (
     SYM_PAIRS,
     VEL,
 )
-from .imu_noise import add_imu_noise_columns
+from .imu_noise import add_imu_noise_columns, pad_dynamics, pad_event_map, pad_rows, with_rate_walk
 from .navigation import (
     NavigationInputs,
     markov_decay,
@@ -197,7 +197,7 @@ def initial_map(C_ML, gamma1, gamma2):
     return g
 
 
-def markov_map(C_ML, mass_unbalance_coefficient=0.0):
+def markov_map(C_ML, mass_unbalance_coefficient=0.0, rate_walk=False):
     """Directions of the noise sources in the 45-state space.
 
     Parameters
@@ -206,10 +206,13 @@ def markov_map(C_ML, mass_unbalance_coefficient=0.0):
         Case-to-level DCM.
     mass_unbalance_coefficient : float [rad·s/m]
         P_g: the velocity random walk reaches ψ through it, as every accelerometer error does.
+    rate_walk : bool
+        Whether the states end with the rate random walk's ε_w (48 rows, the walk's columns on
+        them); without it the walk's columns are zero.
 
     Returns
     -------
-    ndarray, shape (45, 21)
+    ndarray, shape (45, 21) or (48, 21)
         Columns: random drift N, E, D (unit vectors on ε_r), then random
         accelerometer x, y, z (the columns of C_ML on ∇_r, rule R1), then the IMU noise
         (:func:`micron_cov.models.imu_noise.add_imu_noise_columns`: white noise on ψ and δv,
@@ -218,7 +221,10 @@ def markov_map(C_ML, mass_unbalance_coefficient=0.0):
     b = np.zeros((N_STATES, src.N_MARKOV))
     b[M45_DRIFT_RANDOM, 0:3] = np.eye(3)
     b[M45_ACC_RANDOM, 3:6] = np.asarray(C_ML, float)
-    return add_imu_noise_columns(b, C_ML, mass_unbalance_coefficient, M45_DRIFT_RANDOM, M45_ACC_RANDOM, True)
+    walk = None
+    if rate_walk:
+        b, walk = pad_rows(b), slice(N_STATES, N_STATES + 3)
+    return add_imu_noise_columns(b, C_ML, mass_unbalance_coefficient, M45_DRIFT_RANDOM, M45_ACC_RANDOM, True, walk)
 
 
 def event_map(C_old, C_new, gamma1, gamma2):
@@ -262,6 +268,7 @@ class Micron45:
     """
 
     name = "micron45"
+    #: The report's 45 states; an instance given a rate random walk has ε_w after them (48).
     states = MICRON45_STATES
     time_invariant = True
 
@@ -272,6 +279,8 @@ class Micron45:
         self.scenario = scenario
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
+        self.states = with_rate_walk(MICRON45_STATES, scenario)
+        self.rate_walk = len(self.states) > N_STATES
 
     @classmethod
     def from_scenario(cls, scenario):
@@ -341,10 +350,11 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 45)
+        ndarray, shape (45, 45) or (48, 48) with ε_w
             F [SI].
         """
-        return dynamics_matrix(self.navigation_inputs(t), self.scenario.mass_unbalance_coefficient, C_ML, self.betas)
+        f = dynamics_matrix(self.navigation_inputs(t), self.scenario.mass_unbalance_coefficient, C_ML, self.betas)
+        return pad_dynamics(f) if self.rate_walk else f
 
     def transition(self, C_ML, t, dt):
         """Φ(t + Δt, t) = expm(F Δt) (the model is time-invariant; balanced, structural zeros kept).
@@ -360,7 +370,7 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 45)
+        ndarray, shape (45, 45) or (48, 48) with ε_w
             Transition matrix.
         """
         return transition_matrix(self.dynamics(C_ML, t), dt)
@@ -377,10 +387,11 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 29)
+        ndarray, shape (45, 29) or (48, 29) with ε_w
             States as a linear map of the raw constants.
         """
-        return initial_map(C_ML, *self.rsa(t))
+        g = initial_map(C_ML, *self.rsa(t))
+        return pad_rows(g) if self.rate_walk else g
 
     def markov_map(self, C_ML):
         """Markov directions (see :func:`markov_map`).
@@ -392,10 +403,10 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 21)
+        ndarray, shape (45, 21) or (48, 21) with ε_w
             One column per noise source.
         """
-        return markov_map(C_ML, self.scenario.mass_unbalance_coefficient)
+        return markov_map(C_ML, self.scenario.mass_unbalance_coefficient, self.rate_walk)
 
     def event_map(self, C_old, C_new, t):
         """Remap at an attitude change (see :func:`event_map`).
@@ -412,4 +423,5 @@ class Micron45:
         T_x, T_r : ndarray
             ``x ← T_x x + T_r r``.
         """
-        return event_map(C_old, C_new, *self.rsa(t))
+        t_x, t_r = event_map(C_old, C_new, *self.rsa(t))
+        return pad_event_map(t_x, t_r) if self.rate_walk else (t_x, t_r)

@@ -1073,9 +1073,10 @@ IMU_NOISE_TAUS = {
     "bias_instability.gyro": ("bias_instability.correlation_time.gyro", 3600.0),
     "bias_instability.accelerometer": ("bias_instability.correlation_time.accelerometer", 3600.0),
 }
-#: The report's Markov states each IMU-noise process lives on (white noise needs none).
+#: The report's Markov states each IMU-noise process lives on (white noise needs none; the rate
+#: random walk has states of its own, ε_w, appended by the model when it is given).
 IMU_NOISE_STATES = {
-    "random_drift": ("random_drift", "rate_random_walk", "bias_instability.gyro"),
+    "random_drift": ("random_drift", "bias_instability.gyro"),
     "accelerometer.random": ("accelerometer.random", "bias_instability.accelerometer"),
 }
 
@@ -1083,10 +1084,10 @@ IMU_NOISE_STATES = {
 def _imu_noise(section, errors, taus):
     """σ of the IMU-noise blocks [SI] and the correlation times of the states they share.
 
-    White noise has no state; the rate random walk and the bias instabilities live on the
-    report's Markov states (ε_r, ∇_r), which hold one process each: a second process on the
-    same states is refused by key, and the states take the decay of the one they hold
-    (β = 0 for the random walk). Bias instability B becomes the Markov σ = 1.076 B
+    White noise has no state; the rate random walk has its own (ε_w, which the model appends);
+    the bias instabilities live on the report's Markov states (ε_r, ∇_r), which hold one
+    process each: a second process on the same states is refused by key, and the states take
+    the decay of the one they hold. Bias instability B becomes the Markov σ = 1.076 B
     (:data:`micron_cov.sources.BIAS_INSTABILITY_SIGMA`) with the stated correlation time.
     """
     for key, tau_spec in IMU_NOISE_TAUS.items():
