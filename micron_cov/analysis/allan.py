@@ -22,10 +22,13 @@ draws the fitted model over the data; :func:`synthetic_record` makes a record of
 from __future__ import annotations
 
 import math
+import stat
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ArgumentValueError, MicronCovError, ScenarioError, shorten
+from ..scenario.inputs import decode_text, read_input
 from ..sources import BIAS_INSTABILITY_SIGMA, MARKOV_ADEV_PEAK_TAU
 from ..units import parse_quantity
 
@@ -37,7 +40,11 @@ __all__ = [
     "fit_allan",
     "fit_record",
     "read_allan_csv",
+    "read_rate_csv",
+    "AllanFileError",
+    "MAX_CSV_BYTES",
     "scenario_fragment",
+    "fit_levels",
     "plot_allan",
     "synthetic_record",
 ]
@@ -75,7 +82,7 @@ def allan_deviation(rate, dt, taus=None, per_decade=10):
     x = x.reshape(x.shape[0], -1)
     n = x.shape[0]
     if n < 3 or not dt > 0:
-        raise ValueError(f"allan_deviation: expected at least 3 samples and dt > 0, got {n} and {dt!r}")
+        raise ArgumentValueError(f"allan_deviation: expected at least 3 samples and dt > 0, got {n} and {dt!r}")
     theta = np.vstack([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0) * dt])
     top = (n - 1) // 2
     if taus is None:
@@ -247,7 +254,7 @@ def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
     ok = np.isfinite(tau) & np.isfinite(adev) & (tau > 0) & (adev > 0)
     tau, adev = tau[ok], adev[ok]
     if tau.size < 3:
-        raise ValueError(f"fit_allan: expected at least 3 points of τ > 0 and σ > 0, got {tau.size}")
+        raise ArgumentValueError(f"fit_allan: expected at least 3 points of τ > 0 and σ > 0, got {tau.size}")
     rel = np.full(tau.size, 0.2) if count is None else np.sqrt(2.0 / np.maximum(np.asarray(count, float)[ok], 1.0))
     y = adev**2
     w = 1.0 / (y * rel)  # 1/σ of each σ_A²
@@ -305,11 +312,120 @@ def fit_record(rate, dt, kind="gyro", per_decade=10):
     return fit_allan(tau, adev, kind, count)
 
 
+class AllanFileError(ScenarioError):
+    """An Allan-deviation or rate-record CSV file is malformed.
+
+    Parameters
+    ----------
+    path : str
+        ``FILE, line L, column C (NAME)``: as much of it as applies.
+    message : str
+        What was expected, and what was found.
+    """
+
+
+#: Largest CSV file read [bytes] (a rate record of some ten million samples).
+MAX_CSV_BYTES = 256 * 1024 * 1024
+
+
+def _csv_rows(path):
+    """The file's non-empty, non-comment rows as ``(line number, cells)``: a regular UTF-8 file of at
+    most :data:`MAX_CSV_BYTES`, recorded as an input (no output directory may overwrite it)."""
+    import csv
+
+    shown = shorten(str(path), 120)
+
+    def refuse(kind, detail):
+        if kind == "missing":
+            return AllanFileError(shown, "no such file")
+        if kind == "directory" or (kind == "irregular" and stat.S_ISDIR(detail)):
+            return AllanFileError(shown, "is a directory, expected a CSV file")
+        if kind == "irregular":
+            return AllanFileError(shown, "expected a CSV file (a regular file), got a FIFO, device or socket")
+        if kind == "encoding":
+            return AllanFileError(shown, f"expected UTF-8 text, got byte {detail[0]:#04x} at offset {detail[1]}")
+        return AllanFileError(shown, f"cannot be read ({detail.strerror or detail})")
+
+    data = read_input(path, MAX_CSV_BYTES, refuse)
+    if len(data) > MAX_CSV_BYTES:
+        raise AllanFileError(shown, f"larger than {MAX_CSV_BYTES // 2**20} MB")
+    text = decode_text(data, refuse)
+    try:
+        rows = [
+            (i + 1, r) for i, r in enumerate(csv.reader(text.splitlines())) if r and not r[0].lstrip().startswith("#")
+        ]
+    except csv.Error as exc:
+        raise AllanFileError(shown, f"not a CSV file ({shorten(exc, 80)})") from None
+    if not rows:
+        raise AllanFileError(shown, "empty: expected a header such as 'tau [s],adev [deg/hr]' and rows")
+    return rows
+
+
+def _is_number(cell):
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _header_units(path, head, columns):
+    """(factor of each column, kind) from a header's ``[unit]`` parts; kinds: ``time`` then the σ's."""
+    import re
+
+    factors, kind = [1.0] * len(columns), None
+    for i, what in enumerate(columns):
+        found = re.search(r"\[(.+)\]", head[i]) if i < len(head) else None
+        if not found:
+            continue
+        unit = found.group(1).strip()
+        if what == "time":
+            factors[i] = parse_quantity(f"1 {unit}", "time", f"{shorten(path)}: column {i + 1} ({head[i].strip()})")
+            continue
+        for k, quantity in (("gyro", "rate"), ("accelerometer", "acceleration")):
+            try:
+                factors[i], kind = parse_quantity(f"1 {unit}", quantity, "σ"), k
+                break
+            except MicronCovError:
+                continue
+        else:
+            raise AllanFileError(
+                f"{shorten(path)}: column {i + 1} ({shorten(head[i].strip(), 40)})",
+                f"expected a rate unit such as deg/hr or an acceleration unit such as ug, got '{shorten(unit, 40)}'",
+            )
+    return factors, kind
+
+
+def _numbers(path, rows, width, names):
+    """The rows as an (n, width) array of finite numbers, or the first bad cell named."""
+    data = np.empty((len(rows), width))
+    for k, (line, cells) in enumerate(rows):
+        if len(cells) < width:
+            raise AllanFileError(
+                f"{shorten(path)}, line {line}", f"expected {width} column(s) ({', '.join(names)}), got {len(cells)}"
+            )
+        for c in range(width):
+            try:
+                data[k, c] = float(cells[c])
+            except ValueError:
+                raise AllanFileError(
+                    f"{shorten(path)}, line {line}, column {c + 1} ({names[c]})",
+                    f"expected a number, got '{shorten(cells[c], 40)}'",
+                ) from None
+            if not math.isfinite(data[k, c]):
+                raise AllanFileError(
+                    f"{shorten(path)}, line {line}, column {c + 1} ({names[c]})",
+                    f"expected a finite number, got {cells[c]}",
+                )
+    return data
+
+
 def read_allan_csv(path):
     """τ and σ_A of a CSV file: two columns, τ then σ, an optional header naming their units.
 
     A header such as ``tau [s],adev [deg/hr]`` gives the units (τ in ``s``, ``min`` or ``hr``;
     σ in any rate or acceleration unit of the scenario files); without one τ is in s and σ in SI.
+    Lines starting with ``#`` are skipped.
 
     Parameters
     ----------
@@ -322,28 +438,104 @@ def read_allan_csv(path):
     adev : ndarray [SI]
     kind : str or None
         ``"gyro"`` or ``"accelerometer"`` from the σ unit, None without a header.
-    """
-    import csv
-    import re
 
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
-    head, kind, f_tau, f_sig = rows[0], None, 1.0, 1.0
-    try:
-        float(head[0])
-    except ValueError:
-        units = [re.search(r"\[(.+)\]", h) for h in head[:2]]
-        if units[0]:
-            f_tau = parse_quantity(f"1 {units[0].group(1)}", "time", f"{path}: τ column")
-        if units[1]:
-            text = f"1 {units[1].group(1)}"
-            try:
-                f_sig, kind = parse_quantity(text, "rate", f"{path}: σ column"), "gyro"
-            except Exception:
-                f_sig, kind = parse_quantity(text, "acceleration", f"{path}: σ column"), "accelerometer"
+    Raises
+    ------
+    AllanFileError
+        A missing or unreadable file, a bad unit, a cell that is not a number, τ or σ not
+        positive, τ repeated, or fewer than 3 rows; the message names the line and column.
+    """
+    rows = _csv_rows(path)
+    head, factors, kind = rows[0][1], [1.0, 1.0], None
+    if not _is_number(head[0]):
+        factors, kind = _header_units(path, head, ("time", "sigma"))
         rows = rows[1:]
-    data = np.array([[float(r[0]), float(r[1])] for r in rows])
-    return data[:, 0] * f_tau, data[:, 1] * f_sig, kind
+    data = _numbers(path, rows, 2, ("τ", "σ"))
+    for c, name in ((0, "τ"), (1, "σ")):
+        bad = np.flatnonzero(data[:, c] <= 0) if data.size else []
+        if len(bad):
+            line = rows[bad[0]][0]
+            raise AllanFileError(
+                f"{shorten(path)}, line {line}, column {c + 1} ({name})",
+                f"expected {name} > 0, got {data[bad[0], c]:g}",
+            )
+    if data.shape[0] < 3:
+        raise AllanFileError(shorten(path), f"expected at least 3 rows of τ and σ to fit, got {data.shape[0]}")
+    if np.unique(data[:, 0]).size < data.shape[0]:
+        raise AllanFileError(shorten(path), "expected each τ once, got a τ repeated")
+    return data[:, 0] * factors[0], data[:, 1] * factors[1], kind
+
+
+def read_rate_csv(path):
+    """A rate (or specific-force) record: one column of samples, an optional header naming the unit.
+
+    A header such as ``rate [deg/hr]`` (or ``f [ug]``) gives the unit and the kind; without one
+    the samples are SI (rad/s). The sample interval is not in the file (``micron-cov allan
+    --rate --dt``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    rate : ndarray, shape (n,) [SI]
+        The samples.
+    kind : str or None
+        ``"gyro"`` or ``"accelerometer"`` from the unit, None without a header.
+
+    Raises
+    ------
+    AllanFileError
+        A missing or unreadable file, a bad unit, a cell that is not a number, or fewer than
+        7 samples (three averaging times).
+    """
+    rows = _csv_rows(path)
+    head, factors, kind = rows[0][1], [1.0], None
+    if not _is_number(head[0]):
+        factors, kind = _header_units(path, head, ("sigma",))
+        rows = rows[1:]
+    data = _numbers(path, rows, 1, ("rate",))
+    if data.shape[0] < 7:
+        raise AllanFileError(shorten(path), f"expected at least 7 samples (three averaging times), got {data.shape[0]}")
+    return data[:, 0] * factors[0], kind
+
+
+def fit_levels(fit):
+    """The fitted levels in datasheet units, with their 1σ: the rows of ``allan.csv``.
+
+    Parameters
+    ----------
+    fit : AllanFit
+        A fit of a gyro or of an accelerometer.
+
+    Returns
+    -------
+    list of tuple
+        ``(level, value, sigma, unit, value_si, sigma_si)`` for the white noise
+        (``angle_random_walk`` [deg/sqrt(hr)] or ``velocity_random_walk`` [ug/sqrt(Hz)]),
+        ``bias_instability`` [deg/hr or ug], its ``correlation_time`` [s] and the random walk
+        (``rate_random_walk`` [deg/hr/sqrt(hr)], or the accelerometer's
+        ``acceleration_random_walk`` [ug/sqrt(s)], which has no scenario key).
+    """
+    if fit.kind == "gyro":
+        names = ("angle_random_walk", "bias_instability", "correlation_time", "rate_random_walk")
+        units = (
+            ("deg/sqrt(hr)", _DEG / 60.0),
+            ("deg/hr", _DEG / _HR),
+            ("s", 1.0),
+            ("deg/hr/sqrt(hr)", _DEG / _HR / 60.0),
+        )
+    else:
+        names = ("velocity_random_walk", "bias_instability", "correlation_time", "acceleration_random_walk")
+        units = (("ug/sqrt(Hz)", 1e-6 * _G), ("ug", 1e-6 * _G), ("s", 1.0), ("ug/sqrt(s)", 1e-6 * _G))
+    keys = ("white", "bias_instability", "correlation_time", "random_walk")
+    out = []
+    for name, key, (unit, scale) in zip(names, keys, units):
+        value, sigma = float(getattr(fit, key)), float(fit.sigma.get(key, math.nan))
+        out.append((name, value / scale, sigma / scale, unit, value, sigma))
+    return out
 
 
 def scenario_fragment(gyro=None, accelerometer=None):

@@ -12,6 +12,7 @@ from .group import main
 __all__ = ["main"]
 
 from . import align as _align  # noqa: F401
+from . import allan as _allan  # noqa: F401
 from . import budget as _budget  # noqa: F401
 from . import check as _check  # noqa: F401
 from . import compare as _compare  # noqa: F401
