@@ -20,6 +20,7 @@ from click.testing import CliRunner
 from micron_cov import load_scenario
 from micron_cov.analysis import identify as idn
 from micron_cov.cli import main
+from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
 from micron_cov.output.identify_files import run_attitude, scenario_of_run
 from micron_cov.scenario.run_file import RunRecord, read_run, write_run
@@ -628,3 +629,30 @@ def test_cli_a_run_the_model_cannot_explain_is_reported_not_raised(lab, tmp_path
     summary = json.loads((out / "summary.json").read_text())
     assert summary["chi2"]["explained"] is False and summary["chi2"]["p_value"] < 1e-6
     assert (out / "identified.yaml").is_file()
+
+
+def test_imu_noise_is_refused_naming_the_key_and_what_to_do(lab, tmp_path):
+    """identify estimates none of the IMU-noise sources yet: the refusal names the first key and,
+    for each given, what to do (leave a white noise or the walk out; give a bias instability as the
+    report's Markov source it is run as, with its σ and T_c)."""
+    imu = load_scenario(ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml")
+    with pytest.raises(ScenarioError) as err:
+        idn.run_model(imu, imu.output_times()[:3], STATES)
+    text = str(err.value)
+    assert text.startswith("errors.angle_random_walk: identify does not estimate IMU noise yet")
+    assert "velocity_random_walk: leave it out of the scenario given to identify" in text
+    assert (
+        'bias_instability.gyro: give it as errors.random_drift (sigma: "0.002152 deg/hr", correlation_time: "3600 s"'
+        in text
+    )
+    assert (
+        'bias_instability.accelerometer: give it as errors.accelerometer.random (sigma: "10.76 ug", correlation_time: "600 s"'
+        in text
+    )
+    runs = write_runs(tmp_path, lab, (0.0,))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(
+        main, ["identify", str(ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml"), runs[0], "-o", str(out)]
+    )
+    lines = res.output.strip().splitlines()
+    assert res.exit_code == 2 and len(lines) == 1 and "errors.angle_random_walk" in lines[0] and not out.exists()

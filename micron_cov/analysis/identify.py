@@ -91,6 +91,7 @@ __all__ = [
     "DEFAULT_NOISE",
     "run_model",
     "run_scenario",
+    "imu_noise_refusal",
     "whiten",
     "solve",
     "parameter_layout",
@@ -440,6 +441,51 @@ def _grid_positions(grid, times, tol, name):
     return pos
 
 
+#: What identify asks of a scenario with each IMU-noise key (it estimates none of them yet).
+_IMU_NOISE_ADVICE = {
+    "angle_random_walk": "leave it out of the scenario given to identify (it has no state to estimate)",
+    "velocity_random_walk": "leave it out of the scenario given to identify (it has no state to estimate)",
+    "rate_random_walk": "leave it out of the scenario given to identify (its states ε_w are not estimated)",
+}
+
+
+def imu_noise_refusal(scenario, keys):
+    """The message of identify's refusal of IMU noise: what it is and what to do for each key.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its bias instabilities give the equivalent Markov σ and T_c).
+    keys : sequence of str
+        The IMU-noise keys the scenario gives (non-zero), first the one the error names.
+
+    Returns
+    -------
+    str
+        One line.
+    """
+    advice = []
+    for key in keys:
+        if key in _IMU_NOISE_ADVICE:
+            advice.append(f"{key}: {_IMU_NOISE_ADVICE[key]}")
+            continue
+        target, unit, scale = (
+            ("random_drift", "deg/hr", np.pi / 180.0 / 3600.0)
+            if key == "bias_instability.gyro"
+            else ("accelerometer.random", "ug", 9.80665e-6)
+        )
+        sigma = float(np.max(scenario.errors[key])) / scale
+        tau = float(np.max(scenario.correlation_times[key]))
+        advice.append(
+            f'{key}: give it as errors.{target} (sigma: "{sigma:.4g} {unit}", correlation_time: "{tau:g} s", '
+            "its Markov process), which identify estimates"
+        )
+    return (
+        "identify does not estimate IMU noise yet (angle, velocity or rate random walk, bias instability); "
+        + "; ".join(advice)
+    )
+
+
 def run_model(scenario, times, states, name="run", model=None):
     """The sensitivities and noise model of one run's measurements.
 
@@ -470,12 +516,7 @@ def run_model(scenario, times, states, name="run", model=None):
     """
     imu = [b.key for b in src.MARKOV_BLOCKS[2:] if np.any(np.asarray(scenario.errors.get(b.key, 0.0)) != 0)]
     if imu:
-        raise ScenarioError(
-            f"errors.{imu[0]}",
-            "identify does not estimate IMU noise (angle, velocity or rate "
-            "random walk, bias instability) yet: give its levels as the report's "
-            "random_drift / accelerometer.random, or leave them out",
-        )
+        raise ScenarioError(f"errors.{imu[0]}", imu_noise_refusal(scenario, imu))
     states = tuple(states)
     for j, s in enumerate(states):
         if s not in NAV_NAMES:
