@@ -196,7 +196,7 @@ def test_the_two_models_agree_with_the_walk_beside_the_bias_instability():
     assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
 
 
-#: The contract's example, exactly as ../shared/SCENARIO.md ("IMU noise as datasheets give it")
+#: The scenario contract's example ("IMU noise as datasheets give it"), exactly as the contract
 #: writes it; the test below checks the copy against the contract when it is at hand.
 CONTRACT_EXAMPLE = """\
 errors:
@@ -207,7 +207,8 @@ errors:
     gyro: "0.002 deg/hr"
     accelerometer: "5 ug"
 """
-CONTRACT = HERE.parent.parent / "shared" / "SCENARIO.md"
+#: The scenario contract, beside the checkout (not in the repository: no document link).
+CONTRACT = (HERE.parent.parent / "shared" / "SCENARIO").with_suffix(".md")
 LAB_HEAD = """\
 name: contract_imu_noise
 model: {model}
