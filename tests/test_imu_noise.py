@@ -8,6 +8,7 @@ MCSP against the covariance, and the Allan helper recovering the levels of a rec
 
 from __future__ import annotations
 
+import copy
 import math
 import pathlib
 
@@ -26,6 +27,7 @@ from micron_cov.units import parse_quantity
 
 HERE = pathlib.Path(__file__).resolve().parent
 SHIPPED = HERE.parent / "scenarios" / "lab_anaheim_imu_noise.yaml"
+FLIGHT = HERE.parent / "scenarios" / "flight_4h.yaml"
 DEG, HR = math.pi / 180.0, 3600.0
 R, G = 6378137.0, 9.80665
 WS = math.sqrt(G / R)
@@ -194,6 +196,20 @@ def test_the_two_models_agree_with_the_walk_beside_the_bias_instability():
     a = propagate(lab(errors, model="micron45")).rms[:, :9]
     b = propagate(lab(errors, model="exact")).rms[:, :9]
     assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
+
+
+def test_on_a_moving_vehicle_the_walk_has_its_states_and_grows_as_k2_t():
+    """The exact model along flight_4h's trajectory (Magnus steps on 38 states): ε_w's variance is
+    K²t, and the walk adds tilt variance to every navigation error."""
+    doc = copy.deepcopy(load_scenario(FLIGHT).document)
+    doc["time"]["duration"] = "10 min"
+    plain = propagate(scenario_from_dict(copy.deepcopy(doc), base_dir=FLIGHT.parent))
+    doc["errors"]["rate_random_walk"] = "0.05 deg/hr/sqrt(hr)"
+    res = propagate(scenario_from_dict(doc, base_dir=FLIGHT.parent))
+    k = 0.05 * DEG / HR / 60.0
+    assert len(plain.states) == 35 and len(res.states) == 38
+    np.testing.assert_allclose(res.rms_of("drift_walk_E")[1:] ** 2, k**2 * res.times[1:], rtol=1e-9)
+    assert np.all(res.rms[-1, :2] > plain.rms[-1, :2])
 
 
 #: The scenario contract's example ("IMU noise as datasheets give it"), exactly as the contract
