@@ -5,13 +5,17 @@ constants from here; result files take their column names and units from here.
 
 The first nine states of every model are the navigation errors, in L (NED):
 
-====  ========  =====================================  =======
+====  ========  =====================================  ====================
  #    name      meaning                                 unit
-====  ========  =====================================  =======
+====  ========  =====================================  ====================
  0-2  psi_*     ψ, computer-to-platform misalignment    arcsec
- 3-5  dv_*      velocity error                          kts
- 6-8  dr_*      position error                          nm
-====  ========  =====================================  =======
+ 3-5  dv_*      velocity error                          kts (dv_D: ft/s)
+ 6-8  dr_*      position error                          nm (dr_D: ft)
+====  ========  =====================================  ====================
+
+Display units are chosen per state (:func:`state_units`): a scenario's
+``output.units`` and the ``--units`` option name a unit system (``report``,
+``si``), a group (``psi``, ``dv``, ``dr``) or one state (``dr_D``).
 
 The MICRON 45-state layout (Table B-1, report numbering = index + 1) follows
 in :data:`MICRON45_STATES`; the exact model's 35 states in
@@ -21,6 +25,9 @@ in :data:`MICRON45_STATES`; the exact model's 35 states in
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from .errors import nearest_name
+from .units import display_units, si_unit
 
 __all__ = [
     "StateInfo",
@@ -33,6 +40,15 @@ __all__ = [
     "NAV",
     "N_NAV",
     "NAV_DEFAULT_UNITS",
+    "VERTICAL_DEFAULT_UNITS",
+    "DISPLAY_CHOICES",
+    "UNIT_SYSTEMS",
+    "NAV_GROUPS",
+    "state_units",
+    "display_state_infos",
+    "merge_unit_spec",
+    "describe_units",
+    "parse_unit_spec",
     "M45_ARO1",
     "M45_ARO2",
     "M45_ARO_CROSS",
@@ -87,13 +103,32 @@ POS = slice(6, 9)
 NAV = slice(0, 9)
 N_NAV = 9
 
-#: Default display units of the navigation errors (the report's figure units).
+#: Default display units of each group of navigation errors (the report's figure units) ...
 NAV_DEFAULT_UNITS = {"psi": "arcsec", "dv": "kts", "dr": "nm"}
+#: ... but for the vertical channel, whose errors are feet where the horizontal ones are nautical
+#: miles (0.0086 nm is 52 ft); the report tabulates vertical errors in ft and ft/s.
+VERTICAL_DEFAULT_UNITS = {"dv_D": "ft/s", "dr_D": "ft"}
+#: The navigation groups, in state order: ``psi`` (ψ), ``dv`` (δv), ``dr`` (δr).
+NAV_GROUPS = ("psi", "dv", "dr")
+#: Display units each group's states may take (``output.units`` and ``--units``), the default first.
+DISPLAY_CHOICES = {
+    "psi": ("arcsec", "arcmin", "rad", "mrad", "urad", "deg"),
+    "dv": ("kts", "ft/s", "m/s"),
+    "dr": ("nm", "ft", "m", "km"),
+}
+#: The named unit systems: ``report``, the defaults above (every other state as its model's table
+#: gives it); ``si``, every state of every model in SI (rad, m/s, m, rad/s, m/s^2, - …).
+UNIT_SYSTEMS = ("report", "si")
+
+
+def _nav_default(name):
+    return VERTICAL_DEFAULT_UNITS.get(name, NAV_DEFAULT_UNITS[name.split("_")[0]])
+
 
 NAV_STATES = (
-    tuple(StateInfo(f"psi_{a}", f"misalignment ψ about {a}", "arcsec") for a in LEVEL_AXES)
-    + tuple(StateInfo(f"dv_{a}", f"{a} velocity error", "kts") for a in LEVEL_AXES)
-    + tuple(StateInfo(f"dr_{a}", f"{a} position error", "nm") for a in LEVEL_AXES)
+    tuple(StateInfo(f"psi_{a}", f"misalignment ψ about {a}", _nav_default(f"psi_{a}")) for a in LEVEL_AXES)
+    + tuple(StateInfo(f"dv_{a}", f"{a} velocity error", _nav_default(f"dv_{a}")) for a in LEVEL_AXES)
+    + tuple(StateInfo(f"dr_{a}", f"{a} position error", _nav_default(f"dr_{a}")) for a in LEVEL_AXES)
 )
 
 # --- the report's 45-state model (Table B-1) -------------------------------
@@ -167,19 +202,209 @@ EXACT_STATES = (
 assert len(MICRON45_STATES) == 45 and len(EXACT_STATES) == 35
 
 
+NAV_NAMES = tuple(s.name for s in NAV_STATES)
+#: Default display unit of every state of every model, by name (the two tables agree on shared names).
+_TABLE_UNITS = {s.name: s.unit for s in (*MICRON45_STATES, *EXACT_STATES)}
+
+
+def _group_states(group):
+    return tuple(n for n in NAV_NAMES if n.split("_")[0] == group)
+
+
+def _check_unit(key, unit):
+    """``unit`` if ``key`` (a group or a state name) may be shown in it, else ValueError."""
+    if key in DISPLAY_CHOICES or key in NAV_NAMES:
+        choices = DISPLAY_CHOICES[key.split("_")[0]]
+    else:  # another state: any display unit of the same SI unit as its table's
+        si = si_unit(_TABLE_UNITS[key])
+        choices = tuple(u for u in display_units() if _si_or_none(u) == si)
+    if not isinstance(unit, str) or unit not in choices:
+        raise ValueError(f"{key}: expected one of {', '.join(choices)}, got {unit!r}")
+    return unit
+
+
+def _si_or_none(unit):
+    try:
+        return si_unit(unit)
+    except ValueError:
+        return None
+
+
+def state_units(units=None):
+    """Display unit of every navigation state, and of any other state the choice names.
+
+    Parameters
+    ----------
+    units : mapping of str to str, optional
+        What a scenario's ``output.units`` holds: ``system`` (one of :data:`UNIT_SYSTEMS`,
+        default ``report``), group keys (``psi``, ``dv``, ``dr``: the group's three states) and
+        state keys (``dr_D``, or any state of a model's table). A system sets every state, then
+        group keys, then state keys override it. A mapping this function returned gives itself back.
+
+    Returns
+    -------
+    dict of str to str
+        State name → display unit: the nine navigation states, in their order, then any other
+        state that is not shown in its table's unit (under ``si``, every state of every model).
+
+    Raises
+    ------
+    ValueError
+        For an unknown system, key or unit (the message names the key).
+    """
+    units = dict(units or {})
+    system = units.pop("system", "report")
+    if system not in UNIT_SYSTEMS:
+        raise ValueError(f"system: expected one of {', '.join(UNIT_SYSTEMS)}, got {system!r}")
+    if system == "si":
+        chosen = {n: si_unit(u) for n, u in _TABLE_UNITS.items()}
+        chosen = {**{n: chosen[n] for n in NAV_NAMES}, **chosen}
+    else:
+        chosen = {s.name: s.unit for s in NAV_STATES}
+    for key in sorted(units, key=lambda k: k not in DISPLAY_CHOICES):  # groups first
+        if key not in DISPLAY_CHOICES and key not in _TABLE_UNITS:
+            raise ValueError(f"unknown state or group {key!r}")
+        unit = _check_unit(key, units[key])
+        for name in _group_states(key) if key in DISPLAY_CHOICES else (key,):
+            chosen[name] = unit
+    return chosen
+
+
+def display_state_infos(states, units=None):
+    """``states`` with the display units :func:`state_units` gives for ``units``.
+
+    Parameters
+    ----------
+    states : sequence of StateInfo
+        A model's states (its table's units).
+    units : mapping of str to str, optional
+        As for :func:`state_units` (a scenario's ``output_units``).
+
+    Returns
+    -------
+    tuple of StateInfo
+        The same states; a state the mapping does not name keeps its table's unit.
+    """
+    chosen = state_units(units)
+    return tuple(
+        s if chosen.get(s.name, s.unit) == s.unit else StateInfo(s.name, s.description, chosen[s.name]) for s in states
+    )
+
+
 def nav_states(units=None):
     """Navigation state infos with chosen display units.
 
     Parameters
     ----------
-    units : dict, optional
-        ``{"psi": unit, "dv": unit, "dr": unit}``; missing keys take
-        :data:`NAV_DEFAULT_UNITS`.
+    units : mapping of str to str, optional
+        As for :func:`state_units`: ``{"dr": "m"}``, ``{"system": "si"}``, ``{"dr_D": "m"}`` or a
+        scenario's ``output_units``; missing keys take the defaults (:data:`NAV_DEFAULT_UNITS`,
+        :data:`VERTICAL_DEFAULT_UNITS`).
 
     Returns
     -------
     tuple of StateInfo
         The nine navigation states.
     """
-    chosen = dict(NAV_DEFAULT_UNITS, **(units or {}))
-    return tuple(StateInfo(s.name, s.description, chosen[s.name.split("_")[0]]) for s in NAV_STATES)
+    return display_state_infos(NAV_STATES, units)
+
+
+def describe_units(units=None):
+    """The display units of :func:`state_units` in a few words, for ``micron-cov check``.
+
+    Parameters
+    ----------
+    units : mapping of str to str, optional
+        As for :func:`state_units`.
+
+    Returns
+    -------
+    str
+        ``psi in arcsec, dv in kts (dv_D in ft/s), dr in nm (dr_D in ft)``, then the other states
+        not shown in their table's unit (``other states in SI`` when every one of them is).
+    """
+    chosen = state_units(units)
+    parts = []
+    for group in NAV_GROUPS:
+        names = _group_states(group)
+        first = chosen[names[0]]
+        odd = [f"{n} in {chosen[n]}" for n in names[1:] if chosen[n] != first]
+        parts.append(f"{group} in {first}" + (f" ({', '.join(odd)})" if odd else ""))
+    others = {n: u for n, u in chosen.items() if n not in NAV_NAMES and u != _TABLE_UNITS[n]}
+    if others and all(u == si_unit(_TABLE_UNITS[n]) for n, u in others.items()):
+        parts.append("other states in SI")
+    elif others:
+        parts.append(", ".join(f"{n} in {u}" for n, u in others.items()))
+    return ", ".join(parts)
+
+
+def merge_unit_spec(base, override):
+    """A unit choice ``override`` laid over ``base`` (both as ``output.units`` holds them).
+
+    Parameters
+    ----------
+    base : mapping of str to str
+        The scenario's own choice.
+    override : mapping of str to str
+        The choice for one run (``--units``). With a ``system`` it replaces ``base``; otherwise its
+        keys are added, and a group key drops ``base``'s keys of that group's states.
+
+    Returns
+    -------
+    dict of str to str
+        The choice of the run.
+    """
+    if "system" in override:
+        return dict(override)
+    groups = [g for g in override if g in DISPLAY_CHOICES]
+    kept = {k: v for k, v in base.items() if not (k in NAV_NAMES and k.split("_")[0] in groups)}
+    return {**kept, **override}
+
+
+def parse_unit_spec(text):
+    """The unit choice of a ``--units`` value.
+
+    Parameters
+    ----------
+    text : str
+        ``ITEM[,ITEM…]``, each item a system (``si``, ``report``) or ``KEY=UNIT`` with KEY a group
+        (``psi``, ``dv``, ``dr``) or a navigation state (``dr_D``): ``si``, ``dr=m,dv=m/s``,
+        ``si,dr_N=nm``. At most one system, each key once.
+
+    Returns
+    -------
+    dict of str to str
+        As ``output.units`` holds it (``{"system": "si", "dr_N": "nm"}``).
+
+    Raises
+    ------
+    ValueError
+        A one-line message naming the item at fault.
+    """
+    keys = (*DISPLAY_CHOICES, *NAV_NAMES)
+    spec = {}
+    items = [item.strip() for item in str(text).split(",")]
+    if not any(items):
+        raise ValueError(f"expected a unit system ({' or '.join(UNIT_SYSTEMS)}) or KEY=UNIT items, got {text!r}")
+    for item in items:
+        key, sep, unit = (part.strip() for part in item.partition("="))
+        if not sep:
+            if key.lower() not in UNIT_SYSTEMS:
+                close = nearest_name(key, (*UNIT_SYSTEMS, *keys))
+                hint = f" (did you mean '{close}'?)" if close else ""
+                raise ValueError(
+                    f"expected a unit system ({' or '.join(UNIT_SYSTEMS)}) or KEY=UNIT, got {item!r}{hint}"
+                )
+            key, unit = "system", key.lower()
+        elif key not in keys:
+            close = nearest_name(key, keys)
+            hint = f" (did you mean '{close}'?)" if close else ""
+            raise ValueError(
+                f"unknown group or state {key!r} in {item!r}: expected psi, dv, dr or a state such as dr_D{hint}"
+            )
+        if key in spec:
+            raise ValueError(f"{'a unit system' if key == 'system' else key} given twice in {text!r}")
+        if key != "system":
+            _check_unit(key, unit)
+        spec[key] = unit
+    return spec

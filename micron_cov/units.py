@@ -45,6 +45,8 @@ __all__ = [
     "DIMENSIONALITY_TEXT",
     "to_display",
     "display_factor",
+    "si_unit",
+    "display_units",
     "KINDS",
     "ARCSEC",
     "DEG_PER_HR",
@@ -96,6 +98,34 @@ _DISPLAY = {
     "deg/sqrt(hr)": DEG / 60.0,
     "ug/sqrt(Hz)": UG,
     "deg/hr/sqrt(hr)": DEG_PER_HR / 60.0,
+}
+
+#: The SI unit each display unit is converted to inside micron-cov (:func:`si_unit`).
+_SI_UNITS = {
+    "rad": "rad",
+    "mrad": "rad",
+    "urad": "rad",
+    "deg": "rad",
+    "arcmin": "rad",
+    "arcsec": "rad",
+    "m/s": "m/s",
+    "ft/s": "m/s",
+    "kts": "m/s",
+    "m": "m",
+    "km": "m",
+    "ft": "m",
+    "nm": "m",
+    "s": "s",
+    "min": "s",
+    "hr": "s",
+    "deg/hr": "rad/s",
+    "rad/s": "rad/s",
+    "ug": "m/s^2",
+    "m/s^2": "m/s^2",
+    "ppm": "-",
+    "-": "-",
+    "deg/hr/g": "rad s/m",
+    "rad s/m": "rad s/m",
 }
 
 #: What each kind of quantity must be, as a pint dimensionality, and whether an
@@ -483,6 +513,25 @@ def display_factor(unit):
         return _DISPLAY[unit]
     except KeyError:
         raise ValueError(f"unknown display unit {unit!r}; known: {', '.join(_DISPLAY)}") from None
+
+
+def si_unit(display_unit):
+    """The SI unit that a display unit is converted to inside micron-cov.
+
+    Parameters
+    ----------
+    display_unit : str
+        A unit accepted by :func:`display_factor` (a state's display unit).
+
+    Returns
+    -------
+    str
+        ``rad``, ``m/s``, ``m``, ``s``, ``rad/s``, ``m/s^2``, ``-`` or ``rad s/m``.
+    """
+    try:
+        return _SI_UNITS[display_unit]
+    except KeyError:
+        raise ValueError(f"no SI unit known for the display unit {display_unit!r}") from None
 
 
 def to_display(value_si, unit):

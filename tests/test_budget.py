@@ -140,7 +140,7 @@ def test_budget_command_writes_the_contract(lab_file, tmp_path):
         f"{n} [{u}]"
         for n, u in zip(
             ["psi_N", "psi_E", "psi_D", "dv_N", "dv_E", "dv_D", "dr_N", "dr_E", "dr_D"],
-            ["arcsec"] * 3 + ["kts"] * 3 + ["nm"] * 3,
+            ["arcsec"] * 3 + ["kts", "kts", "ft/s"] + ["nm", "nm", "ft"],  # the vertical channel in ft
         )
     ]
     assert [r[0] for r in rows[1:-1]] == [

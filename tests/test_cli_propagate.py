@@ -49,12 +49,21 @@ def test_lab_run_writes_the_contract(tmp_path):
     assert "terminal" in res.output and "dr_E" in res.output
 
 
+def si_columns(path):
+    """A result CSV's numbers in SI, each column converted by the unit its header names."""
+    from micron_cov.units import display_factor
+
+    header = Path(path).read_text().splitlines()[0].split(",")
+    factors = [display_factor(h.split(" [")[1].rstrip("]")) for h in header]
+    return np.loadtxt(path, delimiter=",", skiprows=1) * np.array(factors)
+
+
 def test_lab_run_matches_the_reference_file(tmp_path):
     """Golden output: the laboratory run against tests/data/lab_anaheim_rms.csv (every 30 min)."""
     out = tmp_path / "lab"
     assert run(["propagate", LAB, "-o", out, "-q"]).exit_code == 0
-    got = np.loadtxt(out / "rms.csv", delimiter=",", skiprows=1)[::30]
-    ref = np.loadtxt(DATA / "lab_anaheim_rms.csv", delimiter=",", skiprows=1)
+    got = si_columns(out / "rms.csv")[::30]
+    ref = si_columns(DATA / "lab_anaheim_rms.csv")  # written with dv_D in kts, dr_D in nm
     assert got.shape == ref.shape
     scale = np.max(np.abs(ref), axis=0)
     scale[scale == 0] = 1.0

@@ -30,11 +30,13 @@ from micron_cov.units import ARCMIN, ARCSEC, DEG_PER_HR, FT, HR, KTS, NM
 NAV = tuple(s.name for s in NAV_STATES)
 #: SI value of the display unit of each navigation state at the lab scenario's defaults.
 LAB_UNIT = {"psi": ("arcsec", ARCSEC), "dv": ("kts", KTS), "dr": ("nm", NM)}
+#: ... but for the vertical channel, in feet.
+LAB_VERTICAL_UNIT = {"dv_D": ("ft/s", FT), "dr_D": ("ft", FT)}
 RATES = Rates(16, 16, 4)
 
 
 def _unit(name):
-    return LAB_UNIT[name.split("_")[0]]
+    return LAB_VERTICAL_UNIT.get(name, LAB_UNIT[name.split("_")[0]])
 
 
 def _assert_state_columns(display, si, names, arrays, fmt="{name}", times=None):

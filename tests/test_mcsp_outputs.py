@@ -262,7 +262,9 @@ def test_study_scenario_carries_what_the_reports_runs_assume(name):
     )
     t = np.linspace(0.0, base.duration, 61)
     np.testing.assert_array_equal(sc.trajectory.state(t).velocity, base.trajectory.state(t).velocity)
-    assert sc.output_units == {"psi": "arcsec", "dv": "ft/s", "dr": "ft"}
+    assert sc.output_units == {**{f"psi_{a}": "arcsec" for a in "NED"}, **{f"dv_{a}": "ft/s" for a in "NED"}} | {
+        f"dr_{a}": "ft" for a in "NED"
+    }
 
 
 def study_trial(name, seed=1):

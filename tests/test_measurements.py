@@ -320,7 +320,7 @@ def test_a_kind_registered_in_the_registry_alone_runs_an_aided_propagate(monkeyp
     assert res.exit_code == 0 and "north_velocity N, sigma 0.05 m/s, 1 update, at 300 s" in res.output, res.output
     res = CliRunner().invoke(main, ["propagate", str(scenario), "-o", str(tmp_path / "out")])
     assert res.exit_code == 0, res.output
-    unit = aided.scenario.output_units["dv"]
+    unit = aided.scenario.output_units["dv_N"]
     header, row = (tmp_path / "out" / "updates.csv").read_text().splitlines()
     assert header == f"t [s],type,north_velocity_N [{unit}]"
     t, kind, sigma = row.split(",")

@@ -109,7 +109,7 @@ def test_lab_anaheim_si_values():
     np.testing.assert_array_equal(s.correlation_times["accelerometer.random"], [600.0] * 3)
     np.testing.assert_array_equal(s.correlation_times["random_drift"], [HR] * 3)
     assert s.events == ()
-    assert s.output_units == {"psi": "arcsec", "dv": "kts", "dr": "nm"}
+    assert s.output_units == REPORT_UNITS
 
 
 def test_every_block_present_with_its_size():
@@ -240,7 +240,7 @@ def test_defaults(tmp_path):
     assert (s.tau_vertical, s.zeta) == (100.0, 0.7)
     assert (s.constants.earth_radius, s.constants.gravity, s.constants.earth_rate) == (6378137.0, 9.80665, 7.292115e-5)
     assert s.mass_unbalance_coefficient == 0.0
-    assert s.output_units == {"psi": "arcsec", "dv": "kts", "dr": "nm"}
+    assert s.output_units == REPORT_UNITS
     for b in BLOCKS:
         np.testing.assert_array_equal(s.errors[b.key], np.zeros(b.size))
     for key in ("random_drift", "accelerometer.random"):
@@ -313,11 +313,51 @@ def test_arrays_are_read_only(tmp_path):
         s.C_ML[0, 0] = 2.0
 
 
+#: The display units of every navigation state by default: the report's, the vertical channel in ft.
+REPORT_UNITS = {
+    **{f"psi_{a}": "arcsec" for a in "NED"},
+    **{"dv_N": "kts", "dv_E": "kts", "dv_D": "ft/s"},
+    **{"dr_N": "nm", "dr_E": "nm", "dr_D": "ft"},
+}
+
+
 def test_output_units(tmp_path):
+    # a group key sets its three states, the vertical one too (files written before per-state units)
     s = load(tmp_path, extra="output:\n  units: {psi: urad, dv: ft/s}\n")
-    assert s.output_units == {"psi": "urad", "dv": "ft/s", "dr": "nm"}
+    assert s.output_units == {**REPORT_UNITS, **{f"psi_{a}": "urad" for a in "NED"}, "dv_N": "ft/s", "dv_E": "ft/s"}
     s = load(tmp_path, extra="output:\n  units: {psi: deg, dv: m/s, dr: km}\n")
-    assert s.output_units == {"psi": "deg", "dv": "m/s", "dr": "km"}
+    assert s.output_units == {
+        **{f"psi_{a}": "deg" for a in "NED"},
+        **{f"dv_{a}": "m/s" for a in "NED"},
+        **{f"dr_{a}": "km" for a in "NED"},
+    }
+    # a state key overrides its group's, whatever the order
+    s = load(tmp_path, extra="output:\n  units: {dr_D: m, dr: ft}\n")
+    assert s.output_units == {**REPORT_UNITS, "dr_N": "ft", "dr_E": "ft", "dr_D": "m"}
+    # a system: every state of every model (the error sources' states too)
+    s = load(tmp_path, extra="output:\n  units: {system: si, dr_N: nm}\n")
+    assert [s.output_units[n] for n in ("psi_E", "dv_D", "dr_N", "dr_D", "alt_bias", "drift_B1_N", "dCv")] == [
+        "rad",
+        "m/s",
+        "nm",
+        "m",
+        "m",
+        "rad/s",
+        "-",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("units", "message"),
+    [
+        ("{dr_D: mm}", "output.units.dr_D"),
+        ("{system: metric}", "output.units.system"),
+        ("{dr_Z: m}", "output.units.dr_Z"),
+    ],
+)
+def test_output_units_refused(tmp_path, units, message):
+    with pytest.raises(ScenarioError, match=message.replace(".", r"\.")):
+        load(tmp_path, extra=f"output:\n  units: {units}\n")
 
 
 def test_events_sorted_with_note(tmp_path):

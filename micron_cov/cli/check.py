@@ -73,6 +73,7 @@ def describe(scenario, model, n_states):
     """
     from .. import sources as src
     from ..output import tables
+    from ..states import describe_units
     from ..units import display_factor
 
     sc = scenario
@@ -111,9 +112,7 @@ def describe(scenario, model, n_states):
     for i, event in enumerate(sc.events):
         lines.append(f"    [{i}] at {_time(event.time)}, the case turns to")
         lines += _attitude_lines("", event.C_ML)
-    lines.append(
-        f"  output     psi in {sc.output_units['psi']}, dv in {sc.output_units['dv']}, dr in {sc.output_units['dr']}"
-    )
+    lines.append(f"  output     {describe_units(sc.output_units)}")
     lines += [f"note: {note}" for note in sc.notes]
     return lines
 

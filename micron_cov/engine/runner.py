@@ -42,7 +42,7 @@ from .. import sources as src
 from ..models import build_model
 from ..resources import propagate_estimate, require_fit
 from ..scenario.spec import require_scenario
-from ..states import N_NAV, nav_states
+from ..states import display_state_infos
 from .factored import (
     FactoredCovariance,
     handoff_state,
@@ -146,21 +146,24 @@ def selected_sources(only):
 
 
 def display_states(model, scenario):
-    """The model's states, with the navigation display units the scenario asks for.
+    """The model's states, with the display units the scenario asks for.
+
+    This is where every result takes its display units from: its ``states`` carry them to every
+    writer, table and figure.
 
     Parameters
     ----------
     model : model object
         The model run.
     scenario : Scenario
-        Its ``output_units``.
+        Its ``output_units`` (:func:`micron_cov.states.state_units`).
 
     Returns
     -------
     tuple of StateInfo
-        One per state.
+        One per state; a state the scenario's units do not name keeps its table's unit.
     """
-    return nav_states(scenario.output_units) + tuple(model.states[N_NAV:])
+    return display_state_infos(model.states, scenario.output_units)
 
 
 class Run:

@@ -11,7 +11,7 @@ import json
 
 import numpy as np
 
-from ..units import display_factor
+from ..units import display_factor, si_unit
 
 __all__ = ["format_number", "write_csv", "si_unit", "inputs_hash", "write_json", "display_columns"]
 
@@ -47,50 +47,6 @@ def write_csv(path, header, data):
     with open(path, "w", newline="") as fh:
         fh.write(",".join(header) + "\n")
         np.savetxt(fh, data, delimiter=",", fmt="%.12g")
-
-
-_SI_UNITS = {
-    "rad": "rad",
-    "mrad": "rad",
-    "urad": "rad",
-    "deg": "rad",
-    "arcmin": "rad",
-    "arcsec": "rad",
-    "m/s": "m/s",
-    "ft/s": "m/s",
-    "kts": "m/s",
-    "m": "m",
-    "km": "m",
-    "ft": "m",
-    "nm": "m",
-    "s": "s",
-    "min": "s",
-    "hr": "s",
-    "deg/hr": "rad/s",
-    "rad/s": "rad/s",
-    "ug": "m/s^2",
-    "m/s^2": "m/s^2",
-    "ppm": "-",
-    "-": "-",
-    "deg/hr/g": "rad s/m",
-    "rad s/m": "rad s/m",
-}
-
-
-def si_unit(display_unit):
-    """The SI unit that a display unit is converted to inside micron-cov.
-
-    Parameters
-    ----------
-    display_unit : str
-        A unit accepted by :func:`micron_cov.units.display_factor`.
-
-    Returns
-    -------
-    str
-        ``rad``, ``m/s``, ``m``, ``s``, ``rad/s``, ``m/s^2``, ``-`` or ``rad s/m``.
-    """
-    return _SI_UNITS[display_unit]
 
 
 def inputs_hash(scenario):

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import __version__
 from ..models.measurements import measurement_kind
+from ..states import state_units
 from ..units import display_factor
 from .files import format_number, inputs_hash, si_unit, write_csv, write_json
 
@@ -63,17 +64,24 @@ def updates_columns(result):
     -------
     list of (str, str, str)
         ``(type, axis, display unit)`` in the order of first appearance in ``scenario.measurements``;
-        the unit is the ``output.units`` entry its kind names (``MeasurementKind.display``,
-        :mod:`micron_cov.models.measurements`).
+        the unit is that of the state of its kind's group (``MeasurementKind.display``,
+        :mod:`micron_cov.models.measurements`) on its axis: ``position_D`` and ``altitude`` take
+        ``dr_D``'s, ``heading`` ``psi_D``'s.
     """
-    units = result.scenario.output_units
+    units = state_units(result.scenario.output_units)
     out = []
     for spec in result.scenario.measurements:
         for axis in spec.axes:
-            key = (spec.type, axis, units[spec.kind.display])
+            key = (spec.type, axis, units[_display_state(spec.kind, axis)])
             if key not in out:
                 out.append(key)
     return out
+
+
+def _display_state(kind, axis):
+    """The navigation state whose display unit an innovation σ of ``kind`` on ``axis`` takes."""
+    axis = axis if axis in ("N", "E", "D") else "D"  # one-axis kinds (heading, altitude): the vertical
+    return f"{kind.display}_{axis}"
 
 
 def _column_name(kind, axis, unit):
@@ -85,7 +93,7 @@ def write_updates_csv(path, result):
 
     Columns ``t [s]``, ``type``, then the innovation σ √(H P⁻ Hᵀ + R)_ii of every measured axis in
     display units: one column per type and axis the scenario measures (``position_N [nm]``,
-    ``velocity_E [kts]``, ``altitude [nm]``, ``heading [arcsec]`` …), empty where a row's type
+    ``velocity_E [kts]``, ``altitude [ft]``, ``heading [arcsec]`` …), empty where a row's type
     does not measure it.
 
     Parameters

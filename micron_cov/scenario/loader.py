@@ -16,7 +16,8 @@ Extensions to the docs/scenario.md contract (all optional):
   (relative to the scenario's directory) with keys ``name``, ``description``
   and ``errors``; their errors are merged in order and the scenario's own
   ``errors`` override them per leaf key.
-* ``output: {units: {psi: ..., dv: ..., dr: ...}}`` -- display units of results.
+* ``output: {units: {system: ..., psi: ..., dv: ..., dr: ..., dr_D: ...}}`` -- display units of
+  results, per state (:func:`micron_cov.states.state_units`; :func:`with_units` sets them for one run).
 * A triad may be given as one string, meaning the same value on all three axes.
 * ``errors.accelerometer.random.correlation_time`` may be a triad (model ``exact``).
 * An empty block (``errors:`` with everything commented out) means an absent block.
@@ -49,7 +50,7 @@ from ..models.measurements import MEASUREMENT_REGISTRY, MeasurementSpec, measure
 from ..models.navigation import VERTICAL_DAMPING, unstable_time_constant
 from ..models.registry import model_class, model_names
 from ..sources import BIAS_INSTABILITY_SIGMA, BLOCKS
-from ..states import NAV_DEFAULT_UNITS
+from ..states import DISPLAY_CHOICES, NAV_STATES, UNIT_SYSTEMS, merge_unit_spec, state_units
 from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, TrajectoryError, Turntable
 from ..units import parse_quantity
 from ..vibration import PENDULUM_K, max_angle_of
@@ -83,6 +84,7 @@ from .yaml_safe import check_path, read_yaml
 __all__ = [
     "load_scenario",
     "scenario_from_dict",
+    "with_units",
     "SCHEMA",
     "ERRORS",
     "INSTRUMENT",
@@ -134,11 +136,15 @@ ARM_BOUND = Bound(100.0, "100 m", "beyond any pendulum a navigator hangs on")
 MODELS = model_names()
 
 
-DISPLAY_UNITS = {
-    "psi": ("arcsec", "arcmin", "rad", "mrad", "urad", "deg"),
-    "dv": ("kts", "ft/s", "m/s"),
-    "dr": ("nm", "ft", "m", "km"),
-}
+#: The keys of ``output.units``: a unit system, a group (ψ, δv, δr), or one navigation state
+#: (``dr_D``); docs/scenario.md, "output".
+OUTPUT_UNITS = Section(
+    {
+        "system": Choice(UNIT_SYSTEMS),
+        **{key: Choice(opts) for key, opts in DISPLAY_CHOICES.items()},
+        **{s.name: Choice(DISPLAY_CHOICES[s.name.split("_")[0]]) for s in NAV_STATES},
+    }
+)
 
 
 DEFAULTS = {"model": "micron45", "tau": 100.0, "zeta": 0.7}  # tau [s], zeta [-]
@@ -554,7 +560,7 @@ SCHEMA = Section(
         ),  # default: none with altitude updates
         "errors": ERRORS,
         "events": ListOf(Section({"at": Quantity("time", required=True), "attitude": ATTITUDE}, required=True)),
-        "output": Section({"units": Section({key: Choice(opts) for key, opts in DISPLAY_UNITS.items()})}),
+        "output": Section({"units": OUTPUT_UNITS}),
         "simulation": SIMULATION,  # loop frequencies of micron-cov simulate
         "measurements": ListOf(MEASUREMENT),  # measurement updates (an aided run)
         "alignment": ALIGNMENT,  # a stationary alignment before the run (micron-cov align, from_alignment)
@@ -604,6 +610,41 @@ def load_scenario(path):
     path = check_path(path, "load_scenario")
     document = read_yaml(path, "")
     return scenario_from_dict(document, base_dir=Path(path).parent, source=str(path))
+
+
+def with_units(scenario, units):
+    """The scenario with the display units ``units`` laid over its own (``--units``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+    units : mapping of str to str
+        A unit choice as ``output.units`` holds it (:func:`micron_cov.states.parse_unit_spec` reads
+        one from text): with a ``system`` it replaces the scenario's, else its keys are added
+        (:func:`micron_cov.states.merge_unit_spec`).
+
+    Returns
+    -------
+    Scenario
+        Equal but for ``output_units`` and the ``output.units`` of its ``document`` (so that an
+        analysis that rebuilds the scenario from its document, such as ``sweep``, keeps them).
+
+    Raises
+    ------
+    ScenarioError
+        For a key or unit the scenario's ``output.units`` would refuse, naming ``output.units``.
+    """
+    document = copy.deepcopy(scenario.document)
+    output = document.get("output") if isinstance(document.get("output"), dict) else {}
+    own = output.get("units") if isinstance(output.get("units"), dict) else {}
+    chosen = merge_unit_spec(own, dict(units))
+    try:
+        resolved = state_units(chosen)
+    except ValueError as exc:
+        raise ScenarioError("output.units", str(exc)) from None
+    document["output"] = {**output, "units": chosen}
+    return replace(scenario, output_units=resolved, document=document)
 
 
 def scenario_from_dict(document, base_dir=None, source=None):
@@ -712,7 +753,7 @@ def _build(values, document, source, notes, base_dir=None):
                     'docs/scenario.md, "IMU noise")',
                 )
     vertical = values.get("vertical_channel", {})
-    units = dict(NAV_DEFAULT_UNITS, **values.get("output", {}).get("units", {}))
+    units = state_units(values.get("output", {}).get("units", {}))
     alignment = _alignment(values.get("alignment"), place, notes)
     from_alignment = _from_alignment(values, notes)
     damping = _vertical_damping(vertical, measurements, duration, constants, notes)

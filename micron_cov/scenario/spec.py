@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ArgumentTypeError
+from ..states import state_units
 from .fields import check_fields
 
 __all__ = [
@@ -198,7 +199,10 @@ class Scenario:
     events : tuple of AttitudeEvent
         Sorted by time, each inside the run.
     output_units : mapping of str to str
-        Display units of ``psi``, ``dv``, ``dr`` (default arcsec, kts, nm).
+        Display unit per state (:func:`micron_cov.states.state_units` of the file's
+        ``output.units``): every navigation state (default arcsec, kts, nm, with dv_D in ft/s and
+        dr_D in ft), and any other state not shown in its table's unit. A mapping of group keys
+        (``{"dr": "m"}``) or a ``system`` is accepted too and read the same way.
     notes : tuple of str
         What the loader did that the user should know (orthonormalised C_ML …).
     document : dict
@@ -259,7 +263,7 @@ class Scenario:
     correlation_times: Mapping[str, np.ndarray]
     mass_unbalance_coefficient: float = 0.0
     events: tuple = ()
-    output_units: Mapping[str, str] = field(default_factory=lambda: {"psi": "arcsec", "dv": "kts", "dr": "nm"})
+    output_units: Mapping[str, str] = field(default_factory=state_units)
     notes: tuple = ()
     document: dict = field(default_factory=dict)
     source: str | None = None
