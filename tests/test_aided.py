@@ -497,7 +497,7 @@ def test_propagate_writes_updates_csv_and_marks_the_plot(tmp_path):
     assert res.exit_code == 0, res.output
     with open(out / "updates.csv") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["t [s]", "type", "position_N [nm]", "position_E [nm]", "position_D [nm]"]
+    assert rows[0] == ["t [s]", "type", "position_N [nm]", "position_E [nm]", "position_D [ft]"]  # dr_D's unit
     assert [float(r[0]) for r in rows[1:]] == [3600.0 * k for k in range(1, 13)]
     assert all(r[1] == "position" and all(float(x) > 0 for x in r[2:]) for r in rows[1:])
     with open(out / "rms.csv") as fh:

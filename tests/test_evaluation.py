@@ -335,7 +335,7 @@ def test_evaluate_writes_the_contract_files(tmp_path):
         (lambda p: p.write_text(p.read_text().replace("dr_E [nm]", "dr_X [nm]")), "column 'dr_X [nm]'"),
         (
             lambda p: p.write_text(
-                p.read_text().replace("dr_E [nm]", "dv_D [ft/s]", 1).replace(",dv_D [kts]", ",dr_U [m]")
+                p.read_text().replace("dr_E [nm]", "dv_D [kts]", 1).replace(",dv_D [ft/s]", ",dr_U [m]")
             ),
             "unknown column",
         ),

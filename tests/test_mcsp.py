@@ -358,10 +358,10 @@ def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
         "psi_D [arcsec]",
         "dv_N [kts]",
         "dv_E [kts]",
-        "dv_D [kts]",
+        "dv_D [ft/s]",
         "dr_N [nm]",
         "dr_E [nm]",
-        "dr_D [nm]",
+        "dr_D [ft]",
     ]
     data = np.array(rows[1:], float)
     assert np.array_equal(data[:, 0], [0.0, 30.0, 60.0, 90.0, 120.0])

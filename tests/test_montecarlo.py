@@ -385,7 +385,7 @@ def test_cli_writes_the_table_summary_and_figure(cli, tmp_path):
         "psi_N band_lo [arcsec]",
         "psi_N band_hi [arcsec]",
     ]
-    assert len(header) == 1 + 4 * 9 and header[-1] == "dr_D band_hi [nm]"
+    assert len(header) == 1 + 4 * 9 and header[-1] == "dr_D band_hi [ft]"
     data = np.loadtxt(out / "montecarlo.csv", delimiter=",", skiprows=1)
     assert data.shape == (121, 37)
     assert np.all(data[:, 3::4] <= data[:, 2::4]) and np.all(data[:, 2::4] <= data[:, 4::4])
