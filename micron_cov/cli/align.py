@@ -6,7 +6,16 @@ import math
 
 import click
 
-from .common import default_outdir, model_option, output_option, parse_only, psd_text, quiet_option
+from .common import (
+    default_outdir,
+    load_with_units,
+    model_option,
+    output_option,
+    parse_only,
+    psd_text,
+    quiet_option,
+    units_option,
+)
 from .group import main
 from .preflight import check_alignment, yes_option
 
@@ -30,9 +39,10 @@ ARCSEC = math.pi / (180.0 * 3600.0)  # [rad]
     default=None,
     help="Keep only these error sources (e.g. accelerometer.bias, mesg1).",
 )
+@units_option
 @quiet_option
 @yes_option
-def align(scenario_file, outdir, plot, model, only, quiet, yes):
+def align(scenario_file, outdir, plot, model, only, units, quiet, yes):
     """Run the stationary alignment of the scenario in FILE as a covariance analysis.
 
     The navigator stands at the scenario's site and attitude for
@@ -51,11 +61,10 @@ def align(scenario_file, outdir, plot, model, only, quiet, yes):
     from ..analysis.alignment import align as run_alignment
     from ..output.outdir import ResultWriter
     from ..output.results import write_rms_csv
-    from ..scenario.loader import load_scenario
     from .progress import run_log
 
     log = run_log()
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     selection = parse_only(only)
     if scenario.alignment is None:
         from ..errors import ScenarioError
@@ -104,6 +113,8 @@ def table_rows(result):
 def alignment_lines(result):
     """The lines ``align`` prints: σ of ψ_N, ψ_E (arcsec) and ψ_D (arcmin) at a few times, then the limits.
 
+    In the units of :func:`micron_cov.output.plots.alignment.alignment_units` (``--units``).
+
     Parameters
     ----------
     result : AlignmentResult
@@ -114,29 +125,45 @@ def alignment_lines(result):
     list of str
         The lines.
     """
+    from ..output.plots.alignment import alignment_units
+    from ..units import display_factor
+
     scenario, d = result.scenario, result.diagnostics
+    names = ("psi_N", "psi_E", "psi_D")
+    units = alignment_units(result)
+    f = {k: display_factor(units[k]) for k in names}
+    # the differences in the tilt's unit, as they are a few seconds of arc in the default units
+    fine = {k: units["psi_N"] if units[k] == "arcmin" else units[k] for k in names}
     lines = [
         f"{scenario.name}: model {result.model}, {result.times[-1] / 60:g} min, "
         f"{d['n_updates']} updates, latitude {math.degrees(scenario.latitude):g} deg",
-        f"  {'t [min]':>8} {'psi_N [arcsec]':>15} {'psi_E [arcsec]':>15} {'psi_D [arcmin]':>15}",
+        "  " + " ".join([f"{'t [min]':>8}", *(f"{f'{k} [{units[k]}]':>15}" for k in names)]),
     ]
-    n, e, dn = (result.rms_of(k) for k in ("psi_N", "psi_E", "psi_D"))
+    rms = {k: result.rms_of(k) for k in names}
     for i in table_rows(result):
         lines.append(
-            f"  {result.times[i] / 60:8.2f} {n[i] / ARCSEC:15.4f} {e[i] / ARCSEC:15.4f} {dn[i] / ARCSEC / 60:15.4f}"
+            "  "
+            + " ".join([f"{result.times[i] / 60:8.2f}", *(f"{rms[k][i] / f[k]:15.4{_fmt(units[k])}}" for k in names)])
         )
     lim = result.limits
     lines.append(
-        f"  {'limit':>8} {lim['psi_N'] / ARCSEC:15.4f} {lim['psi_E'] / ARCSEC:15.4f} "
-        f"{lim['psi_D'] / ARCSEC / 60:15.4f}   (closed form, constant sources; docs/alignment.md)"
+        "  "
+        + " ".join([f"{'limit':>8}", *(f"{lim[k] / f[k]:15.4{_fmt(units[k])}}" for k in names)])
+        + "   (closed form, constant sources; docs/alignment.md)"
     )
     lines.append(
-        f"  final - limit: psi_N {(n[-1] - lim['psi_N']) / ARCSEC:+.4f} arcsec, "
-        f"psi_E {(e[-1] - lim['psi_E']) / ARCSEC:+.4f} arcsec, "
-        f"psi_D {(dn[-1] - lim['psi_D']) / ARCSEC:+.4f} arcsec"
+        "  final - limit: "
+        + ", ".join(
+            f"{k} {(rms[k][-1] - lim[k]) / display_factor(fine[k]):+.4{_fmt(fine[k])}} {fine[k]}" for k in names
+        )
     )
     lines.append(psd_text(d, asymmetry=False))
     return lines
+
+
+def _fmt(unit):
+    """Fixed point for the angle units whose σ reads in units (arcsec, arcmin), else significant digits."""
+    return "f" if unit in ("arcsec", "arcmin") else "g"
 
 
 def write_alignment_summary(path, result, run=None):

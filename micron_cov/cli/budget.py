@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import default_outdir, model_option, output_option, quiet_option
+from .common import default_outdir, load_with_units, model_option, output_option, quiet_option, units_option
 from .group import main
 from .preflight import check_run, yes_option
 
@@ -32,9 +32,10 @@ BUDGET_FILES = (
     show_default=True,
     help="Sources listed on the terminal (all are in the files).",
 )
+@units_option
 @quiet_option
 @yes_option
-def budget(scenario_file, outdir, plot, model, top, quiet, yes):
+def budget(scenario_file, outdir, plot, model, top, units, quiet, yes):
     """Error budget of the scenario in FILE: each raw source's share of the RMS errors.
 
     One covariance pass gives every source's contribution to the nine
@@ -59,9 +60,8 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
     from ..output.budget_files import write_budget_csv, write_budget_histories
     from ..output.outdir import ResultWriter
     from ..resources import budget_estimate
-    from ..scenario.loader import load_scenario
 
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     check_run(budget_estimate, scenario, model, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/budget")
     with ResultWriter(outdir, family=BUDGET_FILES, command="budget") as writer:  # DIR checked before the run

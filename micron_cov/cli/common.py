@@ -18,6 +18,8 @@ __all__ = [
     "output_option",
     "model_option",
     "quiet_option",
+    "units_option",
+    "load_with_units",
     "parse_only",
     "EXIT_USAGE",
 ]
@@ -257,6 +259,47 @@ model_option = click.option(
 
 #: The ``-q/--quiet`` flag.
 quiet_option = click.option("-q", "--quiet", is_flag=True, help="Print nothing but errors.")
+
+
+#: The ``--units SPEC`` option of every command whose results carry navigation display units.
+units_option = click.option(
+    "--units",
+    "units",
+    metavar="SPEC",
+    default=None,
+    help="Display units for this run, over the scenario's output.units: a system (si: rad, m/s, m and SI "
+    "for every state; report: the defaults) and/or KEY=UNIT items, KEY a group (psi, dv, dr) or a state "
+    "(dr_D), e.g. 'si', 'dr=m,dv=m/s', 'si,dr_N=nm'.",
+)
+
+
+def load_with_units(scenario_file, units):
+    """Load the scenario in ``scenario_file`` with the display units of ``--units`` laid over its own.
+
+    Parameters
+    ----------
+    scenario_file : str
+        The scenario's path.
+    units : str or None
+        The option's value (None: the scenario's own units). Read before the file, so that a bad
+        value is refused without reading it: one line naming ``--units``, exit code 2.
+
+    Returns
+    -------
+    Scenario
+        The loaded scenario (:func:`micron_cov.scenario.loader.with_units`).
+    """
+    from ..scenario.loader import load_scenario, with_units
+    from ..states import parse_unit_spec
+
+    choice = None
+    if units is not None:
+        try:
+            choice = parse_unit_spec(units)
+        except ValueError as exc:
+            fail(f"--units: {exc}")
+    scenario = load_scenario(scenario_file)
+    return scenario if choice is None else with_units(scenario, choice)
 
 
 def parse_only(text):

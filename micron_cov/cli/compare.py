@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import default_outdir, output_option, parse_only, quiet_option
+from .common import default_outdir, load_with_units, output_option, parse_only, quiet_option, units_option
 from .group import main
 from .preflight import check_compare, yes_option
 
@@ -39,9 +39,10 @@ COMPARE_FILES = ("compare.csv", "summary.json", "compare.png")
     default=None,
     help="Keep only these error sources (e.g. mesg1.bias_drift.x, aro, accelerometer).",
 )
+@units_option
 @quiet_option
 @yes_option
-def compare(scenario_file, outdir, plot, only, quiet, yes):
+def compare(scenario_file, outdir, plot, only, units, quiet, yes):
     """Run micron45 and exact on the scenario in FILE and compare them.
 
     Writes DIR/compare.csv (per navigation state the RMS history of each model
@@ -59,9 +60,8 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
     from ..analysis.compare import compare_models
     from ..output.compare_files import write_compare_csv, write_compare_summary
     from ..output.outdir import ResultWriter
-    from ..scenario.loader import load_scenario
 
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     selection = parse_only(only)
     check_compare(scenario, yes)
     outdir = outdir or default_outdir(scenario.name, "out/{name}-compare")

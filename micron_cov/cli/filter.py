@@ -6,7 +6,7 @@ import math
 
 import click
 
-from .common import default_outdir, model_option, output_option, quiet_option
+from .common import default_outdir, load_with_units, model_option, output_option, quiet_option, units_option
 from .group import main
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
@@ -18,8 +18,9 @@ FILTER_FILES = ("rms.csv", "filter_rms.csv", "budget.csv", "summary.json", "filt
 @output_option("rms.csv, filter_rms.csv, budget.csv and summary.json", "out/NAME/filter")
 @click.option("--plot", is_flag=True, help="Also write filter.png (believed dashed, true solid, updates marked).")
 @model_option
+@units_option
 @quiet_option
-def filter_command(scenario_file, outdir, plot, model, quiet):
+def filter_command(scenario_file, outdir, plot, model, units, quiet):
     """Covariance analysis of the filter in FILE's filter block against the full truth model.
 
     The truth is the scenario's model with every source; the filter keeps
@@ -44,9 +45,8 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
     from ..output.budget_files import write_budget_csv
     from ..output.outdir import ResultWriter
     from ..output.results import write_rms_csv
-    from ..scenario.loader import load_scenario
 
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     check_filter_scenario(scenario)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/filter")
     with ResultWriter(outdir, family=FILTER_FILES, command="filter") as writer:  # DIR checked before the run

@@ -8,7 +8,17 @@ import click
 
 from ..errors import shorten
 from ..output.montecarlo_files import MONTECARLO_BAND_LEVEL as BAND_LEVEL
-from .common import default_outdir, fail, model_option, output_option, parse_only, quiet_option, with_sample_progress
+from .common import (
+    default_outdir,
+    fail,
+    load_with_units,
+    model_option,
+    output_option,
+    parse_only,
+    quiet_option,
+    units_option,
+    with_sample_progress,
+)
 from .group import main
 from .preflight import check_run, yes_option
 
@@ -56,9 +66,10 @@ MONTECARLO_FILES = ("montecarlo.csv", "summary.json", "montecarlo.png")
     help="Keep only these error sources (as propagate --only; `micron-cov sources FILE` lists them).",
 )
 @click.option("--plot", is_flag=True, help="Also write montecarlo.png (ensemble RMS, covariance RMS, band).")
+@units_option
 @quiet_option
 @yes_option
-def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quiet, yes):
+def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, units, quiet, yes):
     """Check the covariance of FILE against N sampled error histories.
 
     Samples the raw error constants and the Markov processes of the scenario,
@@ -80,12 +91,11 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, quie
     from ..analysis.montecarlo import BLOCK, DEFAULT_CHUNK
     from ..output.outdir import ResultWriter
     from ..resources import montecarlo_estimate
-    from ..scenario.loader import load_scenario
 
     n_samples = _parse_int("-n", n_text, 2, "an integer of at least 2")
     seed = _parse_int("--seed", seed_text, 0, "a non-negative integer")
     selection = parse_only(only)
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     check_run(montecarlo_estimate, scenario, model, yes, n_samples=n_samples, chunk=DEFAULT_CHUNK, block=BLOCK)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/montecarlo")
     with ResultWriter(outdir, family=MONTECARLO_FILES, command="montecarlo") as writer:  # DIR checked first

@@ -8,12 +8,14 @@ from ..errors import shorten
 from .common import (
     default_outdir,
     fail,
+    load_with_units,
     model_option,
     output_option,
     parse_only,
     print_nav_table,
     psd_text,
     quiet_option,
+    units_option,
 )
 from .group import main
 from .preflight import check_run, yes_option
@@ -72,9 +74,10 @@ PROPAGATE_FILES = (
     default=None,
     help="Show progress [default: a bar on a terminal for runs longer than about a second].",
 )
+@units_option
 @quiet_option
 @yes_option
-def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, quiet, yes):
+def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show_progress, units, quiet, yes):
     """Propagate the covariance of the scenario in FILE.
 
     Writes DIR/rms.csv (RMS of every state at every output time, display
@@ -97,12 +100,11 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     from ..output.outdir import ResultWriter
     from ..output.results import write_covariance_npz, write_rms_csv, write_rms_json, write_summary, write_updates_csv
     from ..resources import propagate_estimate
-    from ..scenario.loader import load_scenario
     from ..scenario.trajectory_file import write_trajectory_file
 
     log = run_log()
     chosen = parse_formats(formats, snapshots is not None)
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     snap_times = parse_snapshots(snapshots, scenario) if snapshots is not None else ()
     selection = parse_only(only)
     check_run(propagate_estimate, scenario, model, yes)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..errors import ScenarioError, shorten
-from .common import default_outdir, fail, output_option, quiet_option
+from .common import default_outdir, fail, load_with_units, output_option, quiet_option, units_option
 from .group import main
 from .preflight import confirm_run, yes_option
 
@@ -106,9 +106,10 @@ def _cluster_options(scheduler_text, workers_text, trials):
     help="Also write DIR/errors.png (one trial's errors) or DIR/rms.png (an ensemble's RMS beside σ).",
 )
 @output_option("errors.csv, errors_table.csv, trajectory.csv (or rms.csv) and summary.json", "out/NAME/simulate")
+@units_option
 @quiet_option
 @yes_option
-def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text, plot, outdir, quiet, yes):
+def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text, plot, outdir, units, quiet, yes):
     """Fly FILE through the direct simulation of the MICRON mechanization.
 
     Draws every error of the scenario from its 1σ (seeded; or takes the signed
@@ -151,7 +152,6 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     from ..output.outdir import ResultWriter
     from ..output.simulation_files import write_simulation_outputs
     from ..output.tables import report_error_lines, simulation_lines
-    from ..scenario.loader import load_scenario
     from ..states import nav_states
     from ..units import display_factor
     from .progress import RunProgress
@@ -159,7 +159,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     seed = _seed(seed_text)
     trials = _trials(trials_text)
     cluster = _cluster_options(scheduler_text, workers_text, trials)
-    scenario = check_simulable(load_scenario(scenario_file))  # measurements, events, from_alignment: refused
+    scenario = check_simulable(load_with_units(scenario_file, units))  # measurements, events, from_alignment: refused
     rates = Rates(**scenario.simulation.rates)
     _size(scenario, rates, trials, cluster, yes)  # memory and work, before the output grid is built
     times = scenario.output_times()

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import nearest_name, shorten
-from .common import default_outdir, fail, model_option, output_option, quiet_option
+from .common import default_outdir, fail, load_with_units, model_option, output_option, quiet_option, units_option
 from .group import main
 from .preflight import yes_option
 
@@ -65,9 +65,10 @@ SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
     help="Terminal RMS, or the peak RMS over the run.",
 )
 @model_option
+@units_option
 @quiet_option
 @yes_option
-def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, quiet, yes):
+def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, units, quiet, yes):
     """Run the scenario in FILE over a grid of values of one or more keys.
 
     \b
@@ -105,14 +106,13 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
     from ..output.outdir import ResultWriter
     from ..output.sweep_files import write_sweep_csv, write_sweep_histories
     from ..output.tables import sweep_lines
-    from ..scenario.loader import load_scenario
     from .preflight import check_sweep
 
     settings = [parse_set(s) for s in sets]
     n_points = sweep_size(settings)
     outputs = _states("--output-state", output_states)
     shown = _states("--plot-states", plot_states)
-    scenario = load_scenario(scenario_file)
+    scenario = load_with_units(scenario_file, units)
     check_sweep(scenario, model, settings, n_points, yes)
     base_dir = Path(scenario_file).parent
     run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model, keep_results=histories or plot)
