@@ -13,7 +13,9 @@ Scans the tracked text files (``.md``, ``.py``, ``.yaml``/``.yml``, ``.toml``) f
   the section heading or rule must exist there;
 
 and checks that no file points outside the repository to the drafts the documents
-were written from.
+were written from; and that the pages a reader opens (README.md, tests/README.md, docs/)
+render as written: every code fence closed, every link outside code to a local file or to a
+heading (``#anchor``, ``cli.md#guarantees``, by GitHub's anchor rule) resolving.
 """
 
 from __future__ import annotations
@@ -148,3 +150,159 @@ def test_no_reference_outside_the_repository(path):
     text = text_of(path)
     found = [word for word in FORBIDDEN if word in text]
     assert not found, f"{path} refers to documents outside the repository: {found}"
+
+
+# --- how the Markdown renders: code fences and links to headings -------------------------------
+#: The Markdown pages a reader opens: the top README, tests/README.md and every page of docs/.
+PAGES = [p for p in FILES if p.suffix == ".md" and (p.parent == Path() or p.parts[0] in {"docs", "tests"})]
+FENCE = re.compile(r"^(?P<indent>\s*)(?P<fence>`{3,}|~{3,})(?P<info>.*)$")
+HEADING = re.compile(r"^ {0,3}(#{1,6})[ \t]+(.*?)(?:[ \t]+#+)?[ \t]*$")
+HTML_ANCHOR = re.compile(r"<a\s+(?:name|id)=\"([^\"]+)\"")
+CODE_SPAN = re.compile(r"(`+)(.+?)\1")
+LINK_TARGET = re.compile(r"(?<!\\)\[(?:[^\]\n]|\\\])*\]\(\s*<?([^)\s>]*)>?(?:\s+\"[^\"]*\")?\s*\)")
+
+
+def fence_problems(text):
+    """Code fences that do not render as written: ``[(line, what)]``, lines counted from 1.
+
+    A fence opens with three or more backticks (or tildes) and closes, as CommonMark and
+    GitHub read it, with a line of at least as many of the same character and nothing
+    else. One left open turns the rest of the page into code; one opened inside another
+    (a fence with an info string, ```` ```text ````, met while a block is open) is the
+    sign that the block before it was not closed where the writer meant.
+    """
+    problems, open_at, opening = [], None, None
+    for number, line in enumerate(text.splitlines(), 1):
+        match = FENCE.match(line)
+        if match is None:
+            continue
+        fence, info = match["fence"], match["info"].strip()
+        if open_at is None:
+            if fence[0] == "`" and "`" in info:
+                continue  # an inline code span at the start of a line, not a fence
+            open_at, opening = number, fence
+        elif fence[0] == opening[0] and len(fence) >= len(opening) and not info:
+            open_at, opening = None, None
+        elif info and fence[0] == opening[0]:
+            problems.append((number, f"a fence {fence}{info} inside the block opened at line {open_at}"))
+    if open_at is not None:
+        problems.append((open_at, "a code block that is never closed"))
+    return problems
+
+
+def prose_lines(text):
+    """The page's lines with fenced code blanked (line numbers kept)."""
+    lines, inside, opening = [], False, None
+    for line in text.splitlines():
+        match = FENCE.match(line)
+        if match and not inside and not (match["fence"][0] == "`" and "`" in match["info"]):
+            inside, opening = True, match["fence"]
+            lines.append("")
+        elif match and inside and match["fence"][0] == opening[0] and len(match["fence"]) >= len(opening):
+            inside = bool(match["info"].strip())
+            lines.append("")
+        else:
+            lines.append("" if inside else line)
+    return lines
+
+
+def github_anchor(heading):
+    """The anchor GitHub gives a heading: its text, lower case, punctuation dropped, spaces as hyphens.
+
+    The text is what the heading renders: code spans keep their content, links their text,
+    emphasis loses its marks. Every character but a letter, a digit, ``_``, ``-`` and a
+    space is dropped (``=``, ``…``, ``.``, ``/``, backticks), and each space becomes ``-``
+    (so ``FILE --set`` gives ``file---set``).
+    """
+    text = CODE_SPAN.sub(lambda m: m[2].strip(), heading)
+    text = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", text)
+    text = re.sub(r"<[^>]+>", "", text)
+    text = re.sub(r"(\*{1,3}|(?<!\w)_{1,3}|_{1,3}(?!\w))", "", text)
+    return "".join(c for c in text.strip().lower() if c.isalnum() or c in "_- ").replace(" ", "-")
+
+
+def anchors(text):
+    """Every anchor of a page: its headings' (``-1``, ``-2`` … after the first of a name) and HTML anchors."""
+    seen, out = {}, set()
+    for line in prose_lines(text):
+        match = HEADING.match(line)
+        if match:
+            base = github_anchor(match[2])
+            count = seen.get(base, 0)
+            seen[base] = count + 1
+            out.add(base if count == 0 else f"{base}-{count}")
+        out.update(HTML_ANCHOR.findall(line))
+    return out
+
+
+def link_problems(path, text=None):
+    """Links of a page (outside code) to a local file or a heading that does not exist: ``[(line, what)]``.
+
+    A relative link resolves from the page's own directory; ``#anchor`` names a heading of
+    the page, ``cli.md#guarantees`` a heading of that page (:func:`anchors`).
+    """
+    path = Path(path)
+    page = path if path.is_absolute() else ROOT / path
+    text = page.read_text(encoding="utf-8") if text is None else text
+    problems = []
+    for number, line in enumerate(prose_lines(text), 1):
+        for target in LINK_TARGET.findall(CODE_SPAN.sub("", line)):
+            if not target or re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", target):
+                continue  # a URL or mailto:
+            file, _, anchor = target.partition("#")
+            linked = page if not file else (page.parent / file).resolve()
+            if not linked.exists():
+                problems.append((number, f"{target}: no file {file}"))
+            elif anchor and linked.suffix == ".md" and anchor not in anchors(linked.read_text(encoding="utf-8")):
+                problems.append((number, f"{target}: no heading with anchor #{anchor} in {linked.name}"))
+    return problems
+
+
+def test_the_markdown_check_sees_broken_fences_and_links(tmp_path):
+    MD = ".md"  # spelt apart, so that this file mentions no missing document
+    page = tmp_path / "cli.md"
+    (tmp_path / "glossary.md").write_text("# Other page\n\n## `micron-cov sweep FILE --set KEY=VALUES …`\n")
+    page.write_text(
+        "# Top\n\n## Size limits\n\ntext\n\n## Size limits\n\n"
+        "[ok](#size-limits) [ok](#size-limits-1) [ok](glossary.md#micron-cov-sweep-file---set-keyvalues-)\n"
+        f"[dead](#size-limits-2) [dead](glossary.md#nothing) [dead](absent{MD}) `[code](#not-a-link)`\n\n"
+        "```text\nsome output\n\n## not a heading\n```\n\n"
+        "```text\nnot closed\n\n```text\nnext block\n```\n\n[dead](#after)\n\n~~~\nopen to the end\n[in-code](#x)\n"
+    )
+    text = page.read_text()
+    assert "not-a-heading" not in anchors(text)
+    assert {"top", "size-limits", "size-limits-1"} <= anchors(text)
+    assert fence_problems(text) == [
+        (21, "a fence ```text inside the block opened at line 18"),
+        (27, "a code block that is never closed"),
+    ]
+    assert [what for _, what in link_problems(page)] == [
+        "#size-limits-2: no heading with anchor #size-limits-2 in cli.md",
+        "glossary.md#nothing: no heading with anchor #nothing in glossary.md",
+        f"absent{MD}: no file absent{MD}",
+        "#after: no heading with anchor #after in cli.md",
+    ]
+
+
+def test_github_anchors_of_headings_in_these_pages():
+    assert github_anchor("`micron-cov sweep FILE --set KEY=VALUES …`") == "micron-cov-sweep-file---set-keyvalues-"
+    assert github_anchor("On a full disk or an unwritable path") == "on-a-full-disk-or-an-unwritable-path"
+    assert github_anchor("Ensembles: `--trials N`") == "ensembles---trials-n"
+    assert github_anchor("2. The *error* model (§3) [R6](#r6)") == "2-the-error-model-3-r6"
+
+
+def test_the_markdown_check_reads_the_pages():
+    names = {p.as_posix() for p in PAGES}
+    assert {"README.md", "tests/README.md", "docs/cli.md", "docs/figures/budget_tables.md"} <= names
+
+
+@pytest.mark.parametrize("path", PAGES, ids=lambda p: p.as_posix())
+def test_markdown_code_fences_close(path):
+    problems = fence_problems(text_of(path))
+    assert not problems, f"{path}: " + "; ".join(f"line {n}: {what}" for n, what in problems)
+
+
+@pytest.mark.parametrize("path", PAGES, ids=lambda p: p.as_posix())
+def test_markdown_links_name_existing_files_and_headings(path):
+    problems = link_problems(path)
+    assert not problems, f"{path}: " + "; ".join(f"line {n}: {what}" for n, what in problems)
