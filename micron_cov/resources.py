@@ -26,6 +26,7 @@ import os
 import re
 from dataclasses import dataclass
 
+from .durations import duration_text
 from .errors import ResourceError
 
 __all__ = [
@@ -487,7 +488,7 @@ def format_bytes(n):
 
 
 def format_duration(seconds):
-    """``40 s``, ``12 min``, ``3.5 h``, ``8.6 days``.
+    """``40 s``, ``12 min``, ``3.5 hr``, ``8.6 days``: an estimate's duration, to three digits.
 
     Parameters
     ----------
@@ -499,10 +500,7 @@ def format_duration(seconds):
     str
         The duration in the largest sensible unit.
     """
-    for limit, unit, size in ((120, "s", 1), (7200, "min", 60), (172800, "h", 3600), (2 * 3.15e7, "days", 86400)):
-        if seconds < limit:
-            return f"{seconds / size:.3g} {unit}"
-    return f"{seconds / 3.15576e7:.3g} years"
+    return duration_text(seconds, digits=3)
 
 
 # --- the direct simulation (micron-cov simulate) ---------------------------------------------
@@ -545,7 +543,7 @@ def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
     chunks = math.ceil(trials / max(1, chunk))
     seconds = steps * (chunks * SIMULATE_STEP_SECONDS + trials * SIMULATE_TRIAL_STEP_SECONDS)
     what = (
-        f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration:g} s at TLF {tlf:g} Hz "
+        f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration_text(duration)} at TLF {tlf:g} Hz "
         f"({steps:.3g} truth steps each)"
     )
     advice = "use fewer --trials, a lower simulation.tlf or a shorter time.duration"

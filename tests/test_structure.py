@@ -82,6 +82,7 @@ FLOORS = (
         (
             "micron_cov.errors",
             "micron_cov.units",
+            "micron_cov.durations",
             "micron_cov.earth",
             "micron_cov.frames",
             "micron_cov.rotations",

@@ -210,7 +210,8 @@ def test_check_lines_of_a_flight():
     rows = [line for line in lines if line.startswith("             ")]
     assert len(rows) == 7
     assert [r.split()[0] for r in rows] == [str(i) for i in range(7)]
-    assert [r.split()[3] for r in rows] == ["60", "5", "60", "5", "5", "120", "5"]  # durations [s]
+    durations = [" ".join(r.split()[3:5]) for r in rows]
+    assert durations == ["1 min", "5 s", "1 min", "5 s", "5 s", "2 min", "5 s"]  # each in the unit that reads best
     assert "turn +3 deg/s, heading 0 → 180 deg" in rows[2]
     assert "speed 200 → 260 m/s (+0.5 m/s^2)" in rows[5]
     assert rows[0].endswith("steady at 200 m/s")
@@ -234,7 +235,7 @@ def test_check_lines_of_a_turntable_and_of_the_laboratory():
     table = Turntable(0.59, 0.0, math.radians(12.0), 3 * 3600.0)
     lines = tables.trajectory_lines(moving_scenario(table, step=60.0))
     assert lines[0].startswith("  trajectory turntable at latitude 33.8")
-    assert "heading rate +12 deg/s" in lines[0] and lines[0].endswith("180 min")
+    assert "heading rate +12 deg/s" in lines[0] and lines[0].endswith(", 3 hr")
     assert not any("segments" in line for line in lines)
     assert "0 km along the path, 0 km from start to end" in "\n".join(lines)
     assert "z 12 deg/s" in "\n".join(lines)

@@ -6,6 +6,7 @@ import math
 
 import click
 
+from ..durations import duration_text
 from .common import default_outdir, model_option, output_option, parse_only, psd_text, quiet_option
 from .group import main
 from .preflight import check_alignment, yes_option
@@ -116,7 +117,7 @@ def alignment_lines(result):
     """
     scenario, d = result.scenario, result.diagnostics
     lines = [
-        f"{scenario.name}: model {result.model}, {result.times[-1] / 60:g} min, "
+        f"{scenario.name}: model {result.model}, {duration_text(result.times[-1])}, "
         f"{d['n_updates']} updates, latitude {math.degrees(scenario.latitude):g} deg",
         f"  {'t [min]':>8} {'psi_N [arcsec]':>15} {'psi_E [arcsec]':>15} {'psi_D [arcmin]':>15}",
     ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..durations import duration_text
 from .common import default_outdir, model_option, output_option, quiet_option
 from .group import main
 from .preflight import check_run, yes_option
@@ -81,7 +82,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
         click.echo(f"note: {note}")
     click.echo(
         f"{scenario.name}: model {result.model}, terminal RMS contributions at "
-        f"t = {result.times[-1] / 3600:g} hr ({result.wall_time:.3f} s for all sources)"
+        f"t = {duration_text(result.times[-1])} ({result.wall_time:.3f} s for all sources)"
     )
     print_budget_table(result, top)
     click.echo(

@@ -6,6 +6,7 @@ import math
 
 import click
 
+from ..durations import duration_text
 from ..models.registry import model_names
 from .common import fail
 from .group import main
@@ -194,11 +195,5 @@ def _vector(v):
 
 
 def _time(seconds):
-    """A time in the largest unit (day, hr, min) that holds it to one decimal (12.5 hr), else in s or hr."""
-    if not math.isfinite(seconds):
-        return "none"
-    for unit, size in (("day", 86400.0), ("hr", 3600.0), ("min", 60.0)):
-        tenths = 10 * seconds / size
-        if tenths >= 10 and abs(tenths - round(tenths)) <= 1e-9 * tenths:
-            return f"{round(tenths) / 10:g} {unit}"
-    return f"{seconds / 3600:.6g} hr" if seconds >= 86400 else f"{seconds:.6g} s"
+    """A time in the unit that reads best (:func:`micron_cov.durations.duration_text`); ``none`` for no time."""
+    return duration_text(seconds) if math.isfinite(seconds) else "none"

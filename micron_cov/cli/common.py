@@ -7,6 +7,7 @@ import sys
 
 import click
 
+from ..durations import duration_unit
 from ..errors import MicronCovError
 from ..models.registry import model_names
 
@@ -339,9 +340,10 @@ def print_nav_table(result, title=None):
 
     if title:
         click.echo(title)
-    click.echo(f"  {'state':<7} {'unit':<7} {'terminal':>12} {'peak':>12} {'at [hr]':>8}")
+    size, time_name = duration_unit(result.times[-1])  # peak times in the unit of the run's length
+    click.echo(f"  {'state':<7} {'unit':<7} {'terminal':>12} {'peak':>12} {'at [' + time_name + ']':>8}")
     for name, unit, term, peak, t_peak in nav_summary_rows(result):
-        click.echo(f"  {name:<7} {unit:<7} {term:12.5g} {peak:12.5g} {t_peak / 3600:8.2f}")
+        click.echo(f"  {name:<7} {unit:<7} {term:12.5g} {peak:12.5g} {t_peak / size:8.2f}")
 
 
 def with_sample_progress(run, n_samples, show):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..durations import duration_text
 from .common import default_outdir, output_option, parse_only, quiet_option
 from .group import main
 from .preflight import check_compare, yes_option
@@ -85,6 +86,6 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
         print_compare_table(
             comparison,
             f"{scenario.name}: micron45 (45 states, {w45:.3f} s) vs exact "
-            f"(35 states, {wex:.3f} s), {comparison.times[-1] / 3600:g} hr",
+            f"(35 states, {wex:.3f} s), {duration_text(comparison.times[-1])}",
         )
         click.echo(f"wrote {outdir}/compare.csv, summary.json" + (", compare.png" if plot else ""))

@@ -6,6 +6,7 @@ import math
 
 import click
 
+from ..durations import duration_text
 from .common import default_outdir, model_option, output_option, quiet_option
 from .group import main
 
@@ -87,7 +88,7 @@ def filter_lines(result):
     d = result.diagnostics
     lines = [
         f"{result.scenario.name}: {result.filter.size}-state filter against the {d['n_truth_states']}-state "
-        f"{result.model} truth, {d['n_updates']} updates, at t = {result.times[-1] / 3600:g} hr",
+        f"{result.model} truth, {d['n_updates']} updates, at t = {duration_text(result.times[-1])}",
         f"  {'state':<7} {'unit':<7} {'believed':>12} {'true':>12} {'true/bel.':>10}",
     ]
     ratio = result.ratio()
@@ -98,7 +99,7 @@ def filter_lines(result):
             f"{result.true_rms[-1, j] / f:12.5g} {ratio[j]:10.3g}"
         )
     worst, state, at = result.largest_ratio()
-    lines.append(f"largest true/believed σ over the run: {worst:.3g} ({state} at {at / 3600:g} hr)")
+    lines.append(f"largest true/believed σ over the run: {worst:.3g} ({state} at {duration_text(at)})")
     lines.append(
         f"sum of the sources' true variances vs the true run: largest difference {d['closure']:.1e} "
         f"of each state's peak variance"

@@ -17,6 +17,8 @@ from datetime import datetime, timezone
 
 import click
 
+from ..durations import duration_text, duration_unit
+
 __all__ = ["RunProgress", "run_log"]
 
 #: Seconds of wall time before an automatic bar appears.
@@ -75,11 +77,12 @@ class RunProgress(contextlib.AbstractContextManager):
             return
         now = time.perf_counter()
         if not self.tty:
+            size, name = duration_unit(self.duration)
             if self.last_line is None or now - self.last_line >= LINE_INTERVAL:
                 self.last_line = now
                 click.echo(
-                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / 3600:.6g} hr of "
-                    f"{self.duration / 3600:.6g} hr)",
+                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / size:.6g} {name} of "
+                    f"{duration_text(self.duration)})",
                     err=True,
                 )
             return

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..durations import duration_text
 from ..errors import shorten
 from .common import (
     default_outdir,
@@ -150,12 +151,12 @@ def report(scenario, result, snap_times, snapshots_text):
         for text, t in zip(asked, snap_times):
             nearest = min(kept, key=lambda k: abs(k - t))
             if abs(nearest - t) > 1e-6:
-                click.echo(f"note: snapshot {text} taken at the nearest output time, {nearest:g} s")
+                click.echo(f"note: snapshot {text} taken at the nearest output time, {duration_text(nearest)}")
     d = result.diagnostics
     print_nav_table(
         result,
         f"{scenario.name}: model {result.model}, {len(result.states)} states, "
-        f"{result.times[-1] / 3600:g} hr, {d['n_steps']} steps in {result.wall_time:.3f} s",
+        f"{duration_text(result.times[-1])}, {d['n_steps']} steps in {result.wall_time:.3f} s",
     )
     click.echo(psd_text(d))
     if result.updates:

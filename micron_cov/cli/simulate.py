@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..durations import duration_text
 from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, output_option, quiet_option
 from .group import main
@@ -205,7 +206,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
             written.append("errors.png")
     if not quiet:
         click.echo(
-            f"simulated {scenario.name}: {trial.times[-1]:g} s at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
+            f"simulated {scenario.name}: {duration_text(trial.times[-1])} at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
             f"SLF {rates.slf:g} Hz, seed {seed}"
         )
         for line in simulation_lines(scenario)[1:]:  # the vibration, when there is one
@@ -306,7 +307,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
                 plot_ensemble_rms(writer.path("rms.png"), ensemble, scenario, states)
     if not quiet:
         click.echo(
-            f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
+            f"simulated {scenario.name}: {trials} trials of {duration_text(times[-1])} at TLF {rates.tlf:g} Hz, "
             f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)"
         )
         for j, s in enumerate(states):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
+from ..durations import duration_text
 from ..earth import ecef_position
 from ..mcsp.errors import CONSTANT_FIELDS, MARKOV_FIELDS, fixed_errors
 from ..models.registry import model_class
@@ -17,7 +18,6 @@ from ..units import display_factor
 from ..vibration import scenario_vibration
 from .budget_files import budget_table
 from .montecarlo_files import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL
-from .plots.layout import time_unit
 from .simulation_files import report_errors
 from .sweep_files import sweep_table
 
@@ -279,8 +279,7 @@ SUMMARY_INTERVALS = 4000
 
 
 def _time_text(t):
-    factor, name = time_unit(t)
-    return f"{t / factor:.6g} {name}"
+    return duration_text(t)
 
 
 def _summary_times(motion, duration):

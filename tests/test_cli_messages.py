@@ -1,0 +1,72 @@
+"""What the commands print, as a reader reads it: durations in their best unit, notes once, no round-off residue."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from click.testing import CliRunner
+
+from micron_cov.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+
+
+def table(out):
+    """The lines of a command's output but the loader's notes."""
+    return [line for line in out.stdout.splitlines() if not line.startswith("note: ")]
+
+
+def run(*args, **kwargs):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False, **kwargs)
+
+
+def lab_file(tmp_path, **changes):
+    """The lab scenario with top-level keys replaced, its instrument file by absolute path."""
+    doc = yaml.safe_load((SCENARIOS / "lab_anaheim.yaml").read_text())
+    doc["instruments"] = str(ROOT / "models" / "mesg_nominal.yaml")
+    doc.update(changes)
+    path = tmp_path / "lab.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False, allow_unicode=True))
+    return path
+
+
+# --- durations ---------------------------------------------------------------------------------
+def test_a_five_minute_run_reads_in_minutes(tmp_path):
+    out = run("propagate", lab_file(tmp_path, time={"duration": "5 min", "step": "60 s"}), "-o", tmp_path / "o")
+    assert out.exit_code == 0, out.output
+    title, header = table(out)[:2]
+    assert ", 5 min, 5 steps in " in title and " hr" not in title, title
+    assert header.endswith("at [min]"), header  # the peak times in the unit of the run
+    assert "0.0833333" not in out.stdout
+
+
+def test_the_laboratory_run_reads_in_hours(tmp_path):
+    out = run("propagate", SCENARIOS / "lab_anaheim.yaml", "-o", tmp_path / "o")
+    title, header = table(out)[:2]
+    assert ": model micron45, 45 states, 12 hr, 720 steps in " in title
+    assert header.endswith("at [hr]")
+
+
+def test_check_reads_durations_and_times_in_their_best_unit():
+    out = run("check", SCENARIOS / "lab_alignment.yaml")
+    assert "  alignment  1 hr at the site and attitude, step 10 s, output every 1 min;" in out.stdout
+    out = run("check", SCENARIOS / "flight_4h.yaml")
+    assert "               1        10 s        32 s  speed 0 → 80 m/s" in out.stdout
+    assert "min  " not in out.stdout.split("segments")[1].split("\n")[1]
+
+
+def test_an_estimate_reads_hr_not_h(tmp_path):
+    out = run(
+        "simulate",
+        lab_file(tmp_path, time={"duration": "12 hr", "step": "60 s"}),
+        "-o",
+        tmp_path / "o",
+        "--trials",
+        "100000",
+        input="",
+    )
+    assert out.exit_code == 2
+    assert "a simulation of 100000 trials of 12 hr at TLF 64 Hz" in out.stderr, out.stderr
+    assert "expected to take about " in out.stderr and " h and " not in out.stderr
