@@ -70,3 +70,22 @@ def test_an_estimate_reads_hr_not_h(tmp_path):
     assert out.exit_code == 2
     assert "a simulation of 100000 trials of 12 hr at TLF 64 Hz" in out.stderr, out.stderr
     assert "expected to take about " in out.stderr and " h and " not in out.stderr
+
+
+# --- notes a user cannot act on: printed once, by check ---------------------------------------
+def test_a_laboratory_run_prints_no_note_check_prints_and_summary_keeps_them(tmp_path):
+    import json
+
+    out = run("propagate", SCENARIOS / "lab_anaheim.yaml", "-o", tmp_path / "o")
+    assert "orthonormalised" not in out.output and "instrument model" not in out.output, out.output
+    notes = json.loads((tmp_path / "o" / "summary.json").read_text())["notes"]
+    assert "attitude.C_ML orthonormalised (largest |CᵀC−I| was 1.2e-03)" in notes
+    assert any(note.startswith("errors from instrument model") for note in notes)
+    checked = run("check", SCENARIOS / "lab_anaheim.yaml").stdout
+    assert "note: attitude.C_ML orthonormalised (largest |CᵀC−I| was 1.2e-03)" in checked
+
+
+def test_a_note_on_what_a_run_computes_is_still_printed_by_the_run(tmp_path):
+    out = run("propagate", SCENARIOS / "lab_alignment.yaml", "-o", tmp_path / "o")
+    assert "note: errors.initial: from_alignment: the run starts from the covariance" in out.stdout
+    assert "orthonormalised" not in out.stdout

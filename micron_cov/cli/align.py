@@ -75,7 +75,7 @@ def align(scenario_file, outdir, plot, model, only, quiet, yes):
             plot_alignment(writer.path("alignment.png"), result)
             written.append("alignment.png")
     if not quiet:
-        for note in scenario.notes:
+        for note in scenario.run_notes:  # the others: check
             click.echo(f"note: {note}")
         for line in alignment_lines(result):
             click.echo(line)

@@ -78,7 +78,7 @@ def budget(scenario_file, outdir, plot, model, top, quiet, yes):
             plot_budget_histories(writer.path("budget_histories.png"), result)
     if quiet:
         return
-    for note in scenario.notes:
+    for note in scenario.run_notes:  # the others: check
         click.echo(f"note: {note}")
     click.echo(
         f"{scenario.name}: model {result.model}, terminal RMS contributions at "

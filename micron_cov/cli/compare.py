@@ -80,7 +80,7 @@ def compare(scenario_file, outdir, plot, only, quiet, yes):
                 title=f"{scenario.name}: {' vs '.join(comparison.models)}",
             )
     if not quiet:
-        for note in scenario.notes:
+        for note in scenario.run_notes:  # the others: check
             click.echo(f"note: {note}")
         w45, wex = comparison.micron45.wall_time, comparison.exact.wall_time
         print_compare_table(

@@ -63,7 +63,7 @@ def filter_command(scenario_file, outdir, plot, model, quiet):
             plot_filter_design(writer.path("filter.png"), result)
     if quiet:
         return
-    for note in scenario.notes:
+    for note in scenario.run_notes:  # the others: check
         click.echo(f"note: {note}")
     for line in filter_lines(result):
         click.echo(line)

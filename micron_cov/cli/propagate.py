@@ -143,7 +143,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
 
 def report(scenario, result, snap_times, snapshots_text):
     """Print the loader's notes, the navigation table and the PSD checks of a finished run."""
-    for note in scenario.notes:
+    for note in scenario.run_notes:  # the others: check
         click.echo(f"note: {note}")
     if snapshots_text is not None:
         asked = [t.strip() for t in snapshots_text.split(",")]

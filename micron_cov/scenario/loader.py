@@ -76,7 +76,7 @@ from .schema import (
     describe,
     walk,
 )
-from .spec import Alignment, AttitudeEvent, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
+from .spec import Alignment, AttitudeEvent, CheckNote, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
 from .trajectory_file import read_trajectory_file
 from .yaml_safe import check_path, read_yaml
 
@@ -652,7 +652,9 @@ def _merge_instruments(document, paths, base_dir, notes):
         instrument = _load_instrument(file, where, base_dir)
         errors = _deep_merge(errors, instrument.get("errors") or {})
         notes.append(
-            f"errors from instrument model {file}" + (f" ({instrument['name']})" if instrument.get("name") else "")
+            CheckNote(
+                f"errors from instrument model {file}" + (f" ({instrument['name']})" if instrument.get("name") else "")
+            )
         )
     merged["errors"] = _deep_merge(errors, document.get("errors") or {})
     del merged["instruments"]
@@ -1012,7 +1014,7 @@ def _attitude(section, path, notes, key="C_ML"):
         )
     if defect > ORTHONORMAL_TOL:
         matrix = nearest_rotation(matrix)
-        notes.append(f"{path} orthonormalised (largest |CᵀC−I| was {defect:.1e})")
+        notes.append(CheckNote(f"{path} orthonormalised (largest |CᵀC−I| was {defect:.1e})"))
     return _frozen(matrix)
 
 
@@ -1026,7 +1028,7 @@ def _rsa(section, model, notes):
         if not norm > ZERO_LENGTH:
             raise ScenarioError(path, f"expected a spin-axis direction (a non-zero vector), got length {norm:.3g}")
         if abs(norm - 1.0) > 1e-12:
-            notes.append(f"{path} normalised (its length was {norm:.6g})")
+            notes.append(CheckNote(f"{path} normalised (its length was {norm:.6g})"))
         unit[key] = _frozen((vector / largest) / (norm / largest))
     cosine = float(unit["gamma1"] @ unit["gamma2"])
     if abs(cosine) > PARALLEL_RSA:
@@ -1153,7 +1155,7 @@ def _events(items, duration, notes):
                 f"expected one event per time, got two at {t1:g} s (events[{min(i0, i1)}] and events[{max(i0, i1)}])",
             )
     if [e[1] for e in ordered] != list(range(len(events))):
-        notes.append("events sorted by time (the file lists them out of order)")
+        notes.append(CheckNote("events sorted by time (the file lists them out of order)"))
     return tuple(AttitudeEvent(at, matrix) for at, _, matrix in ordered)
 
 

@@ -20,6 +20,7 @@ from ..errors import ArgumentTypeError
 from .fields import check_fields
 
 __all__ = [
+    "CheckNote",
     "Alignment",
     "Constants",
     "AttitudeEvent",
@@ -152,6 +153,19 @@ class SimulationSpec:
         return {"tlf": self.tlf, "flf": self.flf, "slf": self.slf}
 
 
+class CheckNote(str):
+    """A loader's note that records what it did to a value, not something to act on.
+
+    ``micron-cov check`` prints it and ``summary.json`` keeps it (``notes``), as every note;
+    the commands that run a scenario do not print it on every run (``Scenario.run_notes``).
+    An orthonormalised ``C_ML`` (the report's Eq. 3.3-8 is orthonormal to three decimals), a
+    normalised spin axis, events sorted by time and the instrument file the errors came from
+    are such notes.
+    """
+
+    __slots__ = ()
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario, all in SI.
@@ -200,7 +214,8 @@ class Scenario:
     output_units : mapping of str to str
         Display units of ``psi``, ``dv``, ``dr`` (default arcsec, kts, nm).
     notes : tuple of str
-        What the loader did that the user should know (orthonormalised C_ML …).
+        What the loader did that the user should know (orthonormalised C_ML …); the
+        :class:`CheckNote` ones are printed by ``check`` only (:attr:`run_notes`: the others).
     document : dict
         The parsed document with the instrument files' errors merged into its
         ``errors`` and the ``instruments`` key removed, so that it is
@@ -277,6 +292,11 @@ class Scenario:
 
     def __post_init__(self):
         check_fields(self)  # a Scenario made or replaced in Python meets the loader's limits
+
+    @property
+    def run_notes(self):
+        """The loader's notes a run prints: every note but the :class:`CheckNote` ones ``check`` prints."""
+        return tuple(note for note in self.notes if not isinstance(note, CheckNote))
 
     @property
     def n_steps(self):
