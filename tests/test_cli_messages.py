@@ -89,3 +89,23 @@ def test_a_note_on_what_a_run_computes_is_still_printed_by_the_run(tmp_path):
     out = run("propagate", SCENARIOS / "lab_alignment.yaml", "-o", tmp_path / "o")
     assert "note: errors.initial: from_alignment: the run starts from the covariance" in out.stdout
     assert "orthonormalised" not in out.stdout
+
+
+# --- numbers to their display precision; RMS without a sign ----------------------------------
+def test_check_shows_a_round_off_residue_of_a_heading_as_zero():
+    out = run("check", SCENARIOS / "van_triangle.yaml").stdout
+    assert "turn +6 deg/s, heading 240 → 0 deg; at 20 m/s" in out
+    assert "heading 0 → 120 deg" in out
+    assert "e-14" not in out and "e-15" not in out
+    assert "roll 50 → 0 deg (+400 deg/s^2)" in run("check", SCENARIOS / "trajectory_4a.yaml").stdout
+
+
+def test_an_ensembles_rms_table_has_no_sign_and_one_trials_errors_keep_theirs(tmp_path):
+    scenario = SCENARIOS / "vibration_baseline.yaml"
+    ensemble = run("simulate", scenario, "-o", tmp_path / "e", "--trials", "2", "--seed", "1").stdout
+    rows = ensemble.split("RMS of 2 trials")[1].splitlines()[2:8]
+    assert len(rows) == 6 and not any("+" in row or " -" in row for row in rows), rows
+    assert "maximum: the largest value" in ensemble
+    one = run("simulate", scenario, "-o", tmp_path / "o", "--seed", "1").stdout
+    rows = one.split("the report's table")[1].splitlines()[2:8]
+    assert all(row.count("+") + row.count("-") >= 2 for row in rows), rows

@@ -313,7 +313,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
         title = f"the report's table, RMS of {trials} trials"
-        for line in report_error_lines(ensemble.times, ensemble.rms, title=title):
+        for line in report_error_lines(ensemble.times, ensemble.rms, title=title, signed=False):
             click.echo(line)
         click.echo(
             f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv" + (", rms.png" if plot else "")

@@ -345,12 +345,17 @@ def trajectory_summary(motion, duration=None):
     }
 
 
+#: Angles in check's lines are shown to this resolution [deg]: below it a value is the round-off
+#: of the motion's integration (a heading of 5.684e-14 deg after a 120-deg turn from 240), shown as 0.
+ANGLE_RESOLUTION = 1e-9
+
+
 def _deg(x):
-    return float(np.degrees(x)) + 0.0
+    return round(float(np.degrees(x)) / ANGLE_RESOLUTION) * ANGLE_RESOLUTION + 0.0
 
 
 def _heading_text(x):
-    return f"{_deg(x) % 360.0:.4g}"
+    return f"{_deg(x) % 360.0 + 0.0:.4g}"
 
 
 def segment_text(segment, start, end):
@@ -501,7 +506,7 @@ def trajectory_lines(scenario):
 __all__ += ["report_error_lines", "simulation_lines"]
 
 
-def report_error_lines(times, errors, title="the report's table"):
+def report_error_lines(times, errors, title="the report's table", signed=True):
     """The terminal and maximum errors of one trial as the report's MCSP tables give them.
 
     Parameters
@@ -512,6 +517,8 @@ def report_error_lines(times, errors, title="the report's table"):
         Signed navigation errors (:data:`micron_cov.mcsp.NAVIGATION_STATES` order).
     title : str
         First line.
+    signed : bool
+        Signed errors (one trial) show their sign, ``+`` included; an RMS (``False``) has none.
 
     Returns
     -------
@@ -519,13 +526,15 @@ def report_error_lines(times, errors, title="the report's table"):
         A title, a header and one line per quantity of
         :data:`micron_cov.output.simulation_files.REPORT_QUANTITIES` (ft, ft/s).
     """
+    maximum = "signed value at the largest magnitude" if signed else "the largest value"
+    sign = "+" if signed else ""
     lines = [
-        f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
+        f"  {title} (ft, ft/s; maximum: {maximum}):",
         f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}",
     ]
     for row in report_errors(times, errors):
         lines.append(
-            f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>+12.4g}{row['maximum']:>+12.4g}"
+            f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>{sign}12.4g}{row['maximum']:>{sign}12.4g}"
             f"{row['time_of_maximum_s']:>10.6g}"
         )
     return lines
