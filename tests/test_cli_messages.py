@@ -109,3 +109,32 @@ def test_an_ensembles_rms_table_has_no_sign_and_one_trials_errors_keep_theirs(tm
     one = run("simulate", scenario, "-o", tmp_path / "o", "--seed", "1").stdout
     rows = one.split("the report's table")[1].splitlines()[2:8]
     assert all(row.count("+") + row.count("-") >= 2 for row in rows), rows
+
+
+# --- simulate says how long it will take before it starts -------------------------------------
+def test_simulate_says_how_long_before_it_starts(tmp_path, monkeypatch):
+    import click
+
+    import micron_cov.mcsp as mcsp
+    import micron_cov.resources as resources
+
+    monkeypatch.setattr(resources, "SIMULATE_STEP_SECONDS", 0.05)  # 7680 truth steps: about 6 min, announced, not asked
+    order = []
+    real = mcsp.simulate
+
+    def traced(*args, **kwargs):
+        order.append("work")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mcsp, "simulate", traced)
+    real_echo = click.echo
+    monkeypatch.setattr(
+        click, "echo", lambda message=None, *a, **k: (order.append(str(message)), real_echo(message, *a, **k))
+    )
+    out = run("simulate", SCENARIOS / "vibration_baseline.yaml", "-o", tmp_path / "o", "--seed", "1", input="")
+    assert out.exit_code == 0, out.output
+    announced = [i for i, m in enumerate(order) if m.startswith("note: a simulation of 1 trial of 30 s")]
+    assert announced and announced[0] < order.index("work"), order[:3]
+    assert "is expected to take about " in order[announced[0]]
+    quiet = run("simulate", SCENARIOS / "vibration_baseline.yaml", "-o", tmp_path / "q", "-q", input="")
+    assert "expected to take" not in quiet.output

@@ -23,7 +23,12 @@ yes_option = click.option(
 )
 
 
-def confirm_run(estimate, yes):
+#: A run expected to take at least this long [s] (and not long enough to ask) is announced
+#: before it starts by the commands that pass ``announce`` (``simulate``).
+ANNOUNCE_SECONDS = 10.0
+
+
+def confirm_run(estimate, yes, announce=False):
     """Refuse what does not fit; announce, and confirm, what takes long.
 
     Parameters
@@ -32,13 +37,19 @@ def confirm_run(estimate, yes):
         From :mod:`micron_cov.resources`.
     yes : bool
         ``--yes`` was given.
+    announce : bool
+        Say on stderr how long a run will take, before it starts, from :data:`ANNOUNCE_SECONDS`
+        on (``note: … is expected to take about 2 min and 25 MB``), and not only above the
+        confirmation threshold.
     """
     from ..resources import LONGEST_SECONDS, format_duration, require_fit
 
     require_fit(estimate)
-    if not estimate.needs_confirmation:
-        return
     message = f"{estimate.what} is expected to take {estimate.describe()}"
+    if not estimate.needs_confirmation:
+        if announce and estimate.seconds >= ANNOUNCE_SECONDS:
+            click.echo(f"note: {message}", err=True)
+        return
     if estimate.seconds > LONGEST_SECONDS:  # not started even with --yes
         fail(f"{message}, more than {format_duration(LONGEST_SECONDS)}: it cannot finish; {estimate.faster}")
     if yes:

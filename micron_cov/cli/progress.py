@@ -59,9 +59,12 @@ class RunProgress(contextlib.AbstractContextManager):
         only once the run has taken longer than :data:`BAR_DELAY`.
     quiet : bool
         ``--quiet`` given (turns the automatic bar off; ``--progress`` still wins).
+    label : str
+        The bar's label (``propagating``, ``simulating``).
     """
 
-    def __init__(self, duration, show=None, quiet=False):
+    def __init__(self, duration, show=None, quiet=False, label="propagating"):
+        self.label = label
         self.duration = float(duration)
         self.tty = _isatty(sys.stdout)
         self.enabled = bool(show) if show is not None else (self.tty and not quiet)
@@ -89,7 +92,7 @@ class RunProgress(contextlib.AbstractContextManager):
         if self.bar is None:
             if now - self.start < self.delay:
                 return
-            self.bar = click.progressbar(length=BAR_STEPS, label="propagating", file=sys.stdout)
+            self.bar = click.progressbar(length=BAR_STEPS, label=self.label, file=sys.stdout)
             self.bar.__enter__()
         target = min(BAR_STEPS, int(BAR_STEPS * t / self.duration))
         if target > self.shown:

@@ -162,7 +162,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     cluster = _cluster_options(scheduler_text, workers_text, trials)
     scenario = check_simulable(load_scenario(scenario_file))  # measurements, events, from_alignment: refused
     rates = Rates(**scenario.simulation.rates)
-    _size(scenario, rates, trials, cluster, yes)  # memory and work, before the output grid is built
+    _size(scenario, rates, trials, cluster, yes, quiet)  # memory and work, before the output grid is built
     times = scenario.output_times()
     try:
         output_nodes(times, 1.0 / rates.slf, motion_of(scenario)[0].duration)
@@ -182,7 +182,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     motion = motion_of(scenario)[0]
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed) if fixed is None else fixed  # simulation.errors: given signed values
-        with RunProgress(scenario.duration, None, quiet) as progress:
+        with RunProgress(scenario.duration, None, quiet, label="simulating") as progress:
             trial = run_trial(
                 scenario,
                 errors,
@@ -220,7 +220,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
         click.echo(f"wrote {outdir}/{', '.join(written)}")
 
 
-def _size(scenario, rates, trials, cluster, yes):
+def _size(scenario, rates, trials, cluster, yes, quiet=False):
     """Refuse what does not fit or cannot finish, ask (or ``--yes``) above the threshold: before anything is built."""
     import math
 
@@ -251,7 +251,7 @@ def _size(scenario, rates, trials, cluster, yes):
         from dataclasses import replace
 
         estimate = replace(estimate, seconds=estimate.seconds / cluster[1])
-    confirm_run(estimate, yes)
+    confirm_run(estimate, yes, announce=not quiet)  # how long, before it starts
 
 
 def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False):
