@@ -138,3 +138,10 @@ def test_simulate_says_how_long_before_it_starts(tmp_path, monkeypatch):
     assert "is expected to take about " in order[announced[0]]
     quiet = run("simulate", SCENARIOS / "vibration_baseline.yaml", "-o", tmp_path / "q", "-q", input="")
     assert "expected to take" not in quiet.output
+
+
+def test_the_main_help_names_more_than_a_laboratory_scenario():
+    text = " ".join(run("--help").stdout.split())
+    assert "a laboratory scenario" not in text
+    for word in ("trajectory", "aided runs", "MCSP", "evaluate, predict, identify"):
+        assert word in text, word

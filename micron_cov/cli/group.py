@@ -23,10 +23,14 @@ __all__ = ["main"]
 def main():
     """Covariance error analysis for strapdown MESG inertial navigators.
 
-    Describe a navigator's instrument errors and a laboratory scenario in a
-    YAML file; get the RMS histories of the attitude (ψ), velocity and position
-    errors of the MICRON 45-state model (AFAL-TR-75-66) or of the exact
-    linearised model, with plots, error budgets and sweeps.
+    Describe a navigator's instrument errors and a scenario -- the laboratory
+    at rest, a turntable, a Scorsby table or a vehicle flying a trajectory --
+    in a YAML file; get the RMS histories of the attitude (ψ), velocity and
+    position errors of the MICRON 45-state model (AFAL-TR-75-66) or of the
+    exact linearised model, with plots, error budgets, sweeps and Monte Carlo
+    checks; aided runs (measurement updates), alignments and suboptimal
+    filters; the report's direct simulation (MCSP, simulate); and the test
+    data loop of recorded runs (evaluate, predict, identify).
 
     \b
     Start with:
