@@ -317,7 +317,7 @@ def test_a_kind_registered_in_the_registry_alone_runs_an_aided_propagate(monkeyp
     scenario = tmp_path / "toy.yaml"
     scenario.write_text(yaml.safe_dump(doc))
     res = CliRunner().invoke(main, ["check", str(scenario)])
-    assert res.exit_code == 0 and "north_velocity N, sigma 0.05 m/s, 1 update, at 300 s" in res.output, res.output
+    assert res.exit_code == 0 and "north_velocity N, sigma 0.05 m/s, 1 update, at 5 min" in res.output, res.output
     res = CliRunner().invoke(main, ["propagate", str(scenario), "-o", str(tmp_path / "out")])
     assert res.exit_code == 0, res.output
     unit = aided.scenario.output_units["dv"]

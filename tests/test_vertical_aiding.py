@@ -202,7 +202,7 @@ def test_check_lists_measurements_with_their_updates():
 def test_check_lists_the_alignment_and_the_filter():
     lines = _check("lab_alignment")
     head = next(line for line in lines if line.startswith("  alignment"))
-    assert "60 min" in head and "step 10 s" in head and "errors.initial: from_alignment" in head
+    assert "1 hr" in head and "step 10 s" in head and "errors.initial: from_alignment" in head
     assert any(
         line.split()[:6] == ["alignment.zero_velocity", "zero_velocity", "N,E,D,", "sigma", "0.001", "m/s,"]
         and "360 updates" in line
@@ -215,6 +215,6 @@ def test_check_lists_the_alignment_and_the_filter():
     assert any(
         line.split()[:4] == ["measurements[0]", "position", "N,E,D,", "sigma"]
         and "[30, 30, 50] m" in line
-        and "12 updates, 60 min to 12 hr" in line
+        and "12 updates, 1 hr to 12 hr" in line
         for line in lines
     )
