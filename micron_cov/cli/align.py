@@ -6,6 +6,7 @@ import math
 
 import click
 
+from ..durations import duration_text
 from .common import (
     default_outdir,
     load_with_units,
@@ -83,7 +84,7 @@ def align(scenario_file, outdir, plot, model, only, units, quiet, yes):
             plot_alignment(writer.path("alignment.png"), result)
             written.append("alignment.png")
     if not quiet:
-        for note in scenario.notes:
+        for note in scenario.run_notes:  # the others: check
             click.echo(f"note: {note}")
         for line in alignment_lines(result):
             click.echo(line)
@@ -135,7 +136,7 @@ def alignment_lines(result):
     # the differences in the tilt's unit, as they are a few seconds of arc in the default units
     fine = {k: units["psi_N"] if units[k] == "arcmin" else units[k] for k in names}
     lines = [
-        f"{scenario.name}: model {result.model}, {result.times[-1] / 60:g} min, "
+        f"{scenario.name}: model {result.model}, {duration_text(result.times[-1])}, "
         f"{d['n_updates']} updates, latitude {math.degrees(scenario.latitude):g} deg",
         "  " + " ".join([f"{'t [min]':>8}", *(f"{f'{k} [{units[k]}]':>15}" for k in names)]),
     ]

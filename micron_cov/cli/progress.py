@@ -17,6 +17,8 @@ from datetime import datetime, timezone
 
 import click
 
+from ..durations import duration_text, duration_unit
+
 __all__ = ["RunProgress", "run_log"]
 
 #: Seconds of wall time before an automatic bar appears.
@@ -57,9 +59,12 @@ class RunProgress(contextlib.AbstractContextManager):
         only once the run has taken longer than :data:`BAR_DELAY`.
     quiet : bool
         ``--quiet`` given (turns the automatic bar off; ``--progress`` still wins).
+    label : str
+        The bar's label (``propagating``, ``simulating``).
     """
 
-    def __init__(self, duration, show=None, quiet=False):
+    def __init__(self, duration, show=None, quiet=False, label="propagating"):
+        self.label = label
         self.duration = float(duration)
         self.tty = _isatty(sys.stdout)
         self.enabled = bool(show) if show is not None else (self.tty and not quiet)
@@ -75,18 +80,19 @@ class RunProgress(contextlib.AbstractContextManager):
             return
         now = time.perf_counter()
         if not self.tty:
+            size, name = duration_unit(self.duration)
             if self.last_line is None or now - self.last_line >= LINE_INTERVAL:
                 self.last_line = now
                 click.echo(
-                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / 3600:.6g} hr of "
-                    f"{self.duration / 3600:.6g} hr)",
+                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / size:.6g} {name} of "
+                    f"{duration_text(self.duration)})",
                     err=True,
                 )
             return
         if self.bar is None:
             if now - self.start < self.delay:
                 return
-            self.bar = click.progressbar(length=BAR_STEPS, label="propagating", file=sys.stdout)
+            self.bar = click.progressbar(length=BAR_STEPS, label=self.label, file=sys.stdout)
             self.bar.__enter__()
         target = min(BAR_STEPS, int(BAR_STEPS * t / self.duration))
         if target > self.shown:

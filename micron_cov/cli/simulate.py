@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from ..durations import duration_text
 from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, load_with_units, output_option, quiet_option, units_option
 from .group import main
@@ -161,7 +162,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     cluster = _cluster_options(scheduler_text, workers_text, trials)
     scenario = check_simulable(load_with_units(scenario_file, units))  # measurements, events, from_alignment: refused
     rates = Rates(**scenario.simulation.rates)
-    _size(scenario, rates, trials, cluster, yes)  # memory and work, before the output grid is built
+    _size(scenario, rates, trials, cluster, yes, quiet)  # memory and work, before the output grid is built
     times = scenario.output_times()
     try:
         output_nodes(times, 1.0 / rates.slf, motion_of(scenario)[0].duration)
@@ -181,7 +182,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     motion = motion_of(scenario)[0]
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
         errors = draw_errors(scenario, seed) if fixed is None else fixed  # simulation.errors: given signed values
-        with RunProgress(scenario.duration, None, quiet) as progress:
+        with RunProgress(scenario.duration, None, quiet, label="simulating") as progress:
             trial = run_trial(
                 scenario,
                 errors,
@@ -205,7 +206,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
             written.append("errors.png")
     if not quiet:
         click.echo(
-            f"simulated {scenario.name}: {trial.times[-1]:g} s at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
+            f"simulated {scenario.name}: {duration_text(trial.times[-1])} at TLF {rates.tlf:g} Hz, FLF {rates.flf:g} Hz, "
             f"SLF {rates.slf:g} Hz, seed {seed}"
         )
         for line in simulation_lines(scenario)[1:]:  # the vibration, when there is one
@@ -219,7 +220,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
         click.echo(f"wrote {outdir}/{', '.join(written)}")
 
 
-def _size(scenario, rates, trials, cluster, yes):
+def _size(scenario, rates, trials, cluster, yes, quiet=False):
     """Refuse what does not fit or cannot finish, ask (or ``--yes``) above the threshold: before anything is built."""
     import math
 
@@ -250,7 +251,7 @@ def _size(scenario, rates, trials, cluster, yes):
         from dataclasses import replace
 
         estimate = replace(estimate, seconds=estimate.seconds / cluster[1])
-    confirm_run(estimate, yes)
+    confirm_run(estimate, yes, announce=not quiet)  # how long, before it starts
 
 
 def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False):
@@ -306,13 +307,13 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
                 plot_ensemble_rms(writer.path("rms.png"), ensemble, scenario, states)
     if not quiet:
         click.echo(
-            f"simulated {scenario.name}: {trials} trials of {times[-1]:g} s at TLF {rates.tlf:g} Hz, "
+            f"simulated {scenario.name}: {trials} trials of {duration_text(times[-1])} at TLF {rates.tlf:g} Hz, "
             f"FLF {rates.flf:g} Hz, SLF {rates.slf:g} Hz, seed {seed}{where} ({trials / wall:.3g} trials/s)"
         )
         for j, s in enumerate(states):
             click.echo(f"  {s.name:6s} final RMS {ensemble.rms[-1, j] / display_factor(s.unit):.6g} {s.unit}")
         title = f"the report's table, RMS of {trials} trials"
-        for line in report_error_lines(ensemble.times, ensemble.rms, title=title):
+        for line in report_error_lines(ensemble.times, ensemble.rms, title=title, signed=False):
             click.echo(line)
         click.echo(
             f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv" + (", rms.png" if plot else "")

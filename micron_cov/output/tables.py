@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sources as src
+from ..durations import duration_text
 from ..earth import ecef_position
 from ..mcsp.errors import CONSTANT_FIELDS, MARKOV_FIELDS, fixed_errors
 from ..models.registry import model_class
@@ -17,7 +18,6 @@ from ..units import display_factor
 from ..vibration import scenario_vibration
 from .budget_files import budget_table
 from .montecarlo_files import FAMILYWISE_FALSE_ALARM, MONTECARLO_BAND_LEVEL
-from .plots.layout import time_unit
 from .simulation_files import report_errors
 from .sweep_files import sweep_table
 
@@ -279,8 +279,7 @@ SUMMARY_INTERVALS = 4000
 
 
 def _time_text(t):
-    factor, name = time_unit(t)
-    return f"{t / factor:.6g} {name}"
+    return duration_text(t)
 
 
 def _summary_times(motion, duration):
@@ -346,12 +345,17 @@ def trajectory_summary(motion, duration=None):
     }
 
 
+#: Angles in check's lines are shown to this resolution [deg]: below it a value is the round-off
+#: of the motion's integration (a heading of 5.684e-14 deg after a 120-deg turn from 240), shown as 0.
+ANGLE_RESOLUTION = 1e-9
+
+
 def _deg(x):
-    return float(np.degrees(x)) + 0.0
+    return round(float(np.degrees(x)) / ANGLE_RESOLUTION) * ANGLE_RESOLUTION + 0.0
 
 
 def _heading_text(x):
-    return f"{_deg(x) % 360.0:.4g}"
+    return f"{_deg(x) % 360.0 + 0.0:.4g}"
 
 
 def segment_text(segment, start, end):
@@ -502,7 +506,7 @@ def trajectory_lines(scenario):
 __all__ += ["report_error_lines", "simulation_lines"]
 
 
-def report_error_lines(times, errors, title="the report's table"):
+def report_error_lines(times, errors, title="the report's table", signed=True):
     """The terminal and maximum errors of one trial as the report's MCSP tables give them.
 
     Parameters
@@ -513,6 +517,8 @@ def report_error_lines(times, errors, title="the report's table"):
         Signed navigation errors (:data:`micron_cov.mcsp.NAVIGATION_STATES` order).
     title : str
         First line.
+    signed : bool
+        Signed errors (one trial) show their sign, ``+`` included; an RMS (``False``) has none.
 
     Returns
     -------
@@ -520,13 +526,15 @@ def report_error_lines(times, errors, title="the report's table"):
         A title, a header and one line per quantity of
         :data:`micron_cov.output.simulation_files.REPORT_QUANTITIES` (ft, ft/s).
     """
+    maximum = "signed value at the largest magnitude" if signed else "the largest value"
+    sign = "+" if signed else ""
     lines = [
-        f"  {title} (ft, ft/s; maximum: signed value at the largest magnitude):",
+        f"  {title} (ft, ft/s; maximum: {maximum}):",
         f"    {'quantity':<24}{'unit':<6}{'terminal':>12}{'maximum':>12}{'at [s]':>10}",
     ]
     for row in report_errors(times, errors):
         lines.append(
-            f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>+12.4g}{row['maximum']:>+12.4g}"
+            f"    {row['quantity']:<24}{row['unit']:<6}{row['terminal']:>{sign}12.4g}{row['maximum']:>{sign}12.4g}"
             f"{row['time_of_maximum_s']:>10.6g}"
         )
     return lines
