@@ -12,6 +12,7 @@ import atexit
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
 # The unit memo (micron_cov.units) of a test run lives in a directory of its own, removed at the end;
 # subprocesses started by tests inherit it.
@@ -173,3 +174,18 @@ def work(monkeypatch):
     monkeypatch.setattr(yaml.parser.Parser, "get_event", counting_get_event)
     monkeypatch.setattr(propagation, "propagate", counting_propagate)
     return counted
+
+
+#: Node ids of tests/slow_tests.txt: run by the full suite, left out of the fast lane.
+SLOW_LIST = frozenset(
+    line.strip()
+    for line in (Path(__file__).resolve().parent / "slow_tests.txt").read_text().splitlines()
+    if line.strip() and not line.startswith("#")
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of tests/slow_tests.txt slow (the fast lane leaves them to the full suite)."""
+    for item in items:
+        if item.nodeid in SLOW_LIST:
+            item.add_marker(pytest.mark.slow)

@@ -23,6 +23,12 @@ import sys
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "micron_cov"
 
 
+@functools.cache
+def parsed(path):
+    """The syntax tree of a file, parsed once for every check that reads it."""
+    return ast.parse(pathlib.Path(path).read_text(encoding="utf-8"))
+
+
 def _private(name):
     return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
 
@@ -34,7 +40,7 @@ def _ours(node):
 
 def private_uses(path):
     """``(line, text)`` of every private name of another module that a file uses."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+    tree = parsed(path)
     modules, found = set(), []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and _ours(node):
@@ -142,7 +148,7 @@ def imports_of(path):
     """
     name = module_name(path)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+    tree = parsed(path)
     found = []
 
     def visit(node, nested):
@@ -243,7 +249,7 @@ def _imported_modules(path, text=None):
     """
     package = list(path.relative_to(PACKAGE.parent).parts[:-1])
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8") if text is None else text)):
+    for node in ast.walk(parsed(path) if text is None else ast.parse(text)):
         if isinstance(node, ast.Import):
             found += [(node.lineno, alias.name) for alias in node.names if alias.name.split(".")[0] == "micron_cov"]
         elif isinstance(node, ast.ImportFrom) and _ours(node):
@@ -313,7 +319,7 @@ def imported_modules(path, package=PACKAGE):
     name = module_name(path, package)
     here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(parsed(path)):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.split(".")[0] == package.name)
         elif isinstance(node, ast.ImportFrom) and _ours(node):
@@ -326,6 +332,7 @@ def imported_modules(path, package=PACKAGE):
     return found
 
 
+@functools.lru_cache(maxsize=4)
 def import_graph(package=PACKAGE):
     """``{module: set of micron_cov modules it imports}`` for every module of the package."""
     return {module_name(p, package): imported_modules(p, package) for p in sorted(package.rglob("*.py"))}
@@ -390,7 +397,7 @@ def test_the_engine_imports_nothing_above_it():
 def function_level_imports(path):
     """``(line, module)`` of every import of a ``micron_cov`` module inside a function or method of a file."""
     found = []
-    for fn in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for fn in ast.walk(parsed(path)):
         if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
             for node in ast.walk(fn):
                 if isinstance(node, ast.ImportFrom) and _ours(node):
@@ -413,7 +420,7 @@ def test_the_engine_imports_its_own_modules_at_the_top():
 def private_library_imports(path):
     """``(line, module)`` of every import of a dependency's private module (a dotted part starting with ``_``)."""
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(parsed(path)):
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom) and not _ours(node) and node.module != "__future__":
@@ -474,3 +481,20 @@ def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
     }
     assert import_cycles(graph, _in("engine")) == [["micron_cov.analysis.alignment", "micron_cov.engine.runner"]]
     assert function_level_imports(pkg / "engine/runner.py") == [(4, "..analysis.alignment")]
+
+
+def test_the_slow_list_names_tests_that_exist():
+    """tests/slow_tests.txt may not go stale: every line names a test function of a test file."""
+    from conftest import SLOW_LIST
+
+    root = PACKAGE.parent
+    missing = []
+    for node in sorted(SLOW_LIST):
+        file, _, test = node.partition("::")
+        name = test.split("[")[0]
+        path = root / file
+        if not path.exists() or not any(
+            isinstance(n, ast.FunctionDef) and n.name == name for n in ast.walk(parsed(path))
+        ):
+            missing.append(node)
+    assert SLOW_LIST and not missing, missing
