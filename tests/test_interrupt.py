@@ -173,7 +173,8 @@ def test_a_signal_while_local_workers_fly_chunks_is_one_line_and_leaves_no_proce
     proc.send_signal(signum)
     code, out, err = finish(proc)
     how = "interrupted" if signum == signal.SIGINT else f"interrupted by {signal.Signals(signum).name}"
-    assert code == 128 + signum and err.strip().splitlines() == [f"micron-cov: {how}; no results written"], err
+    lines = [line for line in err.strip().splitlines() if not line.startswith("note: a simulation of")]  # its estimate
+    assert code == 128 + signum and lines == [f"micron-cov: {how}; no results written"], err
     assert out == "" and not (tmp_path / "out").exists()
     deadline = time.monotonic() + TIMEOUT
     while any(Path(f"/proc/{pid}").exists() for pid in children) and time.monotonic() < deadline:

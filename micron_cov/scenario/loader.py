@@ -1475,8 +1475,12 @@ _STATE_KINDS = {
     "deg/hr": "rate",
     "ug": "acceleration",
     "ft": "length",
+    "ft/s": "velocity",
     "deg/hr/g": "rate_per_g",
     "ppm": "dimensionless",
+    "m": "length",
+    "m/s": "velocity",
+    "rad": "angle",
 }
 
 
