@@ -115,7 +115,7 @@ def source_classes(sc):
                 FIGURES / "fidelity_bias_drift.png",
                 [m45, ex],
                 labels=["micron45", "exact"],
-                title="Laboratory run, independent bias drifts of both MESGs",
+                title="Laboratory run, independent bias drifts of both MESGs: micron45 vs exact",
             )
     write_csv(
         FIGURES / "fidelity.csv",

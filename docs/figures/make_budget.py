@@ -78,8 +78,12 @@ def main():
     origin = "scenarios/lab_anaheim.yaml"
     scenario = load_scenario(SCENARIOS / "lab_anaheim.yaml")
     budget = error_budget(scenario, check=True)
-    plot_budget_shares(HERE / "budget_lab.png", budget, title="Laboratory case: share of the 12-hr variance by group")
-    plot_budget_histories(HERE / "budget_lab_histories.png", budget, title="Laboratory case: largest error sources")
+    plot_budget_shares(
+        HERE / "budget_lab.png", budget, title=f"Laboratory case: share of the 12-hr variance by group ({budget.model})"
+    )
+    plot_budget_histories(
+        HERE / "budget_lab_histories.png", budget, title=f"Laboratory case: largest error sources ({budget.model})"
+    )
     src_table, group_table = budget_markdown(budget)
     levels = {level: load_scenario(SCENARIOS / f"mesg_{level}.yaml") for level in MESG_LEVELS}
     level_origin = "scenarios/mesg_*.yaml"
@@ -89,7 +93,7 @@ def main():
         HERE / "mesg_levels.png",
         list(results.values()),
         labels=[k.replace("_", " ") for k in results],
-        title="Laboratory case over the MESG levels of Table 2.2-1",
+        title=f"Laboratory case over the MESG levels of Table 2.2-1 ({next(iter(results.values())).model})",
     )
     text = "\n\n".join(
         [
