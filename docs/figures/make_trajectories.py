@@ -289,7 +289,7 @@ def plot_groups(path, name, moving, lab):
     axes[0].set_yticks(y, labels)
     axes[0].invert_yaxis()
     axes[0].legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"{name}: terminal RMS per source group (RSS of the three components)")
+    fig.suptitle(f"{name} (exact): terminal RMS per source group (RSS of the three components)")
     save(fig, path)
 
 
@@ -430,7 +430,7 @@ def main(argv=None):
             fig = rms_figure(
                 [figure_result(moving_sc, m_result), figure_result(lab_sc, s_result)],
                 labels=[f"{name} (moving)", "stationary lab, same latitude and duration"],
-                title=f"{name}: RMS errors, moving against the stationary laboratory case",
+                title=f"{name} (exact): RMS errors, moving against the stationary laboratory case",
             )
             save(fig, HERE / f"traj_{name}_rms.png")
 
