@@ -319,23 +319,31 @@ def psd_factor(m, rtol=0.0, negative_tolerance=1e-9):
     ValueError
         If ``M`` has a negative variance or a clearly negative eigenvalue.
     """
-    m = np.asarray(m, float)
-    m = 0.5 * (m + m.T)
-    n = m.shape[0]
-    diag = np.diag(m)
-    if negative_tolerance is not None and np.any(diag < 0.0):
-        raise ValueError("covariance has a negative variance")
-    keep = diag > 0.0
-    if not np.any(keep):
+    n, keep, d, c = _correlation(m, negative_tolerance)
+    if c is None:
         return np.zeros((n, 0))
-    d = np.sqrt(diag[keep])
-    w, v = np.linalg.eigh(m[np.ix_(keep, keep)] / np.outer(d, d))
+    w, v = np.linalg.eigh(c)
     if negative_tolerance is not None and w[0] < -negative_tolerance:
         raise ValueError(f"covariance is not positive semidefinite (scaled eigenvalue {w[0]:.2e})")
     big = w > max(rtol * w[-1], 0.0)
     out = np.zeros((n, int(np.count_nonzero(big))))
     out[keep] = d[:, None] * v[:, big] * np.sqrt(w[big])
     return out
+
+
+def _correlation(m, negative_tolerance):
+    # The symmetrised M as its correlation matrix C = D⁻¹ M D⁻¹ over the states of positive variance:
+    # (n, their mask, D, C), C None when no state has any.
+    m = np.asarray(m, float)
+    m = 0.5 * (m + m.T)
+    diag = np.diag(m)
+    if negative_tolerance is not None and np.any(diag < 0.0):
+        raise ValueError("covariance has a negative variance")
+    keep = diag > 0.0
+    if not np.any(keep):
+        return m.shape[0], keep, None, None
+    d = np.sqrt(diag[keep])
+    return m.shape[0], keep, d, m[np.ix_(keep, keep)] / np.outer(d, d)
 
 
 def sampling_factor(m, rtol=0.0, negative_tolerance=1e-9):
@@ -390,17 +398,9 @@ def sampling_factor(m, rtol=0.0, negative_tolerance=1e-9):
     ValueError
         If ``M`` has a negative variance or a clearly negative eigenvalue.
     """
-    m = np.asarray(m, float)
-    m = 0.5 * (m + m.T)
-    n = m.shape[0]
-    diag = np.diag(m)
-    if negative_tolerance is not None and np.any(diag < 0.0):
-        raise ValueError("covariance has a negative variance")
-    keep = diag > 0.0
-    if not np.any(keep):
+    n, keep, d, c = _correlation(m, negative_tolerance)
+    if c is None:
         return np.zeros((n, 0))
-    d = np.sqrt(diag[keep])
-    c = m[np.ix_(keep, keep)] / np.outer(d, d)
     tol = max(float(rtol), PIVOT_TOLERANCE)
     low = _full_rank_cholesky(c, tol)
     if low is None:
