@@ -46,7 +46,7 @@ import numpy as np
 from ..dataframes import label, pandas_module
 from ..engine.plan import output_grid
 from ..engine.runner import Run
-from ..errors import ArgumentValueError, ScenarioError, shorten
+from ..errors import ArgumentValueError, ScenarioError, require_seed, shorten
 from ..resources import Estimate, campaign_estimate, propagate_estimate, require_fit
 from ..states import N_NAV, NAV_STATES
 from ..units import ARCMIN, FT, HR, NM
@@ -963,8 +963,7 @@ def history_chunks(scenario, n_samples, seed, model=None, only=None):
 
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
         raise ArgumentValueError(f"n_samples must be a positive integer, got {shorten(repr(n_samples))}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ArgumentValueError(f"seed must be a non-negative integer, got {shorten(repr(seed))}")
+    require_seed(seed)
 
     def estimate(sc, n_states, time_invariant):
         base = propagate_estimate(sc, n_states, time_invariant)

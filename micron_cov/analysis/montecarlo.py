@@ -53,7 +53,7 @@ from ..discretisation import psd_factor, sampling_factor
 from ..engine.checks import PSD_TOLERANCE
 from ..engine.plan import CHUNK
 from ..engine.runner import Consumer, Run, walk
-from ..errors import ArgumentValueError, shorten
+from ..errors import ArgumentValueError, require_seed, shorten
 from ..models.measurements import measurement_noise
 from ..resources import montecarlo_estimate
 from ..states import N_NAV
@@ -807,9 +807,9 @@ def _single_threaded_blas():
 
 
 def _check_arguments(n_samples, seed, chunk):
+    require_seed(seed)
     for name, value, low, what in (
         ("n_samples", n_samples, 2, "an integer of at least 2"),
-        ("seed", seed, 0, "a non-negative integer"),
         ("chunk", chunk, 1, "a positive integer"),
     ):
         if name == "chunk" and value is None:
