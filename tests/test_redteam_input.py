@@ -328,11 +328,17 @@ def _bounded(alloc):
 def guarded(monkeypatch):
     """No run starts, no large array is allocated, YAML goes through the hardened reader only."""
     import micron_cov.analysis.budget as budget
+    import micron_cov.analysis.compare as compare
+    import micron_cov.analysis.evaluation as evaluation
     import micron_cov.analysis.montecarlo as montecarlo
     import micron_cov.analysis.propagate as propagation
+    import micron_cov.analysis.sweep as sweep
 
     monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
-    monkeypatch.setattr(propagation, "propagate", _refuse_work("a propagation"))
+    # where each is defined and wherever a module took it at its import (imported first, so that none
+    # takes the refusing stand-in for good)
+    for module in (propagation, budget, compare, evaluation, montecarlo, sweep):
+        monkeypatch.setattr(module, "propagate", _refuse_work("a propagation"))
     monkeypatch.setattr(budget, "error_budget", _refuse_work("an error budget"))
     monkeypatch.setattr(montecarlo, "monte_carlo", _refuse_work("a Monte Carlo run"))
     monkeypatch.setattr(yaml, "safe_load", _refuse_work("yaml.safe_load (not the hardened reader)"))
