@@ -325,11 +325,10 @@ def test_every_figure_is_labelled_in_the_units_of_the_run(tmp_path, monkeypatch)
     import matplotlib.figure
 
     labels = []
-    original = matplotlib.figure.Figure.savefig
 
-    def record(fig, path, *args, **kwargs):
+    def record(fig, path, *args, **kwargs):  # the labels are what is checked: no need to render the pixels
         labels.extend((Path(path).name, ax.get_ylabel()) for ax in fig.axes if ax.get_ylabel())
-        return original(fig, path, *args, **kwargs)
+        Path(path).write_bytes(b"")
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", record)
     for family in ("budget", "montecarlo", "compare", "sweep", "align", "filter", "simulate ensemble"):

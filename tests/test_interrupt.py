@@ -153,7 +153,7 @@ def _children(pid):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])  # SIGHUP takes SIGTERM's handler (terminating_signals)
 def test_a_signal_while_local_workers_fly_chunks_is_one_line_and_leaves_no_process(tmp_path, signum):
     """--workers 2: the one documented line (no dask warnings: a cancelled chunk, a nanny waiting for a busy
     worker, lost scattered data), nothing written, and every worker process gone."""
