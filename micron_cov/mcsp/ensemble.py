@@ -29,6 +29,7 @@ from ..states import nav_states
 from ..trajectory import left_limits
 from .batch import matmul, matvec, transpose
 from .errors import draw_errors
+from .implementation import IDEAL, count_pulses, mechanization_of, quantize_readouts, slow_sum
 from .navigator import SlowLoops
 from .simulate import (
     DEFAULT_RATES,
@@ -220,10 +221,25 @@ class TruthLoops:
         h_T.
     per_fast : int
         TLF steps per FLF step.
+    mechanization : Mechanization
+        Pulse weight, readout resolution and projection of the fast loop; default the ideal one.
     """
 
-    def __init__(self, motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, rngs, truth_step, per_fast):
+    def __init__(
+        self,
+        motion,
+        C_MB,
+        gammas_L,
+        errors,
+        mass_unbalance_coefficient,
+        markov,
+        rngs,
+        truth_step,
+        per_fast,
+        mechanization=IDEAL,
+    ):
         self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
+        self.mech, self.pulse_residual = mechanization, np.zeros((len(errors["psi0"]), 3))
         self.h, self.per_fast, self.P_g = float(truth_step), int(per_fast), float(mass_unbalance_coefficient)
         self.rate = motion.earth.rate
         s0 = motion.state(0.0)
@@ -354,17 +370,24 @@ class TruthLoops:
         if dv_white is not None:
             inc = inc + dv_white
         dv_M = _ordered_sum(inc.reshape(T, -1, k, 3))
+        mech = self.mech
+        if mech.pulse:  # the pulse counters, read at each FLF node
+            dv_M, self.pulse_residual = count_pulses(dv_M, self.pulse_residual, mech.pulse)
         readouts = matvec(C_IM[None, None], gammas) * (1.0 + np.stack([e["aro1"], e["aro2"]], 1))[:, :, None, :]
-        return _project(readouts, dv_M), readouts, gammas
+        readouts = quantize_readouts(readouts, mech.resolution)
+        return _project(readouts, dv_M, mech.average), readouts, gammas
 
 
-def _project(readouts, dv_M):
-    """Δv^S: each FLF increment projected on the mean of its ends' γc1, γc2, γc1×γc2."""
+def _project(readouts, dv_M, average=True):
+    """Δv^S: each FLF increment projected on the mean of its ends' γc1, γc2, γc1×γc2 (or its start's)."""
     a, b = readouts[:, 0], readouts[:, 1]
     out = np.empty(dv_M.shape)
     for i, u in enumerate((a, b, cross(a, b))):
-        r = u[:, :-1] + u[:, 1:]
-        r *= 0.5
+        if average:
+            r = u[:, :-1] + u[:, 1:]
+            r *= 0.5
+        else:  # projection: start
+            r = u[:, :-1]
         out[..., i] = r[..., 0] * dv_M[..., 0] + r[..., 1] * dv_M[..., 1] + r[..., 2] * dv_M[..., 2]
     return out
 
@@ -459,6 +482,7 @@ def simulate_trials(
     E = _stack(errors)
     T = len(errors)
     rngs = None if noise_seeds is None else [np.random.default_rng(s) for s in noise_seeds]
+    mech = mechanization_of(scenario)
     gammas_L = (scenario.gamma1, scenario.gamma2)
     truth = TruthLoops(
         motion,
@@ -470,6 +494,7 @@ def simulate_trials(
         rngs,
         1.0 / rates.tlf,
         rates.truth_per_fast,
+        mech,
     )
     truth.white = white_noise(scenario)
     truth.walk = rate_walk(scenario)
@@ -480,6 +505,7 @@ def simulate_trials(
         H,
         redundant_axis_gain,
         *_initial_batch(motion, E, gammas_L, earth),
+        mech,
     )
     want = {}
     for j, k in enumerate(idx):
@@ -487,8 +513,12 @@ def simulate_trials(
     out = np.empty((T, len(times), 9))
     s0 = motion.state(0.0)
     C_MI0 = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ C_MB
-    g0 = [(1.0 + E[a]) * (C_MI0.T @ truth.gamma[0, i])[None] for i, a in enumerate(("aro1", "aro2"))]
+    g0 = [
+        quantize_readouts((1.0 + E[a]) * (C_MI0.T @ truth.gamma[0, i])[None], mech.resolution)
+        for i, a in enumerate(("aro1", "aro2"))
+    ]
     nav.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
+    nav.store()
     _record(want, 0, out, earth, motion, truth.gamma, nav)
     f = rates.fast_per_slow
     n_slow, k = int(idx.max()), 0
@@ -496,7 +526,8 @@ def simulate_trials(
     while k < n_slow:
         m = min(block, n_slow - k)
         dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)
-        dv_slow = _ordered_sum(dv_S.reshape(T, m, f, 3))
+        blocks = dv_S.reshape(T, m, f, 3)
+        dv_slow = slow_sum(blocks) if mech.float32 else _ordered_sum(blocks)
         r = readouts[:, :, ::f]
         targets = r[:, 0, :, 0] * r[:, 1, :, 0] + r[:, 0, :, 1] * r[:, 1, :, 1] + r[:, 0, :, 2] * r[:, 1, :, 2]
         heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..rotations import cross, rotate, rotation_matrix, step_rotation
 from .batch import matmul, matvec, transpose
+from .implementation import IDEAL, stored
 
 __all__ = ["SlowLoop", "SlowLoops", "redundant_axis_solve", "redundant_axis_step"]
 
@@ -108,13 +109,29 @@ class SlowLoop:
         Initial computed velocity in N.
     S : ndarray, shape (2, 3)
         Initial spin-axis estimates S_N1, S_N2 in N.
+    mechanization : Mechanization
+        Integration scheme and word (:mod:`micron_cov.mcsp.implementation`); default the ideal
+        computer (midpoint, float64).
     """
 
-    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height, velocity, S):
+    def __init__(
+        self,
+        earth,
+        gains,
+        mass_unbalance_coefficient,
+        step,
+        redundant_axis_gain,
+        C_NE,
+        height,
+        velocity,
+        S,
+        mechanization=IDEAL,
+    ):
         self.earth, (self.k1, self.k2) = earth, gains
         self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
         self.C_NE, self.h = np.array(C_NE, float), float(height)
         self.v, self.S = np.array(velocity, float), np.array(S, float)
+        self.mech = mechanization
 
     def position(self, C_NE=None):
         """Computed geodetic latitude, longitude [rad] and C_N^L of a position matrix.
@@ -211,6 +228,11 @@ class SlowLoop:
         H = self.H
         r0 = self.rates(self.C_NE, self.h, self.v)
         e0 = self.h - altimeter[0]
+        if not self.mech.midpoint:
+            self._euler(r0, e0, dv_S)
+            self.redundant_axis(target)
+            self.store()
+            return
         f0 = self.resolve(self.S, dv_S) / H
         S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
         dv_f = self.resolve(S_mid, dv_S)
@@ -224,6 +246,26 @@ class SlowLoop:
         self.h = self.h + H * (-v_mid[..., 2] - self.k1 * e_mid)
         self.C_NE = self._turn_position(self.C_NE, H * rm[1])
         self.redundant_axis(target)
+        self.store()
+
+    def _euler(self, r0, e0, dv_S):
+        # integration: euler — every rate at the step's start takes the full step (first order)
+        H = self.H
+        dv_f = self.resolve(self.S, dv_S)
+        self.S = self._turn_spin_axes(r0, dv_f / H, H)
+        self.h = self.h + H * (-self.v[..., 2] - self.k1 * e0)
+        self.v = self.v + dv_f + H * self._acceleration(r0, self.v, e0)
+        self.C_NE = self._turn_position(self.C_NE, H * r0[1])
+
+    def store(self):
+        """Round the stored state to the computer's word (``arithmetic: float32``; else nothing).
+
+        What is stored between steps: the velocity, the position matrix C_N^E, the height and
+        the spin-axis estimates S_N1, S_N2; each element to the nearest float32.
+        """
+        if self.mech.float32:
+            self.v, self.C_NE, self.S = stored(self.v, True), stored(self.C_NE, True), stored(self.S, True)
+            self.h = stored(self.h, True)
 
     def redundant_axis(self, target):
         """Redundant-axis control: S_N2 towards ``S_N1·S_N2 = target`` (Appendix C).
@@ -276,13 +318,28 @@ class SlowLoops(SlowLoop):
         Initial computed velocities in N.
     S : ndarray, shape (T, 2, 3)
         Initial spin-axis estimates.
+    mechanization : Mechanization
+        Integration scheme and word; default the ideal computer.
     """
 
-    def __init__(self, earth, gains, mass_unbalance_coefficient, step, redundant_axis_gain, C_NE, height, velocity, S):
+    def __init__(
+        self,
+        earth,
+        gains,
+        mass_unbalance_coefficient,
+        step,
+        redundant_axis_gain,
+        C_NE,
+        height,
+        velocity,
+        S,
+        mechanization=IDEAL,
+    ):
         self.earth, (self.k1, self.k2) = earth, gains
         self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
         self.C_NE, self.h = np.array(C_NE, float), np.array(height, float)
         self.v, self.S = np.array(velocity, float), np.array(S, float)
+        self.mech = mechanization
 
     @staticmethod
     def position(C_NE):

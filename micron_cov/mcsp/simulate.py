@@ -29,6 +29,7 @@ from ..scenario.spec import require_scenario
 from ..states import nav_states
 from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
+from .implementation import mechanization_of, quantize_readouts, slow_sum
 from .navigator import SlowLoop
 from .sizing import check_trial_fits
 from .truth import TruthLoop, earth_to_inertial
@@ -493,6 +494,7 @@ def simulate(
     idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
+    mech = mechanization_of(scenario)
     truth = TruthLoop(
         motion,
         C_MB,
@@ -502,12 +504,22 @@ def simulate(
         (*markov_parameters(scenario), rng),
         1.0 / rates.tlf,
         rates.truth_per_fast,
+        mech,
     )
     truth.white = white_noise(scenario)
     truth.walk = rate_walk(scenario)
     C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
     nav = SlowLoop(
-        earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain, C_NE, h, v, S
+        earth,
+        gains_of(scenario, motion),
+        scenario.mass_unbalance_coefficient,
+        H,
+        redundant_axis_gain,
+        C_NE,
+        h,
+        v,
+        S,
+        mech,
     )
     want = {}
     for j, k in enumerate(idx):
@@ -518,12 +530,13 @@ def simulate(
     k = 0
     target, alt, gammas = _start_readouts(truth, errors)
     nav.redundant_axis(target)  # the computer's initial alignment meets the measured angle
+    nav.store()
     _record(want, 0, out, earth, motion, truth, gammas, nav)
     while k < n_slow:
         m = min(chunk, n_slow - k)
         _, dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)
         f = rates.fast_per_slow
-        dv_slow = dv_S.reshape(m, f, 3).sum(axis=1)
+        dv_slow = slow_sum(dv_S.reshape(m, f, 3)) if mech.float32 else dv_S.reshape(m, f, 3).sum(axis=1)
         targets = np.sum(readouts[0] * readouts[1], axis=1)[::f]
         heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude + errors.alt_bias
         for i in range(m):
@@ -539,7 +552,10 @@ def _start_readouts(truth, errors):
     """Readout dot product, altitude and true spin axes (I) at t = 0."""
     s0 = truth.motion.state(0.0)
     C_MI = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ truth.C_MB
-    g = [(1.0 + a) * (C_MI.T @ x) for a, x in zip((errors.aro1, errors.aro2), truth.gamma)]
+    g = [
+        quantize_readouts((1.0 + a) * (C_MI.T @ x), truth.mech.resolution)
+        for a, x in zip((errors.aro1, errors.aro2), truth.gamma)
+    ]
     return float(g[0] @ g[1]), float(s0.altitude), truth.gamma.copy()
 
 

@@ -15,7 +15,9 @@ Fast loop (FLF, step h_F = r_TF h_T). Each FLF interval's accelerometer incremen
 ``Δv^M = Σ h_T (f̃^M(t_j) + f̃^M(t_{j+1}⁻))/2`` (trapezoid over the TLF samples) is projected
 on the S frame of the readouts, ``Δv^S = ½(Γc(t_k) + Γc(t_{k+1})) Δv^M`` with
 ``Γc = [γc1; γc2; γc1×γc2]`` (Eq. 3.2-6); the slow loop receives their sum over its
-interval. Rates and specific force may jump at a segment boundary: a step that ends on one
+interval. With a :class:`~micron_cov.mcsp.implementation.Mechanization` the increments are
+counted in pulses, the readouts quantized and the projection may take the start's readouts
+alone (docs/mcsp.md, "Implementation choices"). Rates and specific force may jump at a segment boundary: a step that ends on one
 takes the left limit (``state`` 1e-9 s earlier).
 """
 
@@ -28,6 +30,7 @@ import numpy as np
 from ..earth import ned_to_ecef
 from ..rotations import expm_skew
 from ..trajectory import left_limits
+from .implementation import IDEAL, count_pulses, quantize_readouts
 
 __all__ = ["TruthLoop", "SlowInputs", "cumulative_rotate", "earth_to_inertial"]
 
@@ -136,10 +139,24 @@ class TruthLoop:
         h_T.
     per_fast : int
         TLF steps per FLF step.
+    mechanization : Mechanization
+        Pulse weight, readout resolution and projection of the fast loop; default the ideal one.
     """
 
-    def __init__(self, motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, truth_step, per_fast):
+    def __init__(
+        self,
+        motion,
+        C_MB,
+        gammas_L,
+        errors,
+        mass_unbalance_coefficient,
+        markov,
+        truth_step,
+        per_fast,
+        mechanization=IDEAL,
+    ):
         self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
+        self.mech, self.pulse_residual = mechanization, np.zeros(3)
         self.h, self.per_fast = float(truth_step), int(per_fast)
         self.P_g = float(mass_unbalance_coefficient)
         self.rate = motion.earth.rate
@@ -241,8 +258,13 @@ class TruthLoop:
         gammas = gammas[:, ::k]
         C_MI = C_MI[::k]
         dv_M = (0.5 * self.h * (fs_r + fs_l)).reshape(-1, k, 3).sum(axis=1)
+        mech = self.mech
+        if mech.pulse:  # the pulse counters, read at each FLF node
+            dv_M, self.pulse_residual = count_pulses(dv_M, self.pulse_residual, mech.pulse)
         readouts = np.einsum("nji,snj->sni", C_MI, gammas)  # γ^M = C_I^M γ^I
         readouts = readouts * (1.0 + np.stack([self.e.aro1, self.e.aro2]))[:, None, :]
+        readouts = quantize_readouts(readouts, mech.resolution)
         basis = np.stack([readouts[0], readouts[1], np.cross(readouts[0], readouts[1])], axis=1)  # (m+1, 3, 3)
-        dv_S = np.einsum("nij,nj->ni", 0.5 * (basis[:-1] + basis[1:]), dv_M)
+        projector = 0.5 * (basis[:-1] + basis[1:]) if mech.average else basis[:-1]
+        dv_S = np.einsum("nij,nj->ni", projector, dv_M)
         return dv_M, dv_S, readouts, gammas

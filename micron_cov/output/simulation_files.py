@@ -327,7 +327,8 @@ def simulation_block(scenario, rates, seed=None):
         ``moment_arm_m``, ``max_angle_rad``, ``axis``, ``arm``) or None; ``seed``;
         ``error_draw``: ``seeded: …`` (the errors drawn from the scenario's 1σ with
         ``numpy.random.default_rng(SeedSequence(seed))``) or ``fixed: …`` (the signed values
-        of ``simulation.errors``).
+        of ``simulation.errors``); ``implementation`` (the choices of
+        ``simulation.mechanization`` and ``simulation.quantization``) when any is not the default.
     """
     vib = scenario_vibration(scenario)
     if vib is not None:
@@ -346,12 +347,22 @@ def simulation_block(scenario, rates, seed=None):
         if fixed
         else "seeded: every error drawn from the scenario's 1σ, SeedSequence(seed); "
     )
-    return {
+    block = {
         "rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf},
         "vibration": vib,
         "seed": seed,
         "error_draw": draw + "Markov noise from SeedSequence(seed).spawn(1)[0]",
     }
+    impl = scenario.simulation.implementation
+    if not impl.ideal:  # simulation.mechanization, simulation.quantization as run (SI)
+        block["implementation"] = {
+            "integration": impl.integration,
+            "projection": impl.projection,
+            "arithmetic": impl.arithmetic,
+            "accelerometer_quantum_m_s": impl.accelerometer_quantum,
+            "readout_quantum_rad": impl.readout_quantum,
+        }
+    return block
 
 
 def write_simulation_outputs(writer, trial, scenario, states, seed, motion):

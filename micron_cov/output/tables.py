@@ -574,6 +574,13 @@ def simulation_lines(scenario):
             f"LMA {vib['moment_arm']:.6g} m, beta_max {vib['max_angle']:.4g} rad, "
             f"pivot axis {vib['axis']}, arm {vib['arm']}"
         )
+    impl = spec.implementation
+    if not impl.ideal:
+        lines.append(
+            f"             computer: {impl.integration} slow loop, {impl.projection} projection, "
+            f"{impl.arithmetic}; Δv pulse {impl.accelerometer_quantum:g} m/s, "
+            f"readout resolution {impl.readout_quantum:g} rad"
+        )
     lines += _fixed_error_lines(scenario)
     return lines
 

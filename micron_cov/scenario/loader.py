@@ -77,7 +77,17 @@ from .schema import (
     describe,
     walk,
 )
-from .spec import Alignment, AttitudeEvent, CheckNote, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
+from .spec import (
+    Alignment,
+    AttitudeEvent,
+    CheckNote,
+    Constants,
+    FilterSpec,
+    ImplementationSpec,
+    Scenario,
+    SimulationSpec,
+    VibrationSpec,
+)
 from .trajectory_file import read_trajectory_file
 from .yaml_safe import check_path, read_yaml
 
@@ -436,6 +446,45 @@ FIXED_ERRORS = Section(
 """``simulation.errors``: the signed values of a single trial's errors (docs/mcsp.md); blocks not given are zero."""
 
 
+# --- simulation.mechanization, simulation.quantization: the computer's implementation (micron_cov.mcsp) --
+PULSE_BOUND = Bound(1.0, "1 m/s", "far beyond any accelerometer's pulse weight")
+READOUT_BOUND = Bound(0.01, "10 mrad", "far beyond any rotor readout's resolution")
+MECHANIZATION = Section(
+    {
+        "integration": Choice(("midpoint", "euler")),
+        "projection": Choice(("average", "start")),
+        "arithmetic": Choice(("float64", "float32")),
+    }
+)
+QUANTIZATION = Section(
+    {
+        "accelerometer": Quantity("velocity", NONNEG, bound=PULSE_BOUND),
+        "readout": Quantity("angle", NONNEG, bound=READOUT_BOUND),
+    }
+)
+
+
+def implementation_of(block):
+    """The typed implementation of a walked ``simulation`` block (docs/mcsp.md, "Implementation choices").
+
+    Parameters
+    ----------
+    block : mapping
+        Walked :data:`SIMULATION` values (SI).
+
+    Returns
+    -------
+    ImplementationSpec
+        The choices of ``mechanization`` and ``quantization``; absent keys take the defaults.
+    """
+    mech, quanta = block.get("mechanization", {}), block.get("quantization", {})
+    return ImplementationSpec(
+        **mech,
+        accelerometer_quantum=quanta.get("accelerometer", 0.0),
+        readout_quantum=quanta.get("readout", 0.0),
+    )
+
+
 SIMULATION = Section(
     {
         "tlf": Quantity("frequency", POSITIVE),
@@ -443,6 +492,8 @@ SIMULATION = Section(
         "slf": Quantity("frequency", POSITIVE),
         "vibration": VIBRATION,
         "errors": FIXED_ERRORS,
+        "mechanization": MECHANIZATION,
+        "quantization": QUANTIZATION,
     }
 )
 
@@ -474,7 +525,7 @@ def simulation_rates(block):
         Naming ``simulation.tlf`` or ``simulation.flf`` when it is below, or not a whole
         multiple of, the next slower loop.
     """
-    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k not in ("vibration", "errors")})
+    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k in SIMULATION_DEFAULTS})
     if "vibration" in block:  # checked here, against the TLF, so that every command refuses a bad one
         vibration_settings(block["vibration"], rates["tlf"])
     for high, low in (("tlf", "flf"), ("flf", "slf")):
@@ -795,7 +846,13 @@ def _simulation(values):
     vibration = block.get("vibration")
     if vibration is not None:
         vibration = VibrationSpec(**vibration_settings(vibration, rates["tlf"]))
-    return SimulationSpec(**rates, vibration=vibration, errors=block.get("errors"), given="simulation" in values)
+    return SimulationSpec(
+        **rates,
+        vibration=vibration,
+        errors=block.get("errors"),
+        given="simulation" in values,
+        implementation=implementation_of(block),
+    )
 
 
 def _missing(key, spec):

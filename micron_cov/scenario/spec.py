@@ -28,6 +28,7 @@ __all__ = [
     "Scenario",
     "require_scenario",
     "FilterSpec",
+    "ImplementationSpec",
     "SimulationSpec",
     "VibrationSpec",
 ]
@@ -125,6 +126,40 @@ class VibrationSpec:
 
 
 @dataclass(frozen=True)
+class ImplementationSpec:
+    """The navigation computer's implementation: ``simulation.mechanization`` and ``.quantization``.
+
+    The defaults are the ideal computer ``micron-cov simulate`` flies without the keys
+    (docs/mcsp.md, "Implementation choices").
+
+    Parameters
+    ----------
+    integration : str
+        Slow loop: ``"midpoint"`` (second order) or ``"euler"`` (first order).
+    projection : str
+        Fast loop: ``"average"`` (Δv^S on the mean of the interval's end readouts) or ``"start"``
+        (on the readouts at the interval's start).
+    arithmetic : str
+        ``"float64"`` or ``"float32"``: the word the computer stores its navigation quantities in.
+    accelerometer_quantum : float [m/s]
+        Δv pulse weight of each accelerometer (0: no quantization).
+    readout_quantum : float [rad]
+        Resolution of each direction-cosine component of the MESG readouts γc (0: none).
+    """
+
+    integration: str = "midpoint"
+    projection: str = "average"
+    arithmetic: str = "float64"
+    accelerometer_quantum: float = 0.0
+    readout_quantum: float = 0.0
+
+    @property
+    def ideal(self):
+        """Whether every choice is the default (the computer of the covariance models' scheme)."""
+        return self == ImplementationSpec()
+
+
+@dataclass(frozen=True)
 class SimulationSpec:
     """The ``simulation`` block: how ``micron-cov simulate`` flies the mechanization, parsed once.
 
@@ -139,6 +174,8 @@ class SimulationSpec:
         them (nested by block key, SI), or None to draw them from the scenario's 1σ.
     given : bool
         Whether the file has a ``simulation`` block at all.
+    implementation : ImplementationSpec
+        ``simulation.mechanization`` and ``simulation.quantization`` (default: the ideal computer).
     """
 
     tlf: float = 64.0
@@ -147,6 +184,7 @@ class SimulationSpec:
     vibration: VibrationSpec | None = None
     errors: Mapping | None = None
     given: bool = False
+    implementation: ImplementationSpec = field(default_factory=ImplementationSpec)
 
     @property
     def rates(self):
