@@ -132,6 +132,9 @@ class VibroPendulous(Motion):
         Pivot axis n in B0 (``x``, ``y``, ``z`` or a vector).
     arm : str or array_like, shape (3,)
         Direction of the arm in B0 at β = 0, perpendicular to ``axis``.
+    phase : float, optional [rad]
+        Phase of the swing at t = 0: ``β(t) = β_max sin(ω_p t + phase)`` (default 0; π/2 starts
+        at the largest angle, at rest).
 
     Raises
     ------
@@ -139,7 +142,7 @@ class VibroPendulous(Motion):
         For a non-positive frequency, arm or angle, or an arm not perpendicular to the axis.
     """
 
-    def __init__(self, base, frequency, moment_arm, max_angle=None, axis="x", arm="z"):
+    def __init__(self, base, frequency, moment_arm, max_angle=None, axis="x", arm="z", phase=0.0):
         super().__init__(base.earth, base.duration)
         self.base = base
         self.frequency, self.moment_arm = float(frequency), float(moment_arm)
@@ -152,7 +155,10 @@ class VibroPendulous(Motion):
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name}: expected a positive value, got {value!r}")
         self.axis, arm_unit = (self._unit(AXES.get(v, v) if isinstance(v, str) else v) for v in (axis, arm))
-        if abs(self.axis @ arm_unit) > 1e-12:
+        self.phase = float(phase)
+        if not math.isfinite(self.phase):
+            raise ValueError(f"phase: expected a finite angle, got {phase!r}")
+        if abs(self.axis @ arm_unit) > 1e-9:
             raise ValueError("arm: expected a direction perpendicular to the pivot axis")
         self.arm = self.moment_arm * arm_unit
         self.omega = 2.0 * math.pi * self.frequency
@@ -180,9 +186,11 @@ class VibroPendulous(Motion):
         Returns
         -------
         tuple of ndarray [rad, rad/s, rad/s²]
-            ``β_max sin ω_p t`` and its first two derivatives.
+            ``β_max sin(ω_p t + phase)`` and its first two derivatives.
         """
         arg = self.omega * np.asarray(t, float)
+        if self.phase:  # the default adds nothing, not even a rounding
+            arg = arg + self.phase
         b = self.max_angle
         return b * np.sin(arg), b * self.omega * np.cos(arg), -b * self.omega**2 * np.sin(arg)
 
@@ -242,7 +250,7 @@ def vibrated(motion, vibration):
     vibration : mapping or None
         The checked ``simulation.vibration`` block of
         :func:`micron_cov.scenario.loader.vibration_settings`: ``frequency`` [Hz],
-        ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``.
+        ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``, optional ``phase`` [rad].
 
     Returns
     -------
@@ -264,6 +272,7 @@ def vibrated(motion, vibration):
             vibration["max_angle"],
             vibration["axis"],
             vibration["arm"],
+            vibration.get("phase", 0.0),
         )
     except ValueError as exc:
         raise ScenarioError("simulation.vibration", str(exc)) from None
@@ -280,8 +289,8 @@ def scenario_vibration(scenario):
     Returns
     -------
     dict or None
-        ``frequency`` [Hz], ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``
-        (:class:`micron_cov.scenario.spec.VibrationSpec` as a mapping).
+        ``frequency`` [Hz], ``moment_arm`` [m], ``max_angle`` [rad], ``axis``, ``arm``, ``phase``
+        [rad] (:class:`micron_cov.scenario.spec.VibrationSpec` as a mapping).
     """
     spec = scenario.simulation.vibration
     return None if spec is None else dataclasses.asdict(spec)

@@ -164,6 +164,7 @@ def test_keys_give_the_pendulum():
         "max_angle": pytest.approx(math.radians(0.01)),
         "axis": "z",
         "arm": "x",
+        "phase": 0.0,
     }
     assert not isinstance(motion_of(lab())[0], VibroPendulous)
 

@@ -39,6 +39,7 @@ from .simulate import (
     motion_of,
     output_nodes,
     rate_walk,
+    start_velocity,
     white_noise,
 )
 from .sizing import block_steps, check_client_fits, check_ensemble_fits, default_chunk
@@ -377,7 +378,7 @@ def _ordered_sum(x):
     return out
 
 
-def _initial_batch(motion, errors, gammas_L, earth):
+def _initial_batch(motion, errors, gammas_L, earth, scenario):
     """The computers' position matrices, heights, velocities and spin axes at t = 0 (T trials)."""
     s0 = motion.state(0.0)
     C_LE = ned_to_ecef(s0.latitude, s0.longitude)
@@ -388,7 +389,7 @@ def _initial_batch(motion, errors, gammas_L, earth):
     tilt = np.array([rotation_matrix_of(-p) for p in errors["psi0"]])
     units = np.array([g / np.linalg.norm(g) for g in gammas_L])
     S = np.stack([matvec(matmul(to_n, tilt), np.broadcast_to(u, (len(tilt), 3))) for u in units], axis=1)
-    return C_NE, llh[:, 2], matvec(to_n, s0.velocity[None] + errors["dv0"]), S
+    return C_NE, llh[:, 2], matvec(to_n, start_velocity(scenario, s0)[None] + errors["dv0"]), S
 
 
 def _triads(a, b):
@@ -479,7 +480,7 @@ def simulate_trials(
         scenario.mass_unbalance_coefficient,
         H,
         redundant_axis_gain,
-        *_initial_batch(motion, E, gammas_L, earth),
+        *_initial_batch(motion, E, gammas_L, earth, scenario),
     )
     want = {}
     for j, k in enumerate(idx):

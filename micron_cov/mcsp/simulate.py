@@ -219,7 +219,28 @@ def _triad(a, b):
     return np.column_stack([u1, np.cross(u3, u1), u3])
 
 
-def _initial(motion, errors, gammas_L, earth):
+def start_velocity(scenario, s0):
+    """The velocity [m/s, L] the navigator starts from before its error: the true one, or zero at rest.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``simulation.start``: ``truth`` (default) or ``rest``.
+    s0 : KinematicState
+        The true state at t = 0.
+
+    Returns
+    -------
+    ndarray, shape (3,) [m/s]
+        ``s0.velocity`` (truth), or zeros (rest: the navigator at rest while the truth moves).
+    """
+    return s0.velocity if scenario.simulation.start == "truth" else np.zeros(3)
+
+
+__all__ += ["start_velocity"]
+
+
+def _initial(motion, errors, gammas_L, earth, scenario):
     """The computer's position matrix, height, velocity and spin axes at t = 0 carrying the errors."""
     s0 = motion.state(0.0)
     C_LE = ned_to_ecef(s0.latitude, s0.longitude)
@@ -229,7 +250,7 @@ def _initial(motion, errors, gammas_L, earth):
     to_n = C_NE.T @ C_LE
     tilt = rotation_matrix_of(-errors.psi0)
     S = np.array([to_n @ tilt @ (g / np.linalg.norm(g)) for g in gammas_L])
-    return C_NE, float(h), to_n @ (s0.velocity + errors.dv0), S
+    return C_NE, float(h), to_n @ (start_velocity(scenario, s0) + errors.dv0), S
 
 
 def navigation_errors(earth, truth, gamma_L, C_NE, h, v, S):
@@ -505,7 +526,7 @@ def simulate(
     )
     truth.white = white_noise(scenario)
     truth.walk = rate_walk(scenario)
-    C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth)
+    C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth, scenario)
     nav = SlowLoop(
         earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain, C_NE, h, v, S
     )

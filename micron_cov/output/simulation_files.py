@@ -324,7 +324,8 @@ def simulation_block(scenario, rates, seed=None):
     -------
     dict
         ``rates_hz``; ``vibration`` (``frequency_hz``, ``max_normal_acceleration_m_s2``,
-        ``moment_arm_m``, ``max_angle_rad``, ``axis``, ``arm``) or None; ``seed``;
+        ``moment_arm_m``, ``max_angle_rad``, ``axis``, ``arm``, ``phase_rad``) or None; ``start``
+        (``truth`` or ``rest``, ``simulation.start``); ``seed``;
         ``error_draw``: ``seeded: …`` (the errors drawn from the scenario's 1σ with
         ``numpy.random.default_rng(SeedSequence(seed))``) or ``fixed: …`` (the signed values
         of ``simulation.errors``).
@@ -339,6 +340,7 @@ def simulation_block(scenario, rates, seed=None):
             "max_angle_rad": vib["max_angle"],
             "axis": vib["axis"],
             "arm": vib["arm"],
+            "phase_rad": vib["phase"],
         }
     fixed = scenario.simulation.errors is not None
     draw = (
@@ -349,6 +351,7 @@ def simulation_block(scenario, rates, seed=None):
     return {
         "rates_hz": {"tlf": rates.tlf, "flf": rates.flf, "slf": rates.slf},
         "vibration": vib,
+        "start": scenario.simulation.start,
         "seed": seed,
         "error_draw": draw + "Markov noise from SeedSequence(seed).spawn(1)[0]",
     }

@@ -572,10 +572,18 @@ def simulation_lines(scenario):
         lines.append(
             f"             vibration {vib['frequency']:g} Hz, a_n,max {a_n / STANDARD_GRAVITY:.6g} g, "
             f"LMA {vib['moment_arm']:.6g} m, beta_max {vib['max_angle']:.4g} rad, "
-            f"pivot axis {vib['axis']}, arm {vib['arm']}"
+            f"pivot axis {_direction_text(vib['axis'])}, arm {_direction_text(vib['arm'])}"
+            + (f", phase {np.degrees(vib['phase']):.6g} deg" if vib["phase"] else "")
         )
+    if spec.start != "truth":
+        lines.append("             navigator starts at rest (simulation.start: rest; the truth moves)")
     lines += _fixed_error_lines(scenario)
     return lines
+
+
+def _direction_text(d):
+    """An axis name as itself, a vector as ``[1, -1, 0]``."""
+    return d if isinstance(d, str) else "[" + ", ".join(f"{x:.6g}" for x in d) + "]"
 
 
 def _fixed_error_lines(scenario):

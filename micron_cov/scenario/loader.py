@@ -53,7 +53,7 @@ from ..sources import BIAS_INSTABILITY_SIGMA, BLOCKS
 from ..states import DISPLAY_CHOICES, NAV_STATES, UNIT_SYSTEMS, merge_unit_spec, state_units
 from ..trajectory import Scorsby, ScorsbyAxis, Segment, StartState, Trajectory, TrajectoryError, Turntable
 from ..units import parse_quantity
-from ..vibration import PENDULUM_K, max_angle_of
+from ..vibration import AXES, PENDULUM_K, max_angle_of
 from .fields import NOT_A_ROTATION, ORTHONORMAL_TOL, PARALLEL_RSA, POLE_LIMIT, ZERO_LENGTH
 from .schema import (
     NONNEG,
@@ -61,6 +61,7 @@ from .schema import (
     AngularAcceleration,
     Bound,
     Choice,
+    Direction,
     Entries,
     ListOf,
     Names,
@@ -68,6 +69,7 @@ from .schema import (
     Paths,
     PositiveNumber,
     Quantity,
+    SampleTriad,
     Section,
     Sigmas,
     Text,
@@ -94,6 +96,7 @@ __all__ = [
     "Triad",
     "VIBRATION",
     "vibration_settings",
+    "default_arm",
     "FIXED_ERRORS",
     "SIMULATION",
     "SIMULATION_DEFAULTS",
@@ -323,8 +326,9 @@ VIBRATION = Section(
         "max_normal_acceleration": Quantity("acceleration", POSITIVE, bound=VIBRATION_BOUND),
         "moment_arm": Quantity("length", POSITIVE, bound=ARM_BOUND),
         "max_angle": Quantity("angle", POSITIVE),
-        "axis": Choice(("x", "y", "z")),
-        "arm": Choice(("x", "y", "z")),
+        "axis": Direction(),  # x | y | z or any 3-vector in B
+        "arm": Direction(),
+        "phase": Quantity("angle"),  # of the pendulum's sine at t = 0
     },
     one_of=("max_normal_acceleration", "moment_arm"),
 )
@@ -372,9 +376,11 @@ def vibration_settings(block, tlf):
             f"(β_max = {PENDULUM_K:g} s^-2 / ω_p² unless max_angle is given)",
         )
     axis = block.get("axis", "x")
-    arm = block.get("arm", "x" if axis == "z" else "z")
-    if arm == axis:
-        raise ScenarioError(f"{path}.arm", f"expected an arm perpendicular to the pivot axis '{axis}', got '{arm}'")
+    arm = block.get("arm", default_arm(axis))
+    if abs(_direction(axis) @ _direction(arm)) > 1e-9:
+        raise ScenarioError(
+            f"{path}.arm", f"expected an arm perpendicular to the pivot axis {_named(axis)}, got {_named(arm)}"
+        )
     omega = 2.0 * math.pi * f
     arm_length = block.get("moment_arm")
     if arm_length is None:
@@ -394,7 +400,50 @@ def vibration_settings(block, tlf):
             f"(β_max ω_p), got {math.degrees(beta * omega):.3g} deg/s "
             f"({BODY_RATE_BOUND.why})",
         )
-    return {"frequency": f, "moment_arm": arm_length, "max_angle": beta, "axis": axis, "arm": arm}
+    return {
+        "frequency": f,
+        "moment_arm": arm_length,
+        "max_angle": beta,
+        "axis": axis,
+        "arm": arm,
+        "phase": block.get("phase", 0.0),
+    }
+
+
+def _direction(d):
+    """Unit vector of an axis name or a 3-vector."""
+    v = np.asarray(AXES[d] if isinstance(d, str) else d, float)
+    return v / np.linalg.norm(v)
+
+
+def _named(d):
+    return f"'{d}'" if isinstance(d, str) else "[" + ", ".join(f"{x:g}" for x in d) + "]"
+
+
+def default_arm(axis):
+    """The arm's default direction for a pivot axis: down (z), or x for the axis z.
+
+    Parameters
+    ----------
+    axis : str or tuple of 3 float
+        The pivot axis (a name, or a vector in B).
+
+    Returns
+    -------
+    str or tuple of 3 float
+        ``"z"`` for ``x`` and ``y`` (today's default), ``"x"`` for ``z``; for a vector, the part of z
+        perpendicular to it, normalised (``"z"`` itself when the vector is level, ``"x"`` when it
+        is vertical).
+    """
+    if isinstance(axis, str):
+        return "x" if axis == "z" else "z"
+    n = _direction(axis)
+    if n[2] == 0.0:
+        return "z"
+    down = np.array([0.0, 0.0, 1.0]) - n[2] * n
+    if np.linalg.norm(down) < 1e-9:
+        return "x"
+    return tuple(float(x) for x in down / np.linalg.norm(down))
 
 
 # --- simulation.errors: fixed signed error values of one trial instead of a draw (micron_cov.mcsp) ------
@@ -402,30 +451,30 @@ FIXED_ERRORS = Section(
     {  # the blocks of sources.BLOCKS, signed values (not 1σ); a Markov block's value is its initial value
         "initial": Section(
             {
-                "psi": Triad("angle", bound=PSI_BOUND),
-                "velocity": Triad("velocity", bound=VELOCITY_ERROR_BOUND),
-                "position": Triad("length", bound=POSITION_ERROR_BOUND),
+                "psi": SampleTriad("angle", bound=PSI_BOUND),
+                "velocity": SampleTriad("velocity", bound=VELOCITY_ERROR_BOUND),
+                "position": SampleTriad("length", bound=POSITION_ERROR_BOUND),
             }
         ),
         "mesg1": Section(
             {
-                "bias_drift": Triad("rate", bound=DRIFT_BOUND),
-                "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND),
+                "bias_drift": SampleTriad("rate", bound=DRIFT_BOUND),
+                "aro_scale_factor": SampleTriad("dimensionless", bound=ARO_BOUND),
             }
         ),
         "mesg2": Section(
             {
-                "bias_drift": Triad("rate", bound=DRIFT_BOUND),
-                "aro_scale_factor": Triad("dimensionless", bound=ARO_BOUND),
+                "bias_drift": SampleTriad("rate", bound=DRIFT_BOUND),
+                "aro_scale_factor": SampleTriad("dimensionless", bound=ARO_BOUND),
             }
         ),
         "mass_unbalance": Section({"error": Quantity("rate_per_g", bound=PER_G_BOUND)}),
-        "random_drift": Triad("rate", bound=DRIFT_BOUND),
+        "random_drift": SampleTriad("rate", bound=DRIFT_BOUND),
         "accelerometer": Section(
             {
-                "bias": Triad("acceleration", bound=ACCELEROMETER_BOUND),
-                "scale_factor": Triad("dimensionless", bound=SCALE_FACTOR_BOUND),
-                "random": Triad("acceleration", bound=ACCELEROMETER_BOUND),
+                "bias": SampleTriad("acceleration", bound=ACCELEROMETER_BOUND),
+                "scale_factor": SampleTriad("dimensionless", bound=SCALE_FACTOR_BOUND),
+                "random": SampleTriad("acceleration", bound=ACCELEROMETER_BOUND),
             }
         ),
         "altimeter": Section({"bias": Quantity("length", bound=ALTIMETER_BOUND)}),
@@ -436,11 +485,15 @@ FIXED_ERRORS = Section(
 """``simulation.errors``: the signed values of a single trial's errors (docs/mcsp.md); blocks not given are zero."""
 
 
+#: ``simulation.start``: the navigator starts with the true velocity, or at zero velocity (docs/mcsp.md).
+SIMULATION_STARTS = ("truth", "rest")
+
 SIMULATION = Section(
     {
         "tlf": Quantity("frequency", POSITIVE),
         "flf": Quantity("frequency", POSITIVE),
         "slf": Quantity("frequency", POSITIVE),
+        "start": Choice(SIMULATION_STARTS),
         "vibration": VIBRATION,
         "errors": FIXED_ERRORS,
     }
@@ -474,7 +527,7 @@ def simulation_rates(block):
         Naming ``simulation.tlf`` or ``simulation.flf`` when it is below, or not a whole
         multiple of, the next slower loop.
     """
-    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k not in ("vibration", "errors")})
+    rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k in SIMULATION_DEFAULTS})
     if "vibration" in block:  # checked here, against the TLF, so that every command refuses a bad one
         vibration_settings(block["vibration"], rates["tlf"])
     for high, low in (("tlf", "flf"), ("flf", "slf")):
@@ -795,7 +848,13 @@ def _simulation(values):
     vibration = block.get("vibration")
     if vibration is not None:
         vibration = VibrationSpec(**vibration_settings(vibration, rates["tlf"]))
-    return SimulationSpec(**rates, vibration=vibration, errors=block.get("errors"), given="simulation" in values)
+    return SimulationSpec(
+        **rates,
+        vibration=vibration,
+        errors=block.get("errors"),
+        given="simulation" in values,
+        start=block.get("start", "truth"),
+    )
 
 
 def _missing(key, spec):

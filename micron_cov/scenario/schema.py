@@ -25,6 +25,8 @@ __all__ = [
     "Quantity",
     "AngularAcceleration",
     "Triad",
+    "SampleTriad",
+    "Direction",
     "Numbers",
     "PositiveNumber",
     "Text",
@@ -247,6 +249,76 @@ class Triad(Spec):
 
     def convert(self, value, path):
         return _triad(value, self.kind, self.sign, path, self.bound)
+
+
+@dataclass(frozen=True)
+class SampleTriad(Triad):
+    """A :class:`Triad` of signed sample values, or a magnitude along a direction.
+
+    The second form, ``{magnitude: "0.01 deg/hr", direction: [1, -1, 1]}``, is the vector of that
+    length along the (normalised) direction: the report's sample inputs given as magnitudes
+    (docs/mcsp.md, "Sample inputs").
+    """
+
+    def expects(self):
+        return super().expects() + ", or a mapping {magnitude: VALUE, direction: [3 numbers]}"
+
+    def convert(self, value, path):
+        if not isinstance(value, dict):
+            return super().convert(value, path)
+        for key in value:
+            if key not in ("magnitude", "direction"):
+                raise ScenarioError(join_path(path, key), "unknown key; expected one of: magnitude, direction")
+        for key in ("magnitude", "direction"):
+            if key not in value:
+                raise ScenarioError(join_path(path, key), f"missing: expected {self.expects()}")
+        size = _quantity(value["magnitude"], self.kind, NONNEG, join_path(path, "magnitude"))
+        unit = _unit_vector(value["direction"], join_path(path, "direction"))
+        out = size * unit
+        if self.bound is not None:
+            for i, x in enumerate(out):
+                self.bound.check(float(x), value["magnitude"], f"{path}[{i}]")
+        return out
+
+
+@dataclass(frozen=True)
+class Direction(Spec):
+    """A direction: one of the axis names ``x``, ``y``, ``z``, or a list of 3 numbers (not all zero).
+
+    Parameters
+    ----------
+    required : bool
+        Whether the key must be given.
+
+    Notes
+    -----
+    A name is kept as the name; a list becomes a tuple of 3 floats as given (the user of the
+    direction normalises it).
+    """
+
+    required: bool = False
+
+    def expects(self):
+        return "one of 'x', 'y', 'z', or a list of 3 numbers (a vector, not all zero)"
+
+    def convert(self, value, path):
+        if isinstance(value, str):
+            if value in ("x", "y", "z"):
+                return value
+            raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
+        if not isinstance(value, list):
+            raise ScenarioError(path, f"expected {self.expects()}, got {describe(value)}")
+        _unit_vector(value, path)
+        return tuple(float(x) for x in _numbers(value, (3,), path))
+
+
+def _unit_vector(value, path):
+    """The unit vector of a list of 3 finite numbers, not all zero."""
+    v = _numbers(value, (3,), path)
+    norm = float(np.linalg.norm(v))
+    if not norm > 0 or not math.isfinite(norm):
+        raise ScenarioError(path, f"expected a vector of non-zero finite length, got {shorten(repr(value))}")
+    return v / norm
 
 
 @dataclass(frozen=True)

@@ -111,17 +111,20 @@ class VibrationSpec:
         L, the pendulum's arm (given, or from a_n,max = L ω_p² β_max, Eq. 2.3-1).
     max_angle : float [rad]
         β_max, below 90 deg (default k/ω_p², Eq. 2.3-2).
-    axis : str
-        The pivot axis in B (``"x"``, ``"y"`` or ``"z"``).
-    arm : str
-        The axis the arm hangs along, perpendicular to ``axis``.
+    axis : str or tuple of 3 float
+        The pivot axis in B (``"x"``, ``"y"``, ``"z"`` or a vector, not normalised).
+    arm : str or tuple of 3 float
+        The direction the arm hangs along at β = 0, perpendicular to ``axis``.
+    phase : float [rad]
+        Phase of the pendulum's sine at t = 0: ``β = β_max sin(ω_p t + phase)`` (default 0).
     """
 
     frequency: float
     moment_arm: float
     max_angle: float
-    axis: str
-    arm: str
+    axis: str | tuple
+    arm: str | tuple
+    phase: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -139,6 +142,9 @@ class SimulationSpec:
         them (nested by block key, SI), or None to draw them from the scenario's 1σ.
     given : bool
         Whether the file has a ``simulation`` block at all.
+    start : str
+        ``"truth"``: the navigator starts with the true velocity; ``"rest"``: at zero velocity
+        (plus the initial velocity error) while the truth moves.
     """
 
     tlf: float = 64.0
@@ -147,6 +153,7 @@ class SimulationSpec:
     vibration: VibrationSpec | None = None
     errors: Mapping | None = None
     given: bool = False
+    start: str = "truth"
 
     @property
     def rates(self):
