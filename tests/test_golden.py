@@ -35,6 +35,13 @@ DIRECT_SIMULATION.update(
         + [f"high_roll_{t}_{k}" for t in ("4", "4a") for k in ("perfect", "nominal")]
     }
 )
+DIRECT_SIMULATION.update(
+    {
+        name: "direct-simulation scenarios with the report's deterministic sample inputs: benchmarks/report_readings.py"
+        for name in [f"report_mesg_{k}" for k in ("nominal", "calibration_only", "reduced_preload")]
+        + ["report_high_roll_4a_nominal", "report_vibration_case_7", "report_vibration_case_8"]
+    }
+)
 #: Shipped scenarios that start from their alignment (errors.initial: from_alignment), which Monte Carlo
 #: refuses: their alignment and propagate are checked in tests/test_alignment.py.
 ALIGNMENT_HANDOFF = {"lab_alignment": "starts from its alignment: checked in tests/test_alignment.py"}

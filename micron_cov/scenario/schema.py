@@ -258,6 +258,17 @@ class SampleTriad(Triad):
     The second form, ``{magnitude: "0.01 deg/hr", direction: [1, -1, 1]}``, is the vector of that
     length along the (normalised) direction: the report's sample inputs given as magnitudes
     (docs/mcsp.md, "Sample inputs").
+
+    Parameters
+    ----------
+    kind : str
+        Quantity kind.
+    sign : str
+        ``any``, ``nonneg`` or ``positive`` (of the triad's components; a magnitude is ≥ 0).
+    required : bool
+        Whether the key must be given.
+    bound : Bound, optional
+        The largest magnitude accepted per component (docs/scenario.md, "Physical bounds").
     """
 
     def expects(self):
