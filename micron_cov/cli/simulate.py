@@ -19,6 +19,7 @@ SIMULATE_FILES = (
     "summary.json",
     "errors.png",
     "rms.png",
+    "noise_fit.yaml",
 )
 
 
@@ -106,11 +107,19 @@ def _cluster_options(scheduler_text, workers_text, trials):
     is_flag=True,
     help="Also write DIR/errors.png (one trial's errors) or DIR/rms.png (an ensemble's RMS beside σ).",
 )
+@click.option(
+    "--fit-noise",
+    is_flag=True,
+    help="With --trials: fit the angle and velocity random walks with which propagate follows the "
+    "ensemble's RMS and write them to DIR/noise_fit.yaml, an instrument file a scenario merges.",
+)
 @output_option("errors.csv, errors_table.csv, trajectory.csv (or rms.csv) and summary.json", "out/NAME/simulate")
 @units_option
 @quiet_option
 @yes_option
-def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text, plot, outdir, units, quiet, yes):
+def simulate(
+    scenario_file, seed_text, trials_text, scheduler_text, workers_text, plot, fit_noise, outdir, units, quiet, yes
+):
     """Fly FILE through the direct simulation of the MICRON mechanization.
 
     Draws every error of the scenario from its 1σ (seeded; or takes the signed
@@ -134,7 +143,8 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     DIR/rms.csv (the RMS over trials, as propagate writes it) and
     DIR/summary.json (trials, terminal and peak RMS), DIR/errors_table.csv (the
     report's table of the RMS) and DIR/trajectory.csv are written, with --plot
-    DIR/rms.png (the RMS beside propagate's σ). A trial
+    DIR/rms.png (the RMS beside propagate's σ); with --fit-noise
+    DIR/noise_fit.yaml (the equivalent angle and velocity random walks). A trial
     count that would not fit in memory is refused before the run. Files
     appear only when the run has succeeded.
 
@@ -160,6 +170,10 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
     seed = _seed(seed_text)
     trials = _trials(trials_text)
     cluster = _cluster_options(scheduler_text, workers_text, trials)
+    if fit_noise and trials < 2:
+        fail("--fit-noise: only for an ensemble (--trials N with N > 1)")
+    if fit_noise and cluster is not None:
+        fail("--fit-noise: not with --scheduler or --workers (the fit needs every trial's errors in one process)")
     scenario = check_simulable(load_with_units(scenario_file, units))  # measurements, events, from_alignment: refused
     rates = Rates(**scenario.simulation.rates)
     _size(scenario, rates, trials, cluster, yes, quiet)  # memory and work, before the output grid is built
@@ -177,7 +191,7 @@ def simulate(scenario_file, seed_text, trials_text, scheduler_text, workers_text
             "(remove simulation.errors or give --trials 1)"
         )
     if trials > 1:
-        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster, plot)
+        _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster, plot, fit_noise)
         return
     motion = motion_of(scenario)[0]
     with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:  # DIR checked first
@@ -254,11 +268,13 @@ def _size(scenario, rates, trials, cluster, yes, quiet=False):
     confirm_run(estimate, yes, announce=not quiet)  # how long, before it starts
 
 
-def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False):
+def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False, fit_noise=False):
     """Run N trials, write DIR/rms.csv and DIR/summary.json (the memory and cluster checks come first)."""
     import contextlib
     import sys
     import time
+
+    import numpy as np
 
     from ..mcsp import motion_of
     from ..mcsp.ensemble import simulate_ensemble, trial_chunks
@@ -269,10 +285,11 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     from ..scenario.trajectory_file import write_trajectory_file
     from ..units import display_factor
 
+    fit = None
     with contextlib.ExitStack() as stack:
         if cluster is None:
             chunk, runner, where = default_chunk(rates, times.size, trials), None, ""
-            check_ensemble_fits(times.size, trials, chunk, rates)
+            check_ensemble_fits(times.size, trials, chunk, rates, keep=fit_noise)
         else:
             plan = stack.enter_context(_cluster(rates, times.size, trials, *cluster))
             chunk, runner = plan.chunk, plan.runner
@@ -282,7 +299,9 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
             n_chunks = len(trial_chunks(trials, chunk))
             start = time.perf_counter()
             if quiet or not sys.stderr.isatty():
-                ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk, runner=runner)
+                ensemble = simulate_ensemble(
+                    scenario, seed, trials, times, rates=rates, chunk=chunk, runner=runner, keep=fit_noise
+                )
             else:
                 with click.progressbar(
                     length=n_chunks, label=f"{trials} trials in {n_chunks} chunks", file=sys.stderr
@@ -295,6 +314,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
                         rates=rates,
                         chunk=chunk,
                         runner=runner,
+                        keep=fit_noise,
                         progress=lambda: bar.update(1),
                     )
             wall = time.perf_counter() - start
@@ -305,6 +325,7 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
             write_trajectory_file(writer.path("trajectory.csv"), motion_of(scenario)[0], ensemble.times)
             if plot:
                 plot_ensemble_rms(writer.path("rms.png"), ensemble, scenario, states)
+            fit = _fit_noise(writer, scenario, ensemble) if fit_noise else None
     if not quiet:
         click.echo(
             f"simulated {scenario.name}: {trials} trials of {duration_text(times[-1])} at TLF {rates.tlf:g} Hz, "
@@ -315,9 +336,27 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
         title = f"the report's table, RMS of {trials} trials"
         for line in report_error_lines(ensemble.times, ensemble.rms, title=title, signed=False):
             click.echo(line)
+        if fit is not None:
+            click.echo(
+                f"equivalent white noise over {fit.span[0]:g}-{fit.span[1]:g} s (relative residual {fit.residual:.3g}): "
+                f"ARW {np.degrees(fit.angle_random_walk) * 60:.4g} ± {np.degrees(fit.angle_random_walk_sigma) * 60:.2g} "
+                f"deg/sqrt(hr), VRW {fit.velocity_random_walk / 9.80665e-6:.4g} ± "
+                f"{fit.velocity_random_walk_sigma / 9.80665e-6:.2g} ug/sqrt(Hz)"
+            )
         click.echo(
-            f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv" + (", rms.png" if plot else "")
+            f"wrote {outdir}/rms.csv, summary.json, errors_table.csv, trajectory.csv"
+            + (", rms.png" if plot else "")
+            + (", noise_fit.yaml" if fit is not None else "")
         )
+
+
+def _fit_noise(writer, scenario, ensemble):
+    """Fit the equivalent ARW and VRW of the ensemble and write DIR/noise_fit.yaml."""
+    from ..mcsp.noise_fit import fit_white_noise, noise_fragment
+
+    fit = fit_white_noise(scenario, ensemble.times, ensemble.errors)
+    writer.path("noise_fit.yaml").write_text(noise_fragment(fit, scenario.name), encoding="utf-8")
+    return fit
 
 
 def plot_ensemble_rms(path, ensemble, scenario, states):
