@@ -21,6 +21,8 @@ from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.montecarlo import monte_carlo, rms_band
 from micron_cov.errors import ScenarioError
 from micron_cov.models import build_model
+from micron_cov.output.plots.allan import plot_allan
+from micron_cov.scenario.allan_file import read_allan_csv
 from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.sources import BIAS_INSTABILITY_SIGMA, FLICKER_FLOOR, MARKOV_ADEV_PEAK
 from micron_cov.units import parse_quantity
@@ -365,11 +367,11 @@ def test_the_fragment_is_a_scenario_block_and_the_plot_is_written(tmp_path):
     fragment = yaml.safe_load(allan.scenario_fragment(g, a))
     sc = lab(fragment["errors"])
     assert sc.errors["angle_random_walk"][0] == pytest.approx(g.white, rel=1e-3)
-    allan.plot_allan(g, tmp_path / "allan.png")
+    plot_allan(g, tmp_path / "allan.png")
     assert (tmp_path / "allan.png").stat().st_size > 1000
     csv = tmp_path / "adev.csv"
     csv.write_text("tau [s],adev [deg/hr]\n" + "\n".join(f"{t},{s / (DEG / HR)}" for t, s in zip(g.tau, g.adev)))
-    tau, adev, kind = allan.read_allan_csv(csv)
+    tau, adev, kind = read_allan_csv(csv)
     assert kind == "gyro" and np.allclose(adev, g.adev) and np.allclose(tau, g.tau)
 
 

@@ -59,11 +59,13 @@ def allan(input_file, outdir, rate_record, dt_text, kind, plot, quiet):
       micron-cov allan gyro_adev.csv -o out/gyro --plot
       micron-cov allan gyro_rate.csv --rate --dt "0.01 s" -o out/gyro
     """
-    from ..analysis.allan import fit_allan, fit_levels, fit_record, plot_allan, read_allan_csv, read_rate_csv
+    from ..analysis.allan import fit_allan, fit_levels, fit_record
     from ..analysis.allan import scenario_fragment as fragment_of
     from ..errors import ArgumentValueError, shorten
     from ..output.allan_files import write_allan_csv, write_fragment
     from ..output.outdir import ResultWriter
+    from ..output.plots.allan import plot_allan
+    from ..scenario.allan_file import read_allan_csv, read_rate_csv
     from ..units import parse_quantity
 
     if rate_record:

@@ -8,7 +8,7 @@
     (:func:`micron_cov.analysis.allan.scenario_fragment`), in datasheet units.
 ``allan.png`` (``--plot``)
     the data and the fitted model's Allan deviation, with each term
-    (:func:`micron_cov.analysis.allan.plot_allan`).
+    (:func:`micron_cov.output.plots.allan.plot_allan`).
 """
 
 from __future__ import annotations
