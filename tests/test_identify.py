@@ -20,9 +20,9 @@ from click.testing import CliRunner
 from micron_cov import load_scenario
 from micron_cov.analysis import identify as idn
 from micron_cov.cli import main
-from micron_cov.errors import ScenarioError
 from micron_cov.frames import euler_to_dcm
 from micron_cov.output.identify_files import run_attitude, scenario_of_run
+from micron_cov.scenario.loader import scenario_from_dict
 from micron_cov.scenario.run_file import RunRecord, read_run, write_run
 from micron_cov.sources import N_REPORT_MARKOV, markov_sources
 
@@ -631,28 +631,63 @@ def test_cli_a_run_the_model_cannot_explain_is_reported_not_raised(lab, tmp_path
     assert (out / "identified.yaml").is_file()
 
 
-def test_imu_noise_is_refused_naming_the_key_and_what_to_do(lab, tmp_path):
-    """identify estimates none of the IMU-noise sources yet: the refusal names the first key and,
-    for each given, what to do (leave a white noise or the walk out; give a bias instability as the
-    report's Markov source it is run as, with its σ and T_c)."""
-    imu = load_scenario(ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml")
-    with pytest.raises(ScenarioError) as err:
-        idn.run_model(imu, imu.output_times()[:3], STATES)
-    text = str(err.value)
-    assert text.startswith("errors.angle_random_walk: identify does not estimate IMU noise yet")
-    assert "velocity_random_walk: leave it out of the scenario given to identify" in text
-    assert (
-        'bias_instability.gyro: give it as errors.random_drift (sigma: "0.002152 deg/hr", correlation_time: "3600 s"'
-        in text
-    )
-    assert (
-        'bias_instability.accelerometer: give it as errors.accelerometer.random (sigma: "10.76 ug", correlation_time: "600 s"'
-        in text
-    )
+def imu_noise_lab(lab, arw="0.005 deg/sqrt(hr)", vrw="30 ug/sqrt(Hz)"):
+    """The laboratory case with white gyro and accelerometer noise added (a datasheet's ARW, VRW)."""
+    doc = dict(lab.document, errors=dict(lab.document["errors"], angle_random_walk=arw, velocity_random_walk=vrw))
+    return scenario_from_dict(doc, source=lab.source)
+
+
+def test_white_imu_noise_enters_the_noise_model_and_the_constants_keep_their_statistics(lab):
+    """A 2-h level run with ARW 0.005 deg/√hr and VRW 30 µg/√Hz (the VRW alone gives 0.06 ft/s
+    of velocity error after 1 h, 6 times the default 0.01 ft/s measurement noise).
+
+    Identify takes the white noises as known process noise: with them in the filter's Q, the
+    normalised errors ``(r̂ − r)/σ`` of the observable constants over 40 draws have unit mean
+    square and χ² has mean dof (the prior-drawn constants make both exact); the same data
+    whitened by the model without the noise miss by far (χ² about twice dof), so the test
+    fails if identify dropped the noise. Bands: 4 standard errors of each mean (false alarm
+    about 1e-4 each; sources correlated, so the z² band is loose).
+    """
+    noisy = imu_noise_lab(lab)
+    sc = idn.run_scenario(noisy, 2 * 3600.0, 60.0)
+    rm = idn.run_model(sc, sc.output_times(), STATES)
+    quiet = idn.run_scenario(lab, 2 * 3600.0, 60.0)
+    rm0 = idn.run_model(quiet, quiet.output_times(), STATES)
+    assert np.array_equal(rm.d, rm0.d)  # white noise adds no constant: Ψ is the same
+    seeds, rng = 40, np.random.default_rng(20260507)
+    r = rm.prior[:, None] * rng.standard_normal((29, seeds))
+    r_var = idn.measurement_variances(rm.states)
+    y = idn.synthetic_values(rm, r, r_var, rng)
+    (a, w), (a0, w0) = idn.whiten(rm, y, r_var), idn.whiten(rm0, y, r_var)
+    z, chi2, chi2_without = [], [], []
+    for k in range(seeds):
+        res = idn.solve([(a, w[:, k], "run")], rm.prior)
+        obs = res.observable
+        z.append((res.estimate - r[:, k])[obs] / res.sigma[obs])
+        chi2.append(res.chi2)
+        chi2_without.append(idn.solve([(a0, w0[:, k], "run")], rm.prior).chi2)
+    z = np.concatenate(z)
+    assert obs.sum() >= 10
+    assert abs((z**2).mean() - 1.0) < 4.0 * np.sqrt(2.0 / z.size), (z**2).mean()
+    dof = res.dof
+    assert abs(np.mean(chi2) - dof) < 4.0 * np.sqrt(2.0 * dof / seeds), (np.mean(chi2), dof)
+    assert np.mean(chi2_without) > 1.5 * dof, (np.mean(chi2_without), dof)
+
+
+def test_imu_noise_scenario_runs_through_identify_and_keeps_its_levels(lab, tmp_path):
+    """The shipped IMU-noise scenario (ARW, VRW, both bias instabilities) identifies from a run
+    of the laboratory case: exit 0, the known noises named, the identified scenario keeping
+    their levels unchanged (they are not estimated) and loading again."""
     runs = write_runs(tmp_path, lab, (0.0,))
     out = tmp_path / "out"
-    res = CliRunner().invoke(
-        main, ["identify", str(ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml"), runs[0], "-o", str(out)]
+    imu_file = ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml"
+    res = CliRunner().invoke(main, ["identify", str(imu_file), runs[0], "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert (
+        "known noise, not estimated: angle_random_walk, velocity_random_walk, bias_instability.gyro, "
+        "bias_instability.accelerometer" in res.output
     )
-    lines = res.output.strip().splitlines()
-    assert res.exit_code == 2 and len(lines) == 1 and "errors.angle_random_walk" in lines[0] and not out.exists()
+    given = load_scenario(imu_file)
+    back = load_scenario(out / "identified.yaml")
+    for key in ("angle_random_walk", "velocity_random_walk", "bias_instability.gyro"):
+        assert np.allclose(back.errors[key], given.errors[key], rtol=1e-9), key

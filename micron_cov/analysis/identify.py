@@ -92,7 +92,7 @@ __all__ = [
     "DEFAULT_NOISE",
     "run_model",
     "run_scenario",
-    "imu_noise_refusal",
+    "known_noise",
     "whiten",
     "solve",
     "parameter_layout",
@@ -442,49 +442,20 @@ def _grid_positions(grid, times, tol, name):
     return pos
 
 
-#: What identify asks of a scenario with each IMU-noise key (it estimates none of them yet).
-_IMU_NOISE_ADVICE = {
-    "angle_random_walk": "leave it out of the scenario given to identify (it has no state to estimate)",
-    "velocity_random_walk": "leave it out of the scenario given to identify (it has no state to estimate)",
-    "rate_random_walk": "leave it out of the scenario given to identify (its states ε_w are not estimated)",
-}
-
-
-def imu_noise_refusal(scenario, keys):
-    """The message of identify's refusal of IMU noise: what it is and what to do for each key.
+def known_noise(scenario):
+    """The IMU-noise keys a scenario gives (non-zero): known noise to identify, never estimated.
 
     Parameters
     ----------
     scenario : Scenario
-        The scenario (its bias instabilities give the equivalent Markov σ and T_c).
-    keys : sequence of str
-        The IMU-noise keys the scenario gives (non-zero), first the one the error names.
+        A loaded scenario.
 
     Returns
     -------
-    str
-        One line.
+    tuple of str
+        Keys of :data:`micron_cov.sources.MARKOV_BLOCKS` after the report's two, in their order.
     """
-    advice = []
-    for key in keys:
-        if key in _IMU_NOISE_ADVICE:
-            advice.append(f"{key}: {_IMU_NOISE_ADVICE[key]}")
-            continue
-        target, unit, scale = (
-            ("random_drift", "deg/hr", np.pi / 180.0 / 3600.0)
-            if key == "bias_instability.gyro"
-            else ("accelerometer.random", "ug", 9.80665e-6)
-        )
-        sigma = float(np.max(scenario.errors[key])) / scale
-        tau = float(np.max(scenario.correlation_times[key]))
-        advice.append(
-            f'{key}: give it as errors.{target} (sigma: "{sigma:.4g} {unit}", correlation_time: "{tau:g} s", '
-            "its Markov process), which identify estimates"
-        )
-    return (
-        "identify does not estimate IMU noise yet (angle, velocity or rate random walk, bias instability); "
-        + "; ".join(advice)
-    )
+    return tuple(b.key for b in src.MARKOV_BLOCKS[2:] if np.any(np.asarray(scenario.errors.get(b.key, 0.0)) != 0))
 
 
 def run_model(scenario, times, states, name="run", model=None):
@@ -511,13 +482,14 @@ def run_model(scenario, times, states, name="run", model=None):
     Raises
     ------
     ScenarioError
-        If a state is not a navigation state or a time is off the scenario's output grid, or the
-        scenario has IMU noise (angle, velocity or rate random walk, bias instability), which the
-        identification does not estimate (yet).
+        If a state is not a navigation state or a time is off the scenario's output grid.
+
+    Notes
+    -----
+    IMU noise (angle, velocity and rate random walk, bias instability) is known noise of the
+    Markov part, never estimated: the white noises and the walk enter each step's ``Q_s``, a bias
+    instability its Markov process (steady state in ``m0``, driving noise in ``Q_s``).
     """
-    imu = [b.key for b in src.MARKOV_BLOCKS[2:] if np.any(np.asarray(scenario.errors.get(b.key, 0.0)) != 0)]
-    if imu:
-        raise ScenarioError(f"errors.{imu[0]}", imu_noise_refusal(scenario, imu))
     states = tuple(states)
     for j, s in enumerate(states):
         if s not in NAV_NAMES:
@@ -546,14 +518,14 @@ def run_model(scenario, times, states, name="run", model=None):
         hit = np.flatnonzero(idx == j)
         if hit.size:
             h[i, hit[0]] = 1.0
-    b = consumer.maps[0]
+    full = run.model.markov_map(scenario.C_ML)[idx]  # every noise column: a bias instability starts at σ²
     return RunModel(
         name,
         times,
         states,
         d,
         h,
-        markov_start(b, run.mstart),
+        markov_start(full, run.mstart),
         steps,
         np.array(consumer.maps)[pos],
         np.sqrt(np.diag(run.p_raw)),

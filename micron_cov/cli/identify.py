@@ -156,13 +156,16 @@ def print_identification(scenario, result, n_runs, outdir):
     outdir : str
         Where the files went.
     """
-    from ..analysis.identify import CHI2_FALSE_ALARM
+    from ..analysis.identify import CHI2_FALSE_ALARM, known_noise
     from ..output.identify_files import combination_lines, estimate_lines
 
     click.echo(
         f"{scenario.name}: {n_runs} run(s), {result.dof} measurements, "
         f"{int(result.estimated.sum())} constants estimated ({result.wall_time:.2f} s)"
     )
+    noise = known_noise(scenario)
+    if noise:
+        click.echo(f"known noise, not estimated: {', '.join(noise)} (in the Markov part's Q, at the scenario's levels)")
     for line in estimate_lines(result):
         click.echo(line)
     combos = result.combinations()

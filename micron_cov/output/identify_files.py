@@ -352,7 +352,7 @@ def identified_document(scenario, result):
     errors = doc.setdefault("errors", {})
     for block in BLOCKS:
         if block.noise:
-            continue  # IMU noise: identify refuses a scenario with it, so it has none to write
+            continue  # IMU noise: known noise to identify, never estimated; the document keeps its levels
         texts = [f"{format_number(levels[n][0])} {levels[n][1]}" for n in block.names]
         parts = block.key.split(".")
         node = errors
