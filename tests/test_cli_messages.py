@@ -145,3 +145,24 @@ def test_the_main_help_names_more_than_a_laboratory_scenario():
     assert "a laboratory scenario" not in text
     for word in ("trajectory", "aided runs", "MCSP", "evaluate, predict, identify"):
         assert word in text, word
+
+
+# --- tables ------------------------------------------------------------------------------------
+def test_the_sources_table_keeps_its_columns_for_the_longest_names_and_units():
+    """Every row of `sources` starts each column where its header does, the longest source name
+    (bias_instability.accelerometer.x) and unit (deg/hr/sqrt(hr)) included: at least two blanks
+    between a column's widest entry and the next column."""
+    out = run("sources", SCENARIOS / "lab_anaheim_imu_noise.yaml")
+    assert out.exit_code == 0, out.output
+    lines = out.output.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith("source "))
+    end = next(i for i, ln in enumerate(lines) if ln.strip().startswith("--only also takes"))
+    header, rows = lines[start], lines[start + 1 : end]
+    assert len(rows) == 50 and any(r.split()[0] == "bias_instability.accelerometer.x" for r in rows)
+    assert any(r.split()[4] == "deg/hr/sqrt(hr)" for r in rows)
+    for word in ("group", "block key", "unit", "kind", "non-zero"):
+        at = header.index(word)
+        for row in rows:  # a left-aligned column: its entry starts there, after a blank
+            assert row[at - 1] == " " and row[at] != " ", (word, row)
+    sigma_end = header.index("1σ") + len("1σ")
+    assert all(row[sigma_end - 1] != " " and row[sigma_end] == " " for row in rows)  # σ right-aligned

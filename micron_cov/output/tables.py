@@ -222,13 +222,22 @@ def source_lines(scenario):
         Header and one line per source, in the order of ``propagate --only``'s names.
     """
     block_of = {n: b for b in src.BLOCKS for n in b.names}
-    lines = [f"  {'source':<30} {'group':<15} {'block key':<27} {'1σ':>12} {'unit':<9} {'kind':<8} non-zero"]
+    kinds = {"markov": "Markov", "white": "white", "random_walk": "walk"}
+    rows = []
     for s in src.all_sources(scenario):
         b = block_of[s.name]
-        kind = {"markov": "Markov", "white": "white", "random_walk": "walk"}.get(b.process, "constant")
+        sigma = f"{s.sigma / display_factor(s.unit):.6g}"
+        rows.append((s.name, s.group, b.key, sigma, s.unit, kinds.get(b.process, "constant"), s.sigma != 0))
+    head = ("source", "group", "block key", "1σ", "unit", "kind")
+    # every column as wide as its widest entry: every source of every block is a row, so only the σ
+    # column's width depends on the scenario; the σ right-aligned against its unit
+    w = [max(len(h), *(len(r[j]) for r in rows)) for j, h in enumerate(head)]
+    lines = [
+        f"  {head[0]:<{w[0]}}  {head[1]:<{w[1]}}  {head[2]:<{w[2]}}  {head[3]:>{w[3]}} {head[4]:<{w[4]}}  {head[5]:<{w[5]}}  non-zero"
+    ]
+    for name, group, key, sigma, unit, kind, live in rows:
         lines.append(
-            f"  {s.name:<30} {s.group:<15} {b.key:<27} {s.sigma / display_factor(s.unit):12.6g} "
-            f"{s.unit:<9} {kind:<8} {'yes' if s.sigma != 0 else 'no'}"
+            f"  {name:<{w[0]}}  {group:<{w[1]}}  {key:<{w[2]}}  {sigma:>{w[3]}} {unit:<{w[4]}}  {kind:<{w[5]}}  {'yes' if live else 'no'}"
         )
     return lines
 
