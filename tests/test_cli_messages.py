@@ -91,6 +91,16 @@ def test_a_note_on_what_a_run_computes_is_still_printed_by_the_run(tmp_path):
     assert "orthonormalised" not in out.stdout
 
 
+def test_align_does_not_print_the_note_on_how_the_run_after_it_starts(tmp_path):
+    """from_alignment says how propagate's run starts; align computes that alignment and prints no
+    note, check still does."""
+    out = run("align", SCENARIOS / "lab_alignment.yaml", "-o", tmp_path / "a")
+    assert out.exit_code == 0, out.output
+    assert "note:" not in out.stdout and out.stdout.startswith("lab_alignment alignment: model micron45"), out.stdout
+    checked = run("check", SCENARIOS / "lab_alignment.yaml").stdout
+    assert "note: errors.initial: from_alignment: the run starts from the covariance" in checked
+
+
 # --- numbers to their display precision; RMS without a sign ----------------------------------
 def test_check_shows_a_round_off_residue_of_a_heading_as_zero():
     out = run("check", SCENARIOS / "van_triangle.yaml").stdout

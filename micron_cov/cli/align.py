@@ -84,7 +84,7 @@ def align(scenario_file, outdir, plot, model, only, units, quiet, yes):
             plot_alignment(writer.path("alignment.png"), result)
             written.append("alignment.png")
     if not quiet:
-        for note in scenario.run_notes:  # the others: check
+        for note in scenario.align_notes:  # the others: check, and the runs that start from it
             click.echo(f"note: {note}")
         for line in alignment_lines(result):
             click.echo(line)

@@ -77,7 +77,17 @@ from .schema import (
     describe,
     walk,
 )
-from .spec import Alignment, AttitudeEvent, CheckNote, Constants, FilterSpec, Scenario, SimulationSpec, VibrationSpec
+from .spec import (
+    Alignment,
+    AttitudeEvent,
+    CheckNote,
+    Constants,
+    FilterSpec,
+    Scenario,
+    SimulationSpec,
+    StartNote,
+    VibrationSpec,
+)
 from .trajectory_file import read_trajectory_file
 from .yaml_safe import check_path, read_yaml
 
@@ -1454,8 +1464,10 @@ def _from_alignment(values, notes):
             "or give the initial sigmas psi, velocity, position",
         )
     notes.append(
-        f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
-        f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)"
+        StartNote(
+            f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
+            f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)"
+        )
     )
     return True
 

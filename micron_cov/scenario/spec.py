@@ -22,6 +22,7 @@ from .fields import check_fields
 
 __all__ = [
     "CheckNote",
+    "StartNote",
     "Alignment",
     "Constants",
     "AttitudeEvent",
@@ -167,6 +168,17 @@ class CheckNote(str):
     __slots__ = ()
 
 
+class StartNote(str):
+    """A loader's note on how the navigation run starts (``errors.initial: from_alignment``).
+
+    The runs that start from it print it (propagate, budget …: it says what they compute) and
+    ``check`` prints it; ``align``, which computes the alignment that start comes from, does not
+    (:attr:`Scenario.align_notes`).
+    """
+
+    __slots__ = ()
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario, all in SI.
@@ -301,6 +313,11 @@ class Scenario:
     def run_notes(self):
         """The loader's notes a run prints: every note but the :class:`CheckNote` ones ``check`` prints."""
         return tuple(note for note in self.notes if not isinstance(note, CheckNote))
+
+    @property
+    def align_notes(self):
+        """The notes ``align`` prints: :attr:`run_notes` but the :class:`StartNote` ones."""
+        return tuple(note for note in self.run_notes if not isinstance(note, StartNote))
 
     @property
     def n_steps(self):
