@@ -126,9 +126,10 @@ def test_simulate_says_how_long_before_it_starts(tmp_path, monkeypatch):
     import click
 
     import micron_cov.mcsp as mcsp
-    import micron_cov.resources as resources
+    from micron_cov.mcsp import probe
 
-    monkeypatch.setattr(resources, "SIMULATE_STEP_SECONDS", 0.05)  # 7680 truth steps: about 6 min, announced, not asked
+    slow = probe.ProbeCost(0.05, 0.0, 0.0, 0.0)  # as if timed: 1920 truth steps, 96 s: announced, not asked
+    monkeypatch.setattr(probe, "probe_cost", lambda *a: slow)
     order = []
     real = mcsp.simulate
 
@@ -148,6 +149,32 @@ def test_simulate_says_how_long_before_it_starts(tmp_path, monkeypatch):
     assert "is expected to take about " in order[announced[0]]
     quiet = run("simulate", SCENARIOS / "vibration_baseline.yaml", "-o", tmp_path / "q", "-q", input="")
     assert "expected to take" not in quiet.output
+
+
+def test_simulate_times_its_estimate_refuses_what_cannot_finish_and_asks_above_the_threshold(tmp_path, monkeypatch):
+    """The time simulate states is the probe's (here a probe that says 0.5 s per truth step of a chunk and 0.5 s more per trial): a 30-s
+    run at 64 Hz (1920 truth steps) then takes 32 min, above the 10-min threshold: asked
+    (refused without --yes, stdin not a terminal), run with --yes; 100 000 trials at that cost
+    cannot finish, refused even with --yes. A run that does not fit in memory is refused before
+    any probe flies."""
+    from micron_cov.mcsp import probe
+
+    monkeypatch.setattr(probe, "probe_cost", lambda *a: probe.ProbeCost(0.5, 0.5, 0.0, 0.0))
+    path = SCENARIOS / "vibration_baseline.yaml"
+    asked = run("simulate", path, "-o", tmp_path / "a", "--seed", "1", input="")
+    assert asked.exit_code == 2 and "is expected to take about 32 min" in asked.stderr and "--yes" in asked.stderr
+    assert not (tmp_path / "a").exists()
+    never = run("simulate", path, "-o", tmp_path / "n", "--trials", "100000", "--yes", input="")
+    assert never.exit_code == 2 and "it cannot finish" in never.stderr, never.stderr
+
+    def forbidden(*a):
+        raise AssertionError("a probe before the memory check")
+
+    monkeypatch.setattr(probe, "probe_cost", forbidden)
+    monkeypatch.setenv("MICRON_COV_MEMORY", "8GB")
+    huge = lab_file(tmp_path, time={"duration": "500 d", "step": "1 s"})  # 4.3e7 output rows of one trial
+    small = run("simulate", huge, "-o", tmp_path / "m", "--yes", input="")
+    assert small.exit_code == 2 and "of memory" in small.stderr, small.stderr
 
 
 def test_the_main_help_names_more_than_a_laboratory_scenario():

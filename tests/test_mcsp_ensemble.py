@@ -8,6 +8,7 @@ not fit in memory; with small errors its RMS lies in the χ² band of the covari
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 
@@ -227,3 +228,54 @@ def test_ensemble_rms_sits_in_the_chi2_band_with_the_markov_sources_on_a_turn():
     sc = on_turn(errors=MARKOV, step=10.0, **MARKOV_TIMES)
     inside, ratio, level = chi2_check(sc, Rates(16.0, 16.0, 16.0))
     assert inside.all(), (np.argwhere(~inside), ratio)
+
+
+# --- progress over trials and simulated time; the timed probe ---------------------------------
+def test_progress_follows_every_chunk_through_its_time_and_leaves_the_rms_alone():
+    """5 trials in chunks of 2 on a 20-s turn: ``flown`` is called for chunks (0, 2), (2, 4), (4, 5)
+    in order, each time non-decreasing and the last 20 s; ``progress`` once per chunk; the RMS is
+    bit-identical to the run without callbacks."""
+    sc, times = short_turn()
+    calls, chunks = [], []
+    with_bar = simulate_ensemble(
+        sc, 4, 5, times, rates=FAST, chunk=2, progress=lambda: chunks.append(1), flown=lambda *a: calls.append(a)
+    )
+    plain = simulate_ensemble(sc, 4, 5, times, rates=FAST, chunk=2)
+    assert np.array_equal(with_bar.rms, plain.rms)
+    assert len(chunks) == 3
+    seen = list(dict.fromkeys((a, b) for a, b, _ in calls))
+    assert seen == [(0, 2), (2, 4), (4, 5)], seen
+    for span in seen:
+        ts = [t for a, b, t in calls if (a, b) == span]
+        assert np.all(np.diff(ts) >= 0) and ts[-1] == pytest.approx(20.0, abs=1e-9), (span, ts)
+
+
+def test_the_probe_flies_at_most_its_truth_steps_and_scales_to_the_run(monkeypatch):
+    """The probe of a 20-s turn at FAST rates (2 truth steps per slow step) flies the run's first
+    whole slow steps, at most PROBE_TRUTH_STEPS truth steps and never past the run; its estimate
+    is chunks · setup + steps · (chunks · per_chunk + trials · per_trial), exactly."""
+    from micron_cov.mcsp import probe
+
+    sc, _ = short_turn()
+    flights = []
+    real = probe.simulate_trials
+
+    def counted(scenario, errors, times, *args, **kwargs):
+        flights.append((len(errors), float(np.asarray(times)[-1])))
+        return real(scenario, errors, times, *args, **kwargs)
+
+    monkeypatch.setattr(probe, "simulate_trials", counted)
+    monkeypatch.setattr(probe, "PROBE_TRUTH_STEPS", 16)  # 8 slow steps of 0.25 s: 2 s of the turn
+    cost = probe.probe_cost(sc, FAST, chunk=4, trials=10)
+    assert flights == [(4, 0.0), (1, 2.0), (4, 2.0)], flights  # setup, one trial, a chunk of 4
+    assert cost.per_chunk >= 0 and cost.per_trial >= 0 and cost.setup >= 0
+    steps = 20.0 * FAST.tlf
+    assert cost.seconds(steps, 10, 4) == pytest.approx(
+        3 * cost.setup + steps * (3 * cost.per_chunk + 10 * cost.per_trial), rel=1e-12
+    )
+    flights.clear()
+    monkeypatch.setattr(probe, "PROBE_TRUTH_STEPS", 10**6)  # more than the run: the run's length at most
+    probe.probe_cost(dataclasses.replace(sc, duration=5.0), FAST, chunk=4, trials=10)
+    assert max(t for _, t in flights) == pytest.approx(5.0)
+    monkeypatch.setattr(probe, "PROBE_TRUTH_STEPS", 1)  # less than one slow step: nothing to time
+    assert probe.probe_cost(sc, FAST, chunk=4, trials=10) is None

@@ -19,7 +19,7 @@ import click
 
 from ..durations import duration_text, duration_unit
 
-__all__ = ["RunProgress", "run_log"]
+__all__ = ["RunProgress", "EnsembleProgress", "run_log"]
 
 #: Seconds of wall time before an automatic bar appears.
 BAR_DELAY = 1.0
@@ -110,4 +110,61 @@ def _isatty(stream):
     try:
         return bool(stream.isatty())
     except (AttributeError, ValueError):
+        return False
+
+
+class EnsembleProgress(contextlib.AbstractContextManager):
+    """A bar on stderr over an ensemble's trials and the time each chunk has flown.
+
+    The bar is the share of the trial-time done, ``(trials done · D + chunk · t) / (N · D)``,
+    ``D`` the duration; beside it the trials flying and the time they reached
+    (``trials 101–200 of 1000, t = 3.2 hr of 12 hr``). Chunks flown on a cluster report only when
+    they are done (:meth:`chunk_done`).
+
+    Parameters
+    ----------
+    trials : int
+        N.
+    chunk : int
+        Trials per chunk.
+    duration : float [s]
+        Flown time of one trial.
+    """
+
+    def __init__(self, trials, chunk, duration):
+        self.trials, self.chunk, self.duration = int(trials), int(chunk), float(duration)
+        self.chunks = -(-self.trials // max(1, self.chunk))
+        self.done_chunks, self.shown, self.text = 0, 0, ""
+        self.bar = click.progressbar(
+            length=BAR_STEPS,
+            label=f"{self.trials} trials in {self.chunks} chunk{'s' if self.chunks != 1 else ''}",
+            file=sys.stderr,
+            item_show_func=lambda _: self.text,
+        )
+
+    def __enter__(self):
+        self.bar.__enter__()
+        return self
+
+    def _show(self, fraction):
+        target = min(BAR_STEPS, int(BAR_STEPS * fraction))
+        self.bar.update(max(0, target - self.shown), self.text)
+        self.shown = max(self.shown, target)
+
+    def flown(self, start, stop, t):
+        """Chunk ``start … stop − 1`` has reached ``t`` [s]."""
+        self.text = (
+            f"trials {start + 1}–{stop} of {self.trials}, t = {duration_text(t)} of {duration_text(self.duration)}"
+        )
+        self._show((start * self.duration + (stop - start) * t) / (self.trials * self.duration))
+
+    def chunk_done(self):
+        """One more chunk has been added to the sums."""
+        self.done_chunks += 1
+        if not self.text:  # flown elsewhere: only chunks
+            self.text = f"{self.done_chunks} of {self.chunks} chunks"
+        self._show(min(self.done_chunks * self.chunk, self.trials) / self.trials)
+
+    def __exit__(self, exc_type, exc, tb):
+        self.bar.__exit__(exc_type, exc, tb)
         return False

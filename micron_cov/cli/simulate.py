@@ -246,10 +246,16 @@ def _size(scenario, rates, trials, cluster, yes, quiet=False):
         else:
             check_client_fits(n_times, trials, chunk)
             n_bytes = (min(chunk, trials) + 2) * n_times * 72
-    estimate = simulate_estimate(scenario.duration, rates.tlf, trials, chunk, n_bytes)
-    if cluster is not None and cluster[1] is not None:  # --workers N: N cores share the chunks
-        from dataclasses import replace
+    from dataclasses import replace
 
+    from ..mcsp.probe import probe_cost
+    from ..resources import require_fit
+
+    estimate = require_fit(simulate_estimate(scenario.duration, rates.tlf, trials, chunk, n_bytes))  # memory first
+    cost = probe_cost(scenario, rates, chunk, trials)  # the first truth steps, timed here
+    if cost is not None:
+        estimate = replace(estimate, seconds=cost.seconds(scenario.duration * rates.tlf, trials, chunk))
+    if cluster is not None and cluster[1] is not None:  # --workers N: N cores share the chunks
         estimate = replace(estimate, seconds=estimate.seconds / cluster[1])
     confirm_run(estimate, yes, announce=not quiet)  # how long, before it starts
 
@@ -261,13 +267,14 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
     import time
 
     from ..mcsp import motion_of
-    from ..mcsp.ensemble import simulate_ensemble, trial_chunks
+    from ..mcsp.ensemble import simulate_ensemble
     from ..mcsp.sizing import check_client_fits, check_ensemble_fits, default_chunk
     from ..output.outdir import ResultWriter
     from ..output.simulation_files import write_ensemble_rms_csv, write_ensemble_summary, write_errors_table_csv
     from ..output.tables import report_error_lines
     from ..scenario.trajectory_file import write_trajectory_file
     from ..units import display_factor
+    from .progress import EnsembleProgress
 
     with contextlib.ExitStack() as stack:
         if cluster is None:
@@ -279,14 +286,11 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
             check_client_fits(times.size, trials, chunk)  # the sums and one chunk's errors, here
             where = f" on {plan.workers} workers ({plan.threads} threads) of {plan.address}"
         with ResultWriter(outdir, family=SIMULATE_FILES, command="simulate") as writer:
-            n_chunks = len(trial_chunks(trials, chunk))
             start = time.perf_counter()
             if quiet or not sys.stderr.isatty():
                 ensemble = simulate_ensemble(scenario, seed, trials, times, rates=rates, chunk=chunk, runner=runner)
-            else:
-                with click.progressbar(
-                    length=n_chunks, label=f"{trials} trials in {n_chunks} chunks", file=sys.stderr
-                ) as bar:
+            else:  # over trials and over the time each chunk has flown (a cluster's: chunks only)
+                with EnsembleProgress(trials, chunk, float(times[-1])) as bar:
                     ensemble = simulate_ensemble(
                         scenario,
                         seed,
@@ -295,7 +299,8 @@ def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, clust
                         rates=rates,
                         chunk=chunk,
                         runner=runner,
-                        progress=lambda: bar.update(1),
+                        progress=bar.chunk_done,
+                        flown=bar.flown if runner is None else None,
                     )
             wall = time.perf_counter() - start
             write_ensemble_rms_csv(writer.path("rms.csv"), ensemble, states)

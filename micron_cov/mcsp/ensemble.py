@@ -16,6 +16,7 @@ trials; a chunk of T trials holds about ``T ×`` :func:`trial_bytes` bytes.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -419,7 +420,13 @@ def _errors_now(earth, state, gamma_L, nav):
 
 
 def simulate_trials(
-    scenario, errors, times=None, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise_seeds=None
+    scenario,
+    errors,
+    times=None,
+    rates=DEFAULT_RATES,
+    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
+    noise_seeds=None,
+    progress=None,
 ):
     """Trials with given errors flown together (one chunk; the trial axis first).
 
@@ -437,6 +444,8 @@ def simulate_trials(
         k_c of Eq. (C-3); None: the fixed point each step.
     noise_seeds : sequence of SeedSequence, optional
         One Markov-noise seed per trial; None: the Markov processes decay without noise.
+    progress : callable, optional
+        Called with the time flown [s] after each block of slow-loop steps.
 
     Returns
     -------
@@ -505,6 +514,8 @@ def simulate_trials(
             nav.step(dv_slow[:, i], alt, targets[:, i + 1])
             _record(want, k + i + 1, out, earth, motion, gammas[:, :, (i + 1) * f], nav)
         k += m
+        if progress is not None:
+            progress(min(k * H, motion.duration))
     return out
 
 
@@ -576,7 +587,15 @@ class TrialChunks(Sequence):
 
 
 def fly_chunk(
-    scenario, seed, start, stop, times, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True
+    scenario,
+    seed,
+    start,
+    stop,
+    times,
+    rates=DEFAULT_RATES,
+    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
+    noise=True,
+    progress=None,
 ):
     """The signed errors of one chunk of an ensemble's trials (what a cluster's worker computes).
 
@@ -596,6 +615,8 @@ def fly_chunk(
         k_c of Eq. (C-3).
     noise : bool
         Drive the Markov processes with seeded noise (``SeedSequence(seed, spawn_key=(i, 0))``).
+    progress : callable, optional
+        Called with the time the chunk has flown [s] after each block of slow-loop steps.
 
     Returns
     -------
@@ -605,11 +626,18 @@ def fly_chunk(
     ids = range(int(start), int(stop))
     errs = [draw_errors(scenario, trial_seed(seed, i)) for i in ids]
     seeds = [np.random.SeedSequence(seed, spawn_key=(i, 0)) for i in ids] if noise else None
-    return simulate_trials(scenario, errs, times, rates, redundant_axis_gain, seeds)
+    return simulate_trials(scenario, errs, times, rates, redundant_axis_gain, seeds, progress)
 
 
 def fly_serially(
-    scenario, seed, chunks, times, rates=DEFAULT_RATES, redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN, noise=True
+    scenario,
+    seed,
+    chunks,
+    times,
+    rates=DEFAULT_RATES,
+    redundant_axis_gain=DEFAULT_REDUNDANT_AXIS_GAIN,
+    noise=True,
+    flown=None,
 ):
     """Fly the chunks one after the other in this process (the default runner of :func:`simulate_ensemble`).
 
@@ -629,6 +657,9 @@ def fly_serially(
         k_c of Eq. (C-3).
     noise : bool
         Drive the Markov processes with seeded noise.
+    flown : callable, optional
+        Called as ``flown(start, stop, t)`` while chunk ``start … stop − 1`` flies: the time it
+        has reached [s], after each block of slow-loop steps.
 
     Yields
     ------
@@ -636,7 +667,8 @@ def fly_serially(
         :func:`fly_chunk` of each chunk, in the order of ``chunks``.
     """
     for start, stop in chunks:
-        yield fly_chunk(scenario, seed, start, stop, times, rates, redundant_axis_gain, noise)
+        tick = None if flown is None else (lambda t, a=start, b=stop: flown(a, b, t))
+        yield fly_chunk(scenario, seed, start, stop, times, rates, redundant_axis_gain, noise, tick)
 
 
 def _count(value, name):
@@ -661,6 +693,7 @@ def simulate_ensemble(
     available=None,
     runner=None,
     progress=None,
+    flown=None,
 ):
     """N seeded trials in chunks, vectorised over the trials of a chunk; the RMS over trials.
 
@@ -694,6 +727,10 @@ def simulate_ensemble(
         what it holds (the sums, one chunk's errors and the kept errors).
     progress : callable, optional
         Called with no argument after each chunk has been added to the sums.
+    flown : callable, optional
+        Called as ``flown(start, stop, t)`` while the chunk of trials ``start … stop − 1`` flies in
+        this process (the default runner): the time it has reached [s], after each block of
+        slow-loop steps. A cluster's chunks fly elsewhere and report only through ``progress``.
 
     Returns
     -------
@@ -723,7 +760,7 @@ def simulate_ensemble(
     if chunk < 1:
         raise ValueError(f"chunk: expected at least 1, got {chunk}")
     if runner is None:
-        runner = fly_serially
+        runner = fly_serially if flown is None else functools.partial(fly_serially, flown=flown)
         check_ensemble_fits(times.size, trials, chunk, rates, keep, available)
     else:
         check_client_fits(times.size, trials, chunk, keep, available)
