@@ -91,6 +91,16 @@ def test_a_note_on_what_a_run_computes_is_still_printed_by_the_run(tmp_path):
     assert "orthonormalised" not in out.stdout
 
 
+def test_align_does_not_print_the_note_on_how_the_run_after_it_starts(tmp_path):
+    """from_alignment says how propagate's run starts; align computes that alignment and prints no
+    note, check still does."""
+    out = run("align", SCENARIOS / "lab_alignment.yaml", "-o", tmp_path / "a")
+    assert out.exit_code == 0, out.output
+    assert "note:" not in out.stdout and out.stdout.startswith("lab_alignment alignment: model micron45"), out.stdout
+    checked = run("check", SCENARIOS / "lab_alignment.yaml").stdout
+    assert "note: errors.initial: from_alignment: the run starts from the covariance" in checked
+
+
 # --- numbers to their display precision; RMS without a sign ----------------------------------
 def test_check_shows_a_round_off_residue_of_a_heading_as_zero():
     out = run("check", SCENARIOS / "van_triangle.yaml").stdout
@@ -116,9 +126,10 @@ def test_simulate_says_how_long_before_it_starts(tmp_path, monkeypatch):
     import click
 
     import micron_cov.mcsp as mcsp
-    import micron_cov.resources as resources
+    from micron_cov.mcsp import probe
 
-    monkeypatch.setattr(resources, "SIMULATE_STEP_SECONDS", 0.05)  # 7680 truth steps: about 6 min, announced, not asked
+    slow = probe.ProbeCost(0.05, 0.0, 0.0, 0.0)  # as if timed: 1920 truth steps, 96 s: announced, not asked
+    monkeypatch.setattr(probe, "probe_cost", lambda *a: slow)
     order = []
     real = mcsp.simulate
 
@@ -140,8 +151,55 @@ def test_simulate_says_how_long_before_it_starts(tmp_path, monkeypatch):
     assert "expected to take" not in quiet.output
 
 
+def test_simulate_times_its_estimate_refuses_what_cannot_finish_and_asks_above_the_threshold(tmp_path, monkeypatch):
+    """The time simulate states is the probe's (here a probe that says 0.5 s per truth step of a chunk and 0.5 s more per trial): a 30-s
+    run at 64 Hz (1920 truth steps) then takes 32 min, above the 10-min threshold: asked
+    (refused without --yes, stdin not a terminal), run with --yes; 100 000 trials at that cost
+    cannot finish, refused even with --yes. A run that does not fit in memory is refused before
+    any probe flies."""
+    from micron_cov.mcsp import probe
+
+    monkeypatch.setattr(probe, "probe_cost", lambda *a: probe.ProbeCost(0.5, 0.5, 0.0, 0.0))
+    path = SCENARIOS / "vibration_baseline.yaml"
+    asked = run("simulate", path, "-o", tmp_path / "a", "--seed", "1", input="")
+    assert asked.exit_code == 2 and "is expected to take about 32 min" in asked.stderr and "--yes" in asked.stderr
+    assert not (tmp_path / "a").exists()
+    never = run("simulate", path, "-o", tmp_path / "n", "--trials", "100000", "--yes", input="")
+    assert never.exit_code == 2 and "it cannot finish" in never.stderr, never.stderr
+
+    def forbidden(*a):
+        raise AssertionError("a probe before the memory check")
+
+    monkeypatch.setattr(probe, "probe_cost", forbidden)
+    monkeypatch.setenv("MICRON_COV_MEMORY", "8GB")
+    huge = lab_file(tmp_path, time={"duration": "500 d", "step": "1 s"})  # 4.3e7 output rows of one trial
+    small = run("simulate", huge, "-o", tmp_path / "m", "--yes", input="")
+    assert small.exit_code == 2 and "of memory" in small.stderr, small.stderr
+
+
 def test_the_main_help_names_more_than_a_laboratory_scenario():
     text = " ".join(run("--help").stdout.split())
     assert "a laboratory scenario" not in text
     for word in ("trajectory", "aided runs", "MCSP", "evaluate, predict, identify"):
         assert word in text, word
+
+
+# --- tables ------------------------------------------------------------------------------------
+def test_the_sources_table_keeps_its_columns_for_the_longest_names_and_units():
+    """Every row of `sources` starts each column where its header does, the longest source name
+    (bias_instability.accelerometer.x) and unit (deg/hr/sqrt(hr)) included: at least two blanks
+    between a column's widest entry and the next column."""
+    out = run("sources", SCENARIOS / "lab_anaheim_imu_noise.yaml")
+    assert out.exit_code == 0, out.output
+    lines = out.output.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.strip().startswith("source "))
+    end = next(i for i, ln in enumerate(lines) if ln.strip().startswith("--only also takes"))
+    header, rows = lines[start], lines[start + 1 : end]
+    assert len(rows) == 50 and any(r.split()[0] == "bias_instability.accelerometer.x" for r in rows)
+    assert any(r.split()[4] == "deg/hr/sqrt(hr)" for r in rows)
+    for word in ("group", "block key", "unit", "kind", "non-zero"):
+        at = header.index(word)
+        for row in rows:  # a left-aligned column: its entry starts there, after a blank
+            assert row[at - 1] == " " and row[at] != " ", (word, row)
+    sigma_end = header.index("1σ") + len("1σ")
+    assert all(row[sigma_end - 1] != " " and row[sigma_end] == " " for row in rows)  # σ right-aligned

@@ -88,6 +88,7 @@ from .spec import (
     ImplementationSpec,
     Scenario,
     SimulationSpec,
+    StartNote,
     VibrationSpec,
 )
 from .trajectory_file import read_trajectory_file
@@ -1565,8 +1566,10 @@ def _from_alignment(values, notes):
             "or give the initial sigmas psi, velocity, position",
         )
     notes.append(
-        f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
-        f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)"
+        StartNote(
+            f"errors.initial: from_alignment: the run starts from the covariance at the end of the "
+            f"{values['alignment']['duration'] / 60:g}-min alignment (micron-cov align)"
+        )
     )
     return True
 
