@@ -18,14 +18,17 @@ import pytest
 from click.testing import CliRunner
 from lab import lab_document
 
+from micron_cov import load_scenario
 from micron_cov.analysis import propagate as propagate_module
 from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
 from micron_cov.engine.checks import ROUND_OFF_VARIANCE
+from micron_cov.engine.frame_kernel import AMORTISED_UPDATES, KERNEL_ENV, CompiledFrame, use_compiled
 from micron_cov.engine.runner import Run
 from micron_cov.engine.two_stage import TwoStageFrame
 from micron_cov.engine.updates import joseph_update, step_and_update
+from micron_cov.errors import ArgumentValueError
 from micron_cov.models.measurements import measurement_noise, observation_matrix
 from micron_cov.scenario.loader import scenario_from_dict
 
@@ -528,3 +531,110 @@ def test_budget_command_on_an_aided_scenario(tmp_path):
     assert res.exit_code == 0, res.output
     text = (out / "budget.csv").read_text()
     assert "measurements[0].position,measurement," in text
+
+
+# --- the compiled two-stage frame (engine/frame_kernel.py) against the numpy path ------------------
+def _same_on_either_path(fast, ref, tol=1e-12):
+    """Rows, final P, gains and innovation σ of two paths equal: P to ``tol`` of each state's peak."""
+    assert _worst(fast.variance, ref.variance) < tol
+    peak = np.max(np.abs(ref.variance), axis=0)
+    scale = np.sqrt(np.outer(peak, peak))
+    assert np.max(np.abs(fast.covariance - ref.covariance) / np.maximum(scale, 1e-300)) < tol
+    assert [(u.time, u.index) for u in fast.updates] == [(u.time, u.index) for u in ref.updates]
+    sig = max(np.max(np.abs(f.innovation_sigma / d.innovation_sigma - 1)) for f, d in zip(fast.updates, ref.updates))
+    assert sig < 1e-12
+    for f, d in zip(fast.updates[:: max(1, len(ref.updates) // 50)], ref.updates[:: max(1, len(ref.updates) // 50)]):
+        assert np.max(np.abs(f.gain - d.gain)) < 1e-10 * np.max(np.abs(d.gain))
+
+
+def _on(kernel, scenario, monkeypatch, **options):
+    """propagate on one path of the two-stage frame (MICRON_COV_KERNEL)."""
+    with monkeypatch.context() as m:
+        m.setenv(KERNEL_ENV, kernel)
+        return propagate(scenario, **options)
+
+
+@pytest.mark.slow  # in a fresh clone this test compiles the loop (once: numba's cache keeps it)
+def test_the_compiled_frame_is_the_numpy_frame_on_the_aided_lab_case(monkeypatch):
+    # the laboratory case with a fix every 10 s for 12 h (4320 updates, benchmarks/aided.py): every
+    # row, the final P, every gain and innovation σ, and the PSD diagnostics as reported
+    scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}])
+    calls = []
+    with monkeypatch.context() as m:
+        compiled_run = CompiledFrame.run_stretch
+        m.setattr(CompiledFrame, "run_stretch", lambda self, *a: (calls.append(1), compiled_run(self, *a))[1])
+        fast = _on("numba", scenario, monkeypatch, snapshots=[21600.0])
+    assert calls  # the compiled loop carried the frame
+    numpy_run = _on("numpy", scenario, monkeypatch, snapshots=[21600.0])
+    assert len(fast.updates) == 4320
+    _same_on_either_path(fast, numpy_run)
+    p, ref = fast.snapshots[21600.0], numpy_run.snapshots[21600.0]
+    peak = np.max(numpy_run.variance, axis=0)
+    scale = np.sqrt(np.outer(peak, peak))
+    assert np.max(np.abs(p - ref) / scale) < 1e-12
+    for key in ("psd", "psd_checks", "n_updates", "n_steps"):
+        assert fast.diagnostics[key] == numpy_run.diagnostics[key]
+    assert abs(fast.diagnostics["min_scaled_eigenvalue"]) < 1e-12 and fast.diagnostics["symmetry_error"] < 1e-14
+
+
+def test_the_compiled_frame_carries_the_raw_constants_across_an_attitude_event(monkeypatch):
+    # E[y rᵀ] rides in the loop (the D columns of V and cov(θ, r)) and the frame is left before the event
+    doc = lab_document()
+    doc["time"]["duration"] = "1 hr"
+    doc["events"] = [{"at": "30 min", "attitude": {"euler": {"roll": "0 deg", "pitch": "0 deg", "heading": "90 deg"}}}]
+    doc["measurements"] = [
+        {"type": "position", "sigma": "30 m", "every": "10 s"},
+        {"type": "velocity", "sigma": "0.05 m/s", "axes": "horizontal", "every": "30 s"},
+    ]
+    scenario = scenario_from_dict(doc)
+    _same_on_either_path(_on("numba", scenario, monkeypatch), _on("numpy", scenario, monkeypatch))
+
+
+@pytest.mark.parametrize("entry", ["uncorrelated", "correlated"])
+def test_the_compiled_frame_is_the_numpy_frame_on_a_block_system(entry):
+    # θ = y_c, or [y_s(0); y_c] when the frame is entered with y_s correlated with the constants
+    rng = np.random.default_rng(11)
+    n, idx = 12, np.array([0, 3, 4, 7, 9])
+    phi, q, P, _, _ = _block_system(rng, n, tuple(idx))
+    if entry == "uncorrelated":
+        rest = np.setdiff1d(np.arange(n), idx)
+        P[np.ix_(idx, rest)] = P[np.ix_(rest, idx)] = 0.0
+    H = np.zeros((2, n))
+    H[0, 3], H[1, 4] = 1.0, 1.0
+    R = np.diag([0.3, 0.5])
+    fixed = lambda i, t: (H, R, "position", ("N", "E"))
+    steps = [(float(k + 1), (0,) if k % 3 else (), k % 2 == 0) for k in range(40)]
+    out = []
+    for frame_type in (TwoStageFrame, CompiledFrame):
+        records = []
+        frame = frame_type(P, None, phi, q, idx, records.extend)
+        rows = frame.run(steps, fixed)
+        out.append((rows, frame.covariance()[0], records))
+    (rows, p, recs), (rows_c, p_c, recs_c) = out
+    assert _worst(rows_c, rows) < 1e-12
+    assert np.max(np.abs(p_c - p)) < 1e-12 * np.max(np.abs(p))
+    assert len(recs_c) == len(recs) == 26
+    for a, b in zip(recs, recs_c):
+        assert np.allclose(b[4], a[4], rtol=1e-12, atol=0)  # innovation σ
+        ga, gb = a[5][0].gain(a[5][1]), b[5][0].gain(b[5][1])
+        assert np.max(np.abs(gb - ga)) < 1e-10 * np.max(np.abs(ga))
+
+
+def test_an_aided_trajectory_run_is_the_same_on_either_path(monkeypatch):
+    # a moving vehicle's model varies in time: the frame is not used, both paths push the dense P
+    doc = copy.deepcopy(load_scenario(ROOT / "scenarios" / "van_triangle_aided.yaml").document)
+    doc["time"]["duration"] = "10 min"
+    scenario = scenario_from_dict(doc, base_dir=ROOT / "scenarios")
+    fast, ref = _on("numba", scenario, monkeypatch), _on("numpy", scenario, monkeypatch)
+    assert len(ref.updates) > 0
+    _same_on_either_path(fast, ref)
+
+
+def test_the_kernel_switch_refuses_a_value_it_does_not_know(monkeypatch):
+    monkeypatch.setenv(KERNEL_ENV, "fast")
+    with pytest.raises(ArgumentValueError, match="MICRON_COV_KERNEL: expected auto, numba or numpy, got 'fast'"):
+        use_compiled(10)
+    monkeypatch.setenv(KERNEL_ENV, "auto")
+    assert not use_compiled(AMORTISED_UPDATES - 1) and use_compiled(AMORTISED_UPDATES)
+    monkeypatch.setenv(KERNEL_ENV, "numpy")
+    assert not use_compiled(10**9)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field
+from itertools import repeat
 from typing import NamedTuple
 
 import numpy as np
@@ -35,11 +36,13 @@ import numpy as np
 from ..dataframes import pandas_module
 from ..engine.checks import CovarianceChecks, check_rows
 from ..engine.factored import doubling_m, group_variances
+from ..engine.frame_kernel import CompiledFrame, compiled_frame_holds, use_compiled
 from ..engine.plan import Stretch, matching_time, snapshot_times, update_times
 from ..engine.runner import Consumer, Run, display_states, walk
 from ..engine.two_stage import TwoStageFrame, holds_block_form
 from ..engine.updates import joseph_update, step_and_update
 from ..models.measurements import measurement_noise, observation_matrix
+from ..resources import update_count
 from ..units import display_factor
 from .alignment import run_start
 from .histories import StateHistories
@@ -83,6 +86,9 @@ class UpdateRecord(NamedTuple):
         """The gain K applied, shape (n, m), in the model's state order."""
         source = self.gain_source
         return source if isinstance(source, np.ndarray) else source[0].gain(source[1])
+
+
+_new_record = tuple.__new__  # UpdateRecord from a tuple in one C call (its _make is a Python classmethod)
 
 
 @dataclass
@@ -338,6 +344,7 @@ class AidedConsumer(Consumer):
         self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # TwoStageFrame while updates follow each other closely
         self._cache = {}
+        self._compiled = None  # the compiled two-stage frame, decided when the frame is first entered
         # a time-invariant model: fine stretches, the updates applied at their step ends inside them
         self.inline = self.coarse
         if self.inline:
@@ -417,11 +424,11 @@ class AidedConsumer(Consumer):
                 v, room = u + 1, max(1, FRAME_CHECK_EVERY - self._unchecked)
                 while v < len(ups) and ups[v][0] - ups[v - 1][0] <= FRAME_GAP and v - u < room:
                     v += 1
-                last, dues = ups[v - 1][0], dict(ups[u:v])
-                steps = [(float(ends[j]), dues.get(j, ()), bool(rec[j])) for j in range(lo, last + 1)]
-                self._append(self._frame.run(steps, self._fixed))
+                last = ups[v - 1][0]
+                updates = [(k - lo, due) for k, due in ups[u:v]]
+                self._append(self._frame.run_stretch(ends[lo : last + 1], rec[lo : last + 1], updates, self._fixed))
                 self._unchecked += v - u
-                t, lo, u = steps[-1][0], last + 1, v
+                t, lo, u = float(ends[last]), last + 1, v
                 if self._unchecked >= FRAME_CHECK_EVERY:
                     self._check(t, True)
             else:
@@ -482,7 +489,7 @@ class AidedConsumer(Consumer):
         self._leave_frame()
         if not holds_block_form(mats.phi, self.run.idx):
             return False
-        self._frame = TwoStageFrame(
+        self._frame = self._frame_type()(
             self.p,
             self.c,
             mats.phi,
@@ -494,9 +501,20 @@ class AidedConsumer(Consumer):
         self._frame_mats = mats
         return True
 
+    def _frame_type(self):
+        """The compiled frame where it is chosen (:func:`~micron_cov.engine.frame_kernel.use_compiled`) and takes every measurement."""
+        if self._compiled is None:
+            idx, n = self.run.idx, self.p.shape[0]
+            perm = np.concatenate([idx, np.setdiff1d(np.arange(n), idx)])
+            fixes = [self._fixed(i, 0.0)[:2] for i in range(len(self.run.scenario.measurements))]
+            self._compiled = use_compiled(update_count(self.run.scenario)) and compiled_frame_holds(
+                fixes, perm, idx.size
+            )
+        return CompiledFrame if self._compiled else TwoStageFrame
+
     def _sink(self, records):
         """Updates applied in the frame: ``(time, index, type, axes, innovation σ, gain source, H)`` each."""
-        self.updates.extend(map(UpdateRecord._make, records))
+        self.updates.extend(map(_new_record, repeat(UpdateRecord), records))
 
     def _leave_frame(self):
         """P (and E[x rᵀ]) back in x from the frame, which ends."""

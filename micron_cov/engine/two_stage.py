@@ -46,7 +46,7 @@ from scipy.linalg import lapack
 
 from .factored import doubling_psi
 
-__all__ = ["TwoStageFrame", "FrameGains", "holds_block_form"]
+__all__ = ["TwoStageFrame", "FrameGains", "holds_block_form", "selected_block"]
 
 
 def holds_block_form(phi, idx):
@@ -68,6 +68,42 @@ def holds_block_form(phi, idx):
         return False
     rest = np.setdiff1d(np.arange(phi.shape[0]), idx)
     return not np.any(phi[np.ix_(rest, idx)])
+
+
+def selected_block(H, R, perm, ns):
+    """The states a measurement selects, where it is a fix of m ≤ 3 adjacent noise states with a diagonal R.
+
+    Parameters
+    ----------
+    H : ndarray, shape (m, n)
+        Observation matrix, in the model's order.
+    R : ndarray, shape (m, m)
+        Measurement-noise covariance.
+    perm : ndarray of int, shape (n,)
+        The frame's order: the noise subspace first.
+    ns : int
+        Size s of the noise subspace.
+
+    Returns
+    -------
+    int or None
+        Where the selected block starts in the frame's order (H_s = [0 … I_m … 0], H_c = 0), or
+        None for any other H (its update takes the general kernel).
+    """
+    hp = np.asarray(H, float)[:, perm]
+    R = np.asarray(R, float)
+    m, h_s = hp.shape[0], hp[:, :ns]
+    cols = np.flatnonzero(np.any(h_s != 0, axis=0))
+    if (
+        np.any(hp[:, ns:])
+        or m > 3
+        or cols.size != m
+        or not np.array_equal(cols, np.arange(cols[0], cols[0] + m))
+        or not np.array_equal(h_s[:, cols], np.eye(m))
+        or not np.array_equal(R, np.diag(np.diag(R)))
+    ):
+        return None
+    return int(cols[0])
 
 
 def _small_inverse(s):
@@ -184,16 +220,8 @@ class _Observation:
         hp = np.asarray(H, float)[:, frame.perm]
         self.m, self.h_s = hp.shape[0], hp[:, :s].copy()
         self.h_c = hp[:, s:].copy() if np.any(hp[:, s:]) else None  # turns with the constants: H_c Φ_cc^k
-        cols = np.flatnonzero(np.any(self.h_s != 0, axis=0))
-        m = self.m
-        self.select = bool(
-            self.h_c is None
-            and m <= 3
-            and cols.size == m
-            and np.array_equal(cols, np.arange(cols[0], cols[0] + m))
-            and np.array_equal(self.h_s[:, cols], np.eye(m))
-            and np.array_equal(self.R, np.diag(np.diag(self.R)))
-        )
+        m, start = self.m, selected_block(H, R, frame.perm, s)
+        self.select = start is not None
         self.xt = np.zeros((s + m, s))  # [Aᵀ; K̄ᵀ], Aᵀ = I − H_sᵀ K̄ᵀ
         self.xt[:s] = np.eye(s)
         self.a, self.kt, self.xt_top = self.xt[:s].T, self.xt[s:], self.xt[:s]
@@ -202,7 +230,7 @@ class _Observation:
         self.pm, self.vm, self.theta_c = frame.pm, frame.vm, slice(frame.off, q)
         self.extra = {}  # slot → (S̄, Z, P̄⁻ H_sᵀ) of the general kernel
         if self.select:
-            lo, hi = self.lo, self.hi = int(cols[0]), int(cols[0]) + m
+            lo, hi = self.lo, self.hi = start, start + m
             self.noise = [float(x) for x in np.diag(self.R)]
             self.at_rows, self.i_rows = self.xt[lo:hi], np.eye(s)[lo:hi].copy()
             self.rows = [pm[lo:hi] for pm in frame.pm]  # H P̄⁻ (P̄⁻ symmetric)
@@ -441,6 +469,28 @@ class TwoStageFrame:
         rows, self._rows = self._rows, []
         return np.array(rows).reshape(-1, self.n)
 
+    def run_stretch(self, ends, recorded, updates, fixed):
+        """:meth:`run` of steps given as arrays: the same steps, the same rows.
+
+        Parameters
+        ----------
+        ends : ndarray, shape (N,) [s]
+            End time of each step.
+        recorded : ndarray of bool, shape (N,)
+            Whether a row is recorded after it.
+        updates : list of (int, tuple of int)
+            ``(step position, measurements due)`` of the steps with updates, in order.
+        fixed : callable
+            As for :meth:`run`.
+
+        Returns
+        -------
+        ndarray, shape (n_recorded, n) [SI²]
+        """
+        due = dict(updates)
+        steps = [(t, due.get(a, ()), r) for a, (t, r) in enumerate(zip(ends.tolist(), recorded.tolist()))]
+        return self.run(steps, fixed)
+
     def _stacked(self):
         """The pending updates grouped by H, and their θ rows Z in update order.
 
@@ -547,6 +597,10 @@ class TwoStageFrame:
             [(t, i, obs.kind, obs.axes, sigma, source, obs.H) for (obs, t, i, _), (sigma, source) in zip(slots, out)]
         )
 
+    def _v_now(self):
+        # [V | D] after the last step
+        return self.vtop[self.j]
+
     def covariance(self):
         """P and ``E[x rᵀ]`` in x (the model's order): P symmetrised, P before symmetrising, E[x rᵀ].
 
@@ -559,7 +613,8 @@ class TwoStageFrame:
         self._condition()
         s, off, q, C = self.ns, self.off, self.q, self.C
         t = self.power(self.k)
-        v = self.vtop[self.j][:, :q]
+        vd = self._v_now()
+        v = vd[:, :q]
         vc = v @ C
         raw = np.empty((self.n, self.n))
         raw[:s, :s] = self.pb + vc @ v.T
@@ -570,7 +625,7 @@ class TwoStageFrame:
         c = None
         if self.er is not None:
             c = np.empty((self.n, self.nr))
-            c[:s] = self.vtop[self.j][:, q:] + v @ self.er
+            c[:s] = vd[:, q:] + v @ self.er
             c[s:] = t @ self.er[off:]
             c = c[self.inv]
         return 0.5 * (raw + raw.T), raw, c
