@@ -407,3 +407,21 @@ def test_the_direct_simulation_samples_the_white_noise_and_the_walk_at_its_truth
 if __name__ == "__main__":
     for f in (test_velocity_random_walk_grows_as_vrw_sqrt_t_then_schuler,):
         f()
+
+
+@pytest.mark.slow
+def test_the_stated_uncertainty_is_the_spread_between_records():
+    """Over 20 synthetic 4-h records the normalised errors (fit − truth)/σ of the white level N, the
+    bias instability B and the random walk K have an RMS near 1 (0.5-1.6: 20 draws give it to about
+    ±0.3 at 2σ). Measured 1.10, 0.72, 0.69. With the terms of the overlapping sum taken as each
+    point's degrees of freedom and no sampling error of the Markov realisation, they were 0.4, 3.2, 6."""
+    deg_hr = DEG / HR
+    N, B, tc = 0.002 * DEG / 60.0, 0.05 * deg_hr, 120.0
+    z = {"white": [], "bias_instability": [], "random_walk": []}
+    for seed in range(20):
+        x = allan.synthetic_record(144_000, 0.1, white=N, bias_instability=B, correlation_time=tc, seed=100 + seed)
+        fit = allan.fit_record(x, 0.1)
+        for key, truth in (("white", N), ("bias_instability", B), ("random_walk", 0.0)):
+            z[key].append((getattr(fit, key) - truth) / fit.sigma[key])
+    rms = {k: float(np.sqrt(np.mean(np.square(v)))) for k, v in z.items()}
+    assert all(0.5 < r < 1.6 for r in rms.values()), rms

@@ -33,6 +33,7 @@ __all__ = [
     "allan_deviation",
     "allan_variance_model",
     "markov_allan_variance",
+    "equivalent_dof",
     "AllanFit",
     "fit_allan",
     "fit_record",
@@ -66,8 +67,9 @@ def allan_deviation(rate, dt, taus=None, per_decade=10):
     adev : ndarray, shape (p,) or (p, k) [SI]
         σ_A(τ): ``σ_A² = Σ_k (θ_{k+2m} − 2θ_{k+m} + θ_k)² / (2τ²(n − 2m + 1))`` with θ the
         running integral of the record (θ_0 = 0).
-    count : ndarray of int, shape (p,)
-        Number of terms of each sum, n − 2m + 1.
+    edf : ndarray, shape (p,)
+        Equivalent degrees of freedom of each σ_A² (:func:`equivalent_dof`): its relative
+        error is √(2/edf).
     """
     x = np.asarray(rate, float)
     one = x.ndim == 1
@@ -85,7 +87,37 @@ def allan_deviation(rate, dt, taus=None, per_decade=10):
     for i, k in enumerate(m):
         d = theta[2 * k :] - 2.0 * theta[k:-k] + theta[: -2 * k]
         out[i] = np.sqrt(np.mean(d * d, axis=0) / 2.0) / (k * dt)
-    return m * dt, (out[:, 0] if one else out), n - 2 * m + 1
+    return m * dt, (out[:, 0] if one else out), equivalent_dof(n, m)
+
+
+def equivalent_dof(n, m):
+    """Equivalent degrees of freedom of the overlapping Allan variance at τ = m dt of n rate samples.
+
+    The least of the white, flicker and random-walk rate-noise forms (W. J. Riley, *Handbook of
+    Frequency Stability Analysis*, NIST SP 1065, 2008, Table 5, with N = n + 1 phase points): the
+    noise behind each τ is not known before the fit, and the least is the honest bound. Its terms
+    overlap, so it is far below the n − 2m + 1 terms of the sum (about 3N/2m for white noise).
+
+    Parameters
+    ----------
+    n : int
+        Rate samples.
+    m : array_like of int
+        Averaging factors (τ = m dt).
+
+    Returns
+    -------
+    ndarray
+        The equivalent degrees of freedom of each σ_A² (at least 1).
+    """
+    big_n = float(n + 1)
+    m = np.asarray(m, float)
+    white = (3.0 * (big_n - 1.0) / (2.0 * m) - 2.0 * (big_n - 2.0) / big_n) * 4.0 * m**2 / (4.0 * m**2 + 5.0)
+    flicker = np.where(
+        m < 2, 2.0 * (big_n - 2.0) ** 2 / (2.3 * big_n - 4.9), 5.0 * big_n**2 / (4.0 * m * (big_n + 3.0 * m))
+    )
+    walk = (big_n - 2.0) / m * ((big_n - 1.0) ** 2 - 3.0 * m * (big_n - 1.0) + 4.0 * m**2) / (big_n - 3.0) ** 2
+    return np.maximum(np.minimum(np.minimum(white, flicker), walk), 1.0)
 
 
 def markov_allan_variance(tau, sigma, correlation_time):
@@ -211,17 +243,29 @@ def _nnls_fit(basis, y, w):
     return c, cov, float(np.sum((a @ c - y * w) ** 2))
 
 
-def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
+def _basis(tau, t_c):
+    # the Allan variances of unit N², σ_M² and K² at correlation time t_c
+    return np.column_stack([1.0 / tau, markov_allan_variance(tau, 1.0, t_c), tau / 3.0])
+
+
+def _fits_over_grid(tau, y, w, grid):
+    # the fit of N², σ_M², K² at each T_c of the grid: (c, cov, weighted residual) each
+    return [_nnls_fit(_basis(tau, t_c), y, w) for t_c in grid]
+
+
+def fit_allan(tau, adev, kind="gyro", edf=None, correlation_times=None, duration=None):
     """Fit N, B (with T_c) and K to an Allan deviation.
 
     The model's Allan variance is linear in N², σ_M² and K² for a given T_c: for each T_c of
     a log grid (``correlation_times``, default 40 values from the shortest to the longest τ)
     the three are a non-negative least-squares fit of σ_A² with each point weighted by its
-    relative error; the T_c of the least residual is kept. Uncertainties: each point's σ_A² has
-    the relative error 2/√(2K) (K = the terms of its sum, ``count``; 20 % where not given), the
-    least-squares covariance of the squares is scaled by the points per octave of τ (overlapping
-    estimates of neighbouring τ share most of their data, so they count as one) and carried to
-    the levels (σ_N = σ_{N²}/2N).
+    relative error √(2/edf) (20 % where ``edf`` is not given); the weights are taken from the data
+    first, then twice from the fitted model (weights from the data pull the fit low), and the T_c
+    of the least residual is kept. Uncertainties: the least-squares covariance of the squares,
+    scaled by the points per octave of τ (overlapping estimates of neighbouring τ share most of
+    their data, so they count as one), σ_M² widened by its spread over the T_c within Δχ² ≤ 1
+    of the best and by the sampling error of one realisation of the Markov process over the
+    record's length T (relative √(4 T_c/T)), carried to the levels (σ_N = σ_{N²}/2N).
 
     Parameters
     ----------
@@ -231,10 +275,13 @@ def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
         σ_A(τ).
     kind : str
         ``"gyro"`` or ``"accelerometer"`` (names the units of :func:`scenario_fragment`).
-    count : array_like of int, optional
-        Terms of each point's sum (:func:`allan_deviation`'s third output).
+    edf : array_like, optional
+        Equivalent degrees of freedom of each point's σ_A² (:func:`allan_deviation`'s third
+        output, :func:`equivalent_dof`).
     correlation_times : array_like [s], optional
         Grid of T_c to try.
+    duration : float [s], optional
+        Length of the record (default 2 τ_max, the longest τ an overlapping deviation reaches).
 
     Returns
     -------
@@ -247,24 +294,32 @@ def fit_allan(tau, adev, kind="gyro", count=None, correlation_times=None):
     tau, adev = tau[ok], adev[ok]
     if tau.size < 3:
         raise ArgumentValueError(f"fit_allan: expected at least 3 points of τ > 0 and σ > 0, got {tau.size}")
-    rel = np.full(tau.size, 0.2) if count is None else np.sqrt(2.0 / np.maximum(np.asarray(count, float)[ok], 1.0))
+    rel = np.full(tau.size, 0.2) if edf is None else np.sqrt(2.0 / np.maximum(np.asarray(edf, float)[ok], 1.0))
     y = adev**2
-    w = 1.0 / (y * rel)  # 1/σ of each σ_A²
     grid = (
         np.logspace(np.log10(tau.min()), np.log10(tau.max()), 40)
         if correlation_times is None
         else np.asarray(correlation_times, float)
     )
-    best = None
-    for t_c in grid:
-        basis = np.column_stack([1.0 / tau, markov_allan_variance(tau, 1.0, t_c), tau / 3.0])
-        c, cov, res = _nnls_fit(basis, y, w)
-        if best is None or res < best[3]:
-            best = (t_c, c, cov, res)
-    t_c, c, cov, res = best
+    w = 1.0 / (y * rel)  # 1/σ of each σ_A², first from the data
+    for _ in range(3):  # then from the fitted model: weights from the data pull a fit low
+        fits = _fits_over_grid(tau, y, w, grid)
+        k = int(np.argmin([f[2] for f in fits]))
+        w = 1.0 / (np.maximum(_basis(tau, grid[k]) @ fits[k][0], 1e-3 * y) * rel)
+    fits = _fits_over_grid(tau, y, w, grid)
+    res_all = np.array([f[2] for f in fits])
+    k = int(np.argmin(res_all))
+    t_c, (c, cov, res) = float(grid[k]), fits[k]
     per_octave = max(1.0, (tau.size - 1) / max(np.log2(tau.max() / tau.min()), 1e-12))
     dof = max(tau.size - 4, 1)
-    cov = cov * per_octave * max(1.0, res / dof)
+    scale = per_octave * max(1.0, res / dof)
+    cov = cov * scale
+    # T_c is chosen, not known: the σ_M² of every T_c within Δχ² ≤ 1 of the best widens its 1σ
+    near = (res_all - res) / scale <= 1.0
+    spread = np.ptp([f[0][1] for f, keep in zip(fits, near) if keep]) / 2.0
+    # one record holds one realisation of the Markov process: its variance is known to √(4 T_c/T)
+    record = 2.0 * float(tau.max()) if duration is None else float(duration)
+    cov[1, 1] += spread**2 + 4.0 * t_c / record * c[1] ** 2
     levels = np.sqrt(c)
     sig = np.sqrt(np.diag(cov))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -300,8 +355,8 @@ def fit_record(rate, dt, kind="gyro", per_decade=10):
     AllanFit
         With the record's deviation as its data.
     """
-    tau, adev, count = allan_deviation(rate, dt, per_decade=per_decade)
-    return fit_allan(tau, adev, kind, count)
+    tau, adev, edf = allan_deviation(rate, dt, per_decade=per_decade)
+    return fit_allan(tau, adev, kind, edf, duration=np.shape(rate)[0] * dt)
 
 
 def fit_levels(fit):
