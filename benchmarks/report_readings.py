@@ -5,6 +5,8 @@ Run from the repository root::
     PYTHONPATH=. python benchmarks/report_readings.py mesg        # Table 2.2-2
     PYTHONPATH=. python benchmarks/report_readings.py vibration   # Table 2.3-2, cases 7 and 8
     PYTHONPATH=. python benchmarks/report_readings.py roll        # Table 2.4-3, trajectory 4a nominal
+    PYTHONPATH=. python benchmarks/report_readings.py implementation   # the perfect rows and cases 7, 8
+                                                                       #   under each implementation choice
 
 The MESG inputs enter the errors linearly at these levels (checked below: the direct run of each
 reading beside its linear prediction), so every deterministic pattern of the twelve MESG inputs
@@ -16,6 +18,7 @@ the largest magnitude (Table 2.3-2), beside the report's.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import sys
 from pathlib import Path
@@ -28,6 +31,7 @@ from micron_cov.mcsp import Rates, TrialErrors  # noqa: E402
 from micron_cov.mcsp.ensemble import simulate_trials  # noqa: E402
 from micron_cov.mcsp.errors import fixed_errors  # noqa: E402
 from micron_cov.scenario.loader import scenario_from_dict  # noqa: E402
+from micron_cov.scenario.spec import ImplementationSpec  # noqa: E402
 from micron_cov.scenario.yaml_safe import read_yaml  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -247,5 +251,61 @@ def roll():
     )
 
 
+#: Table 2.2-2 perfect row; Table 2.4-3 perfect rows: N, E, radial position [ft], N, E, radial velocity [ft/s].
+PERFECT = {
+    "mesg_study_perfect": (-2.1, -3.8, 4.3, -0.010, -0.034, 0.054),
+    "high_roll_4_perfect": (-0.226, -0.285, 0.364, -0.164e-3, -2.47e-3, 2.48e-3),
+    "high_roll_4a_perfect": (-0.282, -0.051, 0.287, -1.92e-3, -2.80e-3, 3.40e-3),
+}
+#: The implementation readings: a label and the ImplementationSpec keywords (SI quanta).
+READINGS = (
+    ("ideal (defaults: midpoint, average, float64, no quanta)", {}),
+    ("euler", {"integration": "euler"}),
+    ("start", {"projection": "start"}),
+    ("euler + start", {"integration": "euler", "projection": "start"}),
+    ("float32", {"arithmetic": "float32"}),
+    ("euler + start + float32", {"integration": "euler", "projection": "start", "arithmetic": "float32"}),
+    ("pulse 0.001 ft/s", {"accelerometer_quantum": 0.001 * FT}),
+    ("pulse 0.01 ft/s", {"accelerometer_quantum": 0.01 * FT}),
+    ("pulse 0.02 ft/s", {"accelerometer_quantum": 0.02 * FT}),
+    ("pulse 0.1 ft/s", {"accelerometer_quantum": 0.1 * FT}),
+    ("readout 1 urad", {"readout_quantum": 1e-6}),
+    ("readout 5 urad", {"readout_quantum": 5e-6}),
+    ("readout 2^-16 (15.3 urad)", {"readout_quantum": 2.0**-16}),
+)
+
+
+def with_choices(sc, **choices):
+    """The scenario with its navigation computer's implementation replaced."""
+    spec = dataclasses.replace(sc.simulation, implementation=ImplementationSpec(**choices))
+    return dataclasses.replace(sc, simulation=spec)
+
+
+def fly(sc, maximum=False):
+    """Table of the scenario's fixed errors (zero for a perfect scenario) flown once."""
+    e = simulate_trials(sc, [fixed_errors(sc) or TrialErrors()], rates=Rates(**sc.simulation.rates))[0]
+    return table(e, maximum)
+
+
+def implementation():
+    print("Perfect-instrument rows under each implementation reading, ours / report (terminal):")
+    print("N pos, E pos, radial pos [ft], N vel, E vel, radial vel [ft/s]")
+    for name, report in PERFECT.items():
+        sc = load_scenario(SCENARIOS / f"{name}.yaml")
+        print(f"\n{name}")
+        for label, choices in READINGS:
+            t = fly(with_choices(sc, **choices))
+            print(f"| {label} | " + " | ".join(f"{o:+.3g} / {r:+.3g}" for o, r in zip(t, report)) + " |")
+    print("\nTable 2.3-2 (maximum over 30 s), ours / report: N pos, E pos [ft], N vel, E vel [ft/s]")
+    closest = ((7, {}), (7, {"units": "rad/s", "start": "rest", "axis": [1, 1, 0]}), (8, {}))
+    for case, kw in (*closest, (8, {"start": "rest", "axis": [1, 1, 0]})):
+        sc = vibration_doc(case, **kw)
+        print(f"\ncase {case}, " + (", ".join(f"{k} {v}" for k, v in kw.items()) or "as shipped"))
+        for label, choices in READINGS[:6]:
+            t = fly(with_choices(sc, **choices), maximum=True)[[0, 1, 3, 4]]
+            print(f"| {label} | " + " | ".join(f"{o:+.4g} / {r:+.4g}" for o, r in zip(t, TABLE_2_3_2[case])) + " |")
+
+
 if __name__ == "__main__":
-    {"mesg": mesg, "vibration": vibration, "roll": roll}[sys.argv[1] if len(sys.argv) > 1 else "mesg"]()
+    commands = {"mesg": mesg, "vibration": vibration, "roll": roll, "implementation": implementation}
+    commands[sys.argv[1] if len(sys.argv) > 1 else "mesg"]()
