@@ -13,6 +13,11 @@ a swept value is checked exactly as if it had been written in the file.
 ``attitude.euler.heading``, ``errors.mesg1.bias_drift``, ``instruments``); a
 triad key sets all three axes, ``KEY[i]`` one axis. Several ``--set`` give the
 cartesian product.
+
+A sweep of ``simulation.*`` keys (:data:`SIMULATION_KEYS`: loop rates, the navigation
+computer's implementation, the start) flies every point through the direct simulation
+(:func:`micron_cov.mcsp.study.simulated_point`) instead of ``propagate``: the mechanization-error
+study of docs/mcsp.md.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from ..dataframes import label as frame_label
 from ..dataframes import pandas_module
 from ..errors import MicronCovError, nearest_name, shorten
 from ..frames import nearest_rotation
+from ..mcsp.study import simulated_point
 from ..scenario.loader import scenario_from_dict
 from ..scenario.yaml_safe import check_path, read_yaml
 from ..units import display_factor
@@ -46,6 +52,8 @@ __all__ = [
     "sweep_size",
     "run_sweep",
     "SWEEP_KEYS",
+    "SIMULATION_KEYS",
+    "is_simulation_sweep",
 ]
 
 
@@ -95,6 +103,39 @@ SWEEP_KEYS = dict(
     },
     **_error_keys(),
 )
+
+#: ``simulation.*`` keys a sweep may set (each one entry); a sweep of any of them runs ``simulate``.
+SIMULATION_KEYS = {
+    "simulation.tlf": 1,
+    "simulation.flf": 1,
+    "simulation.slf": 1,
+    "simulation.start": 1,
+    "simulation.mechanization.integration": 1,
+    "simulation.mechanization.projection": 1,
+    "simulation.mechanization.arithmetic": 1,
+    "simulation.quantization.accelerometer": 1,
+    "simulation.quantization.readout": 1,
+}
+
+#: Every key ``--set`` takes.
+_ALL_KEYS = {**SWEEP_KEYS, **SIMULATION_KEYS}
+
+
+def is_simulation_sweep(settings):
+    """Whether a sweep sets a ``simulation.*`` key (its points then run the direct simulation).
+
+    Parameters
+    ----------
+    settings : sequence of Setting
+        The ``--set`` options.
+
+    Returns
+    -------
+    bool
+        True if any key is one of :data:`SIMULATION_KEYS`.
+    """
+    return any(s.key in SIMULATION_KEYS for s in settings)
+
 
 #: Most points one ``START:STOP:N`` range may hold (a product of ranges is bounded by the pre-flight check).
 MAX_RANGE_POINTS = 100_000
@@ -211,15 +252,13 @@ def parse_set(text):
     if not match:
         raise SweepError(f"{option}: {shorten(key_text)!r} is not a dotted key such as errors.mesg1.bias_drift[0]")
     key, index = match.group(1), match.group(2)
-    if key not in SWEEP_KEYS:
-        close = nearest_name(key, list(SWEEP_KEYS))
+    if key not in _ALL_KEYS:
+        close = nearest_name(key, list(_ALL_KEYS))
         hint = f" (did you mean '{close}'?)" if close else ""
         raise SweepError(f"--set: unknown scenario key '{shorten(key)}'{hint}")
-    if index is not None and not 0 <= int(index) < SWEEP_KEYS[key] or (index is not None and SWEEP_KEYS[key] == 1):
-        raise SweepError(
-            f"--set: {key} has {SWEEP_KEYS[key]} entr{'y' if SWEEP_KEYS[key] == 1 else 'ies'}; "
-            f"index [{index}] is out of range"
-        )
+    size = _ALL_KEYS[key]
+    if index is not None and not 0 <= int(index) < size or (index is not None and size == 1):
+        raise SweepError(f"--set: {key} has {size} entr{'y' if size == 1 else 'ies'}; index [{index}] is out of range")
     if not value_text:
         raise SweepError(f"{option}: no values after '='")
     if ":" in value_text and key != "instruments":
@@ -315,7 +354,7 @@ def apply_setting(document, setting, value, base_dir=None):
         if not isinstance(node.get(part), dict):
             node[part] = {}
         node = node[part]
-    leaf, size = parts[-1], SWEEP_KEYS[key]
+    leaf, size = parts[-1], _ALL_KEYS[key]
     if setting.index is None:
         node[leaf] = [value] * size if size == 3 else value
         return
@@ -401,6 +440,9 @@ def run_sweep(
     model=None,
     keep_results=False,
     progress=None,
+    simulate=False,
+    trials=1,
+    seed=0,
 ):
     """Run every point of a sweep; a failing point is reported and the others go on.
 
@@ -427,6 +469,14 @@ def run_sweep(
         Keep each point's full :class:`~micron_cov.analysis.propagate.Result`.
     progress : callable, optional
         Called with no argument after each point.
+    simulate : bool
+        Fly every point through the direct simulation (:func:`micron_cov.mcsp.study.simulated_point`)
+        instead of ``propagate``: each output is the |error| of one trial (or the RMS of
+        ``trials``), at the end or its peak over the run.
+    trials : int
+        Trials per simulated point (1: one deterministic trial).
+    seed : int
+        Seed of the simulated points' error draws (as ``micron-cov simulate --seed``).
 
     Returns
     -------
@@ -446,7 +496,7 @@ def run_sweep(
             for s, v in zip(settings, values):
                 apply_setting(doc, s, v, base_dir)
             scenario = loader(doc, base_dir=base_dir, source=source)
-            result = propagate(scenario, model=model)
+            result = simulated_point(scenario, trials, seed) if simulate else propagate(scenario, model=model)
             rms = result.rms[-1] if at == "end" else result.rms.max(axis=0)
             for name in outputs:
                 if name not in result.names:

@@ -18,6 +18,7 @@ DEFAULT_OUTPUTS = "psi_N,psi_E,psi_D,dv_N,dv_E,dv_D,dr_N,dr_E,dr_D"
 #: Subdirectory of the per-point histories: one entry of the result set, replaced as a whole by every run.
 POINTS_DIR = "points"
 #: Every entry this command can write (DIR/.micron-cov.json records which ones a run wrote).
+#: A simulated point's directory holds errors.csv (one trial's signed errors) beside rms.csv.
 SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
 
 
@@ -64,11 +65,49 @@ SWEEP_FILES = ("sweep.csv", POINTS_DIR, "sweep.png", "sweep_histories.png")
     show_default=True,
     help="Terminal RMS, or the peak RMS over the run.",
 )
+@click.option(
+    "--simulate",
+    is_flag=True,
+    help="Fly every point through the direct simulation (simulate) instead of propagate; "
+    "implied by any simulation.* key.",
+)
+@click.option(
+    "--trials",
+    "trials_text",
+    default="1",
+    show_default=True,
+    metavar="N",
+    help="With a simulated sweep: trials per point (1: one deterministic trial; above 1: their RMS).",
+)
+@click.option(
+    "--seed",
+    "seed_text",
+    default="0",
+    show_default=True,
+    metavar="S",
+    help="With a simulated sweep: seed of the error draws, as simulate --seed.",
+)
 @model_option
 @units_option
 @quiet_option
 @yes_option
-def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histories, at, model, units, quiet, yes):
+def sweep(
+    scenario_file,
+    sets,
+    outdir,
+    plot,
+    output_states,
+    plot_states,
+    histories,
+    at,
+    simulate,
+    trials_text,
+    seed_text,
+    model,
+    units,
+    quiet,
+    yes,
+):
     """Run the scenario in FILE over a grid of values of one or more keys.
 
     \b
@@ -86,6 +125,17 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
     Several --set give every combination. Setting attitude.euler.* on a
     scenario whose attitude is a C_ML first converts it to its 3-2-1 angles.
 
+    \b
+    A mechanization-error study: simulation.tlf, .flf, .slf, .start,
+    simulation.mechanization.integration (midpoint, euler), .projection
+    (average, start), .arithmetic (float64, float32),
+    simulation.quantization.accelerometer, .readout fly every point through
+    the direct simulation (as --simulate does for any key): one trial, its
+    errors the scenario's simulation.errors or drawn with --seed (none with
+    perfect instruments), or the RMS of --trials N; each output is the |error|
+    at the end (or its peak, --at peak), and DIR/points/NNN_LABEL/ holds
+    rms.csv and, for one trial, errors.csv (the signed errors).
+
     Writes DIR/sweep.csv (swept values, RMS of each output state in display
     units, and an error column), DIR/points/NNN_LABEL/rms.csv (the RMS
     history of every point that ran, as propagate writes it) and with --plot
@@ -101,8 +151,10 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
           --plot --plot-states psi_D,dr_E
       micron-cov sweep scenarios/lab_anaheim.yaml --set errors.mesg1.bias_drift="0.005 deg/hr,0.01 deg/hr" \\
           --set attitude.euler.heading="0 deg,90 deg" --output-state dr_N,dr_E --at peak
+      micron-cov sweep scenarios/mesg_study_perfect.yaml --set simulation.slf="16 Hz,32 Hz,64 Hz" \\
+          --set simulation.mechanization.integration=midpoint,euler --plot
     """
-    from ..analysis.sweep import parse_set, run_sweep, sweep_size
+    from ..analysis.sweep import is_simulation_sweep, parse_set, run_sweep, sweep_size
     from ..output.outdir import ResultWriter
     from ..output.sweep_files import write_sweep_csv, write_sweep_histories
     from ..output.tables import sweep_lines
@@ -112,10 +164,16 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
     n_points = sweep_size(settings)
     outputs = _states("--output-state", output_states)
     shown = _states("--plot-states", plot_states)
+    simulate = simulate or is_simulation_sweep(settings)
+    trials, seed = _simulation_options(simulate, trials_text, seed_text, model)
     scenario = load_with_units(scenario_file, units)
-    check_sweep(scenario, model, settings, n_points, yes)
+    if simulate:
+        _check_simulated_sweep(scenario, settings, n_points, trials, yes)
+    else:
+        check_sweep(scenario, model, settings, n_points, yes)
     base_dir = Path(scenario_file).parent
     run = dict(at=at, base_dir=base_dir, source=str(scenario_file), model=model, keep_results=histories or plot)
+    run.update(simulate=simulate, trials=trials, seed=seed)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/sweep")
     with ResultWriter(outdir, family=SWEEP_FILES, command="sweep") as writer:  # DIR checked before the points
         if not quiet and n_points > 1:
@@ -133,7 +191,7 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
         if plot:
             from ..output.plots import plot_sweep, plot_sweep_histories
 
-            what = f"RMS at the {'end' if at == 'end' else 'peak'}"
+            what = f"{_quantity(simulate, trials)} at the {'end' if at == 'end' else 'peak'}"
             plot_sweep(writer.path("sweep.png"), points, settings, outputs, title=f"{scenario.name}: {what}")
             plot_sweep_histories(
                 writer.path("sweep_histories.png"),
@@ -146,14 +204,76 @@ def sweep(scenario_file, sets, outdir, plot, output_states, plot_states, histori
         point.result = None  # the histories are written; free them
     if quiet:
         return
-    for line in sweep_lines(points, settings, outputs, at, scenario.name):
+    for line in sweep_lines(points, settings, outputs, at, scenario.name, quantity=_quantity(simulate, trials)):
         click.echo(line)
     written = (
         ["sweep.csv"]
         + ([f"{POINTS_DIR}/*/rms.csv"] if histories else [])
+        + ([f"{POINTS_DIR}/*/errors.csv"] if histories and simulate and trials == 1 else [])
         + (["sweep.png", "sweep_histories.png"] if plot else [])
     )
     click.echo(f"wrote {outdir}/" + ", ".join(written))
+
+
+def _quantity(simulate, trials):
+    """What each output of the sweep is, in words."""
+    if not simulate:
+        return "RMS"
+    return "|error| of one simulated trial" if trials == 1 else f"RMS of {trials} simulated trials"
+
+
+def _simulation_options(simulate, trials_text, seed_text, model):
+    """``(trials, seed)`` of a simulated sweep; --trials, --seed refused without one, --model with one."""
+    if not simulate:
+        for option, text, default in (("--trials", trials_text, "1"), ("--seed", seed_text, "0")):
+            if text != default:
+                fail(f"{option}: only for a simulated sweep (a simulation.* key or --simulate)")
+        return 1, 0
+    if model is not None:
+        fail("--model: not for a simulated sweep (the direct simulation flies the mechanization, no error model)")
+    return _count("--trials", trials_text, 1, "a positive"), _count("--seed", seed_text, 0, "a non-negative")
+
+
+def _count(option, text, least, what):
+    """An integer option of at least ``least`` (else a one-line error)."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        value = least - 1
+    if value < least:
+        fail(f"{option}: expected {what} integer, got {shorten(repr(text))}")
+    return value
+
+
+def _check_simulated_sweep(scenario, settings, n_points, trials, yes):
+    """Pre-flight of a simulated sweep: every point sized like one ``simulate`` at the highest swept TLF."""
+    import math
+
+    from ..mcsp import Rates
+    from ..mcsp.sizing import check_trial_fits, default_chunk, ensemble_bytes, single_trial_bytes
+    from ..resources import simulate_estimate
+    from ..units import parse_quantity
+    from .preflight import confirm_run
+
+    tlf = scenario.simulation.tlf
+    for s in settings:
+        if s.key == "simulation.tlf":
+            try:
+                tlf = max([tlf] + [parse_quantity(v, "frequency", s.key) for v in s.values])
+            except (ValueError, ArithmeticError, TypeError):
+                pass  # the point that holds the bad value reports it
+    rates = Rates(tlf, tlf, tlf)
+    n_times = math.ceil(scenario.n_steps / scenario.output_stride) + 1
+    if trials == 1:
+        check_trial_fits(n_times, rates)
+        chunk, n_bytes = 1, single_trial_bytes(n_times, rates)
+    else:
+        chunk = default_chunk(rates, n_times, trials)
+        n_bytes = ensemble_bytes(n_times, trials, chunk, rates)
+    one = simulate_estimate(scenario.duration, tlf, trials, chunk, n_bytes)
+    from dataclasses import replace
+
+    confirm_run(replace(one, what=f"a simulated sweep of {n_points} points", seconds=n_points * one.seconds), yes)
 
 
 def _states(option, text):

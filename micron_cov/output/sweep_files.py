@@ -11,6 +11,7 @@ from pathlib import Path
 from ..units import display_factor
 from .files import format_number
 from .results import write_rms_csv
+from .simulation_files import write_errors_csv
 
 __all__ = ["sweep_table", "write_sweep_csv", "sweep_point_label", "write_sweep_histories"]
 
@@ -106,6 +107,9 @@ def sweep_point_label(number, point, settings):
 def write_sweep_histories(directory, points, settings):
     """Write ``DIRECTORY/NNN_LABEL/rms.csv`` (as ``propagate`` writes it) for every point that ran.
 
+    A point flown by one simulated trial (:class:`~micron_cov.mcsp.study.SimulatedPoint` with
+    signed ``errors``) also gets ``errors.csv``, its signed errors as ``simulate`` writes them.
+
     Parameters
     ----------
     directory : path-like
@@ -128,5 +132,8 @@ def write_sweep_histories(directory, points, settings):
         name = sweep_point_label(number, point, settings)
         (directory / name).mkdir(parents=True)
         write_rms_csv(directory / name / "rms.csv", point.result)
+        signed = getattr(point.result, "errors", None)
+        if signed is not None:
+            write_errors_csv(directory / name / "errors.csv", point.result, point.result.states)
         names.append(name)
     return names

@@ -168,7 +168,7 @@ def montecarlo_lines(result, level=MONTECARLO_BAND_LEVEL):
     return lines
 
 
-def sweep_lines(points, settings, outputs, at, name):
+def sweep_lines(points, settings, outputs, at, name, quantity="RMS"):
     """The sweep table: swept values, the RMS of each output state, errors.
 
     Parameters
@@ -183,6 +183,8 @@ def sweep_lines(points, settings, outputs, at, name):
         Which RMS the points hold (for the title line).
     name : str
         Scenario name (for the title line).
+    quantity : str
+        What each output is, for the title line (``RMS``; ``|error| of one simulated trial``).
 
     Returns
     -------
@@ -194,7 +196,7 @@ def sweep_lines(points, settings, outputs, at, name):
     widths = [min(w, 24) if i < len(settings) else w for i, w in enumerate(widths)]
     ran = sum(p.error is None for p in points)
     lines = [
-        f"{name}: {ran} of {len(points)} points ran, RMS at the {at}",
+        f"{name}: {ran} of {len(points)} points ran, {quantity} at the {at}",
         "  " + " ".join(h.rjust(w) for h, w in zip(header[:-1], widths)) + "  error",
     ]
     for row in rows:
