@@ -73,6 +73,9 @@ __all__ = [
     "EX_DRIFT_RANDOM",
     "RATE_WALK_STATES",
     "N_RATE_WALK",
+    "GYRO_BI_STATES",
+    "ACC_BI_STATES_L",
+    "ACC_BI_STATES_M",
 ]
 
 LEVEL_AXES = ("N", "E", "D")
@@ -211,6 +214,23 @@ RATE_WALK_STATES = tuple(
     StateInfo(f"drift_walk_{a}", f"rate random walk of the drift, ε_w{a} in L", "deg/hr") for a in LEVEL_AXES
 )
 N_RATE_WALK = len(RATE_WALK_STATES)
+
+# --- the bias instabilities' own states (both models, only when the scenario gives one) ----------
+#: ε_bi in L: the gyro bias instability's first-order Markov process (``errors.bias_instability.gyro``),
+#: beside the random drift ε_r (it enters ψ̇ as ε_r does). Appended after the model's states
+#: (and ε_w) only when the scenario gives a non-zero gyro bias instability.
+GYRO_BI_STATES = tuple(
+    StateInfo(f"drift_bi_{a}", f"gyro bias instability ε_bi{a} in L (Markov)", "deg/hr") for a in LEVEL_AXES
+)
+#: ∇_bi of the micron45 model, in L as its ∇_r (rule R1): the accelerometer bias instability's
+#: Markov process (``errors.bias_instability.accelerometer``), beside ∇_r.
+ACC_BI_STATES_L = tuple(
+    StateInfo(f"acc_bi_{a}", f"accelerometer bias instability ∇_bi{a} in L (Markov)", "ug") for a in LEVEL_AXES
+)
+#: ∇_bi of the exact model, in M as its ∇_r.
+ACC_BI_STATES_M = tuple(
+    StateInfo(f"acc_bi_{a}", f"accelerometer bias instability, case {a} (Markov)", "ug") for a in CASE_AXES
+)
 
 
 NAV_NAMES = tuple(s.name for s in NAV_STATES)

@@ -1,9 +1,10 @@
 # The laboratory case (lab_anaheim.yaml) with its instruments' noise as a datasheet gives it
 # (docs/scenario.md, "IMU noise"): angle and velocity random walk, and the bias instability of
 # the gyros and the accelerometers in place of lab_anaheim's random drift and random
-# accelerometer error (each bias instability is the first-order Markov process on those
-# states). A rate random walk ("rate_random_walk: 1e-4 deg/hr/sqrt(hr)") may join them: it has
-# states of its own (ε_w, after the 45), so this file without one keeps its 45 states.
+# accelerometer error. Each bias instability is its first-order Markov approximation on states
+# of its own (ε_bi, ∇_bi after the 45: 51 states), so lab_anaheim's random drift and random
+# accelerometer error could join them, as could a rate random walk
+# ("rate_random_walk: 1e-4 deg/hr/sqrt(hr)", on ε_w).
 name: lab_anaheim_imu_noise
 model: micron45
 instruments: ../models/mesg_nominal.yaml     # MESG 1 and 2: 0.0100 deg/hr, 0.100 mrad
@@ -37,8 +38,8 @@ errors:                                      # 1 sigma; MESG bias drift and ARO 
   angle_random_walk: "0.001 deg/sqrt(hr)"    # M, each gyro axis: white rate noise
   velocity_random_walk: "10 ug/sqrt(Hz)"     # M, each accelerometer: white specific-force noise
   bias_instability:                          # B (IEEE Std 952): Allan floor 0.664 B; run as Markov σ = 1.076 B
-    gyro: "0.002 deg/hr"                     # L, on the random-drift states
-    accelerometer: "10 ug"                   # M, on the random accelerometer states
+    gyro: "0.002 deg/hr"                     # L, on its own states ε_bi beside the random drift's
+    accelerometer: "10 ug"                   # M, on its own states ∇_bi beside the random error's
     correlation_time:
       gyro: "1 hr"
       accelerometer: "10 min"

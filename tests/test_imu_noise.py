@@ -9,6 +9,7 @@ MCSP against the covariance, and the Allan helper recovering the levels of a rec
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import pathlib
 
@@ -37,7 +38,7 @@ NO_EARTH_RATE = "1e-13 rad/s"  # Ω must be positive; (Ωt)² ~ 1e-18 of every c
 C_ML = [[0.816, -0.408, -0.408], [0, -0.707, 0.707], [-0.577, -0.577, -0.577]]
 
 
-def lab(errors, duration="3 hr", step="60 s", model="micron45", earth_rate=None):
+def lab(errors, duration="3 hr", step="60 s", model="micron45", earth_rate=None, events=None):
     doc = {
         "name": "imu_noise",
         "model": model,
@@ -49,6 +50,8 @@ def lab(errors, duration="3 hr", step="60 s", model="micron45", earth_rate=None)
     }
     if earth_rate is not None:
         doc["constants"] = {"earth_rate": earth_rate}
+    if events is not None:
+        doc["events"] = copy.deepcopy(events)
     return scenario_from_dict(doc)
 
 
@@ -142,21 +145,168 @@ def test_the_two_models_agree_with_earth_rate_and_the_vertical_channel():
     assert np.max(np.abs(a - b) / a.max(axis=0)) < 1e-9
 
 
-def test_two_markov_processes_on_the_same_states_are_refused():
-    with pytest.raises(ScenarioError, match="errors.bias_instability.gyro"):
-        lab(
-            {
-                "random_drift": {"sigma": "0.002 deg/hr", "correlation_time": "1 hr"},
-                "bias_instability": {"gyro": "0.002 deg/hr"},
-            }
+# --- the bias instabilities' own states ε_bi, ∇_bi ------------------------------------------------
+
+#: A gyro bias instability and the random drift beside it, with different correlation times.
+GYRO_PAIR = (
+    {"random_drift": {"sigma": "0.003 deg/hr", "correlation_time": "2 hr"}},
+    {"bias_instability": {"gyro": "0.004 deg/hr", "correlation_time": {"gyro": "20 min"}}},
+)
+#: An accelerometer bias instability and the random accelerometer error beside it.
+ACC_PAIR = (
+    {"accelerometer": {"random": {"sigma": "20 ug", "correlation_time": "1 hr"}}},
+    {"bias_instability": {"accelerometer": "30 ug", "correlation_time": {"accelerometer": "5 min"}}},
+)
+#: A case turn at 1 h: ∇_r (and ∇_bi beside it) is remapped C_new C_oldᵀ in micron45's L.
+TURN = [{"at": "1 hr", "attitude": {"euler": {"roll": "30 deg", "pitch": "10 deg", "heading": "-20 deg"}}}]
+
+
+def _merged(*blocks):
+    out = {"mass_unbalance": {"coefficient": "0.1 deg/hr/g"}}  # P_g: the accelerometer errors reach ψ
+    for block in blocks:
+        for key, value in copy.deepcopy(block).items():
+            out[key] = {**out.get(key, {}), **value} if isinstance(value, dict) else value
+    return out
+
+
+def _within(new, old, peak, rel=1e-12):
+    """|new − old| at most ``rel`` of each navigation state's peak variance (round-off)."""
+    worst = np.max(np.abs(np.asarray(new) - np.asarray(old)) / np.where(peak > 0, peak, np.inf))
+    assert worst <= rel, f"{worst:.3g} of the peak"
+
+
+@functools.cache
+def _pair_runs(pair, model):
+    """propagate and budget of each source alone and of both, 2 hr at 5 min with a case turn."""
+    blocks = {"gyro": GYRO_PAIR, "acc": ACC_PAIR}[pair]
+    runs = []
+    for errors in (_merged(blocks[0]), _merged(blocks[1]), _merged(*blocks)):
+        sc = lab(errors, duration="2 hr", step="5 min", model=model, events=TURN)
+        runs.append((sc, propagate(sc), error_budget(sc, check=True)))
+    return tuple(runs)
+
+
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+@pytest.mark.parametrize("pair", ["gyro", "acc"])
+def test_a_bias_instability_beside_the_reports_process_adds_its_covariance(pair, model):
+    """Two independent Markov processes: the covariance of both is the sum of each alone's (to
+    round-off, 1e-12 of each state's peak), across a case turn."""
+    (_, one, _), (_, other, _), (_, both, _) = _pair_runs(pair, model)
+    peak = both.variance[:, :9].max(axis=0)
+    _within(both.variance[:, :9], one.variance[:, :9] + other.variance[:, :9], peak)
+    p = both.covariance[:9, :9] - one.covariance[:9, :9] - other.covariance[:9, :9]
+    assert np.max(np.abs(p) / np.sqrt(np.outer(peak, peak))) < 1e-12
+    share = one.variance[-1, :9] / both.variance[-1, :9]  # each source a sizeable part of the sum at the end
+    assert np.all((share > 0.2) & (share < 0.8)), share
+
+
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+@pytest.mark.parametrize("pair", ["gyro", "acc"])
+def test_the_budget_shows_both_and_their_root_sum_square_is_the_total(pair, model):
+    (_, one, _), (_, other, _), (_, both, budget) = _pair_runs(pair, model)
+    report, datasheet = {
+        "gyro": ("random_drift", "bias_instability.gyro"),
+        "acc": ("accelerometer.random", "bias_instability.accelerometer"),
+    }[pair]
+    rows = {key: [i for i, n in enumerate(budget.names) if n.startswith(key + ".")] for key in (report, datasheet)}
+    assert all(len(r) == 3 for r in rows.values())
+    peak = both.variance[:, :9].max(axis=0)
+    for key, alone in ((report, one), (datasheet, other)):  # each row group is its source's own run
+        part = budget.variance[:, rows[key]].sum(axis=1)
+        _within(part, alone.variance[:, :9], peak)
+    rss = np.sqrt(sum(budget.variance[:, r].sum(axis=1) for r in rows.values()))
+    np.testing.assert_allclose(rss[1:], both.rms[1:, :9], rtol=1e-9)
+    assert budget.diagnostics["closure"] < 1e-12
+
+
+#: The bias instabilities alone, and the report's processes that ran them before they had their
+#: own states: σ_M = 1.076 B and T_c on ε_r and ∇_r.
+SHARED_EQUIVALENT = (
+    {
+        "bias_instability": {
+            "gyro": "0.002 deg/hr",
+            "accelerometer": "10 ug",
+            "correlation_time": {"gyro": "20 min", "accelerometer": "5 min"},
+        }
+    },
+    {
+        "random_drift": {"sigma": f"{BIAS_INSTABILITY_SIGMA * 0.002!r} deg/hr", "correlation_time": "20 min"},
+        "accelerometer": {"random": {"sigma": f"{BIAS_INSTABILITY_SIGMA * 10!r} ug", "correlation_time": "5 min"}},
+    },
+)
+
+
+@pytest.mark.parametrize("model", ["micron45", "exact"])
+def test_a_bias_instability_alone_is_the_markov_process_it_was_on_the_shared_states(model):
+    """ε_bi (∇_bi) holds the process ε_r (∇_r) held: the navigation covariance, the states' own
+    variances and the budget rows agree to round-off (1e-12 of each peak) across a case turn."""
+    runs = []
+    for errors in SHARED_EQUIVALENT:
+        sc = lab(_merged(errors), duration="2 hr", step="5 min", model=model, events=TURN)
+        runs.append((propagate(sc), error_budget(sc)))
+    (own, own_budget), (shared, shared_budget) = runs
+    n = {"micron45": 45, "exact": 35}[model]
+    assert len(shared.states) == n and len(own.states) == n + 6
+    peak = shared.variance[:, :9].max(axis=0)
+    _within(own.variance[:, :9], shared.variance[:, :9], peak)
+    p = own.covariance[:9, :9] - shared.covariance[:9, :9]
+    assert np.max(np.abs(p) / np.sqrt(np.outer(peak, peak))) < 1e-12
+    drift, acc = ("drift_bi", "drift_random"), ("acc_bi", "acc_random")
+    axes = ("N", "E", "D") if model == "micron45" else ("x", "y", "z")
+    for new, old in [(f"{drift[0]}_{a}", f"{drift[1]}_{a}") for a in "NED"] + [
+        (f"{acc[0]}_{a}", f"{acc[1]}_{a}") for a in axes
+    ]:
+        np.testing.assert_allclose(own.rms_of(new), shared.rms_of(old), rtol=1e-12)
+    for new, old in (
+        ("bias_instability.gyro.E", "random_drift.E"),
+        ("bias_instability.accelerometer.y", "accelerometer.random.y"),
+    ):
+        a, b = (
+            own_budget.variance[:, own_budget.names.index(new)],
+            shared_budget.variance[:, shared_budget.names.index(old)],
         )
-    with pytest.raises(ScenarioError, match="errors.bias_instability.accelerometer"):
-        lab(
-            {
-                "accelerometer": {"random": {"sigma": "10 ug", "correlation_time": "10 min"}},
-                "bias_instability": {"accelerometer": "5 ug"},
-            }
-        )
+        _within(a, b, peak)
+
+
+def test_along_a_trajectory_the_accelerometer_bias_instability_is_its_markov_process():
+    """The exact model's Magnus steps along flight_4h (C_M^L(t) in ∇_bi's columns of F): ∇_bi
+    alone gives the covariance ∇_r gave with the same process."""
+    doc = copy.deepcopy(load_scenario(FLIGHT).document)
+    doc["time"]["duration"] = "5 min"
+    doc["errors"] = {"bias_instability": {"accelerometer": "50 ug", "correlation_time": {"accelerometer": "2 min"}}}
+    own = propagate(scenario_from_dict(copy.deepcopy(doc), base_dir=FLIGHT.parent))
+    doc["errors"] = {
+        "accelerometer": {"random": {"sigma": f"{BIAS_INSTABILITY_SIGMA * 50!r} ug", "correlation_time": "2 min"}}
+    }
+    shared = propagate(scenario_from_dict(doc, base_dir=FLIGHT.parent))
+    assert [s.name for s in own.states[35:]] == ["acc_bi_x", "acc_bi_y", "acc_bi_z"]
+    peak = shared.variance[:, :9].max(axis=0)
+    _within(own.variance[:, :9], shared.variance[:, :9], peak)
+
+
+@pytest.mark.parametrize("model, n", [("micron45", 45), ("exact", 35)])
+def test_the_imu_noise_states_are_appended_in_key_order_only_when_given(model, n):
+    errors = {
+        "rate_random_walk": "1e-4 deg/hr/sqrt(hr)",
+        "bias_instability": {"gyro": "0.002 deg/hr", "accelerometer": "5 ug"},
+    }
+    names = [s.name for s in build_model(lab(errors, model=model), model).states[n:]]
+    acc = ["acc_bi_N", "acc_bi_E", "acc_bi_D"] if model == "micron45" else ["acc_bi_x", "acc_bi_y", "acc_bi_z"]
+    assert names == ["drift_walk_N", "drift_walk_E", "drift_walk_D", "drift_bi_N", "drift_bi_E", "drift_bi_D"] + acc
+    only_acc = build_model(lab({"bias_instability": {"accelerometer": "5 ug"}}, model=model), model)
+    assert [s.name for s in only_acc.states[n:]] == acc
+    assert len(build_model(lab({"angle_random_walk": "0.001 deg/sqrt(hr)"}, model=model), model).states) == n
+
+
+def test_monte_carlo_of_both_processes_of_each_sensor_sits_in_the_chi2_band():
+    """Sampled errors with a random drift, a gyro bias instability, a random accelerometer error
+    and an accelerometer bias instability, across a case turn, against √diag(P)."""
+    sc = lab(_merged(*GYRO_PAIR, *ACC_PAIR), duration="2 hr", step="10 min", events=TURN)
+    mc = monte_carlo(sc, 400, seed=11)
+    sigma = propagate(sc).rms[:, :9]
+    level = 1.0 - 1e-3 / sigma[1:].size
+    lo, hi = rms_band(sigma[1:], mc.n_samples, level)
+    assert np.all((mc.rms[1:, :9] >= lo) & (mc.rms[1:, :9] <= hi))
 
 
 # --- the rate random walk's own states ε_w ----------------------------------------------------------
@@ -164,7 +314,7 @@ def test_two_markov_processes_on_the_same_states_are_refused():
 
 @pytest.mark.parametrize("model, n", [("micron45", 45), ("exact", 35)])
 def test_the_walk_has_states_of_its_own_after_the_models_states_only_when_given(model, n):
-    plain = build_model(lab({"bias_instability": {"gyro": "0.002 deg/hr"}}, model=model), model)
+    plain = build_model(lab({"angle_random_walk": "0.002 deg/sqrt(hr)"}, model=model), model)
     walk = build_model(lab({"rate_random_walk": "1e-4 deg/hr/sqrt(hr)"}, model=model), model)
     assert len(plain.states) == n and len(walk.states) == n + 3
     assert walk.states[:n] == plain.states  # the report's (the exact model's) states keep order and meaning
@@ -258,7 +408,7 @@ def test_the_contracts_example_runs_propagate_budget_and_monte_carlo(tmp_path, m
     path.write_text(LAB_HEAD.format(model=model) + CONTRACT_EXAMPLE, encoding="utf-8")
     sc = load_scenario(path)
     res = propagate(sc)
-    assert len(res.states) == {"micron45": 48, "exact": 38}[model]
+    assert len(res.states) == {"micron45": 54, "exact": 44}[model]  # ε_w, ε_bi, ∇_bi after the model's states
     budget = error_budget(sc, check=True)
     for name in ("rate_random_walk.N", "bias_instability.gyro.E", "angle_random_walk.x", "velocity_random_walk.z"):
         assert name in budget.names
@@ -380,7 +530,8 @@ def test_the_fragment_is_a_scenario_block_and_the_plot_is_written(tmp_path):
 
 @pytest.mark.slow
 def test_the_direct_simulation_samples_the_white_noise_and_the_walk_at_its_truth_step():
-    """200 trials of the nonlinear mechanization, 10 min at rest at 4 Hz, against the covariance."""
+    """200 trials of the nonlinear mechanization, 10 min at rest at 4 Hz, against the covariance:
+    each bias instability runs beside the report's Markov process of its sensor."""
 
     from micron_cov.mcsp import Rates, simulate_ensemble
 
@@ -393,6 +544,8 @@ def test_the_direct_simulation_samples_the_white_noise_and_the_walk_at_its_truth
             "correlation_time": {"gyro": "5 min", "accelerometer": "2 min"},
         },
         "rate_random_walk": "0.5 deg/hr/sqrt(hr)",
+        "random_drift": {"sigma": "0.5 deg/hr", "correlation_time": "1 hr"},
+        "accelerometer": {"random": {"sigma": "50 ug", "correlation_time": "30 min"}},
     }
     sc = lab(errors, duration="10 min", step="30 s", model="exact")
     times = sc.output_times()

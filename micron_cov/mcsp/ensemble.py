@@ -35,6 +35,7 @@ from .navigator import SlowLoops
 from .simulate import (
     DEFAULT_RATES,
     DEFAULT_REDUNDANT_AXIS_GAIN,
+    bias_instabilities,
     check_simulable,
     gains_of,
     markov_parameters,
@@ -74,6 +75,8 @@ _FIELDS = (
     "alt_bias",
     "random_drift",
     "acc_random",
+    "drift_bi",
+    "acc_bi",
 )
 
 
@@ -252,6 +255,8 @@ class TruthLoops:
         self.beta_d, self.sig_d, self.beta_a, self.sig_a = markov
         self.rngs = rngs
         self.drift_r, self.acc_r = errors["random_drift"].copy(), errors["acc_random"].copy()
+        # the bias instabilities' own processes, beside the report's (:meth:`_beside`)
+        self.drift_bi, self.acc_bi = errors["drift_bi"].copy(), errors["acc_bi"].copy()
 
     def _markov(self, n, x, beta, sigma):
         """(T, n + 1, 3) exact samples of first-order Markov processes starting at x."""
@@ -276,6 +281,16 @@ class TruthLoops:
             np.multiply(a, out[j], out=out[j + 1])
             out[j + 1] += noise[j]
         return np.swapaxes(out, 0, 1)
+
+    def _beside(self, n, name, beta, sigma):
+        """A bias instability's own Markov process from its start ``self.<name>``: its samples (and
+        the last kept), or None when it is not given (no start, no noise: no draws)."""
+        start = getattr(self, name)
+        if not (np.any(sigma) or np.any(start)):
+            return None
+        x = self._markov(n, start, beta, sigma)
+        setattr(self, name, x[:, -1].copy())
+        return x
 
     def _frames(self, state, t):
         C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
@@ -343,6 +358,11 @@ class TruthLoops:
             w = self._markov(n, np.zeros_like(self.drift_r) if start is None else start, np.zeros(3), walk)
             self.drift_w = w[:, -1].copy()
             drift_r = drift_r + w
+        bi = getattr(self, "bias_instability", None)
+        if bi is not None:  # each bias instability beside the report's process of its sensor, with its own β
+            drift_bi, acc_bi = self._beside(n, "drift_bi", *bi[:2]), self._beside(n, "acc_bi", *bi[2:])
+            drift_r = drift_r if drift_bi is None else drift_r + drift_bi
+            acc_r = acc_r if acc_bi is None else acc_r + acc_bi
         C_MI_r, C_LI_r = self._frames(right, t[:-1])
         C_MI_l, C_LI_l = self._frames(left, t[1:])
         f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
@@ -508,6 +528,7 @@ def simulate_trials(
     )
     truth.white = white_noise(scenario)
     truth.walk = rate_walk(scenario)
+    truth.bias_instability = bias_instabilities(scenario)
     nav = SlowLoops(
         earth,
         gains_of(scenario, motion),

@@ -51,6 +51,10 @@ class TrialErrors:
         Initial value of the random (Markov) drift ε_r in L, common to both rotors.
     acc_random : array_like, shape (3,) [m/s²]
         Initial value of the accelerometer random (Markov) error ∇_r in M.
+    drift_bi : array_like, shape (3,) [rad/s]
+        Initial value of the gyro bias instability's Markov process ε_bi in L, beside ε_r.
+    acc_bi : array_like, shape (3,) [m/s²]
+        Initial value of the accelerometer bias instability's Markov process ∇_bi in M, beside ∇_r.
     """
 
     psi0: np.ndarray = field(default_factory=_vec)
@@ -66,6 +70,8 @@ class TrialErrors:
     alt_bias: float = 0.0
     random_drift: np.ndarray = field(default_factory=_vec)
     acc_random: np.ndarray = field(default_factory=_vec)
+    drift_bi: np.ndarray = field(default_factory=_vec)
+    acc_bi: np.ndarray = field(default_factory=_vec)
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -131,7 +137,8 @@ def draw_errors(scenario, seed):
     """Signed errors drawn from the scenario's 1σ: ``numpy.random.default_rng(SeedSequence(seed))``.
 
     The 29 constants are drawn first, in the order of ``r``, then the initial values of
-    the six Markov states (their steady-state σ); :func:`micron_cov.mcsp.simulate` then
+    the six Markov states (their steady-state σ), then those of the bias instabilities' own
+    processes where given; :func:`micron_cov.mcsp.simulate` then
     drives the Markov processes from a generator spawned off the same seed.
 
     Parameters
@@ -157,12 +164,12 @@ def draw_errors(scenario, seed):
             sigma = np.asarray(scenario.errors[b.key], float).reshape(-1)
             x = sigma * rng.standard_normal(b.size)
             values[fields[b.key]] = float(x[0]) if b.size == 1 else x
-    # bias instability starts in its steady state on the states it shares (drawn after the report's
+    # a bias instability starts its own process in its steady state (drawn after the report's
     # sources, so that their draws do not move); white noise and the rate random walk start at zero
-    for key, name in (("bias_instability.gyro", "random_drift"), ("bias_instability.accelerometer", "acc_random")):
+    for key, name in (("bias_instability.gyro", "drift_bi"), ("bias_instability.accelerometer", "acc_bi")):
         sigma = np.asarray(scenario.errors.get(key, np.zeros(3)), float)
         if np.any(sigma):
-            values[name] = values[name] + sigma * rng.standard_normal(3)
+            values[name] = sigma * rng.standard_normal(3)
     return TrialErrors(**values)
 
 

@@ -349,14 +349,36 @@ def markov_parameters(scenario):
         tau = np.asarray(scenario.correlation_times.get(key, np.full(3, np.inf)), float)
         betas.append(np.where(np.isfinite(tau) & (tau > 0), 1.0 / np.where(tau > 0, tau, 1.0), 0.0))
     sig = [np.asarray(scenario.errors.get(k, np.zeros(3)), float) for k in ("random_drift", "accelerometer.random")]
-    # the bias instabilities on the same states (the loader lets one process hold them and gave
-    # them its correlation time), as their Markov processes; the rate random walk is apart
-    # (:func:`rate_walk`)
-    for i, key in enumerate(("bias_instability.gyro", "bias_instability.accelerometer")):
-        level = np.asarray(scenario.errors.get(key, np.zeros(3)), float)
-        if np.any(level):
-            sig[i] = sig[i] + level
+    # the bias instabilities and the rate random walk run apart (:func:`bias_instabilities`, :func:`rate_walk`)
     return betas[0], sig[0], betas[1], sig[1]
+
+
+def bias_instabilities(scenario):
+    """(β_gyro, σ_gyro, β_acc, σ_acc) of the bias instabilities' own Markov processes.
+
+    The truth loop runs each beside the report's process of the same sensor, as the covariance
+    models run ε_bi beside ε_r and ∇_bi beside ∇_r: the gyro's in L, added to the random drift;
+    the accelerometer's in M, added to the random accelerometer error (docs/mcsp.md, "IMU noise").
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies ``errors.bias_instability`` (the Markov σ = 1.076 B, SI) and its correlation times.
+
+    Returns
+    -------
+    tuple of ndarray, shape (3,)
+        β [1/s] and σ of each process (σ zero when the key is not given).
+    """
+    out = []
+    for key in ("bias_instability.gyro", "bias_instability.accelerometer"):
+        tau = np.asarray(scenario.correlation_times.get(key, np.full(3, np.inf)), float)
+        out.append(np.where(np.isfinite(tau) & (tau > 0), 1.0 / np.where(tau > 0, tau, 1.0), 0.0))
+        out.append(np.asarray(scenario.errors.get(key, np.zeros(3)), float))
+    return tuple(out)
+
+
+__all__ += ["bias_instabilities"]
 
 
 def rate_walk(scenario):
@@ -529,6 +551,7 @@ def simulate(
     )
     truth.white = white_noise(scenario)
     truth.walk = rate_walk(scenario)
+    truth.bias_instability = bias_instabilities(scenario)
     C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth, scenario)
     nav = SlowLoop(
         earth,

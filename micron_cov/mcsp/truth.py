@@ -165,6 +165,8 @@ class TruthLoop:
         self.gamma = np.array([C_LI @ (g / np.linalg.norm(g)) for g in gammas_L])
         self.beta_d, self.sig_d, self.beta_a, self.sig_a, self.rng = markov
         self.drift_r, self.acc_r = errors.random_drift.copy(), errors.acc_random.copy()
+        # the bias instabilities' own processes, beside the report's (:meth:`_beside`)
+        self.drift_bi, self.acc_bi = errors.drift_bi.copy(), errors.acc_bi.copy()
 
     def _markov(self, n, x, beta, sigma):
         """n + 1 exact samples of a first-order Markov process starting at x (and the last)."""
@@ -183,6 +185,16 @@ class TruthLoop:
         for j in range(n):
             out[j + 1] = a * out[j] + noise[j]
         return out
+
+    def _beside(self, n, name, beta, sigma):
+        """A bias instability's own Markov process from its start ``self.<name>``: its samples (and
+        the last kept), or None when it is not given (no start, no noise: no draws)."""
+        start = getattr(self, name)
+        if not (np.any(sigma) or np.any(start)):
+            return None
+        x = self._markov(n, start, beta, sigma)
+        setattr(self, name, x[-1].copy())
+        return x
 
     def _frames(self, state, t):
         """C_M^I and C_L^I at the given states."""
@@ -235,6 +247,11 @@ class TruthLoop:
             w = self._markov(n, np.zeros(3) if start is None else start, np.zeros(3), walk)
             self.drift_w = w[-1].copy()
             drift_r = drift_r + w
+        bi = getattr(self, "bias_instability", None)
+        if bi is not None:  # each bias instability beside the report's process of its sensor, with its own β
+            drift_bi, acc_bi = self._beside(n, "drift_bi", *bi[:2]), self._beside(n, "acc_bi", *bi[2:])
+            drift_r = drift_r if drift_bi is None else drift_r + drift_bi
+            acc_r = acc_r if acc_bi is None else acc_r + acc_bi
         C_MI_r, C_LI_r = self._frames(right, t[:-1])
         C_MI_l, C_LI_l = self._frames(left, t[1:])
         f_r, fs_r = self._sensed(right, acc_r[:-1])

@@ -53,6 +53,7 @@ from ..frames import earth_rotation
 from ..resources import Estimate, require_fit
 from ..rotations import expm_skew, skew
 from ..states import (
+    ACC_BI_STATES_M,
     EX_ACC_BIAS,
     EX_ACC_RANDOM,
     EX_ACC_SF,
@@ -69,7 +70,7 @@ from ..states import (
     PSI,
     VEL,
 )
-from .imu_noise import add_imu_noise_columns, pad_dynamics, pad_rows, with_rate_walk
+from .imu_noise import ImuStates, add_imu_noise_columns
 from .navigation import (
     NavigationInputs,
     gravity_gradients,
@@ -130,8 +131,8 @@ DRIVEN = np.r_[np.arange(N_NAV), np.arange(_MARKOV.start, _MARKOV.stop)]
 
 
 def _layout(n):
-    """(Markov slice, DRIVEN, unit rows of the constants) of an n-state exact model: 35, or 38
-    with the rate random walk's ε_w after ε_r (diagonal rows of F, decay 0: Markov-like)."""
+    """(Markov slice, DRIVEN, unit rows of the constants) of an n-state exact model: 35, or more
+    with the IMU noise's own states after ε_r (ε_w, ε_bi, ∇_bi: diagonal rows of F, Markov-like)."""
     if n == N_STATES:
         return _MARKOV, DRIVEN, _UNIT_CONSTANTS
     markov = slice(_MARKOV.start, n)
@@ -801,8 +802,8 @@ class Exact:
         self.substeps = int(substeps)
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
-        self.states = with_rate_walk(EXACT_STATES, scenario)
-        self.rate_walk = len(self.states) > N_STATES
+        self.imu = ImuStates(scenario, N_STATES, EX_DRIFT_RANDOM, EX_ACC_RANDOM, ACC_BI_STATES_M)
+        self.states = self.imu.states(EXACT_STATES)
         self._cache = {}
         self.moving = bool(scenario.moving)
         self.motion = self.earth = self.spin_axes = self.C_MB = self.loop_gains = None
@@ -915,7 +916,7 @@ class Exact:
         f[PSI, EX_DRIFT_RANDOM] = np.eye(3)
         f[EX_DRIFT_RANDOM, EX_DRIFT_RANDOM] = markov_decay(self.betas[:3])
         f[EX_ACC_RANDOM, EX_ACC_RANDOM] = markov_decay(self.betas[3:])
-        return pad_dynamics(f) if self.rate_walk else f
+        return self.imu.dynamics(f)
 
     def coupling(self, C_ML, t, gammas=None, f_L=None):
         """F_v(t) on its non-zero block: rows ψ, δv; columns ε_B1, ε_B2, δC_1, δC_2.
@@ -1027,7 +1028,7 @@ class Exact:
         f[:, PSI, EX_DRIFT_B2] = c @ d2
         f[:, VEL, EX_ARO1] = j1
         f[:, VEL, EX_ARO2] = j2
-        return pad_dynamics(f) if self.rate_walk else f
+        return self.imu.dynamics(f)
 
     def moving_step(self, qc=None, idx=None):
         """The step builder along the motion (:class:`MovingStep`).
@@ -1124,7 +1125,7 @@ class Exact:
             g[rows, _R[key]] = np.eye(3)
         g[EX_DPG, _R["mass_unbalance.error"]] = 1.0
         g[EX_ALT, _R["altimeter.bias"]] = 1.0
-        return pad_rows(g) if self.rate_walk else g
+        return self.imu.rows(g)
 
     def markov_map(self, C_ML):
         """Directions of the noise sources.
@@ -1145,12 +1146,7 @@ class Exact:
         b = np.zeros((N_STATES, src.N_MARKOV))
         b[EX_DRIFT_RANDOM, 0:3] = np.eye(3)
         b[EX_ACC_RANDOM, 3:6] = np.eye(3)
-        walk = None
-        if self.rate_walk:
-            b, walk = pad_rows(b), slice(N_STATES, N_STATES + 3)
-        return add_imu_noise_columns(
-            b, C_ML, self.scenario.mass_unbalance_coefficient, EX_DRIFT_RANDOM, EX_ACC_RANDOM, False, walk
-        )
+        return add_imu_noise_columns(self.imu.rows(b), C_ML, self.scenario.mass_unbalance_coefficient, False, self.imu)
 
     def event_map(self, C_old, C_new, t):
         """Remap at an attitude change: nothing to remap.

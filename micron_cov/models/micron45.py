@@ -19,6 +19,7 @@ from ..discretisation import transition_matrix
 from ..errors import ScenarioError
 from ..frames import rsa_at, transport_matrix
 from ..states import (
+    ACC_BI_STATES_L,
     M45_ACC_BIAS,
     M45_ACC_RANDOM,
     M45_ALT,
@@ -36,7 +37,7 @@ from ..states import (
     SYM_PAIRS,
     VEL,
 )
-from .imu_noise import add_imu_noise_columns, pad_dynamics, pad_event_map, pad_rows, with_rate_walk
+from .imu_noise import ImuStates, add_imu_noise_columns
 from .navigation import (
     NavigationInputs,
     markov_decay,
@@ -50,6 +51,7 @@ __all__ = [
     "dynamics_matrix",
     "initial_map",
     "markov_map",
+    "imu_states",
     "event_map",
     "vertical_gains",
     "product_dynamics",
@@ -197,7 +199,7 @@ def initial_map(C_ML, gamma1, gamma2):
     return g
 
 
-def markov_map(C_ML, mass_unbalance_coefficient=0.0, rate_walk=False):
+def markov_map(C_ML, mass_unbalance_coefficient=0.0, imu=None):
     """Directions of the noise sources in the 45-state space.
 
     Parameters
@@ -206,25 +208,39 @@ def markov_map(C_ML, mass_unbalance_coefficient=0.0, rate_walk=False):
         Case-to-level DCM.
     mass_unbalance_coefficient : float [rad·s/m]
         P_g: the velocity random walk reaches ψ through it, as every accelerometer error does.
-    rate_walk : bool
-        Whether the states end with the rate random walk's ε_w (48 rows, the walk's columns on
-        them); without it the walk's columns are zero.
+    imu : ImuStates, optional
+        The states the scenario's IMU noise appends (rate random walk, bias instabilities),
+        whose columns go on them; without it their columns are zero.
 
     Returns
     -------
-    ndarray, shape (45, 21) or (48, 21)
+    ndarray, shape (45 + appended, 21)
         Columns: random drift N, E, D (unit vectors on ε_r), then random
         accelerometer x, y, z (the columns of C_ML on ∇_r, rule R1), then the IMU noise
         (:func:`micron_cov.models.imu_noise.add_imu_noise_columns`: white noise on ψ and δv,
-        rate random walk and gyro bias instability on ε_r, accelerometer bias instability on ∇_r).
+        the rate random walk and the bias instabilities on their own states).
     """
     b = np.zeros((N_STATES, src.N_MARKOV))
     b[M45_DRIFT_RANDOM, 0:3] = np.eye(3)
     b[M45_ACC_RANDOM, 3:6] = np.asarray(C_ML, float)
-    walk = None
-    if rate_walk:
-        b, walk = pad_rows(b), slice(N_STATES, N_STATES + 3)
-    return add_imu_noise_columns(b, C_ML, mass_unbalance_coefficient, M45_DRIFT_RANDOM, M45_ACC_RANDOM, True, walk)
+    b = b if imu is None else imu.rows(b)
+    return add_imu_noise_columns(b, C_ML, mass_unbalance_coefficient, True, imu)
+
+
+def imu_states(scenario):
+    """The states a scenario's IMU noise appends to the 45 (:class:`~micron_cov.models.imu_noise.ImuStates`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A loaded scenario.
+
+    Returns
+    -------
+    ImuStates
+        ε_w, ε_bi, ∇_bi (in L, as ∇_r) where given.
+    """
+    return ImuStates(scenario, N_STATES, M45_DRIFT_RANDOM, M45_ACC_RANDOM, ACC_BI_STATES_L)
 
 
 def event_map(C_old, C_new, gamma1, gamma2):
@@ -268,7 +284,8 @@ class Micron45:
     """
 
     name = "micron45"
-    #: The report's 45 states; an instance given a rate random walk has ε_w after them (48).
+    #: The report's 45 states; an instance given a rate random walk or a bias instability has
+    #: their own states after them (:func:`imu_states`).
     states = MICRON45_STATES
     time_invariant = True
 
@@ -279,8 +296,8 @@ class Micron45:
         self.scenario = scenario
         self.navigation = NavigationInputs.from_scenario(scenario)
         self.betas = markov_rates(scenario.correlation_times)
-        self.states = with_rate_walk(MICRON45_STATES, scenario)
-        self.rate_walk = len(self.states) > N_STATES
+        self.imu = imu_states(scenario)
+        self.states = self.imu.states(MICRON45_STATES)
 
     @classmethod
     def from_scenario(cls, scenario):
@@ -350,11 +367,11 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 45) or (48, 48) with ε_w
+        ndarray, shape (n, n): 45, and the IMU noise's own states
             F [SI].
         """
         f = dynamics_matrix(self.navigation_inputs(t), self.scenario.mass_unbalance_coefficient, C_ML, self.betas)
-        return pad_dynamics(f) if self.rate_walk else f
+        return self.imu.dynamics(f)
 
     def transition(self, C_ML, t, dt):
         """Φ(t + Δt, t) = expm(F Δt) (the model is time-invariant; balanced, structural zeros kept).
@@ -370,7 +387,7 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 45) or (48, 48) with ε_w
+        ndarray, shape (n, n)
             Transition matrix.
         """
         return transition_matrix(self.dynamics(C_ML, t), dt)
@@ -387,11 +404,10 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 29) or (48, 29) with ε_w
-            States as a linear map of the raw constants.
+        ndarray, shape (n, 29)
+            States as a linear map of the raw constants (zero rows for the IMU noise's states).
         """
-        g = initial_map(C_ML, *self.rsa(t))
-        return pad_rows(g) if self.rate_walk else g
+        return self.imu.rows(initial_map(C_ML, *self.rsa(t)))
 
     def markov_map(self, C_ML):
         """Markov directions (see :func:`markov_map`).
@@ -403,10 +419,10 @@ class Micron45:
 
         Returns
         -------
-        ndarray, shape (45, 21) or (48, 21) with ε_w
+        ndarray, shape (n, 21)
             One column per noise source.
         """
-        return markov_map(C_ML, self.scenario.mass_unbalance_coefficient, self.rate_walk)
+        return markov_map(C_ML, self.scenario.mass_unbalance_coefficient, self.imu)
 
     def event_map(self, C_old, C_new, t):
         """Remap at an attitude change (see :func:`event_map`).
@@ -423,5 +439,4 @@ class Micron45:
         T_x, T_r : ndarray
             ``x ← T_x x + T_r r``.
         """
-        t_x, t_r = event_map(C_old, C_new, *self.rsa(t))
-        return pad_event_map(t_x, t_r) if self.rate_walk else (t_x, t_r)
+        return self.imu.event_map(*event_map(C_old, C_new, *self.rsa(t)))

@@ -231,8 +231,8 @@ ERRORS = Section(
         "rate_random_walk": Triad("rate_random_walk", NONNEG),  # L, random walk of the drift rate
         "bias_instability": Section(  # B of IEEE Std 952, as a first-order Markov process
             {
-                "gyro": Triad("rate", NONNEG),  # L, on the random-drift states
-                "accelerometer": Triad("acceleration", NONNEG),  # M, on the random accelerometer states
+                "gyro": Triad("rate", NONNEG),  # L, on states of its own beside the random drift
+                "accelerometer": Triad("acceleration", NONNEG),  # M, own states beside the random error
                 "correlation_time": Section(
                     {"gyro": Quantity("time", POSITIVE), "accelerometer": Quantity("time", POSITIVE)}
                 ),
@@ -1228,22 +1228,16 @@ IMU_NOISE_TAUS = {
     "bias_instability.gyro": ("bias_instability.correlation_time.gyro", 3600.0),
     "bias_instability.accelerometer": ("bias_instability.correlation_time.accelerometer", 3600.0),
 }
-#: The report's Markov states each IMU-noise process lives on (white noise needs none; the rate
-#: random walk has states of its own, ε_w, appended by the model when it is given).
-IMU_NOISE_STATES = {
-    "random_drift": ("random_drift", "bias_instability.gyro"),
-    "accelerometer.random": ("accelerometer.random", "bias_instability.accelerometer"),
-}
 
 
 def _imu_noise(section, errors, taus):
-    """σ of the IMU-noise blocks [SI] and the correlation times of the states they share.
+    """σ of the IMU-noise blocks [SI] and their correlation times [s].
 
-    White noise has no state; the rate random walk has its own (ε_w, which the model appends);
-    the bias instabilities live on the report's Markov states (ε_r, ∇_r), which hold one
-    process each: a second process on the same states is refused by key, and the states take
-    the decay of the one they hold. Bias instability B becomes the Markov σ = 1.076 B
-    (:data:`micron_cov.sources.BIAS_INSTABILITY_SIGMA`) with the stated correlation time.
+    White noise has no state; the rate random walk and each bias instability have their own
+    (ε_w, ε_bi, ∇_bi, which the model appends when the key is given), beside the report's Markov
+    states ε_r, ∇_r, so every combination of keys runs. Bias instability B becomes the Markov
+    σ = 1.076 B (:data:`micron_cov.sources.BIAS_INSTABILITY_SIGMA`) with the stated correlation
+    time (docs/scenario.md, "IMU noise").
     """
     for key, tau_spec in IMU_NOISE_TAUS.items():
         node = _get(section, key)
@@ -1255,16 +1249,6 @@ def _imu_noise(section, errors, taus):
             taus[key] = _frozen(np.full(3, tau_spec[1] if tau is None else float(tau)))
             sigma = BIAS_INSTABILITY_SIGMA * sigma
         errors[key] = _frozen(sigma)
-    for states, keys in IMU_NOISE_STATES.items():
-        held = [k for k in keys if np.any(errors[k] != 0)]
-        if len(held) > 1:
-            raise ScenarioError(
-                f"errors.{held[1]}",
-                f"{held[0]} and {held[1]} would share the {states} Markov states, which hold one "
-                f'process (docs/scenario.md, "IMU noise"): give one of them',
-            )
-        if held and held[0] != states:
-            taus[states] = taus[held[0]]
 
 
 def _correlation_times(node, block, model):
