@@ -209,7 +209,7 @@ assert len(MICRON45_STATES) == 45 and len(EXACT_STATES) == 35
 # --- the rate random walk's own states (both models, only when the scenario gives one) -----------
 #: ε_w in L: the random walk of the drift rate (``errors.rate_random_walk``), ε̇_w = w. Appended
 #: after a model's states (45 → 48, 35 → 38) only when the scenario gives a non-zero walk, so
-#: that it adds to the random drift or bias instability on ε_r instead of taking its states.
+#: that it adds to the random drift on ε_r (and a gyro bias instability on ε_bi) instead of taking its states.
 RATE_WALK_STATES = tuple(
     StateInfo(f"drift_walk_{a}", f"rate random walk of the drift, ε_w{a} in L", "deg/hr") for a in LEVEL_AXES
 )

@@ -691,3 +691,24 @@ def test_imu_noise_scenario_runs_through_identify_and_keeps_its_levels(lab, tmp_
     back = load_scenario(out / "identified.yaml")
     for key in ("angle_random_walk", "velocity_random_walk", "bias_instability.gyro"):
         assert np.allclose(back.errors[key], given.errors[key], rtol=1e-9), key
+
+
+def test_a_bias_instability_beside_the_random_drift_is_known_noise_and_the_drift_is_smoothed(lab, tmp_path):
+    """The gyro bias instability on its own states ε_bi beside the random drift: identify names it
+    as known noise, keeps its level, and still smooths the random drift (its prior σ)."""
+    text = (ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml").read_text(encoding="utf-8")
+    text = text.replace("../models/", f"{ROOT / 'models'}/").replace(
+        "  angle_random_walk:",
+        '  random_drift: {sigma: "0.003 deg/hr", correlation_time: "2 hr"}\n  angle_random_walk:',
+    )
+    path = tmp_path / "both.yaml"
+    path.write_text(text, encoding="utf-8")
+    runs = write_runs(tmp_path, lab, (0.0,))
+    out = tmp_path / "out"
+    res = CliRunner().invoke(main, ["identify", str(path), runs[0], "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "bias_instability.gyro" in res.output.split("known noise, not estimated:")[1].splitlines()[0]
+    back = load_scenario(out / "identified.yaml")
+    given = load_scenario(path)
+    assert np.allclose(back.errors["bias_instability.gyro"], given.errors["bias_instability.gyro"], rtol=1e-9)
+    assert np.all(back.errors["random_drift"] > 0)
