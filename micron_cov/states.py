@@ -73,6 +73,9 @@ __all__ = [
     "EX_DRIFT_RANDOM",
     "RATE_WALK_STATES",
     "N_RATE_WALK",
+    "GYRO_BI_STATES",
+    "ACC_BI_STATES_L",
+    "ACC_BI_STATES_M",
 ]
 
 LEVEL_AXES = ("N", "E", "D")
@@ -206,11 +209,28 @@ assert len(MICRON45_STATES) == 45 and len(EXACT_STATES) == 35
 # --- the rate random walk's own states (both models, only when the scenario gives one) -----------
 #: ε_w in L: the random walk of the drift rate (``errors.rate_random_walk``), ε̇_w = w. Appended
 #: after a model's states (45 → 48, 35 → 38) only when the scenario gives a non-zero walk, so
-#: that it adds to the random drift or bias instability on ε_r instead of taking its states.
+#: that it adds to the random drift on ε_r (and a gyro bias instability on ε_bi) instead of taking its states.
 RATE_WALK_STATES = tuple(
     StateInfo(f"drift_walk_{a}", f"rate random walk of the drift, ε_w{a} in L", "deg/hr") for a in LEVEL_AXES
 )
 N_RATE_WALK = len(RATE_WALK_STATES)
+
+# --- the bias instabilities' own states (both models, only when the scenario gives one) ----------
+#: ε_bi in L: the gyro bias instability's first-order Markov process (``errors.bias_instability.gyro``),
+#: beside the random drift ε_r (it enters ψ̇ as ε_r does). Appended after the model's states
+#: (and ε_w) only when the scenario gives a non-zero gyro bias instability.
+GYRO_BI_STATES = tuple(
+    StateInfo(f"drift_bi_{a}", f"gyro bias instability ε_bi{a} in L (Markov)", "deg/hr") for a in LEVEL_AXES
+)
+#: ∇_bi of the micron45 model, in L as its ∇_r (rule R1): the accelerometer bias instability's
+#: Markov process (``errors.bias_instability.accelerometer``), beside ∇_r.
+ACC_BI_STATES_L = tuple(
+    StateInfo(f"acc_bi_{a}", f"accelerometer bias instability ∇_bi{a} in L (Markov)", "ug") for a in LEVEL_AXES
+)
+#: ∇_bi of the exact model, in M as its ∇_r.
+ACC_BI_STATES_M = tuple(
+    StateInfo(f"acc_bi_{a}", f"accelerometer bias instability, case {a} (Markov)", "ug") for a in CASE_AXES
+)
 
 
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
