@@ -28,6 +28,7 @@ from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vect
 from ..states import nav_states
 from ..trajectory import left_limits
 from .batch import matmul, matvec, transpose
+from .compiled import fly, use_kernels
 from .errors import draw_errors
 from .implementation import IDEAL, count_pulses, mechanization_of, quantize_readouts, slow_sum
 from .navigator import SlowLoops
@@ -36,6 +37,7 @@ from .simulate import (
     DEFAULT_REDUNDANT_AXIS_GAIN,
     check_simulable,
     gains_of,
+    kernel_context,
     markov_parameters,
     motion_of,
     output_nodes,
@@ -483,6 +485,9 @@ def simulate_trials(
     E = _stack(errors)
     T = len(errors)
     rngs = None if noise_seeds is None else [np.random.default_rng(s) for s in noise_seeds]
+    if T and use_kernels(rates, T * per_slow * int(idx.max())):
+        context = kernel_context(scenario, motion, C_MB, block_steps(rates) // per_slow)
+        return fly(context, errors, times, rates, redundant_axis_gain, rngs)
     mech = mechanization_of(scenario)
     gammas_L = (scenario.gamma1, scenario.gamma2)
     truth = TruthLoops(

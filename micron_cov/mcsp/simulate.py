@@ -29,6 +29,7 @@ from ..scenario.spec import require_scenario
 from ..states import nav_states
 from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
+from .compiled import fly, use_kernels
 from .implementation import mechanization_of, quantize_readouts, slow_sum
 from .navigator import SlowLoop
 from .sizing import check_trial_fits
@@ -515,6 +516,10 @@ def simulate(
     idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
+    if use_kernels(rates, per_slow * int(idx.max())):
+        context = kernel_context(scenario, motion, C_MB, max(1, _MAX_CHUNK // per_slow))
+        out = fly(context, [errors], times, rates, redundant_axis_gain, None if rng is None else [rng], True, progress)
+        return Trial(times, out[0], rates, errors)
     mech = mechanization_of(scenario)
     truth = TruthLoop(
         motion,
@@ -567,6 +572,43 @@ def simulate(
         if progress is not None:
             progress(min(k * H, motion.duration))
     return Trial(times, out, rates, errors)
+
+
+def kernel_context(scenario, motion, C_MB, block):
+    """What the compiled loops take of a scenario (:func:`micron_cov.mcsp.compiled.fly`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario flown.
+    motion : Motion
+        Its true motion (:func:`motion_of`).
+    C_MB : ndarray, shape (3, 3)
+        Its mount.
+    block : int
+        SLF steps flown per block (the numpy path's, so the noise is drawn alike).
+
+    Returns
+    -------
+    dict
+        ``scenario``, ``motion``, ``C_MB``, ``gains`` (k1, k2), ``markov``
+        (:func:`markov_parameters`), ``walk`` (:func:`rate_walk`), ``white``
+        (:func:`white_noise`), ``start_velocity`` [m/s, L] and ``block``.
+    """
+    return {
+        "scenario": scenario,
+        "motion": motion,
+        "C_MB": np.asarray(C_MB, float),
+        "gains": gains_of(scenario, motion),
+        "markov": markov_parameters(scenario),
+        "walk": rate_walk(scenario),
+        "white": white_noise(scenario),
+        "start_velocity": start_velocity(scenario, motion.state(0.0)),
+        "block": int(block),
+    }
+
+
+__all__ += ["kernel_context"]
 
 
 def _start_readouts(truth, errors):

@@ -1,0 +1,380 @@
+"""The MCSP's loops on compiled kernels (docs/mcsp.md, "Speed").
+
+:func:`fly` flies trials of the mechanization as :func:`micron_cov.mcsp.ensemble.simulate_trials`
+does, with the loop bodies in :mod:`micron_cov.mcsp.kernels` (numba). What the trials share is
+computed here in numpy, vectorised over all the steps of a block at once: the true motion
+(vibration included, through ``motion.state``), C_M^I, C_L^I and f^M at every TLF node and
+left limit, the heights at the SLF nodes; the errors at the output times are formed afterwards,
+vectorised over trials and times. The driving noise is drawn from each trial's generator in the
+numpy path's order and blocks, so a seed gives the same noise on either path.
+
+:func:`use_kernels` chooses the path: the environment variable ``MICRON_COV_KERNELS`` is
+``numpy`` (the reference path always), ``numba`` (the kernels whenever they apply) or unset /
+``auto`` (the kernels when numba is installed and the run has at least :data:`AMORTISED_STEPS`
+truth steps times trials, enough to repay importing numba and loading the cached kernels).
+The kernels cover loop rates that are whole multiples of each other; any other run takes the
+numpy path.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+
+from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..rotations import cross, rotation_matrix_of, rotation_vector
+from ..trajectory import left_limits
+from . import kernels
+from .batch import matmul, matvec, transpose
+from .implementation import mechanization_of, quantize_readouts
+from .navigator import SlowLoops
+from .truth import earth_to_inertial
+
+__all__ = ["use_kernels", "fly", "earth_constants", "AMORTISED_STEPS", "KERNELS_VARIABLE"]
+
+#: The environment variable that selects the path: ``numpy``, ``numba`` or ``auto``.
+KERNELS_VARIABLE = "MICRON_COV_KERNELS"
+#: Truth steps × trials from which ``auto`` takes the kernels (the numpy path flies ~2·10⁴ truth
+#: steps a second alone; importing numba and loading the cache takes ~0.3 s).
+AMORTISED_STEPS = 5000
+
+
+def _whole(ratio):
+    return ratio >= 1 - 1e-12 and abs(ratio - round(ratio)) <= 1e-9 * ratio
+
+
+def use_kernels(rates, work):
+    """Whether a run takes the compiled kernels.
+
+    Parameters
+    ----------
+    rates : Rates
+        Loop frequencies (the kernels need TLF/FLF and FLF/SLF whole).
+    work : int
+        Truth steps times trials of the run.
+
+    Returns
+    -------
+    bool
+        True for ``MICRON_COV_KERNELS=numba``, or unset/``auto`` with numba installed and
+        ``work ≥`` :data:`AMORTISED_STEPS`; False for ``numpy``, or other rates.
+
+    Raises
+    ------
+    ValueError
+        For another value of the variable.
+    """
+    choice = os.environ.get(KERNELS_VARIABLE, "auto").strip().lower() or "auto"
+    if choice not in ("auto", "numpy", "numba"):
+        raise ValueError(f"{KERNELS_VARIABLE}: expected numpy, numba or auto, got {choice!r}")
+    if choice == "numpy" or not (_whole(rates.tlf / rates.flf) and _whole(rates.flf / rates.slf)):
+        return False
+    if choice == "numba":
+        return True
+    return work >= AMORTISED_STEPS and importlib.util.find_spec("numba") is not None
+
+
+def earth_constants(earth):
+    """The earth model's constants as the kernels take them.
+
+    Parameters
+    ----------
+    earth : EarthModel
+        Sphere or ellipsoid.
+
+    Returns
+    -------
+    ndarray, shape (8,)
+        Ω [rad/s], a [m], e², f, f, m = Ω² a² b / GM, k = b g_p / (a g_e) − 1, g_e [m/s²]
+        (the terms of :meth:`EarthModel.radii` and :meth:`EarthModel.gravity`).
+    """
+    a, f = earth.semi_major_axis, earth.flattening
+    b = earth.semi_minor_axis
+    k = b * earth.polar_gravity / (a * earth.surface_gravity) - 1.0 if f else 0.0
+    m = earth.rate**2 * a**2 * b / earth.gm if f else 0.0
+    return np.array([earth.rate, a, earth.eccentricity_squared, f, f, m, k, earth.surface_gravity])
+
+
+def _frames(motion, C_MB, state, t):
+    """C_M^I and C_L^I at the given states (as TruthLoops._frames)."""
+    C_LI = matmul(earth_to_inertial(motion.earth.rate * t), ned_to_ecef(state.latitude, state.longitude))
+    return matmul(matmul(C_LI, state.C_BL), C_MB), C_LI
+
+
+def _shared(motion, C_MB, h, j0, n):
+    """What every trial shares over TLF steps j0 … j0 + n: the kernels' frames, vectors, C_M^I.
+
+    The states at the nodes are the steps' starts, and their ends but where a segment boundary
+    falls on one (:func:`micron_cov.trajectory.left_limits`): those few are evaluated apart.
+    """
+    t = h * np.arange(j0, j0 + n + 1)
+    nodes = motion.state(np.minimum(t, motion.duration))
+    C_MI, C_LI = _frames(motion, C_MB, nodes, t)
+    f_M = matvec(transpose(C_MB)[None], nodes.specific_force_body)
+    C_MI_l, C_LI_l, f_l = C_MI[1:].copy(), C_LI[1:].copy(), f_M[1:].copy()
+    inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
+    if inner.size:
+        ends = np.minimum(t[1:], motion.duration)
+        on = np.nonzero(np.any(np.abs(ends[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1))[0]
+        if on.size:
+            left = left_limits(motion, t[1:][on])
+            C_MI_l[on], C_LI_l[on] = _frames(motion, C_MB, left, t[1:][on])
+            f_l[on] = matvec(transpose(C_MB)[None], left.specific_force_body)
+    C_MI_r, C_LI_r, f_r = C_MI[:-1], C_LI[:-1], f_M[:-1]
+    frames = np.stack([C_MI_r + C_MI_l, C_MI_r, C_MI_l, C_LI_r, C_LI_l], axis=1)
+    vectors = np.stack([matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l), f_r + f_l], axis=1)
+    C_MI[-1] = C_MI_l[-1]  # attitude is continuous: the node values (the last one a left limit)
+    return frames, vectors, C_MI
+
+
+class NoiseSchedule:
+    """Each trial's driving noise per block, drawn in the order of one of the numpy paths.
+
+    Parameters
+    ----------
+    rngs : list of numpy.random.Generator or None
+        One generator per trial (None: no noise).
+    context : dict
+        Supplies the Markov, walk and white-noise levels (:func:`micron_cov.mcsp.simulate.kernel_context`).
+    h : float [s]
+        TLF step.
+    single : bool
+        The order and scaling of :func:`micron_cov.mcsp.simulate` (every process drawn when a
+        generator is given); else those of :func:`micron_cov.mcsp.ensemble.simulate_trials`.
+    """
+
+    def __init__(self, rngs, context, h, single):
+        self.rngs, self.h, self.single = rngs, h, single
+        self.beta_d, self.sig_d, self.beta_a, self.sig_a = context["markov"]
+        self.walk = context["walk"]
+        self.arw, self.vrw = context["white"]
+
+    def factors(self):
+        """e^(−β h) of ∇_r and ε_r."""
+        return np.exp(-np.asarray(self.beta_a, float) * self.h), np.exp(-np.asarray(self.beta_d, float) * self.h)
+
+    def _scales(self):
+        """Per process (∇_r, ε_r, ε_w): (σ, the factor of σ per step), or None where not drawn."""
+        out = []
+        for beta, sigma, markov in (
+            (self.beta_a, self.sig_a, 1),
+            (self.beta_d, self.sig_d, 1),
+            (np.zeros(3), self.walk, 0),
+        ):
+            beta, sigma = np.asarray(beta, float), np.asarray(sigma, float)
+            a = np.exp(-beta * self.h)
+            drawn = np.any(sigma) or (self.single and markov)  # the single path draws both Markov processes
+            out.append((sigma, np.where(beta > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))) if drawn else None)
+        return out
+
+    def block(self, n):
+        """(T, 5, n, 3) noise of the next n TLF steps, or (T, 5, 0, 3) when there is none."""
+        if self.rngs is None:
+            return np.zeros((0, 5, 0, 3))
+        scales = getattr(self, "scales", None) or self._scales()
+        self.scales = scales
+        out = np.zeros((len(self.rngs), 5, n, 3))
+        h, arw, vrw = self.h, self.arw, self.vrw
+        white = (np.any(arw), np.any(vrw))
+        for i, r in enumerate(self.rngs):
+            for row, sc in enumerate(scales):
+                if sc is None:
+                    continue
+                x = out[i, row]
+                r.standard_normal(out=x)
+                if self.single:  # TruthLoop._markov: noise · σ · factor
+                    x *= sc[0]
+                    x *= sc[1]
+                else:  # TruthLoops._markov: noise · (σ factor)
+                    x *= sc[0] * sc[1]
+            if white[0]:
+                x = out[i, 3]
+                r.standard_normal(out=x)
+                x *= arw / np.sqrt(h)
+            if white[1]:
+                x = out[i, 4]
+                r.standard_normal(out=x)
+                if self.single:
+                    x *= vrw / np.sqrt(h)
+                    x *= h
+                else:
+                    x *= vrw * np.sqrt(h)
+        return out
+
+
+_FIELDS = (
+    "psi0",
+    "dv0",
+    "dr0",
+    "bias_drift1",
+    "bias_drift2",
+    "aro1",
+    "aro2",
+    "mass_unbalance",
+    "acc_bias",
+    "acc_scale",
+    "alt_bias",
+    "random_drift",
+    "acc_random",
+)
+
+
+def _stack(errors):
+    """TrialErrors → dict of arrays with a leading trial axis (as ensemble._stack)."""
+    return {f: np.array([getattr(e, f) for e in errors], float) for f in _FIELDS}
+
+
+def _initial_batch(motion, errors, gammas_L, earth, start_velocity):
+    """The computers' C_N^E, heights, velocities and spin axes at t = 0 (as ensemble._initial_batch)."""
+    s0 = motion.state(0.0)
+    C_LE = ned_to_ecef(s0.latitude, s0.longitude)
+    r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + matvec(C_LE[None], errors["dr0"])
+    llh = ecef_to_geodetic(earth, r)
+    C_NE = ned_to_ecef(llh[:, 0], llh[:, 1])
+    to_n = matmul(transpose(C_NE), C_LE[None])
+    tilt = np.array([rotation_matrix_of(-p) for p in errors["psi0"]])
+    units = np.array([g / np.linalg.norm(g) for g in gammas_L])
+    S = np.stack([matvec(matmul(to_n, tilt), np.broadcast_to(u, (len(tilt), 3))) for u in units], axis=1)
+    return C_NE, llh[:, 2], matvec(to_n, start_velocity[None] + errors["dv0"]), S
+
+
+def _trial_table(E, P_g):
+    """(T, 8, 3) per-trial constants of the kernels."""
+    T = len(E["psi0"])
+    out = np.zeros((T, 8, 3))
+    out[:, 0], out[:, 1] = E["bias_drift1"], E["bias_drift2"]
+    out[:, 2, 0] = -(P_g + E["mass_unbalance"])
+    out[:, 3], out[:, 4] = 2.0 * E["acc_bias"], E["acc_scale"]
+    out[:, 5], out[:, 6] = E["aro1"], E["aro2"]
+    out[:, 7, 0] = E["alt_bias"]
+    return out
+
+
+def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=False, progress=None):
+    """Trials with given errors flown on the kernels (the trial axis first).
+
+    Parameters
+    ----------
+    context : dict
+        The scenario (checked by the caller, :func:`micron_cov.mcsp.simulate.check_simulable`)
+        and what the loops take of it (:func:`micron_cov.mcsp.simulate.kernel_context`).
+    errors : sequence of TrialErrors
+        One per trial.
+    times : ndarray, shape (n,) [s]
+        Output times (whole multiples of the SLF step).
+    rates : Rates
+        Loop frequencies (whole multiples).
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3); None: the fixed point each step.
+    rngs : list of numpy.random.Generator, optional
+        Each trial's noise generator; None: no noise.
+    single : bool
+        Draw the noise, and cut the blocks, as :func:`micron_cov.mcsp.simulate` does.
+    progress : callable, optional
+        Called with the time flown [s] after each block.
+
+    Returns
+    -------
+    ndarray, shape (T, n, 9) [rad, m/s, m]
+        Signed ψ, δv, δr of every trial in the true L.
+    """
+    scenario, motion, C_MB = context["scenario"], context["motion"], context["C_MB"]
+    earth = motion.earth
+    H, h = 1.0 / rates.slf, 1.0 / rates.tlf
+    idx = np.rint(np.asarray(times, float) / H).astype(int)  # checked by the caller (output_nodes)
+    per_slow, f = rates.truth_per_fast * rates.fast_per_slow, rates.fast_per_slow
+    E, T, mech = _stack(errors), len(errors), mechanization_of(scenario)
+    gammas_L = (scenario.gamma1, scenario.gamma2)
+    nav0 = SlowLoops(
+        earth,
+        context["gains"],
+        scenario.mass_unbalance_coefficient,
+        H,
+        redundant_axis_gain,
+        *_initial_batch(motion, E, gammas_L, earth, context["start_velocity"]),
+        mech,
+    )
+    s0 = motion.state(0.0)
+    C_LI0 = ned_to_ecef(s0.latitude, s0.longitude)
+    gamma0 = np.array([C_LI0 @ (x / np.linalg.norm(x)) for x in gammas_L])
+    C_MI0 = C_LI0 @ s0.C_BL @ C_MB
+    g0 = [
+        quantize_readouts((1.0 + E[a]) * (C_MI0.T @ gamma0[i])[None], mech.resolution)
+        for i, a in enumerate(("aro1", "aro2"))
+    ]
+    nav0.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
+    nav0.store()
+    nodes = np.unique(idx)
+    slot_of = np.full(int(idx.max()) + 1, -1, np.int64)
+    slot_of[nodes] = np.arange(len(nodes))
+    record = np.zeros((T, len(nodes), 2, 7, 3))
+    nav = np.zeros((T, 7, 3))
+    nav[:, 0:3], nav[:, 3], nav[:, 4:6], nav[:, 6, 0] = nav0.C_NE, nav0.v, nav0.S, nav0.h
+    if slot_of[0] >= 0:
+        record[:, 0, 0], record[:, 0, 1, 0:2] = nav, gamma0
+    schedule = NoiseSchedule(rngs, context, h, single)
+    state = np.zeros((T, 8, 3))
+    state[:, 0:2], state[:, 2], state[:, 3] = gamma0, E["acc_random"], E["random_drift"]
+    state[:, 6], state[:, 7] = schedule.factors()
+    k_c = redundant_axis_gain
+    prm = np.array(
+        [H, nav0.k1, nav0.k2, nav0.P_g, 0.0 if k_c is None else float(k_c), float(k_c is None), float(mech.midpoint)]
+        + [float(mech.float32), h, rates.truth_per_fast, f, float(mech.average), mech.pulse, mech.resolution, 0.0]
+    )
+    constants = earth_constants(earth)
+    block, advance = context["block"], kernels.load()
+    n_slow, k = int(idx.max()), 0
+    table = _trial_table(E, nav0.P_g)
+    while k < n_slow:
+        m = min(block, n_slow - k)
+        frames, vectors, C_MI = _shared(motion, C_MB, h, k * per_slow, m * per_slow)
+        heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude
+        prm[14] = m
+        noise = schedule.block(m * per_slow)
+        if noise.shape[0] == 0:
+            noise = np.zeros((T, 5, 0, 3))
+        slots = slot_of[k : k + m + 1].copy()
+        advance(frames, vectors, C_MI, heights, prm, constants, table, noise, state, nav, slots, record)
+        k += m
+        if progress is not None:
+            progress(min(k * H, motion.duration))
+    return _errors(earth, motion, nodes, H, record)[:, np.searchsorted(nodes, idx)]
+
+
+def _errors(earth, motion, nodes, H, record):
+    """(T, nodes, 9) ψ, δv, δr of the recorded computer states (as ensemble._errors_now, vectorised)."""
+    t = np.minimum(nodes * H, motion.duration)
+    state = motion.state(t)
+    C_LE = ned_to_ecef(state.latitude, state.longitude)
+    C_IL = transpose(earth_to_inertial(earth.rate * t) @ C_LE)
+    gamma_L = matvec(C_IL[None, :, None], record[:, :, 1, 0:2])
+    C_NE, v, S, h = record[:, :, 0, 0:3], record[:, :, 0, 3], record[:, :, 0, 4:6], record[:, :, 0, 6, 0]
+    to_l = matmul(transpose(C_LE)[None], C_NE)
+    s = matvec(to_l[:, :, None], S)
+    rot = matmul(_triads(s[..., 0, :], s[..., 1, :]), transpose(_triads(gamma_L[..., 0, :], gamma_L[..., 1, :])))
+    lat = np.arcsin(np.clip(-C_NE[..., 2, 2], -1.0, 1.0))
+    lon = np.arctan2(-C_NE[..., 1, 2], -C_NE[..., 0, 2])
+    r_hat = ecef_position(earth, lat, lon, h)
+    r = ecef_position(earth, state.latitude, state.longitude, state.altitude)
+    return np.concatenate(
+        [
+            -rotation_vector(rot),
+            matvec(to_l, v) - state.velocity[None],
+            matvec(transpose(C_LE)[None], r_hat - r[None]),
+        ],
+        axis=-1,
+    )
+
+
+def _triads(a, b):
+    """Orthonormal frames (columns) of primary vectors and the normals of the (a, b) planes."""
+    u1 = a / _norm(a)[..., None]
+    u3 = cross(a, b)
+    u3 = u3 / _norm(u3)[..., None]
+    return np.stack([u1, cross(u3, u1), u3], axis=-1)
+
+
+def _norm(x):
+    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
