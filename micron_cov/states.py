@@ -234,8 +234,12 @@ ACC_BI_STATES_M = tuple(
 
 
 NAV_NAMES = tuple(s.name for s in NAV_STATES)
-#: Default display unit of every state of every model, by name (the two tables agree on shared names).
-_TABLE_UNITS = {s.name: s.unit for s in (*MICRON45_STATES, *EXACT_STATES)}
+#: Default display unit of every state of every model, by name (the two tables agree on shared names),
+#: the states IMU noise appends included (their names are the same in both models).
+_TABLE_UNITS = {
+    s.name: s.unit
+    for s in (*MICRON45_STATES, *EXACT_STATES, *RATE_WALK_STATES, *GYRO_BI_STATES, *ACC_BI_STATES_L, *ACC_BI_STATES_M)
+}
 
 
 def _group_states(group):

@@ -361,3 +361,15 @@ def test_the_rms_figure_labels_each_panel_in_its_states_unit():
         np.testing.assert_allclose(panel.lines[0].get_ydata(), result.rms[:, j], rtol=1e-12)
     finally:
         pyplot().close(fig)
+
+
+def test_si_covers_the_states_imu_noise_appends(tmp_path):
+    """The bias instabilities' own states (and the walk's) are in SI under ``--units si`` too."""
+    out = tmp_path / "imu"
+    assert (
+        run("propagate", ROOT / "scenarios" / "lab_anaheim_imu_noise.yaml", "--units", "si", "-o", out, "-q").exit_code
+        == 0
+    )
+    table = read_table(out / "rms.csv")
+    appended = {n: u for n, (u, _) in table.items() if n.startswith(("drift_bi", "acc_bi", "drift_walk"))}
+    assert appended and set(appended.values()) <= {"rad/s", "m/s^2"}, appended
