@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import subprocess
 import sys
 
@@ -417,3 +418,24 @@ def test_ensemble_frame_and_xarray():
     np.testing.assert_allclose(np.sqrt((ens.to_xarray(display=False) ** 2).mean("trial")).values, ens.rms, rtol=1e-12)
     with pytest.raises(ValueError, match="keep=True"):
         dataclasses.replace(ens, errors=None).to_xarray()
+
+
+def test_allan_fit_frame():
+    from micron_cov.analysis.allan import fit_record, synthetic_record
+
+    n, b = 2e-6, 1e-6
+    fit = fit_record(synthetic_record(20_000, 0.1, white=n, bias_instability=b, seed=1), 0.1)
+    frame = fit.to_dataframe()
+    assert list(frame.index) == ["white", "bias_instability", "correlation_time", "random_walk"]
+    assert frame.loc["white", "value_si"] == fit.white and frame.loc["white", "sigma_si"] == fit.sigma["white"]
+
+
+def test_noise_fit_frame():
+    from micron_cov.mcsp.noise_fit import NoiseFit
+
+    fit = NoiseFit(math.radians(1e-3) / 60.0, 4.8 * 9.80665e-6, 1e-6, 5e-6, (1.0, 300.0), 50, 0.38)
+    frame = fit.to_dataframe()
+    assert list(frame.index) == ["angle_random_walk", "velocity_random_walk"]
+    np.testing.assert_allclose(frame["value"], [1e-3, 4.8], rtol=1e-14)
+    assert list(frame["unit"]) == ["deg/sqrt(hr)", "ug/sqrt(Hz)"]
+    assert frame.loc["velocity_random_walk", "sigma_si"] == 5e-6

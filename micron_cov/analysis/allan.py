@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dataframes import pandas_module
 from ..errors import ArgumentValueError
 from ..sources import BIAS_INSTABILITY_SIGMA, MARKOV_ADEV_PEAK_TAU
 
@@ -220,7 +221,7 @@ class AllanFit:
 
     def to_dataframe(self):
         """The levels and their 1σ as a pandas DataFrame (one row per level, SI)."""
-        import pandas as pd
+        pd = pandas_module("AllanFit.to_dataframe()")
 
         rows = [
             (k, getattr(self, k), self.sigma.get(k, math.nan))

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from ..analysis.propagate import propagate
+from ..dataframes import pandas_module
 
 __all__ = ["NoiseFit", "fit_white_noise", "noise_fragment", "FIT_STATES"]
 
@@ -63,6 +64,27 @@ class NoiseFit:
     span: tuple
     trials: int
     residual: float
+
+    def to_dataframe(self):
+        """The two levels as a pandas DataFrame, as ``noise_fit.yaml`` states them.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index ``level`` (``angle_random_walk``, ``velocity_random_walk``); columns ``value``
+            and ``sigma`` in datasheet units, ``unit`` (``deg/sqrt(hr)``, ``ug/sqrt(Hz)``),
+            ``value_si`` and ``sigma_si`` (rad/√s, m/s/√s).
+        """
+        pd = pandas_module("NoiseFit.to_dataframe()")
+        rows = []
+        for key, unit, factor in (
+            ("angle_random_walk", "deg/sqrt(hr)", math.radians(1.0) / 60.0),
+            ("velocity_random_walk", "ug/sqrt(Hz)", 9.80665e-6),
+        ):
+            value, sigma = getattr(self, key), getattr(self, f"{key}_sigma")
+            rows.append((key, value / factor, sigma / factor, unit, value, sigma))
+        columns = ["level", "value", "sigma", "unit", "value_si", "sigma_si"]
+        return pd.DataFrame(rows, columns=columns).set_index("level")
 
 
 def _with_only(scenario, key=None):
