@@ -105,6 +105,10 @@ __all__ += [
     "run_metrics",
     "predict_metrics",
     "identify",
+    "fit_allan",
+    "fit_record",
+    "read_allan_csv",
+    "fit_white_noise",
 ]
 _LAZY.update(
     {
@@ -122,6 +126,10 @@ _LAZY.update(
         "run_metrics": "analysis.evaluation",
         "predict_metrics": "analysis.evaluation",
         "identify": "analysis.identify",
+        "fit_allan": "analysis.allan",
+        "fit_record": "analysis.allan",
+        "read_allan_csv": "scenario.allan_file",
+        "fit_white_noise": "mcsp.noise_fit",
     }
 )
 
