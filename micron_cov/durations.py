@@ -13,7 +13,7 @@ __all__ = ["duration_text", "duration_unit", "DURATION_UNITS"]
 
 #: ``(name, seconds, used below [s])``: a duration is shown in s below 2 min, in min below 2 hr,
 #: in hr below 2 days, in days below 2 years, in years beyond (unless it is a whole number of
-#: tenths of a larger unit, see :func:`duration_text`).
+#: tenths of a larger unit, see :func:`duration_text`; a year is 365.25 days).
 DURATION_UNITS = (
     ("s", 1.0, 120.0),
     ("min", 60.0, 7200.0),
@@ -52,8 +52,9 @@ def duration_unit(seconds):
 def duration_text(seconds, digits=6):
     """A duration in the unit that reads best.
 
-    The largest of min, hr and days in which it is at least 1 (below 10 000) and a whole number
-    of tenths (300 s is ``5 min``, 45000 s ``12.5 hr``, 129600 s ``1.5 days``); otherwise the unit of
+    The largest of min, hr, days and years in which it is at least 1 (below 10 000) and a whole
+    number of tenths (300 s is ``5 min``, 45000 s ``12.5 hr``, 129600 s ``1.5 days``, 3.15576e7 s
+    ``1 year``); otherwise the unit of
     unit of :func:`duration_unit`, or a smaller one (below 10 000 of it) that needs fewer
     digits, with at most ``digits`` significant digits (260 s stays ``260 s``, 13740.5 s is
     ``3.81681 hr``; an estimate's 6490 s with ``digits=3`` is ``108 min``).
@@ -75,7 +76,7 @@ def duration_text(seconds, digits=6):
     if not math.isfinite(seconds):
         return f"{seconds} s"
     magnitude = abs(seconds)
-    for name, size, _ in reversed(DURATION_UNITS[1:4]):
+    for name, size, _ in reversed(DURATION_UNITS[1:]):
         tenths = 10 * magnitude / size
         if 10 <= tenths < 1e5 and abs(tenths - round(tenths)) <= 1e-9 * tenths:
             value = math.copysign(round(tenths) / 10, seconds)
