@@ -27,9 +27,8 @@ an update time is the posterior.
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from itertools import repeat
-from typing import NamedTuple
 
 import numpy as np
 
@@ -46,49 +45,9 @@ from ..resources import update_count
 from ..units import display_factor
 from .alignment import run_start
 from .histories import StateHistories
+from .update_records import UpdateRecord, UpdateRecords
 
 __all__ = ["Result", "propagate", "FactoredConsumer", "AidedConsumer", "UpdateRecord"]
-
-
-class UpdateRecord(NamedTuple):
-    """One measurement update of an aided run (immutable; a named tuple: an aided run makes thousands).
-
-    Parameters
-    ----------
-    time : float [s]
-        When it was applied (after the propagation to this time).
-    index : int
-        Position of its measurement in ``scenario.measurements``.
-    type : str
-        The measurement's type.
-    axes : tuple of str
-        Its measured axes.
-    innovation_sigma : ndarray, shape (m,) [SI]
-        √diag(S), S = H P⁻ Hᵀ + R: the 1σ of each axis's innovation.
-    gain_source : ndarray, shape (n, m), or tuple (FrameGains, int)
-        The gain K applied, or where to form it (an update in the two-stage frame: its batch's
-        gains are formed when one of them is first asked for,
-        :class:`micron_cov.engine.two_stage.FrameGains`). Read :attr:`gain`.
-    H : ndarray, shape (m, n)
-        The observation matrix applied.
-    """
-
-    time: float
-    index: int
-    type: str
-    axes: tuple
-    innovation_sigma: np.ndarray
-    gain_source: object
-    H: np.ndarray
-
-    @property
-    def gain(self):
-        """The gain K applied, shape (n, m), in the model's state order."""
-        source = self.gain_source
-        return source if isinstance(source, np.ndarray) else source[0].gain(source[1])
-
-
-_new_record = tuple.__new__  # UpdateRecord from a tuple in one C call (its _make is a Python classmethod)
 
 
 @dataclass
@@ -117,8 +76,9 @@ class Result(StateHistories):
         Sources kept by ``only`` (None: all).
     wall_time : float [s]
         Time the propagation took.
-    updates : tuple of UpdateRecord
-        The measurement updates applied, in time order (empty for an unaided run).
+    updates : UpdateRecords or tuple
+        The measurement updates applied (:class:`~micron_cov.analysis.update_records.UpdateRecord`
+        each), in time order: a sequence as a tuple of them is (an empty tuple for an unaided run).
     """
 
     scenario: object
@@ -131,7 +91,7 @@ class Result(StateHistories):
     diagnostics: dict = field(default_factory=dict)
     only: frozenset | None = None
     wall_time: float = 0.0
-    updates: tuple = ()
+    updates: Sequence = ()
 
     def terminal_rms_si(self):
         """Final RMS of every state, ``{name: value}`` in SI."""
@@ -311,7 +271,7 @@ class AidedConsumer(Consumer):
         True for a time-invariant model: the walk need not stop at the update times (fine
         stretches, the updates applied at their step ends inside them); False: the update
         times must be stops of the walk.
-    updates : list of UpdateRecord
+    updates : UpdateRecords
         The updates applied, in order.
     """
 
@@ -341,7 +301,8 @@ class AidedConsumer(Consumer):
         self.update_times = tuple(np.asarray(times, float).tolist())
         self._times = times
         self._due = self._due_lists(run.scenario.measurements)
-        self.updates, self._h, self._r, self._unchecked, self._next, self._updated_at = [], {}, {}, 0, 0, None
+        self.updates = UpdateRecords()
+        self._h, self._r, self._unchecked, self._next, self._updated_at = {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # TwoStageFrame while updates follow each other closely
         self._cache = {}
         self._compiled = None  # the compiled two-stage frame, decided when the frame is first entered
@@ -514,7 +475,7 @@ class AidedConsumer(Consumer):
 
     def _sink(self, records):
         """Updates applied in the frame: ``(time, index, type, axes, innovation σ, gain source, H)`` each."""
-        self.updates.extend(map(_new_record, repeat(UpdateRecord), records))
+        self.updates.extend(records)
 
     def _leave_frame(self):
         """P (and E[x rᵀ]) back in x from the frame, which ends."""
@@ -771,5 +732,5 @@ def propagate(scenario, model=None, only=None, p_raw=None, snapshots=(), progres
         diagnostics,
         run.only,
         _time.perf_counter() - start,
-        tuple(getattr(consumer, "updates", ())),
+        getattr(consumer, "updates", ()),
     )

@@ -32,6 +32,7 @@ import os
 import numpy as np
 
 from ..errors import ArgumentValueError
+from .frame_records import FrameRecords
 from .two_stage import FrameGains, TwoStageFrame, selected_block
 
 __all__ = [
@@ -78,8 +79,6 @@ def frame_kernel():
         helpers = globals()
         for name in ("_product", "_cholesky_into", "_spd_inverse"):  # compiled first: the loop calls them
             helpers[name] = jit(helpers[name])
-        # the gathered sums stay scalar: vectorised, they become gathers, slower on these sizes
-        helpers["_sparse_product"] = numba.njit(cache=True, nogil=True)(helpers["_sparse_product"])
         _COMPILED = jit(_frame_steps)
     return _COMPILED
 
@@ -132,7 +131,10 @@ class CompiledFrame(TwoStageFrame):
     Takes the same arguments and answers the same calls (:meth:`run`, :meth:`covariance`,
     :meth:`power`, the sink's records); every measurement must be one that
     :func:`compiled_frame_holds`. θ is conditioned after every fix (module docstring), so
-    nothing is pending between calls.
+    nothing is pending between calls. The loop carries only θ's active entries (those with a
+    variance or a covariance with the raw constants: a constant without variance stays exactly
+    without, an update never reaches it), and Φ_cc^k on their columns; the sink is handed the
+    fixes of each call as a :class:`~micron_cov.engine.frame_records.FrameRecords`.
 
     Parameters
     ----------
@@ -152,30 +154,40 @@ class CompiledFrame(TwoStageFrame):
         Unused by the loop (it conditions every fix at once); kept for the numpy frame's slots.
     """
 
-    CHUNK = 0  # no slabs of W_k: the loop steps W and Φ_cc^k itself
+    CHUNK = 0  # no slabs of W_k: the loop steps Φ_cc^k itself
 
     def __init__(self, p, c, phi, q_s, idx, sink, batch=None):
         super().__init__(p, c, phi, q_s, idx, sink, batch)
-        s = self.ns
-        self.v = np.ascontiguousarray(self.vw[0, :s])  # [V | D]
-        self.w, self.t = np.ascontiguousarray(self._w), np.eye(self.nc)  # W_k = Φ_sc Φ_cc^k, Φ_cc^k
+        s, q, off = self.ns, self.q, self.off
+        live = np.any(self.C != 0, axis=1)
+        if self.er is not None:
+            live |= np.any(self.er != 0, axis=1)
+        self.active = act = np.flatnonzero(live)  # θ's active entries, in order: y_s(0)'s first
+        self.na_s = int(np.count_nonzero(act < off))
+        self.ca = np.ascontiguousarray(self.C[np.ix_(act, act)])
+        self.era = np.ascontiguousarray(self.er[act]) if self.er is not None else np.zeros((act.size, 0))
+        self.va = np.ascontiguousarray(self.vw[0, :s][:, np.concatenate([act, np.arange(q, q + self.nr)])])
+        self.ta = np.ascontiguousarray(np.eye(self.nc)[:, act[self.na_s :] - off])  # Φ_cc^k on the active constants
         self.qk = np.ascontiguousarray(2.0 * self._q_half)
-        self.er_k = np.zeros((self.q, 0)) if self.er is None else self.er
-        self._pm1, self._vm1 = np.empty((s, s)), np.empty_like(self.v)
-        self._index, self._measured, self._lo, self._m, self._r = {}, [], [], [], []
-        cols = [np.flatnonzero(col) for col in self.pcc.T]  # Φ_cc in compressed columns (sparse, as its powers)
-        self._pcc_rows = (
-            np.cumsum([0] + [c.size for c in cols]).astype(np.int64),
-            np.concatenate(cols).astype(np.int64),
-            np.concatenate([col[c] for col, c in zip(self.pcc.T, cols)]),
+        reach = self.ta != 0  # where Φ_cc^k can be non-zero on those columns, for any k
+        while True:
+            wider = reach | ((self.pcc != 0).astype(np.int64) @ reach.astype(np.int64) > 0)
+            if np.array_equal(wider, reach):
+                break
+            reach = wider
+        self._sparse = (
+            *_compressed(self.pss),  # rows of Φ_ss
+            *_compressed(self.pcc.T),  # columns of Φ_cc
+            *_compressed(self._w.T),  # columns of Φ_sc (W_0)
+            *_compressed(reach.T)[:2],  # Φ_cc^k's pattern by columns
+            *_compressed(reach)[:2],  # and by rows
         )
+        self._pm1, self._vm1 = np.empty((s, s)), np.empty_like(self.va)
+        self._index, self._measured, self._lo, self._m, self._r = {}, [], [], [], []
         self._kernel = frame_kernel()
 
     def _fill_chunk(self):
         pass
-
-    def _v_now(self):
-        return self.v
 
     def _slot(self, i, t, fixed):
         # the position of measurement i in the loop's tables (lo, m, R's diagonal), made once
@@ -186,7 +198,7 @@ class CompiledFrame(TwoStageFrame):
                 raise ValueError(f"measurement {i} is not a fix the compiled frame takes")
             j = self._index[i] = len(self._lo)
             obs.index = i
-            self._measured.append(i)
+            self._measured.append(obs)
             self._lo.append(obs.lo)
             self._m.append(obs.m)
             self._r.append(np.pad(np.diag(obs.R), (0, 3 - obs.m)))
@@ -251,14 +263,14 @@ class CompiledFrame(TwoStageFrame):
                     which.append(self._slot(i, float(ends[a]), fixed))
                     at.append(a)
         np.cumsum(ptr, out=ptr)
-        nf, s, q = len(which), self.ns, self.q
+        nf, s, qa = len(which), self.ns, self.active.size
         rows = np.empty((int(np.count_nonzero(recorded)), self.n))
-        sigma, chol, ytr = np.zeros((nf, 3)), np.zeros((nf, 3, 3)), np.empty((nf, 3, q))
-        pht, vprior = np.empty((nf, s, 3)), np.empty((nf, s, q))
+        sigma, chol, ytr = np.zeros((nf, 3)), np.zeros((nf, 3, 3)), np.empty((nf, 3, qa))
+        pht, vprior = np.empty((nf, s, 3)), np.empty((nf, s, qa))
         lo, m, r = self._tables if nf else (np.zeros(1, np.int64), np.ones(1, np.int64), np.ones((1, 3)))
         which = np.array(which, np.int64)
         status, reached = self._kernel(
-            self.pss, self.qk, *self._pcc_rows, self.pb, self.v, self.w, self.t, self.C, self.er_k, self.off,
+            self.pss, *self._sparse[:3], self.qk, *self._sparse[3:], self.pb, self.va, self.ta, self.ca, self.era, self.na_s,
             ptr, which, np.ascontiguousarray(recorded, np.bool_), lo, m, r,
             rows, sigma, chol, ytr, pht, vprior, self._pm1, self._vm1,
         )  # fmt: skip
@@ -266,50 +278,77 @@ class CompiledFrame(TwoStageFrame):
             raise np.linalg.LinAlgError(f"innovation covariance not positive definite (at {ends[reached]} s)")
         if nf:
             at = np.asarray(at)
-            self._hand_over(ends[at].tolist(), (self.k + 1 + at).tolist(), which, (sigma, chol, ytr, pht, vprior))
+            self._hand_over(ends[at], self.k + 1 + at, which, (sigma, chol, ytr, pht, vprior))
         self.k += n
-        self._tk = (self.k, self.t.copy())
         return rows[:, self.inv]
 
     def _hand_over(self, times, ks, which, made):
-        # the fixes' records to the sink: σ and the gains' makings, one FrameGains per m
+        # the fixes' records to the sink, made when read (FrameRecords): one FrameGains per m
         sigma, chol, ytr, pht, vprior = made
-        obs = [self._obs[i] for i in self._measured]
         ms = np.array(self._m)[which]
-        sources, sigmas = [None] * len(times), [None] * len(times)
+        rank, gains = FrameRecords.ranks(ms), {}
         for m in np.unique(ms).tolist():
-            at = np.flatnonzero(ms == m)
-            pick = (lambda a: a) if at.size == ms.size else (lambda a: a[at])
+            at = None if rank is None else np.flatnonzero(ms == m)
+            pick = (lambda a: a) if at is None else (lambda a: a[at])
             made_m = (pick(chol)[:, :m, :m], pick(ytr)[:, :m], pick(pht)[:, :, :m], pick(vprior))
-            gains = FrameGains(made_m, [ks[b] for b in at.tolist()], self.pcc, self.ns, self.inv, self.off)
-            for r, (b, sg) in enumerate(zip(at.tolist(), list(pick(sigma)[:, :m]))):
-                sources[b], sigmas[b] = (gains, r), sg
-        fixes = [obs[j] for j in which.tolist()]
-        self.sink(
-            list(
-                zip(
-                    times,
-                    [o.index for o in fixes],
-                    [o.kind for o in fixes],
-                    [o.axes for o in fixes],
-                    sigmas,
-                    sources,
-                    [o.H for o in fixes],
-                )
-            )
-        )
+            steps = ks.tolist() if at is None else ks[at].tolist()
+            gains[m] = FrameGains(made_m, steps, self.pcc, self.ns, self.inv, self.off, self.active)
+        self.sink(FrameRecords(times, which, self._measured, sigma, gains, rank))
+
+    def covariance(self):
+        """P and ``E[x rᵀ]`` in x (the model's order), from θ's active entries (:meth:`TwoStageFrame.covariance`).
+
+        Returns
+        -------
+        p : ndarray, shape (n, n) [SI²]
+        raw : ndarray, shape (n, n) [SI²]
+        c : ndarray, shape (n, r) or None
+        """
+        s, na_s, qa, C = self.ns, self.na_s, self.active.size, self.ca
+        t, v = self.ta, self.va[:, :qa]
+        vc = v @ C
+        raw = np.empty((self.n, self.n))
+        raw[:s, :s] = self.pb + vc @ v.T
+        raw[:s, s:] = vc[:, na_s:] @ t.T
+        raw[s:, :s] = t @ vc[:, na_s:].T
+        raw[s:, s:] = t @ C[na_s:, na_s:] @ t.T
+        raw = raw[np.ix_(self.inv, self.inv)]
+        c = None
+        if self.er is not None:
+            c = np.empty((self.n, self.nr))
+            c[:s] = self.va[:, qa:] + v @ self.era
+            c[s:] = t @ self.era[na_s:]
+            c = c[self.inv]
+        return 0.5 * (raw + raw.T), raw, c
+
+
+def _compressed(a):
+    # the non-zeros of a's rows: (row pointers, column of each, value of each), int64 and float
+    rows, cols = np.nonzero(a)
+    ptr = np.zeros(a.shape[0] + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=a.shape[0]), out=ptr[1:])
+    return ptr, cols.astype(np.int64), np.ascontiguousarray(a[rows, cols], float)
 
 
 def _frame_steps(
     pss,
+    pss_ptr,
+    pss_col,
+    pss_val,
     qk,
     pcc_ptr,
     pcc_row,
     pcc_val,
+    psc_ptr,
+    psc_row,
+    psc_val,
+    ta_ptr,
+    ta_row,
+    ta_rptr,
+    ta_col,
     pb,
     v,
-    w,
-    t,
+    ta,
     C,
     er,
     off,
@@ -329,17 +368,21 @@ def _frame_steps(
     vm,
 ):
     # One call: every step of `recorded` with its fixes `due_obs[due_ptr[i]:due_ptr[i+1]]` (indices
-    # into obs_lo, obs_m, obs_r) and a row into `rows` where `recorded[i]`. The state (pb, v, w, t,
-    # C, er) is updated in place; per fix its σ, L, Ỹᵀ, P̄⁻ H_sᵀ and V⁻[:, :q] go into sigma, chol,
-    # ytr, pht, vprior. pm, vm: scratch for the prior. Loops run along rows (contiguous).
+    # into obs_lo, obs_m, obs_r) and a row into `rows` where `recorded[i]`. θ is the active part only
+    # (q of its entries; the constants among them from `off` on, ta = Φ_cc^k on their columns). The
+    # state (pb, v, ta, C, er) is updated in place; per fix its σ, L, Ỹᵀ, P̄⁻ H_sᵀ and V⁻[:, :q] go
+    # into sigma, chol, ytr, pht, vprior. pm, vm: scratch for the prior. Loops run along rows.
+    # Sparse operands: Φ_ss's rows (pss_*), Φ_cc's and Φ_sc's columns (pcc_*, psc_*), and where
+    # Φ_cc^k on the active constants can be non-zero, by columns (ta_ptr, ta_row) and by rows
+    # (ta_rptr, ta_col): each product below runs over those entries only.
     s = pss.shape[0]
-    nc = t.shape[0]
+    nc = ta.shape[0]
+    na = ta.shape[1]
     q = C.shape[0]
     width = v.shape[1]
     nr = er.shape[1]
     t1 = np.empty((s, s))
-    wn = np.empty((s, nc))
-    tn = np.empty((nc, nc))
+    tn = np.zeros((nc, na))
     kt = np.empty((3, s))
     hb = np.empty((3, s))
     bt = np.empty((s, s))
@@ -351,29 +394,31 @@ def _frame_steps(
     scratch = np.empty((3, 3))
     zr = np.empty((3, max(nr, 1)))
     vc = np.empty((s, q))
-    tc = np.empty((nc, nc))
     nfix = 0
     nrow = 0
     for step in range(recorded.shape[0]):
-        # the step: P̄⁻ = sym(Φ P̄ Φᵀ) + Q_k, V⁻ = Φ_ss V + W_k E, then W ← W Φ_cc, T ← T Φ_cc
+        # the step: P̄⁻ = sym(Φ P̄ Φᵀ) + Q_k, V⁻ = Φ_ss V + W_k E (W_k = Φ_sc Φ_cc^k), then Φ_cc^k ← Φ_cc Φ_cc^k
         _product(pss, pb, t1)
         for i in range(s):
             for j in range(i + 1):
                 acc = 0.0
-                for l in range(s):
-                    acc += t1[i, l] * pss[j, l]
-                bt[i, j] = acc
-        for i in range(s):
-            for j in range(i + 1):
-                pm[i, j] = pm[j, i] = bt[i, j] + qk[i, j]
+                for p in range(pss_ptr[j], pss_ptr[j + 1]):
+                    acc += t1[i, pss_col[p]] * pss_val[p]
+                pm[i, j] = pm[j, i] = acc + qk[i, j]
         _product(pss, v, vm)
-        for i in range(s):
-            for j in range(nc):
-                vm[i, off + j] += w[i, j]
-        _sparse_product(w, pcc_ptr, pcc_row, pcc_val, wn)
-        w[:, :] = wn
-        _sparse_product(t, pcc_ptr, pcc_row, pcc_val, tn)
-        t[:, :] = tn
+        for j in range(na):  # V⁻ += Φ_sc Φ_cc^k E, then Φ_cc^k ← Φ_cc Φ_cc^k, on its entries that can be non-zero
+            for p in range(ta_ptr[j], ta_ptr[j + 1]):
+                tn[ta_row[p], j] = 0.0
+            for p in range(ta_ptr[j], ta_ptr[j + 1]):
+                l = ta_row[p]
+                c = ta[l, j]
+                if c != 0.0:
+                    for e in range(psc_ptr[l], psc_ptr[l + 1]):
+                        vm[psc_row[e], off + j] += psc_val[e] * c
+                    for e in range(pcc_ptr[l], pcc_ptr[l + 1]):
+                        tn[pcc_row[e], j] += pcc_val[e] * c
+            for p in range(ta_ptr[j], ta_ptr[j + 1]):
+                ta[ta_row[p], j] = tn[ta_row[p], j]
         first = due_ptr[step]
         last = due_ptr[step + 1]
         if first == last:
@@ -497,7 +542,7 @@ def _frame_steps(
                 for j in range(q):
                     vprior[nfix, i, j] = vm[i, j]
             nfix += 1
-        if recorded[step]:  # diag(P̄ + V C Vᵀ) on s, diag(T C_cc Tᵀ) on the constants
+        if recorded[step]:  # diag(P̄ + V C Vᵀ) on s, diag(Φ_cc^k C_cc Φ_cc^kᵀ) on the constants (y order)
             for i in range(s):
                 for j in range(q):
                     vc[i, j] = 0.0
@@ -510,16 +555,13 @@ def _frame_steps(
                     acc += vc[i, j] * v[i, j]
                 rows[nrow, i] = acc
             for i in range(nc):
-                for j in range(nc):
-                    tc[i, j] = 0.0
-                for l in range(nc):
-                    c = t[i, l]
-                    if c != 0.0:
-                        for j in range(nc):
-                            tc[i, j] += c * C[off + l, off + j]
                 acc = 0.0
-                for j in range(nc):
-                    acc += tc[i, j] * t[i, j]
+                for p in range(ta_rptr[i], ta_rptr[i + 1]):
+                    j = ta_col[p]
+                    part = 0.0
+                    for e in range(ta_rptr[i], ta_rptr[i + 1]):
+                        part += C[off + j, off + ta_col[e]] * ta[i, ta_col[e]]
+                    acc += ta[i, j] * part
                 rows[nrow, s + i] = acc
             nrow += 1
     return FRAME_OK, recorded.shape[0]
@@ -535,16 +577,6 @@ def _product(a, b, out):
             if c != 0.0:
                 for j in range(b.shape[1]):
                     out[i, j] += c * b[l, j]
-
-
-def _sparse_product(a, ptr, row, val, out):
-    # out = a B for B in compressed columns (ptr, row, val): each entry a gathered sum.
-    for i in range(a.shape[0]):
-        for j in range(out.shape[1]):
-            acc = 0.0
-            for p in range(ptr[j], ptr[j + 1]):
-                acc += a[i, row[p]] * val[p]
-            out[i, j] = acc
 
 
 def _cholesky_into(a, out, m):

@@ -170,10 +170,14 @@ class FrameGains:
         The permutation from y's order back to the model's.
     off : int
         Where y_c starts in θ.
+    theta : ndarray of int, shape (q_a,), optional
+        The entries of θ that ``Ỹ_jᵀ`` and ``V⁻`` hold (their columns), where they hold only those
+        (the compiled frame's active entries; Ỹ is zero on the others); default all.
     """
 
-    def __init__(self, makings, steps, phi_cc, ns, inv, off):
+    def __init__(self, makings, steps, phi_cc, ns, inv, off, theta=None):
         self._makings, self._steps, self._phi, self._ns, self._inv, self._off = makings, steps, phi_cc, ns, inv, off
+        self._theta = theta
         self._x = None
 
     def gain(self, i):
@@ -196,6 +200,10 @@ class FrameGains:
             k_theta = np.matmul(yt.transpose(0, 2, 1), inv)  # Ỹ_j L_jj⁻¹
             ks = np.empty((block.shape[0], self._inv.size, block.shape[1]))
             ks[:, :ns] = np.matmul(pht, np.matmul(inv.transpose(0, 2, 1), inv)) + np.matmul(vm, k_theta)
+            if self._theta is not None:  # K_θ on all of θ: zero where θ has no variance
+                full = np.zeros((k_theta.shape[0], self._off + self._phi.shape[0], k_theta.shape[2]))
+                full[:, self._theta] = k_theta
+                k_theta = full
             powers = np.empty((self._steps[-1] - first + 1,) + self._phi.shape)
             powers[0] = np.linalg.matrix_power(self._phi, first)
             if len(powers) > 1:
