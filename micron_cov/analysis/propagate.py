@@ -238,6 +238,23 @@ def _peak_asymmetry(p, peak):
     return float(np.max(np.abs(p - p.T) / scale[:, None] / scale[None, :]))
 
 
+def _unique_columns(counts):
+    """``np.unique(counts, axis=1, return_inverse=True)`` of non-negative counts, by one integer key a column.
+
+    The key (the column's counts as the digits of one number, the first row the most significant)
+    orders the columns as ``np.unique`` does, without its structured-array sort (3 ms for 4320
+    columns against 0.1 ms); counts too large for the key take ``np.unique`` itself.
+    """
+    base = int(counts.max(initial=0)) + 1
+    if base ** counts.shape[0] >= 2**62:
+        return np.unique(counts, axis=1, return_inverse=True)
+    key = np.zeros(counts.shape[1], np.int64)
+    for row in counts:
+        key = key * base + row
+    _, first, which = np.unique(key, return_index=True, return_inverse=True)
+    return counts[:, first], which
+
+
 #: Updates between two eigenvalue (PSD) checks of an aided run. Every stop that is not an update,
 #: and the end, is checked too; every recorded row is checked finite and non-negative.
 CHECK_EVERY = 32
@@ -318,7 +335,7 @@ class AidedConsumer(Consumer):
         counts = np.zeros((len(measurements), self._times.size), int)
         for i, spec in enumerate(measurements):
             np.add.at(counts[i], self._nearest(np.asarray(spec.times, float)), 1)
-        patterns, which = np.unique(counts, axis=1, return_inverse=True)
+        patterns, which = _unique_columns(counts)
         due = [tuple(int(i) for i in np.repeat(np.arange(len(measurements)), pattern)) for pattern in patterns.T]
         return [due[k] for k in np.ravel(which).tolist()]
 

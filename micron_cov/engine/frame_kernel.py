@@ -312,7 +312,7 @@ class CompiledFrame(TwoStageFrame):
         raw[:s, s:] = vc[:, na_s:] @ t.T
         raw[s:, :s] = t @ vc[:, na_s:].T
         raw[s:, s:] = t @ C[na_s:, na_s:] @ t.T
-        raw = raw[np.ix_(self.inv, self.inv)]
+        raw = raw.take(self.inv, 0).take(self.inv, 1)  # to x (the same entries as raw[np.ix_(inv, inv)])
         c = None
         if self.er is not None:
             c = np.empty((self.n, self.nr))
