@@ -6,8 +6,8 @@ measurements that select m ≤ 3 adjacent states of the noise subspace with a di
 (position, velocity, zero-velocity fixes), written as loops so that a step and a fix cost their
 flops and not a numpy call each:
 
-* a step: ``P̄⁻ = Φ_ss P̄ Φ_ssᵀ + Q_k`` (symmetrised), ``V⁻ = Φ_ss V + W_k E``; then
-  ``W ← W Φ_cc``, ``T ← T Φ_cc`` (``W_k = Φ_sc Φ_cc^k``, ``T = Φ_cc^k``);
+* a step: ``P̄⁻ = Φ_ss P̄ Φ_ssᵀ + Q_k`` (symmetrised), ``V⁻ = Φ_ss V + Φ_sc T E``; then
+  ``T ← Φ_cc T`` (``T = Φ_cc^k``, ``W_k = Φ_sc Φ_cc^k``);
 * a fix: ``S̄ = H_s P̄⁻ H_sᵀ + R``, ``K̄ = P̄⁻ H_sᵀ S̄⁻¹``, the Joseph form
   ``P̄ = A P̄⁻ Aᵀ + K̄ R K̄ᵀ`` (``A = I − K̄ H_s``, applied as ``P̄⁻ − K̄ (H_s P̄⁻)``: H_s selects),
   ``V = A V⁻``;
@@ -17,8 +17,16 @@ flops and not a numpy call each:
   ``C ← C − Ỹ Ỹᵀ``, and ``cov(θ, r) ← cov(θ, r) − Ỹ L⁻¹ (H_s D⁻ + G cov(θ, r))``;
 * a recorded row: ``diag(P̄ + V C Vᵀ)`` on s, ``diag(T C_cc Tᵀ)`` on the constants (y order).
 
-Each fix leaves its innovation σ (the row norms of L), L, Ỹᵀ, ``P̄⁻ H_sᵀ`` and V⁻: what
-:class:`micron_cov.engine.two_stage.FrameGains` forms the gain from.
+θ is carried on its active entries only: those with a variance or a covariance with the raw
+constants (13 of the 30 constants in the laboratory case). An entry without either stays without
+through every fix (its rows of ``G C`` and Ỹ are exact zeros), and nothing of P reads V's columns
+for it, so V, C and cov(θ, r) drop them, and T is kept on the active constants' columns only, on
+the entries where some power of Φ_cc can be non-zero there (30 of 390 in the laboratory case):
+``Φ_sc T`` and ``Φ_cc T`` then cost those entries' column lengths, and Φ_ss P̄ Φ_ssᵀ runs over
+Φ_ss's non-zeros. Each fix leaves its innovation σ (the row norms of L), L, Ỹᵀ, ``P̄⁻ H_sᵀ`` and
+V⁻: what :class:`micron_cov.engine.two_stage.FrameGains` forms the gain from; a call's fixes reach
+the sink as one :class:`~micron_cov.engine.frame_records.FrameRecords`, whose records are made
+when read.
 
 numba is imported at the first call of :func:`frame_kernel`, never at import: compiled once
 (``cache=True``: the machine code is kept beside this file, or in numba's cache directory, and
@@ -50,7 +58,8 @@ __all__ = [
 #: ``auto`` (the default: numba where the run's updates amortise its import, :data:`AMORTISED_UPDATES`).
 KERNEL_ENV = "MICRON_COV_KERNEL"
 #: Updates of a run from which ``auto`` takes the compiled loop: importing numba and loading the
-#: cached loop costs 0.3–0.5 s in a fresh process; the loop saves 5–10 µs a fix (benchmarks/aided.py).
+#: cached loop costs 0.5–0.6 s in a fresh process, and the whole ``micron-cov propagate`` saves about
+#: 20 µs a fix; the two paths were level from 35 000 to 43 000 updates (docs/aided.md, "Cost").
 AMORTISED_UPDATES = 50_000
 
 #: Status of :func:`frame_kernel`'s loop: all steps done.
