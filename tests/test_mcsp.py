@@ -146,19 +146,18 @@ def assert_second_order(full, half, peak, classes=CLASSES, tol=0.15):
 # --------------------------------------------------------------------------------------------
 
 
-def test_rates_must_be_whole_multiples_and_ordered():
-    assert Rates().truth_per_fast == 1 and Rates().fast_per_slow == 4
-    with pytest.raises(ValueError, match="^tlf"):
-        Rates(tlf=48.0, flf=32.0, slf=16.0)
+def test_rates_must_be_ordered():
+    """TLF ≥ FLF ≥ SLF; ratios need not be whole (tests/test_mcsp_free_rates.py flies them)."""
+    assert Rates().truth_per_fast == 1 and Rates().fast_per_slow == 4 and Rates().whole
+    assert not Rates(tlf=48.0, flf=32.0, slf=16.0).whole and not Rates(tlf=96.0, flf=24.0, slf=16.0).whole
     with pytest.raises(ValueError, match="^tlf"):
         Rates(tlf=32.0, flf=64.0, slf=16.0)
     with pytest.raises(ValueError, match="^flf"):
-        Rates(tlf=96.0, flf=24.0, slf=16.0)
+        Rates(tlf=96.0, flf=8.0, slf=16.0)
     assert simulation_rates({}) == {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
     with pytest.raises(ScenarioError, match="simulation.tlf"):
         simulation_rates({"tlf": 32.0})
-    with pytest.raises(ScenarioError, match="simulation.flf"):
-        simulation_rates({"tlf": 120.0, "flf": 40.0})
+    assert simulation_rates({"tlf": 120.0, "flf": 40.0}) == {"tlf": 120.0, "flf": 40.0, "slf": 16.0}
 
 
 # --------------------------------------------------------------------------------------------
@@ -377,9 +376,9 @@ def test_simulate_writes_signed_errors_and_a_summary(tmp_path):
 @pytest.mark.parametrize(
     "block, key",
     [
-        ({"tlf": "48 Hz", "flf": "32 Hz", "slf": "16 Hz"}, "simulation.tlf"),
+        ({"tlf": "50 Hz", "flf": "60 Hz", "slf": "16 Hz"}, "simulation.tlf"),
         ({"tlf": "32 Hz", "flf": "64 Hz", "slf": "16 Hz"}, "simulation.tlf"),
-        ({"tlf": "120 Hz", "flf": "40 Hz"}, "simulation.flf"),
+        ({"tlf": "100 Hz", "flf": "60 Hz", "slf": "64 Hz"}, "simulation.flf"),
         ({"slf": "0 Hz"}, "simulation.slf"),
         ({"slf": 16}, "simulation.slf"),  # a frequency has a unit
         ({"tlf": "64 s"}, "simulation.tlf"),

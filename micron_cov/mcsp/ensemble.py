@@ -30,6 +30,7 @@ from ..states import nav_states
 from ..trajectory import left_limits
 from .batch import matmul, matvec, transpose
 from .errors import draw_errors
+from .free_rates import FreeTruthLoops, fly_free
 from .implementation import IDEAL, count_pulses, mechanization_of, quantize_readouts, slow_sum
 from .navigator import SlowLoops
 from .simulate import (
@@ -463,7 +464,8 @@ def simulate_trials(
     times : array_like, optional [s]
         Output times (whole multiples of the SLF step); default the scenario's.
     rates : Rates
-        Loop frequencies.
+        Loop frequencies; rates that are not whole multiples of each other fly
+        :func:`micron_cov.mcsp.free_rates.fly_free`.
     redundant_axis_gain : float or None
         k_c of Eq. (C-3); None: the fixed point each step.
     noise_seeds : sequence of SeedSequence, optional
@@ -494,7 +496,7 @@ def simulate_trials(
     rngs = None if noise_seeds is None else [np.random.default_rng(s) for s in noise_seeds]
     mech = mechanization_of(scenario)
     gammas_L = (scenario.gamma1, scenario.gamma2)
-    truth = TruthLoops(
+    truth = (TruthLoops if rates.whole else FreeTruthLoops)(
         motion,
         C_MB,
         gammas_L,
@@ -530,6 +532,10 @@ def simulate_trials(
     nav.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
     nav.store()
     _record(want, 0, out, earth, motion, truth.gamma, nav)
+    if not rates.whole:  # loops whose nodes do not nest: the interpolating driver
+        record = lambda k, gamma: _record(want, k, out, earth, motion, gamma, nav)  # noqa: E731
+        fly_free(truth, nav, rates, motion, E["alt_bias"], int(idx.max()), record, progress)
+        return out
     f = rates.fast_per_slow
     n_slow, k = int(idx.max()), 0
     block = block_steps(rates) // per_slow

@@ -88,8 +88,8 @@ def probe_cost(scenario, rates, chunk, trials):
     ProbeCost or None
         None when one slow-loop step holds more than :data:`PROBE_TRUTH_STEPS` truth steps.
     """
-    per_slow = rates.truth_per_fast * rates.fast_per_slow
-    slow = min(PROBE_TRUTH_STEPS // per_slow, int(scenario.duration * rates.slf))
+    per_slow = rates.truth_per_fast * rates.fast_per_slow if rates.whole else rates.tlf / rates.slf
+    slow = min(int(PROBE_TRUTH_STEPS // per_slow), int(scenario.duration * rates.slf))
     if slow < 1:
         return None
     steps = slow * per_slow

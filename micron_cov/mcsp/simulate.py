@@ -29,8 +29,9 @@ from ..scenario.spec import require_scenario
 from ..states import nav_states
 from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
+from .free_rates import FreeTruthLoops, fly_free, stack_errors
 from .implementation import mechanization_of, quantize_readouts, slow_sum
-from .navigator import SlowLoop
+from .navigator import SlowLoop, SlowLoops
 from .sizing import check_trial_fits
 from .truth import TruthLoop, earth_to_inertial
 
@@ -56,7 +57,13 @@ _MAX_CHUNK = 1 << 15  # TLF steps handled at once
 
 @dataclass(frozen=True)
 class Rates:
-    """Loop frequencies of the mechanization: TLF ≥ FLF ≥ SLF, integer ratios.
+    """Loop frequencies of the mechanization: TLF ≥ FLF ≥ SLF, any positive frequencies.
+
+    Whole-multiple ratios fly the nested loops of :mod:`micron_cov.mcsp.truth`; others the
+    interpolating driver of :mod:`micron_cov.mcsp.free_rates` (docs/mcsp.md, "Free loop rates").
+    A fast loop faster than the truth, or a slow loop faster than the fast loop, is refused:
+    the first would sample the truth's interpolation rather than the motion, the second would
+    navigate on fractions of one accelerometer increment.
 
     Parameters
     ----------
@@ -79,30 +86,33 @@ class Rates:
                 raise ValueError(f"{name}: expected a positive frequency, got {value!r}")
             object.__setattr__(self, name, value)
         for high, low in (("tlf", "flf"), ("flf", "slf")):
-            ratio = getattr(self, high) / getattr(self, low)
-            if ratio < 1 - 1e-12 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            if getattr(self, high) / getattr(self, low) < 1 - 1e-12:
                 raise ValueError(
-                    f"{high}: expected a whole multiple of {low} ({getattr(self, low):g} Hz), "
-                    f"got {getattr(self, high):g} Hz"
+                    f"{high}: expected at least {low} ({getattr(self, low):g} Hz), got {getattr(self, high):g} Hz"
                 )
 
     @property
+    def whole(self):
+        """True when TLF/FLF and FLF/SLF are whole numbers (the nested loops fly them)."""
+        return all(_is_whole(a / b) for a, b in ((self.tlf, self.flf), (self.flf, self.slf)))
+
+    @property
     def truth_per_fast(self):
-        """TLF steps per FLF step."""
+        """TLF steps per FLF step (whole-multiple rates; else the nearest whole number)."""
         return int(round(self.tlf / self.flf))
 
     @property
     def fast_per_slow(self):
-        """FLF steps per SLF step."""
+        """FLF steps per SLF step (whole-multiple rates; else the nearest whole number)."""
         return int(round(self.flf / self.slf))
 
     def scaled(self, k):
-        """Every frequency times an integer ``k`` (for the convergence checks).
+        """Every frequency times ``k`` (for the convergence checks).
 
         Parameters
         ----------
-        k : int
-            Factor.
+        k : float
+            Factor > 0.
 
         Returns
         -------
@@ -110,6 +120,10 @@ class Rates:
             ``Rates(k tlf, k flf, k slf)``.
         """
         return Rates(k * self.tlf, k * self.flf, k * self.slf)
+
+
+def _is_whole(ratio):
+    return abs(ratio - round(ratio)) <= 1e-9 * ratio
 
 
 DEFAULT_RATES = Rates()
@@ -478,7 +492,8 @@ def simulate(
     times : array_like, optional [s]
         Output times, whole multiples of the SLF step; default the scenario's output times.
     rates : Rates
-        Loop frequencies.
+        Loop frequencies; rates that are not whole multiples of each other fly
+        :func:`micron_cov.mcsp.free_rates.fly_free`.
     redundant_axis_gain : float or None
         k_c of Eq. (C-3); None solves the redundant-axis fixed point every SLF step.
     noise_seed : int or numpy.random.SeedSequence, optional
@@ -511,6 +526,8 @@ def simulate(
     motion, C_MB = motion_of(scenario)
     earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
+    if not rates.whole:  # loops whose nodes do not nest: the interpolating driver, a trial axis of one
+        return _free_trial(scenario, motion, C_MB, errors, times, rates, redundant_axis_gain, noise_seed, progress)
     H = 1.0 / rates.slf
     idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
@@ -566,6 +583,46 @@ def simulate(
         k += m
         if progress is not None:
             progress(min(k * H, motion.duration))
+    return Trial(times, out, rates, errors)
+
+
+def _free_trial(scenario, motion, C_MB, errors, times, rates, redundant_axis_gain, noise_seed, progress):
+    """One trial at rates that do not nest: :func:`~micron_cov.mcsp.free_rates.fly_free` with one trial."""
+    earth, H = motion.earth, 1.0 / rates.slf
+    idx = output_nodes(times, H, motion.duration)
+    mech = mechanization_of(scenario)
+    gammas_L = (scenario.gamma1, scenario.gamma2)
+    rngs = None if noise_seed is None else [np.random.default_rng(noise_seed)]
+    truth = FreeTruthLoops(
+        motion, C_MB, gammas_L, stack_errors([errors]), scenario.mass_unbalance_coefficient,
+        markov_parameters(scenario), rngs, 1.0 / rates.tlf, 1, mech,
+    )  # fmt: skip
+    truth.white, truth.walk = white_noise(scenario), rate_walk(scenario)
+    C_NE, h, v, S = _initial(motion, errors, gammas_L, earth, scenario)
+    nav = SlowLoops(
+        earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
+        C_NE[None], np.array([h]), v[None], S[None], mech,
+    )  # fmt: skip
+    g0 = truth.readouts(np.zeros(1), truth.gamma[:, :, None])[:, :, 0]
+    nav.redundant_axis(np.sum(g0[:, 0] * g0[:, 1], axis=-1))
+    nav.store()
+    want = {}
+    for j, k in enumerate(idx):
+        want.setdefault(int(k), []).append(j)
+    out = np.empty((len(times), 9))
+
+    def record(k, gamma_I):
+        rows = want.get(k)
+        if rows:
+            t = min(k * H, motion.duration)
+            state = motion.state(t)
+            C_IL = (earth_to_inertial(np.array([earth.rate * t]))[0] @ ned_to_ecef(state.latitude, state.longitude)).T
+            out[rows] = navigation_errors(
+                earth, state, gamma_I[0] @ C_IL.T, nav.C_NE[0], float(nav.h[0]), nav.v[0], nav.S[0]
+            )
+
+    record(0, truth.gamma)
+    fly_free(truth, nav, rates, motion, [errors.alt_bias], int(idx.max()), record, progress)
     return Trial(times, out, rates, errors)
 
 

@@ -7,6 +7,8 @@ the cluster's workers) refuse what cannot fit before anything of its size is all
 
 from __future__ import annotations
 
+import math
+
 from ..errors import ResourceError
 from ..resources import MEMORY_FRACTION, available_memory, format_bytes
 
@@ -21,6 +23,8 @@ __all__ = [
     "check_trial_fits",
     "check_client_fits",
     "default_chunk",
+    "block_steps",
+    "free_block",
 ]
 
 
@@ -46,7 +50,10 @@ def trial_bytes(rates):
         About 700 B per TLF step of a block (measured: 0.55 MB a trial at 64 Hz), plus the slow
         loop's state.
     """
-    return int(block_steps(rates) * 700 + 65536)
+    if rates.whole:
+        return int(block_steps(rates) * 700 + 65536)
+    slow, truth = free_block(rates)  # the interpolating driver also holds ~400 B per fast node of a block
+    return int(truth * 700 + math.ceil(slow * rates.flf / rates.slf + 1) * 400 + 65536)
 
 
 def ensemble_bytes(n_times, trials, chunk, rates, keep=False):
@@ -238,5 +245,41 @@ def default_chunk(rates, n_times, trials):
 
 
 def block_steps(rates):
+    """TLF steps of one truth-loop block (the most a block holds when the rates do not nest).
+
+    Parameters
+    ----------
+    rates : Rates
+        Loop frequencies.
+
+    Returns
+    -------
+    int
+        Whole SLF steps' worth of TLF steps, at least :data:`TRUTH_BLOCK`; for rates that are not
+        whole multiples, :func:`free_block`'s bound.
+    """
+    if not rates.whole:
+        return free_block(rates)[1]
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     return per_slow * max(1, -(-TRUTH_BLOCK // per_slow))
+
+
+def free_block(rates):
+    """Slow steps per block, and the most TLF steps a block holds, when the loops' nodes need not nest.
+
+    Parameters
+    ----------
+    rates : Rates
+        Loop frequencies (any ratios).
+
+    Returns
+    -------
+    slow : int
+        SLF steps per block: about :data:`TRUTH_BLOCK` TLF steps' worth, at least one.
+    truth : int
+        TLF steps of a block, at most: ``slow · TLF/SLF`` rounded up, plus the step reaching the
+        first fast node past the block's last slow node and the step kept from the block before.
+    """
+    per_slow = rates.tlf / rates.slf
+    slow = max(1, int(math.ceil(TRUTH_BLOCK / per_slow)))
+    return slow, int(math.ceil(slow * per_slow)) + 3

@@ -560,7 +560,11 @@ SIMULATION_DEFAULTS = {"tlf": 64.0, "flf": 64.0, "slf": 16.0}
 
 
 def simulation_rates(block):
-    """Checked loop frequencies of a walked ``simulation`` block: TLF ≥ FLF ≥ SLF, integer ratios.
+    """Checked loop frequencies of a walked ``simulation`` block: TLF ≥ FLF ≥ SLF, any ratios.
+
+    Rates that are not whole multiples of each other fly the interpolating driver
+    (docs/mcsp.md, "Free loop rates"); a fast loop faster than the truth loop, or a slow loop
+    faster than the fast loop, is physically meaningless there and refused.
 
     Parameters
     ----------
@@ -576,22 +580,15 @@ def simulation_rates(block):
     Raises
     ------
     ScenarioError
-        Naming ``simulation.tlf`` or ``simulation.flf`` when it is below, or not a whole
-        multiple of, the next slower loop.
+        Naming ``simulation.tlf`` or ``simulation.flf`` when it is below the next slower loop.
     """
     rates = dict(SIMULATION_DEFAULTS, **{k: v for k, v in dict(block).items() if k in SIMULATION_DEFAULTS})
     if "vibration" in block:  # checked here, against the TLF, so that every command refuses a bad one
         vibration_settings(block["vibration"], rates["tlf"])
     for high, low in (("tlf", "flf"), ("flf", "slf")):
-        ratio = rates[high] / rates[low]
-        if ratio < 1.0 - 1e-12:
+        if rates[high] / rates[low] < 1.0 - 1e-12:
             raise ScenarioError(
                 f"simulation.{high}", f"expected at least simulation.{low} ({rates[low]:g} Hz), got {rates[high]:g} Hz"
-            )
-        if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ScenarioError(
-                f"simulation.{high}",
-                f"expected a whole multiple of simulation.{low} ({rates[low]:g} Hz), got {rates[high]:g} Hz",
             )
     return rates
 

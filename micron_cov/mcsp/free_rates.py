@@ -1,0 +1,479 @@
+"""Loop rates that are not whole multiples of each other (docs/mcsp.md, "Free loop rates").
+
+When TLF/FLF or FLF/SLF is not a whole number the loops' nodes do not nest, and the truth is
+interpolated to each loop's times:
+
+* the truth loop integrates as :class:`~micron_cov.mcsp.ensemble.TruthLoops` does, at the
+  TLF, and keeps at its nodes the cumulative accelerometer increment ``V(t) = ∫ f̃^M dt``
+  (trapezoid, as there) and the spin axes γ_i^I;
+* at each fast-loop node τ, ``V(τ)`` is the cubic Hermite interpolant of the truth step that
+  holds τ, through the step's ends and their slopes f̃^M (the right value at the step's start,
+  the left limit at its end: a jump at a node stays a jump); its error within a step is
+  O(h_T⁴ d³f/dt³), below the trapezoid's own O(h_T³) per step. γ_i(τ) is γ_i at the step's
+  start turned by the fraction (τ − t_j)/h_T of the step's rotation (the truth's own model of the
+  step; unit length kept, and renormalised). The case attitude C_M^I(τ) is the motion's,
+  exactly. The fast loop's ``Δv^M = V(τ_{k+1}) − V(τ_k)`` then goes through the pulse counters,
+  the readouts and the projection of the whole-multiple loops;
+* a slow node σ between fast nodes splits the fast increment that straddles it: the part up to σ
+  is the cubic Hermite interpolant of the cumulative ``W = Σ Δv^S`` over that fast interval, with
+  slopes ``Γc(τ) dV/dτ`` at its ends; the slow loop receives the tail of the previous straddling
+  increment, the whole increments between and the head of the next, summed in order (in the
+  computer's word with ``arithmetic: float32``). The readout dot product, the true spin axes
+  and the altimeter are taken at σ itself.
+
+The driver carries a trial axis throughout (:class:`~micron_cov.mcsp.navigator.SlowLoops`):
+:func:`micron_cov.mcsp.simulate` and :func:`micron_cov.mcsp.ensemble.simulate_trials` set up the
+truth, the computers and the recording as for nested loops and hand them to :func:`fly_free`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..earth import ned_to_ecef
+from ..rotations import cross, rotate, rotate_through
+from ..trajectory import left_limits
+from .batch import matmul, matvec, transpose
+from .implementation import IDEAL, count_pulses, quantize_readouts, slow_sum
+from .sizing import free_block
+from .truth import earth_to_inertial
+
+__all__ = ["TruthSteps", "FreeTruthLoops", "hermite", "fly_free", "stack_errors"]
+
+_NODE_TOLERANCE = 1e-9  # a query within this fraction of a step of a node is taken on it
+
+
+def hermite(s, h, dx, d0, d1):
+    """Cubic Hermite interpolant over one step: the part of the step's increment up to s, and the slope there.
+
+    Parameters
+    ----------
+    s : ndarray, shape (m,) [-]
+        Fraction of the step, in [0, 1].
+    h : float [s]
+        Step length.
+    dx : ndarray, shape (..., m, 3)
+        The step's increment x(1) − x(0).
+    d0, d1 : ndarray, shape (..., m, 3)
+        Slopes dx/dt at the step's start and end [per s].
+
+    Returns
+    -------
+    part : ndarray, shape (..., m, 3)
+        x(s) − x(0), exact for a cubic x (the step's ends and slopes reproduced).
+    slope : ndarray, shape (..., m, 3)
+        dx/dt at s.
+    """
+    s = np.asarray(s, float)[:, None]
+    s2 = s * s
+    part = (3.0 * s2 - 2.0 * s2 * s) * dx + h * ((s2 * s - 2.0 * s2 + s) * d0 + (s2 * s - s2) * d1)
+    slope = (6.0 * (s - s2) / h) * dx + (3.0 * s2 - 4.0 * s + 1.0) * d0 + (3.0 * s2 - 2.0 * s) * d1
+    return part, slope
+
+
+def _locate(q, n):
+    """Step index (0 … n − 1) and fraction of each position q in step units (nodes at whole q)."""
+    j = np.clip(np.floor(q + _NODE_TOLERANCE).astype(int), 0, n - 1)
+    return j, q - j
+
+
+@dataclass
+class TruthSteps:
+    """The truth at consecutive TLF nodes of every trial, for interpolation.
+
+    Parameters
+    ----------
+    j0 : int
+        Index of the first node (time ``j0 h``).
+    h : float [s]
+        TLF step.
+    gamma : ndarray, shape (2T, n + 1, 3) [-]
+        Spin axes in I at the nodes (rotor 1's trials, then rotor 2's).
+    theta : ndarray, shape (2T, n, 3) [rad]
+        Each step's rotation of the spin axes.
+    V : ndarray, shape (T, n + 1, 3) [m/s]
+        Cumulative accelerometer increment at the nodes (from t = 0).
+    dv : ndarray, shape (T, n, 3) [m/s]
+        Each step's increment (trapezoid).
+    d0, d1 : ndarray, shape (T, n, 3) [m/s²]
+        f̃^M at each step's start (right value) and end (left limit).
+    """
+
+    j0: int
+    h: float
+    gamma: np.ndarray
+    theta: np.ndarray
+    V: np.ndarray
+    dv: np.ndarray
+    d0: np.ndarray
+    d1: np.ndarray
+
+    @property
+    def n(self):
+        """Steps held."""
+        return self.dv.shape[1]
+
+    def last(self):
+        """The last step alone (the overlap the next block keeps)."""
+        n = self.n
+        return TruthSteps(
+            self.j0 + n - 1,
+            self.h,
+            self.gamma[:, n - 1 :],
+            self.theta[:, n - 1 :],
+            self.V[:, n - 1 :],
+            self.dv[:, n - 1 :],
+            self.d0[:, n - 1 :],
+            self.d1[:, n - 1 :],
+        )
+
+    def after(self, previous):
+        """These steps preceded by ``previous`` (which ends on this block's first node)."""
+        if previous is None:
+            return self
+        return TruthSteps(
+            previous.j0,
+            self.h,
+            np.concatenate([previous.gamma[:, :-1], self.gamma], axis=1),
+            np.concatenate([previous.theta, self.theta], axis=1),
+            np.concatenate([previous.V[:, :-1], self.V], axis=1),
+            np.concatenate([previous.dv, self.dv], axis=1),
+            np.concatenate([previous.d0, self.d0], axis=1),
+            np.concatenate([previous.d1, self.d1], axis=1),
+        )
+
+    def at(self, times, velocity=True):
+        """The truth interpolated to times inside these steps.
+
+        Parameters
+        ----------
+        times : ndarray, shape (m,) [s]
+            Query times, within ``[j0 h, (j0 + n) h]``.
+        velocity : bool
+            Also interpolate V and its slope.
+
+        Returns
+        -------
+        V : ndarray, shape (T, m, 3) [m/s] or None
+            Cumulative accelerometer increment (cubic Hermite).
+        dV : ndarray, shape (T, m, 3) [m/s²] or None
+            Its slope.
+        gamma : ndarray, shape (T, 2, m, 3) [-]
+            Spin axes in I (the step's start turned by its fraction of the step's rotation).
+        """
+        j, s = _locate(np.asarray(times, float) / self.h - self.j0, self.n)
+        V = dV = None
+        if velocity:
+            part, dV = hermite(s, self.h, self.dv[:, j], self.d0[:, j], self.d1[:, j])
+            V = self.V[:, j] + part
+        T2, m = len(self.gamma), len(j)
+        g = rotate((self.theta[:, j] * s[None, :, None]).reshape(-1, 3), self.gamma[:, j].reshape(-1, 1, 3))
+        g = g.reshape(T2, m, 3)
+        g = g / np.sqrt(np.sum(g * g, axis=-1))[..., None]
+        return V, dV, g.reshape(2, T2 // 2, m, 3).swapaxes(0, 1)
+
+
+class FreeTruthLoops:
+    """The truth loop of every trial, kept at its own nodes for interpolation.
+
+    The equations of :class:`~micron_cov.mcsp.ensemble.TruthLoops` (the same constructor, the
+    same draws from each trial's generator in the same order); :meth:`steps` returns node-level
+    arrays that :class:`TruthSteps` interpolates to the fast and slow loops' times.
+
+    Parameters
+    ----------
+    motion : Motion
+        The true motion.
+    C_MB : ndarray, shape (3, 3)
+        Case frame in B.
+    gammas_L : tuple of ndarray, shape (3,)
+        Spin axes in L at t = 0.
+    errors : dict of ndarray
+        TrialErrors fields, each with a leading trial axis (:func:`stack_errors`).
+    mass_unbalance_coefficient : float [rad·s/m]
+        P_g.
+    markov : tuple
+        ``(beta_drift, sigma_drift, beta_acc, sigma_acc)`` (3,) each.
+    rngs : list of numpy.random.Generator or None
+        One noise generator per trial; None: the Markov processes decay without noise.
+    truth_step : float [s]
+        h_T.
+    per_fast : int
+        Unused (the fast nodes need not fall on truth nodes).
+    mechanization : Mechanization
+        Pulse weight, readout resolution and projection of the fast loop.
+    """
+
+    def __init__(
+        self,
+        motion,
+        C_MB,
+        gammas_L,
+        errors,
+        mass_unbalance_coefficient,
+        markov,
+        rngs,
+        truth_step,
+        per_fast=1,
+        mechanization=IDEAL,
+    ):
+        self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
+        self.mech, self.pulse_residual = mechanization, np.zeros((len(errors["psi0"]), 3))
+        self.h, self.P_g = float(truth_step), float(mass_unbalance_coefficient)
+        self.rate = motion.earth.rate
+        s0 = motion.state(0.0)
+        C_LI = ned_to_ecef(s0.latitude, s0.longitude)
+        T = len(errors["psi0"])
+        g = np.array([C_LI @ (x / np.linalg.norm(x)) for x in gammas_L])
+        self.gamma = np.broadcast_to(g, (T, 2, 3)).copy()
+        self.beta_d, self.sig_d, self.beta_a, self.sig_a = markov
+        self.rngs = rngs
+        self.drift_r, self.acc_r = errors["random_drift"].copy(), errors["acc_random"].copy()
+        self.V_end = np.zeros((T, 3))
+        self.white, self.walk, self.drift_w = (np.zeros(3), np.zeros(3)), np.zeros(3), None
+
+    def _markov(self, n, x, beta, sigma):
+        """(T, n + 1, 3) exact samples of first-order Markov processes starting at x."""
+        T = len(x)
+        quiet = self.rngs is None or not np.any(sigma)
+        if quiet and not np.any(x):
+            return np.zeros((T, n + 1, 3))  # no initial value and no noise: the processes stay zero
+        beta = np.asarray(beta, float)
+        a = np.exp(-beta * self.h)
+        out = np.empty((n + 1, T, 3))
+        out[0] = x
+        noise = np.zeros((n, T, 3))
+        if not quiet:  # β = 0: a random walk whose σ is its level K (increments K√h)
+            for i, r in enumerate(self.rngs):
+                noise[:, i] = r.standard_normal((n, 3))
+            noise *= np.asarray(sigma, float) * np.where(beta > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
+        for j in range(n):  # x_{j+1} = a x_j + w_j, in order
+            out[j + 1] = a * out[j] + noise[j]
+        return np.swapaxes(out, 0, 1)
+
+    def _frames(self, state, t):
+        """C_M^I and C_L^I (n, 3, 3) at given states."""
+        C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
+        return matmul(matmul(C_LI, state.C_BL), self.C_MB), C_LI
+
+    def _rotation_vectors(self, C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r):
+        """θ = h/2 (w(t_j) + w(t_{j+1})) of both rotors, (2T, n, 3): rotor 1's trials, then rotor 2's."""
+        e = self.e
+        f_sum = matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l)
+        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * f_sum[None]
+        if np.any(drift_r):
+            common = common + matvec(C_LI_r[None], drift_r[:, :-1]) + matvec(C_LI_l[None], drift_r[:, 1:])
+        bias = np.concatenate([e["bias_drift1"], e["bias_drift2"]])[:, None, :]
+        theta = matvec((C_MI_r + C_MI_l)[None], bias)
+        T = len(common)
+        theta[:T] += common
+        theta[T:] += common
+        return 0.5 * self.h * theta
+
+    def steps(self, j0, n):
+        """Advance every trial over TLF steps j0 … j0 + n.
+
+        Parameters
+        ----------
+        j0 : int
+            First TLF node.
+        n : int
+            TLF steps.
+
+        Returns
+        -------
+        TruthSteps
+            Nodes j0 … j0 + n.
+        """
+        h = self.h
+        t = h * np.arange(j0, j0 + n + 1)
+        right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
+        left = left_limits(self.motion, t[1:])
+        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
+        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
+        self.acc_r, self.drift_r = acc_r[:, -1].copy(), drift_r[:, -1].copy()
+        if np.any(self.walk):  # the rate random walk beside the random drift (β = 0)
+            start = self.drift_w
+            w = self._markov(n, np.zeros_like(self.drift_r) if start is None else start, np.zeros(3), self.walk)
+            self.drift_w = w[:, -1].copy()
+            drift_r = drift_r + w
+        C_MI_r, C_LI_r = self._frames(right, t[:-1])
+        C_MI_l, C_LI_l = self._frames(left, t[1:])
+        f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
+        f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
+        theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r)
+        arw, vrw = self.white
+        T = len(self.gamma)
+        if self.rngs is not None and np.any(arw):  # white rate noise, constant over each truth step, both rotors
+            w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(h))
+            rot = 0.5 * h * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
+            theta[:T] += rot
+            theta[T:] += rot
+        d0 = self._sensed(f_r, acc_r[:, :-1])
+        d1 = self._sensed(f_l, acc_r[:, 1:])
+        if self.rngs is not None and np.any(vrw):  # white specific-force noise: constant over each step
+            a_w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (vrw / np.sqrt(h))
+            d0, d1 = d0 + a_w, d1 + a_w
+        gammas = rotate_through(theta, np.concatenate([self.gamma[:, 0], self.gamma[:, 1]]))
+        self.gamma = gammas[:, -1].reshape(2, T, 3).swapaxes(0, 1).copy()
+        dv = 0.5 * h * (d0 + d1)
+        V = np.empty((T, n + 1, 3))
+        V[:, 0] = self.V_end
+        V[:, 1:] = V[:, :1] + np.cumsum(dv, axis=1)
+        self.V_end = V[:, -1].copy()
+        return TruthSteps(j0, h, gammas, theta, V, dv, d0, d1)
+
+    def _sensed(self, f_M, acc_r):
+        """f̃^M (T, n, 3) of every trial from the common f^M (n, 3)."""
+        e = self.e
+        out = f_M[None] + e["acc_bias"][:, None] + e["acc_scale"][:, None] * f_M[None]
+        return out + acc_r if np.any(acc_r) else out
+
+    def readouts(self, times, gamma):
+        """γc_1^M, γc_2^M (T, 2, m, 3) at given times from the spin axes there (the case attitude exact)."""
+        state = self.motion.state(np.minimum(times, self.motion.duration))
+        C_MI, _ = self._frames(state, np.asarray(times, float))
+        e = self.e
+        out = matvec(transpose(C_MI)[None, None], gamma) * (1.0 + np.stack([e["aro1"], e["aro2"]], 1))[:, :, None, :]
+        return quantize_readouts(out, self.mech.resolution)
+
+
+def _basis_dot(readouts, x):
+    """[γc1·x, γc2·x, (γc1×γc2)·x] of readouts (T, 2, m, 3) and vectors (T, m, 3)."""
+    a, b = readouts[:, 0], readouts[:, 1]
+    return np.stack([np.sum(a * x, -1), np.sum(b * x, -1), np.sum(cross(a, b) * x, -1)], axis=-1)
+
+
+def _project(readouts, dv_M, average):
+    """Δv^S of each fast interval: on the mean of its ends' basis, or on its start's."""
+    a, b = readouts[:, 0], readouts[:, 1]
+    out = np.empty(dv_M.shape)
+    for i, u in enumerate((a, b, cross(a, b))):
+        r = 0.5 * (u[:, :-1] + u[:, 1:]) if average else u[:, :-1]
+        out[..., i] = np.sum(r * dv_M, -1)
+    return out
+
+
+@dataclass
+class _FastNode:
+    """The last fast node flown: its index, V, slope, readouts (the next interval's start)."""
+
+    k: int
+    V: np.ndarray
+    dV: np.ndarray
+    readouts: np.ndarray
+
+
+def stack_errors(errors):
+    """TrialErrors as a dict of arrays with a leading trial axis.
+
+    Parameters
+    ----------
+    errors : sequence of TrialErrors
+        One per trial.
+
+    Returns
+    -------
+    dict of ndarray
+        Each field, shape (T, …) [SI].
+    """
+    return {f.name: np.array([getattr(e, f.name) for e in errors], float) for f in dataclasses.fields(errors[0])}
+
+
+def fly_free(truth, nav, rates, motion, alt_bias, n_slow, record, progress=None):
+    """Fly slow steps 1 … n_slow at loop rates that need not be whole multiples of each other.
+
+    Parameters
+    ----------
+    truth : FreeTruthLoops
+        The truth loop at t = 0.
+    nav : SlowLoops
+        The navigation computers at t = 0 (initial redundant-axis pass and storage done).
+    rates : Rates
+        Loop frequencies, TLF ≥ FLF ≥ SLF.
+    motion : Motion
+        The true motion.
+    alt_bias : ndarray, shape (T,) [m]
+        Altimeter bias of each trial.
+    n_slow : int
+        Slow steps to fly.
+    record : callable
+        Called as ``record(k, gamma_I)`` after slow step k, with the true spin axes in I there,
+        shape (T, 2, 3).
+    progress : callable, optional
+        Called with the time flown [s] after each block of slow-loop steps.
+    """
+    flight = _Flight(truth, nav, rates, truth.mech, motion, np.asarray(alt_bias, float))
+    m, block = 0, free_block(rates)[0]
+    while m < n_slow:
+        M = min(block, n_slow - m)
+        for i, gamma in flight.block(m, M):
+            record(m + i + 1, gamma)
+        m += M
+        if progress is not None:
+            progress(min(m / rates.slf, motion.duration))
+
+
+class _Flight:
+    """The carried state between blocks: the last truth step, the last fast node, the straddling tail."""
+
+    def __init__(self, truth, nav, rates, mech, motion, alt_bias):
+        self.truth, self.nav, self.rates, self.mech, self.motion = truth, nav, rates, mech, motion
+        self.alt_bias = alt_bias
+        self.j, self.previous, self.fast = 0, None, None
+        self.rest = np.zeros((len(alt_bias), 3))  # Δv^S from the last slow node to the last fast node
+
+    def block(self, m, M):
+        """Fly slow steps m … m + M; yield (i, true spin axes (T, 2, 3)) after each step."""
+        r = self.rates
+        k1 = int(np.ceil((m + M) * r.flf / r.slf - _NODE_TOLERANCE))
+        j1 = max(self.j + 1, int(np.ceil(k1 * r.tlf / r.flf - _NODE_TOLERANCE)))
+        new = self.truth.steps(self.j, j1 - self.j)
+        steps = new.after(self.previous)
+        self.previous, self.j = new.last(), j1
+        k0, dv_S, slope = self._fast(steps, k1)
+        sigma = np.arange(m + 1, m + M + 1) / r.slf
+        c, s = _locate(sigma * r.flf - k0, dv_S.shape[1])
+        part, _ = hermite(s, 1.0 / r.flf, dv_S[:, c], slope[:, c], slope[:, c + 1])
+        _, _, gamma = steps.at(sigma, velocity=False)
+        readouts = self.truth.readouts(sigma, gamma)
+        targets = np.sum(readouts[:, 0] * readouts[:, 1], axis=-1)
+        heights = self.motion.state(np.minimum(np.concatenate([[m / r.slf], sigma]), self.motion.duration)).altitude
+        before = -1
+        for i in range(M):
+            pieces = np.concatenate([self.rest[:, None], dv_S[:, before + 1 : c[i]], part[:, i : i + 1]], axis=1)
+            self.rest, before = dv_S[:, c[i]] - part[:, i], c[i]
+            total = slow_sum(pieces) if self.mech.float32 else _ordered_sum(pieces)
+            alt = (heights[i] + self.alt_bias, heights[i + 1] + self.alt_bias)
+            self.nav.step(total, alt, targets[:, i])
+            yield i, gamma[:, :, i]
+
+    def _fast(self, steps, k1):
+        """The fast intervals up to node k1: (first node index, Δv^S (T, f, 3), W slopes (T, f + 1, 3))."""
+        r, last = self.rates, self.fast
+        ks = np.arange(0 if last is None else last.k + 1, k1 + 1)
+        tau = ks / r.flf
+        V, dV, gamma = steps.at(tau)
+        readouts = self.truth.readouts(tau, gamma)
+        if last is not None:
+            V = np.concatenate([last.V[:, None], V], axis=1)
+            dV = np.concatenate([last.dV[:, None], dV], axis=1)
+            readouts = np.concatenate([last.readouts[:, :, None], readouts], axis=2)
+        k0 = k1 - (V.shape[1] - 1)
+        self.fast = _FastNode(k1, V[:, -1].copy(), dV[:, -1].copy(), readouts[:, :, -1].copy())
+        dv_M = np.diff(V, axis=1)
+        truth, mech = self.truth, self.mech
+        if mech.pulse:  # the pulse counters, read at each fast node
+            dv_M, truth.pulse_residual = count_pulses(dv_M, truth.pulse_residual, mech.pulse)
+        return k0, _project(readouts, dv_M, mech.average), _basis_dot(readouts, dV)
+
+
+def _ordered_sum(x):
+    """Sum over axis −2 in index order."""
+    out = x[..., 0, :].copy()
+    for i in range(1, x.shape[-2]):
+        out = out + x[..., i, :]
+    return out
