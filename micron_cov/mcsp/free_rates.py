@@ -131,7 +131,18 @@ class TruthSteps:
         )
 
     def after(self, previous):
-        """These steps preceded by ``previous`` (which ends on this block's first node)."""
+        """These steps preceded by another block's.
+
+        Parameters
+        ----------
+        previous : TruthSteps or None
+            Steps ending on this block's first node (None: these alone).
+
+        Returns
+        -------
+        TruthSteps
+            ``previous``'s steps, then these.
+        """
         if previous is None:
             return self
         return TruthSteps(
@@ -333,7 +344,20 @@ class FreeTruthLoops:
         return out + acc_r if np.any(acc_r) else out
 
     def readouts(self, times, gamma):
-        """γc_1^M, γc_2^M (T, 2, m, 3) at given times from the spin axes there (the case attitude exact)."""
+        """The rotor readouts at given times, the case attitude exact from the motion.
+
+        Parameters
+        ----------
+        times : ndarray, shape (m,) [s]
+            Times.
+        gamma : ndarray, shape (T, 2, m, 3) [-]
+            True spin axes in I there.
+
+        Returns
+        -------
+        ndarray, shape (T, 2, m, 3) [-]
+            γc_1^M, γc_2^M (ARO scale factors and readout quanta applied).
+        """
         state = self.motion.state(np.minimum(times, self.motion.duration))
         C_MI, _ = self._frames(state, np.asarray(times, float))
         e = self.e
