@@ -6,9 +6,7 @@ import numpy as np
 import pytest
 from lab import lab_scenario
 
-from micron_cov.output.plots import pyplot
-
-pytest.importorskip("matplotlib")
+from micron_cov.output.plots import pyplot  # matplotlib is a dependency: no skip without it
 
 
 @pytest.fixture

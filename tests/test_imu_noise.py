@@ -375,8 +375,8 @@ errors:
     gyro: "0.002 deg/hr"
     accelerometer: "5 ug"
 """
-#: The scenario contract, beside the checkout (not in the repository: no document link).
-CONTRACT = (HERE.parent.parent / "shared" / "SCENARIO").with_suffix(".md")
+#: The users' reference that states the contract's example (docs/scenario.md, "IMU noise as datasheets give it").
+SCENARIO_DOC = HERE.parent / "docs" / "scenario.md"
 LAB_HEAD = """\
 name: contract_imu_noise
 model: {model}
@@ -393,11 +393,9 @@ time:
 """
 
 
-def test_the_copy_of_the_contracts_example_is_the_contracts():
-    if not CONTRACT.is_file():
-        pytest.skip("the scenario contract is not beside this checkout")
-    text = CONTRACT.read_text(encoding="utf-8")
-    section = text[text.index("## IMU noise as datasheets give it") :]
+def test_the_docs_state_the_contracts_example_as_the_tests_run_it():
+    text = SCENARIO_DOC.read_text(encoding="utf-8")
+    section = text[text.index("#### IMU noise as datasheets give it") :]
     block = section[section.index("```yaml\n") + 8 :]
     assert block[: block.index("```")] == CONTRACT_EXAMPLE
 
