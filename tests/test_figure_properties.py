@@ -170,3 +170,38 @@ def test_evaluate_against_draws_the_prediction_beside_the_runs(close_all):
         assert any(label.startswith("predicted, scaled to ") for label in labels)
         assert any(label.startswith("predicted median") or label.startswith("predicted 68 %") for label in labels)
     assert "micron45" in fig.get_suptitle()
+
+
+def test_a_sweep_whose_errors_span_decades_is_drawn_on_a_log_axis(tmp_path, close_all, monkeypatch):
+    """A first-order loop's 26 ft beside a second-order one's 0.0004 ft: a linear axis would show one
+    curve at zero. Within a factor 100 the axis stays linear."""
+    import matplotlib.figure
+
+    from micron_cov.analysis.sweep import SweepPoint, parse_set
+    from micron_cov.output.plots.sweep import plot_sweep
+
+    scales = []
+    monkeypatch.setattr(
+        matplotlib.figure.Figure,
+        "savefig",
+        lambda fig, path, *a, **k: scales.append([ax.get_yscale() for ax in fig.axes if ax.get_ylabel()]),
+    )
+    settings = [
+        parse_set("simulation.slf=16 Hz,32 Hz"),
+        parse_set("simulation.mechanization.integration=euler,midpoint"),
+    ]
+    label = [s.label for s in settings]
+    values = {
+        ("16 Hz", "euler"): 7.9,
+        ("32 Hz", "euler"): 3.9,
+        ("16 Hz", "midpoint"): 1.2e-4,
+        ("32 Hz", "midpoint"): 3e-5,
+    }
+    points = [
+        SweepPoint({label[0]: f, label[1]: i}, {"dr_N": v, "dr_E": v / 2}, units={"dr_N": "ft", "dr_E": "ft"})
+        for (f, i), v in values.items()
+    ]
+    plot_sweep(tmp_path / "a.png", points, settings, ["dr_N", "dr_E"])
+    close = [SweepPoint(p.values, {"dr_N": 1.0 + k, "dr_E": 2.0}, units=p.units) for k, p in enumerate(points)]
+    plot_sweep(tmp_path / "b.png", close, settings, ["dr_N", "dr_E"])
+    assert scales == [["log", "log"], ["linear", "linear"]], scales

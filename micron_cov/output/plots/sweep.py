@@ -16,6 +16,7 @@ from .layout import (
     nav_figure,
     nav_title,
     pyplot,
+    readable_log_ticks,
     readable_ticks,
     save,
     time_unit,
@@ -207,18 +208,22 @@ def plot_sweep(path, points, settings, outputs, title=None):
         lines.setdefault(tuple(p.values[o.label] for o in others), []).append(p)
     fig, panels = nav_figure(outputs, width=4.2, height=3.2)
     for k, (name, ax) in enumerate(zip(outputs, panels)):
-        top = 0.0
+        shown = []
         for combo, pts in lines.items():
             ok = [p for p in pts if p.error is None]
             y = np.array([p.outputs[name] / display_factor(units[name]) for p in ok])
             label = ", ".join(f"{quantity_name(o)} = {_shown_value(o, v)}" for o, v in zip(others, combo)) or None
             ax.plot([position[id(p)] for p in ok], y, "o-", ms=4, label=label)
-            top = max(top, float(y.max()) if y.size else 0.0)
+            shown.extend(y.tolist())
         ax.set_title(nav_title(name), fontsize=10)
         ax.set_ylabel(units.get(name, ""))
-        ax.grid(True, alpha=0.3)
-        readable_ticks(ax.yaxis)
-        value_limits(ax, top)
+        ax.grid(True, alpha=0.3, which="both")
+        if _spans_decades(shown):  # e.g. a first- against a second-order loop: orders of magnitude apart
+            ax.set_yscale("log")
+            readable_log_ticks(ax.yaxis)
+        else:
+            readable_ticks(ax.yaxis)
+            value_limits(ax, max(shown, default=0.0))
         if k + 3 >= len(outputs):
             ax.set_xlabel(x_label)
         if others and k == 0:
@@ -227,6 +232,13 @@ def plot_sweep(path, points, settings, outputs, title=None):
     if title:
         fig.suptitle(title)
     return save(fig, path)
+
+
+def _spans_decades(values, ratio=100.0):
+    # positive values whose largest is more than ``ratio`` times the smallest: a log axis reads them
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return v.size > 1 and bool(np.all(v > 0)) and v.max() > ratio * v.min()
 
 
 def _x_ticks(panels, x, ticks):
