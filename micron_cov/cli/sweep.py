@@ -192,13 +192,22 @@ def sweep(
             from ..output.plots import plot_sweep, plot_sweep_histories
 
             what = f"{_quantity(simulate, trials)} at the {'end' if at == 'end' else 'peak'}"
-            plot_sweep(writer.path("sweep.png"), points, settings, outputs, title=f"{scenario.name}: {what}")
+            plot_sweep(
+                writer.path("sweep.png"),
+                points,
+                settings,
+                outputs,
+                title=f"{scenario.name}: {what}",
+                quantity="" if simulate and trials == 1 else "RMS",
+            )
+            word = "|error|" if simulate and trials == 1 else "RMS"
             plot_sweep_histories(
                 writer.path("sweep_histories.png"),
                 points,
                 settings,
                 shown,
-                title=f"{scenario.name}: RMS histories of {len(ran)} sweep points",
+                title=f"{scenario.name}: {word} histories of {len(ran)} sweep points",
+                quantity="" if word == "|error|" else word,
             )
     for point in points:
         point.result = None  # the histories are written; free them

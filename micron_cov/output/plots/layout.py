@@ -65,13 +65,16 @@ def pyplot():
     return plt
 
 
-def nav_title(name):
+def nav_title(name, quantity="RMS"):
     """Panel title of a navigation state (``dr_D`` → ``RMS down position error``), else ``RMS NAME``.
 
     Parameters
     ----------
     name : str
         State name.
+    quantity : str
+        What the panel shows of the state: ``RMS`` (the default), or ``""`` where the figure's title
+        says it (one simulated trial's |error|).
 
     Returns
     -------
@@ -81,8 +84,8 @@ def nav_title(name):
     prefix, _, axis = name.partition("_")
     what = dict(NAV_ROWS).get(prefix)
     if what is None or axis not in AXIS_NAMES:
-        return f"RMS {name}"
-    return f"RMS {AXIS_NAMES[axis]} {what}"
+        return f"{quantity} {name}".strip()
+    return f"{quantity} {AXIS_NAMES[axis]} {what}".strip()
 
 
 def time_unit(duration):

@@ -177,7 +177,7 @@ def _shown_value(setting, value):
     return Path(str(value)).stem if setting.key == "instruments" else str(value)
 
 
-def plot_sweep(path, points, settings, outputs, title=None):
+def plot_sweep(path, points, settings, outputs, title=None, quantity="RMS"):
     """The outputs against the first swept key; one line per combination of the others.
 
     Parameters
@@ -192,6 +192,9 @@ def plot_sweep(path, points, settings, outputs, title=None):
         Output state names, one panel each.
     title : str, optional
         Figure title.
+    quantity : str
+        What each output is, for the panel titles: ``RMS`` (a covariance sweep, an ensemble's), or
+        ``""`` where ``title`` says it (one simulated trial's |error| in a mechanization study).
 
     Returns
     -------
@@ -215,7 +218,7 @@ def plot_sweep(path, points, settings, outputs, title=None):
             label = ", ".join(f"{quantity_name(o)} = {_shown_value(o, v)}" for o, v in zip(others, combo)) or None
             ax.plot([position[id(p)] for p in ok], y, "o-", ms=4, label=label)
             shown.extend(y.tolist())
-        ax.set_title(nav_title(name), fontsize=10)
+        ax.set_title(nav_title(name, quantity), fontsize=10)
         ax.set_ylabel(units.get(name, ""))
         ax.grid(True, alpha=0.3, which="both")
         if _spans_decades(shown):  # e.g. a first- against a second-order loop: orders of magnitude apart
@@ -259,7 +262,7 @@ def _x_ticks(panels, x, ticks):
                 label.set_horizontalalignment("right")
 
 
-def plot_sweep_histories(path, points, settings, states=NAV_STATES, title=None):
+def plot_sweep_histories(path, points, settings, states=NAV_STATES, title=None, quantity="RMS"):
     """RMS histories of chosen states, one line per sweep point (the nine navigation states: 3 × 3).
 
     The values of the first key are coloured in order along one colour map, so
@@ -279,6 +282,8 @@ def plot_sweep_histories(path, points, settings, states=NAV_STATES, title=None):
         States to draw, one panel each.
     title : str, optional
         Figure title.
+    quantity : str
+        What each history is, for the panel titles (:func:`plot_sweep`).
 
     Returns
     -------
@@ -303,7 +308,7 @@ def plot_sweep_histories(path, points, settings, states=NAV_STATES, title=None):
             style = styles[rest.index(tuple(str(p.values[s.label]) for s in settings[1:])) % len(styles)]
             ax.plot(r.times / factor, y, color=colour, ls=style, lw=1.1, label=point_label(p, settings))
             top = max(top, float(y.max()))
-        ax.set_title(nav_title(name), fontsize=10)
+        ax.set_title(nav_title(name, quantity), fontsize=10)
         ax.set_ylabel(ok[0].result.states[ok[0].result.index(name)].unit)
         ax.grid(True, alpha=0.3)
         readable_ticks(ax.yaxis)
