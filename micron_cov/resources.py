@@ -517,7 +517,7 @@ WORKER_PROCESS_BYTES = 160 * 2**20
 WORKERS_PER_CORE = 4
 
 
-def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
+def simulate_estimate(duration, tlf, trials, chunk, n_bytes, steps=None):
     """Work of ``simulate``: truth-loop steps of every chunk and of every trial (a per-step cost model).
 
     Parameters
@@ -533,17 +533,21 @@ def simulate_estimate(duration, tlf, trials, chunk, n_bytes):
     n_bytes : float [bytes]
         Peak memory (from :func:`micron_cov.mcsp.sizing.ensemble_bytes` or
         :func:`micron_cov.mcsp.sizing.single_trial_bytes`).
+    steps : float, optional
+        Truth steps of one trial when the TLF differs per trajectory segment
+        (:func:`micron_cov.mcsp.truth_nodes.truth_steps`); default ``duration · tlf``.
 
     Returns
     -------
     Estimate
         Bytes and rough seconds on one core, with what would shorten it.
     """
-    steps = duration * tlf
+    at = f"TLF {tlf:g} Hz" if steps is None else "the TLF of each segment"
+    steps = duration * tlf if steps is None else float(steps)
     chunks = math.ceil(trials / max(1, chunk))
     seconds = steps * (chunks * SIMULATE_STEP_SECONDS + trials * SIMULATE_TRIAL_STEP_SECONDS)
     what = (
-        f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration_text(duration)} at TLF {tlf:g} Hz "
+        f"a simulation of {trials} trial{'s' if trials != 1 else ''} of {duration_text(duration)} at {at} "
         f"({steps:.3g} truth steps each)"
     )
     advice = "use fewer --trials, a lower simulation.tlf or a shorter time.duration"

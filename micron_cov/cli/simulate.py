@@ -246,6 +246,7 @@ def _size(scenario, rates, trials, cluster, yes, quiet=False):
         ensemble_bytes,
         single_trial_bytes,
     )
+    from ..mcsp.truth_nodes import truth_steps
     from ..resources import simulate_estimate
 
     n_times = math.ceil(scenario.n_steps / scenario.output_stride) + 1  # scenario.output_times(), not built
@@ -265,10 +266,14 @@ def _size(scenario, rates, trials, cluster, yes, quiet=False):
     from ..mcsp.probe import probe_cost
     from ..resources import require_fit
 
-    estimate = require_fit(simulate_estimate(scenario.duration, rates.tlf, trials, chunk, n_bytes))  # memory first
+    steps = truth_steps(rates, scenario.duration)  # each trajectory segment's at its own TLF, when given
+    given = steps if rates.truth_segments else None
+    estimate = require_fit(
+        simulate_estimate(scenario.duration, rates.tlf, trials, chunk, n_bytes, given)
+    )  # memory first
     cost = probe_cost(scenario, rates, chunk, trials)  # the first truth steps, timed here
     if cost is not None:
-        estimate = replace(estimate, seconds=cost.seconds(scenario.duration * rates.tlf, trials, chunk))
+        estimate = replace(estimate, seconds=cost.seconds(steps, trials, chunk))
     if cluster is not None and cluster[1] is not None:  # --workers N: N cores share the chunks
         estimate = replace(estimate, seconds=estimate.seconds / cluster[1])
     confirm_run(estimate, yes, announce=not quiet)  # how long, before it starts

@@ -69,6 +69,8 @@ def use_kernels(rates, work):
     choice = os.environ.get(KERNELS_VARIABLE, "auto").strip().lower() or "auto"
     if choice not in ("auto", "numpy", "numba"):
         raise ValueError(f"{KERNELS_VARIABLE}: expected numpy, numba or auto, got {choice!r}")
+    if rates.truth_segments:  # a truth rate per trajectory segment: the interpolating driver flies it
+        return False
     if choice == "numpy" or not (_whole(rates.tlf / rates.flf) and _whole(rates.flf / rates.slf)):
         return False
     if choice == "numba":

@@ -50,6 +50,7 @@ from .simulate import (
 )
 from .sizing import block_steps, check_client_fits, check_ensemble_fits, default_chunk
 from .truth import earth_to_inertial
+from .truth_nodes import truth_nodes
 
 __all__ = [
     "trial_seed",
@@ -521,18 +522,9 @@ def simulate_trials(
         return fly(context, errors, times, rates, redundant_axis_gain, rngs)
     mech = mechanization_of(scenario)
     gammas_L = (scenario.gamma1, scenario.gamma2)
-    truth = (TruthLoops if rates.whole else FreeTruthLoops)(
-        motion,
-        C_MB,
-        gammas_L,
-        E,
-        scenario.mass_unbalance_coefficient,
-        markov_parameters(scenario),
-        rngs,
-        1.0 / rates.tlf,
-        rates.truth_per_fast,
-        mech,
-    )
+    args = (motion, C_MB, gammas_L, E, scenario.mass_unbalance_coefficient, markov_parameters(scenario), rngs)
+    args += (1.0 / rates.tlf, rates.truth_per_fast, mech)
+    truth = TruthLoops(*args) if rates.whole else FreeTruthLoops(*args, nodes=truth_nodes(rates))
     truth.white = white_noise(scenario)
     truth.walk = rate_walk(scenario)
     truth.bias_instability = bias_instabilities(scenario)

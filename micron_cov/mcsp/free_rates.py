@@ -53,8 +53,8 @@ def hermite(s, h, dx, d0, d1):
     ----------
     s : ndarray, shape (m,) [-]
         Fraction of the step, in [0, 1].
-    h : float [s]
-        Step length.
+    h : float or ndarray, shape (m,) [s]
+        Step length (of each query's step).
     dx : ndarray, shape (..., m, 3)
         The step's increment x(1) − x(0).
     d0, d1 : ndarray, shape (..., m, 3)
@@ -68,6 +68,8 @@ def hermite(s, h, dx, d0, d1):
         dx/dt at s.
     """
     s = np.asarray(s, float)[:, None]
+    if np.ndim(h):  # a step length per query (truth nodes at a rate per segment)
+        h = np.asarray(h, float)[:, None]
     s2 = s * s
     part = (3.0 * s2 - 2.0 * s2 * s) * dx + h * ((s2 * s - 2.0 * s2 + s) * d0 + (s2 * s - s2) * d1)
     slope = (6.0 * (s - s2) / h) * dx + (3.0 * s2 - 4.0 * s + 1.0) * d0 + (3.0 * s2 - 2.0 * s) * d1
@@ -82,14 +84,14 @@ def _locate(q, n):
 
 @dataclass
 class TruthSteps:
-    """The truth at consecutive TLF nodes of every trial, for interpolation.
+    """The truth at consecutive truth nodes of every trial, for interpolation.
 
     Parameters
     ----------
     j0 : int
-        Index of the first node (time ``j0 h``).
-    h : float [s]
-        TLF step.
+        Index of the first node (time ``j0 h``, or ``t[0]``).
+    h : float or ndarray, shape (n,) [s]
+        TLF step, or each step's length when the nodes are not uniform.
     gamma : ndarray, shape (2T, n + 1, 3) [-]
         Spin axes in I at the nodes (rotor 1's trials, then rotor 2's).
     theta : ndarray, shape (2T, n, 3) [rad]
@@ -100,6 +102,8 @@ class TruthSteps:
         Each step's increment (trapezoid).
     d0, d1 : ndarray, shape (T, n, 3) [m/s²]
         f̃^M at each step's start (right value) and end (left limit).
+    t : ndarray, shape (n + 1,) [s] or None
+        Node times when they are not ``j h`` (:class:`~micron_cov.mcsp.truth_nodes.TruthNodes`).
     """
 
     j0: int
@@ -110,6 +114,7 @@ class TruthSteps:
     dv: np.ndarray
     d0: np.ndarray
     d1: np.ndarray
+    t: np.ndarray | None = None
 
     @property
     def n(self):
@@ -121,13 +126,14 @@ class TruthSteps:
         n = self.n
         return TruthSteps(
             self.j0 + n - 1,
-            self.h,
+            self.h if self.t is None else self.h[n - 1 :],
             self.gamma[:, n - 1 :],
             self.theta[:, n - 1 :],
             self.V[:, n - 1 :],
             self.dv[:, n - 1 :],
             self.d0[:, n - 1 :],
             self.d1[:, n - 1 :],
+            None if self.t is None else self.t[n - 1 :],
         )
 
     def after(self, previous):
@@ -145,15 +151,17 @@ class TruthSteps:
         """
         if previous is None:
             return self
+        uniform = self.t is None
         return TruthSteps(
             previous.j0,
-            self.h,
+            self.h if uniform else np.concatenate([previous.h, self.h]),
             np.concatenate([previous.gamma[:, :-1], self.gamma], axis=1),
             np.concatenate([previous.theta, self.theta], axis=1),
             np.concatenate([previous.V[:, :-1], self.V], axis=1),
             np.concatenate([previous.dv, self.dv], axis=1),
             np.concatenate([previous.d0, self.d0], axis=1),
             np.concatenate([previous.d1, self.d1], axis=1),
+            None if uniform else np.concatenate([previous.t[:-1], self.t]),
         )
 
     def at(self, times, velocity=True):
@@ -162,7 +170,7 @@ class TruthSteps:
         Parameters
         ----------
         times : ndarray, shape (m,) [s]
-            Query times, within ``[j0 h, (j0 + n) h]``.
+            Query times, within the steps' first and last nodes.
         velocity : bool
             Also interpolate V and its slope.
 
@@ -175,16 +183,25 @@ class TruthSteps:
         gamma : ndarray, shape (T, 2, m, 3) [-]
             Spin axes in I (the step's start turned by its fraction of the step's rotation).
         """
-        j, s = _locate(np.asarray(times, float) / self.h - self.j0, self.n)
+        j, s, h = self._locate(np.asarray(times, float))
         V = dV = None
         if velocity:
-            part, dV = hermite(s, self.h, self.dv[:, j], self.d0[:, j], self.d1[:, j])
+            part, dV = hermite(s, h, self.dv[:, j], self.d0[:, j], self.d1[:, j])
             V = self.V[:, j] + part
         T2, m = len(self.gamma), len(j)
         g = rotate((self.theta[:, j] * s[None, :, None]).reshape(-1, 3), self.gamma[:, j].reshape(-1, 1, 3))
         g = g.reshape(T2, m, 3)
         g = g / np.sqrt(np.sum(g * g, axis=-1))[..., None]
         return V, dV, g.reshape(2, T2 // 2, m, 3).swapaxes(0, 1)
+
+    def _locate(self, times):
+        """Step (0 … n − 1), fraction and length of the step that holds each time (a node's own step)."""
+        if self.t is None:
+            j, s = _locate(times / self.h - self.j0, self.n)
+            return j, s, self.h
+        tol = _NODE_TOLERANCE * float(np.min(self.h))
+        j = np.clip(np.searchsorted(self.t, times + tol, side="right") - 1, 0, self.n - 1)
+        return j, (times - self.t[j]) / self.h[j], self.h[j]
 
 
 class FreeTruthLoops:
@@ -216,6 +233,10 @@ class FreeTruthLoops:
         Unused (the fast nodes need not fall on truth nodes).
     mechanization : Mechanization
         Pulse weight, readout resolution and projection of the fast loop.
+    nodes : TruthNodes, optional
+        Truth node times at a rate per trajectory segment (:mod:`micron_cov.mcsp.truth_nodes`):
+        each step its own length h in the Markov factors exp(−βh), the √h noise scalings and the
+        trapezoids; None: the nodes ``j h_T``.
     """
 
     def __init__(
@@ -230,8 +251,9 @@ class FreeTruthLoops:
         truth_step,
         per_fast=1,
         mechanization=IDEAL,
+        nodes=None,
     ):
-        self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
+        self.motion, self.C_MB, self.e, self.nodes = motion, np.asarray(C_MB, float), errors, nodes
         self.mech, self.pulse_residual = mechanization, np.zeros((len(errors["psi0"]), 3))
         self.h, self.P_g = float(truth_step), float(mass_unbalance_coefficient)
         self.rate = motion.earth.rate
@@ -243,34 +265,49 @@ class FreeTruthLoops:
         self.beta_d, self.sig_d, self.beta_a, self.sig_a = markov
         self.rngs = rngs
         self.drift_r, self.acc_r = errors["random_drift"].copy(), errors["acc_random"].copy()
+        # the bias instabilities' own processes, beside the report's (:meth:`_beside`)
+        self.drift_bi, self.acc_bi = errors["drift_bi"].copy(), errors["acc_bi"].copy()
         self.V_end = np.zeros((T, 3))
         self.white, self.walk, self.drift_w = (np.zeros(3), np.zeros(3)), np.zeros(3), None
 
-    def _markov(self, n, x, beta, sigma):
-        """(T, n + 1, 3) exact samples of first-order Markov processes starting at x."""
+    def _markov(self, n, x, beta, sigma, h):
+        """(T, n + 1, 3) exact samples of first-order Markov processes starting at x, steps h (scalar or (n,))."""
         T = len(x)
         quiet = self.rngs is None or not np.any(sigma)
         if quiet and not np.any(x):
             return np.zeros((T, n + 1, 3))  # no initial value and no noise: the processes stay zero
         beta = np.asarray(beta, float)
-        a = np.exp(-beta * self.h)
+        per_step = np.ndim(h) > 0  # a factor exp(−β h_j) and a √h_j per step
+        a = np.exp(-beta[None] * h[:, None]) if per_step else np.exp(-beta * h)
         out = np.empty((n + 1, T, 3))
         out[0] = x
         noise = np.zeros((n, T, 3))
         if not quiet:  # β = 0: a random walk whose σ is its level K (increments K√h)
             for i, r in enumerate(self.rngs):
                 noise[:, i] = r.standard_normal((n, 3))
-            noise *= np.asarray(sigma, float) * np.where(beta > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
+            root = np.sqrt(h)[:, None] if per_step else np.sqrt(h)
+            scale = np.asarray(sigma, float) * np.where(beta > 0, np.sqrt(1.0 - a * a), root)
+            noise *= scale[:, None] if per_step else scale
         for j in range(n):  # x_{j+1} = a x_j + w_j, in order
-            out[j + 1] = a * out[j] + noise[j]
+            out[j + 1] = (a[j] if per_step else a) * out[j] + noise[j]
         return np.swapaxes(out, 0, 1)
+
+    def _beside(self, n, name, beta, sigma, h):
+        """A bias instability's own Markov process from its start ``self.<name>``: its samples (and
+        the last kept), or None when it is not given (no start, no noise: no draws)."""
+        start = getattr(self, name)
+        if not (np.any(sigma) or np.any(start)):
+            return None
+        x = self._markov(n, start, beta, sigma, h)
+        setattr(self, name, x[:, -1].copy())
+        return x
 
     def _frames(self, state, t):
         """C_M^I and C_L^I (n, 3, 3) at given states."""
         C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
         return matmul(matmul(C_LI, state.C_BL), self.C_MB), C_LI
 
-    def _rotation_vectors(self, C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r):
+    def _rotation_vectors(self, C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r, hb):
         """θ = h/2 (w(t_j) + w(t_{j+1})) of both rotors, (2T, n, 3): rotor 1's trials, then rotor 2's."""
         e = self.e
         f_sum = matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l)
@@ -282,60 +319,69 @@ class FreeTruthLoops:
         T = len(common)
         theta[:T] += common
         theta[T:] += common
-        return 0.5 * self.h * theta
+        return 0.5 * hb * theta
 
     def steps(self, j0, n):
-        """Advance every trial over TLF steps j0 … j0 + n.
+        """Advance every trial over truth steps j0 … j0 + n.
 
         Parameters
         ----------
         j0 : int
-            First TLF node.
+            First truth node.
         n : int
-            TLF steps.
+            Truth steps.
 
         Returns
         -------
         TruthSteps
             Nodes j0 … j0 + n.
         """
-        h = self.h
-        t = h * np.arange(j0, j0 + n + 1)
+        if self.nodes is None:
+            h = hb = self.h
+            t = h * np.arange(j0, j0 + n + 1)
+        else:  # each step its own length, broadcast over (…, n, 3) as hb
+            t, h = self.nodes.times(j0, n), self.nodes.steps(j0, n)
+            hb = h[:, None]
         right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
         left = left_limits(self.motion, t[1:])
-        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
-        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
+        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a, h)
+        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d, h)
         self.acc_r, self.drift_r = acc_r[:, -1].copy(), drift_r[:, -1].copy()
         if np.any(self.walk):  # the rate random walk beside the random drift (β = 0)
             start = self.drift_w
-            w = self._markov(n, np.zeros_like(self.drift_r) if start is None else start, np.zeros(3), self.walk)
+            w = self._markov(n, np.zeros_like(self.drift_r) if start is None else start, np.zeros(3), self.walk, h)
             self.drift_w = w[:, -1].copy()
             drift_r = drift_r + w
+        bi = getattr(self, "bias_instability", None)
+        if bi is not None:  # each bias instability beside the report's process of its sensor, with its own β
+            drift_bi, acc_bi = self._beside(n, "drift_bi", *bi[:2], h), self._beside(n, "acc_bi", *bi[2:], h)
+            drift_r = drift_r if drift_bi is None else drift_r + drift_bi
+            acc_r = acc_r if acc_bi is None else acc_r + acc_bi
         C_MI_r, C_LI_r = self._frames(right, t[:-1])
         C_MI_l, C_LI_l = self._frames(left, t[1:])
         f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
         f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
-        theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r)
+        theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r, hb)
         arw, vrw = self.white
         T = len(self.gamma)
         if self.rngs is not None and np.any(arw):  # white rate noise, constant over each truth step, both rotors
-            w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(h))
-            rot = 0.5 * h * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
+            w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(hb))
+            rot = 0.5 * hb * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
             theta[:T] += rot
             theta[T:] += rot
         d0 = self._sensed(f_r, acc_r[:, :-1])
         d1 = self._sensed(f_l, acc_r[:, 1:])
         if self.rngs is not None and np.any(vrw):  # white specific-force noise: constant over each step
-            a_w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (vrw / np.sqrt(h))
+            a_w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (vrw / np.sqrt(hb))
             d0, d1 = d0 + a_w, d1 + a_w
         gammas = rotate_through(theta, np.concatenate([self.gamma[:, 0], self.gamma[:, 1]]))
         self.gamma = gammas[:, -1].reshape(2, T, 3).swapaxes(0, 1).copy()
-        dv = 0.5 * h * (d0 + d1)
+        dv = 0.5 * hb * (d0 + d1)
         V = np.empty((T, n + 1, 3))
         V[:, 0] = self.V_end
         V[:, 1:] = V[:, :1] + np.cumsum(dv, axis=1)
         self.V_end = V[:, -1].copy()
-        return TruthSteps(j0, h, gammas, theta, V, dv, d0, d1)
+        return TruthSteps(j0, h, gammas, theta, V, dv, d0, d1, None if self.nodes is None else t)
 
     def _sensed(self, f_M, acc_r):
         """f̃^M (T, n, 3) of every trial from the common f^M (n, 3)."""
@@ -454,7 +500,11 @@ class _Flight:
         """Fly slow steps m … m + M; yield (i, true spin axes (T, 2, 3)) after each step."""
         r = self.rates
         k1 = int(np.ceil((m + M) * r.flf / r.slf - _NODE_TOLERANCE))
-        j1 = max(self.j + 1, int(np.ceil(k1 * r.tlf / r.flf - _NODE_TOLERANCE)))
+        nodes = self.truth.nodes
+        reach = (
+            int(np.ceil(k1 * r.tlf / r.flf - _NODE_TOLERANCE)) if nodes is None else nodes.node_at_or_after(k1 / r.flf)
+        )
+        j1 = max(self.j + 1, reach)
         new = self.truth.steps(self.j, j1 - self.j)
         steps = new.after(self.previous)
         self.previous, self.j = new.last(), j1

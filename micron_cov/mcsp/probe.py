@@ -6,7 +6,9 @@ cost of a truth step of a chunk of ``n`` trials, ``a + b n`` [s]; a flight of no
 chunk costs before its first step, ``s`` (the motion, the draws). The run's time is then
 ``chunks · s + steps · (chunks · a + trials · b)``, ``steps`` the truth steps of one trial. Where one slow-loop step holds more
 truth steps than the probe flies (a TLF far above the SLF), there is nothing cheap to time, and
-the per-step cost model of :func:`micron_cov.resources.simulate_estimate` stands.
+the per-step cost model of :func:`micron_cov.resources.simulate_estimate` stands. With a truth
+rate per trajectory segment the probe's slow steps are chosen at the fastest segment's TLF and
+its truth steps counted segment by segment (:func:`micron_cov.mcsp.truth_nodes.truth_steps`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from .ensemble import simulate_trials, trial_seed
 from .errors import draw_errors
 from .simulate import simulate
+from .truth_nodes import truth_nodes, truth_steps
 
 __all__ = ["PROBE_TRUTH_STEPS", "PROBE_TRIALS", "ProbeCost", "probe_cost"]
 
@@ -88,11 +91,13 @@ def probe_cost(scenario, rates, chunk, trials):
     ProbeCost or None
         None when one slow-loop step holds more than :data:`PROBE_TRUTH_STEPS` truth steps.
     """
-    per_slow = rates.truth_per_fast * rates.fast_per_slow if rates.whole else rates.tlf / rates.slf
+    nodes = truth_nodes(rates)
+    fastest = rates.tlf if nodes is None else nodes.fastest
+    per_slow = rates.truth_per_fast * rates.fast_per_slow if rates.whole else fastest / rates.slf
     slow = min(int(PROBE_TRUTH_STEPS // per_slow), int(scenario.duration * rates.slf))
     if slow < 1:
         return None
-    steps = slow * per_slow
+    steps = slow * per_slow if nodes is None else truth_steps(rates, slow / rates.slf)
     times = np.array([0.0, slow / rates.slf])
     start = time.perf_counter()
     n = 1 if trials == 1 else min(max(1, int(chunk)), PROBE_TRIALS)

@@ -35,6 +35,7 @@ from .implementation import mechanization_of, quantize_readouts, slow_sum
 from .navigator import SlowLoop, SlowLoops
 from .sizing import check_trial_fits
 from .truth import TruthLoop, earth_to_inertial
+from .truth_nodes import TruthNodes, truth_nodes
 
 __all__ = [
     "Rates",
@@ -74,11 +75,17 @@ class Rates:
         Fast loop frequency (accelerometer sampling and S-frame projection).
     slf : float [Hz]
         Slow loop frequency (navigation, spin-axis propagation, redundant-axis control).
+    truth_segments : tuple of (float, float)
+        ``(start [s], TLF [Hz])`` of each trajectory segment when the truth loop runs at a rate
+        per segment (``trajectory.segments[i].tlf``; docs/mcsp.md, "Truth rate per segment"):
+        the interpolating driver flies it, each segment's truth nodes at its own rate. Empty
+        (default): ``tlf`` throughout.
     """
 
     tlf: float = 64.0
     flf: float = 64.0
     slf: float = 16.0
+    truth_segments: tuple = ()
 
     def __post_init__(self):
         for name in ("tlf", "flf", "slf"):
@@ -91,11 +98,20 @@ class Rates:
                 raise ValueError(
                     f"{high}: expected at least {low} ({getattr(self, low):g} Hz), got {getattr(self, high):g} Hz"
                 )
+        segments = tuple((float(t), float(f)) for t, f in self.truth_segments)
+        for i, (_, f) in enumerate(segments):
+            if not np.isfinite(f) or f / self.flf < 1 - 1e-12:
+                raise ValueError(f"truth_segments[{i}]: expected a TLF of at least flf ({self.flf:g} Hz), got {f:g} Hz")
+        if segments:
+            TruthNodes(segments)  # starts from 0 and increasing, or ValueError
+        object.__setattr__(self, "truth_segments", segments)
 
     @property
     def whole(self):
-        """True when TLF/FLF and FLF/SLF are whole numbers (the nested loops fly them)."""
-        return all(_is_whole(a / b) for a, b in ((self.tlf, self.flf), (self.flf, self.slf)))
+        """True when TLF/FLF and FLF/SLF are whole numbers and one TLF holds throughout (the nested loops fly them)."""
+        return not self.truth_segments and all(
+            _is_whole(a / b) for a, b in ((self.tlf, self.flf), (self.flf, self.slf))
+        )
 
     @property
     def truth_per_fast(self):
@@ -120,7 +136,7 @@ class Rates:
         Rates
             ``Rates(k tlf, k flf, k slf)``.
         """
-        return Rates(k * self.tlf, k * self.flf, k * self.slf)
+        return Rates(k * self.tlf, k * self.flf, k * self.slf, tuple((t, k * f) for t, f in self.truth_segments))
 
 
 def _is_whole(ratio):
@@ -660,9 +676,10 @@ def _free_trial(scenario, motion, C_MB, errors, times, rates, redundant_axis_gai
     rngs = None if noise_seed is None else [np.random.default_rng(noise_seed)]
     truth = FreeTruthLoops(
         motion, C_MB, gammas_L, stack_errors([errors]), scenario.mass_unbalance_coefficient,
-        markov_parameters(scenario), rngs, 1.0 / rates.tlf, 1, mech,
+        markov_parameters(scenario), rngs, 1.0 / rates.tlf, 1, mech, truth_nodes(rates),
     )  # fmt: skip
     truth.white, truth.walk = white_noise(scenario), rate_walk(scenario)
+    truth.bias_instability = bias_instabilities(scenario)
     C_NE, h, v, S = _initial(motion, errors, gammas_L, earth, scenario)
     nav = SlowLoops(
         earth, gains_of(scenario, motion), scenario.mass_unbalance_coefficient, H, redundant_axis_gain,

@@ -275,11 +275,14 @@ def free_block(rates):
     Returns
     -------
     slow : int
-        SLF steps per block: about :data:`TRUTH_BLOCK` TLF steps' worth, at least one.
+        SLF steps per block: about :data:`TRUTH_BLOCK` TLF steps' worth, at least one (at the
+        fastest segment's TLF when the truth loop runs at a rate per segment).
     truth : int
         TLF steps of a block, at most: ``slow · TLF/SLF`` rounded up, plus the step reaching the
-        first fast node past the block's last slow node and the step kept from the block before.
+        first fast node past the block's last slow node and the step kept from the block before
+        (and, with a rate per segment, the short last step of each segment).
     """
-    per_slow = rates.tlf / rates.slf
+    segments = getattr(rates, "truth_segments", ())
+    per_slow = (max(f for _, f in segments) if segments else rates.tlf) / rates.slf
     slow = max(1, int(math.ceil(TRUTH_BLOCK / per_slow)))
-    return slow, int(math.ceil(slow * per_slow)) + 3
+    return slow, int(math.ceil(slow * per_slow)) + 3 + len(segments)

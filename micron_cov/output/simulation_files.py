@@ -325,7 +325,8 @@ def simulation_block(scenario, rates, seed=None):
     dict
         ``rates_hz``; ``vibration`` (``frequency_hz``, ``max_normal_acceleration_m_s2``,
         ``moment_arm_m``, ``max_angle_rad``, ``axis``, ``arm``, ``phase_rad``) or None; ``start``
-        (``truth`` or ``rest``, ``simulation.start``); ``seed``;
+        (``truth`` or ``rest``, ``simulation.start``); ``seed``; ``truth_segments`` (``start_s``,
+        ``tlf_hz`` of each trajectory segment) when ``trajectory.segments[i].tlf`` is given;
         ``error_draw``: ``seeded: …`` (the errors drawn from the scenario's 1σ with
         ``numpy.random.default_rng(SeedSequence(seed))``) or ``fixed: …`` (the signed values
         of ``simulation.errors``); ``implementation`` (the choices of
@@ -356,6 +357,8 @@ def simulation_block(scenario, rates, seed=None):
         "seed": seed,
         "error_draw": draw + "Markov noise from SeedSequence(seed).spawn(1)[0]",
     }
+    if getattr(rates, "truth_segments", ()):  # trajectory.segments[i].tlf: the truth rate of each segment
+        block["truth_segments"] = [{"start_s": t, "tlf_hz": f} for t, f in rates.truth_segments]
     impl = scenario.simulation.implementation
     if not impl.ideal:  # simulation.mechanization, simulation.quantization as run (SI)
         block["implementation"] = {

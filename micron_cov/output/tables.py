@@ -575,6 +575,9 @@ def simulation_lines(scenario):
         f"(TLF/FLF {r['tlf'] / r['flf']:g}, FLF/SLF {r['flf'] / r['slf']:g}); "
         + ("errors fixed by simulation.errors" if spec.errors is not None else "errors drawn from the 1σ (--seed)")
     ]
+    if spec.truth_segments:  # trajectory.segments[i].tlf
+        rates = ", ".join(f"{f:g}" for _, f in spec.truth_segments)
+        lines.append(f"             truth loop per trajectory segment: {rates} Hz")
     vib = scenario_vibration(scenario)
     if vib is None:
         lines.append("             no vibration")

@@ -30,6 +30,8 @@ Extensions to the docs/scenario.md contract (all optional):
   ``scorsby`` (sinusoidal roll, pitch and yaw at a fixed site), and ``max_gap``
   (largest time between two rows of a trajectory ``file``, default 1 s).
   ``time.duration`` is optional with a trajectory (default: the motion's).
+  ``trajectory.segments[i].tlf`` -- the truth loop frequency of ``simulate`` in that segment
+  (default ``simulation.tlf``; the covariance commands have no truth loop and ignore it).
 """
 
 from __future__ import annotations
@@ -112,6 +114,7 @@ __all__ = [
     "SIMULATION",
     "SIMULATION_DEFAULTS",
     "simulation_rates",
+    "truth_segments",
     "MEASUREMENT",
     "ALIGNMENT",
     "FILTER_STATES_SHORTHAND",
@@ -288,6 +291,7 @@ TRAJECTORY = Section(
                     "pitch_rate": Quantity("rate", bound=BODY_RATE_BOUND),
                     "roll_acceleration": AngularAcceleration(bound=ANGULAR_ACCELERATION_BOUND),
                     "roll_rate": Quantity("rate", bound=BODY_RATE_BOUND),
+                    "tlf": Quantity("frequency", POSITIVE),  # simulate's truth loop here (default simulation.tlf)
                 },
                 required=True,
             )
@@ -894,17 +898,62 @@ def _simulation(values):
     """The typed ``simulation`` block: rates checked, the pendulum checked against the TLF."""
     block = values.get("simulation", {})
     rates = simulation_rates(block)
+    segments = truth_segments(values.get("trajectory", {}).get("segments", ()), rates)
     vibration = block.get("vibration")
     if vibration is not None:
         vibration = VibrationSpec(**vibration_settings(vibration, rates["tlf"]))
+        for i, (_, tlf) in enumerate(segments):
+            if vibration.frequency >= 0.5 * tlf:
+                raise ScenarioError(
+                    f"trajectory.segments[{i}].tlf",
+                    f"expected above twice simulation.vibration.frequency ({2 * vibration.frequency:g} Hz), "
+                    f"got {tlf:g} Hz",
+                )
     return SimulationSpec(
         **rates,
+        truth_segments=segments,
         vibration=vibration,
         errors=block.get("errors"),
         given="simulation" in values,
         implementation=implementation_of(block),
         start=block.get("start", "truth"),
     )
+
+
+def truth_segments(segments, rates):
+    """``(start [s], TLF [Hz])`` of each trajectory segment when any gives ``tlf``; else ().
+
+    Parameters
+    ----------
+    segments : sequence of mapping
+        Walked ``trajectory.segments`` (SI: ``duration`` [s], ``tlf`` [Hz] where given).
+    rates : mapping
+        Checked loop frequencies (:func:`simulation_rates`): a segment without ``tlf`` takes
+        ``tlf``; every segment's must be at least ``flf``.
+
+    Returns
+    -------
+    tuple of (float, float)
+        The truth loop's rate per segment (docs/mcsp.md, "Truth rate per segment").
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``trajectory.segments[i].tlf`` below ``simulation.flf``.
+    """
+    if not any("tlf" in seg for seg in segments):
+        return ()
+    out, start = [], 0.0
+    for i, seg in enumerate(segments):
+        tlf = seg.get("tlf", rates["tlf"])
+        if tlf / rates["flf"] < 1.0 - 1e-12:
+            raise ScenarioError(
+                f"trajectory.segments[{i}].tlf",
+                f"expected at least simulation.flf ({rates['flf']:g} Hz), got {tlf:g} Hz",
+            )
+        out.append((start, float(tlf)))
+        start += seg["duration"]
+    return tuple(out)
 
 
 def _missing(key, spec):
@@ -971,7 +1020,10 @@ def _motion(block, earth, document, base_dir):
             raise _missing("trajectory.start", TRAJECTORY.fields["start"])
         _segment_bounds(block["start"], block["segments"])
         return Trajectory(
-            StartState(**block["start"]), [Segment(**seg) for seg in block["segments"]], earth, path="trajectory"
+            StartState(**block["start"]),
+            [Segment(**{k: v for k, v in seg.items() if k != "tlf"}) for seg in block["segments"]],  # tlf: simulate's
+            earth,
+            path="trajectory",
         )
     if kind == "file":
         return _recorded(block, earth, document, base_dir)

@@ -183,6 +183,9 @@ class SimulationSpec:
     start : str
         ``"truth"``: the navigator starts with the true velocity; ``"rest"``: at zero velocity
         (plus the initial velocity error) while the truth moves.
+    truth_segments : tuple of (float, float)
+        ``(start [s], TLF [Hz])`` of each trajectory segment when any gives
+        ``trajectory.segments[i].tlf`` (the others take ``tlf``); empty: ``tlf`` throughout.
     """
 
     tlf: float = 64.0
@@ -193,11 +196,13 @@ class SimulationSpec:
     given: bool = False
     implementation: ImplementationSpec = field(default_factory=ImplementationSpec)
     start: str = "truth"
+    truth_segments: tuple = ()
 
     @property
     def rates(self):
-        """``{"tlf", "flf", "slf"}`` [Hz]."""
-        return {"tlf": self.tlf, "flf": self.flf, "slf": self.slf}
+        """``{"tlf", "flf", "slf"}`` [Hz], and ``truth_segments`` when the truth rate is given per segment."""
+        rates = {"tlf": self.tlf, "flf": self.flf, "slf": self.slf}
+        return {**rates, "truth_segments": self.truth_segments} if self.truth_segments else rates
 
 
 class CheckNote(str):
