@@ -62,7 +62,18 @@ class TruthNodes:
         return self.starts[i] + (j - self.first[i]) * self.h[i]
 
     def steps(self, j0, n):
-        """Lengths of steps j0 … j0 + n − 1 [s], shape (n,): each segment's h, its last step to its end."""
+        """Lengths of steps j0 … j0 + n − 1.
+
+        Parameters
+        ----------
+        j0, n : int
+            First step, steps.
+
+        Returns
+        -------
+        ndarray, shape (n,) [s]
+            Each segment's h, its last step to its end.
+        """
         t = self.times(j0, n)
         i = self._segment_of_step(np.arange(j0, j0 + n))
         h = self.h[i].copy()
