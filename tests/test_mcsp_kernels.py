@@ -69,6 +69,34 @@ def test_kernels_fly_white_noise_and_rest_start_as_numpy(monkeypatch):
     _agree(_trials(monkeypatch, "numba", sc, TIMES), _trials(monkeypatch, "numpy", sc, TIMES))
 
 
+@functools.cache
+def _every_process():
+    # lab_anaheim's random drift and random accelerometer error with both bias instabilities beside
+    # them (correlation times of their own), a rate random walk and white noise: the seven streams
+    sc = load_scenario(ROOT / "lab_anaheim.yaml")
+    noise = load_scenario(ROOT / "lab_anaheim_imu_noise.yaml")
+    keys = ("bias_instability.gyro", "bias_instability.accelerometer", "angle_random_walk", "velocity_random_walk")
+    errors = {**sc.errors, **{k: noise.errors[k] for k in keys}, "rate_random_walk": np.full(3, 1e-8)}
+    taus = {**sc.correlation_times, "bias_instability.gyro": np.full(3, 1200.0)}
+    taus["bias_instability.accelerometer"] = np.full(3, 300.0)
+    return dataclasses.replace(sc, errors=errors, correlation_times=taus)
+
+
+def test_kernels_fly_both_markov_processes_of_each_sensor_as_numpy(monkeypatch):
+    # ε_r and ε_bi (and ε_w) summed in L, ∇_r and ∇_bi in M, each with its own start and stream
+    sc = _every_process()
+    e = draw_errors(sc, 0)
+    assert np.all(e.drift_bi != 0) and np.all(e.acc_bi != 0) and np.all(e.random_drift != 0)
+    _agree(_trials(monkeypatch, "numba", sc, TIMES), _trials(monkeypatch, "numpy", sc, TIMES))
+    _agree(_trials(monkeypatch, "numba", sc, TIMES, noise=False), _trials(monkeypatch, "numpy", sc, TIMES, noise=False))
+    # one trial draws in simulate()'s order: the same noise, so the batch formulation's round-off apart
+    one = []
+    for path in ("numba", "numpy"):
+        monkeypatch.setenv(KERNELS_VARIABLE, path)
+        one.append(simulate(sc, e, TIMES, rates=RATES, noise_seed=3).errors[None])
+    _agree(*one, 1e-8)
+
+
 def test_kernels_fly_vibration_as_numpy(monkeypatch):
     # vibration case 1: 120 Hz coning of the case, TLF 256 Hz (the motion's state, numpy, feeds both)
     sc = _scenario("vibration_case_1.yaml")

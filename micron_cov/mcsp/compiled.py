@@ -149,33 +149,42 @@ class NoiseSchedule:
         self.rngs, self.h, self.single = rngs, h, single
         self.beta_d, self.sig_d, self.beta_a, self.sig_a = context["markov"]
         self.walk = context["walk"]
+        self.beta_dbi, self.sig_dbi, self.beta_abi, self.sig_abi = context["bias_instability"]
         self.arw, self.vrw = context["white"]
+        self.started = (False, False)  # whether a bias instability's process starts off zero (set by fly)
 
     def factors(self):
-        """e^(−β h) of ∇_r and ε_r."""
-        return np.exp(-np.asarray(self.beta_a, float) * self.h), np.exp(-np.asarray(self.beta_d, float) * self.h)
+        """e^(−β h) of ∇_r, ε_r, ε_bi and ∇_bi."""
+        return [
+            np.exp(-np.asarray(b, float) * self.h) for b in (self.beta_a, self.beta_d, self.beta_dbi, self.beta_abi)
+        ]
 
     def _scales(self):
-        """Per process (∇_r, ε_r, ε_w): (σ, the factor of σ per step), or None where not drawn."""
+        """Per process (∇_r, ε_r, ε_w, ε_bi, ∇_bi; the numpy paths' order of draws): (σ, the factor
+        of σ per step), or None where not drawn."""
         out = []
         for beta, sigma, markov in (
-            (self.beta_a, self.sig_a, 1),
-            (self.beta_d, self.sig_d, 1),
-            (np.zeros(3), self.walk, 0),
+            (self.beta_a, self.sig_a, True),
+            (self.beta_d, self.sig_d, True),
+            (np.zeros(3), self.walk, False),
+            (self.beta_dbi, self.sig_dbi, self.started[0]),
+            (self.beta_abi, self.sig_abi, self.started[1]),
         ):
             beta, sigma = np.asarray(beta, float), np.asarray(sigma, float)
             a = np.exp(-beta * self.h)
-            drawn = np.any(sigma) or (self.single and markov)  # the single path draws both Markov processes
+            # the single path draws every Markov process it runs (the report's always, a bias
+            # instability's when it has a level or a start), zero σ or not
+            drawn = np.any(sigma) or (self.single and markov)
             out.append((sigma, np.where(beta > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))) if drawn else None)
         return out
 
     def block(self, n):
-        """(T, 5, n, 3) noise of the next n TLF steps, or (T, 5, 0, 3) when there is none."""
+        """(T, 7, n, 3) noise of the next n TLF steps, or (T, 7, 0, 3) when there is none."""
         if self.rngs is None:
-            return np.zeros((0, 5, 0, 3))
+            return np.zeros((0, 7, 0, 3))
         scales = getattr(self, "scales", None) or self._scales()
         self.scales = scales
-        out = np.zeros((len(self.rngs), 5, n, 3))
+        out = np.zeros((len(self.rngs), 7, n, 3))
         h, arw, vrw = self.h, self.arw, self.vrw
         white = (np.any(arw), np.any(vrw))
         for i, r in enumerate(self.rngs):
@@ -190,11 +199,11 @@ class NoiseSchedule:
                 else:  # TruthLoops._markov: noise · (σ factor)
                     x *= sc[0] * sc[1]
             if white[0]:
-                x = out[i, 3]
+                x = out[i, 5]
                 r.standard_normal(out=x)
                 x *= arw / np.sqrt(h)
             if white[1]:
-                x = out[i, 4]
+                x = out[i, 6]
                 r.standard_normal(out=x)
                 if self.single:
                     x *= vrw / np.sqrt(h)
@@ -218,6 +227,8 @@ _FIELDS = (
     "alt_bias",
     "random_drift",
     "acc_random",
+    "drift_bi",
+    "acc_bi",
 )
 
 
@@ -315,9 +326,11 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
     if slot_of[0] >= 0:
         record[:, 0, 0], record[:, 0, 1, 0:2] = nav, gamma0
     schedule = NoiseSchedule(rngs, context, h, single)
-    state = np.zeros((T, 8, 3))
+    schedule.started = (bool(np.any(E["drift_bi"])), bool(np.any(E["acc_bi"])))
+    state = np.zeros((T, 12, 3))
     state[:, 0:2], state[:, 2], state[:, 3] = gamma0, E["acc_random"], E["random_drift"]
-    state[:, 6], state[:, 7] = schedule.factors()
+    state[:, 8], state[:, 9] = E["drift_bi"], E["acc_bi"]
+    state[:, 6], state[:, 7], state[:, 10], state[:, 11] = schedule.factors()
     k_c = redundant_axis_gain
     prm = np.array(
         [H, nav0.k1, nav0.k2, nav0.P_g, 0.0 if k_c is None else float(k_c), float(k_c is None), float(mech.midpoint)]
@@ -334,7 +347,7 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
         prm[14] = m
         noise = schedule.block(m * per_slow)
         if noise.shape[0] == 0:
-            noise = np.zeros((T, 5, 0, 3))
+            noise = np.zeros((T, 7, 0, 3))
         slots = slot_of[k : k + m + 1].copy()
         advance(frames, vectors, C_MI, heights, prm, constants, table, noise, state, nav, slots, record)
         k += m

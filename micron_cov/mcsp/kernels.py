@@ -279,12 +279,14 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
     trial : ndarray, shape (T, 8, 3)
         Per trial: bias drift 1, 2; −(P_g + δP_g) (column 0); 2 ∇_b; K; δC_1, δC_2;
         altimeter bias (column 0).
-    noise : ndarray, shape (T, 5, n or 0, 3)
-        Per TLF step: the driving noise of ∇_r and ε_r, the rate walk's increment, the white
-        rate [rad/s] and the white Δv [m/s]; an empty third axis: none.
-    state : ndarray, shape (T, 8, 3)
+    noise : ndarray, shape (T, 7, n or 0, 3)
+        Per TLF step: the driving noise of ∇_r and ε_r, the rate walk's increment, the driving
+        noise of ε_bi and ∇_bi, the white rate [rad/s] and the white Δv [m/s]; an empty third
+        axis: none.
+    state : ndarray, shape (T, 12, 3)
         Truth state carried across blocks: γ_1, γ_2 (I), ∇_r, ε_r, ε_w, pulse residual; rows 6,
-        7: the Markov factors e^(−β h) of ∇_r and ε_r. Updated in place.
+        7: the Markov factors e^(−β h) of ∇_r and ε_r; rows 8, 9: ε_bi, ∇_bi; rows 10, 11: their
+        factors. Updated in place.
     nav : ndarray, shape (T, 7, 3)
         Computer state: C_N^E (rows 0–2), v (3), S_N1, S_N2 (4, 5), h (row 6, column 0). Updated.
     slots : ndarray of int64, shape (m + 1,)
@@ -300,7 +302,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
     scratch = np.zeros((6, 3, 3))
     start_ro, end_ro = np.empty((2, 3)), np.empty((2, 3))
     dv_M, dv_slow, dv_S = np.empty(3), np.empty(3), np.empty(3)
-    com, th, ar, dr, el = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    com, th, ar, dr, el, aend = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for t in range(T):
         g, residual = state[t, 0:2], state[t, 5]
         C, v, S = nav[t, 0:3], nav[t, 3], nav[t, 4:6]
@@ -311,17 +313,22 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
         for i in range(m):
             for q in range(f):
                 for jj in range(k):
-                    for p in range(3):  # the Markov processes at the step's start and end (rows 2, 3, 4)
-                        ar[p] = state[t, 2, p]
-                        dr[p] = state[t, 3, p] + state[t, 4, p]
+                    for p in range(3):  # the Markov processes at the step's start and end (rows 2, 3, 4, 8, 9)
+                        ar[p] = state[t, 2, p] + state[t, 9, p]
+                        dr[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
                         if noisy:
                             state[t, 2, p] = state[t, 6, p] * state[t, 2, p] + noise[t, 0, j, p]
                             state[t, 3, p] = state[t, 7, p] * state[t, 3, p] + noise[t, 1, j, p]
                             state[t, 4, p] = state[t, 4, p] + noise[t, 2, j, p]
+                            state[t, 8, p] = state[t, 10, p] * state[t, 8, p] + noise[t, 3, j, p]
+                            state[t, 9, p] = state[t, 11, p] * state[t, 9, p] + noise[t, 4, j, p]
                         else:
                             state[t, 2, p] = state[t, 6, p] * state[t, 2, p]
                             state[t, 3, p] = state[t, 7, p] * state[t, 3, p]
-                        el[p] = state[t, 3, p] + state[t, 4, p]
+                            state[t, 8, p] = state[t, 10, p] * state[t, 8, p]
+                            state[t, 9, p] = state[t, 11, p] * state[t, 9, p]
+                        el[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
+                        aend[p] = state[t, 2, p] + state[t, 9, p]
                     for p in range(3):  # common to both rotors: −(P_g + δP_g) C_M^I f^M + C_L^I ε_r
                         c = mu * vectors[j, 0, p]
                         c = c + (frames[j, 3, p, 0] * dr[0] + frames[j, 3, p, 1] * dr[1] + frames[j, 3, p, 2] * dr[2])
@@ -335,7 +342,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                                 frames[j, 0, p, 0] * b0 + frames[j, 0, p, 1] * b1 + frames[j, 0, p, 2] * b2 + com[p]
                             ) * half
                             if noisy:
-                                w0, w1, w2 = noise[t, 3, j, 0], noise[t, 3, j, 1], noise[t, 3, j, 2]
+                                w0, w1, w2 = noise[t, 5, j, 0], noise[t, 5, j, 1], noise[t, 5, j, 2]
                                 rr = frames[j, 1, p, 0] * w0 + frames[j, 1, p, 1] * w1 + frames[j, 1, p, 2] * w2
                                 ll = frames[j, 2, p, 0] * w0 + frames[j, 2, p, 1] * w1 + frames[j, 2, p, 2] * w2
                                 x = x + half * (rr + ll)
@@ -345,9 +352,9 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                         )
                     for p in range(3):  # the accelerometers' Δv^M of the step, summed in order
                         fs = vectors[j, 1, p]
-                        x = (fs + trial[t, 3, p] + trial[t, 4, p] * fs + (ar[p] + state[t, 2, p])) * half
+                        x = (fs + trial[t, 3, p] + trial[t, 4, p] * fs + (ar[p] + aend[p])) * half
                         if noisy:
-                            x = x + noise[t, 4, j, p]
+                            x = x + noise[t, 6, j, p]
                         dv_M[p] = x if jj == 0 else dv_M[p] + x
                     j += 1
                 if pulse != 0.0:  # the pulse counters, read at each FLF node

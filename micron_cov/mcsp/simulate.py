@@ -615,7 +615,8 @@ def kernel_context(scenario, motion, C_MB, block):
     -------
     dict
         ``scenario``, ``motion``, ``C_MB``, ``gains`` (k1, k2), ``markov``
-        (:func:`markov_parameters`), ``walk`` (:func:`rate_walk`), ``white``
+        (:func:`markov_parameters`), ``walk`` (:func:`rate_walk`), ``bias_instability``
+        (:func:`bias_instabilities`), ``white``
         (:func:`white_noise`), ``start_velocity`` [m/s, L] and ``block``.
     """
     return {
@@ -625,6 +626,7 @@ def kernel_context(scenario, motion, C_MB, block):
         "gains": gains_of(scenario, motion),
         "markov": markov_parameters(scenario),
         "walk": rate_walk(scenario),
+        "bias_instability": bias_instabilities(scenario),
         "white": white_noise(scenario),
         "start_velocity": start_velocity(scenario, motion.state(0.0)),
         "block": int(block),
