@@ -97,36 +97,48 @@ def earth_constants(earth):
     return np.array([earth.rate, a, earth.eccentricity_squared, f, f, m, k, earth.surface_gravity])
 
 
-def _frames(motion, C_MB, state, t):
-    """C_M^I and C_L^I at the given states (as TruthLoops._frames)."""
-    C_LI = matmul(earth_to_inertial(motion.earth.rate * t), ned_to_ecef(state.latitude, state.longitude))
-    return matmul(matmul(C_LI, state.C_BL), C_MB), C_LI
-
-
-def _shared(motion, C_MB, h, j0, n):
-    """What every trial shares over TLF steps j0 … j0 + n: the kernels' frames, vectors, C_M^I.
+def _shared(motion, C_MB, h, j0, n, per_slow):
+    """What every trial shares over TLF steps j0 … j0 + n: the kernels' frames, vectors, C_M^I,
+    and the true heights at the block's SLF nodes.
 
     The states at the nodes are the steps' starts, and their ends but where a segment boundary
-    falls on one (:func:`micron_cov.trajectory.left_limits`): those few are evaluated apart.
+    falls on one (:func:`micron_cov.trajectory.left_limits`): those few are evaluated apart. The
+    frames are formed by :func:`micron_cov.mcsp.kernels.shared` (as ``TruthLoops._frames`` forms them).
     """
     t = h * np.arange(j0, j0 + n + 1)
     nodes = motion.state(np.minimum(t, motion.duration))
-    C_MI, C_LI = _frames(motion, C_MB, nodes, t)
-    f_M = matvec(transpose(C_MB)[None], nodes.specific_force_body)
-    C_MI_l, C_LI_l, f_l = C_MI[1:].copy(), C_LI[1:].copy(), f_M[1:].copy()
+    on = np.zeros(0, np.int64)
     inner = np.asarray(getattr(motion, "boundaries", ()), float)[1:-1]
     if inner.size:
         ends = np.minimum(t[1:], motion.duration)
         on = np.nonzero(np.any(np.abs(ends[:, None] - inner[None, :]) < 1e-9 * max(1.0, motion.duration), axis=1))[0]
-        if on.size:
-            left = left_limits(motion, t[1:][on])
-            C_MI_l[on], C_LI_l[on] = _frames(motion, C_MB, left, t[1:][on])
-            f_l[on] = matvec(transpose(C_MB)[None], left.specific_force_body)
-    C_MI_r, C_LI_r, f_r = C_MI[:-1], C_LI[:-1], f_M[:-1]
-    frames = np.stack([C_MI_r + C_MI_l, C_MI_r, C_MI_l, C_LI_r, C_LI_l], axis=1)
-    vectors = np.stack([matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l), f_r + f_l], axis=1)
-    C_MI[-1] = C_MI_l[-1]  # attitude is continuous: the node values (the last one a left limit)
-    return frames, vectors, C_MI
+    left = left_limits(motion, t[1:][on]) if on.size else nodes
+    frames, vectors, C_MI = np.empty((n, 5, 3, 3)), np.empty((n, 2, 3)), np.empty((n + 1, 3, 3))
+    kernels.load()[1](
+        t,
+        motion.earth.rate,
+        np.ascontiguousarray(C_MB, float),
+        _fields(nodes),
+        _fields(left),
+        on.astype(np.int64),
+        frames,
+        vectors,
+        C_MI,
+    )
+    return frames, vectors, C_MI, np.ascontiguousarray(nodes.altitude[::per_slow])
+
+
+def _fields(state):
+    """(latitude, longitude, C_B^L, f^B) of states, contiguous float64, as the kernels take them."""
+    return tuple(
+        np.ascontiguousarray(np.atleast_1d(x), float).reshape(shape)
+        for x, shape in (
+            (state.latitude, (-1,)),
+            (state.longitude, (-1,)),
+            (state.C_BL, (-1, 3, 3)),
+            (state.specific_force_body, (-1, 3)),
+        )
+    )
 
 
 class NoiseSchedule:
@@ -178,32 +190,42 @@ class NoiseSchedule:
             out.append((sigma, np.where(beta > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))) if drawn else None)
         return out
 
-    def block(self, n):
-        """(T, 7, n, 3) noise of the next n TLF steps, or (T, 7, 0, 3) when there is none."""
-        if self.rngs is None:
-            return np.zeros((0, 7, 0, 3))
+    def rows(self):
+        """(7,) int64: the row of :meth:`block`'s array holding each stream (∇_r, ε_r, ε_w, ε_bi,
+        ∇_bi, white rate, white Δv); the streams not drawn point at its last row, of zeros."""
         scales = getattr(self, "scales", None) or self._scales()
         self.scales = scales
-        out = np.zeros((len(self.rngs), 7, n, 3))
+        self.drawn = [sc is not None for sc in scales] + [bool(np.any(self.arw)), bool(np.any(self.vrw))]
+        rows = np.cumsum(self.drawn) - 1
+        return np.where(self.drawn, rows, int(np.sum(self.drawn))).astype(np.int64)
+
+    def block(self, n):
+        """(T, R + 1, n, 3) noise of the next n TLF steps: the R streams drawn (:meth:`rows`), then
+        a row of zeros; (T, 1, 0, 3) when there is none."""
+        if self.rngs is None:
+            return np.zeros((0, 1, 0, 3))
+        rows = self.rows()
+        R = int(np.sum(self.drawn))
+        out = np.empty((len(self.rngs), R + 1, n, 3))
+        out[:, R] = 0.0
         h, arw, vrw = self.h, self.arw, self.vrw
-        white = (np.any(arw), np.any(vrw))
         for i, r in enumerate(self.rngs):
-            for row, sc in enumerate(scales):
+            for k, sc in enumerate(self.scales):
                 if sc is None:
                     continue
-                x = out[i, row]
+                x = out[i, rows[k]]
                 r.standard_normal(out=x)
                 if self.single:  # TruthLoop._markov: noise · σ · factor
                     x *= sc[0]
                     x *= sc[1]
                 else:  # TruthLoops._markov: noise · (σ factor)
                     x *= sc[0] * sc[1]
-            if white[0]:
-                x = out[i, 5]
+            if self.drawn[5]:
+                x = out[i, rows[5]]
                 r.standard_normal(out=x)
                 x *= arw / np.sqrt(h)
-            if white[1]:
-                x = out[i, 6]
+            if self.drawn[6]:
+                x = out[i, rows[6]]
                 r.standard_normal(out=x)
                 if self.single:
                     x *= vrw / np.sqrt(h)
@@ -327,6 +349,7 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
         record[:, 0, 0], record[:, 0, 1, 0:2] = nav, gamma0
     schedule = NoiseSchedule(rngs, context, h, single)
     schedule.started = (bool(np.any(E["drift_bi"])), bool(np.any(E["acc_bi"])))
+    rows = schedule.rows()
     state = np.zeros((T, 12, 3))
     state[:, 0:2], state[:, 2], state[:, 3] = gamma0, E["acc_random"], E["random_drift"]
     state[:, 8], state[:, 9] = E["drift_bi"], E["acc_bi"]
@@ -337,19 +360,18 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
         + [float(mech.float32), h, rates.truth_per_fast, f, float(mech.average), mech.pulse, mech.resolution, 0.0]
     )
     constants = earth_constants(earth)
-    block, advance = context["block"], kernels.load()
+    block, advance = context["block"], kernels.load()[0]
     n_slow, k = int(idx.max()), 0
     table = _trial_table(E, nav0.P_g)
     while k < n_slow:
         m = min(block, n_slow - k)
-        frames, vectors, C_MI = _shared(motion, C_MB, h, k * per_slow, m * per_slow)
-        heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude
+        frames, vectors, C_MI, heights = _shared(motion, C_MB, h, k * per_slow, m * per_slow, per_slow)
         prm[14] = m
         noise = schedule.block(m * per_slow)
         if noise.shape[0] == 0:
-            noise = np.zeros((T, 7, 0, 3))
+            noise = np.zeros((T, 1, 0, 3))
         slots = slot_of[k : k + m + 1].copy()
-        advance(frames, vectors, C_MI, heights, prm, constants, table, noise, state, nav, slots, record)
+        advance(frames, vectors, C_MI, heights, prm, constants, table, noise, rows, state, nav, slots, record)
         k += m
         if progress is not None:
             progress(min(k * H, motion.duration))

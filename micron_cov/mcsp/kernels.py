@@ -30,7 +30,8 @@ def _kernel(func):
 
 
 def load():
-    """The compiled :func:`advance`: numba imported, the kernels compiled or loaded from its cache.
+    """The compiled :func:`advance` and :func:`shared`: numba imported, the kernels compiled or
+    loaded from its cache.
 
     Every registered function's module name is rebound to its ``njit(cache=True)`` dispatcher, so
     the kernels call each other compiled; the first call in a fresh clone compiles them (once,
@@ -38,17 +39,82 @@ def load():
 
     Returns
     -------
-    callable
-        :func:`advance`, compiled.
+    tuple of callable
+        :func:`advance` and :func:`shared`, compiled.
     """
     names = globals()
-    if not isinstance(names["advance"], type(load)):
-        return names["advance"]
-    from numba import njit
+    if isinstance(names["advance"], type(load)):
+        from numba import njit
 
-    for name in _KERNELS:
-        names[name] = njit(cache=True)(names[name])
-    return names["advance"]
+        for name in _KERNELS:
+            names[name] = njit(cache=True)(names[name])
+    return names["advance"], names["shared"]
+
+
+@_kernel
+def _node_frames(t, rate, lat, lon, C_BL, f_B, C_MB, i, C_MI, C_LI, f_M, o):
+    # compiled._frames of one state into row o: C_L^I = R_z(Ωt) C_L^E, C_M^I = C_L^I C_B^L C_M^B, f^M
+    sl, cl, so, co = math.sin(lat[i]), math.cos(lat[i]), math.sin(lon[i]), math.cos(lon[i])
+    c, s = math.cos(rate * t[i]), math.sin(rate * t[i])
+    N = np.empty((3, 3))
+    N[0, 0], N[1, 0], N[2, 0] = -sl * co, -sl * so, cl
+    N[0, 1], N[1, 1], N[2, 1] = -so, co, 0.0
+    N[0, 2], N[1, 2], N[2, 2] = -cl * co, -cl * so, -sl
+    for q in range(3):  # batch.matmul's order: the products summed over k = 0, 1, 2
+        C_LI[o, 0, q] = c * N[0, q] + -s * N[1, q] + 0.0 * N[2, q]
+        C_LI[o, 1, q] = s * N[0, q] + c * N[1, q] + 0.0 * N[2, q]
+        C_LI[o, 2, q] = 0.0 * N[0, q] + 0.0 * N[1, q] + 1.0 * N[2, q]
+    A = np.empty((3, 3))
+    for p in range(3):
+        for q in range(3):
+            A[p, q] = C_LI[o, p, 0] * C_BL[i, 0, q] + C_LI[o, p, 1] * C_BL[i, 1, q] + C_LI[o, p, 2] * C_BL[i, 2, q]
+    for p in range(3):
+        for q in range(3):
+            C_MI[o, p, q] = A[p, 0] * C_MB[0, q] + A[p, 1] * C_MB[1, q] + A[p, 2] * C_MB[2, q]
+        f_M[o, p] = C_MB[0, p] * f_B[i, 0] + C_MB[1, p] * f_B[i, 1] + C_MB[2, p] * f_B[i, 2]
+
+
+@_kernel
+def shared(t, rate, C_MB, nodes, left, on, frames, vectors, C_MI):
+    """What every trial shares over n TLF steps, from the true states (compiled._shared).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n + 1,) [s]
+        The nodes' times (``left``'s are those of the steps in ``on``).
+    rate : float [rad/s]
+        Ω.
+    C_MB : ndarray, shape (3, 3)
+        The mount.
+    nodes, left : tuple of ndarray
+        (latitude, longitude [rad], C_B^L, f^B [m/s²]) at the n + 1 nodes, and the left limits
+        at the ends of the steps ``on``.
+    on : ndarray of int64
+        Steps whose end falls on a segment boundary.
+    frames, vectors, C_MI : ndarray
+        Outputs, as :func:`advance` takes them.
+    """
+    n = frames.shape[0]
+    C_LI = np.empty((n + 1, 3, 3))
+    f_M = np.empty((n + 1, 3))
+    for i in range(n + 1):
+        _node_frames(t, rate, nodes[0], nodes[1], nodes[2], nodes[3], C_MB, i, C_MI, C_LI, f_M, i)
+    C_MI_l, C_LI_l, f_l = C_MI[1:].copy(), C_LI[1:].copy(), f_M[1:].copy()
+    t_l = np.empty(len(on))
+    for r in range(len(on)):
+        t_l[r] = t[on[r] + 1]
+    for r in range(len(on)):
+        _node_frames(t_l, rate, left[0], left[1], left[2], left[3], C_MB, r, C_MI_l, C_LI_l, f_l, on[r])
+    for j in range(n):
+        for p in range(3):
+            for q in range(3):
+                frames[j, 0, p, q] = C_MI[j, p, q] + C_MI_l[j, p, q]
+                frames[j, 1, p, q], frames[j, 2, p, q] = C_MI[j, p, q], C_MI_l[j, p, q]
+                frames[j, 3, p, q], frames[j, 4, p, q] = C_LI[j, p, q], C_LI_l[j, p, q]
+            r_ = C_MI[j, p, 0] * f_M[j, 0] + C_MI[j, p, 1] * f_M[j, 1] + C_MI[j, p, 2] * f_M[j, 2]
+            l_ = C_MI_l[j, p, 0] * f_l[j, 0] + C_MI_l[j, p, 1] * f_l[j, 1] + C_MI_l[j, p, 2] * f_l[j, 2]
+            vectors[j, 0, p], vectors[j, 1, p] = r_ + l_, f_M[j, p] + f_l[j, p]
+    C_MI[n] = C_MI_l[n - 1]  # attitude is continuous: the node values (the last one a left limit)
 
 
 @_kernel
@@ -257,7 +323,7 @@ def _readouts(C_MI, node, gamma, aro, resolution, out):
 
 
 @_kernel
-def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav, slots, record):
+def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, state, nav, slots, record):
     """Fly T trials over one block of m SLF steps (the truth, fast and slow loops).
 
     Parameters
@@ -279,10 +345,11 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
     trial : ndarray, shape (T, 8, 3)
         Per trial: bias drift 1, 2; −(P_g + δP_g) (column 0); 2 ∇_b; K; δC_1, δC_2;
         altimeter bias (column 0).
-    noise : ndarray, shape (T, 7, n or 0, 3)
-        Per TLF step: the driving noise of ∇_r and ε_r, the rate walk's increment, the driving
-        noise of ε_bi and ∇_bi, the white rate [rad/s] and the white Δv [m/s]; an empty third
-        axis: none.
+    noise : ndarray, shape (T, R + 1, n or 0, 3)
+        Per TLF step, the streams drawn (``rows``) and a row of zeros; an empty third axis: none.
+    rows : ndarray of int64, shape (7,)
+        The row of ``noise`` of the driving noise of ∇_r and ε_r, the rate walk's increment, the
+        driving noise of ε_bi and ∇_bi, the white rate [rad/s] and the white Δv [m/s].
     state : ndarray, shape (T, 12, 3)
         Truth state carried across blocks: γ_1, γ_2 (I), ∇_r, ε_r, ε_w, pulse residual; rows 6,
         7: the Markov factors e^(−β h) of ∇_r and ε_r; rows 8, 9: ε_bi, ∇_bi; rows 10, 11: their
@@ -317,11 +384,11 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                         ar[p] = state[t, 2, p] + state[t, 9, p]
                         dr[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
                         if noisy:
-                            state[t, 2, p] = state[t, 6, p] * state[t, 2, p] + noise[t, 0, j, p]
-                            state[t, 3, p] = state[t, 7, p] * state[t, 3, p] + noise[t, 1, j, p]
-                            state[t, 4, p] = state[t, 4, p] + noise[t, 2, j, p]
-                            state[t, 8, p] = state[t, 10, p] * state[t, 8, p] + noise[t, 3, j, p]
-                            state[t, 9, p] = state[t, 11, p] * state[t, 9, p] + noise[t, 4, j, p]
+                            state[t, 2, p] = state[t, 6, p] * state[t, 2, p] + noise[t, rows[0], j, p]
+                            state[t, 3, p] = state[t, 7, p] * state[t, 3, p] + noise[t, rows[1], j, p]
+                            state[t, 4, p] = state[t, 4, p] + noise[t, rows[2], j, p]
+                            state[t, 8, p] = state[t, 10, p] * state[t, 8, p] + noise[t, rows[3], j, p]
+                            state[t, 9, p] = state[t, 11, p] * state[t, 9, p] + noise[t, rows[4], j, p]
                         else:
                             state[t, 2, p] = state[t, 6, p] * state[t, 2, p]
                             state[t, 3, p] = state[t, 7, p] * state[t, 3, p]
@@ -342,7 +409,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                                 frames[j, 0, p, 0] * b0 + frames[j, 0, p, 1] * b1 + frames[j, 0, p, 2] * b2 + com[p]
                             ) * half
                             if noisy:
-                                w0, w1, w2 = noise[t, 5, j, 0], noise[t, 5, j, 1], noise[t, 5, j, 2]
+                                w0, w1, w2 = noise[t, rows[5], j, 0], noise[t, rows[5], j, 1], noise[t, rows[5], j, 2]
                                 rr = frames[j, 1, p, 0] * w0 + frames[j, 1, p, 1] * w1 + frames[j, 1, p, 2] * w2
                                 ll = frames[j, 2, p, 0] * w0 + frames[j, 2, p, 1] * w1 + frames[j, 2, p, 2] * w2
                                 x = x + half * (rr + ll)
@@ -354,7 +421,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                         fs = vectors[j, 1, p]
                         x = (fs + trial[t, 3, p] + trial[t, 4, p] * fs + (ar[p] + aend[p])) * half
                         if noisy:
-                            x = x + noise[t, 6, j, p]
+                            x = x + noise[t, rows[6], j, p]
                         dv_M[p] = x if jj == 0 else dv_M[p] + x
                     j += 1
                 if pulse != 0.0:  # the pulse counters, read at each FLF node
