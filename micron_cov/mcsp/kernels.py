@@ -52,11 +52,10 @@ def load():
 
 
 @_kernel
-def _node_frames(t, rate, lat, lon, C_BL, f_B, C_MB, i, C_MI, C_LI, f_M, o):
+def _node_frames(t, rate, lat, lon, C_BL, f_B, C_MB, i, C_MI, C_LI, f_M, o, N, A):
     # compiled._frames of one state into row o: C_L^I = R_z(Ωt) C_L^E, C_M^I = C_L^I C_B^L C_M^B, f^M
     sl, cl, so, co = math.sin(lat[i]), math.cos(lat[i]), math.sin(lon[i]), math.cos(lon[i])
     c, s = math.cos(rate * t[i]), math.sin(rate * t[i])
-    N = np.empty((3, 3))
     N[0, 0], N[1, 0], N[2, 0] = -sl * co, -sl * so, cl
     N[0, 1], N[1, 1], N[2, 1] = -so, co, 0.0
     N[0, 2], N[1, 2], N[2, 2] = -cl * co, -cl * so, -sl
@@ -64,7 +63,6 @@ def _node_frames(t, rate, lat, lon, C_BL, f_B, C_MB, i, C_MI, C_LI, f_M, o):
         C_LI[o, 0, q] = c * N[0, q] + -s * N[1, q] + 0.0 * N[2, q]
         C_LI[o, 1, q] = s * N[0, q] + c * N[1, q] + 0.0 * N[2, q]
         C_LI[o, 2, q] = 0.0 * N[0, q] + 0.0 * N[1, q] + 1.0 * N[2, q]
-    A = np.empty((3, 3))
     for p in range(3):
         for q in range(3):
             A[p, q] = C_LI[o, p, 0] * C_BL[i, 0, q] + C_LI[o, p, 1] * C_BL[i, 1, q] + C_LI[o, p, 2] * C_BL[i, 2, q]
@@ -97,14 +95,15 @@ def shared(t, rate, C_MB, nodes, left, on, frames, vectors, C_MI):
     n = frames.shape[0]
     C_LI = np.empty((n + 1, 3, 3))
     f_M = np.empty((n + 1, 3))
+    N, A = np.empty((3, 3)), np.empty((3, 3))
     for i in range(n + 1):
-        _node_frames(t, rate, nodes[0], nodes[1], nodes[2], nodes[3], C_MB, i, C_MI, C_LI, f_M, i)
+        _node_frames(t, rate, nodes[0], nodes[1], nodes[2], nodes[3], C_MB, i, C_MI, C_LI, f_M, i, N, A)
     C_MI_l, C_LI_l, f_l = C_MI[1:].copy(), C_LI[1:].copy(), f_M[1:].copy()
     t_l = np.empty(len(on))
     for r in range(len(on)):
         t_l[r] = t[on[r] + 1]
     for r in range(len(on)):
-        _node_frames(t_l, rate, left[0], left[1], left[2], left[3], C_MB, r, C_MI_l, C_LI_l, f_l, on[r])
+        _node_frames(t_l, rate, left[0], left[1], left[2], left[3], C_MB, r, C_MI_l, C_LI_l, f_l, on[r], N, A)
     for j in range(n):
         for p in range(3):
             for q in range(3):
@@ -142,12 +141,11 @@ def _rotate(t0, t1, t2, x0, x1, x2):
 
 
 @_kernel
-def _turn_position(C, i, t0, t1, t2, out):
-    # navigator.SlowLoops._turn_position: out = C[i] rotation_matrix(θ)
+def _turn_position(C, t0, t1, t2, R, out):
+    # navigator.SlowLoops._turn_position: out = C rotation_matrix(θ) (R: scratch)
     a2 = t0 * t0 + t1 * t1 + t2 * t2
     s, c = _rodrigues(a2)
     d = 1.0 - c * a2
-    R = np.empty((3, 3))
     th = (t0, t1, t2)
     for p in range(3):
         for q in range(3):
@@ -163,7 +161,7 @@ def _turn_position(C, i, t0, t1, t2, out):
     R[2, 1] += s * t0
     for p in range(3):
         for q in range(3):
-            out[p, q] = C[i, p, 0] * R[0, q] + C[i, p, 1] * R[1, q] + C[i, p, 2] * R[2, q]
+            out[p, q] = C[p, 0] * R[0, q] + C[p, 1] * R[1, q] + C[p, 2] * R[2, q]
 
 
 @_kernel
@@ -242,6 +240,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
     """One SLF step of one computer (navigator.SlowLoop.step); C, v, S updated in place, h returned."""
     H, k1, k2, P_g, k_c, kc_none, midpoint, float32 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
     r0, rm, acc, S_mid, C_mid, vm = scratch[0], scratch[1], scratch[2, 0], scratch[3, :2], scratch[4], scratch[5, 0]
+    R = scratch[6]
     _rates(C, h, v, earth, r0)
     e0 = h - alt0
     if midpoint == 0.0:  # integration: euler
@@ -252,7 +251,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         _acceleration(r0, v, e0, k2, acc)
         for j in range(3):
             v[j] = v[j] + (f0, f1, f2)[j] + H * acc[j]
-        _turn_position_inplace(C, H * r0[1, 0], H * r0[1, 1], H * r0[1, 2], C_mid)
+        _turn_position_inplace(C, H * r0[1, 0], H * r0[1, 1], H * r0[1, 2], R, C_mid)
         h = h_new
     else:
         g0, g1, g2 = _resolve(S, dv[0], dv[1], dv[2])
@@ -262,8 +261,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         for j in range(3):
             vm[j] = v[j] + 0.5 * ((f0, f1, f2)[j] + H * acc[j])
         h_mid = h + 0.5 * H * (-v[2] - k1 * e0)
-        C3 = C.reshape((1, 3, 3))
-        _turn_position(C3, 0, 0.5 * H * r0[1, 0], 0.5 * H * r0[1, 1], 0.5 * H * r0[1, 2], C_mid)
+        _turn_position(C, 0.5 * H * r0[1, 0], 0.5 * H * r0[1, 1], 0.5 * H * r0[1, 2], R, C_mid)
         e_mid = h_mid - 0.5 * (alt0 + alt1)
         _rates(C_mid, h_mid, vm, earth, rm)
         _turn_spin_axes(S, rm, f0 / H, f1 / H, f2 / H, P_g, H, S_mid)
@@ -272,7 +270,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         for j in range(3):
             v[j] = v[j] + (f0, f1, f2)[j] + H * acc[j]
         h = h + H * (-vm[2] - k1 * e_mid)
-        _turn_position_inplace(C, H * rm[1, 0], H * rm[1, 1], H * rm[1, 2], C_mid)
+        _turn_position_inplace(C, H * rm[1, 0], H * rm[1, 1], H * rm[1, 2], R, C_mid)
     _redundant_axis(S, target, k_c, kc_none)
     if float32 != 0.0:
         for p in range(3):
@@ -287,8 +285,8 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
 
 
 @_kernel
-def _turn_position_inplace(C, t0, t1, t2, tmp):
-    _turn_position(C.reshape((1, 3, 3)), 0, t0, t1, t2, tmp)
+def _turn_position_inplace(C, t0, t1, t2, R, tmp):
+    _turn_position(C, t0, t1, t2, R, tmp)
     C[:, :] = tmp
 
 
@@ -366,7 +364,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
     average, pulse, resolution, m, float32 = prm[11], prm[12], prm[13], int(prm[14]), prm[7]
     half = 0.5 * h_T
     noisy = noise.shape[2] > 0
-    scratch = np.zeros((6, 3, 3))
+    scratch = np.zeros((7, 3, 3))
     start_ro, end_ro = np.empty((2, 3)), np.empty((2, 3))
     dv_M, dv_slow, dv_S = np.empty(3), np.empty(3), np.empty(3)
     com, th, ar, dr, el, aend = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
