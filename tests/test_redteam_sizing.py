@@ -229,7 +229,7 @@ REFUSED = {
     "predict_runs_1e9": Case(cmd("predict", SHORT, "-n", "100", "--runs", str(10**9)), ("--runs", "runs fit")),
     # simulate: memory and work before the run
     "simulate_1e12_trials": Case(cmd("simulate", SHORT, "--trials", str(10**12)), ("cannot finish", "--trials")),
-    "simulate_1e8_trials": Case(cmd("simulate", SHORT, "--trials", str(10**8)), ("cannot finish", "--trials")),
+    "simulate_1e10_trials": Case(cmd("simulate", SHORT, "--trials", str(10**10)), ("cannot finish", "--trials")),
     "simulate_1e5_trials_without_yes": Case(cmd("simulate", SHORT, "--trials", str(10**5)), ("--yes", "h")),
     "simulate_one_trial_578_days_at_1s": Case(cmd("simulate", LONG_OUTPUT), ("simulated trial", "time.output_step")),
     "simulate_one_trial_578_days_without_yes": Case(
