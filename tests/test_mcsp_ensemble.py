@@ -50,15 +50,15 @@ def short_turn(duration=20.0, step=5.0, **errors):
     return sc, np.arange(0.0, duration + step / 2, step)
 
 
-def test_vectorised_trials_equal_single_trials_to_round_off():
+def test_vectorised_trials_equal_single_trials():
+    # simulate() flies its trial through the same loops (mcsp/loops.py): without noise, its own
+    # blocks change nothing, so each trial is bit-identical to the trial flown beside others
     sc, times = short_turn()
     errs = [draw_errors(sc, trial_seed(5, i)) for i in range(3)]
     together = simulate_trials(sc, errs, times, rates=FAST)
     for e, got in zip(errs, together):
         alone = simulate(sc, e, times, rates=FAST).errors
-        scale = np.abs(alone).max(axis=0)
-        assert np.all(np.abs(got - alone) <= 1e-8 * scale + 1e-12), np.abs(got - alone).max(axis=0)
-        assert np.all(scale > 0)
+        assert np.array_equal(got, alone) and np.all(np.abs(alone).max(axis=0) > 0)
 
 
 def test_results_are_bit_identical_whatever_the_chunk():

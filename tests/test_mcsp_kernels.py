@@ -89,12 +89,12 @@ def test_kernels_fly_both_markov_processes_of_each_sensor_as_numpy(monkeypatch):
     assert np.all(e.drift_bi != 0) and np.all(e.acc_bi != 0) and np.all(e.random_drift != 0)
     _agree(_trials(monkeypatch, "numba", sc, TIMES), _trials(monkeypatch, "numpy", sc, TIMES))
     _agree(_trials(monkeypatch, "numba", sc, TIMES, noise=False), _trials(monkeypatch, "numpy", sc, TIMES, noise=False))
-    # one trial draws in simulate()'s order: the same noise, so the batch formulation's round-off apart
+    # one trial draws in simulate()'s order (every Markov process it runs, its own blocks) on both paths
     one = []
     for path in ("numba", "numpy"):
         monkeypatch.setenv(KERNELS_VARIABLE, path)
         one.append(simulate(sc, e, TIMES, rates=RATES, noise_seed=3).errors[None])
-    _agree(*one, 1e-8)
+    _agree(*one)
 
 
 def test_kernels_fly_vibration_as_numpy(monkeypatch):
@@ -105,15 +105,14 @@ def test_kernels_fly_vibration_as_numpy(monkeypatch):
 
 
 def test_one_trial_on_the_kernels_is_the_batch_path_of_one(monkeypatch):
-    # simulate() on the kernels is the batch formulation; the numpy simulate() (its own 3×3 products
-    # and prefix-product scan of the rotors) differs from that by round-off, grown to 1.3e-9 of the
-    # position's peak over these 64 s (3e-9 over the 5-min turn)
+    # simulate() is the batch formulation of one trial on either path (mcsp/loops.py, its own noise
+    # order and blocks): the kernels' trial is simulate_trials' of one, and the numpy simulate()'s
     sc = _scenario("turn_5min.yaml")
     monkeypatch.setenv(KERNELS_VARIABLE, "numba")
     one = simulate(sc, draw_errors(sc, 0), TURN_TIMES, rates=RATES).errors
     assert np.array_equal(one, _trials(monkeypatch, "numba", sc, TURN_TIMES, noise=False, n=1)[0])
     monkeypatch.setenv(KERNELS_VARIABLE, "numpy")
-    _agree(one[None], simulate(sc, draw_errors(sc, 0), TURN_TIMES, rates=RATES).errors[None], 1e-8)
+    _agree(one[None], simulate(sc, draw_errors(sc, 0), TURN_TIMES, rates=RATES).errors[None])
 
 
 def test_ensemble_on_the_kernels_is_identical_across_chunks(monkeypatch):

@@ -419,13 +419,13 @@ API_REFUSED = {
 def test_api_refuses_before_it_starts(case, monkeypatch):
     import importlib
 
-    trial = importlib.import_module("micron_cov.mcsp.simulate")
+    loops = importlib.import_module("micron_cov.mcsp.loops")
 
     call, kind, fragment = API_REFUSED[case]
     monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
     for name in ("empty", "zeros", "ones"):
         monkeypatch.setattr(np, name, _bounded(getattr(np, name)))
-    monkeypatch.setattr(trial, "TruthLoop", _forbid("a truth loop"))
+    monkeypatch.setattr(loops, "TruthLoops", _forbid("a truth loop"))
     with pytest.raises(kind) as caught:
         call()
     assert fragment in str(caught.value), str(caught.value)

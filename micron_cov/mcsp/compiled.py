@@ -23,12 +23,13 @@ import os
 
 import numpy as np
 
-from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
-from ..rotations import cross, rotation_matrix_of, rotation_vector
+from ..earth import ecef_position, ned_to_ecef
+from ..rotations import cross, rotation_vector
 from ..trajectory import left_limits
 from . import kernels
 from .batch import matmul, matvec, transpose
 from .implementation import mechanization_of, quantize_readouts
+from .loops import initial_batch, stack_errors
 from .navigator import SlowLoops
 from .truth import earth_to_inertial
 
@@ -235,44 +236,6 @@ class NoiseSchedule:
         return out
 
 
-_FIELDS = (
-    "psi0",
-    "dv0",
-    "dr0",
-    "bias_drift1",
-    "bias_drift2",
-    "aro1",
-    "aro2",
-    "mass_unbalance",
-    "acc_bias",
-    "acc_scale",
-    "alt_bias",
-    "random_drift",
-    "acc_random",
-    "drift_bi",
-    "acc_bi",
-)
-
-
-def _stack(errors):
-    """TrialErrors → dict of arrays with a leading trial axis (as ensemble._stack)."""
-    return {f: np.array([getattr(e, f) for e in errors], float) for f in _FIELDS}
-
-
-def _initial_batch(motion, errors, gammas_L, earth, start_velocity):
-    """The computers' C_N^E, heights, velocities and spin axes at t = 0 (as ensemble._initial_batch)."""
-    s0 = motion.state(0.0)
-    C_LE = ned_to_ecef(s0.latitude, s0.longitude)
-    r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + matvec(C_LE[None], errors["dr0"])
-    llh = ecef_to_geodetic(earth, r)
-    C_NE = ned_to_ecef(llh[:, 0], llh[:, 1])
-    to_n = matmul(transpose(C_NE), C_LE[None])
-    tilt = np.array([rotation_matrix_of(-p) for p in errors["psi0"]])
-    units = np.array([g / np.linalg.norm(g) for g in gammas_L])
-    S = np.stack([matvec(matmul(to_n, tilt), np.broadcast_to(u, (len(tilt), 3))) for u in units], axis=1)
-    return C_NE, llh[:, 2], matvec(to_n, start_velocity[None] + errors["dv0"]), S
-
-
 def _trial_table(E, P_g):
     """(T, 8, 3) per-trial constants of the kernels."""
     T = len(E["psi0"])
@@ -318,7 +281,7 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
     H, h = 1.0 / rates.slf, 1.0 / rates.tlf
     idx = np.rint(np.asarray(times, float) / H).astype(int)  # checked by the caller (output_nodes)
     per_slow, f = rates.truth_per_fast * rates.fast_per_slow, rates.fast_per_slow
-    E, T, mech = _stack(errors), len(errors), mechanization_of(scenario)
+    E, T, mech = stack_errors(errors), len(errors), mechanization_of(scenario)
     gammas_L = (scenario.gamma1, scenario.gamma2)
     nav0 = SlowLoops(
         earth,
@@ -326,7 +289,7 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
         scenario.mass_unbalance_coefficient,
         H,
         redundant_axis_gain,
-        *_initial_batch(motion, E, gammas_L, earth, context["start_velocity"]),
+        *initial_batch(motion, E, gammas_L, earth, context["start_velocity"]),
         mech,
     )
     s0 = motion.state(0.0)

@@ -23,32 +23,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dataframes import TIME_INDEX, label, pandas_module, time_index, unit_factors, xarray_module
-from ..earth import ecef_position, ecef_to_geodetic, ned_to_ecef
 from ..errors import ArgumentTypeError, require_seed, shorten
-from ..rotations import cross, rotate_through, rotation_matrix_of, rotation_vector
 from ..states import nav_states
-from ..trajectory import left_limits
-from .batch import matmul, matvec, transpose
 from .compiled import fly, use_kernels
 from .errors import draw_errors
-from .implementation import IDEAL, count_pulses, mechanization_of, quantize_readouts, slow_sum
-from .navigator import SlowLoops
+from .loops import TruthLoops
+from .loops import fly as fly_numpy
 from .simulate import (
     DEFAULT_RATES,
     DEFAULT_REDUNDANT_AXIS_GAIN,
-    bias_instabilities,
     check_simulable,
-    gains_of,
     kernel_context,
-    markov_parameters,
     motion_of,
     output_nodes,
-    rate_walk,
-    start_velocity,
-    white_noise,
 )
 from .sizing import block_steps, check_client_fits, check_ensemble_fits, default_chunk
-from .truth import earth_to_inertial
 
 __all__ = [
     "trial_seed",
@@ -61,25 +50,6 @@ __all__ = [
     "fly_serially",
     "simulate_ensemble",
 ]
-
-
-_FIELDS = (
-    "psi0",
-    "dv0",
-    "dr0",
-    "bias_drift1",
-    "bias_drift2",
-    "aro1",
-    "aro2",
-    "mass_unbalance",
-    "acc_bias",
-    "acc_scale",
-    "alt_bias",
-    "random_drift",
-    "acc_random",
-    "drift_bi",
-    "acc_bi",
-)
 
 
 def trial_seed(seed, trial):
@@ -197,274 +167,6 @@ class Ensemble:
         )
 
 
-def _stack(errors):
-    """TrialErrors → dict of arrays with a leading trial axis."""
-    return {f: np.array([getattr(e, f) for e in errors], float) for f in _FIELDS}
-
-
-class TruthLoops:
-    """The truth and fast loops of T trials along one motion (see :class:`micron_cov.mcsp.truth.TruthLoop`).
-
-    What is common to every trial (the true states, C_M^I, C_L^I, f^M) is computed once per
-    block; what differs (drift, readouts, sensed f, Markov processes) carries the trial axis.
-
-    Parameters
-    ----------
-    motion : Motion
-        The true motion.
-    C_MB : ndarray, shape (3, 3)
-        Case frame in B.
-    gammas_L : tuple of ndarray, shape (3,)
-        Spin axes in L at t = 0.
-    errors : dict of ndarray
-        TrialErrors fields, each with a leading trial axis.
-    mass_unbalance_coefficient : float [rad·s/m]
-        P_g.
-    markov : tuple
-        ``(beta_drift, sigma_drift, beta_acc, sigma_acc)`` (3,) each.
-    rngs : list of numpy.random.Generator or None
-        One noise generator per trial; None: the Markov processes decay without noise.
-    truth_step : float [s]
-        h_T.
-    per_fast : int
-        TLF steps per FLF step.
-    mechanization : Mechanization
-        Pulse weight, readout resolution and projection of the fast loop; default the ideal one.
-    """
-
-    def __init__(
-        self,
-        motion,
-        C_MB,
-        gammas_L,
-        errors,
-        mass_unbalance_coefficient,
-        markov,
-        rngs,
-        truth_step,
-        per_fast,
-        mechanization=IDEAL,
-    ):
-        self.motion, self.C_MB, self.e = motion, np.asarray(C_MB, float), errors
-        self.mech, self.pulse_residual = mechanization, np.zeros((len(errors["psi0"]), 3))
-        self.h, self.per_fast, self.P_g = float(truth_step), int(per_fast), float(mass_unbalance_coefficient)
-        self.rate = motion.earth.rate
-        s0 = motion.state(0.0)
-        C_LI = ned_to_ecef(s0.latitude, s0.longitude)
-        T = len(errors["psi0"])
-        g = np.array([C_LI @ (x / np.linalg.norm(x)) for x in gammas_L])
-        self.gamma = np.broadcast_to(g, (T, 2, 3)).copy()
-        self.beta_d, self.sig_d, self.beta_a, self.sig_a = markov
-        self.rngs = rngs
-        self.drift_r, self.acc_r = errors["random_drift"].copy(), errors["acc_random"].copy()
-        # the bias instabilities' own processes, beside the report's (:meth:`_beside`)
-        self.drift_bi, self.acc_bi = errors["drift_bi"].copy(), errors["acc_bi"].copy()
-
-    def _markov(self, n, x, beta, sigma):
-        """(T, n + 1, 3) exact samples of first-order Markov processes starting at x."""
-        T = len(x)
-        quiet = self.rngs is None or not np.any(sigma)
-        if quiet and not np.any(x):
-            return np.zeros((T, n + 1, 3))  # no initial value and no noise: the processes stay zero
-        a = np.exp(-np.asarray(beta, float) * self.h)
-        out = np.empty((n + 1, T, 3))  # steps first: each step's trials contiguous
-        out[0] = x
-        if quiet:
-            for j in range(n):
-                np.multiply(a, out[j], out=out[j + 1])
-            return np.swapaxes(out, 0, 1)
-        # β = 0: a random walk whose σ is its level K (increments K√h)
-        scale = np.asarray(sigma, float) * np.where(np.asarray(beta, float) > 0, np.sqrt(1.0 - a * a), np.sqrt(self.h))
-        noise = np.empty((n, T, 3))
-        for i, r in enumerate(self.rngs):
-            noise[:, i] = r.standard_normal((n, 3))
-        noise *= scale
-        for j in range(n):  # x_{j+1} = a x_j + w_j, in order
-            np.multiply(a, out[j], out=out[j + 1])
-            out[j + 1] += noise[j]
-        return np.swapaxes(out, 0, 1)
-
-    def _beside(self, n, name, beta, sigma):
-        """A bias instability's own Markov process from its start ``self.<name>``: its samples (and
-        the last kept), or None when it is not given (no start, no noise: no draws)."""
-        start = getattr(self, name)
-        if not (np.any(sigma) or np.any(start)):
-            return None
-        x = self._markov(n, start, beta, sigma)
-        setattr(self, name, x[:, -1].copy())
-        return x
-
-    def _frames(self, state, t):
-        C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
-        return matmul(matmul(C_LI, state.C_BL), self.C_MB), C_LI
-
-    def _rotation_vectors(self, C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r):
-        """θ = h/2 (w(t_j) + w(t_{j+1})) of both rotors, (2T, n, 3): rotor 1's trials, then rotor 2's.
-
-        w_i = C_M^I (b_i − (P_g + μ) f^M) + C_L^I ε_r; the sums over the step's two ends of
-        what every trial shares (C_M^I, C_M^I f^M) are formed once, not once per trial.
-        """
-        e = self.e
-        C_sum = C_MI_r + C_MI_l  # (n, 3, 3), common to every trial
-        f_sum = matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l)
-        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * f_sum[None]
-        if np.any(drift_r):
-            common = common + matvec(C_LI_r[None], drift_r[:, :-1]) + matvec(C_LI_l[None], drift_r[:, 1:])
-        bias = np.concatenate([e["bias_drift1"], e["bias_drift2"]])[:, None, :]
-        theta = matvec(C_sum[None], bias)
-        T = len(common)
-        theta[:T] += common
-        theta[T:] += common
-        theta *= 0.5 * self.h
-        return theta
-
-    def _increments(self, f_r, f_l, acc_r):
-        """Δv^M of each TLF step (T, n, 3): h/2 (f̃^M(t_j) + f̃^M(t_{j+1}))."""
-        e = self.e
-        f_sum = (f_r + f_l)[None]  # common to every trial
-        dv = f_sum + (2.0 * e["acc_bias"])[:, None] + e["acc_scale"][:, None] * f_sum
-        if np.any(acc_r):
-            dv += acc_r[:, :-1] + acc_r[:, 1:]
-        dv *= 0.5 * self.h
-        return dv
-
-    def run(self, j0, n):
-        """Advance every trial over TLF steps j0 … j0 + n.
-
-        Parameters
-        ----------
-        j0 : int
-            First TLF node.
-        n : int
-            TLF steps (a multiple of the TLF steps per SLF step).
-
-        Returns
-        -------
-        dv_S : ndarray, shape (T, n / per_fast, 3) [m/s]
-            S-frame projections of each FLF interval.
-        readouts : ndarray, shape (T, 2, n / per_fast + 1, 3) [-]
-            γc_1^M, γc_2^M at the FLF nodes.
-        gamma : ndarray, shape (T, 2, n / per_fast + 1, 3) [-]
-            True spin axes in I at the FLF nodes.
-        """
-        e = self.e
-        t = self.h * np.arange(j0, j0 + n + 1)
-        right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
-        left = left_limits(self.motion, t[1:])
-        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a)
-        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d)
-        self.acc_r, self.drift_r = acc_r[:, -1].copy(), drift_r[:, -1].copy()
-        walk = getattr(self, "walk", None)
-        if walk is not None and np.any(walk):  # the rate random walk beside the random drift (β = 0)
-            start = getattr(self, "drift_w", None)
-            w = self._markov(n, np.zeros_like(self.drift_r) if start is None else start, np.zeros(3), walk)
-            self.drift_w = w[:, -1].copy()
-            drift_r = drift_r + w
-        bi = getattr(self, "bias_instability", None)
-        if bi is not None:  # each bias instability beside the report's process of its sensor, with its own β
-            drift_bi, acc_bi = self._beside(n, "drift_bi", *bi[:2]), self._beside(n, "acc_bi", *bi[2:])
-            drift_r = drift_r if drift_bi is None else drift_r + drift_bi
-            acc_r = acc_r if acc_bi is None else acc_r + acc_bi
-        C_MI_r, C_LI_r = self._frames(right, t[:-1])
-        C_MI_l, C_LI_l = self._frames(left, t[1:])
-        f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
-        f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
-        theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r)
-        arw, vrw = getattr(self, "white", None) or (np.zeros(3), np.zeros(3))
-        T0 = len(theta) // 2
-        if self.rngs is not None and np.any(
-            arw
-        ):  # white rate noise, constant over each truth step, common to both rotors
-            w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(self.h))
-            rot = 0.5 * self.h * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
-            theta[:T0] += rot
-            theta[T0:] += rot
-        dv_white = None
-        if self.rngs is not None and np.any(vrw):  # white specific-force noise: Δv of σ VRW√h per step
-            dv_white = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (vrw * np.sqrt(self.h))
-        C_MI = np.concatenate([C_MI_r, C_MI_l[-1:]])
-        T = len(self.gamma)  # both rotors in one scan: (2T, n) rotations
-        start = np.concatenate([self.gamma[:, 0], self.gamma[:, 1]])
-        gammas = rotate_through(theta, start).reshape(2, T, n + 1, 3).swapaxes(0, 1)
-        self.gamma = gammas[:, :, -1].copy()
-        k = self.per_fast
-        gammas = gammas[:, :, ::k]
-        C_IM = transpose(C_MI[::k])
-        inc = self._increments(f_r, f_l, acc_r)
-        if dv_white is not None:
-            inc = inc + dv_white
-        dv_M = _ordered_sum(inc.reshape(T, -1, k, 3))
-        mech = self.mech
-        if mech.pulse:  # the pulse counters, read at each FLF node
-            dv_M, self.pulse_residual = count_pulses(dv_M, self.pulse_residual, mech.pulse)
-        readouts = matvec(C_IM[None, None], gammas) * (1.0 + np.stack([e["aro1"], e["aro2"]], 1))[:, :, None, :]
-        readouts = quantize_readouts(readouts, mech.resolution)
-        return _project(readouts, dv_M, mech.average), readouts, gammas
-
-
-def _project(readouts, dv_M, average=True):
-    """Δv^S: each FLF increment projected on the mean of its ends' γc1, γc2, γc1×γc2 (or its start's)."""
-    a, b = readouts[:, 0], readouts[:, 1]
-    out = np.empty(dv_M.shape)
-    for i, u in enumerate((a, b, cross(a, b))):
-        if average:
-            r = u[:, :-1] + u[:, 1:]
-            r *= 0.5
-        else:  # projection: start
-            r = u[:, :-1]
-        out[..., i] = r[..., 0] * dv_M[..., 0] + r[..., 1] * dv_M[..., 1] + r[..., 2] * dv_M[..., 2]
-    return out
-
-
-def _ordered_sum(x):
-    """Sum over axis −2 in index order (no pairwise reduction)."""
-    out = x[..., 0, :].copy()
-    for i in range(1, x.shape[-2]):
-        out = out + x[..., i, :]
-    return out
-
-
-def _initial_batch(motion, errors, gammas_L, earth, scenario):
-    """The computers' position matrices, heights, velocities and spin axes at t = 0 (T trials)."""
-    s0 = motion.state(0.0)
-    C_LE = ned_to_ecef(s0.latitude, s0.longitude)
-    r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + matvec(C_LE[None], errors["dr0"])
-    llh = ecef_to_geodetic(earth, r)
-    C_NE = ned_to_ecef(llh[:, 0], llh[:, 1])
-    to_n = matmul(transpose(C_NE), C_LE[None])
-    tilt = np.array([rotation_matrix_of(-p) for p in errors["psi0"]])
-    units = np.array([g / np.linalg.norm(g) for g in gammas_L])
-    S = np.stack([matvec(matmul(to_n, tilt), np.broadcast_to(u, (len(tilt), 3))) for u in units], axis=1)
-    return C_NE, llh[:, 2], matvec(to_n, start_velocity(scenario, s0)[None] + errors["dv0"]), S
-
-
-def _triads(a, b):
-    """Orthonormal frames (columns) of primary vectors and the normals of the (a, b) planes."""
-    u1 = a / _norm(a)[:, None]
-    u3 = cross(a, b)
-    u3 = u3 / _norm(u3)[:, None]
-    return np.stack([u1, cross(u3, u1), u3], axis=-1)
-
-
-def _norm(x):
-    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
-
-
-def _errors_now(earth, state, gamma_L, nav):
-    """(T, 9) ψ, δv, δr of every computer against one true state."""
-    C_LE = ned_to_ecef(state.latitude, state.longitude)
-    to_l = matmul(C_LE.T[None], nav.C_NE)
-    s = matvec(to_l[:, None], nav.S)
-    rot = matmul(_triads(s[:, 0], s[:, 1]), transpose(_triads(gamma_L[:, 0], gamma_L[:, 1])))
-    lat, lon, _ = SlowLoops.position(nav.C_NE)
-    r_hat = ecef_position(earth, lat, lon, nav.h)
-    r = ecef_position(earth, state.latitude, state.longitude, state.altitude)
-    return np.concatenate(
-        [-rotation_vector(rot), matvec(to_l, nav.v) - state.velocity[None], matvec(C_LE.T[None], r_hat - r[None])],
-        axis=1,
-    )
-
-
 def simulate_trials(
     scenario,
     errors,
@@ -506,87 +208,15 @@ def simulate_trials(
     """
     check_simulable(scenario, "simulate_trials")
     motion, C_MB = motion_of(scenario)
-    earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
     H = 1.0 / rates.slf
     idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
-    E = _stack(errors)
     T = len(errors)
     rngs = None if noise_seeds is None else [np.random.default_rng(s) for s in noise_seeds]
-    if T and use_kernels(rates, T * per_slow * int(idx.max())):
-        context = kernel_context(scenario, motion, C_MB, block_steps(rates) // per_slow)
-        return fly(context, errors, times, rates, redundant_axis_gain, rngs)
-    mech = mechanization_of(scenario)
-    gammas_L = (scenario.gamma1, scenario.gamma2)
-    truth = TruthLoops(
-        motion,
-        C_MB,
-        gammas_L,
-        E,
-        scenario.mass_unbalance_coefficient,
-        markov_parameters(scenario),
-        rngs,
-        1.0 / rates.tlf,
-        rates.truth_per_fast,
-        mech,
-    )
-    truth.white = white_noise(scenario)
-    truth.walk = rate_walk(scenario)
-    truth.bias_instability = bias_instabilities(scenario)
-    nav = SlowLoops(
-        earth,
-        gains_of(scenario, motion),
-        scenario.mass_unbalance_coefficient,
-        H,
-        redundant_axis_gain,
-        *_initial_batch(motion, E, gammas_L, earth, scenario),
-        mech,
-    )
-    want = {}
-    for j, k in enumerate(idx):
-        want.setdefault(int(k), []).append(j)
-    out = np.empty((T, len(times), 9))
-    s0 = motion.state(0.0)
-    C_MI0 = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ C_MB
-    g0 = [
-        quantize_readouts((1.0 + E[a]) * (C_MI0.T @ truth.gamma[0, i])[None], mech.resolution)
-        for i, a in enumerate(("aro1", "aro2"))
-    ]
-    nav.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
-    nav.store()
-    _record(want, 0, out, earth, motion, truth.gamma, nav)
-    f = rates.fast_per_slow
-    n_slow, k = int(idx.max()), 0
-    block = block_steps(rates) // per_slow
-    while k < n_slow:
-        m = min(block, n_slow - k)
-        dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)
-        blocks = dv_S.reshape(T, m, f, 3)
-        dv_slow = slow_sum(blocks) if mech.float32 else _ordered_sum(blocks)
-        r = readouts[:, :, ::f]
-        targets = r[:, 0, :, 0] * r[:, 1, :, 0] + r[:, 0, :, 1] * r[:, 1, :, 1] + r[:, 0, :, 2] * r[:, 1, :, 2]
-        heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude
-        for i in range(m):
-            alt = (heights[i] + E["alt_bias"], heights[i + 1] + E["alt_bias"])
-            nav.step(dv_slow[:, i], alt, targets[:, i + 1])
-            _record(want, k + i + 1, out, earth, motion, gammas[:, :, (i + 1) * f], nav)
-        k += m
-        if progress is not None:
-            progress(min(k * H, motion.duration))
-    return out
-
-
-def _record(want, k, out, earth, motion, gamma_I, nav):
-    rows = want.get(k)
-    if not rows:
-        return
-    t = min(k * nav.H, motion.duration)
-    state = motion.state(t)
-    C_IL = (earth_to_inertial(np.array([earth.rate * t]))[0] @ ned_to_ecef(state.latitude, state.longitude)).T
-    e = _errors_now(earth, state, matvec(C_IL[None, None], gamma_I), nav)
-    for j in rows:
-        out[:, j] = e
+    context = kernel_context(scenario, motion, C_MB, block_steps(rates) // per_slow)
+    flyer = fly if T and use_kernels(rates, T * per_slow * int(idx.max())) else fly_numpy
+    return flyer(context, errors, times, rates, redundant_axis_gain, rngs, progress=progress)
 
 
 def trial_chunks(trials, chunk):

@@ -1,7 +1,7 @@
 """One MCSP trial: truth, fast and slow loops along a scenario's motion (docs/mcsp.md).
 
-:func:`simulate` runs the mechanization of :mod:`micron_cov.mcsp.truth` and
-:mod:`micron_cov.mcsp.navigator` with one set of signed errors and returns the navigation
+:func:`simulate` runs the mechanization (the loops of :mod:`micron_cov.mcsp.loops`, or the same on
+the compiled kernels of :mod:`micron_cov.mcsp.compiled`) with one set of signed errors and returns the navigation
 errors ψ, δv, δr at the output times, resolved in the true L at the true position::
 
     expm(−[ψ×]) = T̂ Tᵀ          (TRIAD: S_N1 and the S_N1–S_N2 plane's normal, computed
@@ -21,19 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dataframes import label, pandas_module, time_index, unit_factors
-from ..earth import earth_model, ecef_position, ecef_to_geodetic, ned_to_ecef
+from ..earth import earth_model, ecef_position, ned_to_ecef
 from ..errors import ScenarioError
 from ..models.navigation import loop_gains_of
-from ..rotations import rotation_matrix_of, rotation_vector
+from ..rotations import rotation_vector
 from ..scenario.spec import require_scenario
 from ..states import nav_states
 from ..trajectory import Turntable
 from ..vibration import scenario_vibration, vibrated
 from .compiled import fly, use_kernels
-from .implementation import mechanization_of, quantize_readouts, slow_sum
-from .navigator import SlowLoop
+from .loops import fly as fly_numpy
 from .sizing import check_trial_fits
-from .truth import TruthLoop, earth_to_inertial
 
 __all__ = [
     "Rates",
@@ -240,19 +238,6 @@ def start_velocity(scenario, s0):
 
 
 __all__ += ["start_velocity"]
-
-
-def _initial(motion, errors, gammas_L, earth, scenario):
-    """The computer's position matrix, height, velocity and spin axes at t = 0 carrying the errors."""
-    s0 = motion.state(0.0)
-    C_LE = ned_to_ecef(s0.latitude, s0.longitude)
-    r = ecef_position(earth, s0.latitude, s0.longitude, s0.altitude) + C_LE @ errors.dr0
-    lat, lon, h = ecef_to_geodetic(earth, r)
-    C_NE = ned_to_ecef(lat, lon)
-    to_n = C_NE.T @ C_LE
-    tilt = rotation_matrix_of(-errors.psi0)
-    S = np.array([to_n @ tilt @ (g / np.linalg.norm(g)) for g in gammas_L])
-    return C_NE, float(h), to_n @ (start_velocity(scenario, s0) + errors.dv0), S
 
 
 def navigation_errors(earth, truth, gamma_L, C_NE, h, v, S):
@@ -532,69 +517,15 @@ def simulate(
         int(np.size(times)) if times is not None else int(np.ceil(scenario.n_steps / scenario.output_stride)) + 1, rates
     )
     motion, C_MB = motion_of(scenario)
-    earth = motion.earth
     times = scenario.output_times() if times is None else np.asarray(times, float)
     H = 1.0 / rates.slf
     idx = output_nodes(times, H, motion.duration)
     per_slow = rates.truth_per_fast * rates.fast_per_slow
     rng = None if noise_seed is None else np.random.default_rng(noise_seed)
-    if use_kernels(rates, per_slow * int(idx.max())):
-        context = kernel_context(scenario, motion, C_MB, max(1, _MAX_CHUNK // per_slow))
-        out = fly(context, [errors], times, rates, redundant_axis_gain, None if rng is None else [rng], True, progress)
-        return Trial(times, out[0], rates, errors)
-    mech = mechanization_of(scenario)
-    truth = TruthLoop(
-        motion,
-        C_MB,
-        (scenario.gamma1, scenario.gamma2),
-        errors,
-        scenario.mass_unbalance_coefficient,
-        (*markov_parameters(scenario), rng),
-        1.0 / rates.tlf,
-        rates.truth_per_fast,
-        mech,
-    )
-    truth.white = white_noise(scenario)
-    truth.walk = rate_walk(scenario)
-    truth.bias_instability = bias_instabilities(scenario)
-    C_NE, h, v, S = _initial(motion, errors, (scenario.gamma1, scenario.gamma2), earth, scenario)
-    nav = SlowLoop(
-        earth,
-        gains_of(scenario, motion),
-        scenario.mass_unbalance_coefficient,
-        H,
-        redundant_axis_gain,
-        C_NE,
-        h,
-        v,
-        S,
-        mech,
-    )
-    want = {}
-    for j, k in enumerate(idx):
-        want.setdefault(int(k), []).append(j)
-    out = np.empty((len(times), 9))
-    n_slow = int(idx.max())
-    chunk = max(1, _MAX_CHUNK // per_slow)
-    k = 0
-    target, alt, gammas = _start_readouts(truth, errors)
-    nav.redundant_axis(target)  # the computer's initial alignment meets the measured angle
-    nav.store()
-    _record(want, 0, out, earth, motion, truth, gammas, nav)
-    while k < n_slow:
-        m = min(chunk, n_slow - k)
-        _, dv_S, readouts, gammas = truth.run(k * per_slow, m * per_slow)
-        f = rates.fast_per_slow
-        dv_slow = slow_sum(dv_S.reshape(m, f, 3)) if mech.float32 else dv_S.reshape(m, f, 3).sum(axis=1)
-        targets = np.sum(readouts[0] * readouts[1], axis=1)[::f]
-        heights = motion.state(np.minimum(H * np.arange(k, k + m + 1), motion.duration)).altitude + errors.alt_bias
-        for i in range(m):
-            nav.step(dv_slow[i], (heights[i], heights[i + 1]), targets[i + 1])
-            _record(want, k + i + 1, out, earth, motion, truth, gammas[:, (i + 1) * f], nav)
-        k += m
-        if progress is not None:
-            progress(min(k * H, motion.duration))
-    return Trial(times, out, rates, errors)
+    context = kernel_context(scenario, motion, C_MB, max(1, _MAX_CHUNK // per_slow))
+    flyer = fly if use_kernels(rates, per_slow * int(idx.max())) else fly_numpy
+    out = flyer(context, [errors], times, rates, redundant_axis_gain, None if rng is None else [rng], True, progress)
+    return Trial(times, out[0], rates, errors)
 
 
 def kernel_context(scenario, motion, C_MB, block):
@@ -634,30 +565,6 @@ def kernel_context(scenario, motion, C_MB, block):
 
 
 __all__ += ["kernel_context"]
-
-
-def _start_readouts(truth, errors):
-    """Readout dot product, altitude and true spin axes (I) at t = 0."""
-    s0 = truth.motion.state(0.0)
-    C_MI = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ truth.C_MB
-    g = [
-        quantize_readouts((1.0 + a) * (C_MI.T @ x), truth.mech.resolution)
-        for a, x in zip((errors.aro1, errors.aro2), truth.gamma)
-    ]
-    return float(g[0] @ g[1]), float(s0.altitude), truth.gamma.copy()
-
-
-def _record(want, k, out, earth, motion, truth, gamma_I, nav):
-    """Errors at SLF node k into the rows of ``out`` that want it."""
-    rows = want.get(k)
-    if not rows:
-        return
-    t = min(k * nav.H, motion.duration)
-    state = motion.state(t)
-    C_IL = (earth_to_inertial(np.array([earth.rate * t]))[0] @ ned_to_ecef(state.latitude, state.longitude)).T
-    e = navigation_errors(earth, state, gamma_I @ C_IL.T, nav.C_NE, nav.h, nav.v, nav.S)
-    for j in rows:
-        out[j] = e
 
 
 def with_rates(scenario_rates):
