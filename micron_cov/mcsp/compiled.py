@@ -37,7 +37,7 @@ __all__ = ["use_kernels", "fly", "earth_constants", "AMORTISED_STEPS", "KERNELS_
 
 #: The environment variable that selects the path: ``numpy``, ``numba`` or ``auto``.
 KERNELS_VARIABLE = "MICRON_COV_KERNELS"
-#: Truth steps × trials from which ``auto`` takes the kernels (the numpy path flies ~2·10⁴ truth
+#: Truth steps × trials from which ``auto`` takes the kernels (the numpy path flies ~10⁴ truth
 #: steps a second alone; importing numba and loading the cache takes ~0.3 s).
 AMORTISED_STEPS = 5000
 

@@ -364,6 +364,11 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
     average, pulse, resolution, m, float32 = prm[11], prm[12], prm[13], int(prm[14]), prm[7]
     half = 0.5 * h_T
     noisy = noise.shape[2] > 0
+    drawn = np.zeros(7, np.bool_)  # the streams drawn: noise rows other than the last (zeros)
+    for r in range(7):
+        drawn[r] = noisy and rows[r] != noise.shape[1] - 1
+    r_state = np.array([2, 3, 4, 8, 9])  # state rows of ∇_r, ε_r, ε_w, ε_bi, ∇_bi (the order of rows) …
+    r_factor = np.array([6, 7, 0, 10, 11])  # … and of their factors e^(−β h) (ε_w: none)
     scratch = np.zeros((7, 3, 3))
     start_ro, end_ro = np.empty((2, 3)), np.empty((2, 3))
     dv_M, dv_slow, dv_S = np.empty(3), np.empty(3), np.empty(3)
@@ -381,17 +386,13 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                     for p in range(3):  # the Markov processes at the step's start and end (rows 2, 3, 4, 8, 9)
                         ar[p] = state[t, 2, p] + state[t, 9, p]
                         dr[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
-                        if noisy:
-                            state[t, 2, p] = state[t, 6, p] * state[t, 2, p] + noise[t, rows[0], j, p]
-                            state[t, 3, p] = state[t, 7, p] * state[t, 3, p] + noise[t, rows[1], j, p]
-                            state[t, 4, p] = state[t, 4, p] + noise[t, rows[2], j, p]
-                            state[t, 8, p] = state[t, 10, p] * state[t, 8, p] + noise[t, rows[3], j, p]
-                            state[t, 9, p] = state[t, 11, p] * state[t, 9, p] + noise[t, rows[4], j, p]
-                        else:
-                            state[t, 2, p] = state[t, 6, p] * state[t, 2, p]
-                            state[t, 3, p] = state[t, 7, p] * state[t, 3, p]
-                            state[t, 8, p] = state[t, 10, p] * state[t, 8, p]
-                            state[t, 9, p] = state[t, 11, p] * state[t, 9, p]
+                        for r in range(5):  # x ← a x (+ its noise where the stream is drawn)
+                            x = state[t, r_state[r], p]
+                            if r != 2:
+                                x = state[t, r_factor[r], p] * x
+                            if drawn[r]:
+                                x = x + noise[t, rows[r], j, p]
+                            state[t, r_state[r], p] = x
                         el[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
                         aend[p] = state[t, 2, p] + state[t, 9, p]
                     for p in range(3):  # common to both rotors: −(P_g + δP_g) C_M^I f^M + C_L^I ε_r
@@ -406,7 +407,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                             x = (
                                 frames[j, 0, p, 0] * b0 + frames[j, 0, p, 1] * b1 + frames[j, 0, p, 2] * b2 + com[p]
                             ) * half
-                            if noisy:
+                            if drawn[5]:
                                 w0, w1, w2 = noise[t, rows[5], j, 0], noise[t, rows[5], j, 1], noise[t, rows[5], j, 2]
                                 rr = frames[j, 1, p, 0] * w0 + frames[j, 1, p, 1] * w1 + frames[j, 1, p, 2] * w2
                                 ll = frames[j, 2, p, 0] * w0 + frames[j, 2, p, 1] * w1 + frames[j, 2, p, 2] * w2
@@ -418,7 +419,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                     for p in range(3):  # the accelerometers' Δv^M of the step, summed in order
                         fs = vectors[j, 1, p]
                         x = (fs + trial[t, 3, p] + trial[t, 4, p] * fs + (ar[p] + aend[p])) * half
-                        if noisy:
+                        if drawn[6]:
                             x = x + noise[t, rows[6], j, p]
                         dv_M[p] = x if jj == 0 else dv_M[p] + x
                     j += 1
