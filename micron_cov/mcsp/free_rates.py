@@ -28,7 +28,6 @@ truth, the computers and the recording as for nested loops and hand them to :fun
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,11 +36,14 @@ from ..earth import ned_to_ecef
 from ..rotations import cross, rotate, rotate_through
 from ..trajectory import left_limits
 from .batch import matmul, matvec, transpose
-from .implementation import IDEAL, count_pulses, quantize_readouts, slow_sum
+from .implementation import IDEAL, count_pulses, mechanization_of, quantize_readouts, slow_sum
+from .loops import initial_batch, record_errors, stack_errors
+from .navigator import SlowLoops
 from .sizing import free_block
 from .truth import earth_to_inertial
+from .truth_nodes import truth_nodes
 
-__all__ = ["TruthSteps", "FreeTruthLoops", "hermite", "fly_free", "stack_errors"]
+__all__ = ["TruthSteps", "FreeTruthLoops", "hermite", "fly_free", "fly_free_trials", "stack_errors"]
 
 _NODE_TOLERANCE = 1e-9  # a query within this fraction of a step of a node is taken on it
 
@@ -437,22 +439,6 @@ class _FastNode:
     readouts: np.ndarray
 
 
-def stack_errors(errors):
-    """TrialErrors as a dict of arrays with a leading trial axis.
-
-    Parameters
-    ----------
-    errors : sequence of TrialErrors
-        One per trial.
-
-    Returns
-    -------
-    dict of ndarray
-        Each field, shape (T, …) [SI].
-    """
-    return {f.name: np.array([getattr(e, f.name) for e in errors], float) for f in dataclasses.fields(errors[0])}
-
-
 def fly_free(truth, nav, rates, motion, alt_bias, n_slow, record, progress=None):
     """Fly slow steps 1 … n_slow at loop rates that need not be whole multiples of each other.
 
@@ -550,4 +536,61 @@ def _ordered_sum(x):
     out = x[..., 0, :].copy()
     for i in range(1, x.shape[-2]):
         out = out + x[..., i, :]
+    return out
+
+
+def fly_free_trials(context, errors, times, rates, redundant_axis_gain, rngs=None, progress=None):
+    """Trials with given errors flown together at loop rates that do not nest (:func:`fly_free`).
+
+    Parameters
+    ----------
+    context : dict
+        What the loops take of the scenario (:func:`micron_cov.mcsp.simulate.kernel_context`).
+    errors : sequence of TrialErrors
+        One per trial.
+    times : ndarray, shape (n,) [s]
+        Output times (whole multiples of the SLF step).
+    rates : Rates
+        Loop frequencies, TLF ≥ FLF ≥ SLF, or a truth-loop rate per trajectory segment.
+    redundant_axis_gain : float or None
+        k_c of Eq. (C-3); None: the fixed point each step.
+    rngs : list of numpy.random.Generator, optional
+        Each trial's noise generator; None: no noise.
+    progress : callable, optional
+        Called with the time flown [s] after each block.
+
+    Returns
+    -------
+    ndarray, shape (T, n, 9) [rad, m/s, m]
+        Signed ψ, δv, δr of every trial in the true L.
+    """
+    scenario, motion, C_MB = context["scenario"], context["motion"], context["C_MB"]
+    earth, H = motion.earth, 1.0 / rates.slf
+    idx = np.rint(np.asarray(times, float) / H).astype(int)  # checked by the caller (output_nodes)
+    E, T, mech = stack_errors(errors), len(errors), mechanization_of(scenario)
+    gammas_L = (scenario.gamma1, scenario.gamma2)
+    truth = FreeTruthLoops(
+        motion, C_MB, gammas_L, E, scenario.mass_unbalance_coefficient, context["markov"], rngs,
+        1.0 / rates.tlf, rates.truth_per_fast, mech, nodes=truth_nodes(rates),
+    )  # fmt: skip
+    truth.white, truth.walk, truth.bias_instability = context["white"], context["walk"], context["bias_instability"]
+    nav = SlowLoops(
+        earth, context["gains"], scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
+        *initial_batch(motion, E, gammas_L, earth, context["start_velocity"]), mech,
+    )  # fmt: skip
+    want = {}
+    for j, k in enumerate(idx):
+        want.setdefault(int(k), []).append(j)
+    out = np.empty((T, len(times), 9))
+    s0 = motion.state(0.0)
+    C_MI0 = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ C_MB
+    g0 = [
+        quantize_readouts((1.0 + E[a]) * (C_MI0.T @ truth.gamma[0, i])[None], mech.resolution)
+        for i, a in enumerate(("aro1", "aro2"))
+    ]
+    nav.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
+    nav.store()
+    record_errors(want, 0, out, earth, motion, truth.gamma, nav)
+    record = lambda k, gamma: record_errors(want, k, out, earth, motion, gamma, nav)  # noqa: E731
+    fly_free(truth, nav, rates, motion, E["alt_bias"], int(idx.max()), record, progress)
     return out

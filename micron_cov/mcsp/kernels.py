@@ -30,7 +30,8 @@ def _kernel(func):
 
 
 def load():
-    """The compiled :func:`advance`: numba imported, the kernels compiled or loaded from its cache.
+    """The compiled :func:`advance` and :func:`shared`: numba imported, the kernels compiled or
+    loaded from its cache.
 
     Every registered function's module name is rebound to its ``njit(cache=True)`` dispatcher, so
     the kernels call each other compiled; the first call in a fresh clone compiles them (once,
@@ -38,17 +39,81 @@ def load():
 
     Returns
     -------
-    callable
-        :func:`advance`, compiled.
+    tuple of callable
+        :func:`advance` and :func:`shared`, compiled.
     """
     names = globals()
-    if not isinstance(names["advance"], type(load)):
-        return names["advance"]
-    from numba import njit
+    if isinstance(names["advance"], type(load)):
+        from numba import njit
 
-    for name in _KERNELS:
-        names[name] = njit(cache=True)(names[name])
-    return names["advance"]
+        for name in _KERNELS:
+            names[name] = njit(cache=True)(names[name])
+    return names["advance"], names["shared"]
+
+
+@_kernel
+def _node_frames(t, rate, lat, lon, C_BL, f_B, C_MB, i, C_MI, C_LI, f_M, o, N, A):
+    # compiled._frames of one state into row o: C_L^I = R_z(Ωt) C_L^E, C_M^I = C_L^I C_B^L C_M^B, f^M
+    sl, cl, so, co = math.sin(lat[i]), math.cos(lat[i]), math.sin(lon[i]), math.cos(lon[i])
+    c, s = math.cos(rate * t[i]), math.sin(rate * t[i])
+    N[0, 0], N[1, 0], N[2, 0] = -sl * co, -sl * so, cl
+    N[0, 1], N[1, 1], N[2, 1] = -so, co, 0.0
+    N[0, 2], N[1, 2], N[2, 2] = -cl * co, -cl * so, -sl
+    for q in range(3):  # batch.matmul's order: the products summed over k = 0, 1, 2
+        C_LI[o, 0, q] = c * N[0, q] + -s * N[1, q] + 0.0 * N[2, q]
+        C_LI[o, 1, q] = s * N[0, q] + c * N[1, q] + 0.0 * N[2, q]
+        C_LI[o, 2, q] = 0.0 * N[0, q] + 0.0 * N[1, q] + 1.0 * N[2, q]
+    for p in range(3):
+        for q in range(3):
+            A[p, q] = C_LI[o, p, 0] * C_BL[i, 0, q] + C_LI[o, p, 1] * C_BL[i, 1, q] + C_LI[o, p, 2] * C_BL[i, 2, q]
+    for p in range(3):
+        for q in range(3):
+            C_MI[o, p, q] = A[p, 0] * C_MB[0, q] + A[p, 1] * C_MB[1, q] + A[p, 2] * C_MB[2, q]
+        f_M[o, p] = C_MB[0, p] * f_B[i, 0] + C_MB[1, p] * f_B[i, 1] + C_MB[2, p] * f_B[i, 2]
+
+
+@_kernel
+def shared(t, rate, C_MB, nodes, left, on, frames, vectors, C_MI):
+    """What every trial shares over n TLF steps, from the true states (compiled._shared).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n + 1,) [s]
+        The nodes' times (``left``'s are those of the steps in ``on``).
+    rate : float [rad/s]
+        Ω.
+    C_MB : ndarray, shape (3, 3)
+        The mount.
+    nodes, left : tuple of ndarray
+        (latitude, longitude [rad], C_B^L, f^B [m/s²]) at the n + 1 nodes, and the left limits
+        at the ends of the steps ``on``.
+    on : ndarray of int64
+        Steps whose end falls on a segment boundary.
+    frames, vectors, C_MI : ndarray
+        Outputs, as :func:`advance` takes them.
+    """
+    n = frames.shape[0]
+    C_LI = np.empty((n + 1, 3, 3))
+    f_M = np.empty((n + 1, 3))
+    N, A = np.empty((3, 3)), np.empty((3, 3))
+    for i in range(n + 1):
+        _node_frames(t, rate, nodes[0], nodes[1], nodes[2], nodes[3], C_MB, i, C_MI, C_LI, f_M, i, N, A)
+    C_MI_l, C_LI_l, f_l = C_MI[1:].copy(), C_LI[1:].copy(), f_M[1:].copy()
+    t_l = np.empty(len(on))
+    for r in range(len(on)):
+        t_l[r] = t[on[r] + 1]
+    for r in range(len(on)):
+        _node_frames(t_l, rate, left[0], left[1], left[2], left[3], C_MB, r, C_MI_l, C_LI_l, f_l, on[r], N, A)
+    for j in range(n):
+        for p in range(3):
+            for q in range(3):
+                frames[j, 0, p, q] = C_MI[j, p, q] + C_MI_l[j, p, q]
+                frames[j, 1, p, q], frames[j, 2, p, q] = C_MI[j, p, q], C_MI_l[j, p, q]
+                frames[j, 3, p, q], frames[j, 4, p, q] = C_LI[j, p, q], C_LI_l[j, p, q]
+            r_ = C_MI[j, p, 0] * f_M[j, 0] + C_MI[j, p, 1] * f_M[j, 1] + C_MI[j, p, 2] * f_M[j, 2]
+            l_ = C_MI_l[j, p, 0] * f_l[j, 0] + C_MI_l[j, p, 1] * f_l[j, 1] + C_MI_l[j, p, 2] * f_l[j, 2]
+            vectors[j, 0, p], vectors[j, 1, p] = r_ + l_, f_M[j, p] + f_l[j, p]
+    C_MI[n] = C_MI_l[n - 1]  # attitude is continuous: the node values (the last one a left limit)
 
 
 @_kernel
@@ -76,12 +141,11 @@ def _rotate(t0, t1, t2, x0, x1, x2):
 
 
 @_kernel
-def _turn_position(C, i, t0, t1, t2, out):
-    # navigator.SlowLoops._turn_position: out = C[i] rotation_matrix(θ)
+def _turn_position(C, t0, t1, t2, R, out):
+    # navigator.SlowLoops._turn_position: out = C rotation_matrix(θ) (R: scratch)
     a2 = t0 * t0 + t1 * t1 + t2 * t2
     s, c = _rodrigues(a2)
     d = 1.0 - c * a2
-    R = np.empty((3, 3))
     th = (t0, t1, t2)
     for p in range(3):
         for q in range(3):
@@ -97,7 +161,7 @@ def _turn_position(C, i, t0, t1, t2, out):
     R[2, 1] += s * t0
     for p in range(3):
         for q in range(3):
-            out[p, q] = C[i, p, 0] * R[0, q] + C[i, p, 1] * R[1, q] + C[i, p, 2] * R[2, q]
+            out[p, q] = C[p, 0] * R[0, q] + C[p, 1] * R[1, q] + C[p, 2] * R[2, q]
 
 
 @_kernel
@@ -176,6 +240,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
     """One SLF step of one computer (navigator.SlowLoop.step); C, v, S updated in place, h returned."""
     H, k1, k2, P_g, k_c, kc_none, midpoint, float32 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
     r0, rm, acc, S_mid, C_mid, vm = scratch[0], scratch[1], scratch[2, 0], scratch[3, :2], scratch[4], scratch[5, 0]
+    R = scratch[6]
     _rates(C, h, v, earth, r0)
     e0 = h - alt0
     if midpoint == 0.0:  # integration: euler
@@ -186,7 +251,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         _acceleration(r0, v, e0, k2, acc)
         for j in range(3):
             v[j] = v[j] + (f0, f1, f2)[j] + H * acc[j]
-        _turn_position_inplace(C, H * r0[1, 0], H * r0[1, 1], H * r0[1, 2], C_mid)
+        _turn_position_inplace(C, H * r0[1, 0], H * r0[1, 1], H * r0[1, 2], R, C_mid)
         h = h_new
     else:
         g0, g1, g2 = _resolve(S, dv[0], dv[1], dv[2])
@@ -196,8 +261,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         for j in range(3):
             vm[j] = v[j] + 0.5 * ((f0, f1, f2)[j] + H * acc[j])
         h_mid = h + 0.5 * H * (-v[2] - k1 * e0)
-        C3 = C.reshape((1, 3, 3))
-        _turn_position(C3, 0, 0.5 * H * r0[1, 0], 0.5 * H * r0[1, 1], 0.5 * H * r0[1, 2], C_mid)
+        _turn_position(C, 0.5 * H * r0[1, 0], 0.5 * H * r0[1, 1], 0.5 * H * r0[1, 2], R, C_mid)
         e_mid = h_mid - 0.5 * (alt0 + alt1)
         _rates(C_mid, h_mid, vm, earth, rm)
         _turn_spin_axes(S, rm, f0 / H, f1 / H, f2 / H, P_g, H, S_mid)
@@ -206,7 +270,7 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         for j in range(3):
             v[j] = v[j] + (f0, f1, f2)[j] + H * acc[j]
         h = h + H * (-vm[2] - k1 * e_mid)
-        _turn_position_inplace(C, H * rm[1, 0], H * rm[1, 1], H * rm[1, 2], C_mid)
+        _turn_position_inplace(C, H * rm[1, 0], H * rm[1, 1], H * rm[1, 2], R, C_mid)
     _redundant_axis(S, target, k_c, kc_none)
     if float32 != 0.0:
         for p in range(3):
@@ -221,8 +285,8 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
 
 
 @_kernel
-def _turn_position_inplace(C, t0, t1, t2, tmp):
-    _turn_position(C.reshape((1, 3, 3)), 0, t0, t1, t2, tmp)
+def _turn_position_inplace(C, t0, t1, t2, R, tmp):
+    _turn_position(C, t0, t1, t2, R, tmp)
     C[:, :] = tmp
 
 
@@ -257,7 +321,7 @@ def _readouts(C_MI, node, gamma, aro, resolution, out):
 
 
 @_kernel
-def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav, slots, record):
+def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, state, nav, slots, record):
     """Fly T trials over one block of m SLF steps (the truth, fast and slow loops).
 
     Parameters
@@ -279,12 +343,15 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
     trial : ndarray, shape (T, 8, 3)
         Per trial: bias drift 1, 2; −(P_g + δP_g) (column 0); 2 ∇_b; K; δC_1, δC_2;
         altimeter bias (column 0).
-    noise : ndarray, shape (T, 5, n or 0, 3)
-        Per TLF step: the driving noise of ∇_r and ε_r, the rate walk's increment, the white
-        rate [rad/s] and the white Δv [m/s]; an empty third axis: none.
-    state : ndarray, shape (T, 8, 3)
+    noise : ndarray, shape (T, R + 1, n or 0, 3)
+        Per TLF step, the streams drawn (``rows``) and a row of zeros; an empty third axis: none.
+    rows : ndarray of int64, shape (7,)
+        The row of ``noise`` of the driving noise of ∇_r and ε_r, the rate walk's increment, the
+        driving noise of ε_bi and ∇_bi, the white rate [rad/s] and the white Δv [m/s].
+    state : ndarray, shape (T, 12, 3)
         Truth state carried across blocks: γ_1, γ_2 (I), ∇_r, ε_r, ε_w, pulse residual; rows 6,
-        7: the Markov factors e^(−β h) of ∇_r and ε_r. Updated in place.
+        7: the Markov factors e^(−β h) of ∇_r and ε_r; rows 8, 9: ε_bi, ∇_bi; rows 10, 11: their
+        factors. Updated in place.
     nav : ndarray, shape (T, 7, 3)
         Computer state: C_N^E (rows 0–2), v (3), S_N1, S_N2 (4, 5), h (row 6, column 0). Updated.
     slots : ndarray of int64, shape (m + 1,)
@@ -297,10 +364,15 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
     average, pulse, resolution, m, float32 = prm[11], prm[12], prm[13], int(prm[14]), prm[7]
     half = 0.5 * h_T
     noisy = noise.shape[2] > 0
-    scratch = np.zeros((6, 3, 3))
+    drawn = np.zeros(7, np.bool_)  # the streams drawn: noise rows other than the last (zeros)
+    for r in range(7):
+        drawn[r] = noisy and rows[r] != noise.shape[1] - 1
+    r_state = np.array([2, 3, 4, 8, 9])  # state rows of ∇_r, ε_r, ε_w, ε_bi, ∇_bi (the order of rows) …
+    r_factor = np.array([6, 7, 0, 10, 11])  # … and of their factors e^(−β h) (ε_w: none)
+    scratch = np.zeros((7, 3, 3))
     start_ro, end_ro = np.empty((2, 3)), np.empty((2, 3))
     dv_M, dv_slow, dv_S = np.empty(3), np.empty(3), np.empty(3)
-    com, th, ar, dr, el = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    com, th, ar, dr, el, aend = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for t in range(T):
         g, residual = state[t, 0:2], state[t, 5]
         C, v, S = nav[t, 0:3], nav[t, 3], nav[t, 4:6]
@@ -311,17 +383,18 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
         for i in range(m):
             for q in range(f):
                 for jj in range(k):
-                    for p in range(3):  # the Markov processes at the step's start and end (rows 2, 3, 4)
-                        ar[p] = state[t, 2, p]
-                        dr[p] = state[t, 3, p] + state[t, 4, p]
-                        if noisy:
-                            state[t, 2, p] = state[t, 6, p] * state[t, 2, p] + noise[t, 0, j, p]
-                            state[t, 3, p] = state[t, 7, p] * state[t, 3, p] + noise[t, 1, j, p]
-                            state[t, 4, p] = state[t, 4, p] + noise[t, 2, j, p]
-                        else:
-                            state[t, 2, p] = state[t, 6, p] * state[t, 2, p]
-                            state[t, 3, p] = state[t, 7, p] * state[t, 3, p]
-                        el[p] = state[t, 3, p] + state[t, 4, p]
+                    for p in range(3):  # the Markov processes at the step's start and end (rows 2, 3, 4, 8, 9)
+                        ar[p] = state[t, 2, p] + state[t, 9, p]
+                        dr[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
+                        for r in range(5):  # x ← a x (+ its noise where the stream is drawn)
+                            x = state[t, r_state[r], p]
+                            if r != 2:
+                                x = state[t, r_factor[r], p] * x
+                            if drawn[r]:
+                                x = x + noise[t, rows[r], j, p]
+                            state[t, r_state[r], p] = x
+                        el[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
+                        aend[p] = state[t, 2, p] + state[t, 9, p]
                     for p in range(3):  # common to both rotors: −(P_g + δP_g) C_M^I f^M + C_L^I ε_r
                         c = mu * vectors[j, 0, p]
                         c = c + (frames[j, 3, p, 0] * dr[0] + frames[j, 3, p, 1] * dr[1] + frames[j, 3, p, 2] * dr[2])
@@ -334,8 +407,8 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                             x = (
                                 frames[j, 0, p, 0] * b0 + frames[j, 0, p, 1] * b1 + frames[j, 0, p, 2] * b2 + com[p]
                             ) * half
-                            if noisy:
-                                w0, w1, w2 = noise[t, 3, j, 0], noise[t, 3, j, 1], noise[t, 3, j, 2]
+                            if drawn[5]:
+                                w0, w1, w2 = noise[t, rows[5], j, 0], noise[t, rows[5], j, 1], noise[t, rows[5], j, 2]
                                 rr = frames[j, 1, p, 0] * w0 + frames[j, 1, p, 1] * w1 + frames[j, 1, p, 2] * w2
                                 ll = frames[j, 2, p, 0] * w0 + frames[j, 2, p, 1] * w1 + frames[j, 2, p, 2] * w2
                                 x = x + half * (rr + ll)
@@ -345,9 +418,9 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, state, nav
                         )
                     for p in range(3):  # the accelerometers' Δv^M of the step, summed in order
                         fs = vectors[j, 1, p]
-                        x = (fs + trial[t, 3, p] + trial[t, 4, p] * fs + (ar[p] + state[t, 2, p])) * half
-                        if noisy:
-                            x = x + noise[t, 4, j, p]
+                        x = (fs + trial[t, 3, p] + trial[t, 4, p] * fs + (ar[p] + aend[p])) * half
+                        if drawn[6]:
+                            x = x + noise[t, rows[6], j, p]
                         dv_M[p] = x if jj == 0 else dv_M[p] + x
                     j += 1
                 if pulse != 0.0:  # the pulse counters, read at each FLF node
