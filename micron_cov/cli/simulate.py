@@ -271,12 +271,25 @@ def _size(scenario, rates, trials, cluster, yes, quiet=False):
     estimate = require_fit(
         simulate_estimate(scenario.duration, rates.tlf, trials, chunk, n_bytes, given)
     )  # memory first
+    _note_first_compile(rates, min(chunk, trials) * steps, quiet)  # each chunk takes the kernels or not
     cost = probe_cost(scenario, rates, chunk, trials)  # the first truth steps, timed here
     if cost is not None:
         estimate = replace(estimate, seconds=cost.seconds(steps, trials, chunk))
     if cluster is not None and cluster[1] is not None:  # --workers N: N cores share the chunks
         estimate = replace(estimate, seconds=estimate.seconds / cluster[1])
     confirm_run(estimate, yes, announce=not quiet)  # how long, before it starts
+
+
+def _note_first_compile(rates, work, quiet):
+    """Say so when the run takes the compiled loops and this machine has not compiled them yet."""
+    from ..mcsp.compiled import kernels_cached, use_kernels
+
+    if not quiet and use_kernels(rates, work) and not kernels_cached():
+        click.echo(
+            "note: compiling the direct simulation's loops for this machine, once (about 10-30 s; later runs "
+            "load them from numba's cache)",
+            err=True,
+        )
 
 
 def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False, fit_noise=False):

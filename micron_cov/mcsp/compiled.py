@@ -18,8 +18,10 @@ numpy path.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -33,7 +35,15 @@ from .loops import initial_batch, stack_errors
 from .navigator import SlowLoops
 from .truth import earth_to_inertial
 
-__all__ = ["use_kernels", "fly", "earth_constants", "AMORTISED_STEPS", "KERNELS_VARIABLE"]
+__all__ = [
+    "use_kernels",
+    "kernels_forced",
+    "kernels_cached",
+    "fly",
+    "earth_constants",
+    "AMORTISED_STEPS",
+    "KERNELS_VARIABLE",
+]
 
 #: The environment variable that selects the path: ``numpy``, ``numba`` or ``auto``.
 KERNELS_VARIABLE = "MICRON_COV_KERNELS"
@@ -74,9 +84,55 @@ def use_kernels(rates, work):
         return False
     if choice == "numpy" or not (_whole(rates.tlf / rates.flf) and _whole(rates.flf / rates.slf)):
         return False
+    if _FORCED is not None:  # a probe flies the path of the run it times (kernels_forced)
+        return _FORCED
     if choice == "numba":
         return True
     return work >= AMORTISED_STEPS and importlib.util.find_spec("numba") is not None
+
+
+_FORCED = None
+
+
+@contextlib.contextmanager
+def kernels_forced(use):
+    """Within the block, :func:`use_kernels` answers ``use`` wherever the kernels can fly the rates.
+
+    So that a probe of a few truth steps flies the path of the whole run it times (docs/cli.md,
+    "Size limits"); ``MICRON_COV_KERNELS=numpy`` still wins.
+
+    Parameters
+    ----------
+    use : bool
+        The path of the run.
+
+    Yields
+    ------
+    None
+    """
+    global _FORCED
+    before, _FORCED = _FORCED, bool(use)
+    try:
+        yield
+    finally:
+        _FORCED = before
+
+
+def kernels_cached():
+    """Whether numba's cache already holds the kernels (a first run on a machine compiles them).
+
+    Looks for the index files numba writes beside :mod:`micron_cov.mcsp.kernels` (or in
+    ``NUMBA_CACHE_DIR``); a cache made for another machine or numba is recompiled all the same,
+    so True is a good guess, not a promise.
+
+    Returns
+    -------
+    bool
+    """
+    places = [Path(kernels.__file__).parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(next(place.rglob("kernels.*.nbi"), None) is not None for place in places if place.is_dir())
 
 
 def earth_constants(earth):

@@ -6,7 +6,9 @@ cost of a truth step of a chunk of ``n`` trials, ``a + b n`` [s]; a flight of no
 chunk costs before its first step, ``s`` (the motion, the draws). The run's time is then
 ``chunks · s + steps · (chunks · a + trials · b)``, ``steps`` the truth steps of one trial. Where one slow-loop step holds more
 truth steps than the probe flies (a TLF far above the SLF), there is nothing cheap to time, and
-the per-step cost model of :func:`micron_cov.resources.simulate_estimate` stands. With a truth
+the per-step cost model of :func:`micron_cov.resources.simulate_estimate` stands. The probe flies
+the path the run will take (the compiled kernels or numpy, :func:`micron_cov.mcsp.compiled.use_kernels`
+of the whole run), the kernels compiled or loaded before anything is timed. With a truth
 rate per trajectory segment the probe's slow steps are chosen at the fastest segment's TLF and
 its truth steps counted segment by segment (:func:`micron_cov.mcsp.truth_nodes.truth_steps`).
 """
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .compiled import kernels_forced, use_kernels
 from .ensemble import simulate_trials, trial_seed
 from .errors import draw_errors
 from .simulate import simulate
@@ -102,11 +105,15 @@ def probe_cost(scenario, rates, chunk, trials):
     start = time.perf_counter()
     n = 1 if trials == 1 else min(max(1, int(chunk)), PROBE_TRIALS)
     single = trials == 1
-    setup = _flight(scenario, rates, times[:1], n, single)
-    one = max(_flight(scenario, rates, times, 1, single) - setup, 0.0)
-    if n == 1:
-        return ProbeCost(one / steps, 0.0, setup, time.perf_counter() - start)
-    many = max(_flight(scenario, rates, times, n, False) - setup, 0.0)
+    compiled = use_kernels(rates, min(chunk, trials) * truth_steps(rates, scenario.duration))  # the run's path
+    with kernels_forced(compiled):
+        if compiled:  # numba imported and the kernels compiled (or loaded) before anything is timed
+            _flight(scenario, rates, times, n, single)
+        setup = _flight(scenario, rates, times[:1], n, single)
+        one = max(_flight(scenario, rates, times, 1, single) - setup, 0.0)
+        if n == 1:
+            return ProbeCost(one / steps, 0.0, setup, time.perf_counter() - start)
+        many = max(_flight(scenario, rates, times, n, False) - setup, 0.0)
     per_trial = max(0.0, (many - one) / (n - 1)) / steps
     per_chunk = max(one / steps - per_trial, 0.0)
     return ProbeCost(per_chunk, per_trial, setup, time.perf_counter() - start)

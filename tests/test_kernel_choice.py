@@ -1,0 +1,51 @@
+"""Which path a simulation takes, and what a user is told about it: a probe flies the path of the
+run it times, and a first run on a machine says it compiles the loops."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+from click.testing import CliRunner
+from lab import ROOT
+
+from micron_cov.cli import main
+from micron_cov.mcsp import Rates, compiled
+from micron_cov.mcsp.compiled import AMORTISED_STEPS, kernels_forced, use_kernels
+
+WHOLE = Rates(64.0, 64.0, 16.0)
+
+
+def test_a_probe_flies_the_path_of_its_run(monkeypatch):
+    monkeypatch.delenv("MICRON_COV_KERNELS", raising=False)
+    assert not use_kernels(WHOLE, 10) and use_kernels(WHOLE, AMORTISED_STEPS)  # auto, by the work
+    with kernels_forced(True):
+        assert use_kernels(WHOLE, 10)  # a probe of the first truth steps of a long run
+        assert not use_kernels(Rates(100.0, 60.0, 16.0), 10**9)  # the kernels cannot fly free rates
+    with kernels_forced(False):
+        assert not use_kernels(WHOLE, 10**9)
+    assert compiled._FORCED is None  # restored
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numpy")
+    with kernels_forced(True):
+        assert not use_kernels(WHOLE, 10**9)  # the user's choice wins
+
+
+def _short_turn(tmp_path):
+    doc = yaml.safe_load((ROOT / "scenarios" / "turn_5min.yaml").read_text())
+    doc["time"] = {"duration": "2 s", "step": "0.25 s"}
+    for key in ("instruments",):
+        if isinstance(doc.get(key), str):
+            doc[key] = str((ROOT / "scenarios" / doc[key]).resolve())
+    path = tmp_path / "turn.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize("cached", [False, True])
+def test_a_first_run_says_it_compiles_the_loops(tmp_path, monkeypatch, cached):
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numba")
+    monkeypatch.setattr(compiled, "kernels_cached", lambda: cached)
+    path = _short_turn(tmp_path)
+    res = CliRunner().invoke(main, ["simulate", str(path), "--trials", "3", "--seed", "1", "-o", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    said = "compiling the direct simulation's loops" in res.output
+    assert said is not cached, res.output
