@@ -24,13 +24,12 @@ import os
 import numpy as np
 
 from ..earth import ecef_position, ned_to_ecef
-from ..rotations import cross, rotation_vector
+from ..rotations import rotation_vector
 from ..trajectory import left_limits
 from . import kernels
 from .batch import matmul, matvec, transpose
-from .implementation import mechanization_of, quantize_readouts
-from .loops import initial_batch, stack_errors
-from .navigator import SlowLoops
+from .implementation import mechanization_of
+from .loops import stack_errors, start_computers, triads
 from .truth import earth_to_inertial
 
 __all__ = ["use_kernels", "fly", "earth_constants", "AMORTISED_STEPS", "KERNELS_VARIABLE"]
@@ -284,26 +283,7 @@ def fly(context, errors, times, rates, redundant_axis_gain, rngs=None, single=Fa
     idx = np.rint(np.asarray(times, float) / H).astype(int)  # checked by the caller (output_nodes)
     per_slow, f = rates.truth_per_fast * rates.fast_per_slow, rates.fast_per_slow
     E, T, mech = stack_errors(errors), len(errors), mechanization_of(scenario)
-    gammas_L = (scenario.gamma1, scenario.gamma2)
-    nav0 = SlowLoops(
-        earth,
-        context["gains"],
-        scenario.mass_unbalance_coefficient,
-        H,
-        redundant_axis_gain,
-        *initial_batch(motion, E, gammas_L, earth, context["start_velocity"]),
-        mech,
-    )
-    s0 = motion.state(0.0)
-    C_LI0 = ned_to_ecef(s0.latitude, s0.longitude)
-    gamma0 = np.array([C_LI0 @ (x / np.linalg.norm(x)) for x in gammas_L])
-    C_MI0 = C_LI0 @ s0.C_BL @ C_MB
-    g0 = [
-        quantize_readouts((1.0 + E[a]) * (C_MI0.T @ gamma0[i])[None], mech.resolution)
-        for i, a in enumerate(("aro1", "aro2"))
-    ]
-    nav0.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
-    nav0.store()
+    nav0, gamma0 = start_computers(context, E, rates, redundant_axis_gain)
     nodes = np.unique(idx)
     slot_of = np.full(int(idx.max()) + 1, -1, np.int64)
     slot_of[nodes] = np.arange(len(nodes))
@@ -353,7 +333,7 @@ def _errors(earth, motion, nodes, H, record):
     C_NE, v, S, h = record[:, :, 0, 0:3], record[:, :, 0, 3], record[:, :, 0, 4:6], record[:, :, 0, 6, 0]
     to_l = matmul(transpose(C_LE)[None], C_NE)
     s = matvec(to_l[:, :, None], S)
-    rot = matmul(_triads(s[..., 0, :], s[..., 1, :]), transpose(_triads(gamma_L[..., 0, :], gamma_L[..., 1, :])))
+    rot = matmul(triads(s[..., 0, :], s[..., 1, :]), transpose(triads(gamma_L[..., 0, :], gamma_L[..., 1, :])))
     lat = np.arcsin(np.clip(-C_NE[..., 2, 2], -1.0, 1.0))
     lon = np.arctan2(-C_NE[..., 1, 2], -C_NE[..., 0, 2])
     r_hat = ecef_position(earth, lat, lon, h)
@@ -366,15 +346,3 @@ def _errors(earth, motion, nodes, H, record):
         ],
         axis=-1,
     )
-
-
-def _triads(a, b):
-    """Orthonormal frames (columns) of primary vectors and the normals of the (a, b) planes."""
-    u1 = a / _norm(a)[..., None]
-    u3 = cross(a, b)
-    u3 = u3 / _norm(u3)[..., None]
-    return np.stack([u1, cross(u3, u1), u3], axis=-1)
-
-
-def _norm(x):
-    return np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])

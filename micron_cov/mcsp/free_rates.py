@@ -3,7 +3,7 @@
 When TLF/FLF or FLF/SLF is not a whole number the loops' nodes do not nest, and the truth is
 interpolated to each loop's times:
 
-* the truth loop integrates as :class:`~micron_cov.mcsp.ensemble.TruthLoops` does, at the
+* the truth loop integrates as :class:`~micron_cov.mcsp.loops.TruthLoops` does, at the
   TLF, and keeps at its nodes the cumulative accelerometer increment ``V(t) = ∫ f̃^M dt``
   (trapezoid, as there) and the spin axes γ_i^I;
 * at each fast-loop node τ, ``V(τ)`` is the cubic Hermite interpolant of the truth step that
@@ -32,15 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..earth import ned_to_ecef
 from ..rotations import cross, rotate, rotate_through
-from ..trajectory import left_limits
-from .batch import matmul, matvec, transpose
-from .implementation import IDEAL, count_pulses, mechanization_of, quantize_readouts, slow_sum
-from .loops import initial_batch, record_errors, stack_errors
-from .navigator import SlowLoops
+from .batch import matvec, transpose
+from .implementation import IDEAL, count_pulses, quantize_readouts, slow_sum
+from .loops import TruthLoops, ordered_sum, output_rows, project, record_errors, stack_errors, start_computers
 from .sizing import free_block
-from .truth import earth_to_inertial
 from .truth_nodes import truth_nodes
 
 __all__ = ["TruthSteps", "FreeTruthLoops", "hermite", "fly_free", "fly_free_trials", "stack_errors"]
@@ -206,12 +202,13 @@ class TruthSteps:
         return j, (times - self.t[j]) / self.h[j], self.h[j]
 
 
-class FreeTruthLoops:
+class FreeTruthLoops(TruthLoops):
     """The truth loop of every trial, kept at its own nodes for interpolation.
 
-    The equations of :class:`~micron_cov.mcsp.ensemble.TruthLoops` (the same constructor, the
-    same draws from each trial's generator in the same order); :meth:`steps` returns node-level
-    arrays that :class:`TruthSteps` interpolates to the fast and slow loops' times.
+    :class:`~micron_cov.mcsp.loops.TruthLoops`' equations, Markov processes, frames and
+    rotations (inherited: the same draws from each trial's generator in the same order);
+    :meth:`steps` returns node-level arrays that :class:`TruthSteps` interpolates to the fast and
+    slow loops' times.
 
     Parameters
     ----------
@@ -255,73 +252,11 @@ class FreeTruthLoops:
         mechanization=IDEAL,
         nodes=None,
     ):
-        self.motion, self.C_MB, self.e, self.nodes = motion, np.asarray(C_MB, float), errors, nodes
-        self.mech, self.pulse_residual = mechanization, np.zeros((len(errors["psi0"]), 3))
-        self.h, self.P_g = float(truth_step), float(mass_unbalance_coefficient)
-        self.rate = motion.earth.rate
-        s0 = motion.state(0.0)
-        C_LI = ned_to_ecef(s0.latitude, s0.longitude)
-        T = len(errors["psi0"])
-        g = np.array([C_LI @ (x / np.linalg.norm(x)) for x in gammas_L])
-        self.gamma = np.broadcast_to(g, (T, 2, 3)).copy()
-        self.beta_d, self.sig_d, self.beta_a, self.sig_a = markov
-        self.rngs = rngs
-        self.drift_r, self.acc_r = errors["random_drift"].copy(), errors["acc_random"].copy()
-        # the bias instabilities' own processes, beside the report's (:meth:`_beside`)
-        self.drift_bi, self.acc_bi = errors["drift_bi"].copy(), errors["acc_bi"].copy()
-        self.V_end = np.zeros((T, 3))
-        self.white, self.walk, self.drift_w = (np.zeros(3), np.zeros(3)), np.zeros(3), None
-
-    def _markov(self, n, x, beta, sigma, h):
-        """(T, n + 1, 3) exact samples of first-order Markov processes starting at x, steps h (scalar or (n,))."""
-        T = len(x)
-        quiet = self.rngs is None or not np.any(sigma)
-        if quiet and not np.any(x):
-            return np.zeros((T, n + 1, 3))  # no initial value and no noise: the processes stay zero
-        beta = np.asarray(beta, float)
-        per_step = np.ndim(h) > 0  # a factor exp(−β h_j) and a √h_j per step
-        a = np.exp(-beta[None] * h[:, None]) if per_step else np.exp(-beta * h)
-        out = np.empty((n + 1, T, 3))
-        out[0] = x
-        noise = np.zeros((n, T, 3))
-        if not quiet:  # β = 0: a random walk whose σ is its level K (increments K√h)
-            for i, r in enumerate(self.rngs):
-                noise[:, i] = r.standard_normal((n, 3))
-            root = np.sqrt(h)[:, None] if per_step else np.sqrt(h)
-            scale = np.asarray(sigma, float) * np.where(beta > 0, np.sqrt(1.0 - a * a), root)
-            noise *= scale[:, None] if per_step else scale
-        for j in range(n):  # x_{j+1} = a x_j + w_j, in order
-            out[j + 1] = (a[j] if per_step else a) * out[j] + noise[j]
-        return np.swapaxes(out, 0, 1)
-
-    def _beside(self, n, name, beta, sigma, h):
-        """A bias instability's own Markov process from its start ``self.<name>``: its samples (and
-        the last kept), or None when it is not given (no start, no noise: no draws)."""
-        start = getattr(self, name)
-        if not (np.any(sigma) or np.any(start)):
-            return None
-        x = self._markov(n, start, beta, sigma, h)
-        setattr(self, name, x[:, -1].copy())
-        return x
-
-    def _frames(self, state, t):
-        """C_M^I and C_L^I (n, 3, 3) at given states."""
-        C_LI = matmul(earth_to_inertial(self.rate * t), ned_to_ecef(state.latitude, state.longitude))
-        return matmul(matmul(C_LI, state.C_BL), self.C_MB), C_LI
-
-    def _rotation_vectors(self, C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r, hb):
-        """θ = h/2 (w(t_j) + w(t_{j+1})) of both rotors, (2T, n, 3): rotor 1's trials, then rotor 2's."""
-        e = self.e
-        f_sum = matvec(C_MI_r, f_r) + matvec(C_MI_l, f_l)
-        common = -(self.P_g + e["mass_unbalance"])[:, None, None] * f_sum[None]
-        if np.any(drift_r):
-            common = common + matvec(C_LI_r[None], drift_r[:, :-1]) + matvec(C_LI_l[None], drift_r[:, 1:])
-        bias = np.concatenate([e["bias_drift1"], e["bias_drift2"]])[:, None, :]
-        theta = matvec((C_MI_r + C_MI_l)[None], bias)
-        T = len(common)
-        theta[:T] += common
-        theta[T:] += common
-        return 0.5 * hb * theta
+        super().__init__(
+            motion, C_MB, gammas_L, errors, mass_unbalance_coefficient, markov, rngs, truth_step, per_fast,
+            mechanization,
+        )  # fmt: skip
+        self.nodes, self.V_end = nodes, np.zeros((len(self.gamma), 3))
 
     def steps(self, j0, n):
         """Advance every trial over truth steps j0 … j0 + n.
@@ -344,33 +279,8 @@ class FreeTruthLoops:
         else:  # each step its own length, broadcast over (…, n, 3) as hb
             t, h = self.nodes.times(j0, n), self.nodes.steps(j0, n)
             hb = h[:, None]
-        right = self.motion.state(np.minimum(t[:-1], self.motion.duration))
-        left = left_limits(self.motion, t[1:])
-        acc_r = self._markov(n, self.acc_r, self.beta_a, self.sig_a, h)
-        drift_r = self._markov(n, self.drift_r, self.beta_d, self.sig_d, h)
-        self.acc_r, self.drift_r = acc_r[:, -1].copy(), drift_r[:, -1].copy()
-        if np.any(self.walk):  # the rate random walk beside the random drift (β = 0)
-            start = self.drift_w
-            w = self._markov(n, np.zeros_like(self.drift_r) if start is None else start, np.zeros(3), self.walk, h)
-            self.drift_w = w[:, -1].copy()
-            drift_r = drift_r + w
-        bi = getattr(self, "bias_instability", None)
-        if bi is not None:  # each bias instability beside the report's process of its sensor, with its own β
-            drift_bi, acc_bi = self._beside(n, "drift_bi", *bi[:2], h), self._beside(n, "acc_bi", *bi[2:], h)
-            drift_r = drift_r if drift_bi is None else drift_r + drift_bi
-            acc_r = acc_r if acc_bi is None else acc_r + acc_bi
-        C_MI_r, C_LI_r = self._frames(right, t[:-1])
-        C_MI_l, C_LI_l = self._frames(left, t[1:])
-        f_r = matvec(transpose(self.C_MB)[None], right.specific_force_body)
-        f_l = matvec(transpose(self.C_MB)[None], left.specific_force_body)
-        theta = self._rotation_vectors(C_MI_r, C_MI_l, C_LI_r, C_LI_l, f_r, f_l, drift_r, hb)
-        arw, vrw = self.white
-        T = len(self.gamma)
-        if self.rngs is not None and np.any(arw):  # white rate noise, constant over each truth step, both rotors
-            w = np.stack([r.standard_normal((n, 3)) for r in self.rngs]) * (arw / np.sqrt(hb))
-            rot = 0.5 * hb * (matvec(C_MI_r[None], w) + matvec(C_MI_l[None], w))
-            theta[:T] += rot
-            theta[T:] += rot
+        acc_r, C_MI_r, C_MI_l, f_r, f_l, theta = self._drive(t, h, hb)
+        vrw, T = self.white[1], len(self.gamma)
         d0 = self._sensed(f_r, acc_r[:, :-1])
         d1 = self._sensed(f_l, acc_r[:, 1:])
         if self.rngs is not None and np.any(vrw):  # white specific-force noise: constant over each step
@@ -417,16 +327,6 @@ def _basis_dot(readouts, x):
     """[γc1·x, γc2·x, (γc1×γc2)·x] of readouts (T, 2, m, 3) and vectors (T, m, 3)."""
     a, b = readouts[:, 0], readouts[:, 1]
     return np.stack([np.sum(a * x, -1), np.sum(b * x, -1), np.sum(cross(a, b) * x, -1)], axis=-1)
-
-
-def _project(readouts, dv_M, average):
-    """Δv^S of each fast interval: on the mean of its ends' basis, or on its start's."""
-    a, b = readouts[:, 0], readouts[:, 1]
-    out = np.empty(dv_M.shape)
-    for i, u in enumerate((a, b, cross(a, b))):
-        r = 0.5 * (u[:, :-1] + u[:, 1:]) if average else u[:, :-1]
-        out[..., i] = np.sum(r * dv_M, -1)
-    return out
 
 
 @dataclass
@@ -506,7 +406,7 @@ class _Flight:
         for i in range(M):
             pieces = np.concatenate([self.rest[:, None], dv_S[:, before + 1 : c[i]], part[:, i : i + 1]], axis=1)
             self.rest, before = dv_S[:, c[i]] - part[:, i], c[i]
-            total = slow_sum(pieces) if self.mech.float32 else _ordered_sum(pieces)
+            total = slow_sum(pieces) if self.mech.float32 else ordered_sum(pieces)
             alt = (heights[i] + self.alt_bias, heights[i + 1] + self.alt_bias)
             self.nav.step(total, alt, targets[:, i])
             yield i, gamma[:, :, i]
@@ -528,15 +428,7 @@ class _Flight:
         truth, mech = self.truth, self.mech
         if mech.pulse:  # the pulse counters, read at each fast node
             dv_M, truth.pulse_residual = count_pulses(dv_M, truth.pulse_residual, mech.pulse)
-        return k0, _project(readouts, dv_M, mech.average), _basis_dot(readouts, dV)
-
-
-def _ordered_sum(x):
-    """Sum over axis −2 in index order."""
-    out = x[..., 0, :].copy()
-    for i in range(1, x.shape[-2]):
-        out = out + x[..., i, :]
-    return out
+        return k0, project(readouts, dv_M, mech.average), _basis_dot(readouts, dV)
 
 
 def fly_free_trials(context, errors, times, rates, redundant_axis_gain, rngs=None, progress=None):
@@ -564,32 +456,12 @@ def fly_free_trials(context, errors, times, rates, redundant_axis_gain, rngs=Non
     ndarray, shape (T, n, 9) [rad, m/s, m]
         Signed ψ, δv, δr of every trial in the true L.
     """
-    scenario, motion, C_MB = context["scenario"], context["motion"], context["C_MB"]
+    motion, E, T = context["motion"], stack_errors(errors), len(errors)
     earth, H = motion.earth, 1.0 / rates.slf
     idx = np.rint(np.asarray(times, float) / H).astype(int)  # checked by the caller (output_nodes)
-    E, T, mech = stack_errors(errors), len(errors), mechanization_of(scenario)
-    gammas_L = (scenario.gamma1, scenario.gamma2)
-    truth = FreeTruthLoops(
-        motion, C_MB, gammas_L, E, scenario.mass_unbalance_coefficient, context["markov"], rngs,
-        1.0 / rates.tlf, rates.truth_per_fast, mech, nodes=truth_nodes(rates),
-    )  # fmt: skip
-    truth.white, truth.walk, truth.bias_instability = context["white"], context["walk"], context["bias_instability"]
-    nav = SlowLoops(
-        earth, context["gains"], scenario.mass_unbalance_coefficient, H, redundant_axis_gain,
-        *initial_batch(motion, E, gammas_L, earth, context["start_velocity"]), mech,
-    )  # fmt: skip
-    want = {}
-    for j, k in enumerate(idx):
-        want.setdefault(int(k), []).append(j)
-    out = np.empty((T, len(times), 9))
-    s0 = motion.state(0.0)
-    C_MI0 = ned_to_ecef(s0.latitude, s0.longitude) @ s0.C_BL @ C_MB
-    g0 = [
-        quantize_readouts((1.0 + E[a]) * (C_MI0.T @ truth.gamma[0, i])[None], mech.resolution)
-        for i, a in enumerate(("aro1", "aro2"))
-    ]
-    nav.redundant_axis(np.sum(g0[0] * g0[1], axis=1) if T else np.zeros(0))
-    nav.store()
+    truth = FreeTruthLoops.from_context(context, E, rates, rngs, nodes=truth_nodes(rates))
+    nav, _ = start_computers(context, E, rates, redundant_axis_gain)
+    want, out = output_rows(idx), np.empty((T, len(times), 9))
     record_errors(want, 0, out, earth, motion, truth.gamma, nav)
     record = lambda k, gamma: record_errors(want, k, out, earth, motion, gamma, nav)  # noqa: E731
     fly_free(truth, nav, rates, motion, E["alt_bias"], int(idx.max()), record, progress)
