@@ -237,7 +237,7 @@ def _acceleration(r, v, e, k2, out):
 
 @_kernel
 def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
-    """One SLF step of one computer (navigator.SlowLoop.step); C, v, S updated in place, h returned."""
+    """One SLF step of one computer (navigator.SlowLoops.step, for one trial); C, v, S updated in place, h returned."""
     H, k1, k2, P_g, k_c, kc_none, midpoint, float32 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
     r0, rm, acc, S_mid, C_mid, vm = scratch[0], scratch[1], scratch[2, 0], scratch[3, :2], scratch[4], scratch[5, 0]
     R = scratch[6]

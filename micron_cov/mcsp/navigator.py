@@ -20,25 +20,13 @@ the step's end (or, with gain None, onto that fixed point exactly).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..rotations import cross, rotate, rotation_matrix, step_rotation
+from ..rotations import cross, rotate, rotation_matrix
 from .batch import matmul, matvec, transpose
 from .implementation import IDEAL, stored
 
-__all__ = ["SlowLoop", "SlowLoops", "redundant_axis_solve", "redundant_axis_step"]
-
-
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def _ned_to_ecef(lat, lon):
-    """C_L^E of one point (columns north, east, down in E)."""
-    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
-    return np.array([[-sl * co, -so, -cl * co], [-sl * so, co, -cl * so], [cl, 0.0, -sl]])
+__all__ = ["SlowLoops", "redundant_axis_solve", "redundant_axis_step"]
 
 
 def redundant_axis_solve(s1, s2, target):
@@ -86,201 +74,6 @@ def redundant_axis_step(s1, s2, target, k_c):
     return s2 / np.linalg.norm(s2)
 
 
-class SlowLoop:
-    """The navigation computer's state and its SLF step.
-
-    Parameters
-    ----------
-    earth : EarthModel
-        The computer's earth model (the motion's).
-    gains : tuple of float
-        (k1 [1/s], k2 [1/s²]) of the altimeter-damped vertical channel (Appendix A).
-    mass_unbalance_coefficient : float [rad·s/m]
-        P_g of the drift model.
-    step : float [s]
-        SLF step H.
-    redundant_axis_gain : float or None
-        k_c of Eq. (C-3); None solves the control's fixed point each step.
-    C_NE : ndarray, shape (3, 3)
-        Initial position matrix (N to E).
-    height : float [m]
-        Initial computed height.
-    velocity : ndarray, shape (3,) [m/s]
-        Initial computed velocity in N.
-    S : ndarray, shape (2, 3)
-        Initial spin-axis estimates S_N1, S_N2 in N.
-    mechanization : Mechanization
-        Integration scheme and word (:mod:`micron_cov.mcsp.implementation`); default the ideal
-        computer (midpoint, float64).
-    """
-
-    def __init__(
-        self,
-        earth,
-        gains,
-        mass_unbalance_coefficient,
-        step,
-        redundant_axis_gain,
-        C_NE,
-        height,
-        velocity,
-        S,
-        mechanization=IDEAL,
-    ):
-        self.earth, (self.k1, self.k2) = earth, gains
-        self.P_g, self.H, self.k_c = float(mass_unbalance_coefficient), float(step), redundant_axis_gain
-        self.C_NE, self.h = np.array(C_NE, float), float(height)
-        self.v, self.S = np.array(velocity, float), np.array(S, float)
-        self.mech = mechanization
-
-    def position(self, C_NE=None):
-        """Computed geodetic latitude, longitude [rad] and C_N^L of a position matrix.
-
-        Parameters
-        ----------
-        C_NE : ndarray, shape (3, 3), optional
-            Default the current one.
-
-        Returns
-        -------
-        lat, lon : float [rad]
-            Latitude and longitude.
-        C_NL : ndarray, shape (3, 3)
-            N to the NED frame at that point (a rotation about down by the wander angle).
-        """
-        C = self.C_NE if C_NE is None else C_NE
-        lat = float(np.arcsin(np.clip(-C[2, 2], -1.0, 1.0)))
-        lon = float(np.arctan2(-C[1, 2], -C[0, 2]))
-        return lat, lon, _ned_to_ecef(lat, lon).T @ C
-
-    def rates(self, C_NE, h, v):
-        """ω_IE^N, ω_EN^N [rad/s] and g^N [m/s²] at a computed position and velocity.
-
-        Parameters
-        ----------
-        C_NE : ndarray, shape (3, 3)
-            Position matrix.
-        h : float [m]
-            Height.
-        v : ndarray, shape (3,) [m/s]
-            Velocity in N.
-
-        Returns
-        -------
-        w_ie, w_en, g : ndarray, shape (3,)
-            Earth rate, free-azimuth transport rate and plumb-bob gravity in N.
-        """
-        lat, _, C_NL = self.position(C_NE)
-        w_ie = self.earth.rate * np.array([math.cos(lat), 0.0, -math.sin(lat)]) @ C_NL
-        v_l = C_NL @ v
-        r_n, r_e = self.earth.radii(lat)
-        w_en = np.array([v_l[1] / (float(r_e) + h), -v_l[0] / (float(r_n) + h), 0.0]) @ C_NL
-        w_en[2] = -w_ie[2]
-        return w_ie, w_en, np.array([0.0, 0.0, float(self.earth.gravity(lat, h))])
-
-    @staticmethod
-    def resolve(S, dv_S):
-        """``C_S^N Δv^S``: the S-frame projections resolved in N through the non-orthogonal basis.
-
-        Parameters
-        ----------
-        S : ndarray, shape (2, 3)
-            S_N1, S_N2.
-        dv_S : ndarray, shape (3,) [m/s]
-            Projections on γc1, γc2, γc1×γc2.
-
-        Returns
-        -------
-        ndarray, shape (3,) [m/s]
-            The increment in N.
-        """
-        return np.linalg.solve(np.array([S[0], S[1], _cross(S[0], S[1])]), dv_S)
-
-    def _acceleration(self, rates, v, e):
-        w_ie, w_en, g = rates
-        a = g - _cross(2.0 * w_ie + w_en, v)
-        a[2] += self.k2 * e
-        return a
-
-    def _turn_spin_axes(self, rates, f_N, dt):
-        w_ie, w_en, _ = rates
-        return self.S @ step_rotation(-(w_ie + w_en + self.P_g * f_N) * dt).T
-
-    @staticmethod
-    def _turn_position(C_NE, theta):
-        return C_NE @ step_rotation(theta)
-
-    def step(self, dv_S, altimeter, target):
-        """One SLF step (of one trial, or of every trial of :class:`SlowLoops`).
-
-        The scheme is written once, here; the two classes differ only in the kernels it calls
-        (rates, resolution, rotations, redundant-axis control), scalar or element by element.
-
-        Parameters
-        ----------
-        dv_S : ndarray, shape (3,) or (T, 3) [m/s]
-            The fast loop's S-frame sum over the step.
-        altimeter : tuple of float or of ndarray, shape (T,) [m]
-            Altimeter readings (true height plus bias) at the step's start and end.
-        target : float or ndarray, shape (T,) [-]
-            Readout dot product γc1·γc2 at the step's end.
-        """
-        H = self.H
-        r0 = self.rates(self.C_NE, self.h, self.v)
-        e0 = self.h - altimeter[0]
-        if not self.mech.midpoint:
-            self._euler(r0, e0, dv_S)
-            self.redundant_axis(target)
-            self.store()
-            return
-        f0 = self.resolve(self.S, dv_S) / H
-        S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
-        dv_f = self.resolve(S_mid, dv_S)
-        v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
-        h_mid = self.h + 0.5 * H * (-self.v[..., 2] - self.k1 * e0)
-        C_mid = self._turn_position(self.C_NE, 0.5 * H * r0[1])
-        e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
-        rm = self.rates(C_mid, h_mid, v_mid)
-        self.S = self._turn_spin_axes(rm, dv_f / H, H)
-        self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
-        self.h = self.h + H * (-v_mid[..., 2] - self.k1 * e_mid)
-        self.C_NE = self._turn_position(self.C_NE, H * rm[1])
-        self.redundant_axis(target)
-        self.store()
-
-    def _euler(self, r0, e0, dv_S):
-        # integration: euler — every rate at the step's start takes the full step (first order)
-        H = self.H
-        dv_f = self.resolve(self.S, dv_S)
-        self.S = self._turn_spin_axes(r0, dv_f / H, H)
-        self.h = self.h + H * (-self.v[..., 2] - self.k1 * e0)
-        self.v = self.v + dv_f + H * self._acceleration(r0, self.v, e0)
-        self.C_NE = self._turn_position(self.C_NE, H * r0[1])
-
-    def store(self):
-        """Round the stored state to the computer's word (``arithmetic: float32``; else nothing).
-
-        What is stored between steps: the velocity, the position matrix C_N^E, the height and
-        the spin-axis estimates S_N1, S_N2; each element to the nearest float32.
-        """
-        if self.mech.float32:
-            self.v, self.C_NE, self.S = stored(self.v, True), stored(self.C_NE, True), stored(self.S, True)
-            self.h = stored(self.h, True)
-
-    def redundant_axis(self, target):
-        """Redundant-axis control: S_N2 towards ``S_N1·S_N2 = target`` (Appendix C).
-
-        Parameters
-        ----------
-        target : float [-]
-            Measured γc1·γc2.
-        """
-        if self.k_c is None:
-            self.S[1] = redundant_axis_solve(self.S[0], self.S[1], target)
-        else:
-            self.S[1] = redundant_axis_step(self.S[0], self.S[1], target, self.k_c)
-
-
 def _ned_to_ecef_batch(lat, lon):
     """C_L^E of stacked points (T, 3, 3)."""
     sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
@@ -291,11 +84,11 @@ def _ned_to_ecef_batch(lat, lon):
     )
 
 
-class SlowLoops(SlowLoop):
+class SlowLoops:
     """The navigation computers of T trials, stepped together (the trial axis first).
 
-    The step of :class:`SlowLoop` (inherited: one scheme), its kernels with a leading trial
-    axis and every product written element by element (:mod:`micron_cov.mcsp.batch`,
+    The navigation computer's state and its SLF step, with a leading trial axis and every
+    product written element by element (:mod:`micron_cov.mcsp.batch`,
     :mod:`micron_cov.rotations`): a trial's numbers do not depend on how many share the step.
 
     Parameters
@@ -434,8 +227,62 @@ class SlowLoops(SlowLoop):
     def _turn_position(C_NE, theta):
         return matmul(C_NE, rotation_matrix(theta))
 
+    def step(self, dv_S, altimeter, target):
+        """One SLF step of every trial.
+
+        Parameters
+        ----------
+        dv_S : ndarray, shape (T, 3) [m/s]
+            The fast loop's S-frame sums over the step.
+        altimeter : tuple of ndarray, shape (T,) [m]
+            Altimeter readings (true height plus bias) at the step's start and end.
+        target : ndarray, shape (T,) [-]
+            Readout dot product γc1·γc2 at the step's end.
+        """
+        H = self.H
+        r0 = self.rates(self.C_NE, self.h, self.v)
+        e0 = self.h - altimeter[0]
+        if not self.mech.midpoint:
+            self._euler(r0, e0, dv_S)
+            self.redundant_axis(target)
+            self.store()
+            return
+        f0 = self.resolve(self.S, dv_S) / H
+        S_mid = self._turn_spin_axes(r0, f0, 0.5 * H)
+        dv_f = self.resolve(S_mid, dv_S)
+        v_mid = self.v + 0.5 * (dv_f + H * self._acceleration(r0, self.v, e0))
+        h_mid = self.h + 0.5 * H * (-self.v[..., 2] - self.k1 * e0)
+        C_mid = self._turn_position(self.C_NE, 0.5 * H * r0[1])
+        e_mid = h_mid - 0.5 * (altimeter[0] + altimeter[1])
+        rm = self.rates(C_mid, h_mid, v_mid)
+        self.S = self._turn_spin_axes(rm, dv_f / H, H)
+        self.v = self.v + dv_f + H * self._acceleration(rm, v_mid, e_mid)
+        self.h = self.h + H * (-v_mid[..., 2] - self.k1 * e_mid)
+        self.C_NE = self._turn_position(self.C_NE, H * rm[1])
+        self.redundant_axis(target)
+        self.store()
+
+    def _euler(self, r0, e0, dv_S):
+        # integration: euler — every rate at the step's start takes the full step (first order)
+        H = self.H
+        dv_f = self.resolve(self.S, dv_S)
+        self.S = self._turn_spin_axes(r0, dv_f / H, H)
+        self.h = self.h + H * (-self.v[..., 2] - self.k1 * e0)
+        self.v = self.v + dv_f + H * self._acceleration(r0, self.v, e0)
+        self.C_NE = self._turn_position(self.C_NE, H * r0[1])
+
+    def store(self):
+        """Round the stored state to the computer's word (``arithmetic: float32``; else nothing).
+
+        What is stored between steps: the velocity, the position matrix C_N^E, the height and
+        the spin-axis estimates S_N1, S_N2; each element to the nearest float32.
+        """
+        if self.mech.float32:
+            self.v, self.C_NE, self.S = stored(self.v, True), stored(self.C_NE, True), stored(self.S, True)
+            self.h = stored(self.h, True)
+
     def redundant_axis(self, target):
-        """Redundant-axis control of every trial (Appendix C; see :meth:`SlowLoop.redundant_axis`).
+        """Redundant-axis control of every trial (Appendix C): S_N2 towards ``S_N1·S_N2 = target``.
 
         Parameters
         ----------
