@@ -35,7 +35,8 @@ from micron_cov.cli import main
 from micron_cov.earth import ecef_position, ned_to_ecef
 from micron_cov.errors import ScenarioError
 from micron_cov.mcsp import Rates, TrialErrors, motion_of, simulate
-from micron_cov.mcsp.truth import TruthLoop, earth_to_inertial
+from micron_cov.mcsp.loops import TruthLoops, stack_errors
+from micron_cov.mcsp.truth import earth_to_inertial
 from micron_cov.rotations import expm_skew
 from micron_cov.scenario.loader import scenario_from_dict, vibration_settings
 from micron_cov.scenario.yaml_safe import read_yaml
@@ -324,17 +325,22 @@ def test_sculling_rectifies_into_the_closed_form_velocity_drift(tlf):
 def test_vibration_above_half_the_flf_aliases_in_the_fast_loop():
     """120 Hz at TLF 256, FLF 64 Hz: the increments Δv^M oscillate at |120 − 128| = 8 Hz."""
     motion = VibroPendulous(Turntable(LAT, 0.0, 0.0, 2.0), 120.0, 0.1 * G0, axis="z", arm="x")
-    loop = TruthLoop(
+    loop = TruthLoops(
         motion,
         np.eye(3),
         (np.array([0, 0, -1.0]), np.array([1.0, 0, 0])),
-        TrialErrors(),
+        stack_errors([TrialErrors()]),
         0.0,
-        (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), None),
+        (np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)),
+        None,
         1 / 256,
         4,
     )
-    dv_M = loop.run(0, 512)[0]
+    dv_S, readouts, _ = loop.run(0, 512)
+    # Δv^S = ½(Γc_k + Γc_k+1) Δv^M, Γc = [γc1; γc2; γc1×γc2]: the increments back, exactly (Γc ≈ a rotation)
+    g1, g2 = readouts[0, 0], readouts[0, 1]
+    basis = np.stack([g1, g2, np.cross(g1, g2)], axis=1)
+    dv_M = np.linalg.solve(0.5 * (basis[:-1] + basis[1:]), dv_S[0][..., None])[..., 0]
     t = np.arange(128) / 64.0
     omega, h_T, r = motion.omega, 1 / 256, 4
     phi = omega * h_T

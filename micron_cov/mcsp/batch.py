@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["matvec", "matmul", "transpose", "cumulative_rotate_batch"]
+__all__ = ["matvec", "matmul", "transpose"]
 
 
 def matvec(A, x):
@@ -66,43 +66,3 @@ def transpose(A):
         A view with the last two axes swapped.
     """
     return np.swapaxes(A, -1, -2)
-
-
-def cumulative_rotate_batch(rotations, vectors):
-    """Vectors carried through sequences of rotations, one sequence per trial.
-
-    The two-level scan of :func:`micron_cov.mcsp.truth.cumulative_rotate` (prefix products
-    inside blocks of ~√n, then across blocks) with a leading trial axis.
-
-    Parameters
-    ----------
-    rotations : ndarray, shape (T, n, 3, 3)
-        R_0 … R_{n−1} of each trial.
-    vectors : ndarray, shape (T, 3)
-        x_0 of each trial.
-
-    Returns
-    -------
-    ndarray, shape (T, n + 1, 3)
-        ``[x_0, R_0 x_0, R_1 R_0 x_0, …]`` of each trial.
-    """
-    T, n = rotations.shape[:2]
-    out = np.empty((T, n + 1, 3))
-    out[:, 0] = vectors
-    if n == 0:
-        return out
-    b = max(1, int(np.ceil(np.sqrt(n))))
-    m = -(-n // b)
-    pad = np.broadcast_to(np.eye(3), (T, m * b - n, 3, 3))
-    blocks = np.concatenate([rotations, pad], axis=1).reshape(T, m, b, 3, 3)
-    prefix = np.empty_like(blocks)
-    prefix[:, :, 0] = blocks[:, :, 0]
-    for i in range(1, b):
-        prefix[:, :, i] = matmul(blocks[:, :, i], prefix[:, :, i - 1])
-    starts = np.empty((T, m, 3))
-    starts[:, 0] = vectors
-    for j in range(1, m):
-        starts[:, j] = matvec(prefix[:, j - 1, -1], starts[:, j - 1])
-    carried = matvec(prefix, starts[:, :, None, :]).reshape(T, m * b, 3)
-    out[:, 1:] = carried[:, :n]
-    return out

@@ -217,7 +217,7 @@ class NoiseSchedule:
                     continue
                 x = out[i, rows[k]]
                 r.standard_normal(out=x)
-                if self.single:  # TruthLoop._markov: noise · σ · factor
+                if self.single:  # simulate's order: noise · σ · factor
                     x *= sc[0]
                     x *= sc[1]
                 else:  # TruthLoops._markov: noise · (σ factor)

@@ -72,7 +72,7 @@ def stack_errors(errors):
 
 
 class TruthLoops:
-    """The truth and fast loops of T trials along one motion (the single trial's loops of :class:`micron_cov.mcsp.truth.TruthLoop`, batched).
+    """The truth and fast loops of T trials along one motion (:mod:`micron_cov.mcsp.truth`'s equations).
 
     What is common to every trial (the true states, C_M^I, C_L^I, f^M) is computed once per
     block; what differs (drift, readouts, sensed f, Markov processes) carries the trial axis.

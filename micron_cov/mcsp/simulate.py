@@ -21,10 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dataframes import label, pandas_module, time_index, unit_factors
-from ..earth import earth_model, ecef_position, ned_to_ecef
+from ..earth import earth_model
 from ..errors import ScenarioError
 from ..models.navigation import loop_gains_of
-from ..rotations import rotation_vector
 from ..scenario.spec import require_scenario
 from ..states import nav_states
 from ..trajectory import Turntable
@@ -59,7 +58,7 @@ _MAX_CHUNK = 1 << 15  # TLF steps handled at once
 class Rates:
     """Loop frequencies of the mechanization: TLF ≥ FLF ≥ SLF, any positive frequencies.
 
-    Whole-multiple ratios fly the nested loops of :mod:`micron_cov.mcsp.truth`; others the
+    Whole-multiple ratios fly the nested loops of :mod:`micron_cov.mcsp.loops`; others the
     interpolating driver of :mod:`micron_cov.mcsp.free_rates` (docs/mcsp.md, "Free loop rates").
     A fast loop faster than the truth, or a slow loop faster than the fast loop, is refused:
     the first would sample the truth's interpolation rather than the motion, the second would
@@ -241,14 +240,6 @@ def gains_of(scenario, motion):
     return loop_gains_of(scenario, ws)
 
 
-def _triad(a, b):
-    """Orthonormal frame (columns) from a primary vector and the normal of the (a, b) plane."""
-    u1 = a / np.linalg.norm(a)
-    u3 = np.cross(a, b)
-    u3 /= np.linalg.norm(u3)
-    return np.column_stack([u1, np.cross(u3, u1), u3])
-
-
 def start_velocity(scenario, s0):
     """The velocity [m/s, L] the navigator starts from before its error: the true one, or zero at rest.
 
@@ -268,48 +259,6 @@ def start_velocity(scenario, s0):
 
 
 __all__ += ["start_velocity"]
-
-
-def navigation_errors(earth, truth, gamma_L, C_NE, h, v, S):
-    """ψ, δv, δr (9,) of the computer's state against one true state.
-
-    Parameters
-    ----------
-    earth : EarthModel
-        Earth model.
-    truth : KinematicState
-        True state at one time.
-    gamma_L : ndarray, shape (2, 3)
-        True spin axes in L.
-    C_NE : ndarray, shape (3, 3)
-        Computed position matrix.
-    h : float [m]
-        Computed height.
-    v : ndarray, shape (3,) [m/s]
-        Computed velocity in N.
-    S : ndarray, shape (2, 3)
-        Computed spin axes in N.
-
-    Returns
-    -------
-    ndarray, shape (9,) [rad, m/s, m]
-        The errors in the true L.
-    """
-    C_LE = ned_to_ecef(truth.latitude, truth.longitude)
-    to_l = C_LE.T @ C_NE
-    s = S @ to_l.T
-    rot = _triad(s[0], s[1]) @ _triad(gamma_L[0], gamma_L[1]).T
-    out = np.empty(9)
-    out[0:3] = -rotation_vector(rot)
-    out[3:6] = to_l @ v - truth.velocity
-    lat = float(np.arcsin(np.clip(-C_NE[2, 2], -1.0, 1.0)))
-    lon = float(np.arctan2(-C_NE[1, 2], -C_NE[0, 2]))
-    r_hat = ecef_position(earth, lat, lon, h)
-    out[6:9] = C_LE.T @ (r_hat - ecef_position(earth, truth.latitude, truth.longitude, truth.altitude))
-    return out
-
-
-__all__ += ["navigation_errors"]
 
 
 def output_nodes(times, slow_step, duration):
