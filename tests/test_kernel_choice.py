@@ -3,6 +3,7 @@ run it times, and a first run on a machine says it compiles the loops."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
@@ -49,3 +50,29 @@ def test_a_first_run_says_it_compiles_the_loops(tmp_path, monkeypatch, cached):
     assert res.exit_code == 0, res.output
     said = "compiling the direct simulation's loops" in res.output
     assert said is not cached, res.output
+
+
+def test_the_probe_compiles_before_it_times(monkeypatch):
+    """On the compiled path the probe flies once untimed (numba imported, the kernels compiled or
+    loaded), then its three timed flights; on numpy it flies the three alone."""
+    import dataclasses
+
+    from micron_cov import load_scenario
+    from micron_cov.mcsp import probe
+
+    sc = load_scenario(ROOT / "scenarios" / "turn_5min.yaml")
+    sc = dataclasses.replace(sc, duration=20.0, step=1.0, output_step=1.0)
+    for choice, warm in (("numba", 1), ("numpy", 0)):
+        monkeypatch.setenv("MICRON_COV_KERNELS", choice)
+        flights = []
+        real = probe.simulate_trials
+
+        def counted(scenario, errors, times, *args, _real=real, **kwargs):
+            flights.append((len(errors), float(np.asarray(times)[-1])))
+            return _real(scenario, errors, times, *args, **kwargs)
+
+        monkeypatch.setattr(probe, "simulate_trials", counted)
+        monkeypatch.setattr(probe, "PROBE_TRUTH_STEPS", 64)  # 16 slow steps of the 64/64/16 loops: 1 s
+        probe.probe_cost(sc, WHOLE, chunk=4, trials=10)
+        assert flights[warm:] == [(4, 0.0), (1, 1.0), (4, 1.0)] and len(flights) == 3 + warm, (choice, flights)
+        monkeypatch.setattr(probe, "simulate_trials", real)

@@ -256,6 +256,7 @@ def test_the_probe_flies_at_most_its_truth_steps_and_scales_to_the_run(monkeypat
     is chunks · setup + steps · (chunks · per_chunk + trials · per_trial), exactly."""
     from micron_cov.mcsp import probe
 
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numpy")  # no warm-up flight (tests/test_kernel_choice.py)
     sc, _ = short_turn()
     flights = []
     real = probe.simulate_trials
