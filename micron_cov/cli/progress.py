@@ -84,7 +84,7 @@ class RunProgress(contextlib.AbstractContextManager):
             if self.last_line is None or now - self.last_line >= LINE_INTERVAL:
                 self.last_line = now
                 click.echo(
-                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / size:.6g} {name} of "
+                    f"progress: {100 * t / self.duration:5.1f}% (t = {t / size:.3g} {name} of "
                     f"{duration_text(self.duration)})",
                     err=True,
                 )
@@ -153,9 +153,7 @@ class EnsembleProgress(contextlib.AbstractContextManager):
 
     def flown(self, start, stop, t):
         """Chunk ``start … stop − 1`` has reached ``t`` [s]."""
-        self.text = (
-            f"trials {start + 1}–{stop} of {self.trials}, t = {duration_text(t)} of {duration_text(self.duration)}"
-        )
+        self.text = f"trials {start + 1}–{stop} of {self.trials}, t = {duration_text(t, digits=3)} of {duration_text(self.duration)}"
         self._show((start * self.duration + (stop - start) * t) / (self.trials * self.duration))
 
     def chunk_done(self):
