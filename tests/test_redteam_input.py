@@ -335,6 +335,7 @@ def guarded(monkeypatch):
     import micron_cov.analysis.sweep as sweep
 
     monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numpy")  # numba cannot compile against the wrapped allocators
     # where each is defined and wherever a module took it at its import (imported first, so that none
     # takes the refusing stand-in for good)
     for module in (propagation, budget, compare, evaluation, montecarlo, sweep):
@@ -625,6 +626,7 @@ def test_api_refuses_what_cannot_fit(case, monkeypatch):
 
     call, fragment = TOO_LARGE_API_CASES[case]
     monkeypatch.setenv("MICRON_COV_MEMORY", MEMORY_CAP)
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numpy")  # numba cannot compile against the wrapped allocators
     for name in ("empty", "zeros", "ones", "arange"):
         monkeypatch.setattr(np, name, _bounded_any(getattr(np, name)))
     with pytest.raises(ResourceError) as caught:

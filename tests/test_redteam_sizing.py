@@ -273,7 +273,12 @@ def _bounded(alloc):
 
 @pytest.fixture
 def guarded(monkeypatch):
-    """No run starts, no large array or chunk list is built; the memory cap is :data:`MEMORY_CAP`."""
+    """No run starts, no large array or chunk list is built; the memory cap is :data:`MEMORY_CAP`.
+
+    The probes fly the numpy path: numba compiling a kernel while numpy's allocators are wrapped
+    here could not type them (a first run on a fresh cache compiles inside the probe).
+    """
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numpy")
     import micron_cov.analysis.alignment as alignment_module
     import micron_cov.analysis.budget as budget
     import micron_cov.analysis.evaluation as evaluation
