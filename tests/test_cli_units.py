@@ -125,8 +125,8 @@ def test_propagate_units_si_writes_si_in_every_file(tmp_path):
         np.testing.assert_allclose(doc["states"][name]["rms"], result.rms[:, j], rtol=1e-11, atol=0)
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["display_units"].values()) <= SI and list(summary["display_units"]) == list(result.names)
-    npz = np.load(out / "covariance.npz")
-    assert set(npz["display_units"].tolist()) <= SI
+    with np.load(out / "covariance.npz") as npz:  # closed here: a file left to the collector warns in a later test
+        assert set(npz["display_units"].tolist()) <= SI
     lines = [ln for ln in res.output.splitlines() if ln.startswith("  ") and ln.split()[0] in NAV]
     assert [ln.split()[1] for ln in lines] == ["rad"] * 3 + ["m/s"] * 3 + ["m"] * 3, res.output
 

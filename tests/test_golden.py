@@ -117,10 +117,10 @@ def test_moving_golden_files_hold_the_exact_model_over_their_span():
     maker = _maker()
     assert set(maker.MOVING_SPANS) == {n for n in SHIPPED if maker.load(HERE.parent / "scenarios" / f"{n}.yaml").moving}
     for name in maker.MOVING_SPANS:
-        old = np.load(GOLDEN / f"{name}.npz")
-        assert {k.split("/")[0] for k in old.files} == {"exact"}, name
-        scenario = maker.load(HERE.parent / "scenarios" / f"{name}.yaml")
-        assert old["exact/times"][-1] == scenario.duration, name
+        with np.load(GOLDEN / f"{name}.npz") as old:  # closed: a file left to the collector warns later
+            assert {k.split("/")[0] for k in old.files} == {"exact"}, name
+            scenario = maker.load(HERE.parent / "scenarios" / f"{name}.yaml")
+            assert old["exact/times"][-1] == scenario.duration, name
 
 
 def test_every_shipped_scenario_is_golden_or_listed_as_moving():
@@ -138,10 +138,11 @@ LONG = ("scorsby_lab", "yaw_rate_lab", "van_triangle", "flight_4h", "van_triangl
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in LONG else n for n in SCENARIOS])
 def test_results_unchanged(name):
-    old = np.load(GOLDEN / f"{name}.npz")
+    with np.load(GOLDEN / f"{name}.npz") as npz:  # read whole and closed: no file left to the collector
+        old = {key: npz[key] for key in npz.files}
     new = _maker().results(HERE.parent / "scenarios" / f"{name}.yaml")
-    assert sorted(new) == sorted(old.files)
-    for key in old.files:
+    assert sorted(new) == sorted(old)
+    for key in old:
         if key.endswith("/times"):
             np.testing.assert_array_equal(new[key], old[key])
             continue
