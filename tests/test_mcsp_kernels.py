@@ -104,6 +104,14 @@ def test_kernels_fly_vibration_as_numpy(monkeypatch):
     _agree(_trials(monkeypatch, "numba", sc, times, rates), _trials(monkeypatch, "numpy", sc, times, rates))
 
 
+def test_kernels_carry_the_noise_across_truth_blocks_as_numpy(monkeypatch):
+    # 130 s at TLF 8 Hz: 1040 truth steps, past the first block of 1024 (sizing.TRUTH_BLOCK), so
+    # the second block's noise is drawn into the buffer the first one used (compiled.NoiseSchedule)
+    sc = _scenario("lab_anaheim.yaml")
+    rates, times = Rates(8.0, 8.0, 2.0), np.arange(0.0, 131.0, 10.0)
+    _agree(_trials(monkeypatch, "numba", sc, times, rates), _trials(monkeypatch, "numpy", sc, times, rates))
+
+
 def test_one_trial_on_the_kernels_is_the_batch_path_of_one(monkeypatch):
     # simulate() is the batch formulation of one trial on either path (mcsp/loops.py, its own noise
     # order and blocks): the kernels' trial is simulate_trials' of one, and the numpy simulate()'s

@@ -222,6 +222,7 @@ class NoiseSchedule:
         self.beta_dbi, self.sig_dbi, self.beta_abi, self.sig_abi = context["bias_instability"]
         self.arw, self.vrw = context["white"]
         self.started = (False, False)  # whether a bias instability's process starts off zero (set by fly)
+        self._out = None  # the block's array, reused
 
     def factors(self):
         """e^(−β h) of ∇_r, ε_r, ε_bi and ∇_bi."""
@@ -259,13 +260,18 @@ class NoiseSchedule:
 
     def block(self, n):
         """(T, R + 1, n, 3) noise of the next n TLF steps: the R streams drawn (:meth:`rows`), then
-        a row of zeros; (T, 1, 0, 3) when there is none."""
+        a row of zeros; (T, 1, 0, 3) when there is none. The array is reused by the next call."""
         if self.rngs is None:
             return np.zeros((0, 1, 0, 3))
         rows = self.rows()
         R = int(np.sum(self.drawn))
-        out = np.empty((len(self.rngs), R + 1, n, 3))
-        out[:, R] = 0.0
+        shape = (len(self.rngs), R + 1, n, 3)
+        if self._out is None or self._out.shape != shape:
+            # one buffer for every block of the run: a fresh one each block paid its page faults
+            # (a quarter of the draws' time for 1000 trials); each block is consumed before the next
+            self._out = np.empty(shape)
+            self._out[:, R] = 0.0
+        out = self._out
         h, arw, vrw = self.h, self.arw, self.vrw
         for i, r in enumerate(self.rngs):
             for k, sc in enumerate(self.scales):
