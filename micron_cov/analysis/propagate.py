@@ -317,7 +317,7 @@ class AidedConsumer(Consumer):
         times = update_times(run.scenario)
         self.update_times = tuple(np.asarray(times, float).tolist())
         self._times = times
-        self._due = self._due_lists(run.scenario.measurements)
+        self._due, self._pattern_of = self._due_lists(run.scenario.measurements)
         self.updates = UpdateRecords()
         self._h, self._r, self._unchecked, self._next, self._updated_at = {}, {}, 0, 0, None
         self._frame = self._frame_mats = None  # TwoStageFrame while updates follow each other closely
@@ -329,15 +329,17 @@ class AidedConsumer(Consumer):
             self.coarse = False
 
     def _due_lists(self, measurements):
-        """The measurement indices due at each update time, in file order (one tuple per pattern, shared)."""
+        """The measurement indices due at each update time, in file order (one tuple per pattern, shared),
+        and each update time's pattern: its position in the list of distinct tuples (:meth:`_updates_in`)."""
         if not self._times.size:
-            return []
+            return [], ([], np.zeros(0, np.int64))
         counts = np.zeros((len(measurements), self._times.size), int)
         for i, spec in enumerate(measurements):
             np.add.at(counts[i], self._nearest(np.asarray(spec.times, float)), 1)
         patterns, which = _unique_columns(counts)
         due = [tuple(int(i) for i in np.repeat(np.arange(len(measurements)), pattern)) for pattern in patterns.T]
-        return [due[k] for k in np.ravel(which).tolist()]
+        which = np.ravel(which).astype(np.int64)
+        return [due[k] for k in which.tolist()], (due, which)
 
     def _nearest(self, t):
         """Index in the update times of each time of ``t`` (times snapped within the tolerance)."""
@@ -378,32 +380,42 @@ class AidedConsumer(Consumer):
         self._stop(t, self._updated_at == t)
 
     def _updates_in(self, ends):
-        """``(k, measurements due)`` for every step k of ``ends`` that ends at an update time, in order."""
+        """The steps of ``ends`` that end at an update time: their positions and the patterns due there.
+
+        Returns
+        -------
+        positions, patterns : ndarray of int, shape (N,)
+            Each such step's position k in ``ends``, in order, and the index of the measurements due
+            there in the list of distinct patterns (``self._pattern_of[0]``).
+        """
         times, tol = self._times, self.run.tol
         if not times.size:
-            return []
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
         j = np.minimum(np.searchsorted(times, ends - tol), times.size - 1)
         hit = np.flatnonzero(np.abs(times[j] - ends) <= tol)
-        return [(int(k), self._due[j[k]]) for k in hit]
+        return hit, self._pattern_of[1][j[hit]]
 
     def _advance_inline(self, stretch):
         """A fine stretch of a time-invariant model with the updates at its step ends applied inside it.
 
         Updates that follow each other within :data:`FRAME_GAP` steps go through the two-stage
         frame (:class:`~micron_cov.engine.two_stage.TwoStageFrame`), the steps between them
-        included; a longer run between updates by doubling, the update after it on the dense P
+        included, up to the next PSD check (every :data:`FRAME_CHECK_EVERY` updates) a call; a
+        longer run between updates by doubling, the update after it on the dense P
         (:meth:`_update`), as the stops of a time-varying model are.
         """
         ends, rec, lo = stretch.ends, stretch.record, 0
-        ups, u, updated_last = self._updates_in(ends), 0, False
-        while u < len(ups):
-            k, due = ups[u]
+        ks, pats = self._updates_in(ends)
+        breaks = np.flatnonzero(np.diff(ks) > FRAME_GAP) + 1  # where a run of close updates ends
+        due_of, u, updated_last = self._pattern_of[0], 0, False
+        while u < ks.size:
+            k = int(ks[u])
             if k - lo < FRAME_GAP and self._in_frame(stretch.dt):
-                v, room = u + 1, max(1, FRAME_CHECK_EVERY - self._unchecked)
-                while v < len(ups) and ups[v][0] - ups[v - 1][0] <= FRAME_GAP and v - u < room:
-                    v += 1
-                last = ups[v - 1][0]
-                updates = [(k - lo, due) for k, due in ups[u:v]]
+                room = max(1, FRAME_CHECK_EVERY - self._unchecked)
+                after = np.searchsorted(breaks, u, side="right")
+                v = min(ks.size, u + room, int(breaks[after]) if after < breaks.size else ks.size)
+                last = int(ks[v - 1])
+                updates = (ks[u:v] - lo, pats[u:v], due_of)
                 self._append(self._frame.run_stretch(ends[lo : last + 1], rec[lo : last + 1], updates, self._fixed))
                 self._unchecked += v - u
                 t, lo, u = float(ends[last]), last + 1, v
@@ -412,7 +424,7 @@ class AidedConsumer(Consumer):
             else:
                 t = float(ends[k])
                 diag = self._push(stretch, lo, k + 1)
-                for i in due:
+                for i in due_of[pats[u]]:
                     self._update(i, t)
                 if rec[k]:
                     diag[-1] = np.diag(self.p)  # the row at an update time is the posterior
@@ -447,8 +459,10 @@ class AidedConsumer(Consumer):
 
     def _check(self, t, updated):
         """Check P in x (assembled from the frame if need be; the frame goes on)."""
-        p = self._frame.covariance()[0] if self._frame is not None else self.p
-        self.checks.check(p, _peak_asymmetry(self._raw if not updated else p, self._peak), t, self._peak)
+        if self._frame is not None:  # symmetrised as it is assembled: its asymmetry is exactly zero
+            self.checks.check(self._frame.covariance()[0], 0.0, t, self._peak)
+        else:
+            self.checks.check(self.p, _peak_asymmetry(self._raw if not updated else self.p, self._peak), t, self._peak)
         self._unchecked = 0
 
     def _keep(self, t):

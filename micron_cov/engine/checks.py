@@ -67,7 +67,9 @@ class CovarianceChecks:
             worst = int(np.argmin(np.where(keep, d / np.where(keep, self.peak, 1.0), 0.0)))
             raise CovarianceError(t, f"negative variance of state {worst}")
         scale = 1.0 / np.sqrt(self.peak[keep])
-        scaled = p[np.ix_(keep, keep)] * scale[:, None] * scale[None, :]
+        kept = np.flatnonzero(keep)
+        sub = p if kept.size == p.shape[0] else p.take(kept, 0).take(kept, 1)  # P[keep][:, keep]
+        scaled = sub * scale[:, None] * scale[None, :]
         lam = float(np.linalg.eigvalsh(scaled)[0]) if keep.any() else 0.0
         if lam < -PSD_TOLERANCE:
             raise CovarianceError(t, f"not positive semi-definite (scaled eigenvalue {lam:.3e})")

@@ -84,9 +84,11 @@ def frame_kernel():
 
         # reassociation and FMA contraction let the row loops vectorise; no flag that assumes finite
         # values, so a NaN still fails the positive-definiteness tests
-        jit = numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+        # error_model="numpy": a division is not checked for a zero divisor (each divides by a factor's
+        # diagonal that the positive-definiteness test before it has proved positive)
+        jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
         helpers = globals()
-        for name in ("_product", "_cholesky_into", "_spd_inverse"):  # compiled first: the loop calls them
+        for name in ("_rows_product", "_cholesky_into", "_spd_inverse"):  # compiled first: the loop calls them
             helpers[name] = jit(helpers[name])
         _COMPILED = jit(_frame_steps)
     return _COMPILED
@@ -193,6 +195,8 @@ class CompiledFrame(TwoStageFrame):
         )
         self._pm1, self._vm1 = np.empty((s, s)), np.empty_like(self.va)
         self._index, self._measured, self._lo, self._m, self._r = {}, [], [], [], []
+        self._pattern_slots = {}
+        self._gain_frame = (self.pcc, self.ns, self.inv, self.off, self.active)
         self._kernel = frame_kernel()
 
     def _fill_chunk(self):
@@ -231,7 +235,10 @@ class CompiledFrame(TwoStageFrame):
         """
         ends = np.array([t for t, _, _ in steps], float)
         recorded = np.array([r for _, _, r in steps], np.bool_)
-        return self.run_stretch(ends, recorded, [(a, due) for a, (_, due, _) in enumerate(steps) if due], fixed)
+        dues = sorted({due for _, due, _ in steps if due})
+        at = [(a, dues.index(due)) for a, (_, due, _) in enumerate(steps) if due]
+        updates = (np.array([a for a, _ in at], np.int64), np.array([j for _, j in at], np.int64), dues)
+        return self.run_stretch(ends, recorded, updates, fixed)
 
     def run_stretch(self, ends, recorded, updates, fixed):
         """The same steps given as arrays (:meth:`TwoStageFrame.run_stretch`), in one call of the loop.
@@ -242,8 +249,9 @@ class CompiledFrame(TwoStageFrame):
             End time of each step.
         recorded : ndarray of bool, shape (N,)
             Whether a row is recorded after it.
-        updates : list of (int, tuple of int)
-            ``(step position, measurements due)`` of the steps with updates, in order.
+        updates : (ndarray of int, ndarray of int, list of tuple of int)
+            The steps with updates: their positions, in order, and for each the index in the list
+            (the third item) of the measurements due there.
         fixed : callable
             ``fixed(index, time)`` gives measurement index's ``(H, R, type, axes)``.
 
@@ -257,27 +265,16 @@ class CompiledFrame(TwoStageFrame):
         numpy.linalg.LinAlgError
             If an innovation covariance is not positive definite.
         """
-        n = ends.size
+        n, (pos, pattern, dues) = ends.size, updates
+        which, count = self._fixes(pos, pattern, dues, ends, fixed)
         ptr = np.zeros(n + 1, np.int64)
-        pos, dues = [a for a, _ in updates], [due for _, due in updates]
-        if dues and all(due is dues[0] for due in dues):  # one pattern throughout (the due tuples are shared)
-            slots = [self._slot(i, float(ends[pos[0]]), fixed) for i in dues[0]]
-            ptr[np.array(pos) + 1] = len(slots)
-            which, at = np.tile(slots, len(pos)), np.repeat(pos, len(slots))
-        else:
-            which, at = [], []
-            for a, due in updates:
-                ptr[a + 1] = len(due)
-                for i in due:
-                    which.append(self._slot(i, float(ends[a]), fixed))
-                    at.append(a)
+        ptr[pos + 1] = count
         np.cumsum(ptr, out=ptr)
-        nf, s, qa = len(which), self.ns, self.active.size
+        nf, s, qa = which.size, self.ns, self.active.size
         rows = np.empty((int(np.count_nonzero(recorded)), self.n))
         sigma, chol, ytr = np.zeros((nf, 3)), np.zeros((nf, 3, 3)), np.empty((nf, 3, qa))
         pht, vprior = np.empty((nf, s, 3)), np.empty((nf, s, qa))
         lo, m, r = self._tables if nf else (np.zeros(1, np.int64), np.ones(1, np.int64), np.ones((1, 3)))
-        which = np.array(which, np.int64)
         status, reached = self._kernel(
             self.pss, *self._sparse[:3], self.qk, *self._sparse[3:], self.pb, self.va, self.ta, self.ca, self.era, self.na_s,
             ptr, which, np.ascontiguousarray(recorded, np.bool_), lo, m, r,
@@ -286,22 +283,50 @@ class CompiledFrame(TwoStageFrame):
         if status != FRAME_OK:
             raise np.linalg.LinAlgError(f"innovation covariance not positive definite (at {ends[reached]} s)")
         if nf:
-            at = np.asarray(at)
+            at = np.repeat(pos, count)
             self._hand_over(ends[at], self.k + 1 + at, which, (sigma, chol, ytr, pht, vprior))
         self.k += n
         return rows[:, self.inv]
 
+    def _fixes(self, pos, pattern, dues, ends, fixed):
+        # the loop's slot of every fix, in order, and the number of fixes at each update step
+        if pattern.size and not np.any(pattern != pattern[0]):  # one pattern throughout
+            slots = self._slots_of(int(pattern[0]), dues, float(ends[pos[0]]), fixed)
+            return np.tile(slots, pattern.size), np.full(pattern.size, slots.size, np.int64)
+        if not pattern.size:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        per, sizes = {}, np.zeros(len(dues), np.int64)
+        for j in np.unique(pattern).tolist():  # each pattern's slots at its first time here
+            per[j] = self._slots_of(j, dues, float(ends[pos[np.argmax(pattern == j)]]), fixed)
+            sizes[j] = per[j].size
+        return np.concatenate([per[j] for j in pattern.tolist()]), sizes[pattern]
+
+    def _slots_of(self, j, dues, t, fixed):
+        # the slots of the measurements of pattern j (dues[j]), formed once per pattern tuple
+        key = dues[j]
+        slots = self._pattern_slots.get(key)
+        if slots is None:
+            slots = self._pattern_slots[key] = np.array([self._slot(i, t, fixed) for i in key], np.int64)
+        return slots
+
     def _hand_over(self, times, ks, which, made):
         # the fixes' records to the sink, made when read (FrameRecords): one FrameGains per m
         sigma, chol, ytr, pht, vprior = made
-        ms = np.array(self._m)[which]
+        ms = self._tables[1][which]
+        if not np.any(ms != ms[0]):  # one m throughout: the arrays as they are
+            m = int(ms[0])
+            gains = {
+                m: FrameGains((chol[:, :m, :m], ytr[:, :m], pht[:, :, :m], vprior), ks.tolist(), *self._gain_frame)
+            }
+            self.sink(FrameRecords(times, which, self._measured, sigma, gains))
+            return
         rank, gains = FrameRecords.ranks(ms), {}
         for m in np.unique(ms).tolist():
             at = None if rank is None else np.flatnonzero(ms == m)
             pick = (lambda a: a) if at is None else (lambda a: a[at])
             made_m = (pick(chol)[:, :m, :m], pick(ytr)[:, :m], pick(pht)[:, :, :m], pick(vprior))
             steps = ks.tolist() if at is None else ks[at].tolist()
-            gains[m] = FrameGains(made_m, steps, self.pcc, self.ns, self.inv, self.off, self.active)
+            gains[m] = FrameGains(made_m, steps, *self._gain_frame)
         self.sink(FrameRecords(times, which, self._measured, sigma, gains, rank))
 
     def covariance(self):
@@ -395,6 +420,7 @@ def _frame_steps(
     kt = np.empty((3, s))
     hb = np.empty((3, s))
     bt = np.empty((s, s))
+    empty = np.empty((s, 0))
     yy = np.empty((3, q))
     yt = np.empty((3, q))
     lt = np.zeros((3, 3))
@@ -406,15 +432,17 @@ def _frame_steps(
     nfix = 0
     nrow = 0
     for step in range(recorded.shape[0]):
-        # the step: P̄⁻ = sym(Φ P̄ Φᵀ) + Q_k, V⁻ = Φ_ss V + W_k E (W_k = Φ_sc Φ_cc^k), then Φ_cc^k ← Φ_cc Φ_cc^k
-        _product(pss, pb, t1)
+        # the step: P̄⁻ = sym(Φ P̄ Φᵀ) + Q_k, V⁻ = Φ_ss V + W_k E (W_k = Φ_sc Φ_cc^k), then Φ_cc^k ← Φ_cc Φ_cc^k;
+        # Φ P̄ Φᵀ as Φ (Φ P̄)ᵀ (P̄ symmetric): both products along rows, none a gathered sum
+        _rows_product(pss_ptr, pss_col, pss_val, pb, t1, v, vm)
         for i in range(s):
-            for j in range(i + 1):
-                acc = 0.0
-                for p in range(pss_ptr[j], pss_ptr[j + 1]):
-                    acc += t1[i, pss_col[p]] * pss_val[p]
-                pm[i, j] = pm[j, i] = acc + qk[i, j]
-        _product(pss, v, vm)
+            for j in range(s):
+                bt[i, j] = t1[j, i]
+        _rows_product(pss_ptr, pss_col, pss_val, bt, pm, empty, empty)
+        for i in range(s):
+            for j in range(i):
+                pm[i, j] = pm[j, i] = 0.5 * (pm[i, j] + pm[j, i]) + qk[i, j]
+            pm[i, i] += qk[i, i]
         for j in range(na):  # V⁻ += Φ_sc Φ_cc^k E, then Φ_cc^k ← Φ_cc Φ_cc^k, on its entries that can be non-zero
             for p in range(ta_ptr[j], ta_ptr[j + 1]):
                 tn[ta_row[p], j] = 0.0
@@ -455,26 +483,22 @@ def _frame_steps(
                     c = sinv[a, b]
                     for j in range(s):
                         kt[a, j] += c * pm[lo + b, j]
-            # the Joseph form with A = I − K̄ H_s: B = P̄⁻ Aᵀ = P̄⁻ − (P̄⁻ H_sᵀ) K̄ᵀ,
-            # P̄ = A B + K̄ R K̄ᵀ = B − K̄ (H_s B − R K̄ᵀ), symmetrised
-            bt[:, :] = pm
-            for i in range(s):
-                for a in range(m):
-                    c = pm[i, lo + a]
-                    for j in range(s):
-                        bt[i, j] -= c * kt[a, j]
+            # the Joseph form with A = I − K̄ H_s: P̄ = A P̄⁻ Aᵀ + K̄ R K̄ᵀ = P̄⁻ − (P̄⁻ H_sᵀ) K̄ᵀ − K̄ hb with
+            # hb = H_s P̄⁻ − S̄ K̄ᵀ (S̄ = H_s P̄⁻ H_sᵀ + R), formed on the lower triangle and mirrored
             for a in range(m):
-                r = obs_r[o, a]
                 for j in range(s):
-                    hb[a, j] = bt[lo + a, j] - r * kt[a, j]
-            for i in range(s):
-                for a in range(m):
-                    c = kt[a, i]
-                    for j in range(s):
-                        bt[i, j] -= c * hb[a, j]
+                    acc = pm[lo + a, j]
+                    for b in range(m):
+                        acc -= sb[a, b] * kt[b, j]
+                    hb[a, j] = acc
             for i in range(s):
                 for j in range(i + 1):
-                    pb[i, j] = pb[j, i] = 0.5 * (bt[i, j] + bt[j, i])
+                    acc = pm[i, j]
+                    for a in range(m):
+                        acc -= pm[i, lo + a] * kt[a, j] + kt[a, i] * hb[a, j]
+                    pb[i, j] = acc
+                for j in range(i):
+                    pb[j, i] = pb[i, j]
             # V = A V⁻ = V⁻ − K̄ (H_s V⁻)
             v[:, :] = vm
             for i in range(s):
@@ -576,16 +600,21 @@ def _frame_steps(
     return FRAME_OK, recorded.shape[0]
 
 
-def _product(a, b, out):
-    # out = a b, along rows; a's zero entries skipped (Φ and its powers are sparse).
-    for i in range(a.shape[0]):
-        for j in range(b.shape[1]):
+def _rows_product(ptr, col, val, b, out, b2, out2):
+    # out = A b and out2 = A b2, A's non-zeros by rows (ptr, col, val): each row of out a sum of rows of b
+    w, w2 = b.shape[1], b2.shape[1]
+    for i in range(out.shape[0]):
+        for j in range(w):
             out[i, j] = 0.0
-        for l in range(a.shape[1]):
-            c = a[i, l]
-            if c != 0.0:
-                for j in range(b.shape[1]):
-                    out[i, j] += c * b[l, j]
+        for j in range(w2):
+            out2[i, j] = 0.0
+        for p in range(ptr[i], ptr[i + 1]):
+            c = val[p]
+            l = col[p]
+            for j in range(w):
+                out[i, j] += c * b[l, j]
+            for j in range(w2):
+                out2[i, j] += c * b2[l, j]
 
 
 def _cholesky_into(a, out, m):

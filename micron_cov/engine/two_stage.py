@@ -486,8 +486,9 @@ class TwoStageFrame:
             End time of each step.
         recorded : ndarray of bool, shape (N,)
             Whether a row is recorded after it.
-        updates : list of (int, tuple of int)
-            ``(step position, measurements due)`` of the steps with updates, in order.
+        updates : (ndarray of int, ndarray of int, list of tuple of int)
+            The steps with updates: their positions, in order, and for each the index in the list
+            (the third item) of the measurements due there (indices, in order).
         fixed : callable
             As for :meth:`run`.
 
@@ -495,7 +496,8 @@ class TwoStageFrame:
         -------
         ndarray, shape (n_recorded, n) [SI²]
         """
-        due = dict(updates)
+        positions, patterns, dues = updates
+        due = {a: dues[j] for a, j in zip(positions.tolist(), patterns.tolist())}
         steps = [(t, due.get(a, ()), r) for a, (t, r) in enumerate(zip(ends.tolist(), recorded.tolist()))]
         return self.run(steps, fixed)
 
