@@ -638,3 +638,53 @@ def test_the_kernel_switch_refuses_a_value_it_does_not_know(monkeypatch):
     assert not use_compiled(AMORTISED_UPDATES - 1) and use_compiled(AMORTISED_UPDATES)
     monkeypatch.setenv(KERNEL_ENV, "numpy")
     assert not use_compiled(10**9)
+
+
+def _short_fixes(tmp_path, model="micron45"):
+    """lab_position_fixes.yaml cut to 20 minutes with a fix every 10 s (120 updates), as a file."""
+    text = FIXES.read_text().replace("../models/", f"{(ROOT / 'models').as_posix()}/")
+    text = text.replace('duration: "12 hr"', 'duration: "20 min"').replace('every: "1 hr"', 'every: "10 s"')
+    text = text.replace("model: micron45", f"model: {model}")
+    path = tmp_path / "fixes.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("cached", [False, True])
+def test_a_first_aided_run_on_the_compiled_frame_says_it_compiles_the_loop(tmp_path, monkeypatch, cached):
+    # the CLI's note, as simulate's for its kernels: only where numba's cache lacks the loop
+    from micron_cov.engine import frame_kernel
+
+    monkeypatch.setenv(KERNEL_ENV, "numba")
+    monkeypatch.setattr(frame_kernel, "frame_kernel_cached", lambda: cached)
+    path = _short_fixes(tmp_path)
+    res = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    assert ("compiling the aided run's loop" in res.output) is not cached, res.output
+    quiet = CliRunner().invoke(main, ["propagate", str(path), "-o", str(tmp_path / "q"), "-q"])
+    assert quiet.exit_code == 0 and "compiling" not in quiet.output
+
+
+@pytest.mark.parametrize(
+    ("kernel", "model", "said"), [("numba", "micron45", True), ("numpy", "micron45", False), ("numba", "exact", False)]
+)
+def test_the_compile_note_only_where_the_run_takes_the_compiled_frame(
+    tmp_path, monkeypatch, capsys, kernel, model, said
+):
+    # the numpy path chosen, or a time-varying model (the frame is not used): nothing to compile, no note
+    from micron_cov.cli.preflight import note_first_compile
+    from micron_cov.engine import frame_kernel
+
+    monkeypatch.setenv(KERNEL_ENV, kernel)
+    monkeypatch.setattr(frame_kernel, "frame_kernel_cached", lambda: False)
+    note_first_compile(load_scenario(_short_fixes(tmp_path, model)), None, False)
+    assert ("compiling the aided run's loop" in capsys.readouterr().err) is said
+
+
+def test_the_cache_check_finds_the_loop_once_it_is_compiled(tmp_path, monkeypatch):
+    # numba writes the loop's index file where frame_kernel_cached looks, no older than the source
+    from micron_cov.engine.frame_kernel import frame_kernel_cached
+
+    monkeypatch.setenv(KERNEL_ENV, "numba")
+    propagate(load_scenario(_short_fixes(tmp_path)))  # compiles the loop, or loads it
+    assert frame_kernel_cached()

@@ -7,7 +7,7 @@ import click
 from ..durations import duration_text
 from .common import default_outdir, load_with_units, model_option, output_option, quiet_option, units_option
 from .group import main
-from .preflight import check_run, yes_option
+from .preflight import check_run, note_first_compile, yes_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 BUDGET_FILES = (
@@ -64,6 +64,7 @@ def budget(scenario_file, outdir, plot, model, top, units, quiet, yes):
 
     scenario = load_with_units(scenario_file, units)
     check_run(budget_estimate, scenario, model, yes)
+    note_first_compile(scenario, model, quiet)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/budget")
     with ResultWriter(outdir, family=BUDGET_FILES, command="budget") as writer:  # DIR checked before the run
         result = error_budget(scenario, model=model, check=True)

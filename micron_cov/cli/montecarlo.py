@@ -20,7 +20,7 @@ from .common import (
     with_sample_progress,
 )
 from .group import main
-from .preflight import check_run, yes_option
+from .preflight import check_run, note_first_compile, yes_option
 
 
 def _parse_int(option, text, minimum, what):
@@ -97,6 +97,7 @@ def montecarlo(scenario_file, n_text, seed_text, outdir, model, only, plot, unit
     selection = parse_only(only)
     scenario = load_with_units(scenario_file, units)
     check_run(montecarlo_estimate, scenario, model, yes, n_samples=n_samples, chunk=DEFAULT_CHUNK, block=BLOCK)
+    note_first_compile(scenario, model, quiet)
     outdir = outdir or default_outdir(scenario.name, "out/{name}/montecarlo")
     with ResultWriter(outdir, family=MONTECARLO_FILES, command="montecarlo") as writer:  # DIR checked first
         result = _sample(scenario, n_samples, seed, model, selection, show=not quiet and sys.stderr.isatty())

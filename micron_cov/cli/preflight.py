@@ -14,7 +14,16 @@ import click
 
 from .common import fail
 
-__all__ = ["yes_option", "confirm_run", "check_run", "check_alignment", "check_predict", "check_compare", "check_sweep"]
+__all__ = [
+    "yes_option",
+    "confirm_run",
+    "check_run",
+    "note_first_compile",
+    "check_alignment",
+    "check_predict",
+    "check_compare",
+    "check_sweep",
+]
 
 
 #: The ``--yes`` flag of a command that may start a long run.
@@ -89,6 +98,36 @@ def check_run(estimate, scenario, model, yes, **options):
         Further arguments of ``estimate`` (``n_samples``, ``chunk``, ``block`` of a Monte Carlo run).
     """
     confirm_run(_run_estimate(estimate, scenario, model, **options), yes)
+
+
+def note_first_compile(scenario, model, quiet):
+    """Say so (stderr) when an aided run will take the compiled two-stage frame and this machine has not compiled it yet.
+
+    The run takes it where :func:`~micron_cov.engine.frame_kernel.use_compiled` says so for its
+    update count (``MICRON_COV_KERNEL``) and its model is time-invariant (a laboratory run of
+    micron45); numba's cache is looked for without importing numba
+    (:func:`~micron_cov.engine.frame_kernel.frame_kernel_cached`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run.
+    model : str or None
+        Model override.
+    quiet : bool
+        ``--quiet`` was given: say nothing.
+    """
+    if quiet or not scenario.measurements or scenario.moving:
+        return
+    from ..engine.frame_kernel import frame_kernel_cached, use_compiled
+    from ..resources import update_count
+
+    if use_compiled(update_count(scenario)) and not frame_kernel_cached() and _shape(scenario, model)[1]:
+        click.echo(
+            "note: compiling the aided run's loop (the two-stage frame) for this machine, once (about 10-30 s; "
+            "later runs load it from numba's cache)",
+            err=True,
+        )
 
 
 def _run_estimate(estimate, scenario, model, **options):

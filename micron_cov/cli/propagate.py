@@ -19,7 +19,7 @@ from .common import (
     units_option,
 )
 from .group import main
-from .preflight import check_run, yes_option
+from .preflight import check_run, note_first_compile, yes_option
 from .progress import RunProgress, run_log
 
 FORMATS = ("csv", "json", "npz")
@@ -109,6 +109,7 @@ def propagate(scenario_file, outdir, plot, model, only, formats, snapshots, show
     snap_times = parse_snapshots(snapshots, scenario) if snapshots is not None else ()
     selection = parse_only(only)
     check_run(propagate_estimate, scenario, model, yes)
+    note_first_compile(scenario, model, quiet)
     outdir = outdir or default_outdir(scenario.name)
     written = ["summary.json"]
     with ResultWriter(outdir, family=PROPAGATE_FILES, command="propagate") as writer:  # DIR checked before the run

@@ -36,6 +36,8 @@ loaded by every later process), one signature.
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +48,7 @@ from .two_stage import FrameGains, TwoStageFrame, selected_block
 __all__ = [
     "CompiledFrame",
     "frame_kernel",
+    "frame_kernel_cached",
     "compiled_frame_holds",
     "use_compiled",
     "KERNEL_ENV",
@@ -92,6 +95,26 @@ def frame_kernel():
             helpers[name] = jit(helpers[name])
         _COMPILED = jit(_frame_steps)
     return _COMPILED
+
+
+def frame_kernel_cached():
+    """Whether numba's cache already holds this version of the compiled loop (a first run on a machine compiles it).
+
+    Looks for the index file numba writes for :func:`_frame_steps` (named by its line and the
+    Python version) beside this module, or in ``NUMBA_CACHE_DIR``, no older than this module's
+    source; a cache made for another machine or numba is recompiled all the same, so True is a
+    good guess, not a promise. numba is not imported.
+
+    Returns
+    -------
+    bool
+    """
+    name = f"frame_kernel._frame_steps-{_frame_steps.__code__.co_firstlineno}.py{sys.version_info[0]}{sys.version_info[1]}.nbi"
+    places = [Path(__file__).parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    source = Path(__file__).stat().st_mtime
+    return any(index.stat().st_mtime >= source for place in places if place.is_dir() for index in place.rglob(name))
 
 
 def use_compiled(n_updates):
