@@ -21,6 +21,10 @@ them alike. Prints
 * the agreement of the terminal results: dr_N, dr_E, dv_N and ψ_D of the three to 7 digits, and
   the largest difference of any recorded variance from filterpy's, of each state's peak;
 * the PSD and symmetry diagnostics of the compiled run.
+
+Three benchmarks in a row at load average 0.4–1.0 printed ratios 6.86, 6.81, 6.66; 6.46, 6.69, 6.91;
+6.32, 6.44, 6.43 (compiled 28.3–35.4 ms against filterpy 192.9–228.1 ms): the goal is met
+(docs/aided.md, "Cost").
 """
 
 from __future__ import annotations
