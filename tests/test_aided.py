@@ -19,7 +19,7 @@ from click.testing import CliRunner
 from lab import lab_document
 
 from micron_cov import load_scenario
-from micron_cov.analysis import propagate as propagate_module
+from micron_cov.analysis import aided as aided_module
 from micron_cov.analysis.budget import error_budget
 from micron_cov.analysis.propagate import propagate
 from micron_cov.cli import main
@@ -143,7 +143,7 @@ def test_the_two_stage_frame_is_the_joseph_filter_and_filterpys(kind, entry):
 def _dense(scenario, monkeypatch, **options):
     """The same run with the frame refused: every step and update on the dense P."""
     with monkeypatch.context() as m:
-        m.setattr(propagate_module, "holds_block_form", lambda phi, idx: False)
+        m.setattr(aided_module, "holds_block_form", lambda phi, idx: False)
         return propagate(scenario, **options)
 
 
@@ -233,9 +233,9 @@ def test_a_fix_gains_every_state_outside_the_noise_subspace():
 def test_the_walk_hands_an_aided_lab_run_its_stretches_not_one_per_update(monkeypatch):
     scenario = _lab([{"type": "position", "sigma": "30 m", "every": "10 s"}], duration="2 hr")
     seen = []
-    advance = propagate_module.AidedConsumer.advance
+    advance = aided_module.AidedConsumer.advance
     monkeypatch.setattr(
-        propagate_module.AidedConsumer,
+        aided_module.AidedConsumer,
         "advance",
         lambda self, stretch: (seen.append(stretch.count), advance(self, stretch))[1],
     )
@@ -418,7 +418,7 @@ def test_frequent_updates_keep_p_symmetric_psd_over_12_hours():
     d = result.diagnostics
     assert d["method"] == "aided" and d["n_updates"] == 720 + 720 + 360
     assert d["psd"] and d["min_scaled_eigenvalue"] > -1e-12 and d["symmetry_error"] < 1e-14
-    assert d["psd_checks"] >= 720 // propagate_module.FRAME_CHECK_EVERY  # every so many of the 720 update times
+    assert d["psd_checks"] >= 720 // aided_module.FRAME_CHECK_EVERY  # every so many of the 720 update times
     p = result.covariance
     assert np.array_equal(p, p.T)
 
