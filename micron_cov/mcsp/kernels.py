@@ -141,27 +141,20 @@ def _rotate(t0, t1, t2, x0, x1, x2):
 
 
 @_kernel
-def _turn_position(C, t0, t1, t2, R, out):
-    # navigator.SlowLoops._turn_position: out = C rotation_matrix(θ) (R: scratch)
+def _turn_position(C, t0, t1, t2, out):
+    # navigator.SlowLoops._turn_position: out = C rotation_matrix(θ); out may be C (row p of out is
+    # row p of C times the rotation)
     a2 = t0 * t0 + t1 * t1 + t2 * t2
     s, c = _rodrigues(a2)
     d = 1.0 - c * a2
-    th = (t0, t1, t2)
+    r00, r01, r02 = c * (t0 * t0) + d, c * (t0 * t1) - s * t2, c * (t0 * t2) + s * t1
+    r10, r11, r12 = c * (t1 * t0) + s * t2, c * (t1 * t1) + d, c * (t1 * t2) - s * t0
+    r20, r21, r22 = c * (t2 * t0) - s * t1, c * (t2 * t1) + s * t0, c * (t2 * t2) + d
     for p in range(3):
-        for q in range(3):
-            R[p, q] = c * (th[p] * th[q])
-    R[0, 0] += d
-    R[1, 1] += d
-    R[2, 2] += d
-    R[0, 1] -= s * t2
-    R[0, 2] += s * t1
-    R[1, 0] += s * t2
-    R[1, 2] -= s * t0
-    R[2, 0] -= s * t1
-    R[2, 1] += s * t0
-    for p in range(3):
-        for q in range(3):
-            out[p, q] = C[p, 0] * R[0, q] + C[p, 1] * R[1, q] + C[p, 2] * R[2, q]
+        c0, c1, c2 = C[p, 0], C[p, 1], C[p, 2]
+        out[p, 0] = c0 * r00 + c1 * r10 + c2 * r20
+        out[p, 1] = c0 * r01 + c1 * r11 + c2 * r21
+        out[p, 2] = c0 * r02 + c1 * r12 + c2 * r22
 
 
 @_kernel
@@ -236,22 +229,23 @@ def _acceleration(r, v, e, k2, out):
 
 
 @_kernel
-def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
-    """One SLF step of one computer (navigator.SlowLoops.step, for one trial); C, v, S updated in place, h returned."""
+def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, work):
+    """One SLF step of one computer (navigator.SlowLoops.step, for one trial); C, v, S updated in
+    place, h returned. ``work``: the scratch arrays, allocated once by :func:`advance` (a view
+    taken here each step cost a tenth of the step)."""
+    r0, rm, acc, S_mid, C_mid, vm = work
     H, k1, k2, P_g, k_c, kc_none, midpoint, float32 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6], prm[7]
-    r0, rm, acc, S_mid, C_mid, vm = scratch[0], scratch[1], scratch[2, 0], scratch[3, :2], scratch[4], scratch[5, 0]
-    R = scratch[6]
     _rates(C, h, v, earth, r0)
     e0 = h - alt0
     if midpoint == 0.0:  # integration: euler
         f0, f1, f2 = _resolve(S, dv[0], dv[1], dv[2])
         _turn_spin_axes(S, r0, f0 / H, f1 / H, f2 / H, P_g, H, S_mid)
-        S[:2] = S_mid
+        _copy23(S_mid, S)
         h_new = h + H * (-v[2] - k1 * e0)
         _acceleration(r0, v, e0, k2, acc)
         for j in range(3):
             v[j] = v[j] + (f0, f1, f2)[j] + H * acc[j]
-        _turn_position_inplace(C, H * r0[1, 0], H * r0[1, 1], H * r0[1, 2], R, C_mid)
+        _turn_position(C, H * r0[1, 0], H * r0[1, 1], H * r0[1, 2], C)
         h = h_new
     else:
         g0, g1, g2 = _resolve(S, dv[0], dv[1], dv[2])
@@ -261,16 +255,16 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
         for j in range(3):
             vm[j] = v[j] + 0.5 * ((f0, f1, f2)[j] + H * acc[j])
         h_mid = h + 0.5 * H * (-v[2] - k1 * e0)
-        _turn_position(C, 0.5 * H * r0[1, 0], 0.5 * H * r0[1, 1], 0.5 * H * r0[1, 2], R, C_mid)
+        _turn_position(C, 0.5 * H * r0[1, 0], 0.5 * H * r0[1, 1], 0.5 * H * r0[1, 2], C_mid)
         e_mid = h_mid - 0.5 * (alt0 + alt1)
         _rates(C_mid, h_mid, vm, earth, rm)
         _turn_spin_axes(S, rm, f0 / H, f1 / H, f2 / H, P_g, H, S_mid)
-        S[:2] = S_mid
+        _copy23(S_mid, S)
         _acceleration(rm, vm, e_mid, k2, acc)
         for j in range(3):
             v[j] = v[j] + (f0, f1, f2)[j] + H * acc[j]
         h = h + H * (-vm[2] - k1 * e_mid)
-        _turn_position_inplace(C, H * rm[1, 0], H * rm[1, 1], H * rm[1, 2], R, C_mid)
+        _turn_position(C, H * rm[1, 0], H * rm[1, 1], H * rm[1, 2], C)
     _redundant_axis(S, target, k_c, kc_none)
     if float32 != 0.0:
         for p in range(3):
@@ -285,9 +279,11 @@ def _slow_step(C, h, v, S, dv, alt0, alt1, target, prm, earth, scratch):
 
 
 @_kernel
-def _turn_position_inplace(C, t0, t1, t2, R, tmp):
-    _turn_position(C, t0, t1, t2, R, tmp)
-    C[:, :] = tmp
+def _copy23(a, b):
+    # b[:2] = a[:2] element by element (a slice assignment makes views)
+    for p in range(2):
+        for q in range(3):
+            b[p, q] = a[p, q]
 
 
 @_kernel
@@ -369,7 +365,8 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
         drawn[r] = noisy and rows[r] != noise.shape[1] - 1
     r_state = np.array([2, 3, 4, 8, 9])  # state rows of ∇_r, ε_r, ε_w, ε_bi, ∇_bi (the order of rows) …
     r_factor = np.array([6, 7, 0, 10, 11])  # … and of their factors e^(−β h) (ε_w: none)
-    scratch = np.zeros((7, 3, 3))
+    live = np.zeros(5, np.int64)  # a trial's processes that move: drawn, or off zero (a zero one stays zero)
+    work = (np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3), np.zeros((2, 3)), np.zeros((3, 3)), np.zeros(3))
     start_ro, end_ro = np.empty((2, 3)), np.empty((2, 3))
     dv_M, dv_slow, dv_S = np.empty(3), np.empty(3), np.empty(3)
     com, th, ar, dr, el, aend = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
@@ -378,7 +375,18 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
         C, v, S = nav[t, 0:3], nav[t, 3], nav[t, 4:6]
         h = nav[t, 6, 0]
         mu, alt = trial[t, 2, 0], trial[t, 7, 0]
-        _readouts(C_MI, 0, g, trial[t, 5:7], resolution, start_ro)
+        nlive = 0
+        for r in range(5):
+            if (
+                drawn[r]
+                or state[t, r_state[r], 0] != 0.0
+                or state[t, r_state[r], 1] != 0.0
+                or state[t, r_state[r], 2] != 0.0
+            ):
+                live[nlive] = r
+                nlive += 1
+        aro = trial[t, 5:7]
+        _readouts(C_MI, 0, g, aro, resolution, start_ro)
         j = 0
         for i in range(m):
             for q in range(f):
@@ -386,7 +394,8 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                     for p in range(3):  # the Markov processes at the step's start and end (rows 2, 3, 4, 8, 9)
                         ar[p] = state[t, 2, p] + state[t, 9, p]
                         dr[p] = (state[t, 3, p] + state[t, 4, p]) + state[t, 8, p]
-                        for r in range(5):  # x ← a x (+ its noise where the stream is drawn)
+                        for q_ in range(nlive):  # x ← a x (+ its noise where the stream is drawn)
+                            r = live[q_]
                             x = state[t, r_state[r], p]
                             if r != 2:
                                 x = state[t, r_factor[r], p] * x
@@ -429,7 +438,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                         c = pulse * math.floor(x / pulse)
                         dv_M[p] = c
                         residual[p] = x - c
-                _readouts(C_MI, j, g, trial[t, 5:7], resolution, end_ro)
+                _readouts(C_MI, j, g, aro, resolution, end_ro)
                 _project(start_ro, end_ro, dv_M, average, dv_S)
                 for p in range(3):  # the slow loop's sum, in the computer's word
                     if float32 != 0.0:
@@ -437,9 +446,11 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                         dv_slow[p] = term if q == 0 else np.float64(np.float32(np.float32(dv_slow[p]) + term))
                     else:
                         dv_slow[p] = dv_S[p] if q == 0 else dv_slow[p] + dv_S[p]
-                start_ro[:, :] = end_ro
+                for a in range(2):
+                    for b in range(3):
+                        start_ro[a, b] = end_ro[a, b]
             target = end_ro[0, 0] * end_ro[1, 0] + end_ro[0, 1] * end_ro[1, 1] + end_ro[0, 2] * end_ro[1, 2]
-            h = _slow_step(C, h, v, S, dv_slow, heights[i] + alt, heights[i + 1] + alt, target, prm, earth, scratch)
+            h = _slow_step(C, h, v, S, dv_slow, heights[i] + alt, heights[i + 1] + alt, target, prm, earth, work)
             row = slots[i + 1]
             if row >= 0:
                 record[t, row, 0, 0:3] = C
