@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/startup.py [--repeats N]
+    python benchmarks/startup.py [--repeats N] [--against DIR]
 
 Measures side by side, in one run and interleaved (one of each per round, so
 that a loaded machine slows all of them alike), the wall time of
@@ -18,7 +18,14 @@ that a loaded machine slows all of them alike), the wall time of
     so pint is imported and parses every unit; for comparison, no goal),
 
 and prints the median of each, its ratio to (a) and whether the ratio meets
-the goal: at most 1.3 × the bare imports. (b)-(d) use the unit memo as a user's
+the goal: at most 1.3 × the bare imports.
+
+``--against DIR`` runs (b)-(d) a second time in every round, alternately, with
+the package of another checkout first on ``PYTHONPATH`` (an earlier revision,
+say ``git worktree add /tmp/before REV``), and prints each command's median
+against that revision's: the goal "no slower than before" measured side by
+side. Medians of 7 move by about 10 % between runs at load 1 on 2 cores, so a
+ratio up to 1.1 reads as "no slower". (b)-(d) use the unit memo as a user's
 second and later runs do (the warm-up run writes it, in a temporary directory). The ratios, not the seconds, are the
 result: seconds depend on the machine and on how busy it is.
 """
@@ -39,6 +46,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 GOAL = 1.3
+SAME = 1.1  # now / before up to this reads as "no slower" (medians' spread between runs)
 
 
 def micron_cov_command():
@@ -64,8 +72,12 @@ def propagate_overhead(cli, out, env):
     return wall - compute
 
 
-def measure(repeats):
-    """Per case, the list of wall times [s] over ``repeats`` interleaved rounds."""
+def measure(repeats, against=None):
+    """Per case, the list of wall times [s] over ``repeats`` interleaved rounds.
+
+    With ``against`` (a checkout's root), the cases (b)-(d) are also timed with that
+    checkout's package first on ``PYTHONPATH``, as "before: (b) ..." etc.
+    """
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     # As after ``pip install``: modules load from bytecode (the warm-up run writes it).
     env.pop("PYTHONDONTWRITEBYTECODE", None)
@@ -77,11 +89,12 @@ def measure(repeats):
         "(a) bare imports": lambda i, tmp: timed(
             [sys.executable, "-c", "import numpy, scipy.linalg, yaml, click"], env
         ),
-        "(b) micron-cov --help": lambda i, tmp: timed(cli + ["--help"], env),
-        "(c) micron-cov check": lambda i, tmp: timed(cli + ["check", str(LAB)], env),
-        "(d) propagate - compute": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"run{i}", env),
+        **command_cases("", cli, env),
         "(e) same, no unit memo": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"cold{i}", no_memo),
     }
+    if against is not None:
+        before_env = dict(env, PYTHONPATH=str(against), MICRON_COV_CACHE_DIR=tempfile.mkdtemp(dir=memo_dir))
+        cases.update(command_cases("before: ", cli, before_env))
     times = {name: [] for name in cases}
     with tempfile.TemporaryDirectory() as tmp:
         for case in cases.values():  # warm the file cache and write bytecode once; not counted
@@ -93,6 +106,16 @@ def measure(repeats):
     return times
 
 
+def command_cases(label, cli, env):
+    """The cases (b)-(d) under ``env``, their names prefixed with ``label``."""
+    tag = label.strip(": ")
+    return {
+        f"{label}(b) micron-cov --help": lambda i, tmp: timed(cli + ["--help"], env),
+        f"{label}(c) micron-cov check": lambda i, tmp: timed(cli + ["check", str(LAB)], env),
+        f"{label}(d) propagate - compute": lambda i, tmp: propagate_overhead(cli, Path(tmp) / f"{tag}run{i}", env),
+    }
+
+
 def report(times):
     """Print the table; return True when every command meets the goal."""
     bare = statistics.median(times["(a) bare imports"])
@@ -101,19 +124,38 @@ def report(times):
     print(f"{'case':<27}{'median [s]':>11}{'min [s]':>9}{'max [s]':>9}{'ratio':>8}  goal <= {GOAL}")
     all_met = True
     for name, values in times.items():
+        if name.startswith("before: "):
+            continue
         median = statistics.median(values)
         ratio = median / bare
         verdict = "" if name[:3] in ("(a)", "(e)") else ("met" if ratio <= GOAL else "NOT met")
         all_met &= verdict != "NOT met"
         print(f"{name:<27}{median:>11.3f}{min(values):>9.3f}{max(values):>9.3f}{ratio:>8.2f}  {verdict}")
+    before = {name[len("before: ") :]: values for name, values in times.items() if name.startswith("before: ")}
+    if before:
+        print(f"against the earlier checkout, alternately: now / before, goal <= {SAME} (no slower)")
+        print(f"{'case':<27}{'before [s]':>11}{'now [s]':>9}{'ratio':>8}")
+        for name, values in before.items():
+            b, n = statistics.median(values), statistics.median(times[name])
+            verdict = "met" if n / b <= SAME else "NOT met"
+            all_met &= verdict == "met"
+            print(f"{name:<27}{b:>11.3f}{n:>9.3f}{n / b:>8.2f}  {verdict}")
     return all_met
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7, help="interleaved rounds (default 7)")
+    parser.add_argument(
+        "--against",
+        type=Path,
+        metavar="DIR",
+        help="root of an earlier checkout: time (b)-(d) with its package too, alternately",
+    )
     args = parser.parse_args()
-    ok = report(measure(args.repeats))
+    if args.against is not None and not (args.against / "micron_cov" / "__init__.py").is_file():
+        parser.error(f"--against {args.against}: expected a checkout's root, with micron_cov/__init__.py")
+    ok = report(measure(args.repeats, args.against and args.against.resolve()))
     sys.exit(0 if ok else 1)
 
 
