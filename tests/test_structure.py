@@ -97,6 +97,7 @@ FLOORS = (
             "micron_cov.resources",
             "micron_cov.numerics",
             "micron_cov.dataframes",
+            "micron_cov.compile_cache",
         ),
     ),
     (

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..compile_cache import has_index
 from ..errors import ArgumentValueError
 from .frame_records import FrameRecords
 from .two_stage import FrameGains, TwoStageFrame, selected_block
@@ -101,20 +102,18 @@ def frame_kernel_cached():
     """Whether numba's cache already holds this version of the compiled loop (a first run on a machine compiles it).
 
     Looks for the index file numba writes for :func:`_frame_steps` (named by its line and the
-    Python version) beside this module, or in ``NUMBA_CACHE_DIR``, no older than this module's
-    source; a cache made for another machine or numba is recompiled all the same, so True is a
-    good guess, not a promise. numba is not imported.
+    Python version), no older than this module's source, wherever numba keeps this module's
+    cache (:func:`micron_cov.compile_cache.cache_folders`); a cache made for another machine or
+    numba is recompiled all the same, so True is a good guess, not a promise. numba is not
+    imported.
 
     Returns
     -------
     bool
     """
-    name = f"frame_kernel._frame_steps-{_frame_steps.__code__.co_firstlineno}.py{sys.version_info[0]}{sys.version_info[1]}.nbi"
-    places = [Path(__file__).parent / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
-    source = Path(__file__).stat().st_mtime
-    return any(index.stat().st_mtime >= source for place in places if place.is_dir() for index in place.rglob(name))
+    version = f"py{sys.version_info[0]}{sys.version_info[1]}"
+    name = f"frame_kernel._frame_steps-{_frame_steps.__code__.co_firstlineno}.{version}.nbi"
+    return has_index(__file__, name, newer_than=Path(__file__).stat().st_mtime)
 
 
 def use_compiled(n_updates):

@@ -21,10 +21,10 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import os
-from pathlib import Path
 
 import numpy as np
 
+from ..compile_cache import has_index
 from ..earth import ecef_position, ned_to_ecef
 from ..rotations import rotation_vector
 from ..trajectory import left_limits
@@ -120,18 +120,15 @@ def kernels_forced(use):
 def kernels_cached():
     """Whether numba's cache already holds the kernels (a first run on a machine compiles them).
 
-    Looks for the index files numba writes beside :mod:`micron_cov.mcsp.kernels` (or in
-    ``NUMBA_CACHE_DIR``); a cache made for another machine or numba is recompiled all the same,
-    so True is a good guess, not a promise.
+    Looks for the index files numba writes for :mod:`micron_cov.mcsp.kernels` wherever numba
+    keeps that module's cache (:func:`micron_cov.compile_cache.cache_folders`); a cache made for
+    another machine or numba is recompiled all the same, so True is a good guess, not a promise.
 
     Returns
     -------
     bool
     """
-    places = [Path(kernels.__file__).parent / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
-    return any(next(place.rglob("kernels.*.nbi"), None) is not None for place in places if place.is_dir())
+    return has_index(kernels.__file__, "kernels.*.nbi")
 
 
 def earth_constants(earth):
