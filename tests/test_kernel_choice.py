@@ -76,3 +76,17 @@ def test_the_probe_compiles_before_it_times(monkeypatch):
         probe.probe_cost(sc, WHOLE, chunk=4, trials=10)
         assert flights[warm:] == [(4, 0.0), (1, 1.0), (4, 1.0)] and len(flights) == 3 + warm, (choice, flights)
         monkeypatch.setattr(probe, "simulate_trials", real)
+
+
+def test_a_bad_kernels_choice_is_refused_in_one_line(tmp_path, monkeypatch):
+    # the variable is the user's input: typed error through the API, one line and exit 2 through the CLI
+    from micron_cov.errors import ArgumentValueError
+
+    monkeypatch.setenv("MICRON_COV_KERNELS", "fast")
+    with pytest.raises(ArgumentValueError, match="MICRON_COV_KERNELS: expected numpy, numba or auto, got 'fast'"):
+        use_kernels(WHOLE, 10)
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["simulate", str(_short_turn(tmp_path)), "--seed", "1", "-o", str(out)])
+    assert res.exit_code == 2, res.output
+    assert res.output.strip() == "micron-cov: error: MICRON_COV_KERNELS: expected numpy, numba or auto, got 'fast'"
+    assert not out.exists()

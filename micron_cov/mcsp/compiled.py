@@ -26,6 +26,7 @@ import numpy as np
 
 from ..compile_cache import has_index
 from ..earth import ecef_position, ned_to_ecef
+from ..errors import ArgumentValueError
 from ..rotations import rotation_vector
 from ..trajectory import left_limits
 from . import kernels
@@ -73,12 +74,12 @@ def use_kernels(rates, work):
 
     Raises
     ------
-    ValueError
+    ArgumentValueError
         For another value of the variable.
     """
     choice = os.environ.get(KERNELS_VARIABLE, "auto").strip().lower() or "auto"
     if choice not in ("auto", "numpy", "numba"):
-        raise ValueError(f"{KERNELS_VARIABLE}: expected numpy, numba or auto, got {choice!r}")
+        raise ArgumentValueError(f"{KERNELS_VARIABLE}: expected numpy, numba or auto, got {choice[:40]!r}")
     if rates.truth_segments:  # a truth rate per trajectory segment: the interpolating driver flies it
         return False
     if choice == "numpy" or not (_whole(rates.tlf / rates.flf) and _whole(rates.flf / rates.slf)):
