@@ -2,19 +2,22 @@
 
 The compiled paths (the MCSP's kernels, the aided run's frame) are jitted with ``cache=True``.
 numba writes a function's cache, an index ``<module>.<function>-<line>.py<XY>.nbi`` and one
-``.nbc`` per signature, to the first of these places that it can use (numba's user guide,
-"Cache notes" under ``@jit(cache=True)``, and ``NUMBA_CACHE_DIR``):
+``.nbc`` per signature, to the first of these folders that it can make and write to (numba's
+user guide, "Cache notes" under ``@jit(cache=True)``, and ``NUMBA_CACHE_DIR``), and reads it
+from there only:
 
 1. ``NUMBA_CACHE_DIR``, when set;
-2. the ``__pycache__`` folder beside the module, when the user may write there;
+2. the ``__pycache__`` folder beside the module;
 3. a user-wide cache folder (``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba`` on Linux,
    ``~/Library/Caches/numba`` on macOS, ``%LOCALAPPDATA%\\numba\\Cache`` on Windows), in a
-   sub-folder named after the module's folder — the place of an install into a folder the
-   user cannot write, such as a shared environment.
+   sub-folder named after the module's folder: the place of an install into a folder the user
+   cannot write, such as a shared environment.
 
-A command says "compiling …, once" before a run whose loops have no index in any of them; the
-answer is a good guess, not a promise (a cache made by another numba or for another CPU is
-recompiled all the same).
+Where none of them can be written (a read-only install and no writable home), numba refuses
+``cache=True`` outright; :func:`cached_jit` then compiles for the process alone, and the
+commands say that every run will compile. A command says "compiling …, once" before a run whose
+loops have no index in numba's folder; that is a good guess, not a promise (a cache made by
+another numba or for another CPU is recompiled all the same).
 """
 
 from __future__ import annotations
@@ -23,11 +26,11 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["cache_folders", "has_index"]
+__all__ = ["cache_folder", "cached_jit", "has_index"]
 
 
-def cache_folders(module_file):
-    """The folders where numba may keep the cache of a module's jitted functions.
+def cache_folder(module_file):
+    """The folder where numba keeps (and looks for) the cache of a module's jitted functions.
 
     Parameters
     ----------
@@ -36,13 +39,15 @@ def cache_folders(module_file):
 
     Returns
     -------
-    list of Path
-        ``NUMBA_CACHE_DIR`` alone when it is set; else the module's ``__pycache__`` and the
-        user-wide cache folder (whose sub-folders for this module are named after its folder).
+    Path or None
+        The first of ``NUMBA_CACHE_DIR`` (when set), the module's ``__pycache__`` and the
+        user-wide cache folder that can be made and written to; None when none can, where numba
+        cannot cache at all.
     """
+    candidates = [Path(module_file).resolve().parent / "__pycache__", _user_wide()]
     if os.environ.get("NUMBA_CACHE_DIR"):
-        return [Path(os.environ["NUMBA_CACHE_DIR"])]
-    return [Path(module_file).parent / "__pycache__", _user_wide()]
+        candidates.insert(0, Path(os.environ["NUMBA_CACHE_DIR"]))
+    return next((folder for folder in candidates if _writable(folder)), None)
 
 
 def has_index(module_file, pattern, newer_than=None):
@@ -62,17 +67,49 @@ def has_index(module_file, pattern, newer_than=None):
     -------
     bool
     """
-    module_dir = Path(module_file).resolve().parent
-    for folder in cache_folders(module_file):
-        if not folder.is_dir():
-            continue
-        # the user-wide folder holds every package's caches: look in this module's folders only
-        places = [folder] if folder != _user_wide() else folder.glob(f"{module_dir.name}_*")
-        for place in places:
-            for index in place.rglob(pattern):
-                if newer_than is None or index.stat().st_mtime >= newer_than:
-                    return True
-    return False
+    folder = cache_folder(module_file)
+    if folder is None or not folder.is_dir():
+        return False
+    # the user-wide folder holds every package's caches: look in this module's sub-folders only
+    places = folder.glob(f"{Path(module_file).resolve().parent.name}_*") if folder == _user_wide() else [folder]
+    return any(
+        newer_than is None or index.stat().st_mtime >= newer_than for place in places for index in place.rglob(pattern)
+    )
+
+
+def cached_jit(func, **options):
+    """numba's ``njit(cache=True, **options)`` of ``func``; without the cache where numba has no folder for it.
+
+    Parameters
+    ----------
+    func : callable
+        The function to compile (numba is imported here).
+    **options
+        Further ``numba.njit`` options.
+
+    Returns
+    -------
+    numba dispatcher
+        Cached on disk where numba can write (:func:`cache_folder`), else compiled anew in each
+        process.
+    """
+    import numba
+
+    try:
+        return numba.njit(cache=True, **options)(func)
+    except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available for file ..."
+        if "cannot cache" not in str(exc):
+            raise
+        return numba.njit(cache=False, **options)(func)
+
+
+def _writable(folder):
+    # numba's test is to make the folder and write a file in it; without writing: the nearest
+    # existing folder on the way is a folder this process may write to
+    probe = folder
+    while not probe.exists() and probe.parent != probe:
+        probe = probe.parent
+    return probe.is_dir() and os.access(probe, os.W_OK | os.X_OK)
 
 
 def _user_wide():

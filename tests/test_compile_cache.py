@@ -15,7 +15,7 @@ import textwrap
 import pytest
 
 from micron_cov import compile_cache
-from micron_cov.compile_cache import cache_folders, has_index
+from micron_cov.compile_cache import cache_folder, has_index
 
 SOURCE = textwrap.dedent(
     """
@@ -59,6 +59,7 @@ def test_the_index_is_found_beside_the_module_where_numba_writes_it(tmp_path, en
     assert not has_index(path, "tiny.twice-*.nbi")
     _compile(path, env)
     assert list((path.parent / "__pycache__").glob("tiny.twice-*.nbi"))
+    assert cache_folder(path) == path.parent / "__pycache__"
     assert has_index(path, "tiny.twice-*.nbi")
     assert not has_index(path, "tiny.other-*.nbi")
 
@@ -73,6 +74,7 @@ def test_the_index_is_found_in_the_user_wide_folder_where_the_module_folder_is_c
     written = list((tmp_path / "xdg" / "numba").rglob("tiny.twice-*.nbi"))
     assert written, "numba did not fall back to the user-wide folder"
     assert written[0].relative_to(tmp_path / "xdg" / "numba").parts[0].startswith("pkg_")
+    assert cache_folder(path) == tmp_path / "xdg" / "numba"
     assert has_index(path, "tiny.twice-*.nbi")
     # another package's module of the same name, in a folder of another name, is not this one
     other = _module(tmp_path / "elsewhere" / "lib")
@@ -85,11 +87,37 @@ def test_numba_cache_dir_is_the_only_place_when_set(tmp_path, env, monkeypatch):
     _compile(path, env)  # an index beside the module ...
     assert has_index(path, "tiny.twice-*.nbi")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba-cache"))
-    assert cache_folders(path) == [tmp_path / "numba-cache"]
+    assert cache_folder(path) == tmp_path / "numba-cache"
     assert not has_index(path, "tiny.twice-*.nbi")  # ... which numba no longer reads
     _compile(path, dict(os.environ))
     assert list((tmp_path / "numba-cache").rglob("tiny.twice-*.nbi"))
     assert has_index(path, "tiny.twice-*.nbi")
+
+
+@compiles
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the user-wide folder's XDG path is Linux's")
+def test_where_numba_has_no_folder_the_loops_are_compiled_for_the_process(tmp_path, env):
+    # a read-only install and no writable home: numba refuses cache=True; cached_jit compiles all the same
+    path = _module(tmp_path / "site" / "pkg")
+    (path.parent / "__pycache__").write_text("not a folder")
+    (tmp_path / "xdg").write_text("not a folder either")
+    assert cache_folder(path) is None
+    assert not has_index(path, "tiny.twice-*.nbi")
+    refused = subprocess.run(
+        [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(path.parent)!r}); import tiny"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert refused.returncode != 0 and "cannot cache function" in refused.stderr
+    (path.parent / "tiny_ours.py").write_text(
+        "from micron_cov.compile_cache import cached_jit\n\n\ndef twice(x):\n    return 2.0 * x\n\n\ntwice = cached_jit(twice)\n"
+    )
+    code = f"import sys; sys.path.insert(0, {str(path.parent)!r}); import tiny_ours; print(tiny_ours.twice(2.0))"
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "4.0", done.stderr
+    assert not list((tmp_path / "site").rglob("*.nbi"))  # nothing cached, nowhere
 
 
 @compiles

@@ -90,3 +90,17 @@ def test_a_bad_kernels_choice_is_refused_in_one_line(tmp_path, monkeypatch):
     assert res.exit_code == 2, res.output
     assert res.output.strip() == "micron-cov: error: MICRON_COV_KERNELS: expected numpy, numba or auto, got 'fast'"
     assert not out.exists()
+
+
+def test_where_numba_cannot_cache_the_note_says_every_run_compiles(tmp_path, monkeypatch):
+    # a read-only install with no writable home (tests/test_compile_cache.py flies that case in numba)
+    from micron_cov import compile_cache
+
+    monkeypatch.setenv("MICRON_COV_KERNELS", "numba")
+    monkeypatch.setattr(compiled, "kernels_cached", lambda: False)
+    monkeypatch.setattr(compile_cache, "cache_folder", lambda module_file: None)
+    path = _short_turn(tmp_path)
+    res = CliRunner().invoke(main, ["simulate", str(path), "--trials", "3", "--seed", "1", "-o", str(tmp_path / "o")])
+    assert res.exit_code == 0, res.output
+    assert "compiling the direct simulation's loops for this run" in res.output
+    assert "every run compiles anew; set NUMBA_CACHE_DIR to a writable folder" in res.output

@@ -119,15 +119,39 @@ def note_first_compile(scenario, model, quiet):
     """
     if quiet or not scenario.measurements or scenario.moving:
         return
-    from ..engine.frame_kernel import frame_kernel_cached, use_compiled
+    from ..engine import frame_kernel
     from ..resources import update_count
 
-    if use_compiled(update_count(scenario)) and not frame_kernel_cached() and _shape(scenario, model)[1]:
-        click.echo(
-            "note: compiling the aided run's loop (the two-stage frame) for this machine, once (about 10-30 s; "
-            "later runs load it from numba's cache)",
-            err=True,
+    compiled = frame_kernel.use_compiled(update_count(scenario)) and _shape(scenario, model)[1]
+    if compiled and not frame_kernel.frame_kernel_cached():
+        click.echo(compile_note("the aided run's loop (the two-stage frame)", frame_kernel.__file__), err=True)
+
+
+def compile_note(what, module_file):
+    """The note before a run that compiles ``what``: once, or, where numba has no folder to keep it in, every run.
+
+    Parameters
+    ----------
+    what : str
+        The loops, as the note names them.
+    module_file : str
+        The source file of the module that jits them (:func:`micron_cov.compile_cache.cache_folder`).
+
+    Returns
+    -------
+    str
+    """
+    from ..compile_cache import cache_folder
+
+    if cache_folder(module_file) is None:
+        return (
+            f"note: compiling {what} for this run (about 10-30 s): numba has no folder it can write its cache to "
+            "here, so every run compiles anew; set NUMBA_CACHE_DIR to a writable folder"
         )
+    return (
+        f"note: compiling {what} for this machine, once (about 10-30 s; later runs load the compiled code "
+        "from numba's cache)"
+    )
 
 
 def _run_estimate(estimate, scenario, model, **options):

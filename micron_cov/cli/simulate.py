@@ -8,7 +8,7 @@ from ..durations import duration_text
 from ..errors import ScenarioError, shorten
 from .common import default_outdir, fail, load_with_units, output_option, quiet_option, units_option
 from .group import main
-from .preflight import confirm_run, yes_option
+from .preflight import compile_note, confirm_run, yes_option
 
 #: Every file this command can write (DIR/.micron-cov.json records which ones a run wrote).
 SIMULATE_FILES = (
@@ -282,14 +282,11 @@ def _size(scenario, rates, trials, cluster, yes, quiet=False):
 
 def _note_first_compile(rates, work, quiet):
     """Say so when the run takes the compiled loops and this machine has not compiled them yet."""
+    from ..mcsp import kernels
     from ..mcsp.compiled import kernels_cached, use_kernels
 
     if not quiet and use_kernels(rates, work) and not kernels_cached():
-        click.echo(
-            "note: compiling the direct simulation's loops for this machine, once (about 10-30 s; later runs "
-            "load them from numba's cache)",
-            err=True,
-        )
+        click.echo(compile_note("the direct simulation's loops", kernels.__file__), err=True)
 
 
 def _ensemble(scenario, seed, trials, times, rates, states, outdir, quiet, cluster=None, plot=False, fit_noise=False):

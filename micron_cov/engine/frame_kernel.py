@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..compile_cache import has_index
+from ..compile_cache import cached_jit, has_index
 from ..errors import ArgumentValueError
 from .frame_records import FrameRecords
 from .two_stage import FrameGains, TwoStageFrame, selected_block
@@ -84,13 +84,15 @@ def frame_kernel():
     """
     global _COMPILED
     if _COMPILED is None:
-        import numba
-
         # reassociation and FMA contraction let the row loops vectorise; no flag that assumes finite
         # values, so a NaN still fails the positive-definiteness tests
         # error_model="numpy": a division is not checked for a zero divisor (each divides by a factor's
         # diagonal that the positive-definiteness test before it has proved positive)
-        jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"})
+        options = {"nogil": True, "error_model": "numpy", "fastmath": {"reassoc", "contract"}}
+
+        def jit(func):
+            return cached_jit(func, **options)
+
         helpers = globals()
         for name in ("_rows_product", "_cholesky_into", "_spd_inverse"):  # compiled first: the loop calls them
             helpers[name] = jit(helpers[name])

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from ..compile_cache import cached_jit
+
 __all__ = ["load"]
 
 _KERNELS = []  # names of the functions compiled by load(), callees first
@@ -33,9 +35,9 @@ def load():
     """The compiled :func:`advance` and :func:`shared`: numba imported, the kernels compiled or
     loaded from its cache.
 
-    Every registered function's module name is rebound to its ``njit(cache=True)`` dispatcher, so
-    the kernels call each other compiled; the first call in a fresh clone compiles them (once,
-    then the cache next to this file serves every later process).
+    Every registered function's module name is rebound to its ``njit(cache=True)`` dispatcher
+    (:func:`micron_cov.compile_cache.cached_jit`), so the kernels call each other compiled; the
+    first call in a fresh clone compiles them (once, then numba's cache serves every later process).
 
     Returns
     -------
@@ -44,10 +46,8 @@ def load():
     """
     names = globals()
     if isinstance(names["advance"], type(load)):
-        from numba import njit
-
         for name in _KERNELS:
-            names[name] = njit(cache=True)(names[name])
+            names[name] = cached_jit(names[name])
     return names["advance"], names["shared"]
 
 
