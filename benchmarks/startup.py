@@ -18,16 +18,16 @@ that a loaded machine slows all of them alike), the wall time of
     so pint is imported and parses every unit; for comparison, no goal),
 
 and prints the median of each, its ratio to (a) and whether the ratio meets
-the goal: at most 1.3 × the bare imports.
+the goal: at most 1.3 × the bare imports. (b)-(d) use the unit memo as a user's
+second and later runs do (the warm-up run writes it, in a temporary directory). The ratios, not the seconds, are the
+result: seconds depend on the machine and on how busy it is.
 
 ``--against DIR`` runs (b)-(d) a second time in every round, alternately, with
 the package of another checkout first on ``PYTHONPATH`` (an earlier revision,
 say ``git worktree add /tmp/before REV``), and prints each command's median
 against that revision's: the goal "no slower than before" measured side by
 side. Medians of 7 move by about 10 % between runs at load 1 on 2 cores, so a
-ratio up to 1.1 reads as "no slower". (b)-(d) use the unit memo as a user's
-second and later runs do (the warm-up run writes it, in a temporary directory). The ratios, not the seconds, are the
-result: seconds depend on the machine and on how busy it is.
+ratio up to 1.1 reads as "no slower".
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAB = ROOT / "scenarios" / "lab_anaheim.yaml"
 GOAL = 1.3
 SAME = 1.1  # now / before up to this reads as "no slower" (medians' spread between runs)
+BEFORE = "before: "  # the label of the cases timed with the earlier checkout
 
 
 def micron_cov_command():
@@ -94,7 +95,7 @@ def measure(repeats, against=None):
     }
     if against is not None:
         before_env = dict(env, PYTHONPATH=str(against), MICRON_COV_CACHE_DIR=tempfile.mkdtemp(dir=memo_dir))
-        cases.update(command_cases("before: ", cli, before_env))
+        cases.update(command_cases(BEFORE, cli, before_env))
     times = {name: [] for name in cases}
     with tempfile.TemporaryDirectory() as tmp:
         for case in cases.values():  # warm the file cache and write bytecode once; not counted
@@ -124,14 +125,14 @@ def report(times):
     print(f"{'case':<27}{'median [s]':>11}{'min [s]':>9}{'max [s]':>9}{'ratio':>8}  goal <= {GOAL}")
     all_met = True
     for name, values in times.items():
-        if name.startswith("before: "):
+        if name.startswith(BEFORE):
             continue
         median = statistics.median(values)
         ratio = median / bare
         verdict = "" if name[:3] in ("(a)", "(e)") else ("met" if ratio <= GOAL else "NOT met")
         all_met &= verdict != "NOT met"
         print(f"{name:<27}{median:>11.3f}{min(values):>9.3f}{max(values):>9.3f}{ratio:>8.2f}  {verdict}")
-    before = {name[len("before: ") :]: values for name, values in times.items() if name.startswith("before: ")}
+    before = {name[len(BEFORE) :]: values for name, values in times.items() if name.startswith(BEFORE)}
     if before:
         print(f"against the earlier checkout, alternately: now / before, goal <= {SAME} (no slower)")
         print(f"{'case':<27}{'before [s]':>11}{'now [s]':>9}{'ratio':>8}")
