@@ -122,8 +122,11 @@ def note_first_compile(scenario, model, quiet):
     from ..engine import frame_kernel
     from ..resources import update_count
 
-    compiled = frame_kernel.use_compiled(update_count(scenario)) and _shape(scenario, model)[1]
-    if compiled and not frame_kernel.frame_kernel_cached():
+    if (
+        frame_kernel.use_compiled(update_count(scenario))
+        and not frame_kernel.frame_kernel_cached()
+        and _shape(scenario, model)[1]
+    ):
         click.echo(compile_note("the aided run's loop (the two-stage frame)", frame_kernel.__file__), err=True)
 
 

@@ -105,7 +105,7 @@ def frame_kernel_cached():
 
     Looks for the index file numba writes for :func:`_frame_steps` (named by its line and the
     Python version), no older than this module's source, wherever numba keeps this module's
-    cache (:func:`micron_cov.compile_cache.cache_folders`); a cache made for another machine or
+    cache (:func:`micron_cov.compile_cache.cache_folder`); a cache made for another machine or
     numba is recompiled all the same, so True is a good guess, not a promise. numba is not
     imported.
 

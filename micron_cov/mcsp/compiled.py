@@ -122,7 +122,7 @@ def kernels_cached():
     """Whether numba's cache already holds the kernels (a first run on a machine compiles them).
 
     Looks for the index files numba writes for :mod:`micron_cov.mcsp.kernels` wherever numba
-    keeps that module's cache (:func:`micron_cov.compile_cache.cache_folders`); a cache made for
+    keeps that module's cache (:func:`micron_cov.compile_cache.cache_folder`); a cache made for
     another machine or numba is recompiled all the same, so True is a good guess, not a promise.
 
     Returns
