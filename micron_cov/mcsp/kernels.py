@@ -446,9 +446,7 @@ def advance(frames, vectors, C_MI, heights, prm, earth, trial, noise, rows, stat
                         dv_slow[p] = term if q == 0 else np.float64(np.float32(np.float32(dv_slow[p]) + term))
                     else:
                         dv_slow[p] = dv_S[p] if q == 0 else dv_slow[p] + dv_S[p]
-                for a in range(2):
-                    for b in range(3):
-                        start_ro[a, b] = end_ro[a, b]
+                _copy23(end_ro, start_ro)
             target = end_ro[0, 0] * end_ro[1, 0] + end_ro[0, 1] * end_ro[1, 1] + end_ro[0, 2] * end_ro[1, 2]
             h = _slow_step(C, h, v, S, dv_slow, heights[i] + alt, heights[i + 1] + alt, target, prm, earth, work)
             row = slots[i + 1]
